@@ -1,0 +1,66 @@
+"""Error types shared by the core and both front ends.
+
+Every error the user can cause is an :class:`InputError` whose ``str()`` is one
+line: ``<file>[:<line>]: <field>: <problem> (allowed: <what is allowed>)``.
+The front ends print that line and exit with code 2; they never show a
+traceback for it.
+"""
+
+from __future__ import annotations
+
+
+class AuvError(Exception):
+    """Base class of every error auvtui raises on purpose."""
+
+
+class InputError(AuvError, ValueError):
+    """Bad input: names the source, the field, the problem and what is allowed."""
+
+    def __init__(
+        self,
+        problem: str,
+        *,
+        source: str | None = None,
+        field: str | None = None,
+        allowed: str | None = None,
+        line: int | None = None,
+    ) -> None:
+        self.problem = problem
+        self.source = source
+        self.field = field
+        self.allowed = allowed
+        self.line = line
+        super().__init__(self._format())
+
+    def _format(self) -> str:
+        parts = []
+        if self.source:
+            parts.append(self.source if self.line is None else f"{self.source}:{self.line}")
+        if self.field:
+            parts.append(self.field)
+        text = ": ".join(parts + [self.problem])
+        if self.allowed:
+            text += f" (allowed: {self.allowed})"
+        return " ".join(text.split())  # always one line
+
+    def with_context(self, *, source: str | None = None, field_prefix: str | None = None,
+                     line: int | None = None) -> "InputError":
+        """A copy that also names the file and/or nests the field under a prefix."""
+        field = self.field
+        if field_prefix:
+            field = f"{field_prefix}.{field}" if field else field_prefix
+        return InputError(
+            self.problem,
+            source=source if source is not None else self.source,
+            field=field,
+            allowed=self.allowed,
+            line=line if line is not None else self.line,
+        )
+
+
+class SimulationError(AuvError):
+    """The simulation failed at run time (divergence, singular attitude, ...)."""
+
+
+class Cancelled(AuvError):
+    """A long operation was stopped through its cancel event."""
