@@ -1,0 +1,1 @@
+"""Textual front end (imported only when the TUI starts)."""

@@ -1,0 +1,354 @@
+"""Vehicle files: load, validate, convert to prime, save.
+
+A vehicle file (``models/*.yaml``) holds the geometry, the unit convention,
+the control limits, the added-mass terms and a flat ``coefficients:`` mapping
+of the hydrodynamic terms of :mod:`auvtui.dynamics` (names as in the
+reference-model README: ``Y_v``, ``N_vr``, ...).
+
+Prime convention (SNAME / Gertler-Hagen): force = 0.5 rho L^(2+k) C' x
+(velocity product), moment = 0.5 rho L^(3+k) C' x (velocity product), where k
+is the number of angular rates in the product (u^2 and u^2 delta count 0).
+Added mass: force per linear acceleration 0.5 rho L^3, force per angular
+acceleration and moment per linear acceleration 0.5 rho L^4, moment per
+angular acceleration 0.5 rho L^5. m' = m / (0.5 rho L^3), I' = I / (0.5 rho L^5).
+A file with ``units: SI`` is converted to prime on loading with exactly these
+factors (:func:`prime_scale`).
+
+Every problem in a file raises :class:`~auvtui.errors.InputError` whose text
+is one line naming the file and the field.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from dataclasses import dataclass, field, replace
+from importlib import resources
+from pathlib import Path
+from typing import Any, Mapping
+
+import yaml
+
+from .dynamics import ADDED_MASS, ADDED_MASS_BY_NAME, SURFACES, TERM_BY_NAME, TERMS
+from .errors import InputError
+
+UNITS = ("prime", "SI")
+_TOP_REQUIRED = ("name", "units", "geometry", "design_speed_m_s", "control_limits",
+                 "added_mass", "coefficients")
+_TOP_OPTIONAL = ("description", "sources", "notes")
+_GEOMETRY_REQUIRED = ("L", "rho", "h")
+# (SI name, prime name): exactly one of each pair must be given
+_GEOMETRY_PAIRS = (("mass", "m_prime"), ("Ix", "Ix_prime"), ("Iy", "Iy_prime"), ("Iz", "Iz_prime"))
+_LIMIT_KEYS = ("max_deg", "rate_deg_s", "time_constant_s")
+
+
+@dataclass(frozen=True)
+class SurfaceLimits:
+    """Limits of one control surface: deflection, rate, servo time constant."""
+
+    max_deg: float
+    rate_deg_s: float
+    time_constant_s: float
+
+
+@dataclass(frozen=True)
+class Vehicle:
+    """A vehicle in prime units. ``coefficients`` and ``added_mass`` hold every
+    registered name (absent ones are 0.0)."""
+
+    name: str
+    L: float
+    rho: float
+    g: float
+    h: float
+    m: float
+    Ix: float
+    Iy: float
+    Iz: float
+    coefficients: Mapping[str, float]
+    added_mass: Mapping[str, float]
+    limits: Mapping[str, SurfaceLimits]
+    design_speed: float
+    description: str = ""
+    notes: str = ""
+    sources: tuple = ()
+    source: str = "<memory>"
+    given: frozenset = field(default_factory=frozenset)
+
+    # ---- derived quantities -------------------------------------------------
+    def scale(self, n: int) -> float:
+        """0.5 rho L^n: the factor from prime to SI for a term of L-power n."""
+        return 0.5 * self.rho * self.L ** n
+
+    @property
+    def mass_kg(self) -> float:
+        return self.m * self.scale(3)
+
+    def with_coefficients(self, updates: Mapping[str, float], *, name: str | None = None) -> "Vehicle":
+        """A copy with some prime coefficients (or added-mass terms) replaced."""
+        coefs = dict(self.coefficients)
+        added = dict(self.added_mass)
+        for key, value in updates.items():
+            if key in TERM_BY_NAME:
+                coefs[key] = float(value)
+            elif key in ADDED_MASS_BY_NAME:
+                added[key] = float(value)
+            else:
+                raise InputError("unknown coefficient name", field=key,
+                                 allowed=", ".join(t.name for t in TERMS))
+        return replace(self, coefficients=coefs, added_mass=added, name=name or self.name,
+                       given=self.given | frozenset(updates))
+
+    def surface_can_move(self, surface: str) -> bool:
+        return self.limits[surface].max_deg > 0.0
+
+    # ---- saving ---------------------------------------------------------------
+    def to_dict(self) -> dict[str, Any]:
+        """The vehicle as a prime vehicle file (a mapping ``yaml.safe_dump`` can write)."""
+        out: dict[str, Any] = {"name": self.name}
+        if self.description:
+            out["description"] = self.description
+        if self.sources:
+            out["sources"] = [dict(s) if isinstance(s, Mapping) else s for s in self.sources]
+        if self.notes:
+            out["notes"] = self.notes
+        out["units"] = "prime"
+        out["geometry"] = {"L": self.L, "rho": self.rho, "g": self.g, "m_prime": self.m,
+                           "Ix_prime": self.Ix, "Iy_prime": self.Iy, "Iz_prime": self.Iz,
+                           "h": self.h}
+        out["design_speed_m_s"] = self.design_speed
+        out["control_limits"] = {s: {"max_deg": lim.max_deg, "rate_deg_s": lim.rate_deg_s,
+                                     "time_constant_s": lim.time_constant_s}
+                                 for s, lim in self.limits.items()}
+        out["added_mass"] = {k: float(v) for k, v in self.added_mass.items()}
+        out["coefficients"] = {t.name: float(self.coefficients[t.name]) for t in TERMS}
+        return out
+
+
+# ---- conversion ----------------------------------------------------------------
+
+def prime_scale(name: str, rho: float, L: float) -> float:
+    """0.5 rho L^n for coefficient or added-mass ``name``: SI value = prime value x this."""
+    if name in TERM_BY_NAME:
+        n = TERM_BY_NAME[name].length_power
+    elif name in ADDED_MASS_BY_NAME:
+        n = ADDED_MASS_BY_NAME[name].length_power
+    elif name == "mass":
+        n = 3
+    elif name in ("Ix", "Iy", "Iz"):
+        n = 5
+    else:
+        raise InputError("unknown coefficient name", field=name)
+    return 0.5 * rho * L ** n
+
+
+# ---- finding files -----------------------------------------------------------
+
+def models_dir() -> Path:
+    """The folder of the bundled vehicle files (``models/`` in the source tree)."""
+    try:
+        packaged = resources.files("auvtui.models")
+        path = Path(str(packaged))
+        if path.is_dir() and any(path.glob("*.yaml")):
+            return path
+    except (ModuleNotFoundError, TypeError):
+        pass
+    return Path(__file__).resolve().parent.parent / "models"
+
+
+def available_vehicles() -> list[str]:
+    return sorted(p.stem for p in models_dir().glob("*.yaml"))
+
+
+def resolve_vehicle_path(ref: str, base_dir: Path | None = None) -> Path:
+    """A bundled vehicle name (``npsauv2``) or a path (relative to ``base_dir``)."""
+    candidate = Path(ref).expanduser()
+    if candidate.suffix in (".yaml", ".yml") or os.sep in ref or "/" in ref:
+        if not candidate.is_absolute() and base_dir is not None:
+            candidate = base_dir / candidate
+        if not candidate.is_file():
+            raise InputError(f"vehicle file {str(candidate)!r} not found", field="vehicle",
+                             allowed="a bundled name (" + ", ".join(available_vehicles())
+                             + ") or a path to a vehicle file")
+        return candidate
+    bundled = models_dir() / f"{ref}.yaml"
+    if not bundled.is_file():
+        raise InputError(f"unknown vehicle {ref!r}", field="vehicle",
+                         allowed="a bundled name (" + ", ".join(available_vehicles())
+                         + ") or a path to a vehicle file")
+    return bundled
+
+
+def load_vehicle(ref: str | os.PathLike, base_dir: Path | None = None) -> Vehicle:
+    """Load a vehicle by bundled name or path; errors name the file and field."""
+    path = resolve_vehicle_path(str(ref), base_dir)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except OSError as exc:
+        raise InputError(f"cannot read file: {exc.strerror}", source=str(path)) from None
+    try:
+        data = yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, "problem_mark", None)
+        raise InputError(f"not valid YAML: {getattr(exc, 'problem', None) or exc}",
+                         source=str(path), line=mark.line + 1 if mark else None) from None
+    try:
+        return vehicle_from_dict(data, source=str(path))
+    except InputError as exc:
+        raise exc.with_context(source=str(path), line=_line_of(text, exc.field)) from None
+
+
+def _line_of(text: str, dotted: str | None) -> int | None:
+    """Best-effort line number of a dotted field in a YAML text."""
+    if not dotted:
+        return None
+    key = dotted.split(".")[-1].split("[")[0]
+    for i, line in enumerate(text.splitlines(), 1):
+        stripped = line.lstrip()
+        if stripped.startswith(f"{key}:"):
+            return i
+    return None
+
+
+def _number(value: Any, field_name: str, *, positive: bool = False, nonneg: bool = False) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise InputError(f"expected a number, got {type(value).__name__} {value!r}",
+                         field=field_name, allowed="a real number")
+    x = float(value)
+    if not math.isfinite(x):
+        raise InputError("must be finite", field=field_name, allowed="a finite real number")
+    if positive and x <= 0:
+        raise InputError(f"must be positive, got {x:g}", field=field_name, allowed="a number > 0")
+    if nonneg and x < 0:
+        raise InputError(f"must not be negative, got {x:g}", field=field_name,
+                         allowed="a number >= 0")
+    return x
+
+
+def _mapping(value: Any, field_name: str) -> Mapping:
+    if not isinstance(value, Mapping):
+        raise InputError(f"expected a mapping, got {type(value).__name__}", field=field_name,
+                         allowed="key: value entries")
+    return value
+
+
+def _check_keys(data: Mapping, allowed: tuple, field_name: str | None) -> None:
+    for key in data:
+        if key not in allowed:
+            where = f"{field_name}.{key}" if field_name else str(key)
+            raise InputError("unknown key", field=where, allowed=", ".join(allowed))
+
+
+def vehicle_from_dict(data: Any, source: str = "<memory>") -> Vehicle:
+    """Validate a parsed vehicle file and build a prime :class:`Vehicle`."""
+    data = _mapping(data, "(top level)")
+    _check_keys(data, _TOP_REQUIRED + _TOP_OPTIONAL, None)
+    for key in _TOP_REQUIRED:
+        if key not in data:
+            raise InputError("missing field", field=key)
+    name = data["name"]
+    if not isinstance(name, str) or not name.strip():
+        raise InputError("expected a non-empty name", field="name", allowed="a string")
+    units = data["units"]
+    if units not in UNITS:
+        raise InputError(f"unknown unit convention {units!r}", field="units",
+                         allowed=" or ".join(UNITS))
+
+    geo = _mapping(data["geometry"], "geometry")
+    allowed_geo = _GEOMETRY_REQUIRED + ("g",) + tuple(k for pair in _GEOMETRY_PAIRS for k in pair)
+    _check_keys(geo, allowed_geo, "geometry")
+    for key in _GEOMETRY_REQUIRED:
+        if key not in geo:
+            raise InputError("missing field", field=f"geometry.{key}")
+    L = _number(geo["L"], "geometry.L", positive=True)
+    rho = _number(geo["rho"], "geometry.rho", positive=True)
+    g = _number(geo.get("g", 9.81), "geometry.g", positive=True)
+    h = _number(geo["h"], "geometry.h")
+    inertial = {}
+    for si_key, prime_key in _GEOMETRY_PAIRS:
+        have = [k for k in (si_key, prime_key) if k in geo]
+        if len(have) != 1:
+            problem = "missing field" if not have else "both forms given"
+            raise InputError(problem, field=f"geometry.{prime_key}",
+                             allowed=f"exactly one of {si_key} (SI) or {prime_key} (prime)")
+        key = have[0]
+        value = _number(geo[key], f"geometry.{key}", positive=True)
+        inertial[si_key] = value if key == prime_key else value / prime_scale(si_key, rho, L)
+
+    speed = _number(data["design_speed_m_s"], "design_speed_m_s", positive=True)
+
+    lim_map = _mapping(data["control_limits"], "control_limits")
+    _check_keys(lim_map, SURFACES, "control_limits")
+    limits = {}
+    for surface in SURFACES:
+        if surface not in lim_map:
+            raise InputError("missing field", field=f"control_limits.{surface}",
+                             allowed="max_deg, rate_deg_s, time_constant_s (max_deg 0 = no such surface)")
+        entry = _mapping(lim_map[surface], f"control_limits.{surface}")
+        _check_keys(entry, _LIMIT_KEYS, f"control_limits.{surface}")
+        vals = {}
+        for key in _LIMIT_KEYS:
+            if key not in entry:
+                raise InputError("missing field", field=f"control_limits.{surface}.{key}")
+            vals[key] = _number(entry[key], f"control_limits.{surface}.{key}",
+                                nonneg=(key == "max_deg"), positive=(key != "max_deg"))
+        if vals["max_deg"] > 60:
+            raise InputError(f"{vals['max_deg']:g} deg is beyond any fin", 
+                             field=f"control_limits.{surface}.max_deg", allowed="0 to 60 deg")
+        limits[surface] = SurfaceLimits(**vals)
+
+    def read_block(block_name: str, registry: Mapping) -> tuple[dict[str, float], set]:
+        block = data[block_name]
+        if block is None:
+            block = {}
+        block = _mapping(block, block_name)
+        out = {k: 0.0 for k in registry}
+        for key, value in block.items():
+            if key not in registry:
+                raise InputError("unknown coefficient name", field=f"{block_name}.{key}",
+                                 allowed=", ".join(registry))
+            x = _number(value, f"{block_name}.{key}")
+            out[key] = x if units == "prime" else x / prime_scale(key, rho, L)
+        return out, set(block)
+
+    coefficients, given_c = read_block("coefficients", TERM_BY_NAME)
+    added_mass, given_a = read_block("added_mass", ADDED_MASS_BY_NAME)
+
+    sources = data.get("sources") or ()
+    if not isinstance(sources, list):
+        raise InputError("expected a list", field="sources", allowed="a list of citations")
+
+    vehicle = Vehicle(
+        name=name.strip(), L=L, rho=rho, g=g, h=h, m=inertial["mass"], Ix=inertial["Ix"],
+        Iy=inertial["Iy"], Iz=inertial["Iz"], coefficients=coefficients, added_mass=added_mass,
+        limits=limits, design_speed=speed, description=str(data.get("description") or "").strip(),
+        notes=str(data.get("notes") or "").strip(), sources=tuple(sources), source=source,
+        given=frozenset(given_c | given_a),
+    )
+    _check_mass_matrix(vehicle)
+    return vehicle
+
+
+def _check_mass_matrix(vehicle: Vehicle) -> None:
+    """The rigid-body plus added mass of each DOF must be positive (else Eq. 1 is singular)."""
+    from .dynamics import mass_matrix_prime
+    import numpy as np
+
+    M = mass_matrix_prime(vehicle)
+    diag = np.diag(M)
+    names = ("m - Y_vdot", "m - Z_wdot", "Ix - K_pdot", "Iy - M_qdot", "Iz - N_rdot")
+    for value, label in zip(diag, names):
+        if not value > 0:
+            raise InputError(f"mass-matrix entry {label} = {value:.4g} is not positive",
+                             field="added_mass", allowed="added mass that leaves every DOF a positive inertia")
+    if np.linalg.cond(M) > 1e12:
+        raise InputError("the mass matrix of Eq. (1) is singular", field="added_mass")
+
+
+def save_vehicle(vehicle: Vehicle, path: Path) -> None:
+    """Write a prime vehicle file atomically (temporary file, then rename)."""
+    from .fileio import atomic_write_text
+
+    text = "# Vehicle file written by auvtui (prime units; see README 'Vehicle files').\n"
+    text += yaml.safe_dump(vehicle.to_dict(), sort_keys=False, width=100)
+    atomic_write_text(Path(path), text)
