@@ -32,11 +32,13 @@ terms of :func:`rigid_body_restoring`:
 * Eq. (3) f2 = Z_q u q + Z_uu u^2 + Z_w u w + Z_ww w V + Z_vv v^2 + Z_ds u^2 ds
   + Z_db u^2 db + m u q - m v p.  The paper's Eq. (3) writes ``Z_ds u ds`` but its
   Eq. (9) ``u^2 ds``; every control term is u^2 delta, so u^2 ds is used.
-* Eq. (4) f3 = K_r u r + K_v u v [+ K_p u p] - m g h cos(theta) sin(phi) - (Iz - Iy) q r.
-  The paper has no roll damping; ``K_p`` (regressor u p) is a named extension.
+* Eq. (4) f3 = K_r u r + K_v u v [+ K_p u p + K_pp p|p|] - m g h cos(theta) sin(phi)
+  - (Iz - Iy) q r.  The paper has no roll damping (roll is then undamped); ``K_p``
+  (regressor u p) and ``K_pp`` (p|p|, REMUS's published form) are named extensions.
 * Eq. (5) f4 = M_q u q + M_wq V q + M_uu u^2 + M_w u w + M_vv v^2 + M_ds u^2 ds
-  + M_db u^2 db - m g h sin(theta) - (Ix - Iz) r p.  (the paper's ``|w^2+v^2| q``
-  regressor is read as V q, the seed's M_|w|q)
+  + M_db u^2 db [+ M_qq q|q|] - m g h sin(theta) - (Ix - Iz) r p.  (the paper's
+  ``|w^2+v^2| q`` regressor is read as V q, the seed's M_|w|q; M_qq, REMUS's published
+  quadratic pitch damping, is a named extension)
 * Eq. (6) f5 = N_rr r|r| + N_r u r + N_vr V r + N_v u v + N_dr u^2 dr - (Iy - Ix) p q.
 
 Rigid-body signs follow Fossen's rigid-body equations with the centre of gravity at
@@ -122,6 +124,7 @@ def _terms() -> tuple[Term, ...]:
         ("K_r", "K", "u r", 1, False),
         ("K_v", "K", "u v", 0, False),
         ("K_p", "K", "u p", 1, True),
+        ("K_pp", "K", "p|p|", 2, True),
         ("M_q", "M", "u q", 1, False),
         ("M_wq", "M", "V q", 1, False),
         ("M_uu", "M", "u^2", 0, False),
@@ -129,6 +132,7 @@ def _terms() -> tuple[Term, ...]:
         ("M_vv", "M", "v^2", 0, False),
         ("M_ds", "M", "u^2 ds", 0, False),
         ("M_db", "M", "u^2 db", 0, False),
+        ("M_qq", "M", "q|q|", 2, True),
         ("N_rr", "N", "r|r|", 2, False),
         ("N_r", "N", "u r", 1, False),
         ("N_vr", "N", "V r", 1, False),
@@ -139,7 +143,7 @@ def _terms() -> tuple[Term, ...]:
     return tuple(Term(n, d, reg, k, eq[d], i, ext) for i, (n, d, reg, k, ext) in enumerate(rows))
 
 
-#: Every hydrodynamic term: the paper's 28 plus the K_p extension.
+#: Every hydrodynamic term: the paper's 28 plus the damping extensions K_p, K_pp, M_qq.
 TERMS: tuple[Term, ...] = _terms()
 TERM_BY_NAME = {t.name: t for t in TERMS}
 N_TERMS = len(TERMS)
@@ -171,7 +175,8 @@ def regressors(u, v, w, p, q, r, dr, ds, db):
         uu * db,                    # Z_db
         u * r,                      # K_r
         u * v,                      # K_v
-        u * p,                      # K_p   (extension: roll damping)
+        u * p,                      # K_p   (extension: linear roll damping)
+        p * np.abs(p),              # K_pp  (extension: quadratic roll damping)
         u * q,                      # M_q
         V * q,                      # M_wq  (seed M_|w|q)
         uu + 0.0 * v,               # M_uu
@@ -179,6 +184,7 @@ def regressors(u, v, w, p, q, r, dr, ds, db):
         v * v,                      # M_vv
         uu * ds,                    # M_ds
         uu * db,                    # M_db
+        q * np.abs(q),              # M_qq  (extension: quadratic pitch damping)
         r * np.abs(r),              # N_rr
         u * r,                      # N_r
         V * r,                      # N_vr  (seed N_|v|r)

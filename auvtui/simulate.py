@@ -159,10 +159,12 @@ def _integrate(x0, dt, nsteps, C, minv, phys, servo, sched_t, sched_v, sched_n, 
                     g0 = _zz_g(x, s, zz_idx, zz_dir, zz_thr, phase, ref)
                     g1 = _zz_g(xn, s, zz_idx, zz_dir, zz_thr, phase, ref)
                     if g0 < 0.0 and g1 >= 0.0:
-                        # Illinois (regula falsi) on the sub-step length
+                        # Illinois (regula falsi) on the sub-step length; both bracket
+                        # ends stay valid, the iterate c converges superlinearly
                         a, fa, b, fb = 0.0, g0, h, g1
                         side = 0
-                        for it in range(80):
+                        c = b
+                        for it in range(100):
                             c = b - fb * (b - a) / (fb - fa)
                             _rk4(x, c, cmd, C, minv, phys, servo, k1, k2, k3, k4, tmp, xn)
                             fc = _zz_g(xn, s, zz_idx, zz_dir, zz_thr, phase, ref)
@@ -176,8 +178,9 @@ def _integrate(x0, dt, nsteps, C, minv, phys, servo, sched_t, sched_v, sched_n, 
                                 if side == -1:
                                     fb *= 0.5
                                 side = -1
-                            if b - a <= 1e-14 * dt + 1e-15 * t or fc == 0.0:
+                            if abs(fc) <= 1e-15 * (1.0 + zz_thr[s]) or b - a <= 1e-15 * h:
                                 break
+                        b = c
                         if b < h_hit:
                             h_hit = b
                             s_hit = s

@@ -15,8 +15,11 @@ sources:
     role: cross-check of mass, inertia and added mass
 notes: >
   Y_vv uses -131 kg/m (the thesis prints -1310 but gives Z_ww = -131 for an axisymmetric hull; a
-  cross-flow estimate gives about -125). Terms outside the seed model are left out: K_pp, K_prop,
-  M_ww, M_qq, N_vv, Z_qq and the p-couplings other than Y_wp. W = 299 N, B = 306 N in the thesis;
+  cross-flow estimate gives about -125). K_pp (quadratic roll damping) and M_qq (quadratic pitch damping) are kept as extension terms.
+  K_p is this project's choice, not a published value: without any linear roll damping the
+  roll mode (Ix small, m g h = 5.9 N m) is undamped and a combined steering-and-diving input
+  capsizes the model; K_p = -2 zeta sqrt(m g h (Ix - K_pdot)) / u with zeta = 0.3 at the design
+  speed. Terms outside the seed model are left out: K_prop, M_ww, N_vv, Z_qq and the p-couplings other than Y_wp. W = 299 N, B = 306 N in the thesis;
   the seed model assumes W = B and this file does too. With K_v = K_r = 0, Iy = Iz and no roll
   damping, roll is never excited (the seed's K equation is degenerate for REMUS). Fin limits of
   20 deg follow MSS remus100.m; rates and time constants are this project's choice.
@@ -63,3 +66,6 @@ coefficients:
   N_r: -2.0
   N_rr: -94.0
   N_dr: -6.15
+  K_pp: -0.130   # kg m^2/rad^2, p|p| (extension term: the seed model has no roll damping)
+  M_qq: -188.0   # kg m^2/rad^2, q|q| (extension term)
+  K_p: -0.469    # kg m, u p: NOT from Prestero, see notes (roll damping ratio 0.3 at 1.54 m/s)

@@ -1,0 +1,134 @@
+"""Vehicle files: every bundled file loads, REMUS converts to prime, bad files fail clearly."""
+
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+from auvtui.dynamics import ADDED_MASS, TERMS, mass_matrix_prime
+from auvtui.errors import InputError
+from auvtui.vehicle import (available_vehicles, load_vehicle, models_dir, prime_scale,
+                            save_vehicle, vehicle_from_dict)
+
+MODELS = Path(__file__).resolve().parent.parent / "models"
+
+
+@pytest.mark.parametrize("path", sorted(MODELS.glob("*.yaml")), ids=lambda p: p.stem)
+def test_every_model_file_loads(path):
+    v = load_vehicle(str(path))
+    assert v.name == path.stem
+    assert set(v.coefficients) == {t.name for t in TERMS}
+    assert np.all(np.linalg.eigvals(mass_matrix_prime(v)).real > 0)
+    assert path.stem in available_vehicles()
+
+
+def test_remus_prime_conversion_matches_the_reference_table(remus):
+    # prime x 1e5 values derived in the reference-model README (rho 1030, L 1.33)
+    table = {"Y_v": -3139.5, "Y_r": 430.8, "Y_vv": -14380.1, "Y_rr": 39.2, "Y_dr": 1058.2,
+             "Y_wp": 2930.0, "Z_w": -3139.5, "Z_q": -430.8, "Z_ww": -14380.1, "Z_ds": -1058.2,
+             "M_w": 1980.8, "M_q": -124.1, "M_ds": -507.6, "N_v": -1980.8, "N_r": -124.1,
+             "N_rr": -4385.9, "N_dr": -507.6}
+    for name, x1e5 in table.items():
+        assert remus.coefficients[name] * 1e5 == pytest.approx(x1e5, rel=2e-4, abs=0.06), name
+    added = {"Y_vdot": -2930.0, "Y_rdot": 119.8, "N_vdot": 119.8, "N_rdot": -227.7,
+             "Z_wdot": -2930.0, "M_qdot": -227.7}
+    for name, x1e5 in added.items():
+        assert remus.added_mass[name] * 1e5 == pytest.approx(x1e5, rel=5e-4), name
+    assert remus.m * 1e5 == pytest.approx(2515.7, rel=1e-4)
+    assert remus.Iz * 1e5 == pytest.approx(161.0, rel=1e-3)
+
+
+def test_prime_scale_powers():
+    rho, L = 1000.0, 2.0
+    assert prime_scale("Y_v", rho, L) == 0.5 * rho * L ** 2      # force, no rate
+    assert prime_scale("Y_r", rho, L) == 0.5 * rho * L ** 3      # force, one rate
+    assert prime_scale("N_rr", rho, L) == 0.5 * rho * L ** 5     # moment, two rates
+    assert prime_scale("N_dr", rho, L) == 0.5 * rho * L ** 3     # moment, u^2 delta
+    assert prime_scale("N_rdot", rho, L) == 0.5 * rho * L ** 5
+    assert prime_scale("Y_vdot", rho, L) == 0.5 * rho * L ** 3
+    assert prime_scale("mass", rho, L) == 0.5 * rho * L ** 3
+
+
+def test_si_and_prime_files_agree(tmp_path, nps):
+    data = yaml.safe_load((MODELS / "npsauv2.yaml").read_text())
+    si = dict(data, units="SI")
+    si["coefficients"] = {k: v * prime_scale(k, nps.rho, nps.L) for k, v in data["coefficients"].items()}
+    si["added_mass"] = {k: v * prime_scale(k, nps.rho, nps.L) for k, v in data["added_mass"].items()}
+    geo = dict(data["geometry"])
+    geo["mass"] = geo.pop("m_prime") * prime_scale("mass", nps.rho, nps.L)
+    for k in ("Ix", "Iy", "Iz"):
+        geo[k] = geo.pop(f"{k}_prime") * prime_scale(k, nps.rho, nps.L)
+    si["geometry"] = geo
+    v = vehicle_from_dict(si)
+    for t in TERMS:
+        assert v.coefficients[t.name] == pytest.approx(nps.coefficients[t.name], rel=1e-12, abs=1e-18)
+    assert v.m == pytest.approx(nps.m, rel=1e-12)
+
+
+def test_save_and_reload_round_trip(tmp_path, nps, remus):
+    for v in (nps, remus):
+        path = tmp_path / f"{v.name}.yaml"
+        save_vehicle(v, path)
+        again = load_vehicle(str(path))
+        assert dict(again.coefficients) == pytest.approx(dict(v.coefficients))
+        assert dict(again.added_mass) == pytest.approx(dict(v.added_mass))
+        assert again.limits == v.limits and again.L == v.L and again.m == pytest.approx(v.m)
+
+
+def write(tmp_path, mutate):
+    data = yaml.safe_load((MODELS / "npsauv2.yaml").read_text())
+    mutate(data)
+    path = tmp_path / "bad.yaml"
+    path.write_text(yaml.safe_dump(data, sort_keys=False))
+    return path
+
+
+@pytest.mark.parametrize("mutate, field, words", [
+    (lambda d: d["coefficients"].update(Y_vvv=1.0), "coefficients.Y_vvv", "unknown coefficient"),
+    (lambda d: d["added_mass"].update(Q_dot=1.0), "added_mass.Q_dot", "unknown coefficient"),
+    (lambda d: d["geometry"].pop("L"), "geometry.L", "missing"),
+    (lambda d: d.pop("control_limits"), "control_limits", "missing"),
+    (lambda d: d["geometry"].update(L="long"), "geometry.L", "expected a number"),
+    (lambda d: d["geometry"].update(L=-5.3), "geometry.L", "positive"),
+    (lambda d: d["coefficients"].update(Y_v=True), "coefficients.Y_v", "expected a number"),
+    (lambda d: d.update(units="imperial"), "units", "unknown unit"),
+    (lambda d: d.update(colour="red"), "colour", "unknown key"),
+    (lambda d: d["control_limits"]["rudder"].pop("rate_deg_s"), "control_limits.rudder.rate_deg_s", "missing"),
+    (lambda d: d["geometry"].update(mass=5000.0), "geometry.m_prime", "both forms"),
+    (lambda d: d["added_mass"].update(Y_vdot=1.0), "added_mass", "not positive"),
+])
+def test_bad_vehicle_files_give_one_line_errors(tmp_path, mutate, field, words):
+    path = write(tmp_path, mutate)
+    with pytest.raises(InputError) as err:
+        load_vehicle(str(path))
+    msg = str(err.value)
+    assert "\n" not in msg
+    assert str(path) in msg and field in msg and words in msg
+
+
+def test_broken_yaml_names_file_and_line(tmp_path):
+    path = tmp_path / "broken.yaml"
+    path.write_text("name: x\ngeometry: {L: 5\n  rho: [\n")
+    with pytest.raises(InputError) as err:
+        load_vehicle(str(path))
+    assert str(path) in str(err.value) and "YAML" in str(err.value)
+
+
+def test_unknown_vehicle_name_lists_the_bundled_ones():
+    with pytest.raises(InputError, match="npsauv2"):
+        load_vehicle("nautilus")
+    with pytest.raises(InputError, match="not found"):
+        load_vehicle("does/not/exist.yaml")
+
+
+def test_unknown_coefficient_in_update(nps):
+    with pytest.raises(InputError, match="unknown coefficient"):
+        nps.with_coefficients({"Y_q": 1.0})
+
+
+def test_models_dir_is_found():
+    assert (models_dir() / "npsauv2.yaml").is_file()
