@@ -371,20 +371,26 @@ def _result(vehicle, maneuver, speed, dt, n, X, CMD, EV, params: KernelParams) -
 
 def simulate_many(runs: Sequence[tuple], dt: float = DEFAULT_DT,
                   progress: Callable[[float, str], None] | None = None,
-                  cancel=None, chunk: int = 64) -> list[SimResult]:
+                  cancel=None, chunk: int = 64, errors: str = "raise") -> list:
     """Simulate many ``(vehicle, maneuver, speed)`` runs in compiled batches.
+
+    A run may carry a fourth element, a ready :class:`Program` (the command
+    program of another vehicle, e.g. the unperturbed one in a sensitivity study).
 
     All runs share ``dt``; runs of different length are padded to the longest
     in their batch and trimmed afterwards. Each result equals :func:`simulate`
     of the same run. ``progress(fraction, message)`` is called per batch and
-    ``cancel`` (an Event) is checked between batches."""
+    ``cancel`` (an Event) is checked between batches. With ``errors="return"`` a
+    run that diverges gives its :class:`SimulationError` in its place instead of
+    stopping the batch."""
     results: list[SimResult] = []
     total = len(runs)
     for start in range(0, total, chunk):
         if cancel is not None and cancel.is_set():
             raise Cancelled("simulation cancelled")
         batch = runs[start:start + chunk]
-        progs = [m.program(v) for v, m, _ in batch]
+        progs = [run[3] if len(run) > 3 else run[1].program(run[0]) for run in batch]
+        batch = [run[:3] for run in batch]
         ns = [_check_dt(dt, p.duration) for p in progs]
         nmax = max(ns)
         params = [kernel_params(v, s) for v, _, s in batch]
@@ -434,8 +440,14 @@ def simulate_many(runs: Sequence[tuple], dt: float = DEFAULT_DT,
                 STATUS[i] = STs[j]
         for j, (vehicle, maneuver, speed) in enumerate(batch):
             n = ns[j]
-            _raise_status(int(STATUS[j, 0]), int(STATUS[j, 1]), int(STATUS[j, 2]), dt, X[j],
-                          maneuver.label())
+            try:
+                _raise_status(int(STATUS[j, 0]), int(STATUS[j, 1]), int(STATUS[j, 2]), dt, X[j],
+                              maneuver.label())
+            except SimulationError as exc:
+                if errors != "return":
+                    raise
+                results.append(exc)
+                continue
             results.append(_result(vehicle, maneuver, speed, dt, n, X[j, :n + 1].copy(),
                                    CMD[j, :n + 1].copy(), EV[j, :int(STATUS[j, 3])].copy(), params[j]))
         if progress is not None:

@@ -1,0 +1,6 @@
+"""python -m auvtui"""
+import sys
+
+from .cli import main
+
+sys.exit(main())

@@ -1,0 +1,350 @@
+"""Identification of the viscous coefficients: the paper's Eq. (7)-(9), with identifiability.
+
+For each equation (DOF) the paper moves everything known to the left side and
+writes the rest as coefficients times regressors, non-dimensional (prime)::
+
+    Eq. (7), sway:  (m' - Y_vdot') v_dot' - Y_pdot' p_dot' - Y_rdot' r_dot'
+                    + m' u' r' - m' w' p'                       = Y(k) . C_Y
+
+and likewise heave, roll, pitch, yaw (:func:`targets`); Eq. (8)-(9) are the
+regressor rows ``Y(k)`` (:func:`regressor_matrix`, the simulator's own
+:func:`auvtui.dynamics.regressors`) and coefficient vectors ``C_Y ...``. Prime
+variables: v' = v/U, p' = p L/U, v_dot' = v_dot L/U^2, p_dot' = p_dot L^2/U^2,
+forces / (0.5 rho L^2 U^2), moments / (0.5 rho L^3 U^2); the restoring term
+becomes m' g h / U^2.
+
+Accelerations come from the data by one of :data:`DERIVATIVE_METHODS`:
+
+* ``paper``: forward differences (x(k+1) - x(k)) / h, regressors at k (Eq. 7 exactly);
+* ``central``: 4th-order central differences, regressors at the same sample;
+* ``savgol``: Savitzky-Golay smoothing and derivative (scipy), regressors smoothed alike;
+* ``measured``: the logged accelerations (as an IMU / model log gives them).
+
+Identifiability (design notes sections 2-3): a coefficient's *force share* is
+RMS(coefficient x regressor) / RMS(total hydrodynamic force of its DOF) over the
+training data, with the identified coefficients; its *variance inflation factor*
+is VIF_j = 1 / (1 - R_j^2) of its regressor against the others (diagonal of the
+inverse correlation matrix); per DOF the *condition number* of the RMS-scaled
+regressor matrix. A coefficient is *identifiable* when its regressor is excited,
+its share is at least ``share_threshold_pct`` and its VIF at most
+``vif_threshold``; otherwise the reason is given instead of an error. A VIF above
+10 (the usual rule of thumb) is reported as *collinear*: noise-free data still
+pins such a value down, noisy data will not.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+from typing import Callable, Mapping, Sequence
+
+import numpy as np
+from scipy.signal import savgol_filter
+
+from .dynamics import (DOFS, STATE_INDEX, TERM_BY_NAME, TERMS_BY_DOF, mass_matrix_prime, regressors,
+                       rigid_body_restoring)
+from .errors import Cancelled, InputError
+from .simulate import SimResult
+from .solvers import FitDiagnostics, fit_linear
+
+DERIVATIVE_METHODS = ("paper", "central", "savgol", "measured")
+EXCITATION_FLOOR = 1e-9     # a regressor whose RMS is below this (prime) is not excited
+COLLINEAR_VIF = 10.0        # VIF above this is reported as collinear (a warning, not a verdict)
+Progress = Callable[[float, str], None]
+
+
+@dataclass(frozen=True)
+class IdentifyOptions:
+    derivatives: str = "central"
+    solver: str = "svr-fast"
+    C: float | None = None
+    epsilon: float | None = None
+    ridge_alpha: float = 1e-6
+    dofs: tuple[str, ...] = DOFS
+    terms: tuple[str, ...] | None = None
+    share_threshold_pct: float = 1.0
+    vif_threshold: float = 1000.0
+    savgol_window_s: float = 0.5
+    savgol_order: int = 4
+
+
+@dataclass
+class PrimeData:
+    """Prime states, controls and accelerations of pooled samples."""
+
+    v: np.ndarray
+    w: np.ndarray
+    p: np.ndarray
+    q: np.ndarray
+    r: np.ndarray
+    phi: np.ndarray
+    theta: np.ndarray
+    dr: np.ndarray
+    ds: np.ndarray
+    db: np.ndarray
+    acc: np.ndarray  # (n, 5) prime v_dot .. r_dot
+
+    @property
+    def n(self) -> int:
+        return len(self.v)
+
+
+def _forward(x: np.ndarray, h: float):
+    return (x[1:] - x[:-1]) / h
+
+
+def _central4(x: np.ndarray, h: float):
+    return (-x[4:] + 8 * x[3:-1] - 8 * x[1:-3] + x[:-4]) / (12 * h)
+
+
+def estimate_accelerations(result: SimResult, method: str, window_s: float = 0.5,
+                           order: int = 4) -> tuple[np.ndarray, np.ndarray]:
+    """(states aligned with the estimate (m, 14), accelerations (m, 5)), SI."""
+    X = result.states
+    V = X[:, :5]
+    h = result.dt
+    if method == "paper":
+        return X[:-1], _forward(V, h)
+    if method == "central":
+        return X[2:-2], _central4(V, h)
+    if method == "measured":
+        return X, result.accelerations
+    if method == "savgol":
+        win = int(round(window_s / h)) | 1
+        if win <= order + 1 or win < 5:
+            raise InputError(f"window of {window_s:g} s is {win} samples, too short for order {order}",
+                             field="identification.savgol_window_s",
+                             allowed=f"a window longer than {(order + 2) * h:g} s")
+        if win > len(X):
+            raise InputError(f"window of {window_s:g} s is longer than the run",
+                             field="identification.savgol_window_s")
+        smooth = savgol_filter(X, win, order, axis=0, mode="interp")
+        acc = savgol_filter(V, win, order, deriv=1, delta=h, axis=0, mode="interp")
+        half = win // 2
+        # angles: smoothing wraps nothing (psi is not used in the equations)
+        return smooth[half:-half], acc[half:-half]
+    raise InputError(f"unknown derivative method {method!r}", field="identification.derivatives",
+                     allowed=", ".join(DERIVATIVE_METHODS))
+
+
+def prime_data(results: Sequence[SimResult], method: str, window_s: float = 0.5, order: int = 4
+               ) -> PrimeData:
+    """Pool the maneuvers' samples in prime units."""
+    cols = {k: [] for k in ("v", "w", "p", "q", "r", "phi", "theta", "dr", "ds", "db")}
+    accs = []
+    for res in results:
+        U, L = res.speed, res.L
+        X, A = estimate_accelerations(res, method, window_s, order)
+        lin, ang = U, U / L
+        for k, scale in (("v", lin), ("w", lin), ("p", ang), ("q", ang), ("r", ang)):
+            cols[k].append(X[:, STATE_INDEX[k]] / scale)
+        for k in ("phi", "theta", "dr", "ds", "db"):
+            cols[k].append(X[:, STATE_INDEX[k]])
+        acc_scale = np.array([L / U**2, L / U**2, L**2 / U**2, L**2 / U**2, L**2 / U**2])
+        accs.append(A * acc_scale)
+    return PrimeData(**{k: np.concatenate(v) for k, v in cols.items()}, acc=np.concatenate(accs))
+
+
+def regressor_matrix(data: PrimeData, names: Sequence[str]) -> np.ndarray:
+    """Eq. (8)-(9): the regressor rows of the named terms (prime, u' = 1)."""
+    reg = regressors(1.0, data.v, data.w, data.p, data.q, data.r, data.dr, data.ds, data.db)
+    n = data.n
+    return np.column_stack([np.broadcast_to(np.asarray(reg[TERM_BY_NAME[k].index], float), (n,))
+                            for k in names]) if names else np.zeros((n, 0))
+
+
+def targets(data: PrimeData, vehicle, speed: float) -> dict[str, np.ndarray]:
+    """Eq. (7): left side of each DOF, the known inertial, rigid-body and restoring
+    terms moved over, in prime units (``vehicle`` gives the known terms)."""
+    M = mass_matrix_prime(vehicle)
+    lhs = data.acc @ M.T  # row i: sum_j M[i, j] acc_j
+    mgh = vehicle.m * vehicle.g * vehicle.h / speed**2
+    g = rigid_body_restoring(1.0, data.v, data.w, data.p, data.q, data.r, data.phi, data.theta,
+                             vehicle.m, vehicle.Ix, vehicle.Iy, vehicle.Iz, mgh)
+    return {d: lhs[:, i] - np.asarray(g[i]) for i, d in enumerate(DOFS)}
+
+
+def vif(X: np.ndarray) -> np.ndarray:
+    """Variance inflation factor of each column (centred, with intercept)."""
+    n, d = X.shape
+    if d == 0:
+        return np.zeros(0)
+    if d == 1:
+        return np.ones(1)
+    Z = X - X.mean(axis=0)
+    sd = Z.std(axis=0)
+    out = np.full(d, np.inf)
+    ok = sd > 0
+    if ok.sum() == 1:
+        out[ok] = 1.0
+        return out
+    if ok.sum() == 0:
+        return out
+    R = np.corrcoef(Z[:, ok], rowvar=False)
+    try:
+        inv = np.linalg.inv(R)
+        vals = np.diag(inv)
+        vals = np.where(vals < 1.0, np.inf if np.linalg.cond(R) > 1e14 else 1.0, vals)
+    except np.linalg.LinAlgError:
+        vals = np.full(ok.sum(), np.inf)
+    out[ok] = vals
+    return out
+
+
+@dataclass
+class CoefficientResult:
+    name: str
+    dof: str
+    regressor: str
+    reference: float | None
+    identified: float | None     # None: not excited, nothing to identify
+    share_pct: float
+    vif: float
+    excited: bool
+    identifiable: bool
+    reason: str
+
+    @property
+    def collinear(self) -> bool:
+        """VIF above 10, the usual rule of thumb for strong collinearity: the value
+        is fragile under noise even when noise-free data pins it down."""
+        return bool(self.vif > COLLINEAR_VIF)
+
+    @property
+    def error_pct(self) -> float | None:
+        if self.identified is None or self.reference is None or self.reference == 0.0:
+            return None
+        return 100.0 * abs(self.identified - self.reference) / abs(self.reference)
+
+
+@dataclass
+class DofResult:
+    dof: str
+    terms: tuple[str, ...]
+    condition_number: float
+    diagnostics: FitDiagnostics | None
+    excited: bool
+    note: str = ""
+
+
+@dataclass
+class Identification:
+    options: IdentifyOptions
+    coefficients: dict[str, CoefficientResult]
+    dofs: dict[str, DofResult]
+    n_samples: int
+    seconds: float
+
+    def identified_values(self) -> dict[str, float]:
+        return {k: c.identified for k, c in self.coefficients.items() if c.identified is not None}
+
+    def apply_to(self, vehicle, name: str | None = None):
+        """``vehicle`` with the identified coefficients (excited ones only; a term
+        the data did not excite keeps its reference value)."""
+        updates = {k: c.identified for k, c in self.coefficients.items() if c.excited}
+        return vehicle.with_coefficients(updates, name=name or f"{vehicle.name}-identified")
+
+
+def _term_names(options: IdentifyOptions, dof: str) -> tuple[str, ...]:
+    names = tuple(t.name for t in TERMS_BY_DOF[dof])
+    if options.terms is not None:
+        names = tuple(n for n in names if n in options.terms)
+    return names
+
+
+def identify(results: Sequence[SimResult], vehicle, options: IdentifyOptions = IdentifyOptions(),
+             reference=None, progress: Progress | None = None, cancel=None) -> Identification:
+    """Identify the coefficients of ``options.dofs`` from pooled training runs.
+
+    ``vehicle`` supplies the known terms (mass, inertia, added mass, h);
+    ``reference`` (default: ``vehicle``) supplies the reference values reported
+    next to the identified ones."""
+    started = time.perf_counter()
+    reference = vehicle if reference is None else reference
+    if not results:
+        raise InputError("no training data", field="training", allowed="at least one maneuver")
+    speeds = {round(r.speed, 12) for r in results}
+    for name in options.terms or ():
+        if name not in TERM_BY_NAME:
+            raise InputError(f"unknown coefficient name {name!r}", field="identification.terms",
+                             allowed=", ".join(TERM_BY_NAME))
+    data = prime_data(results, options.derivatives, options.savgol_window_s, options.savgol_order)
+    # targets need the speed of each sample: pool per speed (prime targets depend on U only via m g h / U^2)
+    if len(speeds) == 1:
+        T = targets(data, vehicle, results[0].speed)
+    else:
+        parts = [targets(prime_data([r], options.derivatives, options.savgol_window_s,
+                                    options.savgol_order), vehicle, r.speed) for r in results]
+        T = {d: np.concatenate([p[d] for p in parts]) for d in DOFS}
+    coefs: dict[str, CoefficientResult] = {}
+    dofs: dict[str, DofResult] = {}
+    for i, dof in enumerate(options.dofs):
+        if cancel is not None and cancel.is_set():
+            raise Cancelled("identification cancelled")
+        if progress is not None:
+            progress(i / len(options.dofs), f"identifying {dof} ({len(_term_names(options, dof))} terms)")
+        names = _term_names(options, dof)
+        X = regressor_matrix(data, names)
+        y = T[dof]
+        rms = np.sqrt(np.mean(X * X, axis=0)) if len(names) else np.zeros(0)
+        const = [k for k, n in enumerate(names) if TERM_BY_NAME[n].is_constant]
+        excited = [k for k, n in enumerate(names) if k not in const and rms[k] > EXCITATION_FLOOR]
+        not_excited = [k for k in range(len(names)) if k not in const and k not in excited]
+        values = np.zeros(len(names))
+        diag = None
+        note = ""
+        if excited:
+            Xe = X[:, excited]
+            w, c0, diag = fit_linear(Xe, y, solver=options.solver, constant=1.0 if const else None,
+                                     C=options.C, epsilon=options.epsilon,
+                                     ridge_alpha=options.ridge_alpha, cancel=cancel)
+            values[excited] = w
+            for k in const:
+                values[k] = c0
+            scaled = Xe / rms[excited]
+            sv = np.linalg.svd(scaled, compute_uv=False)
+            cond = float(sv[0] / sv[-1]) if sv[-1] > 0 else math.inf
+            vifs = np.full(len(names), np.nan)
+            vifs[excited] = vif(Xe)
+        else:
+            cond = math.nan
+            vifs = np.full(len(names), np.nan)
+            note = "no term of this equation is excited by the training data"
+        force = X @ values
+        total = float(np.sqrt(np.mean(force ** 2)))
+        for k, name in enumerate(names):
+            term = TERM_BY_NAME[name]
+            part = float(np.sqrt(np.mean((X[:, k] * values[k]) ** 2)))
+            share = 100.0 * part / total if total > 0 else 0.0
+            if k in const:
+                excited_k = bool(excited)
+                reason = "constant at constant speed: fitted as the intercept"
+                ok = excited_k and share >= options.share_threshold_pct
+                if not ok:
+                    reason = (f"share {share:.2g} % < {options.share_threshold_pct:g} % "
+                              "(fitted as the intercept)")
+                vif_k = math.nan
+            else:
+                excited_k = k in excited
+                vif_k = float(vifs[k])
+                if not excited_k:
+                    reason = f"not excited: regressor {term.regressor} is zero in the training data"
+                    ok = False
+                elif share < options.share_threshold_pct:
+                    reason = f"share {share:.2g} % < {options.share_threshold_pct:g} %"
+                    ok = False
+                elif not vif_k <= options.vif_threshold:
+                    reason = f"collinear: VIF {vif_k:.3g} > {options.vif_threshold:g}"
+                    ok = False
+                else:
+                    reason = ""
+                    ok = True
+            ref = reference.coefficients.get(name) if reference is not None else None
+            value = float(values[k]) if excited_k else None
+            coefs[name] = CoefficientResult(name, dof, term.regressor, ref, value, share,
+                                            vif_k, excited_k, ok, reason)
+        dofs[dof] = DofResult(dof, names, cond, diag, bool(excited), note)
+    if progress is not None:
+        progress(1.0, "identification done")
+    return Identification(options, coefs, dofs, data.n, time.perf_counter() - started)

@@ -1,0 +1,269 @@
+"""Text report and output files of a pipeline run (no Textual).
+
+The report has a Table-2-style coefficient table (values x 1e5 in prime units,
+as the paper prints them), the per-equation fit diagnostics, the validation fit
+table, the ITTC figures of both models side by side and ASCII plots (plotext)
+of the validation tracks and of heading and rudder against time.
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+from pathlib import Path
+from typing import Iterable
+
+import numpy as np
+import yaml
+
+from .dynamics import DOF_NAMES
+from .fileio import atomic_write_text
+from .pipeline import PipelineResult
+from .simulate import SimResult
+
+FIT_COLUMNS = ("psi", "r", "v", "p", "track")
+
+
+def _fmt(x, spec: str = ".4g", none: str = "-") -> str:
+    if x is None:
+        return none
+    if isinstance(x, float) and not math.isfinite(x):
+        return "inf" if x > 0 else ("nan" if math.isnan(x) else "-inf")
+    return format(x, spec)
+
+
+def _table(headers: list[str], rows: Iterable[list[str]], align: str | None = None) -> str:
+    rows = [list(map(str, r)) for r in rows]
+    widths = [max(len(h), *(len(r[i]) for r in rows)) if rows else len(h) for i, h in enumerate(headers)]
+    align = align or "l" + "r" * (len(headers) - 1)
+    def line(cells):
+        return "  ".join(c.ljust(w) if a == "l" else c.rjust(w) for c, w, a in zip(cells, widths, align))
+    out = [line(headers), "  ".join("-" * w for w in widths)]
+    out += [line(r) for r in rows]
+    return "\n".join(s.rstrip() for s in out)
+
+
+def coefficient_rows(res: PipelineResult) -> list[list[str]]:
+    rows = []
+    sens = res.sensitivity
+    for c in res.identification.coefficients.values():
+        ident = "yes" if c.identifiable else "no: " + c.reason
+        if c.identifiable and c.collinear:
+            ident = "yes (collinear)"
+        rank = sens.rank_of(c.name) if sens else None
+        row = [c.name, c.regressor, _fmt(None if c.reference is None else c.reference * 1e5, ".2f"),
+               _fmt(None if c.identified is None else c.identified * 1e5, ".2f"),
+               _fmt(c.error_pct, ".3g"), _fmt(c.share_pct, ".3g"), _fmt(c.vif, ".3g")]
+        if sens:
+            row.append(_fmt(rank, "d"))
+        row.append(ident)
+        rows.append(row)
+    return rows
+
+
+def text_report(res: PipelineResult, plots: bool = True, width: int = 100) -> str:
+    s = res.session
+    ident = res.identification
+    opts = ident.options
+    parts = []
+    parts.append(f"auvtui report: {s.name}")
+    parts.append(f"vehicle {res.vehicle.name} (L = {res.vehicle.L:g} m), speed {s.speed:.4g} m/s, "
+                 f"dt {s.dt:g} s, derivatives {opts.derivatives}, solver {opts.solver}, "
+                 f"{ident.n_samples} samples per equation")
+    parts.append("training: " + ", ".join(m.label() for m in s.training))
+    if s.noise:
+        parts.append("noise (SI std): " + ", ".join(f"{k} {v:g}" for k, v in s.noise.items()))
+    parts.append("")
+    parts.append("Identified coefficients (prime x 1e5; error % = 100 |id - ref| / |ref|; share = "
+                 "RMS force share of the term)")
+    headers = ["coef", "regressor", "reference", "identified", "error %", "share %", "VIF"]
+    if res.sensitivity:
+        headers.append("rank")
+    headers.append("identifiable")
+    parts.append(_table(headers, coefficient_rows(res), "ll" + "r" * (len(headers) - 3) + "l"))
+    parts.append("")
+    rows = []
+    for d, r in ident.dofs.items():
+        diag = r.diagnostics
+        rows.append([f"{d} ({DOF_NAMES[d]})", _fmt(r.condition_number, ".3g"),
+                     _fmt(diag.r2 if diag else None, ".8f"),
+                     _fmt(diag.rms_residual if diag else None, ".2e"),
+                     _fmt(diag.intercept if diag else None, ".2e"),
+                     _fmt(diag.n_support if diag else None),
+                     _fmt(diag.seconds if diag else None, ".3f"), r.note])
+    parts.append("Per equation")
+    parts.append(_table(["equation", "cond", "R^2", "rms resid", "intercept", "SVs", "fit s", "note"],
+                        rows, "l" + "r" * 6 + "l"))
+    summary = summarize(res)
+    parts.append("")
+    parts.append(f"identifiable: {summary['identifiable']} of {summary['excited']} excited coefficients "
+                 f"({summary['not_excited']} not excited); worst error among identifiable "
+                 f"non-zero ones: {_fmt(summary['worst_error_pct'], '.3g')} % "
+                 f"({summary['worst_name'] or '-'})")
+    if res.validation:
+        parts.append("")
+        parts.append("Validation fit % (NRMSE, 100 = identical to the reference model)")
+        vrows = []
+        for v in res.validation:
+            if v.error:
+                vrows.append([v.maneuver] + ["-"] * len(FIT_COLUMNS) + [v.error])
+            else:
+                vrows.append([v.maneuver] + [_fmt(v.fit_pct.get(k), ".3f") for k in FIT_COLUMNS] + [""])
+        parts.append(_table(["maneuver", *FIT_COLUMNS, "note"], vrows, "l" + "r" * len(FIT_COLUMNS) + "l"))
+        for v in res.validation:
+            if not v.ittc_reference:
+                continue
+            parts.append("")
+            parts.append(f"ITTC figures: {v.maneuver}")
+            irows = []
+            for key, ref in v.ittc_reference.items():
+                if key in ("notes", "executes", "side", "L", "switch_deg"):
+                    continue
+                other = v.ittc_identified.get(key) if v.ittc_identified else None
+                diff = (other - ref) if isinstance(ref, (int, float)) and isinstance(other, (int, float)) else None
+                irows.append([key, _fmt(ref, ".4g"), _fmt(other, ".4g"), _fmt(diff, ".3g")])
+            parts.append(_table(["figure", "reference", "identified", "difference"], irows))
+    if plots and res.validation:
+        for v in res.validation:
+            if v.identified is None:
+                continue
+            parts.append("")
+            parts.append(track_plot(v.reference, v.identified, width=width))
+            parts.append(time_plot(v.reference, v.identified, width=width))
+    return "\n".join(parts) + "\n"
+
+
+def summarize(res: PipelineResult) -> dict:
+    coefs = res.identification.coefficients.values()
+    excited = [c for c in coefs if c.excited]
+    ok = [c for c in coefs if c.identifiable and c.error_pct is not None]
+    worst = max(ok, key=lambda c: c.error_pct, default=None)
+    return {"excited": len(excited), "identifiable": sum(c.identifiable for c in coefs),
+            "not_excited": sum(not c.excited for c in coefs),
+            "worst_error_pct": worst.error_pct if worst else None,
+            "worst_name": worst.name if worst else None}
+
+
+def _plt():
+    import plotext as plt
+
+    plt.clear_figure()
+    plt.theme("clear")
+    return plt
+
+
+def track_plot(ref: SimResult, ident: SimResult, width: int = 100, height: int = 22) -> str:
+    plt = _plt()
+    plt.plotsize(width, height)
+    plt.plot(ref["y"], ref["x"], label="reference", marker="dot")
+    plt.plot(ident["y"], ident["x"], label="identified", marker="dot")
+    plt.title(f"{ref.label}: track (x north vs y east, m)")
+    plt.xlabel("y (m)")
+    plt.ylabel("x (m)")
+    return plt.build()
+
+
+def time_plot(ref: SimResult, ident: SimResult, width: int = 100, height: int = 22) -> str:
+    plt = _plt()
+    plt.plotsize(width, height)
+    plt.plot(ref.t, np.degrees(ref["psi"]), label="psi reference", marker="dot")
+    plt.plot(ident.t, np.degrees(ident["psi"]), label="psi identified", marker="dot")
+    plt.plot(ref.t, np.degrees(ref["dr"]), label="rudder", marker="dot")
+    plt.title(f"{ref.label}: heading and rudder (deg) against time (s)")
+    plt.xlabel("t (s)")
+    return plt.build()
+
+
+# ---- files ----------------------------------------------------------------------------
+
+def _clean(x):
+    if isinstance(x, float):
+        return None if not math.isfinite(x) else float(x)
+    if isinstance(x, (np.floating, np.integer)):
+        return _clean(x.item())
+    if isinstance(x, dict):
+        return {k: _clean(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [_clean(v) for v in x]
+    return x
+
+
+def results_dict(res: PipelineResult) -> dict:
+    coefs = {}
+    for c in res.identification.coefficients.values():
+        coefs[c.name] = {"dof": c.dof, "regressor": c.regressor, "reference": c.reference,
+                         "identified": c.identified, "error_pct": c.error_pct,
+                         "share_pct": c.share_pct, "vif": c.vif, "identifiable": c.identifiable,
+                         "collinear": c.collinear, "excited": c.excited, "reason": c.reason}
+        if res.sensitivity:
+            coefs[c.name]["sensitivity_rank"] = res.sensitivity.rank_of(c.name)
+    dofs = {}
+    for d, r in res.identification.dofs.items():
+        diag = r.diagnostics
+        dofs[d] = {"condition_number": r.condition_number, "terms": list(r.terms), "note": r.note,
+                   "r2": diag.r2 if diag else None, "rms_residual": diag.rms_residual if diag else None,
+                   "intercept": diag.intercept if diag else None,
+                   "n_support": diag.n_support if diag else None,
+                   "seconds": diag.seconds if diag else None}
+    validation = []
+    for v in res.validation:
+        validation.append({"maneuver": v.maneuver, "fit_pct": dict(v.fit_pct),
+                           "ittc": {"reference": v.ittc_reference, "identified": v.ittc_identified},
+                           "error": v.error})
+    out = {"session": res.session.name, "vehicle": res.vehicle.name,
+           "speed_m_s": res.session.speed, "dt": res.session.dt,
+           "derivatives": res.identification.options.derivatives,
+           "solver": res.identification.options.solver,
+           "n_samples": res.identification.n_samples,
+           "summary": summarize(res), "coefficients": coefs, "equations": dofs,
+           "validation": validation, "timings_s": res.timings}
+    if res.sensitivity:
+        out["sensitivity"] = {
+            "change_pct": res.sensitivity.change_pct,
+            "reduced_terms": res.sensitivity.reduced_terms,
+            "zero_in_vehicle": res.sensitivity.zeros,
+            "ranking": [{"rank": t.rank, "name": t.name, "zero_value_pct": t.zero_pct,
+                         "change_value_pct": t.change_pct, "keep": t.keep or None}
+                        for t in res.sensitivity.terms]}
+    return _clean(out)
+
+
+def _slug(text: str) -> str:
+    keep = "".join(ch if ch.isalnum() else "-" for ch in text.lower())
+    while "--" in keep:
+        keep = keep.replace("--", "-")
+    return keep.strip("-") or "run"
+
+
+def write_csv(path: Path, result: SimResult) -> None:
+    cols = result.to_columns()
+    names = list(cols)
+    data = np.column_stack([cols[n] for n in names])
+    lines = [",".join(names)]
+    lines += [",".join(f"{x:.10g}" for x in row) for row in data]
+    atomic_write_text(path, "\n".join(lines) + "\n")
+
+
+def output_files(res: PipelineResult, report_text: str) -> dict[str, str | object]:
+    """Relative file name -> content (text) or SimResult (CSV): what --out writes."""
+    from .session import save_session  # noqa: F401  (the caller saves session.yaml)
+    from .vehicle import Vehicle
+
+    files: dict[str, object] = {}
+    files["results.yaml"] = "# auvtui results (see README 'Batch outputs')\n" + yaml.safe_dump(
+        results_dict(res), sort_keys=False, width=100)
+    ident: Vehicle = res.identified_vehicle
+    files["identified-model.yaml"] = ("# Identified vehicle written by auvtui (prime units)\n"
+                                      + yaml.safe_dump(ident.to_dict(), sort_keys=False, width=100))
+    files["report.txt"] = report_text
+    used = set()
+    for k, r in enumerate(res.training):
+        name = f"training/{k + 1:02d}-{_slug(r.label)}.csv"
+        files[name] = r
+        used.add(name)
+    for k, v in enumerate(res.validation):
+        base = f"validation/{k + 1:02d}-{_slug(v.maneuver)}"
+        files[f"{base}-reference.csv"] = v.reference
+        if v.identified is not None:
+            files[f"{base}-identified.csv"] = v.identified
+    return files

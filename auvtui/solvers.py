@@ -1,0 +1,172 @@
+"""Linear-in-the-parameters solvers with one interface: ``svr``, ``svr-fast``, ``ols``, ``ridge``.
+
+Each solver fits ``y ~ X w (+ b)`` for one equation of motion and returns the
+coefficients in the units of ``X`` and ``y`` (here: prime).
+
+Scaling. Columns of ``X`` and the target are divided by their root-mean-square
+(not centred: centring would mix the intercept into every coefficient). The
+solvers work on the scaled problem; coefficients map back as
+``w_j = w_scaled_j * rms(y) / rms(x_j)``. This makes ``C`` and ``epsilon``
+scale-free: ``epsilon`` is a fraction of rms(y) and ``C`` weighs residuals of a
+target of unit size.
+
+Intercept. The equations have no free constant except the u^2 terms (Z_uu,
+M_uu), which are constant at constant speed. A constant column is therefore
+never passed to the solver as a regressor (it would fight the intercept for the
+same degree of freedom): with ``constant_column`` set, the solver fits an
+intercept and that coefficient is ``b / value_of_the_constant``. Without a
+constant term ``svr-fast``, ``ols`` and ``ridge`` fit no intercept at all;
+libsvm's SMO (``svr``) always has one, and it is reported in
+``FitDiagnostics.intercept`` (it should be near 0; a large one means a missing
+term or biased data).
+
+SVR. ``svr`` is scikit-learn's libsvm ``SVR(kernel="linear")``: the paper's SMO on
+the dual of Eq. (10), w = sum_i x_i (alpha_i - beta_i). ``svr-fast``
+(:mod:`auvtui.svr`) solves the same problem exactly in the primal, in time
+linear in the number of samples.
+"""
+
+from __future__ import annotations
+
+import math
+import multiprocessing as mp
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from .errors import Cancelled, InputError
+
+SOLVERS = ("svr", "svr-fast", "ols", "ridge")
+DEFAULT_C = 10.0
+DEFAULT_EPSILON = 1e-4
+DEFAULT_RIDGE_ALPHA = 1e-6
+
+
+@dataclass(frozen=True)
+class FitDiagnostics:
+    solver: str
+    n_samples: int
+    intercept: float            # in target units (0 when none was fitted)
+    rms_residual: float         # in target units
+    r2: float
+    n_support: int | None       # SVR only
+    iterations: int | None
+    seconds: float
+    converged: bool = True
+
+
+def _libsvm_fit(Xs, ys, C, eps, tol, max_iter):
+    from sklearn.svm import SVR
+
+    model = SVR(kernel="linear", C=C, epsilon=eps, tol=tol, max_iter=max_iter, cache_size=500)
+    model.fit(Xs, ys)
+    coef = np.asarray(model.coef_, dtype=float).ravel()
+    return coef, float(model.intercept_[0]), int(model.support_.size), int(model.n_iter_[0]) \
+        if np.ndim(model.n_iter_) else int(model.n_iter_)
+
+
+def _libsvm_child(conn, Xs, ys, C, eps, tol, max_iter):  # pragma: no cover - runs in a child
+    try:
+        conn.send(("ok", _libsvm_fit(Xs, ys, C, eps, tol, max_iter)))
+    except BaseException as exc:  # noqa: BLE001 - report anything to the parent
+        conn.send(("error", repr(exc)))
+    finally:
+        conn.close()
+
+
+def _libsvm_cancellable(Xs, ys, C, eps, tol, max_iter, cancel):
+    """libsvm cannot be interrupted from Python; with a cancel event the fit runs
+    in a child process that is terminated when the event is set."""
+    if cancel is None:
+        return _libsvm_fit(Xs, ys, C, eps, tol, max_iter)
+    ctx = mp.get_context("fork")
+    parent, child = ctx.Pipe(duplex=False)
+    proc = ctx.Process(target=_libsvm_child, args=(child, Xs, ys, C, eps, tol, max_iter), daemon=True)
+    proc.start()
+    child.close()
+    try:
+        while True:
+            if cancel.is_set():
+                proc.terminate()
+                raise Cancelled("fit cancelled")
+            if parent.poll(0.05):
+                status, payload = parent.recv()
+                if status != "ok":
+                    raise RuntimeError(f"libsvm failed: {payload}")
+                return payload
+            if not proc.is_alive() and not parent.poll(0):
+                raise RuntimeError("libsvm worker exited without a result")
+    finally:
+        proc.join(timeout=1.0)
+        if proc.is_alive():
+            proc.kill()
+        parent.close()
+
+
+def fit_linear(X: np.ndarray, y: np.ndarray, *, solver: str = "svr-fast", constant: float | None = None,
+               C: float | None = None, epsilon: float | None = None,
+               ridge_alpha: float = DEFAULT_RIDGE_ALPHA, cancel=None,
+               svr_tol: float = 1e-5) -> tuple[np.ndarray, float, FitDiagnostics]:
+    """Fit ``y = X w + b``; returns (w, constant coefficient or 0, diagnostics).
+
+    ``constant``: the value of the constant regressor (u'^2 = 1 in prime) when the
+    equation has one; its coefficient is fitted as the intercept / constant.
+    ``C`` (> 0) and ``epsilon`` (>= 0, fraction of rms(y)) apply to the SVR solvers."""
+    if solver not in SOLVERS:
+        raise InputError(f"unknown solver {solver!r}", field="identification.solver",
+                         allowed=", ".join(SOLVERS))
+    X = np.asarray(X, dtype=float)
+    y = np.asarray(y, dtype=float)
+    n, d = X.shape
+    if n < d + 2:
+        raise InputError(f"{n} samples for {d} coefficients", field="training",
+                         allowed="more samples than coefficients (longer or more maneuvers)")
+    C = DEFAULT_C if C is None else float(C)
+    eps_rel = DEFAULT_EPSILON if epsilon is None else float(epsilon)
+    if not C > 0 or not math.isfinite(C):
+        raise InputError(f"C must be positive, got {C!r}", field="identification.C", allowed="C > 0")
+    if not eps_rel >= 0 or not math.isfinite(eps_rel):
+        raise InputError(f"epsilon must be >= 0, got {eps_rel!r}", field="identification.epsilon",
+                         allowed="epsilon >= 0 (fraction of the target's rms)")
+    sx = np.sqrt(np.mean(X * X, axis=0))
+    sx[sx == 0] = 1.0
+    sy = float(np.sqrt(np.mean(y * y))) or 1.0
+    Xs = X / sx
+    ys = y / sy
+    fit_b = constant is not None
+    started = time.perf_counter()
+    n_support = iterations = None
+    converged = True
+    if solver == "ols" or solver == "ridge":
+        A = np.column_stack([Xs, np.ones(n)]) if fit_b else Xs
+        if solver == "ols":
+            sol, *_ = np.linalg.lstsq(A, ys, rcond=None)
+        else:
+            if not ridge_alpha > 0:
+                raise InputError(f"ridge_alpha must be positive, got {ridge_alpha!r}",
+                                 field="identification.ridge_alpha", allowed="> 0")
+            G = A.T @ A / n
+            reg = ridge_alpha * np.eye(A.shape[1])
+            if fit_b:
+                reg[-1, -1] = 0.0  # the intercept is not shrunk
+            sol = np.linalg.solve(G + reg, A.T @ ys / n)
+        ws, bs = (sol[:-1], sol[-1]) if fit_b else (sol, 0.0)
+    elif solver == "svr-fast":
+        from .svr import fit_linear_svr
+
+        res = fit_linear_svr(Xs, ys, C=C, epsilon=eps_rel, fit_intercept=fit_b, cancel=cancel)
+        ws, bs = res.coef, res.intercept
+        n_support, iterations, converged = res.n_support, res.iterations, res.converged
+    else:  # libsvm SMO
+        ws, bs, n_support, iterations = _libsvm_cancellable(Xs, ys, C, eps_rel, svr_tol, -1, cancel)
+    seconds = time.perf_counter() - started
+    w = ws * sy / sx
+    b = bs * sy
+    resid = y - X @ w - b
+    ss = float(np.sum((y - y.mean()) ** 2))
+    r2 = 1.0 - float(resid @ resid) / ss if ss > 0 else 1.0
+    diag = FitDiagnostics(solver, n, float(b), float(np.sqrt(np.mean(resid ** 2))), r2, n_support,
+                          iterations, seconds, converged)
+    const_coef = b / constant if fit_b else 0.0
+    return w, float(const_coef), diag
