@@ -1,0 +1,713 @@
+"""Session files: one identification experiment, as YAML.
+
+A session names the vehicle, the speed and time step, the maneuvers that
+produce the training data and those the identified model is checked on, the
+measurement noise and the identification settings. The format (``version: 1``;
+every other key optional, unknown keys at any level are errors)::
+
+    version: 1
+    name: paper-experiment
+    description: ""
+    vehicle: npsauv2            # bundled name or a path relative to the session file
+    speed_kn: 6.0               # or speed_m_s (exactly one)
+    dt: 0.02                    # s, 0 < dt <= 0.05
+    seed: 0                     # noise seed
+    noise: {}                   # channel: standard deviation (SI)
+    training: [...]             # maneuvers (``type:`` key), at least one
+    validation: [...]           # maneuvers, may be empty
+    identification: {...}       # see IdentificationSettings
+
+Every problem raises :class:`~auvtui.errors.InputError` whose text is one line:
+``<file>:<line>: <dotted.field>: <problem> (allowed: ...)``. Line numbers come
+from the composed YAML node tree (each dotted field path mapped to the line of
+its key), not from a text search.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import os
+from dataclasses import dataclass, field, fields
+from importlib import resources
+from pathlib import Path
+from typing import Any, Mapping, Sequence
+
+import yaml
+
+from .dynamics import DOFS, TERM_BY_NAME, TERMS
+from .errors import InputError
+from .maneuvers import (MANEUVER_TYPES, Maneuver, TurningCircle, Zigzag, maneuver_from_dict,
+                        maneuver_static_check)
+from .simulate import DEFAULT_DT, NOISE_CHANNELS, speed_m_s
+
+__all__ = [
+    "DERIVATIVE_METHODS", "SOLVERS", "SESSION_VERSION", "IdentificationSettings", "Session",
+    "default_session", "load_session", "save_session", "session_from_dict", "list_examples",
+    "example_path",
+]
+
+SESSION_VERSION = 1
+DERIVATIVE_METHODS = ("paper", "central", "savgol", "measured")
+SOLVERS = ("svr", "svr-fast", "ols", "ridge")
+
+MAX_DT = 0.05
+MAX_SPEED_M_S = 15.0
+MAX_SPEED_KN = 30.0
+
+_TOP_KEYS = ("version", "name", "description", "vehicle", "speed_kn", "speed_m_s", "dt", "seed",
+             "noise", "training", "validation", "identification")
+_ID_KEYS = ("derivatives", "solver", "C", "epsilon", "ridge_alpha", "dofs", "terms",
+            "share_threshold_pct", "vif_threshold", "savgol_window_s", "savgol_order")
+
+
+# ---- value checks -------------------------------------------------------------------
+
+def _describe(value: Any) -> str:
+    return f"{type(value).__name__} {value!r}"
+
+
+def _number(value: Any, name: str, *, lo: float | None = None, lo_open: bool = False,
+            hi: float | None = None, allowed: str) -> float:
+    """A finite real number in range (bools and strings are refused)."""
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise InputError(f"expected a number, got {_describe(value)}", field=name, allowed=allowed)
+    x = float(value)
+    if not math.isfinite(x):
+        raise InputError(f"{x!r} is not finite", field=name, allowed=allowed)
+    if lo is not None and (x <= lo if lo_open else x < lo):
+        raise InputError(f"{x:g} is too small", field=name, allowed=allowed)
+    if hi is not None and x > hi:
+        raise InputError(f"{x:g} is too large", field=name, allowed=allowed)
+    return x
+
+
+def _integer(value: Any, name: str, *, lo: int, hi: int | None = None) -> int:
+    allowed = f"an integer {lo}..{hi}" if hi is not None else f"an integer >= {lo}"
+    if isinstance(value, bool) or not isinstance(value, int):
+        raise InputError(f"expected a whole number, got {_describe(value)}", field=name,
+                         allowed=allowed)
+    if value < lo or (hi is not None and value > hi):
+        raise InputError(f"{value} is out of range", field=name, allowed=allowed)
+    return int(value)
+
+
+def _text(value: Any, name: str) -> str:
+    if not isinstance(value, str):
+        raise InputError(f"expected text, got {_describe(value)}", field=name,
+                         allowed="a string (quote it if it looks like a number)")
+    return value
+
+
+def _choice(value: Any, name: str, options: Sequence[str]) -> str:
+    if not isinstance(value, str) or value not in options:
+        raise InputError(f"{value!r} is not allowed", field=name, allowed=", ".join(options))
+    return value
+
+
+def _mapping(value: Any, name: str) -> Mapping:
+    if not isinstance(value, Mapping):
+        raise InputError(f"expected a mapping, got {_describe(value)}", field=name,
+                         allowed="key: value entries")
+    return value
+
+
+def _check_keys(data: Mapping, allowed: Sequence[str], prefix: str | None) -> None:
+    for key in data:
+        if not isinstance(key, str) or key not in allowed:
+            where = f"{prefix}.{key}" if prefix else str(key)
+            raise InputError(f"unknown key {str(key)!r}", field=where, allowed=", ".join(allowed))
+
+
+def _is_vehicle_path(ref: str) -> bool:
+    """The rule of :func:`auvtui.vehicle.resolve_vehicle_path`: a path, not a bundled name."""
+    return Path(ref).suffix in (".yaml", ".yml") or os.sep in ref or "/" in ref
+
+
+def _vehicle_key(ref: str, base_dir: Path | None) -> str:
+    """What ``ref`` points at: the bundled name, or the normalised absolute path."""
+    if not _is_vehicle_path(ref):
+        return ref
+    path = Path(ref).expanduser()
+    if not path.is_absolute() and base_dir is not None:
+        path = Path(base_dir) / path
+    return os.path.normpath(os.path.abspath(path))
+
+
+# ---- identification settings ----------------------------------------------------------
+
+@dataclass(frozen=True)
+class IdentificationSettings:
+    """The ``identification:`` block of a session.
+
+    ``derivatives``: how accelerations are obtained from the logged states
+    (``paper`` forward difference, ``central`` difference, ``savgol``
+    Savitzky-Golay, ``measured`` logged accelerations); ``solver``: ``svr``
+    (scikit-learn libsvm SMO, the paper's), ``svr-fast`` (exact fast linear
+    SVR), ``ols`` or ``ridge``. ``C`` / ``epsilon`` None = the solver's
+    scale-free default. ``dofs``: the equations identified; ``terms``: None =
+    every term of those DOFs, else a reduced model (term names). Coefficients
+    under ``share_threshold_pct`` of the force or with a variance inflation
+    factor above ``vif_threshold`` are flagged not identifiable.
+    """
+
+    derivatives: str = "central"
+    solver: str = "svr-fast"
+    C: float | None = None
+    epsilon: float | None = None
+    ridge_alpha: float = 1.0e-6
+    dofs: tuple[str, ...] = DOFS
+    terms: tuple[str, ...] | None = None
+    share_threshold_pct: float = 1.0
+    vif_threshold: float = 1000.0
+    savgol_window_s: float = 0.5
+    savgol_order: int = 4
+
+    def __post_init__(self) -> None:
+        set_ = lambda k, v: object.__setattr__(self, k, v)  # noqa: E731 - frozen dataclass
+        _choice(self.derivatives, "derivatives", DERIVATIVE_METHODS)
+        _choice(self.solver, "solver", SOLVERS)
+        if self.C is not None:
+            set_("C", _number(self.C, "C", lo=0.0, lo_open=True, allowed="null (solver default) or a number > 0"))
+        if self.epsilon is not None:
+            set_("epsilon", _number(self.epsilon, "epsilon", lo=0.0,
+                                    allowed="null (solver default) or a number >= 0"))
+        set_("ridge_alpha", _number(self.ridge_alpha, "ridge_alpha", lo=0.0, lo_open=True,
+                                    allowed="a number > 0"))
+        dofs = self.dofs
+        if isinstance(dofs, str) or not isinstance(dofs, Sequence):
+            raise InputError(f"expected a list, got {_describe(dofs)}", field="dofs",
+                             allowed="a list of " + ", ".join(DOFS))
+        dofs = tuple(dofs)
+        if not dofs:
+            raise InputError("no DOF given", field="dofs", allowed="a non-empty list of " + ", ".join(DOFS))
+        for k, d in enumerate(dofs):
+            _choice(d, f"dofs[{k}]", DOFS)
+            if d in dofs[:k]:
+                raise InputError(f"{d} is listed twice", field=f"dofs[{k}]",
+                                 allowed="each of " + ", ".join(DOFS) + " at most once")
+        set_("dofs", dofs)
+        if self.terms is not None:
+            terms = self.terms
+            if isinstance(terms, str) or not isinstance(terms, Sequence):
+                raise InputError(f"expected a list, got {_describe(terms)}", field="terms",
+                                 allowed="null (every term) or a list of term names")
+            terms = tuple(terms)
+            names = ", ".join(t.name for t in TERMS if t.dof in dofs)
+            if not terms:
+                raise InputError("empty term list", field="terms",
+                                 allowed="null (every term) or a list of: " + names)
+            for k, name in enumerate(terms):
+                if not isinstance(name, str) or name not in TERM_BY_NAME:
+                    raise InputError(f"unknown term {name!r}", field=f"terms[{k}]", allowed=names)
+                if TERM_BY_NAME[name].dof not in dofs:
+                    raise InputError(f"term {name} belongs to DOF {TERM_BY_NAME[name].dof}, "
+                                     "which is not in dofs", field=f"terms[{k}]", allowed=names)
+                if name in terms[:k]:
+                    raise InputError(f"term {name} is listed twice", field=f"terms[{k}]",
+                                     allowed="each term at most once")
+            for d in dofs:
+                if not any(TERM_BY_NAME[n].dof == d for n in terms):
+                    raise InputError(f"no term of DOF {d} is listed", field="terms",
+                                     allowed=f"at least one term per DOF in dofs, or remove {d} from dofs")
+            set_("terms", terms)
+        set_("share_threshold_pct", _number(self.share_threshold_pct, "share_threshold_pct", lo=0.0,
+                                            hi=100.0, allowed="a percentage 0..100"))
+        set_("vif_threshold", _number(self.vif_threshold, "vif_threshold", lo=1.0,
+                                      allowed="a number >= 1"))
+        set_("savgol_window_s", _number(self.savgol_window_s, "savgol_window_s", lo=0.0,
+                                        lo_open=True, allowed="a window length in s > 2 dt"))
+        set_("savgol_order", _integer(self.savgol_order, "savgol_order", lo=2, hi=6))
+
+    @property
+    def selected_terms(self) -> tuple[str, ...]:
+        """The term names identified: ``terms``, or every term of ``dofs``."""
+        if self.terms is not None:
+            return self.terms
+        return tuple(t.name for t in TERMS if t.dof in self.dofs)
+
+    def replace(self, **changes: Any) -> "IdentificationSettings":
+        return dataclasses.replace(self, **changes)
+
+    def to_dict(self) -> dict[str, Any]:
+        out: dict[str, Any] = {}
+        for f in fields(self):
+            value = getattr(self, f.name)
+            out[f.name] = list(value) if isinstance(value, tuple) else value
+        return out
+
+    @classmethod
+    def from_dict(cls, data: Any) -> "IdentificationSettings":
+        """From the ``identification:`` mapping (None = every default). Field names
+        in errors are relative to the block."""
+        if data is None:
+            return cls()
+        data = _mapping(data, None)
+        _check_keys(data, _ID_KEYS, None)
+        kwargs = dict(data)
+        for key in ("dofs", "terms"):
+            if isinstance(kwargs.get(key), list):
+                kwargs[key] = tuple(kwargs[key])
+            elif key in kwargs and not (key == "terms" and kwargs[key] is None):
+                raise InputError(f"expected a list, got {_describe(kwargs[key])}", field=key,
+                                 allowed=("null (every term) or " if key == "terms" else "")
+                                 + "a list")
+        return cls(**kwargs)
+
+
+# ---- session ----------------------------------------------------------------------
+
+def _default_training() -> tuple[Maneuver, ...]:
+    return (Zigzag(amplitude_deg=20.0, switch_deg=20.0, first="starboard", duration_s=100.0),)
+
+
+def _default_validation() -> tuple[Maneuver, ...]:
+    return (Zigzag(amplitude_deg=10.0, switch_deg=10.0, first="starboard", duration_s=100.0),
+            TurningCircle(rudder_deg=25.0, side="starboard", duration_s=100.0))
+
+
+@dataclass(frozen=True)
+class Session:
+    """One identification experiment.
+
+    ``vehicle`` is kept as written (bundled name or path); a relative path is
+    resolved against ``base_dir`` (the session file's folder). ``source`` is the
+    file the session came from. Equality ignores ``source`` and ``base_dir`` and
+    compares what ``vehicle`` points at, so a session saved elsewhere (with its
+    vehicle path rewritten) still equals the original.
+
+    Construction checks every value that needs no vehicle; :meth:`validate`
+    checks the maneuvers against the vehicle.
+    """
+
+    name: str = "paper-experiment"
+    description: str = ""
+    vehicle: str = field(default="npsauv2", compare=False)
+    speed_kn: float | None = 6.0
+    speed_m_s: float | None = None
+    dt: float = DEFAULT_DT
+    seed: int = 0
+    noise: Mapping[str, float] = field(default_factory=dict)
+    training: tuple[Maneuver, ...] = field(default_factory=_default_training)
+    validation: tuple[Maneuver, ...] = field(default_factory=_default_validation)
+    identification: IdentificationSettings = field(default_factory=IdentificationSettings)
+    base_dir: Path | None = field(default=None, compare=False)
+    source: Path | None = field(default=None, compare=False)
+    vehicle_key: str = field(init=False, repr=False, compare=True)
+
+    def __post_init__(self) -> None:
+        set_ = lambda k, v: object.__setattr__(self, k, v)  # noqa: E731 - frozen dataclass
+        set_("name", _text(self.name, "name"))
+        set_("description", _text(self.description, "description"))
+        vehicle = self.vehicle
+        if isinstance(vehicle, os.PathLike):
+            vehicle = os.fspath(vehicle)
+        vehicle = _text(vehicle, "vehicle")
+        if not vehicle.strip():
+            raise InputError("empty vehicle reference", field="vehicle",
+                             allowed="a bundled vehicle name or a path to a vehicle file")
+        set_("vehicle", vehicle)
+        if self.base_dir is not None:
+            set_("base_dir", Path(self.base_dir))
+        if self.source is not None:
+            set_("source", Path(self.source))
+        set_("vehicle_key", _vehicle_key(vehicle, self.base_dir))
+
+        kn, ms = self.speed_kn, self.speed_m_s
+        if kn is not None and ms is not None:
+            raise InputError("both speed_kn and speed_m_s are given", field="speed_m_s",
+                             allowed="exactly one of speed_kn, speed_m_s")
+        if kn is None and ms is None:
+            raise InputError("no speed given", field="speed_kn",
+                             allowed="exactly one of speed_kn, speed_m_s")
+        if kn is not None:
+            set_("speed_kn", _number(kn, "speed_kn", lo=0.0, lo_open=True, hi=MAX_SPEED_KN,
+                                     allowed=f"a speed in knots, 0 < speed_kn <= {MAX_SPEED_KN:g}"))
+        else:
+            set_("speed_m_s", _number(ms, "speed_m_s", lo=0.0, lo_open=True, hi=MAX_SPEED_M_S,
+                                      allowed=f"a speed in m/s, 0 < speed_m_s <= {MAX_SPEED_M_S:g}"))
+        set_("dt", _number(self.dt, "dt", lo=0.0, lo_open=True, hi=MAX_DT + 1e-12,
+                           allowed=f"a time step in s, 0 < dt <= {MAX_DT:g}"))
+        set_("seed", _integer(self.seed, "seed", lo=0))
+
+        noise = _mapping(self.noise, "noise")
+        clean: dict[str, float] = {}
+        for key, value in noise.items():
+            if key not in NOISE_CHANNELS:
+                raise InputError(f"unknown noise channel {str(key)!r}", field=f"noise.{key}",
+                                 allowed=", ".join(NOISE_CHANNELS))
+            clean[key] = _number(value, f"noise.{key}", lo=0.0,
+                                 allowed="a standard deviation in SI units >= 0")
+        set_("noise", clean)
+
+        for group in ("training", "validation"):
+            items = getattr(self, group)
+            if isinstance(items, (str, Mapping)) or not isinstance(items, Sequence):
+                raise InputError(f"expected a list of maneuvers, got {_describe(items)}",
+                                 field=group, allowed="a list of maneuvers (type: ...)")
+            items = tuple(items)
+            for k, m in enumerate(items):
+                where = f"{group}[{k}]"
+                if not isinstance(m, Maneuver):
+                    raise InputError(f"expected a maneuver, got {_describe(m)}", field=where,
+                                     allowed=", ".join(MANEUVER_TYPES))
+                try:
+                    _check_maneuver_types(m)
+                    maneuver_static_check(m)
+                except InputError as exc:
+                    raise exc.with_context(field_prefix=where) from None
+            set_(group, items)
+        if not self.training:
+            raise InputError("no training maneuver", field="training",
+                             allowed="a list of at least one maneuver")
+
+        ident = self.identification
+        if not isinstance(ident, IdentificationSettings):
+            raise InputError(f"expected identification settings, got {_describe(ident)}",
+                             field="identification")
+        order = ident.savgol_order
+        min_window = max(2, order) * self.dt
+        if ident.savgol_window_s <= min_window:
+            raise InputError(f"window of {ident.savgol_window_s:g} s is too short for dt = "
+                             f"{self.dt:g} s and order {order}",
+                             field="identification.savgol_window_s",
+                             allowed=f"a window > max(2, savgol_order) x dt = {min_window:g} s")
+
+    # ---- derived ------------------------------------------------------------------
+    @property
+    def speed(self) -> float:
+        """Surge speed in m/s."""
+        if self.speed_m_s is not None:
+            return float(self.speed_m_s)
+        return speed_m_s(self.speed_kn, "kn")
+
+    @property
+    def maneuvers(self) -> tuple[Maneuver, ...]:
+        """Training then validation maneuvers."""
+        return self.training + self.validation
+
+    def load_vehicle(self):
+        """The vehicle (bundled name, or path relative to ``base_dir``)."""
+        from .vehicle import load_vehicle
+
+        try:
+            return load_vehicle(self.vehicle, self.base_dir)
+        except InputError as exc:
+            if exc.source is None and self.source is not None:
+                raise exc.with_context(source=str(self.source)) from None
+            raise
+
+    def validate(self, vehicle=None):
+        """Check every maneuver against the vehicle (loaded unless given); returns
+        the vehicle. Errors name the maneuver, e.g. ``training[1].amplitude_deg``."""
+        if vehicle is None:
+            vehicle = self.load_vehicle()
+        source = str(self.source) if self.source is not None else None
+        for group in ("training", "validation"):
+            for k, m in enumerate(getattr(self, group)):
+                where = f"{group}[{k}]"
+                try:
+                    m.validate(vehicle)
+                except InputError as exc:
+                    raise exc.with_context(source=source, field_prefix=where) from None
+                steps = m.duration_s / self.dt
+                if round(steps) < 2:
+                    raise InputError(f"run of {m.duration_s:g} s has fewer than 2 steps of "
+                                     f"{self.dt:g} s", source=source, field=f"{where}.duration_s",
+                                     allowed="a duration well above dt")
+        return vehicle
+
+    # ---- conversion ---------------------------------------------------------------
+    def to_dict(self) -> dict[str, Any]:
+        """Every key written explicitly (a mapping ``yaml.safe_dump`` can write)."""
+        out: dict[str, Any] = {"version": SESSION_VERSION, "name": self.name,
+                               "description": self.description, "vehicle": self.vehicle}
+        if self.speed_m_s is not None:
+            out["speed_m_s"] = self.speed_m_s
+        else:
+            out["speed_kn"] = self.speed_kn
+        out["dt"] = self.dt
+        out["seed"] = self.seed
+        out["noise"] = dict(self.noise)
+        out["training"] = [m.to_dict() for m in self.training]
+        out["validation"] = [m.to_dict() for m in self.validation]
+        out["identification"] = self.identification.to_dict()
+        return _plain(out)
+
+    @classmethod
+    def from_dict(cls, data: Any, *, base_dir: Path | None = None,
+                  source: Path | None = None) -> "Session":
+        return session_from_dict(data, base_dir=base_dir, source=source)
+
+    def replace(self, **changes: Any) -> "Session":
+        """A checked copy with some fields changed. Giving one of ``speed_kn`` /
+        ``speed_m_s`` clears the other."""
+        if "speed_kn" in changes and "speed_m_s" not in changes:
+            changes["speed_m_s"] = None
+        elif "speed_m_s" in changes and "speed_kn" not in changes:
+            changes["speed_kn"] = None
+        return dataclasses.replace(self, **changes)
+
+
+def _check_maneuver_types(m: Maneuver) -> None:
+    """List fields must be lists (maneuver_static_check skips non-tuples)."""
+    for f in fields(m):
+        if isinstance(f.default, tuple) and not isinstance(getattr(m, f.name), tuple):
+            raise InputError(f"expected a list, got {_describe(getattr(m, f.name))}",
+                             field=f.name, allowed="a list")
+
+
+def _plain(value: Any) -> Any:
+    """Plain Python types for yaml.safe_dump (numpy scalars, tuples, paths)."""
+    if isinstance(value, Mapping):
+        return {str(k): _plain(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_plain(v) for v in value]
+    if isinstance(value, os.PathLike):
+        return os.fspath(value)
+    if hasattr(value, "item") and not isinstance(value, (str, bytes)):
+        return value.item()  # numpy scalar
+    return value
+
+
+def default_session() -> Session:
+    """The seed paper's experiment: npsauv2 at 6 kn, a 20/20 zigzag for training;
+    a 10/10 zigzag and a 25 deg turning circle for validation; central
+    differences and the fast SVR. Reads no file."""
+    return Session(
+        name="paper-experiment",
+        description=("The seed paper's experiment: NPS AUV II at 6 kn, identified from one 20/20 "
+                     "zigzag and validated on a 10/10 zigzag and a 25 deg turning circle; "
+                     "central-difference accelerations and the exact fast linear SVR."),
+    )
+
+
+# ---- reading --------------------------------------------------------------------------
+
+def session_from_dict(data: Any, *, base_dir: Path | None = None,
+                      source: Path | None = None) -> Session:
+    """Build a session from a parsed session file. Errors name the dotted field
+    (no file or line: :func:`load_session` adds those)."""
+    if not isinstance(data, Mapping):
+        raise InputError(f"the top level is {_describe(data) if data is not None else 'empty'}, "
+                         "not a mapping", field="(top level)",
+                         allowed="a mapping with version: 1 and the session keys")
+    _check_keys(data, _TOP_KEYS, None)
+    if "version" not in data:
+        raise InputError("missing field", field="version", allowed=f"version: {SESSION_VERSION}")
+    version = data["version"]
+    if isinstance(version, bool) or version != SESSION_VERSION or not isinstance(version, int):
+        raise InputError(f"unsupported session version {version!r}", field="version",
+                         allowed=str(SESSION_VERSION))
+
+    kwargs: dict[str, Any] = {}
+    for key in ("name", "description", "vehicle", "dt", "seed"):
+        if key in data:
+            kwargs[key] = data[key]
+    if "description" in kwargs and kwargs["description"] is None:
+        kwargs["description"] = ""
+    has_kn = data.get("speed_kn") is not None
+    has_ms = data.get("speed_m_s") is not None
+    if has_kn and has_ms:
+        raise InputError("both speed_kn and speed_m_s are given", field="speed_m_s",
+                         allowed="exactly one of speed_kn, speed_m_s")
+    if has_ms:
+        kwargs["speed_kn"] = None
+        kwargs["speed_m_s"] = data["speed_m_s"]
+    elif has_kn:
+        kwargs["speed_kn"] = data["speed_kn"]
+    if "noise" in data:
+        kwargs["noise"] = {} if data["noise"] is None else _mapping(data["noise"], "noise")
+
+    for group in ("training", "validation"):
+        if group not in data:
+            continue
+        items = data[group]
+        if items is None and group == "validation":
+            items = []
+        if not isinstance(items, list):
+            raise InputError(f"expected a list of maneuvers, got {_describe(items)}", field=group,
+                             allowed="a list of maneuvers (type: " + ", ".join(MANEUVER_TYPES) + ")")
+        maneuvers = []
+        for k, item in enumerate(items):
+            try:
+                m = maneuver_from_dict(item)
+                _check_maneuver_types(m)
+            except InputError as exc:
+                raise exc.with_context(field_prefix=f"{group}[{k}]") from None
+            maneuvers.append(m)
+        kwargs[group] = tuple(maneuvers)
+
+    if "identification" in data:
+        try:
+            kwargs["identification"] = IdentificationSettings.from_dict(data["identification"])
+        except InputError as exc:
+            raise exc.with_context(field_prefix="identification") from None
+    return Session(base_dir=base_dir, source=source, **kwargs)
+
+
+def _key_name(node: yaml.Node, constructor: yaml.constructor.SafeConstructor) -> str:
+    """The key as the constructed mapping has it (``1`` -> "1", ``yes`` -> "True")."""
+    if isinstance(node, yaml.ScalarNode):
+        try:
+            return str(constructor.construct_object(node))
+        except yaml.YAMLError:
+            return node.value
+    return f"<{node.id}>"
+
+
+def _line_map(root: yaml.Node) -> dict[str, int]:
+    """1-based start line of every dotted field path (``training[1].amplitude_deg``)
+    in a composed YAML document. Raises InputError on a duplicate key."""
+    lines: dict[str, int] = {}
+    active: set[int] = set()
+    constructor = yaml.constructor.SafeConstructor()
+
+    def walk(node: yaml.Node, path: str) -> None:
+        if id(node) in active:  # recursive alias
+            return
+        active.add(id(node))
+        if isinstance(node, yaml.MappingNode):
+            seen: set[str] = set()
+            for key_node, value_node in node.value:
+                key = _key_name(key_node, constructor)
+                here = f"{path}.{key}" if path else key
+                line = key_node.start_mark.line + 1
+                if key in seen and key != "<<":
+                    raise InputError(f"duplicate key {key!r}", field=here, line=line,
+                                     allowed="each key once per mapping")
+                seen.add(key)
+                lines.setdefault(here, line)
+                walk(value_node, here)
+        elif isinstance(node, yaml.SequenceNode):
+            for k, item in enumerate(node.value):
+                here = f"{path}[{k}]"
+                lines.setdefault(here, item.start_mark.line + 1)
+                walk(item, here)
+        active.discard(id(node))
+
+    lines["(top level)"] = root.start_mark.line + 1
+    walk(root, "")
+    return lines
+
+
+def _line_of(lines: Mapping[str, int], dotted: str | None) -> int | None:
+    """Line of ``dotted``, or of its nearest enclosing field that is in the file."""
+    while dotted:
+        if dotted in lines:
+            return lines[dotted]
+        cut = max(dotted.rfind("."), dotted.rfind("["))
+        dotted = dotted[:cut] if cut > 0 else ""
+    return None
+
+
+def _examples_root():
+    return resources.files("auvtui.examples")
+
+
+def list_examples() -> list[str]:
+    """Names of the bundled example sessions (``auvtui/examples/*.yaml``)."""
+    return sorted(p.name[:-5] for p in _examples_root().iterdir()
+                  if p.name.endswith(".yaml") and p.is_file())
+
+
+def example_path(name: str) -> Path:
+    """The file of a bundled example session."""
+    if name not in list_examples():
+        raise InputError(f"unknown example session {name!r}", field="session",
+                         allowed=", ".join(list_examples()))
+    return Path(str(_examples_root() / f"{name}.yaml"))
+
+
+def load_session(ref: str | os.PathLike) -> Session:
+    """Load and validate a session file, or a bundled example by name.
+
+    Every problem raises InputError naming the file, the line (where the file
+    has one), the dotted field, the problem and what is allowed."""
+    text_ref = os.fspath(ref)
+    path = Path(text_ref).expanduser()
+    if not path.is_file() and not isinstance(ref, os.PathLike) and not _is_vehicle_path(text_ref) \
+            and text_ref in list_examples():
+        path = example_path(text_ref)
+    source = str(path)
+    if not path.exists():
+        raise InputError("session file not found", source=source,
+                         allowed="a path to a session file or a bundled example: "
+                         + ", ".join(list_examples()))
+    try:
+        raw = path.read_bytes()
+    except OSError as exc:
+        raise InputError(f"cannot read file: {exc.strerror or exc}", source=source) from None
+    try:
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise InputError(f"not UTF-8 text (byte {exc.start})", source=source,
+                         allowed="a UTF-8 YAML file") from None
+    try:
+        root = yaml.compose(text, Loader=yaml.SafeLoader)
+        data = yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, "problem_mark", None) or getattr(exc, "context_mark", None)
+        problem = getattr(exc, "problem", None) or str(exc).splitlines()[0]
+        raise InputError(f"not valid YAML: {problem}", source=source,
+                         line=mark.line + 1 if mark else None,
+                         allowed="a YAML mapping (see the session file format)") from None
+    try:
+        lines = _line_map(root) if root is not None else {}
+    except InputError as exc:
+        raise exc.with_context(source=source) from None
+    try:
+        session = session_from_dict(data, base_dir=path.absolute().parent, source=path)
+        session.validate()
+    except InputError as exc:
+        if exc.source is not None and exc.source != source:
+            raise  # an error inside the vehicle file names that file
+        raise exc.with_context(source=source, line=_line_of(lines, exc.field)) from None
+    return session
+
+
+# ---- writing --------------------------------------------------------------------------
+
+def _rebased_vehicle(session: Session, folder: Path) -> str:
+    """The vehicle reference as written in a file in ``folder``: bundled names
+    and absolute paths unchanged, relative paths relative to ``folder``."""
+    ref = session.vehicle
+    if not _is_vehicle_path(ref) or Path(ref).expanduser().is_absolute():
+        return ref
+    target = _vehicle_key(ref, session.base_dir)
+    try:
+        rel = os.path.relpath(target, os.path.abspath(folder))
+    except ValueError:  # another drive (Windows): keep it absolute
+        return target
+    rel = Path(rel).as_posix()
+    if not _is_vehicle_path(rel):
+        rel = f"./{rel}"  # keep it a path, not a bundled name
+    return rel
+
+
+def save_session(session: Session, path: str | os.PathLike) -> Session:
+    """Write ``session`` to ``path`` atomically; returns the session as it now
+    lives in that file (vehicle path rebased, ``source`` and ``base_dir`` set),
+    which equals ``session``."""
+    from .fileio import atomic_write_text
+
+    path = Path(path).expanduser()
+    folder = path.absolute().parent
+    saved = session.replace(vehicle=_rebased_vehicle(session, folder), base_dir=folder,
+                            source=path)
+    data = saved.to_dict()
+    body = yaml.safe_dump(data, sort_keys=False, width=100, allow_unicode=True)
+    if yaml.safe_load(body) != data:
+        # PyYAML writes some characters (NEL, U+0085) raw with allow_unicode, and reads
+        # them back as line breaks; escaping every non-ASCII character is always exact.
+        body = yaml.safe_dump(data, sort_keys=False, width=100, allow_unicode=False)
+        if yaml.safe_load(body) != data:
+            raise InputError("the session cannot be written faithfully as YAML",
+                             source=str(path), field="name",
+                             allowed="plain text in name and description")
+    text = "# auvtui session file, format version 1 (see the README, 'Session files').\n" + body
+    try:
+        atomic_write_text(path, text)
+    except OSError as exc:
+        raise InputError(f"cannot write file: {exc.strerror or exc}", source=str(path)) from None
+    return saved
