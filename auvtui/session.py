@@ -56,7 +56,7 @@ MAX_SPEED_M_S = 15.0
 MAX_SPEED_KN = 30.0
 
 _TOP_KEYS = ("version", "name", "description", "vehicle", "speed_kn", "speed_m_s", "dt", "seed",
-             "noise", "training", "validation", "identification")
+             "noise", "coefficient_overrides", "training", "validation", "identification")
 _ID_KEYS = ("derivatives", "solver", "C", "epsilon", "ridge_alpha", "dofs", "terms",
             "share_threshold_pct", "vif_threshold", "savgol_window_s", "savgol_order")
 
@@ -288,6 +288,7 @@ class Session:
     dt: float = DEFAULT_DT
     seed: int = 0
     noise: Mapping[str, float] = field(default_factory=dict)
+    coefficient_overrides: Mapping[str, float] = field(default_factory=dict)
     training: tuple[Maneuver, ...] = field(default_factory=_default_training)
     validation: tuple[Maneuver, ...] = field(default_factory=_default_validation)
     identification: IdentificationSettings = field(default_factory=IdentificationSettings)
@@ -340,6 +341,18 @@ class Session:
                                  allowed="a standard deviation in SI units >= 0")
         set_("noise", clean)
 
+        overrides = _mapping(self.coefficient_overrides, "coefficient_overrides")
+        from .dynamics import ADDED_MASS_BY_NAME
+        known = tuple(TERM_BY_NAME) + tuple(ADDED_MASS_BY_NAME)
+        clean_o: dict[str, float] = {}
+        for key, value in overrides.items():
+            if key not in known:
+                raise InputError(f"unknown coefficient name {str(key)!r}",
+                                 field=f"coefficient_overrides.{key}", allowed=", ".join(known))
+            clean_o[key] = _number(value, f"coefficient_overrides.{key}",
+                                   allowed="a prime coefficient value")
+        set_("coefficient_overrides", clean_o)
+
         for group in ("training", "validation"):
             items = getattr(self, group)
             if isinstance(items, (str, Mapping)) or not isinstance(items, Sequence):
@@ -391,7 +404,10 @@ class Session:
         from .vehicle import load_vehicle
 
         try:
-            return load_vehicle(self.vehicle, self.base_dir)
+            vehicle = load_vehicle(self.vehicle, self.base_dir)
+            if self.coefficient_overrides:
+                vehicle = vehicle.with_coefficients(self.coefficient_overrides)
+            return vehicle
         except InputError as exc:
             if exc.source is None and self.source is not None:
                 raise exc.with_context(source=str(self.source)) from None
@@ -429,6 +445,7 @@ class Session:
         out["dt"] = self.dt
         out["seed"] = self.seed
         out["noise"] = dict(self.noise)
+        out["coefficient_overrides"] = dict(self.coefficient_overrides)
         out["training"] = [m.to_dict() for m in self.training]
         out["validation"] = [m.to_dict() for m in self.validation]
         out["identification"] = self.identification.to_dict()
@@ -518,6 +535,9 @@ def session_from_dict(data: Any, *, base_dir: Path | None = None,
         kwargs["speed_kn"] = data["speed_kn"]
     if "noise" in data:
         kwargs["noise"] = {} if data["noise"] is None else _mapping(data["noise"], "noise")
+    if "coefficient_overrides" in data:
+        raw = data["coefficient_overrides"]
+        kwargs["coefficient_overrides"] = {} if raw is None else _mapping(raw, "coefficient_overrides")
 
     for group in ("training", "validation"):
         if group not in data:

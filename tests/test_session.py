@@ -293,7 +293,7 @@ def test_identification_settings_checks():
 def test_to_dict_writes_every_key():
     d = default_session().to_dict()
     assert list(d) == ["version", "name", "description", "vehicle", "speed_kn", "dt", "seed",
-                       "noise", "training", "validation", "identification"]
+                       "noise", "coefficient_overrides", "training", "validation", "identification"]
     assert set(d["identification"]) == set(IdentificationSettings().to_dict())
     assert session_from_dict(d) == default_session()
 
@@ -426,3 +426,18 @@ def test_generated_sessions_round_trip(tmp_path_factory, session):
     path = tmp_path_factory.mktemp("rt") / "s.yaml"
     save_session(session, path)
     assert load_session(path) == session
+
+
+def test_coefficient_overrides_change_the_reference_vehicle(tmp_path):
+    from auvtui.session import default_session, load_session, save_session
+
+    s = default_session().replace(coefficient_overrides={"N_r": -0.02, "Y_vdot": -0.06})
+    v = s.load_vehicle()
+    assert v.coefficients["N_r"] == -0.02 and v.added_mass["Y_vdot"] == -0.06
+    path = tmp_path / "s.yaml"
+    save_session(s, path)
+    again = load_session(str(path))
+    assert again == s and again.load_vehicle().coefficients["N_r"] == -0.02
+    path.write_text(path.read_text().replace("N_r: -0.02", "N_rx: -0.02"))
+    with pytest.raises(InputError, match=r"coefficient_overrides\.N_rx.*unknown coefficient"):
+        load_session(str(path))

@@ -1,0 +1,1 @@
+"""Bundled vehicle files; installed as the package data folder ``auvtui.models``."""

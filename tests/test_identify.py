@@ -1,0 +1,149 @@
+"""Identification must recover known coefficients and say honestly what it cannot."""
+
+import threading
+import time
+
+import numpy as np
+import pytest
+
+from auvtui.dynamics import TERMS_BY_DOF
+from auvtui.errors import Cancelled, InputError
+from auvtui.identify import IdentifyOptions, identify, prime_data, regressor_matrix, targets, vif
+from auvtui.maneuvers import MultiStep, TurningCircle, VerticalZigzag, Zigzag
+from auvtui.sensitivity import sensitivity
+from auvtui.simulate import simulate
+
+
+@pytest.fixture(scope="module")
+def zigzag20(nps, U6):
+    return [simulate(nps, Zigzag(amplitude_deg=20, duration_s=100), U6, 0.02)]
+
+
+@pytest.fixture(scope="module")
+def rich(nps, U6):
+    ms = [Zigzag(amplitude_deg=20, duration_s=60), Zigzag(amplitude_deg=10, first="port", duration_s=60),
+          TurningCircle(rudder_deg=25, side="port", duration_s=40),
+          VerticalZigzag(amplitude_deg=15, switch_deg=10, duration_s=60),
+          VerticalZigzag(amplitude_deg=10, plane="bow_plane", first="rise", duration_s=60),
+          MultiStep(surfaces=("rudder", "stern_plane"), amplitude_deg=15, duration_s=80, seed=2)]
+    return [simulate(nps, m, U6, 0.02) for m in ms]
+
+
+def test_equation_7_balances_exactly_with_true_coefficients(nps, zigzag20):
+    # left side of Eq. (7) minus regressors x reference coefficients is zero to round-off
+    data = prime_data(zigzag20, "measured")
+    T = targets(data, nps, zigzag20[0].speed)
+    for dof, terms in TERMS_BY_DOF.items():
+        names = [t.name for t in terms]
+        X = regressor_matrix(data, names)
+        c = np.array([nps.coefficients[n] for n in names])
+        assert np.abs(T[dof] - X @ c).max() < 1e-12 * max(1.0, np.abs(T[dof]).max()) + 1e-15
+
+
+def test_measured_accelerations_recover_every_excited_coefficient(nps, zigzag20):
+    res = identify(zigzag20, nps, IdentifyOptions(derivatives="measured", solver="ols"))
+    for c in res.coefficients.values():
+        if c.excited and c.reference:
+            assert c.error_pct < 1e-4, (c.name, c.error_pct)  # 1e-6 relative
+
+
+def test_rich_training_recovers_every_nonzero_coefficient(nps, rich):
+    res = identify(rich, nps, IdentifyOptions(derivatives="measured", solver="ols"))
+    for c in res.coefficients.values():
+        if c.reference:
+            assert c.excited and c.error_pct < 1e-4, (c.name, c.error_pct)
+
+
+def test_not_excited_terms_are_reported_not_errors(nps, zigzag20):
+    res = identify(zigzag20, nps, IdentifyOptions(derivatives="central", solver="ols"))
+    for name in ("Z_ds", "M_ds", "Z_db", "M_db"):
+        c = res.coefficients[name]
+        assert not c.excited and not c.identifiable and c.identified is None
+        assert "not excited" in c.reason and c.error_pct is None
+
+
+def test_collinearity_flags_fire_on_a_single_zigzag(nps, zigzag20):
+    res = identify(zigzag20, nps, IdentifyOptions(derivatives="central", solver="ols"))
+    sway = [res.coefficients[n] for n in ("Y_v", "Y_r")]
+    assert all(c.collinear and c.vif > 10 for c in sway)
+    assert res.dofs["Y"].condition_number > 10
+    # a tighter threshold turns them into "not identifiable" with the reason
+    strict = identify(zigzag20, nps, IdentifyOptions(derivatives="central", solver="ols",
+                                                     vif_threshold=100))
+    assert not strict.coefficients["Y_v"].identifiable
+    assert "collinear" in strict.coefficients["Y_v"].reason
+
+
+def test_small_force_share_is_flagged(nps, zigzag20):
+    res = identify(zigzag20, nps, IdentifyOptions(derivatives="central", solver="ols"))
+    c = res.coefficients["Y_wp"]
+    assert c.share_pct < 1.0 and not c.identifiable and "share" in c.reason
+
+
+def test_central_differences_beat_the_paper_forward_differences(nps, zigzag20):
+    def worst(method):
+        res = identify(zigzag20, nps, IdentifyOptions(derivatives=method, solver="ols"))
+        return max(c.error_pct for c in res.coefficients.values()
+                   if c.identifiable and c.error_pct is not None and c.dof in "YKN")
+    assert worst("central") < 0.5
+    assert worst("paper") > 10 * worst("central")
+
+
+def test_svr_agrees_with_ols_on_noise_free_data(nps, U6):
+    short = [simulate(nps, Zigzag(amplitude_deg=20, duration_s=40), U6, 0.05)]
+    opts = dict(derivatives="measured", dofs=("Y", "N"))
+    ols = identify(short, nps, IdentifyOptions(solver="ols", **opts))
+    for solver in ("svr", "svr-fast"):
+        svr = identify(short, nps, IdentifyOptions(solver=solver, epsilon=1e-5, C=100.0, **opts))
+        for name, c in svr.coefficients.items():
+            o = ols.coefficients[name]
+            if o.identifiable:
+                assert c.identified == pytest.approx(o.identified, rel=2e-3), (solver, name)
+
+
+def test_savgol_handles_noise_better_than_paper(nps, zigzag20):
+    from auvtui.simulate import measure
+
+    noisy = [measure(zigzag20[0], {"v": 1e-4, "r": 1e-4, "p": 1e-4, "w": 1e-4, "q": 1e-4}, seed=1)]
+    def err(method):
+        res = identify(noisy, nps, IdentifyOptions(derivatives=method, solver="ols", dofs=("N",)))
+        return abs(res.coefficients["N_dr"].error_pct)
+    assert err("savgol") < err("paper")
+
+
+def test_sensitivity_ranks_dominant_terms_above_negligible(nps, U6):
+    res = sensitivity(nps, [Zigzag(amplitude_deg=20, duration_s=40)], U6, 0.05,
+                      names=["Y_v", "N_r", "Y_wp", "N_dr"])
+    rank = {t.name: t.rank for t in res.terms}
+    assert rank["Y_v"] < rank["Y_wp"] and rank["N_r"] < rank["Y_wp"]
+    assert "Y_v" in res.reduced_terms and "N_r" in res.reduced_terms
+
+
+def test_cancel_stops_a_long_fit(nps, U6):
+    runs = [simulate(nps, Zigzag(amplitude_deg=20, duration_s=200), U6, 0.01)]
+    cancel = threading.Event()
+    threading.Timer(0.5, cancel.set).start()
+    started = time.perf_counter()
+    with pytest.raises(Cancelled):
+        identify(runs, nps, IdentifyOptions(solver="svr", derivatives="measured"), cancel=cancel)
+    assert time.perf_counter() - started < 5.0
+
+
+def test_progress_is_reported_per_dof(nps, zigzag20):
+    seen = []
+    identify(zigzag20, nps, IdentifyOptions(solver="ols"), progress=lambda f, m: seen.append((f, m)))
+    assert seen[-1][0] == 1.0 and len(seen) >= 6
+    assert [f for f, _ in seen] == sorted(f for f, _ in seen)
+
+
+def test_unknown_term_is_an_input_error(nps, zigzag20):
+    with pytest.raises(InputError, match="unknown coefficient"):
+        identify(zigzag20, nps, IdentifyOptions(terms=("Y_v", "Y_zz")))
+
+
+def test_vif_of_independent_and_collinear_columns():
+    rng = np.random.default_rng(0)
+    a, b = rng.normal(size=(2, 2000))
+    assert vif(np.column_stack([a, b])) == pytest.approx([1, 1], abs=0.01)
+    c = a + 0.01 * rng.normal(size=2000)
+    assert vif(np.column_stack([a, c])).min() > 1000
