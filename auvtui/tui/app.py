@@ -67,11 +67,13 @@ class AuvApp(App):
     TITLE = "auvtui"
     COMMANDS = App.COMMANDS | {ActionsProvider}
 
+    _PANES_GROUP = Binding.Group("Panes", compact=True)
     BINDINGS = [
-        Binding("1", "show_pane('parameters')", "Params", id="app.pane1"),
-        Binding("2", "show_pane('maneuvers')", "Maneuvers", id="app.pane2"),
-        Binding("3", "show_pane('identification')", "Identify", id="app.pane3"),
-        Binding("4", "show_pane('plots')", "Plots", id="app.pane4"),
+        Binding("1", "show_pane('parameters')", "Parameters", id="app.pane1", group=_PANES_GROUP),
+        Binding("2", "show_pane('maneuvers')", "Maneuvers", id="app.pane2", group=_PANES_GROUP),
+        Binding("3", "show_pane('identification')", "Identification", id="app.pane3",
+                group=_PANES_GROUP),
+        Binding("4", "show_pane('plots')", "Plots", id="app.pane4", group=_PANES_GROUP),
         Binding("r", "run", "Run", id="app.run"),
         Binding("c", "cancel_run", "Cancel", id="app.cancel"),
         Binding("o", "open", "Open", id="app.open"),
@@ -114,7 +116,7 @@ class AuvApp(App):
             for cls in PANES:
                 with TabPane(cls.title, id=cls.pane_id):
                     yield cls(id=f"{cls.pane_id}-pane")
-        yield Footer()
+        yield Footer(compact=True)
 
     def on_mount(self) -> None:
         self.update_title()

@@ -22,6 +22,8 @@ ANSI_DARK = Theme(
     panel="ansi_default",
     boost="ansi_default",
     variables={
+        "ansi-background": "ansi_black",
+        "ansi-foreground": "ansi_white",
         "block-cursor-foreground": "ansi_black",
         "block-cursor-background": "ansi_bright_cyan",
         "input-cursor-background": "ansi_white",
@@ -47,6 +49,8 @@ ANSI_LIGHT = Theme(
     panel="ansi_default",
     boost="ansi_default",
     variables={
+        "ansi-background": "ansi_white",
+        "ansi-foreground": "ansi_black",
         "block-cursor-foreground": "ansi_white",
         "block-cursor-background": "ansi_blue",
         "input-cursor-background": "ansi_black",

@@ -76,8 +76,6 @@ class ParametersPane(Pane):
             c = coefs.get(term.name)
             if c is not None:
                 ident = "yes" if c.identifiable else "no"
-                if c.collinear and c.identifiable:
-                    ident = "yes (VIF>10)"
                 cells = (fmt(c.identified), fmt(c.error_pct, ".2f"), fmt(c.share_pct, ".2f"),
                          fmt(c.vif, ".3g"), ident)
             else:
@@ -109,6 +107,8 @@ class ParametersPane(Pane):
                 text += " - identifiable" if c.identifiable else " - not identifiable"
                 if c.reason:
                     text += f": {c.reason}"
+                elif c.collinear:
+                    text += f" (collinear: VIF {c.vif:.3g} > 10, fragile under noise)"
         self.query_one("#parameters-detail", Static).update(text)
 
     def on_data_table_row_highlighted(self, event: DataTable.RowHighlighted) -> None:
