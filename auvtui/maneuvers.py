@@ -441,6 +441,10 @@ def maneuver_from_dict(data: Any) -> Maneuver:
     for key in ("surfaces",):
         if key in kwargs and not isinstance(kwargs[key], tuple):
             raise InputError("expected a list", field=key, allowed="a list of " + ", ".join(SURFACES))
+    for key in ("times_s", "rudder_deg", "stern_plane_deg", "bow_plane_deg"):
+        if cls is Schedule and key in kwargs and not isinstance(kwargs[key], tuple):
+            raise InputError(f"expected a list, got {kwargs[key]!r}", field=key,
+                             allowed="a list of numbers, one per entry of times_s")
     maneuver = cls(**kwargs)
     maneuver_static_check(maneuver)
     return maneuver

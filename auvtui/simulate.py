@@ -237,6 +237,16 @@ def _integrate(x0, dt, nsteps, C, minv, phys, servo, sched_t, sched_v, sched_n, 
     return _OK, nsteps, -1, n_ev
 
 
+@numba.njit(cache=_CACHE)
+def _log_accelerations(X, CMD, C, minv, phys, servo, ACC):
+    """True accelerations v_dot .. r_dot at every logged state (compiled)."""
+    out = np.empty(14)
+    for k in range(X.shape[0]):
+        _rhs(X[k], CMD[k], C, minv, phys, servo, out)
+        for i in range(5):
+            ACC[k, i] = out[i]
+
+
 @numba.njit(cache=_CACHE, parallel=True)
 def _integrate_many(X0, dt, nsteps, C, minv, phys, servo, sched_t, sched_v, sched_n, zz_on, zz_idx,
                     zz_maxexec, zz_t0, zz_amp, zz_thr, zz_dir, X, CMD, EV, STATUS):
@@ -364,7 +374,10 @@ def simulate(vehicle, maneuver: Maneuver, speed: float, dt: float = DEFAULT_DT,
 
 def _result(vehicle, maneuver, speed, dt, n, X, CMD, EV, params: KernelParams) -> SimResult:
     t = np.arange(n + 1) * dt
-    acc = rates_many(X, CMD, params)[:, :5]
+    acc = np.empty((n + 1, 5))
+    phys = np.concatenate([params.phys, [vehicle.L]])
+    _log_accelerations(np.ascontiguousarray(X), np.ascontiguousarray(CMD), params.C, params.minv,
+                       phys, params.servo, acc)
     return SimResult(maneuver.label(), vehicle.name, float(speed), float(dt), vehicle.L, t, X, CMD,
                      acc, EV, maneuver)
 

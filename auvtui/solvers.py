@@ -38,8 +38,10 @@ import numpy as np
 from .errors import Cancelled, InputError
 
 SOLVERS = ("svr", "svr-fast", "ols", "ridge")
-DEFAULT_C = 10.0
-DEFAULT_EPSILON = 1e-4
+# scale-free defaults per solver (C, epsilon as a fraction of rms(y)): the exact solver
+# affords a thin tube (bias ~ 1e-6 of the force); libsvm's SMO slows down steeply as the
+# tube thins and C grows, so it gets the thicker tube it can finish with
+DEFAULTS = {"svr-fast": (10.0, 1e-6), "svr": (1.0, 1e-3)}
 DEFAULT_RIDGE_ALPHA = 1e-6
 
 
@@ -122,8 +124,9 @@ def fit_linear(X: np.ndarray, y: np.ndarray, *, solver: str = "svr-fast", consta
     if n < d + 2:
         raise InputError(f"{n} samples for {d} coefficients", field="training",
                          allowed="more samples than coefficients (longer or more maneuvers)")
-    C = DEFAULT_C if C is None else float(C)
-    eps_rel = DEFAULT_EPSILON if epsilon is None else float(epsilon)
+    default_C, default_eps = DEFAULTS.get(solver, (1.0, 0.0))
+    C = default_C if C is None else float(C)
+    eps_rel = default_eps if epsilon is None else float(epsilon)
     if not C > 0 or not math.isfinite(C):
         raise InputError(f"C must be positive, got {C!r}", field="identification.C", allowed="C > 0")
     if not eps_rel >= 0 or not math.isfinite(eps_rel):

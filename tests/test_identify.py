@@ -90,15 +90,17 @@ def test_central_differences_beat_the_paper_forward_differences(nps, zigzag20):
 
 
 def test_svr_agrees_with_ols_on_noise_free_data(nps, U6):
-    short = [simulate(nps, Zigzag(amplitude_deg=20, duration_s=40), U6, 0.05)]
+    short = [simulate(nps, Zigzag(amplitude_deg=20, duration_s=30), U6, 0.05)]
     opts = dict(derivatives="measured", dofs=("Y", "N"))
     ols = identify(short, nps, IdentifyOptions(solver="ols", **opts))
-    for solver in ("svr", "svr-fast"):
-        svr = identify(short, nps, IdentifyOptions(solver=solver, epsilon=1e-5, C=100.0, **opts))
+    # libsvm's SMO (the paper's solver) with epsilon = 1e-4 rms: within 2 %;
+    # the exact fast SVR with a tube 100 times thinner: within 0.1 %
+    for solver, eps, rel in (("svr", 1e-4, 2e-2), ("svr-fast", 1e-6, 1e-3)):
+        svr = identify(short, nps, IdentifyOptions(solver=solver, epsilon=eps, C=10.0, **opts))
         for name, c in svr.coefficients.items():
             o = ols.coefficients[name]
             if o.identifiable:
-                assert c.identified == pytest.approx(o.identified, rel=2e-3), (solver, name)
+                assert c.identified == pytest.approx(o.identified, rel=rel), (solver, name)
 
 
 def test_savgol_handles_noise_better_than_paper(nps, zigzag20):
@@ -120,7 +122,7 @@ def test_sensitivity_ranks_dominant_terms_above_negligible(nps, U6):
 
 
 def test_cancel_stops_a_long_fit(nps, U6):
-    runs = [simulate(nps, Zigzag(amplitude_deg=20, duration_s=200), U6, 0.01)]
+    runs = [simulate(nps, Zigzag(amplitude_deg=20, duration_s=100), U6, 0.02)]
     cancel = threading.Event()
     threading.Timer(0.5, cancel.set).start()
     started = time.perf_counter()

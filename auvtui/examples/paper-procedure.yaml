@@ -10,7 +10,7 @@ description: >-
   25 deg turning circle.
 vehicle: npsauv2
 speed_kn: 6.0
-dt: 0.05                  # the paper's sampling interval
+dt: 0.05                  # the paper gives no sampling interval; 20 Hz is assumed
 seed: 0
 noise: {}
 
