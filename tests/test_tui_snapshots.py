@@ -1,0 +1,87 @@
+"""Snapshot tests of every pane at 80x24 and of the wide 2x2 layout (160x48).
+
+Deterministic: the cursor does not blink, the data come from a short seeded ols
+run (or the reference simulation), and nothing shows a time. Regenerate with
+``pytest tests/test_tui_snapshots.py --snapshot-update``."""
+
+from __future__ import annotations
+
+import pytest
+
+pytest.importorskip("pytest_textual_snapshot")
+
+from textual.widgets import Input  # noqa: E402
+
+from auvtui.maneuvers import Zigzag  # noqa: E402
+from auvtui.session import default_session  # noqa: E402
+from auvtui.tui.app import AuvApp  # noqa: E402
+
+
+@pytest.fixture(autouse=True)
+def no_blink(monkeypatch):
+    # the blink cycle is a timer: with blinking off the cursor is always drawn
+    monkeypatch.setattr(Input.cursor_blink, "_default", False)
+    monkeypatch.delenv("NO_COLOR", raising=False)
+
+
+def short_app() -> AuvApp:
+    s = default_session()
+    s = s.replace(training=(Zigzag(amplitude_deg=20, duration_s=40),),
+                  validation=(Zigzag(amplitude_deg=10, duration_s=40),),
+                  identification=s.identification.replace(solver="ols"))
+    return AuvApp(s)
+
+
+async def settle(pilot):
+    await pilot.pause()
+    await pilot.app.workers.wait_for_complete()
+    await pilot.pause()
+
+
+def after_run(*keys):
+    async def run_before(pilot):
+        await settle(pilot)
+        await pilot.press("r")
+        await settle(pilot)
+        pilot.app.clear_notifications()
+        for key in keys:
+            await pilot.press(key)
+        await settle(pilot)
+    return run_before
+
+
+def before_run(*keys):
+    async def run_before(pilot):
+        await settle(pilot)
+        for key in keys:
+            await pilot.press(key)
+        await settle(pilot)
+    return run_before
+
+
+def test_parameters_pane(snap_compare):
+    assert snap_compare(short_app(), terminal_size=(80, 24), run_before=after_run("1"))
+
+
+def test_maneuvers_pane(snap_compare):
+    assert snap_compare(short_app(), terminal_size=(80, 24), run_before=before_run("2"))
+
+
+def test_identification_pane(snap_compare):
+    assert snap_compare(short_app(), terminal_size=(80, 24), run_before=after_run("3"))
+
+
+def test_plots_pane(snap_compare):
+    assert snap_compare(short_app(), terminal_size=(80, 24), run_before=after_run("4"))
+
+
+def test_plots_pane_reference_only(snap_compare):
+    assert snap_compare(short_app(), terminal_size=(80, 24), run_before=before_run("4"))
+
+
+def test_edit_dialog(snap_compare):
+    assert snap_compare(short_app(), terminal_size=(80, 24), run_before=before_run("e"))
+
+
+def test_wide_layout(snap_compare):
+    assert snap_compare(short_app(), terminal_size=(160, 48), run_before=after_run())
