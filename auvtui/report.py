@@ -155,23 +155,20 @@ def _plt():
 def track_plot(ref: SimResult, ident: SimResult, width: int = 100, height: int = 22) -> str:
     plt = _plt()
     plt.plotsize(width, height)
-    plt.plot(ref["y"], ref["x"], label="reference", marker="dot")
-    plt.plot(ident["y"], ident["x"], label="identified", marker="dot")
-    plt.title(f"{ref.label}: track (x north vs y east, m)")
-    plt.xlabel("y (m)")
-    plt.ylabel("x (m)")
-    return plt.build()
+    plt.plot(ref["y"], ref["x"], label="reference", marker="o")
+    plt.plot(ident["y"], ident["x"], label="identified", marker="x")
+    plt.title(f"{ref.label}: track, x (north, m) against y (east, m)")
+    return plt.uncolorize(plt.build())
 
 
 def time_plot(ref: SimResult, ident: SimResult, width: int = 100, height: int = 22) -> str:
     plt = _plt()
     plt.plotsize(width, height)
-    plt.plot(ref.t, np.degrees(ref["psi"]), label="psi reference", marker="dot")
-    plt.plot(ident.t, np.degrees(ident["psi"]), label="psi identified", marker="dot")
-    plt.plot(ref.t, np.degrees(ref["dr"]), label="rudder", marker="dot")
-    plt.title(f"{ref.label}: heading and rudder (deg) against time (s)")
-    plt.xlabel("t (s)")
-    return plt.build()
+    plt.plot(ref.t, np.degrees(ref["psi"]), label="psi reference", marker="o")
+    plt.plot(ident.t, np.degrees(ident["psi"]), label="psi identified", marker="x")
+    plt.plot(ref.t, np.degrees(ref["dr"]), label="rudder", marker=".")
+    plt.title(f"{ref.label}: heading psi and rudder (deg) against time (s)")
+    return plt.uncolorize(plt.build())
 
 
 # ---- files ----------------------------------------------------------------------------
