@@ -98,13 +98,25 @@ def test_paper_procedure_example():
 def test_rich_training_example_covers_the_surfaces():
     s = load_session("rich-training")
     kinds = [type(m) for m in s.training]
-    assert kinds.count(Zigzag) == 4 and kinds.count(TurningCircle) == 4
+    assert kinds.count(Zigzag) == 2 and kinds.count(TurningCircle) == 2
+    assert {m.first for m in s.training if type(m) is Zigzag} == {"starboard", "port"}
     planes = {(m.plane, m.first) for m in s.training if isinstance(m, VerticalZigzag)}
     assert {("stern_plane", "dive"), ("stern_plane", "rise")} <= planes
-    assert any(p == "bow_plane" for p, _ in planes)
-    multi = [m for m in s.training if isinstance(m, MultiStep)]
-    assert multi and set(multi[0].surfaces) == {"rudder", "stern_plane"}
+    multi = [set(m.surfaces) for m in s.training if isinstance(m, MultiStep)]
+    assert {"bow_plane"} in multi and {"rudder", "stern_plane"} in multi
     assert s.validation == default_session().validation
+
+
+def test_rich_training_identifies_every_nonzero_coefficient():
+    from auvtui.pipeline import run_session
+
+    res = run_session(load_session("rich-training"))
+    for c in res.identification.coefficients.values():
+        if c.reference:
+            assert c.identifiable, (c.name, c.reason)
+            assert c.error_pct < 1.0, (c.name, c.error_pct)
+    for v in res.validation:
+        assert v.fit_pct["psi"] > 99.9 and v.fit_pct["r"] > 99.9
 
 
 def test_loading_an_example_path_works_too():

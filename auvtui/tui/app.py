@@ -79,7 +79,7 @@ class AuvApp(App):
         Binding("o", "open", "Open", id="app.open"),
         Binding("w", "save", "Save", id="app.save"),
         Binding("W", "save_as", "Save as", id="app.save_as"),
-        Binding("T", "cycle_theme", "Theme", id="app.theme"),
+        Binding("T", "cycle_theme", "Theme", id="app.theme", show=False),
         Binding("q", "quit", "Quit", id="app.quit"),
     ]
 

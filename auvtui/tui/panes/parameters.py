@@ -76,7 +76,7 @@ class ParametersPane(Pane):
             c = coefs.get(term.name)
             if c is not None:
                 ident = "yes" if c.identifiable else "no"
-                cells = (fmt(c.identified), fmt(c.error_pct, ".2f"), fmt(c.share_pct, ".2f"),
+                cells = (fmt(c.identified), fmt(c.error_pct, ".3g"), fmt(c.share_pct, ".3g"),
                          fmt(c.vif, ".3g"), ident)
             else:
                 cells = ("-", "-", "-", "-", "-")

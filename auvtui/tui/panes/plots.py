@@ -25,8 +25,8 @@ class PlotsPane(Pane):
     title = "4 Plots"
 
     BINDINGS = [
-        Binding("s", "next_signal", "Next signal", id="plots.signal"),
-        Binding("m", "next_maneuver", "Next maneuver", id="plots.maneuver"),
+        Binding("s", "next_signal", "Signal", id="plots.signal"),
+        Binding("m", "next_maneuver", "Maneuver", id="plots.maneuver"),
     ]
 
     can_focus = True
