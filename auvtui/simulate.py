@@ -32,7 +32,7 @@ import numba
 import numpy as np
 
 from .dynamics import (ACCELERATIONS, N_STATES, STATE_INDEX, STATES, SURFACES, KernelParams,
-                       kernel_params, rates_many, state_rates)
+                       kernel_params, state_rates)
 from .errors import Cancelled, InputError, SimulationError
 from .maneuvers import Maneuver, Program
 
@@ -249,12 +249,14 @@ def _log_accelerations(X, CMD, C, minv, phys, servo, ACC):
 
 @numba.njit(cache=_CACHE, parallel=True)
 def _integrate_many(X0, dt, nsteps, C, minv, phys, servo, sched_t, sched_v, sched_n, zz_on, zz_idx,
-                    zz_maxexec, zz_t0, zz_amp, zz_thr, zz_dir, X, CMD, EV, STATUS):
+                    zz_maxexec, zz_t0, zz_amp, zz_thr, zz_dir, X, CMD, EV, STATUS, ACC):
     for r in numba.prange(X0.shape[0]):
         st, stp, idx, nev = _integrate(X0[r], dt, nsteps, C[r], minv[r], phys[r], servo[r],
                                        sched_t[r], sched_v[r], sched_n[r], zz_on[r], zz_idx[r],
                                        zz_maxexec[r], zz_t0[r], zz_amp[r], zz_thr[r], zz_dir[r],
                                        X[r], CMD[r], EV[r])
+        if st == 0:
+            _log_accelerations(X[r], CMD[r], C[r], minv[r], phys[r], servo[r], ACC[r])
         STATUS[r, 0] = st
         STATUS[r, 1] = stp
         STATUS[r, 2] = idx
@@ -372,12 +374,14 @@ def simulate(vehicle, maneuver: Maneuver, speed: float, dt: float = DEFAULT_DT,
     return _result(vehicle, maneuver, speed, dt, n, X, CMD, EV[:n_ev].copy(), params)
 
 
-def _result(vehicle, maneuver, speed, dt, n, X, CMD, EV, params: KernelParams) -> SimResult:
+def _result(vehicle, maneuver, speed, dt, n, X, CMD, EV, params: KernelParams,
+            acc: np.ndarray | None = None) -> SimResult:
     t = np.arange(n + 1) * dt
-    acc = np.empty((n + 1, 5))
-    phys = np.concatenate([params.phys, [vehicle.L]])
-    _log_accelerations(np.ascontiguousarray(X), np.ascontiguousarray(CMD), params.C, params.minv,
-                       phys, params.servo, acc)
+    if acc is None:
+        acc = np.empty((n + 1, 5))
+        phys = np.concatenate([params.phys, [vehicle.L]])
+        _log_accelerations(np.ascontiguousarray(X), np.ascontiguousarray(CMD), params.C,
+                           params.minv, phys, params.servo, acc)
     return SimResult(maneuver.label(), vehicle.name, float(speed), float(dt), vehicle.L, t, X, CMD,
                      acc, EV, maneuver)
 
@@ -431,10 +435,10 @@ def simulate_many(runs: Sequence[tuple], dt: float = DEFAULT_DT,
         X0 = np.stack([initial_state() for _ in batch])
         X = np.empty((R, nmax + 1, N_STATES))
         CMD = np.empty((R, nmax + 1, 3))
+        ACC = np.empty((R, nmax + 1, 5))
         EV = np.zeros((R, MAX_EVENTS, 3))
         STATUS = np.zeros((R, 4), dtype=np.int64)
-        # shorter runs integrate to their own end: pass per-run step counts via duration
-        # by running each with nmax steps is wrong, so group by length
+        # one compiled call per run length (runs of a call share the step count)
         for n in sorted(set(ns)):
             idx = [i for i, k in enumerate(ns) if k == n]
             sel = np.array(idx)
@@ -443,12 +447,14 @@ def simulate_many(runs: Sequence[tuple], dt: float = DEFAULT_DT,
             CMDs = np.empty((len(idx), n + 1, 3))
             EVs = np.zeros((len(idx), MAX_EVENTS, 3))
             STs = np.zeros((len(idx), 4), dtype=np.int64)
+            ACCs = np.empty((len(idx), n + 1, 5))
             _integrate_many(np.ascontiguousarray(X0[sel]), float(dt), n, np.ascontiguousarray(C[sel]),
                             np.ascontiguousarray(minv[sel]), np.ascontiguousarray(phys[sel]),
-                            np.ascontiguousarray(servo[sel]), *sub, Xs, CMDs, EVs, STs)
+                            np.ascontiguousarray(servo[sel]), *sub, Xs, CMDs, EVs, STs, ACCs)
             for j, i in enumerate(idx):
                 X[i, :n + 1] = Xs[j]
                 CMD[i, :n + 1] = CMDs[j]
+                ACC[i, :n + 1] = ACCs[j]
                 EV[i] = EVs[j]
                 STATUS[i] = STs[j]
         for j, (vehicle, maneuver, speed) in enumerate(batch):
@@ -462,7 +468,8 @@ def simulate_many(runs: Sequence[tuple], dt: float = DEFAULT_DT,
                 results.append(exc)
                 continue
             results.append(_result(vehicle, maneuver, speed, dt, n, X[j, :n + 1].copy(),
-                                   CMD[j, :n + 1].copy(), EV[j, :int(STATUS[j, 3])].copy(), params[j]))
+                                   CMD[j, :n + 1].copy(), EV[j, :int(STATUS[j, 3])].copy(), params[j],
+                                   ACC[j, :n + 1].copy()))
         if progress is not None:
             progress(len(results) / total, f"simulated {len(results)}/{total} runs")
     return results
