@@ -56,6 +56,10 @@ Progress = Callable[[float, str], None]
 
 @dataclass(frozen=True)
 class IdentifyOptions:
+    """How to identify: derivative method, solver and its settings, the equations
+    and terms, and the identifiability thresholds. (Sessions use the checked
+    subclass :class:`auvtui.session.IdentificationSettings`.)"""
+
     derivatives: str = "central"
     solver: str = "svr-fast"
     C: float | None = None

@@ -12,7 +12,7 @@ from dataclasses import dataclass, field
 from typing import Callable
 
 from .errors import Cancelled
-from .identify import Identification, IdentifyOptions, identify
+from .identify import Identification, identify
 from .sensitivity import SensitivityResult, sensitivity
 from .simulate import SimResult, measure, simulate_many
 from .validate import ValidationResult, validate
@@ -35,15 +35,6 @@ class PipelineResult:
     validation: list[ValidationResult]
     sensitivity: SensitivityResult | None = None
     timings: dict[str, float] = field(default_factory=dict)
-
-
-def options_from_settings(settings) -> IdentifyOptions:
-    return IdentifyOptions(
-        derivatives=settings.derivatives, solver=settings.solver, C=settings.C,
-        epsilon=settings.epsilon, ridge_alpha=settings.ridge_alpha, dofs=tuple(settings.dofs),
-        terms=None if settings.terms is None else tuple(settings.terms),
-        share_threshold_pct=settings.share_threshold_pct, vif_threshold=settings.vif_threshold,
-        savgol_window_s=settings.savgol_window_s, savgol_order=settings.savgol_order)
 
 
 def _stage(progress: Progress | None, name: str) -> Progress | None:
@@ -81,7 +72,7 @@ def run_session(session, progress: Progress | None = None, cancel=None, *,
     _check(cancel)
 
     t0 = time.perf_counter()
-    result = identify(training, vehicle, options_from_settings(session.identification),
+    result = identify(training, vehicle, session.identification,
                       progress=_stage(progress, "identify"), cancel=cancel)
     identified = result.apply_to(vehicle)
     timings["identify"] = time.perf_counter() - t0

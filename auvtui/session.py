@@ -37,6 +37,8 @@ import yaml
 
 from .dynamics import DOFS, TERM_BY_NAME, TERMS
 from .errors import InputError
+from .identify import DERIVATIVE_METHODS, IdentifyOptions
+from .solvers import SOLVERS
 from .maneuvers import (MANEUVER_TYPES, Maneuver, TurningCircle, Zigzag, maneuver_from_dict,
                         maneuver_static_check)
 from .simulate import DEFAULT_DT, NOISE_CHANNELS, speed_m_s
@@ -48,8 +50,6 @@ __all__ = [
 ]
 
 SESSION_VERSION = 1
-DERIVATIVE_METHODS = ("paper", "central", "savgol", "measured")
-SOLVERS = ("svr", "svr-fast", "ols", "ridge")
 
 MAX_DT = 0.05
 MAX_SPEED_M_S = 15.0
@@ -137,8 +137,9 @@ def _vehicle_key(ref: str, base_dir: Path | None) -> str:
 # ---- identification settings ----------------------------------------------------------
 
 @dataclass(frozen=True)
-class IdentificationSettings:
-    """The ``identification:`` block of a session.
+class IdentificationSettings(IdentifyOptions):
+    """The ``identification:`` block of a session: the fields of
+    :class:`auvtui.identify.IdentifyOptions` (same names, same defaults), checked.
 
     ``derivatives``: how accelerations are obtained from the logged states
     (``paper`` forward difference, ``central`` difference, ``savgol``
@@ -150,18 +151,6 @@ class IdentificationSettings:
     under ``share_threshold_pct`` of the force or with a variance inflation
     factor above ``vif_threshold`` are flagged not identifiable.
     """
-
-    derivatives: str = "central"
-    solver: str = "svr-fast"
-    C: float | None = None
-    epsilon: float | None = None
-    ridge_alpha: float = 1.0e-6
-    dofs: tuple[str, ...] = DOFS
-    terms: tuple[str, ...] | None = None
-    share_threshold_pct: float = 1.0
-    vif_threshold: float = 1000.0
-    savgol_window_s: float = 0.5
-    savgol_order: int = 4
 
     def __post_init__(self) -> None:
         set_ = lambda k, v: object.__setattr__(self, k, v)  # noqa: E731 - frozen dataclass
