@@ -24,11 +24,16 @@ iteration costs O(n d^2).
    and ``s = -r - eps`` with ``r = y - X w - b``) is replaced by the C^1
    piecewise-quadratic function that equals ``(s + mu/2)^2 / (2 mu)`` for
    ``|s| < mu/2`` and ``max(0, s)`` elsewhere.  The smoothed objective is
-   minimized by a finite Newton method (Hessian ``I + (C/mu) X_B^T X_B`` over
-   the samples ``B`` in the quadratic band, Armijo backtracking), while ``mu``
-   decreases geometrically from the spread of ``y``.  The smoothed solution
-   gives ``theta_i = C * (h'(r_i - eps) - h'(-r_i - eps))`` in ``[-C, C]`` and
-   a guess of which samples lie inside the tube, outside it, or on its edge.
+   minimized by a finite Newton method: Hessian ``I + (C/mu) X_B^T X_B`` over
+   the samples ``B`` in the quadratic band (plus the intercept row), and a
+   line search on the directional derivative, which is increasing and
+   piecewise linear.  On a fixed piece the smoothed objective is quadratic, so
+   a stage ends when a full step keeps the band unchanged.  ``mu`` starts
+   from the least-squares fit (the band then holds about half the samples) and
+   shrinks by 10 to 100 per stage, aiming at a band of about ``d + 3``
+   samples.  The smoothed solution gives ``theta_i = C * (h'(r_i - eps) -
+   h'(-r_i - eps))`` in ``[-C, C]`` and a guess of which samples lie inside
+   the tube, outside it, or on its edge.
 
 2. *Exact active-set polish.*  At the optimum every sample is in one of five
    sets: inside the tube (``theta_i = 0``), above it (``theta_i = +C``),
@@ -47,14 +52,24 @@ iteration costs O(n d^2).
    ``theta_S`` along the least-squares residual (a direction of zero curvature
    and strict descent of the dual) to the first bound; once the system is
    solved exactly, samples whose residual contradicts their set (inside but
-   ``|r| > eps``, above but ``r < eps``, ...) join the edge set.  If the polish
-   does not finish within its budget, smoothing resumes with a smaller ``mu``.
+   ``|r| > eps``, above but ``r < eps``, ...) join the edge set.  The polish
+   starts once the band holds at most ``2 (d + 1) + 2`` samples (or, for
+   degenerate data whose band stops shrinking with ``mu``, briefly on the whole
+   band); if it does not finish within its budget, smoothing resumes with a
+   smaller ``mu``.
+
+One *iteration* (``iterations``, ``max_iter``, ``progress``, ``cancel``) is one
+Newton step or one active-set step; each costs O(n d^2) at most (the
+active-set steps that only move a sample out of the edge set cost
+O(|S| d^2)).  Typical fits take 10 to 30 iterations.
 
 Why the result is exact
 -----------------------
 The problem is convex, so the KKT conditions are necessary and sufficient.
-The polish returns ``(w, b, theta)`` with ``w = X^T theta`` (``coef`` is
-computed as ``X.T @ dual_coef``), ``sum theta = 0``, ``|theta_i| <= C`` and
+The polish returns ``(w, b, theta)`` with ``w = X^T theta`` (``coef`` equals
+``X.T @ dual_coef`` up to rounding; ``coef`` itself comes from the small
+system, which is the more accurate of the two when C is large), ``sum theta =
+0``, ``|theta_i| <= C`` and
 ``theta_i`` in the subdifferential ``C * d max(0, |r| - eps)`` at ``r_i`` for
 every sample.  That is optimality, up to floating-point rounding, and is
 checked on the returned result.
@@ -66,24 +81,31 @@ Convergence test (``tol``)
 * ``max_i dist(r_i, R(theta_i)) / s_r``, where ``R(theta_i)`` is the set of
   residuals that ``theta_i`` allows (``|r| <= eps`` for ``theta_i = 0``,
   ``r = eps`` for ``0 < theta_i < C``, ``r >= eps`` for ``theta_i = C``,
-  mirrored for negative ``theta_i``) and ``s_r = max(max(y) - min(y), eps)``
-  (1 if that is 0);
+  mirrored for negative ``theta_i``) and ``s_r`` is a robust scale of ``y``:
+  ``max(1.4826 * median(|y - median(y)|), eps)`` (the mean absolute deviation
+  if the median one is 0, ``max(max|y|, 1)`` if that is 0 too);
 * ``max(0, max_i |theta_i| - C) / C`` (always 0 by construction);
 * ``|sum_i theta_i| / (C n)`` (with an intercept);
-* ``max_j |w_j - (X^T theta)_j| / (C * sum_i |x_ij| + |w_j|)``.
+* ``max_j |w_j - (X^T theta)_j| / (C * max_j sum_i |x_ij| + max_j |w_j|)``.
 
 These are invariant to scaling ``X``, ``y`` and ``C`` consistently.  The fit
 has ``converged`` when ``kkt_violation <= max(tol, rounding level)``, where the
-rounding level is ``64 * machine_eps * (max|y| + max|X w| + |b|) / s_r`` (the
-accuracy residuals can be computed with).  The same tolerance decides, inside
-the polish, whether a residual or a ``theta_i`` violates its set.
+rounding level is ``64 * machine_eps * (max|y| + sum_j max_i|x_ij| |w_j| +
+|b|) / s_r`` (the accuracy residuals can be computed with).  The same tolerance
+decides, inside the polish, whether a residual (``tol * s_r``) or a
+``theta_i`` (``tol * C``) violates its set.  With the default ``tol=1e-10``
+the returned point is the exact optimum up to floating-point rounding;
+``converged=False`` (only if ``max_iter`` runs out) returns the best smoothed
+point, which is close to but not exactly optimal.
 
 Non-unique intercept
 --------------------
 When ``b`` is not unique (for example when every sample fits inside the tube,
 then ``w = 0``), every ``b`` in an interval is optimal.  We return the midpoint
-of that interval, which is also what libsvm does when it has no free support
-vectors; for the all-inside case it is ``(max(y) - eps + min(y) + eps) / 2``.
+of that interval (libsvm, too, takes the middle of its feasible range when it
+has no free support vector); for the all-inside case it is
+``(max(y) - eps + min(y) + eps) / 2``.  The interval is found exactly from the
+2n breakpoints ``y_i - x_i.w -+ eps``.
 """
 
 from __future__ import annotations
@@ -94,6 +116,7 @@ from dataclasses import dataclass
 from typing import Any, Callable
 
 import numpy as np
+from scipy.linalg import lapack as _lapack
 
 from .errors import Cancelled, InputError
 
@@ -135,7 +158,7 @@ def _as_matrix(X: Any) -> np.ndarray:
                          field="X", allowed="shape (n_samples >= 1, n_features >= 1)")
     if not np.all(np.isfinite(A)):
         raise InputError("contains NaN or infinite values", field="X", allowed="finite numbers")
-    return np.ascontiguousarray(A)
+    return A
 
 
 def _as_target(y: Any, n: int) -> np.ndarray:
@@ -201,11 +224,54 @@ def _intercept_interval(s: np.ndarray, eps: float) -> tuple[float, float]:
     return float(part[n - 1]), float(part[n])
 
 
+def _residual_scale(y: np.ndarray, eps: float) -> float:
+    """Robust scale of y used to make tolerances scale-free (module docstring)."""
+    dev = np.abs(y - np.median(y))
+    s = 1.4826 * float(np.median(dev))
+    if s <= 0.0:
+        s = float(dev.mean())
+    s = max(s, eps)
+    if s <= 0.0:
+        s = max(float(np.max(np.abs(y))), 1.0)
+    return s
+
+
+# --------------------------------------------------------------------------- small dense algebra
+# Direct LAPACK calls: the systems here are at most (d+1) x (d+1) and the
+# overhead of the numpy.linalg wrappers dominated their cost.
+
+def _spd_solve(H: np.ndarray, g: np.ndarray) -> np.ndarray:
+    """Solve H x = g for symmetric positive (semi)definite H; least squares if singular."""
+    _, x, info = _lapack.dposv(H, g)
+    if info != 0:
+        x = np.linalg.lstsq(H, g, rcond=None)[0]
+    return x
+
+
+def _svd(A: np.ndarray, full: bool):
+    u, s, vt, info = _lapack.dgesdd(A, compute_uv=1, full_matrices=1 if full else 0)
+    if info != 0:
+        u, s, vt = np.linalg.svd(A, full_matrices=full)
+    return u, s, vt
+
+
 # --------------------------------------------------------------------------- solver
+#
+# OpenBLAS runs a matrix-vector product on several threads once it has more
+# than about 9,000 elements; on a loaded machine those threads stall for
+# milliseconds.  Products with the n x d data matrix are therefore done in row
+# blocks below that size (single-threaded, and predictable).
+_BLAS_SERIAL = 8192
+#
+# Large-array arithmetic below uses explicit ``out=`` buffers: expressions that
+# build large temporaries were measurably slower here.
 
 class _Solver:
     def __init__(self, X, y, C, eps, fit_intercept, tol, max_iter, cancel, progress):
-        self.X, self.y, self.C, self.eps = X, y, C, eps
+        # Column-major: fast (blocked) matrix-vector products; row gathers are as fast.
+        self.Xf = np.asfortranarray(X)
+        self.X = self.Xf
+        self.y, self.C, self.eps = y, C, eps
         self.n, self.d = X.shape
         self.icpt = bool(fit_intercept)
         self.tol = tol
@@ -214,16 +280,28 @@ class _Solver:
         self.progress = progress
         self.iterations = 0
         self.fraction = 0.0
-        spread = float(np.ptp(y))
-        s_r = max(spread, eps)
-        if s_r <= 0.0:
-            s_r = max(float(np.max(np.abs(y))), 1.0)
-        self.s_r = s_r
+        self.s_r = _residual_scale(y, eps)
         self.ymax = float(np.max(np.abs(y)))
-        self.xmax = float(np.max(np.abs(X)))
-        self.col_abs = np.abs(X).sum(axis=0)
+        absX = np.abs(X)
+        self.col_max = absX.max(axis=0)
+        self.col_abs = absX.sum(axis=0)
+        del absX
         self.p = self.d + (1 if self.icpt else 0)
+        # Column equilibration of the small KKT systems (1 / rms of each column).
+        rms = np.sqrt(np.einsum("ij,ij->j", self.Xf, self.Xf) / self.n)
+        zscale = np.ones(self.p)
+        zscale[: self.d] = np.where(rms > 0, 1.0 / np.where(rms > 0, rms, 1.0), 1.0)
+        self.zscale = zscale
         self.tol_theta = max(tol, 64 * _MACH) * C
+        n = self.n
+        # Row blocks for matrix-vector products (see _BLAS_SERIAL).
+        rows = max(1, _BLAS_SERIAL // max(self.d, 1))
+        self._blocks = [(s, min(s + rows, n)) for s in range(0, n, rows)]
+        self._acc = np.empty((len(self._blocks), self.d))
+        self._qu = np.empty(n)
+        self._ql = np.empty(n)
+        self._th = np.empty(n)
+        self._tmp = np.empty(n)
 
     # ---- bookkeeping
     def _tick(self, message: str) -> bool:
@@ -238,98 +316,214 @@ class _Solver:
         return True
 
     def _round_r(self, w, b) -> float:
-        return 64 * _MACH * (self.ymax + self.xmax * float(np.abs(w).sum()) + abs(b))
+        return 64 * _MACH * (self.ymax + float(self.col_max @ np.abs(w)) + abs(b))
 
     def _tol_r(self, w, b) -> float:
         return max(self.tol * self.s_r, self._round_r(w, b))
 
-    # ---- smoothed objective
-    def _smooth_eval(self, w, b, mu):
-        r = self.y - self.X @ w
-        if b:
-            r -= b
-        h = 0.5 * mu
-        u_up = r - (self.eps - h)
-        u_lo = -r - (self.eps - h)
-        q_up = np.clip(u_up / mu, 0.0, 1.0)
-        q_lo = np.clip(u_lo / mu, 0.0, 1.0)
-        loss = float(q_up @ (u_up - h * q_up) + q_lo @ (u_lo - h * q_lo))
-        F = 0.5 * float(w @ w) + self.C * loss
-        return F, r, q_up, q_lo
+    # ---- products with X, in blocks small enough for single-threaded BLAS
+    def _mv(self, w, out):
+        """out = X @ w."""
+        Xf = self.Xf
+        for s, e in self._blocks:
+            np.matmul(Xf[s:e], w, out=out[s:e])
+        return out
 
-    def _newton_stage(self, w, b, mu, max_steps):
-        """Minimize the mu-smoothed objective; returns (w, b, r, q_up, q_lo, done)."""
-        X, C = self.X, self.C
-        F, r, q_up, q_lo = self._smooth_eval(w, b, mu)
+    def _rmv(self, v):
+        """X.T @ v."""
+        Xf, acc = self.Xf, self._acc
+        for i, (s, e) in enumerate(self._blocks):
+            np.matmul(Xf[s:e].T, v[s:e], out=acc[i])
+        return acc.sum(axis=0)
+
+    def _dot(self, a, b) -> float:
+        n = a.shape[0]
+        if n <= _BLAS_SERIAL:
+            return float(a @ b)
+        return float(sum(float(a[s:s + _BLAS_SERIAL] @ b[s:s + _BLAS_SERIAL])
+                         for s in range(0, n, _BLAS_SERIAL)))
+
+    @staticmethod
+    def _gram(A, Aw, out):
+        """out = Aw.T @ A, in row blocks."""
+        m, d = A.shape
+        rows = max(1, 65536 // max(d * d, 1))   # OpenBLAS gemm stays serial below ~2.6e5 flops
+        if m <= rows:
+            np.matmul(Aw.T, A, out=out)
+            return out
+        out[...] = 0.0
+        for s in range(0, m, rows):
+            out += Aw[s:s + rows].T @ A[s:s + rows]
+        return out
+
+    def _residual(self, w, b, out=None):
+        """r = y - X w - b."""
+        out = np.empty(self.n) if out is None else out
+        self._mv(w, out)
+        np.subtract(self.y, out, out=out)
+        if b:
+            out -= b
+        return out
+
+    # ---- smoothed problem
+    def _smooth_theta(self, r, mu):
+        """theta_i = C (h'(r_i - eps) - h'(-r_i - eps)) into the theta buffer."""
+        a = self.eps - 0.5 * mu
+        k = self.C / mu
+        C = self.C
+        th, qu, ql = self._th, self._qu, self._ql
+        if a >= 0.0:        # the two quadratic bands do not overlap
+            np.abs(r, out=qu)
+            np.subtract(qu, a, out=qu)
+            np.multiply(qu, k, out=qu)
+            np.maximum(qu, 0.0, out=qu)
+            np.minimum(qu, C, out=qu)          # |theta|
+            np.copysign(qu, r, out=th)
+        else:
+            np.subtract(r, a, out=qu)
+            np.multiply(qu, k, out=qu)
+            np.maximum(qu, 0.0, out=qu)
+            np.minimum(qu, C, out=qu)
+            np.add(r, a, out=ql)
+            np.multiply(ql, -k, out=ql)
+            np.maximum(ql, 0.0, out=ql)
+            np.minimum(ql, C, out=ql)
+            np.subtract(qu, ql, out=th)
+        return th
+
+    def _band(self, mu):
+        """Samples in the quadratic band and their Hessian weights (None: all 1)."""
+        C, qu, ql = self.C, self._qu, self._ql
+        if self.eps - 0.5 * mu >= 0.0:
+            inb = qu > 0.0
+            inb &= qu < C
+            return np.flatnonzero(inb), None
+        bu = (qu > 0.0) & (qu < C)
+        bl = (ql > 0.0) & (ql < C)
+        B = np.flatnonzero(bu | bl)
+        return B, bu[B].astype(float) + bl[B]
+
+    def _newton_stage(self, w, b, r, mu, max_steps, hint=None):
+        """Minimize the mu-smoothed objective from (w, b) with residuals r.
+
+        Finite Newton method: on the current piece (fixed sets of samples in the
+        quadratic band and beyond it) the smoothed objective is quadratic, so a
+        full step that stays on the piece is exact.  Returns (w, b, r, theta,
+        above, below, B): smoothed multipliers, masks of the samples beyond the
+        band on either side, and the band samples.
+
+        ``hint`` (the band of the previous, wider stage) replaces the band in
+        the Hessian of the first step.  After mu shrinks, the samples of the old
+        band usually still form the right piece, but the current residuals
+        still sit where the wider band put them, often outside the new band;
+        the hinted step lands on the new minimizer of that piece directly
+        (any positive definite matrix gives a descent direction, and the line
+        search keeps the step safe).
+        """
+        X, C, d, p = self.X, self.C, self.d, self.p
+        tmp = self._tmp
+        r = r.copy()
+        r_try = np.empty(self.n)
+        cmu = C / mu
+        th = self._smooth_theta(r, mu)
+        B, nw = self._band(mu)
+        H = np.empty((p, p))
+        grad = np.empty(p)
+        gtol_b = 1e-13 * C * self.n
+        gtol_w = 1e-13 * (C * self.col_abs.max() + float(np.abs(w).max()))
         for _ in range(max_steps):
-            if not self._tick(f"smoothing Newton, mu={mu:.3g}"):
-                return w, b, r, q_up, q_lo, False
-            theta = C * (q_up - q_lo)
-            gw = w - X.T @ theta
-            gb = -float(theta.sum()) if self.icpt else 0.0
-            band_up = (q_up > 0.0) & (q_up < 1.0)
-            band_lo = (q_lo > 0.0) & (q_lo < 1.0)
-            wt = (C / mu) * (band_up.astype(float) + band_lo)
-            B = np.flatnonzero(wt)
-            XB = X[B]
-            wB = wt[B]
-            H = np.eye(self.p)
-            XBw = XB * wB[:, None]
-            H[: self.d, : self.d] += XBw.T @ XB
-            grad = np.empty(self.p)
-            grad[: self.d] = gw
+            if not self._tick("smoothing Newton"):
+                break
+            gw = grad[:d]
+            np.subtract(w, self._rmv(th), out=gw)
+            if hint is not None:
+                B, nw, hint = hint, None, None
+            XB = X if B.size == self.n else X[B]
+            if nw is None:
+                XBw = XB * cmu
+                hbb = cmu * B.size
+            else:
+                XBw = XB * (cmu * nw)[:, None]
+                hbb = cmu * float(nw.sum())
+            self._gram(XB, XBw, H[:d, :d])
+            H[:d, :d].flat[:: d + 1] += 1.0
             if self.icpt:
+                grad[d] = -float(th.sum())
                 colsum = XBw.sum(axis=0)
-                H[: self.d, self.d] = colsum
-                H[self.d, : self.d] = colsum
-                hbb = float(wB.sum())
-                # No sample in the band: F is linear in b locally; regularize the b step.
-                H[self.d, self.d] = hbb if hbb > 0 else C / mu
-                grad[self.d] = gb
-            try:
-                step = -np.linalg.solve(H, grad)
-            except np.linalg.LinAlgError:
-                step = -np.linalg.lstsq(H, grad, rcond=None)[0]
-            slope = float(grad @ step)
-            if not slope < 0.0:
-                return w, b, r, q_up, q_lo, True
-            sw = step[: self.d]
-            sb = float(step[self.d]) if self.icpt else 0.0
+                H[:d, d] = colsum
+                H[d, :d] = colsum
+                # No sample in the band: the objective is linear in b locally; damp the b step.
+                H[d, d] = hbb if hbb > 0 else cmu
+                if abs(grad[d]) <= gtol_b and np.abs(gw).max() <= gtol_w:
+                    break       # stationary to rounding level
+            elif np.abs(gw).max() <= gtol_w:
+                break
+            step = _spd_solve(H, grad)
+            np.negative(step, out=step)
+            f0 = float(grad @ step)
+            if not f0 < 0.0:
+                break
+            sw = step[:d]
+            sb = float(step[d]) if self.icpt else 0.0
+            dr = self._mv(sw, np.empty(self.n))
+            if sb:
+                dr += sb
+            ws, ss = float(w @ sw), float(sw @ sw)
+
+            def dphi(t):
+                np.multiply(dr, t, out=tmp)
+                np.subtract(r, tmp, out=r_try)
+                return ws + t * ss - self._dot(self._smooth_theta(r_try, mu), dr)
+
+            # Line search on phi'(t) (increasing, piecewise linear): find a bracket
+            # [lo, hi] with phi'(lo) <= 0 < phi'(hi) (doubling t beyond 1 while
+            # phi' < 0), then regula falsi (Illinois) until |phi'(t)| <= 0.1 |phi'(0)|.
             t = 1.0
-            slack = 1e-13 * (abs(F) + 1.0)
-            while True:
-                F2, r2, qu2, ql2 = self._smooth_eval(w + t * sw, b + t * sb, mu)
-                if F2 <= F + 1e-4 * t * slope + slack or t < 1e-10:
-                    break
-                t *= 0.5
-            same = (t == 1.0 and np.array_equal(((qu2 > 0) & (qu2 < 1)), band_up)
-                    and np.array_equal(((ql2 > 0) & (ql2 < 1)), band_lo)
-                    and np.array_equal(qu2 == 1.0, q_up == 1.0)
-                    and np.array_equal(ql2 == 1.0, q_lo == 1.0))
-            w, b = w + t * sw, b + t * sb
-            decrease = F - F2
-            F, r, q_up, q_lo = F2, r2, qu2, ql2
-            if same or (t < 1e-10) or (decrease <= 1e-15 * (abs(F) + 1.0) and -slope <= 1e-14 * (abs(F) + 1.0)):
-                return w, b, r, q_up, q_lo, True
-        return w, b, r, q_up, q_lo, False
+            ft = dphi(t)
+            lo, flo = 0.0, f0
+            while ft < 0.1 * f0 and t < 1e8:
+                lo, flo = t, ft
+                t *= 4.0
+                ft = dphi(t)
+            if ft > 0.1 * -f0:
+                hi, fhi = t, ft
+                side = 0
+                for _ls in range(40):
+                    t = hi - fhi * (hi - lo) / (fhi - flo)
+                    if not (lo < t < hi):
+                        t = 0.5 * (lo + hi)
+                    ft = dphi(t)
+                    if abs(ft) <= 0.1 * -f0 or hi - lo <= 1e-14 * hi:
+                        break
+                    if ft > 0:
+                        hi, fhi = t, ft
+                        if side == 1:
+                            flo *= 0.5          # Illinois modification
+                        side = 1
+                    else:
+                        lo, flo = t, ft
+                        if side == -1:
+                            fhi *= 0.5
+                        side = -1
+            w = w + t * sw
+            b = b + t * sb
+            r, r_try = r_try, r
+            th = self._th
+            B_new, nw = self._band(mu)
+            same = t == 1.0 and np.array_equal(B_new, B)
+            B = B_new
+            if same:
+                break
+        return w, b, r, th.copy(), th >= C, th <= -C, B
 
     # ---- exact polish
-    def _bounds(self, cls_S):
+    def _bounds(self, cS):
+        """Box [lo, hi] of theta for edge samples of classes cS."""
         C = self.C
         if self.eps == 0.0:
-            lo = np.full(cls_S.shape, -C)
-            hi = np.full(cls_S.shape, C)
-        else:
-            up = cls_S == _EDGE_UP
-            lo = np.where(up, 0.0, -C)
-            hi = np.where(up, C, 0.0)
-        return lo, hi
-
-    def _after_bound(self, hit_hi: np.ndarray, lo, hi):
-        """New class of an edge sample whose theta reached a bound."""
-        C = self.C
-        return np.where(hit_hi, np.where(hi >= C, _ABOVE, _INSIDE),
-                        np.where(lo <= -C, _BELOW, _INSIDE)).astype(np.int8)
+            return np.full(cS.shape, -C), np.full(cS.shape, C)
+        up = cS == _EDGE_UP
+        return np.where(up, 0.0, -C), np.where(up, C, 0.0)
 
     def _solve_restricted(self, S, t, theta0, g, c0):
         """Solve the KKT system of one partition (see module docstring).
@@ -341,221 +535,281 @@ class _Solver:
         inconsistent).
         """
         d, p = self.d, self.p
-        A = self.X[S]
+        m = S.size
+        # Work in equilibrated coordinates z = D zh, D = diag(zscale): the
+        # system matrix is A D, the objective matrix D E D, and the linear term D G.
+        D = self.zscale
+        A = np.empty((m, p))
+        A[:, :d] = self.X[S]
         if self.icpt:
-            A = np.hstack([A, np.ones((A.shape[0], 1))])
-        m = A.shape[0]
-        if m >= p:
+            A[:, d] = 1.0
+        A *= D
+        if m > 8 * p:
             Q, R = np.linalg.qr(A)
+            Ur, s, Vt = _svd(R, False)
+            U = Q @ Ur
         else:
-            Q, R = None, A
-        Ur, s, Vt = np.linalg.svd(R, full_matrices=True)
-        k = s.shape[0]
-        rank = int(np.sum(s > s[0] * max(m, p) * _MACH)) if s[0] > 0 else 0
-        Ur = Ur[:, :rank]
-        U = Q @ Ur if Q is not None else Ur
+            U, s, Vt = _svd(A, m < p)
+        rank = int(np.count_nonzero(s > s[0] * max(m, p) * _MACH)) if s.size and s[0] > 0 else 0
+        U = U[:, :rank]
         sr = s[:rank]
         Vr = Vt[:rank].T
-        N = Vt[rank:].T
-        del k
         z = Vr @ ((U.T @ t) / sr) if rank else np.zeros(p)
         rho = t - A @ z
-        rho -= U @ (U.T @ rho)          # exact LS residual is orthogonal to range(A)
+        rho -= U @ (U.T @ rho)          # the exact LS residual is orthogonal to range(A)
         G = np.empty(p)
         G[:d] = g
+        Ediag = D * D
         if self.icpt:
             G[d] = -c0
-        Ediag = np.ones(p)
-        if self.icpt:
             Ediag[d] = 0.0
-        if N.shape[1]:
+        G *= D
+        if rank < p:
+            N = Vt[rank:].T
             M = N.T @ (Ediag[:, None] * N)
-            rhs = N.T @ (G - Ediag * z)
-            try:
-                u = np.linalg.solve(M, rhs)
-            except np.linalg.LinAlgError:
-                u = np.linalg.lstsq(M, rhs, rcond=None)[0]
-            z = z + N @ u
+            z = z + N @ _spd_solve(M, N.T @ (G - Ediag * z))
         e = Ediag * z - G - A.T @ theta0
-        if rank:
-            theta_star = theta0 + U @ ((Vr.T @ e) / sr)
-        else:
-            theta_star = theta0.copy()
-        return z, theta_star, rho
+        theta_star = theta0 + U @ ((Vr.T @ e) / sr) if rank else theta0.copy()
+        return z * D, theta_star, rho
 
     def _active_set(self, cls, theta, budget):
-        """Exact polish from a partition; returns (w, b, theta) or None."""
-        X, y, C, eps = self.X, self.y, self.C, self.eps
+        """Exact polish from a partition: a primal active-set method on the dual.
+
+        ``cls`` gives each sample's set, ``theta`` the multipliers (used as the
+        starting values on the edge set).  Returns (w, b, theta) when every KKT
+        condition holds within the tolerance, None when the budget runs out.
+        """
+        X, y, C, eps, n = self.X, self.y, self.C, self.eps, self.n
         cls = cls.copy()
         theta = theta.copy()
+        theta[cls == _INSIDE] = 0.0
+        theta[cls == _ABOVE] = C
+        theta[cls == _BELOW] = -C
+        S = np.flatnonzero(np.abs(cls) == 1)
+        cS = cls[S]
+        thS = theta[S]
+        theta[S] = 0.0                      # theta now holds the fixed part
+        g = self._rmv(theta)                # maintained incrementally below
+        c0 = -float(theta.sum())
+        tol_th = self.tol_theta
+        # Allowed residual interval of every sample (edge samples: unrestricted).
+        tol_r0 = self.tol * self.s_r
+        # indexed by class + 2: below, lower edge, inside, upper edge, above
+        lo_tbl = np.array([-np.inf, -np.inf, -eps, -np.inf, eps])
+        hi_tbl = np.array([-eps, np.inf, eps, np.inf, np.inf])
+        ci = cls.astype(np.intp) + 2
+        r_lo = lo_tbl[ci]
+        r_hi = hi_tbl[ci]
+        r = np.empty(n)
         w = np.zeros(self.d)
         b = 0.0
         for _ in range(budget):
             if not self._tick("active-set polish"):
                 return None
-            edge = np.abs(cls) == 1
-            S = np.flatnonzero(edge)
-            theta[cls == _INSIDE] = 0.0
-            theta[cls == _ABOVE] = C
-            theta[cls == _BELOW] = -C
-            theta_fixed = np.where(edge, 0.0, theta)
-            g = X.T @ theta_fixed
-            c0 = -float(theta_fixed.sum())
             if S.size == 0:
-                w = g
+                w = g.copy()
                 if self.icpt:
-                    lo_b, hi_b = _intercept_interval(y - X @ w, eps)
+                    self._residual(w, 0.0, out=r)
+                    lo_b, hi_b = _intercept_interval(r, eps)
                     b = 0.5 * (lo_b + hi_b)
                 else:
                     b = 0.0
             else:
-                cS = cls[S]
                 tS = y[S] - eps * cS
-                th0 = theta[S]
-                z, th_star, rho = self._solve_restricted(S, tS, th0, g, c0)
-                w_try = z[: self.d]
-                b_try = float(z[self.d]) if self.icpt else 0.0
-                tol_r = self._tol_r(w_try, b_try)
                 lo, hi = self._bounds(cS)
-                if np.max(np.abs(rho)) > tol_r:
+                z, th_star, rho = self._solve_restricted(S, tS, thS, g, c0)
+                w = z[: self.d]
+                b = float(z[self.d]) if self.icpt else 0.0
+                tol_r = max(tol_r0, self._round_r(w, b))
+                if np.abs(rho).max() > tol_r:
+                    # Inconsistent edge equations: the dual decreases linearly along rho.
                     delta, cap = rho, np.inf
                 else:
-                    delta, cap = th_star - th0, 1.0
-                # ratio test
-                with np.errstate(divide="ignore", invalid="ignore"):
-                    a_hi = np.where(delta > 0, (hi - th0) / delta, np.inf)
-                    a_lo = np.where(delta < 0, (lo - th0) / delta, np.inf)
-                # Overshoots within the tolerance do not block a full step.
+                    delta, cap = th_star - thS, 1.0
+                pos = delta > 0.0
+                neg = delta < 0.0
+                a = np.full(S.size, np.inf)
+                a[pos] = (hi[pos] - thS[pos]) / delta[pos]
+                a[neg] = (lo[neg] - thS[neg]) / delta[neg]
                 if cap == 1.0:
-                    a_hi = np.where(th0 + delta <= hi + self.tol_theta, np.inf, a_hi)
-                    a_lo = np.where(th0 + delta >= lo - self.tol_theta, np.inf, a_lo)
-                a_i = np.maximum(np.minimum(a_hi, a_lo), 0.0)
-                alpha = float(a_i.min())
+                    # Overshoots within the tolerance do not block a full step.
+                    tgt = th_star
+                    a[(tgt <= hi + tol_th) & (tgt >= lo - tol_th)] = np.inf
+                np.maximum(a, 0.0, out=a)
+                alpha = float(a.min())
                 if alpha < cap:
-                    if not math.isfinite(alpha):  # cannot happen: rho has both signs
-                        return None
-                    block = a_i <= alpha * (1 + 1e-12) + 1e-300
-                    new = th0 + alpha * delta
-                    hit_hi = a_hi <= a_lo
-                    new[block & hit_hi] = hi[block & hit_hi]
-                    new[block & ~hit_hi] = lo[block & ~hit_hi]
-                    theta[S] = np.clip(new, lo, hi)
-                    newcls = cS.copy()
-                    newcls[block] = self._after_bound(hit_hi[block], lo[block], hi[block])
-                    cls[S] = newcls
+                    block = a <= alpha * (1.0 + 1e-12) + 1e-300
+                    new = np.clip(thS + alpha * delta, lo, hi)
+                    hit_hi = pos[block]
+                    lo_b, hi_b = lo[block], hi[block]
+                    th_out = np.where(hit_hi, hi_b, lo_b)
+                    cls_out = np.where(hit_hi, np.where(hi_b >= C, _ABOVE, _INSIDE),
+                                       np.where(lo_b <= -C, _BELOW, _INSIDE)).astype(np.int8)
+                    out = S[block]
+                    cls[out] = cls_out
+                    theta[out] = th_out
+                    ci = cls_out.astype(np.intp) + 2
+                    r_lo[out] = lo_tbl[ci]
+                    r_hi[out] = hi_tbl[ci]
+                    g += X[out].T @ th_out
+                    c0 -= float(th_out.sum())
+                    keep = ~block
+                    S, cS, thS = S[keep], cS[keep], new[keep]
                     continue
-                theta[S] = np.clip(th_star, lo, hi)
-                w, b = w_try, b_try
+                thS = np.clip(th_star, lo, hi)
             # The restricted system is solved exactly: check the fixed samples.
-            r = y - X @ w - b
-            tol_r = self._tol_r(w, b)
-            viol_in = (cls == _INSIDE) & (np.abs(r) > eps + tol_r)
-            viol_up = (cls == _ABOVE) & (r < eps - tol_r)
-            viol_lo = (cls == _BELOW) & (r > -eps + tol_r)
-            if S.size == 0 and self.icpt and abs(c0) > self.tol_theta * max(1.0, math.sqrt(self.n)):
+            self._residual(w, b, out=r)
+            tol_r = max(tol_r0, self._round_r(w, b))
+            viol = r < r_lo - tol_r
+            viol |= r > r_hi + tol_r
+            if S.size == 0 and self.icpt and abs(c0) > tol_th * max(1.0, math.sqrt(n)):
                 # Unbalanced with no edge sample: samples sitting on the edge join it.
-                on_edge = np.abs(np.abs(r) - eps) <= tol_r
-                viol_in |= on_edge & (cls == _INSIDE)
-                viol_up |= on_edge & (cls == _ABOVE)
-                viol_lo |= on_edge & (cls == _BELOW)
-            if not (viol_in.any() or viol_up.any() or viol_lo.any()):
+                viol |= np.abs(np.abs(r) - eps) <= tol_r
+            rel = np.flatnonzero(viol)
+            if rel.size == 0:
+                theta[S] = thS
                 return w, b, theta
-            cls[viol_in] = np.where(r[viol_in] > 0, _EDGE_UP, _EDGE_LO)
-            cls[viol_up] = _EDGE_UP
-            cls[viol_lo] = _EDGE_LO
+            th_rel = theta[rel]
+            cr = cls[rel]
+            new_c = np.where(cr == _ABOVE, _EDGE_UP,
+                             np.where(cr == _BELOW, _EDGE_LO,
+                                      np.where(r[rel] > 0, _EDGE_UP, _EDGE_LO))).astype(np.int8)
+            cls[rel] = new_c
+            theta[rel] = 0.0
+            r_lo[rel] = -np.inf
+            r_hi[rel] = np.inf
+            g -= X[rel].T @ th_rel
+            c0 += float(th_rel.sum())
+            S = np.concatenate([S, rel])
+            cS = np.concatenate([cS, new_c])
+            thS = np.concatenate([thS, th_rel])
         return None
 
     # ---- KKT measure
     def kkt(self, w, b, theta) -> tuple[float, float]:
-        """(scale-free KKT violation, rounding floor of it)."""
-        X, y, C, eps = self.X, self.y, self.C, self.eps
-        r = y - X @ w - b
-        zero = theta == 0.0
-        full_up = theta >= C
-        full_lo = theta <= -C
-        mid_up = (theta > 0) & ~full_up
-        mid_lo = (theta < 0) & ~full_lo
-        dist = np.zeros(self.n)
-        dist[zero] = np.maximum(np.abs(r[zero]) - eps, 0.0)
-        dist[full_up] = np.maximum(eps - r[full_up], 0.0)
-        dist[full_lo] = np.maximum(r[full_lo] + eps, 0.0)
-        dist[mid_up] = np.abs(r[mid_up] - eps)
-        dist[mid_lo] = np.abs(r[mid_lo] + eps)
-        v = float(dist.max()) / self.s_r
-        v = max(v, float(max(0.0, np.max(np.abs(theta)) - C)) / C)
+        """(scale-free KKT violation, rounding floor of it); see the module docstring."""
+        C, eps = self.C, self.eps
+        r = self._residual(w, b)
+        lower = np.where(theta > 0, eps, np.where(theta <= -C, -np.inf, -eps))
+        upper = np.where(theta < 0, -eps, np.where(theta >= C, np.inf, eps))
+        np.subtract(lower, r, out=lower)
+        np.subtract(r, upper, out=upper)
+        v = max(float(lower.max()), float(upper.max()), 0.0) / self.s_r
+        v = max(v, max(0.0, float(np.abs(theta).max()) - C) / C)
         if self.icpt:
             v = max(v, abs(float(theta.sum())) / (C * self.n))
-        stat = np.abs(w - X.T @ theta) / (C * self.col_abs + np.abs(w) + 1e-300)
-        v = max(v, float(stat.max()))
+        gap = float(np.abs(w - self._rmv(theta)).max())
+        v = max(v, gap / (C * float(self.col_abs.max()) + float(np.abs(w).max()) + 1e-300))
         return v, self._round_r(w, b) / self.s_r
 
     # ---- driver
     def _finish(self, w, b, theta, converged_hint: bool) -> LinearSVRResult:
-        X, y, C, eps = self.X, self.y, self.C, self.eps
+        C, eps = self.C, self.eps
         # Snap multipliers that rounding left a hair away from a bound.
         snap = 64 * _MACH * C
         theta = theta.copy()
         theta[np.abs(theta) <= snap] = 0.0
         theta[theta >= C - snap] = C
         theta[theta <= -C + snap] = -C
-        w = X.T @ theta
-        if self.icpt:
-            lo_b, hi_b = _intercept_interval(y - X @ w, eps)
-            if hi_b - lo_b > self._tol_r(w, b) and converged_hint:
+        if self.icpt and converged_hint:
+            lo_b, hi_b = _intercept_interval(self._residual(w, 0.0), eps)
+            if hi_b - lo_b > self._tol_r(w, b):
                 # b is not unique: take the midpoint of the optimal interval.
                 b_mid = 0.5 * (lo_b + hi_b)
-                r = y - X @ w - b_mid
+                r = self._residual(w, b_mid)
                 th_mid = np.where(r > eps, C, np.where(r < -eps, -C, 0.0))
-                w_mid = X.T @ th_mid
-                v_mid, _ = self.kkt(w_mid, b_mid, th_mid)
+                v_mid, _ = self.kkt(w, b_mid, th_mid)
                 v_cur, _ = self.kkt(w, b, theta)
                 if v_mid <= max(v_cur, self.tol):
-                    w, b, theta = w_mid, b_mid, th_mid
+                    b, theta = b_mid, th_mid
         viol, floor = self.kkt(w, b, theta)
         converged = viol <= max(self.tol, floor)
-        obj = float(0.5 * (w @ w) + C * np.maximum(np.abs(y - X @ w - b) - eps, 0.0).sum())
-        if self.progress is not None:
-            self.progress(1.0, "converged" if converged else "stopped (not converged)")
+        r = self._residual(w, b)
+        np.abs(r, out=r)
+        r -= eps
+        np.maximum(r, 0.0, out=r)
+        obj = float(0.5 * (w @ w) + C * r.sum())
         return LinearSVRResult(
             coef=w, intercept=float(b), objective=obj, dual_coef=theta,
             n_support=int(np.count_nonzero(theta)), iterations=self.iterations,
             converged=bool(converged), kkt_violation=float(viol),
         )
 
+    def _least_squares(self) -> np.ndarray:
+        """Ridge-stabilized least-squares fit (w[, b]) through the normal equations."""
+        X, y, d, p = self.X, self.y, self.d, self.p
+        G = np.empty((p, p))
+        self._gram(X, X, G[:d, :d])
+        rhs = np.empty(p)
+        rhs[:d] = self._rmv(y)
+        if self.icpt:
+            cs = X.sum(axis=0)
+            G[:d, d] = cs
+            G[d, :d] = cs
+            G[d, d] = self.n
+            rhs[d] = y.sum()
+        G.flat[:: p + 1] *= 1.0 + 1e-10
+        return _spd_solve(G, rhs)
+
     def run(self) -> LinearSVRResult:
-        X, y, C, eps, n = self.X, self.y, self.C, self.eps, self.n
-        w = np.zeros(self.d)
-        b = float(np.median(y)) if self.icpt else 0.0
-        mu = self.s_r
+        n, p, eps = self.n, self.p, self.eps
+        # Start from least squares; the first band holds about half the samples.
+        z = self._least_squares()
+        w = z[: self.d].copy()
+        b = float(z[self.d]) if self.icpt else 0.0
+        r = self._residual(w, b)
+        dist = np.abs(r)
+        dist -= eps
+        np.abs(dist, out=dist)
+        mu = max(2.0 * float(np.median(dist)), 1e-6 * self.s_r)
         mu_min = 1e-13 * self.s_r
-        n_stages = math.log(mu / mu_min) / math.log(10.0)
+        n_stages = max(math.log10(mu / mu_min) / 2.0, 1.0)
         stage = 0
-        best = None
+        m_prev = n
+        gate = 2 * p + 2            # polish once the band is this small
+        target = p + 2              # the next mu aims at about this many band samples
+        stuck_tries = 0
+        theta_s = np.zeros(n)
+        B = None
         while True:
-            self.fraction = stage / (n_stages + 1)
-            w, b, r, q_up, q_lo, _ = self._newton_stage(w, b, mu, 30)
-            theta_s = C * (q_up - q_lo)
-            best = (w, b, theta_s)
-            in_band = ((q_up > 0) & (q_up < 1)) | ((q_lo > 0) & (q_lo < 1))
-            m = int(in_band.sum())
+            self.fraction = min(stage / (n_stages + 1), 0.95)
+            w, b, r, theta_s, above, below, B = self._newton_stage(
+                w, b, r, mu, 30, hint=B if stage > 0 else None)
+            self._residual(w, b, out=r)      # refresh (the stage updates r incrementally)
+            m = B.size
             last = mu <= mu_min or self.iterations >= self.max_iter
-            if m <= max(2 * self.p, n // 2) or mu <= 1e-6 * self.s_r or last:
+            # Band not shrinking with mu: many samples sit exactly on the edges
+            # (degenerate data); try the polish on the whole band, briefly.
+            stuck = stage > 0 and m > gate and m > 0.5 * m_prev and stuck_tries < 2
+            if m <= gate or stuck or last:
                 cls = np.zeros(n, dtype=np.int8)
-                cls[q_up >= 1.0] = _ABOVE
-                cls[q_lo >= 1.0] = _BELOW
-                up_edge = in_band & (r >= 0)
-                cls[up_edge] = _EDGE_UP
-                cls[in_band & ~up_edge] = _EDGE_LO
-                budget = 50 if last else 3 * self.p + 10
+                cls[above] = _ABOVE
+                cls[below] = _BELOW
+                cls[B] = np.where(r[B] >= 0, _EDGE_UP, _EDGE_LO)
+                if last:
+                    budget = self.max_iter
+                elif stuck:
+                    stuck_tries += 1
+                    budget = 4
+                else:
+                    budget = m + p + 10
                 out = self._active_set(cls, theta_s, budget)
                 if out is not None:
                     return self._finish(*out, converged_hint=True)
             if last:
                 break
-            mu *= 0.1
+            # Next band: aim at ~target samples, shrinking mu by 10 to 100 per stage.
+            np.abs(r, out=dist)
+            dist -= eps
+            np.abs(dist, out=dist)
+            k = min(target, n - 1)
+            guess = 2.0 * float(np.partition(dist, k)[k])
+            mu_next = min(max(guess, 0.01 * mu), 0.1 * mu)
+            m_prev = max(m, 1)
+            mu = max(mu_next, mu_min)
             stage += 1
-        w, b, theta_s = best
-        return self._finish(w, b, theta_s, converged_hint=False)
+        # Budget exhausted: report the smoothed point, with coef = X.T @ theta.
+        return self._finish(self._rmv(theta_s), b, theta_s, converged_hint=False)
 
 
 def fit_linear_svr(X, y, *, C=1.0, epsilon=0.1, fit_intercept=True, tol=1e-10,
@@ -565,20 +819,35 @@ def fit_linear_svr(X, y, *, C=1.0, epsilon=0.1, fit_intercept=True, tol=1e-10,
 
     Parameters
     ----------
-    X, y : (n, d) and (n,) arrays of finite numbers.
+    X, y : (n, d) and (n,) arrays of finite numbers (n >= 1, d >= 1).
     C : float > 0, weight of the epsilon-insensitive loss.
     epsilon : float >= 0, half-width of the tube.
     fit_intercept : fit ``b`` (unregularized); if False ``b = 0``.
-    tol : KKT tolerance (scale-free; see "Convergence test" in the module docstring).
+    tol : KKT tolerance, scale-free (see "Convergence test" in the module
+        docstring).
     max_iter : budget of iterations (Newton steps plus active-set steps).
-    cancel : object with ``is_set()``, checked every iteration; raises
-        :class:`auvtui.errors.Cancelled` when set.
-    progress : ``progress(fraction, message)`` called once per iteration
-        (and once more with fraction 1.0 at the end).
+    cancel : optional object with ``is_set()`` (e.g. ``threading.Event``),
+        checked before every iteration; raises :class:`auvtui.errors.Cancelled`
+        when set.
+    progress : optional ``progress(fraction, message)``, called once per
+        iteration; ``fraction`` in [0, 1) is a rough estimate of the work done.
+
+    Returns
+    -------
+    LinearSVRResult.  When ``b`` is not unique it is the midpoint of the
+    optimal interval (e.g. ``w = 0`` and ``b = (max(y) + min(y)) / 2`` when the
+    whole sample fits inside the tube).
+
+    Raises
+    ------
+    InputError for bad arguments, Cancelled when ``cancel`` is set.
     """
     Xa, ya, Cf, ef = _validate(X, y, C, epsilon)
     if isinstance(tol, bool) or not isinstance(tol, numbers.Real) or not (math.isfinite(tol) and tol > 0):
         raise InputError(f"got {tol!r}", field="tol", allowed="finite number > 0")
+    if not isinstance(fit_intercept, (bool, np.bool_)):
+        raise InputError(f"must be True or False, got {fit_intercept!r}", field="fit_intercept",
+                         allowed="True or False")
     if isinstance(max_iter, bool) or not isinstance(max_iter, numbers.Integral) or max_iter < 1:
         raise InputError(f"got {max_iter!r}", field="max_iter", allowed="integer >= 1")
     if cancel is not None and not callable(getattr(cancel, "is_set", None)):
