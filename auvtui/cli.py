@@ -87,6 +87,8 @@ class _ProgressLine:
 
 
 def _check_out_dir(out: Path, force: bool) -> None:
+    """Refuse a bad --out before any work: not a folder, not empty (without
+    --force), or a place where no folder can be made or written."""
     from .errors import InputError
 
     if out.exists() and not out.is_dir():
@@ -95,6 +97,10 @@ def _check_out_dir(out: Path, force: bool) -> None:
     if out.is_dir() and any(out.iterdir()) and not force:
         raise InputError(f"{out} is not empty; nothing was written", field="--out",
                          allowed="a new or empty folder, or --force to replace files in it")
+    parent = out if out.is_dir() else next((p for p in out.absolute().parents if p.exists()), None)
+    if parent is None or not parent.is_dir() or not os.access(parent, os.W_OK | os.X_OK):
+        raise InputError(f"cannot create or write {out}", field="--out",
+                         allowed="a folder in a writable place")
 
 
 def _write_outputs(out: Path, res, report: str) -> list[Path]:
@@ -103,6 +109,12 @@ def _write_outputs(out: Path, res, report: str) -> list[Path]:
     from .session import save_session
 
     out.mkdir(parents=True, exist_ok=True)
+    # with --force: time series of an earlier run with other maneuvers must not linger
+    for sub in ("training", "validation"):
+        folder = out / sub
+        if folder.is_dir():
+            for old in folder.glob("*.csv"):
+                old.unlink()
     written = []
     for name, content in output_files(res, report).items():
         path = out / name
@@ -155,6 +167,11 @@ def run_batch(args) -> int:
         return 1
     except OSError as exc:
         _error(f"{getattr(exc, 'filename', '') or ''}: {exc.strerror or exc}")
+        return 1
+    except Exception as exc:  # noqa: BLE001 - a bug: one line, the traceback on request
+        if os.environ.get("AUVTUI_DEBUG"):
+            raise
+        _error(f"internal error: {type(exc).__name__}: {exc} (set AUVTUI_DEBUG=1 for the traceback)")
         return 1
 
 

@@ -102,6 +102,18 @@ def _central4(x: np.ndarray, h: float):
     return (-x[4:] + 8 * x[3:-1] - 8 * x[1:-3] + x[:-4]) / (12 * h)
 
 
+def savgol_window_samples(window_s: float, dt: float, order: int) -> int:
+    """The odd number of samples of a Savitzky-Golay window of ``window_s`` seconds;
+    raises InputError when it is too short for the polynomial order."""
+    win = int(round(window_s / dt)) | 1
+    need = max(5, order + 2)
+    if win < need:
+        raise InputError(f"window of {window_s:g} s is {win} samples at dt = {dt:g} s, too short "
+                         f"for order {order}", field="identification.savgol_window_s",
+                         allowed=f"a window of at least {need} samples ({need * dt:g} s)")
+    return win
+
+
 def estimate_accelerations(result: SimResult, method: str, window_s: float = 0.5,
                            order: int = 4) -> tuple[np.ndarray, np.ndarray]:
     """(states aligned with the estimate (m, 14), accelerations (m, 5)), SI."""
@@ -115,11 +127,7 @@ def estimate_accelerations(result: SimResult, method: str, window_s: float = 0.5
     if method == "measured":
         return X, result.accelerations
     if method == "savgol":
-        win = int(round(window_s / h)) | 1
-        if win <= order + 1 or win < 5:
-            raise InputError(f"window of {window_s:g} s is {win} samples, too short for order {order}",
-                             field="identification.savgol_window_s",
-                             allowed=f"a window longer than {(order + 2) * h:g} s")
+        win = savgol_window_samples(window_s, h, order)
         if win > len(X):
             raise InputError(f"window of {window_s:g} s is longer than the run",
                              field="identification.savgol_window_s")
@@ -274,6 +282,12 @@ def identify(results: Sequence[SimResult], vehicle, options: IdentifyOptions = I
             raise InputError(f"unknown coefficient name {name!r}", field="identification.terms",
                              allowed=", ".join(TERM_BY_NAME))
     data = prime_data(results, options.derivatives, options.savgol_window_s, options.savgol_order)
+    most_terms = max(len(_term_names(options, d)) for d in options.dofs)
+    if data.n < max(20, 2 * most_terms + 2):
+        raise InputError(f"{data.n} samples per equation are too few to identify "
+                         f"{most_terms} coefficients", field="training",
+                         allowed="longer or more maneuvers (at least 20 samples, and twice the "
+                         "number of coefficients)")
     # targets need the speed of each sample: pool per speed (prime targets depend on U only via m g h / U^2)
     if len(speeds) == 1:
         T = targets(data, vehicle, results[0].speed)
@@ -315,17 +329,23 @@ def identify(results: Sequence[SimResult], vehicle, options: IdentifyOptions = I
             cond = math.nan
             vifs = np.full(len(names), np.nan)
             note = "no term of this equation is excited by the training data"
-        force = X @ values
+        failed = diag is not None and (not diag.converged or not np.all(np.isfinite(values)))
+        if failed:
+            note = (f"the {diag.solver} fit did not converge (try a smaller C or a larger "
+                    "epsilon): its values are not estimates")
+        force = X @ np.where(np.isfinite(values), values, 0.0)
         total = float(np.sqrt(np.mean(force ** 2)))
         for k, name in enumerate(names):
             term = TERM_BY_NAME[name]
             part = float(np.sqrt(np.mean((X[:, k] * values[k]) ** 2)))
-            share = 100.0 * part / total if total > 0 else 0.0
+            share = 100.0 * part / total if total > 0 and math.isfinite(part) else 0.0
             if k in const:
                 excited_k = bool(excited)
                 reason = "constant at constant speed: fitted as the intercept"
-                ok = excited_k and share >= options.share_threshold_pct
-                if not ok:
+                ok = excited_k and not failed and share >= options.share_threshold_pct
+                if failed:
+                    reason = "the fit did not converge"
+                elif not ok:
                     reason = (f"share {share:.2g} % < {options.share_threshold_pct:g} % "
                               "(fitted as the intercept)")
                 vif_k = math.nan
@@ -335,7 +355,10 @@ def identify(results: Sequence[SimResult], vehicle, options: IdentifyOptions = I
                 if not excited_k:
                     reason = f"not excited: regressor {term.regressor} is zero in the training data"
                     ok = False
-                elif share < options.share_threshold_pct:
+                elif failed:
+                    reason = "the fit did not converge"
+                    ok = False
+                elif not share >= options.share_threshold_pct:
                     reason = f"share {share:.2g} % < {options.share_threshold_pct:g} %"
                     ok = False
                 elif not vif_k <= options.vif_threshold:

@@ -30,6 +30,8 @@ from .dynamics import STATE_INDEX, SURFACES
 from .errors import InputError
 
 SIDES = ("starboard", "port")
+MIN_HOLD_S = 0.1     # shortest multi-step hold: faster switching only chatters the servo
+MAX_LEVELS = 21
 PITCH_FIRST = ("dive", "rise")
 
 
@@ -325,6 +327,10 @@ class Schedule(Maneuver):
         if any(b <= a for a, b in zip(times, times[1:])):
             raise InputError("times must increase", field="times_s",
                              allowed="strictly increasing times in s")
+        if times[-1] >= self.duration_s:
+            raise InputError(f"time {times[-1]:g} s is not before the end of the run "
+                             f"({self.duration_s:g} s)", field=f"times_s[{len(times) - 1}]",
+                             allowed="times below duration_s")
         for surface, values in self._values().items():
             key = f"{surface}_deg"
             if not values:
@@ -349,7 +355,8 @@ class MultiStep(Maneuver):
     """Multi-step / pseudo-random binary input: each listed surface holds a random
     level for a random time in [hold_min_s, hold_max_s], seeded. ``levels`` = 2 is
     a PRBS of +-amplitude; more levels are spread evenly over [-amplitude, amplitude]
-    (0 excluded when even). Surfaces draw independent sequences from ``seed``."""
+    (so an odd count includes 0: 3 levels are -A, 0, +A). Consecutive holds differ.
+    Surfaces draw independent sequences from ``seed``."""
 
     type: ClassVar[str] = "multistep"
     surfaces: tuple[str, ...] = ("rudder",)
@@ -370,11 +377,19 @@ class MultiStep(Maneuver):
             raise InputError("no surface given", field="surfaces", allowed=", ".join(SURFACES))
         for k, s in enumerate(self.surfaces):
             _choice(s, f"surfaces[{k}]", SURFACES)
+            if s in self.surfaces[:k]:
+                raise InputError(f"{s} is listed twice", field=f"surfaces[{k}]",
+                                 allowed="each surface at most once")
             _check_surface(vehicle, s, self.amplitude_deg, "amplitude_deg")
         _num(self.amplitude_deg, "amplitude_deg", lo=0.0, lo_open=True, hi=90)
         _int(self.levels, "levels", lo=2)
-        lo = _num(self.hold_min_s, "hold_min_s", lo=0.0, lo_open=True)
-        hi = _num(self.hold_max_s, "hold_max_s", lo=0.0, lo_open=True)
+        if self.levels > MAX_LEVELS:
+            raise InputError(f"{self.levels} levels is too many", field="levels",
+                             allowed=f"2 to {MAX_LEVELS}")
+        lo = _num(self.hold_min_s, "hold_min_s", lo=MIN_HOLD_S,
+                  allowed=f"a hold time >= {MIN_HOLD_S:g} s")
+        hi = _num(self.hold_max_s, "hold_max_s", lo=MIN_HOLD_S,
+                  allowed=f"a hold time >= {MIN_HOLD_S:g} s")
         if hi < lo:
             raise InputError("hold_max_s is below hold_min_s", field="hold_max_s",
                              allowed=f">= hold_min_s ({lo:g})")
@@ -384,11 +399,7 @@ class MultiStep(Maneuver):
     def sequence(self, surface_number: int) -> list[tuple[float, float]]:
         """(time, deflection rad) switch list of the k-th surface."""
         rng = np.random.default_rng([self.seed, surface_number])
-        if self.levels == 2:
-            levels = np.array([-1.0, 1.0])
-        else:
-            levels = np.linspace(-1.0, 1.0, self.levels)
-            levels = levels[np.abs(levels) > 1e-12]
+        levels = np.linspace(-1.0, 1.0, self.levels)
         amp = math.radians(self.amplitude_deg)
         out = []
         t = self.start_s
@@ -417,7 +428,7 @@ def maneuver_from_dict(data: Any) -> Maneuver:
         raise InputError(f"expected a mapping, got {type(data).__name__}",
                          allowed="a mapping with a 'type' key")
     kind = data.get("type")
-    if kind not in MANEUVER_TYPES:
+    if not isinstance(kind, str) or kind not in MANEUVER_TYPES:
         raise InputError(f"unknown maneuver type {kind!r}", field="type",
                          allowed=", ".join(MANEUVER_TYPES))
     cls = MANEUVER_TYPES[kind]

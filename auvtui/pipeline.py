@@ -11,7 +11,7 @@ import time
 from dataclasses import dataclass, field
 from typing import Callable
 
-from .errors import Cancelled
+from .errors import Cancelled, InputError
 from .identify import Identification, identify
 from .sensitivity import SensitivityResult, sensitivity
 from .simulate import SimResult, measure, simulate_many
@@ -55,8 +55,17 @@ def _check(cancel) -> None:
 
 def run_session(session, progress: Progress | None = None, cancel=None, *,
                 with_sensitivity: bool = False) -> PipelineResult:
-    """Run ``session`` end to end. Raises InputError for a bad session,
-    SimulationError when the reference model diverges, Cancelled on cancel."""
+    """Run ``session`` end to end. Raises InputError for a bad session (naming the
+    session file), SimulationError when the reference model diverges, Cancelled on cancel."""
+    try:
+        return _run(session, progress, cancel, with_sensitivity)
+    except InputError as exc:
+        if exc.source is None and getattr(session, "source", None) is not None:
+            raise exc.with_context(source=str(session.source)) from None
+        raise
+
+
+def _run(session, progress, cancel, with_sensitivity) -> PipelineResult:
     timings: dict[str, float] = {}
     vehicle = session.validate()
     speed, dt = session.speed, session.dt

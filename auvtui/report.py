@@ -250,8 +250,17 @@ def output_files(res: PipelineResult, report_text: str) -> dict[str, str | objec
     files["results.yaml"] = "# auvtui results (see README 'Batch outputs')\n" + yaml.safe_dump(
         results_dict(res), sort_keys=False, width=100)
     ident: Vehicle = res.identified_vehicle
+    kept = [c.name for c in res.identification.coefficients.values() if not c.excited]
+    doc = ident.to_dict()
+    doc["description"] = (f"{res.vehicle.name} identified by auvtui from session "
+                          f"{res.session.name!r} ({', '.join(m.label() for m in res.session.training)}); "
+                          f"derivatives {res.identification.options.derivatives}, solver "
+                          f"{res.identification.options.solver}.")
+    doc["notes"] = ("Coefficients the training data did not excite keep the reference value: "
+                    + (", ".join(kept) if kept else "none") + ". Identifiable flags, shares and "
+                    "VIFs are in results.yaml. Reference vehicle notes: " + (res.vehicle.notes or "-"))
     files["identified-model.yaml"] = ("# Identified vehicle written by auvtui (prime units)\n"
-                                      + yaml.safe_dump(ident.to_dict(), sort_keys=False, width=100))
+                                      + yaml.safe_dump(doc, sort_keys=False, width=100))
     files["report.txt"] = report_text
     used = set()
     for k, r in enumerate(res.training):

@@ -9,8 +9,8 @@ maneuvers re-simulated (all runs in compiled batches):
 
 The response change of a run is 100 - fit % of the perturbed response against
 the unperturbed one, averaged over the signals psi, r, v, p, theta, w that move
-(a signal whose unperturbed RMS variation is below 1e-9 is skipped) and over the
-maneuvers; a run that diverges counts 100 %. Ranking by zero-value sensitivity
+(a signal whose unperturbed RMS variation is below 1e-9 is skipped), then over the
+maneuvers; a maneuver whose run diverges counts 100 %. Ranking by zero-value sensitivity
 gives the reduced model: the terms whose zero-value sensitivity reaches
 ``zero_threshold_pct`` (the zero-value model), plus those whose change-value
 sensitivity reaches ``change_threshold_pct`` (the change-value additions).
@@ -63,16 +63,21 @@ class SensitivityResult:
 
 
 def response_change(base: Sequence[SimResult], other: Sequence) -> float:
-    values = []
+    """Mean over maneuvers of the mean over moving signals of 100 - fit %; a
+    maneuver whose run diverged counts 100."""
+    per_maneuver = []
     for b, o in zip(base, other):
         if not isinstance(o, SimResult):
-            return 100.0
+            per_maneuver.append(100.0)
+            continue
+        values = []
         for name in SIGNALS:
             y = b[name]
             if np.sqrt(np.mean((y - y.mean()) ** 2)) < 1e-9:
                 continue
             values.append(min(100.0, 100.0 - fit_percent(y, o[name])))
-    return float(np.mean(values)) if values else 0.0
+        per_maneuver.append(float(np.mean(values)) if values else 0.0)
+    return float(np.mean(per_maneuver)) if per_maneuver else 0.0
 
 
 def sensitivity(vehicle, maneuvers: Sequence[Maneuver], speed: float, dt: float,

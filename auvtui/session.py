@@ -37,11 +37,12 @@ import yaml
 
 from .dynamics import DOFS, TERM_BY_NAME, TERMS
 from .errors import InputError
-from .identify import DERIVATIVE_METHODS, IdentifyOptions
+from .identify import DERIVATIVE_METHODS, IdentifyOptions, savgol_window_samples
 from .solvers import SOLVERS
+from .yamlfile import line_of, read_yaml
 from .maneuvers import (MANEUVER_TYPES, Maneuver, TurningCircle, Zigzag, maneuver_from_dict,
                         maneuver_static_check)
-from .simulate import DEFAULT_DT, NOISE_CHANNELS, speed_m_s
+from .simulate import DEFAULT_DT, NOISE_CHANNELS, check_steps, speed_m_s
 
 __all__ = [
     "DERIVATIVE_METHODS", "SOLVERS", "SESSION_VERSION", "IdentificationSettings", "Session",
@@ -54,6 +55,7 @@ SESSION_VERSION = 1
 MAX_DT = 0.05
 MAX_SPEED_M_S = 15.0
 MAX_SPEED_KN = 30.0
+MIN_SPEED_M_S = 0.1
 
 _TOP_KEYS = ("version", "name", "description", "vehicle", "speed_kn", "speed_m_s", "dt", "seed",
              "noise", "coefficient_overrides", "training", "validation", "identification")
@@ -157,10 +159,12 @@ class IdentificationSettings(IdentifyOptions):
         _choice(self.derivatives, "derivatives", DERIVATIVE_METHODS)
         _choice(self.solver, "solver", SOLVERS)
         if self.C is not None:
-            set_("C", _number(self.C, "C", lo=0.0, lo_open=True, allowed="null (solver default) or a number > 0"))
+            set_("C", _number(self.C, "C", lo=0.0, lo_open=True, hi=1e6,
+                              allowed="null (solver default) or a number, 0 < C <= 1e6"))
         if self.epsilon is not None:
-            set_("epsilon", _number(self.epsilon, "epsilon", lo=0.0,
-                                    allowed="null (solver default) or a number >= 0"))
+            set_("epsilon", _number(self.epsilon, "epsilon", lo=0.0, hi=0.5,
+                                    allowed="null (solver default) or a fraction of the target's "
+                                    "rms, 0 <= epsilon <= 0.5"))
         set_("ridge_alpha", _number(self.ridge_alpha, "ridge_alpha", lo=0.0, lo_open=True,
                                     allowed="a number > 0"))
         dofs = self.dofs
@@ -311,11 +315,12 @@ class Session:
             raise InputError("no speed given", field="speed_kn",
                              allowed="exactly one of speed_kn, speed_m_s")
         if kn is not None:
-            set_("speed_kn", _number(kn, "speed_kn", lo=0.0, lo_open=True, hi=MAX_SPEED_KN,
-                                     allowed=f"a speed in knots, 0 < speed_kn <= {MAX_SPEED_KN:g}"))
+            lo_kn = MIN_SPEED_M_S / 0.514444
+            set_("speed_kn", _number(kn, "speed_kn", lo=lo_kn, hi=MAX_SPEED_KN,
+                                     allowed=f"a speed in knots, {lo_kn:.2f} <= speed_kn <= {MAX_SPEED_KN:g}"))
         else:
-            set_("speed_m_s", _number(ms, "speed_m_s", lo=0.0, lo_open=True, hi=MAX_SPEED_M_S,
-                                      allowed=f"a speed in m/s, 0 < speed_m_s <= {MAX_SPEED_M_S:g}"))
+            set_("speed_m_s", _number(ms, "speed_m_s", lo=MIN_SPEED_M_S, hi=MAX_SPEED_M_S,
+                                      allowed=f"a speed in m/s, {MIN_SPEED_M_S:g} <= speed_m_s <= {MAX_SPEED_M_S:g}"))
         set_("dt", _number(self.dt, "dt", lo=0.0, lo_open=True, hi=MAX_DT + 1e-12,
                            allowed=f"a time step in s, 0 < dt <= {MAX_DT:g}"))
         set_("seed", _integer(self.seed, "seed", lo=0))
@@ -367,13 +372,7 @@ class Session:
         if not isinstance(ident, IdentificationSettings):
             raise InputError(f"expected identification settings, got {_describe(ident)}",
                              field="identification")
-        order = ident.savgol_order
-        min_window = max(2, order) * self.dt
-        if ident.savgol_window_s <= min_window:
-            raise InputError(f"window of {ident.savgol_window_s:g} s is too short for dt = "
-                             f"{self.dt:g} s and order {order}",
-                             field="identification.savgol_window_s",
-                             allowed=f"a window > max(2, savgol_order) x dt = {min_window:g} s")
+        savgol_window_samples(ident.savgol_window_s, self.dt, ident.savgol_order)
 
     # ---- derived ------------------------------------------------------------------
     @property
@@ -415,11 +414,11 @@ class Session:
                     m.validate(vehicle)
                 except InputError as exc:
                     raise exc.with_context(source=source, field_prefix=where) from None
-                steps = m.duration_s / self.dt
-                if round(steps) < 2:
-                    raise InputError(f"run of {m.duration_s:g} s has fewer than 2 steps of "
-                                     f"{self.dt:g} s", source=source, field=f"{where}.duration_s",
-                                     allowed="a duration well above dt")
+                try:
+                    check_steps(self.dt, m.duration_s)
+                except InputError as exc:
+                    raise InputError(exc.problem, source=source, field=f"{where}.duration_s",
+                                     allowed=exc.allowed) from None
         return vehicle
 
     # ---- conversion ---------------------------------------------------------------
@@ -555,61 +554,6 @@ def session_from_dict(data: Any, *, base_dir: Path | None = None,
     return Session(base_dir=base_dir, source=source, **kwargs)
 
 
-def _key_name(node: yaml.Node, constructor: yaml.constructor.SafeConstructor) -> str:
-    """The key as the constructed mapping has it (``1`` -> "1", ``yes`` -> "True")."""
-    if isinstance(node, yaml.ScalarNode):
-        try:
-            return str(constructor.construct_object(node))
-        except yaml.YAMLError:
-            return node.value
-    return f"<{node.id}>"
-
-
-def _line_map(root: yaml.Node) -> dict[str, int]:
-    """1-based start line of every dotted field path (``training[1].amplitude_deg``)
-    in a composed YAML document. Raises InputError on a duplicate key."""
-    lines: dict[str, int] = {}
-    active: set[int] = set()
-    constructor = yaml.constructor.SafeConstructor()
-
-    def walk(node: yaml.Node, path: str) -> None:
-        if id(node) in active:  # recursive alias
-            return
-        active.add(id(node))
-        if isinstance(node, yaml.MappingNode):
-            seen: set[str] = set()
-            for key_node, value_node in node.value:
-                key = _key_name(key_node, constructor)
-                here = f"{path}.{key}" if path else key
-                line = key_node.start_mark.line + 1
-                if key in seen and key != "<<":
-                    raise InputError(f"duplicate key {key!r}", field=here, line=line,
-                                     allowed="each key once per mapping")
-                seen.add(key)
-                lines.setdefault(here, line)
-                walk(value_node, here)
-        elif isinstance(node, yaml.SequenceNode):
-            for k, item in enumerate(node.value):
-                here = f"{path}[{k}]"
-                lines.setdefault(here, item.start_mark.line + 1)
-                walk(item, here)
-        active.discard(id(node))
-
-    lines["(top level)"] = root.start_mark.line + 1
-    walk(root, "")
-    return lines
-
-
-def _line_of(lines: Mapping[str, int], dotted: str | None) -> int | None:
-    """Line of ``dotted``, or of its nearest enclosing field that is in the file."""
-    while dotted:
-        if dotted in lines:
-            return lines[dotted]
-        cut = max(dotted.rfind("."), dotted.rfind("["))
-        dotted = dotted[:cut] if cut > 0 else ""
-    return None
-
-
 def _examples_root():
     return resources.files("auvtui.examples")
 
@@ -643,35 +587,14 @@ def load_session(ref: str | os.PathLike) -> Session:
         raise InputError("session file not found", source=source,
                          allowed="a path to a session file or a bundled example: "
                          + ", ".join(list_examples()))
-    try:
-        raw = path.read_bytes()
-    except OSError as exc:
-        raise InputError(f"cannot read file: {exc.strerror or exc}", source=source) from None
-    try:
-        text = raw.decode("utf-8")
-    except UnicodeDecodeError as exc:
-        raise InputError(f"not UTF-8 text (byte {exc.start})", source=source,
-                         allowed="a UTF-8 YAML file") from None
-    try:
-        root = yaml.compose(text, Loader=yaml.SafeLoader)
-        data = yaml.safe_load(text)
-    except yaml.YAMLError as exc:
-        mark = getattr(exc, "problem_mark", None) or getattr(exc, "context_mark", None)
-        problem = getattr(exc, "problem", None) or str(exc).splitlines()[0]
-        raise InputError(f"not valid YAML: {problem}", source=source,
-                         line=mark.line + 1 if mark else None,
-                         allowed="a YAML mapping (see the session file format)") from None
-    try:
-        lines = _line_map(root) if root is not None else {}
-    except InputError as exc:
-        raise exc.with_context(source=source) from None
+    data, lines = read_yaml(path, "session")
     try:
         session = session_from_dict(data, base_dir=path.absolute().parent, source=path)
         session.validate()
     except InputError as exc:
         if exc.source is not None and exc.source != source:
             raise  # an error inside the vehicle file names that file
-        raise exc.with_context(source=source, line=_line_of(lines, exc.field)) from None
+        raise exc.with_context(source=source, line=line_of(lines, exc.field)) from None
     return session
 
 

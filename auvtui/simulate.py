@@ -42,7 +42,7 @@ DEFAULT_DT = 0.02
 MAX_EVENTS = 4096
 
 # status codes of the compiled loop
-_OK, _NONFINITE, _ABSURD, _CANCELLED = 0, 1, 2, 3
+_OK, _NONFINITE, _ABSURD, _STALLED = 0, 1, 2, 3
 
 
 def speed_m_s(value: float, unit: str = "kn") -> float:
@@ -80,21 +80,52 @@ def _rk4(x, h, cmd, C, minv, phys, servo, k1, k2, k3, k4, tmp, out):
 
 
 @numba.njit(cache=_CACHE)
-def _commands(t, tiny, sched_t, sched_v, sched_n, zz_on, zz_amp, phase, cmd):
+def _commands(t, tiny, sched_t, sched_v, sched_n, cur, zz_on, zz_amp, phase, cmd):
+    """Commands at time t (right-continuous). ``cur[s]`` counts the schedule
+    entries of surface s already passed; time only moves forward, so the
+    cursor advances and each entry is looked at once."""
     for s in range(3):
         if zz_on[s] == 1:
             cmd[s] = phase[s] * zz_amp[s]
         else:
-            val = 0.0
-            for k in range(sched_n[s]):
-                if sched_t[s, k] <= t + tiny:
-                    val = sched_v[s, k]
-            cmd[s] = val
+            while cur[s] < sched_n[s] and sched_t[s, cur[s]] <= t + tiny:
+                cur[s] += 1
+            cmd[s] = sched_v[s, cur[s] - 1] if cur[s] > 0 else 0.0
 
 
 @numba.njit(cache=_CACHE)
 def _zz_g(x, s, zz_idx, zz_dir, zz_thr, phase, ref):
     return zz_dir[s] * phase[s] * (x[zz_idx[s]] - ref[s]) - zz_thr[s]
+
+
+@numba.njit(cache=_CACHE)
+def _locate(x, h, g0, g1, s, cmd, C, minv, phys, servo, k1, k2, k3, k4, tmp, xn,
+            zz_idx, zz_dir, zz_thr, phase, ref):
+    """Sub-step length in (0, h] where zigzag surface s's switch function crosses
+    zero: Illinois (regula falsi) on the RK4 sub-step; both bracket ends stay
+    valid and the iterate converges superlinearly. Overwrites xn."""
+    a, fa, b, fb = 0.0, g0, h, g1
+    side = 0
+    c = b
+    for it in range(100):
+        c = b - fb * (b - a) / (fb - fa)
+        _rk4(x, c, cmd, C, minv, phys, servo, k1, k2, k3, k4, tmp, xn)
+        fc = _zz_g(xn, s, zz_idx, zz_dir, zz_thr, phase, ref)
+        if not np.isfinite(fc):
+            return c
+        if fc >= 0.0:
+            b, fb = c, fc
+            if side == 1:
+                fa *= 0.5
+            side = 1
+        else:
+            a, fa = c, fc
+            if side == -1:
+                fb *= 0.5
+            side = -1
+        if abs(fc) <= 1e-15 * (1.0 + zz_thr[s]) or b - a <= 1e-15 * h:
+            break
+    return c
 
 
 @numba.njit(cache=_CACHE)
@@ -114,6 +145,9 @@ def _integrate(x0, dt, nsteps, C, minv, phys, servo, sched_t, sched_v, sched_n, 
     cmd = np.zeros(3)
     phase = np.zeros(3)
     ref = np.zeros(3)
+    g0s = np.zeros(3)
+    g1s = np.zeros(3)
+    cur = np.zeros(3, dtype=np.int64)
     execs = np.zeros(3, dtype=np.int64)
     started = np.zeros(3, dtype=np.int64)
     finished = np.zeros(3, dtype=np.int64)
@@ -127,7 +161,12 @@ def _integrate(x0, dt, nsteps, C, minv, phys, servo, sched_t, sched_v, sched_n, 
             phase[s] = 1.0
             execs[s] = 1
             ref[s] = x[zz_idx[s]]
-    _commands(0.0, tiny, sched_t, sched_v, sched_n, zz_on, zz_amp, phase, cmd)
+            if n_ev < EV.shape[0]:
+                EV[n_ev, 0] = 0.0
+                EV[n_ev, 1] = s
+                EV[n_ev, 2] = zz_amp[s]
+                n_ev += 1
+    _commands(0.0, tiny, sched_t, sched_v, sched_n, cur, zz_on, zz_amp, phase, cmd)
     for i in range(14):
         X[0, i] = x[i]
     for s in range(3):
@@ -135,54 +174,41 @@ def _integrate(x0, dt, nsteps, C, minv, phys, servo, sched_t, sched_v, sched_n, 
     t = 0.0
     for step in range(nsteps):
         t_end = (step + 1) * dt
+        substeps = 0
         while t_end - t > tiny:
-            _commands(t, tiny, sched_t, sched_v, sched_n, zz_on, zz_amp, phase, cmd)
-            h = t_end - t
-            # earliest known-time event inside (t, t + h)
+            substeps += 1
+            if substeps > 1000:
+                return _STALLED, step + 1, 0, n_ev
+            _commands(t, tiny, sched_t, sched_v, sched_n, cur, zz_on, zz_amp, phase, cmd)
+            # earliest known-time event inside (t, t_end)
             t_ev = t_end
             for s in range(3):
                 if zz_on[s] == 1:
                     if started[s] == 0 and zz_t0[s] > t + tiny and zz_t0[s] < t_ev - tiny:
                         t_ev = zz_t0[s]
-                else:
-                    for k in range(sched_n[s]):
-                        tk = sched_t[s, k]
-                        if tk > t + tiny and tk < t_ev - tiny:
-                            t_ev = tk
+                elif cur[s] < sched_n[s]:
+                    tk = sched_t[s, cur[s]]
+                    if tk < t_ev - tiny:
+                        t_ev = tk
             h = t_ev - t
             _rk4(x, h, cmd, C, minv, phys, servo, k1, k2, k3, k4, tmp, xn)
-            # state events: zigzag reversals, earliest first
+            for i in range(14):
+                if not np.isfinite(xn[i]):
+                    return _NONFINITE, step + 1, i, n_ev
+            # state events: zigzag reversals, earliest first (switch functions of
+            # every surface are taken from the full sub-step before any search)
+            for s in range(3):
+                g0s[s] = _zz_g(x, s, zz_idx, zz_dir, zz_thr, phase, ref)
+                g1s[s] = _zz_g(xn, s, zz_idx, zz_dir, zz_thr, phase, ref)
             s_hit = -1
             h_hit = h
             for s in range(3):
                 if zz_on[s] == 1 and started[s] == 1 and finished[s] == 0:
-                    g0 = _zz_g(x, s, zz_idx, zz_dir, zz_thr, phase, ref)
-                    g1 = _zz_g(xn, s, zz_idx, zz_dir, zz_thr, phase, ref)
-                    if g0 < 0.0 and g1 >= 0.0:
-                        # Illinois (regula falsi) on the sub-step length; both bracket
-                        # ends stay valid, the iterate c converges superlinearly
-                        a, fa, b, fb = 0.0, g0, h, g1
-                        side = 0
-                        c = b
-                        for it in range(100):
-                            c = b - fb * (b - a) / (fb - fa)
-                            _rk4(x, c, cmd, C, minv, phys, servo, k1, k2, k3, k4, tmp, xn)
-                            fc = _zz_g(xn, s, zz_idx, zz_dir, zz_thr, phase, ref)
-                            if fc >= 0.0:
-                                b, fb = c, fc
-                                if side == 1:
-                                    fa *= 0.5
-                                side = 1
-                            else:
-                                a, fa = c, fc
-                                if side == -1:
-                                    fb *= 0.5
-                                side = -1
-                            if abs(fc) <= 1e-15 * (1.0 + zz_thr[s]) or b - a <= 1e-15 * h:
-                                break
-                        b = c
-                        if b < h_hit:
-                            h_hit = b
+                    if g0s[s] < 0.0 and g1s[s] >= 0.0:
+                        c = _locate(x, h, g0s[s], g1s[s], s, cmd, C, minv, phys, servo, k1, k2, k3,
+                                    k4, tmp, xn, zz_idx, zz_dir, zz_thr, phase, ref)
+                        if c < h_hit:
+                            h_hit = c
                             s_hit = s
             if s_hit >= 0:
                 h = h_hit
@@ -215,15 +241,12 @@ def _integrate(x0, dt, nsteps, C, minv, phys, servo, sched_t, sched_v, sched_n, 
             for i in range(14):
                 x[i] = xn[i]
         t = t_end
-        _commands(t, tiny, sched_t, sched_v, sched_n, zz_on, zz_amp, phase, cmd)
+        _commands(t, tiny, sched_t, sched_v, sched_n, cur, zz_on, zz_amp, phase, cmd)
         for i in range(14):
             X[step + 1, i] = x[i]
         for s in range(3):
             CMD[step + 1, s] = cmd[s]
         # divergence checks
-        for i in range(14):
-            if not np.isfinite(x[i]):
-                return _NONFINITE, step + 1, i, n_ev
         for i in range(2):
             if abs(x[i]) > 10.0 * u:
                 return _ABSURD, step + 1, i, n_ev
@@ -308,7 +331,7 @@ def _program_arrays(prog: Program) -> tuple:
             prog.zz_t0, prog.zz_amp, prog.zz_thr, prog.zz_dir)
 
 
-def _check_dt(dt: float, duration: float) -> int:
+def check_steps(dt: float, duration: float) -> int:
     if isinstance(dt, bool) or not isinstance(dt, (int, float)) or not math.isfinite(dt) or dt <= 0:
         raise InputError(f"time step must be positive, got {dt!r}", field="dt",
                          allowed="0 < dt <= 0.05 s")
@@ -330,10 +353,16 @@ def _raise_status(status: int, step: int, index: int, dt: float, X: np.ndarray, 
     t = step * dt
     name = STATES[index]
     value = X[step, index]
+    if status == _NONFINITE:
+        raise SimulationError(f"{label}: simulation diverged at t = {t:.2f} s: {name} became "
+                              "non-finite")
     if name in ("phi", "theta", "psi"):
         shown = f"{name} = {math.degrees(value):.1f} deg"
     else:
         shown = f"{name} = {value:.4g}"
+    if status == _STALLED:
+        raise SimulationError(f"{label}: simulation stalled at t = {t:.2f} s: more than 1000 "
+                              "command switches inside one time step (the model chatters)")
     reason = {
         _NONFINITE: "became non-finite",
         _ABSURD: "left the physical range",
@@ -353,14 +382,18 @@ def initial_state(z0: float = 0.0, psi0: float = 0.0) -> np.ndarray:
     return x0
 
 
-def simulate(vehicle, maneuver: Maneuver, speed: float, dt: float = DEFAULT_DT,
-             x0: np.ndarray | None = None) -> SimResult:
-    """Simulate ``maneuver`` with ``vehicle`` at constant surge ``speed`` (m/s)."""
+def _check_speed(speed) -> None:
     if not (isinstance(speed, (int, float)) and math.isfinite(speed) and speed > 0):
         raise InputError(f"speed must be positive, got {speed!r}", field="speed",
                          allowed="a speed > 0")
+
+
+def simulate(vehicle, maneuver: Maneuver, speed: float, dt: float = DEFAULT_DT,
+             x0: np.ndarray | None = None) -> SimResult:
+    """Simulate ``maneuver`` with ``vehicle`` at constant surge ``speed`` (m/s)."""
+    _check_speed(speed)
     prog = maneuver.program(vehicle)
-    n = _check_dt(dt, prog.duration)
+    n = check_steps(dt, prog.duration)
     params = kernel_params(vehicle, speed)
     phys = np.concatenate([params.phys, [vehicle.L]])
     X = np.empty((n + 1, N_STATES))
@@ -406,9 +439,11 @@ def simulate_many(runs: Sequence[tuple], dt: float = DEFAULT_DT,
         if cancel is not None and cancel.is_set():
             raise Cancelled("simulation cancelled")
         batch = runs[start:start + chunk]
+        for run in batch:
+            _check_speed(run[2])
         progs = [run[3] if len(run) > 3 else run[1].program(run[0]) for run in batch]
         batch = [run[:3] for run in batch]
-        ns = [_check_dt(dt, p.duration) for p in progs]
+        ns = [check_steps(dt, p.duration) for p in progs]
         nmax = max(ns)
         params = [kernel_params(v, s) for v, _, s in batch]
         R = len(batch)

@@ -82,7 +82,7 @@ Convergence test (``tol``)
   residuals that ``theta_i`` allows (``|r| <= eps`` for ``theta_i = 0``,
   ``r = eps`` for ``0 < theta_i < C``, ``r >= eps`` for ``theta_i = C``,
   mirrored for negative ``theta_i``) and ``s_r`` is a robust scale of ``y``:
-  ``max(1.4826 * median(|y - median(y)|), eps)`` (the mean absolute deviation
+  ``max(1.4826 * median(|y - median(y)|), eps)`` (upper medians; the mean absolute deviation
   if the median one is 0, ``max(max|y|, 1)`` if that is 0 too);
 * ``max(0, max_i |theta_i| - C) / C`` (always 0 by construction);
 * ``|sum_i theta_i| / (C n)`` (with an intercept);
@@ -92,8 +92,9 @@ These are invariant to scaling ``X``, ``y`` and ``C`` consistently.  The fit
 has ``converged`` when ``kkt_violation <= max(tol, rounding level)``, where the
 rounding level is ``64 * machine_eps * (max|y| + sum_j max_i|x_ij| |w_j| +
 |b|) / s_r`` (the accuracy residuals can be computed with).  The same tolerance
-decides, inside the polish, whether a residual (``tol * s_r``) or a
-``theta_i`` (``tol * C``) violates its set.  With the default ``tol=1e-10``
+decides, inside the polish, whether a residual (``tol * s_r``) contradicts its
+set; a ``theta_i`` beyond its bound by more than rounding (``64 * machine_eps *
+C``) always stops the step at that bound.  With the default ``tol=1e-10``
 the returned point is the exact optimum up to floating-point rounding;
 ``converged=False`` (only if ``max_iter`` runs out) returns the best smoothed
 point, which is close to but not exactly optimal.
@@ -224,10 +225,17 @@ def _intercept_interval(s: np.ndarray, eps: float) -> tuple[float, float]:
     return float(part[n - 1]), float(part[n])
 
 
+def _median(a: np.ndarray) -> float:
+    """The upper median (a scale heuristic: no averaging of the middle pair)."""
+    k = a.shape[0] // 2
+    return float(np.partition(a, k)[k])
+
+
 def _residual_scale(y: np.ndarray, eps: float) -> float:
     """Robust scale of y used to make tolerances scale-free (module docstring)."""
-    dev = np.abs(y - np.median(y))
-    s = 1.4826 * float(np.median(dev))
+    dev = y - _median(y)
+    np.abs(dev, out=dev)
+    s = 1.4826 * _median(dev)
     if s <= 0.0:
         s = float(dev.mean())
     s = max(s, eps)
@@ -266,8 +274,47 @@ _BLAS_SERIAL = 8192
 # Large-array arithmetic below uses explicit ``out=`` buffers: expressions that
 # build large temporaries were measurably slower here.
 
+#
+# Shrinking: once the band is small, samples far from both tube edges keep
+# their multiplier (0 inside, +-C outside) for the rest of the fit.  Problems
+# with at least _SHRINK_MIN_N samples then continue on the samples within
+# _SHRINK_MARGIN * mu of an edge, the others entering only through constant
+# terms of the gradient; the exact polish that follows is checked on all
+# samples, so a wrong guess costs time, never exactness.
+_SHRINK_MIN_N = 20_000
+_SHRINK_MARGIN = 10.0
+
+
+class _Budget:
+    """Iteration count, cancel event and progress callback, shared by the
+    solver and its shrunk copies."""
+
+    def __init__(self, max_iter, cancel, progress):
+        self.iterations = 0
+        self.max_iter = max_iter
+        self.cancel = cancel
+        self.progress = progress
+        self.fraction = 0.0
+
+    def tick(self, message: str) -> bool:
+        """Count one iteration; False when the budget is exhausted."""
+        if self.cancel is not None and self.cancel.is_set():
+            raise Cancelled("linear SVR fit cancelled")
+        if self.iterations >= self.max_iter:
+            return False
+        self.iterations += 1
+        if self.progress is not None:
+            self.progress(min(self.fraction, 0.99), message)
+        return True
+
+    @property
+    def exhausted(self) -> bool:
+        return self.iterations >= self.max_iter
+
+
 class _Solver:
-    def __init__(self, X, y, C, eps, fit_intercept, tol, max_iter, cancel, progress):
+    def __init__(self, X, y, C, eps, fit_intercept, tol, budget: _Budget, *,
+                 s_r=None, g_off=None, s_off=0.0, child=False):
         # Column-major: fast (blocked) matrix-vector products; row gathers are as fast.
         self.Xf = np.asfortranarray(X)
         self.X = self.Xf
@@ -275,14 +322,17 @@ class _Solver:
         self.n, self.d = X.shape
         self.icpt = bool(fit_intercept)
         self.tol = tol
-        self.max_iter = max_iter
-        self.cancel = cancel
-        self.progress = progress
-        self.iterations = 0
-        self.fraction = 0.0
-        self.s_r = _residual_scale(y, eps)
+        self.budget = budget
+        self._tick = budget.tick
+        # Constant gradient terms of the samples fixed by shrinking:
+        # g_off = sum x_i theta_i and s_off = sum theta_i over those samples.
+        self.g_off = np.zeros(self.d) if g_off is None else g_off
+        self.s_off = float(s_off)
+        self.child = child
+        self.shrink = True
+        self.s_r = _residual_scale(y, eps) if s_r is None else s_r
         self.ymax = float(np.max(np.abs(y)))
-        absX = np.abs(X)
+        absX = np.abs(self.Xf)
         self.col_max = absX.max(axis=0)
         self.col_abs = absX.sum(axis=0)
         del absX
@@ -304,17 +354,6 @@ class _Solver:
         self._tmp = np.empty(n)
 
     # ---- bookkeeping
-    def _tick(self, message: str) -> bool:
-        """Count one iteration; False when the budget is exhausted."""
-        if self.cancel is not None and self.cancel.is_set():
-            raise Cancelled("linear SVR fit cancelled")
-        if self.iterations >= self.max_iter:
-            return False
-        self.iterations += 1
-        if self.progress is not None:
-            self.progress(min(self.fraction, 0.99), message)
-        return True
-
     def _round_r(self, w, b) -> float:
         return 64 * _MACH * (self.ymax + float(self.col_max @ np.abs(w)) + abs(b))
 
@@ -354,6 +393,16 @@ class _Solver:
         out[...] = 0.0
         for s in range(0, m, rows):
             out += Aw[s:s + rows].T @ A[s:s + rows]
+        return out
+
+    def _wgram(self, wt, out):
+        """out = X.T @ diag(wt) @ X, in row blocks."""
+        Xf, n = self.Xf, self.n
+        rows = max(1, 200_000 // max(self.d * self.d, 1))   # serial gemm, few calls
+        out[...] = 0.0
+        for s in range(0, n, rows):
+            Xb = Xf[s:s + rows]
+            out += (Xb * wt[s:s + rows, None]).T @ Xb
         return out
 
     def _residual(self, w, b, out=None):
@@ -397,7 +446,7 @@ class _Solver:
         if self.eps - 0.5 * mu >= 0.0:
             inb = qu > 0.0
             inb &= qu < C
-            return np.flatnonzero(inb), None
+            return inb.nonzero()[0], None
         bu = (qu > 0.0) & (qu < C)
         bl = (ql > 0.0) & (ql < C)
         B = np.flatnonzero(bu | bl)
@@ -436,20 +485,29 @@ class _Solver:
                 break
             gw = grad[:d]
             np.subtract(w, self._rmv(th), out=gw)
+            gw -= self.g_off
             if hint is not None:
                 B, nw, hint = hint, None, None
-            XB = X if B.size == self.n else X[B]
-            if nw is None:
-                XBw = XB * cmu
-                hbb = cmu * B.size
+            if B.size > self.n // 8:
+                # Large band: weighted products over all rows, no gathered copy.
+                wt = np.zeros(self.n)
+                wt[B] = cmu if nw is None else cmu * nw
+                self._wgram(wt, H[:d, :d])
+                hbb = float(wt.sum())
+                colsum = self._rmv(wt) if self.icpt else None
             else:
-                XBw = XB * (cmu * nw)[:, None]
-                hbb = cmu * float(nw.sum())
-            self._gram(XB, XBw, H[:d, :d])
+                XB = X[B]
+                if nw is None:
+                    XBw = XB * cmu
+                    hbb = cmu * B.size
+                else:
+                    XBw = XB * (cmu * nw)[:, None]
+                    hbb = cmu * float(nw.sum())
+                self._gram(XB, XBw, H[:d, :d])
+                colsum = XBw.sum(axis=0) if self.icpt else None
             H[:d, :d].flat[:: d + 1] += 1.0
             if self.icpt:
-                grad[d] = -float(th.sum())
-                colsum = XBw.sum(axis=0)
+                grad[d] = -(float(th.sum()) + self.s_off)
                 H[:d, d] = colsum
                 H[d, :d] = colsum
                 # No sample in the band: the objective is linear in b locally; damp the b step.
@@ -468,7 +526,8 @@ class _Solver:
             dr = self._mv(sw, np.empty(self.n))
             if sb:
                 dr += sb
-            ws, ss = float(w @ sw), float(sw @ sw)
+            ws = float(w @ sw) - float(self.g_off @ sw) - self.s_off * sb
+            ss = float(sw @ sw)
 
             def dphi(t):
                 np.multiply(dr, t, out=tmp)
@@ -567,7 +626,8 @@ class _Solver:
         if rank < p:
             N = Vt[rank:].T
             M = N.T @ (Ediag[:, None] * N)
-            z = z + N @ _spd_solve(M, N.T @ (G - Ediag * z))
+            for _ in range(2):      # one step of iterative refinement
+                z = z + N @ _spd_solve(M, N.T @ (G - Ediag * z))
         e = Ediag * z - G - A.T @ theta0
         theta_star = theta0 + U @ ((Vr.T @ e) / sr) if rank else theta0.copy()
         return z * D, theta_star, rho
@@ -587,11 +647,12 @@ class _Solver:
         theta[cls == _BELOW] = -C
         S = np.flatnonzero(np.abs(cls) == 1)
         cS = cls[S]
-        thS = theta[S]
+        thS = np.clip(theta[S], *self._bounds(cS))      # a feasible start
         theta[S] = 0.0                      # theta now holds the fixed part
-        g = self._rmv(theta)                # maintained incrementally below
-        c0 = -float(theta.sum())
+        g = self._rmv(theta) + self.g_off   # maintained incrementally below
+        c0 = -(float(theta.sum()) + self.s_off)
         tol_th = self.tol_theta
+        snap_th = 64 * _MACH * C
         # Allowed residual interval of every sample (edge samples: unrestricted).
         tol_r0 = self.tol * self.s_r
         # indexed by class + 2: below, lower edge, inside, upper edge, above
@@ -607,6 +668,8 @@ class _Solver:
             if not self._tick("active-set polish"):
                 return None
             if S.size == 0:
+                if self.child and self.icpt:
+                    return None     # the parent, which sees every sample, finds b
                 w = g.copy()
                 if self.icpt:
                     self._residual(w, 0.0, out=r)
@@ -632,9 +695,10 @@ class _Solver:
                 a[pos] = (hi[pos] - thS[pos]) / delta[pos]
                 a[neg] = (lo[neg] - thS[neg]) / delta[neg]
                 if cap == 1.0:
-                    # Overshoots within the tolerance do not block a full step.
+                    # Overshoots at rounding level do not block a full step (they
+                    # are clipped; anything larger is a real bound).
                     tgt = th_star
-                    a[(tgt <= hi + tol_th) & (tgt >= lo - tol_th)] = np.inf
+                    a[(tgt <= hi + snap_th) & (tgt >= lo - snap_th)] = np.inf
                 np.maximum(a, 0.0, out=a)
                 alpha = float(a.min())
                 if alpha < cap:
@@ -686,10 +750,11 @@ class _Solver:
         return None
 
     # ---- KKT measure
-    def kkt(self, w, b, theta) -> tuple[float, float]:
+    def kkt(self, w, b, theta, r=None) -> tuple[float, float]:
         """(scale-free KKT violation, rounding floor of it); see the module docstring."""
         C, eps = self.C, self.eps
-        r = self._residual(w, b)
+        if r is None:
+            r = self._residual(w, b)
         lower = np.where(theta > 0, eps, np.where(theta <= -C, -np.inf, -eps))
         upper = np.where(theta < 0, -eps, np.where(theta >= C, np.inf, eps))
         np.subtract(lower, r, out=lower)
@@ -711,7 +776,10 @@ class _Solver:
         theta[np.abs(theta) <= snap] = 0.0
         theta[theta >= C - snap] = C
         theta[theta <= -C + snap] = -C
-        if self.icpt and converged_hint:
+        at = np.abs(theta)
+        free = bool(np.any((at > 0.0) & (at < C)))
+        if self.icpt and converged_hint and not free:
+            # No free multiplier: b may be non-unique.
             lo_b, hi_b = _intercept_interval(self._residual(w, 0.0), eps)
             if hi_b - lo_b > self._tol_r(w, b):
                 # b is not unique: take the midpoint of the optimal interval.
@@ -722,16 +790,16 @@ class _Solver:
                 v_cur, _ = self.kkt(w, b, theta)
                 if v_mid <= max(v_cur, self.tol):
                     b, theta = b_mid, th_mid
-        viol, floor = self.kkt(w, b, theta)
-        converged = viol <= max(self.tol, floor)
         r = self._residual(w, b)
+        viol, floor = self.kkt(w, b, theta, r)
+        converged = viol <= max(self.tol, floor)
         np.abs(r, out=r)
         r -= eps
         np.maximum(r, 0.0, out=r)
         obj = float(0.5 * (w @ w) + C * r.sum())
         return LinearSVRResult(
             coef=w, intercept=float(b), objective=obj, dual_coef=theta,
-            n_support=int(np.count_nonzero(theta)), iterations=self.iterations,
+            n_support=int(np.count_nonzero(theta)), iterations=self.budget.iterations,
             converged=bool(converged), kkt_violation=float(viol),
         )
 
@@ -752,32 +820,43 @@ class _Solver:
         return _spd_solve(G, rhs)
 
     def run(self) -> LinearSVRResult:
-        n, p, eps = self.n, self.p, self.eps
         # Start from least squares; the first band holds about half the samples.
         z = self._least_squares()
         w = z[: self.d].copy()
         b = float(z[self.d]) if self.icpt else 0.0
         r = self._residual(w, b)
         dist = np.abs(r)
-        dist -= eps
+        dist -= self.eps
         np.abs(dist, out=dist)
-        mu = max(2.0 * float(np.median(dist)), 1e-6 * self.s_r)
+        mu = max(2.0 * _median(dist), 1e-6 * self.s_r)
+        self.n_stages = max(math.log10(mu / (1e-13 * self.s_r)) / 2.0, 1.0)
+        kind, (w, b, theta) = self._stage_loop(w, b, r, mu, 0, None)
+        if kind == "exact":
+            return self._finish(w, b, theta, converged_hint=True)
+        # Budget exhausted: report the smoothed point, with coef = X.T @ theta.
+        return self._finish(self._rmv(theta), b, theta, converged_hint=False)
+
+    def _stage_loop(self, w, b, r, mu, stage, B):
+        """Smoothing stages with decreasing mu, each followed (once the band is
+        small) by an attempt at the exact polish.
+
+        Returns ("exact", (w, b, theta)) or, when the budget runs out,
+        ("smoothed", (w, b, theta)).
+        """
+        n, p, eps = self.n, self.p, self.eps
         mu_min = 1e-13 * self.s_r
-        n_stages = max(math.log10(mu / mu_min) / 2.0, 1.0)
-        stage = 0
         m_prev = n
         gate = 2 * p + 2            # polish once the band is this small
         target = p + 2              # the next mu aims at about this many band samples
         stuck_tries = 0
-        theta_s = np.zeros(n)
-        B = None
+        dist = np.empty(n)
         while True:
-            self.fraction = min(stage / (n_stages + 1), 0.95)
+            self.budget.fraction = min(stage / (self.n_stages + 1), 0.95)
             w, b, r, theta_s, above, below, B = self._newton_stage(
-                w, b, r, mu, 30, hint=B if stage > 0 else None)
+                w, b, r, mu, 30, hint=B if B is not None and stage > 0 else None)
             self._residual(w, b, out=r)      # refresh (the stage updates r incrementally)
             m = B.size
-            last = mu <= mu_min or self.iterations >= self.max_iter
+            last = mu <= mu_min or self.budget.exhausted
             # Band not shrinking with mu: many samples sit exactly on the edges
             # (degenerate data); try the polish on the whole band, briefly.
             stuck = stage > 0 and m > gate and m > 0.5 * m_prev and stuck_tries < 2
@@ -785,31 +864,61 @@ class _Solver:
                 cls = np.zeros(n, dtype=np.int8)
                 cls[above] = _ABOVE
                 cls[below] = _BELOW
-                cls[B] = np.where(r[B] >= 0, _EDGE_UP, _EDGE_LO)
+                tB = theta_s[B]
+                cls[B] = np.where(tB > 0, _EDGE_UP, np.where(
+                    tB < 0, _EDGE_LO, np.where(r[B] >= 0, _EDGE_UP, _EDGE_LO)))
                 if last:
-                    budget = self.max_iter
+                    budget = self.budget.max_iter
                 elif stuck:
                     stuck_tries += 1
-                    budget = 4
+                    budget = 2
                 else:
                     budget = m + p + 10
                 out = self._active_set(cls, theta_s, budget)
                 if out is not None:
-                    return self._finish(*out, converged_hint=True)
+                    return "exact", out
             if last:
-                break
+                return "smoothed", (w, b, theta_s)
             # Next band: aim at ~target samples, shrinking mu by 10 to 100 per stage.
             np.abs(r, out=dist)
             dist -= eps
             np.abs(dist, out=dist)
             k = min(target, n - 1)
             guess = 2.0 * float(np.partition(dist, k)[k])
-            mu_next = min(max(guess, 0.01 * mu), 0.1 * mu)
+            mu_next = max(min(max(guess, 0.01 * mu), 0.1 * mu), mu_min)
+            if self.shrink and n >= _SHRINK_MIN_N and stage >= 1:
+                keep = dist <= _SHRINK_MARGIN * mu
+                if p < np.count_nonzero(keep) <= n // 4:
+                    out = self._solve_shrunk(w, b, r, keep, mu_next, stage + 1, B)
+                    if out is not None:
+                        return "exact", out
+                    self.shrink = False
             m_prev = max(m, 1)
-            mu = max(mu_next, mu_min)
+            mu = mu_next
             stage += 1
-        # Budget exhausted: report the smoothed point, with coef = X.T @ theta.
-        return self._finish(self._rmv(theta_s), b, theta_s, converged_hint=False)
+
+    def _solve_shrunk(self, w, b, r, keep, mu, stage, B):
+        """Continue on the samples in ``keep`` (see _SHRINK_MIN_N), then polish
+        exactly on all samples from the partition found.  None if that fails."""
+        C, eps = self.C, self.eps
+        A = np.flatnonzero(keep)
+        theta_f = np.where(np.abs(r) > eps, np.copysign(C, r), 0.0)
+        theta_f[A] = 0.0
+        child = _Solver(self.X[A], self.y[A], C, eps, self.icpt, self.tol, self.budget,
+                        s_r=self.s_r, g_off=self.g_off + self._rmv(theta_f),
+                        s_off=self.s_off + float(theta_f.sum()), child=True)
+        child.n_stages = self.n_stages
+        kind, (w, b, theta_a) = child._stage_loop(w, b, r[A], mu, stage, np.searchsorted(A, B))
+        if kind != "exact":
+            return None
+        theta = theta_f
+        theta[A] = theta_a
+        cls = np.full(self.n, _INSIDE, dtype=np.int8)
+        cls[theta >= C] = _ABOVE
+        cls[theta <= -C] = _BELOW
+        cls[(theta > 0) & (theta < C)] = _EDGE_UP
+        cls[(theta < 0) & (theta > -C)] = _EDGE_LO
+        return self._active_set(cls, theta, self.budget.max_iter)
 
 
 def fit_linear_svr(X, y, *, C=1.0, epsilon=0.1, fit_intercept=True, tol=1e-10,
@@ -856,5 +965,5 @@ def fit_linear_svr(X, y, *, C=1.0, epsilon=0.1, fit_intercept=True, tol=1e-10,
     if progress is not None and not callable(progress):
         raise InputError("is not callable", field="progress",
                          allowed="None or a callable progress(fraction, message)")
-    solver = _Solver(Xa, ya, Cf, ef, fit_intercept, float(tol), int(max_iter), cancel, progress)
+    solver = _Solver(Xa, ya, Cf, ef, fit_intercept, float(tol), _Budget(int(max_iter), cancel, progress))
     return solver.run()

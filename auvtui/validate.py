@@ -55,9 +55,16 @@ class ValidationResult:
 
 def validate(reference_vehicle, identified_vehicle, maneuvers: Sequence[Maneuver], speed: float,
              dt: float, progress=None, cancel=None) -> list[ValidationResult]:
-    """Simulate every maneuver with both models and compare them."""
-    runs = [(reference_vehicle, m, speed) for m in maneuvers] + \
-           [(identified_vehicle, m, speed) for m in maneuvers]
+    """Simulate every maneuver with both models and compare them.
+
+    Both models follow the command program built for the reference vehicle: the
+    same deflections at the same times (a zigzag still switches on each model's
+    own heading). A model whose control derivative has the wrong sign therefore
+    turns the wrong way and shows it, instead of being handed the mirrored
+    rudder its own sign would ask for."""
+    programs = [m.program(reference_vehicle) for m in maneuvers]
+    runs = [(reference_vehicle, m, speed, p) for m, p in zip(maneuvers, programs)] + \
+           [(identified_vehicle, m, speed, p) for m, p in zip(maneuvers, programs)]
     sims = simulate_many(runs, dt=dt, progress=progress, cancel=cancel, errors="return")
     ref_runs, id_runs = sims[:len(maneuvers)], sims[len(maneuvers):]
     out = []

@@ -31,6 +31,7 @@ import yaml
 
 from .dynamics import ADDED_MASS, ADDED_MASS_BY_NAME, SURFACES, TERM_BY_NAME, TERMS
 from .errors import InputError
+from .yamlfile import line_of, read_yaml
 
 UNITS = ("prime", "SI")
 _TOP_REQUIRED = ("name", "units", "geometry", "design_speed_m_s", "control_limits",
@@ -96,8 +97,14 @@ class Vehicle:
             else:
                 raise InputError("unknown coefficient name", field=key,
                                  allowed=", ".join(t.name for t in TERMS))
-        return replace(self, coefficients=coefs, added_mass=added, name=name or self.name,
-                       given=self.given | frozenset(updates))
+            if not math.isfinite(float(value)):
+                raise InputError("must be finite", field=key, allowed="a finite number")
+            _check_coefficient_size(float(value), key)
+        out = replace(self, coefficients=coefs, added_mass=added, name=name or self.name,
+                      given=self.given | frozenset(updates))
+        if any(k in ADDED_MASS_BY_NAME for k in updates):
+            _check_mass_matrix(out)
+        return out
 
     def surface_can_move(self, surface: str) -> bool:
         return self.limits[surface].max_deg > 0.0
@@ -182,32 +189,11 @@ def resolve_vehicle_path(ref: str, base_dir: Path | None = None) -> Path:
 def load_vehicle(ref: str | os.PathLike, base_dir: Path | None = None) -> Vehicle:
     """Load a vehicle by bundled name or path; errors name the file and field."""
     path = resolve_vehicle_path(str(ref), base_dir)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except OSError as exc:
-        raise InputError(f"cannot read file: {exc.strerror}", source=str(path)) from None
-    try:
-        data = yaml.safe_load(text)
-    except yaml.YAMLError as exc:
-        mark = getattr(exc, "problem_mark", None)
-        raise InputError(f"not valid YAML: {getattr(exc, 'problem', None) or exc}",
-                         source=str(path), line=mark.line + 1 if mark else None) from None
+    data, lines = read_yaml(path, "vehicle")
     try:
         return vehicle_from_dict(data, source=str(path))
     except InputError as exc:
-        raise exc.with_context(source=str(path), line=_line_of(text, exc.field)) from None
-
-
-def _line_of(text: str, dotted: str | None) -> int | None:
-    """Best-effort line number of a dotted field in a YAML text."""
-    if not dotted:
-        return None
-    key = dotted.split(".")[-1].split("[")[0]
-    for i, line in enumerate(text.splitlines(), 1):
-        stripped = line.lstrip()
-        if stripped.startswith(f"{key}:"):
-            return i
-    return None
+        raise exc.with_context(source=str(path), line=line_of(lines, exc.field)) from None
 
 
 def _number(value: Any, field_name: str, *, positive: bool = False, nonneg: bool = False) -> float:
@@ -223,6 +209,22 @@ def _number(value: Any, field_name: str, *, positive: bool = False, nonneg: bool
         raise InputError(f"must not be negative, got {x:g}", field=field_name,
                          allowed="a number >= 0")
     return x
+
+
+def _ranged(value: Any, field_name: str, lo: float, hi: float, allowed: str) -> float:
+    x = _number(value, field_name)
+    if not lo <= x <= hi:
+        raise InputError(f"{x:g} is out of range", field=field_name, allowed=allowed)
+    return x
+
+
+MAX_PRIME = 10.0  # no published prime coefficient comes near this
+
+
+def _check_coefficient_size(value: float, field_name: str) -> None:
+    if abs(value) > MAX_PRIME:
+        raise InputError(f"{value:.4g} in prime units is implausibly large", field=field_name,
+                         allowed=f"|value| <= {MAX_PRIME:g} in prime units (is the unit convention right?)")
 
 
 def _mapping(value: Any, field_name: str) -> Mapping:
@@ -260,10 +262,11 @@ def vehicle_from_dict(data: Any, source: str = "<memory>") -> Vehicle:
     for key in _GEOMETRY_REQUIRED:
         if key not in geo:
             raise InputError("missing field", field=f"geometry.{key}")
-    L = _number(geo["L"], "geometry.L", positive=True)
-    rho = _number(geo["rho"], "geometry.rho", positive=True)
-    g = _number(geo.get("g", 9.81), "geometry.g", positive=True)
-    h = _number(geo["h"], "geometry.h")
+    L = _ranged(geo["L"], "geometry.L", 0.1, 500.0, "a length of 0.1 to 500 m")
+    rho = _ranged(geo["rho"], "geometry.rho", 500.0, 2000.0, "a density of 500 to 2000 kg/m^3")
+    g = _ranged(geo.get("g", 9.81), "geometry.g", 1.0, 30.0, "1 to 30 m/s^2")
+    h = _ranged(geo["h"], "geometry.h", -0.5 * L, 0.5 * L,
+                f"a metacentric height within +-L/2 = +-{0.5 * L:g} m")
     inertial = {}
     for si_key, prime_key in _GEOMETRY_PAIRS:
         have = [k for k in (si_key, prime_key) if k in geo]
@@ -273,7 +276,12 @@ def vehicle_from_dict(data: Any, source: str = "<memory>") -> Vehicle:
                              allowed=f"exactly one of {si_key} (SI) or {prime_key} (prime)")
         key = have[0]
         value = _number(geo[key], f"geometry.{key}", positive=True)
-        inertial[si_key] = value if key == prime_key else value / prime_scale(si_key, rho, L)
+        prime = value if key == prime_key else value / prime_scale(si_key, rho, L)
+        if not 1e-7 <= prime <= 10.0:
+            raise InputError(f"{prime:.3g} in prime units is not a plausible {si_key}",
+                             field=f"geometry.{key}",
+                             allowed="1e-7 to 10 in prime units (is the unit convention right?)")
+        inertial[si_key] = prime
 
     speed = _number(data["design_speed_m_s"], "design_speed_m_s", positive=True)
 
@@ -309,6 +317,7 @@ def vehicle_from_dict(data: Any, source: str = "<memory>") -> Vehicle:
                                  allowed=", ".join(registry))
             x = _number(value, f"{block_name}.{key}")
             out[key] = x if units == "prime" else x / prime_scale(key, rho, L)
+            _check_coefficient_size(out[key], f"{block_name}.{key}")
         return out, set(block)
 
     coefficients, given_c = read_block("coefficients", TERM_BY_NAME)
@@ -317,6 +326,10 @@ def vehicle_from_dict(data: Any, source: str = "<memory>") -> Vehicle:
     sources = data.get("sources") or ()
     if not isinstance(sources, list):
         raise InputError("expected a list", field="sources", allowed="a list of citations")
+    for key in ("description", "notes"):
+        if data.get(key) is not None and not isinstance(data[key], str):
+            raise InputError(f"expected text, got {type(data[key]).__name__}", field=key,
+                             allowed="a string")
 
     vehicle = Vehicle(
         name=name.strip(), L=L, rho=rho, g=g, h=h, m=inertial["mass"], Ix=inertial["Ix"],

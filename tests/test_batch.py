@@ -164,3 +164,32 @@ def test_help_documents_outputs_and_exit_codes(capsys):
     for word in ("--batch", "--out", "--force", "results.yaml", "identified-model.yaml",
                  "session.yaml", "exit codes", "130"):
         assert word in text
+
+
+def test_out_into_an_impossible_place_is_refused_before_running(tmp_path, capsys):
+    blocker = tmp_path / "file"
+    blocker.write_text("x")
+    assert main(["--batch", "--quiet", "--out", str(blocker / "sub")]) == 2
+    assert "--out" in capsys.readouterr().err
+
+
+def test_force_replaces_stale_time_series(tmp_path):
+    out = tmp_path / "out"
+    (out / "training").mkdir(parents=True)
+    (out / "training" / "99-old-run.csv").write_text("t\n0\n")
+    s = default_session().replace(training=(Zigzag(amplitude_deg=20, duration_s=30),),
+                                  validation=())
+    path = tmp_path / "s.yaml"
+    save_session(s, path)
+    assert main(["--batch", "--quiet", "--force", "--no-plots", str(path), "--out", str(out)]) == 0
+    assert [p.name for p in (out / "training").iterdir()] == ["01-zigzag-20-20-stbd.csv"]
+    model = yaml.safe_load((out / "identified-model.yaml").read_text())
+    assert "Z_ds" in model["notes"]  # not excited: kept at the reference value, and said so
+
+
+def test_exponent_without_dot_is_a_number(tmp_path):
+    from auvtui.session import load_session
+
+    path = short_session_file(tmp_path, "version: 1\nidentification: {epsilon: 1e-5, C: 1e2}\n")
+    s = load_session(str(path))
+    assert s.identification.epsilon == 1e-5 and s.identification.C == 100.0

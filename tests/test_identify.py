@@ -149,3 +149,18 @@ def test_vif_of_independent_and_collinear_columns():
     assert vif(np.column_stack([a, b])) == pytest.approx([1, 1], abs=0.01)
     c = a + 0.01 * rng.normal(size=2000)
     assert vif(np.column_stack([a, c])).min() > 1000
+
+
+def test_validation_exposes_a_wrong_control_sign(nps, U6):
+    from auvtui.validate import validate
+
+    flipped = nps.with_coefficients({"Y_dr": -nps.coefficients["Y_dr"],
+                                     "N_dr": -nps.coefficients["N_dr"]})
+    res = validate(nps, flipped, [TurningCircle(rudder_deg=25, duration_s=40)], U6, 0.05)
+    assert res[0].fit_pct["psi"] < 0.0  # it turns the other way, and the fit says so
+
+
+def test_too_little_data_is_an_input_error(nps, U6):
+    tiny = [simulate(nps, Zigzag(amplitude_deg=20, start_s=0.0, duration_s=0.2), U6, 0.02)]
+    with pytest.raises(InputError, match="too few"):
+        identify(tiny, nps, IdentifyOptions(solver="ols"))

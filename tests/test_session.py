@@ -236,7 +236,7 @@ def test_missing_and_unreadable_files(tmp_path):
     assert exc.source == str(missing) and "not found" in exc.problem
     assert "paper-experiment" in exc.allowed
     exc = load_error(tmp_path)  # a folder
-    assert "cannot read" in exc.problem
+    assert "is a folder" in exc.problem
     binary = tmp_path / "bin.yaml"
     binary.write_bytes(b"version: 1\nname: \xff\xfe\n")
     assert "UTF-8" in load_error(binary).problem
@@ -413,7 +413,7 @@ def _settings(draw):
         terms = tuple(t.name for t in TERMS if t.dof in dofs)
     return IdentificationSettings(
         derivatives=draw(st.sampled_from(DERIVATIVE_METHODS)), solver=draw(st.sampled_from(SOLVERS)),
-        C=draw(st.none() | st.floats(1e-3, 1e3)), epsilon=draw(st.none() | st.floats(0, 1)),
+        C=draw(st.none() | st.floats(1e-3, 1e3)), epsilon=draw(st.none() | st.floats(0, 0.5)),
         ridge_alpha=draw(st.floats(1e-9, 1.0)), dofs=dofs, terms=terms,
         share_threshold_pct=draw(st.floats(0, 100)), savgol_order=draw(st.integers(2, 6)))
 

@@ -196,3 +196,27 @@ def test_zigzag_symmetry_property(nps, U6, amp, switch):
     a = simulate(nps, Zigzag(amplitude_deg=amp, switch_deg=switch, duration_s=25), U6, 0.05)
     b = simulate(nps, Zigzag(amplitude_deg=amp, switch_deg=switch, first="port", duration_s=25), U6, 0.05)
     np.testing.assert_allclose(mirror(b.states), a.states, atol=1e-9)
+
+
+def test_sign_conventions_starboard_and_rise(nps, remus, U6):
+    # starboard = heading increasing (positive yaw rate); rise = nose up (theta increasing)
+    for v, U in ((nps, U6), (remus, 1.5)):
+        turn = simulate(v, TurningCircle(rudder_deg=15, side="starboard", duration_s=20), U, 0.02)
+        assert turn["r"][-1] > 0 and turn["psi"][-1] > 0
+        rise = simulate(v, VerticalZigzag(amplitude_deg=10, switch_deg=5, first="rise", duration_s=4),
+                        U, 0.02)
+        assert rise["theta"][-1] > 0
+        dive = simulate(v, VerticalZigzag(amplitude_deg=10, switch_deg=5, first="dive", duration_s=4),
+                        U, 0.02)
+        assert dive["theta"][-1] < 0
+
+
+def test_schedule_with_many_entries_runs_in_linear_time(nps, U6):
+    times = tuple(0.1 * k for k in range(1, 3000))
+    m = Schedule(times_s=times, rudder_deg=tuple(10.0 * (-1) ** k for k in range(len(times))),
+                 duration_s=300.0)
+    r = simulate(nps, m, U6, 0.02)
+    assert r.t[-1] == pytest.approx(300.0)
+    # the command follows the schedule exactly at the grid points
+    k = np.searchsorted(np.array(times), r.t[5000], side="right") - 1
+    assert r["cmd_rudder"][5000] == pytest.approx(math.radians(10.0 * (-1) ** k))
