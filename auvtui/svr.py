@@ -52,16 +52,32 @@ iteration costs O(n d^2).
    ``theta_S`` along the least-squares residual (a direction of zero curvature
    and strict descent of the dual) to the first bound; once the system is
    solved exactly, samples whose residual contradicts their set (inside but
-   ``|r| > eps``, above but ``r < eps``, ...) join the edge set.  The polish
-   starts once the band holds at most ``2 (d + 1) + 2`` samples (or, for
-   degenerate data whose band stops shrinking with ``mu``, briefly on the whole
-   band); if it does not finish within its budget, smoothing resumes with a
-   smaller ``mu``.
+   ``|r| > eps``, above but ``r < eps``, ...) join the edge set, the worst
+   first and only as many as keep the edge set at most one sample
+   over-determined (releasing all of them at once can cycle).  Every step
+   lowers the dual objective or keeps it and shrinks the edge set.  The
+   polish starts once the band holds at most ``2 (d + 1) + 2`` samples and
+   may then use the rest of the iteration budget; for degenerate data whose
+   band stops shrinking with ``mu`` (e.g. noise-free data with ``eps = 0``)
+   it is also tried briefly on the whole band.
+
+3. *Shrinking* (n >= 20,000).  Once the band is small, samples farther than
+   ``10 mu`` from both tube edges keep their multiplier (0 inside, +-C
+   outside) for the rest of the fit; the remaining stages and the polish run
+   on the other samples, the fixed ones entering through constant gradient
+   terms.  The resulting partition is then polished again on all samples, so
+   a wrong guess costs time, never exactness.
 
 One *iteration* (``iterations``, ``max_iter``, ``progress``, ``cancel``) is one
-Newton step or one active-set step; each costs O(n d^2) at most (the
-active-set steps that only move a sample out of the edge set cost
-O(|S| d^2)).  Typical fits take 10 to 30 iterations.
+Newton step or one active-set step; each costs O(n d^2) at most (active-set
+steps that only move samples out of the edge set cost O(|S| d^2)).  Typical
+fits take 10 to 30 iterations; hard cases (very large C with a tiny eps,
+where the solution sits on a few tube edges with ``|theta_i| << C``) take
+up to about 100.
+
+All products with the n x d matrix go through row blocks small enough for
+single-threaded BLAS (multi-threaded OpenBLAS stalls on a loaded machine) and
+the small systems use column equilibration and direct LAPACK calls.
 
 Why the result is exact
 -----------------------
@@ -82,8 +98,8 @@ Convergence test (``tol``)
   residuals that ``theta_i`` allows (``|r| <= eps`` for ``theta_i = 0``,
   ``r = eps`` for ``0 < theta_i < C``, ``r >= eps`` for ``theta_i = C``,
   mirrored for negative ``theta_i``) and ``s_r`` is a robust scale of ``y``:
-  ``max(1.4826 * median(|y - median(y)|), eps)`` (upper medians; the mean absolute deviation
-  if the median one is 0, ``max(max|y|, 1)`` if that is 0 too);
+  ``max(1.4826 * median(|y - median(y)|), eps)`` (upper medians; the mean
+  absolute deviation if that is 0, ``max(max|y|, 1)`` if that is 0 too);
 * ``max(0, max_i |theta_i| - C) / C`` (always 0 by construction);
 * ``|sum_i theta_i| / (C n)`` (with an intercept);
 * ``max_j |w_j - (X^T theta)_j| / (C * max_j sum_i |x_ij| + max_j |w_j|)``.
@@ -91,13 +107,16 @@ Convergence test (``tol``)
 These are invariant to scaling ``X``, ``y`` and ``C`` consistently.  The fit
 has ``converged`` when ``kkt_violation <= max(tol, rounding level)``, where the
 rounding level is ``64 * machine_eps * (max|y| + sum_j max_i|x_ij| |w_j| +
-|b|) / s_r`` (the accuracy residuals can be computed with).  The same tolerance
-decides, inside the polish, whether a residual (``tol * s_r``) contradicts its
-set; a ``theta_i`` beyond its bound by more than rounding (``64 * machine_eps *
-C``) always stops the step at that bound.  With the default ``tol=1e-10``
-the returned point is the exact optimum up to floating-point rounding;
-``converged=False`` (only if ``max_iter`` runs out) returns the best smoothed
-point, which is close to but not exactly optimal.
+|b|) / s_r`` (the accuracy residuals can be computed with).  Inside the
+polish a residual counts as contradicting its set beyond ``1e-3 * tol * s_r``
+(or 16 times the rounding level), i.e. the polish aims at the exact optimum;
+only if the budget runs out first does it settle for its last exact solve
+whose violations were all within ``tol * s_r``.  A ``theta_i`` beyond its
+bound by more than rounding (``64 * machine_eps * C``) always stops the step
+at that bound.  In practice the returned point is the exact optimum up to
+floating-point rounding (``kkt_violation`` around 1e-15);
+``converged=False`` (only if ``max_iter`` runs out) returns the last smoothed
+point, with ``coef = X.T @ dual_coef``: close to, but not exactly, optimal.
 
 Non-unique intercept
 --------------------
@@ -654,7 +673,13 @@ class _Solver:
         tol_th = self.tol_theta
         snap_th = 64 * _MACH * C
         # Allowed residual interval of every sample (edge samples: unrestricted).
-        tol_r0 = self.tol * self.s_r
+        # The polish aims at exactness: a residual counts as off its set beyond
+        # tol_s (1000 times stricter than tol, or rounding).  If the budget runs
+        # out first, the last exact solve whose violations were all within
+        # tol * s_r (the convergence test) is returned instead.
+        tol_l0 = self.tol * self.s_r
+        tol_s0 = 1e-3 * tol_l0
+        fallback = None
         # indexed by class + 2: below, lower edge, inside, upper edge, above
         lo_tbl = np.array([-np.inf, -np.inf, -eps, -np.inf, eps])
         hi_tbl = np.array([-eps, np.inf, eps, np.inf, np.inf])
@@ -683,7 +708,7 @@ class _Solver:
                 z, th_star, rho = self._solve_restricted(S, tS, thS, g, c0)
                 w = z[: self.d]
                 b = float(z[self.d]) if self.icpt else 0.0
-                tol_r = max(tol_r0, self._round_r(w, b))
+                tol_r = max(tol_s0, 16.0 * self._round_r(w, b))
                 if np.abs(rho).max() > tol_r:
                     # Inconsistent edge equations: the dual decreases linearly along rho.
                     delta, cap = rho, np.inf
@@ -723,16 +748,28 @@ class _Solver:
                 thS = np.clip(th_star, lo, hi)
             # The restricted system is solved exactly: check the fixed samples.
             self._residual(w, b, out=r)
-            tol_r = max(tol_r0, self._round_r(w, b))
-            viol = r < r_lo - tol_r
-            viol |= r > r_hi + tol_r
-            if S.size == 0 and self.icpt and abs(c0) > tol_th * max(1.0, math.sqrt(n)):
+            rnd = self._round_r(w, b)
+            tol_r = max(tol_s0, 16.0 * rnd)
+            over = np.maximum(r_lo - r, r - r_hi)
+            viol = over > tol_r
+            unbalanced = S.size == 0 and self.icpt and abs(c0) > tol_th * max(1.0, math.sqrt(n))
+            if unbalanced:
                 # Unbalanced with no edge sample: samples sitting on the edge join it.
                 viol |= np.abs(np.abs(r) - eps) <= tol_r
             rel = np.flatnonzero(viol)
             if rel.size == 0:
                 theta[S] = thS
                 return w, b, theta
+            if not unbalanced and float(over[rel].max()) <= max(tol_l0, rnd):
+                th_fb = theta.copy()
+                th_fb[S] = thS
+                fallback = (w.copy(), b, th_fb)
+            # Release the worst violators only, few enough that the edge set
+            # stays at most one sample over-determined: releasing all of them
+            # at once can cycle (they return to their bounds at once).
+            k = max(1, self.p + 1 - S.size)
+            if rel.size > k:
+                rel = np.sort(rel[np.argpartition(-over[rel], k - 1)[:k]])
             th_rel = theta[rel]
             cr = cls[rel]
             new_c = np.where(cr == _ABOVE, _EDGE_UP,
@@ -747,7 +784,7 @@ class _Solver:
             S = np.concatenate([S, rel])
             cS = np.concatenate([cS, new_c])
             thS = np.concatenate([thS, th_rel])
-        return None
+        return fallback
 
     # ---- KKT measure
     def kkt(self, w, b, theta, r=None) -> tuple[float, float]:
@@ -873,7 +910,7 @@ class _Solver:
                     stuck_tries += 1
                     budget = 2
                 else:
-                    budget = m + p + 10
+                    budget = self.budget.max_iter   # monotone: let it finish
                 out = self._active_set(cls, theta_s, budget)
                 if out is not None:
                     return "exact", out

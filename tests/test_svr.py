@@ -68,7 +68,8 @@ def assert_kkt(X, y, res: LinearSVRResult, C, eps, *, fit_intercept=True, rtol=1
     assert np.all(np.abs(r[free_up] - eps) <= tol)
     assert np.all(np.abs(r[free_lo] + eps) <= tol)
     assert res.n_support == np.count_nonzero(th)
-    np.testing.assert_allclose(res.objective, svr_objective(X, y, w, b, C, eps), rtol=1e-12)
+    # (C times rounding of the residuals: a few ulps of the objective when C is large)
+    np.testing.assert_allclose(res.objective, svr_objective(X, y, w, b, C, eps), rtol=1e-9)
 
 
 # --------------------------------------------------------------------------- against libsvm
@@ -213,6 +214,38 @@ def test_scale_invariance():
     np.testing.assert_allclose(big.coef, s * ref.coef, rtol=1e-9)
     assert big.intercept == pytest.approx(s * ref.intercept, rel=1e-9)
     assert big.objective == pytest.approx(s * s * ref.objective, rel=1e-9)
+
+
+@pytest.mark.parametrize("margin", [10.0, 0.5])
+def test_shrinking_gives_the_same_exact_solution(monkeypatch, margin):
+    """Shrinking (normally from n = 20,000) forced on a small problem; with a
+    tiny margin many samples are fixed wrongly and the final polish on all
+    samples must repair that."""
+    import auvtui.svr as svr
+
+    X, y, _ = make_problem(3000, 6, noise=0.5, seed=13)
+    full = fit_linear_svr(X, y, C=1.0, epsilon=0.1)
+    monkeypatch.setattr(svr, "_SHRINK_MIN_N", 0)
+    monkeypatch.setattr(svr, "_SHRINK_MARGIN", margin)
+    shrunk = fit_linear_svr(X, y, C=1.0, epsilon=0.1)
+    assert full.converged and shrunk.converged
+    np.testing.assert_allclose(shrunk.coef, full.coef, rtol=1e-10, atol=1e-12)
+    assert shrunk.intercept == pytest.approx(full.intercept, abs=1e-10)
+    assert shrunk.objective == pytest.approx(full.objective, rel=1e-12)
+    assert_kkt(X, y, shrunk, 1.0, 0.1)
+
+
+@pytest.mark.parametrize("C,eps_rel,fit_intercept", [(10.0, 1e-6, False), (1e4, 1e-9, True)])
+def test_large_C_tiny_epsilon(C, eps_rel, fit_intercept):
+    """The identification regime: nearly noise-free data, a tube much narrower
+    than the data, most samples inside it and |theta| << C."""
+    rng = np.random.default_rng(17)
+    X = rng.standard_normal((2000, 6)) * [1.0, 10.0, 0.01, 1.0, 3.0, 0.3]
+    y = X @ rng.standard_normal(6) + 1e-6 * np.sin(0.37 * np.arange(2000))
+    eps = eps_rel * np.sqrt(np.mean(y * y))
+    res = fit_linear_svr(X, y, C=C, epsilon=eps, fit_intercept=fit_intercept)
+    assert res.converged
+    assert_kkt(X, y, res, C, eps, fit_intercept=fit_intercept, rtol=1e-10)
 
 
 # --------------------------------------------------------------------------- API behaviour
