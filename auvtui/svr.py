@@ -292,7 +292,6 @@ _BLAS_SERIAL = 8192
 #
 # Large-array arithmetic below uses explicit ``out=`` buffers: expressions that
 # build large temporaries were measurably slower here.
-
 #
 # Shrinking: once the band is small, samples far from both tube edges keep
 # their multiplier (0 inside, +-C outside) for the rest of the fit.  Problems
@@ -405,7 +404,7 @@ class _Solver:
     def _gram(A, Aw, out):
         """out = Aw.T @ A, in row blocks."""
         m, d = A.shape
-        rows = max(1, 65536 // max(d * d, 1))   # OpenBLAS gemm stays serial below ~2.6e5 flops
+        rows = max(1, 65536 // max(d * d, 1))   # small blocks: single-threaded gemm
         if m <= rows:
             np.matmul(Aw.T, A, out=out)
             return out
@@ -417,7 +416,7 @@ class _Solver:
     def _wgram(self, wt, out):
         """out = X.T @ diag(wt) @ X, in row blocks."""
         Xf, n = self.Xf, self.n
-        rows = max(1, 200_000 // max(self.d * self.d, 1))   # serial gemm, few calls
+        rows = max(1, 200_000 // max(self.d * self.d, 1))   # small gemms, few calls
         out[...] = 0.0
         for s in range(0, n, rows):
             Xb = Xf[s:s + rows]
