@@ -178,14 +178,16 @@ def run_batch(args) -> int:
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     if args.list_examples:
-        from .session import list_examples
+        from .session import list_examples, load_session
 
-        print("\n".join(list_examples()))
+        for name in list_examples():
+            text = " ".join(load_session(name).description.split())
+            print(f"{name:18s} {text if len(text) <= 90 else text[:89].rstrip() + '...'}")
         return 0
     if args.batch:
         return run_batch(args)
-    if args.out is not None or args.sensitivity or args.no_plots:
-        _error("--out, --sensitivity and --no-plots go with --batch")
+    if args.out is not None or args.sensitivity or args.no_plots or args.force or args.quiet:
+        _error("--out, --force, --sensitivity, --no-plots and --quiet go with --batch")
         return 2
     from .tui.app import run_tui  # Textual is imported only here
 

@@ -76,6 +76,8 @@ class Program:
 
 def _num(value: Any, name: str, *, lo: float | None = None, hi: float | None = None,
          lo_open: bool = False, allowed: str | None = None) -> float:
+    if value is None:
+        raise InputError("a value is required", field=name, allowed=allowed or "a number")
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         raise InputError(f"expected a number, got {type(value).__name__} {value!r}", field=name,
                          allowed=allowed or "a number")
@@ -207,7 +209,9 @@ class Zigzag(Maneuver):
 
     def default_label(self) -> str:
         side = {"starboard": "stbd", "port": "port", "dive": "dive", "rise": "rise"}[self.first]
-        return f"{self.type} {self.amplitude_deg:g}/{self.switch:g} {side}"
+        kind = "zigzag" if self.type == "zigzag" else (
+            "vertical zigzag" if self.surface == "stern_plane" else "bow-plane zigzag")
+        return f"{kind} {self.amplitude_deg:g}/{self.switch:g} {side}"
 
     def _first_options(self) -> tuple[str, ...]:
         return SIDES
@@ -369,7 +373,8 @@ class MultiStep(Maneuver):
     duration_s: float = 120.0
 
     def default_label(self) -> str:
-        return f"multistep {'+'.join(s.split('_')[0] for s in self.surfaces)} {self.amplitude_deg:g} deg"
+        return (f"multistep {'+'.join(s.split('_')[0] for s in self.surfaces)} "
+                f"{self.amplitude_deg:g} deg seed {self.seed}")
 
     def validate(self, vehicle) -> None:
         self._check_common()

@@ -123,6 +123,19 @@ def text_report(res: PipelineResult, plots: bool = True, width: int = 100) -> st
                 diff = (other - ref) if isinstance(ref, (int, float)) and isinstance(other, (int, float)) else None
                 irows.append([key, _fmt(ref, ".4g"), _fmt(other, ".4g"), _fmt(diff, ".3g")])
             parts.append(_table(["figure", "reference", "identified", "difference"], irows))
+    if res.sensitivity:
+        sens = res.sensitivity
+        parts.append("")
+        parts.append(f"Sensitivity (response change %: zero-value = coefficient set to 0, change-value "
+                     f"= +-{sens.change_pct:g} %; over the training and validation maneuvers)")
+        srows = [[str(t.rank), t.name, _fmt(t.value * 1e5, ".2f"), _fmt(t.zero_pct, ".3g"),
+                  _fmt(t.change_pct, ".3g"), t.keep or "dropped"] for t in sens.terms]
+        parts.append(_table(["rank", "coef", "value x1e5", "zero-value %", "change-value %", "model"],
+                            srows, "rlrrrl"))
+        parts.append(f"proposed reduced model ({len(sens.reduced_terms)} terms): "
+                     + ", ".join(sens.reduced_terms))
+        if sens.zeros:
+            parts.append("zero in the vehicle (nothing to perturb): " + ", ".join(sens.zeros))
     if plots and res.validation:
         for v in res.validation:
             if v.identified is None:

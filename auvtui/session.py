@@ -42,7 +42,8 @@ from .solvers import SOLVERS
 from .yamlfile import line_of, read_yaml
 from .maneuvers import (MANEUVER_TYPES, Maneuver, TurningCircle, Zigzag, maneuver_from_dict,
                         maneuver_static_check)
-from .simulate import DEFAULT_DT, NOISE_CHANNELS, check_steps, speed_m_s
+from .simulate import DEFAULT_DT, MAX_DT, NOISE_CHANNELS, check_steps, speed_m_s
+from .simulate import SESSION_MIN_DT as MIN_DT
 
 __all__ = [
     "DERIVATIVE_METHODS", "SOLVERS", "SESSION_VERSION", "IdentificationSettings", "Session",
@@ -52,7 +53,6 @@ __all__ = [
 
 SESSION_VERSION = 1
 
-MAX_DT = 0.05
 MAX_SPEED_M_S = 15.0
 MAX_SPEED_KN = 30.0
 MIN_SPEED_M_S = 0.1
@@ -321,8 +321,8 @@ class Session:
         else:
             set_("speed_m_s", _number(ms, "speed_m_s", lo=MIN_SPEED_M_S, hi=MAX_SPEED_M_S,
                                       allowed=f"a speed in m/s, {MIN_SPEED_M_S:g} <= speed_m_s <= {MAX_SPEED_M_S:g}"))
-        set_("dt", _number(self.dt, "dt", lo=0.0, lo_open=True, hi=MAX_DT + 1e-12,
-                           allowed=f"a time step in s, 0 < dt <= {MAX_DT:g}"))
+        set_("dt", _number(self.dt, "dt", lo=MIN_DT, hi=MAX_DT + 1e-12,
+                           allowed=f"a time step in s, {MIN_DT:g} <= dt <= {MAX_DT:g}"))
         set_("seed", _integer(self.seed, "seed", lo=0))
 
         noise = _mapping(self.noise, "noise")

@@ -173,6 +173,10 @@ def resolve_vehicle_path(ref: str, base_dir: Path | None = None) -> Path:
     if candidate.suffix in (".yaml", ".yml") or os.sep in ref or "/" in ref:
         if not candidate.is_absolute() and base_dir is not None:
             candidate = base_dir / candidate
+        if candidate.is_dir():
+            raise InputError(f"{str(candidate)!r} is a folder, not a vehicle file", field="vehicle",
+                             allowed="a bundled name (" + ", ".join(available_vehicles())
+                             + ") or a path to a vehicle file")
         if not candidate.is_file():
             raise InputError(f"vehicle file {str(candidate)!r} not found", field="vehicle",
                              allowed="a bundled name (" + ", ".join(available_vehicles())

@@ -453,3 +453,9 @@ def test_coefficient_overrides_change_the_reference_vehicle(tmp_path):
     path.write_text(path.read_text().replace("N_r: -0.02", "N_rx: -0.02"))
     with pytest.raises(InputError, match=r"coefficient_overrides\.N_rx.*unknown coefficient"):
         load_session(str(path))
+
+
+def test_time_step_bounds(tmp_path):
+    for bad in ("0.0001", "0.1", "-0.02", "0"):
+        exc = load_error(write(tmp_path, f"version: 1\ndt: {bad}\n"))
+        assert exc.field == "dt" and "0.001" in exc.allowed
