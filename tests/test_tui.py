@@ -6,12 +6,14 @@ import pytest
 
 pytest.importorskip("textual")
 
-from textual.widgets import DataTable, Input, Select  # noqa: E402
+from textual.widgets import Button, DataTable, Input, Select  # noqa: E402
 
-from auvtui.maneuvers import TurningCircle, Zigzag  # noqa: E402
+from auvtui.maneuvers import MANEUVER_TYPES, MultiStep, Schedule, TurningCircle, Zigzag  # noqa: E402
 from auvtui.session import default_session, load_session  # noqa: E402
 from auvtui.tui.app import AuvApp, run_tui  # noqa: E402
-from auvtui.tui.dialogs import ChoiceDialog, ConfirmDialog, ManeuverDialog, NumberDialog  # noqa: E402
+from auvtui.tui.dialogs import (ChoiceDialog, ConfirmDialog, FieldError, ManeuverDialog,  # noqa: E402
+                                NumberDialog, field_text, maneuver_fields, parse_field)
+from auvtui.tui.messages import RunFinished, RunProgress  # noqa: E402
 
 SIZE = (80, 24)
 
@@ -27,6 +29,14 @@ async def settle(app, pilot):
     await pilot.pause()
     await app.workers.wait_for_complete()
     await pilot.pause()
+
+
+def messages(app) -> list[str]:
+    return [n.message for n in app._notifications]
+
+
+def error_line(widget) -> str:
+    return str(widget.query_one("#dialog-error").render())
 
 
 async def test_edit_coefficient_marks_modified():
@@ -45,7 +55,7 @@ async def test_edit_coefficient_marks_modified():
         assert not isinstance(app.screen, NumberDialog)
         assert app.vehicle.coefficients["Y_r"] == pytest.approx(0.05)
         assert app.modified and app.title.endswith("*")
-        assert "0.05*" in str(table.get_row_at(1)[2])
+        assert "0.05*" in str(table.get_row_at(1)[1])
 
 
 @pytest.mark.parametrize("text", ["abc", "inf", "nan", ""])
@@ -176,7 +186,7 @@ async def test_run_identification_to_the_end():
         assert "cond" in str(app.query_one("#dof-status").render())
         assert app.log_lines[-1] == "done"
         table = app.query_one("#parameters-table", DataTable)
-        assert str(table.get_row_at(1)[3]) != "-"  # Y_r identified
+        assert str(table.get_row_at(1)[2]) != "-"  # Y_r identified
         await pilot.press("4", "s", "m")
         await pilot.pause()
         assert "reference vs identified" in str(app.query_one("#plots-status").render())
@@ -356,3 +366,237 @@ def test_run_tui_bad_session(tmp_path, capsys):
     assert run_tui(str(bad)) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "version" in err
+    assert err.startswith("auvtui: error: ")  # as the batch commands say it
+
+
+# ---- user-test fixes ------------------------------------------------------------------
+
+async def test_vehicle_change_clears_reference_edits():
+    app = AuvApp(short_session())
+    async with app.run_test(size=SIZE) as pilot:
+        await settle(app, pilot)
+        app.set_reference("Y_r", 0.005)
+        await pilot.pause()
+        # the same vehicle again keeps the edit
+        await pilot.press("V")
+        app.screen.query_one(Input).value = "npsauv2"
+        app.screen.query_one(Input).focus()
+        await pilot.press("enter")
+        await pilot.pause()
+        assert app.overrides == {"Y_r": 0.005}
+        await pilot.press("V")
+        app.screen.query_one(Input).value = "remus100"
+        app.screen.query_one(Input).focus()
+        await pilot.press("enter")
+        await settle(app, pilot)
+        assert app.session.vehicle == "remus100"
+        assert app.overrides == {} and app.session.coefficient_overrides == {}
+        assert any("1 edited reference value cleared" in m for m in messages(app))
+        table = app.query_one("#parameters-table", DataTable)
+        assert not any("*" in str(table.get_row_at(k)[1]) for k in range(table.row_count))
+        assert "edited" not in str(app.query_one("#parameters-head").render())
+
+
+async def test_unchanged_reference_value_is_no_edit():
+    app = AuvApp(short_session().replace(vehicle="remus100"))
+    async with app.run_test(size=SIZE) as pilot:
+        await settle(app, pilot)
+        full = app.vehicle.coefficients["Y_rr"]
+        await pilot.press("e")  # Y_rr, first row
+        inp = app.screen.query_one(Input)
+        assert inp.value == repr(full) and float(inp.value) == full
+        await pilot.press("enter")
+        await pilot.pause()
+        assert not isinstance(app.screen, NumberDialog)
+        assert app.overrides == {} and not app.modified
+        assert "*" not in str(app.query_one("#parameters-table", DataTable).get_row_at(0)[1])
+        # an edit, then the file's value again: no edit left
+        app.set_reference("Y_rr", 0.001)
+        app.set_reference("Y_rr", full)
+        assert app.overrides == {}
+
+
+async def test_type_change_keeps_shared_fields():
+    app = AuvApp(short_session())
+    async with app.run_test(size=SIZE) as pilot:
+        await settle(app, pilot)
+        await pilot.press("2", "a")
+        await pilot.pause()
+        dialog = app.screen
+        assert isinstance(dialog, ManeuverDialog)
+        # the first tab goes from the type select to the first field: no hidden stop
+        await pilot.press("tab")
+        assert app.focused is dialog.query_one("#field-duration_s", Input)
+        chain = dialog.focus_chain
+        assert all(isinstance(w, (Select, Input, Button)) and w.display for w in chain), chain
+        dialog.query_one("#field-duration_s", Input).value = "33"
+        dialog.query_one("#field-start_s", Input).value = "4"
+        dialog.query_one("#field-name", Input).value = "mine"
+        dialog.query_one("#field-amplitude_deg", Input).value = "12"
+        dialog.query_one("#maneuver-type", Select).value = "turning_circle"
+        await pilot.pause()
+        values = {n: dialog.query_one(f"#field-{n}", Input).value
+                  for n in ("duration_s", "start_s", "name", "rudder_deg", "side")}
+        assert values == {"duration_s": "33", "start_s": "4", "name": "mine",
+                          "rudder_deg": "25", "side": "starboard"}
+        # a choice the new type does not allow is not carried: vertical zigzags dive/rise
+        dialog.query_one("#maneuver-type", Select).value = "vertical_zigzag"
+        await pilot.pause()
+        assert dialog.query_one("#field-first", Input).value == "dive"
+        assert dialog.query_one("#field-duration_s", Input).value == "33"
+        # a list field is not a number field of the same name
+        dialog.query_one("#maneuver-type", Select).value = "turning_circle"
+        await pilot.pause()
+        dialog.query_one("#maneuver-type", Select).value = "schedule"
+        await pilot.pause()
+        assert dialog.query_one("#field-rudder_deg", Input).value == ""
+        assert dialog.query_one("#field-name", Input).value == "mine"
+        # back to zigzag: its own typed amplitude comes back
+        dialog.query_one("#maneuver-type", Select).value = "zigzag"
+        await pilot.pause()
+        assert dialog.query_one("#field-amplitude_deg", Input).value == "12"
+
+
+async def test_maneuver_dialog_numbers_and_lists():
+    app = AuvApp(short_session())
+    async with app.run_test(size=SIZE) as pilot:
+        await settle(app, pilot)
+        await pilot.press("2", "a")
+        await pilot.pause()
+        dialog = app.screen
+        dialog.query_one("#maneuver-type", Select).value = "schedule"
+        await pilot.pause()
+        times = dialog.query_one("#field-times_s", Input)
+        assert "comma-separated" in times.placeholder
+        duration = dialog.query_one("#field-duration_s", Input)
+        duration.value = ""
+        await pilot.click("#ok")
+        await pilot.pause()
+        assert app.screen is dialog
+        assert "duration_s: a value is required" in error_line(dialog)
+        assert "NoneType" not in error_line(dialog)
+        duration.value = "1e2"
+        times.value = "0 1e1, 2e1"
+        dialog.query_one("#field-rudder_deg", Input).value = "[5, -5, .5e1]"
+        dialog.query_one("#field-stern_plane_deg", Input).value = " "
+        await pilot.pause()  # the error line moved the buttons
+        await pilot.click("#ok")
+        await settle(app, pilot)
+        assert not isinstance(app.screen, ManeuverDialog), error_line(dialog)
+        assert app.session.training[-1] == Schedule(times_s=(0.0, 10.0, 20.0),
+                                                    rudder_deg=(5.0, -5.0, 5.0), duration_s=100.0)
+
+
+def test_parse_field_rules():
+    specs = {s.name: s for s in maneuver_fields(MultiStep)}
+    assert parse_field(specs["seed"], "1e1") == 10 and isinstance(parse_field(specs["seed"], "1e1"), int)
+    assert parse_field(specs["amplitude_deg"], ".5e2") == 50.0
+    assert parse_field(specs["surfaces"], "rudder stern_plane") == ("rudder", "stern_plane")
+    assert parse_field(specs["surfaces"], "") == ()
+    assert parse_field(specs["name"], "  ") is None
+    for name, text in (("amplitude_deg", ""), ("amplitude_deg", "lots"), ("seed", "2.5"),
+                       ("hold_min_s", "inf")):
+        with pytest.raises(FieldError, match=name):
+            parse_field(specs[name], text)
+    zz = {s.name: s for s in maneuver_fields(MANEUVER_TYPES["zigzag"])}
+    assert parse_field(zz["switch_deg"], "") is None  # optional: same as the amplitude
+    with pytest.raises(FieldError, match="a value is required"):
+        parse_field(zz["first"], "")
+    assert field_text(0.0003921961132264113) == "0.0003921961132264113"
+    assert field_text((0.0, 10.0)) == "0, 10"
+
+
+async def test_delete_only_training_maneuver_refused_up_front():
+    app = AuvApp(short_session())
+    async with app.run_test(size=SIZE) as pilot:
+        await settle(app, pilot)
+        await pilot.press("2", "d")
+        await pilot.pause()
+        assert not isinstance(app.screen, ConfirmDialog)
+        assert any("a session needs at least one training maneuver" in m for m in messages(app))
+        assert len(app.session.training) == 1
+
+
+async def test_setting_inputs_escape_and_keep_refused_text():
+    app = AuvApp(short_session())
+    async with app.run_test(size=SIZE) as pilot:
+        await settle(app, pilot)
+        await pilot.press("2")
+        await pilot.pause()
+        pane = app.query_one("#maneuvers-pane")
+        speed = app.query_one("#speed-input", Input)
+        speed.focus()
+        speed.value = "fast"
+        await pilot.press("escape")  # back to the table; leaving applies the text
+        await pilot.pause()
+        assert app.focused is app.query_one("#maneuvers-table")
+        assert speed.value == "fast" and speed.has_class("-refused")
+        assert "not a number" in str(pane.query_one(".setting-error").render())
+        assert app.session.speed_kn == 6.0 and not app.modified
+        app.refresh_panes()  # a redraw keeps the text
+        assert speed.value == "fast"
+        await pilot.press("t")  # the global and pane keys work again
+        assert pane.group == "validation"
+        speed.focus()
+        speed.value = "1e1"
+        await pilot.press("enter")
+        await settle(app, pilot)
+        assert app.session.speed_kn == 10.0
+        assert not speed.has_class("-refused")
+        assert str(pane.query_one(".setting-error").render()).strip() == ""
+        # identification settings behave alike
+        await pilot.press("escape", "3")
+        await pilot.pause()
+        c = app.query_one("#c-input", Input)
+        c.focus()
+        c.value = "-1"
+        await pilot.press("tab")
+        await pilot.pause()
+        assert c.value == "-1" and c.has_class("-refused")
+        assert str(app.query_one("#identification-pane .setting-error").render()).strip()
+        assert app.session.identification.C is None
+        c.focus()
+        await pilot.press("escape")
+        assert app.focused is app.query_one("#solver-select")
+
+
+async def test_cosmetics_header_title_columns_buttons():
+    app = AuvApp(short_session())
+    async with app.run_test(size=SIZE) as pilot:
+        await settle(app, pilot)
+        assert "(new session)" in app.title and "*" not in app.title
+        assert str(app.query_one("#parameters-head").render()).startswith("vehicle npsauv2 -")
+        table = app.query_one("#parameters-table", DataTable)
+        assert [str(c.label) for c in table.columns.values()][-1] == "rank"
+        assert table.virtual_size.width <= table.scrollable_content_region.width
+        await pilot.press("4")
+        await pilot.pause()
+        status = str(app.query_one("#plots-status").render()).rstrip()
+        assert len(status) <= SIZE[0] - 2, status
+        app.change_session(app.session.replace(dt=0.01))
+        assert app.title.endswith("*")
+        await pilot.press("o")
+        await pilot.pause()
+        # the confirming action first, the way out last; focus on the safe one
+        buttons = [b.id for b in app.screen.query(Button)]
+        assert buttons == ["discard", "cancel"]
+        assert app.focused.id == "cancel"
+
+
+async def test_cancel_keeps_finished_dofs_done():
+    app = AuvApp(short_session())
+    async with app.run_test(size=SIZE) as pilot:
+        await settle(app, pilot)
+        # a run's messages, without the run
+        app._run_id += 1
+        app.running = True
+        app.dof_state = {d: "pending" for d in app.session.identification.dofs}
+        for text in ("identifying Y (7 terms)", "identifying Z (7 terms)"):
+            app.post_message(RunProgress(0.2, text, app._run_id))
+        app.post_message(RunFinished(None, "cancelled", app._run_id))
+        await pilot.press("3")
+        await pilot.pause()
+        assert app.dof_state["Y"] == "done" and app.dof_state["Z"] == "cancelled"
+        assert app.dof_state["N"] == "not run"
+        line = str(app.query_one("#dof-status").render())
+        assert "Y done" in line and "Z cancelled" in line

@@ -85,3 +85,16 @@ def test_edit_dialog(snap_compare):
 
 def test_wide_layout(snap_compare):
     assert snap_compare(short_app(), terminal_size=(160, 48), run_before=after_run())
+
+
+def test_maneuver_dialog(snap_compare):
+    # a schedule: list fields show their placeholders; the first tab reaches a field
+    async def run_before(pilot):
+        await settle(pilot)
+        await pilot.press("2", "a")
+        await settle(pilot)
+        pilot.app.screen.query_one("#maneuver-type").value = "schedule"
+        await settle(pilot)
+        await pilot.press("tab")
+        await settle(pilot)
+    assert snap_compare(short_app(), terminal_size=(80, 24), run_before=run_before)

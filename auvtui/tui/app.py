@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import dataclasses
 import sys
 import threading
 from pathlib import Path
@@ -25,29 +24,6 @@ from .themes import ANSI_DARK, ANSI_LIGHT, THEME_CYCLE, initial_theme
 
 WIDE_MIN = (160, 48)
 PANE_IDS = tuple(p.pane_id for p in PANES)
-
-
-def session_has_overrides() -> bool:
-    """Whether this core's Session carries ``coefficient_overrides``."""
-    return any(f.name == "coefficient_overrides" for f in dataclasses.fields(Session))
-
-
-class _OverriddenSession:
-    """A session whose vehicle gets the app's edited reference values (used only
-    while Session has no ``coefficient_overrides`` field)."""
-
-    def __init__(self, session: Session, overrides: dict[str, float]) -> None:
-        self._session = session
-        self._overrides = dict(overrides)
-
-    def __getattr__(self, name: str) -> Any:
-        return getattr(self._session, name)
-
-    def load_vehicle(self):
-        return self._session.load_vehicle().with_coefficients(self._overrides)
-
-    def validate(self, vehicle=None):
-        return self._session.validate(vehicle if vehicle is not None else self.load_vehicle())
 
 
 def _is_example(path: Path | None) -> bool:
@@ -90,7 +66,6 @@ class AuvApp(App):
             path = self.session.source
         self.path: Path | None = Path(path) if path is not None else None
         self.modified = False
-        self._overrides: dict[str, float] = {}
         self._vehicle_cache: tuple[Any, Any] | None = None
         self.result = None
         self.reference_sims: list = []
@@ -157,9 +132,8 @@ class AuvApp(App):
     # ---- state ----------------------------------------------------------------------
     @property
     def overrides(self) -> dict[str, float]:
-        if session_has_overrides():
-            return dict(getattr(self.session, "coefficient_overrides", {}) or {})
-        return dict(self._overrides)
+        """The session's edited reference values (coefficient overrides)."""
+        return dict(self.session.coefficient_overrides)
 
     @property
     def vehicle(self):
@@ -168,18 +142,12 @@ class AuvApp(App):
         if self._vehicle_cache is not None and self._vehicle_cache[0] == key:
             return self._vehicle_cache[1]
         vehicle = self.session.load_vehicle()
-        if not session_has_overrides() and self._overrides:
-            vehicle = vehicle.with_coefficients(self._overrides)
         self._vehicle_cache = (key, vehicle)
         return vehicle
 
-    def run_target(self):
-        if session_has_overrides() or not self._overrides:
-            return self.session
-        return _OverriddenSession(self.session, self._overrides)
-
     def update_title(self) -> None:
-        name = self.path.name if self.path is not None else "(unsaved)"
+        # "(new session)": no file yet; " *": changed since opened or saved
+        name = self.path.name if self.path is not None else "(new session)"
         self.title = f"auvtui - {name}{' *' if self.modified else ''}"
         self.sub_title = self.session.name
 
@@ -210,10 +178,7 @@ class AuvApp(App):
         returns an error text (and changes nothing) on failure."""
         try:
             new = self.session.replace(**changes)
-            vehicle = new.load_vehicle()
-            if not session_has_overrides() and self._overrides:
-                vehicle = vehicle.with_coefficients(self._overrides)
-            new.validate(vehicle)
+            new.validate(new.load_vehicle())
         except InputError as exc:
             return str(exc)
         self.change_session(new)
@@ -224,8 +189,8 @@ class AuvApp(App):
         current = self.vehicle.coefficients.get(name, 0.0)
 
         def done(value: float | None) -> None:
-            if value is None:
-                return
+            if value is None or value == current:
+                return  # cancelled, or accepted as it was: no override
             self.set_reference(name, value)
 
         self.push_screen(NumberDialog(f"Reference value of {name} (prime)", current,
@@ -233,19 +198,39 @@ class AuvApp(App):
                          done)
 
     def set_reference(self, name: str, value: float) -> None:
+        """Edit one reference value. The vehicle file's own value removes the edit."""
         overrides = self.overrides
-        overrides[name] = float(value)
-        if session_has_overrides():
-            error = self.try_replace(coefficient_overrides=overrides)
-            if error:
-                self.notify(error, severity="error")
+        try:
+            base = self.session.replace(coefficient_overrides={}).load_vehicle().coefficients.get(name)
+        except InputError:
+            base = None
+        if base is not None and float(value) == base:
+            overrides.pop(name, None)
+        else:
+            overrides[name] = float(value)
+        if overrides == self.overrides:
             return
-        self._overrides = overrides
-        self.change_session(self.session)
+        error = self.try_replace(coefficient_overrides=overrides)
+        if error:
+            self.notify(error, severity="error")
 
     def choose_vehicle(self) -> None:
         def check(ref: str) -> str | None:
-            return self.try_replace(vehicle=ref)
+            # the edited reference values belong to the old vehicle: another
+            # vehicle starts from its own file's values
+            try:
+                same = self.session.replace(vehicle=ref).vehicle_key == self.session.vehicle_key
+            except InputError as exc:
+                return str(exc)
+            cleared = 0 if same else len(self.overrides)
+            changes: dict[str, Any] = {"vehicle": ref}
+            if cleared:
+                changes["coefficient_overrides"] = {}
+            error = self.try_replace(**changes)
+            if error is None and cleared:
+                self.notify(f"{cleared} edited reference value{'s' if cleared > 1 else ''} "
+                            "cleared (they were for the previous vehicle)")
+            return error
 
         self.push_screen(ChoiceDialog("Vehicle: choose a bundled one or type a path",
                                       available_vehicles(), "path to a vehicle .yaml file",
@@ -261,6 +246,8 @@ class AuvApp(App):
                 m = maneuver_from_dict(data)
             except InputError as exc:
                 return str(exc)
+            except Exception as exc:  # noqa: BLE001 - shown in the dialog, never a traceback
+                return f"{type(exc).__name__}: {exc}"
             new = list(items)
             if index is None:
                 new.append(m)
@@ -274,6 +261,10 @@ class AuvApp(App):
     def delete_maneuver(self, group: str, index: int) -> None:
         items = list(getattr(self.session, group))
         label = items[index].label()
+        if group == "training" and len(items) == 1:
+            self.notify("a session needs at least one training maneuver: add another "
+                        "before deleting this one", severity="warning")
+            return
 
         def done(choice: str | None) -> None:
             if choice != "delete":
@@ -284,51 +275,44 @@ class AuvApp(App):
                 self.notify(error, severity="error")
 
         self.push_screen(ConfirmDialog(f"Delete {group} maneuver {label!r}?",
-                                       [("delete", "Delete"), ("keep", "Keep")]), done)
+                                       [("delete", "Delete"), ("keep", "Keep")], focus="keep"),
+                         done)
 
-    def set_setting(self, name: str, text: str, label: str) -> None:
+    def set_setting(self, name: str, text: str, label: str) -> str | None:
+        """Apply a session number typed into a pane; returns the error text (the
+        session unchanged) or None."""
         current = getattr(self.session, name)
         try:
             value = parse_number(text)
         except ValueError as exc:
-            self.notify(f"{label}: {exc}", severity="error")
-            self.refresh_panes()
-            return
+            return f"{label}: {exc}"
         if current is not None and value == current:
-            return
-        error = self.try_replace(**{name: value})
-        if error:
-            self.notify(error, severity="error")
-            self.refresh_panes()
+            return None
+        return self.try_replace(**{name: value})
 
     # ---- identification settings -------------------------------------------------------
     def set_identification(self, name: str, value: Any) -> str | None:
+        """Change one identification setting; returns the error text (nothing
+        changed) or None."""
         ident = self.session.identification
         if getattr(ident, name) == value:
             return None
         try:
             new = ident.replace(**{name: value})
         except InputError as exc:
-            self.notify(str(exc), severity="error")
-            self.refresh_panes()
             return str(exc)
-        error = self.try_replace(identification=new)
-        if error:
-            self.notify(error, severity="error")
-            self.refresh_panes()
-        return error
+        return self.try_replace(identification=new)
 
-    def set_identification_number(self, name: str, text: str) -> None:
+    def set_identification_number(self, name: str, text: str) -> str | None:
+        """C or epsilon as typed (blank: the default); returns the error text or None."""
         if text.strip() == "":
             value = None
         else:
             try:
                 value = parse_number(text)
             except ValueError as exc:
-                self.notify(f"{name}: {exc}", severity="error")
-                self.refresh_panes()
-                return
-        self.set_identification(name, value)
+                return f"{name}: {exc}"
+        return self.set_identification(name, value)
 
     # ---- runs ---------------------------------------------------------------------------
     def add_log(self, line: str) -> None:
@@ -354,7 +338,7 @@ class AuvApp(App):
         self.add_log(f"run {self._run_id}: {self.session.identification.solver}, "
                  f"{self.session.identification.derivatives} derivatives")
         self.refresh_panes()
-        self.identify_worker(self.run_target(), self.cancel_event, self._run_id,
+        self.identify_worker(self.session, self.cancel_event, self._run_id,
                              self.with_sensitivity)
 
     @work(thread=True, exclusive=True, exit_on_error=False, group="identify")
@@ -408,14 +392,24 @@ class AuvApp(App):
             self.notify("identification done")
         elif message.error:
             self.run_status = f"failed: {message.status}"
+            self.stop_dof_states("failed")
             self.add_log(self.run_status)
             self.notify(message.status, severity="error")
         else:
             self.run_status = "cancelled"
-            self.dof_state = {}
+            self.stop_dof_states("cancelled")
             self.add_log("cancelled")
             self.notify("run cancelled", severity="warning")
         self.refresh_panes()
+
+    def stop_dof_states(self, how: str) -> None:
+        """After a stopped run: the DOFs that finished stay done, the one being
+        fitted is ``how`` (cancelled / failed), the rest were not run."""
+        for dof, state in self.dof_state.items():
+            if state == "fitting":
+                self.dof_state[dof] = how
+            elif state == "pending":
+                self.dof_state[dof] = "not run"
 
     def action_cancel_run(self) -> None:
         if not self.running or self.cancel_event is None:
@@ -470,8 +464,9 @@ class AuvApp(App):
         except InputError as exc:
             return str(exc)
         self.path = session.source
-        self._overrides = {}
         self.cancel_running()
+        for pane in self.panes():
+            pane.reset_inputs()
         self.change_session(session, modified=False)
         self.set_modified(False)
         self.notify(f"opened {self.path}")
@@ -488,7 +483,8 @@ class AuvApp(App):
                 if choice == "discard":
                     open_now()
             self.push_screen(ConfirmDialog("Discard unsaved changes and open another session?",
-                                           [("cancel", "Cancel"), ("discard", "Discard")]), done)
+                                           [("discard", "Discard"), ("cancel", "Cancel")],
+                                           focus="cancel"), done)
         else:
             open_now()
 
@@ -504,10 +500,7 @@ class AuvApp(App):
         self.path = Path(path)
         self._vehicle_cache = None
         self.set_modified(False)
-        note = ""
-        if self._overrides and not session_has_overrides():
-            note = " (edited reference values are kept in this run only: the session format has no overrides yet)"
-        self.notify(f"saved {path}{note}")
+        self.notify(f"saved {path}")
         return None
 
     def action_save(self, then=None) -> None:
@@ -538,7 +531,8 @@ class AuvApp(App):
                             if then is not None:
                                 then()
                 self.push_screen(ConfirmDialog(f"{path} exists. Overwrite it?",
-                                               [("cancel", "Cancel"), ("overwrite", "Overwrite")]),
+                                               [("overwrite", "Overwrite"), ("cancel", "Cancel")],
+                                               focus="cancel"),
                                  confirm)
                 return "file exists"
             return self.save_to(path)
@@ -625,7 +619,7 @@ def run_tui(session_ref: str | None) -> int:
     try:
         session = load_session(session_ref) if session_ref else default_session()
     except InputError as exc:
-        print(f"auvtui: {exc}", file=sys.stderr)
+        print(f"auvtui: error: {exc}", file=sys.stderr)
         return 2
     app = AuvApp(session)
     app.run()

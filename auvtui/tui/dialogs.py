@@ -5,17 +5,18 @@ is accepted or the user cancels (escape)."""
 from __future__ import annotations
 
 import math
-from dataclasses import MISSING, fields
-from typing import Any, Callable, Sequence
+import re
+from dataclasses import MISSING, dataclass, fields
+from typing import Any, Callable, Sequence, get_args, get_origin, get_type_hints
 
-import yaml
 from textual.app import ComposeResult
 from textual.binding import Binding
 from textual.containers import Horizontal, Vertical, VerticalScroll
 from textual.screen import ModalScreen
 from textual.widgets import Button, Input, Label, OptionList, Select, Static
 
-from ..maneuvers import MANEUVER_TYPES, Maneuver
+from ..dynamics import SURFACES
+from ..maneuvers import MANEUVER_TYPES, PITCH_FIRST, SIDES, Maneuver, VerticalZigzag
 
 Check = Callable[[Any], "str | None"]
 
@@ -52,7 +53,9 @@ def parse_number(text: str) -> float:
 
 
 class NumberDialog(Dialog):
-    """Edit one number. ``check(value)`` returns an error text or None."""
+    """Edit one number, shown at full precision (``repr``). ``check(value)`` returns
+    an error text or None. Dismisses with the number, or None on cancel; a value
+    left as it was comes back equal to ``value``."""
 
     def __init__(self, title: str, value: float, check: Check | None = None,
                  help_text: str = "") -> None:
@@ -67,7 +70,7 @@ class NumberDialog(Dialog):
             yield Label(self.title_text, classes="dialog-title", markup=False)
             if self.help_text:
                 yield Static(self.help_text, classes="dialog-help", markup=False)
-            yield Input(value=f"{self.initial:.6g}", id="number-input")
+            yield Input(value=repr(float(self.initial)), id="number-input")
             yield self.error_line()
             with Horizontal(classes="dialog-buttons"):
                 yield Button("OK", id="ok", variant="primary")
@@ -162,12 +165,18 @@ class ChoiceDialog(Dialog):
 
 
 class ConfirmDialog(Dialog):
-    """A question with buttons; dismisses with the chosen button's id (escape: None)."""
+    """A question with buttons; dismisses with the chosen button's id (escape: None).
 
-    def __init__(self, question: str, buttons: Sequence[tuple[str, str]]) -> None:
+    As in every dialog, the confirming action comes first (the primary button)
+    and the way out last. ``focus`` names the button focused at the start (the
+    first by default; give the safe one where the action loses data)."""
+
+    def __init__(self, question: str, buttons: Sequence[tuple[str, str]],
+                 focus: str | None = None) -> None:
         super().__init__()
         self.question = question
         self.buttons = list(buttons)
+        self.initial_focus = focus
 
     def compose(self) -> ComposeResult:
         with Vertical(classes="dialog"):
@@ -177,7 +186,10 @@ class ConfirmDialog(Dialog):
                     yield Button(label, id=ident, variant="primary" if k == 0 else "default")
 
     def on_mount(self) -> None:
-        self.query(Button).first().focus()
+        if self.initial_focus is not None:
+            self.query_one(f"#{self.initial_focus}", Button).focus()
+        else:
+            self.query(Button).first().focus()
 
     def on_button_pressed(self, event: Button.Pressed) -> None:
         event.stop()
@@ -186,54 +198,129 @@ class ConfirmDialog(Dialog):
 
 # ---- maneuvers -------------------------------------------------------------------
 
-TEXT_FIELDS = ("name", "first", "side", "plane")
+# field kinds: how a maneuver field's text is read (see field_spec)
+NUMBER, INTEGER, TEXT, NUMBERS, WORDS = "number", "integer", "text", "numbers", "words"
+PLANES = ("stern_plane", "bow_plane")
+LIST_PLACEHOLDER = {NUMBERS: "comma-separated, e.g. 0, 10, 20",
+                    WORDS: "comma-separated, e.g. " + ", ".join(SURFACES[:2])}
+
+
+class FieldError(ValueError):
+    """A field's text cannot be read; the message names the field."""
+
+
+@dataclass(frozen=True)
+class FieldSpec:
+    """How one maneuver field is edited: ``kind`` (see above), whether it may be
+    left blank (``optional``), the allowed words of a choice, a placeholder."""
+
+    name: str
+    kind: str
+    optional: bool
+    default: Any
+    choices: tuple[str, ...] = ()
+    placeholder: str = ""
+
+
+def _choices(cls: type[Maneuver], name: str) -> tuple[str, ...]:
+    if name == "first":
+        return PITCH_FIRST if issubclass(cls, VerticalZigzag) else SIDES
+    if name == "side":
+        return SIDES
+    if name == "plane":
+        return PLANES
+    return ()
+
+
+def field_spec(cls: type[Maneuver], f) -> FieldSpec:
+    """The FieldSpec of dataclass field ``f`` of maneuver type ``cls``."""
+    hint = get_type_hints(cls)[f.name]
+    args = [a for a in get_args(hint) if a is not type(None)]
+    optional = type(None) in get_args(hint)
+    if optional and len(args) == 1:
+        hint = args[0]
+    default = f.default if f.default is not MISSING else (
+        f.default_factory() if f.default_factory is not MISSING else None)  # type: ignore[misc]
+    if get_origin(hint) is tuple:
+        kind = WORDS if get_args(hint)[0] is str else NUMBERS
+        return FieldSpec(f.name, kind, True, default, placeholder=LIST_PLACEHOLDER[kind])
+    if hint is int:
+        return FieldSpec(f.name, INTEGER, optional, default, placeholder="a whole number")
+    if hint is float:
+        placeholder = "blank: same as amplitude_deg" if f.name == "switch_deg" else "a number"
+        return FieldSpec(f.name, NUMBER, optional, default, placeholder=placeholder)
+    choices = _choices(cls, f.name)
+    placeholder = " or ".join(choices) if choices else ("optional label" if f.name == "name" else "")
+    return FieldSpec(f.name, TEXT, optional, default, choices, placeholder)
+
+
+def maneuver_fields(cls: type[Maneuver]) -> list[FieldSpec]:
+    """The FieldSpec of every field of a maneuver type, ``name`` last."""
+    out = [field_spec(cls, f) for f in fields(cls)]
+    out.sort(key=lambda spec: spec.name == "name")
+    return out
 
 
 def field_text(value: Any) -> str:
-    """How a maneuver field value is shown in its input."""
+    """How a maneuver field value is shown in its input (numbers at full precision)."""
     if value is None:
         return ""
     if isinstance(value, tuple):
-        return ", ".join(f"{v:g}" if isinstance(v, float) else str(v) for v in value)
+        return ", ".join(field_text(v) for v in value)
     if isinstance(value, float):
-        return f"{value:g}"
+        return f"{value:g}" if float(f"{value:g}") == value else repr(value)
     return str(value)
 
 
-def parse_field(name: str, default: Any, text: str) -> Any:
-    """The value for ``maneuver_from_dict`` from an input's text."""
-    text = text.strip()
-    if name in TEXT_FIELDS:
-        return text or None
-    if text == "":
-        return None
-    if isinstance(default, tuple):
-        body = text if text.startswith("[") else f"[{text}]"
-        try:
-            value = yaml.safe_load(body)
-        except yaml.YAMLError:
-            return text
-        return value
+def _number(name: str, text: str, integer: bool) -> float | int:
+    """A number from ``text`` (``float()`` syntax: 1e2, .5e2, -3); an integer field
+    takes a whole float (1e3). FieldError otherwise."""
     try:
-        return yaml.safe_load(text)
-    except yaml.YAMLError:
-        return text
+        value = float(text)
+    except ValueError:
+        raise FieldError(f"{name}: {text!r} is not a number") from None
+    if not math.isfinite(value):
+        raise FieldError(f"{name}: {text!r} is not a finite number")
+    if integer:
+        if not value.is_integer():
+            raise FieldError(f"{name}: {text!r} is not a whole number")
+        return int(value)
+    return value
 
 
-def maneuver_fields(cls: type[Maneuver]) -> list[tuple[str, Any]]:
-    """(name, default) of every field of a maneuver type, ``name`` last."""
-    out = []
-    for f in fields(cls):
-        default = f.default if f.default is not MISSING else (
-            f.default_factory() if f.default_factory is not MISSING else None)  # type: ignore[misc]
-        out.append((f.name, default))
-    out.sort(key=lambda item: item[0] == "name")
-    return out
+def parse_field(spec: FieldSpec, text: str) -> Any:
+    """The value for ``maneuver_from_dict`` from an input's text (None: leave the
+    field out, i.e. its default); FieldError with a one-line message otherwise."""
+    text = text.strip()
+    if spec.kind in (NUMBERS, WORDS):
+        if text.startswith("[") and text.endswith("]"):
+            text = text[1:-1]
+        items = [item for item in re.split(r"[\s,]+", text) if item]
+        if spec.kind == WORDS:
+            return tuple(items)
+        return tuple(_number(f"{spec.name}[{k}]", item, False) for k, item in enumerate(items))
+    if text == "":
+        if spec.optional:
+            return None
+        raise FieldError(f"{spec.name}: a value is required" +
+                         (f" ({' or '.join(spec.choices)})" if spec.choices else ""))
+    if spec.kind in (NUMBER, INTEGER):
+        return _number(spec.name, text, spec.kind == INTEGER)
+    return text
+
+
+class FieldList(VerticalScroll):
+    """The scrolling list of field rows: scrolls to the focused input, is itself
+    no focus stop (a tab there would land on nothing visible)."""
+
+    can_focus = False
 
 
 class ManeuverDialog(Dialog):
     """Add or edit a maneuver: type select, then one input per field.
 
+    Changing the type keeps what was typed into every field the new type also has
+    (same kind of value; a choice only if the new type allows it).
     ``check(data)`` gets the dict for ``maneuver_from_dict`` and returns an
     error text (the dialog stays open) or None (the dialog closes with the dict)."""
 
@@ -244,13 +331,14 @@ class ManeuverDialog(Dialog):
         self.kind = maneuver.type if maneuver is not None else "zigzag"
         self.check = check
         self._typed: dict[str, dict[str, str]] = {}
+        self._specs: dict[str, FieldSpec] = {}
 
     def compose(self) -> ComposeResult:
         with Vertical(classes="dialog dialog-wide"):
             yield Label(self.title_text, classes="dialog-title", markup=False)
             yield Select([(k, k) for k in MANEUVER_TYPES], value=self.kind, allow_blank=False,
                          id="maneuver-type", compact=True)
-            yield VerticalScroll(id="maneuver-fields")
+            yield FieldList(id="maneuver-fields")
             yield self.error_line()
             with Horizontal(classes="dialog-buttons"):
                 yield Button("OK", id="ok", variant="primary")
@@ -264,20 +352,30 @@ class ManeuverDialog(Dialog):
         return {inp.name: inp.value for inp in self.query("#maneuver-fields Input").results(Input)
                 if inp.name}
 
-    async def build_fields(self) -> None:
-        box = self.query_one("#maneuver-fields", VerticalScroll)
+    async def build_fields(self, carried: dict[str, tuple[FieldSpec, str]] | None = None) -> None:
+        """One row per field of the current type. ``carried``: name -> (spec, text)
+        of the type the user switched from."""
+        box = self.query_one("#maneuver-fields", FieldList)
         await box.remove_children()
         cls = MANEUVER_TYPES[self.kind]
         typed = self._typed.get(self.kind, {})
         source = self.maneuver if self.maneuver is not None and self.maneuver.type == self.kind else None
+        carried = carried or {}
         rows = []
-        for name, default in maneuver_fields(cls):
-            if name in typed:
-                text = typed[name]
+        self._specs = {}
+        for spec in maneuver_fields(cls):
+            self._specs[spec.name] = spec
+            old = carried.get(spec.name)
+            if old is not None and old[0].kind == spec.kind and (
+                    not spec.choices or old[1].strip() in spec.choices):
+                text = old[1]
+            elif spec.name in typed:
+                text = typed[spec.name]
             else:
-                text = field_text(getattr(source, name) if source is not None else default)
-            rows.append(Horizontal(Label(name, classes="field-label"),
-                                   Input(value=text, name=name, id=f"field-{name}", compact=True),
+                text = field_text(getattr(source, spec.name) if source is not None else spec.default)
+            rows.append(Horizontal(Label(spec.name, classes="field-label"),
+                                   Input(value=text, name=spec.name, id=f"field-{spec.name}",
+                                         placeholder=spec.placeholder, compact=True),
                                    classes="field-row"))
         await box.mount_all(rows)
 
@@ -285,18 +383,21 @@ class ManeuverDialog(Dialog):
         event.stop()
         if event.value == self.kind or event.value is Select.BLANK:
             return
-        self._typed[self.kind] = self.current_texts()
+        texts = self.current_texts()
+        self._typed[self.kind] = texts
+        carried = {name: (self._specs[name], text) for name, text in texts.items()
+                   if name in self._specs}
         self.kind = str(event.value)
         self.show_error(None)
-        await self.build_fields()
+        await self.build_fields(carried)
 
     def data(self) -> dict[str, Any]:
-        cls = MANEUVER_TYPES[self.kind]
-        defaults = dict(maneuver_fields(cls))
+        """The dict for ``maneuver_from_dict``; FieldError on a field it cannot read."""
         out: dict[str, Any] = {"type": self.kind}
+        specs = {spec.name: spec for spec in maneuver_fields(MANEUVER_TYPES[self.kind])}
         for name, text in self.current_texts().items():
-            value = parse_field(name, defaults.get(name), text)
-            if value is None and name == "name":
+            value = parse_field(specs[name], text)
+            if value is None:
                 continue
             out[name] = value
         return out
@@ -313,7 +414,11 @@ class ManeuverDialog(Dialog):
             self.dismiss(None)
 
     def accept(self) -> None:
-        data = self.data()
+        try:
+            data = self.data()
+        except FieldError as exc:
+            self.show_error(str(exc))
+            return
         error = self.check(data)
         if error:
             self.show_error(error)

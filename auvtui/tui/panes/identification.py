@@ -54,13 +54,14 @@ class IdentificationPane(Pane):
             yield Label("deriv.", classes="setting-label")
             yield Select([(d, d) for d in DERIVATIVE_METHODS], allow_blank=False,
                          value=ident.derivatives, id="derivatives-select", compact=True, classes="setting-select")
-        with Horizontal(classes="settings-row"):
+        with Horizontal(classes="settings-row -above-error"):
             yield Label("C", classes="setting-label")
             yield Input(id="c-input", placeholder="default", compact=True, classes="setting-input")
             yield Label("epsilon", classes="setting-label")
             yield Input(id="epsilon-input", placeholder="default", compact=True,
                         classes="setting-input")
             yield Checkbox("sensitivity", id="sensitivity-check", compact=True)
+        yield Static("", classes="setting-error", markup=False)
         yield ProgressBar(total=1.0, show_eta=False, id="run-progress")
         yield Static("", id="dof-status", classes="pane-status", markup=False)
         yield Static("", id="run-summary", classes="run-summary", markup=False)
@@ -78,15 +79,12 @@ class IdentificationPane(Pane):
     def refresh_view(self) -> None:
         app = self.app
         ident = app.session.identification
-        self._setting_view = True
         with self.prevent(Select.Changed, Checkbox.Changed):
             self.query_one("#solver-select", Select).value = ident.solver
             self.query_one("#derivatives-select", Select).value = ident.derivatives
             self.query_one("#sensitivity-check", Checkbox).value = app.with_sensitivity
         for ident_id, value in (("#c-input", ident.C), ("#epsilon-input", ident.epsilon)):
-            widget = self.query_one(ident_id, Input)
-            if not widget.has_focus:
-                widget.value = "" if value is None else f"{value:g}"
+            self.show_setting(self.query_one(ident_id, Input), "" if value is None else f"{value:g}")
         self.query_one("#run-progress", ProgressBar).update(progress=app.run_fraction)
         self.query_one("#dof-status", Static).update(self.dof_line())
         summary = app.run_status
@@ -118,10 +116,12 @@ class IdentificationPane(Pane):
         event.stop()
         if event.value is Select.BLANK:
             return
-        if event.select.id == "solver-select":
-            self.app.set_identification("solver", str(event.value))
-        elif event.select.id == "derivatives-select":
-            self.app.set_identification("derivatives", str(event.value))
+        name = {"solver-select": "solver", "derivatives-select": "derivatives"}.get(event.select.id or "")
+        if name is not None:
+            error = self.app.set_identification(name, str(event.value))
+            if error:
+                self.app.notify(error, severity="error")
+                self.refresh_view()
 
     def on_checkbox_changed(self, event: Checkbox.Changed) -> None:
         event.stop()
@@ -137,4 +137,4 @@ class IdentificationPane(Pane):
     def apply_input(self, widget: Input) -> None:
         name = {"c-input": "C", "epsilon-input": "epsilon"}.get(widget.id or "")
         if name is not None:
-            self.app.set_identification_number(name, widget.value)
+            self.mark_setting(widget, self.app.set_identification_number(name, widget.value))

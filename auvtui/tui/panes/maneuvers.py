@@ -26,11 +26,12 @@ class ManeuversPane(Pane):
     group = "training"
 
     def compose(self) -> ComposeResult:
-        with Horizontal(classes="settings-row"):
+        with Horizontal(classes="settings-row -above-error"):
             yield Label("speed kn", classes="setting-label")
             yield Input(id="speed-input", compact=True, classes="setting-input")
             yield Label("dt s", classes="setting-label")
             yield Input(id="dt-input", compact=True, classes="setting-input")
+        yield Static("", classes="setting-error", markup=False)
         yield Static("", id="maneuvers-head", classes="pane-status", markup=False)
         table = DataTable(id="maneuvers-table", cursor_type="row", zebra_stripes=True)
         table.add_columns("#", "type", "label", "duration s")
@@ -51,11 +52,9 @@ class ManeuversPane(Pane):
         session = self.app.session
         speed = self.query_one("#speed-input", Input)
         dt = self.query_one("#dt-input", Input)
-        if not speed.has_focus:
-            speed.value = f"{session.speed_kn:g}" if session.speed_kn is not None else \
-                f"{session.speed / (1852.0 / 3600.0):.4g}"
-        if not dt.has_focus:
-            dt.value = f"{session.dt:g}"
+        self.show_setting(speed, f"{session.speed_kn:g}" if session.speed_kn is not None else
+                          f"{session.speed / (1852.0 / 3600.0):.4g}")
+        self.show_setting(dt, f"{session.dt:g}")
         items = getattr(session, self.group)
         other = "validation" if self.group == "training" else "training"
         self.query_one("#maneuvers-head", Static).update(
@@ -107,6 +106,6 @@ class ManeuversPane(Pane):
 
     def apply_input(self, widget: Input) -> None:
         if widget.id == "speed-input":
-            self.app.set_setting("speed_kn", widget.value, "speed (kn)")
+            self.mark_setting(widget, self.app.set_setting("speed_kn", widget.value, "speed (kn)"))
         elif widget.id == "dt-input":
-            self.app.set_setting("dt", widget.value, "dt (s)")
+            self.mark_setting(widget, self.app.set_setting("dt", widget.value, "dt (s)"))

@@ -11,8 +11,9 @@ from textual.widgets import DataTable, Static
 from ...dynamics import TERMS
 from .base import Pane
 
-COLUMNS = ("name", "regressor", "reference", "identified", "error %", "share %", "VIF",
-           "ident.", "rank")
+# the regressor of the highlighted term is on the detail line: a column of its own
+# would push "rank" past 80 columns ("sign(v) V |r|" alone takes 15)
+COLUMNS = ("name", "reference", "identified", "error %", "share %", "VIF", "ident.", "rank")
 
 
 def fmt(value, spec: str = ".4g") -> str:
@@ -81,13 +82,15 @@ class ParametersPane(Pane):
             else:
                 cells = ("-", "-", "-", "-", "-")
             rank = sens.rank_of(term.name) if sens is not None else None
-            table.add_row(term.name, term.regressor, ref_text, *cells, fmt(rank, "d"),
+            table.add_row(term.name, ref_text, *cells, fmt(rank, "d"),
                           key=term.name)
         if table.row_count:
             table.move_cursor(row=min(row, table.row_count - 1))
         if vehicle is not None:
             n_over = len(overrides)
-            head = f"vehicle {app.session.vehicle} ({vehicle.name})"
+            head = f"vehicle {vehicle.name}"
+            if app.session.vehicle != vehicle.name:  # a path
+                head += f" ({app.session.vehicle})"
             if n_over:
                 head += f", {n_over} reference value{'s' if n_over > 1 else ''} edited (*)"
             if result is None:

@@ -74,10 +74,9 @@ class PlotsPane(Pane):
         self.signal_index %= len(SIGNALS)
         label, ref, ident = runs[self.maneuver_index]
         key, title, unit, curves = SIGNALS[self.signal_index]
-        what = "reference vs identified" if ident is not None else \
-            "reference only - press r to run identification"
-        status.update(f"{label} ({self.maneuver_index + 1}/{len(runs)}), {title}: {what}"
-                      "   s signal  m maneuver")
+        # one line at 80 columns; the footer shows the keys (s signal, m maneuver)
+        what = "reference vs identified" if ident is not None else "reference only (r: identify)"
+        status.update(f"{label} ({self.maneuver_index + 1}/{len(runs)}) {title}: {what}")
         plt = track.plt
         plt.title("track x-y (m)")
         plt.plot(ref["y"].tolist(), ref["x"].tolist(), label="reference", marker="braille")
