@@ -380,6 +380,7 @@ class MultiStep(Maneuver):
         self._check_common()
         if not self.surfaces:
             raise InputError("no surface given", field="surfaces", allowed=", ".join(SURFACES))
+        _num(self.amplitude_deg, "amplitude_deg", lo=0.0, lo_open=True, hi=90)
         for k, s in enumerate(self.surfaces):
             _choice(s, f"surfaces[{k}]", SURFACES)
             if s in self.surfaces[:k]:
@@ -473,7 +474,7 @@ def maneuver_static_check(m: Maneuver) -> None:
         value = getattr(m, f.name)
         if f.name.endswith("_s") and f.name != "times_s":
             _num(value, f.name, lo=0.0)
-        if f.name.endswith("_deg") and f.type in ("float", float) and value is not None:
+        if f.name.endswith("_deg") and f.type in ("float", float):
             _num(value, f.name)
         if f.name == "switch_deg" and value is not None:
             _num(value, f.name, lo=0.0, lo_open=True, hi=80)
