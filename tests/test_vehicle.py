@@ -135,3 +135,13 @@ def test_unknown_coefficient_in_update(nps):
 
 def test_models_dir_is_found():
     assert (models_dir() / "npsauv2.yaml").is_file()
+
+
+def test_every_subpackage_is_installed():
+    """A non-editable install only ships the packages pyproject lists."""
+    import tomllib
+
+    root = Path(__file__).resolve().parent.parent
+    listed = set(tomllib.loads((root / "pyproject.toml").read_text())["tool"]["setuptools"]["packages"])
+    found = {".".join(p.parent.relative_to(root).parts) for p in (root / "auvtui").rglob("__init__.py")}
+    assert found <= listed, found - listed
