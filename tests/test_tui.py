@@ -114,7 +114,7 @@ async def test_add_maneuver_and_bad_field_keeps_typed_text():
         amp = dialog.query_one("#field-rudder_deg", Input)
         amp.value = "lots"
         dialog.query_one("#field-duration_s", Input).value = "30"
-        await pilot.click("#ok")
+        app.screen.query_one("#ok", Button).press()
         await pilot.pause()
         assert app.screen is dialog
         assert "rudder_deg" in str(dialog.query_one("#dialog-error").render())
@@ -470,7 +470,7 @@ async def test_maneuver_dialog_numbers_and_lists():
         assert "comma-separated" in times.placeholder
         duration = dialog.query_one("#field-duration_s", Input)
         duration.value = ""
-        await pilot.click("#ok")
+        app.screen.query_one("#ok", Button).press()
         await pilot.pause()
         assert app.screen is dialog
         assert "duration_s: a value is required" in error_line(dialog)
@@ -480,7 +480,7 @@ async def test_maneuver_dialog_numbers_and_lists():
         dialog.query_one("#field-rudder_deg", Input).value = "[5, -5, .5e1]"
         dialog.query_one("#field-stern_plane_deg", Input).value = " "
         await pilot.pause()  # the error line moved the buttons
-        await pilot.click("#ok")
+        app.screen.query_one("#ok", Button).press()
         await settle(app, pilot)
         assert not isinstance(app.screen, ManeuverDialog), error_line(dialog)
         assert app.session.training[-1] == Schedule(times_s=(0.0, 10.0, 20.0),

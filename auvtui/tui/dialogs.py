@@ -38,6 +38,24 @@ class Dialog(ModalScreen):
         return Static("", id="dialog-error", classes="dialog-error", markup=False)
 
 
+class FormDialog(Dialog):
+    """A dialog with inputs and OK / Cancel: enter or OK calls :meth:`accept`."""
+
+    def on_input_submitted(self, event: Input.Submitted) -> None:
+        event.stop()
+        self.accept()
+
+    def on_button_pressed(self, event: Button.Pressed) -> None:
+        event.stop()
+        if event.button.id == "ok":
+            self.accept()
+        else:
+            self.dismiss(None)
+
+    def accept(self) -> None:  # pragma: no cover - overridden
+        raise NotImplementedError
+
+
 def parse_number(text: str) -> float:
     """A finite real number from user text; ValueError with a one-line message otherwise."""
     stripped = text.strip()
@@ -52,7 +70,7 @@ def parse_number(text: str) -> float:
     return value
 
 
-class NumberDialog(Dialog):
+class NumberDialog(FormDialog):
     """Edit one number, shown at full precision (``repr``). ``check(value)`` returns
     an error text or None. Dismisses with the number, or None on cancel; a value
     left as it was comes back equal to ``value``."""
@@ -78,17 +96,6 @@ class NumberDialog(Dialog):
 
     def on_mount(self) -> None:
         self.query_one(Input).focus()
-
-    def on_input_submitted(self, event: Input.Submitted) -> None:
-        event.stop()
-        self.accept()
-
-    def on_button_pressed(self, event: Button.Pressed) -> None:
-        event.stop()
-        if event.button.id == "ok":
-            self.accept()
-        else:
-            self.dismiss(None)
 
     def accept(self) -> None:
         try:
@@ -316,7 +323,7 @@ class FieldList(VerticalScroll):
     can_focus = False
 
 
-class ManeuverDialog(Dialog):
+class ManeuverDialog(FormDialog):
     """Add or edit a maneuver: type select, then one input per field.
 
     Changing the type keeps what was typed into every field the new type also has
@@ -401,17 +408,6 @@ class ManeuverDialog(Dialog):
                 continue
             out[name] = value
         return out
-
-    def on_input_submitted(self, event: Input.Submitted) -> None:
-        event.stop()
-        self.accept()
-
-    def on_button_pressed(self, event: Button.Pressed) -> None:
-        event.stop()
-        if event.button.id == "ok":
-            self.accept()
-        else:
-            self.dismiss(None)
 
     def accept(self) -> None:
         try:

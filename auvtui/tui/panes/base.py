@@ -40,6 +40,16 @@ class Pane(Vertical):
             self.focus_main()
 
     # ---- setting inputs --------------------------------------------------------------
+    def on_input_submitted(self, event: Input.Submitted) -> None:
+        event.stop()
+        self.apply_input(event.input)
+
+    def on_input_blurred(self, event: Input.Blurred) -> None:
+        self.apply_input(event.input)
+
+    def apply_input(self, widget: Input) -> None:
+        """Apply a setting input's text to the session (panes with inputs override)."""
+
     def show_setting(self, widget: Input, text: str) -> None:
         """Show the session's value in ``widget`` unless the user is typing there or
         it keeps a refused value."""

@@ -127,13 +127,6 @@ class IdentificationPane(Pane):
         event.stop()
         self.app.with_sensitivity = event.value
 
-    def on_input_submitted(self, event: Input.Submitted) -> None:
-        event.stop()
-        self.apply_input(event.input)
-
-    def on_input_blurred(self, event: Input.Blurred) -> None:
-        self.apply_input(event.input)
-
     def apply_input(self, widget: Input) -> None:
         name = {"c-input": "C", "epsilon-input": "epsilon"}.get(widget.id or "")
         if name is not None:

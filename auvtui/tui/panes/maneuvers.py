@@ -96,14 +96,6 @@ class ManeuversPane(Pane):
         event.stop()
         self.action_edit()
 
-    # speed / dt: applied on enter or when the input loses focus
-    def on_input_submitted(self, event: Input.Submitted) -> None:
-        event.stop()
-        self.apply_input(event.input)
-
-    def on_input_blurred(self, event: Input.Blurred) -> None:
-        self.apply_input(event.input)
-
     def apply_input(self, widget: Input) -> None:
         if widget.id == "speed-input":
             self.mark_setting(widget, self.app.set_setting("speed_kn", widget.value, "speed (kn)"))
