@@ -36,6 +36,21 @@ async def settle(pilot):
     await pilot.pause()
     await pilot.app.workers.wait_for_complete()
     await pilot.pause()
+    await tables_settled(pilot)
+
+
+async def tables_settled(pilot):
+    """DataTable sizes its columns when the app is idle; on a loaded machine a
+    snapshot could otherwise catch the columns of the previous contents."""
+    from textual.widgets import DataTable
+
+    for _ in range(200):
+        pending = [t for t in pilot.app.screen.query(DataTable)
+                   if getattr(t, "_require_update_dimensions", False)]
+        if not pending:
+            break
+        await pilot.pause(0.02)
+    await pilot.pause()
 
 
 def after_run(*keys):

@@ -13,7 +13,10 @@ from .base import Pane
 
 # the regressor of the highlighted term is on the detail line: a column of its own
 # would push "rank" past 80 columns ("sign(v) V |r|" alone takes 15)
-COLUMNS = ("name", "reference", "identified", "error %", "share %", "VIF", "ident.", "rank")
+# Fixed widths (every formatted value fits): auto widths are computed when the app is
+# idle, so a redraw could show the previous contents' widths for a moment.
+COLUMNS = (("name", 5), ("reference", 10), ("identified", 10), ("error %", 9), ("share %", 9),
+           ("VIF", 7), ("ident.", 6), ("rank", 4))
 
 
 def fmt(value, spec: str = ".4g") -> str:
@@ -38,7 +41,8 @@ class ParametersPane(Pane):
     def compose(self) -> ComposeResult:
         yield Static("", id="parameters-head", classes="pane-status", markup=False)
         table = DataTable(id="parameters-table", cursor_type="row", zebra_stripes=True)
-        table.add_columns(*COLUMNS)
+        for label, width in COLUMNS:
+            table.add_column(label, width=width)
         yield table
         yield Static("", id="parameters-detail", classes="pane-detail", markup=False)
 
