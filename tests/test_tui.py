@@ -143,11 +143,13 @@ async def test_delete_maneuver_confirm_and_toggle():
         assert table.row_count == 2
         await pilot.press("d")
         assert isinstance(app.screen, ConfirmDialog)
-        await pilot.click("#keep")
+        app.screen.query_one("#keep", Button).press()
+        await pilot.pause()
         await pilot.pause()
         assert len(app.session.validation) == 2
         await pilot.press("d")
-        await pilot.click("#delete")
+        app.screen.query_one("#delete", Button).press()
+        await pilot.pause()
         await settle(app, pilot)
         assert len(app.session.validation) == 1
         assert app.modified
@@ -243,7 +245,8 @@ async def test_save_and_reopen(tmp_path):
         await pilot.press("enter")
         await pilot.pause()
         assert isinstance(app.screen, ConfirmDialog)
-        await pilot.click("#cancel")
+        app.screen.query_one("#cancel", Button).press()
+        await pilot.pause()
         await pilot.pause()
         await pilot.press("escape")
         await pilot.pause()
@@ -252,7 +255,8 @@ async def test_save_and_reopen(tmp_path):
         await pilot.press("o")
         await pilot.pause()
         assert isinstance(app.screen, ConfirmDialog)  # unsaved changes
-        await pilot.click("#discard")
+        app.screen.query_one("#discard", Button).press()
+        await pilot.pause()
         await pilot.pause()
         app.screen.query_one(Input).value = str(path)
         app.screen.query_one(Input).focus()
@@ -311,12 +315,14 @@ async def test_unsaved_changes_prompt_on_quit():
         await pilot.press("q")
         await pilot.pause()
         assert isinstance(app.screen, ConfirmDialog)
-        await pilot.click("#cancel")
+        app.screen.query_one("#cancel", Button).press()
+        await pilot.pause()
         await pilot.pause()
         assert app.is_running and app.modified
         await pilot.press("q")
         await pilot.pause()
-        await pilot.click("#discard")
+        app.screen.query_one("#discard", Button).press()
+        await pilot.pause()
         await pilot.pause()
     assert app.return_code == 0
 
