@@ -36,8 +36,8 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass, field
-from typing import Callable, Mapping, Sequence
+from dataclasses import dataclass
+from typing import Callable, Sequence
 
 import numpy as np
 from scipy.signal import savgol_filter
@@ -308,7 +308,6 @@ def identify(results: Sequence[SimResult], vehicle, options: IdentifyOptions = I
         rms = np.sqrt(np.mean(X * X, axis=0)) if len(names) else np.zeros(0)
         const = [k for k, n in enumerate(names) if TERM_BY_NAME[n].is_constant]
         excited = [k for k, n in enumerate(names) if k not in const and rms[k] > EXCITATION_FLOOR]
-        not_excited = [k for k in range(len(names)) if k not in const and k not in excited]
         values = np.zeros(len(names))
         diag = None
         note = ""

@@ -21,7 +21,7 @@ and multi-step inputs give raw deflections in the vehicle's convention.
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass, field, fields
+from dataclasses import dataclass, fields
 from typing import Any, ClassVar, Mapping
 
 import numpy as np

@@ -8,7 +8,6 @@ of the validation tracks and of heading and rudder against time.
 
 from __future__ import annotations
 
-import csv
 import math
 from pathlib import Path
 from typing import Iterable
@@ -256,7 +255,6 @@ def write_csv(path: Path, result: SimResult) -> None:
 
 def output_files(res: PipelineResult, report_text: str) -> dict[str, str | object]:
     """Relative file name -> content (text) or SimResult (CSV): what --out writes."""
-    from .session import save_session  # noqa: F401  (the caller saves session.yaml)
     from .vehicle import Vehicle
 
     files: dict[str, object] = {}
@@ -275,11 +273,9 @@ def output_files(res: PipelineResult, report_text: str) -> dict[str, str | objec
     files["identified-model.yaml"] = ("# Identified vehicle written by auvtui (prime units)\n"
                                       + yaml.safe_dump(doc, sort_keys=False, width=100))
     files["report.txt"] = report_text
-    used = set()
     for k, r in enumerate(res.training):
         name = f"training/{k + 1:02d}-{_slug(r.label)}.csv"
         files[name] = r
-        used.add(name)
     for k, v in enumerate(res.validation):
         base = f"validation/{k + 1:02d}-{_slug(v.maneuver)}"
         files[f"{base}-reference.csv"] = v.reference

@@ -24,7 +24,6 @@ from typing import Sequence
 import numpy as np
 
 from .dynamics import TERMS
-from .errors import Cancelled
 from .ittc import fit_percent
 from .maneuvers import Maneuver
 from .simulate import SimResult, simulate_many

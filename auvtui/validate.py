@@ -13,7 +13,6 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Sequence
 
-import numpy as np
 
 from .errors import SimulationError
 from .ittc import fit_percent, track_fit_percent, turning_figures, zigzag_figures

@@ -29,7 +29,7 @@ from typing import Any, Mapping
 
 import yaml
 
-from .dynamics import ADDED_MASS, ADDED_MASS_BY_NAME, SURFACES, TERM_BY_NAME, TERMS
+from .dynamics import ADDED_MASS_BY_NAME, SURFACES, TERM_BY_NAME, TERMS
 from .errors import InputError
 from .yamlfile import line_of, read_yaml
 

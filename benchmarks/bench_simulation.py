@@ -23,7 +23,7 @@ import time
 import numpy as np
 
 from auvtui.dynamics import N_STATES, kernel_params, state_rates
-from auvtui.maneuvers import TurningCircle, Zigzag
+from auvtui.maneuvers import Zigzag
 from auvtui.simulate import simulate, simulate_many, speed_m_s
 from auvtui.vehicle import load_vehicle
 

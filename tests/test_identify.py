@@ -164,3 +164,13 @@ def test_too_little_data_is_an_input_error(nps, U6):
     tiny = [simulate(nps, Zigzag(amplitude_deg=20, start_s=0.0, duration_s=0.2), U6, 0.02)]
     with pytest.raises(InputError, match="too few"):
         identify(tiny, nps, IdentifyOptions(solver="ols"))
+
+
+def test_each_term_maps_to_its_regressor_function(nps, zigzag20):
+    from auvtui.dynamics import TERMS
+
+    data = prime_data(zigzag20, "measured")
+    X = regressor_matrix(data, [t.name for t in TERMS])
+    for k, t in enumerate(TERMS):
+        col = t.function(1.0, data.v, data.w, data.p, data.q, data.r, data.dr, data.ds, data.db)
+        np.testing.assert_array_equal(col, X[:, k])

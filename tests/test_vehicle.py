@@ -1,15 +1,12 @@
 """Vehicle files: every bundled file loads, REMUS converts to prime, bad files fail clearly."""
 
-import shutil
-import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
 import pytest
 import yaml
 
-from auvtui.dynamics import ADDED_MASS, TERMS, mass_matrix_prime
+from auvtui.dynamics import TERMS, mass_matrix_prime
 from auvtui.errors import InputError
 from auvtui.vehicle import (available_vehicles, load_vehicle, models_dir, prime_scale,
                             save_vehicle, vehicle_from_dict)
