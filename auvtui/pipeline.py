@@ -14,7 +14,8 @@ from typing import Callable
 from .errors import Cancelled, InputError
 from .identify import Identification, identify
 from .sensitivity import SensitivityResult, sensitivity
-from .simulate import SimResult, measure, simulate_many
+from .measurement import measure
+from .simulate import SimResult, simulate_many
 from .validate import ValidationResult, validate
 
 Progress = Callable[[float, str], None]
@@ -75,7 +76,8 @@ def _run(session, progress, cancel, with_sensitivity) -> PipelineResult:
         p(0.0, f"simulating {len(session.training)} training maneuvers")
     truth = simulate_many([(vehicle, m, speed) for m in session.training], dt=dt, progress=p,
                           cancel=cancel)
-    training = [measure(r, session.noise, seed=session.seed + k) if session.noise else r
+    model = session.measurement
+    training = [measure(r, model, seed=session.seed + k) if model.active else r
                 for k, r in enumerate(truth)]
     timings["simulate"] = time.perf_counter() - t0
     _check(cancel)

@@ -70,8 +70,8 @@ def text_report(res: PipelineResult, plots: bool = True, width: int = 100) -> st
                  f"dt {s.dt:g} s, derivatives {opts.derivatives}, solver {opts.solver}, "
                  f"{ident.n_samples} samples per equation")
     parts.append("training: " + ", ".join(m.label() for m in s.training))
-    if s.noise:
-        parts.append("noise (SI std): " + ", ".join(f"{k} {v:g}" for k, v in s.noise.items()))
+    if s.measurement.active:
+        parts.append("measurement: " + s.measurement.describe())
     parts.append("")
     parts.append("Identified coefficients (prime x 1e5; error % = 100 |id - ref| / |ref|; share = "
                  "RMS force share of the term)")

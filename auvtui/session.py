@@ -12,7 +12,8 @@ every other key optional, unknown keys at any level are errors)::
     speed_kn: 6.0               # or speed_m_s (exactly one)
     dt: 0.02                    # s, 0 < dt <= 0.05
     seed: 0                     # noise seed
-    noise: {}                   # channel: standard deviation (SI)
+    measurement: {...}          # what the sensors log (see auvtui.measurement); the old
+                                # top-level ``noise: {channel: std}`` is still read
     training: [...]             # maneuvers (``type:`` key), at least one
     validation: [...]           # maneuvers, may be empty
     identification: {...}       # see IdentificationSettings
@@ -42,7 +43,9 @@ from .solvers import SOLVERS
 from .yamlfile import line_of, read_yaml
 from .maneuvers import (MANEUVER_TYPES, Maneuver, TurningCircle, Zigzag, maneuver_from_dict,
                         maneuver_static_check)
-from .simulate import DEFAULT_DT, MAX_DT, NOISE_CHANNELS, check_steps, speed_m_s
+from .measurement import CHANNELS as NOISE_CHANNELS
+from .measurement import MeasurementModel
+from .simulate import DEFAULT_DT, MAX_DT, check_steps, speed_m_s
 from .simulate import SESSION_MIN_DT as MIN_DT
 
 __all__ = [
@@ -58,7 +61,7 @@ MAX_SPEED_KN = 30.0
 MIN_SPEED_M_S = 0.1
 
 _TOP_KEYS = ("version", "name", "description", "vehicle", "speed_kn", "speed_m_s", "dt", "seed",
-             "noise", "coefficient_overrides", "training", "validation", "identification")
+             "noise", "measurement", "coefficient_overrides", "training", "validation", "identification")
 _ID_KEYS = ("derivatives", "solver", "C", "epsilon", "ridge_alpha", "dofs", "terms",
             "share_threshold_pct", "vif_threshold", "savgol_window_s", "savgol_order")
 
@@ -280,7 +283,8 @@ class Session:
     speed_m_s: float | None = None
     dt: float = DEFAULT_DT
     seed: int = 0
-    noise: Mapping[str, float] = field(default_factory=dict)
+    noise: Mapping[str, float] = field(default_factory=dict)   # old form: folded into measurement
+    measurement: MeasurementModel = field(default_factory=MeasurementModel)
     coefficient_overrides: Mapping[str, float] = field(default_factory=dict)
     training: tuple[Maneuver, ...] = field(default_factory=_default_training)
     validation: tuple[Maneuver, ...] = field(default_factory=_default_validation)
@@ -322,7 +326,8 @@ class Session:
             set_("speed_m_s", _number(ms, "speed_m_s", lo=MIN_SPEED_M_S, hi=MAX_SPEED_M_S,
                                       allowed=f"a speed in m/s, {MIN_SPEED_M_S:g} <= speed_m_s <= {MAX_SPEED_M_S:g}"))
         set_("dt", _number(self.dt, "dt", lo=MIN_DT, hi=MAX_DT + 1e-12,
-                           allowed=f"a time step in s, {MIN_DT:g} <= dt <= {MAX_DT:g}"))
+                           allowed=f"a simulation time step in s, {MIN_DT:g} <= dt <= {MAX_DT:g}; "
+                           "coarser logs (down to 5 Hz): measurement.rate_hz"))
         set_("seed", _integer(self.seed, "seed", lo=0))
 
         noise = _mapping(self.noise, "noise")
@@ -333,7 +338,22 @@ class Session:
                                  allowed=", ".join(NOISE_CHANNELS))
             clean[key] = _number(value, f"noise.{key}", lo=0.0,
                                  allowed="a standard deviation in SI units >= 0")
-        set_("noise", clean)
+        meas = self.measurement
+        if isinstance(meas, Mapping) or meas is None:
+            meas = MeasurementModel.from_dict(meas)
+        if not isinstance(meas, MeasurementModel):
+            raise InputError(f"expected measurement settings, got {_describe(meas)}",
+                             field="measurement")
+        if clean:
+            # the old top-level noise: white noise per channel, now part of the measurement model
+            if meas.noise:
+                raise InputError("noise is given both at the top level and in measurement",
+                                 field="noise", allowed="one of them: measurement.noise (the "
+                                 "top-level noise is the old form)")
+            meas = dataclasses.replace(meas, noise=clean)
+        set_("noise", {})
+        set_("measurement", meas)
+        meas.check_rate(self.dt)
 
         overrides = _mapping(self.coefficient_overrides, "coefficient_overrides")
         from .dynamics import ADDED_MASS_BY_NAME
@@ -372,7 +392,8 @@ class Session:
         if not isinstance(ident, IdentificationSettings):
             raise InputError(f"expected identification settings, got {_describe(ident)}",
                              field="identification")
-        savgol_window_samples(ident.savgol_window_s, self.dt, ident.savgol_order)
+        if ident.derivatives == "savgol":
+            savgol_window_samples(ident.savgol_window_s, self.log_dt, ident.savgol_order)
 
     # ---- derived ------------------------------------------------------------------
     @property
@@ -381,6 +402,11 @@ class Session:
         if self.speed_m_s is not None:
             return float(self.speed_m_s)
         return speed_m_s(self.speed_kn, "kn")
+
+    @property
+    def log_dt(self) -> float:
+        """The sample interval of the training logs (the measurement rate, else dt)."""
+        return self.measurement.interval(self.dt)
 
     @property
     def maneuvers(self) -> tuple[Maneuver, ...]:
@@ -432,7 +458,7 @@ class Session:
             out["speed_kn"] = self.speed_kn
         out["dt"] = self.dt
         out["seed"] = self.seed
-        out["noise"] = dict(self.noise)
+        out["measurement"] = self.measurement.to_dict()
         out["coefficient_overrides"] = dict(self.coefficient_overrides)
         out["training"] = [m.to_dict() for m in self.training]
         out["validation"] = [m.to_dict() for m in self.validation]
@@ -523,6 +549,8 @@ def session_from_dict(data: Any, *, base_dir: Path | None = None,
         kwargs["speed_kn"] = data["speed_kn"]
     if "noise" in data:
         kwargs["noise"] = {} if data["noise"] is None else _mapping(data["noise"], "noise")
+    if "measurement" in data:
+        kwargs["measurement"] = MeasurementModel.from_dict(data["measurement"])
     if "coefficient_overrides" in data:
         raw = data["coefficient_overrides"]
         kwargs["coefficient_overrides"] = {} if raw is None else _mapping(raw, "coefficient_overrides")

@@ -304,6 +304,8 @@ class SimResult:
     events: np.ndarray      # (k, 3) time, surface index, new command (rad)
     maneuver: Maneuver | None = None
     noise: Mapping[str, float] = field(default_factory=dict)
+    u: np.ndarray | None = None         # measured surge (n,), None = the constant ``speed``
+    measurement: object | None = None   # the MeasurementModel that logged it (None: the truth)
 
     def __getitem__(self, name: str) -> np.ndarray:
         if name in STATE_INDEX:
@@ -315,7 +317,7 @@ class SimResult:
         if name == "t":
             return self.t
         if name == "u":
-            return np.full_like(self.t, self.speed)
+            return np.full_like(self.t, self.speed) if self.u is None else self.u
         raise KeyError(name)
 
     @property
@@ -527,27 +529,9 @@ NOISE_CHANNELS = STATES[:11] + ACCELERATIONS + ("dr", "ds", "db")
 
 
 def measure(result: SimResult, noise: Mapping[str, float], seed: int = 0) -> SimResult:
-    """What sensors would log: the same run with Gaussian noise of standard
-    deviation ``noise[channel]`` (SI: m/s, rad/s, m, rad, m/s^2) added to the
-    logged channels. The simulated truth (``result``) is not changed."""
-    unknown = [k for k in noise if k not in NOISE_CHANNELS]
-    if unknown:
-        raise InputError(f"unknown channel {unknown[0]!r}", field="noise",
-                         allowed=", ".join(NOISE_CHANNELS))
-    rng = np.random.default_rng(seed)
-    states = result.states.copy()
-    acc = result.accelerations.copy()
-    for name in NOISE_CHANNELS:  # fixed order: reproducible for a seed
-        sigma = float(noise.get(name, 0.0))
-        if sigma < 0 or not math.isfinite(sigma):
-            raise InputError(f"noise level {sigma!r} must be >= 0", field=f"noise.{name}",
-                             allowed="a standard deviation >= 0")
-        if sigma == 0.0:
-            continue
-        if name in STATE_INDEX:
-            states[:, STATE_INDEX[name]] += rng.normal(0.0, sigma, len(result.t))
-        else:
-            acc[:, ACCELERATIONS.index(name)] += rng.normal(0.0, sigma, len(result.t))
-    return SimResult(result.label, result.vehicle, result.speed, result.dt, result.L, result.t.copy(),
-                     states, result.commands.copy(), acc, result.events.copy(), result.maneuver,
-                     dict(noise))
+    """The old white-noise-only measurement: Gaussian noise of standard deviation
+    ``noise[channel]`` (SI) on the logged channels; see :mod:`auvtui.measurement` for the
+    full model. The simulated truth (``result``) is not changed."""
+    from .measurement import measure as _measure
+
+    return _measure(result, noise, seed)

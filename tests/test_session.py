@@ -305,7 +305,7 @@ def test_identification_settings_checks():
 def test_to_dict_writes_every_key():
     d = default_session().to_dict()
     assert list(d) == ["version", "name", "description", "vehicle", "speed_kn", "dt", "seed",
-                       "noise", "coefficient_overrides", "training", "validation", "identification"]
+                       "measurement", "coefficient_overrides", "training", "validation", "identification"]
     assert set(d["identification"]) == set(IdentificationSettings().to_dict())
     assert session_from_dict(d) == default_session()
 

@@ -10,7 +10,7 @@ vehicle: npsauv2          # bundled vehicle name, or a path relative to this fil
 speed_kn: 6.0             # or speed_m_s (exactly one of the two)
 dt: 0.02                  # s, 0 < dt <= 0.05
 seed: 0                   # noise seed (multistep inputs have their own seeds)
-noise: {}                 # channel: standard deviation in SI, added to the training logs only
+measurement: {preset: none}  # what the sensors log (training runs only): README, "Measurement model"
 
 training:
   - {type: zigzag, amplitude_deg: 20.0, switch_deg: 20.0, first: starboard, executes: 0,

@@ -12,7 +12,7 @@ vehicle: npsauv2
 speed_kn: 6.0
 dt: 0.05                  # the paper gives no sampling interval; 20 Hz is assumed
 seed: 0
-noise: {}
+measurement: {preset: none}
 
 training:
   - {type: zigzag, amplitude_deg: 20.0, switch_deg: 20.0, first: starboard, duration_s: 100.0}

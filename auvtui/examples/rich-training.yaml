@@ -15,7 +15,7 @@ vehicle: npsauv2
 speed_kn: 6.0
 dt: 0.02
 seed: 0
-noise: {}
+measurement: {preset: none}
 
 training:
   - {type: zigzag, amplitude_deg: 20.0, switch_deg: 20.0, first: starboard, duration_s: 100.0}

@@ -1,0 +1,203 @@
+"""Tests of auvtui.measurement: the sensor model, its presets and the session's measurement block."""
+
+from __future__ import annotations
+
+import math
+import textwrap
+
+import numpy as np
+import pytest
+
+from auvtui.errors import InputError
+from auvtui.maneuvers import Zigzag
+from auvtui.measurement import CHANNELS, PRESETS, MeasurementModel, measure
+from auvtui.session import Session, load_session, session_from_dict
+from auvtui.simulate import simulate
+
+DEG = math.pi / 180.0
+
+
+def test_presets_are_the_issue_levels():
+    # typed from the issue's table (1 sigma, SI)
+    low = PRESETS["low"]
+    for c in ("p", "q", "r"):
+        assert low[c] == pytest.approx(0.02 * DEG, rel=1e-3) and low[c] == 3.49e-4
+    for c in ("phi", "theta"):
+        assert low[c] == 8.73e-4
+    assert low["psi"] == 1.745e-3
+    for c in ("v", "w"):
+        assert low[c] == 0.005
+    for c in ("v_dot", "w_dot"):
+        assert low[c] == 0.005
+    for c in CHANNELS:
+        assert PRESETS["medium"][c] == pytest.approx(5 * low[c])
+        assert PRESETS["high"][c] == pytest.approx(20 * low[c])
+        assert PRESETS["none"][c] == 0.0
+        assert low[c] > 0
+
+
+def flat(n=20001, value=0.3):
+    t = np.arange(n) * 0.02
+    return t, {"r": np.full(n, value), "p": np.sin(t), "v": np.zeros(n)}
+
+
+def test_white_noise_bias_and_override():
+    t, ch = flat()
+    m = MeasurementModel(preset="medium", noise={"v": 0.02}, bias={"r": 0.01})
+    _, y = m.apply(t, ch, 0.02, seed=3)
+    assert np.std(y["r"] - 0.3) == pytest.approx(5 * 3.49e-4, rel=0.03)
+    assert np.mean(y["r"]) == pytest.approx(0.31, abs=3 * 5 * 3.49e-4 / math.sqrt(len(t)))
+    assert np.std(y["v"]) == pytest.approx(0.02, rel=0.03)   # the override, not the preset
+
+
+def test_drift_is_a_random_walk():
+    # increments of std drift sqrt(T): after 100 s the spread over seeds is drift * 10
+    t = np.arange(5001) * 0.02
+    ends = []
+    for seed in range(300):
+        _, y = MeasurementModel(drift={"r": 1e-3}).apply(t, {"r": np.zeros_like(t)}, 0.02, seed=seed)
+        assert y["r"][0] == 0.0
+        ends.append(y["r"][-1])
+    assert np.std(ends) == pytest.approx(1e-3 * 10.0, rel=0.15)
+
+
+def test_rate_latency_and_quantization():
+    t = np.arange(1001) * 0.02                       # 20 s at 50 Hz
+    x = 0.01 * t ** 2
+    m = MeasurementModel(rate_hz=10)
+    tl, y = m.apply(t, {"q": x}, 0.02)
+    assert len(tl) == 201 and np.allclose(np.diff(tl), 0.1)
+    np.testing.assert_array_equal(y["q"], x[::5])    # noise-free: the truth at the log instants
+    # 0.04 s = two simulation steps late; 0.01 s = half a step: linear interpolation
+    _, y = MeasurementModel(rate_hz=10, latency_s=0.04).apply(t, {"q": x}, 0.02)
+    np.testing.assert_allclose(y["q"][1:], 0.01 * (tl[1:] - 0.04) ** 2, rtol=1e-14)
+    assert y["q"][0] == x[0]
+    _, y = MeasurementModel(latency_s={"q": 0.01}).apply(t, {"q": x}, 0.02)
+    # the chord between the two neighbouring samples, by hand
+    assert y["q"][10] == pytest.approx(0.5 * (x[9] + x[10]), abs=1e-15)
+    _, y = MeasurementModel(quantization={"q": 0.05}).apply(t, {"q": x}, 0.02)
+    steps = y["q"] / 0.05
+    np.testing.assert_allclose(steps, np.round(steps), atol=1e-9)
+    assert np.max(np.abs(y["q"] - x)) <= 0.025 + 1e-12
+    # 5 Hz works; faster than the simulation does not
+    tl, _ = MeasurementModel(rate_hz=5).apply(t, {"q": x}, 0.02)
+    assert np.allclose(np.diff(tl), 0.2)
+    with pytest.raises(InputError, match="faster than the simulation"):
+        MeasurementModel(rate_hz=100).apply(t, {"q": x}, 0.02)
+
+
+def test_outliers_count_and_size():
+    t = np.arange(10001) * 0.02
+    x = np.sin(0.3 * t)
+    m = MeasurementModel(outliers={"fraction": 0.01, "size": 10})
+    _, y = m.apply(t, {"q": x, "v": x}, 0.02, seed=1)
+    jump = np.abs(y["q"] - x)
+    hit = jump > 1e-12
+    assert hit.sum() == 100                          # round(0.01 * 10001)
+    np.testing.assert_allclose(jump[hit], 10 * np.std(x))
+    assert 20 < (y["q"] - x)[hit].clip(0).astype(bool).sum() < 80   # both signs
+    np.testing.assert_array_equal(y["v"], x)         # v is not an outlier channel by default
+
+
+def test_measure_is_reproducible_and_leaves_the_truth_alone(nps, U6):
+    r = simulate(nps, Zigzag(duration_s=20), U6, 0.02)
+    before = r.states.copy()
+    m = MeasurementModel(preset="low", rate_hz=10, outliers={"fraction": 0.02})
+    a, b, c = measure(r, m, seed=4), measure(r, m, seed=4), measure(r, m, seed=5)
+    np.testing.assert_array_equal(r.states, before)
+    np.testing.assert_array_equal(a.states, b.states)
+    np.testing.assert_array_equal(a["u"], b["u"])
+    assert not np.array_equal(a.states, c.states)
+    assert a.dt == pytest.approx(0.1) and len(a.t) == 201 and r.dt == 0.02 and len(r.t) == 1001
+    # the deflections and u are noisy too; their noise has the preset's level
+    assert np.std(a["dr"] - r["dr"][::5]) == pytest.approx(1.745e-3, rel=0.25)
+    assert np.std(a["u"] - U6) == pytest.approx(0.005, rel=0.25)
+    assert np.all(r["u"] == U6)
+
+
+SESSION = """
+version: 1
+vehicle: npsauv2
+speed_kn: 6.0
+dt: 0.02
+training:
+  - {type: zigzag, amplitude_deg: 20, switch_deg: 20, duration_s: 60}
+validation: []
+measurement:
+  preset: medium
+  rate_hz: 10
+  noise: {r: 1.0e-3}
+  bias: {q: 1.0e-4}
+  drift: {psi: 1.0e-5}
+  outliers: {fraction: 0.01, size: 10}
+  latency_s: 0.02
+  quantization: {psi: 1.0e-4}
+"""
+
+
+def test_session_measurement_block_round_trips(tmp_path):
+    path = tmp_path / "s.yaml"
+    path.write_text(textwrap.dedent(SESSION).lstrip("\n"))
+    s = load_session(path)
+    m = s.measurement
+    assert m.preset == "medium" and m.rate_hz == 10 and s.log_dt == pytest.approx(0.1)
+    assert m.sigma("r") == 1e-3 and m.sigma("q") == pytest.approx(5 * 3.49e-4)
+    assert m.outliers.channels == ("p", "q", "r") and m.latency("v") == 0.02
+    assert session_from_dict(s.to_dict()) == s
+
+
+def test_old_top_level_noise_is_read():
+    s = session_from_dict({"version": 1, "noise": {"r": 1e-3}})
+    assert s.measurement.sigma("r") == 1e-3 and s.measurement.preset == "none"
+    assert s.measurement.active and s.log_dt == s.dt
+    assert session_from_dict(s.to_dict()) == s
+    assert Session(noise={"r": 1e-3}) == s
+    with pytest.raises(InputError, match="both"):
+        session_from_dict({"version": 1, "noise": {"r": 1e-3}, "measurement": {"noise": {"q": 1}}})
+
+
+BAD = [
+    ("  preset: medium", "  preset: loud", "measurement.preset", 9, "unknown preset"),
+    ("  rate_hz: 10", "  rate_hz: 2", "measurement.rate_hz", 10, "too small"),
+    ("  rate_hz: 10", "  rate_hz: 100", "measurement.rate_hz", 10, "faster than the simulation"),
+    ("  rate_hz: 10", "  rate_hz: ten", "measurement.rate_hz", 10, "expected a number"),
+    ("  noise: {r: 1.0e-3}", "  noise: {rr: 1.0e-3}", "measurement.noise.rr", 11, "unknown channel"),
+    ("  noise: {r: 1.0e-3}", "  noise: {r: -1}", "measurement.noise.r", 11, "too small"),
+    ("  bias: {q: 1.0e-4}", "  bias: [q]", "measurement.bias", 12, "expected a mapping"),
+    ("  drift: {psi: 1.0e-5}", "  drift: {psi: .nan}", "measurement.drift.psi", 13, "not finite"),
+    ("  outliers: {fraction: 0.01, size: 10}", "  outliers: {fraction: 0.9, size: 10}",
+     "measurement.outliers.fraction", 14, "too large"),
+    ("  outliers: {fraction: 0.01, size: 10}", "  outliers: {fraction: 0.01, sise: 10}",
+     "measurement.outliers.sise", 14, "unknown key"),
+    ("  outliers: {fraction: 0.01, size: 10}", "  outliers: {channels: [p, pp]}",
+     "measurement.outliers.channels[1]", 14, "unknown channel"),
+    ("  latency_s: 0.02", "  latency_s: -0.02", "measurement.latency_s", 15, "too small"),
+    ("  quantization: {psi: 1.0e-4}", "  quantisation: {psi: 1.0e-4}", "measurement.quantisation", 16,
+     "unknown key"),
+]
+
+
+@pytest.mark.parametrize("old,new,field,line,words", BAD, ids=[c[2] + ":" + c[4] for c in BAD])
+def test_bad_measurement_field_is_one_line(tmp_path, old, new, field, line, words):
+    text = textwrap.dedent(SESSION).lstrip("\n")
+    assert old in text.splitlines()
+    path = tmp_path / "bad.yaml"
+    path.write_text("\n".join(new if row == old else row for row in text.splitlines()) + "\n")
+    with pytest.raises(InputError) as info:
+        load_session(path)
+    exc = info.value
+    assert "\n" not in str(exc)
+    assert exc.field == field and words in exc.problem and exc.allowed
+    assert str(exc).startswith(f"{path}:{line}: {field}: "), str(exc)
+
+
+def test_pipeline_identifies_from_a_10hz_log():
+    from auvtui.pipeline import run_session
+
+    s = session_from_dict({"version": 1, "validation": [], "measurement": {"rate_hz": 10},
+                           "identification": {"derivatives": "central", "dofs": ["N"]}})
+    res = run_session(s)
+    assert res.training[0].dt == pytest.approx(0.1) and res.training_truth[0].dt == 0.02
+    assert len(res.training[0].t) == 1001
+    err = res.identification.coefficients["N_dr"].error_pct
+    assert err is not None and err < 1.0
