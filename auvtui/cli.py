@@ -15,6 +15,7 @@ import time
 from pathlib import Path
 
 from . import __version__
+from .progress import ProgressEvent
 
 EPILOG = """\
 SESSION is a session file (YAML, see README "Session files") or the name of a
@@ -69,11 +70,12 @@ class _ProgressLine:
         self.tty = sys.stderr.isatty()
         self.started = time.perf_counter()
 
-    def __call__(self, fraction: float, message: str) -> None:
+    def __call__(self, event: ProgressEvent) -> None:
+        message = event.message
         if self.quiet or message == self.last:
             return
         self.last = message
-        text = f"[{100 * fraction:5.1f} %] {message}"
+        text = f"[{100 * event.fraction:5.1f} %] {message}"
         if self.tty:
             print("\r\033[K" + text, end="", file=sys.stderr, flush=True)
         else:
@@ -106,7 +108,7 @@ def _check_out_dir(out: Path, force: bool) -> None:
 def _write_outputs(out: Path, res, report: str) -> list[Path]:
     from .fileio import atomic_write_text
     from .report import output_files, write_csv
-    from .session import save_session
+    from .files import save_session
 
     out.mkdir(parents=True, exist_ok=True)
     # with --force: time series of an earlier run with other maneuvers must not linger
@@ -133,7 +135,8 @@ def run_batch(args) -> int:
     from .errors import AuvError, Cancelled, InputError, SimulationError
     from .pipeline import run_session
     from .report import text_report
-    from .session import default_session, load_session
+    from .files import load_session
+    from .session import default_session
 
     cancel = threading.Event()
     progress = _ProgressLine(args.quiet)
@@ -178,7 +181,7 @@ def run_batch(args) -> int:
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     if args.list_examples:
-        from .session import list_examples, load_session
+        from .files import list_examples, load_session
 
         for name in list_examples():
             text = " ".join(load_session(name).description.split())

@@ -48,19 +48,14 @@ paper's typesetting. h = z_G - z_B is the metacentric height (W = B).
 All building blocks are elementwise: called from Python they accept numpy arrays
 (many states at once); the simulator compiles the same functions with numba.
 The coefficients here are SI; :mod:`auvtui.vehicle` holds them in prime form and
-:func:`kernel_params` converts.
+:func:`auvtui.vehicle.kernel_params` converts (this module does not know the vehicle type).
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
-
 import numpy as np
 from numba.extending import register_jitable
-
-if TYPE_CHECKING:  # pragma: no cover
-    from .vehicle import Vehicle
 
 DOFS = ("Y", "Z", "K", "M", "N")
 DOF_NAMES = {"Y": "sway", "Z": "heave", "K": "roll", "M": "pitch", "N": "yaw"}
@@ -221,26 +216,6 @@ ADDED_MASS: tuple[AddedMass, ...] = (
 ADDED_MASS_BY_NAME = {a.name: a for a in ADDED_MASS}
 
 
-def mass_matrix_prime(vehicle: "Vehicle") -> np.ndarray:
-    """Eq. (1) mass matrix in prime units (rows Y, Z, K, M, N; columns v..r dots).
-
-    Prime units make every entry comparable: the matrix of dimensional
-    accelerations scaled v_dot L/U^2, p_dot L^2/U^2 maps to prime forces."""
-    M = np.diag([vehicle.m, vehicle.m, vehicle.Ix, vehicle.Iy, vehicle.Iz]).astype(float)
-    for a in ADDED_MASS:
-        M[a.row, a.col] -= vehicle.added_mass[a.name]
-    return M
-
-
-def mass_matrix_si(vehicle: "Vehicle") -> np.ndarray:
-    """Eq. (1) mass matrix in SI."""
-    M = np.diag([vehicle.mass_kg, vehicle.mass_kg, vehicle.Ix * vehicle.scale(5),
-                 vehicle.Iy * vehicle.scale(5), vehicle.Iz * vehicle.scale(5)])
-    for a in ADDED_MASS:
-        M[a.row, a.col] -= vehicle.added_mass[a.name] * vehicle.scale(a.length_power)
-    return M
-
-
 @register_jitable
 def rigid_body_restoring(u, v, w, p, q, r, phi, theta, m, Ix, Iy, Iz, mgh):
     """The known (not identified) terms of Eq. (2)-(6): rigid-body Coriolis and
@@ -345,25 +320,6 @@ class KernelParams:
     minv: np.ndarray    # (5, 5) inverse SI mass matrix of Eq. (1)
     phys: np.ndarray    # (6,) u, m, Ix, Iy, Iz, m g h
     servo: np.ndarray   # (3, 3) max rad, rate rad/s, time constant s
-
-
-def coefficient_matrix_si(vehicle: "Vehicle") -> np.ndarray:
-    C = np.zeros((5, N_TERMS))
-    for t in TERMS:
-        C[DOFS.index(t.dof), t.index] = vehicle.coefficients[t.name] * vehicle.scale(t.length_power)
-    return C
-
-
-def kernel_params(vehicle: "Vehicle", speed: float) -> KernelParams:
-    """Convert a prime vehicle at surge speed ``speed`` (m/s) to SI kernel arrays."""
-    s5 = vehicle.scale(5)
-    m = vehicle.mass_kg
-    phys = np.array([speed, m, vehicle.Ix * s5, vehicle.Iy * s5, vehicle.Iz * s5,
-                     m * vehicle.g * vehicle.h])
-    servo = np.array([[np.radians(vehicle.limits[s].max_deg), np.radians(vehicle.limits[s].rate_deg_s),
-                       vehicle.limits[s].time_constant_s] for s in SURFACES])
-    return KernelParams(coefficient_matrix_si(vehicle), np.linalg.inv(mass_matrix_si(vehicle)),
-                        phys, servo)
 
 
 def rates_many(states: np.ndarray, commands: np.ndarray, params: KernelParams) -> np.ndarray:

@@ -35,23 +35,25 @@ pins such a value down, noisy data will not.
 from __future__ import annotations
 
 import math
+import threading
 import time
 from dataclasses import dataclass
-from typing import Callable, Sequence
+from typing import Sequence
 
 import numpy as np
 from scipy.signal import savgol_filter
 
-from .dynamics import (DOFS, STATE_INDEX, TERM_BY_NAME, TERMS_BY_DOF, mass_matrix_prime, regressors,
-                       rigid_body_restoring)
+from .dynamics import DOFS, STATE_INDEX, TERM_BY_NAME, TERMS_BY_DOF, regressors, rigid_body_restoring
+from . import checks
 from .errors import Cancelled, InputError
 from .simulate import SimResult
-from .solvers import FitDiagnostics, fit_linear
+from .progress import ProgressCallback, emit
+from .solvers import SOLVERS, FitDiagnostics, fit_linear
+from .vehicle import Vehicle, mass_matrix_prime
 
 DERIVATIVE_METHODS = ("paper", "central", "savgol", "measured")
 EXCITATION_FLOOR = 1e-9     # a regressor whose RMS is below this (prime) is not excited
 COLLINEAR_VIF = 10.0        # VIF above this is reported as collinear (a warning, not a verdict)
-Progress = Callable[[float, str], None]
 
 
 @dataclass(frozen=True)
@@ -71,6 +73,15 @@ class IdentifyOptions:
     vif_threshold: float = 1000.0
     savgol_window_s: float = 0.5
     savgol_order: int = 4
+
+    def __post_init__(self) -> None:
+        """The solver and its C and epsilon are checked here, once for every caller."""
+        checks.choice(self.solver, "solver", SOLVERS)
+        if self.C is not None:
+            object.__setattr__(self, "C", checks.svr_C(self.C, "C"))
+        if self.epsilon is not None:
+            object.__setattr__(self, "epsilon",
+                               checks.svr_epsilon(self.epsilon, "epsilon", hi=checks.EPSILON_MAX))
 
 
 @dataclass
@@ -166,7 +177,7 @@ def regressor_matrix(data: PrimeData, names: Sequence[str]) -> np.ndarray:
                             for k in names]) if names else np.zeros((n, 0))
 
 
-def targets(data: PrimeData, vehicle, speed: float) -> dict[str, np.ndarray]:
+def targets(data: PrimeData, vehicle: Vehicle, speed: float) -> dict[str, np.ndarray]:
     """Eq. (7): left side of each DOF, the known inertial, rigid-body and restoring
     terms moved over, in prime units (``vehicle`` gives the known terms)."""
     M = mass_matrix_prime(vehicle)
@@ -251,7 +262,7 @@ class Identification:
     def identified_values(self) -> dict[str, float]:
         return {k: c.identified for k, c in self.coefficients.items() if c.identified is not None}
 
-    def apply_to(self, vehicle, name: str | None = None):
+    def apply_to(self, vehicle: Vehicle, name: str | None = None) -> Vehicle:
         """``vehicle`` with the identified coefficients (excited ones only; a term
         the data did not excite keeps its reference value)."""
         updates = {k: c.identified for k, c in self.coefficients.items() if c.excited}
@@ -265,8 +276,10 @@ def _term_names(options: IdentifyOptions, dof: str) -> tuple[str, ...]:
     return names
 
 
-def identify(results: Sequence[SimResult], vehicle, options: IdentifyOptions = IdentifyOptions(),
-             reference=None, progress: Progress | None = None, cancel=None) -> Identification:
+def identify(results: Sequence[SimResult], vehicle: Vehicle,
+             options: IdentifyOptions = IdentifyOptions(), reference: Vehicle | None = None,
+             progress: ProgressCallback | None = None,
+             cancel: threading.Event | None = None) -> Identification:
     """Identify the coefficients of ``options.dofs`` from pooled training runs.
 
     ``vehicle`` supplies the known terms (mass, inertia, added mass, h);
@@ -300,8 +313,8 @@ def identify(results: Sequence[SimResult], vehicle, options: IdentifyOptions = I
     for i, dof in enumerate(options.dofs):
         if cancel is not None and cancel.is_set():
             raise Cancelled("identification cancelled")
-        if progress is not None:
-            progress(i / len(options.dofs), f"identifying {dof} ({len(_term_names(options, dof))} terms)")
+        emit(progress, "identify", i / len(options.dofs),
+             f"identifying {dof} ({len(_term_names(options, dof))} terms)", equation=dof)
         names = _term_names(options, dof)
         X = regressor_matrix(data, names)
         y = T[dof]
@@ -371,6 +384,5 @@ def identify(results: Sequence[SimResult], vehicle, options: IdentifyOptions = I
             coefs[name] = CoefficientResult(name, dof, term.regressor, ref, value, share,
                                             vif_k, excited_k, ok, reason)
         dofs[dof] = DofResult(dof, names, cond, diag, bool(excited), note)
-    if progress is not None:
-        progress(1.0, "identification done")
+    emit(progress, "identify", 1.0, "identification done")
     return Identification(options, coefs, dofs, data.n, time.perf_counter() - started)

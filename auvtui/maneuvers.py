@@ -27,7 +27,9 @@ from typing import Any, ClassVar, Mapping
 import numpy as np
 
 from .dynamics import STATE_INDEX, SURFACES
+from . import checks
 from .errors import InputError
+from .vehicle import Vehicle
 
 SIDES = ("starboard", "port")
 MIN_HOLD_S = 0.1     # shortest multi-step hold: faster switching only chatters the servo
@@ -74,42 +76,7 @@ class Program:
 
 # ---- field helpers ---------------------------------------------------------------
 
-def _num(value: Any, name: str, *, lo: float | None = None, hi: float | None = None,
-         lo_open: bool = False, allowed: str | None = None) -> float:
-    if value is None:
-        raise InputError("a value is required", field=name, allowed=allowed or "a number")
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise InputError(f"expected a number, got {type(value).__name__} {value!r}", field=name,
-                         allowed=allowed or "a number")
-    x = float(value)
-    bad = not math.isfinite(x) or (lo is not None and (x <= lo if lo_open else x < lo)) or \
-        (hi is not None and x > hi)
-    if bad:
-        if allowed is None:
-            parts = []
-            if lo is not None:
-                parts.append(f"{'>' if lo_open else '>='} {lo:g}")
-            if hi is not None:
-                parts.append(f"<= {hi:g}")
-            allowed = "a number " + " and ".join(parts) if parts else "a finite number"
-        raise InputError(f"{x:g} is out of range", field=name, allowed=allowed)
-    return x
-
-
-def _choice(value: Any, name: str, options: tuple[str, ...]) -> str:
-    if value not in options:
-        raise InputError(f"{value!r} is not allowed", field=name, allowed=", ".join(options))
-    return value
-
-
-def _int(value: Any, name: str, lo: int = 0) -> int:
-    if isinstance(value, bool) or not isinstance(value, int) or value < lo:
-        raise InputError(f"expected a whole number >= {lo}, got {value!r}", field=name,
-                         allowed=f"an integer >= {lo}")
-    return int(value)
-
-
-def _control_sign(vehicle, surface: str) -> float:
+def _control_sign(vehicle: Vehicle, surface: str) -> float:
     """Sign of the deflection that gives a positive yaw (rudder) or pitch (planes) moment."""
     name = {"rudder": "N_dr", "stern_plane": "M_ds", "bow_plane": "M_db"}[surface]
     c = vehicle.coefficients[name]
@@ -120,7 +87,7 @@ def _control_sign(vehicle, surface: str) -> float:
     return math.copysign(1.0, c)
 
 
-def _check_surface(vehicle, surface: str, deg: float, field_name: str) -> None:
+def _check_surface(vehicle: Vehicle, surface: str, deg: float, field_name: str) -> None:
     lim = vehicle.limits[surface]
     label = surface.replace("_", " ")
     if lim.max_deg <= 0:
@@ -148,10 +115,10 @@ class Maneuver:
     def default_label(self) -> str:  # pragma: no cover - overridden
         return self.type
 
-    def validate(self, vehicle) -> None:
+    def check_limits(self, vehicle: Vehicle) -> None:
         """Raise InputError when ``vehicle`` cannot do this maneuver."""
 
-    def program(self, vehicle) -> Program:  # pragma: no cover - overridden
+    def program(self, vehicle: Vehicle) -> Program:  # pragma: no cover - overridden
         raise NotImplementedError
 
     def to_dict(self) -> dict[str, Any]:
@@ -164,7 +131,7 @@ class Maneuver:
         return out
 
     def _check_common(self) -> None:
-        _num(self.duration_s, "duration_s", lo=0.0, lo_open=True, hi=1e5)
+        checks.number(self.duration_s, "duration_s", lo=0.0, lo_open=True, hi=1e5)
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -177,7 +144,7 @@ class StraightRun(Maneuver):
     def default_label(self) -> str:
         return f"straight {self.duration_s:g} s"
 
-    def program(self, vehicle) -> Program:
+    def program(self, vehicle: Vehicle) -> Program:
         self._check_common()
         return Program.empty(self.duration_s)
 
@@ -216,13 +183,13 @@ class Zigzag(Maneuver):
     def _first_options(self) -> tuple[str, ...]:
         return SIDES
 
-    def validate(self, vehicle) -> None:
+    def check_limits(self, vehicle: Vehicle) -> None:
         self._check_common()
-        _num(self.amplitude_deg, "amplitude_deg", lo=0.0, lo_open=True, hi=90)
-        _num(self.switch, "switch_deg", lo=0.0, lo_open=True, hi=80)
-        _choice(self.first, "first", self._first_options())
-        _int(self.executes, "executes")
-        _num(self.start_s, "start_s", lo=0.0)
+        checks.number(self.amplitude_deg, "amplitude_deg", lo=0.0, lo_open=True, hi=90)
+        checks.number(self.switch, "switch_deg", lo=0.0, lo_open=True, hi=80)
+        checks.choice(self.first, "first", self._first_options())
+        checks.integer(self.executes, "executes")
+        checks.number(self.start_s, "start_s", lo=0.0)
         if self.start_s >= self.duration_s:
             raise InputError(f"start {self.start_s:g} s is not before the end of the run "
                              f"({self.duration_s:g} s)", field="start_s",
@@ -233,8 +200,8 @@ class Zigzag(Maneuver):
     def _direction(self) -> float:
         return 1.0 if self.first in ("starboard", "rise") else -1.0
 
-    def program(self, vehicle) -> Program:
-        self.validate(vehicle)
+    def program(self, vehicle: Vehicle) -> Program:
+        self.check_limits(vehicle)
         prog = Program.empty(self.duration_s)
         i = SURFACES.index(self.surface)
         direction = self._direction()
@@ -268,9 +235,9 @@ class VerticalZigzag(Zigzag):
     def _first_options(self) -> tuple[str, ...]:
         return PITCH_FIRST
 
-    def validate(self, vehicle) -> None:
-        _choice(self.plane, "plane", ("stern_plane", "bow_plane"))
-        super().validate(vehicle)
+    def check_limits(self, vehicle: Vehicle) -> None:
+        checks.choice(self.plane, "plane", ("stern_plane", "bow_plane"))
+        super().check_limits(vehicle)
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -286,19 +253,19 @@ class TurningCircle(Maneuver):
     def default_label(self) -> str:
         return f"turn {self.rudder_deg:g} deg {'stbd' if self.side == 'starboard' else 'port'}"
 
-    def validate(self, vehicle) -> None:
+    def check_limits(self, vehicle: Vehicle) -> None:
         self._check_common()
-        _num(self.rudder_deg, "rudder_deg", lo=0.0, lo_open=True, hi=90)
-        _choice(self.side, "side", SIDES)
-        _num(self.start_s, "start_s", lo=0.0)
+        checks.number(self.rudder_deg, "rudder_deg", lo=0.0, lo_open=True, hi=90)
+        checks.choice(self.side, "side", SIDES)
+        checks.number(self.start_s, "start_s", lo=0.0)
         if self.start_s >= self.duration_s:
             raise InputError(f"start {self.start_s:g} s is not before the end of the run "
                              f"({self.duration_s:g} s)", field="start_s",
                              allowed="0 <= start_s < duration_s")
         _check_surface(vehicle, "rudder", self.rudder_deg, "rudder_deg")
 
-    def program(self, vehicle) -> Program:
-        self.validate(vehicle)
+    def program(self, vehicle: Vehicle) -> Program:
+        self.check_limits(vehicle)
         side = 1.0 if self.side == "starboard" else -1.0
         value = side * _control_sign(vehicle, "rudder") * math.radians(self.rudder_deg)
         return Program.empty(self.duration_s, {"rudder": [(self.start_s, value)]})
@@ -323,9 +290,9 @@ class Schedule(Maneuver):
         return {"rudder": self.rudder_deg, "stern_plane": self.stern_plane_deg,
                 "bow_plane": self.bow_plane_deg}
 
-    def validate(self, vehicle) -> None:
+    def check_limits(self, vehicle: Vehicle) -> None:
         self._check_common()
-        times = [_num(t, f"times_s[{k}]", lo=0.0) for k, t in enumerate(self.times_s)]
+        times = [checks.number(t, f"times_s[{k}]", lo=0.0) for k, t in enumerate(self.times_s)]
         if not times:
             raise InputError("empty schedule", field="times_s", allowed="a list of times (s)")
         if any(b <= a for a, b in zip(times, times[1:])):
@@ -343,12 +310,12 @@ class Schedule(Maneuver):
                 raise InputError(f"has {len(values)} values for {len(times)} times", field=key,
                                  allowed="one value per entry of times_s, or an empty list")
             for k, value in enumerate(values):
-                deg = _num(value, f"{key}[{k}]")
+                deg = checks.number(value, f"{key}[{k}]")
                 if deg != 0.0:
                     _check_surface(vehicle, surface, deg, f"{key}[{k}]")
 
-    def program(self, vehicle) -> Program:
-        self.validate(vehicle)
+    def program(self, vehicle: Vehicle) -> Program:
+        self.check_limits(vehicle)
         sched = {s: [(float(t), math.radians(float(v))) for t, v in zip(self.times_s, vals)]
                  for s, vals in self._values().items() if vals}
         return Program.empty(self.duration_s, sched)
@@ -376,31 +343,31 @@ class MultiStep(Maneuver):
         return (f"multistep {'+'.join(s.split('_')[0] for s in self.surfaces)} "
                 f"{self.amplitude_deg:g} deg seed {self.seed}")
 
-    def validate(self, vehicle) -> None:
+    def check_limits(self, vehicle: Vehicle) -> None:
         self._check_common()
         if not self.surfaces:
             raise InputError("no surface given", field="surfaces", allowed=", ".join(SURFACES))
-        _num(self.amplitude_deg, "amplitude_deg", lo=0.0, lo_open=True, hi=90)
+        checks.number(self.amplitude_deg, "amplitude_deg", lo=0.0, lo_open=True, hi=90)
         for k, s in enumerate(self.surfaces):
-            _choice(s, f"surfaces[{k}]", SURFACES)
+            checks.choice(s, f"surfaces[{k}]", SURFACES)
             if s in self.surfaces[:k]:
                 raise InputError(f"{s} is listed twice", field=f"surfaces[{k}]",
                                  allowed="each surface at most once")
             _check_surface(vehicle, s, self.amplitude_deg, "amplitude_deg")
-        _num(self.amplitude_deg, "amplitude_deg", lo=0.0, lo_open=True, hi=90)
-        _int(self.levels, "levels", lo=2)
+        checks.number(self.amplitude_deg, "amplitude_deg", lo=0.0, lo_open=True, hi=90)
+        checks.integer(self.levels, "levels", lo=2)
         if self.levels > MAX_LEVELS:
             raise InputError(f"{self.levels} levels is too many", field="levels",
                              allowed=f"2 to {MAX_LEVELS}")
-        lo = _num(self.hold_min_s, "hold_min_s", lo=MIN_HOLD_S,
+        lo = checks.number(self.hold_min_s, "hold_min_s", lo=MIN_HOLD_S,
                   allowed=f"a hold time >= {MIN_HOLD_S:g} s")
-        hi = _num(self.hold_max_s, "hold_max_s", lo=MIN_HOLD_S,
+        hi = checks.number(self.hold_max_s, "hold_max_s", lo=MIN_HOLD_S,
                   allowed=f"a hold time >= {MIN_HOLD_S:g} s")
         if hi < lo:
             raise InputError("hold_max_s is below hold_min_s", field="hold_max_s",
                              allowed=f">= hold_min_s ({lo:g})")
-        _num(self.start_s, "start_s", lo=0.0)
-        _int(self.seed, "seed")
+        checks.number(self.start_s, "start_s", lo=0.0)
+        checks.integer(self.seed, "seed")
 
     def sequence(self, surface_number: int) -> list[tuple[float, float]]:
         """(time, deflection rad) switch list of the k-th surface."""
@@ -418,8 +385,8 @@ class MultiStep(Maneuver):
             t += float(rng.uniform(self.hold_min_s, self.hold_max_s))
         return out
 
-    def program(self, vehicle) -> Program:
-        self.validate(vehicle)
+    def program(self, vehicle: Vehicle) -> Program:
+        self.check_limits(vehicle)
         return Program.empty(self.duration_s, {s: self.sequence(k) for k, s in enumerate(self.surfaces)})
 
 
@@ -473,19 +440,19 @@ def maneuver_static_check(m: Maneuver) -> None:
     for f in fields(m):
         value = getattr(m, f.name)
         if f.name.endswith("_s") and f.name != "times_s":
-            _num(value, f.name, lo=0.0)
+            checks.number(value, f.name, lo=0.0)
         if f.name.endswith("_deg") and f.type in ("float", float):
-            _num(value, f.name)
+            checks.number(value, f.name)
         if f.name == "switch_deg" and value is not None:
-            _num(value, f.name, lo=0.0, lo_open=True, hi=80)
+            checks.number(value, f.name, lo=0.0, lo_open=True, hi=80)
         if f.name in ("executes", "seed"):
-            _int(value, f.name)
+            checks.integer(value, f.name)
         if f.name == "levels":
-            _int(value, f.name, lo=2)
+            checks.integer(value, f.name, lo=2)
         if f.name in ("times_s", "rudder_deg", "stern_plane_deg", "bow_plane_deg") and isinstance(value, tuple):
             for k, x in enumerate(value):
-                _num(x, f"{f.name}[{k}]")
+                checks.number(x, f"{f.name}[{k}]")
     if isinstance(m, Zigzag):
-        _choice(m.first, "first", m._first_options())
+        checks.choice(m.first, "first", m._first_options())
     if isinstance(m, TurningCircle):
-        _choice(m.side, "side", SIDES)
+        checks.choice(m.side, "side", SIDES)

@@ -1,24 +1,26 @@
 """The whole experiment of a session: simulate training runs, identify, validate.
 
 Both front ends (``--batch`` and the TUI) call :func:`run_session` with the same
-``progress(fraction, message)`` callback and ``cancel`` event (a
-``threading.Event``); it never imports Textual.
+``progress(event)`` callback (:class:`~auvtui.progress.ProgressEvent`, the fraction
+of the whole run) and ``cancel`` event (a ``threading.Event``); it never imports Textual.
 """
 
 from __future__ import annotations
 
+import threading
 import time
 from dataclasses import dataclass, field
-from typing import Callable
 
 from .errors import Cancelled, InputError
 from .identify import Identification, identify
+from .progress import ProgressCallback, ProgressEvent, emit
 from .sensitivity import SensitivityResult, sensitivity
 from .measurement import measure
 from .simulate import SimResult, simulate_many
-from .validate import ValidationResult, validate
-
-Progress = Callable[[float, str], None]
+from .files import load_session_vehicle
+from .session import Session
+from .validate import ValidationResult, compare_models
+from .vehicle import Vehicle
 
 # share of the progress bar per stage
 _STAGES = {"simulate": (0.0, 0.25), "identify": (0.25, 0.7), "validate": (0.7, 0.9),
@@ -27,9 +29,11 @@ _STAGES = {"simulate": (0.0, 0.25), "identify": (0.25, 0.7), "validate": (0.7, 0
 
 @dataclass
 class PipelineResult:
-    session: object
-    vehicle: object                      # the reference vehicle
-    identified_vehicle: object
+    """Everything a run produced (what the report, the outputs and the TUI show)."""
+
+    session: Session
+    vehicle: Vehicle                     # the reference vehicle
+    identified_vehicle: Vehicle
     training: list[SimResult]            # what identification saw (noisy if the session adds noise)
     training_truth: list[SimResult]
     identification: Identification
@@ -38,23 +42,25 @@ class PipelineResult:
     timings: dict[str, float] = field(default_factory=dict)
 
 
-def _stage(progress: Progress | None, name: str) -> Progress | None:
+def _stage(progress: ProgressCallback | None, name: str) -> ProgressCallback | None:
+    """A callback that relays a stage's events as its share of the whole run."""
     if progress is None:
         return None
     lo, hi = _STAGES[name]
 
-    def report(fraction: float, message: str) -> None:
-        progress(lo + (hi - lo) * max(0.0, min(1.0, fraction)), message)
+    def report(event: ProgressEvent) -> None:
+        progress(event.rescaled(lo, hi, stage=name))
 
     return report
 
 
-def _check(cancel) -> None:
+def _check(cancel: threading.Event | None) -> None:
     if cancel is not None and cancel.is_set():
         raise Cancelled("run cancelled")
 
 
-def run_session(session, progress: Progress | None = None, cancel=None, *,
+def run_session(session: Session, progress: ProgressCallback | None = None,
+                cancel: threading.Event | None = None, *,
                 with_sensitivity: bool = False) -> PipelineResult:
     """Run ``session`` end to end. Raises InputError for a bad session (naming the
     session file), SimulationError when the reference model diverges, Cancelled on cancel."""
@@ -66,14 +72,14 @@ def run_session(session, progress: Progress | None = None, cancel=None, *,
         raise
 
 
-def _run(session, progress, cancel, with_sensitivity) -> PipelineResult:
+def _run(session: Session, progress: ProgressCallback | None, cancel: threading.Event | None,
+         with_sensitivity: bool) -> PipelineResult:
     timings: dict[str, float] = {}
-    vehicle = session.validate()
+    vehicle = session.check_maneuvers(load_session_vehicle(session))
     speed, dt = session.speed, session.dt
     t0 = time.perf_counter()
     p = _stage(progress, "simulate")
-    if p:
-        p(0.0, f"simulating {len(session.training)} training maneuvers")
+    emit(p, "simulate", 0.0, f"simulating {len(session.training)} training maneuvers")
     truth = simulate_many([(vehicle, m, speed) for m in session.training], dt=dt, progress=p,
                           cancel=cancel)
     model = session.measurement
@@ -91,10 +97,9 @@ def _run(session, progress, cancel, with_sensitivity) -> PipelineResult:
 
     t0 = time.perf_counter()
     p = _stage(progress, "validate")
-    if p:
-        p(0.0, f"validating on {len(session.validation)} maneuvers")
-    checks = validate(vehicle, identified, session.validation, speed, dt, progress=p, cancel=cancel) \
-        if session.validation else []
+    emit(p, "validate", 0.0, f"validating on {len(session.validation)} maneuvers")
+    checks = compare_models(vehicle, identified, session.validation, speed, dt, progress=p,
+                            cancel=cancel) if session.validation else []
     timings["validate"] = time.perf_counter() - t0
 
     sens = None
@@ -106,6 +111,5 @@ def _run(session, progress, cancel, with_sensitivity) -> PipelineResult:
         sens = sensitivity(vehicle, maneuvers, speed, dt, names=session.identification.selected_terms,
                            progress=p, cancel=cancel)
         timings["sensitivity"] = time.perf_counter() - t0
-    if progress is not None:
-        progress(1.0, "done")
+    emit(progress, "done", 1.0, "done")
     return PipelineResult(session, vehicle, identified, training, truth, result, checks, sens, timings)

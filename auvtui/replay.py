@@ -21,17 +21,15 @@ from __future__ import annotations
 
 import os
 from dataclasses import dataclass, replace
-from typing import TYPE_CHECKING, Sequence
+from typing import Sequence
 
 import numba
 import numpy as np
 
-from .dynamics import kernel_params, state_rates
+from .dynamics import state_rates
 from .errors import SimulationError
 from .record import RECORD_STATES, Record
-
-if TYPE_CHECKING:  # pragma: no cover
-    from .vehicle import Vehicle
+from .vehicle import Vehicle, kernel_params
 
 _CACHE = os.environ.get("AUVTUI_JIT_CACHE", "1") != "0"
 _NX = len(RECORD_STATES)  # 11 rigid-body states

@@ -18,6 +18,7 @@ sensitivity reaches ``change_threshold_pct`` (the change-value additions).
 
 from __future__ import annotations
 
+import threading
 from dataclasses import dataclass
 from typing import Sequence
 
@@ -26,7 +27,9 @@ import numpy as np
 from .dynamics import TERMS
 from .ittc import fit_percent
 from .maneuvers import Maneuver
+from .progress import ProgressCallback
 from .simulate import SimResult, simulate_many
+from .vehicle import Vehicle
 
 SIGNALS = ("psi", "r", "v", "p", "theta", "w")
 
@@ -79,10 +82,11 @@ def response_change(base: Sequence[SimResult], other: Sequence) -> float:
     return float(np.mean(per_maneuver)) if per_maneuver else 0.0
 
 
-def sensitivity(vehicle, maneuvers: Sequence[Maneuver], speed: float, dt: float,
+def sensitivity(vehicle: Vehicle, maneuvers: Sequence[Maneuver], speed: float, dt: float,
                 names: Sequence[str] | None = None, change_pct: float = 10.0,
                 zero_threshold_pct: float = 1.0, change_threshold_pct: float = 0.5,
-                progress=None, cancel=None) -> SensitivityResult:
+                progress: ProgressCallback | None = None,
+                cancel: threading.Event | None = None) -> SensitivityResult:
     names = [t.name for t in TERMS] if names is None else list(names)
     active = [n for n in names if vehicle.coefficients[n] != 0.0]
     zeros = [n for n in names if vehicle.coefficients[n] == 0.0]

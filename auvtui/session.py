@@ -27,20 +27,18 @@ its key), not from a text search.
 from __future__ import annotations
 
 import dataclasses
-import math
 import os
 from dataclasses import dataclass, field, fields
-from importlib import resources
 from pathlib import Path
 from typing import Any, Mapping, Sequence
 
-import yaml
 
 from .dynamics import DOFS, TERM_BY_NAME, TERMS
+from . import checks
 from .errors import InputError
+from .vehicle import Vehicle
 from .identify import DERIVATIVE_METHODS, IdentifyOptions, savgol_window_samples
 from .solvers import SOLVERS
-from .yamlfile import line_of, read_yaml
 from .maneuvers import (MANEUVER_TYPES, Maneuver, TurningCircle, Zigzag, maneuver_from_dict,
                         maneuver_static_check)
 from .measurement import CHANNELS as NOISE_CHANNELS
@@ -50,8 +48,7 @@ from .simulate import SESSION_MIN_DT as MIN_DT
 
 __all__ = [
     "DERIVATIVE_METHODS", "SOLVERS", "SESSION_VERSION", "IdentificationSettings", "Session",
-    "default_session", "load_session", "save_session", "session_from_dict", "list_examples",
-    "example_path",
+    "default_session", "session_from_dict",
 ]
 
 SESSION_VERSION = 1
@@ -64,64 +61,6 @@ _TOP_KEYS = ("version", "name", "description", "vehicle", "speed_kn", "speed_m_s
              "noise", "measurement", "coefficient_overrides", "training", "validation", "identification")
 _ID_KEYS = ("derivatives", "solver", "C", "epsilon", "ridge_alpha", "dofs", "terms",
             "share_threshold_pct", "vif_threshold", "savgol_window_s", "savgol_order")
-
-
-# ---- value checks -------------------------------------------------------------------
-
-def _describe(value: Any) -> str:
-    return f"{type(value).__name__} {value!r}"
-
-
-def _number(value: Any, name: str, *, lo: float | None = None, lo_open: bool = False,
-            hi: float | None = None, allowed: str) -> float:
-    """A finite real number in range (bools and strings are refused)."""
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise InputError(f"expected a number, got {_describe(value)}", field=name, allowed=allowed)
-    x = float(value)
-    if not math.isfinite(x):
-        raise InputError(f"{x!r} is not finite", field=name, allowed=allowed)
-    if lo is not None and (x <= lo if lo_open else x < lo):
-        raise InputError(f"{x:g} is too small", field=name, allowed=allowed)
-    if hi is not None and x > hi:
-        raise InputError(f"{x:g} is too large", field=name, allowed=allowed)
-    return x
-
-
-def _integer(value: Any, name: str, *, lo: int, hi: int | None = None) -> int:
-    allowed = f"an integer {lo}..{hi}" if hi is not None else f"an integer >= {lo}"
-    if isinstance(value, bool) or not isinstance(value, int):
-        raise InputError(f"expected a whole number, got {_describe(value)}", field=name,
-                         allowed=allowed)
-    if value < lo or (hi is not None and value > hi):
-        raise InputError(f"{value} is out of range", field=name, allowed=allowed)
-    return int(value)
-
-
-def _text(value: Any, name: str) -> str:
-    if not isinstance(value, str):
-        raise InputError(f"expected text, got {_describe(value)}", field=name,
-                         allowed="a string (quote it if it looks like a number)")
-    return value
-
-
-def _choice(value: Any, name: str, options: Sequence[str]) -> str:
-    if not isinstance(value, str) or value not in options:
-        raise InputError(f"{value!r} is not allowed", field=name, allowed=", ".join(options))
-    return value
-
-
-def _mapping(value: Any, name: str) -> Mapping:
-    if not isinstance(value, Mapping):
-        raise InputError(f"expected a mapping, got {_describe(value)}", field=name,
-                         allowed="key: value entries")
-    return value
-
-
-def _check_keys(data: Mapping, allowed: Sequence[str], prefix: str | None) -> None:
-    for key in data:
-        if not isinstance(key, str) or key not in allowed:
-            where = f"{prefix}.{key}" if prefix else str(key)
-            raise InputError(f"unknown key {str(key)!r}", field=where, allowed=", ".join(allowed))
 
 
 def _is_vehicle_path(ref: str) -> bool:
@@ -158,27 +97,20 @@ class IdentificationSettings(IdentifyOptions):
     """
 
     def __post_init__(self) -> None:
+        super().__post_init__()  # solver, C, epsilon
         set_ = lambda k, v: object.__setattr__(self, k, v)  # noqa: E731 - frozen dataclass
-        _choice(self.derivatives, "derivatives", DERIVATIVE_METHODS)
-        _choice(self.solver, "solver", SOLVERS)
-        if self.C is not None:
-            set_("C", _number(self.C, "C", lo=0.0, lo_open=True, hi=1e6,
-                              allowed="null (solver default) or a number, 0 < C <= 1e6"))
-        if self.epsilon is not None:
-            set_("epsilon", _number(self.epsilon, "epsilon", lo=0.0, hi=0.5,
-                                    allowed="null (solver default) or a fraction of the target's "
-                                    "rms, 0 <= epsilon <= 0.5"))
-        set_("ridge_alpha", _number(self.ridge_alpha, "ridge_alpha", lo=0.0, lo_open=True,
+        checks.choice(self.derivatives, "derivatives", DERIVATIVE_METHODS)
+        set_("ridge_alpha", checks.number(self.ridge_alpha, "ridge_alpha", lo=0.0, lo_open=True,
                                     allowed="a number > 0"))
         dofs = self.dofs
         if isinstance(dofs, str) or not isinstance(dofs, Sequence):
-            raise InputError(f"expected a list, got {_describe(dofs)}", field="dofs",
+            raise InputError(f"expected a list, got {checks.describe(dofs)}", field="dofs",
                              allowed="a list of " + ", ".join(DOFS))
         dofs = tuple(dofs)
         if not dofs:
             raise InputError("no DOF given", field="dofs", allowed="a non-empty list of " + ", ".join(DOFS))
         for k, d in enumerate(dofs):
-            _choice(d, f"dofs[{k}]", DOFS)
+            checks.choice(d, f"dofs[{k}]", DOFS)
             if d in dofs[:k]:
                 raise InputError(f"{d} is listed twice", field=f"dofs[{k}]",
                                  allowed="each of " + ", ".join(DOFS) + " at most once")
@@ -186,7 +118,7 @@ class IdentificationSettings(IdentifyOptions):
         if self.terms is not None:
             terms = self.terms
             if isinstance(terms, str) or not isinstance(terms, Sequence):
-                raise InputError(f"expected a list, got {_describe(terms)}", field="terms",
+                raise InputError(f"expected a list, got {checks.describe(terms)}", field="terms",
                                  allowed="null (every term) or a list of term names")
             terms = tuple(terms)
             names = ", ".join(t.name for t in TERMS if t.dof in dofs)
@@ -207,13 +139,13 @@ class IdentificationSettings(IdentifyOptions):
                     raise InputError(f"no term of DOF {d} is listed", field="terms",
                                      allowed=f"at least one term per DOF in dofs, or remove {d} from dofs")
             set_("terms", terms)
-        set_("share_threshold_pct", _number(self.share_threshold_pct, "share_threshold_pct", lo=0.0,
+        set_("share_threshold_pct", checks.number(self.share_threshold_pct, "share_threshold_pct", lo=0.0,
                                             hi=100.0, allowed="a percentage 0..100"))
-        set_("vif_threshold", _number(self.vif_threshold, "vif_threshold", lo=1.0,
+        set_("vif_threshold", checks.number(self.vif_threshold, "vif_threshold", lo=1.0,
                                       allowed="a number >= 1"))
-        set_("savgol_window_s", _number(self.savgol_window_s, "savgol_window_s", lo=0.0,
+        set_("savgol_window_s", checks.number(self.savgol_window_s, "savgol_window_s", lo=0.0,
                                         lo_open=True, allowed="a window length in s > 2 dt"))
-        set_("savgol_order", _integer(self.savgol_order, "savgol_order", lo=2, hi=6))
+        set_("savgol_order", checks.integer(self.savgol_order, "savgol_order", lo=2, hi=6))
 
     @property
     def selected_terms(self) -> tuple[str, ...]:
@@ -238,14 +170,14 @@ class IdentificationSettings(IdentifyOptions):
         in errors are relative to the block."""
         if data is None:
             return cls()
-        data = _mapping(data, None)
-        _check_keys(data, _ID_KEYS, None)
+        data = checks.mapping(data, None)
+        checks.check_keys(data, _ID_KEYS, None)
         kwargs = dict(data)
         for key in ("dofs", "terms"):
             if isinstance(kwargs.get(key), list):
                 kwargs[key] = tuple(kwargs[key])
             elif key in kwargs and not (key == "terms" and kwargs[key] is None):
-                raise InputError(f"expected a list, got {_describe(kwargs[key])}", field=key,
+                raise InputError(f"expected a list, got {checks.describe(kwargs[key])}", field=key,
                                  allowed=("null (every term) or " if key == "terms" else "")
                                  + "a list")
         return cls(**kwargs)
@@ -272,7 +204,7 @@ class Session:
     compares what ``vehicle`` points at, so a session saved elsewhere (with its
     vehicle path rewritten) still equals the original.
 
-    Construction checks every value that needs no vehicle; :meth:`validate`
+    Construction checks every value that needs no vehicle; :meth:`check_maneuvers`
     checks the maneuvers against the vehicle.
     """
 
@@ -295,12 +227,12 @@ class Session:
 
     def __post_init__(self) -> None:
         set_ = lambda k, v: object.__setattr__(self, k, v)  # noqa: E731 - frozen dataclass
-        set_("name", _text(self.name, "name"))
-        set_("description", _text(self.description, "description"))
+        set_("name", checks.text(self.name, "name"))
+        set_("description", checks.text(self.description, "description"))
         vehicle = self.vehicle
         if isinstance(vehicle, os.PathLike):
             vehicle = os.fspath(vehicle)
-        vehicle = _text(vehicle, "vehicle")
+        vehicle = checks.text(vehicle, "vehicle")
         if not vehicle.strip():
             raise InputError("empty vehicle reference", field="vehicle",
                              allowed="a bundled vehicle name or a path to a vehicle file")
@@ -320,29 +252,29 @@ class Session:
                              allowed="exactly one of speed_kn, speed_m_s")
         if kn is not None:
             lo_kn = MIN_SPEED_M_S / 0.514444
-            set_("speed_kn", _number(kn, "speed_kn", lo=lo_kn, hi=MAX_SPEED_KN,
+            set_("speed_kn", checks.number(kn, "speed_kn", lo=lo_kn, hi=MAX_SPEED_KN,
                                      allowed=f"a speed in knots, {lo_kn:.2f} <= speed_kn <= {MAX_SPEED_KN:g}"))
         else:
-            set_("speed_m_s", _number(ms, "speed_m_s", lo=MIN_SPEED_M_S, hi=MAX_SPEED_M_S,
+            set_("speed_m_s", checks.number(ms, "speed_m_s", lo=MIN_SPEED_M_S, hi=MAX_SPEED_M_S,
                                       allowed=f"a speed in m/s, {MIN_SPEED_M_S:g} <= speed_m_s <= {MAX_SPEED_M_S:g}"))
-        set_("dt", _number(self.dt, "dt", lo=MIN_DT, hi=MAX_DT + 1e-12,
+        set_("dt", checks.number(self.dt, "dt", lo=MIN_DT, hi=MAX_DT + 1e-12,
                            allowed=f"a simulation time step in s, {MIN_DT:g} <= dt <= {MAX_DT:g}; "
                            "coarser logs (down to 5 Hz): measurement.rate_hz"))
-        set_("seed", _integer(self.seed, "seed", lo=0))
+        set_("seed", checks.integer(self.seed, "seed", lo=0))
 
-        noise = _mapping(self.noise, "noise")
+        noise = checks.mapping(self.noise, "noise")
         clean: dict[str, float] = {}
         for key, value in noise.items():
             if key not in NOISE_CHANNELS:
                 raise InputError(f"unknown noise channel {str(key)!r}", field=f"noise.{key}",
                                  allowed=", ".join(NOISE_CHANNELS))
-            clean[key] = _number(value, f"noise.{key}", lo=0.0,
+            clean[key] = checks.number(value, f"noise.{key}", lo=0.0,
                                  allowed="a standard deviation in SI units >= 0")
         meas = self.measurement
         if isinstance(meas, Mapping) or meas is None:
             meas = MeasurementModel.from_dict(meas)
         if not isinstance(meas, MeasurementModel):
-            raise InputError(f"expected measurement settings, got {_describe(meas)}",
+            raise InputError(f"expected measurement settings, got {checks.describe(meas)}",
                              field="measurement")
         if clean:
             # the old top-level noise: white noise per channel, now part of the measurement model
@@ -355,7 +287,7 @@ class Session:
         set_("measurement", meas)
         meas.check_rate(self.dt)
 
-        overrides = _mapping(self.coefficient_overrides, "coefficient_overrides")
+        overrides = checks.mapping(self.coefficient_overrides, "coefficient_overrides")
         from .dynamics import ADDED_MASS_BY_NAME
         known = tuple(TERM_BY_NAME) + tuple(ADDED_MASS_BY_NAME)
         clean_o: dict[str, float] = {}
@@ -363,20 +295,20 @@ class Session:
             if key not in known:
                 raise InputError(f"unknown coefficient name {str(key)!r}",
                                  field=f"coefficient_overrides.{key}", allowed=", ".join(known))
-            clean_o[key] = _number(value, f"coefficient_overrides.{key}",
+            clean_o[key] = checks.number(value, f"coefficient_overrides.{key}",
                                    allowed="a prime coefficient value")
         set_("coefficient_overrides", clean_o)
 
         for group in ("training", "validation"):
             items = getattr(self, group)
             if isinstance(items, (str, Mapping)) or not isinstance(items, Sequence):
-                raise InputError(f"expected a list of maneuvers, got {_describe(items)}",
+                raise InputError(f"expected a list of maneuvers, got {checks.describe(items)}",
                                  field=group, allowed="a list of maneuvers (type: ...)")
             items = tuple(items)
             for k, m in enumerate(items):
                 where = f"{group}[{k}]"
                 if not isinstance(m, Maneuver):
-                    raise InputError(f"expected a maneuver, got {_describe(m)}", field=where,
+                    raise InputError(f"expected a maneuver, got {checks.describe(m)}", field=where,
                                      allowed=", ".join(MANEUVER_TYPES))
                 try:
                     _check_maneuver_types(m)
@@ -390,7 +322,7 @@ class Session:
 
         ident = self.identification
         if not isinstance(ident, IdentificationSettings):
-            raise InputError(f"expected identification settings, got {_describe(ident)}",
+            raise InputError(f"expected identification settings, got {checks.describe(ident)}",
                              field="identification")
         if ident.derivatives == "savgol":
             savgol_window_samples(ident.savgol_window_s, self.log_dt, ident.savgol_order)
@@ -413,31 +345,17 @@ class Session:
         """Training then validation maneuvers."""
         return self.training + self.validation
 
-    def load_vehicle(self):
-        """The vehicle (bundled name, or path relative to ``base_dir``)."""
-        from .vehicle import load_vehicle
-
-        try:
-            vehicle = load_vehicle(self.vehicle, self.base_dir)
-            if self.coefficient_overrides:
-                vehicle = vehicle.with_coefficients(self.coefficient_overrides)
-            return vehicle
-        except InputError as exc:
-            if exc.source is None and self.source is not None:
-                raise exc.with_context(source=str(self.source)) from None
-            raise
-
-    def validate(self, vehicle=None):
-        """Check every maneuver against the vehicle (loaded unless given); returns
-        the vehicle. Errors name the maneuver, e.g. ``training[1].amplitude_deg``."""
-        if vehicle is None:
-            vehicle = self.load_vehicle()
+    def check_maneuvers(self, vehicle: Vehicle) -> Vehicle:
+        """Check every maneuver against ``vehicle`` (its surfaces and limits) and its
+        step count; returns the vehicle. Errors name the maneuver, e.g.
+        ``training[1].amplitude_deg``. (:func:`auvtui.files.load_session_vehicle`
+        loads the vehicle and calls this.)"""
         source = str(self.source) if self.source is not None else None
         for group in ("training", "validation"):
             for k, m in enumerate(getattr(self, group)):
                 where = f"{group}[{k}]"
                 try:
-                    m.validate(vehicle)
+                    m.check_limits(vehicle)
                 except InputError as exc:
                     raise exc.with_context(source=source, field_prefix=where) from None
                 try:
@@ -484,7 +402,7 @@ def _check_maneuver_types(m: Maneuver) -> None:
     """List fields must be lists (maneuver_static_check skips non-tuples)."""
     for f in fields(m):
         if isinstance(f.default, tuple) and not isinstance(getattr(m, f.name), tuple):
-            raise InputError(f"expected a list, got {_describe(getattr(m, f.name))}",
+            raise InputError(f"expected a list, got {checks.describe(getattr(m, f.name))}",
                              field=f.name, allowed="a list")
 
 
@@ -518,12 +436,12 @@ def default_session() -> Session:
 def session_from_dict(data: Any, *, base_dir: Path | None = None,
                       source: Path | None = None) -> Session:
     """Build a session from a parsed session file. Errors name the dotted field
-    (no file or line: :func:`load_session` adds those)."""
+    (no file or line: :func:`auvtui.files.load_session` adds those)."""
     if not isinstance(data, Mapping):
-        raise InputError(f"the top level is {_describe(data) if data is not None else 'empty'}, "
+        raise InputError(f"the top level is {checks.describe(data) if data is not None else 'empty'}, "
                          "not a mapping", field="(top level)",
                          allowed="a mapping with version: 1 and the session keys")
-    _check_keys(data, _TOP_KEYS, None)
+    checks.check_keys(data, _TOP_KEYS, None)
     if "version" not in data:
         raise InputError("missing field", field="version", allowed=f"version: {SESSION_VERSION}")
     version = data["version"]
@@ -548,12 +466,12 @@ def session_from_dict(data: Any, *, base_dir: Path | None = None,
     elif has_kn:
         kwargs["speed_kn"] = data["speed_kn"]
     if "noise" in data:
-        kwargs["noise"] = {} if data["noise"] is None else _mapping(data["noise"], "noise")
+        kwargs["noise"] = {} if data["noise"] is None else checks.mapping(data["noise"], "noise")
     if "measurement" in data:
         kwargs["measurement"] = MeasurementModel.from_dict(data["measurement"])
     if "coefficient_overrides" in data:
         raw = data["coefficient_overrides"]
-        kwargs["coefficient_overrides"] = {} if raw is None else _mapping(raw, "coefficient_overrides")
+        kwargs["coefficient_overrides"] = {} if raw is None else checks.mapping(raw, "coefficient_overrides")
 
     for group in ("training", "validation"):
         if group not in data:
@@ -562,7 +480,7 @@ def session_from_dict(data: Any, *, base_dir: Path | None = None,
         if items is None and group == "validation":
             items = []
         if not isinstance(items, list):
-            raise InputError(f"expected a list of maneuvers, got {_describe(items)}", field=group,
+            raise InputError(f"expected a list of maneuvers, got {checks.describe(items)}", field=group,
                              allowed="a list of maneuvers (type: " + ", ".join(MANEUVER_TYPES) + ")")
         maneuvers = []
         for k, item in enumerate(items):
@@ -580,94 +498,3 @@ def session_from_dict(data: Any, *, base_dir: Path | None = None,
         except InputError as exc:
             raise exc.with_context(field_prefix="identification") from None
     return Session(base_dir=base_dir, source=source, **kwargs)
-
-
-def _examples_root():
-    return resources.files("auvtui.examples")
-
-
-def list_examples() -> list[str]:
-    """Names of the bundled example sessions (``auvtui/examples/*.yaml``)."""
-    return sorted(p.name[:-5] for p in _examples_root().iterdir()
-                  if p.name.endswith(".yaml") and p.is_file())
-
-
-def example_path(name: str) -> Path:
-    """The file of a bundled example session."""
-    if name not in list_examples():
-        raise InputError(f"unknown example session {name!r}", field="session",
-                         allowed=", ".join(list_examples()))
-    return Path(str(_examples_root() / f"{name}.yaml"))
-
-
-def load_session(ref: str | os.PathLike) -> Session:
-    """Load and validate a session file, or a bundled example by name.
-
-    Every problem raises InputError naming the file, the line (where the file
-    has one), the dotted field, the problem and what is allowed."""
-    text_ref = os.fspath(ref)
-    path = Path(text_ref).expanduser()
-    if not path.is_file() and not isinstance(ref, os.PathLike) and not _is_vehicle_path(text_ref) \
-            and text_ref in list_examples():
-        path = example_path(text_ref)
-    source = str(path)
-    if not path.exists():
-        raise InputError("session file not found", source=source,
-                         allowed="a path to a session file or a bundled example: "
-                         + ", ".join(list_examples()))
-    data, lines = read_yaml(path, "session")
-    try:
-        session = session_from_dict(data, base_dir=path.absolute().parent, source=path)
-        session.validate()
-    except InputError as exc:
-        if exc.source is not None and exc.source != source:
-            raise  # an error inside the vehicle file names that file
-        raise exc.with_context(source=source, line=line_of(lines, exc.field)) from None
-    return session
-
-
-# ---- writing --------------------------------------------------------------------------
-
-def _rebased_vehicle(session: Session, folder: Path) -> str:
-    """The vehicle reference as written in a file in ``folder``: bundled names
-    and absolute paths unchanged, relative paths relative to ``folder``."""
-    ref = session.vehicle
-    if not _is_vehicle_path(ref) or Path(ref).expanduser().is_absolute():
-        return ref
-    target = _vehicle_key(ref, session.base_dir)
-    try:
-        rel = os.path.relpath(target, os.path.abspath(folder))
-    except ValueError:  # another drive (Windows): keep it absolute
-        return target
-    rel = Path(rel).as_posix()
-    if not _is_vehicle_path(rel):
-        rel = f"./{rel}"  # keep it a path, not a bundled name
-    return rel
-
-
-def save_session(session: Session, path: str | os.PathLike) -> Session:
-    """Write ``session`` to ``path`` atomically; returns the session as it now
-    lives in that file (vehicle path rebased, ``source`` and ``base_dir`` set),
-    which equals ``session``."""
-    from .fileio import atomic_write_text
-
-    path = Path(path).expanduser()
-    folder = path.absolute().parent
-    saved = session.replace(vehicle=_rebased_vehicle(session, folder), base_dir=folder,
-                            source=path)
-    data = saved.to_dict()
-    body = yaml.safe_dump(data, sort_keys=False, width=100, allow_unicode=True)
-    if yaml.safe_load(body) != data:
-        # PyYAML writes some characters (NEL, U+0085) raw with allow_unicode, and reads
-        # them back as line breaks; escaping every non-ASCII character is always exact.
-        body = yaml.safe_dump(data, sort_keys=False, width=100, allow_unicode=False)
-        if yaml.safe_load(body) != data:
-            raise InputError("the session cannot be written faithfully as YAML",
-                             source=str(path), field="name",
-                             allowed="plain text in name and description")
-    text = "# auvtui session file, format version 1 (see the README, 'Session files').\n" + body
-    try:
-        atomic_write_text(path, text)
-    except OSError as exc:
-        raise InputError(f"cannot write file: {exc.strerror or exc}", source=str(path)) from None
-    return saved

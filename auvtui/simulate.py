@@ -26,15 +26,16 @@ from __future__ import annotations
 import math
 import os
 from dataclasses import dataclass, field
-from typing import Callable, Mapping, Sequence
+from typing import Mapping, Sequence
 
 import numba
 import numpy as np
 
-from .dynamics import (ACCELERATIONS, N_STATES, STATE_INDEX, STATES, SURFACES, KernelParams,
-                       kernel_params, state_rates)
+from .dynamics import ACCELERATIONS, N_STATES, STATE_INDEX, STATES, SURFACES, KernelParams, state_rates
 from .errors import Cancelled, InputError, SimulationError
 from .maneuvers import Maneuver, Program
+from .progress import ProgressCallback, emit
+from .vehicle import Vehicle, kernel_params
 
 _CACHE = os.environ.get("AUVTUI_JIT_CACHE", "1") != "0"
 KNOT = 1852.0 / 3600.0
@@ -401,7 +402,7 @@ def _check_speed(speed) -> None:
                          allowed="a speed > 0")
 
 
-def simulate(vehicle, maneuver: Maneuver, speed: float, dt: float = DEFAULT_DT,
+def simulate(vehicle: Vehicle, maneuver: Maneuver, speed: float, dt: float = DEFAULT_DT,
              x0: np.ndarray | None = None) -> SimResult:
     """Simulate ``maneuver`` with ``vehicle`` at constant surge ``speed`` (m/s)."""
     _check_speed(speed)
@@ -420,7 +421,8 @@ def simulate(vehicle, maneuver: Maneuver, speed: float, dt: float = DEFAULT_DT,
     return _result(vehicle, maneuver, speed, dt, n, X, CMD, EV[:n_ev].copy(), params)
 
 
-def _result(vehicle, maneuver, speed, dt, n, X, CMD, EV, params: KernelParams,
+def _result(vehicle: Vehicle, maneuver: Maneuver, speed: float, dt: float, n: int, X: np.ndarray,
+            CMD: np.ndarray, EV: np.ndarray, params: KernelParams,
             acc: np.ndarray | None = None) -> SimResult:
     t = np.arange(n + 1) * dt
     if acc is None:
@@ -433,7 +435,7 @@ def _result(vehicle, maneuver, speed, dt, n, X, CMD, EV, params: KernelParams,
 
 
 def simulate_many(runs: Sequence[tuple], dt: float = DEFAULT_DT,
-                  progress: Callable[[float, str], None] | None = None,
+                  progress: ProgressCallback | None = None,
                   cancel=None, chunk: int = 64, errors: str = "raise") -> list:
     """Simulate many ``(vehicle, maneuver, speed)`` runs in compiled batches.
 
@@ -442,7 +444,7 @@ def simulate_many(runs: Sequence[tuple], dt: float = DEFAULT_DT,
 
     All runs share ``dt``; runs of different length are padded to the longest
     in their batch and trimmed afterwards. Each result equals :func:`simulate`
-    of the same run. ``progress(fraction, message)`` is called per batch and
+    of the same run. ``progress`` gets a ``simulate`` :class:`~auvtui.progress.ProgressEvent` per batch and
     ``cancel`` (an Event) is checked between batches. With ``errors="return"`` a
     run that diverges gives its :class:`SimulationError` in its place instead of
     stopping the batch."""
@@ -518,8 +520,7 @@ def simulate_many(runs: Sequence[tuple], dt: float = DEFAULT_DT,
             results.append(_result(vehicle, maneuver, speed, dt, n, X[j, :n + 1].copy(),
                                    CMD[j, :n + 1].copy(), EV[j, :int(STATUS[j, 3])].copy(), params[j],
                                    ACC[j, :n + 1].copy()))
-        if progress is not None:
-            progress(len(results) / total, f"simulated {len(results)}/{total} runs")
+        emit(progress, "simulate", len(results) / total, f"simulated {len(results)}/{total} runs")
     return results
 
 

@@ -28,7 +28,6 @@ linear in the number of samples.
 
 from __future__ import annotations
 
-import math
 import multiprocessing as mp
 import time
 from dataclasses import dataclass
@@ -114,7 +113,9 @@ def fit_linear(X: np.ndarray, y: np.ndarray, *, solver: str = "svr-fast", consta
 
     ``constant``: the value of the constant regressor (u'^2 = 1 in prime) when the
     equation has one; its coefficient is fitted as the intercept / constant.
-    ``C`` (> 0) and ``epsilon`` (>= 0, fraction of rms(y)) apply to the SVR solvers."""
+    ``C`` (> 0) and ``epsilon`` (>= 0, fraction of rms(y)) apply to the SVR solvers; they
+    are checked where they enter (:class:`~auvtui.identify.IdentifyOptions`,
+    :func:`~auvtui.svr.fit_linear_svr`), not here."""
     if solver not in SOLVERS:
         raise InputError(f"unknown solver {solver!r}", field="identification.solver",
                          allowed=", ".join(SOLVERS))
@@ -127,11 +128,6 @@ def fit_linear(X: np.ndarray, y: np.ndarray, *, solver: str = "svr-fast", consta
     default_C, default_eps = DEFAULTS.get(solver, (1.0, 0.0))
     C = default_C if C is None else float(C)
     eps_rel = default_eps if epsilon is None else float(epsilon)
-    if not C > 0 or not math.isfinite(C):
-        raise InputError(f"C must be positive, got {C!r}", field="identification.C", allowed="C > 0")
-    if not eps_rel >= 0 or not math.isfinite(eps_rel):
-        raise InputError(f"epsilon must be >= 0, got {eps_rel!r}", field="identification.epsilon",
-                         allowed="epsilon >= 0 (fraction of the target's rms)")
     sx = np.sqrt(np.mean(X * X, axis=0))
     sx[sx == 0] = 1.0
     sy = float(np.sqrt(np.mean(y * y))) or 1.0

@@ -133,12 +133,14 @@ from __future__ import annotations
 import math
 import numbers
 from dataclasses import dataclass
-from typing import Any, Callable
+from typing import Any
 
 import numpy as np
 from scipy.linalg import lapack as _lapack
 
+from . import checks
 from .errors import Cancelled, InputError
+from .progress import ProgressCallback, emit
 
 __all__ = ["LinearSVRResult", "svr_objective", "fit_linear_svr"]
 
@@ -200,20 +202,11 @@ def _as_target(y: Any, n: int) -> np.ndarray:
     return np.ascontiguousarray(v)
 
 
-def _as_real(value: Any, field: str, *, positive: bool, allowed: str) -> float:
-    if isinstance(value, bool) or not isinstance(value, numbers.Real):
-        raise InputError(f"must be a real number, got {value!r}", field=field, allowed=allowed)
-    v = float(value)
-    if not math.isfinite(v) or (v <= 0 if positive else v < 0):
-        raise InputError(f"got {value!r}", field=field, allowed=allowed)
-    return v
-
-
 def _validate(X, y, C, epsilon):
     Xa = _as_matrix(X)
     ya = _as_target(y, Xa.shape[0])
-    Cf = _as_real(C, "C", positive=True, allowed="finite number > 0")
-    ef = _as_real(epsilon, "epsilon", positive=False, allowed="finite number >= 0")
+    Cf = checks.number(C, "C", lo=0.0, lo_open=True, allowed="finite number > 0")
+    ef = checks.svr_epsilon(epsilon, "epsilon", relative=False)
     return Xa, ya, Cf, ef
 
 
@@ -321,8 +314,7 @@ class _Budget:
         if self.iterations >= self.max_iter:
             return False
         self.iterations += 1
-        if self.progress is not None:
-            self.progress(min(self.fraction, 0.99), message)
+        emit(self.progress, "fit", min(self.fraction, 0.99), message)
         return True
 
     @property
@@ -959,7 +951,7 @@ class _Solver:
 
 def fit_linear_svr(X, y, *, C=1.0, epsilon=0.1, fit_intercept=True, tol=1e-10,
                    max_iter=200, cancel=None,
-                   progress: Callable[[float, str], Any] | None = None) -> LinearSVRResult:
+                   progress: ProgressCallback | None = None) -> LinearSVRResult:
     """Solve the linear epsilon-SVR primal exactly (see the module docstring).
 
     Parameters
@@ -974,8 +966,9 @@ def fit_linear_svr(X, y, *, C=1.0, epsilon=0.1, fit_intercept=True, tol=1e-10,
     cancel : optional object with ``is_set()`` (e.g. ``threading.Event``),
         checked before every iteration; raises :class:`auvtui.errors.Cancelled`
         when set.
-    progress : optional ``progress(fraction, message)``, called once per
-        iteration; ``fraction`` in [0, 1) is a rough estimate of the work done.
+    progress : optional ``progress(event)``, called once per iteration with a ``fit``
+        :class:`~auvtui.progress.ProgressEvent`; its ``fraction`` in [0, 1) is a rough
+        estimate of the work done.
 
     Returns
     -------
@@ -1000,6 +993,6 @@ def fit_linear_svr(X, y, *, C=1.0, epsilon=0.1, fit_intercept=True, tol=1e-10,
                          allowed="None or a threading.Event-like object")
     if progress is not None and not callable(progress):
         raise InputError("is not callable", field="progress",
-                         allowed="None or a callable progress(fraction, message)")
+                         allowed="None or a callable progress(event)")
     solver = _Solver(Xa, ya, Cf, ef, fit_intercept, float(tol), _Budget(int(max_iter), cancel, progress))
     return solver.run()

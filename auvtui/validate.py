@@ -11,13 +11,15 @@ diameters) of both models side by side.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+import threading
 from typing import Sequence
 
-
 from .errors import SimulationError
+from .progress import ProgressCallback
 from .ittc import fit_percent, track_fit_percent, turning_figures, zigzag_figures
 from .maneuvers import Maneuver, TurningCircle, VerticalZigzag, Zigzag
 from .simulate import SimResult, simulate_many
+from .vehicle import Vehicle
 
 FIT_SIGNALS = ("psi", "r", "v", "p", "theta", "w")
 
@@ -52,8 +54,10 @@ class ValidationResult:
     error: str | None = None
 
 
-def validate(reference_vehicle, identified_vehicle, maneuvers: Sequence[Maneuver], speed: float,
-             dt: float, progress=None, cancel=None) -> list[ValidationResult]:
+def compare_models(reference_vehicle: Vehicle, identified_vehicle: Vehicle,
+                   maneuvers: Sequence[Maneuver], speed: float, dt: float,
+                   progress: ProgressCallback | None = None,
+                   cancel: threading.Event | None = None) -> list[ValidationResult]:
     """Simulate every maneuver with both models and compare them.
 
     Both models follow the command program built for the reference vehicle: the

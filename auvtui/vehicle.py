@@ -1,6 +1,7 @@
-"""Vehicle files: load, validate, convert to prime, save.
+"""The vehicle: its type, its prime/SI conversions and the check of a parsed vehicle file.
 
-A vehicle file (``models/*.yaml``) holds the geometry, the unit convention,
+This module does no file I/O (reading and writing vehicle files is
+:mod:`auvtui.files`). A vehicle file (``models/*.yaml``) holds the geometry, the unit convention,
 the control limits, the added-mass terms and a flat ``coefficients:`` mapping
 of the hydrodynamic terms of :mod:`auvtui.dynamics` (names as in the
 reference-model README: ``Y_v``, ``N_vr``, ...).
@@ -14,24 +15,23 @@ angular acceleration 0.5 rho L^5. m' = m / (0.5 rho L^3), I' = I / (0.5 rho L^5)
 A file with ``units: SI`` is converted to prime on loading with exactly these
 factors (:func:`prime_scale`).
 
-Every problem in a file raises :class:`~auvtui.errors.InputError` whose text
-is one line naming the file and the field.
+Every problem in a vehicle file raises :class:`~auvtui.errors.InputError` whose
+text is one line naming the field (:func:`auvtui.files.load_vehicle` adds the file
+and line).
 """
 
 from __future__ import annotations
 
 import math
-import os
 from dataclasses import dataclass, field, replace
-from importlib import resources
-from pathlib import Path
 from typing import Any, Mapping
 
-import yaml
+import numpy as np
 
-from .dynamics import ADDED_MASS_BY_NAME, SURFACES, TERM_BY_NAME, TERMS
+from . import checks
+from .dynamics import (ADDED_MASS, ADDED_MASS_BY_NAME, DOFS, N_TERMS, SURFACES, TERM_BY_NAME, TERMS,
+                       KernelParams)
 from .errors import InputError
-from .yamlfile import line_of, read_yaml
 
 UNITS = ("prime", "SI")
 _TOP_REQUIRED = ("name", "units", "geometry", "design_speed_m_s", "control_limits",
@@ -149,77 +149,46 @@ def prime_scale(name: str, rho: float, L: float) -> float:
     return 0.5 * rho * L ** n
 
 
-# ---- finding files -----------------------------------------------------------
+# ---- Eq. (1) and the SI kernel arrays ----------------------------------------------
 
-def models_dir() -> Path:
-    """The folder of the bundled vehicle files (``models/`` in the source tree)."""
-    try:
-        packaged = resources.files("auvtui.models")
-        path = Path(str(packaged))
-        if path.is_dir() and any(path.glob("*.yaml")):
-            return path
-    except (ModuleNotFoundError, TypeError):
-        pass
-    return Path(__file__).resolve().parent.parent / "models"
+def mass_matrix_prime(vehicle: Vehicle) -> np.ndarray:
+    """Eq. (1) mass matrix in prime units (rows Y, Z, K, M, N; columns v..r dots).
 
-
-def available_vehicles() -> list[str]:
-    return sorted(p.stem for p in models_dir().glob("*.yaml"))
+    Prime units make every entry comparable: the matrix of dimensional
+    accelerations scaled v_dot L/U^2, p_dot L^2/U^2 maps to prime forces."""
+    M = np.diag([vehicle.m, vehicle.m, vehicle.Ix, vehicle.Iy, vehicle.Iz]).astype(float)
+    for a in ADDED_MASS:
+        M[a.row, a.col] -= vehicle.added_mass[a.name]
+    return M
 
 
-def resolve_vehicle_path(ref: str, base_dir: Path | None = None) -> Path:
-    """A bundled vehicle name (``npsauv2``) or a path (relative to ``base_dir``)."""
-    candidate = Path(ref).expanduser()
-    if candidate.suffix in (".yaml", ".yml") or os.sep in ref or "/" in ref:
-        if not candidate.is_absolute() and base_dir is not None:
-            candidate = base_dir / candidate
-        if candidate.is_dir():
-            raise InputError(f"{str(candidate)!r} is a folder, not a vehicle file", field="vehicle",
-                             allowed="a bundled name (" + ", ".join(available_vehicles())
-                             + ") or a path to a vehicle file")
-        if not candidate.is_file():
-            raise InputError(f"vehicle file {str(candidate)!r} not found", field="vehicle",
-                             allowed="a bundled name (" + ", ".join(available_vehicles())
-                             + ") or a path to a vehicle file")
-        return candidate
-    bundled = models_dir() / f"{ref}.yaml"
-    if not bundled.is_file():
-        raise InputError(f"unknown vehicle {ref!r}", field="vehicle",
-                         allowed="a bundled name (" + ", ".join(available_vehicles())
-                         + ") or a path to a vehicle file")
-    return bundled
+def mass_matrix_si(vehicle: Vehicle) -> np.ndarray:
+    """Eq. (1) mass matrix in SI."""
+    M = np.diag([vehicle.mass_kg, vehicle.mass_kg, vehicle.Ix * vehicle.scale(5),
+                 vehicle.Iy * vehicle.scale(5), vehicle.Iz * vehicle.scale(5)])
+    for a in ADDED_MASS:
+        M[a.row, a.col] -= vehicle.added_mass[a.name] * vehicle.scale(a.length_power)
+    return M
 
 
-def load_vehicle(ref: str | os.PathLike, base_dir: Path | None = None) -> Vehicle:
-    """Load a vehicle by bundled name or path; errors name the file and field."""
-    path = resolve_vehicle_path(str(ref), base_dir)
-    data, lines = read_yaml(path, "vehicle")
-    try:
-        return vehicle_from_dict(data, source=str(path))
-    except InputError as exc:
-        raise exc.with_context(source=str(path), line=line_of(lines, exc.field)) from None
+def coefficient_matrix_si(vehicle: Vehicle) -> np.ndarray:
+    C = np.zeros((5, N_TERMS))
+    for t in TERMS:
+        C[DOFS.index(t.dof), t.index] = vehicle.coefficients[t.name] * vehicle.scale(t.length_power)
+    return C
 
 
-def _number(value: Any, field_name: str, *, positive: bool = False, nonneg: bool = False) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise InputError(f"expected a number, got {type(value).__name__} {value!r}",
-                         field=field_name, allowed="a real number")
-    x = float(value)
-    if not math.isfinite(x):
-        raise InputError("must be finite", field=field_name, allowed="a finite real number")
-    if positive and x <= 0:
-        raise InputError(f"must be positive, got {x:g}", field=field_name, allowed="a number > 0")
-    if nonneg and x < 0:
-        raise InputError(f"must not be negative, got {x:g}", field=field_name,
-                         allowed="a number >= 0")
-    return x
+def kernel_params(vehicle: Vehicle, speed: float) -> KernelParams:
+    """Convert a prime vehicle at surge speed ``speed`` (m/s) to SI kernel arrays."""
+    s5 = vehicle.scale(5)
+    m = vehicle.mass_kg
+    phys = np.array([speed, m, vehicle.Ix * s5, vehicle.Iy * s5, vehicle.Iz * s5,
+                     m * vehicle.g * vehicle.h])
+    servo = np.array([[np.radians(vehicle.limits[s].max_deg), np.radians(vehicle.limits[s].rate_deg_s),
+                       vehicle.limits[s].time_constant_s] for s in SURFACES])
+    return KernelParams(coefficient_matrix_si(vehicle), np.linalg.inv(mass_matrix_si(vehicle)),
+                        phys, servo)
 
-
-def _ranged(value: Any, field_name: str, lo: float, hi: float, allowed: str) -> float:
-    x = _number(value, field_name)
-    if not lo <= x <= hi:
-        raise InputError(f"{x:g} is out of range", field=field_name, allowed=allowed)
-    return x
 
 
 MAX_PRIME = 10.0  # no published prime coefficient comes near this
@@ -231,24 +200,10 @@ def _check_coefficient_size(value: float, field_name: str) -> None:
                          allowed=f"|value| <= {MAX_PRIME:g} in prime units (is the unit convention right?)")
 
 
-def _mapping(value: Any, field_name: str) -> Mapping:
-    if not isinstance(value, Mapping):
-        raise InputError(f"expected a mapping, got {type(value).__name__}", field=field_name,
-                         allowed="key: value entries")
-    return value
-
-
-def _check_keys(data: Mapping, allowed: tuple, field_name: str | None) -> None:
-    for key in data:
-        if key not in allowed:
-            where = f"{field_name}.{key}" if field_name else str(key)
-            raise InputError("unknown key", field=where, allowed=", ".join(allowed))
-
-
 def vehicle_from_dict(data: Any, source: str = "<memory>") -> Vehicle:
     """Validate a parsed vehicle file and build a prime :class:`Vehicle`."""
-    data = _mapping(data, "(top level)")
-    _check_keys(data, _TOP_REQUIRED + _TOP_OPTIONAL, None)
+    data = checks.mapping(data, "(top level)")
+    checks.check_keys(data, _TOP_REQUIRED + _TOP_OPTIONAL, None)
     for key in _TOP_REQUIRED:
         if key not in data:
             raise InputError("missing field", field=key)
@@ -260,17 +215,18 @@ def vehicle_from_dict(data: Any, source: str = "<memory>") -> Vehicle:
         raise InputError(f"unknown unit convention {units!r}", field="units",
                          allowed=" or ".join(UNITS))
 
-    geo = _mapping(data["geometry"], "geometry")
+    geo = checks.mapping(data["geometry"], "geometry")
     allowed_geo = _GEOMETRY_REQUIRED + ("g",) + tuple(k for pair in _GEOMETRY_PAIRS for k in pair)
-    _check_keys(geo, allowed_geo, "geometry")
+    checks.check_keys(geo, allowed_geo, "geometry")
     for key in _GEOMETRY_REQUIRED:
         if key not in geo:
             raise InputError("missing field", field=f"geometry.{key}")
-    L = _ranged(geo["L"], "geometry.L", 0.1, 500.0, "a length of 0.1 to 500 m")
-    rho = _ranged(geo["rho"], "geometry.rho", 500.0, 2000.0, "a density of 500 to 2000 kg/m^3")
-    g = _ranged(geo.get("g", 9.81), "geometry.g", 1.0, 30.0, "1 to 30 m/s^2")
-    h = _ranged(geo["h"], "geometry.h", -0.5 * L, 0.5 * L,
-                f"a metacentric height within +-L/2 = +-{0.5 * L:g} m")
+    L = checks.number(geo["L"], "geometry.L", lo=0.1, hi=500.0, allowed="a length of 0.1 to 500 m")
+    rho = checks.number(geo["rho"], "geometry.rho", lo=500.0, hi=2000.0,
+                        allowed="a density of 500 to 2000 kg/m^3")
+    g = checks.number(geo.get("g", 9.81), "geometry.g", lo=1.0, hi=30.0, allowed="1 to 30 m/s^2")
+    h = checks.number(geo["h"], "geometry.h", lo=-0.5 * L, hi=0.5 * L,
+                      allowed=f"a metacentric height within +-L/2 = +-{0.5 * L:g} m")
     inertial = {}
     for si_key, prime_key in _GEOMETRY_PAIRS:
         have = [k for k in (si_key, prime_key) if k in geo]
@@ -279,7 +235,7 @@ def vehicle_from_dict(data: Any, source: str = "<memory>") -> Vehicle:
             raise InputError(problem, field=f"geometry.{prime_key}",
                              allowed=f"exactly one of {si_key} (SI) or {prime_key} (prime)")
         key = have[0]
-        value = _number(geo[key], f"geometry.{key}", positive=True)
+        value = checks.number(geo[key], f"geometry.{key}", lo=0.0, lo_open=True)
         prime = value if key == prime_key else value / prime_scale(si_key, rho, L)
         if not 1e-7 <= prime <= 10.0:
             raise InputError(f"{prime:.3g} in prime units is not a plausible {si_key}",
@@ -287,25 +243,25 @@ def vehicle_from_dict(data: Any, source: str = "<memory>") -> Vehicle:
                              allowed="1e-7 to 10 in prime units (is the unit convention right?)")
         inertial[si_key] = prime
 
-    speed = _number(data["design_speed_m_s"], "design_speed_m_s", positive=True)
+    speed = checks.number(data["design_speed_m_s"], "design_speed_m_s", lo=0.0, lo_open=True)
 
-    lim_map = _mapping(data["control_limits"], "control_limits")
-    _check_keys(lim_map, SURFACES, "control_limits")
+    lim_map = checks.mapping(data["control_limits"], "control_limits")
+    checks.check_keys(lim_map, SURFACES, "control_limits")
     limits = {}
     for surface in SURFACES:
         if surface not in lim_map:
             raise InputError("missing field", field=f"control_limits.{surface}",
                              allowed="max_deg, rate_deg_s, time_constant_s (max_deg 0 = no such surface)")
-        entry = _mapping(lim_map[surface], f"control_limits.{surface}")
-        _check_keys(entry, _LIMIT_KEYS, f"control_limits.{surface}")
+        entry = checks.mapping(lim_map[surface], f"control_limits.{surface}")
+        checks.check_keys(entry, _LIMIT_KEYS, f"control_limits.{surface}")
         vals = {}
         for key in _LIMIT_KEYS:
             if key not in entry:
                 raise InputError("missing field", field=f"control_limits.{surface}.{key}")
-            vals[key] = _number(entry[key], f"control_limits.{surface}.{key}",
-                                nonneg=(key == "max_deg"), positive=(key != "max_deg"))
+            vals[key] = checks.number(entry[key], f"control_limits.{surface}.{key}", lo=0.0,
+                                      lo_open=(key != "max_deg"))
         if vals["max_deg"] > 60:
-            raise InputError(f"{vals['max_deg']:g} deg is beyond any fin", 
+            raise InputError(f"{vals['max_deg']:g} deg is beyond any fin",
                              field=f"control_limits.{surface}.max_deg", allowed="0 to 60 deg")
         limits[surface] = SurfaceLimits(**vals)
 
@@ -313,13 +269,13 @@ def vehicle_from_dict(data: Any, source: str = "<memory>") -> Vehicle:
         block = data[block_name]
         if block is None:
             block = {}
-        block = _mapping(block, block_name)
+        block = checks.mapping(block, block_name)
         out = {k: 0.0 for k in registry}
         for key, value in block.items():
             if key not in registry:
                 raise InputError("unknown coefficient name", field=f"{block_name}.{key}",
                                  allowed=", ".join(registry))
-            x = _number(value, f"{block_name}.{key}")
+            x = checks.number(value, f"{block_name}.{key}")
             out[key] = x if units == "prime" else x / prime_scale(key, rho, L)
             _check_coefficient_size(out[key], f"{block_name}.{key}")
         return out, set(block)
@@ -348,9 +304,6 @@ def vehicle_from_dict(data: Any, source: str = "<memory>") -> Vehicle:
 
 def _check_mass_matrix(vehicle: Vehicle) -> None:
     """The rigid-body plus added mass of each DOF must be positive (else Eq. 1 is singular)."""
-    from .dynamics import mass_matrix_prime
-    import numpy as np
-
     M = mass_matrix_prime(vehicle)
     diag = np.diag(M)
     names = ("m - Y_vdot", "m - Z_wdot", "Ix - K_pdot", "Iy - M_qdot", "Iz - N_rdot")
@@ -360,12 +313,3 @@ def _check_mass_matrix(vehicle: Vehicle) -> None:
                              field="added_mass", allowed="added mass that leaves every DOF a positive inertia")
     if np.linalg.cond(M) > 1e12:
         raise InputError("the mass matrix of Eq. (1) is singular", field="added_mass")
-
-
-def save_vehicle(vehicle: Vehicle, path: Path) -> None:
-    """Write a prime vehicle file atomically (temporary file, then rename)."""
-    from .fileio import atomic_write_text
-
-    text = "# Vehicle file written by auvtui (prime units; see README 'Vehicle files').\n"
-    text += yaml.safe_dump(vehicle.to_dict(), sort_keys=False, width=100)
-    atomic_write_text(Path(path), text)

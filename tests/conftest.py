@@ -3,7 +3,7 @@
 import pytest
 
 from auvtui.simulate import speed_m_s
-from auvtui.vehicle import load_vehicle
+from auvtui.files import load_vehicle
 
 
 @pytest.fixture(scope="session")

@@ -9,9 +9,9 @@ import yaml
 
 from auvtui.cli import main
 from auvtui.maneuvers import TurningCircle, Zigzag
-from auvtui.session import default_session, save_session
+from auvtui.files import load_vehicle, save_session
+from auvtui.session import default_session
 from auvtui.simulate import simulate
-from auvtui.vehicle import load_vehicle
 
 
 @pytest.fixture(scope="module")
@@ -187,7 +187,7 @@ def test_force_replaces_stale_time_series(tmp_path):
 
 
 def test_exponent_without_dot_is_a_number(tmp_path):
-    from auvtui.session import load_session
+    from auvtui.files import load_session
 
     path = short_session_file(tmp_path, "version: 1\nidentification: {epsilon: 1e-5, C: 1e2}\n")
     s = load_session(str(path))

@@ -133,9 +133,11 @@ def test_cancel_stops_a_long_fit(nps, U6):
 
 def test_progress_is_reported_per_dof(nps, zigzag20):
     seen = []
-    identify(zigzag20, nps, IdentifyOptions(solver="ols"), progress=lambda f, m: seen.append((f, m)))
-    assert seen[-1][0] == 1.0 and len(seen) >= 6
-    assert [f for f, _ in seen] == sorted(f for f, _ in seen)
+    identify(zigzag20, nps, IdentifyOptions(solver="ols"), progress=seen.append)
+    assert [e.equation for e in seen] == ["Y", "Z", "K", "M", "N", None]
+    assert all(e.stage == "identify" for e in seen)
+    assert seen[-1].fraction == 1.0
+    assert [e.fraction for e in seen] == sorted(e.fraction for e in seen)
 
 
 def test_unknown_term_is_an_input_error(nps, zigzag20):
@@ -152,11 +154,11 @@ def test_vif_of_independent_and_collinear_columns():
 
 
 def test_validation_exposes_a_wrong_control_sign(nps, U6):
-    from auvtui.validate import validate
+    from auvtui.validate import compare_models
 
     flipped = nps.with_coefficients({"Y_dr": -nps.coefficients["Y_dr"],
                                      "N_dr": -nps.coefficients["N_dr"]})
-    res = validate(nps, flipped, [TurningCircle(rudder_deg=25, duration_s=40)], U6, 0.05)
+    res = compare_models(nps, flipped, [TurningCircle(rudder_deg=25, duration_s=40)], U6, 0.05)
     assert res[0].fit_pct["psi"] < 0.0  # it turns the other way, and the fit says so
 
 

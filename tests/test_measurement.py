@@ -11,7 +11,8 @@ import pytest
 from auvtui.errors import InputError
 from auvtui.maneuvers import Zigzag
 from auvtui.measurement import CHANNELS, PRESETS, MeasurementModel, measure
-from auvtui.session import Session, load_session, session_from_dict
+from auvtui.files import load_session
+from auvtui.session import Session, session_from_dict
 from auvtui.simulate import simulate
 
 DEG = math.pi / 180.0

@@ -16,11 +16,11 @@ from hypothesis import strategies as st
 from auvtui.dynamics import DOFS, TERMS
 from auvtui.errors import InputError
 from auvtui.maneuvers import MultiStep, Schedule, StraightRun, TurningCircle, VerticalZigzag, Zigzag
+from auvtui.files import (example_path, list_examples, load_session, load_session_vehicle,
+                          load_vehicle, models_dir, save_session)
 from auvtui.session import (DERIVATIVE_METHODS, SOLVERS, IdentificationSettings, Session,
-                            default_session, example_path, list_examples, load_session,
-                            save_session, session_from_dict)
+                            default_session, session_from_dict)
 from auvtui.simulate import NOISE_CHANNELS, speed_m_s
-from auvtui.vehicle import load_vehicle, models_dir
 
 
 def write(folder: Path, text: str, name: str = "s.yaml") -> Path:
@@ -54,7 +54,7 @@ def test_default_session_is_the_paper_experiment():
     assert s.identification.solver == "svr-fast"
     assert s.identification.dofs == DOFS and s.identification.terms is None
     assert len(s.identification.selected_terms) == len(TERMS)
-    assert s.validate().name == "npsauv2"
+    assert s.check_maneuvers(load_session_vehicle(s)).name == "npsauv2"
     assert "central" in DERIVATIVE_METHODS and "svr-fast" in SOLVERS
 
 
@@ -77,7 +77,7 @@ def test_every_example_loads_and_validates(name):
     s = load_session(name)
     assert s.source == example_path(name)
     assert s.training
-    vehicle = s.validate()
+    vehicle = s.check_maneuvers(load_session_vehicle(s))
     for m in s.maneuvers:
         assert 60 <= m.duration_s <= 120
         m.program(vehicle)
@@ -265,7 +265,7 @@ def test_validate_prefixes_the_maneuver_field_in_memory():
     s = default_session().replace(validation=(Zigzag(amplitude_deg=20),
                                               TurningCircle(rudder_deg=40)))
     with pytest.raises(InputError) as info:
-        s.validate()
+        s.check_maneuvers(load_session_vehicle(s))
     assert info.value.field == "validation[1].rudder_deg"
     assert "30 deg" in str(info.value)
 
@@ -343,7 +343,7 @@ def test_relative_vehicle_path_survives_save_as(tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)  # not the session's folder
     s = load_session(path)
     reference = load_vehicle("npsauv2")
-    assert s.load_vehicle().coefficients == reference.coefficients
+    assert load_session_vehicle(s).coefficients == reference.coefficients
 
     elsewhere = tmp_path / "other" / "deeper" / "copy.yaml"
     elsewhere.parent.mkdir(parents=True)
@@ -352,7 +352,7 @@ def test_relative_vehicle_path_survives_save_as(tmp_path, monkeypatch):
     monkeypatch.chdir(home)
     copy = load_session(elsewhere)
     assert copy == s == saved
-    assert copy.load_vehicle().coefficients == reference.coefficients
+    assert load_session_vehicle(copy).coefficients == reference.coefficients
 
     # saved next to the vehicle: still written as a path, not mistaken for a bundled name
     plain = home / "vehicles" / "plainname"
@@ -441,15 +441,13 @@ def test_generated_sessions_round_trip(tmp_path_factory, session):
 
 
 def test_coefficient_overrides_change_the_reference_vehicle(tmp_path):
-    from auvtui.session import default_session, load_session, save_session
-
     s = default_session().replace(coefficient_overrides={"N_r": -0.02, "Y_vdot": -0.06})
-    v = s.load_vehicle()
+    v = load_session_vehicle(s)
     assert v.coefficients["N_r"] == -0.02 and v.added_mass["Y_vdot"] == -0.06
     path = tmp_path / "s.yaml"
     save_session(s, path)
     again = load_session(str(path))
-    assert again == s and again.load_vehicle().coefficients["N_r"] == -0.02
+    assert again == s and load_session_vehicle(again).coefficients["N_r"] == -0.02
     path.write_text(path.read_text().replace("N_r: -0.02", "N_rx: -0.02"))
     with pytest.raises(InputError, match=r"coefficient_overrides\.N_rx.*unknown coefficient"):
         load_session(str(path))

@@ -7,7 +7,8 @@ import numpy as np
 import pytest
 from hypothesis import given, settings, strategies as st
 
-from auvtui.dynamics import N_STATES, STATE_INDEX, kernel_params, rates_many
+from auvtui.dynamics import N_STATES, STATE_INDEX, rates_many
+from auvtui.vehicle import kernel_params
 from auvtui.errors import InputError, SimulationError
 from auvtui.maneuvers import (MultiStep, Schedule, StraightRun, TurningCircle, VerticalZigzag,
                               Zigzag)

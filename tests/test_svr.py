@@ -299,8 +299,8 @@ def test_cancel_raises():
     ev = threading.Event()
     calls = []
 
-    def progress(fraction, message):
-        calls.append(fraction)
+    def progress(event):
+        calls.append(event.fraction)
         if len(calls) == 3:
             ev.set()
 
@@ -312,9 +312,10 @@ def test_cancel_raises():
 def test_progress_once_per_iteration():
     X, y, _ = make_problem(2000, 5, seed=4)
     seen = []
-    res = fit_linear_svr(X, y, progress=lambda f, m: seen.append((f, m)))
+    res = fit_linear_svr(X, y, progress=seen.append)
     assert len(seen) == res.iterations > 0
-    assert all(0.0 <= f < 1.0 and isinstance(m, str) and m for f, m in seen)
+    assert all(0.0 <= e.fraction < 1.0 and e.stage == "fit" and isinstance(e.message, str)
+               and e.message for e in seen)
 
 
 def test_max_iter_budget_reports_not_converged():

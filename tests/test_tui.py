@@ -9,10 +9,12 @@ pytest.importorskip("textual")
 from textual.widgets import Button, DataTable, Input, Select  # noqa: E402
 
 from auvtui.maneuvers import MANEUVER_TYPES, MultiStep, Schedule, TurningCircle, Zigzag  # noqa: E402
-from auvtui.session import default_session, load_session  # noqa: E402
+from auvtui.files import load_session, load_session_vehicle  # noqa: E402
+from auvtui.session import default_session  # noqa: E402
 from auvtui.tui.app import AuvApp, run_tui  # noqa: E402
 from auvtui.tui.dialogs import (ChoiceDialog, ConfirmDialog, FieldError, ManeuverDialog,  # noqa: E402
                                 NumberDialog, field_text, maneuver_fields, parse_field)
+from auvtui.progress import ProgressEvent  # noqa: E402
 from auvtui.tui.messages import RunFinished, RunProgress  # noqa: E402
 
 SIZE = (80, 24)
@@ -267,7 +269,7 @@ async def test_save_and_reopen(tmp_path):
     assert reopened == app.session
     if hasattr(reopened, "coefficient_overrides"):
         assert reopened.coefficient_overrides == {"N_r": -0.02}
-        assert reopened.load_vehicle().coefficients["N_r"] == -0.02
+        assert load_session_vehicle(reopened).coefficients["N_r"] == -0.02
 
 
 async def test_open_bad_file_keeps_dialog(tmp_path):
@@ -597,8 +599,9 @@ async def test_cancel_keeps_finished_dofs_done():
         app._run_id += 1
         app.running = True
         app.dof_state = {d: "pending" for d in app.session.identification.dofs}
-        for text in ("identifying Y (7 terms)", "identifying Z (7 terms)"):
-            app.post_message(RunProgress(0.2, text, app._run_id))
+        for dof in ("Y", "Z"):
+            event = ProgressEvent("identify", 0.2, f"identifying {dof} (7 terms)", equation=dof)
+            app.post_message(RunProgress(event, app._run_id))
         app.post_message(RunFinished(None, "cancelled", app._run_id))
         await pilot.press("3")
         await pilot.pause()

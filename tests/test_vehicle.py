@@ -6,10 +6,10 @@ import numpy as np
 import pytest
 import yaml
 
-from auvtui.dynamics import TERMS, mass_matrix_prime
+from auvtui.dynamics import TERMS
 from auvtui.errors import InputError
-from auvtui.vehicle import (available_vehicles, load_vehicle, models_dir, prime_scale,
-                            save_vehicle, vehicle_from_dict)
+from auvtui.files import available_vehicles, load_vehicle, models_dir, save_vehicle
+from auvtui.vehicle import mass_matrix_prime, prime_scale, vehicle_from_dict
 
 MODELS = Path(__file__).resolve().parent.parent / "models"
 
@@ -90,8 +90,8 @@ def write(tmp_path, mutate):
     (lambda d: d["geometry"].pop("L"), "geometry.L", "missing"),
     (lambda d: d.pop("control_limits"), "control_limits", "missing"),
     (lambda d: d["geometry"].update(L="long"), "geometry.L", "expected a number"),
-    (lambda d: d["geometry"].update(L=-5.3), "geometry.L", "out of range"),
-    (lambda d: d["geometry"].update(L=1e200), "geometry.L", "out of range"),
+    (lambda d: d["geometry"].update(L=-5.3), "geometry.L", "too small"),
+    (lambda d: d["geometry"].update(L=1e200), "geometry.L", "too large"),
     (lambda d: d["coefficients"].update(N_r=1e300), "coefficients.N_r", "implausibly large"),
     (lambda d: d.update(description=[1, 2]), "description", "expected text"),
     (lambda d: d["coefficients"].update(Y_v=True), "coefficients.Y_v", "expected a number"),

@@ -14,8 +14,10 @@ from textual.widgets import Footer, Header, TabbedContent, TabPane
 
 from ..errors import Cancelled, InputError, SimulationError
 from ..maneuvers import maneuver_from_dict
-from ..session import Session, default_session, list_examples, load_session, save_session
-from ..vehicle import available_vehicles
+from ..progress import ProgressEvent
+from ..files import (available_vehicles, list_examples, load_session, load_session_vehicle,
+                     save_session)
+from ..session import Session, default_session
 from .commands import ActionsProvider
 from .dialogs import ChoiceDialog, ConfirmDialog, ManeuverDialog, NumberDialog, parse_number
 from .messages import ReferenceReady, RunFinished, RunProgress
@@ -30,7 +32,7 @@ def _is_example(path: Path | None) -> bool:
     if path is None:
         return False
     try:
-        from ..session import example_path
+        from ..files import example_path
         return any(Path(example_path(n)).resolve() == path.resolve() for n in list_examples())
     except (InputError, OSError):
         return False
@@ -141,7 +143,7 @@ class AuvApp(App):
         key = (self.session.vehicle_key, tuple(sorted(self.overrides.items())))
         if self._vehicle_cache is not None and self._vehicle_cache[0] == key:
             return self._vehicle_cache[1]
-        vehicle = self.session.load_vehicle()
+        vehicle = load_session_vehicle(self.session)
         self._vehicle_cache = (key, vehicle)
         return vehicle
 
@@ -178,7 +180,7 @@ class AuvApp(App):
         returns an error text (and changes nothing) on failure."""
         try:
             new = self.session.replace(**changes)
-            new.validate(new.load_vehicle())
+            new.check_maneuvers(load_session_vehicle(new))
         except InputError as exc:
             return str(exc)
         self.change_session(new)
@@ -201,7 +203,7 @@ class AuvApp(App):
         """Edit one reference value. The vehicle file's own value removes the edit."""
         overrides = self.overrides
         try:
-            base = self.session.replace(coefficient_overrides={}).load_vehicle().coefficients.get(name)
+            base = load_session_vehicle(self.session.replace(coefficient_overrides={})).coefficients.get(name)
         except InputError:
             base = None
         if base is not None and float(value) == base:
@@ -346,8 +348,8 @@ class AuvApp(App):
                         with_sensitivity: bool) -> None:
         from ..pipeline import run_session
 
-        def progress(fraction: float, text: str) -> None:
-            self.post_message(RunProgress(fraction, text, run_id))
+        def progress(event: ProgressEvent) -> None:
+            self.post_message(RunProgress(event, run_id))
 
         try:
             result = run_session(target, progress=progress, cancel=cancel,
@@ -365,14 +367,14 @@ class AuvApp(App):
         if message.run_id != self._run_id:
             return
         self.run_fraction = message.fraction
-        text = message.text
-        if text.startswith("identifying "):
-            dof = text.split()[1]
+        event = message.event
+        text = event.message
+        if event.stage == "identify" and event.equation is not None:
             for d, state in self.dof_state.items():
                 if state == "fitting":
                     self.dof_state[d] = "done"
-            self.dof_state[dof] = "fitting"
-        elif text == "identification done":
+            self.dof_state[event.equation] = "fitting"
+        elif event.stage == "identify":  # equation None: every equation is done
             for d, state in self.dof_state.items():
                 if state == "fitting":
                     self.dof_state[d] = "done"

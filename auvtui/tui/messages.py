@@ -4,14 +4,18 @@ from __future__ import annotations
 
 from textual.message import Message
 
+from ..progress import ProgressEvent
+
 
 class RunProgress(Message):
-    """Progress of an identification run: ``fraction`` 0..1 and a message."""
+    """Progress of an identification run: the pipeline's event (fraction of the run,
+    stage, equation, message)."""
 
-    def __init__(self, fraction: float, text: str, run_id: int) -> None:
+    def __init__(self, event: ProgressEvent, run_id: int) -> None:
         super().__init__()
-        self.fraction = fraction
-        self.text = text
+        self.event = event
+        self.fraction = event.fraction
+        self.text = event.message
         self.run_id = run_id
 
 

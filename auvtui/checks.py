@@ -1,0 +1,113 @@
+"""Input checks shared by every public entry point: types, ranges, allowed keys.
+
+Sessions, vehicle files, maneuvers, identification settings and the SVR all check
+their inputs with these functions, so one kind of mistake gets one wording. Every
+check raises :class:`~auvtui.errors.InputError` naming the field, the problem and
+what is allowed; the caller adds the file and line.
+"""
+
+from __future__ import annotations
+
+import math
+import numbers
+from collections.abc import Mapping, Sequence
+from typing import Any
+
+from .errors import InputError
+
+__all__ = [
+    "describe", "number", "integer", "text", "choice", "mapping", "check_keys", "svr_C",
+    "svr_epsilon", "C_MAX", "EPSILON_MAX",
+]
+
+C_MAX = 1e6          # SVR box constraint: the largest C a session or the SVR accepts
+EPSILON_MAX = 0.5    # SVR tube half-width as a fraction of the target's rms (sessions)
+
+
+def describe(value: Any) -> str:
+    """``float 1.5``, ``str 'abc'``: a value as an error names it."""
+    return f"{type(value).__name__} {value!r}"
+
+
+def _range_text(lo: float | None, hi: float | None, lo_open: bool) -> str:
+    parts = []
+    if lo is not None:
+        parts.append(f"{'>' if lo_open else '>='} {lo:g}")
+    if hi is not None:
+        parts.append(f"<= {hi:g}")
+    return "a number " + " and ".join(parts) if parts else "a finite number"
+
+
+def number(value: Any, name: str | None, *, lo: float | None = None, hi: float | None = None,
+           lo_open: bool = False, allowed: str | None = None) -> float:
+    """A finite real number in ``[lo, hi]`` (``(lo, hi]`` with ``lo_open``). Bools,
+    strings and None are refused; numpy scalars are accepted."""
+    allowed = allowed or _range_text(lo, hi, lo_open)
+    if value is None:
+        raise InputError("a value is required", field=name, allowed=allowed)
+    if isinstance(value, bool) or not isinstance(value, numbers.Real):
+        raise InputError(f"expected a number, got {describe(value)}", field=name, allowed=allowed)
+    x = float(value)
+    if not math.isfinite(x):
+        raise InputError(f"{x!r} is not finite", field=name, allowed=allowed)
+    if lo is not None and (x <= lo if lo_open else x < lo):
+        raise InputError(f"{x:g} is too small", field=name, allowed=allowed)
+    if hi is not None and x > hi:
+        raise InputError(f"{x:g} is too large", field=name, allowed=allowed)
+    return x
+
+
+def integer(value: Any, name: str | None, *, lo: int = 0, hi: int | None = None) -> int:
+    """A whole number in ``[lo, hi]`` (bools refused)."""
+    allowed = f"an integer {lo}..{hi}" if hi is not None else f"an integer >= {lo}"
+    if isinstance(value, bool) or not isinstance(value, numbers.Integral):
+        raise InputError(f"expected a whole number, got {describe(value)}", field=name,
+                         allowed=allowed)
+    if value < lo or (hi is not None and value > hi):
+        raise InputError(f"{value} is out of range", field=name, allowed=allowed)
+    return int(value)
+
+
+def text(value: Any, name: str | None) -> str:
+    """A string."""
+    if not isinstance(value, str):
+        raise InputError(f"expected text, got {describe(value)}", field=name,
+                         allowed="a string (quote it if it looks like a number)")
+    return value
+
+
+def choice(value: Any, name: str | None, options: Sequence[str]) -> str:
+    """One of ``options``."""
+    if not isinstance(value, str) or value not in options:
+        raise InputError(f"{value!r} is not allowed", field=name, allowed=", ".join(options))
+    return value
+
+
+def mapping(value: Any, name: str | None) -> Mapping[Any, Any]:
+    """A mapping (``key: value`` entries)."""
+    if not isinstance(value, Mapping):
+        raise InputError(f"expected a mapping, got {describe(value)}", field=name,
+                         allowed="key: value entries")
+    return value
+
+
+def check_keys(data: Mapping[Any, Any], allowed: Sequence[str], prefix: str | None) -> None:
+    """Every key of ``data`` is a string in ``allowed``; errors name ``prefix.key``."""
+    for key in data:
+        if not isinstance(key, str) or key not in allowed:
+            where = f"{prefix}.{key}" if prefix else str(key)
+            raise InputError(f"unknown key {str(key)!r}", field=where, allowed=", ".join(allowed))
+
+
+def svr_C(value: Any, name: str | None = "C", *, hi: float = C_MAX) -> float:
+    """The SVR box constraint: 0 < C <= ``hi``."""
+    return number(value, name, lo=0.0, lo_open=True, hi=hi,
+                  allowed=f"a number, 0 < C <= {hi:g}")
+
+
+def svr_epsilon(value: Any, name: str | None = "epsilon", *, hi: float | None = None,
+                relative: bool = True) -> float:
+    """The SVR tube half-width: 0 <= epsilon (<= ``hi``)."""
+    what = "a fraction of the target's rms" if relative else "a number"
+    bound = f"0 <= epsilon <= {hi:g}" if hi is not None else "epsilon >= 0"
+    return number(value, name, lo=0.0, hi=hi, allowed=f"{what}, {bound}")

@@ -1,0 +1,198 @@
+"""Reading and writing vehicle and session files: the one place that touches them.
+
+YAML is parsed by :mod:`auvtui.yamlfile` (the one YAML reader); the parsed
+mappings are checked by :func:`auvtui.vehicle.vehicle_from_dict` and
+:func:`auvtui.session.session_from_dict`, which do no I/O. Files are written
+atomically (:func:`auvtui.fileio.atomic_write_text`). Every problem raises
+:class:`~auvtui.errors.InputError` naming the file and, where the file has one,
+the line.
+"""
+
+from __future__ import annotations
+
+import os
+from importlib import resources
+from importlib.resources.abc import Traversable
+from pathlib import Path
+
+import yaml
+
+from .errors import InputError
+from .fileio import atomic_write_text
+from .session import Session, _is_vehicle_path, _vehicle_key, session_from_dict
+from .vehicle import Vehicle, vehicle_from_dict
+from .yamlfile import line_of, read_yaml
+
+__all__ = [
+    "models_dir", "available_vehicles", "resolve_vehicle_path", "load_vehicle", "save_vehicle",
+    "list_examples", "example_path", "load_session", "save_session", "load_session_vehicle",
+]
+
+
+# ---- vehicle files ---------------------------------------------------------------------
+
+def models_dir() -> Path:
+    """The folder of the bundled vehicle files (``models/`` in the source tree)."""
+    try:
+        packaged = resources.files("auvtui.models")
+        path = Path(str(packaged))
+        if path.is_dir() and any(path.glob("*.yaml")):
+            return path
+    except (ModuleNotFoundError, TypeError):
+        pass
+    return Path(__file__).resolve().parent.parent / "models"
+
+
+def available_vehicles() -> list[str]:
+    return sorted(p.stem for p in models_dir().glob("*.yaml"))
+
+
+def resolve_vehicle_path(ref: str, base_dir: Path | None = None) -> Path:
+    """A bundled vehicle name (``npsauv2``) or a path (relative to ``base_dir``)."""
+    candidate = Path(ref).expanduser()
+    if candidate.suffix in (".yaml", ".yml") or os.sep in ref or "/" in ref:
+        if not candidate.is_absolute() and base_dir is not None:
+            candidate = base_dir / candidate
+        if candidate.is_dir():
+            raise InputError(f"{str(candidate)!r} is a folder, not a vehicle file", field="vehicle",
+                             allowed="a bundled name (" + ", ".join(available_vehicles())
+                             + ") or a path to a vehicle file")
+        if not candidate.is_file():
+            raise InputError(f"vehicle file {str(candidate)!r} not found", field="vehicle",
+                             allowed="a bundled name (" + ", ".join(available_vehicles())
+                             + ") or a path to a vehicle file")
+        return candidate
+    bundled = models_dir() / f"{ref}.yaml"
+    if not bundled.is_file():
+        raise InputError(f"unknown vehicle {ref!r}", field="vehicle",
+                         allowed="a bundled name (" + ", ".join(available_vehicles())
+                         + ") or a path to a vehicle file")
+    return bundled
+
+
+def load_vehicle(ref: str | os.PathLike, base_dir: Path | None = None) -> Vehicle:
+    """Load a vehicle by bundled name or path; errors name the file and field."""
+    path = resolve_vehicle_path(str(ref), base_dir)
+    data, lines = read_yaml(path, "vehicle")
+    try:
+        return vehicle_from_dict(data, source=str(path))
+    except InputError as exc:
+        raise exc.with_context(source=str(path), line=line_of(lines, exc.field)) from None
+
+
+
+
+def save_vehicle(vehicle: Vehicle, path: Path) -> None:
+    """Write a prime vehicle file atomically (temporary file, then rename)."""
+    text = "# Vehicle file written by auvtui (prime units; see README 'Vehicle files').\n"
+    text += yaml.safe_dump(vehicle.to_dict(), sort_keys=False, width=100)
+    atomic_write_text(Path(path), text)
+
+
+# ---- the vehicle of a session ------------------------------------------------------------
+
+def load_session_vehicle(session: Session) -> Vehicle:
+    """The session's vehicle (bundled name, or a path relative to the session's
+    ``base_dir``) with its coefficient overrides. Errors name the session file, or
+    the vehicle file when the problem is in that file. (:meth:`Session.check_maneuvers`
+    checks the maneuvers against it.)"""
+    try:
+        vehicle = load_vehicle(session.vehicle, session.base_dir)
+        if session.coefficient_overrides:
+            vehicle = vehicle.with_coefficients(session.coefficient_overrides)
+    except InputError as exc:
+        if exc.source is None and session.source is not None:
+            raise exc.with_context(source=str(session.source)) from None
+        raise
+    return vehicle
+
+
+# ---- session files ---------------------------------------------------------------------
+
+def _examples_root() -> Traversable:
+    return resources.files("auvtui.examples")
+
+
+def list_examples() -> list[str]:
+    """Names of the bundled example sessions (``auvtui/examples/*.yaml``)."""
+    return sorted(p.name[:-5] for p in _examples_root().iterdir()
+                  if p.name.endswith(".yaml") and p.is_file())
+
+
+def example_path(name: str) -> Path:
+    """The file of a bundled example session."""
+    if name not in list_examples():
+        raise InputError(f"unknown example session {name!r}", field="session",
+                         allowed=", ".join(list_examples()))
+    return Path(str(_examples_root() / f"{name}.yaml"))
+
+
+def load_session(ref: str | os.PathLike) -> Session:
+    """Load and validate a session file, or a bundled example by name.
+
+    Every problem raises InputError naming the file, the line (where the file
+    has one), the dotted field, the problem and what is allowed."""
+    text_ref = os.fspath(ref)
+    path = Path(text_ref).expanduser()
+    if not path.is_file() and not isinstance(ref, os.PathLike) and not _is_vehicle_path(text_ref) \
+            and text_ref in list_examples():
+        path = example_path(text_ref)
+    source = str(path)
+    if not path.exists():
+        raise InputError("session file not found", source=source,
+                         allowed="a path to a session file or a bundled example: "
+                         + ", ".join(list_examples()))
+    data, lines = read_yaml(path, "session")
+    try:
+        session = session_from_dict(data, base_dir=path.absolute().parent, source=path)
+        session.check_maneuvers(load_session_vehicle(session))
+    except InputError as exc:
+        if exc.source is not None and exc.source != source:
+            raise  # an error inside the vehicle file names that file
+        raise exc.with_context(source=source, line=line_of(lines, exc.field)) from None
+    return session
+
+
+# ---- writing --------------------------------------------------------------------------
+
+def _rebased_vehicle(session: Session, folder: Path) -> str:
+    """The vehicle reference as written in a file in ``folder``: bundled names
+    and absolute paths unchanged, relative paths relative to ``folder``."""
+    ref = session.vehicle
+    if not _is_vehicle_path(ref) or Path(ref).expanduser().is_absolute():
+        return ref
+    target = _vehicle_key(ref, session.base_dir)
+    try:
+        rel = os.path.relpath(target, os.path.abspath(folder))
+    except ValueError:  # another drive (Windows): keep it absolute
+        return target
+    rel = Path(rel).as_posix()
+    if not _is_vehicle_path(rel):
+        rel = f"./{rel}"  # keep it a path, not a bundled name
+    return rel
+
+
+def save_session(session: Session, path: str | os.PathLike) -> Session:
+    """Write ``session`` to ``path`` atomically; returns the session as it now
+    lives in that file (vehicle path rebased, ``source`` and ``base_dir`` set),
+    which equals ``session``."""
+    path = Path(path).expanduser()
+    folder = path.absolute().parent
+    saved = session.replace(vehicle=_rebased_vehicle(session, folder), base_dir=folder,
+                            source=path)
+    data = saved.to_dict()
+    body = yaml.safe_dump(data, sort_keys=False, width=100, allow_unicode=True)
+    if yaml.safe_load(body) != data:
+        # PyYAML writes some characters (NEL, U+0085) raw with allow_unicode, and reads
+        # them back as line breaks; escaping every non-ASCII character is always exact.
+        body = yaml.safe_dump(data, sort_keys=False, width=100, allow_unicode=False)
+        if yaml.safe_load(body) != data:
+            raise InputError("the session cannot be written faithfully as YAML",
+                             source=str(path), field="name",
+                             allowed="plain text in name and description")
+    text = "# auvtui session file, format version 1 (see the README, 'Session files').\n" + body
+    try:
+        atomic_write_text(path, text)
+    except OSError as exc:
+        raise InputError(f"cannot write file: {exc.strerror or exc}", source=str(path)) from None
+    return saved
