@@ -1,0 +1,225 @@
+"""CSV logs: a header row naming the columns, ``#`` comment lines, the delimiter sniffed.
+
+Numbers are parsed by numpy's C reader (:func:`numpy.loadtxt`, C since numpy 1.23), reading
+only the columns that are used, so extra columns (even text ones) are ignored.
+"""
+
+from __future__ import annotations
+
+import re
+from collections.abc import Mapping
+from pathlib import Path
+
+import numpy as np
+
+from auvtui.errors import InputError
+from auvtui.logs.channels import CANONICAL
+from auvtui.logs.raw import RawLog, Series, row_locator
+
+_SNIFF_BYTES = 1 << 16
+_DELIMITERS = (",", ";", "\t", "|")
+_ALLOWED_HEADER = "a header row naming the columns, e.g. t,u,v,w,p,q,r,phi,theta,psi,dr,ds,db"
+
+
+def looks_binary(head: bytes) -> bool:
+    """A NUL byte, or text that is not UTF-8 / Latin-1 printable, in the first bytes."""
+    if b"\x00" in head:
+        return True
+    try:
+        head.decode("utf-8")
+    except UnicodeDecodeError as err:
+        if err.start < len(head) - 4:     # not just a character cut at the sniff boundary
+            return True
+    control = sum(1 for b in head if b < 9 or 13 < b < 32)
+    return control > max(2, len(head) // 100)
+
+
+def _sniff_delimiter(header: str, data_line: str | None) -> str | None:
+    """The delimiter of the header row (None: runs of whitespace)."""
+    best, best_n = None, 0
+    for d in _DELIMITERS:
+        n = header.count(d)
+        if n > best_n and (data_line is None or data_line.count(d) == n):
+            best, best_n = d, n
+    if best is None:
+        for d in _DELIMITERS:        # data lines disagree: trust the header alone
+            n = header.count(d)
+            if n > best_n:
+                best, best_n = d, n
+    return best
+
+
+def _split_header(header: str, delimiter: str | None) -> list[str]:
+    parts = header.split(delimiter) if delimiter else header.split()
+    return [p.strip().strip('"').strip("'").strip() for p in parts]
+
+
+def read_csv_log(path: Path, source: str, columns: Mapping[str, str] | None) -> RawLog:
+    """Read the header, map the channels, parse the used columns at C speed."""
+    try:
+        size = path.stat().st_size
+        with open(path, "rb") as f:
+            head = f.read(_SNIFF_BYTES)
+    except OSError as err:
+        raise InputError(f"cannot read the log: {err.strerror or err}", source=source) from None
+    if size == 0 or not head.strip():
+        raise InputError("the log is empty", source=source, allowed=_ALLOWED_HEADER + " and data rows")
+    if looks_binary(head):
+        raise InputError("binary file, not a text CSV log", source=source,
+                         allowed="a text CSV; for MATLAB or ROS logs give format: mat or rosbag")
+    text = head.decode("utf-8", errors="replace")
+    lines = text.splitlines()
+    if len(head) == _SNIFF_BYTES and not text.endswith(("\n", "\r")):
+        lines = lines[:-1]                 # the last line may be cut at the sniff boundary
+    header_idx = None
+    for i, line in enumerate(lines):
+        s = line.strip()
+        if s and not s.startswith("#"):
+            header_idx = i
+            break
+    if header_idx is None:
+        raise InputError("the log has no header row and no data (only comments)", source=source,
+                         allowed=_ALLOWED_HEADER)
+    header = lines[header_idx].lstrip("\ufeff")
+    data_line = next((ln for ln in lines[header_idx + 1:] if ln.strip() and not ln.lstrip().startswith("#")),
+                     None)
+    delimiter = _sniff_delimiter(header, data_line)
+    names = _split_header(header, delimiter)
+    if all(_is_number(n) for n in names if n):
+        raise InputError("the first row holds numbers, not column names", source=source,
+                         line=header_idx + 1, allowed=_ALLOWED_HEADER)
+    seen: dict[str, int] = {}
+    for k, n in enumerate(names):
+        if n in seen:
+            raise InputError(f"column '{n}' appears twice in the header", source=source,
+                             line=header_idx + 1, allowed="each column named once")
+        seen[n] = k
+    if data_line is None and size <= _SNIFF_BYTES:
+        raise InputError("the log has a header but no data rows", source=source,
+                         line=header_idx + 1, allowed="one row of numbers per sample")
+
+    mapping = map_columns(names, columns, source, line=header_idx + 1)
+    used = sorted({seen[col] for col in mapping.values()})
+    position = {k: j for j, k in enumerate(used)}
+    first_line = header_idx + 2        # 1-based file line of the first data row
+    try:
+        data = np.loadtxt(path, delimiter=delimiter, skiprows=header_idx + 1, usecols=used,
+                          comments="#", quotechar='"', ndmin=2, dtype=np.float64, encoding="utf-8")
+    except ValueError as err:
+        raise _parse_error(err, path, source, first_line, names, used, delimiter) from None
+    except UnicodeDecodeError:
+        raise InputError("binary or non-UTF-8 data after the header", source=source,
+                         allowed="a text CSV") from None
+    if data.shape[0] == 0:
+        raise InputError("the log has a header but no data rows", source=source,
+                         line=header_idx + 1, allowed="one row of numbers per sample")
+    line_numbers = _data_line_numbers(path, header_idx + 1, data.shape[0])
+    locate = row_locator(first_line, line_numbers)
+    t_col = mapping["t"]
+    t = np.ascontiguousarray(data[:, position[seen[t_col]]])
+    series = {}
+    for ch, col in mapping.items():
+        if ch == "t":
+            continue
+        series[ch] = Series(ch, t, np.ascontiguousarray(data[:, position[seen[col]]]),
+                            f"column '{col}'", locate)
+    # keep the time column as a series too, for the checks that name it
+    series_t = Series("t", t, t, f"column '{t_col}'", locate)
+    raw = RawLog(source=source, format="csv", series=series, time_where=series_t.where,
+                 samples=data.shape[0], columns=dict(mapping), available=tuple(names))
+    raw.series = {"t": series_t, **series}
+    return raw
+
+
+def map_columns(names: list[str], columns: Mapping[str, str] | None, source: str,
+                line: int | None = None) -> dict[str, str]:
+    """canonical channel -> file column: ``columns:`` first, then canonical header names."""
+    available = set(names)
+    mapping: dict[str, str] = {}
+    columns = dict(columns or {})
+    for ch, col in columns.items():
+        if col not in available:
+            shown = ", ".join(n for n in names if n)[:300]
+            raise InputError(f"unknown column '{col}' in columns: {ch}", source=source, line=line,
+                             field=f"columns.{ch}", allowed=f"a column of the header: {shown}")
+        mapping[ch] = col
+    taken = set(mapping.values())
+    lower: dict[str, list[str]] = {}
+    for n in names:
+        lower.setdefault(n.lower(), []).append(n)
+    for ch in CANONICAL:
+        if ch in mapping:
+            continue
+        if ch in available and ch not in taken:
+            mapping[ch] = ch
+        elif len(lower.get(ch, [])) == 1 and lower[ch][0] not in taken:
+            mapping[ch] = lower[ch][0]
+    return mapping
+
+
+def _is_number(text: str) -> bool:
+    try:
+        float(text)
+    except ValueError:
+        return False
+    return True
+
+
+_BLANK_LINE = re.compile(rb"(^|\n)[ \t\r]*\n")
+
+
+def _data_line_numbers(path: Path, skip: int, n_rows: int) -> np.ndarray | None:
+    """File line numbers of the data rows when comments or blank lines sit among them."""
+    with open(path, "rb") as f:
+        blob = f.read()
+    body_start = 0
+    for _ in range(skip):
+        body_start = blob.find(b"\n", body_start) + 1
+        if body_start == 0:
+            return None
+    body = blob[body_start:]
+    if b"#" not in body and not _BLANK_LINE.search(body):
+        return None
+    numbers = [skip + 1 + i for i, ln in enumerate(body.split(b"\n"))
+               if ln.strip() and not ln.lstrip().startswith(b"#")]
+    return np.asarray(numbers[:n_rows], dtype=np.int64) if len(numbers) >= n_rows else None
+
+
+_ROW_RE = re.compile(r"at row (\d+)(?:, column (\d+))?")
+
+
+def _parse_error(err: ValueError, path: Path, source: str, first_line: int, names: list[str],
+                 used: list[int], delimiter: str | None) -> InputError:
+    """numpy's parse error as one line naming the file line and the column.
+
+    numpy counts data rows from 0 in conversion errors and from 1 in field-count errors, and
+    names the file's column from 1."""
+    msg = str(err)
+    m = _ROW_RE.search(msg)
+    short = "number of columns changed" in msg or "invalid column index" in msg
+    line = None
+    column = None
+    if m:
+        row = int(m.group(1)) - (1 if short else 0)
+        lines = _data_line_numbers(path, first_line - 1, row + 1)
+        line = int(lines[row]) if lines is not None else first_line + row
+        if m.group(2) and 0 < int(m.group(2)) <= len(names):
+            column = f"column '{names[int(m.group(2)) - 1]}'"
+    allowed_fields = (f"{len(names)} fields per row like the header, separated by "
+                      f"{_delim_name(delimiter)}")
+    if short:
+        n = re.search(r"from (\d+) to (\d+)", msg) or re.search(r"with (\d+) columns", msg)
+        got = f"{n.groups()[-1]} fields" if n else "a different number of fields"
+        return InputError(f"row has {got}", source=source, line=line, allowed=allowed_fields)
+    bad = re.search(r"could not convert string '(.*?)'", msg)
+    if bad is None:
+        return InputError(f"cannot read the numbers: {msg.rstrip('.')}", source=source, line=line,
+                          allowed=allowed_fields)
+    value = bad.group(1)
+    what = "empty value" if value == "" else f"'{value[:40]}' is not a number"
+    return InputError(what, source=source, line=line, field=column,
+                      allowed="decimal numbers with '.' as the decimal point")
+
+
+def _delim_name(d: str | None) -> str:
+    return {",": "commas", ";": "semicolons", "\t": "tabs", "|": "bars", None: "whitespace"}[d]
