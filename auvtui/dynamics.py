@@ -41,6 +41,10 @@ terms of :func:`rigid_body_restoring`:
   quadratic pitch damping, is a named extension)
 * Eq. (6) f5 = N_rr r|r| + N_r u r + N_vr V r + N_v u v + N_dr u^2 dr - (Iy - Ix) p q.
 
+Optional constant terms (:data:`CONSTANT_TERMS`, 0 in the bundled vehicles, so 0 reproduces
+the paper): Y_0 u^2, K_0 u^2, N_0 u^2 beside Z_uu u^2 and M_uu u^2, one constant force or
+moment per equation (trim, propeller torque in roll) scaled with the dynamic pressure.
+
 Rigid-body signs follow Fossen's rigid-body equations with the centre of gravity at
 the origin, e.g. m (v_dot + u r - w p) = Y and Iz r_dot + (Iy - Ix) p q = N, not the
 paper's typesetting. h = z_G - z_B is the metacentric height (W = B).
@@ -82,6 +86,7 @@ class Term:
     equation: str
     index: int
     extension: bool = False
+    optional: bool = False  # identified only when asked for (the constant force/moment terms)
 
     @property
     def length_power(self) -> int:
@@ -138,16 +143,29 @@ def _terms() -> tuple[Term, ...]:
     return tuple(Term(n, d, reg, k, eq[d], i, ext) for i, (n, d, reg, k, ext) in enumerate(rows))
 
 
+def _constant_terms(first: int) -> tuple[Term, ...]:
+    # constant force / moment of a real vehicle (trim, propeller torque in roll), scaled with the
+    # dynamic pressure like Z_uu and M_uu: regressor u^2, so a constant at constant speed
+    rows = (("Y_0", "Y", "Eq. (2)"), ("K_0", "K", "Eq. (4)"), ("N_0", "N", "Eq. (6)"))
+    return tuple(Term(n, d, "u^2", 0, eq, first + i, extension=True, optional=True)
+                 for i, (n, d, eq) in enumerate(rows))
+
+
 #: Every hydrodynamic term: the paper's 28 plus the damping extensions K_p, K_pp, M_qq.
 TERMS: tuple[Term, ...] = _terms()
-TERM_BY_NAME = {t.name: t for t in TERMS}
-N_TERMS = len(TERMS)
-TERMS_BY_DOF = {d: tuple(t for t in TERMS if t.dof == d) for d in DOFS}
+#: Optional constant terms Y_0, K_0, N_0 (regressor u^2, 0 in every bundled vehicle): identified
+#: only when a session asks for them (``identification.constant_terms``) or lists them.
+CONSTANT_TERMS: tuple[Term, ...] = _constant_terms(len(TERMS))
+#: The simulator's terms: :data:`TERMS` then :data:`CONSTANT_TERMS`, the order of :func:`regressors`.
+ALL_TERMS: tuple[Term, ...] = TERMS + CONSTANT_TERMS
+TERM_BY_NAME = {t.name: t for t in ALL_TERMS}
+N_TERMS = len(ALL_TERMS)
+TERMS_BY_DOF = {d: tuple(t for t in ALL_TERMS if t.dof == d) for d in DOFS}
 
 
 @register_jitable
 def regressors(u, v, w, p, q, r, dr, ds, db):
-    """Regressor of every term of :data:`TERMS`, in that order (Eq. 2-6 and Eq. 9).
+    """Regressor of every term of :data:`ALL_TERMS`, in that order (Eq. 2-6 and Eq. 9).
 
     The single source of truth: the simulator sums coefficient x regressor with
     it and identification builds its regressor matrix with it."""
@@ -185,6 +203,9 @@ def regressors(u, v, w, p, q, r, dr, ds, db):
         V * r,                      # N_vr  (seed N_|v|r)
         u * v,                      # N_v
         uu * dr,                    # N_dr
+        uu + 0.0 * v,               # Y_0   (optional constant terms, see CONSTANT_TERMS)
+        uu + 0.0 * v,               # K_0
+        uu + 0.0 * v,               # N_0
     )
 
 

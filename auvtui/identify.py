@@ -37,16 +37,15 @@ from __future__ import annotations
 import math
 import threading
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Sequence
 
 import numpy as np
 from scipy.signal import savgol_filter
 
-from .dynamics import DOFS, STATE_INDEX, TERM_BY_NAME, TERMS_BY_DOF, regressors, rigid_body_restoring
 from . import checks
+from .dynamics import DOF_NAMES, DOFS, TERM_BY_NAME, TERMS_BY_DOF, regressors, rigid_body_restoring
 from .errors import Cancelled, InputError
-from .simulate import SimResult
 from .progress import ProgressCallback, emit
 from .solvers import SOLVERS, FitDiagnostics, fit_linear
 from .vehicle import Vehicle, mass_matrix_prime
@@ -73,6 +72,7 @@ class IdentifyOptions:
     vif_threshold: float = 1000.0
     savgol_window_s: float = 0.5
     savgol_order: int = 4
+    constant_terms: bool = False
 
     def __post_init__(self) -> None:
         """The solver and its C and epsilon are checked here, once for every caller."""
@@ -99,6 +99,7 @@ class PrimeData:
     ds: np.ndarray
     db: np.ndarray
     acc: np.ndarray  # (n, 5) prime v_dot .. r_dot
+    U: np.ndarray    # (n,) the speed each sample is scaled by (its surge u), m/s
 
     @property
     def n(self) -> int:
@@ -125,48 +126,117 @@ def savgol_window_samples(window_s: float, dt: float, order: int) -> int:
     return win
 
 
-def estimate_accelerations(result: SimResult, method: str, window_s: float = 0.5,
+#: the channels identification reads from a record, in the column order of its arrays
+ID_CHANNELS = ("v", "w", "p", "q", "r", "phi", "theta", "dr", "ds", "db", "u")
+_REQUIRED = ("u", "v", "w", "p", "q", "r", "phi", "theta")
+SURGE_VARIATION_PCT = 10.0  # above this (max - min over mean) the report warns
+LOW_SURGE_FRACTION = 0.5    # samples below this fraction of a record's median surge are left out
+
+
+def record_channels(record) -> np.ndarray:
+    """(n, 11) array of :data:`ID_CHANNELS` of a :class:`~auvtui.record.Record` (or a
+    SimResult: both answer ``record["v"]``). A deflection that was not logged (NaN,
+    a surface the vehicle does not have) counts as 0; a missing state is an error."""
+    cols = []
+    for name in ID_CHANNELS:
+        col = np.asarray(record[name], dtype=float)
+        if not np.all(np.isfinite(col)):
+            if name in ("dr", "ds", "db") and np.all(np.isnan(col)):
+                col = np.zeros_like(col)
+            else:
+                bad = int(np.flatnonzero(~np.isfinite(col))[0])
+                raise InputError(f"{record.label}: channel {name} is missing or not finite "
+                                 f"(sample {bad})", field="training",
+                                 allowed="records with finite " + ", ".join(_REQUIRED)
+                                 + " (a log needs every one of them)")
+        cols.append(col)
+    return np.column_stack(cols)
+
+
+def estimate_accelerations(record, method: str, window_s: float = 0.5,
                            order: int = 4) -> tuple[np.ndarray, np.ndarray]:
-    """(states aligned with the estimate (m, 14), accelerations (m, 5)), SI."""
-    X = result.states
+    """(channels aligned with the estimate (m, 11), columns :data:`ID_CHANNELS`;
+    accelerations (m, 5) v_dot .. r_dot), SI. Derivatives are taken of the
+    dimensional states (design sketch section 3: never of v/U)."""
+    X = record_channels(record)
     V = X[:, :5]
-    h = result.dt
+    h = record.dt
     if method == "paper":
         return X[:-1], _forward(V, h)
     if method == "central":
         return X[2:-2], _central4(V, h)
     if method == "measured":
-        return X, result.accelerations
+        if record.accelerations is None:
+            raise InputError(f"{record.label} has no measured accelerations",
+                             field="identification.derivatives",
+                             allowed="central, savgol or paper (or a log with v_dot .. r_dot)")
+        return X, np.asarray(record.accelerations, dtype=float)
     if method == "savgol":
         win = savgol_window_samples(window_s, h, order)
         if win > len(X):
             raise InputError(f"window of {window_s:g} s is longer than the run",
                              field="identification.savgol_window_s")
         smooth = savgol_filter(X, win, order, axis=0, mode="interp")
+        if np.ptp(X[:, -1]) == 0.0:
+            smooth[:, -1] = X[:, -1]  # constant surge stays exact (no round-off from smoothing)
         acc = savgol_filter(V, win, order, deriv=1, delta=h, axis=0, mode="interp")
         half = win // 2
-        # angles: smoothing wraps nothing (psi is not used in the equations)
         return smooth[half:-half], acc[half:-half]
     raise InputError(f"unknown derivative method {method!r}", field="identification.derivatives",
                      allowed=", ".join(DERIVATIVE_METHODS))
 
 
-def prime_data(results: Sequence[SimResult], method: str, window_s: float = 0.5, order: int = 4
-               ) -> PrimeData:
-    """Pool the maneuvers' samples in prime units."""
-    cols = {k: [] for k in ("v", "w", "p", "q", "r", "phi", "theta", "dr", "ds", "db")}
-    accs = []
+def surge_warning(record, u: np.ndarray | None = None) -> str | None:
+    """The warning when surge varies by more than :data:`SURGE_VARIATION_PCT` over a
+    record (the model's Eq. 2-6 assume near-constant surge), else None."""
+    u = np.asarray(record["u"] if u is None else u, dtype=float)
+    mean = float(np.mean(u))
+    if not mean > 0:
+        return f"{record.label}: mean surge {mean:.3g} m/s; the model needs forward speed"
+    spread = 100.0 * float(np.max(u) - np.min(u)) / mean
+    if spread > SURGE_VARIATION_PCT:
+        return (f"{record.label}: surge varies by {spread:.0f} % ({np.min(u):.3g} to {np.max(u):.3g} "
+                f"m/s, mean {mean:.3g}); the model assumes near-constant surge, so coefficients "
+                "may depend on the speed range")
+    return None
+
+
+def prime_data(results: Sequence, method: str, window_s: float = 0.5, order: int = 4,
+               warnings: list[str] | None = None) -> PrimeData:
+    """Pool the records' samples in prime units, each sample scaled by its own surge
+    speed U = u(t) (so u' = 1): v' = v/U, p' = p L/U, v_dot' = v_dot L/U^2 ... from
+    the dimensional derivatives. Samples below :data:`LOW_SURGE_FRACTION` of a
+    record's median surge are left out (and counted in ``warnings``)."""
+    cols: dict[str, list[np.ndarray]] = {k: [] for k in ("v", "w", "p", "q", "r", "phi", "theta",
+                                                        "dr", "ds", "db")}
+    accs, speeds = [], []
+    ci = {k: i for i, k in enumerate(ID_CHANNELS)}
     for res in results:
-        U, L = res.speed, res.L
+        L = res.L
         X, A = estimate_accelerations(res, method, window_s, order)
+        U = X[:, ci["u"]]
+        keep = U >= LOW_SURGE_FRACTION * np.median(U)
+        keep &= U > 0
+        if not np.all(keep):
+            if warnings is not None:
+                warnings.append(f"{res.label}: {int(np.sum(~keep))} of {len(U)} samples with surge "
+                                f"below {LOW_SURGE_FRACTION:g} x the median ({np.median(U):.3g} m/s) "
+                                "left out of identification")
+            X, A, U = X[keep], A[keep], U[keep]
+        if warnings is not None:
+            text = surge_warning(res, U) if len(U) else None
+            if text:
+                warnings.append(text)
         lin, ang = U, U / L
         for k, scale in (("v", lin), ("w", lin), ("p", ang), ("q", ang), ("r", ang)):
-            cols[k].append(X[:, STATE_INDEX[k]] / scale)
+            cols[k].append(X[:, ci[k]] / scale)
         for k in ("phi", "theta", "dr", "ds", "db"):
-            cols[k].append(X[:, STATE_INDEX[k]])
-        acc_scale = np.array([L / U**2, L / U**2, L**2 / U**2, L**2 / U**2, L**2 / U**2])
+            cols[k].append(X[:, ci[k]])
+        acc_scale = np.column_stack([L / U**2, L / U**2, L**2 / U**2, L**2 / U**2, L**2 / U**2])
         accs.append(A * acc_scale)
-    return PrimeData(**{k: np.concatenate(v) for k, v in cols.items()}, acc=np.concatenate(accs))
+        speeds.append(U)
+    return PrimeData(**{k: np.concatenate(v) for k, v in cols.items()}, acc=np.concatenate(accs),
+                     U=np.concatenate(speeds))
 
 
 def regressor_matrix(data: PrimeData, names: Sequence[str]) -> np.ndarray:
@@ -177,12 +247,15 @@ def regressor_matrix(data: PrimeData, names: Sequence[str]) -> np.ndarray:
                             for k in names]) if names else np.zeros((n, 0))
 
 
-def targets(data: PrimeData, vehicle: Vehicle, speed: float) -> dict[str, np.ndarray]:
+def targets(data: PrimeData, vehicle: Vehicle, speed: float | None = None) -> dict[str, np.ndarray]:
     """Eq. (7): left side of each DOF, the known inertial, rigid-body and restoring
-    terms moved over, in prime units (``vehicle`` gives the known terms)."""
+    terms moved over, in prime units (``vehicle`` gives the known terms). The
+    restoring term m' g h / U^2 uses each sample's own speed (``speed``, if given,
+    overrides it with one constant)."""
     M = mass_matrix_prime(vehicle)
     lhs = data.acc @ M.T  # row i: sum_j M[i, j] acc_j
-    mgh = vehicle.m * vehicle.g * vehicle.h / speed**2
+    U = data.U if speed is None else speed
+    mgh = vehicle.m * vehicle.g * vehicle.h / U**2
     g = rigid_body_restoring(1.0, data.v, data.w, data.p, data.q, data.r, data.phi, data.theta,
                              vehicle.m, vehicle.Ix, vehicle.Iy, vehicle.Iz, mgh)
     return {d: lhs[:, i] - np.asarray(g[i]) for i, d in enumerate(DOFS)}
@@ -258,6 +331,7 @@ class Identification:
     dofs: dict[str, DofResult]
     n_samples: int
     seconds: float
+    warnings: list[str] = field(default_factory=list)
 
     def identified_values(self) -> dict[str, float]:
         return {k: c.identified for k, c in self.coefficients.items() if c.identified is not None}
@@ -269,14 +343,52 @@ class Identification:
         return vehicle.with_coefficients(updates, name=name or f"{vehicle.name}-identified")
 
 
+PRIOR_UNEXPLAINED_PCT = 10.0  # a kept equation whose prior leaves more than this unexplained warns
+
+
+def prior_mismatch_warnings(data: PrimeData, T: dict[str, np.ndarray], vehicle,
+                            options: IdentifyOptions) -> list[str]:
+    """Partial identification check: every equation *not* in ``options.dofs`` keeps the
+    prior's (``vehicle``'s) coefficients. When the training data excite that equation
+    and the prior leaves more than :data:`PRIOR_UNEXPLAINED_PCT` of its left side
+    unexplained, and a least-squares fit of its own terms would leave under half of
+    that, the prior disagrees with the data: the coupled model mixes identified and
+    wrong equations (a lateral-only fit on foreign data made the coupled roll
+    diverge), so say which equation and by how much."""
+    out = []
+    for dof in DOFS:
+        if dof in options.dofs:
+            continue
+        y = T[dof]
+        scale = float(np.sqrt(np.mean(y * y)))
+        names = [t.name for t in TERMS_BY_DOF[dof]]
+        X = regressor_matrix(data, names)
+        if not scale > EXCITATION_FLOOR or not np.all(np.isfinite(X)):
+            continue
+        c = np.array([vehicle.coefficients.get(n, 0.0) for n in names])
+        prior_pct = 100.0 * float(np.sqrt(np.mean((y - X @ c) ** 2))) / scale
+        sol, *_ = np.linalg.lstsq(X, y, rcond=None)
+        fit_pct = 100.0 * float(np.sqrt(np.mean((y - X @ sol) ** 2))) / scale
+        if prior_pct > PRIOR_UNEXPLAINED_PCT and fit_pct < 0.5 * prior_pct:
+            out.append(f"equation {dof} ({DOF_NAMES[dof]}) is not identified and keeps the prior "
+                       f"coefficients of {vehicle.name}, which leave {prior_pct:.0f} % of its "
+                       f"left side unexplained on the training data (a fit of its own terms "
+                       f"leaves {fit_pct:.0f} %): the prior disagrees with the data, so the coupled "
+                       f"identified model may be wrong or diverge; add {dof} to "
+                       "identification.dofs")
+    return out
+
+
 def _term_names(options: IdentifyOptions, dof: str) -> tuple[str, ...]:
-    names = tuple(t.name for t in TERMS_BY_DOF[dof])
+    """The terms of ``dof`` identified: ``options.terms`` when given, else every term of the
+    DOF except the optional constants (those with ``options.constant_terms``)."""
+    terms = TERMS_BY_DOF[dof]
     if options.terms is not None:
-        names = tuple(n for n in names if n in options.terms)
-    return names
+        return tuple(t.name for t in terms if t.name in options.terms)
+    return tuple(t.name for t in terms if not t.optional or options.constant_terms)
 
 
-def identify(results: Sequence[SimResult], vehicle: Vehicle,
+def identify(results: Sequence, vehicle: Vehicle,
              options: IdentifyOptions = IdentifyOptions(), reference: Vehicle | None = None,
              progress: ProgressCallback | None = None,
              cancel: threading.Event | None = None) -> Identification:
@@ -289,25 +401,21 @@ def identify(results: Sequence[SimResult], vehicle: Vehicle,
     reference = vehicle if reference is None else reference
     if not results:
         raise InputError("no training data", field="training", allowed="at least one maneuver")
-    speeds = {round(r.speed, 12) for r in results}
     for name in options.terms or ():
         if name not in TERM_BY_NAME:
             raise InputError(f"unknown coefficient name {name!r}", field="identification.terms",
                              allowed=", ".join(TERM_BY_NAME))
-    data = prime_data(results, options.derivatives, options.savgol_window_s, options.savgol_order)
+    warnings: list[str] = []
+    data = prime_data(results, options.derivatives, options.savgol_window_s, options.savgol_order,
+                      warnings=warnings)
     most_terms = max(len(_term_names(options, d)) for d in options.dofs)
     if data.n < max(20, 2 * most_terms + 2):
         raise InputError(f"{data.n} samples per equation are too few to identify "
                          f"{most_terms} coefficients", field="training",
                          allowed="longer or more maneuvers (at least 20 samples, and twice the "
                          "number of coefficients)")
-    # targets need the speed of each sample: pool per speed (prime targets depend on U only via m g h / U^2)
-    if len(speeds) == 1:
-        T = targets(data, vehicle, results[0].speed)
-    else:
-        parts = [targets(prime_data([r], options.derivatives, options.savgol_window_s,
-                                    options.savgol_order), vehicle, r.speed) for r in results]
-        T = {d: np.concatenate([p[d] for p in parts]) for d in DOFS}
+    # each sample is scaled by its own surge speed, so records of any speeds pool directly
+    T = targets(data, vehicle)
     coefs: dict[str, CoefficientResult] = {}
     dofs: dict[str, DofResult] = {}
     for i, dof in enumerate(options.dofs):
@@ -384,5 +492,6 @@ def identify(results: Sequence[SimResult], vehicle: Vehicle,
             coefs[name] = CoefficientResult(name, dof, term.regressor, ref, value, share,
                                             vif_k, excited_k, ok, reason)
         dofs[dof] = DofResult(dof, names, cond, diag, bool(excited), note)
+    warnings += prior_mismatch_warnings(data, T, vehicle, options)
     emit(progress, "identify", 1.0, "identification done")
-    return Identification(options, coefs, dofs, data.n, time.perf_counter() - started)
+    return Identification(options, coefs, dofs, data.n, time.perf_counter() - started, warnings)

@@ -72,6 +72,8 @@ def text_report(res: PipelineResult, plots: bool = True, width: int = 100) -> st
     parts.append("training: " + ", ".join(m.label() for m in s.training))
     if s.measurement.active:
         parts.append("measurement: " + s.measurement.describe())
+    for text in ident.warnings:
+        parts.append(f"warning: {text}")
     parts.append("")
     parts.append("Identified coefficients (prime x 1e5; error % = 100 |id - ref| / |ref|; share = "
                  "RMS force share of the term)")
@@ -224,7 +226,8 @@ def results_dict(res: PipelineResult) -> dict:
            "derivatives": res.identification.options.derivatives,
            "solver": res.identification.options.solver,
            "n_samples": res.identification.n_samples,
-           "summary": summarize(res), "coefficients": coefs, "equations": dofs,
+           "summary": summarize(res), "warnings": list(res.identification.warnings),
+           "coefficients": coefs, "equations": dofs,
            "validation": validation, "timings_s": res.timings}
     if res.sensitivity:
         out["sensitivity"] = {

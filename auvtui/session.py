@@ -33,8 +33,8 @@ from pathlib import Path
 from typing import Any, Mapping, Sequence
 
 
-from .dynamics import DOFS, TERM_BY_NAME, TERMS
 from . import checks
+from .dynamics import ALL_TERMS, DOFS, TERM_BY_NAME
 from .errors import InputError
 from .vehicle import Vehicle
 from .identify import DERIVATIVE_METHODS, IdentifyOptions, savgol_window_samples
@@ -60,7 +60,8 @@ MIN_SPEED_M_S = 0.1
 _TOP_KEYS = ("version", "name", "description", "vehicle", "speed_kn", "speed_m_s", "dt", "seed",
              "noise", "measurement", "coefficient_overrides", "training", "validation", "identification")
 _ID_KEYS = ("derivatives", "solver", "C", "epsilon", "ridge_alpha", "dofs", "terms",
-            "share_threshold_pct", "vif_threshold", "savgol_window_s", "savgol_order")
+            "share_threshold_pct", "vif_threshold", "savgol_window_s", "savgol_order",
+            "constant_terms")
 
 
 def _is_vehicle_path(ref: str) -> bool:
@@ -94,6 +95,8 @@ class IdentificationSettings(IdentifyOptions):
     every term of those DOFs, else a reduced model (term names). Coefficients
     under ``share_threshold_pct`` of the force or with a variance inflation
     factor above ``vif_threshold`` are flagged not identifiable.
+    ``constant_terms``: also identify the optional constant terms Y_0, K_0, N_0
+    (regressor u^2, like Z_uu and M_uu) of the DOFs in ``dofs``.
     """
 
     def __post_init__(self) -> None:
@@ -121,7 +124,7 @@ class IdentificationSettings(IdentifyOptions):
                 raise InputError(f"expected a list, got {checks.describe(terms)}", field="terms",
                                  allowed="null (every term) or a list of term names")
             terms = tuple(terms)
-            names = ", ".join(t.name for t in TERMS if t.dof in dofs)
+            names = ", ".join(t.name for t in ALL_TERMS if t.dof in dofs)
             if not terms:
                 raise InputError("empty term list", field="terms",
                                  allowed="null (every term) or a list of: " + names)
@@ -146,13 +149,18 @@ class IdentificationSettings(IdentifyOptions):
         set_("savgol_window_s", checks.number(self.savgol_window_s, "savgol_window_s", lo=0.0,
                                         lo_open=True, allowed="a window length in s > 2 dt"))
         set_("savgol_order", checks.integer(self.savgol_order, "savgol_order", lo=2, hi=6))
+        if not isinstance(self.constant_terms, bool):
+            raise InputError(f"expected true or false, got {checks.describe(self.constant_terms)}",
+                             field="constant_terms",
+                             allowed="true (also identify Y_0, K_0, N_0) or false")
 
     @property
     def selected_terms(self) -> tuple[str, ...]:
         """The term names identified: ``terms``, or every term of ``dofs``."""
         if self.terms is not None:
             return self.terms
-        return tuple(t.name for t in TERMS if t.dof in self.dofs)
+        return tuple(t.name for t in ALL_TERMS if t.dof in self.dofs
+                     and (not t.optional or self.constant_terms))
 
     def replace(self, **changes: Any) -> "IdentificationSettings":
         return dataclasses.replace(self, **changes)

@@ -29,8 +29,8 @@ from typing import Any, Mapping
 import numpy as np
 
 from . import checks
-from .dynamics import (ADDED_MASS, ADDED_MASS_BY_NAME, DOFS, N_TERMS, SURFACES, TERM_BY_NAME, TERMS,
-                       KernelParams)
+from .dynamics import (ADDED_MASS, ADDED_MASS_BY_NAME, ALL_TERMS, CONSTANT_TERMS, DOFS, N_TERMS,
+                       SURFACES, TERM_BY_NAME, TERMS, KernelParams)
 from .errors import InputError
 
 UNITS = ("prime", "SI")
@@ -96,7 +96,7 @@ class Vehicle:
                 added[key] = float(value)
             else:
                 raise InputError("unknown coefficient name", field=key,
-                                 allowed=", ".join(t.name for t in TERMS))
+                                 allowed=", ".join(TERM_BY_NAME))
             if not math.isfinite(float(value)):
                 raise InputError("must be finite", field=key, allowed="a finite number")
             _check_coefficient_size(float(value), key)
@@ -129,6 +129,9 @@ class Vehicle:
                                  for s, lim in self.limits.items()}
         out["added_mass"] = {k: float(v) for k, v in self.added_mass.items()}
         out["coefficients"] = {t.name: float(self.coefficients[t.name]) for t in TERMS}
+        for t in CONSTANT_TERMS:  # optional: written when used, so files without them stay alike
+            if self.coefficients.get(t.name, 0.0) != 0.0:
+                out["coefficients"][t.name] = float(self.coefficients[t.name])
         return out
 
 
@@ -173,7 +176,7 @@ def mass_matrix_si(vehicle: Vehicle) -> np.ndarray:
 
 def coefficient_matrix_si(vehicle: Vehicle) -> np.ndarray:
     C = np.zeros((5, N_TERMS))
-    for t in TERMS:
+    for t in ALL_TERMS:
         C[DOFS.index(t.dof), t.index] = vehicle.coefficients[t.name] * vehicle.scale(t.length_power)
     return C
 

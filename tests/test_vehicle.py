@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 import yaml
 
-from auvtui.dynamics import TERMS
+from auvtui.dynamics import ALL_TERMS, TERMS
 from auvtui.errors import InputError
 from auvtui.files import available_vehicles, load_vehicle, models_dir, save_vehicle
 from auvtui.vehicle import mass_matrix_prime, prime_scale, vehicle_from_dict
@@ -18,7 +18,7 @@ MODELS = Path(__file__).resolve().parent.parent / "models"
 def test_every_model_file_loads(path):
     v = load_vehicle(str(path))
     assert v.name == path.stem
-    assert set(v.coefficients) == {t.name for t in TERMS}
+    assert set(v.coefficients) == {t.name for t in ALL_TERMS}
     assert np.all(np.linalg.eigvals(mass_matrix_prime(v)).real > 0)
     assert path.stem in available_vehicles()
 
