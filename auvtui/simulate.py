@@ -18,7 +18,8 @@ state when a state becomes non-finite or absurd (|v|, |w| > 10 U; a rate beyond
 
 The loop is compiled with numba (cached on disk); :func:`simulate_many` runs many
 vehicles / programs in one compiled call with the same code path, so every run
-equals its single-run result bit for bit.
+equals its single-run result bit for bit. The forces are the sum over every
+term of :data:`auvtui.dynamics.ALL_TERMS` (the optional constant terms too).
 """
 
 from __future__ import annotations
