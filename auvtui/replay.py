@@ -19,25 +19,27 @@ surge) is NaN from the failing sample on; its status says where and why.
 
 from __future__ import annotations
 
-import os
 from dataclasses import dataclass, replace
 from typing import Sequence
 
 import numba
 import numpy as np
 
+from . import dynamics
 from .dynamics import state_rates
 from .errors import SimulationError
+from .jitcache import kernel_jit
 from .record import RECORD_STATES, Record
 from .vehicle import Vehicle, kernel_params
 
-_CACHE = os.environ.get("AUVTUI_JIT_CACHE", "1") != "0"
+# the kernels below inline dynamics.py: their disk cache follows both files
+njit = kernel_jit(__file__, dynamics)
 _NX = len(RECORD_STATES)  # 11 rigid-body states
 # status codes (the simulator's)
 OK, NONFINITE, ABSURD = 0, 1, 2
 
 
-@numba.njit(cache=_CACHE)
+@njit
 def _stage(x, u, d, C, minv, phys, servo, ph, full, out):
     """Rates of the 11 rigid-body states at state ``x`` with inputs (u, d)."""
     for i in range(_NX):
@@ -51,7 +53,7 @@ def _stage(x, u, d, C, minv, phys, servo, ph, full, out):
         out[i] = r[i]
 
 
-@numba.njit(cache=_CACHE)
+@njit
 def _replay(x0, dt, U, D, C, minv, phys, servo, U_ref, X):
     """Integrate one model over the grid of ``U`` (n,) and ``D`` (n, 3) into
     ``X`` (n, 11). Returns (status, sample index, state index)."""
@@ -111,7 +113,7 @@ def _replay(x0, dt, U, D, C, minv, phys, servo, U_ref, X):
     return 0, n - 1, -1
 
 
-@numba.njit(cache=_CACHE, parallel=True)
+@njit(parallel=True)
 def _replay_many(X0, dt, U, D, C, minv, phys, servo, U_ref, X, STATUS):
     for r in numba.prange(X0.shape[0]):
         st, k, i = _replay(X0[r], dt, U, D, C[r], minv[r], phys[r], servo[r], U_ref, X[r])

@@ -25,20 +25,22 @@ term of :data:`auvtui.dynamics.ALL_TERMS` (the optional constant terms too).
 from __future__ import annotations
 
 import math
-import os
 from dataclasses import dataclass, field
 from typing import Mapping, Sequence
 
 import numba
 import numpy as np
 
+from . import dynamics
 from .dynamics import ACCELERATIONS, N_STATES, STATE_INDEX, STATES, SURFACES, KernelParams, state_rates
 from .errors import Cancelled, InputError, SimulationError
+from .jitcache import kernel_jit
 from .maneuvers import Maneuver, Program
 from .progress import ProgressCallback, emit
 from .vehicle import Vehicle, kernel_params
 
-_CACHE = os.environ.get("AUVTUI_JIT_CACHE", "1") != "0"
+# the kernels below inline dynamics.py: their disk cache follows both files
+njit = kernel_jit(__file__, dynamics)
 KNOT = 1852.0 / 3600.0
 DEFAULT_DT = 0.02
 MAX_EVENTS = 4096
@@ -58,14 +60,14 @@ def speed_m_s(value: float, unit: str = "kn") -> float:
 
 # ---- compiled kernel -----------------------------------------------------------------
 
-@numba.njit(cache=_CACHE)
+@njit
 def _rhs(x, cmd, C, minv, phys, servo, out):
     d = state_rates(x, cmd, C, minv, phys, servo)
     for i in range(14):
         out[i] = d[i]
 
 
-@numba.njit(cache=_CACHE)
+@njit
 def _rk4(x, h, cmd, C, minv, phys, servo, k1, k2, k3, k4, tmp, out):
     _rhs(x, cmd, C, minv, phys, servo, k1)
     for i in range(14):
@@ -81,7 +83,7 @@ def _rk4(x, h, cmd, C, minv, phys, servo, k1, k2, k3, k4, tmp, out):
         out[i] = x[i] + h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
 
 
-@numba.njit(cache=_CACHE)
+@njit
 def _commands(t, tiny, sched_t, sched_v, sched_n, cur, zz_on, zz_amp, phase, cmd):
     """Commands at time t (right-continuous). ``cur[s]`` counts the schedule
     entries of surface s already passed; time only moves forward, so the
@@ -95,12 +97,12 @@ def _commands(t, tiny, sched_t, sched_v, sched_n, cur, zz_on, zz_amp, phase, cmd
             cmd[s] = sched_v[s, cur[s] - 1] if cur[s] > 0 else 0.0
 
 
-@numba.njit(cache=_CACHE)
+@njit
 def _zz_g(x, s, zz_idx, zz_dir, zz_thr, phase, ref):
     return zz_dir[s] * phase[s] * (x[zz_idx[s]] - ref[s]) - zz_thr[s]
 
 
-@numba.njit(cache=_CACHE)
+@njit
 def _locate(x, h, g0, g1, s, cmd, C, minv, phys, servo, k1, k2, k3, k4, tmp, xn,
             zz_idx, zz_dir, zz_thr, phase, ref):
     """Sub-step length in (0, h] where zigzag surface s's switch function crosses
@@ -130,7 +132,7 @@ def _locate(x, h, g0, g1, s, cmd, C, minv, phys, servo, k1, k2, k3, k4, tmp, xn,
     return c
 
 
-@numba.njit(cache=_CACHE)
+@njit
 def _integrate(x0, dt, nsteps, C, minv, phys, servo, sched_t, sched_v, sched_n, zz_on, zz_idx,
                zz_maxexec, zz_t0, zz_amp, zz_thr, zz_dir, X, CMD, EV):
     """Integrate one run. Returns (status, step, state index, event count).
@@ -262,7 +264,7 @@ def _integrate(x0, dt, nsteps, C, minv, phys, servo, sched_t, sched_v, sched_n, 
     return _OK, nsteps, -1, n_ev
 
 
-@numba.njit(cache=_CACHE)
+@njit
 def _log_accelerations(X, CMD, C, minv, phys, servo, ACC):
     """True accelerations v_dot .. r_dot at every logged state (compiled)."""
     out = np.empty(14)
@@ -272,7 +274,7 @@ def _log_accelerations(X, CMD, C, minv, phys, servo, ACC):
             ACC[k, i] = out[i]
 
 
-@numba.njit(cache=_CACHE, parallel=True)
+@njit(parallel=True)
 def _integrate_many(X0, dt, nsteps, C, minv, phys, servo, sched_t, sched_v, sched_n, zz_on, zz_idx,
                     zz_maxexec, zz_t0, zz_amp, zz_thr, zz_dir, X, CMD, EV, STATUS, ACC):
     for r in numba.prange(X0.shape[0]):
