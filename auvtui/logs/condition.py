@@ -297,9 +297,12 @@ def _check_required(raw: RawLog, vehicle: Any) -> None:
             extra = ""
             if ch in SURFACE_CHANNELS and vehicle is not None:
                 extra = f"; {getattr(vehicle, 'name', 'the vehicle')} has a {SURFACE_OF[ch].replace('_', ' ')}"
+            if raw.time_in_seconds:
+                allowed = f"columns: {{{ch}: TOPIC:FIELD}} with TOPIC one of: {have}"
+            else:
+                allowed = f"a column named {ch}, or columns: {{{ch}: NAME}} with NAME one of: {have}"
             raise InputError(f"required channel '{ch}' is missing{extra}", source=raw.source,
-                             field=ch, allowed=f"a column named {ch}, or columns: {{{ch}: NAME}} "
-                                               f"with NAME one of: {have}")
+                             field=ch, allowed=allowed)
 
 
 def _interval(t: np.ndarray) -> float:

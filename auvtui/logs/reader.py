@@ -12,8 +12,9 @@ from auvtui.logs.channels import CANONICAL, parse_scale, parse_units
 from auvtui.logs.condition import DEFAULT_MAX_GAP, MIN_DURATION_S, LogData, condition
 from auvtui.logs.raw import RawLog
 
-FORMATS = ("csv",)
-_EXTENSIONS = {".csv": "csv", ".txt": "csv", ".tsv": "csv", ".dat": "csv"}
+FORMATS = ("csv", "mat", "rosbag")
+_EXTENSIONS = {".csv": "csv", ".txt": "csv", ".tsv": "csv", ".dat": "csv", ".mat": "mat",
+               ".bag": "rosbag", ".db3": "rosbag", ".mcap": "rosbag"}
 
 
 def detect_format(path: Path, source: str) -> str:
@@ -80,8 +81,11 @@ def _read_raw(p: Path, source: str, fmt: str, cols: dict[str, str], variable: st
     if fmt == "csv":
         from auvtui.logs.csvlog import read_csv_log
         return read_csv_log(p, source, cols)
-    raise InputError(f"unknown log format {fmt!r}", source=source, field="format",
-                     allowed=", ".join(FORMATS))
+    if fmt == "mat":
+        from auvtui.logs.matlog import read_mat_log
+        return read_mat_log(p, source, cols, variable)
+    from auvtui.logs.baglog import read_bag_log
+    return read_bag_log(p, source, cols)
 
 
 def _check_format(fmt: Any, source: str) -> str:

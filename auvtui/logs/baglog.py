@@ -1,0 +1,200 @@
+"""ROS 1 (``.bag``) and ROS 2 (bag folder, ``.db3``/``.mcap``) logs through ``rosbags``.
+
+Each channel is mapped with ``columns: {r: "/imu/data:angular_velocity.z"}``: a topic, a colon
+and a field path (dots into nested messages, ``[i]`` into arrays: ``/fins:data[0]``). A field
+holding a quaternion (x, y, z, w), e.g. ``/imu/data:orientation``, gives phi, theta or psi by
+the ZYX (yaw-pitch-roll) convention. Time stamps are the messages' ``header.stamp`` when the
+type has a header (and it is set), else the time the bag recorded the message; they are counted
+in seconds from the earliest stamp read.
+"""
+
+from __future__ import annotations
+
+import re
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from auvtui.errors import InputError
+from auvtui.logs.raw import RawLog, Series
+
+ROS_EXTRA = "auvtui[ros]"
+_INDEX = re.compile(r"^([A-Za-z_]\w*)((?:\[\d+\])*)$")
+_EULER = ("phi", "theta", "psi")
+
+
+def bag_paths(path: Path) -> tuple[list[Path], str]:
+    """The path(s) rosbags opens and the flavour: a .bag file, or a ROS 2 bag folder."""
+    if path.is_dir():
+        return [path], "rosbag2"
+    if path.suffix.lower() in (".db3", ".mcap") and (path.parent / "metadata.yaml").exists():
+        return [path.parent], "rosbag2"
+    return [path], "rosbag1"
+
+
+def parse_field_spec(spec: str, channel: str, source: str) -> tuple[str, list[str | int]]:
+    """``/topic:a.b[2].c`` -> ("/topic", ["a", "b", 2, "c"])."""
+    allowed = "topic:field.path, e.g. /imu/data:angular_velocity.z"
+    topic, sep, fields = spec.rpartition(":")
+    if not sep or not topic or not fields:
+        raise InputError(f"'{spec}' is not topic:field", source=source, field=f"columns.{channel}",
+                         allowed=allowed)
+    path: list[str | int] = []
+    for part in fields.split("."):
+        m = _INDEX.match(part)
+        if not m:
+            raise InputError(f"bad field path '{fields}'", source=source, field=f"columns.{channel}",
+                             allowed=allowed)
+        path.append(m.group(1))
+        path.extend(int(k) for k in re.findall(r"\[(\d+)\]", m.group(2)))
+    return topic, path
+
+
+def _is_quaternion(value: Any) -> bool:
+    return all(hasattr(value, a) for a in ("x", "y", "z", "w"))
+
+
+def quaternion_to_euler(x: np.ndarray, y: np.ndarray, z: np.ndarray,
+                        w: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """ZYX Euler angles (phi roll, theta pitch, psi yaw) of unit quaternions (x, y, z, w)."""
+    norm = np.sqrt(x * x + y * y + z * z + w * w)
+    x, y, z, w = x / norm, y / norm, z / norm, w / norm
+    phi = np.arctan2(2.0 * (w * x + y * z), 1.0 - 2.0 * (x * x + y * y))
+    theta = np.arcsin(np.clip(2.0 * (w * y - z * x), -1.0, 1.0))
+    psi = np.arctan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
+    return phi, theta, psi
+
+
+def _field_names(value: Any) -> list[str]:
+    names = getattr(value, "__dataclass_fields__", None)
+    if names:
+        return [n for n in names if n != "__msgtype__"]
+    return [n for n in dir(value) if not n.startswith("_")]
+
+
+def _resolve(msg: Any, path: list[str | int], spec: str, channel: str, msgtype: str,
+             source: str) -> Any:
+    value = msg
+    for k, part in enumerate(path):
+        if isinstance(part, int):
+            try:
+                value = value[part]
+            except (IndexError, TypeError, KeyError):
+                n = len(value) if hasattr(value, "__len__") else 0
+                raise InputError(f"index [{part}] out of range in '{spec}' ({n} elements)",
+                                 source=source, field=f"columns.{channel}",
+                                 allowed=f"an index below {n}") from None
+        else:
+            if not hasattr(value, part):
+                shown = ", ".join(_field_names(value))[:200]
+                where = ".".join(str(p) for p in path[:k]) or msgtype
+                raise InputError(f"'{spec}': {where} has no field '{part}'", source=source,
+                                 field=f"columns.{channel}", allowed=f"one of: {shown}")
+            value = getattr(value, part)
+    return value
+
+
+def _stamp_ns(msg: Any) -> int | None:
+    header = getattr(msg, "header", None)
+    stamp = getattr(header, "stamp", None)
+    if stamp is None:
+        return None
+    sec = getattr(stamp, "sec", getattr(stamp, "secs", 0))
+    nsec = getattr(stamp, "nanosec", getattr(stamp, "nsecs", 0))
+    ns = int(sec) * 1_000_000_000 + int(nsec)
+    return ns or None
+
+
+def read_bag_log(path: Path, source: str, columns: Mapping[str, str]) -> RawLog:
+    """Read the mapped fields of each topic (each topic its own time stamps)."""
+    try:
+        from rosbags.highlevel import AnyReader
+        from rosbags.typesys import Stores, get_typestore
+    except ImportError:
+        raise InputError(f"ROS bags need the rosbags package: pip install '{ROS_EXTRA}'", source=source,
+                         allowed="a CSV or .mat log, or install the extra") from None
+    paths, flavour = bag_paths(path)
+    if flavour == "rosbag1" and path.stat().st_size == 0:
+        raise InputError("the log is empty", source=source, allowed="a ROS 1 .bag file")
+    specs = {ch: parse_field_spec(spec, ch, source) for ch, spec in columns.items() if ch != "t"}
+    if "t" in columns:
+        raise InputError("a bag's time comes from the message stamps", source=source, field="columns.t",
+                         allowed="leave t out of columns for bags")
+    try:
+        reader = AnyReader(paths, default_typestore=get_typestore(Stores.ROS2_HUMBLE))
+        reader.open()
+    except Exception as err:  # noqa: BLE001 - rosbags raises many error types on a corrupt bag
+        first = str(err).splitlines()[0][:160] if str(err) else type(err).__name__
+        raise InputError(f"not a readable ROS bag ({first})", source=source,
+                         allowed="a ROS 1 .bag file or a ROS 2 bag folder (metadata.yaml)") from None
+    try:
+        topics = sorted(reader.topics)
+        series: dict[str, Series] = {}
+        samples = 0
+        by_topic: dict[str, list[str]] = {}
+        for ch, (topic, _) in specs.items():
+            if topic not in reader.topics:
+                raise InputError(f"no topic '{topic}' in the bag", source=source, field=f"columns.{ch}",
+                                 allowed="one of: " + ", ".join(topics)[:300])
+            by_topic.setdefault(topic, []).append(ch)
+        t0_candidates = []
+        raw_topics: dict[str, tuple[np.ndarray, dict[str, list[float]], str]] = {}
+        for topic, chans in by_topic.items():
+            conns = [c for c in reader.connections if c.topic == topic]
+            msgtype = conns[0].msgtype
+            stamps: list[int] = []
+            values: dict[str, list[float]] = {ch: [] for ch in chans}
+            quats: dict[str, list[tuple[float, float, float, float]]] = {}
+            use_header: bool | None = None
+            for conn, logtime, rawdata in reader.messages(connections=conns):
+                try:
+                    msg = reader.deserialize(rawdata, conn.msgtype)
+                except Exception as err:  # noqa: BLE001 - as above, per message
+                    raise InputError(f"message {len(stamps) + 1} of '{topic}' cannot be decoded ({err})",
+                                     source=source, allowed="a bag whose messages match their types") from None
+                stamp = _stamp_ns(msg)
+                if use_header is None:
+                    use_header = stamp is not None
+                stamps.append(stamp if use_header and stamp is not None else int(logtime))
+                for ch in chans:
+                    fpath = specs[ch][1]
+                    value = _resolve(msg, fpath, columns[ch], ch, msgtype, source)
+                    if _is_quaternion(value):
+                        if ch not in _EULER:
+                            raise InputError(f"'{columns[ch]}' is a quaternion", source=source,
+                                             field=f"columns.{ch}",
+                                             allowed="a quaternion field only for phi, theta or psi")
+                        quats.setdefault(ch, []).append((float(value.x), float(value.y),
+                                                         float(value.z), float(value.w)))
+                        continue
+                    if isinstance(value, bool) or not isinstance(value, (int, float, np.number)):
+                        kind = type(value).__name__
+                        raise InputError(f"'{columns[ch]}' is a {kind}, not a number", source=source,
+                                         field=f"columns.{ch}",
+                                         allowed="a numeric field, or a quaternion for phi/theta/psi")
+                    values[ch].append(float(value))
+            if not stamps:
+                raise InputError(f"topic '{topic}' has no messages", source=source,
+                                 field=f"columns.{chans[0]}", allowed="a topic with messages")
+            samples = max(samples, len(stamps))
+            for ch, q in quats.items():
+                arr = np.asarray(q)
+                values[ch] = list(quaternion_to_euler(*arr.T)[_EULER.index(ch)])
+            raw_topics[topic] = (np.asarray(stamps, dtype=np.int64), values,
+                                 "header.stamp" if use_header else "bag time")
+            t0_candidates.append(int(min(stamps)))
+    finally:
+        reader.close()
+    t0 = min(t0_candidates) if t0_candidates else 0
+    for topic, (stamp_array, values, _kind) in raw_topics.items():
+        t = (stamp_array - t0).astype(np.float64) * 1e-9
+        def locate(i: int, topic: str = topic) -> str:
+            return f"message {int(i) + 1} of {topic}"
+        for ch, vals in values.items():
+            series[ch] = Series(ch, t, np.asarray(vals, dtype=np.float64), columns[ch], locate)
+    kinds = sorted({v[2] for v in raw_topics.values()})
+    return RawLog(source=source, format=flavour, series=series, time_where="/".join(kinds) or "stamps",
+                  samples=samples, time_in_seconds=True, columns=dict(columns),
+                  available=tuple(topics))
