@@ -1,5 +1,6 @@
 """Identification must recover known coefficients and say honestly what it cannot."""
 
+import math
 import threading
 import time
 
@@ -168,11 +169,53 @@ def test_too_little_data_is_an_input_error(nps, U6):
         identify(tiny, nps, IdentifyOptions(solver="ols"))
 
 
-def test_each_term_maps_to_its_regressor_function(nps, zigzag20):
+# Eq. (2)-(6) and the named extensions, typed from the paper (prime, u' = 1):
+# V = sqrt(v^2 + w^2)
+PAPER_REGRESSORS = {
+    "Y_rr": lambda v, w, p, q, r, dr, ds, db, V: r * abs(r),
+    "Y_r": lambda v, w, p, q, r, dr, ds, db, V: r,
+    "Y_wp": lambda v, w, p, q, r, dr, ds, db, V: w * p,
+    "Y_vr": lambda v, w, p, q, r, dr, ds, db, V: math.copysign(1.0, v) * V * abs(r),
+    "Y_v": lambda v, w, p, q, r, dr, ds, db, V: v,
+    "Y_vv": lambda v, w, p, q, r, dr, ds, db, V: v * V,
+    "Y_dr": lambda v, w, p, q, r, dr, ds, db, V: dr,
+    "Z_q": lambda v, w, p, q, r, dr, ds, db, V: q,
+    "Z_uu": lambda v, w, p, q, r, dr, ds, db, V: 1.0,
+    "Z_w": lambda v, w, p, q, r, dr, ds, db, V: w,
+    "Z_ww": lambda v, w, p, q, r, dr, ds, db, V: w * V,
+    "Z_vv": lambda v, w, p, q, r, dr, ds, db, V: v * v,
+    "Z_ds": lambda v, w, p, q, r, dr, ds, db, V: ds,
+    "Z_db": lambda v, w, p, q, r, dr, ds, db, V: db,
+    "K_r": lambda v, w, p, q, r, dr, ds, db, V: r,
+    "K_v": lambda v, w, p, q, r, dr, ds, db, V: v,
+    "K_p": lambda v, w, p, q, r, dr, ds, db, V: p,
+    "K_pp": lambda v, w, p, q, r, dr, ds, db, V: p * abs(p),
+    "M_q": lambda v, w, p, q, r, dr, ds, db, V: q,
+    "M_wq": lambda v, w, p, q, r, dr, ds, db, V: V * q,
+    "M_uu": lambda v, w, p, q, r, dr, ds, db, V: 1.0,
+    "M_w": lambda v, w, p, q, r, dr, ds, db, V: w,
+    "M_vv": lambda v, w, p, q, r, dr, ds, db, V: v * v,
+    "M_ds": lambda v, w, p, q, r, dr, ds, db, V: ds,
+    "M_db": lambda v, w, p, q, r, dr, ds, db, V: db,
+    "M_qq": lambda v, w, p, q, r, dr, ds, db, V: q * abs(q),
+    "N_rr": lambda v, w, p, q, r, dr, ds, db, V: r * abs(r),
+    "N_r": lambda v, w, p, q, r, dr, ds, db, V: r,
+    "N_vr": lambda v, w, p, q, r, dr, ds, db, V: V * r,
+    "N_v": lambda v, w, p, q, r, dr, ds, db, V: v,
+    "N_dr": lambda v, w, p, q, r, dr, ds, db, V: dr,
+}
+
+
+def test_each_term_has_the_papers_regressor(nps, zigzag20):
     from auvtui.dynamics import TERMS
 
+    assert set(PAPER_REGRESSORS) == {t.name for t in TERMS}
     data = prime_data(zigzag20, "measured")
     X = regressor_matrix(data, [t.name for t in TERMS])
-    for k, t in enumerate(TERMS):
-        col = t.function(1.0, data.v, data.w, data.p, data.q, data.r, data.dr, data.ds, data.db)
-        np.testing.assert_array_equal(col, X[:, k])
+    rows = np.linspace(0, data.n - 1, 25).astype(int)
+    for i in rows:
+        s = [float(getattr(data, c)[i]) for c in ("v", "w", "p", "q", "r", "dr", "ds", "db")]
+        V = math.hypot(s[0], s[1])
+        for k, t in enumerate(TERMS):
+            assert X[i, k] == pytest.approx(PAPER_REGRESSORS[t.name](*s, V), rel=1e-12, abs=1e-300), \
+                (t.name, i)

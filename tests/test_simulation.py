@@ -2,6 +2,7 @@
 
 import dataclasses
 import math
+import re
 
 import numpy as np
 import pytest
@@ -162,7 +163,11 @@ def test_divergence_names_time_and_state(nps, U6):
     with pytest.raises(SimulationError) as err:
         simulate(unstable, VerticalZigzag(amplitude_deg=20, duration_s=100), U6, 0.02)
     msg = str(err.value)
-    assert "t = " in msg and ("theta" in msg or "q" in msg or "w" in msg)
+    # the pitch runs away: the message names the time and theta beyond the 85 deg limit
+    found = re.search(r"diverged at t = (\d+\.\d\d) s: theta = (-?\d+\.\d) deg left the physical range",
+                      msg)
+    assert found, msg
+    assert 0.0 < float(found[1]) < 100.0 and abs(float(found[2])) >= 85.0
     assert "\n" not in msg
 
 

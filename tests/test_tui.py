@@ -92,8 +92,8 @@ async def test_choose_vehicle():
         await pilot.press("enter")
         await pilot.pause()
         assert isinstance(app.screen, ChoiceDialog)  # stays open with the error
-        assert "vehicle" in str(app.screen.query_one("#dialog-error").render()).lower() or \
-            str(app.screen.query_one("#dialog-error").render()).strip()
+        error = " ".join(str(app.screen.query_one("#dialog-error").render()).split())
+        assert "not found" in error
         app.screen.query_one(Input).value = "remus100"
         await pilot.press("enter")
         await settle(app, pilot)

@@ -1,0 +1,158 @@
+"""The model's physics against textbook formulas typed into the test, not computed by
+the code under test.
+
+* rigid-body Coriolis and centripetal forces: Fossen's C_RB(nu) nu, from the
+  Lagrangian parametrisation of C_RB (Fossen 2011, Thm 3.2; MSS ``m2c``) and, as a
+  second form, the component equations of Fossen's 6-DOF rigid-body model;
+* the Eq. (1) mass matrix of npsauv2 typed in from its vehicle table;
+* hydrostatic restoring forces at a rolled and pitched attitude from Fossen's g(eta).
+
+``tools/mutation_check.py`` reintroduces known sign and placement errors and checks
+that these tests fail.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from auvtui.dynamics import N_TERMS, KernelParams, rates_many, rigid_body_restoring
+from auvtui.files import load_vehicle
+from auvtui.vehicle import kernel_params, mass_matrix_prime, mass_matrix_si
+
+
+def S(a):
+    """Fossen's skew-symmetric matrix: S(a) b = a x b."""
+    return np.array([[0.0, -a[2], a[1]], [a[2], 0.0, -a[0]], [-a[1], a[0], 0.0]])
+
+
+def M_RB(m, Ix, Iy, Iz, z_G=0.0):
+    """Fossen's 6x6 rigid-body mass matrix about the body origin, r_G = (0, 0, z_G),
+    principal inertias about the origin."""
+    rg = np.array([0.0, 0.0, z_G])
+    M = np.zeros((6, 6))
+    M[:3, :3] = m * np.eye(3)
+    M[:3, 3:] = -m * S(rg)
+    M[3:, :3] = m * S(rg)
+    M[3:, 3:] = np.diag([Ix, Iy, Iz])
+    return M
+
+
+def C_RB(M, nu):
+    """C_RB(nu) of Fossen 2011 Thm 3.2 (velocity-independent M_RB parametrisation)."""
+    nu1, nu2 = nu[:3], nu[3:]
+    a1 = M[:3, :3] @ nu1 + M[:3, 3:] @ nu2
+    a2 = M[3:, :3] @ nu1 + M[3:, 3:] @ nu2
+    C = np.zeros((6, 6))
+    C[:3, 3:] = -S(a1)
+    C[3:, :3] = -S(a1)
+    C[3:, 3:] = -S(a2)
+    return C
+
+
+def fossen_components(m, Ix, Iy, Iz, nu, z_G=0.0):
+    """The velocity terms of Fossen's rigid-body equations (x_G = y_G = 0, principal
+    axes), Y, Z, K, M, N rows, as they stand on the left-hand side."""
+    u, v, w, p, q, r = nu
+    zg = z_G
+    return np.array([
+        m * (-w * p + u * r + zg * q * r),                  # Y
+        m * (-u * q + v * p - zg * (p * p + q * q)),        # Z
+        (Iz - Iy) * q * r - m * zg * (-w * p + u * r),      # K
+        (Ix - Iz) * r * p + m * zg * (-v * r + w * q),      # M
+        (Iy - Ix) * p * q,                                  # N
+    ])
+
+
+# models/npsauv2.yaml: m' = 0.0713426, Ix' = 0.000950891, Iy' = Iz' = 0.00633943;
+# Y_vdot = -5.5e-2, Y_pdot = 1.2e-4, Y_rdot = 1.2e-3, Z_wdot = -2.4e-1, Z_qdot = -6.8e-3,
+# K_vdot = 1.2e-4, K_pdot = -1.0e-3, M_wdot = -6.8e-3, M_qdot = -1.7e-2, N_vdot = 1.2e-3,
+# N_rdot = -3.4e-3. Rows Y, Z, K, M, N; columns v_dot, w_dot, p_dot, q_dot, r_dot.
+NPS_M_PRIME = np.array([
+    [0.0713426 + 0.055, 0.0, -1.2e-4, 0.0, -1.2e-3],
+    [0.0, 0.0713426 + 0.24, 0.0, 6.8e-3, 0.0],
+    [-1.2e-4, 0.0, 0.000950891 + 1.0e-3, 0.0, 0.0],
+    [0.0, 6.8e-3, 0.0, 0.00633943 + 1.7e-2, 0.0],
+    [-1.2e-3, 0.0, 0.0, 0.0, 0.00633943 + 3.4e-3],
+])
+NPS_SI_POWER = np.array([[3, 3, 4, 4, 4], [3, 3, 4, 4, 4], [4, 4, 5, 5, 5], [4, 4, 5, 5, 5],
+                         [4, 4, 5, 5, 5]])
+
+# three non-trivial states (u, v, w, p, q, r), SI
+STATES = [
+    (2.0, 0.3, -0.2, 0.05, -0.04, 0.12),
+    (1.5, -0.4, 0.25, -0.1, 0.08, -0.2),
+    (3.1, 0.05, 0.6, 0.3, 0.2, 0.07),
+]
+# a rigid body with three different inertias (so no product of rates drops out)
+BODY = dict(m=5443.4, Ix=2038.0, Iy=13587.0, Iz=11000.0)
+
+
+@pytest.mark.parametrize("nu", STATES)
+def test_rigid_body_forces_are_fossens_C_RB_nu(nu):
+    nu = np.array(nu)
+    m, Ix, Iy, Iz = BODY["m"], BODY["Ix"], BODY["Iy"], BODY["Iz"]
+    expected = -(C_RB(M_RB(m, Ix, Iy, Iz), nu) @ nu)[1:]   # moved to the right-hand side
+    # the two textbook forms agree with each other
+    np.testing.assert_allclose(-fossen_components(m, Ix, Iy, Iz, nu), expected, rtol=1e-12)
+    u, v, w, p, q, r = nu
+    got = rigid_body_restoring(u, v, w, p, q, r, 0.0, 0.0, m, Ix, Iy, Iz, 1234.0)
+    np.testing.assert_allclose(got, expected, rtol=1e-12, atol=1e-12)
+
+
+def test_npsauv2_mass_matrix_of_eq_1_from_its_table():
+    typed = NPS_M_PRIME
+    nps = load_vehicle("npsauv2")
+    np.testing.assert_allclose(mass_matrix_prime(nps), typed, rtol=1e-12, atol=1e-15)
+    # SI: force rows x 0.5 rho L^3 (linear acceleration) or L^4 (angular), moment rows
+    # x L^4 (linear) or L^5 (angular); rho = 1025, L = 5.3
+    half_rho = 0.5 * 1025.0
+    typed_si = typed * half_rho * 5.3 ** NPS_SI_POWER
+    np.testing.assert_allclose(mass_matrix_si(nps), typed_si, rtol=1e-12)
+    np.testing.assert_allclose(kernel_params(nps, 3.0).minv @ typed_si, np.eye(5), atol=1e-9)
+
+
+ATTITUDES = [(math.radians(20.0), math.radians(10.0)), (math.radians(-35.0), math.radians(-25.0))]
+
+
+@pytest.mark.parametrize("phi, theta", ATTITUDES)
+def test_restoring_forces_at_a_rolled_and_pitched_attitude(phi, theta):
+    # Fossen's g(eta) for W = B, r_G = (0, 0, z_G), r_B = (0, 0, z_B), moved to the right-hand
+    # side: K = -(z_G W - z_B B) cos(theta) sin(phi), M = -(z_G W - z_B B) sin(theta), no force
+    W = 5443.4 * 9.81
+    z_G, z_B = 0.061, 0.0
+    K = -(z_G * W - z_B * W) * math.cos(theta) * math.sin(phi)
+    M = -(z_G * W - z_B * W) * math.sin(theta)
+    if phi == ATTITUDES[0][0]:
+        # by hand: W h = 3257.4 N m; cos 10 sin 20 = 0.336824; sin 10 = 0.173648
+        assert K == pytest.approx(-3257.37 * 0.336824, rel=1e-5)
+        assert M == pytest.approx(-3257.37 * 0.173648, rel=1e-5)
+    m, Ix, Iy, Iz = BODY["m"], BODY["Ix"], BODY["Iy"], BODY["Iz"]
+    got = rigid_body_restoring(0.0, 0.0, 0.0, 0.0, 0.0, 0.0, phi, theta, m, Ix, Iy, Iz,
+                               m * 9.81 * (z_G - z_B))
+    np.testing.assert_allclose(got, [0.0, 0.0, K, M, 0.0], rtol=1e-12, atol=1e-9)
+
+
+@pytest.mark.parametrize("nu", STATES)
+def test_accelerations_solve_eq_1_with_the_textbook_terms(nu):
+    """The whole right-hand side with every hydrodynamic coefficient 0: the typed mass
+    matrix times the model's accelerations equals C_RB nu and g(eta) moved right."""
+    nps = load_vehicle("npsauv2")
+    u, v, w, p, q, r = nu
+    phi, theta = math.radians(12.0), math.radians(-8.0)
+    params = kernel_params(nps, u)
+    bare = KernelParams(np.zeros((5, N_TERMS)), params.minv, params.phys, params.servo)
+    state = np.zeros(14)
+    state[[0, 1, 2, 3, 4, 8, 9]] = v, w, p, q, r, phi, theta
+    acc = rates_many(state[None, :], np.zeros((1, 3)), bare)[0, :5]
+    s3, s5 = 0.5 * 1025.0 * 5.3 ** 3, 0.5 * 1025.0 * 5.3 ** 5
+    m, Ix, Iy, Iz = 0.0713426 * s3, 0.000950891 * s5, 0.00633943 * s5, 0.00633943 * s5
+    nu6 = np.array(nu)
+    forces = -(C_RB(M_RB(m, Ix, Iy, Iz), nu6) @ nu6)[1:]
+    W = m * 9.81
+    forces[2] += -W * 0.061 * math.cos(theta) * math.sin(phi)
+    forces[3] += -W * 0.061 * math.sin(theta)
+    typed_si = NPS_M_PRIME * 0.5 * 1025.0 * 5.3 ** NPS_SI_POWER
+    np.testing.assert_allclose(typed_si @ acc, forces, rtol=1e-9)
