@@ -2,13 +2,16 @@
 
 The batch path imports no Textual module (a test proves it). Exit codes:
 0 success; 2 invalid input (one line on stderr, no traceback); 1 a failure
-during the run (divergence and the like); 130 interrupted with Ctrl-C.
+during the run (divergence, a full disk and the like); 128 + n stopped by signal n
+(130 Ctrl-C, 143 SIGTERM, 129 SIGHUP). ``--out`` is written as one transaction
+(:mod:`auvtui.outdir`).
 """
 
 from __future__ import annotations
 
 import argparse
 import os
+import signal
 import sys
 import threading
 import time
@@ -23,7 +26,10 @@ bundled example (--list-examples). Without SESSION the embedded default is used:
 the seed paper's experiment (npsauv2 at 6 kn, 20/20 zigzag training, 10/10 zigzag
 and 25 deg turning circle validation, central differences, fast exact SVR).
 
-batch outputs (--out DIR; DIR must be empty or new unless --force):
+batch outputs (--out DIR; DIR must be empty or new unless --force; written into a
+temporary folder beside DIR and renamed into place, so DIR is complete or absent;
+one run per DIR at a time; --force removes only files an earlier run listed in
+DIR/manifest.json, never through a symbolic link):
   results.yaml            coefficients {reference, identified, error_pct, share_pct,
                           vif, identifiable, ...}, per-equation diagnostics,
                           validation fit % and ITTC figures of both models
@@ -33,9 +39,10 @@ batch outputs (--out DIR; DIR must be empty or new unless --force):
   report.txt              the text report printed to stdout
   training/*.csv          time series of every training maneuver
   validation/*.csv        time series of every validation maneuver, both models
+  manifest.json           every file above with its size and SHA-256, written last
 
-exit codes: 0 success, 1 run failed (e.g. divergence), 2 invalid input,
-130 interrupted (Ctrl-C).
+exit codes: 0 success, 1 run failed (e.g. divergence, disk full), 2 invalid input,
+130 interrupted (Ctrl-C), 143 SIGTERM, 129 SIGHUP (nothing half-written is left).
 """
 
 
@@ -88,70 +95,86 @@ class _ProgressLine:
             print(f"finished in {time.perf_counter() - self.started:.2f} s", file=sys.stderr)
 
 
-def _check_out_dir(out: Path, force: bool) -> None:
-    """Refuse a bad --out before any work: not a folder, not empty (without
-    --force), or a place where no folder can be made or written."""
-    from .errors import InputError
+class Terminated(BaseException):
+    """SIGTERM or SIGHUP arrived: unwind like Ctrl-C (temporary files removed)."""
 
-    if out.exists() and not out.is_dir():
-        raise InputError(f"{out} exists and is not a folder", field="--out",
-                         allowed="a new or empty folder (or --force for a non-empty one)")
-    if out.is_dir() and any(out.iterdir()) and not force:
-        raise InputError(f"{out} is not empty; nothing was written", field="--out",
-                         allowed="a new or empty folder, or --force to replace files in it")
-    parent = out if out.is_dir() else next((p for p in out.absolute().parents if p.exists()), None)
-    if parent is None or not parent.is_dir() or not os.access(parent, os.W_OK | os.X_OK):
-        raise InputError(f"cannot create or write {out}", field="--out",
-                         allowed="a folder in a writable place")
+    def __init__(self, signum: int) -> None:
+        super().__init__(signum)
+        self.signum = signum
 
 
-def _write_outputs(out: Path, res, report: str) -> list[Path]:
+def _on_signal(signum, frame) -> None:
+    raise Terminated(signum)
+
+
+def _install_signal_handlers() -> dict:
+    """SIGTERM and SIGHUP unwind like SIGINT; SIGXFSZ is ignored so that a file-size
+    limit is an OSError naming the file, not a silent kill. Returns the old handlers."""
+    old = {}
+    if threading.current_thread() is not threading.main_thread():
+        return old
+    for name in ("SIGTERM", "SIGHUP"):
+        sig = getattr(signal, name, None)
+        if sig is not None:
+            old[sig] = signal.signal(sig, _on_signal)
+    if hasattr(signal, "SIGXFSZ"):
+        old[signal.SIGXFSZ] = signal.signal(signal.SIGXFSZ, signal.SIG_IGN)
+    return old
+
+
+def _restore_signal_handlers(old: dict) -> None:
+    for sig, handler in old.items():
+        signal.signal(sig, handler if handler is not None else signal.SIG_DFL)
+
+
+def _write_file(path: Path, content) -> None:
+    """One output file inside the temporary folder."""
     from .fileio import atomic_write_text
-    from .report import output_files, write_csv
     from .files import save_session
+    from .report import write_csv
+    from .session import Session
 
-    out.mkdir(parents=True, exist_ok=True)
-    # with --force: time series of an earlier run with other maneuvers must not linger
-    for sub in ("training", "validation"):
-        folder = out / sub
-        if folder.is_dir():
-            for old in folder.glob("*.csv"):
-                old.unlink()
-    written = []
-    for name, content in output_files(res, report).items():
-        path = out / name
-        path.parent.mkdir(parents=True, exist_ok=True)
-        if isinstance(content, str):
-            atomic_write_text(path, content)
-        else:
-            write_csv(path, content)
-        written.append(path)
-    save_session(res.session, out / "session.yaml")
-    written.append(out / "session.yaml")
-    return written
+    if isinstance(content, str):
+        atomic_write_text(path, content)
+    elif isinstance(content, Session):
+        save_session(content, path, os_errors=True)
+    else:
+        write_csv(path, content)
+
+
+def _write_outputs(folder, res, report: str) -> list[Path]:
+    from .report import output_files
+
+    files = dict(output_files(res, report))
+    files["session.yaml"] = res.session
+    return folder.write(files, _write_file)
 
 
 def run_batch(args) -> int:
     from .errors import AuvError, Cancelled, InputError, SimulationError
+    from .outdir import OutputFolder, describe_os_error
     from .pipeline import run_session
-    from .report import text_report
     from .files import load_session
+    from .report import output_names, text_report
     from .session import default_session
 
     cancel = threading.Event()
     progress = _ProgressLine(args.quiet)
+    folder = None
+    old_handlers = _install_signal_handlers()
     try:
         session = load_session(args.session) if args.session else default_session()
         if args.out is not None:
-            _check_out_dir(args.out, args.force)
+            folder = OutputFolder(args.out, args.force)
+            folder.prepare(output_names(session))
         res = run_session(session, progress=progress, cancel=cancel,
                           with_sensitivity=args.sensitivity)
         report = text_report(res, plots=not args.no_plots)
         progress.close()
         sys.stdout.write(report)
         sys.stdout.flush()
-        if args.out is not None:
-            files = _write_outputs(args.out, res, report)
+        if folder is not None:
+            files = _write_outputs(folder, res, report)
             if not args.quiet:
                 print(f"wrote {len(files)} files to {args.out}", file=sys.stderr)
         return 0
@@ -159,6 +182,11 @@ def run_batch(args) -> int:
         cancel.set()
         print("\nauvtui: interrupted", file=sys.stderr)
         return 130
+    except Terminated as exc:
+        cancel.set()
+        name = signal.Signals(exc.signum).name
+        print(f"\nauvtui: stopped by {name}; nothing half-written was left", file=sys.stderr)
+        return 128 + exc.signum
     except InputError as exc:
         _error(str(exc))
         return 2
@@ -169,13 +197,17 @@ def run_batch(args) -> int:
         _error(str(exc))
         return 1
     except OSError as exc:
-        _error(f"{getattr(exc, 'filename', '') or ''}: {exc.strerror or exc}")
+        _error(describe_os_error(exc))
         return 1
     except Exception as exc:  # noqa: BLE001 - a bug: one line, the traceback on request
         if os.environ.get("AUVTUI_DEBUG"):
             raise
         _error(f"internal error: {type(exc).__name__}: {exc} (set AUVTUI_DEBUG=1 for the traceback)")
         return 1
+    finally:
+        if folder is not None:
+            folder.release()
+        _restore_signal_handlers(old_handlers)
 
 
 def main(argv: list[str] | None = None) -> int:

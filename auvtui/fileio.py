@@ -2,29 +2,48 @@
 
 from __future__ import annotations
 
+import errno
 import os
 import tempfile
 from pathlib import Path
 
 
-def atomic_write_text(path: Path, text: str) -> None:
+def _named(exc: OSError, path: Path) -> OSError:
+    """``exc`` naming ``path`` (a failed write or fsync names no file by itself)."""
+    if getattr(exc, "filename", None):
+        return exc
+    return OSError(exc.errno or errno.EIO, exc.strerror or str(exc), str(path))
+
+
+def atomic_write_text(path: Path, text: str, mode: int | None = None) -> None:
     """Write ``text`` to ``path`` through a temporary file in the same folder,
     flushed and fsynced, then renamed over the target. If anything fails the
-    old file is untouched and the temporary file is removed."""
+    old file is untouched, the temporary file is removed and the OSError names
+    ``path``. The file keeps the permissions of the file it replaces; a new file
+    gets ``mode`` (default: 0o666 less the umask, as ``open`` would give it)."""
+    from .outdir import umask
+
     path = Path(path)
     directory = path.parent if str(path.parent) else Path(".")
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=directory)
+    try:
+        fd, tmp = tempfile.mkstemp(prefix=f".{path.name[:100]}.", suffix=".tmp", dir=directory)
+    except OSError as exc:
+        raise _named(exc, path) from None
     try:
         with os.fdopen(fd, "w", encoding="utf-8", newline="\n") as handle:
             handle.write(text)
             handle.flush()
             os.fsync(handle.fileno())
         if path.exists():
-            os.chmod(tmp, path.stat().st_mode & 0o777)
+            os.chmod(tmp, path.stat().st_mode & 0o7777)
+        else:
+            os.chmod(tmp, (0o666 & ~umask()) if mode is None else mode)
         os.replace(tmp, path)
-    except BaseException:
+    except BaseException as exc:
         try:
             os.unlink(tmp)
         except FileNotFoundError:
             pass
+        if isinstance(exc, OSError):
+            raise _named(exc, path) from None
         raise

@@ -172,10 +172,11 @@ def _rebased_vehicle(session: Session, folder: Path) -> str:
     return rel
 
 
-def save_session(session: Session, path: str | os.PathLike) -> Session:
+def save_session(session: Session, path: str | os.PathLike, *, os_errors: bool = False) -> Session:
     """Write ``session`` to ``path`` atomically; returns the session as it now
     lives in that file (vehicle path rebased, ``source`` and ``base_dir`` set),
-    which equals ``session``."""
+    which equals ``session``. A failed write is an InputError naming the file, or
+    with ``os_errors`` the OSError itself (naming the file: a full disk is no input error)."""
     path = Path(path).expanduser()
     folder = path.absolute().parent
     saved = session.replace(vehicle=_rebased_vehicle(session, folder), base_dir=folder,
@@ -194,5 +195,7 @@ def save_session(session: Session, path: str | os.PathLike) -> Session:
     try:
         atomic_write_text(path, text)
     except OSError as exc:
+        if os_errors:
+            raise
         raise InputError(f"cannot write file: {exc.strerror or exc}", source=str(path)) from None
     return saved

@@ -240,11 +240,40 @@ def results_dict(res: PipelineResult) -> dict:
     return _clean(out)
 
 
+SLUG_MAX = 60  # characters of a maneuver label kept in a CSV file name
+
+
 def _slug(text: str) -> str:
-    keep = "".join(ch if ch.isalnum() else "-" for ch in text.lower())
+    """A file-name part from a label: ASCII letters and digits, at most SLUG_MAX
+    characters (a longer label is cut and keeps a short hash of the whole)."""
+    keep = "".join(ch if ch.isascii() and ch.isalnum() else "-" for ch in text.lower())
     while "--" in keep:
         keep = keep.replace("--", "-")
-    return keep.strip("-") or "run"
+    keep = keep.strip("-") or "run"
+    if len(keep) > SLUG_MAX:
+        import hashlib
+
+        digest = hashlib.sha1(text.encode("utf-8", "surrogatepass")).hexdigest()[:8]
+        keep = keep[:SLUG_MAX - 9].rstrip("-") + "-" + digest
+    return keep
+
+
+def csv_names(training: Iterable[str], validation: Iterable[str]) -> dict[str, list[str]]:
+    """The CSV file names --out writes for maneuvers of these labels: training
+    names, and per validation maneuver its reference and identified names."""
+    names = {"training": [f"training/{k + 1:02d}-{_slug(t)}.csv" for k, t in enumerate(training)],
+             "validation": []}
+    for k, label in enumerate(validation):
+        base = f"validation/{k + 1:02d}-{_slug(label)}"
+        names["validation"] += [f"{base}-reference.csv", f"{base}-identified.csv"]
+    return names
+
+
+def output_names(session) -> list[str]:
+    """Every file name --out will write for ``session`` (known before the run)."""
+    csv = csv_names([m.label() for m in session.training], [m.label() for m in session.validation])
+    return ["results.yaml", "identified-model.yaml", "report.txt", "session.yaml",
+            *csv["training"], *csv["validation"]]
 
 
 def write_csv(path: Path, result: SimResult) -> None:
@@ -276,12 +305,11 @@ def output_files(res: PipelineResult, report_text: str) -> dict[str, str | objec
     files["identified-model.yaml"] = ("# Identified vehicle written by auvtui (prime units)\n"
                                       + yaml.safe_dump(doc, sort_keys=False, width=100))
     files["report.txt"] = report_text
-    for k, r in enumerate(res.training):
-        name = f"training/{k + 1:02d}-{_slug(r.label)}.csv"
+    csv = csv_names([r.label for r in res.training], [v.maneuver for v in res.validation])
+    for name, r in zip(csv["training"], res.training):
         files[name] = r
     for k, v in enumerate(res.validation):
-        base = f"validation/{k + 1:02d}-{_slug(v.maneuver)}"
-        files[f"{base}-reference.csv"] = v.reference
+        files[csv["validation"][2 * k]] = v.reference
         if v.identified is not None:
-            files[f"{base}-identified.csv"] = v.identified
+            files[csv["validation"][2 * k + 1]] = v.identified
     return files

@@ -67,7 +67,38 @@ def _libsvm_fit(Xs, ys, C, eps, tol, max_iter):
         if np.ndim(model.n_iter_) else int(model.n_iter_)
 
 
-def _libsvm_child(conn, Xs, ys, C, eps, tol, max_iter):  # pragma: no cover - runs in a child
+PR_SET_PDEATHSIG = 1
+
+
+def die_with_parent(parent_pid: int) -> None:
+    """In a child process: ask Linux to send SIGKILL when the parent dies
+    (``prctl(PR_SET_PDEATHSIG)``), and exit at once if it already has. Elsewhere
+    a no-op (the parent's handlers still terminate the child)."""
+    import ctypes
+    import ctypes.util
+    import os
+    import signal
+    import sys
+
+    if sys.platform.startswith("linux"):
+        try:
+            libc = ctypes.CDLL(ctypes.util.find_library("c") or "libc.so.6", use_errno=True)
+            libc.prctl(PR_SET_PDEATHSIG, int(signal.SIGKILL), 0, 0, 0)
+        except (OSError, AttributeError):
+            pass
+    if os.getppid() != parent_pid:  # the parent died before prctl took effect
+        os._exit(1)
+
+
+def _libsvm_child(conn, Xs, ys, C, eps, tol, max_iter, parent_pid=None):  # pragma: no cover - child
+    import signal
+
+    # the parent's Python handlers (SIGTERM -> unwind) must not run in the worker
+    for name in ("SIGTERM", "SIGHUP", "SIGINT"):
+        if hasattr(signal, name):
+            signal.signal(getattr(signal, name), signal.SIG_DFL)
+    if parent_pid is not None:
+        die_with_parent(parent_pid)
     try:
         conn.send(("ok", _libsvm_fit(Xs, ys, C, eps, tol, max_iter)))
     except BaseException as exc:  # noqa: BLE001 - report anything to the parent
@@ -83,25 +114,33 @@ def _libsvm_cancellable(Xs, ys, C, eps, tol, max_iter, cancel):
         return _libsvm_fit(Xs, ys, C, eps, tol, max_iter)
     ctx = mp.get_context("fork")
     parent, child = ctx.Pipe(duplex=False)
-    proc = ctx.Process(target=_libsvm_child, args=(child, Xs, ys, C, eps, tol, max_iter), daemon=True)
+    import os
+
+    proc = ctx.Process(target=_libsvm_child, args=(child, Xs, ys, C, eps, tol, max_iter, os.getpid()),
+                       daemon=True)
     proc.start()
     child.close()
+    done = False
     try:
         while True:
             if cancel.is_set():
-                proc.terminate()
                 raise Cancelled("fit cancelled")
             if parent.poll(0.05):
                 status, payload = parent.recv()
+                done = True
                 if status != "ok":
                     raise RuntimeError(f"libsvm failed: {payload}")
                 return payload
             if not proc.is_alive() and not parent.poll(0):
                 raise RuntimeError("libsvm worker exited without a result")
     finally:
+        # cancel, an error or a signal (SIGTERM unwinds through here): the worker goes too
+        if not done and proc.is_alive():
+            proc.kill()
         proc.join(timeout=1.0)
         if proc.is_alive():
             proc.kill()
+            proc.join(timeout=1.0)
         parent.close()
 
 

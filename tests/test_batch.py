@@ -172,7 +172,7 @@ def test_out_into_an_impossible_place_is_refused_before_running(tmp_path, capsys
     assert "--out" in capsys.readouterr().err
 
 
-def test_force_replaces_stale_time_series(tmp_path):
+def test_force_keeps_files_no_earlier_run_wrote(tmp_path):
     out = tmp_path / "out"
     (out / "training").mkdir(parents=True)
     (out / "training" / "99-old-run.csv").write_text("t\n0\n")
@@ -181,7 +181,9 @@ def test_force_replaces_stale_time_series(tmp_path):
     path = tmp_path / "s.yaml"
     save_session(s, path)
     assert main(["--batch", "--quiet", "--force", "--no-plots", str(path), "--out", str(out)]) == 0
-    assert [p.name for p in (out / "training").iterdir()] == ["01-zigzag-20-20-stbd.csv"]
+    # the stale CSV is in no manifest of an earlier run: it is the user's and stays
+    assert sorted(p.name for p in (out / "training").iterdir()) == ["01-zigzag-20-20-stbd.csv",
+                                                                    "99-old-run.csv"]
     model = yaml.safe_load((out / "identified-model.yaml").read_text())
     assert "Z_ds" in model["notes"]  # not excited: kept at the reference value, and said so
 
