@@ -238,14 +238,17 @@ ADDED_MASS_BY_NAME = {a.name: a for a in ADDED_MASS}
 
 
 @register_jitable
-def rigid_body_restoring(u, v, w, p, q, r, phi, theta, m, Ix, Iy, Iz, mgh):
-    """The known (not identified) terms of Eq. (2)-(6): rigid-body Coriolis and
-    centripetal forces with the centre of gravity at the origin, and the hydrostatic
-    restoring moments of a neutrally buoyant body with metacentric height h."""
-    fY = -m * u * r + m * w * p                                    # Eq. (2)
-    fZ = m * u * q - m * v * p                                     # Eq. (3)
-    fK = -mgh * np.cos(theta) * np.sin(phi) - (Iz - Iy) * q * r    # Eq. (4)
-    fM = -mgh * np.sin(theta) - (Ix - Iz) * r * p                  # Eq. (5)
+def rigid_body_restoring(u, v, w, p, q, r, phi, theta, m, Ix, Iy, Iz, mgh, mzg):
+    """The known (not identified) terms of Eq. (2)-(6), moved to the right-hand side:
+    rigid-body Coriolis and centripetal forces -C_RB(nu) nu (Fossen, centre of gravity
+    at r_G = (0, 0, z_G), ``mzg`` = m z_G; 0 puts it at the origin, as the paper does)
+    and the hydrostatic restoring moments of a neutrally buoyant body with metacentric
+    height h (``mgh`` = m g h)."""
+    fY = -m * u * r + m * w * p - mzg * q * r                      # Eq. (2)
+    fZ = m * u * q - m * v * p + mzg * (p * p + q * q)             # Eq. (3)
+    fK = -mgh * np.cos(theta) * np.sin(phi) - (Iz - Iy) * q * r \
+        + mzg * (u * r - w * p)                                    # Eq. (4)
+    fM = -mgh * np.sin(theta) - (Ix - Iz) * r * p + mzg * (v * r - w * q)  # Eq. (5)
     fN = -(Iy - Ix) * p * q                                        # Eq. (6)
     return fY, fZ, fK, fM, fN
 
@@ -297,12 +300,12 @@ def servo_rate(delta, command, max_rad, rate_rad_s, time_constant):
 
 
 @register_jitable
-def accelerations(v, w, p, q, r, phi, theta, dr, ds, db, u, C, minv, m, Ix, Iy, Iz, mgh):
+def accelerations(v, w, p, q, r, phi, theta, dr, ds, db, u, C, minv, m, Ix, Iy, Iz, mgh, mzg):
     """Eq. (1) solved for (v_dot, w_dot, p_dot, q_dot, r_dot): inverse mass matrix
     times the forces of Eq. (2)-(6)."""
     reg = regressors(u, v, w, p, q, r, dr, ds, db)
     hY, hZ, hK, hM, hN = hydrodynamic_forces(reg, C)
-    gY, gZ, gK, gM, gN = rigid_body_restoring(u, v, w, p, q, r, phi, theta, m, Ix, Iy, Iz, mgh)
+    gY, gZ, gK, gM, gN = rigid_body_restoring(u, v, w, p, q, r, phi, theta, m, Ix, Iy, Iz, mgh, mzg)
     f0, f1, f2, f3, f4 = hY + gY, hZ + gZ, hK + gK, hM + gM, hN + gN
     vd = minv[0, 0] * f0 + minv[0, 1] * f1 + minv[0, 2] * f2 + minv[0, 3] * f3 + minv[0, 4] * f4
     wd = minv[1, 0] * f0 + minv[1, 1] * f1 + minv[1, 2] * f2 + minv[1, 3] * f3 + minv[1, 4] * f4
@@ -318,14 +321,15 @@ def state_rates(x, cmd, C, minv, phys, servo):
 
     ``x`` is indexed by state (x[0] = v ...): a 1-D state, or a (14, N) array of
     N states at once. ``cmd`` holds the commanded deflections (rad) of rudder,
-    stern plane, bow plane; ``phys`` = (u, m, Ix, Iy, Iz, m g h) in SI; ``servo``
-    rows = surfaces, columns = (max rad, rate rad/s, time constant s)."""
+    stern plane, bow plane; ``phys`` = (u, m, Ix, Iy, Iz, m g h, L, m z_G) in SI;
+    ``servo`` rows = surfaces, columns = (max rad, rate rad/s, time constant s)."""
     u, m, Ix, Iy, Iz, mgh = phys[0], phys[1], phys[2], phys[3], phys[4], phys[5]
+    mzg = phys[7]
     v, w, p, q, r = x[0], x[1], x[2], x[3], x[4]
     phi, theta, psi = x[8], x[9], x[10]
     dr, ds, db = x[11], x[12], x[13]
     vd, wd, pd, qd, rd = accelerations(v, w, p, q, r, phi, theta, dr, ds, db, u, C, minv,
-                                       m, Ix, Iy, Iz, mgh)
+                                       m, Ix, Iy, Iz, mgh, mzg)
     xd, yd, zd, phid, thetad, psid = kinematics(u, v, w, p, q, r, phi, theta, psi)
     drd = servo_rate(dr, cmd[0], servo[0, 0], servo[0, 1], servo[0, 2])
     dsd = servo_rate(ds, cmd[1], servo[1, 0], servo[1, 1], servo[1, 2])
@@ -339,7 +343,7 @@ class KernelParams:
 
     C: np.ndarray       # (5, N_TERMS) SI coefficients, row = DOF
     minv: np.ndarray    # (5, 5) inverse SI mass matrix of Eq. (1)
-    phys: np.ndarray    # (6,) u, m, Ix, Iy, Iz, m g h
+    phys: np.ndarray    # (8,) u, m, Ix, Iy, Iz, m g h, L, m z_G
     servo: np.ndarray   # (3, 3) max rad, rate rad/s, time constant s
 
 

@@ -256,8 +256,9 @@ def targets(data: PrimeData, vehicle: Vehicle, speed: float | None = None) -> di
     lhs = data.acc @ M.T  # row i: sum_j M[i, j] acc_j
     U = data.U if speed is None else speed
     mgh = vehicle.m * vehicle.g * vehicle.h / U**2
+    mzg = vehicle.m * vehicle.zg_prime  # prime m' z_G' (the rates are prime, u' = 1)
     g = rigid_body_restoring(1.0, data.v, data.w, data.p, data.q, data.r, data.phi, data.theta,
-                             vehicle.m, vehicle.Ix, vehicle.Iy, vehicle.Iz, mgh)
+                             vehicle.m, vehicle.Ix, vehicle.Iy, vehicle.Iz, mgh, mzg)
     return {d: lhs[:, i] - np.asarray(g[i]) for i, d in enumerate(DOFS)}
 
 

@@ -153,7 +153,7 @@ def _inputs(record: Record) -> tuple[np.ndarray, np.ndarray]:
 
 def _params(vehicle: "Vehicle", speed: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     p = kernel_params(vehicle, speed)
-    return p.C, p.minv, np.concatenate([p.phys, [vehicle.L]]), p.servo
+    return p.C, p.minv, p.phys, p.servo
 
 
 def _status(record: Record, st: np.ndarray) -> ReplayStatus:

@@ -412,7 +412,7 @@ def simulate(vehicle: Vehicle, maneuver: Maneuver, speed: float, dt: float = DEF
     prog = maneuver.program(vehicle)
     n = check_steps(dt, prog.duration)
     params = kernel_params(vehicle, speed)
-    phys = np.concatenate([params.phys, [vehicle.L]])
+    phys = params.phys
     X = np.empty((n + 1, N_STATES))
     CMD = np.empty((n + 1, 3))
     EV = np.zeros((MAX_EVENTS, 3))
@@ -430,7 +430,7 @@ def _result(vehicle: Vehicle, maneuver: Maneuver, speed: float, dt: float, n: in
     t = np.arange(n + 1) * dt
     if acc is None:
         acc = np.empty((n + 1, 5))
-        phys = np.concatenate([params.phys, [vehicle.L]])
+        phys = params.phys
         _log_accelerations(np.ascontiguousarray(X), np.ascontiguousarray(CMD), params.C,
                            params.minv, phys, params.servo, acc)
     return SimResult(maneuver.label(), vehicle.name, float(speed), float(dt), vehicle.L, t, X, CMD,
@@ -483,7 +483,7 @@ def simulate_many(runs: Sequence[tuple], dt: float = DEFAULT_DT,
                        stack(lambda p: p.zz_dir))
         C = np.stack([p.C for p in params])
         minv = np.stack([p.minv for p in params])
-        phys = np.stack([np.concatenate([p.phys, [v.L]]) for p, (v, _, _) in zip(params, batch)])
+        phys = np.stack([p.phys for p in params])
         servo = np.stack([p.servo for p in params])
         X0 = np.stack([initial_state() for _ in batch])
         X = np.empty((R, nmax + 1, N_STATES))

@@ -55,7 +55,12 @@ class SurfaceLimits:
 @dataclass(frozen=True)
 class Vehicle:
     """A vehicle in prime units. ``coefficients`` and ``added_mass`` hold every
-    registered name (absent ones are 0.0)."""
+    registered name (absent ones are 0.0).
+
+    ``h`` (m) is the metacentric height z_G - z_B of the restoring moments; ``z_G`` (m,
+    default 0) the depth of the centre of gravity below the body origin in the
+    rigid-body terms and the mass matrix (Fossen's M_RB and C_RB with r_G = (0, 0, z_G));
+    ``Ix``, ``Iy``, ``Iz`` are about the body origin."""
 
     name: str
     L: float
@@ -71,12 +76,18 @@ class Vehicle:
     limits: Mapping[str, SurfaceLimits]
     design_speed: float
     description: str = ""
+    z_G: float = 0.0            # m, centre of gravity below the body origin (Fossen r_G = (0, 0, z_G))
     notes: str = ""
     sources: tuple = ()
     source: str = "<memory>"
     given: frozenset = field(default_factory=frozenset)
 
     # ---- derived quantities -------------------------------------------------
+    @property
+    def zg_prime(self) -> float:
+        """z_G / L: the centre of gravity below the body origin, prime."""
+        return self.z_G / self.L
+
     def scale(self, n: int) -> float:
         """0.5 rho L^n: the factor from prime to SI for a term of L-power n."""
         return 0.5 * self.rho * self.L ** n
@@ -123,6 +134,8 @@ class Vehicle:
         out["geometry"] = {"L": self.L, "rho": self.rho, "g": self.g, "m_prime": self.m,
                            "Ix_prime": self.Ix, "Iy_prime": self.Iy, "Iz_prime": self.Iz,
                            "h": self.h}
+        if self.z_G:
+            out["geometry"]["z_G"] = self.z_G
         out["design_speed_m_s"] = self.design_speed
         out["control_limits"] = {s: {"max_deg": lim.max_deg, "rate_deg_s": lim.rate_deg_s,
                                      "time_constant_s": lim.time_constant_s}
@@ -160,6 +173,9 @@ def mass_matrix_prime(vehicle: Vehicle) -> np.ndarray:
     Prime units make every entry comparable: the matrix of dimensional
     accelerations scaled v_dot L/U^2, p_dot L^2/U^2 maps to prime forces."""
     M = np.diag([vehicle.m, vehicle.m, vehicle.Ix, vehicle.Iy, vehicle.Iz]).astype(float)
+    # Fossen's M_RB with r_G = (0, 0, z_G): -m z_G at (Y, p_dot) and (K, v_dot)
+    M[0, 2] -= vehicle.m * vehicle.zg_prime
+    M[2, 0] -= vehicle.m * vehicle.zg_prime
     for a in ADDED_MASS:
         M[a.row, a.col] -= vehicle.added_mass[a.name]
     return M
@@ -169,6 +185,8 @@ def mass_matrix_si(vehicle: Vehicle) -> np.ndarray:
     """Eq. (1) mass matrix in SI."""
     M = np.diag([vehicle.mass_kg, vehicle.mass_kg, vehicle.Ix * vehicle.scale(5),
                  vehicle.Iy * vehicle.scale(5), vehicle.Iz * vehicle.scale(5)])
+    M[0, 2] -= vehicle.mass_kg * vehicle.z_G
+    M[2, 0] -= vehicle.mass_kg * vehicle.z_G
     for a in ADDED_MASS:
         M[a.row, a.col] -= vehicle.added_mass[a.name] * vehicle.scale(a.length_power)
     return M
@@ -186,7 +204,7 @@ def kernel_params(vehicle: Vehicle, speed: float) -> KernelParams:
     s5 = vehicle.scale(5)
     m = vehicle.mass_kg
     phys = np.array([speed, m, vehicle.Ix * s5, vehicle.Iy * s5, vehicle.Iz * s5,
-                     m * vehicle.g * vehicle.h])
+                     m * vehicle.g * vehicle.h, vehicle.L, m * vehicle.z_G])
     servo = np.array([[np.radians(vehicle.limits[s].max_deg), np.radians(vehicle.limits[s].rate_deg_s),
                        vehicle.limits[s].time_constant_s] for s in SURFACES])
     return KernelParams(coefficient_matrix_si(vehicle), np.linalg.inv(mass_matrix_si(vehicle)),
@@ -219,7 +237,7 @@ def vehicle_from_dict(data: Any, source: str = "<memory>") -> Vehicle:
                          allowed=" or ".join(UNITS))
 
     geo = checks.mapping(data["geometry"], "geometry")
-    allowed_geo = _GEOMETRY_REQUIRED + ("g",) + tuple(k for pair in _GEOMETRY_PAIRS for k in pair)
+    allowed_geo = _GEOMETRY_REQUIRED + ("g", "z_G") + tuple(k for pair in _GEOMETRY_PAIRS for k in pair)
     checks.check_keys(geo, allowed_geo, "geometry")
     for key in _GEOMETRY_REQUIRED:
         if key not in geo:
@@ -228,6 +246,8 @@ def vehicle_from_dict(data: Any, source: str = "<memory>") -> Vehicle:
     rho = checks.number(geo["rho"], "geometry.rho", lo=500.0, hi=2000.0,
                         allowed="a density of 500 to 2000 kg/m^3")
     g = checks.number(geo.get("g", 9.81), "geometry.g", lo=1.0, hi=30.0, allowed="1 to 30 m/s^2")
+    z_G = checks.number(geo.get("z_G", 0.0), "geometry.z_G", lo=-0.5 * L, hi=0.5 * L,
+                        allowed=f"a centre-of-gravity depth within +-L/2 = +-{0.5 * L:g} m")
     h = checks.number(geo["h"], "geometry.h", lo=-0.5 * L, hi=0.5 * L,
                       allowed=f"a metacentric height within +-L/2 = +-{0.5 * L:g} m")
     inertial = {}
@@ -286,7 +306,9 @@ def vehicle_from_dict(data: Any, source: str = "<memory>") -> Vehicle:
     coefficients, given_c = read_block("coefficients", TERM_BY_NAME)
     added_mass, given_a = read_block("added_mass", ADDED_MASS_BY_NAME)
 
-    sources = data.get("sources") or ()
+    sources = data.get("sources")
+    if sources is None:
+        sources = []  # optional: a vehicle may name no sources
     if not isinstance(sources, list):
         raise InputError("expected a list", field="sources", allowed="a list of citations")
     for key in ("description", "notes"):
@@ -295,7 +317,7 @@ def vehicle_from_dict(data: Any, source: str = "<memory>") -> Vehicle:
                              allowed="a string")
 
     vehicle = Vehicle(
-        name=name.strip(), L=L, rho=rho, g=g, h=h, m=inertial["mass"], Ix=inertial["Ix"],
+        name=name.strip(), L=L, rho=rho, g=g, h=h, z_G=z_G, m=inertial["mass"], Ix=inertial["Ix"],
         Iy=inertial["Iy"], Iz=inertial["Iz"], coefficients=coefficients, added_mass=added_mass,
         limits=limits, design_speed=speed, description=str(data.get("description") or "").strip(),
         notes=str(data.get("notes") or "").strip(), sources=tuple(sources), source=source,

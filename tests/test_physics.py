@@ -14,12 +14,13 @@ that these tests fail.
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
 
 from auvtui.dynamics import N_TERMS, KernelParams, rates_many, rigid_body_restoring
-from auvtui.files import load_vehicle
+from auvtui.files import load_vehicle, models_dir
 from auvtui.vehicle import kernel_params, mass_matrix_prime, mass_matrix_si
 
 
@@ -90,16 +91,28 @@ STATES = [
 BODY = dict(m=5443.4, Ix=2038.0, Iy=13587.0, Iz=11000.0)
 
 
+@pytest.mark.parametrize("z_G", [0.0, 0.08])
 @pytest.mark.parametrize("nu", STATES)
-def test_rigid_body_forces_are_fossens_C_RB_nu(nu):
+def test_rigid_body_forces_are_fossens_C_RB_nu(nu, z_G):
     nu = np.array(nu)
     m, Ix, Iy, Iz = BODY["m"], BODY["Ix"], BODY["Iy"], BODY["Iz"]
-    expected = -(C_RB(M_RB(m, Ix, Iy, Iz), nu) @ nu)[1:]   # moved to the right-hand side
+    expected = -(C_RB(M_RB(m, Ix, Iy, Iz, z_G), nu) @ nu)[1:]   # moved to the right-hand side
     # the two textbook forms agree with each other
-    np.testing.assert_allclose(-fossen_components(m, Ix, Iy, Iz, nu), expected, rtol=1e-12)
+    np.testing.assert_allclose(-fossen_components(m, Ix, Iy, Iz, nu, z_G), expected, rtol=1e-12)
     u, v, w, p, q, r = nu
-    got = rigid_body_restoring(u, v, w, p, q, r, 0.0, 0.0, m, Ix, Iy, Iz, 1234.0)
+    got = rigid_body_restoring(u, v, w, p, q, r, 0.0, 0.0, m, Ix, Iy, Iz, 1234.0, m * z_G)
     np.testing.assert_allclose(got, expected, rtol=1e-12, atol=1e-12)
+
+
+def test_z_G_terms_by_hand():
+    # one state, the z_G terms of Fossen's rigid-body equations worked out by hand:
+    # m z_G = 100 kg m, (u, v, w, p, q, r) = (2, 0.3, -0.2, 0.05, -0.04, 0.12)
+    # Y: -m z_G q r = -100 (-0.04)(0.12) = 0.48; Z: m z_G (p^2 + q^2) = 100 (0.0025 + 0.0016) = 0.41
+    # K: m z_G (u r - w p) = 100 (0.24 + 0.01) = 25; M: m z_G (v r - w q) = 100 (0.036 - 0.008) = 2.8
+    nu = (2.0, 0.3, -0.2, 0.05, -0.04, 0.12)
+    base = np.array(rigid_body_restoring(*nu, 0.0, 0.0, 1000.0, 10.0, 20.0, 30.0, 0.0, 0.0))
+    with_zg = np.array(rigid_body_restoring(*nu, 0.0, 0.0, 1000.0, 10.0, 20.0, 30.0, 0.0, 100.0))
+    np.testing.assert_allclose(with_zg - base, [0.48, 0.41, 25.0, 2.8, 0.0], rtol=1e-12, atol=1e-12)
 
 
 def test_npsauv2_mass_matrix_of_eq_1_from_its_table():
@@ -112,6 +125,31 @@ def test_npsauv2_mass_matrix_of_eq_1_from_its_table():
     typed_si = typed * half_rho * 5.3 ** NPS_SI_POWER
     np.testing.assert_allclose(mass_matrix_si(nps), typed_si, rtol=1e-12)
     np.testing.assert_allclose(kernel_params(nps, 3.0).minv @ typed_si, np.eye(5), atol=1e-9)
+
+
+def _with_z_G(tmp_path, z_G):
+    text = (Path(models_dir()) / "npsauv2.yaml").read_text()
+    assert text.count("  h: 0.061") == 1
+    path = tmp_path / "nps-zg.yaml"
+    path.write_text(text.replace("  h: 0.061", f"  h: 0.061\n  z_G: {z_G}"))
+    return load_vehicle(str(path))
+
+
+def test_z_G_in_the_mass_matrix(tmp_path):
+    # Fossen's M_RB with r_G = (0, 0, z_G): -m z_G at (Y, p_dot) and (K, v_dot); in prime
+    # m' z_G / L = 0.0713426 x 0.05 / 5.3
+    nps = _with_z_G(tmp_path, 0.05)
+    assert nps.z_G == 0.05
+    typed = NPS_M_PRIME.copy()
+    typed[0, 2] -= 0.0713426 * 0.05 / 5.3
+    typed[2, 0] -= 0.0713426 * 0.05 / 5.3
+    np.testing.assert_allclose(mass_matrix_prime(nps), typed, rtol=1e-12, atol=1e-15)
+    typed_si = typed * 0.5 * 1025.0 * 5.3 ** NPS_SI_POWER
+    np.testing.assert_allclose(mass_matrix_si(nps), typed_si, rtol=1e-12)
+    # a file without z_G is the paper's body (z_G = 0) and a saved one keeps it
+    assert load_vehicle("npsauv2").z_G == 0.0
+    assert "z_G" not in load_vehicle("npsauv2").to_dict()["geometry"]
+    assert nps.to_dict()["geometry"]["z_G"] == 0.05
 
 
 ATTITUDES = [(math.radians(20.0), math.radians(10.0)), (math.radians(-35.0), math.radians(-25.0))]
@@ -131,15 +169,16 @@ def test_restoring_forces_at_a_rolled_and_pitched_attitude(phi, theta):
         assert M == pytest.approx(-3257.37 * 0.173648, rel=1e-5)
     m, Ix, Iy, Iz = BODY["m"], BODY["Ix"], BODY["Iy"], BODY["Iz"]
     got = rigid_body_restoring(0.0, 0.0, 0.0, 0.0, 0.0, 0.0, phi, theta, m, Ix, Iy, Iz,
-                               m * 9.81 * (z_G - z_B))
+                               m * 9.81 * (z_G - z_B), m * z_G)
     np.testing.assert_allclose(got, [0.0, 0.0, K, M, 0.0], rtol=1e-12, atol=1e-9)
 
 
+@pytest.mark.parametrize("z_G", [0.0, 0.05])
 @pytest.mark.parametrize("nu", STATES)
-def test_accelerations_solve_eq_1_with_the_textbook_terms(nu):
+def test_accelerations_solve_eq_1_with_the_textbook_terms(nu, z_G, tmp_path):
     """The whole right-hand side with every hydrodynamic coefficient 0: the typed mass
     matrix times the model's accelerations equals C_RB nu and g(eta) moved right."""
-    nps = load_vehicle("npsauv2")
+    nps = _with_z_G(tmp_path, z_G)
     u, v, w, p, q, r = nu
     phi, theta = math.radians(12.0), math.radians(-8.0)
     params = kernel_params(nps, u)
@@ -150,9 +189,33 @@ def test_accelerations_solve_eq_1_with_the_textbook_terms(nu):
     s3, s5 = 0.5 * 1025.0 * 5.3 ** 3, 0.5 * 1025.0 * 5.3 ** 5
     m, Ix, Iy, Iz = 0.0713426 * s3, 0.000950891 * s5, 0.00633943 * s5, 0.00633943 * s5
     nu6 = np.array(nu)
-    forces = -(C_RB(M_RB(m, Ix, Iy, Iz), nu6) @ nu6)[1:]
+    forces = -(C_RB(M_RB(m, Ix, Iy, Iz, z_G), nu6) @ nu6)[1:]
     W = m * 9.81
     forces[2] += -W * 0.061 * math.cos(theta) * math.sin(phi)
     forces[3] += -W * 0.061 * math.sin(theta)
-    typed_si = NPS_M_PRIME * 0.5 * 1025.0 * 5.3 ** NPS_SI_POWER
+    typed = NPS_M_PRIME.copy()
+    typed[0, 2] -= 0.0713426 * z_G / 5.3
+    typed[2, 0] -= 0.0713426 * z_G / 5.3
+    typed_si = typed * 0.5 * 1025.0 * 5.3 ** NPS_SI_POWER
     np.testing.assert_allclose(typed_si @ acc, forces, rtol=1e-9)
+
+
+def test_identification_moves_the_z_G_terms_to_the_left(tmp_path):
+    """Eq. (7) with z_G: a run of a vehicle whose centre of gravity is 0.15 m below the
+    origin identifies every excited coefficient exactly when the targets know z_G, and
+    not when they leave it out (so the z_G terms really are on the left)."""
+    from auvtui.identify import IdentifyOptions, identify
+    from auvtui.maneuvers import Zigzag
+    from auvtui.simulate import simulate, speed_m_s
+
+    heavy = _with_z_G(tmp_path, 0.15)
+    runs = [simulate(heavy, Zigzag(amplitude_deg=20, duration_s=60), speed_m_s(6.0), 0.02)]
+    options = IdentifyOptions(derivatives="measured", solver="ols", dofs=("Y", "K", "N"))
+
+    def worst(vehicle):
+        res = identify(runs, vehicle, options, reference=heavy)
+        return max(abs(c.error_pct) for c in res.coefficients.values()
+                   if c.excited and c.reference and c.dof == "K")
+
+    assert worst(heavy) < 1e-4          # 1e-6 relative: the model of the data
+    assert worst(load_vehicle("npsauv2")) > 1.0   # without z_G the roll equation is off

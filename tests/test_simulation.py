@@ -126,7 +126,7 @@ def test_vectorized_rhs_equals_compiled(nps, U6):
     params = kernel_params(nps, U6)
     many = rates_many(states, cmds, params)
     out = np.empty(N_STATES)
-    phys = np.concatenate([params.phys, [nps.L]])
+    phys = params.phys
     for k in range(50):
         _rhs(states[k], cmds[k], params.C, params.minv, phys, params.servo, out)
         np.testing.assert_allclose(many[k], out, rtol=1e-13, atol=1e-15)

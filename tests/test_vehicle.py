@@ -142,3 +142,22 @@ def test_every_subpackage_is_installed():
     listed = set(tomllib.loads((root / "pyproject.toml").read_text())["tool"]["setuptools"]["packages"])
     found = {".".join(p.parent.relative_to(root).parts) for p in (root / "auvtui").rglob("__init__.py")}
     assert found <= listed, found - listed
+
+
+def test_optional_keys_may_be_left_out(tmp_path):
+    def strip(d):
+        for key in ("description", "sources", "notes"):
+            d.pop(key)
+        d["geometry"].pop("g")
+
+    v = load_vehicle(str(write(tmp_path, strip)))
+    full = load_vehicle("npsauv2")
+    assert v.sources == () and v.description == "" and v.notes == "" and v.g == 9.81
+    assert v.z_G == 0.0 and v.coefficients == full.coefficients
+    assert "sources" not in v.to_dict() and "z_G" not in v.to_dict()["geometry"]
+
+
+@pytest.mark.parametrize("z_G, words", [(3.0, "too large"), ("deep", "expected a number")])
+def test_bad_z_G_is_refused(tmp_path, z_G, words):
+    with pytest.raises(InputError, match=rf"geometry\.z_G: .*{words}"):
+        load_vehicle(str(write(tmp_path, lambda d: d["geometry"].update(z_G=z_G))))
