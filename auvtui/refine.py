@@ -1,0 +1,547 @@
+"""Output-error refinement of identified coefficients (the prediction-error method).
+
+Equation error (Eq. 7-9) regresses differentiated, noisy states on noisy
+regressors; with realistic sensor noise its estimates are biased. The output-error
+method (Morelli and Klein, *Aircraft System Identification*; MATLAB's
+``nlgreyest``) instead adjusts the coefficients theta until the model, flown on
+the record's own inputs (:func:`auvtui.replay.replay_many`: the logged surge u(t)
+and deflections), reproduces the measured outputs::
+
+    minimise  sum over records, windows w, channels c, samples k of
+              ((y_c,k - y_sim_c,k(theta)) / sigma_c)^2          c in psi r v p phi theta q w
+
+* theta: the *free* coefficients (prime units), started at the equation-error
+  estimate; every other coefficient stays at the prior (the session's vehicle);
+  bounds theta0 +- ``bound_factor`` x max(|theta0|, |prior|, floor), signs free;
+* multiple shooting: each record is cut into windows of ``window_s`` seconds, each
+  flown from its own smoothed measured state, so a long record's cost stays
+  well-shaped and one bad stretch cannot throw the whole fit;
+* sigma_c: given (the measurement preset), or estimated from the data (scaled MAD
+  of second differences, which a smooth signal hardly feeds at these rates);
+* solver: ``scipy.optimize.least_squares(method="trf", x_scale="jac")``; the
+  Jacobian is one batch of p forward-perturbed coefficient sets per evaluation
+  (the nominal run is shared with the residual evaluation), flown in parallel;
+* uncertainty: :func:`auvtui.uncertainty.sandwich` on the final weighted
+  Jacobian and residuals, per (window, channel) block: the white-residual
+  Cramer-Rao bound corrected for the residuals' colour;
+* free coefficients whose 95 % interval includes zero or is wider than the value
+  are then put back at the prior and the rest refitted once (``prune``): their
+  estimate and interval are still reported.
+
+It sees only :class:`~auvtui.record.Record` objects, so simulated and logged
+training data are treated alike. ``progress(fraction, message)`` is called and
+``cancel`` (a ``threading.Event``) checked at every model evaluation.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+from typing import Callable, Mapping, Sequence
+
+import numba
+import numpy as np
+from scipy.optimize import least_squares
+from scipy.signal import savgol_filter
+
+from .errors import Cancelled, InputError
+from .record import RECORD_INDEX, Record
+from .dynamics import DOFS, TERM_BY_NAME
+from .replay import _CACHE, _params, _replay
+from .uncertainty import Uncertainty, ci95, interval_verdict, sandwich
+
+Progress = Callable[[float, str], None]
+#: output channels compared, in this order
+CHANNELS: tuple[str, ...] = ("psi", "r", "v", "p", "phi", "theta", "q", "w")
+REFINE_METHODS = ("none", "output-error")
+DIVERGED_RESIDUAL = 1e3   # weighted residual given to samples after a divergence
+
+
+@dataclass(frozen=True)
+class RefineOptions:
+    """Settings of the output-error fit (the defaults serve 5 Hz .. 100 Hz records)."""
+
+    window_s: float = 30.0          # multiple-shooting window length
+    smooth_s: float = 0.5           # savgol window for the window start states
+    bound_factor: float = 4.0
+    max_nfev: int = 40
+    ftol: float = 1e-6
+    xtol: float = 1e-6
+    gtol: float = 1e-8
+    rel_step: float = 1e-6          # forward-difference step, relative
+    block_s: float = 0.1            # residual rows are block means over about this (s)
+    passes: int = 2                 # fits, each after re-estimating the window start states
+    prune: bool = True              # refit once with the uninformative coefficients at the prior
+    channels: tuple[str, ...] = CHANNELS
+
+
+@dataclass
+class Window:
+    record: Record
+    x0: np.ndarray
+    y: np.ndarray                  # (m, n_channels) measured outputs (NaN: absent)
+    weight: np.ndarray             # (n_channels,) 1 / sigma_c
+    label: str
+
+
+@dataclass
+class RefineResult:
+    """What the refinement did. ``values``: every free coefficient's estimate
+    (prime); ``model_values``: the coefficients the refined model uses (pruned
+    ones back at the prior); ``stderr`` / ``ci95`` per free coefficient."""
+
+    free: tuple[str, ...]
+    start: dict[str, float]
+    values: dict[str, float]
+    model_values: dict[str, float]
+    stderr: dict[str, float]
+    stderr_white: dict[str, float]
+    ci95: dict[str, tuple[float, float]]
+    verdict: dict[str, str]
+    pruned: tuple[str, ...]
+    sigmas: dict[str, float]
+    sigma_source: dict[str, str]
+    cost_start: float
+    cost: float
+    n_residuals: int
+    n_windows: int
+    nfev: int
+    njev: int
+    max_lag: int
+    status: str
+    seconds: float
+    residual_rms: dict[str, float] = field(default_factory=dict)
+
+    @property
+    def normalized_cost(self) -> float:
+        """cost / (N/2): about 1 at the noise floor when sigma_c are right."""
+        return self.cost / (0.5 * self.n_residuals) if self.n_residuals else math.nan
+
+
+# ---- data preparation --------------------------------------------------------------------
+
+def estimate_sigma(y: np.ndarray) -> float:
+    """White-noise standard deviation of a sampled signal: 1.4826 MAD of the second
+    differences / sqrt(6) (noise of variance s^2 gives second differences of
+    variance 6 s^2; a smooth signal adds only its curvature x dt^2)."""
+    y = np.asarray(y, float)
+    y = y[np.isfinite(y)]
+    if len(y) < 5:
+        return math.nan
+    d2 = y[2:] - 2.0 * y[1:-1] + y[:-2]
+    mad = np.median(np.abs(d2 - np.median(d2)))
+    return float(1.4826 * mad / math.sqrt(6.0))
+
+
+def channel_sigmas(records: Sequence[Record], channels: Sequence[str],
+                   given: Mapping[str, float] | None = None) -> tuple[dict[str, float], dict[str, str]]:
+    """sigma_c per channel: ``given[c]`` when > 0, else estimated from all records
+    (median over records), floored at 1e-6 of the channel's RMS (noise-free data)."""
+    given = dict(given or {})
+    sig: dict[str, float] = {}
+    src: dict[str, str] = {}
+    for c in channels:
+        if given.get(c, 0.0) > 0.0:
+            sig[c] = float(given[c])
+            src[c] = "given"
+            continue
+        ests = [estimate_sigma(r[c]) for r in records if r.has(c)]
+        ests = [e for e in ests if math.isfinite(e)]
+        rms = [float(np.sqrt(np.nanmean(np.asarray(r[c], float) ** 2))) for r in records if r.has(c)]
+        floor = 1e-6 * max([x for x in rms if math.isfinite(x)] + [1e-6])
+        sig[c] = max(float(np.median(ests)) if ests else floor, floor)
+        src[c] = "estimated"
+    return sig, src
+
+
+def _smoothed_states(record: Record, smooth_s: float) -> np.ndarray:
+    """The record's states smoothed (savgol, order 3) for window start states; NaN -> 0."""
+    X = np.array(record.states, dtype=float)
+    win = int(round(smooth_s / record.dt)) | 1
+    if win >= 5 and record.n > win:
+        ok = np.all(np.isfinite(X), axis=0)
+        X[:, ok] = savgol_filter(X[:, ok], win, 3, axis=0, mode="interp")
+    X[~np.isfinite(X)] = 0.0
+    return X
+
+
+def make_windows(records: Sequence[Record], sigmas: Mapping[str, float], options: RefineOptions
+                 ) -> list[Window]:
+    """Cut each record into shooting windows of about ``window_s`` (the last one
+    takes a short tail), each with its smoothed start state."""
+    out: list[Window] = []
+    weight = np.array([1.0 / sigmas[c] for c in options.channels])
+    cols = [RECORD_INDEX[c] for c in options.channels]
+    for rec in records:
+        n = rec.n
+        m = max(int(round(options.window_s / rec.dt)), 10)
+        starts = list(range(0, max(n - 1, 1), m))
+        if len(starts) > 1 and n - starts[-1] < m // 2:
+            starts.pop()
+        smooth = _smoothed_states(rec, options.smooth_s)
+        Y = np.array(rec.states[:, cols], dtype=float)
+        for j, c in enumerate(options.channels):
+            if not rec.has(c):
+                Y[:, j] = np.nan
+        for k, s in enumerate(starts):
+            e = starts[k + 1] + 1 if k + 1 < len(starts) else n
+            if e - s < 3:
+                continue
+            sub = rec.slice(s, e, label=f"{rec.label} [{rec.t[s]:.1f}, {rec.t[e - 1]:.1f}] s")
+            out.append(Window(sub, smooth[s].copy(), Y[s:e], weight, sub.label))
+    if not out:
+        raise InputError("no training record is long enough for output-error refinement",
+                         field="identification.refine", allowed="records of at least 3 samples")
+    return out
+
+
+# ---- the fit -------------------------------------------------------------------------
+
+#: the states whose window-start values are estimated along (x, y, z feed no output)
+START_STATES: tuple[str, ...] = ("v", "w", "p", "q", "r", "phi", "theta", "psi")
+
+
+@numba.njit(cache=_CACHE, parallel=True)
+def _fly_jobs(job_win, job_par, X0, off, dts, urefs, U, D, C, minv, phys, servo, out_off, X):
+    """Replay job j: window ``job_win[j]`` (samples off[w]:off[w+1] of U, D) with
+    coefficient set ``job_par[j]`` from ``X0[j]`` into X[out_off[j]:...]. One
+    parallel call for every (window, coefficient set, start state) of an evaluation."""
+    for j in numba.prange(job_win.shape[0]):
+        w = job_win[j]
+        a, b = off[w], off[w + 1]
+        p = job_par[j]
+        o = out_off[j]
+        _replay(X0[j], dts[w], U[a:b], D[a:b], C[p], minv[p], phys[p], servo[p], urefs[w],
+                X[o:o + (b - a)])
+
+
+class _Grid:
+    """The windows' inputs concatenated (optionally every ``step``-th sample), for _fly_jobs."""
+
+    def __init__(self, windows: Sequence[Window], step: int = 1):
+        self.step = step
+        idx = [np.arange(0, w.y.shape[0], step) for w in windows]
+        self.idx = idx
+        self.lengths = np.array([len(i) for i in idx], dtype=np.int64)
+        self.off = np.concatenate([[0], np.cumsum(self.lengths)]).astype(np.int64)
+        self.U = np.ascontiguousarray(np.concatenate([w.record.u[i] for w, i in zip(windows, idx)]))
+        self.D = np.ascontiguousarray(np.concatenate(
+            [np.nan_to_num(w.record.deflections[i], nan=0.0) for w, i in zip(windows, idx)]))
+        self.dts = np.array([w.record.dt * step for w in windows])
+        self.urefs = np.array([float(np.mean(w.record.u)) for w in windows])
+
+
+class _Problem:
+    """Output-error residuals and their Jacobian over all shooting windows.
+
+    Residual rows are *block means*: each window's samples are taken in blocks of
+    ``block`` consecutive samples (about ``block_s`` seconds) and a row is
+    sqrt(n_b) x mean over the block of (y - y_sim) / sigma_c. For white noise a row
+    is again N(0, 1), and the information lost is only the signal's variation
+    inside a block, which the vehicle's slow dynamics hardly have at 0.1 s; the
+    fit then works on 5x fewer rows at 50 Hz (none are merged at 10 Hz).
+    The Jacobian's replays run on the coarse grid of every ``block``-th sample
+    and are interpolated to the block centres.
+
+    Window start states: the smoothed measured state ``x0`` plus a correction that
+    is eliminated by linear least squares (variable projection): with S_w the
+    sensitivity of window w's rows to its 8 start states, the residual used is
+    (I - Q_w Q_w^T) r_w (Q_w an orthonormal basis of S_w), i.e. the cost minimised
+    over the start states to first order; the Jacobian is projected alike."""
+
+    def __init__(self, prior, free: Sequence[str], windows: Sequence[Window], options: RefineOptions,
+                 progress: Progress | None, cancel, frac: tuple[float, float], title: str,
+                 block: int = 1):
+        self.prior = prior
+        self.free = tuple(free)
+        self.windows = windows
+        self.options = options
+        self.progress = progress
+        self.cancel = cancel
+        self.frac = frac
+        self.title = title
+        self.nfev = 0
+        self.njev = 0
+        self._cache: tuple[bytes, np.ndarray] | None = None
+        self.cols = np.array([RECORD_INDEX[c] for c in options.channels])
+        self.block = block
+        self.fine = _Grid(windows, 1)
+        self.coarse = _Grid(windows, block) if block > 1 else self.fine
+        nch = len(options.channels)
+        Y = np.concatenate([w.y for w in windows])                      # (Nf, C)
+        finite = np.isfinite(Y)
+        self.ymeas = np.where(finite, Y, 0.0)
+        self.finite = finite
+        self.weight = windows[0].weight
+        starts, centre_i0, centre_a, row_off = [], [], [], [0]
+        for w, win in enumerate(windows):
+            m = win.y.shape[0]
+            fa = int(self.fine.off[w])
+            ca = int(self.coarse.off[w])
+            n_c = int(self.coarse.lengths[w])
+            bs = np.arange(0, m, block)
+            nb = np.minimum(bs + block, m) - bs
+            starts.append(fa + bs)
+            pos = (bs + 0.5 * (nb - 1)) / block
+            i0 = np.minimum(np.floor(pos).astype(np.int64), n_c - 2)
+            centre_i0.append(ca + i0)
+            centre_a.append(pos - i0)
+            row_off.append(row_off[-1] + len(bs) * nch)
+        self.starts = np.concatenate(starts)
+        self.c_i0 = np.concatenate(centre_i0)
+        self.c_a = np.concatenate(centre_a)[:, None]
+        self.row_off = np.array(row_off)
+        self.count = np.add.reduceat(finite.astype(float), self.starts, axis=0)   # (Nb, C)
+        self.rootn = np.sqrt(self.count)
+        self.rows = int(self.row_off[-1])
+        self.n_samples = int(finite.sum())
+        C0, self.minv, self.phys, self.servo = _params(prior, 1.0)
+        self.C0 = C0.copy()
+        self.slot = []
+        self.unit = np.zeros(len(self.free))
+        for j, name in enumerate(self.free):
+            term = TERM_BY_NAME[name]
+            self.slot.append((DOFS.index(term.dof), term.index))
+            self.unit[j] = prior.scale(term.length_power)
+            self.C0[DOFS.index(term.dof), term.index] = 0.0
+        self.x0 = np.stack([w.x0 for w in windows])
+        self.Q: list[np.ndarray] | None = None
+        self.scale = np.ones(len(self.free))
+
+    # -- coefficient sets and replays --
+    def _C(self, thetas: np.ndarray) -> np.ndarray:
+        C = np.repeat(self.C0[None], len(thetas), axis=0)
+        for j, (d, k) in enumerate(self.slot):
+            C[:, d, k] = thetas[:, j] * self.unit[j]
+        return C
+
+    def _fly(self, grid: _Grid, thetas: np.ndarray, x0s: np.ndarray | None = None) -> np.ndarray:
+        """Output channels (P, samples, C) of every coefficient set on every window of
+        ``grid``; ``x0s`` (K, W, 11) gives K start-state variants flown with set 0."""
+        thetas = np.atleast_2d(thetas)
+        P = len(thetas)
+        W = len(self.windows)
+        C = self._C(thetas)
+        minv = np.repeat(self.minv[None], P, axis=0)
+        phys = np.repeat(self.phys[None], P, axis=0)
+        servo = np.repeat(self.servo[None], P, axis=0)
+        if x0s is None:
+            job_win = np.tile(np.arange(W), P)
+            job_par = np.repeat(np.arange(P), W)
+            X0 = np.tile(self.x0, (P, 1))
+        else:
+            K = len(x0s)
+            job_win = np.tile(np.arange(W), K)
+            job_par = np.zeros(K * W, dtype=np.int64)
+            X0 = x0s.reshape(K * W, -1)
+        lengths = grid.lengths[job_win]
+        out_off = np.concatenate([[0], np.cumsum(lengths)[:-1]]).astype(np.int64)
+        X = np.empty((int(lengths.sum()), 11))
+        _fly_jobs(job_win.astype(np.int64), job_par.astype(np.int64), np.ascontiguousarray(X0),
+                  grid.off, grid.dts, grid.urefs, grid.U, grid.D, np.ascontiguousarray(C), minv,
+                  phys, servo, out_off, X)
+        return X[:, self.cols].reshape(len(job_win) // W, -1, len(self.cols))
+
+    def _rows(self, sim: np.ndarray) -> np.ndarray:
+        """Block-mean weighted residual rows (P, rows) from fine-grid outputs (P, Nf, C)."""
+        e = np.where(self.finite[None], self.ymeas[None] - sim, 0.0)
+        e = np.where(np.isfinite(e), e, DIVERGED_RESIDUAL * self.weight ** -1)
+        sums = np.add.reduceat(e, self.starts, axis=1)                   # (P, Nb, C)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            r = np.where(self.count > 0, sums / np.maximum(self.rootn, 1e-300), 0.0) * self.weight
+        return r.reshape(r.shape[0], -1)
+
+    def _drows(self, dsim: np.ndarray) -> np.ndarray:
+        """Rows of d(residual) from coarse-grid output changes (P, Nc, C): minus the
+        change at the block centre, times sqrt(n_b) / sigma_c."""
+        a = self.c_a[None]
+        centre = (1.0 - a) * dsim[:, self.c_i0] + a * dsim[:, self.c_i0 + 1]
+        d = -centre * self.rootn[None] * self.weight
+        d = np.where(np.isfinite(d), d, 0.0)
+        return d.reshape(d.shape[0], -1)
+
+    def _project(self, r: np.ndarray) -> np.ndarray:
+        """(I - Q Q^T) per window on the last axis of r (rows)."""
+        if self.Q is None:
+            return r
+        out = r.copy()
+        for w, Q in enumerate(self.Q):
+            a, b = self.row_off[w], self.row_off[w + 1]
+            seg = out[..., a:b]
+            out[..., a:b] = seg - (seg @ Q) @ Q.T
+        return out
+
+    def _tick(self, what: str) -> None:
+        if self.cancel is not None and self.cancel.is_set():
+            raise Cancelled("refinement cancelled")
+        if self.progress is not None:
+            lo, hi = self.frac
+            f = min(1.0, (self.nfev + self.njev) / max(2 * self.options.max_nfev, 1))
+            self.progress(lo + (hi - lo) * f, f"{self.title}: {what}")
+
+    def raw_residuals(self, theta: np.ndarray) -> np.ndarray:
+        return self._rows(self._fly(self.fine, np.asarray(theta, float)[None]))[0]
+
+    # -- start states --
+    def start_sensitivity(self, theta: np.ndarray) -> None:
+        """S_w at ``theta``; the window starts updated by the linear least-squares
+        correction; the projections Q_w for the fit."""
+        self._tick("start-state sensitivities")
+        idx = [RECORD_INDEX[s] for s in START_STATES]
+        h = 1e-6
+        base_sim = self._fly(self.fine, theta[None])
+        base = self._rows(base_sim)[0]
+        variants = np.repeat(self.x0[None], len(idx), axis=0)
+        for i, k in enumerate(idx):
+            variants[i, :, k] += h
+        S = self._rows(self._fly(self.fine, theta[None], variants))
+        S = (S - base[None]) / h                                         # (8, rows)
+        self.Q = []
+        for w in range(len(self.windows)):
+            a, b = self.row_off[w], self.row_off[w + 1]
+            Sw = S[:, a:b].T                                             # (rows_w, 8)
+            delta, *_ = np.linalg.lstsq(Sw, -base[a:b], rcond=None)
+            self.x0[w, idx] += delta
+            q, rr = np.linalg.qr(Sw)
+            dg = np.abs(np.diag(rr))
+            keep = dg > 1e-10 * max(dg.max(), 1e-300)
+            self.Q.append(np.ascontiguousarray(q[:, keep]))
+        self._cache = None
+
+    # -- least_squares callbacks --
+    def residuals(self, theta: np.ndarray) -> np.ndarray:
+        theta = np.asarray(theta, float)
+        key = theta.tobytes()
+        if self._cache is not None and self._cache[0] == key:
+            return self._cache[1]
+        self._tick(f"evaluation {self.nfev + 1}")
+        self.nfev += 1
+        r = self._project(self.raw_residuals(theta))
+        self._cache = (key, r)
+        return r
+
+    def jacobian(self, theta: np.ndarray) -> np.ndarray:
+        theta = np.asarray(theta, float)
+        self._tick(f"Jacobian {self.njev + 1} ({len(theta)} coefficient sets)")
+        self.njev += 1
+        h = self.options.rel_step * np.maximum(np.abs(theta), self.scale)
+        sets = np.repeat(theta[None], len(theta) + 1, axis=0)
+        sets[1:] += np.diag(h)
+        out = self._fly(self.coarse, sets)
+        J = self._drows((out[1:] - out[:1]) / h[:, None, None])
+        return np.ascontiguousarray(self._project(J).T)
+
+    def blocks(self, theta: np.ndarray, J: np.ndarray) -> list[tuple[np.ndarray, np.ndarray]]:
+        """(residual rows, Jacobian rows) per window and channel."""
+        r = self.residuals(theta)
+        nch = len(self.options.channels)
+        out = []
+        for w in range(len(self.windows)):
+            a, b = self.row_off[w], self.row_off[w + 1]
+            rr = r[a:b].reshape(-1, nch)
+            JJ = J[a:b].reshape(rr.shape[0], nch, -1)
+            cnt = self.count[(a // nch):(b // nch)]
+            for c in range(nch):
+                ok = cnt[:, c] > 0
+                if ok.sum() >= 2:
+                    out.append((rr[ok, c], JJ[ok, c, :]))
+        return out
+
+
+def _bounds(start: np.ndarray, prior: np.ndarray, factor: float) -> tuple[np.ndarray, np.ndarray]:
+    span = factor * np.maximum(np.maximum(np.abs(start), np.abs(prior)), 1e-5)
+    return start - span, start + span
+
+
+def _solve(problem: _Problem, theta0: np.ndarray, lo: np.ndarray, hi: np.ndarray):
+    opts = problem.options
+    theta0 = np.clip(theta0, lo + 1e-12 * (hi - lo), hi - 1e-12 * (hi - lo))
+    return least_squares(problem.residuals, theta0, jac=problem.jacobian, bounds=(lo, hi),
+                         method="trf", x_scale="jac", ftol=opts.ftol, xtol=opts.xtol,
+                         gtol=opts.gtol, max_nfev=opts.max_nfev)
+
+
+def refine(records: Sequence[Record], prior, start: Mapping[str, float], free: Sequence[str],
+           sigmas: Mapping[str, float] | None = None, options: RefineOptions = RefineOptions(),
+           progress: Progress | None = None, cancel=None) -> RefineResult:
+    """Refine the coefficients ``free`` (prime) by output error on ``records``.
+
+    ``prior`` is the vehicle supplying everything else (known terms, and the value
+    of every coefficient not freed); ``start`` the starting values (the
+    equation-error estimate); ``sigmas`` per-channel noise standard deviations
+    (SI; missing ones estimated from the data)."""
+    started = time.perf_counter()
+    free = tuple(free)
+    if not free:
+        raise InputError("no coefficient to refine", field="identification.refine",
+                         allowed="training data that makes some coefficient identifiable")
+    sig, src = channel_sigmas(records, options.channels, sigmas)
+    windows = make_windows(records, sig, options)
+    dt = min(r.dt for r in records)
+    block = max(1, int(round(options.block_s / dt)))
+    theta_start = np.array([float(start.get(k, prior.coefficients[k])) for k in free])
+    theta_prior = np.array([float(prior.coefficients[k]) for k in free])
+    lo, hi = _bounds(theta_start, theta_prior, options.bound_factor)
+    problem = _Problem(prior, free, windows, options, progress, cancel, (0.0, 0.75),
+                       f"output-error refinement of {len(free)} coefficients", block)
+    problem.scale = np.maximum(np.abs(theta_start), 1e-8)
+    cost_start = 0.5 * float(np.sum(problem.raw_residuals(theta_start) ** 2))
+    theta = theta_start
+    sol = None
+    for _ in range(options.passes):
+        problem.start_sensitivity(theta)
+        sol = _solve(problem, theta, lo, hi)
+        theta = sol.x
+    J = problem.jacobian(theta)
+    unc = sandwich(problem.blocks(theta, J))
+    verdict = {k: interval_verdict(float(v), float(s)) for k, v, s in zip(free, theta, unc.stderr)}
+    values = dict(zip(free, map(float, theta)))
+    stderr = dict(zip(free, map(float, unc.stderr)))
+    white = dict(zip(free, map(float, unc.stderr_white)))
+    pruned = tuple(k for k in free if verdict[k])
+    keep = tuple(k for k in free if not verdict[k])
+    final_problem, final_theta, final_unc, final_sol = problem, theta, unc, sol
+    nfev, njev = problem.nfev, problem.njev
+    if options.prune and pruned and keep:
+        idx = [free.index(k) for k in keep]
+        sub = _Problem(prior, keep, windows, options, progress, cancel, (0.75, 1.0),
+                       f"refit of {len(keep)} coefficients ({len(pruned)} at the prior)", block)
+        sub.scale = problem.scale[idx]
+        sub.x0 = problem.x0.copy()
+        sub.start_sensitivity(theta[idx])
+        sol2 = _solve(sub, theta[idx], lo[idx], hi[idx])
+        J2 = sub.jacobian(sol2.x)
+        unc2 = sandwich(sub.blocks(sol2.x, J2))
+        final_problem, final_theta, final_unc, final_sol = sub, sol2.x, unc2, sol2
+        for k, v, s, w in zip(keep, sol2.x, unc2.stderr, unc2.stderr_white):
+            values[k], stderr[k], white[k] = float(v), float(s), float(w)
+            verdict[k] = interval_verdict(float(v), float(s))
+        nfev, njev = nfev + sub.nfev, njev + sub.njev
+    model_values = {k: (float(prior.coefficients[k]) if (k in pruned and keep) else values[k])
+                    for k in free}
+    r = final_problem.residuals(final_theta)
+    cost = 0.5 * float(np.sum(r ** 2))
+    rms = _channel_rms(final_problem, final_theta, sig)
+    if progress is not None:
+        progress(1.0, "output-error refinement done")
+    return RefineResult(
+        free=free, start=dict(zip(free, map(float, theta_start))), values=values,
+        model_values=model_values, stderr=stderr, stderr_white=white,
+        ci95={k: ci95(values[k], stderr[k]) for k in free}, verdict=verdict,
+        pruned=pruned if keep else (), sigmas=sig, sigma_source=src, cost_start=cost_start,
+        cost=cost, n_residuals=final_problem.rows, n_windows=len(windows), nfev=nfev,
+        njev=njev, max_lag=final_unc.max_lag, status=str(final_sol.message),
+        seconds=time.perf_counter() - started, residual_rms=rms)
+
+
+def _channel_rms(problem: _Problem, theta: np.ndarray, sig: Mapping[str, float]) -> dict[str, float]:
+    """RMS of the fine-grid output error per channel (SI), from the fitted start states."""
+    sim = problem._fly(problem.fine, np.asarray(theta, float)[None])[0]
+    e = np.where(problem.finite, problem.ymeas - sim, np.nan)
+    return {c: float(np.sqrt(np.nanmean(e[:, j] ** 2))) if problem.finite[:, j].any() else math.nan
+            for j, c in enumerate(problem.options.channels)}
+
+
+__all__ = ["CHANNELS", "REFINE_METHODS", "RefineOptions", "RefineResult", "Uncertainty", "refine",
+           "channel_sigmas", "estimate_sigma", "make_windows"]
