@@ -38,7 +38,7 @@ import math
 import threading
 import time
 from dataclasses import dataclass, field
-from typing import Sequence
+from typing import TYPE_CHECKING, Sequence
 
 import numpy as np
 from scipy.signal import savgol_filter
@@ -48,9 +48,16 @@ from .dynamics import DOF_NAMES, DOFS, TERM_BY_NAME, TERMS_BY_DOF, regressors, r
 from .errors import Cancelled, InputError
 from .progress import ProgressCallback, emit
 from .solvers import SOLVERS, FitDiagnostics, fit_linear
+from .uncertainty import ci95, interval_verdict, sandwich
 from .vehicle import Vehicle, mass_matrix_prime
 
+if TYPE_CHECKING:  # pragma: no cover
+    from .refine import RefineResult
+
 DERIVATIVE_METHODS = ("paper", "central", "savgol", "measured")
+#: ``identification.refine``: ``none`` keeps the equation-error estimate; ``output-error``
+#: refines it against the measured trajectories (:mod:`auvtui.refine`)
+REFINE_METHODS = ("none", "output-error")
 EXCITATION_FLOOR = 1e-9     # a regressor whose RMS is below this (prime) is not excited
 COLLINEAR_VIF = 10.0        # VIF above this is reported as collinear (a warning, not a verdict)
 
@@ -73,10 +80,12 @@ class IdentifyOptions:
     savgol_window_s: float = 0.5
     savgol_order: int = 4
     constant_terms: bool = False
+    refine: str = "none"
 
     def __post_init__(self) -> None:
         """The solver and its C and epsilon are checked here, once for every caller."""
         checks.choice(self.solver, "solver", SOLVERS)
+        checks.choice(self.refine, "refine", REFINE_METHODS)
         if self.C is not None:
             object.__setattr__(self, "C", checks.svr_C(self.C, "C"))
         if self.epsilon is not None:
@@ -301,6 +310,15 @@ class CoefficientResult:
     excited: bool
     identifiable: bool
     reason: str
+    # uncertainty: standard error and 95 % interval of ``identified``, and where they
+    # come from (``uncertainty``: "equation-error" regression or "output-error");
+    # ``start``: the equation-error value an output-error refinement started from;
+    # ``stderr_mc``: the spread over Monte Carlo noise seeds (``--monte-carlo N``)
+    stderr: float | None = None
+    ci95: tuple[float, float] | None = None
+    uncertainty: str = ""
+    start: float | None = None
+    stderr_mc: float | None = None
 
     @property
     def collinear(self) -> bool:
@@ -333,13 +351,19 @@ class Identification:
     n_samples: int
     seconds: float
     warnings: list[str] = field(default_factory=list)
+    refinement: "RefineResult | None" = None   # set by auvtui.refine.refine_identification
 
     def identified_values(self) -> dict[str, float]:
         return {k: c.identified for k, c in self.coefficients.items() if c.identified is not None}
 
     def apply_to(self, vehicle: Vehicle, name: str | None = None) -> Vehicle:
         """``vehicle`` with the identified coefficients (excited ones only; a term
-        the data did not excite keeps its reference value)."""
+        the data did not excite keeps its reference value). After an output-error
+        refinement: the refined model (coefficients not refined keep the value of
+        ``vehicle``, the prior)."""
+        if self.refinement is not None:
+            return vehicle.with_coefficients(self.refinement.model_values,
+                                             name=name or f"{vehicle.name}-identified")
         updates = {k: c.identified for k, c in self.coefficients.items() if c.excited}
         return vehicle.with_coefficients(updates, name=name or f"{vehicle.name}-identified")
 
@@ -378,6 +402,17 @@ def prior_mismatch_warnings(data: PrimeData, T: dict[str, np.ndarray], vehicle,
                        f"identified model may be wrong or diverge; add {dof} to "
                        "identification.dofs")
     return out
+def _regression_stderr(X: np.ndarray, y: np.ndarray, w: np.ndarray, c0: float | None) -> np.ndarray:
+    """Standard errors of the regression coefficients ``w`` (and the intercept ``c0``,
+    last) of ``y ~ X w + c0``: the least-squares covariance at the estimate, corrected
+    for coloured residuals (:func:`auvtui.uncertainty.sandwich`). For the SVR it is
+    the covariance of the least-squares fit through the same point, an approximation;
+    it does not see the bias noisy regressors cause (errors in variables)."""
+    G = X if c0 is None else np.column_stack([X, np.ones(len(X))])
+    e = y - X @ w - (0.0 if c0 is None else c0)
+    if len(e) <= G.shape[1] or not np.all(np.isfinite(e)):
+        return np.full(G.shape[1], math.nan)
+    return sandwich([(e, G)]).stderr
 
 
 def _term_names(options: IdentifyOptions, dof: str) -> tuple[str, ...]:
@@ -433,6 +468,7 @@ def identify(results: Sequence, vehicle: Vehicle,
         values = np.zeros(len(names))
         diag = None
         note = ""
+        stderrs: dict[str, float] = {}
         if excited:
             Xe = X[:, excited]
             w, c0, diag = fit_linear(Xe, y, solver=options.solver, constant=1.0 if const else None,
@@ -446,6 +482,11 @@ def identify(results: Sequence, vehicle: Vehicle,
             cond = float(sv[0] / sv[-1]) if sv[-1] > 0 else math.inf
             vifs = np.full(len(names), np.nan)
             vifs[excited] = vif(Xe)
+            ses = _regression_stderr(Xe, y, values[excited], values[const[0]] if const else None)
+            for j, k in enumerate(excited):
+                stderrs[names[k]] = float(ses[j])
+            for k in const:
+                stderrs[names[k]] = float(ses[-1])
         else:
             cond = math.nan
             vifs = np.full(len(names), np.nan)
@@ -490,8 +531,15 @@ def identify(results: Sequence, vehicle: Vehicle,
                     ok = True
             ref = reference.coefficients.get(name) if reference is not None else None
             value = float(values[k]) if excited_k else None
+            se = stderrs.get(name) if value is not None else None
+            if ok and se is not None and value is not None:
+                verdict = interval_verdict(value, se)
+                if verdict:
+                    ok, reason = False, f"equation-error {verdict}"
             coefs[name] = CoefficientResult(name, dof, term.regressor, ref, value, share,
-                                            vif_k, excited_k, ok, reason)
+                                            vif_k, excited_k, ok, reason, stderr=se,
+                                            ci95=ci95(value, se) if se is not None else None,
+                                            uncertainty="equation-error" if se is not None else "")
         dofs[dof] = DofResult(dof, names, cond, diag, bool(excited), note)
     warnings += prior_mismatch_warnings(data, T, vehicle, options)
     emit(progress, "identify", 1.0, "identification done")

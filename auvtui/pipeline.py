@@ -23,8 +23,8 @@ from .validate import ValidationResult, compare_models
 from .vehicle import Vehicle
 
 # share of the progress bar per stage
-_STAGES = {"simulate": (0.0, 0.25), "identify": (0.25, 0.7), "validate": (0.7, 0.9),
-           "sensitivity": (0.9, 1.0)}
+_STAGES = {"simulate": (0.0, 0.25), "identify_only": (0.25, 0.7), "identify": (0.25, 0.4),
+           "refine": (0.4, 0.7), "validate": (0.7, 0.9), "sensitivity": (0.9, 1.0)}
 
 
 @dataclass
@@ -47,9 +47,10 @@ def _stage(progress: ProgressCallback | None, name: str) -> ProgressCallback | N
     if progress is None:
         return None
     lo, hi = _STAGES[name]
+    stage = "identify" if name == "identify_only" else name
 
     def report(event: ProgressEvent) -> None:
-        progress(event.rescaled(lo, hi, stage=name))
+        progress(event.rescaled(lo, hi, stage=stage))
 
     return report
 
@@ -89,11 +90,24 @@ def _run(session: Session, progress: ProgressCallback | None, cancel: threading.
     _check(cancel)
 
     t0 = time.perf_counter()
+    refining = session.identification.refine == "output-error"
     result = identify(training, vehicle, session.identification,
-                      progress=_stage(progress, "identify"), cancel=cancel)
-    identified = result.apply_to(vehicle)
+                      progress=_stage(progress, "identify" if refining else "identify_only"),
+                      cancel=cancel)
     timings["identify"] = time.perf_counter() - t0
     _check(cancel)
+    if refining:
+        from .record import Record
+        from .refine import refine_identification
+
+        t0 = time.perf_counter()
+        records = [r if isinstance(r, Record) else Record.from_sim(r) for r in training]
+        sigmas = {c: s for c, s in model.sigmas.items() if s > 0} if model.active else None
+        result = refine_identification(result, records, vehicle, sigmas,
+                                       progress=_stage(progress, "refine"), cancel=cancel)
+        timings["refine"] = time.perf_counter() - t0
+        _check(cancel)
+    identified = result.apply_to(vehicle)
 
     t0 = time.perf_counter()
     p = _stage(progress, "validate")

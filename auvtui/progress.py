@@ -13,7 +13,7 @@ from typing import Callable
 __all__ = ["ProgressEvent", "ProgressCallback", "STAGES", "emit"]
 
 #: the stages of a pipeline run, in order
-STAGES = ("simulate", "identify", "validate", "sensitivity", "fit", "done")
+STAGES = ("simulate", "identify", "refine", "validate", "sensitivity", "fit", "done")
 
 
 @dataclass(frozen=True)
@@ -21,7 +21,7 @@ class ProgressEvent:
     """One progress report.
 
     ``stage``: what runs (``simulate``, ``identify``, ``validate``, ``sensitivity``,
-    ``fit`` for a single SVR fit, ``done`` at the end of a pipeline run);
+    ``refine`` for the output-error refinement, ``fit`` for a single SVR fit, ``done`` at the end of a pipeline run);
     ``fraction``: 0..1 of the operation that reports (of the whole run when the
     pipeline relays it); ``message``: one line for a person to read; ``equation``:
     the DOF being identified (``Y`` ... ``N``) while the identification fits one,

@@ -38,7 +38,7 @@ from __future__ import annotations
 import math
 import time
 from dataclasses import dataclass, field
-from typing import Callable, Mapping, Sequence
+from typing import Mapping, Sequence
 
 import numba
 import numpy as np
@@ -46,15 +46,15 @@ from scipy.optimize import least_squares
 from scipy.signal import savgol_filter
 
 from .errors import Cancelled, InputError
+from .progress import ProgressCallback, emit
 from .record import RECORD_INDEX, Record
 from .dynamics import DOFS, TERM_BY_NAME
 from .replay import _CACHE, _params, _replay
 from .uncertainty import Uncertainty, ci95, interval_verdict, sandwich
 
-Progress = Callable[[float, str], None]
+Progress = ProgressCallback
 #: output channels compared, in this order
 CHANNELS: tuple[str, ...] = ("psi", "r", "v", "p", "phi", "theta", "q", "w")
-REFINE_METHODS = ("none", "output-error")
 DIVERGED_RESIDUAL = 1e3   # weighted residual given to samples after a divergence
 
 
@@ -65,14 +65,13 @@ class RefineOptions:
     window_s: float = 30.0          # multiple-shooting window length
     smooth_s: float = 0.5           # savgol window for the window start states
     bound_factor: float = 4.0
-    max_nfev: int = 40
+    max_nfev: int = 15              # per fit
     ftol: float = 1e-6
     xtol: float = 1e-6
     gtol: float = 1e-8
     rel_step: float = 1e-6          # forward-difference step, relative
     block_s: float = 0.1            # residual rows are block means over about this (s)
-    passes: int = 2                 # fits, each after re-estimating the window start states
-    prune: bool = True              # refit once with the uninformative coefficients at the prior
+    prune: bool = True              # the second fit puts uninformative coefficients at the prior
     channels: tuple[str, ...] = CHANNELS
 
 
@@ -112,6 +111,7 @@ class RefineResult:
     status: str
     seconds: float
     residual_rms: dict[str, float] = field(default_factory=dict)
+    monte_carlo: dict | None = None          # see monte_carlo()
 
     @property
     def normalized_cost(self) -> float:
@@ -306,6 +306,8 @@ class _Problem:
             self.unit[j] = prior.scale(term.length_power)
             self.C0[DOFS.index(term.dof), term.index] = 0.0
         self.x0 = np.stack([w.x0 for w in windows])
+        sig = dict(zip(options.channels, 1.0 / np.asarray(self.weight)))
+        self.start_limit = np.array([5.0 * sig.get(s, 0.0) for s in START_STATES])
         self.Q: list[np.ndarray] | None = None
         self.scale = np.ones(len(self.free))
 
@@ -375,35 +377,40 @@ class _Problem:
     def _tick(self, what: str) -> None:
         if self.cancel is not None and self.cancel.is_set():
             raise Cancelled("refinement cancelled")
-        if self.progress is not None:
-            lo, hi = self.frac
-            f = min(1.0, (self.nfev + self.njev) / max(2 * self.options.max_nfev, 1))
-            self.progress(lo + (hi - lo) * f, f"{self.title}: {what}")
+        lo, hi = self.frac
+        f = min(1.0, (self.nfev + self.njev) / max(2 * self.options.max_nfev, 1))
+        emit(self.progress, "refine", lo + (hi - lo) * f, f"{self.title}: {what}")
 
     def raw_residuals(self, theta: np.ndarray) -> np.ndarray:
         return self._rows(self._fly(self.fine, np.asarray(theta, float)[None]))[0]
 
     # -- start states --
-    def start_sensitivity(self, theta: np.ndarray) -> None:
-        """S_w at ``theta``; the window starts updated by the linear least-squares
-        correction; the projections Q_w for the fit."""
+    def start_sensitivity(self, theta: np.ndarray, update: bool) -> None:
+        """S_w at ``theta`` and the projections Q_w for the fit; with ``update`` the
+        window starts first move by their linear least-squares correction, clipped to
+        5 sigma of each measured state's noise (a start state is measured: it cannot be
+        far off; an unclipped correction at a poor theta would soak up the
+        coefficients' error)."""
         self._tick("start-state sensitivities")
         idx = [RECORD_INDEX[s] for s in START_STATES]
         h = 1e-6
-        base_sim = self._fly(self.fine, theta[None])
-        base = self._rows(base_sim)[0]
-        variants = np.repeat(self.x0[None], len(idx), axis=0)
-        for i, k in enumerate(idx):
-            variants[i, :, k] += h
-        S = self._rows(self._fly(self.fine, theta[None], variants))
-        S = (S - base[None]) / h                                         # (8, rows)
+        for attempt in range(2 if update else 1):
+            base = self._rows(self._fly(self.fine, theta[None]))[0]
+            variants = np.repeat(self.x0[None], len(idx), axis=0)
+            for i, k in enumerate(idx):
+                variants[i, :, k] += h
+            S = self._rows(self._fly(self.fine, theta[None], variants))
+            S = (S - base[None]) / h                                     # (8, rows)
+            if attempt == 1 or not update:
+                break
+            for w in range(len(self.windows)):
+                a, b = self.row_off[w], self.row_off[w + 1]
+                delta, *_ = np.linalg.lstsq(S[:, a:b].T, -base[a:b], rcond=None)
+                self.x0[w, idx] += np.clip(delta, -self.start_limit, self.start_limit)
         self.Q = []
         for w in range(len(self.windows)):
             a, b = self.row_off[w], self.row_off[w + 1]
-            Sw = S[:, a:b].T                                             # (rows_w, 8)
-            delta, *_ = np.linalg.lstsq(Sw, -base[a:b], rcond=None)
-            self.x0[w, idx] += delta
-            q, rr = np.linalg.qr(Sw)
+            q, rr = np.linalg.qr(S[:, a:b].T)
             dg = np.abs(np.diag(rr))
             keep = dg > 1e-10 * max(dg.max(), 1e-300)
             self.Q.append(np.ascontiguousarray(q[:, keep]))
@@ -483,53 +490,53 @@ def refine(records: Sequence[Record], prior, start: Mapping[str, float], free: S
     theta_start = np.array([float(start.get(k, prior.coefficients[k])) for k in free])
     theta_prior = np.array([float(prior.coefficients[k]) for k in free])
     lo, hi = _bounds(theta_start, theta_prior, options.bound_factor)
-    problem = _Problem(prior, free, windows, options, progress, cancel, (0.0, 0.75),
+    problem = _Problem(prior, free, windows, options, progress, cancel, (0.0, 0.6),
                        f"output-error refinement of {len(free)} coefficients", block)
     problem.scale = np.maximum(np.abs(theta_start), 1e-8)
     cost_start = 0.5 * float(np.sum(problem.raw_residuals(theta_start) ** 2))
-    theta = theta_start
-    sol = None
-    for _ in range(options.passes):
-        problem.start_sensitivity(theta)
-        sol = _solve(problem, theta, lo, hi)
-        theta = sol.x
+    problem.start_sensitivity(theta_start, update=False)
+    sol = _solve(problem, theta_start, lo, hi)
+    theta = sol.x
     J = problem.jacobian(theta)
     unc = sandwich(problem.blocks(theta, J))
     verdict = {k: interval_verdict(float(v), float(s)) for k, v, s in zip(free, theta, unc.stderr)}
+    pruned = tuple(k for k in free if verdict[k]) if options.prune else ()
+    keep = tuple(k for k in free if k not in pruned) or free
+    if len(keep) == len(free):
+        pruned = ()
+    # second fit: the window starts corrected at the first fit's theta, the uninformative
+    # coefficients back at the prior
+    idx = [free.index(k) for k in keep]
+    sub = _Problem(prior, keep, windows, options, progress, cancel, (0.6, 1.0),
+                   f"refit of {len(keep)} coefficients" + (f" ({len(pruned)} at the prior)" if pruned
+                                                            else ""), block)
+    sub.scale = problem.scale[idx]
+    sub.x0 = problem.x0.copy()
+    start2 = theta[idx].copy()
+    if pruned:
+        start2 = np.clip(start2, lo[idx], hi[idx])
+    sub.start_sensitivity(start2, update=True)
+    sol2 = _solve(sub, start2, lo[idx], hi[idx])
+    J2 = sub.jacobian(sol2.x)
+    unc2 = sandwich(sub.blocks(sol2.x, J2))
     values = dict(zip(free, map(float, theta)))
     stderr = dict(zip(free, map(float, unc.stderr)))
     white = dict(zip(free, map(float, unc.stderr_white)))
-    pruned = tuple(k for k in free if verdict[k])
-    keep = tuple(k for k in free if not verdict[k])
-    final_problem, final_theta, final_unc, final_sol = problem, theta, unc, sol
-    nfev, njev = problem.nfev, problem.njev
-    if options.prune and pruned and keep:
-        idx = [free.index(k) for k in keep]
-        sub = _Problem(prior, keep, windows, options, progress, cancel, (0.75, 1.0),
-                       f"refit of {len(keep)} coefficients ({len(pruned)} at the prior)", block)
-        sub.scale = problem.scale[idx]
-        sub.x0 = problem.x0.copy()
-        sub.start_sensitivity(theta[idx])
-        sol2 = _solve(sub, theta[idx], lo[idx], hi[idx])
-        J2 = sub.jacobian(sol2.x)
-        unc2 = sandwich(sub.blocks(sol2.x, J2))
-        final_problem, final_theta, final_unc, final_sol = sub, sol2.x, unc2, sol2
-        for k, v, s, w in zip(keep, sol2.x, unc2.stderr, unc2.stderr_white):
-            values[k], stderr[k], white[k] = float(v), float(s), float(w)
-            verdict[k] = interval_verdict(float(v), float(s))
-        nfev, njev = nfev + sub.nfev, njev + sub.njev
-    model_values = {k: (float(prior.coefficients[k]) if (k in pruned and keep) else values[k])
-                    for k in free}
+    for k, v, se, w in zip(keep, sol2.x, unc2.stderr, unc2.stderr_white):
+        values[k], stderr[k], white[k] = float(v), float(se), float(w)
+        verdict[k] = interval_verdict(float(v), float(se))
+    final_problem, final_theta, final_unc, final_sol = sub, sol2.x, unc2, sol2
+    nfev, njev = problem.nfev + sub.nfev, problem.njev + sub.njev
+    model_values = {k: (float(prior.coefficients[k]) if k in pruned else values[k]) for k in free}
     r = final_problem.residuals(final_theta)
     cost = 0.5 * float(np.sum(r ** 2))
     rms = _channel_rms(final_problem, final_theta, sig)
-    if progress is not None:
-        progress(1.0, "output-error refinement done")
+    emit(progress, "refine", 1.0, "output-error refinement done")
     return RefineResult(
         free=free, start=dict(zip(free, map(float, theta_start))), values=values,
         model_values=model_values, stderr=stderr, stderr_white=white,
         ci95={k: ci95(values[k], stderr[k]) for k in free}, verdict=verdict,
-        pruned=pruned if keep else (), sigmas=sig, sigma_source=src, cost_start=cost_start,
+        pruned=pruned, sigmas=sig, sigma_source=src, cost_start=cost_start,
         cost=cost, n_residuals=final_problem.rows, n_windows=len(windows), nfev=nfev,
         njev=njev, max_lag=final_unc.max_lag, status=str(final_sol.message),
         seconds=time.perf_counter() - started, residual_rms=rms)
@@ -543,5 +550,87 @@ def _channel_rms(problem: _Problem, theta: np.ndarray, sig: Mapping[str, float])
             for j, c in enumerate(problem.options.channels)}
 
 
-__all__ = ["CHANNELS", "REFINE_METHODS", "RefineOptions", "RefineResult", "Uncertainty", "refine",
+# ---- glue: an equation-error Identification refined ---------------------------------------
+
+#: the deflection in each control term's regressor
+CONTROL_INPUT = {"Y_dr": "dr", "N_dr": "dr", "Z_ds": "ds", "M_ds": "ds", "Z_db": "db", "M_db": "db"}
+MOVED_SNR = 10.0   # a surface counts as moved when its RMS swing exceeds 10 x its noise
+
+
+def moved_surfaces(records: Sequence[Record]) -> dict[str, bool]:
+    """Whether each deflection really moves in the records: its standard deviation
+    above ``MOVED_SNR`` x its white-noise level (:func:`estimate_sigma`). A surface
+    held at zero but logged with noise is not an input the data can identify."""
+    out = {}
+    for name in ("dr", "ds", "db"):
+        moved = False
+        for r in records:
+            x = np.asarray(r[name], float)
+            x = x[np.isfinite(x)]
+            if len(x) < 5:
+                continue
+            sd = float(np.std(x))
+            noise = estimate_sigma(x)
+            if sd > 0 and sd > MOVED_SNR * (noise if math.isfinite(noise) else 0.0):
+                moved = True
+        out[name] = moved
+    return out
+
+
+def free_coefficients(identification, records: Sequence[Record]) -> tuple[str, ...]:
+    """The coefficients the refinement frees: every excited one whose regressor is
+    not hopelessly collinear (VIF within the threshold; the constant u^2 terms
+    too) and, for a control term, whose surface really moves. Share is not asked:
+    on noisy data the equation-error share of a term is itself noisy; the
+    output-error intervals decide instead."""
+    vmax = identification.options.vif_threshold
+    moved = moved_surfaces(records)
+    out = []
+    for c in identification.coefficients.values():
+        if not c.excited or c.identified is None:
+            continue
+        if c.name in CONTROL_INPUT and not moved[CONTROL_INPUT[c.name]]:
+            continue
+        if TERM_BY_NAME[c.name].is_constant or (math.isfinite(c.vif) and c.vif <= vmax):
+            out.append(c.name)
+    return tuple(out)
+
+
+def refine_identification(identification, records: Sequence[Record], prior,
+                          sigmas: Mapping[str, float] | None = None,
+                          options: RefineOptions = RefineOptions(), progress: Progress | None = None,
+                          cancel=None):
+    """``identification`` (equation error) refined by output error on ``records``: a
+    new Identification whose coefficients carry the refined values, output-error
+    stderr and 95 % intervals, and the interval verdict as their identifiability;
+    ``.refinement`` holds the :class:`RefineResult` and the model it applies."""
+    import dataclasses
+
+    free = free_coefficients(identification, records)
+    moved = moved_surfaces(records)
+    start = {k: identification.coefficients[k].identified for k in free}
+    res = refine(records, prior, start, free, sigmas, options, progress, cancel)
+    coefs = {}
+    for name, c in identification.coefficients.items():
+        if name not in res.values:
+            if c.excited and c.identified is not None:
+                why = c.reason or "not refined"
+                if name in CONTROL_INPUT and not moved[CONTROL_INPUT[name]]:
+                    why = f"not excited: {CONTROL_INPUT[name]} does not move above its noise"
+                c = dataclasses.replace(c, identifiable=False, start=c.identified,
+                                        reason=why + "; kept at the prior")
+            coefs[name] = c
+            continue
+        verdict = res.verdict[name]
+        reason = verdict
+        if name in res.pruned:
+            reason += "; kept at the prior in the refined model"
+        coefs[name] = dataclasses.replace(
+            c, identified=res.values[name], start=c.identified, stderr=res.stderr[name],
+            ci95=res.ci95[name], uncertainty="output-error", identifiable=not verdict, reason=reason)
+    return dataclasses.replace(identification, coefficients=coefs, refinement=res,
+                               seconds=identification.seconds + res.seconds)
+
+
+__all__ = ["free_coefficients", "refine_identification", "CHANNELS", "RefineOptions", "RefineResult", "Uncertainty", "refine",
            "channel_sigmas", "estimate_sigma", "make_windows"]

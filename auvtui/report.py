@@ -42,6 +42,42 @@ def _table(headers: list[str], rows: Iterable[list[str]], align: str | None = No
     return "\n".join(s.rstrip() for s in out)
 
 
+def _interval(c) -> str:
+    """The 95 % interval x 1e5 as [lo, hi]."""
+    if c.ci95 is None:
+        return "-"
+    return f"[{_fmt(c.ci95[0] * 1e5, '.4g')}, {_fmt(c.ci95[1] * 1e5, '.4g')}]"
+
+
+def uncertainty_note(res: PipelineResult) -> str:
+    """One line saying where the standard errors come from."""
+    ident = res.identification
+    if ident.refinement is not None:
+        return ("stderr / 95 % interval: output-error (Cramer-Rao bound from the output-error "
+                "Jacobian, corrected for coloured residuals)")
+    return ("stderr / 95 % interval: equation-error regression (least-squares covariance, corrected "
+            "for coloured residuals; blind to the bias of noisy regressors)")
+
+
+def refinement_lines(res: PipelineResult) -> list[str]:
+    ref = res.identification.refinement
+    if ref is None:
+        return []
+    lines = [f"Output-error refinement: {len(ref.free)} coefficients freed, {len(ref.pruned)} put back "
+             f"at the prior ({', '.join(ref.pruned) or 'none'}); {ref.n_windows} shooting windows, "
+             f"{ref.nfev} evaluations, {ref.njev} Jacobians, {ref.seconds:.2f} s",
+             f"cost {ref.cost_start:.4g} -> {ref.cost:.4g} (per residual / 0.5: "
+             f"{ref.normalized_cost:.3f}, about 1 at the noise floor); {ref.status}",
+             "sigma (SI): " + ", ".join(f"{c} {v:.3g} ({ref.sigma_source[c]})"
+                                        for c, v in ref.sigmas.items())]
+    if ref.monte_carlo:
+        mc = ref.monte_carlo
+        lines.append(f"Monte Carlo over {mc['n']} noise seeds: stderr ratio MC / analytic median "
+                     f"{_fmt(mc['median_ratio'], '.3g')}; disagree (ratio outside 0.5..2): "
+                     + (", ".join(mc["disagree"]) or "none"))
+    return lines
+
+
 def coefficient_rows(res: PipelineResult) -> list[list[str]]:
     rows = []
     sens = res.sensitivity
@@ -52,6 +88,7 @@ def coefficient_rows(res: PipelineResult) -> list[list[str]]:
         rank = sens.rank_of(c.name) if sens else None
         row = [c.name, c.regressor, _fmt(None if c.reference is None else c.reference * 1e5, ".2f"),
                _fmt(None if c.identified is None else c.identified * 1e5, ".2f"),
+               _fmt(None if c.stderr is None else c.stderr * 1e5, ".3g"), _interval(c),
                _fmt(c.error_pct, ".3g"), _fmt(c.share_pct, ".3g"), _fmt(c.vif, ".3g")]
         if sens:
             row.append(_fmt(rank, "d"))
@@ -77,11 +114,17 @@ def text_report(res: PipelineResult, plots: bool = True, width: int = 100) -> st
     parts.append("")
     parts.append("Identified coefficients (prime x 1e5; error % = 100 |id - ref| / |ref|; share = "
                  "RMS force share of the term)")
-    headers = ["coef", "regressor", "reference", "identified", "error %", "share %", "VIF"]
+    headers = ["coef", "regressor", "reference", "identified", "stderr", "95 % interval", "error %",
+               "share %", "VIF"]
     if res.sensitivity:
         headers.append("rank")
     headers.append("identifiable")
     parts.append(_table(headers, coefficient_rows(res), "ll" + "r" * (len(headers) - 3) + "l"))
+    parts.append(uncertainty_note(res))
+    extra = refinement_lines(res)
+    if extra:
+        parts.append("")
+        parts += extra
     parts.append("")
     rows = []
     for d, r in ident.dofs.items():
@@ -205,7 +248,13 @@ def results_dict(res: PipelineResult) -> dict:
         coefs[c.name] = {"dof": c.dof, "regressor": c.regressor, "reference": c.reference,
                          "identified": c.identified, "error_pct": c.error_pct,
                          "share_pct": c.share_pct, "vif": c.vif, "identifiable": c.identifiable,
-                         "collinear": c.collinear, "excited": c.excited, "reason": c.reason}
+                         "collinear": c.collinear, "excited": c.excited, "reason": c.reason,
+                         "stderr": c.stderr, "ci95": list(c.ci95) if c.ci95 is not None else None,
+                         "uncertainty": c.uncertainty or None}
+        if c.start is not None:
+            coefs[c.name]["equation_error_value"] = c.start
+        if c.stderr_mc is not None:
+            coefs[c.name]["stderr_monte_carlo"] = c.stderr_mc
         if res.sensitivity:
             coefs[c.name]["sensitivity_rank"] = res.sensitivity.rank_of(c.name)
     dofs = {}
@@ -229,6 +278,17 @@ def results_dict(res: PipelineResult) -> dict:
            "summary": summarize(res), "warnings": list(res.identification.warnings),
            "coefficients": coefs, "equations": dofs,
            "validation": validation, "timings_s": res.timings}
+    ref = res.identification.refinement
+    if ref is not None:
+        out["refinement"] = {
+            "method": "output-error", "free": list(ref.free), "pruned": list(ref.pruned),
+            "windows": ref.n_windows, "evaluations": ref.nfev, "jacobians": ref.njev,
+            "cost_start": ref.cost_start, "cost": ref.cost, "normalized_cost": ref.normalized_cost,
+            "sigma": dict(ref.sigmas), "sigma_source": dict(ref.sigma_source),
+            "residual_rms": dict(ref.residual_rms), "correlation_lag": ref.max_lag,
+            "status": ref.status, "seconds": ref.seconds}
+        if ref.monte_carlo:
+            out["refinement"]["monte_carlo"] = dict(ref.monte_carlo)
     if res.sensitivity:
         out["sensitivity"] = {
             "change_pct": res.sensitivity.change_pct,

@@ -61,7 +61,7 @@ _TOP_KEYS = ("version", "name", "description", "vehicle", "speed_kn", "speed_m_s
              "noise", "measurement", "coefficient_overrides", "training", "validation", "identification")
 _ID_KEYS = ("derivatives", "solver", "C", "epsilon", "ridge_alpha", "dofs", "terms",
             "share_threshold_pct", "vif_threshold", "savgol_window_s", "savgol_order",
-            "constant_terms")
+            "constant_terms", "refine")
 
 
 def _is_vehicle_path(ref: str) -> bool:
@@ -96,11 +96,14 @@ class IdentificationSettings(IdentifyOptions):
     under ``share_threshold_pct`` of the force or with a variance inflation
     factor above ``vif_threshold`` are flagged not identifiable.
     ``constant_terms``: also identify the optional constant terms Y_0, K_0, N_0
-    (regressor u^2, like Z_uu and M_uu) of the DOFs in ``dofs``.
+    (regressor u^2, like Z_uu and M_uu) of the DOFs in ``dofs``. ``refine``:
+    ``none`` (the equation-error estimate) or ``output-error`` (refined so that the
+    model flown on the training records' own inputs matches the measured states;
+    :mod:`auvtui.refine`).
     """
 
     def __post_init__(self) -> None:
-        super().__post_init__()  # solver, C, epsilon
+        super().__post_init__()  # solver, C, epsilon, refine
         set_ = lambda k, v: object.__setattr__(self, k, v)  # noqa: E731 - frozen dataclass
         checks.choice(self.derivatives, "derivatives", DERIVATIVE_METHODS)
         set_("ridge_alpha", checks.number(self.ridge_alpha, "ridge_alpha", lo=0.0, lo_open=True,

@@ -60,8 +60,9 @@ def autocovariance(e: np.ndarray, max_lag: int) -> np.ndarray:
 
 
 def correlation_length(blocks: Sequence[np.ndarray], cap: int) -> int:
-    """A maximum lag for the correction: twice the first lag at which the pooled
-    residual autocorrelation falls below 1/e, at least 2, at most ``cap``."""
+    """A maximum lag for the correction: ten times the first lag at which the pooled
+    residual autocorrelation falls below 1/e (the Bartlett taper then keeps about 90 %
+    of an exponential correlation's sum), at least 2, at most ``cap``."""
     cap = max(2, int(cap))
     acc = np.zeros(cap + 1)
     count = 0.0
@@ -76,7 +77,7 @@ def correlation_length(blocks: Sequence[np.ndarray], cap: int) -> int:
     rho = acc / acc[0]
     below = np.nonzero(rho < math.exp(-1.0))[0]
     first = int(below[0]) if len(below) else cap
-    return int(min(cap, max(2, 2 * first)))
+    return int(min(cap, max(2, 10 * first)))
 
 
 def sandwich(blocks: Sequence[tuple[np.ndarray, np.ndarray]], max_lag: int | None = None,

@@ -1,0 +1,125 @@
+"""Output-error refinement and its intervals against the noise issue's "done when" figures.
+
+Run: python benchmarks/bench_refine.py [--seeds 5] [--case NAME ...] [--monte-carlo N]
+
+Cases (the bundled sessions with a measurement preset; identification defaults otherwise):
+
+* ``rich-50``: rich-training at ``medium``, logged at the simulation rate (50 Hz), refine: output-error;
+* ``rich-10``: the same logged at 10 Hz;
+* ``paper-low``: the paper's case (one 20/20 zigzag) at ``low``, refine: output-error;
+* ``paper-low-ee``: the paper's case at ``low`` without refinement (equation error only).
+
+Per case, over the seeds: the median over seeds of the median / max error over the
+coefficients whose *true* force share is >= 1 % (shares from the noise-free identification),
+sign flips among coefficients flagged identifiable, the worst validation fit of psi and r,
+the coverage of the 95 % intervals over every (coefficient, seed) pair flagged identifiable,
+flagged coefficients with error > 50 %, flagged zero-reference terms, the refinement's wall
+time (and the process CPU time of the whole run), and with --monte-carlo the ratio of the
+Monte Carlo spread to the analytic standard error.
+"""
+
+from __future__ import annotations
+
+import argparse
+import statistics
+import time
+
+from auvtui.files import load_session
+from auvtui.measurement import MeasurementModel
+from auvtui.pipeline import run_session
+
+CASES = {
+    "rich-50": ("rich-training", "medium", None, "output-error"),
+    "rich-10": ("rich-training", "medium", 10.0, "output-error"),
+    "paper-low": ("paper-experiment", "low", None, "output-error"),
+    "paper-low-ee": ("paper-experiment", "low", None, "none"),
+}
+
+
+def session_for(case: str, seed: int):
+    name, preset, rate, refine = CASES[case]
+    base = load_session(name)
+    ident = base.identification.replace(refine=refine)
+    return base.replace(measurement=MeasurementModel(preset=preset, rate_hz=rate), seed=seed,
+                        identification=ident, noise={})
+
+
+def true_shares(case: str) -> dict[str, float]:
+    name, *_ = CASES[case]
+    base = load_session(name)
+    res = run_session(base.replace(measurement=MeasurementModel(), noise={},
+                                   identification=base.identification.replace(refine="none")))
+    return {k: c.share_pct for k, c in res.identification.coefficients.items()}
+
+
+def fmt(x, spec=".3g"):
+    return "-" if x is None else format(x, spec)
+
+
+def run_case(case: str, seeds: int, monte_carlo: int) -> None:
+    shares = true_shares(case)
+    rows = []
+    covered = total = 0
+    for seed in range(seeds):
+        s = session_for(case, seed)
+        t = time.perf_counter()
+        c0 = time.process_time()
+        kw = {"monte_carlo": monte_carlo} if monte_carlo else {}
+        res = run_session(s, **kw)
+        wall = time.perf_counter() - t
+        cpu = time.process_time() - c0
+        coefs = res.identification.coefficients.values()
+        big = [c for c in coefs if c.reference and shares.get(c.name, 0) >= 1.0
+               and c.identified is not None]
+        errs = [c.error_pct for c in big]
+        flagged = [c for c in coefs if c.identifiable]
+        flips = [c.name for c in flagged if c.reference and c.identified * c.reference < 0]
+        bad = [c.name for c in flagged if c.error_pct is not None and c.error_pct > 50]
+        zero = [c.name for c in flagged if c.reference == 0.0]
+        for c in flagged:
+            if c.ci95 is not None and c.reference is not None:
+                total += 1
+                covered += c.ci95[0] <= c.reference <= c.ci95[1]
+        fits = [min(v.fit_pct.get("psi", 0.0), v.fit_pct.get("r", 0.0)) if v.fit_pct else None
+                for v in res.validation]
+        diverged = [v.maneuver for v in res.validation if v.error]
+        worst = max(big, key=lambda c: c.error_pct, default=None)
+        ref = res.identification.refinement
+        mc = ref.monte_carlo if ref is not None and ref.monte_carlo else None
+        rows.append(dict(median=statistics.median(errs) if errs else None, max=max(errs) if errs else None,
+                         worst=worst.name if worst else "-", flips=flips, bad=bad, zero=zero,
+                         fit=min([f for f in fits if f is not None], default=None), diverged=diverged,
+                         refine_s=res.timings.get("refine"), wall=wall, cpu=cpu,
+                         mc=mc["median_ratio"] if mc else None, flagged=len(flagged),
+                         ncost=ref.normalized_cost if ref is not None else None))
+        r = rows[-1]
+        print(f"  {case} seed {seed}: median {fmt(r['median'])} % max {fmt(r['max'])} % ({r['worst']}), "
+              f"flagged {r['flagged']}, sign flips {r['flips'] or 'none'}, >50 % flagged {r['bad'] or 'none'}, "
+              f"zero-ref flagged {r['zero'] or 'none'}, min fit psi/r {fmt(r['fit'], '.3f')} %"
+              f"{' diverged: ' + ', '.join(diverged) if diverged else ''}, refine {fmt(r['refine_s'], '.2f')} s, "
+              f"run {wall:.2f} s wall / {cpu:.2f} s CPU, cost/(N/2) {fmt(r['ncost'], '.3f')}"
+              + (f", MC/analytic {fmt(r['mc'])}" if r["mc"] is not None else ""), flush=True)
+    med = lambda k: statistics.median([r[k] for r in rows if r[k] is not None]) \
+        if any(r[k] is not None for r in rows) else None  # noqa: E731
+    print(f"== {case} ({seeds} seeds): median of medians {fmt(med('median'))} %, median of max "
+          f"{fmt(med('max'))} %, sign flips in {sum(bool(r['flips']) for r in rows)} seeds, "
+          f"coverage {covered}/{total} = {fmt(100 * covered / total if total else None, '.1f')} %, "
+          f">50 % flagged in {sum(bool(r['bad']) for r in rows)} seeds, zero-ref flagged in "
+          f"{sum(bool(r['zero']) for r in rows)} seeds, worst fit {fmt(min([r['fit'] for r in rows if r['fit']], default=None), '.3f')} %, "
+          f"diverged in {sum(bool(r['diverged']) for r in rows)} seeds, median refine "
+          f"{fmt(med('refine_s'), '.2f')} s wall, median run {fmt(med('wall'), '.2f')} s wall / "
+          f"{fmt(med('cpu'), '.2f')} s CPU", flush=True)
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--seeds", type=int, default=5)
+    ap.add_argument("--case", action="append", choices=sorted(CASES))
+    ap.add_argument("--monte-carlo", type=int, default=0)
+    args = ap.parse_args()
+    for case in args.case or list(CASES):
+        run_case(case, args.seeds, args.monte_carlo)
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,216 @@
+"""Output-error refinement (auvtui.refine) and the coloured-residual uncertainty (auvtui.uncertainty)."""
+
+import math
+import threading
+
+import numpy as np
+import pytest
+
+from auvtui.errors import Cancelled, InputError
+from auvtui.maneuvers import MultiStep, Zigzag
+from auvtui.measurement import MeasurementModel, measure
+from auvtui.record import Record
+from auvtui.refine import (RefineOptions, estimate_sigma, moved_surfaces, refine)
+from auvtui.simulate import simulate
+from auvtui.uncertainty import Z95, ci95, interval_verdict, sandwich
+
+LATERAL = ("Y_v", "Y_r", "Y_dr", "N_v", "N_r", "N_dr")
+
+
+# ---- uncertainty -------------------------------------------------------------------------
+
+def test_sandwich_equals_the_textbook_covariance_for_white_residuals():
+    rng = np.random.default_rng(1)
+    G = rng.normal(size=(4000, 3))
+    e = rng.normal(scale=0.7, size=4000)
+    unc = sandwich([(e, G)], max_lag=0)
+    s2 = e @ e / (4000 - 3)
+    textbook = np.sqrt(np.diag(s2 * np.linalg.inv(G.T @ G)))
+    np.testing.assert_allclose(unc.stderr_white, textbook, rtol=1e-10)
+    np.testing.assert_allclose(unc.stderr, textbook, rtol=1e-10)
+
+
+def test_sandwich_inflates_for_ar1_residuals_like_the_variance_of_a_mean():
+    # the mean of an AR(1) series x_k = rho x_{k-1} + n_k has the variance of the white
+    # formula times (1 + rho) / (1 - rho) (long series): the standard error ratio is
+    # sqrt((1 + rho) / (1 - rho)) = sqrt(1.8 / 0.2) = 3 for rho = 0.8
+    rng = np.random.default_rng(2)
+    n, rho = 200_000, 0.8
+    x = np.empty(n)
+    noise = rng.normal(size=n)
+    x[0] = noise[0]
+    for k in range(1, n):
+        x[k] = rho * x[k - 1] + noise[k]
+    unc = sandwich([(x - x.mean(), np.ones((n, 1)))], max_lag=200)
+    assert unc.inflation[0] == pytest.approx(3.0, rel=0.05)
+    # and the lag chosen from the data gets most of the way there
+    auto = sandwich([(x - x.mean(), np.ones((n, 1)))])
+    assert 2.7 < auto.inflation[0] < 3.2
+
+
+def test_interval_rule():
+    assert Z95 == pytest.approx(1.96, abs=1e-3)
+    assert ci95(2.0, 0.5) == pytest.approx((2.0 - 0.98, 2.0 + 0.98), abs=1e-3)
+    assert interval_verdict(1.0, 0.1) == ""                      # width 0.39 < 1
+    assert "wider" in interval_verdict(1.0, 0.3)                 # width 1.18 > 1, excludes zero
+    assert "includes zero" in interval_verdict(-1.0, 0.6)        # [-2.18, 0.18]
+    assert interval_verdict(1.0, math.nan) == "no interval"
+
+
+def test_noise_level_from_second_differences():
+    rng = np.random.default_rng(3)
+    t = np.arange(0, 100, 0.02)
+    y = 0.2 * np.sin(0.4 * t) + rng.normal(scale=1e-3, size=len(t))
+    assert estimate_sigma(y) == pytest.approx(1e-3, rel=0.05)
+
+
+# ---- refinement ------------------------------------------------------------------------------
+
+@pytest.fixture(scope="module")
+def lateral_runs(nps, U6):
+    """A zigzag and a rudder multi-step, 60 s each, true runs."""
+    return [simulate(nps, Zigzag(amplitude_deg=20, switch_deg=20, duration_s=60), U6, 0.02),
+            simulate(nps, MultiStep(surfaces=("rudder",), amplitude_deg=20, levels=2, hold_min_s=1.0,
+                                    hold_max_s=3.0, seed=5, duration_s=60), U6, 0.02)]
+
+
+def _records(runs, preset, seed, rate_hz=10.0):
+    model = MeasurementModel(preset=preset, rate_hz=rate_hz)
+    return [Record.from_sim(measure(r, model, seed=seed + k)) for k, r in enumerate(runs)], model
+
+
+def test_output_error_recovers_lateral_coefficients_from_a_bad_start(nps, lateral_runs):
+    # start 25 % off every lateral coefficient; noisy 10 Hz logs at the `low` preset
+    records, model = _records(lateral_runs, "low", seed=0)
+    start = {k: 1.25 * nps.coefficients[k] for k in LATERAL}
+    res = refine(records, nps, start, LATERAL, sigmas=model.sigmas,
+                 options=RefineOptions(channels=("psi", "r", "v", "p", "phi")))
+    for k in LATERAL:
+        truth = nps.coefficients[k]                        # the model file's value
+        assert abs(res.values[k] - truth) < 4 * res.stderr[k], k
+        assert abs(res.values[k] - truth) < 0.04 * abs(truth), k
+        lo, hi = res.ci95[k]
+        assert hi - lo < abs(truth)
+    assert 0.8 < res.normalized_cost < 1.25                # at the noise floor
+    assert res.cost < 0.2 * res.cost_start
+
+
+def test_noise_free_refinement_is_exact_enough(nps, lateral_runs):
+    records = [Record.from_sim(r) for r in lateral_runs]
+    start = {k: 1.1 * nps.coefficients[k] for k in LATERAL}
+    res = refine(records, nps, start, LATERAL, options=RefineOptions(channels=("psi", "r", "v", "p")))
+    for k in LATERAL:
+        assert res.values[k] == pytest.approx(nps.coefficients[k], rel=2e-3), k
+    assert all(src == "estimated" for src in res.sigma_source.values())
+
+
+def test_uninformative_coefficient_goes_back_to_the_prior(nps, lateral_runs):
+    # the quadratic roll damping K_pp (p|p|, zero in this vehicle) and the quadratic pitch
+    # damping M_qq (q|q|, zero too) carry no visible force in these maneuvers: their intervals
+    # include zero, they go back to the prior and are reported so; the lateral ones stay refined
+    records, model = _records(lateral_runs, "low", seed=1)
+    free = LATERAL + ("K_pp", "M_qq")
+    start = {k: nps.coefficients[k] * 1.05 for k in LATERAL} | {"K_pp": 4e-4, "M_qq": -4e-3}
+    res = refine(records, nps, start, free, sigmas=model.sigmas)
+    for k in ("K_pp", "M_qq"):
+        assert k in res.pruned and "includes zero" in res.verdict[k]
+        assert res.model_values[k] == nps.coefficients[k] == 0.0
+    for k in LATERAL:
+        assert not res.verdict[k]
+        assert res.model_values[k] == res.values[k]
+
+
+def test_cancel_and_progress(nps, lateral_runs):
+    records, model = _records(lateral_runs, "low", seed=2)
+    events = []
+    cancel = threading.Event()
+
+    def progress(ev):
+        events.append(ev)
+        if len(events) >= 3:
+            cancel.set()
+
+    with pytest.raises(Cancelled):
+        refine(records, nps, {k: nps.coefficients[k] for k in LATERAL}, LATERAL, model.sigmas,
+               progress=progress, cancel=cancel)
+    assert all(ev.stage == "refine" for ev in events)
+    assert all(0.0 <= ev.fraction <= 1.0 for ev in events)
+
+
+def test_nothing_to_refine_is_an_input_error(nps, lateral_runs):
+    with pytest.raises(InputError, match="no coefficient to refine"):
+        refine([Record.from_sim(lateral_runs[0])], nps, {}, ())
+
+
+def test_a_surface_held_at_zero_but_logged_with_noise_does_not_move(lateral_runs):
+    records, _ = _records(lateral_runs, "medium", seed=3)
+    moved = moved_surfaces(records)
+    assert moved == {"dr": True, "ds": False, "db": False}
+
+
+# ---- in a session ---------------------------------------------------------------------------
+
+def _session(refine_method, preset="low", rate_hz=10.0):
+    from auvtui.session import Session
+
+    return Session(name="refine-test", training=(Zigzag(amplitude_deg=20, switch_deg=20, duration_s=60),
+                                                 MultiStep(surfaces=("rudder",), amplitude_deg=20,
+                                                           levels=2, hold_min_s=1.0, hold_max_s=3.0,
+                                                           seed=5, duration_s=60)),
+                   validation=(Zigzag(amplitude_deg=10, switch_deg=10, duration_s=60),),
+                   measurement=MeasurementModel(preset=preset, rate_hz=rate_hz),
+                   identification=_settings(refine=refine_method, derivatives="savgol", savgol_window_s=1.0,
+                                                  dofs=("Y", "N")))
+
+
+def _settings(**kw):
+    from auvtui.session import IdentificationSettings
+
+    return IdentificationSettings(**kw)
+
+
+def test_session_refine_key_is_checked():
+    from auvtui.session import IdentificationSettings
+
+    assert IdentificationSettings().refine == "none"
+    assert IdentificationSettings.from_dict({"refine": "output-error"}).refine == "output-error"
+    with pytest.raises(InputError, match="refine"):
+        IdentificationSettings.from_dict({"refine": "kalman"})
+
+
+def test_pipeline_with_refinement_reports_intervals(tmp_path):
+    import yaml
+
+    from auvtui.pipeline import run_session
+    from auvtui.report import output_files, text_report
+
+    res = run_session(_session("output-error"))
+    ref = res.identification.refinement
+    assert ref is not None and "refine" in res.timings
+    coefs = res.identification.coefficients
+    for k in LATERAL:
+        c = coefs[k]
+        assert c.uncertainty == "output-error" and c.identifiable
+        assert c.ci95[0] < c.identified < c.ci95[1]
+        assert c.error_pct < 5.0, k
+        assert res.identified_vehicle.coefficients[k] == c.identified
+    # not refined (the DOFs Z, K, M are not identified) -> the prior
+    assert res.identified_vehicle.coefficients["Z_w"] == res.vehicle.coefficients["Z_w"]
+    text = text_report(res, plots=False)
+    assert "95 % interval" in text and "Output-error refinement" in text
+    doc = yaml.safe_load(output_files(res, text)["results.yaml"])
+    c = doc["coefficients"]["N_r"]
+    assert c["uncertainty"] == "output-error" and len(c["ci95"]) == 2 and c["stderr"] > 0
+    assert doc["refinement"]["free"] and doc["refinement"]["normalized_cost"] < 1.5
+    assert min(v["fit_pct"]["psi"] for v in doc["validation"]) > 99.0
+
+
+def test_equation_error_runs_give_labelled_regression_intervals():
+    from auvtui.pipeline import run_session
+
+    res = run_session(_session("none"))
+    assert res.identification.refinement is None
+    for k in LATERAL:
+        c = res.identification.coefficients[k]
+        assert c.uncertainty == "equation-error" and c.stderr > 0
+        assert c.ci95 == pytest.approx((c.identified - Z95 * c.stderr, c.identified + Z95 * c.stderr))
