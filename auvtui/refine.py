@@ -37,19 +37,22 @@ from __future__ import annotations
 
 import math
 import time
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
-from typing import Mapping, Sequence
 
 import numba
 import numpy as np
 from scipy.optimize import least_squares
 from scipy.signal import savgol_filter
 
+from . import dynamics
+from . import replay as _replay_module
+from .dynamics import DOFS, TERM_BY_NAME
 from .errors import Cancelled, InputError
+from .jitcache import kernel_jit
 from .progress import ProgressCallback, emit
 from .record import RECORD_INDEX, Record
-from .dynamics import DOFS, TERM_BY_NAME
-from .replay import _CACHE, _params, _replay
+from .replay import _params, _replay
 from .uncertainty import Uncertainty, ci95, interval_verdict, sandwich
 
 Progress = ProgressCallback
@@ -202,7 +205,11 @@ def make_windows(records: Sequence[Record], sigmas: Mapping[str, float], options
 START_STATES: tuple[str, ...] = ("v", "w", "p", "q", "r", "phi", "theta", "psi")
 
 
-@numba.njit(cache=_CACHE, parallel=True)
+# the kernel inlines replay.py and dynamics.py: its disk cache follows all three files
+_njit = kernel_jit(__file__, _replay_module, dynamics)
+
+
+@_njit(parallel=True)
 def _fly_jobs(job_win, job_par, X0, off, dts, urefs, U, D, C, minv, phys, servo, out_off, X):
     """Replay job j: window ``job_win[j]`` (samples off[w]:off[w+1] of U, D) with
     coefficient set ``job_par[j]`` from ``X0[j]`` into X[out_off[j]:...]. One
@@ -632,5 +639,15 @@ def refine_identification(identification, records: Sequence[Record], prior,
                                seconds=identification.seconds + res.seconds)
 
 
-__all__ = ["free_coefficients", "refine_identification", "CHANNELS", "RefineOptions", "RefineResult", "Uncertainty", "refine",
-           "channel_sigmas", "estimate_sigma", "make_windows"]
+__all__ = [
+    "CHANNELS",
+    "RefineOptions",
+    "RefineResult",
+    "Uncertainty",
+    "channel_sigmas",
+    "estimate_sigma",
+    "free_coefficients",
+    "make_windows",
+    "refine",
+    "refine_identification",
+]

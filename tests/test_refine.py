@@ -10,7 +10,7 @@ from auvtui.errors import Cancelled, InputError
 from auvtui.maneuvers import MultiStep, Zigzag
 from auvtui.measurement import MeasurementModel, measure
 from auvtui.record import Record
-from auvtui.refine import (RefineOptions, estimate_sigma, moved_surfaces, refine)
+from auvtui.refine import RefineOptions, estimate_sigma, moved_surfaces, refine
 from auvtui.simulate import simulate
 from auvtui.uncertainty import Z95, ci95, interval_verdict, sandwich
 
