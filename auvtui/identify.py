@@ -18,7 +18,13 @@ Accelerations come from the data by one of :data:`DERIVATIVE_METHODS`:
 * ``paper``: forward differences (x(k+1) - x(k)) / h, regressors at k (Eq. 7 exactly);
 * ``central``: 4th-order central differences, regressors at the same sample;
 * ``savgol``: Savitzky-Golay smoothing and derivative (scipy), regressors smoothed alike;
-* ``measured``: the logged accelerations (as an IMU / model log gives them).
+* ``measured``: the logged accelerations (as an IMU / model log gives them);
+* ``auto`` (the default): ``savgol`` for measured data (a log, or a run through a noisy
+  measurement model), ``central`` for noise-free simulated runs. The Savitzky-Golay window
+  ``savgol_window_s: null`` is chosen from the sample interval (:func:`auto_savgol_window_s`).
+
+Measured data are despiked first (Hampel filter, :mod:`auvtui.conditioning`; ``despike:
+auto | on | off``).
 
 Identifiability (design notes sections 2-3): a coefficient's *force share* is
 RMS(coefficient x regressor) / RMS(total hydrodynamic force of its DOF) over the
@@ -54,7 +60,11 @@ from .vehicle import Vehicle, mass_matrix_prime
 if TYPE_CHECKING:  # pragma: no cover
     from .refine import RefineResult
 
-DERIVATIVE_METHODS = ("paper", "central", "savgol", "measured")
+DERIVATIVE_METHODS = ("auto", "paper", "central", "savgol", "measured")
+#: the Savitzky-Golay window of ``savgol_window_s: null`` (auto): this many seconds, but at
+#: least 2 savgol_order + 3 samples (measured on the low preset: README, "Noise and outliers")
+AUTO_SAVGOL_WINDOW_S = 0.5
+DESPIKE_MODES = ("auto", "on", "off")
 #: ``identification.refine``: ``none`` keeps the equation-error estimate; ``output-error``
 #: refines it against the measured trajectories (:mod:`auvtui.refine`)
 REFINE_METHODS = ("none", "output-error")
@@ -68,7 +78,7 @@ class IdentifyOptions:
     and terms, and the identifiability thresholds. (Sessions use the checked
     subclass :class:`auvtui.session.IdentificationSettings`.)"""
 
-    derivatives: str = "central"
+    derivatives: str = "auto"
     solver: str = "svr-fast"
     C: float | None = None
     epsilon: float | None = None
@@ -77,10 +87,13 @@ class IdentifyOptions:
     terms: tuple[str, ...] | None = None
     share_threshold_pct: float = 1.0
     vif_threshold: float = 1000.0
-    savgol_window_s: float = 0.5
-    savgol_order: int = 4
+    savgol_window_s: float | None = None   # None: auto, from the sample interval
+    savgol_order: int = 3           # cubic: better than quartic on noisy data (README)
     constant_terms: bool = False
     refine: str = "none"
+    despike: str = "auto"           # auto (measured data only) | on | off: Hampel pre-filter
+    despike_window: int = 7         # samples (odd)
+    despike_threshold: float = 3.0  # scaled MADs
 
     def __post_init__(self) -> None:
         """The solver and its C and epsilon are checked here, once for every caller."""
@@ -123,9 +136,20 @@ def _central4(x: np.ndarray, h: float):
     return (-x[4:] + 8 * x[3:-1] - 8 * x[1:-3] + x[:-4]) / (12 * h)
 
 
-def savgol_window_samples(window_s: float, dt: float, order: int) -> int:
-    """The odd number of samples of a Savitzky-Golay window of ``window_s`` seconds;
-    raises InputError when it is too short for the polynomial order."""
+def auto_savgol_window_s(dt: float, order: int) -> float:
+    """The automatic Savitzky-Golay window for sample interval ``dt``:
+    :data:`AUTO_SAVGOL_WINDOW_S`, but at least ``2 order + 3`` samples (9 for the default
+    cubic: 0.9 s at 10 Hz, 1.8 s at 5 Hz)."""
+    need = (2 * order + 3) | 1
+    return max(AUTO_SAVGOL_WINDOW_S, need * dt)
+
+
+def savgol_window_samples(window_s: float | None, dt: float, order: int) -> int:
+    """The odd number of samples of a Savitzky-Golay window of ``window_s`` seconds
+    (None: :func:`auto_savgol_window_s`); raises InputError when it is too short for the
+    polynomial order."""
+    if window_s is None:
+        window_s = auto_savgol_window_s(dt, order)
     win = int(round(window_s / dt)) | 1
     need = max(5, order + 2)
     if win < need:
@@ -162,11 +186,22 @@ def record_channels(record) -> np.ndarray:
     return np.column_stack(cols)
 
 
-def estimate_accelerations(record, method: str, window_s: float = 0.5,
-                           order: int = 4) -> tuple[np.ndarray, np.ndarray]:
+def resolve_derivatives(method: str, results: Sequence) -> str:
+    """The method ``auto`` stands for: ``savgol`` for measured data (a log or a noisy
+    measurement model), ``central`` (exact to 4th order) for noise-free simulated runs."""
+    if method != "auto":
+        return method
+    from .conditioning import is_measured
+
+    return "savgol" if any(is_measured(r) for r in results) else "central"
+
+
+def estimate_accelerations(record, method: str, window_s: float | None = None,
+                           order: int = 3) -> tuple[np.ndarray, np.ndarray]:
     """(channels aligned with the estimate (m, 11), columns :data:`ID_CHANNELS`;
     accelerations (m, 5) v_dot .. r_dot), SI. Derivatives are taken of the
     dimensional states (design sketch section 3: never of v/U)."""
+    method = resolve_derivatives(method, [record])
     X = record_channels(record)
     V = X[:, :5]
     h = record.dt
@@ -183,7 +218,7 @@ def estimate_accelerations(record, method: str, window_s: float = 0.5,
     if method == "savgol":
         win = savgol_window_samples(window_s, h, order)
         if win > len(X):
-            raise InputError(f"window of {window_s:g} s is longer than the run",
+            raise InputError(f"window of {win} samples ({win * h:g} s) is longer than the run",
                              field="identification.savgol_window_s")
         smooth = savgol_filter(X, win, order, axis=0, mode="interp")
         if np.ptp(X[:, -1]) == 0.0:
@@ -210,12 +245,13 @@ def surge_warning(record, u: np.ndarray | None = None) -> str | None:
     return None
 
 
-def prime_data(results: Sequence, method: str, window_s: float = 0.5, order: int = 4,
+def prime_data(results: Sequence, method: str, window_s: float | None = None, order: int = 3,
                warnings: list[str] | None = None) -> PrimeData:
     """Pool the records' samples in prime units, each sample scaled by its own surge
     speed U = u(t) (so u' = 1): v' = v/U, p' = p L/U, v_dot' = v_dot L/U^2 ... from
     the dimensional derivatives. Samples below :data:`LOW_SURGE_FRACTION` of a
     record's median surge are left out (and counted in ``warnings``)."""
+    method = resolve_derivatives(method, results)
     cols: dict[str, list[np.ndarray]] = {k: [] for k in ("v", "w", "p", "q", "r", "phi", "theta",
                                                         "dr", "ds", "db")}
     accs, speeds = [], []
@@ -246,6 +282,28 @@ def prime_data(results: Sequence, method: str, window_s: float = 0.5, order: int
         speeds.append(U)
     return PrimeData(**{k: np.concatenate(v) for k, v in cols.items()}, acc=np.concatenate(accs),
                      U=np.concatenate(speeds))
+
+
+def condition(results: Sequence, options: IdentifyOptions) -> tuple[list, dict[str, int] | None]:
+    """The training runs as identification uses them: Hampel-despiked when
+    ``options.despike`` is ``on``, or ``auto`` and the data are measured (a log, or a run
+    through a noisy measurement model). Returns (runs, {channel: samples replaced} or None)."""
+    from .conditioning import despike, is_measured
+
+    mode = options.despike
+    if mode not in DESPIKE_MODES:
+        raise InputError(f"unknown despike mode {mode!r}", field="identification.despike",
+                         allowed=", ".join(DESPIKE_MODES))
+    if mode == "off" or (mode == "auto" and not any(is_measured(r) for r in results)):
+        return list(results), None
+    total: dict[str, int] = {}
+    out = []
+    for r in results:
+        clean, counts = despike(r, options.despike_window, options.despike_threshold)
+        out.append(clean)
+        for c, k in counts.items():
+            total[c] = total.get(c, 0) + k
+    return out, total
 
 
 def regressor_matrix(data: PrimeData, names: Sequence[str]) -> np.ndarray:
@@ -352,6 +410,8 @@ class Identification:
     seconds: float
     warnings: list[str] = field(default_factory=list)
     refinement: "RefineResult | None" = None   # set by auvtui.refine.refine_identification
+    despiked: dict[str, int] | None = None   # channel: samples the Hampel filter replaced (None: off)
+    derivatives_used: str = ""               # the method ``auto`` resolved to, e.g. "savgol 0.5 s"
 
     def identified_values(self) -> dict[str, float]:
         return {k: c.identified for k, c in self.coefficients.items() if c.identified is not None}
@@ -442,7 +502,13 @@ def identify(results: Sequence, vehicle: Vehicle,
             raise InputError(f"unknown coefficient name {name!r}", field="identification.terms",
                              allowed=", ".join(TERM_BY_NAME))
     warnings: list[str] = []
-    data = prime_data(results, options.derivatives, options.savgol_window_s, options.savgol_order,
+    method = resolve_derivatives(options.derivatives, results)
+    used = method
+    if method == "savgol":
+        win = savgol_window_samples(options.savgol_window_s, results[0].dt, options.savgol_order)
+        used = f"savgol {win * results[0].dt:.3g} s ({win} samples, order {options.savgol_order})"
+    results, despiked = condition(results, options)
+    data = prime_data(results, method, options.savgol_window_s, options.savgol_order,
                       warnings=warnings)
     most_terms = max(len(_term_names(options, d)) for d in options.dofs)
     if data.n < max(20, 2 * most_terms + 2):
@@ -543,4 +609,5 @@ def identify(results: Sequence, vehicle: Vehicle,
         dofs[dof] = DofResult(dof, names, cond, diag, bool(excited), note)
     warnings += prior_mismatch_warnings(data, T, vehicle, options)
     emit(progress, "identify", 1.0, "identification done")
-    return Identification(options, coefs, dofs, data.n, time.perf_counter() - started, warnings)
+    return Identification(options, coefs, dofs, data.n, time.perf_counter() - started, warnings,
+                          despiked=despiked, derivatives_used=used)

@@ -371,3 +371,21 @@ def measure(result, model: MeasurementModel | Mapping[str, float], seed: int = 0
     out.u = logged["u"]
     out.measurement = model
     return out
+
+
+def as_record(result):
+    """A (measured or true) SimResult as a :class:`auvtui.record.Record`, keeping what
+    :meth:`Record.from_sim` does not know about: the measured surge u(t) and the
+    measurement model (``meta["measured"]``, ``meta["measurement"]``, ``meta["rate_hz"]``)."""
+    import dataclasses
+
+    from .record import Record
+
+    rec = Record.from_sim(result)
+    model = getattr(result, "measurement", None)
+    if model is None:
+        return rec
+    meta = dict(rec.meta)
+    meta.update({"measured": bool(model.is_noisy), "measurement": model.describe(),
+                 "rate_hz": 1.0 / result.dt})
+    return dataclasses.replace(rec, u=np.asarray(result["u"], dtype=float).copy(), meta=meta)

@@ -109,6 +109,14 @@ def text_report(res: PipelineResult, plots: bool = True, width: int = 100) -> st
     parts.append("training: " + ", ".join(m.label() for m in s.training))
     if s.measurement.active:
         parts.append("measurement: " + s.measurement.describe())
+    if ident.derivatives_used and ident.derivatives_used != opts.derivatives:
+        parts.append(f"derivatives {opts.derivatives}: {ident.derivatives_used}")
+    if ident.despiked is not None:
+        total = sum(ident.despiked.values())
+        where = ", ".join(f"{k} {v}" for k, v in ident.despiked.items() if v)
+        parts.append(f"despike: Hampel filter, {opts.despike_window} samples, "
+                     f"{opts.despike_threshold:g} scaled MADs: {total} samples replaced"
+                     + (f" ({where})" if where else ""))
     for text in ident.warnings:
         parts.append(f"warning: {text}")
     parts.append("")
@@ -275,6 +283,9 @@ def results_dict(res: PipelineResult) -> dict:
            "derivatives": res.identification.options.derivatives,
            "solver": res.identification.options.solver,
            "n_samples": res.identification.n_samples,
+           "log_dt": res.session.log_dt,
+           "derivatives_used": res.identification.derivatives_used,
+           "despiked": res.identification.despiked,
            "summary": summarize(res), "warnings": list(res.identification.warnings),
            "coefficients": coefs, "equations": dofs,
            "validation": validation, "timings_s": res.timings}

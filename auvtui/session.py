@@ -37,7 +37,7 @@ from . import checks
 from .dynamics import ALL_TERMS, DOFS, TERM_BY_NAME
 from .errors import InputError
 from .vehicle import Vehicle
-from .identify import DERIVATIVE_METHODS, IdentifyOptions, savgol_window_samples
+from .identify import DERIVATIVE_METHODS, DESPIKE_MODES, IdentifyOptions, savgol_window_samples
 from .solvers import SOLVERS
 from .maneuvers import (MANEUVER_TYPES, Maneuver, TurningCircle, Zigzag, maneuver_from_dict,
                         maneuver_static_check)
@@ -61,7 +61,7 @@ _TOP_KEYS = ("version", "name", "description", "vehicle", "speed_kn", "speed_m_s
              "noise", "measurement", "coefficient_overrides", "training", "validation", "identification")
 _ID_KEYS = ("derivatives", "solver", "C", "epsilon", "ridge_alpha", "dofs", "terms",
             "share_threshold_pct", "vif_threshold", "savgol_window_s", "savgol_order",
-            "constant_terms", "refine")
+            "constant_terms", "refine", "despike", "despike_window", "despike_threshold")
 
 
 def _is_vehicle_path(ref: str) -> bool:
@@ -87,10 +87,11 @@ class IdentificationSettings(IdentifyOptions):
     :class:`auvtui.identify.IdentifyOptions` (same names, same defaults), checked.
 
     ``derivatives``: how accelerations are obtained from the logged states
-    (``paper`` forward difference, ``central`` difference, ``savgol``
-    Savitzky-Golay, ``measured`` logged accelerations); ``solver``: ``svr``
+    (``auto`` savgol for measured data else central, ``paper`` forward difference,
+    ``central`` difference, ``savgol`` Savitzky-Golay, ``measured`` logged accelerations);
+    ``despike``: the Hampel pre-filter (``auto``: on for measured data); ``solver``: ``svr``
     (scikit-learn libsvm SMO, the paper's), ``svr-fast`` (exact fast linear
-    SVR), ``ols`` or ``ridge``. ``C`` / ``epsilon`` None = the solver's
+    SVR), ``ols``, ``ridge`` or ``huber``. ``C`` / ``epsilon`` None = the solver's
     scale-free default. ``dofs``: the equations identified; ``terms``: None =
     every term of those DOFs, else a reduced model (term names). Coefficients
     under ``share_threshold_pct`` of the force or with a variance inflation
@@ -149,9 +150,19 @@ class IdentificationSettings(IdentifyOptions):
                                             hi=100.0, allowed="a percentage 0..100"))
         set_("vif_threshold", checks.number(self.vif_threshold, "vif_threshold", lo=1.0,
                                       allowed="a number >= 1"))
-        set_("savgol_window_s", checks.number(self.savgol_window_s, "savgol_window_s", lo=0.0,
-                                        lo_open=True, allowed="a window length in s > 2 dt"))
+        if self.savgol_window_s is not None:
+            set_("savgol_window_s", checks.number(self.savgol_window_s, "savgol_window_s", lo=0.0,
+                                                  lo_open=True, allowed="null (auto, from the sample "
+                                                  "interval) or a window length in s > 2 dt"))
         set_("savgol_order", checks.integer(self.savgol_order, "savgol_order", lo=2, hi=6))
+        checks.choice(self.despike, "despike", DESPIKE_MODES)
+        set_("despike_window", checks.integer(self.despike_window, "despike_window", lo=3, hi=101))
+        if self.despike_window % 2 == 0:
+            raise InputError(f"{self.despike_window} is even", field="despike_window",
+                             allowed="an odd number of samples 3..101 (the sample in the middle)")
+        set_("despike_threshold", checks.number(self.despike_threshold, "despike_threshold", lo=0.0,
+                                                lo_open=True, hi=100.0,
+                                                allowed="a number of scaled MADs, 0 < threshold <= 100"))
         if not isinstance(self.constant_terms, bool):
             raise InputError(f"expected true or false, got {checks.describe(self.constant_terms)}",
                              field="constant_terms",
@@ -335,7 +346,7 @@ class Session:
         if not isinstance(ident, IdentificationSettings):
             raise InputError(f"expected identification settings, got {checks.describe(ident)}",
                              field="identification")
-        if ident.derivatives == "savgol":
+        if ident.derivatives in ("savgol", "auto"):
             savgol_window_samples(ident.savgol_window_s, self.log_dt, ident.savgol_order)
 
     # ---- derived ------------------------------------------------------------------

@@ -1,4 +1,5 @@
-"""Linear-in-the-parameters solvers with one interface: ``svr``, ``svr-fast``, ``ols``, ``ridge``.
+"""Linear-in-the-parameters solvers with one interface: ``svr``, ``svr-fast``, ``ols``, ``ridge``,
+``huber``.
 
 Each solver fits ``y ~ X w (+ b)`` for one equation of motion and returns the
 coefficients in the units of ``X`` and ``y`` (here: prime).
@@ -24,6 +25,10 @@ SVR. ``svr`` is scikit-learn's libsvm ``SVR(kernel="linear")``: the paper's SMO 
 the dual of Eq. (10), w = sum_i x_i (alpha_i - beta_i). ``svr-fast``
 (:mod:`auvtui.svr`) solves the same problem exactly in the primal, in time
 linear in the number of samples.
+
+Huber. ``huber`` is scikit-learn's ``HuberRegressor`` (epsilon 1.35, no penalty): squared
+loss for small residuals, absolute loss beyond 1.35 robust scale estimates, with the scale
+fitted jointly; the usual robust-regression baseline to compare the SVR's claim with.
 """
 
 from __future__ import annotations
@@ -36,7 +41,8 @@ import numpy as np
 
 from .errors import Cancelled, InputError
 
-SOLVERS = ("svr", "svr-fast", "ols", "ridge")
+SOLVERS = ("svr", "svr-fast", "ols", "ridge", "huber")
+HUBER_EPSILON = 1.35   # scikit-learn's default: 95 % efficiency on Gaussian residuals
 # scale-free defaults per solver (C, epsilon as a fraction of rms(y)): the exact solver
 # affords a thin tube (bias ~ 1e-6 of the force); libsvm's SMO slows down steeply as the
 # tube thins and C grows, so it gets the thicker tube it can finish with
@@ -190,6 +196,21 @@ def fit_linear(X: np.ndarray, y: np.ndarray, *, solver: str = "svr-fast", consta
                 reg[-1, -1] = 0.0  # the intercept is not shrunk
             sol = np.linalg.solve(G + reg, A.T @ ys / n)
         ws, bs = (sol[:-1], sol[-1]) if fit_b else (sol, 0.0)
+    elif solver == "huber":
+        from sklearn.linear_model import HuberRegressor
+
+        if cancel is not None and cancel.is_set():
+            raise Cancelled("fit cancelled")
+        model = HuberRegressor(epsilon=HUBER_EPSILON, alpha=0.0, fit_intercept=fit_b, max_iter=500)
+        import warnings
+
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            model.fit(Xs, ys)
+        ws = np.asarray(model.coef_, dtype=float)
+        bs = float(model.intercept_) if fit_b else 0.0
+        iterations = int(model.n_iter_)
+        converged = not any("ConvergenceWarning" in type(w.message).__name__ for w in caught)
     elif solver == "svr-fast":
         from .svr import fit_linear_svr
 

@@ -50,7 +50,7 @@ def test_default_session_is_the_paper_experiment():
     assert s.training == (Zigzag(amplitude_deg=20, switch_deg=20, first="starboard", duration_s=100),)
     assert s.validation == (Zigzag(amplitude_deg=10, switch_deg=10, duration_s=100),
                             TurningCircle(rudder_deg=25, side="starboard", duration_s=100))
-    assert s.identification.derivatives == "central"
+    assert s.identification.derivatives == "auto"
     assert s.identification.solver == "svr-fast"
     assert s.identification.dofs == DOFS and s.identification.terms is None
     assert len(s.identification.selected_terms) == len(TERMS)

@@ -22,7 +22,7 @@ validation:
   - {type: turning_circle, rudder_deg: 25.0, side: starboard, start_s: 2.0, duration_s: 100.0}
 
 identification:
-  derivatives: central    # paper | central | savgol | measured
+  derivatives: auto       # auto | paper | central | savgol | measured (auto: README)
   solver: svr-fast        # svr | svr-fast | ols | ridge
   C: null                 # null = the solver's scale-free default
   epsilon: null           # null = default (relative to the target's std)
@@ -31,5 +31,8 @@ identification:
   terms: null             # null = every term of those DOFs
   share_threshold_pct: 1.0
   vif_threshold: 1000.0
-  savgol_window_s: 0.5    # savgol only
-  savgol_order: 4         # savgol only
+  savgol_window_s: null   # savgol only; null = from the sample interval (README)
+  savgol_order: 3         # savgol only
+  despike: auto           # Hampel pre-filter: auto (measured data only) | on | off
+  despike_window: 7       # samples
+  despike_threshold: 3.0  # scaled MADs

@@ -33,3 +33,6 @@ identification:
   vif_threshold: 1000.0
   savgol_window_s: 0.5
   savgol_order: 4
+  despike: auto
+  despike_window: 7
+  despike_threshold: 3.0

@@ -41,7 +41,7 @@ validation:
   - {type: turning_circle, rudder_deg: 25.0, side: starboard, duration_s: 100.0}
 
 identification:
-  derivatives: central
+  derivatives: auto
   solver: svr-fast
   C: null
   epsilon: null
@@ -50,5 +50,8 @@ identification:
   terms: null
   share_threshold_pct: 0.5      # see the description
   vif_threshold: 1000.0
-  savgol_window_s: 0.5
-  savgol_order: 4
+  savgol_window_s: null
+  savgol_order: 3
+  despike: auto
+  despike_window: 7
+  despike_threshold: 3.0

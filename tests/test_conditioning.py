@@ -1,0 +1,100 @@
+"""Tests of the Hampel despiking pre-filter and of the huber solver."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from auvtui.conditioning import despike, hampel, is_measured
+from auvtui.identify import IdentifyOptions, identify
+from auvtui.maneuvers import Zigzag
+from auvtui.measurement import MeasurementModel, measure
+from auvtui.simulate import simulate
+from auvtui.solvers import fit_linear
+
+
+def test_hampel_by_hand():
+    # one spike among constants: window median 0, MAD 0 -> replaced by 0
+    y, bad = hampel(np.array([0.0, 0, 0, 10, 0, 0, 0, 0]), 7, 3.0)
+    np.testing.assert_array_equal(y, [0, 0, 0, 0, 0, 0, 0, 0])
+    assert bad.tolist() == [False, False, False, True, False, False, False, False]
+    # window [1, 2, 3, 9, 5, 6, 7]: median 5, |x - 5| = 4 3 2 4 0 1 2 -> MAD 2, scaled 2.9652;
+    # 9 is 4 from the median: 4 < 3 x 2.9652, kept. With a threshold of 1 (2.9652): 9 is
+    # flagged, and so are the edge samples 1 and 2 (judged against the same, first full
+    # window: 4 and 3 from 5); 9 becomes the chord (3 + 5) / 2, the edges the first good value
+    x = np.array([1.0, 2, 3, 9, 5, 6, 7])
+    assert not hampel(x, 7, 3.0)[1].any()
+    y, bad = hampel(x, 7, 1.0)
+    assert bad.tolist() == [True, True, False, True, False, False, False]
+    np.testing.assert_array_equal(y, [3, 3, 3, 4, 5, 6, 7])
+    # a monotone ramp and a smooth peak pass unchanged
+    t = np.linspace(0, 20, 2001)
+    assert not hampel(np.sin(t), 7, 3.0)[1].any()
+    with pytest.raises(Exception, match="odd"):
+        hampel(x, 6)
+
+
+def test_hampel_finds_the_spikes():
+    rng = np.random.default_rng(0)
+    t = np.arange(5000) * 0.02
+    x = np.sin(0.5 * t) + 1e-3 * rng.standard_normal(t.size)
+    idx = rng.choice(t.size, 50, replace=False)
+    spiked = x.copy()
+    spiked[idx] += 10 * np.std(x) * rng.choice([-1, 1], 50)
+    y, bad = hampel(spiked, 7, 3.0)
+    assert bad[idx].all()
+    assert np.max(np.abs(y - x)) < 0.02
+
+
+def test_despike_leaves_the_input_alone_and_counts(nps, U6):
+    r = simulate(nps, Zigzag(duration_s=30), U6, 0.02)
+    assert not is_measured(r)
+    m = measure(r, MeasurementModel(outliers={"fraction": 0.02, "size": 10}), seed=2)
+    assert is_measured(m)
+    before = m.states.copy()
+    clean, counts = despike(m)
+    np.testing.assert_array_equal(m.states, before)
+    n = len(m.t)
+    for c in ("p", "q", "r"):
+        assert counts[c] >= round(0.02 * n)        # every spike, and few others
+        assert counts[c] <= round(0.02 * n) + 20
+    assert counts["v"] <= 5
+    np.testing.assert_allclose(clean["r"], r["r"], atol=0.05 * np.std(r["r"]))
+
+
+def _errors(runs, nps, **kw):
+    res = identify(runs, nps, IdentifyOptions(derivatives="savgol", solver="ols", dofs=("Y", "K", "N"),
+                                              **kw))
+    e = [c.error_pct for c in res.coefficients.values() if c.identifiable and c.error_pct is not None]
+    return float(np.median(e)), res
+
+
+def test_rate_spikes_barely_move_the_errors_with_the_filter(nps, U6):
+    truth = [simulate(nps, Zigzag(amplitude_deg=20, switch_deg=20, duration_s=100), U6, 0.02),
+             simulate(nps, Zigzag(amplitude_deg=10, switch_deg=10, first="port", duration_s=80), U6, 0.02)]
+    clean = [measure(r, MeasurementModel(preset="low"), seed=k) for k, r in enumerate(truth)]
+    spiked = [measure(r, MeasurementModel(preset="low", outliers={"fraction": 0.01, "size": 10}), seed=k)
+              for k, r in enumerate(truth)]
+    base, res0 = _errors(clean, nps)
+    assert res0.despiked is not None                    # auto: on for measured data
+    filtered, res1 = _errors(spiked, nps)
+    unfiltered, _ = _errors(spiked, nps, despike="off")
+    assert filtered <= 1.2 * base, (filtered, base)
+    assert unfiltered > 3 * base, (unfiltered, base)
+    assert sum(res1.despiked.values()) > sum(res0.despiked.values())
+    # noise-free simulated runs are not filtered under auto
+    assert identify(truth, nps, IdentifyOptions(dofs=("N",))).despiked is None
+
+
+def test_huber_resists_outliers_in_the_target():
+    rng = np.random.default_rng(5)
+    X = rng.standard_normal((2000, 3))
+    w_true = np.array([1.5, -0.7, 0.2])
+    y = X @ w_true + 0.01 * rng.standard_normal(2000)
+    w, _, diag = fit_linear(X, y, solver="huber")
+    np.testing.assert_allclose(w, w_true, atol=2e-3)
+    bad = rng.choice(2000, 60, replace=False)
+    y[bad] += 50.0
+    wh, _, _ = fit_linear(X, y, solver="huber")
+    wo, _, _ = fit_linear(X, y, solver="ols")
+    assert np.max(np.abs(wh - w_true)) < 5e-3 < np.max(np.abs(wo - w_true))
