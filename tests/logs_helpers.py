@@ -10,15 +10,19 @@ CANON = ("t", "u", "v", "w", "p", "q", "r", "phi", "theta", "psi", "dr", "ds", "
 
 
 def signals(n: int = 1001, dt: float = 0.02, t0: float = 0.0) -> dict[str, np.ndarray]:
-    """Smooth, distinct signals in SI: each channel a different sine (values checked by hand)."""
+    """Smooth, distinct signals in SI, each rate the derivative of its angle (as on a vehicle):
+    phi = 0.06 sin(0.3 t + 5), p = phi'; theta = 0.07 sin(0.3 t + 6), q = theta';
+    psi = 0.2 t + 0.5 sin(0.3 t), r = psi' (a steady turn with a weave)."""
     t = t0 + dt * np.arange(n)
     out = {"t": t, "u": 1.5 + 0.05 * np.sin(0.2 * t)}
-    for k, ch in enumerate(("v", "w", "p", "q", "r", "phi", "theta")):
+    for k, ch in enumerate(("v", "w")):
         out[ch] = 0.01 * (k + 1) * np.sin(0.3 * t + k)
-    out["psi"] = 0.2 * t                      # steady turn, unwrapped
+    out["phi"], out["p"] = 0.06 * np.sin(0.3 * t + 5), 0.018 * np.cos(0.3 * t + 5)
+    out["theta"], out["q"] = 0.07 * np.sin(0.3 * t + 6), 0.021 * np.cos(0.3 * t + 6)
+    out["psi"], out["r"] = 0.2 * t + 0.5 * np.sin(0.3 * t), 0.2 + 0.15 * np.cos(0.3 * t)
     for k, ch in enumerate(("dr", "ds", "db")):
         out[ch] = 0.1 * np.sin(0.5 * t + k)
-    return out
+    return {c: out[c] for c in CANON}
 
 
 def write_csv(path: Path, cols: dict[str, np.ndarray], *, delimiter: str = ",", header_comment: str = "",
@@ -51,7 +55,7 @@ def write_mat73(path: Path, variables: dict, *, header: bool = True) -> Path:
             for k, v in value.items():
                 put(sub, k, v, refs)
         elif isinstance(value, str):
-            ds = group.create_dataset(name, data=np.array([[ord(c)] for c in value], dtype=np.uint16).T)
+            ds = group.create_dataset(name, data=np.array([[ord(c)] for c in value], dtype=np.uint16))
             ds.attrs["MATLAB_class"] = np.bytes_("char")
         elif isinstance(value, list):            # cell array of strings (a k x 1 cell)
             ref_list = []
@@ -98,8 +102,8 @@ def write_bag(path: Path, ros: int, *, duration: float = 8.0, t0_ns: int = 1_700
     """A small bag as a vehicle logs one: IMU (sensor_msgs/Imu, 50 Hz, header stamps), DVL
     (geometry_msgs/TwistStamped, 10 Hz), fins (std_msgs/Float64MultiArray, 20 Hz, no header) and
     depth (std_msgs/Float64, 5 Hz). Signals (t in s from the first stamp):
-    u = 1.5 + 0.01 t, v = 0.02 - 0.001 t, w = 0.005 t; p = 0.01 sin t, q = 0.02 cos t,
-    r = 0.1 sin(0.5 t); phi = 0.05 sin t, theta = 0.03 cos t, psi = 0.5 t (wraps);
+    u = 1.5 + 0.01 t, v = 0.02 - 0.001 t, w = 0.005 t; phi = 0.05 sin t, theta = 0.03 cos t,
+    psi = 0.5 t + 0.2 (1 - cos 0.5 t) (wraps); p = phi', q = theta', r = psi';
     dr = 0.001 t, ds = -0.002 t, db = 0.0005 t; z = 10 + 0.1 t."""
     from rosbags.typesys import Stores, get_typestore
     if ros == 1:
@@ -135,9 +139,9 @@ def write_bag(path: Path, ros: int, *, duration: float = 8.0, t0_ns: int = 1_700
             continue
         t = k * 0.02
         ns = t0_ns + k * 20_000_000
-        x, y, z, w = quaternion_zyx(0.05 * np.sin(t), 0.03 * np.cos(t), 0.5 * t)
+        x, y, z, w = quaternion_zyx(0.05 * np.sin(t), 0.03 * np.cos(t), 0.5 * t + 0.2 * (1 - np.cos(0.5 * t)))
         msg = Imu(header=header(ns, k), orientation=Q(x=x, y=y, z=z, w=w), orientation_covariance=cov,
-                  angular_velocity=V3(x=0.01 * np.sin(t), y=0.02 * np.cos(t), z=0.1 * np.sin(0.5 * t)),
+                  angular_velocity=V3(x=0.05 * np.cos(t), y=-0.03 * np.sin(t), z=0.5 + 0.1 * np.sin(0.5 * t)),
                   angular_velocity_covariance=cov, linear_acceleration=V3(x=0.0, y=0.0, z=9.81),
                   linear_acceleration_covariance=cov)
         msgs.append(("/imu/data", Imu, ns + latency_ns, msg))

@@ -41,13 +41,13 @@ def test_bag_channels_on_one_grid(bags, nps, ros):
     np.testing.assert_allclose(rec["db"], 0.0005 * t, atol=1e-12)
     np.testing.assert_allclose(rec["z"], 10 + 0.1 * t, atol=1e-12)
     # IMU samples fall on the grid
-    np.testing.assert_allclose(rec["p"], 0.01 * np.sin(t), atol=1e-12)
-    np.testing.assert_allclose(rec["q"], 0.02 * np.cos(t), atol=1e-12)
-    np.testing.assert_allclose(rec["r"], 0.1 * np.sin(0.5 * t), atol=1e-12)
+    np.testing.assert_allclose(rec["p"], 0.05 * np.cos(t), atol=1e-12)
+    np.testing.assert_allclose(rec["q"], -0.03 * np.sin(t), atol=1e-12)
+    np.testing.assert_allclose(rec["r"], 0.5 + 0.1 * np.sin(0.5 * t), atol=1e-12)
     # orientation quaternion -> ZYX Euler angles, heading unwrapped past +-pi
     np.testing.assert_allclose(rec["phi"], 0.05 * np.sin(t), atol=1e-9)
     np.testing.assert_allclose(rec["theta"], 0.03 * np.cos(t), atol=1e-9)
-    np.testing.assert_allclose(rec["psi"], 0.5 * t, atol=1e-9)
+    np.testing.assert_allclose(rec["psi"], 0.5 * t + 0.2 * (1 - np.cos(0.5 * t)), atol=1e-9)
     assert rec["psi"][-1] > math.pi
     summ = data.summary
     assert summ.format == f"rosbag{ros}"
@@ -59,7 +59,7 @@ def test_bag_channels_on_one_grid(bags, nps, ros):
 def test_header_stamps_used_not_bag_time(bags, nps):
     # the writer delays IMU and DVL messages by 3 ms: stamps, not bag times, set the grid
     rec = read_log(bags[1], vehicle=nps, columns=BAG_COLUMNS).record
-    np.testing.assert_allclose(rec["r"], 0.1 * np.sin(0.5 * rec.t), atol=1e-12)
+    np.testing.assert_allclose(rec["r"], 0.5 + 0.1 * np.sin(0.5 * rec.t), atol=1e-12)
 
 
 def test_quaternion_to_euler_against_hand_values():
@@ -87,9 +87,9 @@ def test_bag_gap_splits(tmp_path, nps):
 
 def test_bag_units_and_scale(bags, nps):
     cols = dict(BAG_COLUMNS)
-    rec = read_log(bags[2], vehicle=nps, columns=cols, units={"dr": "deg"}, scale={"r": -1}).record
+    rec = read_log(bags[2], vehicle=nps, columns=cols, units={"dr": "deg"}, scale={"r": -1, "psi": -1}).record
     np.testing.assert_allclose(rec["dr"], 0.001 * rec.t * math.pi / 180, atol=1e-14)
-    np.testing.assert_allclose(rec["r"], -0.1 * np.sin(0.5 * rec.t), atol=1e-12)
+    np.testing.assert_allclose(rec["r"], -0.5 - 0.1 * np.sin(0.5 * rec.t), atol=1e-12)
 
 
 def _error(path, **kw) -> str:

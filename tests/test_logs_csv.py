@@ -32,7 +32,7 @@ def test_canonical_csv_reads_every_channel_on_its_own_grid(tmp_path, nps):
     # u = 1.5 + 0.05 sin(0.2 t), t in [3, 23]: sin(0.2 t) reaches +1 at t = 7.85 and -1 at 23.56 (outside)
     assert summ.surge["max"] == pytest.approx(1.55, abs=1e-6)
     assert summ.surge["min"] == pytest.approx(1.5 + 0.05 * math.sin(0.2 * 23.0), abs=1e-6)
-    assert summ.ranges["psi"] == pytest.approx((0.6, 4.6))
+    assert summ.ranges["psi"][0] == pytest.approx(0.6 + 0.5 * math.sin(0.9))
     d = summ.to_dict()
     assert d["units"]["r"] == "rad/s" and d["segments"] == [{"start_s": 0.0, "end_s": 20.0, "samples": 1001}]
 
@@ -117,14 +117,14 @@ def test_irregular_time_stamps_resampled_linearly(tmp_path, nps):
     s = signals(n=n)
     cols = {c: s[c] for c in CANON}
     cols["t"] = t
-    cols["r"] = 0.01 + 0.002 * t                    # linear: interpolation is exact
+    cols["r"] = 0.3 + 0.002 * t                     # linear: interpolation is exact
     cols["psi"] = 0.3 * t
     data = read_log(write_csv(tmp_path / "j.csv", cols), vehicle=nps, dt=0.01)
     rec = data.record
     assert rec.dt == 0.01
     np.testing.assert_allclose(np.diff(rec.t), 0.01, rtol=1e-9)
     assert rec.t[0] == t[0] and rec.t[-1] <= t[-1] < rec.t[-1] + 0.01
-    np.testing.assert_allclose(rec["r"], 0.01 + 0.002 * rec.t, atol=1e-15)
+    np.testing.assert_allclose(rec["r"], 0.3 + 0.002 * rec.t, atol=1e-15)
     np.testing.assert_allclose(rec["psi"], 0.3 * rec.t, atol=1e-13)
     # the default grid is the median interval
     assert read_log(write_csv(tmp_path / "j.csv", cols), vehicle=nps).record.dt == \
@@ -137,8 +137,9 @@ def test_coarser_grid_interpolates(tmp_path, nps):
     rec = read_log(write_csv(tmp_path / "c.csv", cols), vehicle=nps, dt=0.025).record
     assert rec.n == 401 and rec.t[-1] == pytest.approx(10.0)
     # at t = 0.025 k the linear interpolation between 10 ms samples of a sine: error below h^2 f''/8
-    exact = 0.05 * np.sin(0.3 * rec.t + 4)          # r
-    assert np.max(np.abs(rec["r"] - exact)) < 0.01 ** 2 * 0.05 * 0.09 / 8 + 1e-15
+    exact = 0.2 + 0.15 * np.cos(0.3 * rec.t)        # r
+    err = np.max(np.abs(rec["r"] - exact))
+    assert 0 < err < 0.01 ** 2 * 0.15 * 0.09 / 8 + 1e-15
 
 
 def test_gap_splits_into_segments_short_dropout_bridged(tmp_path, nps):

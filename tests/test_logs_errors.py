@@ -106,8 +106,8 @@ def test_only_short_stretches_between_gaps(tmp_path, nps):
 def test_absurd_magnitudes_name_the_suspected_unit(tmp_path, nps, channel, factor, declared, suspect):
     s = signals(n=600)
     values = s[channel] * factor
-    if channel in ("r", "p", "theta"):
-        values = values * 10        # a real manoeuvre's size: 0.1 .. 0.7 rad/s, 4 deg
+    if channel == "p":
+        values = values * 10        # a real roll rate: 0.18 rad/s = 10 deg/s
     msg = _error(_csv(tmp_path, **{channel: values}), vehicle=nps,
                  units={channel: declared} if declared else None)
     assert f"{suspect} suspected: declare units: {{{channel}: {suspect}}}" in msg, msg
@@ -190,3 +190,41 @@ def test_bad_options(tmp_path, nps):
     assert "scale.dr: scale must be a finite non-zero number" in _error(path, vehicle=nps, scale={"dr": 0})
     assert "dt 0.0001 s is finer" in _error(path, vehicle=nps, dt=1e-4)
     assert "dt 1 s is coarser" in _error(path, vehicle=nps, dt=1.0)
+
+
+def _slow_turn(n=1500, dt=0.02):
+    """A gentle turn whose rates stay below 3.14 in any unit: r = 0.02 + 0.01 cos(0.3 t) rad/s
+    (at most 1.7 deg/s), psi its integral; p, q likewise for phi, theta."""
+    s = signals(n=n, dt=dt)
+    t = s["t"]
+    s["r"], s["psi"] = 0.02 + 0.01 * np.cos(0.3 * t), 0.02 * t + 0.01 / 0.3 * np.sin(0.3 * t)
+    s["p"], s["phi"] = 0.015 * np.cos(0.3 * t), 0.05 * np.sin(0.3 * t)
+    return s
+
+
+@pytest.mark.parametrize("rate,angle", [("r", "psi"), ("p", "phi"), ("q", "theta")])
+def test_small_rates_in_deg_per_s_caught_by_their_angle(tmp_path, nps, rate, angle):
+    s = _slow_turn()
+    s[rate] = np.degrees(s[rate])
+    assert np.max(np.abs(s[rate])) < math.pi          # the magnitude alone looks plausible
+    msg = _error(write_csv(tmp_path / "d.csv", s), vehicle=nps)
+    assert f"deg/s suspected for {rate}: declare units: {{{rate}: deg/s}}" in msg
+    assert f"{rate} (column '{rate}') and {angle} (column '{angle}')" in msg
+    # declared: read, and equal to the rad/s values
+    rec = read_log(tmp_path / "d.csv", vehicle=nps, units={rate: "deg/s"}).record
+    np.testing.assert_allclose(rec[rate], np.radians(s[rate]), rtol=1e-12)
+
+
+def test_small_heading_in_degrees_caught_by_r(tmp_path, nps):
+    s = _slow_turn()
+    s["psi"] = np.degrees(s["psi"])
+    msg = _error(write_csv(tmp_path / "h.csv", s), vehicle=nps)
+    assert "deg suspected for psi: declare units: {psi: deg}" in msg
+
+
+def test_rate_with_the_opposite_sign_convention(tmp_path, nps):
+    s = _slow_turn()
+    s["r"] = -s["r"]
+    msg = _error(write_csv(tmp_path / "s.csv", s), vehicle=nps)
+    assert "psi turns against r" in msg and "scale: {r: -1}" in msg
+    assert read_log(tmp_path / "s.csv", vehicle=nps, scale={"r": -1}).record["r"][0] > 0

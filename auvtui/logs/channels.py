@@ -149,15 +149,16 @@ def check_plausible(channel: str, values_si: np.ndarray, declared: str, factor: 
     bound = BOUNDS.get(channel)
     if bound is None or values_si.size == 0:
         return
-    k = int(np.argmax(np.abs(values_si)))
-    peak = abs(float(values_si[k]))
+    size = np.abs(values_si)
+    peak = float(np.percentile(size, 99))     # a lone spike is noise (despiking), not a unit
     if peak <= bound:
         return
+    k = int(np.argmax(size >= peak))
     unit = si_unit(channel)
     guess = suspected_unit(channel, declared, peak / factor)
     hint = f"; {guess} suspected: declare units: {{{channel}: {guess}}}" if guess else ""
     at = f" at {locate(k)}" if locate is not None else ""
     raise InputError(
-        f"|{channel}| reaches {peak:.4g} {unit}{at} (declared {declared}), more than an AUV can "
-        f"do{hint}", source=source, field=f"{channel} ({where})",
+        f"|{channel}| reaches {peak:.4g} {unit}{at} (99th percentile; declared {declared}), more "
+        f"than an AUV can do{hint}", source=source, field=f"{channel} ({where})",
         allowed=f"|{channel}| <= {bound:.4g} {unit}")

@@ -285,9 +285,52 @@ def condition(raw: RawLog, *, units: Mapping[str, tuple[str, float]], scale: Map
                               source=raw.source, present=present, meta=meta))
         seg_info.append({"start_s": a - t_first, "end_s": grid[-1] - t_first, "samples": n})
 
+    _check_rates_against_angles(records, raw, units)
     summary = _summary(raw, name, step, log_dt, records, seg_info, dropped, gaps, units, scale,
                        present, t_first, (start or 0.0, end))
     return LogData(records=tuple(records), summary=summary)
+
+
+RATE_ANGLE = (("p", "phi"), ("q", "theta"), ("r", "psi"))
+_DEG_PER_RAD = 180.0 / math.pi
+MIN_MOTION_RAD = 0.05      # the angle must move this much (and the rate integrate to it) to judge
+
+
+def _check_rates_against_angles(records: list[Record], raw: RawLog,
+                                units: Mapping[str, tuple[str, float]]) -> None:
+    """A rate must integrate to its angle's change (p ~ phi_dot, q ~ theta_dot, r ~ psi_dot for
+    the small roll and pitch of an AUV): a factor near 57.3 between them is a deg / rad mix-up,
+    a factor near -1 a sign convention that differs. Judged only when the angle moves."""
+    for rate, angle in RATE_ANGLE:
+        da, ir = [], []
+        for rec in records:
+            x, y = rec[angle], rec[rate]
+            da.append(x - x[0])
+            ir.append(np.concatenate(([0.0], np.cumsum(0.5 * (y[1:] + y[:-1]) * rec.dt))))
+        a, b = np.concatenate(da), np.concatenate(ir)
+        if max(np.max(np.abs(a)), np.max(np.abs(b))) < MIN_MOTION_RAD or min(np.max(np.abs(a)),
+                                                                        np.max(np.abs(b))) <= 0:
+            continue
+        corr = float(np.corrcoef(a, b)[0, 1]) if np.std(a) > 0 and np.std(b) > 0 else 0.0
+        if not abs(corr) >= 0.9:
+            continue
+        k = float(np.dot(a, b) / np.dot(b, b))      # angle change = k * integral of the rate
+        rw, aw = raw.series[rate].where, raw.series[angle].where
+        field = f"{rate} ({rw}) and {angle} ({aw})"
+        allowed = f"{rate} in rad/s integrating to {angle} in rad, same sign convention"
+        if 1 / (3 * _DEG_PER_RAD) <= k <= 3 / _DEG_PER_RAD and units[rate][0] != "deg/s":
+            raise InputError(f"{angle} changes only {k:.3g} times the integral of {rate}; "
+                             f"deg/s suspected for {rate}: declare units: {{{rate}: deg/s}}",
+                             source=raw.source, field=field, allowed=allowed)
+        if _DEG_PER_RAD / 3 <= k <= 3 * _DEG_PER_RAD and units[angle][0] != "deg":
+            raise InputError(f"{angle} changes {k:.3g} times the integral of {rate}; deg suspected "
+                             f"for {angle}: declare units: {{{angle}: deg}}", source=raw.source,
+                             field=field, allowed=allowed)
+        if -1.5 <= k <= -1 / 1.5:
+            raise InputError(f"{angle} turns against {rate} (the integral of {rate} is {k:.3g} times "
+                             f"its change): a sign convention differs; flip one with "
+                             f"scale: {{{rate}: -1}} or scale: {{{angle}: -1}}", source=raw.source,
+                             field=field, allowed=allowed)
 
 
 def _check_required(raw: RawLog, vehicle: Any) -> None:
@@ -333,10 +376,11 @@ def _check_time(s: Series, factor: float, unit: str, src: str) -> np.ndarray:
 
 
 def _check_heading(psi: np.ndarray, t: np.ndarray, unit: str, s: Series, i0: int, src: str) -> None:
-    """psi may wrap (or be unwrapped already): check the heading's rate, not its value."""
-    d = np.diff(psi)
-    d = (d + math.pi) % (2 * math.pi) - math.pi      # a 2 pi wrap is no motion
-    rate = np.abs(d) / np.diff(t)
+    """psi may wrap (or be unwrapped already): check the heading's rate over 1 s baselines of the
+    unwrapped heading (sensor noise averages out over 1 s; a 2 pi wrap is no motion)."""
+    unwrapped = np.unwrap(psi)
+    m = max(1, min(t.size - 1, int(round(1.0 / float(np.median(np.diff(t)))))))
+    rate = np.abs(unwrapped[m:] - unwrapped[:-m]) / (t[m:] - t[:-m])
     if rate.size == 0:
         return
     typical = float(np.percentile(rate, 90))
@@ -344,7 +388,7 @@ def _check_heading(psi: np.ndarray, t: np.ndarray, unit: str, s: Series, i0: int
         k = int(np.argmax(rate >= typical))
         guess = "deg" if unit == "rad" else None
         hint = f"; {guess} suspected: declare units: {{psi: {guess}}}" if guess else ""
-        raise InputError(f"heading changes at {typical:.4g} rad/s (90th percentile, near "
+        raise InputError(f"heading changes at {typical:.4g} rad/s (90th percentile over 1 s, near "
                          f"{s.locate(i0 + k)}), more than an AUV can turn{hint}", source=src,
                          field=f"psi ({s.where})", allowed=f"heading rate <= {RATE_BOUND:.4g} rad/s")
 
