@@ -379,7 +379,7 @@ def _check_heading(psi: np.ndarray, t: np.ndarray, unit: str, s: Series, i0: int
     """psi may wrap (or be unwrapped already): check the heading's rate over 1 s baselines of the
     unwrapped heading (sensor noise averages out over 1 s; a 2 pi wrap is no motion)."""
     unwrapped = np.unwrap(psi)
-    m = max(1, min(t.size - 1, int(round(1.0 / float(np.median(np.diff(t)))))))
+    m = max(1, min(t.size - 1, round(1.0 / float(np.median(np.diff(t))))))
     rate = np.abs(unwrapped[m:] - unwrapped[:-m]) / (t[m:] - t[:-m])
     if rate.size == 0:
         return
