@@ -82,7 +82,7 @@ def test_bag_gap_splits(tmp_path, nps):
     data = read_log(bag, vehicle=nps, columns=BAG_COLUMNS)
     assert len(data) == 2
     assert data.records[0].t[-1] == pytest.approx(5.98) and data.records[1].t[0] == pytest.approx(6.6)
-    assert data.summary.gaps[0].channel in ("p", "q", "r", "phi", "theta", "psi")
+    assert data.summary.gaps[0].channel == "p/q/r/phi/theta/psi"     # the IMU topic's channels
 
 
 def test_bag_units_and_scale(bags, nps):

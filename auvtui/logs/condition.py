@@ -207,6 +207,8 @@ def condition(raw: RawLog, *, units: Mapping[str, tuple[str, float]], scale: Map
     # 3.-5. window, units, checks, unwrap
     channels: dict[str, tuple[np.ndarray, np.ndarray]] = {}
     log_dt: dict[str, float] = {}
+    windows: dict[tuple[int, int, int], np.ndarray] = {}     # one window view per time axis
+    intervals: dict[int, float] = {}
     for ch, s in raw.series.items():
         if ch == "t":
             continue
@@ -216,7 +218,7 @@ def condition(raw: RawLog, *, units: Mapping[str, tuple[str, float]], scale: Map
         if i1 - i0 < 2:
             raise InputError(f"fewer than 2 samples of {ch} in the window", source=src,
                              field=f"{ch} ({s.where})", allowed="a window holding the channel's samples")
-        tw = t[i0:i1]
+        tw = windows.setdefault((id(t), i0, i1), t[i0:i1])
         unit, factor = units[ch]
         values = s.values[i0:i1]
         bad = ~np.isfinite(values)
@@ -232,7 +234,9 @@ def condition(raw: RawLog, *, units: Mapping[str, tuple[str, float]], scale: Map
         else:
             check_plausible(ch, values, unit, factor, s.where, src, lambda k, s=s, i0=i0: s.locate(i0 + k))
         channels[ch] = (tw, values)
-        log_dt[ch] = _interval(tw)
+        if id(tw) not in intervals:
+            intervals[id(tw)] = _interval(tw)
+        log_dt[ch] = intervals[id(tw)]
 
     # grid step
     finest = min(log_dt.values())
@@ -267,14 +271,16 @@ def condition(raw: RawLog, *, units: Mapping[str, tuple[str, float]], scale: Map
     for k, (a, b) in enumerate(kept):
         n = math.floor((b - a) / step * (1 + 1e-12) + 1e-9) + 1
         grid = a + step * np.arange(n)
-        cols = {ch: _resample(tw, vals, grid, step) for ch, (tw, vals) in channels.items()}
-        nan = np.full(n, np.nan)
-        states = np.column_stack([cols.get(ch, nan) for ch in STATE_CHANNELS])
-        zeros = np.zeros(n)
-        defl = np.column_stack([cols.get(ch, zeros) for ch in SURFACE_CHANNELS])
-        acc = None
-        if any(ch in cols for ch in ACCEL_CHANNELS):
-            acc = np.column_stack([cols.get(ch, nan) for ch in ACCEL_CHANNELS])
+        on_grid: dict[int, slice | None] = {}
+        cols = {}
+        for ch, (tw, vals) in channels.items():
+            if id(tw) not in on_grid:
+                on_grid[id(tw)] = _grid_slice(tw, grid, step)
+            where = on_grid[id(tw)]
+            cols[ch] = vals[where].copy() if where is not None else np.interp(grid, tw, vals)
+        states = _stack(cols, STATE_CHANNELS, n, np.nan)
+        defl = _stack(cols, SURFACE_CHANNELS, n, 0.0)
+        acc = _stack(cols, ACCEL_CHANNELS, n, np.nan) if any(ch in cols for ch in ACCEL_CHANNELS) else None
         seg_label = name if len(kept) == 1 else f"{name} [segment {k + 1}/{len(kept)}]"
         meta = {"file": raw.source, "format": raw.format, "rate_hz": 1.0 / step, "segment": k + 1,
                 "segments": len(kept), "gaps": len(gaps),
@@ -423,18 +429,17 @@ def _check_step(step: float, given: bool, t_unit: str, src: str, where: str) -> 
 
 def _find_gaps(channels: Mapping[str, tuple[np.ndarray, np.ndarray]], log_dt: Mapping[str, float],
                max_gap: float) -> list[Gap]:
-    gaps: list[Gap] = []
-    seen: set[int] = set()
+    """Gaps of each time axis once; named "t" when every channel shares the axis, else by the
+    channels that do (a bag topic's)."""
+    axes: dict[int, list[str]] = {}
     for ch, (tw, _) in channels.items():
-        key = id(tw)
-        d = np.diff(tw)
-        idx = np.flatnonzero(d > max_gap * log_dt[ch])
-        for i in idx:
-            g = Gap(float(tw[i]), float(tw[i + 1]), ch)
-            if (g.start_s, g.end_s) in {(h.start_s, h.end_s) for h in gaps}:
-                continue
-            gaps.append(g)
-        seen.add(key)
+        axes.setdefault(id(tw), []).append(ch)
+    gaps: list[Gap] = []
+    for chans in axes.values():
+        tw = channels[chans[0]][0]
+        name = "t" if len(axes) == 1 else "/".join(chans)
+        idx = np.flatnonzero(np.diff(tw) > max_gap * log_dt[chans[0]])
+        gaps.extend(Gap(float(tw[i]), float(tw[i + 1]), name) for i in idx)
     gaps.sort(key=lambda g: (g.start_s, g.end_s))
     return gaps
 
@@ -456,15 +461,25 @@ def _stretches(span0: float, span1: float, gaps: list[Gap]) -> list[tuple[float,
     return out
 
 
-def _resample(tw: np.ndarray, values: np.ndarray, grid: np.ndarray, step: float) -> np.ndarray:
-    i0 = int(np.searchsorted(tw, grid[0] - 1e-9 * step))
+def _stack(cols: Mapping[str, np.ndarray], names: tuple[str, ...], n: int, fill: float) -> np.ndarray:
+    """(n, len(names)) with the channels as columns, ``fill`` for the absent ones; column-major
+    (each channel contiguous: that is how a Record is read, and it is 5x faster to build)."""
+    out = np.empty((len(names), n))
+    for j, ch in enumerate(names):
+        out[j] = cols[ch] if ch in cols else fill
+    return out.T
+
+
+def _grid_slice(tw: np.ndarray, grid: np.ndarray, step: float) -> slice | None:
+    """The samples of ``tw`` that sit on ``grid`` (within 1e-6 step), or None: interpolate."""
+    i0 = int(np.searchsorted(tw, grid[0] - 1e-6 * step))
     n = grid.size
-    if i0 + n <= tw.size and abs(tw[i0] - grid[0]) <= 1e-6 * step \
-            and abs(tw[i0 + n - 1] - grid[-1]) <= 1e-6 * step:
-        part = tw[i0:i0 + n]
-        if np.max(np.abs(part - grid)) <= 1e-6 * step:
-            return values[i0:i0 + n].copy()          # already on the grid: copy, do not interpolate
-    return np.interp(grid, tw, values)
+    if i0 + n > tw.size or abs(tw[i0] - grid[0]) > 1e-6 * step \
+            or abs(tw[i0 + n - 1] - grid[-1]) > 1e-6 * step:
+        return None
+    if float(np.max(np.abs(tw[i0:i0 + n] - grid))) > 1e-6 * step:
+        return None
+    return slice(i0, i0 + n)
 
 
 def _summary(raw: RawLog, label: str, step: float, log_dt: dict[str, float], records: list[Record],

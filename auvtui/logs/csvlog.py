@@ -116,13 +116,12 @@ def read_csv_log(path: Path, source: str, columns: Mapping[str, str] | None) -> 
     line_numbers = _data_line_numbers(path, header_idx + 1, data.shape[0])
     locate = row_locator(first_line, line_numbers)
     t_col = mapping["t"]
-    t = np.ascontiguousarray(data[:, position[seen[t_col]]])
+    t = data[:, position[seen[t_col]]]        # column views: a transposing copy costs more
     series = {}
     for ch, col in mapping.items():
         if ch == "t":
             continue
-        series[ch] = Series(ch, t, np.ascontiguousarray(data[:, position[seen[col]]]),
-                            f"column '{col}'", locate)
+        series[ch] = Series(ch, t, data[:, position[seen[col]]], f"column '{col}'", locate)
     # keep the time column as a series too, for the checks that name it
     series_t = Series("t", t, t, f"column '{t_col}'", locate)
     raw = RawLog(source=source, format="csv", series=series, time_where=series_t.where,
@@ -165,11 +164,10 @@ def _is_number(text: str) -> bool:
     return True
 
 
-_BLANK_LINE = re.compile(rb"(^|\n)[ \t\r]*\n")
-
-
 def _data_line_numbers(path: Path, skip: int, n_rows: int) -> np.ndarray | None:
-    """File line numbers of the data rows when comments or blank lines sit among them."""
+    """File line numbers of the data rows when comments or blank lines sit among them (None:
+    data row i is line skip + 1 + i). Counting newlines is fast; lines are split only when the
+    count shows that some lines were skipped."""
     with open(path, "rb") as f:
         blob = f.read()
     body_start = 0
@@ -177,11 +175,14 @@ def _data_line_numbers(path: Path, skip: int, n_rows: int) -> np.ndarray | None:
         body_start = blob.find(b"\n", body_start) + 1
         if body_start == 0:
             return None
-    body = blob[body_start:]
-    if b"#" not in body and not _BLANK_LINE.search(body):
+    lines = blob.count(b"\n", body_start) + (0 if blob.endswith(b"\n") else 1)
+    if lines == n_rows:
         return None
+    body = blob[body_start:]
     numbers = [skip + 1 + i for i, ln in enumerate(body.split(b"\n"))
                if ln.strip() and not ln.lstrip().startswith(b"#")]
+    if n_rows < 0:
+        return np.asarray(numbers, dtype=np.int64)
     return np.asarray(numbers[:n_rows], dtype=np.int64) if len(numbers) >= n_rows else None
 
 
@@ -201,8 +202,8 @@ def _parse_error(err: ValueError, path: Path, source: str, first_line: int, name
     column = None
     if m:
         row = int(m.group(1)) - (1 if short else 0)
-        lines = _data_line_numbers(path, first_line - 1, row + 1)
-        line = int(lines[row]) if lines is not None else first_line + row
+        lines = _data_line_numbers(path, first_line - 1, -1)
+        line = int(lines[row]) if lines is not None and row < lines.size else first_line + row
         if m.group(2) and 0 < int(m.group(2)) <= len(names):
             column = f"column '{names[int(m.group(2)) - 1]}'"
     allowed_fields = (f"{len(names)} fields per row like the header, separated by "
