@@ -466,7 +466,7 @@ def _stack(cols: Mapping[str, np.ndarray], names: tuple[str, ...], n: int, fill:
     (each channel contiguous: that is how a Record is read, and it is 5x faster to build)."""
     out = np.empty((len(names), n))
     for j, ch in enumerate(names):
-        out[j] = cols[ch] if ch in cols else fill
+        out[j] = cols.get(ch, fill)
     return out.T
 
 
