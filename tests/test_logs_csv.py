@@ -200,3 +200,29 @@ def test_logs_package_loads_no_textual_and_no_optional_reader():
             "if m in sys.modules]; print(bad); sys.exit(1 if bad else 0)")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=False)
     assert out.returncode == 0, out.stdout + out.stderr
+
+
+def test_readme_documents_the_format_and_every_unit():
+    """The README's log section shows the canonical header and lists exactly the units read."""
+    import re
+    from pathlib import Path
+
+    from auvtui.logs import UNITS
+    text = Path(__file__).resolve().parents[1].joinpath("README.md").read_text()
+    section = text.split("## Trial log files", 1)[1].split("\n## ", 1)[0]
+    assert "\n" + ",".join(CANON) + "\n" in section
+    listed = section.split("Units: ", 1)[1].split("A unit of the wrong kind", 1)[0]
+    names = set(re.findall(r"`([^`]+)`", listed))
+    words = {w for group in names for w in group.split()} - {"kn", "kt"}
+    assert words == {u for table in UNITS.values() for u in table}
+
+
+def test_latin1_comment_crlf_bom_and_quoted_header(tmp_path, nps):
+    s = signals(n=300)
+    path = write_csv(tmp_path / "w.csv", s)
+    lines = path.read_text().splitlines()
+    lines[0] = "\ufeff" + ",".join(f'"{c}"' for c in CANON)
+    body = ("\r\n".join(lines) + "\r\n").encode("utf-8")
+    path.write_bytes(body[:3] + b"# heading in \xb0 (Latin-1)\r\n" + body[3:])     # BOM first
+    rec = read_log(path, vehicle=nps).record
+    np.testing.assert_allclose(rec["psi"], s["psi"], atol=1e-15)

@@ -228,3 +228,16 @@ def test_rate_with_the_opposite_sign_convention(tmp_path, nps):
     msg = _error(write_csv(tmp_path / "s.csv", s), vehicle=nps)
     assert "psi turns against r" in msg and "scale: {r: -1}" in msg
     assert read_log(tmp_path / "s.csv", vehicle=nps, scale={"r": -1}).record["r"][0] > 0
+
+
+def test_line_numbers_count_comment_and_blank_lines(tmp_path, nps):
+    s = signals(n=600)
+    r = s["r"].copy()
+    r[300] = math.nan                   # data row 300
+    path = _csv(tmp_path, r=r)
+    lines = path.read_text().splitlines()
+    lines[100:100] = ["# operator note", "", "# another"]     # 3 lines before data row 99
+    path.write_text("# file comment\n" + "\n".join(lines) + "\n")
+    msg = _error(path, vehicle=nps)
+    # header on line 2, data row i on line i + 3, plus 3 inserted lines from row 99 on
+    assert "NaN value at line 306" in msg

@@ -142,12 +142,17 @@ def suspected_unit(channel: str, declared: str, peak: float) -> str | None:
 
 
 def check_plausible(channel: str, values_si: np.ndarray, declared: str, factor: float, where: str,
-                    source: str, locate: Any = None) -> None:
+                    source: str, locate: Any = None, extent: float | None = None) -> None:
     """Refuse a magnitude no AUV reaches, naming the unit probably meant.
 
-    ``locate(i)`` names sample ``i`` in the file ("line 12", "message 3"), for the message."""
+    ``locate(i)`` names sample ``i`` in the file ("line 12", "message 3"), for the message;
+    ``extent`` is max |value| when the caller has it (one pass less over the data)."""
     bound = BOUNDS.get(channel)
     if bound is None or values_si.size == 0:
+        return
+    if extent is None:
+        extent = max(abs(float(values_si.max())), abs(float(values_si.min())))
+    if extent <= bound:                       # max |value|, when the caller knows it already
         return
     size = np.abs(values_si)
     peak = float(np.percentile(size, 99))     # a lone spike is noise (despiking), not a unit

@@ -221,18 +221,21 @@ def condition(raw: RawLog, *, units: Mapping[str, tuple[str, float]], scale: Map
         tw = windows.setdefault((id(t), i0, i1), t[i0:i1])
         unit, factor = units[ch]
         values = s.values[i0:i1]
-        bad = ~np.isfinite(values)
-        if bad.any():
-            k = int(np.argmax(bad))
+        lo_v, hi_v = float(values.min()), float(values.max())     # NaN and inf show here too
+        if not (math.isfinite(lo_v) and math.isfinite(hi_v)):
+            k = int(np.argmax(~np.isfinite(values)))
             raise InputError(f"{'NaN' if np.isnan(values[k]) else 'infinite'} value at "
                              f"{s.locate(i0 + k)}", source=src, field=f"{ch} ({s.where})",
                              allowed="finite numbers; cut bad stretches with start_s/end_s")
-        values = values * (factor * scale.get(ch, 1.0))
+        gain = factor * scale.get(ch, 1.0)
+        values = values * gain if gain != 1.0 else values      # a view when nothing changes
         if ch == "psi":
             _check_heading(values, tw, unit, s, i0, src)
             values = np.unwrap(values)
         else:
-            check_plausible(ch, values, unit, factor, s.where, src, lambda k, s=s, i0=i0: s.locate(i0 + k))
+            extent = max(abs(lo_v), abs(hi_v)) * abs(gain)
+            check_plausible(ch, values, unit, factor, s.where, src, lambda k, s=s, i0=i0: s.locate(i0 + k),
+                            extent=extent)
         channels[ch] = (tw, values)
         if id(tw) not in intervals:
             intervals[id(tw)] = _interval(tw)
@@ -272,21 +275,26 @@ def condition(raw: RawLog, *, units: Mapping[str, tuple[str, float]], scale: Map
         n = math.floor((b - a) / step * (1 + 1e-12) + 1e-9) + 1
         grid = a + step * np.arange(n)
         on_grid: dict[int, slice | None] = {}
-        cols = {}
-        for ch, (tw, vals) in channels.items():
+
+        def sample(ch: str, out: np.ndarray, tw: np.ndarray, vals: np.ndarray,
+                   grid: np.ndarray = grid, on_grid: dict[int, slice | None] = on_grid) -> None:
             if id(tw) not in on_grid:
                 on_grid[id(tw)] = _grid_slice(tw, grid, step)
             where = on_grid[id(tw)]
-            cols[ch] = vals[where].copy() if where is not None else np.interp(grid, tw, vals)
-        states = _stack(cols, STATE_CHANNELS, n, np.nan)
-        defl = _stack(cols, SURFACE_CHANNELS, n, 0.0)
-        acc = _stack(cols, ACCEL_CHANNELS, n, np.nan) if any(ch in cols for ch in ACCEL_CHANNELS) else None
+            out[:] = vals[where] if where is not None else np.interp(grid, tw, vals)
+
+        u = np.empty(n)
+        sample("u", u, *channels["u"])
+        states = _block(channels, STATE_CHANNELS, n, np.nan, sample)
+        defl = _block(channels, SURFACE_CHANNELS, n, 0.0, sample)
+        acc = _block(channels, ACCEL_CHANNELS, n, np.nan, sample) \
+            if any(ch in channels for ch in ACCEL_CHANNELS) else None
         seg_label = name if len(kept) == 1 else f"{name} [segment {k + 1}/{len(kept)}]"
         meta = {"file": raw.source, "format": raw.format, "rate_hz": 1.0 / step, "segment": k + 1,
                 "segments": len(kept), "gaps": len(gaps),
                 "units": {ch: units[ch][0] for ch in present},
                 "columns": dict(raw.columns), "log_label": name}
-        records.append(Record(label=seg_label, t=grid, dt=step, u=cols["u"], states=states,
+        records.append(Record(label=seg_label, t=grid, dt=step, u=u, states=states,
                               deflections=defl, L=L, vehicle=vname, accelerations=acc,
                               source=raw.source, present=present, meta=meta))
         seg_info.append({"start_s": a - t_first, "end_s": grid[-1] - t_first, "samples": n})
@@ -314,6 +322,8 @@ def _check_rates_against_angles(records: list[Record], raw: RawLog,
             da.append(x - x[0])
             ir.append(np.concatenate(([0.0], np.cumsum(0.5 * (y[1:] + y[:-1]) * rec.dt))))
         a, b = np.concatenate(da), np.concatenate(ir)
+        every = max(1, a.size // 20000)            # the fit needs no more points than that
+        a, b = a[::every], b[::every]
         if max(np.max(np.abs(a)), np.max(np.abs(b))) < MIN_MOTION_RAD or min(np.max(np.abs(a)),
                                                                         np.max(np.abs(b))) <= 0:
             continue
@@ -461,12 +471,16 @@ def _stretches(span0: float, span1: float, gaps: list[Gap]) -> list[tuple[float,
     return out
 
 
-def _stack(cols: Mapping[str, np.ndarray], names: tuple[str, ...], n: int, fill: float) -> np.ndarray:
-    """(n, len(names)) with the channels as columns, ``fill`` for the absent ones; column-major
-    (each channel contiguous: that is how a Record is read, and it is 5x faster to build)."""
+def _block(channels: Mapping[str, tuple[np.ndarray, np.ndarray]], names: tuple[str, ...], n: int,
+           fill: float, sample: Any) -> np.ndarray:
+    """(n, len(names)) with the channels resampled straight into their columns, ``fill`` for the
+    absent ones; column-major (each channel contiguous: that is how a Record is read)."""
     out = np.empty((len(names), n))
     for j, ch in enumerate(names):
-        out[j] = cols.get(ch, fill)
+        if ch in channels:
+            sample(ch, out[j], *channels[ch])
+        else:
+            out[j] = fill
     return out.T
 
 
@@ -489,9 +503,8 @@ def _summary(raw: RawLog, label: str, step: float, log_dt: dict[str, float], rec
              window: tuple[float, float | None]) -> LogSummary:
     ranges: dict[str, tuple[float, float]] = {}
     for ch in sorted(present - {"t"}, key=lambda c: list(KIND).index(c)):
-        vals = np.concatenate([r[ch] for r in records])
-        ranges[ch] = (float(vals.min()), float(vals.max()))
-    u = np.concatenate([r.u for r in records])
+        ranges[ch] = (min(float(r[ch].min()) for r in records), max(float(r[ch].max()) for r in records))
+    u = records[0].u if len(records) == 1 else np.concatenate([r.u for r in records])
     mean = float(u.mean())
     variation = 100.0 * (float(u.max()) - float(u.min())) / abs(mean) if mean else math.inf
     warnings = []

@@ -22,16 +22,23 @@ _ALLOWED_HEADER = "a header row naming the columns, e.g. t,u,v,w,p,q,r,phi,theta
 
 
 def looks_binary(head: bytes) -> bool:
-    """A NUL byte, or text that is not UTF-8 / Latin-1 printable, in the first bytes."""
+    """A NUL byte, or more than 1 % control characters, in the first bytes (a Latin-1 degree sign
+    in a comment is text)."""
     if b"\x00" in head:
         return True
-    try:
-        head.decode("utf-8")
-    except UnicodeDecodeError as err:
-        if err.start < len(head) - 4:     # not just a character cut at the sniff boundary
-            return True
     control = sum(1 for b in head if b < 9 or 13 < b < 32)
     return control > max(2, len(head) // 100)
+
+
+def _decode(line: bytes) -> str:
+    """UTF-8 (a BOM dropped), else Latin-1: names may be either, numbers are ASCII."""
+    if line.startswith(b"\xef\xbb\xbf"):
+        line = line[3:]
+    try:
+        text = line.decode("utf-8")
+    except UnicodeDecodeError:
+        text = line.decode("latin-1")
+    return text.rstrip("\r")
 
 
 def _sniff_delimiter(header: str, data_line: str | None) -> str | None:
@@ -67,10 +74,9 @@ def read_csv_log(path: Path, source: str, columns: Mapping[str, str] | None) -> 
     if looks_binary(head):
         raise InputError("binary file, not a text CSV log", source=source,
                          allowed="a text CSV; for MATLAB or ROS logs give format: mat or rosbag")
-    text = head.decode("utf-8", errors="replace")
-    lines = text.splitlines()
-    if len(head) == _SNIFF_BYTES and not text.endswith(("\n", "\r")):
-        lines = lines[:-1]                 # the last line may be cut at the sniff boundary
+    lines = [_decode(line) for line in head.split(b"\n")]
+    if head.endswith(b"\n") or len(head) == _SNIFF_BYTES:
+        lines = lines[:-1]                 # nothing after the last newline, or a cut line
     header_idx = None
     for i, line in enumerate(lines):
         s = line.strip()
@@ -104,19 +110,18 @@ def read_csv_log(path: Path, source: str, columns: Mapping[str, str] | None) -> 
     first_line = header_idx + 2        # 1-based file line of the first data row
     try:
         data = np.loadtxt(path, delimiter=delimiter, skiprows=header_idx + 1, usecols=used,
-                          comments="#", quotechar='"', ndmin=2, dtype=np.float64, encoding="utf-8")
+                          comments="#", quotechar='"', ndmin=2, dtype=np.float64, encoding="latin-1")
     except ValueError as err:
         raise _parse_error(err, path, source, first_line, names, used, delimiter) from None
-    except UnicodeDecodeError:
-        raise InputError("binary or non-UTF-8 data after the header", source=source,
-                         allowed="a text CSV") from None
     if data.shape[0] == 0:
         raise InputError("the log has a header but no data rows", source=source,
                          line=header_idx + 1, allowed="one row of numbers per sample")
-    line_numbers = _data_line_numbers(path, header_idx + 1, data.shape[0])
-    locate = row_locator(first_line, line_numbers)
+    n_rows = data.shape[0]
+    locate = row_locator(first_line, lambda: _data_line_numbers(path, header_idx + 1, n_rows))
     t_col = mapping["t"]
-    t = data[:, position[seen[t_col]]]        # column views: a transposing copy costs more
+    # column-major: every later pass reads one channel; on row-major columns each pass costs 10x
+    data = np.asfortranarray(data)
+    t = data[:, position[seen[t_col]]]
     series = {}
     for ch, col in mapping.items():
         if ch == "t":

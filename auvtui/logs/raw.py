@@ -35,8 +35,18 @@ class RawLog:
     available: tuple[str, ...] = ()     # what the file offers (for "unknown column" messages)
 
 
-def row_locator(first_line: int, lines: np.ndarray | None = None, word: str = "line") -> Callable[[int], str]:
-    """``i -> "line N"``: data row i is file line ``first_line + i`` (1-based), or ``lines[i]``."""
-    if lines is None:
-        return lambda i: f"{word} {first_line + int(i)}"
-    return lambda i: f"{word} {int(lines[int(i)])}"
+def row_locator(first_line: int, lines: Callable[[], np.ndarray | None] | None = None,
+                word: str = "line") -> Callable[[int], str]:
+    """``i -> "line N"``: data row i is file line ``first_line + i`` (1-based), or ``lines()[i]``
+    when comment or blank lines sit among the data; ``lines`` is called only when a message
+    needs a line number (the first time), so reading a good file never pays for it."""
+    cache: list[np.ndarray | None] = []
+
+    def locate(i: int) -> str:
+        if lines is not None and not cache:
+            cache.append(lines())
+        table = cache[0] if cache else None
+        if table is None:
+            return f"{word} {first_line + int(i)}"
+        return f"{word} {int(table[int(i)])}"
+    return locate
