@@ -226,3 +226,17 @@ def test_latin1_comment_crlf_bom_and_quoted_header(tmp_path, nps):
     path.write_bytes(body[:3] + b"# heading in \xb0 (Latin-1)\r\n" + body[3:])     # BOM first
     rec = read_log(path, vehicle=nps).record
     np.testing.assert_allclose(rec["psi"], s["psi"], atol=1e-15)
+
+
+def test_high_sensor_noise_at_100_hz_is_no_unit_error(tmp_path, nps):
+    """The 'high' noise preset (20 x low: 0.007 rad/s gyro, 0.035 rad heading, 0.017 rad roll and
+    pitch, 0.1 m/s velocities) at 100 Hz with a few spikes: read, not taken for a wrong unit."""
+    rng = np.random.default_rng(3)
+    s = signals(n=6001, dt=0.01)
+    sigma = {"p": 6.98e-3, "q": 6.98e-3, "r": 6.98e-3, "phi": 1.75e-2, "theta": 1.75e-2, "psi": 3.49e-2,
+             "v": 0.1, "w": 0.1}
+    for ch, sd in sigma.items():
+        s[ch] = s[ch] + sd * rng.standard_normal(s[ch].size)
+    s["r"][[100, 2500, 4000]] = 4.0              # gyro spikes above pi rad/s
+    data = read_log(write_csv(tmp_path / "noisy.csv", s), vehicle=nps)
+    assert data.record.n == 6001

@@ -318,12 +318,14 @@ def _check_rates_against_angles(records: list[Record], raw: RawLog,
     for rate, angle in RATE_ANGLE:
         da, ir = [], []
         for rec in records:
-            x, y = rec[angle], rec[rate]
-            da.append(x - x[0])
-            ir.append(np.concatenate(([0.0], np.cumsum(0.5 * (y[1:] + y[:-1]) * rec.dt))))
+            every = max(1, rec.n // 20000)          # the fit needs no more points than that
+            m = (rec.n - 1) // every                # stretches of `every` steps
+            x = rec[angle]
+            # the rate averaged over each stretch, integrated stretch by stretch
+            y = rec[rate][:m * every].reshape(m, every).mean(axis=1)
+            da.append(x[every:m * every + 1:every] - x[0])
+            ir.append(np.cumsum(y) * (every * rec.dt))
         a, b = np.concatenate(da), np.concatenate(ir)
-        every = max(1, a.size // 20000)            # the fit needs no more points than that
-        a, b = a[::every], b[::every]
         if max(np.max(np.abs(a)), np.max(np.abs(b))) < MIN_MOTION_RAD or min(np.max(np.abs(a)),
                                                                         np.max(np.abs(b))) <= 0:
             continue
