@@ -57,6 +57,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--force", action="store_true", help="allow --out into a non-empty DIR (files are replaced)")
     p.add_argument("--sensitivity", action="store_true",
                    help="also run the zero-value / change-value sensitivity analysis")
+    p.add_argument("--monte-carlo", type=int, default=0, metavar="N",
+                   help="with identification.refine: output-error, also the spread of the refined "
+                        "coefficients over N noise seeds (compared with their standard errors)")
     p.add_argument("--no-plots", action="store_true", help="leave the ASCII plots out of the report")
     p.add_argument("--quiet", action="store_true", help="no progress on stderr")
     p.add_argument("--list-examples", action="store_true", help="list the bundled example sessions")
@@ -150,6 +153,20 @@ def _write_outputs(folder, res, report: str) -> list[Path]:
     return folder.write(files, _write_file)
 
 
+def _check_monte_carlo(n: int, session) -> None:
+    """--monte-carlo N: 0 (off) or 2..1000 seeds, and only with an output-error refinement."""
+    from .errors import InputError
+
+    if n == 0:
+        return
+    if not 2 <= n <= 1000:
+        raise InputError(f"{n} seeds", field="--monte-carlo", allowed="0 (off) or 2..1000")
+    if session.identification.refine != "output-error":
+        raise InputError("the Monte Carlo spread is that of the output-error refinement",
+                         field="--monte-carlo",
+                         allowed="a session with identification.refine: output-error")
+
+
 def run_batch(args) -> int:
     from .errors import AuvError, Cancelled, InputError, SimulationError
     from .outdir import OutputFolder, describe_os_error
@@ -164,11 +181,12 @@ def run_batch(args) -> int:
     old_handlers = _install_signal_handlers()
     try:
         session = load_session(args.session) if args.session else default_session()
+        _check_monte_carlo(args.monte_carlo, session)
         if args.out is not None:
             folder = OutputFolder(args.out, args.force)
             folder.prepare(output_names(session))
         res = run_session(session, progress=progress, cancel=cancel,
-                          with_sensitivity=args.sensitivity)
+                          with_sensitivity=args.sensitivity, monte_carlo=args.monte_carlo)
         report = text_report(res, plots=not args.no_plots)
         progress.close()
         sys.stdout.write(report)
@@ -221,8 +239,9 @@ def main(argv: list[str] | None = None) -> int:
         return 0
     if args.batch:
         return run_batch(args)
-    if args.out is not None or args.sensitivity or args.no_plots or args.force or args.quiet:
-        _error("--out, --force, --sensitivity, --no-plots and --quiet go with --batch")
+    if (args.out is not None or args.sensitivity or args.no_plots or args.force or args.quiet
+            or args.monte_carlo):
+        _error("--out, --force, --sensitivity, --monte-carlo, --no-plots and --quiet go with --batch")
         return 2
     from .tui.app import run_tui  # Textual is imported only here
 

@@ -62,11 +62,11 @@ def _check(cancel: threading.Event | None) -> None:
 
 def run_session(session: Session, progress: ProgressCallback | None = None,
                 cancel: threading.Event | None = None, *,
-                with_sensitivity: bool = False) -> PipelineResult:
+                with_sensitivity: bool = False, monte_carlo: int = 0) -> PipelineResult:
     """Run ``session`` end to end. Raises InputError for a bad session (naming the
     session file), SimulationError when the reference model diverges, Cancelled on cancel."""
     try:
-        return _run(session, progress, cancel, with_sensitivity)
+        return _run(session, progress, cancel, with_sensitivity, monte_carlo)
     except InputError as exc:
         if exc.source is None and getattr(session, "source", None) is not None:
             raise exc.with_context(source=str(session.source)) from None
@@ -74,7 +74,7 @@ def run_session(session: Session, progress: ProgressCallback | None = None,
 
 
 def _run(session: Session, progress: ProgressCallback | None, cancel: threading.Event | None,
-         with_sensitivity: bool) -> PipelineResult:
+         with_sensitivity: bool, monte_carlo: int = 0) -> PipelineResult:
     timings: dict[str, float] = {}
     vehicle = session.check_maneuvers(load_session_vehicle(session))
     speed, dt = session.speed, session.dt
@@ -104,7 +104,8 @@ def _run(session: Session, progress: ProgressCallback | None, cancel: threading.
         records = [r if isinstance(r, Record) else Record.from_sim(r) for r in training]
         sigmas = {c: s for c, s in model.sigmas.items() if s > 0} if model.active else None
         result = refine_identification(result, records, vehicle, sigmas,
-                                       progress=_stage(progress, "refine"), cancel=cancel)
+                                       progress=_stage(progress, "refine"), cancel=cancel,
+                                       monte_carlo_n=monte_carlo, seed=session.seed + 1000)
         timings["refine"] = time.perf_counter() - t0
         _check(cancel)
     identified = result.apply_to(vehicle)

@@ -21,7 +21,8 @@ class ProgressEvent:
     """One progress report.
 
     ``stage``: what runs (``simulate``, ``identify``, ``validate``, ``sensitivity``,
-    ``refine`` for the output-error refinement, ``fit`` for a single SVR fit, ``done`` at the end of a pipeline run);
+    ``refine`` for the output-error refinement, ``fit`` for a single SVR fit, ``done`` at
+    the end of a pipeline run);
     ``fraction``: 0..1 of the operation that reports (of the whole run when the
     pipeline relays it); ``message``: one line for a person to read; ``equation``:
     the DOF being identified (``Y`` ... ``N``) while the identification fits one,

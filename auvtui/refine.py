@@ -35,6 +35,7 @@ training data are treated alike. ``progress(fraction, message)`` is called and
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
 from collections.abc import Mapping, Sequence
@@ -52,7 +53,7 @@ from .errors import Cancelled, InputError
 from .jitcache import kernel_jit
 from .progress import ProgressCallback, emit
 from .record import RECORD_INDEX, Record
-from .replay import _params, _replay
+from .replay import _params, _replay, replay_many
 from .uncertainty import Uncertainty, ci95, interval_verdict, sandwich
 
 Progress = ProgressCallback
@@ -161,7 +162,7 @@ def channel_sigmas(records: Sequence[Record], channels: Sequence[str],
 def _smoothed_states(record: Record, smooth_s: float) -> np.ndarray:
     """The record's states smoothed (savgol, order 3) for window start states; NaN -> 0."""
     X = np.array(record.states, dtype=float)
-    win = int(round(smooth_s / record.dt)) | 1
+    win = round(smooth_s / record.dt) | 1
     if win >= 5 and record.n > win:
         ok = np.all(np.isfinite(X), axis=0)
         X[:, ok] = savgol_filter(X[:, ok], win, 3, axis=0, mode="interp")
@@ -169,16 +170,45 @@ def _smoothed_states(record: Record, smooth_s: float) -> np.ndarray:
     return X
 
 
-def make_windows(records: Sequence[Record], sigmas: Mapping[str, float], options: RefineOptions
-                 ) -> list[Window]:
+INPUT_NOISE_FLOOR = {"u": 1e-4, "dr": 1e-5, "ds": 1e-5, "db": 1e-5}   # below: taken as clean
+
+
+def smoothed_inputs(record: Record, smooth_s: float, given: Mapping[str, float] | None = None
+                    ) -> Record:
+    """The record with its noisy inputs (u, dr, ds, db) smoothed (savgol, order 3,
+    ``smooth_s``): the model is flown on them, and white noise on an input is an error
+    in the variables that biases output error. An input is noisy when its given sigma
+    is > 0, else when its estimated noise (:func:`estimate_sigma`) is above
+    :data:`INPUT_NOISE_FLOOR`; clean inputs are left exactly as they are."""
+    given = dict(given or {})
+    win = max(round(smooth_s / record.dt) | 1, 5)
+    if record.n <= win:
+        return record
+    u = np.array(record.u, dtype=float)
+    D = np.array(record.deflections, dtype=float)
+    changed = False
+    for name in ("u", "dr", "ds", "db"):
+        x = u if name == "u" else D[:, ("dr", "ds", "db").index(name)]
+        if not np.all(np.isfinite(x)):
+            continue
+        noisy = given.get(name, 0.0) > 0 if name in given else estimate_sigma(x) > INPUT_NOISE_FLOOR[name]
+        if noisy:
+            x[:] = savgol_filter(x, win, 3, mode="interp")
+            changed = True
+    return dataclasses.replace(record, u=u, deflections=D) if changed else record
+
+
+def make_windows(records: Sequence[Record], sigmas: Mapping[str, float], options: RefineOptions,
+                 input_sigmas: Mapping[str, float] | None = None) -> list[Window]:
     """Cut each record into shooting windows of about ``window_s`` (the last one
     takes a short tail), each with its smoothed start state."""
     out: list[Window] = []
     weight = np.array([1.0 / sigmas[c] for c in options.channels])
     cols = [RECORD_INDEX[c] for c in options.channels]
     for rec in records:
+        rec = smoothed_inputs(rec, options.smooth_s, input_sigmas)
         n = rec.n
-        m = max(int(round(options.window_s / rec.dt)), 10)
+        m = max(round(options.window_s / rec.dt), 10)
         starts = list(range(0, max(n - 1, 1), m))
         if len(starts) > 1 and n - starts[-1] < m // 2:
             starts.pop()
@@ -491,9 +521,9 @@ def refine(records: Sequence[Record], prior, start: Mapping[str, float], free: S
         raise InputError("no coefficient to refine", field="identification.refine",
                          allowed="training data that makes some coefficient identifiable")
     sig, src = channel_sigmas(records, options.channels, sigmas)
-    windows = make_windows(records, sig, options)
+    windows = make_windows(records, sig, options, sigmas)
     dt = min(r.dt for r in records)
-    block = max(1, int(round(options.block_s / dt)))
+    block = max(1, round(options.block_s / dt))
     theta_start = np.array([float(start.get(k, prior.coefficients[k])) for k in free])
     theta_prior = np.array([float(prior.coefficients[k]) for k in free])
     lo, hi = _bounds(theta_start, theta_prior, options.bound_factor)
@@ -557,6 +587,63 @@ def _channel_rms(problem: _Problem, theta: np.ndarray, sig: Mapping[str, float])
             for j, c in enumerate(problem.options.channels)}
 
 
+# ---- Monte Carlo -------------------------------------------------------------------------
+
+MC_DISAGREE = 2.0   # MC spread and analytic stderr disagree when their ratio leaves 1/2 .. 2
+
+
+def monte_carlo(records: Sequence[Record], prior, result: RefineResult, n: int, seed: int = 0,
+                options: RefineOptions = RefineOptions(), progress: Progress | None = None,
+                cancel=None) -> dict:
+    """The spread of the refined coefficients over ``n`` noise seeds (a parametric
+    bootstrap that works for simulated and logged records alike): each record's
+    inputs are flown with the refined model from the record's smoothed start, white
+    noise of the fit's sigma_c is added to the compared channels, and the kept
+    coefficients are refitted from the refined values. Returns the summary stored in
+    ``result.monte_carlo``: ``n``, ``stderr`` per coefficient, ``ratio`` (MC /
+    analytic), ``median_ratio``, ``disagree`` (ratio outside 1/2 .. 2)."""
+    names = tuple(k for k in result.free if k not in result.pruned)
+    fitted = prior.with_coefficients(result.model_values)
+    cols = [RECORD_INDEX[c] for c in options.channels]
+    clean = []
+    for rec in records:
+        x0 = _smoothed_states(rec, options.smooth_s)[0]
+        X, status = replay_many([fitted], rec, x0)
+        if status[0].ok:
+            clean.append((rec, X[0]))
+    if not clean:
+        raise InputError("the refined model diverges on every training record",
+                         field="--monte-carlo", allowed="a run whose refined model flies")
+    rng = np.random.default_rng(seed)
+    start = {k: result.values[k] for k in names}
+    quick = dataclasses.replace(options, prune=False, max_nfev=8)
+    draws = []
+    for k in range(n):
+        if cancel is not None and cancel.is_set():
+            raise Cancelled("Monte Carlo cancelled")
+        emit(progress, "refine", k / max(n, 1), f"Monte Carlo seed {k + 1} of {n}")
+        synth = []
+        for rec, X in clean:
+            states = np.array(rec.states, dtype=float)
+            for j, c in zip(cols, options.channels):
+                if rec.has(c):
+                    states[:, j] = X[:, j] + rng.normal(0.0, result.sigmas[c], rec.n)
+            synth.append(dataclasses.replace(rec, states=states))
+        res = refine(synth, prior, start, names, result.sigmas, quick)
+        draws.append([res.values[k] for k in names])
+    D = np.array(draws)
+    sd = D.std(axis=0, ddof=1) if n > 1 else np.full(len(names), math.nan)
+    ratio = {k: float(sd[j] / result.stderr[k]) if result.stderr[k] > 0 else math.nan
+             for j, k in enumerate(names)}
+    finite = [r for r in ratio.values() if math.isfinite(r)]
+    summary = {"n": int(n), "stderr": {k: float(sd[j]) for j, k in enumerate(names)}, "ratio": ratio,
+               "median_ratio": float(np.median(finite)) if finite else math.nan,
+               "disagree": [k for k, r in ratio.items()
+                            if math.isfinite(r) and not 1 / MC_DISAGREE <= r <= MC_DISAGREE]}
+    emit(progress, "refine", 1.0, f"Monte Carlo over {n} seeds done")
+    return summary
+
+
 # ---- glue: an equation-error Identification refined ---------------------------------------
 
 #: the deflection in each control term's regressor
@@ -606,17 +693,18 @@ def free_coefficients(identification, records: Sequence[Record]) -> tuple[str, .
 def refine_identification(identification, records: Sequence[Record], prior,
                           sigmas: Mapping[str, float] | None = None,
                           options: RefineOptions = RefineOptions(), progress: Progress | None = None,
-                          cancel=None):
+                          cancel=None, monte_carlo_n: int = 0, seed: int = 0):
     """``identification`` (equation error) refined by output error on ``records``: a
     new Identification whose coefficients carry the refined values, output-error
     stderr and 95 % intervals, and the interval verdict as their identifiability;
     ``.refinement`` holds the :class:`RefineResult` and the model it applies."""
-    import dataclasses
-
     free = free_coefficients(identification, records)
     moved = moved_surfaces(records)
     start = {k: identification.coefficients[k].identified for k in free}
     res = refine(records, prior, start, free, sigmas, options, progress, cancel)
+    if monte_carlo_n > 0:
+        res.monte_carlo = monte_carlo(records, prior, res, monte_carlo_n, seed, options, progress,
+                                      cancel)
     coefs = {}
     for name, c in identification.coefficients.items():
         if name not in res.values:
@@ -632,9 +720,14 @@ def refine_identification(identification, records: Sequence[Record], prior,
         reason = verdict
         if name in res.pruned:
             reason += "; kept at the prior in the refined model"
+        mc = res.monte_carlo["stderr"].get(name) if res.monte_carlo else None
+        if mc is not None and name in res.monte_carlo["disagree"]:
+            reason = (reason + "; " if reason else "") + (
+                f"Monte Carlo spread {mc:.3g} disagrees with the stderr {res.stderr[name]:.3g}")
         coefs[name] = dataclasses.replace(
             c, identified=res.values[name], start=c.identified, stderr=res.stderr[name],
-            ci95=res.ci95[name], uncertainty="output-error", identifiable=not verdict, reason=reason)
+            ci95=res.ci95[name], uncertainty="output-error", identifiable=not verdict, reason=reason,
+            stderr_mc=mc)
     return dataclasses.replace(identification, coefficients=coefs, refinement=res,
                                seconds=identification.seconds + res.seconds)
 

@@ -72,8 +72,8 @@ def refinement_lines(res: PipelineResult) -> list[str]:
                                         for c, v in ref.sigmas.items())]
     if ref.monte_carlo:
         mc = ref.monte_carlo
-        lines.append(f"Monte Carlo over {mc['n']} noise seeds: stderr ratio MC / analytic median "
-                     f"{_fmt(mc['median_ratio'], '.3g')}; disagree (ratio outside 0.5..2): "
+        lines.append(f"Monte Carlo over {mc['n']} noise seeds (parametric bootstrap): spread / stderr "
+                     f"median {_fmt(mc['median_ratio'], '.3g')}; disagree (ratio outside 0.5..2): "
                      + (", ".join(mc["disagree"]) or "none"))
     return lines
 

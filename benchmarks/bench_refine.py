@@ -39,7 +39,10 @@ CASES = {
 def session_for(case: str, seed: int):
     name, preset, rate, refine = CASES[case]
     base = load_session(name)
-    ident = base.identification.replace(refine=refine)
+    # the equation-error start: Savitzky-Golay derivatives (the issue: output error stalls from
+    # the central-difference start), a window of at least 10 log samples
+    window = max(0.5, 10.0 / rate) if rate else 0.5
+    ident = base.identification.replace(refine=refine, derivatives="savgol", savgol_window_s=window)
     return base.replace(measurement=MeasurementModel(preset=preset, rate_hz=rate), seed=seed,
                         identification=ident, noise={})
 
@@ -86,17 +89,20 @@ def run_case(case: str, seeds: int, monte_carlo: int) -> None:
         worst = max(big, key=lambda c: c.error_pct, default=None)
         ref = res.identification.refinement
         mc = ref.monte_carlo if ref is not None and ref.monte_carlo else None
-        rows.append(dict(median=statistics.median(errs) if errs else None, max=max(errs) if errs else None,
-                         worst=worst.name if worst else "-", flips=flips, bad=bad, zero=zero,
-                         fit=min([f for f in fits if f is not None], default=None), diverged=diverged,
-                         refine_s=res.timings.get("refine"), wall=wall, cpu=cpu,
-                         mc=mc["median_ratio"] if mc else None, flagged=len(flagged),
-                         ncost=ref.normalized_cost if ref is not None else None))
+        rows.append({"median": statistics.median(errs) if errs else None,
+                     "max": max(errs) if errs else None, "worst": worst.name if worst else "-",
+                     "flips": flips, "bad": bad, "zero": zero,
+                     "fit": min([f for f in fits if f is not None], default=None),
+                     "diverged": diverged, "refine_s": res.timings.get("refine"), "wall": wall,
+                     "cpu": cpu, "mc": mc["median_ratio"] if mc else None, "flagged": len(flagged),
+                     "ncost": ref.normalized_cost if ref is not None else None})
         r = rows[-1]
         print(f"  {case} seed {seed}: median {fmt(r['median'])} % max {fmt(r['max'])} % ({r['worst']}), "
-              f"flagged {r['flagged']}, sign flips {r['flips'] or 'none'}, >50 % flagged {r['bad'] or 'none'}, "
-              f"zero-ref flagged {r['zero'] or 'none'}, min fit psi/r {fmt(r['fit'], '.3f')} %"
-              f"{' diverged: ' + ', '.join(diverged) if diverged else ''}, refine {fmt(r['refine_s'], '.2f')} s, "
+              f"flagged {r['flagged']}, sign flips {r['flips'] or 'none'}, "
+              f">50 % flagged {r['bad'] or 'none'}, zero-ref flagged {r['zero'] or 'none'}, "
+              f"min fit psi/r {fmt(r['fit'], '.3f')} %"
+              f"{' diverged: ' + ', '.join(diverged) if diverged else ''}, "
+              f"refine {fmt(r['refine_s'], '.2f')} s, "
               f"run {wall:.2f} s wall / {cpu:.2f} s CPU, cost/(N/2) {fmt(r['ncost'], '.3f')}"
               + (f", MC/analytic {fmt(r['mc'])}" if r["mc"] is not None else ""), flush=True)
     med = lambda k: statistics.median([r[k] for r in rows if r[k] is not None]) \
@@ -105,7 +111,8 @@ def run_case(case: str, seeds: int, monte_carlo: int) -> None:
           f"{fmt(med('max'))} %, sign flips in {sum(bool(r['flips']) for r in rows)} seeds, "
           f"coverage {covered}/{total} = {fmt(100 * covered / total if total else None, '.1f')} %, "
           f">50 % flagged in {sum(bool(r['bad']) for r in rows)} seeds, zero-ref flagged in "
-          f"{sum(bool(r['zero']) for r in rows)} seeds, worst fit {fmt(min([r['fit'] for r in rows if r['fit']], default=None), '.3f')} %, "
+          f"{sum(bool(r['zero']) for r in rows)} seeds, worst fit "
+          f"{fmt(min([r['fit'] for r in rows if r['fit']], default=None), '.3f')} %, "
           f"diverged in {sum(bool(r['diverged']) for r in rows)} seeds, median refine "
           f"{fmt(med('refine_s'), '.2f')} s wall, median run {fmt(med('wall'), '.2f')} s wall / "
           f"{fmt(med('cpu'), '.2f')} s CPU", flush=True)

@@ -214,3 +214,29 @@ def test_equation_error_runs_give_labelled_regression_intervals():
         c = res.identification.coefficients[k]
         assert c.uncertainty == "equation-error" and c.stderr > 0
         assert c.ci95 == pytest.approx((c.identified - Z95 * c.stderr, c.identified + Z95 * c.stderr))
+
+
+def test_monte_carlo_spread_agrees_with_the_stderr(nps, lateral_runs):
+    from auvtui.refine import monte_carlo
+
+    records, model = _records(lateral_runs, "low", seed=4)
+    res = refine(records, nps, {k: nps.coefficients[k] for k in LATERAL}, LATERAL, model.sigmas,
+                 options=RefineOptions(channels=("psi", "r", "v", "p", "phi")))
+    mc = monte_carlo(records, nps, res, 8, seed=1,
+                     options=RefineOptions(channels=("psi", "r", "v", "p", "phi")))
+    assert mc["n"] == 8 and set(mc["stderr"]) == set(LATERAL)
+    # 8 draws: the spread of a standard deviation is about 25 %; 0.5 .. 2 is the agreement rule
+    assert 0.5 < mc["median_ratio"] < 2.0
+    assert set(mc["disagree"]) <= set(LATERAL)
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["--batch", "--monte-carlo", "5"], "identification.refine: output-error"),
+    (["--batch", "--monte-carlo", "1"], "0 (off) or 2..1000"),
+    (["--monte-carlo", "5"], "go with --batch"),
+])
+def test_monte_carlo_flag_is_checked(argv, message, capsys):
+    from auvtui.cli import main
+
+    assert main(argv + ["--quiet"]) == 2
+    assert message in capsys.readouterr().err
