@@ -195,6 +195,11 @@ def run_batch(args) -> int:
             files = _write_outputs(folder, res, report)
             if not args.quiet:
                 print(f"wrote {len(files)} files to {args.out}", file=sys.stderr)
+        if not res.identification.usable:
+            _error("no coefficient could be identified (every fit failed, was implausible or not "
+                   "identifiable); the report" + (" and results.yaml say" if folder else " says")
+                   + " why")
+            return 1
         return 0
     except KeyboardInterrupt:
         cancel.set()

@@ -55,7 +55,7 @@ from .errors import Cancelled, InputError
 from .progress import ProgressCallback, emit
 from .solvers import SOLVERS, FitDiagnostics, fit_linear
 from .uncertainty import ci95, interval_verdict, sandwich
-from .vehicle import Vehicle, mass_matrix_prime
+from .vehicle import MAX_PRIME, Vehicle, mass_matrix_prime
 
 if TYPE_CHECKING:  # pragma: no cover
     from .refine import RefineResult
@@ -69,6 +69,8 @@ DESPIKE_MODES = ("auto", "on", "off")
 #: refines it against the measured trajectories (:mod:`auvtui.refine`)
 REFINE_METHODS = ("none", "output-error")
 EXCITATION_FLOOR = 1e-9     # a regressor whose RMS is below this (prime) is not excited
+VERDICTS = ("identified", "not identifiable", "not excited", "fit failed", "implausible")
+EQUATION_VERDICTS = ("converged", "fallback", "failed", "not excited")
 COLLINEAR_VIF = 10.0        # VIF above this is reported as collinear (a warning, not a verdict)
 
 
@@ -377,6 +379,14 @@ class CoefficientResult:
     uncertainty: str = ""
     start: float | None = None
     stderr_mc: float | None = None
+    # the outcome, one of VERDICTS: identified, not identifiable, not excited, fit failed,
+    # implausible (only "identified" and "not identifiable" values enter the identified model)
+    verdict: str = ""
+
+    @property
+    def usable(self) -> bool:
+        """The value is a real estimate (it enters the identified model)."""
+        return self.verdict in ("identified", "not identifiable")
 
     @property
     def collinear(self) -> bool:
@@ -399,6 +409,8 @@ class DofResult:
     diagnostics: FitDiagnostics | None
     excited: bool
     note: str = ""
+    # converged, fallback, failed or not excited (see EQUATION_VERDICTS)
+    verdict: str = ""
 
 
 @dataclass
@@ -413,18 +425,29 @@ class Identification:
     despiked: dict[str, int] | None = None   # channel: samples the Hampel filter replaced (None: off)
     derivatives_used: str = ""               # the method ``auto`` resolved to, e.g. "savgol 0.5 s"
 
+    @property
+    def usable(self) -> bool:
+        """At least one coefficient was identified: the run produced a result."""
+        return any(c.verdict == "identified" for c in self.coefficients.values())
+
+    def kept_reference(self) -> list[str]:
+        """Excited coefficients whose identified value was not used (fit failed or implausible)."""
+        return [k for k, c in self.coefficients.items() if c.excited and not c.usable]
+
     def identified_values(self) -> dict[str, float]:
         return {k: c.identified for k, c in self.coefficients.items() if c.identified is not None}
 
     def apply_to(self, vehicle: Vehicle, name: str | None = None) -> Vehicle:
         """``vehicle`` with the identified coefficients (excited ones only; a term
-        the data did not excite keeps its reference value). After an output-error
-        refinement: the refined model (coefficients not refined keep the value of
-        ``vehicle``, the prior)."""
+        the data did not excite, whose fit failed or whose value is implausible keeps
+        its reference value). After an output-error refinement: the refined model
+        (coefficients not refined keep the value of ``vehicle``, the prior; an
+        implausible refined value too)."""
         if self.refinement is not None:
-            return vehicle.with_coefficients(self.refinement.model_values,
-                                             name=name or f"{vehicle.name}-identified")
-        updates = {k: c.identified for k, c in self.coefficients.items() if c.excited}
+            values = {k: v for k, v in self.refinement.model_values.items()
+                      if math.isfinite(v) and abs(v) <= MAX_PRIME}
+            return vehicle.with_coefficients(values, name=name or f"{vehicle.name}-identified")
+        updates = {k: c.identified for k, c in self.coefficients.items() if c.excited and c.usable}
         return vehicle.with_coefficients(updates, name=name or f"{vehicle.name}-identified")
 
 
@@ -561,6 +584,14 @@ def identify(results: Sequence, vehicle: Vehicle,
         if failed:
             note = (f"the {diag.solver} fit did not converge (try a smaller C or a larger "
                     "epsilon): its values are not estimates")
+            dof_verdict = "failed"
+        elif diag is None:
+            dof_verdict = "not excited"
+        elif diag.fallback:
+            note = f"{diag.fallback_reason}: the values are from the {diag.fallback} fallback"
+            dof_verdict = "fallback"
+        else:
+            dof_verdict = "converged"
         force = X @ np.where(np.isfinite(values), values, 0.0)
         total = float(np.sqrt(np.mean(force ** 2)))
         for k, name in enumerate(names):
@@ -599,14 +630,25 @@ def identify(results: Sequence, vehicle: Vehicle,
             value = float(values[k]) if excited_k else None
             se = stderrs.get(name) if value is not None else None
             if ok and se is not None and value is not None:
-                verdict = interval_verdict(value, se)
-                if verdict:
-                    ok, reason = False, f"equation-error {verdict}"
+                interval = interval_verdict(value, se)
+                if interval:
+                    ok, reason = False, f"equation-error {interval}"
+            if not excited_k:
+                verdict = "not excited"
+            elif failed:
+                verdict = "fit failed"
+            elif value is not None and not abs(value) <= MAX_PRIME:
+                verdict, ok = "implausible", False
+                reason = (f"implausible: |{value:.3g}| > {MAX_PRIME:g} in prime units (the "
+                          "identified model keeps the reference value)")
+            else:
+                verdict = "identified" if ok else "not identifiable"
             coefs[name] = CoefficientResult(name, dof, term.regressor, ref, value, share,
                                             vif_k, excited_k, ok, reason, stderr=se,
                                             ci95=ci95(value, se) if se is not None else None,
-                                            uncertainty="equation-error" if se is not None else "")
-        dofs[dof] = DofResult(dof, names, cond, diag, bool(excited), note)
+                                            uncertainty="equation-error" if se is not None else "",
+                                            verdict=verdict)
+        dofs[dof] = DofResult(dof, names, cond, diag, bool(excited), note, dof_verdict)
     warnings += prior_mismatch_warnings(data, T, vehicle, options)
     emit(progress, "identify", 1.0, "identification done")
     return Identification(options, coefs, dofs, data.n, time.perf_counter() - started, warnings,

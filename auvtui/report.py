@@ -152,6 +152,7 @@ def text_report(res: PipelineResult, plots: bool = True, width: int = 100) -> st
                  f"({summary['not_excited']} not excited); worst error among identifiable "
                  f"non-zero ones: {_fmt(summary['worst_error_pct'], '.3g')} % "
                  f"({summary['worst_name'] or '-'})")
+    parts.append(outcome_line(res))
     if res.validation:
         parts.append("")
         parts.append("Validation fit % (NRMSE, 100 = identical to the reference model)")
@@ -196,6 +197,40 @@ def text_report(res: PipelineResult, plots: bool = True, width: int = 100) -> st
             parts.append(track_plot(v.reference, v.identified, width=width))
             parts.append(time_plot(v.reference, v.identified, width=width))
     return "\n".join(parts) + "\n"
+
+
+def outcome(res: PipelineResult) -> str:
+    """``ok`` (every fit converged, directly or through its fallback, nothing implausible),
+    ``partial`` (some equation failed or some value is implausible) or ``nothing usable``
+    (no coefficient identified: the batch run exits 1)."""
+    ident = res.identification
+    if not ident.usable:
+        return "nothing usable"
+    bad = [r for r in ident.dofs.values() if r.verdict == "failed"]
+    if bad or ident.kept_reference():
+        return "partial"
+    return "ok"
+
+
+def outcome_line(res: PipelineResult) -> str:
+    """One line saying what happened: failed equations, fallbacks, implausible values."""
+    ident = res.identification
+    parts = [f"outcome: {outcome(res)}"]
+    failed = [d for d, r in ident.dofs.items() if r.verdict == "failed"]
+    fallback = [d for d, r in ident.dofs.items() if r.verdict == "fallback"]
+    implausible = [k for k, c in ident.coefficients.items() if c.verdict == "implausible"]
+    if failed:
+        parts.append(f"fit failed for {', '.join(failed)} (those values are not estimates)")
+    if fallback:
+        how = sorted({str(ident.dofs[d].diagnostics.fallback) for d in fallback})
+        parts.append(f"{ident.options.solver} did not converge for {', '.join(fallback)}: fitted by "
+                     f"the {'/'.join(how)} fallback (see the equation notes)")
+    if implausible:
+        parts.append(f"implausible values for {', '.join(implausible)}")
+    kept = ident.kept_reference()
+    if kept:
+        parts.append(f"the identified model keeps the reference value of {', '.join(kept)}")
+    return "; ".join(parts)
 
 
 def summarize(res: PipelineResult) -> dict:
@@ -258,7 +293,7 @@ def results_dict(res: PipelineResult) -> dict:
                          "share_pct": c.share_pct, "vif": c.vif, "identifiable": c.identifiable,
                          "collinear": c.collinear, "excited": c.excited, "reason": c.reason,
                          "stderr": c.stderr, "ci95": list(c.ci95) if c.ci95 is not None else None,
-                         "uncertainty": c.uncertainty or None}
+                         "uncertainty": c.uncertainty or None, "verdict": c.verdict}
         if c.start is not None:
             coefs[c.name]["equation_error_value"] = c.start
         if c.stderr_mc is not None:
@@ -272,7 +307,10 @@ def results_dict(res: PipelineResult) -> dict:
                    "r2": diag.r2 if diag else None, "rms_residual": diag.rms_residual if diag else None,
                    "intercept": diag.intercept if diag else None,
                    "n_support": diag.n_support if diag else None,
-                   "seconds": diag.seconds if diag else None}
+                   "seconds": diag.seconds if diag else None,
+                   "verdict": r.verdict, "solver": diag.solver if diag else None,
+                   "converged": diag.converged if diag else None,
+                   "fallback": diag.fallback if diag else None}
     validation = []
     for v in res.validation:
         validation.append({"maneuver": v.maneuver, "fit_pct": dict(v.fit_pct),
@@ -286,6 +324,7 @@ def results_dict(res: PipelineResult) -> dict:
            "log_dt": res.session.log_dt,
            "derivatives_used": res.identification.derivatives_used,
            "despiked": res.identification.despiked,
+           "outcome": outcome(res), "kept_reference": res.identification.kept_reference(),
            "summary": summarize(res), "warnings": list(res.identification.warnings),
            "coefficients": coefs, "equations": dofs,
            "validation": validation, "timings_s": res.timings}
@@ -365,13 +404,17 @@ def output_files(res: PipelineResult, report_text: str) -> dict[str, str | objec
         results_dict(res), sort_keys=False, width=100)
     ident: Vehicle = res.identified_vehicle
     kept = [c.name for c in res.identification.coefficients.values() if not c.excited]
+    rejected = res.identification.kept_reference()
     doc = ident.to_dict()
     doc["description"] = (f"{res.vehicle.name} identified by auvtui from session "
                           f"{res.session.name!r} ({', '.join(m.label() for m in res.session.training)}); "
                           f"derivatives {res.identification.options.derivatives}, solver "
                           f"{res.identification.options.solver}.")
     doc["notes"] = ("Coefficients the training data did not excite keep the reference value: "
-                    + (", ".join(kept) if kept else "none") + ". Identifiable flags, shares and "
+                    + (", ".join(kept) if kept else "none") + ". "
+                    + ("Coefficients whose fit failed or whose value was implausible keep the "
+                       "reference value too: " + ", ".join(rejected) + ". " if rejected else "")
+                    + "Identifiable flags, shares and "
                     "VIFs are in results.yaml. Reference vehicle notes: " + (res.vehicle.notes or "-"))
     files["identified-model.yaml"] = ("# Identified vehicle written by auvtui (prime units)\n"
                                       + yaml.safe_dump(doc, sort_keys=False, width=100))

@@ -33,6 +33,7 @@ fitted jointly; the usual robust-regression baseline to compare the SVR's claim 
 
 from __future__ import annotations
 
+import math
 import multiprocessing as mp
 import time
 from dataclasses import dataclass
@@ -61,6 +62,9 @@ class FitDiagnostics:
     iterations: int | None
     seconds: float
     converged: bool = True
+    # set when the requested solver did not converge and another one gave the values
+    fallback: str | None = None
+    fallback_reason: str = ""
 
 
 def _libsvm_fit(Xs, ys, C, eps, tol, max_iter):
@@ -182,6 +186,7 @@ def fit_linear(X: np.ndarray, y: np.ndarray, *, solver: str = "svr-fast", consta
     started = time.perf_counter()
     n_support = iterations = None
     converged = True
+    fallback, fallback_reason = None, ""
     if solver == "ols" or solver == "ridge":
         A = np.column_stack([Xs, np.ones(n)]) if fit_b else Xs
         if solver == "ols":
@@ -217,6 +222,15 @@ def fit_linear(X: np.ndarray, y: np.ndarray, *, solver: str = "svr-fast", consta
         res = fit_linear_svr(Xs, ys, C=C, epsilon=eps_rel, fit_intercept=fit_b, cancel=cancel)
         ws, bs = res.coef, res.intercept
         n_support, iterations, converged = res.n_support, res.iterations, res.converged
+        if not converged or not (np.all(np.isfinite(ws)) and math.isfinite(bs)):
+            # an explicit fallback, reported: the exact least-squares fit of the same problem
+            fallback = "ols"
+            fallback_reason = (f"svr-fast did not converge in {res.iterations} iterations "
+                               f"(KKT violation {res.kkt_violation:.2g})")
+            A = np.column_stack([Xs, np.ones(n)]) if fit_b else Xs
+            sol, *_ = np.linalg.lstsq(A, ys, rcond=None)
+            ws, bs = (sol[:-1], sol[-1]) if fit_b else (sol, 0.0)
+            converged = True
     else:  # libsvm SMO
         ws, bs, n_support, iterations = _libsvm_cancellable(Xs, ys, C, eps_rel, svr_tol, -1, cancel)
     seconds = time.perf_counter() - started
@@ -226,6 +240,6 @@ def fit_linear(X: np.ndarray, y: np.ndarray, *, solver: str = "svr-fast", consta
     ss = float(np.sum((y - y.mean()) ** 2))
     r2 = 1.0 - float(resid @ resid) / ss if ss > 0 else 1.0
     diag = FitDiagnostics(solver, n, float(b), float(np.sqrt(np.mean(resid ** 2))), r2, n_support,
-                          iterations, seconds, converged)
+                          iterations, seconds, converged, fallback, fallback_reason)
     const_coef = b / constant if fit_b else 0.0
     return w, float(const_coef), diag

@@ -861,8 +861,20 @@ class _Solver:
         kind, (w, b, theta) = self._stage_loop(w, b, r, mu, 0, None)
         if kind == "exact":
             return self._finish(w, b, theta, converged_hint=True)
-        # Budget exhausted: report the smoothed point, with coef = X.T @ theta.
-        return self._finish(self._rmv(theta), b, theta, converged_hint=False)
+        # Budget exhausted: report the better (in the primal objective) of the smoothed
+        # Newton point and coef = X.T @ theta; far from a stage's optimum (huge n) the
+        # latter can be far off.
+        w_dual = self._rmv(theta)
+        if self._objective(w_dual, b) < self._objective(w, b):
+            w = w_dual
+        return self._finish(w, b, theta, converged_hint=False)
+
+    def _objective(self, w, b) -> float:
+        r = self._residual(w, b)
+        np.abs(r, out=r)
+        r -= self.eps
+        np.maximum(r, 0.0, out=r)
+        return float(0.5 * (w @ w) + self.C * r.sum())
 
     def _stage_loop(self, w, b, r, mu, stage, B):
         """Smoothing stages with decreasing mu, each followed (once the band is
