@@ -11,22 +11,44 @@ from __future__ import annotations
 import math
 import numbers
 from collections.abc import Mapping, Sequence
+from pathlib import Path
 from typing import Any
 
 from .errors import InputError
 
 __all__ = [
-    "describe", "number", "integer", "text", "choice", "mapping", "check_keys", "svr_C",
-    "svr_epsilon", "C_MAX", "EPSILON_MAX",
+    "C_MAX",
+    "EPSILON_MAX",
+    "check_keys",
+    "choice",
+    "describe",
+    "expand_user",
+    "integer",
+    "mapping",
+    "number",
+    "shown",
+    "svr_C",
+    "svr_epsilon",
+    "text",
 ]
 
 C_MAX = 1e6          # SVR box constraint: the largest C a session or the SVR accepts
 EPSILON_MAX = 0.5    # SVR tube half-width as a fraction of the target's rms (sessions)
 
 
+def shown(value: Any, limit: int = 60) -> str:
+    """``repr(value)`` cut to about ``limit`` characters (what an error echoes)."""
+    try:
+        text = repr(value)
+    except (ValueError, RecursionError):  # an integer of more than 4300 digits, a deep list
+        return f"<{type(value).__name__} too large to show>"
+    return text if len(text) <= limit else text[: limit - 3] + "..."
+
+
 def describe(value: Any) -> str:
-    """``float 1.5``, ``str 'abc'``: a value as an error names it."""
-    return f"{type(value).__name__} {value!r}"
+    """``float 1.5``, ``str 'abc'``: a value as an error names it (cut to about 60
+    characters: a file's 1 MB string is not echoed whole)."""
+    return f"{type(value).__name__} {shown(value)}"
 
 
 def _range_text(lo: float | None, hi: float | None, lo_open: bool) -> str:
@@ -95,8 +117,9 @@ def check_keys(data: Mapping[Any, Any], allowed: Sequence[str], prefix: str | No
     """Every key of ``data`` is a string in ``allowed``; errors name ``prefix.key``."""
     for key in data:
         if not isinstance(key, str) or key not in allowed:
-            where = f"{prefix}.{key}" if prefix else str(key)
-            raise InputError(f"unknown key {str(key)!r}", field=where, allowed=", ".join(allowed))
+            shown = str(key) if len(str(key)) <= 60 else str(key)[:57] + "..."
+            where = f"{prefix}.{shown}" if prefix else shown
+            raise InputError(f"unknown key {shown!r}", field=where, allowed=", ".join(allowed))
 
 
 def svr_C(value: Any, name: str | None = "C", *, hi: float = C_MAX) -> float:
@@ -111,3 +134,15 @@ def svr_epsilon(value: Any, name: str | None = "epsilon", *, hi: float | None = 
     what = "a fraction of the target's rms" if relative else "a number"
     bound = f"0 <= epsilon <= {hi:g}" if hi is not None else "epsilon >= 0"
     return number(value, name, lo=0.0, hi=hi, allowed=f"{what}, {bound}")
+
+
+def expand_user(path: Any, name: str | None = None) -> Path:
+    """``Path(path).expanduser()``; a ``~user`` of no known user is an InputError,
+    not the RuntimeError pathlib raises."""
+    try:
+        return Path(path).expanduser()
+    except RuntimeError:
+        head = str(path).split("/", 1)[0]
+        raise InputError(f"cannot expand {shown(head)}: no such user or home folder", field=name,
+                         allowed="a path without ~, with ~/ (your home) or ~user of a real user") \
+            from None

@@ -9,6 +9,12 @@ traceback for it.
 from __future__ import annotations
 
 
+def _cut(text: str, limit: int) -> str:
+    """No echoed value makes an error line huge (a 1 MB string in a file stays 1 line of ~100)."""
+    text = str(text)
+    return text if len(text) <= limit else text[: limit - 3] + "..."
+
+
 class AuvError(Exception):
     """Base class of every error auvtui raises on purpose."""
 
@@ -38,9 +44,11 @@ class InputError(AuvError, ValueError):
             parts.append(self.source if self.line is None else f"{self.source}:{self.line}")
         if self.field:
             parts.append(self.field)
-        text = ": ".join(parts + [self.problem])
+        if self.field:
+            parts[-1:] = [_cut(parts[-1], 120)]
+        text = ": ".join(parts + [_cut(self.problem, 300)])
         if self.allowed:
-            text += f" (allowed: {self.allowed})"
+            text += f" (allowed: {_cut(self.allowed, 600)})"
         return " ".join(text.split())  # always one line
 
     def with_context(self, *, source: str | None = None, field_prefix: str | None = None,

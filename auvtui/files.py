@@ -17,6 +17,7 @@ from pathlib import Path
 
 import yaml
 
+from . import checks
 from .errors import InputError
 from .fileio import atomic_write_text
 from .session import Session, _is_vehicle_path, _vehicle_key, session_from_dict
@@ -49,22 +50,22 @@ def available_vehicles() -> list[str]:
 
 def resolve_vehicle_path(ref: str, base_dir: Path | None = None) -> Path:
     """A bundled vehicle name (``npsauv2``) or a path (relative to ``base_dir``)."""
-    candidate = Path(ref).expanduser()
+    candidate = checks.expand_user(ref, "vehicle")
     if candidate.suffix in (".yaml", ".yml") or os.sep in ref or "/" in ref:
         if not candidate.is_absolute() and base_dir is not None:
             candidate = base_dir / candidate
         if candidate.is_dir():
-            raise InputError(f"{str(candidate)!r} is a folder, not a vehicle file", field="vehicle",
+            raise InputError(f"{checks.shown(str(candidate), 120)} is a folder, not a vehicle file", field="vehicle",
                              allowed="a bundled name (" + ", ".join(available_vehicles())
                              + ") or a path to a vehicle file")
-        if not candidate.is_file():
-            raise InputError(f"vehicle file {str(candidate)!r} not found", field="vehicle",
+        if not candidate.exists():  # a FIFO or device is refused by the reader, by name
+            raise InputError(f"vehicle file {checks.shown(str(candidate), 120)} not found", field="vehicle",
                              allowed="a bundled name (" + ", ".join(available_vehicles())
                              + ") or a path to a vehicle file")
         return candidate
     bundled = models_dir() / f"{ref}.yaml"
     if not bundled.is_file():
-        raise InputError(f"unknown vehicle {ref!r}", field="vehicle",
+        raise InputError(f"unknown vehicle {checks.shown(ref)}", field="vehicle",
                          allowed="a bundled name (" + ", ".join(available_vehicles())
                          + ") or a path to a vehicle file")
     return bundled
@@ -122,7 +123,7 @@ def list_examples() -> list[str]:
 def example_path(name: str) -> Path:
     """The file of a bundled example session."""
     if name not in list_examples():
-        raise InputError(f"unknown example session {name!r}", field="session",
+        raise InputError(f"unknown example session {checks.shown(name)}", field="session",
                          allowed=", ".join(list_examples()))
     return Path(str(_examples_root() / f"{name}.yaml"))
 
@@ -133,7 +134,7 @@ def load_session(ref: str | os.PathLike) -> Session:
     Every problem raises InputError naming the file, the line (where the file
     has one), the dotted field, the problem and what is allowed."""
     text_ref = os.fspath(ref)
-    path = Path(text_ref).expanduser()
+    path = checks.expand_user(text_ref, "session")
     if not path.is_file() and not isinstance(ref, os.PathLike) and not _is_vehicle_path(text_ref) \
             and text_ref in list_examples():
         path = example_path(text_ref)
@@ -159,7 +160,7 @@ def _rebased_vehicle(session: Session, folder: Path) -> str:
     """The vehicle reference as written in a file in ``folder``: bundled names
     and absolute paths unchanged, relative paths relative to ``folder``."""
     ref = session.vehicle
-    if not _is_vehicle_path(ref) or Path(ref).expanduser().is_absolute():
+    if not _is_vehicle_path(ref) or checks.expand_user(ref, "vehicle").is_absolute():
         return ref
     target = _vehicle_key(ref, session.base_dir)
     try:
@@ -177,7 +178,7 @@ def save_session(session: Session, path: str | os.PathLike, *, os_errors: bool =
     lives in that file (vehicle path rebased, ``source`` and ``base_dir`` set),
     which equals ``session``. A failed write is an InputError naming the file, or
     with ``os_errors`` the OSError itself (naming the file: a full disk is no input error)."""
-    path = Path(path).expanduser()
+    path = checks.expand_user(path, "path")
     folder = path.absolute().parent
     saved = session.replace(vehicle=_rebased_vehicle(session, folder), base_dir=folder,
                             source=path)

@@ -402,7 +402,7 @@ def maneuver_from_dict(data: Any) -> Maneuver:
                          allowed="a mapping with a 'type' key")
     kind = data.get("type")
     if not isinstance(kind, str) or kind not in MANEUVER_TYPES:
-        raise InputError(f"unknown maneuver type {kind!r}", field="type",
+        raise InputError(f"unknown maneuver type {checks.shown(kind)}", field="type",
                          allowed=", ".join(MANEUVER_TYPES))
     cls = MANEUVER_TYPES[kind]
     names = {f.name: f for f in fields(cls)}
@@ -421,13 +421,13 @@ def maneuver_from_dict(data: Any) -> Maneuver:
             raise InputError("expected text", field=key, allowed="a string")
     for key in ("first", "side", "plane"):
         if key in kwargs and not isinstance(kwargs[key], str):
-            raise InputError(f"expected text, got {kwargs[key]!r}", field=key)
+            raise InputError(f"expected text, got {checks.shown(kwargs[key])}", field=key)
     for key in ("surfaces",):
         if key in kwargs and not isinstance(kwargs[key], tuple):
             raise InputError("expected a list", field=key, allowed="a list of " + ", ".join(SURFACES))
     for key in ("times_s", "rudder_deg", "stern_plane_deg", "bow_plane_deg"):
         if cls is Schedule and key in kwargs and not isinstance(kwargs[key], tuple):
-            raise InputError(f"expected a list, got {kwargs[key]!r}", field=key,
+            raise InputError(f"expected a list, got {checks.shown(kwargs[key])}", field=key,
                              allowed="a list of numbers, one per entry of times_s")
     maneuver = cls(**kwargs)
     maneuver_static_check(maneuver)

@@ -31,9 +31,9 @@ import shutil
 import signal
 import stat
 import tempfile
+from collections.abc import Iterator, Mapping
 from contextlib import contextmanager
 from pathlib import Path, PurePosixPath
-from typing import Iterator, Mapping
 
 from .errors import InputError
 
@@ -180,7 +180,9 @@ class OutputFolder:
     def __init__(self, out: os.PathLike | str, force: bool = False) -> None:
         self.given = Path(out)
         self.force = force
-        self.out = Path(os.path.abspath(Path(out).expanduser()))
+        from .checks import expand_user
+
+        self.out = Path(os.path.abspath(expand_user(out, "--out")))
         self.lock_fd: int | None = None
         self.lock_path: Path | None = None
         self.manifest: dict | None = None

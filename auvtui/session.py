@@ -73,7 +73,7 @@ def _vehicle_key(ref: str, base_dir: Path | None) -> str:
     """What ``ref`` points at: the bundled name, or the normalised absolute path."""
     if not _is_vehicle_path(ref):
         return ref
-    path = Path(ref).expanduser()
+    path = checks.expand_user(ref, "vehicle")
     if not path.is_absolute() and base_dir is not None:
         path = Path(base_dir) / path
     return os.path.normpath(os.path.abspath(path))
@@ -134,7 +134,7 @@ class IdentificationSettings(IdentifyOptions):
                                  allowed="null (every term) or a list of: " + names)
             for k, name in enumerate(terms):
                 if not isinstance(name, str) or name not in TERM_BY_NAME:
-                    raise InputError(f"unknown term {name!r}", field=f"terms[{k}]", allowed=names)
+                    raise InputError(f"unknown term {checks.shown(name)}", field=f"terms[{k}]", allowed=names)
                 if TERM_BY_NAME[name].dof not in dofs:
                     raise InputError(f"term {name} belongs to DOF {TERM_BY_NAME[name].dof}, "
                                      "which is not in dofs", field=f"terms[{k}]", allowed=names)
@@ -288,7 +288,7 @@ class Session:
         clean: dict[str, float] = {}
         for key, value in noise.items():
             if key not in NOISE_CHANNELS:
-                raise InputError(f"unknown noise channel {str(key)!r}", field=f"noise.{key}",
+                raise InputError(f"unknown noise channel {checks.shown(str(key))}", field=f"noise.{key}",
                                  allowed=", ".join(NOISE_CHANNELS))
             clean[key] = checks.number(value, f"noise.{key}", lo=0.0,
                                  allowed="a standard deviation in SI units >= 0")
@@ -315,7 +315,7 @@ class Session:
         clean_o: dict[str, float] = {}
         for key, value in overrides.items():
             if key not in known:
-                raise InputError(f"unknown coefficient name {str(key)!r}",
+                raise InputError(f"unknown coefficient name {checks.shown(str(key))}",
                                  field=f"coefficient_overrides.{key}", allowed=", ".join(known))
             clean_o[key] = checks.number(value, f"coefficient_overrides.{key}",
                                    allowed="a prime coefficient value")
@@ -468,7 +468,7 @@ def session_from_dict(data: Any, *, base_dir: Path | None = None,
         raise InputError("missing field", field="version", allowed=f"version: {SESSION_VERSION}")
     version = data["version"]
     if isinstance(version, bool) or version != SESSION_VERSION or not isinstance(version, int):
-        raise InputError(f"unsupported session version {version!r}", field="version",
+        raise InputError(f"unsupported session version {checks.shown(version)}", field="version",
                          allowed=str(SESSION_VERSION))
 
     kwargs: dict[str, Any] = {}

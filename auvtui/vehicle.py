@@ -233,7 +233,7 @@ def vehicle_from_dict(data: Any, source: str = "<memory>") -> Vehicle:
         raise InputError("expected a non-empty name", field="name", allowed="a string")
     units = data["units"]
     if units not in UNITS:
-        raise InputError(f"unknown unit convention {units!r}", field="units",
+        raise InputError(f"unknown unit convention {checks.shown(units)}", field="units",
                          allowed=" or ".join(UNITS))
 
     geo = checks.mapping(data["geometry"], "geometry")

@@ -15,9 +15,9 @@ import pytest
 
 from auvtui import report
 from auvtui.cli import main
+from auvtui.files import save_session
 from auvtui.maneuvers import Zigzag
 from auvtui.outdir import MANIFEST, OutputFolder
-from auvtui.files import save_session
 from auvtui.session import default_session
 
 
@@ -173,7 +173,7 @@ def test_file_size_limit_names_the_file_and_writes_nothing(tmp_path):
     """)
     env = dict(os.environ, AUVTUI_JIT_CACHE="0", NUMBA_CACHE_DIR=str(tmp_path / "nc"))
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300,
-                          env=env)
+                          env=env, check=False)
     assert proc.returncode == 1, proc.stderr
     err = proc.stderr.strip()
     assert len(err.splitlines()) == 1 and "Traceback" not in err
@@ -184,7 +184,7 @@ def test_file_size_limit_names_the_file_and_writes_nothing(tmp_path):
 def test_disk_full_names_the_file(tmp_path, monkeypatch, capsys):
     import errno
 
-    import auvtui.fileio as fileio
+    from auvtui import fileio
 
     def full(fd):
         raise OSError(errno.ENOSPC, "No space left on device")
