@@ -384,9 +384,23 @@ class CoefficientResult:
     verdict: str = ""
 
     @property
+    def status(self) -> str:
+        """The verdict as it stands now (a later refinement may change ``identified`` and
+        ``identifiable``): one of VERDICTS."""
+        if self.verdict in ("fit failed", "not excited"):
+            return self.verdict
+        if not self.excited:
+            return "not excited"
+        if self.identified is not None and not abs(self.identified) <= MAX_PRIME:
+            return "implausible"
+        if self.verdict == "implausible":
+            return "implausible"
+        return "identified" if self.identifiable else "not identifiable"
+
+    @property
     def usable(self) -> bool:
         """The value is a real estimate (it enters the identified model)."""
-        return self.verdict in ("identified", "not identifiable")
+        return self.status in ("identified", "not identifiable")
 
     @property
     def collinear(self) -> bool:
@@ -428,7 +442,7 @@ class Identification:
     @property
     def usable(self) -> bool:
         """At least one coefficient was identified: the run produced a result."""
-        return any(c.verdict == "identified" for c in self.coefficients.values())
+        return any(c.status == "identified" for c in self.coefficients.values())
 
     def kept_reference(self) -> list[str]:
         """Excited coefficients whose identified value was not used (fit failed or implausible)."""

@@ -218,7 +218,7 @@ def outcome_line(res: PipelineResult) -> str:
     parts = [f"outcome: {outcome(res)}"]
     failed = [d for d, r in ident.dofs.items() if r.verdict == "failed"]
     fallback = [d for d, r in ident.dofs.items() if r.verdict == "fallback"]
-    implausible = [k for k, c in ident.coefficients.items() if c.verdict == "implausible"]
+    implausible = [k for k, c in ident.coefficients.items() if c.status == "implausible"]
     if failed:
         parts.append(f"fit failed for {', '.join(failed)} (those values are not estimates)")
     if fallback:
@@ -293,7 +293,7 @@ def results_dict(res: PipelineResult) -> dict:
                          "share_pct": c.share_pct, "vif": c.vif, "identifiable": c.identifiable,
                          "collinear": c.collinear, "excited": c.excited, "reason": c.reason,
                          "stderr": c.stderr, "ci95": list(c.ci95) if c.ci95 is not None else None,
-                         "uncertainty": c.uncertainty or None, "verdict": c.verdict}
+                         "uncertainty": c.uncertainty or None, "verdict": c.status}
         if c.start is not None:
             coefs[c.name]["equation_error_value"] = c.start
         if c.stderr_mc is not None:

@@ -15,7 +15,8 @@ from auvtui.session import default_session
 
 def noisy_session(tmp_path, sigma_v):
     path = tmp_path / "noisy.yaml"
-    path.write_text(f"version: 1\nnoise: {{v: {sigma_v}}}\nvalidation: []\n")
+    path.write_text(f"version: 1\nnoise: {{v: {sigma_v}}}\nvalidation: []\n"
+                    "identification: {derivatives: central, despike: \"off\"}\n")
     return path
 
 
@@ -103,7 +104,7 @@ def test_default_run_verdicts_are_consistent(verdict, nps):
 
     run = simulate(nps, Zigzag(amplitude_deg=20, duration_s=40), speed_m_s(6.0), 0.02)
     ident = identify_mod.identify([run], nps)
-    coefs = [c for c in ident.coefficients.values() if c.verdict == verdict]
+    coefs = [c for c in ident.coefficients.values() if c.status == verdict]
     assert coefs
     for c in coefs:
         assert c.identifiable == (verdict == "identified")
