@@ -240,3 +240,18 @@ def test_high_sensor_noise_at_100_hz_is_no_unit_error(tmp_path, nps):
     s["r"][[100, 2500, 4000]] = 4.0              # gyro spikes above pi rad/s
     data = read_log(write_csv(tmp_path / "noisy.csv", s), vehicle=nps)
     assert data.record.n == 6001
+
+
+@pytest.mark.parametrize("channel,unit,factor", [
+    ("t", "s", 1.0), ("t", "ms", 1e-3), ("t", "us", 1e-6), ("t", "ns", 1e-9), ("t", "min", 60.0),
+    ("u", "m/s", 1.0), ("u", "cm/s", 0.01), ("v", "mm/s", 0.001), ("u", "knots", 0.5144444444444444),
+    ("u", "kn", 0.5144444444444444), ("u", "kt", 0.5144444444444444), ("w", "km/h", 0.2777777777777778),
+    ("u", "ft/s", 0.3048), ("r", "rad/s", 1.0), ("p", "deg/s", 0.017453292519943295),
+    ("psi", "rad", 1.0), ("dr", "deg", 0.017453292519943295), ("theta", "degrees", 0.017453292519943295),
+    ("x", "m", 1.0), ("y", "cm", 0.01), ("z", "mm", 0.001), ("x", "km", 1000.0), ("z", "ft", 0.3048),
+    ("v_dot", "m/s^2", 1.0), ("w_dot", "cm/s^2", 0.01), ("v_dot", "g", 9.80665),
+    ("r_dot", "rad/s^2", 1.0), ("q_dot", "deg/s^2", 0.017453292519943295),
+])
+def test_every_unit_factor_typed_from_tables(channel, unit, factor):
+    from auvtui.logs.channels import unit_factor
+    assert unit_factor(channel, unit)[1] == pytest.approx(factor, rel=1e-12)

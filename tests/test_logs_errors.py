@@ -241,3 +241,12 @@ def test_line_numbers_count_comment_and_blank_lines(tmp_path, nps):
     msg = _error(path, vehicle=nps)
     # header on line 2, data row i on line i + 3, plus 3 inserted lines from row 99 on
     assert "NaN value at line 306" in msg
+
+
+def test_folder_and_misplaced_variable(tmp_path, nps):
+    folder = tmp_path / "run.mat"
+    folder.mkdir()
+    assert "a folder, not a mat file" in _error(folder, vehicle=nps, format="mat")
+    assert "a folder, not a log file" in _error(folder, vehicle=nps)
+    assert "a folder, not a log file" in _error(tmp_path, vehicle=nps)
+    assert "variable only with format: mat" in _error(_csv(tmp_path), vehicle=nps, variable="data")

@@ -49,7 +49,7 @@ def read_log(path: str | os.PathLike[str], *, format: str | None = None,
     scale     channel -> factor applied after unit conversion (``{dr: -1}``).
     start_s, end_s   window in seconds after the log's first sample.
     dt        grid step (s); default the finest median sample interval of the channels.
-    label     Record label (default: the path); segments get " [segment k/m]".
+    label     Record label (default: the file name); segments get " [segment k/m]".
     vehicle   the :class:`auvtui.vehicle.Vehicle` the log is of: its name and L go into the
               Records, and a deflection channel is required only for a surface it has.
     max_gap   an interval longer than this many median intervals splits the log.
@@ -62,8 +62,12 @@ def read_log(path: str | os.PathLike[str], *, format: str | None = None,
     if not p.exists():
         raise InputError("no such file", source=source, allowed="the path of an existing log file")
     fmt = detect_format(p, source) if format is None else _check_format(format, source)
-    if fmt == "csv" and p.is_dir():
-        raise InputError("a folder, not a CSV file", source=source, allowed="a CSV file")
+    if fmt != "rosbag" and p.is_dir():
+        raise InputError(f"a folder, not a {fmt} file", source=source,
+                         allowed="a .csv or .mat file, or a ROS 2 bag folder (metadata.yaml)")
+    if variable is not None and fmt != "mat":
+        raise InputError(f"variable names a matrix of a .mat file, not of a {fmt} log", source=source,
+                         field="variable", allowed="variable only with format: mat")
     unit_table = parse_units(units, source)
     scale_table = parse_scale(scale, source)
     cols = _check_columns(columns, source, fmt)
