@@ -345,8 +345,8 @@ def _check_rates_against_angles(records: list[Record], raw: RawLog,
                              f"for {angle}: declare units: {{{angle}: deg}}", source=raw.source,
                              field=field, allowed=allowed)
         if -1.5 <= k <= -1 / 1.5:
-            raise InputError(f"{angle} turns against {rate} (the integral of {rate} is {k:.3g} times "
-                             f"its change): a sign convention differs; flip one with "
+            raise InputError(f"{angle} turns against {rate} ({angle} changes {k:.3g} times the "
+                             f"integral of {rate}): a sign convention differs; flip one with "
                              f"scale: {{{rate}: -1}} or scale: {{{angle}: -1}}", source=raw.source,
                              field=field, allowed=allowed)
 
