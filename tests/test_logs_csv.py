@@ -255,3 +255,17 @@ def test_high_sensor_noise_at_100_hz_is_no_unit_error(tmp_path, nps):
 def test_every_unit_factor_typed_from_tables(channel, unit, factor):
     from auvtui.logs.channels import unit_factor
     assert unit_factor(channel, unit)[1] == pytest.approx(factor, rel=1e-12)
+
+
+def test_command_line_summary_and_error(tmp_path):
+    import subprocess
+    import sys
+    s = signals(n=600)
+    path = write_csv(tmp_path / "run.csv", {**s, "psi": np.degrees(s["psi"])})
+    run = [sys.executable, "-m", "auvtui.logs", str(path)]
+    ok = subprocess.run([*run, "--units", "psi=deg", "--yaml"], capture_output=True, text=True, check=False)
+    assert ok.returncode == 0, ok.stderr
+    assert "samples: 600" in ok.stdout and "psi: deg" in ok.stdout and "rate_hz: 50.0" in ok.stdout
+    bad = subprocess.run(run, capture_output=True, text=True, check=False)
+    assert bad.returncode == 2 and bad.stdout == ""
+    assert bad.stderr.startswith(f"auvtui: error: {path}: psi") and bad.stderr.count("\n") == 1
