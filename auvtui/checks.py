@@ -85,7 +85,7 @@ def integer(value: Any, name: str | None, *, lo: int = 0, hi: int | None = None)
     if isinstance(value, bool) or not isinstance(value, numbers.Integral):
         raise InputError(f"expected a whole number, got {describe(value)}", field=name,
                          allowed=allowed)
-    if value < lo or (hi is not None and value > hi):
+    if int(value) < lo or (hi is not None and int(value) > hi):
         raise InputError(f"{value} is out of range", field=name, allowed=allowed)
     return int(value)
 

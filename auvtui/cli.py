@@ -16,6 +16,7 @@ import sys
 import threading
 import time
 from pathlib import Path
+from typing import Any
 
 from . import __version__
 from .progress import ProgressEvent
@@ -113,7 +114,7 @@ def _on_signal(signum, frame) -> None:
 def _install_signal_handlers() -> dict:
     """SIGTERM and SIGHUP unwind like SIGINT; SIGXFSZ is ignored so that a file-size
     limit is an OSError naming the file, not a silent kill. Returns the old handlers."""
-    old = {}
+    old: dict[int, Any] = {}
     if threading.current_thread() is not threading.main_thread():
         return old
     for name in ("SIGTERM", "SIGHUP"):

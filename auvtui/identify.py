@@ -461,7 +461,8 @@ class Identification:
             values = {k: v for k, v in self.refinement.model_values.items()
                       if math.isfinite(v) and abs(v) <= MAX_PRIME}
             return vehicle.with_coefficients(values, name=name or f"{vehicle.name}-identified")
-        updates = {k: c.identified for k, c in self.coefficients.items() if c.excited and c.usable}
+        updates = {k: c.identified for k, c in self.coefficients.items()
+                   if c.excited and c.usable and c.identified is not None}
         return vehicle.with_coefficients(updates, name=name or f"{vehicle.name}-identified")
 
 
@@ -595,7 +596,7 @@ def identify(results: Sequence, vehicle: Vehicle,
             vifs = np.full(len(names), np.nan)
             note = "no term of this equation is excited by the training data"
         failed = diag is not None and (not diag.converged or not np.all(np.isfinite(values)))
-        if failed:
+        if failed and diag is not None:
             note = (f"the {diag.solver} fit did not converge (try a smaller C or a larger "
                     "epsilon): its values are not estimates")
             dof_verdict = "failed"

@@ -495,8 +495,9 @@ def turning_figures(t, x, y, psi, r, v, u, command, L, *, steady_after_deg=360.0
     # steady part
     sd = yr = drift = None
     idx = np.arange(n)
-    steady = np.flatnonzero((idx >= i0) & (sd_ > math.radians(steady_after)))
-    if steady.size < 3:
+    candidates = np.flatnonzero((idx >= i0) & (sd_ > math.radians(steady_after)))
+    steady: np.ndarray | None = candidates
+    if candidates.size < 3:
         k180 = _first_crossing(sd_, math.pi, i0 + 1)
         if k180 is None:
             notes.append(f"steady diameter, yaw rate, drift angle: the heading change never "

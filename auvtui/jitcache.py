@@ -86,8 +86,9 @@ class SourceKeyedLocator(_CacheLocator):
         self._lineno = py_func.__code__.co_firstlineno
         self._sources = sources
         subpath = self.get_suitable_cache_subpath(py_file)
-        if config.CACHE_DIR:
-            self._cache_path = os.path.join(config.CACHE_DIR, subpath)
+        cache_dir = getattr(config, "CACHE_DIR", "")
+        if cache_dir:
+            self._cache_path = os.path.join(cache_dir, subpath)
         else:
             in_tree = os.path.join(os.path.dirname(py_file), "__pycache__")
             self._cache_path = in_tree if _writable(in_tree) else os.path.join(
@@ -116,7 +117,7 @@ class SourceKeyedLocator(_CacheLocator):
 
 
 if SourceKeyedLocator not in CacheImpl._locator_classes:
-    CacheImpl._locator_classes.insert(0, SourceKeyedLocator)
+    CacheImpl._locator_classes.insert(0, SourceKeyedLocator)  # type: ignore[arg-type]
 
 
 def kernel_jit(kernel_file: str | os.PathLike[str],

@@ -237,7 +237,7 @@ def summarize(res: PipelineResult) -> dict:
     coefs = res.identification.coefficients.values()
     excited = [c for c in coefs if c.excited]
     ok = [c for c in coefs if c.identifiable and c.error_pct is not None]
-    worst = max(ok, key=lambda c: c.error_pct, default=None)
+    worst = max(ok, key=lambda c: float(c.error_pct or 0.0), default=None)
     return {"excited": len(excited), "identifiable": sum(c.identifiable for c in coefs),
             "not_excited": sum(not c.excited for c in coefs),
             "worst_error_pct": worst.error_pct if worst else None,

@@ -355,6 +355,7 @@ class Session:
         """Surge speed in m/s."""
         if self.speed_m_s is not None:
             return float(self.speed_m_s)
+        assert self.speed_kn is not None  # construction leaves exactly one speed
         return speed_m_s(self.speed_kn, "kn")
 
     @property

@@ -111,7 +111,7 @@ def _locate(x, h, g0, g1, s, cmd, C, minv, phys, servo, k1, k2, k3, k4, tmp, xn,
     a, fa, b, fb = 0.0, g0, h, g1
     side = 0
     c = b
-    for it in range(100):
+    for _ in range(100):
         c = b - fb * (b - a) / (fb - fa)
         _rk4(x, c, cmd, C, minv, phys, servo, k1, k2, k3, k4, tmp, xn)
         fc = _zz_g(xn, s, zz_idx, zz_dir, zz_thr, phase, ref)
@@ -451,7 +451,7 @@ def simulate_many(runs: Sequence[tuple], dt: float = DEFAULT_DT,
     ``cancel`` (an Event) is checked between batches. With ``errors="return"`` a
     run that diverges gives its :class:`SimulationError` in its place instead of
     stopping the batch."""
-    results: list[SimResult] = []
+    results: list[SimResult | SimulationError] = []
     total = len(runs)
     for start in range(0, total, chunk):
         if cancel is not None and cancel.is_set():

@@ -241,5 +241,5 @@ def fit_linear(X: np.ndarray, y: np.ndarray, *, solver: str = "svr-fast", consta
     r2 = 1.0 - float(resid @ resid) / ss if ss > 0 else 1.0
     diag = FitDiagnostics(solver, n, float(b), float(np.sqrt(np.mean(resid ** 2))), r2, n_support,
                           iterations, seconds, converged, fallback, fallback_reason)
-    const_coef = b / constant if fit_b else 0.0
+    const_coef = b / constant if constant is not None else 0.0
     return w, float(const_coef), diag

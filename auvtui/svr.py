@@ -993,7 +993,7 @@ def fit_linear_svr(X, y, *, C=1.0, epsilon=0.1, fit_intercept=True, tol=1e-10,
     InputError for bad arguments, Cancelled when ``cancel`` is set.
     """
     Xa, ya, Cf, ef = _validate(X, y, C, epsilon)
-    if isinstance(tol, bool) or not isinstance(tol, numbers.Real) or not (math.isfinite(tol) and tol > 0):
+    if isinstance(tol, bool) or not isinstance(tol, numbers.Real) or not (math.isfinite(tol) and float(tol) > 0):
         raise InputError(f"got {tol!r}", field="tol", allowed="finite number > 0")
     if not isinstance(fit_intercept, (bool, np.bool_)):
         raise InputError(f"must be True or False, got {fit_intercept!r}", field="fit_intercept",

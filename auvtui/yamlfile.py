@@ -67,7 +67,7 @@ def _key_name(node: yaml.Node, constructor: yaml.constructor.SafeConstructor) ->
             return str(constructor.construct_object(node))
         except (yaml.YAMLError, ValueError, OverflowError):
             return node.value
-    return f"<{node.id}>"
+    return f"<{getattr(node, 'id', 'node')}>"
 
 
 def expanded_size(root: yaml.Node, limit: int = MAX_NODES) -> int:

@@ -35,7 +35,7 @@ def test_results_yaml_schema_and_accuracy(default_run):
     _, out = default_run
     res = yaml.safe_load((out / "results.yaml").read_text())
     coefs = res["coefficients"]
-    for name, c in coefs.items():
+    for c in coefs.values():
         assert {"reference", "identified", "error_pct", "share_pct", "vif", "identifiable"} <= set(c)
     # the paper's case: identifiable lateral coefficients within 0.5 %
     for name, c in coefs.items():
