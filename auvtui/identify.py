@@ -660,7 +660,7 @@ def identify(results: Sequence, vehicle: Vehicle,
                 verdict = "identified" if ok else "not identifiable"
             coefs[name] = CoefficientResult(name, dof, term.regressor, ref, value, share,
                                             vif_k, excited_k, ok, reason, stderr=se,
-                                            ci95=ci95(value, se) if se is not None else None,
+                                            ci95=ci95(value, se) if se is not None and value is not None else None,
                                             uncertainty="equation-error" if se is not None else "",
                                             verdict=verdict)
         dofs[dof] = DofResult(dof, names, cond, diag, bool(excited), note, dof_verdict)

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
-from typing import Iterable
+from typing import Any, Iterable
 
 import numpy as np
 import yaml
@@ -330,7 +330,7 @@ def results_dict(res: PipelineResult) -> dict:
            "validation": validation, "timings_s": res.timings}
     ref = res.identification.refinement
     if ref is not None:
-        out["refinement"] = {
+        refinement: dict[str, Any] = {
             "method": "output-error", "free": list(ref.free), "pruned": list(ref.pruned),
             "windows": ref.n_windows, "evaluations": ref.nfev, "jacobians": ref.njev,
             "cost_start": ref.cost_start, "cost": ref.cost, "normalized_cost": ref.normalized_cost,
@@ -338,7 +338,8 @@ def results_dict(res: PipelineResult) -> dict:
             "residual_rms": dict(ref.residual_rms), "correlation_lag": ref.max_lag,
             "status": ref.status, "seconds": ref.seconds}
         if ref.monte_carlo:
-            out["refinement"]["monte_carlo"] = dict(ref.monte_carlo)
+            refinement["monte_carlo"] = dict(ref.monte_carlo)
+        out["refinement"] = refinement
     if res.sensitivity:
         out["sensitivity"] = {
             "change_pct": res.sensitivity.change_pct,

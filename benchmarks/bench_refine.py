@@ -105,8 +105,10 @@ def run_case(case: str, seeds: int, monte_carlo: int) -> None:
               f"refine {fmt(r['refine_s'], '.2f')} s, "
               f"run {wall:.2f} s wall / {cpu:.2f} s CPU, cost/(N/2) {fmt(r['ncost'], '.3f')}"
               + (f", MC/analytic {fmt(r['mc'])}" if r["mc"] is not None else ""), flush=True)
-    med = lambda k: statistics.median([r[k] for r in rows if r[k] is not None]) \
-        if any(r[k] is not None for r in rows) else None
+    def med(k):
+        values = [r[k] for r in rows if r[k] is not None]
+        return statistics.median(values) if values else None
+
     print(f"== {case} ({seeds} seeds): median of medians {fmt(med('median'))} %, median of max "
           f"{fmt(med('max'))} %, sign flips in {sum(bool(r['flips']) for r in rows)} seeds, "
           f"coverage {covered}/{total} = {fmt(100 * covered / total if total else None, '.1f')} %, "
