@@ -47,7 +47,6 @@ from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Sequence
 
 import numpy as np
-from scipy.signal import savgol_filter
 
 from . import checks
 from .dynamics import DOF_NAMES, DOFS, TERM_BY_NAME, TERMS_BY_DOF, regressors, rigid_body_restoring
@@ -222,6 +221,8 @@ def estimate_accelerations(record, method: str, window_s: float | None = None,
         if win > len(X):
             raise InputError(f"window of {win} samples ({win * h:g} s) is longer than the run",
                              field="identification.savgol_window_s")
+        from scipy.signal import savgol_filter  # here: scipy.signal takes a second to import
+
         smooth = savgol_filter(X, win, order, axis=0, mode="interp")
         if np.ptp(X[:, -1]) == 0.0:
             smooth[:, -1] = X[:, -1]  # constant surge stays exact (no round-off from smoothing)

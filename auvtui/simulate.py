@@ -44,6 +44,9 @@ njit = kernel_jit(__file__, dynamics)
 KNOT = 1852.0 / 3600.0
 DEFAULT_DT = 0.02
 MAX_EVENTS = 4096
+# simulate_many runs a call with at least this many runs of one length in the parallel
+# kernel; fewer go through the serial one (no parallel compile for a small batch)
+PARALLEL_MIN_RUNS = 8
 
 # status codes of the compiled loop
 _OK, _NONFINITE, _ABSURD, _STALLED = 0, 1, 2, 3
@@ -501,9 +504,19 @@ def simulate_many(runs: Sequence[tuple], dt: float = DEFAULT_DT,
             EVs = np.zeros((len(idx), MAX_EVENTS, 3))
             STs = np.zeros((len(idx), 4), dtype=np.int64)
             ACCs = np.empty((len(idx), n + 1, 5))
-            _integrate_many(np.ascontiguousarray(X0[sel]), float(dt), n, np.ascontiguousarray(C[sel]),
-                            np.ascontiguousarray(minv[sel]), np.ascontiguousarray(phys[sel]),
-                            np.ascontiguousarray(servo[sel]), *sub, Xs, CMDs, EVs, STs, ACCs)
+            if len(idx) >= PARALLEL_MIN_RUNS:
+                _integrate_many(np.ascontiguousarray(X0[sel]), float(dt), n, np.ascontiguousarray(C[sel]),
+                                np.ascontiguousarray(minv[sel]), np.ascontiguousarray(phys[sel]),
+                                np.ascontiguousarray(servo[sel]), *sub, Xs, CMDs, EVs, STs, ACCs)
+            else:
+                # a few runs: the serial kernel simulate() uses (the same code; the parallel
+                # kernel is compiled only when a call has many runs)
+                for j, i in enumerate(idx):
+                    st = _integrate(X0[i], float(dt), n, C[i], minv[i], phys[i], servo[i],
+                                    *(a[j] for a in sub), Xs[j], CMDs[j], EVs[j])
+                    STs[j] = st
+                    if st[0] == _OK:
+                        _log_accelerations(Xs[j], CMDs[j], C[i], minv[i], phys[i], servo[i], ACCs[j])
             for j, i in enumerate(idx):
                 X[i, :n + 1] = Xs[j]
                 CMD[i, :n + 1] = CMDs[j]

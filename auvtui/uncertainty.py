@@ -28,7 +28,6 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.signal import fftconvolve
 
 Z95 = 1.959963984540054  # two-sided 95 % normal quantile
 
@@ -51,11 +50,20 @@ class Uncertainty:
             return self.stderr / self.stderr_white
 
 
+def _convolve_full(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Full linear convolution along axis 0 by FFT (what ``scipy.signal.fftconvolve``
+    computes with ``mode="full", axes=0``; numpy's FFT, so scipy.signal is not imported)."""
+    n = a.shape[0] + b.shape[0] - 1
+    size = 1 << max(n - 1, 1).bit_length()
+    out = np.fft.irfft(np.fft.rfft(a, size, axis=0) * np.fft.rfft(b, size, axis=0), size, axis=0)
+    return out[:n]
+
+
 def autocovariance(e: np.ndarray, max_lag: int) -> np.ndarray:
     """Biased autocovariance (1/m) sum e_k e_{k+tau}, tau = 0..max_lag."""
     m = len(e)
     max_lag = min(max_lag, m - 1)
-    full = fftconvolve(e, e[::-1], mode="full")[m - 1:m + max_lag]
+    full = _convolve_full(e, e[::-1])[m - 1:m + max_lag]
     return full / m
 
 
@@ -115,10 +123,8 @@ def sandwich(blocks: Sequence[tuple[np.ndarray, np.ndarray]], max_lag: int | Non
         taper = 1.0 - np.arange(L + 1) / (L + 1.0)
         k = r * taper
         kernel = np.concatenate([k[:0:-1], k])  # lags -L..L
-        RG = fftconvolve(G, kernel[:, None], mode="same", axes=0) if m > 1 else G * k[0]
-        if RG.shape[0] != m:  # fftconvolve "same" centres on the longer input
-            full = fftconvolve(G, kernel[:, None], mode="full", axes=0)
-            RG = full[L:L + m]
+        # the "same" part of the full convolution: lags -L..L centred on each sample
+        RG = _convolve_full(G, kernel[:, None])[L:L + m] if m > 1 else G * k[0]
         B += G.T @ RG
     Ainv = _pinv_sym(A)
     cov = Ainv @ B @ Ainv
