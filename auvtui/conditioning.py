@@ -18,6 +18,7 @@ loss (Huber, epsilon-SVR) alone does not remove their damage; the filter does (R
 from __future__ import annotations
 
 import dataclasses
+from typing import Any
 
 import numpy as np
 from numpy.lib.stride_tricks import sliding_window_view
@@ -70,7 +71,7 @@ def despike(result, window: int = DEFAULT_WINDOW, threshold: float = DEFAULT_THR
     from .dynamics import ACCELERATIONS, STATE_INDEX
 
     counts: dict[str, int] = {}
-    changes: dict[str, np.ndarray] = {}
+    changes: dict[str, Any] = {}
     is_record = hasattr(result, "deflections")
     if is_record:
         from .record import DEFLECTIONS, RECORD_INDEX

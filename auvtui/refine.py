@@ -721,7 +721,7 @@ def refine_identification(identification, records: Sequence[Record], prior,
         if name in res.pruned:
             reason += "; kept at the prior in the refined model"
         mc = res.monte_carlo["stderr"].get(name) if res.monte_carlo else None
-        if mc is not None and name in res.monte_carlo["disagree"]:
+        if mc is not None and res.monte_carlo and name in res.monte_carlo["disagree"]:
             reason = (reason + "; " if reason else "") + (
                 f"Monte Carlo spread {mc:.3g} disagrees with the stderr {res.stderr[name]:.3g}")
         coefs[name] = dataclasses.replace(

@@ -222,7 +222,7 @@ def outcome_line(res: PipelineResult) -> str:
     if failed:
         parts.append(f"fit failed for {', '.join(failed)} (those values are not estimates)")
     if fallback:
-        how = sorted({str(ident.dofs[d].diagnostics.fallback) for d in fallback})
+        how = sorted({str(getattr(ident.dofs[d].diagnostics, "fallback", None)) for d in fallback})
         parts.append(f"{ident.options.solver} did not converge for {', '.join(fallback)}: fitted by "
                      f"the {'/'.join(how)} fallback (see the equation notes)")
     if implausible:

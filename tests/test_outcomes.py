@@ -29,7 +29,7 @@ def test_implausible_identified_value_is_a_result_not_an_input_error(tmp_path, c
     res = yaml.safe_load((out / "results.yaml").read_text())
     bad = {k: c for k, c in res["coefficients"].items() if c["verdict"] == "implausible"}
     assert bad, "expected an implausible coefficient"
-    for name, c in bad.items():
+    for c in bad.values():
         assert abs(c["identified"]) > 10 and not c["identifiable"] and "implausible" in c["reason"]
     assert res["outcome"] == "partial" and sorted(res["kept_reference"]) == sorted(bad)
     assert {c["verdict"] for c in res["coefficients"].values()} <= set(identify_mod.VERDICTS)
