@@ -168,7 +168,7 @@ def _check_monte_carlo(n: int, session) -> None:
                          allowed="a session with identification.refine: output-error")
 
 
-def run_batch(args) -> int:
+def run_batch(args: argparse.Namespace) -> int:
     from .errors import AuvError, Cancelled, InputError, SimulationError
     from .outdir import OutputFolder, describe_os_error
     from .pipeline import run_session

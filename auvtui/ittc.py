@@ -75,6 +75,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from .errors import InputError
 
@@ -201,7 +202,8 @@ class ZigzagFigures:
         }
 
 
-def zigzag_figures(t, angle, command, switch_deg, *, angle0=None) -> ZigzagFigures:
+def zigzag_figures(t: ArrayLike, angle: ArrayLike, command: ArrayLike, switch_deg: float, *,
+                   angle0: float | None = None) -> ZigzagFigures:
     """Zigzag figures from a logged run.
 
     ``angle`` is the heading psi (horizontal zigzag) or the pitch angle theta
@@ -401,7 +403,9 @@ def _fit_circle(x: np.ndarray, y: np.ndarray) -> tuple[float, float, float] | No
     return cx * scale + xm, cy * scale + ym, math.sqrt(r2) * scale
 
 
-def turning_figures(t, x, y, psi, r, v, u, command, L, *, steady_after_deg=360.0) -> TurningFigures:
+def turning_figures(t: ArrayLike, x: ArrayLike, y: ArrayLike, psi: ArrayLike, r: ArrayLike,
+                    v: ArrayLike, u: ArrayLike, command: ArrayLike, L: float, *,
+                    steady_after_deg: float = 360.0) -> TurningFigures:
     """Turning-circle figures from a logged run.
 
     ``x``, ``y`` earth-fixed position (m), ``psi`` heading (rad), ``r`` yaw rate
@@ -432,7 +436,7 @@ def turning_figures(t, x, y, psi, r, v, u, command, L, *, steady_after_deg=360.0
     v = _as_1d("v", v, n)
     if np.ndim(u) == 0:
         try:
-            u = np.full(n, float(u))
+            u = np.full(n, float(u))  # type: ignore[arg-type]  # a scalar here
         except (TypeError, ValueError):
             raise InputError(f"{u!r} is not a number", field="u",
                              allowed="a surge speed in m/s or an array like t") from None
@@ -535,7 +539,7 @@ def _nrmse_fit(p: np.ndarray, phat: np.ndarray) -> float:
     return 100.0 * (1.0 - float(np.linalg.norm(p - phat)) / float(np.linalg.norm(dev)))
 
 
-def fit_percent(y, yhat) -> float:
+def fit_percent(y: ArrayLike, yhat: ArrayLike) -> float:
     """MATLAB ``compare`` fit, % = 100 (1 - ||y - yhat|| / ||y - mean(y)||).
 
     100 is perfect, 0 is as good as predicting the mean, negative is worse.
@@ -553,7 +557,7 @@ def fit_percent(y, yhat) -> float:
     return _nrmse_fit(y_, yh)
 
 
-def track_fit_percent(x, y, xhat, yhat) -> float:
+def track_fit_percent(x: ArrayLike, y: ArrayLike, xhat: ArrayLike, yhat: ArrayLike) -> float:
     """Fit % of a 2-D track: 100 (1 - ||p - phat|| / ||p - mean(p)||).
 
     p is the N x 2 array of positions (x, y), mean(p) the mean position and

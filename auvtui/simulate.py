@@ -25,8 +25,9 @@ term of :data:`auvtui.dynamics.ALL_TERMS` (the optional constant terms too).
 from __future__ import annotations
 
 import math
+import threading
 from dataclasses import dataclass, field
-from typing import Mapping, Sequence
+from typing import Any, Mapping, Sequence
 
 import numba
 import numpy as np
@@ -137,27 +138,31 @@ def _locate(x, h, g0, g1, s, cmd, C, minv, phys, servo, k1, k2, k3, k4, tmp, xn,
 
 @njit
 def _integrate(x0, dt, nsteps, C, minv, phys, servo, sched_t, sched_v, sched_n, zz_on, zz_idx,
-               zz_maxexec, zz_t0, zz_amp, zz_thr, zz_dir, X, CMD, EV):
+               zz_maxexec, zz_t0, zz_amp, zz_thr, zz_dir, X, CMD, EV, W, IW):
     """Integrate one run. Returns (status, step, state index, event count).
 
     X (nsteps+1, 14) and CMD (nsteps+1, 3) receive the grid states and commands;
-    EV (MAX_EVENTS, 3) the events: (time, surface, new command)."""
-    x = x0.copy()
-    xn = np.empty(14)
-    k1 = np.empty(14)
-    k2 = np.empty(14)
-    k3 = np.empty(14)
-    k4 = np.empty(14)
-    tmp = np.empty(14)
-    cmd = np.zeros(3)
-    phase = np.zeros(3)
-    ref = np.zeros(3)
-    g0s = np.zeros(3)
-    g1s = np.zeros(3)
-    cur = np.zeros(3, dtype=np.int64)
-    execs = np.zeros(3, dtype=np.int64)
-    started = np.zeros(3, dtype=np.int64)
-    finished = np.zeros(3, dtype=np.int64)
+    EV (MAX_EVENTS, 3) the events: (time, surface, new command). W (12, 14) and
+    IW (4, 3) are zeroed work arrays (passed in: no array is allocated here, so the
+    kernel compiles no numpy allocation of its own)."""
+    x = W[0]
+    for i in range(14):
+        x[i] = x0[i]
+    xn = W[1]
+    k1 = W[2]
+    k2 = W[3]
+    k3 = W[4]
+    k4 = W[5]
+    tmp = W[6]
+    cmd = W[7]
+    phase = W[8]
+    ref = W[9]
+    g0s = W[10]
+    g1s = W[11]
+    cur = IW[0]
+    execs = IW[1]
+    started = IW[2]
+    finished = IW[3]
     tiny = 1e-9 * dt
     n_ev = 0
     u = phys[0]
@@ -268,9 +273,9 @@ def _integrate(x0, dt, nsteps, C, minv, phys, servo, sched_t, sched_v, sched_n, 
 
 
 @njit
-def _log_accelerations(X, CMD, C, minv, phys, servo, ACC):
-    """True accelerations v_dot .. r_dot at every logged state (compiled)."""
-    out = np.empty(14)
+def _log_accelerations(X, CMD, C, minv, phys, servo, ACC, out):
+    """True accelerations v_dot .. r_dot at every logged state (compiled); ``out`` (14,)
+    is a work array."""
     for k in range(X.shape[0]):
         _rhs(X[k], CMD[k], C, minv, phys, servo, out)
         for i in range(5):
@@ -281,12 +286,14 @@ def _log_accelerations(X, CMD, C, minv, phys, servo, ACC):
 def _integrate_many(X0, dt, nsteps, C, minv, phys, servo, sched_t, sched_v, sched_n, zz_on, zz_idx,
                     zz_maxexec, zz_t0, zz_amp, zz_thr, zz_dir, X, CMD, EV, STATUS, ACC):
     for r in numba.prange(X0.shape[0]):
+        W = np.zeros((12, 14))
+        IW = np.zeros((4, 3), dtype=np.int64)
         st, stp, idx, nev = _integrate(X0[r], dt, nsteps, C[r], minv[r], phys[r], servo[r],
                                        sched_t[r], sched_v[r], sched_n[r], zz_on[r], zz_idx[r],
                                        zz_maxexec[r], zz_t0[r], zz_amp[r], zz_thr[r], zz_dir[r],
-                                       X[r], CMD[r], EV[r])
+                                       X[r], CMD[r], EV[r], W, IW)
         if st == 0:
-            _log_accelerations(X[r], CMD[r], C[r], minv[r], phys[r], servo[r], ACC[r])
+            _log_accelerations(X[r], CMD[r], C[r], minv[r], phys[r], servo[r], ACC[r], W[0])
         STATUS[r, 0] = st
         STATUS[r, 1] = stp
         STATUS[r, 2] = idx
@@ -408,6 +415,11 @@ def _check_speed(speed) -> None:
                          allowed="a speed > 0")
 
 
+def _work() -> tuple[np.ndarray, np.ndarray]:
+    """Zeroed work arrays of one :func:`_integrate` call (W (12, 14), IW (4, 3))."""
+    return np.zeros((12, N_STATES)), np.zeros((4, 3), dtype=np.int64)
+
+
 def simulate(vehicle: Vehicle, maneuver: Maneuver, speed: float, dt: float = DEFAULT_DT,
              x0: np.ndarray | None = None) -> SimResult:
     """Simulate ``maneuver`` with ``vehicle`` at constant surge ``speed`` (m/s)."""
@@ -421,7 +433,7 @@ def simulate(vehicle: Vehicle, maneuver: Maneuver, speed: float, dt: float = DEF
     EV = np.zeros((MAX_EVENTS, 3))
     start = initial_state() if x0 is None else np.asarray(x0, dtype=float)
     status, step, index, n_ev = _integrate(start, float(dt), n, params.C, params.minv, phys,
-                                           params.servo, *_program_arrays(prog), X, CMD, EV)
+                                           params.servo, *_program_arrays(prog), X, CMD, EV, *_work())
     label = maneuver.label()
     _raise_status(status, step, index, dt, X, label)
     return _result(vehicle, maneuver, speed, dt, n, X, CMD, EV[:n_ev].copy(), params)
@@ -435,14 +447,15 @@ def _result(vehicle: Vehicle, maneuver: Maneuver, speed: float, dt: float, n: in
         acc = np.empty((n + 1, 5))
         phys = params.phys
         _log_accelerations(np.ascontiguousarray(X), np.ascontiguousarray(CMD), params.C,
-                           params.minv, phys, params.servo, acc)
+                           params.minv, phys, params.servo, acc, np.empty(N_STATES))
     return SimResult(maneuver.label(), vehicle.name, float(speed), float(dt), vehicle.L, t, X, CMD,
                      acc, EV, maneuver)
 
 
 def simulate_many(runs: Sequence[tuple], dt: float = DEFAULT_DT,
                   progress: ProgressCallback | None = None,
-                  cancel=None, chunk: int = 64, errors: str = "raise") -> list:
+                  cancel: threading.Event | None = None, chunk: int = 64,
+                  errors: str = "raise") -> list[Any]:
     """Simulate many ``(vehicle, maneuver, speed)`` runs in compiled batches.
 
     A run may carry a fourth element, a ready :class:`Program` (the command
@@ -513,10 +526,11 @@ def simulate_many(runs: Sequence[tuple], dt: float = DEFAULT_DT,
                 # kernel is compiled only when a call has many runs)
                 for j, i in enumerate(idx):
                     st = _integrate(X0[i], float(dt), n, C[i], minv[i], phys[i], servo[i],
-                                    *(a[j] for a in sub), Xs[j], CMDs[j], EVs[j])
+                                    *(a[j] for a in sub), Xs[j], CMDs[j], EVs[j], *_work())
                     STs[j] = st
                     if st[0] == _OK:
-                        _log_accelerations(Xs[j], CMDs[j], C[i], minv[i], phys[i], servo[i], ACCs[j])
+                        _log_accelerations(Xs[j], CMDs[j], C[i], minv[i], phys[i], servo[i], ACCs[j],
+                                           np.empty(N_STATES))
             for j, i in enumerate(idx):
                 X[i, :n + 1] = Xs[j]
                 CMD[i, :n + 1] = CMDs[j]

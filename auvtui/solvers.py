@@ -35,6 +35,7 @@ from __future__ import annotations
 
 import math
 import multiprocessing as mp
+import threading
 import time
 from dataclasses import dataclass
 
@@ -156,7 +157,7 @@ def _libsvm_cancellable(Xs, ys, C, eps, tol, max_iter, cancel):
 
 def fit_linear(X: np.ndarray, y: np.ndarray, *, solver: str = "svr-fast", constant: float | None = None,
                C: float | None = None, epsilon: float | None = None,
-               ridge_alpha: float = DEFAULT_RIDGE_ALPHA, cancel=None,
+               ridge_alpha: float = DEFAULT_RIDGE_ALPHA, cancel: threading.Event | None = None,
                svr_tol: float = 1e-5) -> tuple[np.ndarray, float, FitDiagnostics]:
     """Fit ``y = X w + b``; returns (w, constant coefficient or 0, diagnostics).
 

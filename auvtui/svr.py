@@ -132,10 +132,12 @@ from __future__ import annotations
 
 import math
 import numbers
+import threading
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 from scipy.linalg import lapack as _lapack
 
 from . import checks
@@ -212,7 +214,8 @@ def _validate(X, y, C, epsilon):
 
 # --------------------------------------------------------------------------- public helpers
 
-def svr_objective(X, y, coef, intercept, C, epsilon) -> float:
+def svr_objective(X: ArrayLike, y: ArrayLike, coef: ArrayLike, intercept: float, C: float,
+                  epsilon: float) -> float:
     """Primal objective ``0.5 ||w||^2 + C sum max(0, |y - X w - b| - eps)``."""
     Xa, ya, Cf, ef = _validate(X, y, C, epsilon)
     w = np.asarray(coef, dtype=float).reshape(-1)
@@ -961,8 +964,9 @@ class _Solver:
         return self._active_set(cls, theta, self.budget.max_iter)
 
 
-def fit_linear_svr(X, y, *, C=1.0, epsilon=0.1, fit_intercept=True, tol=1e-10,
-                   max_iter=200, cancel=None,
+def fit_linear_svr(X: ArrayLike, y: ArrayLike, *, C: float = 1.0, epsilon: float = 0.1,
+                   fit_intercept: bool = True, tol: float = 1e-10, max_iter: int = 200,
+                   cancel: threading.Event | None = None,
                    progress: ProgressCallback | None = None) -> LinearSVRResult:
     """Solve the linear epsilon-SVR primal exactly (see the module docstring).
 

@@ -24,8 +24,27 @@ def U6():
     return speed_m_s(6.0)
 
 
+# tests that start child processes (the CLI end to end, killed workers, a package copy that
+# compiles from scratch) or run for many seconds: ``-m "not tui and not slow"`` leaves them out
+SLOW_FILES = ("test_batch.py", "test_outputs.py")
+SLOW_TESTS = (
+    "test_refine.py::test_output_error_recovers_lateral_coefficients_from_a_bad_start",
+    "test_refine.py::test_pipeline_with_refinement_reports_intervals",
+    "test_refine.py::test_uninformative_coefficient_goes_back_to_the_prior",
+    "test_refine.py::test_noise_free_refinement_is_exact_enough",
+    "test_session.py::test_generated_sessions_round_trip",
+    "test_varying_surge.py::test_equation_7_balances_per_sample_with_varying_surge",
+    "test_varying_surge.py::test_surge_variation_is_warned_above_ten_percent",
+    "test_logs_csv.py::test_logs_package_loads_no_textual_and_no_optional_reader",
+)
+
+
 def pytest_collection_modifyitems(config, items):
-    """Every test of the TUI files carries the ``tui`` marker (``-m "not tui"``: the core)."""
+    """The TUI files' tests carry the ``tui`` marker, the long ones ``slow``:
+    ``-m "not tui"`` is every core test, ``-m "not tui and not slow"`` the fast core."""
     for item in items:
-        if Path(str(item.fspath)).name.startswith("test_tui"):
+        name = Path(str(item.fspath)).name
+        if name.startswith("test_tui"):
             item.add_marker(pytest.mark.tui)
+        if name in SLOW_FILES or f"{name}::{item.originalname}" in SLOW_TESTS:
+            item.add_marker(pytest.mark.slow)
