@@ -8,6 +8,17 @@ traceback for it.
 
 from __future__ import annotations
 
+import re
+
+# maneuvers are counted from 1 wherever a user reads them (the TUI's tables, the
+# batch errors); ``field`` keeps the YAML list index (from 0) for line lookups
+_MANEUVER_INDEX = re.compile(r"\b(training|validation)\[(\d+)\]")
+
+
+def shown_field(field: str) -> str:
+    """``training[0].amplitude_deg`` as a user reads it: ``training[1].amplitude_deg``."""
+    return _MANEUVER_INDEX.sub(lambda m: f"{m.group(1)}[{int(m.group(2)) + 1}]", field)
+
 
 def _cut(text: str, limit: int) -> str:
     """No echoed value makes an error line huge (a 1 MB string in a file stays 1 line of ~100)."""
@@ -43,7 +54,7 @@ class InputError(AuvError, ValueError):
         if self.source:
             parts.append(self.source if self.line is None else f"{self.source}:{self.line}")
         if self.field:
-            parts.append(self.field)
+            parts.append(shown_field(self.field))
         if self.field:
             parts[-1:] = [_cut(parts[-1], 120)]
         text = ": ".join(parts + [_cut(self.problem, 300)])

@@ -384,8 +384,12 @@ class Session:
                 try:
                     check_steps(self.dt, m.duration_s)
                 except InputError as exc:
+                    # the real limit at this dt, not the generic one
+                    from .simulate import MAX_STEPS
                     raise InputError(exc.problem, source=source, field=f"{where}.duration_s",
-                                     allowed=exc.allowed) from None
+                                     allowed=f"duration_s <= {MAX_STEPS * self.dt:g} s at dt = "
+                                     f"{self.dt:g} s (at most {MAX_STEPS:,} steps), or a coarser "
+                                     "dt") from None
         return vehicle
 
     # ---- conversion ---------------------------------------------------------------

@@ -13,11 +13,21 @@ from auvtui.files import load_session, load_session_vehicle  # noqa: E402
 from auvtui.session import default_session  # noqa: E402
 from auvtui.tui.app import AuvApp, run_tui  # noqa: E402
 from auvtui.tui.dialogs import (ChoiceDialog, ConfirmDialog, FieldError, ManeuverDialog,  # noqa: E402
-                                NumberDialog, field_text, maneuver_fields, parse_field)
+                                NumberDialog, SettingsDialog, field_text, maneuver_fields,
+                                parse_field)
 from auvtui.progress import ProgressEvent  # noqa: E402
 from auvtui.tui.messages import RunFinished, RunProgress  # noqa: E402
 
 SIZE = (80, 24)
+
+
+@pytest.fixture(autouse=True)
+def state_dir(tmp_path, monkeypatch):
+    """Recovery files of sessions without a file go to a fresh folder per test."""
+    folder = tmp_path / "state"
+    monkeypatch.setenv("AUVTUI_STATE_DIR", str(folder))
+    monkeypatch.delenv("NO_COLOR", raising=False)
+    return folder
 
 
 def short_session(solver: str = "ols"):
@@ -46,7 +56,7 @@ async def test_edit_coefficient_marks_modified():
     async with app.run_test(size=SIZE) as pilot:
         await settle(app, pilot)
         table = app.query_one("#parameters-table", DataTable)
-        assert table.row_count == 31
+        assert table.row_count == 31 + 11  # the terms, then the added-mass values
         await pilot.press("down")  # Y_r
         await pilot.press("e")
         assert isinstance(app.screen, NumberDialog)
@@ -157,24 +167,27 @@ async def test_delete_maneuver_confirm_and_toggle():
         assert app.modified
 
 
-async def test_speed_input_validated():
+async def test_session_settings_dialog_validated():
     app = AuvApp(short_session())
     async with app.run_test(size=SIZE) as pilot:
         await settle(app, pilot)
-        await pilot.press("2")
+        await pilot.press("2", "S")
         await pilot.pause()
-        speed = app.query_one("#speed-input", Input)
-        speed.focus()
+        dialog = app.screen
+        assert isinstance(dialog, SettingsDialog)
+        speed = dialog.query_one("#setting-speed_kn", Input)
         speed.value = "-3"
-        await pilot.press("enter")
+        dialog.query_one("#ok", Button).press()
         await pilot.pause()
-        assert app.session.speed_kn == 6.0
-        assert not app.modified
+        assert app.screen is dialog and "speed_kn" in error_line(dialog)
+        assert app.session.speed_kn == 6.0 and not app.modified
         speed.value = "5"
-        await pilot.press("enter")
+        dialog.query_one("#ok", Button).press()
         await settle(app, pilot)
+        assert not isinstance(app.screen, SettingsDialog)
         assert app.session.speed_kn == 5.0
         assert app.modified
+        assert "speed 5 kn" in str(app.query_one("#session-settings").render())
 
 
 async def test_run_identification_to_the_end():
@@ -188,12 +201,12 @@ async def test_run_identification_to_the_end():
         summary = str(app.query_one("#run-summary").render())
         assert "identifiable" in summary and "fit psi" in summary
         assert "cond" in str(app.query_one("#dof-status").render())
-        assert app.log_lines[-1] == "done"
+        assert app.ws.log_lines[-1].startswith("done in ")
         table = app.query_one("#parameters-table", DataTable)
         assert str(table.get_row_at(1)[2]) != "-"  # Y_r identified
         await pilot.press("4", "s", "m")
         await pilot.pause()
-        assert "reference vs identified" in str(app.query_one("#plots-status").render())
+        assert "ref vs identified" in str(app.query_one("#plots-status").render())
 
 
 async def test_cancel_run():
@@ -202,13 +215,17 @@ async def test_cancel_run():
     app = AuvApp(s)
     async with app.run_test(size=SIZE) as pilot:
         await pilot.press("r")
+        await pilot.pause()
+        assert isinstance(app.screen, ConfirmDialog)  # libsvm on 5,001 samples: asked first
+        assert "libsvm" in str(app.screen.query_one(".dialog-title").render())
+        app.screen.query_one("#run", Button).press()
         await pilot.pause(0.2)
         assert app.running
         await pilot.press("c")
         await settle(app, pilot)
         assert not app.running
         assert app.result is None
-        assert app.run_status == "cancelled"
+        assert app.ws.run_status == "cancelled"
 
 
 async def test_quit_mid_run_sets_cancel():
@@ -217,6 +234,8 @@ async def test_quit_mid_run_sets_cancel():
     app = AuvApp(s)
     async with app.run_test(size=SIZE) as pilot:
         await pilot.press("r")
+        await pilot.pause()
+        app.screen.query_one("#run", Button).press()
         await pilot.pause(0.2)
         event = app.cancel_event
         await pilot.press("q")
@@ -333,11 +352,11 @@ async def test_theme_cycle_and_no_color(monkeypatch):
     monkeypatch.setenv("NO_COLOR", "1")
     app = AuvApp(short_session())
     async with app.run_test(size=SIZE) as pilot:
-        assert app.theme == "ansi-dark"
-        await pilot.press("T")
-        assert app.theme == "ansi-light"
+        assert app.theme == "no-color"
         await pilot.press("T")
         assert app.theme == "textual-dark"
+        await pilot.press("T")
+        assert app.theme == "ansi-dark"
 
 
 async def test_bindings_have_ids_and_palette_lists_actions():
@@ -444,13 +463,14 @@ async def test_type_change_keeps_shared_fields():
         dialog.query_one("#maneuver-type", Select).value = "turning_circle"
         await pilot.pause()
         values = {n: dialog.query_one(f"#field-{n}", Input).value
-                  for n in ("duration_s", "start_s", "name", "rudder_deg", "side")}
+                  for n in ("duration_s", "start_s", "name", "rudder_deg")}
+        values["side"] = dialog.query_one("#field-side", Select).value
         assert values == {"duration_s": "33", "start_s": "4", "name": "mine",
                           "rudder_deg": "25", "side": "starboard"}
         # a choice the new type does not allow is not carried: vertical zigzags dive/rise
         dialog.query_one("#maneuver-type", Select).value = "vertical_zigzag"
         await pilot.pause()
-        assert dialog.query_one("#field-first", Input).value == "dive"
+        assert dialog.query_one("#field-first", Select).value == "dive"
         assert dialog.query_one("#field-duration_s", Input).value == "33"
         # a list field is not a number field of the same name
         dialog.query_one("#maneuver-type", Select).value = "turning_circle"
@@ -525,49 +545,6 @@ async def test_delete_only_training_maneuver_refused_up_front():
         assert len(app.session.training) == 1
 
 
-async def test_setting_inputs_escape_and_keep_refused_text():
-    app = AuvApp(short_session())
-    async with app.run_test(size=SIZE) as pilot:
-        await settle(app, pilot)
-        await pilot.press("2")
-        await pilot.pause()
-        pane = app.query_one("#maneuvers-pane")
-        speed = app.query_one("#speed-input", Input)
-        speed.focus()
-        speed.value = "fast"
-        await pilot.press("escape")  # back to the table; leaving applies the text
-        await pilot.pause()
-        assert app.focused is app.query_one("#maneuvers-table")
-        assert speed.value == "fast" and speed.has_class("-refused")
-        assert "not a number" in str(pane.query_one(".setting-error").render())
-        assert app.session.speed_kn == 6.0 and not app.modified
-        app.refresh_panes()  # a redraw keeps the text
-        assert speed.value == "fast"
-        await pilot.press("t")  # the global and pane keys work again
-        assert pane.group == "validation"
-        speed.focus()
-        speed.value = "1e1"
-        await pilot.press("enter")
-        await settle(app, pilot)
-        assert app.session.speed_kn == 10.0
-        assert not speed.has_class("-refused")
-        assert str(pane.query_one(".setting-error").render()).strip() == ""
-        # identification settings behave alike
-        await pilot.press("escape", "3")
-        await pilot.pause()
-        c = app.query_one("#c-input", Input)
-        c.focus()
-        c.value = "-1"
-        await pilot.press("tab")
-        await pilot.pause()
-        assert c.value == "-1" and c.has_class("-refused")
-        assert str(app.query_one("#identification-pane .setting-error").render()).strip()
-        assert app.session.identification.C is None
-        c.focus()
-        await pilot.press("escape")
-        assert app.focused is app.query_one("#solver-select")
-
-
 async def test_cosmetics_header_title_columns_buttons():
     app = AuvApp(short_session())
     async with app.run_test(size=SIZE) as pilot:
@@ -596,16 +573,15 @@ async def test_cancel_keeps_finished_dofs_done():
     async with app.run_test(size=SIZE) as pilot:
         await settle(app, pilot)
         # a run's messages, without the run
-        app._run_id += 1
-        app.running = True
-        app.dof_state = {d: "pending" for d in app.session.identification.dofs}
+        run_id = app.ws.start_run()
         for dof in ("Y", "Z"):
             event = ProgressEvent("identify", 0.2, f"identifying {dof} (7 terms)", equation=dof)
-            app.post_message(RunProgress(event, app._run_id))
-        app.post_message(RunFinished(None, "cancelled", app._run_id))
+            app.post_message(RunProgress(event, run_id))
+        app.post_message(RunFinished(None, "cancelled", run_id))
         await pilot.press("3")
         await pilot.pause()
-        assert app.dof_state["Y"] == "done" and app.dof_state["Z"] == "cancelled"
-        assert app.dof_state["N"] == "not run"
+        ws = app.ws
+        assert ws.dof_state["Y"] == "done" and ws.dof_state["Z"] == "cancelled"
+        assert ws.dof_state["N"] == "not run"
         line = str(app.query_one("#dof-status").render())
         assert "Y done" in line and "Z cancelled" in line

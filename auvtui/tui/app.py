@@ -1,9 +1,15 @@
-"""The auvtui Textual application and its entry point :func:`run_tui`."""
+"""The auvtui Textual application and its entry point :func:`run_tui`.
+
+The editable state lives in a :class:`~auvtui.workspace.Workspace` (no Textual);
+the app owns the screens, the dialogs and the workers, and the panes draw the
+workspace through its typed methods."""
 
 from __future__ import annotations
 
+import os
 import sys
 import threading
+import time
 from pathlib import Path
 from typing import Any
 
@@ -12,30 +18,32 @@ from textual.app import App, ComposeResult
 from textual.binding import Binding
 from textual.widgets import Footer, Header, TabbedContent, TabPane
 
+from ..dynamics import DOFS, TERMS
 from ..errors import Cancelled, InputError, SimulationError
-from ..maneuvers import maneuver_from_dict
 from ..progress import ProgressEvent
-from ..files import (available_vehicles, list_examples, load_session, load_session_vehicle,
-                     save_session)
-from ..session import Session, default_session
+from ..files import available_vehicles, list_examples, load_session
+from ..session import DERIVATIVE_METHODS, SOLVERS, Session, default_session
+from ..simulate import NOISE_CHANNELS
+from ..workspace import Workspace
 from .commands import ActionsProvider
-from .dialogs import ChoiceDialog, ConfirmDialog, ManeuverDialog, NumberDialog, parse_number
+from .dialogs import ChoiceDialog, ConfirmDialog, ManeuverDialog, NumberDialog, Setting, \
+    SettingsDialog
 from .messages import ReferenceReady, RunFinished, RunProgress
 from .panes import PANES, IdentificationPane, ManeuversPane, ParametersPane, Pane, PlotsPane
-from .themes import ANSI_DARK, ANSI_LIGHT, THEME_CYCLE, initial_theme
+from .screens import HelpScreen, HistoryScreen, help_text
+from .themes import ANSI_DARK, ANSI_LIGHT, NO_COLOR_THEME, THEME_CYCLE, initial_theme, no_color
 
 WIDE_MIN = (160, 48)
 PANE_IDS = tuple(p.pane_id for p in PANES)
+AUTOSAVE_S = 2.0
+LIBSVM_WARN_S = 30.0
 
 
-def _is_example(path: Path | None) -> bool:
-    if path is None:
-        return False
-    try:
-        from ..files import example_path
-        return any(Path(example_path(n)).resolve() == path.resolve() for n in list_examples())
-    except (InputError, OSError):
-        return False
+def libsvm_estimate_s(n_samples: int) -> float:
+    """Seconds a libsvm (SMO) fit of one equation of ``n_samples`` rows takes on a
+    2-core machine, as it grows (about n^2): 2,000 samples take about 5 s per
+    equation (the README's 25 s for the paper's procedure over 5 equations)."""
+    return 5.0 * (n_samples / 2000.0) ** 2
 
 
 class AuvApp(App):
@@ -45,46 +53,74 @@ class AuvApp(App):
     TITLE = "auvtui"
     COMMANDS = App.COMMANDS | {ActionsProvider}
 
-    _PANES_GROUP = Binding.Group("Panes", compact=True)
     BINDINGS = [
-        Binding("1", "show_pane('parameters')", "Parameters", id="app.pane1", group=_PANES_GROUP),
-        Binding("2", "show_pane('maneuvers')", "Maneuvers", id="app.pane2", group=_PANES_GROUP),
-        Binding("3", "show_pane('identification')", "Identification", id="app.pane3",
-                group=_PANES_GROUP),
-        Binding("4", "show_pane('plots')", "Plots", id="app.pane4", group=_PANES_GROUP),
-        Binding("r", "run", "Run", id="app.run"),
-        Binding("c", "cancel_run", "Cancel", id="app.cancel"),
-        Binding("o", "open", "Open", id="app.open"),
-        Binding("w", "save", "Save", id="app.save"),
-        Binding("W", "save_as", "Save as", id="app.save_as"),
-        Binding("T", "cycle_theme", "Theme", id="app.theme", show=False),
+        Binding("1", "show_pane('parameters')", "Parameters", id="app.pane1", show=False),
+        Binding("2", "show_pane('maneuvers')", "Maneuvers", id="app.pane2", show=False),
+        Binding("3", "show_pane('identification')", "Identification", id="app.pane3", show=False),
+        Binding("4", "show_pane('plots')", "Plots", id="app.pane4", show=False),
+        Binding("r", "run", "Run", id="app.run", tooltip="run the identification"),
+        Binding("c", "cancel_run", "Cancel", id="app.cancel", tooltip="cancel the run"),
+        Binding("h", "history", "Runs", id="app.history",
+                tooltip="run history: compare two runs side by side"),
+        Binding("x", "export", "Export", id="app.export",
+                tooltip="export report, results, model and CSVs to a folder"),
+        Binding("o", "open", "Open", id="app.open", show=False, tooltip="open a session"),
+        Binding("w", "save", "Save", id="app.save", show=False,
+                tooltip="save (save as when there is no file yet)"),
+        Binding("W", "save_as", "Save as", id="app.save_as", show=False, tooltip="save as"),
+        Binding("T", "cycle_theme", "Theme", id="app.theme", show=False,
+                tooltip="cycle theme: textual-dark, ansi-dark, ansi-light"),
+        Binding("question_mark,f1", "help", "Help", id="app.help", key_display="?",
+                tooltip="this help"),
+        Binding("escape", "hide_keys", "Close keys", id="app.hide_keys", show=False, priority=True),
         Binding("q", "quit", "Quit", id="app.quit"),
     ]
 
-    def __init__(self, session: Session | None = None, path: str | Path | None = None) -> None:
-        super().__init__()
-        self.session: Session = session if session is not None else default_session()
-        if path is None and self.session.source is not None:
-            path = self.session.source
-        self.path: Path | None = Path(path) if path is not None else None
-        self.modified = False
-        self._vehicle_cache: tuple[Any, Any] | None = None
-        self.result = None
-        self.reference_sims: list = []
-        self.reference_error: str | None = None
-        self._reference_token = 0
-        self.run_fraction = 0.0
-        self.run_status = "press r to run the identification"
-        self.dof_state: dict[str, str] = {}
-        self.log_lines: list[str] = []
-        self.with_sensitivity = False
+    def __init__(self, session: Session | None = None, path: str | Path | None = None, *,
+                 offer_recovery: bool = True) -> None:
+        # NO_COLOR: native ANSI colours, so Textual's filter drops every colour and
+        # keeps bold / reverse / underline (its monochrome filter turned the ansi
+        # theme into black on black)
+        super().__init__(ansi_color=True if no_color() else None)
+        self.workspace = Workspace(session, path)
+        self.offer_recovery = offer_recovery
         self.cancel_event: threading.Event | None = None
-        self._run_id = 0
-        self.running = False
         self.wide = False
+        self.plot_seconds: list[float] = []
         self.register_theme(ANSI_DARK)
         self.register_theme(ANSI_LIGHT)
+        self.register_theme(NO_COLOR_THEME)
         self.theme = initial_theme()
+        self.set_class(no_color(), "-no-color")
+
+    # the few attributes tests and the palette read directly ------------------------------
+    @property
+    def ws(self) -> Workspace:
+        return self.workspace
+
+    @property
+    def session(self) -> Session:
+        return self.workspace.session
+
+    @property
+    def modified(self) -> bool:
+        return self.workspace.modified
+
+    @property
+    def result(self) -> Any:
+        return self.workspace.result
+
+    @property
+    def running(self) -> bool:
+        return self.workspace.running
+
+    @property
+    def vehicle(self) -> Any:
+        return self.workspace.vehicle
+
+    @property
+    def overrides(self) -> dict[str, float]:
+        return self.workspace.overrides
 
     # ---- layout -------------------------------------------------------------------
     def compose(self) -> ComposeResult:
@@ -93,32 +129,46 @@ class AuvApp(App):
             for cls in PANES:
                 with TabPane(cls.title, id=cls.pane_id):
                     yield cls(id=f"{cls.pane_id}-pane")
-        yield Footer(compact=True)
+        # the palette (ctrl+p) is in the help: at 80 columns the footer has room
+        # for the pane's keys and r, h, x, ?, q only
+        yield Footer(compact=True, show_command_palette=False)
 
     def on_mount(self) -> None:
         self.update_title()
         self.apply_layout(self.size.width, self.size.height)
         self.pane(ParametersPane).focus_main()
-        self.simulate_reference()
+        self.set_interval(AUTOSAVE_S, self.autosave)
+        self.set_interval(1.0, self.tick)
+        # the first paint comes before the (maybe compiling) reference simulation
+        self.call_after_refresh(self.simulate_reference)
+        if self.offer_recovery:
+            self.call_after_refresh(self.check_recovery)
 
     def on_resize(self, event) -> None:
         self.apply_layout(event.size.width, event.size.height)
 
     def apply_layout(self, width: int, height: int) -> None:
-        wide = width >= WIDE_MIN[0] and height >= WIDE_MIN[1]
-        if wide == self.wide and self.is_mounted:
-            pass
-        self.wide = wide
-        self.screen.set_class(wide, "-wide")
+        self.wide = width >= WIDE_MIN[0] and height >= WIDE_MIN[1]
+        self.screen.set_class(self.wide, "-wide")
         tabs = self.query_one(TabbedContent)
         for tab_pane in tabs.query(TabPane):
-            tab_pane.display = wide or tab_pane.id == tabs.active
+            tab_pane.display = self.wide or tab_pane.id == tabs.active
 
     def pane(self, cls: type[Pane]) -> Any:
         return self.query_one(cls)
 
     def panes(self) -> list[Pane]:
         return list(self.query(Pane).results(Pane))
+
+    def current_pane(self) -> Pane:
+        focused = self.screen.focused if self.screen is self.screen_stack[0] else None
+        node = focused
+        while node is not None:
+            if isinstance(node, Pane):
+                return node
+            node = node.parent
+        active = self.query_one(TabbedContent).active
+        return next(p for p in self.panes() if p.pane_id == active)
 
     def action_show_pane(self, pane_id: str) -> None:
         tabs = self.query_one(TabbedContent)
@@ -132,59 +182,29 @@ class AuvApp(App):
             self.apply_layout(self.size.width, self.size.height)
 
     # ---- state ----------------------------------------------------------------------
-    @property
-    def overrides(self) -> dict[str, float]:
-        """The session's edited reference values (coefficient overrides)."""
-        return dict(self.session.coefficient_overrides)
-
-    @property
-    def vehicle(self):
-        """The reference vehicle with the edited reference values."""
-        key = (self.session.vehicle_key, tuple(sorted(self.overrides.items())))
-        if self._vehicle_cache is not None and self._vehicle_cache[0] == key:
-            return self._vehicle_cache[1]
-        vehicle = load_session_vehicle(self.session)
-        self._vehicle_cache = (key, vehicle)
-        return vehicle
-
     def update_title(self) -> None:
-        # "(new session)": no file yet; " *": changed since opened or saved
-        name = self.path.name if self.path is not None else "(new session)"
-        self.title = f"auvtui - {name}{' *' if self.modified else ''}"
+        self.title = self.workspace.title()
         self.sub_title = self.session.name
 
-    def set_modified(self, value: bool) -> None:
-        self.modified = value
-        self.update_title()
-
     def refresh_panes(self) -> None:
+        self.update_title()
         for pane in self.panes():
             pane.refresh_view()
 
-    def change_session(self, session: Session, *, modified: bool = True,
-                       keep_result: bool = False) -> None:
-        """Adopt a changed session: the old result is out of date, panes redraw."""
-        self.session = session
-        self._vehicle_cache = None
-        if not keep_result:
-            self.result = None
-            self.dof_state = {}
-            self.run_fraction = 0.0
-            self.run_status = "session changed: press r to run the identification"
-            self.simulate_reference()
-        self.set_modified(modified or self.modified)
+    def session_changed(self) -> None:
+        """After the workspace adopted a changed session: redraw, re-simulate."""
+        self.simulate_reference()
         self.refresh_panes()
 
-    def try_replace(self, **changes: Any) -> str | None:
-        """Apply ``session.replace(**changes)`` after validating against the vehicle;
-        returns an error text (and changes nothing) on failure."""
-        try:
-            new = self.session.replace(**changes)
-            new.check_maneuvers(load_session_vehicle(new))
-        except InputError as exc:
-            return str(exc)
-        self.change_session(new)
-        return None
+    def change_session(self, session: Session, *, modified: bool = True) -> None:
+        self.workspace.adopt(session, modified=modified)
+        self.session_changed()
+
+    def apply(self, error: str | None) -> str | None:
+        """The outcome of a workspace change: redraw when it went through."""
+        if error is None:
+            self.session_changed()
+        return error
 
     # ---- parameters --------------------------------------------------------------
     def edit_coefficient(self, name: str) -> None:
@@ -199,42 +219,56 @@ class AuvApp(App):
                                       help_text="a finite number; enter to accept, escape to cancel"),
                          done)
 
+    def edit_added_mass(self, name: str) -> None:
+        current = float(self.vehicle.added_mass.get(name, 0.0))
+
+        def done(value: float | None) -> None:
+            if value is not None and value != current:
+                self.set_reference(name, value)
+
+        self.push_screen(NumberDialog(f"Added-mass value {name} (prime)", current), done)
+
     def set_reference(self, name: str, value: float) -> None:
-        """Edit one reference value. The vehicle file's own value removes the edit."""
-        overrides = self.overrides
-        try:
-            base = load_session_vehicle(self.session.replace(coefficient_overrides={})).coefficients.get(name)
-        except InputError:
-            base = None
-        if base is not None and float(value) == base:
-            overrides.pop(name, None)
-        else:
-            overrides[name] = float(value)
-        if overrides == self.overrides:
-            return
-        error = self.try_replace(coefficient_overrides=overrides)
+        error = self.apply(self.workspace.set_reference(name, value))
         if error:
-            self.notify(error, severity="error")
+            self.notify(error, severity="error", timeout=10)
 
     def choose_vehicle(self) -> None:
         def check(ref: str) -> str | None:
-            # the edited reference values belong to the old vehicle: another
-            # vehicle starts from its own file's values
-            try:
-                same = self.session.replace(vehicle=ref).vehicle_key == self.session.vehicle_key
-            except InputError as exc:
-                return str(exc)
-            cleared = 0 if same else len(self.overrides)
-            changes: dict[str, Any] = {"vehicle": ref}
-            if cleared:
-                changes["coefficient_overrides"] = {}
-            error = self.try_replace(**changes)
-            if error is None and cleared:
-                self.notify(f"{cleared} edited reference value{'s' if cleared > 1 else ''} "
-                            "cleared (they were for the previous vehicle)")
+            conflicts = self.workspace.vehicle_conflicts(ref)
+            if conflicts:
+                names = ", ".join(f"{g} {k + 1}" for g, k, _, _ in conflicts)
+
+                def done(choice: str | None) -> None:
+                    if choice == "clamp":
+                        try:
+                            lists = self.workspace.clamped_maneuvers(ref)
+                        except InputError as exc:
+                            self.notify(str(exc), severity="error", timeout=10)
+                            return
+                        error = self.workspace.try_replace(vehicle=ref, coefficient_overrides={},
+                                                           **lists)
+                        if error:
+                            self.notify(error, severity="error", timeout=10)
+                        else:
+                            self.pop_screen()
+                            self.session_changed()
+                            self.notify(f"vehicle {ref}: maneuvers clamped to its limits ({names})")
+
+                self.push_screen(ConfirmDialog(
+                    f"{len(conflicts)} maneuver(s) exceed the limits of {ref} ({names}): "
+                    f"{conflicts[0][3]}. Clamp them to its limits?",
+                    [("clamp", "Clamp"), ("cancel", "Cancel")], focus="cancel"), done)
+                return "maneuvers exceed the new vehicle's limits"
+            error, cleared = self.workspace.set_vehicle(ref)
+            if error is None:
+                self.session_changed()
+                if cleared:
+                    self.notify(f"{cleared} edited reference value{'s' if cleared > 1 else ''} "
+                                "cleared (they were for the previous vehicle)")
             return error
 
-        self.push_screen(ChoiceDialog("Vehicle: choose a bundled one or type a path",
+        self.push_screen(ChoiceDialog("Vehicle: pick a bundled one or type a path",
                                       available_vehicles(), "path to a vehicle .yaml file",
                                       check, help_text=f"current: {self.session.vehicle}"))
 
@@ -244,20 +278,11 @@ class AuvApp(App):
         original = items[index] if index is not None else None
 
         def check(data: dict) -> str | None:
-            try:
-                m = maneuver_from_dict(data)
-            except InputError as exc:
-                return str(exc)
-            except Exception as exc:  # noqa: BLE001 - shown in the dialog, never a traceback
-                return f"{type(exc).__name__}: {exc}"
-            new = list(items)
-            if index is None:
-                new.append(m)
-            else:
-                new[index] = m
-            return self.try_replace(**{group: tuple(new)})
+            return self.apply(self.workspace.save_maneuver(group, index, data))
 
         title = f"{'Add' if index is None else 'Edit'} {group} maneuver"
+        if index is not None:
+            title += f" {index + 1}"
         self.push_screen(ManeuverDialog(title, original, check))
 
     def delete_maneuver(self, group: str, index: int) -> None:
@@ -271,77 +296,121 @@ class AuvApp(App):
         def done(choice: str | None) -> None:
             if choice != "delete":
                 return
-            del items[index]
-            error = self.try_replace(**{group: tuple(items)})
+            error = self.apply(self.workspace.delete_maneuver(group, index))
             if error:
-                self.notify(error, severity="error")
+                self.notify(error, severity="error", timeout=10)
 
-        self.push_screen(ConfirmDialog(f"Delete {group} maneuver {label!r}?",
+        self.push_screen(ConfirmDialog(f"Delete {group} maneuver {index + 1} {label!r}?",
                                        [("delete", "Delete"), ("keep", "Keep")], focus="keep"),
                          done)
 
-    def set_setting(self, name: str, text: str, label: str) -> str | None:
-        """Apply a session number typed into a pane; returns the error text (the
-        session unchanged) or None."""
-        current = getattr(self.session, name)
-        try:
-            value = parse_number(text)
-        except ValueError as exc:
-            return f"{label}: {exc}"
-        if current is not None and value == current:
-            return None
-        return self.try_replace(**{name: value})
+    def edit_session_settings(self) -> None:
+        s = self.session
+        speed = s.speed_kn if s.speed_kn is not None else s.speed / (1852.0 / 3600.0)
+        settings = [
+            Setting("speed_kn", "speed kn", "number", speed),
+            Setting("dt", "dt s", "number", s.dt),
+            Setting("seed", "noise seed", "integer", s.seed),
+            Setting("name", "name", "text", s.name),
+            Setting("description", "description", "text", s.description),
+        ] + [Setting(f"noise-{ch}", f"noise {ch}", "number", s.noise.get(ch), optional=True,
+                     help="SI std. dev.; blank: none") for ch in NOISE_CHANNELS]
 
-    # ---- identification settings -------------------------------------------------------
-    def set_identification(self, name: str, value: Any) -> str | None:
-        """Change one identification setting; returns the error text (nothing
-        changed) or None."""
+        def check(values: dict[str, Any]) -> str | None:
+            noise = {k[6:]: v for k, v in values.items() if k.startswith("noise-") and v}
+            changes = {k: v for k, v in values.items() if not k.startswith("noise-")}
+            if changes["speed_kn"] == speed:
+                del changes["speed_kn"]
+            changes["noise"] = noise
+            return self.apply(self.workspace.try_replace(**changes)
+                              if self._differs(changes) else None)
+
+        self.push_screen(SettingsDialog("Session settings", settings, check,
+                                        help_text="enter or OK applies all; escape changes nothing"))
+
+    def _differs(self, changes: dict[str, Any]) -> bool:
+        s = self.session
+        return any((dict(getattr(s, k)) if k == "noise" else getattr(s, k)) != v
+                   for k, v in changes.items())
+
+    def edit_identification_settings(self) -> None:
         ident = self.session.identification
-        if getattr(ident, name) == value:
-            return None
-        try:
-            new = ident.replace(**{name: value})
-        except InputError as exc:
-            return str(exc)
-        return self.try_replace(identification=new)
+        terms = tuple(t.name for t in TERMS)
+        settings = [
+            Setting("solver", "solver", "choice", ident.solver, SOLVERS),
+            Setting("derivatives", "derivatives", "choice", ident.derivatives, DERIVATIVE_METHODS),
+            Setting("C", "C", "number", ident.C, optional=True, help="blank: the solver's default"),
+            Setting("epsilon", "epsilon", "number", ident.epsilon, optional=True,
+                    help="blank: default; fraction of rms"),
+            Setting("sensitivity", "sensitivity", "flag", self.workspace.with_sensitivity),
+            Setting("dofs", "DOFs", "multi", ident.dofs, tuple(DOFS)),
+            Setting("terms", "terms", "multi", ident.selected_terms, terms),
+            Setting("share_threshold_pct", "share thr. %", "number", ident.share_threshold_pct),
+            Setting("vif_threshold", "VIF threshold", "number", ident.vif_threshold),
+            Setting("savgol_window_s", "savgol win. s", "number", ident.savgol_window_s),
+            Setting("savgol_order", "savgol order", "integer", ident.savgol_order),
+        ]
 
-    def set_identification_number(self, name: str, text: str) -> str | None:
-        """C or epsilon as typed (blank: the default); returns the error text or None."""
-        if text.strip() == "":
-            value = None
-        else:
+        def check(values: dict[str, Any]) -> str | None:
+            self.workspace.with_sensitivity = values.pop("sensitivity")
+            dofs = values["dofs"]
+            terms = tuple(t for t in values["terms"] if any(t.startswith(d + "_") for d in dofs))
+            every = tuple(t.name for t in TERMS if t.dof in dofs)
+            values["terms"] = None if terms == every else terms
+            if not dofs:
+                return "DOFs: pick at least one equation"
             try:
-                value = parse_number(text)
-            except ValueError as exc:
-                return f"{name}: {exc}"
-        return self.set_identification(name, value)
+                new = ident.replace(**values)
+            except InputError as exc:
+                return str(exc)
+            if new == ident:
+                self.refresh_panes()
+                return None
+            return self.apply(self.workspace.try_replace(identification=new))
+
+        self.push_screen(SettingsDialog("Identification settings", settings, check,
+                                        help_text="space ticks a DOF or term; enter or OK applies "
+                                        "all; escape changes nothing"))
 
     # ---- runs ---------------------------------------------------------------------------
     def add_log(self, line: str) -> None:
-        self.log_lines.append(line)
+        self.workspace.log_lines.append(line)
         try:
             self.pane(IdentificationPane).write_log(line)
         except Exception:  # noqa: BLE001 - not mounted yet
             pass
 
+    def training_samples(self) -> int:
+        return int(sum(round(m.duration_s / self.session.dt) + 1 for m in self.session.training))
+
     def action_run(self) -> None:
         if self.running:
             self.notify("a run is already going: press c to cancel it", severity="warning")
             return
-        self._run_id += 1
+        if self.session.identification.solver == "svr":
+            n = self.training_samples()
+            estimate = libsvm_estimate_s(n) * len(self.session.identification.dofs)
+            if estimate > LIBSVM_WARN_S:
+                def done(choice: str | None) -> None:
+                    if choice == "run":
+                        self.start_run()
+                self.push_screen(ConfirmDialog(
+                    f"libsvm (svr) on {n:,} samples per equation will take about "
+                    f"{estimate:.0f} s (it grows as n^2); svr-fast reaches the same optimum in "
+                    "well under a second. Run anyway?",
+                    [("run", "Run"), ("cancel", "Cancel")], focus="cancel"), done)
+                return
+        self.start_run()
+
+    def start_run(self) -> None:
+        run_id = self.workspace.start_run()
         self.cancel_event = threading.Event()
-        self.running = True
-        self.result = None
-        self.run_fraction = 0.0
-        self.dof_state = {d: "pending" for d in self.session.identification.dofs}
-        self.run_status = "running..."
-        self.log_lines = []
         self.pane(IdentificationPane).clear_log()
-        self.add_log(f"run {self._run_id}: {self.session.identification.solver}, "
-                 f"{self.session.identification.derivatives} derivatives")
+        ident = self.session.identification
+        self.add_log(f"run {run_id}: {ident.solver}, {ident.derivatives} derivatives")
         self.refresh_panes()
-        self.identify_worker(self.session, self.cancel_event, self._run_id,
-                             self.with_sensitivity)
+        self.identify_worker(self.session, self.cancel_event, run_id,
+                             self.workspace.with_sensitivity)
 
     @work(thread=True, exclusive=True, exit_on_error=False, group="identify")
     def identify_worker(self, target, cancel: threading.Event, run_id: int,
@@ -364,76 +433,87 @@ class AuvApp(App):
             self.post_message(RunFinished(result, "done", run_id))
 
     def on_run_progress(self, message: RunProgress) -> None:
-        if message.run_id != self._run_id:
+        ws = self.workspace
+        if message.run_id != ws.run_id or not ws.running:
             return
-        self.run_fraction = message.fraction
-        event = message.event
-        text = event.message
-        if event.stage == "identify" and event.equation is not None:
-            for d, state in self.dof_state.items():
-                if state == "fitting":
-                    self.dof_state[d] = "done"
-            self.dof_state[event.equation] = "fitting"
-        elif event.stage == "identify":  # equation None: every equation is done
-            for d, state in self.dof_state.items():
-                if state == "fitting":
-                    self.dof_state[d] = "done"
-        self.add_log(f"{100 * message.fraction:5.1f} % {text}")
+        ws.progress(message.fraction, message.stage, message.dof, message.text)
+        self.add_log(f"{100 * message.fraction:5.1f} % {ws.run_elapsed():6.1f} s {message.text}")
         self.pane(IdentificationPane).refresh_view()
+        if message.stage == "identify":
+            self.pane(ParametersPane).refresh_head()
+
+    def tick(self) -> None:
+        """Once a second: the elapsed time of a running stage."""
+        if self.workspace.running:
+            try:
+                self.pane(IdentificationPane).refresh_stage()
+            except Exception:  # noqa: BLE001 - shutting down
+                pass
 
     def on_run_finished(self, message: RunFinished) -> None:
-        if message.run_id != self._run_id:
+        ws = self.workspace
+        if message.run_id != ws.run_id:
             return
-        self.running = False
         if message.result is not None:
-            self.result = message.result
-            self.run_fraction = 1.0
-            self.dof_state = {d: "done" for d in self.result.identification.dofs}
-            self.run_status = "done"
-            self.add_log("done")
-            self.notify("identification done")
+            record = ws.finish_run(message.result)
+            self.add_log(f"done in {record.seconds:.1f} s (run {record.number} kept in the history: h)")
+            self.notify(f"identification done: run {record.number}")
         elif message.error:
-            self.run_status = f"failed: {message.status}"
-            self.stop_dof_states("failed")
-            self.add_log(self.run_status)
-            self.notify(message.status, severity="error")
+            ws.stop_run("failed", f"failed: {message.status}")
+            self.add_log(ws.run_status)
+            self.notify(message.status, title="run failed", severity="error", timeout=20)
         else:
-            self.run_status = "cancelled"
-            self.stop_dof_states("cancelled")
+            ws.stop_run("cancelled", "cancelled")
             self.add_log("cancelled")
             self.notify("run cancelled", severity="warning")
         self.refresh_panes()
-
-    def stop_dof_states(self, how: str) -> None:
-        """After a stopped run: the DOFs that finished stay done, the one being
-        fitted is ``how`` (cancelled / failed), the rest were not run."""
-        for dof, state in self.dof_state.items():
-            if state == "fitting":
-                self.dof_state[dof] = how
-            elif state == "pending":
-                self.dof_state[dof] = "not run"
 
     def action_cancel_run(self) -> None:
         if not self.running or self.cancel_event is None:
             self.notify("no run to cancel")
             return
         self.cancel_event.set()
-        self.run_status = "cancelling..."
+        self.workspace.run_status = "cancelling..."
         self.pane(IdentificationPane).refresh_view()
 
+    def check_action(self, action: str, parameters: tuple[object, ...]) -> bool | None:
+        if action == "hide_keys":
+            try:
+                return bool(self.screen.query("HelpPanel"))
+            except Exception:  # noqa: BLE001 - no screen yet
+                return False
+        if action == "cancel_run":
+            return self.running  # shown in the footer only while a run goes
+        return True
+
+    def action_hide_keys(self) -> None:
+        self.action_hide_help_panel()
+
+    # ---- reference simulations -----------------------------------------------------------
     def simulate_reference(self) -> None:
-        self._reference_token += 1
-        self.reference_sims = []
-        self.reference_error = None
+        ws = self.workspace
+        ws.reference_token += 1
+        ws.reference_sims = []
+        ws.reference_error = None
         if not self.session.validation:
+            self.refresh_plots()
             return
         try:
             vehicle = self.vehicle
         except InputError as exc:
-            self.reference_error = str(exc)
+            ws.reference_error = str(exc)
+            self.refresh_plots()
             return
+        ws.reference_started = time.monotonic()
+        self.refresh_plots()
         self.reference_worker(vehicle, self.session.validation, self.session.speed,
-                              self.session.dt, self._reference_token)
+                              self.session.dt, ws.reference_token)
+
+    def refresh_plots(self) -> None:
+        try:
+            self.pane(PlotsPane).refresh_view()
+        except Exception:  # noqa: BLE001 - not mounted / shutting down
+            pass
 
     @work(thread=True, exclusive=True, exit_on_error=False, group="reference")
     def reference_worker(self, vehicle, maneuvers, speed: float, dt: float, token: int) -> None:
@@ -450,28 +530,84 @@ class AuvApp(App):
         self.post_message(ReferenceReady(sims, error, token))
 
     def on_reference_ready(self, message: ReferenceReady) -> None:
-        if message.token != self._reference_token:
+        ws = self.workspace
+        if message.token != ws.reference_token:
             return
-        self.reference_sims = message.sims
-        self.reference_error = message.error
-        try:
-            self.pane(PlotsPane).refresh_view()
-        except Exception:  # noqa: BLE001 - shutting down
-            pass
+        ws.reference_sims = message.sims
+        ws.reference_error = message.error
+        ws.simulator_ready = True
+        self.refresh_plots()
+
+    # ---- history, export ----------------------------------------------------------------
+    def action_history(self) -> None:
+        if not self.workspace.runs:
+            self.notify("no finished run yet: press r to run the identification")
+            return
+        self.push_screen(HistoryScreen(self.workspace.runs))
+
+    def action_export(self) -> None:
+        if self.result is None:
+            self.notify("nothing to export yet: press r to run the identification first",
+                        severity="warning")
+            return
+
+        def write(folder: str, force: bool) -> str | None:
+            files, error = self.workspace.export(folder, force=force)
+            if error is None:
+                self.notify(f"exported {len(files)} files to {folder}", timeout=8)
+            return error
+
+        def check(text: str) -> str | None:
+            folder = Path(text).expanduser()
+            if folder.is_dir() and any(folder.iterdir()):
+                def confirm(choice: str | None) -> None:
+                    if choice == "replace":
+                        error = write(text, True)
+                        if error:
+                            self.notify(error, severity="error", timeout=20)
+                        else:
+                            self.pop_screen()  # the folder dialog
+                self.push_screen(ConfirmDialog(f"{folder} is not empty. Replace the auvtui files "
+                                               "in it?", [("replace", "Replace"),
+                                                          ("cancel", "Cancel")], focus="cancel"),
+                                 confirm)
+                return "folder not empty"
+            return write(text, False)
+
+        start = ""
+        if self.workspace.path is not None and not self.workspace.is_example:
+            start = str(self.workspace.path.with_name(self.workspace.path.stem + "-results"))
+        self.push_screen(ChoiceDialog("Export the latest run: report.txt, results.yaml, "
+                                      "identified-model.yaml, session.yaml and the CSVs", [],
+                                      "folder (new or empty)", check, value=start,
+                                      help_text="the same files as auvtui --batch --out DIR"))
+
+    def action_help(self) -> None:
+        if isinstance(self.screen, HelpScreen):
+            self.pop_screen()
+            return
+        if len(self.screen_stack) > 1:
+            return
+        pane = self.current_pane()
+        self.push_screen(HelpScreen(help_text(self, pane)))
 
     # ---- sessions ---------------------------------------------------------------------
     def load(self, ref: str) -> str | None:
-        try:
-            session = load_session(ref)
-        except InputError as exc:
-            return str(exc)
-        self.path = session.source
-        self.cancel_running()
+        if self.cancel_event is not None:
+            self.cancel_event.set()
+        old_recovery = self.workspace.recovery_file()
+        error = self.workspace.load(ref)
+        if error:
+            return error
+        from ..workspace import remove_quietly
+        remove_quietly(old_recovery)
         for pane in self.panes():
             pane.reset_inputs()
-        self.change_session(session, modified=False)
-        self.set_modified(False)
-        self.notify(f"opened {self.path}")
+        self.session_changed()
+        self.notify(f"opened {self.workspace.path}")
+        if self.workspace.history_error:
+            self.notify(self.workspace.history_error, severity="warning", timeout=10)
+        self.check_recovery()
         return None
 
     def action_open(self) -> None:
@@ -492,24 +628,18 @@ class AuvApp(App):
 
     def save_to(self, path: Path) -> str | None:
         """Save; on failure return the one-line error and change nothing."""
-        try:
-            saved = save_session(self.session, path)
-        except InputError as exc:
-            return str(exc)
-        except OSError as exc:
-            return f"{path}: cannot write file: {exc.strerror or exc}"
-        self.session = saved
-        self.path = Path(path)
-        self._vehicle_cache = None
-        self.set_modified(False)
-        self.notify(f"saved {path}")
-        return None
+        error = self.workspace.save_to(path)
+        self.update_title()
+        if error is None:
+            self.notify(f"saved {path}")
+        return error
 
     def action_save(self, then=None) -> None:
-        if self.path is None or _is_example(self.path):
+        ws = self.workspace
+        if ws.path is None or ws.is_example:
             self.action_save_as(then)
             return
-        error = self.save_to(self.path)
+        error = self.save_to(ws.path)
         if error:
             self.notify(error, severity="error", timeout=10)
         elif then is not None:
@@ -517,11 +647,9 @@ class AuvApp(App):
 
     def action_save_as(self, then=None) -> None:
         def check(text: str) -> str | None:
-            path = Path(text).expanduser()
-            if path.is_dir():
-                return f"{path}: is a folder: give a file name"
-            if _is_example(path):
-                return f"{path}: is a bundled example: choose another file"
+            path, error = self.workspace.save_check(text)
+            if error or path is None:
+                return error
             if path.exists():
                 def confirm(choice: str | None) -> None:
                     if choice == "overwrite":
@@ -543,9 +671,40 @@ class AuvApp(App):
             if text is not None and then is not None:
                 then()
 
-        start = str(self.path) if self.path is not None and not _is_example(self.path) else ""
+        ws = self.workspace
+        start = str(ws.path) if ws.path is not None and not ws.is_example else ""
         self.push_screen(ChoiceDialog("Save session as", [], "path of the new session file",
                                       check, value=start), done)
+
+    # ---- autosave and recovery ---------------------------------------------------------
+    def autosave(self) -> None:
+        """Every few seconds: unsaved edits go to the recovery file."""
+        if self.workspace.recovery_dirty:
+            error = self.workspace.write_recovery()
+            if error:
+                self.notify(error, severity="warning", timeout=10)
+
+    def check_recovery(self) -> None:
+        found = self.workspace.pending_recovery()
+        if found is None:
+            return
+        path, when = found
+
+        def done(choice: str | None) -> None:
+            if choice == "restore":
+                error = self.workspace.restore_recovery()
+                if error:
+                    self.notify(error, severity="error", timeout=20)
+                    return
+                self.session_changed()
+                self.notify("unsaved edits restored: w saves them")
+            elif choice == "discard":
+                self.workspace.discard_recovery()
+
+        self.push_screen(ConfirmDialog(f"Unsaved edits of this session were kept in {path} "
+                                       f"(written {when}). Restore them?",
+                                       [("restore", "Restore"), ("discard", "Discard"),
+                                        ("later", "Not now")]), done)
 
     # ---- themes, quitting -------------------------------------------------------------
     def action_cycle_theme(self) -> None:
@@ -557,11 +716,12 @@ class AuvApp(App):
     def cancel_running(self) -> None:
         if self.cancel_event is not None:
             self.cancel_event.set()
-        self._run_id += 1
-        self.running = False
+        self.workspace.run_id += 1
+        self.workspace.running = False
 
     def exit_now(self) -> None:
         self.cancel_running()
+        self.workspace.discard_recovery()
         self.exit(0)
 
     async def action_quit(self) -> None:
@@ -595,6 +755,7 @@ class AuvApp(App):
             ("Show maneuvers", show("maneuvers"), "pane 2 (key 2)"),
             ("Show identification", show("identification"), "pane 3 (key 3)"),
             ("Show plots", show("plots"), "pane 4 (key 4)"),
+            ("Help", self.action_help, "? or F1: the keys of the current pane"),
             ("Edit reference value", pane_action(ParametersPane, "edit"),
              "edit the highlighted coefficient (e, Parameters)"),
             ("Choose vehicle", pane_action(ParametersPane, "vehicle"), "V, Parameters"),
@@ -603,8 +764,14 @@ class AuvApp(App):
             ("Delete maneuver", pane_action(ManeuversPane, "delete"), "d, Maneuvers"),
             ("Toggle training / validation list", pane_action(ManeuversPane, "toggle"),
              "t, Maneuvers"),
+            ("Session settings", self.edit_session_settings,
+             "speed, dt, noise, name, description (S, Maneuvers)"),
+            ("Identification settings", self.edit_identification_settings,
+             "solver, derivatives, C, epsilon, DOFs, terms, thresholds (enter, Identification)"),
             ("Run identification", self.action_run, "r"),
             ("Cancel run", self.action_cancel_run, "c"),
+            ("Run history and comparison", self.action_history, "h"),
+            ("Export results", self.action_export, "x: the same files as --batch --out"),
             ("Next plot signal", pane_action(PlotsPane, "next_signal"), "s, Plots"),
             ("Next plot maneuver", pane_action(PlotsPane, "next_maneuver"), "m, Plots"),
             ("Open session", self.action_open, "o"),
@@ -626,3 +793,6 @@ def run_tui(session_ref: str | None) -> int:
     app = AuvApp(session)
     app.run()
     return 0
+
+
+__all__ = ["AuvApp", "run_tui", "os"]

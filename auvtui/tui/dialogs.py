@@ -13,18 +13,30 @@ from textual.app import ComposeResult
 from textual.binding import Binding
 from textual.containers import Horizontal, Vertical, VerticalScroll
 from textual.screen import ModalScreen
-from textual.widgets import Button, Input, Label, OptionList, Select, Static
+from textual.widgets import Button, Checkbox, Input, Label, OptionList, Select, SelectionList, Static
 
 from ..dynamics import SURFACES
 from ..maneuvers import MANEUVER_TYPES, PITCH_FIRST, SIDES, Maneuver, VerticalZigzag
+from ..workspace import parse_number
 
 Check = Callable[[Any], "str | None"]
 
 
 class Dialog(ModalScreen):
-    """Base: escape cancels (dismisses with None); an error line at the bottom."""
+    """Base: escape cancels (dismisses with None); an error line at the bottom;
+    left / right move between the buttons."""
 
     BINDINGS = [Binding("escape", "cancel", "Cancel", id="dialog.cancel")]
+
+    def on_key(self, event) -> None:
+        focused = self.focused
+        if isinstance(focused, Button) and event.key in ("left", "right"):
+            buttons = [b for b in self.query(Button).results(Button) if b.display]
+            k = buttons.index(focused)
+            k = max(0, min(len(buttons) - 1, k + (1 if event.key == "right" else -1)))
+            buttons[k].focus()
+            event.stop()
+            event.prevent_default()
 
     def action_cancel(self) -> None:
         self.dismiss(None)
@@ -54,20 +66,6 @@ class FormDialog(Dialog):
 
     def accept(self) -> None:  # pragma: no cover - overridden
         raise NotImplementedError
-
-
-def parse_number(text: str) -> float:
-    """A finite real number from user text; ValueError with a one-line message otherwise."""
-    stripped = text.strip()
-    if not stripped:
-        raise ValueError("enter a number")
-    try:
-        value = float(stripped)
-    except ValueError:
-        raise ValueError(f"{stripped!r} is not a number") from None
-    if not math.isfinite(value):
-        raise ValueError(f"{stripped!r} is not a finite number")
-    return value
 
 
 class NumberDialog(FormDialog):
@@ -323,11 +321,18 @@ class FieldList(VerticalScroll):
     can_focus = False
 
 
-class ManeuverDialog(FormDialog):
-    """Add or edit a maneuver: type select, then one input per field.
+def _words(spec: FieldSpec) -> tuple[str, ...]:
+    """The words a list-of-words field picks from (the surfaces)."""
+    return tuple(SURFACES) if spec.kind == WORDS else ()
 
-    Changing the type keeps what was typed into every field the new type also has
-    (same kind of value; a choice only if the new type allows it).
+
+class ManeuverDialog(FormDialog):
+    """Add or edit a maneuver: type select, then one widget per field: a select
+    for a choice (side, first, plane), a selection list for the surfaces, an
+    input for numbers and lists of numbers.
+
+    A new type starts from its own defaults; what the user typed into a field the
+    new type also has (same kind of value, a choice the new type allows) is kept.
     ``check(data)`` gets the dict for ``maneuver_from_dict`` and returns an
     error text (the dialog stays open) or None (the dialog closes with the dict)."""
 
@@ -339,6 +344,7 @@ class ManeuverDialog(FormDialog):
         self.check = check
         self._typed: dict[str, dict[str, str]] = {}
         self._specs: dict[str, FieldSpec] = {}
+        self._shown: dict[str, str] = {}  # field -> the text it started with in this type
 
     def compose(self) -> ComposeResult:
         with Vertical(classes="dialog dialog-wide"):
@@ -356,12 +362,37 @@ class ManeuverDialog(FormDialog):
         self.query_one("#maneuver-type", Select).focus()
 
     def current_texts(self) -> dict[str, str]:
-        return {inp.name: inp.value for inp in self.query("#maneuver-fields Input").results(Input)
-                if inp.name}
+        out: dict[str, str] = {}
+        for name in self._specs:
+            widgets = self.query(f"#field-{name}")
+            if not widgets:
+                continue
+            widget = widgets.first()
+            if isinstance(widget, Input):
+                out[name] = widget.value
+            elif isinstance(widget, Select):
+                out[name] = "" if widget.value is Select.BLANK else str(widget.value)
+            elif isinstance(widget, SelectionList):
+                out[name] = ", ".join(str(v) for v in widget.selected)
+        return out
+
+    def _widget(self, spec: FieldSpec, text: str):
+        ident = f"field-{spec.name}"
+        if spec.choices:
+            value = text.strip() if text.strip() in spec.choices else spec.choices[0]
+            return Select([(c, c) for c in spec.choices], value=value, allow_blank=False,
+                          id=ident, name=spec.name, compact=True)
+        words = _words(spec)
+        if words:
+            chosen = {w for w in re.split(r"[\s,]+", text) if w}
+            return SelectionList(*[(w, w, w in chosen) for w in words], id=ident, name=spec.name,
+                                 compact=True)
+        return Input(value=text, name=spec.name, id=ident, placeholder=spec.placeholder,
+                     compact=True)
 
     async def build_fields(self, carried: dict[str, tuple[FieldSpec, str]] | None = None) -> None:
         """One row per field of the current type. ``carried``: name -> (spec, text)
-        of the type the user switched from."""
+        of the fields the user changed in the type switched from."""
         box = self.query_one("#maneuver-fields", FieldList)
         await box.remove_children()
         cls = MANEUVER_TYPES[self.kind]
@@ -370,30 +401,36 @@ class ManeuverDialog(FormDialog):
         carried = carried or {}
         rows = []
         self._specs = {}
+        self._shown = {}
         for spec in maneuver_fields(cls):
             self._specs[spec.name] = spec
+            start = field_text(getattr(source, spec.name) if source is not None else spec.default)
+            self._shown[spec.name] = start
             old = carried.get(spec.name)
-            if old is not None and old[0].kind == spec.kind and (
+            if spec.name in typed:
+                text = typed[spec.name]
+            elif old is not None and old[0].kind == spec.kind and (
                     not spec.choices or old[1].strip() in spec.choices):
                 text = old[1]
-            elif spec.name in typed:
-                text = typed[spec.name]
             else:
-                text = field_text(getattr(source, spec.name) if source is not None else spec.default)
-            rows.append(Horizontal(Label(spec.name, classes="field-label"),
-                                   Input(value=text, name=spec.name, id=f"field-{spec.name}",
-                                         placeholder=spec.placeholder, compact=True),
-                                   classes="field-row"))
+                text = start
+            widget = self._widget(spec, text)
+            tall = isinstance(widget, SelectionList)
+            rows.append(Horizontal(Label(spec.name, classes="field-label"), widget,
+                                   classes="field-row" + (" -tall" if tall else "")))
         await box.mount_all(rows)
 
     async def on_select_changed(self, event: Select.Changed) -> None:
+        if event.select.id != "maneuver-type":
+            return
         event.stop()
         if event.value == self.kind or event.value is Select.BLANK:
             return
         texts = self.current_texts()
         self._typed[self.kind] = texts
+        # carry only what the user changed: the old type's defaults are not the new one's
         carried = {name: (self._specs[name], text) for name, text in texts.items()
-                   if name in self._specs}
+                   if name in self._specs and text.strip() != self._shown.get(name, "").strip()}
         self.kind = str(event.value)
         self.show_error(None)
         await self.build_fields(carried)
@@ -420,3 +457,112 @@ class ManeuverDialog(FormDialog):
             self.show_error(error)
             return
         self.dismiss(data)
+
+
+# ---- settings forms ---------------------------------------------------------------------
+
+@dataclass(frozen=True)
+class Setting:
+    """One field of a :class:`SettingsDialog`: ``kind`` number / integer / text /
+    choice / flag / multi (a subset of ``choices``); ``optional``: blank allowed
+    (a number left blank is None, e.g. the solver's default C)."""
+
+    name: str
+    label: str
+    kind: str
+    value: Any
+    choices: tuple[str, ...] = ()
+    optional: bool = False
+    help: str = ""
+
+
+def setting_text(value: Any) -> str:
+    if value is None:
+        return ""
+    if isinstance(value, float):
+        return field_text(value)
+    return str(value)
+
+
+class SettingsDialog(FormDialog):
+    """A form of settings. OK (or enter) reads every field and calls
+    ``check(values)`` (name -> value); an error text keeps the dialog open, with
+    what was typed, naming the field; escape leaves everything as it was."""
+
+    def __init__(self, title: str, settings: Sequence[Setting], check: Check,
+                 help_text: str = "") -> None:
+        super().__init__()
+        self.title_text = title
+        self.settings = list(settings)
+        self.check = check
+        self.help_text = help_text
+
+    def compose(self) -> ComposeResult:
+        with Vertical(classes="dialog dialog-wide"):
+            yield Label(self.title_text, classes="dialog-title", markup=False)
+            if self.help_text:
+                yield Static(self.help_text, classes="dialog-help", markup=False)
+            with FieldList(id="settings-fields"):
+                for s in self.settings:
+                    tall = s.kind == "multi"
+                    with Horizontal(classes="field-row" + (" -tall" if tall else "")):
+                        yield Label(s.label, classes="field-label")
+                        yield self._widget(s)
+            yield self.error_line()
+            with Horizontal(classes="dialog-buttons"):
+                yield Button("OK", id="ok", variant="primary")
+                yield Button("Cancel", id="cancel")
+
+    def _widget(self, s: Setting):
+        ident = f"setting-{s.name}"
+        if s.kind == "choice":
+            return Select([(c, c) for c in s.choices], value=s.value, allow_blank=False, id=ident,
+                          compact=True)
+        if s.kind == "flag":
+            return Checkbox("", value=bool(s.value), id=ident, compact=True)
+        if s.kind == "multi":
+            chosen = set(s.value or ())
+            return SelectionList(*[(c, c, c in chosen) for c in s.choices], id=ident, compact=True)
+        placeholder = s.help or ("blank: default" if s.optional else "")
+        return Input(value=setting_text(s.value), id=ident, placeholder=placeholder, compact=True)
+
+    def on_mount(self) -> None:
+        first = self.query("#settings-fields Input, #settings-fields Select, "
+                           "#settings-fields Checkbox, #settings-fields SelectionList")
+        if first:
+            first.first().focus()
+
+    def values(self) -> dict[str, Any]:
+        """name -> value; FieldError naming the field it cannot read."""
+        out: dict[str, Any] = {}
+        for s in self.settings:
+            widget = self.query_one(f"#setting-{s.name}")
+            if s.kind == "choice":
+                out[s.name] = str(widget.value)  # type: ignore[attr-defined]
+            elif s.kind == "flag":
+                out[s.name] = bool(widget.value)  # type: ignore[attr-defined]
+            elif s.kind == "multi":
+                out[s.name] = tuple(c for c in s.choices if c in widget.selected)  # type: ignore
+            else:
+                text = widget.value.strip()  # type: ignore[attr-defined]
+                if s.kind == "text":
+                    out[s.name] = text
+                elif text == "":
+                    if not s.optional:
+                        raise FieldError(f"{s.label}: a value is required")
+                    out[s.name] = None
+                else:
+                    out[s.name] = _number(s.label, text, s.kind == "integer")
+        return out
+
+    def accept(self) -> None:
+        try:
+            values = self.values()
+        except FieldError as exc:
+            self.show_error(str(exc))
+            return
+        error = self.check(values)
+        if error:
+            self.show_error(error)
+            return
+        self.dismiss(values)

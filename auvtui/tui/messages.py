@@ -9,13 +9,15 @@ from ..progress import ProgressEvent
 
 class RunProgress(Message):
     """Progress of an identification run: the pipeline's event (fraction of the run,
-    stage, equation, message)."""
+    stage, equation being fitted, message)."""
 
     def __init__(self, event: ProgressEvent, run_id: int) -> None:
         super().__init__()
         self.event = event
         self.fraction = event.fraction
         self.text = event.message
+        self.stage = event.stage
+        self.dof = event.equation
         self.run_id = run_id
 
 

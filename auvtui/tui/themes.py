@@ -60,10 +60,47 @@ ANSI_LIGHT = Theme(
     },
 )
 
+# NO_COLOR: Textual drops every colour; what shows focus and selection is the
+# text style (reverse for cursors, bold for keys and titles, underline for links)
+NO_COLOR_THEME = Theme(
+    name="no-color",
+    ansi=True,
+    dark=True,
+    primary="ansi_default",
+    secondary="ansi_default",
+    accent="ansi_default",
+    warning="ansi_default",
+    error="ansi_default",
+    success="ansi_default",
+    foreground="ansi_default",
+    background="ansi_default",
+    surface="ansi_default",
+    panel="ansi_default",
+    boost="ansi_default",
+    variables={
+        "ansi-background": "ansi_default",
+        "ansi-foreground": "ansi_default",
+        "block-cursor-text-style": "reverse bold",
+        "block-cursor-blurred-text-style": "reverse",
+        "block-cursor-foreground": "ansi_default",
+        "block-cursor-background": "ansi_default",
+        "input-cursor-text-style": "reverse",
+        "input-selection-background": "ansi_default",
+        "footer-key-foreground": "ansi_default",
+        "button-focus-text-style": "reverse bold",
+        "border-blurred": "ansi_default",
+    },
+)
+
 DEFAULT_THEME = "textual-dark"
 THEME_CYCLE = (DEFAULT_THEME, "ansi-dark", "ansi-light")
 
 
+def no_color(environ=os.environ) -> bool:
+    """NO_COLOR is set (as Textual reads it: present, whatever its value)."""
+    return "NO_COLOR" in environ
+
+
 def initial_theme(environ=os.environ) -> str:
-    """The ansi theme when NO_COLOR is set (any non-empty value), else the default."""
-    return "ansi-dark" if environ.get("NO_COLOR") else DEFAULT_THEME
+    """The no-color theme when NO_COLOR is set, else the default."""
+    return NO_COLOR_THEME.name if no_color(environ) else DEFAULT_THEME

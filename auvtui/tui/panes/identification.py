@@ -1,16 +1,20 @@
-"""Identification pane: solver settings, run / cancel, progress, per-DOF status, summary."""
+"""Identification pane: settings (edited in a form), run / cancel, progress with the
+elapsed time of the running stage, per-DOF status, summary, log."""
 
 from __future__ import annotations
 
 import math
 
 from textual.app import ComposeResult
-from textual.containers import Horizontal
-from textual.widgets import Checkbox, Input, Label, Log, ProgressBar, Select, Static
+from textual.binding import Binding
+from textual.widgets import Log, ProgressBar, Static
 
 from ...dynamics import DOFS
-from ...session import DERIVATIVE_METHODS, SOLVERS
 from .base import Pane
+
+STAGE_TEXT = {"simulate": "simulating the training maneuvers",
+              "identify": "identifying", "validate": "validating both models",
+              "sensitivity": "sensitivity analysis", "starting": "starting"}
 
 
 def summary_text(result) -> str:
@@ -40,29 +44,33 @@ def cond_text(value: float) -> str:
     return f"cond {value:.3g}"
 
 
+def settings_text(ident, with_sensitivity: bool) -> str:
+    c = "default" if ident.C is None else f"{ident.C:g}"
+    eps = "default" if ident.epsilon is None else f"{ident.epsilon:g}"
+    terms = "all terms" if ident.terms is None else f"{len(ident.terms)} terms"
+    return (f"solver {ident.solver}  deriv. {ident.derivatives}  C {c}  eps {eps}\n"
+            f"DOFs {' '.join(ident.dofs)} ({terms})  sensitivity {'on' if with_sensitivity else 'off'}"
+            "  (enter edits)")
+
+
 class IdentificationPane(Pane):
     pane_id = "identification"
     title = "3 Identification"
+    help = ("how the coefficients are identified (solver, derivative method, C, epsilon, DOFs, "
+            "terms, thresholds: enter or e opens the settings form), the run in progress "
+            "(stage, elapsed time, per-equation status, log) and the summary of the latest run.")
+
+    can_focus = True
+
+    BINDINGS = [
+        Binding("enter,e", "settings", "Settings", id="identification.settings",
+                key_display="enter", tooltip="edit the identification settings"),
+    ]
 
     def compose(self) -> ComposeResult:
-        ident = self.app.session.identification
-        with Horizontal(classes="settings-row"):
-            yield Label("solver", classes="setting-label")
-            yield Select([(s, s) for s in SOLVERS], allow_blank=False, id="solver-select",
-                         value=ident.solver,
-                         compact=True, classes="setting-select")
-            yield Label("deriv.", classes="setting-label")
-            yield Select([(d, d) for d in DERIVATIVE_METHODS], allow_blank=False,
-                         value=ident.derivatives, id="derivatives-select", compact=True, classes="setting-select")
-        with Horizontal(classes="settings-row -above-error"):
-            yield Label("C", classes="setting-label")
-            yield Input(id="c-input", placeholder="default", compact=True, classes="setting-input")
-            yield Label("epsilon", classes="setting-label")
-            yield Input(id="epsilon-input", placeholder="default", compact=True,
-                        classes="setting-input")
-            yield Checkbox("sensitivity", id="sensitivity-check", compact=True)
-        yield Static("", classes="setting-error", markup=False)
+        yield Static("", id="ident-settings", classes="pane-settings", markup=False)
         yield ProgressBar(total=1.0, show_eta=False, id="run-progress")
+        yield Static("", id="run-stage", classes="pane-status", markup=False)
         yield Static("", id="dof-status", classes="pane-status", markup=False)
         yield Static("", id="run-summary", classes="run-summary", markup=False)
         yield Log(id="run-log", highlight=False)
@@ -70,39 +78,49 @@ class IdentificationPane(Pane):
     def on_mount(self) -> None:
         self.refresh_view()
         log = self.query_one(Log)
-        for line in self.app.log_lines:
+        for line in self.ws.log_lines:
             log.write_line(line)
 
     def focus_main(self) -> None:
-        self.query_one("#solver-select", Select).focus()
+        self.focus()
 
     def refresh_view(self) -> None:
-        app = self.app
-        ident = app.session.identification
-        with self.prevent(Select.Changed, Checkbox.Changed):
-            self.query_one("#solver-select", Select).value = ident.solver
-            self.query_one("#derivatives-select", Select).value = ident.derivatives
-            self.query_one("#sensitivity-check", Checkbox).value = app.with_sensitivity
-        for ident_id, value in (("#c-input", ident.C), ("#epsilon-input", ident.epsilon)):
-            self.show_setting(self.query_one(ident_id, Input), "" if value is None else f"{value:g}")
-        self.query_one("#run-progress", ProgressBar).update(progress=app.run_fraction)
+        ws = self.ws
+        self.query_one("#ident-settings", Static).update(
+            settings_text(ws.session.identification, ws.with_sensitivity))
+        self.query_one("#run-progress", ProgressBar).update(progress=ws.run_fraction)
         self.query_one("#dof-status", Static).update(self.dof_line())
-        summary = app.run_status
-        if app.result is not None:
-            summary = summary_text(app.result)
+        summary = ws.run_status
+        if ws.result is not None:
+            summary = summary_text(ws.result)
         self.query_one("#run-summary", Static).update(summary)
+        self.refresh_stage()
+
+    def refresh_stage(self) -> None:
+        ws = self.ws
+        if ws.running:
+            stage = STAGE_TEXT.get(ws.stage, ws.stage)
+            text = (f"{stage}: {ws.stage_elapsed():.0f} s (run {ws.run_elapsed():.0f} s)"
+                    "  c cancels")
+            if not ws.simulator_ready and ws.stage in ("simulate", "starting"):
+                text = "preparing the simulator (first run only)... " + text
+        elif ws.result is not None and ws.runs:
+            text = f"run {ws.runs[-1].number} took {ws.runs[-1].seconds:.1f} s (h: history, compare)"
+        else:
+            text = ""
+        self.query_one("#run-stage", Static).update(text)
 
     def dof_line(self) -> str:
-        app = self.app
-        dofs = app.session.identification.dofs
+        ws = self.ws
+        dofs = ws.session.identification.dofs
         parts = []
         for dof in DOFS:
             if dof not in dofs:
                 parts.append(f"{dof} off")
                 continue
-            state = app.dof_state.get(dof, "pending")
-            if state == "done" and app.result is not None and dof in app.result.identification.dofs:
-                state = cond_text(app.result.identification.dofs[dof].condition_number)
+            state = ws.dof_state.get(dof, "pending")
+            if state == "done" and ws.result is not None and dof in ws.result.identification.dofs:
+                state = cond_text(ws.result.identification.dofs[dof].condition_number)
             parts.append(f"{dof} {state}")
         return "  ".join(parts)
 
@@ -112,22 +130,5 @@ class IdentificationPane(Pane):
     def clear_log(self) -> None:
         self.query_one(Log).clear()
 
-    def on_select_changed(self, event: Select.Changed) -> None:
-        event.stop()
-        if event.value is Select.BLANK:
-            return
-        name = {"solver-select": "solver", "derivatives-select": "derivatives"}.get(event.select.id or "")
-        if name is not None:
-            error = self.app.set_identification(name, str(event.value))
-            if error:
-                self.app.notify(error, severity="error")
-                self.refresh_view()
-
-    def on_checkbox_changed(self, event: Checkbox.Changed) -> None:
-        event.stop()
-        self.app.with_sensitivity = event.value
-
-    def apply_input(self, widget: Input) -> None:
-        name = {"c-input": "C", "epsilon-input": "epsilon"}.get(widget.id or "")
-        if name is not None:
-            self.mark_setting(widget, self.app.set_identification_number(name, widget.value))
+    def action_settings(self) -> None:
+        self.app.edit_identification_settings()  # type: ignore[attr-defined]

@@ -1,42 +1,52 @@
-"""Maneuvers pane: the training and validation lists, speed and time step."""
+"""Maneuvers pane: the training and validation lists and the session settings."""
 
 from __future__ import annotations
 
 from textual.app import ComposeResult
 from textual.binding import Binding
-from textual.containers import Horizontal
-from textual.widgets import DataTable, Input, Label, Static
+from textual.widgets import DataTable, Static
 
+from ..format import fit_number
 from .base import Pane
 
 GROUPS = ("training", "validation")
 
 
+def settings_line(session) -> str:
+    speed = (f"{session.speed_kn:g} kn" if session.speed_kn is not None
+             else f"{session.speed:g} m/s")
+    noise = ", ".join(f"{k} {v:g}" for k, v in session.noise.items()) or "none"
+    return f"speed {speed}  dt {session.dt:g} s  seed {session.seed}  noise {noise}"
+
+
 class ManeuversPane(Pane):
     pane_id = "maneuvers"
     title = "2 Maneuvers"
+    help = ("the maneuvers simulated for training (the data the coefficients are identified "
+            "from) and for validation (flown by both models and compared); t switches the list. "
+            "S edits the session settings: speed, time step, noise, seed, name, description.")
 
     BINDINGS = [
-        Binding("a", "add", "Add", id="maneuvers.add"),
-        Binding("e", "edit", "Edit", id="maneuvers.edit"),
-        Binding("d", "delete", "Delete", id="maneuvers.delete"),
-        Binding("t", "toggle", "Train/valid", id="maneuvers.toggle"),
+        Binding("a", "add", "Add", id="maneuvers.add", tooltip="add a maneuver to this list"),
+        Binding("e", "edit", "Edit", id="maneuvers.edit",
+                tooltip="edit the highlighted maneuver (also enter)"),
+        Binding("d", "delete", "Delete", id="maneuvers.delete",
+                tooltip="delete the highlighted maneuver"),
+        Binding("t", "toggle", "List", id="maneuvers.toggle",
+                tooltip="switch between the training and validation lists"),
+        Binding("S", "settings", "Session", id="maneuvers.settings",
+                tooltip="session settings: speed, dt, noise, seed, name, description"),
     ]
 
     group = "training"
 
     def compose(self) -> ComposeResult:
-        with Horizontal(classes="settings-row -above-error"):
-            yield Label("speed kn", classes="setting-label")
-            yield Input(id="speed-input", compact=True, classes="setting-input")
-            yield Label("dt s", classes="setting-label")
-            yield Input(id="dt-input", compact=True, classes="setting-input")
-        yield Static("", classes="setting-error", markup=False)
+        yield Static("", id="session-settings", classes="pane-status", markup=False)
         yield Static("", id="maneuvers-head", classes="pane-status", markup=False)
         table = DataTable(id="maneuvers-table", cursor_type="row", zebra_stripes=True)
-        table.add_columns("#", "type", "label", "duration s")
+        for label, width in (("#", 2), ("type", 14), ("label", 36), ("duration s", 10)):
+            table.add_column(label, width=width)
         yield table
-        yield Static("a add  enter/e edit  d delete  t switch list", classes="pane-detail")
 
     def on_mount(self) -> None:
         self.refresh_view()
@@ -49,12 +59,8 @@ class ManeuversPane(Pane):
         self.table.focus()
 
     def refresh_view(self) -> None:
-        session = self.app.session
-        speed = self.query_one("#speed-input", Input)
-        dt = self.query_one("#dt-input", Input)
-        self.show_setting(speed, f"{session.speed_kn:g}" if session.speed_kn is not None else
-                          f"{session.speed / (1852.0 / 3600.0):.4g}")
-        self.show_setting(dt, f"{session.dt:g}")
+        session = self.ws.session
+        self.query_one("#session-settings", Static).update(settings_line(session) + "  (S edits)")
         items = getattr(session, self.group)
         other = "validation" if self.group == "training" else "training"
         self.query_one("#maneuvers-head", Static).update(
@@ -64,9 +70,12 @@ class ManeuversPane(Pane):
         row = table.cursor_row
         table.clear()
         for k, m in enumerate(items):
-            table.add_row(str(k + 1), m.type, m.label(), f"{m.duration_s:g}")
+            table.add_row(str(k + 1), m.type, m.label(), fit_number(m.duration_s, 10, 6))
         if table.row_count:
-            table.move_cursor(row=min(row, table.row_count - 1))
+            table.move_cursor(row=min(row, table.row_count - 1), scroll=True)
+
+    def reset_inputs(self) -> None:
+        self.group = "training"
 
     def selected_index(self) -> int | None:
         table = self.table
@@ -80,24 +89,21 @@ class ManeuversPane(Pane):
         self.refresh_view()
 
     def action_add(self) -> None:
-        self.app.edit_maneuver(self.group, None)
+        self.app.edit_maneuver(self.group, None)  # type: ignore[attr-defined]
 
     def action_edit(self) -> None:
         index = self.selected_index()
         if index is not None:
-            self.app.edit_maneuver(self.group, index)
+            self.app.edit_maneuver(self.group, index)  # type: ignore[attr-defined]
 
     def action_delete(self) -> None:
         index = self.selected_index()
         if index is not None:
-            self.app.delete_maneuver(self.group, index)
+            self.app.delete_maneuver(self.group, index)  # type: ignore[attr-defined]
+
+    def action_settings(self) -> None:
+        self.app.edit_session_settings()  # type: ignore[attr-defined]
 
     def on_data_table_row_selected(self, event: DataTable.RowSelected) -> None:
         event.stop()
         self.action_edit()
-
-    def apply_input(self, widget: Input) -> None:
-        if widget.id == "speed-input":
-            self.mark_setting(widget, self.app.set_setting("speed_kn", widget.value, "speed (kn)"))
-        elif widget.id == "dt-input":
-            self.mark_setting(widget, self.app.set_setting("dt", widget.value, "dt (s)"))

@@ -1,28 +1,31 @@
-"""Parameters pane: every hydrodynamic coefficient, its reference and identified value."""
+"""Parameters pane: every hydrodynamic coefficient, its reference and identified value,
+then the added-mass terms (reference values, editable)."""
 
 from __future__ import annotations
-
-import math
 
 from textual.app import ComposeResult
 from textual.binding import Binding
 from textual.widgets import DataTable, Static
 
-from ...dynamics import TERMS
+from ...dynamics import ADDED_MASS, TERMS
+from ..format import fit_number, marked
 from .base import Pane
 
 # the regressor of the highlighted term is on the detail line: a column of its own
 # would push "rank" past 80 columns ("sign(v) V |r|" alone takes 15)
-# Fixed widths (every formatted value fits): auto widths are computed when the app is
-# idle, so a redraw could show the previous contents' widths for a moment.
-COLUMNS = (("name", 5), ("reference", 10), ("identified", 10), ("error %", 9), ("share %", 9),
-           ("VIF", 7), ("ident.", 6), ("rank", 4))
+# Fixed widths; every number is formatted to fit its column (fit_number), so no
+# cell is ever cut into a different value.
+COLUMNS = (("name", 6), ("reference", 10), ("identified", 10), ("error %", 8), ("share %", 8),
+           ("VIF", 8), ("ident.", 6), ("rank", 4))
+WIDTH = dict(COLUMNS)
+ROW_NAMES = tuple(t.name for t in TERMS) + tuple(a.name for a in ADDED_MASS)
 
 
 def fmt(value, spec: str = ".4g") -> str:
-    if value is None:
-        return "-"
-    if isinstance(value, float) and math.isnan(value):
+    """Kept for callers outside the table: ``format`` with '-' for None / NaN."""
+    import math
+
+    if value is None or (isinstance(value, float) and math.isnan(value)):
         return "-"
     if isinstance(value, float) and math.isinf(value):
         return "inf"
@@ -32,10 +35,17 @@ def fmt(value, spec: str = ".4g") -> str:
 class ParametersPane(Pane):
     pane_id = "parameters"
     title = "1 Parameters"
+    help = ("every hydrodynamic coefficient of the model: its reference value (edit with e; "
+            "edits are marked * and saved in the session), the identified value of the latest "
+            "run, its error, force share, VIF and whether it is identifiable; then the "
+            "added-mass terms (reference only, editable). The line under the table explains "
+            "the highlighted row.")
 
     BINDINGS = [
-        Binding("e", "edit", "Edit ref", id="parameters.edit"),
-        Binding("V", "vehicle", "Vehicle", id="parameters.vehicle"),
+        Binding("e", "edit", "Edit ref", id="parameters.edit",
+                tooltip="edit the highlighted reference value"),
+        Binding("V", "vehicle", "Vehicle", id="parameters.vehicle",
+                tooltip="choose the vehicle (bundled list or a path)"),
     ]
 
     def compose(self) -> ComposeResult:
@@ -49,65 +59,91 @@ class ParametersPane(Pane):
     def on_mount(self) -> None:
         self.refresh_view()
 
+    def on_resize(self) -> None:
+        self.keep_cursor_visible()
+
     @property
     def table(self) -> DataTable:
         return self.query_one("#parameters-table", DataTable)
 
+    def focus_main(self) -> None:
+        self.table.focus()
+
     def highlighted_name(self) -> str | None:
         table = self.table
-        if table.row_count == 0:
+        if table.row_count == 0 or table.cursor_row >= len(ROW_NAMES):
             return None
-        return TERMS[table.cursor_row].name if table.cursor_row < len(TERMS) else None
+        return ROW_NAMES[table.cursor_row]
+
+    def keep_cursor_visible(self) -> None:
+        table = self.table
+        if table.row_count:
+            self.call_after_refresh(table.move_cursor, row=table.cursor_row, scroll=True)
 
     def refresh_view(self) -> None:
-        app = self.app
+        ws = self.ws
         table = self.table
         row = table.cursor_row
         table.clear()
         try:
-            vehicle = app.vehicle
+            vehicle = ws.vehicle
         except Exception as exc:  # noqa: BLE001 - shown to the user
             vehicle = None
             self.query_one("#parameters-head", Static).update(f"vehicle: {exc}")
-        result = app.result
+        result = ws.result
         coefs = result.identification.coefficients if result is not None else {}
         sens = result.sensitivity if result is not None else None
-        overrides = app.overrides
+        overrides = ws.overrides
         for term in TERMS:
             ref = vehicle.coefficients.get(term.name) if vehicle is not None else None
-            ref_text = fmt(ref)
-            if term.name in overrides:
-                ref_text += "*"
+            ref_text = marked(ref, WIDTH["reference"], term.name in overrides)
             c = coefs.get(term.name)
             if c is not None:
                 ident = "yes" if c.identifiable else "no"
-                cells = (fmt(c.identified), fmt(c.error_pct, ".3g"), fmt(c.share_pct, ".3g"),
-                         fmt(c.vif, ".3g"), ident)
+                cells = (fit_number(c.identified, WIDTH["identified"]),
+                         fit_number(c.error_pct, WIDTH["error %"]),
+                         fit_number(c.share_pct, WIDTH["share %"]),
+                         fit_number(c.vif, WIDTH["VIF"]), ident)
             else:
                 cells = ("-", "-", "-", "-", "-")
             rank = sens.rank_of(term.name) if sens is not None else None
-            table.add_row(term.name, ref_text, *cells, fmt(rank, "d"),
-                          key=term.name)
+            table.add_row(term.name, ref_text, *cells, fit_number(rank, WIDTH["rank"]), key=term.name)
+        for a in ADDED_MASS:
+            ref = vehicle.added_mass.get(a.name) if vehicle is not None else None
+            table.add_row(a.name, marked(ref, WIDTH["reference"], a.name in overrides),
+                          "added", "mass", "-", "-", "-", "-", key=a.name)
         if table.row_count:
-            table.move_cursor(row=min(row, table.row_count - 1))
-        if vehicle is not None:
-            n_over = len(overrides)
-            head = f"vehicle {vehicle.name}"
-            if app.session.vehicle != vehicle.name:  # a path
-                head += f" ({app.session.vehicle})"
-            if n_over:
-                head += f", {n_over} reference value{'s' if n_over > 1 else ''} edited (*)"
-            if result is None:
-                head += " - press r to identify"
-            self.query_one("#parameters-head", Static).update(head)
+            table.move_cursor(row=min(row, table.row_count - 1), scroll=True)
+        self.refresh_head(vehicle)
         self.update_detail()
+        self.keep_cursor_visible()
+
+    def refresh_head(self, vehicle=None) -> None:
+        ws = self.ws
+        if vehicle is None:
+            try:
+                vehicle = ws.vehicle
+            except Exception:  # noqa: BLE001 - the table shows it
+                return
+        n_over = len(ws.overrides)
+        head = f"vehicle {vehicle.name}"
+        if ws.session.vehicle != vehicle.name:  # a path
+            head += f" ({ws.session.vehicle})"
+        if n_over:
+            head += f", {n_over} reference value{'s' if n_over > 1 else ''} edited (*)"
+        if ws.running:
+            head += f" - identifying... ({ws.run_status})" if ws.stage == "identify" \
+                else " - run in progress"
+        elif ws.result is None:
+            head += " - press r to identify"
+        self.query_one("#parameters-head", Static).update(head)
 
     def update_detail(self) -> None:
         name = self.highlighted_name()
-        result = self.app.result
+        result = self.ws.result
         text = ""
-        if name is not None:
-            term = next(t for t in TERMS if t.name == name)
+        term = next((t for t in TERMS if t.name == name), None)
+        if term is not None:
             text = f"{name}: {term.dof} {term.equation}, regressor {term.regressor}"
             if result is not None and name in result.identification.coefficients:
                 c = result.identification.coefficients[name]
@@ -116,6 +152,16 @@ class ParametersPane(Pane):
                     text += f": {c.reason}"
                 elif c.collinear:
                     text += f" (collinear: VIF {c.vif:.3g} > 10, fragile under noise)"
+                if c.identified is not None:
+                    text += f"; identified {c.identified:.6g}"
+                    stderr = getattr(c, "stderr", None)
+                    ci = getattr(c, "ci95", None)
+                    if stderr is not None:
+                        text += f", stderr {stderr:.3g}"
+                    if ci is not None:
+                        text += f", 95 % CI [{ci[0]:.4g}, {ci[1]:.4g}]"
+        elif name is not None:
+            text = f"{name}: added-mass term (prime), reference only; e edits it"
         self.query_one("#parameters-detail", Static).update(text)
 
     def on_data_table_row_highlighted(self, event: DataTable.RowHighlighted) -> None:
@@ -123,8 +169,12 @@ class ParametersPane(Pane):
 
     def action_edit(self) -> None:
         name = self.highlighted_name()
-        if name is not None:
-            self.app.edit_coefficient(name)
+        if name is None:
+            return
+        if any(t.name == name for t in TERMS):
+            self.app.edit_coefficient(name)  # type: ignore[attr-defined]
+        else:
+            self.app.edit_added_mass(name)  # type: ignore[attr-defined]
 
     def action_vehicle(self) -> None:
-        self.app.choose_vehicle()
+        self.app.choose_vehicle()  # type: ignore[attr-defined]

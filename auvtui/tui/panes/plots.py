@@ -1,105 +1,401 @@
-"""Plots pane: reference vs identified responses of one validation maneuver."""
+"""Plots pane: reference vs identified responses of one validation maneuver.
+
+The plots are drawn in a thread worker from series downsampled to the plot's
+width (a long validation run has 10^5 samples; a plot at 80 columns shows 80
+braille columns of 2 dots), so the UI never waits for them; while a drawing is
+under way the status line says so. The x-y track has equal scales (a circle
+looks round); the reference is drawn as a line, the identified model with ``x``
+markers (readable without colour); ``d`` shows the difference identified -
+reference; ``b`` the identified-vs-reference coefficient chart; the ITTC figures of
+both models stand next to zigzag and turning-circle plots.
+"""
 
 from __future__ import annotations
 
+import math
+from dataclasses import dataclass
+from typing import Any
+
 import numpy as np
+from rich.text import Text
+from textual import work
 from textual.app import ComposeResult
 from textual.binding import Binding
-from textual.containers import Horizontal
+from textual.containers import Horizontal, VerticalScroll
+from textual.message import Message
 from textual.widgets import Static
-from textual_plotext import PlotextPlot
 
+from ...dynamics import TERMS
 from .base import Pane
 
-# signal key, title, unit, (channel, scale, label) per curve from one SimResult
-SIGNALS = (
-    ("psi", "heading psi", "deg", (("psi", np.degrees, "psi"),)),
-    ("rudder", "rudder", "deg", (("cmd_rudder", np.degrees, "command"), ("dr", np.degrees, "dr"))),
-    ("r", "yaw rate r", "deg/s", (("r", np.degrees, "r"),)),
-    ("v", "sway v", "m/s", (("v", lambda a: a, "v"),)),
+_deg = np.degrees
+
+
+def _same(a):
+    return a
+
+
+# signal key, title, unit, channels (channel, scale, label) drawn from one SimResult
+SIGNALS: tuple[tuple[str, str, str, tuple[tuple[str, Any, str], ...]], ...] = (
+    ("psi", "heading psi", "deg", (("psi", _deg, "psi"),)),
+    ("r", "yaw rate r", "deg/s", (("r", _deg, "r"),)),
+    ("v", "sway v", "m/s", (("v", _same, "v"),)),
+    ("p", "roll rate p", "deg/s", (("p", _deg, "p"),)),
+    ("phi", "roll phi", "deg", (("phi", _deg, "phi"),)),
+    ("theta", "pitch theta", "deg", (("theta", _deg, "theta"),)),
+    ("q", "pitch rate q", "deg/s", (("q", _deg, "q"),)),
+    ("w", "heave w", "m/s", (("w", _same, "w"),)),
+    ("z", "depth z", "m", (("z", _same, "z"),)),
+    ("rudder", "rudder", "deg", (("dr", _deg, "dr"),)),
+    ("stern", "stern plane", "deg", (("ds", _deg, "ds"),)),
+    ("bow", "bow plane", "deg", (("db", _deg, "db"),)),
 )
+SIGNAL_KEYS = tuple(s[0] for s in SIGNALS)
+
+REF_MARKER = "braille"   # a continuous line
+ID_MARKER = "x"          # sparse crosses on top: both readable without colour
+
+ITTC_ROWS = {
+    "zigzag": (("1st ovs.", "first_overshoot_deg", "deg"),
+               ("2nd ovs.", "second_overshoot_deg", "deg"),
+               ("t turn", "initial_turning_time", "s"),
+               ("t check", "time_to_check_yaw", "s"), ("period", "period", "s")),
+    "turning_circle": (("advance", "advance", "m"), ("transfer", "transfer", "m"),
+                       ("tact. D", "tactical_diameter", "m"),
+                       ("steady D", "steady_diameter", "m"),
+                       ("r", "steady_yaw_rate_deg_s", "deg/s"),
+                       ("drift", "drift_angle_deg", "deg")),
+}
+
+
+def downsample(n: int, points: int) -> np.ndarray:
+    """Indices of at most ``points`` samples spread evenly over ``n`` (ends kept)."""
+    if n <= points:
+        return np.arange(n)
+    return np.unique(np.linspace(0, n - 1, max(points, 2)).round().astype(int))
+
+
+def equal_limits(xs: np.ndarray, ys: np.ndarray, cols: int, rows: int) -> tuple[tuple[float, float],
+                                                                                   tuple[float, float]]:
+    """Axis limits giving one metre the same length on both axes of a plot of
+    ``cols`` x ``rows`` character cells (a cell is about twice as tall as wide)."""
+    finite_x = xs[np.isfinite(xs)]
+    finite_y = ys[np.isfinite(ys)]
+    if not finite_x.size or not finite_y.size:
+        return (-1.0, 1.0), (-1.0, 1.0)
+    x0, x1 = float(finite_x.min()), float(finite_x.max())
+    y0, y1 = float(finite_y.min()), float(finite_y.max())
+    cols, rows = max(cols, 4), max(rows, 2)
+    scale = max((x1 - x0) / cols, (y1 - y0) / (2.0 * rows), 1e-6) * 1.05  # metres per column
+    cx, cy = (x0 + x1) / 2.0, (y0 + y1) / 2.0
+    half_w, half_h = scale * cols / 2.0, scale * 2.0 * rows / 2.0
+    return (cx - half_w, cx + half_w), (cy - half_h, cy + half_h)
+
+
+@dataclass
+class PlotJob:
+    """What one drawing needs, copied out of the app state (the worker reads nothing else)."""
+
+    token: int
+    mode: str                  # signal / residual / bars
+    signal: int
+    ref: Any
+    ident: Any
+    track_size: tuple[int, int]
+    main_size: tuple[int, int]
+    theme: str
+    result: Any = None
+
+
+class PlotsDrawn(Message):
+    def __init__(self, token: int, track: Text | None, main: Text, points: int) -> None:
+        super().__init__()
+        self.token = token
+        self.track = track
+        self.main = main
+        self.points = points
+
+
+def _new_plot(width: int, height: int, theme: str):
+    from textual_plotext.plot import Plot
+
+    plt = Plot()
+    plt.plotsize(width, height)
+    plt._set_size(width, height)
+    plt.theme(theme)
+    return plt
+
+
+def draw_track(job: PlotJob) -> tuple[Text, int]:
+    width, height = job.track_size
+    plt = _new_plot(width, height, job.theme)
+    ref, ident = job.ref, job.ident
+    cols = max(width - 9, 4)
+    rows = max(height - 4, 2)
+    idx = downsample(len(ref.t), 2 * cols)
+    ys, xs = ref["x"][idx], ref["y"][idx]
+    all_x, all_y = [xs], [ys]
+    points = len(idx)
+    plt.plot(xs.tolist(), ys.tolist(), label="ref", marker=REF_MARKER)
+    if ident is not None:
+        jdx = downsample(len(ident.t), max(cols // 2, 8))
+        ix, iy = ident["y"][jdx], ident["x"][jdx]
+        plt.scatter(ix.tolist(), iy.tolist(), label="id", marker=ID_MARKER)
+        all_x.append(ix)
+        all_y.append(iy)
+        points += len(jdx)
+    (xa, xb), (ya, yb) = equal_limits(np.concatenate(all_x), np.concatenate(all_y), cols, rows)
+    plt.xlim(xa, xb)
+    plt.ylim(ya, yb)
+    plt.title("x-y track (m)")
+    plt.xlabel("y east")
+    return Text.from_ansi(plt.build()), points
+
+
+def draw_signal(job: PlotJob) -> tuple[Text, int]:
+    width, height = job.main_size
+    plt = _new_plot(width, height, job.theme)
+    key, title, unit, curves = SIGNALS[job.signal]
+    ref, ident = job.ref, job.ident
+    cols = max(width - 9, 4)
+    idx = downsample(len(ref.t), 2 * cols)
+    t = ref.t[idx]
+    points = 0
+    residual = job.mode == "residual" and ident is not None
+    for channel, scale, name in curves:
+        r = scale(ref[channel])
+        if residual:
+            n = min(len(ref.t), len(ident.t))
+            jdx = idx[idx < n]
+            diff = scale(ident[channel][:n]) - r[:n]
+            plt.plot(ref.t[jdx].tolist(), diff[jdx].tolist(), label="id - ref", marker=REF_MARKER)
+            points += len(jdx)
+            continue
+        plt.plot(t.tolist(), r[idx].tolist(), label="ref", marker=REF_MARKER)
+        points += len(idx)
+        if ident is not None:
+            jdx = downsample(len(ident.t), max(cols // 2, 8))
+            plt.scatter(ident.t[jdx].tolist(), scale(ident[channel])[jdx].tolist(), label="id",
+                        marker=ID_MARKER)
+            points += len(jdx)
+    plt.title(f"{'difference ' if residual else ''}{title} ({unit})")
+    plt.xlabel("t (s)")
+    return Text.from_ansi(plt.build()), points
+
+
+def bar_chart(result, width: int) -> Text:
+    """Identified against reference for every fitted coefficient: two bars each
+    (reference ``#``, identified ``=``), scaled per equation, negative to the left."""
+    coefs = result.identification.coefficients
+    bar = max(width - 26, 8)
+    half = bar // 2
+    lines = [f"{'':6}{'-' * half}0{'-' * half}  ref #  identified ="]
+    for dof in dict.fromkeys(t.dof for t in TERMS):
+        names = [t.name for t in TERMS if t.dof == dof and t.name in coefs]
+        if not names:
+            continue
+        values = [abs(v) for n in names for v in (coefs[n].reference, coefs[n].identified)
+                  if v is not None and math.isfinite(v)]
+        top = max(values, default=0.0) or 1.0
+        for name in names:
+            c = coefs[name]
+            for label, value, ch in (("ref", c.reference, "#"), ("id", c.identified, "=")):
+                if value is None or not math.isfinite(value):
+                    body = " " * half + "|" + " " * half
+                    num = "-"
+                else:
+                    n = int(round(abs(value) / top * half))
+                    left = (" " * (half - n) + ch * n) if value < 0 else " " * half
+                    right = (ch * n + " " * (half - n)) if value > 0 else " " * half
+                    body = left + "|" + right
+                    num = f"{value:.3g}"
+                flag = "" if label == "ref" or c.identifiable else " (not identifiable)"
+                lines.append(f"{name if label == 'ref' else '':6}{body} {label:3} {num}{flag}")
+    return Text("\n".join(lines))
+
+
+def ittc_text(kind: str, ref: dict, ident: dict | None) -> str:
+    rows = ITTC_ROWS.get(kind)
+    if not rows:
+        return ""
+    out = [f"{'ITTC':12}{'ref':>6} {'id':>6}"]
+    for label, key, unit in rows:
+        a = ref.get(key)
+        b = ident.get(key) if ident else None
+        fa = "-" if a is None else f"{a:.3g}"
+        fb = "-" if b is None else f"{b:.3g}"
+        out.append(f"{(label + ' ' + unit):12}{fa:>6} {fb:>6}")
+    return "\n".join(out)
 
 
 class PlotsPane(Pane):
     pane_id = "plots"
     title = "4 Plots"
+    help = ("the validation maneuvers flown by the reference model and the identified one: the "
+            "x-y track (equal scales), one signal at a time (s: psi, r, v, p, phi, theta, q, w, z "
+            "and each surface), the difference identified - reference (d), the coefficient chart "
+            "(b), and the ITTC figures of both models next to zigzag and turning-circle plots. "
+            "Reference: a line; identified: x markers.")
 
     BINDINGS = [
-        Binding("s", "next_signal", "Signal", id="plots.signal"),
-        Binding("m", "next_maneuver", "Maneuver", id="plots.maneuver"),
+        Binding("s", "next_signal", "Signal", id="plots.signal", tooltip="next signal"),
+        Binding("m", "next_maneuver", "Maneuver", id="plots.maneuver",
+                tooltip="next validation maneuver"),
+        Binding("d", "residual", "Diff", id="plots.residual",
+                tooltip="difference identified - reference on / off"),
+        Binding("b", "bars", "Coefs", id="plots.bars",
+                tooltip="identified-vs-reference coefficient chart on / off"),
     ]
 
     can_focus = True
     signal_index = 0
     maneuver_index = 0
+    mode = "signal"
+
+    def __init__(self, *args, **kwargs) -> None:
+        super().__init__(*args, **kwargs)
+        self.token = 0
+        self.drawing = False
+        self.last_points = 0
+        self._pending_resize = None
 
     def compose(self) -> ComposeResult:
         yield Static("", id="plots-status", classes="pane-status", markup=False)
         with Horizontal(id="plots-row"):
-            yield PlotextPlot(id="plot-track")
-            yield PlotextPlot(id="plot-signal")
+            yield Static("", id="plot-track", classes="plot-view")
+            yield Static("", id="plot-signal", classes="plot-view")
+            yield Static("", id="ittc-table", markup=False)
+        with VerticalScroll(id="bars-view"):
+            yield Static("", id="bars-chart", markup=False)
 
     def on_mount(self) -> None:
+        self.query_one("#bars-view").display = False
         self.refresh_view()
+
+    def on_resize(self) -> None:
+        if self._pending_resize is not None:
+            self._pending_resize.stop()
+        self._pending_resize = self.set_timer(0.15, self.refresh_view)
 
     def focus_main(self) -> None:
         self.focus()
 
-    def runs(self) -> list[tuple[str, object, object | None]]:
-        """(label, reference SimResult, identified SimResult or None) per validation maneuver."""
-        app = self.app
-        if app.result is not None:
-            return [(v.maneuver, v.reference, v.identified) for v in app.result.validation]
-        return [(r.label, r, None) for r in app.reference_sims]
+    def runs(self) -> list[tuple[str, Any, Any, Any]]:
+        """(label, reference SimResult, identified SimResult or None, ValidationResult or
+        None) per validation maneuver."""
+        ws = self.ws
+        if ws.result is not None:
+            return [(v.maneuver, v.reference, v.identified, v) for v in ws.result.validation]
+        return [(r.label, r, None, None) for r in ws.reference_sims]
+
+    def plot_theme(self) -> str:
+        theme = self.app.theme
+        return "textual-dark" if theme == "textual-dark" else "clear"
 
     def refresh_view(self) -> None:
-        app = self.app
+        ws = self.ws
         runs = self.runs()
         status = self.query_one("#plots-status", Static)
-        track = self.query_one("#plot-track", PlotextPlot)
-        signal = self.query_one("#plot-signal", PlotextPlot)
-        for plot in (track, signal):
-            plot.plt.clear_figure()
-        if not runs:
-            if app.reference_error:
-                status.update(f"reference simulation failed: {app.reference_error}")
-            elif not app.session.validation:
-                status.update("no validation maneuvers: add one in the Maneuvers pane (2)")
+        track = self.query_one("#plot-track", Static)
+        signal = self.query_one("#plot-signal", Static)
+        ittc = self.query_one("#ittc-table", Static)
+        bars = self.query_one("#bars-view")
+        self.token += 1
+        if self.mode == "bars":
+            self.query_one("#plots-row").display = False
+            bars.display = True
+            if ws.result is None:
+                self.query_one("#bars-chart", Static).update(
+                    "no identified coefficients yet: press r to run the identification")
             else:
-                status.update("simulating the validation maneuvers... press r to run identification")
-            for plot in (track, signal):
-                plot.refresh()
+                self.query_one("#bars-chart", Static).update(bar_chart(ws.result, self.size.width))
+            status.update("coefficients: identified vs reference (b: back to the plots)")
+            return
+        self.query_one("#plots-row").display = True
+        bars.display = False
+        if not runs:
+            if ws.reference_error:
+                status.update(f"reference simulation failed: {ws.reference_error}")
+            elif not ws.session.validation:
+                status.update("no validation maneuvers: add one in the Maneuvers pane (2)")
+            elif not ws.simulator_ready:
+                status.update("preparing the simulator (first run only)...")
+            else:
+                status.update("simulating the validation maneuvers...")
+            for view in (track, signal):
+                view.update("")
+            ittc.update("")
             return
         self.maneuver_index %= len(runs)
         self.signal_index %= len(SIGNALS)
-        label, ref, ident = runs[self.maneuver_index]
+        label, ref, ident, check = runs[self.maneuver_index]
         key, title, unit, curves = SIGNALS[self.signal_index]
-        # one line at 80 columns; the footer shows the keys (s signal, m maneuver)
-        what = "reference vs identified" if ident is not None else "reference only (r: identify)"
+        what = "ref vs identified" if ident is not None else "reference only (r: identify)"
+        if self.mode == "residual":
+            what = "difference id - ref" if ident is not None else "reference only (r: identify)"
         status.update(f"{label} ({self.maneuver_index + 1}/{len(runs)}) {title}: {what}")
-        plt = track.plt
-        plt.title("track x-y (m)")
-        plt.plot(ref["y"].tolist(), ref["x"].tolist(), label="reference", marker="braille")
-        if ident is not None:
-            plt.plot(ident["y"].tolist(), ident["x"].tolist(), label="identified", marker="braille")
-        plt.xlabel("y east")
-        plt = signal.plt
-        plt.title(f"{title} ({unit})")
-        t = ref.t.tolist()
-        for channel, scale, name in curves:
-            plt.plot(t, scale(ref[channel]).tolist(), label=f"{name} ref", marker="braille")
-            if ident is not None:
-                plt.plot(ident.t.tolist(), scale(ident[channel]).tolist(), label=f"{name} id",
-                         marker="braille")
-        plt.xlabel("t (s)")
-        for plot in (track, signal):
-            plot.refresh()
+        kind = getattr(ref.maneuver, "type", "")
+        figures = ""
+        if kind in ITTC_ROWS:
+            from ...validate import ittc_figures
+
+            ref_fig = check.ittc_reference if check is not None else ittc_figures(ref)
+            id_fig = check.ittc_identified if check is not None else None
+            figures = ittc_text(kind, ref_fig, id_fig)
+        ittc.update(figures)
+        ittc.display = bool(figures)
+        self.drawing = True
+        self.app.call_after_refresh(self._start_drawing, self.token, ref, ident)
+
+    def _start_drawing(self, token: int, ref, ident) -> None:
+        if token != self.token:
+            return
+        track = self.query_one("#plot-track", Static)
+        signal = self.query_one("#plot-signal", Static)
+        size = lambda w: (max(w.content_size.width, 10), max(w.content_size.height, 5))  # noqa: E731
+        job = PlotJob(token, self.mode, self.signal_index, ref, ident, size(track), size(signal),
+                      self.plot_theme())
+        if not self.last_points:
+            track.update("drawing...")
+            signal.update("drawing...")
+        self.draw_worker(job)
+
+    @work(thread=True, exclusive=True, exit_on_error=False, group="plots")
+    def draw_worker(self, job: PlotJob) -> None:
+        try:
+            track, n1 = draw_track(job)
+            main, n2 = draw_signal(job)
+        except Exception as exc:  # noqa: BLE001 - shown in place of the plot
+            self.post_message(PlotsDrawn(job.token, None, Text(f"plot failed: {exc}"), 0))
+            return
+        self.post_message(PlotsDrawn(job.token, track, main, n1 + n2))
+
+    def on_plots_drawn(self, message: PlotsDrawn) -> None:
+        if message.token != self.token:
+            return
+        self.drawing = False
+        self.last_points = message.points
+        if message.track is not None:
+            self.query_one("#plot-track", Static).update(message.track)
+        self.query_one("#plot-signal", Static).update(message.main)
 
     def action_next_signal(self) -> None:
         self.signal_index = (self.signal_index + 1) % len(SIGNALS)
+        if self.mode == "bars":
+            self.mode = "signal"
         self.refresh_view()
 
     def action_next_maneuver(self) -> None:
         n = max(1, len(self.runs()))
         self.maneuver_index = (self.maneuver_index + 1) % n
+        if self.mode == "bars":
+            self.mode = "signal"
+        self.refresh_view()
+
+    def action_residual(self) -> None:
+        self.mode = "signal" if self.mode == "residual" else "residual"
+        self.refresh_view()
+
+    def action_bars(self) -> None:
+        self.mode = "signal" if self.mode == "bars" else "bars"
         self.refresh_view()

@@ -1,0 +1,237 @@
+"""Full-screen overlays: help (built from the bindings), run history, run comparison."""
+
+from __future__ import annotations
+
+from textual.app import ComposeResult
+from textual.binding import Binding
+from textual.containers import Vertical, VerticalScroll
+from textual.screen import ModalScreen
+from textual.widgets import DataTable, Footer, Static
+
+from ..workspace import RunRecord, compare_runs
+from .format import fit_number
+
+GENERAL_HELP = (
+    "Dialogs: tab / shift+tab move between fields, enter accepts (or opens a select), "
+    "left / right move between the buttons, escape cancels and leaves everything as it was.\n"
+    "Below 160x48 one pane shows at a time (keys 1-4); from 160x48 the four share the screen.\n"
+    "Every action is also in the command palette (ctrl+p); escape closes any overlay."
+)
+
+
+def key_text(app, binding: Binding) -> str:
+    try:
+        return app.get_key_display(binding)
+    except Exception:  # noqa: BLE001 - an older Textual
+        return binding.key_display or binding.key
+
+
+def binding_lines(app, node) -> list[str]:
+    """One line per binding of ``node`` with a description, in the order of its
+    class's BINDINGS, with the keys it has now (a keymap may have remapped them)."""
+    keys: dict[str, list[str]] = {}
+    bindings_map = node._bindings.copy()
+    if app._keymap:
+        bindings_map.apply_keymap(app._keymap)
+    for bindings in bindings_map.key_to_bindings.values():
+        for b in bindings:
+            keys.setdefault(b.id or b.action, []).append(key_text(app, b))
+    out = []
+    seen = set()
+    for b in type(node).BINDINGS:
+        ident = b.id or b.action
+        if not b.description or ident in seen:
+            continue
+        seen.add(ident)
+        shown = "/".join(dict.fromkeys(keys.get(ident) or [key_text(app, b)]))
+        out.append(f"  {shown:>8}  {b.tooltip or b.description}")
+    return out
+
+
+def help_text(app, pane) -> str:
+    """The help of ``pane``: what it is for, its keys, then the global keys (all
+    read from the bindings, so a remapped key shows as remapped)."""
+    parts = [f"{pane.title.split(' ', 1)[-1]} pane: {pane.help}", ""]
+    own = binding_lines(app, pane)
+    if own:
+        parts += ["Keys of this pane:", *own, ""]
+    parts += ["Keys everywhere:", *binding_lines(app, app), "", GENERAL_HELP]
+    return "\n".join(parts)
+
+
+class OverlayScreen(ModalScreen):
+    """Escape (or q) closes the overlay."""
+
+    BINDINGS = [Binding("escape", "close", "Close", id="overlay.close"),
+                Binding("q", "close", "Close", id="overlay.q", show=False)]
+
+    def action_close(self) -> None:
+        self.dismiss(None)
+
+
+class HelpScreen(OverlayScreen):
+    """The keys of the current pane and the global ones."""
+
+    BINDINGS = OverlayScreen.BINDINGS + [
+        Binding("question_mark,f1", "close", "Close", id="help.close", show=False)]
+
+    def __init__(self, text: str) -> None:
+        super().__init__()
+        self.text = text
+
+    def compose(self) -> ComposeResult:
+        with Vertical(classes="overlay"):
+            yield Static("Help (escape closes)", classes="dialog-title")
+            with VerticalScroll(id="help-scroll"):
+                yield Static(self.text, id="help-text", markup=False)
+        yield Footer(compact=True)
+
+    def on_mount(self) -> None:
+        self.query_one("#help-scroll").focus()
+
+
+def run_row(run: RunRecord) -> tuple[str, ...]:
+    worst = run.worst_error()
+    fit = run.mean_fit("psi")
+    return (str(run.number), run.short_time(), str(run.settings.get("solver")),
+            str(run.settings.get("derivatives")),
+            f"{fit_number(worst[0], 7)} {worst[1]}" if worst else "-",
+            fit_number(fit, 6) if fit is not None else "-", fit_number(run.seconds, 6))
+
+
+class HistoryScreen(OverlayScreen):
+    """Every finished run of the session; pick two to compare."""
+
+    BINDINGS = OverlayScreen.BINDINGS + [
+        Binding("space", "mark", "Mark", id="history.mark"),
+        Binding("enter", "compare", "Compare", id="history.compare", priority=True),
+    ]
+
+    def __init__(self, runs: list[RunRecord]) -> None:
+        super().__init__()
+        self.runs = runs
+        self.marked: list[int] = []
+
+    def compose(self) -> ComposeResult:
+        with Vertical(classes="overlay"):
+            yield Static("Run history: space marks two runs, enter compares them (or the "
+                         "highlighted run with the one before it)", classes="dialog-title")
+            table = DataTable(id="history-table", cursor_type="row", zebra_stripes=True)
+            for label, width in (("", 1), ("run", 4), ("time", 8), ("solver", 8), ("deriv.", 8),
+                                 ("worst err %", 13), ("psi fit", 7), ("s", 6)):
+                table.add_column(label, width=width)
+            yield table
+            yield Static("", id="history-status", classes="dialog-error", markup=False)
+        yield Footer(compact=True)
+
+    def on_mount(self) -> None:
+        self.fill()
+        table = self.query_one(DataTable)
+        if table.row_count:
+            table.move_cursor(row=table.row_count - 1)
+        table.focus()
+
+    def fill(self) -> None:
+        table = self.query_one(DataTable)
+        row = table.cursor_row
+        table.clear()
+        for run in self.runs:
+            mark = "x" if run.number in self.marked else " "
+            table.add_row(mark, *run_row(run), key=str(run.number))
+        if table.row_count:
+            table.move_cursor(row=min(max(row, 0), table.row_count - 1))
+
+    def highlighted(self) -> RunRecord | None:
+        table = self.query_one(DataTable)
+        if not table.row_count:
+            return None
+        return self.runs[table.cursor_row]
+
+    def action_mark(self) -> None:
+        run = self.highlighted()
+        if run is None:
+            return
+        if run.number in self.marked:
+            self.marked.remove(run.number)
+        else:
+            self.marked.append(run.number)
+            self.marked = self.marked[-2:]
+        self.fill()
+
+    def pair(self) -> tuple[RunRecord, RunRecord] | None:
+        by_number = {r.number: r for r in self.runs}
+        if len(self.marked) == 2:
+            a, b = sorted(self.marked)
+            return by_number[a], by_number[b]
+        run = self.highlighted()
+        if run is None:
+            return None
+        k = self.runs.index(run)
+        if k == 0:
+            return None
+        return self.runs[k - 1], run
+
+    def action_compare(self) -> None:
+        pair = self.pair()
+        status = self.query_one("#history-status", Static)
+        if pair is None:
+            status.update("two runs are needed: run again (r) with other settings, then compare")
+            status.add_class("-shown")
+            return
+        self.app.push_screen(CompareScreen(*pair))
+
+
+class CompareScreen(OverlayScreen):
+    """Two runs side by side: coefficients with their difference, then the fits."""
+
+    def __init__(self, a: RunRecord, b: RunRecord) -> None:
+        super().__init__()
+        self.a, self.b = a, b
+
+    def compose(self) -> ComposeResult:
+        a, b = self.a, self.b
+        with Vertical(classes="overlay"):
+            yield Static(f"A = {a.label}  vs  B = {b.label}", id="compare-title",
+                         classes="dialog-title", markup=False)
+            table = DataTable(id="compare-table", cursor_type="row", zebra_stripes=True)
+            for label, width in (("name", 5), ("reference", 9), ("A", 9), ("B", 9),
+                                 ("B - A", 9), ("A err %", 7), ("B err %", 7)):
+                table.add_column(label, width=width)
+            yield table
+            yield Static("", id="compare-fits", classes="compare-fits", markup=False)
+        yield Footer(compact=True)
+
+    def on_mount(self) -> None:
+        rows, fits = compare_runs(self.a, self.b)
+        table = self.query_one(DataTable)
+        for r in rows:
+            ea = self.a.coefficients.get(r.name, {}).get("error_pct")
+            eb = self.b.coefficients.get(r.name, {}).get("error_pct")
+            table.add_row(r.name, fit_number(r.reference, 9), fit_number(r.a, 9), fit_number(r.b, 9),
+                          fit_number(r.difference, 9), fit_number(ea, 7), fit_number(eb, 7),
+                          key=r.name)
+        self.query_one("#compare-fits", Static).update(fits_text(self.a, self.b, fits))
+        table.focus()
+
+
+def fits_text(a: RunRecord, b: RunRecord, fits) -> str:
+    """Fit % of both runs, one line per validation maneuver."""
+    lines = []
+    by_label: dict[str, list[str]] = {}
+    for label, signal, fa, fb in fits:
+        by_label.setdefault(label, []).append(
+            f"{signal} {fit_number(fa, 6)}/{fit_number(fb, 6)}")
+    for label, parts in by_label.items():
+        lines.append(f"fit % A/B {label}: " + ", ".join(parts))
+    for label in a.fits:
+        if "error" in a.fits[label]:
+            lines.append(f"A {label}: {a.fits[label]['error']}")
+    for label in b.fits:
+        if "error" in b.fits[label]:
+            lines.append(f"B {label}: {b.fits[label]['error']}")
+    settings = [k for k in ("solver", "derivatives", "C", "epsilon", "dt", "noise", "training")
+                if a.settings.get(k) != b.settings.get(k)]
+    if settings:
+        lines.append("settings that differ: " + "; ".join(
+            f"{k} {a.settings.get(k)} -> {b.settings.get(k)}" for k in settings))
+    return "\n".join(lines) if lines else "no validation maneuvers"

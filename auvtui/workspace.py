@@ -1,0 +1,732 @@
+"""The TUI's editable state, without Textual: the session and its edits, the
+modified flag, the reference simulations, the run in progress and the history of
+finished runs (kept with the session in a ``<session>.runs.yaml`` file next to
+it), and the recovery file that keeps unsaved edits across a dropped connection.
+
+The panes read and change this state only through the typed methods below;
+every change that can be refused returns the one-line error text (and changes
+nothing) or None.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import time
+from dataclasses import dataclass, field
+from datetime import datetime, timezone
+from pathlib import Path
+from typing import Any, Callable, Mapping
+
+import yaml
+
+from .errors import InputError
+from .maneuvers import Maneuver, maneuver_from_dict
+from .files import list_examples, load_session, load_session_vehicle, save_session
+from .session import Session, default_session, session_from_dict
+
+RUNS_SUFFIX = ".runs.yaml"
+RECOVERY_PREFIX = "."
+RECOVERY_SUFFIX = ".recovery.yaml"
+HISTORY_VERSION = 1
+
+
+def _finite(value: Any) -> float | None:
+    if value is None:
+        return None
+    x = float(value)
+    return x if math.isfinite(x) else None
+
+
+def parse_number(text: str) -> float:
+    """A finite real number from user text; ValueError with a one-line message otherwise."""
+    stripped = text.strip()
+    if not stripped:
+        raise ValueError("enter a number")
+    try:
+        value = float(stripped)
+    except ValueError:
+        raise ValueError(f"{stripped!r} is not a number") from None
+    if not math.isfinite(value):
+        raise ValueError(f"{stripped!r} is not a finite number")
+    return value
+
+
+# ---- run history -----------------------------------------------------------------------
+
+@dataclass
+class RunRecord:
+    """One finished identification run: what ran, when, what came out.
+
+    ``coefficients``: name -> {reference, identified, error_pct, identifiable};
+    ``fits``: validation maneuver label -> {signal: fit %} (or {"error": text});
+    ``ittc``: label -> {"reference": {...}, "identified": {...}}. ``result`` is
+    the full :class:`~auvtui.pipeline.PipelineResult` of a run of this process
+    (None for a run read back from a history file)."""
+
+    number: int
+    timestamp: str
+    settings: dict[str, Any]
+    coefficients: dict[str, dict[str, Any]]
+    fits: dict[str, dict[str, Any]]
+    ittc: dict[str, dict[str, Any]] = field(default_factory=dict)
+    seconds: float = 0.0
+    result: Any = field(default=None, compare=False, repr=False)
+
+    @property
+    def label(self) -> str:
+        s = self.settings
+        return f"run {self.number} ({s.get('solver')}, {s.get('derivatives')})"
+
+    def short_time(self) -> str:
+        return self.timestamp[11:19] if len(self.timestamp) >= 19 else self.timestamp
+
+    def worst_error(self) -> tuple[float, str] | None:
+        errors = [(c["error_pct"], name) for name, c in self.coefficients.items()
+                  if c.get("identifiable") and c.get("error_pct") is not None]
+        return max(errors) if errors else None
+
+    def mean_fit(self, signal: str = "psi") -> float | None:
+        values = [f[signal] for f in self.fits.values() if f.get(signal) is not None]
+        return sum(values) / len(values) if values else None
+
+    @classmethod
+    def from_result(cls, number: int, session: Session, result: Any,
+                    seconds: float = 0.0) -> "RunRecord":
+        ident = result.identification
+        opts = ident.options
+        settings = {"solver": opts.solver, "derivatives": opts.derivatives, "C": opts.C,
+                    "epsilon": opts.epsilon, "dofs": list(opts.dofs),
+                    "terms": None if opts.terms is None else list(opts.terms),
+                    "vehicle": session.vehicle, "speed_m_s": round(session.speed, 6),
+                    "dt": session.dt, "noise": dict(session.noise),
+                    "training": [m.label() for m in session.training],
+                    "validation": [m.label() for m in session.validation]}
+        coefs = {}
+        for name, c in ident.coefficients.items():
+            coefs[name] = {"reference": _finite(c.reference), "identified": _finite(c.identified),
+                           "error_pct": _finite(c.error_pct), "identifiable": bool(c.identifiable)}
+            for extra in ("stderr", "ci95"):
+                value = getattr(c, extra, None)
+                if value is not None:
+                    coefs[name][extra] = (_finite(value) if not isinstance(value, (tuple, list))
+                                          else [_finite(v) for v in value])
+        fits: dict[str, dict[str, Any]] = {}
+        ittc: dict[str, dict[str, Any]] = {}
+        for v in result.validation:
+            if v.identified is None:
+                fits[v.maneuver] = {"error": v.error or "identified model failed"}
+            else:
+                fits[v.maneuver] = {k: _finite(x) for k, x in v.fit_pct.items()}
+            ittc[v.maneuver] = {"reference": _plain_figures(v.ittc_reference),
+                                "identified": _plain_figures(v.ittc_identified)}
+        stamp = datetime.now(timezone.utc).strftime("%Y-%m-%dT%H:%M:%SZ")
+        return cls(number, stamp, settings, coefs, fits, ittc, round(seconds, 3), result)
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"number": self.number, "timestamp": self.timestamp, "seconds": self.seconds,
+                "settings": self.settings, "coefficients": self.coefficients, "fits": self.fits,
+                "ittc": self.ittc}
+
+    @classmethod
+    def from_dict(cls, data: Mapping[str, Any], where: str) -> "RunRecord":
+        try:
+            return cls(int(data["number"]), str(data["timestamp"]), dict(data["settings"]),
+                       {str(k): dict(v) for k, v in data["coefficients"].items()},
+                       {str(k): dict(v) for k, v in data["fits"].items()},
+                       {str(k): dict(v) for k, v in (data.get("ittc") or {}).items()},
+                       float(data.get("seconds", 0.0)))
+        except (KeyError, TypeError, ValueError, AttributeError) as exc:
+            raise InputError(f"not a run record ({type(exc).__name__}: {exc})", field=where,
+                             allowed="a run written by auvtui") from None
+
+
+def _plain_figures(figures: Mapping[str, Any]) -> dict[str, Any]:
+    out: dict[str, Any] = {}
+    for k, v in (figures or {}).items():
+        if isinstance(v, (int, float)) and not isinstance(v, bool):
+            out[str(k)] = _finite(v)
+        elif isinstance(v, (list, tuple)):
+            out[str(k)] = [_finite(x) if isinstance(x, (int, float)) else x for x in v]
+        else:
+            out[str(k)] = v if isinstance(v, (str, bool)) or v is None else str(v)
+    return out
+
+
+@dataclass(frozen=True)
+class CompareRow:
+    name: str
+    reference: float | None
+    a: float | None
+    b: float | None
+
+    @property
+    def difference(self) -> float | None:
+        if self.a is None or self.b is None:
+            return None
+        return self.b - self.a
+
+
+def compare_runs(a: RunRecord, b: RunRecord) -> tuple[list[CompareRow], list[tuple[str, str,
+                                                                                 float | None,
+                                                                                 float | None]]]:
+    """Coefficient rows (reference, run a, run b; difference b - a) and fit rows
+    (maneuver, signal, fit a, fit b) of two runs."""
+    names = list(a.coefficients) + [n for n in b.coefficients if n not in a.coefficients]
+    rows = []
+    for name in names:
+        ca, cb = a.coefficients.get(name, {}), b.coefficients.get(name, {})
+        ref = ca.get("reference", cb.get("reference"))
+        rows.append(CompareRow(name, ref, ca.get("identified"), cb.get("identified")))
+    fits = []
+    labels = list(a.fits) + [m for m in b.fits if m not in a.fits]
+    for label in labels:
+        fa, fb = a.fits.get(label, {}), b.fits.get(label, {})
+        for signal in ("psi", "r", "v", "track"):
+            fits.append((label, signal, fa.get(signal), fb.get(signal)))
+    return rows, fits
+
+
+# ---- files next to the session ---------------------------------------------------------
+
+def runs_path(session_path: Path) -> Path:
+    """``mine.yaml`` -> ``mine.runs.yaml`` (same folder)."""
+    return session_path.with_name(session_path.stem + RUNS_SUFFIX)
+
+
+def state_dir() -> Path:
+    """Where a session without a file keeps its recovery file."""
+    base = os.environ.get("AUVTUI_STATE_DIR") or os.environ.get("XDG_STATE_HOME") \
+        or str(Path.home() / ".local" / "state")
+    return Path(base) / "auvtui" if not os.environ.get("AUVTUI_STATE_DIR") else Path(base)
+
+
+def recovery_path(session_path: Path | None) -> Path:
+    """``dir/mine.yaml`` -> ``dir/.mine.yaml.recovery.yaml``; a new session's in :func:`state_dir`."""
+    if session_path is None:
+        return state_dir() / "new-session.recovery.yaml"
+    return session_path.with_name(RECOVERY_PREFIX + session_path.name + RECOVERY_SUFFIX)
+
+
+def _is_example(path: Path | None) -> bool:
+    if path is None:
+        return False
+    try:
+        from .files import example_path
+        return any(Path(example_path(n)).resolve() == path.resolve() for n in list_examples())
+    except (InputError, OSError):
+        return False
+
+
+def read_runs(path: Path) -> list[RunRecord]:
+    """The run history saved with a session (empty when there is none)."""
+    if not path.is_file():
+        return []
+    from .yamlfile import read_yaml
+
+    data, _ = read_yaml(path, "run history")
+    if not isinstance(data, Mapping) or not isinstance(data.get("runs"), list):
+        raise InputError("not a run history", source=str(path), field="runs",
+                         allowed="a file written by auvtui (version: 1, runs: [...])")
+    out = []
+    for k, item in enumerate(data["runs"]):
+        if not isinstance(item, Mapping):
+            raise InputError("not a run record", source=str(path), field=f"runs[{k}]")
+        try:
+            out.append(RunRecord.from_dict(item, f"runs[{k}]"))
+        except InputError as exc:
+            raise exc.with_context(source=str(path)) from None
+    return out
+
+
+def write_runs(path: Path, runs: list[RunRecord]) -> None:
+    from .fileio import atomic_write_text
+
+    body = yaml.safe_dump({"version": HISTORY_VERSION, "runs": [r.to_dict() for r in runs]},
+                          sort_keys=False, width=100)
+    atomic_write_text(path, "# auvtui run history of the session next to this file\n" + body)
+
+
+# ---- the workspace ------------------------------------------------------------------------
+
+class Workspace:
+    """The session being edited and everything the TUI shows about it."""
+
+    def __init__(self, session: Session | None = None, path: str | Path | None = None) -> None:
+        self.session: Session = session if session is not None else default_session()
+        if path is None and self.session.source is not None:
+            path = self.session.source
+        self.path: Path | None = Path(path) if path is not None else None
+        self.modified = False
+        self._vehicle_cache: tuple[Any, Any] | None = None
+        # the latest result and the run in progress
+        self.result: Any = None
+        self.running = False
+        self.run_id = 0
+        self.run_fraction = 0.0
+        self.run_status = "press r to run the identification"
+        self.dof_state: dict[str, str] = {}
+        self.log_lines: list[str] = []
+        self.with_sensitivity = False
+        self.stage = ""
+        self.stage_started = 0.0
+        self.run_started = 0.0
+        # reference simulations of the validation maneuvers
+        self.reference_sims: list = []
+        self.reference_error: str | None = None
+        self.reference_token = 0
+        self.reference_started = 0.0
+        self.simulator_ready = False
+        # history
+        self.runs: list[RunRecord] = []
+        self.history_error: str | None = None
+        self.recovery_dirty = False
+        self._load_history()
+
+    # ---- reading -------------------------------------------------------------------
+    @property
+    def overrides(self) -> dict[str, float]:
+        """The session's edited reference values (coefficient overrides)."""
+        return dict(self.session.coefficient_overrides)
+
+    @property
+    def vehicle(self) -> Any:
+        """The reference vehicle with the edited reference values (InputError if it cannot load)."""
+        key = (self.session.vehicle_key, tuple(sorted(self.overrides.items())))
+        if self._vehicle_cache is not None and self._vehicle_cache[0] == key:
+            return self._vehicle_cache[1]
+        vehicle = load_session_vehicle(self.session)
+        self._vehicle_cache = (key, vehicle)
+        return vehicle
+
+    def base_coefficient(self, name: str) -> float | None:
+        """The vehicle file's own value of ``name`` (no edits)."""
+        try:
+            load_session_vehicle(vehicle = self.session.replace(coefficient_overrides={}))
+        except InputError:
+            return None
+        value = vehicle.coefficients.get(name)
+        return value if value is not None else vehicle.added_mass.get(name)
+
+    def reference_value(self, name: str) -> float | None:
+        """The reference value (edits included) of a coefficient or added-mass term."""
+        vehicle = self.vehicle
+        value = vehicle.coefficients.get(name)
+        return value if value is not None else vehicle.added_mass.get(name)
+
+    def title(self) -> str:
+        name = self.path.name if self.path is not None else "(new session)"
+        return f"auvtui - {name}{' *' if self.modified else ''}"
+
+    @property
+    def is_example(self) -> bool:
+        return _is_example(self.path)
+
+    # ---- changing the session -------------------------------------------------------------
+    def set_modified(self, value: bool) -> None:
+        self.modified = value
+        self.recovery_dirty = value
+
+    def adopt(self, session: Session, *, modified: bool = True) -> None:
+        """Take a changed session: the latest result is out of date."""
+        self.session = session
+        self._vehicle_cache = None
+        self.result = None
+        self.dof_state = {}
+        self.run_fraction = 0.0
+        self.run_status = "session changed: press r to run the identification"
+        self.set_modified(modified or self.modified)
+
+    def try_replace(self, **changes: Any) -> str | None:
+        """``session.replace(**changes)`` checked against the vehicle; the error text
+        (nothing changed) or None."""
+        try:
+            new = self.session.replace(**changes)
+            new.check_maneuvers(load_session_vehicle(new))
+        except InputError as exc:
+            return str(exc)
+        self.adopt(new)
+        return None
+
+    def set_reference(self, name: str, value: float) -> str | None:
+        """Edit one reference value; the vehicle file's own value removes the edit."""
+        overrides = self.overrides
+        base = self.base_coefficient(name)
+        if base is not None and float(value) == base:
+            overrides.pop(name, None)
+        else:
+            overrides[name] = float(value)
+        if overrides == self.overrides:
+            return None
+        return self.try_replace(coefficient_overrides=overrides)
+
+    def set_vehicle(self, ref: str) -> tuple[str | None, int]:
+        """Switch the vehicle; (error, number of reference edits cleared)."""
+        try:
+            same = self.session.replace(vehicle=ref).vehicle_key == self.session.vehicle_key
+        except InputError as exc:
+            return str(exc), 0
+        cleared = 0 if same else len(self.overrides)
+        changes: dict[str, Any] = {"vehicle": ref}
+        if cleared:
+            changes["coefficient_overrides"] = {}
+        error = self.try_replace(**changes)
+        return error, (cleared if error is None else 0)
+
+    def vehicle_conflicts(self, ref: str) -> list[tuple[str, int, Maneuver, str]]:
+        """Maneuvers that the vehicle ``ref`` refuses: (group, index, maneuver, error)."""
+        try:
+            vehicle = load_session_vehicle(self.session.replace(vehicle=ref, coefficient_overrides={}))
+        except InputError:
+            return []
+        out = []
+        for group in ("training", "validation"):
+            for k, m in enumerate(getattr(self.session, group)):
+                try:
+                    m.check_limits(vehicle)
+                except InputError as exc:
+                    out.append((group, k, m, str(exc)))
+        return out
+
+    def clamped_maneuvers(self, ref: str) -> dict[str, tuple[Maneuver, ...]]:
+        """The training and validation lists with the surface angles of every
+        maneuver the vehicle ``ref`` refuses clamped to its limits."""
+        from dataclasses import fields as dc_fields, replace as dc_replace
+
+        vehicle = load_session_vehicle(self.session.replace(vehicle=ref, coefficient_overrides={}))
+        out: dict[str, tuple[Maneuver, ...]] = {}
+        for group in ("training", "validation"):
+            items = []
+            for m in getattr(self.session, group):
+                try:
+                    m.check_limits(vehicle)
+                    items.append(m)
+                    continue
+                except InputError:
+                    pass
+                changes: dict[str, Any] = {}
+                for f in dc_fields(m):
+                    lim = _limit_deg(vehicle, m, f.name)
+                    if lim is None:
+                        continue
+                    value = getattr(m, f.name)
+                    if isinstance(value, (int, float)) and abs(value) > lim:
+                        changes[f.name] = math.copysign(lim, value)
+                    elif isinstance(value, tuple) and any(abs(x) > lim for x in value):
+                        changes[f.name] = tuple(max(-lim, min(lim, x)) for x in value)
+                switch = getattr(m, "switch_deg", None)
+                if switch is not None and "amplitude_deg" in changes:
+                    changes["switch_deg"] = min(switch, abs(changes["amplitude_deg"]))
+                items.append(dc_replace(m, **changes) if changes else m)
+            out[group] = tuple(items)
+        return out
+
+    def set_number(self, name: str, text: str, label: str) -> str | None:
+        """A session number typed into a pane (speed_kn, dt, seed)."""
+        current = getattr(self.session, name)
+        try:
+            value = parse_number(text)
+        except ValueError as exc:
+            return f"{label}: {exc}"
+        if name == "seed":
+            if not value.is_integer():
+                return f"{label}: {text.strip()!r} is not a whole number"
+            value = int(value)
+        if current is not None and value == current:
+            return None
+        return self.try_replace(**{name: value})
+
+    def set_text(self, name: str, text: str) -> str | None:
+        """Session name or description."""
+        if getattr(self.session, name) == text:
+            return None
+        return self.try_replace(**{name: text})
+
+    def set_identification(self, name: str, value: Any) -> str | None:
+        ident = self.session.identification
+        if getattr(ident, name) == value:
+            return None
+        try:
+            new = ident.replace(**{name: value})
+        except InputError as exc:
+            return str(exc)
+        return self.try_replace(identification=new)
+
+    def set_identification_number(self, name: str, text: str, *, blank_default: bool = True,
+                                  integer: bool = False) -> str | None:
+        """C, epsilon (blank: the default), thresholds as typed."""
+        if text.strip() == "" and blank_default:
+            value: Any = None
+        else:
+            try:
+                value = parse_number(text)
+            except ValueError as exc:
+                return f"{name}: {exc}"
+            if integer:
+                if not value.is_integer():
+                    return f"{name}: {text.strip()!r} is not a whole number"
+                value = int(value)
+        return self.set_identification(name, value)
+
+    def set_noise(self, channel: str, text: str) -> str | None:
+        """One noise standard deviation (blank or 0: no noise on that channel)."""
+        noise = dict(self.session.noise)
+        if text.strip() == "":
+            noise.pop(channel, None)
+        else:
+            try:
+                value = parse_number(text)
+            except ValueError as exc:
+                return f"noise.{channel}: {exc}"
+            if value == 0.0:
+                noise.pop(channel, None)
+            else:
+                noise[channel] = value
+        if noise == dict(self.session.noise):
+            return None
+        return self.try_replace(noise=noise)
+
+    def save_maneuver(self, group: str, index: int | None, data: Mapping[str, Any]) -> str | None:
+        """Add (index None) or replace a maneuver from the dialog's dict."""
+        try:
+            m = maneuver_from_dict(dict(data))
+        except InputError as exc:
+            return str(exc)
+        except Exception as exc:  # noqa: BLE001 - shown in the dialog, never a traceback
+            return f"{type(exc).__name__}: {exc}"
+        items = list(getattr(self.session, group))
+        if index is None:
+            items.append(m)
+        else:
+            items[index] = m
+        return self.try_replace(**{group: tuple(items)})
+
+    def delete_maneuver(self, group: str, index: int) -> str | None:
+        items = list(getattr(self.session, group))
+        if group == "training" and len(items) == 1:
+            return ("a session needs at least one training maneuver: add another before deleting "
+                    "this one")
+        del items[index]
+        return self.try_replace(**{group: tuple(items)})
+
+    # ---- runs ---------------------------------------------------------------------
+    def start_run(self) -> int:
+        self.run_id += 1
+        self.running = True
+        self.result = None
+        self.run_fraction = 0.0
+        self.dof_state = {d: "pending" for d in self.session.identification.dofs}
+        self.run_status = "running..."
+        self.log_lines = []
+        self.stage = "starting"
+        self.run_started = self.stage_started = time.monotonic()
+        return self.run_id
+
+    def progress(self, fraction: float, stage: str, dof: str | None, text: str) -> None:
+        """A progress event of the current run: ``stage`` simulate / identify /
+        validate / sensitivity / done, ``dof`` the equation being fitted."""
+        self.run_fraction = fraction
+        if stage != self.stage:
+            self.stage = stage
+            self.stage_started = time.monotonic()
+        if stage == "identify" and dof is not None:
+            for d, state in self.dof_state.items():
+                if state == "fitting" and d != dof:
+                    self.dof_state[d] = "done"
+            if dof in self.dof_state:
+                self.dof_state[dof] = "fitting"
+        else:  # another stage, or the identification's end (no equation): all fitted
+            for d, state in self.dof_state.items():
+                if state == "fitting":
+                    self.dof_state[d] = "done"
+
+    def stage_elapsed(self, now: float | None = None) -> float:
+        return (now if now is not None else time.monotonic()) - self.stage_started
+
+    def run_elapsed(self, now: float | None = None) -> float:
+        return (now if now is not None else time.monotonic()) - self.run_started
+
+    def finish_run(self, result: Any) -> RunRecord:
+        """The run ended with ``result``: it becomes the latest and joins the history."""
+        self.running = False
+        self.result = result
+        self.run_fraction = 1.0
+        self.dof_state = {d: "done" for d in result.identification.dofs}
+        self.run_status = "done"
+        self.stage = "done"
+        number = max((r.number for r in self.runs), default=0) + 1
+        record = RunRecord.from_result(number, self.session, result, self.run_elapsed())
+        self.runs.append(record)
+        return record
+
+    def stop_run(self, how: str, status: str) -> None:
+        """After a stopped run: the DOFs that finished stay done, the one being
+        fitted is ``how`` (cancelled / failed), the rest were not run."""
+        self.running = False
+        self.run_status = status
+        self.stage = how
+        for dof, state in self.dof_state.items():
+            if state == "fitting":
+                self.dof_state[dof] = how
+            elif state == "pending":
+                self.dof_state[dof] = "not run"
+
+    def run_by_number(self, number: int) -> RunRecord | None:
+        return next((r for r in self.runs if r.number == number), None)
+
+    # ---- files ------------------------------------------------------------------------
+    def _load_history(self) -> None:
+        self.runs = []
+        self.history_error = None
+        if self.path is None or self.is_example:
+            return
+        try:
+            self.runs = read_runs(runs_path(self.path))
+        except InputError as exc:
+            self.history_error = str(exc)
+
+    def load(self, ref: str) -> str | None:
+        """Open another session (path or example name)."""
+        try:
+            session = load_session(ref)
+        except InputError as exc:
+            return str(exc)
+        self.path = session.source
+        self.running = False
+        self.run_id += 1
+        self.reference_token += 1
+        self.adopt(session, modified=False)
+        self.set_modified(False)
+        self.run_status = "press r to run the identification"
+        self._load_history()
+        return None
+
+    def save_to(self, path: Path) -> str | None:
+        """Save the session (and its run history next to it); on failure the
+        one-line error and nothing changed."""
+        path = Path(path).expanduser()
+        try:
+            saved = save_session(self.session, path)
+        except InputError as exc:
+            return str(exc)
+        except OSError as exc:
+            return f"{path}: cannot write file: {exc.strerror or exc}"
+        old_recovery = recovery_path(self.path)
+        self.session = saved
+        self.path = path
+        self._vehicle_cache = None
+        self.set_modified(False)
+        if self.runs:
+            try:
+                write_runs(runs_path(path), self.runs)
+            except OSError as exc:
+                return f"{runs_path(path)}: session saved, run history not written: {exc.strerror or exc}"
+        for stale in {old_recovery, recovery_path(path)}:
+            remove_quietly(stale)
+        return None
+
+    def save_check(self, text: str) -> tuple[Path | None, str | None]:
+        """Where a save-as of ``text`` goes, or why not."""
+        path = Path(text).expanduser()
+        if path.is_dir():
+            return None, f"{path}: is a folder: give a file name"
+        if _is_example(path):
+            return None, f"{path}: is a bundled example: choose another file"
+        return path, None
+
+    # ---- recovery ------------------------------------------------------------------------
+    def recovery_file(self) -> Path:
+        return recovery_path(self.path if not self.is_example else None)
+
+    def write_recovery(self) -> str | None:
+        """Write the unsaved session to the recovery file (atomic); error text or None."""
+        from .fileio import atomic_write_text
+
+        self.recovery_dirty = False
+        target = self.recovery_file()
+        if not self.modified:
+            remove_quietly(target)
+            return None
+        data = {"recovery_of": str(self.path) if self.path is not None else None,
+                "written": datetime.now(timezone.utc).strftime("%Y-%m-%dT%H:%M:%SZ"),
+                "session": self.session.to_dict()}
+        try:
+            target.parent.mkdir(parents=True, exist_ok=True)
+            atomic_write_text(target, "# auvtui recovery file: unsaved edits (removed on a clean "
+                              "quit)\n" + yaml.safe_dump(data, sort_keys=False, width=100))
+        except OSError as exc:
+            return f"{target}: cannot write the recovery file: {exc.strerror or exc}"
+        return None
+
+    def pending_recovery(self) -> tuple[Path, str] | None:
+        """A recovery file left by an earlier process: (file, when it was written)."""
+        target = self.recovery_file()
+        if not target.is_file():
+            return None
+        try:
+            data = yaml.safe_load(target.read_text(encoding="utf-8"))
+            when = str(data.get("written", "?"))
+        except (OSError, yaml.YAMLError, AttributeError):
+            return target, "?"
+        return target, when
+
+    def restore_recovery(self) -> str | None:
+        """Adopt the session kept in the recovery file (marked modified)."""
+        target = self.recovery_file()
+        try:
+            data = yaml.safe_load(target.read_text(encoding="utf-8"))
+            session = session_from_dict(data["session"], base_dir=self.session.base_dir,
+                                        source=self.session.source)
+            session.check_maneuvers(load_session_vehicle(session))
+        except InputError as exc:
+            return f"{target}: {exc}"
+        except (OSError, yaml.YAMLError, KeyError, TypeError) as exc:
+            return f"{target}: cannot read the recovery file: {exc}"
+        self.adopt(session, modified=True)
+        return None
+
+    def discard_recovery(self) -> None:
+        remove_quietly(self.recovery_file())
+
+    # ---- export ----------------------------------------------------------------------------
+    def export(self, folder: str | Path, *, force: bool = False,
+               report: Callable[[Any], str] | None = None) -> tuple[list[Path], str | None]:
+        """Write the latest result's files (the same as ``--batch --out``) to
+        ``folder``: (files written, error text or None)."""
+        from .cli import _check_out_dir, _write_outputs
+        from .report import text_report
+
+        if self.result is None:
+            return [], "no result to export: press r to run the identification first"
+        out = Path(folder).expanduser()
+        try:
+            _check_out_dir(out, force)
+            text = report(self.result) if report is not None else text_report(self.result)
+            files = _write_outputs(out, self.result, text)
+        except InputError as exc:
+            return [], str(exc)
+        except OSError as exc:
+            return [], f"{getattr(exc, 'filename', '') or out}: {exc.strerror or exc}"
+        return files, None
+
+
+def _limit_deg(vehicle: Any, m: Maneuver, name: str) -> float | None:
+    """The deflection limit (deg) that maneuver field ``name`` is held to, or None."""
+    limits = vehicle.limits
+    for surface in ("rudder", "stern_plane", "bow_plane"):
+        if name == f"{surface}_deg" and surface in limits:
+            return float(limits[surface].max_deg)
+    if name == "amplitude_deg":
+        surfaces = getattr(m, "surfaces", None) or (getattr(m, "surface", None),)
+        values = [float(limits[s].max_deg) for s in surfaces if s in limits]
+        return min(values) if values else None
+    return None
+
+
+def remove_quietly(path: Path) -> None:
+    try:
+        path.unlink()
+    except FileNotFoundError:
+        pass
+    except OSError:
+        pass

@@ -1,0 +1,619 @@
+"""Pilot tests of the TUI defects of the keyboard-only user test and of the daily-use
+features: help, run history and comparison, export, autosave / recovery, settings
+forms, long-work feedback, plots (80x24 unless said)."""
+
+from __future__ import annotations
+
+import pytest
+
+pytest.importorskip("textual")
+
+from textual.widgets import Button, DataTable, Input, Select, TabbedContent  # noqa: E402
+
+from auvtui.errors import SimulationError  # noqa: E402
+from auvtui.maneuvers import Zigzag  # noqa: E402
+from auvtui.files import load_session, load_session_vehicle  # noqa: E402
+from auvtui.session import default_session  # noqa: E402
+from auvtui.tui.app import AuvApp, libsvm_estimate_s  # noqa: E402
+from auvtui.tui.dialogs import ChoiceDialog, ConfirmDialog, ManeuverDialog, SettingsDialog  # noqa: E402
+from auvtui.tui.format import fit_number, marked  # noqa: E402
+from auvtui.tui.panes.parameters import COLUMNS  # noqa: E402
+from auvtui.tui.panes.plots import downsample, equal_limits  # noqa: E402
+from auvtui.tui.screens import CompareScreen, HelpScreen, HistoryScreen  # noqa: E402
+from auvtui.workspace import read_runs, recovery_path, runs_path  # noqa: E402
+
+SIZE = (80, 24)
+
+
+@pytest.fixture(autouse=True)
+def state_dir(tmp_path, monkeypatch):
+    folder = tmp_path / "state"
+    monkeypatch.setenv("AUVTUI_STATE_DIR", str(folder))
+    monkeypatch.delenv("NO_COLOR", raising=False)
+    return folder
+
+
+def short_session(solver: str = "ols", **changes):
+    s = default_session()
+    s = s.replace(training=(Zigzag(amplitude_deg=20, duration_s=40),),
+                  validation=(Zigzag(amplitude_deg=10, duration_s=40),),
+                  identification=s.identification.replace(solver=solver))
+    return s.replace(**changes) if changes else s
+
+
+async def settle(app, pilot):
+    await pilot.pause()
+    await app.workers.wait_for_complete()
+    await pilot.pause()
+    await app.workers.wait_for_complete()
+    await pilot.pause()
+
+
+def screen_strips(app) -> list:
+    """The screen as drawn, one Strip (of segments) per line."""
+    return [line[0] for line in app.screen._compositor.render_full_update(simplify=True).strips]
+
+
+def screen_lines(app) -> list[str]:
+    return ["".join(seg.text for seg in strip) for strip in screen_strips(app)]
+
+
+def screen_text(app) -> str:
+    """The screen's words in reading order, frames and blocks dropped (wrapped lines joined)."""
+    import re
+
+    text = re.sub(r"[\u2500-\u259f]", " ", " ".join(screen_lines(app)))
+    return " ".join(text.split())
+
+
+def messages(app) -> list[str]:
+    return [n.message for n in app._notifications]
+
+
+async def run_once(app, pilot):
+    await pilot.press("r")
+    await settle(app, pilot)
+    assert app.result is not None, messages(app)
+
+
+# ---- defect 1: NO_COLOR readable ----------------------------------------------------------
+
+async def test_no_color_text_is_readable(monkeypatch):
+    monkeypatch.setenv("NO_COLOR", "1")
+    app = AuvApp(short_session())
+    async with app.run_test(size=SIZE) as pilot:
+        await settle(app, pilot)
+        strips = screen_strips(app)
+        visible = 0
+        for strip in strips:
+            for seg in strip:
+                if not seg.text.strip() or seg.style is None:
+                    continue
+                visible += 1
+                fg, bg = seg.style.color, seg.style.bgcolor
+                # no colour at all: the terminal's own foreground on its own background
+                assert fg is None or fg.is_default, (seg.text, seg.style)
+                assert bg is None or bg.is_default, (seg.text, seg.style)
+        assert visible > 50
+        # the focused row (the cursor) shows as reverse video
+        table = app.query_one("#parameters-table", DataTable)
+        row_y = table.region.y + 1 + table.cursor_row  # header line, then the rows
+        assert any(seg.style is not None and seg.style.reverse and seg.text.strip()
+                   for seg in strips[row_y]), [str(s.style) for s in strips[row_y]]
+
+
+# ---- defect 2: numbers fit their column -----------------------------------------------------
+
+def test_fit_number_keeps_value_and_mark():
+    assert fit_number(5.72e5, 8) == "5.72e5"
+    assert fit_number(5.72e5, 7) == "5.72e5"
+    assert fit_number(-1.235e-4, 9) == "-0.000123"  # the binary value is -0.00012349...
+    assert marked(-1.235e-4, 10, True) == "-0.000123*"
+    assert marked(-1.235e-4, 8, True) == "-1.2e-4*"   # narrower: fewer digits, mark kept
+    assert fit_number(123456789.0, 5) == "1.2e8"
+    assert fit_number(0.0, 6) == "0" and fit_number(None, 5) == "-"
+    assert fit_number(float("nan"), 5) == "-" and fit_number(float("inf"), 5) == "inf"
+    for value in (-9.87654e-12, 3.3e33, -0.000999, 12345.6, -1.0):
+        for width in (6, 7, 8, 9, 10):
+            text = fit_number(value, width)
+            assert len(text) <= width
+            assert float(text) == pytest.approx(value, rel=0.06)  # never another value
+
+
+async def test_edit_mark_and_cells_never_cut():
+    app = AuvApp(short_session())
+    async with app.run_test(size=SIZE) as pilot:
+        await settle(app, pilot)
+        app.set_reference("K_p", -0.0001235)
+        await run_once(app, pilot)
+        table = app.query_one("#parameters-table", DataTable)
+        widths = [w for _, w in COLUMNS]
+        row = table.get_row("K_p")
+        assert str(row[1]) == "-0.000123*"
+        for k in range(table.row_count):
+            for cell, width in zip(table.get_row_at(k), widths):
+                assert len(str(cell)) <= width, (k, cell, width)
+
+
+# ---- defect 3: the cursor row stays visible after a run -------------------------------------
+
+async def test_cursor_row_stays_visible_after_run():
+    app = AuvApp(short_session())
+    async with app.run_test(size=SIZE) as pilot:
+        await settle(app, pilot)
+        table = app.query_one("#parameters-table", DataTable)
+        for _ in range(20):
+            await pilot.press("down")
+        await pilot.pause()
+        assert table.cursor_row == 20
+        height_before = table.size.height
+        await run_once(app, pilot)
+        await pilot.press("1")
+        await settle(app, pilot)
+        assert table.size.height == height_before  # the detail line did not eat the table
+        visible_rows = table.size.height - 1  # the header
+        top = int(table.scroll_y)
+        assert top <= 20 < top + visible_rows, (top, visible_rows)
+
+
+# ---- defect 4: the footer reads cleanly at 80 columns ---------------------------------------
+
+async def test_footer_at_80_columns_every_pane():
+    app = AuvApp(short_session())
+    async with app.run_test(size=SIZE) as pilot:
+        await settle(app, pilot)
+        for key, must in (("1", ("e Edit ref", "V Vehicle")), ("2", ("a Add", "S Session")),
+                          ("3", ("enter Settings",)), ("4", ("s Signal", "d Diff"))):
+            await pilot.press(key)
+            await settle(app, pilot)
+            footer = screen_lines(app)[-1]
+            assert len(footer.rstrip()) <= 80
+            for text in must + ("r Run", "? Help", "q Quit"):
+                assert text in footer, (key, footer)
+            assert "Panesr" not in footer and "W Save" not in footer and "palette" not in footer
+
+
+# ---- defect 5: whole error messages ----------------------------------------------------------
+
+async def test_run_error_shown_whole(monkeypatch):
+    long = ("simulation diverged at t = 12.34 s in training maneuver 1 (zigzag 20/20 stbd): "
+            "|w| exceeded 50 m/s; the reference model cannot fly this maneuver at this speed, "
+            "try a smaller amplitude, a lower speed or a finer time step (dt); the vehicle file "
+            "may also hold a coefficient with the wrong sign (check the edited values marked *)")
+
+    def fail(*args, **kwargs):
+        raise SimulationError(long)
+
+    monkeypatch.setattr("auvtui.pipeline.run_session", fail)
+    app = AuvApp(short_session())
+    async with app.run_test(size=SIZE) as pilot:
+        await settle(app, pilot)
+        await pilot.press("3", "r")
+        await settle(app, pilot)
+        app.clear_notifications()
+        await pilot.pause()
+        assert long in screen_text(app)
+
+
+async def test_settings_error_shown_whole():
+    app = AuvApp(short_session())
+    async with app.run_test(size=SIZE) as pilot:
+        await settle(app, pilot)
+        await pilot.press("2", "S")
+        await pilot.pause()
+        dialog = app.screen
+        dialog.query_one("#setting-dt", Input).value = "0.1"
+        dialog.query_one("#ok", Button).press()
+        await pilot.pause()
+        error = str(dialog.query_one("#dialog-error").render())
+        assert "dt" in error and "(allowed:" in error
+        assert " ".join(error.split()) in screen_text(app)
+
+
+# ---- defect 6: a refused value cannot be left behind ------------------------------------------
+
+async def test_refused_value_blocks_until_fixed_or_escaped(tmp_path):
+    path = tmp_path / "s.yaml"
+    app = AuvApp(short_session(), path=path)
+    async with app.run_test(size=SIZE) as pilot:
+        await settle(app, pilot)
+        await pilot.press("2", "S")
+        await pilot.pause()
+        dialog = app.screen
+        dialog.query_one("#setting-dt", Input).value = "0.5"
+        await pilot.press("enter")
+        await pilot.pause()
+        assert app.screen is dialog and "dt" in str(dialog.query_one("#dialog-error").render())
+        await pilot.press("r")  # typed into the form, not a run
+        await pilot.press("w")
+        await pilot.pause()
+        assert not app.running and not path.exists()
+        await pilot.press("escape")
+        await pilot.pause()
+        assert not isinstance(app.screen, SettingsDialog)
+        assert app.session.dt == 0.02 and not app.modified
+        assert "dt 0.02 s" in str(app.query_one("#session-settings").render())
+
+
+# ---- defect 7: plots in a worker, downsampled -------------------------------------------------
+
+async def test_long_validation_plot_is_downsampled_and_does_not_block():
+    s = short_session(validation=(Zigzag(amplitude_deg=10, duration_s=1500),))
+    app = AuvApp(s)
+    async with app.run_test(size=SIZE) as pilot:
+        await settle(app, pilot)
+        await pilot.press("4")
+        await settle(app, pilot)
+        pane = app.query_one("#plots-pane")
+        assert len(app.ws.reference_sims[0].t) == 75001
+        assert 0 < pane.last_points <= 4 * SIZE[0]
+        pane.refresh_view()  # the UI thread only starts the drawing: a worker draws
+        assert pane.drawing
+        await settle(app, pilot)
+        assert not pane.drawing
+        assert "x-y track" in screen_text(app)
+
+
+def test_downsample_and_equal_limits():
+    idx = downsample(75001, 160)
+    assert len(idx) == 160 and idx[0] == 0 and idx[-1] == 75000
+    assert list(downsample(5, 160)) == [0, 1, 2, 3, 4]
+    import numpy as np
+
+    xs = np.array([0.0, 100.0])   # 100 m wide
+    ys = np.array([0.0, 10.0])    # 10 m tall
+    (x0, x1), (y0, y1) = equal_limits(xs, ys, cols=50, rows=20)
+    # metres per column = metres per row / 2 (a cell is twice as tall as wide)
+    assert (x1 - x0) / 50 == pytest.approx((y1 - y0) / 20 / 2)
+    assert x0 <= 0 and x1 >= 100 and y0 <= 0 and y1 >= 10
+
+
+# ---- defect 8: digits always switch panes -------------------------------------------------------
+
+async def test_digits_switch_panes_from_every_focus_stop():
+    app = AuvApp(short_session())
+    async with app.run_test(size=SIZE) as pilot:
+        await settle(app, pilot)
+        tabs = app.query_one(TabbedContent)
+        before = app.session
+        for pane_key, pane_id in (("2", "maneuvers"), ("3", "identification"), ("4", "plots"),
+                                  ("1", "parameters")):
+            for tabs_pressed in range(4):
+                await pilot.press(pane_key)
+                await pilot.pause()
+                for _ in range(tabs_pressed):
+                    await pilot.press("tab")
+                target = "4" if pane_key != "4" else "2"
+                await pilot.press(target)
+                await pilot.pause()
+                assert tabs.active == {"4": "plots", "2": "maneuvers"}[target], (pane_id, tabs_pressed)
+        assert not app.screen.query(Input)  # no inline input a digit could land in
+        assert app.session == before and not app.modified
+
+
+# ---- defect 9: each maneuver type's own defaults ---------------------------------------------
+
+async def test_type_change_uses_the_new_types_defaults():
+    app = AuvApp(short_session())
+    async with app.run_test(size=SIZE) as pilot:
+        await settle(app, pilot)
+        await pilot.press("2", "a")
+        await pilot.pause()
+        dialog = app.screen
+        assert isinstance(dialog, ManeuverDialog)
+        dialog.query_one("#maneuver-type", Select).value = "straight"
+        await pilot.pause()
+        assert dialog.query_one("#field-duration_s", Input).value == "30"
+        dialog.query_one("#maneuver-type", Select).value = "multistep"
+        await pilot.pause()
+        assert dialog.query_one("#field-duration_s", Input).value == "120"
+        # a value the user typed is carried
+        dialog.query_one("#field-duration_s", Input).value = "77"
+        dialog.query_one("#maneuver-type", Select).value = "turning_circle"
+        await pilot.pause()
+        assert dialog.query_one("#field-duration_s", Input).value == "77"
+
+
+# ---- defect 10: header during a run, counting from 1, real limits ------------------------------
+
+async def test_parameters_header_during_a_run():
+    app = AuvApp(short_session())
+    async with app.run_test(size=SIZE) as pilot:
+        await settle(app, pilot)
+        app.ws.start_run()
+        app.refresh_panes()
+        head = str(app.query_one("#parameters-head").render())
+        assert "press r" not in head and "run in progress" in head
+        app.ws.stop_run("cancelled", "cancelled")
+
+
+def test_errors_count_maneuvers_from_one(tmp_path):
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("version: 1\ntraining:\n  - {type: zigzag, amplitude_deg: 20}\n"
+                   "  - {type: zigzag, amplitude_deg: 40}\n")
+    with pytest.raises(Exception) as info:
+        load_session(bad)
+    text = str(info.value)
+    assert "training[2].amplitude_deg" in text and "training[1]" not in text
+    assert info.value.field == "training[1].amplitude_deg"  # the YAML list index inside
+
+
+def test_duration_limit_names_the_real_limit():
+    s = default_session().replace(training=(Zigzag(duration_s=100000),))
+    with pytest.raises(Exception) as info:
+        s.check_maneuvers(load_session_vehicle(s))
+    text = str(info.value)
+    assert "duration_s" in text and "20000" in text  # 1e6 steps at dt 0.02 s
+
+
+# ---- 11: help ---------------------------------------------------------------------------------
+
+async def test_help_lists_pane_and_global_keys_and_escape_closes():
+    app = AuvApp(short_session())
+    async with app.run_test(size=SIZE) as pilot:
+        await settle(app, pilot)
+        await pilot.press("2", "question_mark")
+        await pilot.pause()
+        assert isinstance(app.screen, HelpScreen)
+        text = app.screen.text
+        for line in ("Maneuvers pane:", "a  add a maneuver", "S  session settings", "r  run the",
+                     "q  Quit", "?  this help"):
+            assert line in text, line
+        await pilot.press("escape")
+        await pilot.pause()
+        assert not isinstance(app.screen, HelpScreen)
+        await pilot.press("4", "f1")
+        await pilot.pause()
+        assert "Plots pane:" in app.screen.text and "d  difference" in app.screen.text
+        await pilot.press("escape")
+        # the keys panel of the palette closes with escape too
+        app.action_show_help_panel()
+        await pilot.pause()
+        assert app.screen.query("HelpPanel")
+        await pilot.press("escape")
+        await pilot.pause()
+        assert not app.screen.query("HelpPanel")
+
+
+async def test_help_follows_a_remapped_key():
+    app = AuvApp(short_session())
+    async with app.run_test(size=SIZE) as pilot:
+        await settle(app, pilot)
+        app.set_keymap({"app.history": "H"})
+        await pilot.press("question_mark")
+        await pilot.pause()
+        assert "H  run history" in app.screen.text
+
+
+# ---- 12, 13: selects and settings forms ---------------------------------------------------------
+
+async def test_identification_settings_form():
+    app = AuvApp(short_session())
+    async with app.run_test(size=SIZE) as pilot:
+        await settle(app, pilot)
+        await pilot.press("3", "enter")
+        await pilot.pause()
+        dialog = app.screen
+        assert isinstance(dialog, SettingsDialog)
+        assert isinstance(dialog.query_one("#setting-solver"), Select)
+        assert isinstance(dialog.query_one("#setting-derivatives"), Select)
+        dialog.query_one("#setting-solver", Select).value = "ridge"
+        dialog.query_one("#setting-derivatives", Select).value = "savgol"
+        dialog.query_one("#setting-epsilon", Input).value = "0.05"
+        dofs = dialog.query_one("#setting-dofs")
+        dofs.deselect("K")
+        dialog.query_one("#setting-vif_threshold", Input).value = "500"
+        dialog.query_one("#ok", Button).press()
+        await settle(app, pilot)
+        ident = app.session.identification
+        assert (ident.solver, ident.derivatives, ident.epsilon, ident.vif_threshold) == \
+            ("ridge", "savgol", 0.05, 500.0)
+        assert ident.dofs == ("Y", "Z", "M", "N") and ident.terms is None
+        assert app.modified
+        assert "solver ridge" in screen_text(app)
+
+
+async def test_dialog_buttons_left_right_and_vehicle_is_picked():
+    app = AuvApp(short_session())
+    async with app.run_test(size=SIZE) as pilot:
+        await settle(app, pilot)
+        app.ws.set_reference("Y_r", 0.01)
+        await pilot.press("o")
+        await pilot.pause()
+        assert isinstance(app.screen, ConfirmDialog) and app.focused.id == "cancel"
+        await pilot.press("left")
+        assert app.focused.id == "discard"
+        await pilot.press("right")
+        assert app.focused.id == "cancel"
+        await pilot.press("escape")
+        await pilot.press("1", "V")
+        await pilot.pause()
+        assert isinstance(app.screen, ChoiceDialog)
+        await pilot.press("down", "enter")  # the second bundled vehicle, picked from the list
+        await settle(app, pilot)
+        assert app.session.vehicle == "remus100" or isinstance(app.screen, ConfirmDialog)
+
+
+async def test_vehicle_switch_offers_to_clamp():
+    s = short_session(training=(Zigzag(amplitude_deg=28, duration_s=40),))
+    app = AuvApp(s)
+    async with app.run_test(size=SIZE) as pilot:
+        await settle(app, pilot)
+        limits = {k: v.max_deg for k, v in load_session_vehicle("remus100").limits.items()}
+        if limits["rudder"] >= 28:
+            pytest.skip("remus100 allows 28 deg")
+        await pilot.press("V")
+        await pilot.pause()
+        app.screen.query_one(Input).value = "remus100"
+        app.screen.query_one(Input).focus()
+        await pilot.press("enter")
+        await pilot.pause()
+        assert isinstance(app.screen, ConfirmDialog)
+        assert "Clamp" in str(app.screen.query_one("#clamp", Button).label)
+        app.screen.query_one("#clamp", Button).press()
+        await settle(app, pilot)
+        assert app.session.vehicle == "remus100"
+        assert app.session.training[0].amplitude_deg == limits["rudder"]
+
+
+def load_session_vehicle(name):
+    from auvtui.files import load_vehicle
+
+    return load_vehicle(name)
+
+
+async def test_added_mass_is_editable():
+    app = AuvApp(short_session())
+    async with app.run_test(size=SIZE) as pilot:
+        await settle(app, pilot)
+        table = app.query_one("#parameters-table", DataTable)
+        name = list(app.vehicle.added_mass)[0]
+        table.move_cursor(row=table.get_row_index(name))
+        await pilot.press("e")
+        await pilot.pause()
+        value = app.vehicle.added_mass[name]
+        app.screen.query_one(Input).value = repr(value * 1.1)
+        await pilot.press("enter")
+        await settle(app, pilot)
+        assert app.session.coefficient_overrides == {name: pytest.approx(value * 1.1)}
+        assert str(table.get_row(name)[1]).endswith("*")
+
+
+# ---- 14: long work shows life ------------------------------------------------------------------
+
+async def test_running_stage_shows_elapsed_time():
+    app = AuvApp(short_session())
+    async with app.run_test(size=SIZE) as pilot:
+        await settle(app, pilot)
+        await pilot.press("3")
+        ws = app.ws
+        ws.start_run()
+        ws.run_started -= 12.0
+        ws.progress(0.3, "identify", "Y", "identifying Y")
+        ws.stage_started -= 4.0
+        app.tick()
+        line = str(app.query_one("#run-stage").render())
+        assert "identifying: 4 s (run 12 s)" in line
+        ws.stop_run("cancelled", "cancelled")
+
+
+def test_libsvm_estimate_grows_as_n_squared():
+    assert libsvm_estimate_s(4000) == pytest.approx(4 * libsvm_estimate_s(2000))
+    assert libsvm_estimate_s(2000) * 5 == pytest.approx(25.0)  # the README's 25 s, 5 equations
+
+
+async def test_first_paint_does_not_wait_for_the_simulator():
+    # the reference simulation starts after the first refresh, in a worker: the
+    # first screen is there before it ends (the time is measured in tmux, see README)
+    app = AuvApp(default_session())
+    async with app.run_test(size=SIZE) as pilot:
+        await pilot.pause()
+        assert "vehicle npsauv2" in screen_text(app)
+        await pilot.press("4")
+        await pilot.pause()
+        if not app.ws.simulator_ready and not app.ws.reference_sims:
+            assert "preparing the simulator (first run only)" in screen_text(app)
+        await settle(app, pilot)
+
+
+# ---- 15: run history and comparison --------------------------------------------------------------
+
+async def test_two_runs_compare_and_history_saved(tmp_path):
+    path = tmp_path / "mine.yaml"
+    app = AuvApp(short_session())
+    async with app.run_test(size=SIZE) as pilot:
+        await settle(app, pilot)
+        await run_once(app, pilot)
+        app.ws.set_identification("derivatives", "savgol")
+        app.session_changed()
+        await run_once(app, pilot)
+        assert [r.number for r in app.ws.runs] == [1, 2]
+        await pilot.press("h")
+        await pilot.pause()
+        assert isinstance(app.screen, HistoryScreen)
+        await pilot.press("enter")  # the highlighted (latest) run against the one before
+        await pilot.pause()
+        assert isinstance(app.screen, CompareScreen)
+        text = screen_text(app)
+        assert "A = run 1 (ols, central) vs B = run 2 (ols, savgol)" in text
+        assert "derivatives central -> savgol" in text
+        table = app.screen.query_one(DataTable)
+        a = app.ws.runs[0].coefficients["Y_r"]["identified"]
+        b = app.ws.runs[1].coefficients["Y_r"]["identified"]
+        assert str(table.get_row("Y_r")[4]) == fit_number(b - a, 9)
+        await pilot.press("escape", "escape")
+        await pilot.pause()
+        app.ws.path = None
+        await pilot.press("w")
+        await pilot.pause()
+        app.screen.query_one(Input).value = str(path)
+        await pilot.press("enter")
+        await settle(app, pilot)
+        assert path.exists()
+    runs = read_runs(runs_path(path))
+    assert [r.settings["derivatives"] for r in runs] == ["central", "savgol"]
+    assert runs[1].coefficients["Y_r"]["identified"] == pytest.approx(b)
+    again = AuvApp(load_session(path))
+    assert [r.number for r in again.ws.runs] == [1, 2]
+
+
+# ---- 17: export ----------------------------------------------------------------------------------
+
+async def test_export_writes_the_batch_files(tmp_path):
+    out = tmp_path / "results"
+    app = AuvApp(short_session())
+    async with app.run_test(size=SIZE) as pilot:
+        await settle(app, pilot)
+        await pilot.press("x")
+        await pilot.pause()
+        assert any("nothing to export" in m for m in messages(app))
+        await run_once(app, pilot)
+        await pilot.press("x")
+        await pilot.pause()
+        assert isinstance(app.screen, ChoiceDialog)
+        app.screen.query_one(Input).value = str(out)
+        await pilot.press("enter")
+        await settle(app, pilot)
+        names = sorted(str(p.relative_to(out)) for p in out.rglob("*") if p.is_file())
+        assert names == ["identified-model.yaml", "report.txt", "results.yaml", "session.yaml",
+                         "training/01-zigzag-20-20-stbd.csv",
+                         "validation/01-zigzag-10-10-stbd-identified.csv",
+                         "validation/01-zigzag-10-10-stbd-reference.csv"]
+        # a non-empty folder: asked first
+        await pilot.press("x")
+        await pilot.pause()
+        app.screen.query_one(Input).value = str(out)
+        await pilot.press("enter")
+        await pilot.pause()
+        assert isinstance(app.screen, ConfirmDialog) and app.focused.id == "cancel"
+
+
+# ---- 18: autosave and recovery -----------------------------------------------------------------
+
+async def test_recovery_file_written_offered_and_removed(tmp_path):
+    path = tmp_path / "mine.yaml"
+    from auvtui.files import save_session
+
+    save_session(short_session(), path)
+    app = AuvApp(load_session(path))
+    async with app.run_test(size=SIZE) as pilot:
+        await settle(app, pilot)
+        app.set_reference("N_r", -0.02)
+        app.autosave()  # the 2 s timer
+        rec = recovery_path(path)
+        assert rec.exists() and "N_r" in rec.read_text()
+        # an SSH drop: the process dies without a clean quit
+    assert rec.exists()
+    app2 = AuvApp(load_session(path))
+    async with app2.run_test(size=SIZE) as pilot:
+        await settle(app2, pilot)
+        assert isinstance(app2.screen, ConfirmDialog)
+        app2.screen.query_one("#restore", Button).press()
+        await settle(app2, pilot)
+        assert app2.session.coefficient_overrides == {"N_r": -0.02} and app2.modified
+        assert load_session(path).coefficient_overrides == {}  # the file itself untouched
+        await pilot.press("q")
+        await pilot.pause()
+        app2.screen.query_one("#discard", Button).press()
+        await pilot.pause()
+    assert not rec.exists()
