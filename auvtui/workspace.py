@@ -302,7 +302,7 @@ class Workspace:
     def base_coefficient(self, name: str) -> float | None:
         """The vehicle file's own value of ``name`` (no edits)."""
         try:
-            load_session_vehicle(vehicle = self.session.replace(coefficient_overrides={}))
+            vehicle = load_session_vehicle(self.session.replace(coefficient_overrides={}))
         except InputError:
             return None
         value = vehicle.coefficients.get(name)

@@ -14,7 +14,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from auvtui.dynamics import DOFS, TERMS
-from auvtui.errors import InputError
+from auvtui.errors import InputError, shown_field
 from auvtui.maneuvers import MultiStep, Schedule, StraightRun, TurningCircle, VerticalZigzag, Zigzag
 from auvtui.files import (example_path, list_examples, load_session, load_session_vehicle,
                           load_vehicle, models_dir, save_session)
@@ -190,7 +190,8 @@ def test_bad_key_names_file_line_and_field(tmp_path, old, new, field, line, word
     assert exc.line == line, str(exc)
     assert words in exc.problem
     assert exc.allowed
-    assert str(exc).startswith(f"{path}:{line}: {field}: ")
+    # maneuvers counted from 1 in the text a user reads (field keeps the YAML index)
+    assert str(exc).startswith(f"{path}:{line}: {shown_field(field)}: ")
 
 
 def test_good_template_loads(tmp_path):

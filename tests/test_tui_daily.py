@@ -439,7 +439,7 @@ async def test_vehicle_switch_offers_to_clamp():
     app = AuvApp(s)
     async with app.run_test(size=SIZE) as pilot:
         await settle(app, pilot)
-        limits = {k: v.max_deg for k, v in load_session_vehicle("remus100").limits.items()}
+        limits = {k: v.max_deg for k, v in bundled_vehicle("remus100").limits.items()}
         if limits["rudder"] >= 28:
             pytest.skip("remus100 allows 28 deg")
         await pilot.press("V")
@@ -456,7 +456,7 @@ async def test_vehicle_switch_offers_to_clamp():
         assert app.session.training[0].amplitude_deg == limits["rudder"]
 
 
-def load_session_vehicle(name):
+def bundled_vehicle(name):
     from auvtui.files import load_vehicle
 
     return load_vehicle(name)

@@ -18,10 +18,11 @@ from auvtui.tui.app import AuvApp  # noqa: E402
 
 
 @pytest.fixture(autouse=True)
-def no_blink(monkeypatch):
+def no_blink(monkeypatch, tmp_path):
     # the blink cycle is a timer: with blinking off the cursor is always drawn
     monkeypatch.setattr(Input.cursor_blink, "_default", False)
     monkeypatch.delenv("NO_COLOR", raising=False)
+    monkeypatch.setenv("AUVTUI_STATE_DIR", str(tmp_path / "state"))
 
 
 def short_app() -> AuvApp:
@@ -53,11 +54,18 @@ async def tables_settled(pilot):
     await pilot.pause()
 
 
-def after_run(*keys):
+def after_run(*keys, runs=1):
     async def run_before(pilot):
         await settle(pilot)
-        await pilot.press("r")
-        await settle(pilot)
+        for k in range(runs):
+            if k:  # a second run with other derivatives, to compare
+                pilot.app.ws.set_identification("derivatives", "savgol")
+                pilot.app.session_changed()
+            await pilot.press("r")
+            await settle(pilot)
+        for record in pilot.app.ws.runs:  # nothing on screen shows a clock time
+            record.timestamp = "2026-01-01T12:00:0%dZ" % record.number
+            record.seconds = 1.0
         pilot.app.clear_notifications()
         for key in keys:
             await pilot.press(key)
@@ -113,3 +121,46 @@ def test_maneuver_dialog(snap_compare):
         await pilot.press("tab")
         await settle(pilot)
     assert snap_compare(short_app(), terminal_size=(80, 24), run_before=run_before)
+
+
+def test_help_screen(snap_compare):
+    assert snap_compare(short_app(), terminal_size=(80, 24), run_before=before_run("2", "question_mark"))
+
+
+def test_compare_screen(snap_compare):
+    assert snap_compare(short_app(), terminal_size=(80, 24),
+                        run_before=after_run("h", "enter", runs=2))
+
+
+def test_history_screen(snap_compare):
+    assert snap_compare(short_app(), terminal_size=(80, 24), run_before=after_run("h", runs=2))
+
+
+def test_plots_residual(snap_compare):
+    assert snap_compare(short_app(), terminal_size=(80, 24), run_before=after_run("4", "s", "d"))
+
+
+def test_plots_coefficient_chart(snap_compare):
+    assert snap_compare(short_app(), terminal_size=(80, 24), run_before=after_run("4", "b"))
+
+
+def test_plots_turning_circle_ittc(snap_compare):
+    from auvtui.maneuvers import TurningCircle
+
+    app = short_app()
+    app.ws.session = app.ws.session.replace(validation=(TurningCircle(duration_s=60),))
+    assert snap_compare(app, terminal_size=(80, 24), run_before=after_run("4"))
+
+
+def test_no_color_parameters(snap_compare, monkeypatch):
+    monkeypatch.setenv("NO_COLOR", "1")
+    assert snap_compare(short_app(), terminal_size=(80, 24), run_before=after_run("1"))
+
+
+def test_no_color_plots(snap_compare, monkeypatch):
+    monkeypatch.setenv("NO_COLOR", "1")
+    assert snap_compare(short_app(), terminal_size=(80, 24), run_before=after_run("4"))
+
+
+def test_settings_dialog(snap_compare):
+    assert snap_compare(short_app(), terminal_size=(80, 24), run_before=before_run("3", "enter"))

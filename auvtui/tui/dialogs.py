@@ -519,7 +519,7 @@ class SettingsDialog(FormDialog):
             return Select([(c, c) for c in s.choices], value=s.value, allow_blank=False, id=ident,
                           compact=True)
         if s.kind == "flag":
-            return Checkbox("", value=bool(s.value), id=ident, compact=True)
+            return Checkbox("on", value=bool(s.value), id=ident, compact=True)
         if s.kind == "multi":
             chosen = set(s.value or ())
             return SelectionList(*[(c, c, c in chosen) for c in s.choices], id=ident, compact=True)

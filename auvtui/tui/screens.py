@@ -214,13 +214,17 @@ class CompareScreen(OverlayScreen):
         table.focus()
 
 
+def _pct(value) -> str:
+    return "-" if value is None else f"{value:.2f}"
+
+
 def fits_text(a: RunRecord, b: RunRecord, fits) -> str:
     """Fit % of both runs, one line per validation maneuver."""
     lines = []
     by_label: dict[str, list[str]] = {}
     for label, signal, fa, fb in fits:
         by_label.setdefault(label, []).append(
-            f"{signal} {fit_number(fa, 6)}/{fit_number(fb, 6)}")
+            f"{signal} {_pct(fa)}/{_pct(fb)}")
     for label, parts in by_label.items():
         lines.append(f"fit % A/B {label}: " + ", ".join(parts))
     for label in a.fits:

@@ -26,6 +26,7 @@ from textual.message import Message
 from textual.widgets import Static
 
 from ...dynamics import TERMS
+from ..format import fit_number
 from .base import Pane
 
 _deg = np.degrees
@@ -187,9 +188,8 @@ def bar_chart(result, width: int) -> Text:
     """Identified against reference for every fitted coefficient: two bars each
     (reference ``#``, identified ``=``), scaled per equation, negative to the left."""
     coefs = result.identification.coefficients
-    bar = max(width - 26, 8)
-    half = bar // 2
-    lines = [f"{'':6}{'-' * half}0{'-' * half}  ref #  identified ="]
+    half = max((width - 36) // 2, 4)
+    lines = [f"{'':6}{'-' * half}0{'-' * half} ref # id ="]
     for dof in dict.fromkeys(t.dof for t in TERMS):
         names = [t.name for t in TERMS if t.dof == dof and t.name in coefs]
         if not names:
@@ -208,8 +208,8 @@ def bar_chart(result, width: int) -> Text:
                     left = (" " * (half - n) + ch * n) if value < 0 else " " * half
                     right = (ch * n + " " * (half - n)) if value > 0 else " " * half
                     body = left + "|" + right
-                    num = f"{value:.3g}"
-                flag = "" if label == "ref" or c.identifiable else " (not identifiable)"
+                    num = fit_number(value, 9)
+                flag = "" if label == "ref" or c.identifiable else " not ident."
                 lines.append(f"{name if label == 'ref' else '':6}{body} {label:3} {num}{flag}")
     return Text("\n".join(lines))
 
