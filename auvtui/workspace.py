@@ -691,22 +691,27 @@ class Workspace:
     # ---- export ----------------------------------------------------------------------------
     def export(self, folder: str | Path, *, force: bool = False,
                report: Callable[[Any], str] | None = None) -> tuple[list[Path], str | None]:
-        """Write the latest result's files (the same as ``--batch --out``) to
-        ``folder``: (files written, error text or None)."""
-        from .cli import _check_out_dir, _write_outputs
-        from .report import text_report
+        """Write the latest result's files to ``folder`` through the same writer as
+        ``--batch --out`` (its checks, lock, temporary folder and manifest):
+        (files written, error text or None). ``force`` replaces the files of an
+        earlier auvtui run there, as ``--force`` does."""
+        from .cli import _write_outputs
+        from .outdir import OutputFolder, describe_os_error
+        from .report import output_names, text_report
 
         if self.result is None:
             return [], "no result to export: press r to run the identification first"
-        out = Path(folder).expanduser()
+        out = OutputFolder(Path(folder).expanduser(), force)
         try:
-            _check_out_dir(out, force)
+            out.prepare(output_names(self.result.session))
             text = report(self.result) if report is not None else text_report(self.result)
             files = _write_outputs(out, self.result, text)
         except InputError as exc:
             return [], str(exc)
         except OSError as exc:
-            return [], f"{getattr(exc, 'filename', '') or out}: {exc.strerror or exc}"
+            return [], describe_os_error(exc)
+        finally:
+            out.release()
         return files, None
 
 

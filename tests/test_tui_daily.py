@@ -575,10 +575,17 @@ async def test_export_writes_the_batch_files(tmp_path):
         await pilot.press("enter")
         await settle(app, pilot)
         names = sorted(str(p.relative_to(out)) for p in out.rglob("*") if p.is_file())
-        assert names == ["identified-model.yaml", "report.txt", "results.yaml", "session.yaml",
-                         "training/01-zigzag-20-20-stbd.csv",
-                         "validation/01-zigzag-10-10-stbd-identified.csv",
-                         "validation/01-zigzag-10-10-stbd-reference.csv"]
+        # the same files as the batch writes for the same session
+        from auvtui.cli import main
+        from auvtui.files import save_session
+
+        save_session(app.session, tmp_path / "s.yaml")
+        assert main(["--batch", "--quiet", "--out", str(tmp_path / "batch"),
+                     str(tmp_path / "s.yaml")]) == 0
+        batch = tmp_path / "batch"
+        assert names == sorted(str(p.relative_to(batch)) for p in batch.rglob("*") if p.is_file())
+        assert {"identified-model.yaml", "report.txt", "results.yaml", "session.yaml",
+                "training/01-zigzag-20-20-stbd.csv"} <= set(names)
         # a non-empty folder: asked first
         await pilot.press("x")
         await pilot.pause()
