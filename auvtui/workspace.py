@@ -13,22 +13,28 @@ from __future__ import annotations
 import math
 import os
 import time
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
-from datetime import datetime, timezone
+from datetime import UTC, datetime
 from pathlib import Path
-from typing import Any, Callable, Mapping
+from typing import Any
 
 import yaml
 
 from .errors import InputError
-from .maneuvers import Maneuver, maneuver_from_dict
 from .files import list_examples, load_session, load_session_vehicle, save_session
+from .maneuvers import Maneuver, maneuver_from_dict
 from .session import Session, default_session, session_from_dict
 
 RUNS_SUFFIX = ".runs.yaml"
 RECOVERY_PREFIX = "."
 RECOVERY_SUFFIX = ".recovery.yaml"
 HISTORY_VERSION = 1
+
+
+def clock() -> float:
+    """The clock of elapsed times (a test replaces it for stable snapshots)."""
+    return time.monotonic()
 
 
 def _finite(value: Any) -> float | None:
@@ -92,7 +98,7 @@ class RunRecord:
 
     @classmethod
     def from_result(cls, number: int, session: Session, result: Any,
-                    seconds: float = 0.0) -> "RunRecord":
+                    seconds: float = 0.0) -> RunRecord:
         ident = result.identification
         opts = ident.options
         settings = {"solver": opts.solver, "derivatives": opts.derivatives, "C": opts.C,
@@ -120,7 +126,7 @@ class RunRecord:
                 fits[v.maneuver] = {k: _finite(x) for k, x in v.fit_pct.items()}
             ittc[v.maneuver] = {"reference": _plain_figures(v.ittc_reference),
                                 "identified": _plain_figures(v.ittc_identified)}
-        stamp = datetime.now(timezone.utc).strftime("%Y-%m-%dT%H:%M:%SZ")
+        stamp = datetime.now(UTC).strftime("%Y-%m-%dT%H:%M:%SZ")
         return cls(number, stamp, settings, coefs, fits, ittc, round(seconds, 3), result)
 
     def to_dict(self) -> dict[str, Any]:
@@ -129,7 +135,7 @@ class RunRecord:
                 "ittc": self.ittc}
 
     @classmethod
-    def from_dict(cls, data: Mapping[str, Any], where: str) -> "RunRecord":
+    def from_dict(cls, data: Mapping[str, Any], where: str) -> RunRecord:
         try:
             return cls(int(data["number"]), str(data["timestamp"]), dict(data["settings"]),
                        {str(k): dict(v) for k, v in data["coefficients"].items()},
@@ -205,6 +211,8 @@ def recovery_path(session_path: Path | None) -> Path:
     """``dir/mine.yaml`` -> ``dir/.mine.yaml.recovery.yaml``; a new session's in :func:`state_dir`."""
     if session_path is None:
         return state_dir() / "new-session.recovery.yaml"
+    if not session_path.parent.is_dir():  # never create the session's folder for it
+        return state_dir() / (session_path.name + RECOVERY_SUFFIX)
     return session_path.with_name(RECOVERY_PREFIX + session_path.name + RECOVERY_SUFFIX)
 
 
@@ -391,7 +399,8 @@ class Workspace:
     def clamped_maneuvers(self, ref: str) -> dict[str, tuple[Maneuver, ...]]:
         """The training and validation lists with the surface angles of every
         maneuver the vehicle ``ref`` refuses clamped to its limits."""
-        from dataclasses import fields as dc_fields, replace as dc_replace
+        from dataclasses import fields as dc_fields
+        from dataclasses import replace as dc_replace
 
         vehicle = load_session_vehicle(self.session.replace(vehicle=ref, coefficient_overrides={}))
         out: dict[str, tuple[Maneuver, ...]] = {}
@@ -519,7 +528,7 @@ class Workspace:
         self.run_status = "running..."
         self.log_lines = []
         self.stage = "starting"
-        self.run_started = self.stage_started = time.monotonic()
+        self.run_started = self.stage_started = clock()
         return self.run_id
 
     def progress(self, fraction: float, stage: str, dof: str | None, text: str) -> None:
@@ -528,7 +537,7 @@ class Workspace:
         self.run_fraction = fraction
         if stage != self.stage:
             self.stage = stage
-            self.stage_started = time.monotonic()
+            self.stage_started = clock()
         if stage == "identify" and dof is not None:
             for d, state in self.dof_state.items():
                 if state == "fitting" and d != dof:
@@ -541,10 +550,10 @@ class Workspace:
                     self.dof_state[d] = "done"
 
     def stage_elapsed(self, now: float | None = None) -> float:
-        return (now if now is not None else time.monotonic()) - self.stage_started
+        return (now if now is not None else clock()) - self.stage_started
 
     def run_elapsed(self, now: float | None = None) -> float:
-        return (now if now is not None else time.monotonic()) - self.run_started
+        return (now if now is not None else clock()) - self.run_started
 
     def finish_run(self, result: Any) -> RunRecord:
         """The run ended with ``result``: it becomes the latest and joins the history."""
@@ -648,10 +657,11 @@ class Workspace:
             remove_quietly(target)
             return None
         data = {"recovery_of": str(self.path) if self.path is not None else None,
-                "written": datetime.now(timezone.utc).strftime("%Y-%m-%dT%H:%M:%SZ"),
+                "written": datetime.now(UTC).strftime("%Y-%m-%dT%H:%M:%SZ"),
                 "session": self.session.to_dict()}
         try:
-            target.parent.mkdir(parents=True, exist_ok=True)
+            if target.parent == state_dir():
+                target.parent.mkdir(parents=True, exist_ok=True)
             atomic_write_text(target, "# auvtui recovery file: unsaved edits (removed on a clean "
                               "quit)\n" + yaml.safe_dump(data, sort_keys=False, width=100))
         except OSError as exc:

@@ -6,17 +6,25 @@ import pytest
 
 pytest.importorskip("textual")
 
-from textual.widgets import Button, DataTable, Input, Select  # noqa: E402
+from textual.widgets import Button, DataTable, Input, Select
 
-from auvtui.maneuvers import MANEUVER_TYPES, MultiStep, Schedule, TurningCircle, Zigzag  # noqa: E402
-from auvtui.files import load_session, load_session_vehicle  # noqa: E402
-from auvtui.session import default_session  # noqa: E402
-from auvtui.tui.app import AuvApp, run_tui  # noqa: E402
-from auvtui.tui.dialogs import (ChoiceDialog, ConfirmDialog, FieldError, ManeuverDialog,  # noqa: E402
-                                NumberDialog, SettingsDialog, field_text, maneuver_fields,
-                                parse_field)
-from auvtui.progress import ProgressEvent  # noqa: E402
-from auvtui.tui.messages import RunFinished, RunProgress  # noqa: E402
+from auvtui.files import load_session, load_session_vehicle
+from auvtui.maneuvers import MANEUVER_TYPES, MultiStep, Schedule, TurningCircle, Zigzag
+from auvtui.progress import ProgressEvent
+from auvtui.session import default_session
+from auvtui.tui.app import AuvApp, run_tui
+from auvtui.tui.dialogs import (
+    ChoiceDialog,
+    ConfirmDialog,
+    FieldError,
+    ManeuverDialog,
+    NumberDialog,
+    SettingsDialog,
+    field_text,
+    maneuver_fields,
+    parse_field,
+)
+from auvtui.tui.messages import RunFinished, RunProgress
 
 SIZE = (80, 24)
 

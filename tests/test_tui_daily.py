@@ -8,19 +8,24 @@ import pytest
 
 pytest.importorskip("textual")
 
-from textual.widgets import Button, DataTable, Input, Select, TabbedContent  # noqa: E402
+from textual.widgets import Button, DataTable, Input, Select, TabbedContent
 
-from auvtui.errors import SimulationError  # noqa: E402
-from auvtui.maneuvers import Zigzag  # noqa: E402
-from auvtui.files import load_session, load_session_vehicle  # noqa: E402
-from auvtui.session import default_session  # noqa: E402
-from auvtui.tui.app import AuvApp, libsvm_estimate_s  # noqa: E402
-from auvtui.tui.dialogs import ChoiceDialog, ConfirmDialog, ManeuverDialog, SettingsDialog  # noqa: E402
-from auvtui.tui.format import fit_number, marked  # noqa: E402
-from auvtui.tui.panes.parameters import COLUMNS  # noqa: E402
-from auvtui.tui.panes.plots import downsample, equal_limits  # noqa: E402
-from auvtui.tui.screens import CompareScreen, HelpScreen, HistoryScreen  # noqa: E402
-from auvtui.workspace import read_runs, recovery_path, runs_path  # noqa: E402
+from auvtui.errors import SimulationError
+from auvtui.files import load_session, load_session_vehicle
+from auvtui.maneuvers import Zigzag
+from auvtui.session import default_session
+from auvtui.tui.app import AuvApp, libsvm_estimate_s
+from auvtui.tui.dialogs import (
+    ChoiceDialog,
+    ConfirmDialog,
+    ManeuverDialog,
+    SettingsDialog,
+)
+from auvtui.tui.format import fit_number, marked
+from auvtui.tui.panes.parameters import COLUMNS
+from auvtui.tui.panes.plots import downsample, equal_limits
+from auvtui.tui.screens import CompareScreen, HelpScreen, HistoryScreen
+from auvtui.workspace import read_runs, recovery_path, runs_path
 
 SIZE = (80, 24)
 

@@ -10,11 +10,11 @@ import pytest
 
 pytest.importorskip("pytest_textual_snapshot")
 
-from textual.widgets import Input  # noqa: E402
+from textual.widgets import Input
 
-from auvtui.maneuvers import Zigzag  # noqa: E402
-from auvtui.session import default_session  # noqa: E402
-from auvtui.tui.app import AuvApp  # noqa: E402
+from auvtui.maneuvers import Zigzag
+from auvtui.session import default_session
+from auvtui.tui.app import AuvApp
 
 
 @pytest.fixture(autouse=True)
@@ -23,6 +23,8 @@ def no_blink(monkeypatch, tmp_path):
     monkeypatch.setattr(Input.cursor_blink, "_default", False)
     monkeypatch.delenv("NO_COLOR", raising=False)
     monkeypatch.setenv("AUVTUI_STATE_DIR", str(tmp_path / "state"))
+    # elapsed times on screen: a clock that stands still
+    monkeypatch.setattr("auvtui.workspace.clock", lambda: 100.0)
 
 
 def short_app() -> AuvApp:
@@ -64,7 +66,7 @@ def after_run(*keys, runs=1):
             await pilot.press("r")
             await settle(pilot)
         for record in pilot.app.ws.runs:  # nothing on screen shows a clock time
-            record.timestamp = "2026-01-01T12:00:0%dZ" % record.number
+            record.timestamp = f"2026-01-01T12:00:0{record.number}Z"
             record.seconds = 1.0
         pilot.app.clear_notifications()
         for key in keys:

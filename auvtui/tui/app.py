@@ -9,7 +9,6 @@ from __future__ import annotations
 import os
 import sys
 import threading
-import time
 from pathlib import Path
 from typing import Any
 
@@ -20,18 +19,38 @@ from textual.widgets import Footer, Header, TabbedContent, TabPane
 
 from ..dynamics import DOFS, TERMS
 from ..errors import Cancelled, InputError, SimulationError
-from ..progress import ProgressEvent
 from ..files import available_vehicles, list_examples, load_session
+from ..progress import ProgressEvent
 from ..session import DERIVATIVE_METHODS, SOLVERS, Session, default_session
 from ..simulate import NOISE_CHANNELS
 from ..workspace import Workspace
 from .commands import ActionsProvider
-from .dialogs import ChoiceDialog, ConfirmDialog, ManeuverDialog, NumberDialog, Setting, \
-    SettingsDialog
+from .dialogs import (
+    ChoiceDialog,
+    ConfirmDialog,
+    ManeuverDialog,
+    NumberDialog,
+    Setting,
+    SettingsDialog,
+)
 from .messages import ReferenceReady, RunFinished, RunProgress
-from .panes import PANES, IdentificationPane, ManeuversPane, ParametersPane, Pane, PlotsPane
+from .panes import (
+    PANES,
+    IdentificationPane,
+    ManeuversPane,
+    Pane,
+    ParametersPane,
+    PlotsPane,
+)
 from .screens import HelpScreen, HistoryScreen, help_text
-from .themes import ANSI_DARK, ANSI_LIGHT, NO_COLOR_THEME, THEME_CYCLE, initial_theme, no_color
+from .themes import (
+    ANSI_DARK,
+    ANSI_LIGHT,
+    NO_COLOR_THEME,
+    THEME_CYCLE,
+    initial_theme,
+    no_color,
+)
 
 WIDE_MIN = (160, 48)
 PANE_IDS = tuple(p.pane_id for p in PANES)
@@ -504,7 +523,6 @@ class AuvApp(App):
             ws.reference_error = str(exc)
             self.refresh_plots()
             return
-        ws.reference_started = time.monotonic()
         self.refresh_plots()
         self.reference_worker(vehicle, self.session.validation, self.session.speed,
                               self.session.dt, ws.reference_token)
@@ -795,4 +813,4 @@ def run_tui(session_ref: str | None) -> int:
     return 0
 
 
-__all__ = ["AuvApp", "run_tui", "os"]
+__all__ = ["AuvApp", "os", "run_tui"]

@@ -8,4 +8,4 @@ from .plots import PlotsPane
 
 PANES = (ParametersPane, ManeuversPane, IdentificationPane, PlotsPane)
 
-__all__ = ["PANES", "Pane", "ParametersPane", "ManeuversPane", "IdentificationPane", "PlotsPane"]
+__all__ = ["PANES", "IdentificationPane", "ManeuversPane", "Pane", "ParametersPane", "PlotsPane"]

@@ -24,7 +24,7 @@ class Pane(Vertical):
     can_focus = False
 
     @property
-    def ws(self) -> "Workspace":
+    def ws(self) -> Workspace:
         return self.app.workspace  # type: ignore[attr-defined]
 
     def refresh_view(self) -> None:  # pragma: no cover - overridden

@@ -156,7 +156,7 @@ def draw_track(job: PlotJob) -> tuple[Text, int]:
 def draw_signal(job: PlotJob) -> tuple[Text, int]:
     width, height = job.main_size
     plt = _new_plot(width, height, job.theme)
-    key, title, unit, curves = SIGNALS[job.signal]
+    _, title, unit, curves = SIGNALS[job.signal]
     ref, ident = job.ref, job.ident
     cols = max(width - 9, 4)
     idx = downsample(len(ref.t), 2 * cols)
@@ -329,7 +329,7 @@ class PlotsPane(Pane):
         self.maneuver_index %= len(runs)
         self.signal_index %= len(SIGNALS)
         label, ref, ident, check = runs[self.maneuver_index]
-        key, title, unit, curves = SIGNALS[self.signal_index]
+        title = SIGNALS[self.signal_index][1]
         what = "ref vs identified" if ident is not None else "reference only (r: identify)"
         if self.mode == "residual":
             what = "difference id - ref" if ident is not None else "reference only (r: identify)"
@@ -352,7 +352,7 @@ class PlotsPane(Pane):
             return
         track = self.query_one("#plot-track", Static)
         signal = self.query_one("#plot-signal", Static)
-        size = lambda w: (max(w.content_size.width, 10), max(w.content_size.height, 5))  # noqa: E731
+        size = lambda w: (max(w.content_size.width, 10), max(w.content_size.height, 5))
         job = PlotJob(token, self.mode, self.signal_index, ref, ident, size(track), size(signal),
                       self.plot_theme())
         if not self.last_points:
