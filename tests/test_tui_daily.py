@@ -410,6 +410,7 @@ async def test_identification_settings_form():
         dialog.query_one("#setting-vif_threshold", Input).value = "500"
         dialog.query_one("#ok", Button).press()
         await settle(app, pilot)
+        assert app.screen is not dialog, str(dialog.query_one("#dialog-error").render())
         ident = app.session.identification
         assert (ident.solver, ident.derivatives, ident.epsilon, ident.vif_threshold) == \
             ("ridge", "savgol", 0.05, 500.0)

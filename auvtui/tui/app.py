@@ -366,7 +366,8 @@ class AuvApp(App):
             Setting("terms", "terms", "multi", ident.selected_terms, terms),
             Setting("share_threshold_pct", "share thr. %", "number", ident.share_threshold_pct),
             Setting("vif_threshold", "VIF threshold", "number", ident.vif_threshold),
-            Setting("savgol_window_s", "savgol win. s", "number", ident.savgol_window_s),
+            Setting("savgol_window_s", "savgol win. s", "number", ident.savgol_window_s,
+                    optional=True, help="blank: from the sample rate"),
             Setting("savgol_order", "savgol order", "integer", ident.savgol_order),
         ]
 
