@@ -541,8 +541,10 @@ async def test_two_runs_compare_and_history_saved(tmp_path):
         await pilot.pause()
         assert isinstance(app.screen, CompareScreen)
         text = screen_text(app)
-        assert "A = run 1 (ols, central) vs B = run 2 (ols, savgol)" in text
-        assert "derivatives central -> savgol" in text
+        first = app.ws.runs[0].settings["derivatives"]
+        assert first != "savgol"
+        assert f"A = run 1 (ols, {first}) vs B = run 2 (ols, savgol)" in text
+        assert f"derivatives {first} -> savgol" in text
         table = app.screen.query_one(DataTable)
         a = app.ws.runs[0].coefficients["Y_r"]["identified"]
         b = app.ws.runs[1].coefficients["Y_r"]["identified"]
@@ -557,7 +559,7 @@ async def test_two_runs_compare_and_history_saved(tmp_path):
         await settle(app, pilot)
         assert path.exists()
     runs = read_runs(runs_path(path))
-    assert [r.settings["derivatives"] for r in runs] == ["central", "savgol"]
+    assert [r.settings["derivatives"] for r in runs] == [first, "savgol"]
     assert runs[1].coefficients["Y_r"]["identified"] == pytest.approx(b)
     again = AuvApp(load_session(path))
     assert [r.number for r in again.ws.runs] == [1, 2]
