@@ -98,7 +98,8 @@ def quaternion_zyx(phi, theta, psi):
 
 
 def write_bag(path: Path, ros: int, *, duration: float = 8.0, t0_ns: int = 1_700_000_000_000_000_000,
-              latency_ns: int = 3_000_000, skip_imu: tuple[int, int] | None = None) -> Path:
+              latency_ns: int = 3_000_000, skip_imu: tuple[int, int] | None = None,
+              stamp_back_imu: int | None = None) -> Path:
     """A small bag as a vehicle logs one: IMU (sensor_msgs/Imu, 50 Hz, header stamps), DVL
     (geometry_msgs/TwistStamped, 10 Hz), fins (std_msgs/Float64MultiArray, 20 Hz, no header) and
     depth (std_msgs/Float64, 5 Hz). Signals (t in s from the first stamp):
@@ -139,8 +140,9 @@ def write_bag(path: Path, ros: int, *, duration: float = 8.0, t0_ns: int = 1_700
             continue
         t = k * 0.02
         ns = t0_ns + k * 20_000_000
+        stamp = ns - 50_000_000 if k == stamp_back_imu else ns     # a stamp before its predecessor's
         x, y, z, w = quaternion_zyx(0.05 * np.sin(t), 0.03 * np.cos(t), 0.5 * t + 0.2 * (1 - np.cos(0.5 * t)))
-        msg = Imu(header=header(ns, k), orientation=Q(x=x, y=y, z=z, w=w), orientation_covariance=cov,
+        msg = Imu(header=header(stamp, k), orientation=Q(x=x, y=y, z=z, w=w), orientation_covariance=cov,
                   angular_velocity=V3(x=0.05 * np.cos(t), y=-0.03 * np.sin(t), z=0.5 + 0.1 * np.sin(0.5 * t)),
                   angular_velocity_covariance=cov, linear_acceleration=V3(x=0.0, y=0.0, z=9.81),
                   linear_acceleration_covariance=cov)

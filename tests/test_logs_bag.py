@@ -133,3 +133,15 @@ def test_bag_empty_corrupt_and_rosbags_missing(tmp_path, bags, nps, monkeypatch)
     monkeypatch.setitem(sys.modules, "rosbags.highlevel", None)
     msg = _error(bags[1], vehicle=nps, columns=BAG_COLUMNS)
     assert "ROS bags need the rosbags package: pip install 'auvtui[ros]'" in msg
+
+
+def test_bag_stamps_going_backwards_name_the_message(tmp_path, nps):
+    bag = write_bag(tmp_path / "back.bag", 1, stamp_back_imu=120)
+    msg = _error(bag, vehicle=nps, columns=BAG_COLUMNS)
+    assert "goes backwards" in msg and "message 121 of /imu/data" in msg
+
+
+def test_ros2_storage_file_path_reads_the_bag_folder(bags, nps):
+    storage = next(bags[2].glob("*.db3"))
+    rec = read_log(storage, vehicle=nps, columns=BAG_COLUMNS).record
+    assert rec.n == 401
