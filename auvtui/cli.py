@@ -42,6 +42,10 @@ DIR/manifest.json, never through a symbolic link):
   validation/*.csv        time series of every validation maneuver, both models
   manifest.json           every file above with its size and SHA-256, written last
 
+auvtui --export-logs SESSION --out DIR writes every simulated maneuver of SESSION
+(with its measurement noise) as a canonical CSV log, plus DIR/session.yaml that
+reads them back as log entries.
+
 exit codes: 0 success, 1 run failed (e.g. divergence, disk full), 2 invalid input,
 130 interrupted (Ctrl-C), 143 SIGTERM, 129 SIGHUP (nothing half-written is left).
 """
@@ -64,6 +68,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--no-plots", action="store_true", help="leave the ASCII plots out of the report")
     p.add_argument("--quiet", action="store_true", help="no progress on stderr")
     p.add_argument("--list-examples", action="store_true", help="list the bundled example sessions")
+    p.add_argument("--export-logs", metavar="SESSION",
+                   help="write the session's simulated maneuvers (with their noise) as canonical CSV "
+                        "logs and a session.yaml reading them back, to --out DIR")
     p.add_argument("--version", action="version", version=f"auvtui {__version__}")
     return p
 
@@ -234,6 +241,39 @@ def run_batch(args: argparse.Namespace) -> int:
         _restore_signal_handlers(old_handlers)
 
 
+def run_export(args) -> int:
+    """``--export-logs SESSION --out DIR``: simulated maneuvers as canonical CSV logs."""
+    from .errors import AuvError, InputError
+    from .files import load_session
+    from .logexport import export_session_logs
+
+    try:
+        if args.session is not None or args.batch:
+            raise InputError("--export-logs takes the session itself and runs nothing else",
+                             field="--export-logs", allowed="auvtui --export-logs SESSION --out DIR")
+        if args.out is None:
+            raise InputError("no output folder", field="--out",
+                             allowed="auvtui --export-logs SESSION --out DIR")
+        session = load_session(args.export_logs)
+        done = export_session_logs(session, args.out, force=args.force)
+        if not args.quiet:
+            print(f"wrote {len(done.logs)} logs and {done.session_file} "
+                  f"(auvtui --batch {done.session_file} identifies from them)", file=sys.stderr)
+        return 0
+    except KeyboardInterrupt:
+        print("\nauvtui: interrupted", file=sys.stderr)
+        return 130
+    except InputError as exc:
+        _error(str(exc))
+        return 2
+    except AuvError as exc:
+        _error(str(exc))
+        return 1
+    except OSError as exc:
+        _error(f"{getattr(exc, 'filename', '') or ''}: {exc.strerror or exc}")
+        return 1
+
+
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     if args.list_examples:
@@ -243,6 +283,8 @@ def main(argv: list[str] | None = None) -> int:
             text = " ".join(load_session(name).description.split())
             print(f"{name:18s} {text if len(text) <= 90 else text[:89].rstrip() + '...'}")
         return 0
+    if args.export_logs is not None:
+        return run_export(args)
     if args.batch:
         return run_batch(args)
     if (args.out is not None or args.sensitivity or args.no_plots or args.force or args.quiet

@@ -173,15 +173,34 @@ def _rebased_vehicle(session: Session, folder: Path) -> str:
     return rel
 
 
-def save_session(session: Session, path: str | os.PathLike, *, os_errors: bool = False) -> Session:
-    """Write ``session`` to ``path`` atomically; returns the session as it now
-    lives in that file (vehicle path rebased, ``source`` and ``base_dir`` set),
-    which equals ``session``. A failed write is an InputError naming the file, or
-    with ``os_errors`` the OSError itself (naming the file: a full disk is no input error)."""
+def _rebased_logs(session: Session, entries: tuple, folder: Path) -> tuple:
+    """Log entries as written in a file in ``folder``: a relative ``file`` made relative to
+    ``folder`` (it was relative to the session's own folder); maneuvers unchanged."""
+    from dataclasses import replace
+
+    from .logentry import is_log
+
+    out = []
+    for m in entries:
+        if is_log(m) and not Path(m.file).expanduser().is_absolute() and session.base_dir is not None:
+            target = os.path.abspath(m.path(session.base_dir))
+            try:
+                rel = Path(os.path.relpath(target, os.path.abspath(folder))).as_posix()
+            except ValueError:  # another drive (Windows): keep it absolute
+                rel = target
+            m = replace(m, file=rel)
+        out.append(m)
+    return tuple(out)
+
+
+def session_text(session: Session, path: str | os.PathLike) -> tuple[Session, str]:
+    """The session as it would live in ``path`` (vehicle and log paths rebased, ``source``
+    and ``base_dir`` set) and the text of that file; writes nothing."""
     path = checks.expand_user(path, "path")
     folder = path.absolute().parent
     saved = session.replace(vehicle=_rebased_vehicle(session, folder), base_dir=folder,
-                            source=path)
+                            source=path, training=_rebased_logs(session, session.training, folder),
+                            validation=_rebased_logs(session, session.validation, folder))
     data = saved.to_dict()
     body = yaml.safe_dump(data, sort_keys=False, width=100, allow_unicode=True)
     if yaml.safe_load(body) != data:
@@ -192,7 +211,16 @@ def save_session(session: Session, path: str | os.PathLike, *, os_errors: bool =
             raise InputError("the session cannot be written faithfully as YAML",
                              source=str(path), field="name",
                              allowed="plain text in name and description")
-    text = "# auvtui session file, format version 1 (see the README, 'Session files').\n" + body
+    return saved, "# auvtui session file, format version 1 (see the README, 'Session files').\n" + body
+
+
+def save_session(session: Session, path: str | os.PathLike, *, os_errors: bool = False) -> Session:
+    """Write ``session`` to ``path`` atomically; returns the session as it now
+    lives in that file (vehicle path rebased, ``source`` and ``base_dir`` set),
+    which equals ``session``. A failed write is an InputError naming the file, or
+    with ``os_errors`` the OSError itself (naming the file: a full disk is no input error)."""
+    path = checks.expand_user(path, "path")
+    saved, text = session_text(session, path)
     try:
         atomic_write_text(path, text)
     except OSError as exc:

@@ -383,6 +383,7 @@ class CoefficientResult:
     # the outcome, one of VERDICTS: identified, not identifiable, not excited, fit failed,
     # implausible (only "identified" and "not identifiable" values enter the identified model)
     verdict: str = ""
+    reference_is_truth: bool = True   # False for measured data: the reference is only the prior
 
     @property
     def status(self) -> str:
@@ -411,6 +412,9 @@ class CoefficientResult:
 
     @property
     def error_pct(self) -> float | None:
+        """Error against the reference, only when the reference is the truth (simulated data)."""
+        if not self.reference_is_truth:
+            return None
         if self.identified is None or self.reference is None or self.reference == 0.0:
             return None
         return 100.0 * abs(self.identified - self.reference) / abs(self.reference)
@@ -526,12 +530,16 @@ def _term_names(options: IdentifyOptions, dof: str) -> tuple[str, ...]:
 def identify(results: Sequence, vehicle: Vehicle,
              options: IdentifyOptions = IdentifyOptions(), reference: Vehicle | None = None,
              progress: ProgressCallback | None = None,
-             cancel: threading.Event | None = None) -> Identification:
+             cancel: threading.Event | None = None,
+             reference_is_truth: bool | None = None) -> Identification:
     """Identify the coefficients of ``options.dofs`` from pooled training runs.
 
     ``vehicle`` supplies the known terms (mass, inertia, added mass, h);
     ``reference`` (default: ``vehicle``) supplies the reference values reported
-    next to the identified ones."""
+    next to the identified ones. ``results`` are Records (:class:`~auvtui.record.Record`) (or
+    SimResults); ``reference_is_truth`` (default: no result is a measured record) says
+    whether the reference is the truth the data came from, so that an error % means
+    something; for measured logs it is only the prior and no error % is given."""
     started = time.perf_counter()
     reference = vehicle if reference is None else reference
     if not results:
@@ -540,6 +548,9 @@ def identify(results: Sequence, vehicle: Vehicle,
         if name not in TERM_BY_NAME:
             raise InputError(f"unknown coefficient name {name!r}", field="identification.terms",
                              allowed=", ".join(TERM_BY_NAME))
+    if reference_is_truth is None:
+        reference_is_truth = not any(getattr(r, "is_measured", False) for r in results)
+    truth = bool(reference_is_truth)
     warnings: list[str] = []
     method = resolve_derivatives(options.derivatives, results)
     used = method
@@ -663,7 +674,7 @@ def identify(results: Sequence, vehicle: Vehicle,
                                             vif_k, excited_k, ok, reason, stderr=se,
                                             ci95=ci95(value, se) if se is not None and value is not None else None,
                                             uncertainty="equation-error" if se is not None else "",
-                                            verdict=verdict)
+                                            verdict=verdict, reference_is_truth=truth)
         dofs[dof] = DofResult(dof, names, cond, diag, bool(excited), note, dof_verdict)
     warnings += prior_mismatch_warnings(data, T, vehicle, options)
     emit(progress, "identify", 1.0, "identification done")

@@ -1,5 +1,12 @@
 """The whole experiment of a session: simulate training runs, identify, validate.
 
+One door for data: every training entry becomes Records (:class:`~auvtui.record.Record`) before
+identification sees it (a simulated maneuver through the simulator, the measurement model
+and :meth:`Record.from_sim`; a ``log`` entry through :func:`auvtui.logs.read_log`, one
+Record per gap-free segment). A simulated validation maneuver is flown by both models on
+the reference's command program; a validation log is replayed by the identified and the
+prior model on its own surge and deflections and compared with the measurement.
+
 Both front ends (``--batch`` and the TUI) call :func:`run_session` with the same
 ``progress(event)`` callback (:class:`~auvtui.progress.ProgressEvent`, the fraction
 of the whole run) and ``cancel`` event (a ``threading.Event``); it never imports Textual.
@@ -19,8 +26,11 @@ from .measurement import measure
 from .simulate import SimResult, simulate_many
 from .files import load_session_vehicle
 from .session import Session
-from .validate import ValidationResult, compare_models
+from .validate import ValidationResult, compare_models, validate_log
 from .vehicle import Vehicle
+from .logentry import LogEntry, is_log
+from .logs import LogData, LogSummary
+from .record import Record
 
 # share of the progress bar per stage
 _STAGES = {"simulate": (0.0, 0.25), "identify_only": (0.25, 0.7), "identify": (0.25, 0.4),
@@ -28,18 +38,40 @@ _STAGES = {"simulate": (0.0, 0.25), "identify_only": (0.25, 0.7), "identify": (0
 
 
 @dataclass
+class LogUse:
+    """One log entry of the session as it was read: where it is used and its summary."""
+
+    group: str                           # "training" or "validation"
+    index: int                           # position in that list of the session
+    entry: LogEntry
+    summary: LogSummary
+    segments: int
+
+    def to_dict(self) -> dict:
+        return {"group": self.group, "index": self.index, "label": self.entry.label(),
+                "segments": self.segments, **self.summary.to_dict()}
+
+
+@dataclass
 class PipelineResult:
     """Everything a run produced (what the report, the outputs and the TUI show)."""
 
     session: Session
-    vehicle: Vehicle                     # the reference vehicle
+    vehicle: Vehicle                     # the reference vehicle (the prior, for logs)
     identified_vehicle: Vehicle
-    training: list[SimResult]            # what identification saw (noisy if the session adds noise)
+    training: list[SimResult]            # simulated training runs as logged (noisy if measured)
     training_truth: list[SimResult]
     identification: Identification
     validation: list[ValidationResult]
     sensitivity: SensitivityResult | None = None
     timings: dict[str, float] = field(default_factory=dict)
+    records: list[Record] = field(default_factory=list)   # what identification saw, in order
+    logs: list[LogUse] = field(default_factory=list)      # the log entries read
+
+    @property
+    def measured(self) -> bool:
+        """True when identification used a measured log (the prior is no truth)."""
+        return any(u.group == "training" for u in self.logs)
 
 
 def _stage(progress: ProgressCallback | None, name: str) -> ProgressCallback | None:
@@ -80,29 +112,43 @@ def _run(session: Session, progress: ProgressCallback | None, cancel: threading.
     speed, dt = session.speed, session.dt
     t0 = time.perf_counter()
     p = _stage(progress, "simulate")
-    emit(p, "simulate", 0.0, f"simulating {len(session.training)} training maneuvers")
-    truth = simulate_many([(vehicle, m, speed) for m in session.training], dt=dt, progress=p,
-                          cancel=cancel)
+    simulated = [m for m in session.training if not is_log(m)]
+    n_logs = len(session.training) - len(simulated)
+    emit(p, "simulate", 0.0, f"simulating {len(simulated)} training maneuvers"
+         + (f", reading {n_logs} logs" if n_logs else ""))
+    truth = simulate_many([(vehicle, m, speed) for m in simulated], dt=dt, progress=p,
+                          cancel=cancel) if simulated else []
     model = session.measurement
     training = [measure(r, model, seed=session.seed + k) if model.active else r
                 for k, r in enumerate(truth)]
+    records: list[Record] = []
+    logs: list[LogUse] = []
+    runs = iter(training)
+    for k, entry in enumerate(session.training):
+        if is_log(entry):
+            data = _read_log(session, entry, "training", k, vehicle)
+            records.extend(data.records)
+            logs.append(LogUse("training", k, entry, data.summary, len(data.records)))
+        else:
+            records.append(Record.from_sim(next(runs)))
     timings["simulate"] = time.perf_counter() - t0
     _check(cancel)
 
     t0 = time.perf_counter()
     refining = session.identification.refine == "output-error"
-    result = identify(training, vehicle, session.identification,
+    result = identify(records, vehicle, session.identification,
                       progress=_stage(progress, "identify" if refining else "identify_only"),
-                      cancel=cancel)
+                      cancel=cancel, reference_is_truth=not n_logs)
     timings["identify"] = time.perf_counter() - t0
     _check(cancel)
     if refining:
-        from .record import Record
         from .refine import refine_identification
 
         t0 = time.perf_counter()
-        records = [r if isinstance(r, Record) else Record.from_sim(r) for r in training]
-        sigmas = {c: s for c, s in model.sigmas.items() if s > 0} if model.active else None
+        # the session's measurement model describes its simulated runs, not the logs: with
+        # logs the noise levels are estimated from the data
+        sigmas = {c: s for c, s in model.sigmas.items() if s > 0} \
+            if model.active and not n_logs else None
         result = refine_identification(result, records, vehicle, sigmas,
                                        progress=_stage(progress, "refine"), cancel=cancel,
                                        monte_carlo_n=monte_carlo, seed=session.seed + 1000)
@@ -112,19 +158,42 @@ def _run(session: Session, progress: ProgressCallback | None, cancel: threading.
 
     t0 = time.perf_counter()
     p = _stage(progress, "validate")
-    emit(p, "validate", 0.0, f"validating on {len(session.validation)} maneuvers")
-    checks = compare_models(vehicle, identified, session.validation, speed, dt, progress=p,
-                            cancel=cancel) if session.validation else []
+    emit(p, "validate", 0.0, f"validating on {len(session.validation)} entries")
+    sim_val = [m for m in session.validation if not is_log(m)]
+    sim_checks = iter(compare_models(vehicle, identified, sim_val, speed, dt, progress=p,
+                                     cancel=cancel) if sim_val else [])
+    checks: list[ValidationResult] = []
+    for k, entry in enumerate(session.validation):
+        if is_log(entry):
+            _check(cancel)
+            data = _read_log(session, entry, "validation", k, vehicle)
+            logs.append(LogUse("validation", k, entry, data.summary, len(data.records)))
+            checks.extend(validate_log(vehicle, identified, rec) for rec in data.records)
+        else:
+            checks.append(next(sim_checks))
     timings["validate"] = time.perf_counter() - t0
 
     sens = None
-    if with_sensitivity:
+    maneuvers = [m for m in session.maneuvers if not is_log(m)]
+    if with_sensitivity and maneuvers:
         _check(cancel)
         t0 = time.perf_counter()
         p = _stage(progress, "sensitivity")
-        maneuvers = list(session.training) + list(session.validation)
         sens = sensitivity(vehicle, maneuvers, speed, dt, names=session.identification.selected_terms,
                            progress=p, cancel=cancel)
         timings["sensitivity"] = time.perf_counter() - t0
     emit(progress, "done", 1.0, "done")
-    return PipelineResult(session, vehicle, identified, training, truth, result, checks, sens, timings)
+    return PipelineResult(session, vehicle, identified, training, truth, result, checks, sens, timings,
+                          records, logs)
+
+
+def _read_log(session: Session, entry: LogEntry, group: str, k: int, vehicle: Vehicle) -> LogData:
+    """Read a log entry; an error about the entry itself (not the log file) names the session
+    file and the entry."""
+    try:
+        return entry.read(session.base_dir, vehicle)
+    except InputError as exc:
+        if exc.source is None:
+            raise exc.with_context(source=str(session.source) if session.source else None,
+                                   field_prefix=f"{group}[{k}]") from None
+        raise

@@ -132,14 +132,14 @@ class Record:
 
     @classmethod
     def from_sim(cls, result: "SimResult") -> "Record":
-        """A simulated run as a Record: constant surge, the true accelerations, the
+        """A simulated run as a Record: its surge (constant, or as measured), its accelerations, the
         commands and the maneuver kept (validation's ITTC figures need them)."""
         X = result.states
         meta: dict[str, Any] = {}
         if result.noise:
             meta["noise"] = dict(result.noise)
         return cls(label=result.label, t=result.t, dt=result.dt,
-                   u=np.full(len(result.t), float(result.speed)), states=X[:, :len(RECORD_STATES)],
+                   u=np.array(result["u"], dtype=float), states=X[:, :len(RECORD_STATES)],
                    deflections=X[:, len(RECORD_STATES):len(RECORD_STATES) + 3], L=result.L,
                    vehicle=result.vehicle, accelerations=result.accelerations,
                    commands=result.commands, maneuver=result.maneuver, meta=meta)

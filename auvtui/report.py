@@ -21,6 +21,7 @@ from .pipeline import PipelineResult
 from .simulate import SimResult
 
 FIT_COLUMNS = ("psi", "r", "v", "p", "track")
+LOG_FIT_COLUMNS = ("psi", "r", "v", "p", "theta", "w", "track")
 
 
 def _fmt(x, spec: str = ".4g", none: str = "-") -> str:
@@ -108,7 +109,8 @@ def text_report(res: PipelineResult, plots: bool = True, width: int = 100) -> st
                  f"{ident.n_samples} samples per equation")
     parts.append("training: " + ", ".join(m.label() for m in s.training))
     if s.measurement.active:
-        parts.append("measurement: " + s.measurement.describe())
+        parts.append("measurement: " + s.measurement.describe()
+                     + (" (simulated maneuvers only)" if res.logs else ""))
     if ident.derivatives_used and ident.derivatives_used != opts.derivatives:
         parts.append(f"derivatives {opts.derivatives}: {ident.derivatives_used}")
     if ident.despiked is not None:
@@ -119,10 +121,21 @@ def text_report(res: PipelineResult, plots: bool = True, width: int = 100) -> st
                      + (f" ({where})" if where else ""))
     for text in ident.warnings:
         parts.append(f"warning: {text}")
+    if res.logs:
+        parts.append("")
+        parts.append("Logs read")
+        for use in res.logs:
+            parts.append(f"{use.group}[{use.index}] {use.entry.label()}:")
+            parts.extend("  " + line for line in use.summary.lines())
     parts.append("")
-    parts.append("Identified coefficients (prime x 1e5; error % = 100 |id - ref| / |ref|; share = "
-                 "RMS force share of the term)")
-    headers = ["coef", "regressor", "reference", "identified", "stderr", "95 % interval", "error %",
+    if res.measured:
+        parts.append(f"Identified coefficients (prime x 1e5; prior = {res.vehicle.name}, the starting "
+                     "model, not a truth: no error %; share = RMS force share of the term)")
+    else:
+        parts.append("Identified coefficients (prime x 1e5; error % = 100 |id - ref| / |ref|; share = "
+                     "RMS force share of the term)")
+    headers = ["coef", "regressor", "prior" if res.measured else "reference", "identified", "stderr",
+               "95 % interval", "error %",
                "share %", "VIF"]
     if res.sensitivity:
         headers.append("rank")
@@ -153,29 +166,47 @@ def text_report(res: PipelineResult, plots: bool = True, width: int = 100) -> st
                  f"non-zero ones: {_fmt(summary['worst_error_pct'], '.3g')} % "
                  f"({summary['worst_name'] or '-'})")
     parts.append(outcome_line(res))
-    if res.validation:
+    simulated = [v for v in res.validation if not v.measured]
+    measured = [v for v in res.validation if v.measured]
+    if simulated:
         parts.append("")
         parts.append("Validation fit % (NRMSE, 100 = identical to the reference model)")
         vrows = []
-        for v in res.validation:
+        for v in simulated:
             if v.error:
                 vrows.append([v.maneuver] + ["-"] * len(FIT_COLUMNS) + [v.error])
             else:
                 vrows.append([v.maneuver] + [_fmt(v.fit_pct.get(k), ".3f") for k in FIT_COLUMNS] + [""])
         parts.append(_table(["maneuver", *FIT_COLUMNS, "note"], vrows, "l" + "r" * len(FIT_COLUMNS) + "l"))
-        for v in res.validation:
-            if not v.ittc_reference:
+    if measured:
+        parts.append("")
+        parts.append("Validation against measured logs: fit % (NRMSE, 100 = the measurement) of the "
+                     f"identified model and of the prior ({res.vehicle.name}), both flown on the log's "
+                     "own surge and deflections from its initial state")
+        cols = LOG_FIT_COLUMNS
+        vrows = []
+        for v in measured:
+            for who, fits, err in (("identified", v.fit_pct, v.error), ("prior", v.fit_prior_pct,
+                                                                           v.prior_error)):
+                name = v.maneuver if who == "identified" else ""
+                if err:
+                    vrows.append([name, who] + ["-"] * len(cols) + [err])
+                else:
+                    vrows.append([name, who] + [_fmt(fits.get(k), ".2f") for k in cols] + [""])
+        parts.append(_table(["log", "model", *cols, "note"], vrows, "ll" + "r" * len(cols) + "l"))
+    for v in simulated:
+        if not v.ittc_reference:
+            continue
+        parts.append("")
+        parts.append(f"ITTC figures: {v.maneuver}")
+        irows = []
+        for key, ref in v.ittc_reference.items():
+            if key in ("notes", "executes", "side", "L", "switch_deg"):
                 continue
-            parts.append("")
-            parts.append(f"ITTC figures: {v.maneuver}")
-            irows = []
-            for key, ref in v.ittc_reference.items():
-                if key in ("notes", "executes", "side", "L", "switch_deg"):
-                    continue
-                other = v.ittc_identified.get(key) if v.ittc_identified else None
-                diff = (other - ref) if isinstance(ref, (int, float)) and isinstance(other, (int, float)) else None
-                irows.append([key, _fmt(ref, ".4g"), _fmt(other, ".4g"), _fmt(diff, ".3g")])
-            parts.append(_table(["figure", "reference", "identified", "difference"], irows))
+            other = v.ittc_identified.get(key) if v.ittc_identified else None
+            diff = (other - ref) if isinstance(ref, (int, float)) and isinstance(other, (int, float)) else None
+            irows.append([key, _fmt(ref, ".4g"), _fmt(other, ".4g"), _fmt(diff, ".3g")])
+        parts.append(_table(["figure", "reference", "identified", "difference"], irows))
     if res.sensitivity:
         sens = res.sensitivity
         parts.append("")
@@ -194,7 +225,8 @@ def text_report(res: PipelineResult, plots: bool = True, width: int = 100) -> st
             if v.identified is None:
                 continue
             parts.append("")
-            parts.append(track_plot(v.reference, v.identified, width=width))
+            if not (v.measured and not (v.reference.has("x") and v.reference.has("y"))):
+                parts.append(track_plot(v.reference, v.identified, width=width))
             parts.append(time_plot(v.reference, v.identified, width=width))
     return "\n".join(parts) + "\n"
 
@@ -313,6 +345,11 @@ def results_dict(res: PipelineResult) -> dict:
                    "fallback": diag.fallback if diag else None}
     validation = []
     for v in res.validation:
+        if v.measured:
+            validation.append({"log": v.maneuver, "measured": True, "fit_pct": dict(v.fit_pct),
+                               "fit_prior_pct": dict(v.fit_prior_pct), "error": v.error,
+                               "prior_error": v.prior_error})
+            continue
         validation.append({"maneuver": v.maneuver, "fit_pct": dict(v.fit_pct),
                            "ittc": {"reference": v.ittc_reference, "identified": v.ittc_identified},
                            "error": v.error})
@@ -340,6 +377,10 @@ def results_dict(res: PipelineResult) -> dict:
         if ref.monte_carlo:
             refinement["monte_carlo"] = dict(ref.monte_carlo)
         out["refinement"] = refinement
+    if res.logs:
+        out["prior"] = res.vehicle.name
+        out["reference_is_truth"] = not res.measured
+        out["logs"] = [use.to_dict() for use in res.logs]
     if res.sensitivity:
         out["sensitivity"] = {
             "change_pct": res.sensitivity.change_pct,
@@ -369,25 +410,44 @@ def _slug(text: str) -> str:
     return keep
 
 
-def csv_names(training: Iterable[str], validation: Iterable[str]) -> dict[str, list[str]]:
-    """The CSV file names --out writes for maneuvers of these labels: training
-    names, and per validation maneuver its reference and identified names."""
-    names = {"training": [f"training/{k + 1:02d}-{_slug(t)}.csv" for k, t in enumerate(training)],
-             "validation": []}
-    for k, label in enumerate(validation):
+def csv_names(training: Iterable[str], validation: Iterable[str],
+              measured: Iterable[bool] | None = None) -> dict[str, list]:
+    """The CSV file names --out writes for runs of these labels: the training names
+    (simulated runs), and per validation entry its names: reference and identified for a
+    simulated maneuver; measured, identified and prior for a log (``measured``)."""
+    names: dict[str, list] = {"training": [f"training/{k + 1:02d}-{_slug(t)}.csv"
+                                           for k, t in enumerate(training)], "validation": []}
+    validation = list(validation)
+    flags = list(measured) if measured is not None else [False] * len(validation)
+    for k, (label, is_measured) in enumerate(zip(validation, flags)):
         base = f"validation/{k + 1:02d}-{_slug(label)}"
-        names["validation"] += [f"{base}-reference.csv", f"{base}-identified.csv"]
+        if is_measured:
+            names["validation"].append([f"{base}-measured.csv", f"{base}-identified.csv",
+                                        f"{base}-prior.csv"])
+        else:
+            names["validation"].append([f"{base}-reference.csv", f"{base}-identified.csv"])
     return names
 
 
 def output_names(session) -> list[str]:
-    """Every file name --out will write for ``session`` (known before the run)."""
-    csv = csv_names([m.label() for m in session.training], [m.label() for m in session.validation])
+    """Every file name --out will write for ``session`` (known before the run; a log split
+    into segments gives one set of names per segment)."""
+    from .logentry import is_log
+
+    csv = csv_names([m.label() for m in session.training if not is_log(m)],
+                    [m.label() for m in session.validation],
+                    [is_log(m) for m in session.validation])
     return ["results.yaml", "identified-model.yaml", "report.txt", "session.yaml",
-            *csv["training"], *csv["validation"]]
+            *csv["training"], *(n for names in csv["validation"] for n in names)]
 
 
-def write_csv(path: Path, result: SimResult) -> None:
+def write_csv(path: Path, result) -> None:
+    """A SimResult's channels, or a Record as canonical CSV (:mod:`auvtui.logexport`)."""
+    if not hasattr(result, "to_columns"):
+        from .logexport import write_log_csv
+
+        write_log_csv(path, result)
+        return
     cols = result.to_columns()
     names = list(cols)
     data = np.column_stack([cols[n] for n in names])
@@ -420,11 +480,15 @@ def output_files(res: PipelineResult, report_text: str) -> dict[str, str | objec
     files["identified-model.yaml"] = ("# Identified vehicle written by auvtui (prime units)\n"
                                       + yaml.safe_dump(doc, sort_keys=False, width=100))
     files["report.txt"] = report_text
-    csv = csv_names([r.label for r in res.training], [v.maneuver for v in res.validation])
+    csv = csv_names([r.label for r in res.training], [v.maneuver for v in res.validation],
+                    [v.measured for v in res.validation])
     for name, r in zip(csv["training"], res.training):
         files[name] = r
     for k, v in enumerate(res.validation):
-        files[csv["validation"][2 * k]] = v.reference
+        names = csv["validation"][k]
+        files[names[0]] = v.reference
         if v.identified is not None:
-            files[csv["validation"][2 * k + 1]] = v.identified
+            files[names[1]] = v.identified
+        if v.prior is not None:
+            files[names[2]] = v.prior
     return files

@@ -14,8 +14,9 @@ every other key optional, unknown keys at any level are errors)::
     seed: 0                     # noise seed
     measurement: {...}          # what the sensors log (see auvtui.measurement); the old
                                 # top-level ``noise: {channel: std}`` is still read
-    training: [...]             # maneuvers (``type:`` key), at least one
-    validation: [...]           # maneuvers, may be empty
+    training: [...]             # maneuvers (``type:`` key) or logs (``type: log``,
+                                # see auvtui.logentry), at least one
+    validation: [...]           # maneuvers or logs, may be empty
     identification: {...}       # see IdentificationSettings
 
 Every problem raises :class:`~auvtui.errors.InputError` whose text is one line:
@@ -39,6 +40,7 @@ from .errors import InputError
 from .vehicle import Vehicle
 from .identify import DERIVATIVE_METHODS, DESPIKE_MODES, IdentifyOptions, savgol_window_samples
 from .solvers import SOLVERS
+from .logentry import LogEntry, is_log
 from .maneuvers import (MANEUVER_TYPES, Maneuver, TurningCircle, Zigzag, maneuver_from_dict,
                         maneuver_static_check)
 from .measurement import CHANNELS as NOISE_CHANNELS
@@ -240,8 +242,8 @@ class Session:
     noise: Mapping[str, float] = field(default_factory=dict)   # old form: folded into measurement
     measurement: MeasurementModel = field(default_factory=MeasurementModel)
     coefficient_overrides: Mapping[str, float] = field(default_factory=dict)
-    training: tuple[Maneuver, ...] = field(default_factory=_default_training)
-    validation: tuple[Maneuver, ...] = field(default_factory=_default_validation)
+    training: tuple[Maneuver | LogEntry, ...] = field(default_factory=_default_training)
+    validation: tuple[Maneuver | LogEntry, ...] = field(default_factory=_default_validation)
     identification: IdentificationSettings = field(default_factory=IdentificationSettings)
     base_dir: Path | None = field(default=None, compare=False)
     source: Path | None = field(default=None, compare=False)
@@ -329,9 +331,11 @@ class Session:
             items = tuple(items)
             for k, m in enumerate(items):
                 where = f"{group}[{k}]"
+                if isinstance(m, LogEntry):
+                    continue  # checked when it was made; the file is checked with the vehicle
                 if not isinstance(m, Maneuver):
                     raise InputError(f"expected a maneuver, got {checks.describe(m)}", field=where,
-                                     allowed=", ".join(MANEUVER_TYPES))
+                                     allowed=", ".join(MANEUVER_TYPES) + ", log")
                 try:
                     _check_maneuver_types(m)
                     maneuver_static_check(m)
@@ -364,9 +368,14 @@ class Session:
         return self.measurement.interval(self.dt)
 
     @property
-    def maneuvers(self) -> tuple[Maneuver, ...]:
-        """Training then validation maneuvers."""
+    def maneuvers(self) -> tuple[Maneuver | LogEntry, ...]:
+        """Training then validation entries (simulated maneuvers and logs)."""
         return self.training + self.validation
+
+    @property
+    def has_logs(self) -> bool:
+        """True when a training or validation entry is a measured log."""
+        return any(is_log(m) for m in self.maneuvers)
 
     def check_maneuvers(self, vehicle: Vehicle) -> Vehicle:
         """Check every maneuver against ``vehicle`` (its surfaces and limits) and its
@@ -377,6 +386,12 @@ class Session:
         for group in ("training", "validation"):
             for k, m in enumerate(getattr(self, group)):
                 where = f"{group}[{k}]"
+                if is_log(m):
+                    try:
+                        m.check_file(self.base_dir)
+                    except InputError as exc:
+                        raise exc.with_context(source=source, field_prefix=where) from None
+                    continue
                 try:
                     m.check_limits(vehicle)
                 except InputError as exc:
@@ -508,10 +523,13 @@ def session_from_dict(data: Any, *, base_dir: Path | None = None,
             items = []
         if not isinstance(items, list):
             raise InputError(f"expected a list of maneuvers, got {checks.describe(items)}", field=group,
-                             allowed="a list of maneuvers (type: " + ", ".join(MANEUVER_TYPES) + ")")
-        maneuvers = []
+                             allowed="a list of maneuvers (type: " + ", ".join(MANEUVER_TYPES) + ", log)")
+        maneuvers: list[Maneuver | LogEntry] = []
         for k, item in enumerate(items):
             try:
+                if isinstance(item, Mapping) and item.get("type") == "log":
+                    maneuvers.append(LogEntry.from_dict(item))
+                    continue
                 m = maneuver_from_dict(item)
                 _check_maneuver_types(m)
             except InputError as exc:
