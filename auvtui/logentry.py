@@ -26,7 +26,7 @@ from __future__ import annotations
 import math
 import os
 from collections.abc import Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any, ClassVar
 
@@ -37,10 +37,14 @@ _KEYS = ("type", "file", "format", "columns", "units", "scale", "start_s", "end_
          "variable", "label")
 
 
-@dataclass(frozen=True, kw_only=True, eq=True)
+@dataclass(frozen=True, kw_only=True, eq=False)
 class LogEntry:
     """A measured log in a session (the ``type: log`` entry). ``name`` is the label
-    (``label:`` in the file); :meth:`label` answers like a maneuver's."""
+    (``label:`` in the file); :meth:`label` answers like a maneuver's.
+
+    ``resolved`` is the absolute file a session resolved ``file`` to (set by the session):
+    entries are equal when they read the same file the same way, so a session saved
+    elsewhere (its log paths rewritten) still equals the original."""
 
     type: ClassVar[str] = "log"
     is_log: ClassVar[bool] = True
@@ -54,6 +58,7 @@ class LogEntry:
     dt: float | None = None
     variable: str | None = None
     name: str | None = None
+    resolved: str | None = field(default=None, repr=False)
 
     def __post_init__(self) -> None:
         set_ = lambda k, v: object.__setattr__(self, k, v)  # noqa: E731 - frozen dataclass
@@ -95,6 +100,23 @@ class LogEntry:
             set_("dt", checks.number(self.dt, "dt", lo=1e-4, hi=0.2,
                                      allowed="a grid step of 0.0001 to 0.2 s (or leave it out: "
                                      "the log's median interval)"))
+
+    def _identity(self) -> tuple:
+        return (self.resolved or self.file, self.format, tuple(sorted(self.columns.items())),
+                tuple(sorted(self.units.items())), tuple(sorted(self.scale.items())), self.start_s,
+                self.end_s, self.dt, self.variable, self.name)
+
+    def __eq__(self, other: object) -> bool:
+        return isinstance(other, LogEntry) and self._identity() == other._identity()
+
+    def __hash__(self) -> int:
+        return hash(self._identity())
+
+    def resolved_in(self, base_dir: Path | None) -> LogEntry:
+        """This entry with ``resolved`` set for a session in ``base_dir``."""
+        key = os.path.normpath(os.path.abspath(self.path(base_dir))) if base_dir is not None \
+            or Path(self.file).expanduser().is_absolute() else None
+        return replace(self, resolved=key)
 
     # ---- like a maneuver -------------------------------------------------------------
     def label(self) -> str:

@@ -16,6 +16,7 @@ session equals identifying from the simulated runs.
 from __future__ import annotations
 
 import os
+from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -49,22 +50,25 @@ def log_columns(record: Any) -> dict[str, np.ndarray]:
     return out
 
 
-def log_csv_text(record: Any, digits: int = 17, header: str | None = None) -> str:
-    """The canonical CSV of ``record``: ``digits`` significant digits (17 = exact)."""
+def log_csv_text(record: Any, digits: int = 17, header: str | None = None,
+                 decimals: Mapping[str, int] | None = None) -> str:
+    """The canonical CSV of ``record``: ``digits`` significant digits (17 = exact), or for
+    the channels in ``decimals`` that many digits after the point (compact logs)."""
     cols = log_columns(record)
     names = list(cols)
     data = np.column_stack([cols[n] for n in names])
-    fmt = f"%.{int(digits)}g"
+    decimals = decimals or {}
+    fmts = [f"%.{int(decimals[n])}f" if n in decimals else f"%.{int(digits)}g" for n in names]
     lines = [f"# {line}" for line in (header or "").splitlines()]
     lines.append(",".join(names))
-    body = "\n".join(",".join(fmt % x for x in row) for row in data)
+    body = "\n".join(",".join(f % x for f, x in zip(fmts, row)) for row in data)
     return "\n".join(lines) + "\n" + body + "\n"
 
 
 def write_log_csv(path: str | os.PathLike, record: Any, digits: int = 17,
-                  header: str | None = None) -> None:
+                  header: str | None = None, decimals: Mapping[str, int] | None = None) -> None:
     """Write ``record`` as a canonical CSV log (atomically)."""
-    atomic_write_text(Path(path), log_csv_text(record, digits, header))
+    atomic_write_text(Path(path), log_csv_text(record, digits, header, decimals))
 
 
 def _slug(text: str) -> str:

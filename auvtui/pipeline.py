@@ -49,7 +49,7 @@ class LogUse:
 
     def to_dict(self) -> dict:
         return {"group": self.group, "index": self.index, "label": self.entry.label(),
-                "segments": self.segments, **self.summary.to_dict()}
+                **self.summary.to_dict()}
 
 
 @dataclass
@@ -115,7 +115,7 @@ def _run(session: Session, progress: ProgressCallback | None, cancel: threading.
     simulated = [m for m in session.training if not is_log(m)]
     n_logs = len(session.training) - len(simulated)
     emit(p, "simulate", 0.0, f"simulating {len(simulated)} training maneuvers"
-         + (f", reading {n_logs} logs" if n_logs else ""))
+         + (f", reading {n_logs} log(s)" if n_logs else ""))
     truth = simulate_many([(vehicle, m, speed) for m in simulated], dt=dt, progress=p,
                           cancel=cancel) if simulated else []
     model = session.measurement
@@ -158,7 +158,9 @@ def _run(session: Session, progress: ProgressCallback | None, cancel: threading.
 
     t0 = time.perf_counter()
     p = _stage(progress, "validate")
-    emit(p, "validate", 0.0, f"validating on {len(session.validation)} entries")
+    n_val_logs = sum(is_log(m) for m in session.validation)
+    emit(p, "validate", 0.0, f"validating on {len(session.validation)} maneuvers"
+         + (f" ({n_val_logs} of them logs)" if n_val_logs else ""))
     sim_val = [m for m in session.validation if not is_log(m)]
     sim_checks = iter(compare_models(vehicle, identified, sim_val, speed, dt, progress=p,
                                      cancel=cancel) if sim_val else [])

@@ -332,7 +332,9 @@ class Session:
             for k, m in enumerate(items):
                 where = f"{group}[{k}]"
                 if isinstance(m, LogEntry):
-                    continue  # checked when it was made; the file is checked with the vehicle
+                    # checked when it was made; the file is checked with the vehicle
+                    items = items[:k] + (m.resolved_in(self.base_dir),) + items[k + 1:]
+                    continue
                 if not isinstance(m, Maneuver):
                     raise InputError(f"expected a maneuver, got {checks.describe(m)}", field=where,
                                      allowed=", ".join(MANEUVER_TYPES) + ", log")

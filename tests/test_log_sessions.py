@@ -208,3 +208,42 @@ def test_canonical_csv_header_and_exact_digits(nps, U6):
     row = np.array([float(x) for x in lines[-1].split(",")])
     assert row[0] == rec.t[-1] and row[9] == rec["psi"][-1] and row[20] == rec["r_dot"][-1]
     assert math.isclose(row[1], U6, rel_tol=0, abs_tol=0)
+
+
+# ---- the trial-logs example -------------------------------------------------------------------
+
+def test_trial_logs_example_identifies_a_foreign_vehicle(tmp_path):
+    out = tmp_path / "out"
+    assert main(["--batch", "trial-logs", "--out", str(out), "--quiet", "--no-plots"]) == 0
+    res = yaml.safe_load((out / "results.yaml").read_text())
+    assert res["prior"] == "npsauv2" and not res["reference_is_truth"]
+    logs = res["logs"]
+    assert len(logs) == 7 and all(lg["rate_hz"] == pytest.approx(20.0) for lg in logs)
+    assert all(len(lg["segments"]) == 1 and lg["surge"]["min"] < lg["surge"]["max"] for lg in logs)
+    val = res["validation"]
+    assert len(val) == 3
+    for v in val:
+        assert v["measured"] and v["fit_pct"]["psi"] >= 95.0 and v["fit_pct"]["r"] >= 95.0, v
+        assert v["fit_prior_pct"]["psi"] < v["fit_pct"]["psi"] - 20  # the prior is far off
+    # the trial vehicle's changes (kept only in tools/make_trial_logs.py) are found
+    c = res["coefficients"]
+    for name, truth in (("N_r", -0.012), ("N_dr", -0.01625), ("Y_v", -0.13)):
+        assert c[name]["identified"] == pytest.approx(truth, rel=0.1), name
+    shipped = [p for p in load_session("trial-logs").base_dir.joinpath("trial-logs").iterdir()]
+    assert sum(p.stat().st_size for p in shipped) < 1_000_000
+
+
+def test_trial_logs_are_what_the_generator_makes(tmp_path):
+    import importlib.util
+    from pathlib import Path
+
+    script = Path(__file__).resolve().parent.parent / "tools" / "make_trial_logs.py"
+    spec = importlib.util.spec_from_file_location("make_trial_logs", script)
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    assert mod.main(["--out", str(tmp_path)]) == 0
+    shipped = load_session("trial-logs")
+    for entry in shipped.maneuvers:
+        made = tmp_path / entry.file
+        assert made.read_bytes() == entry.path(shipped.base_dir).read_bytes(), entry.file
+    assert (tmp_path / "trial-logs.yaml").read_text() == Path(shipped.source).read_text()

@@ -16,6 +16,7 @@ from hypothesis import strategies as st
 from auvtui.dynamics import DOFS, TERMS
 from auvtui.errors import InputError, shown_field
 from auvtui.maneuvers import MultiStep, Schedule, StraightRun, TurningCircle, VerticalZigzag, Zigzag
+from auvtui.logentry import is_log
 from auvtui.files import (example_path, list_examples, load_session, load_session_vehicle,
                           load_vehicle, models_dir, save_session)
 from auvtui.session import (DERIVATIVE_METHODS, SOLVERS, IdentificationSettings, Session,
@@ -79,6 +80,9 @@ def test_every_example_loads_and_validates(name):
     assert s.training
     vehicle = s.check_maneuvers(load_session_vehicle(s))
     for m in s.maneuvers:
+        if is_log(m):  # a measured log: its file ships with the example
+            assert m.path(s.base_dir).is_file()
+            continue
         assert 60 <= m.duration_s <= 120
         m.program(vehicle)
 
@@ -321,6 +325,17 @@ def test_missing_keys_take_the_defaults(tmp_path):
 # saving
 # ---------------------------------------------------------------------------
 
+def _comparable(session):
+    """to_dict with each log entry's file as the absolute file it reads (a saved copy
+    rewrites relative log paths, like vehicle paths)."""
+    d = session.to_dict()
+    for group in ("training", "validation"):
+        for entry, m in zip(d[group], getattr(session, group)):
+            if is_log(m):
+                entry["file"] = m.resolved
+    return d
+
+
 @pytest.mark.parametrize("name", list_examples())
 def test_every_example_round_trips(tmp_path, name):
     s = load_session(name)
@@ -331,7 +346,7 @@ def test_every_example_round_trips(tmp_path, name):
     assert text.startswith("# ")
     again = load_session(path)
     assert again == s
-    assert again.to_dict() == s.to_dict()
+    assert _comparable(again) == _comparable(s)
     save_session(again, tmp_path / "second.yaml")
     assert (tmp_path / "second.yaml").read_text() == text
 
