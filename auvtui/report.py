@@ -17,6 +17,7 @@ import yaml
 
 from .dynamics import DOF_NAMES
 from .fileio import atomic_write_text
+from .logentry import is_log
 from .pipeline import PipelineResult
 from .simulate import SimResult
 
@@ -104,8 +105,12 @@ def text_report(res: PipelineResult, plots: bool = True, width: int = 100) -> st
     opts = ident.options
     parts = []
     parts.append(f"auvtui report: {s.name}")
-    parts.append(f"vehicle {res.vehicle.name} (L = {res.vehicle.L:g} m), speed {s.speed:.4g} m/s, "
-                 f"dt {s.dt:g} s, derivatives {opts.derivatives}, solver {opts.solver}, "
+    if res.logs and all(is_log(m) for m in s.maneuvers):
+        head = f"vehicle {res.vehicle.name} (the prior, L = {res.vehicle.L:g} m), measured logs only"
+    else:
+        head = (f"vehicle {res.vehicle.name} (L = {res.vehicle.L:g} m), speed {s.speed:.4g} m/s, "
+                f"dt {s.dt:g} s")
+    parts.append(f"{head}, derivatives {opts.derivatives}, solver {opts.solver}, "
                  f"{ident.n_samples} samples per equation")
     parts.append("training: " + ", ".join(m.label() for m in s.training))
     if s.measurement.active:
