@@ -127,8 +127,17 @@ def export_files(session, out: str | os.PathLike, progress=None, cancel=None) ->
             files[name] = log_csv_text(rec, header=header)
             entries[group].append(LogEntry(file=name, format="csv", dt=float(rec.dt),
                                            name=m.label()))
+    ident = session.identification
+    if not model.is_noisy:
+        # noise-free runs: 'auto' resolved to central differences and no despiking for the
+        # simulated runs; a log is measured data, for which 'auto' would smooth: pin the choice
+        # so that the logs identify exactly as the runs did
+        if ident.derivatives == "auto":
+            ident = ident.replace(derivatives="central")
+        if ident.despike == "auto":
+            ident = ident.replace(despike="off")
     exported = session.replace(
-        name=f"{session.name}-logs",
+        name=f"{session.name}-logs", identification=ident,
         description=(f"The maneuvers of session {session.name!r} as canonical CSV logs written by "
                      f"auvtui --export-logs (measurement "
                      f"{model.describe() if model.active else 'none'}, in the logs)."),

@@ -97,7 +97,7 @@ def _identified(res):
             if c.identified is not None}
 
 
-@pytest.mark.parametrize("derivatives", ["central", "measured"])
+@pytest.mark.parametrize("derivatives", ["auto", "central", "measured"])
 def test_round_trip_exported_logs_identify_like_the_simulated_runs(tmp_path, derivatives):
     sim = small_session(tmp_path, identification=small_session(tmp_path).identification.replace(
         derivatives=derivatives, solver="ols"))
