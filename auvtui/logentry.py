@@ -33,6 +33,7 @@ from typing import Any, ClassVar
 from . import checks
 from .errors import InputError
 
+_DURATIONS: dict[tuple, float] = {}
 _KEYS = ("type", "file", "format", "columns", "units", "scale", "start_s", "end_s", "dt",
          "variable", "label")
 
@@ -151,9 +152,30 @@ class LogEntry:
             kwargs["name"] = data["label"]
         return cls(**kwargs)
 
+    @property
+    def duration_s(self) -> float:
+        """Seconds of data the log gives (read once per file version; NaN when the entry has
+        no resolved file or the file cannot be read). Like a maneuver's ``duration_s``."""
+        if self.resolved is None:
+            return math.nan
+        try:
+            stamp = os.stat(self.resolved).st_mtime_ns
+        except OSError:
+            return math.nan
+        key = (self._identity(), stamp)
+        if key not in _DURATIONS:
+            try:
+                _DURATIONS[key] = self.info(None).duration_s
+            except Exception:  # noqa: BLE001 - a display value; read errors surface on a run
+                _DURATIONS[key] = math.nan
+        return _DURATIONS[key]
+
     # ---- the file ----------------------------------------------------------------------
     def path(self, base_dir: Path | None) -> Path:
-        """The log file: ``file`` relative to ``base_dir`` (the session file's folder)."""
+        """The log file: ``file`` relative to ``base_dir`` (the session file's folder; None:
+        the file the session resolved, else as written)."""
+        if base_dir is None and self.resolved is not None:
+            return Path(self.resolved)
         p = Path(self.file).expanduser()
         if not p.is_absolute() and base_dir is not None:
             p = Path(base_dir) / p

@@ -247,3 +247,15 @@ def test_trial_logs_are_what_the_generator_makes(tmp_path):
         made = tmp_path / entry.file
         assert made.read_bytes() == entry.path(shipped.base_dir).read_bytes(), entry.file
     assert (tmp_path / "trial-logs.yaml").read_text() == Path(shipped.source).read_text()
+
+
+def test_log_entry_info_for_a_list_of_entries():
+    s = load_session("trial-logs")
+    e = s.training[0]
+    info = e.info(s.base_dir)
+    assert info.label == "zigzag 20/20 stbd" and info.duration_s == pytest.approx(60.0)
+    assert info.rate_hz == pytest.approx(20.0) and info.segments == 1
+    assert any("surge varies" in w for w in info.warnings)  # 15 % in this log
+    assert e.duration_s == pytest.approx(60.0)  # like a maneuver's, from the resolved file
+    assert math.isnan(LogEntry(file="nowhere.csv").duration_s)
+    assert "60.0 s at 20 Hz" in info.line()
