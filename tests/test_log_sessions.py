@@ -259,3 +259,20 @@ def test_log_entry_info_for_a_list_of_entries():
     assert e.duration_s == pytest.approx(60.0)  # like a maneuver's, from the resolved file
     assert math.isnan(LogEntry(file="nowhere.csv").duration_s)
     assert "60.0 s at 20 Hz" in info.line()
+
+
+def test_report_of_a_mixed_session_has_both_validation_tables(tmp_path):
+    from auvtui.report import text_report
+
+    sim = small_session(tmp_path)
+    done = export_session_logs(sim, tmp_path / "logs")
+    logged = load_session(done.session_file)
+    log = logged.validation[1]
+    mixed = sim.replace(validation=(sim.validation[0], LogEntry(file=str(log.path(logged.base_dir)),
+                                                                name=log.label())))
+    text = text_report(run_session(mixed), plots=False)
+    assert "Validation fit % (NRMSE, 100 = identical to the reference model)" in text
+    assert "ITTC figures: zigzag 10/10 port" in text
+    assert "Validation against measured logs" in text and "turn 25 deg stbd" in text
+    only_sim = text_report(run_session(sim), plots=False)
+    assert "ITTC figures: zigzag 10/10 port" in only_sim and "measured logs" not in only_sim
