@@ -112,7 +112,7 @@ def _run(session: Session, progress: ProgressCallback | None, cancel: threading.
     speed, dt = session.speed, session.dt
     t0 = time.perf_counter()
     p = _stage(progress, "simulate")
-    simulated = [m for m in session.training if not is_log(m)]
+    simulated = [m for m in session.training if not isinstance(m, LogEntry)]
     n_logs = len(session.training) - len(simulated)
     emit(p, "simulate", 0.0, f"simulating {len(simulated)} training maneuvers"
          + (f", reading {n_logs} log(s)" if n_logs else ""))
@@ -125,7 +125,7 @@ def _run(session: Session, progress: ProgressCallback | None, cancel: threading.
     logs: list[LogUse] = []
     runs = iter(training)
     for k, entry in enumerate(session.training):
-        if is_log(entry):
+        if isinstance(entry, LogEntry):
             data = _read_log(session, entry, "training", k, vehicle)
             records.extend(data.records)
             logs.append(LogUse("training", k, entry, data.summary, len(data.records)))
@@ -161,12 +161,12 @@ def _run(session: Session, progress: ProgressCallback | None, cancel: threading.
     n_val_logs = sum(is_log(m) for m in session.validation)
     emit(p, "validate", 0.0, f"validating on {len(session.validation)} maneuvers"
          + (f" ({n_val_logs} of them logs)" if n_val_logs else ""))
-    sim_val = [m for m in session.validation if not is_log(m)]
+    sim_val = [m for m in session.validation if not isinstance(m, LogEntry)]
     sim_checks = iter(compare_models(vehicle, identified, sim_val, speed, dt, progress=p,
                                      cancel=cancel) if sim_val else [])
     checks: list[ValidationResult] = []
     for k, entry in enumerate(session.validation):
-        if is_log(entry):
+        if isinstance(entry, LogEntry):
             _check(cancel)
             data = _read_log(session, entry, "validation", k, vehicle)
             logs.append(LogUse("validation", k, entry, data.summary, len(data.records)))
@@ -176,7 +176,7 @@ def _run(session: Session, progress: ProgressCallback | None, cancel: threading.
     timings["validate"] = time.perf_counter() - t0
 
     sens = None
-    maneuvers = [m for m in session.maneuvers if not is_log(m)]
+    maneuvers = [m for m in session.maneuvers if not isinstance(m, LogEntry)]
     if with_sensitivity and maneuvers:
         _check(cancel)
         t0 = time.perf_counter()

@@ -19,6 +19,7 @@ from .dynamics import DOF_NAMES
 from .fileio import atomic_write_text
 from .logentry import is_log
 from .pipeline import PipelineResult
+from .record import Record
 from .simulate import SimResult
 
 FIT_COLUMNS = ("psi", "r", "v", "p", "track")
@@ -230,7 +231,8 @@ def text_report(res: PipelineResult, plots: bool = True, width: int = 100) -> st
             if v.identified is None:
                 continue
             parts.append("")
-            if not (v.measured and not (v.reference.has("x") and v.reference.has("y"))):
+            ref = v.reference
+            if not (isinstance(ref, Record) and not (ref.has("x") and ref.has("y"))):
                 parts.append(track_plot(v.reference, v.identified, width=width))
             parts.append(time_plot(v.reference, v.identified, width=width))
     return "\n".join(parts) + "\n"
@@ -289,7 +291,8 @@ def _plt():
     return plt
 
 
-def track_plot(ref: SimResult, ident: SimResult, width: int = 100, height: int = 22) -> str:
+def track_plot(ref: SimResult | Record, ident: SimResult | Record, width: int = 100,
+               height: int = 22) -> str:
     plt = _plt()
     plt.plotsize(width, height)
     plt.plot(ref["y"], ref["x"], label="reference", marker="o")
@@ -298,7 +301,8 @@ def track_plot(ref: SimResult, ident: SimResult, width: int = 100, height: int =
     return plt.uncolorize(plt.build())
 
 
-def time_plot(ref: SimResult, ident: SimResult, width: int = 100, height: int = 22) -> str:
+def time_plot(ref: SimResult | Record, ident: SimResult | Record, width: int = 100,
+              height: int = 22) -> str:
     plt = _plt()
     plt.plotsize(width, height)
     plt.plot(ref.t, np.degrees(ref["psi"]), label="psi reference", marker="o")
