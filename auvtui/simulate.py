@@ -33,7 +33,8 @@ import numba
 import numpy as np
 
 from . import dynamics
-from .dynamics import ACCELERATIONS, N_STATES, STATE_INDEX, STATES, SURFACES, KernelParams, state_rates
+from .dynamics import (ACCELERATIONS, N_STATES, STATE_INDEX, STATES, SURFACES, KernelParams, rates_many,
+                       state_rates)
 from .errors import Cancelled, InputError, SimulationError
 from .jitcache import kernel_jit
 from .maneuvers import Maneuver, Program
@@ -272,19 +273,9 @@ def _integrate(x0, dt, nsteps, C, minv, phys, servo, sched_t, sched_v, sched_n, 
     return _OK, nsteps, -1, n_ev
 
 
-@njit
-def _log_accelerations(X, CMD, C, minv, phys, servo, ACC, out):
-    """True accelerations v_dot .. r_dot at every logged state (compiled); ``out`` (14,)
-    is a work array."""
-    for k in range(X.shape[0]):
-        _rhs(X[k], CMD[k], C, minv, phys, servo, out)
-        for i in range(5):
-            ACC[k, i] = out[i]
-
-
 @njit(parallel=True)
 def _integrate_many(X0, dt, nsteps, C, minv, phys, servo, sched_t, sched_v, sched_n, zz_on, zz_idx,
-                    zz_maxexec, zz_t0, zz_amp, zz_thr, zz_dir, X, CMD, EV, STATUS, ACC):
+                    zz_maxexec, zz_t0, zz_amp, zz_thr, zz_dir, X, CMD, EV, STATUS):
     for r in numba.prange(X0.shape[0]):
         W = np.zeros((12, 14))
         IW = np.zeros((4, 3), dtype=np.int64)
@@ -292,8 +283,6 @@ def _integrate_many(X0, dt, nsteps, C, minv, phys, servo, sched_t, sched_v, sche
                                        sched_t[r], sched_v[r], sched_n[r], zz_on[r], zz_idx[r],
                                        zz_maxexec[r], zz_t0[r], zz_amp[r], zz_thr[r], zz_dir[r],
                                        X[r], CMD[r], EV[r], W, IW)
-        if st == 0:
-            _log_accelerations(X[r], CMD[r], C[r], minv[r], phys[r], servo[r], ACC[r], W[0])
         STATUS[r, 0] = st
         STATUS[r, 1] = stp
         STATUS[r, 2] = idx
@@ -444,10 +433,9 @@ def _result(vehicle: Vehicle, maneuver: Maneuver, speed: float, dt: float, n: in
             acc: np.ndarray | None = None) -> SimResult:
     t = np.arange(n + 1) * dt
     if acc is None:
-        acc = np.empty((n + 1, 5))
-        phys = params.phys
-        _log_accelerations(np.ascontiguousarray(X), np.ascontiguousarray(CMD), params.C,
-                           params.minv, phys, params.servo, acc, np.empty(N_STATES))
+        # the true accelerations at every logged state: the same right-hand side, evaluated
+        # by numpy on all samples at once (no kernel to compile for it)
+        acc = rates_many(X, CMD, params)[:, :5]
     return SimResult(maneuver.label(), vehicle.name, float(speed), float(dt), vehicle.L, t, X, CMD,
                      acc, EV, maneuver)
 
@@ -504,7 +492,6 @@ def simulate_many(runs: Sequence[tuple], dt: float = DEFAULT_DT,
         X0 = np.stack([initial_state() for _ in batch])
         X = np.empty((R, nmax + 1, N_STATES))
         CMD = np.empty((R, nmax + 1, 3))
-        ACC = np.empty((R, nmax + 1, 5))
         EV = np.zeros((R, MAX_EVENTS, 3))
         STATUS = np.zeros((R, 4), dtype=np.int64)
         # one compiled call per run length (runs of a call share the step count)
@@ -516,11 +503,10 @@ def simulate_many(runs: Sequence[tuple], dt: float = DEFAULT_DT,
             CMDs = np.empty((len(idx), n + 1, 3))
             EVs = np.zeros((len(idx), MAX_EVENTS, 3))
             STs = np.zeros((len(idx), 4), dtype=np.int64)
-            ACCs = np.empty((len(idx), n + 1, 5))
             if len(idx) >= PARALLEL_MIN_RUNS:
                 _integrate_many(np.ascontiguousarray(X0[sel]), float(dt), n, np.ascontiguousarray(C[sel]),
                                 np.ascontiguousarray(minv[sel]), np.ascontiguousarray(phys[sel]),
-                                np.ascontiguousarray(servo[sel]), *sub, Xs, CMDs, EVs, STs, ACCs)
+                                np.ascontiguousarray(servo[sel]), *sub, Xs, CMDs, EVs, STs)
             else:
                 # a few runs: the serial kernel simulate() uses (the same code; the parallel
                 # kernel is compiled only when a call has many runs)
@@ -528,13 +514,9 @@ def simulate_many(runs: Sequence[tuple], dt: float = DEFAULT_DT,
                     st = _integrate(X0[i], float(dt), n, C[i], minv[i], phys[i], servo[i],
                                     *(a[j] for a in sub), Xs[j], CMDs[j], EVs[j], *_work())
                     STs[j] = st
-                    if st[0] == _OK:
-                        _log_accelerations(Xs[j], CMDs[j], C[i], minv[i], phys[i], servo[i], ACCs[j],
-                                           np.empty(N_STATES))
             for j, i in enumerate(idx):
                 X[i, :n + 1] = Xs[j]
                 CMD[i, :n + 1] = CMDs[j]
-                ACC[i, :n + 1] = ACCs[j]
                 EV[i] = EVs[j]
                 STATUS[i] = STs[j]
         for j, (vehicle, maneuver, speed) in enumerate(batch):
@@ -548,8 +530,7 @@ def simulate_many(runs: Sequence[tuple], dt: float = DEFAULT_DT,
                 results.append(exc)
                 continue
             results.append(_result(vehicle, maneuver, speed, dt, n, X[j, :n + 1].copy(),
-                                   CMD[j, :n + 1].copy(), EV[j, :int(STATUS[j, 3])].copy(), params[j],
-                                   ACC[j, :n + 1].copy()))
+                                   CMD[j, :n + 1].copy(), EV[j, :int(STATUS[j, 3])].copy(), params[j]))
         emit(progress, "simulate", len(results) / total, f"simulated {len(results)}/{total} runs")
     return results
 
