@@ -69,7 +69,7 @@ def test_session_file_with_a_missing_log_names_file_and_line(tmp_path):
     with pytest.raises(InputError) as info:
         load_session(tmp_path / "s.yaml")
     text = str(info.value)
-    assert "s.yaml:4" in text and "training[0].file" in text and "nowhere.csv" in text
+    assert "s.yaml:4" in text and "training[1].file" in text and "nowhere.csv" in text
     assert "not found" in text and str(tmp_path) in text
 
 
