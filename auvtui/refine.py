@@ -23,7 +23,11 @@ and deflections), reproduces the measured outputs::
   (the nominal run is shared with the residual evaluation), flown in parallel;
 * uncertainty: :func:`auvtui.uncertainty.sandwich` on the final weighted
   Jacobian and residuals, per (window, channel) block: the white-residual
-  Cramer-Rao bound corrected for the residuals' colour;
+  Cramer-Rao bound corrected for the residuals' colour, with the residual
+  autocorrelation up to ``correlation_s`` (10 s: the slow part of the residual, e.g.
+  the response to noisy logged deflections, lives at the vehicle's time constants;
+  a lag picked from the first fall of the autocorrelation sees only the white
+  measurement noise and left the intervals too narrow);
 * free coefficients whose 95 % interval includes zero or is wider than the value
   are then put back at the prior and the rest refitted once (``prune``): their
   estimate and interval are still reported.
@@ -75,6 +79,7 @@ class RefineOptions:
     gtol: float = 1e-8
     rel_step: float = 1e-6          # forward-difference step, relative
     block_s: float = 0.1            # residual rows are block means over about this (s)
+    correlation_s: float = 10.0     # residual autocorrelation used up to this lag (s)
     prune: bool = True              # the second fit puts uninformative coefficients at the prior
     channels: tuple[str, ...] = CHANNELS
 
@@ -116,6 +121,7 @@ class RefineResult:
     seconds: float
     residual_rms: dict[str, float] = field(default_factory=dict)
     monte_carlo: dict | None = None          # see monte_carlo()
+    input_sigmas: dict[str, float] = field(default_factory=dict)   # dr, ds, db noise used
 
     @property
     def normalized_cost(self) -> float:
@@ -196,6 +202,23 @@ def smoothed_inputs(record: Record, smooth_s: float, given: Mapping[str, float] 
             x[:] = savgol_filter(x, win, 3, mode="interp")
             changed = True
     return dataclasses.replace(record, u=u, deflections=D) if changed else record
+
+
+def input_noise_sigmas(records: Sequence[Record], given: Mapping[str, float] | None = None
+                       ) -> np.ndarray:
+    """Noise std of the logged deflections dr, ds, db: given (> 0), else estimated
+    (median over records), 0 when below :data:`INPUT_NOISE_FLOOR` (clean inputs)."""
+    given = dict(given or {})
+    out = np.zeros(3)
+    for j, name in enumerate(("dr", "ds", "db")):
+        if name in given:
+            out[j] = max(float(given[name]), 0.0)
+            continue
+        ests = [estimate_sigma(r[name]) for r in records]
+        ests = [e for e in ests if math.isfinite(e)]
+        est = float(np.median(ests)) if ests else 0.0
+        out[j] = est if est > INPUT_NOISE_FLOOR[name] else 0.0
+    return out
 
 
 def make_windows(records: Sequence[Record], sigmas: Mapping[str, float], options: RefineOptions,
@@ -355,7 +378,8 @@ class _Problem:
             C[:, d, k] = thetas[:, j] * self.unit[j]
         return C
 
-    def _fly(self, grid: _Grid, thetas: np.ndarray, x0s: np.ndarray | None = None) -> np.ndarray:
+    def _fly(self, grid: _Grid, thetas: np.ndarray, x0s: np.ndarray | None = None,
+             D: np.ndarray | None = None) -> np.ndarray:
         """Output channels (P, samples, C) of every coefficient set on every window of
         ``grid``; ``x0s`` (K, W, 11) gives K start-state variants flown with set 0."""
         thetas = np.atleast_2d(thetas)
@@ -378,7 +402,8 @@ class _Problem:
         out_off = np.concatenate([[0], np.cumsum(lengths)[:-1]]).astype(np.int64)
         X = np.empty((int(lengths.sum()), 11))
         _fly_jobs(job_win.astype(np.int64), job_par.astype(np.int64), np.ascontiguousarray(X0),
-                  grid.off, grid.dts, grid.urefs, grid.U, grid.D, np.ascontiguousarray(C), minv,
+                  grid.off, grid.dts, grid.urefs, grid.U,
+                  grid.D if D is None else np.ascontiguousarray(D), np.ascontiguousarray(C), minv,
                   phys, servo, out_off, X)
         return X[:, self.cols].reshape(len(job_win) // W, -1, len(self.cols))
 
@@ -476,6 +501,38 @@ class _Problem:
         J = self._drows((out[1:] - out[:1]) / h[:, None, None])
         return np.ascontiguousarray(self._project(J).T)
 
+    def input_noise_covariance(self, theta: np.ndarray, J: np.ndarray, input_sigma: np.ndarray,
+                               smooth_s: float, draws: int = 8, seed: int = 0) -> np.ndarray:
+        """Covariance the noise on the logged deflections adds (errors in variables):
+        ``draws`` fresh noise realisations of std ``input_sigma`` (dr, ds, db), smoothed
+        as the inputs were, are added to the inputs; each moves the residuals by dr_k and,
+        to first order, the estimate by (J^T J)^-1 J^T dr_k. The residual-based
+        covariance misses this part: the response to input noise looks like the
+        coefficients' own sensitivities."""
+        p = len(theta)
+        if not np.any(input_sigma > 0):
+            return np.zeros((p, p))
+        rng = np.random.default_rng(seed)
+        base = self.residuals(theta)
+        A = J.T @ J
+        d = np.sqrt(np.maximum(np.diag(A), 1e-300))
+        Ainv = np.linalg.pinv(A / np.outer(d, d), rcond=1e-13, hermitian=True) / np.outer(d, d)
+        steps = []
+        for _ in range(draws):
+            self._tick("input-noise propagation")
+            D = self.fine.D.copy()
+            for w in range(len(self.windows)):
+                a, b = self.fine.off[w], self.fine.off[w + 1]
+                n = rng.normal(size=(b - a, 3)) * input_sigma[None, :]
+                win = max(round(smooth_s / self.windows[w].record.dt) | 1, 5)
+                if b - a > win:
+                    n = savgol_filter(n, win, 3, axis=0, mode="interp")
+                D[a:b] += n
+            r = self._project(self._rows(self._fly(self.fine, theta[None], D=D))[0])
+            steps.append(Ainv @ (J.T @ (r - base)))
+        S = np.array(steps)
+        return S.T @ S / draws
+
     def blocks(self, theta: np.ndarray, J: np.ndarray) -> list[tuple[np.ndarray, np.ndarray]]:
         """(residual rows, Jacobian rows) per window and channel."""
         r = self.residuals(theta)
@@ -535,7 +592,8 @@ def refine(records: Sequence[Record], prior, start: Mapping[str, float], free: S
     sol = _solve(problem, theta_start, lo, hi)
     theta = sol.x
     J = problem.jacobian(theta)
-    unc = sandwich(problem.blocks(theta, J))
+    lag = max(2, round(options.correlation_s / (block * dt)))
+    unc = sandwich(problem.blocks(theta, J), max_lag=lag)
     verdict = {k: interval_verdict(float(v), float(s)) for k, v, s in zip(free, theta, unc.stderr)}
     pruned = tuple(k for k in free if verdict[k]) if options.prune else ()
     keep = tuple(k for k in free if k not in pruned) or free
@@ -555,7 +613,14 @@ def refine(records: Sequence[Record], prior, start: Mapping[str, float], free: S
     sub.start_sensitivity(start2, update=True)
     sol2 = _solve(sub, start2, lo[idx], hi[idx])
     J2 = sub.jacobian(sol2.x)
-    unc2 = sandwich(sub.blocks(sol2.x, J2))
+    unc2 = sandwich(sub.blocks(sol2.x, J2), max_lag=lag)
+    in_sig = input_noise_sigmas(records, sigmas)
+    input_sigmas = dict(zip(("dr", "ds", "db"), map(float, in_sig)))
+    if np.any(in_sig > 0):
+        extra = sub.input_noise_covariance(sol2.x, J2, in_sig, options.smooth_s)
+        cov = unc2.covariance + extra
+        unc2 = Uncertainty(np.sqrt(np.maximum(np.diag(cov), 0.0)), unc2.stderr_white, cov,
+                           unc2.max_lag)
     values = dict(zip(free, map(float, theta)))
     stderr = dict(zip(free, map(float, unc.stderr)))
     white = dict(zip(free, map(float, unc.stderr_white)))
@@ -576,7 +641,7 @@ def refine(records: Sequence[Record], prior, start: Mapping[str, float], free: S
         pruned=pruned, sigmas=sig, sigma_source=src, cost_start=cost_start,
         cost=cost, n_residuals=final_problem.rows, n_windows=len(windows), nfev=nfev,
         njev=njev, max_lag=final_unc.max_lag, status=str(final_sol.message),
-        seconds=time.perf_counter() - started, residual_rms=rms)
+        seconds=time.perf_counter() - started, residual_rms=rms, input_sigmas=input_sigmas)
 
 
 def _channel_rms(problem: _Problem, theta: np.ndarray, sig: Mapping[str, float]) -> dict[str, float]:
@@ -615,6 +680,7 @@ def monte_carlo(records: Sequence[Record], prior, result: RefineResult, n: int, 
         raise InputError("the refined model diverges on every training record",
                          field="--monte-carlo", allowed="a run whose refined model flies")
     rng = np.random.default_rng(seed)
+    in_sig = input_noise_sigmas(records, result.input_sigmas)
     start = {k: result.values[k] for k in names}
     quick = dataclasses.replace(options, prune=False, max_nfev=8)
     draws = []
@@ -628,8 +694,11 @@ def monte_carlo(records: Sequence[Record], prior, result: RefineResult, n: int, 
             for j, c in zip(cols, options.channels):
                 if rec.has(c):
                     states[:, j] = X[:, j] + rng.normal(0.0, result.sigmas[c], rec.n)
-            synth.append(dataclasses.replace(rec, states=states))
-        res = refine(synth, prior, start, names, result.sigmas, quick)
+            defl = np.array(rec.deflections, dtype=float)
+            if np.any(in_sig > 0):   # the logged inputs are noisy too (errors in variables)
+                defl = defl + rng.normal(size=defl.shape) * in_sig[None, :]
+            synth.append(dataclasses.replace(rec, states=states, deflections=defl))
+        res = refine(synth, prior, start, names, {**result.input_sigmas, **result.sigmas}, quick)
         draws.append([res.values[k] for k in names])
     D = np.array(draws)
     sd = D.std(axis=0, ddof=1) if n > 1 else np.full(len(names), math.nan)

@@ -39,10 +39,9 @@ CASES = {
 def session_for(case: str, seed: int):
     name, preset, rate, refine = CASES[case]
     base = load_session(name)
-    # the equation-error start: Savitzky-Golay derivatives (the issue: output error stalls from
-    # the central-difference start), a window of at least 10 log samples
-    window = max(0.5, 10.0 / rate) if rate else 0.5
-    ident = base.identification.replace(refine=refine, derivatives="savgol", savgol_window_s=window)
+    # identification defaults otherwise (derivatives: auto picks the method and window for
+    # the logging rate)
+    ident = base.identification.replace(refine=refine)
     return base.replace(measurement=MeasurementModel(preset=preset, rate_hz=rate), seed=seed,
                         identification=ident, noise={})
 
