@@ -86,6 +86,7 @@ def run_case(case: str, seeds: int, monte_carlo: int) -> None:
                 for v in res.validation]
         diverged = [v.maneuver for v in res.validation if v.error]
         worst = max(big, key=lambda c: c.error_pct, default=None)
+        fl_err = [c.error_pct for c in flagged if c.error_pct is not None]
         ref = res.identification.refinement
         mc = ref.monte_carlo if ref is not None and ref.monte_carlo else None
         rows.append({"median": statistics.median(errs) if errs else None,
@@ -94,10 +95,12 @@ def run_case(case: str, seeds: int, monte_carlo: int) -> None:
                      "fit": min([f for f in fits if f is not None], default=None),
                      "diverged": diverged, "refine_s": res.timings.get("refine"), "wall": wall,
                      "cpu": cpu, "mc": mc["median_ratio"] if mc else None, "flagged": len(flagged),
-                     "ncost": ref.normalized_cost if ref is not None else None})
+                     "ncost": ref.normalized_cost if ref is not None else None,
+                     "flagged_max": max(fl_err) if fl_err else None})
         r = rows[-1]
         print(f"  {case} seed {seed}: median {fmt(r['median'])} % max {fmt(r['max'])} % ({r['worst']}), "
-              f"flagged {r['flagged']}, sign flips {r['flips'] or 'none'}, "
+              f"flagged {r['flagged']} (worst {fmt(r['flagged_max'])} %), "
+              f"sign flips {r['flips'] or 'none'}, "
               f">50 % flagged {r['bad'] or 'none'}, zero-ref flagged {r['zero'] or 'none'}, "
               f"min fit psi/r {fmt(r['fit'], '.3f')} %"
               f"{' diverged: ' + ', '.join(diverged) if diverged else ''}, "
@@ -109,7 +112,8 @@ def run_case(case: str, seeds: int, monte_carlo: int) -> None:
         return statistics.median(values) if values else None
 
     print(f"== {case} ({seeds} seeds): median of medians {fmt(med('median'))} %, median of max "
-          f"{fmt(med('max'))} %, sign flips in {sum(bool(r['flips']) for r in rows)} seeds, "
+          f"{fmt(med('max'))} %, worst flagged {fmt(max([r['flagged_max'] or 0 for r in rows]))} %, "
+          f"sign flips in {sum(bool(r['flips']) for r in rows)} seeds, "
           f"coverage {covered}/{total} = {fmt(100 * covered / total if total else None, '.1f')} %, "
           f">50 % flagged in {sum(bool(r['bad']) for r in rows)} seeds, zero-ref flagged in "
           f"{sum(bool(r['zero']) for r in rows)} seeds, worst fit "
