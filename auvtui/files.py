@@ -22,6 +22,7 @@ from .errors import InputError
 from .fileio import atomic_write_text
 from .session import Session, _is_vehicle_path, _vehicle_key, session_from_dict
 from .vehicle import Vehicle, vehicle_from_dict
+from . import yamlfile
 from .yamlfile import line_of, read_yaml
 
 __all__ = [
@@ -86,7 +87,7 @@ def load_vehicle(ref: str | os.PathLike, base_dir: Path | None = None) -> Vehicl
 def save_vehicle(vehicle: Vehicle, path: Path) -> None:
     """Write a prime vehicle file atomically (temporary file, then rename)."""
     text = "# Vehicle file written by auvtui (prime units; see README 'Vehicle files').\n"
-    text += yaml.safe_dump(vehicle.to_dict(), sort_keys=False, width=100)
+    text += yamlfile.dump(vehicle.to_dict(), sort_keys=False, width=100)
     atomic_write_text(Path(path), text)
 
 
@@ -202,12 +203,12 @@ def session_text(session: Session, path: str | os.PathLike) -> tuple[Session, st
                             source=path, training=_rebased_logs(session, session.training, folder),
                             validation=_rebased_logs(session, session.validation, folder))
     data = saved.to_dict()
-    body = yaml.safe_dump(data, sort_keys=False, width=100, allow_unicode=True)
-    if yaml.safe_load(body) != data:
+    body = yamlfile.dump(data, sort_keys=False, width=100, allow_unicode=True)
+    if yaml.load(body, Loader=yamlfile.Loader) != data:
         # PyYAML writes some characters (NEL, U+0085) raw with allow_unicode, and reads
         # them back as line breaks; escaping every non-ASCII character is always exact.
-        body = yaml.safe_dump(data, sort_keys=False, width=100, allow_unicode=False)
-        if yaml.safe_load(body) != data:
+        body = yamlfile.dump(data, sort_keys=False, width=100, allow_unicode=False)
+        if yaml.load(body, Loader=yamlfile.Loader) != data:
             raise InputError("the session cannot be written faithfully as YAML",
                              source=str(path), field="name",
                              allowed="plain text in name and description")

@@ -13,7 +13,7 @@ from pathlib import Path
 from typing import Any, Iterable
 
 import numpy as np
-import yaml
+from . import yamlfile
 
 from .dynamics import DOF_NAMES
 from .fileio import atomic_write_text
@@ -470,7 +470,7 @@ def output_files(res: PipelineResult, report_text: str) -> dict[str, str | objec
     from .vehicle import Vehicle
 
     files: dict[str, object] = {}
-    files["results.yaml"] = "# auvtui results (see README 'Batch outputs')\n" + yaml.safe_dump(
+    files["results.yaml"] = "# auvtui results (see README 'Batch outputs')\n" + yamlfile.dump(
         results_dict(res), sort_keys=False, width=100)
     ident: Vehicle = res.identified_vehicle
     kept = [c.name for c in res.identification.coefficients.values() if not c.excited]
@@ -487,7 +487,7 @@ def output_files(res: PipelineResult, report_text: str) -> dict[str, str | objec
                     + "Identifiable flags, shares and "
                     "VIFs are in results.yaml. Reference vehicle notes: " + (res.vehicle.notes or "-"))
     files["identified-model.yaml"] = ("# Identified vehicle written by auvtui (prime units)\n"
-                                      + yaml.safe_dump(doc, sort_keys=False, width=100))
+                                      + yamlfile.dump(doc, sort_keys=False, width=100))
     files["report.txt"] = report_text
     csv = csv_names([r.label for r in res.training], [v.maneuver for v in res.validation],
                     [v.measured for v in res.validation])

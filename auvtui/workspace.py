@@ -21,6 +21,7 @@ from typing import Any
 
 import yaml
 
+from . import yamlfile
 from .errors import InputError
 from .files import list_examples, load_session, load_session_vehicle, save_session
 from .maneuvers import Maneuver, maneuver_from_dict
@@ -250,7 +251,7 @@ def read_runs(path: Path) -> list[RunRecord]:
 def write_runs(path: Path, runs: list[RunRecord]) -> None:
     from .fileio import atomic_write_text
 
-    body = yaml.safe_dump({"version": HISTORY_VERSION, "runs": [r.to_dict() for r in runs]},
+    body = yamlfile.dump({"version": HISTORY_VERSION, "runs": [r.to_dict() for r in runs]},
                           sort_keys=False, width=100)
     atomic_write_text(path, "# auvtui run history of the session next to this file\n" + body)
 
@@ -663,7 +664,7 @@ class Workspace:
             if target.parent == state_dir():
                 target.parent.mkdir(parents=True, exist_ok=True)
             atomic_write_text(target, "# auvtui recovery file: unsaved edits (removed on a clean "
-                              "quit)\n" + yaml.safe_dump(data, sort_keys=False, width=100))
+                              "quit)\n" + yamlfile.dump(data, sort_keys=False, width=100))
         except OSError as exc:
             return f"{target}: cannot write the recovery file: {exc.strerror or exc}"
         return None

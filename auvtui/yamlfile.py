@@ -47,11 +47,27 @@ class Loader(yaml.SafeLoader):
             self._depth -= 1
 
 
+_EXPONENT_FLOAT = re.compile(r"^[-+]?[0-9][0-9_]*[eE][-+]?[0-9]+$")
+
 Loader.yaml_implicit_resolvers = {k: list(v) for k, v in yaml.SafeLoader.yaml_implicit_resolvers.items()}
-Loader.add_implicit_resolver(
-    "tag:yaml.org,2002:float",
-    re.compile(r"^[-+]?[0-9][0-9_]*[eE][-+]?[0-9]+$"),
-    list("-+0123456789"))
+Loader.add_implicit_resolver("tag:yaml.org,2002:float", _EXPONENT_FLOAT, list("-+0123456789"))
+
+
+class Dumper(yaml.SafeDumper):
+    """SafeDumper that knows :class:`Loader`'s extra float form, so a string such
+    as ``"0E0"`` or ``"1e5"`` is written quoted and reads back as the same string."""
+
+
+Dumper.yaml_implicit_resolvers = {k: list(v) for k, v in yaml.SafeDumper.yaml_implicit_resolvers.items()}
+Dumper.add_implicit_resolver("tag:yaml.org,2002:float", _EXPONENT_FLOAT, list("-+0123456789"))
+
+
+def dump(data: Any, **options: Any) -> str:
+    """``data`` as YAML text that :func:`parse_yaml` reads back unchanged
+    (keys in their order, 100 columns, unless ``options`` say otherwise)."""
+    options.setdefault("sort_keys", False)
+    options.setdefault("width", 100)
+    return yaml.dump(data, Dumper=Dumper, **options)
 
 
 def clip(text: str, limit: int = SHOWN) -> str:

@@ -473,3 +473,13 @@ def test_time_step_bounds(tmp_path):
     for bad in ("0.0001", "0.1", "-0.02", "0"):
         exc = load_error(write(tmp_path, f"version: 1\ndt: {bad}\n"))
         assert exc.field == "dt" and "0.001" in exc.allowed
+
+
+def test_text_that_reads_as_an_exponent_float_round_trips(tmp_path):
+    # the session loader reads 1e-6 as a number, so the writer must quote such text
+    from auvtui.files import load_session, save_session
+    from auvtui.session import default_session
+
+    for text in ("0E0", "1e5", "-2E-3"):
+        save_session(default_session().replace(description=text), tmp_path / "s.yaml")
+        assert load_session(tmp_path / "s.yaml").description == text

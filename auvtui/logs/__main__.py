@@ -64,8 +64,8 @@ def main(argv: list[str] | None = None) -> int:
         print(f"auvtui: error: {exc}", file=sys.stderr)
         return 2
     if args.yaml:
-        import yaml
-        print(yaml.safe_dump({"log": data.summary.to_dict()}, sort_keys=False), end="")
+        from .. import yamlfile
+        print(yamlfile.dump({"log": data.summary.to_dict()}, sort_keys=False), end="")
     else:
         print("\n".join(data.summary.lines()))
     return 0
