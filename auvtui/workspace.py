@@ -109,7 +109,7 @@ class RunRecord:
                     "dt": session.dt, "noise": dict(session.noise),
                     "training": [m.label() for m in session.training],
                     "validation": [m.label() for m in session.validation]}
-        coefs = {}
+        coefs: dict[str, dict[str, Any]] = {}
         for name, c in ident.coefficients.items():
             coefs[name] = {"reference": _finite(c.reference), "identified": _finite(c.identified),
                            "error_pct": _finite(c.error_pct), "identifiable": bool(c.identifiable)}

@@ -163,7 +163,7 @@ def draw_signal(job: PlotJob) -> tuple[Text, int]:
     t = ref.t[idx]
     points = 0
     residual = job.mode == "residual" and ident is not None
-    for channel, scale, name in curves:
+    for channel, scale, _name in curves:
         r = scale(ref[channel])
         if residual:
             n = min(len(ref.t), len(ident.t))
@@ -352,7 +352,10 @@ class PlotsPane(Pane):
             return
         track = self.query_one("#plot-track", Static)
         signal = self.query_one("#plot-signal", Static)
-        size = lambda w: (max(w.content_size.width, 10), max(w.content_size.height, 5))
+
+        def size(w: Static) -> tuple[int, int]:
+            return max(w.content_size.width, 10), max(w.content_size.height, 5)
+
         job = PlotJob(token, self.mode, self.signal_index, ref, ident, size(track), size(signal),
                       self.plot_theme())
         if not self.last_points:
