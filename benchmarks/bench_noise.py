@@ -33,7 +33,7 @@ import numpy as np
 from auvtui.errors import SimulationError
 from auvtui.identify import IdentifyOptions
 from auvtui.pipeline import run_session
-from auvtui.session import load_session
+from auvtui.files import load_session
 
 CASES = {"rich-training": "rich-training", "paper": "paper-experiment"}
 PRESETS = ("none", "low", "medium", "high")

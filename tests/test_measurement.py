@@ -202,3 +202,23 @@ def test_pipeline_identifies_from_a_10hz_log():
     assert len(res.training[0].t) == 1001
     err = res.identification.coefficients["N_dr"].error_pct
     assert err is not None and err < 1.0
+
+
+def test_5hz_and_10hz_logs_identify_with_the_auto_window():
+    from auvtui.identify import auto_savgol_window_s, savgol_window_samples
+    from auvtui.pipeline import run_session
+
+    # the rule: 0.5 s, but at least 2 x order + 3 = 9 samples for the cubic
+    assert savgol_window_samples(None, 0.02, 3) == 25
+    assert savgol_window_samples(None, 0.1, 3) == 9 and auto_savgol_window_s(0.1, 3) == pytest.approx(0.9)
+    assert savgol_window_samples(None, 0.2, 3) == 9 and auto_savgol_window_s(0.2, 3) == pytest.approx(1.8)
+    for rate in (5, 10):
+        s = session_from_dict({"version": 1, "validation": [],
+                               "measurement": {"preset": "low", "rate_hz": rate},
+                               "identification": {"dofs": ["N"], "solver": "ols"}})
+        res = run_session(s)
+        assert res.training[0].dt == pytest.approx(1.0 / rate)
+        assert res.identification.derivatives_used.startswith("savgol") and "9 samples" in \
+            res.identification.derivatives_used
+        err = res.identification.coefficients["N_dr"].error_pct
+        assert err is not None and err < 5.0, (rate, err)
