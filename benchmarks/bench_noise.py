@@ -105,6 +105,7 @@ def main_table(seeds, cases, presets) -> None:
             row = [label]
             for preset in presets:
                 row.append(summary([run(case, preset, s, ident) for s in seeds]))
+            print(f"  {case}: {' | '.join(row)}", file=sys.stderr, flush=True)
             body.append(row)
         table(f"{case}: median / max error % over flagged coefficients ({len(seeds)} seeds)",
               ["setting"] + list(presets), body)

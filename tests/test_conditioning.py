@@ -60,6 +60,15 @@ def test_despike_leaves_the_input_alone_and_counts(nps, U6):
         assert counts[c] <= round(0.02 * n) + 20
     assert counts["v"] <= 5
     np.testing.assert_allclose(clean["r"], r["r"], atol=0.05 * np.std(r["r"]))
+    # a Record (what logs become) is despiked alike; its measured u is kept
+    from auvtui.measurement import as_record
+
+    rec = as_record(m)
+    assert is_measured(rec)
+    clean_rec, counts_rec = despike(rec)
+    assert {c: counts_rec[c] for c in counts} == counts
+    np.testing.assert_array_equal(clean_rec["r"], clean["r"])
+    np.testing.assert_array_equal(rec["u"], m["u"])
 
 
 def _errors(runs, nps, **kw):
