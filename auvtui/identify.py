@@ -80,7 +80,7 @@ class IdentifyOptions:
     subclass :class:`auvtui.session.IdentificationSettings`.)"""
 
     derivatives: str = "auto"
-    solver: str = "svr-fast"
+    solver: str = "ols"             # best with the despiking filter on (README, "Noise and outliers")
     C: float | None = None
     epsilon: float | None = None
     ridge_alpha: float = 1e-6

@@ -465,13 +465,14 @@ def _plain(value: Any) -> Any:
 
 def default_session() -> Session:
     """The seed paper's experiment: npsauv2 at 6 kn, a 20/20 zigzag for training;
-    a 10/10 zigzag and a 25 deg turning circle for validation; central
-    differences and the fast SVR. Reads no file."""
+    a 10/10 zigzag and a 25 deg turning circle for validation; automatic
+    derivatives and least squares. Reads no file."""
     return Session(
         name="paper-experiment",
         description=("The seed paper's experiment: NPS AUV II at 6 kn, identified from one 20/20 "
                      "zigzag and validated on a 10/10 zigzag and a 25 deg turning circle; "
-                     "central-difference accelerations and the exact fast linear SVR."),
+                     "automatic derivatives (central differences on noise-free runs, "
+                     "Savitzky-Golay on measured data) and least squares."),
     )
 
 

@@ -30,7 +30,7 @@ import time
 
 import numpy as np
 
-from auvtui.errors import SimulationError
+from auvtui.errors import InputError, SimulationError
 from auvtui.identify import IdentifyOptions
 from auvtui.pipeline import run_session
 from auvtui.files import load_session
@@ -64,6 +64,8 @@ def run(case: str, preset: str, seed: int, ident: dict, measurement: dict | None
         res = run_session(s)
     except SimulationError:
         return None
+    except InputError:  # e.g. an identified value the vehicle checks refuse as implausible
+        return "failed"
     flagged = [c for c in res.identification.coefficients.values()
                if c.identifiable and c.error_pct is not None]
     errs = [c.error_pct for c in flagged] or [float("nan")]
@@ -74,9 +76,10 @@ def run(case: str, preset: str, seed: int, ident: dict, measurement: dict | None
 
 
 def summary(rows) -> str:
-    rows = [r for r in rows if r is not None]
+    failed = sum(r == "failed" for r in rows)
+    rows = [r for r in rows if r is not None and r != "failed"]
     if not rows:
-        return "reference diverged"
+        return f"failed {failed}" if failed else "reference diverged"
     med = statistics.median(r[0] for r in rows)
     mx = statistics.median(r[1] for r in rows)
     flips = sum(r[2] > 0 for r in rows)
@@ -86,6 +89,8 @@ def summary(rows) -> str:
         text += f", flips {flips}/{len(rows)}"
     if div:
         text += f", diverges {div}/{len(rows)}"
+    if failed:
+        text += f", refused {failed}/{len(rows) + failed} (implausible value)"
     return text
 
 
@@ -159,11 +164,14 @@ def main() -> None:
     ap.add_argument("--seeds", type=int, default=None, help="number of noise seeds (default 5)")
     ap.add_argument("--tables", default="main,derivatives,spikes")
     ap.add_argument("--cases", default=None, help="comma-separated: rich-training,paper")
+    ap.add_argument("--presets", default=None, help="comma-separated: none,low,medium,high")
     args = ap.parse_args()
     n = args.seeds or (2 if args.quick else 5)
     seeds = [100 * k for k in range(n)]
     cases = args.cases.split(",") if args.cases else (["rich-training"] if args.quick else list(CASES))
     presets = ("low", "medium") if args.quick else PRESETS
+    if args.presets:
+        presets = tuple(args.presets.split(","))
     solvers = ("svr-fast", "ols") if args.quick else ("svr-fast", "ols", "huber")
     started = time.perf_counter()
     tables = args.tables.split(",")

@@ -52,7 +52,7 @@ def test_default_session_is_the_paper_experiment():
     assert s.validation == (Zigzag(amplitude_deg=10, switch_deg=10, duration_s=100),
                             TurningCircle(rudder_deg=25, side="starboard", duration_s=100))
     assert s.identification.derivatives == "auto"
-    assert s.identification.solver == "svr-fast"
+    assert s.identification.solver == "ols"
     assert s.identification.dofs == DOFS and s.identification.terms is None
     assert len(s.identification.selected_terms) == len(TERMS)
     assert s.check_maneuvers(load_session_vehicle(s)).name == "npsauv2"

@@ -4,8 +4,8 @@ version: 1
 name: paper-experiment
 description: >-
   The seed paper's experiment: NPS AUV II at 6 kn, identified from one 20/20 zigzag and
-  validated on a 10/10 zigzag and a 25 deg turning circle; central-difference accelerations
-  and the exact fast linear SVR.
+  validated on a 10/10 zigzag and a 25 deg turning circle; automatic derivatives (central
+  differences on noise-free runs, Savitzky-Golay on measured data) and least squares.
 vehicle: npsauv2          # bundled vehicle name, or a path relative to this file
 speed_kn: 6.0             # or speed_m_s (exactly one of the two)
 dt: 0.02                  # s, 0 < dt <= 0.05
@@ -23,7 +23,7 @@ validation:
 
 identification:
   derivatives: auto       # auto | paper | central | savgol | measured (auto: README)
-  solver: svr-fast        # svr | svr-fast | ols | ridge
+  solver: ols             # svr | svr-fast | ols | ridge | huber (ols: README, "Noise and outliers")
   C: null                 # null = the solver's scale-free default
   epsilon: null           # null = default (relative to the target's std)
   ridge_alpha: 1.0e-6     # ridge only

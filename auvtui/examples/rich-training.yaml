@@ -42,7 +42,7 @@ validation:
 
 identification:
   derivatives: auto
-  solver: svr-fast
+  solver: ols
   C: null
   epsilon: null
   ridge_alpha: 1.0e-6
