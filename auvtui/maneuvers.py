@@ -445,13 +445,32 @@ def maneuver_static_check(m: Maneuver) -> None:
             checks.number(value, f.name)
         if f.name == "switch_deg" and value is not None:
             checks.number(value, f.name, lo=0.0, lo_open=True, hi=80)
-        if f.name in ("executes", "seed"):
+        if f.name == "executes":
             checks.integer(value, f.name)
+        if f.name == "seed":
+            checks.integer(value, f.name, hi=2**63 - 1)
         if f.name == "levels":
             checks.integer(value, f.name, lo=2)
         if f.name in ("times_s", "rudder_deg", "stern_plane_deg", "bow_plane_deg") and isinstance(value, tuple):
             for k, x in enumerate(value):
                 checks.number(x, f"{f.name}[{k}]")
+    start = getattr(m, "start_s", None)
+    if isinstance(start, (int, float)) and not isinstance(start, bool) and start >= m.duration_s:
+        raise InputError(f"starts at {start:g} s, not before the end of the run "
+                         f"(duration_s {m.duration_s:g} s)", field="start_s",
+                         allowed="start_s < duration_s")
+    if isinstance(m, MultiStep):
+        lo = checks.number(m.hold_min_s, "hold_min_s", lo=0.0, lo_open=True,
+                           allowed="a hold time in s > 0")
+        if m.hold_max_s < lo:
+            raise InputError(f"hold_max_s {m.hold_max_s:g} s is shorter than hold_min_s {lo:g} s",
+                             field="hold_max_s", allowed="hold_min_s <= hold_max_s")
+    if isinstance(m, Schedule) and isinstance(m.times_s, tuple) and m.times_s:
+        first = m.times_s[0]
+        if isinstance(first, (int, float)) and not isinstance(first, bool) and first >= m.duration_s:
+            raise InputError(f"the first step at {first:g} s is at or after the end of the run "
+                             f"(duration_s {m.duration_s:g} s)", field="times_s[0]",
+                             allowed="times within the run")
     if isinstance(m, Zigzag):
         checks.choice(m.first, "first", m._first_options())
     if isinstance(m, TurningCircle):

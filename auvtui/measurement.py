@@ -63,6 +63,9 @@ PRESETS: dict[str, dict[str, float]] = {
 }
 PRESET_NAMES = tuple(PRESETS)
 
+# noise, bias, drift and quantization beyond this many times the low preset are refused: the
+# signal would drown (1e308 gave -inf in the CSVs)
+NOISE_BOUND_FACTOR = 10000.0
 MIN_RATE_HZ = 5.0          # sample intervals up to 0.2 s
 DEFAULT_OUTLIER_CHANNELS = ("p", "q", "r")
 _KEYS = ("preset", "rate_hz", "noise", "bias", "drift", "quantization", "latency_s", "outliers")
@@ -178,6 +181,13 @@ class MeasurementModel:
                                    allowed="a random-walk std after 1 s, SI per sqrt(s), >= 0"))
         set_("quantization", _channel_map(self.quantization, f"{p}.quantization",
                                           allowed="a step (LSB) in SI >= 0, 0 = none"))
+        for what in ("noise", "bias", "drift", "quantization"):
+            for channel, value in getattr(self, what).items():
+                bound = NOISE_BOUND_FACTOR * _LOW[channel]
+                if abs(value) > bound:
+                    raise InputError(f"{value:g} is beyond any sensor ({NOISE_BOUND_FACTOR:g} x the low "
+                                     "preset)", field=f"{p}.{what}.{channel}",
+                                     allowed=f"|{what}| <= {bound:g} SI for {channel}")
         lat = self.latency_s
         lat_allowed = f"a delay in s, 0 <= latency <= {MAX_LATENCY_S:g}"
         if isinstance(lat, Mapping):

@@ -55,6 +55,9 @@ __all__ = [
 
 SESSION_VERSION = 1
 
+# the longest Savitzky-Golay window: on the 20/20 zigzag the worst identifiable error is
+# 0.07 % at 0.5 s, 0.8 % at 1 s, 26 % at 2 s and 256 % at 3 s (noise-free)
+MAX_SAVGOL_WINDOW_S = 2.5
 MAX_SPEED_M_S = 15.0
 MAX_SPEED_KN = 30.0
 MIN_SPEED_M_S = 0.1
@@ -154,8 +157,10 @@ class IdentificationSettings(IdentifyOptions):
                                       allowed="a number >= 1"))
         if self.savgol_window_s is not None:
             set_("savgol_window_s", checks.number(self.savgol_window_s, "savgol_window_s", lo=0.0,
-                                                  lo_open=True, allowed="null (auto, from the sample "
-                                                  "interval) or a window length in s > 2 dt"))
+                                                  lo_open=True, hi=MAX_SAVGOL_WINDOW_S,
+                                                  allowed="null (auto, from the sample interval) or a "
+                                                  f"window length in s, > 2 dt and <= {MAX_SAVGOL_WINDOW_S:g}"
+                                                  " (longer windows smooth the maneuver itself away)"))
         set_("savgol_order", checks.integer(self.savgol_order, "savgol_order", lo=2, hi=6))
         checks.choice(self.despike, "despike", DESPIKE_MODES)
         set_("despike_window", checks.integer(self.despike_window, "despike_window", lo=3, hi=101))
@@ -284,7 +289,7 @@ class Session:
         set_("dt", checks.number(self.dt, "dt", lo=MIN_DT, hi=MAX_DT + 1e-12,
                            allowed=f"a simulation time step in s, {MIN_DT:g} <= dt <= {MAX_DT:g}; "
                            "coarser logs (down to 5 Hz): measurement.rate_hz"))
-        set_("seed", checks.integer(self.seed, "seed", lo=0))
+        set_("seed", checks.integer(self.seed, "seed", lo=0, hi=2**63 - 1))
 
         noise = checks.mapping(self.noise, "noise")
         clean: dict[str, float] = {}
@@ -306,7 +311,11 @@ class Session:
                 raise InputError("noise is given both at the top level and in measurement",
                                  field="noise", allowed="one of them: measurement.noise (the "
                                  "top-level noise is the old form)")
-            meas = dataclasses.replace(meas, noise=clean)
+            try:
+                meas = dataclasses.replace(meas, noise=clean)
+            except InputError as exc:  # name the field as the file has it
+                field = (exc.field or "").replace("measurement.noise", "noise", 1)
+                raise InputError(exc.problem, field=field, allowed=exc.allowed) from None
         set_("noise", {})
         set_("measurement", meas)
         meas.check_rate(self.dt)
@@ -354,6 +363,15 @@ class Session:
                              field="identification")
         if ident.derivatives in ("savgol", "auto"):
             savgol_window_samples(ident.savgol_window_s, self.log_dt, ident.savgol_order)
+            window = ident.savgol_window_s
+            runs = [(k, m.duration_s) for k, m in enumerate(self.training)
+                    if isinstance(getattr(m, "duration_s", None), (int, float))]
+            if window is not None and runs:
+                k, shortest = min(runs, key=lambda item: item[1])
+                if window > shortest / 20:
+                    raise InputError(f"a window of {window:g} s is more than a twentieth of training[{k}] "
+                                     f"({shortest:g} s)", field="identification.savgol_window_s",
+                                     allowed=f"at most {shortest / 20:g} s for this run (or longer runs)")
 
     # ---- derived ------------------------------------------------------------------
     @property

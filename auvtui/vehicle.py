@@ -212,6 +212,10 @@ def kernel_params(vehicle: Vehicle, speed: float) -> KernelParams:
 
 
 
+M_PRIME_RANGE = (1e-3, 0.5)      # m / (0.5 rho L^3) of a slender hull
+GYRATION_RANGE = (0.003, 0.6)    # radius of gyration / L
+# servo rate and first-order time constant: beyond these the actuator model under- or overflows
+SERVO_RANGES = {"rate_deg_s": (0.1, 1000.0, "deg/s"), "time_constant_s": (1e-3, 10.0, "s")}
 MAX_PRIME = 10.0  # no published prime coefficient comes near this
 
 
@@ -265,6 +269,23 @@ def vehicle_from_dict(data: Any, source: str = "<memory>") -> Vehicle:
                              field=f"geometry.{key}",
                              allowed="1e-7 to 10 in prime units (is the unit convention right?)")
         inertial[si_key] = prime
+    # plausible for a vehicle of this length: a slender hull displaces (and weighs) m' = 1e-3..0.5
+    # (npsauv2 0.071, remus100 0.025); its radii of gyration are 0.3 % to 60 % of L. A prime file
+    # relabelled SI (a 5.3 m vehicle of 71 g) fails here.
+    m_prime = inertial["mass"]
+    if not M_PRIME_RANGE[0] <= m_prime <= M_PRIME_RANGE[1]:
+        kg = m_prime * prime_scale("mass", rho, L)
+        raise InputError(f"a mass of {kg:.4g} kg (m' = {m_prime:.3g}) is not plausible for a "
+                         f"{L:g} m vehicle", field="geometry.mass" if "mass" in geo else "geometry.m_prime",
+                         allowed=f"m' = mass / (0.5 rho L^3) from {M_PRIME_RANGE[0]:g} to "
+                         f"{M_PRIME_RANGE[1]:g} (is the unit convention right?)")
+    for si_key, prime_key in _GEOMETRY_PAIRS[1:]:
+        k_over_L = math.sqrt(inertial[si_key] / m_prime)
+        if not GYRATION_RANGE[0] <= k_over_L <= GYRATION_RANGE[1]:
+            raise InputError(f"{si_key} gives a radius of gyration of {100 * k_over_L:.3g} % of L, "
+                             "not plausible", field=f"geometry.{si_key if si_key in geo else prime_key}",
+                             allowed=f"sqrt({si_key} / mass) from {100 * GYRATION_RANGE[0]:g} % to "
+                             f"{100 * GYRATION_RANGE[1]:g} % of L (is the unit convention right?)")
 
     speed = checks.number(data["design_speed_m_s"], "design_speed_m_s", lo=0.0, lo_open=True)
 
@@ -281,8 +302,12 @@ def vehicle_from_dict(data: Any, source: str = "<memory>") -> Vehicle:
         for key in _LIMIT_KEYS:
             if key not in entry:
                 raise InputError("missing field", field=f"control_limits.{surface}.{key}")
-            vals[key] = checks.number(entry[key], f"control_limits.{surface}.{key}", lo=0.0,
-                                      lo_open=(key != "max_deg"))
+            if key == "max_deg":
+                vals[key] = checks.number(entry[key], f"control_limits.{surface}.{key}", lo=0.0)
+            else:
+                lo, hi, unit = SERVO_RANGES[key]
+                vals[key] = checks.number(entry[key], f"control_limits.{surface}.{key}", lo=lo, hi=hi,
+                                          allowed=f"{lo:g} to {hi:g} {unit}")
         if vals["max_deg"] > 60:
             raise InputError(f"{vals['max_deg']:g} deg is beyond any fin",
                              field=f"control_limits.{surface}.max_deg", allowed="0 to 60 deg")
@@ -328,7 +353,8 @@ def vehicle_from_dict(data: Any, source: str = "<memory>") -> Vehicle:
 
 
 def _check_mass_matrix(vehicle: Vehicle) -> None:
-    """The rigid-body plus added mass of each DOF must be positive (else Eq. 1 is singular)."""
+    """The rigid-body plus added mass matrix of Eq. (1) must be positive definite: each
+    DOF's inertia positive, and the coupling terms no larger than the inertias allow."""
     M = mass_matrix_prime(vehicle)
     diag = np.diag(M)
     names = ("m - Y_vdot", "m - Z_wdot", "Ix - K_pdot", "Iy - M_qdot", "Iz - N_rdot")
@@ -338,3 +364,9 @@ def _check_mass_matrix(vehicle: Vehicle) -> None:
                              field="added_mass", allowed="added mass that leaves every DOF a positive inertia")
     if np.linalg.cond(M) > 1e12:
         raise InputError("the mass matrix of Eq. (1) is singular", field="added_mass")
+    lowest = float(np.linalg.eigvalsh(0.5 * (M + M.T)).min())
+    if not lowest > 0:
+        raise InputError(f"the mass matrix of Eq. (1) is not positive definite (smallest eigenvalue "
+                         f"{lowest:.3g}): the coupling added-mass terms are too large", field="added_mass",
+                         allowed="cross terms (Y_pdot, Y_rdot, Z_qdot, ...) small enough against the "
+                         "diagonal inertias")
