@@ -177,6 +177,7 @@ def _check_monte_carlo(n: int, session) -> None:
 
 def run_batch(args: argparse.Namespace) -> int:
     from .errors import AuvError, Cancelled, InputError, SimulationError
+    from .memory import check_memory
     from .outdir import OutputFolder, describe_os_error
     from .pipeline import run_session
     from .files import load_session
@@ -190,6 +191,7 @@ def run_batch(args: argparse.Namespace) -> int:
     try:
         session = load_session(args.session) if args.session else default_session()
         _check_monte_carlo(args.monte_carlo, session)
+        check_memory(session, args.sensitivity)
         if args.out is not None:
             folder = OutputFolder(args.out, args.force)
             folder.prepare(output_names(session))

@@ -67,6 +67,7 @@ class PipelineResult:
     timings: dict[str, float] = field(default_factory=dict)
     records: list[Record] = field(default_factory=list)   # what identification saw, in order
     logs: list[LogUse] = field(default_factory=list)      # the log entries read
+    peak_memory_mb: float | None = None  # the process's peak resident memory at the end
 
     @property
     def measured(self) -> bool:
@@ -185,8 +186,10 @@ def _run(session: Session, progress: ProgressCallback | None, cancel: threading.
                            progress=p, cancel=cancel)
         timings["sensitivity"] = time.perf_counter() - t0
     emit(progress, "done", 1.0, "done")
+    from .memory import peak_bytes
+
     return PipelineResult(session, vehicle, identified, training, truth, result, checks, sens, timings,
-                          records, logs)
+                          records, logs, peak_memory_mb=peak_bytes() / 1e6)
 
 
 def _read_log(session: Session, entry: LogEntry, group: str, k: int, vehicle: Vehicle) -> LogData:

@@ -172,6 +172,11 @@ def text_report(res: PipelineResult, plots: bool = True, width: int = 100) -> st
                  f"non-zero ones: {_fmt(summary['worst_error_pct'], '.3g')} % "
                  f"({summary['worst_name'] or '-'})")
     parts.append(outcome_line(res))
+    if res.peak_memory_mb is not None:
+        from .memory import estimate
+
+        parts.append(f"memory: peak {res.peak_memory_mb:.0f} MB (estimated before the run: "
+                     f"{estimate(s).mb:.0f} MB)")
     simulated = [v for v in res.validation if not v.measured]
     measured = [v for v in res.validation if v.measured]
     if simulated:
@@ -370,6 +375,7 @@ def results_dict(res: PipelineResult) -> dict:
            "log_dt": res.session.log_dt,
            "derivatives_used": res.identification.derivatives_used,
            "despiked": res.identification.despiked,
+           "peak_memory_mb": res.peak_memory_mb,
            "outcome": outcome(res), "kept_reference": res.identification.kept_reference(),
            "summary": summarize(res), "warnings": list(res.identification.warnings),
            "coefficients": coefs, "equations": dofs,
