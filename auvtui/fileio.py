@@ -15,6 +15,19 @@ def _named(exc: OSError, path: Path) -> OSError:
     return OSError(exc.errno or errno.EIO, exc.strerror or str(exc), str(path))
 
 
+def _fsync_folder(folder: Path) -> None:
+    try:
+        fd = os.open(folder, os.O_RDONLY | getattr(os, "O_DIRECTORY", 0))
+    except OSError:
+        return
+    try:
+        os.fsync(fd)
+    except OSError:
+        pass
+    finally:
+        os.close(fd)
+
+
 def atomic_write_text(path: Path, text: str, mode: int | None = None) -> None:
     """Write ``text`` to ``path`` through a temporary file in the same folder,
     flushed and fsynced, then renamed over the target. If anything fails the
@@ -39,6 +52,7 @@ def atomic_write_text(path: Path, text: str, mode: int | None = None) -> None:
         else:
             os.chmod(tmp, (0o666 & ~umask()) if mode is None else mode)
         os.replace(tmp, path)
+        _fsync_folder(directory)  # the rename itself reaches the disk
     except BaseException as exc:
         try:
             os.unlink(tmp)

@@ -14,6 +14,7 @@ import os
 from importlib import resources
 from importlib.resources.abc import Traversable
 from pathlib import Path
+from typing import Any
 
 import yaml
 
@@ -222,10 +223,81 @@ def save_session(session: Session, path: str | os.PathLike, *, os_errors: bool =
     with ``os_errors`` the OSError itself (naming the file: a full disk is no input error)."""
     path = checks.expand_user(path, "path")
     saved, text = session_text(session, path)
+    # through a symbolic link: the file it points at is replaced, the link stays
+    target = Path(os.path.realpath(path)) if path.is_symlink() else path
+    kept = _keep_comments(target, saved.to_dict())
+    if kept is not None:
+        text = kept
     try:
-        atomic_write_text(path, text)
+        atomic_write_text(target, text)
     except OSError as exc:
         if os_errors:
             raise
         raise InputError(f"cannot write file: {exc.strerror or exc}", source=str(path)) from None
     return saved
+
+
+def _merge_into(node: Any, new: Any) -> Any:
+    """``new`` written into the round-trip node ``node``: mappings and same-length lists
+    are updated in place (their comments stay), unchanged scalars keep their spelling."""
+    from ruamel.yaml.comments import CommentedMap, CommentedSeq
+
+    if isinstance(node, CommentedMap) and isinstance(new, dict):
+        for key in [k for k in node if k not in new]:
+            del node[key]
+        for key, value in new.items():
+            node[key] = _merge_into(node[key], value) if key in node else value
+        return node
+    if isinstance(node, CommentedSeq) and isinstance(new, list) and len(node) == len(new):
+        for k, value in enumerate(new):
+            node[k] = _merge_into(node[k], value)
+        return node
+    same_kind = isinstance(node, bool) == isinstance(new, bool) and \
+        isinstance(node, str) == isinstance(new, str)
+    if same_kind and not isinstance(new, (dict, list)) and node == new:
+        return node
+    return new
+
+
+def _keep_comments(path: Path, data: dict) -> str | None:
+    """The text of the session file at ``path`` with ``data`` written into it, so that its
+    comments and layout survive a save (ruamel.yaml round trip); None when there is no
+    such file, it cannot be read, or the result would not read back as ``data``."""
+    try:
+        import io
+
+        from ruamel.yaml import YAML
+        from ruamel.yaml.comments import CommentedMap
+
+        from .yamlfile import parse_yaml
+
+        old_text = read_yaml_text(path)
+        if old_text is None or "#" not in old_text:
+            return None
+        rt = YAML(typ="rt")
+        rt.width = 100
+        rt.preserve_quotes = True
+        rt.indent(mapping=2, sequence=4, offset=2)
+        doc = rt.load(old_text)
+        if not isinstance(doc, CommentedMap):
+            return None
+        doc = _merge_into(doc, data)
+        buffer = io.StringIO()
+        rt.dump(doc, buffer)
+        text = buffer.getvalue()
+        back, _ = parse_yaml(text, str(path), "session")
+        return text if back == data else None
+    except Exception:  # noqa: BLE001 - any trouble: write the plain form (comments lost, data exact)
+        return None
+
+
+def read_yaml_text(path: Path) -> str | None:
+    """The text of an existing regular session file (None if there is none or it is odd)."""
+    from .yamlfile import _read_regular_file
+
+    if not path.exists():
+        return None
+    try:
+        return _read_regular_file(path, "session").decode("utf-8")
+    except (InputError, UnicodeDecodeError):
+        return None
