@@ -64,12 +64,12 @@ SESSION_CASES = {
                                 "training[0].start_s", "not before the end"),
     "multistep holds": ("training:\n  - {type: multistep, hold_min_s: 5, hold_max_s: 1}\n",
                         "training[0].hold_max_s", "shorter than"),
-    "schedule after the end": ("training:\n  - {type: schedule, times_s: [70], rudder_deg: [10],"
-                               " duration_s: 60}\n", "training[0].times_s", "end of the run"),
+    "schedule after the end": (("training:\n  - {type: schedule, times_s: [70], rudder_deg: [10],"
+                                " duration_s: 60}\n"), "training[0].times_s", "end of the run"),
     "window overflow": ("identification: {derivatives: savgol, savgol_window_s: 1e308}\n",
                         "identification.savgol_window_s", "too large"),
-    "window against the run": ("training:\n  - {type: zigzag, duration_s: 30}\n"
-                               "identification: {derivatives: savgol, savgol_window_s: 2.0}\n",
+    "window against the run": (("training:\n  - {type: zigzag, duration_s: 30}\n"
+                                "identification: {derivatives: savgol, savgol_window_s: 2.0}\n"),
                                "identification.savgol_window_s", "twentieth"),
     "huge seed": ("seed: 123456789012345678901234567890\n", "seed", "out of range"),
 }

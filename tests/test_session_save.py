@@ -5,7 +5,7 @@ import os
 
 import yaml
 
-import auvtui.fileio as fileio
+from auvtui import fileio
 from auvtui.files import load_session, save_session
 
 COMMENTED = """\
