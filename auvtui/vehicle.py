@@ -336,6 +336,13 @@ def vehicle_from_dict(data: Any, source: str = "<memory>") -> Vehicle:
         sources = []  # optional: a vehicle may name no sources
     if not isinstance(sources, list):
         raise InputError("expected a list", field="sources", allowed="a list of citations")
+    for k, entry in enumerate(sources):
+        # the identified model copies the sources: text only (a .nan here was written back)
+        ok = isinstance(entry, str) or (isinstance(entry, Mapping) and all(
+            isinstance(key, str) and isinstance(value, str) for key, value in entry.items()))
+        if not ok:
+            raise InputError(f"expected a citation, got {checks.describe(entry)}", field=f"sources[{k}]",
+                             allowed="text, or a mapping of text such as {citation: ..., role: ...}")
     for key in ("description", "notes"):
         if data.get(key) is not None and not isinstance(data[key], str):
             raise InputError(f"expected text, got {type(data[key]).__name__}", field=key,

@@ -84,3 +84,11 @@ def test_session_plausibility_exit_2_one_line(tmp_path, capsys, case):
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and "Traceback" not in err
     assert str(path) in err and field in err and words in err, err
+
+
+def test_vehicle_sources_must_be_text(tmp_path):
+    # found by the fuzz test: a NaN citation was copied into identified-model.yaml as .nan
+    path = vehicle_file(tmp_path, lambda d: d["sources"].insert(0, float("nan")))
+    with pytest.raises(InputError) as info:
+        load_vehicle(str(path))
+    assert info.value.field == "sources[0]"
