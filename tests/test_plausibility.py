@@ -61,11 +61,11 @@ SESSION_CASES = {
                                 "beyond any sensor"),
     "bias huge": ("measurement: {bias: {psi: -1e300}}\n", "measurement.bias.psi", "beyond any sensor"),
     "multistep after the end": ("training:\n  - {type: multistep, start_s: 130, duration_s: 120}\n",
-                                "training[0].start_s", "not before the end"),
+                                "training[1].start_s", "not before the end"),
     "multistep holds": ("training:\n  - {type: multistep, hold_min_s: 5, hold_max_s: 1}\n",
-                        "training[0].hold_max_s", "shorter than"),
+                        "training[1].hold_max_s", "shorter than"),
     "schedule after the end": (("training:\n  - {type: schedule, times_s: [70], rudder_deg: [10],"
-                                " duration_s: 60}\n"), "training[0].times_s", "end of the run"),
+                                " duration_s: 60}\n"), "training[1].times_s", "end of the run"),
     "window overflow": ("identification: {derivatives: savgol, savgol_window_s: 1e308}\n",
                         "identification.savgol_window_s", "too large"),
     "window against the run": (("training:\n  - {type: zigzag, duration_s: 30}\n"
