@@ -269,3 +269,20 @@ def test_command_line_summary_and_error(tmp_path):
     bad = subprocess.run(run, capture_output=True, text=True, check=False)
     assert bad.returncode == 2 and bad.stdout == ""
     assert bad.stderr.startswith(f"auvtui: error: {path}: psi") and bad.stderr.count("\n") == 1
+
+
+@pytest.mark.parametrize("rate_hz", [10.0, 5.0])
+def test_ten_and_five_hz_logs_are_read(tmp_path, nps, rate_hz):
+    # logs of small vehicles are often 5-10 Hz; the grid keeps the log's own step
+    s = signals(n=int(60 * rate_hz) + 1, dt=1.0 / rate_hz)
+    rec = read_log(write_csv(tmp_path / "slow.csv", {c: s[c] for c in CANON}), vehicle=nps).record
+    assert rec.dt == pytest.approx(1.0 / rate_hz) and rec.duration == pytest.approx(60.0)
+    np.testing.assert_allclose(rec["r"], 0.2 + 0.15 * np.cos(0.3 * rec.t), atol=1e-12)
+
+
+def test_logs_coarser_than_five_hz_are_refused(tmp_path, nps):
+    from auvtui.errors import InputError
+
+    s = signals(n=121, dt=0.25)
+    with pytest.raises(InputError, match=r"median sample interval 0.25 s is coarser.*every 0.2 s"):
+        read_log(write_csv(tmp_path / "four.csv", {c: s[c] for c in CANON}), vehicle=nps)

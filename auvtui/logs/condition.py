@@ -43,6 +43,7 @@ from auvtui.record import Record
 MIN_DURATION_S = 5.0       # shortest log (and segment) used
 DEFAULT_MAX_GAP = 3.0      # an interval longer than this many median intervals is a gap
 MIN_DT_S = 0.001           # finest grid (sessions' finest time step)
+MAX_DT_S = 0.2             # coarsest grid: 5 Hz logs (the simulation keeps its own fine step)
 RATE_BOUND = math.pi       # rad/s, for the heading's own rate check
 
 
@@ -412,8 +413,7 @@ def _check_heading(psi: np.ndarray, t: np.ndarray, unit: str, s: Series, i0: int
 
 
 def _check_step(step: float, given: bool, t_unit: str, src: str, where: str) -> None:
-    from auvtui import simulate  # looked up now: the coarsest time step may change
-    coarsest = float(getattr(simulate, "MAX_DT", 0.05))
+    coarsest = MAX_DT_S
     if step > coarsest * (1 + 1e-9):
         if given:
             raise InputError(f"dt {step:g} s is coarser than the identification allows", source=src,
