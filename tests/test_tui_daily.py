@@ -100,11 +100,15 @@ async def test_no_color_text_is_readable(monkeypatch):
                 assert fg is None or fg.is_default, (seg.text, seg.style)
                 assert bg is None or bg.is_default, (seg.text, seg.style)
         assert visible > 50
-        # the focused row (the cursor) shows as reverse video
+        # the focused row (the cursor) is underlined and bold: Textual draws a cell's
+        # "reverse" by swapping colours, which NO_COLOR drops
         table = app.query_one("#parameters-table", DataTable)
         row_y = table.region.y + 1 + table.cursor_row  # header line, then the rows
-        assert any(seg.style is not None and seg.style.reverse and seg.text.strip()
-                   for seg in strips[row_y]), [str(s.style) for s in strips[row_y]]
+        cursor = [seg for seg in strips[row_y] if "Y_rr" in seg.text]
+        assert cursor and cursor[0].style.underline and cursor[0].style.bold, \
+            [str(s.style) for s in strips[row_y]]
+        other = [seg for seg in strips[row_y + 1] if "Y_r " in seg.text]
+        assert other and not other[0].style.underline
 
 
 # ---- defect 2: numbers fit their column -----------------------------------------------------

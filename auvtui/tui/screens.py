@@ -96,7 +96,7 @@ def run_row(run: RunRecord) -> tuple[str, ...]:
     return (str(run.number), run.short_time(), str(run.settings.get("solver")),
             str(run.settings.get("derivatives")),
             f"{fit_number(worst[0], 7)} {worst[1]}" if worst else "-",
-            fit_number(fit, 6) if fit is not None else "-", fit_number(run.seconds, 6))
+            "-" if fit is None else f"{fit:.2f}", fit_number(run.seconds, 6))
 
 
 class HistoryScreen(OverlayScreen):
