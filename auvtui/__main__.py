@@ -1,4 +1,5 @@
 """python -m auvtui"""
+
 import sys
 
 from .cli import main

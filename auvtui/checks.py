@@ -32,8 +32,8 @@ __all__ = [
     "text",
 ]
 
-C_MAX = 1e6          # SVR box constraint: the largest C a session or the SVR accepts
-EPSILON_MAX = 0.5    # SVR tube half-width as a fraction of the target's rms (sessions)
+C_MAX = 1e6  # SVR box constraint: the largest C a session or the SVR accepts
+EPSILON_MAX = 0.5  # SVR tube half-width as a fraction of the target's rms (sessions)
 
 
 def shown(value: Any, limit: int = 60) -> str:
@@ -60,8 +60,15 @@ def _range_text(lo: float | None, hi: float | None, lo_open: bool) -> str:
     return "a number " + " and ".join(parts) if parts else "a finite number"
 
 
-def number(value: Any, name: str | None, *, lo: float | None = None, hi: float | None = None,
-           lo_open: bool = False, allowed: str | None = None) -> float:
+def number(
+    value: Any,
+    name: str | None,
+    *,
+    lo: float | None = None,
+    hi: float | None = None,
+    lo_open: bool = False,
+    allowed: str | None = None,
+) -> float:
     """A finite real number in ``[lo, hi]`` (``(lo, hi]`` with ``lo_open``). Bools,
     strings and None are refused; numpy scalars are accepted."""
     allowed = allowed or _range_text(lo, hi, lo_open)
@@ -83,8 +90,7 @@ def integer(value: Any, name: str | None, *, lo: int = 0, hi: int | None = None)
     """A whole number in ``[lo, hi]`` (bools refused)."""
     allowed = f"an integer {lo}..{hi}" if hi is not None else f"an integer >= {lo}"
     if isinstance(value, bool) or not isinstance(value, numbers.Integral):
-        raise InputError(f"expected a whole number, got {describe(value)}", field=name,
-                         allowed=allowed)
+        raise InputError(f"expected a whole number, got {describe(value)}", field=name, allowed=allowed)
     if int(value) < lo or (hi is not None and int(value) > hi):
         raise InputError(f"{value} is out of range", field=name, allowed=allowed)
     return int(value)
@@ -93,8 +99,11 @@ def integer(value: Any, name: str | None, *, lo: int = 0, hi: int | None = None)
 def text(value: Any, name: str | None) -> str:
     """A string."""
     if not isinstance(value, str):
-        raise InputError(f"expected text, got {describe(value)}", field=name,
-                         allowed="a string (quote it if it looks like a number)")
+        raise InputError(
+            f"expected text, got {describe(value)}",
+            field=name,
+            allowed="a string (quote it if it looks like a number)",
+        )
     return value
 
 
@@ -108,8 +117,9 @@ def choice(value: Any, name: str | None, options: Sequence[str]) -> str:
 def mapping(value: Any, name: str | None) -> Mapping[Any, Any]:
     """A mapping (``key: value`` entries)."""
     if not isinstance(value, Mapping):
-        raise InputError(f"expected a mapping, got {describe(value)}", field=name,
-                         allowed="key: value entries")
+        raise InputError(
+            f"expected a mapping, got {describe(value)}", field=name, allowed="key: value entries"
+        )
     return value
 
 
@@ -124,12 +134,12 @@ def check_keys(data: Mapping[Any, Any], allowed: Sequence[str], prefix: str | No
 
 def svr_C(value: Any, name: str | None = "C", *, hi: float = C_MAX) -> float:
     """The SVR box constraint: 0 < C <= ``hi``."""
-    return number(value, name, lo=0.0, lo_open=True, hi=hi,
-                  allowed=f"a number, 0 < C <= {hi:g}")
+    return number(value, name, lo=0.0, lo_open=True, hi=hi, allowed=f"a number, 0 < C <= {hi:g}")
 
 
-def svr_epsilon(value: Any, name: str | None = "epsilon", *, hi: float | None = None,
-                relative: bool = True) -> float:
+def svr_epsilon(
+    value: Any, name: str | None = "epsilon", *, hi: float | None = None, relative: bool = True
+) -> float:
     """The SVR tube half-width: 0 <= epsilon (<= ``hi``)."""
     what = "a fraction of the target's rms" if relative else "a number"
     bound = f"0 <= epsilon <= {hi:g}" if hi is not None else "epsilon >= 0"
@@ -143,6 +153,8 @@ def expand_user(path: Any, name: str | None = None) -> Path:
         return Path(path).expanduser()
     except RuntimeError:
         head = str(path).split("/", 1)[0]
-        raise InputError(f"cannot expand {shown(head)}: no such user or home folder", field=name,
-                         allowed="a path without ~, with ~/ (your home) or ~user of a real user") \
-            from None
+        raise InputError(
+            f"cannot expand {shown(head)}: no such user or home folder",
+            field=name,
+            allowed="a path without ~, with ~/ (your home) or ~user of a real user",
+        ) from None

@@ -53,24 +53,40 @@ exit codes: 0 success, 1 run failed (e.g. divergence, disk full), 2 invalid inpu
 
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(
-        prog="auvtui", formatter_class=argparse.RawDescriptionHelpFormatter, epilog=EPILOG,
+        prog="auvtui",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+        epilog=EPILOG,
         description="System identification of AUV hydrodynamics: simulate standard maneuvers, "
-                    "identify the viscous coefficients with a linear-kernel epsilon-SVR, validate.")
+        "identify the viscous coefficients with a linear-kernel epsilon-SVR, validate.",
+    )
     p.add_argument("session", nargs="?", help="session file or bundled example name")
     p.add_argument("--batch", action="store_true", help="run the whole pipeline without a terminal UI")
     p.add_argument("--out", type=Path, metavar="DIR", help="write results, model, session and CSVs to DIR")
-    p.add_argument("--force", action="store_true", help="allow --out into a non-empty DIR (files are replaced)")
-    p.add_argument("--sensitivity", action="store_true",
-                   help="also run the zero-value / change-value sensitivity analysis")
-    p.add_argument("--monte-carlo", type=int, default=0, metavar="N",
-                   help="with identification.refine: output-error, also the spread of the refined "
-                        "coefficients over N noise seeds (compared with their standard errors)")
+    p.add_argument(
+        "--force", action="store_true", help="allow --out into a non-empty DIR (files are replaced)"
+    )
+    p.add_argument(
+        "--sensitivity",
+        action="store_true",
+        help="also run the zero-value / change-value sensitivity analysis",
+    )
+    p.add_argument(
+        "--monte-carlo",
+        type=int,
+        default=0,
+        metavar="N",
+        help="with identification.refine: output-error, also the spread of the refined "
+        "coefficients over N noise seeds (compared with their standard errors)",
+    )
     p.add_argument("--no-plots", action="store_true", help="leave the ASCII plots out of the report")
     p.add_argument("--quiet", action="store_true", help="no progress on stderr")
     p.add_argument("--list-examples", action="store_true", help="list the bundled example sessions")
-    p.add_argument("--export-logs", metavar="SESSION",
-                   help="write the session's simulated maneuvers (with their noise) as canonical CSV "
-                        "logs and a session.yaml reading them back, to --out DIR")
+    p.add_argument(
+        "--export-logs",
+        metavar="SESSION",
+        help="write the session's simulated maneuvers (with their noise) as canonical CSV "
+        "logs and a session.yaml reading them back, to --out DIR",
+    )
     p.add_argument("--version", action="version", version=f"auvtui {__version__}")
     return p
 
@@ -170,9 +186,11 @@ def _check_monte_carlo(n: int, session) -> None:
     if not 2 <= n <= 1000:
         raise InputError(f"{n} seeds", field="--monte-carlo", allowed="0 (off) or 2..1000")
     if session.identification.refine != "output-error":
-        raise InputError("the Monte Carlo spread is that of the output-error refinement",
-                         field="--monte-carlo",
-                         allowed="a session with identification.refine: output-error")
+        raise InputError(
+            "the Monte Carlo spread is that of the output-error refinement",
+            field="--monte-carlo",
+            allowed="a session with identification.refine: output-error",
+        )
 
 
 def run_batch(args: argparse.Namespace) -> int:
@@ -195,8 +213,13 @@ def run_batch(args: argparse.Namespace) -> int:
         if args.out is not None:
             folder = OutputFolder(args.out, args.force)
             folder.prepare(output_names(session))
-        res = run_session(session, progress=progress, cancel=cancel,
-                          with_sensitivity=args.sensitivity, monte_carlo=args.monte_carlo)
+        res = run_session(
+            session,
+            progress=progress,
+            cancel=cancel,
+            with_sensitivity=args.sensitivity,
+            monte_carlo=args.monte_carlo,
+        )
         report = text_report(res, plots=not args.no_plots)
         progress.close()
         sys.stdout.write(report)
@@ -206,9 +229,10 @@ def run_batch(args: argparse.Namespace) -> int:
             if not args.quiet:
                 print(f"wrote {len(files)} files to {args.out}", file=sys.stderr)
         if not res.identification.usable:
-            _error("no coefficient could be identified (every fit failed, was implausible or not "
-                   "identifiable); the report" + (" and results.yaml say" if folder else " says")
-                   + " why")
+            _error(
+                "no coefficient could be identified (every fit failed, was implausible or not "
+                "identifiable); the report" + (" and results.yaml say" if folder else " says") + " why"
+            )
             return 1
         return 0
     except KeyboardInterrupt:
@@ -251,16 +275,23 @@ def run_export(args) -> int:
 
     try:
         if args.session is not None or args.batch:
-            raise InputError("--export-logs takes the session itself and runs nothing else",
-                             field="--export-logs", allowed="auvtui --export-logs SESSION --out DIR")
+            raise InputError(
+                "--export-logs takes the session itself and runs nothing else",
+                field="--export-logs",
+                allowed="auvtui --export-logs SESSION --out DIR",
+            )
         if args.out is None:
-            raise InputError("no output folder", field="--out",
-                             allowed="auvtui --export-logs SESSION --out DIR")
+            raise InputError(
+                "no output folder", field="--out", allowed="auvtui --export-logs SESSION --out DIR"
+            )
         session = load_session(args.export_logs)
         done = export_session_logs(session, args.out, force=args.force)
         if not args.quiet:
-            print(f"wrote {len(done.logs)} logs and {done.session_file} "
-                  f"(auvtui --batch {done.session_file} identifies from them)", file=sys.stderr)
+            print(
+                f"wrote {len(done.logs)} logs and {done.session_file} "
+                f"(auvtui --batch {done.session_file} identifies from them)",
+                file=sys.stderr,
+            )
         return 0
     except KeyboardInterrupt:
         print("\nauvtui: interrupted", file=sys.stderr)
@@ -289,8 +320,14 @@ def main(argv: list[str] | None = None) -> int:
         return run_export(args)
     if args.batch:
         return run_batch(args)
-    if (args.out is not None or args.sensitivity or args.no_plots or args.force or args.quiet
-            or args.monte_carlo):
+    if (
+        args.out is not None
+        or args.sensitivity
+        or args.no_plots
+        or args.force
+        or args.quiet
+        or args.monte_carlo
+    ):
         _error("--out, --force, --sensitivity, --monte-carlo, --no-plots and --quiet go with --batch")
         return 2
     from .tui.app import run_tui  # Textual is imported only here

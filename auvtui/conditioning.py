@@ -25,26 +25,47 @@ from numpy.lib.stride_tricks import sliding_window_view
 
 from .errors import InputError
 
-MAD_SCALE = 1.4826          # MAD -> standard deviation of Gaussian noise
+MAD_SCALE = 1.4826  # MAD -> standard deviation of Gaussian noise
 DEFAULT_WINDOW = 7
 DEFAULT_THRESHOLD = 3.0
 #: the channels despiked: every measured channel identification uses
-DESPIKE_CHANNELS = ("u", "v", "w", "p", "q", "r", "phi", "theta", "psi", "dr", "ds", "db",
-                    "v_dot", "w_dot", "p_dot", "q_dot", "r_dot")
+DESPIKE_CHANNELS = (
+    "u",
+    "v",
+    "w",
+    "p",
+    "q",
+    "r",
+    "phi",
+    "theta",
+    "psi",
+    "dr",
+    "ds",
+    "db",
+    "v_dot",
+    "w_dot",
+    "p_dot",
+    "q_dot",
+    "r_dot",
+)
 
 
-def hampel(x: np.ndarray, window: int = DEFAULT_WINDOW, threshold: float = DEFAULT_THRESHOLD
-           ) -> tuple[np.ndarray, np.ndarray]:
+def hampel(
+    x: np.ndarray, window: int = DEFAULT_WINDOW, threshold: float = DEFAULT_THRESHOLD
+) -> tuple[np.ndarray, np.ndarray]:
     """(filtered copy of ``x``, boolean mask of the replaced samples)."""
     if window < 3 or window % 2 == 0:
-        raise InputError(f"window of {window} samples", field="identification.despike_window",
-                         allowed="an odd number of samples >= 3")
+        raise InputError(
+            f"window of {window} samples",
+            field="identification.despike_window",
+            allowed="an odd number of samples >= 3",
+        )
     x = np.asarray(x, dtype=float)
     n = len(x)
     if n < window:
         return x.copy(), np.zeros(n, dtype=bool)
     h = window // 2
-    W = sliding_window_view(x, window)                 # (n - 2h, window)
+    W = sliding_window_view(x, window)  # (n - 2h, window)
     med = np.median(W, axis=1)
     mad = MAD_SCALE * np.median(np.abs(W - med[:, None]), axis=1)
     med = np.concatenate([np.full(h, med[0]), med, np.full(h, med[-1])])

@@ -147,8 +147,10 @@ def _constant_terms(first: int) -> tuple[Term, ...]:
     # constant force / moment of a real vehicle (trim, propeller torque in roll), scaled with the
     # dynamic pressure like Z_uu and M_uu: regressor u^2, so a constant at constant speed
     rows = (("Y_0", "Y", "Eq. (2)"), ("K_0", "K", "Eq. (4)"), ("N_0", "N", "Eq. (6)"))
-    return tuple(Term(n, d, "u^2", 0, eq, first + i, extension=True, optional=True)
-                 for i, (n, d, eq) in enumerate(rows))
+    return tuple(
+        Term(n, d, "u^2", 0, eq, first + i, extension=True, optional=True)
+        for i, (n, d, eq) in enumerate(rows)
+    )
 
 
 #: Every hydrodynamic term: the paper's 28 plus the damping extensions K_p, K_pp, M_qq.
@@ -172,40 +174,40 @@ def regressors(u, v, w, p, q, r, dr, ds, db):
     V = np.sqrt(v * v + w * w)
     uu = u * u
     return (
-        r * np.abs(r),              # Y_rr
-        u * r,                      # Y_r
-        w * p,                      # Y_wp
+        r * np.abs(r),  # Y_rr
+        u * r,  # Y_r
+        w * p,  # Y_wp
         np.sign(v) * V * np.abs(r),  # Y_vr  (seed Y_v|r|)
-        u * v,                      # Y_v
-        v * V,                      # Y_vv  (seed Y_v|v|: v sqrt(v^2 + w^2))
-        uu * dr,                    # Y_dr
-        u * q,                      # Z_q
-        uu + 0.0 * v,               # Z_uu  (constant at constant speed)
-        u * w,                      # Z_w
-        w * V,                      # Z_ww  (seed Z_w|w|)
-        v * v,                      # Z_vv
-        uu * ds,                    # Z_ds  (u^2 ds, see module docstring)
-        uu * db,                    # Z_db
-        u * r,                      # K_r
-        u * v,                      # K_v
-        u * p,                      # K_p   (extension: linear roll damping)
-        p * np.abs(p),              # K_pp  (extension: quadratic roll damping)
-        u * q,                      # M_q
-        V * q,                      # M_wq  (seed M_|w|q)
-        uu + 0.0 * v,               # M_uu
-        u * w,                      # M_w
-        v * v,                      # M_vv
-        uu * ds,                    # M_ds
-        uu * db,                    # M_db
-        q * np.abs(q),              # M_qq  (extension: quadratic pitch damping)
-        r * np.abs(r),              # N_rr
-        u * r,                      # N_r
-        V * r,                      # N_vr  (seed N_|v|r)
-        u * v,                      # N_v
-        uu * dr,                    # N_dr
-        uu + 0.0 * v,               # Y_0   (optional constant terms, see CONSTANT_TERMS)
-        uu + 0.0 * v,               # K_0
-        uu + 0.0 * v,               # N_0
+        u * v,  # Y_v
+        v * V,  # Y_vv  (seed Y_v|v|: v sqrt(v^2 + w^2))
+        uu * dr,  # Y_dr
+        u * q,  # Z_q
+        uu + 0.0 * v,  # Z_uu  (constant at constant speed)
+        u * w,  # Z_w
+        w * V,  # Z_ww  (seed Z_w|w|)
+        v * v,  # Z_vv
+        uu * ds,  # Z_ds  (u^2 ds, see module docstring)
+        uu * db,  # Z_db
+        u * r,  # K_r
+        u * v,  # K_v
+        u * p,  # K_p   (extension: linear roll damping)
+        p * np.abs(p),  # K_pp  (extension: quadratic roll damping)
+        u * q,  # M_q
+        V * q,  # M_wq  (seed M_|w|q)
+        uu + 0.0 * v,  # M_uu
+        u * w,  # M_w
+        v * v,  # M_vv
+        uu * ds,  # M_ds
+        uu * db,  # M_db
+        q * np.abs(q),  # M_qq  (extension: quadratic pitch damping)
+        r * np.abs(r),  # N_rr
+        u * r,  # N_r
+        V * r,  # N_vr  (seed N_|v|r)
+        u * v,  # N_v
+        uu * dr,  # N_dr
+        uu + 0.0 * v,  # Y_0   (optional constant terms, see CONSTANT_TERMS)
+        uu + 0.0 * v,  # K_0
+        uu + 0.0 * v,  # N_0
     )
 
 
@@ -244,12 +246,11 @@ def rigid_body_restoring(u, v, w, p, q, r, phi, theta, m, Ix, Iy, Iz, mgh, mzg):
     at r_G = (0, 0, z_G), ``mzg`` = m z_G; 0 puts it at the origin, as the paper does)
     and the hydrostatic restoring moments of a neutrally buoyant body with metacentric
     height h (``mgh`` = m g h)."""
-    fY = -m * u * r + m * w * p - mzg * q * r                      # Eq. (2)
-    fZ = m * u * q - m * v * p + mzg * (p * p + q * q)             # Eq. (3)
-    fK = -mgh * np.cos(theta) * np.sin(phi) - (Iz - Iy) * q * r \
-        + mzg * (u * r - w * p)                                    # Eq. (4)
+    fY = -m * u * r + m * w * p - mzg * q * r  # Eq. (2)
+    fZ = m * u * q - m * v * p + mzg * (p * p + q * q)  # Eq. (3)
+    fK = -mgh * np.cos(theta) * np.sin(phi) - (Iz - Iy) * q * r + mzg * (u * r - w * p)  # Eq. (4)
     fM = -mgh * np.sin(theta) - (Ix - Iz) * r * p + mzg * (v * r - w * q)  # Eq. (5)
-    fN = -(Iy - Ix) * p * q                                        # Eq. (6)
+    fN = -(Iy - Ix) * p * q  # Eq. (6)
     return fY, fZ, fK, fM, fN
 
 
@@ -328,8 +329,9 @@ def state_rates(x, cmd, C, minv, phys, servo):
     v, w, p, q, r = x[0], x[1], x[2], x[3], x[4]
     phi, theta, psi = x[8], x[9], x[10]
     dr, ds, db = x[11], x[12], x[13]
-    vd, wd, pd, qd, rd = accelerations(v, w, p, q, r, phi, theta, dr, ds, db, u, C, minv,
-                                       m, Ix, Iy, Iz, mgh, mzg)
+    vd, wd, pd, qd, rd = accelerations(
+        v, w, p, q, r, phi, theta, dr, ds, db, u, C, minv, m, Ix, Iy, Iz, mgh, mzg
+    )
     xd, yd, zd, phid, thetad, psid = kinematics(u, v, w, p, q, r, phi, theta, psi)
     drd = servo_rate(dr, cmd[0], servo[0, 0], servo[0, 1], servo[0, 2])
     dsd = servo_rate(ds, cmd[1], servo[1, 0], servo[1, 1], servo[1, 2])
@@ -341,10 +343,10 @@ def state_rates(x, cmd, C, minv, phys, servo):
 class KernelParams:
     """Plain arrays of one vehicle at one speed, as the compiled simulator takes them."""
 
-    C: np.ndarray       # (5, N_TERMS) SI coefficients, row = DOF
-    minv: np.ndarray    # (5, 5) inverse SI mass matrix of Eq. (1)
-    phys: np.ndarray    # (8,) u, m, Ix, Iy, Iz, m g h, L, m z_G
-    servo: np.ndarray   # (3, 3) max rad, rate rad/s, time constant s
+    C: np.ndarray  # (5, N_TERMS) SI coefficients, row = DOF
+    minv: np.ndarray  # (5, 5) inverse SI mass matrix of Eq. (1)
+    phys: np.ndarray  # (8,) u, m, Ix, Iy, Iz, m g h, L, m z_G
+    servo: np.ndarray  # (3, 3) max rad, rate rad/s, time constant s
 
 
 def rates_many(states: np.ndarray, commands: np.ndarray, params: KernelParams) -> np.ndarray:

@@ -62,8 +62,9 @@ class InputError(AuvError, ValueError):
             text += f" (allowed: {_cut(self.allowed, 600)})"
         return " ".join(text.split())  # always one line
 
-    def with_context(self, *, source: str | None = None, field_prefix: str | None = None,
-                     line: int | None = None) -> "InputError":
+    def with_context(
+        self, *, source: str | None = None, field_prefix: str | None = None, line: int | None = None
+    ) -> "InputError":
         """A copy that also names the file and/or nests the field under a prefix."""
         field = self.field
         if field_prefix:

@@ -27,12 +27,21 @@ from . import yamlfile
 from .yamlfile import line_of, read_yaml
 
 __all__ = [
-    "models_dir", "available_vehicles", "resolve_vehicle_path", "load_vehicle", "save_vehicle",
-    "list_examples", "example_path", "load_session", "save_session", "load_session_vehicle",
+    "models_dir",
+    "available_vehicles",
+    "resolve_vehicle_path",
+    "load_vehicle",
+    "save_vehicle",
+    "list_examples",
+    "example_path",
+    "load_session",
+    "save_session",
+    "load_session_vehicle",
 ]
 
 
 # ---- vehicle files ---------------------------------------------------------------------
+
 
 def models_dir() -> Path:
     """The folder of the bundled vehicle files (``models/`` in the source tree)."""
@@ -57,19 +66,29 @@ def resolve_vehicle_path(ref: str, base_dir: Path | None = None) -> Path:
         if not candidate.is_absolute() and base_dir is not None:
             candidate = base_dir / candidate
         if candidate.is_dir():
-            raise InputError(f"{checks.shown(str(candidate), 120)} is a folder, not a vehicle file", field="vehicle",
-                             allowed="a bundled name (" + ", ".join(available_vehicles())
-                             + ") or a path to a vehicle file")
+            raise InputError(
+                f"{checks.shown(str(candidate), 120)} is a folder, not a vehicle file",
+                field="vehicle",
+                allowed="a bundled name ("
+                + ", ".join(available_vehicles())
+                + ") or a path to a vehicle file",
+            )
         if not candidate.exists():  # a FIFO or device is refused by the reader, by name
-            raise InputError(f"vehicle file {checks.shown(str(candidate), 120)} not found", field="vehicle",
-                             allowed="a bundled name (" + ", ".join(available_vehicles())
-                             + ") or a path to a vehicle file")
+            raise InputError(
+                f"vehicle file {checks.shown(str(candidate), 120)} not found",
+                field="vehicle",
+                allowed="a bundled name ("
+                + ", ".join(available_vehicles())
+                + ") or a path to a vehicle file",
+            )
         return candidate
     bundled = models_dir() / f"{ref}.yaml"
     if not bundled.is_file():
-        raise InputError(f"unknown vehicle {checks.shown(ref)}", field="vehicle",
-                         allowed="a bundled name (" + ", ".join(available_vehicles())
-                         + ") or a path to a vehicle file")
+        raise InputError(
+            f"unknown vehicle {checks.shown(ref)}",
+            field="vehicle",
+            allowed="a bundled name (" + ", ".join(available_vehicles()) + ") or a path to a vehicle file",
+        )
     return bundled
 
 
@@ -83,8 +102,6 @@ def load_vehicle(ref: str | os.PathLike, base_dir: Path | None = None) -> Vehicl
         raise exc.with_context(source=str(path), line=line_of(lines, exc.field)) from None
 
 
-
-
 def save_vehicle(vehicle: Vehicle, path: Path) -> None:
     """Write a prime vehicle file atomically (temporary file, then rename)."""
     text = "# Vehicle file written by auvtui (prime units; see README 'Vehicle files').\n"
@@ -93,6 +110,7 @@ def save_vehicle(vehicle: Vehicle, path: Path) -> None:
 
 
 # ---- the vehicle of a session ------------------------------------------------------------
+
 
 def load_session_vehicle(session: Session) -> Vehicle:
     """The session's vehicle (bundled name, or a path relative to the session's
@@ -112,21 +130,24 @@ def load_session_vehicle(session: Session) -> Vehicle:
 
 # ---- session files ---------------------------------------------------------------------
 
+
 def _examples_root() -> Traversable:
     return resources.files("auvtui.examples")
 
 
 def list_examples() -> list[str]:
     """Names of the bundled example sessions (``auvtui/examples/*.yaml``)."""
-    return sorted(p.name[:-5] for p in _examples_root().iterdir()
-                  if p.name.endswith(".yaml") and p.is_file())
+    return sorted(p.name[:-5] for p in _examples_root().iterdir() if p.name.endswith(".yaml") and p.is_file())
 
 
 def example_path(name: str) -> Path:
     """The file of a bundled example session."""
     if name not in list_examples():
-        raise InputError(f"unknown example session {checks.shown(name)}", field="session",
-                         allowed=", ".join(list_examples()))
+        raise InputError(
+            f"unknown example session {checks.shown(name)}",
+            field="session",
+            allowed=", ".join(list_examples()),
+        )
     return Path(str(_examples_root() / f"{name}.yaml"))
 
 
@@ -137,14 +158,20 @@ def load_session(ref: str | os.PathLike) -> Session:
     has one), the dotted field, the problem and what is allowed."""
     text_ref = os.fspath(ref)
     path = checks.expand_user(text_ref, "session")
-    if not path.is_file() and not isinstance(ref, os.PathLike) and not _is_vehicle_path(text_ref) \
-            and text_ref in list_examples():
+    if (
+        not path.is_file()
+        and not isinstance(ref, os.PathLike)
+        and not _is_vehicle_path(text_ref)
+        and text_ref in list_examples()
+    ):
         path = example_path(text_ref)
     source = str(path)
     if not path.exists():
-        raise InputError("session file not found", source=source,
-                         allowed="a path to a session file or a bundled example: "
-                         + ", ".join(list_examples()))
+        raise InputError(
+            "session file not found",
+            source=source,
+            allowed="a path to a session file or a bundled example: " + ", ".join(list_examples()),
+        )
     data, lines = read_yaml(path, "session")
     try:
         session = session_from_dict(data, base_dir=path.absolute().parent, source=path)
@@ -157,6 +184,7 @@ def load_session(ref: str | os.PathLike) -> Session:
 
 
 # ---- writing --------------------------------------------------------------------------
+
 
 def _rebased_vehicle(session: Session, folder: Path) -> str:
     """The vehicle reference as written in a file in ``folder``: bundled names
@@ -200,9 +228,13 @@ def session_text(session: Session, path: str | os.PathLike) -> tuple[Session, st
     and ``base_dir`` set) and the text of that file; writes nothing."""
     path = checks.expand_user(path, "path")
     folder = path.absolute().parent
-    saved = session.replace(vehicle=_rebased_vehicle(session, folder), base_dir=folder,
-                            source=path, training=_rebased_logs(session, session.training, folder),
-                            validation=_rebased_logs(session, session.validation, folder))
+    saved = session.replace(
+        vehicle=_rebased_vehicle(session, folder),
+        base_dir=folder,
+        source=path,
+        training=_rebased_logs(session, session.training, folder),
+        validation=_rebased_logs(session, session.validation, folder),
+    )
     data = saved.to_dict()
     body = yamlfile.dump(data, sort_keys=False, width=100, allow_unicode=True)
     if yaml.load(body, Loader=yamlfile.Loader) != data:
@@ -210,9 +242,12 @@ def session_text(session: Session, path: str | os.PathLike) -> tuple[Session, st
         # them back as line breaks; escaping every non-ASCII character is always exact.
         body = yamlfile.dump(data, sort_keys=False, width=100, allow_unicode=False)
         if yaml.load(body, Loader=yamlfile.Loader) != data:
-            raise InputError("the session cannot be written faithfully as YAML",
-                             source=str(path), field="name",
-                             allowed="plain text in name and description")
+            raise InputError(
+                "the session cannot be written faithfully as YAML",
+                source=str(path),
+                field="name",
+                allowed="plain text in name and description",
+            )
     return saved, "# auvtui session file, format version 1 (see the README, 'Session files').\n" + body
 
 
@@ -252,8 +287,9 @@ def _merge_into(node: Any, new: Any) -> Any:
         for k, value in enumerate(new):
             node[k] = _merge_into(node[k], value)
         return node
-    same_kind = isinstance(node, bool) == isinstance(new, bool) and \
-        isinstance(node, str) == isinstance(new, str)
+    same_kind = isinstance(node, bool) == isinstance(new, bool) and isinstance(node, str) == isinstance(
+        new, str
+    )
     if same_kind and not isinstance(new, (dict, list)) and node == new:
         return node
     return new

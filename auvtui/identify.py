@@ -67,10 +67,10 @@ DESPIKE_MODES = ("auto", "on", "off")
 #: ``identification.refine``: ``none`` keeps the equation-error estimate; ``output-error``
 #: refines it against the measured trajectories (:mod:`auvtui.refine`)
 REFINE_METHODS = ("none", "output-error")
-EXCITATION_FLOOR = 1e-9     # a regressor whose RMS is below this (prime) is not excited
+EXCITATION_FLOOR = 1e-9  # a regressor whose RMS is below this (prime) is not excited
 VERDICTS = ("identified", "not identifiable", "not excited", "fit failed", "implausible")
 EQUATION_VERDICTS = ("converged", "fallback", "failed", "not excited")
-COLLINEAR_VIF = 10.0        # VIF above this is reported as collinear (a warning, not a verdict)
+COLLINEAR_VIF = 10.0  # VIF above this is reported as collinear (a warning, not a verdict)
 
 
 @dataclass(frozen=True)
@@ -80,7 +80,7 @@ class IdentifyOptions:
     subclass :class:`auvtui.session.IdentificationSettings`.)"""
 
     derivatives: str = "auto"
-    solver: str = "ols"             # best with the despiking filter on (README, "Noise and outliers")
+    solver: str = "ols"  # best with the despiking filter on (README, "Noise and outliers")
     C: float | None = None
     epsilon: float | None = None
     ridge_alpha: float = 1e-6
@@ -88,12 +88,12 @@ class IdentifyOptions:
     terms: tuple[str, ...] | None = None
     share_threshold_pct: float = 1.0
     vif_threshold: float = 1000.0
-    savgol_window_s: float | None = None   # None: auto, from the sample interval
-    savgol_order: int = 3           # cubic: better than quartic on noisy data (README)
+    savgol_window_s: float | None = None  # None: auto, from the sample interval
+    savgol_order: int = 3  # cubic: better than quartic on noisy data (README)
     constant_terms: bool = False
     refine: str = "none"
-    despike: str = "auto"           # auto (measured data only) | on | off: Hampel pre-filter
-    despike_window: int = 7         # samples (odd)
+    despike: str = "auto"  # auto (measured data only) | on | off: Hampel pre-filter
+    despike_window: int = 7  # samples (odd)
     despike_threshold: float = 3.0  # scaled MADs
 
     def __post_init__(self) -> None:
@@ -103,8 +103,9 @@ class IdentifyOptions:
         if self.C is not None:
             object.__setattr__(self, "C", checks.svr_C(self.C, "C"))
         if self.epsilon is not None:
-            object.__setattr__(self, "epsilon",
-                               checks.svr_epsilon(self.epsilon, "epsilon", hi=checks.EPSILON_MAX))
+            object.__setattr__(
+                self, "epsilon", checks.svr_epsilon(self.epsilon, "epsilon", hi=checks.EPSILON_MAX)
+            )
 
 
 @dataclass
@@ -122,7 +123,7 @@ class PrimeData:
     ds: np.ndarray
     db: np.ndarray
     acc: np.ndarray  # (n, 5) prime v_dot .. r_dot
-    U: np.ndarray    # (n,) the speed each sample is scaled by (its surge u), m/s
+    U: np.ndarray  # (n,) the speed each sample is scaled by (its surge u), m/s
 
     @property
     def n(self) -> int:
@@ -154,9 +155,11 @@ def savgol_window_samples(window_s: float | None, dt: float, order: int) -> int:
     win = int(round(window_s / dt)) | 1
     need = max(5, order + 2)
     if win < need:
-        raise InputError(f"window of {window_s:g} s is {win} samples at dt = {dt:g} s, too short "
-                         f"for order {order}", field="identification.savgol_window_s",
-                         allowed=f"a window of at least {need} samples ({need * dt:g} s)")
+        raise InputError(
+            f"window of {window_s:g} s is {win} samples at dt = {dt:g} s, too short for order {order}",
+            field="identification.savgol_window_s",
+            allowed=f"a window of at least {need} samples ({need * dt:g} s)",
+        )
     return win
 
 
@@ -164,7 +167,7 @@ def savgol_window_samples(window_s: float | None, dt: float, order: int) -> int:
 ID_CHANNELS = ("v", "w", "p", "q", "r", "phi", "theta", "dr", "ds", "db", "u")
 _REQUIRED = ("u", "v", "w", "p", "q", "r", "phi", "theta")
 SURGE_VARIATION_PCT = 10.0  # above this (max - min over mean) the report warns
-LOW_SURGE_FRACTION = 0.5    # samples below this fraction of a record's median surge are left out
+LOW_SURGE_FRACTION = 0.5  # samples below this fraction of a record's median surge are left out
 
 
 def record_channels(record) -> np.ndarray:
@@ -179,10 +182,13 @@ def record_channels(record) -> np.ndarray:
                 col = np.zeros_like(col)
             else:
                 bad = int(np.flatnonzero(~np.isfinite(col))[0])
-                raise InputError(f"{record.label}: channel {name} is missing or not finite "
-                                 f"(sample {bad})", field="training",
-                                 allowed="records with finite " + ", ".join(_REQUIRED)
-                                 + " (a log needs every one of them)")
+                raise InputError(
+                    f"{record.label}: channel {name} is missing or not finite (sample {bad})",
+                    field="training",
+                    allowed="records with finite "
+                    + ", ".join(_REQUIRED)
+                    + " (a log needs every one of them)",
+                )
         cols.append(col)
     return np.column_stack(cols)
 
@@ -197,8 +203,9 @@ def resolve_derivatives(method: str, results: Sequence) -> str:
     return "savgol" if any(is_measured(r) for r in results) else "central"
 
 
-def estimate_accelerations(record, method: str, window_s: float | None = None,
-                           order: int = 3) -> tuple[np.ndarray, np.ndarray]:
+def estimate_accelerations(
+    record, method: str, window_s: float | None = None, order: int = 3
+) -> tuple[np.ndarray, np.ndarray]:
     """(channels aligned with the estimate (m, 11), columns :data:`ID_CHANNELS`;
     accelerations (m, 5) v_dot .. r_dot), SI. Derivatives are taken of the
     dimensional states (design sketch section 3: never of v/U)."""
@@ -212,15 +219,19 @@ def estimate_accelerations(record, method: str, window_s: float | None = None,
         return X[2:-2], _central4(V, h)
     if method == "measured":
         if record.accelerations is None:
-            raise InputError(f"{record.label} has no measured accelerations",
-                             field="identification.derivatives",
-                             allowed="central, savgol or paper (or a log with v_dot .. r_dot)")
+            raise InputError(
+                f"{record.label} has no measured accelerations",
+                field="identification.derivatives",
+                allowed="central, savgol or paper (or a log with v_dot .. r_dot)",
+            )
         return X, np.asarray(record.accelerations, dtype=float)
     if method == "savgol":
         win = savgol_window_samples(window_s, h, order)
         if win > len(X):
-            raise InputError(f"window of {win} samples ({win * h:g} s) is longer than the run",
-                             field="identification.savgol_window_s")
+            raise InputError(
+                f"window of {win} samples ({win * h:g} s) is longer than the run",
+                field="identification.savgol_window_s",
+            )
         from scipy.signal import savgol_filter  # here: scipy.signal takes a second to import
 
         smooth = savgol_filter(X, win, order, axis=0, mode="interp")
@@ -229,8 +240,11 @@ def estimate_accelerations(record, method: str, window_s: float | None = None,
         acc = savgol_filter(V, win, order, deriv=1, delta=h, axis=0, mode="interp")
         half = win // 2
         return smooth[half:-half], acc[half:-half]
-    raise InputError(f"unknown derivative method {method!r}", field="identification.derivatives",
-                     allowed=", ".join(DERIVATIVE_METHODS))
+    raise InputError(
+        f"unknown derivative method {method!r}",
+        field="identification.derivatives",
+        allowed=", ".join(DERIVATIVE_METHODS),
+    )
 
 
 def surge_warning(record, u: np.ndarray | None = None) -> str | None:
@@ -242,21 +256,29 @@ def surge_warning(record, u: np.ndarray | None = None) -> str | None:
         return f"{record.label}: mean surge {mean:.3g} m/s; the model needs forward speed"
     spread = 100.0 * float(np.max(u) - np.min(u)) / mean
     if spread > SURGE_VARIATION_PCT:
-        return (f"{record.label}: surge varies by {spread:.0f} % ({np.min(u):.3g} to {np.max(u):.3g} "
-                f"m/s, mean {mean:.3g}); the model assumes near-constant surge, so coefficients "
-                "may depend on the speed range")
+        return (
+            f"{record.label}: surge varies by {spread:.0f} % ({np.min(u):.3g} to {np.max(u):.3g} "
+            f"m/s, mean {mean:.3g}); the model assumes near-constant surge, so coefficients "
+            "may depend on the speed range"
+        )
     return None
 
 
-def prime_data(results: Sequence, method: str, window_s: float | None = None, order: int = 3,
-               warnings: list[str] | None = None) -> PrimeData:
+def prime_data(
+    results: Sequence,
+    method: str,
+    window_s: float | None = None,
+    order: int = 3,
+    warnings: list[str] | None = None,
+) -> PrimeData:
     """Pool the records' samples in prime units, each sample scaled by its own surge
     speed U = u(t) (so u' = 1): v' = v/U, p' = p L/U, v_dot' = v_dot L/U^2 ... from
     the dimensional derivatives. Samples below :data:`LOW_SURGE_FRACTION` of a
     record's median surge are left out (and counted in ``warnings``)."""
     method = resolve_derivatives(method, results)
-    cols: dict[str, list[np.ndarray]] = {k: [] for k in ("v", "w", "p", "q", "r", "phi", "theta",
-                                                        "dr", "ds", "db")}
+    cols: dict[str, list[np.ndarray]] = {
+        k: [] for k in ("v", "w", "p", "q", "r", "phi", "theta", "dr", "ds", "db")
+    }
     accs, speeds = [], []
     ci = {k: i for i, k in enumerate(ID_CHANNELS)}
     for res in results:
@@ -267,9 +289,11 @@ def prime_data(results: Sequence, method: str, window_s: float | None = None, or
         keep &= U > 0
         if not np.all(keep):
             if warnings is not None:
-                warnings.append(f"{res.label}: {int(np.sum(~keep))} of {len(U)} samples with surge "
-                                f"below {LOW_SURGE_FRACTION:g} x the median ({np.median(U):.3g} m/s) "
-                                "left out of identification")
+                warnings.append(
+                    f"{res.label}: {int(np.sum(~keep))} of {len(U)} samples with surge "
+                    f"below {LOW_SURGE_FRACTION:g} x the median ({np.median(U):.3g} m/s) "
+                    "left out of identification"
+                )
             X, A, U = X[keep], A[keep], U[keep]
         if warnings is not None:
             text = surge_warning(res, U) if len(U) else None
@@ -283,8 +307,9 @@ def prime_data(results: Sequence, method: str, window_s: float | None = None, or
         acc_scale = np.column_stack([L / U**2, L / U**2, L**2 / U**2, L**2 / U**2, L**2 / U**2])
         accs.append(A * acc_scale)
         speeds.append(U)
-    return PrimeData(**{k: np.concatenate(v) for k, v in cols.items()}, acc=np.concatenate(accs),
-                     U=np.concatenate(speeds))
+    return PrimeData(
+        **{k: np.concatenate(v) for k, v in cols.items()}, acc=np.concatenate(accs), U=np.concatenate(speeds)
+    )
 
 
 def condition(results: Sequence, options: IdentifyOptions) -> tuple[list, dict[str, int] | None]:
@@ -295,8 +320,9 @@ def condition(results: Sequence, options: IdentifyOptions) -> tuple[list, dict[s
 
     mode = options.despike
     if mode not in DESPIKE_MODES:
-        raise InputError(f"unknown despike mode {mode!r}", field="identification.despike",
-                         allowed=", ".join(DESPIKE_MODES))
+        raise InputError(
+            f"unknown despike mode {mode!r}", field="identification.despike", allowed=", ".join(DESPIKE_MODES)
+        )
     if mode == "off" or (mode == "auto" and not any(is_measured(r) for r in results)):
         return list(results), None
     total: dict[str, int] = {}
@@ -313,8 +339,11 @@ def regressor_matrix(data: PrimeData, names: Sequence[str]) -> np.ndarray:
     """Eq. (8)-(9): the regressor rows of the named terms (prime, u' = 1)."""
     reg = regressors(1.0, data.v, data.w, data.p, data.q, data.r, data.dr, data.ds, data.db)
     n = data.n
-    return np.column_stack([np.broadcast_to(np.asarray(reg[TERM_BY_NAME[k].index], float), (n,))
-                            for k in names]) if names else np.zeros((n, 0))
+    return (
+        np.column_stack([np.broadcast_to(np.asarray(reg[TERM_BY_NAME[k].index], float), (n,)) for k in names])
+        if names
+        else np.zeros((n, 0))
+    )
 
 
 def targets(data: PrimeData, vehicle: Vehicle, speed: float | None = None) -> dict[str, np.ndarray]:
@@ -327,8 +356,22 @@ def targets(data: PrimeData, vehicle: Vehicle, speed: float | None = None) -> di
     U = data.U if speed is None else speed
     mgh = vehicle.m * vehicle.g * vehicle.h / U**2
     mzg = vehicle.m * vehicle.zg_prime  # prime m' z_G' (the rates are prime, u' = 1)
-    g = rigid_body_restoring(1.0, data.v, data.w, data.p, data.q, data.r, data.phi, data.theta,
-                             vehicle.m, vehicle.Ix, vehicle.Iy, vehicle.Iz, mgh, mzg)
+    g = rigid_body_restoring(
+        1.0,
+        data.v,
+        data.w,
+        data.p,
+        data.q,
+        data.r,
+        data.phi,
+        data.theta,
+        vehicle.m,
+        vehicle.Ix,
+        vehicle.Iy,
+        vehicle.Iz,
+        mgh,
+        mzg,
+    )
     return {d: lhs[:, i] - np.asarray(g[i]) for i, d in enumerate(DOFS)}
 
 
@@ -365,7 +408,7 @@ class CoefficientResult:
     dof: str
     regressor: str
     reference: float | None
-    identified: float | None     # None: not excited, nothing to identify
+    identified: float | None  # None: not excited, nothing to identify
     share_pct: float
     vif: float
     excited: bool
@@ -383,7 +426,7 @@ class CoefficientResult:
     # the outcome, one of VERDICTS: identified, not identifiable, not excited, fit failed,
     # implausible (only "identified" and "not identifiable" values enter the identified model)
     verdict: str = ""
-    reference_is_truth: bool = True   # False for measured data: the reference is only the prior
+    reference_is_truth: bool = True  # False for measured data: the reference is only the prior
 
     @property
     def status(self) -> str:
@@ -440,9 +483,9 @@ class Identification:
     n_samples: int
     seconds: float
     warnings: list[str] = field(default_factory=list)
-    refinement: "RefineResult | None" = None   # set by auvtui.refine.refine_identification
-    despiked: dict[str, int] | None = None   # channel: samples the Hampel filter replaced (None: off)
-    derivatives_used: str = ""               # the method ``auto`` resolved to, e.g. "savgol 0.5 s"
+    refinement: "RefineResult | None" = None  # set by auvtui.refine.refine_identification
+    despiked: dict[str, int] | None = None  # channel: samples the Hampel filter replaced (None: off)
+    derivatives_used: str = ""  # the method ``auto`` resolved to, e.g. "savgol 0.5 s"
 
     @property
     def usable(self) -> bool:
@@ -463,19 +506,26 @@ class Identification:
         (coefficients not refined keep the value of ``vehicle``, the prior; an
         implausible refined value too)."""
         if self.refinement is not None:
-            values = {k: v for k, v in self.refinement.model_values.items()
-                      if math.isfinite(v) and abs(v) <= MAX_PRIME}
+            values = {
+                k: v
+                for k, v in self.refinement.model_values.items()
+                if math.isfinite(v) and abs(v) <= MAX_PRIME
+            }
             return vehicle.with_coefficients(values, name=name or f"{vehicle.name}-identified")
-        updates = {k: c.identified for k, c in self.coefficients.items()
-                   if c.excited and c.usable and c.identified is not None}
+        updates = {
+            k: c.identified
+            for k, c in self.coefficients.items()
+            if c.excited and c.usable and c.identified is not None
+        }
         return vehicle.with_coefficients(updates, name=name or f"{vehicle.name}-identified")
 
 
 PRIOR_UNEXPLAINED_PCT = 10.0  # a kept equation whose prior leaves more than this unexplained warns
 
 
-def prior_mismatch_warnings(data: PrimeData, T: dict[str, np.ndarray], vehicle,
-                            options: IdentifyOptions) -> list[str]:
+def prior_mismatch_warnings(
+    data: PrimeData, T: dict[str, np.ndarray], vehicle, options: IdentifyOptions
+) -> list[str]:
     """Partial identification check: every equation *not* in ``options.dofs`` keeps the
     prior's (``vehicle``'s) coefficients. When the training data excite that equation
     and the prior leaves more than :data:`PRIOR_UNEXPLAINED_PCT` of its left side
@@ -498,13 +548,17 @@ def prior_mismatch_warnings(data: PrimeData, T: dict[str, np.ndarray], vehicle,
         sol, *_ = np.linalg.lstsq(X, y, rcond=None)
         fit_pct = 100.0 * float(np.sqrt(np.mean((y - X @ sol) ** 2))) / scale
         if prior_pct > PRIOR_UNEXPLAINED_PCT and fit_pct < 0.5 * prior_pct:
-            out.append(f"equation {dof} ({DOF_NAMES[dof]}) is not identified and keeps the prior "
-                       f"coefficients of {vehicle.name}, which leave {prior_pct:.0f} % of its "
-                       f"left side unexplained on the training data (a fit of its own terms "
-                       f"leaves {fit_pct:.0f} %): the prior disagrees with the data, so the coupled "
-                       f"identified model may be wrong or diverge; add {dof} to "
-                       "identification.dofs")
+            out.append(
+                f"equation {dof} ({DOF_NAMES[dof]}) is not identified and keeps the prior "
+                f"coefficients of {vehicle.name}, which leave {prior_pct:.0f} % of its "
+                f"left side unexplained on the training data (a fit of its own terms "
+                f"leaves {fit_pct:.0f} %): the prior disagrees with the data, so the coupled "
+                f"identified model may be wrong or diverge; add {dof} to "
+                "identification.dofs"
+            )
     return out
+
+
 def _regression_stderr(X: np.ndarray, y: np.ndarray, w: np.ndarray, c0: float | None) -> np.ndarray:
     """Standard errors of the regression coefficients ``w`` (and the intercept ``c0``,
     last) of ``y ~ X w + c0``: the least-squares covariance at the estimate, corrected
@@ -527,11 +581,15 @@ def _term_names(options: IdentifyOptions, dof: str) -> tuple[str, ...]:
     return tuple(t.name for t in terms if not t.optional or options.constant_terms)
 
 
-def identify(results: Sequence, vehicle: Vehicle,
-             options: IdentifyOptions = IdentifyOptions(), reference: Vehicle | None = None,
-             progress: ProgressCallback | None = None,
-             cancel: threading.Event | None = None,
-             reference_is_truth: bool | None = None) -> Identification:
+def identify(
+    results: Sequence,
+    vehicle: Vehicle,
+    options: IdentifyOptions = IdentifyOptions(),
+    reference: Vehicle | None = None,
+    progress: ProgressCallback | None = None,
+    cancel: threading.Event | None = None,
+    reference_is_truth: bool | None = None,
+) -> Identification:
     """Identify the coefficients of ``options.dofs`` from pooled training runs.
 
     ``vehicle`` supplies the known terms (mass, inertia, added mass, h);
@@ -546,8 +604,11 @@ def identify(results: Sequence, vehicle: Vehicle,
         raise InputError("no training data", field="training", allowed="at least one maneuver")
     for name in options.terms or ():
         if name not in TERM_BY_NAME:
-            raise InputError(f"unknown coefficient name {name!r}", field="identification.terms",
-                             allowed=", ".join(TERM_BY_NAME))
+            raise InputError(
+                f"unknown coefficient name {name!r}",
+                field="identification.terms",
+                allowed=", ".join(TERM_BY_NAME),
+            )
     if reference_is_truth is None:
         reference_is_truth = not any(getattr(r, "is_measured", False) for r in results)
     truth = bool(reference_is_truth)
@@ -558,14 +619,14 @@ def identify(results: Sequence, vehicle: Vehicle,
         win = savgol_window_samples(options.savgol_window_s, results[0].dt, options.savgol_order)
         used = f"savgol {win * results[0].dt:.3g} s ({win} samples, order {options.savgol_order})"
     results, despiked = condition(results, options)
-    data = prime_data(results, method, options.savgol_window_s, options.savgol_order,
-                      warnings=warnings)
+    data = prime_data(results, method, options.savgol_window_s, options.savgol_order, warnings=warnings)
     most_terms = max(len(_term_names(options, d)) for d in options.dofs)
     if data.n < max(20, 2 * most_terms + 2):
-        raise InputError(f"{data.n} samples per equation are too few to identify "
-                         f"{most_terms} coefficients", field="training",
-                         allowed="longer or more maneuvers (at least 20 samples, and twice the "
-                         "number of coefficients)")
+        raise InputError(
+            f"{data.n} samples per equation are too few to identify {most_terms} coefficients",
+            field="training",
+            allowed="longer or more maneuvers (at least 20 samples, and twice the number of coefficients)",
+        )
     # each sample is scaled by its own surge speed, so records of any speeds pool directly
     T = targets(data, vehicle)
     coefs: dict[str, CoefficientResult] = {}
@@ -573,8 +634,13 @@ def identify(results: Sequence, vehicle: Vehicle,
     for i, dof in enumerate(options.dofs):
         if cancel is not None and cancel.is_set():
             raise Cancelled("identification cancelled")
-        emit(progress, "identify", i / len(options.dofs),
-             f"identifying {dof} ({len(_term_names(options, dof))} terms)", equation=dof)
+        emit(
+            progress,
+            "identify",
+            i / len(options.dofs),
+            f"identifying {dof} ({len(_term_names(options, dof))} terms)",
+            equation=dof,
+        )
         names = _term_names(options, dof)
         X = regressor_matrix(data, names)
         y = T[dof]
@@ -587,9 +653,16 @@ def identify(results: Sequence, vehicle: Vehicle,
         stderrs: dict[str, float] = {}
         if excited:
             Xe = X[:, excited]
-            w, c0, diag = fit_linear(Xe, y, solver=options.solver, constant=1.0 if const else None,
-                                     C=options.C, epsilon=options.epsilon,
-                                     ridge_alpha=options.ridge_alpha, cancel=cancel)
+            w, c0, diag = fit_linear(
+                Xe,
+                y,
+                solver=options.solver,
+                constant=1.0 if const else None,
+                C=options.C,
+                epsilon=options.epsilon,
+                ridge_alpha=options.ridge_alpha,
+                cancel=cancel,
+            )
             values[excited] = w
             for k in const:
                 values[k] = c0
@@ -609,8 +682,10 @@ def identify(results: Sequence, vehicle: Vehicle,
             note = "no term of this equation is excited by the training data"
         failed = diag is not None and (not diag.converged or not np.all(np.isfinite(values)))
         if failed and diag is not None:
-            note = (f"the {diag.solver} fit did not converge (try a smaller C or a larger "
-                    "epsilon): its values are not estimates")
+            note = (
+                f"the {diag.solver} fit did not converge (try a smaller C or a larger "
+                "epsilon): its values are not estimates"
+            )
             dof_verdict = "failed"
         elif diag is None:
             dof_verdict = "not excited"
@@ -620,7 +695,7 @@ def identify(results: Sequence, vehicle: Vehicle,
         else:
             dof_verdict = "converged"
         force = X @ np.where(np.isfinite(values), values, 0.0)
-        total = float(np.sqrt(np.mean(force ** 2)))
+        total = float(np.sqrt(np.mean(force**2)))
         for k, name in enumerate(names):
             term = TERM_BY_NAME[name]
             part = float(np.sqrt(np.mean((X[:, k] * values[k]) ** 2)))
@@ -632,8 +707,9 @@ def identify(results: Sequence, vehicle: Vehicle,
                 if failed:
                     reason = "the fit did not converge"
                 elif not ok:
-                    reason = (f"share {share:.2g} % < {options.share_threshold_pct:g} % "
-                              "(fitted as the intercept)")
+                    reason = (
+                        f"share {share:.2g} % < {options.share_threshold_pct:g} % (fitted as the intercept)"
+                    )
                 vif_k = math.nan
             else:
                 excited_k = k in excited
@@ -666,17 +742,39 @@ def identify(results: Sequence, vehicle: Vehicle,
                 verdict = "fit failed"
             elif value is not None and not abs(value) <= MAX_PRIME:
                 verdict, ok = "implausible", False
-                reason = (f"implausible: |{value:.3g}| > {MAX_PRIME:g} in prime units (the "
-                          "identified model keeps the reference value)")
+                reason = (
+                    f"implausible: |{value:.3g}| > {MAX_PRIME:g} in prime units (the "
+                    "identified model keeps the reference value)"
+                )
             else:
                 verdict = "identified" if ok else "not identifiable"
-            coefs[name] = CoefficientResult(name, dof, term.regressor, ref, value, share,
-                                            vif_k, excited_k, ok, reason, stderr=se,
-                                            ci95=ci95(value, se) if se is not None and value is not None else None,
-                                            uncertainty="equation-error" if se is not None else "",
-                                            verdict=verdict, reference_is_truth=truth)
+            coefs[name] = CoefficientResult(
+                name,
+                dof,
+                term.regressor,
+                ref,
+                value,
+                share,
+                vif_k,
+                excited_k,
+                ok,
+                reason,
+                stderr=se,
+                ci95=ci95(value, se) if se is not None and value is not None else None,
+                uncertainty="equation-error" if se is not None else "",
+                verdict=verdict,
+                reference_is_truth=truth,
+            )
         dofs[dof] = DofResult(dof, names, cond, diag, bool(excited), note, dof_verdict)
     warnings += prior_mismatch_warnings(data, T, vehicle, options)
     emit(progress, "identify", 1.0, "identification done")
-    return Identification(options, coefs, dofs, data.n, time.perf_counter() - started, warnings,
-                          despiked=despiked, derivatives_used=used)
+    return Identification(
+        options,
+        coefs,
+        dofs,
+        data.n,
+        time.perf_counter() - started,
+        warnings,
+        despiked=despiked,
+        derivatives_used=used,
+    )

@@ -95,6 +95,7 @@ _CONST_TOL = 1e-12
 # helpers
 # ---------------------------------------------------------------------------
 
+
 def _f(value: Any) -> float | None:
     """A plain float, or None."""
     return None if value is None else float(value)
@@ -104,13 +105,13 @@ def _as_1d(name: str, values: Any, n: int | None = None) -> np.ndarray:
     try:
         arr = np.asarray(values, dtype=float)
     except (TypeError, ValueError) as exc:
-        raise InputError(f"not a numeric array ({exc})", field=name,
-                         allowed="a 1-D array of floats") from None
+        raise InputError(
+            f"not a numeric array ({exc})", field=name, allowed="a 1-D array of floats"
+        ) from None
     if arr.ndim != 1:
         raise InputError(f"has shape {arr.shape}", field=name, allowed="a 1-D array")
     if n is not None and arr.shape[0] != n:
-        raise InputError(f"has {arr.shape[0]} samples, t has {n}", field=name,
-                         allowed="the same length as t")
+        raise InputError(f"has {arr.shape[0]} samples, t has {n}", field=name, allowed="the same length as t")
     if not np.all(np.isfinite(arr)):
         raise InputError("contains NaN or inf", field=name, allowed="finite values")
     return arr
@@ -119,8 +120,7 @@ def _as_1d(name: str, values: Any, n: int | None = None) -> np.ndarray:
 def _time(t: Any) -> np.ndarray:
     arr = _as_1d("t", t)
     if arr.size > 1 and not np.all(np.diff(arr) > 0):
-        raise InputError("is not strictly increasing", field="t",
-                         allowed="strictly increasing sample times")
+        raise InputError("is not strictly increasing", field="t", allowed="strictly increasing sample times")
     return arr
 
 
@@ -175,6 +175,7 @@ def _parabola_peak(t: np.ndarray, y: np.ndarray, j: int) -> tuple[float, float]:
 # zigzag
 # ---------------------------------------------------------------------------
 
+
 @dataclass(frozen=True)
 class ZigzagFigures:
     """ITTC zigzag figures; see the module docstring for the definitions."""
@@ -202,8 +203,9 @@ class ZigzagFigures:
         }
 
 
-def zigzag_figures(t: ArrayLike, angle: ArrayLike, command: ArrayLike, switch_deg: float, *,
-                   angle0: float | None = None) -> ZigzagFigures:
+def zigzag_figures(
+    t: ArrayLike, angle: ArrayLike, command: ArrayLike, switch_deg: float, *, angle0: float | None = None
+) -> ZigzagFigures:
     """Zigzag figures from a logged run.
 
     ``angle`` is the heading psi (horizontal zigzag) or the pitch angle theta
@@ -219,11 +221,15 @@ def zigzag_figures(t: ArrayLike, angle: ArrayLike, command: ArrayLike, switch_de
     try:
         sw_deg = float(switch_deg)
     except (TypeError, ValueError):
-        raise InputError(f"{switch_deg!r} is not a number", field="switch_deg",
-                         allowed="an angle in degrees, 0 < switch < 180") from None
+        raise InputError(
+            f"{switch_deg!r} is not a number",
+            field="switch_deg",
+            allowed="an angle in degrees, 0 < switch < 180",
+        ) from None
     if not (0.0 < sw_deg < 180.0):
-        raise InputError(f"{sw_deg:g} deg", field="switch_deg",
-                         allowed="an angle in degrees, 0 < switch < 180")
+        raise InputError(
+            f"{sw_deg:g} deg", field="switch_deg", allowed="an angle in degrees, 0 < switch < 180"
+        )
     t = _time(t)
     n = t.size
     ang = _as_1d("angle", angle, n)
@@ -245,8 +251,9 @@ def zigzag_figures(t: ArrayLike, angle: ArrayLike, command: ArrayLike, switch_de
 
     i0 = _first_execute(cmd)
     if i0 is None:
-        notes.append("no samples" if n == 0 else
-                     "command never departs from zero: no 1st execute, no figures")
+        notes.append(
+            "no samples" if n == 0 else "command never departs from zero: no 1st execute, no figures"
+        )
         return result()
 
     a = np.unwrap(ang)
@@ -254,12 +261,14 @@ def zigzag_figures(t: ArrayLike, angle: ArrayLike, command: ArrayLike, switch_de
     d = a - ref
     d -= 2.0 * math.pi * round(d[i0] / (2.0 * math.pi))
     if abs(d[i0]) >= sw:
-        notes.append(f"deviation at the 1st execute is already {math.degrees(d[i0]):.3g} deg, "
-                     f"beyond the switch angle; check angle0")
+        notes.append(
+            f"deviation at the 1st execute is already {math.degrees(d[i0]):.3g} deg, "
+            f"beyond the switch angle; check angle0"
+        )
 
     executes = [float(t[i0])]
-    cross_idx: list[int] = []           # sample index at/after each crossing (executes 2, 3, ...)
-    signs: list[float] = []             # sign sigma of the level of each crossing
+    cross_idx: list[int] = []  # sample index at/after each crossing (executes 2, 3, ...)
+    signs: list[float] = []  # sign sigma of the level of each crossing
 
     # 2nd execute: first time |d| reaches the switch angle; gives the turn sign
     k = _first_crossing(np.abs(d), sw, i0 + 1)
@@ -282,7 +291,7 @@ def zigzag_figures(t: ArrayLike, angle: ArrayLike, command: ArrayLike, switch_de
             k_end = cross_idx[m + 1]
         else:
             k_end = n - 1
-        seg = sig * d[k_start:k_end + 1]
+        seg = sig * d[k_start : k_end + 1]
         j = k_start + int(np.argmax(seg))
         if m + 1 >= len(cross_idx):
             # no next execute: accept only if the deviation has turned back
@@ -300,27 +309,29 @@ def zigzag_figures(t: ArrayLike, angle: ArrayLike, command: ArrayLike, switch_de
             tcy = ext[0] - executes[1]
             os1 = math.degrees(ext[1]) - sw_deg
         else:
-            notes.append("time to check yaw, first overshoot: run ends before the yaw is "
-                         "checked after the 2nd execute")
+            notes.append(
+                "time to check yaw, first overshoot: run ends before the yaw is checked after the 2nd execute"
+            )
     else:
-        notes.append(f"initial turning time, time to check yaw, first overshoot: the deviation "
-                     f"never reaches +-{sw_txt} after the 1st execute (run too short or switch "
-                     f"angle not reached)")
+        notes.append(
+            f"initial turning time, time to check yaw, first overshoot: the deviation "
+            f"never reaches +-{sw_txt} after the 1st execute (run too short or switch "
+            f"angle not reached)"
+        )
     if len(executes) >= 3:
         ext = extreme(1)
         if ext is not None:
             os2 = math.degrees(ext[1]) - sw_deg
         else:
-            notes.append("second overshoot: run ends before the yaw is checked after the "
-                         "3rd execute")
+            notes.append("second overshoot: run ends before the yaw is checked after the 3rd execute")
     elif len(executes) == 2:
-        notes.append(f"second overshoot: no 3rd execute (the deviation never comes back to "
-                     f"the opposite {sw_txt})")
+        notes.append(
+            f"second overshoot: no 3rd execute (the deviation never comes back to the opposite {sw_txt})"
+        )
     if len(executes) >= 4:
         per = executes[3] - executes[1]
     elif len(executes) >= 2:
-        notes.append("period: no 4th execute (run shorter than one full cycle after the "
-                     "2nd execute)")
+        notes.append("period: no 4th execute (run shorter than one full cycle after the 2nd execute)")
     if len(executes) < 2:
         notes.append("second overshoot, period: no 2nd execute")
     return result(itt, tcy, os1, os2, per, executes)
@@ -350,9 +361,10 @@ class TurningFigures:
     def in_lengths(self) -> dict:
         """The four distances divided by L: advance_L, transfer_L, tactical_diameter_L,
         steady_diameter_L (None stays None)."""
-        return {f"{name}_L": (None if getattr(self, name) is None
-                              else float(getattr(self, name)) / float(self.L))
-                for name in _LENGTH_FIELDS}
+        return {
+            f"{name}_L": (None if getattr(self, name) is None else float(getattr(self, name)) / float(self.L))
+            for name in _LENGTH_FIELDS
+        }
 
     def as_dict(self) -> dict:
         """Metres, degrees and the *_L values, as plain floats / None / str / list."""
@@ -387,7 +399,7 @@ def _fit_circle(x: np.ndarray, y: np.ndarray) -> tuple[float, float, float] | No
         return None
     xc, yc = xc / scale, yc / scale
     z = xc * xc + yc * yc
-    zm = float(np.mean(z))          # == 1 after scaling
+    zm = float(np.mean(z))  # == 1 after scaling
     m = np.column_stack(((z - zm) / (2.0 * math.sqrt(zm)), xc, yc))
     vt = np.linalg.svd(m, full_matrices=False)[2]
     a1, b, c = vt[-1]
@@ -403,9 +415,19 @@ def _fit_circle(x: np.ndarray, y: np.ndarray) -> tuple[float, float, float] | No
     return cx * scale + xm, cy * scale + ym, math.sqrt(r2) * scale
 
 
-def turning_figures(t: ArrayLike, x: ArrayLike, y: ArrayLike, psi: ArrayLike, r: ArrayLike,
-                    v: ArrayLike, u: ArrayLike, command: ArrayLike, L: float, *,
-                    steady_after_deg: float = 360.0) -> TurningFigures:
+def turning_figures(
+    t: ArrayLike,
+    x: ArrayLike,
+    y: ArrayLike,
+    psi: ArrayLike,
+    r: ArrayLike,
+    v: ArrayLike,
+    u: ArrayLike,
+    command: ArrayLike,
+    L: float,
+    *,
+    steady_after_deg: float = 360.0,
+) -> TurningFigures:
     """Turning-circle figures from a logged run.
 
     ``x``, ``y`` earth-fixed position (m), ``psi`` heading (rad), ``r`` yaw rate
@@ -422,11 +444,15 @@ def turning_figures(t: ArrayLike, x: ArrayLike, y: ArrayLike, psi: ArrayLike, r:
     try:
         steady_after = float(steady_after_deg)
     except (TypeError, ValueError):
-        raise InputError(f"{steady_after_deg!r} is not a number", field="steady_after_deg",
-                         allowed="a heading change in degrees > 0") from None
+        raise InputError(
+            f"{steady_after_deg!r} is not a number",
+            field="steady_after_deg",
+            allowed="a heading change in degrees > 0",
+        ) from None
     if not (math.isfinite(steady_after) and steady_after > 0.0):
-        raise InputError(f"{steady_after:g}", field="steady_after_deg",
-                         allowed="a heading change in degrees > 0")
+        raise InputError(
+            f"{steady_after:g}", field="steady_after_deg", allowed="a heading change in degrees > 0"
+        )
     t = _time(t)
     n = t.size
     x = _as_1d("x", x, n)
@@ -438,21 +464,29 @@ def turning_figures(t: ArrayLike, x: ArrayLike, y: ArrayLike, psi: ArrayLike, r:
         try:
             u = np.full(n, float(u))  # type: ignore[arg-type]  # a scalar here
         except (TypeError, ValueError):
-            raise InputError(f"{u!r} is not a number", field="u",
-                             allowed="a surge speed in m/s or an array like t") from None
+            raise InputError(
+                f"{u!r} is not a number", field="u", allowed="a surge speed in m/s or an array like t"
+            ) from None
     u = _as_1d("u", u, n)
     cmd = _as_1d("command", command, n)
     notes: list[str] = []
 
     def result(side="none", adv=None, tr=None, td=None, sd=None, yr=None, drift=None):
-        return TurningFigures(L=L, advance=_f(adv), transfer=_f(tr), tactical_diameter=_f(td),
-                              steady_diameter=_f(sd), steady_yaw_rate_deg_s=_f(yr),
-                              drift_angle_deg=_f(drift), side=side, notes=tuple(notes))
+        return TurningFigures(
+            L=L,
+            advance=_f(adv),
+            transfer=_f(tr),
+            tactical_diameter=_f(td),
+            steady_diameter=_f(sd),
+            steady_yaw_rate_deg_s=_f(yr),
+            drift_angle_deg=_f(drift),
+            side=side,
+            notes=tuple(notes),
+        )
 
     i0 = _first_execute(cmd)
     if i0 is None:
-        notes.append("no samples" if n == 0 else
-                     "command never departs from zero: no execute, no figures")
+        notes.append("no samples" if n == 0 else "command never departs from zero: no execute, no figures")
         return result()
 
     a = np.unwrap(psi)
@@ -478,7 +512,7 @@ def turning_figures(t: ArrayLike, x: ArrayLike, y: ArrayLike, psi: ArrayLike, r:
         xp = x[k - 1] + f * (x[k] - x[k - 1]) - x0
         yp = y[k - 1] + f * (y[k] - y[k - 1]) - y0
         along = xp * cos0 + yp * sin0
-        lateral = -xp * sin0 + yp * cos0       # positive to starboard of the initial heading
+        lateral = -xp * sin0 + yp * cos0  # positive to starboard of the initial heading
         return along, s * lateral
 
     reached = math.degrees(float(np.max(sd_[i0:])))
@@ -487,14 +521,12 @@ def turning_figures(t: ArrayLike, x: ArrayLike, y: ArrayLike, psi: ArrayLike, r:
     if at90 is not None:
         adv, tr = at90
     else:
-        notes.append(f"advance, transfer: the heading change never reaches 90 deg "
-                     f"(max {reached:.1f} deg)")
+        notes.append(f"advance, transfer: the heading change never reaches 90 deg (max {reached:.1f} deg)")
     at180 = frame_at(math.pi)
     if at180 is not None:
         td = at180[1]
     else:
-        notes.append(f"tactical diameter: the heading change never reaches 180 deg "
-                     f"(max {reached:.1f} deg)")
+        notes.append(f"tactical diameter: the heading change never reaches 180 deg (max {reached:.1f} deg)")
 
     # steady part
     sd = yr = drift = None
@@ -504,22 +536,28 @@ def turning_figures(t: ArrayLike, x: ArrayLike, y: ArrayLike, psi: ArrayLike, r:
     if candidates.size < 3:
         k180 = _first_crossing(sd_, math.pi, i0 + 1)
         if k180 is None:
-            notes.append(f"steady diameter, yaw rate, drift angle: the heading change never "
-                         f"reaches 180 deg (max {reached:.1f} deg)")
+            notes.append(
+                f"steady diameter, yaw rate, drift angle: the heading change never "
+                f"reaches 180 deg (max {reached:.1f} deg)"
+            )
             steady = None
         else:
             m = n - k180
             steady = np.arange(n - int(math.ceil(m / 3.0)), n)
-            notes.append(f"steady figures: fewer than 3 samples beyond {steady_after:g} deg "
-                         f"heading change (max {reached:.1f} deg); used the last third of "
-                         f"the run after 180 deg ({steady.size} samples)")
+            notes.append(
+                f"steady figures: fewer than 3 samples beyond {steady_after:g} deg "
+                f"heading change (max {reached:.1f} deg); used the last third of "
+                f"the run after 180 deg ({steady.size} samples)"
+            )
     if steady is not None:
         yr = abs(math.degrees(float(np.mean(r[steady]))))
         drift = abs(math.degrees(float(np.mean(np.arctan2(v[steady], u[steady])))))
         circle = _fit_circle(x[steady], y[steady])
         if circle is None:
-            notes.append(f"steady diameter: no circle fits the steady track "
-                         f"({steady.size} samples, collinear or too few)")
+            notes.append(
+                f"steady diameter: no circle fits the steady track "
+                f"({steady.size} samples, collinear or too few)"
+            )
         else:
             sd = 2.0 * circle[2]
     return result(side, adv, tr, td, sd, yr, drift)
@@ -528,6 +566,7 @@ def turning_figures(t: ArrayLike, x: ArrayLike, y: ArrayLike, psi: ArrayLike, r:
 # ---------------------------------------------------------------------------
 # fit figures
 # ---------------------------------------------------------------------------
+
 
 def _nrmse_fit(p: np.ndarray, phat: np.ndarray) -> float:
     if p.size == 0:
@@ -550,8 +589,9 @@ def fit_percent(y: ArrayLike, yhat: ArrayLike) -> float:
     y_ = np.asarray(y, dtype=float).ravel()
     yh = np.asarray(yhat, dtype=float).ravel()
     if y_.shape != yh.shape:
-        raise InputError(f"has {yh.size} samples, y has {y_.size}", field="yhat",
-                         allowed="the same length as y")
+        raise InputError(
+            f"has {yh.size} samples, y has {y_.size}", field="yhat", allowed="the same length as y"
+        )
     if not (np.all(np.isfinite(y_)) and np.all(np.isfinite(yh))):
         raise InputError("contains NaN or inf", field="y/yhat", allowed="finite values")
     return _nrmse_fit(y_, yh)
@@ -565,8 +605,7 @@ def track_fit_percent(x: ArrayLike, y: ArrayLike, xhat: ArrayLike, yhat: ArrayLi
     :func:`fit_percent`.
     """
     n = np.asarray(x, dtype=float).size
-    arrs = [_as_1d(name, val, n) for name, val in
-            (("x", x), ("y", y), ("xhat", xhat), ("yhat", yhat))]
+    arrs = [_as_1d(name, val, n) for name, val in (("x", x), ("y", y), ("xhat", xhat), ("yhat", yhat))]
     p = np.column_stack(arrs[:2])
     phat = np.column_stack(arrs[2:])
     return _nrmse_fit(p, phat)

@@ -91,8 +91,11 @@ class SourceKeyedLocator(_CacheLocator):
             self._cache_path = os.path.join(cache_dir, subpath)
         else:
             in_tree = os.path.join(os.path.dirname(py_file), "__pycache__")
-            self._cache_path = in_tree if _writable(in_tree) else os.path.join(
-                os.path.expanduser("~"), ".cache", "auvtui", "numba", subpath)
+            self._cache_path = (
+                in_tree
+                if _writable(in_tree)
+                else os.path.join(os.path.expanduser("~"), ".cache", "auvtui", "numba", subpath)
+            )
 
     def get_cache_path(self) -> str:
         return self._cache_path
@@ -120,8 +123,9 @@ if SourceKeyedLocator not in CacheImpl._locator_classes:
     CacheImpl._locator_classes.insert(0, SourceKeyedLocator)  # type: ignore[arg-type]
 
 
-def kernel_jit(kernel_file: str | os.PathLike[str],
-               *inlined: ModuleType | str | os.PathLike[str]) -> Callable[..., Any]:
+def kernel_jit(
+    kernel_file: str | os.PathLike[str], *inlined: ModuleType | str | os.PathLike[str]
+) -> Callable[..., Any]:
     """A ``numba.njit`` for the kernels of ``kernel_file`` whose disk cache follows
     that file and the ``inlined`` modules (or files). Use as ``@njit`` or
     ``@njit(parallel=True, ...)``; ``cache`` is set here."""

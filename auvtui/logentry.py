@@ -34,8 +34,7 @@ from . import checks
 from .errors import InputError
 
 _DURATIONS: dict[tuple, float] = {}
-_KEYS = ("type", "file", "format", "columns", "units", "scale", "start_s", "end_s", "dt",
-         "variable", "label")
+_KEYS = ("type", "file", "format", "columns", "units", "scale", "start_s", "end_s", "dt", "variable", "label")
 
 
 @dataclass(frozen=True, kw_only=True, eq=False)
@@ -65,47 +64,81 @@ class LogEntry:
         set_ = lambda k, v: object.__setattr__(self, k, v)  # noqa: E731 - frozen dataclass
         file = os.fspath(self.file) if isinstance(self.file, os.PathLike) else self.file
         if not isinstance(file, str) or not file.strip():
-            raise InputError(f"expected a file name, got {checks.describe(file)}", field="file",
-                             allowed="the path of a log file, relative to the session file")
+            raise InputError(
+                f"expected a file name, got {checks.describe(file)}",
+                field="file",
+                allowed="the path of a log file, relative to the session file",
+            )
         set_("file", file)
         for key in ("format", "variable", "name"):
             value = getattr(self, key)
             if value is not None and not isinstance(value, str):
                 where = "label" if key == "name" else key
-                raise InputError(f"expected text, got {checks.describe(value)}", field=where,
-                                 allowed="a string")
+                raise InputError(
+                    f"expected text, got {checks.describe(value)}", field=where, allowed="a string"
+                )
         for key in ("columns", "units", "scale"):
             value = getattr(self, key)
             value = {} if value is None else value
             if not isinstance(value, Mapping):
-                raise InputError(f"expected a mapping, got {checks.describe(value)}", field=key,
-                                 allowed="channel: value entries, e.g. {psi: deg}")
+                raise InputError(
+                    f"expected a mapping, got {checks.describe(value)}",
+                    field=key,
+                    allowed="channel: value entries, e.g. {psi: deg}",
+                )
             set_(key, dict(value))
         from .logs.channels import CANONICAL, parse_scale, parse_units
 
         for ch in self.columns:
             if ch not in CANONICAL:
-                raise InputError(f"unknown channel {str(ch)!r}", field=f"columns.{ch}",
-                                 allowed=", ".join(CANONICAL))
+                raise InputError(
+                    f"unknown channel {str(ch)!r}", field=f"columns.{ch}", allowed=", ".join(CANONICAL)
+                )
         parse_units(self.units)
         parse_scale(self.scale)
         for key in ("start_s", "end_s"):
             value = getattr(self, key)
             if value is not None:
-                set_(key, checks.number(value, key, lo=0.0, allowed="seconds >= 0 after the "
-                                        "log's first sample (or leave it out)"))
+                set_(
+                    key,
+                    checks.number(
+                        value,
+                        key,
+                        lo=0.0,
+                        allowed="seconds >= 0 after the log's first sample (or leave it out)",
+                    ),
+                )
         if self.start_s is not None and self.end_s is not None and self.end_s <= self.start_s:
-            raise InputError(f"end_s {self.end_s:g} is not after start_s {self.start_s:g}",
-                             field="end_s", allowed="end_s > start_s")
+            raise InputError(
+                f"end_s {self.end_s:g} is not after start_s {self.start_s:g}",
+                field="end_s",
+                allowed="end_s > start_s",
+            )
         if self.dt is not None:
-            set_("dt", checks.number(self.dt, "dt", lo=1e-4, hi=0.2,
-                                     allowed="a grid step of 0.0001 to 0.2 s (or leave it out: "
-                                     "the log's median interval)"))
+            set_(
+                "dt",
+                checks.number(
+                    self.dt,
+                    "dt",
+                    lo=1e-4,
+                    hi=0.2,
+                    allowed="a grid step of 0.0001 to 0.2 s (or leave it out: the log's median interval)",
+                ),
+            )
 
     def _identity(self) -> tuple:
-        return (self.resolved or self.file, self.format, tuple(sorted(self.columns.items())),
-                tuple(sorted(self.units.items())), tuple(sorted(self.scale.items())), self.start_s,
-                self.end_s, self.dt, self.variable, self.name)
+        return (
+            self.resolved or self.file,
+            self.format,
+            tuple(sorted(self.columns.items())),
+            tuple(sorted(self.units.items())),
+            tuple(sorted(self.scale.items())),
+            self.start_s,
+            self.end_s,
+            self.dt,
+            self.variable,
+            self.name,
+        )
 
     def __eq__(self, other: object) -> bool:
         return isinstance(other, LogEntry) and self._identity() == other._identity()
@@ -115,8 +148,11 @@ class LogEntry:
 
     def resolved_in(self, base_dir: Path | None) -> LogEntry:
         """This entry with ``resolved`` set for a session in ``base_dir``."""
-        key = os.path.normpath(os.path.abspath(self.path(base_dir))) if base_dir is not None \
-            or Path(self.file).expanduser().is_absolute() else None
+        key = (
+            os.path.normpath(os.path.abspath(self.path(base_dir)))
+            if base_dir is not None or Path(self.file).expanduser().is_absolute()
+            else None
+        )
         return replace(self, resolved=key)
 
     # ---- like a maneuver -------------------------------------------------------------
@@ -139,14 +175,19 @@ class LogEntry:
     def from_dict(cls, data: Any) -> LogEntry:
         """From a session-file mapping with ``type: log``; unknown keys are errors."""
         if not isinstance(data, Mapping):
-            raise InputError(f"expected a mapping, got {checks.describe(data)}",
-                             allowed="a mapping with type: log and file: ...")
+            raise InputError(
+                f"expected a mapping, got {checks.describe(data)}",
+                allowed="a mapping with type: log and file: ...",
+            )
         for key in data:
             if key not in _KEYS:
                 raise InputError(f"unknown key {str(key)!r}", field=str(key), allowed=", ".join(_KEYS))
         if "file" not in data:
-            raise InputError("missing field", field="file",
-                             allowed="the path of the log file, relative to the session file")
+            raise InputError(
+                "missing field",
+                field="file",
+                allowed="the path of the log file, relative to the session file",
+            )
         kwargs = {k: v for k, v in data.items() if k not in ("type", "label")}
         if "label" in data:
             kwargs["name"] = data["label"]
@@ -185,10 +226,16 @@ class LogEntry:
         """InputError (field ``file``) when the log file is not there."""
         p = self.path(base_dir)
         if not p.exists():
-            where = f" (looked in {Path(base_dir)})" if base_dir is not None and \
-                not Path(self.file).is_absolute() else ""
-            raise InputError(f"log file {self.file!r} not found{where}", field="file",
-                             allowed="a path relative to the session file's folder, or absolute")
+            where = (
+                f" (looked in {Path(base_dir)})"
+                if base_dir is not None and not Path(self.file).is_absolute()
+                else ""
+            )
+            raise InputError(
+                f"log file {self.file!r} not found{where}",
+                field="file",
+                allowed="a path relative to the session file's folder, or absolute",
+            )
 
     def read(self, base_dir: Path | None, vehicle: Any = None):
         """Read and condition the log: a :class:`auvtui.logs.LogData` (one Record per
@@ -196,10 +243,19 @@ class LogEntry:
         from .logs import read_log
 
         self.check_file(base_dir)
-        return read_log(self.path(base_dir), format=self.format, columns=self.columns or None,
-                        units=self.units or None, scale=self.scale or None, start_s=self.start_s,
-                        end_s=self.end_s, dt=self.dt, label=self.label(), vehicle=vehicle,
-                        variable=self.variable)
+        return read_log(
+            self.path(base_dir),
+            format=self.format,
+            columns=self.columns or None,
+            units=self.units or None,
+            scale=self.scale or None,
+            start_s=self.start_s,
+            end_s=self.end_s,
+            dt=self.dt,
+            label=self.label(),
+            vehicle=vehicle,
+            variable=self.variable,
+        )
 
     def info(self, base_dir: Path | None, vehicle: Any = None) -> LogInfo:
         """What a list of entries shows (the TUI's Maneuvers pane): label, file, duration,
@@ -209,10 +265,15 @@ class LogEntry:
         warnings = list(s.warnings)
         variation = s.surge.get("variation_pct")
         if variation is not None and math.isfinite(variation) and variation > 10.0:
-            warnings.append(f"surge varies by {variation:.0f} % (the model assumes near-constant "
-                            "surge)")
-        return LogInfo(self.label(), str(self.path(base_dir)), float(s.duration_s), float(s.rate_hz),
-                       len(data.records), warnings)
+            warnings.append(f"surge varies by {variation:.0f} % (the model assumes near-constant surge)")
+        return LogInfo(
+            self.label(),
+            str(self.path(base_dir)),
+            float(s.duration_s),
+            float(s.rate_hz),
+            len(data.records),
+            warnings,
+        )
 
 
 @dataclass(frozen=True)
@@ -227,8 +288,7 @@ class LogInfo:
     warnings: list[str]
 
     def line(self) -> str:
-        text = (f"{self.label}: {Path(self.file).name}, {self.duration_s:.1f} s at "
-                f"{self.rate_hz:.3g} Hz")
+        text = f"{self.label}: {Path(self.file).name}, {self.duration_s:.1f} s at {self.rate_hz:.3g} Hz"
         if self.segments != 1:
             text += f" in {self.segments} segments"
         return text + "".join(f"; warning: {w}" for w in self.warnings)

@@ -50,8 +50,9 @@ def log_columns(record: Any) -> dict[str, np.ndarray]:
     return out
 
 
-def log_csv_text(record: Any, digits: int = 17, header: str | None = None,
-                 decimals: Mapping[str, int] | None = None) -> str:
+def log_csv_text(
+    record: Any, digits: int = 17, header: str | None = None, decimals: Mapping[str, int] | None = None
+) -> str:
     """The canonical CSV of ``record``: ``digits`` significant digits (17 = exact), or for
     the channels in ``decimals`` that many digits after the point (compact logs)."""
     cols = log_columns(record)
@@ -65,8 +66,13 @@ def log_csv_text(record: Any, digits: int = 17, header: str | None = None,
     return "\n".join(lines) + "\n" + body + "\n"
 
 
-def write_log_csv(path: str | os.PathLike, record: Any, digits: int = 17,
-                  header: str | None = None, decimals: Mapping[str, int] | None = None) -> None:
+def write_log_csv(
+    path: str | os.PathLike,
+    record: Any,
+    digits: int = 17,
+    header: str | None = None,
+    decimals: Mapping[str, int] | None = None,
+) -> None:
     """Write ``record`` as a canonical CSV log (atomically)."""
     atomic_write_text(Path(path), log_csv_text(record, digits, header, decimals))
 
@@ -108,8 +114,13 @@ def export_files(session, out: str | os.PathLike, progress=None, cancel=None) ->
     for group in ("training", "validation"):
         items = getattr(session, group)
         sims = [m for m in items if not is_log(m)]
-        runs = iter(simulate_many([(vehicle, m, session.speed) for m in sims], dt=session.dt,
-                                  progress=progress, cancel=cancel) if sims else [])
+        runs = iter(
+            simulate_many(
+                [(vehicle, m, session.speed) for m in sims], dt=session.dt, progress=progress, cancel=cancel
+            )
+            if sims
+            else []
+        )
         for k, m in enumerate(items):
             if is_log(m):
                 path = m.path(session.base_dir).absolute()  # made relative to out again below
@@ -121,12 +132,13 @@ def export_files(session, out: str | os.PathLike, progress=None, cancel=None) ->
             seed += 1
             rec = Record.from_sim(run)
             name = f"{group}/{k + 1:02d}-{_slug(m.label())}.csv"
-            header = (f"auvtui canonical log: {m.label()} of {vehicle.name} at {session.speed:.6g} m/s, "
-                      f"measurement {model.describe() if model.active else 'none'}; "
-                      "SI units, angles in rad")
+            header = (
+                f"auvtui canonical log: {m.label()} of {vehicle.name} at {session.speed:.6g} m/s, "
+                f"measurement {model.describe() if model.active else 'none'}; "
+                "SI units, angles in rad"
+            )
             files[name] = log_csv_text(rec, header=header)
-            entries[group].append(LogEntry(file=name, format="csv", dt=float(rec.dt),
-                                           name=m.label()))
+            entries[group].append(LogEntry(file=name, format="csv", dt=float(rec.dt), name=m.label()))
     ident = session.identification
     if not model.is_noisy:
         # noise-free runs: 'auto' resolved to central differences and no despiking for the
@@ -137,18 +149,26 @@ def export_files(session, out: str | os.PathLike, progress=None, cancel=None) ->
         if ident.despike == "auto":
             ident = ident.replace(despike="off")
     exported = session.replace(
-        name=f"{session.name}-logs", identification=ident,
-        description=(f"The maneuvers of session {session.name!r} as canonical CSV logs written by "
-                     f"auvtui --export-logs (measurement "
-                     f"{model.describe() if model.active else 'none'}, in the logs)."),
-        training=tuple(entries["training"]), validation=tuple(entries["validation"]),
-        measurement=MeasurementModel(), noise={}, base_dir=out)
+        name=f"{session.name}-logs",
+        identification=ident,
+        description=(
+            f"The maneuvers of session {session.name!r} as canonical CSV logs written by "
+            f"auvtui --export-logs (measurement "
+            f"{model.describe() if model.active else 'none'}, in the logs)."
+        ),
+        training=tuple(entries["training"]),
+        validation=tuple(entries["validation"]),
+        measurement=MeasurementModel(),
+        noise={},
+        base_dir=out,
+    )
     _, files["session.yaml"] = session_text(exported, out / "session.yaml")
     return files
 
 
-def export_session_logs(session, out: str | os.PathLike, progress=None, cancel=None,
-                        force: bool = False) -> Export:
+def export_session_logs(
+    session, out: str | os.PathLike, progress=None, cancel=None, force: bool = False
+) -> Export:
     """Write :func:`export_files` into the folder ``out`` (new or empty, or ``force``),
     all or nothing (:class:`auvtui.outdir.OutputFolder`)."""
     from .outdir import OutputFolder
@@ -165,6 +185,15 @@ def export_session_logs(session, out: str | os.PathLike, progress=None, cancel=N
 
 
 def _fields(entry) -> dict[str, Any]:
-    return {"file": entry.file, "format": entry.format, "columns": dict(entry.columns),
-            "units": dict(entry.units), "scale": dict(entry.scale), "start_s": entry.start_s,
-            "end_s": entry.end_s, "dt": entry.dt, "variable": entry.variable, "name": entry.name}
+    return {
+        "file": entry.file,
+        "format": entry.format,
+        "columns": dict(entry.columns),
+        "units": dict(entry.units),
+        "scale": dict(entry.scale),
+        "start_s": entry.start_s,
+        "end_s": entry.end_s,
+        "dt": entry.dt,
+        "variable": entry.variable,
+        "name": entry.name,
+    }

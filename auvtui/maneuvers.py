@@ -32,7 +32,7 @@ from .errors import InputError
 from .vehicle import Vehicle
 
 SIDES = ("starboard", "port")
-MIN_HOLD_S = 0.1     # shortest multi-step hold: faster switching only chatters the servo
+MIN_HOLD_S = 0.1  # shortest multi-step hold: faster switching only chatters the servo
 MAX_LEVELS = 21
 PITCH_FIRST = ("dive", "rise")
 
@@ -42,20 +42,21 @@ class Program:
     """Command program of one run, as arrays (one row per surface)."""
 
     duration: float
-    sched_t: np.ndarray          # (3, K) switch times, s
-    sched_v: np.ndarray          # (3, K) commanded deflection from that time on, rad
-    sched_n: np.ndarray          # (3,) entries used per row
-    zz_on: np.ndarray            # (3,) 1 if the surface is driven by a zigzag
-    zz_idx: np.ndarray           # (3,) state index of the feedback angle (psi or theta)
-    zz_maxexec: np.ndarray       # (3,) executes before the surface returns to 0 (0 = never)
-    zz_t0: np.ndarray            # (3,) time of the first execute, s
-    zz_amp: np.ndarray           # (3,) signed deflection of the first execute, rad
-    zz_thr: np.ndarray           # (3,) switch angle, rad
-    zz_dir: np.ndarray           # (3,) +1 / -1: sign of the deviation of the first turn
+    sched_t: np.ndarray  # (3, K) switch times, s
+    sched_v: np.ndarray  # (3, K) commanded deflection from that time on, rad
+    sched_n: np.ndarray  # (3,) entries used per row
+    zz_on: np.ndarray  # (3,) 1 if the surface is driven by a zigzag
+    zz_idx: np.ndarray  # (3,) state index of the feedback angle (psi or theta)
+    zz_maxexec: np.ndarray  # (3,) executes before the surface returns to 0 (0 = never)
+    zz_t0: np.ndarray  # (3,) time of the first execute, s
+    zz_amp: np.ndarray  # (3,) signed deflection of the first execute, rad
+    zz_thr: np.ndarray  # (3,) switch angle, rad
+    zz_dir: np.ndarray  # (3,) +1 / -1: sign of the deviation of the first turn
 
     @classmethod
-    def empty(cls, duration: float, schedules: Mapping[str, list[tuple[float, float]]] | None = None
-              ) -> "Program":
+    def empty(
+        cls, duration: float, schedules: Mapping[str, list[tuple[float, float]]] | None = None
+    ) -> "Program":
         schedules = schedules or {}
         K = max([1] + [len(v) for v in schedules.values()])
         st = np.zeros((3, K))
@@ -69,21 +70,35 @@ class Program:
                 st[i, k] = t
                 sv[i, k] = val
         z = np.zeros(3)
-        return cls(float(duration), st, sv, sn, np.zeros(3, dtype=np.int64),
-                   np.zeros(3, dtype=np.int64), np.zeros(3, dtype=np.int64), z.copy(), z.copy(),
-                   z.copy(), z.copy())
+        return cls(
+            float(duration),
+            st,
+            sv,
+            sn,
+            np.zeros(3, dtype=np.int64),
+            np.zeros(3, dtype=np.int64),
+            np.zeros(3, dtype=np.int64),
+            z.copy(),
+            z.copy(),
+            z.copy(),
+            z.copy(),
+        )
 
 
 # ---- field helpers ---------------------------------------------------------------
+
 
 def _control_sign(vehicle: Vehicle, surface: str) -> float:
     """Sign of the deflection that gives a positive yaw (rudder) or pitch (planes) moment."""
     name = {"rudder": "N_dr", "stern_plane": "M_ds", "bow_plane": "M_db"}[surface]
     c = vehicle.coefficients[name]
     if c == 0.0:
-        raise InputError(f"vehicle {vehicle.name!r} has {name} = 0: its {surface.replace('_', ' ')} "
-                         "gives no moment, so this maneuver cannot be steered",
-                         field="type", allowed="a maneuver using a surface the vehicle has")
+        raise InputError(
+            f"vehicle {vehicle.name!r} has {name} = 0: its {surface.replace('_', ' ')} "
+            "gives no moment, so this maneuver cannot be steered",
+            field="type",
+            allowed="a maneuver using a surface the vehicle has",
+        )
     return math.copysign(1.0, c)
 
 
@@ -91,15 +106,21 @@ def _check_surface(vehicle: Vehicle, surface: str, deg: float, field_name: str) 
     lim = vehicle.limits[surface]
     label = surface.replace("_", " ")
     if lim.max_deg <= 0:
-        raise InputError(f"vehicle {vehicle.name!r} has no {label}", field=field_name,
-                         allowed="surfaces with max_deg > 0 in the vehicle file")
+        raise InputError(
+            f"vehicle {vehicle.name!r} has no {label}",
+            field=field_name,
+            allowed="surfaces with max_deg > 0 in the vehicle file",
+        )
     if abs(deg) > lim.max_deg + 1e-12:
-        raise InputError(f"{abs(deg):g} deg exceeds the {label} limit of {vehicle.name} "
-                         f"({lim.max_deg:g} deg)", field=field_name,
-                         allowed=f"0 to {lim.max_deg:g} deg")
+        raise InputError(
+            f"{abs(deg):g} deg exceeds the {label} limit of {vehicle.name} ({lim.max_deg:g} deg)",
+            field=field_name,
+            allowed=f"0 to {lim.max_deg:g} deg",
+        )
 
 
 # ---- maneuvers -------------------------------------------------------------------
+
 
 @dataclass(frozen=True, kw_only=True)
 class Maneuver:
@@ -176,8 +197,11 @@ class Zigzag(Maneuver):
 
     def default_label(self) -> str:
         side = {"starboard": "stbd", "port": "port", "dive": "dive", "rise": "rise"}[self.first]
-        kind = "zigzag" if self.type == "zigzag" else (
-            "vertical zigzag" if self.surface == "stern_plane" else "bow-plane zigzag")
+        kind = (
+            "zigzag"
+            if self.type == "zigzag"
+            else ("vertical zigzag" if self.surface == "stern_plane" else "bow-plane zigzag")
+        )
         return f"{kind} {self.amplitude_deg:g}/{self.switch:g} {side}"
 
     def _first_options(self) -> tuple[str, ...]:
@@ -191,9 +215,11 @@ class Zigzag(Maneuver):
         checks.integer(self.executes, "executes")
         checks.number(self.start_s, "start_s", lo=0.0)
         if self.start_s >= self.duration_s:
-            raise InputError(f"start {self.start_s:g} s is not before the end of the run "
-                             f"({self.duration_s:g} s)", field="start_s",
-                             allowed="0 <= start_s < duration_s")
+            raise InputError(
+                f"start {self.start_s:g} s is not before the end of the run ({self.duration_s:g} s)",
+                field="start_s",
+                allowed="0 <= start_s < duration_s",
+            )
         _check_surface(vehicle, self.surface, self.amplitude_deg, "amplitude_deg")
         _control_sign(vehicle, self.surface)
 
@@ -259,9 +285,11 @@ class TurningCircle(Maneuver):
         checks.choice(self.side, "side", SIDES)
         checks.number(self.start_s, "start_s", lo=0.0)
         if self.start_s >= self.duration_s:
-            raise InputError(f"start {self.start_s:g} s is not before the end of the run "
-                             f"({self.duration_s:g} s)", field="start_s",
-                             allowed="0 <= start_s < duration_s")
+            raise InputError(
+                f"start {self.start_s:g} s is not before the end of the run ({self.duration_s:g} s)",
+                field="start_s",
+                allowed="0 <= start_s < duration_s",
+            )
         _check_surface(vehicle, "rudder", self.rudder_deg, "rudder_deg")
 
     def program(self, vehicle: Vehicle) -> Program:
@@ -287,8 +315,11 @@ class Schedule(Maneuver):
         return f"schedule {len(self.times_s)} steps"
 
     def _values(self) -> dict[str, tuple[float, ...]]:
-        return {"rudder": self.rudder_deg, "stern_plane": self.stern_plane_deg,
-                "bow_plane": self.bow_plane_deg}
+        return {
+            "rudder": self.rudder_deg,
+            "stern_plane": self.stern_plane_deg,
+            "bow_plane": self.bow_plane_deg,
+        }
 
     def check_limits(self, vehicle: Vehicle) -> None:
         self._check_common()
@@ -296,19 +327,23 @@ class Schedule(Maneuver):
         if not times:
             raise InputError("empty schedule", field="times_s", allowed="a list of times (s)")
         if any(b <= a for a, b in zip(times, times[1:])):
-            raise InputError("times must increase", field="times_s",
-                             allowed="strictly increasing times in s")
+            raise InputError("times must increase", field="times_s", allowed="strictly increasing times in s")
         if times[-1] >= self.duration_s:
-            raise InputError(f"time {times[-1]:g} s is not before the end of the run "
-                             f"({self.duration_s:g} s)", field=f"times_s[{len(times) - 1}]",
-                             allowed="times below duration_s")
+            raise InputError(
+                f"time {times[-1]:g} s is not before the end of the run ({self.duration_s:g} s)",
+                field=f"times_s[{len(times) - 1}]",
+                allowed="times below duration_s",
+            )
         for surface, values in self._values().items():
             key = f"{surface}_deg"
             if not values:
                 continue
             if len(values) != len(times):
-                raise InputError(f"has {len(values)} values for {len(times)} times", field=key,
-                                 allowed="one value per entry of times_s, or an empty list")
+                raise InputError(
+                    f"has {len(values)} values for {len(times)} times",
+                    field=key,
+                    allowed="one value per entry of times_s, or an empty list",
+                )
             for k, value in enumerate(values):
                 deg = checks.number(value, f"{key}[{k}]")
                 if deg != 0.0:
@@ -316,8 +351,11 @@ class Schedule(Maneuver):
 
     def program(self, vehicle: Vehicle) -> Program:
         self.check_limits(vehicle)
-        sched = {s: [(float(t), math.radians(float(v))) for t, v in zip(self.times_s, vals)]
-                 for s, vals in self._values().items() if vals}
+        sched = {
+            s: [(float(t), math.radians(float(v))) for t, v in zip(self.times_s, vals)]
+            for s, vals in self._values().items()
+            if vals
+        }
         return Program.empty(self.duration_s, sched)
 
 
@@ -340,8 +378,10 @@ class MultiStep(Maneuver):
     duration_s: float = 120.0
 
     def default_label(self) -> str:
-        return (f"multistep {'+'.join(s.split('_')[0] for s in self.surfaces)} "
-                f"{self.amplitude_deg:g} deg seed {self.seed}")
+        return (
+            f"multistep {'+'.join(s.split('_')[0] for s in self.surfaces)} "
+            f"{self.amplitude_deg:g} deg seed {self.seed}"
+        )
 
     def check_limits(self, vehicle: Vehicle) -> None:
         self._check_common()
@@ -351,21 +391,26 @@ class MultiStep(Maneuver):
         for k, s in enumerate(self.surfaces):
             checks.choice(s, f"surfaces[{k}]", SURFACES)
             if s in self.surfaces[:k]:
-                raise InputError(f"{s} is listed twice", field=f"surfaces[{k}]",
-                                 allowed="each surface at most once")
+                raise InputError(
+                    f"{s} is listed twice", field=f"surfaces[{k}]", allowed="each surface at most once"
+                )
             _check_surface(vehicle, s, self.amplitude_deg, "amplitude_deg")
         checks.number(self.amplitude_deg, "amplitude_deg", lo=0.0, lo_open=True, hi=90)
         checks.integer(self.levels, "levels", lo=2)
         if self.levels > MAX_LEVELS:
-            raise InputError(f"{self.levels} levels is too many", field="levels",
-                             allowed=f"2 to {MAX_LEVELS}")
-        lo = checks.number(self.hold_min_s, "hold_min_s", lo=MIN_HOLD_S,
-                  allowed=f"a hold time >= {MIN_HOLD_S:g} s")
-        hi = checks.number(self.hold_max_s, "hold_max_s", lo=MIN_HOLD_S,
-                  allowed=f"a hold time >= {MIN_HOLD_S:g} s")
+            raise InputError(
+                f"{self.levels} levels is too many", field="levels", allowed=f"2 to {MAX_LEVELS}"
+            )
+        lo = checks.number(
+            self.hold_min_s, "hold_min_s", lo=MIN_HOLD_S, allowed=f"a hold time >= {MIN_HOLD_S:g} s"
+        )
+        hi = checks.number(
+            self.hold_max_s, "hold_max_s", lo=MIN_HOLD_S, allowed=f"a hold time >= {MIN_HOLD_S:g} s"
+        )
         if hi < lo:
-            raise InputError("hold_max_s is below hold_min_s", field="hold_max_s",
-                             allowed=f">= hold_min_s ({lo:g})")
+            raise InputError(
+                "hold_max_s is below hold_min_s", field="hold_max_s", allowed=f">= hold_min_s ({lo:g})"
+            )
         checks.number(self.start_s, "start_s", lo=0.0)
         checks.integer(self.seed, "seed")
 
@@ -398,12 +443,14 @@ MANEUVER_TYPES: dict[str, type[Maneuver]] = {
 def maneuver_from_dict(data: Any) -> Maneuver:
     """Build a maneuver from a session-file mapping; unknown keys are errors."""
     if not isinstance(data, Mapping):
-        raise InputError(f"expected a mapping, got {type(data).__name__}",
-                         allowed="a mapping with a 'type' key")
+        raise InputError(
+            f"expected a mapping, got {type(data).__name__}", allowed="a mapping with a 'type' key"
+        )
     kind = data.get("type")
     if not isinstance(kind, str) or kind not in MANEUVER_TYPES:
-        raise InputError(f"unknown maneuver type {checks.shown(kind)}", field="type",
-                         allowed=", ".join(MANEUVER_TYPES))
+        raise InputError(
+            f"unknown maneuver type {checks.shown(kind)}", field="type", allowed=", ".join(MANEUVER_TYPES)
+        )
     cls = MANEUVER_TYPES[kind]
     names = {f.name: f for f in fields(cls)}
     kwargs: dict[str, Any] = {}
@@ -411,8 +458,7 @@ def maneuver_from_dict(data: Any) -> Maneuver:
         if key == "type":
             continue
         if key not in names:
-            raise InputError("unknown key", field=str(key),
-                             allowed=", ".join(["type"] + list(names)))
+            raise InputError("unknown key", field=str(key), allowed=", ".join(["type"] + list(names)))
         if isinstance(value, list):
             value = tuple(value)
         kwargs[key] = value
@@ -427,8 +473,11 @@ def maneuver_from_dict(data: Any) -> Maneuver:
             raise InputError("expected a list", field=key, allowed="a list of " + ", ".join(SURFACES))
     for key in ("times_s", "rudder_deg", "stern_plane_deg", "bow_plane_deg"):
         if cls is Schedule and key in kwargs and not isinstance(kwargs[key], tuple):
-            raise InputError(f"expected a list, got {checks.shown(kwargs[key])}", field=key,
-                             allowed="a list of numbers, one per entry of times_s")
+            raise InputError(
+                f"expected a list, got {checks.shown(kwargs[key])}",
+                field=key,
+                allowed="a list of numbers, one per entry of times_s",
+            )
     maneuver = cls(**kwargs)
     maneuver_static_check(maneuver)
     return maneuver
@@ -451,26 +500,35 @@ def maneuver_static_check(m: Maneuver) -> None:
             checks.integer(value, f.name, hi=2**63 - 1)
         if f.name == "levels":
             checks.integer(value, f.name, lo=2)
-        if f.name in ("times_s", "rudder_deg", "stern_plane_deg", "bow_plane_deg") and isinstance(value, tuple):
+        if f.name in ("times_s", "rudder_deg", "stern_plane_deg", "bow_plane_deg") and isinstance(
+            value, tuple
+        ):
             for k, x in enumerate(value):
                 checks.number(x, f"{f.name}[{k}]")
     start = getattr(m, "start_s", None)
     if isinstance(start, (int, float)) and not isinstance(start, bool) and start >= m.duration_s:
-        raise InputError(f"starts at {start:g} s, not before the end of the run "
-                         f"(duration_s {m.duration_s:g} s)", field="start_s",
-                         allowed="start_s < duration_s")
+        raise InputError(
+            f"starts at {start:g} s, not before the end of the run (duration_s {m.duration_s:g} s)",
+            field="start_s",
+            allowed="start_s < duration_s",
+        )
     if isinstance(m, MultiStep):
-        lo = checks.number(m.hold_min_s, "hold_min_s", lo=0.0, lo_open=True,
-                           allowed="a hold time in s > 0")
+        lo = checks.number(m.hold_min_s, "hold_min_s", lo=0.0, lo_open=True, allowed="a hold time in s > 0")
         if m.hold_max_s < lo:
-            raise InputError(f"hold_max_s {m.hold_max_s:g} s is shorter than hold_min_s {lo:g} s",
-                             field="hold_max_s", allowed="hold_min_s <= hold_max_s")
+            raise InputError(
+                f"hold_max_s {m.hold_max_s:g} s is shorter than hold_min_s {lo:g} s",
+                field="hold_max_s",
+                allowed="hold_min_s <= hold_max_s",
+            )
     if isinstance(m, Schedule) and isinstance(m.times_s, tuple) and m.times_s:
         first = m.times_s[0]
         if isinstance(first, (int, float)) and not isinstance(first, bool) and first >= m.duration_s:
-            raise InputError(f"the first step at {first:g} s is at or after the end of the run "
-                             f"(duration_s {m.duration_s:g} s)", field="times_s[0]",
-                             allowed="times within the run")
+            raise InputError(
+                f"the first step at {first:g} s is at or after the end of the run "
+                f"(duration_s {m.duration_s:g} s)",
+                field="times_s[0]",
+                allowed="times within the run",
+            )
     if isinstance(m, Zigzag):
         checks.choice(m.first, "first", m._first_options())
     if isinstance(m, TurningCircle):

@@ -43,17 +43,50 @@ import numpy as np
 from .errors import InputError
 
 #: every channel the model knows, in the fixed order random numbers are drawn
-CHANNELS = ("u", "v", "w", "p", "q", "r", "x", "y", "z", "phi", "theta", "psi",
-            "v_dot", "w_dot", "p_dot", "q_dot", "r_dot", "dr", "ds", "db")
+CHANNELS = (
+    "u",
+    "v",
+    "w",
+    "p",
+    "q",
+    "r",
+    "x",
+    "y",
+    "z",
+    "phi",
+    "theta",
+    "psi",
+    "v_dot",
+    "w_dot",
+    "p_dot",
+    "q_dot",
+    "r_dot",
+    "dr",
+    "ds",
+    "db",
+)
 
 _LOW = {
-    "u": 0.005, "v": 0.005, "w": 0.005,
-    "p": 3.49e-4, "q": 3.49e-4, "r": 3.49e-4,
-    "x": 0.1, "y": 0.1, "z": 0.01,
-    "phi": 8.73e-4, "theta": 8.73e-4, "psi": 1.745e-3,
-    "v_dot": 0.005, "w_dot": 0.005,
-    "p_dot": 4.94e-3, "q_dot": 4.94e-3, "r_dot": 4.94e-3,
-    "dr": 1.745e-3, "ds": 1.745e-3, "db": 1.745e-3,
+    "u": 0.005,
+    "v": 0.005,
+    "w": 0.005,
+    "p": 3.49e-4,
+    "q": 3.49e-4,
+    "r": 3.49e-4,
+    "x": 0.1,
+    "y": 0.1,
+    "z": 0.01,
+    "phi": 8.73e-4,
+    "theta": 8.73e-4,
+    "psi": 1.745e-3,
+    "v_dot": 0.005,
+    "w_dot": 0.005,
+    "p_dot": 4.94e-3,
+    "q_dot": 4.94e-3,
+    "r_dot": 4.94e-3,
+    "dr": 1.745e-3,
+    "ds": 1.745e-3,
+    "db": 1.745e-3,
 }
 PRESETS: dict[str, dict[str, float]] = {
     "none": {c: 0.0 for c in CHANNELS},
@@ -66,7 +99,7 @@ PRESET_NAMES = tuple(PRESETS)
 # noise, bias, drift and quantization beyond this many times the low preset are refused: the
 # signal would drown (1e308 gave -inf in the CSVs)
 NOISE_BOUND_FACTOR = 10000.0
-MIN_RATE_HZ = 5.0          # sample intervals up to 0.2 s
+MIN_RATE_HZ = 5.0  # sample intervals up to 0.2 s
 DEFAULT_OUTLIER_CHANNELS = ("p", "q", "r")
 _KEYS = ("preset", "rate_hz", "noise", "bias", "drift", "quantization", "latency_s", "outliers")
 _OUTLIER_KEYS = ("fraction", "size", "channels")
@@ -77,8 +110,9 @@ def _describe(value: Any) -> str:
     return f"{type(value).__name__} {value!r}"
 
 
-def _num(value: Any, where: str, *, lo: float, lo_open: bool = False, hi: float | None = None,
-         allowed: str) -> float:
+def _num(
+    value: Any, where: str, *, lo: float, lo_open: bool = False, hi: float | None = None, allowed: str
+) -> float:
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         raise InputError(f"expected a number, got {_describe(value)}", field=where, allowed=allowed)
     x = float(value)
@@ -91,18 +125,23 @@ def _num(value: Any, where: str, *, lo: float, lo_open: bool = False, hi: float 
     return x
 
 
-def _channel_map(value: Any, where: str, *, allowed: str, signed: bool = False,
-                 hi: float | None = None) -> dict[str, float]:
+def _channel_map(
+    value: Any, where: str, *, allowed: str, signed: bool = False, hi: float | None = None
+) -> dict[str, float]:
     if value is None:
         return {}
     if not isinstance(value, Mapping):
-        raise InputError(f"expected a mapping channel: value, got {_describe(value)}", field=where,
-                         allowed="channel: value entries, channels " + " ".join(CHANNELS))
+        raise InputError(
+            f"expected a mapping channel: value, got {_describe(value)}",
+            field=where,
+            allowed="channel: value entries, channels " + " ".join(CHANNELS),
+        )
     out: dict[str, float] = {}
     for key, v in value.items():
         if not isinstance(key, str) or key not in CHANNELS:
-            raise InputError(f"unknown channel {str(key)!r}", field=f"{where}.{key}",
-                             allowed=" ".join(CHANNELS))
+            raise InputError(
+                f"unknown channel {str(key)!r}", field=f"{where}.{key}", allowed=" ".join(CHANNELS)
+            )
         out[key] = _num(v, f"{where}.{key}", lo=-math.inf if signed else 0.0, hi=hi, allowed=allowed)
     return out
 
@@ -122,27 +161,48 @@ class Outliers:
         if isinstance(value, Outliers):
             return value
         if not isinstance(value, Mapping):
-            raise InputError(f"expected a mapping, got {_describe(value)}", field=where,
-                             allowed="null or {fraction: 0.01, size: 10, channels: [p, q, r]}")
+            raise InputError(
+                f"expected a mapping, got {_describe(value)}",
+                field=where,
+                allowed="null or {fraction: 0.01, size: 10, channels: [p, q, r]}",
+            )
         for key in value:
             if key not in _OUTLIER_KEYS:
-                raise InputError(f"unknown key {str(key)!r}", field=f"{where}.{key}",
-                                 allowed=", ".join(_OUTLIER_KEYS))
-        fraction = _num(value.get("fraction", 0.01), f"{where}.fraction", lo=0.0, hi=0.5,
-                        allowed="a fraction of the samples, 0 <= fraction <= 0.5")
-        size = _num(value.get("size", 10.0), f"{where}.size", lo=0.0, hi=1e6,
-                    allowed="a multiple of the channel's signal std, >= 0")
+                raise InputError(
+                    f"unknown key {str(key)!r}", field=f"{where}.{key}", allowed=", ".join(_OUTLIER_KEYS)
+                )
+        fraction = _num(
+            value.get("fraction", 0.01),
+            f"{where}.fraction",
+            lo=0.0,
+            hi=0.5,
+            allowed="a fraction of the samples, 0 <= fraction <= 0.5",
+        )
+        size = _num(
+            value.get("size", 10.0),
+            f"{where}.size",
+            lo=0.0,
+            hi=1e6,
+            allowed="a multiple of the channel's signal std, >= 0",
+        )
         chans = value.get("channels", list(DEFAULT_OUTLIER_CHANNELS))
         if isinstance(chans, str) or not isinstance(chans, (list, tuple)):
-            raise InputError(f"expected a list of channels, got {_describe(chans)}",
-                             field=f"{where}.channels", allowed=" ".join(CHANNELS))
+            raise InputError(
+                f"expected a list of channels, got {_describe(chans)}",
+                field=f"{where}.channels",
+                allowed=" ".join(CHANNELS),
+            )
         for k, c in enumerate(chans):
             if not isinstance(c, str) or c not in CHANNELS:
-                raise InputError(f"unknown channel {c!r}", field=f"{where}.channels[{k}]",
-                                 allowed=" ".join(CHANNELS))
+                raise InputError(
+                    f"unknown channel {c!r}", field=f"{where}.channels[{k}]", allowed=" ".join(CHANNELS)
+                )
             if c in chans[:k]:
-                raise InputError(f"channel {c} is listed twice", field=f"{where}.channels[{k}]",
-                                 allowed="each channel at most once")
+                raise InputError(
+                    f"channel {c} is listed twice",
+                    field=f"{where}.channels[{k}]",
+                    allowed="each channel at most once",
+                )
         return cls(fraction, size, tuple(chans))
 
     def to_dict(self) -> dict[str, Any]:
@@ -169,32 +229,57 @@ class MeasurementModel:
         set_ = lambda k, v: object.__setattr__(self, k, v)  # noqa: E731 - frozen dataclass
         p = "measurement"
         if not isinstance(self.preset, str) or self.preset not in PRESETS:
-            raise InputError(f"unknown preset {self.preset!r}", field=f"{p}.preset",
-                             allowed=", ".join(PRESET_NAMES))
+            raise InputError(
+                f"unknown preset {self.preset!r}", field=f"{p}.preset", allowed=", ".join(PRESET_NAMES)
+            )
         if self.rate_hz is not None:
-            set_("rate_hz", _num(self.rate_hz, f"{p}.rate_hz", lo=MIN_RATE_HZ, hi=1000.0,
-                                 allowed=f"null (the simulation rate) or {MIN_RATE_HZ:g} Hz <= "
-                                 "rate_hz <= the simulation rate 1/dt"))
+            set_(
+                "rate_hz",
+                _num(
+                    self.rate_hz,
+                    f"{p}.rate_hz",
+                    lo=MIN_RATE_HZ,
+                    hi=1000.0,
+                    allowed=f"null (the simulation rate) or {MIN_RATE_HZ:g} Hz <= "
+                    "rate_hz <= the simulation rate 1/dt",
+                ),
+            )
         set_("noise", _channel_map(self.noise, f"{p}.noise", allowed="a standard deviation in SI >= 0"))
         set_("bias", _channel_map(self.bias, f"{p}.bias", signed=True, allowed="an offset in SI"))
-        set_("drift", _channel_map(self.drift, f"{p}.drift",
-                                   allowed="a random-walk std after 1 s, SI per sqrt(s), >= 0"))
-        set_("quantization", _channel_map(self.quantization, f"{p}.quantization",
-                                          allowed="a step (LSB) in SI >= 0, 0 = none"))
+        set_(
+            "drift",
+            _channel_map(
+                self.drift, f"{p}.drift", allowed="a random-walk std after 1 s, SI per sqrt(s), >= 0"
+            ),
+        )
+        set_(
+            "quantization",
+            _channel_map(self.quantization, f"{p}.quantization", allowed="a step (LSB) in SI >= 0, 0 = none"),
+        )
         for what in ("noise", "bias", "drift", "quantization"):
             for channel, value in getattr(self, what).items():
                 bound = NOISE_BOUND_FACTOR * _LOW[channel]
                 if abs(value) > bound:
-                    raise InputError(f"{value:g} is beyond any sensor ({NOISE_BOUND_FACTOR:g} x the low "
-                                     "preset)", field=f"{p}.{what}.{channel}",
-                                     allowed=f"|{what}| <= {bound:g} SI for {channel}")
+                    raise InputError(
+                        f"{value:g} is beyond any sensor ({NOISE_BOUND_FACTOR:g} x the low preset)",
+                        field=f"{p}.{what}.{channel}",
+                        allowed=f"|{what}| <= {bound:g} SI for {channel}",
+                    )
         lat = self.latency_s
         lat_allowed = f"a delay in s, 0 <= latency <= {MAX_LATENCY_S:g}"
         if isinstance(lat, Mapping):
             set_("latency_s", _channel_map(lat, f"{p}.latency_s", hi=MAX_LATENCY_S, allowed=lat_allowed))
         else:
-            set_("latency_s", _num(lat, f"{p}.latency_s", lo=0.0, hi=MAX_LATENCY_S,
-                                   allowed=lat_allowed + ", or a mapping channel: delay"))
+            set_(
+                "latency_s",
+                _num(
+                    lat,
+                    f"{p}.latency_s",
+                    lo=0.0,
+                    hi=MAX_LATENCY_S,
+                    allowed=lat_allowed + ", or a mapping channel: delay",
+                ),
+            )
         set_("outliers", Outliers.from_value(self.outliers, f"{p}.outliers"))
 
     # ---- effective values -------------------------------------------------------
@@ -215,11 +300,14 @@ class MeasurementModel:
     def is_noisy(self) -> bool:
         """True when the logged values differ from the truth at the logged instants
         (anything but a pure change of the logging rate)."""
-        return (any(self.sigma(c) > 0 for c in CHANNELS) or any(self.bias.values())
-                or any(self.drift.values()) or any(self.quantization.values())
-                or any(self.latency(c) > 0 for c in CHANNELS)
-                or (self.outliers is not None and self.outliers.fraction > 0
-                    and self.outliers.size > 0))
+        return (
+            any(self.sigma(c) > 0 for c in CHANNELS)
+            or any(self.bias.values())
+            or any(self.drift.values())
+            or any(self.quantization.values())
+            or any(self.latency(c) > 0 for c in CHANNELS)
+            or (self.outliers is not None and self.outliers.fraction > 0 and self.outliers.size > 0)
+        )
 
     @property
     def active(self) -> bool:
@@ -233,9 +321,12 @@ class MeasurementModel:
     def check_rate(self, dt: float) -> None:
         """Refuse a logging rate above the simulation rate."""
         if self.rate_hz is not None and 1.0 / self.rate_hz < dt * (1 - 1e-9):
-            raise InputError(f"logging at {self.rate_hz:g} Hz is faster than the simulation "
-                             f"(dt = {dt:g} s, {1 / dt:g} Hz)", field="measurement.rate_hz",
-                             allowed=f"{MIN_RATE_HZ:g} Hz <= rate_hz <= {1 / dt:g} Hz, or a finer dt")
+            raise InputError(
+                f"logging at {self.rate_hz:g} Hz is faster than the simulation "
+                f"(dt = {dt:g} s, {1 / dt:g} Hz)",
+                field="measurement.rate_hz",
+                allowed=f"{MIN_RATE_HZ:g} Hz <= rate_hz <= {1 / dt:g} Hz, or a finer dt",
+            )
 
     # ---- conversion --------------------------------------------------------------
     @classmethod
@@ -245,12 +336,16 @@ class MeasurementModel:
         if isinstance(data, MeasurementModel):
             return data
         if not isinstance(data, Mapping):
-            raise InputError(f"expected a mapping, got {_describe(data)}", field="measurement",
-                             allowed="{preset: none|low|medium|high, rate_hz: ..., noise: {...}, ...}")
+            raise InputError(
+                f"expected a mapping, got {_describe(data)}",
+                field="measurement",
+                allowed="{preset: none|low|medium|high, rate_hz: ..., noise: {...}, ...}",
+            )
         for key in data:
             if key not in _KEYS:
-                raise InputError(f"unknown key {str(key)!r}", field=f"measurement.{key}",
-                                 allowed=", ".join(_KEYS))
+                raise InputError(
+                    f"unknown key {str(key)!r}", field=f"measurement.{key}", allowed=", ".join(_KEYS)
+                )
         kwargs = {k: data[k] for k in _KEYS if k in data and data[k] is not None}
         if "latency_s" in data and data["latency_s"] is None:
             kwargs["latency_s"] = 0.0
@@ -258,10 +353,16 @@ class MeasurementModel:
 
     def to_dict(self) -> dict[str, Any]:
         lat = dict(self.latency_s) if isinstance(self.latency_s, Mapping) else self.latency_s
-        return {"preset": self.preset, "rate_hz": self.rate_hz, "noise": dict(self.noise),
-                "bias": dict(self.bias), "drift": dict(self.drift),
-                "quantization": dict(self.quantization), "latency_s": lat,
-                "outliers": None if self.outliers is None else self.outliers.to_dict()}
+        return {
+            "preset": self.preset,
+            "rate_hz": self.rate_hz,
+            "noise": dict(self.noise),
+            "bias": dict(self.bias),
+            "drift": dict(self.drift),
+            "quantization": dict(self.quantization),
+            "latency_s": lat,
+            "outliers": None if self.outliers is None else self.outliers.to_dict(),
+        }
 
     def describe(self) -> str:
         """One line for reports."""
@@ -283,8 +384,9 @@ class MeasurementModel:
         return ", ".join(parts)
 
     # ---- application ---------------------------------------------------------------
-    def apply(self, t: np.ndarray, channels: Mapping[str, np.ndarray], dt: float, seed: int = 0
-              ) -> tuple[np.ndarray, dict[str, np.ndarray]]:
+    def apply(
+        self, t: np.ndarray, channels: Mapping[str, np.ndarray], dt: float, seed: int = 0
+    ) -> tuple[np.ndarray, dict[str, np.ndarray]]:
         """Log the true ``channels`` (each (n,) on the uniform grid ``t`` of step ``dt``):
         returns (logged times, logged channels), new arrays; the inputs are not changed."""
         self.check_rate(dt)
@@ -360,8 +462,9 @@ def measure(result, model: MeasurementModel | Mapping[str, float], seed: int = 0
         try:
             model = from_legacy_noise(model)
         except InputError as exc:
-            raise InputError(exc.problem, field=(exc.field or "").replace("measurement.", ""),
-                             allowed=exc.allowed) from None
+            raise InputError(
+                exc.problem, field=(exc.field or "").replace("measurement.", ""), allowed=exc.allowed
+            ) from None
     chans: dict[str, np.ndarray] = {"u": result["u"]}
     for c in CHANNELS:
         if c in STATE_INDEX:
@@ -375,9 +478,20 @@ def measure(result, model: MeasurementModel | Mapping[str, float], seed: int = 0
     for c, i in STATE_INDEX.items():
         states[:, i] = logged[c]
     acc = np.column_stack([logged[c] for c in ACCELERATIONS])
-    out = SimResult(result.label, result.vehicle, result.speed, float(model.interval(result.dt)),
-                    result.L, t_log, states, result.commands[idx].copy(), acc, result.events.copy(),
-                    result.maneuver, {c: s for c, s in model.sigmas.items() if s > 0})
+    out = SimResult(
+        result.label,
+        result.vehicle,
+        result.speed,
+        float(model.interval(result.dt)),
+        result.L,
+        t_log,
+        states,
+        result.commands[idx].copy(),
+        acc,
+        result.events.copy(),
+        result.maneuver,
+        {c: s for c, s in model.sigmas.items() if s > 0},
+    )
     out.u = logged["u"]
     out.measurement = model
     return out
@@ -396,6 +510,7 @@ def as_record(result):
     if model is None:
         return rec
     meta = dict(rec.meta)
-    meta.update({"measured": bool(model.is_noisy), "measurement": model.describe(),
-                 "rate_hz": 1.0 / result.dt})
+    meta.update(
+        {"measured": bool(model.is_noisy), "measurement": model.describe(), "rate_hz": 1.0 / result.dt}
+    )
     return dataclasses.replace(rec, u=np.asarray(result["u"], dtype=float).copy(), meta=meta)

@@ -17,8 +17,8 @@ from dataclasses import dataclass
 
 from .errors import InputError
 
-BASE_BYTES = 250e6                # interpreter, numpy, scipy, numba kernels
-TRAINING_BYTES_PER_STEP = 900.0   # states, commands, derivatives, regressors, fit copies
+BASE_BYTES = 250e6  # interpreter, numpy, scipy, numba kernels
+TRAINING_BYTES_PER_STEP = 900.0  # states, commands, derivatives, regressors, fit copies
 VALIDATION_BYTES_PER_STEP = 400.0  # both models' runs and the comparison
 SENSITIVITY_BYTES_PER_STEP = 400.0
 
@@ -97,12 +97,15 @@ def check_memory(session, with_sensitivity: bool = False) -> MemoryEstimate:
     free = available_bytes()
     if free is not None and est.bytes > free:
         source = getattr(session, "source", None)
-        raise InputError(f"this session needs about {est.bytes / 1e9:.2g} GB at its peak "
-                         f"({est.training_steps} training and {est.validation_steps} validation steps); "
-                         f"{free / 1e9:.2g} GB are available", field="training",
-                         source=str(source) if source is not None else None,
-                         allowed="shorter runs, a larger dt or fewer maneuvers (about "
-                         f"{TRAINING_BYTES_PER_STEP:g} bytes per training step)")
+        raise InputError(
+            f"this session needs about {est.bytes / 1e9:.2g} GB at its peak "
+            f"({est.training_steps} training and {est.validation_steps} validation steps); "
+            f"{free / 1e9:.2g} GB are available",
+            field="training",
+            source=str(source) if source is not None else None,
+            allowed="shorter runs, a larger dt or fewer maneuvers (about "
+            f"{TRAINING_BYTES_PER_STEP:g} bytes per training step)",
+        )
     return est
 
 

@@ -83,8 +83,14 @@ def describe_os_error(exc: OSError) -> str:
 
 def _is_plain_relative(rel: str) -> bool:
     p = PurePosixPath(rel)
-    return bool(rel) and not p.is_absolute() and ".." not in p.parts and "." not in p.parts \
-        and "\\" not in rel and "\0" not in rel
+    return (
+        bool(rel)
+        and not p.is_absolute()
+        and ".." not in p.parts
+        and "." not in p.parts
+        and "\\" not in rel
+        and "\0" not in rel
+    )
 
 
 def _under_without_links(root: Path, rel: str) -> Path | None:
@@ -123,8 +129,9 @@ def read_manifest(folder: Path) -> dict | None:
     if not isinstance(data, dict) or data.get("format") != MANIFEST_FORMAT:
         return None
     files = data.get("files")
-    if not isinstance(files, list) or not all(isinstance(f, dict) and isinstance(f.get("path"), str)
-                                              for f in files):
+    if not isinstance(files, list) or not all(
+        isinstance(f, dict) and isinstance(f.get("path"), str) for f in files
+    ):
         return None
     return data
 
@@ -196,28 +203,36 @@ class OutputFolder:
         if os.path.islink(out):
             target = Path(os.path.realpath(out))
             if not target.is_dir():
-                raise InputError(f"{self.given} is a symbolic link to {target}, not a folder",
-                                 field="--out", allowed=_ALLOWED)
+                raise InputError(
+                    f"{self.given} is a symbolic link to {target}, not a folder",
+                    field="--out",
+                    allowed=_ALLOWED,
+                )
             self.out = out = target
         if out.exists() and not out.is_dir():
-            raise InputError(f"{self.given} exists and is not a folder", field="--out",
-                             allowed=_ALLOWED)
+            raise InputError(f"{self.given} exists and is not a folder", field="--out", allowed=_ALLOWED)
         parent = out.parent
         first = next((p for p in [parent, *parent.parents] if p.exists()), None)
         if first is None or not first.is_dir() or not os.access(first, os.W_OK | os.X_OK):
-            raise InputError(f"cannot create or write {self.given}", field="--out",
-                             allowed="a folder in a writable place")
+            raise InputError(
+                f"cannot create or write {self.given}", field="--out", allowed="a folder in a writable place"
+            )
         if names is not None:
             self._check_lengths(names, first)
         try:
             parent.mkdir(parents=True, exist_ok=True)
         except OSError as exc:
-            raise InputError(f"cannot create {parent}: {exc.strerror or exc}", field="--out",
-                             allowed="a folder in a writable place") from None
+            raise InputError(
+                f"cannot create {parent}: {exc.strerror or exc}",
+                field="--out",
+                allowed="a folder in a writable place",
+            ) from None
         if len(out.name.encode()) + len(_TMP_TAG) + 12 > 255:
-            raise InputError(f"the folder name {out.name[:40]!r}... is too long "
-                             f"({len(out.name)} characters)", field="--out",
-                             allowed="a folder name of at most 200 characters")
+            raise InputError(
+                f"the folder name {out.name[:40]!r}... is too long ({len(out.name)} characters)",
+                field="--out",
+                allowed="a folder name of at most 200 characters",
+            )
         self._lock()
         self._remove_stale_temporaries()
         if out.is_dir():
@@ -225,13 +240,17 @@ class OutputFolder:
                 self.existing = _all_files(out)
             except OSError as exc:
                 self.release()
-                raise InputError(f"cannot read {self.given}: {exc.strerror or exc}",
-                                 field="--out", allowed=_ALLOWED) from None
+                raise InputError(
+                    f"cannot read {self.given}: {exc.strerror or exc}", field="--out", allowed=_ALLOWED
+                ) from None
             if self.existing and not self.force:
                 self.release()
-                raise InputError(f"{self.given} is not empty; nothing was written", field="--out",
-                                 allowed="a new or empty folder, or --force to replace the files "
-                                 "of an earlier auvtui run in it")
+                raise InputError(
+                    f"{self.given} is not empty; nothing was written",
+                    field="--out",
+                    allowed="a new or empty folder, or --force to replace the files "
+                    "of an earlier auvtui run in it",
+                )
             self.manifest = read_manifest(out) if self.existing else None
         if names is not None:
             self._check_collisions(names)
@@ -246,13 +265,19 @@ class OutputFolder:
         for rel in names:
             for part in PurePosixPath(rel).parts:
                 if len(part.encode()) > name_max:
-                    raise InputError(f"output file name {part[:60]!r}... is too long", field="--out",
-                                     allowed=f"names of at most {name_max} bytes")
+                    raise InputError(
+                        f"output file name {part[:60]!r}... is too long",
+                        field="--out",
+                        allowed=f"names of at most {name_max} bytes",
+                    )
             # the temporary folder's name is up to 24 bytes longer than --out's
             if len(str(self.out / rel).encode()) + 24 >= limit:
-                raise InputError(f"the path {str(self.out / rel)[:60]!r}... is too long "
-                                 f"({len(str(self.out / rel).encode())} bytes)", field="--out",
-                                 allowed=f"a folder whose file paths stay under {limit - 24} bytes")
+                raise InputError(
+                    f"the path {str(self.out / rel)[:60]!r}... is too long "
+                    f"({len(str(self.out / rel).encode())} bytes)",
+                    field="--out",
+                    allowed=f"a folder whose file paths stay under {limit - 24} bytes",
+                )
 
     def _check_collisions(self, names: list[str]) -> None:
         """With --force: no new file in the way of a file no earlier run listed."""
@@ -266,16 +291,17 @@ class OutputFolder:
                 here = here / part
                 if not os.path.lexists(here):
                     break
-                sub = PurePosixPath(*parts[:k + 1]).as_posix()
+                sub = PurePosixPath(*parts[: k + 1]).as_posix()
                 last = k == len(parts) - 1
-                if (not last and (os.path.islink(here) or not here.is_dir())) or \
-                        (last and sub not in listed):
+                if (not last and (os.path.islink(here) or not here.is_dir())) or (last and sub not in listed):
                     self.release()
                     kind = "a symbolic link" if os.path.islink(here) else "in the way"
-                    raise InputError(f"{self.given / sub} is {kind} and no earlier auvtui run "
-                                     "listed it in its manifest; nothing was written",
-                                     field="--force",
-                                     allowed="move it away, or choose another --out")
+                    raise InputError(
+                        f"{self.given / sub} is {kind} and no earlier auvtui run "
+                        "listed it in its manifest; nothing was written",
+                        field="--force",
+                        allowed="move it away, or choose another --out",
+                    )
 
     def _lock(self) -> None:
         import fcntl
@@ -285,8 +311,11 @@ class OutputFolder:
             try:
                 fd = os.open(path, os.O_RDWR | os.O_CREAT | getattr(os, "O_NOFOLLOW", 0), 0o600)
             except OSError as exc:
-                raise InputError(f"cannot create the lock {path}: {exc.strerror or exc}",
-                                 field="--out", allowed="a folder in a writable place") from None
+                raise InputError(
+                    f"cannot create the lock {path}: {exc.strerror or exc}",
+                    field="--out",
+                    allowed="a folder in a writable place",
+                ) from None
             try:
                 fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
             except OSError:
@@ -295,9 +324,11 @@ class OutputFolder:
                 finally:
                     os.close(fd)
                 who = f" (process {other})" if other.isdigit() else ""
-                raise InputError(f"another auvtui run is writing to {self.given}{who}; "
-                                 "nothing was written", field="--out",
-                                 allowed="one run per folder at a time") from None
+                raise InputError(
+                    f"another auvtui run is writing to {self.given}{who}; nothing was written",
+                    field="--out",
+                    allowed="one run per folder at a time",
+                ) from None
             # the file may have been removed by the run that held it: lock the one on disk
             try:
                 same = os.path.samestat(os.fstat(fd), os.lstat(path))
@@ -349,8 +380,9 @@ class OutputFolder:
                     path.parent.mkdir(parents=True, exist_ok=True, mode=0o777)
                     writer(path, content)
                 except OSError as exc:  # name the file as the user will know it
-                    raise OutputError(exc.errno or errno.EIO, exc.strerror or str(exc),
-                                      str(self.out / rel)) from None
+                    raise OutputError(
+                        exc.errno or errno.EIO, exc.strerror or str(exc), str(self.out / rel)
+                    ) from None
                 entries.append(self._entry(path, rel))
             for folder in [tmp, *{(tmp / rel).parent for rel in files}]:
                 os.chmod(folder, 0o777 & ~mask)
@@ -375,8 +407,18 @@ class OutputFolder:
     def _manifest_text(self, entries: list[dict], complete: bool) -> str:
         from . import __version__
 
-        return json.dumps({"format": MANIFEST_FORMAT, "tool": f"auvtui {__version__}",
-                           "complete": complete, "files": entries}, indent=1) + "\n"
+        return (
+            json.dumps(
+                {
+                    "format": MANIFEST_FORMAT,
+                    "tool": f"auvtui {__version__}",
+                    "complete": complete,
+                    "files": entries,
+                },
+                indent=1,
+            )
+            + "\n"
+        )
 
     def _write_manifest(self, folder: Path, entries: list[dict], complete: bool, mask: int) -> None:
         from .fileio import atomic_write_text
@@ -396,8 +438,11 @@ class OutputFolder:
                 os.rename(tmp, out)  # replaces an empty folder; refuses a non-empty one
             except OSError as exc:
                 if exc.errno in (errno.ENOTEMPTY, errno.EEXIST):
-                    raise InputError(f"{self.given} was filled by someone else during the run; "
-                                     "nothing was written", field="--out", allowed=_ALLOWED) from None
+                    raise InputError(
+                        f"{self.given} was filled by someone else during the run; nothing was written",
+                        field="--out",
+                        allowed=_ALLOWED,
+                    ) from None
                 raise os_error(exc, out) from None
             _fsync_dir(out.parent)
             return
@@ -422,8 +467,11 @@ class OutputFolder:
             for part in PurePosixPath(rel).parts[:-1]:
                 here = here / part
                 if os.path.islink(here):
-                    raise InputError(f"{here} became a symbolic link during the run", field="--out",
-                                     allowed="folders, not links, inside --out")
+                    raise InputError(
+                        f"{here} became a symbolic link during the run",
+                        field="--out",
+                        allowed="folders, not links, inside --out",
+                    )
                 if not here.exists():
                     try:
                         here.mkdir(mode=0o777)

@@ -33,23 +33,33 @@ from .logs import LogData, LogSummary
 from .record import Record
 
 # share of the progress bar per stage
-_STAGES = {"simulate": (0.0, 0.25), "identify_only": (0.25, 0.7), "identify": (0.25, 0.4),
-           "refine": (0.4, 0.7), "validate": (0.7, 0.9), "sensitivity": (0.9, 1.0)}
+_STAGES = {
+    "simulate": (0.0, 0.25),
+    "identify_only": (0.25, 0.7),
+    "identify": (0.25, 0.4),
+    "refine": (0.4, 0.7),
+    "validate": (0.7, 0.9),
+    "sensitivity": (0.9, 1.0),
+}
 
 
 @dataclass
 class LogUse:
     """One log entry of the session as it was read: where it is used and its summary."""
 
-    group: str                           # "training" or "validation"
-    index: int                           # position in that list of the session
+    group: str  # "training" or "validation"
+    index: int  # position in that list of the session
     entry: LogEntry
     summary: LogSummary
     segments: int
 
     def to_dict(self) -> dict:
-        return {"group": self.group, "index": self.index, "label": self.entry.label(),
-                **self.summary.to_dict()}
+        return {
+            "group": self.group,
+            "index": self.index,
+            "label": self.entry.label(),
+            **self.summary.to_dict(),
+        }
 
 
 @dataclass
@@ -57,16 +67,16 @@ class PipelineResult:
     """Everything a run produced (what the report, the outputs and the TUI show)."""
 
     session: Session
-    vehicle: Vehicle                     # the reference vehicle (the prior, for logs)
+    vehicle: Vehicle  # the reference vehicle (the prior, for logs)
     identified_vehicle: Vehicle
-    training: list[SimResult]            # simulated training runs as logged (noisy if measured)
+    training: list[SimResult]  # simulated training runs as logged (noisy if measured)
     training_truth: list[SimResult]
     identification: Identification
     validation: list[ValidationResult]
     sensitivity: SensitivityResult | None = None
     timings: dict[str, float] = field(default_factory=dict)
-    records: list[Record] = field(default_factory=list)   # what identification saw, in order
-    logs: list[LogUse] = field(default_factory=list)      # the log entries read
+    records: list[Record] = field(default_factory=list)  # what identification saw, in order
+    logs: list[LogUse] = field(default_factory=list)  # the log entries read
     peak_memory_mb: float | None = None  # the process's peak resident memory at the end
 
     @property
@@ -93,9 +103,14 @@ def _check(cancel: threading.Event | None) -> None:
         raise Cancelled("run cancelled")
 
 
-def run_session(session: Session, progress: ProgressCallback | None = None,
-                cancel: threading.Event | None = None, *,
-                with_sensitivity: bool = False, monte_carlo: int = 0) -> PipelineResult:
+def run_session(
+    session: Session,
+    progress: ProgressCallback | None = None,
+    cancel: threading.Event | None = None,
+    *,
+    with_sensitivity: bool = False,
+    monte_carlo: int = 0,
+) -> PipelineResult:
     """Run ``session`` end to end. Raises InputError for a bad session (naming the
     session file), SimulationError when the reference model diverges, Cancelled on cancel."""
     try:
@@ -106,8 +121,13 @@ def run_session(session: Session, progress: ProgressCallback | None = None,
         raise
 
 
-def _run(session: Session, progress: ProgressCallback | None, cancel: threading.Event | None,
-         with_sensitivity: bool, monte_carlo: int = 0) -> PipelineResult:
+def _run(
+    session: Session,
+    progress: ProgressCallback | None,
+    cancel: threading.Event | None,
+    with_sensitivity: bool,
+    monte_carlo: int = 0,
+) -> PipelineResult:
     timings: dict[str, float] = {}
     vehicle = session.check_maneuvers(load_session_vehicle(session))
     speed, dt = session.speed, session.dt
@@ -115,13 +135,19 @@ def _run(session: Session, progress: ProgressCallback | None, cancel: threading.
     p = _stage(progress, "simulate")
     simulated = [m for m in session.training if not isinstance(m, LogEntry)]
     n_logs = len(session.training) - len(simulated)
-    emit(p, "simulate", 0.0, f"simulating {len(simulated)} training maneuvers"
-         + (f", reading {n_logs} log(s)" if n_logs else ""))
-    truth = simulate_many([(vehicle, m, speed) for m in simulated], dt=dt, progress=p,
-                          cancel=cancel) if simulated else []
+    emit(
+        p,
+        "simulate",
+        0.0,
+        f"simulating {len(simulated)} training maneuvers" + (f", reading {n_logs} log(s)" if n_logs else ""),
+    )
+    truth = (
+        simulate_many([(vehicle, m, speed) for m in simulated], dt=dt, progress=p, cancel=cancel)
+        if simulated
+        else []
+    )
     model = session.measurement
-    training = [measure(r, model, seed=session.seed + k) if model.active else r
-                for k, r in enumerate(truth)]
+    training = [measure(r, model, seed=session.seed + k) if model.active else r for k, r in enumerate(truth)]
     records: list[Record] = []
     logs: list[LogUse] = []
     runs = iter(training)
@@ -137,9 +163,14 @@ def _run(session: Session, progress: ProgressCallback | None, cancel: threading.
 
     t0 = time.perf_counter()
     refining = session.identification.refine == "output-error"
-    result = identify(records, vehicle, session.identification,
-                      progress=_stage(progress, "identify" if refining else "identify_only"),
-                      cancel=cancel, reference_is_truth=not n_logs)
+    result = identify(
+        records,
+        vehicle,
+        session.identification,
+        progress=_stage(progress, "identify" if refining else "identify_only"),
+        cancel=cancel,
+        reference_is_truth=not n_logs,
+    )
     timings["identify"] = time.perf_counter() - t0
     _check(cancel)
     if refining:
@@ -148,11 +179,17 @@ def _run(session: Session, progress: ProgressCallback | None, cancel: threading.
         t0 = time.perf_counter()
         # the session's measurement model describes its simulated runs, not the logs: with
         # logs the noise levels are estimated from the data
-        sigmas = {c: s for c, s in model.sigmas.items() if s > 0} \
-            if model.active and not n_logs else None
-        result = refine_identification(result, records, vehicle, sigmas,
-                                       progress=_stage(progress, "refine"), cancel=cancel,
-                                       monte_carlo_n=monte_carlo, seed=session.seed + 1000)
+        sigmas = {c: s for c, s in model.sigmas.items() if s > 0} if model.active and not n_logs else None
+        result = refine_identification(
+            result,
+            records,
+            vehicle,
+            sigmas,
+            progress=_stage(progress, "refine"),
+            cancel=cancel,
+            monte_carlo_n=monte_carlo,
+            seed=session.seed + 1000,
+        )
         timings["refine"] = time.perf_counter() - t0
         _check(cancel)
     identified = result.apply_to(vehicle)
@@ -160,11 +197,17 @@ def _run(session: Session, progress: ProgressCallback | None, cancel: threading.
     t0 = time.perf_counter()
     p = _stage(progress, "validate")
     n_val_logs = sum(is_log(m) for m in session.validation)
-    emit(p, "validate", 0.0, f"validating on {len(session.validation)} maneuvers"
-         + (f" ({n_val_logs} of them logs)" if n_val_logs else ""))
+    emit(
+        p,
+        "validate",
+        0.0,
+        f"validating on {len(session.validation)} maneuvers"
+        + (f" ({n_val_logs} of them logs)" if n_val_logs else ""),
+    )
     sim_val = [m for m in session.validation if not isinstance(m, LogEntry)]
-    sim_checks = iter(compare_models(vehicle, identified, sim_val, speed, dt, progress=p,
-                                     cancel=cancel) if sim_val else [])
+    sim_checks = iter(
+        compare_models(vehicle, identified, sim_val, speed, dt, progress=p, cancel=cancel) if sim_val else []
+    )
     checks: list[ValidationResult] = []
     for k, entry in enumerate(session.validation):
         if isinstance(entry, LogEntry):
@@ -182,14 +225,33 @@ def _run(session: Session, progress: ProgressCallback | None, cancel: threading.
         _check(cancel)
         t0 = time.perf_counter()
         p = _stage(progress, "sensitivity")
-        sens = sensitivity(vehicle, maneuvers, speed, dt, names=session.identification.selected_terms,
-                           progress=p, cancel=cancel)
+        sens = sensitivity(
+            vehicle,
+            maneuvers,
+            speed,
+            dt,
+            names=session.identification.selected_terms,
+            progress=p,
+            cancel=cancel,
+        )
         timings["sensitivity"] = time.perf_counter() - t0
     emit(progress, "done", 1.0, "done")
     from .memory import peak_bytes
 
-    return PipelineResult(session, vehicle, identified, training, truth, result, checks, sens, timings,
-                          records, logs, peak_memory_mb=peak_bytes() / 1e6)
+    return PipelineResult(
+        session,
+        vehicle,
+        identified,
+        training,
+        truth,
+        result,
+        checks,
+        sens,
+        timings,
+        records,
+        logs,
+        peak_memory_mb=peak_bytes() / 1e6,
+    )
 
 
 def _read_log(session: Session, entry: LogEntry, group: str, k: int, vehicle: Vehicle) -> LogData:
@@ -199,6 +261,7 @@ def _read_log(session: Session, entry: LogEntry, group: str, k: int, vehicle: Ve
         return entry.read(session.base_dir, vehicle)
     except InputError as exc:
         if exc.source is None:
-            raise exc.with_context(source=str(session.source) if session.source else None,
-                                   field_prefix=f"{group}[{k}]") from None
+            raise exc.with_context(
+                source=str(session.source) if session.source else None, field_prefix=f"{group}[{k}]"
+            ) from None
         raise

@@ -43,8 +43,9 @@ class ProgressEvent:
 ProgressCallback = Callable[[ProgressEvent], None]
 
 
-def emit(progress: ProgressCallback | None, stage: str, fraction: float, message: str,
-         equation: str | None = None) -> None:
+def emit(
+    progress: ProgressCallback | None, stage: str, fraction: float, message: str, equation: str | None = None
+) -> None:
     """Call ``progress`` (if any) with a new event."""
     if progress is not None:
         progress(ProgressEvent(stage, float(fraction), message, equation))

@@ -64,16 +64,20 @@ class Record:
 
     def __post_init__(self) -> None:
         n = len(self.t)
-        shapes = {"u": (self.u, (n,)), "states": (self.states, (n, len(RECORD_STATES))),
-                  "deflections": (self.deflections, (n, 3))}
+        shapes = {
+            "u": (self.u, (n,)),
+            "states": (self.states, (n, len(RECORD_STATES))),
+            "deflections": (self.deflections, (n, 3)),
+        }
         if self.accelerations is not None:
             shapes["accelerations"] = (self.accelerations, (n, 5))
         if self.commands is not None:
             shapes["commands"] = (self.commands, (n, 3))
         for name, (array, shape) in shapes.items():
             if np.shape(array) != shape:
-                raise ValueError(f"Record {self.label!r}: {name} has shape {np.shape(array)}, "
-                                 f"expected {shape}")
+                raise ValueError(
+                    f"Record {self.label!r}: {name} has shape {np.shape(array)}, expected {shape}"
+                )
 
     @property
     def n(self) -> int:
@@ -122,13 +126,21 @@ class Record:
 
     def slice(self, start: int, stop: int, label: str | None = None) -> "Record":
         """Samples ``start:stop`` as a Record of their own (e.g. a shooting window)."""
+
         def cut(a: np.ndarray | None) -> np.ndarray | None:
             return None if a is None else a[start:stop].copy()
-        return replace(self, label=label or self.label, t=self.t[start:stop].copy(),
-                       u=self.u[start:stop].copy(), states=self.states[start:stop].copy(),
-                       deflections=self.deflections[start:stop].copy(),
-                       accelerations=cut(self.accelerations), commands=cut(self.commands),
-                       meta=dict(self.meta))
+
+        return replace(
+            self,
+            label=label or self.label,
+            t=self.t[start:stop].copy(),
+            u=self.u[start:stop].copy(),
+            states=self.states[start:stop].copy(),
+            deflections=self.deflections[start:stop].copy(),
+            accelerations=cut(self.accelerations),
+            commands=cut(self.commands),
+            meta=dict(self.meta),
+        )
 
     @classmethod
     def from_sim(cls, result: "SimResult") -> "Record":
@@ -138,8 +150,17 @@ class Record:
         meta: dict[str, Any] = {}
         if result.noise:
             meta["noise"] = dict(result.noise)
-        return cls(label=result.label, t=result.t, dt=result.dt,
-                   u=np.array(result["u"], dtype=float), states=X[:, :len(RECORD_STATES)],
-                   deflections=X[:, len(RECORD_STATES):len(RECORD_STATES) + 3], L=result.L,
-                   vehicle=result.vehicle, accelerations=result.accelerations,
-                   commands=result.commands, maneuver=result.maneuver, meta=meta)
+        return cls(
+            label=result.label,
+            t=result.t,
+            dt=result.dt,
+            u=np.array(result["u"], dtype=float),
+            states=X[:, : len(RECORD_STATES)],
+            deflections=X[:, len(RECORD_STATES) : len(RECORD_STATES) + 3],
+            L=result.L,
+            vehicle=result.vehicle,
+            accelerations=result.accelerations,
+            commands=result.commands,
+            maneuver=result.maneuver,
+            meta=meta,
+        )

@@ -63,24 +63,24 @@ from .uncertainty import Uncertainty, ci95, interval_verdict, sandwich
 Progress = ProgressCallback
 #: output channels compared, in this order
 CHANNELS: tuple[str, ...] = ("psi", "r", "v", "p", "phi", "theta", "q", "w")
-DIVERGED_RESIDUAL = 1e3   # weighted residual given to samples after a divergence
+DIVERGED_RESIDUAL = 1e3  # weighted residual given to samples after a divergence
 
 
 @dataclass(frozen=True)
 class RefineOptions:
     """Settings of the output-error fit (the defaults serve 5 Hz .. 100 Hz records)."""
 
-    window_s: float = 30.0          # multiple-shooting window length
-    smooth_s: float = 0.5           # savgol window for the window start states
+    window_s: float = 30.0  # multiple-shooting window length
+    smooth_s: float = 0.5  # savgol window for the window start states
     bound_factor: float = 4.0
-    max_nfev: int = 15              # per fit
+    max_nfev: int = 15  # per fit
     ftol: float = 1e-6
     xtol: float = 1e-6
     gtol: float = 1e-8
-    rel_step: float = 1e-6          # forward-difference step, relative
-    block_s: float = 0.1            # residual rows are block means over about this (s)
-    correlation_s: float = 10.0     # residual autocorrelation used up to this lag (s)
-    prune: bool = True              # the second fit puts uninformative coefficients at the prior
+    rel_step: float = 1e-6  # forward-difference step, relative
+    block_s: float = 0.1  # residual rows are block means over about this (s)
+    correlation_s: float = 10.0  # residual autocorrelation used up to this lag (s)
+    prune: bool = True  # the second fit puts uninformative coefficients at the prior
     channels: tuple[str, ...] = CHANNELS
 
 
@@ -88,8 +88,8 @@ class RefineOptions:
 class Window:
     record: Record
     x0: np.ndarray
-    y: np.ndarray                  # (m, n_channels) measured outputs (NaN: absent)
-    weight: np.ndarray             # (n_channels,) 1 / sigma_c
+    y: np.ndarray  # (m, n_channels) measured outputs (NaN: absent)
+    weight: np.ndarray  # (n_channels,) 1 / sigma_c
     label: str
 
 
@@ -120,8 +120,8 @@ class RefineResult:
     status: str
     seconds: float
     residual_rms: dict[str, float] = field(default_factory=dict)
-    monte_carlo: dict | None = None          # see monte_carlo()
-    input_sigmas: dict[str, float] = field(default_factory=dict)   # dr, ds, db noise used
+    monte_carlo: dict | None = None  # see monte_carlo()
+    input_sigmas: dict[str, float] = field(default_factory=dict)  # dr, ds, db noise used
 
     @property
     def normalized_cost(self) -> float:
@@ -130,6 +130,7 @@ class RefineResult:
 
 
 # ---- data preparation --------------------------------------------------------------------
+
 
 def estimate_sigma(y: np.ndarray) -> float:
     """White-noise standard deviation of a sampled signal: 1.4826 MAD of the second
@@ -144,8 +145,9 @@ def estimate_sigma(y: np.ndarray) -> float:
     return float(1.4826 * mad / math.sqrt(6.0))
 
 
-def channel_sigmas(records: Sequence[Record], channels: Sequence[str],
-                   given: Mapping[str, float] | None = None) -> tuple[dict[str, float], dict[str, str]]:
+def channel_sigmas(
+    records: Sequence[Record], channels: Sequence[str], given: Mapping[str, float] | None = None
+) -> tuple[dict[str, float], dict[str, str]]:
     """sigma_c per channel: ``given[c]`` when > 0, else estimated from all records
     (median over records), floored at 1e-6 of the channel's RMS (noise-free data)."""
     given = dict(given or {})
@@ -176,11 +178,10 @@ def _smoothed_states(record: Record, smooth_s: float) -> np.ndarray:
     return X
 
 
-INPUT_NOISE_FLOOR = {"u": 1e-4, "dr": 1e-5, "ds": 1e-5, "db": 1e-5}   # below: taken as clean
+INPUT_NOISE_FLOOR = {"u": 1e-4, "dr": 1e-5, "ds": 1e-5, "db": 1e-5}  # below: taken as clean
 
 
-def smoothed_inputs(record: Record, smooth_s: float, given: Mapping[str, float] | None = None
-                    ) -> Record:
+def smoothed_inputs(record: Record, smooth_s: float, given: Mapping[str, float] | None = None) -> Record:
     """The record with its noisy inputs (u, dr, ds, db) smoothed (savgol, order 3,
     ``smooth_s``): the model is flown on them, and white noise on an input is an error
     in the variables that biases output error. An input is noisy when its given sigma
@@ -204,8 +205,7 @@ def smoothed_inputs(record: Record, smooth_s: float, given: Mapping[str, float] 
     return dataclasses.replace(record, u=u, deflections=D) if changed else record
 
 
-def input_noise_sigmas(records: Sequence[Record], given: Mapping[str, float] | None = None
-                       ) -> np.ndarray:
+def input_noise_sigmas(records: Sequence[Record], given: Mapping[str, float] | None = None) -> np.ndarray:
     """Noise std of the logged deflections dr, ds, db: given (> 0), else estimated
     (median over records), 0 when below :data:`INPUT_NOISE_FLOOR` (clean inputs)."""
     given = dict(given or {})
@@ -221,8 +221,12 @@ def input_noise_sigmas(records: Sequence[Record], given: Mapping[str, float] | N
     return out
 
 
-def make_windows(records: Sequence[Record], sigmas: Mapping[str, float], options: RefineOptions,
-                 input_sigmas: Mapping[str, float] | None = None) -> list[Window]:
+def make_windows(
+    records: Sequence[Record],
+    sigmas: Mapping[str, float],
+    options: RefineOptions,
+    input_sigmas: Mapping[str, float] | None = None,
+) -> list[Window]:
     """Cut each record into shooting windows of about ``window_s`` (the last one
     takes a short tail), each with its smoothed start state."""
     out: list[Window] = []
@@ -247,8 +251,11 @@ def make_windows(records: Sequence[Record], sigmas: Mapping[str, float], options
             sub = rec.slice(s, e, label=f"{rec.label} [{rec.t[s]:.1f}, {rec.t[e - 1]:.1f}] s")
             out.append(Window(sub, smooth[s].copy(), Y[s:e], weight, sub.label))
     if not out:
-        raise InputError("no training record is long enough for output-error refinement",
-                         field="identification.refine", allowed="records of at least 3 samples")
+        raise InputError(
+            "no training record is long enough for output-error refinement",
+            field="identification.refine",
+            allowed="records of at least 3 samples",
+        )
     return out
 
 
@@ -272,8 +279,7 @@ def _fly_jobs(job_win, job_par, X0, off, dts, urefs, U, D, C, minv, phys, servo,
         a, b = off[w], off[w + 1]
         p = job_par[j]
         o = out_off[j]
-        _replay(X0[j], dts[w], U[a:b], D[a:b], C[p], minv[p], phys[p], servo[p], urefs[w],
-                X[o:o + (b - a)])
+        _replay(X0[j], dts[w], U[a:b], D[a:b], C[p], minv[p], phys[p], servo[p], urefs[w], X[o : o + (b - a)])
 
 
 class _Grid:
@@ -286,8 +292,9 @@ class _Grid:
         self.lengths = np.array([len(i) for i in idx], dtype=np.int64)
         self.off = np.concatenate([[0], np.cumsum(self.lengths)]).astype(np.int64)
         self.U = np.ascontiguousarray(np.concatenate([w.record.u[i] for w, i in zip(windows, idx)]))
-        self.D = np.ascontiguousarray(np.concatenate(
-            [np.nan_to_num(w.record.deflections[i], nan=0.0) for w, i in zip(windows, idx)]))
+        self.D = np.ascontiguousarray(
+            np.concatenate([np.nan_to_num(w.record.deflections[i], nan=0.0) for w, i in zip(windows, idx)])
+        )
         self.dts = np.array([w.record.dt * step for w in windows])
         self.urefs = np.array([float(np.mean(w.record.u)) for w in windows])
 
@@ -310,9 +317,18 @@ class _Problem:
     (I - Q_w Q_w^T) r_w (Q_w an orthonormal basis of S_w), i.e. the cost minimised
     over the start states to first order; the Jacobian is projected alike."""
 
-    def __init__(self, prior, free: Sequence[str], windows: Sequence[Window], options: RefineOptions,
-                 progress: Progress | None, cancel, frac: tuple[float, float], title: str,
-                 block: int = 1):
+    def __init__(
+        self,
+        prior,
+        free: Sequence[str],
+        windows: Sequence[Window],
+        options: RefineOptions,
+        progress: Progress | None,
+        cancel,
+        frac: tuple[float, float],
+        title: str,
+        block: int = 1,
+    ):
         self.prior = prior
         self.free = tuple(free)
         self.windows = windows
@@ -329,7 +345,7 @@ class _Problem:
         self.fine = _Grid(windows, 1)
         self.coarse = _Grid(windows, block) if block > 1 else self.fine
         nch = len(options.channels)
-        Y = np.concatenate([w.y for w in windows])                      # (Nf, C)
+        Y = np.concatenate([w.y for w in windows])  # (Nf, C)
         finite = np.isfinite(Y)
         self.ymeas = np.where(finite, Y, 0.0)
         self.finite = finite
@@ -352,7 +368,7 @@ class _Problem:
         self.c_i0 = np.concatenate(centre_i0)
         self.c_a = np.concatenate(centre_a)[:, None]
         self.row_off = np.array(row_off)
-        self.count = np.add.reduceat(finite.astype(float), self.starts, axis=0)   # (Nb, C)
+        self.count = np.add.reduceat(finite.astype(float), self.starts, axis=0)  # (Nb, C)
         self.rootn = np.sqrt(self.count)
         self.rows = int(self.row_off[-1])
         self.n_samples = int(finite.sum())
@@ -378,8 +394,9 @@ class _Problem:
             C[:, d, k] = thetas[:, j] * self.unit[j]
         return C
 
-    def _fly(self, grid: _Grid, thetas: np.ndarray, x0s: np.ndarray | None = None,
-             D: np.ndarray | None = None) -> np.ndarray:
+    def _fly(
+        self, grid: _Grid, thetas: np.ndarray, x0s: np.ndarray | None = None, D: np.ndarray | None = None
+    ) -> np.ndarray:
         """Output channels (P, samples, C) of every coefficient set on every window of
         ``grid``; ``x0s`` (K, W, 11) gives K start-state variants flown with set 0."""
         thetas = np.atleast_2d(thetas)
@@ -401,17 +418,29 @@ class _Problem:
         lengths = grid.lengths[job_win]
         out_off = np.concatenate([[0], np.cumsum(lengths)[:-1]]).astype(np.int64)
         X = np.empty((int(lengths.sum()), 11))
-        _fly_jobs(job_win.astype(np.int64), job_par.astype(np.int64), np.ascontiguousarray(X0),
-                  grid.off, grid.dts, grid.urefs, grid.U,
-                  grid.D if D is None else np.ascontiguousarray(D), np.ascontiguousarray(C), minv,
-                  phys, servo, out_off, X)
+        _fly_jobs(
+            job_win.astype(np.int64),
+            job_par.astype(np.int64),
+            np.ascontiguousarray(X0),
+            grid.off,
+            grid.dts,
+            grid.urefs,
+            grid.U,
+            grid.D if D is None else np.ascontiguousarray(D),
+            np.ascontiguousarray(C),
+            minv,
+            phys,
+            servo,
+            out_off,
+            X,
+        )
         return X[:, self.cols].reshape(len(job_win) // W, -1, len(self.cols))
 
     def _rows(self, sim: np.ndarray) -> np.ndarray:
         """Block-mean weighted residual rows (P, rows) from fine-grid outputs (P, Nf, C)."""
         e = np.where(self.finite[None], self.ymeas[None] - sim, 0.0)
-        e = np.where(np.isfinite(e), e, DIVERGED_RESIDUAL * self.weight ** -1)
-        sums = np.add.reduceat(e, self.starts, axis=1)                   # (P, Nb, C)
+        e = np.where(np.isfinite(e), e, DIVERGED_RESIDUAL * self.weight**-1)
+        sums = np.add.reduceat(e, self.starts, axis=1)  # (P, Nb, C)
         with np.errstate(invalid="ignore", divide="ignore"):
             r = np.where(self.count > 0, sums / np.maximum(self.rootn, 1e-300), 0.0) * self.weight
         return r.reshape(r.shape[0], -1)
@@ -462,7 +491,7 @@ class _Problem:
             for i, k in enumerate(idx):
                 variants[i, :, k] += h
             S = self._rows(self._fly(self.fine, theta[None], variants))
-            S = (S - base[None]) / h                                     # (8, rows)
+            S = (S - base[None]) / h  # (8, rows)
             if attempt == 1 or not update:
                 break
             for w in range(len(self.windows)):
@@ -501,8 +530,15 @@ class _Problem:
         J = self._drows((out[1:] - out[:1]) / h[:, None, None])
         return np.ascontiguousarray(self._project(J).T)
 
-    def input_noise_covariance(self, theta: np.ndarray, J: np.ndarray, input_sigma: np.ndarray,
-                               smooth_s: float, draws: int = 8, seed: int = 0) -> np.ndarray:
+    def input_noise_covariance(
+        self,
+        theta: np.ndarray,
+        J: np.ndarray,
+        input_sigma: np.ndarray,
+        smooth_s: float,
+        draws: int = 8,
+        seed: int = 0,
+    ) -> np.ndarray:
         """Covariance the noise on the logged deflections adds (errors in variables):
         ``draws`` fresh noise realisations of std ``input_sigma`` (dr, ds, db), smoothed
         as the inputs were, are added to the inputs; each moves the residuals by dr_k and,
@@ -542,7 +578,7 @@ class _Problem:
             a, b = self.row_off[w], self.row_off[w + 1]
             rr = r[a:b].reshape(-1, nch)
             JJ = J[a:b].reshape(rr.shape[0], nch, -1)
-            cnt = self.count[(a // nch):(b // nch)]
+            cnt = self.count[(a // nch) : (b // nch)]
             for c in range(nch):
                 ok = cnt[:, c] > 0
                 if ok.sum() >= 2:
@@ -558,14 +594,30 @@ def _bounds(start: np.ndarray, prior: np.ndarray, factor: float) -> tuple[np.nda
 def _solve(problem: _Problem, theta0: np.ndarray, lo: np.ndarray, hi: np.ndarray):
     opts = problem.options
     theta0 = np.clip(theta0, lo + 1e-12 * (hi - lo), hi - 1e-12 * (hi - lo))
-    return least_squares(problem.residuals, theta0, jac=problem.jacobian, bounds=(lo, hi),
-                         method="trf", x_scale="jac", ftol=opts.ftol, xtol=opts.xtol,
-                         gtol=opts.gtol, max_nfev=opts.max_nfev)
+    return least_squares(
+        problem.residuals,
+        theta0,
+        jac=problem.jacobian,
+        bounds=(lo, hi),
+        method="trf",
+        x_scale="jac",
+        ftol=opts.ftol,
+        xtol=opts.xtol,
+        gtol=opts.gtol,
+        max_nfev=opts.max_nfev,
+    )
 
 
-def refine(records: Sequence[Record], prior, start: Mapping[str, float], free: Sequence[str],
-           sigmas: Mapping[str, float] | None = None, options: RefineOptions = RefineOptions(),
-           progress: Progress | None = None, cancel=None) -> RefineResult:
+def refine(
+    records: Sequence[Record],
+    prior,
+    start: Mapping[str, float],
+    free: Sequence[str],
+    sigmas: Mapping[str, float] | None = None,
+    options: RefineOptions = RefineOptions(),
+    progress: Progress | None = None,
+    cancel=None,
+) -> RefineResult:
     """Refine the coefficients ``free`` (prime) by output error on ``records``.
 
     ``prior`` is the vehicle supplying everything else (known terms, and the value
@@ -575,8 +627,11 @@ def refine(records: Sequence[Record], prior, start: Mapping[str, float], free: S
     started = time.perf_counter()
     free = tuple(free)
     if not free:
-        raise InputError("no coefficient to refine", field="identification.refine",
-                         allowed="training data that makes some coefficient identifiable")
+        raise InputError(
+            "no coefficient to refine",
+            field="identification.refine",
+            allowed="training data that makes some coefficient identifiable",
+        )
     sig, src = channel_sigmas(records, options.channels, sigmas)
     windows = make_windows(records, sig, options, sigmas)
     dt = min(r.dt for r in records)
@@ -584,8 +639,17 @@ def refine(records: Sequence[Record], prior, start: Mapping[str, float], free: S
     theta_start = np.array([float(start.get(k, prior.coefficients[k])) for k in free])
     theta_prior = np.array([float(prior.coefficients[k]) for k in free])
     lo, hi = _bounds(theta_start, theta_prior, options.bound_factor)
-    problem = _Problem(prior, free, windows, options, progress, cancel, (0.0, 0.6),
-                       f"output-error refinement of {len(free)} coefficients", block)
+    problem = _Problem(
+        prior,
+        free,
+        windows,
+        options,
+        progress,
+        cancel,
+        (0.0, 0.6),
+        f"output-error refinement of {len(free)} coefficients",
+        block,
+    )
     problem.scale = np.maximum(np.abs(theta_start), 1e-8)
     cost_start = 0.5 * float(np.sum(problem.raw_residuals(theta_start) ** 2))
     problem.start_sensitivity(theta_start, update=False)
@@ -602,9 +666,17 @@ def refine(records: Sequence[Record], prior, start: Mapping[str, float], free: S
     # second fit: the window starts corrected at the first fit's theta, the uninformative
     # coefficients back at the prior
     idx = [free.index(k) for k in keep]
-    sub = _Problem(prior, keep, windows, options, progress, cancel, (0.6, 1.0),
-                   f"refit of {len(keep)} coefficients" + (f" ({len(pruned)} at the prior)" if pruned
-                                                            else ""), block)
+    sub = _Problem(
+        prior,
+        keep,
+        windows,
+        options,
+        progress,
+        cancel,
+        (0.6, 1.0),
+        f"refit of {len(keep)} coefficients" + (f" ({len(pruned)} at the prior)" if pruned else ""),
+        block,
+    )
     sub.scale = problem.scale[idx]
     sub.x0 = problem.x0.copy()
     start2 = theta[idx].copy()
@@ -619,8 +691,7 @@ def refine(records: Sequence[Record], prior, start: Mapping[str, float], free: S
     if np.any(in_sig > 0):
         extra = sub.input_noise_covariance(sol2.x, J2, in_sig, options.smooth_s)
         cov = unc2.covariance + extra
-        unc2 = Uncertainty(np.sqrt(np.maximum(np.diag(cov), 0.0)), unc2.stderr_white, cov,
-                           unc2.max_lag)
+        unc2 = Uncertainty(np.sqrt(np.maximum(np.diag(cov), 0.0)), unc2.stderr_white, cov, unc2.max_lag)
     values = dict(zip(free, map(float, theta)))
     stderr = dict(zip(free, map(float, unc.stderr)))
     white = dict(zip(free, map(float, unc.stderr_white)))
@@ -631,35 +702,60 @@ def refine(records: Sequence[Record], prior, start: Mapping[str, float], free: S
     nfev, njev = problem.nfev + sub.nfev, problem.njev + sub.njev
     model_values = {k: (float(prior.coefficients[k]) if k in pruned else values[k]) for k in free}
     r = final_problem.residuals(final_theta)
-    cost = 0.5 * float(np.sum(r ** 2))
+    cost = 0.5 * float(np.sum(r**2))
     rms = _channel_rms(final_problem, final_theta, sig)
     emit(progress, "refine", 1.0, "output-error refinement done")
     return RefineResult(
-        free=free, start=dict(zip(free, map(float, theta_start))), values=values,
-        model_values=model_values, stderr=stderr, stderr_white=white,
-        ci95={k: ci95(values[k], stderr[k]) for k in free}, verdict=verdict,
-        pruned=pruned, sigmas=sig, sigma_source=src, cost_start=cost_start,
-        cost=cost, n_residuals=final_problem.rows, n_windows=len(windows), nfev=nfev,
-        njev=njev, max_lag=final_unc.max_lag, status=str(final_sol.message),
-        seconds=time.perf_counter() - started, residual_rms=rms, input_sigmas=input_sigmas)
+        free=free,
+        start=dict(zip(free, map(float, theta_start))),
+        values=values,
+        model_values=model_values,
+        stderr=stderr,
+        stderr_white=white,
+        ci95={k: ci95(values[k], stderr[k]) for k in free},
+        verdict=verdict,
+        pruned=pruned,
+        sigmas=sig,
+        sigma_source=src,
+        cost_start=cost_start,
+        cost=cost,
+        n_residuals=final_problem.rows,
+        n_windows=len(windows),
+        nfev=nfev,
+        njev=njev,
+        max_lag=final_unc.max_lag,
+        status=str(final_sol.message),
+        seconds=time.perf_counter() - started,
+        residual_rms=rms,
+        input_sigmas=input_sigmas,
+    )
 
 
 def _channel_rms(problem: _Problem, theta: np.ndarray, sig: Mapping[str, float]) -> dict[str, float]:
     """RMS of the fine-grid output error per channel (SI), from the fitted start states."""
     sim = problem._fly(problem.fine, np.asarray(theta, float)[None])[0]
     e = np.where(problem.finite, problem.ymeas - sim, np.nan)
-    return {c: float(np.sqrt(np.nanmean(e[:, j] ** 2))) if problem.finite[:, j].any() else math.nan
-            for j, c in enumerate(problem.options.channels)}
+    return {
+        c: float(np.sqrt(np.nanmean(e[:, j] ** 2))) if problem.finite[:, j].any() else math.nan
+        for j, c in enumerate(problem.options.channels)
+    }
 
 
 # ---- Monte Carlo -------------------------------------------------------------------------
 
-MC_DISAGREE = 2.0   # MC spread and analytic stderr disagree when their ratio leaves 1/2 .. 2
+MC_DISAGREE = 2.0  # MC spread and analytic stderr disagree when their ratio leaves 1/2 .. 2
 
 
-def monte_carlo(records: Sequence[Record], prior, result: RefineResult, n: int, seed: int = 0,
-                options: RefineOptions = RefineOptions(), progress: Progress | None = None,
-                cancel=None) -> dict:
+def monte_carlo(
+    records: Sequence[Record],
+    prior,
+    result: RefineResult,
+    n: int,
+    seed: int = 0,
+    options: RefineOptions = RefineOptions(),
+    progress: Progress | None = None,
+    cancel=None,
+) -> dict:
     """The spread of the refined coefficients over ``n`` noise seeds (a parametric
     bootstrap that works for simulated and logged records alike): each record's
     inputs are flown with the refined model from the record's smoothed start, white
@@ -677,8 +773,11 @@ def monte_carlo(records: Sequence[Record], prior, result: RefineResult, n: int, 
         if status[0].ok:
             clean.append((rec, X[0]))
     if not clean:
-        raise InputError("the refined model diverges on every training record",
-                         field="--monte-carlo", allowed="a run whose refined model flies")
+        raise InputError(
+            "the refined model diverges on every training record",
+            field="--monte-carlo",
+            allowed="a run whose refined model flies",
+        )
     rng = np.random.default_rng(seed)
     in_sig = input_noise_sigmas(records, result.input_sigmas)
     start = {k: result.values[k] for k in names}
@@ -695,20 +794,26 @@ def monte_carlo(records: Sequence[Record], prior, result: RefineResult, n: int, 
                 if rec.has(c):
                     states[:, j] = X[:, j] + rng.normal(0.0, result.sigmas[c], rec.n)
             defl = np.array(rec.deflections, dtype=float)
-            if np.any(in_sig > 0):   # the logged inputs are noisy too (errors in variables)
+            if np.any(in_sig > 0):  # the logged inputs are noisy too (errors in variables)
                 defl = defl + rng.normal(size=defl.shape) * in_sig[None, :]
             synth.append(dataclasses.replace(rec, states=states, deflections=defl))
         res = refine(synth, prior, start, names, {**result.input_sigmas, **result.sigmas}, quick)
         draws.append([res.values[k] for k in names])
     D = np.array(draws)
     sd = D.std(axis=0, ddof=1) if n > 1 else np.full(len(names), math.nan)
-    ratio = {k: float(sd[j] / result.stderr[k]) if result.stderr[k] > 0 else math.nan
-             for j, k in enumerate(names)}
+    ratio = {
+        k: float(sd[j] / result.stderr[k]) if result.stderr[k] > 0 else math.nan for j, k in enumerate(names)
+    }
     finite = [r for r in ratio.values() if math.isfinite(r)]
-    summary = {"n": int(n), "stderr": {k: float(sd[j]) for j, k in enumerate(names)}, "ratio": ratio,
-               "median_ratio": float(np.median(finite)) if finite else math.nan,
-               "disagree": [k for k, r in ratio.items()
-                            if math.isfinite(r) and not 1 / MC_DISAGREE <= r <= MC_DISAGREE]}
+    summary = {
+        "n": int(n),
+        "stderr": {k: float(sd[j]) for j, k in enumerate(names)},
+        "ratio": ratio,
+        "median_ratio": float(np.median(finite)) if finite else math.nan,
+        "disagree": [
+            k for k, r in ratio.items() if math.isfinite(r) and not 1 / MC_DISAGREE <= r <= MC_DISAGREE
+        ],
+    }
     emit(progress, "refine", 1.0, f"Monte Carlo over {n} seeds done")
     return summary
 
@@ -717,7 +822,7 @@ def monte_carlo(records: Sequence[Record], prior, result: RefineResult, n: int, 
 
 #: the deflection in each control term's regressor
 CONTROL_INPUT = {"Y_dr": "dr", "N_dr": "dr", "Z_ds": "ds", "M_ds": "ds", "Z_db": "db", "M_db": "db"}
-MOVED_SNR = 10.0   # a surface counts as moved when its RMS swing exceeds 10 x its noise
+MOVED_SNR = 10.0  # a surface counts as moved when its RMS swing exceeds 10 x its noise
 
 
 def moved_surfaces(records: Sequence[Record]) -> dict[str, bool]:
@@ -759,10 +864,17 @@ def free_coefficients(identification, records: Sequence[Record]) -> tuple[str, .
     return tuple(out)
 
 
-def refine_identification(identification, records: Sequence[Record], prior,
-                          sigmas: Mapping[str, float] | None = None,
-                          options: RefineOptions = RefineOptions(), progress: Progress | None = None,
-                          cancel=None, monte_carlo_n: int = 0, seed: int = 0):
+def refine_identification(
+    identification,
+    records: Sequence[Record],
+    prior,
+    sigmas: Mapping[str, float] | None = None,
+    options: RefineOptions = RefineOptions(),
+    progress: Progress | None = None,
+    cancel=None,
+    monte_carlo_n: int = 0,
+    seed: int = 0,
+):
     """``identification`` (equation error) refined by output error on ``records``: a
     new Identification whose coefficients carry the refined values, output-error
     stderr and 95 % intervals, and the interval verdict as their identifiability;
@@ -772,8 +884,7 @@ def refine_identification(identification, records: Sequence[Record], prior,
     start = {k: identification.coefficients[k].identified for k in free}
     res = refine(records, prior, start, free, sigmas, options, progress, cancel)
     if monte_carlo_n > 0:
-        res.monte_carlo = monte_carlo(records, prior, res, monte_carlo_n, seed, options, progress,
-                                      cancel)
+        res.monte_carlo = monte_carlo(records, prior, res, monte_carlo_n, seed, options, progress, cancel)
     coefs = {}
     for name, c in identification.coefficients.items():
         if name not in res.values:
@@ -781,8 +892,9 @@ def refine_identification(identification, records: Sequence[Record], prior,
                 why = c.reason or "not refined"
                 if name in CONTROL_INPUT and not moved[CONTROL_INPUT[name]]:
                     why = f"not excited: {CONTROL_INPUT[name]} does not move above its noise"
-                c = dataclasses.replace(c, identifiable=False, start=c.identified,
-                                        reason=why + "; kept at the prior")
+                c = dataclasses.replace(
+                    c, identifiable=False, start=c.identified, reason=why + "; kept at the prior"
+                )
             coefs[name] = c
             continue
         verdict = res.verdict[name]
@@ -792,13 +904,22 @@ def refine_identification(identification, records: Sequence[Record], prior,
         mc = res.monte_carlo["stderr"].get(name) if res.monte_carlo else None
         if mc is not None and res.monte_carlo and name in res.monte_carlo["disagree"]:
             reason = (reason + "; " if reason else "") + (
-                f"Monte Carlo spread {mc:.3g} disagrees with the stderr {res.stderr[name]:.3g}")
+                f"Monte Carlo spread {mc:.3g} disagrees with the stderr {res.stderr[name]:.3g}"
+            )
         coefs[name] = dataclasses.replace(
-            c, identified=res.values[name], start=c.identified, stderr=res.stderr[name],
-            ci95=res.ci95[name], uncertainty="output-error", identifiable=not verdict, reason=reason,
-            stderr_mc=mc)
-    return dataclasses.replace(identification, coefficients=coefs, refinement=res,
-                               seconds=identification.seconds + res.seconds)
+            c,
+            identified=res.values[name],
+            start=c.identified,
+            stderr=res.stderr[name],
+            ci95=res.ci95[name],
+            uncertainty="output-error",
+            identifiable=not verdict,
+            reason=reason,
+            stderr_mc=mc,
+        )
+    return dataclasses.replace(
+        identification, coefficients=coefs, refinement=res, seconds=identification.seconds + res.seconds
+    )
 
 
 __all__ = [

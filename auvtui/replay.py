@@ -158,12 +158,12 @@ def _params(vehicle: "Vehicle", speed: float) -> tuple[np.ndarray, np.ndarray, n
 
 def _status(record: Record, st: np.ndarray) -> ReplayStatus:
     code, k, i = int(st[0]), int(st[1]), int(st[2])
-    return ReplayStatus(code, k, RECORD_STATES[i] if i >= 0 else None,
-                        float(record.t[min(k, record.n - 1)]))
+    return ReplayStatus(code, k, RECORD_STATES[i] if i >= 0 else None, float(record.t[min(k, record.n - 1)]))
 
 
-def replay_many(vehicles: Sequence["Vehicle"], record: Record, x0: np.ndarray | None = None
-                ) -> tuple[np.ndarray, list[ReplayStatus]]:
+def replay_many(
+    vehicles: Sequence["Vehicle"], record: Record, x0: np.ndarray | None = None
+) -> tuple[np.ndarray, list[ReplayStatus]]:
     """Fly every vehicle (e.g. coefficient sets perturbed for a Jacobian) on
     ``record``'s inputs from ``x0`` (default: its first sample). Returns the
     states (R, n, 11), NaN after a divergence, and one status per vehicle. Runs
@@ -188,8 +188,14 @@ def replay_many(vehicles: Sequence["Vehicle"], record: Record, x0: np.ndarray | 
     return X, [_status(record, STATUS[r]) for r in range(R)]
 
 
-def replay(vehicle: "Vehicle", record: Record, x0: np.ndarray | None = None, *,
-           label: str | None = None, errors: str = "raise") -> Record:
+def replay(
+    vehicle: "Vehicle",
+    record: Record,
+    x0: np.ndarray | None = None,
+    *,
+    label: str | None = None,
+    errors: str = "raise",
+) -> Record:
     """``vehicle`` flown on ``record``'s inputs, as a Record on the same grid
     (same t, u and deflections; states and accelerations from the model).
 
@@ -202,20 +208,35 @@ def replay(vehicle: "Vehicle", record: Record, x0: np.ndarray | None = None, *,
     U_ref = float(np.mean(U))
     C, minv, phys, servo = _params(vehicle, U_ref)
     X = np.empty((record.n, _NX))
-    st = np.array(_replay(np.ascontiguousarray(start), float(record.dt), U, D, C, minv, phys, servo,
-                          U_ref, X))
+    st = np.array(
+        _replay(np.ascontiguousarray(start), float(record.dt), U, D, C, minv, phys, servo, U_ref, X)
+    )
     status = _status(record, st)
     name = label or f"{record.label} ({vehicle.name})"
     if not status.ok and errors == "raise":
         raise SimulationError(status.message(name))
     acc = _accelerations(X, U, D, C, minv, phys, servo)
-    return replace(record, label=name, states=X, vehicle=vehicle.name, accelerations=acc,
-                   source="simulated", present=frozenset(record.present) | {"x", "y", "z"},
-                   meta={**record.meta, "replay_of": record.label, "status": status})
+    return replace(
+        record,
+        label=name,
+        states=X,
+        vehicle=vehicle.name,
+        accelerations=acc,
+        source="simulated",
+        present=frozenset(record.present) | {"x", "y", "z"},
+        meta={**record.meta, "replay_of": record.label, "status": status},
+    )
 
 
-def _accelerations(X: np.ndarray, U: np.ndarray, D: np.ndarray, C: np.ndarray, minv: np.ndarray,
-                   phys: np.ndarray, servo: np.ndarray) -> np.ndarray:
+def _accelerations(
+    X: np.ndarray,
+    U: np.ndarray,
+    D: np.ndarray,
+    C: np.ndarray,
+    minv: np.ndarray,
+    phys: np.ndarray,
+    servo: np.ndarray,
+) -> np.ndarray:
     """Model accelerations v_dot .. r_dot at every replayed sample (numpy, elementwise)."""
     full = np.concatenate([X, D], axis=1).T
     ph = np.broadcast_arrays(*([U] + [np.full_like(U, c) for c in phys[1:]]))

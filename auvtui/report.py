@@ -38,8 +38,10 @@ def _table(headers: list[str], rows: Iterable[list[str]], align: str | None = No
     rows = [list(map(str, r)) for r in rows]
     widths = [max(len(h), *(len(r[i]) for r in rows)) if rows else len(h) for i, h in enumerate(headers)]
     align = align or "l" + "r" * (len(headers) - 1)
+
     def line(cells):
         return "  ".join(c.ljust(w) if a == "l" else c.rjust(w) for c, w, a in zip(cells, widths, align))
+
     out = [line(headers), "  ".join("-" * w for w in widths)]
     out += [line(r) for r in rows]
     return "\n".join(s.rstrip() for s in out)
@@ -56,28 +58,35 @@ def uncertainty_note(res: PipelineResult) -> str:
     """One line saying where the standard errors come from."""
     ident = res.identification
     if ident.refinement is not None:
-        return ("stderr / 95 % interval: output-error (Cramer-Rao bound from the output-error "
-                "Jacobian, corrected for coloured residuals)")
-    return ("stderr / 95 % interval: equation-error regression (least-squares covariance, corrected "
-            "for coloured residuals; blind to the bias of noisy regressors)")
+        return (
+            "stderr / 95 % interval: output-error (Cramer-Rao bound from the output-error "
+            "Jacobian, corrected for coloured residuals)"
+        )
+    return (
+        "stderr / 95 % interval: equation-error regression (least-squares covariance, corrected "
+        "for coloured residuals; blind to the bias of noisy regressors)"
+    )
 
 
 def refinement_lines(res: PipelineResult) -> list[str]:
     ref = res.identification.refinement
     if ref is None:
         return []
-    lines = [f"Output-error refinement: {len(ref.free)} coefficients freed, {len(ref.pruned)} put back "
-             f"at the prior ({', '.join(ref.pruned) or 'none'}); {ref.n_windows} shooting windows, "
-             f"{ref.nfev} evaluations, {ref.njev} Jacobians, {ref.seconds:.2f} s",
-             f"cost {ref.cost_start:.4g} -> {ref.cost:.4g} (per residual / 0.5: "
-             f"{ref.normalized_cost:.3f}, about 1 at the noise floor); {ref.status}",
-             "sigma (SI): " + ", ".join(f"{c} {v:.3g} ({ref.sigma_source[c]})"
-                                        for c, v in ref.sigmas.items())]
+    lines = [
+        f"Output-error refinement: {len(ref.free)} coefficients freed, {len(ref.pruned)} put back "
+        f"at the prior ({', '.join(ref.pruned) or 'none'}); {ref.n_windows} shooting windows, "
+        f"{ref.nfev} evaluations, {ref.njev} Jacobians, {ref.seconds:.2f} s",
+        f"cost {ref.cost_start:.4g} -> {ref.cost:.4g} (per residual / 0.5: "
+        f"{ref.normalized_cost:.3f}, about 1 at the noise floor); {ref.status}",
+        "sigma (SI): " + ", ".join(f"{c} {v:.3g} ({ref.sigma_source[c]})" for c, v in ref.sigmas.items()),
+    ]
     if ref.monte_carlo:
         mc = ref.monte_carlo
-        lines.append(f"Monte Carlo over {mc['n']} noise seeds (parametric bootstrap): spread / stderr "
-                     f"median {_fmt(mc['median_ratio'], '.3g')}; disagree (ratio outside 0.5..2): "
-                     + (", ".join(mc["disagree"]) or "none"))
+        lines.append(
+            f"Monte Carlo over {mc['n']} noise seeds (parametric bootstrap): spread / stderr "
+            f"median {_fmt(mc['median_ratio'], '.3g')}; disagree (ratio outside 0.5..2): "
+            + (", ".join(mc["disagree"]) or "none")
+        )
     return lines
 
 
@@ -89,10 +98,17 @@ def coefficient_rows(res: PipelineResult) -> list[list[str]]:
         if c.identifiable and c.collinear:
             ident = "yes (collinear)"
         rank = sens.rank_of(c.name) if sens else None
-        row = [c.name, c.regressor, _fmt(None if c.reference is None else c.reference * 1e5, ".2f"),
-               _fmt(None if c.identified is None else c.identified * 1e5, ".2f"),
-               _fmt(None if c.stderr is None else c.stderr * 1e5, ".3g"), _interval(c),
-               _fmt(c.error_pct, ".3g"), _fmt(c.share_pct, ".3g"), _fmt(c.vif, ".3g")]
+        row = [
+            c.name,
+            c.regressor,
+            _fmt(None if c.reference is None else c.reference * 1e5, ".2f"),
+            _fmt(None if c.identified is None else c.identified * 1e5, ".2f"),
+            _fmt(None if c.stderr is None else c.stderr * 1e5, ".3g"),
+            _interval(c),
+            _fmt(c.error_pct, ".3g"),
+            _fmt(c.share_pct, ".3g"),
+            _fmt(c.vif, ".3g"),
+        ]
         if sens:
             row.append(_fmt(rank, "d"))
         row.append(ident)
@@ -109,22 +125,26 @@ def text_report(res: PipelineResult, plots: bool = True, width: int = 100) -> st
     if res.logs and all(is_log(m) for m in s.maneuvers):
         head = f"vehicle {res.vehicle.name} (the prior, L = {res.vehicle.L:g} m), measured logs only"
     else:
-        head = (f"vehicle {res.vehicle.name} (L = {res.vehicle.L:g} m), speed {s.speed:.4g} m/s, "
-                f"dt {s.dt:g} s")
-    parts.append(f"{head}, derivatives {opts.derivatives}, solver {opts.solver}, "
-                 f"{ident.n_samples} samples per equation")
+        head = f"vehicle {res.vehicle.name} (L = {res.vehicle.L:g} m), speed {s.speed:.4g} m/s, dt {s.dt:g} s"
+    parts.append(
+        f"{head}, derivatives {opts.derivatives}, solver {opts.solver}, "
+        f"{ident.n_samples} samples per equation"
+    )
     parts.append("training: " + ", ".join(m.label() for m in s.training))
     if s.measurement.active:
-        parts.append("measurement: " + s.measurement.describe()
-                     + (" (simulated maneuvers only)" if res.logs else ""))
+        parts.append(
+            "measurement: " + s.measurement.describe() + (" (simulated maneuvers only)" if res.logs else "")
+        )
     if ident.derivatives_used and ident.derivatives_used != opts.derivatives:
         parts.append(f"derivatives {opts.derivatives}: {ident.derivatives_used}")
     if ident.despiked is not None:
         total = sum(ident.despiked.values())
         where = ", ".join(f"{k} {v}" for k, v in ident.despiked.items() if v)
-        parts.append(f"despike: Hampel filter, {opts.despike_window} samples, "
-                     f"{opts.despike_threshold:g} scaled MADs: {total} samples replaced"
-                     + (f" ({where})" if where else ""))
+        parts.append(
+            f"despike: Hampel filter, {opts.despike_window} samples, "
+            f"{opts.despike_threshold:g} scaled MADs: {total} samples replaced"
+            + (f" ({where})" if where else "")
+        )
     for text in ident.warnings:
         parts.append(f"warning: {text}")
     if res.logs:
@@ -135,14 +155,26 @@ def text_report(res: PipelineResult, plots: bool = True, width: int = 100) -> st
             parts.extend("  " + line for line in use.summary.lines())
     parts.append("")
     if res.measured:
-        parts.append(f"Identified coefficients (prime x 1e5; prior = {res.vehicle.name}, the starting "
-                     "model, not a truth: no error %; share = RMS force share of the term)")
+        parts.append(
+            f"Identified coefficients (prime x 1e5; prior = {res.vehicle.name}, the starting "
+            "model, not a truth: no error %; share = RMS force share of the term)"
+        )
     else:
-        parts.append("Identified coefficients (prime x 1e5; error % = 100 |id - ref| / |ref|; share = "
-                     "RMS force share of the term)")
-    headers = ["coef", "regressor", "prior" if res.measured else "reference", "identified", "stderr",
-               "95 % interval", "error %",
-               "share %", "VIF"]
+        parts.append(
+            "Identified coefficients (prime x 1e5; error % = 100 |id - ref| / |ref|; share = "
+            "RMS force share of the term)"
+        )
+    headers = [
+        "coef",
+        "regressor",
+        "prior" if res.measured else "reference",
+        "identified",
+        "stderr",
+        "95 % interval",
+        "error %",
+        "share %",
+        "VIF",
+    ]
     if res.sensitivity:
         headers.append("rank")
     headers.append("identifiable")
@@ -156,27 +188,41 @@ def text_report(res: PipelineResult, plots: bool = True, width: int = 100) -> st
     rows = []
     for d, r in ident.dofs.items():
         diag = r.diagnostics
-        rows.append([f"{d} ({DOF_NAMES[d]})", _fmt(r.condition_number, ".3g"),
-                     _fmt(diag.r2 if diag else None, ".8f"),
-                     _fmt(diag.rms_residual if diag else None, ".2e"),
-                     _fmt(diag.intercept if diag else None, ".2e"),
-                     _fmt(diag.n_support if diag else None),
-                     _fmt(diag.seconds if diag else None, ".3f"), r.note])
+        rows.append(
+            [
+                f"{d} ({DOF_NAMES[d]})",
+                _fmt(r.condition_number, ".3g"),
+                _fmt(diag.r2 if diag else None, ".8f"),
+                _fmt(diag.rms_residual if diag else None, ".2e"),
+                _fmt(diag.intercept if diag else None, ".2e"),
+                _fmt(diag.n_support if diag else None),
+                _fmt(diag.seconds if diag else None, ".3f"),
+                r.note,
+            ]
+        )
     parts.append("Per equation")
-    parts.append(_table(["equation", "cond", "R^2", "rms resid", "intercept", "SVs", "fit s", "note"],
-                        rows, "l" + "r" * 6 + "l"))
+    parts.append(
+        _table(
+            ["equation", "cond", "R^2", "rms resid", "intercept", "SVs", "fit s", "note"],
+            rows,
+            "l" + "r" * 6 + "l",
+        )
+    )
     summary = summarize(res)
     parts.append("")
-    parts.append(f"identifiable: {summary['identifiable']} of {summary['excited']} excited coefficients "
-                 f"({summary['not_excited']} not excited); worst error among identifiable "
-                 f"non-zero ones: {_fmt(summary['worst_error_pct'], '.3g')} % "
-                 f"({summary['worst_name'] or '-'})")
+    parts.append(
+        f"identifiable: {summary['identifiable']} of {summary['excited']} excited coefficients "
+        f"({summary['not_excited']} not excited); worst error among identifiable "
+        f"non-zero ones: {_fmt(summary['worst_error_pct'], '.3g')} % "
+        f"({summary['worst_name'] or '-'})"
+    )
     parts.append(outcome_line(res))
     if res.peak_memory_mb is not None:
         from .memory import estimate
 
-        parts.append(f"memory: peak {res.peak_memory_mb:.0f} MB (estimated before the run: "
-                     f"{estimate(s).mb:.0f} MB)")
+        parts.append(
+            f"memory: peak {res.peak_memory_mb:.0f} MB (estimated before the run: {estimate(s).mb:.0f} MB)"
+        )
     simulated = [v for v in res.validation if not v.measured]
     measured = [v for v in res.validation if v.measured]
     if simulated:
@@ -191,14 +237,18 @@ def text_report(res: PipelineResult, plots: bool = True, width: int = 100) -> st
         parts.append(_table(["maneuver", *FIT_COLUMNS, "note"], vrows, "l" + "r" * len(FIT_COLUMNS) + "l"))
     if measured:
         parts.append("")
-        parts.append("Validation against measured logs: fit % (NRMSE, 100 = the measurement) of the "
-                     f"identified model and of the prior ({res.vehicle.name}), both flown on the log's "
-                     "own surge and deflections from its initial state")
+        parts.append(
+            "Validation against measured logs: fit % (NRMSE, 100 = the measurement) of the "
+            f"identified model and of the prior ({res.vehicle.name}), both flown on the log's "
+            "own surge and deflections from its initial state"
+        )
         cols = LOG_FIT_COLUMNS
         vrows = []
         for v in measured:
-            for who, fits, err in (("identified", v.fit_pct, v.error), ("prior", v.fit_prior_pct,
-                                                                           v.prior_error)):
+            for who, fits, err in (
+                ("identified", v.fit_pct, v.error),
+                ("prior", v.fit_prior_pct, v.prior_error),
+            ):
                 name = v.maneuver if who == "identified" else ""
                 if err:
                     vrows.append([name, who] + ["-"] * len(cols) + [err])
@@ -215,20 +265,35 @@ def text_report(res: PipelineResult, plots: bool = True, width: int = 100) -> st
             if key in ("notes", "executes", "side", "L", "switch_deg"):
                 continue
             other = v.ittc_identified.get(key) if v.ittc_identified else None
-            diff = (other - ref) if isinstance(ref, (int, float)) and isinstance(other, (int, float)) else None
+            diff = (
+                (other - ref) if isinstance(ref, (int, float)) and isinstance(other, (int, float)) else None
+            )
             irows.append([key, _fmt(ref, ".4g"), _fmt(other, ".4g"), _fmt(diff, ".3g")])
         parts.append(_table(["figure", "reference", "identified", "difference"], irows))
     if res.sensitivity:
         sens = res.sensitivity
         parts.append("")
-        parts.append(f"Sensitivity (response change %: zero-value = coefficient set to 0, change-value "
-                     f"= +-{sens.change_pct:g} %; over the training and validation maneuvers)")
-        srows = [[str(t.rank), t.name, _fmt(t.value * 1e5, ".2f"), _fmt(t.zero_pct, ".3g"),
-                  _fmt(t.change_pct, ".3g"), t.keep or "dropped"] for t in sens.terms]
-        parts.append(_table(["rank", "coef", "value x1e5", "zero-value %", "change-value %", "model"],
-                            srows, "rlrrrl"))
-        parts.append(f"proposed reduced model ({len(sens.reduced_terms)} terms): "
-                     + ", ".join(sens.reduced_terms))
+        parts.append(
+            f"Sensitivity (response change %: zero-value = coefficient set to 0, change-value "
+            f"= +-{sens.change_pct:g} %; over the training and validation maneuvers)"
+        )
+        srows = [
+            [
+                str(t.rank),
+                t.name,
+                _fmt(t.value * 1e5, ".2f"),
+                _fmt(t.zero_pct, ".3g"),
+                _fmt(t.change_pct, ".3g"),
+                t.keep or "dropped",
+            ]
+            for t in sens.terms
+        ]
+        parts.append(
+            _table(["rank", "coef", "value x1e5", "zero-value %", "change-value %", "model"], srows, "rlrrrl")
+        )
+        parts.append(
+            f"proposed reduced model ({len(sens.reduced_terms)} terms): " + ", ".join(sens.reduced_terms)
+        )
         if sens.zeros:
             parts.append("zero in the vehicle (nothing to perturb): " + ", ".join(sens.zeros))
     if plots and res.validation:
@@ -267,8 +332,10 @@ def outcome_line(res: PipelineResult) -> str:
         parts.append(f"fit failed for {', '.join(failed)} (those values are not estimates)")
     if fallback:
         how = sorted({str(getattr(ident.dofs[d].diagnostics, "fallback", None)) for d in fallback})
-        parts.append(f"{ident.options.solver} did not converge for {', '.join(fallback)}: fitted by "
-                     f"the {'/'.join(how)} fallback (see the equation notes)")
+        parts.append(
+            f"{ident.options.solver} did not converge for {', '.join(fallback)}: fitted by "
+            f"the {'/'.join(how)} fallback (see the equation notes)"
+        )
     if implausible:
         parts.append(f"implausible values for {', '.join(implausible)}")
     kept = ident.kept_reference()
@@ -282,10 +349,13 @@ def summarize(res: PipelineResult) -> dict:
     excited = [c for c in coefs if c.excited]
     ok = [c for c in coefs if c.identifiable and c.error_pct is not None]
     worst = max(ok, key=lambda c: float(c.error_pct or 0.0), default=None)
-    return {"excited": len(excited), "identifiable": sum(c.identifiable for c in coefs),
-            "not_excited": sum(not c.excited for c in coefs),
-            "worst_error_pct": worst.error_pct if worst else None,
-            "worst_name": worst.name if worst else None}
+    return {
+        "excited": len(excited),
+        "identifiable": sum(c.identifiable for c in coefs),
+        "not_excited": sum(not c.excited for c in coefs),
+        "worst_error_pct": worst.error_pct if worst else None,
+        "worst_name": worst.name if worst else None,
+    }
 
 
 def _plt():
@@ -296,8 +366,7 @@ def _plt():
     return plt
 
 
-def track_plot(ref: SimResult | Record, ident: SimResult | Record, width: int = 100,
-               height: int = 22) -> str:
+def track_plot(ref: SimResult | Record, ident: SimResult | Record, width: int = 100, height: int = 22) -> str:
     plt = _plt()
     plt.plotsize(width, height)
     plt.plot(ref["y"], ref["x"], label="reference", marker="o")
@@ -306,8 +375,7 @@ def track_plot(ref: SimResult | Record, ident: SimResult | Record, width: int = 
     return plt.uncolorize(plt.build())
 
 
-def time_plot(ref: SimResult | Record, ident: SimResult | Record, width: int = 100,
-              height: int = 22) -> str:
+def time_plot(ref: SimResult | Record, ident: SimResult | Record, width: int = 100, height: int = 22) -> str:
     plt = _plt()
     plt.plotsize(width, height)
     plt.plot(ref.t, np.degrees(ref["psi"]), label="psi reference", marker="o")
@@ -318,6 +386,7 @@ def time_plot(ref: SimResult | Record, ident: SimResult | Record, width: int = 1
 
 
 # ---- files ----------------------------------------------------------------------------
+
 
 def _clean(x):
     if isinstance(x, float):
@@ -334,12 +403,23 @@ def _clean(x):
 def results_dict(res: PipelineResult) -> dict:
     coefs = {}
     for c in res.identification.coefficients.values():
-        coefs[c.name] = {"dof": c.dof, "regressor": c.regressor, "reference": c.reference,
-                         "identified": c.identified, "error_pct": c.error_pct,
-                         "share_pct": c.share_pct, "vif": c.vif, "identifiable": c.identifiable,
-                         "collinear": c.collinear, "excited": c.excited, "reason": c.reason,
-                         "stderr": c.stderr, "ci95": list(c.ci95) if c.ci95 is not None else None,
-                         "uncertainty": c.uncertainty or None, "verdict": c.status}
+        coefs[c.name] = {
+            "dof": c.dof,
+            "regressor": c.regressor,
+            "reference": c.reference,
+            "identified": c.identified,
+            "error_pct": c.error_pct,
+            "share_pct": c.share_pct,
+            "vif": c.vif,
+            "identifiable": c.identifiable,
+            "collinear": c.collinear,
+            "excited": c.excited,
+            "reason": c.reason,
+            "stderr": c.stderr,
+            "ci95": list(c.ci95) if c.ci95 is not None else None,
+            "uncertainty": c.uncertainty or None,
+            "verdict": c.status,
+        }
         if c.start is not None:
             coefs[c.name]["equation_error_value"] = c.start
         if c.stderr_mc is not None:
@@ -349,46 +429,82 @@ def results_dict(res: PipelineResult) -> dict:
     dofs = {}
     for d, r in res.identification.dofs.items():
         diag = r.diagnostics
-        dofs[d] = {"condition_number": r.condition_number, "terms": list(r.terms), "note": r.note,
-                   "r2": diag.r2 if diag else None, "rms_residual": diag.rms_residual if diag else None,
-                   "intercept": diag.intercept if diag else None,
-                   "n_support": diag.n_support if diag else None,
-                   "seconds": diag.seconds if diag else None,
-                   "verdict": r.verdict, "solver": diag.solver if diag else None,
-                   "converged": diag.converged if diag else None,
-                   "fallback": diag.fallback if diag else None}
+        dofs[d] = {
+            "condition_number": r.condition_number,
+            "terms": list(r.terms),
+            "note": r.note,
+            "r2": diag.r2 if diag else None,
+            "rms_residual": diag.rms_residual if diag else None,
+            "intercept": diag.intercept if diag else None,
+            "n_support": diag.n_support if diag else None,
+            "seconds": diag.seconds if diag else None,
+            "verdict": r.verdict,
+            "solver": diag.solver if diag else None,
+            "converged": diag.converged if diag else None,
+            "fallback": diag.fallback if diag else None,
+        }
     validation = []
     for v in res.validation:
         if v.measured:
-            validation.append({"log": v.maneuver, "measured": True, "fit_pct": dict(v.fit_pct),
-                               "fit_prior_pct": dict(v.fit_prior_pct), "error": v.error,
-                               "prior_error": v.prior_error})
+            validation.append(
+                {
+                    "log": v.maneuver,
+                    "measured": True,
+                    "fit_pct": dict(v.fit_pct),
+                    "fit_prior_pct": dict(v.fit_prior_pct),
+                    "error": v.error,
+                    "prior_error": v.prior_error,
+                }
+            )
             continue
-        validation.append({"maneuver": v.maneuver, "fit_pct": dict(v.fit_pct),
-                           "ittc": {"reference": v.ittc_reference, "identified": v.ittc_identified},
-                           "error": v.error})
-    out = {"session": res.session.name, "vehicle": res.vehicle.name,
-           "speed_m_s": res.session.speed, "dt": res.session.dt,
-           "derivatives": res.identification.options.derivatives,
-           "solver": res.identification.options.solver,
-           "n_samples": res.identification.n_samples,
-           "log_dt": res.session.log_dt,
-           "derivatives_used": res.identification.derivatives_used,
-           "despiked": res.identification.despiked,
-           "peak_memory_mb": res.peak_memory_mb,
-           "outcome": outcome(res), "kept_reference": res.identification.kept_reference(),
-           "summary": summarize(res), "warnings": list(res.identification.warnings),
-           "coefficients": coefs, "equations": dofs,
-           "validation": validation, "timings_s": res.timings}
+        validation.append(
+            {
+                "maneuver": v.maneuver,
+                "fit_pct": dict(v.fit_pct),
+                "ittc": {"reference": v.ittc_reference, "identified": v.ittc_identified},
+                "error": v.error,
+            }
+        )
+    out = {
+        "session": res.session.name,
+        "vehicle": res.vehicle.name,
+        "speed_m_s": res.session.speed,
+        "dt": res.session.dt,
+        "derivatives": res.identification.options.derivatives,
+        "solver": res.identification.options.solver,
+        "n_samples": res.identification.n_samples,
+        "log_dt": res.session.log_dt,
+        "derivatives_used": res.identification.derivatives_used,
+        "despiked": res.identification.despiked,
+        "peak_memory_mb": res.peak_memory_mb,
+        "outcome": outcome(res),
+        "kept_reference": res.identification.kept_reference(),
+        "summary": summarize(res),
+        "warnings": list(res.identification.warnings),
+        "coefficients": coefs,
+        "equations": dofs,
+        "validation": validation,
+        "timings_s": res.timings,
+    }
     ref = res.identification.refinement
     if ref is not None:
         refinement: dict[str, Any] = {
-            "method": "output-error", "free": list(ref.free), "pruned": list(ref.pruned),
-            "windows": ref.n_windows, "evaluations": ref.nfev, "jacobians": ref.njev,
-            "cost_start": ref.cost_start, "cost": ref.cost, "normalized_cost": ref.normalized_cost,
-            "sigma": dict(ref.sigmas), "sigma_source": dict(ref.sigma_source),
-            "residual_rms": dict(ref.residual_rms), "correlation_lag": ref.max_lag,
-            "status": ref.status, "seconds": ref.seconds}
+            "method": "output-error",
+            "free": list(ref.free),
+            "pruned": list(ref.pruned),
+            "windows": ref.n_windows,
+            "evaluations": ref.nfev,
+            "jacobians": ref.njev,
+            "cost_start": ref.cost_start,
+            "cost": ref.cost,
+            "normalized_cost": ref.normalized_cost,
+            "sigma": dict(ref.sigmas),
+            "sigma_source": dict(ref.sigma_source),
+            "residual_rms": dict(ref.residual_rms),
+            "correlation_lag": ref.max_lag,
+            "status": ref.status,
+            "seconds": ref.seconds,
+        }
         if ref.monte_carlo:
             refinement["monte_carlo"] = dict(ref.monte_carlo)
         out["refinement"] = refinement
@@ -401,9 +517,17 @@ def results_dict(res: PipelineResult) -> dict:
             "change_pct": res.sensitivity.change_pct,
             "reduced_terms": res.sensitivity.reduced_terms,
             "zero_in_vehicle": res.sensitivity.zeros,
-            "ranking": [{"rank": t.rank, "name": t.name, "zero_value_pct": t.zero_pct,
-                         "change_value_pct": t.change_pct, "keep": t.keep or None}
-                        for t in res.sensitivity.terms]}
+            "ranking": [
+                {
+                    "rank": t.rank,
+                    "name": t.name,
+                    "zero_value_pct": t.zero_pct,
+                    "change_value_pct": t.change_pct,
+                    "keep": t.keep or None,
+                }
+                for t in res.sensitivity.terms
+            ],
+        }
     return _clean(out)
 
 
@@ -421,24 +545,28 @@ def _slug(text: str) -> str:
         import hashlib
 
         digest = hashlib.sha1(text.encode("utf-8", "surrogatepass")).hexdigest()[:8]
-        keep = keep[:SLUG_MAX - 9].rstrip("-") + "-" + digest
+        keep = keep[: SLUG_MAX - 9].rstrip("-") + "-" + digest
     return keep
 
 
-def csv_names(training: Iterable[str], validation: Iterable[str],
-              measured: Iterable[bool] | None = None) -> dict[str, list]:
+def csv_names(
+    training: Iterable[str], validation: Iterable[str], measured: Iterable[bool] | None = None
+) -> dict[str, list]:
     """The CSV file names --out writes for runs of these labels: the training names
     (simulated runs), and per validation entry its names: reference and identified for a
     simulated maneuver; measured, identified and prior for a log (``measured``)."""
-    names: dict[str, list] = {"training": [f"training/{k + 1:02d}-{_slug(t)}.csv"
-                                           for k, t in enumerate(training)], "validation": []}
+    names: dict[str, list] = {
+        "training": [f"training/{k + 1:02d}-{_slug(t)}.csv" for k, t in enumerate(training)],
+        "validation": [],
+    }
     validation = list(validation)
     flags = list(measured) if measured is not None else [False] * len(validation)
     for k, (label, is_measured) in enumerate(zip(validation, flags)):
         base = f"validation/{k + 1:02d}-{_slug(label)}"
         if is_measured:
-            names["validation"].append([f"{base}-measured.csv", f"{base}-identified.csv",
-                                        f"{base}-prior.csv"])
+            names["validation"].append(
+                [f"{base}-measured.csv", f"{base}-identified.csv", f"{base}-prior.csv"]
+            )
         else:
             names["validation"].append([f"{base}-reference.csv", f"{base}-identified.csv"])
     return names
@@ -449,11 +577,19 @@ def output_names(session) -> list[str]:
     into segments gives one set of names per segment)."""
     from .logentry import is_log
 
-    csv = csv_names([m.label() for m in session.training if not is_log(m)],
-                    [m.label() for m in session.validation],
-                    [is_log(m) for m in session.validation])
-    return ["results.yaml", "identified-model.yaml", "report.txt", "session.yaml",
-            *csv["training"], *(n for names in csv["validation"] for n in names)]
+    csv = csv_names(
+        [m.label() for m in session.training if not is_log(m)],
+        [m.label() for m in session.validation],
+        [is_log(m) for m in session.validation],
+    )
+    return [
+        "results.yaml",
+        "identified-model.yaml",
+        "report.txt",
+        "session.yaml",
+        *csv["training"],
+        *(n for names in csv["validation"] for n in names),
+    ]
 
 
 def write_csv(path: Path, result) -> None:
@@ -477,26 +613,40 @@ def output_files(res: PipelineResult, report_text: str) -> dict[str, str | objec
 
     files: dict[str, object] = {}
     files["results.yaml"] = "# auvtui results (see README 'Batch outputs')\n" + yamlfile.dump(
-        results_dict(res), sort_keys=False, width=100)
+        results_dict(res), sort_keys=False, width=100
+    )
     ident: Vehicle = res.identified_vehicle
     kept = [c.name for c in res.identification.coefficients.values() if not c.excited]
     rejected = res.identification.kept_reference()
     doc = ident.to_dict()
-    doc["description"] = (f"{res.vehicle.name} identified by auvtui from session "
-                          f"{res.session.name!r} ({', '.join(m.label() for m in res.session.training)}); "
-                          f"derivatives {res.identification.options.derivatives}, solver "
-                          f"{res.identification.options.solver}.")
-    doc["notes"] = ("Coefficients the training data did not excite keep the reference value: "
-                    + (", ".join(kept) if kept else "none") + ". "
-                    + ("Coefficients whose fit failed or whose value was implausible keep the "
-                       "reference value too: " + ", ".join(rejected) + ". " if rejected else "")
-                    + "Identifiable flags, shares and "
-                    "VIFs are in results.yaml. Reference vehicle notes: " + (res.vehicle.notes or "-"))
-    files["identified-model.yaml"] = ("# Identified vehicle written by auvtui (prime units)\n"
-                                      + yamlfile.dump(doc, sort_keys=False, width=100))
+    doc["description"] = (
+        f"{res.vehicle.name} identified by auvtui from session "
+        f"{res.session.name!r} ({', '.join(m.label() for m in res.session.training)}); "
+        f"derivatives {res.identification.options.derivatives}, solver "
+        f"{res.identification.options.solver}."
+    )
+    doc["notes"] = (
+        "Coefficients the training data did not excite keep the reference value: "
+        + (", ".join(kept) if kept else "none")
+        + ". "
+        + (
+            "Coefficients whose fit failed or whose value was implausible keep the "
+            "reference value too: " + ", ".join(rejected) + ". "
+            if rejected
+            else ""
+        )
+        + "Identifiable flags, shares and "
+        "VIFs are in results.yaml. Reference vehicle notes: " + (res.vehicle.notes or "-")
+    )
+    files["identified-model.yaml"] = "# Identified vehicle written by auvtui (prime units)\n" + yamlfile.dump(
+        doc, sort_keys=False, width=100
+    )
     files["report.txt"] = report_text
-    csv = csv_names([r.label for r in res.training], [v.maneuver for v in res.validation],
-                    [v.measured for v in res.validation])
+    csv = csv_names(
+        [r.label for r in res.training],
+        [v.maneuver for v in res.validation],
+        [v.measured for v in res.validation],
+    )
     for name, r in zip(csv["training"], res.training):
         files[name] = r
     for k, v in enumerate(res.validation):

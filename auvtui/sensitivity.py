@@ -42,13 +42,13 @@ class TermSensitivity:
     zero_pct: float
     change_pct: float
     rank: int = 0
-    keep: str = ""   # "zero-value", "change-value" or "" (dropped)
+    keep: str = ""  # "zero-value", "change-value" or "" (dropped)
 
 
 @dataclass
 class SensitivityResult:
     terms: list[TermSensitivity]
-    zeros: list[str]            # coefficients that are zero in the vehicle (nothing to perturb)
+    zeros: list[str]  # coefficients that are zero in the vehicle (nothing to perturb)
     change_pct: float
     zero_threshold_pct: float
     change_threshold_pct: float
@@ -82,20 +82,29 @@ def response_change(base: Sequence[SimResult], other: Sequence) -> float:
     return float(np.mean(per_maneuver)) if per_maneuver else 0.0
 
 
-def sensitivity(vehicle: Vehicle, maneuvers: Sequence[Maneuver], speed: float, dt: float,
-                names: Sequence[str] | None = None, change_pct: float = 10.0,
-                zero_threshold_pct: float = 1.0, change_threshold_pct: float = 0.5,
-                progress: ProgressCallback | None = None,
-                cancel: threading.Event | None = None) -> SensitivityResult:
+def sensitivity(
+    vehicle: Vehicle,
+    maneuvers: Sequence[Maneuver],
+    speed: float,
+    dt: float,
+    names: Sequence[str] | None = None,
+    change_pct: float = 10.0,
+    zero_threshold_pct: float = 1.0,
+    change_threshold_pct: float = 0.5,
+    progress: ProgressCallback | None = None,
+    cancel: threading.Event | None = None,
+) -> SensitivityResult:
     names = [t.name for t in TERMS] if names is None else list(names)
     active = [n for n in names if vehicle.coefficients[n] != 0.0]
     zeros = [n for n in names if vehicle.coefficients[n] == 0.0]
     variants = [vehicle]
     for n in active:
         c = vehicle.coefficients[n]
-        variants += [vehicle.with_coefficients({n: 0.0}),
-                     vehicle.with_coefficients({n: c * (1 + change_pct / 100)}),
-                     vehicle.with_coefficients({n: c * (1 - change_pct / 100)})]
+        variants += [
+            vehicle.with_coefficients({n: 0.0}),
+            vehicle.with_coefficients({n: c * (1 + change_pct / 100)}),
+            vehicle.with_coefficients({n: c * (1 - change_pct / 100)}),
+        ]
     # every variant follows the unperturbed vehicle's command program (same deflections)
     programs = [m.program(vehicle) for m in maneuvers]
     runs = [(v, m, speed, prog) for v in variants for m, prog in zip(maneuvers, programs)]
@@ -109,9 +118,9 @@ def sensitivity(vehicle: Vehicle, maneuvers: Sequence[Maneuver], speed: float, d
     by_name = {t.name: t for t in TERMS}
     for i, n in enumerate(active):
         off = k * (1 + 3 * i)
-        zero = response_change(base, sims[off:off + k])
-        plus = response_change(base, sims[off + k:off + 2 * k])
-        minus = response_change(base, sims[off + 2 * k:off + 3 * k])
+        zero = response_change(base, sims[off : off + k])
+        plus = response_change(base, sims[off + k : off + 2 * k])
+        minus = response_change(base, sims[off + 2 * k : off + 3 * k])
         terms.append(TermSensitivity(n, by_name[n].dof, vehicle.coefficients[n], zero, max(plus, minus)))
     terms.sort(key=lambda t: (-t.zero_pct, -t.change_pct))
     for rank, t in enumerate(terms, 1):

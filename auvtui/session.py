@@ -41,16 +41,27 @@ from .vehicle import Vehicle
 from .identify import DERIVATIVE_METHODS, DESPIKE_MODES, IdentifyOptions, savgol_window_samples
 from .solvers import SOLVERS
 from .logentry import LogEntry, is_log
-from .maneuvers import (MANEUVER_TYPES, Maneuver, TurningCircle, Zigzag, maneuver_from_dict,
-                        maneuver_static_check)
+from .maneuvers import (
+    MANEUVER_TYPES,
+    Maneuver,
+    TurningCircle,
+    Zigzag,
+    maneuver_from_dict,
+    maneuver_static_check,
+)
 from .measurement import CHANNELS as NOISE_CHANNELS
 from .measurement import MeasurementModel
 from .simulate import DEFAULT_DT, MAX_DT, check_steps, speed_m_s
 from .simulate import SESSION_MIN_DT as MIN_DT
 
 __all__ = [
-    "DERIVATIVE_METHODS", "SOLVERS", "SESSION_VERSION", "IdentificationSettings", "Session",
-    "default_session", "session_from_dict",
+    "DERIVATIVE_METHODS",
+    "SOLVERS",
+    "SESSION_VERSION",
+    "IdentificationSettings",
+    "Session",
+    "default_session",
+    "session_from_dict",
 ]
 
 SESSION_VERSION = 1
@@ -62,11 +73,40 @@ MAX_SPEED_M_S = 15.0
 MAX_SPEED_KN = 30.0
 MIN_SPEED_M_S = 0.1
 
-_TOP_KEYS = ("version", "name", "description", "vehicle", "speed_kn", "speed_m_s", "dt", "seed",
-             "noise", "measurement", "coefficient_overrides", "training", "validation", "identification")
-_ID_KEYS = ("derivatives", "solver", "C", "epsilon", "ridge_alpha", "dofs", "terms",
-            "share_threshold_pct", "vif_threshold", "savgol_window_s", "savgol_order",
-            "constant_terms", "refine", "despike", "despike_window", "despike_threshold")
+_TOP_KEYS = (
+    "version",
+    "name",
+    "description",
+    "vehicle",
+    "speed_kn",
+    "speed_m_s",
+    "dt",
+    "seed",
+    "noise",
+    "measurement",
+    "coefficient_overrides",
+    "training",
+    "validation",
+    "identification",
+)
+_ID_KEYS = (
+    "derivatives",
+    "solver",
+    "C",
+    "epsilon",
+    "ridge_alpha",
+    "dofs",
+    "terms",
+    "share_threshold_pct",
+    "vif_threshold",
+    "savgol_window_s",
+    "savgol_order",
+    "constant_terms",
+    "refine",
+    "despike",
+    "despike_window",
+    "despike_threshold",
+)
 
 
 def _is_vehicle_path(ref: str) -> bool:
@@ -85,6 +125,7 @@ def _vehicle_key(ref: str, base_dir: Path | None) -> str:
 
 
 # ---- identification settings ----------------------------------------------------------
+
 
 @dataclass(frozen=True)
 class IdentificationSettings(IdentifyOptions):
@@ -112,76 +153,127 @@ class IdentificationSettings(IdentifyOptions):
         super().__post_init__()  # solver, C, epsilon, refine
         set_ = lambda k, v: object.__setattr__(self, k, v)  # noqa: E731 - frozen dataclass
         checks.choice(self.derivatives, "derivatives", DERIVATIVE_METHODS)
-        set_("ridge_alpha", checks.number(self.ridge_alpha, "ridge_alpha", lo=0.0, lo_open=True,
-                                    allowed="a number > 0"))
+        set_(
+            "ridge_alpha",
+            checks.number(self.ridge_alpha, "ridge_alpha", lo=0.0, lo_open=True, allowed="a number > 0"),
+        )
         dofs = self.dofs
         if isinstance(dofs, str) or not isinstance(dofs, Sequence):
-            raise InputError(f"expected a list, got {checks.describe(dofs)}", field="dofs",
-                             allowed="a list of " + ", ".join(DOFS))
+            raise InputError(
+                f"expected a list, got {checks.describe(dofs)}",
+                field="dofs",
+                allowed="a list of " + ", ".join(DOFS),
+            )
         dofs = tuple(dofs)
         if not dofs:
             raise InputError("no DOF given", field="dofs", allowed="a non-empty list of " + ", ".join(DOFS))
         for k, d in enumerate(dofs):
             checks.choice(d, f"dofs[{k}]", DOFS)
             if d in dofs[:k]:
-                raise InputError(f"{d} is listed twice", field=f"dofs[{k}]",
-                                 allowed="each of " + ", ".join(DOFS) + " at most once")
+                raise InputError(
+                    f"{d} is listed twice",
+                    field=f"dofs[{k}]",
+                    allowed="each of " + ", ".join(DOFS) + " at most once",
+                )
         set_("dofs", dofs)
         if self.terms is not None:
             terms = self.terms
             if isinstance(terms, str) or not isinstance(terms, Sequence):
-                raise InputError(f"expected a list, got {checks.describe(terms)}", field="terms",
-                                 allowed="null (every term) or a list of term names")
+                raise InputError(
+                    f"expected a list, got {checks.describe(terms)}",
+                    field="terms",
+                    allowed="null (every term) or a list of term names",
+                )
             terms = tuple(terms)
             names = ", ".join(t.name for t in ALL_TERMS if t.dof in dofs)
             if not terms:
-                raise InputError("empty term list", field="terms",
-                                 allowed="null (every term) or a list of: " + names)
+                raise InputError(
+                    "empty term list", field="terms", allowed="null (every term) or a list of: " + names
+                )
             for k, name in enumerate(terms):
                 if not isinstance(name, str) or name not in TERM_BY_NAME:
                     raise InputError(f"unknown term {checks.shown(name)}", field=f"terms[{k}]", allowed=names)
                 if TERM_BY_NAME[name].dof not in dofs:
-                    raise InputError(f"term {name} belongs to DOF {TERM_BY_NAME[name].dof}, "
-                                     "which is not in dofs", field=f"terms[{k}]", allowed=names)
+                    raise InputError(
+                        f"term {name} belongs to DOF {TERM_BY_NAME[name].dof}, which is not in dofs",
+                        field=f"terms[{k}]",
+                        allowed=names,
+                    )
                 if name in terms[:k]:
-                    raise InputError(f"term {name} is listed twice", field=f"terms[{k}]",
-                                     allowed="each term at most once")
+                    raise InputError(
+                        f"term {name} is listed twice", field=f"terms[{k}]", allowed="each term at most once"
+                    )
             for d in dofs:
                 if not any(TERM_BY_NAME[n].dof == d for n in terms):
-                    raise InputError(f"no term of DOF {d} is listed", field="terms",
-                                     allowed=f"at least one term per DOF in dofs, or remove {d} from dofs")
+                    raise InputError(
+                        f"no term of DOF {d} is listed",
+                        field="terms",
+                        allowed=f"at least one term per DOF in dofs, or remove {d} from dofs",
+                    )
             set_("terms", terms)
-        set_("share_threshold_pct", checks.number(self.share_threshold_pct, "share_threshold_pct", lo=0.0,
-                                            hi=100.0, allowed="a percentage 0..100"))
-        set_("vif_threshold", checks.number(self.vif_threshold, "vif_threshold", lo=1.0,
-                                      allowed="a number >= 1"))
+        set_(
+            "share_threshold_pct",
+            checks.number(
+                self.share_threshold_pct,
+                "share_threshold_pct",
+                lo=0.0,
+                hi=100.0,
+                allowed="a percentage 0..100",
+            ),
+        )
+        set_(
+            "vif_threshold",
+            checks.number(self.vif_threshold, "vif_threshold", lo=1.0, allowed="a number >= 1"),
+        )
         if self.savgol_window_s is not None:
-            set_("savgol_window_s", checks.number(self.savgol_window_s, "savgol_window_s", lo=0.0,
-                                                  lo_open=True, hi=MAX_SAVGOL_WINDOW_S,
-                                                  allowed="null (auto, from the sample interval) or a "
-                                                  f"window length in s, > 2 dt and <= {MAX_SAVGOL_WINDOW_S:g}"
-                                                  " (longer windows smooth the maneuver itself away)"))
+            set_(
+                "savgol_window_s",
+                checks.number(
+                    self.savgol_window_s,
+                    "savgol_window_s",
+                    lo=0.0,
+                    lo_open=True,
+                    hi=MAX_SAVGOL_WINDOW_S,
+                    allowed="null (auto, from the sample interval) or a "
+                    f"window length in s, > 2 dt and <= {MAX_SAVGOL_WINDOW_S:g}"
+                    " (longer windows smooth the maneuver itself away)",
+                ),
+            )
         set_("savgol_order", checks.integer(self.savgol_order, "savgol_order", lo=2, hi=6))
         checks.choice(self.despike, "despike", DESPIKE_MODES)
         set_("despike_window", checks.integer(self.despike_window, "despike_window", lo=3, hi=101))
         if self.despike_window % 2 == 0:
-            raise InputError(f"{self.despike_window} is even", field="despike_window",
-                             allowed="an odd number of samples 3..101 (the sample in the middle)")
-        set_("despike_threshold", checks.number(self.despike_threshold, "despike_threshold", lo=0.0,
-                                                lo_open=True, hi=100.0,
-                                                allowed="a number of scaled MADs, 0 < threshold <= 100"))
+            raise InputError(
+                f"{self.despike_window} is even",
+                field="despike_window",
+                allowed="an odd number of samples 3..101 (the sample in the middle)",
+            )
+        set_(
+            "despike_threshold",
+            checks.number(
+                self.despike_threshold,
+                "despike_threshold",
+                lo=0.0,
+                lo_open=True,
+                hi=100.0,
+                allowed="a number of scaled MADs, 0 < threshold <= 100",
+            ),
+        )
         if not isinstance(self.constant_terms, bool):
-            raise InputError(f"expected true or false, got {checks.describe(self.constant_terms)}",
-                             field="constant_terms",
-                             allowed="true (also identify Y_0, K_0, N_0) or false")
+            raise InputError(
+                f"expected true or false, got {checks.describe(self.constant_terms)}",
+                field="constant_terms",
+                allowed="true (also identify Y_0, K_0, N_0) or false",
+            )
 
     @property
     def selected_terms(self) -> tuple[str, ...]:
         """The term names identified: ``terms``, or every term of ``dofs``."""
         if self.terms is not None:
             return self.terms
-        return tuple(t.name for t in ALL_TERMS if t.dof in self.dofs
-                     and (not t.optional or self.constant_terms))
+        return tuple(
+            t.name for t in ALL_TERMS if t.dof in self.dofs and (not t.optional or self.constant_terms)
+        )
 
     def replace(self, **changes: Any) -> "IdentificationSettings":
         return dataclasses.replace(self, **changes)
@@ -206,21 +298,26 @@ class IdentificationSettings(IdentifyOptions):
             if isinstance(kwargs.get(key), list):
                 kwargs[key] = tuple(kwargs[key])
             elif key in kwargs and not (key == "terms" and kwargs[key] is None):
-                raise InputError(f"expected a list, got {checks.describe(kwargs[key])}", field=key,
-                                 allowed=("null (every term) or " if key == "terms" else "")
-                                 + "a list")
+                raise InputError(
+                    f"expected a list, got {checks.describe(kwargs[key])}",
+                    field=key,
+                    allowed=("null (every term) or " if key == "terms" else "") + "a list",
+                )
         return cls(**kwargs)
 
 
 # ---- session ----------------------------------------------------------------------
+
 
 def _default_training() -> tuple[Maneuver, ...]:
     return (Zigzag(amplitude_deg=20.0, switch_deg=20.0, first="starboard", duration_s=100.0),)
 
 
 def _default_validation() -> tuple[Maneuver, ...]:
-    return (Zigzag(amplitude_deg=10.0, switch_deg=10.0, first="starboard", duration_s=100.0),
-            TurningCircle(rudder_deg=25.0, side="starboard", duration_s=100.0))
+    return (
+        Zigzag(amplitude_deg=10.0, switch_deg=10.0, first="starboard", duration_s=100.0),
+        TurningCircle(rudder_deg=25.0, side="starboard", duration_s=100.0),
+    )
 
 
 @dataclass(frozen=True)
@@ -244,7 +341,7 @@ class Session:
     speed_m_s: float | None = None
     dt: float = DEFAULT_DT
     seed: int = 0
-    noise: Mapping[str, float] = field(default_factory=dict)   # old form: folded into measurement
+    noise: Mapping[str, float] = field(default_factory=dict)  # old form: folded into measurement
     measurement: MeasurementModel = field(default_factory=MeasurementModel)
     coefficient_overrides: Mapping[str, float] = field(default_factory=dict)
     training: tuple[Maneuver | LogEntry, ...] = field(default_factory=_default_training)
@@ -263,8 +360,11 @@ class Session:
             vehicle = os.fspath(vehicle)
         vehicle = checks.text(vehicle, "vehicle")
         if not vehicle.strip():
-            raise InputError("empty vehicle reference", field="vehicle",
-                             allowed="a bundled vehicle name or a path to a vehicle file")
+            raise InputError(
+                "empty vehicle reference",
+                field="vehicle",
+                allowed="a bundled vehicle name or a path to a vehicle file",
+            )
         set_("vehicle", vehicle)
         if self.base_dir is not None:
             set_("base_dir", Path(self.base_dir))
@@ -274,43 +374,76 @@ class Session:
 
         kn, ms = self.speed_kn, self.speed_m_s
         if kn is not None and ms is not None:
-            raise InputError("both speed_kn and speed_m_s are given", field="speed_m_s",
-                             allowed="exactly one of speed_kn, speed_m_s")
+            raise InputError(
+                "both speed_kn and speed_m_s are given",
+                field="speed_m_s",
+                allowed="exactly one of speed_kn, speed_m_s",
+            )
         if kn is None and ms is None:
-            raise InputError("no speed given", field="speed_kn",
-                             allowed="exactly one of speed_kn, speed_m_s")
+            raise InputError("no speed given", field="speed_kn", allowed="exactly one of speed_kn, speed_m_s")
         if kn is not None:
             lo_kn = MIN_SPEED_M_S / 0.514444
-            set_("speed_kn", checks.number(kn, "speed_kn", lo=lo_kn, hi=MAX_SPEED_KN,
-                                     allowed=f"a speed in knots, {lo_kn:.2f} <= speed_kn <= {MAX_SPEED_KN:g}"))
+            set_(
+                "speed_kn",
+                checks.number(
+                    kn,
+                    "speed_kn",
+                    lo=lo_kn,
+                    hi=MAX_SPEED_KN,
+                    allowed=f"a speed in knots, {lo_kn:.2f} <= speed_kn <= {MAX_SPEED_KN:g}",
+                ),
+            )
         else:
-            set_("speed_m_s", checks.number(ms, "speed_m_s", lo=MIN_SPEED_M_S, hi=MAX_SPEED_M_S,
-                                      allowed=f"a speed in m/s, {MIN_SPEED_M_S:g} <= speed_m_s <= {MAX_SPEED_M_S:g}"))
-        set_("dt", checks.number(self.dt, "dt", lo=MIN_DT, hi=MAX_DT + 1e-12,
-                           allowed=f"a simulation time step in s, {MIN_DT:g} <= dt <= {MAX_DT:g}; "
-                           "coarser logs (down to 5 Hz): measurement.rate_hz"))
+            set_(
+                "speed_m_s",
+                checks.number(
+                    ms,
+                    "speed_m_s",
+                    lo=MIN_SPEED_M_S,
+                    hi=MAX_SPEED_M_S,
+                    allowed=f"a speed in m/s, {MIN_SPEED_M_S:g} <= speed_m_s <= {MAX_SPEED_M_S:g}",
+                ),
+            )
+        set_(
+            "dt",
+            checks.number(
+                self.dt,
+                "dt",
+                lo=MIN_DT,
+                hi=MAX_DT + 1e-12,
+                allowed=f"a simulation time step in s, {MIN_DT:g} <= dt <= {MAX_DT:g}; "
+                "coarser logs (down to 5 Hz): measurement.rate_hz",
+            ),
+        )
         set_("seed", checks.integer(self.seed, "seed", lo=0, hi=2**63 - 1))
 
         noise = checks.mapping(self.noise, "noise")
         clean: dict[str, float] = {}
         for key, value in noise.items():
             if key not in NOISE_CHANNELS:
-                raise InputError(f"unknown noise channel {checks.shown(str(key))}", field=f"noise.{key}",
-                                 allowed=", ".join(NOISE_CHANNELS))
-            clean[key] = checks.number(value, f"noise.{key}", lo=0.0,
-                                 allowed="a standard deviation in SI units >= 0")
+                raise InputError(
+                    f"unknown noise channel {checks.shown(str(key))}",
+                    field=f"noise.{key}",
+                    allowed=", ".join(NOISE_CHANNELS),
+                )
+            clean[key] = checks.number(
+                value, f"noise.{key}", lo=0.0, allowed="a standard deviation in SI units >= 0"
+            )
         meas = self.measurement
         if isinstance(meas, Mapping) or meas is None:
             meas = MeasurementModel.from_dict(meas)
         if not isinstance(meas, MeasurementModel):
-            raise InputError(f"expected measurement settings, got {checks.describe(meas)}",
-                             field="measurement")
+            raise InputError(
+                f"expected measurement settings, got {checks.describe(meas)}", field="measurement"
+            )
         if clean:
             # the old top-level noise: white noise per channel, now part of the measurement model
             if meas.noise:
-                raise InputError("noise is given both at the top level and in measurement",
-                                 field="noise", allowed="one of them: measurement.noise (the "
-                                 "top-level noise is the old form)")
+                raise InputError(
+                    "noise is given both at the top level and in measurement",
+                    field="noise",
+                    allowed="one of them: measurement.noise (the top-level noise is the old form)",
+                )
             try:
                 meas = dataclasses.replace(meas, noise=clean)
             except InputError as exc:  # name the field as the file has it
@@ -322,31 +455,42 @@ class Session:
 
         overrides = checks.mapping(self.coefficient_overrides, "coefficient_overrides")
         from .dynamics import ADDED_MASS_BY_NAME
+
         known = tuple(TERM_BY_NAME) + tuple(ADDED_MASS_BY_NAME)
         clean_o: dict[str, float] = {}
         for key, value in overrides.items():
             if key not in known:
-                raise InputError(f"unknown coefficient name {checks.shown(str(key))}",
-                                 field=f"coefficient_overrides.{key}", allowed=", ".join(known))
-            clean_o[key] = checks.number(value, f"coefficient_overrides.{key}",
-                                   allowed="a prime coefficient value")
+                raise InputError(
+                    f"unknown coefficient name {checks.shown(str(key))}",
+                    field=f"coefficient_overrides.{key}",
+                    allowed=", ".join(known),
+                )
+            clean_o[key] = checks.number(
+                value, f"coefficient_overrides.{key}", allowed="a prime coefficient value"
+            )
         set_("coefficient_overrides", clean_o)
 
         for group in ("training", "validation"):
             items = getattr(self, group)
             if isinstance(items, (str, Mapping)) or not isinstance(items, Sequence):
-                raise InputError(f"expected a list of maneuvers, got {checks.describe(items)}",
-                                 field=group, allowed="a list of maneuvers (type: ...)")
+                raise InputError(
+                    f"expected a list of maneuvers, got {checks.describe(items)}",
+                    field=group,
+                    allowed="a list of maneuvers (type: ...)",
+                )
             items = tuple(items)
             for k, m in enumerate(items):
                 where = f"{group}[{k}]"
                 if isinstance(m, LogEntry):
                     # checked when it was made; the file is checked with the vehicle
-                    items = items[:k] + (m.resolved_in(self.base_dir),) + items[k + 1:]
+                    items = items[:k] + (m.resolved_in(self.base_dir),) + items[k + 1 :]
                     continue
                 if not isinstance(m, Maneuver):
-                    raise InputError(f"expected a maneuver, got {checks.describe(m)}", field=where,
-                                     allowed=", ".join(MANEUVER_TYPES) + ", log")
+                    raise InputError(
+                        f"expected a maneuver, got {checks.describe(m)}",
+                        field=where,
+                        allowed=", ".join(MANEUVER_TYPES) + ", log",
+                    )
                 try:
                     _check_maneuver_types(m)
                     maneuver_static_check(m)
@@ -354,24 +498,32 @@ class Session:
                     raise exc.with_context(field_prefix=where) from None
             set_(group, items)
         if not self.training:
-            raise InputError("no training maneuver", field="training",
-                             allowed="a list of at least one maneuver")
+            raise InputError(
+                "no training maneuver", field="training", allowed="a list of at least one maneuver"
+            )
 
         ident = self.identification
         if not isinstance(ident, IdentificationSettings):
-            raise InputError(f"expected identification settings, got {checks.describe(ident)}",
-                             field="identification")
+            raise InputError(
+                f"expected identification settings, got {checks.describe(ident)}", field="identification"
+            )
         if ident.derivatives in ("savgol", "auto"):
             savgol_window_samples(ident.savgol_window_s, self.log_dt, ident.savgol_order)
             window = ident.savgol_window_s
-            runs = [(k, m.duration_s) for k, m in enumerate(self.training)
-                    if isinstance(getattr(m, "duration_s", None), (int, float))]
+            runs = [
+                (k, m.duration_s)
+                for k, m in enumerate(self.training)
+                if isinstance(getattr(m, "duration_s", None), (int, float))
+            ]
             if window is not None and runs:
                 k, shortest = min(runs, key=lambda item: item[1])
                 if window > shortest / 20:
-                    raise InputError(f"a window of {window:g} s is more than a twentieth of training[{k}] "
-                                     f"({shortest:g} s)", field="identification.savgol_window_s",
-                                     allowed=f"at most {shortest / 20:g} s for this run (or longer runs)")
+                    raise InputError(
+                        f"a window of {window:g} s is more than a twentieth of training[{k}] "
+                        f"({shortest:g} s)",
+                        field="identification.savgol_window_s",
+                        allowed=f"at most {shortest / 20:g} s for this run (or longer runs)",
+                    )
 
     # ---- derived ------------------------------------------------------------------
     @property
@@ -421,17 +573,26 @@ class Session:
                 except InputError as exc:
                     # the real limit at this dt, not the generic one
                     from .simulate import MAX_STEPS
-                    raise InputError(exc.problem, source=source, field=f"{where}.duration_s",
-                                     allowed=f"duration_s <= {MAX_STEPS * self.dt:g} s at dt = "
-                                     f"{self.dt:g} s (at most {MAX_STEPS:,} steps), or a coarser "
-                                     "dt") from None
+
+                    raise InputError(
+                        exc.problem,
+                        source=source,
+                        field=f"{where}.duration_s",
+                        allowed=f"duration_s <= {MAX_STEPS * self.dt:g} s at dt = "
+                        f"{self.dt:g} s (at most {MAX_STEPS:,} steps), or a coarser "
+                        "dt",
+                    ) from None
         return vehicle
 
     # ---- conversion ---------------------------------------------------------------
     def to_dict(self) -> dict[str, Any]:
         """Every key written explicitly (a mapping ``yaml.safe_dump`` can write)."""
-        out: dict[str, Any] = {"version": SESSION_VERSION, "name": self.name,
-                               "description": self.description, "vehicle": self.vehicle}
+        out: dict[str, Any] = {
+            "version": SESSION_VERSION,
+            "name": self.name,
+            "description": self.description,
+            "vehicle": self.vehicle,
+        }
         if self.speed_m_s is not None:
             out["speed_m_s"] = self.speed_m_s
         else:
@@ -446,8 +607,7 @@ class Session:
         return _plain(out)
 
     @classmethod
-    def from_dict(cls, data: Any, *, base_dir: Path | None = None,
-                  source: Path | None = None) -> "Session":
+    def from_dict(cls, data: Any, *, base_dir: Path | None = None, source: Path | None = None) -> "Session":
         return session_from_dict(data, base_dir=base_dir, source=source)
 
     def replace(self, **changes: Any) -> "Session":
@@ -464,8 +624,9 @@ def _check_maneuver_types(m: Maneuver) -> None:
     """List fields must be lists (maneuver_static_check skips non-tuples)."""
     for f in fields(m):
         if isinstance(f.default, tuple) and not isinstance(getattr(m, f.name), tuple):
-            raise InputError(f"expected a list, got {checks.describe(getattr(m, f.name))}",
-                             field=f.name, allowed="a list")
+            raise InputError(
+                f"expected a list, got {checks.describe(getattr(m, f.name))}", field=f.name, allowed="a list"
+            )
 
 
 def _plain(value: Any) -> Any:
@@ -487,30 +648,37 @@ def default_session() -> Session:
     derivatives and least squares. Reads no file."""
     return Session(
         name="paper-experiment",
-        description=("The seed paper's experiment: NPS AUV II at 6 kn, identified from one 20/20 "
-                     "zigzag and validated on a 10/10 zigzag and a 25 deg turning circle; "
-                     "automatic derivatives (central differences on noise-free runs, "
-                     "Savitzky-Golay on measured data) and least squares."),
+        description=(
+            "The seed paper's experiment: NPS AUV II at 6 kn, identified from one 20/20 "
+            "zigzag and validated on a 10/10 zigzag and a 25 deg turning circle; "
+            "automatic derivatives (central differences on noise-free runs, "
+            "Savitzky-Golay on measured data) and least squares."
+        ),
     )
 
 
 # ---- reading --------------------------------------------------------------------------
 
-def session_from_dict(data: Any, *, base_dir: Path | None = None,
-                      source: Path | None = None) -> Session:
+
+def session_from_dict(data: Any, *, base_dir: Path | None = None, source: Path | None = None) -> Session:
     """Build a session from a parsed session file. Errors name the dotted field
     (no file or line: :func:`auvtui.files.load_session` adds those)."""
     if not isinstance(data, Mapping):
-        raise InputError(f"the top level is {checks.describe(data) if data is not None else 'empty'}, "
-                         "not a mapping", field="(top level)",
-                         allowed="a mapping with version: 1 and the session keys")
+        raise InputError(
+            f"the top level is {checks.describe(data) if data is not None else 'empty'}, not a mapping",
+            field="(top level)",
+            allowed="a mapping with version: 1 and the session keys",
+        )
     checks.check_keys(data, _TOP_KEYS, None)
     if "version" not in data:
         raise InputError("missing field", field="version", allowed=f"version: {SESSION_VERSION}")
     version = data["version"]
     if isinstance(version, bool) or version != SESSION_VERSION or not isinstance(version, int):
-        raise InputError(f"unsupported session version {checks.shown(version)}", field="version",
-                         allowed=str(SESSION_VERSION))
+        raise InputError(
+            f"unsupported session version {checks.shown(version)}",
+            field="version",
+            allowed=str(SESSION_VERSION),
+        )
 
     kwargs: dict[str, Any] = {}
     for key in ("name", "description", "vehicle", "dt", "seed"):
@@ -521,8 +689,11 @@ def session_from_dict(data: Any, *, base_dir: Path | None = None,
     has_kn = data.get("speed_kn") is not None
     has_ms = data.get("speed_m_s") is not None
     if has_kn and has_ms:
-        raise InputError("both speed_kn and speed_m_s are given", field="speed_m_s",
-                         allowed="exactly one of speed_kn, speed_m_s")
+        raise InputError(
+            "both speed_kn and speed_m_s are given",
+            field="speed_m_s",
+            allowed="exactly one of speed_kn, speed_m_s",
+        )
     if has_ms:
         kwargs["speed_kn"] = None
         kwargs["speed_m_s"] = data["speed_m_s"]
@@ -543,8 +714,11 @@ def session_from_dict(data: Any, *, base_dir: Path | None = None,
         if items is None and group == "validation":
             items = []
         if not isinstance(items, list):
-            raise InputError(f"expected a list of maneuvers, got {checks.describe(items)}", field=group,
-                             allowed="a list of maneuvers (type: " + ", ".join(MANEUVER_TYPES) + ", log)")
+            raise InputError(
+                f"expected a list of maneuvers, got {checks.describe(items)}",
+                field=group,
+                allowed="a list of maneuvers (type: " + ", ".join(MANEUVER_TYPES) + ", log)",
+            )
         maneuvers: list[Maneuver | LogEntry] = []
         for k, item in enumerate(items):
             try:

@@ -33,8 +33,16 @@ import numba
 import numpy as np
 
 from . import dynamics
-from .dynamics import (ACCELERATIONS, N_STATES, STATE_INDEX, STATES, SURFACES, KernelParams, rates_many,
-                       state_rates)
+from .dynamics import (
+    ACCELERATIONS,
+    N_STATES,
+    STATE_INDEX,
+    STATES,
+    SURFACES,
+    KernelParams,
+    rates_many,
+    state_rates,
+)
 from .errors import Cancelled, InputError, SimulationError
 from .jitcache import kernel_jit
 from .maneuvers import Maneuver, Program
@@ -64,6 +72,7 @@ def speed_m_s(value: float, unit: str = "kn") -> float:
 
 
 # ---- compiled kernel -----------------------------------------------------------------
+
 
 @njit
 def _rhs(x, cmd, C, minv, phys, servo, out):
@@ -108,8 +117,9 @@ def _zz_g(x, s, zz_idx, zz_dir, zz_thr, phase, ref):
 
 
 @njit
-def _locate(x, h, g0, g1, s, cmd, C, minv, phys, servo, k1, k2, k3, k4, tmp, xn,
-            zz_idx, zz_dir, zz_thr, phase, ref):
+def _locate(
+    x, h, g0, g1, s, cmd, C, minv, phys, servo, k1, k2, k3, k4, tmp, xn, zz_idx, zz_dir, zz_thr, phase, ref
+):
     """Sub-step length in (0, h] where zigzag surface s's switch function crosses
     zero: Illinois (regula falsi) on the RK4 sub-step; both bracket ends stay
     valid and the iterate converges superlinearly. Overwrites xn."""
@@ -138,8 +148,30 @@ def _locate(x, h, g0, g1, s, cmd, C, minv, phys, servo, k1, k2, k3, k4, tmp, xn,
 
 
 @njit
-def _integrate(x0, dt, nsteps, C, minv, phys, servo, sched_t, sched_v, sched_n, zz_on, zz_idx,
-               zz_maxexec, zz_t0, zz_amp, zz_thr, zz_dir, X, CMD, EV, W, IW):
+def _integrate(
+    x0,
+    dt,
+    nsteps,
+    C,
+    minv,
+    phys,
+    servo,
+    sched_t,
+    sched_v,
+    sched_n,
+    zz_on,
+    zz_idx,
+    zz_maxexec,
+    zz_t0,
+    zz_amp,
+    zz_thr,
+    zz_dir,
+    X,
+    CMD,
+    EV,
+    W,
+    IW,
+):
     """Integrate one run. Returns (status, step, state index, event count).
 
     X (nsteps+1, 14) and CMD (nsteps+1, 3) receive the grid states and commands;
@@ -218,8 +250,29 @@ def _integrate(x0, dt, nsteps, C, minv, phys, servo, sched_t, sched_v, sched_n, 
             for s in range(3):
                 if zz_on[s] == 1 and started[s] == 1 and finished[s] == 0:
                     if g0s[s] < 0.0 and g1s[s] >= 0.0:
-                        c = _locate(x, h, g0s[s], g1s[s], s, cmd, C, minv, phys, servo, k1, k2, k3,
-                                    k4, tmp, xn, zz_idx, zz_dir, zz_thr, phase, ref)
+                        c = _locate(
+                            x,
+                            h,
+                            g0s[s],
+                            g1s[s],
+                            s,
+                            cmd,
+                            C,
+                            minv,
+                            phys,
+                            servo,
+                            k1,
+                            k2,
+                            k3,
+                            k4,
+                            tmp,
+                            xn,
+                            zz_idx,
+                            zz_dir,
+                            zz_thr,
+                            phase,
+                            ref,
+                        )
                         if c < h_hit:
                             h_hit = c
                             s_hit = s
@@ -274,15 +327,56 @@ def _integrate(x0, dt, nsteps, C, minv, phys, servo, sched_t, sched_v, sched_n, 
 
 
 @njit(parallel=True)
-def _integrate_many(X0, dt, nsteps, C, minv, phys, servo, sched_t, sched_v, sched_n, zz_on, zz_idx,
-                    zz_maxexec, zz_t0, zz_amp, zz_thr, zz_dir, X, CMD, EV, STATUS):
+def _integrate_many(
+    X0,
+    dt,
+    nsteps,
+    C,
+    minv,
+    phys,
+    servo,
+    sched_t,
+    sched_v,
+    sched_n,
+    zz_on,
+    zz_idx,
+    zz_maxexec,
+    zz_t0,
+    zz_amp,
+    zz_thr,
+    zz_dir,
+    X,
+    CMD,
+    EV,
+    STATUS,
+):
     for r in numba.prange(X0.shape[0]):
         W = np.zeros((12, 14))
         IW = np.zeros((4, 3), dtype=np.int64)
-        st, stp, idx, nev = _integrate(X0[r], dt, nsteps, C[r], minv[r], phys[r], servo[r],
-                                       sched_t[r], sched_v[r], sched_n[r], zz_on[r], zz_idx[r],
-                                       zz_maxexec[r], zz_t0[r], zz_amp[r], zz_thr[r], zz_dir[r],
-                                       X[r], CMD[r], EV[r], W, IW)
+        st, stp, idx, nev = _integrate(
+            X0[r],
+            dt,
+            nsteps,
+            C[r],
+            minv[r],
+            phys[r],
+            servo[r],
+            sched_t[r],
+            sched_v[r],
+            sched_n[r],
+            zz_on[r],
+            zz_idx[r],
+            zz_maxexec[r],
+            zz_t0[r],
+            zz_amp[r],
+            zz_thr[r],
+            zz_dir[r],
+            X[r],
+            CMD[r],
+            EV[r],
+            W,
+            IW,
+        )
         STATUS[r, 0] = st
         STATUS[r, 1] = stp
         STATUS[r, 2] = idx
@@ -291,24 +385,25 @@ def _integrate_many(X0, dt, nsteps, C, minv, phys, servo, sched_t, sched_v, sche
 
 # ---- results ------------------------------------------------------------------------
 
+
 @dataclass
 class SimResult:
     """One simulated maneuver: time, all states, deflections, commands, true accelerations."""
 
     label: str
     vehicle: str
-    speed: float            # m/s (constant surge u)
+    speed: float  # m/s (constant surge u)
     dt: float
     L: float
-    t: np.ndarray           # (n,)
-    states: np.ndarray      # (n, 14), columns = dynamics.STATES
-    commands: np.ndarray    # (n, 3) commanded deflections, rad
+    t: np.ndarray  # (n,)
+    states: np.ndarray  # (n, 14), columns = dynamics.STATES
+    commands: np.ndarray  # (n, 3) commanded deflections, rad
     accelerations: np.ndarray  # (n, 5) v_dot, w_dot, p_dot, q_dot, r_dot (true, from the model)
-    events: np.ndarray      # (k, 3) time, surface index, new command (rad)
+    events: np.ndarray  # (k, 3) time, surface index, new command (rad)
     maneuver: Maneuver | None = None
     noise: Mapping[str, float] = field(default_factory=dict)
-    u: np.ndarray | None = None         # measured surge (n,), None = the constant ``speed``
-    measurement: object | None = None   # the MeasurementModel that logged it (None: the truth)
+    u: np.ndarray | None = None  # measured surge (n,), None = the constant ``speed``
+    measurement: object | None = None  # the MeasurementModel that logged it (None: the truth)
 
     def __getitem__(self, name: str) -> np.ndarray:
         if name in STATE_INDEX:
@@ -332,14 +427,24 @@ class SimResult:
 
 
 def _program_arrays(prog: Program) -> tuple:
-    return (prog.sched_t, prog.sched_v, prog.sched_n, prog.zz_on, prog.zz_idx, prog.zz_maxexec,
-            prog.zz_t0, prog.zz_amp, prog.zz_thr, prog.zz_dir)
+    return (
+        prog.sched_t,
+        prog.sched_v,
+        prog.sched_n,
+        prog.zz_on,
+        prog.zz_idx,
+        prog.zz_maxexec,
+        prog.zz_t0,
+        prog.zz_amp,
+        prog.zz_thr,
+        prog.zz_dir,
+    )
 
 
-MIN_DT = 1e-4          # the engine's floor (convergence studies); sessions allow >= SESSION_MIN_DT
+MIN_DT = 1e-4  # the engine's floor (convergence studies); sessions allow >= SESSION_MIN_DT
 SESSION_MIN_DT = 0.001
 MAX_DT = 0.05
-MAX_STEPS = 1_000_000   # per run: 1e6 states x 14 channels x 8 bytes = 112 MB, and a few seconds
+MAX_STEPS = 1_000_000  # per run: 1e6 states x 14 channels x 8 bytes = 112 MB, and a few seconds
 
 
 def check_steps(dt: float, duration: float) -> int:
@@ -348,18 +453,30 @@ def check_steps(dt: float, duration: float) -> int:
     if isinstance(dt, bool) or not isinstance(dt, (int, float)) or not math.isfinite(dt) or dt <= 0:
         raise InputError(f"time step must be positive, got {dt!r}", field="dt", allowed=allowed)
     if dt > MAX_DT + 1e-12:
-        raise InputError(f"time step {dt:g} s is too coarse for the actuators and the "
-                         "derivative estimates", field="dt", allowed=allowed)
+        raise InputError(
+            f"time step {dt:g} s is too coarse for the actuators and the derivative estimates",
+            field="dt",
+            allowed=allowed,
+        )
     if dt < MIN_DT - 1e-15:
-        raise InputError(f"time step {dt:g} s is finer than any sensor log and only costs memory",
-                         field="dt", allowed=allowed)
+        raise InputError(
+            f"time step {dt:g} s is finer than any sensor log and only costs memory",
+            field="dt",
+            allowed=allowed,
+        )
     n = int(round(duration / dt))
     if n < 2:
-        raise InputError(f"run of {duration:g} s has fewer than 2 steps of {dt:g} s", field="dt",
-                         allowed="dt well below duration_s")
+        raise InputError(
+            f"run of {duration:g} s has fewer than 2 steps of {dt:g} s",
+            field="dt",
+            allowed="dt well below duration_s",
+        )
     if n > MAX_STEPS:
-        raise InputError(f"{duration:g} s at dt = {dt:g} s is {n:,} steps, more than {MAX_STEPS:,}",
-                         field="dt", allowed="a coarser dt or a shorter run")
+        raise InputError(
+            f"{duration:g} s at dt = {dt:g} s is {n:,} steps, more than {MAX_STEPS:,}",
+            field="dt",
+            allowed="a coarser dt or a shorter run",
+        )
     return n
 
 
@@ -370,15 +487,16 @@ def _raise_status(status: int, step: int, index: int, dt: float, X: np.ndarray, 
     name = STATES[index]
     value = X[step, index]
     if status == _NONFINITE:
-        raise SimulationError(f"{label}: simulation diverged at t = {t:.2f} s: {name} became "
-                              "non-finite")
+        raise SimulationError(f"{label}: simulation diverged at t = {t:.2f} s: {name} became non-finite")
     if name in ("phi", "theta", "psi"):
         shown = f"{name} = {math.degrees(value):.1f} deg"
     else:
         shown = f"{name} = {value:.4g}"
     if status == _STALLED:
-        raise SimulationError(f"{label}: simulation stalled at t = {t:.2f} s: more than 1000 "
-                              "command switches inside one time step (the model chatters)")
+        raise SimulationError(
+            f"{label}: simulation stalled at t = {t:.2f} s: more than 1000 "
+            "command switches inside one time step (the model chatters)"
+        )
     reason = {
         _NONFINITE: "became non-finite",
         _ABSURD: "left the physical range",
@@ -400,8 +518,7 @@ def initial_state(z0: float = 0.0, psi0: float = 0.0) -> np.ndarray:
 
 def _check_speed(speed) -> None:
     if not (isinstance(speed, (int, float)) and math.isfinite(speed) and speed > 0):
-        raise InputError(f"speed must be positive, got {speed!r}", field="speed",
-                         allowed="a speed > 0")
+        raise InputError(f"speed must be positive, got {speed!r}", field="speed", allowed="a speed > 0")
 
 
 def _work() -> tuple[np.ndarray, np.ndarray]:
@@ -409,8 +526,9 @@ def _work() -> tuple[np.ndarray, np.ndarray]:
     return np.zeros((12, N_STATES)), np.zeros((4, 3), dtype=np.int64)
 
 
-def simulate(vehicle: Vehicle, maneuver: Maneuver, speed: float, dt: float = DEFAULT_DT,
-             x0: np.ndarray | None = None) -> SimResult:
+def simulate(
+    vehicle: Vehicle, maneuver: Maneuver, speed: float, dt: float = DEFAULT_DT, x0: np.ndarray | None = None
+) -> SimResult:
     """Simulate ``maneuver`` with ``vehicle`` at constant surge ``speed`` (m/s)."""
     _check_speed(speed)
     prog = maneuver.program(vehicle)
@@ -421,29 +539,55 @@ def simulate(vehicle: Vehicle, maneuver: Maneuver, speed: float, dt: float = DEF
     CMD = np.empty((n + 1, 3))
     EV = np.zeros((MAX_EVENTS, 3))
     start = initial_state() if x0 is None else np.asarray(x0, dtype=float)
-    status, step, index, n_ev = _integrate(start, float(dt), n, params.C, params.minv, phys,
-                                           params.servo, *_program_arrays(prog), X, CMD, EV, *_work())
+    status, step, index, n_ev = _integrate(
+        start,
+        float(dt),
+        n,
+        params.C,
+        params.minv,
+        phys,
+        params.servo,
+        *_program_arrays(prog),
+        X,
+        CMD,
+        EV,
+        *_work(),
+    )
     label = maneuver.label()
     _raise_status(status, step, index, dt, X, label)
     return _result(vehicle, maneuver, speed, dt, n, X, CMD, EV[:n_ev].copy(), params)
 
 
-def _result(vehicle: Vehicle, maneuver: Maneuver, speed: float, dt: float, n: int, X: np.ndarray,
-            CMD: np.ndarray, EV: np.ndarray, params: KernelParams,
-            acc: np.ndarray | None = None) -> SimResult:
+def _result(
+    vehicle: Vehicle,
+    maneuver: Maneuver,
+    speed: float,
+    dt: float,
+    n: int,
+    X: np.ndarray,
+    CMD: np.ndarray,
+    EV: np.ndarray,
+    params: KernelParams,
+    acc: np.ndarray | None = None,
+) -> SimResult:
     t = np.arange(n + 1) * dt
     if acc is None:
         # the true accelerations at every logged state: the same right-hand side, evaluated
         # by numpy on all samples at once (no kernel to compile for it)
         acc = rates_many(X, CMD, params)[:, :5]
-    return SimResult(maneuver.label(), vehicle.name, float(speed), float(dt), vehicle.L, t, X, CMD,
-                     acc, EV, maneuver)
+    return SimResult(
+        maneuver.label(), vehicle.name, float(speed), float(dt), vehicle.L, t, X, CMD, acc, EV, maneuver
+    )
 
 
-def simulate_many(runs: Sequence[tuple], dt: float = DEFAULT_DT,
-                  progress: ProgressCallback | None = None,
-                  cancel: threading.Event | None = None, chunk: int = 64,
-                  errors: str = "raise") -> list[Any]:
+def simulate_many(
+    runs: Sequence[tuple],
+    dt: float = DEFAULT_DT,
+    progress: ProgressCallback | None = None,
+    cancel: threading.Event | None = None,
+    chunk: int = 64,
+    errors: str = "raise",
+) -> list[Any]:
     """Simulate many ``(vehicle, maneuver, speed)`` runs in compiled batches.
 
     A run may carry a fourth element, a ready :class:`Program` (the command
@@ -460,7 +604,7 @@ def simulate_many(runs: Sequence[tuple], dt: float = DEFAULT_DT,
     for start in range(0, total, chunk):
         if cancel is not None and cancel.is_set():
             raise Cancelled("simulation cancelled")
-        batch = runs[start:start + chunk]
+        batch = runs[start : start + chunk]
         for run in batch:
             _check_speed(run[2])
         progs = [run[3] if len(run) > 3 else run[1].program(run[0]) for run in batch]
@@ -480,11 +624,18 @@ def simulate_many(runs: Sequence[tuple], dt: float = DEFAULT_DT,
                 arrays.append(a)
             return np.ascontiguousarray(np.stack(arrays).astype(dtype))
 
-        prog_arrays = (stack(lambda p: p.sched_t, pad_k=True), stack(lambda p: p.sched_v, pad_k=True),
-                       stack(lambda p: p.sched_n, np.int64), stack(lambda p: p.zz_on, np.int64),
-                       stack(lambda p: p.zz_idx, np.int64), stack(lambda p: p.zz_maxexec, np.int64),
-                       stack(lambda p: p.zz_t0), stack(lambda p: p.zz_amp), stack(lambda p: p.zz_thr),
-                       stack(lambda p: p.zz_dir))
+        prog_arrays = (
+            stack(lambda p: p.sched_t, pad_k=True),
+            stack(lambda p: p.sched_v, pad_k=True),
+            stack(lambda p: p.sched_n, np.int64),
+            stack(lambda p: p.zz_on, np.int64),
+            stack(lambda p: p.zz_idx, np.int64),
+            stack(lambda p: p.zz_maxexec, np.int64),
+            stack(lambda p: p.zz_t0),
+            stack(lambda p: p.zz_amp),
+            stack(lambda p: p.zz_thr),
+            stack(lambda p: p.zz_dir),
+        )
         C = np.stack([p.C for p in params])
         minv = np.stack([p.minv for p in params])
         phys = np.stack([p.phys for p in params])
@@ -504,33 +655,68 @@ def simulate_many(runs: Sequence[tuple], dt: float = DEFAULT_DT,
             EVs = np.zeros((len(idx), MAX_EVENTS, 3))
             STs = np.zeros((len(idx), 4), dtype=np.int64)
             if len(idx) >= PARALLEL_MIN_RUNS:
-                _integrate_many(np.ascontiguousarray(X0[sel]), float(dt), n, np.ascontiguousarray(C[sel]),
-                                np.ascontiguousarray(minv[sel]), np.ascontiguousarray(phys[sel]),
-                                np.ascontiguousarray(servo[sel]), *sub, Xs, CMDs, EVs, STs)
+                _integrate_many(
+                    np.ascontiguousarray(X0[sel]),
+                    float(dt),
+                    n,
+                    np.ascontiguousarray(C[sel]),
+                    np.ascontiguousarray(minv[sel]),
+                    np.ascontiguousarray(phys[sel]),
+                    np.ascontiguousarray(servo[sel]),
+                    *sub,
+                    Xs,
+                    CMDs,
+                    EVs,
+                    STs,
+                )
             else:
                 # a few runs: the serial kernel simulate() uses (the same code; the parallel
                 # kernel is compiled only when a call has many runs)
                 for j, i in enumerate(idx):
-                    st = _integrate(X0[i], float(dt), n, C[i], minv[i], phys[i], servo[i],
-                                    *(a[j] for a in sub), Xs[j], CMDs[j], EVs[j], *_work())
+                    st = _integrate(
+                        X0[i],
+                        float(dt),
+                        n,
+                        C[i],
+                        minv[i],
+                        phys[i],
+                        servo[i],
+                        *(a[j] for a in sub),
+                        Xs[j],
+                        CMDs[j],
+                        EVs[j],
+                        *_work(),
+                    )
                     STs[j] = st
             for j, i in enumerate(idx):
-                X[i, :n + 1] = Xs[j]
-                CMD[i, :n + 1] = CMDs[j]
+                X[i, : n + 1] = Xs[j]
+                CMD[i, : n + 1] = CMDs[j]
                 EV[i] = EVs[j]
                 STATUS[i] = STs[j]
         for j, (vehicle, maneuver, speed) in enumerate(batch):
             n = ns[j]
             try:
-                _raise_status(int(STATUS[j, 0]), int(STATUS[j, 1]), int(STATUS[j, 2]), dt, X[j],
-                              maneuver.label())
+                _raise_status(
+                    int(STATUS[j, 0]), int(STATUS[j, 1]), int(STATUS[j, 2]), dt, X[j], maneuver.label()
+                )
             except SimulationError as exc:
                 if errors != "return":
                     raise
                 results.append(exc)
                 continue
-            results.append(_result(vehicle, maneuver, speed, dt, n, X[j, :n + 1].copy(),
-                                   CMD[j, :n + 1].copy(), EV[j, :int(STATUS[j, 3])].copy(), params[j]))
+            results.append(
+                _result(
+                    vehicle,
+                    maneuver,
+                    speed,
+                    dt,
+                    n,
+                    X[j, : n + 1].copy(),
+                    CMD[j, : n + 1].copy(),
+                    EV[j, : int(STATUS[j, 3])].copy(),
+                    params[j],
+                )
+            )
         emit(progress, "simulate", len(results) / total, f"simulated {len(results)}/{total} runs")
     return results
 

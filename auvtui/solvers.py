@@ -44,7 +44,7 @@ import numpy as np
 from .errors import Cancelled, InputError
 
 SOLVERS = ("svr", "svr-fast", "ols", "ridge", "huber")
-HUBER_EPSILON = 1.35   # scikit-learn's default: 95 % efficiency on Gaussian residuals
+HUBER_EPSILON = 1.35  # scikit-learn's default: 95 % efficiency on Gaussian residuals
 # scale-free defaults per solver (C, epsilon as a fraction of rms(y)): the exact solver
 # affords a thin tube (bias ~ 1e-6 of the force); libsvm's SMO slows down steeply as the
 # tube thins and C grows, so it gets the thicker tube it can finish with
@@ -56,10 +56,10 @@ DEFAULT_RIDGE_ALPHA = 1e-6
 class FitDiagnostics:
     solver: str
     n_samples: int
-    intercept: float            # in target units (0 when none was fitted)
-    rms_residual: float         # in target units
+    intercept: float  # in target units (0 when none was fitted)
+    rms_residual: float  # in target units
     r2: float
-    n_support: int | None       # SVR only
+    n_support: int | None  # SVR only
     iterations: int | None
     seconds: float
     converged: bool = True
@@ -74,8 +74,12 @@ def _libsvm_fit(Xs, ys, C, eps, tol, max_iter):
     model = SVR(kernel="linear", C=C, epsilon=eps, tol=tol, max_iter=max_iter, cache_size=500)
     model.fit(Xs, ys)
     coef = np.asarray(model.coef_, dtype=float).ravel()
-    return coef, float(model.intercept_[0]), int(model.support_.size), int(model.n_iter_[0]) \
-        if np.ndim(model.n_iter_) else int(model.n_iter_)
+    return (
+        coef,
+        float(model.intercept_[0]),
+        int(model.support_.size),
+        int(model.n_iter_[0]) if np.ndim(model.n_iter_) else int(model.n_iter_),
+    )
 
 
 PR_SET_PDEATHSIG = 1
@@ -127,8 +131,9 @@ def _libsvm_cancellable(Xs, ys, C, eps, tol, max_iter, cancel):
     parent, child = ctx.Pipe(duplex=False)
     import os
 
-    proc = ctx.Process(target=_libsvm_child, args=(child, Xs, ys, C, eps, tol, max_iter, os.getpid()),
-                       daemon=True)
+    proc = ctx.Process(
+        target=_libsvm_child, args=(child, Xs, ys, C, eps, tol, max_iter, os.getpid()), daemon=True
+    )
     proc.start()
     child.close()
     done = False
@@ -155,10 +160,18 @@ def _libsvm_cancellable(Xs, ys, C, eps, tol, max_iter, cancel):
         parent.close()
 
 
-def fit_linear(X: np.ndarray, y: np.ndarray, *, solver: str = "svr-fast", constant: float | None = None,
-               C: float | None = None, epsilon: float | None = None,
-               ridge_alpha: float = DEFAULT_RIDGE_ALPHA, cancel: threading.Event | None = None,
-               svr_tol: float = 1e-5) -> tuple[np.ndarray, float, FitDiagnostics]:
+def fit_linear(
+    X: np.ndarray,
+    y: np.ndarray,
+    *,
+    solver: str = "svr-fast",
+    constant: float | None = None,
+    C: float | None = None,
+    epsilon: float | None = None,
+    ridge_alpha: float = DEFAULT_RIDGE_ALPHA,
+    cancel: threading.Event | None = None,
+    svr_tol: float = 1e-5,
+) -> tuple[np.ndarray, float, FitDiagnostics]:
     """Fit ``y = X w + b``; returns (w, constant coefficient or 0, diagnostics).
 
     ``constant``: the value of the constant regressor (u'^2 = 1 in prime) when the
@@ -167,14 +180,18 @@ def fit_linear(X: np.ndarray, y: np.ndarray, *, solver: str = "svr-fast", consta
     are checked where they enter (:class:`~auvtui.identify.IdentifyOptions`,
     :func:`~auvtui.svr.fit_linear_svr`), not here."""
     if solver not in SOLVERS:
-        raise InputError(f"unknown solver {solver!r}", field="identification.solver",
-                         allowed=", ".join(SOLVERS))
+        raise InputError(
+            f"unknown solver {solver!r}", field="identification.solver", allowed=", ".join(SOLVERS)
+        )
     X = np.asarray(X, dtype=float)
     y = np.asarray(y, dtype=float)
     n, d = X.shape
     if n < d + 2:
-        raise InputError(f"{n} samples for {d} coefficients", field="training",
-                         allowed="more samples than coefficients (longer or more maneuvers)")
+        raise InputError(
+            f"{n} samples for {d} coefficients",
+            field="training",
+            allowed="more samples than coefficients (longer or more maneuvers)",
+        )
     default_C, default_eps = DEFAULTS.get(solver, (1.0, 0.0))
     C = default_C if C is None else float(C)
     eps_rel = default_eps if epsilon is None else float(epsilon)
@@ -194,8 +211,11 @@ def fit_linear(X: np.ndarray, y: np.ndarray, *, solver: str = "svr-fast", consta
             sol, *_ = np.linalg.lstsq(A, ys, rcond=None)
         else:
             if not ridge_alpha > 0:
-                raise InputError(f"ridge_alpha must be positive, got {ridge_alpha!r}",
-                                 field="identification.ridge_alpha", allowed="> 0")
+                raise InputError(
+                    f"ridge_alpha must be positive, got {ridge_alpha!r}",
+                    field="identification.ridge_alpha",
+                    allowed="> 0",
+                )
             G = A.T @ A / n
             reg = ridge_alpha * np.eye(A.shape[1])
             if fit_b:
@@ -226,8 +246,10 @@ def fit_linear(X: np.ndarray, y: np.ndarray, *, solver: str = "svr-fast", consta
         if not converged or not (np.all(np.isfinite(ws)) and math.isfinite(bs)):
             # an explicit fallback, reported: the exact least-squares fit of the same problem
             fallback = "ols"
-            fallback_reason = (f"svr-fast did not converge in {res.iterations} iterations "
-                               f"(KKT violation {res.kkt_violation:.2g})")
+            fallback_reason = (
+                f"svr-fast did not converge in {res.iterations} iterations "
+                f"(KKT violation {res.kkt_violation:.2g})"
+            )
             A = np.column_stack([Xs, np.ones(n)]) if fit_b else Xs
             sol, *_ = np.linalg.lstsq(A, ys, rcond=None)
             ws, bs = (sol[:-1], sol[-1]) if fit_b else (sol, 0.0)
@@ -240,7 +262,18 @@ def fit_linear(X: np.ndarray, y: np.ndarray, *, solver: str = "svr-fast", consta
     resid = y - X @ w - b
     ss = float(np.sum((y - y.mean()) ** 2))
     r2 = 1.0 - float(resid @ resid) / ss if ss > 0 else 1.0
-    diag = FitDiagnostics(solver, n, float(b), float(np.sqrt(np.mean(resid ** 2))), r2, n_support,
-                          iterations, seconds, converged, fallback, fallback_reason)
+    diag = FitDiagnostics(
+        solver,
+        n,
+        float(b),
+        float(np.sqrt(np.mean(resid**2))),
+        r2,
+        n_support,
+        iterations,
+        seconds,
+        converged,
+        fallback,
+        fallback_reason,
+    )
     const_coef = b / constant if constant is not None else 0.0
     return w, float(const_coef), diag

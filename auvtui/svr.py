@@ -156,30 +156,40 @@ _INSIDE, _EDGE_UP, _EDGE_LO, _ABOVE, _BELOW = 0, 1, -1, 2, -2
 class LinearSVRResult:
     """Solution of the linear epsilon-SVR primal (see the module docstring)."""
 
-    coef: np.ndarray        # (d,)
+    coef: np.ndarray  # (d,)
     intercept: float
-    objective: float        # primal objective at (coef, intercept)
-    dual_coef: np.ndarray   # (n,) theta_i = alpha_i - beta_i in [-C, C]; coef == X.T @ dual_coef
-    n_support: int          # count of |theta_i| > 0
+    objective: float  # primal objective at (coef, intercept)
+    dual_coef: np.ndarray  # (n,) theta_i = alpha_i - beta_i in [-C, C]; coef == X.T @ dual_coef
+    n_support: int  # count of |theta_i| > 0
     iterations: int
     converged: bool
-    kkt_violation: float    # scale-free max KKT violation at the end (module docstring)
+    kkt_violation: float  # scale-free max KKT violation at the end (module docstring)
 
 
 # --------------------------------------------------------------------------- input checks
+
 
 def _as_matrix(X: Any) -> np.ndarray:
     try:
         A = np.asarray(X, dtype=float)
     except (TypeError, ValueError) as exc:
-        raise InputError(f"not a numeric array ({exc})", field="X",
-                         allowed="2-D array of finite numbers, shape (n_samples, n_features)") from None
+        raise InputError(
+            f"not a numeric array ({exc})",
+            field="X",
+            allowed="2-D array of finite numbers, shape (n_samples, n_features)",
+        ) from None
     if A.ndim != 2:
-        raise InputError(f"must be 2-D, got shape {A.shape}", field="X",
-                         allowed="2-D array of shape (n_samples, n_features)")
+        raise InputError(
+            f"must be 2-D, got shape {A.shape}",
+            field="X",
+            allowed="2-D array of shape (n_samples, n_features)",
+        )
     if A.shape[0] < 1 or A.shape[1] < 1:
-        raise InputError(f"needs at least one sample and one feature, got shape {A.shape}",
-                         field="X", allowed="shape (n_samples >= 1, n_features >= 1)")
+        raise InputError(
+            f"needs at least one sample and one feature, got shape {A.shape}",
+            field="X",
+            allowed="shape (n_samples >= 1, n_features >= 1)",
+        )
     if not np.all(np.isfinite(A)):
         raise InputError("contains NaN or infinite values", field="X", allowed="finite numbers")
     return A
@@ -189,16 +199,21 @@ def _as_target(y: Any, n: int) -> np.ndarray:
     try:
         v = np.asarray(y, dtype=float)
     except (TypeError, ValueError) as exc:
-        raise InputError(f"not a numeric array ({exc})", field="y",
-                         allowed="1-D array of finite numbers") from None
+        raise InputError(
+            f"not a numeric array ({exc})", field="y", allowed="1-D array of finite numbers"
+        ) from None
     if v.ndim == 2 and v.shape[1] == 1:
         v = v[:, 0]
     if v.ndim != 1:
-        raise InputError(f"must be 1-D, got shape {v.shape}", field="y",
-                         allowed="1-D array of length n_samples")
+        raise InputError(
+            f"must be 1-D, got shape {v.shape}", field="y", allowed="1-D array of length n_samples"
+        )
     if v.shape[0] != n:
-        raise InputError(f"has {v.shape[0]} values but X has {n} rows", field="y",
-                         allowed=f"length {n} (one value per row of X)")
+        raise InputError(
+            f"has {v.shape[0]} values but X has {n} rows",
+            field="y",
+            allowed=f"length {n} (one value per row of X)",
+        )
     if not np.all(np.isfinite(v)):
         raise InputError("contains NaN or infinite values", field="y", allowed="finite numbers")
     return np.ascontiguousarray(v)
@@ -214,14 +229,19 @@ def _validate(X, y, C, epsilon):
 
 # --------------------------------------------------------------------------- public helpers
 
-def svr_objective(X: ArrayLike, y: ArrayLike, coef: ArrayLike, intercept: float, C: float,
-                  epsilon: float) -> float:
+
+def svr_objective(
+    X: ArrayLike, y: ArrayLike, coef: ArrayLike, intercept: float, C: float, epsilon: float
+) -> float:
     """Primal objective ``0.5 ||w||^2 + C sum max(0, |y - X w - b| - eps)``."""
     Xa, ya, Cf, ef = _validate(X, y, C, epsilon)
     w = np.asarray(coef, dtype=float).reshape(-1)
     if w.shape[0] != Xa.shape[1]:
-        raise InputError(f"has {w.shape[0]} values but X has {Xa.shape[1]} columns",
-                         field="coef", allowed=f"length {Xa.shape[1]}")
+        raise InputError(
+            f"has {w.shape[0]} values but X has {Xa.shape[1]} columns",
+            field="coef",
+            allowed=f"length {Xa.shape[1]}",
+        )
     b = float(intercept)
     r = ya - Xa @ w - b
     return float(0.5 * (w @ w) + Cf * np.maximum(np.abs(r) - ef, 0.0).sum())
@@ -262,6 +282,7 @@ def _residual_scale(y: np.ndarray, eps: float) -> float:
 # --------------------------------------------------------------------------- small dense algebra
 # Direct LAPACK calls: the systems here are at most (d+1) x (d+1) and the
 # overhead of the numpy.linalg wrappers dominated their cost.
+
 
 def _spd_solve(H: np.ndarray, g: np.ndarray) -> np.ndarray:
     """Solve H x = g for symmetric positive (semi)definite H; least squares if singular."""
@@ -326,8 +347,21 @@ class _Budget:
 
 
 class _Solver:
-    def __init__(self, X, y, C, eps, fit_intercept, tol, budget: _Budget, *,
-                 s_r=None, g_off=None, s_off=0.0, child=False):
+    def __init__(
+        self,
+        X,
+        y,
+        C,
+        eps,
+        fit_intercept,
+        tol,
+        budget: _Budget,
+        *,
+        s_r=None,
+        g_off=None,
+        s_off=0.0,
+        child=False,
+    ):
         # Column-major: fast (blocked) matrix-vector products; row gathers are as fast.
         self.Xf = np.asfortranarray(X)
         self.X = self.Xf
@@ -392,30 +426,31 @@ class _Solver:
         n = a.shape[0]
         if n <= _BLAS_SERIAL:
             return float(a @ b)
-        return float(sum(float(a[s:s + _BLAS_SERIAL] @ b[s:s + _BLAS_SERIAL])
-                         for s in range(0, n, _BLAS_SERIAL)))
+        return float(
+            sum(float(a[s : s + _BLAS_SERIAL] @ b[s : s + _BLAS_SERIAL]) for s in range(0, n, _BLAS_SERIAL))
+        )
 
     @staticmethod
     def _gram(A, Aw, out):
         """out = Aw.T @ A, in row blocks."""
         m, d = A.shape
-        rows = max(1, 65536 // max(d * d, 1))   # small blocks: single-threaded gemm
+        rows = max(1, 65536 // max(d * d, 1))  # small blocks: single-threaded gemm
         if m <= rows:
             np.matmul(Aw.T, A, out=out)
             return out
         out[...] = 0.0
         for s in range(0, m, rows):
-            out += Aw[s:s + rows].T @ A[s:s + rows]
+            out += Aw[s : s + rows].T @ A[s : s + rows]
         return out
 
     def _wgram(self, wt, out):
         """out = X.T @ diag(wt) @ X, in row blocks."""
         Xf, n = self.Xf, self.n
-        rows = max(1, 200_000 // max(self.d * self.d, 1))   # small gemms, few calls
+        rows = max(1, 200_000 // max(self.d * self.d, 1))  # small gemms, few calls
         out[...] = 0.0
         for s in range(0, n, rows):
-            Xb = Xf[s:s + rows]
-            out += (Xb * wt[s:s + rows, None]).T @ Xb
+            Xb = Xf[s : s + rows]
+            out += (Xb * wt[s : s + rows, None]).T @ Xb
         return out
 
     def _residual(self, w, b, out=None):
@@ -434,12 +469,12 @@ class _Solver:
         k = self.C / mu
         C = self.C
         th, qu, ql = self._th, self._qu, self._ql
-        if a >= 0.0:        # the two quadratic bands do not overlap
+        if a >= 0.0:  # the two quadratic bands do not overlap
             np.abs(r, out=qu)
             np.subtract(qu, a, out=qu)
             np.multiply(qu, k, out=qu)
             np.maximum(qu, 0.0, out=qu)
-            np.minimum(qu, C, out=qu)          # |theta|
+            np.minimum(qu, C, out=qu)  # |theta|
             np.copysign(qu, r, out=th)
         else:
             np.subtract(r, a, out=qu)
@@ -526,7 +561,7 @@ class _Solver:
                 # No sample in the band: the objective is linear in b locally; damp the b step.
                 H[d, d] = hbb if hbb > 0 else cmu
                 if abs(grad[d]) <= gtol_b and np.abs(gw).max() <= gtol_w:
-                    break       # stationary to rounding level
+                    break  # stationary to rounding level
             elif np.abs(gw).max() <= gtol_w:
                 break
             step = _spd_solve(H, grad)
@@ -570,7 +605,7 @@ class _Solver:
                     if ft > 0:
                         hi, fhi = t, ft
                         if side == 1:
-                            flo *= 0.5          # Illinois modification
+                            flo *= 0.5  # Illinois modification
                         side = 1
                     else:
                         lo, flo = t, ft
@@ -628,7 +663,7 @@ class _Solver:
         Vr = Vt[:rank].T
         z = Vr @ ((U.T @ t) / sr) if rank else np.zeros(p)
         rho = t - A @ z
-        rho -= U @ (U.T @ rho)          # the exact LS residual is orthogonal to range(A)
+        rho -= U @ (U.T @ rho)  # the exact LS residual is orthogonal to range(A)
         G = np.empty(p)
         G[:d] = g
         Ediag = D * D
@@ -639,7 +674,7 @@ class _Solver:
         if rank < p:
             N = Vt[rank:].T
             M = N.T @ (Ediag[:, None] * N)
-            for _ in range(2):      # one step of iterative refinement
+            for _ in range(2):  # one step of iterative refinement
                 z = z + N @ _spd_solve(M, N.T @ (G - Ediag * z))
         e = Ediag * z - G - A.T @ theta0
         theta_star = theta0 + U @ ((Vr.T @ e) / sr) if rank else theta0.copy()
@@ -660,9 +695,9 @@ class _Solver:
         theta[cls == _BELOW] = -C
         S = np.flatnonzero(np.abs(cls) == 1)
         cS = cls[S]
-        thS = np.clip(theta[S], *self._bounds(cS))      # a feasible start
-        theta[S] = 0.0                      # theta now holds the fixed part
-        g = self._rmv(theta) + self.g_off   # maintained incrementally below
+        thS = np.clip(theta[S], *self._bounds(cS))  # a feasible start
+        theta[S] = 0.0  # theta now holds the fixed part
+        g = self._rmv(theta) + self.g_off  # maintained incrementally below
         c0 = -(float(theta.sum()) + self.s_off)
         tol_th = self.tol_theta
         snap_th = 64 * _MACH * C
@@ -688,7 +723,7 @@ class _Solver:
                 return None
             if S.size == 0:
                 if self.child and self.icpt:
-                    return None     # the parent, which sees every sample, finds b
+                    return None  # the parent, which sees every sample, finds b
                 w = g.copy()
                 if self.icpt:
                     self._residual(w, 0.0, out=r)
@@ -726,8 +761,9 @@ class _Solver:
                     hit_hi = pos[block]
                     lo_b, hi_b = lo[block], hi[block]
                     th_out = np.where(hit_hi, hi_b, lo_b)
-                    cls_out = np.where(hit_hi, np.where(hi_b >= C, _ABOVE, _INSIDE),
-                                       np.where(lo_b <= -C, _BELOW, _INSIDE)).astype(np.int8)
+                    cls_out = np.where(
+                        hit_hi, np.where(hi_b >= C, _ABOVE, _INSIDE), np.where(lo_b <= -C, _BELOW, _INSIDE)
+                    ).astype(np.int8)
                     out = S[block]
                     cls[out] = cls_out
                     theta[out] = th_out
@@ -766,9 +802,11 @@ class _Solver:
                 rel = np.sort(rel[np.argpartition(-over[rel], k - 1)[:k]])
             th_rel = theta[rel]
             cr = cls[rel]
-            new_c = np.where(cr == _ABOVE, _EDGE_UP,
-                             np.where(cr == _BELOW, _EDGE_LO,
-                                      np.where(r[rel] > 0, _EDGE_UP, _EDGE_LO))).astype(np.int8)
+            new_c = np.where(
+                cr == _ABOVE,
+                _EDGE_UP,
+                np.where(cr == _BELOW, _EDGE_LO, np.where(r[rel] > 0, _EDGE_UP, _EDGE_LO)),
+            ).astype(np.int8)
             cls[rel] = new_c
             theta[rel] = 0.0
             r_lo[rel] = -np.inf
@@ -829,9 +867,14 @@ class _Solver:
         np.maximum(r, 0.0, out=r)
         obj = float(0.5 * (w @ w) + C * r.sum())
         return LinearSVRResult(
-            coef=w, intercept=float(b), objective=obj, dual_coef=theta,
-            n_support=int(np.count_nonzero(theta)), iterations=self.budget.iterations,
-            converged=bool(converged), kkt_violation=float(viol),
+            coef=w,
+            intercept=float(b),
+            objective=obj,
+            dual_coef=theta,
+            n_support=int(np.count_nonzero(theta)),
+            iterations=self.budget.iterations,
+            converged=bool(converged),
+            kkt_violation=float(viol),
         )
 
     def _least_squares(self) -> np.ndarray:
@@ -889,15 +932,16 @@ class _Solver:
         n, p, eps = self.n, self.p, self.eps
         mu_min = 1e-13 * self.s_r
         m_prev = n
-        gate = 2 * p + 2            # polish once the band is this small
-        target = p + 2              # the next mu aims at about this many band samples
+        gate = 2 * p + 2  # polish once the band is this small
+        target = p + 2  # the next mu aims at about this many band samples
         stuck_tries = 0
         dist = np.empty(n)
         while True:
             self.budget.fraction = min(stage / (self.n_stages + 1), 0.95)
             w, b, r, theta_s, above, below, B = self._newton_stage(
-                w, b, r, mu, 30, hint=B if B is not None and stage > 0 else None)
-            self._residual(w, b, out=r)      # refresh (the stage updates r incrementally)
+                w, b, r, mu, 30, hint=B if B is not None and stage > 0 else None
+            )
+            self._residual(w, b, out=r)  # refresh (the stage updates r incrementally)
             m = B.size
             last = mu <= mu_min or self.budget.exhausted
             # Band not shrinking with mu: many samples sit exactly on the edges
@@ -908,15 +952,16 @@ class _Solver:
                 cls[above] = _ABOVE
                 cls[below] = _BELOW
                 tB = theta_s[B]
-                cls[B] = np.where(tB > 0, _EDGE_UP, np.where(
-                    tB < 0, _EDGE_LO, np.where(r[B] >= 0, _EDGE_UP, _EDGE_LO)))
+                cls[B] = np.where(
+                    tB > 0, _EDGE_UP, np.where(tB < 0, _EDGE_LO, np.where(r[B] >= 0, _EDGE_UP, _EDGE_LO))
+                )
                 if last:
                     budget = self.budget.max_iter
                 elif stuck:
                     stuck_tries += 1
                     budget = 2
                 else:
-                    budget = self.budget.max_iter   # monotone: let it finish
+                    budget = self.budget.max_iter  # monotone: let it finish
                 out = self._active_set(cls, theta_s, budget)
                 if out is not None:
                     return "exact", out
@@ -947,9 +992,19 @@ class _Solver:
         A = np.flatnonzero(keep)
         theta_f = np.where(np.abs(r) > eps, np.copysign(C, r), 0.0)
         theta_f[A] = 0.0
-        child = _Solver(self.X[A], self.y[A], C, eps, self.icpt, self.tol, self.budget,
-                        s_r=self.s_r, g_off=self.g_off + self._rmv(theta_f),
-                        s_off=self.s_off + float(theta_f.sum()), child=True)
+        child = _Solver(
+            self.X[A],
+            self.y[A],
+            C,
+            eps,
+            self.icpt,
+            self.tol,
+            self.budget,
+            s_r=self.s_r,
+            g_off=self.g_off + self._rmv(theta_f),
+            s_off=self.s_off + float(theta_f.sum()),
+            child=True,
+        )
         child.n_stages = self.n_stages
         kind, (w, b, theta_a) = child._stage_loop(w, b, r[A], mu, stage, np.searchsorted(A, B))
         if kind != "exact":
@@ -964,10 +1019,18 @@ class _Solver:
         return self._active_set(cls, theta, self.budget.max_iter)
 
 
-def fit_linear_svr(X: ArrayLike, y: ArrayLike, *, C: float = 1.0, epsilon: float = 0.1,
-                   fit_intercept: bool = True, tol: float = 1e-10, max_iter: int = 200,
-                   cancel: threading.Event | None = None,
-                   progress: ProgressCallback | None = None) -> LinearSVRResult:
+def fit_linear_svr(
+    X: ArrayLike,
+    y: ArrayLike,
+    *,
+    C: float = 1.0,
+    epsilon: float = 0.1,
+    fit_intercept: bool = True,
+    tol: float = 1e-10,
+    max_iter: int = 200,
+    cancel: threading.Event | None = None,
+    progress: ProgressCallback | None = None,
+) -> LinearSVRResult:
     """Solve the linear epsilon-SVR primal exactly (see the module docstring).
 
     Parameters
@@ -997,18 +1060,23 @@ def fit_linear_svr(X: ArrayLike, y: ArrayLike, *, C: float = 1.0, epsilon: float
     InputError for bad arguments, Cancelled when ``cancel`` is set.
     """
     Xa, ya, Cf, ef = _validate(X, y, C, epsilon)
-    if isinstance(tol, bool) or not isinstance(tol, numbers.Real) or not (math.isfinite(tol) and float(tol) > 0):
+    if (
+        isinstance(tol, bool)
+        or not isinstance(tol, numbers.Real)
+        or not (math.isfinite(tol) and float(tol) > 0)
+    ):
         raise InputError(f"got {tol!r}", field="tol", allowed="finite number > 0")
     if not isinstance(fit_intercept, (bool, np.bool_)):
-        raise InputError(f"must be True or False, got {fit_intercept!r}", field="fit_intercept",
-                         allowed="True or False")
+        raise InputError(
+            f"must be True or False, got {fit_intercept!r}", field="fit_intercept", allowed="True or False"
+        )
     if isinstance(max_iter, bool) or not isinstance(max_iter, numbers.Integral) or max_iter < 1:
         raise InputError(f"got {max_iter!r}", field="max_iter", allowed="integer >= 1")
     if cancel is not None and not callable(getattr(cancel, "is_set", None)):
-        raise InputError("has no is_set() method", field="cancel",
-                         allowed="None or a threading.Event-like object")
+        raise InputError(
+            "has no is_set() method", field="cancel", allowed="None or a threading.Event-like object"
+        )
     if progress is not None and not callable(progress):
-        raise InputError("is not callable", field="progress",
-                         allowed="None or a callable progress(event)")
+        raise InputError("is not callable", field="progress", allowed="None or a callable progress(event)")
     solver = _Solver(Xa, ya, Cf, ef, fit_intercept, float(tol), _Budget(int(max_iter), cancel, progress))
     return solver.run()

@@ -63,7 +63,7 @@ def autocovariance(e: np.ndarray, max_lag: int) -> np.ndarray:
     """Biased autocovariance (1/m) sum e_k e_{k+tau}, tau = 0..max_lag."""
     m = len(e)
     max_lag = min(max_lag, m - 1)
-    full = _convolve_full(e, e[::-1])[m - 1:m + max_lag]
+    full = _convolve_full(e, e[::-1])[m - 1 : m + max_lag]
     return full / m
 
 
@@ -78,7 +78,7 @@ def correlation_length(blocks: Sequence[np.ndarray], cap: int) -> int:
         if len(e) < 4:
             continue
         a = autocovariance(np.asarray(e, float), cap)
-        acc[:len(a)] += a * len(e)
+        acc[: len(a)] += a * len(e)
         count += len(e)
     if count == 0 or acc[0] <= 0:
         return 2
@@ -88,8 +88,12 @@ def correlation_length(blocks: Sequence[np.ndarray], cap: int) -> int:
     return int(min(cap, max(2, 10 * first)))
 
 
-def sandwich(blocks: Sequence[tuple[np.ndarray, np.ndarray]], max_lag: int | None = None,
-             lag_cap: int = 400, dof_correction: bool = True) -> Uncertainty:
+def sandwich(
+    blocks: Sequence[tuple[np.ndarray, np.ndarray]],
+    max_lag: int | None = None,
+    lag_cap: int = 400,
+    dof_correction: bool = True,
+) -> Uncertainty:
     """Covariance of least-squares parameters from per-block (residuals (m,), Jacobian
     rows (m, p)) of the weighted problem. Blocks are independent of each other
     (different channels / windows / records); inside a block the residual
@@ -124,7 +128,7 @@ def sandwich(blocks: Sequence[tuple[np.ndarray, np.ndarray]], max_lag: int | Non
         k = r * taper
         kernel = np.concatenate([k[:0:-1], k])  # lags -L..L
         # the "same" part of the full convolution: lags -L..L centred on each sample
-        RG = _convolve_full(G, kernel[:, None])[L:L + m] if m > 1 else G * k[0]
+        RG = _convolve_full(G, kernel[:, None])[L : L + m] if m > 1 else G * k[0]
         B += G.T @ RG
     Ainv = _pinv_sym(A)
     cov = Ainv @ B @ Ainv

@@ -37,8 +37,17 @@ def ittc_figures(result: SimResult) -> dict:
     if isinstance(m, Zigzag):
         return zigzag_figures(result.t, result["psi"], result["cmd_rudder"], m.switch).as_dict()
     if isinstance(m, TurningCircle):
-        return turning_figures(result.t, result["x"], result["y"], result["psi"], result["r"],
-                               result["v"], result.speed, result["cmd_rudder"], result.L).as_dict()
+        return turning_figures(
+            result.t,
+            result["x"],
+            result["y"],
+            result["psi"],
+            result["r"],
+            result["v"],
+            result.speed,
+            result["cmd_rudder"],
+            result.L,
+        ).as_dict()
     return {}
 
 
@@ -69,10 +78,15 @@ class ValidationResult:
     prior_error: str | None = None
 
 
-def compare_models(reference_vehicle: Vehicle, identified_vehicle: Vehicle,
-                   maneuvers: Sequence[Maneuver], speed: float, dt: float,
-                   progress: ProgressCallback | None = None,
-                   cancel: threading.Event | None = None) -> list[ValidationResult]:
+def compare_models(
+    reference_vehicle: Vehicle,
+    identified_vehicle: Vehicle,
+    maneuvers: Sequence[Maneuver],
+    speed: float,
+    dt: float,
+    progress: ProgressCallback | None = None,
+    cancel: threading.Event | None = None,
+) -> list[ValidationResult]:
     """Simulate every maneuver with both models and compare them.
 
     Both models follow the command program built for the reference vehicle: the
@@ -81,20 +95,27 @@ def compare_models(reference_vehicle: Vehicle, identified_vehicle: Vehicle,
     turns the wrong way and shows it, instead of being handed the mirrored
     rudder its own sign would ask for."""
     programs = [m.program(reference_vehicle) for m in maneuvers]
-    runs = [(reference_vehicle, m, speed, p) for m, p in zip(maneuvers, programs)] + \
-           [(identified_vehicle, m, speed, p) for m, p in zip(maneuvers, programs)]
+    runs = [(reference_vehicle, m, speed, p) for m, p in zip(maneuvers, programs)] + [
+        (identified_vehicle, m, speed, p) for m, p in zip(maneuvers, programs)
+    ]
     sims = simulate_many(runs, dt=dt, progress=progress, cancel=cancel, errors="return")
-    ref_runs, id_runs = sims[:len(maneuvers)], sims[len(maneuvers):]
+    ref_runs, id_runs = sims[: len(maneuvers)], sims[len(maneuvers) :]
     out = []
     for m, ref, ident in zip(maneuvers, ref_runs, id_runs):
         if isinstance(ref, SimulationError):
             raise ref  # the reference model itself cannot do this maneuver
         if isinstance(ident, SimulationError):
-            out.append(ValidationResult(m.label(), ref, None, ittc_reference=ittc_figures(ref),
-                                        error=f"identified model: {ident}"))
+            out.append(
+                ValidationResult(
+                    m.label(), ref, None, ittc_reference=ittc_figures(ref), error=f"identified model: {ident}"
+                )
+            )
             continue
-        out.append(ValidationResult(m.label(), ref, ident, fit_table(ref, ident), ittc_figures(ref),
-                                    ittc_figures(ident)))
+        out.append(
+            ValidationResult(
+                m.label(), ref, ident, fit_table(ref, ident), ittc_figures(ref), ittc_figures(ident)
+            )
+        )
     return out
 
 
@@ -132,8 +153,12 @@ def log_fit_table(measured: Record, model: Record) -> dict[str, float]:
     for name in FIT_SIGNALS:
         if measured.has(name) and np.all(np.isfinite(measured[name])):
             out[name] = fit_percent(measured[name], model[name])
-    if measured.has("x") and measured.has("y") and np.all(np.isfinite(measured["x"])) \
-            and np.all(np.isfinite(measured["y"])):
+    if (
+        measured.has("x")
+        and measured.has("y")
+        and np.all(np.isfinite(measured["x"]))
+        and np.all(np.isfinite(measured["y"]))
+    ):
         out["track"] = track_fit_percent(measured["x"], measured["y"], model["x"], model["y"])
     return out
 
@@ -148,8 +173,7 @@ def validate_log(prior: Vehicle, identified: Vehicle, record: Record) -> Validat
     runs = {}
     for key, vehicle in (("identified", identified), ("prior", prior)):
         runs[key] = replay(vehicle, record, x0, label=f"{record.label} ({key})", errors="return")
-    out = ValidationResult(record.label, record, runs["identified"], measured=True,
-                           prior=runs["prior"])
+    out = ValidationResult(record.label, record, runs["identified"], measured=True, prior=runs["prior"])
     for key in ("identified", "prior"):
         status = runs[key].meta.get("status")
         if status is not None and not status.ok:

@@ -61,6 +61,7 @@ def parse_number(text: str) -> float:
 
 # ---- run history -----------------------------------------------------------------------
 
+
 @dataclass
 class RunRecord:
     """One finished identification run: what ran, when, what came out.
@@ -89,8 +90,11 @@ class RunRecord:
         return self.timestamp[11:19] if len(self.timestamp) >= 19 else self.timestamp
 
     def worst_error(self) -> tuple[float, str] | None:
-        errors = [(c["error_pct"], name) for name, c in self.coefficients.items()
-                  if c.get("identifiable") and c.get("error_pct") is not None]
+        errors = [
+            (c["error_pct"], name)
+            for name, c in self.coefficients.items()
+            if c.get("identifiable") and c.get("error_pct") is not None
+        ]
         return max(errors) if errors else None
 
     def mean_fit(self, signal: str = "psi") -> float | None:
@@ -98,26 +102,39 @@ class RunRecord:
         return sum(values) / len(values) if values else None
 
     @classmethod
-    def from_result(cls, number: int, session: Session, result: Any,
-                    seconds: float = 0.0) -> RunRecord:
+    def from_result(cls, number: int, session: Session, result: Any, seconds: float = 0.0) -> RunRecord:
         ident = result.identification
         opts = ident.options
-        settings = {"solver": opts.solver, "derivatives": opts.derivatives, "C": opts.C,
-                    "epsilon": opts.epsilon, "dofs": list(opts.dofs),
-                    "terms": None if opts.terms is None else list(opts.terms),
-                    "vehicle": session.vehicle, "speed_m_s": round(session.speed, 6),
-                    "dt": session.dt, "noise": dict(session.noise),
-                    "training": [m.label() for m in session.training],
-                    "validation": [m.label() for m in session.validation]}
+        settings = {
+            "solver": opts.solver,
+            "derivatives": opts.derivatives,
+            "C": opts.C,
+            "epsilon": opts.epsilon,
+            "dofs": list(opts.dofs),
+            "terms": None if opts.terms is None else list(opts.terms),
+            "vehicle": session.vehicle,
+            "speed_m_s": round(session.speed, 6),
+            "dt": session.dt,
+            "noise": dict(session.noise),
+            "training": [m.label() for m in session.training],
+            "validation": [m.label() for m in session.validation],
+        }
         coefs: dict[str, dict[str, Any]] = {}
         for name, c in ident.coefficients.items():
-            coefs[name] = {"reference": _finite(c.reference), "identified": _finite(c.identified),
-                           "error_pct": _finite(c.error_pct), "identifiable": bool(c.identifiable)}
+            coefs[name] = {
+                "reference": _finite(c.reference),
+                "identified": _finite(c.identified),
+                "error_pct": _finite(c.error_pct),
+                "identifiable": bool(c.identifiable),
+            }
             for extra in ("stderr", "ci95"):
                 value = getattr(c, extra, None)
                 if value is not None:
-                    coefs[name][extra] = (_finite(value) if not isinstance(value, (tuple, list))
-                                          else [_finite(v) for v in value])
+                    coefs[name][extra] = (
+                        _finite(value)
+                        if not isinstance(value, (tuple, list))
+                        else [_finite(v) for v in value]
+                    )
         fits: dict[str, dict[str, Any]] = {}
         ittc: dict[str, dict[str, Any]] = {}
         for v in result.validation:
@@ -125,27 +142,42 @@ class RunRecord:
                 fits[v.maneuver] = {"error": v.error or "identified model failed"}
             else:
                 fits[v.maneuver] = {k: _finite(x) for k, x in v.fit_pct.items()}
-            ittc[v.maneuver] = {"reference": _plain_figures(v.ittc_reference),
-                                "identified": _plain_figures(v.ittc_identified)}
+            ittc[v.maneuver] = {
+                "reference": _plain_figures(v.ittc_reference),
+                "identified": _plain_figures(v.ittc_identified),
+            }
         stamp = datetime.now(UTC).strftime("%Y-%m-%dT%H:%M:%SZ")
         return cls(number, stamp, settings, coefs, fits, ittc, round(seconds, 3), result)
 
     def to_dict(self) -> dict[str, Any]:
-        return {"number": self.number, "timestamp": self.timestamp, "seconds": self.seconds,
-                "settings": self.settings, "coefficients": self.coefficients, "fits": self.fits,
-                "ittc": self.ittc}
+        return {
+            "number": self.number,
+            "timestamp": self.timestamp,
+            "seconds": self.seconds,
+            "settings": self.settings,
+            "coefficients": self.coefficients,
+            "fits": self.fits,
+            "ittc": self.ittc,
+        }
 
     @classmethod
     def from_dict(cls, data: Mapping[str, Any], where: str) -> RunRecord:
         try:
-            return cls(int(data["number"]), str(data["timestamp"]), dict(data["settings"]),
-                       {str(k): dict(v) for k, v in data["coefficients"].items()},
-                       {str(k): dict(v) for k, v in data["fits"].items()},
-                       {str(k): dict(v) for k, v in (data.get("ittc") or {}).items()},
-                       float(data.get("seconds", 0.0)))
+            return cls(
+                int(data["number"]),
+                str(data["timestamp"]),
+                dict(data["settings"]),
+                {str(k): dict(v) for k, v in data["coefficients"].items()},
+                {str(k): dict(v) for k, v in data["fits"].items()},
+                {str(k): dict(v) for k, v in (data.get("ittc") or {}).items()},
+                float(data.get("seconds", 0.0)),
+            )
         except (KeyError, TypeError, ValueError, AttributeError) as exc:
-            raise InputError(f"not a run record ({type(exc).__name__}: {exc})", field=where,
-                             allowed="a run written by auvtui") from None
+            raise InputError(
+                f"not a run record ({type(exc).__name__}: {exc})",
+                field=where,
+                allowed="a run written by auvtui",
+            ) from None
 
 
 def _plain_figures(figures: Mapping[str, Any]) -> dict[str, Any]:
@@ -174,9 +206,9 @@ class CompareRow:
         return self.b - self.a
 
 
-def compare_runs(a: RunRecord, b: RunRecord) -> tuple[list[CompareRow], list[tuple[str, str,
-                                                                                 float | None,
-                                                                                 float | None]]]:
+def compare_runs(
+    a: RunRecord, b: RunRecord
+) -> tuple[list[CompareRow], list[tuple[str, str, float | None, float | None]]]:
     """Coefficient rows (reference, run a, run b; difference b - a) and fit rows
     (maneuver, signal, fit a, fit b) of two runs."""
     names = list(a.coefficients) + [n for n in b.coefficients if n not in a.coefficients]
@@ -196,6 +228,7 @@ def compare_runs(a: RunRecord, b: RunRecord) -> tuple[list[CompareRow], list[tup
 
 # ---- files next to the session ---------------------------------------------------------
 
+
 def runs_path(session_path: Path) -> Path:
     """``mine.yaml`` -> ``mine.runs.yaml`` (same folder)."""
     return session_path.with_name(session_path.stem + RUNS_SUFFIX)
@@ -203,8 +236,11 @@ def runs_path(session_path: Path) -> Path:
 
 def state_dir() -> Path:
     """Where a session without a file keeps its recovery file."""
-    base = os.environ.get("AUVTUI_STATE_DIR") or os.environ.get("XDG_STATE_HOME") \
+    base = (
+        os.environ.get("AUVTUI_STATE_DIR")
+        or os.environ.get("XDG_STATE_HOME")
         or str(Path.home() / ".local" / "state")
+    )
     return Path(base) / "auvtui" if not os.environ.get("AUVTUI_STATE_DIR") else Path(base)
 
 
@@ -222,6 +258,7 @@ def _is_example(path: Path | None) -> bool:
         return False
     try:
         from .files import example_path
+
         return any(Path(example_path(n)).resolve() == path.resolve() for n in list_examples())
     except (InputError, OSError):
         return False
@@ -235,8 +272,12 @@ def read_runs(path: Path) -> list[RunRecord]:
 
     data, _ = read_yaml(path, "run history")
     if not isinstance(data, Mapping) or not isinstance(data.get("runs"), list):
-        raise InputError("not a run history", source=str(path), field="runs",
-                         allowed="a file written by auvtui (version: 1, runs: [...])")
+        raise InputError(
+            "not a run history",
+            source=str(path),
+            field="runs",
+            allowed="a file written by auvtui (version: 1, runs: [...])",
+        )
     out = []
     for k, item in enumerate(data["runs"]):
         if not isinstance(item, Mapping):
@@ -251,12 +292,14 @@ def read_runs(path: Path) -> list[RunRecord]:
 def write_runs(path: Path, runs: list[RunRecord]) -> None:
     from .fileio import atomic_write_text
 
-    body = yamlfile.dump({"version": HISTORY_VERSION, "runs": [r.to_dict() for r in runs]},
-                          sort_keys=False, width=100)
+    body = yamlfile.dump(
+        {"version": HISTORY_VERSION, "runs": [r.to_dict() for r in runs]}, sort_keys=False, width=100
+    )
     atomic_write_text(path, "# auvtui run history of the session next to this file\n" + body)
 
 
 # ---- the workspace ------------------------------------------------------------------------
+
 
 class Workspace:
     """The session being edited and everything the TUI shows about it."""
@@ -462,8 +505,9 @@ class Workspace:
             return str(exc)
         return self.try_replace(identification=new)
 
-    def set_identification_number(self, name: str, text: str, *, blank_default: bool = True,
-                                  integer: bool = False) -> str | None:
+    def set_identification_number(
+        self, name: str, text: str, *, blank_default: bool = True, integer: bool = False
+    ) -> str | None:
         """C, epsilon (blank: the default), thresholds as typed."""
         if text.strip() == "" and blank_default:
             value: Any = None
@@ -514,8 +558,7 @@ class Workspace:
     def delete_maneuver(self, group: str, index: int) -> str | None:
         items = list(getattr(self.session, group))
         if group == "training" and len(items) == 1:
-            return ("a session needs at least one training maneuver: add another before deleting "
-                    "this one")
+            return "a session needs at least one training maneuver: add another before deleting this one"
         del items[index]
         return self.try_replace(**{group: tuple(items)})
 
@@ -657,14 +700,19 @@ class Workspace:
         if not self.modified:
             remove_quietly(target)
             return None
-        data = {"recovery_of": str(self.path) if self.path is not None else None,
-                "written": datetime.now(UTC).strftime("%Y-%m-%dT%H:%M:%SZ"),
-                "session": self.session.to_dict()}
+        data = {
+            "recovery_of": str(self.path) if self.path is not None else None,
+            "written": datetime.now(UTC).strftime("%Y-%m-%dT%H:%M:%SZ"),
+            "session": self.session.to_dict(),
+        }
         try:
             if target.parent == state_dir():
                 target.parent.mkdir(parents=True, exist_ok=True)
-            atomic_write_text(target, "# auvtui recovery file: unsaved edits (removed on a clean "
-                              "quit)\n" + yamlfile.dump(data, sort_keys=False, width=100))
+            atomic_write_text(
+                target,
+                "# auvtui recovery file: unsaved edits (removed on a clean "
+                "quit)\n" + yamlfile.dump(data, sort_keys=False, width=100),
+            )
         except OSError as exc:
             return f"{target}: cannot write the recovery file: {exc.strerror or exc}"
         return None
@@ -686,8 +734,9 @@ class Workspace:
         target = self.recovery_file()
         try:
             data = yaml.safe_load(target.read_text(encoding="utf-8"))
-            session = session_from_dict(data["session"], base_dir=self.session.base_dir,
-                                        source=self.session.source)
+            session = session_from_dict(
+                data["session"], base_dir=self.session.base_dir, source=self.session.source
+            )
             session.check_maneuvers(load_session_vehicle(session))
         except InputError as exc:
             return f"{target}: {exc}"
@@ -700,8 +749,9 @@ class Workspace:
         remove_quietly(self.recovery_file())
 
     # ---- export ----------------------------------------------------------------------------
-    def export(self, folder: str | Path, *, force: bool = False,
-               report: Callable[[Any], str] | None = None) -> tuple[list[Path], str | None]:
+    def export(
+        self, folder: str | Path, *, force: bool = False, report: Callable[[Any], str] | None = None
+    ) -> tuple[list[Path], str | None]:
         """Write the latest result's files to ``folder`` through the same writer as
         ``--batch --out`` (its checks, lock, temporary folder and manifest):
         (files written, error text or None). ``force`` replaces the files of an

@@ -20,13 +20,15 @@ import yaml
 
 from .errors import InputError
 
-MAX_FILE_BYTES = 4 * 1024 * 1024   # sessions and vehicle files are a few kB
-MAX_DEPTH = 64                     # nesting of mappings and lists
-MAX_NODES = 200_000                # nodes of the document with every alias expanded
-SHOWN = 60                         # characters of a value an error message echoes
+MAX_FILE_BYTES = 4 * 1024 * 1024  # sessions and vehicle files are a few kB
+MAX_DEPTH = 64  # nesting of mappings and lists
+MAX_NODES = 200_000  # nodes of the document with every alias expanded
+SHOWN = 60  # characters of a value an error message echoes
 
-_LIMITS = (f"a YAML file under {MAX_FILE_BYTES // (1024 * 1024)} MiB, nested at most {MAX_DEPTH} deep, "
-           f"at most {MAX_NODES} values with aliases expanded")
+_LIMITS = (
+    f"a YAML file under {MAX_FILE_BYTES // (1024 * 1024)} MiB, nested at most {MAX_DEPTH} deep, "
+    f"at most {MAX_NODES} values with aliases expanded"
+)
 
 
 class Loader(yaml.SafeLoader):
@@ -40,8 +42,9 @@ class Loader(yaml.SafeLoader):
         try:
             if self._depth > MAX_DEPTH:
                 mark = self.peek_event().start_mark
-                raise InputError(f"nested more than {MAX_DEPTH} levels deep", line=mark.line + 1,
-                                 allowed=_LIMITS)
+                raise InputError(
+                    f"nested more than {MAX_DEPTH} levels deep", line=mark.line + 1, allowed=_LIMITS
+                )
             return super().compose_node(parent, index)
         finally:
             self._depth -= 1
@@ -98,8 +101,11 @@ def expanded_size(root: yaml.Node, limit: int = MAX_NODES) -> int:
         if key in sizes:
             return sizes[key]
         if key in active:
-            raise InputError("an alias refers to the mapping or list that contains it",
-                             line=node.start_mark.line + 1, allowed="aliases of finished nodes only")
+            raise InputError(
+                "an alias refers to the mapping or list that contains it",
+                line=node.start_mark.line + 1,
+                allowed="aliases of finished nodes only",
+            )
         active.add(key)
         total = 1
         if isinstance(node, yaml.MappingNode):
@@ -114,8 +120,11 @@ def expanded_size(root: yaml.Node, limit: int = MAX_NODES) -> int:
                     break
         active.discard(key)
         if total > limit:
-            raise InputError(f"with its aliases expanded the file holds more than {limit} values",
-                             line=node.start_mark.line + 1, allowed=_LIMITS)
+            raise InputError(
+                f"with its aliases expanded the file holds more than {limit} values",
+                line=node.start_mark.line + 1,
+                allowed=_LIMITS,
+            )
         sizes[key] = total
         return total
 
@@ -168,17 +177,27 @@ def line_map(root: yaml.Node) -> dict[str, int]:
                 if isinstance(key_node, yaml.ScalarNode) and key_node.tag == "tag:yaml.org,2002:merge":
                     merges += 1
                     if merges > 1:
-                        raise InputError("duplicate merge key '<<'", field=path or None, line=line,
-                                         allowed="one << per mapping (a list of aliases merges several)")
+                        raise InputError(
+                            "duplicate merge key '<<'",
+                            field=path or None,
+                            line=line,
+                            allowed="one << per mapping (a list of aliases merges several)",
+                        )
                     for src in _merged_sources(value_node):
                         for key, _ in merged_keys(src, {id(src)}):
                             here = f"{path}.{key}" if path else key
                             if key in seen:
-                                how = "by two merges" if seen[key] != "directly" else \
-                                    "directly and through the merge key <<"
-                                raise InputError(f"duplicate key {clip(key)!r} (given {how})",
-                                                 field=clip(here, 120), line=line,
-                                                 allowed="each key once per mapping, merges included")
+                                how = (
+                                    "by two merges"
+                                    if seen[key] != "directly"
+                                    else "directly and through the merge key <<"
+                                )
+                                raise InputError(
+                                    f"duplicate key {clip(key)!r} (given {how})",
+                                    field=clip(here, 120),
+                                    line=line,
+                                    allowed="each key once per mapping, merges included",
+                                )
                             seen[key] = "through <<"
                             lines.setdefault(here, line)
                     continue
@@ -186,8 +205,12 @@ def line_map(root: yaml.Node) -> dict[str, int]:
                 here = f"{path}.{key}" if path else key
                 if key in seen:
                     how = "" if seen[key] == "directly" else " (also given through the merge key <<)"
-                    raise InputError(f"duplicate key {clip(key)!r}{how}", field=clip(here, 120),
-                                     line=line, allowed="each key once per mapping, merges included")
+                    raise InputError(
+                        f"duplicate key {clip(key)!r}{how}",
+                        field=clip(here, 120),
+                        line=line,
+                        allowed="each key once per mapping, merges included",
+                    )
                 seen[key] = "directly"
                 lines.setdefault(here, line)
                 walk(value_node, here)
@@ -228,14 +251,24 @@ def _read_regular_file(path: Path, what: str) -> bytes:
         if stat.S_ISDIR(st.st_mode):
             raise InputError("is a folder, not a file", source=source, allowed=f"a {what} file")
         if not stat.S_ISREG(st.st_mode):
-            kind = ("a FIFO (named pipe)" if stat.S_ISFIFO(st.st_mode) else
-                    "a device" if stat.S_ISCHR(st.st_mode) or stat.S_ISBLK(st.st_mode) else
-                    "a socket" if stat.S_ISSOCK(st.st_mode) else "not a regular file")
-            raise InputError(f"is {kind}, not a regular file", source=source,
-                             allowed=f"a regular {what} file")
+            kind = (
+                "a FIFO (named pipe)"
+                if stat.S_ISFIFO(st.st_mode)
+                else "a device"
+                if stat.S_ISCHR(st.st_mode) or stat.S_ISBLK(st.st_mode)
+                else "a socket"
+                if stat.S_ISSOCK(st.st_mode)
+                else "not a regular file"
+            )
+            raise InputError(
+                f"is {kind}, not a regular file", source=source, allowed=f"a regular {what} file"
+            )
         if st.st_size > MAX_FILE_BYTES:
-            raise InputError(f"is {st.st_size} bytes, too large for a {what} file", source=source,
-                             allowed=f"at most {MAX_FILE_BYTES} bytes")
+            raise InputError(
+                f"is {st.st_size} bytes, too large for a {what} file",
+                source=source,
+                allowed=f"at most {MAX_FILE_BYTES} bytes",
+            )
         chunks, total = [], 0
         while True:  # the size may change while reading: never read more than the limit
             chunk = os.read(fd, min(1 << 20, MAX_FILE_BYTES + 1 - total))
@@ -244,8 +277,11 @@ def _read_regular_file(path: Path, what: str) -> bytes:
             chunks.append(chunk)
             total += len(chunk)
             if total > MAX_FILE_BYTES:
-                raise InputError(f"is larger than {MAX_FILE_BYTES} bytes, too large for a {what} file",
-                                 source=source, allowed=f"at most {MAX_FILE_BYTES} bytes")
+                raise InputError(
+                    f"is larger than {MAX_FILE_BYTES} bytes, too large for a {what} file",
+                    source=source,
+                    allowed=f"at most {MAX_FILE_BYTES} bytes",
+                )
         return b"".join(chunks)
     except OSError as exc:
         raise InputError(f"cannot read file: {exc.strerror or exc}", source=source) from None
@@ -274,8 +310,12 @@ def parse_yaml(text: str, source: str, what: str) -> tuple[Any, dict[str, int]]:
     except yaml.YAMLError as exc:
         mark = getattr(exc, "problem_mark", None) or getattr(exc, "context_mark", None)
         problem = getattr(exc, "problem", None) or str(exc).splitlines()[0]
-        raise InputError(f"not valid YAML: {clip(problem, 120)}", source=source,
-                         line=mark.line + 1 if mark else None, allowed=allowed) from None
+        raise InputError(
+            f"not valid YAML: {clip(problem, 120)}",
+            source=source,
+            line=mark.line + 1 if mark else None,
+            allowed=allowed,
+        ) from None
     except RecursionError:
         raise InputError("nested too deeply to read", source=source, allowed=_LIMITS) from None
     except MemoryError:
@@ -283,8 +323,7 @@ def parse_yaml(text: str, source: str, what: str) -> tuple[Any, dict[str, int]]:
     except (ValueError, OverflowError, TypeError) as exc:
         # e.g. an integer of more than 4300 digits, a timestamp out of range
         why = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
-        raise InputError(f"a value cannot be read: {clip(why, 80)}", source=source,
-                         allowed=allowed) from None
+        raise InputError(f"a value cannot be read: {clip(why, 80)}", source=source, allowed=allowed) from None
     return data, lines
 
 
@@ -295,6 +334,7 @@ def read_yaml(path: Path, what: str) -> tuple[Any, dict[str, int]]:
     try:
         text = raw.decode("utf-8")
     except UnicodeDecodeError as exc:
-        raise InputError(f"not UTF-8 text (byte {exc.start})", source=source,
-                         allowed="a UTF-8 YAML file") from None
+        raise InputError(
+            f"not UTF-8 text (byte {exc.start})", source=source, allowed="a UTF-8 YAML file"
+        ) from None
     return parse_yaml(text, source, what)

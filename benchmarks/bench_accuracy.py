@@ -23,8 +23,11 @@ from auvtui.files import load_session
 
 
 def worst(res, dofs="YZKMN", identifiable_only=True):
-    rows = [c for c in res.identification.coefficients.values()
-            if c.dof in dofs and c.error_pct is not None and (c.identifiable or not identifiable_only)]
+    rows = [
+        c
+        for c in res.identification.coefficients.values()
+        if c.dof in dofs and c.error_pct is not None and (c.identifiable or not identifiable_only)
+    ]
     c = max(rows, key=lambda c: c.error_pct, default=None)
     return (c.error_pct, c.name) if c else (None, "-")
 
@@ -36,20 +39,32 @@ def show(title, res, seconds):
     nz_ok = sum(c.identifiable for c in nonzero)
     lat, lat_name = worst(res, "YKN")
     allw, all_name = worst(res)
-    fits = "; ".join(f"{v.maneuver}: psi {v.fit_pct['psi']:.3f} %, r {v.fit_pct['r']:.3f} %"
-                     for v in res.validation if v.fit_pct)
+    fits = "; ".join(
+        f"{v.maneuver}: psi {v.fit_pct['psi']:.3f} %, r {v.fit_pct['r']:.3f} %"
+        for v in res.validation
+        if v.fit_pct
+    )
     print(f"\n== {title}  ({seconds:.2f} s)")
     print(f"identifiable: {flagged} coefficients; non-zero reference identifiable: {nz_ok}/{len(nonzero)}")
-    print(f"worst error, identifiable lateral (Y K N): {lat:.3g} % ({lat_name})" if lat is not None
-          else "no lateral coefficient identifiable")
+    print(
+        f"worst error, identifiable lateral (Y K N): {lat:.3g} % ({lat_name})"
+        if lat is not None
+        else "no lateral coefficient identifiable"
+    )
     print(f"worst error, identifiable, all DOFs:       {allw:.3g} % ({all_name})")
     print(f"validation fit: {fits}")
-    print("Table-2 coefficients (error %): " + ", ".join(
-        f"{n} {res.identification.coefficients[n].error_pct:.3g}"
-        if res.identification.coefficients[n].error_pct is not None else f"{n} -"
-        for n in ("Y_v", "Y_vv", "Y_vr", "Y_r", "Y_rr", "Y_dr")))
-    sign = [c.name for c in coefs if c.reference and c.identified is not None
-            and c.identified * c.reference < 0]
+    print(
+        "Table-2 coefficients (error %): "
+        + ", ".join(
+            f"{n} {res.identification.coefficients[n].error_pct:.3g}"
+            if res.identification.coefficients[n].error_pct is not None
+            else f"{n} -"
+            for n in ("Y_v", "Y_vv", "Y_vr", "Y_r", "Y_rr", "Y_dr")
+        )
+    )
+    sign = [
+        c.name for c in coefs if c.reference and c.identified is not None and c.identified * c.reference < 0
+    ]
     print("wrong sign: " + (", ".join(sign) or "none"))
 
 

@@ -43,14 +43,13 @@ def make_log(path: Path, n: int, jitter: bool) -> None:
     if jitter:
         t = t + rng.uniform(-0.2, 0.2, n) * dt
     cols = [t, 1.5 + 0.05 * np.sin(0.01 * t)]
-    for k in range(7):                                   # v w p q r phi theta
+    for k in range(7):  # v w p q r phi theta
         cols.append(0.01 * np.sin(0.3 * t + k) + 1e-4 * rng.standard_normal(n))
-    cols.append(np.mod(0.05 * t, 2 * np.pi) - np.pi)      # wrapped heading
+    cols.append(np.mod(0.05 * t, 2 * np.pi) - np.pi)  # wrapped heading
     for k in range(3):
         cols.append(0.1 * np.sign(np.sin(0.2 * t + k)))
     cols += [1.5 * t, 0.1 * t, 10 + 0.01 * np.sin(t)]
-    np.savetxt(path, np.column_stack(cols), fmt="%.9g", delimiter=",", header=",".join(NAMES),
-               comments="")
+    np.savetxt(path, np.column_stack(cols), fmt="%.9g", delimiter=",", header=",".join(NAMES), comments="")
 
 
 def median_time(fn, repeat: int) -> tuple[float, float, object]:
@@ -77,24 +76,33 @@ def main() -> None:
         t0 = time.perf_counter()
         make_log(uniform, args.rows, jitter=False)
         make_log(jittered, args.rows, jitter=True)
-        print(f"wrote 2 logs of {args.rows:,} rows x {len(NAMES)} columns "
-              f"({uniform.stat().st_size / 1e6:.0f} MB each) in {time.perf_counter() - t0:.1f} s")
+        print(
+            f"wrote 2 logs of {args.rows:,} rows x {len(NAMES)} columns "
+            f"({uniform.stat().st_size / 1e6:.0f} MB each) in {time.perf_counter() - t0:.1f} s"
+        )
         t_np, c_np, _ = median_time(lambda: np.loadtxt(uniform, delimiter=",", skiprows=1), args.repeat)
         t_uni, c_uni, data = median_time(lambda: read_log(uniform, vehicle=vehicle), args.repeat)
-        t_jit, c_jit, data_j = median_time(lambda: read_log(jittered, vehicle=vehicle, dt=0.01),
-                                           args.repeat)
+        t_jit, c_jit, data_j = median_time(lambda: read_log(jittered, vehicle=vehicle, dt=0.01), args.repeat)
         rec, rec_j = data.record, data_j.record
-        print(f"median of {args.repeat} runs (load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores):")
+        print(
+            f"median of {args.repeat} runs (load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores):"
+        )
         print("                                      wall      CPU")
         print(f"  numpy.loadtxt, 16 columns         {t_np:6.2f} s  {c_np:6.2f} s")
-        print(f"  read_log, uniform stamps          {t_uni:6.2f} s  {c_uni:6.2f} s   "
-              f"({rec.n:,} samples, dt {rec.dt:g} s)")
-        print(f"  read_log, jittered, dt = 0.01 s   {t_jit:6.2f} s  {c_jit:6.2f} s   "
-              f"({rec_j.n:,} samples interpolated)")
+        print(
+            f"  read_log, uniform stamps          {t_uni:6.2f} s  {c_uni:6.2f} s   "
+            f"({rec.n:,} samples, dt {rec.dt:g} s)"
+        )
+        print(
+            f"  read_log, jittered, dt = 0.01 s   {t_jit:6.2f} s  {c_jit:6.2f} s   "
+            f"({rec_j.n:,} samples interpolated)"
+        )
         worst, worst_cpu = max(t_uni, t_jit), max(c_uni, c_jit)
-        print(f"target: read + resample 1e6 x 16 in <= 2 s: {worst:.2f} s wall, {worst_cpu:.2f} s CPU "
-              f"({'met' if worst <= 2.0 else 'NOT met'} on the wall clock; loadtxt is "
-              f"{c_np / worst_cpu:.0%} of the CPU time)")
+        print(
+            f"target: read + resample 1e6 x 16 in <= 2 s: {worst:.2f} s wall, {worst_cpu:.2f} s CPU "
+            f"({'met' if worst <= 2.0 else 'NOT met'} on the wall clock; loadtxt is "
+            f"{c_np / worst_cpu:.0%} of the CPU time)"
+        )
 
 
 if __name__ == "__main__":

@@ -41,33 +41,41 @@ PRESETS = ("none", "low", "medium", "high")
 #: (label, identification settings). One line adds a setting, e.g. output-error refinement.
 SETTINGS = [
     ("central + svr-fast", {"derivatives": "central", "solver": "svr-fast"}),
-    ("savgol 0.5 s/4 + svr-fast (old best)", {"derivatives": "savgol", "solver": "svr-fast",
-                                              "savgol_window_s": 0.5, "savgol_order": 4}),
+    (
+        "savgol 0.5 s/4 + svr-fast (old best)",
+        {"derivatives": "savgol", "solver": "svr-fast", "savgol_window_s": 0.5, "savgol_order": 4},
+    ),
     ("auto + svr-fast", {"derivatives": "auto", "solver": "svr-fast"}),
     ("auto + ols", {"derivatives": "auto", "solver": "ols"}),
 ]
 if "refine" in {f.name for f in dataclasses.fields(IdentifyOptions)}:
-    SETTINGS.append(("auto + ols + output-error", {"derivatives": "auto", "solver": "ols",
-                                                     "refine": "output-error"}))
+    SETTINGS.append(
+        ("auto + ols + output-error", {"derivatives": "auto", "solver": "ols", "refine": "output-error"})
+    )
 
 
-def run(case: str, preset: str, seed: int, ident: dict, measurement: dict | None = None,
-        validate: bool = True):
+def run(
+    case: str, preset: str, seed: int, ident: dict, measurement: dict | None = None, validate: bool = True
+):
     """(median %, max %, sign flips, diverged) of one session run."""
     s = load_session(CASES[case])
     meas = {"preset": preset}
     meas.update(measurement or {})
-    s = s.replace(seed=seed, measurement=dataclasses.replace(s.measurement, **meas),
-                  identification=s.identification.replace(**ident),
-                  validation=s.validation if validate else ())
+    s = s.replace(
+        seed=seed,
+        measurement=dataclasses.replace(s.measurement, **meas),
+        identification=s.identification.replace(**ident),
+        validation=s.validation if validate else (),
+    )
     try:
         res = run_session(s)
     except SimulationError:
         return None
     except InputError:  # e.g. an identified value the vehicle checks refuse as implausible
         return "failed"
-    flagged = [c for c in res.identification.coefficients.values()
-               if c.identifiable and c.error_pct is not None]
+    flagged = [
+        c for c in res.identification.coefficients.values() if c.identifiable and c.error_pct is not None
+    ]
     errs = [c.error_pct for c in flagged] or [float("nan")]
     flips = sum(c.identified * c.reference < 0 for c in flagged)
     diverged = sum(v.identified is None or v.error is not None for v in res.validation)
@@ -112,17 +120,22 @@ def main_table(seeds, cases, presets) -> None:
                 row.append(summary([run(case, preset, s, ident) for s in seeds]))
             print(f"  {case}: {' | '.join(row)}", file=sys.stderr, flush=True)
             body.append(row)
-        table(f"{case}: median / max error % over flagged coefficients ({len(seeds)} seeds)",
-              ["setting"] + list(presets), body)
+        table(
+            f"{case}: median / max error % over flagged coefficients ({len(seeds)} seeds)",
+            ["setting"] + list(presets),
+            body,
+        )
 
 
 def derivative_table(seeds) -> None:
     methods = [("central", {"derivatives": "central"})]
     for w in (0.3, 0.5, 0.8, 1.2):
-        methods.append((f"savgol {w:g} s, cubic", {"derivatives": "savgol", "savgol_window_s": w,
-                                                   "savgol_order": 3}))
-    methods.append(("savgol 0.5 s, quartic", {"derivatives": "savgol", "savgol_window_s": 0.5,
-                                              "savgol_order": 4}))
+        methods.append(
+            (f"savgol {w:g} s, cubic", {"derivatives": "savgol", "savgol_window_s": w, "savgol_order": 3})
+        )
+    methods.append(
+        ("savgol 0.5 s, quartic", {"derivatives": "savgol", "savgol_window_s": 0.5, "savgol_order": 4})
+    )
     methods.append(("auto (savgol, window from the rate)", {"derivatives": "auto"}))
     body = []
     for label, ident in methods:
@@ -131,14 +144,19 @@ def derivative_table(seeds) -> None:
             for solver in ("svr-fast", "ols"):
                 meas = {"rate_hz": rate}
                 try:
-                    rows = [run("rich-training", "low", s, dict(ident, solver=solver), meas,
-                                validate=False) for s in seeds]
+                    rows = [
+                        run("rich-training", "low", s, dict(ident, solver=solver), meas, validate=False)
+                        for s in seeds
+                    ]
                     row.append(summary(rows))
                 except Exception as exc:  # a window too short for 10 Hz
                     row.append("n/a" if "too short" in str(exc) else repr(exc))
         body.append(row)
-    table(f"derivative methods, rich-training at low ({len(seeds)} seeds; despike on)",
-          ["method", "50 Hz svr-fast", "50 Hz ols", "10 Hz svr-fast", "10 Hz ols"], body)
+    table(
+        f"derivative methods, rich-training at low ({len(seeds)} seeds; despike on)",
+        ["method", "50 Hz svr-fast", "50 Hz ols", "10 Hz svr-fast", "10 Hz ols"],
+        body,
+    )
 
 
 def spike_table(seeds, solvers) -> None:
@@ -151,11 +169,13 @@ def spike_table(seeds, solvers) -> None:
             spiked = [run("rich-training", "low", s, ident, spikes, validate=False) for s in seeds]
             ratio = statistics.median(r[0] for r in spiked) / statistics.median(r[0] for r in clean)
             replaced = statistics.median(r[4] for r in spiked)
-            body.append([solver, despike, summary(clean), summary(spiked), f"{ratio:.2f}",
-                         f"{replaced:.0f}"])
-    table(f"1 % rate spikes (10 x signal std in p, q, r), rich-training at low, auto derivatives "
-          f"({len(seeds)} seeds)", ["solver", "Hampel", "no spikes", "1 % spikes",
-                                     "ratio of medians", "samples replaced (spiked)"], body)
+            body.append([solver, despike, summary(clean), summary(spiked), f"{ratio:.2f}", f"{replaced:.0f}"])
+    table(
+        f"1 % rate spikes (10 x signal std in p, q, r), rich-training at low, auto derivatives "
+        f"({len(seeds)} seeds)",
+        ["solver", "Hampel", "no spikes", "1 % spikes", "ratio of medians", "samples replaced (spiked)"],
+        body,
+    )
 
 
 def main() -> None:

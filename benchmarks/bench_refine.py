@@ -42,15 +42,21 @@ def session_for(case: str, seed: int):
     # identification defaults otherwise (derivatives: auto picks the method and window for
     # the logging rate)
     ident = base.identification.replace(refine=refine)
-    return base.replace(measurement=MeasurementModel(preset=preset, rate_hz=rate), seed=seed,
-                        identification=ident, noise={})
+    return base.replace(
+        measurement=MeasurementModel(preset=preset, rate_hz=rate), seed=seed, identification=ident, noise={}
+    )
 
 
 def true_shares(case: str) -> dict[str, float]:
     name, *_ = CASES[case]
     base = load_session(name)
-    res = run_session(base.replace(measurement=MeasurementModel(), noise={},
-                                   identification=base.identification.replace(refine="none")))
+    res = run_session(
+        base.replace(
+            measurement=MeasurementModel(),
+            noise={},
+            identification=base.identification.replace(refine="none"),
+        )
+    )
     return {k: c.share_pct for k, c in res.identification.coefficients.items()}
 
 
@@ -71,8 +77,7 @@ def run_case(case: str, seeds: int, monte_carlo: int) -> None:
         wall = time.perf_counter() - t
         cpu = time.process_time() - c0
         coefs = res.identification.coefficients.values()
-        big = [c for c in coefs if c.reference and shares.get(c.name, 0) >= 1.0
-               and c.identified is not None]
+        big = [c for c in coefs if c.reference and shares.get(c.name, 0) >= 1.0 and c.identified is not None]
         errs = [c.error_pct for c in big]
         flagged = [c for c in coefs if c.identifiable]
         flips = [c.name for c in flagged if c.reference and c.identified * c.reference < 0]
@@ -82,45 +87,65 @@ def run_case(case: str, seeds: int, monte_carlo: int) -> None:
             if c.ci95 is not None and c.reference is not None:
                 total += 1
                 covered += c.ci95[0] <= c.reference <= c.ci95[1]
-        fits = [min(v.fit_pct.get("psi", 0.0), v.fit_pct.get("r", 0.0)) if v.fit_pct else None
-                for v in res.validation]
+        fits = [
+            min(v.fit_pct.get("psi", 0.0), v.fit_pct.get("r", 0.0)) if v.fit_pct else None
+            for v in res.validation
+        ]
         diverged = [v.maneuver for v in res.validation if v.error]
         worst = max(big, key=lambda c: c.error_pct, default=None)
         fl_err = [c.error_pct for c in flagged if c.error_pct is not None]
         ref = res.identification.refinement
         mc = ref.monte_carlo if ref is not None and ref.monte_carlo else None
-        rows.append({"median": statistics.median(errs) if errs else None,
-                     "max": max(errs) if errs else None, "worst": worst.name if worst else "-",
-                     "flips": flips, "bad": bad, "zero": zero,
-                     "fit": min([f for f in fits if f is not None], default=None),
-                     "diverged": diverged, "refine_s": res.timings.get("refine"), "wall": wall,
-                     "cpu": cpu, "mc": mc["median_ratio"] if mc else None, "flagged": len(flagged),
-                     "ncost": ref.normalized_cost if ref is not None else None,
-                     "flagged_max": max(fl_err) if fl_err else None})
+        rows.append(
+            {
+                "median": statistics.median(errs) if errs else None,
+                "max": max(errs) if errs else None,
+                "worst": worst.name if worst else "-",
+                "flips": flips,
+                "bad": bad,
+                "zero": zero,
+                "fit": min([f for f in fits if f is not None], default=None),
+                "diverged": diverged,
+                "refine_s": res.timings.get("refine"),
+                "wall": wall,
+                "cpu": cpu,
+                "mc": mc["median_ratio"] if mc else None,
+                "flagged": len(flagged),
+                "ncost": ref.normalized_cost if ref is not None else None,
+                "flagged_max": max(fl_err) if fl_err else None,
+            }
+        )
         r = rows[-1]
-        print(f"  {case} seed {seed}: median {fmt(r['median'])} % max {fmt(r['max'])} % ({r['worst']}), "
-              f"flagged {r['flagged']} (worst {fmt(r['flagged_max'])} %), "
-              f"sign flips {r['flips'] or 'none'}, "
-              f">50 % flagged {r['bad'] or 'none'}, zero-ref flagged {r['zero'] or 'none'}, "
-              f"min fit psi/r {fmt(r['fit'], '.3f')} %"
-              f"{' diverged: ' + ', '.join(diverged) if diverged else ''}, "
-              f"refine {fmt(r['refine_s'], '.2f')} s, "
-              f"run {wall:.2f} s wall / {cpu:.2f} s CPU, cost/(N/2) {fmt(r['ncost'], '.3f')}"
-              + (f", MC/analytic {fmt(r['mc'])}" if r["mc"] is not None else ""), flush=True)
+        print(
+            f"  {case} seed {seed}: median {fmt(r['median'])} % max {fmt(r['max'])} % ({r['worst']}), "
+            f"flagged {r['flagged']} (worst {fmt(r['flagged_max'])} %), "
+            f"sign flips {r['flips'] or 'none'}, "
+            f">50 % flagged {r['bad'] or 'none'}, zero-ref flagged {r['zero'] or 'none'}, "
+            f"min fit psi/r {fmt(r['fit'], '.3f')} %"
+            f"{' diverged: ' + ', '.join(diverged) if diverged else ''}, "
+            f"refine {fmt(r['refine_s'], '.2f')} s, "
+            f"run {wall:.2f} s wall / {cpu:.2f} s CPU, cost/(N/2) {fmt(r['ncost'], '.3f')}"
+            + (f", MC/analytic {fmt(r['mc'])}" if r["mc"] is not None else ""),
+            flush=True,
+        )
+
     def med(k):
         values = [r[k] for r in rows if r[k] is not None]
         return statistics.median(values) if values else None
 
-    print(f"== {case} ({seeds} seeds): median of medians {fmt(med('median'))} %, median of max "
-          f"{fmt(med('max'))} %, worst flagged {fmt(max([r['flagged_max'] or 0 for r in rows]))} %, "
-          f"sign flips in {sum(bool(r['flips']) for r in rows)} seeds, "
-          f"coverage {covered}/{total} = {fmt(100 * covered / total if total else None, '.1f')} %, "
-          f">50 % flagged in {sum(bool(r['bad']) for r in rows)} seeds, zero-ref flagged in "
-          f"{sum(bool(r['zero']) for r in rows)} seeds, worst fit "
-          f"{fmt(min([r['fit'] for r in rows if r['fit']], default=None), '.3f')} %, "
-          f"diverged in {sum(bool(r['diverged']) for r in rows)} seeds, median refine "
-          f"{fmt(med('refine_s'), '.2f')} s wall, median run {fmt(med('wall'), '.2f')} s wall / "
-          f"{fmt(med('cpu'), '.2f')} s CPU", flush=True)
+    print(
+        f"== {case} ({seeds} seeds): median of medians {fmt(med('median'))} %, median of max "
+        f"{fmt(med('max'))} %, worst flagged {fmt(max([r['flagged_max'] or 0 for r in rows]))} %, "
+        f"sign flips in {sum(bool(r['flips']) for r in rows)} seeds, "
+        f"coverage {covered}/{total} = {fmt(100 * covered / total if total else None, '.1f')} %, "
+        f">50 % flagged in {sum(bool(r['bad']) for r in rows)} seeds, zero-ref flagged in "
+        f"{sum(bool(r['zero']) for r in rows)} seeds, worst fit "
+        f"{fmt(min([r['fit'] for r in rows if r['fit']], default=None), '.3f')} %, "
+        f"diverged in {sum(bool(r['diverged']) for r in rows)} seeds, median refine "
+        f"{fmt(med('refine_s'), '.2f')} s wall, median run {fmt(med('wall'), '.2f')} s wall / "
+        f"{fmt(med('cpu'), '.2f')} s CPU",
+        flush=True,
+    )
 
 
 def main() -> None:

@@ -74,23 +74,35 @@ def main() -> None:
     single_rate = n_single / t_single
     naive_rate = n_naive / t_naive
     print("figure                                   value        baseline     ratio")
-    print(f"single run, steps/s                      {single_rate:12,.0f} {naive_rate:12,.0f} {single_rate / naive_rate:8.1f}x"
-          "   (baseline: naive per-step numpy RK4)")
+    print(
+        f"single run, steps/s                      {single_rate:12,.0f} {naive_rate:12,.0f} {single_rate / naive_rate:8.1f}x"
+        "   (baseline: naive per-step numpy RK4)"
+    )
 
     rng = np.random.default_rng(0)
-    variants = [v.with_coefficients({"N_r": v.coefficients["N_r"] * (1 + 0.2 * rng.uniform(-1, 1)),
-                                     "Y_v": v.coefficients["Y_v"] * (1 + 0.2 * rng.uniform(-1, 1))})
-                for _ in range(64)]
+    variants = [
+        v.with_coefficients(
+            {
+                "N_r": v.coefficients["N_r"] * (1 + 0.2 * rng.uniform(-1, 1)),
+                "Y_v": v.coefficients["Y_v"] * (1 + 0.2 * rng.uniform(-1, 1)),
+            }
+        )
+        for _ in range(64)
+    ]
     runs = [(var, Zigzag(amplitude_deg=20, duration_s=100), U) for var in variants]
     simulate_many(runs[:2], dt=dt)
     n_steps = int(round(100 / dt))
     t_many = best_of(lambda: simulate_many(runs, dt=dt), rep)
     many = simulate_many(runs, dt=dt)
-    worst = max(np.abs(m.states - simulate(var, Zigzag(amplitude_deg=20, duration_s=100), U, dt).states).max()
-                for m, (var, _, _) in zip(many, runs))
+    worst = max(
+        np.abs(m.states - simulate(var, Zigzag(amplitude_deg=20, duration_s=100), U, dt).states).max()
+        for m, (var, _, _) in zip(many, runs)
+    )
     many_rate = 64 * n_steps / t_many
-    print(f"64 runs at once, run-steps/s             {many_rate:12,.0f} {single_rate:12,.0f} {many_rate / single_rate:8.1f}x"
-          "   (baseline: one run at a time)")
+    print(
+        f"64 runs at once, run-steps/s             {many_rate:12,.0f} {single_rate:12,.0f} {many_rate / single_rate:8.1f}x"
+        "   (baseline: one run at a time)"
+    )
     print(f"64 runs: max |batched - single run|      {worst:12.3g}")
 
     cmd = [sys.executable, "-m", "auvtui", "--batch", "--quiet", "--no-plots"]
@@ -103,8 +115,10 @@ def main() -> None:
     t = time.perf_counter()
     subprocess.run([sys.executable, "-c", "import numpy, scipy, yaml, numba"], check=True)
     floor = time.perf_counter() - t
-    print(f"auvtui --batch default session, wall s   {statistics.median(walls):12.2f} {floor:12.2f}"
-          f"          (baseline: python importing numpy, scipy, yaml, numba)")
+    print(
+        f"auvtui --batch default session, wall s   {statistics.median(walls):12.2f} {floor:12.2f}"
+        f"          (baseline: python importing numpy, scipy, yaml, numba)"
+    )
 
 
 if __name__ == "__main__":

@@ -47,18 +47,23 @@ def main() -> None:
             imports.append(timed([sys.executable, "-c", "import auvtui.cli, auvtui.pipeline"], env))
             cold.append(timed(batch, env))
             warm.append(timed(batch, env))
-        print(f"repeat {k + 1}: import {imports[-1][0]:.2f} s ({imports[-1][1]:.2f} s CPU), "
-              f"cold {cold[-1][0]:.2f} s ({cold[-1][1]:.2f} s CPU), "
-              f"warm {warm[-1][0]:.2f} s ({warm[-1][1]:.2f} s CPU)", flush=True)
+        print(
+            f"repeat {k + 1}: import {imports[-1][0]:.2f} s ({imports[-1][1]:.2f} s CPU), "
+            f"cold {cold[-1][0]:.2f} s ({cold[-1][1]:.2f} s CPU), "
+            f"warm {warm[-1][0]:.2f} s ({warm[-1][1]:.2f} s CPU)",
+            flush=True,
+        )
 
     def med(rows: list[tuple[float, float]], i: int) -> float:
         return statistics.median(r[i] for r in rows)
 
     load = os.getloadavg()[0]
-    print(f"median over {args.repeats}: import {med(imports, 0):.2f} s wall / {med(imports, 1):.2f} s CPU, "
-          f"cold {med(cold, 0):.2f} s / {med(cold, 1):.2f} s CPU (target <= 5 s), "
-          f"warm {med(warm, 0):.2f} s / {med(warm, 1):.2f} s CPU (target <= 2 s); "
-          f"{os.cpu_count()} CPUs, load average {load:.1f} at the end")
+    print(
+        f"median over {args.repeats}: import {med(imports, 0):.2f} s wall / {med(imports, 1):.2f} s CPU, "
+        f"cold {med(cold, 0):.2f} s / {med(cold, 1):.2f} s CPU (target <= 5 s), "
+        f"warm {med(warm, 0):.2f} s / {med(warm, 1):.2f} s CPU (target <= 2 s); "
+        f"{os.cpu_count()} CPUs, load average {load:.1f} at the end"
+    )
 
 
 if __name__ == "__main__":

@@ -74,14 +74,18 @@ def main() -> int:
     from sklearn.svm import SVR
     import scipy
 
-    print(f"numpy {np.__version__}, scipy {scipy.__version__}, scikit-learn {skl_version}, "
-          f"{os.cpu_count()} CPU(s); d = {D}, C = {C}, epsilon = {EPS}")
+    print(
+        f"numpy {np.__version__}, scipy {scipy.__version__}, scikit-learn {skl_version}, "
+        f"{os.cpu_count()} CPU(s); d = {D}, C = {C}, epsilon = {EPS}"
+    )
     ok = True
 
     # ---- 1. against libsvm
     print("\n1. libsvm SVR(kernel='linear', tol=1e-8) vs fit_linear_svr (same data)")
-    hdr = (f"{'n':>9} | {'libsvm':>11} | {'ours':>11} | {'speed-up':>9} | {'max |dcoef|/|coef|':>18} | "
-           f"{'|db|':>8} | {'(obj - obj_libsvm)/obj':>22} | {'iters':>5} | {'KKT viol':>8}")
+    hdr = (
+        f"{'n':>9} | {'libsvm':>11} | {'ours':>11} | {'speed-up':>9} | {'max |dcoef|/|coef|':>18} | "
+        f"{'|db|':>8} | {'(obj - obj_libsvm)/obj':>22} | {'iters':>5} | {'KKT viol':>8}"
+    )
     print(hdr)
     print("-" * len(hdr))
     sizes = [1_000, 3_000] if args.quick else [1_000, 3_000, 10_000]
@@ -101,19 +105,25 @@ def main() -> int:
         dcoef = float(np.max(np.abs(res.coef - coef_lib)) / np.linalg.norm(coef_lib))
         dobj = (res.objective - obj_lib) / obj_lib
         ratio = t_lib / t_ours
-        print(f"{n:>9,} | {fmt_t(t_lib)} | {fmt_t(t_ours)} | {ratio:8.0f}x | {dcoef:18.2e} | "
-              f"{abs(res.intercept - b_lib):8.1e} | {dobj:+22.2e} | {res.iterations:5d} | "
-              f"{res.kkt_violation:8.1e}")
+        print(
+            f"{n:>9,} | {fmt_t(t_lib)} | {fmt_t(t_ours)} | {ratio:8.0f}x | {dcoef:18.2e} | "
+            f"{abs(res.intercept - b_lib):8.1e} | {dobj:+22.2e} | {res.iterations:5d} | "
+            f"{res.kkt_violation:8.1e}"
+        )
         if n == 3_000:
             target = ratio >= 100 and dcoef <= 1e-4 and res.converged and dobj <= 1e-6
             ok &= target
-            print(f"{'':>9}   target at n = 3,000: >= 100x and coefficients within 1e-4 -> "
-                  f"{'PASS' if target else 'FAIL'}")
+            print(
+                f"{'':>9}   target at n = 3,000: >= 100x and coefficients within 1e-4 -> "
+                f"{'PASS' if target else 'FAIL'}"
+            )
 
     # ---- 2. scaling of ours
     print("\n2. fit_linear_svr alone (d = 7)")
-    hdr = (f"{'n':>11} | {'time':>11} | {'growth exponent':>15} | {'iters':>5} | {'n_support':>9} | "
-           f"{'converged':>9} | {'KKT viol':>8}")
+    hdr = (
+        f"{'n':>11} | {'time':>11} | {'growth exponent':>15} | {'iters':>5} | {'n_support':>9} | "
+        f"{'converged':>9} | {'KKT viol':>8}"
+    )
     print(hdr)
     print("-" * len(hdr))
     prev = None
@@ -123,8 +133,10 @@ def main() -> int:
         repeat = 10 if n <= 10_000 else (3 if n <= 100_000 else 2)
         t, res = best_time(lambda: fit_linear_svr(X, y, C=C, epsilon=EPS), repeat)
         growth = "" if prev is None else f"{math.log(t / prev[1]) / math.log(n / prev[0]):15.2f}"
-        print(f"{n:>11,} | {fmt_t(t)} | {growth:>15} | {res.iterations:5d} | {res.n_support:9d} | "
-              f"{str(res.converged):>9} | {res.kkt_violation:8.1e}")
+        print(
+            f"{n:>11,} | {fmt_t(t)} | {growth:>15} | {res.iterations:5d} | {res.n_support:9d} | "
+            f"{str(res.converged):>9} | {res.kkt_violation:8.1e}"
+        )
         ok &= res.converged
         prev = (n, t)
         if n == 100_000:
@@ -132,8 +144,7 @@ def main() -> int:
             X100, y100 = X, y
     target = t_100k <= 1.0
     ok &= target
-    print(f"{'':>11}   target: n = 100,000 in at most 1 s -> {'PASS' if target else 'FAIL'} "
-          f"({t_100k:.3f} s)")
+    print(f"{'':>11}   target: n = 100,000 in at most 1 s -> {'PASS' if target else 'FAIL'} ({t_100k:.3f} s)")
 
     # ---- 3. reference: least squares
     print("\n3. reference: numpy.linalg.lstsq on [X, 1] at n = 100,000")

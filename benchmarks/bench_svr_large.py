@@ -45,8 +45,10 @@ def main() -> None:
         run = replace(run, states=X)
     data = prime_data([run], "central")
     T = targets(data, nps)
-    print(f"{'eq':3s} {'n':>8s} {'R2 ols':>14s} {'R2 svr-fast':>14s} {'iter':>5s} {'outcome':>10s} "
-          f"{'ols s':>6s} {'svr s':>6s}")
+    print(
+        f"{'eq':3s} {'n':>8s} {'R2 ols':>14s} {'R2 svr-fast':>14s} {'iter':>5s} {'outcome':>10s} "
+        f"{'ols s':>6s} {'svr s':>6s}"
+    )
     for dof in args.dofs.split(","):
         names = _term_names(IdentifyOptions(), dof)
         A = regressor_matrix(data, names)
@@ -58,8 +60,10 @@ def main() -> None:
         _, _, d_svr = fit_linear(A, y, solver="svr-fast")
         t2 = time.perf_counter()
         what = f"fallback:{d_svr.fallback}" if d_svr.fallback else "converged"
-        print(f"{dof:3s} {len(y):8d} {d_ols.r2:14.10f} {d_svr.r2:14.10f} {d_svr.iterations:5d} "
-              f"{what:>10s} {t1 - t0:6.2f} {t2 - t1:6.2f}")
+        print(
+            f"{dof:3s} {len(y):8d} {d_ols.r2:14.10f} {d_svr.r2:14.10f} {d_svr.iterations:5d} "
+            f"{what:>10s} {t1 - t0:6.2f} {t2 - t1:6.2f}"
+        )
 
 
 if __name__ == "__main__":

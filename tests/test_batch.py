@@ -93,17 +93,23 @@ BAD_SESSIONS = {
     "missing vehicle file": ("version: 1\nvehicle: nowhere/auv.yaml\n", "vehicle"),
     "negative dt": ("version: 1\ndt: -0.01\n", "dt"),
     "unknown maneuver": ("version: 1\ntraining:\n  - {type: spiral}\n", "training[1].type"),
-    "string for number": ("version: 1\ntraining:\n  - {type: zigzag, amplitude_deg: twenty}\n",
-                          "training[1].amplitude_deg"),
+    "string for number": (
+        "version: 1\ntraining:\n  - {type: zigzag, amplitude_deg: twenty}\n",
+        "training[1].amplitude_deg",
+    ),
     "wrong version": ("version: 2\n", "version"),
     "unknown solver": ("version: 1\nidentification: {solver: magic}\n", "identification.solver"),
     "unknown term": ("version: 1\nidentification: {terms: [Y_v, Y_q]}\n", "identification.terms"),
-    "beyond the rudder limit": ("version: 1\ntraining:\n  - {type: zigzag, amplitude_deg: 40}\n",
-                                "training[1].amplitude_deg"),
+    "beyond the rudder limit": (
+        "version: 1\ntraining:\n  - {type: zigzag, amplitude_deg: 40}\n",
+        "training[1].amplitude_deg",
+    ),
     "empty training": ("version: 1\ntraining: []\n", "training"),
     "bool for number": ("version: 1\ndt: true\n", "dt"),
-    "unknown derivative": ("version: 1\nidentification: {derivatives: spline}\n",
-                           "identification.derivatives"),
+    "unknown derivative": (
+        "version: 1\nidentification: {derivatives: spline}\n",
+        "identification.derivatives",
+    ),
 }
 
 
@@ -127,7 +133,8 @@ def test_divergence_exits_1(tmp_path, capsys):
     s = default_session().replace(
         coefficient_overrides={"M_q": 0.2, "M_w": 0.6},
         training=(Zigzag(amplitude_deg=20, duration_s=100),),
-        validation=())
+        validation=(),
+    )
     path = tmp_path / "unstable.yaml"
     save_session(s, path)
     assert main(["--batch", "--quiet", str(path)]) == 1
@@ -136,8 +143,10 @@ def test_divergence_exits_1(tmp_path, capsys):
 
 
 def test_batch_path_imports_no_textual(tmp_path):
-    s = default_session().replace(training=(Zigzag(amplitude_deg=20, duration_s=30),),
-                                  validation=(TurningCircle(rudder_deg=25, duration_s=30),))
+    s = default_session().replace(
+        training=(Zigzag(amplitude_deg=20, duration_s=30),),
+        validation=(TurningCircle(rudder_deg=25, duration_s=30),),
+    )
     path = tmp_path / "short.yaml"
     save_session(s, path)
     code = textwrap.dedent(f"""
@@ -160,8 +169,16 @@ def test_help_documents_outputs_and_exit_codes(capsys):
         main(["--help"])
     assert exc.value.code == 0
     text = capsys.readouterr().out
-    for word in ("--batch", "--out", "--force", "results.yaml", "identified-model.yaml",
-                 "session.yaml", "exit codes", "130"):
+    for word in (
+        "--batch",
+        "--out",
+        "--force",
+        "results.yaml",
+        "identified-model.yaml",
+        "session.yaml",
+        "exit codes",
+        "130",
+    ):
         assert word in text
 
 
@@ -176,14 +193,15 @@ def test_force_keeps_files_no_earlier_run_wrote(tmp_path):
     out = tmp_path / "out"
     (out / "training").mkdir(parents=True)
     (out / "training" / "99-old-run.csv").write_text("t\n0\n")
-    s = default_session().replace(training=(Zigzag(amplitude_deg=20, duration_s=30),),
-                                  validation=())
+    s = default_session().replace(training=(Zigzag(amplitude_deg=20, duration_s=30),), validation=())
     path = tmp_path / "s.yaml"
     save_session(s, path)
     assert main(["--batch", "--quiet", "--force", "--no-plots", str(path), "--out", str(out)]) == 0
     # the stale CSV is in no manifest of an earlier run: it is the user's and stays
-    assert sorted(p.name for p in (out / "training").iterdir()) == ["01-zigzag-20-20-stbd.csv",
-                                                                    "99-old-run.csv"]
+    assert sorted(p.name for p in (out / "training").iterdir()) == [
+        "01-zigzag-20-20-stbd.csv",
+        "99-old-run.csv",
+    ]
     model = yaml.safe_load((out / "identified-model.yaml").read_text())
     assert "Z_ds" in model["notes"]  # not excited: kept at the reference value, and said so
 

@@ -56,7 +56,7 @@ def test_despike_leaves_the_input_alone_and_counts(nps, U6):
     np.testing.assert_array_equal(m.states, before)
     n = len(m.t)
     for c in ("p", "q", "r"):
-        assert counts[c] >= round(0.02 * n)        # every spike, and few others
+        assert counts[c] >= round(0.02 * n)  # every spike, and few others
         assert counts[c] <= round(0.02 * n) + 20
     assert counts["v"] <= 5
     np.testing.assert_allclose(clean["r"], r["r"], atol=0.05 * np.std(r["r"]))
@@ -72,20 +72,23 @@ def test_despike_leaves_the_input_alone_and_counts(nps, U6):
 
 
 def _errors(runs, nps, **kw):
-    res = identify(runs, nps, IdentifyOptions(derivatives="savgol", solver="ols", dofs=("Y", "K", "N"),
-                                              **kw))
+    res = identify(runs, nps, IdentifyOptions(derivatives="savgol", solver="ols", dofs=("Y", "K", "N"), **kw))
     e = [c.error_pct for c in res.coefficients.values() if c.identifiable and c.error_pct is not None]
     return float(np.median(e)), res
 
 
 def test_rate_spikes_barely_move_the_errors_with_the_filter(nps, U6):
-    truth = [simulate(nps, Zigzag(amplitude_deg=20, switch_deg=20, duration_s=100), U6, 0.02),
-             simulate(nps, Zigzag(amplitude_deg=10, switch_deg=10, first="port", duration_s=80), U6, 0.02)]
+    truth = [
+        simulate(nps, Zigzag(amplitude_deg=20, switch_deg=20, duration_s=100), U6, 0.02),
+        simulate(nps, Zigzag(amplitude_deg=10, switch_deg=10, first="port", duration_s=80), U6, 0.02),
+    ]
     clean = [measure(r, MeasurementModel(preset="low"), seed=k) for k, r in enumerate(truth)]
-    spiked = [measure(r, MeasurementModel(preset="low", outliers={"fraction": 0.01, "size": 10}), seed=k)
-              for k, r in enumerate(truth)]
+    spiked = [
+        measure(r, MeasurementModel(preset="low", outliers={"fraction": 0.01, "size": 10}), seed=k)
+        for k, r in enumerate(truth)
+    ]
     base, res0 = _errors(clean, nps)
-    assert res0.despiked is not None                    # auto: on for measured data
+    assert res0.despiked is not None  # auto: on for measured data
     filtered, res1 = _errors(spiked, nps)
     unfiltered, _ = _errors(spiked, nps, despike="off")
     assert filtered <= 1.2 * base, (filtered, base)

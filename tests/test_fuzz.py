@@ -30,8 +30,9 @@ from hypothesis import strategies as st
 from auvtui.cli import main
 from auvtui.files import example_path, list_examples, models_dir
 
-CASES = int(os.environ.get("AUVTUI_FUZZ_CASES") or (500 if os.environ.get("HYPOTHESIS_PROFILE") == "long"
-                                                     else 25))
+CASES = int(
+    os.environ.get("AUVTUI_FUZZ_CASES") or (500 if os.environ.get("HYPOTHESIS_PROFILE") == "long" else 25)
+)
 CASE_SECONDS = 300  # a case running longer than this is a hang (2 shared cores, cold JIT)
 COUNTS: Counter = Counter()
 DURATIONS: list[float] = []
@@ -41,9 +42,13 @@ def _write_report() -> None:
     target = os.environ.get("AUVTUI_FUZZ_REPORT")
     if target and COUNTS:
         DURATIONS.sort()
-        report = dict(COUNTS, cases=len(DURATIONS), seconds_total=round(sum(DURATIONS), 1),
-                      seconds_median=round(DURATIONS[len(DURATIONS) // 2], 3),
-                      seconds_max=round(DURATIONS[-1], 3))
+        report = dict(
+            COUNTS,
+            cases=len(DURATIONS),
+            seconds_total=round(sum(DURATIONS), 1),
+            seconds_median=round(DURATIONS[len(DURATIONS) // 2], 3),
+            seconds_max=round(DURATIONS[-1], 3),
+        )
         Path(target).write_text(json.dumps(report, indent=1, sort_keys=True) + "\n")
 
 
@@ -69,12 +74,41 @@ def _shrink(session: dict) -> dict:
 
 SESSIONS = {name: _shrink(yaml.safe_load(example_path(name).read_text())) for name in list_examples()}
 VEHICLES = {p.stem: yaml.safe_load(p.read_text()) for p in sorted(models_dir().glob("*.yaml"))}
-QUICK = {"version": 1, "training": [{"type": "zigzag", "amplitude_deg": 20, "duration_s": 24}],
-         "validation": [{"type": "turning_circle", "rudder_deg": 25, "duration_s": 20}]}
+QUICK = {
+    "version": 1,
+    "training": [{"type": "zigzag", "amplitude_deg": 20, "duration_s": 24}],
+    "validation": [{"type": "turning_circle", "rudder_deg": 25, "duration_s": 20}],
+}
 
-SPECIAL = [math.nan, math.inf, -math.inf, 1e308, -1e308, 1e-308, 0, -1, 10**30, -(10**30), 2**63,
-           True, None, "", "garbage", "1e400", [], {}, [1, 2, 3], {"x": 1}, "x" * 5000,
-           [[[[[[[[[[1]]]]]]]]]], 0.5, 1.0, -0.5, 3, 100]
+SPECIAL = [
+    math.nan,
+    math.inf,
+    -math.inf,
+    1e308,
+    -1e308,
+    1e-308,
+    0,
+    -1,
+    10**30,
+    -(10**30),
+    2**63,
+    True,
+    None,
+    "",
+    "garbage",
+    "1e400",
+    [],
+    {},
+    [1, 2, 3],
+    {"x": 1},
+    "x" * 5000,
+    [[[[[[[[[[1]]]]]]]]]],
+    0.5,
+    1.0,
+    -0.5,
+    3,
+    100,
+]
 
 
 def _paths(node, prefix=()):
@@ -129,8 +163,11 @@ def mutated(draw, docs):
         elif op == "nest":
             doc = _set(doc, path, [[[[{"deep": [[[[1]]]]}]]]])
     text = yaml.safe_dump(doc, sort_keys=False, allow_unicode=True) if not isinstance(doc, str) else doc
-    text_op = draw(st.sampled_from(["none", "none", "duplicate", "alias", "merge", "garbage", "truncate",
-                                    "deep", "bomb"]))
+    text_op = draw(
+        st.sampled_from(
+            ["none", "none", "duplicate", "alias", "merge", "garbage", "truncate", "deep", "bomb"]
+        )
+    )
     lines = text.splitlines()
     if text_op == "duplicate" and lines:
         k = draw(st.integers(0, len(lines) - 1))
@@ -141,8 +178,11 @@ def mutated(draw, docs):
         lines = ["base_: &b {dt: 0.02, seed: 3}"] + lines + ["m_:", "  <<: *b", "  dt: 0.01"]
     elif text_op == "garbage" and lines:
         k = draw(st.integers(0, len(lines) - 1))
-        lines[k] = lines[k][: draw(st.integers(0, 40))] + draw(st.sampled_from(
-            ["\t:", "[", "{{", ": :", "!!python/object:os.system x", "\x00", "&", "*nope", "'"]))
+        lines[k] = lines[k][: draw(st.integers(0, 40))] + draw(
+            st.sampled_from(
+                ["\t:", "[", "{{", ": :", "!!python/object:os.system x", "\x00", "&", "*nope", "'"]
+            )
+        )
     elif text_op == "truncate":
         text = "\n".join(lines)
         return name, text[: draw(st.integers(0, len(text)))]
@@ -150,7 +190,8 @@ def mutated(draw, docs):
         lines.append("deep_: " + "[" * 300 + "]" * 300)
     elif text_op == "bomb":
         lines += ["b0_: &b0 [x,x,x,x,x,x,x,x,x]"] + [
-            f"b{k}_: &b{k} [" + ",".join([f"*b{k - 1}"] * 9) + "]" for k in range(1, 9)]
+            f"b{k}_: &b{k} [" + ",".join([f"*b{k - 1}"] * 9) + "]" for k in range(1, 9)
+        ]
     return name, "\n".join(lines) + "\n"
 
 
@@ -200,8 +241,14 @@ def run_case(tmp: Path, session_text: str, vehicle_text: str | None = None) -> t
             if path.suffix == ".yaml":
                 found = [w for w in (".nan", ".inf", ".NaN", ".Inf") if w in body]
             elif path.suffix == ".csv":
-                found = sorted({f for line in body.splitlines()[1:] for f in line.split(",")
-                                if f.strip().lower() in ("nan", "inf", "-inf", "+inf")})
+                found = sorted(
+                    {
+                        f
+                        for line in body.splitlines()[1:]
+                        for f in line.split(",")
+                        if f.strip().lower() in ("nan", "inf", "-inf", "+inf")
+                    }
+                )
             else:
                 found = []
             if found:
@@ -210,9 +257,16 @@ def run_case(tmp: Path, session_text: str, vehicle_text: str | None = None) -> t
     return code, text
 
 
-FUZZ = settings(max_examples=CASES, deadline=None, derandomize=CASES <= 25,
-                suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow,
-                                       HealthCheck.data_too_large])
+FUZZ = settings(
+    max_examples=CASES,
+    deadline=None,
+    derandomize=CASES <= 25,
+    suppress_health_check=[
+        HealthCheck.function_scoped_fixture,
+        HealthCheck.too_slow,
+        HealthCheck.data_too_large,
+    ],
+)
 
 
 @pytest.mark.fuzz

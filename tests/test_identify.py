@@ -22,11 +22,14 @@ def zigzag20(nps, U6):
 
 @pytest.fixture(scope="module")
 def rich(nps, U6):
-    ms = [Zigzag(amplitude_deg=20, duration_s=60), Zigzag(amplitude_deg=10, first="port", duration_s=60),
-          TurningCircle(rudder_deg=25, side="port", duration_s=40),
-          VerticalZigzag(amplitude_deg=15, switch_deg=10, duration_s=60),
-          VerticalZigzag(amplitude_deg=10, plane="bow_plane", first="rise", duration_s=60),
-          MultiStep(surfaces=("rudder", "stern_plane"), amplitude_deg=15, duration_s=80, seed=2)]
+    ms = [
+        Zigzag(amplitude_deg=20, duration_s=60),
+        Zigzag(amplitude_deg=10, first="port", duration_s=60),
+        TurningCircle(rudder_deg=25, side="port", duration_s=40),
+        VerticalZigzag(amplitude_deg=15, switch_deg=10, duration_s=60),
+        VerticalZigzag(amplitude_deg=10, plane="bow_plane", first="rise", duration_s=60),
+        MultiStep(surfaces=("rudder", "stern_plane"), amplitude_deg=15, duration_s=80, seed=2),
+    ]
     return [simulate(nps, m, U6, 0.02) for m in ms]
 
 
@@ -69,8 +72,7 @@ def test_collinearity_flags_fire_on_a_single_zigzag(nps, zigzag20):
     assert all(c.collinear and c.vif > 10 for c in sway)
     assert res.dofs["Y"].condition_number > 10
     # a tighter threshold turns them into "not identifiable" with the reason
-    strict = identify(zigzag20, nps, IdentifyOptions(derivatives="central", solver="ols",
-                                                     vif_threshold=100))
+    strict = identify(zigzag20, nps, IdentifyOptions(derivatives="central", solver="ols", vif_threshold=100))
     assert not strict.coefficients["Y_v"].identifiable
     assert "collinear" in strict.coefficients["Y_v"].reason
 
@@ -84,8 +86,12 @@ def test_small_force_share_is_flagged(nps, zigzag20):
 def test_central_differences_beat_the_paper_forward_differences(nps, zigzag20):
     def worst(method):
         res = identify(zigzag20, nps, IdentifyOptions(derivatives=method, solver="ols"))
-        return max(c.error_pct for c in res.coefficients.values()
-                   if c.identifiable and c.error_pct is not None and c.dof in "YKN")
+        return max(
+            c.error_pct
+            for c in res.coefficients.values()
+            if c.identifiable and c.error_pct is not None and c.dof in "YKN"
+        )
+
     assert worst("central") < 0.5
     assert worst("paper") > 10 * worst("central")
 
@@ -108,15 +114,18 @@ def test_savgol_handles_noise_better_than_paper(nps, zigzag20):
     from auvtui.simulate import measure
 
     noisy = [measure(zigzag20[0], {"v": 1e-4, "r": 1e-4, "p": 1e-4, "w": 1e-4, "q": 1e-4}, seed=1)]
+
     def err(method):
         res = identify(noisy, nps, IdentifyOptions(derivatives=method, solver="ols", dofs=("N",)))
         return abs(res.coefficients["N_dr"].error_pct)
+
     assert err("savgol") < err("paper")
 
 
 def test_sensitivity_ranks_dominant_terms_above_negligible(nps, U6):
-    res = sensitivity(nps, [Zigzag(amplitude_deg=20, duration_s=40)], U6, 0.05,
-                      names=["Y_v", "N_r", "Y_wp", "N_dr"])
+    res = sensitivity(
+        nps, [Zigzag(amplitude_deg=20, duration_s=40)], U6, 0.05, names=["Y_v", "N_r", "Y_wp", "N_dr"]
+    )
     rank = {t.name: t.rank for t in res.terms}
     assert rank["Y_v"] < rank["Y_wp"] and rank["N_r"] < rank["Y_wp"]
     assert "Y_v" in res.reduced_terms and "N_r" in res.reduced_terms
@@ -157,8 +166,7 @@ def test_vif_of_independent_and_collinear_columns():
 def test_validation_exposes_a_wrong_control_sign(nps, U6):
     from auvtui.validate import compare_models
 
-    flipped = nps.with_coefficients({"Y_dr": -nps.coefficients["Y_dr"],
-                                     "N_dr": -nps.coefficients["N_dr"]})
+    flipped = nps.with_coefficients({"Y_dr": -nps.coefficients["Y_dr"], "N_dr": -nps.coefficients["N_dr"]})
     res = compare_models(nps, flipped, [TurningCircle(rudder_deg=25, duration_s=40)], U6, 0.05)
     assert res[0].fit_pct["psi"] < 0.0  # it turns the other way, and the fit says so
 
@@ -217,5 +225,7 @@ def test_each_term_has_the_papers_regressor(nps, zigzag20):
         s = [float(getattr(data, c)[i]) for c in ("v", "w", "p", "q", "r", "dr", "ds", "db")]
         V = math.hypot(s[0], s[1])
         for k, t in enumerate(TERMS):
-            assert X[i, k] == pytest.approx(PAPER_REGRESSORS[t.name](*s, V), rel=1e-12, abs=1e-300), \
-                (t.name, i)
+            assert X[i, k] == pytest.approx(PAPER_REGRESSORS[t.name](*s, V), rel=1e-12, abs=1e-300), (
+                t.name,
+                i,
+            )

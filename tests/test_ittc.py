@@ -34,6 +34,7 @@ def wrap(a):
 # exact first-order Nomoto zigzag: T r' + r = K delta, psi' = r
 # ---------------------------------------------------------------------------
 
+
 class NomotoZigzag:
     """Zigzag of a first-order Nomoto model, solved in closed form per rudder step.
 
@@ -42,22 +43,31 @@ class NomotoZigzag:
     known to machine precision and the run can be sampled on any time grid.
     """
 
-    def __init__(self, K=0.45, T=6.7, delta_deg=20.0, switch_deg=20.0, psi0=0.3,
-                 t_exec=5.0, t_end=120.0, first_sign=1.0):
+    def __init__(
+        self,
+        K=0.45,
+        T=6.7,
+        delta_deg=20.0,
+        switch_deg=20.0,
+        psi0=0.3,
+        t_exec=5.0,
+        t_end=120.0,
+        first_sign=1.0,
+    ):
         self.K, self.T, self.psi0, self.t_exec = K, T, psi0, t_exec
         self.sw = switch_deg * DEG
         d0 = delta_deg * DEG
         # segments: (t_start, psi_start, r_start, delta)
         self.segments = [(-np.inf, psi0, 0.0, 0.0)]
         self.executes = [t_exec]
-        self.extremes = []          # (time, deviation) with r = 0, one per segment after execute 2
+        self.extremes = []  # (time, deviation) with r = 0, one per segment after execute 2
         ts, ps, rs, sign = t_exec, psi0, 0.0, first_sign
         while ts < t_end:
             delta = sign * d0
             self.segments.append((ts, ps, rs, delta))
             kd = K * delta
             tau0 = 0.0
-            if rs * kd < 0.0:       # yaw rate opposes the rudder: an extreme comes first
+            if rs * kd < 0.0:  # yaw rate opposes the rudder: an extreme comes first
                 tau0 = T * math.log(1.0 - rs / kd)
                 self.extremes.append((ts + tau0, self._psi(ps, rs, kd, tau0) - psi0))
             target = psi0 + sign * self.sw
@@ -116,8 +126,13 @@ def grid(t0, t1, dt, t_exec, jitter=False, seed=0):
 
 
 # errors measured at dt = 0.05 s: times <= 6e-5 s, overshoots <= 6e-7 deg
-FIG_TOL = dict(initial_turning_time=1.5e-4, time_to_check_yaw=1e-4, first_overshoot_deg=1e-5,
-               second_overshoot_deg=1e-5, period=1e-4)
+FIG_TOL = dict(
+    initial_turning_time=1.5e-4,
+    time_to_check_yaw=1e-4,
+    first_overshoot_deg=1e-5,
+    second_overshoot_deg=1e-5,
+    period=1e-4,
+)
 
 
 def assert_figures(fig: ZigzagFigures, truth: dict, tol=FIG_TOL):
@@ -163,17 +178,19 @@ def test_nomoto_zigzag_error_shrinks_with_step(nomoto):
         t = grid(0.0, 60.0, dt, nomoto.t_exec)
         psi, cmd = nomoto.sample(t)
         fig = zigzag_figures(t, psi, cmd, 20.0)
-        errs.append(abs(fig.time_to_check_yaw - truth["time_to_check_yaw"])
-                    + abs(fig.initial_turning_time - truth["initial_turning_time"]))
+        errs.append(
+            abs(fig.time_to_check_yaw - truth["time_to_check_yaw"])
+            + abs(fig.initial_turning_time - truth["initial_turning_time"])
+        )
     assert errs[1] < errs[0] / 4.0
 
 
 def test_heading_across_180_deg_and_explicit_angle0():
-    zz = NomotoZigzag(psi0=math.pi - 5 * DEG)      # the zigzag crosses +-180 deg
+    zz = NomotoZigzag(psi0=math.pi - 5 * DEG)  # the zigzag crosses +-180 deg
     t = grid(0.0, 80.0, 0.05, zz.t_exec)
     psi, cmd = zz.sample(t)
     logged = wrap(psi)
-    assert logged.max() - logged.min() > math.pi   # the log really wraps
+    assert logged.max() - logged.min() > math.pi  # the log really wraps
     fig = zigzag_figures(t, logged, cmd, 20.0)
     assert_figures(fig, zz.figures())
     fig0 = zigzag_figures(t, logged, cmd, 20.0, angle0=zz.psi0 - 2 * math.pi)
@@ -200,6 +217,7 @@ def test_port_first_mirror_gives_same_figures():
 # ---------------------------------------------------------------------------
 # sinusoid-based deviation with known executes and peaks
 # ---------------------------------------------------------------------------
+
 
 def sine_run(amps_deg, omega=0.25, t1=3.3, dt=0.05, t_end=None, sign=1.0, theta0=0.05):
     """theta0 + sign * A_k sin(omega tau) with amplitude A_k in the k-th half cycle."""
@@ -252,6 +270,7 @@ def test_pure_sine_peak_refinement_coarse_grid():
 # ---------------------------------------------------------------------------
 # too-short and degenerate zigzags
 # ---------------------------------------------------------------------------
+
 
 def _cut(nomoto, t_end):
     t = grid(0.0, t_end, 0.05, nomoto.t_exec)
@@ -320,8 +339,21 @@ def test_zigzag_as_dict_is_plain(nomoto):
 # turning circle
 # ---------------------------------------------------------------------------
 
-def circle_run(R=15.0, U=2.0, psi0=0.6, t_straight=4.0, turn_deg=400.0, dt=0.05, side=1.0,
-               beta_deg=0.0, jitter=False, R_after_360=None, x0=3.0, y0=-7.0):
+
+def circle_run(
+    R=15.0,
+    U=2.0,
+    psi0=0.6,
+    t_straight=4.0,
+    turn_deg=400.0,
+    dt=0.05,
+    side=1.0,
+    beta_deg=0.0,
+    jitter=False,
+    R_after_360=None,
+    x0=3.0,
+    y0=-7.0,
+):
     """Straight leg, then an ideal circle entered at the execute (heading = course).
 
     With R_after_360 the first full turn has radius R and the rest radius
@@ -329,12 +361,14 @@ def circle_run(R=15.0, U=2.0, psi0=0.6, t_straight=4.0, turn_deg=400.0, dt=0.05,
     """
     R2 = R if R_after_360 is None else R_after_360
     phi_2pi_time = 2 * math.pi * R / U
-    t_turn = (phi_2pi_time + (turn_deg * DEG - 2 * math.pi) * R2 / U
-              if turn_deg > 360 else turn_deg * DEG * R / U)
+    t_turn = (
+        phi_2pi_time + (turn_deg * DEG - 2 * math.pi) * R2 / U if turn_deg > 360 else turn_deg * DEG * R / U
+    )
     t = grid(0.0, t_straight + t_turn, dt, t_straight, jitter=jitter)
     tau = t - t_straight
-    phi = np.where(tau < phi_2pi_time, U * np.clip(tau, 0, None) / R,
-                   2 * math.pi + U * (tau - phi_2pi_time) / R2)
+    phi = np.where(
+        tau < phi_2pi_time, U * np.clip(tau, 0, None) / R, 2 * math.pi + U * (tau - phi_2pi_time) / R2
+    )
     rad = np.where(tau < phi_2pi_time, R, R2)
     along = np.where(tau < 0, U * tau, rad * np.sin(phi))
     lateral = side * np.where(tau < 0, 0.0, rad * (1 - np.cos(phi)))
@@ -364,17 +398,29 @@ def test_ideal_circle_figures(t_straight, jitter):
     assert f.steady_yaw_rate_deg_s == pytest.approx(U / R / DEG, rel=1e-12)
     assert f.drift_angle_deg == pytest.approx(6.0, rel=1e-12)
     lengths = f.in_lengths()
-    assert lengths == pytest.approx({"advance_L": R / L, "transfer_L": R / L,
-                                     "tactical_diameter_L": 2 * R / L,
-                                     "steady_diameter_L": 2 * R / L}, abs=1e-3)
+    assert lengths == pytest.approx(
+        {
+            "advance_L": R / L,
+            "transfer_L": R / L,
+            "tactical_diameter_L": 2 * R / L,
+            "steady_diameter_L": 2 * R / L,
+        },
+        abs=1e-3,
+    )
 
 
 def test_port_circle_gives_identical_figures():
     stbd = turning_figures(*circle_run(side=1.0, beta_deg=4.0), 5.0)
     port = turning_figures(*circle_run(side=-1.0, beta_deg=4.0), 5.0)
     assert (stbd.side, port.side) == ("starboard", "port")
-    for name in ("advance", "transfer", "tactical_diameter", "steady_diameter",
-                 "steady_yaw_rate_deg_s", "drift_angle_deg"):
+    for name in (
+        "advance",
+        "transfer",
+        "tactical_diameter",
+        "steady_diameter",
+        "steady_yaw_rate_deg_s",
+        "drift_angle_deg",
+    ):
         assert getattr(port, name) == pytest.approx(getattr(stbd, name), rel=1e-9), name
     assert port.transfer > 0 and port.tactical_diameter > 0
 
@@ -403,8 +449,12 @@ def test_short_turns_fall_back_or_give_none():
     f = turning_figures(*circle_run(turn_deg=45.0), 5.0)
     assert f.advance is None and f.transfer is None and f.tactical_diameter is None
     assert any("90 deg" in n for n in f.notes)
-    assert f.in_lengths() == {"advance_L": None, "transfer_L": None,
-                              "tactical_diameter_L": None, "steady_diameter_L": None}
+    assert f.in_lengths() == {
+        "advance_L": None,
+        "transfer_L": None,
+        "tactical_diameter_L": None,
+        "steady_diameter_L": None,
+    }
     # no execute at all, and empty runs
     t, x, y, psi, r, v, u, cmd = circle_run(turn_deg=90.0)
     f = turning_figures(t, x, y, psi, r, v, u, np.zeros_like(cmd), 5.0)
@@ -427,9 +477,21 @@ def test_turning_array_u_and_bad_input():
 def test_turning_as_dict_is_plain():
     f = turning_figures(*circle_run(), 5.0)
     d = f.as_dict()
-    for key in ("L", "advance", "transfer", "tactical_diameter", "steady_diameter",
-                "steady_yaw_rate_deg_s", "drift_angle_deg", "side", "notes",
-                "advance_L", "transfer_L", "tactical_diameter_L", "steady_diameter_L"):
+    for key in (
+        "L",
+        "advance",
+        "transfer",
+        "tactical_diameter",
+        "steady_diameter",
+        "steady_yaw_rate_deg_s",
+        "drift_angle_deg",
+        "side",
+        "notes",
+        "advance_L",
+        "transfer_L",
+        "tactical_diameter_L",
+        "steady_diameter_L",
+    ):
         assert key in d
     assert all(type(v) is float for k, v in d.items() if k not in ("side", "notes"))
     json.dumps(d)
@@ -454,6 +516,7 @@ def test_circle_fit_short_arc_far_from_origin():
 # fit figures
 # ---------------------------------------------------------------------------
 
+
 def test_fit_percent_basics():
     y = np.sin(np.linspace(0, 6, 100))
     assert fit_percent(y, y) == 100.0
@@ -472,8 +535,9 @@ def test_track_fit_percent_basics():
     s = np.linspace(0, 5, 80)
     x, y = 10 * np.cos(s), 10 * np.sin(s)
     assert track_fit_percent(x, y, x, y) == 100.0
-    assert track_fit_percent(x, y, np.full_like(x, x.mean()),
-                             np.full_like(y, y.mean())) == pytest.approx(0.0, abs=1e-12)
+    assert track_fit_percent(x, y, np.full_like(x, x.mean()), np.full_like(y, y.mean())) == pytest.approx(
+        0.0, abs=1e-12
+    )
     xh, yh = x + 0.3, y - 0.2
     p = np.column_stack([x, y])
     expected = 100 * (1 - math.sqrt(80 * 0.13) / np.linalg.norm(p - p.mean(axis=0)))
@@ -491,9 +555,12 @@ finite = st.floats(-100.0, 100.0, allow_nan=False, allow_infinity=False)
 
 
 @settings(max_examples=150, deadline=None)
-@given(data=st.lists(st.tuples(finite, finite), min_size=2, max_size=40),
-       shift=st.floats(-1e3, 1e3), scale=st.floats(1e-3, 1e3),
-       negate=st.booleans())
+@given(
+    data=st.lists(st.tuples(finite, finite), min_size=2, max_size=40),
+    shift=st.floats(-1e3, 1e3),
+    scale=st.floats(1e-3, 1e3),
+    negate=st.booleans(),
+)
 def test_fit_percent_invariant_to_shift_and_scale(data, shift, scale, negate):
     y = np.array([a for a, _ in data])
     yhat = np.array([b for _, b in data])

@@ -42,8 +42,9 @@ def _run(root: Path, cache: Path) -> float:
     env = {k: v for k, v in os.environ.items() if k not in ("AUVTUI_JIT_CACHE", "NUMBA_CACHE_DIR")}
     env["PYTHONPATH"] = str(root)
     env["NUMBA_CACHE_DIR"] = str(cache)
-    out = subprocess.run([sys.executable, "-c", PROBE], env=env, cwd=root, capture_output=True,
-                         text=True, timeout=300)
+    out = subprocess.run(
+        [sys.executable, "-c", PROBE], env=env, cwd=root, capture_output=True, text=True, timeout=300
+    )
     assert out.returncode == 0, out.stderr
     return float(out.stdout.strip().splitlines()[-1])
 

@@ -25,39 +25,58 @@ from auvtui.validate import validate_log
 
 
 def small_session(tmp_path, **changes) -> Session:
-    s = Session(name="round-trip", speed_kn=6.0, dt=0.05,
-                training=(Zigzag(amplitude_deg=20, duration_s=40),
-                          VerticalZigzag(amplitude_deg=15, switch_deg=10, duration_s=40),
-                          MultiStep(surfaces=("rudder", "stern_plane"), amplitude_deg=15,
-                                    duration_s=40, seed=3)),
-                validation=(Zigzag(amplitude_deg=10, first="port", duration_s=40),
-                            TurningCircle(rudder_deg=25, duration_s=30)))
+    s = Session(
+        name="round-trip",
+        speed_kn=6.0,
+        dt=0.05,
+        training=(
+            Zigzag(amplitude_deg=20, duration_s=40),
+            VerticalZigzag(amplitude_deg=15, switch_deg=10, duration_s=40),
+            MultiStep(surfaces=("rudder", "stern_plane"), amplitude_deg=15, duration_s=40, seed=3),
+        ),
+        validation=(
+            Zigzag(amplitude_deg=10, first="port", duration_s=40),
+            TurningCircle(rudder_deg=25, duration_s=30),
+        ),
+    )
     s = s.replace(**changes) if changes else s
     return save_session(s, tmp_path / "sim.yaml")
 
 
 # ---- the entry --------------------------------------------------------------------------
 
+
 def test_log_entry_reads_and_writes_its_keys():
-    data = {"type": "log", "file": "trial-03.csv", "format": "csv", "columns": {"r": "yaw_rate"},
-            "units": {"psi": "deg", "r": "deg/s"}, "scale": {"dr": -1}, "start_s": 10,
-            "end_s": 190, "label": "zigzag 20/20 run 3"}
+    data = {
+        "type": "log",
+        "file": "trial-03.csv",
+        "format": "csv",
+        "columns": {"r": "yaw_rate"},
+        "units": {"psi": "deg", "r": "deg/s"},
+        "scale": {"dr": -1},
+        "start_s": 10,
+        "end_s": 190,
+        "label": "zigzag 20/20 run 3",
+    }
     e = LogEntry.from_dict(data)
     assert is_log(e) and e.label() == "zigzag 20/20 run 3" and e.start_s == 10.0
     assert e.to_dict() == data
     assert LogEntry.from_dict({"type": "log", "file": "a/b.csv"}).label() == "b.csv"
 
 
-@pytest.mark.parametrize("data, match", [
-    ({"type": "log"}, "file: missing field"),
-    ({"type": "log", "file": "x.csv", "colums": {}}, "unknown key 'colums'"),
-    ({"type": "log", "file": "x.csv", "units": {"psi": "furlongs"}}, "psi"),
-    ({"type": "log", "file": "x.csv", "columns": {"yaw": "r"}}, "unknown channel 'yaw'"),
-    ({"type": "log", "file": "x.csv", "scale": {"dr": 0}}, "non-zero"),
-    ({"type": "log", "file": "x.csv", "start_s": 20, "end_s": 10}, "end_s 10 is not after"),
-    ({"type": "log", "file": "x.csv", "dt": 1.0}, "dt: 1 is too large"),
-    ({"type": "log", "file": 3}, "expected a file name"),
-])
+@pytest.mark.parametrize(
+    "data, match",
+    [
+        ({"type": "log"}, "file: missing field"),
+        ({"type": "log", "file": "x.csv", "colums": {}}, "unknown key 'colums'"),
+        ({"type": "log", "file": "x.csv", "units": {"psi": "furlongs"}}, "psi"),
+        ({"type": "log", "file": "x.csv", "columns": {"yaw": "r"}}, "unknown channel 'yaw'"),
+        ({"type": "log", "file": "x.csv", "scale": {"dr": 0}}, "non-zero"),
+        ({"type": "log", "file": "x.csv", "start_s": 20, "end_s": 10}, "end_s 10 is not after"),
+        ({"type": "log", "file": "x.csv", "dt": 1.0}, "dt: 1 is too large"),
+        ({"type": "log", "file": 3}, "expected a file name"),
+    ],
+)
 def test_bad_log_entries_are_one_line_errors(data, match):
     with pytest.raises(InputError, match=match) as info:
         LogEntry.from_dict(data)
@@ -92,15 +111,17 @@ def test_log_paths_are_relative_to_the_session_file_and_rebased_on_save(tmp_path
 
 # ---- round trip ----------------------------------------------------------------------------
 
+
 def _identified(res):
-    return {k: c.identified for k, c in res.identification.coefficients.items()
-            if c.identified is not None}
+    return {k: c.identified for k, c in res.identification.coefficients.items() if c.identified is not None}
 
 
 @pytest.mark.parametrize("derivatives", ["auto", "central", "measured"])
 def test_round_trip_exported_logs_identify_like_the_simulated_runs(tmp_path, derivatives):
-    sim = small_session(tmp_path, identification=small_session(tmp_path).identification.replace(
-        derivatives=derivatives, solver="ols"))
+    sim = small_session(
+        tmp_path,
+        identification=small_session(tmp_path).identification.replace(derivatives=derivatives, solver="ols"),
+    )
     direct = run_session(sim)
     done = export_session_logs(sim, tmp_path / "logs")
     assert len(done.logs) == 5
@@ -124,8 +145,11 @@ def test_round_trip_exported_logs_identify_like_the_simulated_runs(tmp_path, der
 
 
 def test_round_trip_with_medium_noise_uses_the_same_noisy_samples(tmp_path):
-    sim = small_session(tmp_path, measurement={"preset": "medium"},
-                        identification=small_session(tmp_path).identification.replace(solver="ols"))
+    sim = small_session(
+        tmp_path,
+        measurement={"preset": "medium"},
+        identification=small_session(tmp_path).identification.replace(solver="ols"),
+    )
     direct = run_session(sim)
     again = run_session(load_session(export_session_logs(sim, tmp_path / "logs").session_file))
     a, b = _identified(direct), _identified(again)
@@ -135,13 +159,16 @@ def test_round_trip_with_medium_noise_uses_the_same_noisy_samples(tmp_path):
 
 # ---- validation against a log -----------------------------------------------------------------
 
+
 def test_validation_against_a_measured_log_scores_the_right_model_higher(nps, U6):
-    truth = nps.with_coefficients({"N_r": 1.35 * nps.coefficients["N_r"],
-                                   "N_dr": 0.75 * nps.coefficients["N_dr"]})
+    truth = nps.with_coefficients(
+        {"N_r": 1.35 * nps.coefficients["N_r"], "N_dr": 0.75 * nps.coefficients["N_dr"]}
+    )
     run = simulate(truth, Zigzag(amplitude_deg=20, duration_s=60), U6, 0.05)
     rec = Record.from_sim(run)
-    measured = Record(**{**rec.__dict__, "source": "trial.csv",
-                         "present": frozenset(rec.present) - {"x", "y", "z"}})
+    measured = Record(
+        **{**rec.__dict__, "source": "trial.csv", "present": frozenset(rec.present) - {"x", "y", "z"}}
+    )
     v = validate_log(nps, truth, measured)
     assert v.measured and v.error is None and "track" not in v.fit_pct
     assert v.fit_pct["psi"] > 99.5 and v.fit_pct["r"] > 99.5
@@ -154,8 +181,9 @@ def test_validation_against_a_measured_log_scores_the_right_model_higher(nps, U6
 
 def test_a_diverging_model_is_an_error_note_not_a_crash(nps, U6):
     rec = Record.from_sim(simulate(nps, Zigzag(amplitude_deg=20, duration_s=30), U6, 0.05))
-    unstable = nps.with_coefficients({"N_r": -50 * nps.coefficients["N_r"],
-                                      "Y_v": -5 * nps.coefficients["Y_v"]})
+    unstable = nps.with_coefficients(
+        {"N_r": -50 * nps.coefficients["N_r"], "Y_v": -5 * nps.coefficients["Y_v"]}
+    )
     v = validate_log(nps, unstable, rec)
     assert v.error is not None and "diverged" in v.error and v.fit_pct == {}
     assert v.prior_error is None and v.fit_prior_pct["psi"] > 99.9
@@ -163,12 +191,15 @@ def test_a_diverging_model_is_an_error_note_not_a_crash(nps, U6):
 
 # ---- batch and CLI -----------------------------------------------------------------------------
 
+
 def test_batch_on_exported_logs_writes_log_summaries_and_fits(tmp_path):
     sim = small_session(tmp_path)
     assert main(["--export-logs", str(sim.source), "--out", str(tmp_path / "logs"), "--quiet"]) == 0
     out = tmp_path / "out"
-    assert main(["--batch", str(tmp_path / "logs" / "session.yaml"), "--out", str(out), "--quiet",
-                 "--no-plots"]) == 0
+    assert (
+        main(["--batch", str(tmp_path / "logs" / "session.yaml"), "--out", str(out), "--quiet", "--no-plots"])
+        == 0
+    )
     res = yaml.safe_load((out / "results.yaml").read_text())
     assert res["prior"] == "npsauv2" and res["reference_is_truth"] is False
     assert [lg["group"] for lg in res["logs"]] == ["training"] * 3 + ["validation"] * 2
@@ -203,14 +234,14 @@ def test_canonical_csv_header_and_exact_digits(nps, U6):
     text = log_csv_text(rec, header="a test log")
     lines = text.splitlines()
     assert lines[0] == "# a test log"
-    assert lines[1] == ("t,u,v,w,p,q,r,phi,theta,psi,dr,ds,db,x,y,z,"
-                        "v_dot,w_dot,p_dot,q_dot,r_dot")
+    assert lines[1] == ("t,u,v,w,p,q,r,phi,theta,psi,dr,ds,db,x,y,z,v_dot,w_dot,p_dot,q_dot,r_dot")
     row = np.array([float(x) for x in lines[-1].split(",")])
     assert row[0] == rec.t[-1] and row[9] == rec["psi"][-1] and row[20] == rec["r_dot"][-1]
     assert math.isclose(row[1], U6, rel_tol=0, abs_tol=0)
 
 
 # ---- the trial-logs example -------------------------------------------------------------------
+
 
 def test_trial_logs_example_identifies_a_foreign_vehicle(tmp_path):
     out = tmp_path / "out"
@@ -268,8 +299,9 @@ def test_report_of_a_mixed_session_has_both_validation_tables(tmp_path):
     done = export_session_logs(sim, tmp_path / "logs")
     logged = load_session(done.session_file)
     log = logged.validation[1]
-    mixed = sim.replace(validation=(sim.validation[0], LogEntry(file=str(log.path(logged.base_dir)),
-                                                                name=log.label())))
+    mixed = sim.replace(
+        validation=(sim.validation[0], LogEntry(file=str(log.path(logged.base_dir)), name=log.label()))
+    )
     text = text_report(run_session(mixed), plots=False)
     assert "Validation fit % (NRMSE, 100 = identical to the reference model)" in text
     assert "ITTC figures: zigzag 10/10 port" in text

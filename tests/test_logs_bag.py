@@ -66,23 +66,27 @@ def test_quaternion_to_euler_against_hand_values():
     # 90 deg yaw: q = (0, 0, sin 45, cos 45)
     s = math.sqrt(0.5)
     phi, theta, psi = quaternion_to_euler(*(np.array([v]) for v in (0.0, 0.0, s, s)))
-    assert psi[0] == pytest.approx(math.pi / 2) and phi[0] == pytest.approx(0) and theta[0] == pytest.approx(0)
+    assert (
+        psi[0] == pytest.approx(math.pi / 2) and phi[0] == pytest.approx(0) and theta[0] == pytest.approx(0)
+    )
     # 30 deg roll: q = (sin 15, 0, 0, cos 15)
-    phi, theta, psi = quaternion_to_euler(*(np.array([v]) for v in (math.sin(math.pi / 12), 0.0, 0.0,
-                                                                     math.cos(math.pi / 12))))
+    phi, theta, psi = quaternion_to_euler(
+        *(np.array([v]) for v in (math.sin(math.pi / 12), 0.0, 0.0, math.cos(math.pi / 12)))
+    )
     assert phi[0] == pytest.approx(math.pi / 6) and psi[0] == pytest.approx(0)
     # pitch 20 deg, not normalised (x2): normalised first
-    phi, theta, psi = quaternion_to_euler(*(np.array([v]) for v in (0.0, 2 * math.sin(math.pi / 18), 0.0,
-                                                                     2 * math.cos(math.pi / 18))))
+    phi, theta, psi = quaternion_to_euler(
+        *(np.array([v]) for v in (0.0, 2 * math.sin(math.pi / 18), 0.0, 2 * math.cos(math.pi / 18)))
+    )
     assert theta[0] == pytest.approx(math.pi / 9)
 
 
 def test_bag_gap_splits(tmp_path, nps):
-    bag = write_bag(tmp_path / "gap.bag", 1, duration=14.0, skip_imu=(300, 330))   # 6.0 .. 6.6 s missing
+    bag = write_bag(tmp_path / "gap.bag", 1, duration=14.0, skip_imu=(300, 330))  # 6.0 .. 6.6 s missing
     data = read_log(bag, vehicle=nps, columns=BAG_COLUMNS)
     assert len(data) == 2
     assert data.records[0].t[-1] == pytest.approx(5.98) and data.records[1].t[0] == pytest.approx(6.6)
-    assert data.summary.gaps[0].channel == "p/q/r/phi/theta/psi"     # the IMU topic's channels
+    assert data.summary.gaps[0].channel == "p/q/r/phi/theta/psi"  # the IMU topic's channels
 
 
 def test_bag_units_and_scale(bags, nps):

@@ -56,8 +56,13 @@ def test_optional_position_and_accelerations(tmp_path, nps):
 def test_delimiter_sniffed_and_comments_and_extra_columns(tmp_path, nps, delimiter):
     s = signals(n=300)
     path = tmp_path / "a.csv"
-    write_csv(path, {c: s[c] for c in CANON}, delimiter=delimiter, header_comment="made by hand",
-              extra={"mode": ["auto"] * 300})
+    write_csv(
+        path,
+        {c: s[c] for c in CANON},
+        delimiter=delimiter,
+        header_comment="made by hand",
+        extra={"mode": ["auto"] * 300},
+    )
     lines = path.read_text().splitlines()
     lines.insert(100, "# a comment among the data")
     lines.insert(50, "")
@@ -71,17 +76,37 @@ def test_columns_units_and_scale(tmp_path, nps):
     s = signals(n=500)
     deg = 180.0 / math.pi
     cols = {
-        "time_ms": s["t"] * 1000.0, "speed_kn": s["u"] / 0.5144444444444445,
-        "v": s["v"] * 100.0, "w": s["w"], "p": s["p"] * deg, "q": s["q"], "yaw_rate": s["r"] * deg,
-        "phi": s["phi"], "theta": s["theta"] * deg, "heading": s["psi"] * deg,
-        "rudder": -s["dr"] * deg, "ds": s["ds"], "db": s["db"],
+        "time_ms": s["t"] * 1000.0,
+        "speed_kn": s["u"] / 0.5144444444444445,
+        "v": s["v"] * 100.0,
+        "w": s["w"],
+        "p": s["p"] * deg,
+        "q": s["q"],
+        "yaw_rate": s["r"] * deg,
+        "phi": s["phi"],
+        "theta": s["theta"] * deg,
+        "heading": s["psi"] * deg,
+        "rudder": -s["dr"] * deg,
+        "ds": s["ds"],
+        "db": s["db"],
     }
     path = write_csv(tmp_path / "own.csv", cols)
-    data = read_log(path, vehicle=nps,
-                    columns={"t": "time_ms", "u": "speed_kn", "r": "yaw_rate", "psi": "heading", "dr": "rudder"},
-                    units={"t": "ms", "u": "knots", "v": "cm/s", "p": "deg/s", "r": "deg/s", "theta": "deg",
-                           "psi": "deg", "dr": "deg"},
-                    scale={"dr": -1})
+    data = read_log(
+        path,
+        vehicle=nps,
+        columns={"t": "time_ms", "u": "speed_kn", "r": "yaw_rate", "psi": "heading", "dr": "rudder"},
+        units={
+            "t": "ms",
+            "u": "knots",
+            "v": "cm/s",
+            "p": "deg/s",
+            "r": "deg/s",
+            "theta": "deg",
+            "psi": "deg",
+            "dr": "deg",
+        },
+        scale={"dr": -1},
+    )
     rec = data.record
     for ch in CANON:
         np.testing.assert_allclose(rec[ch], s[ch], rtol=1e-12, atol=1e-14, err_msg=ch)
@@ -92,20 +117,21 @@ def test_unit_factors_typed_from_tables(tmp_path, nps):
     """1 knot = 1852 m / 3600 s; 1 deg = pi/180 rad (typed, not taken from the code)."""
     s = signals(n=300)
     cols = {c: s[c] for c in CANON}
-    cols["u"] = np.full(300, 3.0)                   # knots
-    cols["r"] = np.full(300, 10.0)                  # deg/s
-    cols["x"] = np.full(300, 250.0)                 # cm
-    rec = read_log(write_csv(tmp_path / "u.csv", cols), vehicle=nps,
-                   units={"u": "kn", "r": "deg/s", "x": "cm"}).record
+    cols["u"] = np.full(300, 3.0)  # knots
+    cols["r"] = np.full(300, 10.0)  # deg/s
+    cols["x"] = np.full(300, 250.0)  # cm
+    rec = read_log(
+        write_csv(tmp_path / "u.csv", cols), vehicle=nps, units={"u": "kn", "r": "deg/s", "x": "cm"}
+    ).record
     assert rec["u"][0] == pytest.approx(1.5433333333, rel=1e-9)
     assert rec["r"][0] == pytest.approx(0.17453292519943295, rel=1e-12)
     assert rec["x"][0] == pytest.approx(2.5)
 
 
 def test_heading_unwrapped(tmp_path, nps):
-    s = signals(n=2000, dt=0.05)                    # psi = 0.2 t: 20 rad over 100 s
+    s = signals(n=2000, dt=0.05)  # psi = 0.2 t: 20 rad over 100 s
     cols = {c: s[c] for c in CANON}
-    cols["psi"] = np.degrees(np.mod(s["psi"] + math.pi, 2 * math.pi) - math.pi)   # wrapped to +-180 deg
+    cols["psi"] = np.degrees(np.mod(s["psi"] + math.pi, 2 * math.pi) - math.pi)  # wrapped to +-180 deg
     rec = read_log(write_csv(tmp_path / "h.csv", cols), vehicle=nps, units={"psi": "deg"}).record
     np.testing.assert_allclose(rec["psi"], s["psi"], atol=1e-12)
 
@@ -113,11 +139,11 @@ def test_heading_unwrapped(tmp_path, nps):
 def test_irregular_time_stamps_resampled_linearly(tmp_path, nps):
     rng = np.random.default_rng(1)
     n = 1200
-    t = np.cumsum(rng.uniform(0.008, 0.012, n))     # 10 ms median, jittered
+    t = np.cumsum(rng.uniform(0.008, 0.012, n))  # 10 ms median, jittered
     s = signals(n=n)
     cols = {c: s[c] for c in CANON}
     cols["t"] = t
-    cols["r"] = 0.3 + 0.002 * t                     # linear: interpolation is exact
+    cols["r"] = 0.3 + 0.002 * t  # linear: interpolation is exact
     cols["psi"] = 0.3 * t
     data = read_log(write_csv(tmp_path / "j.csv", cols), vehicle=nps, dt=0.01)
     rec = data.record
@@ -127,8 +153,9 @@ def test_irregular_time_stamps_resampled_linearly(tmp_path, nps):
     np.testing.assert_allclose(rec["r"], 0.3 + 0.002 * rec.t, atol=1e-15)
     np.testing.assert_allclose(rec["psi"], 0.3 * rec.t, atol=1e-13)
     # the default grid is the median interval
-    assert read_log(write_csv(tmp_path / "j.csv", cols), vehicle=nps).record.dt == \
-        pytest.approx(float(np.median(np.diff(t))), rel=1e-9)
+    assert read_log(write_csv(tmp_path / "j.csv", cols), vehicle=nps).record.dt == pytest.approx(
+        float(np.median(np.diff(t))), rel=1e-9
+    )
 
 
 def test_coarser_grid_interpolates(tmp_path, nps):
@@ -137,18 +164,18 @@ def test_coarser_grid_interpolates(tmp_path, nps):
     rec = read_log(write_csv(tmp_path / "c.csv", cols), vehicle=nps, dt=0.025).record
     assert rec.n == 401 and rec.t[-1] == pytest.approx(10.0)
     # at t = 0.025 k the linear interpolation between 10 ms samples of a sine: error below h^2 f''/8
-    exact = 0.2 + 0.15 * np.cos(0.3 * rec.t)        # r
+    exact = 0.2 + 0.15 * np.cos(0.3 * rec.t)  # r
     err = np.max(np.abs(rec["r"] - exact))
-    assert 0 < err < 0.01 ** 2 * 0.15 * 0.09 / 8 + 1e-15
+    assert 0 < err < 0.01**2 * 0.15 * 0.09 / 8 + 1e-15
 
 
 def test_gap_splits_into_segments_short_dropout_bridged(tmp_path, nps):
-    s = signals(n=2001, dt=0.01)                    # 0 .. 20 s
+    s = signals(n=2001, dt=0.01)  # 0 .. 20 s
     keep = np.ones(2001, bool)
-    keep[800:900] = False                           # 1 s gap after t = 7.99
-    keep[1500] = False                              # one missing sample: bridged
+    keep[800:900] = False  # 1 s gap after t = 7.99
+    keep[1500] = False  # one missing sample: bridged
     cols = {c: s[c][keep] for c in CANON}
-    cols["r"] = 0.5 * cols["t"] / 20                # linear, so the bridged sample is exact
+    cols["r"] = 0.5 * cols["t"] / 20  # linear, so the bridged sample is exact
     data = read_log(write_csv(tmp_path / "g.csv", cols), vehicle=nps)
     assert len(data) == 2
     a, b = data.records
@@ -165,7 +192,7 @@ def test_gap_splits_into_segments_short_dropout_bridged(tmp_path, nps):
 def test_short_stretch_dropped_and_reported(tmp_path, nps):
     s = signals(n=2001, dt=0.01)
     keep = np.ones(2001, bool)
-    keep[300:350] = False                           # stretch 0 .. 2.99 s is too short
+    keep[300:350] = False  # stretch 0 .. 2.99 s is too short
     data = read_log(write_csv(tmp_path / "g.csv", {c: s[c][keep] for c in CANON}), vehicle=nps)
     assert len(data) == 1 and data.record.t[0] == pytest.approx(3.5)
     assert data.summary.dropped == [{"start_s": 0.0, "end_s": pytest.approx(2.99)}]
@@ -173,8 +200,9 @@ def test_short_stretch_dropped_and_reported(tmp_path, nps):
 
 def test_trimming_window(tmp_path, nps):
     s = signals(n=2001, dt=0.01, t0=100.0)
-    data = read_log(write_csv(tmp_path / "w.csv", {c: s[c] for c in CANON}), vehicle=nps,
-                    start_s=2.5, end_s=12.5)
+    data = read_log(
+        write_csv(tmp_path / "w.csv", {c: s[c] for c in CANON}), vehicle=nps, start_s=2.5, end_s=12.5
+    )
     rec = data.record
     assert rec.t[0] == pytest.approx(102.5) and rec.t[-1] == pytest.approx(112.5) and rec.n == 1001
     np.testing.assert_allclose(rec["q"], s["q"][250:1251], atol=1e-15)
@@ -196,8 +224,11 @@ def test_surface_the_vehicle_lacks_may_be_absent(tmp_path, remus, nps):
 def test_logs_package_loads_no_textual_and_no_optional_reader():
     import subprocess
     import sys
-    code = ("import sys, auvtui.logs; bad = [m for m in ('textual', 'rich', 'h5py', 'rosbags') "
-            "if m in sys.modules]; print(bad); sys.exit(1 if bad else 0)")
+
+    code = (
+        "import sys, auvtui.logs; bad = [m for m in ('textual', 'rich', 'h5py', 'rosbags') "
+        "if m in sys.modules]; print(bad); sys.exit(1 if bad else 0)"
+    )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=False)
     assert out.returncode == 0, out.stdout + out.stderr
 
@@ -208,6 +239,7 @@ def test_readme_documents_the_format_and_every_unit():
     from pathlib import Path
 
     from auvtui.logs import UNITS
+
     text = Path(__file__).resolve().parents[1].joinpath("README.md").read_text()
     section = text.split("## Trial log files", 1)[1].split("\n## ", 1)[0]
     assert "\n" + ",".join(CANON) + "\n" in section
@@ -223,7 +255,7 @@ def test_latin1_comment_crlf_bom_and_quoted_header(tmp_path, nps):
     lines = path.read_text().splitlines()
     lines[0] = "\ufeff" + ",".join(f'"{c}"' for c in CANON)
     body = ("\r\n".join(lines) + "\r\n").encode("utf-8")
-    path.write_bytes(body[:3] + b"# heading in \xb0 (Latin-1)\r\n" + body[3:])     # BOM first
+    path.write_bytes(body[:3] + b"# heading in \xb0 (Latin-1)\r\n" + body[3:])  # BOM first
     rec = read_log(path, vehicle=nps).record
     np.testing.assert_allclose(rec["psi"], s["psi"], atol=1e-15)
 
@@ -233,33 +265,66 @@ def test_high_sensor_noise_at_100_hz_is_no_unit_error(tmp_path, nps):
     pitch, 0.1 m/s velocities) at 100 Hz with a few spikes: read, not taken for a wrong unit."""
     rng = np.random.default_rng(3)
     s = signals(n=6001, dt=0.01)
-    sigma = {"p": 6.98e-3, "q": 6.98e-3, "r": 6.98e-3, "phi": 1.75e-2, "theta": 1.75e-2, "psi": 3.49e-2,
-             "v": 0.1, "w": 0.1}
+    sigma = {
+        "p": 6.98e-3,
+        "q": 6.98e-3,
+        "r": 6.98e-3,
+        "phi": 1.75e-2,
+        "theta": 1.75e-2,
+        "psi": 3.49e-2,
+        "v": 0.1,
+        "w": 0.1,
+    }
     for ch, sd in sigma.items():
         s[ch] = s[ch] + sd * rng.standard_normal(s[ch].size)
-    s["r"][[100, 2500, 4000]] = 4.0              # gyro spikes above pi rad/s
+    s["r"][[100, 2500, 4000]] = 4.0  # gyro spikes above pi rad/s
     data = read_log(write_csv(tmp_path / "noisy.csv", s), vehicle=nps)
     assert data.record.n == 6001
 
 
-@pytest.mark.parametrize("channel,unit,factor", [
-    ("t", "s", 1.0), ("t", "ms", 1e-3), ("t", "us", 1e-6), ("t", "ns", 1e-9), ("t", "min", 60.0),
-    ("u", "m/s", 1.0), ("u", "cm/s", 0.01), ("v", "mm/s", 0.001), ("u", "knots", 0.5144444444444444),
-    ("u", "kn", 0.5144444444444444), ("u", "kt", 0.5144444444444444), ("w", "km/h", 0.2777777777777778),
-    ("u", "ft/s", 0.3048), ("r", "rad/s", 1.0), ("p", "deg/s", 0.017453292519943295),
-    ("psi", "rad", 1.0), ("dr", "deg", 0.017453292519943295), ("theta", "degrees", 0.017453292519943295),
-    ("x", "m", 1.0), ("y", "cm", 0.01), ("z", "mm", 0.001), ("x", "km", 1000.0), ("z", "ft", 0.3048),
-    ("v_dot", "m/s^2", 1.0), ("w_dot", "cm/s^2", 0.01), ("v_dot", "g", 9.80665),
-    ("r_dot", "rad/s^2", 1.0), ("q_dot", "deg/s^2", 0.017453292519943295),
-])
+@pytest.mark.parametrize(
+    "channel,unit,factor",
+    [
+        ("t", "s", 1.0),
+        ("t", "ms", 1e-3),
+        ("t", "us", 1e-6),
+        ("t", "ns", 1e-9),
+        ("t", "min", 60.0),
+        ("u", "m/s", 1.0),
+        ("u", "cm/s", 0.01),
+        ("v", "mm/s", 0.001),
+        ("u", "knots", 0.5144444444444444),
+        ("u", "kn", 0.5144444444444444),
+        ("u", "kt", 0.5144444444444444),
+        ("w", "km/h", 0.2777777777777778),
+        ("u", "ft/s", 0.3048),
+        ("r", "rad/s", 1.0),
+        ("p", "deg/s", 0.017453292519943295),
+        ("psi", "rad", 1.0),
+        ("dr", "deg", 0.017453292519943295),
+        ("theta", "degrees", 0.017453292519943295),
+        ("x", "m", 1.0),
+        ("y", "cm", 0.01),
+        ("z", "mm", 0.001),
+        ("x", "km", 1000.0),
+        ("z", "ft", 0.3048),
+        ("v_dot", "m/s^2", 1.0),
+        ("w_dot", "cm/s^2", 0.01),
+        ("v_dot", "g", 9.80665),
+        ("r_dot", "rad/s^2", 1.0),
+        ("q_dot", "deg/s^2", 0.017453292519943295),
+    ],
+)
 def test_every_unit_factor_typed_from_tables(channel, unit, factor):
     from auvtui.logs.channels import unit_factor
+
     assert unit_factor(channel, unit)[1] == pytest.approx(factor, rel=1e-12)
 
 
 def test_command_line_summary_and_error(tmp_path):
     import subprocess
     import sys
+
     s = signals(n=600)
     path = write_csv(tmp_path / "run.csv", {**s, "psi": np.degrees(s["psi"])})
     run = [sys.executable, "-m", "auvtui.logs", str(path)]

@@ -81,7 +81,7 @@ def test_nan_outside_the_window_is_cut_away(tmp_path, nps):
 
 
 def test_log_shorter_than_5_s(tmp_path, nps):
-    msg = _error(_csv(tmp_path, n=200, dt=0.02), vehicle=nps)     # 3.98 s
+    msg = _error(_csv(tmp_path, n=200, dt=0.02), vehicle=nps)  # 3.98 s
     assert "the log is 3.98 s long" in msg and "at least 5 s" in msg
     msg = _error(_csv(tmp_path, n=600), vehicle=nps, start_s=8.0)
     assert "after trimming" in msg
@@ -90,26 +90,30 @@ def test_log_shorter_than_5_s(tmp_path, nps):
 def test_only_short_stretches_between_gaps(tmp_path, nps):
     s = signals(n=1000, dt=0.01)
     keep = np.ones(1000, bool)
-    keep[450:550] = False          # 0 .. 4.49 s and 5.5 .. 9.99 s
+    keep[450:550] = False  # 0 .. 4.49 s and 5.5 .. 9.99 s
     path = write_csv(tmp_path / "g.csv", {c: s[c][keep] for c in CANON})
     msg = _error(path, vehicle=nps)
     assert "no stretch of at least 5 s without a gap" in msg and "1.01 s" in msg
 
 
-@pytest.mark.parametrize("channel,factor,declared,suspect", [
-    ("r", 180 / math.pi, None, "deg/s"),        # deg/s declared (by default) as rad/s
-    ("p", 180 / math.pi, "rad/s", "deg/s"),
-    ("dr", 180 / math.pi, None, "deg"),
-    ("theta", 180 / math.pi, None, "deg"),
-    ("u", 100.0, None, "cm/s"),
-])
+@pytest.mark.parametrize(
+    "channel,factor,declared,suspect",
+    [
+        ("r", 180 / math.pi, None, "deg/s"),  # deg/s declared (by default) as rad/s
+        ("p", 180 / math.pi, "rad/s", "deg/s"),
+        ("dr", 180 / math.pi, None, "deg"),
+        ("theta", 180 / math.pi, None, "deg"),
+        ("u", 100.0, None, "cm/s"),
+    ],
+)
 def test_absurd_magnitudes_name_the_suspected_unit(tmp_path, nps, channel, factor, declared, suspect):
     s = signals(n=600)
     values = s[channel] * factor
     if channel == "p":
-        values = values * 10        # a real roll rate: 0.18 rad/s = 10 deg/s
-    msg = _error(_csv(tmp_path, **{channel: values}), vehicle=nps,
-                 units={channel: declared} if declared else None)
+        values = values * 10  # a real roll rate: 0.18 rad/s = 10 deg/s
+    msg = _error(
+        _csv(tmp_path, **{channel: values}), vehicle=nps, units={channel: declared} if declared else None
+    )
     assert f"{suspect} suspected: declare units: {{{channel}: {suspect}}}" in msg, msg
     assert f"{channel} (column '{channel}')" in msg and "more than an AUV" in msg
 
@@ -162,7 +166,7 @@ def test_text_in_a_number_column_and_a_short_row(tmp_path, nps):
     path = _csv(tmp_path)
     lines = path.read_text().splitlines()
     fields = lines[40].split(",")
-    fields[6] = "oops"              # column r of data row 39, file line 41
+    fields[6] = "oops"  # column r of data row 39, file line 41
     lines[40] = ",".join(fields)
     path.write_text("\n".join(lines) + "\n")
     msg = _error(path, vehicle=nps)
@@ -206,7 +210,7 @@ def _slow_turn(n=1500, dt=0.02):
 def test_small_rates_in_deg_per_s_caught_by_their_angle(tmp_path, nps, rate, angle):
     s = _slow_turn()
     s[rate] = np.degrees(s[rate])
-    assert np.max(np.abs(s[rate])) < math.pi          # the magnitude alone looks plausible
+    assert np.max(np.abs(s[rate])) < math.pi  # the magnitude alone looks plausible
     msg = _error(write_csv(tmp_path / "d.csv", s), vehicle=nps)
     assert f"deg/s suspected for {rate}: declare units: {{{rate}: deg/s}}" in msg
     assert f"{rate} (column '{rate}') and {angle} (column '{angle}')" in msg
@@ -233,10 +237,10 @@ def test_rate_with_the_opposite_sign_convention(tmp_path, nps):
 def test_line_numbers_count_comment_and_blank_lines(tmp_path, nps):
     s = signals(n=600)
     r = s["r"].copy()
-    r[300] = math.nan                   # data row 300
+    r[300] = math.nan  # data row 300
     path = _csv(tmp_path, r=r)
     lines = path.read_text().splitlines()
-    lines[100:100] = ["# operator note", "", "# another"]     # 3 lines before data row 99
+    lines[100:100] = ["# operator note", "", "# another"]  # 3 lines before data row 99
     path.write_text("# file comment\n" + "\n".join(lines) + "\n")
     msg = _error(path, vehicle=nps)
     # header on line 2, data row i on line i + 3, plus 3 inserted lines from row 99 on

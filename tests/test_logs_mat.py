@@ -37,8 +37,12 @@ def test_mat5_struct_fields_mapped_with_units(tmp_path, nps, sig):
     nav = {"time": sig["t"], "yaw_deg": np.degrees(sig["psi"]), "yawrate": np.degrees(sig["r"])}
     rest = {c: sig[c] for c in CANON if c not in ("t", "psi", "r")}
     scipy.io.savemat(path, {"nav": nav, **rest})
-    rec = read_log(path, vehicle=nps, columns={"t": "nav.time", "psi": "nav.yaw_deg", "r": "nav.yawrate"},
-                   units={"psi": "deg", "r": "deg/s"}).record
+    rec = read_log(
+        path,
+        vehicle=nps,
+        columns={"t": "nav.time", "psi": "nav.yaw_deg", "r": "nav.yawrate"},
+        units={"psi": "deg", "r": "deg/s"},
+    ).record
     _check(rec, sig)
 
 
@@ -52,15 +56,17 @@ def test_mat5_matrix_plus_column_list(tmp_path, nps, sig):
     assert (data.record["z"] == 3.0).all()
     # the matrix named explicitly, column list <name>_columns
     path2 = tmp_path / "m2.mat"
-    scipy.io.savemat(path2, {"log": matrix, "other": np.ones((3, 3)),
-                             "log_columns": np.array(order, dtype=object)})
+    scipy.io.savemat(
+        path2, {"log": matrix, "other": np.ones((3, 3)), "log_columns": np.array(order, dtype=object)}
+    )
     _check(read_log(path2, vehicle=nps, variable="log").record, sig)
 
 
 def test_mat73_arrays_struct_and_matrix(tmp_path, nps, sig):
     path = tmp_path / "v73.mat"
-    write_mat73(path, {c: sig[c] for c in CANON if c != "psi"} | {"ahrs": {"psi": sig["psi"]},
-                                                                   "note": "sea trial"})
+    write_mat73(
+        path, {c: sig[c] for c in CANON if c != "psi"} | {"ahrs": {"psi": sig["psi"]}, "note": "sea trial"}
+    )
     data = read_log(path, vehicle=nps, columns={"psi": "ahrs.psi"})
     _check(data.record, sig)
     assert data.summary.format == "mat73"
@@ -135,7 +141,8 @@ def test_mat_empty_and_not_a_mat_file(tmp_path, nps):
 def test_mat73_without_h5py_names_the_extra(tmp_path, nps, sig, monkeypatch):
     path = write_mat73(tmp_path / "v.mat", {c: sig[c] for c in CANON})
     import sys
-    monkeypatch.setitem(sys.modules, "h5py", None)       # import h5py now raises ImportError
+
+    monkeypatch.setitem(sys.modules, "h5py", None)  # import h5py now raises ImportError
     msg = _error(path, vehicle=nps)
     assert "need h5py: pip install 'auvtui[mat73]'" in msg
 
@@ -145,6 +152,7 @@ def test_mat73_matrix_orientation_as_matlab_has_it(tmp_path):
     import h5py
 
     from auvtui.logs.matlog import _h5_value
+
     m = np.array([[1.0, 2.0], [3.0, 4.0], [5.0, 6.0]])
     path = write_mat73(tmp_path / "o.mat", {"m": m, "s": "abc", "names": ["t", "u"]})
     with h5py.File(path, "r") as f:

@@ -48,7 +48,7 @@ def test_white_noise_bias_and_override():
     _, y = m.apply(t, ch, 0.02, seed=3)
     assert np.std(y["r"] - 0.3) == pytest.approx(5 * 3.49e-4, rel=0.03)
     assert np.mean(y["r"]) == pytest.approx(0.31, abs=3 * 5 * 3.49e-4 / math.sqrt(len(t)))
-    assert np.std(y["v"]) == pytest.approx(0.02, rel=0.03)   # the override, not the preset
+    assert np.std(y["v"]) == pytest.approx(0.02, rel=0.03)  # the override, not the preset
 
 
 def test_drift_is_a_random_walk():
@@ -63,12 +63,12 @@ def test_drift_is_a_random_walk():
 
 
 def test_rate_latency_and_quantization():
-    t = np.arange(1001) * 0.02                       # 20 s at 50 Hz
-    x = 0.01 * t ** 2
+    t = np.arange(1001) * 0.02  # 20 s at 50 Hz
+    x = 0.01 * t**2
     m = MeasurementModel(rate_hz=10)
     tl, y = m.apply(t, {"q": x}, 0.02)
     assert len(tl) == 201 and np.allclose(np.diff(tl), 0.1)
-    np.testing.assert_array_equal(y["q"], x[::5])    # noise-free: the truth at the log instants
+    np.testing.assert_array_equal(y["q"], x[::5])  # noise-free: the truth at the log instants
     # 0.04 s = two simulation steps late; 0.01 s = half a step: linear interpolation
     _, y = MeasurementModel(rate_hz=10, latency_s=0.04).apply(t, {"q": x}, 0.02)
     np.testing.assert_allclose(y["q"][1:], 0.01 * (tl[1:] - 0.04) ** 2, rtol=1e-14)
@@ -94,10 +94,10 @@ def test_outliers_count_and_size():
     _, y = m.apply(t, {"q": x, "v": x}, 0.02, seed=1)
     jump = np.abs(y["q"] - x)
     hit = jump > 1e-12
-    assert hit.sum() == 100                          # round(0.01 * 10001)
+    assert hit.sum() == 100  # round(0.01 * 10001)
     np.testing.assert_allclose(jump[hit], 10 * np.std(x))
-    assert 20 < (y["q"] - x)[hit].clip(0).astype(bool).sum() < 80   # both signs
-    np.testing.assert_array_equal(y["v"], x)         # v is not an outlier channel by default
+    assert 20 < (y["q"] - x)[hit].clip(0).astype(bool).sum() < 80  # both signs
+    np.testing.assert_array_equal(y["v"], x)  # v is not an outlier channel by default
 
 
 def test_measure_is_reproducible_and_leaves_the_truth_alone(nps, U6):
@@ -166,15 +166,35 @@ BAD = [
     ("  noise: {r: 1.0e-3}", "  noise: {r: -1}", "measurement.noise.r", 11, "too small"),
     ("  bias: {q: 1.0e-4}", "  bias: [q]", "measurement.bias", 12, "expected a mapping"),
     ("  drift: {psi: 1.0e-5}", "  drift: {psi: .nan}", "measurement.drift.psi", 13, "not finite"),
-    ("  outliers: {fraction: 0.01, size: 10}", "  outliers: {fraction: 0.9, size: 10}",
-     "measurement.outliers.fraction", 14, "too large"),
-    ("  outliers: {fraction: 0.01, size: 10}", "  outliers: {fraction: 0.01, sise: 10}",
-     "measurement.outliers.sise", 14, "unknown key"),
-    ("  outliers: {fraction: 0.01, size: 10}", "  outliers: {channels: [p, pp]}",
-     "measurement.outliers.channels[1]", 14, "unknown channel"),
+    (
+        "  outliers: {fraction: 0.01, size: 10}",
+        "  outliers: {fraction: 0.9, size: 10}",
+        "measurement.outliers.fraction",
+        14,
+        "too large",
+    ),
+    (
+        "  outliers: {fraction: 0.01, size: 10}",
+        "  outliers: {fraction: 0.01, sise: 10}",
+        "measurement.outliers.sise",
+        14,
+        "unknown key",
+    ),
+    (
+        "  outliers: {fraction: 0.01, size: 10}",
+        "  outliers: {channels: [p, pp]}",
+        "measurement.outliers.channels[1]",
+        14,
+        "unknown channel",
+    ),
     ("  latency_s: 0.02", "  latency_s: -0.02", "measurement.latency_s", 15, "too small"),
-    ("  quantization: {psi: 1.0e-4}", "  quantisation: {psi: 1.0e-4}", "measurement.quantisation", 16,
-     "unknown key"),
+    (
+        "  quantization: {psi: 1.0e-4}",
+        "  quantisation: {psi: 1.0e-4}",
+        "measurement.quantisation",
+        16,
+        "unknown key",
+    ),
 ]
 
 
@@ -195,8 +215,14 @@ def test_bad_measurement_field_is_one_line(tmp_path, old, new, field, line, word
 def test_pipeline_identifies_from_a_10hz_log():
     from auvtui.pipeline import run_session
 
-    s = session_from_dict({"version": 1, "validation": [], "measurement": {"rate_hz": 10},
-                           "identification": {"derivatives": "central", "dofs": ["N"]}})
+    s = session_from_dict(
+        {
+            "version": 1,
+            "validation": [],
+            "measurement": {"rate_hz": 10},
+            "identification": {"derivatives": "central", "dofs": ["N"]},
+        }
+    )
     res = run_session(s)
     assert res.training[0].dt == pytest.approx(0.1) and res.training_truth[0].dt == 0.02
     assert len(res.training[0].t) == 1001
@@ -213,12 +239,19 @@ def test_5hz_and_10hz_logs_identify_with_the_auto_window():
     assert savgol_window_samples(None, 0.1, 3) == 9 and auto_savgol_window_s(0.1, 3) == pytest.approx(0.9)
     assert savgol_window_samples(None, 0.2, 3) == 9 and auto_savgol_window_s(0.2, 3) == pytest.approx(1.8)
     for rate in (5, 10):
-        s = session_from_dict({"version": 1, "validation": [],
-                               "measurement": {"preset": "low", "rate_hz": rate},
-                               "identification": {"dofs": ["N"], "solver": "ols"}})
+        s = session_from_dict(
+            {
+                "version": 1,
+                "validation": [],
+                "measurement": {"preset": "low", "rate_hz": rate},
+                "identification": {"dofs": ["N"], "solver": "ols"},
+            }
+        )
         res = run_session(s)
         assert res.training[0].dt == pytest.approx(1.0 / rate)
-        assert res.identification.derivatives_used.startswith("savgol") and "9 samples" in \
-            res.identification.derivatives_used
+        assert (
+            res.identification.derivatives_used.startswith("savgol")
+            and "9 samples" in res.identification.derivatives_used
+        )
         err = res.identification.coefficients["N_dr"].error_pct
         assert err is not None and err < 5.0, (rate, err)

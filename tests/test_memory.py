@@ -31,8 +31,9 @@ def test_session_that_cannot_fit_is_refused_in_one_line(tmp_path):
         resource.setrlimit(resource.RLIMIT_AS, (3_000_000_000, 3_000_000_000))
         sys.exit(main(["--batch", "--quiet", {str(path)!r}]))
     """)
-    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120,
-                          check=False)
+    proc = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, timeout=120, check=False
+    )
     err = proc.stderr.strip()
     assert proc.returncode == 2, err
     assert len(err.splitlines()) == 1 and str(path) in err

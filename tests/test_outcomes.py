@@ -15,8 +15,10 @@ from auvtui.session import default_session
 
 def noisy_session(tmp_path, sigma_v):
     path = tmp_path / "noisy.yaml"
-    path.write_text(f"version: 1\nnoise: {{v: {sigma_v}}}\nvalidation: []\n"
-                    "identification: {derivatives: central, solver: svr-fast, despike: \"off\"}\n")
+    path.write_text(
+        f"version: 1\nnoise: {{v: {sigma_v}}}\nvalidation: []\n"
+        'identification: {derivatives: central, solver: svr-fast, despike: "off"}\n'
+    )
     return path
 
 

@@ -22,8 +22,9 @@ from auvtui.session import default_session
 
 
 def short_session(tmp_path, name="s.yaml", **changes):
-    s = default_session().replace(training=(Zigzag(amplitude_deg=20, duration_s=20),), validation=(),
-                                  **changes)
+    s = default_session().replace(
+        training=(Zigzag(amplitude_deg=20, duration_s=20),), validation=(), **changes
+    )
     path = tmp_path / name
     save_session(s, path)
     return path
@@ -64,13 +65,14 @@ def test_force_removes_only_what_an_earlier_run_listed(tmp_path):
     assert first == ["training/01-zigzag-20-20-stbd.csv"]
     (out / "training" / "my-own.csv").write_text("mine\n")
     (out / "notes.txt").write_text("mine too\n")
-    other = default_session().replace(training=(Zigzag(amplitude_deg=15, switch_deg=15, duration_s=20),),
-                                      validation=())
+    other = default_session().replace(
+        training=(Zigzag(amplitude_deg=15, switch_deg=15, duration_s=20),), validation=()
+    )
     path_b = tmp_path / "b.yaml"
     save_session(other, path_b)
     assert run(path_b, out, "--force") == 0
     names = files_under(out)
-    assert "training/01-zigzag-20-20-stbd.csv" not in names       # the earlier run's: removed
+    assert "training/01-zigzag-20-20-stbd.csv" not in names  # the earlier run's: removed
     assert "training/01-zigzag-15-15-stbd.csv" in names
     assert (out / "training" / "my-own.csv").read_text() == "mine\n"  # the user's: kept
     assert (out / "notes.txt").read_text() == "mine too\n"
@@ -95,9 +97,15 @@ def test_force_never_follows_symlinks(tmp_path, capsys):
     out = tmp_path / "out"
     out.mkdir()
     (out / "training").symlink_to(outside, target_is_directory=True)
-    forged = {"format": "auvtui-manifest-1", "complete": True,
-              "files": [{"path": "training/01-zigzag-20-20-stbd.csv"}, {"path": "../outside/victim.txt"},
-                        {"path": str(outside / "victim.txt")}]}
+    forged = {
+        "format": "auvtui-manifest-1",
+        "complete": True,
+        "files": [
+            {"path": "training/01-zigzag-20-20-stbd.csv"},
+            {"path": "../outside/victim.txt"},
+            {"path": str(outside / "victim.txt")},
+        ],
+    }
     (out / MANIFEST).write_text(json.dumps(forged))
     assert run(short_session(tmp_path), out, "--force") == 2
     assert "symbolic link" in capsys.readouterr().err
@@ -172,8 +180,9 @@ def test_file_size_limit_names_the_file_and_writes_nothing(tmp_path):
         sys.exit(main(["--batch", "--quiet", "--no-plots", {str(path)!r}, "--out", {str(out)!r}]))
     """)
     env = dict(os.environ, AUVTUI_JIT_CACHE="0", NUMBA_CACHE_DIR=str(tmp_path / "nc"))
-    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300,
-                          env=env, check=False)
+    proc = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, timeout=300, env=env, check=False
+    )
     assert proc.returncode == 1, proc.stderr
     err = proc.stderr.strip()
     assert len(err.splitlines()) == 1 and "Traceback" not in err
@@ -201,8 +210,9 @@ def test_disk_full_names_the_file(tmp_path, monkeypatch, capsys):
 
 def test_long_maneuver_names_are_shortened_before_the_run(tmp_path):
     long_name = "a very long maneuver name " * 10  # 260 characters
-    s = default_session().replace(training=(Zigzag(amplitude_deg=20, duration_s=20, name=long_name),),
-                                  validation=())
+    s = default_session().replace(
+        training=(Zigzag(amplitude_deg=20, duration_s=20, name=long_name),), validation=()
+    )
     path = tmp_path / "long.yaml"
     save_session(s, path)
     out = tmp_path / "out"
@@ -257,13 +267,19 @@ def _alive(pid):
 @pytest.mark.skipif(not Path("/proc/self/task").exists(), reason="needs Linux /proc")
 @pytest.mark.parametrize("how", ["SIGTERM", "SIGKILL"])
 def test_libsvm_worker_dies_with_the_parent(tmp_path, how):
-    s = default_session().replace(training=(Zigzag(amplitude_deg=20, duration_s=600),), validation=(),
-                                  identification=default_session().identification.replace(
-                                      solver="svr", C=1000.0, epsilon=1e-7))
+    s = default_session().replace(
+        training=(Zigzag(amplitude_deg=20, duration_s=600),),
+        validation=(),
+        identification=default_session().identification.replace(solver="svr", C=1000.0, epsilon=1e-7),
+    )
     path = tmp_path / "slow.yaml"
     save_session(s, path)
-    proc = subprocess.Popen([sys.executable, "-m", "auvtui", "--batch", "--quiet", str(path)],
-                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "auvtui", "--batch", "--quiet", str(path)],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
     try:
         deadline = time.time() + 120
         kids = []

@@ -58,28 +58,31 @@ def fossen_components(m, Ix, Iy, Iz, nu, z_G=0.0):
     axes), Y, Z, K, M, N rows, as they stand on the left-hand side."""
     u, v, w, p, q, r = nu
     zg = z_G
-    return np.array([
-        m * (-w * p + u * r + zg * q * r),                  # Y
-        m * (-u * q + v * p - zg * (p * p + q * q)),        # Z
-        (Iz - Iy) * q * r - m * zg * (-w * p + u * r),      # K
-        (Ix - Iz) * r * p + m * zg * (-v * r + w * q),      # M
-        (Iy - Ix) * p * q,                                  # N
-    ])
+    return np.array(
+        [
+            m * (-w * p + u * r + zg * q * r),  # Y
+            m * (-u * q + v * p - zg * (p * p + q * q)),  # Z
+            (Iz - Iy) * q * r - m * zg * (-w * p + u * r),  # K
+            (Ix - Iz) * r * p + m * zg * (-v * r + w * q),  # M
+            (Iy - Ix) * p * q,  # N
+        ]
+    )
 
 
 # models/npsauv2.yaml: m' = 0.0713426, Ix' = 0.000950891, Iy' = Iz' = 0.00633943;
 # Y_vdot = -5.5e-2, Y_pdot = 1.2e-4, Y_rdot = 1.2e-3, Z_wdot = -2.4e-1, Z_qdot = -6.8e-3,
 # K_vdot = 1.2e-4, K_pdot = -1.0e-3, M_wdot = -6.8e-3, M_qdot = -1.7e-2, N_vdot = 1.2e-3,
 # N_rdot = -3.4e-3. Rows Y, Z, K, M, N; columns v_dot, w_dot, p_dot, q_dot, r_dot.
-NPS_M_PRIME = np.array([
-    [0.0713426 + 0.055, 0.0, -1.2e-4, 0.0, -1.2e-3],
-    [0.0, 0.0713426 + 0.24, 0.0, 6.8e-3, 0.0],
-    [-1.2e-4, 0.0, 0.000950891 + 1.0e-3, 0.0, 0.0],
-    [0.0, 6.8e-3, 0.0, 0.00633943 + 1.7e-2, 0.0],
-    [-1.2e-3, 0.0, 0.0, 0.0, 0.00633943 + 3.4e-3],
-])
-NPS_SI_POWER = np.array([[3, 3, 4, 4, 4], [3, 3, 4, 4, 4], [4, 4, 5, 5, 5], [4, 4, 5, 5, 5],
-                         [4, 4, 5, 5, 5]])
+NPS_M_PRIME = np.array(
+    [
+        [0.0713426 + 0.055, 0.0, -1.2e-4, 0.0, -1.2e-3],
+        [0.0, 0.0713426 + 0.24, 0.0, 6.8e-3, 0.0],
+        [-1.2e-4, 0.0, 0.000950891 + 1.0e-3, 0.0, 0.0],
+        [0.0, 6.8e-3, 0.0, 0.00633943 + 1.7e-2, 0.0],
+        [-1.2e-3, 0.0, 0.0, 0.0, 0.00633943 + 3.4e-3],
+    ]
+)
+NPS_SI_POWER = np.array([[3, 3, 4, 4, 4], [3, 3, 4, 4, 4], [4, 4, 5, 5, 5], [4, 4, 5, 5, 5], [4, 4, 5, 5, 5]])
 
 # three non-trivial states (u, v, w, p, q, r), SI
 STATES = [
@@ -96,7 +99,7 @@ BODY = dict(m=5443.4, Ix=2038.0, Iy=13587.0, Iz=11000.0)
 def test_rigid_body_forces_are_fossens_C_RB_nu(nu, z_G):
     nu = np.array(nu)
     m, Ix, Iy, Iz = BODY["m"], BODY["Ix"], BODY["Iy"], BODY["Iz"]
-    expected = -(C_RB(M_RB(m, Ix, Iy, Iz, z_G), nu) @ nu)[1:]   # moved to the right-hand side
+    expected = -(C_RB(M_RB(m, Ix, Iy, Iz, z_G), nu) @ nu)[1:]  # moved to the right-hand side
     # the two textbook forms agree with each other
     np.testing.assert_allclose(-fossen_components(m, Ix, Iy, Iz, nu, z_G), expected, rtol=1e-12)
     u, v, w, p, q, r = nu
@@ -122,7 +125,7 @@ def test_npsauv2_mass_matrix_of_eq_1_from_its_table():
     # SI: force rows x 0.5 rho L^3 (linear acceleration) or L^4 (angular), moment rows
     # x L^4 (linear) or L^5 (angular); rho = 1025, L = 5.3
     half_rho = 0.5 * 1025.0
-    typed_si = typed * half_rho * 5.3 ** NPS_SI_POWER
+    typed_si = typed * half_rho * 5.3**NPS_SI_POWER
     np.testing.assert_allclose(mass_matrix_si(nps), typed_si, rtol=1e-12)
     np.testing.assert_allclose(kernel_params(nps, 3.0).minv @ typed_si, np.eye(5), atol=1e-9)
 
@@ -144,7 +147,7 @@ def test_z_G_in_the_mass_matrix(tmp_path):
     typed[0, 2] -= 0.0713426 * 0.05 / 5.3
     typed[2, 0] -= 0.0713426 * 0.05 / 5.3
     np.testing.assert_allclose(mass_matrix_prime(nps), typed, rtol=1e-12, atol=1e-15)
-    typed_si = typed * 0.5 * 1025.0 * 5.3 ** NPS_SI_POWER
+    typed_si = typed * 0.5 * 1025.0 * 5.3**NPS_SI_POWER
     np.testing.assert_allclose(mass_matrix_si(nps), typed_si, rtol=1e-12)
     # a file without z_G is the paper's body (z_G = 0) and a saved one keeps it
     assert load_vehicle("npsauv2").z_G == 0.0
@@ -168,8 +171,9 @@ def test_restoring_forces_at_a_rolled_and_pitched_attitude(phi, theta):
         assert K == pytest.approx(-3257.37 * 0.336824, rel=1e-5)
         assert M == pytest.approx(-3257.37 * 0.173648, rel=1e-5)
     m, Ix, Iy, Iz = BODY["m"], BODY["Ix"], BODY["Iy"], BODY["Iz"]
-    got = rigid_body_restoring(0.0, 0.0, 0.0, 0.0, 0.0, 0.0, phi, theta, m, Ix, Iy, Iz,
-                               m * 9.81 * (z_G - z_B), m * z_G)
+    got = rigid_body_restoring(
+        0.0, 0.0, 0.0, 0.0, 0.0, 0.0, phi, theta, m, Ix, Iy, Iz, m * 9.81 * (z_G - z_B), m * z_G
+    )
     np.testing.assert_allclose(got, [0.0, 0.0, K, M, 0.0], rtol=1e-12, atol=1e-9)
 
 
@@ -186,7 +190,7 @@ def test_accelerations_solve_eq_1_with_the_textbook_terms(nu, z_G, tmp_path):
     state = np.zeros(14)
     state[[0, 1, 2, 3, 4, 8, 9]] = v, w, p, q, r, phi, theta
     acc = rates_many(state[None, :], np.zeros((1, 3)), bare)[0, :5]
-    s3, s5 = 0.5 * 1025.0 * 5.3 ** 3, 0.5 * 1025.0 * 5.3 ** 5
+    s3, s5 = 0.5 * 1025.0 * 5.3**3, 0.5 * 1025.0 * 5.3**5
     m, Ix, Iy, Iz = 0.0713426 * s3, 0.000950891 * s5, 0.00633943 * s5, 0.00633943 * s5
     nu6 = np.array(nu)
     forces = -(C_RB(M_RB(m, Ix, Iy, Iz, z_G), nu6) @ nu6)[1:]
@@ -196,7 +200,7 @@ def test_accelerations_solve_eq_1_with_the_textbook_terms(nu, z_G, tmp_path):
     typed = NPS_M_PRIME.copy()
     typed[0, 2] -= 0.0713426 * z_G / 5.3
     typed[2, 0] -= 0.0713426 * z_G / 5.3
-    typed_si = typed * 0.5 * 1025.0 * 5.3 ** NPS_SI_POWER
+    typed_si = typed * 0.5 * 1025.0 * 5.3**NPS_SI_POWER
     np.testing.assert_allclose(typed_si @ acc, forces, rtol=1e-9)
 
 
@@ -214,8 +218,9 @@ def test_identification_moves_the_z_G_terms_to_the_left(tmp_path):
 
     def worst(vehicle):
         res = identify(runs, vehicle, options, reference=heavy)
-        return max(abs(c.error_pct) for c in res.coefficients.values()
-                   if c.excited and c.reference and c.dof == "K")
+        return max(
+            abs(c.error_pct) for c in res.coefficients.values() if c.excited and c.reference and c.dof == "K"
+        )
 
-    assert worst(heavy) < 1e-4          # 1e-6 relative: the model of the data
-    assert worst(load_vehicle("npsauv2")) > 1.0   # without z_G the roll equation is off
+    assert worst(heavy) < 1e-4  # 1e-6 relative: the model of the data
+    assert worst(load_vehicle("npsauv2")) > 1.0  # without z_G the roll equation is off

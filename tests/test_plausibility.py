@@ -24,14 +24,26 @@ def relabel_si(d):
 VEHICLE_CASES = {
     # a prime file relabelled SI: a 5.3 m vehicle of 71 g
     "prime relabelled SI": (relabel_si, "geometry.mass", "not plausible"),
-    "servo rate underflow": (lambda d: d["control_limits"]["rudder"].update(rate_deg_s=1e-300),
-                             "control_limits.rudder.rate_deg_s", "too small"),
-    "servo time constant": (lambda d: d["control_limits"]["rudder"].update(time_constant_s=1e-300),
-                            "control_limits.rudder.time_constant_s", "too small"),
-    "servo rate overflow": (lambda d: d["control_limits"]["stern_plane"].update(rate_deg_s=1e300),
-                            "control_limits.stern_plane.rate_deg_s", "too large"),
-    "not positive definite": (lambda d: d["added_mass"].update(Y_rdot=0.5, N_vdot=0.5),
-                              "added_mass", "not positive definite"),
+    "servo rate underflow": (
+        lambda d: d["control_limits"]["rudder"].update(rate_deg_s=1e-300),
+        "control_limits.rudder.rate_deg_s",
+        "too small",
+    ),
+    "servo time constant": (
+        lambda d: d["control_limits"]["rudder"].update(time_constant_s=1e-300),
+        "control_limits.rudder.time_constant_s",
+        "too small",
+    ),
+    "servo rate overflow": (
+        lambda d: d["control_limits"]["stern_plane"].update(rate_deg_s=1e300),
+        "control_limits.stern_plane.rate_deg_s",
+        "too large",
+    ),
+    "not positive definite": (
+        lambda d: d["added_mass"].update(Y_rdot=0.5, N_vdot=0.5),
+        "added_mass",
+        "not positive definite",
+    ),
     "inertia of a point": (lambda d: d["geometry"].update(Iz_prime=2e-7), "geometry.Iz", "gyration"),
 }
 
@@ -57,20 +69,40 @@ def test_bundled_vehicles_are_plausible():
 
 SESSION_CASES = {
     "noise 1e308": ("noise: {v: 1e308}\n", "noise.v", "beyond any sensor"),
-    "measurement noise 1e308": ("measurement: {noise: {r: 1e308}}\n", "measurement.noise.r",
-                                "beyond any sensor"),
+    "measurement noise 1e308": (
+        "measurement: {noise: {r: 1e308}}\n",
+        "measurement.noise.r",
+        "beyond any sensor",
+    ),
     "bias huge": ("measurement: {bias: {psi: -1e300}}\n", "measurement.bias.psi", "beyond any sensor"),
-    "multistep after the end": ("training:\n  - {type: multistep, start_s: 130, duration_s: 120}\n",
-                                "training[1].start_s", "not before the end"),
-    "multistep holds": ("training:\n  - {type: multistep, hold_min_s: 5, hold_max_s: 1}\n",
-                        "training[1].hold_max_s", "shorter than"),
-    "schedule after the end": (("training:\n  - {type: schedule, times_s: [70], rudder_deg: [10],"
-                                " duration_s: 60}\n"), "training[1].times_s", "end of the run"),
-    "window overflow": ("identification: {derivatives: savgol, savgol_window_s: 1e308}\n",
-                        "identification.savgol_window_s", "too large"),
-    "window against the run": (("training:\n  - {type: zigzag, duration_s: 30}\n"
-                                "identification: {derivatives: savgol, savgol_window_s: 2.0}\n"),
-                               "identification.savgol_window_s", "twentieth"),
+    "multistep after the end": (
+        "training:\n  - {type: multistep, start_s: 130, duration_s: 120}\n",
+        "training[1].start_s",
+        "not before the end",
+    ),
+    "multistep holds": (
+        "training:\n  - {type: multistep, hold_min_s: 5, hold_max_s: 1}\n",
+        "training[1].hold_max_s",
+        "shorter than",
+    ),
+    "schedule after the end": (
+        ("training:\n  - {type: schedule, times_s: [70], rudder_deg: [10], duration_s: 60}\n"),
+        "training[1].times_s",
+        "end of the run",
+    ),
+    "window overflow": (
+        "identification: {derivatives: savgol, savgol_window_s: 1e308}\n",
+        "identification.savgol_window_s",
+        "too large",
+    ),
+    "window against the run": (
+        (
+            "training:\n  - {type: zigzag, duration_s: 30}\n"
+            "identification: {derivatives: savgol, savgol_window_s: 2.0}\n"
+        ),
+        "identification.savgol_window_s",
+        "twentieth",
+    ),
     "huge seed": ("seed: 123456789012345678901234567890\n", "seed", "out of range"),
 }
 

@@ -19,6 +19,7 @@ LATERAL = ("Y_v", "Y_r", "Y_dr", "N_v", "N_r", "N_dr")
 
 # ---- uncertainty -------------------------------------------------------------------------
 
+
 def test_sandwich_equals_the_textbook_covariance_for_white_residuals():
     rng = np.random.default_rng(1)
     G = rng.normal(size=(4000, 3))
@@ -51,9 +52,9 @@ def test_sandwich_inflates_for_ar1_residuals_like_the_variance_of_a_mean():
 def test_interval_rule():
     assert Z95 == pytest.approx(1.96, abs=1e-3)
     assert ci95(2.0, 0.5) == pytest.approx((2.0 - 0.98, 2.0 + 0.98), abs=1e-3)
-    assert interval_verdict(1.0, 0.1) == ""                      # width 0.39 < 1
-    assert "wider" in interval_verdict(1.0, 0.3)                 # width 1.18 > 1, excludes zero
-    assert "includes zero" in interval_verdict(-1.0, 0.6)        # [-2.18, 0.18]
+    assert interval_verdict(1.0, 0.1) == ""  # width 0.39 < 1
+    assert "wider" in interval_verdict(1.0, 0.3)  # width 1.18 > 1, excludes zero
+    assert "includes zero" in interval_verdict(-1.0, 0.6)  # [-2.18, 0.18]
     assert interval_verdict(1.0, math.nan) == "no interval"
 
 
@@ -66,12 +67,27 @@ def test_noise_level_from_second_differences():
 
 # ---- refinement ------------------------------------------------------------------------------
 
+
 @pytest.fixture(scope="module")
 def lateral_runs(nps, U6):
     """A zigzag and a rudder multi-step, 60 s each, true runs."""
-    return [simulate(nps, Zigzag(amplitude_deg=20, switch_deg=20, duration_s=60), U6, 0.02),
-            simulate(nps, MultiStep(surfaces=("rudder",), amplitude_deg=20, levels=2, hold_min_s=1.0,
-                                    hold_max_s=3.0, seed=5, duration_s=60), U6, 0.02)]
+    return [
+        simulate(nps, Zigzag(amplitude_deg=20, switch_deg=20, duration_s=60), U6, 0.02),
+        simulate(
+            nps,
+            MultiStep(
+                surfaces=("rudder",),
+                amplitude_deg=20,
+                levels=2,
+                hold_min_s=1.0,
+                hold_max_s=3.0,
+                seed=5,
+                duration_s=60,
+            ),
+            U6,
+            0.02,
+        ),
+    ]
 
 
 def _records(runs, preset, seed, rate_hz=10.0):
@@ -83,15 +99,21 @@ def test_output_error_recovers_lateral_coefficients_from_a_bad_start(nps, latera
     # start 25 % off every lateral coefficient; noisy 10 Hz logs at the `low` preset
     records, model = _records(lateral_runs, "low", seed=0)
     start = {k: 1.25 * nps.coefficients[k] for k in LATERAL}
-    res = refine(records, nps, start, LATERAL, sigmas=model.sigmas,
-                 options=RefineOptions(channels=("psi", "r", "v", "p", "phi")))
+    res = refine(
+        records,
+        nps,
+        start,
+        LATERAL,
+        sigmas=model.sigmas,
+        options=RefineOptions(channels=("psi", "r", "v", "p", "phi")),
+    )
     for k in LATERAL:
-        truth = nps.coefficients[k]                        # the model file's value
+        truth = nps.coefficients[k]  # the model file's value
         assert abs(res.values[k] - truth) < 4 * res.stderr[k], k
         assert abs(res.values[k] - truth) < 0.04 * abs(truth), k
         lo, hi = res.ci95[k]
         assert hi - lo < abs(truth)
-    assert 0.8 < res.normalized_cost < 1.25                # at the noise floor
+    assert 0.8 < res.normalized_cost < 1.25  # at the noise floor
     assert res.cost < 0.2 * res.cost_start
 
 
@@ -131,8 +153,15 @@ def test_cancel_and_progress(nps, lateral_runs):
             cancel.set()
 
     with pytest.raises(Cancelled):
-        refine(records, nps, {k: nps.coefficients[k] for k in LATERAL}, LATERAL, model.sigmas,
-               progress=progress, cancel=cancel)
+        refine(
+            records,
+            nps,
+            {k: nps.coefficients[k] for k in LATERAL},
+            LATERAL,
+            model.sigmas,
+            progress=progress,
+            cancel=cancel,
+        )
     assert all(ev.stage == "refine" for ev in events)
     assert all(0.0 <= ev.fraction <= 1.0 for ev in events)
 
@@ -150,17 +179,30 @@ def test_a_surface_held_at_zero_but_logged_with_noise_does_not_move(lateral_runs
 
 # ---- in a session ---------------------------------------------------------------------------
 
+
 def _session(refine_method, preset="low", rate_hz=10.0):
     from auvtui.session import Session
 
-    return Session(name="refine-test", training=(Zigzag(amplitude_deg=20, switch_deg=20, duration_s=60),
-                                                 MultiStep(surfaces=("rudder",), amplitude_deg=20,
-                                                           levels=2, hold_min_s=1.0, hold_max_s=3.0,
-                                                           seed=5, duration_s=60)),
-                   validation=(Zigzag(amplitude_deg=10, switch_deg=10, duration_s=60),),
-                   measurement=MeasurementModel(preset=preset, rate_hz=rate_hz),
-                   identification=_settings(refine=refine_method, derivatives="savgol", savgol_window_s=1.0,
-                                                  dofs=("Y", "N")))
+    return Session(
+        name="refine-test",
+        training=(
+            Zigzag(amplitude_deg=20, switch_deg=20, duration_s=60),
+            MultiStep(
+                surfaces=("rudder",),
+                amplitude_deg=20,
+                levels=2,
+                hold_min_s=1.0,
+                hold_max_s=3.0,
+                seed=5,
+                duration_s=60,
+            ),
+        ),
+        validation=(Zigzag(amplitude_deg=10, switch_deg=10, duration_s=60),),
+        measurement=MeasurementModel(preset=preset, rate_hz=rate_hz),
+        identification=_settings(
+            refine=refine_method, derivatives="savgol", savgol_window_s=1.0, dofs=("Y", "N")
+        ),
+    )
 
 
 def _settings(**kw):
@@ -220,21 +262,31 @@ def test_monte_carlo_spread_agrees_with_the_stderr(nps, lateral_runs):
     from auvtui.refine import monte_carlo
 
     records, model = _records(lateral_runs, "low", seed=4)
-    res = refine(records, nps, {k: nps.coefficients[k] for k in LATERAL}, LATERAL, model.sigmas,
-                 options=RefineOptions(channels=("psi", "r", "v", "p", "phi")))
-    mc = monte_carlo(records, nps, res, 8, seed=1,
-                     options=RefineOptions(channels=("psi", "r", "v", "p", "phi")))
+    res = refine(
+        records,
+        nps,
+        {k: nps.coefficients[k] for k in LATERAL},
+        LATERAL,
+        model.sigmas,
+        options=RefineOptions(channels=("psi", "r", "v", "p", "phi")),
+    )
+    mc = monte_carlo(
+        records, nps, res, 8, seed=1, options=RefineOptions(channels=("psi", "r", "v", "p", "phi"))
+    )
     assert mc["n"] == 8 and set(mc["stderr"]) == set(LATERAL)
     # 8 draws: the spread of a standard deviation is about 25 %; 0.5 .. 2 is the agreement rule
     assert 0.5 < mc["median_ratio"] < 2.0
     assert set(mc["disagree"]) <= set(LATERAL)
 
 
-@pytest.mark.parametrize("argv, message", [
-    (["--batch", "--monte-carlo", "5"], "identification.refine: output-error"),
-    (["--batch", "--monte-carlo", "1"], "0 (off) or 2..1000"),
-    (["--monte-carlo", "5"], "go with --batch"),
-])
+@pytest.mark.parametrize(
+    "argv, message",
+    [
+        (["--batch", "--monte-carlo", "5"], "identification.refine: output-error"),
+        (["--batch", "--monte-carlo", "1"], "0 (off) or 2..1000"),
+        (["--monte-carlo", "5"], "go with --batch"),
+    ],
+)
 def test_monte_carlo_flag_is_checked(argv, message, capsys):
     from auvtui.cli import main
 

@@ -17,8 +17,16 @@ from auvtui.simulate import simulate
 def _record(n, dt, u, L=5.3, phi0=0.0):
     states = np.zeros((n, len(RECORD_STATES)))
     states[0, RECORD_STATES.index("phi")] = phi0
-    return Record(label="test", t=np.arange(n) * dt, dt=dt, u=np.full(n, u), states=states,
-                  deflections=np.zeros((n, 3)), L=L, vehicle="test")
+    return Record(
+        label="test",
+        t=np.arange(n) * dt,
+        dt=dt,
+        u=np.full(n, u),
+        states=states,
+        deflections=np.zeros((n, 3)),
+        L=L,
+        vehicle="test",
+    )
 
 
 def test_record_from_sim_channels(nps, U6):
@@ -35,8 +43,16 @@ def test_record_from_sim_channels(nps, U6):
 
 def test_record_refuses_wrong_shapes():
     with pytest.raises(ValueError, match="states has shape"):
-        Record(label="x", t=np.arange(5.0), dt=1.0, u=np.ones(5), states=np.zeros((5, 10)),
-               deflections=np.zeros((5, 3)), L=1.0, vehicle="v")
+        Record(
+            label="x",
+            t=np.arange(5.0),
+            dt=1.0,
+            u=np.ones(5),
+            states=np.zeros((5, 10)),
+            deflections=np.zeros((5, 3)),
+            L=1.0,
+            vehicle="v",
+        )
 
 
 def test_roll_oscillation_matches_pendulum_frequency(nps):
@@ -44,11 +60,13 @@ def test_roll_oscillation_matches_pendulum_frequency(nps):
     # zero, roll decouples: (Ix - K_pdot) p_dot = -m g h cos(theta) sin(phi).
     # A small roll angle then swings as phi0 cos(omega t), omega^2 = m g h / Ix_total
     # (prime: everything is scaled alike, so omega in SI from the vehicle's SI values).
-    veh = dataclasses.replace(nps, coefficients={k: 0.0 for k in nps.coefficients},
-                              added_mass={k: (v if k == "K_pdot" else 0.0)
-                                          for k, v in nps.added_mass.items()})
+    veh = dataclasses.replace(
+        nps,
+        coefficients={k: 0.0 for k in nps.coefficients},
+        added_mass={k: (v if k == "K_pdot" else 0.0) for k, v in nps.added_mass.items()},
+    )
     U = 2.0
-    s5 = 0.5 * veh.rho * veh.L ** 5
+    s5 = 0.5 * veh.rho * veh.L**5
     Ix_si = (veh.Ix - veh.added_mass["K_pdot"]) * s5
     omega = math.sqrt(veh.mass_kg * veh.g * veh.h / Ix_si)
     dt = 0.01
@@ -62,9 +80,11 @@ def test_roll_oscillation_matches_pendulum_frequency(nps):
 def test_replay_of_a_simulated_run_follows_it(nps, U6):
     # the simulator integrates the servos; the replay takes the deflections as
     # inputs, interpolated linearly: the two agree closely on a 0.02 s grid
-    for m in (Zigzag(amplitude_deg=20, duration_s=60), TurningCircle(rudder_deg=25, duration_s=60),
-              MultiStep(surfaces=("rudder", "stern_plane"), amplitude_deg=10,
-                        duration_s=60, seed=3)):
+    for m in (
+        Zigzag(amplitude_deg=20, duration_s=60),
+        TurningCircle(rudder_deg=25, duration_s=60),
+        MultiStep(surfaces=("rudder", "stern_plane"), amplitude_deg=10, duration_s=60, seed=3),
+    ):
         sim = simulate(nps, m, U6, 0.02)
         rec = Record.from_sim(sim)
         out = replay(nps, rec)
@@ -87,8 +107,9 @@ def test_replay_uses_the_time_varying_surge(nps, U6):
 def test_replay_many_equals_single_replays(nps, U6):
     sim = simulate(nps, Zigzag(amplitude_deg=20, duration_s=30), U6, 0.02)
     rec = Record.from_sim(sim)
-    perturbed = dataclasses.replace(nps, coefficients={**nps.coefficients,
-                                                       "N_r": nps.coefficients["N_r"] * 1.3})
+    perturbed = dataclasses.replace(
+        nps, coefficients={**nps.coefficients, "N_r": nps.coefficients["N_r"] * 1.3}
+    )
     X, status = replay_many([nps, perturbed], rec)
     assert X.shape == (2, rec.n, 11) and all(s.ok for s in status)
     np.testing.assert_allclose(X[0], replay(nps, rec).states, rtol=0, atol=1e-12)
@@ -100,14 +121,13 @@ def test_replay_divergence_is_named_or_nan(nps, U6):
     sim = simulate(nps, TurningCircle(rudder_deg=25, duration_s=30), U6, 0.02)
     rec = Record.from_sim(sim)
     # a yaw damping of the wrong sign makes the turn run away
-    bad = dataclasses.replace(nps, coefficients={**nps.coefficients,
-                                                 "N_r": -20 * nps.coefficients["N_r"]})
+    bad = dataclasses.replace(nps, coefficients={**nps.coefficients, "N_r": -20 * nps.coefficients["N_r"]})
     with pytest.raises(SimulationError, match=r"replay diverged at t = .* s: \w+"):
         replay(bad, rec)
     out = replay(bad, rec, errors="return")
     st = out.meta["status"]
     assert not st.ok and 0 < st.sample < rec.n
-    assert np.isnan(out.states[st.sample:]).all() and np.isfinite(out.states[:st.sample]).all()
+    assert np.isnan(out.states[st.sample :]).all() and np.isfinite(out.states[: st.sample]).all()
 
 
 def test_replay_refuses_nonpositive_surge(nps):

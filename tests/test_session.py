@@ -17,10 +17,23 @@ from auvtui.dynamics import DOFS, TERMS
 from auvtui.errors import InputError, shown_field
 from auvtui.maneuvers import MultiStep, Schedule, StraightRun, TurningCircle, VerticalZigzag, Zigzag
 from auvtui.logentry import is_log
-from auvtui.files import (example_path, list_examples, load_session, load_session_vehicle,
-                          load_vehicle, models_dir, save_session)
-from auvtui.session import (DERIVATIVE_METHODS, SOLVERS, IdentificationSettings, Session,
-                            default_session, session_from_dict)
+from auvtui.files import (
+    example_path,
+    list_examples,
+    load_session,
+    load_session_vehicle,
+    load_vehicle,
+    models_dir,
+    save_session,
+)
+from auvtui.session import (
+    DERIVATIVE_METHODS,
+    SOLVERS,
+    IdentificationSettings,
+    Session,
+    default_session,
+    session_from_dict,
+)
 from auvtui.simulate import NOISE_CHANNELS, speed_m_s
 
 
@@ -42,6 +55,7 @@ def load_error(path) -> InputError:
 # default session and examples
 # ---------------------------------------------------------------------------
 
+
 def test_default_session_is_the_paper_experiment():
     s = default_session()
     assert s.vehicle == "npsauv2"
@@ -49,8 +63,10 @@ def test_default_session_is_the_paper_experiment():
     assert s.speed == pytest.approx(speed_m_s(6.0))
     assert s.dt == 0.02
     assert s.training == (Zigzag(amplitude_deg=20, switch_deg=20, first="starboard", duration_s=100),)
-    assert s.validation == (Zigzag(amplitude_deg=10, switch_deg=10, duration_s=100),
-                            TurningCircle(rudder_deg=25, side="starboard", duration_s=100))
+    assert s.validation == (
+        Zigzag(amplitude_deg=10, switch_deg=10, duration_s=100),
+        TurningCircle(rudder_deg=25, side="starboard", duration_s=100),
+    )
     assert s.identification.derivatives == "auto"
     assert s.identification.solver == "ols"
     assert s.identification.dofs == DOFS and s.identification.terms is None
@@ -160,8 +176,13 @@ BAD_KEYS = [
     ("dt: 0.02", "dt: 0.02\nseed: 1.5", "seed", 6, "whole number"),
     ("speed_kn: 6.0", "speed_kn: 6.0\nspeed_m_s: 3.0", "speed_m_s", 5, "both"),
     ("speed_kn: 6.0", "speed: 6", "speed", 4, "unknown key"),
-    ("  - {type: zigzag, amplitude_deg: 20, switch_deg: 20, duration_s: 60}",
-     "  - {type: zigzig, amplitude_deg: 20}", "training[0].type", 7, "unknown maneuver type"),
+    (
+        "  - {type: zigzag, amplitude_deg: 20, switch_deg: 20, duration_s: 60}",
+        "  - {type: zigzig, amplitude_deg: 20}",
+        "training[0].type",
+        7,
+        "unknown maneuver type",
+    ),
     ("    rudder_deg: 25", '    rudder_deg: "25"', "training[1].rudder_deg", 9, "expected a number"),
     ("vehicle: npsauv2", "vehicle: vehicles/missing.yaml", "vehicle", 3, "not found"),
     ("vehicle: npsauv2", "vehicle: nosuchboat", "vehicle", 3, "unknown vehicle"),
@@ -173,11 +194,20 @@ BAD_KEYS = [
     ("  solver: ols", "  savgol_order: 9", "identification.savgol_order", 13, "out of range"),
     ("validation: []", "validation: []\nnoise: {vv: 0.1}", "noise.vv", 12, "unknown noise channel"),
     ("validation: []", "validation: []\nnoise: {v: -0.1}", "noise.v", 12, "too small"),
-    ("  - {type: zigzag, amplitude_deg: 20, switch_deg: 20, duration_s: 60}",
-     "  - {type: zigzag, amplitude_deg: 35, switch_deg: 20, duration_s: 60}",
-     "training[0].amplitude_deg", 7, "exceeds the rudder limit"),
-    ("    rudder_deg: 25", "    rudder_deg: 25\n    start_s: 80", "training[1].start_s", 10,
-     "not before the end"),
+    (
+        "  - {type: zigzag, amplitude_deg: 20, switch_deg: 20, duration_s: 60}",
+        "  - {type: zigzag, amplitude_deg: 35, switch_deg: 20, duration_s: 60}",
+        "training[0].amplitude_deg",
+        7,
+        "exceeds the rudder limit",
+    ),
+    (
+        "    rudder_deg: 25",
+        "    rudder_deg: 25\n    start_s: 80",
+        "training[1].start_s",
+        10,
+        "not before the end",
+    ),
     ("dt: 0.02", "dt: 0.02\ndt: 0.01", "dt", 6, "duplicate key"),
 ]
 
@@ -267,8 +297,7 @@ def test_error_in_the_vehicle_file_names_the_vehicle_file(tmp_path):
 
 
 def test_validate_prefixes_the_maneuver_field_in_memory():
-    s = default_session().replace(validation=(Zigzag(amplitude_deg=20),
-                                              TurningCircle(rudder_deg=40)))
+    s = default_session().replace(validation=(Zigzag(amplitude_deg=20), TurningCircle(rudder_deg=40)))
     with pytest.raises(InputError) as info:
         s.check_maneuvers(load_session_vehicle(s))
     assert info.value.field == "validation[1].rudder_deg"
@@ -278,6 +307,7 @@ def test_validate_prefixes_the_maneuver_field_in_memory():
 # ---------------------------------------------------------------------------
 # the Session object
 # ---------------------------------------------------------------------------
+
 
 def test_speed_in_either_unit_and_replace():
     s = default_session()
@@ -309,8 +339,20 @@ def test_identification_settings_checks():
 
 def test_to_dict_writes_every_key():
     d = default_session().to_dict()
-    assert list(d) == ["version", "name", "description", "vehicle", "speed_kn", "dt", "seed",
-                       "measurement", "coefficient_overrides", "training", "validation", "identification"]
+    assert list(d) == [
+        "version",
+        "name",
+        "description",
+        "vehicle",
+        "speed_kn",
+        "dt",
+        "seed",
+        "measurement",
+        "coefficient_overrides",
+        "training",
+        "validation",
+        "identification",
+    ]
     assert set(d["identification"]) == set(IdentificationSettings().to_dict())
     assert session_from_dict(d) == default_session()
 
@@ -324,6 +366,7 @@ def test_missing_keys_take_the_defaults(tmp_path):
 # ---------------------------------------------------------------------------
 # saving
 # ---------------------------------------------------------------------------
+
 
 def _comparable(session):
     """to_dict with each log entry's file as the absolute file it reads (a saved copy
@@ -405,19 +448,37 @@ _deg = lambda hi: st.floats(0.5, hi, allow_nan=False).map(lambda x: round(x, 3))
 _dur = st.floats(20.0, 120.0).map(lambda x: round(x, 2))
 
 _maneuver = st.one_of(
-    st.builds(Zigzag, amplitude_deg=_deg(30), switch_deg=st.none() | _deg(30),
-              first=st.sampled_from(["starboard", "port"]), executes=st.integers(0, 5),
-              duration_s=_dur, name=st.none() | _text),
-    st.builds(VerticalZigzag, amplitude_deg=_deg(20), switch_deg=_deg(15),
-              first=st.sampled_from(["dive", "rise"]),
-              plane=st.sampled_from(["stern_plane", "bow_plane"]), duration_s=_dur),
-    st.builds(TurningCircle, rudder_deg=_deg(30), side=st.sampled_from(["starboard", "port"]),
-              duration_s=_dur),
+    st.builds(
+        Zigzag,
+        amplitude_deg=_deg(30),
+        switch_deg=st.none() | _deg(30),
+        first=st.sampled_from(["starboard", "port"]),
+        executes=st.integers(0, 5),
+        duration_s=_dur,
+        name=st.none() | _text,
+    ),
+    st.builds(
+        VerticalZigzag,
+        amplitude_deg=_deg(20),
+        switch_deg=_deg(15),
+        first=st.sampled_from(["dive", "rise"]),
+        plane=st.sampled_from(["stern_plane", "bow_plane"]),
+        duration_s=_dur,
+    ),
+    st.builds(
+        TurningCircle, rudder_deg=_deg(30), side=st.sampled_from(["starboard", "port"]), duration_s=_dur
+    ),
     st.builds(StraightRun, duration_s=_dur),
-    st.builds(Schedule, times_s=st.just((0.0, 5.0)), rudder_deg=st.tuples(_deg(30), _deg(30)),
-              duration_s=_dur),
-    st.builds(MultiStep, surfaces=st.sampled_from([("rudder",), ("rudder", "stern_plane")]),
-              amplitude_deg=_deg(20), seed=st.integers(0, 99), duration_s=_dur),
+    st.builds(
+        Schedule, times_s=st.just((0.0, 5.0)), rudder_deg=st.tuples(_deg(30), _deg(30)), duration_s=_dur
+    ),
+    st.builds(
+        MultiStep,
+        surfaces=st.sampled_from([("rudder",), ("rudder", "stern_plane")]),
+        amplitude_deg=_deg(20),
+        seed=st.integers(0, 99),
+        duration_s=_dur,
+    ),
 )
 
 
@@ -428,10 +489,16 @@ def _settings(draw):
     if draw(st.booleans()):
         terms = tuple(t.name for t in TERMS if t.dof in dofs)
     return IdentificationSettings(
-        derivatives=draw(st.sampled_from(DERIVATIVE_METHODS)), solver=draw(st.sampled_from(SOLVERS)),
-        C=draw(st.none() | st.floats(1e-3, 1e3)), epsilon=draw(st.none() | st.floats(0, 0.5)),
-        ridge_alpha=draw(st.floats(1e-9, 1.0)), dofs=dofs, terms=terms,
-        share_threshold_pct=draw(st.floats(0, 100)), savgol_order=draw(st.integers(2, 6)))
+        derivatives=draw(st.sampled_from(DERIVATIVE_METHODS)),
+        solver=draw(st.sampled_from(SOLVERS)),
+        C=draw(st.none() | st.floats(1e-3, 1e3)),
+        epsilon=draw(st.none() | st.floats(0, 0.5)),
+        ridge_alpha=draw(st.floats(1e-9, 1.0)),
+        dofs=dofs,
+        terms=terms,
+        share_threshold_pct=draw(st.floats(0, 100)),
+        savgol_order=draw(st.integers(2, 6)),
+    )
 
 
 @st.composite
@@ -439,13 +506,17 @@ def _sessions(draw):
     speed = draw(st.floats(0.5, 12.0))
     kn = draw(st.booleans())
     return Session(
-        name=draw(_text), description=draw(_text),
-        speed_kn=speed if kn else None, speed_m_s=None if kn else speed,
-        dt=draw(st.sampled_from([0.01, 0.02, 0.025, 0.05])), seed=draw(st.integers(0, 2**40)),
+        name=draw(_text),
+        description=draw(_text),
+        speed_kn=speed if kn else None,
+        speed_m_s=None if kn else speed,
+        dt=draw(st.sampled_from([0.01, 0.02, 0.025, 0.05])),
+        seed=draw(st.integers(0, 2**40)),
         noise=draw(st.dictionaries(st.sampled_from(NOISE_CHANNELS), st.floats(0, 0.1), max_size=3)),
         training=tuple(draw(st.lists(_maneuver, min_size=1, max_size=3))),
         validation=tuple(draw(st.lists(_maneuver, max_size=2))),
-        identification=draw(_settings()))
+        identification=draw(_settings()),
+    )
 
 
 @settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])

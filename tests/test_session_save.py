@@ -42,8 +42,12 @@ def test_save_keeps_the_comments(tmp_path):
     s = load_session(path)
     save_session(s.replace(seed=11, dt=0.01), path)
     text = path.read_text()
-    for comment in ("# my experiment: keep this header", "# the name I chose", "# the one zigzag",
-                    "# thin tube"):
+    for comment in (
+        "# my experiment: keep this header",
+        "# the name I chose",
+        "# the one zigzag",
+        "# thin tube",
+    ):
         assert comment in text, text
     again = load_session(path)
     assert again.seed == 11 and again.dt == 0.01 and again == s.replace(seed=11, dt=0.01)

@@ -11,8 +11,7 @@ from hypothesis import given, settings, strategies as st
 from auvtui.dynamics import N_STATES, STATE_INDEX, rates_many
 from auvtui.vehicle import kernel_params
 from auvtui.errors import InputError, SimulationError
-from auvtui.maneuvers import (MultiStep, Schedule, StraightRun, TurningCircle, VerticalZigzag,
-                              Zigzag)
+from auvtui.maneuvers import MultiStep, Schedule, StraightRun, TurningCircle, VerticalZigzag, Zigzag
 from auvtui.simulate import _rhs, initial_state, measure, simulate, simulate_many
 from auvtui.vehicle import SurfaceLimits
 
@@ -25,8 +24,7 @@ def final_error(vehicle, maneuver, U, dts, ref_dt):
 
 
 def test_rk4_fourth_order_on_turning_circle(nps, U6):
-    errs = final_error(nps, TurningCircle(rudder_deg=20, duration_s=40), U6,
-                       (0.04, 0.02, 0.01), 0.000625)
+    errs = final_error(nps, TurningCircle(rudder_deg=20, duration_s=40), U6, (0.04, 0.02, 0.01), 0.000625)
     ratios = [a / b for a, b in zip(errs, errs[1:])]
     assert all(14.0 < q < 18.5 for q in ratios), ratios
 
@@ -34,8 +32,7 @@ def test_rk4_fourth_order_on_turning_circle(nps, U6):
 def test_rk4_fourth_order_through_zigzag_switches(nps, U6):
     # each rudder reversal is located inside the step; the sub-step split makes
     # single ratios scatter, the mean order over three halvings must be 4
-    errs = final_error(nps, Zigzag(amplitude_deg=20, duration_s=40), U6,
-                       (0.04, 0.02, 0.01, 0.005), 0.00025)
+    errs = final_error(nps, Zigzag(amplitude_deg=20, duration_s=40), U6, (0.04, 0.02, 0.01, 0.005), 0.00025)
     mean_ratio = (errs[0] / errs[-1]) ** (1 / 3)
     assert 13.0 < mean_ratio < 19.5, errs
 
@@ -55,10 +52,13 @@ def mirror(states):
     return m
 
 
-@pytest.mark.parametrize("make", [
-    lambda side: TurningCircle(rudder_deg=25, side=side, duration_s=60),
-    lambda side: Zigzag(amplitude_deg=15, first=side, duration_s=60),
-])
+@pytest.mark.parametrize(
+    "make",
+    [
+        lambda side: TurningCircle(rudder_deg=25, side=side, duration_s=60),
+        lambda side: Zigzag(amplitude_deg=15, first=side, duration_s=60),
+    ],
+)
 def test_port_mirrors_starboard(nps, U6, make):
     stbd = simulate(nps, make("starboard"), U6, 0.02)
     port = simulate(nps, make("port"), U6, 0.02)
@@ -83,15 +83,14 @@ def test_roll_and_pitch_disturbances_decay(nps, U6):
     r = simulate(nps, StraightRun(duration_s=120), U6, 0.02, x0=x0)
     phi, theta = np.abs(r["phi"]), np.abs(r["theta"])
     n = len(r.t)
-    assert phi[-n // 6:].max() < 0.1 * math.radians(10)
-    assert theta[-n // 6:].max() < 0.1 * math.radians(5)
+    assert phi[-n // 6 :].max() < 0.1 * math.radians(10)
+    assert theta[-n // 6 :].max() < 0.1 * math.radians(5)
 
 
 def similar_vehicle(vehicle, U, rate_per_speed, tau_speed):
     """Restoring off (it breaks similarity: Froude number) and actuator limits
     scaled with speed, so time is the only dimensional quantity left."""
-    lim = {s: SurfaceLimits(l.max_deg, rate_per_speed * U, tau_speed / U)
-           for s, l in vehicle.limits.items()}
+    lim = {s: SurfaceLimits(l.max_deg, rate_per_speed * U, tau_speed / U) for s, l in vehicle.limits.items()}
     return dataclasses.replace(vehicle, h=0.0, limits=lim)
 
 
@@ -100,8 +99,12 @@ def test_prime_model_same_track_in_ship_lengths_at_two_speeds(nps):
     for U in (1.5, 3.0):
         L = nps.L
         T = L / U  # one ship length of travel
-        m = Schedule(times_s=(1 * T, 6 * T, 14 * T), rudder_deg=(10.0, -15.0, 5.0),
-                     stern_plane_deg=(5.0, -5.0, 0.0), duration_s=30 * T)
+        m = Schedule(
+            times_s=(1 * T, 6 * T, 14 * T),
+            rudder_deg=(10.0, -15.0, 5.0),
+            stern_plane_deg=(5.0, -5.0, 0.0),
+            duration_s=30 * T,
+        )
         dt = T / 100.0
         r = simulate(similar_vehicle(nps, U, 10.0, 0.2), m, U, dt)
         tracks.append(np.column_stack([r["x"] / L, r["y"] / L, r["z"] / L, r["psi"], r["phi"]]))
@@ -113,8 +116,7 @@ def test_with_restoring_tracks_in_lengths_stay_close(nps):
     ends = []
     for U in (2.5, 3.0):
         T = nps.L / U
-        r = simulate(nps,
-                     TurningCircle(rudder_deg=20, start_s=T, duration_s=40 * T), U, T / 50)
+        r = simulate(nps, TurningCircle(rudder_deg=20, start_s=T, duration_s=40 * T), U, T / 50)
         ends.append(np.array([r["x"][-1], r["y"][-1]]) / nps.L)
     assert np.abs(ends[0] - ends[1]).max() < 0.5
 
@@ -148,8 +150,10 @@ def test_logged_accelerations_are_the_model_derivatives(nps, U6):
 
 def test_many_runs_equal_single_runs(nps, remus, U6):
     runs = [(nps, Zigzag(amplitude_deg=a, duration_s=30), U6) for a in (5, 10, 20)]
-    runs += [(nps.with_coefficients({"N_r": -0.02}), TurningCircle(rudder_deg=10, duration_s=20), U6),
-             (remus, MultiStep(surfaces=("rudder", "stern_plane"), duration_s=25, seed=4), 1.5)]
+    runs += [
+        (nps.with_coefficients({"N_r": -0.02}), TurningCircle(rudder_deg=10, duration_s=20), U6),
+        (remus, MultiStep(surfaces=("rudder", "stern_plane"), duration_s=25, seed=4), 1.5),
+    ]
     many = simulate_many(runs, dt=0.02, chunk=3)
     for (v, m, s), res in zip(runs, many):
         one = simulate(v, m, s, 0.02)
@@ -164,8 +168,7 @@ def test_divergence_names_time_and_state(nps, U6):
         simulate(unstable, VerticalZigzag(amplitude_deg=20, duration_s=100), U6, 0.02)
     msg = str(err.value)
     # the pitch runs away: the message names the time and theta beyond the 85 deg limit
-    found = re.search(r"diverged at t = (\d+\.\d\d) s: theta = (-?\d+\.\d) deg left the physical range",
-                      msg)
+    found = re.search(r"diverged at t = (\d+\.\d\d) s: theta = (-?\d+\.\d) deg left the physical range", msg)
     assert found, msg
     assert 0.0 < float(found[1]) < 100.0 and abs(float(found[2])) >= 85.0
     assert "\n" not in msg
@@ -209,18 +212,21 @@ def test_sign_conventions_starboard_and_rise(nps, remus, U6):
     for v, U in ((nps, U6), (remus, 1.5)):
         turn = simulate(v, TurningCircle(rudder_deg=15, side="starboard", duration_s=20), U, 0.02)
         assert turn["r"][-1] > 0 and turn["psi"][-1] > 0
-        rise = simulate(v, VerticalZigzag(amplitude_deg=10, switch_deg=5, first="rise", duration_s=4),
-                        U, 0.02)
+        rise = simulate(
+            v, VerticalZigzag(amplitude_deg=10, switch_deg=5, first="rise", duration_s=4), U, 0.02
+        )
         assert rise["theta"][-1] > 0
-        dive = simulate(v, VerticalZigzag(amplitude_deg=10, switch_deg=5, first="dive", duration_s=4),
-                        U, 0.02)
+        dive = simulate(
+            v, VerticalZigzag(amplitude_deg=10, switch_deg=5, first="dive", duration_s=4), U, 0.02
+        )
         assert dive["theta"][-1] < 0
 
 
 def test_schedule_with_many_entries_runs_in_linear_time(nps, U6):
     times = tuple(0.1 * k for k in range(1, 3000))
-    m = Schedule(times_s=times, rudder_deg=tuple(10.0 * (-1) ** k for k in range(len(times))),
-                 duration_s=300.0)
+    m = Schedule(
+        times_s=times, rudder_deg=tuple(10.0 * (-1) ** k for k in range(len(times))), duration_s=300.0
+    )
     r = simulate(nps, m, U6, 0.02)
     assert r.t[-1] == pytest.approx(300.0)
     # the command follows the schedule exactly at the grid points

@@ -24,6 +24,7 @@ SVR = pytest.importorskip("sklearn.svm").SVR
 
 # --------------------------------------------------------------------------- helpers
 
+
 def make_problem(n, d, *, noise=0.3, seed=0, intercept=0.7):
     """Standardized X, linear truth plus Gaussian noise."""
     rng = np.random.default_rng(seed)
@@ -78,11 +79,11 @@ LIBSVM_CASES = [
     # n, d, C, eps, noise, seed
     (50, 1, 1.0, 0.1, 0.3, 1),
     (120, 3, 0.1, 0.1, 0.5, 2),
-    (200, 8, 1.0, 0.05, 0.3, 3),       # most samples outside the tube
-    (300, 5, 0.5, 0.5, 0.3, 4),        # most samples inside the tube
-    (400, 2, 2.0, 0.0, 0.2, 5),        # eps = 0
+    (200, 8, 1.0, 0.05, 0.3, 3),  # most samples outside the tube
+    (300, 5, 0.5, 0.5, 0.3, 4),  # most samples inside the tube
+    (400, 2, 2.0, 0.0, 0.2, 5),  # eps = 0
     (600, 7, 1.0, 0.1, 0.5, 6),
-    (600, 4, 0.01, 0.2, 1.0, 7),       # small C: strong shrinkage
+    (600, 4, 0.01, 0.2, 1.0, 7),  # small C: strong shrinkage
     (250, 6, 5.0, 1.0, 1.0, 8),
 ]
 
@@ -99,7 +100,7 @@ def test_matches_libsvm(n, d, C, eps, noise, seed):
     scale = max(np.linalg.norm(coef), 1e-12)
     assert np.linalg.norm(res.coef - coef) <= 1e-4 * scale
     free = np.count_nonzero((np.abs(res.dual_coef) > 0) & (np.abs(res.dual_coef) < C))
-    if free:        # a free support vector pins b down: the optimum is unique
+    if free:  # a free support vector pins b down: the optimum is unique
         assert abs(res.intercept - b) <= 1e-4 * max(scale, 1.0)
     assert_kkt(X, y, res, C, eps)
 
@@ -110,7 +111,7 @@ def test_degenerate_data_matches_libsvm(case):
     if case == "duplicates":
         X0 = rng.standard_normal((40, 3))
         y0 = X0 @ [1.0, -2.0, 0.5] + 0.3 * rng.standard_normal(40)
-        X = np.vstack([X0, X0, X0[:10]])          # every sample repeated
+        X = np.vstack([X0, X0, X0[:10]])  # every sample repeated
         y = np.concatenate([y0, y0, y0[:10]])
         C, eps = 1.0, 0.1
     elif case == "rank_deficient":
@@ -140,13 +141,15 @@ def test_degenerate_data_matches_libsvm(case):
 
 # --------------------------------------------------------------------------- exactness
 
+
 def test_dual_identity_and_kkt():
     X, y, _ = make_problem(500, 6, noise=0.5, seed=11)
     for C, eps in [(1.0, 0.1), (10.0, 0.0), (0.05, 0.3), (100.0, 1.0)]:
         res = fit_linear_svr(X, y, C=C, epsilon=eps)
         assert res.converged
-        np.testing.assert_allclose(res.coef, X.T @ res.dual_coef, rtol=1e-10,
-                                   atol=1e-12 * C * np.abs(X).sum())
+        np.testing.assert_allclose(
+            res.coef, X.T @ res.dual_coef, rtol=1e-10, atol=1e-12 * C * np.abs(X).sum()
+        )
         assert_kkt(X, y, res, C, eps)
         assert 0 < res.n_support <= X.shape[0]
 
@@ -154,8 +157,7 @@ def test_dual_identity_and_kkt():
 @pytest.mark.parametrize("eps", [0.0, 1e-12])
 @pytest.mark.parametrize("fit_intercept", [True, False])
 def test_noise_free_recovery(eps, fit_intercept):
-    X, y, w_true = make_problem(400, 7, noise=0.0, seed=3,
-                                intercept=0.7 if fit_intercept else 0.0)
+    X, y, w_true = make_problem(400, 7, noise=0.0, seed=3, intercept=0.7 if fit_intercept else 0.0)
     res = fit_linear_svr(X, y, C=1e4, epsilon=eps, fit_intercept=fit_intercept)
     assert res.converged
     assert np.linalg.norm(res.coef - w_true) <= 1e-8 * np.linalg.norm(w_true)
@@ -168,7 +170,7 @@ def test_no_intercept():
     res = fit_linear_svr(X, y, C=1.0, epsilon=0.1, fit_intercept=False)
     assert res.converged and res.intercept == 0.0
     assert_kkt(X, y, res, 1.0, 0.1, fit_intercept=False)
-    assert abs(res.dual_coef.sum()) > 1.0      # no balance constraint without b
+    assert abs(res.dual_coef.sum()) > 1.0  # no balance constraint without b
     # KKT is sufficient, but check optimality directly too: no nearby point is better
     rng = np.random.default_rng(0)
     for _ in range(50):
@@ -209,7 +211,7 @@ def test_scale_invariance():
     X, y, _ = make_problem(300, 4, noise=0.5, seed=21)
     ref = fit_linear_svr(X, y, C=1.0, epsilon=0.1)
     s = 1e4
-    big = fit_linear_svr(X, s * y, C=s, epsilon=0.1 * s)   # objective scales by s^2
+    big = fit_linear_svr(X, s * y, C=s, epsilon=0.1 * s)  # objective scales by s^2
     assert big.converged
     np.testing.assert_allclose(big.coef, s * ref.coef, rtol=1e-9)
     assert big.intercept == pytest.approx(s * ref.intercept, rel=1e-9)
@@ -250,26 +252,30 @@ def test_large_C_tiny_epsilon(C, eps_rel, fit_intercept):
 
 # --------------------------------------------------------------------------- API behaviour
 
-@pytest.mark.parametrize("kwargs,field", [
-    (dict(X=np.ones(5), y=np.ones(5)), "X"),
-    (dict(X=np.ones((2, 2, 2)), y=np.ones(2)), "X"),
-    (dict(X=np.ones((0, 3)), y=np.ones(0)), "X"),
-    (dict(X=[["a", "b"]], y=[1.0]), "X"),
-    (dict(X=np.array([[1.0, np.nan]]), y=[1.0]), "X"),
-    (dict(X=np.ones((3, 2)), y=np.ones(4)), "y"),
-    (dict(X=np.ones((3, 2)), y=np.ones((3, 2))), "y"),
-    (dict(X=np.ones((3, 2)), y=[1.0, np.inf, 2.0]), "y"),
-    (dict(X=np.ones((3, 2)), y=np.ones(3), C=0.0), "C"),
-    (dict(X=np.ones((3, 2)), y=np.ones(3), C=-1.0), "C"),
-    (dict(X=np.ones((3, 2)), y=np.ones(3), C="1"), "C"),
-    (dict(X=np.ones((3, 2)), y=np.ones(3), C=np.inf), "C"),
-    (dict(X=np.ones((3, 2)), y=np.ones(3), epsilon=-0.1), "epsilon"),
-    (dict(X=np.ones((3, 2)), y=np.ones(3), epsilon=np.nan), "epsilon"),
-    (dict(X=np.ones((3, 2)), y=np.ones(3), tol=0.0), "tol"),
-    (dict(X=np.ones((3, 2)), y=np.ones(3), max_iter=0), "max_iter"),
-    (dict(X=np.ones((3, 2)), y=np.ones(3), fit_intercept="yes"), "fit_intercept"),
-    (dict(X=np.ones((3, 2)), y=np.ones(3), cancel=object()), "cancel"),
-])
+
+@pytest.mark.parametrize(
+    "kwargs,field",
+    [
+        (dict(X=np.ones(5), y=np.ones(5)), "X"),
+        (dict(X=np.ones((2, 2, 2)), y=np.ones(2)), "X"),
+        (dict(X=np.ones((0, 3)), y=np.ones(0)), "X"),
+        (dict(X=[["a", "b"]], y=[1.0]), "X"),
+        (dict(X=np.array([[1.0, np.nan]]), y=[1.0]), "X"),
+        (dict(X=np.ones((3, 2)), y=np.ones(4)), "y"),
+        (dict(X=np.ones((3, 2)), y=np.ones((3, 2))), "y"),
+        (dict(X=np.ones((3, 2)), y=[1.0, np.inf, 2.0]), "y"),
+        (dict(X=np.ones((3, 2)), y=np.ones(3), C=0.0), "C"),
+        (dict(X=np.ones((3, 2)), y=np.ones(3), C=-1.0), "C"),
+        (dict(X=np.ones((3, 2)), y=np.ones(3), C="1"), "C"),
+        (dict(X=np.ones((3, 2)), y=np.ones(3), C=np.inf), "C"),
+        (dict(X=np.ones((3, 2)), y=np.ones(3), epsilon=-0.1), "epsilon"),
+        (dict(X=np.ones((3, 2)), y=np.ones(3), epsilon=np.nan), "epsilon"),
+        (dict(X=np.ones((3, 2)), y=np.ones(3), tol=0.0), "tol"),
+        (dict(X=np.ones((3, 2)), y=np.ones(3), max_iter=0), "max_iter"),
+        (dict(X=np.ones((3, 2)), y=np.ones(3), fit_intercept="yes"), "fit_intercept"),
+        (dict(X=np.ones((3, 2)), y=np.ones(3), cancel=object()), "cancel"),
+    ],
+)
 def test_bad_input_raises_input_error(kwargs, field):
     X = kwargs.pop("X")
     y = kwargs.pop("y")
@@ -314,8 +320,10 @@ def test_progress_once_per_iteration():
     seen = []
     res = fit_linear_svr(X, y, progress=seen.append)
     assert len(seen) == res.iterations > 0
-    assert all(0.0 <= e.fraction < 1.0 and e.stage == "fit" and isinstance(e.message, str)
-               and e.message for e in seen)
+    assert all(
+        0.0 <= e.fraction < 1.0 and e.stage == "fit" and isinstance(e.message, str) and e.message
+        for e in seen
+    )
 
 
 def test_max_iter_budget_reports_not_converged():
@@ -335,6 +343,7 @@ def test_larger_problem_is_exact_and_quick():
 
 
 # --------------------------------------------------------------------------- property test
+
 
 @st.composite
 def small_problems(draw):
@@ -357,8 +366,7 @@ def small_problems(draw):
     return X, y, C, eps
 
 
-@settings(max_examples=30, deadline=None, derandomize=True,
-          suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=30, deadline=None, derandomize=True, suppress_health_check=[HealthCheck.too_slow])
 @given(small_problems())
 def test_never_worse_than_libsvm(problem):
     X, y, C, eps = problem

@@ -40,9 +40,11 @@ def state_dir(tmp_path, monkeypatch):
 
 def short_session(solver: str = "ols"):
     s = default_session()
-    return s.replace(training=(Zigzag(amplitude_deg=20, duration_s=40),),
-                     validation=(Zigzag(amplitude_deg=10, duration_s=40),),
-                     identification=s.identification.replace(solver=solver))
+    return s.replace(
+        training=(Zigzag(amplitude_deg=20, duration_s=40),),
+        validation=(Zigzag(amplitude_deg=10, duration_s=40),),
+        identification=s.identification.replace(solver=solver),
+    )
 
 
 async def settle(app, pilot):
@@ -218,8 +220,7 @@ async def test_run_identification_to_the_end():
 
 
 async def test_cancel_run():
-    s = default_session().replace(identification=default_session().identification.replace(
-        solver="svr"))
+    s = default_session().replace(identification=default_session().identification.replace(solver="svr"))
     app = AuvApp(s)
     async with app.run_test(size=SIZE) as pilot:
         await pilot.press("r")
@@ -237,8 +238,7 @@ async def test_cancel_run():
 
 
 async def test_quit_mid_run_sets_cancel():
-    s = default_session().replace(identification=default_session().identification.replace(
-        solver="svr"))
+    s = default_session().replace(identification=default_session().identification.replace(solver="svr"))
     app = AuvApp(s)
     async with app.run_test(size=SIZE) as pilot:
         await pilot.press("r")
@@ -371,6 +371,7 @@ async def test_bindings_have_ids_and_palette_lists_actions():
     app = AuvApp(short_session())
     async with app.run_test(size=SIZE) as pilot:
         from auvtui.tui.panes import PANES
+
         for cls in (AuvApp, *PANES):
             for b in cls.BINDINGS:
                 assert b.id, b
@@ -405,6 +406,7 @@ def test_run_tui_bad_session(tmp_path, capsys):
 
 
 # ---- user-test fixes ------------------------------------------------------------------
+
 
 async def test_vehicle_change_clears_reference_edits():
     app = AuvApp(short_session())
@@ -470,11 +472,18 @@ async def test_type_change_keeps_shared_fields():
         dialog.query_one("#field-amplitude_deg", Input).value = "12"
         dialog.query_one("#maneuver-type", Select).value = "turning_circle"
         await pilot.pause()
-        values = {n: dialog.query_one(f"#field-{n}", Input).value
-                  for n in ("duration_s", "start_s", "name", "rudder_deg")}
+        values = {
+            n: dialog.query_one(f"#field-{n}", Input).value
+            for n in ("duration_s", "start_s", "name", "rudder_deg")
+        }
         values["side"] = dialog.query_one("#field-side", Select).value
-        assert values == {"duration_s": "33", "start_s": "4", "name": "mine",
-                          "rudder_deg": "25", "side": "starboard"}
+        assert values == {
+            "duration_s": "33",
+            "start_s": "4",
+            "name": "mine",
+            "rudder_deg": "25",
+            "side": "starboard",
+        }
         # a choice the new type does not allow is not carried: vertical zigzags dive/rise
         dialog.query_one("#maneuver-type", Select).value = "vertical_zigzag"
         await pilot.pause()
@@ -519,8 +528,9 @@ async def test_maneuver_dialog_numbers_and_lists():
         app.screen.query_one("#ok", Button).press()
         await settle(app, pilot)
         assert not isinstance(app.screen, ManeuverDialog), error_line(dialog)
-        assert app.session.training[-1] == Schedule(times_s=(0.0, 10.0, 20.0),
-                                                    rudder_deg=(5.0, -5.0, 5.0), duration_s=100.0)
+        assert app.session.training[-1] == Schedule(
+            times_s=(0.0, 10.0, 20.0), rudder_deg=(5.0, -5.0, 5.0), duration_s=100.0
+        )
 
 
 def test_parse_field_rules():
@@ -530,8 +540,12 @@ def test_parse_field_rules():
     assert parse_field(specs["surfaces"], "rudder stern_plane") == ("rudder", "stern_plane")
     assert parse_field(specs["surfaces"], "") == ()
     assert parse_field(specs["name"], "  ") is None
-    for name, text in (("amplitude_deg", ""), ("amplitude_deg", "lots"), ("seed", "2.5"),
-                       ("hold_min_s", "inf")):
+    for name, text in (
+        ("amplitude_deg", ""),
+        ("amplitude_deg", "lots"),
+        ("seed", "2.5"),
+        ("hold_min_s", "inf"),
+    ):
         with pytest.raises(FieldError, match=name):
             parse_field(specs[name], text)
     zz = {s.name: s for s in maneuver_fields(MANEUVER_TYPES["zigzag"])}

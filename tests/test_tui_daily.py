@@ -40,9 +40,11 @@ def state_dir(tmp_path, monkeypatch):
 
 def short_session(solver: str = "ols", **changes):
     s = default_session()
-    s = s.replace(training=(Zigzag(amplitude_deg=20, duration_s=40),),
-                  validation=(Zigzag(amplitude_deg=10, duration_s=40),),
-                  identification=s.identification.replace(solver=solver))
+    s = s.replace(
+        training=(Zigzag(amplitude_deg=20, duration_s=40),),
+        validation=(Zigzag(amplitude_deg=10, duration_s=40),),
+        identification=s.identification.replace(solver=solver),
+    )
     return s.replace(**changes) if changes else s
 
 
@@ -83,6 +85,7 @@ async def run_once(app, pilot):
 
 # ---- defect 1: NO_COLOR readable ----------------------------------------------------------
 
+
 async def test_no_color_text_is_readable(monkeypatch):
     monkeypatch.setenv("NO_COLOR", "1")
     app = AuvApp(short_session())
@@ -105,20 +108,22 @@ async def test_no_color_text_is_readable(monkeypatch):
         table = app.query_one("#parameters-table", DataTable)
         row_y = table.region.y + 1 + table.cursor_row  # header line, then the rows
         cursor = [seg for seg in strips[row_y] if "Y_rr" in seg.text]
-        assert cursor and cursor[0].style.underline and cursor[0].style.bold, \
-            [str(s.style) for s in strips[row_y]]
+        assert cursor and cursor[0].style.underline and cursor[0].style.bold, [
+            str(s.style) for s in strips[row_y]
+        ]
         other = [seg for seg in strips[row_y + 1] if "Y_r " in seg.text]
         assert other and not other[0].style.underline
 
 
 # ---- defect 2: numbers fit their column -----------------------------------------------------
 
+
 def test_fit_number_keeps_value_and_mark():
     assert fit_number(5.72e5, 8) == "5.72e5"
     assert fit_number(5.72e5, 7) == "5.72e5"
     assert fit_number(-1.235e-4, 9) == "-0.000123"  # the binary value is -0.00012349...
     assert marked(-1.235e-4, 10, True) == "-0.000123*"
-    assert marked(-1.235e-4, 8, True) == "-1.2e-4*"   # narrower: fewer digits, mark kept
+    assert marked(-1.235e-4, 8, True) == "-1.2e-4*"  # narrower: fewer digits, mark kept
     assert fit_number(123456789.0, 5) == "1.2e8"
     assert fit_number(0.0, 6) == "0" and fit_number(None, 5) == "-"
     assert fit_number(float("nan"), 5) == "-" and fit_number(float("inf"), 5) == "inf"
@@ -146,6 +151,7 @@ async def test_edit_mark_and_cells_never_cut():
 
 # ---- defect 3: the cursor row stays visible after a run -------------------------------------
 
+
 async def test_cursor_row_stays_visible_after_run():
     app = AuvApp(short_session())
     async with app.run_test(size=SIZE) as pilot:
@@ -167,12 +173,17 @@ async def test_cursor_row_stays_visible_after_run():
 
 # ---- defect 4: the footer reads cleanly at 80 columns ---------------------------------------
 
+
 async def test_footer_at_80_columns_every_pane():
     app = AuvApp(short_session())
     async with app.run_test(size=SIZE) as pilot:
         await settle(app, pilot)
-        for key, must in (("1", ("e Edit ref", "V Vehicle")), ("2", ("a Add", "S Session")),
-                          ("3", ("enter Settings",)), ("4", ("s Signal", "d Diff"))):
+        for key, must in (
+            ("1", ("e Edit ref", "V Vehicle")),
+            ("2", ("a Add", "S Session")),
+            ("3", ("enter Settings",)),
+            ("4", ("s Signal", "d Diff")),
+        ):
             await pilot.press(key)
             await settle(app, pilot)
             footer = screen_lines(app)[-1]
@@ -184,11 +195,14 @@ async def test_footer_at_80_columns_every_pane():
 
 # ---- defect 5: whole error messages ----------------------------------------------------------
 
+
 async def test_run_error_shown_whole(monkeypatch):
-    long = ("simulation diverged at t = 12.34 s in training maneuver 1 (zigzag 20/20 stbd): "
-            "|w| exceeded 50 m/s; the reference model cannot fly this maneuver at this speed, "
-            "try a smaller amplitude, a lower speed or a finer time step (dt); the vehicle file "
-            "may also hold a coefficient with the wrong sign (check the edited values marked *)")
+    long = (
+        "simulation diverged at t = 12.34 s in training maneuver 1 (zigzag 20/20 stbd): "
+        "|w| exceeded 50 m/s; the reference model cannot fly this maneuver at this speed, "
+        "try a smaller amplitude, a lower speed or a finer time step (dt); the vehicle file "
+        "may also hold a coefficient with the wrong sign (check the edited values marked *)"
+    )
 
     def fail(*args, **kwargs):
         raise SimulationError(long)
@@ -221,6 +235,7 @@ async def test_settings_error_shown_whole():
 
 # ---- defect 6: a refused value cannot be left behind ------------------------------------------
 
+
 async def test_refused_value_blocks_until_fixed_or_escaped(tmp_path):
     path = tmp_path / "s.yaml"
     app = AuvApp(short_session(), path=path)
@@ -246,6 +261,7 @@ async def test_refused_value_blocks_until_fixed_or_escaped(tmp_path):
 
 # ---- defect 7: plots in a worker, downsampled -------------------------------------------------
 
+
 async def test_long_validation_plot_is_downsampled_and_does_not_block():
     s = short_session(validation=(Zigzag(amplitude_deg=10, duration_s=1500),))
     app = AuvApp(s)
@@ -269,8 +285,8 @@ def test_downsample_and_equal_limits():
     assert list(downsample(5, 160)) == [0, 1, 2, 3, 4]
     import numpy as np
 
-    xs = np.array([0.0, 100.0])   # 100 m wide
-    ys = np.array([0.0, 10.0])    # 10 m tall
+    xs = np.array([0.0, 100.0])  # 100 m wide
+    ys = np.array([0.0, 10.0])  # 10 m tall
     (x0, x1), (y0, y1) = equal_limits(xs, ys, cols=50, rows=20)
     # metres per column = metres per row / 2 (a cell is twice as tall as wide)
     assert (x1 - x0) / 50 == pytest.approx((y1 - y0) / 20 / 2)
@@ -279,14 +295,19 @@ def test_downsample_and_equal_limits():
 
 # ---- defect 8: digits always switch panes -------------------------------------------------------
 
+
 async def test_digits_switch_panes_from_every_focus_stop():
     app = AuvApp(short_session())
     async with app.run_test(size=SIZE) as pilot:
         await settle(app, pilot)
         tabs = app.query_one(TabbedContent)
         before = app.session
-        for pane_key, pane_id in (("2", "maneuvers"), ("3", "identification"), ("4", "plots"),
-                                  ("1", "parameters")):
+        for pane_key, pane_id in (
+            ("2", "maneuvers"),
+            ("3", "identification"),
+            ("4", "plots"),
+            ("1", "parameters"),
+        ):
             for tabs_pressed in range(4):
                 await pilot.press(pane_key)
                 await pilot.pause()
@@ -301,6 +322,7 @@ async def test_digits_switch_panes_from_every_focus_stop():
 
 
 # ---- defect 9: each maneuver type's own defaults ---------------------------------------------
+
 
 async def test_type_change_uses_the_new_types_defaults():
     app = AuvApp(short_session())
@@ -325,6 +347,7 @@ async def test_type_change_uses_the_new_types_defaults():
 
 # ---- defect 10: header during a run, counting from 1, real limits ------------------------------
 
+
 async def test_parameters_header_during_a_run():
     app = AuvApp(short_session())
     async with app.run_test(size=SIZE) as pilot:
@@ -338,8 +361,10 @@ async def test_parameters_header_during_a_run():
 
 def test_errors_count_maneuvers_from_one(tmp_path):
     bad = tmp_path / "bad.yaml"
-    bad.write_text("version: 1\ntraining:\n  - {type: zigzag, amplitude_deg: 20}\n"
-                   "  - {type: zigzag, amplitude_deg: 40}\n")
+    bad.write_text(
+        "version: 1\ntraining:\n  - {type: zigzag, amplitude_deg: 20}\n"
+        "  - {type: zigzag, amplitude_deg: 40}\n"
+    )
     with pytest.raises(Exception) as info:
         load_session(bad)
     text = str(info.value)
@@ -357,6 +382,7 @@ def test_duration_limit_names_the_real_limit():
 
 # ---- 11: help ---------------------------------------------------------------------------------
 
+
 async def test_help_lists_pane_and_global_keys_and_escape_closes():
     app = AuvApp(short_session())
     async with app.run_test(size=SIZE) as pilot:
@@ -365,8 +391,14 @@ async def test_help_lists_pane_and_global_keys_and_escape_closes():
         await pilot.pause()
         assert isinstance(app.screen, HelpScreen)
         text = app.screen.text
-        for line in ("Maneuvers pane:", "a  add a maneuver", "S  session settings", "r  run the",
-                     "q  Quit", "?  this help"):
+        for line in (
+            "Maneuvers pane:",
+            "a  add a maneuver",
+            "S  session settings",
+            "r  run the",
+            "q  Quit",
+            "?  this help",
+        ):
             assert line in text, line
         await pilot.press("escape")
         await pilot.pause()
@@ -396,6 +428,7 @@ async def test_help_follows_a_remapped_key():
 
 # ---- 12, 13: selects and settings forms ---------------------------------------------------------
 
+
 async def test_identification_settings_form():
     app = AuvApp(short_session())
     async with app.run_test(size=SIZE) as pilot:
@@ -416,8 +449,12 @@ async def test_identification_settings_form():
         await settle(app, pilot)
         assert app.screen is not dialog, str(dialog.query_one("#dialog-error").render())
         ident = app.session.identification
-        assert (ident.solver, ident.derivatives, ident.epsilon, ident.vif_threshold) == \
-            ("ridge", "savgol", 0.05, 500.0)
+        assert (ident.solver, ident.derivatives, ident.epsilon, ident.vif_threshold) == (
+            "ridge",
+            "savgol",
+            0.05,
+            500.0,
+        )
         assert ident.dofs == ("Y", "Z", "M", "N") and ident.terms is None
         assert app.modified
         assert "solver ridge" in screen_text(app)
@@ -491,6 +528,7 @@ async def test_added_mass_is_editable():
 
 # ---- 14: long work shows life ------------------------------------------------------------------
 
+
 async def test_running_stage_shows_elapsed_time():
     app = AuvApp(short_session())
     async with app.run_test(size=SIZE) as pilot:
@@ -527,6 +565,7 @@ async def test_first_paint_does_not_wait_for_the_simulator():
 
 
 # ---- 15: run history and comparison --------------------------------------------------------------
+
 
 async def test_two_runs_compare_and_history_saved(tmp_path):
     path = tmp_path / "mine.yaml"
@@ -571,6 +610,7 @@ async def test_two_runs_compare_and_history_saved(tmp_path):
 
 # ---- 17: export ----------------------------------------------------------------------------------
 
+
 async def test_export_writes_the_batch_files(tmp_path):
     out = tmp_path / "results"
     app = AuvApp(short_session())
@@ -592,12 +632,16 @@ async def test_export_writes_the_batch_files(tmp_path):
         from auvtui.files import save_session
 
         save_session(app.session, tmp_path / "s.yaml")
-        assert main(["--batch", "--quiet", "--out", str(tmp_path / "batch"),
-                     str(tmp_path / "s.yaml")]) == 0
+        assert main(["--batch", "--quiet", "--out", str(tmp_path / "batch"), str(tmp_path / "s.yaml")]) == 0
         batch = tmp_path / "batch"
         assert names == sorted(str(p.relative_to(batch)) for p in batch.rglob("*") if p.is_file())
-        assert {"identified-model.yaml", "report.txt", "results.yaml", "session.yaml",
-                "training/01-zigzag-20-20-stbd.csv"} <= set(names)
+        assert {
+            "identified-model.yaml",
+            "report.txt",
+            "results.yaml",
+            "session.yaml",
+            "training/01-zigzag-20-20-stbd.csv",
+        } <= set(names)
         # a non-empty folder: asked first
         await pilot.press("x")
         await pilot.pause()
@@ -608,6 +652,7 @@ async def test_export_writes_the_batch_files(tmp_path):
 
 
 # ---- 18: autosave and recovery -----------------------------------------------------------------
+
 
 async def test_recovery_file_written_offered_and_removed(tmp_path):
     path = tmp_path / "mine.yaml"

@@ -29,9 +29,11 @@ def no_blink(monkeypatch, tmp_path):
 
 def short_app() -> AuvApp:
     s = default_session()
-    s = s.replace(training=(Zigzag(amplitude_deg=20, duration_s=40),),
-                  validation=(Zigzag(amplitude_deg=10, duration_s=40),),
-                  identification=s.identification.replace(solver="ols"))
+    s = s.replace(
+        training=(Zigzag(amplitude_deg=20, duration_s=40),),
+        validation=(Zigzag(amplitude_deg=10, duration_s=40),),
+        identification=s.identification.replace(solver="ols"),
+    )
     return AuvApp(s)
 
 
@@ -48,8 +50,9 @@ async def tables_settled(pilot):
     from textual.widgets import DataTable
 
     for _ in range(200):
-        pending = [t for t in pilot.app.screen.query(DataTable)
-                   if getattr(t, "_require_update_dimensions", False)]
+        pending = [
+            t for t in pilot.app.screen.query(DataTable) if getattr(t, "_require_update_dimensions", False)
+        ]
         if not pending:
             break
         await pilot.pause(0.02)
@@ -72,6 +75,7 @@ def after_run(*keys, runs=1):
         for key in keys:
             await pilot.press(key)
         await settle(pilot)
+
     return run_before
 
 
@@ -81,6 +85,7 @@ def before_run(*keys):
         for key in keys:
             await pilot.press(key)
         await settle(pilot)
+
     return run_before
 
 
@@ -122,6 +127,7 @@ def test_maneuver_dialog(snap_compare):
         await settle(pilot)
         await pilot.press("tab")
         await settle(pilot)
+
     assert snap_compare(short_app(), terminal_size=(80, 24), run_before=run_before)
 
 
@@ -130,8 +136,7 @@ def test_help_screen(snap_compare):
 
 
 def test_compare_screen(snap_compare):
-    assert snap_compare(short_app(), terminal_size=(80, 24),
-                        run_before=after_run("h", "enter", runs=2))
+    assert snap_compare(short_app(), terminal_size=(80, 24), run_before=after_run("h", "enter", runs=2))
 
 
 def test_history_screen(snap_compare):

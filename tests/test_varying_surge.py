@@ -69,8 +69,13 @@ def fly(vehicle, u_of_t, d_of_t, duration=120.0, dt=0.02, label="varying surge")
 
 
 def _inputs(tk):
-    return np.array([0.3 * math.sin(0.25 * tk) + 0.12 * math.sin(0.61 * tk),
-                     0.12 * math.sin(0.33 * tk) + 0.05 * math.sin(0.9 * tk), 0.0])
+    return np.array(
+        [
+            0.3 * math.sin(0.25 * tk) + 0.12 * math.sin(0.61 * tk),
+            0.12 * math.sin(0.33 * tk) + 0.05 * math.sin(0.9 * tk),
+            0.0,
+        ]
+    )
 
 
 @pytest.fixture(scope="module")
@@ -147,8 +152,10 @@ def test_constant_roll_moment_gives_the_hand_computed_heel(nps, U6):
 
 def test_constant_terms_are_identified_when_asked(nps, U6):
     truth = nps.with_coefficients({"Y_0": 3e-5, "K_0": 2e-4, "N_0": -1.5e-5})
-    runs = [simulate(truth, Zigzag(amplitude_deg=20, duration_s=60), U6, 0.02),
-            simulate(truth, Zigzag(amplitude_deg=10, first="port", duration_s=60), U6, 0.02)]
+    runs = [
+        simulate(truth, Zigzag(amplitude_deg=20, duration_s=60), U6, 0.02),
+        simulate(truth, Zigzag(amplitude_deg=10, first="port", duration_s=60), U6, 0.02),
+    ]
     opts = dict(derivatives="measured", solver="ols", dofs=("Y", "K", "N"))
     res = identify(runs, nps, IdentifyOptions(constant_terms=True, **opts), reference=truth)
     for name in ("Y_0", "K_0", "N_0", "Y_v", "N_r", "K_p"):
@@ -158,8 +165,14 @@ def test_constant_terms_are_identified_when_asked(nps, U6):
     assert "K_0" not in plain.coefficients
     assert plain.dofs["K"].diagnostics.r2 < res.dofs["K"].diagnostics.r2 - 1e-3
     # listed by name in terms: identified too
-    named = identify(runs, nps, IdentifyOptions(terms=("K_p", "K_r", "K_v", "K_0"), dofs=("K",),
-                                                derivatives="measured", solver="ols"), reference=truth)
+    named = identify(
+        runs,
+        nps,
+        IdentifyOptions(
+            terms=("K_p", "K_r", "K_v", "K_0"), dofs=("K",), derivatives="measured", solver="ols"
+        ),
+        reference=truth,
+    )
     assert named.coefficients["K_0"].error_pct < 1e-3
 
 
@@ -171,8 +184,7 @@ def test_constant_terms_in_the_identified_model_file(nps):
 
 def test_partial_identification_warns_when_the_prior_disagrees(nps, U6):
     # data from a vehicle whose roll differs from the prior's; only sway and yaw identified
-    foreign = nps.with_coefficients({"K_p": 3 * nps.coefficients["K_p"], "K_v": -0.02,
-                                     "K_r": 0.01})
+    foreign = nps.with_coefficients({"K_p": 3 * nps.coefficients["K_p"], "K_v": -0.02, "K_r": 0.01})
     runs = [simulate(foreign, Zigzag(amplitude_deg=20, duration_s=60), U6, 0.02)]
     opts = IdentifyOptions(derivatives="central", solver="ols", dofs=("Y", "N"))
     warned = identify(runs, nps, opts).warnings
@@ -191,7 +203,9 @@ def test_session_constant_terms_switch():
     assert "K_0" not in IdentificationSettings().selected_terms
     on = IdentificationSettings.from_dict({"constant_terms": True, "dofs": ["Y", "K"]})
     assert [n for n in on.selected_terms if n.endswith("_0")] == ["Y_0", "K_0"]
-    assert IdentificationSettings.from_dict({"terms": ["N_r", "N_0"], "dofs": ["N"]}).selected_terms \
-        == ("N_r", "N_0")
+    assert IdentificationSettings.from_dict({"terms": ["N_r", "N_0"], "dofs": ["N"]}).selected_terms == (
+        "N_r",
+        "N_0",
+    )
     with pytest.raises(InputError, match="constant_terms.*true or false"):
         IdentificationSettings.from_dict({"constant_terms": "yes"})

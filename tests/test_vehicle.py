@@ -25,14 +25,35 @@ def test_every_model_file_loads(path):
 
 def test_remus_prime_conversion_matches_the_reference_table(remus):
     # prime x 1e5 values derived in the reference-model README (rho 1030, L 1.33)
-    table = {"Y_v": -3139.5, "Y_r": 430.8, "Y_vv": -14380.1, "Y_rr": 39.2, "Y_dr": 1058.2,
-             "Y_wp": 2930.0, "Z_w": -3139.5, "Z_q": -430.8, "Z_ww": -14380.1, "Z_ds": -1058.2,
-             "M_w": 1980.8, "M_q": -124.1, "M_ds": -507.6, "N_v": -1980.8, "N_r": -124.1,
-             "N_rr": -4385.9, "N_dr": -507.6}
+    table = {
+        "Y_v": -3139.5,
+        "Y_r": 430.8,
+        "Y_vv": -14380.1,
+        "Y_rr": 39.2,
+        "Y_dr": 1058.2,
+        "Y_wp": 2930.0,
+        "Z_w": -3139.5,
+        "Z_q": -430.8,
+        "Z_ww": -14380.1,
+        "Z_ds": -1058.2,
+        "M_w": 1980.8,
+        "M_q": -124.1,
+        "M_ds": -507.6,
+        "N_v": -1980.8,
+        "N_r": -124.1,
+        "N_rr": -4385.9,
+        "N_dr": -507.6,
+    }
     for name, x1e5 in table.items():
         assert remus.coefficients[name] * 1e5 == pytest.approx(x1e5, rel=2e-4, abs=0.06), name
-    added = {"Y_vdot": -2930.0, "Y_rdot": 119.8, "N_vdot": 119.8, "N_rdot": -227.7,
-             "Z_wdot": -2930.0, "M_qdot": -227.7}
+    added = {
+        "Y_vdot": -2930.0,
+        "Y_rdot": 119.8,
+        "N_vdot": 119.8,
+        "N_rdot": -227.7,
+        "Z_wdot": -2930.0,
+        "M_qdot": -227.7,
+    }
     for name, x1e5 in added.items():
         assert remus.added_mass[name] * 1e5 == pytest.approx(x1e5, rel=5e-4), name
     assert remus.m * 1e5 == pytest.approx(2515.7, rel=1e-4)
@@ -41,13 +62,13 @@ def test_remus_prime_conversion_matches_the_reference_table(remus):
 
 def test_prime_scale_powers():
     rho, L = 1000.0, 2.0
-    assert prime_scale("Y_v", rho, L) == 0.5 * rho * L ** 2      # force, no rate
-    assert prime_scale("Y_r", rho, L) == 0.5 * rho * L ** 3      # force, one rate
-    assert prime_scale("N_rr", rho, L) == 0.5 * rho * L ** 5     # moment, two rates
-    assert prime_scale("N_dr", rho, L) == 0.5 * rho * L ** 3     # moment, u^2 delta
-    assert prime_scale("N_rdot", rho, L) == 0.5 * rho * L ** 5
-    assert prime_scale("Y_vdot", rho, L) == 0.5 * rho * L ** 3
-    assert prime_scale("mass", rho, L) == 0.5 * rho * L ** 3
+    assert prime_scale("Y_v", rho, L) == 0.5 * rho * L**2  # force, no rate
+    assert prime_scale("Y_r", rho, L) == 0.5 * rho * L**3  # force, one rate
+    assert prime_scale("N_rr", rho, L) == 0.5 * rho * L**5  # moment, two rates
+    assert prime_scale("N_dr", rho, L) == 0.5 * rho * L**3  # moment, u^2 delta
+    assert prime_scale("N_rdot", rho, L) == 0.5 * rho * L**5
+    assert prime_scale("Y_vdot", rho, L) == 0.5 * rho * L**3
+    assert prime_scale("mass", rho, L) == 0.5 * rho * L**3
 
 
 def test_si_and_prime_files_agree(tmp_path, nps):
@@ -84,23 +105,30 @@ def write(tmp_path, mutate):
     return path
 
 
-@pytest.mark.parametrize("mutate, field, words", [
-    (lambda d: d["coefficients"].update(Y_vvv=1.0), "coefficients.Y_vvv", "unknown coefficient"),
-    (lambda d: d["added_mass"].update(Q_dot=1.0), "added_mass.Q_dot", "unknown coefficient"),
-    (lambda d: d["geometry"].pop("L"), "geometry.L", "missing"),
-    (lambda d: d.pop("control_limits"), "control_limits", "missing"),
-    (lambda d: d["geometry"].update(L="long"), "geometry.L", "expected a number"),
-    (lambda d: d["geometry"].update(L=-5.3), "geometry.L", "too small"),
-    (lambda d: d["geometry"].update(L=1e200), "geometry.L", "too large"),
-    (lambda d: d["coefficients"].update(N_r=1e300), "coefficients.N_r", "implausibly large"),
-    (lambda d: d.update(description=[1, 2]), "description", "expected text"),
-    (lambda d: d["coefficients"].update(Y_v=True), "coefficients.Y_v", "expected a number"),
-    (lambda d: d.update(units="imperial"), "units", "unknown unit"),
-    (lambda d: d.update(colour="red"), "colour", "unknown key"),
-    (lambda d: d["control_limits"]["rudder"].pop("rate_deg_s"), "control_limits.rudder.rate_deg_s", "missing"),
-    (lambda d: d["geometry"].update(mass=5000.0), "geometry.m_prime", "both forms"),
-    (lambda d: d["added_mass"].update(Y_vdot=1.0), "added_mass", "not positive"),
-])
+@pytest.mark.parametrize(
+    "mutate, field, words",
+    [
+        (lambda d: d["coefficients"].update(Y_vvv=1.0), "coefficients.Y_vvv", "unknown coefficient"),
+        (lambda d: d["added_mass"].update(Q_dot=1.0), "added_mass.Q_dot", "unknown coefficient"),
+        (lambda d: d["geometry"].pop("L"), "geometry.L", "missing"),
+        (lambda d: d.pop("control_limits"), "control_limits", "missing"),
+        (lambda d: d["geometry"].update(L="long"), "geometry.L", "expected a number"),
+        (lambda d: d["geometry"].update(L=-5.3), "geometry.L", "too small"),
+        (lambda d: d["geometry"].update(L=1e200), "geometry.L", "too large"),
+        (lambda d: d["coefficients"].update(N_r=1e300), "coefficients.N_r", "implausibly large"),
+        (lambda d: d.update(description=[1, 2]), "description", "expected text"),
+        (lambda d: d["coefficients"].update(Y_v=True), "coefficients.Y_v", "expected a number"),
+        (lambda d: d.update(units="imperial"), "units", "unknown unit"),
+        (lambda d: d.update(colour="red"), "colour", "unknown key"),
+        (
+            lambda d: d["control_limits"]["rudder"].pop("rate_deg_s"),
+            "control_limits.rudder.rate_deg_s",
+            "missing",
+        ),
+        (lambda d: d["geometry"].update(mass=5000.0), "geometry.m_prime", "both forms"),
+        (lambda d: d["added_mass"].update(Y_vdot=1.0), "added_mass", "not positive"),
+    ],
+)
 def test_bad_vehicle_files_give_one_line_errors(tmp_path, mutate, field, words):
     path = write(tmp_path, mutate)
     with pytest.raises(InputError) as err:

@@ -117,12 +117,15 @@ def test_file_size_limit(tmp_path, capsys):
     assert "too large" in err
 
 
-@pytest.mark.parametrize("text, word", [
-    ("version: 1\nseed: " + "9" * 5000 + "\n", "cannot be read"),        # ValueError (int digits)
-    ("version: 1\nseed: 1e400\n", "seed"),                                 # inf float
-    ("version: 1\nname: !!timestamp 2001-13-45\n", ""),                    # ValueError in a constructor
-    ("version: 1\nname: !!binary ^^^^\n", ""),
-])
+@pytest.mark.parametrize(
+    "text, word",
+    [
+        ("version: 1\nseed: " + "9" * 5000 + "\n", "cannot be read"),  # ValueError (int digits)
+        ("version: 1\nseed: 1e400\n", "seed"),  # inf float
+        ("version: 1\nname: !!timestamp 2001-13-45\n", ""),  # ValueError in a constructor
+        ("version: 1\nname: !!binary ^^^^\n", ""),
+    ],
+)
 def test_values_that_break_the_constructor_are_one_line(tmp_path, capsys, text, word):
     code, err, path = batch_exit(tmp_path, capsys, text)
     assert_one_line_exit_2(code, err, path)
@@ -150,19 +153,24 @@ def test_merge_key_cannot_override_a_key(tmp_path, capsys):
 
 
 def test_merge_key_duplicate_in_a_session_exits_2(tmp_path, capsys):
-    text = ("version: 1\ntraining:\n  - &z {type: zigzag, amplitude_deg: 20, duration_s: 20}\n"
-            "validation:\n  - <<: *z\n    amplitude_deg: 10\n")
+    text = (
+        "version: 1\ntraining:\n  - &z {type: zigzag, amplitude_deg: 20, duration_s: 20}\n"
+        "validation:\n  - <<: *z\n    amplitude_deg: 10\n"
+    )
     code, err, path = batch_exit(tmp_path, capsys, text)
     assert_one_line_exit_2(code, err, path)
     assert "amplitude_deg" in err and ":6:" in err
 
 
-@pytest.mark.parametrize("text", [
-    "version: 1\nname: 5\nvehicle: " + "x" * 1_000_000 + "\n",
-    "version: 1\n" + "k" * 1000 + ": 1\n",
-    "version: 1\ntraining:\n  - {type: " + "z" * 100_000 + "}\n",
-    "version: 1\nspeed_kn: '" + "9" * 100_000 + "'\n",
-])
+@pytest.mark.parametrize(
+    "text",
+    [
+        "version: 1\nname: 5\nvehicle: " + "x" * 1_000_000 + "\n",
+        "version: 1\n" + "k" * 1000 + ": 1\n",
+        "version: 1\ntraining:\n  - {type: " + "z" * 100_000 + "}\n",
+        "version: 1\nspeed_kn: '" + "9" * 100_000 + "'\n",
+    ],
+)
 def test_echoed_values_are_cut(tmp_path, capsys, text):
     code, err, path = batch_exit(tmp_path, capsys, text)
     assert_one_line_exit_2(code, err, path)

@@ -44,20 +44,38 @@ from auvtui.replay import replay  # noqa: E402
 from auvtui.simulate import simulate, speed_m_s  # noqa: E402
 
 #: the trial vehicle: npsauv2 with these coefficients scaled (20-40 % changes)
-CHANGES = {"Y_v": 1.30, "Y_r": 0.70, "Y_dr": 0.80, "N_v": 1.35, "N_r": 0.75, "N_dr": 1.25,
-           "K_p": 1.40, "Z_w": 1.20, "M_q": 0.80, "M_w": 0.75}
+CHANGES = {
+    "Y_v": 1.30,
+    "Y_r": 0.70,
+    "Y_dr": 0.80,
+    "N_v": 1.35,
+    "N_r": 0.75,
+    "N_dr": 1.25,
+    "K_p": 1.40,
+    "Z_w": 1.20,
+    "M_q": 0.80,
+    "M_w": 0.75,
+}
 SPEED_KN = 6.0
-SPEED_LOSS = 0.4     # k of u = U0 (1 - k r'^2)
+SPEED_LOSS = 0.4  # k of u = U0 (1 - k r'^2)
 SIM_DT = 0.02
 
 TRAINING = (
     ("zigzag-20-20", Zigzag(amplitude_deg=20, switch_deg=20, first="starboard", duration_s=60)),
     ("zigzag-15-15-port", Zigzag(amplitude_deg=15, switch_deg=15, first="port", duration_s=50)),
-    ("multistep-rudder-sternplane", MultiStep(surfaces=("rudder", "stern_plane"), amplitude_deg=15,
-                                              levels=3, hold_min_s=2.0, hold_max_s=5.0, seed=5,
-                                              duration_s=60)),
-    ("dive-zigzag-15-10", VerticalZigzag(amplitude_deg=15, switch_deg=10, first="dive",
-                                         duration_s=45)),
+    (
+        "multistep-rudder-sternplane",
+        MultiStep(
+            surfaces=("rudder", "stern_plane"),
+            amplitude_deg=15,
+            levels=3,
+            hold_min_s=2.0,
+            hold_max_s=5.0,
+            seed=5,
+            duration_s=60,
+        ),
+    ),
+    ("dive-zigzag-15-10", VerticalZigzag(amplitude_deg=15, switch_deg=10, first="dive", duration_s=45)),
 )
 VALIDATION = (
     ("zigzag-15-15", Zigzag(amplitude_deg=15, switch_deg=15, first="starboard", duration_s=50)),
@@ -65,8 +83,24 @@ VALIDATION = (
     ("turn-20-port", TurningCircle(rudder_deg=20, side="port", duration_s=45)),
 )
 #: digits after the point per channel: well below the noise, and a compact file
-DECIMALS = {"t": 2, "u": 4, "v": 4, "w": 4, "p": 5, "q": 5, "r": 5, "phi": 5, "theta": 5, "psi": 5,
-            "dr": 5, "ds": 5, "db": 5, "x": 2, "y": 2, "z": 3}
+DECIMALS = {
+    "t": 2,
+    "u": 4,
+    "v": 4,
+    "w": 4,
+    "p": 5,
+    "q": 5,
+    "r": 5,
+    "phi": 5,
+    "theta": 5,
+    "psi": 5,
+    "dr": 5,
+    "ds": 5,
+    "db": 5,
+    "x": 2,
+    "y": 2,
+    "z": 3,
+}
 
 
 def trial_vehicle(perturb_seed: int = 0):
@@ -94,13 +128,24 @@ def log(record: Record, model: MeasurementModel, seed: int) -> Record:
     for name in ("v", "w", "p", "q", "r", "x", "y", "z", "phi", "theta", "psi", "dr", "ds", "db"):
         chans[name] = record[name]
     t, out = model.apply(record.t, chans, record.dt, seed)
-    states = np.column_stack([out[c] for c in ("v", "w", "p", "q", "r", "x", "y", "z", "phi", "theta",
-                                               "psi")])
+    states = np.column_stack(
+        [out[c] for c in ("v", "w", "p", "q", "r", "x", "y", "z", "phi", "theta", "psi")]
+    )
     defl = np.column_stack([out[c] for c in ("dr", "ds", "db")])
-    return Record(label=record.label, t=t, dt=float(t[1] - t[0]), u=out["u"], states=states,
-                  deflections=defl, L=record.L, vehicle=record.vehicle, source="trial",
-                  present=frozenset({"t", "u", "v", "w", "p", "q", "r", "x", "y", "z", "phi",
-                                     "theta", "psi", "dr", "ds", "db"}))
+    return Record(
+        label=record.label,
+        t=t,
+        dt=float(t[1] - t[0]),
+        u=out["u"],
+        states=states,
+        deflections=defl,
+        L=record.L,
+        vehicle=record.vehicle,
+        source="trial",
+        present=frozenset(
+            {"t", "u", "v", "w", "p", "q", "r", "x", "y", "z", "phi", "theta", "psi", "dr", "ds", "db"}
+        ),
+    )
 
 
 SESSION = """\
@@ -133,15 +178,19 @@ identification:
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--out", type=Path, default=ROOT / "auvtui" / "examples",
-                    help="folder for the session file; the logs go to OUT/NAME/ (default: the "
-                         "bundled examples)")
+    ap.add_argument(
+        "--out",
+        type=Path,
+        default=ROOT / "auvtui" / "examples",
+        help="folder for the session file; the logs go to OUT/NAME/ (default: the bundled examples)",
+    )
     ap.add_argument("--name", default="trial-logs", help="session and log-folder name")
     ap.add_argument("--noise", default="medium", help="measurement preset (none, low, medium, high)")
     ap.add_argument("--rate", type=float, default=20.0, help="logging rate, Hz")
     ap.add_argument("--seed", type=int, default=2026, help="noise seed")
-    ap.add_argument("--perturb-seed", type=int, default=0,
-                    help="0: the fixed trial vehicle; N > 0: another random one")
+    ap.add_argument(
+        "--perturb-seed", type=int, default=0, help="0: the fixed trial vehicle; N > 0: another random one"
+    )
     args = ap.parse_args(argv)
 
     vehicle, factors = trial_vehicle(args.perturb_seed)
@@ -158,26 +207,40 @@ def main(argv: list[str] | None = None) -> int:
             rec = log(true_run, model, seed)
             seed += 1
             path = folder / f"{slug}.csv"
-            header = (f"trial log '{maneuver.label()}', {args.rate:g} Hz, sensor noise '{args.noise}' "
-                      "(tools/make_trial_logs.py)\nSI units, angles in rad")
+            header = (
+                f"trial log '{maneuver.label()}', {args.rate:g} Hz, sensor noise '{args.noise}' "
+                "(tools/make_trial_logs.py)\nSI units, angles in rad"
+            )
             write_log_csv(path, rec, header=header, decimals=DECIMALS)
             total += path.stat().st_size
             u = rec.u
-            lines[group].append(f"  - {{type: log, file: {args.name}/{slug}.csv, "
-                                f"label: {maneuver.label()}}}")
+            lines[group].append(f"  - {{type: log, file: {args.name}/{slug}.csv, label: {maneuver.label()}}}")
             # the noise ceiling: the trial vehicle's own run against what its sensors logged
-            ceiling = {c: fit_percent(rec[c], np.interp(rec.t, true_run.t, true_run[c]))
-                       for c in ("psi", "r")}
-            print(f"{path.relative_to(args.out)}: {rec.n} samples, {rec.duration:.0f} s, surge "
-                  f"{u.min():.2f}-{u.max():.2f} m/s, {path.stat().st_size / 1024:.0f} kB; fit of the "
-                  f"true model psi {ceiling['psi']:.2f} %, r {ceiling['r']:.2f} %")
-    text = SESSION.format(n_train=len(TRAINING), n_val=len(VALIDATION), rate=args.rate,
-                          noise=args.noise, speed_kn=SPEED_KN, training="\n".join(lines["training"]),
-                          validation="\n".join(lines["validation"]))
+            ceiling = {
+                c: fit_percent(rec[c], np.interp(rec.t, true_run.t, true_run[c])) for c in ("psi", "r")
+            }
+            print(
+                f"{path.relative_to(args.out)}: {rec.n} samples, {rec.duration:.0f} s, surge "
+                f"{u.min():.2f}-{u.max():.2f} m/s, {path.stat().st_size / 1024:.0f} kB; fit of the "
+                f"true model psi {ceiling['psi']:.2f} %, r {ceiling['r']:.2f} %"
+            )
+    text = SESSION.format(
+        n_train=len(TRAINING),
+        n_val=len(VALIDATION),
+        rate=args.rate,
+        noise=args.noise,
+        speed_kn=SPEED_KN,
+        training="\n".join(lines["training"]),
+        validation="\n".join(lines["validation"]),
+    )
     (args.out / f"{args.name}.yaml").write_text(text)
     print(f"{args.name}.yaml; logs {total / 1024:.0f} kB in all")
-    print("trial vehicle (prime, x1e5): " + ", ".join(
-        f"{k} {vehicle.coefficients[k] * 1e5:.1f} ({100 * (f - 1):+.0f} %)" for k, f in factors.items()))
+    print(
+        "trial vehicle (prime, x1e5): "
+        + ", ".join(
+            f"{k} {vehicle.coefficients[k] * 1e5:.1f} ({100 * (f - 1):+.0f} %)" for k, f in factors.items()
+        )
+    )
     return 0
 
 

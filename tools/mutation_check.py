@@ -26,12 +26,14 @@ ROOT = Path(__file__).resolve().parent.parent
 
 # (name, file in auvtui/, text to find (exactly once), replacement)
 MUTATIONS = [
-    ("sign of (Iy - Ix) p q in Eq. (6)", "dynamics.py",
-     "fN = -(Iy - Ix) * p * q", "fN = (Iy - Ix) * p * q"),
-    ("sign of m w p in Eq. (2)", "dynamics.py",
-     "fY = -m * u * r + m * w * p", "fY = -m * u * r - m * w * p"),
-    ("K_vdot at (Y, p_dot) instead of (K, v_dot)", "dynamics.py",
-     'AddedMass("K_vdot", 2, 0, 4)', 'AddedMass("K_vdot", 0, 2, 4)'),
+    ("sign of (Iy - Ix) p q in Eq. (6)", "dynamics.py", "fN = -(Iy - Ix) * p * q", "fN = (Iy - Ix) * p * q"),
+    ("sign of m w p in Eq. (2)", "dynamics.py", "fY = -m * u * r + m * w * p", "fY = -m * u * r - m * w * p"),
+    (
+        "K_vdot at (Y, p_dot) instead of (K, v_dot)",
+        "dynamics.py",
+        'AddedMass("K_vdot", 2, 0, 4)',
+        'AddedMass("K_vdot", 0, 2, 4)',
+    ),
 ]
 # the fast tests that guard the physics (no numba compile, a few seconds)
 TESTS = ["tests/test_physics.py"]
@@ -41,8 +43,17 @@ def run_tests(copy: Path, tests: list[str]) -> tuple[int, str]:
     env = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}
     env["PYTHONPATH"] = str(copy)
     env["AUVTUI_JIT_CACHE"] = "0"
-    cmd = [sys.executable, "-m", "pytest", "-q", "-x", "-p", "no:cacheprovider", "--no-header",
-           *[str(copy / t) for t in tests]]
+    cmd = [
+        sys.executable,
+        "-m",
+        "pytest",
+        "-q",
+        "-x",
+        "-p",
+        "no:cacheprovider",
+        "--no-header",
+        *[str(copy / t) for t in tests],
+    ]
     out = subprocess.run(cmd, cwd=copy, env=env, capture_output=True, text=True, timeout=600)
     return out.returncode, out.stdout + out.stderr
 
@@ -59,9 +70,13 @@ def main(argv: list[str] | None = None) -> int:
         shutil.copytree(ROOT / "tests", base / "tests", ignore=ignore)
         shutil.copytree(ROOT / "models", base / "models", ignore=ignore)
         shutil.copy(ROOT / "pyproject.toml", base / "pyproject.toml")
-        check = subprocess.run([sys.executable, "-c", "import auvtui; print(auvtui.__file__)"],
-                               cwd=base, env={**os.environ, "PYTHONPATH": str(base)},
-                               capture_output=True, text=True)
+        check = subprocess.run(
+            [sys.executable, "-c", "import auvtui; print(auvtui.__file__)"],
+            cwd=base,
+            env={**os.environ, "PYTHONPATH": str(base)},
+            capture_output=True,
+            text=True,
+        )
         if not check.stdout.strip().startswith(str(base)):
             print(f"the copy is not the package imported: {check.stdout.strip()}", file=sys.stderr)
             return 2
@@ -78,16 +93,21 @@ def main(argv: list[str] | None = None) -> int:
             target = copy / "auvtui" / filename
             source = target.read_text()
             if source.count(old) != 1:
-                print(f"FAIL  {name}: {old!r} occurs {source.count(old)} times in {filename} "
-                      "(update the mutation to the current source)")
+                print(
+                    f"FAIL  {name}: {old!r} occurs {source.count(old)} times in {filename} "
+                    "(update the mutation to the current source)"
+                )
                 failures += 1
                 continue
             target.write_text(source.replace(old, new))
             started = time.perf_counter()
             code, text = run_tests(copy, args.tests)
             seconds = time.perf_counter() - started
-            failed = [line.split(" ", 1)[1].split(" - ")[0] for line in text.splitlines()
-                      if line.startswith("FAILED ")]
+            failed = [
+                line.split(" ", 1)[1].split(" - ")[0]
+                for line in text.splitlines()
+                if line.startswith("FAILED ")
+            ]
             if code == 0:
                 print(f"FAIL  {name}: no test failed ({seconds:.1f} s)")
                 failures += 1

@@ -13,5 +13,16 @@ from auvtui.logs.channels import CANONICAL, OPTIONAL, REQUIRED, UNITS
 from auvtui.logs.condition import Gap, LogData, LogSummary, required_channels
 from auvtui.logs.reader import FORMATS, detect_format, read_log
 
-__all__ = ["CANONICAL", "FORMATS", "OPTIONAL", "REQUIRED", "UNITS", "Gap", "LogData", "LogSummary",
-           "detect_format", "read_log", "required_channels"]
+__all__ = [
+    "CANONICAL",
+    "FORMATS",
+    "OPTIONAL",
+    "REQUIRED",
+    "UNITS",
+    "Gap",
+    "LogData",
+    "LogSummary",
+    "detect_format",
+    "read_log",
+    "required_channels",
+]

@@ -29,8 +29,9 @@ def _pairs(text: str | None, option: str, number: bool = False) -> dict[str, Any
             try:
                 out[key.strip()] = float(value)
             except ValueError:
-                raise InputError(f"'{value}' is not a number", field=f"{option} {key.strip()}",
-                                 allowed="e.g. dr=-1") from None
+                raise InputError(
+                    f"'{value}' is not a number", field=f"{option} {key.strip()}", allowed="e.g. dr=-1"
+                ) from None
         else:
             out[key.strip()] = value.strip()
     return out
@@ -51,20 +52,31 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--yaml", action="store_true", help="print the summary as results.yaml has it")
     args = ap.parse_args(argv)
     from auvtui.logs import read_log
+
     try:
         vehicle = None
         if args.vehicle:
             from auvtui.files import load_vehicle
+
             vehicle = load_vehicle(args.vehicle)
-        data = read_log(args.file, format=args.format, columns=_pairs(args.columns, "--columns"),
-                        units=_pairs(args.units, "--units"), scale=_pairs(args.scale, "--scale", True),
-                        start_s=args.start_s, end_s=args.end_s, dt=args.dt, variable=args.variable,
-                        vehicle=vehicle)
+        data = read_log(
+            args.file,
+            format=args.format,
+            columns=_pairs(args.columns, "--columns"),
+            units=_pairs(args.units, "--units"),
+            scale=_pairs(args.scale, "--scale", True),
+            start_s=args.start_s,
+            end_s=args.end_s,
+            dt=args.dt,
+            variable=args.variable,
+            vehicle=vehicle,
+        )
     except InputError as exc:
         print(f"auvtui: error: {exc}", file=sys.stderr)
         return 2
     if args.yaml:
         from .. import yamlfile
+
         print(yamlfile.dump({"log": data.summary.to_dict()}, sort_keys=False), end="")
     else:
         print("\n".join(data.summary.lines()))

@@ -39,14 +39,16 @@ def parse_field_spec(spec: str, channel: str, source: str) -> tuple[str, list[st
     allowed = "topic:field.path, e.g. /imu/data:angular_velocity.z"
     topic, sep, fields = spec.rpartition(":")
     if not sep or not topic or not fields:
-        raise InputError(f"'{spec}' is not topic:field", source=source, field=f"columns.{channel}",
-                         allowed=allowed)
+        raise InputError(
+            f"'{spec}' is not topic:field", source=source, field=f"columns.{channel}", allowed=allowed
+        )
     path: list[str | int] = []
     for part in fields.split("."):
         m = _INDEX.match(part)
         if not m:
-            raise InputError(f"bad field path '{fields}'", source=source, field=f"columns.{channel}",
-                             allowed=allowed)
+            raise InputError(
+                f"bad field path '{fields}'", source=source, field=f"columns.{channel}", allowed=allowed
+            )
         path.append(m.group(1))
         path.extend(int(k) for k in re.findall(r"\[(\d+)\]", m.group(2)))
     return topic, path
@@ -56,8 +58,9 @@ def _is_quaternion(value: Any) -> bool:
     return all(hasattr(value, a) for a in ("x", "y", "z", "w"))
 
 
-def quaternion_to_euler(x: np.ndarray, y: np.ndarray, z: np.ndarray,
-                        w: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def quaternion_to_euler(
+    x: np.ndarray, y: np.ndarray, z: np.ndarray, w: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """ZYX Euler angles (phi roll, theta pitch, psi yaw) of unit quaternions (x, y, z, w)."""
     norm = np.sqrt(x * x + y * y + z * z + w * w)
     x, y, z, w = x / norm, y / norm, z / norm, w / norm
@@ -74,8 +77,7 @@ def _field_names(value: Any) -> list[str]:
     return [n for n in dir(value) if not n.startswith("_")]
 
 
-def _resolve(msg: Any, path: list[str | int], spec: str, channel: str, msgtype: str,
-             source: str) -> Any:
+def _resolve(msg: Any, path: list[str | int], spec: str, channel: str, msgtype: str, source: str) -> Any:
     value = msg
     for k, part in enumerate(path):
         if isinstance(part, int):
@@ -83,15 +85,22 @@ def _resolve(msg: Any, path: list[str | int], spec: str, channel: str, msgtype: 
                 value = value[part]
             except (IndexError, TypeError, KeyError):
                 n = len(value) if hasattr(value, "__len__") else 0
-                raise InputError(f"index [{part}] out of range in '{spec}' ({n} elements)",
-                                 source=source, field=f"columns.{channel}",
-                                 allowed=f"an index below {n}") from None
+                raise InputError(
+                    f"index [{part}] out of range in '{spec}' ({n} elements)",
+                    source=source,
+                    field=f"columns.{channel}",
+                    allowed=f"an index below {n}",
+                ) from None
         else:
             if not hasattr(value, part):
                 shown = ", ".join(_field_names(value))[:200]
                 where = ".".join(str(p) for p in path[:k]) or msgtype
-                raise InputError(f"'{spec}': {where} has no field '{part}'", source=source,
-                                 field=f"columns.{channel}", allowed=f"one of: {shown}")
+                raise InputError(
+                    f"'{spec}': {where} has no field '{part}'",
+                    source=source,
+                    field=f"columns.{channel}",
+                    allowed=f"one of: {shown}",
+                )
             value = getattr(value, part)
     return value
 
@@ -113,22 +122,32 @@ def read_bag_log(path: Path, source: str, columns: Mapping[str, str]) -> RawLog:
         from rosbags.highlevel import AnyReader
         from rosbags.typesys import Stores, get_typestore
     except ImportError:
-        raise InputError(f"ROS bags need the rosbags package: pip install '{ROS_EXTRA}'", source=source,
-                         allowed="a CSV or .mat log, or install the extra") from None
+        raise InputError(
+            f"ROS bags need the rosbags package: pip install '{ROS_EXTRA}'",
+            source=source,
+            allowed="a CSV or .mat log, or install the extra",
+        ) from None
     paths, flavour = bag_paths(path)
     if flavour == "rosbag1" and path.stat().st_size == 0:
         raise InputError("the log is empty", source=source, allowed="a ROS 1 .bag file")
     specs = {ch: parse_field_spec(spec, ch, source) for ch, spec in columns.items() if ch != "t"}
     if "t" in columns:
-        raise InputError("a bag's time comes from the message stamps", source=source, field="columns.t",
-                         allowed="leave t out of columns for bags")
+        raise InputError(
+            "a bag's time comes from the message stamps",
+            source=source,
+            field="columns.t",
+            allowed="leave t out of columns for bags",
+        )
     try:
         reader = AnyReader(paths, default_typestore=get_typestore(Stores.ROS2_HUMBLE))
         reader.open()
     except Exception as err:  # noqa: BLE001 - rosbags raises many error types on a corrupt bag
         first = str(err).splitlines()[0][:160] if str(err) else type(err).__name__
-        raise InputError(f"not a readable ROS bag ({first})", source=source,
-                         allowed="a ROS 1 .bag file or a ROS 2 bag folder (metadata.yaml)") from None
+        raise InputError(
+            f"not a readable ROS bag ({first})",
+            source=source,
+            allowed="a ROS 1 .bag file or a ROS 2 bag folder (metadata.yaml)",
+        ) from None
     try:
         topics = sorted(reader.topics)
         series: dict[str, Series] = {}
@@ -136,8 +155,12 @@ def read_bag_log(path: Path, source: str, columns: Mapping[str, str]) -> RawLog:
         by_topic: dict[str, list[str]] = {}
         for ch, (topic, _) in specs.items():
             if topic not in reader.topics:
-                raise InputError(f"no topic '{topic}' in the bag", source=source, field=f"columns.{ch}",
-                                 allowed="one of: " + ", ".join(topics)[:300])
+                raise InputError(
+                    f"no topic '{topic}' in the bag",
+                    source=source,
+                    field=f"columns.{ch}",
+                    allowed="one of: " + ", ".join(topics)[:300],
+                )
             by_topic.setdefault(topic, []).append(ch)
         t0_candidates = []
         raw_topics: dict[str, tuple[np.ndarray, dict[str, list[float]], str]] = {}
@@ -152,8 +175,11 @@ def read_bag_log(path: Path, source: str, columns: Mapping[str, str]) -> RawLog:
                 try:
                     msg = reader.deserialize(rawdata, conn.msgtype)
                 except Exception as err:  # noqa: BLE001 - as above, per message
-                    raise InputError(f"message {len(stamps) + 1} of '{topic}' cannot be decoded ({err})",
-                                     source=source, allowed="a bag whose messages match their types") from None
+                    raise InputError(
+                        f"message {len(stamps) + 1} of '{topic}' cannot be decoded ({err})",
+                        source=source,
+                        allowed="a bag whose messages match their types",
+                    ) from None
                 stamp = _stamp_ns(msg)
                 if use_header is None:
                     use_header = stamp is not None
@@ -163,38 +189,61 @@ def read_bag_log(path: Path, source: str, columns: Mapping[str, str]) -> RawLog:
                     value = _resolve(msg, fpath, columns[ch], ch, msgtype, source)
                     if _is_quaternion(value):
                         if ch not in _EULER:
-                            raise InputError(f"'{columns[ch]}' is a quaternion", source=source,
-                                             field=f"columns.{ch}",
-                                             allowed="a quaternion field only for phi, theta or psi")
-                        quats.setdefault(ch, []).append((float(value.x), float(value.y),
-                                                         float(value.z), float(value.w)))
+                            raise InputError(
+                                f"'{columns[ch]}' is a quaternion",
+                                source=source,
+                                field=f"columns.{ch}",
+                                allowed="a quaternion field only for phi, theta or psi",
+                            )
+                        quats.setdefault(ch, []).append(
+                            (float(value.x), float(value.y), float(value.z), float(value.w))
+                        )
                         continue
                     if isinstance(value, bool) or not isinstance(value, (int, float, np.number)):
                         kind = type(value).__name__
-                        raise InputError(f"'{columns[ch]}' is a {kind}, not a number", source=source,
-                                         field=f"columns.{ch}",
-                                         allowed="a numeric field, or a quaternion for phi/theta/psi")
+                        raise InputError(
+                            f"'{columns[ch]}' is a {kind}, not a number",
+                            source=source,
+                            field=f"columns.{ch}",
+                            allowed="a numeric field, or a quaternion for phi/theta/psi",
+                        )
                     values[ch].append(float(value))
             if not stamps:
-                raise InputError(f"topic '{topic}' has no messages", source=source,
-                                 field=f"columns.{chans[0]}", allowed="a topic with messages")
+                raise InputError(
+                    f"topic '{topic}' has no messages",
+                    source=source,
+                    field=f"columns.{chans[0]}",
+                    allowed="a topic with messages",
+                )
             samples = max(samples, len(stamps))
             for ch, q in quats.items():
                 arr = np.asarray(q)
                 values[ch] = list(quaternion_to_euler(*arr.T)[_EULER.index(ch)])
-            raw_topics[topic] = (np.asarray(stamps, dtype=np.int64), values,
-                                 "header.stamp" if use_header else "bag time")
+            raw_topics[topic] = (
+                np.asarray(stamps, dtype=np.int64),
+                values,
+                "header.stamp" if use_header else "bag time",
+            )
             t0_candidates.append(int(min(stamps)))
     finally:
         reader.close()
     t0 = min(t0_candidates) if t0_candidates else 0
     for topic, (stamp_array, values, _kind) in raw_topics.items():
         t = (stamp_array - t0).astype(np.float64) * 1e-9
+
         def locate(i: int, topic: str = topic) -> str:
             return f"message {int(i) + 1} of {topic}"
+
         for ch, vals in values.items():
             series[ch] = Series(ch, t, np.asarray(vals, dtype=np.float64), columns[ch], locate)
     kinds = sorted({v[2] for v in raw_topics.values()})
-    return RawLog(source=source, format=flavour, series=series, time_where="/".join(kinds) or "stamps",
-                  samples=samples, time_in_seconds=True, columns=dict(columns),
-                  available=tuple(topics))
+    return RawLog(
+        source=source,
+        format=flavour,
+        series=series,
+        time_where="/".join(kinds) or "stamps",
+        samples=samples,
+        time_in_seconds=True,
+        columns=dict(columns),
+        available=tuple(topics),
+    )

@@ -19,7 +19,7 @@ from auvtui.errors import InputError
 TIME = "t"
 SURGE = "u"
 STATE_CHANNELS = ("v", "w", "p", "q", "r", "x", "y", "z", "phi", "theta", "psi")  # Record.states
-SURFACE_CHANNELS = ("dr", "ds", "db")                                              # rudder, stern, bow
+SURFACE_CHANNELS = ("dr", "ds", "db")  # rudder, stern, bow
 ACCEL_CHANNELS = ("v_dot", "w_dot", "p_dot", "q_dot", "r_dot")
 CANONICAL = (TIME, SURGE) + STATE_CHANNELS + SURFACE_CHANNELS + ACCEL_CHANNELS
 # present in every log (deflections: the surfaces the vehicle has)
@@ -33,26 +33,67 @@ SURFACE_OF = {"dr": "rudder", "ds": "stern_plane", "db": "bow_plane"}
 _DEG = math.pi / 180.0
 UNITS: dict[str, dict[str, float]] = {
     "time": {"s": 1.0, "ms": 1e-3, "us": 1e-6, "ns": 1e-9, "min": 60.0},
-    "speed": {"m/s": 1.0, "cm/s": 1e-2, "mm/s": 1e-3, "knots": 1852.0 / 3600.0,
-              "km/h": 1.0 / 3.6, "ft/s": 0.3048},
+    "speed": {
+        "m/s": 1.0,
+        "cm/s": 1e-2,
+        "mm/s": 1e-3,
+        "knots": 1852.0 / 3600.0,
+        "km/h": 1.0 / 3.6,
+        "ft/s": 0.3048,
+    },
     "rate": {"rad/s": 1.0, "deg/s": _DEG},
     "angle": {"rad": 1.0, "deg": _DEG},
     "length": {"m": 1.0, "cm": 1e-2, "mm": 1e-3, "km": 1e3, "ft": 0.3048},
     "accel": {"m/s^2": 1.0, "cm/s^2": 1e-2, "g": 9.80665},
     "angular_accel": {"rad/s^2": 1.0, "deg/s^2": _DEG},
 }
-_ALIASES = {"sec": "s", "second": "s", "seconds": "s", "msec": "ms", "usec": "us",
-            "kn": "knots", "kt": "knots", "kts": "knots", "knot": "knots",
-            "m/s2": "m/s^2", "m/s**2": "m/s^2", "rad/s2": "rad/s^2", "deg/s2": "deg/s^2",
-            "cm/s2": "cm/s^2", "degree": "deg", "degrees": "deg", "radian": "rad", "radians": "rad",
-            "degrees/s": "deg/s", "deg/sec": "deg/s", "rad/sec": "rad/s", "kph": "km/h"}
-KIND: dict[str, str] = {"t": "time", "u": "speed", "v": "speed", "w": "speed",
-                        "p": "rate", "q": "rate", "r": "rate",
-                        "phi": "angle", "theta": "angle", "psi": "angle",
-                        "dr": "angle", "ds": "angle", "db": "angle",
-                        "x": "length", "y": "length", "z": "length",
-                        "v_dot": "accel", "w_dot": "accel",
-                        "p_dot": "angular_accel", "q_dot": "angular_accel", "r_dot": "angular_accel"}
+_ALIASES = {
+    "sec": "s",
+    "second": "s",
+    "seconds": "s",
+    "msec": "ms",
+    "usec": "us",
+    "kn": "knots",
+    "kt": "knots",
+    "kts": "knots",
+    "knot": "knots",
+    "m/s2": "m/s^2",
+    "m/s**2": "m/s^2",
+    "rad/s2": "rad/s^2",
+    "deg/s2": "deg/s^2",
+    "cm/s2": "cm/s^2",
+    "degree": "deg",
+    "degrees": "deg",
+    "radian": "rad",
+    "radians": "rad",
+    "degrees/s": "deg/s",
+    "deg/sec": "deg/s",
+    "rad/sec": "rad/s",
+    "kph": "km/h",
+}
+KIND: dict[str, str] = {
+    "t": "time",
+    "u": "speed",
+    "v": "speed",
+    "w": "speed",
+    "p": "rate",
+    "q": "rate",
+    "r": "rate",
+    "phi": "angle",
+    "theta": "angle",
+    "psi": "angle",
+    "dr": "angle",
+    "ds": "angle",
+    "db": "angle",
+    "x": "length",
+    "y": "length",
+    "z": "length",
+    "v_dot": "accel",
+    "w_dot": "accel",
+    "p_dot": "angular_accel",
+    "q_dot": "angular_accel",
+    "r_dot": "angular_accel",
+}
 
 
 def si_unit(channel: str) -> str:
@@ -65,14 +106,21 @@ def unit_factor(channel: str, unit: Any, source: str | None = None) -> tuple[str
     kind = KIND[channel]
     allowed = ", ".join(UNITS[kind])
     if not isinstance(unit, str) or not unit.strip():
-        raise InputError(f"unit must be a unit name, got {unit!r}", source=source,
-                         field=f"units.{channel}", allowed=allowed)
+        raise InputError(
+            f"unit must be a unit name, got {unit!r}",
+            source=source,
+            field=f"units.{channel}",
+            allowed=allowed,
+        )
     name = unit.strip().lower().replace(" ", "").replace("²", "^2")
     name = _ALIASES.get(name, name)
     if name not in UNITS[kind]:
         other = [k for k, table in UNITS.items() if name in table]
-        why = f"'{unit}' is a {other[0].replace('_', ' ')} unit, not a {kind.replace('_', ' ')} unit" \
-            if other else f"unknown unit '{unit}'"
+        why = (
+            f"'{unit}' is a {other[0].replace('_', ' ')} unit, not a {kind.replace('_', ' ')} unit"
+            if other
+            else f"unknown unit '{unit}'"
+        )
         raise InputError(why, source=source, field=f"units.{channel}", allowed=allowed)
     return name, UNITS[kind][name]
 
@@ -82,13 +130,18 @@ def parse_units(units: Mapping[str, Any] | None, source: str | None = None) -> d
     if units is None:
         units = {}
     if not isinstance(units, Mapping):
-        raise InputError("units must be a mapping of channel to unit", source=source, field="units",
-                         allowed="e.g. {r: deg/s, psi: deg}")
+        raise InputError(
+            "units must be a mapping of channel to unit",
+            source=source,
+            field="units",
+            allowed="e.g. {r: deg/s, psi: deg}",
+        )
     out = {ch: (si_unit(ch), 1.0) for ch in CANONICAL}
     for ch, unit in units.items():
         if ch not in KIND:
-            raise InputError(f"unknown channel '{ch}'", source=source, field="units",
-                             allowed=", ".join(CANONICAL))
+            raise InputError(
+                f"unknown channel '{ch}'", source=source, field="units", allowed=", ".join(CANONICAL)
+            )
         out[ch] = unit_factor(ch, unit, source)
     return out
 
@@ -98,17 +151,30 @@ def parse_scale(scale: Mapping[str, Any] | None, source: str | None = None) -> d
     if scale is None:
         return {}
     if not isinstance(scale, Mapping):
-        raise InputError("scale must be a mapping of channel to factor", source=source, field="scale",
-                         allowed="e.g. {dr: -1}")
+        raise InputError(
+            "scale must be a mapping of channel to factor",
+            source=source,
+            field="scale",
+            allowed="e.g. {dr: -1}",
+        )
     out = {}
     for ch, factor in scale.items():
         if ch not in KIND or ch == TIME:
-            raise InputError(f"unknown channel '{ch}'", source=source, field="scale",
-                             allowed=", ".join(CANONICAL[1:]))
-        if isinstance(factor, bool) or not isinstance(factor, (int, float)) \
-                or not math.isfinite(factor) or factor == 0:
-            raise InputError(f"scale must be a finite non-zero number, got {factor!r}", source=source,
-                             field=f"scale.{ch}", allowed="e.g. -1, 0.5")
+            raise InputError(
+                f"unknown channel '{ch}'", source=source, field="scale", allowed=", ".join(CANONICAL[1:])
+            )
+        if (
+            isinstance(factor, bool)
+            or not isinstance(factor, (int, float))
+            or not math.isfinite(factor)
+            or factor == 0
+        ):
+            raise InputError(
+                f"scale must be a finite non-zero number, got {factor!r}",
+                source=source,
+                field=f"scale.{ch}",
+                allowed="e.g. -1, 0.5",
+            )
         out[ch] = float(factor)
     return out
 
@@ -117,13 +183,23 @@ def parse_scale(scale: Mapping[str, Any] | None, source: str | None = None) -> d
 # largest |value| in SI an AUV log can hold, and the units suspected (largest factor first)
 # when it is exceeded.
 BOUNDS: dict[str, float] = {
-    "u": 15.0, "v": 15.0, "w": 15.0,             # m/s (29 knots)
-    "p": math.pi, "q": math.pi, "r": math.pi,    # rad/s (180 deg/s)
-    "phi": math.pi + 1e-6, "theta": math.pi / 2 + 1e-6,
-    "dr": 1.0, "ds": 1.0, "db": 1.0,             # rad (57 deg: no fin goes further)
+    "u": 15.0,
+    "v": 15.0,
+    "w": 15.0,  # m/s (29 knots)
+    "p": math.pi,
+    "q": math.pi,
+    "r": math.pi,  # rad/s (180 deg/s)
+    "phi": math.pi + 1e-6,
+    "theta": math.pi / 2 + 1e-6,
+    "dr": 1.0,
+    "ds": 1.0,
+    "db": 1.0,  # rad (57 deg: no fin goes further)
     "z": 11000.0,
-    "v_dot": 50.0, "w_dot": 50.0,
-    "p_dot": 50.0, "q_dot": 50.0, "r_dot": 50.0,
+    "v_dot": 50.0,
+    "w_dot": 50.0,
+    "p_dot": 50.0,
+    "q_dot": 50.0,
+    "r_dot": 50.0,
 }
 
 
@@ -141,8 +217,16 @@ def suspected_unit(channel: str, declared: str, peak: float) -> str | None:
     return None
 
 
-def check_plausible(channel: str, values_si: np.ndarray, declared: str, factor: float, where: str,
-                    source: str, locate: Any = None, extent: float | None = None) -> None:
+def check_plausible(
+    channel: str,
+    values_si: np.ndarray,
+    declared: str,
+    factor: float,
+    where: str,
+    source: str,
+    locate: Any = None,
+    extent: float | None = None,
+) -> None:
     """Refuse a magnitude no AUV reaches, naming the unit probably meant.
 
     ``locate(i)`` names sample ``i`` in the file ("line 12", "message 3"), for the message;
@@ -152,10 +236,10 @@ def check_plausible(channel: str, values_si: np.ndarray, declared: str, factor: 
         return
     if extent is None:
         extent = max(abs(float(values_si.max())), abs(float(values_si.min())))
-    if extent <= bound:                       # max |value|, when the caller knows it already
+    if extent <= bound:  # max |value|, when the caller knows it already
         return
     size = np.abs(values_si)
-    peak = float(np.percentile(size, 99))     # a lone spike is noise (despiking), not a unit
+    peak = float(np.percentile(size, 99))  # a lone spike is noise (despiking), not a unit
     if peak <= bound:
         return
     k = int(np.argmax(size >= peak))
@@ -165,5 +249,8 @@ def check_plausible(channel: str, values_si: np.ndarray, declared: str, factor: 
     at = f" at {locate(k)}" if locate is not None else ""
     raise InputError(
         f"|{channel}| reaches {peak:.4g} {unit}{at} (99th percentile; declared {declared}), more "
-        f"than an AUV can do{hint}", source=source, field=f"{channel} ({where})",
-        allowed=f"|{channel}| <= {bound:.4g} {unit}")
+        f"than an AUV can do{hint}",
+        source=source,
+        field=f"{channel} ({where})",
+        allowed=f"|{channel}| <= {bound:.4g} {unit}",
+    )

@@ -35,7 +35,7 @@ def column_major(a: np.ndarray, rows: int = 1024) -> np.ndarray:
     numpy.asfortranarray on a 1e6 x 16 array)."""
     out = np.empty(a.shape, order="F")
     for i in range(0, a.shape[0], rows):
-        out[i:i + rows] = a[i:i + rows]
+        out[i : i + rows] = a[i : i + rows]
     return out
 
 
@@ -58,7 +58,7 @@ def _sniff_delimiter(header: str, data_line: str | None) -> str | None:
         if n > best_n and (data_line is None or data_line.count(d) == n):
             best, best_n = d, n
     if best is None:
-        for d in _DELIMITERS:        # data lines disagree: trust the header alone
+        for d in _DELIMITERS:  # data lines disagree: trust the header alone
             n = header.count(d)
             if n > best_n:
                 best, best_n = d, n
@@ -81,11 +81,14 @@ def read_csv_log(path: Path, source: str, columns: Mapping[str, str] | None) -> 
     if size == 0 or not head.strip():
         raise InputError("the log is empty", source=source, allowed=_ALLOWED_HEADER + " and data rows")
     if looks_binary(head):
-        raise InputError("binary file, not a text CSV log", source=source,
-                         allowed="a text CSV; for MATLAB or ROS logs give format: mat or rosbag")
+        raise InputError(
+            "binary file, not a text CSV log",
+            source=source,
+            allowed="a text CSV; for MATLAB or ROS logs give format: mat or rosbag",
+        )
     lines = [_decode(line) for line in head.split(b"\n")]
     if head.endswith(b"\n") or len(head) == _SNIFF_BYTES:
-        lines = lines[:-1]                 # nothing after the last newline, or a cut line
+        lines = lines[:-1]  # nothing after the last newline, or a cut line
     header_idx = None
     for i, line in enumerate(lines):
         s = line.strip()
@@ -93,38 +96,65 @@ def read_csv_log(path: Path, source: str, columns: Mapping[str, str] | None) -> 
             header_idx = i
             break
     if header_idx is None:
-        raise InputError("the log has no header row and no data (only comments)", source=source,
-                         allowed=_ALLOWED_HEADER)
+        raise InputError(
+            "the log has no header row and no data (only comments)", source=source, allowed=_ALLOWED_HEADER
+        )
     header = lines[header_idx].lstrip("\ufeff")
-    data_line = next((ln for ln in lines[header_idx + 1:] if ln.strip() and not ln.lstrip().startswith("#")),
-                     None)
+    data_line = next(
+        (ln for ln in lines[header_idx + 1 :] if ln.strip() and not ln.lstrip().startswith("#")), None
+    )
     delimiter = _sniff_delimiter(header, data_line)
     names = _split_header(header, delimiter)
     if all(_is_number(n) for n in names if n):
-        raise InputError("the first row holds numbers, not column names", source=source,
-                         line=header_idx + 1, allowed=_ALLOWED_HEADER)
+        raise InputError(
+            "the first row holds numbers, not column names",
+            source=source,
+            line=header_idx + 1,
+            allowed=_ALLOWED_HEADER,
+        )
     seen: dict[str, int] = {}
     for k, n in enumerate(names):
         if n in seen:
-            raise InputError(f"column '{n}' appears twice in the header", source=source,
-                             line=header_idx + 1, allowed="each column named once")
+            raise InputError(
+                f"column '{n}' appears twice in the header",
+                source=source,
+                line=header_idx + 1,
+                allowed="each column named once",
+            )
         seen[n] = k
     if data_line is None and size <= _SNIFF_BYTES:
-        raise InputError("the log has a header but no data rows", source=source,
-                         line=header_idx + 1, allowed="one row of numbers per sample")
+        raise InputError(
+            "the log has a header but no data rows",
+            source=source,
+            line=header_idx + 1,
+            allowed="one row of numbers per sample",
+        )
 
     mapping = map_columns(names, columns, source, line=header_idx + 1)
     used = sorted({seen[col] for col in mapping.values()})
     position = {k: j for j, k in enumerate(used)}
-    first_line = header_idx + 2        # 1-based file line of the first data row
+    first_line = header_idx + 2  # 1-based file line of the first data row
     try:
-        data = np.loadtxt(path, delimiter=delimiter, skiprows=header_idx + 1, usecols=used,
-                          comments="#", quotechar='"', ndmin=2, dtype=np.float64, encoding="latin-1")
+        data = np.loadtxt(
+            path,
+            delimiter=delimiter,
+            skiprows=header_idx + 1,
+            usecols=used,
+            comments="#",
+            quotechar='"',
+            ndmin=2,
+            dtype=np.float64,
+            encoding="latin-1",
+        )
     except ValueError as err:
         raise _parse_error(err, path, source, first_line, names, used, delimiter) from None
     if data.shape[0] == 0:
-        raise InputError("the log has a header but no data rows", source=source,
-                         line=header_idx + 1, allowed="one row of numbers per sample")
+        raise InputError(
+            "the log has a header but no data rows",
+            source=source,
+            line=header_idx + 1,
+            allowed="one row of numbers per sample",
+        )
     n_rows = data.shape[0]
     locate = row_locator(first_line, lambda: _data_line_numbers(path, header_idx + 1, n_rows))
     t_col = mapping["t"]
@@ -138,14 +168,22 @@ def read_csv_log(path: Path, source: str, columns: Mapping[str, str] | None) -> 
         series[ch] = Series(ch, t, data[:, position[seen[col]]], f"column '{col}'", locate)
     # keep the time column as a series too, for the checks that name it
     series_t = Series("t", t, t, f"column '{t_col}'", locate)
-    raw = RawLog(source=source, format="csv", series=series, time_where=series_t.where,
-                 samples=data.shape[0], columns=dict(mapping), available=tuple(names))
+    raw = RawLog(
+        source=source,
+        format="csv",
+        series=series,
+        time_where=series_t.where,
+        samples=data.shape[0],
+        columns=dict(mapping),
+        available=tuple(names),
+    )
     raw.series = {"t": series_t, **series}
     return raw
 
 
-def map_columns(names: list[str], columns: Mapping[str, str] | None, source: str,
-                line: int | None = None) -> dict[str, str]:
+def map_columns(
+    names: list[str], columns: Mapping[str, str] | None, source: str, line: int | None = None
+) -> dict[str, str]:
     """canonical channel -> file column: ``columns:`` first, then canonical header names."""
     available = set(names)
     mapping: dict[str, str] = {}
@@ -153,8 +191,13 @@ def map_columns(names: list[str], columns: Mapping[str, str] | None, source: str
     for ch, col in columns.items():
         if col not in available:
             shown = ", ".join(n for n in names if n)[:300]
-            raise InputError(f"unknown column '{col}' in columns: {ch}", source=source, line=line,
-                             field=f"columns.{ch}", allowed=f"a column of the header: {shown}")
+            raise InputError(
+                f"unknown column '{col}' in columns: {ch}",
+                source=source,
+                line=line,
+                field=f"columns.{ch}",
+                allowed=f"a column of the header: {shown}",
+            )
         mapping[ch] = col
     taken = set(mapping.values())
     lower: dict[str, list[str]] = {}
@@ -193,8 +236,11 @@ def _data_line_numbers(path: Path, skip: int, n_rows: int) -> np.ndarray | None:
     if lines == n_rows:
         return None
     body = blob[body_start:]
-    numbers = [skip + 1 + i for i, ln in enumerate(body.split(b"\n"))
-               if ln.strip() and not ln.lstrip().startswith(b"#")]
+    numbers = [
+        skip + 1 + i
+        for i, ln in enumerate(body.split(b"\n"))
+        if ln.strip() and not ln.lstrip().startswith(b"#")
+    ]
     if n_rows < 0:
         return np.asarray(numbers, dtype=np.int64)
     return np.asarray(numbers[:n_rows], dtype=np.int64) if len(numbers) >= n_rows else None
@@ -203,8 +249,15 @@ def _data_line_numbers(path: Path, skip: int, n_rows: int) -> np.ndarray | None:
 _ROW_RE = re.compile(r"at row (\d+)(?:, column (\d+))?")
 
 
-def _parse_error(err: ValueError, path: Path, source: str, first_line: int, names: list[str],
-                 used: list[int], delimiter: str | None) -> InputError:
+def _parse_error(
+    err: ValueError,
+    path: Path,
+    source: str,
+    first_line: int,
+    names: list[str],
+    used: list[int],
+    delimiter: str | None,
+) -> InputError:
     """numpy's parse error as one line naming the file line and the column.
 
     numpy counts data rows from 0 in conversion errors and from 1 in field-count errors, and
@@ -220,20 +273,21 @@ def _parse_error(err: ValueError, path: Path, source: str, first_line: int, name
         line = int(lines[row]) if lines is not None and row < lines.size else first_line + row
         if m.group(2) and 0 < int(m.group(2)) <= len(names):
             column = f"column '{names[int(m.group(2)) - 1]}'"
-    allowed_fields = (f"{len(names)} fields per row like the header, separated by "
-                      f"{_delim_name(delimiter)}")
+    allowed_fields = f"{len(names)} fields per row like the header, separated by {_delim_name(delimiter)}"
     if short:
         n = re.search(r"from (\d+) to (\d+)", msg) or re.search(r"with (\d+) columns", msg)
         got = f"{n.groups()[-1]} fields" if n else "a different number of fields"
         return InputError(f"row has {got}", source=source, line=line, allowed=allowed_fields)
     bad = re.search(r"could not convert string '(.*?)'", msg)
     if bad is None:
-        return InputError(f"cannot read the numbers: {msg.rstrip('.')}", source=source, line=line,
-                          allowed=allowed_fields)
+        return InputError(
+            f"cannot read the numbers: {msg.rstrip('.')}", source=source, line=line, allowed=allowed_fields
+        )
     value = bad.group(1)
     what = "empty value" if value == "" else f"'{value[:40]}' is not a number"
-    return InputError(what, source=source, line=line, field=column,
-                      allowed="decimal numbers with '.' as the decimal point")
+    return InputError(
+        what, source=source, line=line, field=column, allowed="decimal numbers with '.' as the decimal point"
+    )
 
 
 def _delim_name(d: str | None) -> str:

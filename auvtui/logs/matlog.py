@@ -32,7 +32,7 @@ def is_mat73(path: Path) -> bool:
         head = f.read(2048 + 8)
     if head.startswith(b"MATLAB 7.3"):
         return True
-    return any(head[k:k + 8] == HDF5_SIGNATURE for k in (0, 512, 1024, 2048))
+    return any(head[k : k + 8] == HDF5_SIGNATURE for k in (0, 512, 1024, 2048))
 
 
 def read_mat_log(path: Path, source: str, columns: Mapping[str, str], variable: str | None) -> RawLog:
@@ -55,14 +55,17 @@ def read_mat_log(path: Path, source: str, columns: Mapping[str, str], variable: 
 
 def _load_mat5(path: Path, source: str) -> dict[str, Any]:
     import scipy.io
+
     try:
         data = scipy.io.loadmat(path, squeeze_me=True, simplify_cells=True)
-    except NotImplementedError:      # a v7.3 file scipy recognised first
+    except NotImplementedError:  # a v7.3 file scipy recognised first
         return _load_mat73(path, source)
     except (ValueError, TypeError, OSError, KeyError, IndexError) as err:
-        raise InputError(f"not a readable MATLAB .mat file ({str(err).splitlines()[0][:120]})",
-                         source=source, allowed="a .mat file saved by MATLAB (v5, v7 or v7.3) "
-                                                "or scipy.io.savemat") from None
+        raise InputError(
+            f"not a readable MATLAB .mat file ({str(err).splitlines()[0][:120]})",
+            source=source,
+            allowed="a .mat file saved by MATLAB (v5, v7 or v7.3) or scipy.io.savemat",
+        ) from None
     return {k: v for k, v in data.items() if not k.startswith("__")}
 
 
@@ -70,19 +73,26 @@ def _load_mat73(path: Path, source: str) -> dict[str, Any]:
     try:
         import h5py
     except ImportError:
-        raise InputError(f"MATLAB v7.3 (HDF5) files need h5py: pip install '{MAT73_EXTRA}'",
-                         source=source, allowed="a v5/v7 .mat file, or install the extra") from None
+        raise InputError(
+            f"MATLAB v7.3 (HDF5) files need h5py: pip install '{MAT73_EXTRA}'",
+            source=source,
+            allowed="a v5/v7 .mat file, or install the extra",
+        ) from None
     try:
         with h5py.File(path, "r") as f:
             return {k: _h5_value(f, f[k]) for k in f if not k.startswith("#")}
     except OSError as err:
-        raise InputError(f"not a readable MATLAB v7.3 file ({str(err)[:120]})", source=source,
-                         allowed="a .mat file saved by MATLAB with -v7.3") from None
+        raise InputError(
+            f"not a readable MATLAB v7.3 file ({str(err)[:120]})",
+            source=source,
+            allowed="a .mat file saved by MATLAB with -v7.3",
+        ) from None
 
 
 def _h5_value(f: Any, node: Any) -> Any:
     """A v7.3 node as numpy / str / list / dict, MATLAB's column-major order undone."""
     import h5py
+
     if isinstance(node, h5py.Group):
         return {k: _h5_value(f, node[k]) for k in node if not k.startswith("#")}
     cls = node.attrs.get("MATLAB_class", b"")
@@ -142,50 +152,83 @@ def _numeric(v: Any) -> np.ndarray | None:
     return None
 
 
-def _from_matrix(flat: Mapping[str, Any], names_var: str | None, variable: str | None, source: str,
-                 fmt: str, columns: Mapping[str, str]) -> RawLog:
-    numeric2d = {k: v for k, v in flat.items() if isinstance(v, np.ndarray) and v.ndim == 2
-                 and v.dtype.kind in "fiu"}
+def _from_matrix(
+    flat: Mapping[str, Any],
+    names_var: str | None,
+    variable: str | None,
+    source: str,
+    fmt: str,
+    columns: Mapping[str, str],
+) -> RawLog:
+    numeric2d = {
+        k: v for k, v in flat.items() if isinstance(v, np.ndarray) and v.ndim == 2 and v.dtype.kind in "fiu"
+    }
     if variable is not None:
         if variable not in flat:
-            raise InputError(f"no variable '{variable}' in the .mat file", source=source,
-                             field="variable", allowed="one of: " + ", ".join(sorted(flat))[:300])
+            raise InputError(
+                f"no variable '{variable}' in the .mat file",
+                source=source,
+                field="variable",
+                allowed="one of: " + ", ".join(sorted(flat))[:300],
+            )
         if variable not in numeric2d:
-            raise InputError(f"variable '{variable}' is not a numeric matrix", source=source,
-                             field="variable", allowed="a 2-D numeric matrix, one column per channel")
+            raise InputError(
+                f"variable '{variable}' is not a numeric matrix",
+                source=source,
+                field="variable",
+                allowed="a 2-D numeric matrix, one column per channel",
+            )
         matrix_name = variable
     else:
         assert names_var is not None
         k = len(_name_list(flat[names_var]))
         fits = [n for n, v in numeric2d.items() if k in v.shape]
         if len(fits) != 1:
-            raise InputError(f"'{names_var}' lists {k} names but {len(fits)} matrices have {k} columns",
-                             source=source, field="variable",
-                             allowed="name the matrix with variable: NAME" if fits
-                             else "a matrix with one column per listed name")
+            raise InputError(
+                f"'{names_var}' lists {k} names but {len(fits)} matrices have {k} columns",
+                source=source,
+                field="variable",
+                allowed="name the matrix with variable: NAME"
+                if fits
+                else "a matrix with one column per listed name",
+            )
         matrix_name = fits[0]
     if names_var is None:
-        raise InputError(f"no column list for matrix '{matrix_name}'", source=source, field="variable",
-                         allowed="a variable " + ", ".join(NAME_LISTS) + f" or {matrix_name}_columns "
-                                 "listing the matrix's column names")
+        raise InputError(
+            f"no column list for matrix '{matrix_name}'",
+            source=source,
+            field="variable",
+            allowed="a variable " + ", ".join(NAME_LISTS) + f" or {matrix_name}_columns "
+            "listing the matrix's column names",
+        )
     names = _name_list(flat[names_var])
     matrix = np.asarray(numeric2d[matrix_name], dtype=np.float64)
     if matrix.shape[1] != len(names):
         if matrix.shape[0] == len(names):
             matrix = matrix.T
         else:
-            raise InputError(f"matrix '{matrix_name}' is {matrix.shape[0]}x{matrix.shape[1]} but "
-                             f"'{names_var}' lists {len(names)} names", source=source,
-                             field=matrix_name, allowed="one column per listed name")
+            raise InputError(
+                f"matrix '{matrix_name}' is {matrix.shape[0]}x{matrix.shape[1]} but "
+                f"'{names_var}' lists {len(names)} names",
+                source=source,
+                field=matrix_name,
+                allowed="one column per listed name",
+            )
     seen: dict[str, int] = {}
     for j, n in enumerate(names):
         if n in seen:
-            raise InputError(f"column '{n}' is listed twice in '{names_var}'", source=source,
-                             field=names_var, allowed="each column named once")
+            raise InputError(
+                f"column '{n}' is listed twice in '{names_var}'",
+                source=source,
+                field=names_var,
+                allowed="each column named once",
+            )
         seen[n] = j
     mapping = _map(names, columns, source, f"a column listed in '{names_var}'")
+
     def locate(i: int) -> str:
         return f"row {int(i) + 1} of '{matrix_name}'"
+
     if "t" not in mapping:
         return _raw(source, fmt, {}, mapping, names, matrix.shape[0])
     t = np.ascontiguousarray(matrix[:, seen[mapping["t"]]])
@@ -208,15 +251,27 @@ def _from_arrays(flat: Mapping[str, Any], source: str, fmt: str, columns: Mappin
     for ch, var in mapping.items():
         values = t if ch == "t" else _numeric(flat[var])
         if values is None:
-            raise InputError(f"variable '{var}' is not numeric", source=source, field=f"columns.{ch}",
-                             allowed="a numeric vector, one value per time stamp")
+            raise InputError(
+                f"variable '{var}' is not numeric",
+                source=source,
+                field=f"columns.{ch}",
+                allowed="a numeric vector, one value per time stamp",
+            )
         if values.ndim > 1 and min(values.shape) > 1:
-            raise InputError(f"variable '{var}' is a {values.shape[0]}x{values.shape[1]} matrix",
-                             source=source, field=ch, allowed="a vector, one value per time stamp")
+            raise InputError(
+                f"variable '{var}' is a {values.shape[0]}x{values.shape[1]} matrix",
+                source=source,
+                field=ch,
+                allowed="a vector, one value per time stamp",
+            )
         values = np.ascontiguousarray(values.ravel())
         if values.size != t.size:
-            raise InputError(f"variable '{var}' has {values.size} samples, '{mapping['t']}' has {t.size}",
-                             source=source, field=ch, allowed="one value per time stamp")
+            raise InputError(
+                f"variable '{var}' has {values.size} samples, '{mapping['t']}' has {t.size}",
+                source=source,
+                field=ch,
+                allowed="one value per time stamp",
+            )
         series[ch] = Series(ch, t, values, f"variable '{var}'", _index_locator)
     return _raw(source, fmt, series, mapping, list(arrays), t.size)
 
@@ -225,26 +280,47 @@ def _index_locator(i: int) -> str:
     return f"index {int(i) + 1}"
 
 
-def _map(names: list[str], columns: Mapping[str, str], source: str, what: str,
-         numeric: Mapping[str, Any] | None = None) -> dict[str, str]:
+def _map(
+    names: list[str],
+    columns: Mapping[str, str],
+    source: str,
+    what: str,
+    numeric: Mapping[str, Any] | None = None,
+) -> dict[str, str]:
     available = set(names)
     mapping: dict[str, str] = {}
     for ch, col in columns.items():
         if col not in available:
             shown = ", ".join(sorted(names))[:300]
-            raise InputError(f"no variable or column '{col}' in the .mat file", source=source,
-                             field=f"columns.{ch}", allowed=f"{what}: {shown}")
+            raise InputError(
+                f"no variable or column '{col}' in the .mat file",
+                source=source,
+                field=f"columns.{ch}",
+                allowed=f"{what}: {shown}",
+            )
         mapping[ch] = col
     taken = set(mapping.values())
     for ch in CANONICAL:
-        if ch not in mapping and ch in available and ch not in taken \
-                and (numeric is None or ch in numeric):
+        if ch not in mapping and ch in available and ch not in taken and (numeric is None or ch in numeric):
             mapping[ch] = ch
     return mapping
 
 
-def _raw(source: str, fmt: str, series: dict[str, Series], mapping: dict[str, str], available: list[str],
-         samples: int) -> RawLog:
+def _raw(
+    source: str,
+    fmt: str,
+    series: dict[str, Series],
+    mapping: dict[str, str],
+    available: list[str],
+    samples: int,
+) -> RawLog:
     where = series["t"].where if "t" in series else "t"
-    return RawLog(source=source, format=fmt, series=series, time_where=where, samples=samples,
-                  columns=dict(mapping), available=tuple(available))
+    return RawLog(
+        source=source,
+        format=fmt,
+        series=series,
+        time_where=where,
+        samples=samples,
+        columns=dict(mapping),
+        available=tuple(available),
+    )

@@ -17,26 +17,27 @@ class Series:
     channel: str
     t: np.ndarray
     values: np.ndarray
-    where: str                          # "column 'yaw_rate'", "/imu/data:angular_velocity.z"
-    locate: Callable[[int], str]        # names sample i in the file: "line 12", "message 3"
+    where: str  # "column 'yaw_rate'", "/imu/data:angular_velocity.z"
+    locate: Callable[[int], str]  # names sample i in the file: "line 12", "message 3"
 
 
 @dataclass
 class RawLog:
     """A log as read, before unit conversion, checks and resampling."""
 
-    source: str                         # the file path, as given
-    format: str                         # csv, mat, mat73, rosbag1, rosbag2
-    series: dict[str, Series]           # canonical channel -> series
-    time_where: str                     # where the time stamps come from
-    samples: int                        # rows / messages read
-    time_in_seconds: bool = False       # bags: stamps already converted from ns
-    columns: dict[str, str] = field(default_factory=dict)   # channel -> file column / field
-    available: tuple[str, ...] = ()     # what the file offers (for "unknown column" messages)
+    source: str  # the file path, as given
+    format: str  # csv, mat, mat73, rosbag1, rosbag2
+    series: dict[str, Series]  # canonical channel -> series
+    time_where: str  # where the time stamps come from
+    samples: int  # rows / messages read
+    time_in_seconds: bool = False  # bags: stamps already converted from ns
+    columns: dict[str, str] = field(default_factory=dict)  # channel -> file column / field
+    available: tuple[str, ...] = ()  # what the file offers (for "unknown column" messages)
 
 
-def row_locator(first_line: int, lines: Callable[[], np.ndarray | None] | None = None,
-                word: str = "line") -> Callable[[int], str]:
+def row_locator(
+    first_line: int, lines: Callable[[], np.ndarray | None] | None = None, word: str = "line"
+) -> Callable[[int], str]:
     """``i -> "line N"``: data row i is file line ``first_line + i`` (1-based), or ``lines()[i]``
     when comment or blank lines sit among the data; ``lines`` is called only when a message
     needs a line number (the first time), so reading a good file never pays for it."""
@@ -49,4 +50,5 @@ def row_locator(first_line: int, lines: Callable[[], np.ndarray | None] | None =
         if table is None:
             return f"{word} {first_line + int(i)}"
         return f"{word} {int(table[int(i)])}"
+
     return locate

@@ -79,24 +79,37 @@ class AuvApp(App):
         Binding("4", "show_pane('plots')", "Plots", id="app.pane4", show=False),
         Binding("r", "run", "Run", id="app.run", tooltip="run the identification"),
         Binding("c", "cancel_run", "Cancel", id="app.cancel", tooltip="cancel the run"),
-        Binding("h", "history", "Runs", id="app.history",
-                tooltip="run history: compare two runs side by side"),
-        Binding("x", "export", "Export", id="app.export",
-                tooltip="export report, results, model and CSVs to a folder"),
+        Binding(
+            "h", "history", "Runs", id="app.history", tooltip="run history: compare two runs side by side"
+        ),
+        Binding(
+            "x",
+            "export",
+            "Export",
+            id="app.export",
+            tooltip="export report, results, model and CSVs to a folder",
+        ),
         Binding("o", "open", "Open", id="app.open", show=False, tooltip="open a session"),
-        Binding("w", "save", "Save", id="app.save", show=False,
-                tooltip="save (save as when there is no file yet)"),
+        Binding(
+            "w", "save", "Save", id="app.save", show=False, tooltip="save (save as when there is no file yet)"
+        ),
         Binding("W", "save_as", "Save as", id="app.save_as", show=False, tooltip="save as"),
-        Binding("T", "cycle_theme", "Theme", id="app.theme", show=False,
-                tooltip="cycle theme: textual-dark, ansi-dark, ansi-light"),
-        Binding("question_mark,f1", "help", "Help", id="app.help", key_display="?",
-                tooltip="this help"),
+        Binding(
+            "T",
+            "cycle_theme",
+            "Theme",
+            id="app.theme",
+            show=False,
+            tooltip="cycle theme: textual-dark, ansi-dark, ansi-light",
+        ),
+        Binding("question_mark,f1", "help", "Help", id="app.help", key_display="?", tooltip="this help"),
         Binding("escape", "hide_keys", "Close keys", id="app.hide_keys", show=False, priority=True),
         Binding("q", "quit", "Quit", id="app.quit"),
     ]
 
-    def __init__(self, session: Session | None = None, path: str | Path | None = None, *,
-                 offer_recovery: bool = True) -> None:
+    def __init__(
+        self, session: Session | None = None, path: str | Path | None = None, *, offer_recovery: bool = True
+    ) -> None:
         # NO_COLOR: native ANSI colours, so Textual's filter drops every colour and
         # keeps bold / reverse / underline (its monochrome filter turned the ansi
         # theme into black on black)
@@ -234,9 +247,14 @@ class AuvApp(App):
                 return  # cancelled, or accepted as it was: no override
             self.set_reference(name, value)
 
-        self.push_screen(NumberDialog(f"Reference value of {name} (prime)", current,
-                                      help_text="a finite number; enter to accept, escape to cancel"),
-                         done)
+        self.push_screen(
+            NumberDialog(
+                f"Reference value of {name} (prime)",
+                current,
+                help_text="a finite number; enter to accept, escape to cancel",
+            ),
+            done,
+        )
 
     def edit_added_mass(self, name: str) -> None:
         current = float(self.vehicle.added_mass.get(name, 0.0))
@@ -265,8 +283,7 @@ class AuvApp(App):
                         except InputError as exc:
                             self.notify(str(exc), severity="error", timeout=10)
                             return
-                        error = self.workspace.try_replace(vehicle=ref, coefficient_overrides={},
-                                                           **lists)
+                        error = self.workspace.try_replace(vehicle=ref, coefficient_overrides={}, **lists)
                         if error:
                             self.notify(error, severity="error", timeout=10)
                         else:
@@ -274,22 +291,35 @@ class AuvApp(App):
                             self.session_changed()
                             self.notify(f"vehicle {ref}: maneuvers clamped to its limits ({names})")
 
-                self.push_screen(ConfirmDialog(
-                    f"{len(conflicts)} maneuver(s) exceed the limits of {ref} ({names}): "
-                    f"{conflicts[0][3]}. Clamp them to its limits?",
-                    [("clamp", "Clamp"), ("cancel", "Cancel")], focus="cancel"), done)
+                self.push_screen(
+                    ConfirmDialog(
+                        f"{len(conflicts)} maneuver(s) exceed the limits of {ref} ({names}): "
+                        f"{conflicts[0][3]}. Clamp them to its limits?",
+                        [("clamp", "Clamp"), ("cancel", "Cancel")],
+                        focus="cancel",
+                    ),
+                    done,
+                )
                 return "maneuvers exceed the new vehicle's limits"
             error, cleared = self.workspace.set_vehicle(ref)
             if error is None:
                 self.session_changed()
                 if cleared:
-                    self.notify(f"{cleared} edited reference value{'s' if cleared > 1 else ''} "
-                                "cleared (they were for the previous vehicle)")
+                    self.notify(
+                        f"{cleared} edited reference value{'s' if cleared > 1 else ''} "
+                        "cleared (they were for the previous vehicle)"
+                    )
             return error
 
-        self.push_screen(ChoiceDialog("Vehicle: pick a bundled one or type a path",
-                                      available_vehicles(), "path to a vehicle .yaml file",
-                                      check, help_text=f"current: {self.session.vehicle}"))
+        self.push_screen(
+            ChoiceDialog(
+                "Vehicle: pick a bundled one or type a path",
+                available_vehicles(),
+                "path to a vehicle .yaml file",
+                check,
+                help_text=f"current: {self.session.vehicle}",
+            )
+        )
 
     # ---- maneuvers -----------------------------------------------------------------
     def edit_maneuver(self, group: str, index: int | None) -> None:
@@ -308,8 +338,10 @@ class AuvApp(App):
         items = list(getattr(self.session, group))
         label = items[index].label()
         if group == "training" and len(items) == 1:
-            self.notify("a session needs at least one training maneuver: add another "
-                        "before deleting this one", severity="warning")
+            self.notify(
+                "a session needs at least one training maneuver: add another before deleting this one",
+                severity="warning",
+            )
             return
 
         def done(choice: str | None) -> None:
@@ -319,9 +351,14 @@ class AuvApp(App):
             if error:
                 self.notify(error, severity="error", timeout=10)
 
-        self.push_screen(ConfirmDialog(f"Delete {group} maneuver {index + 1} {label!r}?",
-                                       [("delete", "Delete"), ("keep", "Keep")], focus="keep"),
-                         done)
+        self.push_screen(
+            ConfirmDialog(
+                f"Delete {group} maneuver {index + 1} {label!r}?",
+                [("delete", "Delete"), ("keep", "Keep")],
+                focus="keep",
+            ),
+            done,
+        )
 
     def edit_session_settings(self) -> None:
         s = self.session
@@ -332,8 +369,17 @@ class AuvApp(App):
             Setting("seed", "noise seed", "integer", s.seed),
             Setting("name", "name", "text", s.name),
             Setting("description", "description", "text", s.description),
-        ] + [Setting(f"noise-{ch}", f"noise {ch}", "number", s.noise.get(ch), optional=True,
-                     help="SI std. dev.; blank: none") for ch in NOISE_CHANNELS]
+        ] + [
+            Setting(
+                f"noise-{ch}",
+                f"noise {ch}",
+                "number",
+                s.noise.get(ch),
+                optional=True,
+                help="SI std. dev.; blank: none",
+            )
+            for ch in NOISE_CHANNELS
+        ]
 
         def check(values: dict[str, Any]) -> str | None:
             noise = {k[6:]: v for k, v in values.items() if k.startswith("noise-") and v}
@@ -341,16 +387,20 @@ class AuvApp(App):
             if changes["speed_kn"] == speed:
                 del changes["speed_kn"]
             changes["noise"] = noise
-            return self.apply(self.workspace.try_replace(**changes)
-                              if self._differs(changes) else None)
+            return self.apply(self.workspace.try_replace(**changes) if self._differs(changes) else None)
 
-        self.push_screen(SettingsDialog("Session settings", settings, check,
-                                        help_text="enter or OK applies all; escape changes nothing"))
+        self.push_screen(
+            SettingsDialog(
+                "Session settings",
+                settings,
+                check,
+                help_text="enter or OK applies all; escape changes nothing",
+            )
+        )
 
     def _differs(self, changes: dict[str, Any]) -> bool:
         s = self.session
-        return any((dict(getattr(s, k)) if k == "noise" else getattr(s, k)) != v
-                   for k, v in changes.items())
+        return any((dict(getattr(s, k)) if k == "noise" else getattr(s, k)) != v for k, v in changes.items())
 
     def edit_identification_settings(self) -> None:
         ident = self.session.identification
@@ -359,15 +409,27 @@ class AuvApp(App):
             Setting("solver", "solver", "choice", ident.solver, SOLVERS),
             Setting("derivatives", "derivatives", "choice", ident.derivatives, DERIVATIVE_METHODS),
             Setting("C", "C", "number", ident.C, optional=True, help="blank: the solver's default"),
-            Setting("epsilon", "epsilon", "number", ident.epsilon, optional=True,
-                    help="blank: default; fraction of rms"),
+            Setting(
+                "epsilon",
+                "epsilon",
+                "number",
+                ident.epsilon,
+                optional=True,
+                help="blank: default; fraction of rms",
+            ),
             Setting("sensitivity", "sensitivity", "flag", self.workspace.with_sensitivity),
             Setting("dofs", "DOFs", "multi", ident.dofs, tuple(DOFS)),
             Setting("terms", "terms", "multi", ident.selected_terms, terms),
             Setting("share_threshold_pct", "share thr. %", "number", ident.share_threshold_pct),
             Setting("vif_threshold", "VIF threshold", "number", ident.vif_threshold),
-            Setting("savgol_window_s", "savgol win. s", "number", ident.savgol_window_s,
-                    optional=True, help="blank: from the sample rate"),
+            Setting(
+                "savgol_window_s",
+                "savgol win. s",
+                "number",
+                ident.savgol_window_s,
+                optional=True,
+                help="blank: from the sample rate",
+            ),
             Setting("savgol_order", "savgol order", "integer", ident.savgol_order),
         ]
 
@@ -388,9 +450,14 @@ class AuvApp(App):
                 return None
             return self.apply(self.workspace.try_replace(identification=new))
 
-        self.push_screen(SettingsDialog("Identification settings", settings, check,
-                                        help_text="space ticks a DOF or term; enter or OK applies "
-                                        "all; escape changes nothing"))
+        self.push_screen(
+            SettingsDialog(
+                "Identification settings",
+                settings,
+                check,
+                help_text="space ticks a DOF or term; enter or OK applies all; escape changes nothing",
+            )
+        )
 
     # ---- runs ---------------------------------------------------------------------------
     def add_log(self, line: str) -> None:
@@ -411,14 +478,21 @@ class AuvApp(App):
             n = self.training_samples()
             estimate = libsvm_estimate_s(n) * len(self.session.identification.dofs)
             if estimate > LIBSVM_WARN_S:
+
                 def done(choice: str | None) -> None:
                     if choice == "run":
                         self.start_run()
-                self.push_screen(ConfirmDialog(
-                    f"libsvm (svr) on {n:,} samples per equation will take about "
-                    f"{estimate:.0f} s (it grows as n^2); svr-fast reaches the same optimum in "
-                    "well under a second. Run anyway?",
-                    [("run", "Run"), ("cancel", "Cancel")], focus="cancel"), done)
+
+                self.push_screen(
+                    ConfirmDialog(
+                        f"libsvm (svr) on {n:,} samples per equation will take about "
+                        f"{estimate:.0f} s (it grows as n^2); svr-fast reaches the same optimum in "
+                        "well under a second. Run anyway?",
+                        [("run", "Run"), ("cancel", "Cancel")],
+                        focus="cancel",
+                    ),
+                    done,
+                )
                 return
         self.start_run()
 
@@ -429,20 +503,17 @@ class AuvApp(App):
         ident = self.session.identification
         self.add_log(f"run {run_id}: {ident.solver}, {ident.derivatives} derivatives")
         self.refresh_panes()
-        self.identify_worker(self.session, self.cancel_event, run_id,
-                             self.workspace.with_sensitivity)
+        self.identify_worker(self.session, self.cancel_event, run_id, self.workspace.with_sensitivity)
 
     @work(thread=True, exclusive=True, exit_on_error=False, group="identify")
-    def identify_worker(self, target, cancel: threading.Event, run_id: int,
-                        with_sensitivity: bool) -> None:
+    def identify_worker(self, target, cancel: threading.Event, run_id: int, with_sensitivity: bool) -> None:
         from ..pipeline import run_session
 
         def progress(event: ProgressEvent) -> None:
             self.post_message(RunProgress(event, run_id))
 
         try:
-            result = run_session(target, progress=progress, cancel=cancel,
-                                 with_sensitivity=with_sensitivity)
+            result = run_session(target, progress=progress, cancel=cancel, with_sensitivity=with_sensitivity)
         except Cancelled:
             self.post_message(RunFinished(None, "cancelled", run_id))
         except (InputError, SimulationError) as exc:
@@ -525,8 +596,9 @@ class AuvApp(App):
             self.refresh_plots()
             return
         self.refresh_plots()
-        self.reference_worker(vehicle, self.session.validation, self.session.speed,
-                              self.session.dt, ws.reference_token)
+        self.reference_worker(
+            vehicle, self.session.validation, self.session.speed, self.session.dt, ws.reference_token
+        )
 
     def refresh_plots(self) -> None:
         try:
@@ -566,8 +638,7 @@ class AuvApp(App):
 
     def action_export(self) -> None:
         if self.result is None:
-            self.notify("nothing to export yet: press r to run the identification first",
-                        severity="warning")
+            self.notify("nothing to export yet: press r to run the identification first", severity="warning")
             return
 
         def write(folder: str, force: bool) -> str | None:
@@ -579,6 +650,7 @@ class AuvApp(App):
         def check(text: str) -> str | None:
             folder = Path(text).expanduser()
             if folder.is_dir() and any(folder.iterdir()):
+
                 def confirm(choice: str | None) -> None:
                     if choice == "replace":
                         error = write(text, True)
@@ -586,20 +658,32 @@ class AuvApp(App):
                             self.notify(error, severity="error", timeout=20)
                         else:
                             self.pop_screen()  # the folder dialog
-                self.push_screen(ConfirmDialog(f"{folder} is not empty. Replace the auvtui files "
-                                               "in it?", [("replace", "Replace"),
-                                                          ("cancel", "Cancel")], focus="cancel"),
-                                 confirm)
+
+                self.push_screen(
+                    ConfirmDialog(
+                        f"{folder} is not empty. Replace the auvtui files in it?",
+                        [("replace", "Replace"), ("cancel", "Cancel")],
+                        focus="cancel",
+                    ),
+                    confirm,
+                )
                 return "folder not empty"
             return write(text, False)
 
         start = ""
         if self.workspace.path is not None and not self.workspace.is_example:
             start = str(self.workspace.path.with_name(self.workspace.path.stem + "-results"))
-        self.push_screen(ChoiceDialog("Export the latest run: report.txt, results.yaml, "
-                                      "identified-model.yaml, session.yaml and the CSVs", [],
-                                      "folder (new or empty)", check, value=start,
-                                      help_text="the same files as auvtui --batch --out DIR"))
+        self.push_screen(
+            ChoiceDialog(
+                "Export the latest run: report.txt, results.yaml, "
+                "identified-model.yaml, session.yaml and the CSVs",
+                [],
+                "folder (new or empty)",
+                check,
+                value=start,
+                help_text="the same files as auvtui --batch --out DIR",
+            )
+        )
 
     def action_help(self) -> None:
         if isinstance(self.screen, HelpScreen):
@@ -619,6 +703,7 @@ class AuvApp(App):
         if error:
             return error
         from ..workspace import remove_quietly
+
         remove_quietly(old_recovery)
         for pane in self.panes():
             pane.reset_inputs()
@@ -631,17 +716,29 @@ class AuvApp(App):
 
     def action_open(self) -> None:
         def open_now() -> None:
-            self.push_screen(ChoiceDialog("Open a session: an example or a file path",
-                                          list_examples(), "path to a session .yaml file",
-                                          self.load))
+            self.push_screen(
+                ChoiceDialog(
+                    "Open a session: an example or a file path",
+                    list_examples(),
+                    "path to a session .yaml file",
+                    self.load,
+                )
+            )
 
         if self.modified:
+
             def done(choice: str | None) -> None:
                 if choice == "discard":
                     open_now()
-            self.push_screen(ConfirmDialog("Discard unsaved changes and open another session?",
-                                           [("discard", "Discard"), ("cancel", "Cancel")],
-                                           focus="cancel"), done)
+
+            self.push_screen(
+                ConfirmDialog(
+                    "Discard unsaved changes and open another session?",
+                    [("discard", "Discard"), ("cancel", "Cancel")],
+                    focus="cancel",
+                ),
+                done,
+            )
         else:
             open_now()
 
@@ -670,6 +767,7 @@ class AuvApp(App):
             if error or path is None:
                 return error
             if path.exists():
+
                 def confirm(choice: str | None) -> None:
                     if choice == "overwrite":
                         error = self.save_to(path)
@@ -679,10 +777,15 @@ class AuvApp(App):
                             self.pop_screen()  # the save-as dialog
                             if then is not None:
                                 then()
-                self.push_screen(ConfirmDialog(f"{path} exists. Overwrite it?",
-                                               [("overwrite", "Overwrite"), ("cancel", "Cancel")],
-                                               focus="cancel"),
-                                 confirm)
+
+                self.push_screen(
+                    ConfirmDialog(
+                        f"{path} exists. Overwrite it?",
+                        [("overwrite", "Overwrite"), ("cancel", "Cancel")],
+                        focus="cancel",
+                    ),
+                    confirm,
+                )
                 return "file exists"
             return self.save_to(path)
 
@@ -692,8 +795,9 @@ class AuvApp(App):
 
         ws = self.workspace
         start = str(ws.path) if ws.path is not None and not ws.is_example else ""
-        self.push_screen(ChoiceDialog("Save session as", [], "path of the new session file",
-                                      check, value=start), done)
+        self.push_screen(
+            ChoiceDialog("Save session as", [], "path of the new session file", check, value=start), done
+        )
 
     # ---- autosave and recovery ---------------------------------------------------------
     def autosave(self) -> None:
@@ -720,10 +824,13 @@ class AuvApp(App):
             elif choice == "discard":
                 self.workspace.discard_recovery()
 
-        self.push_screen(ConfirmDialog(f"Unsaved edits of this session were kept in {path} "
-                                       f"(written {when}). Restore them?",
-                                       [("restore", "Restore"), ("discard", "Discard"),
-                                        ("later", "Not now")]), done)
+        self.push_screen(
+            ConfirmDialog(
+                f"Unsaved edits of this session were kept in {path} (written {when}). Restore them?",
+                [("restore", "Restore"), ("discard", "Discard"), ("later", "Not now")],
+            ),
+            done,
+        )
 
     # ---- themes, quitting -------------------------------------------------------------
     def action_cycle_theme(self) -> None:
@@ -754,9 +861,13 @@ class AuvApp(App):
             elif choice == "discard":
                 self.exit_now()
 
-        self.push_screen(ConfirmDialog("The session has unsaved changes.",
-                                       [("save", "Save"), ("discard", "Discard"),
-                                        ("cancel", "Cancel")]), done)
+        self.push_screen(
+            ConfirmDialog(
+                "The session has unsaved changes.",
+                [("save", "Save"), ("discard", "Discard"), ("cancel", "Cancel")],
+            ),
+            done,
+        )
 
     # ---- command palette ------------------------------------------------------------------
     def palette_commands(self) -> list[tuple[str, Any, str]]:
@@ -764,6 +875,7 @@ class AuvApp(App):
             def run() -> None:
                 self.action_show_pane(cls.pane_id)
                 getattr(self.pane(cls), f"action_{name}")()
+
             return run
 
         def show(pane_id):
@@ -775,18 +887,26 @@ class AuvApp(App):
             ("Show identification", show("identification"), "pane 3 (key 3)"),
             ("Show plots", show("plots"), "pane 4 (key 4)"),
             ("Help", self.action_help, "? or F1: the keys of the current pane"),
-            ("Edit reference value", pane_action(ParametersPane, "edit"),
-             "edit the highlighted coefficient (e, Parameters)"),
+            (
+                "Edit reference value",
+                pane_action(ParametersPane, "edit"),
+                "edit the highlighted coefficient (e, Parameters)",
+            ),
             ("Choose vehicle", pane_action(ParametersPane, "vehicle"), "V, Parameters"),
             ("Add maneuver", pane_action(ManeuversPane, "add"), "a, Maneuvers"),
             ("Edit maneuver", pane_action(ManeuversPane, "edit"), "e / enter, Maneuvers"),
             ("Delete maneuver", pane_action(ManeuversPane, "delete"), "d, Maneuvers"),
-            ("Toggle training / validation list", pane_action(ManeuversPane, "toggle"),
-             "t, Maneuvers"),
-            ("Session settings", self.edit_session_settings,
-             "speed, dt, noise, name, description (S, Maneuvers)"),
-            ("Identification settings", self.edit_identification_settings,
-             "solver, derivatives, C, epsilon, DOFs, terms, thresholds (enter, Identification)"),
+            ("Toggle training / validation list", pane_action(ManeuversPane, "toggle"), "t, Maneuvers"),
+            (
+                "Session settings",
+                self.edit_session_settings,
+                "speed, dt, noise, name, description (S, Maneuvers)",
+            ),
+            (
+                "Identification settings",
+                self.edit_identification_settings,
+                "solver, derivatives, C, epsilon, DOFs, terms, thresholds (enter, Identification)",
+            ),
             ("Run identification", self.action_run, "r"),
             ("Cancel run", self.action_cancel_run, "c"),
             ("Run history and comparison", self.action_history, "h"),

@@ -83,8 +83,7 @@ class NumberDialog(FormDialog):
     an error text or None. Dismisses with the number, or None on cancel; a value
     left as it was comes back equal to ``value``."""
 
-    def __init__(self, title: str, value: float, check: Check | None = None,
-                 help_text: str = "") -> None:
+    def __init__(self, title: str, value: float, check: Check | None = None, help_text: str = "") -> None:
         super().__init__()
         self.title_text = title
         self.initial = value
@@ -122,8 +121,15 @@ class NumberDialog(FormDialog):
 class ChoiceDialog(Dialog):
     """A list of choices plus a free text input (a path); ``check(text)`` validates."""
 
-    def __init__(self, title: str, choices: Sequence[str], placeholder: str,
-                 check: Check | None = None, value: str = "", help_text: str = "") -> None:
+    def __init__(
+        self,
+        title: str,
+        choices: Sequence[str],
+        placeholder: str,
+        check: Check | None = None,
+        value: str = "",
+        help_text: str = "",
+    ) -> None:
         super().__init__()
         self.title_text = title
         self.choices = list(choices)
@@ -186,8 +192,7 @@ class ConfirmDialog(Dialog):
     and the way out last. ``focus`` names the button focused at the start (the
     first by default; give the safe one where the action loses data)."""
 
-    def __init__(self, question: str, buttons: Sequence[tuple[str, str]],
-                 focus: str | None = None) -> None:
+    def __init__(self, question: str, buttons: Sequence[tuple[str, str]], focus: str | None = None) -> None:
         super().__init__()
         self.question = question
         self.buttons = list(buttons)
@@ -216,8 +221,10 @@ class ConfirmDialog(Dialog):
 # field kinds: how a maneuver field's text is read (see field_spec)
 NUMBER, INTEGER, TEXT, NUMBERS, WORDS = "number", "integer", "text", "numbers", "words"
 PLANES = ("stern_plane", "bow_plane")
-LIST_PLACEHOLDER = {NUMBERS: "comma-separated, e.g. 0, 10, 20",
-                    WORDS: "comma-separated, e.g. " + ", ".join(SURFACES[:2])}
+LIST_PLACEHOLDER = {
+    NUMBERS: "comma-separated, e.g. 0, 10, 20",
+    WORDS: "comma-separated, e.g. " + ", ".join(SURFACES[:2]),
+}
 
 
 class FieldError(ValueError):
@@ -254,8 +261,11 @@ def field_spec(cls: type[Maneuver], f) -> FieldSpec:
     optional = type(None) in get_args(hint)
     if optional and len(args) == 1:
         hint = args[0]
-    default = f.default if f.default is not MISSING else (
-        f.default_factory() if f.default_factory is not MISSING else None)  # type: ignore[misc]
+    default = (
+        f.default
+        if f.default is not MISSING
+        else (f.default_factory() if f.default_factory is not MISSING else None)
+    )  # type: ignore[misc]
     if get_origin(hint) is tuple:
         kind = WORDS if get_args(hint)[0] is str else NUMBERS
         return FieldSpec(f.name, kind, True, default, placeholder=LIST_PLACEHOLDER[kind])
@@ -317,8 +327,9 @@ def parse_field(spec: FieldSpec, text: str) -> Any:
     if text == "":
         if spec.optional:
             return None
-        raise FieldError(f"{spec.name}: a value is required" +
-                         (f" ({' or '.join(spec.choices)})" if spec.choices else ""))
+        raise FieldError(
+            f"{spec.name}: a value is required" + (f" ({' or '.join(spec.choices)})" if spec.choices else "")
+        )
     if spec.kind in (NUMBER, INTEGER):
         return _number(spec.name, text, spec.kind == INTEGER)
     return text
@@ -359,8 +370,13 @@ class ManeuverDialog(FormDialog):
     def compose(self) -> ComposeResult:
         with Vertical(classes="dialog dialog-wide"):
             yield Label(self.title_text, classes="dialog-title", markup=False)
-            yield Select([(k, k) for k in MANEUVER_TYPES], value=self.kind, allow_blank=False,
-                         id="maneuver-type", compact=True)
+            yield Select(
+                [(k, k) for k in MANEUVER_TYPES],
+                value=self.kind,
+                allow_blank=False,
+                id="maneuver-type",
+                compact=True,
+            )
             yield FieldList(id="maneuver-fields")
             yield self.error_line()
             with Horizontal(classes="dialog-buttons"):
@@ -390,15 +406,21 @@ class ManeuverDialog(FormDialog):
         ident = f"field-{spec.name}"
         if spec.choices:
             value = text.strip() if text.strip() in spec.choices else spec.choices[0]
-            return Select([(c, c) for c in spec.choices], value=value, allow_blank=False,
-                          id=ident, name=spec.name, compact=True)
+            return Select(
+                [(c, c) for c in spec.choices],
+                value=value,
+                allow_blank=False,
+                id=ident,
+                name=spec.name,
+                compact=True,
+            )
         words = _words(spec)
         if words:
             chosen = {w for w in re.split(r"[\s,]+", text) if w}
-            return SelectionList(*[(w, w, w in chosen) for w in words], id=ident, name=spec.name,
-                                 compact=True)
-        return Input(value=text, name=spec.name, id=ident, placeholder=spec.placeholder,
-                     compact=True)
+            return SelectionList(
+                *[(w, w, w in chosen) for w in words], id=ident, name=spec.name, compact=True
+            )
+        return Input(value=text, name=spec.name, id=ident, placeholder=spec.placeholder, compact=True)
 
     async def build_fields(self, carried: dict[str, tuple[FieldSpec, str]] | None = None) -> None:
         """One row per field of the current type. ``carried``: name -> (spec, text)
@@ -419,15 +441,23 @@ class ManeuverDialog(FormDialog):
             old = carried.get(spec.name)
             if spec.name in typed:
                 text = typed[spec.name]
-            elif old is not None and old[0].kind == spec.kind and (
-                    not spec.choices or old[1].strip() in spec.choices):
+            elif (
+                old is not None
+                and old[0].kind == spec.kind
+                and (not spec.choices or old[1].strip() in spec.choices)
+            ):
                 text = old[1]
             else:
                 text = start
             widget = self._widget(spec, text)
             tall = isinstance(widget, SelectionList)
-            rows.append(Horizontal(Label(spec.name, classes="field-label"), widget,
-                                   classes="field-row" + (" -tall" if tall else "")))
+            rows.append(
+                Horizontal(
+                    Label(spec.name, classes="field-label"),
+                    widget,
+                    classes="field-row" + (" -tall" if tall else ""),
+                )
+            )
         await box.mount_all(rows)
 
     async def on_select_changed(self, event: Select.Changed) -> None:
@@ -439,8 +469,11 @@ class ManeuverDialog(FormDialog):
         texts = self.current_texts()
         self._typed[self.kind] = texts
         # carry only what the user changed: the old type's defaults are not the new one's
-        carried = {name: (self._specs[name], text) for name, text in texts.items()
-                   if name in self._specs and text.strip() != self._shown.get(name, "").strip()}
+        carried = {
+            name: (self._specs[name], text)
+            for name, text in texts.items()
+            if name in self._specs and text.strip() != self._shown.get(name, "").strip()
+        }
         self.kind = str(event.value)
         self.show_error(None)
         await self.build_fields(carried)
@@ -471,6 +504,7 @@ class ManeuverDialog(FormDialog):
 
 # ---- settings forms ---------------------------------------------------------------------
 
+
 @dataclass(frozen=True)
 class Setting:
     """One field of a :class:`SettingsDialog`: ``kind`` number / integer / text /
@@ -499,8 +533,7 @@ class SettingsDialog(FormDialog):
     ``check(values)`` (name -> value); an error text keeps the dialog open, with
     what was typed, naming the field; escape leaves everything as it was."""
 
-    def __init__(self, title: str, settings: Sequence[Setting], check: Check,
-                 help_text: str = "") -> None:
+    def __init__(self, title: str, settings: Sequence[Setting], check: Check, help_text: str = "") -> None:
         super().__init__()
         self.title_text = title
         self.settings = list(settings)
@@ -526,8 +559,9 @@ class SettingsDialog(FormDialog):
     def _widget(self, s: Setting):
         ident = f"setting-{s.name}"
         if s.kind == "choice":
-            return Select([(c, c) for c in s.choices], value=s.value, allow_blank=False, id=ident,
-                          compact=True)
+            return Select(
+                [(c, c) for c in s.choices], value=s.value, allow_blank=False, id=ident, compact=True
+            )
         if s.kind == "flag":
             return Checkbox("on", value=bool(s.value), id=ident, compact=True)
         if s.kind == "multi":
@@ -537,8 +571,10 @@ class SettingsDialog(FormDialog):
         return Input(value=setting_text(s.value), id=ident, placeholder=placeholder, compact=True)
 
     def on_mount(self) -> None:
-        first = self.query("#settings-fields Input, #settings-fields Select, "
-                           "#settings-fields Checkbox, #settings-fields SelectionList")
+        first = self.query(
+            "#settings-fields Input, #settings-fields Select, "
+            "#settings-fields Checkbox, #settings-fields SelectionList"
+        )
         if first:
             first.first().focus()
 

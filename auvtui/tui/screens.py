@@ -62,8 +62,10 @@ def help_text(app, pane) -> str:
 class OverlayScreen(ModalScreen):
     """Escape (or q) closes the overlay."""
 
-    BINDINGS = [Binding("escape", "close", "Close", id="overlay.close"),
-                Binding("q", "close", "Close", id="overlay.q", show=False)]
+    BINDINGS = [
+        Binding("escape", "close", "Close", id="overlay.close"),
+        Binding("q", "close", "Close", id="overlay.q", show=False),
+    ]
 
     def action_close(self) -> None:
         self.dismiss(None)
@@ -73,7 +75,8 @@ class HelpScreen(OverlayScreen):
     """The keys of the current pane and the global ones."""
 
     BINDINGS = OverlayScreen.BINDINGS + [
-        Binding("question_mark,f1", "close", "Close", id="help.close", show=False)]
+        Binding("question_mark,f1", "close", "Close", id="help.close", show=False)
+    ]
 
     def __init__(self, text: str) -> None:
         super().__init__()
@@ -93,10 +96,15 @@ class HelpScreen(OverlayScreen):
 def run_row(run: RunRecord) -> tuple[str, ...]:
     worst = run.worst_error()
     fit = run.mean_fit("psi")
-    return (str(run.number), run.short_time(), str(run.settings.get("solver")),
-            str(run.settings.get("derivatives")),
-            f"{fit_number(worst[0], 7)} {worst[1]}" if worst else "-",
-            "-" if fit is None else f"{fit:.2f}", fit_number(run.seconds, 6))
+    return (
+        str(run.number),
+        run.short_time(),
+        str(run.settings.get("solver")),
+        str(run.settings.get("derivatives")),
+        f"{fit_number(worst[0], 7)} {worst[1]}" if worst else "-",
+        "-" if fit is None else f"{fit:.2f}",
+        fit_number(run.seconds, 6),
+    )
 
 
 class HistoryScreen(OverlayScreen):
@@ -114,11 +122,22 @@ class HistoryScreen(OverlayScreen):
 
     def compose(self) -> ComposeResult:
         with Vertical(classes="overlay"):
-            yield Static("Run history: space marks two runs, enter compares them (or the "
-                         "highlighted run with the one before it)", classes="dialog-title")
+            yield Static(
+                "Run history: space marks two runs, enter compares them (or the "
+                "highlighted run with the one before it)",
+                classes="dialog-title",
+            )
             table = DataTable(id="history-table", cursor_type="row", zebra_stripes=True)
-            for label, width in (("", 1), ("run", 4), ("time", 8), ("solver", 8), ("deriv.", 8),
-                                 ("worst err %", 13), ("psi fit", 7), ("s", 6)):
+            for label, width in (
+                ("", 1),
+                ("run", 4),
+                ("time", 8),
+                ("solver", 8),
+                ("deriv.", 8),
+                ("worst err %", 13),
+                ("psi fit", 7),
+                ("s", 6),
+            ):
                 table.add_column(label, width=width)
             yield table
             yield Static("", id="history-status", classes="dialog-error", markup=False)
@@ -191,11 +210,19 @@ class CompareScreen(OverlayScreen):
     def compose(self) -> ComposeResult:
         a, b = self.a, self.b
         with Vertical(classes="overlay"):
-            yield Static(f"A = {a.label}  vs  B = {b.label}", id="compare-title",
-                         classes="dialog-title", markup=False)
+            yield Static(
+                f"A = {a.label}  vs  B = {b.label}", id="compare-title", classes="dialog-title", markup=False
+            )
             table = DataTable(id="compare-table", cursor_type="row", zebra_stripes=True)
-            for label, width in (("name", 5), ("reference", 9), ("A", 9), ("B", 9),
-                                 ("B - A", 9), ("A err %", 7), ("B err %", 7)):
+            for label, width in (
+                ("name", 5),
+                ("reference", 9),
+                ("A", 9),
+                ("B", 9),
+                ("B - A", 9),
+                ("A err %", 7),
+                ("B err %", 7),
+            ):
                 table.add_column(label, width=width)
             yield table
             yield Static("", id="compare-fits", classes="compare-fits", markup=False)
@@ -207,9 +234,16 @@ class CompareScreen(OverlayScreen):
         for r in rows:
             ea = self.a.coefficients.get(r.name, {}).get("error_pct")
             eb = self.b.coefficients.get(r.name, {}).get("error_pct")
-            table.add_row(r.name, fit_number(r.reference, 9), fit_number(r.a, 9), fit_number(r.b, 9),
-                          fit_number(r.difference, 9), fit_number(ea, 7), fit_number(eb, 7),
-                          key=r.name)
+            table.add_row(
+                r.name,
+                fit_number(r.reference, 9),
+                fit_number(r.a, 9),
+                fit_number(r.b, 9),
+                fit_number(r.difference, 9),
+                fit_number(ea, 7),
+                fit_number(eb, 7),
+                key=r.name,
+            )
         self.query_one("#compare-fits", Static).update(fits_text(self.a, self.b, fits))
         table.focus()
 
@@ -223,8 +257,7 @@ def fits_text(a: RunRecord, b: RunRecord, fits) -> str:
     lines = []
     by_label: dict[str, list[str]] = {}
     for label, signal, fa, fb in fits:
-        by_label.setdefault(label, []).append(
-            f"{signal} {_pct(fa)}/{_pct(fb)}")
+        by_label.setdefault(label, []).append(f"{signal} {_pct(fa)}/{_pct(fb)}")
     for label, parts in by_label.items():
         lines.append(f"fit % A/B {label}: " + ", ".join(parts))
     for label in a.fits:
@@ -233,9 +266,14 @@ def fits_text(a: RunRecord, b: RunRecord, fits) -> str:
     for label in b.fits:
         if "error" in b.fits[label]:
             lines.append(f"B {label}: {b.fits[label]['error']}")
-    settings = [k for k in ("solver", "derivatives", "C", "epsilon", "dt", "noise", "training")
-                if a.settings.get(k) != b.settings.get(k)]
+    settings = [
+        k
+        for k in ("solver", "derivatives", "C", "epsilon", "dt", "noise", "training")
+        if a.settings.get(k) != b.settings.get(k)
+    ]
     if settings:
-        lines.append("settings that differ: " + "; ".join(
-            f"{k} {a.settings.get(k)} -> {b.settings.get(k)}" for k in settings))
+        lines.append(
+            "settings that differ: "
+            + "; ".join(f"{k} {a.settings.get(k)} -> {b.settings.get(k)}" for k in settings)
+        )
     return "\n".join(lines) if lines else "no validation maneuvers"

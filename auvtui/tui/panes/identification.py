@@ -12,9 +12,13 @@ from textual.widgets import Log, ProgressBar, Static
 from ...dynamics import DOFS
 from .base import Pane
 
-STAGE_TEXT = {"simulate": "simulating the training maneuvers",
-              "identify": "identifying", "validate": "validating both models",
-              "sensitivity": "sensitivity analysis", "starting": "starting"}
+STAGE_TEXT = {
+    "simulate": "simulating the training maneuvers",
+    "identify": "identifying",
+    "validate": "validating both models",
+    "sensitivity": "sensitivity analysis",
+    "starting": "starting",
+}
 
 
 def summary_text(result) -> str:
@@ -31,8 +35,7 @@ def summary_text(result) -> str:
         if v.identified is None:
             text += f"\n{v.maneuver}: {v.error or 'identified model failed'}"
         else:
-            text += (f"\n{v.maneuver}: fit psi {v.fit_pct['psi']:.2f} %, "
-                     f"r {v.fit_pct['r']:.2f} %")
+            text += f"\n{v.maneuver}: fit psi {v.fit_pct['psi']:.2f} %, r {v.fit_pct['r']:.2f} %"
     if not result.validation:
         text += "\nno validation maneuvers"
     return text
@@ -48,23 +51,33 @@ def settings_text(ident, with_sensitivity: bool) -> str:
     c = "default" if ident.C is None else f"{ident.C:g}"
     eps = "default" if ident.epsilon is None else f"{ident.epsilon:g}"
     terms = "all terms" if ident.terms is None else f"{len(ident.terms)} terms"
-    return (f"solver {ident.solver}  deriv. {ident.derivatives}  C {c}  eps {eps}\n"
-            f"DOFs {' '.join(ident.dofs)} ({terms})  sensitivity {'on' if with_sensitivity else 'off'}"
-            "  (enter edits)")
+    return (
+        f"solver {ident.solver}  deriv. {ident.derivatives}  C {c}  eps {eps}\n"
+        f"DOFs {' '.join(ident.dofs)} ({terms})  sensitivity {'on' if with_sensitivity else 'off'}"
+        "  (enter edits)"
+    )
 
 
 class IdentificationPane(Pane):
     pane_id = "identification"
     title = "3 Identification"
-    help = ("how the coefficients are identified (solver, derivative method, C, epsilon, DOFs, "
-            "terms, thresholds: enter or e opens the settings form), the run in progress "
-            "(stage, elapsed time, per-equation status, log) and the summary of the latest run.")
+    help = (
+        "how the coefficients are identified (solver, derivative method, C, epsilon, DOFs, "
+        "terms, thresholds: enter or e opens the settings form), the run in progress "
+        "(stage, elapsed time, per-equation status, log) and the summary of the latest run."
+    )
 
     can_focus = True
 
     BINDINGS = [
-        Binding("enter,e", "settings", "Settings", id="identification.settings",
-                key_display="enter", tooltip="edit the identification settings"),
+        Binding(
+            "enter,e",
+            "settings",
+            "Settings",
+            id="identification.settings",
+            key_display="enter",
+            tooltip="edit the identification settings",
+        ),
     ]
 
     def compose(self) -> ComposeResult:
@@ -87,7 +100,8 @@ class IdentificationPane(Pane):
     def refresh_view(self) -> None:
         ws = self.ws
         self.query_one("#ident-settings", Static).update(
-            settings_text(ws.session.identification, ws.with_sensitivity))
+            settings_text(ws.session.identification, ws.with_sensitivity)
+        )
         self.query_one("#run-progress", ProgressBar).update(progress=ws.run_fraction)
         self.query_one("#dof-status", Static).update(self.dof_line())
         summary = ws.run_status
@@ -100,8 +114,7 @@ class IdentificationPane(Pane):
         ws = self.ws
         if ws.running:
             stage = STAGE_TEXT.get(ws.stage, ws.stage)
-            text = (f"{stage}: {ws.stage_elapsed():.0f} s (run {ws.run_elapsed():.0f} s)"
-                    "  c cancels")
+            text = f"{stage}: {ws.stage_elapsed():.0f} s (run {ws.run_elapsed():.0f} s)  c cancels"
             if not ws.simulator_ready and ws.stage in ("simulate", "starting"):
                 text = "preparing the simulator (first run only)... " + text
         elif ws.result is not None and ws.runs:

@@ -13,8 +13,7 @@ GROUPS = ("training", "validation")
 
 
 def settings_line(session) -> str:
-    speed = (f"{session.speed_kn:g} kn" if session.speed_kn is not None
-             else f"{session.speed:g} m/s")
+    speed = f"{session.speed_kn:g} kn" if session.speed_kn is not None else f"{session.speed:g} m/s"
     noise = ", ".join(f"{k} {v:g}" for k, v in session.noise.items()) or "none"
     return f"speed {speed}  dt {session.dt:g} s  seed {session.seed}  noise {noise}"
 
@@ -22,20 +21,32 @@ def settings_line(session) -> str:
 class ManeuversPane(Pane):
     pane_id = "maneuvers"
     title = "2 Maneuvers"
-    help = ("the maneuvers simulated for training (the data the coefficients are identified "
-            "from) and for validation (flown by both models and compared); t switches the list. "
-            "S edits the session settings: speed, time step, noise, seed, name, description.")
+    help = (
+        "the maneuvers simulated for training (the data the coefficients are identified "
+        "from) and for validation (flown by both models and compared); t switches the list. "
+        "S edits the session settings: speed, time step, noise, seed, name, description."
+    )
 
     BINDINGS = [
         Binding("a", "add", "Add", id="maneuvers.add", tooltip="add a maneuver to this list"),
-        Binding("e", "edit", "Edit", id="maneuvers.edit",
-                tooltip="edit the highlighted maneuver (also enter)"),
-        Binding("d", "delete", "Delete", id="maneuvers.delete",
-                tooltip="delete the highlighted maneuver"),
-        Binding("t", "toggle", "List", id="maneuvers.toggle",
-                tooltip="switch between the training and validation lists"),
-        Binding("S", "settings", "Session", id="maneuvers.settings",
-                tooltip="session settings: speed, dt, noise, seed, name, description"),
+        Binding(
+            "e", "edit", "Edit", id="maneuvers.edit", tooltip="edit the highlighted maneuver (also enter)"
+        ),
+        Binding("d", "delete", "Delete", id="maneuvers.delete", tooltip="delete the highlighted maneuver"),
+        Binding(
+            "t",
+            "toggle",
+            "List",
+            id="maneuvers.toggle",
+            tooltip="switch between the training and validation lists",
+        ),
+        Binding(
+            "S",
+            "settings",
+            "Session",
+            id="maneuvers.settings",
+            tooltip="session settings: speed, dt, noise, seed, name, description",
+        ),
     ]
 
     group = "training"
@@ -65,7 +76,8 @@ class ManeuversPane(Pane):
         other = "validation" if self.group == "training" else "training"
         self.query_one("#maneuvers-head", Static).update(
             f"{self.group.capitalize()} maneuvers ({len(items)}); "
-            f"{other}: {len(getattr(session, other))} (t to switch)")
+            f"{other}: {len(getattr(session, other))} (t to switch)"
+        )
         table = self.table
         row = table.cursor_row
         table.clear()

@@ -15,8 +15,16 @@ from .base import Pane
 # would push "rank" past 80 columns ("sign(v) V |r|" alone takes 15)
 # Fixed widths; every number is formatted to fit its column (fit_number), so no
 # cell is ever cut into a different value.
-COLUMNS = (("name", 6), ("reference", 10), ("identified", 10), ("error %", 8), ("share %", 8),
-           ("VIF", 8), ("ident.", 6), ("rank", 4))
+COLUMNS = (
+    ("name", 6),
+    ("reference", 10),
+    ("identified", 10),
+    ("error %", 8),
+    ("share %", 8),
+    ("VIF", 8),
+    ("ident.", 6),
+    ("rank", 4),
+)
 WIDTH = dict(COLUMNS)
 ROW_NAMES = tuple(t.name for t in TERMS) + tuple(a.name for a in ADDED_MASS)
 
@@ -35,17 +43,25 @@ def fmt(value, spec: str = ".4g") -> str:
 class ParametersPane(Pane):
     pane_id = "parameters"
     title = "1 Parameters"
-    help = ("every hydrodynamic coefficient of the model: its reference value (edit with e; "
-            "edits are marked * and saved in the session), the identified value of the latest "
-            "run, its error, force share, VIF and whether it is identifiable; then the "
-            "added-mass terms (reference only, editable). The line under the table explains "
-            "the highlighted row.")
+    help = (
+        "every hydrodynamic coefficient of the model: its reference value (edit with e; "
+        "edits are marked * and saved in the session), the identified value of the latest "
+        "run, its error, force share, VIF and whether it is identifiable; then the "
+        "added-mass terms (reference only, editable). The line under the table explains "
+        "the highlighted row."
+    )
 
     BINDINGS = [
-        Binding("e", "edit", "Edit ref", id="parameters.edit",
-                tooltip="edit the highlighted reference value"),
-        Binding("V", "vehicle", "Vehicle", id="parameters.vehicle",
-                tooltip="choose the vehicle (bundled list or a path)"),
+        Binding(
+            "e", "edit", "Edit ref", id="parameters.edit", tooltip="edit the highlighted reference value"
+        ),
+        Binding(
+            "V",
+            "vehicle",
+            "Vehicle",
+            id="parameters.vehicle",
+            tooltip="choose the vehicle (bundled list or a path)",
+        ),
     ]
 
     def compose(self) -> ComposeResult:
@@ -100,18 +116,30 @@ class ParametersPane(Pane):
             c = coefs.get(term.name)
             if c is not None:
                 ident = "yes" if c.identifiable else "no"
-                cells = (fit_number(c.identified, WIDTH["identified"]),
-                         fit_number(c.error_pct, WIDTH["error %"]),
-                         fit_number(c.share_pct, WIDTH["share %"]),
-                         fit_number(c.vif, WIDTH["VIF"]), ident)
+                cells = (
+                    fit_number(c.identified, WIDTH["identified"]),
+                    fit_number(c.error_pct, WIDTH["error %"]),
+                    fit_number(c.share_pct, WIDTH["share %"]),
+                    fit_number(c.vif, WIDTH["VIF"]),
+                    ident,
+                )
             else:
                 cells = ("-", "-", "-", "-", "-")
             rank = sens.rank_of(term.name) if sens is not None else None
             table.add_row(term.name, ref_text, *cells, fit_number(rank, WIDTH["rank"]), key=term.name)
         for a in ADDED_MASS:
             ref = vehicle.added_mass.get(a.name) if vehicle is not None else None
-            table.add_row(a.name, marked(ref, WIDTH["reference"], a.name in overrides),
-                          "added", "mass", "-", "-", "-", "-", key=a.name)
+            table.add_row(
+                a.name,
+                marked(ref, WIDTH["reference"], a.name in overrides),
+                "added",
+                "mass",
+                "-",
+                "-",
+                "-",
+                "-",
+                key=a.name,
+            )
         if table.row_count:
             table.move_cursor(row=min(row, table.row_count - 1), scroll=True)
         self.refresh_head(vehicle)
@@ -132,8 +160,7 @@ class ParametersPane(Pane):
         if n_over:
             head += f", {n_over} reference value{'s' if n_over > 1 else ''} edited (*)"
         if ws.running:
-            head += f" - identifying... ({ws.run_status})" if ws.stage == "identify" \
-                else " - run in progress"
+            head += f" - identifying... ({ws.run_status})" if ws.stage == "identify" else " - run in progress"
         elif ws.result is None:
             head += " - press r to identify"
         self.query_one("#parameters-head", Static).update(head)

@@ -53,19 +53,25 @@ SIGNALS: tuple[tuple[str, str, str, tuple[tuple[str, Any, str], ...]], ...] = (
 )
 SIGNAL_KEYS = tuple(s[0] for s in SIGNALS)
 
-REF_MARKER = "braille"   # a continuous line
-ID_MARKER = "x"          # sparse crosses on top: both readable without colour
+REF_MARKER = "braille"  # a continuous line
+ID_MARKER = "x"  # sparse crosses on top: both readable without colour
 
 ITTC_ROWS = {
-    "zigzag": (("1st ovs.", "first_overshoot_deg", "deg"),
-               ("2nd ovs.", "second_overshoot_deg", "deg"),
-               ("t turn", "initial_turning_time", "s"),
-               ("t check", "time_to_check_yaw", "s"), ("period", "period", "s")),
-    "turning_circle": (("advance", "advance", "m"), ("transfer", "transfer", "m"),
-                       ("tact. D", "tactical_diameter", "m"),
-                       ("steady D", "steady_diameter", "m"),
-                       ("r", "steady_yaw_rate_deg_s", "deg/s"),
-                       ("drift", "drift_angle_deg", "deg")),
+    "zigzag": (
+        ("1st ovs.", "first_overshoot_deg", "deg"),
+        ("2nd ovs.", "second_overshoot_deg", "deg"),
+        ("t turn", "initial_turning_time", "s"),
+        ("t check", "time_to_check_yaw", "s"),
+        ("period", "period", "s"),
+    ),
+    "turning_circle": (
+        ("advance", "advance", "m"),
+        ("transfer", "transfer", "m"),
+        ("tact. D", "tactical_diameter", "m"),
+        ("steady D", "steady_diameter", "m"),
+        ("r", "steady_yaw_rate_deg_s", "deg/s"),
+        ("drift", "drift_angle_deg", "deg"),
+    ),
 }
 
 
@@ -76,8 +82,9 @@ def downsample(n: int, points: int) -> np.ndarray:
     return np.unique(np.linspace(0, n - 1, max(points, 2)).round().astype(int))
 
 
-def equal_limits(xs: np.ndarray, ys: np.ndarray, cols: int, rows: int) -> tuple[tuple[float, float],
-                                                                                   tuple[float, float]]:
+def equal_limits(
+    xs: np.ndarray, ys: np.ndarray, cols: int, rows: int
+) -> tuple[tuple[float, float], tuple[float, float]]:
     """Axis limits giving one metre the same length on both axes of a plot of
     ``cols`` x ``rows`` character cells (a cell is about twice as tall as wide)."""
     finite_x = xs[np.isfinite(xs)]
@@ -98,7 +105,7 @@ class PlotJob:
     """What one drawing needs, copied out of the app state (the worker reads nothing else)."""
 
     token: int
-    mode: str                  # signal / residual / bars
+    mode: str  # signal / residual / bars
     signal: int
     ref: Any
     ident: Any
@@ -176,8 +183,9 @@ def draw_signal(job: PlotJob) -> tuple[Text, int]:
         points += len(idx)
         if ident is not None:
             jdx = downsample(len(ident.t), max(cols // 2, 8))
-            plt.scatter(ident.t[jdx].tolist(), scale(ident[channel])[jdx].tolist(), label="id",
-                        marker=ID_MARKER)
+            plt.scatter(
+                ident.t[jdx].tolist(), scale(ident[channel])[jdx].tolist(), label="id", marker=ID_MARKER
+            )
             points += len(jdx)
     plt.title(f"{'difference ' if residual else ''}{title} ({unit})")
     plt.xlabel("t (s)")
@@ -194,8 +202,12 @@ def bar_chart(result, width: int) -> Text:
         names = [t.name for t in TERMS if t.dof == dof and t.name in coefs]
         if not names:
             continue
-        values = [abs(v) for n in names for v in (coefs[n].reference, coefs[n].identified)
-                  if v is not None and math.isfinite(v)]
+        values = [
+            abs(v)
+            for n in names
+            for v in (coefs[n].reference, coefs[n].identified)
+            if v is not None and math.isfinite(v)
+        ]
         top = max(values, default=0.0) or 1.0
         for name in names:
             c = coefs[name]
@@ -231,20 +243,27 @@ def ittc_text(kind: str, ref: dict, ident: dict | None) -> str:
 class PlotsPane(Pane):
     pane_id = "plots"
     title = "4 Plots"
-    help = ("the validation maneuvers flown by the reference model and the identified one: the "
-            "x-y track (equal scales), one signal at a time (s: psi, r, v, p, phi, theta, q, w, z "
-            "and each surface), the difference identified - reference (d), the coefficient chart "
-            "(b), and the ITTC figures of both models next to zigzag and turning-circle plots. "
-            "Reference: a line; identified: x markers.")
+    help = (
+        "the validation maneuvers flown by the reference model and the identified one: the "
+        "x-y track (equal scales), one signal at a time (s: psi, r, v, p, phi, theta, q, w, z "
+        "and each surface), the difference identified - reference (d), the coefficient chart "
+        "(b), and the ITTC figures of both models next to zigzag and turning-circle plots. "
+        "Reference: a line; identified: x markers."
+    )
 
     BINDINGS = [
         Binding("s", "next_signal", "Signal", id="plots.signal", tooltip="next signal"),
-        Binding("m", "next_maneuver", "Maneuver", id="plots.maneuver",
-                tooltip="next validation maneuver"),
-        Binding("d", "residual", "Diff", id="plots.residual",
-                tooltip="difference identified - reference on / off"),
-        Binding("b", "bars", "Coefs", id="plots.bars",
-                tooltip="identified-vs-reference coefficient chart on / off"),
+        Binding("m", "next_maneuver", "Maneuver", id="plots.maneuver", tooltip="next validation maneuver"),
+        Binding(
+            "d", "residual", "Diff", id="plots.residual", tooltip="difference identified - reference on / off"
+        ),
+        Binding(
+            "b",
+            "bars",
+            "Coefs",
+            id="plots.bars",
+            tooltip="identified-vs-reference coefficient chart on / off",
+        ),
     ]
 
     can_focus = True
@@ -306,7 +325,8 @@ class PlotsPane(Pane):
             bars.display = True
             if ws.result is None:
                 self.query_one("#bars-chart", Static).update(
-                    "no identified coefficients yet: press r to run the identification")
+                    "no identified coefficients yet: press r to run the identification"
+                )
             else:
                 self.query_one("#bars-chart", Static).update(bar_chart(ws.result, self.size.width))
             status.update("coefficients: identified vs reference (b: back to the plots)")
@@ -356,8 +376,9 @@ class PlotsPane(Pane):
         def size(w: Static) -> tuple[int, int]:
             return max(w.content_size.width, 10), max(w.content_size.height, 5)
 
-        job = PlotJob(token, self.mode, self.signal_index, ref, ident, size(track), size(signal),
-                      self.plot_theme())
+        job = PlotJob(
+            token, self.mode, self.signal_index, ref, ident, size(track), size(signal), self.plot_theme()
+        )
         if not self.last_points:
             track.update("drawing...")
             signal.update("drawing...")
