@@ -36,6 +36,11 @@ SLOW_TESTS = (
     "test_varying_surge.py::test_equation_7_balances_per_sample_with_varying_surge",
     "test_varying_surge.py::test_surge_variation_is_warned_above_ten_percent",
     "test_logs_csv.py::test_logs_package_loads_no_textual_and_no_optional_reader",
+    "test_conditioning.py::test_despike_leaves_the_input_alone_and_counts",
+    "test_refine.py::test_monte_carlo_spread_agrees_with_the_stderr",
+    "test_refine.py::test_cancel_and_progress",
+    "test_fuzz.py::test_fuzzed_example_sessions",
+    "test_fuzz.py::test_fuzzed_vehicle_files",
 )
 
 
