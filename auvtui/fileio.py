@@ -15,7 +15,9 @@ def _named(exc: OSError, path: Path) -> OSError:
     return OSError(exc.errno or errno.EIO, exc.strerror or str(exc), str(path))
 
 
-def _fsync_folder(folder: Path) -> None:
+def fsync_folder(folder: Path) -> None:
+    """Flush a folder's entries (a rename, a new file) to the disk; a folder that
+    cannot be opened or synced is left as it is."""
     try:
         fd = os.open(folder, os.O_RDONLY | getattr(os, "O_DIRECTORY", 0))
     except OSError:
@@ -52,7 +54,7 @@ def atomic_write_text(path: Path, text: str, mode: int | None = None) -> None:
         else:
             os.chmod(tmp, (0o666 & ~umask()) if mode is None else mode)
         os.replace(tmp, path)
-        _fsync_folder(directory)  # the rename itself reaches the disk
+        fsync_folder(directory)  # the rename itself reaches the disk
     except BaseException as exc:
         try:
             os.unlink(tmp)

@@ -36,6 +36,7 @@ from contextlib import contextmanager
 from pathlib import Path, PurePosixPath
 
 from .errors import InputError
+from .fileio import fsync_folder
 
 MANIFEST = "manifest.json"
 MANIFEST_FORMAT = "auvtui-manifest-1"
@@ -150,19 +151,6 @@ def _all_files(folder: Path) -> list[str]:
         for name in filenames + [d for d in dirnames if os.path.islink(os.path.join(dirpath, d))]:
             out.append(PurePosixPath(name if rel_dir == "." else f"{rel_dir}/{name}").as_posix())
     return sorted(out)
-
-
-def _fsync_dir(folder: Path) -> None:
-    try:
-        fd = os.open(folder, os.O_RDONLY | getattr(os, "O_DIRECTORY", 0))
-    except OSError:
-        return
-    try:
-        os.fsync(fd)
-    except OSError:
-        pass
-    finally:
-        os.close(fd)
 
 
 @contextmanager
@@ -433,7 +421,7 @@ class OutputFolder:
         out = self.out
         if not os.path.lexists(out) or (out.is_dir() and not any(out.iterdir())):
             self._write_manifest(tmp, entries, True, mask)
-            _fsync_dir(tmp)
+            fsync_folder(tmp)
             try:
                 os.rename(tmp, out)  # replaces an empty folder; refuses a non-empty one
             except OSError as exc:
@@ -444,13 +432,13 @@ class OutputFolder:
                         allowed=_ALLOWED,
                     ) from None
                 raise os_error(exc, out) from None
-            _fsync_dir(out.parent)
+            fsync_folder(out.parent)
             return
         # --force into an earlier run's folder: old listed files out, new ones in
         listed = sorted(_listed(self.manifest) - {MANIFEST})
         pending = entries + [{"path": p} for p in listed if p not in {e["path"] for e in entries}]
         self._write_manifest(out, pending, False, mask)
-        _fsync_dir(out)
+        fsync_folder(out)
         for rel in listed:
             victim = _under_without_links(out, rel)
             if victim is not None:
@@ -482,6 +470,6 @@ class OutputFolder:
             except OSError as exc:
                 raise os_error(exc, target) from None
         for folder in {(out / e["path"]).parent for e in entries}:
-            _fsync_dir(folder)
+            fsync_folder(folder)
         self._write_manifest(out, entries, True, mask)
-        _fsync_dir(out)
+        fsync_folder(out)
