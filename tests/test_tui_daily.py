@@ -681,3 +681,36 @@ async def test_recovery_file_written_offered_and_removed(tmp_path):
         app2.screen.query_one("#discard", Button).press()
         await pilot.pause()
     assert not rec.exists()
+
+
+async def test_log_entry_detail_names_file_duration_rate_and_bad_files(tmp_path):
+    import shutil
+
+    from auvtui.files import example_path
+
+    # the bundled trial-logs session and its logs, copied so one log can be broken
+    src = example_path("trial-logs")
+    shutil.copytree(src.parent / "trial-logs", tmp_path / "trial-logs")
+    shutil.copy(src, tmp_path / "trial-logs.yaml")
+    session = load_session(tmp_path / "trial-logs.yaml")
+    first = session.training[0]
+    app = AuvApp(session)
+    async with app.run_test(size=SIZE) as pilot:
+        await pilot.press("2")
+        await settle(app, pilot)
+        text = str(app.query_one("#maneuver-detail").render())
+        assert app.query_one("#maneuver-detail").display
+        assert text.startswith("log ") and first.path(session.base_dir).name in text
+        assert " s at 20 Hz" in text
+        # a simulated maneuver has no detail line
+        app.workspace.session = session.replace(training=(Zigzag(amplitude_deg=20, duration_s=40),))
+        app.query_one("ManeuversPane").refresh_view()
+        await pilot.pause()
+        assert not app.query_one("#maneuver-detail").display
+        # a log file that went missing is named, not a crash
+        first.path(session.base_dir).unlink()
+        app.workspace.session = session
+        app.query_one("ManeuversPane").refresh_view()
+        await pilot.pause()
+        assert "cannot be read" in str(app.query_one("#maneuver-detail").render())
+        assert "not found" in str(app.query_one("#maneuver-detail").render())

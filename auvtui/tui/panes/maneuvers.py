@@ -2,10 +2,14 @@
 
 from __future__ import annotations
 
+from typing import Any
+
 from textual.app import ComposeResult
 from textual.binding import Binding
 from textual.widgets import DataTable, Static
 
+from ...errors import InputError
+from ...logentry import LogEntry, is_log
 from ..format import fit_number
 from .base import Pane
 
@@ -51,6 +55,10 @@ class ManeuversPane(Pane):
 
     group = "training"
 
+    def __init__(self, *args: Any, **kwargs: Any) -> None:
+        super().__init__(*args, **kwargs)
+        self._log_lines: dict[tuple[str, str, int, str], str] = {}
+
     def compose(self) -> ComposeResult:
         yield Static("", id="session-settings", classes="pane-status", markup=False)
         yield Static("", id="maneuvers-head", classes="pane-status", markup=False)
@@ -58,6 +66,7 @@ class ManeuversPane(Pane):
         for label, width in (("#", 2), ("type", 14), ("label", 36), ("duration s", 10)):
             table.add_column(label, width=width)
         yield table
+        yield Static("", id="maneuver-detail", classes="pane-status", markup=False)
 
     def on_mount(self) -> None:
         self.refresh_view()
@@ -85,6 +94,40 @@ class ManeuversPane(Pane):
             table.add_row(str(k + 1), m.type, m.label(), fit_number(m.duration_s, 10, 6))
         if table.row_count:
             table.move_cursor(row=min(row, table.row_count - 1), scroll=True)
+        self.show_detail()
+
+    def show_detail(self) -> None:
+        """Under the table, for a highlighted log entry: its file, duration, rate,
+        segments and warnings (or why the file cannot be read); hidden otherwise."""
+        detail = self.query_one("#maneuver-detail", Static)
+        index = self.selected_index()
+        items = getattr(self.ws.session, self.group)
+        entry = items[index] if index is not None and index < len(items) else None
+        if entry is None or not is_log(entry):
+            detail.display = False
+            return
+        detail.display = True
+        detail.update(self._log_line(entry))
+
+    def _log_line(self, entry: LogEntry) -> str:
+        session = self.ws.session
+        path = entry.path(session.base_dir)
+        try:
+            key = (self.group, str(path), path.stat().st_mtime_ns, repr(entry))
+        except OSError:
+            key = None
+        if key is not None and key in self._log_lines:
+            return self._log_lines[key]
+        try:
+            line = "log " + entry.info(session.base_dir, self.ws.vehicle).line()
+        except InputError as exc:
+            line = f"log {entry.label()}: cannot be read: {exc}"
+        if key is not None:
+            self._log_lines[key] = line
+        return line
+
+    def on_data_table_row_highlighted(self, event: DataTable.RowHighlighted) -> None:
+        self.show_detail()
 
     def reset_inputs(self) -> None:
         self.group = "training"
