@@ -53,3 +53,13 @@ def pytest_collection_modifyitems(config, items):
             item.add_marker(pytest.mark.tui)
         if name in SLOW_FILES or f"{name}::{item.originalname}" in SLOW_TESTS:
             item.add_marker(pytest.mark.slow)
+
+
+@pytest.fixture(autouse=True)
+def state_dir(tmp_path, monkeypatch):
+    """Recovery files of sessions without a file go to a fresh folder per test (never the
+    user's own state folder); NO_COLOR is unset unless a test sets it."""
+    folder = tmp_path / "state"
+    monkeypatch.setenv("AUVTUI_STATE_DIR", str(folder))
+    monkeypatch.delenv("NO_COLOR", raising=False)
+    return folder

@@ -9,9 +9,10 @@ pytest.importorskip("textual")
 from textual.widgets import Button, DataTable, Input, Select
 
 from auvtui.files import load_session, load_session_vehicle
-from auvtui.maneuvers import MANEUVER_TYPES, MultiStep, Schedule, TurningCircle, Zigzag
+from auvtui.maneuvers import MANEUVER_TYPES, MultiStep, Schedule, TurningCircle
 from auvtui.progress import ProgressEvent
 from auvtui.session import default_session
+from tui_helpers import SIZE, settle, short_session
 from auvtui.tui.app import AuvApp, run_tui
 from auvtui.tui.dialogs import (
     ChoiceDialog,
@@ -25,32 +26,6 @@ from auvtui.tui.dialogs import (
     parse_field,
 )
 from auvtui.tui.messages import RunFinished, RunProgress
-
-SIZE = (80, 24)
-
-
-@pytest.fixture(autouse=True)
-def state_dir(tmp_path, monkeypatch):
-    """Recovery files of sessions without a file go to a fresh folder per test."""
-    folder = tmp_path / "state"
-    monkeypatch.setenv("AUVTUI_STATE_DIR", str(folder))
-    monkeypatch.delenv("NO_COLOR", raising=False)
-    return folder
-
-
-def short_session(solver: str = "ols"):
-    s = default_session()
-    return s.replace(
-        training=(Zigzag(amplitude_deg=20, duration_s=40),),
-        validation=(Zigzag(amplitude_deg=10, duration_s=40),),
-        identification=s.identification.replace(solver=solver),
-    )
-
-
-async def settle(app, pilot):
-    await pilot.pause()
-    await app.workers.wait_for_complete()
-    await pilot.pause()
 
 
 def messages(app) -> list[str]:

@@ -14,6 +14,7 @@ from auvtui.errors import SimulationError
 from auvtui.files import load_session, load_session_vehicle
 from auvtui.maneuvers import Zigzag
 from auvtui.session import default_session
+from tui_helpers import SIZE, settle, short_session
 from auvtui.tui.app import AuvApp, libsvm_estimate_s
 from auvtui.tui.dialogs import (
     ChoiceDialog,
@@ -26,34 +27,6 @@ from auvtui.tui.panes.parameters import COLUMNS
 from auvtui.tui.panes.plots import downsample, equal_limits
 from auvtui.tui.screens import CompareScreen, HelpScreen, HistoryScreen
 from auvtui.workspace import read_runs, recovery_path, runs_path
-
-SIZE = (80, 24)
-
-
-@pytest.fixture(autouse=True)
-def state_dir(tmp_path, monkeypatch):
-    folder = tmp_path / "state"
-    monkeypatch.setenv("AUVTUI_STATE_DIR", str(folder))
-    monkeypatch.delenv("NO_COLOR", raising=False)
-    return folder
-
-
-def short_session(solver: str = "ols", **changes):
-    s = default_session()
-    s = s.replace(
-        training=(Zigzag(amplitude_deg=20, duration_s=40),),
-        validation=(Zigzag(amplitude_deg=10, duration_s=40),),
-        identification=s.identification.replace(solver=solver),
-    )
-    return s.replace(**changes) if changes else s
-
-
-async def settle(app, pilot):
-    await pilot.pause()
-    await app.workers.wait_for_complete()
-    await pilot.pause()
-    await app.workers.wait_for_complete()
-    await pilot.pause()
 
 
 def screen_strips(app) -> list:
