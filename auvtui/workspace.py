@@ -10,6 +10,7 @@ nothing) or None.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import os
 import time
@@ -25,12 +26,14 @@ from . import yamlfile
 from .errors import InputError
 from .files import list_examples, load_session, load_session_vehicle, save_session
 from .maneuvers import Maneuver, maneuver_from_dict
+from .measurement import MeasurementModel, Outliers
 from .session import Session, default_session, session_from_dict
 
 RUNS_SUFFIX = ".runs.yaml"
 RECOVERY_PREFIX = "."
 RECOVERY_SUFFIX = ".recovery.yaml"
 HISTORY_VERSION = 1
+MAX_MONTE_CARLO = 1000  # as --monte-carlo
 
 
 def clock() -> float:
@@ -115,7 +118,8 @@ class RunRecord:
             "vehicle": session.vehicle,
             "speed_m_s": round(session.speed, 6),
             "dt": session.dt,
-            "noise": dict(session.noise),
+            "measurement": session.measurement.describe(),
+            "refine": getattr(opts, "refine", "none"),
             "training": [m.label() for m in session.training],
             "validation": [m.label() for m in session.validation],
         }
@@ -320,6 +324,7 @@ class Workspace:
         self.dof_state: dict[str, str] = {}
         self.log_lines: list[str] = []
         self.with_sensitivity = False
+        self.monte_carlo = 0  # noise seeds of a Monte Carlo spread (0: off), a run option
         self.stage = ""
         self.stage_started = 0.0
         self.run_started = 0.0
@@ -522,23 +527,104 @@ class Workspace:
                 value = int(value)
         return self.set_identification(name, value)
 
-    def set_noise(self, channel: str, text: str) -> str | None:
-        """One noise standard deviation (blank or 0: no noise on that channel)."""
-        noise = dict(self.session.noise)
-        if text.strip() == "":
-            noise.pop(channel, None)
-        else:
-            try:
-                value = parse_number(text)
-            except ValueError as exc:
-                return f"noise.{channel}: {exc}"
-            if value == 0.0:
-                noise.pop(channel, None)
-            else:
-                noise[channel] = value
-        if noise == dict(self.session.noise):
+    def measurement_from(self, values: Mapping[str, Any]) -> MeasurementModel:
+        """The measurement model of the session form's values (InputError naming the
+        ``measurement.*`` field). What the form does not show (bias, drift,
+        quantization, a per-channel latency) is kept as it is."""
+        m = self.session.measurement
+        fraction = values.get("outlier_fraction")
+        outliers = None
+        if fraction is not None:
+            size = values.get("outlier_size")
+            outliers = Outliers.from_value(
+                {
+                    "fraction": fraction,
+                    "size": 10.0 if size is None else size,
+                    "channels": list(values.get("outlier_channels", ())),
+                }
+            )
+        elif values.get("outlier_size") is not None:
+            raise InputError(
+                "an outlier size without a fraction",
+                field="measurement.outliers.fraction",
+                allowed="a fraction of the samples 0..0.5 (blank both: no outliers)",
+            )
+        noise = {
+            k[len("noise-") :]: float(v)
+            for k, v in values.items()
+            if k.startswith("noise-") and v is not None
+        }
+        changes: dict[str, Any] = {
+            "preset": values.get("preset", m.preset),
+            "rate_hz": values.get("rate_hz", m.rate_hz),
+            "noise": noise,
+            "outliers": outliers,
+        }
+        if "latency_s" in values:
+            changes["latency_s"] = values["latency_s"]
+        return dataclasses.replace(m, **changes)
+
+    def apply_session_settings(self, values: Mapping[str, Any]) -> str | None:
+        """The session form (see ``tui.dialogs.session_settings``): speed in knots, dt,
+        seed, name, description and the measurement model. The error text (naming the
+        field; nothing changed) or None."""
+        s = self.session
+        changes: dict[str, Any] = {}
+        for key in ("dt", "seed", "name", "description"):
+            if key in values and values[key] != getattr(s, key):
+                changes[key] = values[key]
+        shown_kn = s.speed_kn if s.speed_kn is not None else s.speed / (1852.0 / 3600.0)
+        if "speed_kn" in values and values["speed_kn"] != shown_kn:
+            changes["speed_kn"] = values["speed_kn"]
+        try:
+            measurement = self.measurement_from(values)
+        except InputError as exc:
+            return str(exc)
+        if measurement != s.measurement:
+            changes["measurement"] = measurement
+        if not changes:
             return None
-        return self.try_replace(noise=noise)
+        return self.try_replace(**changes)
+
+    def apply_identification_settings(self, values: Mapping[str, Any]) -> str | None:
+        """The identification form: the ``identification:`` fields plus the run options
+        ``sensitivity`` and ``monte_carlo`` (kept here, not in the session). The error
+        text (naming the field; nothing changed) or None."""
+        values = dict(values)
+        with_sensitivity = bool(values.pop("sensitivity", self.with_sensitivity))
+        monte_carlo = int(values.pop("monte_carlo", self.monte_carlo) or 0)
+        ident = self.session.identification
+        dofs = tuple(values.get("dofs", ident.dofs))
+        if not dofs:
+            return "DOFs: pick at least one equation"
+        if "terms" in values:
+            from .dynamics import TERMS
+
+            terms = tuple(t for t in values["terms"] if any(t.startswith(d + "_") for d in dofs))
+            every = tuple(t.name for t in TERMS if t.dof in dofs)
+            values["terms"] = None if terms == every else terms
+        try:
+            new = ident.replace(**values)
+        except InputError as exc:
+            return str(exc)
+        except TypeError as exc:  # an unknown field: a programming error, shown not raised
+            return str(exc)
+        if monte_carlo and not 2 <= monte_carlo <= MAX_MONTE_CARLO:
+            return (
+                f"Monte Carlo N: {monte_carlo} seeds (allowed: 0 (off) or 2..{MAX_MONTE_CARLO} noise seeds)"
+            )
+        if monte_carlo and new.refine != "output-error":
+            return (
+                "Monte Carlo N: the Monte Carlo spread is that of the output-error refinement "
+                "(allowed: 0, or refine output-error)"
+            )
+        if new != ident:
+            error = self.try_replace(identification=new)
+            if error:
+                return error
+        self.with_sensitivity = with_sensitivity
+        self.monte_carlo = monte_carlo
+        return None
 
     def save_maneuver(self, group: str, index: int | None, data: Mapping[str, Any]) -> str | None:
         """Add (index None) or replace a maneuver from the dialog's dict."""
@@ -573,6 +659,7 @@ class Workspace:
         self.log_lines = []
         self.stage = "starting"
         self.run_started = self.stage_started = clock()
+        self.run_monte_carlo = self.monte_carlo
         return self.run_id
 
     def progress(self, fraction: float, stage: str, dof: str | None, text: str) -> None:
@@ -609,6 +696,8 @@ class Workspace:
         self.stage = "done"
         number = max((r.number for r in self.runs), default=0) + 1
         record = RunRecord.from_result(number, self.session, result, self.run_elapsed())
+        if getattr(self, "run_monte_carlo", 0):
+            record.settings["monte_carlo"] = self.run_monte_carlo
         self.runs.append(record)
         return record
 

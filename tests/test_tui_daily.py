@@ -687,3 +687,195 @@ async def test_log_entry_detail_names_file_duration_rate_and_bad_files(tmp_path)
         await pilot.pause()
         assert "cannot be read" in str(app.query_one("#maneuver-detail").render())
         assert "not found" in str(app.query_one("#maneuver-detail").render())
+
+
+# ---- 13: the measurement model, refinement and Monte Carlo in the forms --------------------------
+
+
+def form_error(dialog) -> str:
+    return str(dialog.query_one("#dialog-error").render())
+
+
+async def open_session_form(app, pilot):
+    await pilot.press("2", "S")
+    await pilot.pause()
+    assert isinstance(app.screen, SettingsDialog)
+    return app.screen
+
+
+async def test_session_form_edits_the_measurement_model_and_saves_it(tmp_path):
+    from auvtui.measurement import MeasurementModel, Outliers
+
+    path = tmp_path / "meas.yaml"
+    app = AuvApp(short_session())
+    async with app.run_test(size=SIZE) as pilot:
+        await settle(app, pilot)
+        dialog = await open_session_form(app, pilot)
+        assert isinstance(dialog.query_one("#setting-preset"), Select)  # picked, not typed
+        dialog.query_one("#setting-preset", Select).value = "medium"
+        dialog.query_one("#setting-rate_hz", Input).value = "10"
+        dialog.query_one("#setting-latency_s", Input).value = "0.04"
+        dialog.query_one("#setting-outlier_fraction", Input).value = "0.02"
+        dialog.query_one("#setting-outlier_size", Input).value = "8"
+        chans = dialog.query_one("#setting-outlier_channels")
+        chans.deselect("p")
+        dialog.query_one("#setting-noise-r", Input).value = "1e-3"
+        dialog.query_one("#setting-noise-psi", Input).value = "0"  # an override to none
+        dialog.query_one("#ok", Button).press()
+        await settle(app, pilot)
+        assert app.screen is not dialog, form_error(dialog)
+        expected = MeasurementModel(
+            preset="medium",
+            rate_hz=10.0,
+            noise={"r": 1e-3, "psi": 0.0},
+            latency_s=0.04,
+            outliers=Outliers(0.02, 8.0, ("q", "r")),
+        )
+        assert app.session.measurement == expected and app.modified
+        assert "meas. medium 10 Hz +noise,latency,outliers 2 %" in screen_text(app)
+        # the form shows what the session holds when opened again
+        dialog = await open_session_form(app, pilot)
+        assert dialog.query_one("#setting-preset", Select).value == "medium"
+        assert dialog.query_one("#setting-rate_hz", Input).value == "10"
+        assert dialog.query_one("#setting-noise-r", Input).value == "0.001"
+        assert dialog.query_one("#setting-noise-v", Input).value == ""
+        await pilot.press("escape")
+        await pilot.pause()
+        assert app.save_to(path) is None
+        text = path.read_text()
+        assert "preset: medium" in text and "rate_hz: 10" in text
+        assert load_session(path).measurement == expected
+        # blanking the outlier fraction removes the outliers; blank noise = the preset's
+        dialog = await open_session_form(app, pilot)
+        for name in ("outlier_fraction", "outlier_size", "noise-r", "rate_hz"):
+            dialog.query_one(f"#setting-{name}", Input).value = ""
+        dialog.query_one("#ok", Button).press()
+        await settle(app, pilot)
+        m = app.session.measurement
+        assert m.outliers is None and dict(m.noise) == {"psi": 0.0} and m.rate_hz is None
+        assert m.sigma("r") == pytest.approx(5 * 3.49e-4)
+        assert app.save_to(path) is None
+    assert load_session(path).measurement == m
+
+
+def test_session_settings_refuse_bad_measurement_values_by_name():
+    from auvtui.tui.dialogs import session_settings
+    from auvtui.workspace import Workspace
+
+    ws = Workspace(short_session())
+    before = ws.session
+    shown = {s.name: s.value for s in session_settings(before) if s.kind != "heading"}
+    assert ws.apply_session_settings(shown) is None and ws.session is before  # unchanged: no edit
+    for field, value, named in (
+        ("rate_hz", 2.0, "measurement.rate_hz"),  # below 5 Hz
+        ("rate_hz", 100.0, "measurement.rate_hz"),  # faster than 1/dt = 50 Hz
+        ("outlier_fraction", 0.7, "measurement.outliers.fraction"),
+        ("outlier_size", 5.0, "measurement.outliers.fraction"),  # a size without a fraction
+        ("latency_s", 9.0, "measurement.latency_s"),
+        ("noise-r", -1.0, "measurement.noise.r"),
+        ("noise-psi", 1e3, "measurement.noise.psi"),  # beyond any sensor
+        ("preset", "extreme", "measurement.preset"),
+        ("dt", 0.5, "dt"),
+    ):
+        error = ws.apply_session_settings({**shown, field: value})
+        assert error is not None and f"{named}:" in error, (field, error)
+        assert ws.session is before and not ws.modified
+
+
+async def test_session_form_keeps_a_refused_value_and_names_it():
+    app = AuvApp(short_session())
+    async with app.run_test(size=SIZE) as pilot:
+        await settle(app, pilot)
+        before = app.session
+        for field, text, named in (
+            ("rate_hz", "2", "measurement.rate_hz"),
+            ("noise-r", "abc", "noise r"),  # not a number: the form's own label
+        ):
+            dialog = await open_session_form(app, pilot)
+            dialog.query_one(f"#setting-{field}", Input).value = text
+            await pilot.press("enter")  # enter in any field is OK
+            await pilot.pause()
+            assert app.screen is dialog, field
+            assert named in form_error(dialog), (field, form_error(dialog))
+            assert dialog.query_one(f"#setting-{field}", Input).value == text
+            await pilot.press("escape")
+            await pilot.pause()
+            assert app.session is before and not app.modified
+
+
+async def test_session_form_summarises_what_it_does_not_edit():
+    from auvtui.measurement import MeasurementModel
+
+    meas = MeasurementModel(preset="low", bias={"r": 0.001}, drift={"psi": 1e-4}, latency_s={"r": 0.1})
+    app = AuvApp(short_session(measurement=meas))
+    async with app.run_test(size=SIZE) as pilot:
+        await settle(app, pilot)
+        dialog = await open_session_form(app, pilot)
+        help_text = str(dialog.query_one(".dialog-help").render())
+        assert "bias r 0.001" in help_text and "drift psi 0.0001" in help_text
+        assert "latency r 0.1 s" in help_text
+        assert not dialog.query("#setting-latency_s")  # a per-channel latency is not a number
+        dialog.query_one("#setting-preset", Select).value = "high"
+        dialog.query_one("#ok", Button).press()
+        await settle(app, pilot)
+        m = app.session.measurement
+        assert m.preset == "high" and m.bias == {"r": 0.001} and m.latency_s == {"r": 0.1}
+
+
+async def open_ident_form(app, pilot):
+    await pilot.press("3", "enter")
+    await pilot.pause()
+    assert isinstance(app.screen, SettingsDialog)
+    return app.screen
+
+
+async def test_identification_form_refine_despike_and_monte_carlo(tmp_path, monkeypatch):
+    path = tmp_path / "refine.yaml"
+    app = AuvApp(short_session())
+    async with app.run_test(size=SIZE) as pilot:
+        await settle(app, pilot)
+        dialog = await open_ident_form(app, pilot)
+        for name in ("refine", "despike", "derivatives", "solver"):
+            assert isinstance(dialog.query_one(f"#setting-{name}"), Select), name
+        # Monte Carlo without the refinement is refused, naming the field
+        dialog.query_one("#setting-monte_carlo", Input).value = "20"
+        dialog.query_one("#ok", Button).press()
+        await pilot.pause()
+        assert app.screen is dialog and "Monte Carlo N" in form_error(dialog)
+        dialog.query_one("#setting-refine", Select).value = "output-error"
+        dialog.query_one("#setting-monte_carlo", Input).value = "1"
+        dialog.query_one("#ok", Button).press()
+        await pilot.pause()
+        assert app.screen is dialog and "2..1000" in form_error(dialog)
+        dialog.query_one("#setting-despike_window", Input).value = "8"
+        dialog.query_one("#setting-monte_carlo", Input).value = "20"
+        dialog.query_one("#ok", Button).press()
+        await pilot.pause()
+        assert app.screen is dialog and "despike_window" in form_error(dialog)
+        dialog.query_one("#setting-despike_window", Input).value = "9"
+        dialog.query_one("#setting-despike", Select).value = "on"
+        dialog.query_one("#setting-derivatives", Select).value = "savgol"
+        dialog.query_one("#setting-savgol_window_s", Input).value = "0.8"
+        dialog.query_one("#ok", Button).press()
+        await settle(app, pilot)
+        assert app.screen is not dialog, form_error(dialog)
+        ident = app.session.identification
+        assert (ident.refine, ident.despike, ident.despike_window) == ("output-error", "on", 9)
+        assert (ident.derivatives, ident.savgol_window_s) == ("savgol", 0.8)
+        assert app.ws.monte_carlo == 20
+        assert "refine output-error MC 20" in screen_text(app)
+        # the run gets the Monte Carlo seeds (the pipeline itself is not run here)
+        seen = {}
+
+        def fake_run(session, **kwargs):
+            seen.update(kwargs, refine=session.identification.refine)
+            raise SimulationError("stopped by the test")
+
+        monkeypatch.setattr("auvtui.pipeline.run_session", fake_run)
+        await pilot.press("r")
+        await settle(app, pilot)
+        assert seen["monte_carlo"] == 20 and seen["refine"] == "output-error"
+        assert app.save_to(path) is None
+    again = load_session(path)
+    assert again.identification == app.session.identification
+    assert "refine: output-error" in path.read_text()

@@ -17,12 +17,10 @@ from textual.app import App, ComposeResult
 from textual.binding import Binding
 from textual.widgets import Footer, Header, TabbedContent, TabPane
 
-from ..dynamics import DOFS, TERMS
 from ..errors import Cancelled, InputError, SimulationError
 from ..files import available_vehicles, list_examples, load_session
 from ..progress import ProgressEvent
-from ..session import DERIVATIVE_METHODS, SOLVERS, Session, default_session
-from ..simulate import NOISE_CHANNELS
+from ..session import Session, default_session
 from ..workspace import Workspace
 from .commands import ActionsProvider
 from .dialogs import (
@@ -30,8 +28,10 @@ from .dialogs import (
     ConfirmDialog,
     ManeuverDialog,
     NumberDialog,
-    Setting,
     SettingsDialog,
+    identification_settings,
+    measurement_summary,
+    session_settings,
 )
 from .messages import ReferenceReady, RunFinished, RunProgress
 from .panes import (
@@ -362,98 +362,34 @@ class AuvApp(App):
 
     def edit_session_settings(self) -> None:
         s = self.session
-        speed = s.speed_kn if s.speed_kn is not None else s.speed / (1852.0 / 3600.0)
-        settings = [
-            Setting("speed_kn", "speed kn", "number", speed),
-            Setting("dt", "dt s", "number", s.dt),
-            Setting("seed", "noise seed", "integer", s.seed),
-            Setting("name", "name", "text", s.name),
-            Setting("description", "description", "text", s.description),
-        ] + [
-            Setting(
-                f"noise-{ch}",
-                f"noise {ch}",
-                "number",
-                s.noise.get(ch),
-                optional=True,
-                help="SI std. dev.; blank: none",
-            )
-            for ch in NOISE_CHANNELS
-        ]
-
-        def check(values: dict[str, Any]) -> str | None:
-            noise = {k[6:]: v for k, v in values.items() if k.startswith("noise-") and v}
-            changes = {k: v for k, v in values.items() if not k.startswith("noise-")}
-            if changes["speed_kn"] == speed:
-                del changes["speed_kn"]
-            changes["noise"] = noise
-            return self.apply(self.workspace.try_replace(**changes) if self._differs(changes) else None)
-
+        summary = measurement_summary(s.measurement)
+        help_text = "enter or OK applies all; escape changes nothing"
+        if summary:
+            help_text += f"\nkept as in the file (edit it there): {summary}"
         self.push_screen(
             SettingsDialog(
                 "Session settings",
-                settings,
-                check,
-                help_text="enter or OK applies all; escape changes nothing",
+                session_settings(s),
+                lambda values: self.apply(self.workspace.apply_session_settings(values)),
+                help_text=help_text,
             )
         )
 
-    def _differs(self, changes: dict[str, Any]) -> bool:
-        s = self.session
-        return any((dict(getattr(s, k)) if k == "noise" else getattr(s, k)) != v for k, v in changes.items())
-
     def edit_identification_settings(self) -> None:
-        ident = self.session.identification
-        terms = tuple(t.name for t in TERMS)
-        settings = [
-            Setting("solver", "solver", "choice", ident.solver, SOLVERS),
-            Setting("derivatives", "derivatives", "choice", ident.derivatives, DERIVATIVE_METHODS),
-            Setting("C", "C", "number", ident.C, optional=True, help="blank: the solver's default"),
-            Setting(
-                "epsilon",
-                "epsilon",
-                "number",
-                ident.epsilon,
-                optional=True,
-                help="blank: default; fraction of rms",
-            ),
-            Setting("sensitivity", "sensitivity", "flag", self.workspace.with_sensitivity),
-            Setting("dofs", "DOFs", "multi", ident.dofs, tuple(DOFS)),
-            Setting("terms", "terms", "multi", ident.selected_terms, terms),
-            Setting("share_threshold_pct", "share thr. %", "number", ident.share_threshold_pct),
-            Setting("vif_threshold", "VIF threshold", "number", ident.vif_threshold),
-            Setting(
-                "savgol_window_s",
-                "savgol win. s",
-                "number",
-                ident.savgol_window_s,
-                optional=True,
-                help="blank: from the sample rate",
-            ),
-            Setting("savgol_order", "savgol order", "integer", ident.savgol_order),
-        ]
+        ws = self.workspace
 
         def check(values: dict[str, Any]) -> str | None:
-            self.workspace.with_sensitivity = values.pop("sensitivity")
-            dofs = values["dofs"]
-            terms = tuple(t for t in values["terms"] if any(t.startswith(d + "_") for d in dofs))
-            every = tuple(t.name for t in TERMS if t.dof in dofs)
-            values["terms"] = None if terms == every else terms
-            if not dofs:
-                return "DOFs: pick at least one equation"
-            try:
-                new = ident.replace(**values)
-            except InputError as exc:
-                return str(exc)
-            if new == ident:
-                self.refresh_panes()
+            before = ws.session
+            error = ws.apply_identification_settings(values)
+            if error is None and ws.session is before:
+                self.refresh_panes()  # a run option changed, the session did not
                 return None
-            return self.apply(self.workspace.try_replace(identification=new))
+            return self.apply(error)
 
         self.push_screen(
             SettingsDialog(
                 "Identification settings",
-                settings,
+                identification_settings(ws.session.identification, ws.with_sensitivity, ws.monte_carlo),
                 check,
                 help_text="space ticks a DOF or term; enter or OK applies all; escape changes nothing",
             )
@@ -503,17 +439,31 @@ class AuvApp(App):
         ident = self.session.identification
         self.add_log(f"run {run_id}: {ident.solver}, {ident.derivatives} derivatives")
         self.refresh_panes()
-        self.identify_worker(self.session, self.cancel_event, run_id, self.workspace.with_sensitivity)
+        self.identify_worker(
+            self.session,
+            self.cancel_event,
+            run_id,
+            self.workspace.with_sensitivity,
+            self.workspace.monte_carlo,
+        )
 
     @work(thread=True, exclusive=True, exit_on_error=False, group="identify")
-    def identify_worker(self, target, cancel: threading.Event, run_id: int, with_sensitivity: bool) -> None:
+    def identify_worker(
+        self, target, cancel: threading.Event, run_id: int, with_sensitivity: bool, monte_carlo: int = 0
+    ) -> None:
         from ..pipeline import run_session
 
         def progress(event: ProgressEvent) -> None:
             self.post_message(RunProgress(event, run_id))
 
         try:
-            result = run_session(target, progress=progress, cancel=cancel, with_sensitivity=with_sensitivity)
+            result = run_session(
+                target,
+                progress=progress,
+                cancel=cancel,
+                with_sensitivity=with_sensitivity,
+                monte_carlo=monte_carlo,
+            )
         except Cancelled:
             self.post_message(RunFinished(None, "cancelled", run_id))
         except (InputError, SimulationError) as exc:

@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import math
 import re
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import MISSING, dataclass, fields
 from typing import Any, get_args, get_origin, get_type_hints
 
@@ -25,8 +25,12 @@ from textual.widgets import (
     Static,
 )
 
-from ..dynamics import SURFACES
+from ..dynamics import DOFS, SURFACES, TERMS
+from ..identify import DESPIKE_MODES, REFINE_METHODS
 from ..maneuvers import MANEUVER_TYPES, PITCH_FIRST, SIDES, Maneuver, VerticalZigzag
+from ..measurement import CHANNELS as MEASUREMENT_CHANNELS
+from ..measurement import DEFAULT_OUTLIER_CHANNELS, MIN_RATE_HZ, PRESET_NAMES, PRESETS
+from ..session import DERIVATIVE_METHODS, SOLVERS
 from ..workspace import parse_number
 
 Check = Callable[[Any], "str | None"]
@@ -508,8 +512,9 @@ class ManeuverDialog(FormDialog):
 @dataclass(frozen=True)
 class Setting:
     """One field of a :class:`SettingsDialog`: ``kind`` number / integer / text /
-    choice / flag / multi (a subset of ``choices``); ``optional``: blank allowed
-    (a number left blank is None, e.g. the solver's default C)."""
+    choice / flag / multi (a subset of ``choices``) / heading (a line of text between
+    groups of fields, no value); ``optional``: blank allowed (a number left blank is
+    None, e.g. the solver's default C)."""
 
     name: str
     label: str
@@ -547,6 +552,9 @@ class SettingsDialog(FormDialog):
                 yield Static(self.help_text, classes="dialog-help", markup=False)
             with FieldList(id="settings-fields"):
                 for s in self.settings:
+                    if s.kind == "heading":
+                        yield Static(s.label, classes="field-heading", markup=False)
+                        continue
                     tall = s.kind == "multi"
                     with Horizontal(classes="field-row" + (" -tall" if tall else "")):
                         yield Label(s.label, classes="field-label")
@@ -582,6 +590,8 @@ class SettingsDialog(FormDialog):
         """name -> value; FieldError naming the field it cannot read."""
         out: dict[str, Any] = {}
         for s in self.settings:
+            if s.kind == "heading":
+                continue
             widget = self.query_one(f"#setting-{s.name}")
             if s.kind == "choice":
                 out[s.name] = str(widget.value)  # type: ignore[attr-defined]
@@ -612,3 +622,137 @@ class SettingsDialog(FormDialog):
             self.show_error(error)
             return
         self.dismiss(values)
+
+
+# ---- the session's settings as forms ----------------------------------------------------
+
+KNOT = 1852.0 / 3600.0
+
+
+def shown_speed_kn(session) -> float:
+    """The speed as the session form shows it (knots)."""
+    return session.speed_kn if session.speed_kn is not None else session.speed / KNOT
+
+
+def measurement_summary(m) -> str:
+    """The measurement entries the form does not edit (bias, drift, quantization, latency
+    per channel): one line, or '' when there are none."""
+    parts = []
+    for name in ("bias", "drift", "quantization"):
+        entries = getattr(m, name)
+        if entries:
+            parts.append(name + " " + ", ".join(f"{k} {v:g}" for k, v in entries.items()))
+    if isinstance(m.latency_s, Mapping) and m.latency_s:
+        parts.append("latency " + ", ".join(f"{k} {v:g} s" for k, v in m.latency_s.items()))
+    return "; ".join(parts)
+
+
+def session_settings(session) -> list[Setting]:
+    """The session form: speed, dt, seed, name, description, then the measurement model
+    (preset, logging rate, latency, outliers, white noise per channel over the preset)."""
+    m = session.measurement
+    o = m.outliers
+    out = [
+        Setting("speed_kn", "speed kn", "number", shown_speed_kn(session)),
+        Setting("dt", "dt s", "number", session.dt),
+        Setting("seed", "noise seed", "integer", session.seed),
+        Setting("name", "name", "text", session.name),
+        Setting("description", "description", "text", session.description),
+        Setting("heading-measurement", "measurement: what the sensors log", "heading", None),
+        Setting("preset", "noise preset", "choice", m.preset, PRESET_NAMES),
+        Setting(
+            "rate_hz",
+            "log rate Hz",
+            "number",
+            m.rate_hz,
+            optional=True,
+            help=f"blank: the simulation rate 1/dt; {MIN_RATE_HZ:g} Hz or more",
+        ),
+    ]
+    if not isinstance(m.latency_s, Mapping):
+        out.append(Setting("latency_s", "latency s", "number", m.latency_s, help="a delay in s, 0 = none"))
+    out += [
+        Setting(
+            "outlier_fraction",
+            "outliers frac.",
+            "number",
+            None if o is None else o.fraction,
+            optional=True,
+            help="blank: no outliers; e.g. 0.01 (1 % of samples)",
+        ),
+        Setting(
+            "outlier_size",
+            "outlier size",
+            "number",
+            None if o is None else o.size,
+            optional=True,
+            help="x the channel's signal std; blank: 10",
+        ),
+        Setting(
+            "outlier_channels",
+            "outlier chans",
+            "multi",
+            DEFAULT_OUTLIER_CHANNELS if o is None else o.channels,
+            MEASUREMENT_CHANNELS,
+        ),
+        Setting("heading-noise", "white noise per channel (SI std. dev.) over the preset", "heading", None),
+    ]
+    out += [
+        Setting(
+            f"noise-{ch}",
+            f"noise {ch}",
+            "number",
+            m.noise.get(ch),
+            optional=True,
+            help=f"blank: the preset's ({PRESETS[m.preset][ch]:g})",
+        )
+        for ch in MEASUREMENT_CHANNELS
+    ]
+    return out
+
+
+def identification_settings(ident, with_sensitivity: bool, monte_carlo: int) -> list[Setting]:
+    """The identification form: every field of the ``identification:`` block, plus the two
+    run options (sensitivity, Monte Carlo seeds) that are not saved in the session."""
+    terms = tuple(t.name for t in TERMS)
+    return [
+        Setting("solver", "solver", "choice", ident.solver, SOLVERS),
+        Setting("derivatives", "derivatives", "choice", ident.derivatives, DERIVATIVE_METHODS),
+        Setting(
+            "savgol_window_s",
+            "savgol win. s",
+            "number",
+            ident.savgol_window_s,
+            optional=True,
+            help="blank: from the sample rate",
+        ),
+        Setting("savgol_order", "savgol order", "integer", ident.savgol_order),
+        Setting("refine", "refine", "choice", ident.refine, REFINE_METHODS),
+        Setting("C", "C", "number", ident.C, optional=True, help="blank: the solver's default"),
+        Setting(
+            "epsilon",
+            "epsilon",
+            "number",
+            ident.epsilon,
+            optional=True,
+            help="blank: default; fraction of rms",
+        ),
+        Setting("ridge_alpha", "ridge alpha", "number", ident.ridge_alpha),
+        Setting("dofs", "DOFs", "multi", ident.dofs, tuple(DOFS)),
+        Setting("terms", "terms", "multi", ident.selected_terms, terms),
+        Setting("constant_terms", "const. terms", "flag", ident.constant_terms),
+        Setting("share_threshold_pct", "share thr. %", "number", ident.share_threshold_pct),
+        Setting("vif_threshold", "VIF threshold", "number", ident.vif_threshold),
+        Setting("despike", "despike", "choice", ident.despike, DESPIKE_MODES),
+        Setting("despike_window", "despike window", "integer", ident.despike_window, help="odd, samples"),
+        Setting("despike_threshold", "despike thr.", "number", ident.despike_threshold, help="scaled MADs"),
+        Setting("heading-run", "run options (not saved in the session file)", "heading", None),
+        Setting("sensitivity", "sensitivity", "flag", with_sensitivity),
+        Setting(
+            "monte_carlo",
+            "Monte Carlo N",
+            "integer",
+            monte_carlo,
+            help="0: off; 2..1000 noise seeds (with refine output-error)",
+        ),
+    ]

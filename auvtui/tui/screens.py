@@ -268,7 +268,18 @@ def fits_text(a: RunRecord, b: RunRecord, fits) -> str:
             lines.append(f"B {label}: {b.fits[label]['error']}")
     settings = [
         k
-        for k in ("solver", "derivatives", "C", "epsilon", "dt", "noise", "training")
+        for k in (
+            "solver",
+            "derivatives",
+            "refine",
+            "C",
+            "epsilon",
+            "dt",
+            "measurement",
+            "noise",
+            "monte_carlo",
+            "training",
+        )
         if a.settings.get(k) != b.settings.get(k)
     ]
     if settings:

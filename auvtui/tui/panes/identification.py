@@ -47,12 +47,14 @@ def cond_text(value: float) -> str:
     return f"cond {value:.3g}"
 
 
-def settings_text(ident, with_sensitivity: bool) -> str:
+def settings_text(ident, with_sensitivity: bool, monte_carlo: int = 0) -> str:
     c = "default" if ident.C is None else f"{ident.C:g}"
     eps = "default" if ident.epsilon is None else f"{ident.epsilon:g}"
     terms = "all terms" if ident.terms is None else f"{len(ident.terms)} terms"
+    refine = "" if ident.refine == "none" else f"  refine {ident.refine}"
+    mc = f" MC {monte_carlo}" if monte_carlo else ""
     return (
-        f"solver {ident.solver}  deriv. {ident.derivatives}  C {c}  eps {eps}\n"
+        f"solver {ident.solver}  deriv. {ident.derivatives}  C {c}  eps {eps}{refine}{mc}\n"
         f"DOFs {' '.join(ident.dofs)} ({terms})  sensitivity {'on' if with_sensitivity else 'off'}"
         "  (enter edits)"
     )
@@ -100,7 +102,7 @@ class IdentificationPane(Pane):
     def refresh_view(self) -> None:
         ws = self.ws
         self.query_one("#ident-settings", Static).update(
-            settings_text(ws.session.identification, ws.with_sensitivity)
+            settings_text(ws.session.identification, ws.with_sensitivity, ws.monte_carlo)
         )
         self.query_one("#run-progress", ProgressBar).update(progress=ws.run_fraction)
         self.query_one("#dof-status", Static).update(self.dof_line())

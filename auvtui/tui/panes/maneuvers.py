@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from typing import Any
 
 from textual.app import ComposeResult
@@ -16,10 +17,27 @@ from .base import Pane
 GROUPS = ("training", "validation")
 
 
+def measurement_line(m) -> str:
+    """The measurement model in a few words: preset, logging rate, what else is set."""
+    text = m.preset
+    if m.rate_hz is not None:
+        text += f" {m.rate_hz:g} Hz"
+    extra = [name for name in ("noise", "bias", "drift", "quantization") if getattr(m, name)]
+    if any(m.latency(c) > 0 for c in ("u", "r", "psi")) or (isinstance(m.latency_s, Mapping) and m.latency_s):
+        extra.append("latency")
+    if m.outliers is not None and m.outliers.fraction > 0:
+        extra.append(f"outliers {100 * m.outliers.fraction:g} %")
+    if extra:
+        text += " +" + ",".join(extra)
+    return text
+
+
 def settings_line(session) -> str:
     speed = f"{session.speed_kn:g} kn" if session.speed_kn is not None else f"{session.speed:g} m/s"
-    noise = ", ".join(f"{k} {v:g}" for k, v in session.noise.items()) or "none"
-    return f"speed {speed}  dt {session.dt:g} s  seed {session.seed}  noise {noise}"
+    return (
+        f"speed {speed}  dt {session.dt:g} s  seed {session.seed}  "
+        f"meas. {measurement_line(session.measurement)}"
+    )
 
 
 class ManeuversPane(Pane):
@@ -28,7 +46,8 @@ class ManeuversPane(Pane):
     help = (
         "the maneuvers simulated for training (the data the coefficients are identified "
         "from) and for validation (flown by both models and compared); t switches the list. "
-        "S edits the session settings: speed, time step, noise, seed, name, description."
+        "S edits the session settings: speed, time step, seed, name, description and the "
+        "measurement model (noise preset, logging rate, latency, outliers, noise per channel)."
     )
 
     BINDINGS = [
@@ -49,7 +68,7 @@ class ManeuversPane(Pane):
             "settings",
             "Session",
             id="maneuvers.settings",
-            tooltip="session settings: speed, dt, noise, seed, name, description",
+            tooltip="session settings: speed, dt, seed, name, description, measurement model",
         ),
     ]
 
