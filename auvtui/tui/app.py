@@ -15,6 +15,7 @@ from typing import Any
 from textual import work
 from textual.app import App, ComposeResult
 from textual.binding import Binding
+from textual.dom import DOMNode
 from textual.widgets import Footer, Header, TabbedContent, TabPane
 
 from ..errors import Cancelled, InputError, SimulationError
@@ -194,7 +195,7 @@ class AuvApp(App):
 
     def current_pane(self) -> Pane:
         focused = self.screen.focused if self.screen is self.screen_stack[0] else None
-        node = focused
+        node: DOMNode | None = focused
         while node is not None:
             if isinstance(node, Pane):
                 return node

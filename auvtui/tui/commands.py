@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from functools import partial
+from typing import cast
 
 from textual.command import DiscoveryHit, Hit, Hits, Provider
 
@@ -11,7 +12,9 @@ class ActionsProvider(Provider):
     """Lists ``app.palette_commands()``: (name, callback, help)."""
 
     def _commands(self):
-        return self.app.palette_commands()  # type: ignore[attr-defined]
+        from .app import AuvApp
+
+        return cast(AuvApp, self.app).palette_commands()
 
     async def discover(self) -> Hits:
         for name, callback, help_text in self._commands():

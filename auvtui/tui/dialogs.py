@@ -269,7 +269,7 @@ def field_spec(cls: type[Maneuver], f) -> FieldSpec:
         f.default
         if f.default is not MISSING
         else (f.default_factory() if f.default_factory is not MISSING else None)
-    )  # type: ignore[misc]
+    )
     if get_origin(hint) is tuple:
         kind = WORDS if get_args(hint)[0] is str else NUMBERS
         return FieldSpec(f.name, kind, True, default, placeholder=LIST_PLACEHOLDER[kind])

@@ -127,7 +127,7 @@ class HistoryScreen(OverlayScreen):
                 "highlighted run with the one before it)",
                 classes="dialog-title",
             )
-            table = DataTable(id="history-table", cursor_type="row", zebra_stripes=True)
+            table: DataTable[str] = DataTable(id="history-table", cursor_type="row", zebra_stripes=True)
             for label, width in (
                 ("", 1),
                 ("run", 4),
@@ -213,7 +213,7 @@ class CompareScreen(OverlayScreen):
             yield Static(
                 f"A = {a.label}  vs  B = {b.label}", id="compare-title", classes="dialog-title", markup=False
             )
-            table = DataTable(id="compare-table", cursor_type="row", zebra_stripes=True)
+            table: DataTable[str] = DataTable(id="compare-table", cursor_type="row", zebra_stripes=True)
             for label, width in (
                 ("name", 5),
                 ("reference", 9),

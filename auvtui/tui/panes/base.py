@@ -6,12 +6,13 @@ a field (the form names the field and stays open until it is fixed or escaped)."
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, cast
 
 from textual.containers import Vertical
 
 if TYPE_CHECKING:
     from ...workspace import Workspace
+    from ..app import AuvApp
 
 
 class Pane(Vertical):
@@ -24,8 +25,14 @@ class Pane(Vertical):
     can_focus = False
 
     @property
+    def auv(self) -> AuvApp:
+        """The app, typed: a pane only ever runs inside an :class:`AuvApp`
+        (Textual's ``self.app`` is typed as the generic ``App``)."""
+        return cast("AuvApp", self.app)
+
+    @property
     def ws(self) -> Workspace:
-        return self.app.workspace  # type: ignore[attr-defined]
+        return self.auv.workspace
 
     def refresh_view(self) -> None:  # pragma: no cover - overridden
         """Redraw from the workspace."""

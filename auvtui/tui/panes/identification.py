@@ -146,4 +146,4 @@ class IdentificationPane(Pane):
         self.query_one(Log).clear()
 
     def action_settings(self) -> None:
-        self.app.edit_identification_settings()  # type: ignore[attr-defined]
+        self.auv.edit_identification_settings()

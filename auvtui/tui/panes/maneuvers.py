@@ -81,7 +81,7 @@ class ManeuversPane(Pane):
     def compose(self) -> ComposeResult:
         yield Static("", id="session-settings", classes="pane-status", markup=False)
         yield Static("", id="maneuvers-head", classes="pane-status", markup=False)
-        table = DataTable(id="maneuvers-table", cursor_type="row", zebra_stripes=True)
+        table: DataTable[str] = DataTable(id="maneuvers-table", cursor_type="row", zebra_stripes=True)
         for label, width in (("#", 2), ("type", 14), ("label", 36), ("duration s", 10)):
             table.add_column(label, width=width)
         yield table
@@ -157,26 +157,26 @@ class ManeuversPane(Pane):
             return None
         return table.cursor_row
 
-    def action_toggle(self) -> None:
+    def action_toggle(self) -> None:  # type: ignore[override]  # not DOMNode.action_toggle(attr)
         self.group = "validation" if self.group == "training" else "training"
         self.table.move_cursor(row=0)
         self.refresh_view()
 
     def action_add(self) -> None:
-        self.app.edit_maneuver(self.group, None)  # type: ignore[attr-defined]
+        self.auv.edit_maneuver(self.group, None)
 
     def action_edit(self) -> None:
         index = self.selected_index()
         if index is not None:
-            self.app.edit_maneuver(self.group, index)  # type: ignore[attr-defined]
+            self.auv.edit_maneuver(self.group, index)
 
     def action_delete(self) -> None:
         index = self.selected_index()
         if index is not None:
-            self.app.delete_maneuver(self.group, index)  # type: ignore[attr-defined]
+            self.auv.delete_maneuver(self.group, index)
 
     def action_settings(self) -> None:
-        self.app.edit_session_settings()  # type: ignore[attr-defined]
+        self.auv.edit_session_settings()
 
     def on_data_table_row_selected(self, event: DataTable.RowSelected) -> None:
         event.stop()

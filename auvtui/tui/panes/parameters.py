@@ -66,7 +66,7 @@ class ParametersPane(Pane):
 
     def compose(self) -> ComposeResult:
         yield Static("", id="parameters-head", classes="pane-status", markup=False)
-        table = DataTable(id="parameters-table", cursor_type="row", zebra_stripes=True)
+        table: DataTable[str] = DataTable(id="parameters-table", cursor_type="row", zebra_stripes=True)
         for label, width in COLUMNS:
             table.add_column(label, width=width)
         yield table
@@ -199,9 +199,9 @@ class ParametersPane(Pane):
         if name is None:
             return
         if any(t.name == name for t in TERMS):
-            self.app.edit_coefficient(name)  # type: ignore[attr-defined]
+            self.auv.edit_coefficient(name)
         else:
-            self.app.edit_added_mass(name)  # type: ignore[attr-defined]
+            self.auv.edit_added_mass(name)
 
     def action_vehicle(self) -> None:
-        self.app.choose_vehicle()  # type: ignore[attr-defined]
+        self.auv.choose_vehicle()

@@ -23,6 +23,7 @@ from textual.app import ComposeResult
 from textual.binding import Binding
 from textual.containers import Horizontal, VerticalScroll
 from textual.message import Message
+from textual.timer import Timer
 from textual.widgets import Static
 
 from ...dynamics import TERMS
@@ -276,7 +277,7 @@ class PlotsPane(Pane):
         self.token = 0
         self.drawing = False
         self.last_points = 0
-        self._pending_resize = None
+        self._pending_resize: Timer | None = None
 
     def compose(self) -> ComposeResult:
         yield Static("", id="plots-status", classes="pane-status", markup=False)
