@@ -8,9 +8,10 @@ program, no servo model, no zigzag switching: the deflections are inputs.
 Integration is classical RK4 on the record's own uniform grid (step ``dt``);
 inputs between two samples are interpolated linearly, so the half-step stages
 see the mean of the neighbouring samples. The right-hand side is the one of
-Eq. (1)-(6), :func:`auvtui.dynamics.state_rates`, with the deflection states held
-at the inputs and ``phys[0]`` (u) set per stage, so the replay and the simulator
-cannot disagree on the physics.
+Eq. (1)-(6), built from the same functions as :func:`auvtui.dynamics.state_rates`
+(regressors, rigid-body and restoring terms, kinematics) with the deflections as
+inputs and u set per stage, so the replay and the simulator cannot disagree on the
+physics; only the hydrodynamic sum skips the zero entries of C (see ``_stage``).
 
 A run that diverges (non-finite state, |v|, |w| > 10 U, a rate beyond 50 U/L,
 |theta| >= 85 deg, |phi| >= 90 deg: the simulator's limits, U the record's mean
@@ -26,7 +27,7 @@ import numba
 import numpy as np
 
 from . import dynamics
-from .dynamics import state_rates
+from .dynamics import ALL_TERMS, DOFS, kinematics, regressors, rigid_body_restoring, state_rates
 from .errors import SimulationError
 from .jitcache import kernel_jit
 from .record import RECORD_STATES, Record
@@ -39,18 +40,39 @@ _NX = len(RECORD_STATES)  # 11 rigid-body states
 OK, NONFINITE, ABSURD = 0, 1, 2
 
 
+#: the equation (row of C) of every term of dynamics.ALL_TERMS, in regressor order
+_TERM_DOF = np.array([DOFS.index(t.dof) for t in ALL_TERMS], dtype=np.int64)
+_N_TERMS = len(ALL_TERMS)
+
+
 @njit
-def _stage(x, u, d, C, minv, phys, servo, ph, full, out):
-    """Rates of the 11 rigid-body states at state ``x`` with inputs (u, d)."""
-    for i in range(_NX):
-        full[i] = x[i]
-    full[11] = d[0]
-    full[12] = d[1]
-    full[13] = d[2]
-    ph[0] = u
-    r = state_rates(full, d, C, minv, ph, servo)
-    for i in range(_NX):
-        out[i] = r[i]
+def _stage(x, u, d, C, minv, phys, f, out):
+    """Rates of the 11 rigid-body states at state ``x`` with inputs (u, d): Eq. (1)-(6)
+    from the building blocks of :mod:`auvtui.dynamics` (regressors, rigid-body and
+    restoring terms, kinematics) with the deflections as inputs. The hydrodynamic sum
+    takes each term in its own equation only (``C[dof(k), k]``; the other entries of a
+    column are zero by construction): the same sums as ``hydrodynamic_forces`` without
+    the zero products, bit for bit, at a third of the cost."""
+    m, Ix, Iy, Iz, mgh, mzg = phys[1], phys[2], phys[3], phys[4], phys[5], phys[7]
+    v, w, p, q, r = x[0], x[1], x[2], x[3], x[4]
+    phi, theta, psi = x[8], x[9], x[10]
+    reg = regressors(u, v, w, p, q, r, d[0], d[1], d[2])
+    for i in range(5):
+        f[i] = 0.0
+    for k in range(_N_TERMS):
+        j = _TERM_DOF[k]
+        f[j] = f[j] + C[j, k] * reg[k]
+    gY, gZ, gK, gM, gN = rigid_body_restoring(u, v, w, p, q, r, phi, theta, m, Ix, Iy, Iz, mgh, mzg)
+    f0, f1, f2, f3, f4 = f[0] + gY, f[1] + gZ, f[2] + gK, f[3] + gM, f[4] + gN
+    for i in range(5):
+        out[i] = minv[i, 0] * f0 + minv[i, 1] * f1 + minv[i, 2] * f2 + minv[i, 3] * f3 + minv[i, 4] * f4
+    xd, yd, zd, phid, thetad, psid = kinematics(u, v, w, p, q, r, phi, theta, psi)
+    out[5] = xd
+    out[6] = yd
+    out[7] = zd
+    out[8] = phid
+    out[9] = thetad
+    out[10] = psid
 
 
 @njit
@@ -58,8 +80,7 @@ def _replay(x0, dt, U, D, C, minv, phys, servo, U_ref, X):
     """Integrate one model over the grid of ``U`` (n,) and ``D`` (n, 3) into
     ``X`` (n, 11). Returns (status, sample index, state index)."""
     n = U.shape[0]
-    ph = phys.copy()
-    full = np.zeros(14)
+    f = np.empty(5)
     x = x0.copy()
     tmp = np.empty(_NX)
     k1 = np.empty(_NX)
@@ -74,16 +95,16 @@ def _replay(x0, dt, U, D, C, minv, phys, servo, U_ref, X):
         um = 0.5 * (U[k] + U[k + 1])
         for s in range(3):
             dm[s] = 0.5 * (D[k, s] + D[k + 1, s])
-        _stage(x, U[k], D[k], C, minv, phys, servo, ph, full, k1)
+        _stage(x, U[k], D[k], C, minv, phys, f, k1)
         for i in range(_NX):
             tmp[i] = x[i] + 0.5 * dt * k1[i]
-        _stage(tmp, um, dm, C, minv, phys, servo, ph, full, k2)
+        _stage(tmp, um, dm, C, minv, phys, f, k2)
         for i in range(_NX):
             tmp[i] = x[i] + 0.5 * dt * k2[i]
-        _stage(tmp, um, dm, C, minv, phys, servo, ph, full, k3)
+        _stage(tmp, um, dm, C, minv, phys, f, k3)
         for i in range(_NX):
             tmp[i] = x[i] + dt * k3[i]
-        _stage(tmp, U[k + 1], D[k + 1], C, minv, phys, servo, ph, full, k4)
+        _stage(tmp, U[k + 1], D[k + 1], C, minv, phys, f, k4)
         status = 0
         bad = -1
         for i in range(_NX):
