@@ -39,10 +39,14 @@ training data are treated alike. ``progress(fraction, message)`` is called and
 
 from __future__ import annotations
 
+import contextlib
+import ctypes
 import dataclasses
 import math
+import sys
+import threading
 import time
-from collections.abc import Mapping, Sequence
+from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 
 import numba
@@ -259,6 +263,69 @@ def make_windows(
     return out
 
 
+# ---- BLAS threads --------------------------------------------------------------------------
+
+_BLAS_LOCK = threading.Lock()
+_BLAS_DEPTH = 0
+_BLAS_SAVED: list[tuple[object, int]] = []
+
+
+def _openblas_handles() -> list[tuple[object, object]]:
+    """(set, get) thread-count functions of every OpenBLAS loaded in this process (numpy
+    and scipy each bring their own), found in /proc/self/maps; [] elsewhere."""
+    if not sys.platform.startswith("linux"):
+        return []
+    paths: list[str] = []
+    try:
+        with open("/proc/self/maps", encoding="utf-8", errors="replace") as f:
+            for line in f:
+                name = line.rstrip("\n").split(maxsplit=5)[-1]
+                if "openblas" in name.rsplit("/", 1)[-1].lower() and name not in paths:
+                    paths.append(name)
+    except OSError:
+        return []
+    out = []
+    for path in paths:
+        try:
+            lib = ctypes.CDLL(path)
+        except OSError:
+            continue
+        for prefix, suffix in (("scipy_", "64_"), ("scipy_", ""), ("", "64_"), ("", "")):
+            setter = getattr(lib, f"{prefix}openblas_set_num_threads{suffix}", None)
+            getter = getattr(lib, f"{prefix}openblas_get_num_threads{suffix}", None)
+            if setter is not None and getter is not None:
+                getter.restype = ctypes.c_int
+                setter.argtypes = [ctypes.c_int]
+                out.append((setter, getter))
+                break
+    return out
+
+
+@contextlib.contextmanager
+def single_threaded_blas() -> Iterator[None]:
+    """Run the block with OpenBLAS on one thread. The refinement alternates parallel
+    numba kernels (both cores) with BLAS calls on tall matrices (61,000 x 31 at 50 Hz);
+    multi-threaded BLAS on the shared 2-core machine then waits for a busy core at every
+    call: measured 26 s wall with the default threads against 10 s with one."""
+    global _BLAS_DEPTH
+    with _BLAS_LOCK:
+        if _BLAS_DEPTH == 0:
+            _BLAS_SAVED.clear()
+            for setter, getter in _openblas_handles():
+                _BLAS_SAVED.append((setter, int(getter())))
+                setter(1)
+        _BLAS_DEPTH += 1
+    try:
+        yield
+    finally:
+        with _BLAS_LOCK:
+            _BLAS_DEPTH -= 1
+            if _BLAS_DEPTH == 0:
+                for setter, n in _BLAS_SAVED:
+                    setter(n)  # type: ignore[operator]
+                _BLAS_SAVED.clear()
+
+
 # ---- the fit -------------------------------------------------------------------------
 
 #: the states whose window-start values are estimated along (x, y, z feed no output)
@@ -282,6 +349,52 @@ def _fly_jobs(job_win, job_par, X0, off, dts, urefs, U, D, C, minv, phys, servo,
         _replay(X0[j], dts[w], U[a:b], D[a:b], C[p], minv[p], phys[p], servo[p], urefs[w], X[o : o + (b - a)])
 
 
+@_njit(parallel=True)
+def _residual_rows(X, out_off, n_win, fine_off, blk_w, blk_s, blk_e, ymeas, finite, count, weight, cols, R):
+    """Block-mean weighted residual rows R[s, b * C + c] of flight set s (jobs s * n_win + w
+    in X at out_off): sqrt(n_b) / sigma_c x mean over block b of (y - y_sim) on channel c,
+    samples without a measurement left out, a diverged sample counted as
+    DIVERGED_RESIDUAL sigma_c."""
+    nb = blk_w.shape[0]
+    nc = cols.shape[0]
+    for jb in numba.prange(R.shape[0] * nb):
+        s = jb // nb
+        b = jb - s * nb
+        w = blk_w[b]
+        base = out_off[s * n_win + w] - fine_off[w]
+        for c in range(nc):
+            col = cols[c]
+            acc = 0.0
+            for i in range(blk_s[b], blk_e[b]):
+                if finite[i, c]:
+                    e = ymeas[i, c] - X[base + i, col]
+                    if not np.isfinite(e):
+                        e = DIVERGED_RESIDUAL / weight[c]
+                    acc += e
+            R[s, b * nc + c] = acc / np.sqrt(count[b, c]) * weight[c] if count[b, c] > 0 else 0.0
+
+
+@_njit(parallel=True)
+def _difference_rows(X, out_off, n_win, blk_w, blk_i0, blk_a, rootn, weight, cols, h, J):
+    """Rows of d(residual) / d(parameter k) from a coarse-grid flight: set 0 nominal, set
+    k + 1 with parameter k moved by h[k] (jobs s * n_win + w in X at out_off). The change
+    is interpolated at the block centre (local coarse sample blk_i0[b] + blk_a[b]); row
+    b * C + c of column k is minus it, times sqrt(n_b) / sigma_c, 0 when not finite."""
+    nb = blk_w.shape[0]
+    nc = cols.shape[0]
+    for b in numba.prange(nb):
+        w = blk_w[b]
+        a = blk_a[b]
+        o0 = out_off[w] + blk_i0[b]
+        for k in range(h.shape[0]):
+            o1 = out_off[(k + 1) * n_win + w] + blk_i0[b]
+            for c in range(nc):
+                col = cols[c]
+                d = (1.0 - a) * (X[o1, col] - X[o0, col]) + a * (X[o1 + 1, col] - X[o0 + 1, col])
+                v = -d / h[k] * rootn[b, c] * weight[c]
+                J[b * nc + c, k] = v if np.isfinite(v) else 0.0
+
+
 class _Grid:
     """The windows' inputs concatenated (optionally every ``step``-th sample), for _fly_jobs."""
 
@@ -298,6 +411,20 @@ class _Grid:
         self.dts = np.array([w.record.dt * step for w in windows])
         self.urefs = np.array([float(np.mean(w.record.u)) for w in windows])
 
+    def repeated(self, k: int, D: np.ndarray) -> "_Grid":
+        """The grid's windows ``k`` times over (window j of copy i is window i W + j), with
+        the inputs ``D`` (k x samples, 3): one flight for k input variants."""
+        out = object.__new__(_Grid)
+        out.step = self.step
+        out.idx = self.idx * k
+        out.lengths = np.tile(self.lengths, k)
+        out.off = np.concatenate([[0], np.cumsum(out.lengths)]).astype(np.int64)
+        out.U = np.ascontiguousarray(np.tile(self.U, k))
+        out.D = np.ascontiguousarray(D)
+        out.dts = np.tile(self.dts, k)
+        out.urefs = np.tile(self.urefs, k)
+        return out
+
 
 class _Problem:
     """Output-error residuals and their Jacobian over all shooting windows.
@@ -309,7 +436,7 @@ class _Problem:
     inside a block, which the vehicle's slow dynamics hardly have at 0.1 s; the
     fit then works on 5x fewer rows at 50 Hz (none are merged at 10 Hz).
     The Jacobian's replays run on the coarse grid of every ``block``-th sample
-    and are interpolated to the block centres.
+    and are interpolated to the block centres; so do the start-state sensitivities.
 
     Window start states: the smoothed measured state ``x0`` plus a correction that
     is eliminated by linear least squares (variable projection): with S_w the
@@ -340,35 +467,39 @@ class _Problem:
         self.nfev = 0
         self.njev = 0
         self._cache: tuple[bytes, np.ndarray] | None = None
-        self.cols = np.array([RECORD_INDEX[c] for c in options.channels])
+        self._jcache: tuple[bytes, np.ndarray] | None = None
+        self.cols = np.array([RECORD_INDEX[c] for c in options.channels], dtype=np.int64)
         self.block = block
         self.fine = _Grid(windows, 1)
         self.coarse = _Grid(windows, block) if block > 1 else self.fine
         nch = len(options.channels)
         Y = np.concatenate([w.y for w in windows])  # (Nf, C)
         finite = np.isfinite(Y)
-        self.ymeas = np.where(finite, Y, 0.0)
-        self.finite = finite
-        self.weight = windows[0].weight
-        starts, centre_i0, centre_a, row_off = [], [], [], [0]
+        self.ymeas = np.ascontiguousarray(np.where(finite, Y, 0.0))
+        self.finite = np.ascontiguousarray(finite)
+        self.weight = np.ascontiguousarray(windows[0].weight, dtype=float)
+        starts, blk_w, blk_i0, blk_a, row_off = [], [], [], [], [0]
         for w, win in enumerate(windows):
             m = win.y.shape[0]
             fa = int(self.fine.off[w])
-            ca = int(self.coarse.off[w])
             n_c = int(self.coarse.lengths[w])
             bs = np.arange(0, m, block)
             nb = np.minimum(bs + block, m) - bs
             starts.append(fa + bs)
             pos = (bs + 0.5 * (nb - 1)) / block
             i0 = np.minimum(np.floor(pos).astype(np.int64), n_c - 2)
-            centre_i0.append(ca + i0)
-            centre_a.append(pos - i0)
+            blk_w.append(np.full(len(bs), w, dtype=np.int64))
+            blk_i0.append(i0)
+            blk_a.append(pos - i0)
             row_off.append(row_off[-1] + len(bs) * nch)
-        self.starts = np.concatenate(starts)
-        self.c_i0 = np.concatenate(centre_i0)
-        self.c_a = np.concatenate(centre_a)[:, None]
+        self.starts = np.concatenate(starts).astype(np.int64)
+        self.ends = np.append(self.starts[1:], len(Y)).astype(np.int64)
+        self.blk_w = np.concatenate(blk_w)
+        self.blk_i0 = np.concatenate(blk_i0).astype(np.int64)
+        self.blk_a = np.concatenate(blk_a).astype(float)
         self.row_off = np.array(row_off)
-        self.count = np.add.reduceat(finite.astype(float), self.starts, axis=0)  # (Nb, C)
+        # samples with a measurement per (block, channel)
+        self.count = np.ascontiguousarray(np.add.reduceat(finite.astype(float), self.starts, axis=0))
         self.rootn = np.sqrt(self.count)
         self.rows = int(self.row_off[-1])
         self.n_samples = int(finite.sum())
@@ -394,39 +525,41 @@ class _Problem:
             C[:, d, k] = thetas[:, j] * self.unit[j]
         return C
 
-    def _fly(
-        self, grid: _Grid, thetas: np.ndarray, x0s: np.ndarray | None = None, D: np.ndarray | None = None
-    ) -> np.ndarray:
-        """Output channels (P, samples, C) of every coefficient set on every window of
-        ``grid``; ``x0s`` (K, W, 11) gives K start-state variants flown with set 0."""
+    def _fly_raw(
+        self, grid: _Grid, thetas: np.ndarray, x0s: np.ndarray | None = None
+    ) -> tuple[np.ndarray, np.ndarray, int]:
+        """Fly every coefficient set of ``thetas`` (P, p) on every window of ``grid``, or
+        with ``x0s`` (K, W', 11) K start-state variants with set 0 (W' = the grid's windows).
+        Returns (states (samples, 11), offset of job s * W' + w, number of sets)."""
         thetas = np.atleast_2d(thetas)
         P = len(thetas)
-        W = len(self.windows)
+        W = len(grid.lengths)
         C = self._C(thetas)
         minv = np.repeat(self.minv[None], P, axis=0)
         phys = np.repeat(self.phys[None], P, axis=0)
         servo = np.repeat(self.servo[None], P, axis=0)
         if x0s is None:
-            job_win = np.tile(np.arange(W), P)
-            job_par = np.repeat(np.arange(P), W)
-            X0 = np.tile(self.x0, (P, 1))
+            sets = P
+            job_win = np.tile(np.arange(W, dtype=np.int64), P)
+            job_par = np.repeat(np.arange(P, dtype=np.int64), W)
+            X0 = np.tile(self.x0, (P * W // len(self.x0), 1))
         else:
-            K = len(x0s)
-            job_win = np.tile(np.arange(W), K)
-            job_par = np.zeros(K * W, dtype=np.int64)
-            X0 = x0s.reshape(K * W, -1)
+            sets = len(x0s)
+            job_win = np.tile(np.arange(W, dtype=np.int64), sets)
+            job_par = np.zeros(sets * W, dtype=np.int64)
+            X0 = x0s.reshape(sets * W, -1)
         lengths = grid.lengths[job_win]
-        out_off = np.concatenate([[0], np.cumsum(lengths)[:-1]]).astype(np.int64)
-        X = np.empty((int(lengths.sum()), 11))
+        out_off = np.concatenate([[0], np.cumsum(lengths)]).astype(np.int64)
+        X = np.empty((int(out_off[-1]), 11))
         _fly_jobs(
-            job_win.astype(np.int64),
-            job_par.astype(np.int64),
+            job_win,
+            job_par,
             np.ascontiguousarray(X0),
             grid.off,
             grid.dts,
             grid.urefs,
             grid.U,
-            grid.D if D is None else np.ascontiguousarray(D),
+            grid.D,
             np.ascontiguousarray(C),
             minv,
             phys,
@@ -434,36 +567,60 @@ class _Problem:
             out_off,
             X,
         )
-        return X[:, self.cols].reshape(len(job_win) // W, -1, len(self.cols))
+        return X, out_off, sets
 
-    def _rows(self, sim: np.ndarray) -> np.ndarray:
-        """Block-mean weighted residual rows (P, rows) from fine-grid outputs (P, Nf, C)."""
-        e = np.where(self.finite[None], self.ymeas[None] - sim, 0.0)
-        e = np.where(np.isfinite(e), e, DIVERGED_RESIDUAL * self.weight**-1)
-        sums = np.add.reduceat(e, self.starts, axis=1)  # (P, Nb, C)
-        with np.errstate(invalid="ignore", divide="ignore"):
-            r = np.where(self.count > 0, sums / np.maximum(self.rootn, 1e-300), 0.0) * self.weight
-        return r.reshape(r.shape[0], -1)
+    def _fly(self, grid: _Grid, thetas: np.ndarray) -> np.ndarray:
+        """Output channels (P, samples, C) of every coefficient set on every window of ``grid``."""
+        X, _, sets = self._fly_raw(grid, thetas)
+        return X[:, self.cols].reshape(sets, -1, len(self.cols))
 
-    def _drows(self, dsim: np.ndarray) -> np.ndarray:
-        """Rows of d(residual) from coarse-grid output changes (P, Nc, C): minus the
-        change at the block centre, times sqrt(n_b) / sigma_c."""
-        a = self.c_a[None]
-        centre = (1.0 - a) * dsim[:, self.c_i0] + a * dsim[:, self.c_i0 + 1]
-        d = -centre * self.rootn[None] * self.weight
-        d = np.where(np.isfinite(d), d, 0.0)
-        return d.reshape(d.shape[0], -1)
+    def _rows(self, X: np.ndarray, out_off: np.ndarray, sets: int, n_win: int | None = None) -> np.ndarray:
+        """Block-mean weighted residual rows (sets, rows) of a fine-grid flight."""
+        R = np.empty((sets, self.rows))
+        _residual_rows(
+            X,
+            out_off,
+            len(self.windows) if n_win is None else n_win,
+            self.fine.off,
+            self.blk_w,
+            self.starts,
+            self.ends,
+            self.ymeas,
+            self.finite,
+            self.count,
+            self.weight,
+            self.cols,
+            R,
+        )
+        return R
+
+    def _drows(self, X: np.ndarray, out_off: np.ndarray, h: np.ndarray) -> np.ndarray:
+        """Rows (rows, len(h)) of d(residual) from a coarse-grid flight of 1 + len(h) sets."""
+        J = np.empty((self.rows, len(h)))
+        _difference_rows(
+            X,
+            out_off,
+            len(self.windows),
+            self.blk_w,
+            self.blk_i0,
+            self.blk_a,
+            self.rootn,
+            self.weight,
+            self.cols,
+            np.ascontiguousarray(h, dtype=float),
+            J,
+        )
+        return J
 
     def _project(self, r: np.ndarray) -> np.ndarray:
-        """(I - Q Q^T) per window on the last axis of r (rows)."""
+        """(I - Q Q^T) per window on the first axis of r (rows, ...), in place."""
         if self.Q is None:
             return r
-        out = r.copy()
         for w, Q in enumerate(self.Q):
             a, b = self.row_off[w], self.row_off[w + 1]
-            seg = out[..., a:b]
-            out[..., a:b] = seg - (seg @ Q) @ Q.T
-        return out
+            seg = r[a:b]
+            seg -= Q @ (Q.T @ seg)
+        return r
 
     def _tick(self, what: str) -> None:
         if self.cancel is not None and self.cancel.is_set():
@@ -473,7 +630,7 @@ class _Problem:
         emit(self.progress, "refine", lo + (hi - lo) * f, f"{self.title}: {what}")
 
     def raw_residuals(self, theta: np.ndarray) -> np.ndarray:
-        return self._rows(self._fly(self.fine, np.asarray(theta, float)[None]))[0]
+        return self._rows(*self._fly_raw(self.fine, np.asarray(theta, float)[None]))[0]
 
     # -- start states --
     def start_sensitivity(self, theta: np.ndarray, update: bool) -> None:
@@ -486,26 +643,26 @@ class _Problem:
         idx = [RECORD_INDEX[s] for s in START_STATES]
         h = 1e-6
         for attempt in range(2 if update else 1):
-            base = self._rows(self._fly(self.fine, theta[None]))[0]
-            variants = np.repeat(self.x0[None], len(idx), axis=0)
+            variants = np.repeat(self.x0[None], len(idx) + 1, axis=0)
             for i, k in enumerate(idx):
-                variants[i, :, k] += h
-            S = self._rows(self._fly(self.fine, theta[None], variants))
-            S = (S - base[None]) / h  # (8, rows)
+                variants[i + 1, :, k] += h
+            S = self._drows(*self._fly_raw(self.coarse, theta[None], variants)[:2], np.full(len(idx), h))
             if attempt == 1 or not update:
                 break
+            base = self.raw_residuals(theta)
             for w in range(len(self.windows)):
                 a, b = self.row_off[w], self.row_off[w + 1]
-                delta, *_ = np.linalg.lstsq(S[:, a:b].T, -base[a:b], rcond=None)
+                delta, *_ = np.linalg.lstsq(S[a:b], -base[a:b], rcond=None)
                 self.x0[w, idx] += np.clip(delta, -self.start_limit, self.start_limit)
         self.Q = []
         for w in range(len(self.windows)):
             a, b = self.row_off[w], self.row_off[w + 1]
-            q, rr = np.linalg.qr(S[:, a:b].T)
+            q, rr = np.linalg.qr(S[a:b])
             dg = np.abs(np.diag(rr))
             keep = dg > 1e-10 * max(dg.max(), 1e-300)
             self.Q.append(np.ascontiguousarray(q[:, keep]))
         self._cache = None
+        self._jcache = None
 
     # -- least_squares callbacks --
     def residuals(self, theta: np.ndarray) -> np.ndarray:
@@ -521,14 +678,18 @@ class _Problem:
 
     def jacobian(self, theta: np.ndarray) -> np.ndarray:
         theta = np.asarray(theta, float)
+        key = theta.tobytes()
+        if self._jcache is not None and self._jcache[0] == key:
+            return self._jcache[1]  # least_squares' last Jacobian, asked again for the intervals
         self._tick(f"Jacobian {self.njev + 1} ({len(theta)} coefficient sets)")
         self.njev += 1
         h = self.options.rel_step * np.maximum(np.abs(theta), self.scale)
         sets = np.repeat(theta[None], len(theta) + 1, axis=0)
         sets[1:] += np.diag(h)
-        out = self._fly(self.coarse, sets)
-        J = self._drows((out[1:] - out[:1]) / h[:, None, None])
-        return np.ascontiguousarray(self._project(J).T)
+        X, out_off, _ = self._fly_raw(self.coarse, sets)
+        J = self._project(self._drows(X, out_off, h))
+        self._jcache = (key, J)
+        return J
 
     def input_noise_covariance(
         self,
@@ -544,7 +705,7 @@ class _Problem:
         as the inputs were, are added to the inputs; each moves the residuals by dr_k and,
         to first order, the estimate by (J^T J)^-1 J^T dr_k. The residual-based
         covariance misses this part: the response to input noise looks like the
-        coefficients' own sensitivities."""
+        coefficients' own sensitivities. The draws are flown in one parallel call."""
         p = len(theta)
         if not np.any(input_sigma > 0):
             return np.zeros((p, p))
@@ -553,9 +714,9 @@ class _Problem:
         A = J.T @ J
         d = np.sqrt(np.maximum(np.diag(A), 1e-300))
         Ainv = np.linalg.pinv(A / np.outer(d, d), rcond=1e-13, hermitian=True) / np.outer(d, d)
-        steps = []
+        self._tick("input-noise propagation")
+        Ds = []
         for _ in range(draws):
-            self._tick("input-noise propagation")
             D = self.fine.D.copy()
             for w in range(len(self.windows)):
                 a, b = self.fine.off[w], self.fine.off[w + 1]
@@ -564,8 +725,13 @@ class _Problem:
                 if b - a > win:
                     n = savgol_filter(n, win, 3, axis=0, mode="interp")
                 D[a:b] += n
-            r = self._project(self._rows(self._fly(self.fine, theta[None], D=D))[0])
-            steps.append(Ainv @ (J.T @ (r - base)))
+            Ds.append(D)
+        W = len(self.windows)
+        grid = self.fine.repeated(draws, np.concatenate(Ds))
+        X, out_off, _ = self._fly_raw(grid, np.asarray(theta, float)[None])
+        # the flight is one set over draws x W windows: rows of draw k are those of jobs k W + w
+        R = self._rows(X, out_off, draws, W)
+        steps = [Ainv @ (J.T @ (self._project(R[k]) - base)) for k in range(draws)]
         S = np.array(steps)
         return S.T @ S / draws
 
@@ -624,6 +790,11 @@ def refine(
     of every coefficient not freed); ``start`` the starting values (the
     equation-error estimate); ``sigmas`` per-channel noise standard deviations
     (SI; missing ones estimated from the data)."""
+    with single_threaded_blas():
+        return _refine(records, prior, start, free, sigmas, options, progress, cancel)
+
+
+def _refine(records, prior, start, free, sigmas, options, progress, cancel) -> RefineResult:
     started = time.perf_counter()
     free = tuple(free)
     if not free:
