@@ -14,16 +14,20 @@ coefficients whose *true* force share is >= 1 % (shares from the noise-free iden
 sign flips among coefficients flagged identifiable, the worst validation fit of psi and r,
 the coverage of the 95 % intervals over every (coefficient, seed) pair flagged identifiable,
 flagged coefficients with error > 50 %, flagged zero-reference terms, the refinement's wall
-time (and the process CPU time of the whole run), and with --monte-carlo the ratio of the
-Monte Carlo spread to the analytic standard error.
+time and CPU time (both cores counted; with the Monte Carlo seeds when asked), the process CPU
+time of the whole run, the 1-minute load average when the run started (the machine is shared:
+wall times above CPU / 2 mean other work had the cores), and with --monte-carlo the ratio of
+the Monte Carlo spread to the analytic standard error.
 """
 
 from __future__ import annotations
 
 import argparse
+import os
 import statistics
 import time
 
+import auvtui.refine
 from auvtui.files import load_session
 from auvtui.measurement import MeasurementModel
 from auvtui.pipeline import run_session
@@ -60,6 +64,25 @@ def true_shares(case: str) -> dict[str, float]:
     return {k: c.share_pct for k, c in res.identification.coefficients.items()}
 
 
+_REFINE_CPU: list[float] = []
+
+
+def _timed_refine(original):
+    """refine_identification that records its own process CPU time (both cores counted)."""
+
+    def wrapper(*args, **kwargs):
+        c0 = time.process_time()
+        try:
+            return original(*args, **kwargs)
+        finally:
+            _REFINE_CPU.append(time.process_time() - c0)
+
+    return wrapper
+
+
+auvtui.refine.refine_identification = _timed_refine(auvtui.refine.refine_identification)
+
+
 def fmt(x, spec=".3g"):
     return "-" if x is None else format(x, spec)
 
@@ -70,6 +93,8 @@ def run_case(case: str, seeds: int, monte_carlo: int) -> None:
     covered = total = 0
     for seed in range(seeds):
         s = session_for(case, seed)
+        load = os.getloadavg()[0]
+        _REFINE_CPU.clear()
         t = time.perf_counter()
         c0 = time.process_time()
         kw = {"monte_carlo": monte_carlo} if monte_carlo else {}
@@ -107,6 +132,8 @@ def run_case(case: str, seeds: int, monte_carlo: int) -> None:
                 "fit": min([f for f in fits if f is not None], default=None),
                 "diverged": diverged,
                 "refine_s": res.timings.get("refine"),
+                "refine_cpu": sum(_REFINE_CPU) if _REFINE_CPU else None,
+                "load": load,
                 "wall": wall,
                 "cpu": cpu,
                 "mc": mc["median_ratio"] if mc else None,
@@ -123,8 +150,8 @@ def run_case(case: str, seeds: int, monte_carlo: int) -> None:
             f">50 % flagged {r['bad'] or 'none'}, zero-ref flagged {r['zero'] or 'none'}, "
             f"min fit psi/r {fmt(r['fit'], '.3f')} %"
             f"{' diverged: ' + ', '.join(diverged) if diverged else ''}, "
-            f"refine {fmt(r['refine_s'], '.2f')} s, "
-            f"run {wall:.2f} s wall / {cpu:.2f} s CPU, cost/(N/2) {fmt(r['ncost'], '.3f')}"
+            f"refine {fmt(r['refine_s'], '.2f')} s wall / {fmt(r['refine_cpu'], '.2f')} s CPU, "
+            f"run {wall:.2f} s wall / {cpu:.2f} s CPU (load {load:.1f}), cost/(N/2) {fmt(r['ncost'], '.3f')}"
             + (f", MC/analytic {fmt(r['mc'])}" if r["mc"] is not None else ""),
             flush=True,
         )
@@ -142,7 +169,7 @@ def run_case(case: str, seeds: int, monte_carlo: int) -> None:
         f"{sum(bool(r['zero']) for r in rows)} seeds, worst fit "
         f"{fmt(min([r['fit'] for r in rows if r['fit']], default=None), '.3f')} %, "
         f"diverged in {sum(bool(r['diverged']) for r in rows)} seeds, median refine "
-        f"{fmt(med('refine_s'), '.2f')} s wall, median run {fmt(med('wall'), '.2f')} s wall / "
+        f"{fmt(med('refine_s'), '.2f')} s wall / {fmt(med('refine_cpu'), '.2f')} s CPU, median run {fmt(med('wall'), '.2f')} s wall / "
         f"{fmt(med('cpu'), '.2f')} s CPU",
         flush=True,
     )
