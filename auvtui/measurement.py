@@ -18,15 +18,15 @@ The model of one channel c (SI units) at logging instant t_k::
 The logged record has its own grid: ``rate_hz`` (None = the simulation rate) between 5 Hz
 and the simulation rate, e.g. simulate at 0.02 s and log at 10 Hz.
 
-Presets (1 sigma white noise, SI; ``medium`` = 5 x ``low``, ``high`` = 20 x ``low``): the
-issue's navigation-suite levels for p, q, r (3.49e-4 rad/s = 0.02 deg/s), phi, theta
-(8.73e-4 rad = 0.05 deg), psi (1.745e-3 rad = 0.1 deg), v, w (0.005 m/s) and v_dot, w_dot
-(0.005 m/s^2); and, chosen here: u 0.005 m/s (the same DVL as v, w), the deflections
-dr, ds, db 1.745e-3 rad (0.1 deg, a potentiometer on the surface shaft), p_dot, q_dot,
-r_dot 4.94e-3 rad/s^2 (= sqrt(2) x 3.49e-4 / 0.1: a gyro differenced over 0.1 s; no
-navigation sensor measures angular acceleration), x, y 0.1 m and z 0.01 m (depth cell).
-Presets set white noise only; bias, drift, quantization, latency and outliers are given
-explicitly. Per-channel entries override the preset.
+Presets (1 sigma white noise, SI; ``medium`` = 5 x ``low``, ``high`` = 20 x ``low``) are
+exactly the noise issue's navigation-suite levels and nothing else: p, q, r 3.49e-4 rad/s
+(0.02 deg/s), phi, theta 8.73e-4 rad (0.05 deg), psi 1.745e-3 rad (0.1 deg), v, w 0.005 m/s
+and v_dot, w_dot 0.005 m/s^2. Surge u, the positions x, y, z, the angular accelerations and
+the deflections dr, ds, db are noise-free under a preset (:data:`TYPICAL` lists levels to give
+them explicitly, e.g. ``noise: {u: 0.005, dr: 1.745e-3}``: noise on the regressors' inputs is
+an errors-in-variables problem that biases every equation-error estimate). Presets set white
+noise only; bias, drift, quantization, latency and outliers are given explicitly. Per-channel
+entries override the preset.
 
 Everything is seeded: the same model and seed give the same record bit for bit. The true
 run is never changed.
@@ -66,33 +66,43 @@ CHANNELS = (
     "db",
 )
 
+#: the navigation-suite levels of a small AUV, 1 sigma white noise in SI, exactly the noise
+#: issue's table; channels it does not name (u, x, y, z, p_dot .. r_dot, the deflections) are
+#: noise-free in every preset and given explicitly when wanted (``noise: {u: 0.005, dr: 1.7e-3}``)
 _LOW = {
-    "u": 0.005,
-    "v": 0.005,
+    "v": 0.005,  # DVL, m/s
     "w": 0.005,
-    "p": 3.49e-4,
+    "p": 3.49e-4,  # gyro, 0.02 deg/s
     "q": 3.49e-4,
     "r": 3.49e-4,
+    "phi": 8.73e-4,  # AHRS attitude, 0.05 deg
+    "theta": 8.73e-4,
+    "psi": 1.745e-3,  # AHRS heading, 0.1 deg
+    "v_dot": 0.005,  # accelerometer, m/s^2
+    "w_dot": 0.005,
+}
+#: a typical 1 sigma for every channel: the low preset's, and for the channels no preset sets,
+#: u 0.005 m/s (the DVL of v, w), x, y 0.1 m and z 0.01 m (a depth cell), p_dot .. r_dot
+#: 4.94e-3 rad/s^2 (a gyro differenced over 0.1 s: no sensor measures angular acceleration),
+#: dr, ds, db 1.745e-3 rad (0.1 deg, a potentiometer on the surface shaft). It scales the
+#: bound on explicit levels; the README suggests these values for explicit entries.
+TYPICAL: dict[str, float] = {
+    "u": 0.005,
     "x": 0.1,
     "y": 0.1,
     "z": 0.01,
-    "phi": 8.73e-4,
-    "theta": 8.73e-4,
-    "psi": 1.745e-3,
-    "v_dot": 0.005,
-    "w_dot": 0.005,
     "p_dot": 4.94e-3,
     "q_dot": 4.94e-3,
     "r_dot": 4.94e-3,
     "dr": 1.745e-3,
     "ds": 1.745e-3,
     "db": 1.745e-3,
+    **_LOW,
 }
+#: each preset as a multiple of ``low``
+PRESET_FACTOR: dict[str, float] = {"none": 0.0, "low": 1.0, "medium": 5.0, "high": 20.0}
 PRESETS: dict[str, dict[str, float]] = {
-    "none": {c: 0.0 for c in CHANNELS},
-    "low": dict(_LOW),
-    "medium": {c: 5.0 * s for c, s in _LOW.items()},
-    "high": {c: 20.0 * s for c, s in _LOW.items()},
+    name: {c: f * _LOW.get(c, 0.0) for c in CHANNELS} for name, f in PRESET_FACTOR.items()
 }
 PRESET_NAMES = tuple(PRESETS)
 
@@ -258,10 +268,10 @@ class MeasurementModel:
         )
         for what in ("noise", "bias", "drift", "quantization"):
             for channel, value in getattr(self, what).items():
-                bound = NOISE_BOUND_FACTOR * _LOW[channel]
+                bound = NOISE_BOUND_FACTOR * TYPICAL[channel]
                 if abs(value) > bound:
                     raise InputError(
-                        f"{value:g} is beyond any sensor ({NOISE_BOUND_FACTOR:g} x the low preset)",
+                        f"{value:g} is beyond any sensor ({NOISE_BOUND_FACTOR:g} x a typical sensor)",
                         field=f"{p}.{what}.{channel}",
                         allowed=f"|{what}| <= {bound:g} SI for {channel}",
                     )

@@ -30,11 +30,13 @@ def test_presets_are_the_issue_levels():
         assert low[c] == 0.005
     for c in ("v_dot", "w_dot"):
         assert low[c] == 0.005
+    # exactly the table: every other channel is noise-free under a preset
+    table = {"p", "q", "r", "phi", "theta", "psi", "v", "w", "v_dot", "w_dot"}
     for c in CHANNELS:
         assert PRESETS["medium"][c] == pytest.approx(5 * low[c])
         assert PRESETS["high"][c] == pytest.approx(20 * low[c])
         assert PRESETS["none"][c] == 0.0
-        assert low[c] > 0
+        assert (low[c] > 0) == (c in table), c
 
 
 def flat(n=20001, value=0.3):
@@ -103,14 +105,17 @@ def test_outliers_count_and_size():
 def test_measure_is_reproducible_and_leaves_the_truth_alone(nps, U6):
     r = simulate(nps, Zigzag(duration_s=20), U6, 0.02)
     before = r.states.copy()
-    m = MeasurementModel(preset="low", rate_hz=10, outliers={"fraction": 0.02})
+    m = MeasurementModel(
+        preset="low", rate_hz=10, outliers={"fraction": 0.02}, noise={"u": 0.005, "dr": 1.745e-3}
+    )
     a, b, c = measure(r, m, seed=4), measure(r, m, seed=4), measure(r, m, seed=5)
     np.testing.assert_array_equal(r.states, before)
     np.testing.assert_array_equal(a.states, b.states)
     np.testing.assert_array_equal(a["u"], b["u"])
     assert not np.array_equal(a.states, c.states)
     assert a.dt == pytest.approx(0.1) and len(a.t) == 201 and r.dt == 0.02 and len(r.t) == 1001
-    # the deflections and u are noisy too; their noise has the preset's level
+    # u and the deflections carry the noise given for them explicitly
+    assert np.std(a["ds"] - r["ds"][::5]) == 0.0  # no preset noise on the inputs
     assert np.std(a["dr"] - r["dr"][::5]) == pytest.approx(1.745e-3, rel=0.25)
     assert np.std(a["u"] - U6) == pytest.approx(0.005, rel=0.25)
     assert np.all(r["u"] == U6)

@@ -9,8 +9,10 @@ knows). Each maneuver is flown the way a sea trial would be logged:
    u(t) = U0 (1 - k r'(t)^2) with r' = r L / U0 the run's non-dimensional yaw rate
    (up to about 10 % slower in a 20/20 zigzag, 13 % in a 20 deg turn);
 3. fly the trial vehicle again on that u(t) and the logged deflections (:func:`auvtui.replay.replay`);
-4. log it at ``--rate`` Hz through the measurement model (``--noise`` preset: sensor white
-   noise on every channel, the surface potentiometers included);
+4. log it at ``--rate`` Hz through the measurement model: the ``--noise`` preset's white
+   noise on the navigation channels, and the same multiple of the typical level
+   (:data:`auvtui.measurement.TYPICAL`) on the channels a preset leaves clean: surge u (DVL),
+   x, y, z and the surface potentiometers dr, ds, db (a real log's inputs are noisy too);
 5. write canonical CSV (t,u,v,w,p,q,r,phi,theta,psi,dr,ds,db,x,y,z; SI, rad) with a fixed
    number of decimals per channel (:data:`DECIMALS`, well below the noise), and a session file that identifies the trial vehicle from
    the training logs with npsauv2 as the prior and validates on the validation logs.
@@ -38,7 +40,7 @@ from auvtui.files import load_vehicle  # noqa: E402
 from auvtui.ittc import fit_percent  # noqa: E402
 from auvtui.logexport import write_log_csv  # noqa: E402
 from auvtui.maneuvers import MultiStep, TurningCircle, VerticalZigzag, Zigzag  # noqa: E402
-from auvtui.measurement import MeasurementModel  # noqa: E402
+from auvtui.measurement import PRESET_FACTOR, TYPICAL, MeasurementModel  # noqa: E402
 from auvtui.record import Record  # noqa: E402
 from auvtui.replay import replay  # noqa: E402
 from auvtui.simulate import simulate, speed_m_s  # noqa: E402
@@ -122,6 +124,10 @@ def fly(vehicle, maneuver, speed: float) -> Record:
     return replay(vehicle, replace(run, u=u), label=maneuver.label())
 
 
+#: channels no preset makes noisy; a trial log has them noisy at the preset's multiple
+INPUT_AND_POSITION = ("u", "x", "y", "z", "dr", "ds", "db")
+
+
 def log(record: Record, model: MeasurementModel, seed: int) -> Record:
     """Step 4: what the sensors write."""
     chans = {"u": record.u}
@@ -195,7 +201,10 @@ def main(argv: list[str] | None = None) -> int:
 
     vehicle, factors = trial_vehicle(args.perturb_seed)
     speed = speed_m_s(SPEED_KN)
-    model = MeasurementModel(preset=args.noise, rate_hz=args.rate)
+    factor = PRESET_FACTOR[args.noise]
+    model = MeasurementModel(
+        preset=args.noise, rate_hz=args.rate, noise={c: factor * TYPICAL[c] for c in INPUT_AND_POSITION}
+    )
     folder = args.out / args.name
     folder.mkdir(parents=True, exist_ok=True)
     lines: dict[str, list[str]] = {"training": [], "validation": []}
