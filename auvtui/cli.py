@@ -185,11 +185,11 @@ def _check_monte_carlo(n: int, session) -> None:
         return
     if not 2 <= n <= 1000:
         raise InputError(f"{n} seeds", field="--monte-carlo", allowed="0 (off) or 2..1000")
-    if session.identification.refine != "output-error":
+    if session.identification.refine == "none":
         raise InputError(
             "the Monte Carlo spread is that of the output-error refinement",
             field="--monte-carlo",
-            allowed="a session with identification.refine: output-error",
+            allowed="a session with identification.refine: output-error (or auto, on measured data)",
         )
 
 

@@ -53,7 +53,7 @@ from .dynamics import DOF_NAMES, DOFS, TERM_BY_NAME, TERMS_BY_DOF, regressors, r
 from .errors import Cancelled, InputError
 from .progress import ProgressCallback, emit
 from .solvers import SOLVERS, FitDiagnostics, fit_linear
-from .uncertainty import ci95, interval_verdict, sandwich
+from .uncertainty import ci95, interval_verdict, precision_verdict, sandwich
 from .vehicle import MAX_PRIME, Vehicle, mass_matrix_prime
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -65,8 +65,10 @@ DERIVATIVE_METHODS = ("auto", "paper", "central", "savgol", "measured")
 AUTO_SAVGOL_WINDOW_S = 0.5
 DESPIKE_MODES = ("auto", "on", "off")
 #: ``identification.refine``: ``none`` keeps the equation-error estimate; ``output-error``
-#: refines it against the measured trajectories (:mod:`auvtui.refine`)
-REFINE_METHODS = ("none", "output-error")
+#: refines it against the measured trajectories (:mod:`auvtui.refine`); ``auto`` (the default)
+#: is ``output-error`` on measured data (a log, or a run with sensor noise) and ``none`` on
+#: noise-free runs, where the equation error is already exact
+REFINE_METHODS = ("auto", "none", "output-error")
 EXCITATION_FLOOR = 1e-9  # a regressor whose RMS is below this (prime) is not excited
 VERDICTS = ("identified", "not identifiable", "not excited", "fit failed", "implausible")
 EQUATION_VERDICTS = ("converged", "fallback", "failed", "not excited")
@@ -91,7 +93,8 @@ class IdentifyOptions:
     savgol_window_s: float | None = None  # None: auto, from the sample interval
     savgol_order: int = 3  # cubic: better than quartic on noisy data (README)
     constant_terms: bool = False
-    refine: str = "none"
+    refine: str = "auto"
+    interval_pct: float = 5.0  # flagged identifiable only with a 95 % interval within +- this % of the value
     despike: str = "auto"  # auto (measured data only) | on | off: Hampel pre-filter
     despike_window: int = 7  # samples (odd)
     despike_threshold: float = 3.0  # scaled MADs
@@ -100,6 +103,18 @@ class IdentifyOptions:
         """The solver and its C and epsilon are checked here, once for every caller."""
         checks.choice(self.solver, "solver", SOLVERS)
         checks.choice(self.refine, "refine", REFINE_METHODS)
+        object.__setattr__(
+            self,
+            "interval_pct",
+            checks.number(
+                self.interval_pct,
+                "interval_pct",
+                lo=0.0,
+                lo_open=True,
+                hi=1000.0,
+                allowed="a half-width in % of the value, 0 < interval_pct <= 1000",
+            ),
+        )
         if self.C is not None:
             object.__setattr__(self, "C", checks.svr_C(self.C, "C"))
         if self.epsilon is not None:
@@ -201,6 +216,16 @@ def resolve_derivatives(method: str, results: Sequence) -> str:
     from .conditioning import is_measured
 
     return "savgol" if any(is_measured(r) for r in results) else "central"
+
+
+def resolve_refine(method: str, records: Sequence) -> str:
+    """``none`` or ``output-error``: what ``identification.refine`` means for these records
+    (``auto``: output-error when any record is measured, see :func:`resolve_derivatives`)."""
+    if method != "auto":
+        return method
+    from .conditioning import is_measured
+
+    return "output-error" if any(is_measured(r) for r in records) else "none"
 
 
 def estimate_accelerations(
@@ -733,7 +758,7 @@ def identify(
             value = float(values[k]) if excited_k else None
             se = stderrs.get(name) if value is not None else None
             if ok and se is not None and value is not None:
-                interval = interval_verdict(value, se)
+                interval = interval_verdict(value, se) or precision_verdict(value, se, options.interval_pct)
                 if interval:
                     ok, reason = False, f"equation-error {interval}"
             if not excited_k:

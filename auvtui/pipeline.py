@@ -19,7 +19,7 @@ import time
 from dataclasses import dataclass, field
 
 from .errors import Cancelled, InputError
-from .identify import Identification, identify
+from .identify import Identification, identify, resolve_refine
 from .progress import ProgressCallback, ProgressEvent, emit
 from .sensitivity import SensitivityResult, sensitivity
 from .measurement import measure
@@ -162,7 +162,14 @@ def _run(
     _check(cancel)
 
     t0 = time.perf_counter()
-    refining = session.identification.refine == "output-error"
+    refining = resolve_refine(session.identification.refine, records) == "output-error"
+    if monte_carlo and not refining:
+        raise InputError(
+            "the Monte Carlo spread is that of the output-error refinement, and these training "
+            "data are not refined (noise-free runs)",
+            field="--monte-carlo",
+            allowed="identification.refine: output-error, or auto with measured training data",
+        )
     result = identify(
         records,
         vehicle,

@@ -65,7 +65,7 @@ from .jitcache import kernel_jit
 from .progress import ProgressCallback, emit
 from .record import RECORD_INDEX, Record
 from .replay import _params, _replay, replay_many
-from .uncertainty import Uncertainty, ci95, interval_verdict, sandwich
+from .uncertainty import Uncertainty, ci95, interval_verdict, precision_verdict, sandwich
 
 Progress = ProgressCallback
 #: output channels compared, in this order
@@ -1125,7 +1125,9 @@ def refine_identification(
                 )
             coefs[name] = c
             continue
-        verdict = res.verdict[name]
+        verdict = res.verdict[name] or precision_verdict(
+            res.values[name], res.stderr[name], getattr(identification.options, "interval_pct", 5.0)
+        )
         reason = verdict
         if name in res.pruned:
             reason += "; kept at the prior in the refined model"

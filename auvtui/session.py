@@ -103,6 +103,7 @@ _ID_KEYS = (
     "savgol_order",
     "constant_terms",
     "refine",
+    "interval_pct",
     "despike",
     "despike_window",
     "despike_threshold",
@@ -144,9 +145,11 @@ class IdentificationSettings(IdentifyOptions):
     factor above ``vif_threshold`` are flagged not identifiable.
     ``constant_terms``: also identify the optional constant terms Y_0, K_0, N_0
     (regressor u^2, like Z_uu and M_uu) of the DOFs in ``dofs``. ``refine``:
+    ``auto`` (the default: output-error on measured data, none on noise-free runs),
     ``none`` (the equation-error estimate) or ``output-error`` (refined so that the
     model flown on the training records' own inputs matches the measured states;
-    :mod:`auvtui.refine`).
+    :mod:`auvtui.refine`). ``interval_pct``: a coefficient is flagged identifiable only
+    when its 95 % interval lies within +- this % of its value (default 5).
     """
 
     def __post_init__(self) -> None:

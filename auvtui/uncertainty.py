@@ -152,6 +152,19 @@ def ci95(value: float, stderr: float) -> tuple[float, float]:
     return (value - Z95 * stderr, value + Z95 * stderr)
 
 
+def precision_verdict(value: float, stderr: float, max_pct: float) -> str:
+    """'' when the 95 % interval lies within +- ``max_pct`` % of the value (the
+    ``identification.interval_pct`` a coefficient must meet to be flagged
+    identifiable), else the reason."""
+    half = 1.959963984540054 * stderr
+    if not math.isfinite(half):
+        return "no interval"
+    pct = 100.0 * half / abs(value) if value else math.inf
+    if pct > max_pct:
+        return f"95 % interval +-{pct:.3g} % of the value, wider than +-{max_pct:g} %"
+    return ""
+
+
 def interval_verdict(value: float | None, stderr: float | None) -> str:
     """'' when the 95 % interval is informative, else the reason it is not: it
     includes zero, or it is wider than the coefficient itself."""

@@ -6,7 +6,7 @@ Cases (the bundled sessions with a measurement preset; identification defaults o
 
 * ``rich-50``: rich-training at ``medium``, logged at the simulation rate (50 Hz), refine: output-error;
 * ``rich-10``: the same logged at 10 Hz;
-* ``paper-low``: the paper's case (one 20/20 zigzag) at ``low``, refine: output-error;
+* ``paper-low``: the paper's case (one 20/20 zigzag) at ``low`` with the shipped defaults (refine: auto);
 * ``paper-low-ee``: the paper's case at ``low`` without refinement (equation error only).
 
 Per case, over the seeds: the median over seeds of the median / max error over the
@@ -35,7 +35,7 @@ from auvtui.pipeline import run_session
 CASES = {
     "rich-50": ("rich-training", "medium", None, "output-error"),
     "rich-10": ("rich-training", "medium", 10.0, "output-error"),
-    "paper-low": ("paper-experiment", "low", None, "output-error"),
+    "paper-low": ("paper-experiment", "low", None, "auto"),  # the shipped defaults
     "paper-low-ee": ("paper-experiment", "low", None, "none"),
 }
 

@@ -1,5 +1,6 @@
 """Identification must recover known coefficients and say honestly what it cannot."""
 
+import dataclasses
 import math
 import threading
 import time
@@ -229,3 +230,61 @@ def test_each_term_has_the_papers_regressor(nps, zigzag20):
                 t.name,
                 i,
             )
+
+
+# ---- defaults for measured data: refine auto, the precision of a flagged coefficient ----
+
+
+def test_refine_auto_refines_measured_data_only(nps, zigzag20):
+    from auvtui.identify import resolve_refine
+    from auvtui.measurement import MeasurementModel, as_record, measure
+    from auvtui.record import Record
+
+    clean = Record.from_sim(zigzag20[0])
+    noisy = as_record(measure(zigzag20[0], MeasurementModel(preset="low"), seed=1))
+    logged = dataclasses.replace(clean, source="trial.csv")
+    assert resolve_refine("auto", [clean]) == "none"
+    assert resolve_refine("auto", [clean, noisy]) == "output-error"
+    assert resolve_refine("auto", [logged]) == "output-error"
+    assert resolve_refine("none", [noisy]) == "none"
+    assert resolve_refine("output-error", [clean]) == "output-error"
+
+
+def test_precision_verdict_is_the_95_percent_half_width():
+    from auvtui.uncertainty import precision_verdict
+
+    # 1.96 x 0.002 = 0.00392: +-3.92 % of 0.1, inside +-5 %; 1.96 x 0.003 = +-5.88 %, outside
+    assert precision_verdict(0.1, 0.002, 5.0) == ""
+    assert precision_verdict(-0.1, 0.002, 5.0) == ""
+    assert "+-5.88 %" in precision_verdict(0.1, 0.003, 5.0)
+    assert "wider than +-5 %" in precision_verdict(-0.1, 0.003, 5.0)
+    assert precision_verdict(0.1, 0.003, 6.0) == ""
+    assert precision_verdict(0.0, 1e-9, 5.0) != ""
+
+
+@pytest.mark.parametrize("bad", [0, -1, 1001, "5", True, float("nan")])
+def test_interval_pct_is_checked(bad):
+    from auvtui.session import IdentificationSettings
+
+    with pytest.raises(InputError, match="interval_pct"):
+        IdentificationSettings.from_dict({"interval_pct": bad})
+    assert IdentificationSettings().interval_pct == 5.0
+    assert IdentificationSettings.from_dict({"interval_pct": 12.5}).interval_pct == 12.5
+
+
+def test_a_coefficient_known_to_worse_than_interval_pct_is_not_flagged(nps, zigzag20):
+    from auvtui.measurement import MeasurementModel, as_record, measure
+
+    rec = as_record(measure(zigzag20[0], MeasurementModel(preset="low"), seed=3))
+    loose = identify([rec], nps, IdentifyOptions(solver="ols", interval_pct=1000.0))
+    tight = identify([rec], nps, IdentifyOptions(solver="ols", interval_pct=5.0))
+    dropped = [
+        k for k, c in loose.coefficients.items() if c.identifiable and not tight.coefficients[k].identifiable
+    ]
+    assert dropped, "expected a coefficient with a 95 % interval wider than +-5 %"
+    for k in dropped:
+        c = tight.coefficients[k]
+        assert 1.96 * c.stderr > 0.05 * abs(c.identified) and "wider than +-5 %" in c.reason
+    for c in tight.coefficients.values():
+        if c.identifiable:
+            assert 1.96 * c.stderr <= 0.05 * abs(c.identified)

@@ -120,7 +120,10 @@ def _identified(res):
 def test_round_trip_exported_logs_identify_like_the_simulated_runs(tmp_path, derivatives):
     sim = small_session(
         tmp_path,
-        identification=small_session(tmp_path).identification.replace(derivatives=derivatives, solver="ols"),
+        # refine none: auto would refine the logs (measured data) but not the simulated runs
+        identification=small_session(tmp_path).identification.replace(
+            derivatives=derivatives, solver="ols", refine="none"
+        ),
     )
     direct = run_session(sim)
     done = export_session_logs(sim, tmp_path / "logs")
@@ -148,7 +151,9 @@ def test_round_trip_with_medium_noise_uses_the_same_noisy_samples(tmp_path):
     sim = small_session(
         tmp_path,
         measurement={"preset": "medium"},
-        identification=small_session(tmp_path).identification.replace(solver="ols"),
+        # refine none: the refinement of simulated runs is given the measurement model's noise
+        # levels, that of logs estimates them, so refined values differ by design
+        identification=small_session(tmp_path).identification.replace(solver="ols", refine="none"),
     )
     direct = run_session(sim)
     again = run_session(load_session(export_session_logs(sim, tmp_path / "logs").session_file))

@@ -17,7 +17,7 @@ def noisy_session(tmp_path, sigma_v):
     path = tmp_path / "noisy.yaml"
     path.write_text(
         f"version: 1\nnoise: {{v: {sigma_v}}}\nvalidation: []\n"
-        'identification: {derivatives: central, solver: svr-fast, despike: "off"}\n'
+        'identification: {derivatives: central, solver: svr-fast, despike: "off", refine: none}\n'
     )
     return path
 

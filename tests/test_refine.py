@@ -215,7 +215,7 @@ def _settings(**kw):
 def test_session_refine_key_is_checked():
     from auvtui.session import IdentificationSettings
 
-    assert IdentificationSettings().refine == "none"
+    assert IdentificationSettings().refine == "auto"
     assert IdentificationSettings.from_dict({"refine": "output-error"}).refine == "output-error"
     with pytest.raises(InputError, match="refine"):
         IdentificationSettings.from_dict({"refine": "kalman"})
