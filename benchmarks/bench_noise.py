@@ -3,9 +3,12 @@
 Run: python benchmarks/bench_noise.py [--quick] [--seeds N] [--tables main,derivatives,spikes]
 
 Every figure is a median over noise seeds (session seed s, training run k logged with seed
-s + k) of the median / max error (%) over the coefficients flagged identifiable (non-zero
-reference). Also printed: how many seeds flip the sign of a flagged coefficient, and how many
-seeds' identified models diverge in validation where the reference does not.
+s + k) of the median / max error (%) over the coefficients whose *true* force share is >= 1 %
+(shares from the noise-free identification of the case: the noise issue's measure, which does
+not depend on what a setting flags). Also printed: the worst error among the coefficients a
+setting flags identifiable ("flagged <= x"), how many seeds flip the sign of a flagged
+coefficient, and how many seeds' identified models diverge in validation where the reference
+does not.
 
 Tables:
 
@@ -31,7 +34,6 @@ import time
 import numpy as np
 
 from auvtui.errors import InputError, SimulationError
-from auvtui.identify import IdentifyOptions
 from auvtui.pipeline import run_session
 from auvtui.files import load_session
 
@@ -40,24 +42,43 @@ PRESETS = ("none", "low", "medium", "high")
 
 #: (label, identification settings). One line adds a setting, e.g. output-error refinement.
 SETTINGS = [
-    ("central + svr-fast", {"derivatives": "central", "solver": "svr-fast"}),
+    ("central + svr-fast", {"derivatives": "central", "solver": "svr-fast", "refine": "none"}),
     (
         "savgol 0.5 s/4 + svr-fast (old best)",
-        {"derivatives": "savgol", "solver": "svr-fast", "savgol_window_s": 0.5, "savgol_order": 4},
+        {
+            "derivatives": "savgol",
+            "solver": "svr-fast",
+            "savgol_window_s": 0.5,
+            "savgol_order": 4,
+            "refine": "none",
+        },
     ),
-    ("auto + svr-fast", {"derivatives": "auto", "solver": "svr-fast"}),
-    ("auto + ols", {"derivatives": "auto", "solver": "ols"}),
+    ("auto + svr-fast", {"derivatives": "auto", "solver": "svr-fast", "refine": "none"}),
+    ("auto + ols, equation error only", {"derivatives": "auto", "solver": "ols", "refine": "none"}),
+    ("the defaults (auto + ols + refine auto)", {}),
 ]
-if "refine" in {f.name for f in dataclasses.fields(IdentifyOptions)}:
-    SETTINGS.append(
-        ("auto + ols + output-error", {"derivatives": "auto", "solver": "ols", "refine": "output-error"})
-    )
+#: true force shares per case, from the noise-free identification
+_SHARES: dict[str, dict[str, float]] = {}
+
+
+def true_shares(case: str) -> dict[str, float]:
+    if case not in _SHARES:
+        s = load_session(CASES[case])
+        res = run_session(
+            s.replace(
+                measurement=dataclasses.replace(s.measurement, preset="none"),
+                identification=s.identification.replace(refine="none"),
+                validation=(),
+            )
+        )
+        _SHARES[case] = {k: c.share_pct for k, c in res.identification.coefficients.items()}
+    return _SHARES[case]
 
 
 def run(
     case: str, preset: str, seed: int, ident: dict, measurement: dict | None = None, validate: bool = True
 ):
-    """(median %, max %, sign flips, diverged) of one session run."""
+    """(median %, max %, sign flips, diverged, despiked, worst flagged %) of one session run."""
     s = load_session(CASES[case])
     meas = {"preset": preset}
     meas.update(measurement or {})
@@ -73,14 +94,16 @@ def run(
         return None
     except InputError:  # e.g. an identified value the vehicle checks refuse as implausible
         return "failed"
-    flagged = [
-        c for c in res.identification.coefficients.values() if c.identifiable and c.error_pct is not None
-    ]
-    errs = [c.error_pct for c in flagged] or [float("nan")]
+    shares = true_shares(case)
+    coefs = res.identification.coefficients.values()
+    big = [c for c in coefs if c.reference and shares.get(c.name, 0.0) >= 1.0 and c.error_pct is not None]
+    flagged = [c for c in coefs if c.identifiable and c.error_pct is not None]
+    errs = [c.error_pct for c in big] or [float("nan")]
+    worst = max([c.error_pct for c in flagged], default=float("nan"))
     flips = sum(c.identified * c.reference < 0 for c in flagged)
     diverged = sum(v.identified is None or v.error is not None for v in res.validation)
     despiked = sum(res.identification.despiked.values()) if res.identification.despiked else 0
-    return float(np.median(errs)), float(np.max(errs)), flips, diverged, despiked
+    return float(np.median(errs)), float(np.max(errs)), flips, diverged, despiked, worst
 
 
 def summary(rows) -> str:
@@ -93,6 +116,8 @@ def summary(rows) -> str:
     flips = sum(r[2] > 0 for r in rows)
     div = sum(r[3] > 0 for r in rows)
     text = f"{med:.3g} / {mx:.3g}"
+    worst = [r[5] for r in rows if r[5] == r[5]]
+    text += f", flagged <= {max(worst):.3g}" if worst else ", none flagged"
     if flips:
         text += f", flips {flips}/{len(rows)}"
     if div:
@@ -121,14 +146,14 @@ def main_table(seeds, cases, presets) -> None:
             print(f"  {case}: {' | '.join(row)}", file=sys.stderr, flush=True)
             body.append(row)
         table(
-            f"{case}: median / max error % over flagged coefficients ({len(seeds)} seeds)",
+            f"{case}: median / max error % over coefficients with true share >= 1 % ({len(seeds)} seeds)",
             ["setting"] + list(presets),
             body,
         )
 
 
 def derivative_table(seeds) -> None:
-    methods = [("central", {"derivatives": "central"})]
+    methods = [("central", {"derivatives": "central"})]  # equation error only (refine: none)
     for w in (0.3, 0.5, 0.8, 1.2):
         methods.append(
             (f"savgol {w:g} s, cubic", {"derivatives": "savgol", "savgol_window_s": w, "savgol_order": 3})
@@ -145,7 +170,14 @@ def derivative_table(seeds) -> None:
                 meas = {"rate_hz": rate}
                 try:
                     rows = [
-                        run("rich-training", "low", s, dict(ident, solver=solver), meas, validate=False)
+                        run(
+                            "rich-training",
+                            "low",
+                            s,
+                            dict(ident, solver=solver, refine="none"),
+                            meas,
+                            validate=False,
+                        )
                         for s in seeds
                     ]
                     row.append(summary(rows))
@@ -164,7 +196,7 @@ def spike_table(seeds, solvers) -> None:
     body = []
     for solver in solvers:
         for despike in ("off", "on"):
-            ident = {"derivatives": "auto", "solver": solver, "despike": despike}
+            ident = {"derivatives": "auto", "solver": solver, "despike": despike, "refine": "none"}
             clean = [run("rich-training", "low", s, ident, validate=False) for s in seeds]
             spiked = [run("rich-training", "low", s, ident, spikes, validate=False) for s in seeds]
             ratio = statistics.median(r[0] for r in spiked) / statistics.median(r[0] for r in clean)
