@@ -19,7 +19,7 @@ import time
 from dataclasses import dataclass, field
 
 from .errors import Cancelled, InputError
-from .identify import Identification, identify, resolve_refine
+from .identify import Identification, condition, identify, resolve_refine
 from .progress import ProgressCallback, ProgressEvent, emit
 from .sensitivity import SensitivityResult, sensitivity
 from .measurement import measure
@@ -187,9 +187,12 @@ def _run(
         # the session's measurement model describes its simulated runs, not the logs: with
         # logs the noise levels are estimated from the data
         sigmas = {c: s for c, s in model.sigmas.items() if s > 0} if model.active and not n_logs else None
+        # the refinement fits the records identification saw: despiked like them (a spike in
+        # a fitted channel would pull a least-squares output error as it pulls the regression)
+        fitted, _ = condition(records, session.identification)
         result = refine_identification(
             result,
-            records,
+            fitted,
             vehicle,
             sigmas,
             progress=_stage(progress, "refine"),

@@ -260,3 +260,43 @@ def test_5hz_and_10hz_logs_identify_with_the_auto_window():
         )
         err = res.identification.coefficients["N_dr"].error_pct
         assert err is not None and err < 5.0, (rate, err)
+
+
+def test_the_refinement_fits_the_despiked_records(monkeypatch):
+    # 1 % spikes of 10 x the signal std in r: the output-error fit must see the records the
+    # regression saw, with the spikes replaced, not the raw ones
+    import auvtui.refine as refine_mod
+    from auvtui.files import load_session
+    from auvtui.maneuvers import Zigzag
+    from auvtui.pipeline import run_session
+
+    seen = {}
+
+    class Stop(Exception):
+        pass
+
+    def capture(identification, records, *args, **kwargs):
+        seen["records"] = records
+        raise Stop
+
+    monkeypatch.setattr(refine_mod, "refine_identification", capture)
+    s = load_session("paper-experiment").replace(
+        training=(Zigzag(duration_s=40),),
+        validation=(),
+        measurement=MeasurementModel(preset="low", outliers={"fraction": 0.01, "size": 10.0}),
+    )
+    with pytest.raises(Stop):
+        run_session(s)
+    (rec,) = seen["records"]
+    raw = measure(simulate_for(s), s.measurement, seed=s.seed)
+    r_raw, r_fit = raw["r"], rec["r"]
+    size = 10 * np.std(r_fit)
+    assert np.max(np.abs(np.diff(r_raw))) > 0.5 * size  # the raw log has its spikes
+    assert np.max(np.abs(np.diff(r_fit))) < 0.1 * size  # the fitted record has none
+
+
+def simulate_for(session):
+    from auvtui.files import load_session_vehicle
+
+    (m,) = session.training
+    return simulate(load_session_vehicle(session), m, session.speed, session.dt)
