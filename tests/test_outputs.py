@@ -280,9 +280,9 @@ def test_libsvm_worker_dies_with_the_parent(tmp_path, how):
         stderr=subprocess.PIPE,
         text=True,
     )
+    kids: list[int] = []
     try:
         deadline = time.time() + 120
-        kids = []
         while time.time() < deadline and not kids and proc.poll() is None:
             time.sleep(0.2)
             kids = _children(proc.pid)
@@ -300,3 +300,7 @@ def test_libsvm_worker_dies_with_the_parent(tmp_path, how):
     finally:
         if proc.poll() is None:
             proc.kill()
+            proc.wait(timeout=30)
+        for k in kids:  # a failed check must not leave a worker running
+            if _alive(k):
+                os.kill(k, signal.SIGKILL)
