@@ -7,7 +7,8 @@ is a maximum-likelihood estimate, and no unbiased estimator can beat the bound
 
     cov(theta) >= (J^T W J)^-1,   J = d(simulated channels) / d(theta),  W = diag(1/sigma_c^2)
 
-evaluated at the true coefficients. J is taken here by forward differences of the replay
+evaluated at the true coefficients, for every coefficient of the model (the zero-reference
+terms are estimated too). J is taken here by forward differences of the replay
 (:func:`auvtui.replay.replay`) of the true model on each noise-free training record, for the
 channels the refinement fits (psi, r, v, p, phi, theta, q, w) and, as a check of what an
 accelerometer adds, v_dot and w_dot. The bound is optimistic for the real fit: it takes the
@@ -63,20 +64,26 @@ def main(argv=None) -> None:
     session = load_session(args.session)
     vehicle = load_session_vehicle(session)
     truth = simulate_many([(vehicle, m, session.speed) for m in session.training], dt=session.dt)
-    names = [k for k, v in vehicle.coefficients.items() if v != 0.0]
+    # every coefficient of the model is estimated (the zero-reference terms too: the data do
+    # not say they are zero), so the bound is that of all of them; relative figures are
+    # printed for the non-zero ones
+    every = list(session.identification.selected_terms)
+    names = [k for k in every if vehicle.coefficients[k] != 0.0]
     sigmas = PRESETS[args.preset]
     print(
         f"{args.session}, {len(truth)} training runs, preset {args.preset}: Cramer-Rao bound of "
-        f"{len(names)} non-zero coefficients (relative stderr %)"
+        f"{len(every)} coefficients estimated together; relative stderr % of the {len(names)} "
+        "non-zero ones"
     )
     table: dict[str, dict[str, float]] = {}
     for rate in (float(r) for r in args.rates.split(",")):
         model = MeasurementModel(preset="none", rate_hz=None if rate >= 1 / session.dt - 1e-9 else rate)
         records = [Record.from_sim(measure(r, model)) for r in truth]
         for accel in (False, True):
-            J = jacobian_columns(vehicle, records, names, sigmas, accel)
+            J = jacobian_columns(vehicle, records, every, sigmas, accel)
             cov = np.linalg.inv(J.T @ J)
-            rel = 100.0 * np.sqrt(np.diag(cov)) / np.abs([vehicle.coefficients[k] for k in names])
+            se = dict(zip(every, np.sqrt(np.diag(cov))))
+            rel = np.array([100.0 * se[k] / abs(vehicle.coefficients[k]) for k in names])
             label = f"{rate:g} Hz" + (" + v_dot, w_dot" if accel else "")
             table[label] = dict(zip(names, rel))
             med = statistics.median(rel)
