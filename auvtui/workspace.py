@@ -25,6 +25,7 @@ import yaml
 from . import yamlfile
 from .errors import InputError
 from .files import list_examples, load_session, load_session_vehicle, save_session
+from .logentry import LogEntry
 from .maneuvers import Maneuver, maneuver_from_dict
 from .measurement import MeasurementModel, Outliers
 from .session import Session, default_session, session_from_dict
@@ -641,6 +642,52 @@ class Workspace:
             items[index] = m
         return self.try_replace(**{group: tuple(items)})
 
+    def save_log_entry(
+        self, group: str, index: int | None, data: Mapping[str, Any], role: str | None = None
+    ) -> str | None:
+        """Add (index None) or replace a ``log`` entry from the log dialog's mapping, in the
+        list ``role`` (default ``group``; an edited entry moves there). The file is read
+        with the real reader first: a file it refuses gives its one-line error and nothing
+        is added. A relative path is from the session file's folder (a session without a
+        file: the current folder, written as an absolute path)."""
+        role = role or group
+        if role not in ("training", "validation"):
+            return f"list: {role!r} (allowed: training, validation)"
+        data = dict(data)
+        base = self.session.base_dir
+        try:
+            entry = LogEntry.from_dict(data)
+            if base is None and not Path(entry.file).expanduser().is_absolute():
+                entry = dataclasses.replace(entry, file=str(Path(entry.file).expanduser().absolute()))
+            entry = entry.resolved_in(base)
+        except InputError as exc:
+            return str(exc)
+        try:
+            vehicle = self.vehicle
+        except InputError:
+            vehicle = None
+        try:
+            entry.info(base, vehicle)
+        except InputError as exc:
+            return str(exc)
+        except Exception as exc:  # noqa: BLE001 - a reader failure is shown, never a traceback
+            return f"{entry.file}: cannot be read ({type(exc).__name__}: {exc})"
+        lists = {g: list(getattr(self.session, g)) for g in ("training", "validation")}
+        if index is not None:
+            if role == group:
+                lists[group][index] = entry
+            else:
+                if group == "training" and len(lists[group]) == 1:
+                    return "list: a session needs at least one training entry (add another first)"
+                del lists[group][index]
+                lists[role].append(entry)
+        else:
+            lists[role].append(entry)
+        changes = {g: tuple(v) for g, v in lists.items() if tuple(v) != getattr(self.session, g)}
+        if not changes:
+            return None
+        return self.try_replace(**changes)
+
     def delete_maneuver(self, group: str, index: int) -> str | None:
         items = list(getattr(self.session, group))
         if group == "training" and len(items) == 1:
@@ -863,6 +910,44 @@ class Workspace:
         finally:
             out.release()
         return files, None
+
+
+def reference_runs(
+    vehicle: Any, entries: Any, speed: float, dt: float, base_dir: Path | None = None
+) -> tuple[list[Any], str | None]:
+    """What the Plots pane shows before a run, one item per validation entry: a
+    simulated maneuver flown by the reference model (a SimResult); a measured log read
+    with the real reader, one :class:`~auvtui.validate.ValidationResult` per segment
+    (``measured``, no identified model yet) with the prior (reference) model replayed on
+    the log's own inputs. Returns the items done and the first error (or None)."""
+    from .errors import SimulationError
+    from .logentry import is_log
+    from .replay import replay
+    from .simulate import simulate
+    from .validate import ValidationResult, log_fit_table, measured_initial_state
+
+    out: list[Any] = []
+    try:
+        for m in entries:
+            if not is_log(m):
+                out.append(simulate(vehicle, m, speed, dt))
+                continue
+            for rec in m.read(base_dir, vehicle).records:
+                prior = replay(
+                    vehicle, rec, measured_initial_state(rec), label=f"{rec.label} (prior)", errors="return"
+                )
+                check = ValidationResult(rec.label, rec, None, measured=True, prior=prior)
+                status = prior.meta.get("status")
+                if status is not None and not status.ok:
+                    check.prior_error = f"prior model: {status.message()}"
+                else:
+                    check.fit_prior_pct = log_fit_table(rec, prior)
+                out.append(check)
+    except (InputError, SimulationError) as exc:
+        return out, str(exc)
+    except Exception as exc:  # noqa: BLE001 - shown in the Plots pane, never a traceback
+        return out, f"{type(exc).__name__}: {exc}"
+    return out, None
 
 
 def _limit_deg(vehicle: Any, m: Maneuver, name: str) -> float | None:

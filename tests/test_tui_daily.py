@@ -454,32 +454,49 @@ async def test_dialog_buttons_left_right_and_vehicle_is_picked():
         assert app.session.vehicle == "remus100" or isinstance(app.screen, ConfirmDialog)
 
 
-async def test_vehicle_switch_offers_to_clamp():
-    s = short_session(training=(Zigzag(amplitude_deg=28, duration_s=40),))
+async def test_vehicle_switch_offers_to_clamp(tmp_path):
+    from auvtui.files import resolve_vehicle_path
+    from auvtui.maneuvers import TurningCircle
+
+    # a vehicle whose rudder stops at 18 deg (npsauv2's allows 30): typed here, not read back
+    text = resolve_vehicle_path("npsauv2").read_text()
+    line = "rudder:      {max_deg: 30.0,"
+    assert line in text
+    small = tmp_path / "small-rudder.yaml"
+    small.write_text(text.replace(line, "rudder:      {max_deg: 18.0,"))
+    s = short_session(
+        training=(Zigzag(amplitude_deg=28, duration_s=40), Zigzag(amplitude_deg=10, duration_s=40)),
+        validation=(TurningCircle(rudder_deg=25, duration_s=40),),
+    )
     app = AuvApp(s)
     async with app.run_test(size=SIZE) as pilot:
         await settle(app, pilot)
-        limits = {k: v.max_deg for k, v in bundled_vehicle("remus100").limits.items()}
-        if limits["rudder"] >= 28:
-            pytest.skip("remus100 allows 28 deg")
-        await pilot.press("V")
-        await pilot.pause()
-        app.screen.query_one(Input).value = "remus100"
-        app.screen.query_one(Input).focus()
-        await pilot.press("enter")
-        await pilot.pause()
-        assert isinstance(app.screen, ConfirmDialog)
-        assert "Clamp" in str(app.screen.query_one("#clamp", Button).label)
-        app.screen.query_one("#clamp", Button).press()
-        await settle(app, pilot)
-        assert app.session.vehicle == "remus100"
-        assert app.session.training[0].amplitude_deg == limits["rudder"]
-
-
-def bundled_vehicle(name):
-    from auvtui.files import load_vehicle
-
-    return load_vehicle(name)
+        for answer in ("cancel", "clamp"):
+            await pilot.press("1", "V")
+            await pilot.pause()
+            assert isinstance(app.screen, ChoiceDialog)
+            app.screen.query_one(Input).value = str(small)
+            app.screen.query_one(Input).focus()
+            await pilot.press("enter")
+            await pilot.pause()
+            assert isinstance(app.screen, ConfirmDialog)
+            question = str(app.screen.query_one(".dialog-title").render())
+            assert "2 maneuver(s) exceed" in question and "training 1, validation 1" in question
+            assert app.focused.id == "cancel"  # the safe answer first
+            if answer == "cancel":
+                await pilot.press("enter")
+                await pilot.pause()
+                await pilot.press("escape")  # the vehicle dialog stays open: leave it
+                await pilot.pause()
+                assert app.session is s and not app.modified
+                continue
+            await pilot.press("left", "enter")  # to Clamp, keyboard only
+            await settle(app, pilot)
+        assert app.session.vehicle == str(small) and app.modified
+        assert [m.amplitude_deg for m in app.session.training] == [18.0, 10.0]
+        assert app.session.validation[0].rudder_deg == 18.0
+        assert not isinstance(app.screen, (ChoiceDialog, ConfirmDialog))
+        assert any("clamped" in m for m in messages(app))
 
 
 async def test_added_mass_is_editable():
@@ -879,3 +896,132 @@ async def test_identification_form_refine_despike_and_monte_carlo(tmp_path, monk
     again = load_session(path)
     assert again.identification == app.session.identification
     assert "refine: output-error" in path.read_text()
+
+
+# ---- log entries: the add-log dialog and the measured vs identified vs prior plot ------------
+
+
+def trial_log(tmp_path, name="zigzag-15-15.csv"):
+    """A copy of one bundled trial log (50 s at 20 Hz, x and y logged)."""
+    import shutil
+
+    from auvtui.files import example_path
+
+    src = example_path("trial-logs").parent / "trial-logs" / name
+    dst = tmp_path / name
+    shutil.copy(src, dst)
+    return dst
+
+
+async def test_add_log_dialog_reads_the_file_before_adding(tmp_path):
+    from auvtui.logentry import is_log
+    from auvtui.tui.dialogs import LogDialog
+
+    good = trial_log(tmp_path)
+    text = good.read_text()
+    renamed = tmp_path / "renamed.csv"
+    renamed.write_text(text.replace(",r,", ",yaw_rate,", 1))
+    no_surge = tmp_path / "no-surge.csv"
+    no_surge.write_text(text.replace(",u,", ",speed,", 1))
+    path = tmp_path / "with-logs.yaml"
+    app = AuvApp(short_session())
+    async with app.run_test(size=SIZE) as pilot:
+        await settle(app, pilot)
+        before = app.session
+        await pilot.press("2", "l")
+        await pilot.pause()
+        dialog = app.screen
+        assert isinstance(dialog, LogDialog) and app.focused.id == "log-file"
+        for name in ("log-format", "log-role"):
+            assert isinstance(dialog.query_one(f"#{name}"), Select)  # picked, not typed
+        # the reader's own one-line errors, nothing added
+        for file, columns, says in (
+            (tmp_path / "missing.csv", "", "not found"),
+            (no_surge, "", "required channel 'u' is missing"),
+            (renamed, "", "required channel 'r' is missing"),
+            (renamed, "r yaw_rate", "columns: entry 1"),  # not channel=column
+        ):
+            dialog.query_one("#log-file", Input).value = str(file)
+            dialog.query_one("#log-columns", Input).value = columns
+            await pilot.press("enter")
+            await pilot.pause()
+            assert app.screen is dialog and says in form_error(dialog), (file.name, form_error(dialog))
+            assert "\n" not in form_error(dialog)
+            assert app.session is before and not app.modified
+        # with the column named, the file is read and the entry added to training
+        dialog.query_one("#log-columns", Input).value = "r=yaw_rate"
+        dialog.query_one("#log-label", Input).value = "renamed run"
+        await pilot.press("enter")
+        await settle(app, pilot)
+        assert app.screen is not dialog, form_error(dialog)
+        entry = app.session.training[-1]
+        assert is_log(entry) and entry.columns == {"r": "yaw_rate"} and entry.label() == "renamed run"
+        table = app.query_one("#maneuvers-table", DataTable)
+        assert table.cursor_row == len(app.session.training) - 1
+        assert "50.0 s at 20 Hz" in str(app.query_one("#maneuver-detail").render())
+        # a second log goes to validation by the list select, with an explicit format
+        await pilot.press("l")
+        await pilot.pause()
+        dialog = app.screen
+        dialog.query_one("#log-file", Input).value = str(good)
+        dialog.query_one("#log-format", Select).value = "csv"
+        dialog.query_one("#log-role", Select).value = "validation"
+        dialog.query_one("#log-start_s", Input).value = "5"
+        await pilot.press("enter")
+        await settle(app, pilot)
+        assert app.screen is not dialog, form_error(dialog)
+        added = app.session.validation[-1]
+        assert is_log(added) and added.format == "csv" and added.start_s == 5.0
+        assert "Validation maneuvers" in str(app.query_one("#maneuvers-head").render())
+        # e on a log entry opens the log dialog with its values
+        table.move_cursor(row=len(app.session.validation) - 1)
+        await pilot.press("e")
+        await pilot.pause()
+        assert isinstance(app.screen, LogDialog)
+        assert app.screen.query_one("#log-start_s", Input).value == "5"
+        await pilot.press("escape")
+        await pilot.pause()
+        assert app.save_to(path) is None
+    again = load_session(path)
+    assert again.training[-1] == app.session.training[-1]
+    assert again.validation[-1] == app.session.validation[-1]
+
+
+async def test_log_validation_plots_measured_identified_and_prior(tmp_path):
+    from types import SimpleNamespace
+
+    from auvtui.logentry import LogEntry
+    from auvtui.validate import validate_log
+
+    log = trial_log(tmp_path)
+    s = short_session(validation=(LogEntry(file=str(log)),))
+    app = AuvApp(s)
+    async with app.run_test(size=SIZE) as pilot:
+        await pilot.press("4")
+        await settle(app, pilot)
+        # before a run: the measured log and the prior flown on the log's own inputs
+        (check,) = app.ws.reference_sims
+        assert check.measured and check.identified is None
+        rec, prior = check.reference, check.prior
+        assert prior.deflections == pytest.approx(rec.deflections)
+        assert prior["u"] == pytest.approx(rec["u"])
+        assert 0 < check.fit_prior_pct["psi"] < 99  # the prior is not the logged vehicle
+        text = screen_text(app)
+        assert "measured vs prior (o)" in text and "meas" in text and "prior" in text
+        assert f"psi - {check.fit_prior_pct['psi']:.1f}" in text
+        # after a run: measured vs identified (x) vs prior (o), with both fits
+        vehicle = app.vehicle
+        identified = vehicle.with_coefficients({"N_r": vehicle.coefficients["N_r"] * 1.3})
+        v = validate_log(vehicle, identified, rec)
+        app.ws.result = SimpleNamespace(validation=[v])
+        pane = app.query_one("#plots-pane")
+        pane.refresh_view()
+        await settle(app, pilot)
+        text = screen_text(app)
+        assert "measured vs identified (x) vs prior (o)" in text
+        assert f"psi {v.fit_pct['psi']:.1f} {v.fit_prior_pct['psi']:.1f}" in text
+        plot = "".join(screen_lines(app)[4:21])
+        assert plot.count("x") > 5 and plot.count("o") > 5  # markers, not colours
+        await pilot.press("d")
+        await settle(app, pilot)
+        assert "difference from measured" in screen_text(app) and "id - meas" in screen_text(app)

@@ -171,3 +171,68 @@ def test_no_color_plots(snap_compare, monkeypatch):
 
 def test_settings_dialog(snap_compare):
     assert snap_compare(short_app(), terminal_size=(80, 24), run_before=before_run("3", "enter"))
+
+
+def test_session_settings_dialog(snap_compare):
+    # the measurement model in the session form
+    assert snap_compare(short_app(), terminal_size=(80, 24), run_before=before_run("2", "S"))
+
+
+def test_add_log_dialog_refuses_a_bad_file(snap_compare):
+    async def run_before(pilot):
+        await settle(pilot)
+        await pilot.press("2", "l")
+        await settle(pilot)
+        pilot.app.screen.query_one("#log-file", Input).value = "/nonexistent/trial-3.csv"
+        await pilot.press("enter")
+        await settle(pilot)
+
+    assert snap_compare(short_app(), terminal_size=(80, 24), run_before=run_before)
+
+
+def log_app() -> AuvApp:
+    from auvtui.files import example_path
+    from auvtui.logentry import LogEntry
+
+    log = example_path("trial-logs").parent / "trial-logs" / "zigzag-15-15.csv"
+    app = short_app()
+    app.ws.session = app.ws.session.replace(validation=(LogEntry(file=str(log), name="zigzag 15/15"),))
+    return app
+
+
+def measured_run(*keys):
+    """The Plots pane on a measured log: measured, identified (a model with N_r 30 %
+    larger, replayed on the log's inputs, no identification run) and prior."""
+
+    async def run_before(pilot):
+        from types import SimpleNamespace
+
+        from auvtui.validate import validate_log
+
+        await pilot.press("4")
+        await settle(pilot)
+        app = pilot.app
+        rec = app.ws.reference_sims[0].reference
+        vehicle = app.vehicle
+        identified = vehicle.with_coefficients({"N_r": vehicle.coefficients["N_r"] * 1.3})
+        app.ws.result = SimpleNamespace(validation=[validate_log(vehicle, identified, rec)])
+        app.query_one("#plots-pane").refresh_view()
+        await settle(pilot)
+        for key in keys:
+            await pilot.press(key)
+        await settle(pilot)
+
+    return run_before
+
+
+def test_plots_measured_log_before_run(snap_compare):
+    assert snap_compare(log_app(), terminal_size=(80, 24), run_before=before_run("4"))
+
+
+def test_plots_measured_identified_prior(snap_compare):
+    assert snap_compare(log_app(), terminal_size=(80, 24), run_before=measured_run())
+
+
+def test_no_color_plots_measured(snap_compare, monkeypatch):
+    monkeypatch.setenv("NO_COLOR", "1")
+    assert snap_compare(log_app(), terminal_size=(80, 24), run_before=measured_run("s"))

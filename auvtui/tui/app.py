@@ -559,16 +559,9 @@ class AuvApp(App):
 
     @work(thread=True, exclusive=True, exit_on_error=False, group="reference")
     def reference_worker(self, vehicle, maneuvers, speed: float, dt: float, token: int) -> None:
-        from ..simulate import simulate
+        from ..workspace import reference_runs
 
-        sims, error = [], None
-        try:
-            for m in maneuvers:
-                sims.append(simulate(vehicle, m, speed, dt))
-        except (InputError, SimulationError) as exc:
-            error = str(exc)
-        except Exception as exc:  # noqa: BLE001
-            error = f"{type(exc).__name__}: {exc}"
+        sims, error = reference_runs(vehicle, maneuvers, speed, dt, self.session.base_dir)
         self.post_message(ReferenceReady(sims, error, token))
 
     def on_reference_ready(self, message: ReferenceReady) -> None:

@@ -45,13 +45,21 @@ class ManeuversPane(Pane):
     title = "2 Maneuvers"
     help = (
         "the maneuvers simulated for training (the data the coefficients are identified "
-        "from) and for validation (flown by both models and compared); t switches the list. "
+        "from) and for validation (flown by both models and compared), and measured logs "
+        "(l adds one: the file is read before it is added); t switches the list. "
         "S edits the session settings: speed, time step, seed, name, description and the "
         "measurement model (noise preset, logging rate, latency, outliers, noise per channel)."
     )
 
     BINDINGS = [
         Binding("a", "add", "Add", id="maneuvers.add", tooltip="add a maneuver to this list"),
+        Binding(
+            "l",
+            "add_log",
+            "Log",
+            id="maneuvers.add_log",
+            tooltip="add a measured log (csv, mat, bag) to training or validation",
+        ),
         Binding(
             "e", "edit", "Edit", id="maneuvers.edit", tooltip="edit the highlighted maneuver (also enter)"
         ),
@@ -167,8 +175,39 @@ class ManeuversPane(Pane):
 
     def action_edit(self) -> None:
         index = self.selected_index()
-        if index is not None:
+        if index is None:
+            return
+        if is_log(getattr(self.ws.session, self.group)[index]):
+            self.edit_log(index)
+        else:
             self.auv.edit_maneuver(self.group, index)
+
+    def action_add_log(self) -> None:
+        self.edit_log(None)
+
+    def edit_log(self, index: int | None) -> None:
+        """The log dialog: add (index None) or edit a log entry of the shown list."""
+        from ..dialogs import LogDialog
+
+        group = self.group
+        entry = getattr(self.ws.session, group)[index] if index is not None else None
+
+        def check(data: dict, role: str) -> str | None:
+            return self.auv.apply(self.ws.save_log_entry(group, index, data, role))
+
+        def done(result) -> None:
+            if result is None:
+                return
+            _, role = result
+            if role != self.group:
+                self.group = role
+            items = getattr(self.ws.session, role)
+            self.refresh_view()
+            if index is None or role != group:
+                self.table.move_cursor(row=len(items) - 1)
+
+        title = "Add a log" if index is None else f"Edit {group} entry {index + 1}"
+        self.auv.push_screen(LogDialog(title, entry, group, check), done)
 
     def action_delete(self) -> None:
         index = self.selected_index()

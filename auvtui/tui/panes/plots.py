@@ -56,6 +56,7 @@ SIGNAL_KEYS = tuple(s[0] for s in SIGNALS)
 
 REF_MARKER = "braille"  # a continuous line
 ID_MARKER = "x"  # sparse crosses on top: both readable without colour
+PRIOR_MARKER = "o"  # against a measured log: the prior (reference) model replayed, rings
 
 ITTC_ROWS = {
     "zigzag": (
@@ -114,6 +115,14 @@ class PlotJob:
     main_size: tuple[int, int]
     theme: str
     result: Any = None
+    prior: Any = None  # a measured log: the prior model replayed on the log's inputs
+    measured: bool = False  # ``ref`` is a measured log (drawn as "meas")
+
+
+def _finite_pairs(x: np.ndarray, y: np.ndarray) -> tuple[list, list]:
+    """x, y where both are finite (a log may lack a channel: NaN throughout)."""
+    ok = np.isfinite(x) & np.isfinite(y)
+    return x[ok].tolist(), y[ok].tolist()
 
 
 class PlotsDrawn(Message):
@@ -144,15 +153,21 @@ def draw_track(job: PlotJob) -> tuple[Text, int]:
     idx = downsample(len(ref.t), 2 * cols)
     ys, xs = ref["x"][idx], ref["y"][idx]
     all_x, all_y = [xs], [ys]
-    points = len(idx)
-    plt.plot(xs.tolist(), ys.tolist(), label="ref", marker=REF_MARKER)
-    if ident is not None:
-        jdx = downsample(len(ident.t), max(cols // 2, 8))
-        ix, iy = ident["y"][jdx], ident["x"][jdx]
-        plt.scatter(ix.tolist(), iy.tolist(), label="id", marker=ID_MARKER)
+    px, py = _finite_pairs(xs, ys)
+    points = len(px)
+    if px:
+        plt.plot(px, py, label="meas" if job.measured else "ref", marker=REF_MARKER)
+    for run, label, marker in ((ident, "id", ID_MARKER), (job.prior, "prior", PRIOR_MARKER)):
+        if run is None:
+            continue
+        jdx = downsample(len(run.t), max(cols // 2, 8))
+        ix, iy = run["y"][jdx], run["x"][jdx]
+        fx, fy = _finite_pairs(ix, iy)
+        if fx:
+            plt.scatter(fx, fy, label=label, marker=marker)
         all_x.append(ix)
         all_y.append(iy)
-        points += len(jdx)
+        points += len(fx)
     (xa, xb), (ya, yb) = equal_limits(np.concatenate(all_x), np.concatenate(all_y), cols, rows)
     plt.xlim(xa, xb)
     plt.ylim(ya, yb)
@@ -170,24 +185,44 @@ def draw_signal(job: PlotJob) -> tuple[Text, int]:
     idx = downsample(len(ref.t), 2 * cols)
     t = ref.t[idx]
     points = 0
-    residual = job.mode == "residual" and ident is not None
+    base = "meas" if job.measured else "ref"
+    models = [
+        (run, label, marker)
+        for run, label, marker in (
+            (ident, "id", ID_MARKER),
+            (job.prior, "prior", PRIOR_MARKER),
+        )
+        if run is not None
+    ]
+    residual = job.mode == "residual" and bool(models)
     for channel, scale, _name in curves:
         r = scale(ref[channel])
         if residual:
-            n = min(len(ref.t), len(ident.t))
-            jdx = idx[idx < n]
-            diff = scale(ident[channel][:n]) - r[:n]
-            plt.plot(ref.t[jdx].tolist(), diff[jdx].tolist(), label="id - ref", marker=REF_MARKER)
-            points += len(jdx)
+            for k, (run, label, marker) in enumerate(models):
+                n = min(len(ref.t), len(run.t))
+                jdx = idx[idx < n] if k == 0 else downsample(n, max(cols // 2, 8))
+                diff = scale(run[channel][:n]) - r[:n]
+                x, y = _finite_pairs(ref.t[jdx], diff[jdx])
+                if not x:
+                    continue
+                if k == 0:
+                    plt.plot(x, y, label=f"{label} - {base}", marker=REF_MARKER)
+                else:
+                    plt.scatter(x, y, label=f"{label} - {base}", marker=marker)
+                points += len(x)
             continue
-        plt.plot(t.tolist(), r[idx].tolist(), label="ref", marker=REF_MARKER)
-        points += len(idx)
-        if ident is not None:
-            jdx = downsample(len(ident.t), max(cols // 2, 8))
-            plt.scatter(
-                ident.t[jdx].tolist(), scale(ident[channel])[jdx].tolist(), label="id", marker=ID_MARKER
-            )
-            points += len(jdx)
+        x, y = _finite_pairs(t, r[idx])
+        if x:
+            plt.plot(x, y, label=base, marker=REF_MARKER)
+        points += len(x)
+        for run, label, marker in models:
+            jdx = downsample(len(run.t), max(cols // 2, 8))
+            x, y = _finite_pairs(run.t[jdx], scale(run[channel])[jdx])
+            if x:
+                plt.scatter(x, y, label=label, marker=marker)
+            points += len(x)
+    if not points:
+        return Text(f"{title}: not in this log"), 0
     plt.title(f"{'difference ' if residual else ''}{title} ({unit})")
     plt.xlabel("t (s)")
     return Text.from_ansi(plt.build()), points
@@ -238,6 +273,20 @@ def ittc_text(kind: str, ref: dict, ident: dict | None) -> str:
         fa = "-" if a is None else f"{a:.3g}"
         fb = "-" if b is None else f"{b:.3g}"
         out.append(f"{(label + ' ' + unit):12}{fa:>6} {fb:>6}")
+    return "\n".join(out)
+
+
+def log_fit_text(check) -> str:
+    """Fit % against a measured log of the identified and the prior model, next to the plot."""
+    names = list(dict.fromkeys([*check.fit_pct, *check.fit_prior_pct]))
+    if not names:
+        return ""
+    out = [f"{'fit %':12}{'id':>6} {'prior':>6}"]
+    for name in names:
+        a, b = check.fit_pct.get(name), check.fit_prior_pct.get(name)
+        fa = "-" if a is None or not math.isfinite(a) else f"{a:.1f}"
+        fb = "-" if b is None or not math.isfinite(b) else f"{b:.1f}"
+        out.append(f"{name:12}{fa:>6} {fb:>6}")
     return "\n".join(out)
 
 
@@ -300,13 +349,20 @@ class PlotsPane(Pane):
     def focus_main(self) -> None:
         self.focus()
 
-    def runs(self) -> list[tuple[str, Any, Any, Any]]:
-        """(label, reference SimResult, identified SimResult or None, ValidationResult or
-        None) per validation maneuver."""
+    def runs(self) -> list[tuple[str, Any, Any, Any, Any]]:
+        """(label, reference run or measured Record, identified run or None,
+        ValidationResult or None, prior replay or None) per validation entry (a log:
+        per segment)."""
         ws = self.ws
         if ws.result is not None:
-            return [(v.maneuver, v.reference, v.identified, v) for v in ws.result.validation]
-        return [(r.label, r, None, None) for r in ws.reference_sims]
+            return [(v.maneuver, v.reference, v.identified, v, v.prior) for v in ws.result.validation]
+        out = []
+        for r in ws.reference_sims:
+            if getattr(r, "measured", False):  # a log: measured, with the prior replayed
+                out.append((r.maneuver, r.reference, None, r, r.prior))
+            else:
+                out.append((r.label, r, None, None, None))
+        return out
 
     def plot_theme(self) -> str:
         theme = self.app.theme
@@ -349,15 +405,29 @@ class PlotsPane(Pane):
             return
         self.maneuver_index %= len(runs)
         self.signal_index %= len(SIGNALS)
-        label, ref, ident, check = runs[self.maneuver_index]
+        label, ref, ident, check, prior = runs[self.maneuver_index]
+        measured = bool(check is not None and check.measured)
         title = SIGNALS[self.signal_index][1]
-        what = "ref vs identified" if ident is not None else "reference only (r: identify)"
-        if self.mode == "residual":
-            what = "difference id - ref" if ident is not None else "reference only (r: identify)"
+        if measured:
+            what = (
+                "measured vs identified (x) vs prior (o)"
+                if ident is not None
+                else ("measured vs prior (o) (r: identify)")
+            )
+            if self.mode == "residual":
+                what = "difference from measured: id, prior (o)"
+            if check.error or check.prior_error:
+                what += "; " + "; ".join(e for e in (check.error, check.prior_error) if e)
+        else:
+            what = "ref vs identified" if ident is not None else "reference only (r: identify)"
+            if self.mode == "residual":
+                what = "difference id - ref" if ident is not None else "reference only (r: identify)"
         status.update(f"{label} ({self.maneuver_index + 1}/{len(runs)}) {title}: {what}")
         kind = getattr(ref.maneuver, "type", "")
         figures = ""
-        if kind in ITTC_ROWS:
+        if measured:
+            figures = log_fit_text(check)
+        elif kind in ITTC_ROWS:
             from ...validate import ittc_figures
 
             ref_fig = check.ittc_reference if check is not None else ittc_figures(ref)
@@ -366,9 +436,9 @@ class PlotsPane(Pane):
         ittc.update(figures)
         ittc.display = bool(figures)
         self.drawing = True
-        self.app.call_after_refresh(self._start_drawing, self.token, ref, ident)
+        self.app.call_after_refresh(self._start_drawing, self.token, ref, ident, prior, measured)
 
-    def _start_drawing(self, token: int, ref, ident) -> None:
+    def _start_drawing(self, token: int, ref, ident, prior=None, measured: bool = False) -> None:
         if token != self.token:
             return
         track = self.query_one("#plot-track", Static)
@@ -378,7 +448,16 @@ class PlotsPane(Pane):
             return max(w.content_size.width, 10), max(w.content_size.height, 5)
 
         job = PlotJob(
-            token, self.mode, self.signal_index, ref, ident, size(track), size(signal), self.plot_theme()
+            token,
+            self.mode,
+            self.signal_index,
+            ref,
+            ident,
+            size(track),
+            size(signal),
+            self.plot_theme(),
+            prior=prior,
+            measured=measured,
         )
         if not self.last_points:
             track.update("drawing...")
