@@ -88,6 +88,26 @@ async def test_no_color_text_is_readable(monkeypatch):
         assert other and not other[0].style.underline
 
 
+async def test_no_color_ticked_entries_differ_by_style(monkeypatch):
+    monkeypatch.setenv("NO_COLOR", "1")
+    app = AuvApp(short_session())
+    async with app.run_test(size=SIZE) as pilot:
+        await settle(app, pilot)
+        await pilot.press("3", "enter")
+        await pilot.pause()
+        app.screen.query_one("#setting-dofs").deselect("K")
+        await pilot.pause()
+        marks = {}
+        for strip in screen_strips(app):
+            text = "".join(seg.text for seg in strip)
+            for dof in "YZKMN":
+                if "X" in text and text[text.index("X") + 1 :].lstrip("\u258c ").startswith(f"{dof} "):
+                    marks[dof] = next(seg.style for seg in strip if seg.text == "X")
+        assert set("YZKM") <= set(marks), marks  # N is below the fold
+        assert marks["K"].dim and not marks["K"].bold  # not ticked
+        assert all(marks[d].bold and marks[d].underline for d in "YZM")  # ticked
+
+
 # ---- defect 2: numbers fit their column -----------------------------------------------------
 
 
@@ -332,6 +352,28 @@ async def test_parameters_header_during_a_run():
         app.ws.stop_run("cancelled", "cancelled")
 
 
+async def test_parameters_header_while_a_run_is_going(monkeypatch):
+    """Defect 10 through the keys only: r starts a run that the test holds open."""
+    import threading
+
+    gate = threading.Event()
+
+    def held(*args, **kwargs):
+        gate.wait(10)
+        raise SimulationError("stopped by the test")
+
+    monkeypatch.setattr("auvtui.pipeline.run_session", held)
+    app = AuvApp(short_session())
+    async with app.run_test(size=SIZE) as pilot:
+        await settle(app, pilot)
+        await pilot.press("r")
+        await pilot.pause()
+        head = str(app.query_one("#parameters-head").render())
+        gate.set()
+        await settle(app, pilot)
+    assert "press r" not in head and "run in progress" in head, head
+
+
 def test_errors_count_maneuvers_from_one(tmp_path):
     bad = tmp_path / "bad.yaml"
     bad.write_text(
@@ -351,6 +393,24 @@ def test_duration_limit_names_the_real_limit():
         s.check_maneuvers(load_session_vehicle(s))
     text = str(info.value)
     assert "duration_s" in text and "20000" in text  # 1e6 steps at dt 0.02 s
+
+
+def test_readme_dt_bounds_are_the_apps():
+    """Defect 10: the README's dt bounds are the ones the session applies."""
+    import re
+    from pathlib import Path
+
+    from auvtui.errors import InputError
+
+    readme = (Path(__file__).resolve().parent.parent / "README.md").read_text()
+    row = next(line for line in readme.splitlines() if line.startswith("| `dt` |"))
+    lo, hi = (float(x) for x in re.search(r"([0-9.]+) <= dt <= ([0-9.]+)", row).groups())
+    for dt in (lo, hi):
+        assert default_session().replace(dt=dt).dt == dt
+    for dt in (lo * 0.99, hi * 1.01):
+        with pytest.raises(InputError) as info:
+            default_session().replace(dt=dt)
+        assert f"{lo:g} <= dt <= {hi:g}" in str(info.value)
 
 
 # ---- 11: help ---------------------------------------------------------------------------------
