@@ -614,10 +614,10 @@ class Workspace:
             return (
                 f"Monte Carlo N: {monte_carlo} seeds (allowed: 0 (off) or 2..{MAX_MONTE_CARLO} noise seeds)"
             )
-        if monte_carlo and new.refine != "output-error":
+        if monte_carlo and new.refine == "none":
             return (
                 "Monte Carlo N: the Monte Carlo spread is that of the output-error refinement "
-                "(allowed: 0, or refine output-error)"
+                "(allowed: 0, or refine output-error or auto, as --monte-carlo)"
             )
         if new != ident:
             error = self.try_replace(identification=new)

@@ -915,6 +915,7 @@ async def test_identification_form_refine_despike_and_monte_carlo(tmp_path, monk
         for name in ("refine", "despike", "derivatives", "solver"):
             assert isinstance(dialog.query_one(f"#setting-{name}"), Select), name
         # Monte Carlo without the refinement is refused, naming the field
+        dialog.query_one("#setting-refine", Select).value = "none"
         dialog.query_one("#setting-monte_carlo", Input).value = "20"
         dialog.query_one("#ok", Button).press()
         await pilot.pause()
@@ -933,12 +934,13 @@ async def test_identification_form_refine_despike_and_monte_carlo(tmp_path, monk
         dialog.query_one("#setting-despike", Select).value = "on"
         dialog.query_one("#setting-derivatives", Select).value = "savgol"
         dialog.query_one("#setting-savgol_window_s", Input).value = "0.8"
+        dialog.query_one("#setting-interval_pct", Input).value = "12"
         dialog.query_one("#ok", Button).press()
         await settle(app, pilot)
         assert app.screen is not dialog, form_error(dialog)
         ident = app.session.identification
         assert (ident.refine, ident.despike, ident.despike_window) == ("output-error", "on", 9)
-        assert (ident.derivatives, ident.savgol_window_s) == ("savgol", 0.8)
+        assert (ident.derivatives, ident.savgol_window_s, ident.interval_pct) == ("savgol", 0.8, 12.0)
         assert app.ws.monte_carlo == 20
         assert "refine output-error MC 20" in screen_text(app)
         # the run gets the Monte Carlo seeds (the pipeline itself is not run here)

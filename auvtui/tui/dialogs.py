@@ -743,6 +743,13 @@ def identification_settings(ident, with_sensitivity: bool, monte_carlo: int) -> 
         Setting("constant_terms", "const. terms", "flag", ident.constant_terms),
         Setting("share_threshold_pct", "share thr. %", "number", ident.share_threshold_pct),
         Setting("vif_threshold", "VIF threshold", "number", ident.vif_threshold),
+        Setting(
+            "interval_pct",
+            "interval %",
+            "number",
+            ident.interval_pct,
+            help="flagged identifiable: 95 % interval within +- this % of the value",
+        ),
         Setting("despike", "despike", "choice", ident.despike, DESPIKE_MODES),
         Setting("despike_window", "despike window", "integer", ident.despike_window, help="odd, samples"),
         Setting("despike_threshold", "despike thr.", "number", ident.despike_threshold, help="scaled MADs"),
@@ -753,7 +760,7 @@ def identification_settings(ident, with_sensitivity: bool, monte_carlo: int) -> 
             "Monte Carlo N",
             "integer",
             monte_carlo,
-            help="0: off; 2..1000 noise seeds (with refine output-error)",
+            help="0: off; 2..1000 noise seeds (refine output-error or auto)",
         ),
     ]
 
