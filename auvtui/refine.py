@@ -70,6 +70,7 @@ from .uncertainty import Uncertainty, ci95, interval_verdict, precision_verdict,
 Progress = ProgressCallback
 #: output channels compared, in this order
 CHANNELS: tuple[str, ...] = ("psi", "r", "v", "p", "phi", "theta", "q", "w")
+MAX_RESTARTS = 3  # refits with the window starts corrected again
 DIVERGED_RESIDUAL = 1e3  # weighted residual given to samples after a divergence
 
 
@@ -858,6 +859,23 @@ def _refine(records, prior, start, free, sigmas, options, progress, cancel) -> R
         start2 = np.clip(start2, lo[idx], hi[idx])
     sub.start_sensitivity(start2, update=True)
     sol2 = _solve(sub, start2, lo[idx], hi[idx])
+    # the window starts were corrected at the first fit's theta: where that was far off
+    # (a poor equation-error start), correct them again at the refit and refit, while the
+    # cost still drops by more than a unit (a 1-sigma change of one coefficient)
+    for _ in range(MAX_RESTARTS):
+        before = 0.5 * float(np.sum(sub.residuals(sol2.x) ** 2))
+        saved_x0 = sub.x0.copy()
+        sub.start_sensitivity(sol2.x, update=True)
+        again = _solve(sub, sol2.x, lo[idx], hi[idx])
+        after = 0.5 * float(np.sum(sub.residuals(again.x) ** 2))
+        if after < before:
+            sol2 = again
+        else:
+            sub.x0 = saved_x0
+            sub.start_sensitivity(sol2.x, update=False)
+            break
+        if before - after < 1.0:
+            break
     J2 = sub.jacobian(sol2.x)
     unc2 = sandwich(sub.blocks(sol2.x, J2), max_lag=lag)
     in_sig = input_noise_sigmas(records, sigmas)

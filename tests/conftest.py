@@ -29,6 +29,7 @@ def U6():
 SLOW_FILES = ("test_batch.py", "test_outputs.py")
 SLOW_TESTS = (
     "test_refine.py::test_output_error_recovers_lateral_coefficients_from_a_bad_start",
+    "test_refine_accuracy.py::test_paper_case_at_low_flags_only_coefficients_within_5_percent",
     "test_refine.py::test_pipeline_with_refinement_reports_intervals",
     "test_refine.py::test_uninformative_coefficient_goes_back_to_the_prior",
     "test_refine.py::test_noise_free_refinement_is_exact_enough",
