@@ -57,6 +57,18 @@ def pytest_collection_modifyitems(config, items):
 
 
 @pytest.fixture(autouse=True)
+def tui_without_animations(request, monkeypatch):
+    """TUI tests run without animations: Pilot's key presses wait for every animation
+    to end, and each pane switch would wait 0.3 s for the sliding tab underline (the
+    frame after it is the same). ``TEXTUAL_ANIMATIONS=none`` as App reads it."""
+    if request.node.get_closest_marker("tui") is None:
+        return
+    import textual.constants
+
+    monkeypatch.setattr(textual.constants, "TEXTUAL_ANIMATIONS", "none")
+
+
+@pytest.fixture(autouse=True)
 def state_dir(tmp_path, monkeypatch):
     """Recovery files of sessions without a file go to a fresh folder per test (never the
     user's own state folder); NO_COLOR is unset unless a test sets it."""

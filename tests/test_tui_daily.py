@@ -290,26 +290,51 @@ def test_downsample_and_equal_limits():
 
 
 async def test_digits_switch_panes_from_every_focus_stop():
+    # every focus stop of every pane (its focus chain, reached with tab from where the
+    # pane's key puts the focus) is visited once; from each, the next pane's digit must
+    # switch panes. The steps go round the panes, so a step's digit also brings the app
+    # to the pane of the next step (one pane switch per focus stop, 9 at 80x24).
     app = AuvApp(short_session())
     async with app.run_test(size=SIZE) as pilot:
         await settle(app, pilot)
         tabs = app.query_one(TabbedContent)
         before = app.session
-        for pane_key, pane_id in (
-            ("2", "maneuvers"),
-            ("3", "identification"),
-            ("4", "plots"),
-            ("1", "parameters"),
-        ):
-            for tabs_pressed in range(4):
-                await pilot.press(pane_key)
+        keys = {"parameters": "1", "maneuvers": "2", "identification": "3", "plots": "4"}
+        chains: dict[str, list] = {}  # each pane's focus chain, read on its first visit
+        visited: dict[str, set] = {pane_id: set() for pane_id in keys}
+
+        def steps():
+            k = 0
+            while k == 0 or any(k < len(c) for c in chains.values()):
+                for pane_id in keys:
+                    if pane_id not in chains or k < len(chains[pane_id]):
+                        yield pane_id, k
+                k += 1
+
+        plan = steps()
+        step = next(plan)
+        while step is not None:
+            pane_id, tabs_pressed = step
+            if tabs.active != pane_id:
+                await pilot.press(keys[pane_id])
                 await pilot.pause()
-                for _ in range(tabs_pressed):
-                    await pilot.press("tab")
-                target = "4" if pane_key != "4" else "2"
-                await pilot.press(target)
-                await pilot.pause()
-                assert tabs.active == {"4": "plots", "2": "maneuvers"}[target], (pane_id, tabs_pressed)
+            assert tabs.active == pane_id
+            if pane_id not in chains:
+                chains[pane_id] = list(app.screen.focus_chain)
+                assert len(chains[pane_id]) >= 2, (pane_id, chains[pane_id])
+            for _ in range(tabs_pressed):
+                await pilot.press("tab")
+            assert app.focused in chains[pane_id], (pane_id, tabs_pressed, app.focused)
+            visited[pane_id].add(app.focused)
+            step = next(plan, None)
+            following = step[0] if step is not None else "parameters"
+            if following == pane_id:
+                following = next(p for p in keys if p != pane_id)
+            await pilot.press(keys[following])
+            await pilot.pause()
+            assert tabs.active == following, (pane_id, tabs_pressed, app.focused)
+        for pane_id, chain in chains.items():  # every focus stop was tried
+            assert visited[pane_id] == set(chain), (pane_id, chain, visited[pane_id])
         assert not app.screen.query(Input)  # no inline input a digit could land in
         assert app.session == before and not app.modified
 

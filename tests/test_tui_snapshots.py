@@ -15,6 +15,7 @@ from textual.widgets import Input
 from auvtui.maneuvers import Zigzag
 from auvtui.session import default_session
 from auvtui.tui.app import AuvApp
+from tui_helpers import settle as app_settled
 
 
 @pytest.fixture(autouse=True)
@@ -38,9 +39,7 @@ def short_app() -> AuvApp:
 
 
 async def settle(pilot):
-    await pilot.pause()
-    await pilot.app.workers.wait_for_complete()
-    await pilot.pause()
+    await app_settled(pilot.app, pilot)
     await tables_settled(pilot)
 
 

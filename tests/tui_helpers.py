@@ -8,6 +8,7 @@ from auvtui.maneuvers import Zigzag
 from auvtui.session import Session, default_session
 
 SIZE = (80, 24)
+SETTLE_TIMEOUT_S = 30.0
 
 
 def short_session(solver: str = "ols", **changes: Any) -> Session:
@@ -21,10 +22,28 @@ def short_session(solver: str = "ols", **changes: Any) -> Session:
     return s.replace(**changes) if changes else s
 
 
+def _busy(app) -> bool:
+    """A worker still to finish, or a plot still to draw (a resized Plots pane waits
+    out its debounce timer, then draws in a worker)."""
+    from textual.worker import WorkerState
+
+    if any(w.state in (WorkerState.PENDING, WorkerState.RUNNING) for w in app.workers):
+        return True
+    from auvtui.tui.panes import PlotsPane
+
+    return any(pane.busy for pane in app.query(PlotsPane))
+
+
 async def settle(app, pilot) -> None:
-    """Let the app and every worker it started (and the ones those start) finish."""
+    """Let the app and every worker it started (and the ones those start) finish, and
+    every plot due be drawn: waits on those conditions, no fixed sleep."""
+    import time
+
     await pilot.pause()
-    await app.workers.wait_for_complete()
-    await pilot.pause()
-    await app.workers.wait_for_complete()
+    deadline = time.monotonic() + SETTLE_TIMEOUT_S
+    while _busy(app):
+        if time.monotonic() > deadline:
+            raise TimeoutError(f"the app is still busy after {SETTLE_TIMEOUT_S:.0f} s: {list(app.workers)}")
+        await app.workers.wait_for_complete()
+        await pilot.pause()
     await pilot.pause()

@@ -344,7 +344,16 @@ class PlotsPane(Pane):
     def on_resize(self) -> None:
         if self._pending_resize is not None:
             self._pending_resize.stop()
-        self._pending_resize = self.set_timer(0.15, self.refresh_view)
+        self._pending_resize = self.set_timer(0.15, self._resized)
+
+    def _resized(self) -> None:
+        self._pending_resize = None
+        self.refresh_view()
+
+    @property
+    def busy(self) -> bool:
+        """A drawing is due (a resize waits 0.15 s for the size to settle) or under way."""
+        return self._pending_resize is not None or self.drawing
 
     def focus_main(self) -> None:
         self.focus()
@@ -377,6 +386,7 @@ class PlotsPane(Pane):
         ittc = self.query_one("#ittc-table", Static)
         bars = self.query_one("#bars-view")
         self.token += 1
+        self.drawing = False  # a drawing under way is for an older token: dropped
         if self.mode == "bars":
             self.query_one("#plots-row").display = False
             bars.display = True
