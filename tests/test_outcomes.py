@@ -112,3 +112,12 @@ def test_default_run_verdicts_are_consistent(verdict, nps):
         assert c.identifiable == (verdict == "identified")
         assert c.excited == (verdict != "not excited")
     assert {r.verdict for r in ident.dofs.values()} == {"converged"}
+
+
+def test_monte_carlo_on_noise_free_data_is_one_line_exit_2(capsys):
+    # refine: auto does not refine noise-free runs, so there is no refinement to bootstrap
+    code = main(["--batch", "--quiet", "--no-plots", "--monte-carlo", "3"])
+    err = capsys.readouterr().err
+    assert code == 2
+    assert err.count("\n") <= 1 and "--monte-carlo" in err and "not refined" in err
+    assert "Traceback" not in err
