@@ -48,9 +48,10 @@ import os
 import sys
 import threading
 import time
-from collections.abc import Iterator, Mapping, Sequence
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from concurrent.futures import FIRST_COMPLETED, Future, ThreadPoolExecutor, wait
 from dataclasses import dataclass, field
+from typing import Any
 
 import numba
 import numpy as np
@@ -271,10 +272,10 @@ def make_windows(
 
 _BLAS_LOCK = threading.Lock()
 _BLAS_DEPTH = 0
-_BLAS_SAVED: list[tuple[object, int]] = []
+_BLAS_SAVED: list[tuple[Callable[[int], Any], int]] = []
 
 
-def _openblas_handles() -> list[tuple[object, object]]:
+def _openblas_handles() -> list[tuple[Callable[[int], Any], Callable[[], int]]]:
     """(set, get) thread-count functions of every OpenBLAS loaded in this process (numpy
     and scipy each bring their own), found in /proc/self/maps; [] elsewhere."""
     if not sys.platform.startswith("linux"):
@@ -288,7 +289,7 @@ def _openblas_handles() -> list[tuple[object, object]]:
                     paths.append(name)
     except OSError:
         return []
-    out = []
+    out: list[tuple[Callable[[int], Any], Callable[[], int]]] = []
     for path in paths:
         try:
             lib = ctypes.CDLL(path)
@@ -326,7 +327,7 @@ def single_threaded_blas() -> Iterator[None]:
             _BLAS_DEPTH -= 1
             if _BLAS_DEPTH == 0:
                 for setter, n in _BLAS_SAVED:
-                    setter(n)  # type: ignore[operator]
+                    setter(n)
                 _BLAS_SAVED.clear()
 
 
