@@ -42,14 +42,11 @@ from __future__ import annotations
 import contextlib
 import ctypes
 import dataclasses
-import itertools
 import math
-import os
 import sys
 import threading
 import time
 from collections.abc import Callable, Iterator, Mapping, Sequence
-from concurrent.futures import FIRST_COMPLETED, Future, ThreadPoolExecutor, wait
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -90,6 +87,7 @@ class RefineOptions:
     block_s: float = 0.1  # residual rows are block means over about this (s)
     correlation_s: float = 10.0  # residual autocorrelation used up to this lag (s)
     prune: bool = True  # the second fit puts uninformative coefficients at the prior
+    intervals: bool = True  # False: the values only, stderr NaN (the Monte Carlo refits)
     channels: tuple[str, ...] = CHANNELS
 
 
@@ -341,7 +339,7 @@ START_STATES: tuple[str, ...] = ("v", "w", "p", "q", "r", "phi", "theta", "psi")
 _njit = kernel_jit(__file__, _replay_module, dynamics)
 
 
-@_njit(parallel=True, nogil=True)
+@_njit(parallel=True)
 def _fly_jobs(job_win, job_par, X0, off, dts, urefs, U, D, C, minv, phys, servo, out_off, X):
     """Replay job j: window ``job_win[j]`` (samples off[w]:off[w+1] of U, D) with
     coefficient set ``job_par[j]`` from ``X0[j]`` into X[out_off[j]:...]. One
@@ -354,7 +352,7 @@ def _fly_jobs(job_win, job_par, X0, off, dts, urefs, U, D, C, minv, phys, servo,
         _replay(X0[j], dts[w], U[a:b], D[a:b], C[p], minv[p], phys[p], servo[p], urefs[w], X[o : o + (b - a)])
 
 
-@_njit(parallel=True, nogil=True)
+@_njit(parallel=True)
 def _residual_rows(X, out_off, n_win, fine_off, blk_w, blk_s, blk_e, ymeas, finite, count, weight, cols, R):
     """Block-mean weighted residual rows R[s, b * C + c] of flight set s (jobs s * n_win + w
     in X at out_off): sqrt(n_b) / sigma_c x mean over block b of (y - y_sim) on channel c,
@@ -379,7 +377,7 @@ def _residual_rows(X, out_off, n_win, fine_off, blk_w, blk_s, blk_e, ymeas, fini
             R[s, b * nc + c] = acc / np.sqrt(count[b, c]) * weight[c] if count[b, c] > 0 else 0.0
 
 
-@_njit(parallel=True, nogil=True)
+@_njit(parallel=True)
 def _difference_rows(X, out_off, n_win, blk_w, blk_i0, blk_a, rootn, weight, cols, h, J):
     """Rows of d(residual) / d(parameter k) from a coarse-grid flight: set 0 nominal, set
     k + 1 with parameter k moved by h[k] (jobs s * n_win + w in X at out_off). The change
@@ -757,6 +755,11 @@ class _Problem:
         return out
 
 
+def _no_intervals(p: int, lag: int) -> Uncertainty:
+    nan = np.full(p, math.nan)
+    return Uncertainty(nan, nan.copy(), np.full((p, p), math.nan), lag)
+
+
 def _bounds(start: np.ndarray, prior: np.ndarray, factor: float) -> tuple[np.ndarray, np.ndarray]:
     span = factor * np.maximum(np.maximum(np.abs(start), np.abs(prior)), 1e-5)
     return start - span, start + span
@@ -833,7 +836,9 @@ def _refine(records, prior, start, free, sigmas, options, progress, cancel) -> R
     theta = sol.x
     J = problem.jacobian(theta)
     lag = max(2, round(options.correlation_s / (block * dt)))
-    unc = sandwich(problem.blocks(theta, J), max_lag=lag)
+    # the first fit's intervals decide the pruning (and are reported for the pruned ones)
+    needed = options.intervals or options.prune
+    unc = sandwich(problem.blocks(theta, J), max_lag=lag) if needed else _no_intervals(len(free), lag)
     verdict = {k: interval_verdict(float(v), float(s)) for k, v, s in zip(free, theta, unc.stderr)}
     pruned = tuple(k for k in free if verdict[k]) if options.prune else ()
     keep = tuple(k for k in free if k not in pruned) or free
@@ -878,10 +883,12 @@ def _refine(records, prior, start, free, sigmas, options, progress, cancel) -> R
         if before - after < 1.0:
             break
     J2 = sub.jacobian(sol2.x)
-    unc2 = sandwich(sub.blocks(sol2.x, J2), max_lag=lag)
+    unc2 = (
+        sandwich(sub.blocks(sol2.x, J2), max_lag=lag) if options.intervals else _no_intervals(len(keep), lag)
+    )
     in_sig = input_noise_sigmas(records, sigmas)
     input_sigmas = dict(zip(("dr", "ds", "db"), map(float, in_sig)))
-    if np.any(in_sig > 0):
+    if np.any(in_sig > 0) and options.intervals:
         extra = sub.input_noise_covariance(sol2.x, J2, in_sig, options.smooth_s)
         cov = unc2.covariance + extra
         unc2 = Uncertainty(np.sqrt(np.maximum(np.diag(cov), 0.0)), unc2.stderr_white, cov, unc2.max_lag)
@@ -937,24 +944,6 @@ def _channel_rms(problem: _Problem, theta: np.ndarray, sig: Mapping[str, float])
 # ---- Monte Carlo -------------------------------------------------------------------------
 
 MC_DISAGREE = 2.0  # MC spread and analytic stderr disagree when their ratio leaves 1/2 .. 2
-MC_WORKERS = 2  # Monte Carlo refits run at once (threads: the kernels and BLAS release the GIL)
-
-
-def mc_workers(n: int) -> int:
-    """How many Monte Carlo refits run at once: ``MC_WORKERS`` (at most the cores and
-    ``n``), 1 when numba's threading layer is not thread-safe (``workqueue`` aborts when
-    two threads enter a parallel kernel at once) or ``AUVTUI_MC_WORKERS=1``."""
-    want = os.environ.get("AUVTUI_MC_WORKERS", "")
-    workers = int(want) if want.isdigit() and int(want) > 0 else MC_WORKERS
-    workers = min(workers, os.cpu_count() or 1, max(n, 1))
-    if workers > 1:
-        try:
-            layer = numba.threading_layer()
-        except ValueError:  # no parallel kernel has run yet
-            layer = "workqueue"
-        if layer not in ("omp", "tbb"):
-            return 1
-    return workers
 
 
 def monte_carlo(
@@ -992,12 +981,12 @@ def monte_carlo(
     rng = np.random.default_rng(seed)
     in_sig = input_noise_sigmas(records, result.input_sigmas)
     start = {k: result.values[k] for k in names}
-    quick = dataclasses.replace(options, prune=False, max_nfev=8)
+    # the refits need only their values: no intervals (the fits do not depend on them)
+    quick = dataclasses.replace(options, prune=False, max_nfev=8, intervals=False)
     sigmas = {**result.input_sigmas, **result.sigmas}
 
     def datasets() -> Iterator[list[Record]]:
-        """The noisy copies of the records, seed after seed (drawn in this order whatever
-        the workers do, so the figures do not depend on them)."""
+        """The noisy copies of the records, seed after seed (one in memory at a time)."""
         for _ in range(n):
             synth = []
             for rec, X in clean:
@@ -1011,41 +1000,13 @@ def monte_carlo(
                 synth.append(dataclasses.replace(rec, states=states, deflections=defl))
             yield synth
 
-    def refit(synth: list[Record]) -> list[float]:
+    draws = []
+    for k, synth in enumerate(datasets()):
+        if cancel is not None and cancel.is_set():
+            raise Cancelled("Monte Carlo cancelled")
+        emit(progress, "refine", k / max(n, 1), f"Monte Carlo seed {k + 1} of {n}")
         res = refine(synth, prior, start, names, sigmas, quick, cancel=cancel)
-        return [res.values[k] for k in names]
-
-    draws: list[list[float]] = [[] for _ in range(n)]
-    workers = mc_workers(n)
-    if workers <= 1:
-        for k, synth in enumerate(datasets()):
-            if cancel is not None and cancel.is_set():
-                raise Cancelled("Monte Carlo cancelled")
-            emit(progress, "refine", k / max(n, 1), f"Monte Carlo seed {k + 1} of {n}")
-            draws[k] = refit(synth)
-    else:
-        # ``workers`` refits at once in threads (numba kernels and BLAS release the GIL), at
-        # most 2 x workers data sets drawn ahead (memory stays that of a few seeds)
-        emit(progress, "refine", 0.0, f"Monte Carlo over {n} seeds, {workers} at a time")
-        todo = enumerate(datasets())
-        done = 0
-        with single_threaded_blas(), ThreadPoolExecutor(max_workers=workers) as pool:
-            running: dict[Future, int] = {}
-            try:
-                for k, synth in itertools.islice(todo, 2 * workers):
-                    running[pool.submit(refit, synth)] = k
-                while running:
-                    finished, _ = wait(running, return_when=FIRST_COMPLETED)
-                    for fut in finished:
-                        draws[running.pop(fut)] = fut.result()
-                        done += 1
-                        emit(progress, "refine", done / n, f"Monte Carlo: {done} of {n} seeds done")
-                        for k, synth in itertools.islice(todo, 1):
-                            running[pool.submit(refit, synth)] = k
-            except BaseException:
-                for fut in running:
-                    fut.cancel()
-                raise
+        draws.append([res.values[name] for name in names])
     D = np.array(draws)
     sd = D.std(axis=0, ddof=1) if n > 1 else np.full(len(names), math.nan)
     ratio = {

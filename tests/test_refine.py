@@ -362,20 +362,16 @@ def test_blas_runs_on_one_thread_inside_the_refinement_and_is_restored():
     assert [int(get()) for _, get in handles] == before
 
 
-def test_monte_carlo_in_threads_gives_the_serial_figures(nps, lateral_runs, monkeypatch):
-    from auvtui import refine as refine_module
-
+def test_values_without_intervals_are_those_with_them(nps, lateral_runs):
+    # the Monte Carlo refits skip the intervals (intervals=False): the fits must not depend on
+    # them, only the stderr goes
     records, model = _records(lateral_runs[:1], "low", seed=5)
     records = [r.slice(0, 300) for r in records]  # 30 s at 10 Hz
-    opts = RefineOptions(channels=("psi", "r", "v"), max_nfev=4)
     free = ("N_r", "N_dr", "Y_v")
-    res = refine(records, nps, {k: nps.coefficients[k] for k in free}, free, model.sigmas, options=opts)
-    monkeypatch.setenv("AUVTUI_MC_WORKERS", "1")
-    assert refine_module.mc_workers(3) == 1
-    serial = refine_module.monte_carlo(records, nps, res, 3, seed=2, options=opts)
-    monkeypatch.setenv("AUVTUI_MC_WORKERS", "2")
-    if refine_module.mc_workers(3) < 2:
-        pytest.skip("one core, or a numba threading layer that is not thread-safe")
-    threaded = refine_module.monte_carlo(records, nps, res, 3, seed=2, options=opts)
-    assert serial["stderr"] == threaded["stderr"] and serial["ratio"] == threaded["ratio"]
-    assert all(v > 0 for v in serial["stderr"].values())
+    start = {k: 1.1 * nps.coefficients[k] for k in free}
+    kw = {"prune": False, "max_nfev": 4, "channels": ("psi", "r", "v")}
+    full = refine(records, nps, start, free, model.sigmas, options=RefineOptions(**kw))
+    quick = refine(records, nps, start, free, model.sigmas, options=RefineOptions(intervals=False, **kw))
+    assert quick.values == full.values and quick.cost == full.cost
+    assert all(math.isnan(quick.stderr[k]) for k in free)
+    assert all(full.stderr[k] > 0 for k in free)
