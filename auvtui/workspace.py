@@ -642,36 +642,33 @@ class Workspace:
             items[index] = m
         return self.try_replace(**{group: tuple(items)})
 
+    def reader_vehicle(self) -> Any:
+        """The vehicle a log is read against (None when it cannot load)."""
+        try:
+            return self.vehicle
+        except InputError:
+            return None
+
     def save_log_entry(
         self, group: str, index: int | None, data: Mapping[str, Any], role: str | None = None
     ) -> str | None:
         """Add (index None) or replace a ``log`` entry from the log dialog's mapping, in the
-        list ``role`` (default ``group``; an edited entry moves there). The file is read
-        with the real reader first: a file it refuses gives its one-line error and nothing
-        is added. A relative path is from the session file's folder (a session without a
-        file: the current folder, written as an absolute path)."""
+        list ``role`` (default ``group``; an edited entry moves there): :func:`read_log_entry`
+        then :meth:`put_log_entry`. A file the reader refuses gives its one-line error and
+        nothing is added."""
+        entry, error = read_log_entry(data, self.session.base_dir, self.reader_vehicle())
+        if error is not None or entry is None:
+            return error
+        return self.put_log_entry(group, index, entry, role)
+
+    def put_log_entry(
+        self, group: str, index: int | None, entry: LogEntry, role: str | None = None
+    ) -> str | None:
+        """Put a log entry (read already) into the list ``role``: appended, or replacing
+        entry ``index`` of ``group`` (moved when ``role`` is the other list)."""
         role = role or group
         if role not in ("training", "validation"):
             return f"list: {role!r} (allowed: training, validation)"
-        data = dict(data)
-        base = self.session.base_dir
-        try:
-            entry = LogEntry.from_dict(data)
-            if base is None and not Path(entry.file).expanduser().is_absolute():
-                entry = dataclasses.replace(entry, file=str(Path(entry.file).expanduser().absolute()))
-            entry = entry.resolved_in(base)
-        except InputError as exc:
-            return str(exc)
-        try:
-            vehicle = self.vehicle
-        except InputError:
-            vehicle = None
-        try:
-            entry.info(base, vehicle)
-        except InputError as exc:
-            return str(exc)
-        except Exception as exc:  # noqa: BLE001 - a reader failure is shown, never a traceback
-            return f"{entry.file}: cannot be read ({type(exc).__name__}: {exc})"
         lists = {g: list(getattr(self.session, g)) for g in ("training", "validation")}
         if index is not None:
             if role == group:
@@ -910,6 +907,29 @@ class Workspace:
         finally:
             out.release()
         return files, None
+
+
+def read_log_entry(
+    data: Mapping[str, Any], base_dir: Path | None, vehicle: Any = None
+) -> tuple[LogEntry | None, str | None]:
+    """A ``log`` entry from the log dialog's mapping, its file read with the real reader
+    (:meth:`LogEntry.info`): (entry, None), or (None, the reader's one-line error). Changes
+    nothing, so it can run in a thread. A relative path is from the session file's folder
+    (a session without a file: the current folder, written as an absolute path)."""
+    try:
+        entry = LogEntry.from_dict(dict(data))
+        if base_dir is None and not Path(entry.file).expanduser().is_absolute():
+            entry = dataclasses.replace(entry, file=str(Path(entry.file).expanduser().absolute()))
+        entry = entry.resolved_in(base_dir)
+    except InputError as exc:
+        return None, str(exc)
+    try:
+        entry.info(base_dir, vehicle)
+    except InputError as exc:
+        return None, str(exc)
+    except Exception as exc:  # noqa: BLE001 - a reader failure is shown, never a traceback
+        return None, f"{entry.file}: cannot be read ({type(exc).__name__}: {exc})"
+    return entry, None
 
 
 def reference_runs(

@@ -1031,7 +1031,7 @@ async def test_add_log_dialog_reads_the_file_before_adding(tmp_path):
             dialog.query_one("#log-file", Input).value = str(file)
             dialog.query_one("#log-columns", Input).value = columns
             await pilot.press("enter")
-            await pilot.pause()
+            await settle(app, pilot)
             assert app.screen is dialog and says in form_error(dialog), (file.name, form_error(dialog))
             assert "\n" not in form_error(dialog)
             assert app.session is before and not app.modified
@@ -1072,6 +1072,39 @@ async def test_add_log_dialog_reads_the_file_before_adding(tmp_path):
     again = load_session(path)
     assert again.training[-1] == app.session.training[-1]
     assert again.validation[-1] == app.session.validation[-1]
+
+
+async def test_add_log_reads_in_a_thread(tmp_path, monkeypatch):
+    import threading
+
+    import auvtui.workspace as workspace
+
+    good = trial_log(tmp_path)
+    gate, calls = threading.Event(), []
+    real = workspace.read_log_entry
+
+    def held(*args, **kwargs):
+        calls.append(threading.current_thread() is threading.main_thread())
+        gate.wait(10)
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(workspace, "read_log_entry", held)
+    app = AuvApp(short_session())
+    async with app.run_test(size=SIZE) as pilot:
+        await settle(app, pilot)
+        await pilot.press("2", "l")
+        await pilot.pause()
+        dialog = app.screen
+        dialog.query_one("#log-file", Input).value = str(good)
+        await pilot.press("enter")
+        await pilot.pause()
+        await pilot.press("enter")  # a second enter while reading: ignored
+        await pilot.pause()
+        assert "reading" in form_error(dialog) and app.screen is dialog
+        gate.set()
+        await settle(app, pilot)
+        assert calls == [False]  # read once, not on the UI thread
+        assert app.screen is not dialog and app.session.training[-1].label() == good.name
 
 
 async def test_log_validation_plots_measured_identified_and_prior(tmp_path):

@@ -10,6 +10,7 @@ from collections.abc import Callable, Mapping, Sequence
 from dataclasses import MISSING, dataclass, fields
 from typing import Any, get_args, get_origin, get_type_hints
 
+from textual import work
 from textual.app import ComposeResult
 from textual.binding import Binding
 from textual.containers import Horizontal, Vertical, VerticalScroll
@@ -796,15 +797,26 @@ class LogDialog(FormDialog):
     """Add or edit a ``log`` entry: the file (required), the format (auto: from the
     extension), the list it goes to (training / validation), and the options of a
     session's log entry (label, window, grid step, column names, units, scale, the
-    .mat variable). ``check(data, role)`` gets the ``type: log`` mapping and returns an
-    error text (the dialog stays open, e.g. the reader's one-line error) or None."""
+    .mat variable). On enter ``read(data)`` reads the file in a thread (the dialog says
+    so and takes no second enter meanwhile) and returns (entry, error); a refused file
+    shows the reader's one-line error and the dialog stays open; else ``put(entry, role)``
+    (on the UI thread) returns an error text or None, and the dialog closes."""
 
-    def __init__(self, title: str, entry: Any, role: str, check: Callable[[dict, str], str | None]) -> None:
+    def __init__(
+        self,
+        title: str,
+        entry: Any,
+        role: str,
+        read: Callable[[dict], tuple[Any, str | None]],
+        put: Callable[[Any, str], str | None],
+    ) -> None:
         super().__init__()
         self.title_text = title
         self.entry = entry
         self.role = role
-        self.check = check
+        self.read = read
+        self.put = put
+        self.reading = False
 
     def compose(self) -> ComposeResult:
         from ..logs import FORMATS
@@ -930,12 +942,29 @@ class LogDialog(FormDialog):
         return out, str(self.query_one("#log-role", Select).value)
 
     def accept(self) -> None:
+        if self.reading:
+            return
         try:
             data, role = self.data()
         except FieldError as exc:
             self.show_error(str(exc))
             return
-        error = self.check(data, role)
+        self.reading = True
+        self.show_error(f"reading {data['file']} ...")
+        self.read_worker(data, role)
+
+    @work(thread=True, exclusive=True, exit_on_error=False, group="log-read")
+    def read_worker(self, data: dict, role: str) -> None:
+        try:
+            entry, error = self.read(data)
+        except Exception as exc:  # noqa: BLE001 - shown in the dialog, never a traceback
+            entry, error = None, f"{type(exc).__name__}: {exc}"
+        self.app.call_from_thread(self.read_done, data, role, entry, error)
+
+    def read_done(self, data: dict, role: str, entry: Any, error: str | None) -> None:
+        self.reading = False
+        if error is None:
+            error = self.put(entry, role)
         if error:
             self.show_error(error)
             return

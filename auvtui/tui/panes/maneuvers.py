@@ -187,13 +187,19 @@ class ManeuversPane(Pane):
 
     def edit_log(self, index: int | None) -> None:
         """The log dialog: add (index None) or edit a log entry of the shown list."""
+        from ...workspace import read_log_entry
         from ..dialogs import LogDialog
 
         group = self.group
         entry = getattr(self.ws.session, group)[index] if index is not None else None
 
-        def check(data: dict, role: str) -> str | None:
-            return self.auv.apply(self.ws.save_log_entry(group, index, data, role))
+        base, vehicle = self.ws.session.base_dir, self.ws.reader_vehicle()
+
+        def read(data: dict):
+            return read_log_entry(data, base, vehicle)
+
+        def put(new, role: str) -> str | None:
+            return self.auv.apply(self.ws.put_log_entry(group, index, new, role))
 
         def done(result) -> None:
             if result is None:
@@ -207,7 +213,7 @@ class ManeuversPane(Pane):
                 self.table.move_cursor(row=len(items) - 1)
 
         title = "Add a log" if index is None else f"Edit {group} entry {index + 1}"
-        self.auv.push_screen(LogDialog(title, entry, group, check), done)
+        self.auv.push_screen(LogDialog(title, entry, group, read, put), done)
 
     def action_delete(self) -> None:
         index = self.selected_index()
