@@ -106,6 +106,12 @@ async def test_no_color_ticked_entries_differ_by_style(monkeypatch):
         assert set("YZKM") <= set(marks), marks  # N is below the fold
         assert marks["K"].dim and not marks["K"].bold  # not ticked
         assert all(marks[d].bold and marks[d].underline for d in "YZM")  # ticked
+        # a flag says its state in words
+        box = app.screen.query_one("#setting-sensitivity")
+        assert str(box.label) == "off"
+        box.toggle()
+        await pilot.pause()
+        assert str(box.label) == "on"
 
 
 # ---- defect 2: numbers fit their column -----------------------------------------------------

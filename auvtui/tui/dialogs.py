@@ -526,6 +526,10 @@ class Setting:
     help: str = ""
 
 
+def _flag_label(on: bool) -> str:
+    return "on" if on else "off"
+
+
 def setting_text(value: Any) -> str:
     if value is None:
         return ""
@@ -572,12 +576,15 @@ class SettingsDialog(FormDialog):
                 [(c, c) for c in s.choices], value=s.value, allow_blank=False, id=ident, compact=True
             )
         if s.kind == "flag":
-            return Checkbox("on", value=bool(s.value), id=ident, compact=True)
+            return Checkbox(_flag_label(bool(s.value)), value=bool(s.value), id=ident, compact=True)
         if s.kind == "multi":
             chosen = set(s.value or ())
             return SelectionList(*[(c, c, c in chosen) for c in s.choices], id=ident, compact=True)
         placeholder = s.help or ("blank: default" if s.optional else "")
         return Input(value=setting_text(s.value), id=ident, placeholder=placeholder, compact=True)
+
+    def on_checkbox_changed(self, event: Checkbox.Changed) -> None:
+        event.checkbox.label = _flag_label(event.value)  # the word says the state, not only the colour
 
     def on_mount(self) -> None:
         first = self.query(
