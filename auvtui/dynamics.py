@@ -58,8 +58,29 @@ The coefficients here are SI; :mod:`auvtui.vehicle` holds them in prime form and
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any, Callable
+
 import numpy as np
-from numba.extending import register_jitable
+
+# The physics below is plain Python that the kernels inline. numba learns of it only
+# when a kernel module is imported (jitcache.kernel_jit calls register_jitables), so
+# importing this module (the TUI's first screen, the session checks) costs no numba.
+_JITABLES: list[Callable[..., Any]] = []
+
+
+def register_jitable(fn: Callable[..., Any]) -> Callable[..., Any]:
+    """numba.extending.register_jitable, applied when a kernel module needs it."""
+    _JITABLES.append(fn)
+    return fn
+
+
+def register_jitables() -> None:
+    """Register the physics with numba (idempotent; called by jitcache.kernel_jit)."""
+    from numba.extending import register_jitable as numba_register_jitable
+
+    while _JITABLES:
+        numba_register_jitable(_JITABLES.pop(0))
+
 
 DOFS = ("Y", "Z", "K", "M", "N")
 DOF_NAMES = {"Y": "sway", "Z": "heave", "K": "roll", "M": "pitch", "N": "yaw"}

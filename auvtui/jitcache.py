@@ -29,6 +29,7 @@ from __future__ import annotations
 
 import hashlib
 import os
+import pickle
 import tempfile
 from collections.abc import Callable
 from pathlib import Path
@@ -39,7 +40,7 @@ import numba
 from numba.core import config
 from numba.core.caching import CacheImpl, _CacheLocator
 
-__all__ = ["kernel_jit", "source_stamp", "CACHE_ENABLED"]
+__all__ = ["kernel_jit", "kernels_cached", "source_stamp", "CACHE_ENABLED"]
 
 #: caching on disk is on unless ``AUVTUI_JIT_CACHE=0``
 CACHE_ENABLED = os.environ.get("AUVTUI_JIT_CACHE", "1") != "0"
@@ -77,6 +78,41 @@ def _writable(path: str) -> bool:
     return True
 
 
+def _cache_folder(py_file: str) -> str:
+    """Where the kernels of ``py_file`` are cached: ``NUMBA_CACHE_DIR``, else the
+    package's ``__pycache__`` when writable, else ``~/.cache/auvtui/numba``."""
+    subpath = _CacheLocator.get_suitable_cache_subpath(py_file)
+    cache_dir = getattr(config, "CACHE_DIR", "")
+    if cache_dir:
+        return os.path.join(cache_dir, subpath)
+    in_tree = os.path.join(os.path.dirname(py_file), "__pycache__")
+    if _writable(in_tree):
+        return in_tree
+    return os.path.join(os.path.expanduser("~"), ".cache", "auvtui", "numba", subpath)
+
+
+def kernels_cached(kernel_file: str | os.PathLike[str]) -> bool:
+    """Whether the disk cache holds kernels of the registered ``kernel_file`` compiled
+    from its current sources (an index whose stamp matches). False with caching off or
+    on a fresh install: the first call of its kernels then compiles (seconds)."""
+    own = _file_of(kernel_file)
+    sources = _SOURCES.get(own)
+    if not CACHE_ENABLED or sources is None:
+        return False
+    stamp = source_stamp(sources)
+    stem = os.path.splitext(os.path.basename(own))[0]
+    for index in Path(_cache_folder(own)).glob(f"{stem}.*.nbi"):
+        try:
+            with open(index, "rb") as f:
+                pickle.load(f)  # numba's version
+                found = pickle.loads(f.read())[0]
+        except Exception:  # noqa: BLE001 - an unreadable index is no cache
+            continue
+        if found == stamp:
+            return True
+    return False
+
+
 class SourceKeyedLocator(_CacheLocator):
     """numba cache locator of the kernels of a registered module: the source stamp
     is the hash of the kernel file and of the modules it inlines."""
@@ -85,17 +121,7 @@ class SourceKeyedLocator(_CacheLocator):
         self._py_file = py_file
         self._lineno = py_func.__code__.co_firstlineno
         self._sources = sources
-        subpath = self.get_suitable_cache_subpath(py_file)
-        cache_dir = getattr(config, "CACHE_DIR", "")
-        if cache_dir:
-            self._cache_path = os.path.join(cache_dir, subpath)
-        else:
-            in_tree = os.path.join(os.path.dirname(py_file), "__pycache__")
-            self._cache_path = (
-                in_tree
-                if _writable(in_tree)
-                else os.path.join(os.path.expanduser("~"), ".cache", "auvtui", "numba", subpath)
-            )
+        self._cache_path = _cache_folder(py_file)
 
     def get_cache_path(self) -> str:
         return self._cache_path
@@ -131,6 +157,10 @@ def kernel_jit(
     ``@njit(parallel=True, ...)``; ``cache`` is set here."""
     own = _file_of(kernel_file)
     _SOURCES[own] = (own,) + tuple(_file_of(d) for d in inlined)
+    for dep in inlined:  # the physics they inline, registered with numba before any compile
+        register = getattr(dep, "register_jitables", None)
+        if callable(register):
+            register()
 
     def njit(fn: Callable[..., Any] | None = None, **options: Any) -> Any:
         options.setdefault("cache", CACHE_ENABLED)

@@ -51,8 +51,8 @@ from .maneuvers import (
 )
 from .measurement import CHANNELS as NOISE_CHANNELS
 from .measurement import MeasurementModel
-from .simulate import DEFAULT_DT, MAX_DT, check_steps, speed_m_s
-from .simulate import SESSION_MIN_DT as MIN_DT
+from .timestep import DEFAULT_DT, MAX_DT, check_steps, speed_m_s
+from .timestep import SESSION_MIN_DT as MIN_DT
 
 __all__ = [
     "DERIVATIVE_METHODS",
@@ -575,7 +575,7 @@ class Session:
                     check_steps(self.dt, m.duration_s)
                 except InputError as exc:
                     # the real limit at this dt, not the generic one
-                    from .simulate import MAX_STEPS
+                    from .timestep import MAX_STEPS
 
                     raise InputError(
                         exc.problem,

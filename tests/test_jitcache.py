@@ -93,3 +93,35 @@ def test_the_stamp_changes_with_any_listed_source(tmp_path):
     assert jitcache.source_stamp(files) == stamp
     b.write_text("y = 3\n")
     assert jitcache.source_stamp(files) != stamp
+
+
+PROBE_KERNELS = """
+from auvtui.jitcache import kernel_jit
+
+njit = kernel_jit(__file__)
+
+
+@njit
+def twice(x):
+    return 2.0 * x
+"""
+
+
+def test_kernels_cached_follows_the_disk_cache_and_the_source(tmp_path):
+    # what the TUI asks before its first simulation: is the compiled code there, or
+    # will the first call compile (the "preparing the simulator" state)?
+    import importlib.util
+
+    if not jitcache.CACHE_ENABLED:
+        pytest.skip("AUVTUI_JIT_CACHE=0: nothing is ever cached")
+    path = tmp_path / "probe_kernels.py"
+    path.write_text(PROBE_KERNELS)
+    spec = importlib.util.spec_from_file_location("probe_kernels", path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    assert not jitcache.kernels_cached(path)  # registered, never compiled
+    assert module.twice(1.5) == 3.0  # compiles and writes numba's index and data
+    assert jitcache.kernels_cached(path)
+    path.write_text(PROBE_KERNELS + "# an edit\n")  # the index is now for other sources
+    assert not jitcache.kernels_cached(path)
+    assert not jitcache.kernels_cached(tmp_path / "not_registered.py")

@@ -16,6 +16,7 @@ from textual import work
 from textual.app import App, ComposeResult
 from textual.binding import Binding
 from textual.dom import DOMNode
+from textual.message import Message
 from textual.widgets import Footer, Header, TabbedContent, TabPane
 
 from ..errors import Cancelled, InputError, SimulationError
@@ -57,6 +58,24 @@ WIDE_MIN = (160, 48)
 PANE_IDS = tuple(p.pane_id for p in PANES)
 AUTOSAVE_S = 2.0
 LIBSVM_WARN_S = 30.0
+
+
+PREPARING = "preparing the simulator (first run only)"
+
+
+class SimulatorPreparing(Message):
+    """The reference worker found no compiled simulator in the cache: it compiles now."""
+
+
+def kernels_ready(maneuvers: Any) -> bool:
+    """Whether the kernels the reference runs of ``maneuvers`` need are in numba's disk
+    cache (simulated maneuvers: the simulator; logs: the replay). Imports numba: call
+    it in a worker, never before the first paint."""
+    from .. import jitcache, replay, simulate
+    from ..logentry import is_log
+
+    needed = {replay if is_log(m) else simulate for m in maneuvers}
+    return all(jitcache.kernels_cached(str(module.__file__)) for module in needed)
 
 
 def libsvm_estimate_s(n_samples: int) -> float:
@@ -120,6 +139,7 @@ class AuvApp(App):
         self.cancel_event: threading.Event | None = None
         self.wide = False
         self.plot_seconds: list[float] = []
+        self.preparing_simulator = False
         self.register_theme(ANSI_DARK)
         self.register_theme(ANSI_LIGHT)
         self.register_theme(NO_COLOR_THEME)
@@ -216,8 +236,19 @@ class AuvApp(App):
 
     # ---- state ----------------------------------------------------------------------
     def update_title(self) -> None:
+        if self.preparing_simulator:  # short enough for the header at 80 columns
+            self.title = "auvtui" + (" *" if self.modified else "")
+            self.sub_title = PREPARING
+            return
         self.title = self.workspace.title()
         self.sub_title = self.session.name
+
+    def set_preparing(self, preparing: bool) -> None:
+        """The app-wide state while numba compiles the simulator (a fresh install or
+        an edited physics source): in the header, whatever pane is shown."""
+        if preparing != self.preparing_simulator:
+            self.preparing_simulator = preparing
+            self.update_title()
 
     def refresh_panes(self) -> None:
         self.update_title()
@@ -561,8 +592,14 @@ class AuvApp(App):
     def reference_worker(self, vehicle, maneuvers, speed: float, dt: float, token: int) -> None:
         from ..workspace import reference_runs
 
+        if not kernels_ready(maneuvers):
+            self.post_message(SimulatorPreparing())
         sims, error = reference_runs(vehicle, maneuvers, speed, dt, self.session.base_dir)
         self.post_message(ReferenceReady(sims, error, token))
+
+    def on_simulator_preparing(self, message: SimulatorPreparing) -> None:
+        if not self.workspace.simulator_ready:
+            self.set_preparing(True)
 
     def on_reference_ready(self, message: ReferenceReady) -> None:
         ws = self.workspace
@@ -571,6 +608,7 @@ class AuvApp(App):
         ws.reference_sims = message.sims
         ws.reference_error = message.error
         ws.simulator_ready = True
+        self.set_preparing(False)
         self.refresh_plots()
 
     # ---- history, export ----------------------------------------------------------------
