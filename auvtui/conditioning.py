@@ -1,9 +1,13 @@
 """Conditioning of measured records before identification: despiking (Hampel filter).
 
 A Hampel filter compares each sample with the median of the ``window`` samples centred on it
-and flags it when it lies more than ``threshold`` scaled MADs away
-(MAD = median absolute deviation from the median, scaled by 1.4826 so that it estimates the
-standard deviation of Gaussian noise). A flagged sample is replaced by linear interpolation
+and flags it when it lies more than ``threshold`` scales away. The scale is the window's
+scaled MAD (median absolute deviation from the median, x 1.4826, which estimates the standard
+deviation of Gaussian noise), floored at the channel's white-noise level estimated over the
+whole record (:func:`noise_sigma`): the MAD of 7 samples is itself noisy, and without the
+floor 3.5 % of pure Gaussian samples were flagged; replacing them by chords made neighbouring
+residuals correlated and raised the output-error cost 6 % above the noise floor. With it,
+about 0.3 % are (the 3-sigma tail). A flagged sample is replaced by linear interpolation
 between its nearest unflagged neighbours (not by the window median, which on a slope is a
 neighbour's value, one step's change off). The first and last ``window // 2`` samples are judged
 against the first / last full window. Smooth signals pass unchanged: a monotone stretch has
@@ -50,10 +54,26 @@ DESPIKE_CHANNELS = (
 )
 
 
+def noise_sigma(x: np.ndarray) -> float:
+    """White-noise standard deviation of a sampled channel: 1.4826 x the MAD of its second
+    differences / sqrt(6) (noise of variance s^2 gives second differences of variance 6 s^2; a
+    smooth signal adds only its curvature x dt^2, and a spike only a few outlying values)."""
+    x = np.asarray(x, dtype=float)
+    x = x[np.isfinite(x)]
+    if len(x) < 5:
+        return 0.0
+    d2 = x[2:] - 2.0 * x[1:-1] + x[:-2]
+    return float(MAD_SCALE * np.median(np.abs(d2 - np.median(d2))) / np.sqrt(6.0))
+
+
 def hampel(
-    x: np.ndarray, window: int = DEFAULT_WINDOW, threshold: float = DEFAULT_THRESHOLD
+    x: np.ndarray,
+    window: int = DEFAULT_WINDOW,
+    threshold: float = DEFAULT_THRESHOLD,
+    floor: float | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
-    """(filtered copy of ``x``, boolean mask of the replaced samples)."""
+    """(filtered copy of ``x``, boolean mask of the replaced samples). ``floor``: the least
+    scale (default :func:`noise_sigma` of ``x``; 0 = the window MAD alone)."""
     if window < 3 or window % 2 == 0:
         raise InputError(
             f"window of {window} samples",
@@ -68,6 +88,7 @@ def hampel(
     W = sliding_window_view(x, window)  # (n - 2h, window)
     med = np.median(W, axis=1)
     mad = MAD_SCALE * np.median(np.abs(W - med[:, None]), axis=1)
+    mad = np.maximum(mad, noise_sigma(x) if floor is None else floor)
     med = np.concatenate([np.full(h, med[0]), med, np.full(h, med[-1])])
     mad = np.concatenate([np.full(h, mad[0]), mad, np.full(h, mad[-1])])
     bad = np.abs(x - med) > threshold * mad

@@ -85,6 +85,10 @@ class PipelineResult:
         return any(u.group == "training" for u in self.logs)
 
 
+#: the least Hampel threshold (scales) of the records the output-error refinement fits
+REFINE_DESPIKE_THRESHOLD = 5.0
+
+
 def _stage(progress: ProgressCallback | None, name: str) -> ProgressCallback | None:
     """A callback that relays a stage's events as its share of the whole run."""
     if progress is None:
@@ -187,9 +191,14 @@ def _run(
         # the session's measurement model describes its simulated runs, not the logs: with
         # logs the noise levels are estimated from the data
         sigmas = {c: s for c, s in model.sigmas.items() if s > 0} if model.active and not n_logs else None
-        # the refinement fits the records identification saw: despiked like them (a spike in
-        # a fitted channel would pull a least-squares output error as it pulls the regression)
-        fitted, _ = condition(records, session.identification)
+        # the refinement fits despiked records (a spike in a fitted channel pulls a
+        # least-squares output error as it pulls the regression), but only gross outliers are
+        # replaced: a chord in place of a Gaussian tail sample raises the block-mean cost
+        # (1 % at 3 scales, none measurable at REFINE_DESPIKE_THRESHOLD)
+        ident = session.identification
+        fitted, _ = condition(
+            records, ident.replace(despike_threshold=max(ident.despike_threshold, REFINE_DESPIKE_THRESHOLD))
+        )
         result = refine_identification(
             result,
             fitted,

@@ -22,9 +22,10 @@ def test_hampel_by_hand():
     # 9 is 4 from the median: 4 < 3 x 2.9652, kept. With a threshold of 1 (2.9652): 9 is
     # flagged, and so are the edge samples 1 and 2 (judged against the same, first full
     # window: 4 and 3 from 5); 9 becomes the chord (3 + 5) / 2, the edges the first good value
+    # (floor 0: the window MAD alone; the default floor, noise_sigma(x), is tested below)
     x = np.array([1.0, 2, 3, 9, 5, 6, 7])
-    assert not hampel(x, 7, 3.0)[1].any()
-    y, bad = hampel(x, 7, 1.0)
+    assert not hampel(x, 7, 3.0, floor=0.0)[1].any()
+    y, bad = hampel(x, 7, 1.0, floor=0.0)
     assert bad.tolist() == [True, True, False, True, False, False, False]
     np.testing.assert_array_equal(y, [3, 3, 3, 4, 5, 6, 7])
     # a monotone ramp and a smooth peak pass unchanged
@@ -32,6 +33,24 @@ def test_hampel_by_hand():
     assert not hampel(np.sin(t), 7, 3.0)[1].any()
     with pytest.raises(Exception, match="odd"):
         hampel(x, 6)
+
+
+def test_noise_sigma_and_the_scale_floor():
+    from auvtui.conditioning import noise_sigma
+
+    rng = np.random.default_rng(1)
+    e = 0.3 * rng.standard_normal(200_000)
+    assert noise_sigma(e) == pytest.approx(0.3, rel=0.01)
+    t = np.arange(2000) * 0.02
+    assert noise_sigma(3.0 + 2.0 * t - 0.5 * t**2) == pytest.approx(0.0, abs=1e-12)  # d2 constant
+    # a sine's curvature x dt^2 is far below the noise: it barely moves the estimate
+    assert noise_sigma(np.sin(t) + 0.01 * rng.standard_normal(t.size)) == pytest.approx(0.01, rel=0.05)
+    # on pure Gaussian noise the window MAD of 7 samples flags about 4.7 % (its own noise);
+    # floored at the noise level, about the 3-sigma tail (0.27 %) is
+    _, loose = hampel(e, 7, 3.0, floor=0.0)
+    _, floored = hampel(e, 7, 3.0)
+    assert loose.mean() > 0.03
+    assert 0.001 < floored.mean() < 0.005
 
 
 def test_hampel_finds_the_spikes():

@@ -293,6 +293,14 @@ def test_the_refinement_fits_the_despiked_records(monkeypatch):
     size = 10 * np.std(r_fit)
     assert np.max(np.abs(np.diff(r_raw))) > 0.5 * size  # the raw log has its spikes
     assert np.max(np.abs(np.diff(r_fit))) < 0.1 * size  # the fitted record has none
+    # without spikes no Gaussian sample is replaced (a chord in place of a tail sample would
+    # raise the output-error cost above the noise floor)
+    clean = s.replace(measurement=MeasurementModel(preset="low"))
+    with pytest.raises(Stop):
+        run_session(clean)
+    (rec,) = seen["records"]
+    raw = measure(simulate_for(clean), clean.measurement, seed=clean.seed)
+    np.testing.assert_array_equal(rec.states[:, :5], raw.states[:, :5])
 
 
 def simulate_for(session):
