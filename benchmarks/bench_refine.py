@@ -7,7 +7,9 @@ Cases (the bundled sessions with a measurement preset; identification defaults o
 * ``rich-50``: rich-training at ``medium``, logged at the simulation rate (50 Hz), refine: output-error;
 * ``rich-10``: the same logged at 10 Hz;
 * ``paper-low``: the paper's case (one 20/20 zigzag) at ``low`` with the shipped defaults (refine: auto);
-* ``paper-low-ee``: the paper's case at ``low`` without refinement (equation error only).
+* ``paper-low-ee``: the paper's case at ``low`` without refinement (equation error only);
+* ``rich-50-eiv``: rich-50 with noise on u and the deflections too (5 x the typical levels of
+  :data:`auvtui.measurement.TYPICAL`, errors in variables).
 
 Per case, over the seeds: the median over seeds of the median / max error over the
 coefficients whose *true* force share is >= 1 % (shares from the noise-free identification),
@@ -29,7 +31,7 @@ import time
 
 import auvtui.refine
 from auvtui.files import load_session
-from auvtui.measurement import MeasurementModel
+from auvtui.measurement import TYPICAL, MeasurementModel
 from auvtui.pipeline import run_session
 
 CASES = {
@@ -37,7 +39,13 @@ CASES = {
     "rich-10": ("rich-training", "medium", 10.0, "output-error"),
     "paper-low": ("paper-experiment", "low", None, "auto"),  # the shipped defaults
     "paper-low-ee": ("paper-experiment", "low", None, "none"),
+    # rich-50 with noisy inputs too (u and the fin potentiometers at 5 x their typical
+    # level): errors in variables, which the refinement meets by smoothing the inputs and
+    # widening the intervals
+    "rich-50-eiv": ("rich-training", "medium", None, "output-error"),
 }
+#: explicit noise per case, on top of its preset
+EXTRA_NOISE = {"rich-50-eiv": {c: 5.0 * TYPICAL[c] for c in ("u", "dr", "ds", "db")}}
 
 
 def session_for(case: str, seed: int):
@@ -46,9 +54,8 @@ def session_for(case: str, seed: int):
     # identification defaults otherwise (derivatives: auto picks the method and window for
     # the logging rate)
     ident = base.identification.replace(refine=refine)
-    return base.replace(
-        measurement=MeasurementModel(preset=preset, rate_hz=rate), seed=seed, identification=ident, noise={}
-    )
+    model = MeasurementModel(preset=preset, rate_hz=rate, noise=EXTRA_NOISE.get(case, {}))
+    return base.replace(measurement=model, seed=seed, identification=ident, noise={})
 
 
 def true_shares(case: str) -> dict[str, float]:
