@@ -375,3 +375,47 @@ def test_values_without_intervals_are_those_with_them(nps, lateral_runs):
     assert quick.values == full.values and quick.cost == full.cost
     assert all(math.isnan(quick.stderr[k]) for k in free)
     assert all(full.stderr[k] > 0 for k in free)
+
+
+class _Curve:
+    """y = a exp(b t) + c on 40 samples, with its analytic Jacobian: a problem for _solve."""
+
+    def __init__(self, truth, noise=0.0):
+        self.t = np.linspace(0.0, 2.0, 40)
+        self.y = self.model(np.asarray(truth)) + noise * np.sin(37.0 * self.t)
+        self.options = RefineOptions(max_nfev=100, ftol=1e-12, xtol=1e-12, gtol=1e-12)
+
+    def model(self, x):
+        return x[0] * np.exp(x[1] * self.t) + x[2]
+
+    def residuals(self, x):
+        return self.y - self.model(x)
+
+    def jacobian(self, x):
+        e = np.exp(x[1] * self.t)
+        return -np.stack([e, x[0] * self.t * e, np.ones_like(self.t)], axis=1)
+
+
+@pytest.mark.parametrize(
+    "start, lo, hi",
+    [
+        ((1.0, 0.1, 0.0), (-10.0, -5.0, -10.0), (10.0, 5.0, 10.0)),  # interior optimum
+        ((1.0, 0.1, 1.0), (-10.0, -5.0, 0.5), (10.0, 5.0, 10.0)),  # c held at its lower bound
+    ],
+)
+def test_solver_matches_scipy_least_squares(start, lo, hi):
+    from scipy.optimize import least_squares
+
+    from auvtui.refine import _solve
+
+    prob = _Curve((2.0, -1.3, 0.3), noise=0.01)
+    lo, hi = np.array(lo), np.array(hi)
+    sol = _solve(prob, np.array(start), lo, hi)
+    ref = least_squares(
+        prob.residuals, start, jac=prob.jacobian, bounds=(lo, hi), method="trf", x_scale="jac", ftol=1e-12
+    )
+    np.testing.assert_allclose(sol.x, ref.x, rtol=1e-5, atol=1e-6)
+    assert sol.cost == pytest.approx(ref.cost, rel=1e-7)  # (held 1e-10 of the box inside)
+    assert sol.status in (1, 2, 3) and sol.nfev <= 100
+    if lo[2] > 0:
+        assert sol.x[2] == pytest.approx(0.5, abs=1e-6)  # the unconstrained c is 0.3
