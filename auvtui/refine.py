@@ -18,11 +18,9 @@ and deflections), reproduces the measured outputs::
   well-shaped and one bad stretch cannot throw the whole fit;
 * sigma_c: given (the measurement preset), or estimated from the data (scaled MAD
   of second differences, which a smooth signal hardly feeds at these rates);
-* solver: a bounded trust-region Gauss-Newton method with the rules of scipy's
-  ``least_squares(method="trf", x_scale="jac")`` on the p x p normal equations
-  (:func:`_solve`: trf's SVD of the whole Jacobian at every step cost a quarter of
-  the time); the Jacobian is one batch of p forward-perturbed coefficient sets per
-  evaluation (the nominal run is shared with the residual evaluation), flown in parallel;
+* solver: ``scipy.optimize.least_squares(method="trf", x_scale="jac")``; the
+  Jacobian is one batch of p forward-perturbed coefficient sets per evaluation
+  (the nominal run is shared with the residual evaluation), flown in parallel;
 * uncertainty: :func:`auvtui.uncertainty.sandwich` on the final weighted
   Jacobian and residuals, per (window, channel) block: the white-residual
   Cramer-Rao bound corrected for the residuals' colour, with the residual
@@ -54,6 +52,7 @@ from typing import Any
 
 import numba
 import numpy as np
+from scipy.optimize import least_squares
 from scipy.signal import savgol_filter
 
 from . import dynamics
@@ -668,7 +667,7 @@ class _Problem:
         self._cache = None
         self._jcache = None
 
-    # -- the solver's callbacks --
+    # -- least_squares callbacks --
     def residuals(self, theta: np.ndarray) -> np.ndarray:
         theta = np.asarray(theta, float)
         key = theta.tobytes()
@@ -684,7 +683,7 @@ class _Problem:
         theta = np.asarray(theta, float)
         key = theta.tobytes()
         if self._jcache is not None and self._jcache[0] == key:
-            return self._jcache[1]  # the solver's last Jacobian, asked again for the intervals
+            return self._jcache[1]  # least_squares' last Jacobian, asked again for the intervals
         self._tick(f"Jacobian {self.njev + 1} ({len(theta)} coefficient sets)")
         self.njev += 1
         h = self.options.rel_step * np.maximum(np.abs(theta), self.scale)
@@ -766,130 +765,21 @@ def _bounds(start: np.ndarray, prior: np.ndarray, factor: float) -> tuple[np.nda
     return start - span, start + span
 
 
-@dataclass
-class _Solution:
-    x: np.ndarray
-    cost: float
-    nfev: int
-    njev: int
-    status: int
-    message: str
-
-
-_MESSAGES = {
-    0: "the evaluation budget (max_nfev) is used up",
-    1: "`gtol` termination condition is satisfied.",
-    2: "`ftol` termination condition is satisfied.",
-    3: "`xtol` termination condition is satisfied.",
-}
-
-
-def _trust_region_step(A: np.ndarray, g: np.ndarray, delta: float, alpha: float) -> tuple[np.ndarray, float]:
-    """The step p minimising g.p + p.A.p / 2 with |p| <= delta (A symmetric positive
-    semi-definite, scaled variables): the Gauss-Newton step when it fits, else
-    (A + alpha I) p = -g with alpha > 0 from Newton's method on 1/|p(alpha)| - 1/delta
-    (More and Sorensen), in A's eigenvectors. ``alpha``: the last one, a start."""
-    s, V = np.linalg.eigh(A)
-    s = np.maximum(s, 0.0)
-    gv = V.T @ g
-    gnorm = float(np.linalg.norm(gv))
-    if gnorm == 0.0:
-        return np.zeros_like(g), 0.0
-    if s.min() > 1e-14 * max(s.max(), 1e-300):
-        p = -(V @ (gv / s))
-        if np.linalg.norm(p) <= delta:
-            return p, 0.0
-    lo, hi = 0.0, gnorm / delta  # |p(hi)| <= delta
-    a = alpha if 0.0 < alpha < hi else 1e-3 * hi
-    for _ in range(40):
-        if not lo < a < hi:
-            a = max(1e-3 * hi, math.sqrt(lo * hi))
-        q = gv / (s + a)
-        n = float(np.linalg.norm(q))
-        phi = n - delta
-        if abs(phi) <= 0.01 * delta:
-            break
-        if phi < 0.0:
-            hi = a
-        else:
-            lo = a
-        dphi = -float(np.sum(q * q / (s + a))) / n
-        a -= (n / delta) * phi / dphi
-    return -(V @ (gv / (s + a))), a
-
-
-def _solve(problem: _Problem, theta0: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> _Solution:
-    """Bounded nonlinear least squares on ``problem``'s residuals and Jacobian: a
-    trust-region Gauss-Newton (Levenberg-Marquardt) method with the rules of scipy's
-    ``least_squares(method="trf", x_scale="jac")`` (variables scaled by the Jacobian's
-    column norms, never shrinking; radius 1/4 of the step when the actual reduction is
-    under 1/4 of the predicted one, doubled when above 3/4 at the boundary; ftol, xtol,
-    gtol and max_nfev as there), the steps from the p x p normal equations. trf takes an
-    SVD of the whole (rows x p) Jacobian at every iteration: 0.1 s at 61,000 x 31, a
-    quarter of the refinement's time, for steps these give to 0.004 standard errors.
-    Bounds: a variable at its bound whose gradient points out of the box is held for the
-    step (projected Gauss-Newton), and every step is clipped into the box."""
+def _solve(problem: _Problem, theta0: np.ndarray, lo: np.ndarray, hi: np.ndarray):
     opts = problem.options
-    inner = 1e-10 * (hi - lo)
-    x = np.clip(np.asarray(theta0, float), lo + inner, hi - inner)
-    f = problem.residuals(x)
-    J = problem.jacobian(x)
-    nfev = njev = 1
-    cost = 0.5 * float(f @ f)
-    scale_inv = np.sqrt(np.sum(J * J, axis=0))
-    scale_inv[scale_inv == 0] = 1.0
-    delta = float(np.linalg.norm(x * scale_inv)) or 1.0
-    alpha = 0.0
-    status = 0
-    while True:
-        d = 1.0 / scale_inv
-        g = (J.T @ f) * d  # gradient in the scaled variables
-        # a variable at a bound that the gradient pushes out of it stays there this step
-        held = ((x <= lo + 2.0 * inner) & (g > 0.0)) | ((x >= hi - 2.0 * inner) & (g < 0.0))
-        g[held] = 0.0
-        if np.linalg.norm(g, np.inf) < opts.gtol:
-            status = 1
-        if status or nfev >= opts.max_nfev:
-            break
-        A = (J.T @ J) * np.outer(d, d)
-        A[held, :] = 0.0
-        A[:, held] = 0.0
-        A[held, held] = 1.0  # decoupled, zero gradient: no step
-        reduction = -1.0
-        while reduction <= 0.0 and nfev < opts.max_nfev:
-            p, alpha = _trust_region_step(A, g, delta, alpha)
-            x_new = np.clip(x + p * d, lo + inner, hi - inner)
-            step = (x_new - x) / d
-            predicted = -float(g @ step + 0.5 * step @ A @ step)
-            f_new = problem.residuals(x_new)
-            nfev += 1
-            cost_new = 0.5 * float(f_new @ f_new)
-            reduction = cost - cost_new
-            if predicted > 0.0:
-                ratio = reduction / predicted
-            else:
-                ratio = 1.0 if predicted == reduction == 0.0 else 0.0
-            norm = float(np.linalg.norm(step))
-            if ratio < 0.25:
-                new_delta = 0.25 * norm
-            elif ratio > 0.75 and norm > 0.95 * delta:
-                new_delta = 2.0 * delta
-            else:
-                new_delta = delta
-            ftol_met = reduction < opts.ftol * cost and ratio > 0.25
-            xtol_met = float(np.linalg.norm(x_new - x)) < opts.xtol * (opts.xtol + float(np.linalg.norm(x)))
-            if ftol_met or xtol_met:
-                status = 2 if ftol_met else 3
-                break
-            if new_delta > 0.0:
-                alpha *= delta / new_delta
-            delta = new_delta
-        if reduction > 0.0:
-            x, f, cost = x_new, f_new, cost_new
-            J = problem.jacobian(x)
-            njev += 1
-            scale_inv = np.maximum(scale_inv, np.sqrt(np.sum(J * J, axis=0)))
-    return _Solution(x, cost, nfev, njev, status, _MESSAGES[status])
+    theta0 = np.clip(theta0, lo + 1e-12 * (hi - lo), hi - 1e-12 * (hi - lo))
+    return least_squares(
+        problem.residuals,
+        theta0,
+        jac=problem.jacobian,
+        bounds=(lo, hi),
+        method="trf",
+        x_scale="jac",
+        ftol=opts.ftol,
+        xtol=opts.xtol,
+        gtol=opts.gtol,
+        max_nfev=opts.max_nfev,
+    )
 
 
 def refine(
