@@ -249,8 +249,12 @@ def state_dir() -> Path:
     return Path(base) / "auvtui" if not os.environ.get("AUVTUI_STATE_DIR") else Path(base)
 
 
-def recovery_path(session_path: Path | None) -> Path:
-    """``dir/mine.yaml`` -> ``dir/.mine.yaml.recovery.yaml``; a new session's in :func:`state_dir`."""
+def recovery_path(session_path: Path | None, example: str | None = None) -> Path:
+    """``dir/mine.yaml`` -> ``dir/.mine.yaml.recovery.yaml``; a bundled example's
+    (``example``: its name) and a new session's each have their own file in
+    :func:`state_dir`, so one session's edits are never offered to another."""
+    if example is not None:
+        return state_dir() / f"example-{example}{RECOVERY_SUFFIX}"
     if session_path is None:
         return state_dir() / "new-session.recovery.yaml"
     if not session_path.parent.is_dir():  # never create the session's folder for it
@@ -258,14 +262,29 @@ def recovery_path(session_path: Path | None) -> Path:
     return session_path.with_name(RECOVERY_PREFIX + session_path.name + RECOVERY_SUFFIX)
 
 
-def _is_example(path: Path | None) -> bool:
+def _example_name(path: Path | None) -> str | None:
+    """The name of the bundled example ``path`` is, or None."""
     if path is None:
-        return False
+        return None
     try:
         from .files import example_path
 
-        return any(Path(example_path(n)).resolve() == path.resolve() for n in list_examples())
+        resolved = path.resolve()
+        return next((n for n in list_examples() if Path(example_path(n)).resolve() == resolved), None)
     except (InputError, OSError):
+        return None
+
+
+def _is_example(path: Path | None) -> bool:
+    return _example_name(path) is not None
+
+
+def _same_path(a: str | None, b: Path | None) -> bool:
+    if a is None or b is None:
+        return a is None and b is None
+    try:
+        return Path(a).resolve() == b.resolve()
+    except (OSError, ValueError):
         return False
 
 
@@ -797,7 +816,7 @@ class Workspace:
             return str(exc)
         except OSError as exc:
             return f"{path}: cannot write file: {exc.strerror or exc}"
-        old_recovery = recovery_path(self.path)
+        old_recovery = self.recovery_file()
         self.session = saved
         self.path = path
         self._vehicle_cache = None
@@ -822,7 +841,17 @@ class Workspace:
 
     # ---- recovery ------------------------------------------------------------------------
     def recovery_file(self) -> Path:
-        return recovery_path(self.path if not self.is_example else None)
+        example = _example_name(self.path)
+        return recovery_path(None if example else self.path, example)
+
+    def recovery_label(self) -> str:
+        """The session a recovery file belongs to, as the offer names it."""
+        example = _example_name(self.path)
+        if example is not None:
+            return f"the bundled example {example}"
+        if self.path is None:
+            return f"the new session {self.session.name}" if self.session.name else "the new session"
+        return str(self.path)
 
     def write_recovery(self) -> str | None:
         """Write the unsaved session to the recovery file (atomic); error text or None."""
@@ -858,8 +887,11 @@ class Workspace:
         try:
             data = yaml.safe_load(target.read_text(encoding="utf-8"))
             when = str(data.get("written", "?"))
+            owner = data.get("recovery_of")
         except (OSError, yaml.YAMLError, AttributeError):
             return target, "?"
+        if not _same_path(None if owner is None else str(owner), self.path):
+            return None  # another session's edits (an older shared file): never offered here
         return target, when
 
     def restore_recovery(self) -> str | None:
@@ -867,6 +899,9 @@ class Workspace:
         target = self.recovery_file()
         try:
             data = yaml.safe_load(target.read_text(encoding="utf-8"))
+            owner = data.get("recovery_of")
+            if not _same_path(None if owner is None else str(owner), self.path):
+                return f"{target}: holds the edits of {owner or 'a new session'}, not of this session"
             session = session_from_dict(
                 data["session"], base_dir=self.session.base_dir, source=self.session.source
             )

@@ -764,6 +764,44 @@ async def test_recovery_file_written_offered_and_removed(tmp_path):
     assert not rec.exists()
 
 
+async def test_recovery_is_kept_per_session_and_names_it(state_dir):
+    """An example's unsaved edits are never offered to the default session (nor to
+    another example), and the offer names the session they belong to."""
+    procedure = load_session("paper-procedure")
+    app = AuvApp(procedure)
+    async with app.run_test(size=SIZE) as pilot:
+        await settle(app, pilot)
+        app.set_reference("N_r", -0.02)
+        app.autosave()
+        kept = app.workspace.recovery_file()
+        assert kept.exists() and kept.parent == state_dir
+        # killed: no clean quit
+    assert kept.exists()
+    for other in (default_session(), load_session("trial-logs")):
+        app2 = AuvApp(other)
+        async with app2.run_test(size=SIZE) as pilot:
+            await settle(app2, pilot)
+            assert not isinstance(app2.screen, ConfirmDialog), other.name
+            assert app2.session.name == other.name and not app2.modified
+    # an older shared file of the example: the default session does not offer it either
+    legacy = state_dir / "new-session.recovery.yaml"
+    legacy.write_text(kept.read_text())  # recovery_of: the example's file
+    app3 = AuvApp(default_session())
+    async with app3.run_test(size=SIZE) as pilot:
+        await settle(app3, pilot)
+        assert not isinstance(app3.screen, ConfirmDialog)
+        assert app3.workspace.restore_recovery() is not None and not app3.modified
+    app4 = AuvApp(load_session("paper-procedure"))
+    async with app4.run_test(size=SIZE) as pilot:
+        await settle(app4, pilot)
+        assert isinstance(app4.screen, ConfirmDialog)
+        assert "bundled example paper-procedure" in app4.screen.question
+        app4.screen.query_one("#restore", Button).press()
+        await settle(app4, pilot)
+        assert app4.session.coefficient_overrides == {"N_r": -0.02}
+        assert app4.session.name == "paper-procedure"
+
+
 async def test_log_entry_detail_names_file_duration_rate_and_bad_files(tmp_path):
     import shutil
 

@@ -808,7 +808,8 @@ class AuvApp(App):
 
         self.push_screen(
             ConfirmDialog(
-                f"Unsaved edits of this session were kept in {path} (written {when}). Restore them?",
+                f"Unsaved edits of {self.workspace.recovery_label()} were kept in {path} "
+                f"(written {when}). Restore them?",
                 [("restore", "Restore"), ("discard", "Discard"), ("later", "Not now")],
             ),
             done,
