@@ -97,14 +97,20 @@ async def test_no_color_ticked_entries_differ_by_style(monkeypatch):
         await pilot.pause()
         app.screen.query_one("#setting-dofs").deselect("K")
         await pilot.pause()
-        marks = {}
+        marks = {}  # dof -> (the box's inner glyph, its style)
         for strip in screen_strips(app):
-            text = "".join(seg.text for seg in strip)
+            segs = list(strip)
+            text = "".join(seg.text for seg in segs)
             for dof in "YZKMN":
-                if "X" in text and text[text.index("X") + 1 :].lstrip("\u258c ").startswith(f"{dof} "):
-                    marks[dof] = next(seg.style for seg in strip if seg.text == "X")
+                for glyph in "X ":
+                    if f"\u2590{glyph}\u258c {dof} " in text:
+                        k = next(k for k, seg in enumerate(segs) if seg.text == "\u2590")
+                        marks[dof] = (segs[k + 1].text, segs[k + 1].style)
         assert set("YZKM") <= set(marks), marks  # N is below the fold
-        assert marks["K"].dim and not marks["K"].bold  # not ticked
+        glyph, style = marks["K"]  # not ticked: an empty box, dim
+        assert glyph == " " and style.dim and not style.bold
+        assert all(marks[d][0] == "X" for d in "YZM")
+        marks = {d: style for d, (_, style) in marks.items()}
         assert all(marks[d].bold and marks[d].underline for d in "YZM")  # ticked
         # a flag says its state in words
         box = app.screen.query_one("#setting-sensitivity")
@@ -730,6 +736,43 @@ async def test_export_writes_the_batch_files(tmp_path):
         await pilot.press("enter")
         await pilot.pause()
         assert isinstance(app.screen, ConfirmDialog) and app.focused.id == "cancel"
+
+
+async def test_no_color_dropdown_highlight_and_ticked_boxes_are_visible(monkeypatch):
+    """NO_COLOR: the highlighted option of a select's dropdown and the cursor row of a
+    tick list are styled (bold and underlined), and an unticked box is empty."""
+    monkeypatch.setenv("NO_COLOR", "1")
+    app = AuvApp(short_session())
+    async with app.run_test(size=SIZE) as pilot:
+        await settle(app, pilot)
+        await pilot.press("3", "enter")
+        await settle(app, pilot)
+        await pilot.press("enter", "down")  # the solver's dropdown, one down from ols
+        await pilot.pause()
+        overlay = app.focused
+        assert type(overlay).__name__ == "SelectOverlay"
+        highlighted = str(overlay.get_option_at_index(overlay.highlighted).prompt)
+
+        def styled(word):
+            return [
+                seg
+                for strip in screen_strips(app)
+                for seg in strip
+                if seg.text.strip() == word and seg.style is not None
+            ]
+
+        assert any(s.style.bold and s.style.underline for s in styled(highlighted)), styled(highlighted)
+        await pilot.press("escape")
+        await pilot.pause()
+        dofs = app.screen.query_one("#setting-dofs")
+        dofs.focus()
+        await pilot.press("space", "down")  # untick Y, the cursor on Z
+        await pilot.pause()
+        assert "Y" not in dofs.selected
+        lines = screen_lines(app)
+        assert any("\u2590 \u258c Y " in line for line in lines), lines
+        assert any("\u2590X\u258c Z " in line for line in lines), lines
+        assert any(s.style.bold and s.style.underline for s in styled("Z")), styled("Z")
 
 
 # ---- 18: autosave and recovery -----------------------------------------------------------------

@@ -235,3 +235,25 @@ def test_plots_measured_identified_prior(snap_compare):
 def test_no_color_plots_measured(snap_compare, monkeypatch):
     monkeypatch.setenv("NO_COLOR", "1")
     assert snap_compare(log_app(), terminal_size=(80, 24), run_before=measured_run("s"))
+
+
+def test_no_color_select_dropdown(snap_compare, monkeypatch):
+    # the solver's dropdown open, the highlight moved one down: that row reverse, bold, underlined
+    monkeypatch.setenv("NO_COLOR", "1")
+    keys = ("3", "enter", "enter", "down")
+    assert snap_compare(short_app(), terminal_size=(80, 24), run_before=before_run(*keys))
+
+
+def test_no_color_selection_list(snap_compare, monkeypatch):
+    # the DOFs list: Y unticked (an empty box), the cursor on Z
+    monkeypatch.setenv("NO_COLOR", "1")
+
+    async def run_before(pilot):
+        await settle(pilot)
+        await pilot.press("3", "enter")
+        await settle(pilot)
+        pilot.app.screen.query_one("#setting-dofs").focus()
+        await pilot.press("space", "down")
+        await settle(pilot)
+
+    assert snap_compare(short_app(), terminal_size=(80, 24), run_before=run_before)

@@ -33,6 +33,7 @@ from ..measurement import CHANNELS as MEASUREMENT_CHANNELS
 from ..measurement import DEFAULT_OUTLIER_CHANNELS, MIN_RATE_HZ, PRESET_NAMES, PRESETS
 from ..session import DERIVATIVE_METHODS, SOLVERS
 from ..workspace import parse_number
+from .ticklist import TickList
 
 Check = Callable[[Any], "str | None"]
 
@@ -422,7 +423,7 @@ class ManeuverDialog(FormDialog):
         words = _words(spec)
         if words:
             chosen = {w for w in re.split(r"[\s,]+", text) if w}
-            return SelectionList(
+            return TickList(
                 *[(w, w, w in chosen) for w in words], id=ident, name=spec.name, compact=True
             )
         return Input(value=text, name=spec.name, id=ident, placeholder=spec.placeholder, compact=True)
@@ -579,7 +580,7 @@ class SettingsDialog(FormDialog):
             return Checkbox(_flag_label(bool(s.value)), value=bool(s.value), id=ident, compact=True)
         if s.kind == "multi":
             chosen = set(s.value or ())
-            return SelectionList(*[(c, c, c in chosen) for c in s.choices], id=ident, compact=True)
+            return TickList(*[(c, c, c in chosen) for c in s.choices], id=ident, compact=True)
         placeholder = s.help or ("blank: default" if s.optional else "")
         return Input(value=setting_text(s.value), id=ident, placeholder=placeholder, compact=True)
 
