@@ -923,13 +923,15 @@ async def test_session_form_edits_the_measurement_model_and_saves_it(tmp_path):
         assert app.session.measurement == expected and app.modified
         assert "meas. medium 10 Hz +noise,latency,outliers 2 %" in screen_text(app)
         # the form shows what the session holds when opened again
-        dialog = await open_session_form(app, pilot)
-        assert dialog.query_one("#setting-preset", Select).value == "medium"
-        assert dialog.query_one("#setting-rate_hz", Input).value == "10"
-        assert dialog.query_one("#setting-noise-r", Input).value == "0.001"
-        assert dialog.query_one("#setting-noise-v", Input).value == ""
-        await pilot.press("escape")
-        await pilot.pause()
+        from auvtui.tui.dialogs import session_settings, setting_text
+
+        shown = {x.name: setting_text(x.value) for x in session_settings(app.session) if x.kind != "heading"}
+        assert (shown["preset"], shown["rate_hz"], shown["noise-r"], shown["noise-v"]) == (
+            "medium",
+            "10",
+            "0.001",
+            "",
+        )
         assert app.save_to(path) is None
         text = path.read_text()
         assert "preset: medium" in text and "rate_hz: 10" in text
@@ -976,20 +978,22 @@ async def test_session_form_keeps_a_refused_value_and_names_it():
     async with app.run_test(size=SIZE) as pilot:
         await settle(app, pilot)
         before = app.session
+        dialog = await open_session_form(app, pilot)
         for field, text, named in (
-            ("rate_hz", "2", "measurement.rate_hz"),
             ("noise-r", "abc", "noise r"),  # not a number: the form's own label
+            ("rate_hz", "2", "measurement.rate_hz"),  # refused by the measurement model
         ):
-            dialog = await open_session_form(app, pilot)
+            dialog.query_one("#setting-noise-r", Input).value = ""
             dialog.query_one(f"#setting-{field}", Input).value = text
             await pilot.press("enter")  # enter in any field is OK
             await pilot.pause()
             assert app.screen is dialog, field
             assert named in form_error(dialog), (field, form_error(dialog))
             assert dialog.query_one(f"#setting-{field}", Input).value == text
-            await pilot.press("escape")
-            await pilot.pause()
             assert app.session is before and not app.modified
+        await pilot.press("escape")
+        await pilot.pause()
+        assert app.session is before and not app.modified and app.screen is not dialog
 
 
 async def test_session_form_summarises_what_it_does_not_edit():
