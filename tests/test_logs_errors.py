@@ -36,6 +36,13 @@ def test_missing_required_channel(tmp_path, nps):
     assert "required channel 'q' is missing" in msg and "columns: {q: NAME}" in msg and "theta" in msg
 
 
+def test_missing_time_column(tmp_path, nps):
+    s = signals(n=400)
+    path = write_csv(tmp_path / "no-t.csv", {c: s[c] for c in CANON if c != "t"})
+    msg = _error(path, vehicle=nps)
+    assert ":1: t: required channel 't' is missing" in msg and "columns: {t: NAME}" in msg and "psi" in msg
+
+
 def test_unknown_column_and_channel_in_columns(tmp_path, nps):
     path = _csv(tmp_path)
     msg = _error(path, vehicle=nps, columns={"r": "yawrate"})

@@ -131,6 +131,15 @@ def read_csv_log(path: Path, source: str, columns: Mapping[str, str] | None) -> 
         )
 
     mapping = map_columns(names, columns, source, line=header_idx + 1)
+    if "t" not in mapping:
+        have = ", ".join(n for n in names if n)[:300]
+        raise InputError(
+            "required channel 't' is missing (the time column)",
+            source=source,
+            line=header_idx + 1,
+            field="t",
+            allowed=f"a column named t, or columns: {{t: NAME}} with NAME one of: {have}",
+        )
     used = sorted({seen[col] for col in mapping.values()})
     position = {k: j for j, k in enumerate(used)}
     first_line = header_idx + 2  # 1-based file line of the first data row
