@@ -170,10 +170,54 @@ async def test_cursor_row_stays_visible_after_run():
         await run_once(app, pilot)
         await pilot.press("1")
         await settle(app, pilot)
-        assert table.size.height == height_before  # the detail line did not eat the table
+        # the detail area may take a line or two more (the whole text shows), the cursor row stays
+        assert height_before - 3 <= table.size.height <= height_before
         visible_rows = table.size.height - 1  # the header
         top = int(table.scroll_y)
         assert top <= 20 < top + visible_rows, (top, visible_rows)
+
+
+async def test_parameters_detail_shows_the_whole_text_and_keeps_the_cursor_row():
+    """A long explanation (a refined run's reason and interval) shows whole at 80x24,
+    on every row, and the cursor row stays in view."""
+    import dataclasses
+
+    from auvtui.dynamics import TERMS
+
+    app = AuvApp(short_session())
+    async with app.run_test(size=SIZE) as pilot:
+        await settle(app, pilot)
+        await run_once(app, pilot)
+        await pilot.press("1")
+        await settle(app, pilot)
+        coefs = app.result.identification.coefficients
+        coefs["N_dr"] = dataclasses.replace(
+            coefs["N_dr"], stderr=0.0012345, ci95=(-0.0163412, -0.0111987), reason="identified to 3.1 %"
+        )
+        coefs["Y_rr"] = dataclasses.replace(
+            coefs["Y_rr"],
+            identifiable=False,
+            reason="interval wider than 5 % of the value; kept at the prior in the refined model; "
+            "Monte Carlo spread 0.00213 disagrees with the stderr 0.000412",
+        )
+        pane = app.query_one("ParametersPane")
+        pane.refresh_view()
+        await settle(app, pilot)
+        table = app.query_one("#parameters-table", DataTable)
+        names = [t.name for t in TERMS]
+        heights = set()
+        for name in ("Y_rr", "N_dr"):
+            while table.cursor_row != names.index(name):
+                await pilot.press("down" if table.cursor_row < names.index(name) else "up")
+            await settle(app, pilot)
+            words = pane.detail_text(name)
+            assert ("-0.01634" in words and "-0.0112]" in words) or "disagrees" in words
+            assert words in screen_text(app), (words, screen_text(app))
+            top = int(table.scroll_y)
+            assert top <= table.cursor_row < top + table.size.height - 1, (name, top, table.size.height)
+            heights.add(table.size.height)
+        assert len(heights) == 1  # the table does not jump while the cursor moves
+        assert table.size.height >= 10
 
 
 # ---- defect 4: the footer reads cleanly at 80 columns ---------------------------------------

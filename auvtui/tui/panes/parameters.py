@@ -76,6 +76,7 @@ class ParametersPane(Pane):
         self.refresh_view()
 
     def on_resize(self) -> None:
+        self.size_detail()
         self.keep_cursor_visible()
 
     @property
@@ -143,8 +144,8 @@ class ParametersPane(Pane):
         if table.row_count:
             table.move_cursor(row=min(row, table.row_count - 1), scroll=True)
         self.refresh_head(vehicle)
+        self.size_detail()
         self.update_detail()
-        self.keep_cursor_visible()
 
     def refresh_head(self, vehicle=None) -> None:
         ws = self.ws
@@ -165,8 +166,8 @@ class ParametersPane(Pane):
             head += " - press r to identify"
         self.query_one("#parameters-head", Static).update(head)
 
-    def update_detail(self) -> None:
-        name = self.highlighted_name()
+    def detail_text(self, name: str | None) -> str:
+        """The explanation of row ``name`` (the line(s) under the table)."""
         result = self.ws.result
         text = ""
         term = next((t for t in TERMS if t.name == name), None)
@@ -189,7 +190,23 @@ class ParametersPane(Pane):
                         text += f", 95 % CI [{ci[0]:.4g}, {ci[1]:.4g}]"
         elif name is not None:
             text = f"{name}: added-mass term (prime), reference only; e edits it"
-        self.query_one("#parameters-detail", Static).update(text)
+        return text
+
+    def size_detail(self) -> None:
+        """The detail area as tall as the longest row's text needs (at least two lines):
+        every text shows whole, and the table keeps one height while the cursor moves."""
+        import textwrap
+
+        detail = self.query_one("#parameters-detail", Static)
+        width = self.size.width - 2  # the detail's padding
+        if width < 10:
+            return
+        lines = max(len(textwrap.wrap(self.detail_text(n), width)) for n in ROW_NAMES)
+        detail.styles.min_height = max(2, lines)
+
+    def update_detail(self) -> None:
+        self.query_one("#parameters-detail", Static).update(self.detail_text(self.highlighted_name()))
+        self.keep_cursor_visible()  # a taller detail area shrinks the table
 
     def on_data_table_row_highlighted(self, event: DataTable.RowHighlighted) -> None:
         self.update_detail()
