@@ -1280,3 +1280,26 @@ async def test_log_validation_plots_measured_identified_and_prior(tmp_path):
         await pilot.press("d")
         await settle(app, pilot)
         assert "difference from measured" in screen_text(app) and "id - meas" in screen_text(app)
+
+
+# ---- the user test at 80x24: runs, Monte Carlo, help words --------------------------------------
+
+
+async def test_identification_help_names_the_keys_its_binding_has():
+    app = AuvApp(short_session())
+    app.set_keymap({"identification.settings": "enter,f2"})
+    async with app.run_test(size=SIZE) as pilot:
+        await settle(app, pilot)
+        await pilot.press("3", "question_mark")
+        await pilot.pause()
+        text = app.screen.text
+        assert " or f2 opens the settings form" in text and " e opens" not in text, text
+        await pilot.press("escape", "f2")
+        await pilot.pause()
+        assert isinstance(app.screen, SettingsDialog)
+        await pilot.press("escape")
+        await pilot.pause()
+        await pilot.press("r")
+        await settle(app, pilot)
+        summary = str(app.query_one("#run-summary").render())
+        assert "worst error among identifiable" in summary, summary

@@ -26,16 +26,35 @@ def key_text(app, binding: Binding) -> str:
         return binding.key_display or binding.key
 
 
-def binding_lines(app, node) -> list[str]:
-    """One line per binding of ``node`` with a description, in the order of its
-    class's BINDINGS, with the keys it has now (a keymap may have remapped them)."""
+def binding_keys(app, node) -> dict[str, list[str]]:
+    """Binding id (or action) -> the keys ``node`` has for it now (a keymap may have
+    remapped them)."""
     keys: dict[str, list[str]] = {}
     bindings_map = node._bindings.copy()
     if app._keymap:
         bindings_map.apply_keymap(app._keymap)
     for bindings in bindings_map.key_to_bindings.values():
         for b in bindings:
-            keys.setdefault(b.id or b.action, []).append(key_text(app, b))
+            shown = key_text(app, b)
+            ident = b.id or b.action
+            if shown not in keys.setdefault(ident, []):
+                keys[ident].append(shown)
+    return keys
+
+
+def pane_help(app, pane) -> str:
+    """``pane.help`` with each ``{binding.id}`` replaced by that binding's keys now
+    ("enter or e"), so the words never name a key the pane does not have."""
+    text = pane.help
+    for ident, shown in binding_keys(app, pane).items():
+        text = text.replace("{" + ident + "}", " or ".join(shown))
+    return text
+
+
+def binding_lines(app, node) -> list[str]:
+    """One line per binding of ``node`` with a description, in the order of its
+    class's BINDINGS, with the keys it has now (a keymap may have remapped them)."""
+    keys = binding_keys(app, node)
     out = []
     seen = set()
     for b in type(node).BINDINGS:
@@ -51,7 +70,7 @@ def binding_lines(app, node) -> list[str]:
 def help_text(app, pane) -> str:
     """The help of ``pane``: what it is for, its keys, then the global keys (all
     read from the bindings, so a remapped key shows as remapped)."""
-    parts = [f"{pane.title.split(' ', 1)[-1]} pane: {pane.help}", ""]
+    parts = [f"{pane.title.split(' ', 1)[-1]} pane: {pane_help(app, pane)}", ""]
     own = binding_lines(app, pane)
     if own:
         parts += ["Keys of this pane:", *own, ""]

@@ -22,7 +22,8 @@ STAGE_TEXT = {
 
 
 def summary_text(result) -> str:
-    """Counts of identifiable coefficients, the worst error, validation fit on psi and r."""
+    """Counts of identifiable coefficients, the worst error among the identifiable ones,
+    validation fit on psi and r."""
     coefs = result.identification.coefficients
     fitted = [c for c in coefs.values() if c.identified is not None]
     ok = [c for c in coefs.values() if c.identifiable]
@@ -30,7 +31,7 @@ def summary_text(result) -> str:
     text = f"identifiable {len(ok)}/{len(coefs)} (fitted {len(fitted)})"
     if errors:
         worst, name = max(errors)
-        text += f"; worst error {worst:.3g} % ({name})"
+        text += f"; worst error among identifiable {worst:.3g} % ({name})"
     for v in result.validation:
         if v.identified is None:
             text += f"\n{v.maneuver}: {v.error or 'identified model failed'}"
@@ -65,7 +66,7 @@ class IdentificationPane(Pane):
     title = "3 Identification"
     help = (
         "how the coefficients are identified (solver, derivative method, C, epsilon, DOFs, "
-        "terms, thresholds: enter or e opens the settings form), the run in progress "
+        "terms, thresholds: {identification.settings} opens the settings form), the run in progress "
         "(stage, elapsed time, per-equation status, log) and the summary of the latest run."
     )
 

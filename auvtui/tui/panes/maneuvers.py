@@ -46,9 +46,9 @@ class ManeuversPane(Pane):
     help = (
         "the maneuvers simulated for training (the data the coefficients are identified "
         "from) and for validation (flown by both models and compared), and measured logs "
-        "(l adds one: the file is read before it is added); t switches the list. "
-        "S edits the session settings: speed, time step, seed, name, description and the "
-        "measurement model (noise preset, logging rate, latency, outliers, noise per channel)."
+        "({maneuvers.add_log} adds one: the file is read before it is added); "
+        "{maneuvers.toggle} switches the list. {maneuvers.settings} edits the session "
+        "settings: speed, time step, seed, name, description and the measurement model (noise preset, logging rate, latency, outliers, noise per channel)."
     )
 
     BINDINGS = [

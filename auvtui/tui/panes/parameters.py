@@ -44,7 +44,7 @@ class ParametersPane(Pane):
     pane_id = "parameters"
     title = "1 Parameters"
     help = (
-        "every hydrodynamic coefficient of the model: its reference value (edit with e; "
+        "every hydrodynamic coefficient of the model: its reference value (edit with {parameters.edit}; "
         "edits are marked * and saved in the session), the identified value of the latest "
         "run, its error, force share, VIF and whether it is identifiable; then the "
         "added-mass terms (reference only, editable). The line under the table explains "

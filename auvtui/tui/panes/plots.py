@@ -295,9 +295,9 @@ class PlotsPane(Pane):
     title = "4 Plots"
     help = (
         "the validation maneuvers flown by the reference model and the identified one: the "
-        "x-y track (equal scales), one signal at a time (s: psi, r, v, p, phi, theta, q, w, z "
-        "and each surface), the difference identified - reference (d), the coefficient chart "
-        "(b), and the ITTC figures of both models next to zigzag and turning-circle plots. "
+        "x-y track (equal scales), one signal at a time ({plots.signal}: psi, r, v, p, phi, theta, q, w, z "
+        "and each surface), the difference identified - reference ({plots.residual}), the coefficient chart "
+        "({plots.bars}), and the ITTC figures of both models next to zigzag and turning-circle plots. "
         "Reference: a line; identified: x markers."
     )
 
