@@ -337,6 +337,7 @@ class Workspace:
         self._vehicle_cache: tuple[Any, Any] | None = None
         # the latest result and the run in progress
         self.result: Any = None
+        self.kept_result: Any = None  # the last completed run's result while a new one goes
         self.running = False
         self.run_id = 0
         self.run_fraction = 0.0
@@ -409,6 +410,7 @@ class Workspace:
         self.session = session
         self._vehicle_cache = None
         self.result = None
+        self.kept_result = None
         self.dof_state = {}
         self.run_fraction = 0.0
         self.run_status = "session changed: press r to run the identification"
@@ -715,6 +717,8 @@ class Workspace:
     def start_run(self) -> int:
         self.run_id += 1
         self.running = True
+        if self.result is not None:
+            self.kept_result = self.result
         self.result = None
         self.run_fraction = 0.0
         self.dof_state = {d: "pending" for d in self.session.identification.dofs}
@@ -753,6 +757,7 @@ class Workspace:
         """The run ended with ``result``: it becomes the latest and joins the history."""
         self.running = False
         self.result = result
+        self.kept_result = None
         self.run_fraction = 1.0
         self.dof_state = {d: "done" for d in result.identification.dofs}
         self.run_status = "done"
@@ -770,6 +775,10 @@ class Workspace:
         self.running = False
         self.run_status = status
         self.stage = how
+        if self.kept_result is not None:  # the last completed run stays shown (and exportable)
+            self.result, self.kept_result = self.kept_result, None
+            number = self.runs[-1].number if self.runs else None
+            self.run_status += f"; the results of run {number} are kept" if number else "; results kept"
         for dof, state in self.dof_state.items():
             if state == "fitting":
                 self.dof_state[dof] = how

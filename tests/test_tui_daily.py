@@ -1285,6 +1285,43 @@ async def test_log_validation_plots_measured_identified_and_prior(tmp_path):
 # ---- the user test at 80x24: runs, Monte Carlo, help words --------------------------------------
 
 
+async def test_a_cancelled_or_failed_rerun_keeps_the_last_results(tmp_path, monkeypatch):
+    from auvtui.errors import Cancelled
+
+    app = AuvApp(short_session())
+    async with app.run_test(size=SIZE) as pilot:
+        await settle(app, pilot)
+        await run_once(app, pilot)
+        first = app.result
+        table = app.query_one("#parameters-table", DataTable)
+        identified = [str(table.get_row_at(k)[2]) for k in range(table.row_count)]
+        assert identified[1] != "-"
+
+        def wait_for_cancel(session, cancel=None, **kwargs):
+            assert cancel is not None and cancel.wait(20)
+            raise Cancelled()
+
+        monkeypatch.setattr("auvtui.pipeline.run_session", wait_for_cancel)
+        await pilot.press("r", "c")
+        await settle(app, pilot)
+        assert not app.running and app.result is first
+        assert [str(table.get_row_at(k)[2]) for k in range(table.row_count)] == identified
+        assert "the results of run 1 are kept" in str(app.query_one("#run-summary").render())
+
+        def fail(*args, **kwargs):
+            raise SimulationError("simulation diverged at t = 3 s")
+
+        monkeypatch.setattr("auvtui.pipeline.run_session", fail)
+        await pilot.press("r")
+        await settle(app, pilot)
+        assert app.result is first
+        files, error = app.ws.export(tmp_path / "out")
+        assert error is None and files
+        # a session edit makes the kept results out of date: they go
+        app.set_reference("N_r", -0.02)
+        assert app.result is None
+
+
 async def test_identification_help_names_the_keys_its_binding_has():
     app = AuvApp(short_session())
     app.set_keymap({"identification.settings": "enter,f2"})

@@ -110,6 +110,8 @@ class IdentificationPane(Pane):
         summary = ws.run_status
         if ws.result is not None:
             summary = summary_text(ws.result)
+            if ws.stage in ("cancelled", "failed"):  # the previous run's results, kept
+                summary = f"{ws.run_status}\n{summary}"
         self.query_one("#run-summary", Static).update(summary)
         self.refresh_stage()
 
