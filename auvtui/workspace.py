@@ -785,6 +785,21 @@ class Workspace:
             elif state == "pending":
                 self.dof_state[dof] = "not run"
 
+    def save_history(self) -> str | None:
+        """After a run: the run history written next to the session file (atomic), so a
+        run is never lost on quit; the error text or None. Nothing is written for a
+        session without a file of the user's, nor over a history that could not be read."""
+        if self.path is None or self.is_example or not self.path.is_file() or not self.runs:
+            return None
+        target = runs_path(self.path)
+        if self.history_error:
+            return f"{target}: not written, it could not be read ({self.history_error})"
+        try:
+            write_runs(target, self.runs)
+        except OSError as exc:
+            return f"{target}: run history not written: {exc.strerror or exc}"
+        return None
+
     def run_by_number(self, number: int) -> RunRecord | None:
         return next((r for r in self.runs if r.number == number), None)
 

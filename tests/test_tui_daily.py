@@ -1285,6 +1285,25 @@ async def test_log_validation_plots_measured_identified_and_prior(tmp_path):
 # ---- the user test at 80x24: runs, Monte Carlo, help words --------------------------------------
 
 
+async def test_a_finished_run_is_in_the_history_file_without_a_save(tmp_path):
+    from auvtui.files import save_session
+
+    path = tmp_path / "my.yaml"
+    save_session(short_session(), path)
+    app = AuvApp(load_session(path))
+    async with app.run_test(size=SIZE) as pilot:
+        await settle(app, pilot)
+        await run_once(app, pilot)
+        assert not app.modified
+        await pilot.press("q")  # no session edits: quits without asking
+        await pilot.pause()
+    assert app.return_code == 0
+    runs = read_runs(runs_path(path))
+    assert [r.number for r in runs] == [1]
+    assert runs[0].coefficients == app.ws.runs[0].coefficients
+    assert load_session(path).to_dict() == short_session().to_dict() | {"name": load_session(path).name}
+
+
 async def test_a_cancelled_or_failed_rerun_keeps_the_last_results(tmp_path, monkeypatch):
     from auvtui.errors import Cancelled
 

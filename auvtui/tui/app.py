@@ -531,6 +531,9 @@ class AuvApp(App):
             record = ws.finish_run(message.result)
             self.add_log(f"done in {record.seconds:.1f} s (run {record.number} kept in the history: h)")
             self.notify(f"identification done: run {record.number}")
+            error = ws.save_history()
+            if error:
+                self.notify(error, severity="warning", timeout=20)
         elif message.error:
             ws.stop_run("failed", f"failed: {message.status}")
             self.add_log(ws.run_status)
