@@ -635,11 +635,9 @@ class Workspace:
             return (
                 f"Monte Carlo N: {monte_carlo} seeds (allowed: 0 (off) or 2..{MAX_MONTE_CARLO} noise seeds)"
             )
-        if monte_carlo and new.refine == "none":
-            return (
-                "Monte Carlo N: the Monte Carlo spread is that of the output-error refinement "
-                "(allowed: 0, or refine output-error or auto, as --monte-carlo)"
-            )
+        problem = self.monte_carlo_problem(monte_carlo, new.refine)
+        if problem:
+            return problem
         if new != ident:
             error = self.try_replace(identification=new)
             if error:
@@ -647,6 +645,24 @@ class Workspace:
         self.with_sensitivity = with_sensitivity
         self.monte_carlo = monte_carlo
         return None
+
+    def monte_carlo_problem(self, monte_carlo: int | None = None, refine: str | None = None) -> str | None:
+        """Why Monte Carlo N cannot run with ``refine`` on this session's training data
+        (the spread is that of the output-error refinement), or None."""
+        monte_carlo = self.monte_carlo if monte_carlo is None else monte_carlo
+        refine = self.session.identification.refine if refine is None else refine
+        if not monte_carlo or refine == "output-error":
+            return None
+        measured = self.session.measurement.is_noisy or any(
+            isinstance(m, LogEntry) for m in self.session.training
+        )
+        if refine == "auto" and measured:
+            return None
+        why = "refine is none" if refine == "none" else "refine auto does not refine noise-free training data"
+        return (
+            f"Monte Carlo N needs refined training data ({why}): set refine to output-error, "
+            "add measurement noise (Session settings) or set Monte Carlo N to 0"
+        )
 
     def save_maneuver(self, group: str, index: int | None, data: Mapping[str, Any]) -> str | None:
         """Add (index None) or replace a maneuver from the dialog's dict."""

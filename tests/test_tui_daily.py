@@ -1304,6 +1304,29 @@ async def test_a_finished_run_is_in_the_history_file_without_a_save(tmp_path):
     assert load_session(path).to_dict() == short_session().to_dict() | {"name": load_session(path).name}
 
 
+async def test_monte_carlo_on_noise_free_data_refused_in_the_form_and_at_the_run(monkeypatch):
+    calls = []
+    monkeypatch.setattr("auvtui.pipeline.run_session", lambda *a, **k: calls.append(k))
+    app = AuvApp(short_session())  # noise-free, refine auto
+    async with app.run_test(size=SIZE) as pilot:
+        await settle(app, pilot)
+        dialog = await open_ident_form(app, pilot)
+        dialog.query_one("#setting-monte_carlo", Input).value = "20"
+        dialog.query_one("#ok", Button).press()
+        await pilot.pause()
+        error = form_error(dialog)
+        assert app.screen is dialog and error.startswith("Monte Carlo N needs refined training data"), error
+        assert "output-error" in error and "noise" in error and "--monte-carlo" not in error
+        await pilot.press("escape")
+        await pilot.pause()
+        # accepted earlier (say with noise that was then switched off): the run refuses to start
+        app.ws.monte_carlo = 20
+        await pilot.press("r")
+        await settle(app, pilot)
+        assert not calls and not app.ws.runs and not app.running
+        assert any(m.startswith("Monte Carlo N needs refined training data") for m in messages(app))
+
+
 async def test_a_cancelled_or_failed_rerun_keeps_the_last_results(tmp_path, monkeypatch):
     from auvtui.errors import Cancelled
 

@@ -442,6 +442,10 @@ class AuvApp(App):
         if self.running:
             self.notify("a run is already going: press c to cancel it", severity="warning")
             return
+        problem = self.workspace.monte_carlo_problem()
+        if problem:  # refused before anything runs (3 opens the form)
+            self.notify(problem, title="not run", severity="error", timeout=20)
+            return
         if self.session.identification.solver == "svr":
             n = self.training_samples()
             estimate = libsvm_estimate_s(n) * len(self.session.identification.dofs)
