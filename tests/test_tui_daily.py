@@ -1382,3 +1382,25 @@ async def test_identification_help_names_the_keys_its_binding_has():
         await settle(app, pilot)
         summary = str(app.query_one("#run-summary").render())
         assert "worst error among identifiable" in summary, summary
+
+
+async def test_tab_in_a_burst_of_keys_moves_to_the_next_field_before_the_next_key():
+    """Keys that arrive together (typed fast, sent by tmux) are posted one after the
+    other without a pause, as the terminal driver does: a tab among them must move the
+    focus before the characters after it are typed."""
+    from textual import events
+
+    app = AuvApp(short_session())
+    async with app.run_test(size=SIZE) as pilot:
+        await settle(app, pilot)
+        await pilot.press("2", "l")
+        await settle(app, pilot)
+        burst = [("tab", "\t")] * 3 + [("a", "a"), ("b", "b"), ("c", "c"), ("tab", "\t"), ("5", "5")]
+        burst += [("shift+tab", None), ("d", "d")]
+        for key, char in burst:
+            app.post_message(events.Key(key, char))
+        await settle(app, pilot)
+        dialog = app.screen
+        values = {name: dialog.query_one(f"#log-{name}", Input).value for name in ("file", "label", "start_s")}
+        # shift+tab went back to label before the d (a field selects its text on focus: d replaces it)
+        assert values == {"file": "", "label": "d", "start_s": "5"}, values

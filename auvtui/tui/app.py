@@ -93,6 +93,12 @@ class AuvApp(App):
     COMMANDS = App.COMMANDS | {ActionsProvider}
 
     BINDINGS = [
+        # tab / shift+tab as priority bindings: the screen's own (non-priority) ones run
+        # only after the key has bubbled up from the focused input, so in a burst of keys
+        # (typed fast, pasted by tmux, over SSH) the characters after a tab went into the
+        # field the tab had left; a priority binding moves the focus before the next key
+        Binding("tab", "app.focus_next", show=False, priority=True, id="app.focus_next"),
+        Binding("shift+tab", "app.focus_previous", show=False, priority=True, id="app.focus_previous"),
         Binding("1", "show_pane('parameters')", "Parameters", id="app.pane1", show=False),
         Binding("2", "show_pane('maneuvers')", "Maneuvers", id="app.pane2", show=False),
         Binding("3", "show_pane('identification')", "Identification", id="app.pane3", show=False),
