@@ -115,9 +115,17 @@ async def test_no_color_ticked_entries_differ_by_style(monkeypatch):
         # a flag says its state in words
         box = app.screen.query_one("#setting-sensitivity")
         assert str(box.label) == "off"
+
+        box.focus()  # scrolled into view
+        await pilot.pause()
+
+        def box_line():
+            return screen_lines(app)[box.region.y]
+
+        assert "\u2590 \u258c off" in box_line()  # and its box is empty
         box.toggle()
         await pilot.pause()
-        assert str(box.label) == "on"
+        assert str(box.label) == "on" and "\u2590X\u258c on" in box_line()
 
 
 # ---- defect 2: numbers fit their column -----------------------------------------------------

@@ -33,7 +33,7 @@ from ..measurement import CHANNELS as MEASUREMENT_CHANNELS
 from ..measurement import DEFAULT_OUTLIER_CHANNELS, MIN_RATE_HZ, PRESET_NAMES, PRESETS
 from ..session import DERIVATIVE_METHODS, SOLVERS
 from ..workspace import parse_number
-from .ticklist import TickList
+from .ticklist import TickBox, TickList
 
 Check = Callable[[Any], "str | None"]
 
@@ -577,7 +577,7 @@ class SettingsDialog(FormDialog):
                 [(c, c) for c in s.choices], value=s.value, allow_blank=False, id=ident, compact=True
             )
         if s.kind == "flag":
-            return Checkbox(_flag_label(bool(s.value)), value=bool(s.value), id=ident, compact=True)
+            return TickBox(_flag_label(bool(s.value)), value=bool(s.value), id=ident, compact=True)
         if s.kind == "multi":
             chosen = set(s.value or ())
             return TickList(*[(c, c, c in chosen) for c in s.choices], id=ident, compact=True)

@@ -1,4 +1,4 @@
-"""A SelectionList whose unticked boxes are empty under NO_COLOR.
+"""A SelectionList and a Checkbox whose unticked boxes are empty under NO_COLOR.
 
 Textual draws every box ``▐X▌`` and tells ticked from unticked by colour only; with
 NO_COLOR that colour is gone, so an unticked box is drawn ``▐ ▌`` there."""
@@ -7,7 +7,7 @@ from __future__ import annotations
 
 from rich.segment import Segment
 from textual.strip import Strip
-from textual.widgets import SelectionList
+from textual.widgets import Checkbox, SelectionList
 from textual.widgets._toggle_button import ToggleButton
 
 from .themes import no_color
@@ -29,3 +29,11 @@ class TickList(SelectionList):
             segments[1] = Segment(" " * len(inner.text), inner.style, inner.control)
             return Strip(segments, strip.cell_length)
         return strip
+
+
+class TickBox(Checkbox):
+    """Checkbox; under NO_COLOR an unset one's box is empty (``▐ ▌``)."""
+
+    @property
+    def BUTTON_INNER(self) -> str:  # type: ignore[override]  # noqa: N802 - Textual's name
+        return " " if no_color() and not self.value else ToggleButton.BUTTON_INNER
