@@ -144,8 +144,16 @@ def test_signal_while_writing_leaves_nothing_that_looks_complete(tmp_path, monke
         time.sleep(0.5)  # the handler runs here
 
     monkeypatch.setattr(report, "write_csv", write_then_signal)
+    if sig == signal.SIGINT:
+        # a job started in the background by a non-interactive shell inherits SIGINT ignored
+        # (POSIX), and Python then installs no KeyboardInterrupt handler: give it the usual one
+        old = signal.signal(signal.SIGINT, signal.default_int_handler)
     out = tmp_path / "out"
-    code = run(short_session(tmp_path), out)
+    try:
+        code = run(short_session(tmp_path), out)
+    finally:
+        if sig == signal.SIGINT:
+            signal.signal(signal.SIGINT, old)
     assert code == (130 if sig == signal.SIGINT else 128 + sig)
     assert calls  # the signal came during the writing
     assert not out.exists()
