@@ -1409,6 +1409,8 @@ async def test_tab_in_a_burst_of_keys_moves_to_the_next_field_before_the_next_ke
             app.post_message(events.Key(key, char))
         await settle(app, pilot)
         dialog = app.screen
-        values = {name: dialog.query_one(f"#log-{name}", Input).value for name in ("file", "label", "start_s")}
+        values = {
+            name: dialog.query_one(f"#log-{name}", Input).value for name in ("file", "label", "start_s")
+        }
         # shift+tab went back to label before the d (a field selects its text on focus: d replaces it)
         assert values == {"file": "", "label": "d", "start_s": "5"}, values

@@ -423,9 +423,7 @@ class ManeuverDialog(FormDialog):
         words = _words(spec)
         if words:
             chosen = {w for w in re.split(r"[\s,]+", text) if w}
-            return TickList(
-                *[(w, w, w in chosen) for w in words], id=ident, name=spec.name, compact=True
-            )
+            return TickList(*[(w, w, w in chosen) for w in words], id=ident, name=spec.name, compact=True)
         return Input(value=text, name=spec.name, id=ident, placeholder=spec.placeholder, compact=True)
 
     async def build_fields(self, carried: dict[str, tuple[FieldSpec, str]] | None = None) -> None:
