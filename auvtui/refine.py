@@ -58,6 +58,7 @@ from scipy.signal import savgol_filter
 from . import dynamics
 from . import replay as _replay_module
 from .dynamics import DOFS, TERM_BY_NAME
+from .conditioning import noise_sigma
 from .errors import Cancelled, InputError
 from .jitcache import kernel_jit
 from .progress import ProgressCallback, emit
@@ -140,16 +141,10 @@ class RefineResult:
 
 
 def estimate_sigma(y: np.ndarray) -> float:
-    """White-noise standard deviation of a sampled signal: 1.4826 MAD of the second
-    differences / sqrt(6) (noise of variance s^2 gives second differences of
-    variance 6 s^2; a smooth signal adds only its curvature x dt^2)."""
+    """White-noise standard deviation of a sampled signal (:func:`auvtui.conditioning.noise_sigma`,
+    the MAD of its second differences); NaN for fewer than 5 finite samples."""
     y = np.asarray(y, float)
-    y = y[np.isfinite(y)]
-    if len(y) < 5:
-        return math.nan
-    d2 = y[2:] - 2.0 * y[1:-1] + y[:-2]
-    mad = np.median(np.abs(d2 - np.median(d2)))
-    return float(1.4826 * mad / math.sqrt(6.0))
+    return noise_sigma(y) if np.count_nonzero(np.isfinite(y)) >= 5 else math.nan
 
 
 def channel_sigmas(

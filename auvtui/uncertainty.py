@@ -156,7 +156,7 @@ def precision_verdict(value: float, stderr: float, max_pct: float) -> str:
     """'' when the 95 % interval lies within +- ``max_pct`` % of the value (the
     ``identification.interval_pct`` a coefficient must meet to be flagged
     identifiable), else the reason."""
-    half = 1.959963984540054 * stderr
+    half = Z95 * stderr
     if not math.isfinite(half):
         return "no interval"
     pct = 100.0 * half / abs(value) if value else math.inf
