@@ -191,6 +191,10 @@ def _check_monte_carlo(n: int, session) -> None:
             field="--monte-carlo",
             allowed="a session with identification.refine: output-error (or auto, on measured data)",
         )
+    if not session.refines_training:
+        from .pipeline import not_refined_error
+
+        raise not_refined_error()
 
 
 def run_batch(args: argparse.Namespace) -> int:

@@ -89,6 +89,16 @@ class PipelineResult:
 REFINE_DESPIKE_THRESHOLD = 5.0
 
 
+def not_refined_error() -> InputError:
+    """--monte-carlo on training data the refinement does not touch (refine auto, noise-free)."""
+    return InputError(
+        "the Monte Carlo spread is that of the output-error refinement, and these training "
+        "data are not refined (noise-free runs)",
+        field="--monte-carlo",
+        allowed="identification.refine: output-error, or auto with measured training data",
+    )
+
+
 def _stage(progress: ProgressCallback | None, name: str) -> ProgressCallback | None:
     """A callback that relays a stage's events as its share of the whole run."""
     if progress is None:
@@ -168,12 +178,7 @@ def _run(
     t0 = time.perf_counter()
     refining = resolve_refine(session.identification.refine, records) == "output-error"
     if monte_carlo and not refining:
-        raise InputError(
-            "the Monte Carlo spread is that of the output-error refinement, and these training "
-            "data are not refined (noise-free runs)",
-            field="--monte-carlo",
-            allowed="identification.refine: output-error, or auto with measured training data",
-        )
+        raise not_refined_error()
     result = identify(
         records,
         vehicle,

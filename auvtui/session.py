@@ -548,6 +548,17 @@ class Session:
         return self.training + self.validation
 
     @property
+    def refines_training(self) -> bool:
+        """Whether ``identification.refine`` refines this session's training data:
+        ``output-error``, or ``auto`` with measured training data (a noisy measurement
+        model or a log entry), as :func:`auvtui.identify.resolve_refine` decides on the
+        records."""
+        refine = self.identification.refine
+        if refine != "auto":
+            return refine == "output-error"
+        return self.measurement.is_noisy or any(is_log(m) for m in self.training)
+
+    @property
     def has_logs(self) -> bool:
         """True when a training or validation entry is a measured log."""
         return any(is_log(m) for m in self.maneuvers)

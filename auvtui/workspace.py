@@ -651,12 +651,8 @@ class Workspace:
         (the spread is that of the output-error refinement), or None."""
         monte_carlo = self.monte_carlo if monte_carlo is None else monte_carlo
         refine = self.session.identification.refine if refine is None else refine
-        if not monte_carlo or refine == "output-error":
-            return None
-        measured = self.session.measurement.is_noisy or any(
-            isinstance(m, LogEntry) for m in self.session.training
-        )
-        if refine == "auto" and measured:
+        session = self.session.replace(identification=self.session.identification.replace(refine=refine))
+        if not monte_carlo or session.refines_training:
             return None
         why = "refine is none" if refine == "none" else "refine auto does not refine noise-free training data"
         return (
