@@ -9,6 +9,7 @@ file has one, the line.
 
 from __future__ import annotations
 
+import copy
 import os
 import re
 import stat
@@ -327,8 +328,16 @@ def parse_yaml(text: str, source: str, what: str) -> tuple[Any, dict[str, int]]:
     return data, lines
 
 
+# files read again unchanged (the bundled vehicle at every session load, the TUI's vehicle
+# switches) are parsed once: keyed by the file's whole text, so an edit is never missed
+_PARSED: dict[tuple[str, str, str], tuple[Any, dict[str, int]]] = {}
+_PARSED_MAX_FILES = 32
+_PARSED_MAX_CHARS = 256 * 1024
+
+
 def read_yaml(path: Path, what: str) -> tuple[Any, dict[str, int]]:
-    """(parsed data, line map) of a YAML file; ``what`` names the format in errors."""
+    """(parsed data, line map) of a YAML file; ``what`` names the format in errors.
+    The caller gets its own copy: a file read again with the same text is not parsed again."""
     source = str(path)
     raw = _read_regular_file(Path(path), what)
     try:
@@ -337,4 +346,12 @@ def read_yaml(path: Path, what: str) -> tuple[Any, dict[str, int]]:
         raise InputError(
             f"not UTF-8 text (byte {exc.start})", source=source, allowed="a UTF-8 YAML file"
         ) from None
-    return parse_yaml(text, source, what)
+    key = (source, what, text)
+    parsed = _PARSED.get(key)
+    if parsed is None:
+        parsed = parse_yaml(text, source, what)
+        if len(text) <= _PARSED_MAX_CHARS:
+            if len(_PARSED) >= _PARSED_MAX_FILES:
+                _PARSED.pop(next(iter(_PARSED)))
+            _PARSED[key] = parsed
+    return copy.deepcopy(parsed)

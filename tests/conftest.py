@@ -1,5 +1,6 @@
 """Shared fixtures: the bundled vehicles and the paper's speed."""
 
+import os
 from pathlib import Path
 
 import pytest
@@ -43,6 +44,19 @@ SLOW_TESTS = (
     "test_fuzz.py::test_fuzzed_example_sessions",
     "test_fuzz.py::test_fuzzed_vehicle_files",
 )
+
+
+def pytest_xdist_auto_num_workers(config):
+    """``-n auto`` (pyproject's addopts): one worker per core, and one more. Most TUI
+    tests spend a third of their time in Pilot's idle waits (after each key it sleeps
+    until a 20 ms slice passes with no work), which the extra worker fills; the core's
+    tests are mostly single-threaded numerics. ``-n 0`` runs
+    everything in this process (a debugger, ``-x`` on one test)."""
+    try:
+        cores = len(os.sched_getaffinity(0))
+    except AttributeError:  # not on Linux
+        cores = os.cpu_count() or 1
+    return cores + 1
 
 
 def pytest_collection_modifyitems(config, items):

@@ -55,24 +55,24 @@ async def test_edit_coefficient_marks_modified():
         assert "0.05*" in str(table.get_row_at(1)[1])
 
 
-@pytest.mark.parametrize("text", ["abc", "inf", "nan", ""])
-async def test_bad_value_refused_dialog_stays_open(text):
+async def test_bad_value_refused_dialog_stays_open():
     app = AuvApp(short_session())
     async with app.run_test(size=SIZE) as pilot:
         await settle(app, pilot)
-        await pilot.press("e")
-        dialog = app.screen
-        assert isinstance(dialog, NumberDialog)
-        dialog.query_one(Input).value = text
-        await pilot.press("enter")
-        await pilot.pause()
-        assert app.screen is dialog
-        assert str(dialog.query_one("#dialog-error").render()).strip()
-        assert dialog.query_one(Input).value == text
-        assert not app.modified
-        await pilot.press("escape")
-        await pilot.pause()
-        assert not isinstance(app.screen, NumberDialog)
+        for text in ["abc", "inf", "nan", ""]:
+            await pilot.press("e")
+            dialog = app.screen
+            assert isinstance(dialog, NumberDialog)
+            dialog.query_one(Input).value = text
+            await pilot.press("enter")
+            await pilot.pause()
+            assert app.screen is dialog, text
+            assert str(dialog.query_one("#dialog-error").render()).strip(), text
+            assert dialog.query_one(Input).value == text
+            assert not app.modified, text
+            await pilot.press("escape")
+            await pilot.pause()
+            assert not isinstance(app.screen, NumberDialog), text
 
 
 async def test_choose_vehicle():

@@ -170,8 +170,8 @@ async def test_cursor_row_stays_visible_after_run():
     async with app.run_test(size=SIZE) as pilot:
         await settle(app, pilot)
         table = app.query_one("#parameters-table", DataTable)
-        for _ in range(20):
-            await pilot.press("down")
+        table.move_cursor(row=19, scroll=True)  # far down the table (keys: one row each)
+        await pilot.press("down")
         await pilot.pause()
         assert table.cursor_row == 20
         height_before = table.size.height
@@ -334,6 +334,28 @@ async def test_long_validation_plot_is_downsampled_and_does_not_block():
         await settle(app, pilot)
         assert not pane.drawing
         assert "x-y track" in screen_text(app)
+
+
+async def test_hidden_plots_pane_draws_nothing_until_shown():
+    """At 80x24 the Plots pane draws only when it is on screen: a run made from another
+    pane leaves it stale, and showing it again (same size, no resize) draws the run."""
+    app = AuvApp(short_session())
+    async with app.run_test(size=SIZE) as pilot:
+        await settle(app, pilot)
+        await pilot.press("4")
+        await settle(app, pilot)
+        assert "reference only" in screen_text(app)
+        await pilot.press("1")
+        await settle(app, pilot)
+        pane = app.query_one("#plots-pane")
+        token = pane.token
+        await run_once(app, pilot)
+        assert pane.stale and not pane.drawing  # redrawn for the run, but hidden: nothing drawn
+        assert pane.token > token
+        await pilot.press("4")
+        await settle(app, pilot)
+        assert not pane.stale
+        assert "ref vs identified" in screen_text(app)
 
 
 def test_downsample_and_equal_limits():

@@ -17,7 +17,7 @@ from textual.app import App, ComposeResult
 from textual.binding import Binding
 from textual.dom import DOMNode
 from textual.message import Message
-from textual.widgets import Footer, Header, TabbedContent, TabPane
+from textual.widgets import Header, TabbedContent, TabPane
 
 from ..errors import Cancelled, InputError, SimulationError
 from ..files import available_vehicles, list_examples, load_session
@@ -25,6 +25,7 @@ from ..progress import ProgressEvent
 from ..session import Session, default_session
 from ..workspace import Workspace
 from .commands import ActionsProvider
+from .footer import KeyFooter
 from .dialogs import (
     ChoiceDialog,
     ConfirmDialog,
@@ -190,7 +191,7 @@ class AuvApp(App):
                     yield cls(id=f"{cls.pane_id}-pane")
         # the palette (ctrl+p) is in the help: at 80 columns the footer has room
         # for the pane's keys and r, h, x, ?, q only
-        yield Footer(compact=True, show_command_palette=False)
+        yield KeyFooter(show_command_palette=False)
 
     def on_mount(self) -> None:
         self.update_title()

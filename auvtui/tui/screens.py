@@ -6,10 +6,11 @@ from textual.app import ComposeResult
 from textual.binding import Binding
 from textual.containers import Vertical, VerticalScroll
 from textual.screen import ModalScreen
-from textual.widgets import DataTable, Footer, Static
+from textual.widgets import DataTable, Static
 
 from ..workspace import RunRecord, compare_runs
 from .format import fit_number
+from .footer import KeyFooter
 
 GENERAL_HELP = (
     "Dialogs: tab / shift+tab move between fields, enter accepts (or opens a select), "
@@ -106,7 +107,7 @@ class HelpScreen(OverlayScreen):
             yield Static("Help (escape closes)", classes="dialog-title")
             with VerticalScroll(id="help-scroll"):
                 yield Static(self.text, id="help-text", markup=False)
-        yield Footer(compact=True)
+        yield KeyFooter()
 
     def on_mount(self) -> None:
         self.query_one("#help-scroll").focus()
@@ -160,7 +161,7 @@ class HistoryScreen(OverlayScreen):
                 table.add_column(label, width=width)
             yield table
             yield Static("", id="history-status", classes="dialog-error", markup=False)
-        yield Footer(compact=True)
+        yield KeyFooter()
 
     def on_mount(self) -> None:
         self.fill()
@@ -245,7 +246,7 @@ class CompareScreen(OverlayScreen):
                 table.add_column(label, width=width)
             yield table
             yield Static("", id="compare-fits", classes="compare-fits", markup=False)
-        yield Footer(compact=True)
+        yield KeyFooter()
 
     def on_mount(self) -> None:
         rows, fits = compare_runs(self.a, self.b)

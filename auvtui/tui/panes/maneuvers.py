@@ -85,6 +85,7 @@ class ManeuversPane(Pane):
     def __init__(self, *args: Any, **kwargs: Any) -> None:
         super().__init__(*args, **kwargs)
         self._log_lines: dict[tuple[str, str, int, str], str] = {}
+        self._rows: tuple[tuple[str, ...], ...] = ()  # the cells the table shows
 
     def compose(self) -> ComposeResult:
         yield Static("", id="session-settings", classes="pane-status", markup=False)
@@ -115,12 +116,17 @@ class ManeuversPane(Pane):
             f"{other}: {len(getattr(session, other))} (t to switch)"
         )
         table = self.table
-        row = table.cursor_row
-        table.clear()
-        for k, m in enumerate(items):
-            table.add_row(str(k + 1), m.type, m.label(), fit_number(m.duration_s, 10, 6))
-        if table.row_count:
-            table.move_cursor(row=min(row, table.row_count - 1), scroll=True)
+        rows = tuple(
+            (str(k + 1), m.type, m.label(), fit_number(m.duration_s, 10, 6)) for k, m in enumerate(items)
+        )
+        if rows != self._rows:  # a redraw after another pane's change leaves the cells as they are
+            self._rows = rows
+            row = table.cursor_row
+            table.clear()
+            for cells in rows:
+                table.add_row(*cells)
+            if table.row_count:
+                table.move_cursor(row=min(row, table.row_count - 1), scroll=True)
         self.show_detail()
 
     def show_detail(self) -> None:

@@ -64,6 +64,8 @@ class ParametersPane(Pane):
         ),
     ]
 
+    _rows: tuple[tuple[str, ...], ...] = ()  # the cells the table shows
+
     def compose(self) -> ComposeResult:
         yield Static("", id="parameters-head", classes="pane-status", markup=False)
         table: DataTable[str] = DataTable(id="parameters-table", cursor_type="row", zebra_stripes=True)
@@ -100,8 +102,6 @@ class ParametersPane(Pane):
     def refresh_view(self) -> None:
         ws = self.ws
         table = self.table
-        row = table.cursor_row
-        table.clear()
         try:
             vehicle = ws.vehicle
         except Exception as exc:  # noqa: BLE001 - shown to the user
@@ -111,6 +111,7 @@ class ParametersPane(Pane):
         coefs = result.identification.coefficients if result is not None else {}
         sens = result.sensitivity if result is not None else None
         overrides = ws.overrides
+        rows: list[tuple[str, ...]] = []
         for term in TERMS:
             ref = vehicle.coefficients.get(term.name) if vehicle is not None else None
             ref_text = marked(ref, WIDTH["reference"], term.name in overrides)
@@ -127,22 +128,29 @@ class ParametersPane(Pane):
             else:
                 cells = ("-", "-", "-", "-", "-")
             rank = sens.rank_of(term.name) if sens is not None else None
-            table.add_row(term.name, ref_text, *cells, fit_number(rank, WIDTH["rank"]), key=term.name)
+            rows.append((term.name, ref_text, *cells, fit_number(rank, WIDTH["rank"])))
         for a in ADDED_MASS:
             ref = vehicle.added_mass.get(a.name) if vehicle is not None else None
-            table.add_row(
-                a.name,
-                marked(ref, WIDTH["reference"], a.name in overrides),
-                "added",
-                "mass",
-                "-",
-                "-",
-                "-",
-                "-",
-                key=a.name,
+            rows.append(
+                (
+                    a.name,
+                    marked(ref, WIDTH["reference"], a.name in overrides),
+                    "added",
+                    "mass",
+                    "-",
+                    "-",
+                    "-",
+                    "-",
+                )
             )
-        if table.row_count:
-            table.move_cursor(row=min(row, table.row_count - 1), scroll=True)
+        if tuple(rows) != self._rows:  # most redraws (a maneuver edited, a run started) change no cell
+            self._rows = tuple(rows)
+            row = table.cursor_row
+            table.clear()
+            for row_cells in rows:
+                table.add_row(*row_cells, key=row_cells[0])
+            if table.row_count:
+                table.move_cursor(row=min(row, table.row_count - 1), scroll=True)
         self.refresh_head(vehicle)
         self.size_detail()
         self.update_detail()

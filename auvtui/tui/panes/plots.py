@@ -327,6 +327,8 @@ class PlotsPane(Pane):
         self.drawing = False
         self.last_points = 0
         self._pending_resize: Timer | None = None
+        self.stale = False  # the workspace changed while the pane was hidden
+        self._drawn_size: tuple[int, int] | None = None  # the pane's size at the last drawing
 
     def compose(self) -> ComposeResult:
         yield Static("", id="plots-status", classes="pane-status", markup=False)
@@ -341,6 +343,22 @@ class PlotsPane(Pane):
         self.query_one("#bars-view").display = False
         self.refresh_view()
 
+    def on_show(self) -> None:
+        if self.stale:
+            self.refresh_view()
+
+    def shown(self) -> bool:
+        """Whether the pane is on screen (at 80x24 only the active pane is; before the
+        first layout it has no size): a hidden pane draws nothing until it is shown."""
+        if not self.size.width:
+            return False
+        node: Any = self
+        while node is not None and node is not self.screen:
+            if not node.display:
+                return False
+            node = node.parent
+        return True
+
     def on_resize(self) -> None:
         if self._pending_resize is not None:
             self._pending_resize.stop()
@@ -348,6 +366,8 @@ class PlotsPane(Pane):
 
     def _resized(self) -> None:
         self._pending_resize = None
+        if not self.stale and (self.size.width, self.size.height) == self._drawn_size:
+            return  # shown again at the size it was drawn at (on_show has redrawn it)
         self.refresh_view()
 
     @property
@@ -387,6 +407,9 @@ class PlotsPane(Pane):
         bars = self.query_one("#bars-view")
         self.token += 1
         self.drawing = False  # a drawing under way is for an older token: dropped
+        self.stale = not self.shown()
+        if self.stale:
+            return
         if self.mode == "bars":
             self.query_one("#plots-row").display = False
             bars.display = True
@@ -451,6 +474,7 @@ class PlotsPane(Pane):
     def _start_drawing(self, token: int, ref, ident, prior=None, measured: bool = False) -> None:
         if token != self.token:
             return
+        self._drawn_size = (self.size.width, self.size.height)
         track = self.query_one("#plot-track", Static)
         signal = self.query_one("#plot-signal", Static)
 
