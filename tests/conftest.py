@@ -59,6 +59,21 @@ def pytest_xdist_auto_num_workers(config):
     return cores + 1
 
 
+def pytest_collection_finish(session):
+    """Every test module is imported: numpy, scipy, numba, textual and hypothesis are a
+    heap of some 10^5 long-lived objects that each full collection walked (0.12 s, a
+    dozen times in a worker's TUI tests). Frozen, the collector skips them; the tests'
+    own garbage (Textual's widget cycles) is collected as before, in larger batches."""
+    import gc
+
+    gc.collect()
+    gc.freeze()
+    gc.set_threshold(*GC_THRESHOLDS)
+
+
+GC_THRESHOLDS = (50_000, 20, 10)  # CPython's are (700, 10, 10)
+
+
 def pytest_collection_modifyitems(config, items):
     """The TUI files' tests carry the ``tui`` marker, the long ones ``slow``:
     ``-m "not tui"`` is every core test, ``-m "not tui and not slow"`` the fast core."""
