@@ -542,7 +542,7 @@ async def test_delete_only_training_maneuver_refused_up_front():
         assert len(app.session.training) == 1
 
 
-async def test_cosmetics_header_title_columns_buttons():
+async def test_cosmetics_header_title_columns_buttons(tmp_path):
     app = AuvApp(short_session())
     async with app.run_test(size=SIZE) as pilot:
         await settle(app, pilot)
@@ -561,8 +561,17 @@ async def test_cosmetics_header_title_columns_buttons():
         await pilot.pause()
         # the confirming action first, the way out last; focus on the safe one
         buttons = [b.id for b in app.screen.query(Button)]
-        assert buttons == ["discard", "cancel"]
+        assert buttons == ["save", "discard", "cancel"]
         assert app.focused.id == "cancel"
+        # save first (a new session: save as), then the open dialog follows
+        app.screen.query_one("#save", Button).press()
+        await pilot.pause()
+        assert isinstance(app.screen, ChoiceDialog) and "Save session as" in app.screen.title_text
+        app.screen.query_one(Input).value = str(tmp_path / "before-open.yaml")
+        await pilot.press("enter")
+        await pilot.pause()
+        assert (tmp_path / "before-open.yaml").is_file() and not app.modified
+        assert isinstance(app.screen, ChoiceDialog) and "Open a session" in app.screen.title_text
 
 
 async def test_cancel_keeps_finished_dofs_done():

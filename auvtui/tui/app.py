@@ -724,13 +724,15 @@ class AuvApp(App):
         if self.modified:
 
             def done(choice: str | None) -> None:
-                if choice == "discard":
+                if choice == "save":  # then open, once the save went through
+                    self.action_save(then=open_now)
+                elif choice == "discard":
                     open_now()
 
             self.push_screen(
                 ConfirmDialog(
-                    "Discard unsaved changes and open another session?",
-                    [("discard", "Discard"), ("cancel", "Cancel")],
+                    "The session has unsaved changes: save them before opening another?",
+                    [("save", "Save"), ("discard", "Discard"), ("cancel", "Cancel")],
                     focus="cancel",
                 ),
                 done,
