@@ -90,8 +90,18 @@ class RunRecord:
         s = self.settings
         return f"run {self.number} ({s.get('solver')}, {s.get('derivatives')})"
 
-    def short_time(self) -> str:
-        return self.timestamp[11:19] if len(self.timestamp) >= 19 else self.timestamp
+    def short_time(self, today: str | None = None) -> str:
+        """When the run finished (UTC), in 11 characters at most: the time of a run of
+        ``today`` (YYYY-MM-DD, default the current UTC date), month-day and minutes of an
+        older one (a history file keeps runs over days)."""
+        stamp = self.timestamp
+        if len(stamp) < 19:
+            return stamp
+        if today is None:
+            import datetime
+
+            today = datetime.datetime.now(datetime.timezone.utc).strftime("%Y-%m-%d")
+        return stamp[11:19] if stamp[:10] == today else f"{stamp[5:10]} {stamp[11:16]}"
 
     def worst_error(self) -> tuple[float, str] | None:
         errors = [

@@ -131,6 +131,15 @@ async def test_no_color_ticked_entries_differ_by_style(monkeypatch):
 # ---- defect 2: numbers fit their column -----------------------------------------------------
 
 
+def test_history_time_shows_the_date_of_an_older_run():
+    from auvtui.workspace import RunRecord
+
+    run = RunRecord(number=1, timestamp="2026-12-17T23:59:58Z", settings={}, coefficients={}, fits={})
+    assert run.short_time(today="2026-12-17") == "23:59:58"
+    assert run.short_time(today="2026-12-18") == "12-17 23:59"
+    assert len(run.short_time(today="2027-01-01")) <= 11
+
+
 def test_fit_number_keeps_value_and_mark():
     assert fit_number(5.72e5, 8) == "5.72e5"
     assert fit_number(5.72e5, 7) == "5.72e5"

@@ -151,7 +151,7 @@ class HistoryScreen(OverlayScreen):
             for label, width in (
                 ("", 1),
                 ("run", 4),
-                ("time", 8),
+                ("time", 11),
                 ("solver", 8),
                 ("deriv.", 8),
                 ("worst err %", 13),
