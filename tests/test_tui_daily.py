@@ -781,7 +781,8 @@ async def test_two_runs_compare_and_history_saved(tmp_path):
 # ---- 17: export ----------------------------------------------------------------------------------
 
 
-async def test_export_writes_the_batch_files(tmp_path):
+async def test_export_writes_the_batch_files(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
     out = tmp_path / "results"
     app = AuvApp(short_session())
     async with app.run_test(size=SIZE) as pilot:
@@ -793,9 +794,10 @@ async def test_export_writes_the_batch_files(tmp_path):
         await pilot.press("x")
         await pilot.pause()
         assert isinstance(app.screen, ChoiceDialog)
-        app.screen.query_one(Input).value = str(out)
+        app.screen.query_one(Input).value = "results"  # relative: in the working folder
         await pilot.press("enter")
         await settle(app, pilot)
+        assert any(m.endswith(f"files to {out}") for m in messages(app)), messages(app)
         names = sorted(str(p.relative_to(out)) for p in out.rglob("*") if p.is_file())
         # the same files as the batch writes for the same session
         from auvtui.cli import main

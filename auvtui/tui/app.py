@@ -639,8 +639,10 @@ class AuvApp(App):
 
         def write(folder: str, force: bool) -> str | None:
             files, error = self.workspace.export(folder, force=force)
-            if error is None:
-                self.notify(f"exported {len(files)} files to {folder}", timeout=8)
+            if error is None:  # the whole path: a relative one is taken from the working folder
+                self.notify(
+                    f"exported {len(files)} files to {Path(folder).expanduser().resolve()}", timeout=8
+                )
             return error
 
         def check(text: str) -> str | None:
@@ -677,7 +679,7 @@ class AuvApp(App):
                 "folder (new or empty)",
                 check,
                 value=start,
-                help_text="the same files as auvtui --batch --out DIR",
+                help_text=f"the same files as auvtui --batch --out DIR; a relative DIR is in {Path.cwd()}",
             )
         )
 
