@@ -295,6 +295,20 @@ def _merge_into(node: Any, new: Any) -> Any:
     return new
 
 
+def _null_representer() -> type:
+    """ruamel's round-trip representer writing None as ``null``, the plain form's spelling
+    (its own writes ``C:`` with no value); a subclass, so ruamel's own class is untouched."""
+    from ruamel.yaml.representer import RoundTripRepresenter
+
+    class NullRepresenter(RoundTripRepresenter):
+        pass
+
+    NullRepresenter.add_representer(
+        type(None), lambda rep, _: rep.represent_scalar("tag:yaml.org,2002:null", "null")
+    )
+    return NullRepresenter
+
+
 def _keep_comments(path: Path, data: dict) -> str | None:
     """The text of the session file at ``path`` with ``data`` written into it, so that its
     comments and layout survive a save (ruamel.yaml round trip); None when there is no
@@ -314,6 +328,7 @@ def _keep_comments(path: Path, data: dict) -> str | None:
         rt.width = 100
         rt.preserve_quotes = True
         rt.indent(mapping=2, sequence=4, offset=2)
+        rt.Representer = _null_representer()
         doc = rt.load(old_text)
         if not isinstance(doc, CommentedMap):
             return None

@@ -20,6 +20,7 @@ training:
 validation: []
 identification:
   epsilon: 1e-6       # thin tube
+  C: null             # the solver's default
 """
 
 
@@ -52,6 +53,7 @@ def test_save_keeps_the_comments(tmp_path):
     again = load_session(path)
     assert again.seed == 11 and again.dt == 0.01 and again == s.replace(seed=11, dt=0.01)
     assert "1e-6" in text  # an unchanged value keeps its spelling
+    assert "  C: null             # the solver's default" in text  # not rewritten as "C:"
 
 
 def test_save_without_comments_is_the_plain_form(tmp_path):
