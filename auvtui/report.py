@@ -19,6 +19,7 @@ from .dynamics import DOF_NAMES
 from .fileio import atomic_write_text
 from .logentry import is_log
 from .pipeline import PipelineResult
+from .plotscale import equal_limits
 from .record import Record
 from .simulate import SimResult
 
@@ -363,14 +364,21 @@ def _plt():
 
     plt.clear_figure()
     plt.theme("clear")
+    plt.limitsize(False, False)  # the size asked for, not clipped to the terminal's: a report is a file
     return plt
 
 
 def track_plot(ref: SimResult | Record, ident: SimResult | Record, width: int = 100, height: int = 22) -> str:
+    """The x-y track of both runs at equal scales (a turning circle is round)."""
     plt = _plt()
     plt.plotsize(width, height)
     plt.plot(ref["y"], ref["x"], label="reference", marker="o")
     plt.plot(ident["y"], ident["x"], label="identified", marker="x")
+    east = np.concatenate([np.asarray(ref["y"], dtype=float), np.asarray(ident["y"], dtype=float)])
+    north = np.concatenate([np.asarray(ref["x"], dtype=float), np.asarray(ident["x"], dtype=float)])
+    (e0, e1), (n0, n1) = equal_limits(east, north, max(width - 9, 4), max(height - 4, 2))
+    plt.xlim(e0, e1)
+    plt.ylim(n0, n1)
     plt.title(f"{ref.label}: track, x (north, m) against y (east, m)")
     return plt.uncolorize(plt.build())
 
