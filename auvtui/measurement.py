@@ -35,6 +35,7 @@ run is never changed.
 from __future__ import annotations
 
 import math
+import re
 from dataclasses import dataclass, field
 from typing import Any, Mapping
 
@@ -154,6 +155,67 @@ def _channel_map(
             )
         out[key] = _num(v, f"{where}.{key}", lo=-math.inf if signed else 0.0, hi=hi, allowed=allowed)
     return out
+
+
+#: how a per-channel mapping is typed (the TUI's session form): channel value pairs
+CHANNEL_VALUES_EXAMPLE = "r 0.001, psi 0.01"
+_PAIR = re.compile(r"([^\s=:]+)\s*(?:[=:]\s*|\s+)(\S+)")
+
+
+def _exact(value: float) -> str:
+    """A number as typed back: short when that is exact, else at full precision."""
+    return f"{value:g}" if float(f"{value:g}") == value else repr(value)
+
+
+def channel_values_text(values: Mapping[str, float]) -> str:
+    """A per-channel mapping as :func:`parse_channel_values` reads it back exactly:
+    ``r 0.001, psi 0.01``; an empty mapping is blank."""
+    return ", ".join(f"{k} {_exact(float(v))}" for k, v in values.items())
+
+
+def parse_channel_values(text: str, where: str, allowed: str = "") -> dict[str, float]:
+    """``r 0.001, psi 0.01`` (``r=0.001`` and ``r: 0.001`` read too) as a mapping; blank is
+    empty. Only the syntax is checked here: the channel names and the limits are the
+    :class:`MeasurementModel`'s, as for the session file. InputError naming ``where`` (and
+    the channel) otherwise."""
+    allowed = allowed or f"channel value pairs, e.g. {CHANNEL_VALUES_EXAMPLE}; blank: none"
+    out: dict[str, float] = {}
+    items = [item.strip() for item in text.strip().strip("{}").split(",")]
+    for k, item in enumerate(items):
+        if not item:
+            continue
+        match = _PAIR.fullmatch(item)
+        if match is None:
+            raise InputError(
+                f"entry {k + 1} {item!r} is not a channel and a value", field=where, allowed=allowed
+            )
+        channel, number = match.groups()
+        try:
+            value = float(number)
+        except ValueError:
+            raise InputError(
+                f"{number!r} is not a number", field=f"{where}.{channel}", allowed=allowed
+            ) from None
+        if channel in out:
+            raise InputError(
+                f"channel {channel} is given twice", field=f"{where}.{channel}", allowed="each channel once"
+            )
+        out[channel] = value
+    return out
+
+
+def parse_latency(text: str, where: str = "measurement.latency_s") -> float | dict[str, float]:
+    """One delay in s (blank: 0, none) or per-channel delays as :func:`parse_channel_values`."""
+    text = text.strip()
+    if not text:
+        return 0.0
+    try:
+        return float(text)
+    except ValueError:
+        pass
+    return parse_channel_values(
+        text, where, allowed="one delay in s, or channel delay pairs, e.g. r 0.05, psi 0.1; 0: none"
+    )
 
 
 @dataclass(frozen=True)

@@ -561,8 +561,9 @@ class Workspace:
 
     def measurement_from(self, values: Mapping[str, Any]) -> MeasurementModel:
         """The measurement model of the session form's values (InputError naming the
-        ``measurement.*`` field). What the form does not show (bias, drift,
-        quantization, a per-channel latency) is kept as it is."""
+        ``measurement.*`` field, checked as the session file's ``measurement:`` block). A
+        key the values do not hold is kept as it is; no latency (blank, 0) keeps the
+        session's way of writing none (``0`` or ``{}``)."""
         m = self.session.measurement
         fraction = values.get("outlier_fraction")
         outliers = None
@@ -592,8 +593,13 @@ class Workspace:
             "noise": noise,
             "outliers": outliers,
         }
+        for key in ("bias", "drift", "quantization"):
+            if key in values:
+                changes[key] = dict(values[key] or {})
         if "latency_s" in values:
-            changes["latency_s"] = values["latency_s"]
+            latency = values["latency_s"]
+            none = not latency and not m.latency_s  # none either way: keep 0 or {} as written
+            changes["latency_s"] = m.latency_s if none else latency
         return dataclasses.replace(m, **changes)
 
     def apply_session_settings(self, values: Mapping[str, Any]) -> str | None:

@@ -10,7 +10,15 @@ import pytest
 
 from auvtui.errors import InputError
 from auvtui.maneuvers import Zigzag
-from auvtui.measurement import CHANNELS, PRESETS, MeasurementModel, measure
+from auvtui.measurement import (
+    CHANNELS,
+    PRESETS,
+    MeasurementModel,
+    channel_values_text,
+    measure,
+    parse_channel_values,
+    parse_latency,
+)
 from auvtui.files import load_session
 from auvtui.session import Session, session_from_dict
 from auvtui.simulate import simulate
@@ -150,6 +158,40 @@ def test_session_measurement_block_round_trips(tmp_path):
     assert m.sigma("r") == 1e-3 and m.sigma("q") == pytest.approx(5 * 3.49e-4)
     assert m.outliers.channels == ("p", "q", "r") and m.latency("v") == 0.02
     assert session_from_dict(s.to_dict()) == s
+
+
+def test_channel_value_pairs_as_typed_in_the_session_form():
+    # the syntax only; channel names and limits are the model's (the session file's) checks
+    read = lambda text: parse_channel_values(text, "measurement.bias")  # noqa: E731
+    assert read("") == {} and read("  ") == {} and read("r 0.001,") == {"r": 0.001}
+    assert read("r 0.001, psi -0.01") == {"r": 0.001, "psi": -0.01}
+    assert read("r=1e-3, psi: 2e-3") == {"r": 1e-3, "psi": 2e-3}  # = and : read too
+    assert read("foo 1") == {"foo": 1.0}  # refused by the model, not here
+    for text, where, words in (
+        ("r", "measurement.bias:", "entry 1 'r' is not a channel and a value"),
+        ("r 1, psi", "measurement.bias:", "entry 2 'psi'"),
+        ("r 1 2", "measurement.bias:", "entry 1"),
+        ("r abc", "measurement.bias.r:", "'abc' is not a number"),
+        ("r 1, r 2", "measurement.bias.r:", "given twice"),
+    ):
+        with pytest.raises(InputError) as err:
+            read(text)
+        assert str(err.value).startswith(where) and words in str(err.value), (text, str(err.value))
+        assert "allowed:" in str(err.value) and "\n" not in str(err.value)
+    assert "e.g. r 0.001, psi 0.01" in str(pytest.raises(InputError, read, "r").value)
+    # one delay or per channel; blank is none
+    assert parse_latency("") == 0.0 and parse_latency(" 0.04 ") == 0.04
+    assert parse_latency("r 0.05, psi 0.1") == {"r": 0.05, "psi": 0.1}
+    with pytest.raises(InputError, match=r"^measurement.latency_s: .*one delay in s, or channel"):
+        parse_latency("soon")
+    # shown as typed back, exactly
+    values = {"r": 0.001, "psi": 1 / 3, "q": -2.5e-7, "dr": 0.0}
+    assert channel_values_text({"r": 0.001, "psi": 0.01}) == "r 0.001, psi 0.01"
+    assert parse_channel_values(channel_values_text(values), "x") == values
+    assert channel_values_text({}) == ""
+    # the model refuses what the session file refuses, naming field and channel
+    with pytest.raises(InputError, match=r"measurement.bias.foo: unknown channel 'foo' \(allowed: u v w"):
+        MeasurementModel(bias=read("r 1e-3, foo 1"))
 
 
 def test_old_top_level_noise_is_read():

@@ -4,6 +4,8 @@ forms, long-work feedback, plots (80x24 unless said)."""
 
 from __future__ import annotations
 
+import dataclasses
+
 import pytest
 
 pytest.importorskip("textual")
@@ -1035,27 +1037,71 @@ async def test_session_form_edits_the_measurement_model_and_saves_it(tmp_path):
 
 
 def test_session_settings_refuse_bad_measurement_values_by_name():
-    from auvtui.tui.dialogs import session_settings
+    from auvtui.tui.dialogs import FieldError, read_setting, session_settings, setting_text
     from auvtui.workspace import Workspace
 
     ws = Workspace(short_session())
     before = ws.session
-    shown = {s.name: s.value for s in session_settings(before) if s.kind != "heading"}
+    settings = {s.name: s for s in session_settings(before) if s.kind != "heading"}
+    shown = {s.name: s.value for s in settings.values()}
     assert ws.apply_session_settings(shown) is None and ws.session is before  # unchanged: no edit
+    assert [settings[k].kind for k in ("latency_s", "bias", "drift", "quantization")] == [
+        "latency",
+        "channels",
+        "channels",
+        "channels",
+    ]
+
+    def typed(name: str, text: str):
+        return read_setting(settings[name], text)
+
     for field, value, named in (
         ("rate_hz", 2.0, "measurement.rate_hz"),  # below 5 Hz
         ("rate_hz", 100.0, "measurement.rate_hz"),  # faster than 1/dt = 50 Hz
         ("outlier_fraction", 0.7, "measurement.outliers.fraction"),
         ("outlier_size", 5.0, "measurement.outliers.fraction"),  # a size without a fraction
         ("latency_s", 9.0, "measurement.latency_s"),
+        ("latency_s", typed("latency_s", "r 0.1, psi 9"), "measurement.latency_s.psi"),
         ("noise-r", -1.0, "measurement.noise.r"),
         ("noise-psi", 1e3, "measurement.noise.psi"),  # beyond any sensor
+        ("bias", typed("bias", "r 1e3"), "measurement.bias.r"),  # beyond any sensor
+        ("drift", typed("drift", "psi -1e-4"), "measurement.drift.psi"),  # a std >= 0
+        ("quantization", typed("quantization", "r 1e-4, yaw 1"), "measurement.quantization.yaw"),
         ("preset", "extreme", "measurement.preset"),
         ("dt", 0.5, "dt"),
     ):
         error = ws.apply_session_settings({**shown, field: value})
         assert error is not None and f"{named}:" in error, (field, error)
+        assert "allowed:" in error and "\n" not in error, error
         assert ws.session is before and not ws.modified
+    error = ws.apply_session_settings({**shown, "bias": typed("bias", "yaw 1")})
+    assert "unknown channel 'yaw' (allowed: u v w p q r x y z phi theta psi" in error
+    for name, text, words in (  # what the form cannot read names the field and the entry
+        ("bias", "r", "measurement.bias: entry 1 'r' is not a channel and a value"),
+        ("drift", "psi 1e-4, r fast", "measurement.drift.r: 'fast' is not a number"),
+        ("latency_s", "soon", "measurement.latency_s: entry 1 'soon'"),
+    ):
+        with pytest.raises(FieldError, match="allowed: .*e.g.") as err:
+            typed(name, text)
+        assert str(err.value).startswith(words), str(err.value)
+    # the typed text of a session's values reads back as the same values: no spurious edit
+    meas = dataclasses.replace(
+        before.measurement,
+        bias={"r": 1 / 3, "psi": -0.01},
+        drift={"psi": 1e-4},
+        quantization={"r": 2.5e-7},
+        latency_s={"r": 0.05},
+    )
+    for latency in ({"r": 0.05}, {}, 0.0, 0.04):
+        ws = Workspace(short_session(measurement=dataclasses.replace(meas, latency_s=latency)))
+        session = ws.session
+        values = {
+            s.name: read_setting(s, setting_text(s.value)) if s.kind in ("channels", "latency") else s.value
+            for s in session_settings(session)
+            if s.kind != "heading"
+        }
+        assert ws.apply_session_settings(values) is None and ws.session is session, latency
+        assert not ws.modified
 
 
 async def test_session_form_keeps_a_refused_value_and_names_it():
@@ -1081,23 +1127,56 @@ async def test_session_form_keeps_a_refused_value_and_names_it():
         assert app.session is before and not app.modified and app.screen is not dialog
 
 
-async def test_session_form_summarises_what_it_does_not_edit():
+async def test_session_form_edits_bias_drift_quantization_and_latency_per_channel(tmp_path):
     from auvtui.measurement import MeasurementModel
 
+    path = tmp_path / "per-channel.yaml"
     meas = MeasurementModel(preset="low", bias={"r": 0.001}, drift={"psi": 1e-4}, latency_s={"r": 0.1})
     app = AuvApp(short_session(measurement=meas))
     async with app.run_test(size=SIZE) as pilot:
         await settle(app, pilot)
+        before = app.session
         dialog = await open_session_form(app, pilot)
         help_text = str(dialog.query_one(".dialog-help").render())
-        assert "bias r 0.001" in help_text and "drift psi 0.0001" in help_text
-        assert "latency r 0.1 s" in help_text
-        assert not dialog.query("#setting-latency_s")  # a per-channel latency is not a number
+        assert "e.g. r 0.001, psi 0.01" in help_text and "kept as in the file" not in help_text
+        field = lambda name: dialog.query_one(f"#setting-{name}", Input)  # noqa: E731
+        assert [field(k).value for k in ("bias", "drift", "quantization", "latency_s")] == [
+            "r 0.001",
+            "psi 0.0001",
+            "",
+            "r 0.1",
+        ]
+        assert "blank: none" in field("quantization").placeholder
+        await pilot.press("enter")  # OK with nothing edited changes nothing
+        await settle(app, pilot)
+        assert app.screen is not dialog and app.session is before and not app.modified
+        dialog = await open_session_form(app, pilot)
+        field("bias").value = "r 0.001, yaw 0.01"  # not a channel: named, with the channels
+        await pilot.press("enter")
+        await pilot.pause()
+        assert app.screen is dialog and app.session is before and not app.modified
+        error = form_error(dialog)
+        assert "measurement.bias.yaw: unknown channel 'yaw' (allowed: u v w p q r" in error, error
+        assert field("bias").value == "r 0.001, yaw 0.01"
+        field("bias").value = "r -0.002, psi 0.01"
+        field("drift").value = ""
+        field("quantization").value = "psi 0.0017"
+        field("latency_s").value = "r 0.05, psi 0.1"
         dialog.query_one("#setting-preset", Select).value = "high"
         dialog.query_one("#ok", Button).press()
         await settle(app, pilot)
-        m = app.session.measurement
-        assert m.preset == "high" and m.bias == {"r": 0.001} and m.latency_s == {"r": 0.1}
+        assert app.screen is not dialog, form_error(dialog)
+        expected = MeasurementModel(
+            preset="high",
+            bias={"r": -0.002, "psi": 0.01},
+            quantization={"psi": 0.0017},
+            latency_s={"r": 0.05, "psi": 0.1},
+        )
+        assert app.session.measurement == expected and app.modified
+        assert app.save_to(path) is None
+    text = path.read_text()
+    assert "quantization:\n    psi: 0.0017" in text and "drift: {}" in text, text
+    assert load_session(path).measurement == expected
 
 
 async def open_ident_form(app, pilot):

@@ -21,6 +21,7 @@ from textual.widgets import Header, TabbedContent, TabPane
 
 from ..errors import Cancelled, InputError, SimulationError
 from ..files import available_vehicles, list_examples, load_session
+from ..measurement import CHANNEL_VALUES_EXAMPLE
 from ..progress import ProgressEvent
 from ..session import Session, default_session
 from ..workspace import Workspace
@@ -33,7 +34,6 @@ from .dialogs import (
     NumberDialog,
     SettingsDialog,
     identification_settings,
-    measurement_summary,
     session_settings,
 )
 from .messages import ReferenceReady, RunFinished, RunProgress
@@ -400,17 +400,13 @@ class AuvApp(App):
         )
 
     def edit_session_settings(self) -> None:
-        s = self.session
-        summary = measurement_summary(s.measurement)
-        help_text = "enter or OK applies all; escape changes nothing"
-        if summary:
-            help_text += f"\nkept as in the file (edit it there): {summary}"
         self.push_screen(
             SettingsDialog(
                 "Session settings",
-                session_settings(s),
+                session_settings(self.session),
                 lambda values: self.apply(self.workspace.apply_session_settings(values)),
-                help_text=help_text,
+                help_text="enter or OK applies all; escape changes nothing\n"
+                f"per channel (SI): channel value pairs, e.g. {CHANNEL_VALUES_EXAMPLE}",
             )
         )
 

@@ -27,10 +27,20 @@ from textual.widgets import (
 )
 
 from ..dynamics import DOFS, SURFACES, TERMS
+from ..errors import InputError
 from ..identify import DESPIKE_MODES, REFINE_METHODS
 from ..maneuvers import MANEUVER_TYPES, PITCH_FIRST, SIDES, Maneuver, VerticalZigzag
 from ..measurement import CHANNELS as MEASUREMENT_CHANNELS
-from ..measurement import DEFAULT_OUTLIER_CHANNELS, MIN_RATE_HZ, PRESET_NAMES, PRESETS
+from ..measurement import (
+    CHANNEL_VALUES_EXAMPLE,
+    DEFAULT_OUTLIER_CHANNELS,
+    MIN_RATE_HZ,
+    PRESET_NAMES,
+    PRESETS,
+    channel_values_text,
+    parse_channel_values,
+    parse_latency,
+)
 from ..session import DERIVATIVE_METHODS, SOLVERS
 from ..workspace import parse_number
 from .ticklist import TickBox, TickList
@@ -512,9 +522,12 @@ class ManeuverDialog(FormDialog):
 @dataclass(frozen=True)
 class Setting:
     """One field of a :class:`SettingsDialog`: ``kind`` number / integer / text /
-    choice / flag / multi (a subset of ``choices``) / heading (a line of text between
-    groups of fields, no value); ``optional``: blank allowed (a number left blank is
-    None, e.g. the solver's default C)."""
+    choice / flag / multi (a subset of ``choices``) / channels (a per-channel mapping
+    of the measurement model typed ``r 0.001, psi 0.01``, blank: none) / latency (one
+    delay in s or a channels mapping) / heading (a line of text between groups of
+    fields, no value); ``optional``: blank allowed (a number left blank is None, e.g.
+    the solver's default C). The name of a channels or latency setting is its
+    ``measurement`` key (the errors name ``measurement.<name>.<channel>``)."""
 
     name: str
     label: str
@@ -534,7 +547,29 @@ def setting_text(value: Any) -> str:
         return ""
     if isinstance(value, float):
         return field_text(value)
+    if isinstance(value, Mapping):
+        return channel_values_text(value)
     return str(value)
+
+
+def read_setting(s: Setting, text: str) -> Any:
+    """The value of a typed setting (number / integer / text / channels / latency) from
+    its text; FieldError naming the field it cannot read (the channel names and limits
+    are checked where the value is applied, by the measurement model)."""
+    text = text.strip()
+    if s.kind == "text":
+        return text
+    if s.kind in ("channels", "latency"):
+        where = f"measurement.{s.name}"
+        try:
+            return parse_latency(text, where) if s.kind == "latency" else parse_channel_values(text, where)
+        except InputError as exc:
+            raise FieldError(str(exc)) from None
+    if text == "":
+        if not s.optional:
+            raise FieldError(f"{s.label}: a value is required")
+        return None
+    return _number(s.label, text, s.kind == "integer")
 
 
 class SettingsDialog(FormDialog):
@@ -607,15 +642,7 @@ class SettingsDialog(FormDialog):
             elif s.kind == "multi":
                 out[s.name] = tuple(c for c in s.choices if c in widget.selected)  # type: ignore
             else:
-                text = widget.value.strip()  # type: ignore[attr-defined]
-                if s.kind == "text":
-                    out[s.name] = text
-                elif text == "":
-                    if not s.optional:
-                        raise FieldError(f"{s.label}: a value is required")
-                    out[s.name] = None
-                else:
-                    out[s.name] = _number(s.label, text, s.kind == "integer")
+                out[s.name] = read_setting(s, widget.value)  # type: ignore[attr-defined]
         return out
 
     def accept(self) -> None:
@@ -641,22 +668,10 @@ def shown_speed_kn(session) -> float:
     return session.speed_kn if session.speed_kn is not None else session.speed / KNOT
 
 
-def measurement_summary(m) -> str:
-    """The measurement entries the form does not edit (bias, drift, quantization, latency
-    per channel): one line, or '' when there are none."""
-    parts = []
-    for name in ("bias", "drift", "quantization"):
-        entries = getattr(m, name)
-        if entries:
-            parts.append(name + " " + ", ".join(f"{k} {v:g}" for k, v in entries.items()))
-    if isinstance(m.latency_s, Mapping) and m.latency_s:
-        parts.append("latency " + ", ".join(f"{k} {v:g} s" for k, v in m.latency_s.items()))
-    return "; ".join(parts)
-
-
 def session_settings(session) -> list[Setting]:
-    """The session form: speed, dt, seed, name, description, then the measurement model
-    (preset, logging rate, latency, outliers, white noise per channel over the preset)."""
+    """The session form: speed, dt, seed, name, description, then every setting of the
+    measurement model (preset, logging rate, latency (one delay or per channel), bias,
+    drift, quantization, outliers, white noise per channel over the preset)."""
     m = session.measurement
     o = m.outliers
     out = [
@@ -675,10 +690,30 @@ def session_settings(session) -> list[Setting]:
             optional=True,
             help=f"blank: the simulation rate 1/dt; {MIN_RATE_HZ:g} Hz or more",
         ),
-    ]
-    if not isinstance(m.latency_s, Mapping):
-        out.append(Setting("latency_s", "latency s", "number", m.latency_s, help="a delay in s, 0 = none"))
-    out += [
+        Setting(
+            "latency_s",
+            "latency s",
+            "latency",
+            m.latency_s,
+            help="s: one delay, or per channel r 0.05, psi 0.1; 0: none",
+        ),
+        Setting(
+            "bias", "bias", "channels", m.bias, help=f"offset, SI: e.g. {CHANNEL_VALUES_EXAMPLE}; blank: none"
+        ),
+        Setting(
+            "drift",
+            "drift",
+            "channels",
+            m.drift,
+            help="std after 1 s, SI: e.g. psi 1e-4; blank: none",
+        ),
+        Setting(
+            "quantization",
+            "quantization",
+            "channels",
+            m.quantization,
+            help="step (LSB), SI: e.g. psi 0.0017; blank: none",
+        ),
         Setting(
             "outlier_fraction",
             "outliers frac.",
