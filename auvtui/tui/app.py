@@ -400,11 +400,18 @@ class AuvApp(App):
         )
 
     def edit_session_settings(self) -> None:
+        def check(values: dict[str, Any]) -> str | None:
+            before = self.session
+            error = self.workspace.apply_session_settings(values)
+            if error is None and self.session is before:
+                return None  # OK without an edit: nothing to redraw or simulate again
+            return self.apply(error)
+
         self.push_screen(
             SettingsDialog(
                 "Session settings",
                 session_settings(self.session),
-                lambda values: self.apply(self.workspace.apply_session_settings(values)),
+                check,
                 help_text="enter or OK applies all; escape changes nothing\n"
                 f"per channel (SI): channel value pairs, e.g. {CHANNEL_VALUES_EXAMPLE}",
             )
