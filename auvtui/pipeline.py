@@ -146,32 +146,9 @@ def _run(
     vehicle = session.check_maneuvers(load_session_vehicle(session))
     speed, dt = session.speed, session.dt
     t0 = time.perf_counter()
-    p = _stage(progress, "simulate")
-    simulated = [m for m in session.training if not isinstance(m, LogEntry)]
-    n_logs = len(session.training) - len(simulated)
-    emit(
-        p,
-        "simulate",
-        0.0,
-        f"simulating {len(simulated)} training maneuvers" + (f", reading {n_logs} log(s)" if n_logs else ""),
-    )
-    truth = (
-        simulate_many([(vehicle, m, speed) for m in simulated], dt=dt, progress=p, cancel=cancel)
-        if simulated
-        else []
-    )
+    truth, training, records, logs = training_data(session, vehicle, _stage(progress, "simulate"), cancel)
+    n_logs = len(logs)
     model = session.measurement
-    training = [measure(r, model, seed=session.seed + k) if model.active else r for k, r in enumerate(truth)]
-    records: list[Record] = []
-    logs: list[LogUse] = []
-    runs = iter(training)
-    for k, entry in enumerate(session.training):
-        if isinstance(entry, LogEntry):
-            data = _read_log(session, entry, "training", k, vehicle)
-            records.extend(data.records)
-            logs.append(LogUse("training", k, entry, data.summary, len(data.records)))
-        else:
-            records.append(Record.from_sim(next(runs)))
     timings["simulate"] = time.perf_counter() - t0
     _check(cancel)
 
@@ -276,6 +253,46 @@ def _run(
         logs,
         peak_memory_mb=peak_bytes() / 1e6,
     )
+
+
+def training_data(
+    session: Session,
+    vehicle: Vehicle,
+    progress: ProgressCallback | None = None,
+    cancel: threading.Event | None = None,
+) -> tuple[list[SimResult], list[SimResult], list[Record], list[LogUse]]:
+    """(true runs, runs as logged, the Records identification sees, the training logs read):
+    every simulated training maneuver flown and logged through the session's measurement
+    model, every training log read, in the session's order. A Record is measured
+    (:func:`auvtui.record.is_measured`) exactly when :attr:`Session.refines_training` says the
+    session's training data are."""
+    speed, dt = session.speed, session.dt
+    simulated = [m for m in session.training if not isinstance(m, LogEntry)]
+    n_logs = len(session.training) - len(simulated)
+    emit(
+        progress,
+        "simulate",
+        0.0,
+        f"simulating {len(simulated)} training maneuvers" + (f", reading {n_logs} log(s)" if n_logs else ""),
+    )
+    truth = (
+        simulate_many([(vehicle, m, speed) for m in simulated], dt=dt, progress=progress, cancel=cancel)
+        if simulated
+        else []
+    )
+    model = session.measurement
+    training = [measure(r, model, seed=session.seed + k) if model.active else r for k, r in enumerate(truth)]
+    records: list[Record] = []
+    logs: list[LogUse] = []
+    runs = iter(training)
+    for k, entry in enumerate(session.training):
+        if isinstance(entry, LogEntry):
+            data = _read_log(session, entry, "training", k, vehicle)
+            records.extend(data.records)
+            logs.append(LogUse("training", k, entry, data.summary, len(data.records)))
+        else:
+            records.append(Record.from_sim(next(runs)))
+    return truth, training, records, logs
 
 
 def _read_log(session: Session, entry: LogEntry, group: str, k: int, vehicle: Vehicle) -> LogData:
