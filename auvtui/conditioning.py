@@ -28,10 +28,13 @@ import numpy as np
 from numpy.lib.stride_tricks import sliding_window_view
 
 from .errors import InputError
+from .record import is_measured  # noqa: F401 - re-exported: the one "is this measured" rule
 
 MAD_SCALE = 1.4826  # MAD -> standard deviation of Gaussian noise
 DEFAULT_WINDOW = 7
 DEFAULT_THRESHOLD = 3.0
+#: on a quantized channel a flagged sample is more than this many steps off its window median
+RESOLUTION_STEPS = 1.5
 #: the channels despiked: every measured channel identification uses
 DESPIKE_CHANNELS = (
     "u",
@@ -54,16 +57,44 @@ DESPIKE_CHANNELS = (
 )
 
 
+def resolution(x: np.ndarray) -> float:
+    """The quantization step of a channel logged on a grid of values, else 0: the least
+    non-zero change q between consecutive samples when the channel moves by exactly q at least
+    10 times, 99 % of its changes are multiples of q and its values span at least 3 q (a flat
+    channel with a few equal spikes is not read as quantized). Continuous data (noise, a
+    smooth signal, a polynomial whose least change is one pair of samples) give 0."""
+    x = np.asarray(x, dtype=float)
+    x = x[np.isfinite(x)]
+    d = np.abs(np.diff(x))
+    d = d[d > 0]
+    if len(d) < 10:
+        return 0.0
+    q = float(d.min())
+    k = d / q
+    on_grid = np.abs(k - np.round(k)) < 1e-3
+    if (
+        np.count_nonzero(on_grid & (k < 1.5)) < 10
+        or np.mean(on_grid) < 0.99
+        or (x.max() - x.min()) < 3 * q * (1 - 1e-6)
+    ):
+        return 0.0
+    return q
+
+
 def noise_sigma(x: np.ndarray) -> float:
     """White-noise standard deviation of a sampled channel: 1.4826 x the MAD of its second
     differences / sqrt(6) (noise of variance s^2 gives second differences of variance 6 s^2; a
-    smooth signal adds only its curvature x dt^2, and a spike only a few outlying values)."""
+    smooth signal adds only its curvature x dt^2, and a spike only a few outlying values),
+    at least the rounding error q / sqrt(12) of a quantized channel (:func:`resolution`),
+    whose second differences are mostly exact zeros. 0 for fewer than 5 finite samples, and
+    about 0 for noise-free or bias-only data: callers floor it."""
     x = np.asarray(x, dtype=float)
     x = x[np.isfinite(x)]
     if len(x) < 5:
         return 0.0
     d2 = x[2:] - 2.0 * x[1:-1] + x[:-2]
-    return float(MAD_SCALE * np.median(np.abs(d2 - np.median(d2))) / np.sqrt(6.0))
+    mad = float(MAD_SCALE * np.median(np.abs(d2 - np.median(d2))) / np.sqrt(6.0))
+    return max(mad, resolution(x) / float(np.sqrt(12.0)))
 
 
 def hampel(
@@ -73,7 +104,10 @@ def hampel(
     floor: float | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
     """(filtered copy of ``x``, boolean mask of the replaced samples). ``floor``: the least
-    scale (default :func:`noise_sigma` of ``x``; 0 = the window MAD alone)."""
+    scale (default :func:`noise_sigma` of ``x``; 0 = the window MAD alone). On a quantized
+    channel (:func:`resolution` q > 0) a sample is flagged only when it is more than
+    :data:`RESOLUTION_STEPS` steps off: where the signal turns, 4 of 7 samples share a level,
+    the window MAD is 0 and a sample one step off is rounding, not a spike."""
     if window < 3 or window % 2 == 0:
         raise InputError(
             f"window of {window} samples",
@@ -91,7 +125,7 @@ def hampel(
     mad = np.maximum(mad, noise_sigma(x) if floor is None else floor)
     med = np.concatenate([np.full(h, med[0]), med, np.full(h, med[-1])])
     mad = np.concatenate([np.full(h, mad[0]), mad, np.full(h, mad[-1])])
-    bad = np.abs(x - med) > threshold * mad
+    bad = np.abs(x - med) > np.maximum(threshold * mad, RESOLUTION_STEPS * resolution(x))
     bad &= np.isfinite(x)
     out = x.copy()
     if bad.any():
@@ -154,15 +188,3 @@ def despike(result, window: int = DEFAULT_WINDOW, threshold: float = DEFAULT_THR
             counts[c] = int(bad.sum())
         changes = {"states": states, "accelerations": acc, "u": u}
     return dataclasses.replace(result, **changes), counts
-
-
-def is_measured(result) -> bool:
-    """True for data that went through a sensor: a log, or a simulated run with a
-    measurement model that changes values (noise, bias, spikes ...)."""
-    model = getattr(result, "measurement", None)
-    if model is not None and getattr(model, "is_noisy", False):
-        return True
-    if getattr(result, "source", "simulated") != "simulated":
-        return True
-    meta = getattr(result, "meta", None) or {}
-    return bool(meta.get("measured", False) or meta.get("noise"))

@@ -213,7 +213,7 @@ def resolve_derivatives(method: str, results: Sequence) -> str:
     measurement model), ``central`` (exact to 4th order) for noise-free simulated runs."""
     if method != "auto":
         return method
-    from .conditioning import is_measured
+    from .record import is_measured
 
     return "savgol" if any(is_measured(r) for r in results) else "central"
 
@@ -223,7 +223,7 @@ def resolve_refine(method: str, records: Sequence) -> str:
     (``auto``: output-error when any record is measured, see :func:`resolve_derivatives`)."""
     if method != "auto":
         return method
-    from .conditioning import is_measured
+    from .record import is_measured
 
     return "output-error" if any(is_measured(r) for r in records) else "none"
 
@@ -341,7 +341,8 @@ def condition(results: Sequence, options: IdentifyOptions) -> tuple[list, dict[s
     """The training runs as identification uses them: Hampel-despiked when
     ``options.despike`` is ``on``, or ``auto`` and the data are measured (a log, or a run
     through a noisy measurement model). Returns (runs, {channel: samples replaced} or None)."""
-    from .conditioning import despike, is_measured
+    from .conditioning import despike
+    from .record import is_measured
 
     mode = options.despike
     if mode not in DESPIKE_MODES:
@@ -620,7 +621,7 @@ def identify(
     ``vehicle`` supplies the known terms (mass, inertia, added mass, h);
     ``reference`` (default: ``vehicle``) supplies the reference values reported
     next to the identified ones. ``results`` are Records (:class:`~auvtui.record.Record`) (or
-    SimResults); ``reference_is_truth`` (default: no result is a measured record) says
+    SimResults); ``reference_is_truth`` (default: no result is a log, ``Record.is_log``) says
     whether the reference is the truth the data came from, so that an error % means
     something; for measured logs it is only the prior and no error % is given."""
     started = time.perf_counter()
@@ -635,7 +636,7 @@ def identify(
                 allowed=", ".join(TERM_BY_NAME),
             )
     if reference_is_truth is None:
-        reference_is_truth = not any(getattr(r, "is_measured", False) for r in results)
+        reference_is_truth = not any(getattr(r, "is_log", False) for r in results)
     truth = bool(reference_is_truth)
     warnings: list[str] = []
     method = resolve_derivatives(options.derivatives, results)

@@ -570,19 +570,10 @@ def measure(result, model: MeasurementModel | Mapping[str, float], seed: int = 0
 
 
 def as_record(result):
-    """A (measured or true) SimResult as a :class:`auvtui.record.Record`, keeping what
-    :meth:`Record.from_sim` does not know about: the measured surge u(t) and the
-    measurement model (``meta["measured"]``, ``meta["measurement"]``, ``meta["rate_hz"]``)."""
-    import dataclasses
-
+    """A (measured or true) SimResult as a :class:`auvtui.record.Record`:
+    :meth:`Record.from_sim <auvtui.record.Record.from_sim>`, which keeps the measured surge
+    u(t) and the measurement model (``meta["measured"]``, ``meta["measurement"]``,
+    ``meta["rate_hz"]``)."""
     from .record import Record
 
-    rec = Record.from_sim(result)
-    model = getattr(result, "measurement", None)
-    if model is None:
-        return rec
-    meta = dict(rec.meta)
-    meta.update(
-        {"measured": bool(model.is_noisy), "measurement": model.describe(), "rate_hz": 1.0 / result.dt}
-    )
-    return dataclasses.replace(rec, u=np.asarray(result["u"], dtype=float).copy(), meta=meta)
+    return Record.from_sim(result)

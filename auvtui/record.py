@@ -94,6 +94,14 @@ class Record:
 
     @property
     def is_measured(self) -> bool:
+        """True for data that went through a sensor (:func:`is_measured`): a log, or a
+        simulated run whose measurement model changes the values."""
+        return is_measured(self)
+
+    @property
+    def is_log(self) -> bool:
+        """True for a measured log (the vehicle it is identified against is a prior, not
+        the truth the data came from)."""
         return self.source != "simulated"
 
     def has(self, name: str) -> bool:
@@ -145,11 +153,23 @@ class Record:
     @classmethod
     def from_sim(cls, result: "SimResult") -> "Record":
         """A simulated run as a Record: its surge (constant, or as measured), its accelerations, the
-        commands and the maneuver kept (validation's ITTC figures need them)."""
+        commands and the maneuver kept (validation's ITTC figures need them). A run through a
+        measurement model keeps what :func:`is_measured` needs in ``meta``: ``measured`` (the
+        model's ``is_noisy``: it changes the values), ``measurement`` (its description) and
+        ``rate_hz``; the white-noise levels are in ``meta["noise"]``."""
         X = result.states
         meta: dict[str, Any] = {}
         if result.noise:
             meta["noise"] = dict(result.noise)
+        model = getattr(result, "measurement", None)
+        if model is not None:
+            meta.update(
+                {
+                    "measured": bool(model.is_noisy),
+                    "measurement": model.describe(),
+                    "rate_hz": 1.0 / result.dt,
+                }
+            )
         return cls(
             label=result.label,
             t=result.t,
@@ -164,3 +184,23 @@ class Record:
             maneuver=result.maneuver,
             meta=meta,
         )
+
+
+def is_measured(data: Any) -> bool:
+    """The one answer to "is this measured data" (``auto`` derivatives and despiking,
+    ``refine: auto``, a validation log's start state): True for data that went through a
+    sensor, i.e. a log, or a simulated run whose measurement model changes the values at all
+    (:attr:`auvtui.measurement.MeasurementModel.is_noisy`: white noise, bias, drift,
+    quantization, latency or outliers; a change of the logging rate alone is not). ``data``
+    is a :class:`Record` or a :class:`~auvtui.simulate.SimResult`; the session-level answer,
+    :attr:`auvtui.session.Session.refines_training`, follows the same rule."""
+    model = getattr(data, "measurement", None)
+    if model is not None:
+        return bool(model.is_noisy)
+    if getattr(data, "source", "simulated") != "simulated":
+        return True
+    meta = getattr(data, "meta", None) or {}
+    if "measured" in meta:
+        return bool(meta["measured"])
+    # a run logged with white noise but no model (the old ``noise:`` mapping)
+    return bool(meta.get("noise") or getattr(data, "noise", None))

@@ -550,9 +550,11 @@ class Session:
     @property
     def refines_training(self) -> bool:
         """Whether ``identification.refine`` refines this session's training data:
-        ``output-error``, or ``auto`` with measured training data (a noisy measurement
-        model or a log entry), as :func:`auvtui.identify.resolve_refine` decides on the
-        records."""
+        ``output-error``, or ``auto`` with measured training data (a measurement model that
+        changes the values at all, :attr:`MeasurementModel.is_noisy`: noise, bias, drift,
+        quantization, latency or outliers; or a log entry), as
+        :func:`auvtui.identify.resolve_refine` decides on the records: their
+        :func:`auvtui.record.is_measured` is the same rule."""
         refine = self.identification.refine
         if refine != "auto":
             return refine == "output-error"

@@ -129,3 +129,82 @@ def test_huber_resists_outliers_in_the_target():
     wh, _, _ = fit_linear(X, y, solver="huber")
     wo, _, _ = fit_linear(X, y, solver="ols")
     assert np.max(np.abs(wh - w_true)) < 5e-3 < np.max(np.abs(wo - w_true))
+
+
+# ---- one rule for "measured": records, runs and the session agree ----------------------
+
+MODELS = {
+    "noise-free": {},
+    "rate only": {"rate_hz": 10},
+    "white noise": {"preset": "low"},
+    "bias only": {"bias": {"r": 0.002, "psi": 0.01}},
+    "drift only": {"drift": {"psi": 1e-3}},
+    "quantization only": {"quantization": {"psi": 1.745e-3, "r": 3.49e-4}},
+    "latency only": {"latency_s": 0.1},
+    "outliers only": {"outliers": {"fraction": 0.01, "size": 10}},
+}
+
+
+@pytest.mark.parametrize("name", list(MODELS))
+def test_records_sessions_and_auto_choices_agree_on_measured(name):
+    from auvtui.files import load_session_vehicle
+    from auvtui.identify import condition, resolve_derivatives, resolve_refine
+    from auvtui.pipeline import training_data
+    from auvtui.session import session_from_dict
+
+    s = session_from_dict(
+        {
+            "version": 1,
+            "training": [{"type": "zigzag", "amplitude_deg": 20, "duration_s": 20}],
+            "validation": [],
+            "measurement": MODELS[name],
+        }
+    )
+    noisy = s.measurement.is_noisy
+    assert noisy == (name not in ("noise-free", "rate only"))
+    _, runs, records, _ = training_data(s, s.check_maneuvers(load_session_vehicle(s)))
+    assert s.refines_training == noisy
+    assert resolve_refine("auto", records) == ("output-error" if noisy else "none")
+    assert resolve_derivatives("auto", records) == ("savgol" if noisy else "central")
+    _, despiked = condition(records, IdentifyOptions())
+    assert (despiked is not None) == noisy
+    if name in ("bias only", "quantization only", "latency only"):
+        # nothing to despike: despiking a measured run must not eat its rounding or its offset
+        assert not any(despiked.values()), despiked
+    assert [is_measured(r) for r in runs] == [noisy] and [is_measured(r) for r in records] == [noisy]
+    # the Record's own answer is the same rule; a simulated run is no log, however measured
+    assert [r.is_measured for r in records] == [noisy] and not records[0].is_log
+
+
+def test_a_simulated_measured_run_still_has_the_truth_as_reference(nps, U6):
+    from auvtui.record import Record
+
+    run = simulate(nps, Zigzag(duration_s=30), U6, 0.02)
+    rec = Record.from_sim(measure(run, MeasurementModel(bias={"r": 0.002}), seed=1))
+    assert rec.is_measured and rec.meta["measured"] and not rec.is_log
+    res = identify([rec], nps, IdentifyOptions(solver="ols", dofs=("N",)))
+    assert res.derivatives_used.startswith("savgol") and res.despiked is not None
+    identified = [c for c in res.coefficients.values() if c.identifiable]
+    assert identified and all(c.reference_is_truth and c.error_pct is not None for c in identified)
+
+
+def test_a_quantized_channel_is_not_despiked_and_has_its_rounding_noise():
+    from auvtui.conditioning import noise_sigma, resolution
+
+    t = np.arange(5000) * 0.02
+    q = 1e-3
+    x = np.round(0.05 * np.sin(0.3 * t) / q) * q  # a staircase: 4 of 7 samples share a level
+    assert resolution(x) == pytest.approx(q)
+    assert noise_sigma(x) == pytest.approx(q / np.sqrt(12))  # the second differences are 0s
+    assert not hampel(x, 7, 3.0)[1].any()
+    spiked = x.copy()
+    spiked[[500, 2500]] += 20 * q
+    assert hampel(spiked, 7, 3.0)[1].tolist().count(True) == 2
+    # continuous data, a parabola (its changes are multiples of the least one, at the vertex)
+    # and a flat channel with a few equal spikes are not quantized
+    rng = np.random.default_rng(3)
+    assert resolution(np.sin(t) + 1e-3 * rng.standard_normal(t.size)) == 0.0
+    assert resolution(3.0 + 2.0 * t - 0.5 * t**2) == 0.0
+    flat = np.zeros(200)
+    flat[::20] = 1.0
+    assert resolution(flat) == 0.0 and hampel(flat, 7, 3.0)[1].sum() == 10
