@@ -1110,6 +1110,21 @@ async def test_session_form_keeps_a_refused_value_and_names_it():
         await settle(app, pilot)
         before = app.session
         dialog = await open_session_form(app, pilot)
+        # a field far down the form, refused: the error line takes two rows at 80x24 and
+        # the field typed in stays in view
+        bias = dialog.query_one("#setting-bias", Input)
+        bias.focus()
+        await pilot.pause()
+        fields = dialog.query_one("#settings-fields")
+        bias.value = "yaw 1"
+        await pilot.press("enter")  # (no error line shown yet)
+        await pilot.pause()
+        assert "measurement.bias.yaw" in form_error(dialog)
+        assert dialog.focused is bias and fields.region.contains_region(bias.region), (
+            fields.region,
+            bias.region,
+        )
+        bias.value = ""
         for field, text, named in (
             ("noise-r", "abc", "noise r"),  # not a number: the form's own label
             ("rate_hz", "2", "measurement.rate_hz"),  # refused by the measurement model

@@ -71,6 +71,12 @@ class Dialog(ModalScreen):
         error = self.query_one("#dialog-error", Static)
         error.update(text or "")
         error.set_class(bool(text), "-shown")
+        if text:  # the error line takes rows from the fields: keep the focused one in view
+            self.call_after_refresh(self._keep_focus_visible)
+
+    def _keep_focus_visible(self) -> None:
+        if self.focused is not None:
+            self.focused.scroll_visible(animate=False)
 
     def error_line(self) -> Static:
         return Static("", id="dialog-error", classes="dialog-error", markup=False)
