@@ -170,6 +170,9 @@ def _run(
         from .refine import refine_identification
 
         t0 = time.perf_counter()
+        refine_progress = _stage(progress, "refine")
+        # the stage shows from its start (despiking and the first replays take seconds)
+        emit(refine_progress, "refine", 0.0, "output-error refinement: preparing the records")
         # the session's measurement model describes its simulated runs, not the logs: with
         # logs the noise levels are estimated from the data
         sigmas = {c: s for c, s in model.sigmas.items() if s > 0} if model.active and not n_logs else None
@@ -186,7 +189,7 @@ def _run(
             fitted,
             vehicle,
             sigmas,
-            progress=_stage(progress, "refine"),
+            progress=refine_progress,
             cancel=cancel,
             monte_carlo_n=monte_carlo,
             seed=session.seed + 1000,
@@ -202,7 +205,7 @@ def _run(
         p,
         "validate",
         0.0,
-        f"validating on {len(session.validation)} maneuvers"
+        f"validating on {len(session.validation)} maneuver{'' if len(session.validation) == 1 else 's'}"
         + (f" ({n_val_logs} of them logs)" if n_val_logs else ""),
     )
     sim_val = [m for m in session.validation if not isinstance(m, LogEntry)]
@@ -273,7 +276,8 @@ def training_data(
         progress,
         "simulate",
         0.0,
-        f"simulating {len(simulated)} training maneuvers" + (f", reading {n_logs} log(s)" if n_logs else ""),
+        f"simulating {len(simulated)} training maneuver{'' if len(simulated) == 1 else 's'}"
+        + (f", reading {n_logs} log{'' if n_logs == 1 else 's'}" if n_logs else ""),
     )
     truth = (
         simulate_many([(vehicle, m, speed) for m in simulated], dt=dt, progress=progress, cancel=cancel)

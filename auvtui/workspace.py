@@ -759,8 +759,9 @@ class Workspace:
 
     def progress(self, fraction: float, stage: str, dof: str | None, text: str) -> None:
         """A progress event of the current run: ``stage`` simulate / identify /
-        validate / sensitivity / done, ``dof`` the equation being fitted."""
-        self.run_fraction = fraction
+        validate / sensitivity / done, ``dof`` the equation being fitted. The bar never
+        goes back (a refinement that restarts its fit reports lower fractions again)."""
+        self.run_fraction = max(self.run_fraction, fraction)
         if stage != self.stage:
             self.stage = stage
             self.stage_started = clock()

@@ -714,6 +714,17 @@ async def test_running_stage_shows_elapsed_time():
         app.tick()
         line = str(app.query_one("#run-stage").render())
         assert "identifying: 4 s (run 12 s)" in line
+        # the refinement is a stage of its own; when it restarts its fit the bar stays put
+        ws.progress(0.65, "refine", None, "refit")
+        ws.progress(0.45, "refine", None, "start states again")
+        app.tick()
+        assert "output-error refinement: 0 s" in str(app.query_one("#run-stage").render())
+        assert ws.run_fraction == 0.65
+        # a long log line wraps at 80 columns: all of it is on screen
+        words = "refit of 18 coefficients (9 at the prior): Jacobian 9 (18 columns), cost 1.234e+05 end"
+        app.add_log(f" 64.8 %    7.3 s {words}")
+        await pilot.pause()
+        assert "cost 1.234e+05 end" in screen_text(app)
         ws.stop_run("cancelled", "cancelled")
 
 

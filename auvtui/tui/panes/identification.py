@@ -7,7 +7,8 @@ import math
 
 from textual.app import ComposeResult
 from textual.binding import Binding
-from textual.widgets import Log, ProgressBar, Static
+from rich.text import Text
+from textual.widgets import ProgressBar, RichLog, Static
 
 from ...dynamics import DOFS
 from .base import Pane
@@ -15,6 +16,7 @@ from .base import Pane
 STAGE_TEXT = {
     "simulate": "simulating the training maneuvers",
     "identify": "identifying",
+    "refine": "output-error refinement",
     "validate": "validating both models",
     "sensitivity": "sensitivity analysis",
     "starting": "starting",
@@ -89,13 +91,13 @@ class IdentificationPane(Pane):
         yield Static("", id="run-stage", classes="pane-status", markup=False)
         yield Static("", id="dof-status", classes="pane-status", markup=False)
         yield Static("", id="run-summary", classes="run-summary", markup=False)
-        yield Log(id="run-log", highlight=False)
+        # wrapped, not cut at the pane's edge (at 80x24 a refinement's lines are longer)
+        yield RichLog(id="run-log", wrap=True, markup=False, highlight=False, min_width=20)
 
     def on_mount(self) -> None:
         self.refresh_view()
-        log = self.query_one(Log)
         for line in self.ws.log_lines:
-            log.write_line(line)
+            self.write_log(line)
 
     def focus_main(self) -> None:
         self.focus()
@@ -143,10 +145,10 @@ class IdentificationPane(Pane):
         return "  ".join(parts)
 
     def write_log(self, line: str) -> None:
-        self.query_one(Log).write_line(line)
+        self.query_one(RichLog).write(Text(line))
 
     def clear_log(self) -> None:
-        self.query_one(Log).clear()
+        self.query_one(RichLog).clear()
 
     def action_settings(self) -> None:
         self.auv.edit_identification_settings()
