@@ -130,7 +130,7 @@ class AuvApp(App):
             tooltip="cycle theme: textual-dark, ansi-dark, ansi-light",
         ),
         Binding("question_mark,f1", "help", "Help", id="app.help", key_display="?", tooltip="this help"),
-        Binding("escape", "hide_keys", "Close keys", id="app.hide_keys", show=False, priority=True),
+        Binding("escape", "hide_keys", "Close the keys panel", id="app.hide_keys", show=False, priority=True),
         Binding("q", "quit", "Quit", id="app.quit"),
     ]
 

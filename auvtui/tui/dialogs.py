@@ -392,13 +392,15 @@ class ManeuverDialog(FormDialog):
     def compose(self) -> ComposeResult:
         with Vertical(classes="dialog dialog-wide"):
             yield Label(self.title_text, classes="dialog-title", markup=False)
-            yield Select(
-                [(k, k) for k in MANEUVER_TYPES],
-                value=self.kind,
-                allow_blank=False,
-                id="maneuver-type",
-                compact=True,
-            )
+            with Horizontal(classes="field-row"):
+                yield Label("type", classes="field-label")
+                yield Select(
+                    [(k, k) for k in MANEUVER_TYPES],
+                    value=self.kind,
+                    allow_blank=False,
+                    id="maneuver-type",
+                    compact=True,
+                )
             yield FieldList(id="maneuver-fields")
             yield self.error_line()
             with Horizontal(classes="dialog-buttons"):
