@@ -999,7 +999,13 @@ async def test_session_form_edits_the_measurement_model_and_saves_it(tmp_path):
         await settle(app, pilot)
         dialog = await open_session_form(app, pilot)
         assert isinstance(dialog.query_one("#setting-preset"), Select)  # picked, not typed
+        from auvtui.measurement import PRESETS
+
+        assert dialog.query_one("#setting-noise-p", Input).placeholder == "blank: the preset's (0)"
         dialog.query_one("#setting-preset", Select).value = "medium"
+        await pilot.pause()  # a blank noise field's help follows the preset picked
+        p_help = dialog.query_one("#setting-noise-p", Input).placeholder
+        assert p_help == f"blank: the preset's ({PRESETS['medium']['p']:g})" and PRESETS["medium"]["p"] > 0
         dialog.query_one("#setting-rate_hz", Input).value = "10"
         dialog.query_one("#setting-latency_s", Input).value = "0.04"
         dialog.query_one("#setting-outlier_fraction", Input).value = "0.02"

@@ -544,6 +544,8 @@ class Setting:
     choices: tuple[str, ...] = ()
     optional: bool = False
     help: str = ""
+    #: (name of a choice setting, its value -> this field's help): the help follows that choice
+    help_follows: tuple[str, Callable[[str], str]] | None = None
 
 
 def _flag_label(on: bool) -> str:
@@ -627,6 +629,13 @@ class SettingsDialog(FormDialog):
 
     def on_checkbox_changed(self, event: Checkbox.Changed) -> None:
         event.checkbox.label = _flag_label(event.value)  # the word says the state, not only the colour
+
+    def on_select_changed(self, event: Select.Changed) -> None:
+        """A choice another field's help follows (the preset: what a blank noise field gives)."""
+        name = (event.select.id or "").removeprefix("setting-")
+        for s in self.settings:
+            if s.help_follows is not None and s.help_follows[0] == name and event.value is not Select.BLANK:
+                self.query_one(f"#setting-{s.name}", Input).placeholder = s.help_follows[1](str(event.value))
 
     def on_mount(self) -> None:
         first = self.query(
@@ -754,11 +763,17 @@ def session_settings(session) -> list[Setting]:
             "number",
             m.noise.get(ch),
             optional=True,
-            help=f"blank: the preset's ({PRESETS[m.preset][ch]:g})",
+            help=preset_help(ch)(m.preset),
+            help_follows=("preset", preset_help(ch)),
         )
         for ch in MEASUREMENT_CHANNELS
     ]
     return out
+
+
+def preset_help(channel: str) -> Callable[[str], str]:
+    """The help of a white-noise field under preset ``name``: what a blank gives."""
+    return lambda name: f"blank: the preset's ({PRESETS[name][channel]:g})"
 
 
 def identification_settings(ident, with_sensitivity: bool, monte_carlo: int) -> list[Setting]:
