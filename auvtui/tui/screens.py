@@ -104,7 +104,7 @@ class HelpScreen(OverlayScreen):
 
     def compose(self) -> ComposeResult:
         with Vertical(classes="overlay"):
-            yield Static("Help (escape closes)", classes="dialog-title")
+            yield Static("Help: up/down and PageUp/PageDown scroll, escape closes", classes="dialog-title")
             with VerticalScroll(id="help-scroll"):
                 yield Static(self.text, id="help-text", markup=False)
         yield KeyFooter()
