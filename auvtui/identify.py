@@ -453,6 +453,9 @@ class CoefficientResult:
     # implausible (only "identified" and "not identifiable" values enter the identified model)
     verdict: str = ""
     reference_is_truth: bool = True  # False for measured data: the reference is only the prior
+    # after an output-error refinement: the refined model holds the prior (``reference``) for
+    # this coefficient, not ``identified`` (pruned, not refined, or an implausible refit)
+    kept_at_prior: bool = False
 
     @property
     def status(self) -> str:
@@ -481,12 +484,29 @@ class CoefficientResult:
 
     @property
     def error_pct(self) -> float | None:
-        """Error against the reference, only when the reference is the truth (simulated data)."""
+        """Error of the fit ``identified`` against the reference, only when the reference
+        is the truth (simulated data)."""
+        return self._error_of(self.identified)
+
+    @property
+    def model_value(self) -> float | None:
+        """The value the identified model holds (what ``identified-model.yaml`` writes):
+        the prior when :attr:`kept_at_prior`, else ``identified`` (None: not excited)."""
+        if self.identified is None:
+            return None
+        return self.reference if self.kept_at_prior else self.identified
+
+    @property
+    def model_error_pct(self) -> float | None:
+        """:attr:`error_pct` of :attr:`model_value`."""
+        return self._error_of(self.model_value)
+
+    def _error_of(self, value: float | None) -> float | None:
         if not self.reference_is_truth:
             return None
-        if self.identified is None or self.reference is None or self.reference == 0.0:
+        if value is None or self.reference is None or self.reference == 0.0:
             return None
-        return 100.0 * abs(self.identified - self.reference) / abs(self.reference)
+        return 100.0 * abs(value - self.reference) / abs(self.reference)
 
 
 @dataclass

@@ -65,6 +65,7 @@ from .progress import ProgressCallback, emit
 from .record import RECORD_INDEX, Record
 from .replay import _params, _replay, replay_many
 from .uncertainty import Uncertainty, ci95, interval_verdict, precision_verdict, sandwich
+from .vehicle import MAX_PRIME
 
 Progress = ProgressCallback
 #: output channels compared, in this order
@@ -1096,7 +1097,11 @@ def refine_identification(
                 if name in CONTROL_INPUT and not moved[CONTROL_INPUT[name]]:
                     why = f"not excited: {CONTROL_INPUT[name]} does not move above its noise"
                 c = dataclasses.replace(
-                    c, identifiable=False, start=c.identified, reason=why + "; kept at the prior"
+                    c,
+                    identifiable=False,
+                    start=c.identified,
+                    reason=why + "; kept at the prior",
+                    kept_at_prior=True,
                 )
             coefs[name] = c
             continue
@@ -1121,6 +1126,9 @@ def refine_identification(
             identifiable=not verdict,
             reason=reason,
             stderr_mc=mc,
+            # what apply_to puts in the model: the prior for a pruned or implausible value
+            kept_at_prior=name in res.pruned
+            or not (math.isfinite(res.model_values[name]) and abs(res.model_values[name]) <= MAX_PRIME),
         )
     return dataclasses.replace(
         identification, coefficients=coefs, refinement=res, seconds=identification.seconds + res.seconds

@@ -98,15 +98,19 @@ def coefficient_rows(res: PipelineResult) -> list[list[str]]:
         ident = "yes" if c.identifiable else "no: " + c.reason
         if c.identifiable and c.collinear:
             ident = "yes (collinear)"
+        if c.kept_at_prior and c.identified is not None:
+            ident += f"; fit {c.identified * 1e5:.2f}"
         rank = sens.rank_of(c.name) if sens else None
         row = [
             c.name,
             c.regressor,
             _fmt(None if c.reference is None else c.reference * 1e5, ".2f"),
-            _fmt(None if c.identified is None else c.identified * 1e5, ".2f"),
+            # the value the identified model holds; "p": the prior (the fit: last column)
+            _fmt(None if c.model_value is None else c.model_value * 1e5, ".2f")
+            + (" p" if c.kept_at_prior else ""),
             _fmt(None if c.stderr is None else c.stderr * 1e5, ".3g"),
             _interval(c),
-            _fmt(c.error_pct, ".3g"),
+            _fmt(c.model_error_pct, ".3g"),
             _fmt(c.share_pct, ".3g"),
             _fmt(c.vif, ".3g"),
         ]
@@ -180,6 +184,11 @@ def text_report(res: PipelineResult, plots: bool = True, width: int = 100) -> st
         headers.append("rank")
     headers.append("identifiable")
     parts.append(_table(headers, coefficient_rows(res), "ll" + "r" * (len(headers) - 3) + "l"))
+    if any(c.kept_at_prior for c in ident.coefficients.values()):
+        parts.append(
+            "identified: the value identified-model.yaml holds; p: the refined model keeps the "
+            "prior (the fit is in the last column; stderr and interval are the fit's)"
+        )
     parts.append(uncertainty_note(res))
     extra = refinement_lines(res)
     if extra:
@@ -428,6 +437,10 @@ def results_dict(res: PipelineResult) -> dict:
             "uncertainty": c.uncertainty or None,
             "verdict": c.status,
         }
+        if res.identification.refinement is not None:
+            # what identified-model.yaml holds ("identified" stays the fit)
+            coefs[c.name]["model_value"] = res.identified_vehicle.coefficients.get(c.name)
+            coefs[c.name]["kept_at_prior"] = c.kept_at_prior
         if c.start is not None:
             coefs[c.name]["equation_error_value"] = c.start
         if c.stderr_mc is not None:

@@ -70,7 +70,9 @@ def parse_number(text: str) -> float:
 class RunRecord:
     """One finished identification run: what ran, when, what came out.
 
-    ``coefficients``: name -> {reference, identified, error_pct, identifiable};
+    ``coefficients``: name -> {reference, identified, error_pct, identifiable} (identified:
+    the value the identified model holds; with ``kept_at_prior: true`` and the ``fit``
+    when a refined model keeps the prior);
     ``fits``: validation maneuver label -> {signal: fit %} (or {"error": text});
     ``ittc``: label -> {"reference": {...}, "identified": {...}}. ``result`` is
     the full :class:`~auvtui.pipeline.PipelineResult` of a run of this process
@@ -136,12 +138,16 @@ class RunRecord:
         }
         coefs: dict[str, dict[str, Any]] = {}
         for name, c in ident.coefficients.items():
+            # "identified": the value the identified model holds; a coefficient the refined
+            # model keeps at the prior has "kept_at_prior" and its fit in "fit"
             coefs[name] = {
                 "reference": _finite(c.reference),
-                "identified": _finite(c.identified),
-                "error_pct": _finite(c.error_pct),
+                "identified": _finite(c.model_value),
+                "error_pct": _finite(c.model_error_pct),
                 "identifiable": bool(c.identifiable),
             }
+            if c.kept_at_prior:
+                coefs[name].update(kept_at_prior=True, fit=_finite(c.identified))
             for extra in ("stderr", "ci95"):
                 value = getattr(c, extra, None)
                 if value is not None:

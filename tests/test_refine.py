@@ -375,3 +375,53 @@ def test_values_without_intervals_are_those_with_them(nps, lateral_runs):
     assert quick.values == full.values and quick.cost == full.cost
     assert all(math.isnan(quick.stderr[k]) for k in free)
     assert all(full.stderr[k] > 0 for k in free)
+
+
+def test_the_value_shown_as_identified_is_the_exported_models():
+    """After a refinement some coefficients are kept at the prior in the refined model:
+    the value every view reports as identified (``model_value``, the Parameters pane,
+    the bar chart, the run history and comparison, the report) is the one
+    identified-model.yaml holds, marked as the prior; results.yaml keeps the fit in
+    ``identified`` and adds ``model_value`` / ``kept_at_prior``."""
+    import yaml
+
+    from auvtui.pipeline import run_session
+    from auvtui.report import output_files, text_report
+    from auvtui.session import default_session
+    from auvtui.workspace import RunRecord, compare_runs
+
+    s = default_session()
+    s = s.replace(
+        training=(Zigzag(amplitude_deg=20, duration_s=40),),
+        validation=(Zigzag(amplitude_deg=10, duration_s=40),),
+        identification=s.identification.replace(solver="ols", refine="output-error"),
+        measurement=MeasurementModel(preset="low", rate_hz=10.0),
+    )
+    res = run_session(s)
+    text = text_report(res, plots=False)
+    files = output_files(res, text)
+    model = yaml.safe_load(files["identified-model.yaml"])["coefficients"]
+    results = yaml.safe_load(files["results.yaml"])["coefficients"]
+    run = RunRecord.from_result(1, s, res)
+    rows = {r.name: r for r in compare_runs(run, run)[0]}
+    coefs = res.identification.coefficients
+    kept = [k for k, c in coefs.items() if c.kept_at_prior]
+    assert "Y_wp" in kept and set(res.identification.refinement.pruned) <= set(kept)
+    for name, c in coefs.items():
+        if c.identified is None:  # not excited: no value reported, the model keeps the prior
+            assert c.model_value is None and model[name] == res.vehicle.coefficients[name], name
+            continue
+        assert c.model_value == model[name] == results[name]["model_value"], name
+        assert run.coefficients[name]["identified"] == rows[name].a == model[name], name
+        assert (
+            results[name]["identified"] == c.identified and results[name]["kept_at_prior"] == c.kept_at_prior
+        )
+        if c.kept_at_prior:
+            assert c.model_value == c.reference and c.identified != c.reference, name
+            assert c.model_error_pct in (0.0, None) and run.coefficients[name]["fit"] == c.identified
+            assert run.coefficients[name]["kept_at_prior"] is True
+        else:
+            assert "kept_at_prior" not in run.coefficients[name] and c.model_error_pct == c.error_pct
+    # the report's table: the model's value with the prior mark, the fit in the last column
+    row = next(line for line in text.splitlines() if line.startswith("Y_wp "))
+    assert f"{model['Y_wp'] * 1e5:.2f} p" in row and f"fit {coefs['Y_wp'].identified * 1e5:.2f}" in row

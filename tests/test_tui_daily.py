@@ -26,9 +26,9 @@ from auvtui.tui.dialogs import (
 )
 from auvtui.tui.format import fit_number, marked
 from auvtui.tui.panes.parameters import COLUMNS
-from auvtui.tui.panes.plots import downsample, equal_limits
+from auvtui.tui.panes.plots import bar_chart, downsample, equal_limits
 from auvtui.tui.screens import CompareScreen, HelpScreen, HistoryScreen
-from auvtui.workspace import read_runs, recovery_path, runs_path
+from auvtui.workspace import RunRecord, read_runs, recovery_path, runs_path
 
 
 def screen_strips(app) -> list:
@@ -219,9 +219,38 @@ async def test_parameters_detail_shows_the_whole_text_and_keeps_the_cursor_row()
             reason="interval wider than 5 % of the value; kept at the prior in the refined model; "
             "Monte Carlo spread 0.00213 disagrees with the stderr 0.000412",
         )
+        # a refined model keeps Y_wp at the prior: the table shows the model's value, marked
+        coefs["Y_wp"] = dataclasses.replace(
+            coefs["Y_wp"],
+            identified=-0.934,
+            identifiable=False,
+            stderr=0.00714,
+            ci95=(-0.00754, 0.0204),
+            reason="95 % interval [-0.00754, 0.0204] includes zero; kept at the prior in the refined model",
+            kept_at_prior=True,
+        )
         pane = app.query_one("ParametersPane")
         pane.refresh_view()
         await settle(app, pilot)
+        prior = coefs["Y_wp"].reference
+        assert prior == 0.23
+        row = next(r for r in pane._rows if r[0] == "Y_wp")
+        assert row[2:4] == ("0.23p", "0"), row
+        words = pane.detail_text("Y_wp")
+        assert "fit -0.934, model 0.23 (the prior, p)" in words and words.count("-0.00754") == 1, words
+        assert "0.23p" in screen_text(app)  # the cell shows whole at 80 columns
+        chart = bar_chart(app.result, 80).plain.splitlines()
+        assert chart[0].endswith("ref # id = (p: prior)")
+        k = next(i for i, line in enumerate(chart) if line.startswith("Y_wp "))
+        assert chart[k + 1].rstrip().endswith("id  0.23p not ident."), chart[k + 1]
+        record = RunRecord.from_result(9, app.ws.session, app.result)
+        await app.push_screen(CompareScreen(record, record))
+        await pilot.pause()
+        cells = [str(x) for x in app.screen.query_one(DataTable).get_row("Y_wp")]
+        assert cells[2:4] == ["0.23p", "0.23p"] and cells[5] == "0", cells
+        assert "p: the refined model keeps the prior" in screen_text(app)
+        await pilot.press("escape")
+        await pilot.pause()
         table = app.query_one("#parameters-table", DataTable)
         names = [t.name for t in TERMS]
         heights = set()

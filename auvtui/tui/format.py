@@ -42,8 +42,12 @@ def fit_number(value, width: int, digits: int = 3) -> str:
     return _short_exp(f"{x:.0e}")
 
 
-def marked(value, width: int, mark: bool, digits: int = 3) -> str:
-    """``fit_number`` with a trailing ``*`` when ``mark``, the mark never cut."""
+#: the trailing mark of a value the identified model holds at the prior (the fit was not kept)
+PRIOR_MARK = "p"
+
+
+def marked(value, width: int, mark: bool, digits: int = 3, char: str = "*") -> str:
+    """``fit_number`` with a trailing ``char`` (``*``: edited) when ``mark``, the mark never cut."""
     if not mark:
         return fit_number(value, width, digits)
-    return fit_number(value, width - 1, digits) + "*"
+    return fit_number(value, width - len(char), digits) + char

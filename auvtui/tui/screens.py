@@ -9,7 +9,7 @@ from textual.screen import ModalScreen
 from textual.widgets import DataTable, Static
 
 from ..workspace import RunRecord, compare_runs
-from .format import fit_number
+from .format import PRIOR_MARK, fit_number, marked
 from .footer import KeyFooter
 
 GENERAL_HELP = (
@@ -252,13 +252,13 @@ class CompareScreen(OverlayScreen):
         rows, fits = compare_runs(self.a, self.b)
         table = self.query_one(DataTable)
         for r in rows:
-            ea = self.a.coefficients.get(r.name, {}).get("error_pct")
-            eb = self.b.coefficients.get(r.name, {}).get("error_pct")
+            ca, cb = self.a.coefficients.get(r.name, {}), self.b.coefficients.get(r.name, {})
+            ea, eb = ca.get("error_pct"), cb.get("error_pct")
             table.add_row(
                 r.name,
                 fit_number(r.reference, 9),
-                fit_number(r.a, 9),
-                fit_number(r.b, 9),
+                marked(r.a, 9, bool(ca.get("kept_at_prior")), char=PRIOR_MARK),
+                marked(r.b, 9, bool(cb.get("kept_at_prior")), char=PRIOR_MARK),
                 fit_number(r.difference, 9),
                 fit_number(ea, 7),
                 fit_number(eb, 7),
@@ -307,4 +307,6 @@ def fits_text(a: RunRecord, b: RunRecord, fits) -> str:
             "settings that differ: "
             + "; ".join(f"{k} {a.settings.get(k)} -> {b.settings.get(k)}" for k in settings)
         )
+    if any(c.get("kept_at_prior") for run in (a, b) for c in run.coefficients.values()):
+        lines.append(f"{PRIOR_MARK}: the refined model keeps the prior (the fit was not kept)")
     return "\n".join(lines) if lines else "no validation maneuvers"

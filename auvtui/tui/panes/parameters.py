@@ -8,7 +8,7 @@ from textual.binding import Binding
 from textual.widgets import DataTable, Static
 
 from ...dynamics import ADDED_MASS, TERMS
-from ..format import fit_number, marked
+from ..format import PRIOR_MARK, fit_number, marked
 from .base import Pane
 
 # the regressor of the highlighted term is on the detail line: a column of its own
@@ -46,7 +46,8 @@ class ParametersPane(Pane):
     help = (
         "every hydrodynamic coefficient of the model: its reference value (edit with {parameters.edit}; "
         "edits are marked * and saved in the session), the identified value of the latest "
-        "run, its error, force share, VIF and whether it is identifiable; then the "
+        "run (the value the identified model holds; p: kept at the prior, the fit is on the line "
+        "under the table), its error, force share, VIF and whether it is identifiable; then the "
         "added-mass terms (reference only, editable). The line under the table explains "
         "the highlighted row."
     )
@@ -118,9 +119,10 @@ class ParametersPane(Pane):
             c = coefs.get(term.name)
             if c is not None:
                 ident = "yes" if c.identifiable else "no"
+                # the value the identified model holds (the exported one), "p": the prior
                 cells = (
-                    fit_number(c.identified, WIDTH["identified"]),
-                    fit_number(c.error_pct, WIDTH["error %"]),
+                    marked(c.model_value, WIDTH["identified"], c.kept_at_prior, char=PRIOR_MARK),
+                    fit_number(c.model_error_pct, WIDTH["error %"]),
                     fit_number(c.share_pct, WIDTH["share %"]),
                     fit_number(c.vif, WIDTH["VIF"]),
                     ident,
@@ -189,12 +191,18 @@ class ParametersPane(Pane):
                 elif c.collinear:
                     text += f" (collinear: VIF {c.vif:.3g} > 10, fragile under noise)"
                 if c.identified is not None:
-                    text += f"; identified {c.identified:.6g}"
+                    if c.kept_at_prior:
+                        text += (
+                            f"; fit {c.identified:.6g}, model {c.model_value:.6g} (the prior, {PRIOR_MARK})"
+                        )
+                    else:
+                        text += f"; identified {c.identified:.6g}"
                     stderr = getattr(c, "stderr", None)
                     ci = getattr(c, "ci95", None)
                     if stderr is not None:
                         text += f", stderr {stderr:.3g}"
-                    if ci is not None:
+                    # the reason may already give the interval ("95 % interval [lo, hi] includes zero")
+                    if ci is not None and "interval [" not in (c.reason or ""):
                         text += f", 95 % CI [{ci[0]:.4g}, {ci[1]:.4g}]"
         elif name is not None:
             text = f"{name}: added-mass term (prime), reference only; e edits it"

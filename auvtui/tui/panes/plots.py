@@ -28,7 +28,7 @@ from textual.widgets import Static
 
 from ...dynamics import TERMS
 from ...plotscale import equal_limits
-from ..format import fit_number
+from ..format import PRIOR_MARK, marked
 from .base import Pane
 
 _deg = np.degrees
@@ -213,10 +213,12 @@ def draw_signal(job: PlotJob) -> tuple[Text, int]:
 
 def bar_chart(result, width: int) -> Text:
     """Identified against reference for every fitted coefficient: two bars each
-    (reference ``#``, identified ``=``), scaled per equation, negative to the left."""
+    (reference ``#``, identified ``=``: the value the identified model holds, marked
+    ``p`` when that is the prior), scaled per equation, negative to the left."""
     coefs = result.identification.coefficients
     half = max((width - 36) // 2, 4)
-    lines = [f"{'':6}{'-' * half}0{'-' * half} ref # id ="]
+    prior = any(c.kept_at_prior for c in coefs.values())
+    lines = [f"{'':6}{'-' * half}0{'-' * half} ref # id =" + (f" ({PRIOR_MARK}: prior)" if prior else "")]
     for dof in dict.fromkeys(t.dof for t in TERMS):
         names = [t.name for t in TERMS if t.dof == dof and t.name in coefs]
         if not names:
@@ -224,13 +226,14 @@ def bar_chart(result, width: int) -> Text:
         values = [
             abs(v)
             for n in names
-            for v in (coefs[n].reference, coefs[n].identified)
+            for v in (coefs[n].reference, coefs[n].model_value)
             if v is not None and math.isfinite(v)
         ]
         top = max(values, default=0.0) or 1.0
         for name in names:
             c = coefs[name]
-            for label, value, ch in (("ref", c.reference, "#"), ("id", c.identified, "=")):
+            # "id": the value the identified model holds ("p": the prior, the fit not kept)
+            for label, value, ch in (("ref", c.reference, "#"), ("id", c.model_value, "=")):
                 if value is None or not math.isfinite(value):
                     body = " " * half + "|" + " " * half
                     num = "-"
@@ -239,7 +242,7 @@ def bar_chart(result, width: int) -> Text:
                     left = (" " * (half - n) + ch * n) if value < 0 else " " * half
                     right = (ch * n + " " * (half - n)) if value > 0 else " " * half
                     body = left + "|" + right
-                    num = fit_number(value, 9)
+                    num = marked(value, 9, label == "id" and c.kept_at_prior, char=PRIOR_MARK)
                 flag = "" if label == "ref" or c.identifiable else " not ident."
                 lines.append(f"{name if label == 'ref' else '':6}{body} {label:3} {num}{flag}")
     return Text("\n".join(lines))
