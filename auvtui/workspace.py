@@ -355,7 +355,8 @@ class Workspace:
         self.result: Any = None
         self.kept_result: Any = None  # the last completed run's result while a new one goes
         self.running = False
-        self.run_id = 0
+        self.run_id = 0  # the token of the run in progress (a stale worker's messages are dropped)
+        self.run_number = 0  # the history number of the run in progress (its RunRecord's)
         self.run_fraction = 0.0
         self.run_status = "press r to run the identification"
         self.dof_state: dict[str, str] = {}
@@ -373,6 +374,7 @@ class Workspace:
         self.simulator_ready = False
         # history
         self.runs: list[RunRecord] = []
+        self.runs_kept = 0  # how many of ``runs`` (the first ones) are in the history file
         self.history_error: str | None = None
         self.recovery_dirty = False
         self._load_history()
@@ -748,8 +750,14 @@ class Workspace:
         return self.try_replace(**{group: tuple(items)})
 
     # ---- runs ---------------------------------------------------------------------
+    def next_run_number(self) -> int:
+        """The number the next finished run gets in the history."""
+        return max((r.number for r in self.runs), default=0) + 1
+
     def start_run(self) -> int:
+        """A run starts: its token (``run_id``) is returned, its number is ``run_number``."""
         self.run_id += 1
+        self.run_number = self.next_run_number()
         self.running = True
         if self.result is not None:
             self.kept_result = self.result
@@ -797,8 +805,7 @@ class Workspace:
         self.dof_state = {d: "done" for d in result.identification.dofs}
         self.run_status = "done"
         self.stage = "done"
-        number = max((r.number for r in self.runs), default=0) + 1
-        record = RunRecord.from_result(number, self.session, result, self.run_elapsed())
+        record = RunRecord.from_result(self.run_number, self.session, result, self.run_elapsed())
         if getattr(self, "run_monte_carlo", 0):
             record.settings["monte_carlo"] = self.run_monte_carlo
         self.runs.append(record)
@@ -833,6 +840,28 @@ class Workspace:
             write_runs(target, self.runs)
         except OSError as exc:
             return f"{target}: run history not written: {exc.strerror or exc}"
+        self.runs_kept = len(self.runs)
+        return None
+
+    @property
+    def unsaved_runs(self) -> int:
+        """Finished runs that are in no history file (a bundled example's, a new
+        session's, or ones whose history could not be written): lost on quit or open."""
+        return len(self.runs) - self.runs_kept
+
+    def unsaved_question(self) -> str | None:
+        """What quitting or opening another session would lose, as the start of the
+        question asked first (no full stop), or None when nothing would be lost."""
+        n = self.unsaved_runs
+        runs = (
+            f"{n} run{'s' if n != 1 else ''} of this session {'are' if n != 1 else 'is'} in no history file"
+        )
+        if self.modified and n:
+            return f"The session has unsaved changes, and {runs} (lost unless saved)"
+        if self.modified:
+            return "The session has unsaved changes"
+        if n:
+            return f"{runs} and would be lost"
         return None
 
     def run_by_number(self, number: int) -> RunRecord | None:
@@ -841,6 +870,7 @@ class Workspace:
     # ---- files ------------------------------------------------------------------------
     def _load_history(self) -> None:
         self.runs = []
+        self.runs_kept = 0
         self.history_error = None
         if self.path is None or self.is_example:
             return
@@ -848,6 +878,7 @@ class Workspace:
             self.runs = read_runs(runs_path(self.path))
         except InputError as exc:
             self.history_error = str(exc)
+        self.runs_kept = len(self.runs)
 
     def load(self, ref: str) -> str | None:
         """Open another session (path or example name)."""
@@ -866,9 +897,13 @@ class Workspace:
         return None
 
     def save_to(self, path: Path) -> str | None:
-        """Save the session (and its run history next to it); on failure the
-        one-line error and nothing changed."""
+        """Save the session and its run history next to it; on failure the
+        one-line error and nothing changed. Saved as another file, the session's runs
+        replace that file's run history (none: an old history there is removed, so
+        it never passes for this session's); :meth:`overwrite_question` names them
+        first. A history file of this session that could not be read is never written over."""
         path = Path(path).expanduser()
+        same = self.path is not None and _same_path(str(path), self.path)
         try:
             saved = save_session(self.session, path)
         except InputError as exc:
@@ -880,14 +915,50 @@ class Workspace:
         self.path = path
         self._vehicle_cache = None
         self.set_modified(False)
-        if self.runs:
+        target = runs_path(path)
+        if same and self.history_error:
+            if self.runs_kept < len(self.runs):
+                return f"{target}: session saved, run history not written: it could not be read ({self.history_error})"
+        else:
             try:
-                write_runs(runs_path(path), self.runs)
+                if self.runs:
+                    write_runs(target, self.runs)
+                elif not same and target.exists():
+                    target.unlink()
             except OSError as exc:
-                return f"{runs_path(path)}: session saved, run history not written: {exc.strerror or exc}"
+                self.runs_kept = 0
+                return f"{target}: session saved, run history not written: {exc.strerror or exc}"
+            self.runs_kept = len(self.runs)
+            self.history_error = None
         for stale in {old_recovery, recovery_path(path)}:
             remove_quietly(stale)
         return None
+
+    def overwrite_question(self, path: Path) -> str | None:
+        """The confirmation a save-as to ``path`` needs first (it names the run history
+        it replaces), or None: nothing there."""
+        path = Path(path).expanduser()
+        history = runs_path(path)
+        same = self.path is not None and _same_path(str(path), self.path)
+        if same or not history.exists():
+            return f"{path} exists. Overwrite it?" if path.exists() else None
+        try:
+            n = len(read_runs(history))
+            lost = f"its {n} run{'s' if n != 1 else ''} are lost" if n != 1 else "its 1 run is lost"
+        except InputError:
+            lost = "it could not be read, and is lost"
+        m = len(self.runs)
+        instead = (
+            f"this session's {m} run{'s' if m != 1 else ''} {'take' if m != 1 else 'takes'} its place"
+            if m
+            else "this session has no runs: it is removed"
+        )
+        head = (
+            f"{path} exists. Overwrite it?"
+            if path.exists()
+            else f"{path} is new, but a run history is there."
+        )
+        return f"{head} Its run history {history.name} is replaced too: {lost} ({instead})."
 
     def save_check(self, text: str) -> tuple[Path | None, str | None]:
         """Where a save-as of ``text`` goes, or why not."""

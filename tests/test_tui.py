@@ -26,6 +26,7 @@ from auvtui.tui.dialogs import (
     parse_field,
 )
 from auvtui.tui.messages import RunFinished, RunProgress
+from auvtui.workspace import RunRecord, runs_path, write_runs
 
 
 def messages(app) -> list[str]:
@@ -242,13 +243,19 @@ async def test_save_and_reopen(tmp_path):
         await pilot.pause()
         assert path.exists()
         assert not app.modified and "mine.yaml" in app.title and "*" not in app.title
-        # save as onto an existing file asks first
+        # save as onto an existing file asks first, naming the run history it replaces
+        other = tmp_path / "other.yaml"
+        other.write_bytes(path.read_bytes())
+        write_runs(runs_path(other), [RunRecord(k, "t", {}, {}, {}) for k in (1, 2)])
         await pilot.press("W")
         await pilot.pause()
-        app.screen.query_one(Input).value = str(path)
+        app.screen.query_one(Input).value = str(other)
         await pilot.press("enter")
         await pilot.pause()
         assert isinstance(app.screen, ConfirmDialog)
+        question = str(app.screen.query_one(".dialog-title").render())
+        assert f"{other} exists. Overwrite it?" in question
+        assert "other.runs.yaml is replaced too: its 2 runs are lost" in question
         app.screen.query_one("#cancel", Button).press()
         await pilot.pause()
         await pilot.pause()

@@ -806,6 +806,18 @@ async def test_two_runs_compare_and_history_saved(tmp_path):
         assert str(table.get_row("Y_r")[4]) == fit_number(b - a, 9)
         await pilot.press("escape", "escape")
         await pilot.pause()
+        # no edit left (as if undone), but the runs are in no history file: q and o ask first
+        app.ws.set_modified(False)
+        for key in ("q", "o"):
+            await pilot.press(key)
+            await pilot.pause()
+            assert isinstance(app.screen, ConfirmDialog), key
+            question = str(app.screen.query_one(".dialog-title").render())
+            assert question.startswith("2 runs of this session are in no history file and would be lost")
+            app.screen.query_one("#cancel", Button).press()
+            await pilot.pause()
+            await pilot.pause()
+        assert app.is_running and len(app.ws.runs) == 2
         app.ws.path = None
         await pilot.press("w")
         await pilot.pause()
@@ -813,6 +825,9 @@ async def test_two_runs_compare_and_history_saved(tmp_path):
         await pilot.press("enter")
         await settle(app, pilot)
         assert path.exists()
+        await pilot.press("q")  # saved with its history: nothing to ask
+        await pilot.pause()
+    assert app.return_code == 0
     runs = read_runs(runs_path(path))
     assert [r.settings["derivatives"] for r in runs] == [first, "savgol"]
     assert runs[1].coefficients["Y_r"]["identified"] == pytest.approx(b)
@@ -1528,6 +1543,7 @@ async def test_a_cancelled_or_failed_rerun_keeps_the_last_results(tmp_path, monk
         await pilot.press("r", "c")
         await settle(app, pilot)
         assert not app.running and app.result is first
+        assert app.ws.log_lines[0].startswith("run 2: ")  # the number its record would get
         assert [str(table.get_row_at(k)[2]) for k in range(table.row_count)] == identified
         assert "the results of run 1 are kept" in str(app.query_one("#run-summary").render())
 
@@ -1538,6 +1554,7 @@ async def test_a_cancelled_or_failed_rerun_keeps_the_last_results(tmp_path, monk
         await pilot.press("r")
         await settle(app, pilot)
         assert app.result is first
+        assert app.ws.log_lines[0].startswith("run 2: ")  # no run 2 in the history yet
         files, error = app.ws.export(tmp_path / "out")
         assert error is None and files
         # a session edit makes the kept results out of date: they go

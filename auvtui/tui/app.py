@@ -483,7 +483,8 @@ class AuvApp(App):
         self.cancel_event = threading.Event()
         self.pane(IdentificationPane).clear_log()
         ident = self.session.identification
-        self.add_log(f"run {run_id}: {ident.solver}, {ident.derivatives} derivatives")
+        # the history number (the run record's), not the worker token run_id
+        self.add_log(f"run {self.workspace.run_number}: {ident.solver}, {ident.derivatives} derivatives")
         self.refresh_panes()
         self.identify_worker(
             self.session,
@@ -726,7 +727,8 @@ class AuvApp(App):
                 )
             )
 
-        if self.modified:
+        question = self.workspace.unsaved_question()
+        if question is not None:
 
             def done(choice: str | None) -> None:
                 if choice == "save":  # then open, once the save went through
@@ -736,7 +738,7 @@ class AuvApp(App):
 
             self.push_screen(
                 ConfirmDialog(
-                    "The session has unsaved changes: save them before opening another?",
+                    f"{question}: save before opening another?",
                     [("save", "Save"), ("discard", "Discard"), ("cancel", "Cancel")],
                     focus="cancel",
                 ),
@@ -769,7 +771,8 @@ class AuvApp(App):
             path, error = self.workspace.save_check(text)
             if error or path is None:
                 return error
-            if path.exists():
+            question = self.workspace.overwrite_question(path)
+            if question is not None:
 
                 def confirm(choice: str | None) -> None:
                     if choice == "overwrite":
@@ -783,7 +786,7 @@ class AuvApp(App):
 
                 self.push_screen(
                     ConfirmDialog(
-                        f"{path} exists. Overwrite it?",
+                        question,
                         [("overwrite", "Overwrite"), ("cancel", "Cancel")],
                         focus="cancel",
                     ),
@@ -855,7 +858,8 @@ class AuvApp(App):
         self.exit(0)
 
     async def action_quit(self) -> None:
-        if not self.modified:
+        question = self.workspace.unsaved_question()
+        if question is None:
             self.exit_now()
             return
 
@@ -867,7 +871,7 @@ class AuvApp(App):
 
         self.push_screen(
             ConfirmDialog(
-                "The session has unsaved changes.",
+                f"{question}.",
                 [("save", "Save"), ("discard", "Discard"), ("cancel", "Cancel")],
             ),
             done,
