@@ -54,7 +54,7 @@ from .errors import Cancelled, InputError
 from .progress import ProgressCallback, emit
 from .solvers import SOLVERS, FitDiagnostics, fit_linear
 from .uncertainty import ci95, interval_verdict, precision_verdict, sandwich
-from .vehicle import MAX_PRIME, Vehicle, mass_matrix_prime
+from .vehicle import MAX_PRIME, Vehicle, mass_matrix_prime, plausible_prime
 
 if TYPE_CHECKING:  # pragma: no cover
     from .refine import RefineResult
@@ -552,11 +552,7 @@ class Identification:
         (coefficients not refined keep the value of ``vehicle``, the prior; an
         implausible refined value too)."""
         if self.refinement is not None:
-            values = {
-                k: v
-                for k, v in self.refinement.model_values.items()
-                if math.isfinite(v) and abs(v) <= MAX_PRIME
-            }
+            values = {k: v for k, v in self.refinement.model_values.items() if plausible_prime(v)}
             return vehicle.with_coefficients(values, name=name or f"{vehicle.name}-identified")
         updates = {
             k: c.identified

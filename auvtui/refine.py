@@ -65,7 +65,7 @@ from .progress import ProgressCallback, emit
 from .record import RECORD_INDEX, Record
 from .replay import _params, _replay, replay_many
 from .uncertainty import Uncertainty, ci95, interval_verdict, precision_verdict, sandwich
-from .vehicle import MAX_PRIME
+from .vehicle import plausible_prime
 
 Progress = ProgressCallback
 #: output channels compared, in this order
@@ -1127,8 +1127,7 @@ def refine_identification(
             reason=reason,
             stderr_mc=mc,
             # what apply_to puts in the model: the prior for a pruned or implausible value
-            kept_at_prior=name in res.pruned
-            or not (math.isfinite(res.model_values[name]) and abs(res.model_values[name]) <= MAX_PRIME),
+            kept_at_prior=name in res.pruned or not plausible_prime(res.model_values[name]),
         )
     return dataclasses.replace(
         identification, coefficients=coefs, refinement=res, seconds=identification.seconds + res.seconds

@@ -273,6 +273,11 @@ SERVO_RANGES = {"rate_deg_s": (0.1, 1000.0, "deg/s"), "time_constant_s": (1e-3, 
 MAX_PRIME = 10.0  # no published prime coefficient comes near this
 
 
+def plausible_prime(value: float) -> bool:
+    """Whether an identified prime value can go into a model: finite and |value| <= MAX_PRIME."""
+    return math.isfinite(value) and abs(value) <= MAX_PRIME
+
+
 def _check_coefficient_size(value: float, field_name: str) -> None:
     if abs(value) > MAX_PRIME:
         raise InputError(

@@ -903,7 +903,7 @@ class Workspace:
         it never passes for this session's); :meth:`overwrite_question` names them
         first. A history file of this session that could not be read is never written over."""
         path = Path(path).expanduser()
-        same = self.path is not None and _same_path(str(path), self.path)
+        same = self.is_own_file(path)
         try:
             saved = save_session(self.session, path)
         except InputError as exc:
@@ -934,17 +934,21 @@ class Workspace:
             remove_quietly(stale)
         return None
 
+    def is_own_file(self, path: Path) -> bool:
+        """Whether ``path`` is the session's own file (its runs are that file's history)."""
+        return self.path is not None and _same_path(str(path), self.path)
+
     def overwrite_question(self, path: Path) -> str | None:
         """The confirmation a save-as to ``path`` needs first (it names the run history
         it replaces), or None: nothing there."""
         path = Path(path).expanduser()
         history = runs_path(path)
-        same = self.path is not None and _same_path(str(path), self.path)
+        same = self.is_own_file(path)
         if same or not history.exists():
             return f"{path} exists. Overwrite it?" if path.exists() else None
         try:
             n = len(read_runs(history))
-            lost = f"its {n} run{'s' if n != 1 else ''} are lost" if n != 1 else "its 1 run is lost"
+            lost = f"its {n} runs are lost" if n != 1 else "its 1 run is lost"
         except InputError:
             lost = "it could not be read, and is lost"
         m = len(self.runs)
