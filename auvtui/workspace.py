@@ -479,23 +479,28 @@ class Workspace:
         out = []
         for group in ("training", "validation"):
             for k, m in enumerate(getattr(self.session, group)):
+                if isinstance(m, LogEntry):  # a log was flown already: no limits to check
+                    continue
                 try:
                     m.check_limits(vehicle)
                 except InputError as exc:
                     out.append((group, k, m, str(exc)))
         return out
 
-    def clamped_maneuvers(self, ref: str) -> dict[str, tuple[Maneuver, ...]]:
+    def clamped_maneuvers(self, ref: str) -> dict[str, tuple[Maneuver | LogEntry, ...]]:
         """The training and validation lists with the surface angles of every
         maneuver the vehicle ``ref`` refuses clamped to its limits."""
         from dataclasses import fields as dc_fields
         from dataclasses import replace as dc_replace
 
         vehicle = load_session_vehicle(self.session.replace(vehicle=ref, coefficient_overrides={}))
-        out: dict[str, tuple[Maneuver, ...]] = {}
+        out: dict[str, tuple[Maneuver | LogEntry, ...]] = {}
         for group in ("training", "validation"):
-            items = []
+            items: list[Maneuver | LogEntry] = []
             for m in getattr(self.session, group):
+                if isinstance(m, LogEntry):
+                    items.append(m)
+                    continue
                 try:
                     m.check_limits(vehicle)
                     items.append(m)

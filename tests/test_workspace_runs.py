@@ -5,7 +5,7 @@ from __future__ import annotations
 
 from types import SimpleNamespace
 
-from auvtui.files import load_session, save_session
+from auvtui.files import example_path, load_session, save_session
 from auvtui.session import default_session
 from auvtui.workspace import RunRecord, Workspace, read_runs, runs_path, write_runs
 
@@ -113,3 +113,16 @@ def test_a_run_keeps_one_number_after_opening_another_session(tmp_path, monkeypa
     assert ws.finish_run(result).number == 3
     ws.start_run()
     assert ws.run_number == 4
+
+
+def test_vehicle_limits_skip_logs():
+    """A log session (the bundled trial-logs) asked which maneuvers another vehicle
+    refuses: a log was flown already and has no limits to check (it raised
+    AttributeError: 'LogEntry' object has no attribute 'check_limits')."""
+    from auvtui.workspace import Workspace
+
+    ws = Workspace(load_session("trial-logs"), example_path("trial-logs"))
+    assert ws.vehicle_conflicts("npsauv2") == []
+    lists = ws.clamped_maneuvers("npsauv2")
+    assert lists["training"] == ws.session.training
+    assert lists["validation"] == ws.session.validation

@@ -39,11 +39,16 @@ async def settle(app, pilot) -> None:
     every plot due be drawn: waits on those conditions, no fixed sleep."""
     import time
 
+    from textual.worker import WorkerCancelled
+
     await pilot.pause()
     deadline = time.monotonic() + SETTLE_TIMEOUT_S
     while _busy(app):
         if time.monotonic() > deadline:
             raise TimeoutError(f"the app is still busy after {SETTLE_TIMEOUT_S:.0f} s: {list(app.workers)}")
-        await app.workers.wait_for_complete()
+        try:
+            await app.workers.wait_for_complete()
+        except WorkerCancelled:  # an exclusive worker replaced by a newer one: done
+            pass
         await pilot.pause()
     await pilot.pause()

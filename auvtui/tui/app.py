@@ -12,7 +12,7 @@ import threading
 from pathlib import Path
 from typing import Any
 
-from textual import work
+from textual import events, work
 from textual.app import App, ComposeResult
 from textual.binding import Binding
 from textual.dom import DOMNode
@@ -25,6 +25,7 @@ from ..measurement import CHANNEL_VALUES_EXAMPLE
 from ..progress import ProgressEvent
 from ..session import Session, default_session
 from ..workspace import Workspace
+from . import compat
 from .commands import ActionsProvider
 from .footer import KeyFooter
 from .dialogs import (
@@ -46,6 +47,7 @@ from .panes import (
     PlotsPane,
 )
 from .screens import HelpScreen, HistoryScreen, help_text
+from .typeahead import RETRY_S, TypeAhead, screen_ready
 from .themes import (
     ANSI_DARK,
     ANSI_LIGHT,
@@ -54,6 +56,8 @@ from .themes import (
     initial_theme,
     no_color,
 )
+
+compat.apply()
 
 WIDE_MIN = (160, 48)
 PANE_IDS = tuple(p.pane_id for p in PANES)
@@ -147,6 +151,10 @@ class AuvApp(App):
         self.wide = False
         self.plot_seconds: list[float] = []
         self.preparing_simulator = False
+        self.release_armed = False
+        self.typeahead = TypeAhead(self, self._deliver_key, lambda: screen_ready(self.screen))
+        self.crash: BaseException | None = None
+        self.crash_text = ""
         self.register_theme(ANSI_DARK)
         self.register_theme(ANSI_LIGHT)
         self.register_theme(NO_COLOR_THEME)
@@ -877,6 +885,68 @@ class AuvApp(App):
             done,
         )
 
+    # ---- type-ahead ----------------------------------------------------------------------
+    async def on_event(self, event: events.Event) -> None:
+        """A key typed while a dialog opens waits for it (in order): see :mod:`.typeahead`.
+        Keys typed after quitting was decided go nowhere: the screens are being taken down,
+        and a dialog opened then would mount into a dying app."""
+        if isinstance(event, events.Key):
+            if self.return_code is not None:  # also a key bubbling back up from a widget
+                return
+            if not event.is_forwarded:
+                if not self.typeahead.holds(event):
+                    await self.typeahead.send(event)
+                else:
+                    await self.release_keys()
+                return
+        await super().on_event(event)
+
+    async def _deliver_key(self, event: events.Key) -> None:
+        if self.return_code is None:
+            await super().on_event(event)
+
+    async def release_keys(self) -> None:
+        if self.return_code is not None:  # quitting: no screen to take them
+            self.typeahead.clear()
+            return
+        if await self.typeahead.release() and not self.release_armed:
+            self.release_armed = True
+            self.set_timer(RETRY_S, self.retry_release)
+
+    async def retry_release(self) -> None:
+        self.release_armed = False
+        await self.release_keys()
+
+    # ---- a bug that escapes ---------------------------------------------------------------
+    def _handle_exception(self, error: Exception) -> None:
+        """Textual's last stop for an unhandled exception (it then exits with code 1):
+        keep the user's work and write the crash log first, while the state is whole."""
+        if self.crash is None:
+            from .crash import crash_message, keep_work, write_crash_log
+            from ..workspace import state_dir
+
+            self.crash = error
+            kept = keep_work(self.workspace)
+            context = {
+                "session": self.workspace.path or "(no file)",
+                "screen": type(self.screen).__name__ if self.screen_stack else "-",
+                "size": f"{self.size.width}x{self.size.height}",
+            }
+            log = write_crash_log(error, state_dir(), context)
+            self.crash_text = crash_message(error, log, kept)
+        super()._handle_exception(error)
+
+    def _print_error_renderables(self) -> None:
+        """After a crash the one line of :mod:`.crash` replaces Textual's screenful of
+        traceback (the traceback is in the crash log; ``AUVTUI_DEBUG=1`` prints it)."""
+        if self.crash is None:
+            super()._print_error_renderables()
+            return
+        from .crash import print_crash
+
+        self._exit_renderables.clear()
+        print_crash(self.crash_text, self.crash)
+
     # ---- command palette ------------------------------------------------------------------
     def palette_commands(self) -> list[tuple[str, Any, str]]:
         def pane_action(cls, name):
@@ -939,7 +1009,11 @@ def run_tui(session_ref: str | None) -> int:
         return 2
     app = AuvApp(session)
     app.run()
-    return 0
+    if app.crash is not None:
+        from .crash import CRASH_EXIT
+
+        return CRASH_EXIT
+    return 0 if app.return_code in (None, 0) else app.return_code
 
 
 __all__ = ["AuvApp", "os", "run_tui"]

@@ -44,11 +44,12 @@ from ..measurement import (
 from ..session import DERIVATIVE_METHODS, SOLVERS
 from ..workspace import parse_number
 from .ticklist import TickBox, TickList
+from .typeahead import OpensForKeys
 
 Check = Callable[[Any], "str | None"]
 
 
-class Dialog(ModalScreen):
+class Dialog(OpensForKeys, ModalScreen):
     """Base: escape cancels (dismisses with None); an error line at the bottom;
     left / right move between the buttons."""
 

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 from typing import Any
 
+from textual.dom import NoScreen
 from textual.widgets import Footer
 
 
@@ -33,7 +34,16 @@ class KeyFooter(Footer):
         )
 
     async def recompose(self) -> None:
-        shown = self.shown_keys()
+        # Textual calls this after a refresh: by then the screen this footer sits on may
+        # have been popped (an overlay opened and closed within one frame), and a footer
+        # off the DOM has no screen to read bindings from. Widget.recompose makes the same
+        # check before its own work; the comparison below must come after it.
+        if not self.is_attached or self._pruning:
+            return
+        try:
+            shown = self.shown_keys()
+        except NoScreen:
+            return
         if shown == self._shown:
             return
         self._shown = shown

@@ -11,6 +11,7 @@ from textual.widgets import DataTable, Static
 from ..workspace import RunRecord, compare_runs
 from .format import PRIOR_MARK, fit_number, marked
 from .footer import KeyFooter
+from .typeahead import OpensForKeys
 
 GENERAL_HELP = (
     "Dialogs: tab / shift+tab move between fields, enter accepts (or opens a select), "
@@ -79,7 +80,7 @@ def help_text(app, pane) -> str:
     return "\n".join(parts)
 
 
-class OverlayScreen(ModalScreen):
+class OverlayScreen(OpensForKeys, ModalScreen):
     """Escape (or q) closes the overlay."""
 
     BINDINGS = [
