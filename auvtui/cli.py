@@ -4,7 +4,7 @@ The batch path imports no Textual module (a test proves it). Exit codes:
 0 success; 2 invalid input (one line on stderr, no traceback); 1 a failure
 during the run (divergence, a full disk and the like); 128 + n stopped by signal n
 (130 Ctrl-C, 143 SIGTERM, 129 SIGHUP). ``--out`` is written as one transaction
-(:mod:`auvtui.outdir`).
+(:mod:`auvtui.storage.outdir`).
 """
 
 from __future__ import annotations
@@ -156,10 +156,10 @@ def _restore_signal_handlers(old: dict) -> None:
 
 def _write_file(path: Path, content) -> None:
     """One output file inside the temporary folder."""
-    from .fileio import atomic_write_text
-    from .files import save_session
+    from .storage.fileio import atomic_write_text
+    from .sessions.files import save_session
     from .report import write_csv
-    from .session import Session
+    from .sessions.session import Session
 
     if isinstance(content, str):
         atomic_write_text(path, content)
@@ -199,12 +199,12 @@ def _check_monte_carlo(n: int, session) -> None:
 
 def run_batch(args: argparse.Namespace) -> int:
     from .errors import AuvError, Cancelled, InputError, SimulationError
-    from .memory import check_memory
-    from .outdir import OutputFolder, describe_os_error
+    from .storage.memory import check_memory
+    from .storage.outdir import OutputFolder, describe_os_error
     from .pipeline import run_session
-    from .files import load_session
+    from .sessions.files import load_session
     from .report import output_names, text_report
-    from .session import default_session
+    from .sessions.session import default_session
 
     cancel = threading.Event()
     progress = _ProgressLine(args.quiet)
@@ -274,8 +274,8 @@ def run_batch(args: argparse.Namespace) -> int:
 def run_export(args) -> int:
     """``--export-logs SESSION --out DIR``: simulated maneuvers as canonical CSV logs."""
     from .errors import AuvError, InputError
-    from .files import load_session
-    from .logexport import export_session_logs
+    from .sessions.files import load_session
+    from .sessions.logexport import export_session_logs
 
     try:
         if args.session is not None or args.batch:
@@ -314,7 +314,7 @@ def run_export(args) -> int:
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     if args.list_examples:
-        from .files import list_examples, load_session
+        from .sessions.files import list_examples, load_session
 
         for name in list_examples():
             text = " ".join(load_session(name).description.split())

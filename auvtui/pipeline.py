@@ -1,6 +1,6 @@
 """The whole experiment of a session: simulate training runs, identify, validate.
 
-One door for data: every training entry becomes Records (:class:`~auvtui.record.Record`) before
+One door for data: every training entry becomes Records (:class:`~auvtui.data.record.Record`) before
 identification sees it (a simulated maneuver through the simulator, the measurement model
 and :meth:`Record.from_sim`; a ``log`` entry through :func:`auvtui.logs.read_log`, one
 Record per gap-free segment). A simulated validation maneuver is flown by both models on
@@ -19,18 +19,18 @@ import time
 from dataclasses import dataclass, field
 
 from .errors import Cancelled, InputError
-from .identify import Identification, condition, identify, resolve_refine
+from .ident.identify import Identification, condition, identify, resolve_refine
 from .progress import ProgressCallback, ProgressEvent, emit
-from .sensitivity import SensitivityResult, sensitivity
-from .measurement import measure
-from .simulate import SimResult, simulate_many
-from .files import load_session_vehicle
-from .session import Session
-from .validate import ValidationResult, compare_models, validate_log
-from .vehicle import Vehicle
-from .logentry import LogEntry, is_log
+from .evaluate.sensitivity import SensitivityResult, sensitivity
+from .sim.measurement import measure
+from .sim.simulate import SimResult, simulate_many
+from .sessions.files import load_session_vehicle
+from .sessions.session import Session
+from .evaluate.validate import ValidationResult, compare_models, validate_log
+from .model.vehicle import Vehicle
+from .sessions.logentry import LogEntry, is_log
 from .logs import LogData, LogSummary
-from .record import Record
+from .data.record import Record
 
 # share of the progress bar per stage
 _STAGES = {
@@ -167,7 +167,7 @@ def _run(
     timings["identify"] = time.perf_counter() - t0
     _check(cancel)
     if refining:
-        from .refine import refine_identification
+        from .ident.refine import refine_identification
 
         t0 = time.perf_counter()
         refine_progress = _stage(progress, "refine")
@@ -240,7 +240,7 @@ def _run(
         )
         timings["sensitivity"] = time.perf_counter() - t0
     emit(progress, "done", 1.0, "done")
-    from .memory import peak_bytes
+    from .storage.memory import peak_bytes
 
     return PipelineResult(
         session,
@@ -267,7 +267,7 @@ def training_data(
     """(true runs, runs as logged, the Records identification sees, the training logs read):
     every simulated training maneuver flown and logged through the session's measurement
     model, every training log read, in the session's order. A Record is measured
-    (:func:`auvtui.record.is_measured`) exactly when :attr:`Session.refines_training` says the
+    (:func:`auvtui.data.record.is_measured`) exactly when :attr:`Session.refines_training` says the
     session's training data are."""
     speed, dt = session.speed, session.dt
     simulated = [m for m in session.training if not isinstance(m, LogEntry)]

@@ -13,15 +13,15 @@ from pathlib import Path
 from typing import Any, Iterable
 
 import numpy as np
-from . import yamlfile
+from .storage import yamlfile
 
-from .dynamics import DOF_NAMES
-from .fileio import atomic_write_text
-from .logentry import is_log
+from .model.dynamics import DOF_NAMES
+from .storage.fileio import atomic_write_text
+from .sessions.logentry import is_log
 from .pipeline import PipelineResult
 from .plotscale import equal_limits
-from .record import Record
-from .simulate import SimResult
+from .data.record import Record
+from .sim.simulate import SimResult
 
 FIT_COLUMNS = ("psi", "r", "v", "p", "track")
 LOG_FIT_COLUMNS = ("psi", "r", "v", "p", "theta", "w", "track")
@@ -228,7 +228,7 @@ def text_report(res: PipelineResult, plots: bool = True, width: int = 100) -> st
     )
     parts.append(outcome_line(res))
     if res.peak_memory_mb is not None:
-        from .memory import estimate
+        from .storage.memory import estimate
 
         parts.append(
             f"memory: peak {res.peak_memory_mb:.0f} MB (estimated before the run: {estimate(s).mb:.0f} MB)"
@@ -596,7 +596,7 @@ def csv_names(
 def output_names(session) -> list[str]:
     """Every file name --out will write for ``session`` (known before the run; a log split
     into segments gives one set of names per segment)."""
-    from .logentry import is_log
+    from .sessions.logentry import is_log
 
     csv = csv_names(
         [m.label() for m in session.training if not is_log(m)],
@@ -614,9 +614,9 @@ def output_names(session) -> list[str]:
 
 
 def write_csv(path: Path, result) -> None:
-    """A SimResult's channels, or a Record as canonical CSV (:mod:`auvtui.logexport`)."""
+    """A SimResult's channels, or a Record as canonical CSV (:mod:`auvtui.sessions.logexport`)."""
     if not hasattr(result, "to_columns"):
-        from .logexport import write_log_csv
+        from .sessions.logexport import write_log_csv
 
         write_log_csv(path, result)
         return
@@ -630,7 +630,7 @@ def write_csv(path: Path, result) -> None:
 
 def output_files(res: PipelineResult, report_text: str) -> dict[str, str | object]:
     """Relative file name -> content (text) or SimResult (CSV): what --out writes."""
-    from .vehicle import Vehicle
+    from .model.vehicle import Vehicle
 
     files: dict[str, object] = {}
     files["results.yaml"] = "# auvtui results (see README 'Batch outputs')\n" + yamlfile.dump(

@@ -19,7 +19,7 @@ import argparse
 import time
 
 from auvtui.pipeline import run_session
-from auvtui.files import load_session
+from auvtui.sessions.files import load_session
 
 
 def worst(res, dofs="YZKMN", identifiable_only=True):

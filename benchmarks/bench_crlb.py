@@ -9,7 +9,7 @@ is a maximum-likelihood estimate, and no unbiased estimator can beat the bound
 
 evaluated at the true coefficients, for every coefficient of the model (the zero-reference
 terms are estimated too). J is taken here by forward differences of the replay
-(:func:`auvtui.replay.replay`) of the true model on each noise-free training record, for the
+(:func:`auvtui.sim.replay.replay`) of the true model on each noise-free training record, for the
 channels the refinement fits (psi, r, v, p, phi, theta, q, w) and, as a check of what an
 accelerometer adds, v_dot and w_dot. The bound is optimistic for the real fit: it takes the
 start states as known (the fit estimates them per 30 s window) and the noise as white.
@@ -27,12 +27,12 @@ import statistics
 
 import numpy as np
 
-from auvtui.files import load_session, load_session_vehicle
-from auvtui.measurement import PRESETS, MeasurementModel, measure
-from auvtui.record import Record
-from auvtui.refine import CHANNELS
-from auvtui.replay import replay
-from auvtui.simulate import simulate_many
+from auvtui.sessions.files import load_session, load_session_vehicle
+from auvtui.sim.measurement import PRESETS, MeasurementModel, measure
+from auvtui.data.record import Record
+from auvtui.ident.refine import CHANNELS
+from auvtui.sim.replay import replay
+from auvtui.sim.simulate import simulate_many
 
 HALF_NORMAL_MEDIAN = 0.6745
 

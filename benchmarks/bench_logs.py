@@ -30,7 +30,7 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from auvtui.files import load_vehicle
+from auvtui.sessions.files import load_vehicle
 from auvtui.logs import read_log
 
 NAMES = ("t", "u", "v", "w", "p", "q", "r", "phi", "theta", "psi", "dr", "ds", "db", "x", "y", "z")

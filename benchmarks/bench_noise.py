@@ -35,7 +35,7 @@ import numpy as np
 
 from auvtui.errors import InputError, SimulationError
 from auvtui.pipeline import run_session
-from auvtui.files import load_session
+from auvtui.sessions.files import load_session
 
 CASES = {"rich-training": "rich-training", "paper": "paper-experiment"}
 PRESETS = ("none", "low", "medium", "high")

@@ -9,7 +9,7 @@ Cases (the bundled sessions with a measurement preset; identification defaults o
 * ``paper-low``: the paper's case (one 20/20 zigzag) at ``low`` with the shipped defaults (refine: auto);
 * ``paper-low-ee``: the paper's case at ``low`` without refinement (equation error only);
 * ``rich-50-eiv``: rich-50 with noise on u and the deflections too (5 x the typical levels of
-  :data:`auvtui.measurement.TYPICAL`, errors in variables).
+  :data:`auvtui.sim.measurement.TYPICAL`, errors in variables).
 
 Per case, over the seeds: the median over seeds of the median / max error over the
 coefficients whose *true* force share is >= 1 % (shares from the noise-free identification),
@@ -29,9 +29,9 @@ import os
 import statistics
 import time
 
-import auvtui.refine
-from auvtui.files import load_session
-from auvtui.measurement import TYPICAL, MeasurementModel
+import auvtui.ident.refine
+from auvtui.sessions.files import load_session
+from auvtui.sim.measurement import TYPICAL, MeasurementModel
 from auvtui.pipeline import run_session
 
 CASES = {
@@ -87,7 +87,7 @@ def _timed_refine(original):
     return wrapper
 
 
-auvtui.refine.refine_identification = _timed_refine(auvtui.refine.refine_identification)
+auvtui.ident.refine.refine_identification = _timed_refine(auvtui.ident.refine.refine_identification)
 
 
 def fmt(x, spec=".3g"):

@@ -1,4 +1,4 @@
-"""Benchmark of the exact linear epsilon-SVR solver (auvtui.svr) against libsvm.
+"""Benchmark of the exact linear epsilon-SVR solver (auvtui.ident.svr) against libsvm.
 
 Run: python benchmarks/bench_svr.py [--quick]
 
@@ -35,7 +35,7 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from auvtui.svr import fit_linear_svr, svr_objective  # noqa: E402
+from auvtui.ident.svr import fit_linear_svr, svr_objective  # noqa: E402
 
 D, C, EPS = 7, 1.0, 0.1
 

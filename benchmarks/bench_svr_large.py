@@ -2,7 +2,7 @@
 
 For a 20/20 zigzag of npsauv2 at 6 kn simulated for ``--duration`` s at ``--dt`` (1e6 samples at
 1000 s and 1 ms), with optional white noise on v, each equation is fitted by ols and by
-svr-fast (through ``auvtui.solvers.fit_linear``, as identification does). Prints per equation:
+svr-fast (through ``auvtui.ident.solvers.fit_linear``, as identification does). Prints per equation:
 samples, R^2 of both, iterations, whether svr-fast converged or used its ols fallback, seconds.
 
     python benchmarks/bench_svr_large.py --duration 1000 --dt 0.001           # 1e6, noise-free
@@ -17,17 +17,17 @@ from dataclasses import replace
 
 import numpy as np
 
-from auvtui.files import load_vehicle
-from auvtui.identify import (
+from auvtui.sessions.files import load_vehicle
+from auvtui.ident.identify import (
     IdentifyOptions,
     _term_names,
     prime_data,
     regressor_matrix,
     targets,
 )
-from auvtui.maneuvers import Zigzag
-from auvtui.simulate import simulate, speed_m_s
-from auvtui.solvers import fit_linear
+from auvtui.model.maneuvers import Zigzag
+from auvtui.sim.simulate import simulate, speed_m_s
+from auvtui.ident.solvers import fit_linear
 
 
 def main() -> None:

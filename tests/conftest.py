@@ -5,8 +5,8 @@ from pathlib import Path
 
 import pytest
 
-from auvtui.files import load_vehicle
-from auvtui.simulate import speed_m_s
+from auvtui.sessions.files import load_vehicle
+from auvtui.sim.simulate import speed_m_s
 
 
 @pytest.fixture(scope="session")

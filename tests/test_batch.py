@@ -8,10 +8,10 @@ import pytest
 import yaml
 
 from auvtui.cli import main
-from auvtui.maneuvers import TurningCircle, Zigzag
-from auvtui.files import load_vehicle, save_session
-from auvtui.session import default_session
-from auvtui.simulate import simulate
+from auvtui.model.maneuvers import TurningCircle, Zigzag
+from auvtui.sessions.files import load_vehicle, save_session
+from auvtui.sessions.session import default_session
+from auvtui.sim.simulate import simulate
 
 
 @pytest.fixture(scope="module")
@@ -207,7 +207,7 @@ def test_force_keeps_files_no_earlier_run_wrote(tmp_path):
 
 
 def test_exponent_without_dot_is_a_number(tmp_path):
-    from auvtui.files import load_session
+    from auvtui.sessions.files import load_session
 
     path = short_session_file(tmp_path, "version: 1\nidentification: {epsilon: 1e-5, C: 1e2}\n")
     s = load_session(str(path))

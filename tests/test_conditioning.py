@@ -5,12 +5,12 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from auvtui.conditioning import despike, hampel, is_measured
-from auvtui.identify import IdentifyOptions, identify
-from auvtui.maneuvers import Zigzag
-from auvtui.measurement import MeasurementModel, measure
-from auvtui.simulate import simulate
-from auvtui.solvers import fit_linear
+from auvtui.data.conditioning import despike, hampel, is_measured
+from auvtui.ident.identify import IdentifyOptions, identify
+from auvtui.model.maneuvers import Zigzag
+from auvtui.sim.measurement import MeasurementModel, measure
+from auvtui.sim.simulate import simulate
+from auvtui.ident.solvers import fit_linear
 
 
 def test_hampel_by_hand():
@@ -36,7 +36,7 @@ def test_hampel_by_hand():
 
 
 def test_noise_sigma_and_the_scale_floor():
-    from auvtui.conditioning import noise_sigma
+    from auvtui.data.conditioning import noise_sigma
 
     rng = np.random.default_rng(1)
     e = 0.3 * rng.standard_normal(200_000)
@@ -80,7 +80,7 @@ def test_despike_leaves_the_input_alone_and_counts(nps, U6):
     assert counts["v"] <= 5
     np.testing.assert_allclose(clean["r"], r["r"], atol=0.05 * np.std(r["r"]))
     # a Record (what logs become) is despiked alike; its measured u is kept
-    from auvtui.measurement import as_record
+    from auvtui.sim.measurement import as_record
 
     rec = as_record(m)
     assert is_measured(rec)
@@ -147,10 +147,10 @@ MODELS = {
 
 @pytest.mark.parametrize("name", list(MODELS))
 def test_records_sessions_and_auto_choices_agree_on_measured(name):
-    from auvtui.files import load_session_vehicle
-    from auvtui.identify import condition, resolve_derivatives, resolve_refine
+    from auvtui.sessions.files import load_session_vehicle
+    from auvtui.ident.identify import condition, resolve_derivatives, resolve_refine
     from auvtui.pipeline import training_data
-    from auvtui.session import session_from_dict
+    from auvtui.sessions.session import session_from_dict
 
     s = session_from_dict(
         {
@@ -177,7 +177,7 @@ def test_records_sessions_and_auto_choices_agree_on_measured(name):
 
 
 def test_a_simulated_measured_run_still_has_the_truth_as_reference(nps, U6):
-    from auvtui.record import Record
+    from auvtui.data.record import Record
 
     run = simulate(nps, Zigzag(duration_s=30), U6, 0.02)
     rec = Record.from_sim(measure(run, MeasurementModel(bias={"r": 0.002}), seed=1))
@@ -189,7 +189,7 @@ def test_a_simulated_measured_run_still_has_the_truth_as_reference(nps, U6):
 
 
 def test_a_quantized_channel_is_not_despiked_and_has_its_rounding_noise():
-    from auvtui.conditioning import noise_sigma, resolution
+    from auvtui.data.conditioning import noise_sigma, resolution
 
     t = np.arange(5000) * 0.02
     q = 1e-3

@@ -28,7 +28,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from auvtui.cli import main
-from auvtui.files import example_path, list_examples, models_dir
+from auvtui.sessions.files import example_path, list_examples, models_dir
 
 CASES = int(
     os.environ.get("AUVTUI_FUZZ_CASES") or (500 if os.environ.get("HYPOTHESIS_PROFILE") == "long" else 25)

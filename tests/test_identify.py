@@ -8,12 +8,12 @@ import time
 import numpy as np
 import pytest
 
-from auvtui.dynamics import TERMS_BY_DOF
+from auvtui.model.dynamics import TERMS_BY_DOF
 from auvtui.errors import Cancelled, InputError
-from auvtui.identify import IdentifyOptions, identify, prime_data, regressor_matrix, targets, vif
-from auvtui.maneuvers import MultiStep, TurningCircle, VerticalZigzag, Zigzag
-from auvtui.sensitivity import sensitivity
-from auvtui.simulate import simulate
+from auvtui.ident.identify import IdentifyOptions, identify, prime_data, regressor_matrix, targets, vif
+from auvtui.model.maneuvers import MultiStep, TurningCircle, VerticalZigzag, Zigzag
+from auvtui.evaluate.sensitivity import sensitivity
+from auvtui.sim.simulate import simulate
 
 
 @pytest.fixture(scope="module")
@@ -112,7 +112,7 @@ def test_svr_agrees_with_ols_on_noise_free_data(nps, U6):
 
 
 def test_savgol_handles_noise_better_than_paper(nps, zigzag20):
-    from auvtui.simulate import measure
+    from auvtui.sim.simulate import measure
 
     noisy = [measure(zigzag20[0], {"v": 1e-4, "r": 1e-4, "p": 1e-4, "w": 1e-4, "q": 1e-4}, seed=1)]
 
@@ -165,7 +165,7 @@ def test_vif_of_independent_and_collinear_columns():
 
 
 def test_validation_exposes_a_wrong_control_sign(nps, U6):
-    from auvtui.validate import compare_models
+    from auvtui.evaluate.validate import compare_models
 
     flipped = nps.with_coefficients({"Y_dr": -nps.coefficients["Y_dr"], "N_dr": -nps.coefficients["N_dr"]})
     res = compare_models(nps, flipped, [TurningCircle(rudder_deg=25, duration_s=40)], U6, 0.05)
@@ -216,7 +216,7 @@ PAPER_REGRESSORS = {
 
 
 def test_each_term_has_the_papers_regressor(nps, zigzag20):
-    from auvtui.dynamics import TERMS
+    from auvtui.model.dynamics import TERMS
 
     assert set(PAPER_REGRESSORS) == {t.name for t in TERMS}
     data = prime_data(zigzag20, "measured")
@@ -236,9 +236,9 @@ def test_each_term_has_the_papers_regressor(nps, zigzag20):
 
 
 def test_refine_auto_refines_measured_data_only(nps, zigzag20):
-    from auvtui.identify import resolve_refine
-    from auvtui.measurement import MeasurementModel, as_record, measure
-    from auvtui.record import Record
+    from auvtui.ident.identify import resolve_refine
+    from auvtui.sim.measurement import MeasurementModel, as_record, measure
+    from auvtui.data.record import Record
 
     clean = Record.from_sim(zigzag20[0])
     noisy = as_record(measure(zigzag20[0], MeasurementModel(preset="low"), seed=1))
@@ -251,7 +251,7 @@ def test_refine_auto_refines_measured_data_only(nps, zigzag20):
 
 
 def test_precision_verdict_is_the_95_percent_half_width():
-    from auvtui.uncertainty import precision_verdict
+    from auvtui.ident.uncertainty import precision_verdict
 
     # 1.96 x 0.002 = 0.00392: +-3.92 % of 0.1, inside +-5 %; 1.96 x 0.003 = +-5.88 %, outside
     assert precision_verdict(0.1, 0.002, 5.0) == ""
@@ -264,7 +264,7 @@ def test_precision_verdict_is_the_95_percent_half_width():
 
 @pytest.mark.parametrize("bad", [0, -1, 1001, "5", True, float("nan")])
 def test_interval_pct_is_checked(bad):
-    from auvtui.session import IdentificationSettings
+    from auvtui.sessions.session import IdentificationSettings
 
     with pytest.raises(InputError, match="interval_pct"):
         IdentificationSettings.from_dict({"interval_pct": bad})
@@ -273,7 +273,7 @@ def test_interval_pct_is_checked(bad):
 
 
 def test_a_coefficient_known_to_worse_than_interval_pct_is_not_flagged(nps, zigzag20):
-    from auvtui.measurement import MeasurementModel, as_record, measure
+    from auvtui.sim.measurement import MeasurementModel, as_record, measure
 
     rec = as_record(measure(zigzag20[0], MeasurementModel(preset="low"), seed=3))
     loose = identify([rec], nps, IdentifyOptions(solver="ols", interval_pct=1000.0))

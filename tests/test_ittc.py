@@ -1,4 +1,4 @@
-"""Tests of auvtui.ittc: maneuver figures checked against signals with known answers."""
+"""Tests of auvtui.evaluate.ittc: maneuver figures checked against signals with known answers."""
 
 from __future__ import annotations
 
@@ -12,7 +12,7 @@ from hypothesis import strategies as st
 from scipy.optimize import brentq
 
 from auvtui.errors import InputError
-from auvtui.ittc import (
+from auvtui.evaluate.ittc import (
     TurningFigures,
     ZigzagFigures,
     _fit_circle,

@@ -17,7 +17,7 @@ from pathlib import Path
 import pytest
 
 import auvtui
-from auvtui import jitcache
+from auvtui.sim import jitcache
 
 PACKAGE = Path(auvtui.__file__).resolve().parent
 
@@ -25,7 +25,7 @@ PACKAGE = Path(auvtui.__file__).resolve().parent
 # (index 11) comes from dynamics.servo_rate, which the kernel inlines
 PROBE = """
 import numpy as np
-from auvtui.simulate import _rhs
+from auvtui.sim.simulate import _rhs
 x = np.zeros(14)
 cmd = np.array([0.1, 0.0, 0.0])
 C = np.zeros((5, 31))
@@ -60,7 +60,7 @@ def test_an_edit_of_the_inlined_physics_is_compiled(tmp_path):
     assert any(cache.rglob("*.nbi")), "the first run must have written a disk cache"
     again = _run(root, cache)
     assert again == first  # served from the cache (or compiled to the same)
-    dynamics = root / "auvtui" / "dynamics.py"
+    dynamics = root / "auvtui" / "model" / "dynamics.py"
     text = dynamics.read_text()
     old = "return rate_rad_s * np.tanh("
     assert text.count(old) == 1
@@ -70,11 +70,11 @@ def test_an_edit_of_the_inlined_physics_is_compiled(tmp_path):
 
 
 def test_every_kernel_module_keys_its_cache_on_dynamics():
-    import auvtui.replay  # noqa: F401 - registers its kernels
-    import auvtui.simulate  # noqa: F401
+    import auvtui.sim.replay  # noqa: F401 - registers its kernels
+    import auvtui.sim.simulate  # noqa: F401
 
-    dyn = str(PACKAGE / "dynamics.py")
-    for name in ("simulate.py", "replay.py"):
+    dyn = str(PACKAGE / "model" / "dynamics.py")
+    for name in ("sim/simulate.py", "sim/replay.py"):
         sources = jitcache._SOURCES[str(PACKAGE / name)]
         assert sources[0] == str(PACKAGE / name) and dyn in sources
     # every module of the package that compiles with numba goes through kernel_jit
@@ -96,7 +96,7 @@ def test_the_stamp_changes_with_any_listed_source(tmp_path):
 
 
 PROBE_KERNELS = """
-from auvtui.jitcache import kernel_jit
+from auvtui.sim.jitcache import kernel_jit
 
 njit = kernel_jit(__file__)
 

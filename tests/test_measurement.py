@@ -1,4 +1,4 @@
-"""Tests of auvtui.measurement: the sensor model, its presets and the session's measurement block."""
+"""Tests of auvtui.sim.measurement: the sensor model, its presets and the session's measurement block."""
 
 from __future__ import annotations
 
@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 
 from auvtui.errors import InputError
-from auvtui.maneuvers import Zigzag
-from auvtui.measurement import (
+from auvtui.model.maneuvers import Zigzag
+from auvtui.sim.measurement import (
     CHANNELS,
     PRESETS,
     MeasurementModel,
@@ -19,9 +19,9 @@ from auvtui.measurement import (
     parse_channel_values,
     parse_latency,
 )
-from auvtui.files import load_session
-from auvtui.session import Session, session_from_dict
-from auvtui.simulate import simulate
+from auvtui.sessions.files import load_session
+from auvtui.sessions.session import Session, session_from_dict
+from auvtui.sim.simulate import simulate
 
 DEG = math.pi / 180.0
 
@@ -278,7 +278,7 @@ def test_pipeline_identifies_from_a_10hz_log():
 
 
 def test_5hz_and_10hz_logs_identify_with_the_auto_window():
-    from auvtui.identify import auto_savgol_window_s, savgol_window_samples
+    from auvtui.ident.identify import auto_savgol_window_s, savgol_window_samples
     from auvtui.pipeline import run_session
 
     # the rule: 0.5 s, but at least 2 x order + 3 = 9 samples for the cubic
@@ -307,9 +307,9 @@ def test_5hz_and_10hz_logs_identify_with_the_auto_window():
 def test_the_refinement_fits_the_despiked_records(monkeypatch):
     # 1 % spikes of 10 x the signal std in r: the output-error fit must see the records the
     # regression saw, with the spikes replaced, not the raw ones
-    import auvtui.refine as refine_mod
-    from auvtui.files import load_session
-    from auvtui.maneuvers import Zigzag
+    import auvtui.ident.refine as refine_mod
+    from auvtui.sessions.files import load_session
+    from auvtui.model.maneuvers import Zigzag
     from auvtui.pipeline import run_session
 
     seen = {}
@@ -346,7 +346,7 @@ def test_the_refinement_fits_the_despiked_records(monkeypatch):
 
 
 def simulate_for(session):
-    from auvtui.files import load_session_vehicle
+    from auvtui.sessions.files import load_session_vehicle
 
     (m,) = session.training
     return simulate(load_session_vehicle(session), m, session.speed, session.dt)

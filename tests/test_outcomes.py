@@ -5,12 +5,12 @@ import numpy as np
 import pytest
 import yaml
 
-import auvtui.identify as identify_mod
-from auvtui import solvers
+import auvtui.ident.identify as identify_mod
+from auvtui.ident import solvers
 from auvtui.cli import main
-from auvtui.files import save_session
-from auvtui.maneuvers import Zigzag
-from auvtui.session import default_session
+from auvtui.sessions.files import save_session
+from auvtui.model.maneuvers import Zigzag
+from auvtui.sessions.session import default_session
 
 
 def noisy_session(tmp_path, sigma_v):
@@ -46,7 +46,7 @@ def test_svr_fast_that_does_not_converge_falls_back_and_says_so(monkeypatch):
     rng = np.random.default_rng(3)
     X = rng.standard_normal((5000, 4))
     y = X @ np.array([1.0, -2.0, 0.5, 3.0]) + 0.3 * rng.standard_normal(5000)
-    from auvtui import svr
+    from auvtui.ident import svr
 
     real = svr.fit_linear_svr
     monkeypatch.setattr(svr, "fit_linear_svr", lambda *a, **k: real(*a, **{**k, "max_iter": 2}))
@@ -60,7 +60,7 @@ def test_svr_fast_that_does_not_converge_falls_back_and_says_so(monkeypatch):
 def test_unconverged_svr_fast_returns_its_best_point_not_x_transpose_theta():
     # budget exhausted on a large noisy problem: the point returned must be at least as good
     # (primal objective) as the smoothed Newton iterate, never the far-off X^T theta
-    from auvtui.svr import fit_linear_svr, svr_objective
+    from auvtui.ident.svr import fit_linear_svr, svr_objective
 
     rng = np.random.default_rng(0)
     n = 60_000
@@ -102,7 +102,7 @@ def test_nothing_usable_exits_1_after_writing_the_verdicts(tmp_path, monkeypatch
 
 @pytest.mark.parametrize("verdict", ["identified", "not identifiable", "not excited"])
 def test_default_run_verdicts_are_consistent(verdict, nps):
-    from auvtui.simulate import simulate, speed_m_s
+    from auvtui.sim.simulate import simulate, speed_m_s
 
     run = simulate(nps, Zigzag(amplitude_deg=20, duration_s=40), speed_m_s(6.0), 0.02)
     ident = identify_mod.identify([run], nps)

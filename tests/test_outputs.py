@@ -15,10 +15,10 @@ import pytest
 
 from auvtui import report
 from auvtui.cli import main
-from auvtui.files import save_session
-from auvtui.maneuvers import Zigzag
-from auvtui.outdir import MANIFEST, OutputFolder
-from auvtui.session import default_session
+from auvtui.sessions.files import save_session
+from auvtui.model.maneuvers import Zigzag
+from auvtui.storage.outdir import MANIFEST, OutputFolder
+from auvtui.sessions.session import default_session
 
 
 def short_session(tmp_path, name="s.yaml", **changes):
@@ -201,7 +201,7 @@ def test_file_size_limit_names_the_file_and_writes_nothing(tmp_path):
 def test_disk_full_names_the_file(tmp_path, monkeypatch, capsys):
     import errno
 
-    from auvtui import fileio
+    from auvtui.storage import fileio
 
     def full(fd):
         raise OSError(errno.ENOSPC, "No space left on device")

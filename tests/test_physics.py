@@ -19,9 +19,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from auvtui.dynamics import N_TERMS, KernelParams, rates_many, rigid_body_restoring
-from auvtui.files import load_vehicle, models_dir
-from auvtui.vehicle import kernel_params, mass_matrix_prime, mass_matrix_si
+from auvtui.model.dynamics import N_TERMS, KernelParams, rates_many, rigid_body_restoring
+from auvtui.sessions.files import load_vehicle, models_dir
+from auvtui.model.vehicle import kernel_params, mass_matrix_prime, mass_matrix_si
 
 
 def S(a):
@@ -208,9 +208,9 @@ def test_identification_moves_the_z_G_terms_to_the_left(tmp_path):
     """Eq. (7) with z_G: a run of a vehicle whose centre of gravity is 0.15 m below the
     origin identifies every excited coefficient exactly when the targets know z_G, and
     not when they leave it out (so the z_G terms really are on the left)."""
-    from auvtui.identify import IdentifyOptions, identify
-    from auvtui.maneuvers import Zigzag
-    from auvtui.simulate import simulate, speed_m_s
+    from auvtui.ident.identify import IdentifyOptions, identify
+    from auvtui.model.maneuvers import Zigzag
+    from auvtui.sim.simulate import simulate, speed_m_s
 
     heavy = _with_z_G(tmp_path, 0.15)
     runs = [simulate(heavy, Zigzag(amplitude_deg=20, duration_s=60), speed_m_s(6.0), 0.02)]

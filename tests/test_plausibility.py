@@ -5,7 +5,7 @@ import yaml
 
 from auvtui.cli import main
 from auvtui.errors import InputError
-from auvtui.files import load_vehicle, models_dir
+from auvtui.sessions.files import load_vehicle, models_dir
 
 
 def vehicle_file(tmp_path, change):

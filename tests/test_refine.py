@@ -1,4 +1,4 @@
-"""Output-error refinement (auvtui.refine) and the coloured-residual uncertainty (auvtui.uncertainty)."""
+"""Output-error refinement (auvtui.ident.refine) and the coloured-residual uncertainty (auvtui.ident.uncertainty)."""
 
 import dataclasses
 import math
@@ -8,12 +8,12 @@ import numpy as np
 import pytest
 
 from auvtui.errors import Cancelled, InputError
-from auvtui.maneuvers import MultiStep, Zigzag
-from auvtui.measurement import MeasurementModel, measure
-from auvtui.record import Record
-from auvtui.refine import RefineOptions, estimate_sigma, moved_surfaces, refine
-from auvtui.simulate import simulate
-from auvtui.uncertainty import Z95, ci95, interval_verdict, sandwich
+from auvtui.model.maneuvers import MultiStep, Zigzag
+from auvtui.sim.measurement import MeasurementModel, measure
+from auvtui.data.record import Record
+from auvtui.ident.refine import RefineOptions, estimate_sigma, moved_surfaces, refine
+from auvtui.sim.simulate import simulate
+from auvtui.ident.uncertainty import Z95, ci95, interval_verdict, sandwich
 
 LATERAL = ("Y_v", "Y_r", "Y_dr", "N_v", "N_r", "N_dr")
 
@@ -182,7 +182,7 @@ def test_a_surface_held_at_zero_but_logged_with_noise_does_not_move(lateral_runs
 
 
 def _session(refine_method, preset="low", rate_hz=10.0):
-    from auvtui.session import Session
+    from auvtui.sessions.session import Session
 
     return Session(
         name="refine-test",
@@ -207,13 +207,13 @@ def _session(refine_method, preset="low", rate_hz=10.0):
 
 
 def _settings(**kw):
-    from auvtui.session import IdentificationSettings
+    from auvtui.sessions.session import IdentificationSettings
 
     return IdentificationSettings(**kw)
 
 
 def test_session_refine_key_is_checked():
-    from auvtui.session import IdentificationSettings
+    from auvtui.sessions.session import IdentificationSettings
 
     assert IdentificationSettings().refine == "auto"
     assert IdentificationSettings.from_dict({"refine": "output-error"}).refine == "output-error"
@@ -260,7 +260,7 @@ def test_equation_error_runs_give_labelled_regression_intervals():
 
 
 def test_monte_carlo_spread_agrees_with_the_stderr(nps, lateral_runs):
-    from auvtui.refine import monte_carlo
+    from auvtui.ident.refine import monte_carlo
 
     records, model = _records(lateral_runs, "low", seed=4)
     res = refine(
@@ -303,9 +303,9 @@ def test_replay_step_equals_rk4_on_the_dense_numpy_right_hand_side(nps, U6):
     # (zero-reference and constant ones too) is non-zero and the states are all excited, and
     # three RK4 steps are done by hand with dynamics.rates_many (numpy, the dense sum over
     # the whole coefficient matrix), inputs interpolated at the half steps as documented
-    from auvtui.dynamics import ALL_TERMS, rates_many
-    from auvtui.replay import replay
-    from auvtui.vehicle import kernel_params
+    from auvtui.model.dynamics import ALL_TERMS, rates_many
+    from auvtui.sim.replay import replay
+    from auvtui.model.vehicle import kernel_params
 
     vehicle = nps.with_coefficients(
         {t.name: (nps.coefficients.get(t.name) or 0.0) + 1e-3 * (1 + k % 5) for k, t in enumerate(ALL_TERMS)}
@@ -348,7 +348,7 @@ def test_replay_step_equals_rk4_on_the_dense_numpy_right_hand_side(nps, U6):
 
 
 def test_blas_runs_on_one_thread_inside_the_refinement_and_is_restored():
-    from auvtui.refine import _openblas_handles, single_threaded_blas
+    from auvtui.ident.refine import _openblas_handles, single_threaded_blas
 
     handles = _openblas_handles()
     if not handles:
@@ -387,8 +387,8 @@ def test_the_value_shown_as_identified_is_the_exported_models():
 
     from auvtui.pipeline import run_session
     from auvtui.report import output_files, text_report
-    from auvtui.session import default_session
-    from auvtui.workspace import RunRecord, compare_runs
+    from auvtui.sessions.session import default_session
+    from auvtui.tui.state.workspace import RunRecord, compare_runs
 
     s = default_session()
     s = s.replace(

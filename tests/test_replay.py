@@ -7,11 +7,11 @@ import numpy as np
 import pytest
 
 from auvtui.errors import SimulationError
-from auvtui.ittc import fit_percent
-from auvtui.maneuvers import MultiStep, TurningCircle, Zigzag
-from auvtui.record import RECORD_STATES, Record
-from auvtui.replay import replay, replay_many
-from auvtui.simulate import simulate
+from auvtui.evaluate.ittc import fit_percent
+from auvtui.model.maneuvers import MultiStep, TurningCircle, Zigzag
+from auvtui.data.record import RECORD_STATES, Record
+from auvtui.sim.replay import replay, replay_many
+from auvtui.sim.simulate import simulate
 
 
 def _record(n, dt, u, L=5.3, phi0=0.0):

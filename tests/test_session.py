@@ -1,4 +1,4 @@
-"""Tests of auvtui.session: the format, its error messages, examples, save/load."""
+"""Tests of auvtui.sessions.session: the format, its error messages, examples, save/load."""
 
 from __future__ import annotations
 
@@ -13,11 +13,11 @@ import yaml
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from auvtui.dynamics import DOFS, TERMS
+from auvtui.model.dynamics import DOFS, TERMS
 from auvtui.errors import InputError, shown_field
-from auvtui.maneuvers import MultiStep, Schedule, StraightRun, TurningCircle, VerticalZigzag, Zigzag
-from auvtui.logentry import is_log
-from auvtui.files import (
+from auvtui.model.maneuvers import MultiStep, Schedule, StraightRun, TurningCircle, VerticalZigzag, Zigzag
+from auvtui.sessions.logentry import is_log
+from auvtui.sessions.files import (
     example_path,
     list_examples,
     load_session,
@@ -26,7 +26,7 @@ from auvtui.files import (
     models_dir,
     save_session,
 )
-from auvtui.session import (
+from auvtui.sessions.session import (
     DERIVATIVE_METHODS,
     SOLVERS,
     IdentificationSettings,
@@ -34,7 +34,7 @@ from auvtui.session import (
     default_session,
     session_from_dict,
 )
-from auvtui.simulate import NOISE_CHANNELS, speed_m_s
+from auvtui.sim.simulate import NOISE_CHANNELS, speed_m_s
 
 
 def write(folder: Path, text: str, name: str = "s.yaml") -> Path:
@@ -548,8 +548,8 @@ def test_time_step_bounds(tmp_path):
 
 def test_text_that_reads_as_an_exponent_float_round_trips(tmp_path):
     # the session loader reads 1e-6 as a number, so the writer must quote such text
-    from auvtui.files import load_session, save_session
-    from auvtui.session import default_session
+    from auvtui.sessions.files import load_session, save_session
+    from auvtui.sessions.session import default_session
 
     for text in ("0E0", "1e5", "-2E-3"):
         save_session(default_session().replace(description=text), tmp_path / "s.yaml")

@@ -8,12 +8,12 @@ import numpy as np
 import pytest
 from hypothesis import given, settings, strategies as st
 
-from auvtui.dynamics import N_STATES, STATE_INDEX, rates_many
-from auvtui.vehicle import kernel_params
+from auvtui.model.dynamics import N_STATES, STATE_INDEX, rates_many
+from auvtui.model.vehicle import kernel_params
 from auvtui.errors import InputError, SimulationError
-from auvtui.maneuvers import MultiStep, Schedule, StraightRun, TurningCircle, VerticalZigzag, Zigzag
-from auvtui.simulate import _rhs, initial_state, measure, simulate, simulate_many
-from auvtui.vehicle import SurfaceLimits
+from auvtui.model.maneuvers import MultiStep, Schedule, StraightRun, TurningCircle, VerticalZigzag, Zigzag
+from auvtui.sim.simulate import _rhs, initial_state, measure, simulate, simulate_many
+from auvtui.model.vehicle import SurfaceLimits
 
 I = STATE_INDEX
 

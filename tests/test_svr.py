@@ -1,4 +1,4 @@
-"""Tests of auvtui.svr: the exact linear epsilon-SVR solver.
+"""Tests of auvtui.ident.svr: the exact linear epsilon-SVR solver.
 
 The reference is libsvm through scikit-learn's ``SVR(kernel="linear")`` with a
 tight tolerance, on problems where libsvm converges quickly; the KKT
@@ -17,7 +17,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from auvtui.errors import Cancelled, InputError
-from auvtui.svr import LinearSVRResult, fit_linear_svr, svr_objective
+from auvtui.ident.svr import LinearSVRResult, fit_linear_svr, svr_objective
 
 SVR = pytest.importorskip("sklearn.svm").SVR
 
@@ -223,7 +223,7 @@ def test_shrinking_gives_the_same_exact_solution(monkeypatch, margin):
     """Shrinking (normally from n = 20,000) forced on a small problem; with a
     tiny margin many samples are fixed wrongly and the final polish on all
     samples must repair that."""
-    import auvtui.svr as svr
+    import auvtui.ident.svr as svr
 
     X, y, _ = make_problem(3000, 6, noise=0.5, seed=13)
     full = fit_linear_svr(X, y, C=1.0, epsilon=0.1)

@@ -13,9 +13,9 @@ pytest.importorskip("textual")
 from textual.widgets import Button, DataTable, Input, Select, TabbedContent
 
 from auvtui.errors import SimulationError
-from auvtui.files import load_session, load_session_vehicle
-from auvtui.maneuvers import Zigzag
-from auvtui.session import default_session
+from auvtui.sessions.files import load_session, load_session_vehicle
+from auvtui.model.maneuvers import Zigzag
+from auvtui.sessions.session import default_session
 from tui_helpers import SIZE, settle, short_session
 from auvtui.tui.app import AuvApp, libsvm_estimate_s
 from auvtui.tui.dialogs import (
@@ -28,7 +28,7 @@ from auvtui.tui.format import fit_number, marked
 from auvtui.tui.panes.parameters import COLUMNS
 from auvtui.tui.panes.plots import bar_chart, downsample, equal_limits
 from auvtui.tui.screens import CompareScreen, HelpScreen, HistoryScreen
-from auvtui.workspace import RunRecord, read_runs, recovery_path, runs_path
+from auvtui.tui.state.workspace import RunRecord, read_runs, recovery_path, runs_path
 
 
 def screen_strips(app) -> list:
@@ -134,7 +134,7 @@ async def test_no_color_ticked_entries_differ_by_style(monkeypatch):
 
 
 def test_history_time_shows_the_date_of_an_older_run():
-    from auvtui.workspace import RunRecord
+    from auvtui.tui.state.workspace import RunRecord
 
     run = RunRecord(number=1, timestamp="2026-12-17T23:59:58Z", settings={}, coefficients={}, fits={})
     assert run.short_time(today="2026-12-17") == "23:59:58"
@@ -201,7 +201,7 @@ async def test_parameters_detail_shows_the_whole_text_and_keeps_the_cursor_row()
     on every row, and the cursor row stays in view."""
     import dataclasses
 
-    from auvtui.dynamics import TERMS
+    from auvtui.model.dynamics import TERMS
 
     app = AuvApp(short_session())
     async with app.run_test(size=SIZE) as pilot:
@@ -666,8 +666,8 @@ async def test_dialog_buttons_left_right_and_vehicle_is_picked():
 
 
 async def test_vehicle_switch_offers_to_clamp(tmp_path):
-    from auvtui.files import resolve_vehicle_path
-    from auvtui.maneuvers import TurningCircle
+    from auvtui.sessions.files import resolve_vehicle_path
+    from auvtui.model.maneuvers import TurningCircle
 
     # a vehicle whose rudder stops at 18 deg (npsauv2's allows 30): typed here, not read back
     text = resolve_vehicle_path("npsauv2").read_text()
@@ -858,7 +858,7 @@ async def test_export_writes_the_batch_files(tmp_path, monkeypatch):
         names = sorted(str(p.relative_to(out)) for p in out.rglob("*") if p.is_file())
         # the same files as the batch writes for the same session
         from auvtui.cli import main
-        from auvtui.files import save_session
+        from auvtui.sessions.files import save_session
 
         save_session(app.session, tmp_path / "s.yaml")
         assert main(["--batch", "--quiet", "--out", str(tmp_path / "batch"), str(tmp_path / "s.yaml")]) == 0
@@ -922,7 +922,7 @@ async def test_no_color_dropdown_highlight_and_ticked_boxes_are_visible(monkeypa
 
 async def test_recovery_file_written_offered_and_removed(tmp_path):
     path = tmp_path / "mine.yaml"
-    from auvtui.files import save_session
+    from auvtui.sessions.files import save_session
 
     save_session(short_session(), path)
     app = AuvApp(load_session(path))
@@ -990,7 +990,7 @@ async def test_recovery_is_kept_per_session_and_names_it(state_dir):
 async def test_log_entry_detail_names_file_duration_rate_and_bad_files(tmp_path):
     import shutil
 
-    from auvtui.files import example_path
+    from auvtui.sessions.files import example_path
 
     # the bundled trial-logs session and its logs, copied so one log can be broken
     src = example_path("trial-logs")
@@ -1035,7 +1035,7 @@ async def open_session_form(app, pilot):
 
 
 async def test_session_form_edits_the_measurement_model_and_saves_it(tmp_path):
-    from auvtui.measurement import MeasurementModel, Outliers
+    from auvtui.sim.measurement import MeasurementModel, Outliers
 
     path = tmp_path / "meas.yaml"
     app = AuvApp(short_session())
@@ -1043,7 +1043,7 @@ async def test_session_form_edits_the_measurement_model_and_saves_it(tmp_path):
         await settle(app, pilot)
         dialog = await open_session_form(app, pilot)
         assert isinstance(dialog.query_one("#setting-preset"), Select)  # picked, not typed
-        from auvtui.measurement import PRESETS
+        from auvtui.sim.measurement import PRESETS
 
         assert dialog.query_one("#setting-noise-p", Input).placeholder == "blank: the preset's (0)"
         dialog.query_one("#setting-preset", Select).value = "medium"
@@ -1099,7 +1099,7 @@ async def test_session_form_edits_the_measurement_model_and_saves_it(tmp_path):
 
 def test_session_settings_refuse_bad_measurement_values_by_name():
     from auvtui.tui.dialogs import FieldError, read_setting, session_settings, setting_text
-    from auvtui.workspace import Workspace
+    from auvtui.tui.state.workspace import Workspace
 
     ws = Workspace(short_session())
     before = ws.session
@@ -1204,7 +1204,7 @@ async def test_session_form_keeps_a_refused_value_and_names_it():
 
 
 async def test_session_form_edits_bias_drift_quantization_and_latency_per_channel(tmp_path):
-    from auvtui.measurement import MeasurementModel
+    from auvtui.sim.measurement import MeasurementModel
 
     path = tmp_path / "per-channel.yaml"
     meas = MeasurementModel(preset="low", bias={"r": 0.001}, drift={"psi": 1e-4}, latency_s={"r": 0.1})
@@ -1323,7 +1323,7 @@ def trial_log(tmp_path, name="zigzag-15-15.csv"):
     """A copy of one bundled trial log (50 s at 20 Hz, x and y logged)."""
     import shutil
 
-    from auvtui.files import example_path
+    from auvtui.sessions.files import example_path
 
     src = example_path("trial-logs").parent / "trial-logs" / name
     dst = tmp_path / name
@@ -1332,7 +1332,7 @@ def trial_log(tmp_path, name="zigzag-15-15.csv"):
 
 
 async def test_add_log_dialog_reads_the_file_before_adding(tmp_path):
-    from auvtui.logentry import is_log
+    from auvtui.sessions.logentry import is_log
     from auvtui.tui.dialogs import LogDialog
 
     good = trial_log(tmp_path)
@@ -1408,7 +1408,7 @@ async def test_add_log_dialog_reads_the_file_before_adding(tmp_path):
 async def test_add_log_reads_in_a_thread(tmp_path, monkeypatch):
     import threading
 
-    import auvtui.workspace as workspace
+    import auvtui.tui.state.workspace as workspace
 
     good = trial_log(tmp_path)
     gate, calls = threading.Event(), []
@@ -1441,8 +1441,8 @@ async def test_add_log_reads_in_a_thread(tmp_path, monkeypatch):
 async def test_log_validation_plots_measured_identified_and_prior(tmp_path):
     from types import SimpleNamespace
 
-    from auvtui.logentry import LogEntry
-    from auvtui.validate import validate_log
+    from auvtui.sessions.logentry import LogEntry
+    from auvtui.evaluate.validate import validate_log
 
     log = trial_log(tmp_path)
     s = short_session(validation=(LogEntry(file=str(log)),))
@@ -1482,7 +1482,7 @@ async def test_log_validation_plots_measured_identified_and_prior(tmp_path):
 
 
 async def test_a_finished_run_is_in_the_history_file_without_a_save(tmp_path):
-    from auvtui.files import save_session
+    from auvtui.sessions.files import save_session
 
     path = tmp_path / "my.yaml"
     save_session(short_session(), path)

@@ -12,8 +12,8 @@ pytest.importorskip("pytest_textual_snapshot")
 
 from textual.widgets import Input
 
-from auvtui.maneuvers import Zigzag
-from auvtui.session import default_session
+from auvtui.model.maneuvers import Zigzag
+from auvtui.sessions.session import default_session
 from auvtui.tui.app import AuvApp
 from tui_helpers import settle as app_settled
 
@@ -25,7 +25,7 @@ def no_blink(monkeypatch, tmp_path):
     monkeypatch.delenv("NO_COLOR", raising=False)
     monkeypatch.setenv("AUVTUI_STATE_DIR", str(tmp_path / "state"))
     # elapsed times on screen: a clock that stands still
-    monkeypatch.setattr("auvtui.workspace.clock", lambda: 100.0)
+    monkeypatch.setattr("auvtui.tui.state.workspace.clock", lambda: 100.0)
 
 
 def short_app() -> AuvApp:
@@ -151,7 +151,7 @@ def test_plots_coefficient_chart(snap_compare):
 
 
 def test_plots_turning_circle_ittc(snap_compare):
-    from auvtui.maneuvers import TurningCircle
+    from auvtui.model.maneuvers import TurningCircle
 
     app = short_app()
     app.ws.session = app.ws.session.replace(validation=(TurningCircle(duration_s=60),))
@@ -190,8 +190,8 @@ def test_add_log_dialog_refuses_a_bad_file(snap_compare):
 
 
 def log_app() -> AuvApp:
-    from auvtui.files import example_path
-    from auvtui.logentry import LogEntry
+    from auvtui.sessions.files import example_path
+    from auvtui.sessions.logentry import LogEntry
 
     log = example_path("trial-logs").parent / "trial-logs" / "zigzag-15-15.csv"
     app = short_app()
@@ -206,7 +206,7 @@ def measured_run(*keys):
     async def run_before(pilot):
         from types import SimpleNamespace
 
-        from auvtui.validate import validate_log
+        from auvtui.evaluate.validate import validate_log
 
         await pilot.press("4")
         await settle(pilot)

@@ -29,17 +29,17 @@ async def wait_for(pilot, condition, timeout_s: float = 20.0) -> None:
 
 
 async def test_preparing_the_simulator_shows_in_the_header_until_it_is_ready(monkeypatch):
-    import auvtui.simulate
+    import auvtui.sim.simulate
 
     release = threading.Event()
-    real = auvtui.simulate.simulate
+    real = auvtui.sim.simulate.simulate
 
     def compiling(*args, **kwargs):  # the first call of a fresh install compiles
         assert release.wait(20), "the test never released the simulation"
         return real(*args, **kwargs)
 
-    monkeypatch.setattr("auvtui.jitcache.kernels_cached", lambda kernel_file: False)
-    monkeypatch.setattr(auvtui.simulate, "simulate", compiling)
+    monkeypatch.setattr("auvtui.sim.jitcache.kernels_cached", lambda kernel_file: False)
+    monkeypatch.setattr(auvtui.sim.simulate, "simulate", compiling)
     app = AuvApp(short_session())
     try:
         async with app.run_test(size=SIZE) as pilot:
@@ -59,7 +59,7 @@ async def test_preparing_the_simulator_shows_in_the_header_until_it_is_ready(mon
 
 async def test_a_warm_cache_shows_no_preparing_state(monkeypatch):
     shown = []
-    monkeypatch.setattr("auvtui.jitcache.kernels_cached", lambda kernel_file: True)
+    monkeypatch.setattr("auvtui.sim.jitcache.kernels_cached", lambda kernel_file: True)
     app = AuvApp(short_session())
     real = app.set_preparing
     monkeypatch.setattr(app, "set_preparing", lambda flag: (shown.append(flag), real(flag)))

@@ -12,11 +12,11 @@ from dataclasses import dataclass, field
 import numpy as np
 import pytest
 
-from auvtui.dynamics import TERMS_BY_DOF, state_rates
-from auvtui.identify import IdentifyOptions, identify, prime_data, regressor_matrix, targets
-from auvtui.maneuvers import StraightRun, Zigzag
-from auvtui.simulate import simulate
-from auvtui.vehicle import kernel_params
+from auvtui.model.dynamics import TERMS_BY_DOF, state_rates
+from auvtui.ident.identify import IdentifyOptions, identify, prime_data, regressor_matrix, targets
+from auvtui.model.maneuvers import StraightRun, Zigzag
+from auvtui.sim.simulate import simulate
+from auvtui.model.vehicle import kernel_params
 
 
 @dataclass
@@ -198,7 +198,7 @@ def test_partial_identification_warns_when_the_prior_disagrees(nps, U6):
 
 def test_session_constant_terms_switch():
     from auvtui.errors import InputError
-    from auvtui.session import IdentificationSettings
+    from auvtui.sessions.session import IdentificationSettings
 
     assert "K_0" not in IdentificationSettings().selected_terms
     on = IdentificationSettings.from_dict({"constant_terms": True, "dofs": ["Y", "K"]})

@@ -5,9 +5,9 @@ from __future__ import annotations
 
 from types import SimpleNamespace
 
-from auvtui.files import example_path, load_session, save_session
-from auvtui.session import default_session
-from auvtui.workspace import RunRecord, Workspace, read_runs, runs_path, write_runs
+from auvtui.sessions.files import example_path, load_session, save_session
+from auvtui.sessions.session import default_session
+from auvtui.tui.state.workspace import RunRecord, Workspace, read_runs, runs_path, write_runs
 
 
 def record(number: int) -> RunRecord:
@@ -119,7 +119,7 @@ def test_vehicle_limits_skip_logs():
     """A log session (the bundled trial-logs) asked which maneuvers another vehicle
     refuses: a log was flown already and has no limits to check (it raised
     AttributeError: 'LogEntry' object has no attribute 'check_limits')."""
-    from auvtui.workspace import Workspace
+    from auvtui.tui.state.workspace import Workspace
 
     ws = Workspace(load_session("trial-logs"), example_path("trial-logs"))
     assert ws.vehicle_conflicts("npsauv2") == []

@@ -8,7 +8,7 @@ import pytest
 
 from auvtui.cli import main
 from auvtui.errors import InputError
-from auvtui.yamlfile import MAX_DEPTH, MAX_FILE_BYTES, read_yaml
+from auvtui.storage.yamlfile import MAX_DEPTH, MAX_FILE_BYTES, read_yaml
 
 
 def alias_bomb(depth: int) -> str:

@@ -4,8 +4,8 @@ from __future__ import annotations
 
 from typing import Any
 
-from auvtui.maneuvers import Zigzag
-from auvtui.session import Session, default_session
+from auvtui.model.maneuvers import Zigzag
+from auvtui.sessions.session import Session, default_session
 
 SIZE = (80, 24)
 SETTLE_TIMEOUT_S = 30.0

@@ -8,10 +8,10 @@ knows). Each maneuver is flown the way a sea trial would be logged:
 2. let the surge drop in turns, as a real propeller-driven AUV's does:
    u(t) = U0 (1 - k r'(t)^2) with r' = r L / U0 the run's non-dimensional yaw rate
    (up to about 10 % slower in a 20/20 zigzag, 13 % in a 20 deg turn);
-3. fly the trial vehicle again on that u(t) and the logged deflections (:func:`auvtui.replay.replay`);
+3. fly the trial vehicle again on that u(t) and the logged deflections (:func:`auvtui.sim.replay.replay`);
 4. log it at ``--rate`` Hz through the measurement model: the ``--noise`` preset's white
    noise on the navigation channels, and the same multiple of the typical level
-   (:data:`auvtui.measurement.TYPICAL`) on the channels a preset leaves clean: surge u (DVL),
+   (:data:`auvtui.sim.measurement.TYPICAL`) on the channels a preset leaves clean: surge u (DVL),
    x, y, z and the surface potentiometers dr, ds, db (a real log's inputs are noisy too);
 5. write canonical CSV (t,u,v,w,p,q,r,phi,theta,psi,dr,ds,db,x,y,z; SI, rad) with a fixed
    number of decimals per channel (:data:`DECIMALS`, well below the noise), and a session file that identifies the trial vehicle from
@@ -36,14 +36,14 @@ import numpy as np
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-from auvtui.files import load_vehicle  # noqa: E402
-from auvtui.ittc import fit_percent  # noqa: E402
-from auvtui.logexport import write_log_csv  # noqa: E402
-from auvtui.maneuvers import MultiStep, TurningCircle, VerticalZigzag, Zigzag  # noqa: E402
-from auvtui.measurement import PRESET_FACTOR, TYPICAL, MeasurementModel  # noqa: E402
-from auvtui.record import Record  # noqa: E402
-from auvtui.replay import replay  # noqa: E402
-from auvtui.simulate import simulate, speed_m_s  # noqa: E402
+from auvtui.sessions.files import load_vehicle  # noqa: E402
+from auvtui.evaluate.ittc import fit_percent  # noqa: E402
+from auvtui.sessions.logexport import write_log_csv  # noqa: E402
+from auvtui.model.maneuvers import MultiStep, TurningCircle, VerticalZigzag, Zigzag  # noqa: E402
+from auvtui.sim.measurement import PRESET_FACTOR, TYPICAL, MeasurementModel  # noqa: E402
+from auvtui.data.record import Record  # noqa: E402
+from auvtui.sim.replay import replay  # noqa: E402
+from auvtui.sim.simulate import simulate, speed_m_s  # noqa: E402
 
 #: the trial vehicle: npsauv2 with these coefficients scaled (20-40 % changes)
 CHANGES = {

@@ -26,11 +26,21 @@ ROOT = Path(__file__).resolve().parent.parent
 
 # (name, file in auvtui/, text to find (exactly once), replacement)
 MUTATIONS = [
-    ("sign of (Iy - Ix) p q in Eq. (6)", "dynamics.py", "fN = -(Iy - Ix) * p * q", "fN = (Iy - Ix) * p * q"),
-    ("sign of m w p in Eq. (2)", "dynamics.py", "fY = -m * u * r + m * w * p", "fY = -m * u * r - m * w * p"),
+    (
+        "sign of (Iy - Ix) p q in Eq. (6)",
+        "model/dynamics.py",
+        "fN = -(Iy - Ix) * p * q",
+        "fN = (Iy - Ix) * p * q",
+    ),
+    (
+        "sign of m w p in Eq. (2)",
+        "model/dynamics.py",
+        "fY = -m * u * r + m * w * p",
+        "fY = -m * u * r - m * w * p",
+    ),
     (
         "K_vdot at (Y, p_dot) instead of (K, v_dot)",
-        "dynamics.py",
+        "model/dynamics.py",
         'AddedMass("K_vdot", 2, 0, 4)',
         'AddedMass("K_vdot", 0, 2, 4)',
     ),

@@ -2,16 +2,16 @@
 
     from auvtui.logs import read_log
     data = read_log("trial-03.csv", units={"psi": "deg"}, start_s=10, vehicle=vehicle)
-    for record in data.records: ...        # one auvtui.record.Record per gap-free segment
+    for record in data.records: ...        # one auvtui.data.record.Record per gap-free segment
     data.summary.to_dict()                 # duration, rate, gaps, ranges, surge, units read
 
 No Textual here; the readers for .mat v7.3 (h5py) and bags (rosbags) are imported only when
 such a file is read.
 """
 
-from auvtui.logs.channels import CANONICAL, OPTIONAL, REQUIRED, UNITS
-from auvtui.logs.condition import Gap, LogData, LogSummary, required_channels
-from auvtui.logs.reader import FORMATS, detect_format, read_log
+from .channels import CANONICAL, OPTIONAL, REQUIRED, UNITS
+from .condition import Gap, LogData, LogSummary, required_channels
+from .reader import FORMATS, detect_format, read_log
 
 __all__ = [
     "CANONICAL",

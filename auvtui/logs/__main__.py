@@ -13,7 +13,7 @@ import argparse
 import sys
 from typing import Any
 
-from auvtui.errors import InputError
+from ..errors import InputError
 
 
 def _pairs(text: str | None, option: str, number: bool = False) -> dict[str, Any] | None:
@@ -51,12 +51,12 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--vehicle", help="bundled name or vehicle file (decides which surfaces are required)")
     ap.add_argument("--yaml", action="store_true", help="print the summary as results.yaml has it")
     args = ap.parse_args(argv)
-    from auvtui.logs import read_log
+    from . import read_log
 
     try:
         vehicle = None
         if args.vehicle:
-            from auvtui.files import load_vehicle
+            from ..sessions.files import load_vehicle
 
             vehicle = load_vehicle(args.vehicle)
         data = read_log(
@@ -75,7 +75,7 @@ def main(argv: list[str] | None = None) -> int:
         print(f"auvtui: error: {exc}", file=sys.stderr)
         return 2
     if args.yaml:
-        from .. import yamlfile
+        from ..storage import yamlfile
 
         print(yamlfile.dump({"log": data.summary.to_dict()}, sort_keys=False), end="")
     else:

@@ -17,8 +17,8 @@ from typing import Any
 
 import numpy as np
 
-from auvtui.errors import InputError
-from auvtui.logs.raw import RawLog, Series
+from ..errors import InputError
+from .raw import RawLog, Series
 
 ROS_EXTRA = "auvtui[ros]"
 _INDEX = re.compile(r"^([A-Za-z_]\w*)((?:\[\d+\])*)$")

@@ -13,7 +13,7 @@ from typing import Any
 
 import numpy as np
 
-from auvtui.errors import InputError
+from ..errors import InputError
 
 # ---- channel names ----------------------------------------------------------------
 TIME = "t"
@@ -25,7 +25,7 @@ CANONICAL = (TIME, SURGE) + STATE_CHANNELS + SURFACE_CHANNELS + ACCEL_CHANNELS
 # present in every log (deflections: the surfaces the vehicle has)
 REQUIRED = ("t", "u", "v", "w", "p", "q", "r", "phi", "theta", "psi")
 OPTIONAL = ("x", "y", "z") + ACCEL_CHANNELS
-# the vehicle's surface name for each deflection channel (auvtui.dynamics.SURFACES)
+# the vehicle's surface name for each deflection channel (auvtui.model.dynamics.SURFACES)
 SURFACE_OF = {"dr": "rudder", "ds": "stern_plane", "db": "bow_plane"}
 
 # ---- units --------------------------------------------------------------------------

@@ -26,8 +26,8 @@ from typing import Any
 
 import numpy as np
 
-from auvtui.errors import InputError
-from auvtui.logs.channels import (
+from ..errors import InputError
+from .channels import (
     ACCEL_CHANNELS,
     KIND,
     REQUIRED,
@@ -37,8 +37,8 @@ from auvtui.logs.channels import (
     UNITS,
     check_plausible,
 )
-from auvtui.logs.raw import RawLog, Series
-from auvtui.record import Record
+from .raw import RawLog, Series
+from ..data.record import Record
 
 MIN_DURATION_S = 5.0  # shortest log (and segment) used
 DEFAULT_MAX_GAP = 3.0  # an interval longer than this many median intervals is a gap

@@ -12,9 +12,9 @@ from pathlib import Path
 
 import numpy as np
 
-from auvtui.errors import InputError
-from auvtui.logs.channels import CANONICAL
-from auvtui.logs.raw import RawLog, Series, row_locator
+from ..errors import InputError
+from .channels import CANONICAL
+from .raw import RawLog, Series, row_locator
 
 _SNIFF_BYTES = 1 << 16
 _DELIMITERS = (",", ";", "\t", "|")

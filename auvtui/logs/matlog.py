@@ -17,9 +17,9 @@ from typing import Any
 
 import numpy as np
 
-from auvtui.errors import InputError
-from auvtui.logs.channels import CANONICAL
-from auvtui.logs.raw import RawLog, Series
+from ..errors import InputError
+from .channels import CANONICAL
+from .raw import RawLog, Series
 
 NAME_LISTS = ("columns", "names", "channels", "header", "labels")
 HDF5_SIGNATURE = b"\x89HDF\r\n\x1a\n"

@@ -7,10 +7,10 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
-from auvtui.errors import InputError
-from auvtui.logs.channels import CANONICAL, parse_scale, parse_units
-from auvtui.logs.condition import DEFAULT_MAX_GAP, MIN_DURATION_S, LogData, condition
-from auvtui.logs.raw import RawLog
+from ..errors import InputError
+from .channels import CANONICAL, parse_scale, parse_units
+from .condition import DEFAULT_MAX_GAP, MIN_DURATION_S, LogData, condition
+from .raw import RawLog
 
 FORMATS = ("csv", "mat", "rosbag")
 _EXTENSIONS = {
@@ -73,7 +73,7 @@ def read_log(
     start_s, end_s   window in seconds after the log's first sample.
     dt        grid step (s); default the finest median sample interval of the channels.
     label     Record label (default: the file name); segments get " [segment k/m]".
-    vehicle   the :class:`auvtui.vehicle.Vehicle` the log is of: its name and L go into the
+    vehicle   the :class:`auvtui.model.vehicle.Vehicle` the log is of: its name and L go into the
               Records, and a deflection channel is required only for a surface it has.
     max_gap   an interval longer than this many median intervals splits the log.
     variable  .mat only: the matrix variable whose columns hold the channels.
@@ -123,14 +123,14 @@ def read_log(
 
 def _read_raw(p: Path, source: str, fmt: str, cols: dict[str, str], variable: str | None) -> RawLog:
     if fmt == "csv":
-        from auvtui.logs.csvlog import read_csv_log
+        from .csvlog import read_csv_log
 
         return read_csv_log(p, source, cols)
     if fmt == "mat":
-        from auvtui.logs.matlog import read_mat_log
+        from .matlog import read_mat_log
 
         return read_mat_log(p, source, cols, variable)
-    from auvtui.logs.baglog import read_bag_log
+    from .baglog import read_bag_log
 
     return read_bag_log(p, source, cols)
 

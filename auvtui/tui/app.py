@@ -1,6 +1,6 @@
 """The auvtui Textual application and its entry point :func:`run_tui`.
 
-The editable state lives in a :class:`~auvtui.workspace.Workspace` (no Textual);
+The editable state lives in a :class:`~auvtui.tui.state.workspace.Workspace` (no Textual);
 the app owns the screens, the dialogs and the workers, and the panes draw the
 workspace through its typed methods."""
 
@@ -20,11 +20,11 @@ from textual.message import Message
 from textual.widgets import Header, TabbedContent, TabPane
 
 from ..errors import Cancelled, InputError, SimulationError
-from ..files import available_vehicles, list_examples, load_session
-from ..measurement import CHANNEL_VALUES_EXAMPLE
+from ..sessions.files import available_vehicles, list_examples, load_session
+from ..sim.measurement import CHANNEL_VALUES_EXAMPLE
 from ..progress import ProgressEvent
-from ..session import Session, default_session
-from ..workspace import Workspace
+from ..sessions.session import Session, default_session
+from .state.workspace import Workspace
 from . import compat
 from .commands import ActionsProvider
 from .footer import KeyFooter
@@ -76,8 +76,8 @@ def kernels_ready(maneuvers: Any) -> bool:
     """Whether the kernels the reference runs of ``maneuvers`` need are in numba's disk
     cache (simulated maneuvers: the simulator; logs: the replay). Imports numba: call
     it in a worker, never before the first paint."""
-    from .. import jitcache, replay, simulate
-    from ..logentry import is_log
+    from ..sim import jitcache, replay, simulate
+    from ..sessions.logentry import is_log
 
     needed = {replay if is_log(m) else simulate for m in maneuvers}
     return all(jitcache.kernels_cached(str(module.__file__)) for module in needed)
@@ -616,7 +616,7 @@ class AuvApp(App):
 
     @work(thread=True, exclusive=True, exit_on_error=False, group="reference")
     def reference_worker(self, vehicle, maneuvers, speed: float, dt: float, token: int) -> None:
-        from ..workspace import reference_runs
+        from .state.workspace import reference_runs
 
         if not kernels_ready(maneuvers):
             self.post_message(SimulatorPreparing())
@@ -712,7 +712,7 @@ class AuvApp(App):
         error = self.workspace.load(ref)
         if error:
             return error
-        from ..workspace import remove_quietly
+        from .state.workspace import remove_quietly
 
         remove_quietly(old_recovery)
         for pane in self.panes():
@@ -923,7 +923,7 @@ class AuvApp(App):
         keep the user's work and write the crash log first, while the state is whole."""
         if self.crash is None:
             from .crash import crash_message, keep_work, write_crash_log
-            from ..workspace import state_dir
+            from .state.workspace import state_dir
 
             self.crash = error
             kept = keep_work(self.workspace)

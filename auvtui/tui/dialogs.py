@@ -26,12 +26,12 @@ from textual.widgets import (
     Static,
 )
 
-from ..dynamics import DOFS, SURFACES, TERMS
+from ..model.dynamics import DOFS, SURFACES, TERMS
 from ..errors import InputError
-from ..identify import DESPIKE_MODES, REFINE_METHODS
-from ..maneuvers import MANEUVER_TYPES, PITCH_FIRST, SIDES, Maneuver, VerticalZigzag
-from ..measurement import CHANNELS as MEASUREMENT_CHANNELS
-from ..measurement import (
+from ..ident.identify import DESPIKE_MODES, REFINE_METHODS
+from ..model.maneuvers import MANEUVER_TYPES, PITCH_FIRST, SIDES, Maneuver, VerticalZigzag
+from ..sim.measurement import CHANNELS as MEASUREMENT_CHANNELS
+from ..sim.measurement import (
     CHANNEL_VALUES_EXAMPLE,
     DEFAULT_OUTLIER_CHANNELS,
     MIN_RATE_HZ,
@@ -41,8 +41,8 @@ from ..measurement import (
     parse_channel_values,
     parse_latency,
 )
-from ..session import DERIVATIVE_METHODS, SOLVERS
-from ..workspace import parse_number
+from ..sessions.session import DERIVATIVE_METHODS, SOLVERS
+from .state.workspace import parse_number
 from .ticklist import TickBox, TickList
 from .typeahead import OpensForKeys
 

@@ -8,7 +8,7 @@ from textual.containers import Vertical, VerticalScroll
 from textual.screen import ModalScreen
 from textual.widgets import DataTable, Static
 
-from ..workspace import RunRecord, compare_runs
+from .state.workspace import RunRecord, compare_runs
 from .format import PRIOR_MARK, fit_number, marked
 from .footer import KeyFooter
 from .typeahead import OpensForKeys

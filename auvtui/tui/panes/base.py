@@ -11,7 +11,7 @@ from typing import TYPE_CHECKING, cast
 from textual.containers import Vertical
 
 if TYPE_CHECKING:
-    from ...workspace import Workspace
+    from ..state.workspace import Workspace
     from ..app import AuvApp
 
 

@@ -10,7 +10,7 @@ from textual.binding import Binding
 from rich.text import Text
 from textual.widgets import ProgressBar, RichLog, Static
 
-from ...dynamics import DOFS
+from ...model.dynamics import DOFS
 from .base import Pane
 
 STAGE_TEXT = {

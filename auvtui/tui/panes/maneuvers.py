@@ -10,7 +10,7 @@ from textual.binding import Binding
 from textual.widgets import DataTable, Static
 
 from ...errors import InputError
-from ...logentry import LogEntry, is_log
+from ...sessions.logentry import LogEntry, is_log
 from ..format import fit_number
 from .base import Pane
 
@@ -193,7 +193,7 @@ class ManeuversPane(Pane):
 
     def edit_log(self, index: int | None) -> None:
         """The log dialog: add (index None) or edit a log entry of the shown list."""
-        from ...workspace import read_log_entry
+        from ..state.workspace import read_log_entry
         from ..dialogs import LogDialog
 
         group = self.group

@@ -7,7 +7,7 @@ from textual.app import ComposeResult
 from textual.binding import Binding
 from textual.widgets import DataTable, Static
 
-from ...dynamics import ADDED_MASS, TERMS
+from ...model.dynamics import ADDED_MASS, TERMS
 from ..format import PRIOR_MARK, fit_number, marked
 from .base import Pane
 

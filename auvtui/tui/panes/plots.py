@@ -26,7 +26,7 @@ from textual.message import Message
 from textual.timer import Timer
 from textual.widgets import Static
 
-from ...dynamics import TERMS
+from ...model.dynamics import TERMS
 from ...plotscale import equal_limits
 from ..format import PRIOR_MARK, marked
 from .base import Pane
@@ -447,7 +447,7 @@ class PlotsPane(Pane):
         if measured:
             figures = log_fit_text(check)
         elif kind in ITTC_ROWS:
-            from ...validate import ittc_figures
+            from ...evaluate.validate import ittc_figures
 
             ref_fig = check.ittc_reference if check is not None else ittc_figures(ref)
             id_fig = check.ittc_identified if check is not None else None

@@ -1,0 +1,190 @@
+"""Conditioning of measured records before identification: despiking (Hampel filter).
+
+A Hampel filter compares each sample with the median of the ``window`` samples centred on it
+and flags it when it lies more than ``threshold`` scales away. The scale is the window's
+scaled MAD (median absolute deviation from the median, x 1.4826, which estimates the standard
+deviation of Gaussian noise), floored at the channel's white-noise level estimated over the
+whole record (:func:`noise_sigma`): the MAD of 7 samples is itself noisy, and without the
+floor 3.5 % of pure Gaussian samples were flagged; replacing them by chords made neighbouring
+residuals correlated and raised the output-error cost 6 % above the noise floor. With it,
+about 0.3 % are (the 3-sigma tail). A flagged sample is replaced by linear interpolation
+between its nearest unflagged neighbours (not by the window median, which on a slope is a
+neighbour's value, one step's change off). The first and last ``window // 2`` samples are judged
+against the first / last full window. Smooth signals pass unchanged: a monotone stretch has
+its centre sample as the window median, and a peak's centre deviation stays well inside
+3 MADs of its neighbours; a rate-gyro spike of 10 signal stds does not.
+
+Rate spikes enter both the regressors and the target of the equation-error fit, so a robust
+loss (Huber, epsilon-SVR) alone does not remove their damage; the filter does (README,
+"Noise and outliers").
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from typing import Any
+
+import numpy as np
+from numpy.lib.stride_tricks import sliding_window_view
+
+from ..errors import InputError
+from .record import is_measured  # noqa: F401 - re-exported: the one "is this measured" rule
+
+MAD_SCALE = 1.4826  # MAD -> standard deviation of Gaussian noise
+DEFAULT_WINDOW = 7
+DEFAULT_THRESHOLD = 3.0
+#: on a quantized channel a flagged sample is more than this many steps off its window median
+RESOLUTION_STEPS = 1.5
+#: the channels despiked: every measured channel identification uses
+DESPIKE_CHANNELS = (
+    "u",
+    "v",
+    "w",
+    "p",
+    "q",
+    "r",
+    "phi",
+    "theta",
+    "psi",
+    "dr",
+    "ds",
+    "db",
+    "v_dot",
+    "w_dot",
+    "p_dot",
+    "q_dot",
+    "r_dot",
+)
+
+
+def resolution(x: np.ndarray) -> float:
+    """The quantization step of a channel logged on a grid of values, else 0: the least
+    non-zero change q between consecutive samples when the channel moves by exactly q at least
+    10 times, 99 % of its changes are multiples of q and its values span at least 3 q (a flat
+    channel with a few equal spikes is not read as quantized). Continuous data (noise, a
+    smooth signal, a polynomial whose least change is one pair of samples) give 0."""
+    x = np.asarray(x, dtype=float)
+    x = x[np.isfinite(x)]
+    d = np.abs(np.diff(x))
+    d = d[d > 0]
+    if len(d) < 10:
+        return 0.0
+    q = float(d.min())
+    k = d / q
+    on_grid = np.abs(k - np.round(k)) < 1e-3
+    if (
+        np.count_nonzero(on_grid & (k < 1.5)) < 10
+        or np.mean(on_grid) < 0.99
+        or (x.max() - x.min()) < 3 * q * (1 - 1e-6)
+    ):
+        return 0.0
+    return q
+
+
+def noise_sigma(x: np.ndarray) -> float:
+    """White-noise standard deviation of a sampled channel: 1.4826 x the MAD of its second
+    differences / sqrt(6) (noise of variance s^2 gives second differences of variance 6 s^2; a
+    smooth signal adds only its curvature x dt^2, and a spike only a few outlying values),
+    at least the rounding error q / sqrt(12) of a quantized channel (:func:`resolution`),
+    whose second differences are mostly exact zeros. 0 for fewer than 5 finite samples, and
+    about 0 for noise-free or bias-only data: callers floor it."""
+    x = np.asarray(x, dtype=float)
+    x = x[np.isfinite(x)]
+    if len(x) < 5:
+        return 0.0
+    d2 = x[2:] - 2.0 * x[1:-1] + x[:-2]
+    mad = float(MAD_SCALE * np.median(np.abs(d2 - np.median(d2))) / np.sqrt(6.0))
+    return max(mad, resolution(x) / float(np.sqrt(12.0)))
+
+
+def hampel(
+    x: np.ndarray,
+    window: int = DEFAULT_WINDOW,
+    threshold: float = DEFAULT_THRESHOLD,
+    floor: float | None = None,
+) -> tuple[np.ndarray, np.ndarray]:
+    """(filtered copy of ``x``, boolean mask of the replaced samples). ``floor``: the least
+    scale (default :func:`noise_sigma` of ``x``; 0 = the window MAD alone). On a quantized
+    channel (:func:`resolution` q > 0) a sample is flagged only when it is more than
+    :data:`RESOLUTION_STEPS` steps off: where the signal turns, 4 of 7 samples share a level,
+    the window MAD is 0 and a sample one step off is rounding, not a spike."""
+    if window < 3 or window % 2 == 0:
+        raise InputError(
+            f"window of {window} samples",
+            field="identification.despike_window",
+            allowed="an odd number of samples >= 3",
+        )
+    x = np.asarray(x, dtype=float)
+    n = len(x)
+    if n < window:
+        return x.copy(), np.zeros(n, dtype=bool)
+    h = window // 2
+    W = sliding_window_view(x, window)  # (n - 2h, window)
+    med = np.median(W, axis=1)
+    mad = MAD_SCALE * np.median(np.abs(W - med[:, None]), axis=1)
+    mad = np.maximum(mad, noise_sigma(x) if floor is None else floor)
+    med = np.concatenate([np.full(h, med[0]), med, np.full(h, med[-1])])
+    mad = np.concatenate([np.full(h, mad[0]), mad, np.full(h, mad[-1])])
+    bad = np.abs(x - med) > np.maximum(threshold * mad, RESOLUTION_STEPS * resolution(x))
+    bad &= np.isfinite(x)
+    out = x.copy()
+    if bad.any():
+        good = ~bad & np.isfinite(x)
+        if good.sum() >= 2:
+            # on a slope the window median is a neighbour's value (an error of one step's
+            # change); the chord between the nearest good neighbours is not
+            idx = np.arange(n)
+            out[bad] = np.interp(idx[bad], idx[good], x[good])
+        else:
+            out[bad] = med[bad]
+    return out, bad
+
+
+def despike(result, window: int = DEFAULT_WINDOW, threshold: float = DEFAULT_THRESHOLD):
+    """``result`` (a SimResult or a Record) with every channel of :data:`DESPIKE_CHANNELS`
+    it holds Hampel-filtered; returns (new result, {channel: samples replaced}). The
+    input is not changed."""
+    from ..model.dynamics import ACCELERATIONS, STATE_INDEX
+
+    counts: dict[str, int] = {}
+    changes: dict[str, Any] = {}
+    is_record = hasattr(result, "deflections")
+    if is_record:
+        from .record import DEFLECTIONS, RECORD_INDEX
+
+        states = result.states.copy()
+        defl = result.deflections.copy()
+        acc = None if result.accelerations is None else result.accelerations.copy()
+        u = np.asarray(result.u, dtype=float).copy()
+        for c in DESPIKE_CHANNELS:
+            if c == "u":
+                u, bad = hampel(u, window, threshold)
+            elif c in RECORD_INDEX:
+                states[:, RECORD_INDEX[c]], bad = hampel(states[:, RECORD_INDEX[c]], window, threshold)
+            elif c in DEFLECTIONS:
+                k = DEFLECTIONS.index(c)
+                defl[:, k], bad = hampel(defl[:, k], window, threshold)
+            elif acc is not None:
+                k = ACCELERATIONS.index(c)
+                acc[:, k], bad = hampel(acc[:, k], window, threshold)
+            else:
+                continue
+            counts[c] = int(bad.sum())
+        changes = {"states": states, "deflections": defl, "accelerations": acc, "u": u}
+    else:
+        states = result.states.copy()
+        acc = result.accelerations.copy()
+        u = None
+        for c in DESPIKE_CHANNELS:
+            if c == "u":
+                if result.u is None:
+                    continue
+                u, bad = hampel(result.u, window, threshold)
+            elif c in STATE_INDEX:
+                states[:, STATE_INDEX[c]], bad = hampel(states[:, STATE_INDEX[c]], window, threshold)
+            else:
+                k = ACCELERATIONS.index(c)
+                acc[:, k], bad = hampel(acc[:, k], window, threshold)
+            counts[c] = int(bad.sum())
+        changes = {"states": states, "accelerations": acc, "u": u}
+    return dataclasses.replace(result, **changes), counts

@@ -1,0 +1,191 @@
+"""Validation: re-simulate maneuvers with the identified model and compare.
+
+For each validation maneuver both models are simulated (in one compiled batch)
+and compared by fit % (NRMSE, MATLAB ``compare`` style: 100 is perfect) on the
+heading psi, yaw rate r, sway velocity v, roll rate p and the x-y track, plus
+pitch theta and heave w for vertical maneuvers; and by the ITTC figures of the
+maneuver (zigzag overshoots and times, turning-circle advance, transfer,
+diameters) of both models side by side.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+import threading
+from typing import TYPE_CHECKING, Sequence
+
+import numpy as np
+
+from ..errors import SimulationError
+from ..progress import ProgressCallback
+from .ittc import fit_percent, track_fit_percent, turning_figures, zigzag_figures
+from ..model.maneuvers import Maneuver, TurningCircle, VerticalZigzag, Zigzag
+from ..sim.simulate import SimResult, simulate_many
+from ..model.vehicle import Vehicle
+
+if TYPE_CHECKING:  # pragma: no cover
+    from ..data.record import Record
+
+FIT_SIGNALS = ("psi", "r", "v", "p", "theta", "w")
+
+
+def ittc_figures(result: SimResult) -> dict:
+    """The ITTC figures of a run, by maneuver type ({} for other maneuvers)."""
+    m = result.maneuver
+    if isinstance(m, VerticalZigzag):
+        return zigzag_figures(result.t, result["theta"], result[f"cmd_{m.plane}"], m.switch).as_dict()
+    if isinstance(m, Zigzag):
+        return zigzag_figures(result.t, result["psi"], result["cmd_rudder"], m.switch).as_dict()
+    if isinstance(m, TurningCircle):
+        return turning_figures(
+            result.t,
+            result["x"],
+            result["y"],
+            result["psi"],
+            result["r"],
+            result["v"],
+            result.speed,
+            result["cmd_rudder"],
+            result.L,
+        ).as_dict()
+    return {}
+
+
+def fit_table(reference: SimResult, other: SimResult) -> dict[str, float]:
+    out = {name: fit_percent(reference[name], other[name]) for name in FIT_SIGNALS}
+    out["track"] = track_fit_percent(reference["x"], reference["y"], other["x"], other["y"])
+    return out
+
+
+@dataclass
+class ValidationResult:
+    """One validation entry. For a simulated maneuver ``reference`` is the reference
+    model's run and ``fit_pct`` compares the identified model with it. For a log
+    (``measured``) ``reference`` is the measured Record, ``identified`` and ``prior``
+    are the two models replayed on its inputs, and ``fit_pct`` / ``fit_prior_pct``
+    compare each with the measurement."""
+
+    maneuver: str
+    reference: SimResult | Record
+    identified: SimResult | Record | None
+    fit_pct: dict[str, float] = field(default_factory=dict)
+    ittc_reference: dict = field(default_factory=dict)
+    ittc_identified: dict = field(default_factory=dict)
+    error: str | None = None
+    measured: bool = False
+    prior: Record | None = None
+    fit_prior_pct: dict[str, float] = field(default_factory=dict)
+    prior_error: str | None = None
+
+
+def compare_models(
+    reference_vehicle: Vehicle,
+    identified_vehicle: Vehicle,
+    maneuvers: Sequence[Maneuver],
+    speed: float,
+    dt: float,
+    progress: ProgressCallback | None = None,
+    cancel: threading.Event | None = None,
+) -> list[ValidationResult]:
+    """Simulate every maneuver with both models and compare them.
+
+    Both models follow the command program built for the reference vehicle: the
+    same deflections at the same times (a zigzag still switches on each model's
+    own heading). A model whose control derivative has the wrong sign therefore
+    turns the wrong way and shows it, instead of being handed the mirrored
+    rudder its own sign would ask for."""
+    programs = [m.program(reference_vehicle) for m in maneuvers]
+    runs = [(reference_vehicle, m, speed, p) for m, p in zip(maneuvers, programs)] + [
+        (identified_vehicle, m, speed, p) for m, p in zip(maneuvers, programs)
+    ]
+    sims = simulate_many(runs, dt=dt, progress=progress, cancel=cancel, errors="return")
+    ref_runs, id_runs = sims[: len(maneuvers)], sims[len(maneuvers) :]
+    out = []
+    for m, ref, ident in zip(maneuvers, ref_runs, id_runs):
+        if isinstance(ref, SimulationError):
+            raise ref  # the reference model itself cannot do this maneuver
+        if isinstance(ident, SimulationError):
+            out.append(
+                ValidationResult(
+                    m.label(), ref, None, ittc_reference=ittc_figures(ref), error=f"identified model: {ident}"
+                )
+            )
+            continue
+        out.append(
+            ValidationResult(
+                m.label(), ref, ident, fit_table(ref, ident), ittc_figures(ref), ittc_figures(ident)
+            )
+        )
+    return out
+
+
+# ---- against a measured log ------------------------------------------------------------
+
+#: samples over which the start of a measured log is fitted (a line per channel), so the
+#: replay does not start from one noisy sample
+START_FIT_S = 0.5
+
+
+def measured_initial_state(record: Record) -> np.ndarray:
+    """The 11 rigid-body states at the record's first instant: for a measured record
+    the value at t[0] of a straight line fitted over its first :data:`START_FIT_S`
+    (at least 5 samples), for a simulated one the first sample. Channels not logged
+    (NaN) start at 0."""
+    x0 = record.initial_state()
+    if not record.is_measured:
+        return x0
+    m = min(record.n, max(5, int(round(START_FIT_S / record.dt)) + 1))
+    if m < 3:
+        return x0
+    tt = record.t[:m] - record.t[0]
+    for i in range(record.states.shape[1]):
+        col = record.states[:m, i]
+        if np.all(np.isfinite(col)):
+            slope, intercept = np.polyfit(tt, col, 1)
+            x0[i] = intercept
+    return x0
+
+
+def log_fit_table(measured: Record, model: Record) -> dict[str, float]:
+    """Fit % of ``model`` against the measured channels: psi, r, v, p, theta, w where the
+    log has them, and the x-y track when it has x and y."""
+    out: dict[str, float] = {}
+    for name in FIT_SIGNALS:
+        if measured.has(name) and np.all(np.isfinite(measured[name])):
+            out[name] = fit_percent(measured[name], model[name])
+    if (
+        measured.has("x")
+        and measured.has("y")
+        and np.all(np.isfinite(measured["x"]))
+        and np.all(np.isfinite(measured["y"]))
+    ):
+        out["track"] = track_fit_percent(measured["x"], measured["y"], model["x"], model["y"])
+    return out
+
+
+def validate_log(prior: Vehicle, identified: Vehicle, record: Record) -> ValidationResult:
+    """Fly the identified and the prior model from the log's initial state with the log's
+    own surge u(t) and deflections (:func:`auvtui.sim.replay.replay`) and compare both with
+    the measured channels. A model that diverges gets an error note instead of fits."""
+    from ..sim.replay import replay
+
+    x0 = measured_initial_state(record)
+    runs = {}
+    for key, vehicle in (("identified", identified), ("prior", prior)):
+        runs[key] = replay(vehicle, record, x0, label=f"{record.label} ({key})", errors="return")
+    out = ValidationResult(record.label, record, runs["identified"], measured=True, prior=runs["prior"])
+    for key in ("identified", "prior"):
+        status = runs[key].meta.get("status")
+        if status is not None and not status.ok:
+            message = f"{key} model: {status.message()}"
+            if key == "identified":
+                out.error = message
+            else:
+                out.prior_error = message
+            continue
+        fits = log_fit_table(record, runs[key])
+        if key == "identified":
+            out.fit_pct = fits
+        else:
+            out.fit_prior_pct = fits
+    return out

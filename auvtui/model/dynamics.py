@@ -1,0 +1,380 @@
+"""The seed paper's 5-DOF constant-surge AUV model, Eq. (1)-(6), and its term registry.
+
+State (SI, body axes x forward, y starboard, z down; Euler angles ZYX)::
+
+    index  0  1  2  3  4  5  6  7  8    9      10   11  12  13
+    name   v  w  p  q  r  x  y  z  phi  theta  psi  dr  ds  db
+
+u is constant (the paper's assumption: surge is not simulated). dr, ds, db are
+the actual rudder, stern-plane and bow-plane deflections: actuator states
+integrated inside the ODE (see :func:`servo_rate`).
+
+Eq. (1), mass matrix times accelerations = forces, with the paper's typos resolved
+(each choice is also written where it is used)::
+
+    [ m-Y_vdot     0      -Y_pdot       0         -Y_rdot  ] [v_dot]   [f1]
+    [   0       m-Z_wdot     0        -Z_qdot        0     ] [w_dot]   [f2]
+    [ -K_vdot      0      Ix-K_pdot     0            0     ] [p_dot] = [f3]
+    [   0       -M_wdot      0       Iy-M_qdot       0     ] [q_dot]   [f4]
+    [ -N_vdot      0         0          0        Iz-N_rdot ] [r_dot]   [f5]
+
+* row 2: the paper prints ``-Z_pdot`` in the q_dot column; it is ``-Z_qdot``.
+* row 3: the paper has plain ``I_x``; ``K_pdot`` (roll added inertia) is a named
+  extension, 0 reproduces the paper exactly.
+* row 5: the paper prints ``I_y - N_rdot``; it is ``I_z - N_rdot``.
+
+Eq. (2)-(6), the right-hand sides f1..f5, are the sum of the hydrodynamic terms of
+:data:`TERMS` (coefficient x regressor) plus the known rigid-body and restoring
+terms of :func:`rigid_body_restoring`:
+
+* Eq. (2) f1 = Y_rr r|r| + Y_r u r + Y_wp w p + Y_dr u^2 dr + Y_vr sign(v) V |r|
+  + Y_v u v + Y_vv v V  - m u r + m w p                      (V = sqrt(v^2 + w^2))
+* Eq. (3) f2 = Z_q u q + Z_uu u^2 + Z_w u w + Z_ww w V + Z_vv v^2 + Z_ds u^2 ds
+  + Z_db u^2 db + m u q - m v p.  The paper's Eq. (3) writes ``Z_ds u ds`` but its
+  Eq. (9) ``u^2 ds``; every control term is u^2 delta, so u^2 ds is used.
+* Eq. (4) f3 = K_r u r + K_v u v [+ K_p u p + K_pp p|p|] - m g h cos(theta) sin(phi)
+  - (Iz - Iy) q r.  The paper has no roll damping (roll is then undamped); ``K_p``
+  (regressor u p) and ``K_pp`` (p|p|, REMUS's published form) are named extensions.
+* Eq. (5) f4 = M_q u q + M_wq V q + M_uu u^2 + M_w u w + M_vv v^2 + M_ds u^2 ds
+  + M_db u^2 db [+ M_qq q|q|] - m g h sin(theta) - (Ix - Iz) r p.  (the paper's
+  ``|w^2+v^2| q`` regressor is read as V q, the seed's M_|w|q; M_qq, REMUS's published
+  quadratic pitch damping, is a named extension)
+* Eq. (6) f5 = N_rr r|r| + N_r u r + N_vr V r + N_v u v + N_dr u^2 dr - (Iy - Ix) p q.
+
+Optional constant terms (:data:`CONSTANT_TERMS`, 0 in the bundled vehicles, so 0 reproduces
+the paper): Y_0 u^2, K_0 u^2, N_0 u^2 beside Z_uu u^2 and M_uu u^2, one constant force or
+moment per equation (trim, propeller torque in roll) scaled with the dynamic pressure.
+
+Rigid-body signs follow Fossen's rigid-body equations with the centre of gravity at
+the origin, e.g. m (v_dot + u r - w p) = Y and Iz r_dot + (Iy - Ix) p q = N, not the
+paper's typesetting. h = z_G - z_B is the metacentric height (W = B).
+
+All building blocks are elementwise: called from Python they accept numpy arrays
+(many states at once); the simulator compiles the same functions with numba.
+The coefficients here are SI; :mod:`auvtui.model.vehicle` holds them in prime form and
+:func:`auvtui.model.vehicle.kernel_params` converts (this module does not know the vehicle type).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any, Callable
+
+import numpy as np
+
+# The physics below is plain Python that the kernels inline. numba learns of it only
+# when a kernel module is imported (jitcache.kernel_jit calls register_jitables), so
+# importing this module (the TUI's first screen, the session checks) costs no numba.
+_JITABLES: list[Callable[..., Any]] = []
+
+
+def register_jitable(fn: Callable[..., Any]) -> Callable[..., Any]:
+    """numba.extending.register_jitable, applied when a kernel module needs it."""
+    _JITABLES.append(fn)
+    return fn
+
+
+def register_jitables() -> None:
+    """Register the physics with numba (idempotent; called by jitcache.kernel_jit)."""
+    from numba.extending import register_jitable as numba_register_jitable
+
+    while _JITABLES:
+        numba_register_jitable(_JITABLES.pop(0))
+
+
+DOFS = ("Y", "Z", "K", "M", "N")
+DOF_NAMES = {"Y": "sway", "Z": "heave", "K": "roll", "M": "pitch", "N": "yaw"}
+ACCELERATIONS = ("v_dot", "w_dot", "p_dot", "q_dot", "r_dot")
+STATES = ("v", "w", "p", "q", "r", "x", "y", "z", "phi", "theta", "psi", "dr", "ds", "db")
+STATE_INDEX = {name: i for i, name in enumerate(STATES)}
+SURFACES = ("rudder", "stern_plane", "bow_plane")
+SURFACE_STATE = {"rudder": "dr", "stern_plane": "ds", "bow_plane": "db"}
+N_STATES = len(STATES)
+
+
+@dataclass(frozen=True)
+class Term:
+    """One hydrodynamic term: ``coefficient x regressor`` in equation ``dof``.
+
+    ``rates`` is the number of angular rates in the regressor (k of the prime
+    system); ``equation`` names the paper's equation; ``extension`` marks terms
+    beyond the seed model."""
+
+    name: str
+    dof: str
+    regressor: str
+    rates: int
+    equation: str
+    index: int
+    extension: bool = False
+    optional: bool = False  # identified only when asked for (the constant force/moment terms)
+
+    @property
+    def length_power(self) -> int:
+        """n of 0.5 rho L^n: 2 + k for forces (Y, Z), 3 + k for moments (K, M, N)."""
+        return (2 if self.dof in ("Y", "Z") else 3) + self.rates
+
+    @property
+    def is_constant(self) -> bool:
+        """u^2 alone: a constant at constant speed (it is the SVR intercept)."""
+        return self.regressor == "u^2"
+
+    def function(self, u, v, w, p, q, r, dr, ds, db):
+        """This term's regressor on scalars or arrays (from :func:`regressors`)."""
+        value = regressors(u, v, w, p, q, r, dr, ds, db)[self.index]
+        return np.broadcast_to(value, np.broadcast(v, w, p, q, r, dr, ds, db).shape) + 0.0
+
+
+def _terms() -> tuple[Term, ...]:
+    # name, dof, regressor text, angular rates, extension; order = regressors() order
+    rows = (
+        ("Y_rr", "Y", "r|r|", 2, False),
+        ("Y_r", "Y", "u r", 1, False),
+        ("Y_wp", "Y", "w p", 1, False),
+        ("Y_vr", "Y", "sign(v) V |r|", 1, False),
+        ("Y_v", "Y", "u v", 0, False),
+        ("Y_vv", "Y", "v V", 0, False),
+        ("Y_dr", "Y", "u^2 dr", 0, False),
+        ("Z_q", "Z", "u q", 1, False),
+        ("Z_uu", "Z", "u^2", 0, False),
+        ("Z_w", "Z", "u w", 0, False),
+        ("Z_ww", "Z", "w V", 0, False),
+        ("Z_vv", "Z", "v^2", 0, False),
+        ("Z_ds", "Z", "u^2 ds", 0, False),
+        ("Z_db", "Z", "u^2 db", 0, False),
+        ("K_r", "K", "u r", 1, False),
+        ("K_v", "K", "u v", 0, False),
+        ("K_p", "K", "u p", 1, True),
+        ("K_pp", "K", "p|p|", 2, True),
+        ("M_q", "M", "u q", 1, False),
+        ("M_wq", "M", "V q", 1, False),
+        ("M_uu", "M", "u^2", 0, False),
+        ("M_w", "M", "u w", 0, False),
+        ("M_vv", "M", "v^2", 0, False),
+        ("M_ds", "M", "u^2 ds", 0, False),
+        ("M_db", "M", "u^2 db", 0, False),
+        ("M_qq", "M", "q|q|", 2, True),
+        ("N_rr", "N", "r|r|", 2, False),
+        ("N_r", "N", "u r", 1, False),
+        ("N_vr", "N", "V r", 1, False),
+        ("N_v", "N", "u v", 0, False),
+        ("N_dr", "N", "u^2 dr", 0, False),
+    )
+    eq = {"Y": "Eq. (2)", "Z": "Eq. (3)", "K": "Eq. (4)", "M": "Eq. (5)", "N": "Eq. (6)"}
+    return tuple(Term(n, d, reg, k, eq[d], i, ext) for i, (n, d, reg, k, ext) in enumerate(rows))
+
+
+def _constant_terms(first: int) -> tuple[Term, ...]:
+    # constant force / moment of a real vehicle (trim, propeller torque in roll), scaled with the
+    # dynamic pressure like Z_uu and M_uu: regressor u^2, so a constant at constant speed
+    rows = (("Y_0", "Y", "Eq. (2)"), ("K_0", "K", "Eq. (4)"), ("N_0", "N", "Eq. (6)"))
+    return tuple(
+        Term(n, d, "u^2", 0, eq, first + i, extension=True, optional=True)
+        for i, (n, d, eq) in enumerate(rows)
+    )
+
+
+#: Every hydrodynamic term: the paper's 28 plus the damping extensions K_p, K_pp, M_qq.
+TERMS: tuple[Term, ...] = _terms()
+#: Optional constant terms Y_0, K_0, N_0 (regressor u^2, 0 in every bundled vehicle): identified
+#: only when a session asks for them (``identification.constant_terms``) or lists them.
+CONSTANT_TERMS: tuple[Term, ...] = _constant_terms(len(TERMS))
+#: The simulator's terms: :data:`TERMS` then :data:`CONSTANT_TERMS`, the order of :func:`regressors`.
+ALL_TERMS: tuple[Term, ...] = TERMS + CONSTANT_TERMS
+TERM_BY_NAME = {t.name: t for t in ALL_TERMS}
+N_TERMS = len(ALL_TERMS)
+TERMS_BY_DOF = {d: tuple(t for t in ALL_TERMS if t.dof == d) for d in DOFS}
+
+
+@register_jitable
+def regressors(u, v, w, p, q, r, dr, ds, db):
+    """Regressor of every term of :data:`ALL_TERMS`, in that order (Eq. 2-6 and Eq. 9).
+
+    The single source of truth: the simulator sums coefficient x regressor with
+    it and identification builds its regressor matrix with it."""
+    V = np.sqrt(v * v + w * w)
+    uu = u * u
+    return (
+        r * np.abs(r),  # Y_rr
+        u * r,  # Y_r
+        w * p,  # Y_wp
+        np.sign(v) * V * np.abs(r),  # Y_vr  (seed Y_v|r|)
+        u * v,  # Y_v
+        v * V,  # Y_vv  (seed Y_v|v|: v sqrt(v^2 + w^2))
+        uu * dr,  # Y_dr
+        u * q,  # Z_q
+        uu + 0.0 * v,  # Z_uu  (constant at constant speed)
+        u * w,  # Z_w
+        w * V,  # Z_ww  (seed Z_w|w|)
+        v * v,  # Z_vv
+        uu * ds,  # Z_ds  (u^2 ds, see module docstring)
+        uu * db,  # Z_db
+        u * r,  # K_r
+        u * v,  # K_v
+        u * p,  # K_p   (extension: linear roll damping)
+        p * np.abs(p),  # K_pp  (extension: quadratic roll damping)
+        u * q,  # M_q
+        V * q,  # M_wq  (seed M_|w|q)
+        uu + 0.0 * v,  # M_uu
+        u * w,  # M_w
+        v * v,  # M_vv
+        uu * ds,  # M_ds
+        uu * db,  # M_db
+        q * np.abs(q),  # M_qq  (extension: quadratic pitch damping)
+        r * np.abs(r),  # N_rr
+        u * r,  # N_r
+        V * r,  # N_vr  (seed N_|v|r)
+        u * v,  # N_v
+        uu * dr,  # N_dr
+        uu + 0.0 * v,  # Y_0   (optional constant terms, see CONSTANT_TERMS)
+        uu + 0.0 * v,  # K_0
+        uu + 0.0 * v,  # N_0
+    )
+
+
+@dataclass(frozen=True)
+class AddedMass:
+    """An added-mass (inertial) coefficient: Eq. (1) entry (row, column)."""
+
+    name: str
+    row: int
+    col: int
+    length_power: int
+    extension: bool = False
+
+
+#: The paper's 10 added-mass terms plus the K_pdot extension.
+ADDED_MASS: tuple[AddedMass, ...] = (
+    AddedMass("Y_vdot", 0, 0, 3),
+    AddedMass("Y_pdot", 0, 2, 4),
+    AddedMass("Y_rdot", 0, 4, 4),
+    AddedMass("Z_wdot", 1, 1, 3),
+    AddedMass("Z_qdot", 1, 3, 4),
+    AddedMass("K_vdot", 2, 0, 4),
+    AddedMass("K_pdot", 2, 2, 5, extension=True),
+    AddedMass("M_wdot", 3, 1, 4),
+    AddedMass("M_qdot", 3, 3, 5),
+    AddedMass("N_vdot", 4, 0, 4),
+    AddedMass("N_rdot", 4, 4, 5),
+)
+ADDED_MASS_BY_NAME = {a.name: a for a in ADDED_MASS}
+
+
+@register_jitable
+def rigid_body_restoring(u, v, w, p, q, r, phi, theta, m, Ix, Iy, Iz, mgh, mzg):
+    """The known (not identified) terms of Eq. (2)-(6), moved to the right-hand side:
+    rigid-body Coriolis and centripetal forces -C_RB(nu) nu (Fossen, centre of gravity
+    at r_G = (0, 0, z_G), ``mzg`` = m z_G; 0 puts it at the origin, as the paper does)
+    and the hydrostatic restoring moments of a neutrally buoyant body with metacentric
+    height h (``mgh`` = m g h)."""
+    fY = -m * u * r + m * w * p - mzg * q * r  # Eq. (2)
+    fZ = m * u * q - m * v * p + mzg * (p * p + q * q)  # Eq. (3)
+    fK = -mgh * np.cos(theta) * np.sin(phi) - (Iz - Iy) * q * r + mzg * (u * r - w * p)  # Eq. (4)
+    fM = -mgh * np.sin(theta) - (Ix - Iz) * r * p + mzg * (v * r - w * q)  # Eq. (5)
+    fN = -(Iy - Ix) * p * q  # Eq. (6)
+    return fY, fZ, fK, fM, fN
+
+
+@register_jitable
+def hydrodynamic_forces(reg, C):
+    """Sum of coefficient x regressor per DOF; ``C`` is (5, N_TERMS) in SI with
+    zeros where a term belongs to another DOF."""
+    fY = 0.0 * reg[0]
+    fZ = 0.0 * reg[0]
+    fK = 0.0 * reg[0]
+    fM = 0.0 * reg[0]
+    fN = 0.0 * reg[0]
+    for k in range(len(reg)):
+        fY = fY + C[0, k] * reg[k]
+        fZ = fZ + C[1, k] * reg[k]
+        fK = fK + C[2, k] * reg[k]
+        fM = fM + C[3, k] * reg[k]
+        fN = fN + C[4, k] * reg[k]
+    return fY, fZ, fK, fM, fN
+
+
+@register_jitable
+def kinematics(u, v, w, p, q, r, phi, theta, psi):
+    """Earth-fixed position and Euler-angle rates (ZYX convention, Fossen Eq. 2.18, 2.29)."""
+    cphi, sphi = np.cos(phi), np.sin(phi)
+    cth, sth = np.cos(theta), np.sin(theta)
+    cpsi, spsi = np.cos(psi), np.sin(psi)
+    xd = u * cpsi * cth + v * (cpsi * sth * sphi - spsi * cphi) + w * (spsi * sphi + cpsi * cphi * sth)
+    yd = u * spsi * cth + v * (cpsi * cphi + sphi * sth * spsi) + w * (sth * spsi * cphi - cpsi * sphi)
+    zd = -u * sth + v * cth * sphi + w * cth * cphi
+    phid = p + (q * sphi + r * cphi) * sth / cth
+    thetad = q * cphi - r * sphi
+    psid = (q * sphi + r * cphi) / cth
+    return xd, yd, zd, phid, thetad, psid
+
+
+@register_jitable
+def servo_rate(delta, command, max_rad, rate_rad_s, time_constant):
+    """Deflection rate of a rate-limited servo, an ODE state of the simulation.
+
+    The command is clipped to +-max; the servo follows it as a first-order lag of
+    ``time_constant`` near the target and at the rate limit far from it, joined
+    smoothly: rate x tanh(error / (rate x time_constant)). The right-hand side is
+    smooth, so RK4 keeps its 4th order through rudder moves, and the deflection
+    never passes the command (so never passes the limit)."""
+    target = np.minimum(np.maximum(command, -max_rad), max_rad)
+    return rate_rad_s * np.tanh((target - delta) / (rate_rad_s * time_constant))
+
+
+@register_jitable
+def accelerations(v, w, p, q, r, phi, theta, dr, ds, db, u, C, minv, m, Ix, Iy, Iz, mgh, mzg):
+    """Eq. (1) solved for (v_dot, w_dot, p_dot, q_dot, r_dot): inverse mass matrix
+    times the forces of Eq. (2)-(6)."""
+    reg = regressors(u, v, w, p, q, r, dr, ds, db)
+    hY, hZ, hK, hM, hN = hydrodynamic_forces(reg, C)
+    gY, gZ, gK, gM, gN = rigid_body_restoring(u, v, w, p, q, r, phi, theta, m, Ix, Iy, Iz, mgh, mzg)
+    f0, f1, f2, f3, f4 = hY + gY, hZ + gZ, hK + gK, hM + gM, hN + gN
+    vd = minv[0, 0] * f0 + minv[0, 1] * f1 + minv[0, 2] * f2 + minv[0, 3] * f3 + minv[0, 4] * f4
+    wd = minv[1, 0] * f0 + minv[1, 1] * f1 + minv[1, 2] * f2 + minv[1, 3] * f3 + minv[1, 4] * f4
+    pd = minv[2, 0] * f0 + minv[2, 1] * f1 + minv[2, 2] * f2 + minv[2, 3] * f3 + minv[2, 4] * f4
+    qd = minv[3, 0] * f0 + minv[3, 1] * f1 + minv[3, 2] * f2 + minv[3, 3] * f3 + minv[3, 4] * f4
+    rd = minv[4, 0] * f0 + minv[4, 1] * f1 + minv[4, 2] * f2 + minv[4, 3] * f3 + minv[4, 4] * f4
+    return vd, wd, pd, qd, rd
+
+
+@register_jitable
+def state_rates(x, cmd, C, minv, phys, servo):
+    """The whole right-hand side: d(state)/dt as a 14-tuple.
+
+    ``x`` is indexed by state (x[0] = v ...): a 1-D state, or a (14, N) array of
+    N states at once. ``cmd`` holds the commanded deflections (rad) of rudder,
+    stern plane, bow plane; ``phys`` = (u, m, Ix, Iy, Iz, m g h, L, m z_G) in SI;
+    ``servo`` rows = surfaces, columns = (max rad, rate rad/s, time constant s)."""
+    u, m, Ix, Iy, Iz, mgh = phys[0], phys[1], phys[2], phys[3], phys[4], phys[5]
+    mzg = phys[7]
+    v, w, p, q, r = x[0], x[1], x[2], x[3], x[4]
+    phi, theta, psi = x[8], x[9], x[10]
+    dr, ds, db = x[11], x[12], x[13]
+    vd, wd, pd, qd, rd = accelerations(
+        v, w, p, q, r, phi, theta, dr, ds, db, u, C, minv, m, Ix, Iy, Iz, mgh, mzg
+    )
+    xd, yd, zd, phid, thetad, psid = kinematics(u, v, w, p, q, r, phi, theta, psi)
+    drd = servo_rate(dr, cmd[0], servo[0, 0], servo[0, 1], servo[0, 2])
+    dsd = servo_rate(ds, cmd[1], servo[1, 0], servo[1, 1], servo[1, 2])
+    dbd = servo_rate(db, cmd[2], servo[2, 0], servo[2, 1], servo[2, 2])
+    return vd, wd, pd, qd, rd, xd, yd, zd, phid, thetad, psid, drd, dsd, dbd
+
+
+@dataclass(frozen=True)
+class KernelParams:
+    """Plain arrays of one vehicle at one speed, as the compiled simulator takes them."""
+
+    C: np.ndarray  # (5, N_TERMS) SI coefficients, row = DOF
+    minv: np.ndarray  # (5, 5) inverse SI mass matrix of Eq. (1)
+    phys: np.ndarray  # (8,) u, m, Ix, Iy, Iz, m g h, L, m z_G
+    servo: np.ndarray  # (3, 3) max rad, rate rad/s, time constant s
+
+
+def rates_many(states: np.ndarray, commands: np.ndarray, params: KernelParams) -> np.ndarray:
+    """Right-hand side on many states at once: ``states`` (N, 14), ``commands``
+    (N, 3) -> (N, 14). Pure numpy (the same functions the simulator compiles)."""
+    X = np.asarray(states, dtype=float).T
+    cmd = np.asarray(commands, dtype=float).T
+    out = state_rates(X, cmd, params.C, params.minv, params.phys, params.servo)
+    n = X.shape[1] if X.ndim == 2 else 1
+    return np.stack([np.broadcast_to(np.asarray(col, dtype=float), (n,)) for col in out], axis=1)

@@ -1,0 +1,497 @@
+"""The vehicle: its type, its prime/SI conversions and the check of a parsed vehicle file.
+
+This module does no file I/O (reading and writing vehicle files is
+:mod:`auvtui.sessions.files`). A vehicle file (``models/*.yaml``) holds the geometry, the unit convention,
+the control limits, the added-mass terms and a flat ``coefficients:`` mapping
+of the hydrodynamic terms of :mod:`auvtui.model.dynamics` (names as in the
+reference-model README: ``Y_v``, ``N_vr``, ...).
+
+Prime convention (SNAME / Gertler-Hagen): force = 0.5 rho L^(2+k) C' x
+(velocity product), moment = 0.5 rho L^(3+k) C' x (velocity product), where k
+is the number of angular rates in the product (u^2 and u^2 delta count 0).
+Added mass: force per linear acceleration 0.5 rho L^3, force per angular
+acceleration and moment per linear acceleration 0.5 rho L^4, moment per
+angular acceleration 0.5 rho L^5. m' = m / (0.5 rho L^3), I' = I / (0.5 rho L^5).
+A file with ``units: SI`` is converted to prime on loading with exactly these
+factors (:func:`prime_scale`).
+
+Every problem in a vehicle file raises :class:`~auvtui.errors.InputError` whose
+text is one line naming the field (:func:`auvtui.sessions.files.load_vehicle` adds the file
+and line).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, replace
+from typing import Any, Mapping
+
+import numpy as np
+
+from .. import checks
+from .dynamics import (
+    ADDED_MASS,
+    ADDED_MASS_BY_NAME,
+    ALL_TERMS,
+    CONSTANT_TERMS,
+    DOFS,
+    N_TERMS,
+    SURFACES,
+    TERM_BY_NAME,
+    TERMS,
+    KernelParams,
+)
+from ..errors import InputError
+
+UNITS = ("prime", "SI")
+_TOP_REQUIRED = (
+    "name",
+    "units",
+    "geometry",
+    "design_speed_m_s",
+    "control_limits",
+    "added_mass",
+    "coefficients",
+)
+_TOP_OPTIONAL = ("description", "sources", "notes")
+_GEOMETRY_REQUIRED = ("L", "rho", "h")
+# (SI name, prime name): exactly one of each pair must be given
+_GEOMETRY_PAIRS = (("mass", "m_prime"), ("Ix", "Ix_prime"), ("Iy", "Iy_prime"), ("Iz", "Iz_prime"))
+_LIMIT_KEYS = ("max_deg", "rate_deg_s", "time_constant_s")
+
+
+@dataclass(frozen=True)
+class SurfaceLimits:
+    """Limits of one control surface: deflection, rate, servo time constant."""
+
+    max_deg: float
+    rate_deg_s: float
+    time_constant_s: float
+
+
+@dataclass(frozen=True)
+class Vehicle:
+    """A vehicle in prime units. ``coefficients`` and ``added_mass`` hold every
+    registered name (absent ones are 0.0).
+
+    ``h`` (m) is the metacentric height z_G - z_B of the restoring moments; ``z_G`` (m,
+    default 0) the depth of the centre of gravity below the body origin in the
+    rigid-body terms and the mass matrix (Fossen's M_RB and C_RB with r_G = (0, 0, z_G));
+    ``Ix``, ``Iy``, ``Iz`` are about the body origin."""
+
+    name: str
+    L: float
+    rho: float
+    g: float
+    h: float
+    m: float
+    Ix: float
+    Iy: float
+    Iz: float
+    coefficients: Mapping[str, float]
+    added_mass: Mapping[str, float]
+    limits: Mapping[str, SurfaceLimits]
+    design_speed: float
+    description: str = ""
+    z_G: float = 0.0  # m, centre of gravity below the body origin (Fossen r_G = (0, 0, z_G))
+    notes: str = ""
+    sources: tuple = ()
+    source: str = "<memory>"
+    given: frozenset = field(default_factory=frozenset)
+
+    # ---- derived quantities -------------------------------------------------
+    @property
+    def zg_prime(self) -> float:
+        """z_G / L: the centre of gravity below the body origin, prime."""
+        return self.z_G / self.L
+
+    def scale(self, n: int) -> float:
+        """0.5 rho L^n: the factor from prime to SI for a term of L-power n."""
+        return 0.5 * self.rho * self.L**n
+
+    @property
+    def mass_kg(self) -> float:
+        return self.m * self.scale(3)
+
+    def with_coefficients(self, updates: Mapping[str, float], *, name: str | None = None) -> "Vehicle":
+        """A copy with some prime coefficients (or added-mass terms) replaced."""
+        coefs = dict(self.coefficients)
+        added = dict(self.added_mass)
+        for key, value in updates.items():
+            if key in TERM_BY_NAME:
+                coefs[key] = float(value)
+            elif key in ADDED_MASS_BY_NAME:
+                added[key] = float(value)
+            else:
+                raise InputError("unknown coefficient name", field=key, allowed=", ".join(TERM_BY_NAME))
+            if not math.isfinite(float(value)):
+                raise InputError("must be finite", field=key, allowed="a finite number")
+            _check_coefficient_size(float(value), key)
+        out = replace(
+            self,
+            coefficients=coefs,
+            added_mass=added,
+            name=name or self.name,
+            given=self.given | frozenset(updates),
+        )
+        if any(k in ADDED_MASS_BY_NAME for k in updates):
+            _check_mass_matrix(out)
+        return out
+
+    def surface_can_move(self, surface: str) -> bool:
+        return self.limits[surface].max_deg > 0.0
+
+    # ---- saving ---------------------------------------------------------------
+    def to_dict(self) -> dict[str, Any]:
+        """The vehicle as a prime vehicle file (a mapping ``yaml.safe_dump`` can write)."""
+        out: dict[str, Any] = {"name": self.name}
+        if self.description:
+            out["description"] = self.description
+        if self.sources:
+            out["sources"] = [dict(s) if isinstance(s, Mapping) else s for s in self.sources]
+        if self.notes:
+            out["notes"] = self.notes
+        out["units"] = "prime"
+        out["geometry"] = {
+            "L": self.L,
+            "rho": self.rho,
+            "g": self.g,
+            "m_prime": self.m,
+            "Ix_prime": self.Ix,
+            "Iy_prime": self.Iy,
+            "Iz_prime": self.Iz,
+            "h": self.h,
+        }
+        if self.z_G:
+            out["geometry"]["z_G"] = self.z_G
+        out["design_speed_m_s"] = self.design_speed
+        out["control_limits"] = {
+            s: {"max_deg": lim.max_deg, "rate_deg_s": lim.rate_deg_s, "time_constant_s": lim.time_constant_s}
+            for s, lim in self.limits.items()
+        }
+        out["added_mass"] = {k: float(v) for k, v in self.added_mass.items()}
+        out["coefficients"] = {t.name: float(self.coefficients[t.name]) for t in TERMS}
+        for t in CONSTANT_TERMS:  # optional: written when used, so files without them stay alike
+            if self.coefficients.get(t.name, 0.0) != 0.0:
+                out["coefficients"][t.name] = float(self.coefficients[t.name])
+        return out
+
+
+# ---- conversion ----------------------------------------------------------------
+
+
+def prime_scale(name: str, rho: float, L: float) -> float:
+    """0.5 rho L^n for coefficient or added-mass ``name``: SI value = prime value x this."""
+    if name in TERM_BY_NAME:
+        n = TERM_BY_NAME[name].length_power
+    elif name in ADDED_MASS_BY_NAME:
+        n = ADDED_MASS_BY_NAME[name].length_power
+    elif name == "mass":
+        n = 3
+    elif name in ("Ix", "Iy", "Iz"):
+        n = 5
+    else:
+        raise InputError("unknown coefficient name", field=name)
+    return 0.5 * rho * L**n
+
+
+# ---- Eq. (1) and the SI kernel arrays ----------------------------------------------
+
+
+def mass_matrix_prime(vehicle: Vehicle) -> np.ndarray:
+    """Eq. (1) mass matrix in prime units (rows Y, Z, K, M, N; columns v..r dots).
+
+    Prime units make every entry comparable: the matrix of dimensional
+    accelerations scaled v_dot L/U^2, p_dot L^2/U^2 maps to prime forces."""
+    M = np.diag([vehicle.m, vehicle.m, vehicle.Ix, vehicle.Iy, vehicle.Iz]).astype(float)
+    # Fossen's M_RB with r_G = (0, 0, z_G): -m z_G at (Y, p_dot) and (K, v_dot)
+    M[0, 2] -= vehicle.m * vehicle.zg_prime
+    M[2, 0] -= vehicle.m * vehicle.zg_prime
+    for a in ADDED_MASS:
+        M[a.row, a.col] -= vehicle.added_mass[a.name]
+    return M
+
+
+def mass_matrix_si(vehicle: Vehicle) -> np.ndarray:
+    """Eq. (1) mass matrix in SI."""
+    M = np.diag(
+        [
+            vehicle.mass_kg,
+            vehicle.mass_kg,
+            vehicle.Ix * vehicle.scale(5),
+            vehicle.Iy * vehicle.scale(5),
+            vehicle.Iz * vehicle.scale(5),
+        ]
+    )
+    M[0, 2] -= vehicle.mass_kg * vehicle.z_G
+    M[2, 0] -= vehicle.mass_kg * vehicle.z_G
+    for a in ADDED_MASS:
+        M[a.row, a.col] -= vehicle.added_mass[a.name] * vehicle.scale(a.length_power)
+    return M
+
+
+def coefficient_matrix_si(vehicle: Vehicle) -> np.ndarray:
+    C = np.zeros((5, N_TERMS))
+    for t in ALL_TERMS:
+        C[DOFS.index(t.dof), t.index] = vehicle.coefficients[t.name] * vehicle.scale(t.length_power)
+    return C
+
+
+def kernel_params(vehicle: Vehicle, speed: float) -> KernelParams:
+    """Convert a prime vehicle at surge speed ``speed`` (m/s) to SI kernel arrays."""
+    s5 = vehicle.scale(5)
+    m = vehicle.mass_kg
+    phys = np.array(
+        [
+            speed,
+            m,
+            vehicle.Ix * s5,
+            vehicle.Iy * s5,
+            vehicle.Iz * s5,
+            m * vehicle.g * vehicle.h,
+            vehicle.L,
+            m * vehicle.z_G,
+        ]
+    )
+    servo = np.array(
+        [
+            [
+                np.radians(vehicle.limits[s].max_deg),
+                np.radians(vehicle.limits[s].rate_deg_s),
+                vehicle.limits[s].time_constant_s,
+            ]
+            for s in SURFACES
+        ]
+    )
+    return KernelParams(coefficient_matrix_si(vehicle), np.linalg.inv(mass_matrix_si(vehicle)), phys, servo)
+
+
+M_PRIME_RANGE = (1e-3, 0.5)  # m / (0.5 rho L^3) of a slender hull
+GYRATION_RANGE = (0.003, 0.6)  # radius of gyration / L
+# servo rate and first-order time constant: beyond these the actuator model under- or overflows
+SERVO_RANGES = {"rate_deg_s": (0.1, 1000.0, "deg/s"), "time_constant_s": (1e-3, 10.0, "s")}
+MAX_PRIME = 10.0  # no published prime coefficient comes near this
+
+
+def plausible_prime(value: float) -> bool:
+    """Whether an identified prime value can go into a model: finite and |value| <= MAX_PRIME."""
+    return math.isfinite(value) and abs(value) <= MAX_PRIME
+
+
+def _check_coefficient_size(value: float, field_name: str) -> None:
+    if abs(value) > MAX_PRIME:
+        raise InputError(
+            f"{value:.4g} in prime units is implausibly large",
+            field=field_name,
+            allowed=f"|value| <= {MAX_PRIME:g} in prime units (is the unit convention right?)",
+        )
+
+
+def vehicle_from_dict(data: Any, source: str = "<memory>") -> Vehicle:
+    """Validate a parsed vehicle file and build a prime :class:`Vehicle`."""
+    data = checks.mapping(data, "(top level)")
+    checks.check_keys(data, _TOP_REQUIRED + _TOP_OPTIONAL, None)
+    for key in _TOP_REQUIRED:
+        if key not in data:
+            raise InputError("missing field", field=key)
+    name = data["name"]
+    if not isinstance(name, str) or not name.strip():
+        raise InputError("expected a non-empty name", field="name", allowed="a string")
+    units = data["units"]
+    if units not in UNITS:
+        raise InputError(
+            f"unknown unit convention {checks.shown(units)}", field="units", allowed=" or ".join(UNITS)
+        )
+
+    geo = checks.mapping(data["geometry"], "geometry")
+    allowed_geo = _GEOMETRY_REQUIRED + ("g", "z_G") + tuple(k for pair in _GEOMETRY_PAIRS for k in pair)
+    checks.check_keys(geo, allowed_geo, "geometry")
+    for key in _GEOMETRY_REQUIRED:
+        if key not in geo:
+            raise InputError("missing field", field=f"geometry.{key}")
+    L = checks.number(geo["L"], "geometry.L", lo=0.1, hi=500.0, allowed="a length of 0.1 to 500 m")
+    rho = checks.number(
+        geo["rho"], "geometry.rho", lo=500.0, hi=2000.0, allowed="a density of 500 to 2000 kg/m^3"
+    )
+    g = checks.number(geo.get("g", 9.81), "geometry.g", lo=1.0, hi=30.0, allowed="1 to 30 m/s^2")
+    z_G = checks.number(
+        geo.get("z_G", 0.0),
+        "geometry.z_G",
+        lo=-0.5 * L,
+        hi=0.5 * L,
+        allowed=f"a centre-of-gravity depth within +-L/2 = +-{0.5 * L:g} m",
+    )
+    h = checks.number(
+        geo["h"],
+        "geometry.h",
+        lo=-0.5 * L,
+        hi=0.5 * L,
+        allowed=f"a metacentric height within +-L/2 = +-{0.5 * L:g} m",
+    )
+    inertial = {}
+    for si_key, prime_key in _GEOMETRY_PAIRS:
+        have = [k for k in (si_key, prime_key) if k in geo]
+        if len(have) != 1:
+            problem = "missing field" if not have else "both forms given"
+            raise InputError(
+                problem,
+                field=f"geometry.{prime_key}",
+                allowed=f"exactly one of {si_key} (SI) or {prime_key} (prime)",
+            )
+        key = have[0]
+        value = checks.number(geo[key], f"geometry.{key}", lo=0.0, lo_open=True)
+        prime = value if key == prime_key else value / prime_scale(si_key, rho, L)
+        if not 1e-7 <= prime <= 10.0:
+            raise InputError(
+                f"{prime:.3g} in prime units is not a plausible {si_key}",
+                field=f"geometry.{key}",
+                allowed="1e-7 to 10 in prime units (is the unit convention right?)",
+            )
+        inertial[si_key] = prime
+    # plausible for a vehicle of this length: a slender hull displaces (and weighs) m' = 1e-3..0.5
+    # (npsauv2 0.071, remus100 0.025); its radii of gyration are 0.3 % to 60 % of L. A prime file
+    # relabelled SI (a 5.3 m vehicle of 71 g) fails here.
+    m_prime = inertial["mass"]
+    if not M_PRIME_RANGE[0] <= m_prime <= M_PRIME_RANGE[1]:
+        kg = m_prime * prime_scale("mass", rho, L)
+        raise InputError(
+            f"a mass of {kg:.4g} kg (m' = {m_prime:.3g}) is not plausible for a {L:g} m vehicle",
+            field="geometry.mass" if "mass" in geo else "geometry.m_prime",
+            allowed=f"m' = mass / (0.5 rho L^3) from {M_PRIME_RANGE[0]:g} to "
+            f"{M_PRIME_RANGE[1]:g} (is the unit convention right?)",
+        )
+    for si_key, prime_key in _GEOMETRY_PAIRS[1:]:
+        k_over_L = math.sqrt(inertial[si_key] / m_prime)
+        if not GYRATION_RANGE[0] <= k_over_L <= GYRATION_RANGE[1]:
+            raise InputError(
+                f"{si_key} gives a radius of gyration of {100 * k_over_L:.3g} % of L, not plausible",
+                field=f"geometry.{si_key if si_key in geo else prime_key}",
+                allowed=f"sqrt({si_key} / mass) from {100 * GYRATION_RANGE[0]:g} % to "
+                f"{100 * GYRATION_RANGE[1]:g} % of L (is the unit convention right?)",
+            )
+
+    speed = checks.number(data["design_speed_m_s"], "design_speed_m_s", lo=0.0, lo_open=True)
+
+    lim_map = checks.mapping(data["control_limits"], "control_limits")
+    checks.check_keys(lim_map, SURFACES, "control_limits")
+    limits = {}
+    for surface in SURFACES:
+        if surface not in lim_map:
+            raise InputError(
+                "missing field",
+                field=f"control_limits.{surface}",
+                allowed="max_deg, rate_deg_s, time_constant_s (max_deg 0 = no such surface)",
+            )
+        entry = checks.mapping(lim_map[surface], f"control_limits.{surface}")
+        checks.check_keys(entry, _LIMIT_KEYS, f"control_limits.{surface}")
+        vals = {}
+        for key in _LIMIT_KEYS:
+            if key not in entry:
+                raise InputError("missing field", field=f"control_limits.{surface}.{key}")
+            if key == "max_deg":
+                vals[key] = checks.number(entry[key], f"control_limits.{surface}.{key}", lo=0.0)
+            else:
+                lo, hi, unit = SERVO_RANGES[key]
+                vals[key] = checks.number(
+                    entry[key],
+                    f"control_limits.{surface}.{key}",
+                    lo=lo,
+                    hi=hi,
+                    allowed=f"{lo:g} to {hi:g} {unit}",
+                )
+        if vals["max_deg"] > 60:
+            raise InputError(
+                f"{vals['max_deg']:g} deg is beyond any fin",
+                field=f"control_limits.{surface}.max_deg",
+                allowed="0 to 60 deg",
+            )
+        limits[surface] = SurfaceLimits(**vals)
+
+    def read_block(block_name: str, registry: Mapping) -> tuple[dict[str, float], set]:
+        block = data[block_name]
+        if block is None:
+            block = {}
+        block = checks.mapping(block, block_name)
+        out = {k: 0.0 for k in registry}
+        for key, value in block.items():
+            if key not in registry:
+                raise InputError(
+                    "unknown coefficient name", field=f"{block_name}.{key}", allowed=", ".join(registry)
+                )
+            x = checks.number(value, f"{block_name}.{key}")
+            out[key] = x if units == "prime" else x / prime_scale(key, rho, L)
+            _check_coefficient_size(out[key], f"{block_name}.{key}")
+        return out, set(block)
+
+    coefficients, given_c = read_block("coefficients", TERM_BY_NAME)
+    added_mass, given_a = read_block("added_mass", ADDED_MASS_BY_NAME)
+
+    sources = data.get("sources")
+    if sources is None:
+        sources = []  # optional: a vehicle may name no sources
+    if not isinstance(sources, list):
+        raise InputError("expected a list", field="sources", allowed="a list of citations")
+    for k, entry in enumerate(sources):
+        # the identified model copies the sources: text only (a .nan here was written back)
+        ok = isinstance(entry, str) or (
+            isinstance(entry, Mapping)
+            and all(isinstance(key, str) and isinstance(value, str) for key, value in entry.items())
+        )
+        if not ok:
+            raise InputError(
+                f"expected a citation, got {checks.describe(entry)}",
+                field=f"sources[{k}]",
+                allowed="text, or a mapping of text such as {citation: ..., role: ...}",
+            )
+    for key in ("description", "notes"):
+        if data.get(key) is not None and not isinstance(data[key], str):
+            raise InputError(f"expected text, got {type(data[key]).__name__}", field=key, allowed="a string")
+
+    vehicle = Vehicle(
+        name=name.strip(),
+        L=L,
+        rho=rho,
+        g=g,
+        h=h,
+        z_G=z_G,
+        m=inertial["mass"],
+        Ix=inertial["Ix"],
+        Iy=inertial["Iy"],
+        Iz=inertial["Iz"],
+        coefficients=coefficients,
+        added_mass=added_mass,
+        limits=limits,
+        design_speed=speed,
+        description=str(data.get("description") or "").strip(),
+        notes=str(data.get("notes") or "").strip(),
+        sources=tuple(sources),
+        source=source,
+        given=frozenset(given_c | given_a),
+    )
+    _check_mass_matrix(vehicle)
+    return vehicle
+
+
+def _check_mass_matrix(vehicle: Vehicle) -> None:
+    """The rigid-body plus added mass matrix of Eq. (1) must be positive definite: each
+    DOF's inertia positive, and the coupling terms no larger than the inertias allow."""
+    M = mass_matrix_prime(vehicle)
+    diag = np.diag(M)
+    names = ("m - Y_vdot", "m - Z_wdot", "Ix - K_pdot", "Iy - M_qdot", "Iz - N_rdot")
+    for value, label in zip(diag, names):
+        if not value > 0:
+            raise InputError(
+                f"mass-matrix entry {label} = {value:.4g} is not positive",
+                field="added_mass",
+                allowed="added mass that leaves every DOF a positive inertia",
+            )
+    if np.linalg.cond(M) > 1e12:
+        raise InputError("the mass matrix of Eq. (1) is singular", field="added_mass")
+    lowest = float(np.linalg.eigvalsh(0.5 * (M + M.T)).min())
+    if not lowest > 0:
+        raise InputError(
+            f"the mass matrix of Eq. (1) is not positive definite (smallest eigenvalue "
+            f"{lowest:.3g}): the coupling added-mass terms are too large",
+            field="added_mass",
+            allowed="cross terms (Y_pdot, Y_rdot, Z_qdot, ...) small enough against the diagonal inertias",
+        )
