@@ -154,29 +154,6 @@ def _restore_signal_handlers(old: dict) -> None:
         signal.signal(sig, handler if handler is not None else signal.SIG_DFL)
 
 
-def _write_file(path: Path, content) -> None:
-    """One output file inside the temporary folder."""
-    from .storage.fileio import atomic_write_text
-    from .sessions.files import save_session
-    from .report import write_csv
-    from .sessions.session import Session
-
-    if isinstance(content, str):
-        atomic_write_text(path, content)
-    elif isinstance(content, Session):
-        save_session(content, path, os_errors=True)
-    else:
-        write_csv(path, content)
-
-
-def _write_outputs(folder, res, report: str) -> list[Path]:
-    from .report import output_files
-
-    files = dict(output_files(res, report))
-    files["session.yaml"] = res.session
-    return folder.write(files, _write_file)
-
-
 def _check_monte_carlo(n: int, session) -> None:
     """--monte-carlo N: 0 (off) or 2..1000 seeds, and only with an output-error refinement."""
     from .errors import InputError
@@ -203,6 +180,7 @@ def run_batch(args: argparse.Namespace) -> int:
     from .storage.outdir import OutputFolder, describe_os_error
     from .pipeline import run_session
     from .sessions.files import load_session
+    from .outputs import write_outputs
     from .report import output_names, text_report
     from .sessions.session import default_session
 
@@ -229,7 +207,7 @@ def run_batch(args: argparse.Namespace) -> int:
         sys.stdout.write(report)
         sys.stdout.flush()
         if folder is not None:
-            files = _write_outputs(folder, res, report)
+            files = write_outputs(folder, res, report)
             if not args.quiet:
                 print(f"wrote {len(files)} files to {args.out}", file=sys.stderr)
         if not res.identification.usable:

@@ -16,7 +16,7 @@ import numpy as np
 from .storage import yamlfile
 
 from .model.dynamics import DOF_NAMES
-from .storage.fileio import atomic_write_text
+from .storage.fileio import atomic_write_text, slug
 from .sessions.logentry import is_log
 from .pipeline import PipelineResult
 from .plotscale import equal_limits
@@ -552,24 +552,6 @@ def results_dict(res: PipelineResult) -> dict:
     return _clean(out)
 
 
-SLUG_MAX = 60  # characters of a maneuver label kept in a CSV file name
-
-
-def _slug(text: str) -> str:
-    """A file-name part from a label: ASCII letters and digits, at most SLUG_MAX
-    characters (a longer label is cut and keeps a short hash of the whole)."""
-    keep = "".join(ch if ch.isascii() and ch.isalnum() else "-" for ch in text.lower())
-    while "--" in keep:
-        keep = keep.replace("--", "-")
-    keep = keep.strip("-") or "run"
-    if len(keep) > SLUG_MAX:
-        import hashlib
-
-        digest = hashlib.sha1(text.encode("utf-8", "surrogatepass")).hexdigest()[:8]
-        keep = keep[: SLUG_MAX - 9].rstrip("-") + "-" + digest
-    return keep
-
-
 def csv_names(
     training: Iterable[str], validation: Iterable[str], measured: Iterable[bool] | None = None
 ) -> dict[str, list]:
@@ -577,13 +559,13 @@ def csv_names(
     (simulated runs), and per validation entry its names: reference and identified for a
     simulated maneuver; measured, identified and prior for a log (``measured``)."""
     names: dict[str, list] = {
-        "training": [f"training/{k + 1:02d}-{_slug(t)}.csv" for k, t in enumerate(training)],
+        "training": [f"training/{k + 1:02d}-{slug(t)}.csv" for k, t in enumerate(training)],
         "validation": [],
     }
     validation = list(validation)
     flags = list(measured) if measured is not None else [False] * len(validation)
     for k, (label, is_measured) in enumerate(zip(validation, flags)):
-        base = f"validation/{k + 1:02d}-{_slug(label)}"
+        base = f"validation/{k + 1:02d}-{slug(label)}"
         if is_measured:
             names["validation"].append(
                 [f"{base}-measured.csv", f"{base}-identified.csv", f"{base}-prior.csv"]

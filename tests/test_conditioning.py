@@ -80,9 +80,9 @@ def test_despike_leaves_the_input_alone_and_counts(nps, U6):
     assert counts["v"] <= 5
     np.testing.assert_allclose(clean["r"], r["r"], atol=0.05 * np.std(r["r"]))
     # a Record (what logs become) is despiked alike; its measured u is kept
-    from auvtui.sim.measurement import as_record
+    from auvtui.data.record import Record
 
-    rec = as_record(m)
+    rec = Record.from_sim(m)
     assert is_measured(rec)
     clean_rec, counts_rec = despike(rec)
     assert {c: counts_rec[c] for c in counts} == counts

@@ -112,7 +112,7 @@ def test_svr_agrees_with_ols_on_noise_free_data(nps, U6):
 
 
 def test_savgol_handles_noise_better_than_paper(nps, zigzag20):
-    from auvtui.sim.simulate import measure
+    from auvtui.sim.measurement import measure
 
     noisy = [measure(zigzag20[0], {"v": 1e-4, "r": 1e-4, "p": 1e-4, "w": 1e-4, "q": 1e-4}, seed=1)]
 
@@ -237,11 +237,12 @@ def test_each_term_has_the_papers_regressor(nps, zigzag20):
 
 def test_refine_auto_refines_measured_data_only(nps, zigzag20):
     from auvtui.ident.identify import resolve_refine
-    from auvtui.sim.measurement import MeasurementModel, as_record, measure
+    from auvtui.data.record import Record
+    from auvtui.sim.measurement import MeasurementModel, measure
     from auvtui.data.record import Record
 
     clean = Record.from_sim(zigzag20[0])
-    noisy = as_record(measure(zigzag20[0], MeasurementModel(preset="low"), seed=1))
+    noisy = Record.from_sim(measure(zigzag20[0], MeasurementModel(preset="low"), seed=1))
     logged = dataclasses.replace(clean, source="trial.csv")
     assert resolve_refine("auto", [clean]) == "none"
     assert resolve_refine("auto", [clean, noisy]) == "output-error"
@@ -273,9 +274,10 @@ def test_interval_pct_is_checked(bad):
 
 
 def test_a_coefficient_known_to_worse_than_interval_pct_is_not_flagged(nps, zigzag20):
-    from auvtui.sim.measurement import MeasurementModel, as_record, measure
+    from auvtui.data.record import Record
+    from auvtui.sim.measurement import MeasurementModel, measure
 
-    rec = as_record(measure(zigzag20[0], MeasurementModel(preset="low"), seed=3))
+    rec = Record.from_sim(measure(zigzag20[0], MeasurementModel(preset="low"), seed=3))
     loose = identify([rec], nps, IdentifyOptions(solver="ols", interval_pct=1000.0))
     tight = identify([rec], nps, IdentifyOptions(solver="ols", interval_pct=5.0))
     dropped = [

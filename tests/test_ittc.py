@@ -15,7 +15,7 @@ from auvtui.errors import InputError
 from auvtui.evaluate.ittc import (
     TurningFigures,
     ZigzagFigures,
-    _fit_circle,
+    fit_circle,
     fit_percent,
     track_fit_percent,
     turning_figures,
@@ -503,13 +503,13 @@ def test_circle_fit_short_arc_far_from_origin():
     a = np.linspace(0.3, 0.3 + 25 * DEG, 60)
     x = 1e4 + 40.0 * np.cos(a)
     y = -2e4 + 40.0 * np.sin(a)
-    cx, cy, R = _fit_circle(x, y)
+    cx, cy, R = fit_circle(x, y)
     assert (cx, cy, R) == pytest.approx((1e4, -2e4, 40.0), rel=1e-9)
     # with small noise the Taubin fit stays close on a short arc
     xn = x + rng.normal(0, 0.01, x.size)
     yn = y + rng.normal(0, 0.01, y.size)
-    assert _fit_circle(xn, yn)[2] == pytest.approx(40.0, rel=0.02)
-    assert _fit_circle(np.arange(5.0), 2 * np.arange(5.0)) is None
+    assert fit_circle(xn, yn)[2] == pytest.approx(40.0, rel=0.02)
+    assert fit_circle(np.arange(5.0), 2 * np.arange(5.0)) is None
 
 
 # ---------------------------------------------------------------------------

@@ -25,7 +25,7 @@ PACKAGE = Path(auvtui.__file__).resolve().parent
 # (index 11) comes from dynamics.servo_rate, which the kernel inlines
 PROBE = """
 import numpy as np
-from auvtui.sim.simulate import _rhs
+from auvtui.sim.simulate import rhs
 x = np.zeros(14)
 cmd = np.array([0.1, 0.0, 0.0])
 C = np.zeros((5, 31))
@@ -33,7 +33,7 @@ minv = np.eye(5)
 phys = np.array([2.0, 10.0, 1.0, 1.0, 1.0, 0.0, 5.0, 0.0])
 servo = np.array([[0.5, 0.4, 0.1]] * 3)
 out = np.empty(14)
-_rhs(x, cmd, C, minv, phys, servo, out)
+rhs(x, cmd, C, minv, phys, servo, out)
 print(repr(float(out[11])))
 """
 
@@ -75,7 +75,7 @@ def test_every_kernel_module_keys_its_cache_on_dynamics():
 
     dyn = str(PACKAGE / "model" / "dynamics.py")
     for name in ("sim/simulate.py", "sim/replay.py"):
-        sources = jitcache._SOURCES[str(PACKAGE / name)]
+        sources = jitcache.sources_of(str(PACKAGE / name))
         assert sources[0] == str(PACKAGE / name) and dyn in sources
     # every module of the package that compiles with numba goes through kernel_jit
     for path in PACKAGE.rglob("*.py"):

@@ -151,11 +151,11 @@ def test_mat73_matrix_orientation_as_matlab_has_it(tmp_path):
     """MATLAB stores column-major: a 3x2 matrix is a 2x3 HDF5 dataset; read back as 3x2."""
     import h5py
 
-    from auvtui.logs.matlog import _h5_value
+    from auvtui.logs.matlog import h5_value
 
     m = np.array([[1.0, 2.0], [3.0, 4.0], [5.0, 6.0]])
     path = write_mat73(tmp_path / "o.mat", {"m": m, "s": "abc", "names": ["t", "u"]})
     with h5py.File(path, "r") as f:
         assert f["m"].shape == (2, 3)
-        np.testing.assert_array_equal(_h5_value(f, f["m"]), m)
-        assert _h5_value(f, f["s"]) == "abc" and _h5_value(f, f["names"]) == ["t", "u"]
+        np.testing.assert_array_equal(h5_value(f, f["m"]), m)
+        assert h5_value(f, f["s"]) == "abc" and h5_value(f, f["names"]) == ["t", "u"]

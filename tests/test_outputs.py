@@ -17,6 +17,7 @@ from auvtui import report
 from auvtui.cli import main
 from auvtui.sessions.files import save_session
 from auvtui.model.maneuvers import Zigzag
+from auvtui.storage.fileio import slug
 from auvtui.storage.outdir import MANIFEST, OutputFolder
 from auvtui.sessions.session import default_session
 
@@ -228,7 +229,7 @@ def test_long_maneuver_names_are_shortened_before_the_run(tmp_path):
     (csv,) = [p for p in files_under(out) if p.startswith("training/")]
     assert len(Path(csv).name) <= 80
     # two long names that differ only at the end keep distinct files
-    assert report._slug(long_name + "x") != report._slug(long_name + "y")
+    assert slug(long_name + "x") != slug(long_name + "y")
 
 
 def test_out_path_too_long_is_refused_before_the_run(tmp_path, capsys):

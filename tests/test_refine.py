@@ -348,9 +348,9 @@ def test_replay_step_equals_rk4_on_the_dense_numpy_right_hand_side(nps, U6):
 
 
 def test_blas_runs_on_one_thread_inside_the_refinement_and_is_restored():
-    from auvtui.ident.refine import _openblas_handles, single_threaded_blas
+    from auvtui.ident.refine import openblas_handles, single_threaded_blas
 
-    handles = _openblas_handles()
+    handles = openblas_handles()
     if not handles:
         pytest.skip("no OpenBLAS loaded in this process")
     before = [int(get()) for _, get in handles]

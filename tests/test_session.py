@@ -34,7 +34,8 @@ from auvtui.sessions.session import (
     default_session,
     session_from_dict,
 )
-from auvtui.sim.simulate import NOISE_CHANNELS, speed_m_s
+from auvtui.sim.measurement import CHANNELS as NOISE_CHANNELS
+from auvtui.sim.simulate import speed_m_s
 
 
 def write(folder: Path, text: str, name: str = "s.yaml") -> Path:

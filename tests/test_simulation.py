@@ -12,7 +12,8 @@ from auvtui.model.dynamics import N_STATES, STATE_INDEX, rates_many
 from auvtui.model.vehicle import kernel_params
 from auvtui.errors import InputError, SimulationError
 from auvtui.model.maneuvers import MultiStep, Schedule, StraightRun, TurningCircle, VerticalZigzag, Zigzag
-from auvtui.sim.simulate import _rhs, initial_state, measure, simulate, simulate_many
+from auvtui.sim.measurement import measure
+from auvtui.sim.simulate import initial_state, rhs, simulate, simulate_many
 from auvtui.model.vehicle import SurfaceLimits
 
 I = STATE_INDEX
@@ -130,7 +131,7 @@ def test_vectorized_rhs_equals_compiled(nps, U6):
     out = np.empty(N_STATES)
     phys = params.phys
     for k in range(50):
-        _rhs(states[k], cmds[k], params.C, params.minv, phys, params.servo, out)
+        rhs(states[k], cmds[k], params.C, params.minv, phys, params.servo, out)
         np.testing.assert_allclose(many[k], out, rtol=1e-13, atol=1e-15)
 
 

@@ -1,0 +1,23 @@
+"""Data as every later step sees it: the Record (uniform time grid, states, deflections,
+surge, accelerations) and its conditioning (unwrap, despike, noise floor).
+
+The names below load their module on first use (:func:`auvtui.lazy_api`)."""
+
+from .. import lazy_api
+
+__getattr__, __all__ = lazy_api(
+    __name__,
+    {
+        "record": (
+            "Record",
+            "RECORD_STATES",
+            "RECORD_INDEX",
+            "DEFLECTIONS",
+            "is_measured",
+        ),
+        "conditioning": (
+            "despike",
+            "noise_sigma",
+        ),
+    },
+)

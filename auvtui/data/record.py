@@ -17,7 +17,8 @@ logged (often x, y, z) is a NaN column and is absent from :attr:`Record.present`
 from __future__ import annotations
 
 from dataclasses import dataclass, field, replace
-from typing import TYPE_CHECKING, Any
+from collections.abc import Mapping
+from typing import TYPE_CHECKING, Any, Protocol
 
 import numpy as np
 
@@ -25,7 +26,25 @@ from ..model.dynamics import ACCELERATIONS, STATES, SURFACES
 
 if TYPE_CHECKING:  # pragma: no cover
     from ..model.maneuvers import Maneuver
-    from ..sim.simulate import SimResult
+
+
+class SimulatedRun(Protocol):
+    """What :meth:`Record.from_sim` reads of a simulated run (a
+    :class:`auvtui.sim.simulate.SimResult`, which sits a layer above this module)."""
+
+    label: str
+    t: np.ndarray
+    dt: float
+    states: np.ndarray
+    L: float
+    vehicle: str
+    accelerations: np.ndarray | None
+    commands: np.ndarray | None
+    maneuver: Maneuver | None
+    noise: Mapping[str, float]
+
+    def __getitem__(self, name: str) -> np.ndarray: ...
+
 
 #: the rigid-body states a Record holds, in column order (the simulator's first 11)
 RECORD_STATES: tuple[str, ...] = STATES[:11]
@@ -151,7 +170,7 @@ class Record:
         )
 
     @classmethod
-    def from_sim(cls, result: "SimResult") -> "Record":
+    def from_sim(cls, result: SimulatedRun) -> Record:
         """A simulated run as a Record: its surge (constant, or as measured), its accelerations, the
         commands and the maneuver kept (validation's ITTC figures need them). A run through a
         measurement model keeps what :func:`is_measured` needs in ``meta``: ``measured`` (the

@@ -379,7 +379,7 @@ class TurningFigures:
         return out
 
 
-def _fit_circle(x: np.ndarray, y: np.ndarray) -> tuple[float, float, float] | None:
+def fit_circle(x: np.ndarray, y: np.ndarray) -> tuple[float, float, float] | None:
     """Taubin algebraic circle fit; (xc, yc, R) or None if the points are collinear.
 
     The circle A z + B x + C y + D = 0 (z = x^2 + y^2) minimises
@@ -552,7 +552,7 @@ def turning_figures(
     if steady is not None:
         yr = abs(math.degrees(float(np.mean(r[steady]))))
         drift = abs(math.degrees(float(np.mean(np.arctan2(v[steady], u[steady])))))
-        circle = _fit_circle(x[steady], y[steady])
+        circle = fit_circle(x[steady], y[steady])
         if circle is None:
             notes.append(
                 f"steady diameter: no circle fits the steady track "

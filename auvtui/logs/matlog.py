@@ -80,7 +80,7 @@ def _load_mat73(path: Path, source: str) -> dict[str, Any]:
         ) from None
     try:
         with h5py.File(path, "r") as f:
-            return {k: _h5_value(f, f[k]) for k in f if not k.startswith("#")}
+            return {k: h5_value(f, f[k]) for k in f if not k.startswith("#")}
     except OSError as err:
         raise InputError(
             f"not a readable MATLAB v7.3 file ({str(err)[:120]})",
@@ -89,12 +89,12 @@ def _load_mat73(path: Path, source: str) -> dict[str, Any]:
         ) from None
 
 
-def _h5_value(f: Any, node: Any) -> Any:
+def h5_value(f: Any, node: Any) -> Any:
     """A v7.3 node as numpy / str / list / dict, MATLAB's column-major order undone."""
     import h5py
 
     if isinstance(node, h5py.Group):
-        return {k: _h5_value(f, node[k]) for k in node if not k.startswith("#")}
+        return {k: h5_value(f, node[k]) for k in node if not k.startswith("#")}
     cls = node.attrs.get("MATLAB_class", b"")
     cls = cls.decode() if isinstance(cls, bytes) else str(cls)
     data = node[()]
@@ -104,7 +104,7 @@ def _h5_value(f: Any, node: Any) -> Any:
             return ["".join(map(chr, row)).rstrip() for row in arr]
         return "".join(map(chr, arr.ravel()))
     if cls == "cell" or (isinstance(data, np.ndarray) and data.dtype == h5py.ref_dtype):
-        return [_h5_value(f, f[ref]) for ref in np.asarray(data).T.ravel()]
+        return [h5_value(f, f[ref]) for ref in np.asarray(data).T.ravel()]
     if isinstance(data, np.ndarray):
         return np.squeeze(data.T) if data.ndim == 2 and 1 in data.shape else data.T
     return data

@@ -21,7 +21,7 @@ import yaml
 from .. import checks
 from ..errors import InputError
 from ..storage.fileio import atomic_write_text
-from .session import Session, _is_vehicle_path, _vehicle_key, session_from_dict
+from .session import Session, is_vehicle_path, session_from_dict, vehicle_key_of
 from ..model.vehicle import Vehicle, vehicle_from_dict
 from ..storage import yamlfile
 from ..storage.yamlfile import line_of, read_yaml
@@ -161,7 +161,7 @@ def load_session(ref: str | os.PathLike) -> Session:
     if (
         not path.is_file()
         and not isinstance(ref, os.PathLike)
-        and not _is_vehicle_path(text_ref)
+        and not is_vehicle_path(text_ref)
         and text_ref in list_examples()
     ):
         path = example_path(text_ref)
@@ -190,15 +190,15 @@ def _rebased_vehicle(session: Session, folder: Path) -> str:
     """The vehicle reference as written in a file in ``folder``: bundled names
     and absolute paths unchanged, relative paths relative to ``folder``."""
     ref = session.vehicle
-    if not _is_vehicle_path(ref) or checks.expand_user(ref, "vehicle").is_absolute():
+    if not is_vehicle_path(ref) or checks.expand_user(ref, "vehicle").is_absolute():
         return ref
-    target = _vehicle_key(ref, session.base_dir)
+    target = vehicle_key_of(ref, session.base_dir)
     try:
         rel = os.path.relpath(target, os.path.abspath(folder))
     except ValueError:  # another drive (Windows): keep it absolute
         return target
     rel = Path(rel).as_posix()
-    if not _is_vehicle_path(rel):
+    if not is_vehicle_path(rel):
         rel = f"./{rel}"  # keep it a path, not a bundled name
     return rel
 
@@ -344,11 +344,11 @@ def _keep_comments(path: Path, data: dict) -> str | None:
 
 def read_yaml_text(path: Path) -> str | None:
     """The text of an existing regular session file (None if there is none or it is odd)."""
-    from ..storage.yamlfile import _read_regular_file
+    from ..storage.yamlfile import read_regular_file
 
     if not path.exists():
         return None
     try:
-        return _read_regular_file(path, "session").decode("utf-8")
+        return read_regular_file(path, "session").decode("utf-8")
     except (InputError, UnicodeDecodeError):
         return None

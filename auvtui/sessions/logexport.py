@@ -23,7 +23,7 @@ from typing import Any
 
 import numpy as np
 
-from ..storage.fileio import atomic_write_text
+from ..storage.fileio import atomic_write_text, slug
 
 #: the canonical columns every log has, then the optional ones, in file order
 BASE_COLUMNS = ("t", "u", "v", "w", "p", "q", "r", "phi", "theta", "psi", "dr", "ds", "db")
@@ -77,13 +77,6 @@ def write_log_csv(
     atomic_write_text(Path(path), log_csv_text(record, digits, header, decimals))
 
 
-def _slug(text: str) -> str:
-    keep = "".join(ch if ch.isalnum() else "-" for ch in text.lower())
-    while "--" in keep:
-        keep = keep.replace("--", "-")
-    return keep.strip("-") or "run"
-
-
 @dataclass
 class Export:
     """What :func:`export_session_logs` wrote."""
@@ -131,7 +124,7 @@ def export_files(session, out: str | os.PathLike, progress=None, cancel=None) ->
                 run = measure(run, model, seed=seed)
             seed += 1
             rec = Record.from_sim(run)
-            name = f"{group}/{k + 1:02d}-{_slug(m.label())}.csv"
+            name = f"{group}/{k + 1:02d}-{slug(m.label())}.csv"
             header = (
                 f"auvtui canonical log: {m.label()} of {vehicle.name} at {session.speed:.6g} m/s, "
                 f"measurement {model.describe() if model.active else 'none'}; "

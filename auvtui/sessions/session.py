@@ -110,14 +110,14 @@ _ID_KEYS = (
 )
 
 
-def _is_vehicle_path(ref: str) -> bool:
+def is_vehicle_path(ref: str) -> bool:
     """The rule of :func:`auvtui.model.vehicle.resolve_vehicle_path`: a path, not a bundled name."""
     return Path(ref).suffix in (".yaml", ".yml") or os.sep in ref or "/" in ref
 
 
-def _vehicle_key(ref: str, base_dir: Path | None) -> str:
+def vehicle_key_of(ref: str, base_dir: Path | None) -> str:
     """What ``ref`` points at: the bundled name, or the normalised absolute path."""
-    if not _is_vehicle_path(ref):
+    if not is_vehicle_path(ref):
         return ref
     path = checks.expand_user(ref, "vehicle")
     if not path.is_absolute() and base_dir is not None:
@@ -373,7 +373,7 @@ class Session:
             set_("base_dir", Path(self.base_dir))
         if self.source is not None:
             set_("source", Path(self.source))
-        set_("vehicle_key", _vehicle_key(vehicle, self.base_dir))
+        set_("vehicle_key", vehicle_key_of(vehicle, self.base_dir))
 
         kn, ms = self.speed_kn, self.speed_m_s
         if kn is not None and ms is not None:

@@ -49,6 +49,12 @@ CACHE_ENABLED = os.environ.get("AUVTUI_JIT_CACHE", "1") != "0"
 _SOURCES: dict[str, tuple[str, ...]] = {}
 
 
+def sources_of(kernel_file: str) -> tuple[str, ...]:
+    """The source files whose contents key the cache of ``kernel_file``'s kernels: the
+    file itself, then the modules its kernels inline (empty before it registered)."""
+    return _SOURCES.get(os.path.abspath(kernel_file), ())
+
+
 def _file_of(dep: ModuleType | str | os.PathLike[str]) -> str:
     if isinstance(dep, ModuleType):
         name = getattr(dep, "__file__", None)

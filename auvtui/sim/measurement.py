@@ -567,13 +567,3 @@ def measure(result, model: MeasurementModel | Mapping[str, float], seed: int = 0
     out.u = logged["u"]
     out.measurement = model
     return out
-
-
-def as_record(result):
-    """A (measured or true) SimResult as a :class:`auvtui.data.record.Record`:
-    :meth:`Record.from_sim <auvtui.data.record.Record.from_sim>`, which keeps the measured surge
-    u(t) and the measurement model (``meta["measured"]``, ``meta["measurement"]``,
-    ``meta["rate_hz"]``)."""
-    from ..data.record import Record
-
-    return Record.from_sim(result)

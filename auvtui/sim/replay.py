@@ -76,7 +76,7 @@ def _stage(x, u, d, C, minv, phys, f, out):
 
 
 @njit
-def _replay(x0, dt, U, D, C, minv, phys, servo, U_ref, X):
+def replay_kernel(x0, dt, U, D, C, minv, phys, servo, U_ref, X):
     """Integrate one model over the grid of ``U`` (n,) and ``D`` (n, 3) into
     ``X`` (n, 11). Returns (status, sample index, state index)."""
     n = U.shape[0]
@@ -137,7 +137,7 @@ def _replay(x0, dt, U, D, C, minv, phys, servo, U_ref, X):
 @njit(parallel=True)
 def _replay_many(X0, dt, U, D, C, minv, phys, servo, U_ref, X, STATUS):
     for r in numba.prange(X0.shape[0]):
-        st, k, i = _replay(X0[r], dt, U, D, C[r], minv[r], phys[r], servo[r], U_ref, X[r])
+        st, k, i = replay_kernel(X0[r], dt, U, D, C[r], minv[r], phys[r], servo[r], U_ref, X[r])
         STATUS[r, 0] = st
         STATUS[r, 1] = k
         STATUS[r, 2] = i
@@ -172,7 +172,7 @@ def _inputs(record: Record) -> tuple[np.ndarray, np.ndarray]:
     return U, D
 
 
-def _params(vehicle: "Vehicle", speed: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+def replay_params(vehicle: "Vehicle", speed: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     p = kernel_params(vehicle, speed)
     return p.C, p.minv, p.phys, p.servo
 
@@ -196,7 +196,7 @@ def replay_many(
     if start.shape != (_NX,):
         raise ValueError(f"x0 must have {_NX} states, got shape {start.shape}")
     U_ref = float(np.mean(U))
-    params = [_params(v, U_ref) for v in vehicles]
+    params = [replay_params(v, U_ref) for v in vehicles]
     C = np.ascontiguousarray(np.stack([p[0] for p in params]))
     minv = np.ascontiguousarray(np.stack([p[1] for p in params]))
     phys = np.ascontiguousarray(np.stack([p[2] for p in params]))
@@ -227,10 +227,10 @@ def replay(
     if start.shape != (_NX,):
         raise ValueError(f"x0 must have {_NX} states, got shape {start.shape}")
     U_ref = float(np.mean(U))
-    C, minv, phys, servo = _params(vehicle, U_ref)
+    C, minv, phys, servo = replay_params(vehicle, U_ref)
     X = np.empty((record.n, _NX))
     st = np.array(
-        _replay(np.ascontiguousarray(start), float(record.dt), U, D, C, minv, phys, servo, U_ref, X)
+        replay_kernel(np.ascontiguousarray(start), float(record.dt), U, D, C, minv, phys, servo, U_ref, X)
     )
     status = _status(record, st)
     name = label or f"{record.label} ({vehicle.name})"

@@ -74,7 +74,7 @@ _OK, _NONFINITE, _ABSURD, _STALLED = 0, 1, 2, 3
 
 
 @njit
-def _rhs(x, cmd, C, minv, phys, servo, out):
+def rhs(x, cmd, C, minv, phys, servo, out):
     d = state_rates(x, cmd, C, minv, phys, servo)
     for i in range(14):
         out[i] = d[i]
@@ -82,16 +82,16 @@ def _rhs(x, cmd, C, minv, phys, servo, out):
 
 @njit
 def _rk4(x, h, cmd, C, minv, phys, servo, k1, k2, k3, k4, tmp, out):
-    _rhs(x, cmd, C, minv, phys, servo, k1)
+    rhs(x, cmd, C, minv, phys, servo, k1)
     for i in range(14):
         tmp[i] = x[i] + 0.5 * h * k1[i]
-    _rhs(tmp, cmd, C, minv, phys, servo, k2)
+    rhs(tmp, cmd, C, minv, phys, servo, k2)
     for i in range(14):
         tmp[i] = x[i] + 0.5 * h * k2[i]
-    _rhs(tmp, cmd, C, minv, phys, servo, k3)
+    rhs(tmp, cmd, C, minv, phys, servo, k3)
     for i in range(14):
         tmp[i] = x[i] + h * k3[i]
-    _rhs(tmp, cmd, C, minv, phys, servo, k4)
+    rhs(tmp, cmd, C, minv, phys, servo, k4)
     for i in range(14):
         out[i] = x[i] + h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
 
@@ -682,14 +682,3 @@ def simulate_many(
 
 
 # ---- measurement layer ----------------------------------------------------------------
-
-NOISE_CHANNELS = STATES[:11] + ACCELERATIONS + ("dr", "ds", "db")
-
-
-def measure(result: SimResult, noise: Mapping[str, float], seed: int = 0) -> SimResult:
-    """The old white-noise-only measurement: Gaussian noise of standard deviation
-    ``noise[channel]`` (SI) on the logged channels; see :mod:`auvtui.sim.measurement` for the
-    full model. The simulated truth (``result``) is not changed."""
-    from .measurement import measure as _measure
-
-    return _measure(result, noise, seed)

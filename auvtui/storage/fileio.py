@@ -30,14 +30,26 @@ def fsync_folder(folder: Path) -> None:
         os.close(fd)
 
 
+def umask() -> int:
+    """The process umask, read without changing it where the system allows."""
+    try:
+        with open("/proc/self/status", encoding="ascii") as handle:
+            for line in handle:
+                if line.startswith("Umask:"):
+                    return int(line.split()[1], 8)
+    except (OSError, ValueError):
+        pass
+    old = os.umask(0o022)
+    os.umask(old)
+    return old
+
+
 def atomic_write_text(path: Path, text: str, mode: int | None = None) -> None:
     """Write ``text`` to ``path`` through a temporary file in the same folder,
     flushed and fsynced, then renamed over the target. If anything fails the
     old file is untouched, the temporary file is removed and the OSError names
     ``path``. The file keeps the permissions of the file it replaces; a new file
     gets ``mode`` (default: 0o666 less the umask, as ``open`` would give it)."""
-    from .outdir import umask
-
     path = Path(path)
     directory = path.parent if str(path.parent) else Path(".")
     try:
@@ -63,3 +75,21 @@ def atomic_write_text(path: Path, text: str, mode: int | None = None) -> None:
         if isinstance(exc, OSError):
             raise _named(exc, path) from None
         raise
+
+
+SLUG_MAX = 60  # characters of a maneuver label kept in a CSV file name
+
+
+def slug(text: str) -> str:
+    """A file-name part from a label: ASCII letters and digits, at most SLUG_MAX
+    characters (a longer label is cut and keeps a short hash of the whole)."""
+    keep = "".join(ch if ch.isascii() and ch.isalnum() else "-" for ch in text.lower())
+    while "--" in keep:
+        keep = keep.replace("--", "-")
+    keep = keep.strip("-") or "run"
+    if len(keep) > SLUG_MAX:
+        import hashlib
+
+        digest = hashlib.sha1(text.encode("utf-8", "surrogatepass")).hexdigest()[:8]
+        keep = keep[: SLUG_MAX - 9].rstrip("-") + "-" + digest
+    return keep

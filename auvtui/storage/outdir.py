@@ -36,7 +36,7 @@ from contextlib import contextmanager
 from pathlib import Path, PurePosixPath
 
 from ..errors import InputError
-from .fileio import fsync_folder
+from .fileio import fsync_folder, umask
 
 MANIFEST = "manifest.json"
 MANIFEST_FORMAT = "auvtui-manifest-1"
@@ -49,20 +49,6 @@ _ALLOWED = "a new or empty folder, or --force to replace an earlier auvtui run's
 
 class OutputError(OSError):
     """An OSError that always names its file in ``str()``."""
-
-
-def umask() -> int:
-    """The process umask, read without changing it where the system allows."""
-    try:
-        with open("/proc/self/status", encoding="ascii") as handle:
-            for line in handle:
-                if line.startswith("Umask:"):
-                    return int(line.split()[1], 8)
-    except (OSError, ValueError):
-        pass
-    old = os.umask(0o022)
-    os.umask(old)
-    return old
 
 
 def os_error(exc: OSError, path: os.PathLike | str) -> OSError:

@@ -236,7 +236,7 @@ def line_of(lines: Mapping[str, int], dotted: str | None) -> int | None:
     return None
 
 
-def _read_regular_file(path: Path, what: str) -> bytes:
+def read_regular_file(path: Path, what: str) -> bytes:
     """The bytes of a regular file of at most MAX_FILE_BYTES; a FIFO, device, socket
     or folder is refused at once (opened without blocking, checked with fstat)."""
     source = str(path)
@@ -339,7 +339,7 @@ def read_yaml(path: Path, what: str) -> tuple[Any, dict[str, int]]:
     """(parsed data, line map) of a YAML file; ``what`` names the format in errors.
     The caller gets its own copy: a file read again with the same text is not parsed again."""
     source = str(path)
-    raw = _read_regular_file(Path(path), what)
+    raw = read_regular_file(Path(path), what)
     try:
         text = raw.decode("utf-8")
     except UnicodeDecodeError as exc:

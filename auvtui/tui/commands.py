@@ -12,9 +12,9 @@ class ActionsProvider(Provider):
     """Lists ``app.palette_commands()``: (name, callback, help)."""
 
     def _commands(self):
-        from .app import AuvApp
+        from .host import Host
 
-        return cast(AuvApp, self.app).palette_commands()
+        return cast(Host, self.app).palette_commands()
 
     async def discover(self) -> Hits:
         for name, callback, help_text in self._commands():

@@ -11,8 +11,8 @@ from typing import TYPE_CHECKING, cast
 from textual.containers import Vertical
 
 if TYPE_CHECKING:
+    from ..host import Host
     from ..state.workspace import Workspace
-    from ..app import AuvApp
 
 
 class Pane(Vertical):
@@ -25,10 +25,11 @@ class Pane(Vertical):
     can_focus = False
 
     @property
-    def auv(self) -> AuvApp:
-        """The app, typed: a pane only ever runs inside an :class:`AuvApp`
-        (Textual's ``self.app`` is typed as the generic ``App``)."""
-        return cast("AuvApp", self.app)
+    def auv(self) -> Host:
+        """The app, typed: a pane only ever runs inside the auvtui app, and uses the
+        part of it :class:`~auvtui.tui.host.Host` names (Textual's ``self.app`` is
+        typed as the generic ``App``)."""
+        return cast("Host", self.app)
 
     @property
     def ws(self) -> Workspace:

@@ -1063,7 +1063,7 @@ class Workspace:
         ``--batch --out`` (its checks, lock, temporary folder and manifest):
         (files written, error text or None). ``force`` replaces the files of an
         earlier auvtui run there, as ``--force`` does."""
-        from ...cli import _write_outputs
+        from ...outputs import write_outputs
         from ...storage.outdir import OutputFolder, describe_os_error
         from ...report import output_names, text_report
 
@@ -1073,7 +1073,7 @@ class Workspace:
         try:
             out.prepare(output_names(self.result.session))
             text = report(self.result) if report is not None else text_report(self.result)
-            files = _write_outputs(out, self.result, text)
+            files = write_outputs(out, self.result, text)
         except InputError as exc:
             return [], str(exc)
         except OSError as exc:

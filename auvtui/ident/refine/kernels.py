@@ -1,0 +1,112 @@
+"""The refinement's compiled kernels: every (window, coefficient set) replayed in one
+parallel call, the block-mean weighted residual rows and the finite-difference Jacobian
+rows, over a :class:`Grid` of the windows' concatenated inputs."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numba
+import numpy as np
+
+from ...model import dynamics
+from ...sim import replay as _replay_module
+from ...sim.jitcache import kernel_jit
+from ...sim.replay import replay_kernel
+from .options import DIVERGED_RESIDUAL
+from .windows import Window
+
+# the kernel inlines replay.py and dynamics.py: its disk cache follows all three files
+_njit = kernel_jit(__file__, _replay_module, dynamics)
+
+
+@_njit(parallel=True)
+def fly_jobs(job_win, job_par, X0, off, dts, urefs, U, D, C, minv, phys, servo, out_off, X):
+    """Replay job j: window ``job_win[j]`` (samples off[w]:off[w+1] of U, D) with
+    coefficient set ``job_par[j]`` from ``X0[j]`` into X[out_off[j]:...]. One
+    parallel call for every (window, coefficient set, start state) of an evaluation."""
+    for j in numba.prange(job_win.shape[0]):
+        w = job_win[j]
+        a, b = off[w], off[w + 1]
+        p = job_par[j]
+        o = out_off[j]
+        replay_kernel(
+            X0[j], dts[w], U[a:b], D[a:b], C[p], minv[p], phys[p], servo[p], urefs[w], X[o : o + (b - a)]
+        )
+
+
+@_njit(parallel=True)
+def residual_rows(X, out_off, n_win, fine_off, blk_w, blk_s, blk_e, ymeas, finite, count, weight, cols, R):
+    """Block-mean weighted residual rows R[s, b * C + c] of flight set s (jobs s * n_win + w
+    in X at out_off): sqrt(n_b) / sigma_c x mean over block b of (y - y_sim) on channel c,
+    samples without a measurement left out, a diverged sample counted as
+    DIVERGED_RESIDUAL sigma_c."""
+    nb = blk_w.shape[0]
+    nc = cols.shape[0]
+    for jb in numba.prange(R.shape[0] * nb):
+        s = jb // nb
+        b = jb - s * nb
+        w = blk_w[b]
+        base = out_off[s * n_win + w] - fine_off[w]
+        for c in range(nc):
+            col = cols[c]
+            acc = 0.0
+            for i in range(blk_s[b], blk_e[b]):
+                if finite[i, c]:
+                    e = ymeas[i, c] - X[base + i, col]
+                    if not np.isfinite(e):
+                        e = DIVERGED_RESIDUAL / weight[c]
+                    acc += e
+            R[s, b * nc + c] = acc / np.sqrt(count[b, c]) * weight[c] if count[b, c] > 0 else 0.0
+
+
+@_njit(parallel=True)
+def difference_rows(X, out_off, n_win, blk_w, blk_i0, blk_a, rootn, weight, cols, h, J):
+    """Rows of d(residual) / d(parameter k) from a coarse-grid flight: set 0 nominal, set
+    k + 1 with parameter k moved by h[k] (jobs s * n_win + w in X at out_off). The change
+    is interpolated at the block centre (local coarse sample blk_i0[b] + blk_a[b]); row
+    b * C + c of column k is minus it, times sqrt(n_b) / sigma_c, 0 when not finite."""
+    nb = blk_w.shape[0]
+    nc = cols.shape[0]
+    for b in numba.prange(nb):
+        w = blk_w[b]
+        a = blk_a[b]
+        o0 = out_off[w] + blk_i0[b]
+        for k in range(h.shape[0]):
+            o1 = out_off[(k + 1) * n_win + w] + blk_i0[b]
+            for c in range(nc):
+                col = cols[c]
+                d = (1.0 - a) * (X[o1, col] - X[o0, col]) + a * (X[o1 + 1, col] - X[o0 + 1, col])
+                v = -d / h[k] * rootn[b, c] * weight[c]
+                J[b * nc + c, k] = v if np.isfinite(v) else 0.0
+
+
+class Grid:
+    """The windows' inputs concatenated (optionally every ``step``-th sample), for fly_jobs."""
+
+    def __init__(self, windows: Sequence[Window], step: int = 1):
+        self.step = step
+        idx = [np.arange(0, w.y.shape[0], step) for w in windows]
+        self.idx = idx
+        self.lengths = np.array([len(i) for i in idx], dtype=np.int64)
+        self.off = np.concatenate([[0], np.cumsum(self.lengths)]).astype(np.int64)
+        self.U = np.ascontiguousarray(np.concatenate([w.record.u[i] for w, i in zip(windows, idx)]))
+        self.D = np.ascontiguousarray(
+            np.concatenate([np.nan_to_num(w.record.deflections[i], nan=0.0) for w, i in zip(windows, idx)])
+        )
+        self.dts = np.array([w.record.dt * step for w in windows])
+        self.urefs = np.array([float(np.mean(w.record.u)) for w in windows])
+
+    def repeated(self, k: int, D: np.ndarray) -> "Grid":
+        """The grid's windows ``k`` times over (window j of copy i is window i W + j), with
+        the inputs ``D`` (k x samples, 3): one flight for k input variants."""
+        out = object.__new__(Grid)
+        out.step = self.step
+        out.idx = self.idx * k
+        out.lengths = np.tile(self.lengths, k)
+        out.off = np.concatenate([[0], np.cumsum(out.lengths)]).astype(np.int64)
+        out.U = np.ascontiguousarray(np.tile(self.U, k))
+        out.D = np.ascontiguousarray(D)
+        out.dts = np.tile(self.dts, k)
+        out.urefs = np.tile(self.urefs, k)
+        return out
