@@ -223,7 +223,9 @@ def write_mat73(path: Path, struct_name: str, fields: Mapping[str, np.ndarray], 
         for name, values in fields.items():
             d = g.create_dataset(name, data=np.asarray(values, dtype=np.float64).reshape(1, -1))
             d.attrs["MATLAB_class"] = np.bytes_("double")
-        d = f.create_dataset("info", data=np.frombuffer(info.encode("ascii"), np.uint8).astype(np.uint16)[:, None])
+        d = f.create_dataset(
+            "info", data=np.frombuffer(info.encode("ascii"), np.uint8).astype(np.uint16)[:, None]
+        )
         d.attrs["MATLAB_class"] = np.bytes_("char")
         d.attrs["MATLAB_int_decode"] = np.int32(2)
     with open(path, "r+b") as f:
@@ -435,7 +437,10 @@ def bag_messages(log: Log, store, custom_fins: bool = False) -> list[tuple[str, 
             header=header(i, "odom"),
             child_frame_id="base_link",
             pose=PoseCov(
-                pose=Pose(position=Point(x=float(pos[i, 0]), y=float(pos[i, 1]), z=float(pos[i, 2])), orientation=quat),
+                pose=Pose(
+                    position=Point(x=float(pos[i, 0]), y=float(pos[i, 1]), z=float(pos[i, 2])),
+                    orientation=quat,
+                ),
                 covariance=pose_cov,
             ),
             twist=TwistCov(
@@ -469,7 +474,9 @@ def bag_messages(log: Log, store, custom_fins: bool = False) -> list[tuple[str, 
                 velocity=np.array([fin_rate["dr"][i], fin_rate["ds"][i], omega[i]], dtype=np.float64),
                 effort=np.array([], dtype=np.float64),
             )
-            out.append(("/fins/joint_states", "sensor_msgs/msg/JointState", int(stamps[i]) + RECEIVE_DELAY_NS, msg))
+            out.append(
+                ("/fins/joint_states", "sensor_msgs/msg/JointState", int(stamps[i]) + RECEIVE_DELAY_NS, msg)
+            )
     out.sort(key=lambda m: m[2])
     return out
 
@@ -516,11 +523,15 @@ def write_humble_bag(folder: Path, log: Log) -> None:
         if topic not in topics:
             topics[topic] = (len(topics) + 1, msgtype)
             con.execute(
-                "INSERT INTO topics VALUES (?, ?, ?, 'cdr', ?)", (topics[topic][0], topic, msgtype, HUMBLE_QOS)
+                "INSERT INTO topics VALUES (?, ?, ?, 'cdr', ?)",
+                (topics[topic][0], topic, msgtype, HUMBLE_QOS),
             )
     con.executemany(
         "INSERT INTO messages (topic_id, timestamp, data) VALUES (?, ?, ?)",
-        [(topics[topic][0], ns, bytes(store.serialize_cdr(msg, msgtype))) for topic, msgtype, ns, msg in msgs],
+        [
+            (topics[topic][0], ns, bytes(store.serialize_cdr(msg, msgtype)))
+            for topic, msgtype, ns, msg in msgs
+        ],
     )
     con.commit()
     con.close()
@@ -664,7 +675,11 @@ class Flight:
     def settle(self, rpm: float, seconds: float = 60.0, start: State | None = None) -> State:
         """A straight run at ``rpm`` with the fins at zero; position and heading reset after."""
         v = self.vehicle()
-        s = start.copy() if start else State(np.zeros(6), np.array([1.675e-3 * rpm, 0, 0, 0, 0, 0.0]), np.array([0, 0, rpm]))
+        s = (
+            start.copy()
+            if start
+            else State(np.zeros(6), np.array([1.675e-3 * rpm, 0, 0, 0, 0, 0.0]), np.array([0, 0, rpm]))
+        )
         cmd = np.array([0.0, 0.0, rpm])
         for _ in range(int(round(seconds / self.dt))):
             s, _ = self.step(v, s, cmd)
@@ -722,7 +737,12 @@ def to_log(slug: str, label: str, group: str, flown: dict[str, np.ndarray], note
         "z": a[:, 3],
         "rpm": a[:, 15],
     }
-    extra = {"nu_dot": flown["nu_dot"], "true_nu": a[:, 7:13].copy(), "true_phi": a[:, 4].copy(), "true_theta": a[:, 5].copy()}
+    extra = {
+        "nu_dot": flown["nu_dot"],
+        "true_nu": a[:, 7:13].copy(),
+        "true_phi": a[:, 4].copy(),
+        "true_theta": a[:, 5].copy(),
+    }
     return Log(slug, label, group, ch, extra, notes)
 
 
@@ -733,7 +753,9 @@ class Zigzag:
     """Rudder (psi) or stern-plane (theta) zigzag: ``direction`` +1 drives the angle up
     (starboard, rise). A positive PVS rudder raises psi; a positive stern plane lowers theta."""
 
-    def __init__(self, surface: str, amp_deg: float, switch_deg: float, first: str, rpm: float, start_s: float = 2.0):
+    def __init__(
+        self, surface: str, amp_deg: float, switch_deg: float, first: str, rpm: float, start_s: float = 2.0
+    ):
         self.k = 0 if surface == "rudder" else 1
         self.idx = 5 if surface == "rudder" else 4
         self.gain = 1.0 if surface == "rudder" else -1.0
@@ -805,7 +827,9 @@ class Autopilot:
             self.v.ref_psi = [v for t0, v in self.psi_steps if t >= t0][-1]
             self.v.ref_z = [v for t0, v in self.z_steps if t >= t0][-1]
             self.v.ref_n = self.rpm
-            self.cmd = np.asarray(self.v.depthHeadingAutopilot(s.eta.copy(), s.nu.copy(), self.every * self.dt), float)
+            self.cmd = np.asarray(
+                self.v.depthHeadingAutopilot(s.eta.copy(), s.nu.copy(), self.every * self.dt), float
+            )
         return self.cmd
 
 
@@ -835,7 +859,16 @@ def run_specs(seed: int = 5) -> list[RunSpec]:
     for amp in (20, 10):
         for first in ("stbd", "port"):
             group = "training" if amp == 20 else "validation"
-            specs.append(RunSpec(f"zigzag-{amp}-{amp}-{first}", f"zigzag {amp}/{amp} {first}", group, "cruise", 60.0, zz(amp, "cruise", first)))
+            specs.append(
+                RunSpec(
+                    f"zigzag-{amp}-{amp}-{first}",
+                    f"zigzag {amp}/{amp} {first}",
+                    group,
+                    "cruise",
+                    60.0,
+                    zz(amp, "cruise", first),
+                )
+            )
     for sp in ("slow", "fast"):
         for amp in (10, 20):
             for first in ("stbd", "port"):
@@ -860,7 +893,9 @@ def run_specs(seed: int = 5) -> list[RunSpec]:
                     group,
                     "cruise",
                     100.0,
-                    lambda rpm, fl, d=deg, sg=sign: Schedule(rudder=[(0.0, 0.0), (2.0, sg * d * DEG)], rpm=[(0.0, rpm["cruise"])]),
+                    lambda rpm, fl, d=deg, sg=sign: Schedule(
+                        rudder=[(0.0, 0.0), (2.0, sg * d * DEG)], rpm=[(0.0, rpm["cruise"])]
+                    ),
                 )
             )
     specs.append(
@@ -931,7 +966,14 @@ dofs: [Y, Z, K, M, N]
 
 
 def write_set(
-    folder: Path, logs: list[Log], kind: str, speed: float, vehicle: str, tool: str, extra_keys: str = "", desc: str = ""
+    folder: Path,
+    logs: list[Log],
+    kind: str,
+    speed: float,
+    vehicle: str,
+    tool: str,
+    extra_keys: str = "",
+    desc: str = "",
 ) -> int:
     """CSV logs and session.yaml in ``folder``; returns the bytes written."""
     folder.mkdir(parents=True, exist_ok=True)
@@ -960,28 +1002,45 @@ def write_set(
     return total
 
 
+def write_readme(out: Path, doc: str | None, said: Sequence[str], argv: Sequence[str] | None) -> None:
+    """OUT/README.txt: what the files are (the script's docstring) and this run's summary."""
+    cmd = " ".join(["python", sys.argv[0], *(sys.argv[1:] if argv is None else argv)])
+    text = (doc or "").strip() + "\n\nWritten by: " + cmd + "\n\n" + "\n".join(said) + "\n"
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "README.txt").write_text(text)
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--pvs", type=Path, default=DEFAULT_PVS, help="PythonVehicleSimulator checkout (src folder)")
+    ap.add_argument(
+        "--pvs", type=Path, default=DEFAULT_PVS, help="PythonVehicleSimulator checkout (src folder)"
+    )
     ap.add_argument("--out", type=Path, required=True, help="output root: clean/, noisy/, mat/, bags/")
     ap.add_argument("--dt", type=float, default=0.005, help="integration step, s (divides 0.02)")
     ap.add_argument("--seed", type=int, default=2026, help="noise seed (numpy SeedSequence)")
-    ap.add_argument("--noise", type=float, default=1.0, help="multiple of the listed sensor noise (default 1)")
+    ap.add_argument(
+        "--noise", type=float, default=1.0, help="multiple of the listed sensor noise (default 1)"
+    )
     ap.add_argument("--no-noise", action="store_true", help="write clean/ only (no noisy/, mat/, bags/)")
     ap.add_argument("--no-mat", action="store_true", help="skip the MATLAB files")
     ap.add_argument("--no-bags", action="store_true", help="skip the ROS 2 bags")
     ap.add_argument("--fin-limit-deg", type=float, default=20.0, help="fin saturation (PVS ships 15 deg)")
     ap.add_argument("--only", nargs="*", default=None, help="only these run slugs (quick tries)")
     args = ap.parse_args(argv)
+    said: list[str] = []
+
+    def say(line: str) -> None:
+        print(line)
+        said.append(line)
 
     tool = "tools/make_foreign_logs.py"
     fl = Flight(args.pvs, args.dt, args.fin_limit_deg)
-    print(f"PVS remus100 from {fl.pkg}; dt {args.dt:g} s, fin limit {args.fin_limit_deg:g} deg")
+    say(f"PVS remus100 from {fl.pkg}; dt {args.dt:g} s, fin limit {args.fin_limit_deg:g} deg")
     rpm, starts = {}, {}
     for name, speed in SPEEDS.items():
         rpm[name], starts[name] = fl.rpm_for(speed)
         s = starts[name]
-        print(
+        say(
             f"  {name:6s} {speed:.2f} m/s: {rpm[name]:7.1f} rpm -> steady u {s.nu[0]:.4f} m/s, "
             f"v {s.nu[1]:+.5f}, heel {s.eta[3] / DEG:+.3f} deg, pitch {s.eta[4] / DEG:+.3f} deg"
         )
@@ -990,13 +1049,15 @@ def main(argv: list[str] | None = None) -> int:
     for spec in specs:
         t0 = time.perf_counter()
         ctrl = spec.make(rpm, fl)
-        vehicle = fl.vehicle("depthHeadingAutopilot", Z0, 0, rpm["cruise"]) if isinstance(ctrl, Autopilot) else None
+        vehicle = (
+            fl.vehicle("depthHeadingAutopilot", Z0, 0, rpm["cruise"]) if isinstance(ctrl, Autopilot) else None
+        )
         flown = fl.fly(starts[spec.speed], ctrl, spec.duration_s, vehicle)
         note = f"PVS remus100, start {SPEEDS[spec.speed]:.2f} m/s ({rpm[spec.speed]:.1f} rpm). {spec.note}".strip()
         log = to_log(spec.slug, spec.label, spec.group, flown, note)
         logs.append(log)
         c = log.channels
-        print(
+        say(
             f"  {spec.slug:32s} {spec.group:10s} {spec.duration_s:5.0f} s  u {c['u'].min():.2f}-{c['u'].max():.2f}  "
             f"|r| {np.abs(c['r']).max() / DEG:4.1f} deg/s  phi {c['phi'].min() / DEG:+5.1f}..{c['phi'].max() / DEG:+5.1f}  "
             f"theta {c['theta'].min() / DEG:+5.1f}..{c['theta'].max() / DEG:+5.1f}  z {c['z'].min():.1f}-{c['z'].max():.1f}  "
@@ -1005,14 +1066,15 @@ def main(argv: list[str] | None = None) -> int:
     desc = "PythonVehicleSimulator remus100 (not auvtui's model)"
     scale = ", scale: {dr: -1}"
     size = write_set(args.out / "clean", logs, "noise-free", SPEEDS["cruise"], "remus100", tool, scale, desc)
-    print(f"clean/: {len(logs)} logs, {size / 1e6:.1f} MB, session.yaml")
+    say(f"clean/: {len(logs)} logs, {size / 1e6:.1f} MB, session.yaml")
     if args.no_noise:
+        write_readme(args.out, __doc__, said, argv)
         return 0
     root = np.random.SeedSequence(args.seed)
     noisy = [add_noise(log, child, args.noise) for log, child in zip(logs, root.spawn(len(logs)))]
     kind = f"noisy ({args.noise:g} x: gyro 0.1 deg/s, phi/theta 0.25 deg, psi 0.5 deg, DVL 0.01 m/s, depth 0.01 m, x/y 0.1 m, fins 0.1 deg; seed {args.seed})"
     size = write_set(args.out / "noisy", noisy, kind, SPEEDS["cruise"], "remus100", tool, scale, desc)
-    print(f"noisy/: {len(noisy)} logs, {size / 1e6:.1f} MB, session.yaml")
+    say(f"noisy/: {len(noisy)} logs, {size / 1e6:.1f} MB, session.yaml")
     if not args.no_mat:
         folder = args.out / "mat"
         folder.mkdir(parents=True, exist_ok=True)
@@ -1035,7 +1097,7 @@ def main(argv: list[str] | None = None) -> int:
             identification=IDENTIFICATION,
         )
         (folder / "session.yaml").write_text(text)
-        print(f"mat/: {len(noisy)} MATLAB v7.3 files, session.yaml")
+        say(f"mat/: {len(noisy)} MATLAB v7.3 files, session.yaml")
     if not args.no_bags:
         folder = args.out / "bags"
         folder.mkdir(parents=True, exist_ok=True)
@@ -1044,7 +1106,7 @@ def main(argv: list[str] | None = None) -> int:
             if target.exists():
                 shutil.rmtree(target)  # rosbags never overwrites a bag
             write_bag(target, log)
-            print(f"  bags/{log.slug}: {check_bag(target, log)}")
+            say(f"  bags/{log.slug}: {check_bag(target, log)}")
         pick = next((log for log in noisy if log.slug == "zigzag-20-20-stbd"), noisy[0])
         custom = folder / "custom-fins"
         (custom / "auv_msgs" / "msg").mkdir(parents=True, exist_ok=True)
@@ -1053,8 +1115,9 @@ def main(argv: list[str] | None = None) -> int:
         if target.exists():
             shutil.rmtree(target)
         write_humble_bag(target, pick)
-        print(f"  bags/custom-fins/{pick.slug} (Humble layout): {check_bag(target, pick, custom=True)}")
-        print(f"    without auv_msgs/msg/FinAngles registered: {custom_bag_fails_without_definition(target)}")
+        say(f"  bags/custom-fins/{pick.slug} (Humble layout): {check_bag(target, pick, custom=True)}")
+        say(f"    without auv_msgs/msg/FinAngles registered: {custom_bag_fails_without_definition(target)}")
+    write_readme(args.out, __doc__, said, argv)
     return 0
 
 

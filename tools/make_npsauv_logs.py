@@ -191,7 +191,11 @@ class NpsAuv:
         self.r2, self.r3, self.r4, self.r5 = (0.5 * RHO * L**k for k in (2, 3, 4, 5))
         i = INERTIA
         self.I_o = np.array(
-            [[i["Ix"], -i["Ixy"], -i["Ixz"]], [-i["Ixy"], i["Iy"], -i["Iyz"]], [-i["Ixz"], -i["Iyz"], i["Iz"]]]
+            [
+                [i["Ix"], -i["Ixy"], -i["Ixz"]],
+                [-i["Ixy"], i["Iy"], -i["Iyz"]],
+                [-i["Ixz"], -i["Iyz"], i["Iz"]],
+            ]
         )
         m_rb = np.zeros((6, 6))
         m_rb[:3, :3] = MASS * np.eye(3)
@@ -220,13 +224,15 @@ class NpsAuv:
         """eps(n): 0 at the self-propulsion point eta = 1."""
         eta = K_PROP * n / max(u, 0.05)
         ct = 0.008 * L**2 * abs(eta) * eta / 2.0
-        return -1.0 + math.copysign(1.0, n) * (math.sqrt(abs(ct) + 1.0) - 1.0) / (math.sqrt(self.ct1 + 1.0) - 1.0)
+        return -1.0 + math.copysign(1.0, n) * (math.sqrt(abs(ct) + 1.0) - 1.0) / (
+            math.sqrt(self.ct1 + 1.0) - 1.0
+        )
 
     def nu_dot(self, nu: np.ndarray, phi: float, theta: float, fins: np.ndarray, n: float) -> np.ndarray:
         """fins = (rudder, stern, bow port, bow starboard) in rad; n propeller rad/s."""
         c, r2, r3, r4, r5 = self.c, self.r2, self.r3, self.r4, self.r5
-        u, v, w, p, q, r = nu
-        dr, ds, dbp, dbs = fins
+        u, v, w, p, q, r = (float(a) for a in nu)
+        dr, ds, dbp, dbs = (float(a) for a in fins)
         db = dbp + dbs
         e = self.wake(u, n)
         X = (
@@ -236,12 +242,23 @@ class NpsAuv:
             + r3 * (c["X_rdr"] * u * r * dr + (c["X_qds"] * ds + c["X_qdb2"] * db) * u * q)
             + r2 * (c["X_vdr"] * u * v * dr + (c["X_wds"] * ds + c["X_wdb2"] * db) * u * w)
             + r2 * u * u * (c["X_dsds"] * ds * ds + c["X_drdr"] * dr * dr)
-            + e * (r3 * c["X_qdsn"] * u * q * ds + r2 * (c["X_wdsn"] * u * w * ds + c["X_dsdsn"] * u * u * ds * ds))
+            + e
+            * (
+                r3 * c["X_qdsn"] * u * q * ds
+                + r2 * (c["X_wdsn"] * u * w * ds + c["X_dsdsn"] * u * u * ds * ds)
+            )
             + r2 * CD0_PROP * (abs(K_PROP * n) * K_PROP * n - abs(u) * u)  # u^2 X'_prop
         )
         Y = (
             r2 * (c["Y_v"] * u * v + c["Y_vw"] * v * w)
-            + r3 * (c["Y_p"] * u * p + c["Y_r"] * u * r + c["Y_vq"] * v * q + c["Y_wp"] * w * p + c["Y_wr"] * w * r)
+            + r3
+            * (
+                c["Y_p"] * u * p
+                + c["Y_r"] * u * r
+                + c["Y_vq"] * v * q
+                + c["Y_wp"] * w * p
+                + c["Y_wr"] * w * r
+            )
             + r4 * (c["Y_pq"] * p * q + c["Y_qr"] * q * r)
             + r2 * c["Y_dr"] * u * u * dr
         )
@@ -254,7 +271,14 @@ class NpsAuv:
         )
         K = (
             r3 * (c["K_v"] * u * v + c["K_vw"] * v * w)
-            + r4 * (c["K_p"] * u * p + c["K_r"] * u * r + c["K_vq"] * v * q + c["K_wp"] * w * p + c["K_wr"] * w * r)
+            + r4
+            * (
+                c["K_p"] * u * p
+                + c["K_r"] * u * r
+                + c["K_vq"] * v * q
+                + c["K_wp"] * w * p
+                + c["K_wr"] * w * r
+            )
             + r5 * (c["K_pq"] * p * q + c["K_qr"] * q * r)
             + e * r4 * c["K_pn"] * u * p
         )
@@ -267,7 +291,14 @@ class NpsAuv:
         )
         N = (
             r3 * (c["N_v"] * u * v + c["N_vw"] * v * w)
-            + r4 * (c["N_p"] * u * p + c["N_r"] * u * r + c["N_vq"] * v * q + c["N_wp"] * w * p + c["N_wr"] * w * r)
+            + r4
+            * (
+                c["N_p"] * u * p
+                + c["N_r"] * u * r
+                + c["N_vq"] * v * q
+                + c["N_wp"] * w * p
+                + c["N_wr"] * w * r
+            )
             + r5 * (c["N_pq"] * p * q + c["N_qr"] * q * r)
             + r3 * c["N_dr"] * u * u * dr
         )
@@ -278,27 +309,44 @@ class NpsAuv:
         drag = (CD_Y * SECTION_H * vs * vs + CD_Z * SECTION_B * ws * ws) / ucf * self.ws
         fy = -0.5 * RHO * drag * vs
         fz = -0.5 * RHO * drag * ws
-        Y += fy.sum()
-        Z += fz.sum()
-        Mm += -(self.xs * fz).sum()
-        N += (self.xs * fy).sum()
-        # restoring (W = B: moments of the weight at R_G only, plus any W - B)
+        Y += float(fy.sum())
+        Z += float(fz.sum())
+        Mm -= float(self.xs @ fz)
+        N += float(self.xs @ fy)
+        # restoring: the weight at R_G = (0, 0, z_G), the buoyancy at the origin
         sth, cth, sph, cph = math.sin(theta), math.cos(theta), math.sin(phi), math.cos(phi)
-        fg = (WEIGHT - BUOYANCY) * np.array([-sth, cth * sph, cth * cph])
-        mg = np.cross(R_G, WEIGHT * np.array([-sth, cth * sph, cth * cph]))
-        # rigid-body velocity terms (Newton-Euler about the origin)
-        v1, om = nu[:3], nu[3:]
-        f_rb = MASS * (np.cross(om, v1) + np.cross(om, np.cross(om, R_G)))
-        m_rb = np.cross(om, self.I_o @ om) + MASS * np.cross(R_G, np.cross(om, v1))
-        tau = np.array([X, Y, Z, K, Mm, N])
-        tau[:3] += fg - f_rb
-        tau[3:] += mg - m_rb
+        dw = WEIGHT - BUOYANCY
+        zg = float(R_G[2])
+        # rigid-body velocity terms (Newton-Euler about the origin, r_G on the z axis):
+        # m (w x v + w x (w x r_G)) and w x (I w) + m r_G x (w x v)
+        wxv = (q * w - r * v, r * u - p * w, p * v - q * u)
+        wxwxr = (zg * p * r, zg * q * r, -zg * (p * p + q * q))
+        Iw = self.I_o @ np.array([p, q, r])
+        wxIw = np.array([q * Iw[2] - r * Iw[1], r * Iw[0] - p * Iw[2], p * Iw[1] - q * Iw[0]])
+        rxwxv = (-zg * wxv[1], zg * wxv[0], 0.0)
+        tau = np.array(
+            [
+                X - dw * sth - MASS * (wxv[0] + wxwxr[0]),
+                Y + dw * cth * sph - MASS * (wxv[1] + wxwxr[1]),
+                Z + dw * cth * cph - MASS * (wxv[2] + wxwxr[2]),
+                K - zg * WEIGHT * cth * sph - wxIw[0] - MASS * rxwxv[0],
+                Mm - zg * WEIGHT * sth - wxIw[1] - MASS * rxwxv[1],
+                N - wxIw[2] - MASS * rxwxv[2],
+            ]
+        )
         return self.M_inv @ tau
 
 
 def kinematics(nu: np.ndarray, eta: np.ndarray) -> np.ndarray:
     phi, th, psi = eta[3:]
-    cf, sf, ct, st, cp, sp = math.cos(phi), math.sin(phi), math.cos(th), math.sin(th), math.cos(psi), math.sin(psi)
+    cf, sf, ct, st, cp, sp = (
+        math.cos(phi),
+        math.sin(phi),
+        math.cos(th),
+        math.sin(th),
+        math.cos(psi),
+        math.sin(psi),
+    )
     R = np.array(
         [
             [cp * ct, -sp * cf + cp * st * sf, sp * sf + cp * cf * st],
@@ -371,7 +419,12 @@ def to_log(slug: str, label: str, group: str, flown: dict[str, np.ndarray], note
     names = ("u", "v", "w", "p", "q", "r", "x", "y", "z", "phi", "theta", "psi", "dr", "ds", "db", "rpm")
     ch = {"t": a[:, 0], **{k: a[:, 1 + j].copy() for j, k in enumerate(names)}}
     ch["psi"] = common.wrap_pi(ch["psi"])
-    extra = {"nu_dot": flown["nu_dot"], "true_nu": a[:, 1:7].copy(), "true_phi": a[:, 10], "true_theta": a[:, 11]}
+    extra = {
+        "nu_dot": flown["nu_dot"],
+        "true_nu": a[:, 1:7].copy(),
+        "true_phi": a[:, 10],
+        "true_theta": a[:, 11],
+    }
     return common.Log(slug, label, group, ch, extra, notes)
 
 
@@ -382,7 +435,9 @@ class Zigzag:
     """``direction`` +1 drives the angle up (starboard / rise); a positive rudder lowers psi and a
     positive stern plane lowers theta here, so both take the opposite sign of the direction."""
 
-    def __init__(self, surface: str, amp_deg: float, switch_deg: float, first: str, rpm: float, start_s: float = 2.0):
+    def __init__(
+        self, surface: str, amp_deg: float, switch_deg: float, first: str, rpm: float, start_s: float = 2.0
+    ):
         self.k = {"rudder": 0, "stern": 1}[surface]
         self.idx = {"rudder": 11, "stern": 10}[surface]  # psi, theta in x
         self.amp, self.switch = amp_deg * DEG, switch_deg * DEG
@@ -426,7 +481,13 @@ class PidAutopilot:
     heading set point rate-limited (3 deg/s) and the commanded pitch limited to 15 deg."""
 
     def __init__(self, rpm: float, psi_steps, z_steps, every: int, dt: float):
-        self.rpm, self.psi_steps, self.z_steps, self.every, self.h = rpm, psi_steps, z_steps, every, every * dt
+        self.rpm, self.psi_steps, self.z_steps, self.every, self.h = (
+            rpm,
+            psi_steps,
+            z_steps,
+            every,
+            every * dt,
+        )
 
     def reset(self, x: np.ndarray) -> None:
         self.psi_ref = float(x[11])
@@ -439,7 +500,9 @@ class PidAutopilot:
             return self.cmd
         target = [v for t0, v in self.psi_steps if t >= t0][-1] * DEG
         z_ref = [v for t0, v in self.z_steps if t >= t0][-1]
-        self.psi_ref += float(np.clip(common.wrap_pi(target - self.psi_ref), -3 * DEG * self.h, 3 * DEG * self.h))
+        self.psi_ref += float(
+            np.clip(common.wrap_pi(target - self.psi_ref), -3 * DEG * self.h, 3 * DEG * self.h)
+        )
         e = float(common.wrap_pi(x[11] - self.psi_ref))
         self.e_int = float(np.clip(self.e_int + e * self.h, -0.5, 0.5))
         r = x[5]
@@ -447,7 +510,7 @@ class PidAutopilot:
         ez = float(x[8] - z_ref)
         self.z_int = float(np.clip(self.z_int + ez * self.h, -20.0, 20.0))
         theta_ref = float(np.clip(0.08 * ez + 0.002 * self.z_int, -15 * DEG, 15 * DEG))  # too deep: nose up
-        ds = 1.5 * (x[10] - theta_ref) + 1.5 * x[4]  # + stern dives: theta below its set point needs ds < 0
+        ds = 1.0 * (x[10] - theta_ref) + 1.0 * x[4]  # + stern dives: theta below its set point needs ds < 0
         self.cmd = np.array([dr, ds, 0.0, self.rpm])
         return self.cmd
 
@@ -509,7 +572,9 @@ def run_specs(sim: Sim, seed: int = 5) -> list[RunSpec]:
                     group,
                     "cruise",
                     150.0,
-                    lambda d=deg, sg=sign: Schedule(rudder=[(0.0, 0.0), (2.0, sg * d * DEG)], rpm=[(0.0, rpm["cruise"])]),
+                    lambda d=deg, sg=sign: Schedule(
+                        rudder=[(0.0, 0.0), (2.0, sg * d * DEG)], rpm=[(0.0, rpm["cruise"])]
+                    ),
                 )
             )
     specs.append(
@@ -525,17 +590,17 @@ def run_specs(sim: Sim, seed: int = 5) -> list[RunSpec]:
     specs.append(
         RunSpec(
             "multistep-rudder-stern-bow",
-            "multistep rudder 20 + stern 10 + bow 10 deg",
+            "multistep rudder 20 + stern 6 + bow 6 deg",
             "training",
             "cruise",
             150.0,
             lambda: Schedule(
                 rudder=common.multistep(np.random.default_rng([seed, 0]), 20 * DEG, 2.0, 148.0, (3.0, 8.0)),
-                stern=common.multistep(np.random.default_rng([seed, 1]), 10 * DEG, 3.0, 148.0, (3.0, 7.0)),
-                bow=common.multistep(np.random.default_rng([seed, 3]), 10 * DEG, 4.0, 148.0, (3.0, 7.0)),
+                stern=common.multistep(np.random.default_rng([seed, 1]), 6 * DEG, 3.0, 148.0, (3.0, 7.0)),
+                bow=common.multistep(np.random.default_rng([seed, 3]), 6 * DEG, 4.0, 148.0, (3.0, 7.0)),
                 rpm=[(0.0, rpm["cruise"])],
             ),
-            "rudder -20/0/20 deg held 3-8 s, stern -10/0/10 and bow -10/0/10 deg held 3-7 s",
+            "rudder -20/0/20 deg held 3-8 s, stern -6/0/6 and bow -6/0/6 deg held 3-7 s",
         )
     )
     specs.append(
@@ -581,10 +646,18 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--noise", type=float, default=1.0, help="multiple of the sensor noise")
     ap.add_argument("--no-noise", action="store_true", help="write clean/ only")
     ap.add_argument(
-        "--perturb-seed", type=int, default=0, help="0: the published coefficients; N > 0: some scaled by 0.8-1.2"
+        "--perturb-seed",
+        type=int,
+        default=0,
+        help="0: the published coefficients; N > 0: some scaled by 0.8-1.2",
     )
     ap.add_argument("--only", nargs="*", default=None, help="only these run slugs (quick tries)")
     args = ap.parse_args(argv)
+    said: list[str] = []
+
+    def say(line: str) -> None:
+        print(line)
+        said.append(line)
 
     prime = dict(PRIME)
     changes = ""
@@ -596,13 +669,13 @@ def main(argv: list[str] | None = None) -> int:
             args.perturb_seed,
             ", ".join(f"{k} {100 * (prime[k] / PRIME[k] - 1):+.0f} %" for k in PERTURBABLE),
         )
-        print(changes[2:])
+        say(changes[2:])
     sim = Sim(NpsAuv(prime), args.dt)
     for name, speed in SPEEDS.items():
         x = sim.start(speed)
         for _ in range(int(round(20.0 / args.dt))):
             x = sim.step(x, np.array([0.0, 0.0, 0.0, rpm_of(speed)]))
-        print(f"  {name:6s} {speed:.2f} m/s: {rpm_of(speed):7.1f} rpm -> u after 20 s straight {x[0]:.5f} m/s")
+        say(f"  {name:6s} {speed:.2f} m/s: {rpm_of(speed):7.1f} rpm -> u after 20 s straight {x[0]:.5f} m/s")
     logs = []
     for spec in run_specs(sim):
         if args.only is not None and spec.slug not in args.only:
@@ -613,7 +686,7 @@ def main(argv: list[str] | None = None) -> int:
         log = to_log(spec.slug, spec.label, spec.group, flown, note)
         logs.append(log)
         c = log.channels
-        print(
+        say(
             f"  {spec.slug:32s} {spec.group:10s} {spec.duration_s:5.0f} s  u {c['u'].min():.2f}-{c['u'].max():.2f}  "
             f"|r| {np.abs(c['r']).max() / DEG:4.1f} deg/s  phi {c['phi'].min() / DEG:+5.1f}..{c['phi'].max() / DEG:+5.1f}  "
             f"theta {c['theta'].min() / DEG:+5.1f}..{c['theta'].max() / DEG:+5.1f}  z {c['z'].min():.1f}-{c['z'].max():.1f}  "
@@ -621,14 +694,17 @@ def main(argv: list[str] | None = None) -> int:
         )
     tool = "tools/make_npsauv_logs.py"
     desc = "NPS AUV II full nonlinear model of Healey & Lienard 1993 (not auvtui's model)"
-    size = common.write_set(args.out / "clean", logs, "noise-free", SPEEDS["cruise"], "npsauv2", tool, "", desc)
-    print(f"clean/: {len(logs)} logs, {size / 1e6:.1f} MB, session.yaml")
+    size = common.write_set(
+        args.out / "clean", logs, "noise-free", SPEEDS["cruise"], "npsauv2", tool, "", desc
+    )
+    say(f"clean/: {len(logs)} logs, {size / 1e6:.1f} MB, session.yaml")
     if not args.no_noise:
         root = np.random.SeedSequence(args.seed)
         noisy = [common.add_noise(log, child, args.noise) for log, child in zip(logs, root.spawn(len(logs)))]
         kind = f"noisy ({args.noise:g} x the sensor noise of tools/make_foreign_logs.py; seed {args.seed})"
         size = common.write_set(args.out / "noisy", noisy, kind, SPEEDS["cruise"], "npsauv2", tool, "", desc)
-        print(f"noisy/: {len(noisy)} logs, {size / 1e6:.1f} MB, session.yaml")
+        say(f"noisy/: {len(noisy)} logs, {size / 1e6:.1f} MB, session.yaml")
+    common.write_readme(args.out, __doc__, said, argv)
     return 0
 
 
