@@ -11,9 +11,7 @@ from typing import Any
 __version__ = "0.1.0"
 
 
-def lazy_api(
-    package: str, api: dict[str, tuple[str, ...]]
-) -> tuple[Callable[[str], Any], list[str]]:
+def lazy_api(package: str, api: dict[str, tuple[str, ...]]) -> tuple[Callable[[str], Any], list[str]]:
     """A subpackage's public names, loaded on first use: ``(__getattr__, __all__)`` for
     its ``__init__`` from ``{module: (names...)}``. Naming the API there costs no
     import, so reaching one light module (constants the TUI shows) never loads the

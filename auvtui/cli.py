@@ -176,13 +176,13 @@ def _check_monte_carlo(n: int, session) -> None:
 
 def run_batch(args: argparse.Namespace) -> int:
     from .errors import AuvError, Cancelled, InputError, SimulationError
+    from .outputs import write_outputs
+    from .pipeline import run_session
+    from .report import output_names, text_report
+    from .sessions.files import load_session
+    from .sessions.session import default_session
     from .storage.memory import check_memory
     from .storage.outdir import OutputFolder, describe_os_error
-    from .pipeline import run_session
-    from .sessions.files import load_session
-    from .outputs import write_outputs
-    from .report import output_names, text_report
-    from .sessions.session import default_session
 
     cancel = threading.Event()
     progress = _ProgressLine(args.quiet)

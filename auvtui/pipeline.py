@@ -18,19 +18,19 @@ import threading
 import time
 from dataclasses import dataclass, field
 
+from .data.record import Record
 from .errors import Cancelled, InputError
-from .ident.identify import Identification, condition, identify, resolve_refine
-from .progress import ProgressCallback, ProgressEvent, emit
 from .evaluate.sensitivity import SensitivityResult, sensitivity
+from .evaluate.validate import ValidationResult, compare_models, validate_log
+from .ident.identify import Identification, condition, identify, resolve_refine
+from .logs import LogData, LogSummary
+from .model.vehicle import Vehicle
+from .progress import ProgressCallback, ProgressEvent, emit
+from .sessions.files import load_session_vehicle
+from .sessions.logentry import LogEntry, is_log
+from .sessions.session import Session
 from .sim.measurement import measure
 from .sim.simulate import SimResult, simulate_many
-from .sessions.files import load_session_vehicle
-from .sessions.session import Session
-from .evaluate.validate import ValidationResult, compare_models, validate_log
-from .model.vehicle import Vehicle
-from .sessions.logentry import LogEntry, is_log
-from .logs import LogData, LogSummary
-from .data.record import Record
 
 # share of the progress bar per stage
 _STAGES = {

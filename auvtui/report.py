@@ -13,15 +13,15 @@ from pathlib import Path
 from typing import Any, Iterable
 
 import numpy as np
-from .storage import yamlfile
 
+from .data.record import Record
 from .model.dynamics import DOF_NAMES
-from .storage.fileio import atomic_write_text, slug
-from .sessions.logentry import is_log
 from .pipeline import PipelineResult
 from .plotscale import equal_limits
-from .data.record import Record
+from .sessions.logentry import is_log
 from .sim.simulate import SimResult
+from .storage import yamlfile
+from .storage.fileio import atomic_write_text, slug
 
 FIT_COLUMNS = ("psi", "r", "v", "p", "track")
 LOG_FIT_COLUMNS = ("psi", "r", "v", "p", "theta", "w", "track")

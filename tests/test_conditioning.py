@@ -7,10 +7,10 @@ import pytest
 
 from auvtui.data.conditioning import despike, hampel, is_measured
 from auvtui.ident.identify import IdentifyOptions, identify
+from auvtui.ident.solvers import fit_linear
 from auvtui.model.maneuvers import Zigzag
 from auvtui.sim.measurement import MeasurementModel, measure
 from auvtui.sim.simulate import simulate
-from auvtui.ident.solvers import fit_linear
 
 
 def test_hampel_by_hand():
@@ -147,9 +147,9 @@ MODELS = {
 
 @pytest.mark.parametrize("name", list(MODELS))
 def test_records_sessions_and_auto_choices_agree_on_measured(name):
-    from auvtui.sessions.files import load_session_vehicle
     from auvtui.ident.identify import condition, resolve_derivatives, resolve_refine
     from auvtui.pipeline import training_data
+    from auvtui.sessions.files import load_session_vehicle
     from auvtui.sessions.session import session_from_dict
 
     s = session_from_dict(

@@ -8,11 +8,11 @@ import time
 import numpy as np
 import pytest
 
-from auvtui.model.dynamics import TERMS_BY_DOF
 from auvtui.errors import Cancelled, InputError
-from auvtui.ident.identify import IdentifyOptions, identify, prime_data, regressor_matrix, targets, vif
-from auvtui.model.maneuvers import MultiStep, TurningCircle, VerticalZigzag, Zigzag
 from auvtui.evaluate.sensitivity import sensitivity
+from auvtui.ident.identify import IdentifyOptions, identify, prime_data, regressor_matrix, targets, vif
+from auvtui.model.dynamics import TERMS_BY_DOF
+from auvtui.model.maneuvers import MultiStep, TurningCircle, VerticalZigzag, Zigzag
 from auvtui.sim.simulate import simulate
 
 
@@ -236,10 +236,9 @@ def test_each_term_has_the_papers_regressor(nps, zigzag20):
 
 
 def test_refine_auto_refines_measured_data_only(nps, zigzag20):
+    from auvtui.data.record import Record
     from auvtui.ident.identify import resolve_refine
-    from auvtui.data.record import Record
     from auvtui.sim.measurement import MeasurementModel, measure
-    from auvtui.data.record import Record
 
     clean = Record.from_sim(zigzag20[0])
     noisy = Record.from_sim(measure(zigzag20[0], MeasurementModel(preset="low"), seed=1))

@@ -12,16 +12,16 @@ import pytest
 import yaml
 
 from auvtui.cli import main
+from auvtui.data.record import Record
 from auvtui.errors import InputError
+from auvtui.evaluate.validate import validate_log
+from auvtui.model.maneuvers import MultiStep, TurningCircle, VerticalZigzag, Zigzag
+from auvtui.pipeline import run_session
 from auvtui.sessions.files import load_session, load_vehicle, save_session
 from auvtui.sessions.logentry import LogEntry, is_log
 from auvtui.sessions.logexport import export_session_logs, log_csv_text
-from auvtui.model.maneuvers import MultiStep, TurningCircle, VerticalZigzag, Zigzag
-from auvtui.pipeline import run_session
-from auvtui.data.record import Record
 from auvtui.sessions.session import Session
 from auvtui.sim.simulate import simulate
-from auvtui.evaluate.validate import validate_log
 
 
 def small_session(tmp_path, **changes) -> Session:

@@ -10,6 +10,8 @@ import pytest
 
 from auvtui.errors import InputError
 from auvtui.model.maneuvers import Zigzag
+from auvtui.sessions.files import load_session
+from auvtui.sessions.session import Session, session_from_dict
 from auvtui.sim.measurement import (
     CHANNELS,
     PRESETS,
@@ -19,8 +21,6 @@ from auvtui.sim.measurement import (
     parse_channel_values,
     parse_latency,
 )
-from auvtui.sessions.files import load_session
-from auvtui.sessions.session import Session, session_from_dict
 from auvtui.sim.simulate import simulate
 
 DEG = math.pi / 180.0
@@ -308,9 +308,9 @@ def test_the_refinement_fits_the_despiked_records(monkeypatch):
     # 1 % spikes of 10 x the signal std in r: the output-error fit must see the records the
     # regression saw, with the spikes replaced, not the raw ones
     import auvtui.ident.refine as refine_mod
-    from auvtui.sessions.files import load_session
     from auvtui.model.maneuvers import Zigzag
     from auvtui.pipeline import run_session
+    from auvtui.sessions.files import load_session
 
     seen = {}
 

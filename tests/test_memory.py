@@ -8,10 +8,10 @@ import textwrap
 import yaml
 
 from auvtui.cli import main
-from auvtui.sessions.files import save_session
 from auvtui.model.maneuvers import Zigzag
-from auvtui.storage.memory import TRAINING_BYTES_PER_STEP, estimate
+from auvtui.sessions.files import save_session
 from auvtui.sessions.session import default_session
+from auvtui.storage.memory import TRAINING_BYTES_PER_STEP, estimate
 
 
 def test_estimate_is_linear_in_the_steps():

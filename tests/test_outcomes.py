@@ -6,10 +6,10 @@ import pytest
 import yaml
 
 import auvtui.ident.identify as identify_mod
-from auvtui.ident import solvers
 from auvtui.cli import main
-from auvtui.sessions.files import save_session
+from auvtui.ident import solvers
 from auvtui.model.maneuvers import Zigzag
+from auvtui.sessions.files import save_session
 from auvtui.sessions.session import default_session
 
 

@@ -15,11 +15,11 @@ import pytest
 
 from auvtui import report
 from auvtui.cli import main
-from auvtui.sessions.files import save_session
 from auvtui.model.maneuvers import Zigzag
+from auvtui.sessions.files import save_session
+from auvtui.sessions.session import default_session
 from auvtui.storage.fileio import slug
 from auvtui.storage.outdir import MANIFEST, OutputFolder
-from auvtui.sessions.session import default_session
 
 
 def short_session(tmp_path, name="s.yaml", **changes):

@@ -20,8 +20,8 @@ import numpy as np
 import pytest
 
 from auvtui.model.dynamics import N_TERMS, KernelParams, rates_many, rigid_body_restoring
-from auvtui.sessions.files import load_vehicle, models_dir
 from auvtui.model.vehicle import kernel_params, mass_matrix_prime, mass_matrix_si
+from auvtui.sessions.files import load_vehicle, models_dir
 
 
 def S(a):

@@ -7,13 +7,13 @@ import threading
 import numpy as np
 import pytest
 
+from auvtui.data.record import Record
 from auvtui.errors import Cancelled, InputError
+from auvtui.ident.refine import RefineOptions, estimate_sigma, moved_surfaces, refine
+from auvtui.ident.uncertainty import Z95, ci95, interval_verdict, sandwich
 from auvtui.model.maneuvers import MultiStep, Zigzag
 from auvtui.sim.measurement import MeasurementModel, measure
-from auvtui.data.record import Record
-from auvtui.ident.refine import RefineOptions, estimate_sigma, moved_surfaces, refine
 from auvtui.sim.simulate import simulate
-from auvtui.ident.uncertainty import Z95, ci95, interval_verdict, sandwich
 
 LATERAL = ("Y_v", "Y_r", "Y_dr", "N_v", "N_r", "N_dr")
 
@@ -304,8 +304,8 @@ def test_replay_step_equals_rk4_on_the_dense_numpy_right_hand_side(nps, U6):
     # three RK4 steps are done by hand with dynamics.rates_many (numpy, the dense sum over
     # the whole coefficient matrix), inputs interpolated at the half steps as documented
     from auvtui.model.dynamics import ALL_TERMS, rates_many
-    from auvtui.sim.replay import replay
     from auvtui.model.vehicle import kernel_params
+    from auvtui.sim.replay import replay
 
     vehicle = nps.with_coefficients(
         {t.name: (nps.coefficients.get(t.name) or 0.0) + 1e-3 * (1 + k % 5) for k, t in enumerate(ALL_TERMS)}
@@ -388,7 +388,7 @@ def test_the_value_shown_as_identified_is_the_exported_models():
     from auvtui.pipeline import run_session
     from auvtui.report import output_files, text_report
     from auvtui.sessions.session import default_session
-    from auvtui.tui.state.workspace import RunRecord, compare_runs
+    from auvtui.tui.state.runs import RunRecord, compare_runs
 
     s = default_session()
     s = s.replace(

@@ -2,11 +2,11 @@
 seed where the first refit stops short (its window starts were corrected at a poor
 equation-error estimate), checked against a refit started at the true coefficients."""
 
-from auvtui.sessions.files import load_session
 from auvtui.ident.identify import condition
-from auvtui.sim.measurement import MeasurementModel
-from auvtui.pipeline import run_session
 from auvtui.ident.refine import refine
+from auvtui.pipeline import run_session
+from auvtui.sessions.files import load_session
+from auvtui.sim.measurement import MeasurementModel
 
 
 def test_paper_case_at_low_flags_only_coefficients_within_5_percent():

@@ -6,10 +6,10 @@ import math
 import numpy as np
 import pytest
 
+from auvtui.data.record import RECORD_STATES, Record
 from auvtui.errors import SimulationError
 from auvtui.evaluate.ittc import fit_percent
 from auvtui.model.maneuvers import MultiStep, TurningCircle, Zigzag
-from auvtui.data.record import RECORD_STATES, Record
 from auvtui.sim.replay import replay, replay_many
 from auvtui.sim.simulate import simulate
 

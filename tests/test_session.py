@@ -13,10 +13,9 @@ import yaml
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from auvtui.model.dynamics import DOFS, TERMS
 from auvtui.errors import InputError, shown_field
+from auvtui.model.dynamics import DOFS, TERMS
 from auvtui.model.maneuvers import MultiStep, Schedule, StraightRun, TurningCircle, VerticalZigzag, Zigzag
-from auvtui.sessions.logentry import is_log
 from auvtui.sessions.files import (
     example_path,
     list_examples,
@@ -26,6 +25,7 @@ from auvtui.sessions.files import (
     models_dir,
     save_session,
 )
+from auvtui.sessions.logentry import is_log
 from auvtui.sessions.session import (
     DERIVATIVE_METHODS,
     SOLVERS,

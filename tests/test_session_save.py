@@ -5,8 +5,8 @@ import os
 
 import yaml
 
-from auvtui.storage import fileio
 from auvtui.sessions.files import load_session, save_session
+from auvtui.storage import fileio
 
 COMMENTED = """\
 # my experiment: keep this header

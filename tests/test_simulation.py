@@ -6,15 +6,15 @@ import re
 
 import numpy as np
 import pytest
-from hypothesis import given, settings, strategies as st
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
-from auvtui.model.dynamics import N_STATES, STATE_INDEX, rates_many
-from auvtui.model.vehicle import kernel_params
 from auvtui.errors import InputError, SimulationError
+from auvtui.model.dynamics import N_STATES, STATE_INDEX, rates_many
 from auvtui.model.maneuvers import MultiStep, Schedule, StraightRun, TurningCircle, VerticalZigzag, Zigzag
+from auvtui.model.vehicle import SurfaceLimits, kernel_params
 from auvtui.sim.measurement import measure
 from auvtui.sim.simulate import initial_state, rhs, simulate, simulate_many
-from auvtui.model.vehicle import SurfaceLimits
 
 I = STATE_INDEX
 

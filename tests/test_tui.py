@@ -7,12 +7,12 @@ import pytest
 pytest.importorskip("textual")
 
 from textual.widgets import Button, DataTable, Input, Select
+from tui_helpers import SIZE, settle, short_session
 
-from auvtui.sessions.files import load_session, load_session_vehicle
 from auvtui.model.maneuvers import MANEUVER_TYPES, MultiStep, Schedule, TurningCircle
 from auvtui.progress import ProgressEvent
+from auvtui.sessions.files import load_session, load_session_vehicle
 from auvtui.sessions.session import default_session
-from tui_helpers import SIZE, settle, short_session
 from auvtui.tui.app import AuvApp, run_tui
 from auvtui.tui.dialogs import (
     ChoiceDialog,
@@ -26,7 +26,7 @@ from auvtui.tui.dialogs import (
     parse_field,
 )
 from auvtui.tui.messages import RunFinished, RunProgress
-from auvtui.tui.state.workspace import RunRecord, runs_path, write_runs
+from auvtui.tui.state.runs import RunRecord, runs_path, write_runs
 
 
 def messages(app) -> list[str]:

@@ -17,9 +17,10 @@ import pytest
 
 pytest.importorskip("textual")
 
+from tui_helpers import SIZE, settle, short_session
+
 from auvtui.tui.app import AuvApp
 from auvtui.tui.panes import ParametersPane
-from tui_helpers import SIZE, settle, short_session
 
 
 def crash_logs(folder: Path) -> list[Path]:

@@ -11,12 +11,12 @@ import pytest
 pytest.importorskip("textual")
 
 from textual.widgets import Button, DataTable, Input, Select, TabbedContent
+from tui_helpers import SIZE, settle, short_session
 
 from auvtui.errors import SimulationError
-from auvtui.sessions.files import load_session, load_session_vehicle
 from auvtui.model.maneuvers import Zigzag
+from auvtui.sessions.files import load_session, load_session_vehicle
 from auvtui.sessions.session import default_session
-from tui_helpers import SIZE, settle, short_session
 from auvtui.tui.app import AuvApp, libsvm_estimate_s
 from auvtui.tui.dialogs import (
     ChoiceDialog,
@@ -28,7 +28,8 @@ from auvtui.tui.format import fit_number, marked
 from auvtui.tui.panes.parameters import COLUMNS
 from auvtui.tui.panes.plots import bar_chart, downsample, equal_limits
 from auvtui.tui.screens import CompareScreen, HelpScreen, HistoryScreen
-from auvtui.tui.state.workspace import RunRecord, read_runs, recovery_path, runs_path
+from auvtui.tui.state.recovery import recovery_path
+from auvtui.tui.state.runs import RunRecord, read_runs, runs_path
 
 
 def screen_strips(app) -> list:
@@ -134,7 +135,7 @@ async def test_no_color_ticked_entries_differ_by_style(monkeypatch):
 
 
 def test_history_time_shows_the_date_of_an_older_run():
-    from auvtui.tui.state.workspace import RunRecord
+    from auvtui.tui.state.runs import RunRecord
 
     run = RunRecord(number=1, timestamp="2026-12-17T23:59:58Z", settings={}, coefficients={}, fits={})
     assert run.short_time(today="2026-12-17") == "23:59:58"
@@ -666,8 +667,8 @@ async def test_dialog_buttons_left_right_and_vehicle_is_picked():
 
 
 async def test_vehicle_switch_offers_to_clamp(tmp_path):
-    from auvtui.sessions.files import resolve_vehicle_path
     from auvtui.model.maneuvers import TurningCircle
+    from auvtui.sessions.files import resolve_vehicle_path
 
     # a vehicle whose rudder stops at 18 deg (npsauv2's allows 30): typed here, not read back
     text = resolve_vehicle_path("npsauv2").read_text()
@@ -1441,8 +1442,8 @@ async def test_add_log_reads_in_a_thread(tmp_path, monkeypatch):
 async def test_log_validation_plots_measured_identified_and_prior(tmp_path):
     from types import SimpleNamespace
 
-    from auvtui.sessions.logentry import LogEntry
     from auvtui.evaluate.validate import validate_log
+    from auvtui.sessions.logentry import LogEntry
 
     log = trial_log(tmp_path)
     s = short_session(validation=(LogEntry(file=str(log)),))

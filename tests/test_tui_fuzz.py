@@ -24,11 +24,11 @@ pytest.importorskip("textual")
 
 from textual import events
 from textual.widgets import TabbedContent
+from tui_helpers import SIZE, settle, short_session
 
 from auvtui.tui import dialogs, screens
 from auvtui.tui.app import AuvApp
 from auvtui.tui.panes import PANES
-from tui_helpers import SIZE, settle, short_session
 
 FUZZ_KEYS = int(os.environ.get("AUVTUI_FUZZ_KEYS", "5000"))
 FUZZ_SEED = int(os.environ.get("AUVTUI_FUZZ_SEED", "20261219"))
@@ -85,8 +85,12 @@ async def still_answers(app: AuvApp, pilot) -> None:
         await pilot.press("escape")
     assert len(app.screen_stack) == 1, [type(s).__name__ for s in app.screen_stack]
     await pilot.press("2")
-    await pilot.pause()
-    assert app.query_one(TabbedContent).active == "maneuvers"
+    tabs = app.query_one(TabbedContent)
+    for _ in range(100):  # a loaded machine: up to 5 s for the key's trip
+        if tabs.active == "maneuvers":
+            break
+        await asyncio.sleep(0.05)
+    assert tabs.active == "maneuvers"
 
 
 async def fuzz(keys: list[str], rng: random.Random) -> int:

@@ -11,11 +11,11 @@ import pytest
 pytest.importorskip("pytest_textual_snapshot")
 
 from textual.widgets import Input
+from tui_helpers import settle as app_settled
 
 from auvtui.model.maneuvers import Zigzag
 from auvtui.sessions.session import default_session
 from auvtui.tui.app import AuvApp
-from tui_helpers import settle as app_settled
 
 
 @pytest.fixture(autouse=True)

@@ -11,8 +11,9 @@ import pytest
 
 pytest.importorskip("textual")
 
-from auvtui.tui.app import PREPARING, AuvApp
 from tui_helpers import SIZE, settle, short_session
+
+from auvtui.tui.app import PREPARING, AuvApp
 
 
 def header(app) -> str:

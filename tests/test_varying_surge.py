@@ -12,11 +12,11 @@ from dataclasses import dataclass, field
 import numpy as np
 import pytest
 
-from auvtui.model.dynamics import TERMS_BY_DOF, state_rates
 from auvtui.ident.identify import IdentifyOptions, identify, prime_data, regressor_matrix, targets
+from auvtui.model.dynamics import TERMS_BY_DOF, state_rates
 from auvtui.model.maneuvers import StraightRun, Zigzag
-from auvtui.sim.simulate import simulate
 from auvtui.model.vehicle import kernel_params
+from auvtui.sim.simulate import simulate
 
 
 @dataclass

@@ -6,10 +6,10 @@ import numpy as np
 import pytest
 import yaml
 
-from auvtui.model.dynamics import ALL_TERMS, TERMS
 from auvtui.errors import InputError
-from auvtui.sessions.files import available_vehicles, load_vehicle, models_dir, save_vehicle
+from auvtui.model.dynamics import ALL_TERMS, TERMS
 from auvtui.model.vehicle import mass_matrix_prime, prime_scale, vehicle_from_dict
+from auvtui.sessions.files import available_vehicles, load_vehicle, models_dir, save_vehicle
 
 MODELS = Path(__file__).resolve().parent.parent / "models"
 

@@ -7,7 +7,8 @@ from types import SimpleNamespace
 
 from auvtui.sessions.files import example_path, load_session, save_session
 from auvtui.sessions.session import default_session
-from auvtui.tui.state.workspace import RunRecord, Workspace, read_runs, runs_path, write_runs
+from auvtui.tui.state.runs import RunRecord, read_runs, runs_path, write_runs
+from auvtui.tui.state.workspace import Workspace
 
 
 def record(number: int) -> RunRecord:

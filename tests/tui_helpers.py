@@ -29,6 +29,9 @@ def _busy(app) -> bool:
 
     if any(w.state in (WorkerState.PENDING, WorkerState.RUNNING) for w in app.workers):
         return True
+    typeahead = getattr(app, "typeahead", None)
+    if typeahead is not None and len(typeahead):
+        return True  # keys still held for a dialog that opens
     from auvtui.tui.panes import PlotsPane
 
     return any(pane.busy for pane in app.query(PlotsPane))

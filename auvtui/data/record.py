@@ -16,8 +16,8 @@ logged (often x, y, z) is a NaN column and is absent from :attr:`Record.present`
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field, replace
 from collections.abc import Mapping
+from dataclasses import dataclass, field, replace
 from typing import TYPE_CHECKING, Any, Protocol
 
 import numpy as np

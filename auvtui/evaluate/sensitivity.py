@@ -25,11 +25,11 @@ from typing import Sequence
 import numpy as np
 
 from ..model.dynamics import TERMS
-from .ittc import fit_percent
 from ..model.maneuvers import Maneuver
+from ..model.vehicle import Vehicle
 from ..progress import ProgressCallback
 from ..sim.simulate import SimResult, simulate_many
-from ..model.vehicle import Vehicle
+from .ittc import fit_percent
 
 SIGNALS = ("psi", "r", "v", "p", "theta", "w")
 

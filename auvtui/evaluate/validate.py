@@ -10,18 +10,18 @@ diameters) of both models side by side.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
 import threading
+from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Sequence
 
 import numpy as np
 
 from ..errors import SimulationError
-from ..progress import ProgressCallback
-from .ittc import fit_percent, track_fit_percent, turning_figures, zigzag_figures
 from ..model.maneuvers import Maneuver, TurningCircle, VerticalZigzag, Zigzag
-from ..sim.simulate import SimResult, simulate_many
 from ..model.vehicle import Vehicle
+from ..progress import ProgressCallback
+from ..sim.simulate import SimResult, simulate_many
+from .ittc import fit_percent, track_fit_percent, turning_figures, zigzag_figures
 
 if TYPE_CHECKING:  # pragma: no cover
     from ..data.record import Record

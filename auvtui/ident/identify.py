@@ -49,12 +49,12 @@ from typing import TYPE_CHECKING, Sequence
 import numpy as np
 
 from .. import checks
-from ..model.dynamics import DOF_NAMES, DOFS, TERM_BY_NAME, TERMS_BY_DOF, regressors, rigid_body_restoring
 from ..errors import Cancelled, InputError
+from ..model.dynamics import DOF_NAMES, DOFS, TERM_BY_NAME, TERMS_BY_DOF, regressors, rigid_body_restoring
+from ..model.vehicle import MAX_PRIME, Vehicle, mass_matrix_prime, plausible_prime
 from ..progress import ProgressCallback, emit
 from .solvers import SOLVERS, FitDiagnostics, fit_linear
 from .uncertainty import ci95, interval_verdict, precision_verdict, sandwich
-from ..model.vehicle import MAX_PRIME, Vehicle, mass_matrix_prime, plausible_prime
 
 if TYPE_CHECKING:  # pragma: no cover
     from .refine import RefineResult

@@ -26,6 +26,7 @@ from typing import Any
 
 import numpy as np
 
+from ..data.record import Record
 from ..errors import InputError
 from .channels import (
     ACCEL_CHANNELS,
@@ -38,7 +39,6 @@ from .channels import (
     check_plausible,
 )
 from .raw import RawLog, Series
-from ..data.record import Record
 
 MIN_DURATION_S = 5.0  # shortest log (and segment) used
 DEFAULT_MAX_GAP = 3.0  # an interval longer than this many median intervals is a gap

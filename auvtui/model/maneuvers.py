@@ -26,9 +26,9 @@ from typing import Any, ClassVar, Mapping
 
 import numpy as np
 
-from .dynamics import STATE_INDEX, SURFACES
 from .. import checks
 from ..errors import InputError
+from .dynamics import STATE_INDEX, SURFACES
 from .vehicle import Vehicle
 
 SIDES = ("starboard", "port")

@@ -29,6 +29,7 @@ from typing import Any, Mapping
 import numpy as np
 
 from .. import checks
+from ..errors import InputError
 from .dynamics import (
     ADDED_MASS,
     ADDED_MASS_BY_NAME,
@@ -41,7 +42,6 @@ from .dynamics import (
     TERMS,
     KernelParams,
 )
-from ..errors import InputError
 
 UNITS = ("prime", "SI")
 _TOP_REQUIRED = (

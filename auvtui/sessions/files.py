@@ -20,11 +20,11 @@ import yaml
 
 from .. import checks
 from ..errors import InputError
-from ..storage.fileio import atomic_write_text
-from .session import Session, is_vehicle_path, session_from_dict, vehicle_key_of
 from ..model.vehicle import Vehicle, vehicle_from_dict
 from ..storage import yamlfile
+from ..storage.fileio import atomic_write_text
 from ..storage.yamlfile import line_of, read_yaml
+from .session import Session, is_vehicle_path, session_from_dict, vehicle_key_of
 
 __all__ = [
     "models_dir",

@@ -92,11 +92,11 @@ def export_files(session, out: str | os.PathLike, progress=None, cancel=None) ->
     back as ``log`` entries (log entries already in the session are kept, their paths
     rebased for ``out``). Training runs get the seeds a run of the session gives them
     (seed + k); validation runs continue the count."""
+    from ..data.record import Record
+    from ..sim.measurement import MeasurementModel, measure
+    from ..sim.simulate import simulate_many
     from .files import load_session_vehicle, session_text
     from .logentry import LogEntry, is_log
-    from ..sim.measurement import MeasurementModel, measure
-    from ..data.record import Record
-    from ..sim.simulate import simulate_many
 
     out = Path(os.path.abspath(Path(out).expanduser()))
     vehicle = session.check_maneuvers(load_session_vehicle(session))

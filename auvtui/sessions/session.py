@@ -33,14 +33,11 @@ from dataclasses import dataclass, field, fields
 from pathlib import Path
 from typing import Any, Mapping, Sequence
 
-
 from .. import checks
-from ..model.dynamics import ALL_TERMS, DOFS, TERM_BY_NAME
 from ..errors import InputError
-from ..model.vehicle import Vehicle
 from ..ident.identify import DERIVATIVE_METHODS, DESPIKE_MODES, IdentifyOptions, savgol_window_samples
 from ..ident.solvers import SOLVERS
-from .logentry import LogEntry, is_log
+from ..model.dynamics import ALL_TERMS, DOFS, TERM_BY_NAME
 from ..model.maneuvers import (
     MANEUVER_TYPES,
     Maneuver,
@@ -49,10 +46,12 @@ from ..model.maneuvers import (
     maneuver_from_dict,
     maneuver_static_check,
 )
-from ..sim.measurement import CHANNELS as NOISE_CHANNELS
-from ..sim.measurement import MeasurementModel
 from ..model.timestep import DEFAULT_DT, MAX_DT, check_steps, speed_m_s
 from ..model.timestep import SESSION_MIN_DT as MIN_DT
+from ..model.vehicle import Vehicle
+from ..sim.measurement import CHANNELS as NOISE_CHANNELS
+from ..sim.measurement import MeasurementModel
+from .logentry import LogEntry, is_log
 
 __all__ = [
     "DERIVATIVE_METHODS",

@@ -26,12 +26,12 @@ from typing import Sequence
 import numba
 import numpy as np
 
+from ..data.record import RECORD_STATES, Record
+from ..errors import SimulationError
 from ..model import dynamics
 from ..model.dynamics import ALL_TERMS, DOFS, kinematics, regressors, rigid_body_restoring, state_rates
-from ..errors import SimulationError
-from .jitcache import kernel_jit
-from ..data.record import RECORD_STATES, Record
 from ..model.vehicle import Vehicle, kernel_params
+from .jitcache import kernel_jit
 
 # the kernels below inline dynamics.py: their disk cache follows both files
 njit = kernel_jit(__file__, dynamics)

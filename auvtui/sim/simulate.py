@@ -32,6 +32,7 @@ from typing import Any, Mapping, Sequence
 import numba
 import numpy as np
 
+from ..errors import Cancelled, InputError, SimulationError
 from ..model import dynamics
 from ..model.dynamics import (
     ACCELERATIONS,
@@ -43,10 +44,7 @@ from ..model.dynamics import (
     rates_many,
     state_rates,
 )
-from ..errors import Cancelled, InputError, SimulationError
-from .jitcache import kernel_jit
 from ..model.maneuvers import Maneuver, Program
-from ..progress import ProgressCallback, emit
 from ..model.timestep import (  # noqa: F401 - the time step and speed helpers, kept importable from here
     DEFAULT_DT,
     KNOT,
@@ -58,6 +56,8 @@ from ..model.timestep import (  # noqa: F401 - the time step and speed helpers, 
     speed_m_s,
 )
 from ..model.vehicle import Vehicle, kernel_params
+from ..progress import ProgressCallback, emit
+from .jitcache import kernel_jit
 
 # the kernels below inline dynamics.py: their disk cache follows both files
 njit = kernel_jit(__file__, dynamics)

@@ -20,14 +20,12 @@ from textual.message import Message
 from textual.widgets import Header, TabbedContent, TabPane
 
 from ..errors import Cancelled, InputError, SimulationError
-from ..sessions.files import available_vehicles, list_examples, load_session
-from ..sim.measurement import CHANNEL_VALUES_EXAMPLE
 from ..progress import ProgressEvent
+from ..sessions.files import available_vehicles, list_examples, load_session
 from ..sessions.session import Session, default_session
-from .state.workspace import Workspace
+from ..sim.measurement import CHANNEL_VALUES_EXAMPLE
 from . import compat
 from .commands import ActionsProvider
-from .footer import KeyFooter
 from .dialogs import (
     ChoiceDialog,
     ConfirmDialog,
@@ -37,6 +35,7 @@ from .dialogs import (
     identification_settings,
     session_settings,
 )
+from .footer import KeyFooter
 from .messages import ReferenceReady, RunFinished, RunProgress
 from .panes import (
     PANES,
@@ -47,7 +46,7 @@ from .panes import (
     PlotsPane,
 )
 from .screens import HelpScreen, HistoryScreen, help_text
-from .typeahead import RETRY_S, TypeAhead, screen_ready
+from .state.workspace import Workspace
 from .themes import (
     ANSI_DARK,
     ANSI_LIGHT,
@@ -56,6 +55,7 @@ from .themes import (
     initial_theme,
     no_color,
 )
+from .typeahead import RETRY_S, TypeAhead, screen_ready
 
 compat.apply()
 
@@ -76,8 +76,8 @@ def kernels_ready(maneuvers: Any) -> bool:
     """Whether the kernels the reference runs of ``maneuvers`` need are in numba's disk
     cache (simulated maneuvers: the simulator; logs: the replay). Imports numba: call
     it in a worker, never before the first paint."""
-    from ..sim import jitcache, replay, simulate
     from ..sessions.logentry import is_log
+    from ..sim import jitcache, replay, simulate
 
     needed = {replay if is_log(m) else simulate for m in maneuvers}
     return all(jitcache.kernels_cached(str(module.__file__)) for module in needed)
@@ -529,6 +529,8 @@ class AuvApp(App):
             self.post_message(RunFinished(result, "done", run_id))
 
     def on_run_progress(self, message: RunProgress) -> None:
+        if self.shutting_down:  # a worker's message after the panes were taken down
+            return
         ws = self.workspace
         if message.run_id != ws.run_id or not ws.running:
             return
@@ -547,6 +549,8 @@ class AuvApp(App):
                 pass
 
     def on_run_finished(self, message: RunFinished) -> None:
+        if self.shutting_down:  # a worker's message after the panes were taken down
+            return
         ws = self.workspace
         if message.run_id != ws.run_id:
             return
@@ -624,10 +628,14 @@ class AuvApp(App):
         self.post_message(ReferenceReady(sims, error, token))
 
     def on_simulator_preparing(self, message: SimulatorPreparing) -> None:
+        if self.shutting_down:  # a worker's message after the panes were taken down
+            return
         if not self.workspace.simulator_ready:
             self.set_preparing(True)
 
     def on_reference_ready(self, message: ReferenceReady) -> None:
+        if self.shutting_down:  # a worker's message after the panes were taken down
+            return
         ws = self.workspace
         if message.token != ws.reference_token:
             return
@@ -712,7 +720,7 @@ class AuvApp(App):
         error = self.workspace.load(ref)
         if error:
             return error
-        from .state.workspace import remove_quietly
+        from .state.recovery import remove_quietly
 
         remove_quietly(old_recovery)
         for pane in self.panes():
@@ -885,6 +893,11 @@ class AuvApp(App):
             done,
         )
 
+    @property
+    def shutting_down(self) -> bool:
+        """Quitting was decided, or Textual is taking the screens down."""
+        return self.return_code is not None or not self.is_running
+
     # ---- type-ahead ----------------------------------------------------------------------
     async def on_event(self, event: events.Event) -> None:
         """A key typed while a dialog opens waits for it (in order): see :mod:`.typeahead`.
@@ -923,7 +936,7 @@ class AuvApp(App):
         keep the user's work and write the crash log first, while the state is whole."""
         if self.crash is None:
             from .crash import crash_message, keep_work, write_crash_log
-            from .state.workspace import state_dir
+            from .state.recovery import state_dir
 
             self.crash = error
             kept = keep_work(self.workspace)

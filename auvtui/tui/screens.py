@@ -8,9 +8,9 @@ from textual.containers import Vertical, VerticalScroll
 from textual.screen import ModalScreen
 from textual.widgets import DataTable, Static
 
-from .state.workspace import RunRecord, compare_runs
-from .format import PRIOR_MARK, fit_number, marked
 from .footer import KeyFooter
+from .format import PRIOR_MARK, fit_number, marked
+from .state.runs import RunRecord, compare_runs
 from .typeahead import OpensForKeys
 
 GENERAL_HELP = (

@@ -74,6 +74,7 @@ class TypeAhead:
         self.ready = ready
         self.pending: deque[Any] = deque()
         self.in_flight: Any = None
+        self.hop: Any = None  # the node the key in flight waits in
         self.since = 0.0
 
     def __len__(self) -> int:
@@ -86,6 +87,8 @@ class TypeAhead:
     def free(self) -> bool:
         """Whether the next key may go: the one before has landed and the screen on top
         is ready, or the wait has lasted :data:`HOLD_LIMIT_S`."""
+        if self.in_flight is not None and self.hop is not None and not self.hop.is_attached:
+            self.in_flight = None  # its node was removed (a dialog closed): the key is gone
         if self.in_flight is None and self.ready():
             return True
         if time.monotonic() - self.since >= HOLD_LIMIT_S:
@@ -124,6 +127,7 @@ class TypeAhead:
         otherwise the key went on to the parent, and so does the probe. A screen stops
         every key it passes to the app (the app sent it), so a stop there means nothing."""
         app = self.app
+        self.hop = node
 
         def probe() -> None:
             if self.in_flight is not event:

@@ -5,9 +5,9 @@ from __future__ import annotations
 
 import math
 
+from rich.text import Text
 from textual.app import ComposeResult
 from textual.binding import Binding
-from rich.text import Text
 from textual.widgets import ProgressBar, RichLog, Static
 
 from ...model.dynamics import DOFS

@@ -193,8 +193,8 @@ class ManeuversPane(Pane):
 
     def edit_log(self, index: int | None) -> None:
         """The log dialog: add (index None) or edit a log entry of the shown list."""
-        from ..state.workspace import read_log_entry
         from ..dialogs import LogDialog
+        from ..state.workspace import read_log_entry
 
         group = self.group
         entry = getattr(self.ws.session, group)[index] if index is not None else None

@@ -12,41 +12,24 @@ from __future__ import annotations
 
 import dataclasses
 import math
-import os
-import time
 from collections.abc import Callable, Mapping
-from dataclasses import dataclass, field
 from datetime import UTC, datetime
 from pathlib import Path
 from typing import Any
 
 import yaml
 
-from ...storage import yamlfile
 from ...errors import InputError
-from ...sessions.files import list_examples, load_session, load_session_vehicle, save_session
-from ...sessions.logentry import LogEntry
 from ...model.maneuvers import Maneuver, maneuver_from_dict
-from ...sim.measurement import MeasurementModel, Outliers
+from ...sessions.files import load_session, load_session_vehicle, save_session
+from ...sessions.logentry import LogEntry
 from ...sessions.session import Session, default_session, session_from_dict
+from ...sim.measurement import MeasurementModel, Outliers
+from ...storage import yamlfile
+from .recovery import example_name, is_example_path, recovery_path, remove_quietly, same_path, state_dir
+from .runs import RunRecord, clock, read_runs, runs_path, write_runs
 
-RUNS_SUFFIX = ".runs.yaml"
-RECOVERY_PREFIX = "."
-RECOVERY_SUFFIX = ".recovery.yaml"
-HISTORY_VERSION = 1
 MAX_MONTE_CARLO = 1000  # as --monte-carlo
-
-
-def clock() -> float:
-    """The clock of elapsed times (a test replaces it for stable snapshots)."""
-    return time.monotonic()
-
-
-def _finite(value: Any) -> float | None:
-    if value is None:
-        return None
-    x = float(value)
-    return x if math.isfinite(x) else None
 
 
 def parse_number(text: str) -> float:
@@ -61,284 +44,6 @@ def parse_number(text: str) -> float:
     if not math.isfinite(value):
         raise ValueError(f"{stripped!r} is not a finite number")
     return value
-
-
-# ---- run history -----------------------------------------------------------------------
-
-
-@dataclass
-class RunRecord:
-    """One finished identification run: what ran, when, what came out.
-
-    ``coefficients``: name -> {reference, identified, error_pct, identifiable} (identified:
-    the value the identified model holds; with ``kept_at_prior: true`` and the ``fit``
-    when a refined model keeps the prior);
-    ``fits``: validation maneuver label -> {signal: fit %} (or {"error": text});
-    ``ittc``: label -> {"reference": {...}, "identified": {...}}. ``result`` is
-    the full :class:`~auvtui.pipeline.PipelineResult` of a run of this process
-    (None for a run read back from a history file)."""
-
-    number: int
-    timestamp: str
-    settings: dict[str, Any]
-    coefficients: dict[str, dict[str, Any]]
-    fits: dict[str, dict[str, Any]]
-    ittc: dict[str, dict[str, Any]] = field(default_factory=dict)
-    seconds: float = 0.0
-    result: Any = field(default=None, compare=False, repr=False)
-
-    @property
-    def label(self) -> str:
-        s = self.settings
-        return f"run {self.number} ({s.get('solver')}, {s.get('derivatives')})"
-
-    def short_time(self, today: str | None = None) -> str:
-        """When the run finished (UTC), in 11 characters at most: the time of a run of
-        ``today`` (YYYY-MM-DD, default the current UTC date), month-day and minutes of an
-        older one (a history file keeps runs over days)."""
-        stamp = self.timestamp
-        if len(stamp) < 19:
-            return stamp
-        if today is None:
-            import datetime
-
-            today = datetime.datetime.now(datetime.timezone.utc).strftime("%Y-%m-%d")
-        return stamp[11:19] if stamp[:10] == today else f"{stamp[5:10]} {stamp[11:16]}"
-
-    def worst_error(self) -> tuple[float, str] | None:
-        errors = [
-            (c["error_pct"], name)
-            for name, c in self.coefficients.items()
-            if c.get("identifiable") and c.get("error_pct") is not None
-        ]
-        return max(errors) if errors else None
-
-    def mean_fit(self, signal: str = "psi") -> float | None:
-        values = [f[signal] for f in self.fits.values() if f.get(signal) is not None]
-        return sum(values) / len(values) if values else None
-
-    @classmethod
-    def from_result(cls, number: int, session: Session, result: Any, seconds: float = 0.0) -> RunRecord:
-        ident = result.identification
-        opts = ident.options
-        settings = {
-            "solver": opts.solver,
-            "derivatives": opts.derivatives,
-            "C": opts.C,
-            "epsilon": opts.epsilon,
-            "dofs": list(opts.dofs),
-            "terms": None if opts.terms is None else list(opts.terms),
-            "vehicle": session.vehicle,
-            "speed_m_s": round(session.speed, 6),
-            "dt": session.dt,
-            "measurement": session.measurement.describe(),
-            "refine": getattr(opts, "refine", "none"),
-            "training": [m.label() for m in session.training],
-            "validation": [m.label() for m in session.validation],
-        }
-        coefs: dict[str, dict[str, Any]] = {}
-        for name, c in ident.coefficients.items():
-            # "identified": the value the identified model holds; a coefficient the refined
-            # model keeps at the prior has "kept_at_prior" and its fit in "fit"
-            coefs[name] = {
-                "reference": _finite(c.reference),
-                "identified": _finite(c.model_value),
-                "error_pct": _finite(c.model_error_pct),
-                "identifiable": bool(c.identifiable),
-            }
-            if c.kept_at_prior:
-                coefs[name].update(kept_at_prior=True, fit=_finite(c.identified))
-            for extra in ("stderr", "ci95"):
-                value = getattr(c, extra, None)
-                if value is not None:
-                    coefs[name][extra] = (
-                        _finite(value)
-                        if not isinstance(value, (tuple, list))
-                        else [_finite(v) for v in value]
-                    )
-        fits: dict[str, dict[str, Any]] = {}
-        ittc: dict[str, dict[str, Any]] = {}
-        for v in result.validation:
-            if v.identified is None:
-                fits[v.maneuver] = {"error": v.error or "identified model failed"}
-            else:
-                fits[v.maneuver] = {k: _finite(x) for k, x in v.fit_pct.items()}
-            ittc[v.maneuver] = {
-                "reference": _plain_figures(v.ittc_reference),
-                "identified": _plain_figures(v.ittc_identified),
-            }
-        stamp = datetime.now(UTC).strftime("%Y-%m-%dT%H:%M:%SZ")
-        return cls(number, stamp, settings, coefs, fits, ittc, round(seconds, 3), result)
-
-    def to_dict(self) -> dict[str, Any]:
-        return {
-            "number": self.number,
-            "timestamp": self.timestamp,
-            "seconds": self.seconds,
-            "settings": self.settings,
-            "coefficients": self.coefficients,
-            "fits": self.fits,
-            "ittc": self.ittc,
-        }
-
-    @classmethod
-    def from_dict(cls, data: Mapping[str, Any], where: str) -> RunRecord:
-        try:
-            return cls(
-                int(data["number"]),
-                str(data["timestamp"]),
-                dict(data["settings"]),
-                {str(k): dict(v) for k, v in data["coefficients"].items()},
-                {str(k): dict(v) for k, v in data["fits"].items()},
-                {str(k): dict(v) for k, v in (data.get("ittc") or {}).items()},
-                float(data.get("seconds", 0.0)),
-            )
-        except (KeyError, TypeError, ValueError, AttributeError) as exc:
-            raise InputError(
-                f"not a run record ({type(exc).__name__}: {exc})",
-                field=where,
-                allowed="a run written by auvtui",
-            ) from None
-
-
-def _plain_figures(figures: Mapping[str, Any]) -> dict[str, Any]:
-    out: dict[str, Any] = {}
-    for k, v in (figures or {}).items():
-        if isinstance(v, (int, float)) and not isinstance(v, bool):
-            out[str(k)] = _finite(v)
-        elif isinstance(v, (list, tuple)):
-            out[str(k)] = [_finite(x) if isinstance(x, (int, float)) else x for x in v]
-        else:
-            out[str(k)] = v if isinstance(v, (str, bool)) or v is None else str(v)
-    return out
-
-
-@dataclass(frozen=True)
-class CompareRow:
-    name: str
-    reference: float | None
-    a: float | None
-    b: float | None
-
-    @property
-    def difference(self) -> float | None:
-        if self.a is None or self.b is None:
-            return None
-        return self.b - self.a
-
-
-def compare_runs(
-    a: RunRecord, b: RunRecord
-) -> tuple[list[CompareRow], list[tuple[str, str, float | None, float | None]]]:
-    """Coefficient rows (reference, run a, run b; difference b - a) and fit rows
-    (maneuver, signal, fit a, fit b) of two runs."""
-    names = list(a.coefficients) + [n for n in b.coefficients if n not in a.coefficients]
-    rows = []
-    for name in names:
-        ca, cb = a.coefficients.get(name, {}), b.coefficients.get(name, {})
-        ref = ca.get("reference", cb.get("reference"))
-        rows.append(CompareRow(name, ref, ca.get("identified"), cb.get("identified")))
-    fits = []
-    labels = list(a.fits) + [m for m in b.fits if m not in a.fits]
-    for label in labels:
-        fa, fb = a.fits.get(label, {}), b.fits.get(label, {})
-        for signal in ("psi", "r", "v", "track"):
-            fits.append((label, signal, fa.get(signal), fb.get(signal)))
-    return rows, fits
-
-
-# ---- files next to the session ---------------------------------------------------------
-
-
-def runs_path(session_path: Path) -> Path:
-    """``mine.yaml`` -> ``mine.runs.yaml`` (same folder)."""
-    return session_path.with_name(session_path.stem + RUNS_SUFFIX)
-
-
-def state_dir() -> Path:
-    """Where a session without a file keeps its recovery file."""
-    base = (
-        os.environ.get("AUVTUI_STATE_DIR")
-        or os.environ.get("XDG_STATE_HOME")
-        or str(Path.home() / ".local" / "state")
-    )
-    return Path(base) / "auvtui" if not os.environ.get("AUVTUI_STATE_DIR") else Path(base)
-
-
-def recovery_path(session_path: Path | None, example: str | None = None) -> Path:
-    """``dir/mine.yaml`` -> ``dir/.mine.yaml.recovery.yaml``; a bundled example's
-    (``example``: its name) and a new session's each have their own file in
-    :func:`state_dir`, so one session's edits are never offered to another."""
-    if example is not None:
-        return state_dir() / f"example-{example}{RECOVERY_SUFFIX}"
-    if session_path is None:
-        return state_dir() / "new-session.recovery.yaml"
-    if not session_path.parent.is_dir():  # never create the session's folder for it
-        return state_dir() / (session_path.name + RECOVERY_SUFFIX)
-    return session_path.with_name(RECOVERY_PREFIX + session_path.name + RECOVERY_SUFFIX)
-
-
-def _example_name(path: Path | None) -> str | None:
-    """The name of the bundled example ``path`` is, or None."""
-    if path is None:
-        return None
-    try:
-        from ...sessions.files import example_path
-
-        resolved = path.resolve()
-        return next((n for n in list_examples() if Path(example_path(n)).resolve() == resolved), None)
-    except (InputError, OSError):
-        return None
-
-
-def _is_example(path: Path | None) -> bool:
-    return _example_name(path) is not None
-
-
-def _same_path(a: str | None, b: Path | None) -> bool:
-    if a is None or b is None:
-        return a is None and b is None
-    try:
-        return Path(a).resolve() == b.resolve()
-    except (OSError, ValueError):
-        return False
-
-
-def read_runs(path: Path) -> list[RunRecord]:
-    """The run history saved with a session (empty when there is none)."""
-    if not path.is_file():
-        return []
-    from ...storage.yamlfile import read_yaml
-
-    data, _ = read_yaml(path, "run history")
-    if not isinstance(data, Mapping) or not isinstance(data.get("runs"), list):
-        raise InputError(
-            "not a run history",
-            source=str(path),
-            field="runs",
-            allowed="a file written by auvtui (version: 1, runs: [...])",
-        )
-    out = []
-    for k, item in enumerate(data["runs"]):
-        if not isinstance(item, Mapping):
-            raise InputError("not a run record", source=str(path), field=f"runs[{k}]")
-        try:
-            out.append(RunRecord.from_dict(item, f"runs[{k}]"))
-        except InputError as exc:
-            raise exc.with_context(source=str(path)) from None
-    return out
-
-
-def write_runs(path: Path, runs: list[RunRecord]) -> None:
-    from ...storage.fileio import atomic_write_text
-
-    body = yamlfile.dump(
-        {"version": HISTORY_VERSION, "runs": [r.to_dict() for r in runs]}, sort_keys=False, width=100
-    )
-    atomic_write_text(path, "# auvtui run history of the session next to this file\n" + body)
-
-
-# ---- the workspace ------------------------------------------------------------------------
 
 
 class Workspace:
@@ -416,7 +121,7 @@ class Workspace:
 
     @property
     def is_example(self) -> bool:
-        return _is_example(self.path)
+        return is_example_path(self.path)
 
     # ---- changing the session -------------------------------------------------------------
     def set_modified(self, value: bool) -> None:
@@ -941,7 +646,7 @@ class Workspace:
 
     def is_own_file(self, path: Path) -> bool:
         """Whether ``path`` is the session's own file (its runs are that file's history)."""
-        return self.path is not None and _same_path(str(path), self.path)
+        return self.path is not None and same_path(str(path), self.path)
 
     def overwrite_question(self, path: Path) -> str | None:
         """The confirmation a save-as to ``path`` needs first (it names the run history
@@ -974,18 +679,18 @@ class Workspace:
         path = Path(text).expanduser()
         if path.is_dir():
             return None, f"{path}: is a folder: give a file name"
-        if _is_example(path):
+        if is_example_path(path):
             return None, f"{path}: is a bundled example: choose another file"
         return path, None
 
     # ---- recovery ------------------------------------------------------------------------
     def recovery_file(self) -> Path:
-        example = _example_name(self.path)
+        example = example_name(self.path)
         return recovery_path(None if example else self.path, example)
 
     def recovery_label(self) -> str:
         """The session a recovery file belongs to, as the offer names it."""
-        example = _example_name(self.path)
+        example = example_name(self.path)
         if example is not None:
             return f"the bundled example {example}"
         if self.path is None:
@@ -1029,7 +734,7 @@ class Workspace:
             owner = data.get("recovery_of")
         except (OSError, yaml.YAMLError, AttributeError):
             return target, "?"
-        if not _same_path(None if owner is None else str(owner), self.path):
+        if not same_path(None if owner is None else str(owner), self.path):
             return None  # another session's edits (an older shared file): never offered here
         return target, when
 
@@ -1039,7 +744,7 @@ class Workspace:
         try:
             data = yaml.safe_load(target.read_text(encoding="utf-8"))
             owner = data.get("recovery_of")
-            if not _same_path(None if owner is None else str(owner), self.path):
+            if not same_path(None if owner is None else str(owner), self.path):
                 return f"{target}: holds the edits of {owner or 'a new session'}, not of this session"
             session = session_from_dict(
                 data["session"], base_dir=self.session.base_dir, source=self.session.source
@@ -1064,8 +769,8 @@ class Workspace:
         (files written, error text or None). ``force`` replaces the files of an
         earlier auvtui run there, as ``--force`` does."""
         from ...outputs import write_outputs
-        from ...storage.outdir import OutputFolder, describe_os_error
         from ...report import output_names, text_report
+        from ...storage.outdir import OutputFolder, describe_os_error
 
         if self.result is None:
             return [], "no result to export: press r to run the identification first"
@@ -1115,10 +820,10 @@ def reference_runs(
     (``measured``, no identified model yet) with the prior (reference) model replayed on
     the log's own inputs. Returns the items done and the first error (or None)."""
     from ...errors import SimulationError
+    from ...evaluate.validate import ValidationResult, log_fit_table, measured_initial_state
     from ...sessions.logentry import is_log
     from ...sim.replay import replay
     from ...sim.simulate import simulate
-    from ...evaluate.validate import ValidationResult, log_fit_table, measured_initial_state
 
     out: list[Any] = []
     try:
@@ -1155,12 +860,3 @@ def _limit_deg(vehicle: Any, m: Maneuver, name: str) -> float | None:
         values = [float(limits[s].max_deg) for s in surfaces if s in limits]
         return min(values) if values else None
     return None
-
-
-def remove_quietly(path: Path) -> None:
-    try:
-        path.unlink()
-    except FileNotFoundError:
-        pass
-    except OSError:
-        pass

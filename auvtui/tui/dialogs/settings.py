@@ -1,0 +1,339 @@
+"""The settings forms of the session and of the identification: one row per setting
+(number, choice, flag, per-channel values, ticks)."""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+from textual.app import ComposeResult
+from textual.containers import Horizontal, Vertical
+from textual.widgets import (
+    Button,
+    Checkbox,
+    Input,
+    Label,
+    Select,
+    Static,
+)
+
+from ...errors import InputError
+from ...ident.identify import DESPIKE_MODES, REFINE_METHODS
+from ...model.dynamics import DOFS, TERMS
+from ...sessions.session import DERIVATIVE_METHODS, SOLVERS
+from ...sim.measurement import (
+    CHANNEL_VALUES_EXAMPLE,
+    DEFAULT_OUTLIER_CHANNELS,
+    MIN_RATE_HZ,
+    PRESET_NAMES,
+    PRESETS,
+    channel_values_text,
+    parse_channel_values,
+    parse_latency,
+)
+from ...sim.measurement import CHANNELS as MEASUREMENT_CHANNELS
+from ..ticklist import TickBox, TickList
+from .base import Check, FieldError, FormDialog
+from .maneuver import FieldList, field_text, parse_number_field
+
+
+@dataclass(frozen=True)
+class Setting:
+    """One field of a :class:`SettingsDialog`: ``kind`` number / integer / text /
+    choice / flag / multi (a subset of ``choices``) / channels (a per-channel mapping
+    of the measurement model typed ``r 0.001, psi 0.01``, blank: none) / latency (one
+    delay in s or a channels mapping) / heading (a line of text between groups of
+    fields, no value); ``optional``: blank allowed (a number left blank is None, e.g.
+    the solver's default C). The name of a channels or latency setting is its
+    ``measurement`` key (the errors name ``measurement.<name>.<channel>``)."""
+
+    name: str
+    label: str
+    kind: str
+    value: Any
+    choices: tuple[str, ...] = ()
+    optional: bool = False
+    help: str = ""
+    #: (name of a choice setting, its value -> this field's help): the help follows that choice
+    help_follows: tuple[str, Callable[[str], str]] | None = None
+
+
+def flag_label(on: bool) -> str:
+    return "on" if on else "off"
+
+
+def setting_text(value: Any) -> str:
+    if value is None:
+        return ""
+    if isinstance(value, float):
+        return field_text(value)
+    if isinstance(value, Mapping):
+        return channel_values_text(value)
+    return str(value)
+
+
+def read_setting(s: Setting, text: str) -> Any:
+    """The value of a typed setting (number / integer / text / channels / latency) from
+    its text; FieldError naming the field it cannot read (the channel names and limits
+    are checked where the value is applied, by the measurement model)."""
+    text = text.strip()
+    if s.kind == "text":
+        return text
+    if s.kind in ("channels", "latency"):
+        where = f"measurement.{s.name}"
+        try:
+            return parse_latency(text, where) if s.kind == "latency" else parse_channel_values(text, where)
+        except InputError as exc:
+            raise FieldError(str(exc)) from None
+    if text == "":
+        if not s.optional:
+            raise FieldError(f"{s.label}: a value is required")
+        return None
+    return parse_number_field(s.label, text, s.kind == "integer")
+
+
+class SettingsDialog(FormDialog):
+    """A form of settings. OK (or enter) reads every field and calls
+    ``check(values)`` (name -> value); an error text keeps the dialog open, with
+    what was typed, naming the field; escape leaves everything as it was."""
+
+    def __init__(self, title: str, settings: Sequence[Setting], check: Check, help_text: str = "") -> None:
+        super().__init__()
+        self.title_text = title
+        self.settings = list(settings)
+        self.check = check
+        self.help_text = help_text
+
+    def compose(self) -> ComposeResult:
+        with Vertical(classes="dialog dialog-wide"):
+            yield Label(self.title_text, classes="dialog-title", markup=False)
+            if self.help_text:
+                yield Static(self.help_text, classes="dialog-help", markup=False)
+            with FieldList(id="settings-fields"):
+                for s in self.settings:
+                    if s.kind == "heading":
+                        yield Static(s.label, classes="field-heading", markup=False)
+                        continue
+                    tall = s.kind == "multi"
+                    with Horizontal(classes="field-row" + (" -tall" if tall else "")):
+                        yield Label(s.label, classes="field-label")
+                        yield self._widget(s)
+            yield self.error_line()
+            with Horizontal(classes="dialog-buttons"):
+                yield Button("OK", id="ok", variant="primary")
+                yield Button("Cancel", id="cancel")
+
+    def _widget(self, s: Setting):
+        ident = f"setting-{s.name}"
+        if s.kind == "choice":
+            return Select(
+                [(c, c) for c in s.choices], value=s.value, allow_blank=False, id=ident, compact=True
+            )
+        if s.kind == "flag":
+            return TickBox(flag_label(bool(s.value)), value=bool(s.value), id=ident, compact=True)
+        if s.kind == "multi":
+            chosen = set(s.value or ())
+            return TickList(*[(c, c, c in chosen) for c in s.choices], id=ident, compact=True)
+        placeholder = s.help or ("blank: default" if s.optional else "")
+        return Input(value=setting_text(s.value), id=ident, placeholder=placeholder, compact=True)
+
+    def on_checkbox_changed(self, event: Checkbox.Changed) -> None:
+        event.checkbox.label = flag_label(event.value)  # the word says the state, not only the colour
+
+    def on_select_changed(self, event: Select.Changed) -> None:
+        """A choice another field's help follows (the preset: what a blank noise field gives)."""
+        name = (event.select.id or "").removeprefix("setting-")
+        for s in self.settings:
+            if s.help_follows is not None and s.help_follows[0] == name and event.value is not Select.BLANK:
+                self.query_one(f"#setting-{s.name}", Input).placeholder = s.help_follows[1](str(event.value))
+
+    def on_mount(self) -> None:
+        first = self.query(
+            "#settings-fields Input, #settings-fields Select, "
+            "#settings-fields Checkbox, #settings-fields SelectionList"
+        )
+        if first:
+            first.first().focus()
+
+    def values(self) -> dict[str, Any]:
+        """name -> value; FieldError naming the field it cannot read."""
+        out: dict[str, Any] = {}
+        for s in self.settings:
+            if s.kind == "heading":
+                continue
+            widget = self.query_one(f"#setting-{s.name}")
+            if s.kind == "choice":
+                out[s.name] = str(widget.value)  # type: ignore[attr-defined]
+            elif s.kind == "flag":
+                out[s.name] = bool(widget.value)  # type: ignore[attr-defined]
+            elif s.kind == "multi":
+                out[s.name] = tuple(c for c in s.choices if c in widget.selected)  # type: ignore
+            else:
+                out[s.name] = read_setting(s, widget.value)  # type: ignore[attr-defined]
+        return out
+
+    def accept(self) -> None:
+        try:
+            values = self.values()
+        except FieldError as exc:
+            self.show_error(str(exc))
+            return
+        error = self.check(values)
+        if error:
+            self.show_error(error)
+            return
+        self.dismiss(values)
+
+
+KNOT = 1852.0 / 3600.0
+
+
+def shown_speed_kn(session) -> float:
+    """The speed as the session form shows it (knots)."""
+    return session.speed_kn if session.speed_kn is not None else session.speed / KNOT
+
+
+def session_settings(session) -> list[Setting]:
+    """The session form: speed, dt, seed, name, description, then every setting of the
+    measurement model (preset, logging rate, latency (one delay or per channel), bias,
+    drift, quantization, outliers, white noise per channel over the preset)."""
+    m = session.measurement
+    o = m.outliers
+    out = [
+        Setting("speed_kn", "speed kn", "number", shown_speed_kn(session)),
+        Setting("dt", "dt s", "number", session.dt),
+        Setting("seed", "noise seed", "integer", session.seed),
+        Setting("name", "name", "text", session.name),
+        Setting("description", "description", "text", session.description),
+        Setting("heading-measurement", "measurement: what the sensors log", "heading", None),
+        Setting("preset", "noise preset", "choice", m.preset, PRESET_NAMES),
+        Setting(
+            "rate_hz",
+            "log rate Hz",
+            "number",
+            m.rate_hz,
+            optional=True,
+            help=f"blank: the simulation rate 1/dt; {MIN_RATE_HZ:g} Hz or more",
+        ),
+        Setting(
+            "latency_s",
+            "latency s",
+            "latency",
+            m.latency_s,
+            help="s: one delay, or per channel r 0.05, psi 0.1; 0: none",
+        ),
+        Setting(
+            "bias", "bias", "channels", m.bias, help=f"offset, SI: e.g. {CHANNEL_VALUES_EXAMPLE}; blank: none"
+        ),
+        Setting(
+            "drift",
+            "drift",
+            "channels",
+            m.drift,
+            help="std after 1 s, SI: e.g. psi 1e-4; blank: none",
+        ),
+        Setting(
+            "quantization",
+            "quantization",
+            "channels",
+            m.quantization,
+            help="step (LSB), SI: e.g. psi 0.0017; blank: none",
+        ),
+        Setting(
+            "outlier_fraction",
+            "outliers frac.",
+            "number",
+            None if o is None else o.fraction,
+            optional=True,
+            help="blank: no outliers; e.g. 0.01 (1 % of samples)",
+        ),
+        Setting(
+            "outlier_size",
+            "outlier size",
+            "number",
+            None if o is None else o.size,
+            optional=True,
+            help="x the channel's signal std; blank: 10",
+        ),
+        Setting(
+            "outlier_channels",
+            "outlier chans",
+            "multi",
+            DEFAULT_OUTLIER_CHANNELS if o is None else o.channels,
+            MEASUREMENT_CHANNELS,
+        ),
+        Setting("heading-noise", "white noise per channel (SI std. dev.) over the preset", "heading", None),
+    ]
+    out += [
+        Setting(
+            f"noise-{ch}",
+            f"noise {ch}",
+            "number",
+            m.noise.get(ch),
+            optional=True,
+            help=preset_help(ch)(m.preset),
+            help_follows=("preset", preset_help(ch)),
+        )
+        for ch in MEASUREMENT_CHANNELS
+    ]
+    return out
+
+
+def preset_help(channel: str) -> Callable[[str], str]:
+    """The help of a white-noise field under preset ``name``: what a blank gives."""
+    return lambda name: f"blank: the preset's ({PRESETS[name][channel]:g})"
+
+
+def identification_settings(ident, with_sensitivity: bool, monte_carlo: int) -> list[Setting]:
+    """The identification form: every field of the ``identification:`` block, plus the two
+    run options (sensitivity, Monte Carlo seeds) that are not saved in the session."""
+    terms = tuple(t.name for t in TERMS)
+    return [
+        Setting("solver", "solver", "choice", ident.solver, SOLVERS),
+        Setting("derivatives", "derivatives", "choice", ident.derivatives, DERIVATIVE_METHODS),
+        Setting(
+            "savgol_window_s",
+            "savgol win. s",
+            "number",
+            ident.savgol_window_s,
+            optional=True,
+            help="blank: from the sample rate",
+        ),
+        Setting("savgol_order", "savgol order", "integer", ident.savgol_order),
+        Setting("refine", "refine", "choice", ident.refine, REFINE_METHODS),
+        Setting("C", "C", "number", ident.C, optional=True, help="blank: the solver's default"),
+        Setting(
+            "epsilon",
+            "epsilon",
+            "number",
+            ident.epsilon,
+            optional=True,
+            help="blank: default; fraction of rms",
+        ),
+        Setting("ridge_alpha", "ridge alpha", "number", ident.ridge_alpha),
+        Setting("dofs", "DOFs", "multi", ident.dofs, tuple(DOFS)),
+        Setting("terms", "terms", "multi", ident.selected_terms, terms),
+        Setting("constant_terms", "const. terms", "flag", ident.constant_terms),
+        Setting("share_threshold_pct", "share thr. %", "number", ident.share_threshold_pct),
+        Setting("vif_threshold", "VIF threshold", "number", ident.vif_threshold),
+        Setting(
+            "interval_pct",
+            "interval %",
+            "number",
+            ident.interval_pct,
+            help="flagged identifiable: 95 % interval within +- this % of the value",
+        ),
+        Setting("despike", "despike", "choice", ident.despike, DESPIKE_MODES),
+        Setting("despike_window", "despike window", "integer", ident.despike_window, help="odd, samples"),
+        Setting("despike_threshold", "despike thr.", "number", ident.despike_threshold, help="scaled MADs"),
+        Setting("heading-run", "run options (not saved in the session file)", "heading", None),
+        Setting("sensitivity", "sensitivity", "flag", with_sensitivity),
+        Setting(
+            "monte_carlo",
+            "Monte Carlo N",
+            "integer",
+            monte_carlo,
+            help="0: off; 2..1000 noise seeds (refine output-error or auto)",
+        ),
+    ]

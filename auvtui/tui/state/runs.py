@@ -1,0 +1,254 @@
+"""The run history: one :class:`RunRecord` per finished run (its settings, coefficients
+and fit figures), kept next to the session in ``<session>.runs.yaml``, and the
+comparison of two runs."""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from datetime import UTC, datetime
+from pathlib import Path
+from typing import Any
+
+from ...errors import InputError
+from ...sessions.session import Session
+from ...storage import yamlfile
+
+RUNS_SUFFIX = ".runs.yaml"
+
+
+HISTORY_VERSION = 1
+
+
+def clock() -> float:
+    """The clock of elapsed times (a test replaces it for stable snapshots)."""
+    return time.monotonic()
+
+
+def finite_or_none(value: Any) -> float | None:
+    if value is None:
+        return None
+    x = float(value)
+    return x if math.isfinite(x) else None
+
+
+@dataclass
+class RunRecord:
+    """One finished identification run: what ran, when, what came out.
+
+    ``coefficients``: name -> {reference, identified, error_pct, identifiable} (identified:
+    the value the identified model holds; with ``kept_at_prior: true`` and the ``fit``
+    when a refined model keeps the prior);
+    ``fits``: validation maneuver label -> {signal: fit %} (or {"error": text});
+    ``ittc``: label -> {"reference": {...}, "identified": {...}}. ``result`` is
+    the full :class:`~auvtui.pipeline.PipelineResult` of a run of this process
+    (None for a run read back from a history file)."""
+
+    number: int
+    timestamp: str
+    settings: dict[str, Any]
+    coefficients: dict[str, dict[str, Any]]
+    fits: dict[str, dict[str, Any]]
+    ittc: dict[str, dict[str, Any]] = field(default_factory=dict)
+    seconds: float = 0.0
+    result: Any = field(default=None, compare=False, repr=False)
+
+    @property
+    def label(self) -> str:
+        s = self.settings
+        return f"run {self.number} ({s.get('solver')}, {s.get('derivatives')})"
+
+    def short_time(self, today: str | None = None) -> str:
+        """When the run finished (UTC), in 11 characters at most: the time of a run of
+        ``today`` (YYYY-MM-DD, default the current UTC date), month-day and minutes of an
+        older one (a history file keeps runs over days)."""
+        stamp = self.timestamp
+        if len(stamp) < 19:
+            return stamp
+        if today is None:
+            import datetime
+
+            today = datetime.datetime.now(datetime.timezone.utc).strftime("%Y-%m-%d")
+        return stamp[11:19] if stamp[:10] == today else f"{stamp[5:10]} {stamp[11:16]}"
+
+    def worst_error(self) -> tuple[float, str] | None:
+        errors = [
+            (c["error_pct"], name)
+            for name, c in self.coefficients.items()
+            if c.get("identifiable") and c.get("error_pct") is not None
+        ]
+        return max(errors) if errors else None
+
+    def mean_fit(self, signal: str = "psi") -> float | None:
+        values = [f[signal] for f in self.fits.values() if f.get(signal) is not None]
+        return sum(values) / len(values) if values else None
+
+    @classmethod
+    def from_result(cls, number: int, session: Session, result: Any, seconds: float = 0.0) -> RunRecord:
+        ident = result.identification
+        opts = ident.options
+        settings = {
+            "solver": opts.solver,
+            "derivatives": opts.derivatives,
+            "C": opts.C,
+            "epsilon": opts.epsilon,
+            "dofs": list(opts.dofs),
+            "terms": None if opts.terms is None else list(opts.terms),
+            "vehicle": session.vehicle,
+            "speed_m_s": round(session.speed, 6),
+            "dt": session.dt,
+            "measurement": session.measurement.describe(),
+            "refine": getattr(opts, "refine", "none"),
+            "training": [m.label() for m in session.training],
+            "validation": [m.label() for m in session.validation],
+        }
+        coefs: dict[str, dict[str, Any]] = {}
+        for name, c in ident.coefficients.items():
+            # "identified": the value the identified model holds; a coefficient the refined
+            # model keeps at the prior has "kept_at_prior" and its fit in "fit"
+            coefs[name] = {
+                "reference": finite_or_none(c.reference),
+                "identified": finite_or_none(c.model_value),
+                "error_pct": finite_or_none(c.model_error_pct),
+                "identifiable": bool(c.identifiable),
+            }
+            if c.kept_at_prior:
+                coefs[name].update(kept_at_prior=True, fit=finite_or_none(c.identified))
+            for extra in ("stderr", "ci95"):
+                value = getattr(c, extra, None)
+                if value is not None:
+                    coefs[name][extra] = (
+                        finite_or_none(value)
+                        if not isinstance(value, (tuple, list))
+                        else [finite_or_none(v) for v in value]
+                    )
+        fits: dict[str, dict[str, Any]] = {}
+        ittc: dict[str, dict[str, Any]] = {}
+        for v in result.validation:
+            if v.identified is None:
+                fits[v.maneuver] = {"error": v.error or "identified model failed"}
+            else:
+                fits[v.maneuver] = {k: finite_or_none(x) for k, x in v.fit_pct.items()}
+            ittc[v.maneuver] = {
+                "reference": plain_figures(v.ittc_reference),
+                "identified": plain_figures(v.ittc_identified),
+            }
+        stamp = datetime.now(UTC).strftime("%Y-%m-%dT%H:%M:%SZ")
+        return cls(number, stamp, settings, coefs, fits, ittc, round(seconds, 3), result)
+
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            "number": self.number,
+            "timestamp": self.timestamp,
+            "seconds": self.seconds,
+            "settings": self.settings,
+            "coefficients": self.coefficients,
+            "fits": self.fits,
+            "ittc": self.ittc,
+        }
+
+    @classmethod
+    def from_dict(cls, data: Mapping[str, Any], where: str) -> RunRecord:
+        try:
+            return cls(
+                int(data["number"]),
+                str(data["timestamp"]),
+                dict(data["settings"]),
+                {str(k): dict(v) for k, v in data["coefficients"].items()},
+                {str(k): dict(v) for k, v in data["fits"].items()},
+                {str(k): dict(v) for k, v in (data.get("ittc") or {}).items()},
+                float(data.get("seconds", 0.0)),
+            )
+        except (KeyError, TypeError, ValueError, AttributeError) as exc:
+            raise InputError(
+                f"not a run record ({type(exc).__name__}: {exc})",
+                field=where,
+                allowed="a run written by auvtui",
+            ) from None
+
+
+def plain_figures(figures: Mapping[str, Any]) -> dict[str, Any]:
+    out: dict[str, Any] = {}
+    for k, v in (figures or {}).items():
+        if isinstance(v, (int, float)) and not isinstance(v, bool):
+            out[str(k)] = finite_or_none(v)
+        elif isinstance(v, (list, tuple)):
+            out[str(k)] = [finite_or_none(x) if isinstance(x, (int, float)) else x for x in v]
+        else:
+            out[str(k)] = v if isinstance(v, (str, bool)) or v is None else str(v)
+    return out
+
+
+@dataclass(frozen=True)
+class CompareRow:
+    name: str
+    reference: float | None
+    a: float | None
+    b: float | None
+
+    @property
+    def difference(self) -> float | None:
+        if self.a is None or self.b is None:
+            return None
+        return self.b - self.a
+
+
+def compare_runs(
+    a: RunRecord, b: RunRecord
+) -> tuple[list[CompareRow], list[tuple[str, str, float | None, float | None]]]:
+    """Coefficient rows (reference, run a, run b; difference b - a) and fit rows
+    (maneuver, signal, fit a, fit b) of two runs."""
+    names = list(a.coefficients) + [n for n in b.coefficients if n not in a.coefficients]
+    rows = []
+    for name in names:
+        ca, cb = a.coefficients.get(name, {}), b.coefficients.get(name, {})
+        ref = ca.get("reference", cb.get("reference"))
+        rows.append(CompareRow(name, ref, ca.get("identified"), cb.get("identified")))
+    fits = []
+    labels = list(a.fits) + [m for m in b.fits if m not in a.fits]
+    for label in labels:
+        fa, fb = a.fits.get(label, {}), b.fits.get(label, {})
+        for signal in ("psi", "r", "v", "track"):
+            fits.append((label, signal, fa.get(signal), fb.get(signal)))
+    return rows, fits
+
+
+def runs_path(session_path: Path) -> Path:
+    """``mine.yaml`` -> ``mine.runs.yaml`` (same folder)."""
+    return session_path.with_name(session_path.stem + RUNS_SUFFIX)
+
+
+def read_runs(path: Path) -> list[RunRecord]:
+    """The run history saved with a session (empty when there is none)."""
+    if not path.is_file():
+        return []
+    from ...storage.yamlfile import read_yaml
+
+    data, _ = read_yaml(path, "run history")
+    if not isinstance(data, Mapping) or not isinstance(data.get("runs"), list):
+        raise InputError(
+            "not a run history",
+            source=str(path),
+            field="runs",
+            allowed="a file written by auvtui (version: 1, runs: [...])",
+        )
+    out = []
+    for k, item in enumerate(data["runs"]):
+        if not isinstance(item, Mapping):
+            raise InputError("not a run record", source=str(path), field=f"runs[{k}]")
+        try:
+            out.append(RunRecord.from_dict(item, f"runs[{k}]"))
+        except InputError as exc:
+            raise exc.with_context(source=str(path)) from None
+    return out
+
+
+def write_runs(path: Path, runs: list[RunRecord]) -> None:
+    from ...storage.fileio import atomic_write_text
+
+    body = yamlfile.dump(
+        {"version": HISTORY_VERSION, "runs": [r.to_dict() for r in runs]}, sort_keys=False, width=100
+    )
+    atomic_write_text(path, "# auvtui run history of the session next to this file\n" + body)
