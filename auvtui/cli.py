@@ -238,7 +238,7 @@ def run_batch(args: argparse.Namespace) -> int:
     except OSError as exc:
         _error(describe_os_error(exc))
         return 1
-    except Exception as exc:  # noqa: BLE001 - a bug: one line, the traceback on request
+    except Exception as exc:
         if os.environ.get("AUVTUI_DEBUG"):
             raise
         _error(f"internal error: {type(exc).__name__}: {exc} (set AUVTUI_DEBUG=1 for the traceback)")

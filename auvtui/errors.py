@@ -64,7 +64,7 @@ class InputError(AuvError, ValueError):
 
     def with_context(
         self, *, source: str | None = None, field_prefix: str | None = None, line: int | None = None
-    ) -> "InputError":
+    ) -> InputError:
         """A copy that also names the file and/or nests the field under a prefix."""
         field = self.field
         if field_prefix:

@@ -7,8 +7,8 @@ pipeline) takes an optional ``progress`` callback and calls it with a
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, replace
-from typing import Callable
 
 __all__ = ["ProgressEvent", "ProgressCallback", "STAGES", "emit"]
 
@@ -34,7 +34,7 @@ class ProgressEvent:
     message: str
     equation: str | None = None
 
-    def rescaled(self, lo: float, hi: float, stage: str | None = None) -> "ProgressEvent":
+    def rescaled(self, lo: float, hi: float, stage: str | None = None) -> ProgressEvent:
         """The event as a share ``lo..hi`` of a larger operation (optionally renamed)."""
         f = max(0.0, min(1.0, self.fraction))
         return replace(self, fraction=lo + (hi - lo) * f, stage=stage or self.stage)

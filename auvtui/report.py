@@ -9,8 +9,9 @@ of the validation tracks and of heading and rudder against time.
 from __future__ import annotations
 
 import math
+from collections.abc import Iterable
 from pathlib import Path
-from typing import Any, Iterable
+from typing import Any
 
 import numpy as np
 
@@ -121,7 +122,7 @@ def coefficient_rows(res: PipelineResult) -> list[list[str]]:
     return rows
 
 
-def text_report(res: PipelineResult, plots: bool = True, width: int = 100) -> str:
+def text_report(res: PipelineResult, plots: bool = True, width: int = 100) -> str:  # noqa: C901 - to be split below complexity 20
     s = res.session
     ident = res.identification
     opts = ident.options

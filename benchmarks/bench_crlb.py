@@ -27,10 +27,10 @@ import statistics
 
 import numpy as np
 
-from auvtui.sessions.files import load_session, load_session_vehicle
-from auvtui.sim.measurement import PRESETS, MeasurementModel, measure
 from auvtui.data.record import Record
 from auvtui.ident.refine import CHANNELS
+from auvtui.sessions.files import load_session, load_session_vehicle
+from auvtui.sim.measurement import PRESETS, MeasurementModel, measure
 from auvtui.sim.replay import replay
 from auvtui.sim.simulate import simulate_many
 

@@ -30,8 +30,8 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from auvtui.sessions.files import load_vehicle
 from auvtui.logs import read_log
+from auvtui.sessions.files import load_vehicle
 
 NAMES = ("t", "u", "v", "w", "p", "q", "r", "phi", "theta", "psi", "dr", "ds", "db", "x", "y", "z")
 

@@ -181,7 +181,7 @@ def derivative_table(seeds) -> None:
                         for s in seeds
                     ]
                     row.append(summary(rows))
-                except Exception as exc:  # a window too short for 10 Hz
+                except InputError as exc:  # a window too short for 10 Hz
                     row.append("n/a" if "too short" in str(exc) else repr(exc))
         body.append(row)
     table(

@@ -30,9 +30,9 @@ import statistics
 import time
 
 import auvtui.ident.refine
+from auvtui.pipeline import run_session
 from auvtui.sessions.files import load_session
 from auvtui.sim.measurement import TYPICAL, MeasurementModel
-from auvtui.pipeline import run_session
 
 CASES = {
     "rich-50": ("rich-training", "medium", None, "output-error"),

@@ -24,9 +24,9 @@ import numpy as np
 
 from auvtui.model.dynamics import N_STATES, state_rates
 from auvtui.model.maneuvers import Zigzag
-from auvtui.sim.simulate import simulate, simulate_many, speed_m_s
-from auvtui.sessions.files import load_vehicle
 from auvtui.model.vehicle import kernel_params
+from auvtui.sessions.files import load_vehicle
+from auvtui.sim.simulate import simulate, simulate_many, speed_m_s
 
 
 def naive_numpy_rk4(vehicle, speed, dt, nsteps, rudder):

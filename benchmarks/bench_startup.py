@@ -25,12 +25,12 @@ import re
 import resource
 import select
 import signal
-import struct
-import termios
 import statistics
+import struct
 import subprocess
 import sys
 import tempfile
+import termios
 import time
 
 

@@ -35,7 +35,7 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from auvtui.ident.svr import fit_linear_svr, svr_objective  # noqa: E402
+from auvtui.ident.svr import fit_linear_svr, svr_objective
 
 D, C, EPS = 7, 1.0, 0.1
 
@@ -70,9 +70,9 @@ def main() -> int:
     ap.add_argument("--quick", action="store_true", help="skip the slowest libsvm case (n = 10,000)")
     args = ap.parse_args()
 
+    import scipy
     from sklearn import __version__ as skl_version
     from sklearn.svm import SVR
-    import scipy
 
     print(
         f"numpy {np.__version__}, scipy {scipy.__version__}, scikit-learn {skl_version}, "

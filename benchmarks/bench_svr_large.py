@@ -17,7 +17,6 @@ from dataclasses import replace
 
 import numpy as np
 
-from auvtui.sessions.files import load_vehicle
 from auvtui.ident.identify import (
     IdentifyOptions,
     _term_names,
@@ -25,9 +24,10 @@ from auvtui.ident.identify import (
     regressor_matrix,
     targets,
 )
-from auvtui.model.maneuvers import Zigzag
-from auvtui.sim.simulate import simulate, speed_m_s
 from auvtui.ident.solvers import fit_linear
+from auvtui.model.maneuvers import Zigzag
+from auvtui.sessions.files import load_vehicle
+from auvtui.sim.simulate import simulate, speed_m_s
 
 
 def main() -> None:

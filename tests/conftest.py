@@ -25,27 +25,6 @@ def U6():
     return speed_m_s(6.0)
 
 
-# tests that start child processes (the CLI end to end, killed workers, a package copy that
-# compiles from scratch) or run for many seconds: ``-m "not tui and not slow"`` leaves them out
-SLOW_FILES = ("test_batch.py", "test_outputs.py")
-SLOW_TESTS = (
-    "test_refine.py::test_output_error_recovers_lateral_coefficients_from_a_bad_start",
-    "test_refine_accuracy.py::test_paper_case_at_low_flags_only_coefficients_within_5_percent",
-    "test_refine.py::test_pipeline_with_refinement_reports_intervals",
-    "test_refine.py::test_uninformative_coefficient_goes_back_to_the_prior",
-    "test_refine.py::test_noise_free_refinement_is_exact_enough",
-    "test_session.py::test_generated_sessions_round_trip",
-    "test_varying_surge.py::test_equation_7_balances_per_sample_with_varying_surge",
-    "test_varying_surge.py::test_surge_variation_is_warned_above_ten_percent",
-    "test_logs_csv.py::test_logs_package_loads_no_textual_and_no_optional_reader",
-    "test_conditioning.py::test_despike_leaves_the_input_alone_and_counts",
-    "test_refine.py::test_monte_carlo_spread_agrees_with_the_stderr",
-    "test_refine.py::test_cancel_and_progress",
-    "test_fuzz.py::test_fuzzed_example_sessions",
-    "test_fuzz.py::test_fuzzed_vehicle_files",
-)
-
-
 def pytest_xdist_auto_num_workers(config):
     """``-n auto`` (pyproject's addopts): one worker per core, and one more. Most TUI
     tests spend a third of their time in Pilot's idle waits (after each key it sleeps
@@ -75,14 +54,15 @@ GC_THRESHOLDS = (50_000, 20, 10)  # CPython's are (700, 10, 10)
 
 
 def pytest_collection_modifyitems(config, items):
-    """The TUI files' tests carry the ``tui`` marker, the long ones ``slow``:
-    ``-m "not tui"`` is every core test, ``-m "not tui and not slow"`` the fast core."""
+    """The tests under ``tests/tui/`` carry the ``tui`` marker; long ones are marked
+    ``@pytest.mark.slow`` where they stand: ``-m "not tui"`` is every core test,
+    ``-m "not tui and not slow"`` the fast core."""
     for item in items:
-        name = Path(str(item.fspath)).name
-        if name.startswith("test_tui"):
+        if TUI_TESTS in Path(str(item.fspath)).resolve().parents:
             item.add_marker(pytest.mark.tui)
-        if name in SLOW_FILES or f"{name}::{item.originalname}" in SLOW_TESTS:
-            item.add_marker(pytest.mark.slow)
+
+
+TUI_TESTS = Path(__file__).resolve().parent / "tui"
 
 
 @pytest.fixture(autouse=True)

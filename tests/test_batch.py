@@ -13,6 +13,9 @@ from auvtui.sessions.files import load_vehicle, save_session
 from auvtui.sessions.session import default_session
 from auvtui.sim.simulate import simulate
 
+# child processes: the CLI end to end
+pytestmark = pytest.mark.slow
+
 
 @pytest.fixture(scope="module")
 def default_run(tmp_path_factory):

@@ -21,6 +21,9 @@ from auvtui.sessions.session import default_session
 from auvtui.storage.fileio import slug
 from auvtui.storage.outdir import MANIFEST, OutputFolder
 
+# child processes: the CLI end to end
+pytestmark = pytest.mark.slow
+
 
 def short_session(tmp_path, name="s.yaml", **changes):
     s = default_session().replace(

@@ -40,6 +40,7 @@ def _busy(app) -> bool:
 async def settle(app, pilot) -> None:
     """Let the app and every worker it started (and the ones those start) finish, and
     every plot due be drawn: waits on those conditions, no fixed sleep."""
+    import contextlib
     import time
 
     from textual.worker import WorkerCancelled
@@ -49,9 +50,7 @@ async def settle(app, pilot) -> None:
     while _busy(app):
         if time.monotonic() > deadline:
             raise TimeoutError(f"the app is still busy after {SETTLE_TIMEOUT_S:.0f} s: {list(app.workers)}")
-        try:
+        with contextlib.suppress(WorkerCancelled):  # an exclusive worker replaced by a newer one
             await app.workers.wait_for_complete()
-        except WorkerCancelled:  # an exclusive worker replaced by a newer one: done
-            pass
         await pilot.pause()
     await pilot.pause()

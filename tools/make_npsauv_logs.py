@@ -47,7 +47,7 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-import make_foreign_logs as common  # noqa: E402
+import make_foreign_logs as common
 
 DEG = common.DEG
 LOG_HZ = common.LOG_HZ
@@ -665,10 +665,8 @@ def main(argv: list[str] | None = None) -> int:
         rng = np.random.default_rng(args.perturb_seed)
         for k in PERTURBABLE:
             prime[k] *= float(rng.uniform(0.8, 1.2))
-        changes = "; perturbed (seed %d): %s" % (
-            args.perturb_seed,
-            ", ".join(f"{k} {100 * (prime[k] / PRIME[k] - 1):+.0f} %" for k in PERTURBABLE),
-        )
+        moved = ", ".join(f"{k} {100 * (prime[k] / PRIME[k] - 1):+.0f} %" for k in PERTURBABLE)
+        changes = f"; perturbed (seed {args.perturb_seed}): {moved}"
         say(changes[2:])
     sim = Sim(NpsAuv(prime), args.dt)
     for name, speed in SPEEDS.items():

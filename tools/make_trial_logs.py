@@ -36,12 +36,12 @@ import numpy as np
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-from auvtui.sessions.files import load_vehicle  # noqa: E402
-from auvtui.evaluate.ittc import fit_percent  # noqa: E402
-from auvtui.sessions.logexport import write_log_csv  # noqa: E402
-from auvtui.model.maneuvers import MultiStep, TurningCircle, VerticalZigzag, Zigzag  # noqa: E402
-from auvtui.sim.measurement import PRESET_FACTOR, TYPICAL, MeasurementModel  # noqa: E402
 from auvtui.data.record import Record  # noqa: E402
+from auvtui.evaluate.ittc import fit_percent  # noqa: E402
+from auvtui.model.maneuvers import MultiStep, TurningCircle, VerticalZigzag, Zigzag  # noqa: E402
+from auvtui.sessions.files import load_vehicle  # noqa: E402
+from auvtui.sessions.logexport import write_log_csv  # noqa: E402
+from auvtui.sim.measurement import PRESET_FACTOR, TYPICAL, MeasurementModel  # noqa: E402
 from auvtui.sim.replay import replay  # noqa: E402
 from auvtui.sim.simulate import simulate, speed_m_s  # noqa: E402
 

@@ -46,7 +46,7 @@ MUTATIONS = [
     ),
 ]
 # the fast tests that guard the physics (no numba compile, a few seconds)
-TESTS = ["tests/test_physics.py"]
+TESTS = ["tests/model/test_physics.py"]
 
 
 def run_tests(copy: Path, tests: list[str]) -> tuple[int, str]:

@@ -79,7 +79,7 @@ class Record:
     present: frozenset[str] = frozenset(CHANNELS)
     meta: dict[str, Any] = field(default_factory=dict)
     commands: np.ndarray | None = None
-    maneuver: "Maneuver | None" = None
+    maneuver: Maneuver | None = None
 
     def __post_init__(self) -> None:
         n = len(self.t)
@@ -151,7 +151,7 @@ class Record:
         x0[~np.isfinite(x0)] = 0.0
         return x0
 
-    def slice(self, start: int, stop: int, label: str | None = None) -> "Record":
+    def slice(self, start: int, stop: int, label: str | None = None) -> Record:
         """Samples ``start:stop`` as a Record of their own (e.g. a shooting window)."""
 
         def cut(a: np.ndarray | None) -> np.ndarray | None:

@@ -287,16 +287,12 @@ def zigzag_figures(
         """(time, |d|) of the extreme of sigma*d after crossing m, or None."""
         k_start = cross_idx[m]
         sig = signs[m]
-        if m + 1 < len(cross_idx):
-            k_end = cross_idx[m + 1]
-        else:
-            k_end = n - 1
+        k_end = cross_idx[m + 1] if m + 1 < len(cross_idx) else n - 1
         seg = sig * d[k_start : k_end + 1]
         j = k_start + int(np.argmax(seg))
-        if m + 1 >= len(cross_idx):
-            # no next execute: accept only if the deviation has turned back
-            if j >= n - 1 or not (sig * d[-1] < sig * d[j]):
-                return None
+        # no next execute: accept only if the deviation has turned back
+        if m + 1 >= len(cross_idx) and (j >= n - 1 or not (sig * d[-1] < sig * d[j])):
+            return None
         tp, yp = _parabola_peak(t, sig * d, j)
         return tp, yp
 

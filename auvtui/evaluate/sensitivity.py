@@ -19,8 +19,8 @@ sensitivity reaches ``change_threshold_pct`` (the change-value additions).
 from __future__ import annotations
 
 import threading
+from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Sequence
 
 import numpy as np
 

@@ -43,8 +43,9 @@ from __future__ import annotations
 import math
 import threading
 import time
+from collections.abc import Sequence
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Sequence
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -310,7 +311,7 @@ def prime_data(
         L = res.L
         X, A = estimate_accelerations(res, method, window_s, order)
         U = X[:, ci["u"]]
-        keep = U >= LOW_SURGE_FRACTION * np.median(U)
+        keep = LOW_SURGE_FRACTION * np.median(U) <= U
         keep &= U > 0
         if not np.all(keep):
             if warnings is not None:
@@ -529,7 +530,7 @@ class Identification:
     n_samples: int
     seconds: float
     warnings: list[str] = field(default_factory=list)
-    refinement: "RefineResult | None" = None  # set by auvtui.ident.refine.refine_identification
+    refinement: RefineResult | None = None  # set by auvtui.ident.refine.refine_identification
     despiked: dict[str, int] | None = None  # channel: samples the Hampel filter replaced (None: off)
     derivatives_used: str = ""  # the method ``auto`` resolved to, e.g. "savgol 0.5 s"
 
@@ -623,7 +624,7 @@ def _term_names(options: IdentifyOptions, dof: str) -> tuple[str, ...]:
     return tuple(t.name for t in terms if not t.optional or options.constant_terms)
 
 
-def identify(
+def identify(  # noqa: C901 - to be split below complexity 20
     results: Sequence,
     vehicle: Vehicle,
     options: IdentifyOptions = IdentifyOptions(),

@@ -500,7 +500,7 @@ class _Solver:
         B = np.flatnonzero(bu | bl)
         return B, bu[B].astype(float) + bl[B]
 
-    def _newton_stage(self, w, b, r, mu, max_steps, hint=None):
+    def _newton_stage(self, w, b, r, mu, max_steps, hint=None):  # noqa: C901 - to be split below complexity 20
         """Minimize the mu-smoothed objective from (w, b) with residuals r.
 
         Finite Newton method: on the current piece (fixed sets of samples in the

@@ -57,8 +57,9 @@ The coefficients here are SI; :mod:`auvtui.model.vehicle` holds them in prime fo
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any, Callable
+from typing import Any
 
 import numpy as np
 

@@ -21,8 +21,9 @@ and multi-step inputs give raw deflections in the vehicle's convention.
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass, fields
-from typing import Any, ClassVar, Mapping
+from typing import Any, ClassVar
 
 import numpy as np
 
@@ -56,7 +57,7 @@ class Program:
     @classmethod
     def empty(
         cls, duration: float, schedules: Mapping[str, list[tuple[float, float]]] | None = None
-    ) -> "Program":
+    ) -> Program:
         schedules = schedules or {}
         K = max([1] + [len(v) for v in schedules.values()])
         st = np.zeros((3, K))

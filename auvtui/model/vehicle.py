@@ -23,8 +23,9 @@ and line).
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass, field, replace
-from typing import Any, Mapping
+from typing import Any
 
 import numpy as np
 
@@ -113,7 +114,7 @@ class Vehicle:
     def mass_kg(self) -> float:
         return self.m * self.scale(3)
 
-    def with_coefficients(self, updates: Mapping[str, float], *, name: str | None = None) -> "Vehicle":
+    def with_coefficients(self, updates: Mapping[str, float], *, name: str | None = None) -> Vehicle:
         """A copy with some prime coefficients (or added-mass terms) replaced."""
         coefs = dict(self.coefficients)
         added = dict(self.added_mass)
@@ -287,7 +288,7 @@ def _check_coefficient_size(value: float, field_name: str) -> None:
         )
 
 
-def vehicle_from_dict(data: Any, source: str = "<memory>") -> Vehicle:
+def vehicle_from_dict(data: Any, source: str = "<memory>") -> Vehicle:  # noqa: C901 - to be split below complexity 20
     """Validate a parsed vehicle file and build a prime :class:`Vehicle`."""
     data = checks.mapping(data, "(top level)")
     checks.check_keys(data, _TOP_REQUIRED + _TOP_OPTIONAL, None)

@@ -29,9 +29,10 @@ from __future__ import annotations
 
 import dataclasses
 import os
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field, fields
 from pathlib import Path
-from typing import Any, Mapping, Sequence
+from typing import Any
 
 from .. import checks
 from ..errors import InputError
@@ -277,7 +278,7 @@ class IdentificationSettings(IdentifyOptions):
             t.name for t in ALL_TERMS if t.dof in self.dofs and (not t.optional or self.constant_terms)
         )
 
-    def replace(self, **changes: Any) -> "IdentificationSettings":
+    def replace(self, **changes: Any) -> IdentificationSettings:
         return dataclasses.replace(self, **changes)
 
     def to_dict(self) -> dict[str, Any]:
@@ -288,7 +289,7 @@ class IdentificationSettings(IdentifyOptions):
         return out
 
     @classmethod
-    def from_dict(cls, data: Any) -> "IdentificationSettings":
+    def from_dict(cls, data: Any) -> IdentificationSettings:
         """From the ``identification:`` mapping (None = every default). Field names
         in errors are relative to the block."""
         if data is None:
@@ -353,7 +354,7 @@ class Session:
     source: Path | None = field(default=None, compare=False)
     vehicle_key: str = field(init=False, repr=False, compare=True)
 
-    def __post_init__(self) -> None:
+    def __post_init__(self) -> None:  # noqa: C901 - to be split below complexity 20
         set_ = lambda k, v: object.__setattr__(self, k, v)  # noqa: E731 - frozen dataclass
         set_("name", checks.text(self.name, "name"))
         set_("description", checks.text(self.description, "description"))
@@ -622,10 +623,10 @@ class Session:
         return _plain(out)
 
     @classmethod
-    def from_dict(cls, data: Any, *, base_dir: Path | None = None, source: Path | None = None) -> "Session":
+    def from_dict(cls, data: Any, *, base_dir: Path | None = None, source: Path | None = None) -> Session:
         return session_from_dict(data, base_dir=base_dir, source=source)
 
-    def replace(self, **changes: Any) -> "Session":
+    def replace(self, **changes: Any) -> Session:
         """A checked copy with some fields changed. Giving one of ``speed_kn`` /
         ``speed_m_s`` clears the other."""
         if "speed_kn" in changes and "speed_m_s" not in changes:
@@ -675,7 +676,7 @@ def default_session() -> Session:
 # ---- reading --------------------------------------------------------------------------
 
 
-def session_from_dict(data: Any, *, base_dir: Path | None = None, source: Path | None = None) -> Session:
+def session_from_dict(data: Any, *, base_dir: Path | None = None, source: Path | None = None) -> Session:  # noqa: C901 - to be split below complexity 20
     """Build a session from a parsed session file. Errors name the dotted field
     (no file or line: :func:`auvtui.sessions.files.load_session` adds those)."""
     if not isinstance(data, Mapping):

@@ -139,7 +139,7 @@ class SourceKeyedLocator(_CacheLocator):
         return str(self._lineno)
 
     @classmethod
-    def from_function(cls, py_func: Callable[..., Any], py_file: str) -> "SourceKeyedLocator | None":
+    def from_function(cls, py_func: Callable[..., Any], py_file: str) -> SourceKeyedLocator | None:
         sources = _SOURCES.get(os.path.abspath(py_file))
         if sources is None:
             return None  # not a registered kernel module: numba's own locators

@@ -36,8 +36,9 @@ from __future__ import annotations
 
 import math
 import re
+from collections.abc import Mapping
 from dataclasses import dataclass, field
-from typing import Any, Mapping
+from typing import Any
 
 import numpy as np
 
@@ -227,7 +228,7 @@ class Outliers:
     channels: tuple[str, ...] = DEFAULT_OUTLIER_CHANNELS
 
     @classmethod
-    def from_value(cls, value: Any, where: str = "measurement.outliers") -> "Outliers | None":
+    def from_value(cls, value: Any, where: str = "measurement.outliers") -> Outliers | None:
         if value is None:
             return None
         if isinstance(value, Outliers):
@@ -402,7 +403,7 @@ class MeasurementModel:
 
     # ---- conversion --------------------------------------------------------------
     @classmethod
-    def from_dict(cls, data: Any) -> "MeasurementModel":
+    def from_dict(cls, data: Any) -> MeasurementModel:
         if data is None:
             return cls()
         if isinstance(data, MeasurementModel):

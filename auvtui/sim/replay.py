@@ -20,8 +20,8 @@ surge) is NaN from the failing sample on; its status says where and why.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass, replace
-from typing import Sequence
 
 import numba
 import numpy as np
@@ -172,7 +172,7 @@ def _inputs(record: Record) -> tuple[np.ndarray, np.ndarray]:
     return U, D
 
 
-def replay_params(vehicle: "Vehicle", speed: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+def replay_params(vehicle: Vehicle, speed: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     p = kernel_params(vehicle, speed)
     return p.C, p.minv, p.phys, p.servo
 
@@ -183,7 +183,7 @@ def _status(record: Record, st: np.ndarray) -> ReplayStatus:
 
 
 def replay_many(
-    vehicles: Sequence["Vehicle"], record: Record, x0: np.ndarray | None = None
+    vehicles: Sequence[Vehicle], record: Record, x0: np.ndarray | None = None
 ) -> tuple[np.ndarray, list[ReplayStatus]]:
     """Fly every vehicle (e.g. coefficient sets perturbed for a Jacobian) on
     ``record``'s inputs from ``x0`` (default: its first sample). Returns the
@@ -210,7 +210,7 @@ def replay_many(
 
 
 def replay(
-    vehicle: "Vehicle",
+    vehicle: Vehicle,
     record: Record,
     x0: np.ndarray | None = None,
     *,

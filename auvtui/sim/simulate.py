@@ -26,8 +26,9 @@ from __future__ import annotations
 
 import math
 import threading
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
-from typing import Any, Mapping, Sequence
+from typing import Any
 
 import numba
 import numpy as np
@@ -147,7 +148,7 @@ def _locate(
 
 
 @njit
-def _integrate(
+def _integrate(  # noqa: C901 - to be split below complexity 20
     x0,
     dt,
     nsteps,
@@ -247,34 +248,33 @@ def _integrate(
             s_hit = -1
             h_hit = h
             for s in range(3):
-                if zz_on[s] == 1 and started[s] == 1 and finished[s] == 0:
-                    if g0s[s] < 0.0 and g1s[s] >= 0.0:
-                        c = _locate(
-                            x,
-                            h,
-                            g0s[s],
-                            g1s[s],
-                            s,
-                            cmd,
-                            C,
-                            minv,
-                            phys,
-                            servo,
-                            k1,
-                            k2,
-                            k3,
-                            k4,
-                            tmp,
-                            xn,
-                            zz_idx,
-                            zz_dir,
-                            zz_thr,
-                            phase,
-                            ref,
-                        )
-                        if c < h_hit:
-                            h_hit = c
-                            s_hit = s
+                if zz_on[s] == 1 and started[s] == 1 and finished[s] == 0 and g0s[s] < 0.0 and g1s[s] >= 0.0:
+                    c = _locate(
+                        x,
+                        h,
+                        g0s[s],
+                        g1s[s],
+                        s,
+                        cmd,
+                        C,
+                        minv,
+                        phys,
+                        servo,
+                        k1,
+                        k2,
+                        k3,
+                        k4,
+                        tmp,
+                        xn,
+                        zz_idx,
+                        zz_dir,
+                        zz_thr,
+                        phase,
+                        ref,
+                    )
+                    if c < h_hit:
+                        h_hit = c
+                        s_hit = s
             if s_hit >= 0:
                 h = h_hit
                 _rk4(x, h, cmd, C, minv, phys, servo, k1, k2, k3, k4, tmp, xn)

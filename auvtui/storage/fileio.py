@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import errno
 import os
 import tempfile
@@ -68,10 +69,8 @@ def atomic_write_text(path: Path, text: str, mode: int | None = None) -> None:
         os.replace(tmp, path)
         fsync_folder(directory)  # the rename itself reaches the disk
     except BaseException as exc:
-        try:
+        with contextlib.suppress(FileNotFoundError):
             os.unlink(tmp)
-        except FileNotFoundError:
-            pass
         if isinstance(exc, OSError):
             raise _named(exc, path) from None
         raise

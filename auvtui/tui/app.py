@@ -6,6 +6,7 @@ workspace through its typed methods."""
 
 from __future__ import annotations
 
+import contextlib
 import os
 import sys
 import threading
@@ -15,6 +16,7 @@ from typing import Any
 from textual import events, work
 from textual.app import App, ComposeResult
 from textual.binding import Binding
+from textual.css.query import NoMatches
 from textual.dom import DOMNode
 from textual.message import Message
 from textual.widgets import Header, TabbedContent, TabPane
@@ -448,10 +450,10 @@ class AuvApp(App):
     # ---- runs ---------------------------------------------------------------------------
     def add_log(self, line: str) -> None:
         self.workspace.log_lines.append(line)
-        try:
+        if self.shutting_down:
+            return
+        with contextlib.suppress(NoMatches):  # not mounted yet: the pane shows log_lines then
             self.pane(IdentificationPane).write_log(line)
-        except Exception:  # noqa: BLE001 - not mounted yet
-            pass
 
     def training_samples(self) -> int:
         return int(sum(round(m.duration_s / self.session.dt) + 1 for m in self.session.training))
@@ -542,11 +544,8 @@ class AuvApp(App):
 
     def tick(self) -> None:
         """Once a second: the elapsed time of a running stage."""
-        if self.workspace.running:
-            try:
-                self.pane(IdentificationPane).refresh_stage()
-            except Exception:  # noqa: BLE001 - shutting down
-                pass
+        if self.workspace.running and not self.shutting_down:
+            self.pane(IdentificationPane).refresh_stage()
 
     def on_run_finished(self, message: RunFinished) -> None:
         if self.shutting_down:  # a worker's message after the panes were taken down
@@ -613,10 +612,10 @@ class AuvApp(App):
         )
 
     def refresh_plots(self) -> None:
-        try:
+        if self.shutting_down:
+            return
+        with contextlib.suppress(NoMatches):  # not mounted yet: the pane draws on mount
             self.pane(PlotsPane).refresh_view()
-        except Exception:  # noqa: BLE001 - not mounted / shutting down
-            pass
 
     @work(thread=True, exclusive=True, exit_on_error=False, group="reference")
     def reference_worker(self, vehicle, maneuvers, speed: float, dt: float, token: int) -> None:

@@ -35,5 +35,5 @@ class TickBox(Checkbox):
     """Checkbox; under NO_COLOR an unset one's box is empty (``▐ ▌``)."""
 
     @property
-    def BUTTON_INNER(self) -> str:  # type: ignore[override]  # noqa: N802 - Textual's name
+    def BUTTON_INNER(self) -> str:  # type: ignore[override]
         return " " if no_color() and not self.value else ToggleButton.BUTTON_INNER

@@ -97,7 +97,7 @@ class Grid:
         self.dts = np.array([w.record.dt * step for w in windows])
         self.urefs = np.array([float(np.mean(w.record.u)) for w in windows])
 
-    def repeated(self, k: int, D: np.ndarray) -> "Grid":
+    def repeated(self, k: int, D: np.ndarray) -> Grid:
         """The grid's windows ``k`` times over (window j of copy i is window i W + j), with
         the inputs ``D`` (k x samples, 3): one flight for k input variants."""
         out = object.__new__(Grid)

@@ -70,7 +70,7 @@ class RunRecord:
         if today is None:
             import datetime
 
-            today = datetime.datetime.now(datetime.timezone.utc).strftime("%Y-%m-%d")
+            today = datetime.datetime.now(datetime.UTC).strftime("%Y-%m-%d")
         return stamp[11:19] if stamp[:10] == today else f"{stamp[5:10]} {stamp[11:16]}"
 
     def worst_error(self) -> tuple[float, str] | None:

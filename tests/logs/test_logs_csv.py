@@ -221,6 +221,7 @@ def test_surface_the_vehicle_lacks_may_be_absent(tmp_path, remus, nps):
     assert "dr" not in read_log(write_csv(tmp_path / "n.csv", cols), vehicle=no_rudder).record.present
 
 
+@pytest.mark.slow
 def test_logs_package_loads_no_textual_and_no_optional_reader():
     import subprocess
     import sys
@@ -240,7 +241,7 @@ def test_readme_documents_the_format_and_every_unit():
 
     from auvtui.logs import UNITS
 
-    text = Path(__file__).resolve().parents[1].joinpath("README.md").read_text()
+    text = Path(__file__).resolve().parents[2].joinpath("README.md").read_text()
     section = text.split("## Trial log files", 1)[1].split("\n## ", 1)[0]
     assert "\n" + ",".join(CANON) + "\n" in section
     listed = section.split("Units: ", 1)[1].split("A unit of the wrong kind", 1)[0]

@@ -272,6 +272,7 @@ FUZZ = settings(
 @pytest.mark.fuzz
 @FUZZ
 @given(case=mutated(SESSIONS))
+@pytest.mark.slow
 def test_fuzzed_example_sessions(tmp_path_factory, case):
     _, text = case
     run_case(tmp_path_factory.mktemp("fuzz"), text)
@@ -280,6 +281,7 @@ def test_fuzzed_example_sessions(tmp_path_factory, case):
 @pytest.mark.fuzz
 @FUZZ
 @given(case=mutated(VEHICLES))
+@pytest.mark.slow
 def test_fuzzed_vehicle_files(tmp_path_factory, case):
     _, text = case
     session = yaml.safe_dump(dict(QUICK, vehicle="./vehicle.yaml"), sort_keys=False)

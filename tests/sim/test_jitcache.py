@@ -70,7 +70,7 @@ def test_an_edit_of_the_inlined_physics_is_compiled(tmp_path):
 
 
 def test_every_kernel_module_keys_its_cache_on_dynamics():
-    import auvtui.sim.replay  # noqa: F401 - registers its kernels
+    import auvtui.sim.replay
     import auvtui.sim.simulate  # noqa: F401
 
     dyn = str(PACKAGE / "model" / "dynamics.py")

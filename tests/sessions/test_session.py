@@ -522,6 +522,7 @@ def _sessions(draw):
 
 @settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(session=_sessions())
+@pytest.mark.slow
 def test_generated_sessions_round_trip(tmp_path_factory, session):
     path = tmp_path_factory.mktemp("rt") / "s.yaml"
     save_session(session, path)

@@ -65,6 +65,7 @@ def test_hampel_finds_the_spikes():
     assert np.max(np.abs(y - x)) < 0.02
 
 
+@pytest.mark.slow
 def test_despike_leaves_the_input_alone_and_counts(nps, U6):
     r = simulate(nps, Zigzag(duration_s=30), U6, 0.02)
     assert not is_measured(r)

@@ -273,7 +273,7 @@ def test_trial_logs_are_what_the_generator_makes(tmp_path):
     import importlib.util
     from pathlib import Path
 
-    script = Path(__file__).resolve().parent.parent / "tools" / "make_trial_logs.py"
+    script = Path(__file__).resolve().parents[2] / "tools" / "make_trial_logs.py"
     spec = importlib.util.spec_from_file_location("make_trial_logs", script)
     mod = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(mod)

@@ -2,6 +2,8 @@
 seed where the first refit stops short (its window starts were corrected at a poor
 equation-error estimate), checked against a refit started at the true coefficients."""
 
+import pytest
+
 from auvtui.ident.identify import condition
 from auvtui.ident.refine import refine
 from auvtui.pipeline import run_session
@@ -9,6 +11,7 @@ from auvtui.sessions.files import load_session
 from auvtui.sim.measurement import MeasurementModel
 
 
+@pytest.mark.slow
 def test_paper_case_at_low_flags_only_coefficients_within_5_percent():
     s = load_session("paper-experiment")
     s = s.replace(measurement=MeasurementModel(preset="low"), seed=200, noise={})

@@ -554,7 +554,7 @@ def test_readme_dt_bounds_are_the_apps():
 
     from auvtui.errors import InputError
 
-    readme = (Path(__file__).resolve().parent.parent / "README.md").read_text()
+    readme = (Path(__file__).resolve().parents[2] / "README.md").read_text()
     row = next(line for line in readme.splitlines() if line.startswith("| `dt` |"))
     lo, hi = (float(x) for x in re.search(r"([0-9.]+) <= dt <= ([0-9.]+)", row).groups())
     for dt in (lo, hi):

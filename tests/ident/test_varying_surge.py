@@ -84,6 +84,7 @@ def surging(nps):
     return fly(nps, lambda tk: 3.05 * (1.0 + 0.28 * math.sin(2 * math.pi * tk / 45.0)), _inputs)
 
 
+@pytest.mark.slow
 def test_equation_7_balances_per_sample_with_varying_surge(nps, surging):
     data = prime_data([surging], "measured")
     np.testing.assert_allclose(data.U, surging["u"], rtol=0, atol=0)
@@ -117,6 +118,7 @@ def test_varying_surge_recovers_every_coefficient(nps, surging):
         assert cen.coefficients[name].error_pct < 0.5, name
 
 
+@pytest.mark.slow
 def test_surge_variation_is_warned_above_ten_percent(nps, surging, U6):
     res = identify([surging], nps, IdentifyOptions(derivatives="measured", solver="ols"))
     text = [w for w in res.warnings if "surge varies" in w]

@@ -11,7 +11,7 @@ from auvtui.model.dynamics import ALL_TERMS, TERMS
 from auvtui.model.vehicle import mass_matrix_prime, prime_scale, vehicle_from_dict
 from auvtui.sessions.files import available_vehicles, load_vehicle, models_dir, save_vehicle
 
-MODELS = Path(__file__).resolve().parent.parent / "models"
+MODELS = Path(__file__).resolve().parents[2] / "models"
 
 
 @pytest.mark.parametrize("path", sorted(MODELS.glob("*.yaml")), ids=lambda p: p.stem)
@@ -166,7 +166,7 @@ def test_every_subpackage_is_installed():
     """A non-editable install only ships the packages pyproject lists."""
     import tomllib
 
-    root = Path(__file__).resolve().parent.parent
+    root = Path(__file__).resolve().parents[2]
     listed = set(tomllib.loads((root / "pyproject.toml").read_text())["tool"]["setuptools"]["packages"])
     found = {".".join(p.parent.relative_to(root).parts) for p in (root / "auvtui").rglob("__init__.py")}
     assert found <= listed, found - listed

@@ -51,7 +51,7 @@ def test_sandwich_inflates_for_ar1_residuals_like_the_variance_of_a_mean():
 
 
 def test_interval_rule():
-    assert Z95 == pytest.approx(1.96, abs=1e-3)
+    assert pytest.approx(1.96, abs=1e-3) == Z95
     assert ci95(2.0, 0.5) == pytest.approx((2.0 - 0.98, 2.0 + 0.98), abs=1e-3)
     assert interval_verdict(1.0, 0.1) == ""  # width 0.39 < 1
     assert "wider" in interval_verdict(1.0, 0.3)  # width 1.18 > 1, excludes zero
@@ -96,6 +96,7 @@ def _records(runs, preset, seed, rate_hz=10.0):
     return [Record.from_sim(measure(r, model, seed=seed + k)) for k, r in enumerate(runs)], model
 
 
+@pytest.mark.slow
 def test_output_error_recovers_lateral_coefficients_from_a_bad_start(nps, lateral_runs):
     # start 25 % off every lateral coefficient; noisy 10 Hz logs at the `low` preset
     records, model = _records(lateral_runs, "low", seed=0)
@@ -118,6 +119,7 @@ def test_output_error_recovers_lateral_coefficients_from_a_bad_start(nps, latera
     assert res.cost < 0.2 * res.cost_start
 
 
+@pytest.mark.slow
 def test_noise_free_refinement_is_exact_enough(nps, lateral_runs):
     records = [Record.from_sim(r) for r in lateral_runs]
     start = {k: 1.1 * nps.coefficients[k] for k in LATERAL}
@@ -127,6 +129,7 @@ def test_noise_free_refinement_is_exact_enough(nps, lateral_runs):
     assert all(src == "estimated" for src in res.sigma_source.values())
 
 
+@pytest.mark.slow
 def test_uninformative_coefficient_goes_back_to_the_prior(nps, lateral_runs):
     # the quadratic roll damping K_pp (p|p|, zero in this vehicle) and the quadratic pitch
     # damping M_qq (q|q|, zero too) carry no visible force in these maneuvers: their intervals
@@ -143,6 +146,7 @@ def test_uninformative_coefficient_goes_back_to_the_prior(nps, lateral_runs):
         assert res.model_values[k] == res.values[k]
 
 
+@pytest.mark.slow
 def test_cancel_and_progress(nps, lateral_runs):
     records, model = _records(lateral_runs, "low", seed=2)
     events = []
@@ -221,6 +225,7 @@ def test_session_refine_key_is_checked():
         IdentificationSettings.from_dict({"refine": "kalman"})
 
 
+@pytest.mark.slow
 def test_pipeline_with_refinement_reports_intervals(tmp_path):
     import yaml
 
@@ -259,6 +264,7 @@ def test_equation_error_runs_give_labelled_regression_intervals():
         assert c.ci95 == pytest.approx((c.identified - Z95 * c.stderr, c.identified + Z95 * c.stderr))
 
 
+@pytest.mark.slow
 def test_monte_carlo_spread_agrees_with_the_stderr(nps, lateral_runs):
     from auvtui.ident.refine import monte_carlo
 

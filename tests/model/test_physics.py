@@ -168,8 +168,8 @@ def test_restoring_forces_at_a_rolled_and_pitched_attitude(phi, theta):
     M = -(z_G * W - z_B * W) * math.sin(theta)
     if phi == ATTITUDES[0][0]:
         # by hand: W h = 3257.4 N m; cos 10 sin 20 = 0.336824; sin 10 = 0.173648
-        assert K == pytest.approx(-3257.37 * 0.336824, rel=1e-5)
-        assert M == pytest.approx(-3257.37 * 0.173648, rel=1e-5)
+        assert pytest.approx(-3257.37 * 0.336824, rel=1e-5) == K
+        assert pytest.approx(-3257.37 * 0.173648, rel=1e-5) == M
     m, Ix, Iy, Iz = BODY["m"], BODY["Ix"], BODY["Iy"], BODY["Iz"]
     got = rigid_body_restoring(
         0.0, 0.0, 0.0, 0.0, 0.0, 0.0, phi, theta, m, Ix, Iy, Iz, m * 9.81 * (z_G - z_B), m * z_G
