@@ -235,14 +235,14 @@ def test_logs_package_loads_no_textual_and_no_optional_reader():
 
 
 def test_readme_documents_the_format_and_every_unit():
-    """The README's log section shows the canonical header and lists exactly the units read."""
+    """The log documentation (docs/logs.md) shows the canonical header and lists exactly the units read."""
     import re
     from pathlib import Path
 
     from auvtui.logs import UNITS
 
-    text = Path(__file__).resolve().parents[2].joinpath("README.md").read_text()
-    section = text.split("## Trial log files", 1)[1].split("\n## ", 1)[0]
+    text = Path(__file__).resolve().parents[2].joinpath("docs", "logs.md").read_text()
+    section = text.split("\n# Trial log files", 1)[1]  # the file's last section
     assert "\n" + ",".join(CANON) + "\n" in section
     listed = section.split("Units: ", 1)[1].split("A unit of the wrong kind", 1)[0]
     names = set(re.findall(r"`([^`]+)`", listed))

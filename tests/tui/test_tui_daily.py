@@ -548,13 +548,13 @@ def test_duration_limit_names_the_real_limit():
 
 
 def test_readme_dt_bounds_are_the_apps():
-    """Defect 10: the README's dt bounds are the ones the session applies."""
+    """Defect 10: the documented dt bounds (docs/sessions.md) are the ones the session applies."""
     import re
     from pathlib import Path
 
     from auvtui.errors import InputError
 
-    readme = (Path(__file__).resolve().parents[2] / "README.md").read_text()
+    readme = (Path(__file__).resolve().parents[2] / "docs" / "sessions.md").read_text()
     row = next(line for line in readme.splitlines() if line.startswith("| `dt` |"))
     lo, hi = (float(x) for x in re.search(r"([0-9.]+) <= dt <= ([0-9.]+)", row).groups())
     for dt in (lo, hi):
