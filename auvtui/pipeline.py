@@ -18,6 +18,8 @@ import threading
 import time
 from dataclasses import dataclass, field
 
+import numpy as np
+
 from .data.record import Record
 from .errors import Cancelled, InputError
 from .evaluate.sensitivity import SensitivityResult, sensitivity
@@ -146,6 +148,15 @@ def _run(
     vehicle = session.check_maneuvers(load_session_vehicle(session))
     speed, dt = session.speed, session.dt
     t0 = time.perf_counter()
+    # the validation logs are read and checked first: one that cannot be replayed is refused
+    # before the training runs and the identification, not after them
+    val_logs = {
+        k: _read_log(session, entry, "validation", k, vehicle)
+        for k, entry in enumerate(session.validation)
+        if isinstance(entry, LogEntry)
+    }
+    for k, data in val_logs.items():
+        check_replayable(session, k, data)
     truth, training, records, logs = training_data(session, vehicle, _stage(progress, "simulate"), cancel)
     n_logs = len(logs)
     model = session.measurement
@@ -216,7 +227,7 @@ def _run(
     for k, entry in enumerate(session.validation):
         if isinstance(entry, LogEntry):
             _check(cancel)
-            data = _read_log(session, entry, "validation", k, vehicle)
+            data = val_logs[k]
             logs.append(LogUse("validation", k, entry, data.summary, len(data.records)))
             checks.extend(validate_log(vehicle, identified, rec) for rec in data.records)
         else:
@@ -297,6 +308,33 @@ def training_data(
         else:
             records.append(Record.from_sim(next(runs)))
     return truth, training, records, logs
+
+
+def check_replayable(session: Session, k: int, data: LogData) -> None:
+    """A validation log is replayed on its own surge u(t), which the model needs positive
+    (the vehicle under way) at every sample: refuse one that is not, naming the log, the
+    first such sample and what to do."""
+    for rec in data.records:
+        u = rec.u
+        bad = ~(u > 0)
+        if not bad.any():
+            continue
+        i = int(np.argmax(bad))
+        column = data.summary.columns.get("u", "u")
+        mostly = float(np.mean(bad)) > 0.5
+        raise InputError(
+            f"surge u is {float(u[i]):.3g} m/s at t = {float(rec.t[i] - rec.t[0]):.2f} s of "
+            f"{rec.label} ({int(bad.sum())} of {rec.n} samples <= 0); a validation log is "
+            "replayed on its own surge, which must stay positive",
+            source=data.summary.file,
+            field=f"validation[{k}].u (column {column!r})",
+            allowed="a log under way throughout: "
+            + (
+                "flip the sign with scale: {u: -1} if the log counts forward speed negative"
+                if mostly
+                else "cut the stretch with start_s / end_s"
+            ),
+        )
 
 
 def _read_log(session: Session, entry: LogEntry, group: str, k: int, vehicle: Vehicle) -> LogData:

@@ -172,8 +172,13 @@ def validate_log(prior: Vehicle, identified: Vehicle, record: Record) -> Validat
 
     x0 = measured_initial_state(record)
     runs = {}
-    for key, vehicle in (("identified", identified), ("prior", prior)):
-        runs[key] = replay(vehicle, record, x0, label=f"{record.label} ({key})", errors="return")
+    try:
+        for key, vehicle in (("identified", identified), ("prior", prior)):
+            runs[key] = replay(vehicle, record, x0, label=f"{record.label} ({key})", errors="return")
+    except SimulationError as exc:  # inputs no model can be flown on (surge <= 0): a result
+        return ValidationResult(
+            record.label, record, None, measured=True, error=str(exc), prior_error=str(exc)
+        )
     out = ValidationResult(record.label, record, runs["identified"], measured=True, prior=runs["prior"])
     for key in ("identified", "prior"):
         status = runs[key].meta.get("status")
