@@ -294,8 +294,13 @@ def main(argv: list[str] | None = None) -> int:
     if args.list_examples:
         from .sessions.files import list_examples, load_session
 
+        from .errors import AuvError
+
         for name in list_examples():
-            text = " ".join(load_session(name).description.split())
+            try:
+                text = " ".join(load_session(name).description.split())
+            except (AuvError, OSError) as exc:  # a damaged install: list it, say why, go on
+                text = f"(cannot be read: {' '.join(str(exc).split())})"
             print(f"{name:18s} {text if len(text) <= 90 else text[:89].rstrip() + '...'}")
         return 0
     if args.export_logs is not None:

@@ -154,6 +154,26 @@ def signals_blocked() -> Iterator[None]:
         signal.pthread_sigmask(signal.SIG_SETMASK, old)
 
 
+def package_folders() -> tuple[Path, ...]:
+    """The folders auvtui is installed in (the package, its vehicle files), resolved."""
+    import auvtui
+    import auvtui.models
+
+    return tuple(
+        Path(os.path.realpath(Path(m.__file__).parent)) for m in (auvtui, auvtui.models) if m.__file__
+    )
+
+
+def package_folder_of(path: os.PathLike | str) -> Path | None:
+    """The installed package folder that ``path`` is or lies in (symbolic links resolved),
+    else None: no run writes into the installed package."""
+    real = Path(os.path.realpath(path))
+    for root in package_folders():
+        if real == root or root in real.parents:
+            return root
+    return None
+
+
 class OutputFolder:
     """One run's claim on ``--out``: :meth:`prepare` (checks and lock, before any
     work), :meth:`write` (everything, then the commit), :meth:`release`."""
@@ -185,6 +205,13 @@ class OutputFolder:
             self.out = out = target
         if out.exists() and not out.is_dir():
             raise InputError(f"{self.given} exists and is not a folder", field="--out", allowed=_ALLOWED)
+        own = package_folder_of(out)
+        if own is not None:
+            raise InputError(
+                f"{self.given} is inside auvtui's own installed files ({own}); nothing was written",
+                field="--out",
+                allowed="a folder outside the installed package (--force does not change this)",
+            )
         parent = out.parent
         first = next((p for p in [parent, *parent.parents] if p.exists()), None)
         if first is None or not first.is_dir() or not os.access(first, os.W_OK | os.X_OK):
