@@ -292,9 +292,8 @@ def run_export(args) -> int:
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     if args.list_examples:
-        from .sessions.files import list_examples, load_session
-
         from .errors import AuvError
+        from .sessions.files import list_examples, load_session
 
         for name in list_examples():
             try:
