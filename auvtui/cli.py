@@ -251,10 +251,13 @@ def run_batch(args: argparse.Namespace) -> int:
 
 def run_export(args) -> int:
     """``--export-logs SESSION --out DIR``: simulated maneuvers as canonical CSV logs."""
-    from .errors import AuvError, InputError
+    from .errors import AuvError, Cancelled, InputError
     from .sessions.files import load_session
     from .sessions.logexport import export_session_logs
+    from .storage.outdir import describe_os_error
 
+    cancel = threading.Event()
+    old_handlers = _install_signal_handlers()
     try:
         if args.session is not None or args.batch:
             raise InputError(
@@ -267,7 +270,7 @@ def run_export(args) -> int:
                 "no output folder", field="--out", allowed="auvtui --export-logs SESSION --out DIR"
             )
         session = load_session(args.export_logs)
-        done = export_session_logs(session, args.out, force=args.force)
+        done = export_session_logs(session, args.out, cancel=cancel, force=args.force)
         if not args.quiet:
             print(
                 f"wrote {len(done.logs)} logs and {done.session_file} "
@@ -276,17 +279,25 @@ def run_export(args) -> int:
             )
         return 0
     except KeyboardInterrupt:
+        cancel.set()
         print("\nauvtui: interrupted", file=sys.stderr)
         return 130
+    except Terminated as exc:
+        cancel.set()
+        name = signal.Signals(exc.signum).name
+        print(f"\nauvtui: stopped by {name}; nothing half-written was left", file=sys.stderr)
+        return 128 + exc.signum
     except InputError as exc:
         _error(str(exc))
         return 2
-    except AuvError as exc:
+    except (AuvError, Cancelled) as exc:
         _error(str(exc))
         return 1
     except OSError as exc:
-        _error(f"{getattr(exc, 'filename', '') or ''}: {exc.strerror or exc}")
+        _error(describe_os_error(exc))
         return 1
+    finally:
+        _restore_signal_handlers(old_handlers)
 
 
 def main(argv: list[str] | None = None) -> int:
