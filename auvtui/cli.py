@@ -180,8 +180,8 @@ def run_batch(args: argparse.Namespace) -> int:
     from .pipeline import run_session
     from .report import output_names, text_report
     from .sessions.files import load_session
+    from .sessions.footprint import check_session_memory
     from .sessions.session import default_session
-    from .storage.memory import check_memory
     from .storage.outdir import OutputFolder, describe_os_error
 
     cancel = threading.Event()
@@ -191,7 +191,7 @@ def run_batch(args: argparse.Namespace) -> int:
     try:
         session = load_session(args.session) if args.session else default_session()
         _check_monte_carlo(args.monte_carlo, session)
-        check_memory(session, args.sensitivity)
+        check_session_memory(session, with_sensitivity=args.sensitivity, monte_carlo=args.monte_carlo)
         if args.out is not None:
             folder = OutputFolder(args.out, args.force)
             folder.prepare(output_names(session))
@@ -253,6 +253,7 @@ def run_export(args) -> int:
     """``--export-logs SESSION --out DIR``: simulated maneuvers as canonical CSV logs."""
     from .errors import AuvError, Cancelled, InputError
     from .sessions.files import load_session
+    from .sessions.footprint import check_session_memory
     from .sessions.logexport import export_session_logs
     from .storage.outdir import describe_os_error
 
@@ -270,6 +271,7 @@ def run_export(args) -> int:
                 "no output folder", field="--out", allowed="auvtui --export-logs SESSION --out DIR"
             )
         session = load_session(args.export_logs)
+        check_session_memory(session, export=True)
         done = export_session_logs(session, args.out, cancel=cancel, force=args.force)
         if not args.quiet:
             print(
@@ -313,10 +315,15 @@ def main(argv: list[str] | None = None) -> int:
                 text = f"(cannot be read: {' '.join(str(exc).split())})"
             print(f"{name:18s} {text if len(text) <= 90 else text[:89].rstrip() + '...'}")
         return 0
-    if args.export_logs is not None:
-        return run_export(args)
-    if args.batch:
-        return run_batch(args)
+    if args.export_logs is not None or args.batch:
+        from .numwarnings import counted_warnings
+
+        # a warning outside the pipeline's own count (reading, writing) is one line of ours
+        with counted_warnings() as caught:
+            code = run_export(args) if args.export_logs is not None else run_batch(args)
+        if caught.total and not args.quiet:
+            print(f"auvtui: note: {caught.note()}", file=sys.stderr)
+        return code
     if (
         args.out is not None
         or args.sensitivity

@@ -10,6 +10,8 @@ prior model on its own surge and deflections and compared with the measurement.
 Both front ends (``--batch`` and the TUI) call :func:`run_session` with the same
 ``progress(event)`` callback (:class:`~auvtui.progress.ProgressEvent`, the fraction
 of the whole run) and ``cancel`` event (a ``threading.Event``); it never imports Textual.
+A warning raised during the run (numpy's RuntimeWarnings) is counted into
+``PipelineResult.notes``, never printed (:mod:`auvtui.numwarnings`).
 """
 
 from __future__ import annotations
@@ -27,6 +29,7 @@ from .evaluate.validate import ValidationResult, compare_models, validate_log
 from .ident.identify import Identification, condition, identify, resolve_refine
 from .logs import LogData, LogSummary
 from .model.vehicle import Vehicle
+from .numwarnings import counted_warnings
 from .progress import ProgressCallback, ProgressEvent, emit
 from .sessions.files import load_session_vehicle
 from .sessions.logentry import LogEntry, is_log
@@ -80,6 +83,7 @@ class PipelineResult:
     records: list[Record] = field(default_factory=list)  # what identification saw, in order
     logs: list[LogUse] = field(default_factory=list)  # the log entries read
     peak_memory_mb: float | None = None  # the process's peak resident memory at the end
+    notes: list[str] = field(default_factory=list)  # warnings caught during the run, counted
 
     @property
     def measured(self) -> bool:
@@ -130,7 +134,10 @@ def run_session(
     """Run ``session`` end to end. Raises InputError for a bad session (naming the
     session file), SimulationError when the reference model diverges, Cancelled on cancel."""
     try:
-        return _run(session, progress, cancel, with_sensitivity, monte_carlo)
+        with counted_warnings() as caught:
+            result = _run(session, progress, cancel, with_sensitivity, monte_carlo)
+        result.notes = [n for n in (caught.note(),) if n]
+        return result
     except InputError as exc:
         if exc.source is None and getattr(session, "source", None) is not None:
             raise exc.with_context(source=str(session.source)) from None

@@ -153,6 +153,8 @@ def text_report(res: PipelineResult, plots: bool = True, width: int = 100) -> st
         )
     for text in ident.warnings:
         parts.append(f"warning: {text}")
+    for text in getattr(res, "notes", []):
+        parts.append(f"note: {text}")
     if res.logs:
         parts.append("")
         parts.append("Logs read")
@@ -229,11 +231,12 @@ def text_report(res: PipelineResult, plots: bool = True, width: int = 100) -> st
     )
     parts.append(outcome_line(res))
     if res.peak_memory_mb is not None:
-        from .storage.memory import estimate
+        from .sessions.footprint import estimate_session
 
-        parts.append(
-            f"memory: peak {res.peak_memory_mb:.0f} MB (estimated before the run: {estimate(s).mb:.0f} MB)"
-        )
+        refinement = getattr(res.identification, "refinement", None)
+        mc = (refinement.monte_carlo or {}).get("n", 0) if refinement is not None else 0
+        est = estimate_session(s, with_sensitivity=res.sensitivity is not None, monte_carlo=mc)
+        parts.append(f"memory: peak {res.peak_memory_mb:.0f} MB (estimated before the run: {est.mb:.0f} MB)")
     simulated = [v for v in res.validation if not v.measured]
     measured = [v for v in res.validation if v.measured]
     if simulated:
@@ -503,6 +506,7 @@ def results_dict(res: PipelineResult) -> dict:
         "kept_reference": res.identification.kept_reference(),
         "summary": summarize(res),
         "warnings": list(res.identification.warnings),
+        "notes": list(getattr(res, "notes", [])),
         "coefficients": coefs,
         "equations": dofs,
         "validation": validation,

@@ -70,12 +70,13 @@ def resolution(x: np.ndarray) -> float:
     if len(d) < 10:
         return 0.0
     q = float(d.min())
-    k = d / q
-    on_grid = np.abs(k - np.round(k)) < 1e-3
+    with np.errstate(over="ignore", invalid="ignore"):  # a change 1e300 q is off the grid
+        k = d / q
+        on_grid = np.isfinite(k) & (np.abs(k - np.round(k)) < 1e-3)
     if (
         np.count_nonzero(on_grid & (k < 1.5)) < 10
         or np.mean(on_grid) < 0.99
-        or (x.max() - x.min()) < 3 * q * (1 - 1e-6)
+        or float(x.max()) - float(x.min()) < 3 * q * (1 - 1e-6)
     ):
         return 0.0
     return q
@@ -92,7 +93,11 @@ def noise_sigma(x: np.ndarray) -> float:
     x = x[np.isfinite(x)]
     if len(x) < 5:
         return 0.0
-    d2 = x[2:] - 2.0 * x[1:-1] + x[:-2]
+    with np.errstate(over="ignore", invalid="ignore"):
+        d2 = x[2:] - 2.0 * x[1:-1] + x[:-2]
+    d2 = d2[np.isfinite(d2)]  # a difference that overflows is a spike: the MAD ignores it
+    if len(d2) < 3:
+        return 0.0
     mad = float(MAD_SCALE * np.median(np.abs(d2 - np.median(d2))) / np.sqrt(6.0))
     return max(mad, resolution(x) / float(np.sqrt(12.0)))
 

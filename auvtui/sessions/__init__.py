@@ -1,6 +1,6 @@
 """Sessions: the session file's model and checks (session), reading and saving sessions
-and vehicles (files), log entries (logentry) and the export of simulated runs as logs
-(logexport).
+and vehicles (files), log entries (logentry) the export of simulated runs as logs
+(logexport) and a session's estimated peak memory (footprint).
 
 The names below load their module on first use (:func:`auvtui.lazy_api`)."""
 
@@ -26,6 +26,11 @@ __getattr__, __all__ = lazy_api(
         "logentry": (
             "LogEntry",
             "is_log",
+        ),
+        "footprint": (
+            "estimate_session",
+            "check_session_memory",
+            "probe_log",
         ),
         "logexport": (
             "export_session_logs",

@@ -1,5 +1,5 @@
 """Files on disk: atomic writes (fileio), hardened YAML reading (yamlfile), the output
-folder with its lock and manifest (outdir) and the memory estimate (memory).
+folder with its lock and manifest (outdir), and the memory available and used (memory).
 
 The names below load their module on first use (:func:`auvtui.lazy_api`)."""
 
@@ -23,8 +23,8 @@ __getattr__, __all__ = lazy_api(
             "describe_os_error",
         ),
         "memory": (
-            "estimate",
-            "check_memory",
+            "MemoryEstimate",
+            "available_bytes",
             "peak_bytes",
         ),
     },
