@@ -59,7 +59,12 @@ def build_parser() -> argparse.ArgumentParser:
         description="System identification of AUV hydrodynamics: simulate standard maneuvers, "
         "identify the viscous coefficients with a linear-kernel epsilon-SVR, validate.",
     )
-    p.add_argument("session", nargs="?", help="session file or bundled example name")
+    p.add_argument(
+        "session",
+        nargs="*",
+        help="session file or bundled example name (--batch takes several: each runs as a task "
+        "of the executor, with --out DIR each in its own DIR/NAME)",
+    )
     p.add_argument("--batch", action="store_true", help="run the whole pipeline without a terminal UI")
     p.add_argument("--out", type=Path, metavar="DIR", help="write results, model, session and CSVs to DIR")
     p.add_argument(
@@ -77,6 +82,19 @@ def build_parser() -> argparse.ArgumentParser:
         metavar="N",
         help="with identification.refine: output-error, also the spread of the refined "
         "coefficients over N noise seeds (compared with their standard errors)",
+    )
+    p.add_argument(
+        "--workers",
+        type=int,
+        metavar="N",
+        help="worker processes for the heavy loops (the --monte-carlo refits, several sessions); "
+        "default: one per core; 1: everything in this process",
+    )
+    p.add_argument(
+        "--scheduler",
+        metavar="ADDRESS",
+        help="run the heavy loops on the Dask cluster whose scheduler is at ADDRESS "
+        "(tcp://host:8786; needs auvtui[dask])",
     )
     p.add_argument("--no-plots", action="store_true", help="leave the ASCII plots out of the report")
     p.add_argument("--quiet", action="store_true", help="no progress on stderr")
@@ -174,7 +192,25 @@ def _check_monte_carlo(n: int, session) -> None:
         raise not_refined_error()
 
 
+def _executor_spec(args: argparse.Namespace):
+    from .executor import ExecutorSpec, check_workers
+
+    if args.workers is not None:
+        check_workers(args.workers)
+    if args.scheduler is not None and args.workers is not None:
+        from .errors import InputError
+
+        raise InputError(
+            "--workers counts local processes; a Dask cluster has its own workers",
+            field="--workers",
+            allowed="--workers N or --scheduler ADDRESS, not both",
+        )
+    return ExecutorSpec(workers=args.workers, scheduler=args.scheduler)
+
+
 def run_batch(args: argparse.Namespace) -> int:
+    if len(args.session) > 1:
+        return run_batch_many(args)
     from .errors import AuvError, Cancelled, InputError, SimulationError
     from .outputs import write_outputs
     from .pipeline import run_session
@@ -189,7 +225,8 @@ def run_batch(args: argparse.Namespace) -> int:
     folder = None
     old_handlers = _install_signal_handlers()
     try:
-        session = load_session(args.session) if args.session else default_session()
+        spec = _executor_spec(args)
+        session = load_session(args.session[0]) if args.session else default_session()
         _check_monte_carlo(args.monte_carlo, session)
         check_session_memory(session, with_sensitivity=args.sensitivity, monte_carlo=args.monte_carlo)
         if args.out is not None:
@@ -201,6 +238,7 @@ def run_batch(args: argparse.Namespace) -> int:
             cancel=cancel,
             with_sensitivity=args.sensitivity,
             monte_carlo=args.monte_carlo,
+            executor=spec,
         )
         report = text_report(res, plots=not args.no_plots)
         progress.close()
@@ -249,6 +287,136 @@ def run_batch(args: argparse.Namespace) -> int:
         _restore_signal_handlers(old_handlers)
 
 
+def session_folders(refs: list[str]) -> list[str]:
+    """The subfolder of ``--out`` each session of a ``--batch`` of several writes into: the
+    session file's name without ``.yaml`` (a bundled example's name), made safe for a file
+    name; a name taken already gets ``-2``, ``-3`` ..."""
+    from .storage.fileio import slug
+
+    out: list[str] = []
+    for ref in refs:
+        stem = Path(ref).name
+        for ext in (".yaml", ".yml"):
+            if stem.lower().endswith(ext):
+                stem = stem[: -len(ext)]
+        base = slug(stem) or "session"
+        name, k = base, 1
+        while name in out:
+            k += 1
+            name = f"{base}-{k}"
+        out.append(name)
+    return out
+
+
+def run_batch_many(args: argparse.Namespace) -> int:
+    """``--batch a.yaml b.yaml ...``: every session checked first (files, memory, output
+    folders: nothing runs when one is refused), then each run as a task of the executor;
+    the reports printed in the order given, ``--out DIR`` written as DIR/NAME per session
+    (:func:`session_folders`). Exit 0 when every session gave 0, else the first failure's
+    code (2: input, 1: a failed run or nothing usable)."""
+    from .errors import AuvError, Cancelled, InputError
+    from .executor import open_executor, run_tasks, stop_pool
+    from .outputs import write_outputs
+    from .pipeline import run_session_task
+    from .report import output_names, text_report
+    from .sessions.files import load_session
+    from .sessions.footprint import estimate_session
+    from .storage.memory import available_bytes
+    from .storage.outdir import OutputFolder, describe_os_error
+
+    cancel = threading.Event()
+    folders: list = []
+    old_handlers = _install_signal_handlers()
+    started = time.perf_counter()
+    try:
+        spec = _executor_spec(args)
+        names = session_folders(args.session)
+        sessions = []
+        for ref in args.session:
+            session = load_session(ref)
+            _check_monte_carlo(args.monte_carlo, session)
+            sessions.append(session)
+        estimates = [
+            estimate_session(s, with_sensitivity=args.sensitivity, monte_carlo=args.monte_carlo)
+            for s in sessions
+        ]
+        at_once = 1 if spec.scheduler is not None else min(spec.local_workers, len(sessions))
+        need = sum(sorted((e.bytes for e in estimates), reverse=True)[:at_once])
+        free = available_bytes()
+        if free is not None and need > free:
+            raise InputError(
+                f"{at_once} of these sessions at once need about {need / 1e9:.2g} GB at their peak; "
+                f"{free / 1e9:.2g} GB are available",
+                field="--workers",
+                allowed="fewer workers (--workers N runs N sessions at once), or smaller sessions",
+            )
+        if args.out is not None:
+            for name, session in zip(names, sessions):
+                folder = OutputFolder(args.out / name, args.force)
+                folder.prepare(output_names(session))
+                folders.append(folder)
+        if not args.quiet:
+            print(
+                f"auvtui: {len(sessions)} sessions on {spec.describe()}"
+                + (f", each into {args.out}/NAME" if args.out is not None else ""),
+                file=sys.stderr,
+                flush=True,
+            )
+
+        def done(k: int, n: int) -> None:
+            if not args.quiet:
+                print(f"auvtui: {k} of {n} sessions finished", file=sys.stderr, flush=True)
+
+        tasks = [(s, args.sensitivity, args.monte_carlo) for s in sessions]
+        with open_executor(spec, tasks=len(tasks)) as pool:
+            try:
+                outcomes = run_tasks(pool, run_session_task, tasks, cancel=cancel, done=done)
+            except BaseException:
+                stop_pool(pool)
+                raise
+        code = 0
+        for k, outcome in enumerate(outcomes):
+            res = outcome.result
+            if res is None:
+                _error(f"session {args.session[k]}: {outcome.message}")
+                code = code or outcome.code
+                continue
+            report = text_report(res, plots=not args.no_plots)
+            sys.stdout.write(report + ("\n" if k + 1 < len(outcomes) else ""))
+            sys.stdout.flush()
+            if folders:
+                write_outputs(folders[k], res, report)
+            if not res.identification.usable:
+                _error(f"session {args.session[k]}: no coefficient could be identified; the report says why")
+                code = code or 1
+        if not args.quiet:
+            where = f"; wrote {len(folders)} folders in {args.out}" if folders else ""
+            print(f"finished in {time.perf_counter() - started:.2f} s{where}", file=sys.stderr)
+        return code
+    except KeyboardInterrupt:
+        cancel.set()
+        print("\nauvtui: interrupted", file=sys.stderr)
+        return 130
+    except Terminated as exc:
+        cancel.set()
+        name = signal.Signals(exc.signum).name
+        print(f"\nauvtui: stopped by {name}; nothing half-written was left", file=sys.stderr)
+        return 128 + exc.signum
+    except InputError as exc:
+        _error(str(exc))
+        return 2
+    except (AuvError, Cancelled) as exc:
+        _error(str(exc))
+        return 1
+    except OSError as exc:
+        _error(describe_os_error(exc))
+        return 1
+    finally:
+        for folder in folders:
+            folder.release()
+        _restore_signal_handlers(old_handlers)
+
+
 def run_export(args) -> int:
     """``--export-logs SESSION --out DIR``: simulated maneuvers as canonical CSV logs."""
     from .errors import AuvError, Cancelled, InputError
@@ -260,7 +428,7 @@ def run_export(args) -> int:
     cancel = threading.Event()
     old_handlers = _install_signal_handlers()
     try:
-        if args.session is not None or args.batch:
+        if args.session or args.batch:
             raise InputError(
                 "--export-logs takes the session itself and runs nothing else",
                 field="--export-logs",
@@ -331,13 +499,21 @@ def main(argv: list[str] | None = None) -> int:
         or args.force
         or args.quiet
         or args.monte_carlo
+        or args.workers is not None
+        or args.scheduler is not None
     ):
-        _error("--out, --force, --sensitivity, --monte-carlo, --no-plots and --quiet go with --batch")
+        _error(
+            "--out, --force, --sensitivity, --monte-carlo, --workers, --scheduler, --no-plots and "
+            "--quiet go with --batch"
+        )
+        return 2
+    if len(args.session) > 1:
+        _error("the TUI opens one session (several go with --batch)")
         return 2
     from .tui.app import run_tui  # Textual is imported only here
 
     try:
-        return run_tui(args.session)
+        return run_tui(args.session[0] if args.session else None)
     except KeyboardInterrupt:
         return 130
 

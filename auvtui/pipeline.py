@@ -26,6 +26,7 @@ from .data.record import Record
 from .errors import Cancelled, InputError
 from .evaluate.sensitivity import SensitivityResult, sensitivity
 from .evaluate.validate import ValidationResult, compare_models, validate_log
+from .executor import ExecutorSpec
 from .ident.identify import Identification, condition, identify, resolve_refine
 from .logs import LogData, LogSummary
 from .model.vehicle import Vehicle
@@ -130,12 +131,14 @@ def run_session(
     *,
     with_sensitivity: bool = False,
     monte_carlo: int = 0,
+    executor: ExecutorSpec | None = None,
 ) -> PipelineResult:
     """Run ``session`` end to end. Raises InputError for a bad session (naming the
-    session file), SimulationError when the reference model diverges, Cancelled on cancel."""
+    session file), SimulationError when the reference model diverges, Cancelled on cancel.
+    ``executor``: where the ``monte_carlo`` refits run (default: in this process)."""
     try:
         with counted_warnings() as caught:
-            result = _run(session, progress, cancel, with_sensitivity, monte_carlo)
+            result = _run(session, progress, cancel, with_sensitivity, monte_carlo, executor)
         result.notes = [n for n in (caught.note(),) if n]
         return result
     except InputError as exc:
@@ -150,6 +153,7 @@ def _run(
     cancel: threading.Event | None,
     with_sensitivity: bool,
     monte_carlo: int = 0,
+    executor: ExecutorSpec | None = None,
 ) -> PipelineResult:
     timings: dict[str, float] = {}
     vehicle = session.check_maneuvers(load_session_vehicle(session))
@@ -211,6 +215,7 @@ def _run(
             cancel=cancel,
             monte_carlo_n=monte_carlo,
             seed=session.seed + 1000,
+            executor=executor,
         )
         timings["refine"] = time.perf_counter() - t0
         _check(cancel)
@@ -274,6 +279,33 @@ def _run(
         logs,
         peak_memory_mb=peak_bytes() / 1e6,
     )
+
+
+@dataclass
+class SessionOutcome:
+    """One session of a ``--batch`` of several, as a worker hands it back: the result, or
+    the exit code and one-line message of its failure."""
+
+    result: PipelineResult | None
+    code: int = 0
+    message: str = ""
+    seconds: float = 0.0
+
+
+def run_session_task(session: Session, with_sensitivity: bool = False, monte_carlo: int = 0) -> SessionOutcome:
+    """:func:`run_session` as a task of an executor (a worker process or a Dask worker): a
+    session's own failure is its outcome (exit 2 for its input, 1 for a failed run), not an
+    exception that would stop the other sessions. Its Monte Carlo refits run in the worker."""
+    from .errors import AuvError, SimulationError
+
+    started = time.perf_counter()
+    try:
+        res = run_session(session, with_sensitivity=with_sensitivity, monte_carlo=monte_carlo)
+    except InputError as exc:
+        return SessionOutcome(None, 2, str(exc), time.perf_counter() - started)
+    except (SimulationError, Cancelled, AuvError, OSError) as exc:
+        return SessionOutcome(None, 1, str(exc), time.perf_counter() - started)
+    return SessionOutcome(res, 0, "", time.perf_counter() - started)
 
 
 def training_data(

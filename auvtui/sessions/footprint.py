@@ -58,8 +58,10 @@ SENSITIVITY_BYTES = 400.0
 EXPORT_BYTES = 950.0
 #: reading a CSV, per value of the used columns: loadtxt's growing buffer and the
 #: column-major copy
-CSV_VALUE_BYTES = 20.0
-#: reading a .mat, per value of the variables the reader loads (float64, and a copy)
+CSV_VALUE_BYTES = 16.0
+#: reading a .mat, per value of the variables the reader loads: v7.3 (h5py reads each
+#: dataset into one float64 array), v5 (scipy.io.loadmat, and the float64 copy)
+MAT73_VALUE_BYTES = 8.0
 MAT_VALUE_BYTES = 16.0
 #: reading a bag, per message: the deserialised message and its extracted fields
 BAG_MESSAGE_BYTES = 1200.0
@@ -159,11 +161,13 @@ def _mat_probe(path: Path, entry: Any) -> LogProbe:
 
             f.visititems(visit)
         every = MAT73_READS_EVERY_DATASET
+        per_value = MAT73_VALUE_BYTES
     else:
         import scipy.io
 
         shapes = {name: tuple(int(x) for x in shape) for name, shape, _ in scipy.io.whosmat(path)}
         every = True  # scipy.io.loadmat reads every variable
+        per_value = MAT_VALUE_BYTES
     t_name = (entry.columns or {}).get("t", "t")
     vectors = {k: max(s) for k, s in shapes.items() if len(s) == 1 or (len(s) == 2 and min(s) == 1)}
     matrices = {k: s for k, s in shapes.items() if len(s) == 2 and min(s) > 1}
@@ -180,7 +184,7 @@ def _mat_probe(path: Path, entry: Any) -> LogProbe:
     # the duration is not in the shapes: the mean interval of a MATLAB log is unknown, so the
     # grid is counted at the finest rate the reader accepts for its rows, at most 1 kHz
     duration = _mat_duration(path, t_name, rows)
-    return LogProbe(rows, values, duration, MAT_VALUE_BYTES * values)
+    return LogProbe(rows, values, duration, per_value * values)
 
 
 def _mat_duration(path: Path, t_name: str, rows: int) -> float:

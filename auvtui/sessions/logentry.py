@@ -33,7 +33,6 @@ from typing import Any, ClassVar
 from .. import checks
 from ..errors import InputError
 
-_DURATIONS: dict[tuple, float] = {}
 _KEYS = ("type", "file", "format", "columns", "units", "scale", "start_s", "end_s", "dt", "variable", "label")
 
 
@@ -195,21 +194,19 @@ class LogEntry:
 
     @property
     def duration_s(self) -> float:
-        """Seconds of data the log gives (read once per file version; NaN when the entry has
-        no resolved file or the file cannot be read). Like a maneuver's ``duration_s``."""
+        """Seconds of data the log's window spans, from its first and last time stamps
+        (:func:`auvtui.sessions.footprint.probe_log`: no sample parsed, so a session with a
+        10 GB log loads at once; NaN when the entry has no resolved file or the file cannot
+        be probed). Like a maneuver's ``duration_s``."""
         if self.resolved is None:
             return math.nan
-        try:
-            stamp = os.stat(self.resolved).st_mtime_ns
-        except OSError:
+        from .footprint import probe_log
+
+        probe = probe_log(self, None)
+        if probe is None or not math.isfinite(probe.duration_s):
             return math.nan
-        key = (self._identity(), stamp)
-        if key not in _DURATIONS:
-            try:
-                _DURATIONS[key] = self.info(None).duration_s
-            except Exception:  # noqa: BLE001 - a display value; read errors surface on a run
-                _DURATIONS[key] = math.nan
-        return _DURATIONS[key]
+        end = probe.duration_s if self.end_s is None else min(self.end_s, probe.duration_s)
+        return max(end - (self.start_s or 0.0), 0.0)
 
     # ---- the file ----------------------------------------------------------------------
     def path(self, base_dir: Path | None) -> Path:

@@ -160,3 +160,29 @@ def test_report_and_results_give_the_peak(tmp_path, capsys):
     assert "memory: peak" in capsys.readouterr().out
     peak = yaml.safe_load((out / "results.yaml").read_text())["peak_memory_mb"]
     assert 50 < peak < 100_000
+
+
+def test_loading_a_log_session_parses_no_sample(tmp_path, monkeypatch):
+    """Loading checks the savgol window against each run's duration: a log's duration comes
+    from its probe, so a session with a 10 GB log loads (and is refused) without reading it."""
+    write_csv(tmp_path / "log.csv", signals(n=2001, dt=0.05))
+    (tmp_path / "s.yaml").write_text(
+        yaml.safe_dump(
+            {
+                "version": 1,
+                "name": "log",
+                "vehicle": "npsauv2",
+                "speed_kn": 6,
+                "training": [{"type": "log", "file": "log.csv", "end_s": 60}],
+                "validation": [],
+                "identification": {"derivatives": "savgol", "savgol_window_s": 1.0},
+            }
+        )
+    )
+
+    def refuse(*args, **kwargs):
+        raise AssertionError("a sample was parsed")
+
+    monkeypatch.setattr(np, "loadtxt", refuse)
+    session = load_session(tmp_path / "s.yaml")
+    assert session.training[0].duration_s == pytest.approx(60.0)

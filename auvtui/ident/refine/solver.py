@@ -7,7 +7,7 @@ from __future__ import annotations
 import dataclasses
 import math
 import time
-from collections.abc import Iterator, Mapping, Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -15,6 +15,7 @@ from scipy.optimize import least_squares
 
 from ...data.record import RECORD_INDEX, Record
 from ...errors import Cancelled, InputError
+from ...executor import INLINE, ExecutorSpec, open_executor, run_tasks, task_seeds
 from ...model.dynamics import TERM_BY_NAME
 from ...model.vehicle import plausible_prime
 from ...progress import emit
@@ -251,6 +252,37 @@ def _channel_rms(problem: Problem, theta: np.ndarray, sig: Mapping[str, float]) 
 MC_DISAGREE = 2.0  # MC spread and analytic stderr disagree when their ratio leaves 1/2 .. 2
 
 
+def monte_carlo_refit(
+    clean: Sequence[tuple[Record, np.ndarray]],
+    prior,
+    start: Mapping[str, float],
+    names: Sequence[str],
+    sigmas: Mapping[str, float],
+    options: RefineOptions,
+    out_sigmas: Mapping[str, float],
+    in_sig: np.ndarray,
+    stream,
+) -> list[float]:
+    """One Monte Carlo seed (a task of :func:`monte_carlo`): the records flown by the refined
+    model (``clean``: each record and its flight) with white noise of ``out_sigmas`` on the
+    compared channels (and ``in_sig`` on the deflections) drawn from ``stream`` (a
+    SeedSequence), refitted from ``start``. Returns the refitted values of ``names``."""
+    rng = np.random.default_rng(stream)
+    cols = [RECORD_INDEX[c] for c in options.channels]
+    synth = []
+    for rec, X in clean:
+        states = np.array(rec.states, dtype=float)
+        for j, c in zip(cols, options.channels):
+            if rec.has(c):
+                states[:, j] = X[:, j] + rng.normal(0.0, out_sigmas[c], rec.n)
+        defl = np.array(rec.deflections, dtype=float)
+        if np.any(in_sig > 0):  # the logged inputs are noisy too (errors in variables)
+            defl = defl + rng.normal(size=defl.shape) * in_sig[None, :]
+        synth.append(dataclasses.replace(rec, states=states, deflections=defl))
+    res = refine(synth, prior, start, names, sigmas, options)
+    return [res.values[name] for name in names]
+
+
 def monte_carlo(
     records: Sequence[Record],
     prior,
@@ -260,6 +292,7 @@ def monte_carlo(
     options: RefineOptions = RefineOptions(),
     progress: Progress | None = None,
     cancel=None,
+    executor: ExecutorSpec | None = None,
 ) -> dict:
     """The spread of the refined coefficients over ``n`` noise seeds (a parametric
     bootstrap that works for simulated and logged records alike): each record's
@@ -267,10 +300,11 @@ def monte_carlo(
     noise of the fit's sigma_c is added to the compared channels, and the kept
     coefficients are refitted from the refined values. Returns the summary stored in
     ``result.monte_carlo``: ``n``, ``stderr`` per coefficient, ``ratio`` (MC /
-    analytic), ``median_ratio``, ``disagree`` (ratio outside 1/2 .. 2)."""
+    analytic), ``median_ratio``, ``disagree`` (ratio outside 1/2 .. 2). The seeds are
+    refitted on ``executor`` (default: in this process), seed k always with the k-th
+    child of ``SeedSequence(seed)``: the numbers do not depend on where they ran."""
     names = tuple(k for k in result.free if k not in result.pruned)
     fitted = prior.with_coefficients(result.model_values)
-    cols = [RECORD_INDEX[c] for c in options.channels]
     clean = []
     for rec in records:
         x0 = smoothed_states(rec, options.smooth_s)[0]
@@ -283,35 +317,26 @@ def monte_carlo(
             field="--monte-carlo",
             allowed="a run whose refined model flies",
         )
-    rng = np.random.default_rng(seed)
     in_sig = input_noise_sigmas(records, result.input_sigmas)
     start = {k: result.values[k] for k in names}
     # the refits need only their values: no intervals (the fits do not depend on them)
     quick = dataclasses.replace(options, prune=False, max_nfev=8, intervals=False)
     sigmas = {**result.input_sigmas, **result.sigmas}
+    # one task per seed, each with its own random stream: the same numbers on any executor
+    tasks = [
+        (clean, prior, start, names, sigmas, quick, dict(result.sigmas), in_sig, child)
+        for child in task_seeds(seed, n)
+    ]
+    emit(progress, "refine", 0.0, f"Monte Carlo over {n} seeds on {(executor or INLINE).describe()}")
 
-    def datasets() -> Iterator[list[Record]]:
-        """The noisy copies of the records, seed after seed (one in memory at a time)."""
-        for _ in range(n):
-            synth = []
-            for rec, X in clean:
-                states = np.array(rec.states, dtype=float)
-                for j, c in zip(cols, options.channels):
-                    if rec.has(c):
-                        states[:, j] = X[:, j] + rng.normal(0.0, result.sigmas[c], rec.n)
-                defl = np.array(rec.deflections, dtype=float)
-                if np.any(in_sig > 0):  # the logged inputs are noisy too (errors in variables)
-                    defl = defl + rng.normal(size=defl.shape) * in_sig[None, :]
-                synth.append(dataclasses.replace(rec, states=states, deflections=defl))
-            yield synth
+    def done(k: int, total: int) -> None:
+        emit(progress, "refine", k / max(total, 1), f"Monte Carlo seed {k} of {total} refitted")
 
-    draws = []
-    for k, synth in enumerate(datasets()):
-        if cancel is not None and cancel.is_set():
-            raise Cancelled("Monte Carlo cancelled")
-        emit(progress, "refine", k / max(n, 1), f"Monte Carlo seed {k + 1} of {n}")
-        res = refine(synth, prior, start, names, sigmas, quick, cancel=cancel)
-        draws.append([res.values[name] for name in names])
+    try:
+        with open_executor(executor or INLINE, tasks=n) as pool:
+            draws = run_tasks(pool, monte_carlo_refit, tasks, cancel=cancel, done=done)
+    except Cancelled:
+        raise Cancelled("Monte Carlo cancelled") from None
     D = np.array(draws)
     sd = D.std(axis=0, ddof=1) if n > 1 else np.full(len(names), math.nan)
     ratio = {
@@ -387,6 +412,7 @@ def refine_identification(
     cancel=None,
     monte_carlo_n: int = 0,
     seed: int = 0,
+    executor: ExecutorSpec | None = None,
 ):
     """``identification`` (equation error) refined by output error on ``records``: a
     new Identification whose coefficients carry the refined values, output-error
@@ -397,7 +423,9 @@ def refine_identification(
     start = {k: identification.coefficients[k].identified for k in free}
     res = refine(records, prior, start, free, sigmas, options, progress, cancel)
     if monte_carlo_n > 0:
-        res.monte_carlo = monte_carlo(records, prior, res, monte_carlo_n, seed, options, progress, cancel)
+        res.monte_carlo = monte_carlo(
+            records, prior, res, monte_carlo_n, seed, options, progress, cancel, executor=executor
+        )
     coefs = {}
     for name, c in identification.coefficients.items():
         if name not in res.values:

@@ -1,0 +1,234 @@
+"""One executor for the heavy loops: in this process, a local process pool, or Dask distributed.
+
+The loops that repeat independent work (the ``--monte-carlo`` refits, several sessions in one
+``--batch``) submit their tasks to a :class:`concurrent.futures.Executor` opened by
+:func:`open_executor` from an :class:`ExecutorSpec`:
+
+* ``workers=1``: :class:`InlineExecutor`, each task run in this process when submitted;
+* ``workers=N`` (default: the cores this process may use): a
+  :class:`~concurrent.futures.ProcessPoolExecutor` of N processes started with ``spawn``
+  (no fork of a process whose numba and BLAS threads are running);
+* ``scheduler="tcp://host:8786"``: ``dask.distributed.Client(address).get_executor()`` on
+  that cluster (the ``auvtui[dask]`` extra); the same code runs on a laptop's
+  ``LocalCluster`` and a real cluster.
+
+Every worker runs :func:`warm_worker` once before its first task: it gives each worker its
+share of the cores for numba's and OpenBLAS's threads (cores / workers, at least 1) and
+imports the kernel modules named, so numba loads their compiled code from the disk cache
+(:mod:`auvtui.sim.jitcache`) once per worker, not once per task.
+
+A loop's results do not depend on the number of workers: each task gets its own random
+stream (:func:`task_seeds`, one ``numpy.random.SeedSequence(seed).spawn`` child per task)
+and results are gathered in submission order.
+"""
+
+from __future__ import annotations
+
+import concurrent.futures
+import importlib
+import multiprocessing
+import os
+from collections.abc import Callable, Iterable, Iterator, Sequence
+from contextlib import contextmanager
+from dataclasses import dataclass
+from typing import Any
+
+from .errors import Cancelled, InputError
+
+#: the kernel modules a worker of the refinement loads before its first task
+REFINE_KERNELS: tuple[str, ...] = ("auvtui.sim.replay", "auvtui.ident.refine.kernels")
+
+DASK_EXTRA = "auvtui[dask]"
+
+
+def available_cores() -> int:
+    """The cores this process may run on (its CPU affinity), at least 1."""
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except (AttributeError, OSError):
+        return max(1, os.cpu_count() or 1)
+
+
+@dataclass(frozen=True)
+class ExecutorSpec:
+    """Where the heavy loops run: ``workers`` local processes (None: one per core; 1: in
+    this process), or the Dask scheduler at ``scheduler``. Plain data: it travels to a
+    worker with a task."""
+
+    workers: int | None = None
+    scheduler: str | None = None
+
+    @property
+    def local_workers(self) -> int:
+        return self.workers if self.workers is not None else available_cores()
+
+    @property
+    def inline(self) -> bool:
+        return self.scheduler is None and self.local_workers <= 1
+
+    def describe(self) -> str:
+        if self.scheduler is not None:
+            return f"Dask scheduler {self.scheduler}"
+        n = self.local_workers
+        return "this process" if n <= 1 else f"{n} local worker processes"
+
+
+INLINE = ExecutorSpec(workers=1)
+
+
+def check_workers(value: Any, field: str = "--workers") -> int:
+    """A worker count from the command line: 1 .. 256."""
+    if isinstance(value, bool) or not isinstance(value, int) or not 1 <= value <= 256:
+        raise InputError(f"{value!r} workers", field=field, allowed="1 .. 256 (1: in this process)")
+    return value
+
+
+def task_seeds(seed: int, n: int) -> list[Any]:
+    """``n`` independent random streams for ``n`` tasks: the children of
+    ``numpy.random.SeedSequence(seed)``, task k always the k-th (whatever runs it)."""
+    import numpy as np
+
+    return list(np.random.SeedSequence(seed).spawn(n))
+
+
+def warm_worker(modules: Sequence[str] = (), threads: int = 1) -> None:
+    """A worker's start: ``threads`` for numba and OpenBLAS, and the kernel ``modules``
+    imported (numba loads their cached compiled code here, once per worker)."""
+    threads = max(1, int(threads))
+    os.environ["OMP_NUM_THREADS"] = os.environ["OPENBLAS_NUM_THREADS"] = str(threads)
+    try:
+        import numba
+
+        numba.set_num_threads(min(threads, int(getattr(numba.config, "NUMBA_NUM_THREADS", threads))))
+    except (ImportError, ValueError):
+        pass
+    for name in modules:
+        importlib.import_module(name)
+
+
+class InlineExecutor(concurrent.futures.Executor):
+    """Runs each task in this process when it is submitted (``workers: 1``): the same code
+    path as a pool, no process started."""
+
+    def submit(self, fn: Callable[..., Any], /, *args: Any, **kwargs: Any) -> concurrent.futures.Future:
+        future: concurrent.futures.Future = concurrent.futures.Future()
+        try:
+            future.set_result(fn(*args, **kwargs))
+        except BaseException as exc:
+            if isinstance(exc, (KeyboardInterrupt, SystemExit)):
+                raise
+            future.set_exception(exc)
+        return future
+
+
+def _dask_client(address: str) -> Any:
+    try:
+        from dask.distributed import Client
+    except ImportError:
+        raise InputError(
+            f"a Dask scheduler needs dask.distributed: pip install '{DASK_EXTRA}'",
+            field="--scheduler",
+            allowed="an installed auvtui[dask], or leave --scheduler out (a local process pool)",
+        ) from None
+    try:
+        return Client(address, timeout="20s")
+    except (OSError, TimeoutError, ValueError) as exc:
+        raise InputError(
+            f"cannot reach the Dask scheduler at {address!r}: {' '.join(str(exc).split())[:200]}",
+            field="--scheduler",
+            allowed="the address of a running scheduler, e.g. tcp://10.0.0.5:8786",
+        ) from None
+
+
+@contextmanager
+def open_executor(
+    spec: ExecutorSpec | None = None, warm: Sequence[str] = REFINE_KERNELS, tasks: int | None = None
+) -> Iterator[concurrent.futures.Executor]:
+    """The executor ``spec`` describes (default: one worker per core), each worker warmed by
+    :func:`warm_worker`; shut down on leaving (running tasks of a local pool are stopped when
+    the block is left by an exception). ``tasks``: at most that many local workers are
+    started (a pool larger than the work only costs start-up)."""
+    spec = spec or ExecutorSpec()
+    if spec.scheduler is not None:
+        client = _dask_client(spec.scheduler)
+        try:
+            n = max(1, len(client.scheduler_info().get("workers", {})))
+            client.run(warm_worker, tuple(warm), max(1, available_cores() // n))
+            yield client.get_executor()
+        finally:
+            client.close()
+        return
+    n = spec.local_workers if tasks is None else min(spec.local_workers, max(1, tasks))
+    if n <= 1:
+        yield InlineExecutor()
+        return
+    pool = concurrent.futures.ProcessPoolExecutor(
+        max_workers=n,
+        mp_context=multiprocessing.get_context("spawn"),
+        initializer=warm_worker,
+        initargs=(tuple(warm), max(1, available_cores() // n)),
+    )
+    ok = False
+    try:
+        yield pool
+        ok = True
+    finally:
+        if not ok:
+            stop_pool(pool)
+        pool.shutdown(wait=True, cancel_futures=True)
+
+
+def stop_pool(pool: concurrent.futures.Executor) -> None:
+    """Stop a local pool's worker processes now (Ctrl-C, SIGTERM, an error elsewhere):
+    queued tasks are dropped and running ones killed, so no worker outlives its run."""
+    pool.shutdown(wait=False, cancel_futures=True)
+    processes = getattr(pool, "_processes", None) or {}  # the stdlib pool's own table
+    for proc in list(processes.values()):
+        if proc.is_alive():
+            proc.terminate()
+
+
+def run_tasks(
+    executor: concurrent.futures.Executor,
+    fn: Callable[..., Any],
+    args: Iterable[tuple],
+    *,
+    cancel: Any = None,
+    done: Callable[[int, int], None] | None = None,
+) -> list[Any]:
+    """``[fn(*a) for a in args]`` on ``executor``, in the order of ``args`` whatever order
+    they finish in; ``done(k, n)`` after each finished task; ``cancel`` (an Event) stops the
+    loop with :class:`~auvtui.errors.Cancelled`. A task's exception is raised here."""
+    if isinstance(executor, InlineExecutor):  # one at a time: cancel and progress between tasks
+        todo = list(args)
+        out = []
+        for k, a in enumerate(todo):
+            if cancel is not None and cancel.is_set():
+                raise Cancelled("cancelled")
+            out.append(fn(*a))
+            if done is not None:
+                done(k + 1, len(todo))
+        return out
+    futures = [executor.submit(fn, *a) for a in args]
+    n = len(futures)
+    index = {f: k for k, f in enumerate(futures)}
+    results: list[Any] = [None] * n
+    pending = set(futures)
+    finished = 0
+    try:
+        while pending:
+            if cancel is not None and cancel.is_set():
+                raise Cancelled("cancelled")
+            ready, pending = concurrent.futures.wait(
+                pending, timeout=0.2, return_when=concurrent.futures.FIRST_COMPLETED
+            )
+            for f in ready:
+                results[index[f]] = f.result()
+                finished += 1
+                if done is not None:
+                    done(finished, n)
+    except BaseException:
+        for f in pending:
+            f.cancel()
+        raise
+    return results
