@@ -292,7 +292,9 @@ class SessionOutcome:
     seconds: float = 0.0
 
 
-def run_session_task(session: Session, with_sensitivity: bool = False, monte_carlo: int = 0) -> SessionOutcome:
+def run_session_task(
+    session: Session, with_sensitivity: bool = False, monte_carlo: int = 0
+) -> SessionOutcome:
     """:func:`run_session` as a task of an executor (a worker process or a Dask worker): a
     session's own failure is its outcome (exit 2 for its input, 1 for a failed run), not an
     exception that would stop the other sessions. Its Monte Carlo refits run in the worker."""

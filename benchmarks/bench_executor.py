@@ -1,0 +1,97 @@
+"""Benchmark of the executor on the Monte Carlo refits: serial against a 2-worker Dask
+LocalCluster (and a 2-process local pool), the same seeds, in one run.
+
+Run: python benchmarks/bench_executor.py [--seeds 64] [--session trial-logs] [--no-pool]
+
+The session's training data are read, identified and refined once (as ``auvtui --batch``
+does); then the ``--monte-carlo`` loop alone (:func:`auvtui.ident.refine.monte_carlo`) runs
+on each executor and is timed by wall clock, the executor's start (connecting the client,
+warming the workers, spawning the pool) included. Prints the seconds of each, the speed-up
+over serial, whether the Monte Carlo standard errors are identical (they must be: each seed
+has its own SeedSequence child), and the load average before and after (the machine is
+shared: the target, >= 1.6x on 2 cores, assumes they are idle).
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+import time
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from auvtui.executor import INLINE, ExecutorSpec
+from auvtui.ident.identify import condition, identify
+from auvtui.ident.refine import monte_carlo, refine_identification
+from auvtui.pipeline import REFINE_DESPIKE_THRESHOLD, training_data
+from auvtui.sessions.files import load_session, load_session_vehicle
+
+
+def prepared(name: str):
+    """(records the refinement fits, the prior, the refined result) of a session."""
+    session = load_session(name)
+    vehicle = session.check_maneuvers(load_session_vehicle(session))
+    _, _, records, logs = training_data(session, vehicle)
+    ident = session.identification
+    result = identify(records, vehicle, ident, reference_is_truth=not logs)
+    fitted, _ = condition(
+        records, ident.replace(despike_threshold=max(ident.despike_threshold, REFINE_DESPIKE_THRESHOLD))
+    )
+    model = session.measurement
+    sigmas = {c: s for c, s in model.sigmas.items() if s > 0} if model.active and not logs else None
+    refined = refine_identification(result, fitted, vehicle, sigmas)
+    return fitted, vehicle, refined.refinement, session.seed + 1000
+
+
+def timed(records, vehicle, res, n: int, seed: int, spec: ExecutorSpec) -> tuple[float, dict]:
+    started = time.perf_counter()
+    mc = monte_carlo(records, vehicle, res, n, seed=seed, executor=spec)
+    return time.perf_counter() - started, mc
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--seeds", type=int, default=64)
+    ap.add_argument("--session", default="trial-logs")
+    ap.add_argument("--no-pool", action="store_true", help="leave out the local process pool")
+    args = ap.parse_args()
+    from distributed import LocalCluster
+
+    load0 = os.getloadavg()
+    records, vehicle, res, seed = prepared(args.session)
+    samples = sum(r.n for r in records)
+    print(f"session {args.session}: {len(records)} records, {samples} samples, {len(res.free)} coefficients")
+    print(f"load average before: {load0[0]:.2f} (1 min), {load0[1]:.2f} (5 min); cores {os.cpu_count()}")
+    rows = []
+    t_serial, mc_serial = timed(records, vehicle, res, args.seeds, seed, INLINE)
+    rows.append(("serial (this process)", t_serial, mc_serial))
+    with LocalCluster(
+        n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1", dashboard_address=None
+    ) as cluster:
+        t_dask, mc_dask = timed(
+            records, vehicle, res, args.seeds, seed, ExecutorSpec(scheduler=cluster.scheduler_address)
+        )
+    rows.append(("Dask LocalCluster, 2 workers", t_dask, mc_dask))
+    if not args.no_pool:
+        t_pool, mc_pool = timed(records, vehicle, res, args.seeds, seed, ExecutorSpec(workers=2))
+        rows.append(("local pool, 2 processes", t_pool, mc_pool))
+    load1 = os.getloadavg()
+    print(f"{'executor':30s} {'seconds':>8s} {'s/seed':>7s} {'speed-up':>8s}  same stderr as serial")
+    for name, t, mc in rows:
+        same = mc["stderr"] == mc_serial["stderr"]
+        print(f"{name:30s} {t:8.1f} {t / args.seeds:7.2f} {t_serial / t:8.2f}x  {same}")
+    worst = max(
+        abs(mc["stderr"][k] - mc_serial["stderr"][k]) / abs(mc_serial["stderr"][k])
+        for _, _, mc in rows
+        for k in mc_serial["stderr"]
+    )
+    print(f"largest relative difference of a Monte Carlo stderr from serial: {worst:.3g}")
+    print(f"median MC / analytic stderr ratio: {mc_serial['median_ratio']:.3f} over {args.seeds} seeds")
+    print(f"load average after: {load1[0]:.2f} (1 min), {load1[1]:.2f} (5 min); target: Dask >= 1.6x")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
