@@ -305,7 +305,10 @@ def vehicle_from_dict(data: Any, source: str = "<memory>") -> Vehicle:  # noqa: 
         )
 
     geo = checks.mapping(data["geometry"], "geometry")
-    allowed_geo = _GEOMETRY_REQUIRED + ("g", "z_G") + tuple(k for pair in _GEOMETRY_PAIRS for k in pair)
+    # D (m) and volume (m^3) are read by auvtui.model.plausibility (density against the water)
+    allowed_geo = (
+        _GEOMETRY_REQUIRED + ("g", "z_G", "D", "volume") + tuple(k for pair in _GEOMETRY_PAIRS for k in pair)
+    )
     checks.check_keys(geo, allowed_geo, "geometry")
     for key in _GEOMETRY_REQUIRED:
         if key not in geo:

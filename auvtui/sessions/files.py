@@ -20,6 +20,7 @@ import yaml
 
 from .. import checks
 from ..errors import InputError
+from ..model.plausibility import check_vehicle_physics
 from ..model.vehicle import Vehicle, vehicle_from_dict
 from ..storage import yamlfile
 from ..storage.fileio import atomic_write_text
@@ -97,7 +98,9 @@ def load_vehicle(ref: str | os.PathLike, base_dir: Path | None = None) -> Vehicl
     path = resolve_vehicle_path(str(ref), base_dir)
     data, lines = read_yaml(path, "vehicle")
     try:
-        return vehicle_from_dict(data, source=str(path))
+        vehicle = vehicle_from_dict(data, source=str(path))
+        # physical consistency after parsing: density, added mass and damping against L
+        return check_vehicle_physics(vehicle, data.get("geometry"), data.get("units"))
     except InputError as exc:
         raise exc.with_context(source=str(path), line=line_of(lines, exc.field)) from None
 
