@@ -21,7 +21,10 @@ Cases (the logs are made once into --work, default a folder in the temporary dir
 * mat73-unused-5e8: a v7.3 file (a few kB) with the channels and an unused 5e8-double dataset
   (4 GB when read);
 * export-1.1e6: ``--export-logs`` of 1.1e6 simulated samples;
-* log-20hz-mc: the 5 Hz log's sibling at 20 Hz (1,200 s), refined, ``--monte-carlo 4``.
+* log-20hz-mc4: a 20 Hz, 1,200 s log, refined, ``--monte-carlo 4``;
+* held out (the bytes per sample were not fitted on them): a 50 Hz log, 400 s for training
+  and 200 s for validation; the default session with ``--sensitivity``; rich-training with
+  the output-error refinement (simulated noisy runs).
 
 ``--quick`` leaves out the 1e7-row and 5e8-double cases (minutes of writing, gigabytes).
 """
@@ -156,13 +159,49 @@ def build_cases(work: Path, quick: bool) -> list[tuple[str, list[str], object, d
         )
     )
 
+    # held out: cases the bytes per sample were not fitted on
+    fifty = work / "log-50hz.csv"
+    if not fifty.exists():
+        write_csv(fifty, simulated_log(600.0, 50.0, seed=5))
+    s = session_yaml(
+        work / "log-50hz-validated.yaml",
+        [f"{{type: log, file: {fifty.name}, end_s: 400}}"],
+        [f"{{type: log, file: {fifty.name}, start_s: 400}}"],
+    )
+    cases.append(
+        ("log-50hz+validation", ["--batch", "--quiet", "--no-plots", str(s)], load_session(s), {}, None)
+    )
+    cases.append(
+        (
+            "default --sensitivity",
+            ["--batch", "--quiet", "--no-plots", "--sensitivity"],
+            default_session(),
+            {"with_sensitivity": True},
+            None,
+        )
+    )
+    rich = load_session("rich-training")
+    from auvtui.sessions.files import save_session
+
+    rich_oe = save_session(
+        rich.replace(identification=rich.identification.replace(refine="output-error")),
+        work / "rich-training-oe.yaml",
+    )
+    cases.append(
+        (
+            "rich-training refined",
+            ["--batch", "--quiet", "--no-plots", str(rich_oe.source)],
+            rich_oe,
+            {},
+            None,
+        )
+    )
+
     exp = default_session().replace(
         dt=0.005,
         training=(Zigzag(amplitude_deg=20, duration_s=2750), Zigzag(amplitude_deg=15, duration_s=2000)),
         validation=(Zigzag(amplitude_deg=10, duration_s=750),),
     )
-    from auvtui.sessions.files import save_session
-
     exp = save_session(exp, work / "export-1.1e6.yaml")
     out = work / "export-out"
     cases.append(

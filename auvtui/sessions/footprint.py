@@ -52,8 +52,9 @@ REFINE_SAMPLE_BYTES = 680.0
 REFINE_ROW_BYTES = 2470.0
 #: --monte-carlo: a noisy copy of the records and a refit's own problem, per sample
 MONTE_CARLO_BYTES = 1500.0
-#: the sensitivity analysis, per simulated sample: each changed model's run in turn
-SENSITIVITY_BYTES = 400.0
+#: the sensitivity analysis, per step of each run it holds: the unchanged model and three
+#: changed ones (zero, +change, -change) per non-zero coefficient, on every simulated maneuver
+SENSITIVITY_RUN_BYTES = 365.0
 #: --export-logs: per simulated step, the run, its Record and its CSV text (17 digits)
 EXPORT_BYTES = 950.0
 #: reading a CSV, per value of the used columns: loadtxt's growing buffer and the
@@ -306,6 +307,20 @@ def refine_rows(samples: int, dt: float) -> int:
     return math.ceil(samples / block) * len(CHANNELS)
 
 
+def sensitivity_runs(session: Any) -> int:
+    """Runs per maneuver of the sensitivity analysis: the vehicle and three changed copies per
+    selected coefficient it holds non-zero (every selected one when the vehicle cannot be read)."""
+    names = tuple(session.identification.selected_terms)
+    try:
+        from .files import load_session_vehicle
+
+        vehicle = load_session_vehicle(session)
+        active = sum(1 for n in names if vehicle.coefficients.get(n, 0.0) != 0.0)
+    except InputError:
+        active = len(names)
+    return 1 + 3 * active
+
+
 def estimate_session(
     session: Any,
     *,
@@ -357,7 +372,9 @@ def estimate_session(
         "read": max(reads, default=0.0),
         "identify": IDENTIFY_BYTES * train,
         "refine": refine,
-        "sensitivity": SENSITIVITY_BYTES * (sim_train + sim_val) if with_sensitivity else 0.0,
+        "sensitivity": SENSITIVITY_RUN_BYTES * sensitivity_runs(session) * (sim_train + sim_val)
+        if with_sensitivity
+        else 0.0,
     }
     total = BASE_BYTES + kept + max(stages.values())
     return SessionFootprint(
