@@ -16,10 +16,14 @@ import sys
 import threading
 import time
 from pathlib import Path
-from typing import Any
+from types import FrameType
+from typing import TYPE_CHECKING, Any
 
 from . import __version__
 from .progress import ProgressEvent
+
+if TYPE_CHECKING:  # pragma: no cover
+    from .sessions.session import Session
 
 EPILOG = """\
 SESSION is a session file (YAML, see README "Session files") or the name of a
@@ -130,7 +134,7 @@ class Terminated(BaseException):
         self.signum = signum
 
 
-def _on_signal(signum, frame) -> None:
+def _on_signal(signum: int, frame: FrameType | None) -> None:
     raise Terminated(signum)
 
 
@@ -154,7 +158,7 @@ def _restore_signal_handlers(old: dict) -> None:
         signal.signal(sig, handler if handler is not None else signal.SIG_DFL)
 
 
-def _check_monte_carlo(n: int, session) -> None:
+def _check_monte_carlo(n: int, session: Session) -> None:
     """--monte-carlo N: 0 (off) or 2..1000 seeds, and only with an output-error refinement."""
     from .errors import InputError
 
@@ -249,7 +253,7 @@ def run_batch(args: argparse.Namespace) -> int:
         _restore_signal_handlers(old_handlers)
 
 
-def run_export(args) -> int:
+def run_export(args: argparse.Namespace) -> int:
     """``--export-logs SESSION --out DIR``: simulated maneuvers as canonical CSV logs."""
     from .errors import AuvError, InputError
     from .sessions.files import load_session

@@ -9,9 +9,9 @@ of the validation tracks and of heading and rudder against time.
 from __future__ import annotations
 
 import math
-from collections.abc import Iterable
+from collections.abc import Iterable, Sequence
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -24,11 +24,15 @@ from .sim.simulate import SimResult
 from .storage import yamlfile
 from .storage.fileio import atomic_write_text, slug
 
+if TYPE_CHECKING:  # pragma: no cover
+    from .ident.identify import CoefficientResult
+    from .sessions.session import Session
+
 FIT_COLUMNS = ("psi", "r", "v", "p", "track")
 LOG_FIT_COLUMNS = ("psi", "r", "v", "p", "theta", "w", "track")
 
 
-def _fmt(x, spec: str = ".4g", none: str = "-") -> str:
+def _fmt(x: float | None, spec: str = ".4g", none: str = "-") -> str:
     if x is None:
         return none
     if isinstance(x, float) and not math.isfinite(x):
@@ -41,7 +45,7 @@ def _table(headers: list[str], rows: Iterable[list[str]], align: str | None = No
     widths = [max(len(h), *(len(r[i]) for r in rows)) if rows else len(h) for i, h in enumerate(headers)]
     align = align or "l" + "r" * (len(headers) - 1)
 
-    def line(cells):
+    def line(cells: Sequence[str]) -> str:
         return "  ".join(c.ljust(w) if a == "l" else c.rjust(w) for c, w, a in zip(cells, widths, align))
 
     out = [line(headers), "  ".join("-" * w for w in widths)]
@@ -49,7 +53,7 @@ def _table(headers: list[str], rows: Iterable[list[str]], align: str | None = No
     return "\n".join(s.rstrip() for s in out)
 
 
-def _interval(c) -> str:
+def _interval(c: CoefficientResult) -> str:
     """The 95 % interval x 1e5 as [lo, hi]."""
     if c.ci95 is None:
         return "-"
@@ -369,7 +373,7 @@ def summarize(res: PipelineResult) -> dict:
     }
 
 
-def _plt():
+def _plt() -> Any:
     import plotext as plt
 
     plt.clear_figure()
@@ -406,7 +410,7 @@ def time_plot(ref: SimResult | Record, ident: SimResult | Record, width: int = 1
 # ---- files ----------------------------------------------------------------------------
 
 
-def _clean(x):
+def _clean(x: Any) -> Any:
     if isinstance(x, float):
         return None if not math.isfinite(x) else float(x)
     if isinstance(x, (np.floating, np.integer)):
@@ -576,7 +580,7 @@ def csv_names(
     return names
 
 
-def output_names(session) -> list[str]:
+def output_names(session: Session) -> list[str]:
     """Every file name --out will write for ``session`` (known before the run; a log split
     into segments gives one set of names per segment)."""
     from .sessions.logentry import is_log
@@ -596,7 +600,7 @@ def output_names(session) -> list[str]:
     ]
 
 
-def write_csv(path: Path, result) -> None:
+def write_csv(path: Path, result: SimResult | Record) -> None:
     """A SimResult's channels, or a Record as canonical CSV (:mod:`auvtui.sessions.logexport`)."""
     if not hasattr(result, "to_columns"):
         from .sessions.logexport import write_log_csv

@@ -22,7 +22,7 @@ loss (Huber, epsilon-SVR) alone does not remove their damage; the filter does (R
 from __future__ import annotations
 
 import dataclasses
-from typing import Any
+from typing import Any, TypeVar
 
 import numpy as np
 from numpy.lib.stride_tricks import sliding_window_view
@@ -140,11 +140,18 @@ def hampel(
     return out, bad
 
 
-def despike(result, window: int = DEFAULT_WINDOW, threshold: float = DEFAULT_THRESHOLD):
-    """``result`` (a SimResult or a Record) with every channel of :data:`DESPIKE_CHANNELS`
+_R = TypeVar("_R")
+
+
+def despike(
+    sampled: _R, window: int = DEFAULT_WINDOW, threshold: float = DEFAULT_THRESHOLD
+) -> tuple[_R, dict[str, int]]:
+    """``sampled`` (a SimResult or a Record) with every channel of :data:`DESPIKE_CHANNELS`
     it holds Hampel-filtered; returns (new result, {channel: samples replaced}). The
     input is not changed."""
     from ..model.dynamics import ACCELERATIONS, STATE_INDEX
+
+    result: Any = sampled  # a Record or a SimResult (a layer above: read by its fields)
 
     counts: dict[str, int] = {}
     changes: dict[str, Any] = {}

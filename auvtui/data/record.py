@@ -38,10 +38,13 @@ class SimulatedRun(Protocol):
     states: np.ndarray
     L: float
     vehicle: str
-    accelerations: np.ndarray | None
-    commands: np.ndarray | None
     maneuver: Maneuver | None
     noise: Mapping[str, float]
+
+    @property
+    def accelerations(self) -> np.ndarray | None: ...
+    @property
+    def commands(self) -> np.ndarray | None: ...
 
     def __getitem__(self, name: str) -> np.ndarray: ...
 
@@ -203,6 +206,10 @@ class Record:
             maneuver=result.maneuver,
             meta=meta,
         )
+
+
+#: what identification reads by channel name (``run["v"]``): a Record or a simulated run
+AnyRecord = Record | SimulatedRun
 
 
 def is_measured(data: Any) -> bool:

@@ -71,6 +71,7 @@ Fit figures (MATLAB ``compare`` NRMSE):
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -237,7 +238,14 @@ def zigzag_figures(
     sw = math.radians(sw_deg)
     notes: list[str] = []
 
-    def result(itt=None, tcy=None, os1=None, os2=None, per=None, executes=()):
+    def result(
+        itt: float | None = None,
+        tcy: float | None = None,
+        os1: float | None = None,
+        os2: float | None = None,
+        per: float | None = None,
+        executes: Sequence[float] = (),
+    ) -> ZigzagFigures:
         return ZigzagFigures(
             switch_deg=sw_deg,
             initial_turning_time=_f(itt),
@@ -467,7 +475,15 @@ def turning_figures(
     cmd = _as_1d("command", command, n)
     notes: list[str] = []
 
-    def result(side="none", adv=None, tr=None, td=None, sd=None, yr=None, drift=None):
+    def result(
+        side: str = "none",
+        adv: float | None = None,
+        tr: float | None = None,
+        td: float | None = None,
+        sd: float | None = None,
+        yr: float | None = None,
+        drift: float | None = None,
+    ) -> TurningFigures:
         return TurningFigures(
             L=L,
             advance=_f(adv),

@@ -58,6 +58,7 @@ from .solvers import SOLVERS, FitDiagnostics, fit_linear
 from .uncertainty import ci95, interval_verdict, precision_verdict, sandwich
 
 if TYPE_CHECKING:  # pragma: no cover
+    from ..data.record import AnyRecord
     from .refine import RefineResult
 
 DERIVATIVE_METHODS = ("auto", "paper", "central", "savgol", "measured")
@@ -146,11 +147,11 @@ class PrimeData:
         return len(self.v)
 
 
-def _forward(x: np.ndarray, h: float):
+def _forward(x: np.ndarray, h: float) -> np.ndarray:
     return (x[1:] - x[:-1]) / h
 
 
-def _central4(x: np.ndarray, h: float):
+def _central4(x: np.ndarray, h: float) -> np.ndarray:
     return (-x[4:] + 8 * x[3:-1] - 8 * x[1:-3] + x[:-4]) / (12 * h)
 
 
@@ -186,7 +187,7 @@ SURGE_VARIATION_PCT = 10.0  # above this (max - min over mean) the report warns
 LOW_SURGE_FRACTION = 0.5  # samples below this fraction of a record's median surge are left out
 
 
-def record_channels(record) -> np.ndarray:
+def record_channels(record: AnyRecord) -> np.ndarray:
     """(n, 11) array of :data:`ID_CHANNELS` of a :class:`~auvtui.data.record.Record` (or a
     SimResult: both answer ``record["v"]``). A deflection that was not logged (NaN,
     a surface the vehicle does not have) counts as 0; a missing state is an error."""
@@ -230,7 +231,7 @@ def resolve_refine(method: str, records: Sequence) -> str:
 
 
 def estimate_accelerations(
-    record, method: str, window_s: float | None = None, order: int = 3
+    record: AnyRecord, method: str, window_s: float | None = None, order: int = 3
 ) -> tuple[np.ndarray, np.ndarray]:
     """(channels aligned with the estimate (m, 11), columns :data:`ID_CHANNELS`;
     accelerations (m, 5) v_dot .. r_dot), SI. Derivatives are taken of the
@@ -273,7 +274,7 @@ def estimate_accelerations(
     )
 
 
-def surge_warning(record, u: np.ndarray | None = None) -> str | None:
+def surge_warning(record: AnyRecord, u: np.ndarray | None = None) -> str | None:
     """The warning when surge varies by more than :data:`SURGE_VARIATION_PCT` over a
     record (the model's Eq. 2-6 assume near-constant surge), else None."""
     u = np.asarray(record["u"] if u is None else u, dtype=float)
@@ -567,7 +568,7 @@ PRIOR_UNEXPLAINED_PCT = 10.0  # a kept equation whose prior leaves more than thi
 
 
 def prior_mismatch_warnings(
-    data: PrimeData, T: dict[str, np.ndarray], vehicle, options: IdentifyOptions
+    data: PrimeData, T: dict[str, np.ndarray], vehicle: Vehicle, options: IdentifyOptions
 ) -> list[str]:
     """Partial identification check: every equation *not* in ``options.dofs`` keeps the
     prior's (``vehicle``'s) coefficients. When the training data excite that equation

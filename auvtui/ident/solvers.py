@@ -38,10 +38,14 @@ import multiprocessing as mp
 import threading
 import time
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from ..errors import Cancelled, InputError
+
+if TYPE_CHECKING:
+    from multiprocessing.connection import Connection
 
 SOLVERS = ("svr", "svr-fast", "ols", "ridge", "huber")
 HUBER_EPSILON = 1.35  # scikit-learn's default: 95 % efficiency on Gaussian residuals
@@ -68,7 +72,9 @@ class FitDiagnostics:
     fallback_reason: str = ""
 
 
-def _libsvm_fit(Xs, ys, C, eps, tol, max_iter):
+def _libsvm_fit(
+    Xs: np.ndarray, ys: np.ndarray, C: float, eps: float, tol: float, max_iter: int
+) -> tuple[np.ndarray, float, int, int]:
     from sklearn.svm import SVR
 
     model = SVR(kernel="linear", C=C, epsilon=eps, tol=tol, max_iter=max_iter, cache_size=500)
@@ -105,7 +111,16 @@ def die_with_parent(parent_pid: int) -> None:
         os._exit(1)
 
 
-def _libsvm_child(conn, Xs, ys, C, eps, tol, max_iter, parent_pid=None):  # pragma: no cover - child
+def _libsvm_child(  # pragma: no cover - child
+    conn: Connection,
+    Xs: np.ndarray,
+    ys: np.ndarray,
+    C: float,
+    eps: float,
+    tol: float,
+    max_iter: int,
+    parent_pid: int | None = None,
+) -> None:
     import signal
 
     # the parent's Python handlers (SIGTERM -> unwind) must not run in the worker
@@ -122,7 +137,15 @@ def _libsvm_child(conn, Xs, ys, C, eps, tol, max_iter, parent_pid=None):  # prag
         conn.close()
 
 
-def _libsvm_cancellable(Xs, ys, C, eps, tol, max_iter, cancel):
+def _libsvm_cancellable(
+    Xs: np.ndarray,
+    ys: np.ndarray,
+    C: float,
+    eps: float,
+    tol: float,
+    max_iter: int,
+    cancel: threading.Event | None,
+) -> tuple[np.ndarray, float, int, int]:
     """libsvm cannot be interrupted from Python; with a cancel event the fit runs
     in a child process that is terminated when the event is set."""
     if cancel is None:

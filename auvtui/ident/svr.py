@@ -150,6 +150,8 @@ _MACH = float(np.finfo(float).eps)
 
 # Sample classes used by the polish.
 _INSIDE, _EDGE_UP, _EDGE_LO, _ABOVE, _BELOW = 0, 1, -1, 2, -2
+#: a solution (w, b, theta): weights, intercept, the samples' multipliers
+_Solution = tuple[np.ndarray, float, np.ndarray]
 
 
 @dataclass(frozen=True)
@@ -219,7 +221,9 @@ def _as_target(y: Any, n: int) -> np.ndarray:
     return np.ascontiguousarray(v)
 
 
-def _validate(X, y, C, epsilon):
+def _validate(
+    X: ArrayLike, y: ArrayLike, C: float, epsilon: float
+) -> tuple[np.ndarray, np.ndarray, float, float]:
     Xa = _as_matrix(X)
     ya = _as_target(y, Xa.shape[0])
     Cf = checks.number(C, "C", lo=0.0, lo_open=True, allowed="finite number > 0")
@@ -292,7 +296,7 @@ def _spd_solve(H: np.ndarray, g: np.ndarray) -> np.ndarray:
     return x
 
 
-def _svd(A: np.ndarray, full: bool):
+def _svd(A: np.ndarray, full: bool) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     u, s, vt, info = _lapack.dgesdd(A, compute_uv=1, full_matrices=1 if full else 0)
     if info != 0:
         u, s, vt = np.linalg.svd(A, full_matrices=full)
@@ -324,7 +328,9 @@ class _Budget:
     """Iteration count, cancel event and progress callback, shared by the
     solver and its shrunk copies."""
 
-    def __init__(self, max_iter, cancel, progress):
+    def __init__(
+        self, max_iter: int, cancel: threading.Event | None, progress: ProgressCallback | None
+    ) -> None:
         self.iterations = 0
         self.max_iter = max_iter
         self.cancel = cancel
@@ -349,19 +355,19 @@ class _Budget:
 class _Solver:
     def __init__(
         self,
-        X,
-        y,
-        C,
-        eps,
-        fit_intercept,
-        tol,
+        X: np.ndarray,
+        y: np.ndarray,
+        C: float,
+        eps: float,
+        fit_intercept: bool,
+        tol: float,
         budget: _Budget,
         *,
-        s_r=None,
-        g_off=None,
-        s_off=0.0,
-        child=False,
-    ):
+        s_r: float | None = None,
+        g_off: np.ndarray | None = None,
+        s_off: float = 0.0,
+        child: bool = False,
+    ) -> None:
         # Column-major: fast (blocked) matrix-vector products; row gathers are as fast.
         self.Xf = np.asfortranarray(X)
         self.X = self.Xf
@@ -401,28 +407,28 @@ class _Solver:
         self._tmp = np.empty(n)
 
     # ---- bookkeeping
-    def _round_r(self, w, b) -> float:
+    def _round_r(self, w: np.ndarray, b: float) -> float:
         return 64 * _MACH * (self.ymax + float(self.col_max @ np.abs(w)) + abs(b))
 
-    def _tol_r(self, w, b) -> float:
+    def _tol_r(self, w: np.ndarray, b: float) -> float:
         return max(self.tol * self.s_r, self._round_r(w, b))
 
     # ---- products with X, in blocks small enough for single-threaded BLAS
-    def _mv(self, w, out):
+    def _mv(self, w: np.ndarray, out: np.ndarray) -> np.ndarray:
         """out = X @ w."""
         Xf = self.Xf
         for s, e in self._blocks:
             np.matmul(Xf[s:e], w, out=out[s:e])
         return out
 
-    def _rmv(self, v):
+    def _rmv(self, v: np.ndarray) -> np.ndarray:
         """X.T @ v."""
         Xf, acc = self.Xf, self._acc
         for i, (s, e) in enumerate(self._blocks):
             np.matmul(Xf[s:e].T, v[s:e], out=acc[i])
         return acc.sum(axis=0)
 
-    def _dot(self, a, b) -> float:
+    def _dot(self, a: np.ndarray, b: np.ndarray) -> float:
         n = a.shape[0]
         if n <= _BLAS_SERIAL:
             return float(a @ b)
@@ -431,7 +437,7 @@ class _Solver:
         )
 
     @staticmethod
-    def _gram(A, Aw, out):
+    def _gram(A: np.ndarray, Aw: np.ndarray, out: np.ndarray) -> np.ndarray:
         """out = Aw.T @ A, in row blocks."""
         m, d = A.shape
         rows = max(1, 65536 // max(d * d, 1))  # small blocks: single-threaded gemm
@@ -443,7 +449,7 @@ class _Solver:
             out += Aw[s : s + rows].T @ A[s : s + rows]
         return out
 
-    def _wgram(self, wt, out):
+    def _wgram(self, wt: np.ndarray, out: np.ndarray) -> np.ndarray:
         """out = X.T @ diag(wt) @ X, in row blocks."""
         Xf, n = self.Xf, self.n
         rows = max(1, 200_000 // max(self.d * self.d, 1))  # small gemms, few calls
@@ -453,7 +459,7 @@ class _Solver:
             out += (Xb * wt[s : s + rows, None]).T @ Xb
         return out
 
-    def _residual(self, w, b, out=None):
+    def _residual(self, w: np.ndarray, b: float, out: np.ndarray | None = None) -> np.ndarray:
         """r = y - X w - b."""
         out = np.empty(self.n) if out is None else out
         self._mv(w, out)
@@ -463,7 +469,7 @@ class _Solver:
         return out
 
     # ---- smoothed problem
-    def _smooth_theta(self, r, mu):
+    def _smooth_theta(self, r: np.ndarray, mu: float) -> np.ndarray:
         """theta_i = C (h'(r_i - eps) - h'(-r_i - eps)) into the theta buffer."""
         a = self.eps - 0.5 * mu
         k = self.C / mu
@@ -488,7 +494,7 @@ class _Solver:
             np.subtract(qu, ql, out=th)
         return th
 
-    def _band(self, mu):
+    def _band(self, mu: float) -> tuple[np.ndarray, np.ndarray | None]:
         """Samples in the quadratic band and their Hessian weights (None: all 1)."""
         C, qu, ql = self.C, self._qu, self._ql
         if self.eps - 0.5 * mu >= 0.0:
@@ -500,7 +506,15 @@ class _Solver:
         B = np.flatnonzero(bu | bl)
         return B, bu[B].astype(float) + bl[B]
 
-    def _newton_stage(self, w, b, r, mu, max_steps, hint=None):  # noqa: C901 - to be split below complexity 20
+    def _newton_stage(  # noqa: C901 - to be split below complexity 20
+        self,
+        w: np.ndarray,
+        b: float,
+        r: np.ndarray,
+        mu: float,
+        max_steps: int,
+        hint: np.ndarray | None = None,
+    ) -> tuple[np.ndarray, float, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """Minimize the mu-smoothed objective from (w, b) with residuals r.
 
         Finite Newton method: on the current piece (fixed sets of samples in the
@@ -577,7 +591,7 @@ class _Solver:
             ws = float(w @ sw) - float(self.g_off @ sw) - self.s_off * sb
             ss = float(sw @ sw)
 
-            def dphi(t):
+            def dphi(t: float) -> float:
                 np.multiply(dr, t, out=tmp)
                 np.subtract(r, tmp, out=r_try)
                 return ws + t * ss - self._dot(self._smooth_theta(r_try, mu), dr)
@@ -624,7 +638,7 @@ class _Solver:
         return w, b, r, th.copy(), th >= C, th <= -C, B
 
     # ---- exact polish
-    def _bounds(self, cS):
+    def _bounds(self, cS: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Box [lo, hi] of theta for edge samples of classes cS."""
         C = self.C
         if self.eps == 0.0:
@@ -632,7 +646,9 @@ class _Solver:
         up = cS == _EDGE_UP
         return np.where(up, 0.0, -C), np.where(up, C, 0.0)
 
-    def _solve_restricted(self, S, t, theta0, g, c0):
+    def _solve_restricted(
+        self, S: np.ndarray, t: np.ndarray, theta0: np.ndarray, g: np.ndarray, c0: float
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Solve the KKT system of one partition (see module docstring).
 
         Returns (z, theta_star, rho): the primal (w[, b]) minimizing the restricted
@@ -680,7 +696,7 @@ class _Solver:
         theta_star = theta0 + U @ ((Vr.T @ e) / sr) if rank else theta0.copy()
         return z * D, theta_star, rho
 
-    def _active_set(self, cls, theta, budget):
+    def _active_set(self, cls: np.ndarray, theta: np.ndarray, budget: int) -> _Solution | None:
         """Exact polish from a partition: a primal active-set method on the dual.
 
         ``cls`` gives each sample's set, ``theta`` the multipliers (used as the
@@ -759,10 +775,12 @@ class _Solver:
                     block = a <= alpha * (1.0 + 1e-12) + 1e-300
                     new = np.clip(thS + alpha * delta, lo, hi)
                     hit_hi = pos[block]
-                    lo_b, hi_b = lo[block], hi[block]
-                    th_out = np.where(hit_hi, hi_b, lo_b)
+                    lo_blk, hi_blk = lo[block], hi[block]
+                    th_out = np.where(hit_hi, hi_blk, lo_blk)
                     cls_out = np.where(
-                        hit_hi, np.where(hi_b >= C, _ABOVE, _INSIDE), np.where(lo_b <= -C, _BELOW, _INSIDE)
+                        hit_hi,
+                        np.where(hi_blk >= C, _ABOVE, _INSIDE),
+                        np.where(lo_blk <= -C, _BELOW, _INSIDE),
                     ).astype(np.int8)
                     out = S[block]
                     cls[out] = cls_out
@@ -819,7 +837,9 @@ class _Solver:
         return fallback
 
     # ---- KKT measure
-    def kkt(self, w, b, theta, r=None) -> tuple[float, float]:
+    def kkt(
+        self, w: np.ndarray, b: float, theta: np.ndarray, r: np.ndarray | None = None
+    ) -> tuple[float, float]:
         """(scale-free KKT violation, rounding floor of it); see the module docstring."""
         C, eps = self.C, self.eps
         if r is None:
@@ -837,7 +857,7 @@ class _Solver:
         return v, self._round_r(w, b) / self.s_r
 
     # ---- driver
-    def _finish(self, w, b, theta, converged_hint: bool) -> LinearSVRResult:
+    def _finish(self, w: np.ndarray, b: float, theta: np.ndarray, converged_hint: bool) -> LinearSVRResult:
         C, eps = self.C, self.eps
         # Snap multipliers that rounding left a hair away from a bound.
         snap = 64 * _MACH * C
@@ -915,14 +935,16 @@ class _Solver:
             w = w_dual
         return self._finish(w, b, theta, converged_hint=False)
 
-    def _objective(self, w, b) -> float:
+    def _objective(self, w: np.ndarray, b: float) -> float:
         r = self._residual(w, b)
         np.abs(r, out=r)
         r -= self.eps
         np.maximum(r, 0.0, out=r)
         return float(0.5 * (w @ w) + self.C * r.sum())
 
-    def _stage_loop(self, w, b, r, mu, stage, B):
+    def _stage_loop(
+        self, w: np.ndarray, b: float, r: np.ndarray, mu: float, stage: int, B: np.ndarray | None
+    ) -> tuple[str, _Solution]:
         """Smoothing stages with decreasing mu, each followed (once the band is
         small) by an attempt at the exact polish.
 
@@ -985,7 +1007,9 @@ class _Solver:
             mu = mu_next
             stage += 1
 
-    def _solve_shrunk(self, w, b, r, keep, mu, stage, B):
+    def _solve_shrunk(
+        self, w: np.ndarray, b: float, r: np.ndarray, keep: np.ndarray, mu: float, stage: int, B: np.ndarray
+    ) -> _Solution | None:
         """Continue on the samples in ``keep`` (see _SHRINK_MIN_N), then polish
         exactly on all samples from the partition found.  None if that fails."""
         C, eps = self.C, self.eps

@@ -20,7 +20,7 @@ Steps, in order (each refusal is an :class:`InputError` naming the file, the row
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
+from collections.abc import Iterator, Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -162,7 +162,7 @@ class LogData:
             raise ValueError(f"{self.summary.file} has {len(self.records)} segments; use .records")
         return self.records[0]
 
-    def __iter__(self):
+    def __iter__(self) -> Iterator[Record]:
         return iter(self.records)
 
     def __len__(self) -> int:

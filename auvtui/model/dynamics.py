@@ -57,11 +57,15 @@ The coefficients here are SI; :mod:`auvtui.model.vehicle` holds them in prime fo
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, TypeVar
 
 import numpy as np
+
+#: A scalar or an array of samples: the physics below is elementwise.
+Elementwise = float | np.ndarray
+_F = TypeVar("_F", bound=Callable[..., Any])
 
 # The physics below is plain Python that the kernels inline. numba learns of it only
 # when a kernel module is imported (jitcache.kernel_jit calls register_jitables), so
@@ -69,7 +73,7 @@ import numpy as np
 _JITABLES: list[Callable[..., Any]] = []
 
 
-def register_jitable(fn: Callable[..., Any]) -> Callable[..., Any]:
+def register_jitable(fn: _F) -> _F:
     """numba.extending.register_jitable, applied when a kernel module needs it."""
     _JITABLES.append(fn)
     return fn
@@ -120,7 +124,18 @@ class Term:
         """u^2 alone: a constant at constant speed (it is the SVR intercept)."""
         return self.regressor == "u^2"
 
-    def function(self, u, v, w, p, q, r, dr, ds, db):
+    def function(
+        self,
+        u: Elementwise,
+        v: Elementwise,
+        w: Elementwise,
+        p: Elementwise,
+        q: Elementwise,
+        r: Elementwise,
+        dr: Elementwise,
+        ds: Elementwise,
+        db: Elementwise,
+    ) -> np.ndarray:
         """This term's regressor on scalars or arrays (from :func:`regressors`)."""
         value = regressors(u, v, w, p, q, r, dr, ds, db)[self.index]
         return np.broadcast_to(value, np.broadcast(v, w, p, q, r, dr, ds, db).shape) + 0.0
@@ -188,7 +203,17 @@ TERMS_BY_DOF = {d: tuple(t for t in ALL_TERMS if t.dof == d) for d in DOFS}
 
 
 @register_jitable
-def regressors(u, v, w, p, q, r, dr, ds, db):
+def regressors(
+    u: Elementwise,
+    v: Elementwise,
+    w: Elementwise,
+    p: Elementwise,
+    q: Elementwise,
+    r: Elementwise,
+    dr: Elementwise,
+    ds: Elementwise,
+    db: Elementwise,
+) -> tuple[Elementwise, ...]:
     """Regressor of every term of :data:`ALL_TERMS`, in that order (Eq. 2-6 and Eq. 9).
 
     The single source of truth: the simulator sums coefficient x regressor with
@@ -262,7 +287,22 @@ ADDED_MASS_BY_NAME = {a.name: a for a in ADDED_MASS}
 
 
 @register_jitable
-def rigid_body_restoring(u, v, w, p, q, r, phi, theta, m, Ix, Iy, Iz, mgh, mzg):
+def rigid_body_restoring(
+    u: Elementwise,
+    v: Elementwise,
+    w: Elementwise,
+    p: Elementwise,
+    q: Elementwise,
+    r: Elementwise,
+    phi: Elementwise,
+    theta: Elementwise,
+    m: Elementwise,
+    Ix: Elementwise,
+    Iy: Elementwise,
+    Iz: Elementwise,
+    mgh: Elementwise,
+    mzg: Elementwise,
+) -> tuple[Elementwise, Elementwise, Elementwise, Elementwise, Elementwise]:
     """The known (not identified) terms of Eq. (2)-(6), moved to the right-hand side:
     rigid-body Coriolis and centripetal forces -C_RB(nu) nu (Fossen, centre of gravity
     at r_G = (0, 0, z_G), ``mzg`` = m z_G; 0 puts it at the origin, as the paper does)
@@ -277,7 +317,9 @@ def rigid_body_restoring(u, v, w, p, q, r, phi, theta, m, Ix, Iy, Iz, mgh, mzg):
 
 
 @register_jitable
-def hydrodynamic_forces(reg, C):
+def hydrodynamic_forces(
+    reg: tuple[Elementwise, ...], C: np.ndarray
+) -> tuple[Elementwise, Elementwise, Elementwise, Elementwise, Elementwise]:
     """Sum of coefficient x regressor per DOF; ``C`` is (5, N_TERMS) in SI with
     zeros where a term belongs to another DOF."""
     fY = 0.0 * reg[0]
@@ -295,7 +337,17 @@ def hydrodynamic_forces(reg, C):
 
 
 @register_jitable
-def kinematics(u, v, w, p, q, r, phi, theta, psi):
+def kinematics(
+    u: Elementwise,
+    v: Elementwise,
+    w: Elementwise,
+    p: Elementwise,
+    q: Elementwise,
+    r: Elementwise,
+    phi: Elementwise,
+    theta: Elementwise,
+    psi: Elementwise,
+) -> tuple[Elementwise, Elementwise, Elementwise, Elementwise, Elementwise, Elementwise]:
     """Earth-fixed position and Euler-angle rates (ZYX convention, Fossen Eq. 2.18, 2.29)."""
     cphi, sphi = np.cos(phi), np.sin(phi)
     cth, sth = np.cos(theta), np.sin(theta)
@@ -310,7 +362,9 @@ def kinematics(u, v, w, p, q, r, phi, theta, psi):
 
 
 @register_jitable
-def servo_rate(delta, command, max_rad, rate_rad_s, time_constant):
+def servo_rate(
+    delta: Elementwise, command: Elementwise, max_rad: float, rate_rad_s: float, time_constant: float
+) -> Elementwise:
     """Deflection rate of a rate-limited servo, an ODE state of the simulation.
 
     The command is clipped to +-max; the servo follows it as a first-order lag of
@@ -323,7 +377,27 @@ def servo_rate(delta, command, max_rad, rate_rad_s, time_constant):
 
 
 @register_jitable
-def accelerations(v, w, p, q, r, phi, theta, dr, ds, db, u, C, minv, m, Ix, Iy, Iz, mgh, mzg):
+def accelerations(
+    v: Elementwise,
+    w: Elementwise,
+    p: Elementwise,
+    q: Elementwise,
+    r: Elementwise,
+    phi: Elementwise,
+    theta: Elementwise,
+    dr: Elementwise,
+    ds: Elementwise,
+    db: Elementwise,
+    u: Elementwise,
+    C: np.ndarray,
+    minv: np.ndarray,
+    m: Elementwise,
+    Ix: Elementwise,
+    Iy: Elementwise,
+    Iz: Elementwise,
+    mgh: Elementwise,
+    mzg: Elementwise,
+) -> tuple[Elementwise, Elementwise, Elementwise, Elementwise, Elementwise]:
     """Eq. (1) solved for (v_dot, w_dot, p_dot, q_dot, r_dot): inverse mass matrix
     times the forces of Eq. (2)-(6)."""
     reg = regressors(u, v, w, p, q, r, dr, ds, db)
@@ -339,7 +413,14 @@ def accelerations(v, w, p, q, r, phi, theta, dr, ds, db, u, C, minv, m, Ix, Iy, 
 
 
 @register_jitable
-def state_rates(x, cmd, C, minv, phys, servo):
+def state_rates(
+    x: np.ndarray,
+    cmd: np.ndarray,
+    C: np.ndarray,
+    minv: np.ndarray,
+    phys: np.ndarray | Sequence[Elementwise],
+    servo: np.ndarray,
+) -> tuple[Elementwise, ...]:
     """The whole right-hand side: d(state)/dt as a 14-tuple.
 
     ``x`` is indexed by state (x[0] = v ...): a 1-D state, or a (14, N) array of

@@ -28,10 +28,13 @@ import os
 from collections.abc import Mapping
 from dataclasses import dataclass, field, replace
 from pathlib import Path
-from typing import Any, ClassVar
+from typing import TYPE_CHECKING, Any, ClassVar
 
 from .. import checks
 from ..errors import InputError
+
+if TYPE_CHECKING:  # pragma: no cover
+    from ..logs import LogData
 
 _DURATIONS: dict[tuple, float] = {}
 _KEYS = ("type", "file", "format", "columns", "units", "scale", "start_s", "end_s", "dt", "variable", "label")
@@ -237,7 +240,7 @@ class LogEntry:
                 allowed="a path relative to the session file's folder, or absolute",
             )
 
-    def read(self, base_dir: Path | None, vehicle: Any = None):
+    def read(self, base_dir: Path | None, vehicle: Any = None) -> LogData:
         """Read and condition the log: a :class:`auvtui.logs.LogData` (one Record per
         segment, and the summary). Errors name the log file."""
         from ..logs import read_log

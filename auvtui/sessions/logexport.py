@@ -16,14 +16,20 @@ session equals identifying from the simulated runs.
 from __future__ import annotations
 
 import os
+import threading
 from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from ..progress import ProgressCallback
 from ..storage.fileio import atomic_write_text, slug
+
+if TYPE_CHECKING:  # pragma: no cover
+    from .logentry import LogEntry
+    from .session import Session
 
 #: the canonical columns every log has, then the optional ones, in file order
 BASE_COLUMNS = ("t", "u", "v", "w", "p", "q", "r", "phi", "theta", "psi", "dr", "ds", "db")
@@ -85,7 +91,12 @@ class Export:
     logs: list[Path]
 
 
-def export_files(session, out: str | os.PathLike, progress=None, cancel=None) -> dict[str, str]:
+def export_files(
+    session: Session,
+    out: str | os.PathLike,
+    progress: ProgressCallback | None = None,
+    cancel: threading.Event | None = None,
+) -> dict[str, str]:
     """What :func:`export_session_logs` writes, as relative name -> text: every simulated
     maneuver of ``session`` (training and validation) with its measurement noise as a
     canonical CSV under ``training/`` and ``validation/``, and ``session.yaml`` reading them
@@ -160,7 +171,11 @@ def export_files(session, out: str | os.PathLike, progress=None, cancel=None) ->
 
 
 def export_session_logs(
-    session, out: str | os.PathLike, progress=None, cancel=None, force: bool = False
+    session: Session,
+    out: str | os.PathLike,
+    progress: ProgressCallback | None = None,
+    cancel: threading.Event | None = None,
+    force: bool = False,
 ) -> Export:
     """Write :func:`export_files` into the folder ``out`` (new or empty, or ``force``),
     all or nothing (:class:`auvtui.storage.outdir.OutputFolder`)."""
@@ -177,7 +192,7 @@ def export_session_logs(
     return Export(folder.out / "session.yaml", logs)
 
 
-def _fields(entry) -> dict[str, Any]:
+def _fields(entry: LogEntry) -> dict[str, Any]:
     return {
         "file": entry.file,
         "format": entry.format,

@@ -38,11 +38,14 @@ import math
 import re
 from collections.abc import Mapping
 from dataclasses import dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from ..errors import InputError
+
+if TYPE_CHECKING:
+    from .simulate import SimResult
 
 #: every channel the model knows, in the fixed order random numbers are drawn
 CHANNELS = (
@@ -523,7 +526,7 @@ def from_legacy_noise(noise: Mapping[str, float]) -> MeasurementModel:
     return MeasurementModel(noise=dict(noise))
 
 
-def measure(result, model: MeasurementModel | Mapping[str, float], seed: int = 0):
+def measure(result: SimResult, model: MeasurementModel | Mapping[str, float], seed: int = 0) -> SimResult:
     """What the sensors log of a simulated run (:class:`auvtui.sim.simulate.SimResult`): a new
     SimResult on the logging grid with the measured states, accelerations and deflections and
     a measured surge ``u`` array; commands and events are copied (they are not measured).

@@ -46,7 +46,16 @@ _N_TERMS = len(ALL_TERMS)
 
 
 @njit
-def _stage(x, u, d, C, minv, phys, f, out):
+def _stage(
+    x: np.ndarray,
+    u: float,
+    d: np.ndarray,
+    C: np.ndarray,
+    minv: np.ndarray,
+    phys: np.ndarray,
+    f: np.ndarray,
+    out: np.ndarray,
+) -> None:
     """Rates of the 11 rigid-body states at state ``x`` with inputs (u, d): Eq. (1)-(6)
     from the building blocks of :mod:`auvtui.model.dynamics` (regressors, rigid-body and
     restoring terms, kinematics) with the deflections as inputs. The hydrodynamic sum
@@ -76,7 +85,18 @@ def _stage(x, u, d, C, minv, phys, f, out):
 
 
 @njit
-def replay_kernel(x0, dt, U, D, C, minv, phys, servo, U_ref, X):
+def replay_kernel(
+    x0: np.ndarray,
+    dt: float,
+    U: np.ndarray,
+    D: np.ndarray,
+    C: np.ndarray,
+    minv: np.ndarray,
+    phys: np.ndarray,
+    servo: np.ndarray,
+    U_ref: float,
+    X: np.ndarray,
+) -> tuple[int, int, int]:
     """Integrate one model over the grid of ``U`` (n,) and ``D`` (n, 3) into
     ``X`` (n, 11). Returns (status, sample index, state index)."""
     n = U.shape[0]
@@ -135,7 +155,19 @@ def replay_kernel(x0, dt, U, D, C, minv, phys, servo, U_ref, X):
 
 
 @njit(parallel=True)
-def _replay_many(X0, dt, U, D, C, minv, phys, servo, U_ref, X, STATUS):
+def _replay_many(
+    X0: np.ndarray,
+    dt: float,
+    U: np.ndarray,
+    D: np.ndarray,
+    C: np.ndarray,
+    minv: np.ndarray,
+    phys: np.ndarray,
+    servo: np.ndarray,
+    U_ref: float,
+    X: np.ndarray,
+    STATUS: np.ndarray,
+) -> None:
     for r in numba.prange(X0.shape[0]):
         st, k, i = replay_kernel(X0[r], dt, U, D, C[r], minv[r], phys[r], servo[r], U_ref, X[r])
         STATUS[r, 0] = st

@@ -26,7 +26,7 @@ from __future__ import annotations
 
 import math
 import threading
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -75,14 +75,36 @@ _OK, _NONFINITE, _ABSURD, _STALLED = 0, 1, 2, 3
 
 
 @njit
-def rhs(x, cmd, C, minv, phys, servo, out):
+def rhs(
+    x: np.ndarray,
+    cmd: np.ndarray,
+    C: np.ndarray,
+    minv: np.ndarray,
+    phys: np.ndarray,
+    servo: np.ndarray,
+    out: np.ndarray,
+) -> None:
     d = state_rates(x, cmd, C, minv, phys, servo)
     for i in range(14):
         out[i] = d[i]
 
 
 @njit
-def _rk4(x, h, cmd, C, minv, phys, servo, k1, k2, k3, k4, tmp, out):
+def _rk4(
+    x: np.ndarray,
+    h: float,
+    cmd: np.ndarray,
+    C: np.ndarray,
+    minv: np.ndarray,
+    phys: np.ndarray,
+    servo: np.ndarray,
+    k1: np.ndarray,
+    k2: np.ndarray,
+    k3: np.ndarray,
+    k4: np.ndarray,
+    tmp: np.ndarray,
+    out: np.ndarray,
+) -> None:
     rhs(x, cmd, C, minv, phys, servo, k1)
     for i in range(14):
         tmp[i] = x[i] + 0.5 * h * k1[i]
@@ -98,7 +120,18 @@ def _rk4(x, h, cmd, C, minv, phys, servo, k1, k2, k3, k4, tmp, out):
 
 
 @njit
-def _commands(t, tiny, sched_t, sched_v, sched_n, cur, zz_on, zz_amp, phase, cmd):
+def _commands(
+    t: float,
+    tiny: float,
+    sched_t: np.ndarray,
+    sched_v: np.ndarray,
+    sched_n: np.ndarray,
+    cur: np.ndarray,
+    zz_on: np.ndarray,
+    zz_amp: np.ndarray,
+    phase: np.ndarray,
+    cmd: np.ndarray,
+) -> None:
     """Commands at time t (right-continuous). ``cur[s]`` counts the schedule
     entries of surface s already passed; time only moves forward, so the
     cursor advances and each entry is looked at once."""
@@ -112,14 +145,42 @@ def _commands(t, tiny, sched_t, sched_v, sched_n, cur, zz_on, zz_amp, phase, cmd
 
 
 @njit
-def _zz_g(x, s, zz_idx, zz_dir, zz_thr, phase, ref):
+def _zz_g(
+    x: np.ndarray,
+    s: int,
+    zz_idx: np.ndarray,
+    zz_dir: np.ndarray,
+    zz_thr: np.ndarray,
+    phase: np.ndarray,
+    ref: np.ndarray,
+) -> float:
     return zz_dir[s] * phase[s] * (x[zz_idx[s]] - ref[s]) - zz_thr[s]
 
 
 @njit
 def _locate(
-    x, h, g0, g1, s, cmd, C, minv, phys, servo, k1, k2, k3, k4, tmp, xn, zz_idx, zz_dir, zz_thr, phase, ref
-):
+    x: np.ndarray,
+    h: float,
+    g0: float,
+    g1: float,
+    s: int,
+    cmd: np.ndarray,
+    C: np.ndarray,
+    minv: np.ndarray,
+    phys: np.ndarray,
+    servo: np.ndarray,
+    k1: np.ndarray,
+    k2: np.ndarray,
+    k3: np.ndarray,
+    k4: np.ndarray,
+    tmp: np.ndarray,
+    xn: np.ndarray,
+    zz_idx: np.ndarray,
+    zz_dir: np.ndarray,
+    zz_thr: np.ndarray,
+    phase: np.ndarray,
+    ref: np.ndarray,
+) -> float:
     """Sub-step length in (0, h] where zigzag surface s's switch function crosses
     zero: Illinois (regula falsi) on the RK4 sub-step; both bracket ends stay
     valid and the iterate converges superlinearly. Overwrites xn."""
@@ -149,29 +210,29 @@ def _locate(
 
 @njit
 def _integrate(  # noqa: C901 - to be split below complexity 20
-    x0,
-    dt,
-    nsteps,
-    C,
-    minv,
-    phys,
-    servo,
-    sched_t,
-    sched_v,
-    sched_n,
-    zz_on,
-    zz_idx,
-    zz_maxexec,
-    zz_t0,
-    zz_amp,
-    zz_thr,
-    zz_dir,
-    X,
-    CMD,
-    EV,
-    W,
-    IW,
-):
+    x0: np.ndarray,
+    dt: float,
+    nsteps: int,
+    C: np.ndarray,
+    minv: np.ndarray,
+    phys: np.ndarray,
+    servo: np.ndarray,
+    sched_t: np.ndarray,
+    sched_v: np.ndarray,
+    sched_n: np.ndarray,
+    zz_on: np.ndarray,
+    zz_idx: np.ndarray,
+    zz_maxexec: np.ndarray,
+    zz_t0: np.ndarray,
+    zz_amp: np.ndarray,
+    zz_thr: np.ndarray,
+    zz_dir: np.ndarray,
+    X: np.ndarray,
+    CMD: np.ndarray,
+    EV: np.ndarray,
+    W: np.ndarray,
+    IW: np.ndarray,
+) -> tuple[int, int, int, int]:
     """Integrate one run. Returns (status, step, state index, event count).
 
     X (nsteps+1, 14) and CMD (nsteps+1, 3) receive the grid states and commands;
@@ -327,28 +388,28 @@ def _integrate(  # noqa: C901 - to be split below complexity 20
 
 @njit(parallel=True)
 def _integrate_many(
-    X0,
-    dt,
-    nsteps,
-    C,
-    minv,
-    phys,
-    servo,
-    sched_t,
-    sched_v,
-    sched_n,
-    zz_on,
-    zz_idx,
-    zz_maxexec,
-    zz_t0,
-    zz_amp,
-    zz_thr,
-    zz_dir,
-    X,
-    CMD,
-    EV,
-    STATUS,
-):
+    X0: np.ndarray,
+    dt: float,
+    nsteps: int,
+    C: np.ndarray,
+    minv: np.ndarray,
+    phys: np.ndarray,
+    servo: np.ndarray,
+    sched_t: np.ndarray,
+    sched_v: np.ndarray,
+    sched_n: np.ndarray,
+    zz_on: np.ndarray,
+    zz_idx: np.ndarray,
+    zz_maxexec: np.ndarray,
+    zz_t0: np.ndarray,
+    zz_amp: np.ndarray,
+    zz_thr: np.ndarray,
+    zz_dir: np.ndarray,
+    X: np.ndarray,
+    CMD: np.ndarray,
+    EV: np.ndarray,
+    STATUS: np.ndarray,
+) -> None:
     for r in numba.prange(X0.shape[0]):
         W = np.zeros((12, 14))
         IW = np.zeros((4, 3), dtype=np.int64)
@@ -476,7 +537,7 @@ def initial_state(z0: float = 0.0, psi0: float = 0.0) -> np.ndarray:
     return x0
 
 
-def _check_speed(speed) -> None:
+def _check_speed(speed: object) -> None:
     if not (isinstance(speed, (int, float)) and math.isfinite(speed) and speed > 0):
         raise InputError(f"speed must be positive, got {speed!r}", field="speed", allowed="a speed > 0")
 
@@ -575,7 +636,9 @@ def simulate_many(
         R = len(batch)
         K = max(p.sched_t.shape[1] for p in progs)
 
-        def stack(getter, dtype=float, pad_k=False):
+        def stack(
+            getter: Callable[[Program], np.ndarray], dtype: type = float, pad_k: bool = False
+        ) -> np.ndarray:
             arrays = []
             for p in progs:
                 a = getter(p)

@@ -13,7 +13,9 @@ from __future__ import annotations
 import math
 import os
 import resource
+from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
+from typing import Protocol
 
 from ..errors import InputError
 
@@ -34,7 +36,19 @@ class MemoryEstimate:
         return self.bytes / 1e6
 
 
-def _steps(maneuvers, dt: float) -> int:
+class Sized(Protocol):
+    """What the estimate reads of a session (:class:`auvtui.sessions.session.Session`, a
+    layer above): its maneuvers or log entries and the time step."""
+
+    @property
+    def training(self) -> Sequence[object]: ...
+    @property
+    def validation(self) -> Sequence[object]: ...
+    @property
+    def dt(self) -> float: ...
+
+
+def _steps(maneuvers: Iterable[object], dt: float) -> int:
     total = 0
     for m in maneuvers:
         duration = getattr(m, "duration_s", None)
@@ -46,7 +60,7 @@ def _steps(maneuvers, dt: float) -> int:
     return total
 
 
-def estimate(session, with_sensitivity: bool = False) -> MemoryEstimate:
+def estimate(session: Sized, with_sensitivity: bool = False) -> MemoryEstimate:
     """The estimated peak memory of running ``session`` (bytes)."""
     train = _steps(session.training, session.dt)
     val = _steps(session.validation, session.dt)
@@ -91,7 +105,7 @@ def available_bytes() -> float | None:
     return min(limits) if limits else None
 
 
-def check_memory(session, with_sensitivity: bool = False) -> MemoryEstimate:
+def check_memory(session: Sized, with_sensitivity: bool = False) -> MemoryEstimate:
     """Refuse (InputError, one line) a session whose estimated peak does not fit."""
     est = estimate(session, with_sensitivity)
     free = available_bytes()

@@ -31,9 +31,10 @@ import shutil
 import signal
 import stat
 import tempfile
-from collections.abc import Iterator, Mapping
+from collections.abc import Callable, Iterator, Mapping
 from contextlib import contextmanager
 from pathlib import Path, PurePosixPath
+from typing import Any
 
 from ..errors import InputError
 from .fileio import fsync_folder, umask
@@ -339,7 +340,7 @@ class OutputFolder:
         self.lock_fd = None
 
     # ---- the run's files --------------------------------------------------------------
-    def write(self, files: Mapping[str, object], writer) -> list[Path]:
+    def write(self, files: Mapping[str, object], writer: Callable[[Path, Any], object]) -> list[Path]:
         """Write ``files`` (relative name -> content) with ``writer(path, content)``
         into a temporary folder, then commit; returns the final paths."""
         mask = umask()

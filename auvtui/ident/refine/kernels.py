@@ -21,7 +21,22 @@ _njit = kernel_jit(__file__, _replay_module, dynamics)
 
 
 @_njit(parallel=True)
-def fly_jobs(job_win, job_par, X0, off, dts, urefs, U, D, C, minv, phys, servo, out_off, X):
+def fly_jobs(
+    job_win: np.ndarray,
+    job_par: np.ndarray,
+    X0: np.ndarray,
+    off: np.ndarray,
+    dts: np.ndarray,
+    urefs: np.ndarray,
+    U: np.ndarray,
+    D: np.ndarray,
+    C: np.ndarray,
+    minv: np.ndarray,
+    phys: np.ndarray,
+    servo: np.ndarray,
+    out_off: np.ndarray,
+    X: np.ndarray,
+) -> None:
     """Replay job j: window ``job_win[j]`` (samples off[w]:off[w+1] of U, D) with
     coefficient set ``job_par[j]`` from ``X0[j]`` into X[out_off[j]:...]. One
     parallel call for every (window, coefficient set, start state) of an evaluation."""
@@ -36,7 +51,21 @@ def fly_jobs(job_win, job_par, X0, off, dts, urefs, U, D, C, minv, phys, servo, 
 
 
 @_njit(parallel=True)
-def residual_rows(X, out_off, n_win, fine_off, blk_w, blk_s, blk_e, ymeas, finite, count, weight, cols, R):
+def residual_rows(
+    X: np.ndarray,
+    out_off: np.ndarray,
+    n_win: int,
+    fine_off: np.ndarray,
+    blk_w: np.ndarray,
+    blk_s: np.ndarray,
+    blk_e: np.ndarray,
+    ymeas: np.ndarray,
+    finite: np.ndarray,
+    count: np.ndarray,
+    weight: np.ndarray,
+    cols: np.ndarray,
+    R: np.ndarray,
+) -> None:
     """Block-mean weighted residual rows R[s, b * C + c] of flight set s (jobs s * n_win + w
     in X at out_off): sqrt(n_b) / sigma_c x mean over block b of (y - y_sim) on channel c,
     samples without a measurement left out, a diverged sample counted as
@@ -61,7 +90,19 @@ def residual_rows(X, out_off, n_win, fine_off, blk_w, blk_s, blk_e, ymeas, finit
 
 
 @_njit(parallel=True)
-def difference_rows(X, out_off, n_win, blk_w, blk_i0, blk_a, rootn, weight, cols, h, J):
+def difference_rows(
+    X: np.ndarray,
+    out_off: np.ndarray,
+    n_win: int,
+    blk_w: np.ndarray,
+    blk_i0: np.ndarray,
+    blk_a: np.ndarray,
+    rootn: np.ndarray,
+    weight: np.ndarray,
+    cols: np.ndarray,
+    h: np.ndarray,
+    J: np.ndarray,
+) -> None:
     """Rows of d(residual) / d(parameter k) from a coarse-grid flight: set 0 nominal, set
     k + 1 with parameter k moved by h[k] (jobs s * n_win + w in X at out_off). The change
     is interpolated at the block centre (local coarse sample blk_i0[b] + blk_a[b]); row

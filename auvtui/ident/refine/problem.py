@@ -3,6 +3,7 @@ vector, the window start states estimated along, and the blocks the intervals us
 
 from __future__ import annotations
 
+import threading
 from collections.abc import Sequence
 
 import numpy as np
@@ -11,6 +12,7 @@ from scipy.signal import savgol_filter
 from ...data.record import RECORD_INDEX
 from ...errors import Cancelled
 from ...model.dynamics import DOFS, TERM_BY_NAME
+from ...model.vehicle import Vehicle
 from ...progress import emit
 from ...sim.replay import replay_params
 from .kernels import Grid, difference_rows, fly_jobs, residual_rows
@@ -38,16 +40,16 @@ class Problem:
 
     def __init__(
         self,
-        prior,
+        prior: Vehicle,
         free: Sequence[str],
         windows: Sequence[Window],
         options: RefineOptions,
         progress: Progress | None,
-        cancel,
+        cancel: threading.Event | None,
         frac: tuple[float, float],
         title: str,
         block: int = 1,
-    ):
+    ) -> None:
         self.prior = prior
         self.free = tuple(free)
         self.windows = windows

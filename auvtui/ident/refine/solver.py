@@ -6,17 +6,19 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import threading
 import time
 from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
-from scipy.optimize import least_squares
+from scipy.optimize import OptimizeResult, least_squares
 
 from ...data.record import RECORD_INDEX, Record
 from ...errors import Cancelled, InputError
 from ...model.dynamics import TERM_BY_NAME
-from ...model.vehicle import plausible_prime
+from ...model.vehicle import Vehicle, plausible_prime
 from ...progress import emit
 from ...sim.replay import replay_many
 from ..uncertainty import Uncertainty, ci95, interval_verdict, precision_verdict, sandwich
@@ -24,6 +26,9 @@ from .blas import single_threaded_blas
 from .options import MAX_RESTARTS, Progress, RefineOptions
 from .problem import Problem
 from .windows import channel_sigmas, estimate_sigma, input_noise_sigmas, make_windows, smoothed_states
+
+if TYPE_CHECKING:  # pragma: no cover
+    from ..identify import Identification
 
 
 @dataclass
@@ -53,7 +58,7 @@ class RefineResult:
     status: str
     seconds: float
     residual_rms: dict[str, float] = field(default_factory=dict)
-    monte_carlo: dict | None = None  # see monte_carlo()
+    monte_carlo: dict[str, Any] | None = None  # see monte_carlo()
     input_sigmas: dict[str, float] = field(default_factory=dict)  # dr, ds, db noise used
 
     @property
@@ -72,7 +77,7 @@ def _bounds(start: np.ndarray, prior: np.ndarray, factor: float) -> tuple[np.nda
     return start - span, start + span
 
 
-def _solve(problem: Problem, theta0: np.ndarray, lo: np.ndarray, hi: np.ndarray):
+def _solve(problem: Problem, theta0: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> OptimizeResult:
     opts = problem.options
     theta0 = np.clip(theta0, lo + 1e-12 * (hi - lo), hi - 1e-12 * (hi - lo))
     return least_squares(
@@ -91,13 +96,13 @@ def _solve(problem: Problem, theta0: np.ndarray, lo: np.ndarray, hi: np.ndarray)
 
 def refine(
     records: Sequence[Record],
-    prior,
+    prior: Vehicle,
     start: Mapping[str, float],
     free: Sequence[str],
     sigmas: Mapping[str, float] | None = None,
     options: RefineOptions = RefineOptions(),
     progress: Progress | None = None,
-    cancel=None,
+    cancel: threading.Event | None = None,
 ) -> RefineResult:
     """Refine the coefficients ``free`` (prime) by output error on ``records``.
 
@@ -109,7 +114,16 @@ def refine(
         return _refine(records, prior, start, free, sigmas, options, progress, cancel)
 
 
-def _refine(records, prior, start, free, sigmas, options, progress, cancel) -> RefineResult:
+def _refine(
+    records: Sequence[Record],
+    prior: Vehicle,
+    start: Mapping[str, float],
+    free: Sequence[str],
+    sigmas: Mapping[str, float] | None,
+    options: RefineOptions,
+    progress: Progress | None,
+    cancel: threading.Event | None,
+) -> RefineResult:
     started = time.perf_counter()
     free = tuple(free)
     if not free:
@@ -253,14 +267,14 @@ MC_DISAGREE = 2.0  # MC spread and analytic stderr disagree when their ratio lea
 
 def monte_carlo(
     records: Sequence[Record],
-    prior,
+    prior: Vehicle,
     result: RefineResult,
     n: int,
     seed: int = 0,
     options: RefineOptions = RefineOptions(),
     progress: Progress | None = None,
-    cancel=None,
-) -> dict:
+    cancel: threading.Event | None = None,
+) -> dict[str, Any]:
     """The spread of the refined coefficients over ``n`` noise seeds (a parametric
     bootstrap that works for simulated and logged records alike): each record's
     inputs are flown with the refined model from the record's smoothed start, white
@@ -358,7 +372,7 @@ def moved_surfaces(records: Sequence[Record]) -> dict[str, bool]:
     return out
 
 
-def free_coefficients(identification, records: Sequence[Record]) -> tuple[str, ...]:
+def free_coefficients(identification: Identification, records: Sequence[Record]) -> tuple[str, ...]:
     """The coefficients the refinement frees: every excited one whose regressor is
     not hopelessly collinear (VIF within the threshold; the constant u^2 terms
     too) and, for a control term, whose surface really moves. Share is not asked:
@@ -378,23 +392,24 @@ def free_coefficients(identification, records: Sequence[Record]) -> tuple[str, .
 
 
 def refine_identification(
-    identification,
+    identification: Identification,
     records: Sequence[Record],
-    prior,
+    prior: Vehicle,
     sigmas: Mapping[str, float] | None = None,
     options: RefineOptions = RefineOptions(),
     progress: Progress | None = None,
-    cancel=None,
+    cancel: threading.Event | None = None,
     monte_carlo_n: int = 0,
     seed: int = 0,
-):
+) -> Identification:
     """``identification`` (equation error) refined by output error on ``records``: a
     new Identification whose coefficients carry the refined values, output-error
     stderr and 95 % intervals, and the interval verdict as their identifiability;
     ``.refinement`` holds the :class:`RefineResult` and the model it applies."""
     free = free_coefficients(identification, records)
     moved = moved_surfaces(records)
-    start = {k: identification.coefficients[k].identified for k in free}
+    # every free coefficient has an identified value (free_coefficients)
+    start = {k: v for k in free if (v := identification.coefficients[k].identified) is not None}
     res = refine(records, prior, start, free, sigmas, options, progress, cancel)
     if monte_carlo_n > 0:
         res.monte_carlo = monte_carlo(records, prior, res, monte_carlo_n, seed, options, progress, cancel)
