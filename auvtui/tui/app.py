@@ -11,7 +11,7 @@ import os
 import sys
 import threading
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from textual import events, work
 from textual.app import App, ComposeResult
@@ -58,6 +58,13 @@ from .themes import (
     no_color,
 )
 from .typeahead import RETRY_S, TypeAhead, screen_ready
+
+if TYPE_CHECKING:  # pragma: no cover
+    from collections.abc import Callable, Sequence
+
+    from ..model.maneuvers import Maneuver
+    from ..model.vehicle import Vehicle
+    from ..sessions.logentry import LogEntry
 
 compat.apply()
 
@@ -214,7 +221,7 @@ class AuvApp(App):
         if self.offer_recovery:
             self.call_after_refresh(self.check_recovery)
 
-    def on_resize(self, event) -> None:
+    def on_resize(self, event: events.Resize) -> None:
         self.apply_layout(event.size.width, event.size.height)
 
     def apply_layout(self, width: int, height: int) -> None:
@@ -506,7 +513,12 @@ class AuvApp(App):
 
     @work(thread=True, exclusive=True, exit_on_error=False, group="identify")
     def identify_worker(
-        self, target, cancel: threading.Event, run_id: int, with_sensitivity: bool, monte_carlo: int = 0
+        self,
+        target: Session,
+        cancel: threading.Event,
+        run_id: int,
+        with_sensitivity: bool,
+        monte_carlo: int = 0,
     ) -> None:
         from ..pipeline import run_session
 
@@ -618,7 +630,9 @@ class AuvApp(App):
             self.pane(PlotsPane).refresh_view()
 
     @work(thread=True, exclusive=True, exit_on_error=False, group="reference")
-    def reference_worker(self, vehicle, maneuvers, speed: float, dt: float, token: int) -> None:
+    def reference_worker(
+        self, vehicle: Vehicle, maneuvers: Sequence[Maneuver | LogEntry], speed: float, dt: float, token: int
+    ) -> None:
         from .state.workspace import reference_runs
 
         if not kernels_ready(maneuvers):
@@ -770,7 +784,7 @@ class AuvApp(App):
             self.notify(f"saved {path}")
         return error
 
-    def action_save(self, then=None) -> None:
+    def action_save(self, then: Callable[[], object] | None = None) -> None:
         ws = self.workspace
         if ws.path is None or ws.is_example:
             self.action_save_as(then)
@@ -781,7 +795,7 @@ class AuvApp(App):
         elif then is not None:
             then()
 
-    def action_save_as(self, then=None) -> None:
+    def action_save_as(self, then: Callable[[], object] | None = None) -> None:
         def check(text: str) -> str | None:
             path, error = self.workspace.save_check(text)
             if error or path is None:
@@ -961,14 +975,14 @@ class AuvApp(App):
 
     # ---- command palette ------------------------------------------------------------------
     def palette_commands(self) -> list[tuple[str, Any, str]]:
-        def pane_action(cls, name):
+        def pane_action(cls: type[Pane], name: str) -> Callable[[], None]:
             def run() -> None:
                 self.action_show_pane(cls.pane_id)
                 getattr(self.pane(cls), f"action_{name}")()
 
             return run
 
-        def show(pane_id):
+        def show(pane_id: str) -> Callable[[], None]:
             return lambda: self.action_show_pane(pane_id)
 
         return [

@@ -3,15 +3,18 @@
 from __future__ import annotations
 
 from functools import partial
-from typing import cast
+from typing import TYPE_CHECKING, cast
 
 from textual.command import DiscoveryHit, Hit, Hits, Provider
+
+if TYPE_CHECKING:  # pragma: no cover
+    from typing import Any
 
 
 class ActionsProvider(Provider):
     """Lists ``app.palette_commands()``: (name, callback, help)."""
 
-    def _commands(self):
+    def _commands(self) -> list[tuple[str, Any, str]]:
         from .host import Host
 
         return cast(Host, self.app).palette_commands()

@@ -13,7 +13,7 @@ def _short_exp(text: str) -> str:
     return _EXP.sub(lambda m: "e" + ("-" if m.group(1) == "-" else "") + m.group(2), text)
 
 
-def fit_number(value, width: int, digits: int = 3) -> str:
+def fit_number(value: float | None, width: int, digits: int = 3) -> str:
     """``value`` in at most ``width`` characters: ``digits`` significant digits,
     fewer only when the column is too narrow, the exponent always kept
     ('-' for None / NaN, 'inf' for infinities)."""
@@ -46,7 +46,7 @@ def fit_number(value, width: int, digits: int = 3) -> str:
 PRIOR_MARK = "p"
 
 
-def marked(value, width: int, mark: bool, digits: int = 3, char: str = "*") -> str:
+def marked(value: float | None, width: int, mark: bool, digits: int = 3, char: str = "*") -> str:
     """``fit_number`` with a trailing ``char`` (``*``: edited) when ``mark``, the mark never cut."""
     if not mark:
         return fit_number(value, width, digits)

@@ -2,9 +2,14 @@
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 from textual.message import Message
 
 from ..progress import ProgressEvent
+
+if TYPE_CHECKING:  # pragma: no cover
+    from ..pipeline import PipelineResult
 
 
 class RunProgress(Message):
@@ -24,7 +29,7 @@ class RunProgress(Message):
 class RunFinished(Message):
     """An identification run ended: ``result`` (None unless it completed) and a status."""
 
-    def __init__(self, result, status: str, run_id: int, error: bool = False) -> None:
+    def __init__(self, result: PipelineResult | None, status: str, run_id: int, error: bool = False) -> None:
         super().__init__()
         self.result = result
         self.status = status

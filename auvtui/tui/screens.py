@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 from textual.app import ComposeResult
 from textual.binding import Binding
 from textual.containers import Vertical, VerticalScroll
@@ -13,6 +15,15 @@ from .format import PRIOR_MARK, fit_number, marked
 from .state.runs import RunRecord, compare_runs
 from .typeahead import OpensForKeys
 
+if TYPE_CHECKING:  # pragma: no cover
+    from collections.abc import Iterable
+    from typing import Any
+
+    from textual.app import App
+    from textual.dom import DOMNode
+
+    from .panes.base import Pane
+
 GENERAL_HELP = (
     "Dialogs: tab / shift+tab move between fields, enter accepts (or opens a select), "
     "left / right move between the buttons, escape cancels and leaves everything as it was.\n"
@@ -21,14 +32,14 @@ GENERAL_HELP = (
 )
 
 
-def key_text(app, binding: Binding) -> str:
+def key_text(app: App[Any], binding: Binding) -> str:
     try:
         return app.get_key_display(binding)
     except Exception:  # noqa: BLE001 - an older Textual
         return binding.key_display or binding.key
 
 
-def binding_keys(app, node) -> dict[str, list[str]]:
+def binding_keys(app: App[Any], node: DOMNode) -> dict[str, list[str]]:
     """Binding id (or action) -> the keys ``node`` has for it now (a keymap may have
     remapped them)."""
     keys: dict[str, list[str]] = {}
@@ -44,7 +55,7 @@ def binding_keys(app, node) -> dict[str, list[str]]:
     return keys
 
 
-def pane_help(app, pane) -> str:
+def pane_help(app: App[Any], pane: Pane) -> str:
     """``pane.help`` with each ``{binding.id}`` replaced by that binding's keys now
     ("enter or e"), so the words never name a key the pane does not have."""
     text = pane.help
@@ -53,13 +64,15 @@ def pane_help(app, pane) -> str:
     return text
 
 
-def binding_lines(app, node) -> list[str]:
+def binding_lines(app: App[Any], node: DOMNode) -> list[str]:
     """One line per binding of ``node`` with a description, in the order of its
     class's BINDINGS, with the keys it has now (a keymap may have remapped them)."""
     keys = binding_keys(app, node)
     out = []
     seen = set()
     for b in type(node).BINDINGS:
+        if not isinstance(b, Binding):  # a (key, action) tuple: no description to show
+            continue
         ident = b.id or b.action
         if not b.description or ident in seen:
             continue
@@ -69,7 +82,7 @@ def binding_lines(app, node) -> list[str]:
     return out
 
 
-def help_text(app, pane) -> str:
+def help_text(app: App[Any], pane: Pane) -> str:
     """The help of ``pane``: what it is for, its keys, then the global keys (all
     read from the bindings, so a remapped key shows as remapped)."""
     parts = [f"{pane.title.split(' ', 1)[-1]} pane: {pane_help(app, pane)}", ""]
@@ -269,11 +282,11 @@ class CompareScreen(OverlayScreen):
         table.focus()
 
 
-def _pct(value) -> str:
+def _pct(value: float | None) -> str:
     return "-" if value is None else f"{value:.2f}"
 
 
-def fits_text(a: RunRecord, b: RunRecord, fits) -> str:
+def fits_text(a: RunRecord, b: RunRecord, fits: Iterable[tuple[str, str, float | None, float | None]]) -> str:
     """Fit % of both runs, one line per validation maneuver."""
     lines = []
     by_label: dict[str, list[str]] = {}

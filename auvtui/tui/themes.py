@@ -3,8 +3,12 @@
 from __future__ import annotations
 
 import os
+from typing import TYPE_CHECKING
 
 from textual.theme import Theme
+
+if TYPE_CHECKING:  # pragma: no cover
+    from collections.abc import Mapping
 
 ANSI_DARK = Theme(
     name="ansi-dark",
@@ -96,11 +100,11 @@ DEFAULT_THEME = "textual-dark"
 THEME_CYCLE = (DEFAULT_THEME, "ansi-dark", "ansi-light")
 
 
-def no_color(environ=os.environ) -> bool:
+def no_color(environ: Mapping[str, str] = os.environ) -> bool:
     """NO_COLOR is set (as Textual reads it: present, whatever its value)."""
     return "NO_COLOR" in environ
 
 
-def initial_theme(environ=os.environ) -> str:
+def initial_theme(environ: Mapping[str, str] = os.environ) -> str:
     """The no-color theme when NO_COLOR is set, else the default."""
     return NO_COLOR_THEME.name if no_color(environ) else DEFAULT_THEME

@@ -4,7 +4,7 @@ buttons; a number, a choice (list or typed path) and a confirmation."""
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from textual.app import ComposeResult
 from textual.binding import Binding
@@ -21,6 +21,9 @@ from textual.widgets import (
 from ..state.workspace import parse_number
 from ..typeahead import OpensForKeys
 
+if TYPE_CHECKING:  # pragma: no cover
+    from textual import events
+
 Check = Callable[[Any], "str | None"]
 
 
@@ -30,7 +33,7 @@ class Dialog(OpensForKeys, ModalScreen):
 
     BINDINGS = [Binding("escape", "cancel", "Cancel", id="dialog.cancel")]
 
-    def on_key(self, event) -> None:
+    def on_key(self, event: events.Key) -> None:
         focused = self.focused
         if isinstance(focused, Button) and event.key in ("left", "right"):
             buttons = [b for b in self.query(Button).results(Button) if b.display]

@@ -6,7 +6,7 @@ from __future__ import annotations
 import math
 import re
 from dataclasses import MISSING, dataclass, fields
-from typing import Any, get_args, get_origin, get_type_hints
+from typing import TYPE_CHECKING, Any, get_args, get_origin, get_type_hints
 
 from textual.app import ComposeResult
 from textual.containers import Horizontal, Vertical, VerticalScroll
@@ -22,6 +22,11 @@ from ...model.dynamics import SURFACES
 from ...model.maneuvers import MANEUVER_TYPES, PITCH_FIRST, SIDES, Maneuver, VerticalZigzag
 from ..ticklist import TickList
 from .base import INTEGER, NUMBER, NUMBERS, TEXT, WORDS, Check, FieldError, FormDialog
+
+if TYPE_CHECKING:  # pragma: no cover
+    import dataclasses
+
+    from textual.widget import Widget
 
 PLANES = ("stern_plane", "bow_plane")
 
@@ -55,7 +60,7 @@ def choices_of(cls: type[Maneuver], name: str) -> tuple[str, ...]:
     return ()
 
 
-def field_spec(cls: type[Maneuver], f) -> FieldSpec:
+def field_spec(cls: type[Maneuver], f: dataclasses.Field) -> FieldSpec:
     """The FieldSpec of dataclass field ``f`` of maneuver type ``cls``."""
     hint = get_type_hints(cls)[f.name]
     args = [a for a in get_args(hint) if a is not type(None)]
@@ -205,7 +210,7 @@ class ManeuverDialog(FormDialog):
                 out[name] = ", ".join(str(v) for v in widget.selected)
         return out
 
-    def _widget(self, spec: FieldSpec, text: str):
+    def _widget(self, spec: FieldSpec, text: str) -> Widget:
         ident = f"field-{spec.name}"
         if spec.choices:
             value = text.strip() if text.strip() in spec.choices else spec.choices[0]

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from textual.app import ComposeResult
 from textual.containers import Horizontal, Vertical
@@ -36,6 +36,11 @@ from ...sim.measurement import CHANNELS as MEASUREMENT_CHANNELS
 from ..ticklist import TickBox, TickList
 from .base import Check, FieldError, FormDialog
 from .maneuver import FieldList, field_text, parse_number_field
+
+if TYPE_CHECKING:  # pragma: no cover
+    from textual.widget import Widget
+
+    from ...sessions.session import IdentificationSettings, Session
 
 
 @dataclass(frozen=True)
@@ -124,7 +129,7 @@ class SettingsDialog(FormDialog):
                 yield Button("OK", id="ok", variant="primary")
                 yield Button("Cancel", id="cancel")
 
-    def _widget(self, s: Setting):
+    def _widget(self, s: Setting) -> Widget:
         ident = f"setting-{s.name}"
         if s.kind == "choice":
             return Select(
@@ -189,12 +194,12 @@ class SettingsDialog(FormDialog):
 KNOT = 1852.0 / 3600.0
 
 
-def shown_speed_kn(session) -> float:
+def shown_speed_kn(session: Session) -> float:
     """The speed as the session form shows it (knots)."""
     return session.speed_kn if session.speed_kn is not None else session.speed / KNOT
 
 
-def session_settings(session) -> list[Setting]:
+def session_settings(session: Session) -> list[Setting]:
     """The session form: speed, dt, seed, name, description, then every setting of the
     measurement model (preset, logging rate, latency (one delay or per channel), bias,
     drift, quantization, outliers, white noise per channel over the preset)."""
@@ -285,7 +290,9 @@ def preset_help(channel: str) -> Callable[[str], str]:
     return lambda name: f"blank: the preset's ({PRESETS[name][channel]:g})"
 
 
-def identification_settings(ident, with_sensitivity: bool, monte_carlo: int) -> list[Setting]:
+def identification_settings(
+    ident: IdentificationSettings, with_sensitivity: bool, monte_carlo: int
+) -> list[Setting]:
     """The identification form: every field of the ``identification:`` block, plus the two
     run options (sensitivity, Monte Carlo seeds) that are not saved in the session."""
     terms = tuple(t.name for t in TERMS)

@@ -4,6 +4,7 @@ elapsed time of the running stage, per-DOF status, summary, log."""
 from __future__ import annotations
 
 import math
+from typing import TYPE_CHECKING
 
 from rich.text import Text
 from textual.app import ComposeResult
@@ -12,6 +13,10 @@ from textual.widgets import ProgressBar, RichLog, Static
 
 from ...model.dynamics import DOFS
 from .base import Pane
+
+if TYPE_CHECKING:  # pragma: no cover
+    from ...pipeline import PipelineResult
+    from ...sessions.session import IdentificationSettings
 
 STAGE_TEXT = {
     "simulate": "simulating the training maneuvers",
@@ -23,7 +28,7 @@ STAGE_TEXT = {
 }
 
 
-def summary_text(result) -> str:
+def summary_text(result: PipelineResult) -> str:
     """Counts of identifiable coefficients, the worst error among the identifiable ones,
     validation fit on psi and r."""
     coefs = result.identification.coefficients
@@ -50,7 +55,7 @@ def cond_text(value: float) -> str:
     return f"cond {value:.3g}"
 
 
-def settings_text(ident, with_sensitivity: bool, monte_carlo: int = 0) -> str:
+def settings_text(ident: IdentificationSettings, with_sensitivity: bool, monte_carlo: int = 0) -> str:
     c = "default" if ident.C is None else f"{ident.C:g}"
     eps = "default" if ident.epsilon is None else f"{ident.epsilon:g}"
     terms = "all terms" if ident.terms is None else f"{len(ident.terms)} terms"

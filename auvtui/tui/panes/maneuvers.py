@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from collections.abc import Mapping
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from textual.app import ComposeResult
 from textual.binding import Binding
@@ -14,10 +14,14 @@ from ...sessions.logentry import LogEntry, is_log
 from ..format import fit_number
 from .base import Pane
 
+if TYPE_CHECKING:  # pragma: no cover
+    from ...sessions.session import Session
+    from ...sim.measurement import MeasurementModel
+
 GROUPS = ("training", "validation")
 
 
-def measurement_line(m) -> str:
+def measurement_line(m: MeasurementModel) -> str:
     """The measurement model in a few words: preset, logging rate, what else is set."""
     text = m.preset
     if m.rate_hz is not None:
@@ -32,7 +36,7 @@ def measurement_line(m) -> str:
     return text
 
 
-def settings_line(session) -> str:
+def settings_line(session: Session) -> str:
     speed = f"{session.speed_kn:g} kn" if session.speed_kn is not None else f"{session.speed:g} m/s"
     return (
         f"speed {speed}  dt {session.dt:g} s  seed {session.seed}  "
@@ -201,13 +205,13 @@ class ManeuversPane(Pane):
 
         base, vehicle = self.ws.session.base_dir, self.ws.reader_vehicle()
 
-        def read(data: dict):
+        def read(data: Mapping[str, Any]) -> tuple[LogEntry | None, str | None]:
             return read_log_entry(data, base, vehicle)
 
-        def put(new, role: str) -> str | None:
+        def put(new: LogEntry, role: str) -> str | None:
             return self.auv.apply(self.ws.put_log_entry(group, index, new, role))
 
-        def done(result) -> None:
+        def done(result: tuple[LogEntry, str] | None) -> None:
             if result is None:
                 return
             _, role = result

@@ -3,6 +3,8 @@ then the added-mass terms (reference values, editable)."""
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 from textual.app import ComposeResult
 from textual.binding import Binding
 from textual.widgets import DataTable, Static
@@ -10,6 +12,9 @@ from textual.widgets import DataTable, Static
 from ...model.dynamics import ADDED_MASS, TERMS
 from ..format import PRIOR_MARK, fit_number, marked
 from .base import Pane
+
+if TYPE_CHECKING:  # pragma: no cover
+    from ...model.vehicle import Vehicle
 
 # the regressor of the highlighted term is on the detail line: a column of its own
 # would push "rank" past 80 columns ("sign(v) V |r|" alone takes 15)
@@ -29,7 +34,7 @@ WIDTH = dict(COLUMNS)
 ROW_NAMES = tuple(t.name for t in TERMS) + tuple(a.name for a in ADDED_MASS)
 
 
-def fmt(value, spec: str = ".4g") -> str:
+def fmt(value: float | None, spec: str = ".4g") -> str:
     """Kept for callers outside the table: ``format`` with '-' for None / NaN."""
     import math
 
@@ -157,7 +162,7 @@ class ParametersPane(Pane):
         self.size_detail()
         self.update_detail()
 
-    def refresh_head(self, vehicle=None) -> None:
+    def refresh_head(self, vehicle: Vehicle | None = None) -> None:
         ws = self.ws
         if vehicle is None:
             try:

@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from rich.text import Text
@@ -31,10 +31,18 @@ from ...plotscale import equal_limits
 from ..format import PRIOR_MARK, marked
 from .base import Pane
 
+if TYPE_CHECKING:  # pragma: no cover
+    from textual_plotext.plot import Plot
+
+    from ...data.record import Record
+    from ...evaluate.validate import ValidationResult
+    from ...pipeline import PipelineResult
+    from ...sim.simulate import SimResult
+
 _deg = np.degrees
 
 
-def _same(a):
+def _same(a: np.ndarray) -> np.ndarray:
     return a
 
 
@@ -117,7 +125,7 @@ class PlotsDrawn(Message):
         self.points = points
 
 
-def _new_plot(width: int, height: int, theme: str):
+def _new_plot(width: int, height: int, theme: str) -> Plot:
     from textual_plotext.plot import Plot
 
     plt = Plot()
@@ -211,7 +219,7 @@ def draw_signal(job: PlotJob) -> tuple[Text, int]:
     return Text.from_ansi(plt.build()), points
 
 
-def bar_chart(result, width: int) -> Text:
+def bar_chart(result: PipelineResult, width: int) -> Text:
     """Identified against reference for every fitted coefficient: two bars each
     (reference ``#``, identified ``=``: the value the identified model holds, marked
     ``p`` when that is the prior), scaled per equation, negative to the left."""
@@ -262,7 +270,7 @@ def ittc_text(kind: str, ref: dict, ident: dict | None) -> str:
     return "\n".join(out)
 
 
-def log_fit_text(check) -> str:
+def log_fit_text(check: ValidationResult) -> str:
     """Fit % against a measured log of the identified and the prior model, next to the plot."""
     names = list(dict.fromkeys([*check.fit_pct, *check.fit_prior_pct]))
     if not names:
@@ -307,7 +315,7 @@ class PlotsPane(Pane):
     maneuver_index = 0
     mode = "signal"
 
-    def __init__(self, *args, **kwargs) -> None:
+    def __init__(self, *args: Any, **kwargs: Any) -> None:
         super().__init__(*args, **kwargs)
         self.token = 0
         self.drawing = False
@@ -457,7 +465,14 @@ class PlotsPane(Pane):
         self.drawing = True
         self.app.call_after_refresh(self._start_drawing, self.token, ref, ident, prior, measured)
 
-    def _start_drawing(self, token: int, ref, ident, prior=None, measured: bool = False) -> None:
+    def _start_drawing(
+        self,
+        token: int,
+        ref: SimResult | Record,
+        ident: SimResult | Record | None,
+        prior: SimResult | Record | None = None,
+        measured: bool = False,
+    ) -> None:
         if token != self.token:
             return
         self._drawn_size = (self.size.width, self.size.height)
