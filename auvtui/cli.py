@@ -158,6 +158,41 @@ def _restore_signal_handlers(old: dict) -> None:
         signal.signal(sig, handler if handler is not None else signal.SIG_DFL)
 
 
+def exit_code(exc: BaseException, cancel: threading.Event | None = None) -> int | None:
+    """The exit code of a command that ``exc`` ended, after one line on stderr saying why:
+    130 Ctrl-C, 128 + n signal n, 2 invalid input, 1 a failure during the run (an error of
+    auvtui's own, an OS error naming the file, an internal error). None: let it propagate
+    (SystemExit and the like, or an internal error with AUVTUI_DEBUG set). ``cancel`` is set
+    on an interruption, so running work stops."""
+    from .errors import AuvError, InputError
+    from .storage.outdir import describe_os_error
+
+    if isinstance(exc, KeyboardInterrupt):
+        if cancel is not None:
+            cancel.set()
+        print("\nauvtui: interrupted", file=sys.stderr)
+        return 130
+    if isinstance(exc, Terminated):
+        if cancel is not None:
+            cancel.set()
+        name = signal.Signals(exc.signum).name
+        print(f"\nauvtui: stopped by {name}; nothing half-written was left", file=sys.stderr)
+        return 128 + exc.signum
+    if isinstance(exc, InputError):
+        _error(str(exc))
+        return 2
+    if isinstance(exc, AuvError):  # a simulation that diverged, a cancelled fit
+        _error(str(exc))
+        return 1
+    if isinstance(exc, OSError):
+        _error(describe_os_error(exc))
+        return 1
+    if isinstance(exc, Exception) and not os.environ.get("AUVTUI_DEBUG"):
+        _error(f"internal error: {type(exc).__name__}: {exc} (set AUVTUI_DEBUG=1 for the traceback)")
+        return 1
+    return None
+
+
 def _check_monte_carlo(n: int, session: Session) -> None:
     """--monte-carlo N: 0 (off) or 2..1000 seeds, and only with an output-error refinement."""
     from .errors import InputError
@@ -179,14 +214,13 @@ def _check_monte_carlo(n: int, session: Session) -> None:
 
 
 def run_batch(args: argparse.Namespace) -> int:
-    from .errors import AuvError, Cancelled, InputError, SimulationError
     from .outputs import write_outputs
     from .pipeline import run_session
     from .report import output_names, text_report
     from .sessions.files import load_session
     from .sessions.session import default_session
     from .storage.memory import check_memory
-    from .storage.outdir import OutputFolder, describe_os_error
+    from .storage.outdir import OutputFolder
 
     cancel = threading.Event()
     progress = _ProgressLine(args.quiet)
@@ -221,32 +255,11 @@ def run_batch(args: argparse.Namespace) -> int:
             )
             return 1
         return 0
-    except KeyboardInterrupt:
-        cancel.set()
-        print("\nauvtui: interrupted", file=sys.stderr)
-        return 130
-    except Terminated as exc:
-        cancel.set()
-        name = signal.Signals(exc.signum).name
-        print(f"\nauvtui: stopped by {name}; nothing half-written was left", file=sys.stderr)
-        return 128 + exc.signum
-    except InputError as exc:
-        _error(str(exc))
-        return 2
-    except (SimulationError, Cancelled) as exc:
-        _error(str(exc))
-        return 1
-    except AuvError as exc:
-        _error(str(exc))
-        return 1
-    except OSError as exc:
-        _error(describe_os_error(exc))
-        return 1
-    except Exception as exc:
-        if os.environ.get("AUVTUI_DEBUG"):
+    except BaseException as exc:
+        code = exit_code(exc, cancel)
+        if code is None:
             raise
-        _error(f"internal error: {type(exc).__name__}: {exc} (set AUVTUI_DEBUG=1 for the traceback)")
-        return 1
+        return code
     finally:
         if folder is not None:
             folder.release()
@@ -255,7 +268,7 @@ def run_batch(args: argparse.Namespace) -> int:
 
 def run_export(args: argparse.Namespace) -> int:
     """``--export-logs SESSION --out DIR``: simulated maneuvers as canonical CSV logs."""
-    from .errors import AuvError, InputError
+    from .errors import InputError
     from .sessions.files import load_session
     from .sessions.logexport import export_session_logs
 
@@ -279,18 +292,11 @@ def run_export(args: argparse.Namespace) -> int:
                 file=sys.stderr,
             )
         return 0
-    except KeyboardInterrupt:
-        print("\nauvtui: interrupted", file=sys.stderr)
-        return 130
-    except InputError as exc:
-        _error(str(exc))
-        return 2
-    except AuvError as exc:
-        _error(str(exc))
-        return 1
-    except OSError as exc:
-        _error(f"{getattr(exc, 'filename', '') or ''}: {exc.strerror or exc}")
-        return 1
+    except BaseException as exc:
+        code = exit_code(exc)
+        if code is None:
+            raise
+        return code
 
 
 def main(argv: list[str] | None = None) -> int:

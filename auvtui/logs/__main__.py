@@ -71,9 +71,13 @@ def main(argv: list[str] | None = None) -> int:
             variable=args.variable,
             vehicle=vehicle,
         )
-    except InputError as exc:
-        print(f"auvtui: error: {exc}", file=sys.stderr)
-        return 2
+    except BaseException as exc:
+        from ..cli import exit_code
+
+        code = exit_code(exc)
+        if code is None:
+            raise
+        return code
     if args.yaml:
         from ..storage import yamlfile
 

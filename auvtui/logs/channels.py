@@ -14,6 +14,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import InputError
+from ..units import DEG, KNOT
 
 # ---- channel names ----------------------------------------------------------------
 TIME = "t"
@@ -30,22 +31,21 @@ SURFACE_OF = {"dr": "rudder", "ds": "stern_plane", "db": "bow_plane"}
 
 # ---- units --------------------------------------------------------------------------
 # kind -> {unit name: factor to SI}; the first name of each kind is the SI unit
-_DEG = math.pi / 180.0
 UNITS: dict[str, dict[str, float]] = {
     "time": {"s": 1.0, "ms": 1e-3, "us": 1e-6, "ns": 1e-9, "min": 60.0},
     "speed": {
         "m/s": 1.0,
         "cm/s": 1e-2,
         "mm/s": 1e-3,
-        "knots": 1852.0 / 3600.0,
+        "knots": KNOT,
         "km/h": 1.0 / 3.6,
         "ft/s": 0.3048,
     },
-    "rate": {"rad/s": 1.0, "deg/s": _DEG},
-    "angle": {"rad": 1.0, "deg": _DEG},
+    "rate": {"rad/s": 1.0, "deg/s": DEG},
+    "angle": {"rad": 1.0, "deg": DEG},
     "length": {"m": 1.0, "cm": 1e-2, "mm": 1e-3, "km": 1e3, "ft": 0.3048},
     "accel": {"m/s^2": 1.0, "cm/s^2": 1e-2, "g": 9.80665},
-    "angular_accel": {"rad/s^2": 1.0, "deg/s^2": _DEG},
+    "angular_accel": {"rad/s^2": 1.0, "deg/s^2": DEG},
 }
 _ALIASES = {
     "sec": "s",

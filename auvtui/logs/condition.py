@@ -28,6 +28,7 @@ import numpy as np
 
 from ..data.record import Record
 from ..errors import InputError
+from ..units import DEG_PER_RAD
 from .channels import (
     ACCEL_CHANNELS,
     KIND,
@@ -410,7 +411,6 @@ def condition(
 
 
 RATE_ANGLE = (("p", "phi"), ("q", "theta"), ("r", "psi"))
-_DEG_PER_RAD = 180.0 / math.pi
 MIN_MOTION_RAD = 0.05  # the angle must move this much (and the rate integrate to it) to judge
 
 
@@ -443,7 +443,7 @@ def _check_rates_against_angles(
         rw, aw = raw.series[rate].where, raw.series[angle].where
         field = f"{rate} ({rw}) and {angle} ({aw})"
         allowed = f"{rate} in rad/s integrating to {angle} in rad, same sign convention"
-        if 1 / (3 * _DEG_PER_RAD) <= k <= 3 / _DEG_PER_RAD and units[rate][0] != "deg/s":
+        if 1 / (3 * DEG_PER_RAD) <= k <= 3 / DEG_PER_RAD and units[rate][0] != "deg/s":
             raise InputError(
                 f"{angle} changes only {k:.3g} times the integral of {rate}; "
                 f"deg/s suspected for {rate}: declare units: {{{rate}: deg/s}}",
@@ -451,7 +451,7 @@ def _check_rates_against_angles(
                 field=field,
                 allowed=allowed,
             )
-        if _DEG_PER_RAD / 3 <= k <= 3 * _DEG_PER_RAD and units[angle][0] != "deg":
+        if DEG_PER_RAD / 3 <= k <= 3 * DEG_PER_RAD and units[angle][0] != "deg":
             raise InputError(
                 f"{angle} changes {k:.3g} times the integral of {rate}; deg suspected "
                 f"for {angle}: declare units: {{{angle}: deg}}",

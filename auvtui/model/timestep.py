@@ -1,23 +1,14 @@
-"""Time step and run length limits, and speed units: what sessions check before any
-simulation (no numba here: :mod:`auvtui.sim.simulate` re-exports these)."""
+"""Time step and run length limits: what sessions check before any simulation (no numba
+here: :mod:`auvtui.sim.simulate` re-exports these, and the speed units of :mod:`auvtui.units`)."""
 
 from __future__ import annotations
 
 import math
 
 from ..errors import InputError
+from ..units import KNOT, speed_m_s  # noqa: F401 - kept importable from here
 
-KNOT = 1852.0 / 3600.0
 DEFAULT_DT = 0.02
-
-
-def speed_m_s(value: float, unit: str = "kn") -> float:
-    """A speed in knots or m/s, in m/s."""
-    if unit in ("kn", "knots", "kt"):
-        return float(value) * KNOT
-    if unit in ("m/s", "mps"):
-        return float(value)
-    raise InputError(f"unknown speed unit {unit!r}", field="speed.unit", allowed="kn, m/s")
 
 
 MIN_DT = 1e-4  # the engine's floor (convergence studies); sessions allow >= SESSION_MIN_DT

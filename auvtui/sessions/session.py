@@ -47,11 +47,12 @@ from ..model.maneuvers import (
     maneuver_from_dict,
     maneuver_static_check,
 )
-from ..model.timestep import DEFAULT_DT, MAX_DT, check_steps, speed_m_s
+from ..model.timestep import DEFAULT_DT, MAX_DT, check_steps
 from ..model.timestep import SESSION_MIN_DT as MIN_DT
 from ..model.vehicle import Vehicle
 from ..sim.measurement import CHANNELS as NOISE_CHANNELS
 from ..sim.measurement import MeasurementModel
+from ..units import knots, speed_m_s
 from .logentry import LogEntry, is_log
 
 __all__ = [
@@ -385,7 +386,7 @@ class Session:
         if kn is None and ms is None:
             raise InputError("no speed given", field="speed_kn", allowed="exactly one of speed_kn, speed_m_s")
         if kn is not None:
-            lo_kn = MIN_SPEED_M_S / 0.514444
+            lo_kn = knots(MIN_SPEED_M_S)
             set_(
                 "speed_kn",
                 checks.number(

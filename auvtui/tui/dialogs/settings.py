@@ -33,6 +33,7 @@ from ...sim.measurement import (
     parse_latency,
 )
 from ...sim.measurement import CHANNELS as MEASUREMENT_CHANNELS
+from ...units import KNOT, knots  # noqa: F401 - KNOT: kept importable from here
 from ..ticklist import TickBox, TickList
 from .base import Check, FieldError, FormDialog
 from .maneuver import FieldList, field_text, parse_number_field
@@ -191,12 +192,9 @@ class SettingsDialog(FormDialog):
         self.dismiss(values)
 
 
-KNOT = 1852.0 / 3600.0
-
-
 def shown_speed_kn(session: Session) -> float:
     """The speed as the session form shows it (knots)."""
-    return session.speed_kn if session.speed_kn is not None else session.speed / KNOT
+    return session.speed_kn if session.speed_kn is not None else knots(session.speed)
 
 
 def session_settings(session: Session) -> list[Setting]:

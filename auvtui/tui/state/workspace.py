@@ -26,6 +26,7 @@ from ...sessions.logentry import LogEntry
 from ...sessions.session import Session, default_session, session_from_dict
 from ...sim.measurement import MeasurementModel, Outliers
 from ...storage import yamlfile
+from ...units import knots
 from .recovery import example_name, is_example_path, recovery_path, remove_quietly, same_path, state_dir
 from .runs import RunRecord, clock, read_runs, runs_path, write_runs
 
@@ -329,7 +330,7 @@ class Workspace:
         for key in ("dt", "seed", "name", "description"):
             if key in values and values[key] != getattr(s, key):
                 changes[key] = values[key]
-        shown_kn = s.speed_kn if s.speed_kn is not None else s.speed / (1852.0 / 3600.0)
+        shown_kn = s.speed_kn if s.speed_kn is not None else knots(s.speed)
         if "speed_kn" in values and values["speed_kn"] != shown_kn:
             changes["speed_kn"] = values["speed_kn"]
         try:
