@@ -917,7 +917,7 @@ class AuvApp(App):
         Keys typed after quitting was decided go nowhere: the screens are being taken down,
         and a dialog opened then would mount into a dying app."""
         if isinstance(event, events.Key):
-            if self.return_code is not None:  # also a key bubbling back up from a widget
+            if self.shutting_down:  # also a key bubbling back up from a widget
                 return
             if not event.is_forwarded:
                 if not self.typeahead.holds(event):
@@ -928,11 +928,11 @@ class AuvApp(App):
         await super().on_event(event)
 
     async def _deliver_key(self, event: events.Key) -> None:
-        if self.return_code is None:
+        if not self.shutting_down:
             await super().on_event(event)
 
     async def release_keys(self) -> None:
-        if self.return_code is not None:  # quitting: no screen to take them
+        if self.shutting_down:  # quitting: no screen to take them
             self.typeahead.clear()
             return
         if await self.typeahead.release() and not self.release_armed:
