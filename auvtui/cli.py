@@ -16,10 +16,15 @@ import sys
 import threading
 import time
 from pathlib import Path
-from typing import Any
+from types import FrameType
+from typing import TYPE_CHECKING, Any
 
 from . import __version__
 from .progress import ProgressEvent
+
+if TYPE_CHECKING:  # pragma: no cover
+    from .executor import ExecutorSpec
+    from .sessions.session import Session
 
 EPILOG = """\
 SESSION is a session file (YAML, see README "Session files") or the name of a
@@ -148,7 +153,7 @@ class Terminated(BaseException):
         self.signum = signum
 
 
-def _on_signal(signum, frame) -> None:
+def _on_signal(signum: int, frame: FrameType | None) -> None:
     raise Terminated(signum)
 
 
@@ -172,7 +177,42 @@ def _restore_signal_handlers(old: dict) -> None:
         signal.signal(sig, handler if handler is not None else signal.SIG_DFL)
 
 
-def _check_monte_carlo(n: int, session) -> None:
+def exit_code(exc: BaseException, cancel: threading.Event | None = None) -> int | None:
+    """The exit code of a command that ``exc`` ended, after one line on stderr saying why:
+    130 Ctrl-C, 128 + n signal n, 2 invalid input, 1 a failure during the run (an error of
+    auvtui's own, an OS error naming the file, an internal error). None: let it propagate
+    (SystemExit and the like, or an internal error with AUVTUI_DEBUG set). ``cancel`` is set
+    on an interruption, so running work stops."""
+    from .errors import AuvError, InputError
+    from .storage.outdir import describe_os_error
+
+    if isinstance(exc, KeyboardInterrupt):
+        if cancel is not None:
+            cancel.set()
+        print("\nauvtui: interrupted", file=sys.stderr)
+        return 130
+    if isinstance(exc, Terminated):
+        if cancel is not None:
+            cancel.set()
+        name = signal.Signals(exc.signum).name
+        print(f"\nauvtui: stopped by {name}; nothing half-written was left", file=sys.stderr)
+        return 128 + exc.signum
+    if isinstance(exc, InputError):
+        _error(str(exc))
+        return 2
+    if isinstance(exc, AuvError):  # a simulation that diverged, a cancelled fit
+        _error(str(exc))
+        return 1
+    if isinstance(exc, OSError):
+        _error(describe_os_error(exc))
+        return 1
+    if isinstance(exc, Exception) and not os.environ.get("AUVTUI_DEBUG"):
+        _error(f"internal error: {type(exc).__name__}: {exc} (set AUVTUI_DEBUG=1 for the traceback)")
+        return 1
+    return None
+
+
+def _check_monte_carlo(n: int, session: Session) -> None:
     """--monte-carlo N: 0 (off) or 2..1000 seeds, and only with an output-error refinement."""
     from .errors import InputError
 
@@ -192,7 +232,7 @@ def _check_monte_carlo(n: int, session) -> None:
         raise not_refined_error()
 
 
-def _executor_spec(args: argparse.Namespace):
+def _executor_spec(args: argparse.Namespace) -> ExecutorSpec:
     from .executor import ExecutorSpec, check_workers
 
     if args.workers is not None:
@@ -211,14 +251,13 @@ def _executor_spec(args: argparse.Namespace):
 def run_batch(args: argparse.Namespace) -> int:
     if len(args.session) > 1:
         return run_batch_many(args)
-    from .errors import AuvError, Cancelled, InputError, SimulationError
     from .outputs import write_outputs
     from .pipeline import run_session
     from .report import output_names, text_report
     from .sessions.files import load_session
     from .sessions.footprint import check_session_memory
     from .sessions.session import default_session
-    from .storage.outdir import OutputFolder, describe_os_error
+    from .storage.outdir import OutputFolder
 
     cancel = threading.Event()
     progress = _ProgressLine(args.quiet)
@@ -255,32 +294,11 @@ def run_batch(args: argparse.Namespace) -> int:
             )
             return 1
         return 0
-    except KeyboardInterrupt:
-        cancel.set()
-        print("\nauvtui: interrupted", file=sys.stderr)
-        return 130
-    except Terminated as exc:
-        cancel.set()
-        name = signal.Signals(exc.signum).name
-        print(f"\nauvtui: stopped by {name}; nothing half-written was left", file=sys.stderr)
-        return 128 + exc.signum
-    except InputError as exc:
-        _error(str(exc))
-        return 2
-    except (SimulationError, Cancelled) as exc:
-        _error(str(exc))
-        return 1
-    except AuvError as exc:
-        _error(str(exc))
-        return 1
-    except OSError as exc:
-        _error(describe_os_error(exc))
-        return 1
-    except Exception as exc:
-        if os.environ.get("AUVTUI_DEBUG"):
+    except BaseException as exc:
+        code = exit_code(exc, cancel)
+        if code is None:
             raise
-        _error(f"internal error: {type(exc).__name__}: {exc} (set AUVTUI_DEBUG=1 for the traceback)")
-        return 1
+        return code
     finally:
         if folder is not None:
             folder.release()
@@ -314,7 +332,7 @@ def run_batch_many(args: argparse.Namespace) -> int:
     the reports printed in the order given, ``--out DIR`` written as DIR/NAME per session
     (:func:`session_folders`). Exit 0 when every session gave 0, else the first failure's
     code (2: input, 1: a failed run or nothing usable)."""
-    from .errors import AuvError, Cancelled, InputError
+    from .errors import InputError
     from .executor import open_executor, run_tasks, stop_pool
     from .outputs import write_outputs
     from .pipeline import run_session_task
@@ -322,7 +340,7 @@ def run_batch_many(args: argparse.Namespace) -> int:
     from .sessions.files import load_session
     from .sessions.footprint import estimate_session
     from .storage.memory import available_bytes
-    from .storage.outdir import OutputFolder, describe_os_error
+    from .storage.outdir import OutputFolder
 
     cancel = threading.Event()
     folders: list = []
@@ -393,37 +411,23 @@ def run_batch_many(args: argparse.Namespace) -> int:
             where = f"; wrote {len(folders)} folders in {args.out}" if folders else ""
             print(f"finished in {time.perf_counter() - started:.2f} s{where}", file=sys.stderr)
         return code
-    except KeyboardInterrupt:
-        cancel.set()
-        print("\nauvtui: interrupted", file=sys.stderr)
-        return 130
-    except Terminated as exc:
-        cancel.set()
-        name = signal.Signals(exc.signum).name
-        print(f"\nauvtui: stopped by {name}; nothing half-written was left", file=sys.stderr)
-        return 128 + exc.signum
-    except InputError as exc:
-        _error(str(exc))
-        return 2
-    except (AuvError, Cancelled) as exc:
-        _error(str(exc))
-        return 1
-    except OSError as exc:
-        _error(describe_os_error(exc))
-        return 1
+    except BaseException as exc:
+        ended = exit_code(exc, cancel)
+        if ended is None:
+            raise
+        return ended
     finally:
         for folder in folders:
             folder.release()
         _restore_signal_handlers(old_handlers)
 
 
-def run_export(args) -> int:
+def run_export(args: argparse.Namespace) -> int:
     """``--export-logs SESSION --out DIR``: simulated maneuvers as canonical CSV logs."""
-    from .errors import AuvError, Cancelled, InputError
+    from .errors import InputError
     from .sessions.files import load_session
     from .sessions.footprint import check_session_memory
     from .sessions.logexport import export_session_logs
-    from .storage.outdir import describe_os_error
 
     cancel = threading.Event()
     old_handlers = _install_signal_handlers()
@@ -448,24 +452,11 @@ def run_export(args) -> int:
                 file=sys.stderr,
             )
         return 0
-    except KeyboardInterrupt:
-        cancel.set()
-        print("\nauvtui: interrupted", file=sys.stderr)
-        return 130
-    except Terminated as exc:
-        cancel.set()
-        name = signal.Signals(exc.signum).name
-        print(f"\nauvtui: stopped by {name}; nothing half-written was left", file=sys.stderr)
-        return 128 + exc.signum
-    except InputError as exc:
-        _error(str(exc))
-        return 2
-    except (AuvError, Cancelled) as exc:
-        _error(str(exc))
-        return 1
-    except OSError as exc:
-        _error(describe_os_error(exc))
-        return 1
+    except BaseException as exc:
+        code = exit_code(exc, cancel)
+        if code is None:
+            raise
+        return code
     finally:
         _restore_signal_handlers(old_handlers)
 

@@ -15,6 +15,7 @@ from collections import Counter
 from collections.abc import Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass, field
+from typing import TextIO
 
 
 @dataclass
@@ -50,7 +51,14 @@ def counted_warnings(into: WarningCount | None = None) -> Iterator[WarningCount]
     """Count every warning raised inside the block (each occurrence) instead of printing it."""
     count = into if into is not None else WarningCount()
 
-    def show(message, category, filename, lineno, file=None, line=None) -> None:
+    def show(
+        message: Warning | str,
+        category: type[Warning],
+        filename: str,
+        lineno: int,
+        file: TextIO | None = None,
+        line: str | None = None,
+    ) -> None:
         count.add(category, str(message))
 
     with warnings.catch_warnings():

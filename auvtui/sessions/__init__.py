@@ -1,6 +1,7 @@
 """Sessions: the session file's model and checks (session), reading and saving sessions
-and vehicles (files), log entries (logentry) the export of simulated runs as logs
-(logexport) and a session's estimated peak memory (footprint).
+and vehicles (files), log entries (logentry), the export of simulated runs as logs
+(logexport), a session's estimated peak memory (footprint) and the size of a log read
+without parsing it (logprobe).
 
 The names below load their module on first use (:func:`auvtui.lazy_api`)."""
 
@@ -30,8 +31,8 @@ __getattr__, __all__ = lazy_api(
         "footprint": (
             "estimate_session",
             "check_session_memory",
-            "probe_log",
         ),
+        "logprobe": ("probe_log",),
         "logexport": (
             "export_session_logs",
             "write_log_csv",

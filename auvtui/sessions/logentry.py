@@ -28,10 +28,13 @@ import os
 from collections.abc import Mapping
 from dataclasses import dataclass, field, replace
 from pathlib import Path
-from typing import Any, ClassVar
+from typing import TYPE_CHECKING, Any, ClassVar
 
 from .. import checks
 from ..errors import InputError
+
+if TYPE_CHECKING:  # pragma: no cover
+    from ..logs import LogData
 
 _KEYS = ("type", "file", "format", "columns", "units", "scale", "start_s", "end_s", "dt", "variable", "label")
 
@@ -195,12 +198,12 @@ class LogEntry:
     @property
     def duration_s(self) -> float:
         """Seconds of data the log's window spans, from its first and last time stamps
-        (:func:`auvtui.sessions.footprint.probe_log`: no sample parsed, so a session with a
+        (:func:`auvtui.sessions.logprobe.probe_log`: no sample parsed, so a session with a
         10 GB log loads at once; NaN when the entry has no resolved file or the file cannot
         be probed). Like a maneuver's ``duration_s``."""
         if self.resolved is None:
             return math.nan
-        from .footprint import probe_log
+        from .logprobe import probe_log
 
         probe = probe_log(self, None)
         if probe is None or not math.isfinite(probe.duration_s):
@@ -234,7 +237,7 @@ class LogEntry:
                 allowed="a path relative to the session file's folder, or absolute",
             )
 
-    def read(self, base_dir: Path | None, vehicle: Any = None):
+    def read(self, base_dir: Path | None, vehicle: Any = None) -> LogData:
         """Read and condition the log: a :class:`auvtui.logs.LogData` (one Record per
         segment, and the summary). Errors name the log file."""
         from ..logs import read_log

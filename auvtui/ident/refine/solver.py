@@ -6,18 +6,20 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import threading
 import time
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
-from scipy.optimize import least_squares
+from scipy.optimize import OptimizeResult, least_squares
 
 from ...data.record import RECORD_INDEX, Record
 from ...errors import Cancelled, InputError
 from ...executor import INLINE, ExecutorSpec, open_executor, run_tasks, task_seeds
 from ...model.dynamics import TERM_BY_NAME
-from ...model.vehicle import plausible_prime
+from ...model.vehicle import Vehicle, plausible_prime
 from ...progress import emit
 from ...sim.replay import replay_many
 from ..uncertainty import Uncertainty, ci95, interval_verdict, precision_verdict, sandwich
@@ -25,6 +27,9 @@ from .blas import single_threaded_blas
 from .options import MAX_RESTARTS, Progress, RefineOptions
 from .problem import Problem
 from .windows import channel_sigmas, estimate_sigma, input_noise_sigmas, make_windows, smoothed_states
+
+if TYPE_CHECKING:  # pragma: no cover
+    from ..identify import Identification
 
 
 @dataclass
@@ -54,7 +59,7 @@ class RefineResult:
     status: str
     seconds: float
     residual_rms: dict[str, float] = field(default_factory=dict)
-    monte_carlo: dict | None = None  # see monte_carlo()
+    monte_carlo: dict[str, Any] | None = None  # see monte_carlo()
     input_sigmas: dict[str, float] = field(default_factory=dict)  # dr, ds, db noise used
 
     @property
@@ -73,7 +78,7 @@ def _bounds(start: np.ndarray, prior: np.ndarray, factor: float) -> tuple[np.nda
     return start - span, start + span
 
 
-def _solve(problem: Problem, theta0: np.ndarray, lo: np.ndarray, hi: np.ndarray):
+def _solve(problem: Problem, theta0: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> OptimizeResult:
     opts = problem.options
     theta0 = np.clip(theta0, lo + 1e-12 * (hi - lo), hi - 1e-12 * (hi - lo))
     return least_squares(
@@ -92,13 +97,13 @@ def _solve(problem: Problem, theta0: np.ndarray, lo: np.ndarray, hi: np.ndarray)
 
 def refine(
     records: Sequence[Record],
-    prior,
+    prior: Vehicle,
     start: Mapping[str, float],
     free: Sequence[str],
     sigmas: Mapping[str, float] | None = None,
     options: RefineOptions = RefineOptions(),
     progress: Progress | None = None,
-    cancel=None,
+    cancel: threading.Event | None = None,
 ) -> RefineResult:
     """Refine the coefficients ``free`` (prime) by output error on ``records``.
 
@@ -110,7 +115,16 @@ def refine(
         return _refine(records, prior, start, free, sigmas, options, progress, cancel)
 
 
-def _refine(records, prior, start, free, sigmas, options, progress, cancel) -> RefineResult:
+def _refine(
+    records: Sequence[Record],
+    prior: Vehicle,
+    start: Mapping[str, float],
+    free: Sequence[str],
+    sigmas: Mapping[str, float] | None,
+    options: RefineOptions,
+    progress: Progress | None,
+    cancel: threading.Event | None,
+) -> RefineResult:
     started = time.perf_counter()
     free = tuple(free)
     if not free:
@@ -254,14 +268,14 @@ MC_DISAGREE = 2.0  # MC spread and analytic stderr disagree when their ratio lea
 
 def monte_carlo_refit(
     clean: Sequence[tuple[Record, np.ndarray]],
-    prior,
+    prior: Vehicle,
     start: Mapping[str, float],
     names: Sequence[str],
     sigmas: Mapping[str, float],
     options: RefineOptions,
     out_sigmas: Mapping[str, float],
     in_sig: np.ndarray,
-    stream,
+    stream: np.random.SeedSequence,
 ) -> list[float]:
     """One Monte Carlo seed (a task of :func:`monte_carlo`): the records flown by the refined
     model (``clean``: each record and its flight) with white noise of ``out_sigmas`` on the
@@ -285,15 +299,15 @@ def monte_carlo_refit(
 
 def monte_carlo(
     records: Sequence[Record],
-    prior,
+    prior: Vehicle,
     result: RefineResult,
     n: int,
     seed: int = 0,
     options: RefineOptions = RefineOptions(),
     progress: Progress | None = None,
-    cancel=None,
+    cancel: threading.Event | None = None,
     executor: ExecutorSpec | None = None,
-) -> dict:
+) -> dict[str, Any]:
     """The spread of the refined coefficients over ``n`` noise seeds (a parametric
     bootstrap that works for simulated and logged records alike): each record's
     inputs are flown with the refined model from the record's smoothed start, white
@@ -383,7 +397,7 @@ def moved_surfaces(records: Sequence[Record]) -> dict[str, bool]:
     return out
 
 
-def free_coefficients(identification, records: Sequence[Record]) -> tuple[str, ...]:
+def free_coefficients(identification: Identification, records: Sequence[Record]) -> tuple[str, ...]:
     """The coefficients the refinement frees: every excited one whose regressor is
     not hopelessly collinear (VIF within the threshold; the constant u^2 terms
     too) and, for a control term, whose surface really moves. Share is not asked:
@@ -403,24 +417,25 @@ def free_coefficients(identification, records: Sequence[Record]) -> tuple[str, .
 
 
 def refine_identification(
-    identification,
+    identification: Identification,
     records: Sequence[Record],
-    prior,
+    prior: Vehicle,
     sigmas: Mapping[str, float] | None = None,
     options: RefineOptions = RefineOptions(),
     progress: Progress | None = None,
-    cancel=None,
+    cancel: threading.Event | None = None,
     monte_carlo_n: int = 0,
     seed: int = 0,
     executor: ExecutorSpec | None = None,
-):
+) -> Identification:
     """``identification`` (equation error) refined by output error on ``records``: a
     new Identification whose coefficients carry the refined values, output-error
     stderr and 95 % intervals, and the interval verdict as their identifiability;
     ``.refinement`` holds the :class:`RefineResult` and the model it applies."""
     free = free_coefficients(identification, records)
     moved = moved_surfaces(records)
-    start = {k: identification.coefficients[k].identified for k in free}
+    # every free coefficient has an identified value (free_coefficients)
+    start = {k: v for k in free if (v := identification.coefficients[k].identified) is not None}
     res = refine(records, prior, start, free, sigmas, options, progress, cancel)
     if monte_carlo_n > 0:
         res.monte_carlo = monte_carlo(
