@@ -257,11 +257,11 @@ def main() -> int:
         ratio = est.bytes / peak
         if code == 0:
             worst = max(worst, abs(ratio - 1.0))
-            note = ""
-        else:
-            note = f"  {last[:150]}"
+            shown, note = f"{ratio:8.2f}", ""
+        else:  # refused before the run: its peak is the refusal's, not the session's
+            shown, note = f"{'refused':>8s}", f"  {last[:150]}"
         print(
-            f"{name:22s} {est.mb:11.0f} {peak / 1e6:9.0f} {ratio:8.2f} {code:4d} {wall:7.1f}{note}",
+            f"{name:22s} {est.mb:11.0f} {peak / 1e6:9.0f} {shown} {code:4d} {wall:7.1f}{note}",
             flush=True,
         )
     print(f"largest |estimate / peak - 1| over the cases that ran: {100 * worst:.0f} % (target <= 30 %)")
