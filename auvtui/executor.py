@@ -13,7 +13,8 @@ The loops that repeat independent work (the ``--monte-carlo`` refits, several se
   ``LocalCluster`` and a real cluster.
 
 Every worker runs :func:`warm_worker` once before its first task: it gives each worker its
-share of the cores for numba's and OpenBLAS's threads (cores / workers, at least 1) and
+share of the cores for numba's and OpenBLAS's threads (a local pool: cores / workers, at
+least 1; a Dask worker: 1, one worker process per core being Dask's own layout) and
 imports the kernel modules named, so numba loads their compiled code from the disk cache
 (:mod:`auvtui.sim.jitcache`) once per worker, not once per task.
 
@@ -152,9 +153,15 @@ def open_executor(
     if spec.scheduler is not None:
         client = _dask_client(spec.scheduler)
         try:
-            n = max(1, len(client.scheduler_info().get("workers", {})))
-            client.run(warm_worker, tuple(warm), max(1, available_cores() // n))
-            yield client.get_executor()
+            # a cluster's worker has its own cores and task threads: one thread each for
+            # numba and OpenBLAS (start one worker process per core, as LocalCluster does)
+            client.run(warm_worker, tuple(warm), 1)
+            executor = client.get_executor()
+            try:
+                yield executor
+            except BaseException:
+                stop_pool(executor)  # the cluster keeps running; this run's tasks go
+                raise
         finally:
             client.close()
         return
@@ -181,7 +188,10 @@ def open_executor(
 def stop_pool(pool: concurrent.futures.Executor) -> None:
     """Stop a local pool's worker processes now (Ctrl-C, SIGTERM, an error elsewhere):
     queued tasks are dropped and running ones killed, so no worker outlives its run."""
-    pool.shutdown(wait=False, cancel_futures=True)
+    try:
+        pool.shutdown(wait=False, cancel_futures=True)
+    except TypeError:  # a Dask ClientExecutor: shutdown(wait=False) cancels its futures
+        pool.shutdown(wait=False)
     processes = getattr(pool, "_processes", None) or {}  # the stdlib pool's own table
     for proc in list(processes.values()):
         if proc.is_alive():
