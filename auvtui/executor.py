@@ -15,8 +15,10 @@ The loops that repeat independent work (the ``--monte-carlo`` refits, several se
 Every worker runs :func:`warm_worker` once before its first task: it gives each worker its
 share of the cores for numba's and OpenBLAS's threads (a local pool: cores / workers, at
 least 1; a Dask worker: 1, one worker process per core being Dask's own layout) and
-imports the kernel modules named, so numba loads their compiled code from the disk cache
-(:mod:`auvtui.sim.jitcache`) once per worker, not once per task.
+imports the kernel modules named. Their compiled code then comes from the disk cache
+(:mod:`auvtui.sim.jitcache`) at the worker's first task, once per worker (a worker lives for
+the whole loop), never once per task; the parent has compiled and cached them already when
+the Monte Carlo loop starts.
 
 A loop's results do not depend on the number of workers: each task gets its own random
 stream (:func:`task_seeds`, one ``numpy.random.SeedSequence(seed).spawn`` child per task)
@@ -94,7 +96,7 @@ def task_seeds(seed: int, n: int) -> list[Any]:
 
 def warm_worker(modules: Sequence[str] = (), threads: int = 1) -> None:
     """A worker's start: ``threads`` for numba and OpenBLAS, and the kernel ``modules``
-    imported (numba loads their cached compiled code here, once per worker)."""
+    imported (their cached compiled code is loaded at the first call, once per worker)."""
     threads = max(1, int(threads))
     os.environ["OMP_NUM_THREADS"] = os.environ["OPENBLAS_NUM_THREADS"] = str(threads)
     try:
