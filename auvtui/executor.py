@@ -109,6 +109,38 @@ def warm_worker(modules: Sequence[str] = (), threads: int = 1) -> None:
         importlib.import_module(name)
 
 
+def call_pinned(fn: Callable[..., Any], threads: int, *args: Any) -> Any:
+    """``fn(*args)`` with numba on ``threads`` threads in the calling thread (numba's count is
+    per thread, and a Dask worker runs its tasks in threads of its own, not in the thread
+    :func:`warm_worker` ran in)."""
+    try:
+        import numba
+
+        numba.set_num_threads(min(max(1, threads), int(getattr(numba.config, "NUMBA_NUM_THREADS", threads))))
+    except (ImportError, ValueError):
+        pass
+    return fn(*args)
+
+
+class PinnedExecutor(concurrent.futures.Executor):
+    """An executor whose every task runs through :func:`call_pinned` (a Dask cluster's)."""
+
+    def __init__(self, inner: concurrent.futures.Executor, threads: int) -> None:
+        self.inner = inner
+        self.threads = threads
+
+    def submit(self, fn: Callable[..., Any], /, *args: Any, **kwargs: Any) -> concurrent.futures.Future:
+        if kwargs:
+            raise TypeError("tasks take positional arguments only")
+        return self.inner.submit(call_pinned, fn, self.threads, *args)
+
+    def shutdown(self, wait: bool = True, *, cancel_futures: bool = False) -> None:
+        if wait and not cancel_futures:
+            self.inner.shutdown(wait=True)
+        else:
+            stop_pool(self.inner)
+
+
 class InlineExecutor(concurrent.futures.Executor):
     """Runs each task in this process when it is submitted (``workers: 1``): the same code
     path as a pool, no process started."""
@@ -158,7 +190,7 @@ def open_executor(
             # a cluster's worker has its own cores and task threads: one thread each for
             # numba and OpenBLAS (start one worker process per core, as LocalCluster does)
             client.run(warm_worker, tuple(warm), 1)
-            executor = client.get_executor()
+            executor = PinnedExecutor(client.get_executor(), 1)
             try:
                 yield executor
             except BaseException:
