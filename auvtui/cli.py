@@ -47,6 +47,10 @@ DIR/manifest.json, never through a symbolic link):
   validation/*.csv        time series of every validation maneuver, both models
   manifest.json           every file above with its size and SHA-256, written last
 
+auvtui --batch A.yaml B.yaml ... runs several sessions, each a task of the executor
+(--workers N local processes, default one per core; --scheduler ADDRESS a Dask
+cluster), the reports in the order given; with --out DIR each writes DIR/A, DIR/B.
+
 auvtui --export-logs SESSION --out DIR writes every simulated maneuver of SESSION
 (with its measurement noise) as a canonical CSV log, plus DIR/session.yaml that
 reads them back as log entries.
