@@ -8,7 +8,9 @@ does); then the ``--monte-carlo`` loop alone (:func:`auvtui.ident.refine.monte_c
 on each executor and is timed by wall clock, the executor's start (connecting the client,
 warming the workers, spawning the pool) included. Prints the seconds of each, the speed-up
 over serial, whether the Monte Carlo standard errors are identical (they must be: each seed
-has its own SeedSequence child), and the load average before and after (the machine is
+has its own SeedSequence child), the CPU seconds per seed (this process's threads and its
+reaped worker processes: on a loaded machine the wall time shows the share of the cores the
+run got, the CPU time the work itself), and the load average before and after (the machine is
 shared: the target, >= 1.6x on 2 cores, assumes they are idle).
 """
 
@@ -16,6 +18,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import resource
 import sys
 import time
 from pathlib import Path
@@ -45,6 +48,14 @@ def prepared(name: str):
     return fitted, vehicle, refined.refinement, session.seed + 1000
 
 
+def cpu_seconds() -> float:
+    """CPU seconds of this process (every thread) and of its reaped children (the pool's and
+    the LocalCluster's worker processes, once they have ended)."""
+    own = resource.getrusage(resource.RUSAGE_SELF)
+    kids = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return own.ru_utime + own.ru_stime + kids.ru_utime + kids.ru_stime
+
+
 def timed(records, vehicle, res, n: int, seed: int, spec: ExecutorSpec) -> tuple[float, dict]:
     started = time.perf_counter()
     mc = monte_carlo(records, vehicle, res, n, seed=seed, executor=spec)
@@ -65,26 +76,34 @@ def main() -> int:
     print(f"session {args.session}: {len(records)} records, {samples} samples, {len(res.free)} coefficients")
     print(f"load average before: {load0[0]:.2f} (1 min), {load0[1]:.2f} (5 min); cores {os.cpu_count()}")
     rows = []
+    c0 = cpu_seconds()
     t_serial, mc_serial = timed(records, vehicle, res, args.seeds, seed, INLINE)
-    rows.append(("serial (this process)", t_serial, mc_serial))
+    rows.append(("serial (this process)", t_serial, cpu_seconds() - c0, mc_serial))
+    c0 = cpu_seconds()
     with LocalCluster(
         n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1", dashboard_address=None
     ) as cluster:
         t_dask, mc_dask = timed(
             records, vehicle, res, args.seeds, seed, ExecutorSpec(scheduler=cluster.scheduler_address)
         )
-    rows.append(("Dask LocalCluster, 2 workers", t_dask, mc_dask))
+    rows.append(("Dask LocalCluster, 2 workers", t_dask, cpu_seconds() - c0, mc_dask))
     if not args.no_pool:
+        c0 = cpu_seconds()
         t_pool, mc_pool = timed(records, vehicle, res, args.seeds, seed, ExecutorSpec(workers=2))
-        rows.append(("local pool, 2 processes", t_pool, mc_pool))
+        rows.append(("local pool, 2 processes", t_pool, cpu_seconds() - c0, mc_pool))
     load1 = os.getloadavg()
-    print(f"{'executor':30s} {'seconds':>8s} {'s/seed':>7s} {'speed-up':>8s}  same stderr as serial")
-    for name, t, mc in rows:
+    print(
+        f"{'executor':30s} {'seconds':>8s} {'s/seed':>7s} {'speed-up':>8s} {'CPU s/seed':>10s}"
+        "  same stderr as serial"
+    )
+    for name, t, cpu, mc in rows:
         same = mc["stderr"] == mc_serial["stderr"]
-        print(f"{name:30s} {t:8.1f} {t / args.seeds:7.2f} {t_serial / t:8.2f}x  {same}")
+        print(
+            f"{name:30s} {t:8.1f} {t / args.seeds:7.2f} {t_serial / t:8.2f}x {cpu / args.seeds:10.2f}  {same}"
+        )
     worst = max(
         abs(mc["stderr"][k] - mc_serial["stderr"][k]) / abs(mc_serial["stderr"][k])
-        for _, _, mc in rows
+        for _, _, _, mc in rows
         for k in mc_serial["stderr"]
     )
     print(f"largest relative difference of a Monte Carlo stderr from serial: {worst:.3g}")
