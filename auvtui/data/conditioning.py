@@ -140,10 +140,39 @@ def hampel(
     return out, bad
 
 
+def logged_sigma(record: Any, name: str) -> tuple[float, str] | None:
+    """(1-sigma noise, ``given`` or ``estimated``) of a channel as the log reader found it on
+    the channel's own samples (``record.meta["sigma"]``, :mod:`auvtui.logs`), or None for a
+    record without it (a simulated run): estimate from the record then. A channel logged more
+    slowly than the record's grid is interpolated, and its grid samples look smoother than the
+    sensor was: this is the sensor's noise."""
+    meta = getattr(record, "meta", None) or {}
+    sigma = meta.get("sigma") or {}
+    if name not in sigma:
+        return None
+    return float(sigma[name]), str((meta.get("sigma_source") or {}).get(name, "estimated"))
+
+
+def _despike_native(
+    record: Any, name: str, window: int, threshold: float
+) -> tuple[np.ndarray, np.ndarray, tuple[np.ndarray, np.ndarray]] | None:
+    """A channel the log reader interpolated onto the grid, Hampel-filtered on its own samples
+    (``record.meta["native"]``) and interpolated again: (grid values, flags of the own samples,
+    the new own samples). None when the record has no own samples of it."""
+    native = (getattr(record, "meta", None) or {}).get("native") or {}
+    if name not in native:
+        return None
+    t, x = native[name]
+    clean, bad = hampel(x, window, threshold)
+    return np.interp(record.t, t, clean), bad, (t, clean)
+
+
 def despike(result, window: int = DEFAULT_WINDOW, threshold: float = DEFAULT_THRESHOLD):
     """``result`` (a SimResult or a Record) with every channel of :data:`DESPIKE_CHANNELS`
     it holds Hampel-filtered; returns (new result, {channel: samples replaced}). The
-    input is not changed."""
+    input is not changed. A log's channel logged more slowly than the grid is filtered on its
+    own samples (the count is of those), not on the interpolated ones: between two samples
+    the interpolation is a straight line, whose neighbours a Hampel window would flag."""
     from ..model.dynamics import ACCELERATIONS, STATE_INDEX
 
     counts: dict[str, int] = {}
@@ -156,7 +185,21 @@ def despike(result, window: int = DEFAULT_WINDOW, threshold: float = DEFAULT_THR
         defl = result.deflections.copy()
         acc = None if result.accelerations is None else result.accelerations.copy()
         u = np.asarray(result.u, dtype=float).copy()
+        native = dict((result.meta or {}).get("native") or {})
         for c in DESPIKE_CHANNELS:
+            own = _despike_native(result, c, window, threshold) if c in native else None
+            if own is not None:
+                values, bad, native[c] = own
+                if c == "u":
+                    u = values
+                elif c in RECORD_INDEX:
+                    states[:, RECORD_INDEX[c]] = values
+                elif c in DEFLECTIONS:
+                    defl[:, DEFLECTIONS.index(c)] = values
+                elif acc is not None:
+                    acc[:, ACCELERATIONS.index(c)] = values
+                counts[c] = int(bad.sum())
+                continue
             if c == "u":
                 u, bad = hampel(u, window, threshold)
             elif c in RECORD_INDEX:
@@ -171,6 +214,8 @@ def despike(result, window: int = DEFAULT_WINDOW, threshold: float = DEFAULT_THR
                 continue
             counts[c] = int(bad.sum())
         changes = {"states": states, "deflections": defl, "accelerations": acc, "u": u}
+        if native:
+            changes["meta"] = {**result.meta, "native": native}
     else:
         states = result.states.copy()
         acc = result.accelerations.copy()

@@ -4,7 +4,8 @@ A quick answer to "does my log read, and what did auvtui make of it?" before wri
 the options are the ``log`` entry's keys. Exit 0 with the summary, 2 with the one-line error.
 
     python -m auvtui.logs trial-03.csv --units psi=deg,r=deg/s --scale dr=-1 --vehicle remus100
-    python -m auvtui.logs trial.bag --columns r=/imu/data:angular_velocity.z,... --yaml
+    python -m auvtui.logs trial.bag --frame enu-flu --columns r=/imu/data:angular_velocity.z,... --yaml
+    python -m auvtui.logs run-07/ --msg-types auv_msgs/ --columns dr=/fins:rudder,...  # a ROS 2 bag
 """
 
 from __future__ import annotations
@@ -44,6 +45,10 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--columns", help="CHANNEL=NAME,... (bags: CHANNEL=TOPIC:FIELD.PATH)")
     ap.add_argument("--units", help="CHANNEL=UNIT,... e.g. psi=deg,r=deg/s,t=ms")
     ap.add_argument("--scale", help="CHANNEL=FACTOR,... e.g. dr=-1")
+    ap.add_argument("--noise", help="CHANNEL=SIGMA,... the sensor noise in the file's units, e.g. v=0.01")
+    ap.add_argument("--frame", help="ned-frd (default) or enu-flu (ROS REP 103/105)")
+    ap.add_argument("--msg-types", action="append", help="bags: a .msg file or a folder of them (repeatable)")
+    ap.add_argument("--scan", action="store_true", help="only the sample counts and rates (reads no data)")
     ap.add_argument("--start-s", type=float)
     ap.add_argument("--end-s", type=float)
     ap.add_argument("--dt", type=float)
@@ -54,22 +59,38 @@ def main(argv: list[str] | None = None) -> int:
     from . import read_log
 
     try:
-        vehicle = None
-        if args.vehicle:
-            from ..sessions.files import load_vehicle
-
-            vehicle = load_vehicle(args.vehicle)
-        data = read_log(
-            args.file,
+        options = dict(
             format=args.format,
             columns=_pairs(args.columns, "--columns"),
             units=_pairs(args.units, "--units"),
-            scale=_pairs(args.scale, "--scale", True),
+            frame=args.frame,
+            msg_types=args.msg_types,
             start_s=args.start_s,
             end_s=args.end_s,
             dt=args.dt,
             variable=args.variable,
-            vehicle=vehicle,
+            vehicle=args.vehicle or None,
+        )
+        if args.scan:
+            from . import scan_log
+
+            scan = scan_log(args.file, **options)
+            if args.yaml:
+                from ..storage import yamlfile
+
+                print(yamlfile.dump({"scan": scan.to_dict()}, sort_keys=False), end="")
+            else:
+                rates = ", ".join(f"{c} {1 / d:.4g} Hz" for c, d in scan.log_dt.items() if d > 0)
+                print(
+                    f"{scan.file} ({scan.format}): {scan.file_samples} samples in the file ({rates}), "
+                    f"{scan.duration_s:.1f} s, grid {scan.dt:g} s: {scan.grid_samples} samples per channel"
+                )
+            return 0
+        data = read_log(
+            args.file,
+            scale=_pairs(args.scale, "--scale", True),
+            noise=_pairs(args.noise, "--noise", True),
+            **options,
         )
     except InputError as exc:
         print(f"auvtui: error: {exc}", file=sys.stderr)

@@ -18,6 +18,8 @@ from typing import Any
 import numpy as np
 
 from ..errors import InputError
+from .guard import check_bag_folder, check_regular, first_line, library_errors
+from .msgtypes import register_types
 from .raw import RawLog, Series
 
 ROS_EXTRA = "auvtui[ros]"
@@ -116,8 +118,9 @@ def _stamp_ns(msg: Any) -> int | None:
     return ns or None
 
 
-def read_bag_log(path: Path, source: str, columns: Mapping[str, str]) -> RawLog:
-    """Read the mapped fields of each topic (each topic its own time stamps)."""
+def _open_reader(path: Path, source: str, msg_types: dict[str, Any] | None):
+    """An open rosbags AnyReader of the bag at ``path`` (the standard ROS 2 Humble types as the
+    default for bags without definitions, ``msg_types`` registered after the bag's own)."""
     try:
         from rosbags.highlevel import AnyReader
         from rosbags.typesys import Stores, get_typestore
@@ -128,8 +131,69 @@ def read_bag_log(path: Path, source: str, columns: Mapping[str, str]) -> RawLog:
             allowed="a CSV or .mat log, or install the extra",
         ) from None
     paths, flavour = bag_paths(path)
-    if flavour == "rosbag1" and path.stat().st_size == 0:
+    if flavour == "rosbag2":
+        check_bag_folder(paths[0], source)
+    elif check_regular(path, source) == 0:
         raise InputError("the log is empty", source=source, allowed="a ROS 1 .bag file")
+    with library_errors(source, "not a readable ROS bag", _ALLOWED_BAG):
+        reader = AnyReader(paths, default_typestore=get_typestore(Stores.ROS2_HUMBLE))
+        reader.open()
+    if msg_types:
+        try:
+            register_types(reader.typestore, msg_types, source)
+        except InputError:
+            reader.close()
+            raise
+    return reader, flavour
+
+
+_ALLOWED_BAG = "a ROS 1 .bag file or a ROS 2 bag folder (metadata.yaml)"
+
+
+def _missing_type_error(topic: str, msgtype: str, source: str, have_msg: bool) -> InputError:
+    given = "the msg_types given define no such type" if have_msg else "no msg_types given"
+    return InputError(
+        f"topic '{topic}' has the type '{msgtype}', whose definition the bag does not hold ({given})",
+        source=source,
+        field="msg_types",
+        allowed=f"msg_types: the .msg file of {msgtype} (e.g. {msgtype}.msg in a {msgtype.split('/')[0]}/msg "
+        "folder) or a folder of .msg files",
+    )
+
+
+def _undefined(store: Any, msgtype: str, seen: set[str] | None = None) -> str | None:
+    """The first type ``msgtype`` needs (itself or a field's) that ``store`` does not define."""
+    seen = set() if seen is None else seen
+    if msgtype in seen:
+        return None
+    seen.add(msgtype)
+    fields = store.fielddefs.get(msgtype)
+    if fields is None:
+        return msgtype
+    for _name, desc in fields[1]:
+        for name in _type_names(desc):
+            missing = _undefined(store, name, seen)
+            if missing:
+                return missing
+    return None
+
+
+def _type_names(desc: Any) -> list[str]:
+    """Message type names inside a rosbags field description (nodetype, details)."""
+    out: list[str] = []
+    if isinstance(desc, tuple) and len(desc) == 2:
+        kind, detail = desc
+        if getattr(kind, "name", "") == "NAME" and isinstance(detail, str):
+            out.append(detail)
+        elif isinstance(detail, tuple):
+            out.extend(_type_names(detail[0] if detail else None))
+    return out
+
+
+def read_bag_log(
+    path: Path, source: str, columns: Mapping[str, str], msg_types: dict[str, Any] | None = None
+) -> RawLog:
+    """Read the mapped fields of each topic (each topic its own time stamps)."""
     specs = {ch: parse_field_spec(spec, ch, source) for ch, spec in columns.items() if ch != "t"}
     if "t" in columns:
         raise InputError(
@@ -138,16 +202,8 @@ def read_bag_log(path: Path, source: str, columns: Mapping[str, str]) -> RawLog:
             field="columns.t",
             allowed="leave t out of columns for bags",
         )
-    try:
-        reader = AnyReader(paths, default_typestore=get_typestore(Stores.ROS2_HUMBLE))
-        reader.open()
-    except Exception as err:  # noqa: BLE001 - rosbags raises many error types on a corrupt bag
-        first = str(err).splitlines()[0][:160] if str(err) else type(err).__name__
-        raise InputError(
-            f"not a readable ROS bag ({first})",
-            source=source,
-            allowed="a ROS 1 .bag file or a ROS 2 bag folder (metadata.yaml)",
-        ) from None
+    reader, flavour = _open_reader(path, source, msg_types)
+    notes: list[str] = []
     try:
         topics = sorted(reader.topics)
         series: dict[str, Series] = {}
@@ -162,6 +218,11 @@ def read_bag_log(path: Path, source: str, columns: Mapping[str, str]) -> RawLog:
                     allowed="one of: " + ", ".join(topics)[:300],
                 )
             by_topic.setdefault(topic, []).append(ch)
+        for topic in by_topic:
+            for conn in (c for c in reader.connections if c.topic == topic):
+                missing = _undefined(reader.typestore, conn.msgtype)
+                if missing:
+                    raise _missing_type_error(topic, missing, source, bool(msg_types))
         t0_candidates = []
         raw_topics: dict[str, tuple[np.ndarray, dict[str, list[float]], str]] = {}
         for topic, chans in by_topic.items():
@@ -170,44 +231,10 @@ def read_bag_log(path: Path, source: str, columns: Mapping[str, str]) -> RawLog:
             stamps: list[int] = []
             values: dict[str, list[float]] = {ch: [] for ch in chans}
             quats: dict[str, list[tuple[float, float, float, float]]] = {}
-            use_header: bool | None = None
-            for conn, logtime, rawdata in reader.messages(connections=conns):
-                try:
-                    msg = reader.deserialize(rawdata, conn.msgtype)
-                except Exception as err:  # noqa: BLE001 - as above, per message
-                    raise InputError(
-                        f"message {len(stamps) + 1} of '{topic}' cannot be decoded ({err})",
-                        source=source,
-                        allowed="a bag whose messages match their types",
-                    ) from None
-                stamp = _stamp_ns(msg)
-                if use_header is None:
-                    use_header = stamp is not None
-                stamps.append(stamp if use_header and stamp is not None else int(logtime))
-                for ch in chans:
-                    fpath = specs[ch][1]
-                    value = _resolve(msg, fpath, columns[ch], ch, msgtype, source)
-                    if _is_quaternion(value):
-                        if ch not in _EULER:
-                            raise InputError(
-                                f"'{columns[ch]}' is a quaternion",
-                                source=source,
-                                field=f"columns.{ch}",
-                                allowed="a quaternion field only for phi, theta or psi",
-                            )
-                        quats.setdefault(ch, []).append(
-                            (float(value.x), float(value.y), float(value.z), float(value.w))
-                        )
-                        continue
-                    if isinstance(value, bool) or not isinstance(value, (int, float, np.number)):
-                        kind = type(value).__name__
-                        raise InputError(
-                            f"'{columns[ch]}' is a {kind}, not a number",
-                            source=source,
-                            field=f"columns.{ch}",
-                            allowed="a numeric field, or a quaternion for phi/theta/psi",
-                        )
-                    values[ch].append(float(value))
+            with library_errors(source, f"the messages of '{topic}' cannot be read", _ALLOWED_BAG, notes):
+                use_header = _read_topic(
+                    reader, conns, topic, msgtype, chans, specs, columns, source, stamps, values, quats
+                )
             if not stamps:
                 raise InputError(
                     f"topic '{topic}' has no messages",
@@ -218,7 +245,8 @@ def read_bag_log(path: Path, source: str, columns: Mapping[str, str]) -> RawLog:
             samples = max(samples, len(stamps))
             for ch, q in quats.items():
                 arr = np.asarray(q)
-                values[ch] = list(quaternion_to_euler(*arr.T)[_EULER.index(ch)])
+                with np.errstate(invalid="ignore", divide="ignore"):
+                    values[ch] = list(quaternion_to_euler(*arr.T)[_EULER.index(ch)])
             raw_topics[topic] = (
                 np.asarray(stamps, dtype=np.int64),
                 values,
@@ -226,7 +254,8 @@ def read_bag_log(path: Path, source: str, columns: Mapping[str, str]) -> RawLog:
             )
             t0_candidates.append(int(min(stamps)))
     finally:
-        reader.close()
+        with library_errors(source, "the bag cannot be closed", _ALLOWED_BAG):
+            reader.close()
     t0 = min(t0_candidates) if t0_candidates else 0
     for topic, (stamp_array, values, _kind) in raw_topics.items():
         t = (stamp_array - t0).astype(np.float64) * 1e-9
@@ -246,4 +275,89 @@ def read_bag_log(path: Path, source: str, columns: Mapping[str, str]) -> RawLog:
         time_in_seconds=True,
         columns=dict(columns),
         available=tuple(topics),
+        notes=notes,
     )
+
+
+def _read_topic(
+    reader: Any,
+    conns: list[Any],
+    topic: str,
+    msgtype: str,
+    chans: list[str],
+    specs: Mapping[str, tuple[str, list[str | int]]],
+    columns: Mapping[str, str],
+    source: str,
+    stamps: list[int],
+    values: dict[str, list[float]],
+    quats: dict[str, list[tuple[float, float, float, float]]],
+) -> bool:
+    """Decode the messages of one topic into ``stamps``, ``values`` and ``quats``; True when
+    the stamps are the messages' header stamps (else the bag's record times)."""
+    use_header: bool | None = None
+    for conn, logtime, rawdata in reader.messages(connections=conns):
+        try:
+            msg = reader.deserialize(rawdata, conn.msgtype)
+        except Exception as err:  # noqa: BLE001 - rosbags raises many error types, per message
+            raise InputError(
+                f"message {len(stamps) + 1} of '{topic}' ({conn.msgtype}) cannot be decoded "
+                f"({first_line(err)})",
+                source=source,
+                allowed="a bag whose messages match their types (msg_types: the .msg files "
+                "the recorder used)",
+            ) from None
+        stamp = _stamp_ns(msg)
+        if use_header is None:
+            use_header = stamp is not None
+        stamps.append(stamp if use_header and stamp is not None else int(logtime))
+        for ch in chans:
+            value = _resolve(msg, specs[ch][1], columns[ch], ch, msgtype, source)
+            if _is_quaternion(value):
+                if ch not in _EULER:
+                    raise InputError(
+                        f"'{columns[ch]}' is a quaternion",
+                        source=source,
+                        field=f"columns.{ch}",
+                        allowed="a quaternion field only for phi, theta or psi",
+                    )
+                quats.setdefault(ch, []).append(
+                    (float(value.x), float(value.y), float(value.z), float(value.w))
+                )
+                continue
+            if isinstance(value, bool) or not isinstance(value, (int, float, np.number)):
+                raise InputError(
+                    f"'{columns[ch]}' is a {type(value).__name__}, not a number",
+                    source=source,
+                    field=f"columns.{ch}",
+                    allowed="a numeric field, or a quaternion for phi/theta/psi",
+                )
+            values[ch].append(float(value))
+    return bool(use_header)
+
+
+def scan_bag(
+    path: Path, source: str, columns: Mapping[str, str], msg_types: dict[str, Any] | None = None
+) -> dict[str, tuple[int, float]]:
+    """channel -> (messages of its topic, their duration in s), from the bag's index alone
+    (no message is decoded)."""
+    reader, _ = _open_reader(path, source, msg_types)
+    try:
+        out: dict[str, tuple[int, float]] = {}
+        for ch, spec in columns.items():
+            if ch == "t":
+                continue
+            topic, _ = parse_field_spec(spec, ch, source)
+            conns = [c for c in reader.connections if c.topic == topic]
+            if not conns:
+                raise InputError(
+                    f"no topic '{topic}' in the bag",
+                    source=source,
+                    field=f"columns.{ch}",
+                    allowed="one of: " + ", ".join(sorted(reader.topics))[:300],
+                )
+            count = sum(int(c.msgcount) for c in conns)
+            out[ch] = (count, max(0.0, (reader.end_time - reader.start_time) * 1e-9))
+        return out
+    finally:
+        with library_errors(source, "the bag cannot be closed", _ALLOWED_BAG):
+            reader.close()

@@ -179,6 +179,40 @@ def parse_scale(scale: Mapping[str, Any] | None, source: str | None = None) -> d
     return out
 
 
+def parse_noise(noise: Mapping[str, Any] | None, source: str | None = None) -> dict[str, float]:
+    """A log's sensor noise (``{v: 0.01, r: 0.1}``): one standard deviation per channel in the
+    unit the channel is logged in (``units:``), checked positive and finite."""
+    if noise is None:
+        return {}
+    if not isinstance(noise, Mapping):
+        raise InputError(
+            "noise must be a mapping of channel to standard deviation",
+            source=source,
+            field="noise",
+            allowed="e.g. {v: 0.01, w: 0.01, r: 0.1} in the units of the file",
+        )
+    out = {}
+    for ch, sigma in noise.items():
+        if ch not in KIND or ch == TIME:
+            raise InputError(
+                f"unknown channel '{ch}'", source=source, field="noise", allowed=", ".join(CANONICAL[1:])
+            )
+        if (
+            isinstance(sigma, bool)
+            or not isinstance(sigma, (int, float))
+            or not math.isfinite(sigma)
+            or not sigma > 0
+        ):
+            raise InputError(
+                f"noise must be a positive number, got {sigma!r}",
+                source=source,
+                field=f"noise.{ch}",
+                allowed="one standard deviation > 0, in the unit the channel is logged in",
+            )
+        out[ch] = float(sigma)
+    return out
+
+
 # ---- plausibility ---------------------------------------------------------------------
 # largest |value| in SI an AUV log can hold, and the units suspected (largest factor first)
 # when it is exceeded.
@@ -201,6 +235,20 @@ BOUNDS: dict[str, float] = {
     "q_dot": 50.0,
     "r_dot": 50.0,
 }
+
+
+#: a value this many times a channel's bound is no sensor reading in any unit (a corrupt
+#: record): refused even alone, where a lone spike within it is left to the despiker
+CORRUPT_FACTOR = 1e4
+#: the same for channels without a bound: positions (m), the unwrapped heading (rad), time
+CORRUPT_LIMIT = {"x": 1e8, "y": 1e8, "psi": 1e6, "t": 1e12}
+
+
+def corrupt_limit(channel: str) -> float:
+    """The largest |value| (SI) a channel's sample may hold before it is taken as corrupt."""
+    if channel in CORRUPT_LIMIT:
+        return CORRUPT_LIMIT[channel]
+    return CORRUPT_FACTOR * BOUNDS[channel]
 
 
 def suspected_unit(channel: str, declared: str, peak: float) -> str | None:

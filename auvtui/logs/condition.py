@@ -1,31 +1,42 @@
-"""From a raw log to uniform-grid Records: units, checks, trimming, gaps, resampling, summary.
+"""From a raw log to uniform-grid Records: units, frame, checks, noise, gaps, resampling.
 
 Steps, in order (each refusal is an :class:`InputError` naming the file, the row or channel):
 
 1. every required channel is there (t, u, v, w, p, q, r, phi, theta, psi, and the deflection of
    each surface the vehicle has);
 2. time stamps converted to s, finite and strictly increasing (the row of the first offender);
+   each time axis sampled between 1 kHz and 5 Hz (:mod:`auvtui.logs.grid`, rule 1);
 3. the ``start_s``/``end_s`` window (seconds after the log's first sample) is cut out;
-4. values converted to SI with the declared units, times ``scale``; NaN/inf refused (row and
-   channel); magnitudes no AUV reaches refused, naming the unit probably meant;
-5. psi unwrapped (on each channel's own samples, before any interpolation);
-6. a gap (an interval longer than ``max_gap`` times the channel's median interval) splits the
+4. values converted to SI with the declared units, times ``scale``; NaN/inf and corrupt
+   magnitudes refused (row and channel); then turned from the log's ``frame`` into NED/FRD
+   (:mod:`auvtui.logs.frames`); magnitudes no AUV reaches refused, naming the unit probably
+   meant;
+5. psi unwrapped, and each channel's sensor noise taken (``noise:``, in the file's units) or
+   estimated, all on each channel's own samples (before any interpolation);
+6. the grid chosen from the channels' rates (:mod:`auvtui.logs.grid`, rules 2 and 3);
+7. a gap (an interval longer than ``max_gap`` times the channel's median interval) splits the
    log; gaps are never bridged; stretches shorter than ``min_duration`` are dropped (and named
    in the summary);
-7. each stretch is resampled by linear interpolation onto one uniform grid ``t0 + k dt``
-   (``dt`` given, or the finest median interval of the channels); a channel already sampled on
-   that grid is copied, not interpolated.
+8. each stretch is resampled by linear interpolation onto one uniform grid ``t0 + k dt``; a
+   channel already sampled on that grid is copied, not interpolated;
+9. the channels checked against each other (:mod:`auvtui.logs.kinematics`).
+
+What each Record carries for later steps, in ``meta``: ``sigma`` (channel -> 1-sigma noise at
+the logged rate, SI) and ``sigma_source`` (``given`` or ``estimated``), ``log_dt`` (channel ->
+its own median interval) and ``native`` (channel -> (t, values) of its own samples, for the
+channels that were interpolated onto the grid: despiking works on those).
 """
 
 from __future__ import annotations
 
 import math
 from collections.abc import Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
+from ..data.conditioning import noise_sigma
 from ..data.record import Record
 from ..errors import InputError
 from .channels import (
@@ -35,138 +46,31 @@ from .channels import (
     STATE_CHANNELS,
     SURFACE_CHANNELS,
     SURFACE_OF,
-    UNITS,
     check_plausible,
+    corrupt_limit,
+    si_unit,
 )
+from .frames import DEFAULT_FRAME, source_channel, to_ned_frd
+from .grid import GRID_CHANNELS, MAX_DT_S, MIN_DT_S, Grid, check_interval, choose_grid
+from .kinematics import check_kinematics
 from .raw import RawLog, Series
+from .summary import Gap, LogData, LogSummary
+
+__all__ = [
+    "DEFAULT_MAX_GAP",
+    "MIN_DURATION_S",
+    "Gap",
+    "LogData",
+    "LogSummary",
+    "condition",
+    "required_channels",
+]
 
 MIN_DURATION_S = 5.0  # shortest log (and segment) used
 DEFAULT_MAX_GAP = 3.0  # an interval longer than this many median intervals is a gap
-MIN_DT_S = 0.001  # finest grid (sessions' finest time step)
-MAX_DT_S = 0.2  # coarsest grid: 5 Hz logs (the simulation keeps its own fine step)
 RATE_BOUND = math.pi  # rad/s, for the heading's own rate check
-
-
-@dataclass(frozen=True)
-class Gap:
-    """An interval with no samples of one channel, longer than the gap limit."""
-
-    start_s: float  # time of the last sample before the gap (log time, s)
-    end_s: float  # time of the first sample after it
-    channel: str
-
-    @property
-    def length_s(self) -> float:
-        return self.end_s - self.start_s
-
-
-@dataclass
-class LogSummary:
-    """What was read and how it was conditioned, for the report, results.yaml and the TUI."""
-
-    file: str
-    format: str
-    label: str
-    samples: int  # rows / messages read
-    dt: float  # grid step, s
-    log_dt: dict[str, float]  # median interval of each channel as logged, s
-    span_s: tuple[float, float]  # log time of the first and last sample used
-    duration_s: float  # total duration of the segments kept, s
-    window_s: tuple[float, float | None]  # start_s, end_s asked for
-    segments: list[dict[str, float]]  # start_s, end_s, samples of each kept segment
-    dropped: list[dict[str, float]]  # segments shorter than min_duration
-    gaps: list[Gap]
-    ranges: dict[str, tuple[float, float]]  # SI min/max of each present channel (kept samples)
-    surge: dict[str, float]  # mean, min, max, variation_pct
-    units: dict[str, str]  # unit each channel was read in
-    scale: dict[str, float]
-    columns: dict[str, str]  # channel -> file column / variable / topic:field
-    present: tuple[str, ...]
-    warnings: list[str] = field(default_factory=list)
-
-    @property
-    def rate_hz(self) -> float:
-        return 1.0 / self.dt
-
-    def to_dict(self) -> dict[str, Any]:
-        """Plain types only (for results.yaml)."""
-        return {
-            "file": self.file,
-            "format": self.format,
-            "label": self.label,
-            "samples": int(self.samples),
-            "dt_s": _f(self.dt),
-            "rate_hz": _f(self.rate_hz),
-            "log_dt_s": {k: _f(v) for k, v in self.log_dt.items()},
-            "span_s": [_f(self.span_s[0]), _f(self.span_s[1])],
-            "duration_s": _f(self.duration_s),
-            "window_s": [_f(self.window_s[0]), None if self.window_s[1] is None else _f(self.window_s[1])],
-            "segments": [
-                {k: (int(v) if k == "samples" else _f(v)) for k, v in s.items()} for s in self.segments
-            ],
-            "dropped_segments": [
-                {k: (int(v) if k == "samples" else _f(v)) for k, v in s.items()} for s in self.dropped
-            ],
-            "gaps": [
-                {"start_s": _f(g.start_s), "length_s": _f(g.length_s), "channel": g.channel}
-                for g in self.gaps
-            ],
-            "ranges": {k: [_f(a), _f(b)] for k, (a, b) in self.ranges.items()},
-            "surge": {k: _f(v) for k, v in self.surge.items()},
-            "units": dict(self.units),
-            "scale": dict(self.scale),
-            "columns": dict(self.columns),
-            "present": list(self.present),
-            "warnings": list(self.warnings),
-        }
-
-    def lines(self) -> list[str]:
-        """A few human lines (report, TUI detail)."""
-        out = [
-            (
-                f"{self.file} ({self.format}): {self.samples} samples, {self.duration_s:.1f} s used "
-                f"in {len(self.segments)} segment(s), grid {self.dt:g} s ({self.rate_hz:.4g} Hz)"
-            ),
-            (
-                f"surge {self.surge['mean']:.3f} m/s (min {self.surge['min']:.3f}, max "
-                f"{self.surge['max']:.3f}, varies {self.surge['variation_pct']:.1f} %)"
-            ),
-        ]
-        if self.gaps:
-            out.append(
-                "gaps: "
-                + ", ".join(f"{g.length_s:.3g} s at {g.start_s:.6g} s ({g.channel})" for g in self.gaps[:5])
-                + (f" and {len(self.gaps) - 5} more" if len(self.gaps) > 5 else "")
-            )
-        if self.dropped:
-            out.append(f"dropped {len(self.dropped)} stretch(es) shorter than {MIN_DURATION_S:g} s")
-        out.extend(f"warning: {w}" for w in self.warnings)
-        return out
-
-
-def _f(x: float) -> float:
-    return float(f"{float(x):.12g}")
-
-
-@dataclass
-class LogData:
-    """A log read and conditioned: one Record per segment, and the summary."""
-
-    records: tuple[Record, ...]
-    summary: LogSummary
-
-    @property
-    def record(self) -> Record:
-        """The only segment (an error when the log was split: use ``records``)."""
-        if len(self.records) != 1:
-            raise ValueError(f"{self.summary.file} has {len(self.records)} segments; use .records")
-        return self.records[0]
-
-    def __iter__(self):
-        return iter(self.records)
-
-    def __len__(self) -> int:
-        return len(self.records)
+SURGE_VARIATION_PCT = 10.0  # the summary warns above this variation of the smoothed surge
+SURGE_SMOOTH_S = 2.0  # the surge is smoothed over this long for its range
 
 
 def required_channels(vehicle: Any) -> tuple[str, ...]:
@@ -191,6 +95,8 @@ def condition(
     *,
     units: Mapping[str, tuple[str, float]],
     scale: Mapping[str, float],
+    noise: Mapping[str, float] | None = None,
+    frame: str = DEFAULT_FRAME,
     start_s: float | None = None,
     end_s: float | None = None,
     dt: float | None = None,
@@ -199,34 +105,12 @@ def condition(
     max_gap: float = DEFAULT_MAX_GAP,
     min_duration: float = MIN_DURATION_S,
 ) -> LogData:
-    """Check, trim, convert, segment and resample ``raw`` (see the module docstring)."""
+    """Check, trim, convert, segment and resample ``raw`` (see the module docstring).
+
+    ``units``, ``scale`` and ``noise`` name the file's channels in the file's ``frame``."""
     src = raw.source
     _check_required(raw, vehicle)
-    start = _number(start_s, "start_s", src, "seconds after the log's first sample, >= 0")
-    end = _number(end_s, "end_s", src, "seconds after the log's first sample, > start_s")
-    grid_dt = _number(dt, "dt", src, f"a time step >= {MIN_DT_S:g} s")
-    if start is not None and start < 0:
-        raise InputError(
-            f"start_s {start:g} is negative",
-            source=src,
-            field="start_s",
-            allowed="seconds after the log's first sample, >= 0",
-        )
-    if end is not None and end <= (start or 0.0):
-        raise InputError(
-            f"end_s {end:g} is not after start_s {start or 0.0:g}",
-            source=src,
-            field="end_s",
-            allowed="end_s > start_s",
-        )
-    if grid_dt is not None and grid_dt < MIN_DT_S:
-        raise InputError(
-            f"dt {grid_dt:g} s is finer than any log needs",
-            source=src,
-            field="dt",
-            allowed=f"dt >= {MIN_DT_S:g} s",
-        )
-
+    start, end, grid_dt = _check_options(start_s, end_s, dt, src)
     t_unit, t_factor = units["t"]
     if raw.time_in_seconds and t_unit != "s":
         raise InputError(
@@ -235,82 +119,36 @@ def condition(
             field="units.t",
             allowed="leave units.t out for bags",
         )
-
-    # 2. time stamps: each distinct time axis once
-    times: dict[int, np.ndarray] = {}
-    for s in raw.series.values():
-        if id(s.t) not in times:
-            times[id(s.t)] = _check_time(s, t_factor, t_unit, src)
-    t_first = min(float(t[0]) for t in times.values())
-    t_last = max(float(t[-1]) for t in times.values())
+    # 2. the time axes and their rates (before any value is judged: a wrong time unit would
+    # make every rate look wrong)
+    axes = _time_axes(raw, t_factor, t_unit, grid_dt, min_duration)
+    t_first = min(float(t[0]) for t in axes.times.values())
+    t_last = max(float(t[-1]) for t in axes.times.values())
     lo = t_first + (start or 0.0)
     hi = t_first + end if end is not None else math.inf
     if lo >= t_last:
         raise InputError(
-            f"start_s {start:g} is beyond the log's end ({t_last - t_first:.6g} s)",
+            f"start_s {start or 0.0:g} is beyond the log's end ({t_last - t_first:.6g} s)",
             source=src,
             field="start_s",
             allowed=f"0 <= start_s < {t_last - t_first:.6g}",
         )
-
-    # 3.-5. window, units, checks, unwrap
-    channels: dict[str, tuple[np.ndarray, np.ndarray]] = {}
-    log_dt: dict[str, float] = {}
-    windows: dict[tuple[int, int, int], np.ndarray] = {}  # one window view per time axis
-    intervals: dict[int, float] = {}
-    for ch, s in raw.series.items():
-        if ch == "t":
-            continue
-        t = times[id(s.t)]
-        i0 = int(np.searchsorted(t, lo, side="left"))
-        i1 = int(np.searchsorted(t, hi, side="right"))
-        if i1 - i0 < 2:
-            raise InputError(
-                f"fewer than 2 samples of {ch} in the window",
-                source=src,
-                field=f"{ch} ({s.where})",
-                allowed="a window holding the channel's samples",
-            )
-        tw = windows.setdefault((id(t), i0, i1), t[i0:i1])
-        unit, factor = units[ch]
-        values = s.values[i0:i1]
-        lo_v, hi_v = float(values.min()), float(values.max())  # NaN and inf show here too
-        if not (math.isfinite(lo_v) and math.isfinite(hi_v)):
-            k = int(np.argmax(~np.isfinite(values)))
-            raise InputError(
-                f"{'NaN' if np.isnan(values[k]) else 'infinite'} value at {s.locate(i0 + k)}",
-                source=src,
-                field=f"{ch} ({s.where})",
-                allowed="finite numbers; cut bad stretches with start_s/end_s",
-            )
-        gain = factor * scale.get(ch, 1.0)
-        values = values * gain if gain != 1.0 else values  # a view when nothing changes
-        if ch == "psi":
-            _check_heading(values, tw, unit, s, i0, src)
-            values = np.unwrap(values)
-        else:
-            extent = max(abs(lo_v), abs(hi_v)) * abs(gain)
-            check_plausible(
-                ch, values, unit, factor, s.where, src, lambda k, s=s, i0=i0: s.locate(i0 + k), extent=extent
-            )
-        channels[ch] = (tw, values)
-        if id(tw) not in intervals:
-            intervals[id(tw)] = _interval(tw)
-        log_dt[ch] = intervals[id(tw)]
-
-    # grid step
-    finest = min(log_dt.values())
-    step = grid_dt if grid_dt is not None else finest
-    _check_step(step, grid_dt is not None, t_unit, src, raw.time_where)
-
-    # 6. gaps and segments
+    # 3.-5. window, units, corrupt values, frame, plausibility, unwrap, noise
+    file_values = _window_values(raw, axes.times, lo, hi, units, scale)
+    channels, where, cunits = _to_ned_frd(file_values, units, frame, src)
+    sigma, sigma_source = _noise(channels, noise or {}, units, scale, frame)
+    # 6. the grid
+    log_dt = {ch: axes.intervals[id(raw.series[source_channel(ch, frame)].t)] for ch in channels}
+    surfaces = tuple(c for c in required_channels(vehicle) if c in SURFACE_CHANNELS)
+    grid = choose_grid(log_dt, GRID_CHANNELS + surfaces, grid_dt, src)
+    # 7. gaps and segments
     span0 = max(float(tw[0]) for tw, _ in channels.values())
     span1 = min(float(tw[-1]) for tw, _ in channels.values())
-    duration = span1 - span0
-    if duration < min_duration:
+    if span1 - span0 < min_duration:
         raise InputError(
-            f"the log is {duration:.3g} s long"
-            + (" after trimming" if start is not None or end is not None else ""),
+            _short_log_text(
+                span1 - span0, channels, raw, frame, t_first, start is not None or end is not None
+            ),
             source=src,
             allowed=f"logs of at least {min_duration:g} s",
         )
@@ -325,149 +163,417 @@ def condition(
             source=src,
             allowed=f"logs with at least {min_duration:g} s between gaps longer than {max_gap:g} samples",
         )
-
-    # 7. resample each segment
+    surge = _surge(channels["u"], kept, where.get("u", "u"), src)
+    # 8. resample each segment
     name = label or raw.source
-    vname = getattr(vehicle, "name", "") if vehicle is not None else ""
-    L = float(getattr(vehicle, "L", math.nan)) if vehicle is not None else math.nan
-    present = frozenset(("t",) + tuple(channels))
-    records = []
-    seg_info = []
-    for k, (a, b) in enumerate(kept):
-        n = math.floor((b - a) / step * (1 + 1e-12) + 1e-9) + 1
-        grid = a + step * np.arange(n)
-        on_grid: dict[int, slice | None] = {}
-
-        def sample(
-            ch: str,
-            out: np.ndarray,
-            tw: np.ndarray,
-            vals: np.ndarray,
-            grid: np.ndarray = grid,
-            on_grid: dict[int, slice | None] = on_grid,
-        ) -> None:
-            if id(tw) not in on_grid:
-                on_grid[id(tw)] = _grid_slice(tw, grid, step)
-            where = on_grid[id(tw)]
-            out[:] = vals[where] if where is not None else np.interp(grid, tw, vals)
-
-        u = np.empty(n)
-        sample("u", u, *channels["u"])
-        states = _block(channels, STATE_CHANNELS, n, np.nan, sample)
-        defl = _block(channels, SURFACE_CHANNELS, n, 0.0, sample)
-        acc = (
-            _block(channels, ACCEL_CHANNELS, n, np.nan, sample)
-            if any(ch in channels for ch in ACCEL_CHANNELS)
-            else None
+    meta = {
+        "file": raw.source,
+        "format": raw.format,
+        "frame": frame,
+        "rate_hz": 1.0 / grid.dt,
+        "gaps": len(gaps),
+        "units": {ch: cunits[ch][0] for ch in ("t", *channels)},
+        "columns": dict(raw.columns),
+        "log_label": name,
+        "sigma": dict(sigma),
+        "sigma_source": dict(sigma_source),
+        "log_dt": dict(log_dt),
+    }
+    records = [
+        _resample(
+            channels,
+            a,
+            b,
+            grid.dt,
+            name if len(kept) == 1 else f"{name} [segment {k + 1}/{len(kept)}]",
+            {**meta, "segment": k + 1, "segments": len(kept)},
+            raw.source,
+            vehicle,
         )
-        seg_label = name if len(kept) == 1 else f"{name} [segment {k + 1}/{len(kept)}]"
-        meta = {
-            "file": raw.source,
-            "format": raw.format,
-            "rate_hz": 1.0 / step,
-            "segment": k + 1,
-            "segments": len(kept),
-            "gaps": len(gaps),
-            "units": {ch: units[ch][0] for ch in present},
-            "columns": dict(raw.columns),
-            "log_label": name,
-        }
-        records.append(
-            Record(
-                label=seg_label,
-                t=grid,
-                dt=step,
-                u=u,
-                states=states,
-                deflections=defl,
-                L=L,
-                vehicle=vname,
-                accelerations=acc,
-                source=raw.source,
-                present=present,
-                meta=meta,
-            )
-        )
-        seg_info.append({"start_s": a - t_first, "end_s": grid[-1] - t_first, "samples": n})
-
-    _check_rates_against_angles(records, raw, units)
-    summary = _summary(
-        raw,
-        name,
-        step,
-        log_dt,
-        records,
-        seg_info,
-        dropped,
-        gaps,
-        units,
-        scale,
-        present,
-        t_first,
-        (start or 0.0, end),
+        for k, (a, b) in enumerate(kept)
+    ]
+    # 9. the channels against each other
+    check_kinematics(records, where, cunits, frame, src)
+    return LogData(
+        records=tuple(records),
+        summary=_summary(
+            raw,
+            name,
+            grid,
+            log_dt if len(axes.channels) > 1 else {"t": min(log_dt.values())},
+            records,
+            dropped,
+            gaps,
+            cunits,
+            scale,
+            frame,
+            surge,
+            (sigma, sigma_source),
+            t_first,
+            (start or 0.0, end),
+            min_duration,
+        ),
     )
-    return LogData(records=tuple(records), summary=summary)
 
 
-RATE_ANGLE = (("p", "phi"), ("q", "theta"), ("r", "psi"))
-_DEG_PER_RAD = 180.0 / math.pi
-MIN_MOTION_RAD = 0.05  # the angle must move this much (and the rate integrate to it) to judge
+def _check_options(
+    start_s: float | None, end_s: float | None, dt: float | None, src: str
+) -> tuple[float | None, float | None, float | None]:
+    start = _number(start_s, "start_s", src, "seconds after the log's first sample, >= 0")
+    end = _number(end_s, "end_s", src, "seconds after the log's first sample, > start_s")
+    grid_dt = _number(dt, "dt", src, f"a time step of {MIN_DT_S:g} to {MAX_DT_S:g} s")
+    if start is not None and start < 0:
+        raise InputError(
+            f"start_s {start:g} is negative",
+            source=src,
+            field="start_s",
+            allowed="seconds after the log's first sample, >= 0",
+        )
+    if end is not None and end <= (start or 0.0):
+        raise InputError(
+            f"end_s {end:g} is not after start_s {start or 0.0:g}",
+            source=src,
+            field="end_s",
+            allowed="end_s > start_s",
+        )
+    if grid_dt is not None and not MIN_DT_S <= grid_dt <= MAX_DT_S * (1 + 1e-9):
+        raise InputError(
+            f"dt {grid_dt:g} s is {'finer' if grid_dt < MIN_DT_S else 'coarser'} than the "
+            "identification allows",
+            source=src,
+            field="dt",
+            allowed=f"{MIN_DT_S:g} s <= dt <= {MAX_DT_S:g} s",
+        )
+    return start, end, grid_dt
 
 
-def _check_rates_against_angles(
-    records: list[Record], raw: RawLog, units: Mapping[str, tuple[str, float]]
-) -> None:
-    """A rate must integrate to its angle's change (p ~ phi_dot, q ~ theta_dot, r ~ psi_dot for
-    the small roll and pitch of an AUV): a factor near 57.3 between them is a deg / rad mix-up,
-    a factor near -1 a sign convention that differs. Judged only when the angle moves."""
-    for rate, angle in RATE_ANGLE:
-        da, ir = [], []
-        for rec in records:
-            every = max(1, rec.n // 20000)  # the fit needs no more points than that
-            m = (rec.n - 1) // every  # stretches of `every` steps
-            x = rec[angle]
-            # the rate averaged over each stretch, integrated stretch by stretch
-            y = rec[rate][: m * every].reshape(m, every).mean(axis=1)
-            da.append(x[every : m * every + 1 : every] - x[0])
-            ir.append(np.cumsum(y) * (every * rec.dt))
-        a, b = np.concatenate(da), np.concatenate(ir)
-        if (
-            max(np.max(np.abs(a)), np.max(np.abs(b))) < MIN_MOTION_RAD
-            or min(np.max(np.abs(a)), np.max(np.abs(b))) <= 0
-        ):
+@dataclass
+class _Axes:
+    times: dict[int, np.ndarray]  # id of the raw time array -> stamps in s
+    channels: dict[int, list[str]]  # -> the channels on it
+    intervals: dict[int, float]  # -> its median interval, s
+
+
+def _time_axes(
+    raw: RawLog, t_factor: float, t_unit: str, grid_dt: float | None, min_duration: float
+) -> _Axes:
+    """Each distinct time axis once: converted, checked increasing, its rate checked."""
+    src = raw.source
+    times: dict[int, np.ndarray] = {}
+    axis_channels: dict[int, list[str]] = {}
+    for ch, s in raw.series.items():
+        if id(s.t) not in times:
+            times[id(s.t)] = _check_time(s, t_factor, t_unit, src)
+        if ch != "t":
+            axis_channels.setdefault(id(s.t), []).append(ch)
+    if not axis_channels:
+        raise InputError("no channel besides the time stamps", source=src, allowed="the log's channels")
+    intervals: dict[int, float] = {}
+    for axis, chans in axis_channels.items():
+        s = raw.series[chans[0]]
+        t = times[axis]
+        named = "" if len(axis_channels) == 1 else ", ".join(chans)
+        of = f" of {named}" if named else " in the log"
+        where = raw.time_where if len(axis_channels) == 1 else s.where
+        if t.size < 2:
+            raise InputError(
+                f"only {t.size} sample{of}" if t.size else f"no samples{of} (empty channels)",
+                source=src,
+                field=f"t ({where})",
+                allowed=f"a log of at least {min_duration:g} s, sampled at 5 Hz or faster",
+            )
+        intervals[axis] = _interval(t)
+        check_interval(intervals[axis], named, where, t_unit, grid_dt, src)
+    return _Axes(times, axis_channels, intervals)
+
+
+def _window_values(
+    raw: RawLog,
+    times: Mapping[int, np.ndarray],
+    lo: float,
+    hi: float,
+    units: Mapping[str, tuple[str, float]],
+    scale: Mapping[str, float],
+) -> dict[str, tuple[np.ndarray, np.ndarray, Series, int]]:
+    """file channel -> (window stamps, values in SI times scale, its series, first index):
+    NaN, inf and corrupt values refused."""
+    src = raw.source
+    out: dict[str, tuple[np.ndarray, np.ndarray, Series, int]] = {}
+    windows: dict[tuple[int, int, int], np.ndarray] = {}  # one window view per time axis
+    for ch, s in raw.series.items():
+        if ch == "t":
             continue
-        corr = float(np.corrcoef(a, b)[0, 1]) if np.std(a) > 0 and np.std(b) > 0 else 0.0
-        if not abs(corr) >= 0.9:
+        t = times[id(s.t)]
+        i0 = int(np.searchsorted(t, lo, side="left"))
+        i1 = int(np.searchsorted(t, hi, side="right"))
+        if i1 - i0 < 2:
+            raise InputError(
+                f"fewer than 2 samples of {ch} in the window",
+                source=src,
+                field=f"{ch} ({s.where})",
+                allowed="a window holding the channel's samples",
+            )
+        tw = windows.setdefault((id(t), i0, i1), t[i0:i1])
+        values = s.values[i0:i1]
+        lo_v, hi_v = float(values.min()), float(values.max())  # NaN and inf show here too
+        if not (math.isfinite(lo_v) and math.isfinite(hi_v)):
+            k = int(np.argmax(~np.isfinite(values)))
+            raise InputError(
+                f"{'NaN' if np.isnan(values[k]) else 'infinite'} value at {s.locate(i0 + k)}",
+                source=src,
+                field=f"{ch} ({s.where})",
+                allowed="finite numbers; cut bad stretches with start_s/end_s",
+            )
+        unit, factor = units[ch]
+        gain = factor * scale.get(ch, 1.0)
+        limit = corrupt_limit(ch)
+        if max(abs(lo_v), abs(hi_v)) * abs(gain) > limit:
+            k = int(np.argmax(np.abs(values) * abs(gain) > limit))
+            raise InputError(
+                f"value {float(values[k]):.6g} {unit} at {s.locate(i0 + k)} is no {ch} reading "
+                f"(a corrupt record): fix the file or cut it out with start_s/end_s",
+                source=src,
+                field=f"{ch} ({s.where})",
+                allowed=f"|{ch}| below {limit:.3g} {si_unit(ch)}",
+            )
+        values = values * gain if gain != 1.0 else values  # a view when nothing changes
+        out[ch] = (tw, values, s, i0)
+    return out
+
+
+def _to_ned_frd(
+    file_values: Mapping[str, tuple[np.ndarray, np.ndarray, Series, int]],
+    units: Mapping[str, tuple[str, float]],
+    frame: str,
+    src: str,
+) -> tuple[dict[str, tuple[np.ndarray, np.ndarray]], dict[str, str], dict[str, tuple[str, float]]]:
+    """(canonical channel -> (stamps, NED/FRD values), -> where in the file, -> its unit):
+    magnitudes checked, psi checked and unwrapped."""
+    channels: dict[str, tuple[np.ndarray, np.ndarray]] = {}
+    where: dict[str, str] = {}
+    cunits: dict[str, tuple[str, float]] = {"t": units["t"]}
+    for ch in CANONICAL_ORDER:
+        fc = source_channel(ch, frame)
+        cunits[ch] = units[fc]
+        if fc not in file_values:
             continue
-        k = float(np.dot(a, b) / np.dot(b, b))  # angle change = k * integral of the rate
-        rw, aw = raw.series[rate].where, raw.series[angle].where
-        field = f"{rate} ({rw}) and {angle} ({aw})"
-        allowed = f"{rate} in rad/s integrating to {angle} in rad, same sign convention"
-        if 1 / (3 * _DEG_PER_RAD) <= k <= 3 / _DEG_PER_RAD and units[rate][0] != "deg/s":
-            raise InputError(
-                f"{angle} changes only {k:.3g} times the integral of {rate}; "
-                f"deg/s suspected for {rate}: declare units: {{{rate}: deg/s}}",
-                source=raw.source,
-                field=field,
-                allowed=allowed,
+        tw, values, s, i0 = file_values[fc]
+        values = to_ned_frd(ch, values, frame)
+        unit, factor = units[fc]
+        where[ch] = s.where
+        if ch == "psi":
+            _check_heading(values, tw, unit, s, i0, src)
+            values = np.unwrap(values)
+        else:
+            extent = max(abs(float(values.min())), abs(float(values.max())))
+            check_plausible(
+                ch, values, unit, factor, s.where, src, lambda k, s=s, i0=i0: s.locate(i0 + k), extent=extent
             )
-        if _DEG_PER_RAD / 3 <= k <= 3 * _DEG_PER_RAD and units[angle][0] != "deg":
-            raise InputError(
-                f"{angle} changes {k:.3g} times the integral of {rate}; deg suspected "
-                f"for {angle}: declare units: {{{angle}: deg}}",
-                source=raw.source,
-                field=field,
-                allowed=allowed,
+        channels[ch] = (tw, values)
+    return channels, where, cunits
+
+
+def _noise(
+    channels: Mapping[str, tuple[np.ndarray, np.ndarray]],
+    given: Mapping[str, float],
+    units: Mapping[str, tuple[str, float]],
+    scale: Mapping[str, float],
+    frame: str,
+) -> tuple[dict[str, float], dict[str, str]]:
+    """Each channel's 1-sigma noise (SI): given (file units, the file's channel) or estimated
+    on the channel's own samples (:func:`auvtui.data.conditioning.noise_sigma`)."""
+    sigma: dict[str, float] = {}
+    source: dict[str, str] = {}
+    for ch in sorted(channels, key=list(KIND).index):
+        fc = source_channel(ch, frame)
+        if fc in given:
+            sigma[ch] = given[fc] * units[fc][1] * abs(scale.get(fc, 1.0))
+            source[ch] = "given"
+        else:
+            sigma[ch] = noise_sigma(channels[ch][1])
+            source[ch] = "estimated"
+    return sigma, source
+
+
+def _resample(
+    channels: Mapping[str, tuple[np.ndarray, np.ndarray]],
+    a: float,
+    b: float,
+    step: float,
+    label: str,
+    meta: dict[str, Any],
+    source: str,
+    vehicle: Any,
+) -> Record:
+    """The stretch [a, b] on the grid ``a + k step``: a channel whose samples sit on it copied,
+    the others interpolated linearly (and their own samples kept in ``meta["native"]``)."""
+    n = math.floor((b - a) / step * (1 + 1e-12) + 1e-9) + 1
+    grid_t = a + step * np.arange(n)
+    on_grid: dict[int, slice | None] = {}
+    native: dict[str, tuple[np.ndarray, np.ndarray]] = {}
+
+    def sample(ch: str, out: np.ndarray, tw: np.ndarray, vals: np.ndarray) -> None:
+        if id(tw) not in on_grid:
+            on_grid[id(tw)] = _grid_slice(tw, grid_t, step)
+        there = on_grid[id(tw)]
+        if there is not None:
+            out[:] = vals[there]
+            return
+        out[:] = np.interp(grid_t, tw, vals)
+        j0 = max(int(np.searchsorted(tw, grid_t[0], side="right")) - 1, 0)
+        j1 = min(int(np.searchsorted(tw, grid_t[-1], side="left")) + 1, tw.size)
+        native[ch] = (tw[j0:j1], vals[j0:j1])
+
+    u = np.empty(n)
+    sample("u", u, *channels["u"])
+    states = _block(channels, STATE_CHANNELS, n, np.nan, sample)
+    defl = _block(channels, SURFACE_CHANNELS, n, 0.0, sample)
+    acc = (
+        _block(channels, ACCEL_CHANNELS, n, np.nan, sample)
+        if any(ch in channels for ch in ACCEL_CHANNELS)
+        else None
+    )
+    return Record(
+        label=label,
+        t=grid_t,
+        dt=step,
+        u=u,
+        states=states,
+        deflections=defl,
+        L=float(getattr(vehicle, "L", math.nan)) if vehicle is not None else math.nan,
+        vehicle=getattr(vehicle, "name", "") if vehicle is not None else "",
+        accelerations=acc,
+        source=source,
+        present=frozenset(("t", *channels)),
+        meta={**meta, "native": native},
+    )
+
+
+def _summary(
+    raw: RawLog,
+    name: str,
+    grid: Grid,
+    log_dt: dict[str, float],
+    records: list[Record],
+    dropped: list[tuple[float, float]],
+    gaps: list[Gap],
+    cunits: Mapping[str, tuple[str, float]],
+    scale: Mapping[str, float],
+    frame: str,
+    surge: dict[str, float],
+    noise: tuple[dict[str, float], dict[str, str]],
+    t_first: float,
+    window: tuple[float, float | None],
+    min_duration: float,
+) -> LogSummary:
+    warnings = list(grid.warnings)
+    if surge["mean"] <= 0.05:
+        warnings.append(f"mean surge {surge['mean']:.3g} m/s: the model needs the vehicle under way")
+    elif surge["variation_pct"] > SURGE_VARIATION_PCT:
+        warnings.append(
+            f"surge varies by {surge['variation_pct']:.0f} % ({surge['min']:.3g} to {surge['max']:.3g} "
+            f"m/s smoothed over {SURGE_SMOOTH_S:g} s, mean {surge['mean']:.3g}); the model assumes "
+            "near-constant surge, so coefficients may depend on the speed range"
+        )
+    present = records[0].present
+    order = sorted(present - {"t"}, key=list(KIND).index)
+    ranges = {
+        ch: (min(float(r[ch].min()) for r in records), max(float(r[ch].max()) for r in records))
+        for ch in order
+    }
+    return LogSummary(
+        file=raw.source,
+        format=raw.format,
+        label=name,
+        samples=raw.samples,
+        dt=grid.dt,
+        log_dt=log_dt,
+        span_s=(float(records[0].t[0]) - t_first, float(records[-1].t[-1]) - t_first),
+        duration_s=float(sum(r.duration for r in records)),
+        window_s=window,
+        segments=[
+            {"start_s": float(r.t[0]) - t_first, "end_s": float(r.t[-1]) - t_first, "samples": r.n}
+            for r in records
+        ],
+        dropped=[{"start_s": a - t_first, "end_s": b - t_first} for a, b in dropped],
+        gaps=[Gap(g.start_s - t_first, g.end_s - t_first, g.channel) for g in gaps],
+        ranges=ranges,
+        surge=surge,
+        units={ch: cunits[ch][0] for ch in ("t", *order)},
+        scale=dict(scale),
+        columns=dict(raw.columns),
+        present=tuple(sorted(present, key=list(KIND).index)),
+        warnings=warnings,
+        grid_set_by=grid.set_by,
+        frame=frame,
+        noise=dict(noise[0]),
+        noise_source=dict(noise[1]),
+        notes=list(raw.notes),
+        min_duration_s=min_duration,
+    )
+
+
+CANONICAL_ORDER = tuple(c for c in KIND if c != "t")
+
+
+def _short_log_text(
+    duration: float,
+    channels: Mapping[str, tuple[np.ndarray, np.ndarray]],
+    raw: RawLog,
+    frame: str,
+    t_first: float,
+    trimmed: bool,
+) -> str:
+    """Why the log is too short: its length, or (channels on several time axes that do not
+    overlap) each axis's span."""
+    axes: dict[int, list[str]] = {}
+    for ch in channels:
+        axes.setdefault(id(raw.series[source_channel(ch, frame)].t), []).append(ch)
+    if duration <= 0 and len(axes) > 1:
+        spans = []
+        for chans in axes.values():
+            tw = channels[chans[0]][0]
+            what = raw.series[source_channel(chans[0], frame)].where.split(":")[0]
+            spans.append(
+                f"{', '.join(chans)} ({what}) {float(tw[0]) - t_first:.6g} to {float(tw[-1]) - t_first:.6g} s"
             )
-        if -1.5 <= k <= -1 / 1.5:
-            raise InputError(
-                f"{angle} turns against {rate} ({angle} changes {k:.3g} times the "
-                f"integral of {rate}): a sign convention differs; flip one with "
-                f"scale: {{{rate}: -1}} or scale: {{{angle}: -1}}",
-                source=raw.source,
-                field=field,
-                allowed=allowed,
-            )
+        return "the channels share no time span: " + "; ".join(spans)
+    return f"the log is {duration:.3g} s long" + (" after trimming" if trimmed else "")
+
+
+def _surge(
+    u: tuple[np.ndarray, np.ndarray], kept: list[tuple[float, float]], where: str, src: str
+) -> dict[str, float]:
+    """Mean of the logged surge and min / max of it smoothed over SURGE_SMOOTH_S (a moving
+    mean: white noise would widen the range), over the kept stretches; a surge at or below 0
+    for most of the log is refused (the model needs the vehicle under way)."""
+    tw, vals = u
+    parts, smooth = [], []
+    for a, b in kept:
+        i0, i1 = int(np.searchsorted(tw, a, side="left")), int(np.searchsorted(tw, b, side="right"))
+        x = vals[i0:i1]
+        if x.size == 0:
+            continue
+        parts.append(x)
+        step = float(np.median(np.diff(tw[i0:i1]))) if x.size > 1 else SURGE_SMOOTH_S
+        m = max(1, min(x.size, round(SURGE_SMOOTH_S / step)))
+        smooth.append(np.convolve(x, np.full(m, 1.0 / m), mode="valid"))
+    raw = np.concatenate(parts)
+    med = float(np.median(raw))
+    if not med > 0:
+        share = 100.0 * float(np.mean(raw <= 0))
+        raise InputError(
+            f"surge u is at or below 0 in {share:.0f} % of the samples (median {med:.3g} m/s): the "
+            "model needs the vehicle under way; an opposite sign convention (scale: {u: -1}) or a "
+            "log of the vehicle at rest",
+            source=src,
+            field=f"u ({where})",
+            allowed="forward surge, u > 0 over most of the log",
+        )
+    sm = np.concatenate(smooth)
+    mean = float(raw.mean())
+    variation = 100.0 * (float(sm.max()) - float(sm.min())) / abs(mean) if mean else math.inf
+    return {"mean": mean, "min": float(sm.min()), "max": float(sm.max()), "variation_pct": variation}
 
 
 def _check_required(raw: RawLog, vehicle: Any) -> None:
@@ -520,6 +626,14 @@ def _check_time(s: Series, factor: float, unit: str, src: str) -> np.ndarray:
             field=f"t ({s.where})",
             allowed="strictly increasing time stamps",
         )
+    if not np.all(np.isfinite(d)):  # finite stamps whose differences overflow
+        k = int(np.argmax(~np.isfinite(d))) + 1
+        raise InputError(
+            f"time stamp {t[k]:.9g} s at {s.locate(k)} is no time of a log (a corrupt record)",
+            source=src,
+            field=f"t ({s.where})",
+            allowed="finite, strictly increasing time stamps",
+        )
     return t
 
 
@@ -542,49 +656,6 @@ def _check_heading(psi: np.ndarray, t: np.ndarray, unit: str, s: Series, i0: int
             source=src,
             field=f"psi ({s.where})",
             allowed=f"heading rate <= {RATE_BOUND:.4g} rad/s",
-        )
-
-
-def _check_step(step: float, given: bool, t_unit: str, src: str, where: str) -> None:
-    coarsest = MAX_DT_S
-    if step > coarsest * (1 + 1e-9):
-        if given:
-            raise InputError(
-                f"dt {step:g} s is coarser than the identification allows",
-                source=src,
-                field="dt",
-                allowed=f"{MIN_DT_S:g} s <= dt <= {coarsest:g} s",
-            )
-        hint = ""
-        if step > 1.0:
-            for unit, factor in sorted(UNITS["time"].items(), key=lambda kv: kv[1]):
-                if (
-                    factor < UNITS["time"][t_unit]
-                    and MIN_DT_S <= step * factor / UNITS["time"][t_unit] <= coarsest
-                ):
-                    hint = f"; {unit} suspected: declare units: {{t: {unit}}}"
-                    break
-        raise InputError(
-            f"median sample interval {step:.4g} s is coarser than the identification allows{hint}",
-            source=src,
-            field=f"t ({where})",
-            allowed=f"logs sampled every {coarsest:g} s or faster",
-        )
-    if step < MIN_DT_S and not given:
-        hint = ""
-        for unit, factor in sorted(UNITS["time"].items(), key=lambda kv: -kv[1]):
-            if (
-                factor > UNITS["time"][t_unit]
-                and MIN_DT_S <= step * factor / UNITS["time"][t_unit] <= coarsest
-            ):
-                hint = f"; {unit} suspected: declare units: {{t: {unit}}}"
-                break
-        raise InputError(
-            f"median sample interval {step:.3g} s is finer than {MIN_DT_S:g} s"
-            f"{hint or '; give a coarser dt to resample'}",
-            source=src,
-            field=f"t ({where})",
-            allowed=f"dt >= {MIN_DT_S:g} s",
         )
 
 
@@ -654,54 +725,3 @@ def _grid_slice(tw: np.ndarray, grid: np.ndarray, step: float) -> slice | None:
     if float(np.max(np.abs(tw[i0 : i0 + n] - grid))) > 1e-6 * step:
         return None
     return slice(i0, i0 + n)
-
-
-def _summary(
-    raw: RawLog,
-    label: str,
-    step: float,
-    log_dt: dict[str, float],
-    records: list[Record],
-    seg_info: list[dict[str, float]],
-    dropped: list[tuple[float, float]],
-    gaps: list[Gap],
-    units: Mapping[str, tuple[str, float]],
-    scale: Mapping[str, float],
-    present: frozenset[str],
-    t_first: float,
-    window: tuple[float, float | None],
-) -> LogSummary:
-    ranges: dict[str, tuple[float, float]] = {}
-    for ch in sorted(present - {"t"}, key=lambda c: list(KIND).index(c)):
-        ranges[ch] = (min(float(r[ch].min()) for r in records), max(float(r[ch].max()) for r in records))
-    u = records[0].u if len(records) == 1 else np.concatenate([r.u for r in records])
-    mean = float(u.mean())
-    variation = 100.0 * (float(u.max()) - float(u.min())) / abs(mean) if mean else math.inf
-    warnings = []
-    if mean <= 0.05:
-        warnings.append(f"mean surge {mean:.3g} m/s: the model needs the vehicle under way")
-    t0 = float(records[0].t[0])
-    t1 = float(records[-1].t[-1])
-    return LogSummary(
-        file=raw.source,
-        format=raw.format,
-        label=label,
-        samples=raw.samples,
-        dt=step,
-        log_dt=dict(log_dt)
-        if len({id(s.t) for s in raw.series.values()}) > 1
-        else {"t": min(log_dt.values())},
-        span_s=(t0 - t_first, t1 - t_first),
-        duration_s=float(sum(r.duration for r in records)),
-        window_s=window,
-        segments=seg_info,
-        dropped=[{"start_s": a - t_first, "end_s": b - t_first} for a, b in dropped],
-        gaps=[Gap(g.start_s - t_first, g.end_s - t_first, g.channel) for g in gaps],
-        ranges=ranges,
-        surge={"mean": mean, "min": float(u.min()), "max": float(u.max()), "variation_pct": variation},
-        units={ch: units[ch][0] for ch in ("t",) + tuple(sorted(present - {"t"}, key=list(KIND).index))},
-        scale=dict(scale),
-        columns=dict(raw.columns),
-        present=tuple(sorted(present, key=list(KIND).index)),
-        warnings=warnings,
-    )

@@ -7,16 +7,20 @@ only the columns that are used, so extra columns (even text ones) are ignored.
 from __future__ import annotations
 
 import re
+import warnings
 from collections.abc import Mapping
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
 from ..errors import InputError
 from .channels import CANONICAL
+from .guard import check_regular
 from .raw import RawLog, Series, row_locator
 
 _SNIFF_BYTES = 1 << 16
+MAX_HEAD_BYTES = 64 << 20  # a comment preamble and header row longer than this are refused
 _DELIMITERS = (",", ";", "\t", "|")
 _ALLOWED_HEADER = "a header row naming the columns, e.g. t,u,v,w,p,q,r,phi,theta,psi,dr,ds,db"
 
@@ -70,32 +74,80 @@ def _split_header(header: str, delimiter: str | None) -> list[str]:
     return [p.strip().strip('"').strip("'").strip() for p in parts]
 
 
-def read_csv_log(path: Path, source: str, columns: Mapping[str, str] | None) -> RawLog:
-    """Read the header, map the channels, parse the used columns at C speed."""
+def universal_lines(blob: bytes) -> bytes:
+    """``blob`` with CRLF and lone CR line ends as LF (what numpy's text reader splits on)."""
+    if b"\r" not in blob:
+        return blob
+    return blob.replace(b"\r\n", b"\n").replace(b"\r", b"\n")
+
+
+def _header_index(lines: list[str]) -> int | None:
+    for i, line in enumerate(lines):
+        s = line.strip()
+        if s and not s.startswith("#"):
+            return i
+    return None
+
+
+def read_head(path: Path, size: int) -> tuple[bytes, bool]:
+    """(the file's first bytes, whether they are all of it): at least _SNIFF_BYTES, more until
+    they hold the header row and a data row after it (a long comment preamble, a very long
+    header), at most MAX_HEAD_BYTES."""
+    with open(path, "rb") as f:
+        head = f.read(_SNIFF_BYTES)
+        while len(head) < size and len(head) < MAX_HEAD_BYTES:
+            lines = universal_lines(head).split(b"\n")[:-1]  # complete lines only
+            text = [_decode(line) for line in lines]
+            k = _header_index(text)
+            if k is not None and any(ln.strip() and not ln.lstrip().startswith("#") for ln in text[k + 1 :]):
+                break
+            more = f.read(min(len(head), MAX_HEAD_BYTES - len(head)))
+            if not more:
+                break
+            head += more
+    return head, len(head) >= size
+
+
+@dataclass(frozen=True)
+class CsvLayout:
+    """A CSV log's layout, from its head alone: where the header is, the names, the delimiter,
+    the channels mapped to columns."""
+
+    size: int  # bytes
+    header_idx: int  # 0-based line of the header row
+    names: list[str]
+    delimiter: str | None
+    mapping: dict[str, str]  # channel -> column name
+    seen: dict[str, int]  # column name -> index
+
+
+def csv_layout(path: Path, source: str, columns: Mapping[str, str] | None) -> CsvLayout:
+    """Read the head of the file: the header row, its delimiter, the channels' columns."""
+    size = check_regular(path, source)
     try:
-        size = path.stat().st_size
-        with open(path, "rb") as f:
-            head = f.read(_SNIFF_BYTES)
+        head, whole = read_head(path, size) if size else (b"", True)
     except OSError as err:
         raise InputError(f"cannot read the log: {err.strerror or err}", source=source) from None
     if size == 0 or not head.strip():
         raise InputError("the log is empty", source=source, allowed=_ALLOWED_HEADER + " and data rows")
-    if looks_binary(head):
+    if looks_binary(head[:_SNIFF_BYTES]):
         raise InputError(
             "binary file, not a text CSV log",
             source=source,
             allowed="a text CSV; for MATLAB or ROS logs give format: mat or rosbag",
         )
-    lines = [_decode(line) for line in head.split(b"\n")]
-    if head.endswith(b"\n") or len(head) == _SNIFF_BYTES:
+    body = universal_lines(head)
+    lines = [_decode(line) for line in body.split(b"\n")]
+    if body.endswith(b"\n") or not whole:
         lines = lines[:-1]  # nothing after the last newline, or a cut line
-    header_idx = None
-    for i, line in enumerate(lines):
-        s = line.strip()
-        if s and not s.startswith("#"):
-            header_idx = i
-            break
+    header_idx = _header_index(lines)
     if header_idx is None:
+        if not whole:
+            raise InputError(
+                f"no header row in the first {len(head) >> 20} MiB (only comments or blank lines)",
+                source=source,
+                allowed=_ALLOWED_HEADER,
+            )
         raise InputError(
             "the log has no header row and no data (only comments)", source=source, allowed=_ALLOWED_HEADER
         )
@@ -122,7 +174,7 @@ def read_csv_log(path: Path, source: str, columns: Mapping[str, str] | None) -> 
                 allowed="each column named once",
             )
         seen[n] = k
-    if data_line is None and size <= _SNIFF_BYTES:
+    if data_line is None and whole:
         raise InputError(
             "the log has a header but no data rows",
             source=source,
@@ -140,23 +192,42 @@ def read_csv_log(path: Path, source: str, columns: Mapping[str, str] | None) -> 
             field="t",
             allowed=f"a column named t, or columns: {{t: NAME}} with NAME one of: {have}",
         )
+    return CsvLayout(size, header_idx, names, delimiter, mapping, seen)
+
+
+def read_csv_log(path: Path, source: str, columns: Mapping[str, str] | None) -> RawLog:
+    """Read the header, map the channels, parse the used columns at C speed."""
+    lay = csv_layout(path, source, columns)
+    header_idx, names, delimiter, mapping, seen = (
+        lay.header_idx,
+        lay.names,
+        lay.delimiter,
+        lay.mapping,
+        lay.seen,
+    )
     used = sorted({seen[col] for col in mapping.values()})
     position = {k: j for j, k in enumerate(used)}
     first_line = header_idx + 2  # 1-based file line of the first data row
     try:
-        data = np.loadtxt(
-            path,
-            delimiter=delimiter,
-            skiprows=header_idx + 1,
-            usecols=used,
-            comments="#",
-            quotechar='"',
-            ndmin=2,
-            dtype=np.float64,
-            encoding="latin-1",
-        )
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")  # "input contained no data": refused just below
+            data = np.loadtxt(
+                path,
+                delimiter=delimiter,
+                skiprows=header_idx + 1,
+                usecols=used,
+                comments="#",
+                quotechar='"',
+                ndmin=2,
+                dtype=np.float64,
+                encoding="latin-1",
+            )
     except ValueError as err:
         raise _parse_error(err, path, source, first_line, names, used, delimiter) from None
+    except MemoryError:
+        raise InputError("not enough memory to read the log", source=source) from None
+    except OSError as err:
+        raise InputError(f"cannot read the log: {err.strerror or err}", source=source) from None
     if data.shape[0] == 0:
         raise InputError(
             "the log has a header but no data rows",
@@ -235,7 +306,7 @@ def _data_line_numbers(path: Path, skip: int, n_rows: int) -> np.ndarray | None:
     data row i is line skip + 1 + i). Counting newlines is fast; lines are split only when the
     count shows that some lines were skipped."""
     with open(path, "rb") as f:
-        blob = f.read()
+        blob = universal_lines(f.read())
     body_start = 0
     for _ in range(skip):
         body_start = blob.find(b"\n", body_start) + 1

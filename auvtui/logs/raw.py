@@ -33,6 +33,7 @@ class RawLog:
     time_in_seconds: bool = False  # bags: stamps already converted from ns
     columns: dict[str, str] = field(default_factory=dict)  # channel -> file column / field
     available: tuple[str, ...] = ()  # what the file offers (for "unknown column" messages)
+    notes: list[str] = field(default_factory=list)  # what the file's reader library warned of
 
 
 def row_locator(

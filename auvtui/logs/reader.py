@@ -3,14 +3,21 @@
 from __future__ import annotations
 
 import os
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from ..errors import InputError
-from .channels import CANONICAL, parse_scale, parse_units
+from .channels import CANONICAL, parse_noise, parse_scale, parse_units
 from .condition import DEFAULT_MAX_GAP, MIN_DURATION_S, LogData, condition
+from .frames import DEFAULT_FRAME, FRAMES, frame_name
 from .raw import RawLog
+from .vehicleref import vehicle_of
+
+ROS_EXTRA = "auvtui[ros]"
 
 FORMATS = ("csv", "mat", "rosbag")
 _EXTENSIONS = {
@@ -53,6 +60,9 @@ def read_log(
     columns: Mapping[str, str] | None = None,
     units: Mapping[str, str] | None = None,
     scale: Mapping[str, float] | None = None,
+    noise: Mapping[str, float] | None = None,
+    frame: str | None = None,
+    msg_types: Sequence[str | os.PathLike[str]] | None = None,
     start_s: float | None = None,
     end_s: float | None = None,
     dt: float | None = None,
@@ -70,11 +80,18 @@ def read_log(
               for bags (``{r: "/imu/data:angular_velocity.z"}``).
     units     channel -> unit the file holds it in (``{r: deg/s, psi: deg, t: ms}``); SI otherwise.
     scale     channel -> factor applied after unit conversion (``{dr: -1}``).
+    noise     channel -> the sensor's 1-sigma noise in the channel's unit (``{v: 0.01}``): used
+              instead of the estimate (fit weights, despiking, the report).
+    frame     ``ned-frd`` (default) or ``enu-flu`` (ROS REP 103/105): the frame the file's
+              positions, velocities, rates and attitude are in; converted to NED/FRD.
+              ``columns``, ``units``, ``scale`` and ``noise`` name the file's own axes.
+    msg_types bags: ``.msg`` files (or folders of them) of custom message types.
     start_s, end_s   window in seconds after the log's first sample.
-    dt        grid step (s); default the finest median sample interval of the channels.
+    dt        grid step (s); default the finest own interval of the channels the model uses.
     label     Record label (default: the file name); segments get " [segment k/m]".
-    vehicle   the :class:`auvtui.model.vehicle.Vehicle` the log is of: its name and L go into the
-              Records, and a deflection channel is required only for a surface it has.
+    vehicle   the vehicle the log is of (a :class:`auvtui.model.vehicle.Vehicle`, a bundled name
+              such as ``"remus100"``, or a vehicle file): its name and L go into the Records,
+              and a deflection channel is required only for a surface it has.
     max_gap   an interval longer than this many median intervals splits the log.
     variable  .mat only: the matrix variable whose columns hold the channels.
 
@@ -82,7 +99,60 @@ def read_log(
     """
     p = Path(path)
     source = str(path)
-    if not p.exists():
+    opts = read_options(p, source, format, columns, units, scale, noise, frame, msg_types, variable)
+    for name, value in (("max_gap", max_gap), ("min_duration", min_duration)):
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or not value > 0:
+            raise InputError(
+                f"must be a positive number, got {value!r}", source=source, field=name, allowed="> 0"
+            )
+    vehicle = vehicle_of(vehicle)
+    raw = _read_raw(p, source, opts)
+    with np.errstate(all="ignore"):  # every value is checked finite and bounded before use
+        return condition(
+            raw,
+            units=opts.units,
+            scale=opts.scale,
+            noise=opts.noise,
+            frame=opts.frame,
+            start_s=start_s,
+            end_s=end_s,
+            dt=dt,
+            label=label if label is not None else p.name,
+            vehicle=vehicle,
+            max_gap=float(max_gap),
+            min_duration=float(min_duration),
+        )
+
+
+@dataclass(frozen=True)
+class ReadOptions:
+    """The checked reading options of one log."""
+
+    format: str
+    columns: dict[str, str]
+    units: dict[str, tuple[str, float]]
+    scale: dict[str, float]
+    noise: dict[str, float]
+    frame: str
+    msg_types: tuple[str, ...]
+    variable: str | None
+
+
+def read_options(
+    p: Path,
+    source: str,
+    format: str | None,
+    columns: Mapping[str, str] | None,
+    units: Mapping[str, str] | None,
+    scale: Mapping[str, float] | None,
+    noise: Mapping[str, float] | None,
+    frame: str | None,
+    msg_types: Sequence[str | os.PathLike[str]] | None,
+    variable: str | None,
+) -> ReadOptions:
+    """Every reading option checked (the file's existence and format, the channels of
+    ``columns``, units, scale and noise, the frame and the msg_types paths)."""
+    if not p.exists() and not p.is_symlink():
         raise InputError("no such file", source=source, allowed="the path of an existing log file")
     fmt = detect_format(p, source) if format is None else _check_format(format, source)
     if fmt != "rosbag" and p.is_dir():
@@ -98,41 +168,69 @@ def read_log(
             field="variable",
             allowed="variable only with format: mat",
         )
-    unit_table = parse_units(units, source)
-    scale_table = parse_scale(scale, source)
-    cols = _check_columns(columns, source, fmt)
-    for name, value in (("max_gap", max_gap), ("min_duration", min_duration)):
-        if isinstance(value, bool) or not isinstance(value, (int, float)) or not value > 0:
+    name = DEFAULT_FRAME if frame is None else frame_name(frame)
+    if name is None:
+        raise InputError(
+            f"unknown frame {frame!r}",
+            source=source,
+            field="frame",
+            allowed=", ".join(FRAMES) + " (ROS REP 103/105 logs: enu-flu)",
+        )
+    types: tuple[str, ...] = ()
+    if msg_types is not None:
+        items = [msg_types] if isinstance(msg_types, (str, os.PathLike)) else list(msg_types)
+        if not all(isinstance(m, (str, os.PathLike)) for m in items):
             raise InputError(
-                f"must be a positive number, got {value!r}", source=source, field=name, allowed="> 0"
+                "msg_types must be paths", source=source, field="msg_types", allowed=".msg files or folders"
             )
-    raw = _read_raw(p, source, fmt, cols, variable)
-    return condition(
-        raw,
-        units=unit_table,
-        scale=scale_table,
-        start_s=start_s,
-        end_s=end_s,
-        dt=dt,
-        label=label if label is not None else p.name,
-        vehicle=vehicle,
-        max_gap=float(max_gap),
-        min_duration=float(min_duration),
+        if items and fmt != "rosbag":
+            raise InputError(
+                f"msg_types define ROS message types, not of a {fmt} log",
+                source=source,
+                field="msg_types",
+                allowed="msg_types only with ROS bags",
+            )
+        types = tuple(os.fspath(m) for m in items)
+    return ReadOptions(
+        fmt,
+        _check_columns(columns, source, fmt),
+        parse_units(units, source),
+        parse_scale(scale, source),
+        parse_noise(noise, source),
+        name,
+        types,
+        variable,
     )
 
 
-def _read_raw(p: Path, source: str, fmt: str, cols: dict[str, str], variable: str | None) -> RawLog:
-    if fmt == "csv":
+def _read_raw(p: Path, source: str, opts: ReadOptions) -> RawLog:
+    if opts.format == "csv":
         from .csvlog import read_csv_log
 
-        return read_csv_log(p, source, cols)
-    if fmt == "mat":
+        return read_csv_log(p, source, opts.columns)
+    if opts.format == "mat":
         from .matlog import read_mat_log
 
-        return read_mat_log(p, source, cols, variable)
+        return read_mat_log(p, source, opts.columns, opts.variable)
     from .baglog import read_bag_log
 
-    return read_bag_log(p, source, cols)
+    return read_bag_log(p, source, opts.columns, msg_type_defs(opts, source))
+
+
+def msg_type_defs(opts: ReadOptions, source: str) -> dict[str, Any] | None:
+    """The parsed ``msg_types`` definitions of ``opts`` (None when there are none)."""
+    if not opts.msg_types:
+        return None
+    try:
+        from .msgtypes import load_msg_types
+
+        return load_msg_types(opts.msg_types, source)
+    except ImportError:
+        raise InputError(
+            f"ROS bags need the rosbags package: pip install '{ROS_EXTRA}'",
+            source=source,
+            allowed="a CSV or .mat log, or install the extra",
+        ) from None
 
 
 def _check_format(fmt: Any, source: str) -> str:

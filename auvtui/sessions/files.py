@@ -204,23 +204,12 @@ def _rebased_vehicle(session: Session, folder: Path) -> str:
 
 
 def _rebased_logs(session: Session, entries: tuple, folder: Path) -> tuple:
-    """Log entries as written in a file in ``folder``: a relative ``file`` made relative to
-    ``folder`` (it was relative to the session's own folder); maneuvers unchanged."""
-    from dataclasses import replace
-
+    """Log entries as written in a file in ``folder``: a relative ``file`` (and ``msg_types``)
+    made relative to ``folder`` (it was relative to the session's own folder); maneuvers
+    unchanged."""
     from .logentry import is_log
 
-    out = []
-    for m in entries:
-        if is_log(m) and not Path(m.file).expanduser().is_absolute() and session.base_dir is not None:
-            target = os.path.abspath(m.path(session.base_dir))
-            try:
-                rel = Path(os.path.relpath(target, os.path.abspath(folder))).as_posix()
-            except ValueError:  # another drive (Windows): keep it absolute
-                rel = target
-            m = replace(m, file=rel)
-        out.append(m)
-    return tuple(out)
+    return tuple(m.rebased(session.base_dir, folder) if is_log(m) else m for m in entries)
 
 
 def session_text(session: Session, path: str | os.PathLike) -> tuple[Session, str]:
@@ -234,6 +223,7 @@ def session_text(session: Session, path: str | os.PathLike) -> tuple[Session, st
         source=path,
         training=_rebased_logs(session, session.training, folder),
         validation=_rebased_logs(session, session.validation, folder),
+        logs=session.logs.rebased(session.base_dir, folder),
     )
     data = saved.to_dict()
     body = yamlfile.dump(data, sort_keys=False, width=100, allow_unicode=True)

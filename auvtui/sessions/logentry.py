@@ -10,9 +10,17 @@ In a session's ``training:`` or ``validation:`` list::
       scale: {dr: -1}             # optional: factor after unit conversion
       start_s: 10                 # optional window, seconds after the log's first sample
       end_s: 190
-      dt: 0.1                     # optional grid step; default the log's median interval
+      dt: 0.1                     # optional grid step; default the rate of the channels
       variable: data              # .mat only: the matrix holding the channels
+      frame: enu-flu              # optional: ned-frd (default) or enu-flu (ROS REP 103/105)
+      noise: {v: 0.01, r: 0.1}    # optional: sensor noise (1 sigma) in the file's units
+      msg_types: [auv_msgs]       # bags: .msg files or folders of custom message types
       label: zigzag 20/20 run 3   # optional: default the file name
+
+A session's ``logs:`` mapping gives defaults for every log entry (``format``, ``columns``,
+``units``, ``scale``, ``noise``, ``frame``, ``msg_types``): an entry's own keys win, channel
+by channel; its ``msg_types`` come on top of the session's. Paths are relative to the session
+file's folder.
 
 A simulated maneuver is flown by the simulator from a command program; a log entry is
 read by :func:`auvtui.logs.read_log` into one :class:`~auvtui.data.record.Record` per gap-free
@@ -34,7 +42,175 @@ from .. import checks
 from ..errors import InputError
 
 _DURATIONS: dict[tuple, float] = {}
-_KEYS = ("type", "file", "format", "columns", "units", "scale", "start_s", "end_s", "dt", "variable", "label")
+_KEYS = (
+    "type",
+    "file",
+    "format",
+    "columns",
+    "units",
+    "scale",
+    "noise",
+    "frame",
+    "msg_types",
+    "start_s",
+    "end_s",
+    "dt",
+    "variable",
+    "label",
+)
+#: the keys a session's ``logs:`` mapping may give for all its log entries
+DEFAULT_KEYS = ("format", "columns", "units", "scale", "noise", "frame", "msg_types")
+_MAPPINGS = ("columns", "units", "scale", "noise")
+
+
+def _check_text(value: Any, key: str) -> None:
+    if value is not None and not isinstance(value, str):
+        raise InputError(f"expected text, got {checks.describe(value)}", field=key, allowed="a string")
+
+
+def _check_mappings(obj: Any, set_: Any) -> None:
+    """The channel mappings of a log entry or of the defaults, checked and made plain dicts."""
+    from ..logs.channels import CANONICAL, parse_noise, parse_scale, parse_units
+
+    for key in _MAPPINGS:
+        value = getattr(obj, key)
+        value = {} if value is None else value
+        if not isinstance(value, Mapping):
+            raise InputError(
+                f"expected a mapping, got {checks.describe(value)}",
+                field=key,
+                allowed="channel: value entries, e.g. {psi: deg}",
+            )
+        set_(key, dict(value))
+    for ch in obj.columns:
+        if ch not in CANONICAL:
+            raise InputError(
+                f"unknown channel {str(ch)!r}", field=f"columns.{ch}", allowed=", ".join(CANONICAL)
+            )
+    parse_units(obj.units)
+    parse_scale(obj.scale)
+    parse_noise(obj.noise)
+
+
+def _check_frame(value: Any) -> str | None:
+    from ..logs.frames import FRAMES, frame_name
+
+    if value is None:
+        return None
+    name = frame_name(value)
+    if name is None:
+        raise InputError(
+            f"unknown frame {checks.shown(value)}",
+            field="frame",
+            allowed=", ".join(FRAMES) + " (ROS REP 103/105 logs: enu-flu)",
+        )
+    return name
+
+
+def _check_paths(value: Any, key: str = "msg_types") -> tuple[str, ...]:
+    if value is None:
+        return ()
+    if isinstance(value, (str, os.PathLike)):
+        value = [value]
+    if isinstance(value, Mapping) or not isinstance(value, (list, tuple)):
+        raise InputError(
+            f"expected a list of paths, got {checks.describe(value)}",
+            field=key,
+            allowed=".msg files or folders of them, relative to the session file",
+        )
+    out = []
+    for k, item in enumerate(value):
+        item = os.fspath(item) if isinstance(item, os.PathLike) else item
+        if not isinstance(item, str) or not item.strip():
+            raise InputError(
+                f"expected a path, got {checks.describe(item)}",
+                field=f"{key}[{k}]",
+                allowed="a .msg file or a folder of them",
+            )
+        out.append(item)
+    return tuple(out)
+
+
+def _absolute(path: str, base_dir: Path | None) -> str:
+    p = Path(path).expanduser()
+    if not p.is_absolute() and base_dir is not None:
+        p = Path(base_dir) / p
+    return os.path.normpath(os.path.abspath(p)) if base_dir is not None or p.is_absolute() else str(p)
+
+
+def _rebased(path: str, base_dir: Path | None, folder: Path) -> str:
+    """``path`` (relative to ``base_dir``) made relative to ``folder`` (absolute kept)."""
+    if Path(path).expanduser().is_absolute() or base_dir is None:
+        return path
+    target = os.path.abspath(Path(base_dir) / Path(path).expanduser())
+    try:
+        return Path(os.path.relpath(target, os.path.abspath(folder))).as_posix()
+    except ValueError:  # another drive (Windows): keep it absolute
+        return target
+
+
+@dataclass(frozen=True, kw_only=True)
+class LogDefaults:
+    """A session's ``logs:`` mapping: what every log entry reads with unless it says otherwise
+    (:data:`DEFAULT_KEYS`). ``base_dir`` is the session's folder (the paths' base)."""
+
+    format: str | None = None
+    columns: Mapping[str, str] = field(default_factory=dict)
+    units: Mapping[str, str] = field(default_factory=dict)
+    scale: Mapping[str, float] = field(default_factory=dict)
+    noise: Mapping[str, float] = field(default_factory=dict)
+    frame: str | None = None
+    msg_types: tuple[str, ...] = ()
+
+    def __post_init__(self) -> None:
+        set_ = lambda k, v: object.__setattr__(self, k, v)  # noqa: E731 - frozen dataclass
+        _check_text(self.format, "format")
+        _check_mappings(self, set_)
+        set_("frame", _check_frame(self.frame))
+        set_("msg_types", _check_paths(self.msg_types))
+
+    @property
+    def empty(self) -> bool:
+        return self == LogDefaults()
+
+    def to_dict(self) -> dict[str, Any]:
+        out: dict[str, Any] = {}
+        for key in DEFAULT_KEYS:
+            value = getattr(self, key)
+            if value is None or (isinstance(value, (Mapping, tuple)) and not value):
+                continue
+            out[key] = (
+                dict(value)
+                if isinstance(value, Mapping)
+                else list(value)
+                if isinstance(value, tuple)
+                else value
+            )
+        return out
+
+    @classmethod
+    def from_dict(cls, data: Any) -> LogDefaults:
+        """From a session's ``logs:`` mapping (None: no defaults); errors name ``logs.KEY``."""
+        if data is None:
+            return cls()
+        try:
+            if not isinstance(data, Mapping):
+                raise InputError(
+                    f"expected a mapping, got {checks.describe(data)}",
+                    allowed="defaults for every log entry: " + ", ".join(DEFAULT_KEYS),
+                )
+            for key in data:
+                if key not in DEFAULT_KEYS:
+                    raise InputError(
+                        f"unknown key {str(key)!r}", field=str(key), allowed=", ".join(DEFAULT_KEYS)
+                    )
+            return cls(**{str(k): v for k, v in data.items()})
+        except InputError as exc:
+            raise exc.with_context(field_prefix="logs") from None
+
+    def rebased(self, base_dir: Path | None, folder: Path) -> LogDefaults:
+        """The defaults as written in a session file in ``folder``."""
+        return replace(self, msg_types=tuple(_rebased(m, base_dir, folder) for m in self.msg_types))
 
 
 @dataclass(frozen=True, kw_only=True, eq=False)
@@ -42,9 +218,10 @@ class LogEntry:
     """A measured log in a session (the ``type: log`` entry). ``name`` is the label
     (``label:`` in the file); :meth:`label` answers like a maneuver's.
 
-    ``resolved`` is the absolute file a session resolved ``file`` to (set by the session):
-    entries are equal when they read the same file the same way, so a session saved
-    elsewhere (its log paths rewritten) still equals the original."""
+    ``resolved`` is the absolute file a session resolved ``file`` to, and ``defaults`` the
+    session's ``logs:`` defaults with the session's folder (both set by the session): entries
+    are equal when they read the same file the same way, so a session saved elsewhere (its
+    log paths rewritten) still equals the original."""
 
     type: ClassVar[str] = "log"
     is_log: ClassVar[bool] = True
@@ -53,12 +230,17 @@ class LogEntry:
     columns: Mapping[str, str] = field(default_factory=dict)
     units: Mapping[str, str] = field(default_factory=dict)
     scale: Mapping[str, float] = field(default_factory=dict)
+    noise: Mapping[str, float] = field(default_factory=dict)
+    frame: str | None = None
+    msg_types: tuple[str, ...] = ()
     start_s: float | None = None
     end_s: float | None = None
     dt: float | None = None
     variable: str | None = None
     name: str | None = None
     resolved: str | None = field(default=None, repr=False)
+    defaults: LogDefaults = field(default_factory=LogDefaults, repr=False)
+    base_dir: Path | None = field(default=None, repr=False)
 
     def __post_init__(self) -> None:
         set_ = lambda k, v: object.__setattr__(self, k, v)  # noqa: E731 - frozen dataclass
@@ -71,31 +253,12 @@ class LogEntry:
             )
         set_("file", file)
         for key in ("format", "variable", "name"):
-            value = getattr(self, key)
-            if value is not None and not isinstance(value, str):
-                where = "label" if key == "name" else key
-                raise InputError(
-                    f"expected text, got {checks.describe(value)}", field=where, allowed="a string"
-                )
-        for key in ("columns", "units", "scale"):
-            value = getattr(self, key)
-            value = {} if value is None else value
-            if not isinstance(value, Mapping):
-                raise InputError(
-                    f"expected a mapping, got {checks.describe(value)}",
-                    field=key,
-                    allowed="channel: value entries, e.g. {psi: deg}",
-                )
-            set_(key, dict(value))
-        from ..logs.channels import CANONICAL, parse_scale, parse_units
-
-        for ch in self.columns:
-            if ch not in CANONICAL:
-                raise InputError(
-                    f"unknown channel {str(ch)!r}", field=f"columns.{ch}", allowed=", ".join(CANONICAL)
-                )
-        parse_units(self.units)
-        parse_scale(self.scale)
+            _check_text(getattr(self, key), "label" if key == "name" else key)
+        _check_mappings(self, set_)
+        set_("frame", _check_frame(self.frame))
+        set_("msg_types", _check_paths(self.msg_types))
+        if not isinstance(self.defaults, LogDefaults):
+            set_("defaults", LogDefaults.from_dict(self.defaults))
         for key in ("start_s", "end_s"):
             value = getattr(self, key)
             if value is not None:
@@ -115,24 +278,40 @@ class LogEntry:
                 allowed="end_s > start_s",
             )
         if self.dt is not None:
+            from ..logs.grid import MAX_DT_S, MIN_DT_S
+
             set_(
                 "dt",
                 checks.number(
                     self.dt,
                     "dt",
-                    lo=1e-4,
-                    hi=0.2,
-                    allowed="a grid step of 0.0001 to 0.2 s (or leave it out: the log's median interval)",
+                    lo=MIN_DT_S,
+                    hi=MAX_DT_S,
+                    allowed=f"a grid step of {MIN_DT_S:g} to {MAX_DT_S:g} s (or leave it out: "
+                    "the rate of the log's channels)",
                 ),
             )
 
+    # ---- what the entry reads with: its own keys over the session's defaults --------------
+    def effective(self) -> dict[str, Any]:
+        """format, columns, units, scale, noise, frame and msg_types (absolute paths) as the
+        log is read: the entry's own over the session's ``logs:`` defaults, channel by channel."""
+        d = self.defaults
+        out: dict[str, Any] = {"format": self.format or d.format, "frame": self.frame or d.frame}
+        for key in _MAPPINGS:
+            out[key] = {**getattr(d, key), **getattr(self, key)}
+        base = self.base_dir
+        out["msg_types"] = tuple(_absolute(m, base) for m in d.msg_types + self.msg_types)
+        return out
+
     def _identity(self) -> tuple:
+        eff = self.effective()
         return (
             self.resolved or self.file,
-            self.format,
-            tuple(sorted(self.columns.items())),
-            tuple(sorted(self.units.items())),
-            tuple(sorted(self.scale.items())),
+            eff["format"],
+            *(tuple(sorted(eff[k].items())) for k in _MAPPINGS),
+            eff["frame"],
+            eff["msg_types"],
             self.start_s,
             self.end_s,
             self.dt,
@@ -146,14 +325,45 @@ class LogEntry:
     def __hash__(self) -> int:
         return hash(self._identity())
 
-    def resolved_in(self, base_dir: Path | None) -> LogEntry:
-        """This entry with ``resolved`` set for a session in ``base_dir``."""
+    def resolved_in(self, base_dir: Path | None, defaults: LogDefaults | None = None) -> LogEntry:
+        """This entry with ``resolved``, the session's ``defaults`` and folder set for a session
+        in ``base_dir``."""
         key = (
             os.path.normpath(os.path.abspath(self.path(base_dir)))
             if base_dir is not None or Path(self.file).expanduser().is_absolute()
             else None
         )
-        return replace(self, resolved=key)
+        return replace(
+            self,
+            resolved=key,
+            defaults=defaults if defaults is not None else self.defaults,
+            base_dir=Path(base_dir) if base_dir is not None else None,
+        )
+
+    def rebased(self, base_dir: Path | None, folder: Path) -> LogEntry:
+        """The entry as written in a session file in ``folder`` (relative paths rebased)."""
+        return replace(
+            self,
+            file=_rebased(self.file, base_dir, folder),
+            msg_types=tuple(_rebased(m, base_dir, folder) for m in self.msg_types),
+        )
+
+    def standalone(self, base_dir: Path | None) -> LogEntry:
+        """The entry with the session's defaults folded in and every path absolute: it reads
+        the same in any session."""
+        eff = self.effective()
+        return replace(
+            self,
+            file=str(self.path(base_dir).absolute()),
+            format=eff["format"],
+            columns=eff["columns"],
+            units=eff["units"],
+            scale=eff["scale"],
+            noise=eff["noise"],
+            frame=eff["frame"],
+            msg_types=eff["msg_types"],
+            defaults=LogDefaults(),
+        )
 
     # ---- like a maneuver -------------------------------------------------------------
     def label(self) -> str:
@@ -162,11 +372,17 @@ class LogEntry:
     def to_dict(self) -> dict[str, Any]:
         """The session-file mapping; keys at their defaults are left out."""
         out: dict[str, Any] = {"type": self.type, "file": self.file}
-        for key in ("format", "columns", "units", "scale", "start_s", "end_s", "dt", "variable"):
+        for key in _KEYS[2:-1]:
             value = getattr(self, key)
-            if value is None or (isinstance(value, Mapping) and not value):
+            if value is None or (isinstance(value, (Mapping, tuple)) and not value):
                 continue
-            out[key] = dict(value) if isinstance(value, Mapping) else value
+            out[key] = (
+                dict(value)
+                if isinstance(value, Mapping)
+                else list(value)
+                if isinstance(value, tuple)
+                else value
+            )
         if self.name is not None:
             out["label"] = self.name
         return out
@@ -243,12 +459,16 @@ class LogEntry:
         from ..logs import read_log
 
         self.check_file(base_dir)
+        eff = self.effective()
         return read_log(
             self.path(base_dir),
-            format=self.format,
-            columns=self.columns or None,
-            units=self.units or None,
-            scale=self.scale or None,
+            format=eff["format"],
+            columns=eff["columns"] or None,
+            units=eff["units"] or None,
+            scale=eff["scale"] or None,
+            noise=eff["noise"] or None,
+            frame=eff["frame"],
+            msg_types=eff["msg_types"] or None,
             start_s=self.start_s,
             end_s=self.end_s,
             dt=self.dt,
@@ -262,10 +482,7 @@ class LogEntry:
         rate, segments, warnings. Reads the file; a bad file raises InputError."""
         data = self.read(base_dir, vehicle)
         s = data.summary
-        warnings = list(s.warnings)
-        variation = s.surge.get("variation_pct")
-        if variation is not None and math.isfinite(variation) and variation > 10.0:
-            warnings.append(f"surge varies by {variation:.0f} % (the model assumes near-constant surge)")
+        warnings = list(s.warnings)  # the surge's variation among them, on every log
         return LogInfo(
             self.label(),
             str(self.path(base_dir)),
@@ -273,6 +490,28 @@ class LogEntry:
             float(s.rate_hz),
             len(data.records),
             warnings,
+        )
+
+    def scan(self, base_dir: Path | None, vehicle: Any = None):
+        """The log's size without reading its data (:func:`auvtui.logs.scan_log`): samples
+        per channel, rates, duration, and ``grid_samples``, the samples per Record channel a
+        read makes. A file that cannot be scanned raises InputError."""
+        from ..logs import scan_log
+
+        self.check_file(base_dir)
+        eff = self.effective()
+        return scan_log(
+            self.path(base_dir),
+            format=eff["format"],
+            columns=eff["columns"] or None,
+            units=eff["units"] or None,
+            frame=eff["frame"],
+            msg_types=eff["msg_types"] or None,
+            start_s=self.start_s,
+            end_s=self.end_s,
+            dt=self.dt,
+            vehicle=vehicle,
+            variable=self.variable,
         )
 
 

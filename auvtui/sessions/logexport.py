@@ -96,7 +96,7 @@ def export_files(session, out: str | os.PathLike, progress=None, cancel=None) ->
     from ..sim.measurement import MeasurementModel, measure
     from ..sim.simulate import simulate_many
     from .files import load_session_vehicle, session_text
-    from .logentry import LogEntry, is_log
+    from .logentry import LogDefaults, LogEntry, is_log
 
     out = Path(os.path.abspath(Path(out).expanduser()))
     vehicle = session.check_maneuvers(load_session_vehicle(session))
@@ -116,8 +116,8 @@ def export_files(session, out: str | os.PathLike, progress=None, cancel=None) ->
         )
         for k, m in enumerate(items):
             if is_log(m):
-                path = m.path(session.base_dir).absolute()  # made relative to out again below
-                entries[group].append(LogEntry(**{**_fields(m), "file": str(path)}))
+                # the session's log defaults folded in, paths absolute (made relative to out below)
+                entries[group].append(m.standalone(session.base_dir))
                 continue
             run = next(runs)
             if model.active:
@@ -153,6 +153,7 @@ def export_files(session, out: str | os.PathLike, progress=None, cancel=None) ->
         validation=tuple(entries["validation"]),
         measurement=MeasurementModel(),
         noise={},
+        logs=LogDefaults(),
         base_dir=out,
     )
     _, files["session.yaml"] = session_text(exported, out / "session.yaml")
@@ -175,18 +176,3 @@ def export_session_logs(
         folder.release()
     logs = [p for p in written if p.suffix == ".csv"]
     return Export(folder.out / "session.yaml", logs)
-
-
-def _fields(entry) -> dict[str, Any]:
-    return {
-        "file": entry.file,
-        "format": entry.format,
-        "columns": dict(entry.columns),
-        "units": dict(entry.units),
-        "scale": dict(entry.scale),
-        "start_s": entry.start_s,
-        "end_s": entry.end_s,
-        "dt": entry.dt,
-        "variable": entry.variable,
-        "name": entry.name,
-    }

@@ -52,7 +52,7 @@ from ..model.timestep import SESSION_MIN_DT as MIN_DT
 from ..model.vehicle import Vehicle
 from ..sim.measurement import CHANNELS as NOISE_CHANNELS
 from ..sim.measurement import MeasurementModel
-from .logentry import LogEntry, is_log
+from .logentry import LogDefaults, LogEntry, is_log
 
 __all__ = [
     "DERIVATIVE_METHODS",
@@ -88,6 +88,7 @@ _TOP_KEYS = (
     "training",
     "validation",
     "identification",
+    "logs",
 )
 _ID_KEYS = (
     "derivatives",
@@ -350,6 +351,7 @@ class Session:
     training: tuple[Maneuver | LogEntry, ...] = field(default_factory=_default_training)
     validation: tuple[Maneuver | LogEntry, ...] = field(default_factory=_default_validation)
     identification: IdentificationSettings = field(default_factory=IdentificationSettings)
+    logs: LogDefaults = field(default_factory=LogDefaults)  # defaults of every log entry
     base_dir: Path | None = field(default=None, compare=False)
     source: Path | None = field(default=None, compare=False)
     vehicle_key: str = field(init=False, repr=False, compare=True)
@@ -473,6 +475,8 @@ class Session:
             )
         set_("coefficient_overrides", clean_o)
 
+        if not isinstance(self.logs, LogDefaults):
+            set_("logs", LogDefaults.from_dict(self.logs))
         for group in ("training", "validation"):
             items = getattr(self, group)
             if isinstance(items, (str, Mapping)) or not isinstance(items, Sequence):
@@ -486,7 +490,7 @@ class Session:
                 where = f"{group}[{k}]"
                 if isinstance(m, LogEntry):
                     # checked when it was made; the file is checked with the vehicle
-                    items = items[:k] + (m.resolved_in(self.base_dir),) + items[k + 1 :]
+                    items = items[:k] + (m.resolved_in(self.base_dir, self.logs),) + items[k + 1 :]
                     continue
                 if not isinstance(m, Maneuver):
                     raise InputError(
@@ -620,6 +624,8 @@ class Session:
         out["training"] = [m.to_dict() for m in self.training]
         out["validation"] = [m.to_dict() for m in self.validation]
         out["identification"] = self.identification.to_dict()
+        if not self.logs.empty:
+            out["logs"] = self.logs.to_dict()
         return _plain(out)
 
     @classmethod
@@ -748,6 +754,8 @@ def session_from_dict(data: Any, *, base_dir: Path | None = None, source: Path |
             maneuvers.append(m)
         kwargs[group] = tuple(maneuvers)
 
+    if "logs" in data:
+        kwargs["logs"] = LogDefaults.from_dict(data["logs"])
     if "identification" in data:
         try:
             kwargs["identification"] = IdentificationSettings.from_dict(data["identification"])

@@ -29,9 +29,13 @@ def test_canonical_csv_reads_every_channel_on_its_own_grid(tmp_path, nps):
     summ = data.summary
     assert summ.samples == 1001 and summ.duration_s == pytest.approx(20.0)
     assert summ.rate_hz == pytest.approx(50.0) and summ.gaps == [] and len(summ.segments) == 1
-    # u = 1.5 + 0.05 sin(0.2 t), t in [3, 23]: sin(0.2 t) reaches +1 at t = 7.85 and -1 at 23.56 (outside)
-    assert summ.surge["max"] == pytest.approx(1.55, abs=1e-6)
-    assert summ.surge["min"] == pytest.approx(1.5 + 0.05 * math.sin(0.2 * 23.0), abs=1e-6)
+    # u = 1.5 + 0.05 sin(0.2 t), t in [3, 23]: sin(0.2 t) reaches +1 at t = 7.85 and -1 at 23.56
+    # (outside); the range is of u smoothed over 2 s (a moving mean: the sine times
+    # sinc = sin(0.2) / 0.2), whose last value is centred 1 s before the end
+    sinc = math.sin(0.2) / 0.2
+    assert summ.surge["max"] == pytest.approx(1.5 + 0.05 * sinc, abs=1e-5)
+    assert summ.surge["min"] == pytest.approx(1.5 + 0.05 * sinc * math.sin(0.2 * 22.0), abs=2e-4)
+    assert summ.surge["mean"] == pytest.approx(float(np.mean(s["u"])), abs=1e-12)
     assert summ.ranges["psi"][0] == pytest.approx(0.6 + 0.5 * math.sin(0.9))
     d = summ.to_dict()
     assert d["units"]["r"] == "rad/s" and d["segments"] == [{"start_s": 0.0, "end_s": 20.0, "samples": 1001}]

@@ -11,7 +11,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.signal import savgol_filter
 
-from ...data.conditioning import noise_sigma
+from ...data.conditioning import logged_sigma, noise_sigma
 from ...data.record import RECORD_INDEX, Record
 from ...errors import InputError
 from .options import RefineOptions
@@ -36,8 +36,10 @@ def estimate_sigma(y: np.ndarray) -> float:
 def channel_sigmas(
     records: Sequence[Record], channels: Sequence[str], given: Mapping[str, float] | None = None
 ) -> tuple[dict[str, float], dict[str, str]]:
-    """sigma_c per channel: ``given[c]`` when > 0, else estimated from all records
-    (median over records), floored at 1e-6 of the channel's RMS (noise-free data)."""
+    """sigma_c per channel: ``given[c]`` when > 0, else each record's own (a log's noise as its
+    reader found it on the channel's own samples, or given in the log entry:
+    :func:`auvtui.data.conditioning.logged_sigma`) or estimated from the record; the median
+    over records, floored at 1e-6 of the channel's RMS (noise-free data)."""
     given = dict(given or {})
     sig: dict[str, float] = {}
     src: dict[str, str] = {}
@@ -46,12 +48,18 @@ def channel_sigmas(
             sig[c] = float(given[c])
             src[c] = "given"
             continue
-        ests = [estimate_sigma(r[c]) for r in records if r.has(c)]
+        ests, kinds = [], set()
+        for r in records:
+            if not r.has(c):
+                continue
+            logged = logged_sigma(r, c)
+            ests.append(logged[0] if logged else estimate_sigma(r[c]))
+            kinds.add(logged[1] if logged else "estimated")
         ests = [e for e in ests if math.isfinite(e)]
         rms = [float(np.sqrt(np.nanmean(np.asarray(r[c], float) ** 2))) for r in records if r.has(c)]
         floor = 1e-6 * max([x for x in rms if math.isfinite(x)] + [1e-6])
         sig[c] = max(float(np.median(ests)) if ests else floor, floor)
-        src[c] = "estimated"
+        src[c] = "given" if kinds == {"given"} else "estimated"
     return sig, src
 
 
@@ -86,7 +94,9 @@ def smoothed_inputs(record: Record, smooth_s: float, given: Mapping[str, float] 
         x = u if name == "u" else D[:, ("dr", "ds", "db").index(name)]
         if not np.all(np.isfinite(x)):
             continue
-        noisy = given.get(name, 0.0) > 0 if name in given else estimate_sigma(x) > INPUT_NOISE_FLOOR[name]
+        logged = logged_sigma(record, name)
+        level = logged[0] if logged else estimate_sigma(x)
+        noisy = given.get(name, 0.0) > 0 if name in given else level > INPUT_NOISE_FLOOR[name]
         if noisy:
             x[:] = savgol_filter(x, win, 3, mode="interp")
             changed = True
@@ -102,7 +112,10 @@ def input_noise_sigmas(records: Sequence[Record], given: Mapping[str, float] | N
         if name in given:
             out[j] = max(float(given[name]), 0.0)
             continue
-        ests = [estimate_sigma(r[name]) for r in records]
+        ests = []
+        for r in records:
+            logged = logged_sigma(r, name)
+            ests.append(logged[0] if logged else estimate_sigma(r[name]))
         ests = [e for e in ests if math.isfinite(e)]
         est = float(np.median(ests)) if ests else 0.0
         out[j] = est if est > INPUT_NOISE_FLOOR[name] else 0.0

@@ -1,0 +1,263 @@
+"""Kinematic consistency of a log: do its channels describe one motion in NED/FRD?
+
+A log in the wrong frame, a channel with the opposite sign or in the wrong unit is often
+self-consistent channel by channel but not across channels. Each check integrates what some
+channels say another must do and compares it with what that channel did (stretch by stretch,
+over every segment; judged only when both move enough and agree in shape, correlation >= 0.9):
+
+* Euler rates against p, q, r: phi_dot = p + tan(theta) (q sin phi + r cos phi),
+  theta_dot = q cos phi - r sin phi, psi_dot = (q sin phi + r cos phi) / cos theta. A factor
+  near 1/57.3 is deg/s logged as rad/s, near 57.3 an angle in deg, near -1 an opposite sign;
+* z_dot against the body velocities and the attitude: z_dot = -u sin theta + v cos theta sin phi
+  + w cos theta cos phi (NED z is depth). Near -1: z up (ENU) or theta with the opposite sign;
+* the x-y track against psi: (x_dot, y_dot) are the first two rows of R(phi, theta, psi) (u, v,
+  w). A track that turns the other way (x and y swapped, or psi or y mirrored), that runs at
+  an angle to the heading, or whose length is not the integrated speed's, is refused;
+* the depth sign: NED z is depth, positive under water. A z below -1 m most of the time is
+  height (ENU up).
+
+Every failure is one :class:`~auvtui.errors.InputError` line naming the channels (and where
+they come from in the file) and the likely cause.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Mapping, Sequence
+
+import numpy as np
+
+from ..data.record import Record
+from ..errors import InputError
+
+_DEG_PER_RAD = 180.0 / math.pi
+MIN_MOTION_RAD = 0.05  # the angle must move this much (and the rate integrate to it) to judge
+MIN_DEPTH_CHANGE_M = 0.5  # z must move this much to judge z_dot
+MIN_TRACK_M = 10.0  # the track must be this long to judge it against psi
+MIN_CORRELATION = 0.9
+TRACK_RESIDUAL = 0.3  # a track fit is good when the residual is below this share of the track
+MAX_TRACK_ANGLE_DEG = 30.0  # a current or a magnetic declination turns the track less
+MAX_POINTS = 20000  # the fits need no more points than that
+
+
+def _pairs(
+    records: Sequence[Record],
+    measured: Callable[[Record], np.ndarray],
+    rate: Callable[[Record], np.ndarray],
+) -> tuple[np.ndarray, np.ndarray]:
+    """(changes of ``measured`` since each record's start, integrals of ``rate`` over the same
+    time), stretch by stretch, every record concatenated."""
+    da, ir = [], []
+    for rec in records:
+        every = max(1, rec.n // MAX_POINTS)
+        m = (rec.n - 1) // every  # stretches of `every` steps
+        if m < 2:
+            continue
+        x = measured(rec)
+        y = rate(rec)[: m * every].reshape(m, every).mean(axis=1)
+        da.append(x[every : m * every + 1 : every] - x[0])
+        ir.append(np.cumsum(y) * (every * rec.dt))
+    if not da:
+        return np.zeros(0), np.zeros(0)
+    return np.concatenate(da), np.concatenate(ir)
+
+
+def _factor(a: np.ndarray, b: np.ndarray, least: float) -> float | None:
+    """k in a = k b (least squares) when both move by ``least`` and agree in shape, else None."""
+    if a.size < 3 or not (np.all(np.isfinite(a)) and np.all(np.isfinite(b))):
+        return None
+    if max(float(np.max(np.abs(a))), float(np.max(np.abs(b)))) < least:
+        return None
+    if min(float(np.max(np.abs(a))), float(np.max(np.abs(b)))) <= 0:
+        return None
+    if not (np.std(a) > 0 and np.std(b) > 0):
+        return None
+    corr = float(np.corrcoef(a, b)[0, 1])
+    if not abs(corr) >= MIN_CORRELATION:
+        return None
+    return float(np.dot(a, b) / np.dot(b, b))
+
+
+def euler_rates(rec: Record) -> dict[str, np.ndarray]:
+    """phi_dot, theta_dot, psi_dot from p, q, r and the attitude (ZYX)."""
+    phi, theta = rec["phi"], rec["theta"]
+    p, q, r = rec["p"], rec["q"], rec["r"]
+    sp, cp = np.sin(phi), np.cos(phi)
+    ct = np.cos(theta)
+    ct = np.where(np.abs(ct) < 1e-6, 1e-6, ct)  # theta is within +-90 deg (checked)
+    qr = q * sp + r * cp
+    return {"phi": p + np.sin(theta) / ct * qr, "theta": q * cp - r * sp, "psi": qr / ct}
+
+
+def ned_velocity(rec: Record) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(x_dot, y_dot, z_dot) in NED: R(phi, theta, psi) (u, v, w), absent v, w taken as 0."""
+    phi, theta, psi = rec["phi"], rec["theta"], rec["psi"]
+    u = rec["u"]
+    v = np.nan_to_num(rec["v"]) if rec.has("v") else np.zeros(rec.n)
+    w = np.nan_to_num(rec["w"]) if rec.has("w") else np.zeros(rec.n)
+    sf, cf = np.sin(phi), np.cos(phi)
+    st, ct = np.sin(theta), np.cos(theta)
+    ss, cs = np.sin(psi), np.cos(psi)
+    xd = u * cs * ct + v * (cs * st * sf - ss * cf) + w * (cs * st * cf + ss * sf)
+    yd = u * ss * ct + v * (ss * st * sf + cs * cf) + w * (ss * st * cf - cs * sf)
+    zd = -u * st + v * ct * sf + w * ct * cf
+    return xd, yd, zd
+
+
+def check_kinematics(
+    records: Sequence[Record],
+    where: Mapping[str, str],
+    units: Mapping[str, tuple[str, float]],
+    frame: str,
+    source: str,
+) -> None:
+    """Every check of the module docstring, in order: Euler rates, depth sign, z_dot, track."""
+    check_rates_against_angles(records, where, units, frame, source)
+    if all(rec.has("z") for rec in records):
+        check_depth_sign(records, where, frame, source)
+        check_depth_rate(records, where, frame, source)
+    if all(rec.has("x") and rec.has("y") for rec in records):
+        check_track(records, where, units, frame, source)
+
+
+def _hint(frame: str) -> str:
+    return "" if frame == "enu-flu" else " (a ROS log: frame: enu-flu)"
+
+
+def check_rates_against_angles(
+    records: Sequence[Record],
+    where: Mapping[str, str],
+    units: Mapping[str, tuple[str, float]],
+    frame: str,
+    source: str,
+) -> None:
+    """Each Euler angle's change against the integral of its rate from p, q, r (module
+    docstring): deg / rad mix-ups and opposite sign conventions."""
+    lookup = {id(rec): euler_rates(rec) for rec in records}
+    for rate, angle in (("p", "phi"), ("q", "theta"), ("r", "psi")):
+
+        def measured(rec: Record, angle: str = angle) -> np.ndarray:
+            return rec[angle]
+
+        def predicted(rec: Record, angle: str = angle) -> np.ndarray:
+            return lookup[id(rec)][angle]
+
+        a, b = _pairs(records, measured, predicted)
+        k = _factor(a, b, MIN_MOTION_RAD)
+        if k is None:
+            continue
+        field = f"{rate} ({where.get(rate, rate)}) and {angle} ({where.get(angle, angle)})"
+        allowed = f"{rate} in rad/s integrating to {angle} in rad, same sign convention"
+        if 1 / (3 * _DEG_PER_RAD) <= k <= 3 / _DEG_PER_RAD and units[rate][0] != "deg/s":
+            raise InputError(
+                f"{angle} changes only {k:.3g} times the integral of {rate}; "
+                f"deg/s suspected for {rate}: declare units: {{{rate}: deg/s}}",
+                source=source,
+                field=field,
+                allowed=allowed,
+            )
+        if _DEG_PER_RAD / 3 <= k <= 3 * _DEG_PER_RAD and units[angle][0] != "deg":
+            raise InputError(
+                f"{angle} changes {k:.3g} times the integral of {rate}; deg suspected "
+                f"for {angle}: declare units: {{{angle}: deg}}",
+                source=source,
+                field=field,
+                allowed=allowed,
+            )
+        if -1.5 <= k <= -1 / 1.5:
+            frame_hint = _hint(frame) if rate != "p" else ""
+            raise InputError(
+                f"{angle} turns against {rate} ({angle} changes {k:.3g} times the integral of "
+                f"{rate}): a sign convention differs{frame_hint}; flip one with "
+                f"scale: {{{rate}: -1}} or scale: {{{angle}: -1}}",
+                source=source,
+                field=field,
+                allowed=allowed,
+            )
+
+
+def check_depth_sign(records: Sequence[Record], where: Mapping[str, str], frame: str, source: str) -> None:
+    """NED z is depth: a z below -1 m most of the time is height (up)."""
+    z = np.concatenate([rec["z"] for rec in records])
+    med = float(np.median(z))
+    if med < -1.0 and float(np.percentile(z, 95)) < 0.0:
+        raise InputError(
+            f"z is negative (median {med:.4g} m) where NED z is depth below the surface: z is "
+            f"up{_hint(frame)}, or flip it with scale: {{z: -1}}",
+            source=source,
+            field=f"z ({where.get('z', 'z')})",
+            allowed="z as depth, positive down (NED)",
+        )
+
+
+def check_depth_rate(records: Sequence[Record], where: Mapping[str, str], frame: str, source: str) -> None:
+    """z_dot against -u sin theta + v cos theta sin phi + w cos theta cos phi."""
+    vel = {id(rec): ned_velocity(rec)[2] for rec in records}
+    a, b = _pairs(records, lambda rec: rec["z"], lambda rec: vel[id(rec)])
+    k = _factor(a, b, MIN_DEPTH_CHANGE_M)
+    if k is None or not -1.5 <= k <= -1 / 1.5:
+        return
+    raise InputError(
+        f"z changes {k:.3g} times what u, w and theta integrate to: z against the depth rate, "
+        f"so z is up, or theta or w has the opposite sign{_hint(frame)}",
+        source=source,
+        field=f"z ({where.get('z', 'z')}), theta ({where.get('theta', 'theta')}) and w ({where.get('w', 'w')})",
+        allowed="z down (depth), theta nose-up positive, w down (NED/FRD)",
+    )
+
+
+def check_track(
+    records: Sequence[Record],
+    where: Mapping[str, str],
+    units: Mapping[str, tuple[str, float]],
+    frame: str,
+    source: str,
+) -> None:
+    """The x-y track against what u, v and the heading psi integrate to (complex fit)."""
+    vel = {}
+    for rec in records:
+        xd, yd, _ = ned_velocity(rec)
+        vel[id(rec)] = xd + 1j * yd
+    a, b = _pairs(records, lambda rec: rec["x"] + 1j * rec["y"], lambda rec: vel[id(rec)])
+    if a.size < 3 or not (np.all(np.isfinite(a)) and np.all(np.isfinite(b))):
+        return
+    if min(float(np.max(np.abs(a))), float(np.max(np.abs(b)))) < MIN_TRACK_M:
+        return
+    na = float(np.linalg.norm(a))
+
+    def fit(c: np.ndarray) -> tuple[complex, float]:
+        k = complex(np.vdot(c, a) / np.vdot(c, c))
+        return k, float(np.linalg.norm(a - k * c)) / na
+
+    k_d, res_d = fit(b)
+    k_m, res_m = fit(np.conj(b))
+    names = f"x ({where.get('x', 'x')}), y ({where.get('y', 'y')}) and psi ({where.get('psi', 'psi')})"
+    if res_m < TRACK_RESIDUAL and res_m < 0.5 * res_d:
+        raise InputError(
+            "the x-y track turns the other way than the heading psi says: x and y swapped (an "
+            f"east-north track{_hint(frame)}), or psi or y with the opposite sign",
+            source=source,
+            field=names,
+            allowed="x north, y east (NED), psi clockwise from north",
+        )
+    if res_d >= TRACK_RESIDUAL:
+        return
+    angle = math.degrees(math.atan2(k_d.imag, k_d.real))
+    if abs(angle) > MAX_TRACK_ANGLE_DEG:
+        raise InputError(
+            f"the x-y track runs {angle:+.0f} deg from the heading psi and u, v: psi of another "
+            f"reference (an ENU heading is 90 deg - the NED one{_hint(frame)}), or x, y of "
+            "another frame",
+            source=source,
+            field=names,
+            allowed="x north, y east (NED), psi clockwise from north",
+        )
+    size = abs(k_d)
+    if not 1 / 3 <= size <= 3:
+        raise InputError(
+            f"the x-y track is {size:.3g} times as long as u, v and psi integrate to: a unit of "
+            f"x, y (declared {units['x'][0]}) or of u (declared {units['u'][0]})",
+            source=source,
+            field=names,
+            allowed="x, y in the declared unit, integrating like u, v",
+        )
