@@ -222,3 +222,293 @@ BAG_COLUMNS = {
     "db": "/fins/feedback:data[2]",
     "z": "/depth:data",
 }
+
+
+# ---- a vehicle's motion with consistent kinematics, in NED/FRD and as ROS ENU/FLU -------------
+
+
+def kinematic_signals(n: int = 2501, dt: float = 0.02, z0: float = 20.0) -> dict[str, np.ndarray]:
+    """A turning, pitching, rolling run in NED/FRD whose channels agree exactly (Fossen,
+    Handbook of Marine Craft Hydrodynamics, Eq. 2.29 and 2.41): the attitude is given, p, q,
+    r follow from the Euler rates, x, y, z from R(phi, theta, psi) (u, v, w) integrated
+    (trapezoid, a 10x finer step)."""
+    fine = 10
+    tf = dt / fine * np.arange((n - 1) * fine + 1)
+
+    def at(t):
+        u = 1.5 + 0.05 * np.sin(0.2 * t)
+        v = 0.05 * np.sin(0.3 * t)
+        w = 0.02 * np.cos(0.25 * t)
+        phi, dphi = 0.05 * np.sin(0.4 * t), 0.02 * np.cos(0.4 * t)
+        theta, dtheta = 0.15 * np.sin(0.1 * t), 0.015 * np.cos(0.1 * t)
+        psi, dpsi = 0.1 * t + 0.5 * np.sin(0.3 * t), 0.1 + 0.15 * np.cos(0.3 * t)
+        return u, v, w, phi, dphi, theta, dtheta, psi, dpsi
+
+    u, v, w, phi, dphi, theta, dtheta, psi, dpsi = at(tf)
+    cf, sf, ct, st, cs, ss = np.cos(phi), np.sin(phi), np.cos(theta), np.sin(theta), np.cos(psi), np.sin(psi)
+    xd = u * cs * ct + v * (cs * st * sf - ss * cf) + w * (ss * sf + cs * cf * st)
+    yd = u * ss * ct + v * (cs * cf + sf * st * ss) + w * (ss * st * cf - cs * sf)
+    zd = -u * st + v * ct * sf + w * ct * cf
+
+    def integral(f):
+        return np.concatenate([[0.0], np.cumsum(0.5 * (f[1:] + f[:-1]) * (tf[1] - tf[0]))])[::fine]
+
+    t = dt * np.arange(n)
+    u, v, w, phi, dphi, theta, dtheta, psi, dpsi = at(t)
+    out = {"t": t, "u": u, "v": v, "w": w}
+    out["p"] = dphi - dpsi * np.sin(theta)
+    out["q"] = dtheta * np.cos(phi) + dpsi * np.cos(theta) * np.sin(phi)
+    out["r"] = -dtheta * np.sin(phi) + dpsi * np.cos(theta) * np.cos(phi)
+    out.update(phi=phi, theta=theta, psi=psi)
+    for k, ch in enumerate(("dr", "ds", "db")):
+        out[ch] = 0.1 * np.sin(0.5 * t + k)
+    out.update(x=100.0 + integral(xd), y=-50.0 + integral(yd), z=z0 + integral(zd))
+    return out
+
+
+def enu_flu(s: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
+    """NED/FRD channels as a ROS (REP 103/105) log has them: x_e = y_n, y_e = x_n, z_u = -z_d;
+    FLU body (u, -v, -w), (p, -q, -r); ZYX Euler angles of the ENU<-FLU attitude phi, -theta,
+    pi/2 - psi (wrapped, as a quaternion's yaw is)."""
+    out = dict(s)
+    out["x"], out["y"], out["z"] = s["y"], s["x"], -s["z"]
+    for ch in ("v", "w", "q", "r"):
+        out[ch] = -s[ch]
+    out["theta"] = -s["theta"]
+    out["psi"] = np.angle(np.exp(1j * (np.pi / 2 - s["psi"])))
+    return out
+
+
+def quaternion_of_rotation(R: np.ndarray) -> tuple[float, float, float, float]:
+    """(x, y, z, w) of a rotation matrix (Shepperd's method, the largest-diagonal branch)."""
+    tr = np.trace(R)
+    if tr > 0:
+        S = np.sqrt(tr + 1.0) * 2
+        return ((R[2, 1] - R[1, 2]) / S, (R[0, 2] - R[2, 0]) / S, (R[1, 0] - R[0, 1]) / S, 0.25 * S)
+    i = int(np.argmax(np.diag(R)))
+    j, k = (i + 1) % 3, (i + 2) % 3
+    S = np.sqrt(1.0 + R[i, i] - R[j, j] - R[k, k]) * 2
+    q = np.zeros(4)
+    q[i] = 0.25 * S
+    q[j] = (R[j, i] + R[i, j]) / S
+    q[k] = (R[k, i] + R[i, k]) / S
+    q[3] = (R[k, j] - R[j, k]) / S
+    return float(q[0]), float(q[1]), float(q[2]), float(q[3])
+
+
+def rot_zyx(phi: float, theta: float, psi: float) -> np.ndarray:
+    """Rz(psi) Ry(theta) Rx(phi), typed from the elementary rotations."""
+    cf, sf, ct, st, cs, ss = np.cos(phi), np.sin(phi), np.cos(theta), np.sin(theta), np.cos(psi), np.sin(psi)
+    Rx = np.array([[1, 0, 0], [0, cf, -sf], [0, sf, cf]])
+    Ry = np.array([[ct, 0, st], [0, 1, 0], [-st, 0, ct]])
+    Rz = np.array([[cs, -ss, 0], [ss, cs, 0], [0, 0, 1]])
+    return Rz @ Ry @ Rx
+
+
+#: NED <- ENU and FLU <- FRD as matrices (typed: swap x and y, negate z; negate y and z)
+R_NED_ENU = np.array([[0.0, 1, 0], [1, 0, 0], [0, 0, -1]])
+R_FLU_FRD = np.diag([1.0, -1, -1])
+
+ROS_COLUMNS = {
+    "u": "/odom:twist.twist.linear.x",
+    "v": "/odom:twist.twist.linear.y",
+    "w": "/odom:twist.twist.linear.z",
+    "p": "/imu/data:angular_velocity.x",
+    "q": "/imu/data:angular_velocity.y",
+    "r": "/imu/data:angular_velocity.z",
+    "phi": "/imu/data:orientation",
+    "theta": "/imu/data:orientation",
+    "psi": "/imu/data:orientation",
+    "dr": "/fins/joint_states:position[0]",
+    "ds": "/fins/joint_states:position[1]",
+    "x": "/odom:pose.pose.position.x",
+    "y": "/odom:pose.pose.position.y",
+    "z": "/odom:pose.pose.position.z",
+}
+
+
+def write_ros_bag(
+    path: Path,
+    s: dict[str, np.ndarray],
+    *,
+    rates: tuple[int, int, int] = (50, 10, 25),
+    noise: dict[str, float] | None = None,
+    seed: int = 1,
+    custom_fins: str | None = None,
+    t0_ns: int = 1_714_000_000_000_000_000,
+    odom_offset_ns: int = 0,
+) -> Path:
+    """A ROS 2 bag of the NED/FRD channels ``s`` (sampled at ``rates[0]`` Hz) as a ROS vehicle
+    records them (REP 103/105): sensor_msgs/Imu at rates[0] (the ENU<-FLU orientation as
+    R_NED<-ENU^T R R_FLU<-FRD^T, FLU rates), nav_msgs/Odometry at rates[1] (ENU position, FLU
+    twist), sensor_msgs/JointState fins (dr, ds) at rates[2]. ``noise`` (SI, per channel) is
+    added on each topic's own samples. ``custom_fins``: the fins as that custom type
+    (``rudder``, ``stern`` fields) in a bag without definitions (ROS 2 Humble's layout)."""
+    from rosbags.typesys import Stores, get_types_from_msg, get_typestore
+
+    store = get_typestore(Stores.ROS2_HUMBLE)
+    if custom_fins:
+        store.register(get_types_from_msg(FIN_MSG, custom_fins))
+    T = store.types
+    Time, Header = T["builtin_interfaces/msg/Time"], T["std_msgs/msg/Header"]
+    V3, Q, P = T["geometry_msgs/msg/Vector3"], T["geometry_msgs/msg/Quaternion"], T["geometry_msgs/msg/Point"]
+    Pose, PoseC = T["geometry_msgs/msg/Pose"], T["geometry_msgs/msg/PoseWithCovariance"]
+    Tw, TwC = T["geometry_msgs/msg/Twist"], T["geometry_msgs/msg/TwistWithCovariance"]
+    rng = np.random.default_rng(seed)
+    n = s["t"].size
+    dt = float(s["t"][1] - s["t"][0])
+    step = {k: round(rates[0] / r) for k, r in zip(("imu", "odom", "fins"), rates)}
+
+    def noisy(ch, idx):
+        x = s[ch][idx]
+        sigma = (noise or {}).get(ch, 0.0)
+        return x + sigma * rng.standard_normal(x.size) if sigma else x
+
+    def header(i, frame="base_link"):
+        ns = t0_ns + round(s["t"][i] * 1e9)
+        return Header(stamp=Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000), frame_id=frame)
+
+    msgs = []
+    i_imu = np.arange(0, n, step["imu"])
+    ch = {c: noisy(c, i_imu) for c in ("p", "q", "r", "phi", "theta", "psi")}
+    for j, i in enumerate(i_imu):
+        R = R_NED_ENU.T @ rot_zyx(ch["phi"][j], ch["theta"][j], ch["psi"][j]) @ R_FLU_FRD.T
+        x, y, z, w = quaternion_of_rotation(R)
+        msg = T["sensor_msgs/msg/Imu"](
+            header=header(i),
+            orientation=Q(x=x, y=y, z=z, w=w),
+            orientation_covariance=np.zeros(9),
+            angular_velocity=V3(x=float(ch["p"][j]), y=float(-ch["q"][j]), z=float(-ch["r"][j])),
+            angular_velocity_covariance=np.zeros(9),
+            linear_acceleration=V3(x=0.0, y=0.0, z=9.81),
+            linear_acceleration_covariance=np.zeros(9),
+        )
+        msgs.append(("/imu/data", "sensor_msgs/msg/Imu", t0_ns + round(s["t"][i] * 1e9) + 2_000_000, msg))
+    i_odom = np.arange(0, n, step["odom"])
+    ch = {c: noisy(c, i_odom) for c in ("u", "v", "w", "x", "y", "z")}
+    for j, i in enumerate(i_odom):
+        pose = Pose(
+            position=P(x=float(ch["y"][j]), y=float(ch["x"][j]), z=float(-ch["z"][j])),
+            orientation=Q(x=0.0, y=0.0, z=0.0, w=1.0),
+        )
+        twist = Tw(
+            linear=V3(x=float(ch["u"][j]), y=float(-ch["v"][j]), z=float(-ch["w"][j])),
+            angular=V3(x=0.0, y=0.0, z=0.0),
+        )
+        hdr = header(i, "odom")
+        if odom_offset_ns:
+            ns = t0_ns + odom_offset_ns + round(s["t"][i] * 1e9)
+            hdr = Header(stamp=Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000), frame_id="odom")
+        msg = T["nav_msgs/msg/Odometry"](
+            header=hdr,
+            child_frame_id="base_link",
+            pose=PoseC(pose=pose, covariance=np.zeros(36)),
+            twist=TwC(twist=twist, covariance=np.zeros(36)),
+        )
+        msgs.append(("/odom", "nav_msgs/msg/Odometry", t0_ns + round(s["t"][i] * 1e9) + 2_000_000, msg))
+    i_fins = np.arange(0, n, step["fins"])
+    ch = {c: noisy(c, i_fins) for c in ("dr", "ds")}
+    for j, i in enumerate(i_fins):
+        if custom_fins:
+            msg = T[custom_fins](
+                header=header(i), rudder=float(ch["dr"][j]), stern=float(ch["ds"][j]), bow=0.0, rpm=1000.0
+            )
+            msgs.append(("/fins", custom_fins, t0_ns + round(s["t"][i] * 1e9) + 1_000_000, msg))
+        else:
+            msg = T["sensor_msgs/msg/JointState"](
+                header=header(i),
+                name=["rudder", "stern_plane"],
+                position=np.array([ch["dr"][j], ch["ds"][j]]),
+                velocity=np.zeros(2),
+                effort=np.zeros(0),
+            )
+            msgs.append(
+                (
+                    "/fins/joint_states",
+                    "sensor_msgs/msg/JointState",
+                    t0_ns + round(s["t"][i] * 1e9) + 1_000_000,
+                    msg,
+                )
+            )
+    msgs.sort(key=lambda m: m[2])
+    del dt
+    if custom_fins:
+        write_humble_bag(path, msgs, store)
+        return path
+    from rosbags.rosbag2 import Writer
+
+    with Writer(path, version=9) as writer:
+        conns = {}
+        for topic, msgtype, _, _ in msgs:
+            if topic not in conns:
+                conns[topic] = writer.add_connection(topic, msgtype, typestore=store)
+        for topic, msgtype, ns, msg in msgs:
+            writer.write(conns[topic], ns, store.serialize_cdr(msg, msgtype))
+    return path
+
+
+FIN_MSG = """\
+# Fin angles (rad)
+std_msgs/Header header
+float64 rudder
+float64 stern
+float64 bow
+float64 rpm
+"""
+
+
+def write_humble_bag(folder: Path, msgs: list, store) -> None:
+    """A bag as ROS 2 Humble's recorder writes it: metadata version 5, sqlite schema 3, no
+    message definitions (rosbags' Writer always stores them, so the files are written here)."""
+    import sqlite3
+
+    folder.mkdir(parents=True)
+    db = f"{folder.name}_0.db3"
+    con = sqlite3.connect(folder / db)
+    con.executescript(
+        "CREATE TABLE schema(schema_version INTEGER PRIMARY KEY, ros_distro TEXT NOT NULL);"
+        "CREATE TABLE topics(id INTEGER PRIMARY KEY, name TEXT NOT NULL, type TEXT NOT NULL,"
+        " serialization_format TEXT NOT NULL, offered_qos_profiles TEXT NOT NULL);"
+        "CREATE TABLE messages(id INTEGER PRIMARY KEY, topic_id INTEGER NOT NULL,"
+        " timestamp INTEGER NOT NULL, data BLOB NOT NULL);"
+        "INSERT INTO schema(schema_version, ros_distro) VALUES (3, 'humble');"
+    )
+    topics: dict[str, tuple[int, str]] = {}
+    for topic, msgtype, _, _ in msgs:
+        if topic not in topics:
+            topics[topic] = (len(topics) + 1, msgtype)
+            con.execute("INSERT INTO topics VALUES (?, ?, ?, 'cdr', '')", (topics[topic][0], topic, msgtype))
+    con.executemany(
+        "INSERT INTO messages (topic_id, timestamp, data) VALUES (?, ?, ?)",
+        [(topics[t][0], ns, bytes(store.serialize_cdr(m, mt))) for t, mt, ns, m in msgs],
+    )
+    con.commit()
+    con.close()
+    counts = {t: sum(1 for m in msgs if m[0] == t) for t in topics}
+    start, end = msgs[0][2], msgs[-1][2]
+    lines = [
+        "rosbag2_bagfile_information:",
+        "  version: 5",
+        "  storage_identifier: sqlite3",
+        f"  duration:\n    nanoseconds: {end - start}",
+        f"  starting_time:\n    nanoseconds_since_epoch: {start}",
+        f"  message_count: {len(msgs)}",
+        "  topics_with_message_count:",
+    ]
+    for topic, (_, msgtype) in topics.items():
+        lines += [
+            "    - topic_metadata:",
+            f"        name: {topic}",
+            f"        type: {msgtype}",
+            "        serialization_format: cdr",
+            '        offered_qos_profiles: ""',
+            f"      message_count: {counts[topic]}",
+        ]
+    lines += [
+        '  compression_format: ""',
+        '  compression_mode: ""',
+        f"  relative_file_paths:\n    - {db}",
+        f"  files:\n    - path: {db}\n      starting_time:\n        nanoseconds_since_epoch: {start}",
+        f"      duration:\n        nanoseconds: {end - start}\n      message_count: {len(msgs)}",
+    ]
+    (folder / "metadata.yaml").write_text("\n".join(lines) + "\n")

@@ -29,6 +29,7 @@ from numpy.lib.stride_tricks import sliding_window_view
 
 from ..errors import InputError
 from .record import is_measured  # noqa: F401 - re-exported: the one "is this measured" rule
+from .resample import resample
 
 MAD_SCALE = 1.4826  # MAD -> standard deviation of Gaussian noise
 DEFAULT_WINDOW = 7
@@ -141,11 +142,12 @@ def hampel(
 
 
 def logged_sigma(record: Any, name: str) -> tuple[float, str] | None:
-    """(1-sigma noise, ``given`` or ``estimated``) of a channel as the log reader found it on
-    the channel's own samples (``record.meta["sigma"]``, :mod:`auvtui.logs`), or None for a
-    record without it (a simulated run): estimate from the record then. A channel logged more
-    slowly than the record's grid is interpolated, and its grid samples look smoother than the
-    sensor was: this is the sensor's noise."""
+    """(1-sigma noise of the record's values, ``given`` or ``estimated``) of a channel as the log
+    reader found it on the channel's own samples (``record.meta["sigma"]``, :mod:`auvtui.logs`),
+    or None for a record without it (a simulated run): estimate from the record then. A
+    channel logged more slowly than the record's grid is interpolated, and its grid samples
+    look smoother than the sensor was: this is the sensor's noise; one logged faster is
+    averaged onto the grid, and this is the noise of the averages."""
     meta = getattr(record, "meta", None) or {}
     sigma = meta.get("sigma") or {}
     if name not in sigma:
@@ -164,7 +166,8 @@ def _despike_native(
         return None
     t, x = native[name]
     clean, bad = hampel(x, window, threshold)
-    return np.interp(record.t, t, clean), bad, (t, clean)
+    own_dt = float((record.meta.get("log_dt") or {}).get(name, record.dt))
+    return resample(t, clean, np.asarray(record.t), float(record.dt), own_dt), bad, (t, clean)
 
 
 def despike(result, window: int = DEFAULT_WINDOW, threshold: float = DEFAULT_THRESHOLD):

@@ -156,8 +156,7 @@ def _missing_type_error(topic: str, msgtype: str, source: str, have_msg: bool) -
         f"topic '{topic}' has the type '{msgtype}', whose definition the bag does not hold ({given})",
         source=source,
         field="msg_types",
-        allowed=f"msg_types: the .msg file of {msgtype} (e.g. {msgtype}.msg in a {msgtype.split('/')[0]}/msg "
-        "folder) or a folder of .msg files",
+        allowed=f"msg_types: [its .msg file {msgtype}.msg, or a folder holding it]",
     )
 
 

@@ -38,6 +38,7 @@ import numpy as np
 
 from ..data.conditioning import noise_sigma
 from ..data.record import Record
+from ..data.resample import resample
 from ..errors import InputError
 from .channels import (
     ACCEL_CHANNELS,
@@ -139,8 +140,7 @@ def condition(
     sigma, sigma_source = _noise(channels, noise or {}, units, scale, frame)
     # 6. the grid
     log_dt = {ch: axes.intervals[id(raw.series[source_channel(ch, frame)].t)] for ch in channels}
-    surfaces = tuple(c for c in required_channels(vehicle) if c in SURFACE_CHANNELS)
-    grid = choose_grid(log_dt, GRID_CHANNELS + surfaces, grid_dt, src)
+    grid = choose_grid(log_dt, GRID_CHANNELS, grid_dt, src)
     # 7. gaps and segments
     span0 = max(float(tw[0]) for tw, _ in channels.values())
     span1 = min(float(tw[-1]) for tw, _ in channels.values())
@@ -182,6 +182,7 @@ def condition(
     records = [
         _resample(
             channels,
+            log_dt,
             a,
             b,
             grid.dt,
@@ -397,6 +398,7 @@ def _noise(
 
 def _resample(
     channels: Mapping[str, tuple[np.ndarray, np.ndarray]],
+    log_dt: Mapping[str, float],
     a: float,
     b: float,
     step: float,
@@ -406,7 +408,8 @@ def _resample(
     vehicle: Any,
 ) -> Record:
     """The stretch [a, b] on the grid ``a + k step``: a channel whose samples sit on it copied,
-    the others interpolated linearly (and their own samples kept in ``meta["native"]``)."""
+    the others averaged (faster than the grid) or interpolated (slower) by
+    :func:`auvtui.data.resample.resample`, their own samples kept in ``meta["native"]``."""
     n = math.floor((b - a) / step * (1 + 1e-12) + 1e-9) + 1
     grid_t = a + step * np.arange(n)
     on_grid: dict[int, slice | None] = {}
@@ -419,10 +422,10 @@ def _resample(
         if there is not None:
             out[:] = vals[there]
             return
-        out[:] = np.interp(grid_t, tw, vals)
-        j0 = max(int(np.searchsorted(tw, grid_t[0], side="right")) - 1, 0)
-        j1 = min(int(np.searchsorted(tw, grid_t[-1], side="left")) + 1, tw.size)
+        j0 = max(int(np.searchsorted(tw, grid_t[0] - step, side="right")) - 1, 0)
+        j1 = min(int(np.searchsorted(tw, grid_t[-1] + step, side="left")) + 1, tw.size)
         native[ch] = (tw[j0:j1], vals[j0:j1])
+        out[:] = resample(tw[j0:j1], vals[j0:j1], grid_t, step, log_dt[ch])
 
     u = np.empty(n)
     sample("u", u, *channels["u"])

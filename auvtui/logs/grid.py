@@ -5,13 +5,17 @@ log is resampled onto, and what an explicit ``dt`` may ask for.
    lies between :data:`MIN_DT_S` and :data:`MAX_DT_S` (1 kHz to 5 Hz). Coarser is refused
    naming the channel (a time unit is suggested when one fits: ``units: {t: ms}``), with or
    without ``dt``; finer is refused unless ``dt`` resamples it.
-2. The default grid is the finest interval of the channels the model is flown on and fitted
-   to (u, v, w, p, q, r, phi, theta, psi and the deflections of the vehicle's surfaces): a bag's
-   50 Hz IMU sets it for its 10 Hz DVL and 25 Hz fins, which are interpolated; optional
-   channels (x, y, z, measured accelerations) never set it. The summary names the channels
-   that set it.
+2. The default grid is the coarsest own interval of the channels the model is fitted to
+   (:data:`GRID_CHANNELS`: v, w, p, q, r, phi, theta, psi), so that every fitted channel has
+   a measurement at every grid point and none is made up between its samples: a bag's 10 Hz
+   DVL sets it, its 50 Hz IMU is averaged over each grid interval (keeping its information
+   as lower noise, :mod:`auvtui.data.resample`), 25 Hz fins are averaged too, and inputs or
+   optional channels slower than the grid (u, fins, x, y, z, measured accelerations) are
+   interpolated. The summary names the channels that set it. (Interpolated fitted channels
+   were measured to do harm: on a 50 Hz grid a 10 Hz DVL's piecewise-linear samples gave
+   other coefficients than the same run logged at 50 Hz, on its own 10 Hz grid the same.)
 3. An explicit ``dt`` lies between :data:`MIN_DT_S` and :data:`MAX_DT_S`; finer than the
-   log's own finest interval (rule 2) it only interpolates between samples: a warning up to
+   log's own finest interval it only interpolates between samples: a warning up to
    :data:`MAX_UPSAMPLE` times finer, refused beyond.
 """
 
@@ -26,8 +30,8 @@ from .channels import UNITS
 MIN_DT_S = 0.001  # finest grid (a session's finest time step)
 MAX_DT_S = 0.2  # coarsest grid and coarsest channel: 5 Hz (the simulation keeps its own step)
 MAX_UPSAMPLE = 4.0  # an explicit dt at most this many times finer than the log's finest rate
-#: the channels that set the default grid (and the deflections of the vehicle's surfaces)
-GRID_CHANNELS = ("u", "v", "w", "p", "q", "r", "phi", "theta", "psi")
+#: the channels that set the default grid: the model's fitted outputs
+GRID_CHANNELS = ("v", "w", "p", "q", "r", "phi", "theta", "psi")
 
 
 @dataclass(frozen=True)
@@ -90,10 +94,11 @@ def choose_grid(
     """Rules 2 and 3: the grid step from the channels' own intervals (``intervals``: channel ->
     median interval, s) and the ``dt`` asked for (checked in range already)."""
     used = [c for c in grid_channels if c in intervals] or list(intervals)
+    coarsest = max(intervals[c] for c in used)
     finest = min(intervals[c] for c in used)
-    set_by = tuple(c for c in used if intervals[c] <= finest * (1 + 1e-6))
+    set_by = tuple(c for c in used if intervals[c] >= coarsest * (1 - 1e-6))
     if dt is None:
-        return Grid(max(finest, MIN_DT_S), False, set_by, finest)
+        return Grid(max(coarsest, MIN_DT_S), False, set_by, finest)
     warnings: list[str] = []
     if dt < finest * (1 - 1e-6):
         factor = finest / dt

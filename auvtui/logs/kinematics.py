@@ -120,8 +120,9 @@ def check_kinematics(
         check_track(records, where, units, frame, source)
 
 
-def _hint(frame: str) -> str:
-    return "" if frame == "enu-flu" else " (a ROS log: frame: enu-flu)"
+def _hint(frame: str, before: str = " (", after: str = ")") -> str:
+    """`` (for a ROS log give frame: enu-flu)`` unless the log has that frame already."""
+    return "" if frame == "enu-flu" else f"{before}for a ROS log give frame: enu-flu{after}"
 
 
 def check_rates_against_angles(
@@ -183,7 +184,7 @@ def check_depth_sign(records: Sequence[Record], where: Mapping[str, str], frame:
     if med < -1.0 and float(np.percentile(z, 95)) < 0.0:
         raise InputError(
             f"z is negative (median {med:.4g} m) where NED z is depth below the surface: z is "
-            f"up{_hint(frame)}, or flip it with scale: {{z: -1}}",
+            f"up{_hint(frame, '; ', ',')} or flip it with scale: {{z: -1}}",
             source=source,
             field=f"z ({where.get('z', 'z')})",
             allowed="z as depth, positive down (NED)",
@@ -235,7 +236,7 @@ def check_track(
     if res_m < TRACK_RESIDUAL and res_m < 0.5 * res_d:
         raise InputError(
             "the x-y track turns the other way than the heading psi says: x and y swapped (an "
-            f"east-north track{_hint(frame)}), or psi or y with the opposite sign",
+            f"east-north track{_hint(frame, ': ', '')}), or psi or y with the opposite sign",
             source=source,
             field=names,
             allowed="x north, y east (NED), psi clockwise from north",
@@ -246,7 +247,7 @@ def check_track(
     if abs(angle) > MAX_TRACK_ANGLE_DEG:
         raise InputError(
             f"the x-y track runs {angle:+.0f} deg from the heading psi and u, v: psi of another "
-            f"reference (an ENU heading is 90 deg - the NED one{_hint(frame)}), or x, y of "
+            f"reference (an ENU heading is 90 deg - the NED one{_hint(frame, ': ', '')}), or x, y of "
             "another frame",
             source=source,
             field=names,

@@ -21,7 +21,6 @@ from typing import Any
 import numpy as np
 
 from ..errors import InputError
-from .condition import required_channels
 from .frames import source_channel
 from .grid import GRID_CHANNELS, MAX_DT_S, MIN_DT_S
 from .reader import ReadOptions, msg_type_defs, read_options
@@ -100,11 +99,9 @@ def scan_log(
     if end_s is not None:
         hi = min(hi, t0 + float(end_s))
     duration = max(0.0, hi - lo)
-    surfaces = tuple(c for c in required_channels(vehicle_of(vehicle)) if c not in GRID_CHANNELS)
-    used = [c for c in GRID_CHANNELS + surfaces if c in log_dt and log_dt[c] > 0] or [
-        c for c in log_dt if log_dt[c] > 0
-    ]
-    step = float(dt) if dt is not None else (min(log_dt[c] for c in used) if used else MAX_DT_S)
+    vehicle_of(vehicle)  # a bad vehicle reference is refused as by read_log
+    used = [c for c in GRID_CHANNELS if c in log_dt and log_dt[c] > 0] or [c for c in log_dt if log_dt[c] > 0]
+    step = float(dt) if dt is not None else (max(log_dt[c] for c in used) if used else MAX_DT_S)
     step = min(max(step, MIN_DT_S), MAX_DT_S) if math.isfinite(step) else MAX_DT_S
     grid = int(math.floor(duration / step + 1e-9)) + 1 if duration > 0 else 0
     return LogScan(source, opts.format, samples, log_dt, duration, step, grid)

@@ -135,7 +135,10 @@ class LogSummary:
 
 
 def _rates_line(log_dt: dict[str, float], dt: float) -> str:
-    """``logged rates: p, q, r 50 Hz; u, v, w 10 Hz (interpolated)`` for a multi-rate log."""
+    """``logged rates: p, q, r 50 Hz (averaged); u, v, w 10 Hz`` for a multi-rate log (a
+    channel faster than the grid is averaged onto it, a slower one interpolated)."""
+    from ..data.resample import averages
+
     if len(log_dt) <= 1:
         return ""
     by: dict[float, list[str]] = {}
@@ -145,7 +148,7 @@ def _rates_line(log_dt: dict[str, float], dt: float) -> str:
         return ""
     parts = []
     for step in sorted(by):
-        tag = " (interpolated)" if step > dt * (1 + 1e-6) else ""
+        tag = " (interpolated)" if step > dt * (1 + 1e-6) else " (averaged)" if averages(step, dt) else ""
         parts.append(f"{', '.join(by[step])} {1.0 / step:.4g} Hz{tag}")
     return "logged rates: " + "; ".join(parts)
 

@@ -24,15 +24,23 @@ def bags(tmp_path_factory):
     return {1: write_bag(root / "trial.bag", 1), 2: write_bag(root / "trial2", 2)}
 
 
+def _mean5(omega: float) -> float:
+    """The mean of cos(omega (t + d)) over the 5 IMU samples d = 0, +-0.02, +-0.04 s of a 0.1 s
+    grid interval, over cos(omega t): what averaging a 50 Hz sinusoid onto 10 Hz keeps."""
+    return (1 + 2 * math.cos(0.02 * omega) + 2 * math.cos(0.04 * omega)) / 5
+
+
 @pytest.mark.parametrize("ros", [1, 2])
 def test_bag_channels_on_one_grid(bags, nps, ros):
     data = read_log(bags[ros], vehicle=nps, columns=BAG_COLUMNS)
     rec = data.record
     t = rec.t
-    # the IMU's 50 Hz is the finest rate; the grid starts at the earliest stamp
-    assert rec.dt == pytest.approx(0.02, rel=1e-9) and t[0] == 0.0 and t[-1] == pytest.approx(8.0)
-    assert rec.n == 401
-    # linear signals at 10 and 20 Hz: the interpolation is exact
+    # the 10 Hz DVL is the coarsest fitted channel: it sets the grid (every fitted channel
+    # measured at every grid point); the grid starts at the earliest stamp
+    assert rec.dt == pytest.approx(0.1, rel=1e-9) and t[0] == 0.0 and t[-1] == pytest.approx(8.0)
+    assert rec.n == 81 and data.summary.grid_set_by == ("v", "w")
+    # DVL samples on the grid are copied; the 20 Hz fins (averaged: the samples on the window
+    # edges count half) and the 5 Hz depth (interpolated) are linear: exact
     np.testing.assert_allclose(rec["u"], 1.5 + 0.01 * t, atol=1e-12)
     np.testing.assert_allclose(rec["v"], 0.02 - 0.001 * t, atol=1e-12)
     np.testing.assert_allclose(rec["w"], 0.005 * t, atol=1e-12)
@@ -40,25 +48,42 @@ def test_bag_channels_on_one_grid(bags, nps, ros):
     np.testing.assert_allclose(rec["ds"], -0.002 * t, atol=1e-12)
     np.testing.assert_allclose(rec["db"], 0.0005 * t, atol=1e-12)
     np.testing.assert_allclose(rec["z"], 10 + 0.1 * t, atol=1e-12)
-    # IMU samples fall on the grid
-    np.testing.assert_allclose(rec["p"], 0.05 * np.cos(t), atol=1e-12)
-    np.testing.assert_allclose(rec["q"], -0.03 * np.sin(t), atol=1e-12)
-    np.testing.assert_allclose(rec["r"], 0.5 + 0.1 * np.sin(0.5 * t), atol=1e-12)
+    # the 50 Hz IMU is averaged over each grid interval (5 samples): a sinusoid keeps the factor
+    # _mean5(omega); the first and last grid points (their windows cut by the log's ends) are
+    # interpolated, so exact
+    inner = slice(1, -1)
+    for ch, want, omega in (
+        ("p", 0.05 * np.cos(t), 1.0),
+        ("q", -0.03 * np.sin(t), 1.0),
+        ("phi", 0.05 * np.sin(t), 1.0),
+        ("theta", 0.03 * np.cos(t), 1.0),
+    ):
+        np.testing.assert_allclose(rec[ch][inner], _mean5(omega) * want[inner], atol=1e-9, err_msg=ch)
+        assert rec[ch][0] == pytest.approx(want[0], abs=1e-9)
+    np.testing.assert_allclose(
+        rec["r"][inner], (0.5 + 0.1 * _mean5(0.5) * np.sin(0.5 * t))[inner], atol=1e-12
+    )
     # orientation quaternion -> ZYX Euler angles, heading unwrapped past +-pi
-    np.testing.assert_allclose(rec["phi"], 0.05 * np.sin(t), atol=1e-9)
-    np.testing.assert_allclose(rec["theta"], 0.03 * np.cos(t), atol=1e-9)
-    np.testing.assert_allclose(rec["psi"], 0.5 * t + 0.2 * (1 - np.cos(0.5 * t)), atol=1e-9)
+    psi = 0.5 * t + 0.2 * (1 - _mean5(0.5) * np.cos(0.5 * t))
+    np.testing.assert_allclose(rec["psi"][inner], psi[inner], atol=1e-9)
     assert rec["psi"][-1] > math.pi
     summ = data.summary
     assert summ.format == f"rosbag{ros}"
     assert summ.log_dt["u"] == pytest.approx(0.1) and summ.log_dt["dr"] == pytest.approx(0.05)
     assert summ.log_dt["z"] == pytest.approx(0.2) and summ.columns["r"] == "/imu/data:angular_velocity.z"
     assert "x" not in rec.present and "z" in rec.present
+    # the fit weights are the sensors' own noise, not the averages': time-rate independent
+    assert set(rec.meta["native"]) == {"p", "q", "r", "phi", "theta", "psi", "dr", "ds", "db", "z"}
+    # an explicit dt on the IMU's rate interpolates the DVL instead
+    fine = read_log(bags[ros], vehicle=nps, columns=BAG_COLUMNS, dt=0.02).record
+    assert fine.n == 401
+    np.testing.assert_allclose(fine["r"], 0.5 + 0.1 * np.sin(0.5 * fine.t), atol=1e-12)
+    np.testing.assert_allclose(fine["u"], 1.5 + 0.01 * fine.t, atol=1e-12)
 
 
 def test_header_stamps_used_not_bag_time(bags, nps):
     # the writer delays IMU and DVL messages by 3 ms: stamps, not bag times, set the grid
-    rec = read_log(bags[1], vehicle=nps, columns=BAG_COLUMNS).record
+    rec = read_log(bags[1], vehicle=nps, columns=BAG_COLUMNS, dt=0.02).record
     np.testing.assert_allclose(rec["r"], 0.5 + 0.1 * np.sin(0.5 * rec.t), atol=1e-12)
 
 
@@ -85,13 +110,15 @@ def test_bag_gap_splits(tmp_path, nps):
     bag = write_bag(tmp_path / "gap.bag", 1, duration=14.0, skip_imu=(300, 330))  # 6.0 .. 6.6 s missing
     data = read_log(bag, vehicle=nps, columns=BAG_COLUMNS)
     assert len(data) == 2
-    assert data.records[0].t[-1] == pytest.approx(5.98) and data.records[1].t[0] == pytest.approx(6.6)
+    assert data.records[0].t[-1] == pytest.approx(5.9) and data.records[1].t[0] == pytest.approx(6.6)
     assert data.summary.gaps[0].channel == "p/q/r/phi/theta/psi"  # the IMU topic's channels
 
 
 def test_bag_units_and_scale(bags, nps):
     cols = dict(BAG_COLUMNS)
-    rec = read_log(bags[2], vehicle=nps, columns=cols, units={"dr": "deg"}, scale={"r": -1, "psi": -1}).record
+    rec = read_log(
+        bags[2], vehicle=nps, columns=cols, units={"dr": "deg"}, scale={"r": -1, "psi": -1}, dt=0.02
+    ).record
     np.testing.assert_allclose(rec["dr"], 0.001 * rec.t * math.pi / 180, atol=1e-14)
     np.testing.assert_allclose(rec["r"], -0.5 - 0.1 * np.sin(0.5 * rec.t), atol=1e-12)
 
@@ -148,4 +175,4 @@ def test_bag_stamps_going_backwards_name_the_message(tmp_path, nps):
 def test_ros2_storage_file_path_reads_the_bag_folder(bags, nps):
     storage = next(bags[2].glob("*.db3"))
     rec = read_log(storage, vehicle=nps, columns=BAG_COLUMNS).record
-    assert rec.n == 401
+    assert rec.n == 81

@@ -162,15 +162,21 @@ def test_irregular_time_stamps_resampled_linearly(tmp_path, nps):
     )
 
 
-def test_coarser_grid_interpolates(tmp_path, nps):
+def test_coarser_grid_averages(tmp_path, nps):
     s = signals(n=1001, dt=0.01)
     cols = {c: s[c] for c in CANON}
     rec = read_log(write_csv(tmp_path / "c.csv", cols), vehicle=nps, dt=0.025).record
     assert rec.n == 401 and rec.t[-1] == pytest.approx(10.0)
-    # at t = 0.025 k the linear interpolation between 10 ms samples of a sine: error below h^2 f''/8
+    # each grid value is the line fitted to the 10 ms samples within +-12.5 ms (2 or 3 of them):
+    # for a smooth signal off by at most its curvature x the samples' spread, 0.15 0.09 (0.01)^2
     exact = 0.2 + 0.15 * np.cos(0.3 * rec.t)  # r
     err = np.max(np.abs(rec["r"] - exact))
-    assert 0 < err < 0.01**2 * 0.15 * 0.09 / 8 + 1e-15
+    assert 0 < err < 0.15 * 0.09 * 0.01**2
+    # white noise is averaged down, not thrown away: 2.5 samples per grid value
+    rng = np.random.default_rng(4)
+    cols["r"] = 0.3 + 0.01 * rng.standard_normal(1001)
+    noisy = read_log(write_csv(tmp_path / "n.csv", cols), vehicle=nps, dt=0.025).record
+    assert np.std(noisy["r"][1:-1]) == pytest.approx(0.01 / math.sqrt(2.5), rel=0.15)
 
 
 def test_gap_splits_into_segments_short_dropout_bridged(tmp_path, nps):
