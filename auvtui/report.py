@@ -256,6 +256,7 @@ def text_report(res: PipelineResult, plots: bool = True, width: int = 100) -> st
         cols = LOG_FIT_COLUMNS
         vrows = []
         for v in measured:
+            quiet = set(v.quiet)
             for who, fits, err in (
                 ("identified", v.fit_pct, v.error),
                 ("prior", v.fit_prior_pct, v.prior_error),
@@ -264,8 +265,14 @@ def text_report(res: PipelineResult, plots: bool = True, width: int = 100) -> st
                 if err:
                     vrows.append([name, who] + ["-"] * len(cols) + [err])
                 else:
-                    vrows.append([name, who] + [_fmt(fits.get(k), ".2f") for k in cols] + [""])
+                    cells = ["quiet" if k in quiet and k in fits else _fmt(fits.get(k), ".2f") for k in cols]
+                    vrows.append([name, who, *cells, ""])
         parts.append(_table(["log", "model", *cols, "note"], vrows, "ll" + "r" * len(cols) + "l"))
+        if any(v.quiet for v in measured):
+            parts.append(
+                "quiet: the measured channel hardly moves (its spread is under 3 noise sigmas), so "
+                "its fit % measures the noise, not the model (the numbers are in results.yaml)"
+            )
     for v in simulated:
         if not v.ittc_reference:
             continue
@@ -474,6 +481,7 @@ def results_dict(res: PipelineResult) -> dict:
                     "measured": True,
                     "fit_pct": dict(v.fit_pct),
                     "fit_prior_pct": dict(v.fit_prior_pct),
+                    "quiet": list(v.quiet),
                     "error": v.error,
                     "prior_error": v.prior_error,
                 }

@@ -407,7 +407,7 @@ def write_ros_bag(
         )
         msgs.append(("/odom", "nav_msgs/msg/Odometry", t0_ns + round(s["t"][i] * 1e9) + 2_000_000, msg))
     i_fins = np.arange(0, n, step["fins"])
-    ch = {c: noisy(c, i_fins) for c in ("dr", "ds")}
+    ch = {c: noisy(c, i_fins) for c in ("dr", "ds", "db") if c in s}
     for j, i in enumerate(i_fins):
         if custom_fins:
             msg = T[custom_fins](
@@ -415,11 +415,12 @@ def write_ros_bag(
             )
             msgs.append(("/fins", custom_fins, t0_ns + round(s["t"][i] * 1e9) + 1_000_000, msg))
         else:
+            names = ["rudder", "stern_plane", "bow_plane"][: len(ch)]
             msg = T["sensor_msgs/msg/JointState"](
                 header=header(i),
-                name=["rudder", "stern_plane"],
-                position=np.array([ch["dr"][j], ch["ds"][j]]),
-                velocity=np.zeros(2),
+                name=names,
+                position=np.array([ch[c][j] for c in ch]),
+                velocity=np.zeros(len(ch)),
                 effort=np.zeros(0),
             )
             msgs.append(

@@ -77,6 +77,7 @@ class ValidationResult:
     prior: Record | None = None
     fit_prior_pct: dict[str, float] = field(default_factory=dict)
     prior_error: str | None = None
+    quiet: tuple[str, ...] = ()  # measured channels that hardly move: their fit % says nothing
 
 
 def compare_models(
@@ -164,6 +165,30 @@ def log_fit_table(measured: Record, model: Record) -> dict[str, float]:
     return out
 
 
+#: a measured channel whose spread is below this many noise sigmas hardly moves: the fit %
+#: of a model against it measures the noise, not the model (a huge negative number)
+QUIET_SIGMAS = 3.0
+
+
+def quiet_channels(record: Record) -> tuple[str, ...]:
+    """The fitted channels of a measured record whose spread (standard deviation) is below
+    :data:`QUIET_SIGMAS` times their noise (the log's, else estimated from the record)."""
+    from ..data.conditioning import logged_sigma, noise_sigma
+
+    out = []
+    for name in FIT_SIGNALS:
+        if not record.has(name):
+            continue
+        y = np.asarray(record[name], dtype=float)
+        if not np.all(np.isfinite(y)) or y.size < 5:
+            continue
+        logged = logged_sigma(record, name)
+        sigma = logged[0] if logged else noise_sigma(y)
+        if sigma > 0 and float(np.std(y)) < QUIET_SIGMAS * sigma:
+            out.append(name)
+    return tuple(out)
+
+
 def validate_log(prior: Vehicle, identified: Vehicle, record: Record) -> ValidationResult:
     """Fly the identified and the prior model from the log's initial state with the log's
     own surge u(t) and deflections (:func:`auvtui.sim.replay.replay`) and compare both with
@@ -174,7 +199,14 @@ def validate_log(prior: Vehicle, identified: Vehicle, record: Record) -> Validat
     runs = {}
     for key, vehicle in (("identified", identified), ("prior", prior)):
         runs[key] = replay(vehicle, record, x0, label=f"{record.label} ({key})", errors="return")
-    out = ValidationResult(record.label, record, runs["identified"], measured=True, prior=runs["prior"])
+    out = ValidationResult(
+        record.label,
+        record,
+        runs["identified"],
+        measured=True,
+        prior=runs["prior"],
+        quiet=quiet_channels(record),
+    )
     for key in ("identified", "prior"):
         status = runs[key].meta.get("status")
         if status is not None and not status.ok:

@@ -13,8 +13,8 @@ over every segment; judged only when both move enough and agree in shape, correl
 * the x-y track against psi: (x_dot, y_dot) are the first two rows of R(phi, theta, psi) (u, v,
   w). A track that turns the other way (x and y swapped, or psi or y mirrored), that runs at
   an angle to the heading, or whose length is not the integrated speed's, is refused;
-* the depth sign: NED z is depth, positive under water. A z below -1 m most of the time is
-  height (ENU up).
+* the depth sign: NED z is depth, positive under water. A z below 0 throughout (-1 m or lower
+  in the median) is height (ENU up).
 
 Every failure is one :class:`~auvtui.errors.InputError` line naming the channels (and where
 they come from in the file) and the likely cause.
@@ -178,10 +178,11 @@ def check_rates_against_angles(
 
 
 def check_depth_sign(records: Sequence[Record], where: Mapping[str, str], frame: str, source: str) -> None:
-    """NED z is depth: a z below -1 m most of the time is height (up)."""
+    """NED z is depth: a z below 0 throughout, -1 m or lower in the median, is height (up). (A
+    simulation starting at z = 0 that rises is not refused: its first sample is 0.)"""
     z = np.concatenate([rec["z"] for rec in records])
     med = float(np.median(z))
-    if med < -1.0 and float(np.percentile(z, 95)) < 0.0:
+    if med < -1.0 and float(np.max(z)) < 0.0:
         raise InputError(
             f"z is negative (median {med:.4g} m) where NED z is depth below the surface: z is "
             f"up{_hint(frame, '; ', ',')} or flip it with scale: {{z: -1}}",
