@@ -150,13 +150,14 @@ def _open_reader(path: Path, source: str, msg_types: dict[str, Any] | None):
 _ALLOWED_BAG = "a ROS 1 .bag file or a ROS 2 bag folder (metadata.yaml)"
 
 
-def _missing_type_error(topic: str, msgtype: str, source: str, have_msg: bool) -> InputError:
+def _missing_type_error(topic: str, msgtype: str, missing: str, source: str, have_msg: bool) -> InputError:
     given = "the msg_types given define no such type" if have_msg else "no msg_types given"
+    needs = f"the type '{missing}'" if missing == msgtype else f"the type '{msgtype}', which needs '{missing}'"
     return InputError(
-        f"topic '{topic}' has the type '{msgtype}', whose definition the bag does not hold ({given})",
+        f"topic '{topic}' has {needs}, whose definition the bag does not hold ({given})",
         source=source,
         field="msg_types",
-        allowed=f"msg_types: [its .msg file {msgtype}.msg, or a folder holding it]",
+        allowed=f"msg_types: [its .msg file {missing}.msg, or a folder holding it]",
     )
 
 
@@ -221,7 +222,7 @@ def read_bag_log(
             for conn in (c for c in reader.connections if c.topic == topic):
                 missing = _undefined(reader.typestore, conn.msgtype)
                 if missing:
-                    raise _missing_type_error(topic, missing, source, bool(msg_types))
+                    raise _missing_type_error(topic, conn.msgtype, missing, source, bool(msg_types))
         t0_candidates = []
         raw_topics: dict[str, tuple[np.ndarray, dict[str, list[float]], str]] = {}
         for topic, chans in by_topic.items():

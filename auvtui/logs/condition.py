@@ -537,10 +537,8 @@ def _short_log_text(
         for chans in axes.values():
             tw = channels[chans[0]][0]
             what = raw.series[source_channel(chans[0], frame)].where.split(":")[0]
-            spans.append(
-                f"{', '.join(chans)} ({what}) {float(tw[0]) - t_first:.6g} to {float(tw[-1]) - t_first:.6g} s"
-            )
-        return "the channels share no time span: " + "; ".join(spans)
+            spans.append(f"{what} {float(tw[0]) - t_first:.6g} to {float(tw[-1]) - t_first:.6g} s")
+        return "the channels' time stamps share no time span: " + "; ".join(spans)
     return f"the log is {duration:.3g} s long" + (" after trimming" if trimmed else "")
 
 
