@@ -116,13 +116,15 @@ def write_bag(
     latency_ns: int = 3_000_000,
     skip_imu: tuple[int, int] | None = None,
     stamp_back_imu: int | None = None,
+    compression: str | None = None,
 ) -> Path:
     """A small bag as a vehicle logs one: IMU (sensor_msgs/Imu, 50 Hz, header stamps), DVL
     (geometry_msgs/TwistStamped, 10 Hz), fins (std_msgs/Float64MultiArray, 20 Hz, no header) and
     depth (std_msgs/Float64, 5 Hz). Signals (t in s from the first stamp):
     u = 1.5 + 0.01 t, v = 0.02 - 0.001 t, w = 0.005 t; phi = 0.05 sin t, theta = 0.03 cos t,
     psi = 0.5 t + 0.2 (1 - cos 0.5 t) (wraps); p = phi', q = theta', r = psi';
-    dr = 0.001 t, ds = -0.002 t, db = 0.0005 t; z = 10 + 0.1 t."""
+    dr = 0.001 t, ds = -0.002 t, db = 0.0005 t; z = 10 + 0.1 t. ``compression``: ROS 1 chunks
+    compressed with ``bz2`` or ``lz4``."""
     from rosbags.typesys import Stores, get_typestore
 
     if ros == 1:
@@ -130,6 +132,8 @@ def write_bag(
 
         store = get_typestore(Stores.ROS1_NOETIC)
         writer = Writer(path)
+        if compression:
+            writer.set_compression(getattr(Writer.CompressionFormat, compression.upper()))
         serialize = store.serialize_ros1
     else:
         from rosbags.rosbag2 import Writer
