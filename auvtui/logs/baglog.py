@@ -152,7 +152,9 @@ _ALLOWED_BAG = "a ROS 1 .bag file or a ROS 2 bag folder (metadata.yaml)"
 
 def _missing_type_error(topic: str, msgtype: str, missing: str, source: str, have_msg: bool) -> InputError:
     given = "the msg_types given define no such type" if have_msg else "no msg_types given"
-    needs = f"the type '{missing}'" if missing == msgtype else f"the type '{msgtype}', which needs '{missing}'"
+    needs = (
+        f"the type '{missing}'" if missing == msgtype else f"the type '{msgtype}', which needs '{missing}'"
+    )
     return InputError(
         f"topic '{topic}' has {needs}, whose definition the bag does not hold ({given})",
         source=source,

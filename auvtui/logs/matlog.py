@@ -243,7 +243,7 @@ def scan_mat(
     try:
         names_var = _names_variable(catalog, variable)
         if variable is not None or names_var is not None:
-            raw = _from_matrix(catalog, names_var, variable, source, catalog.format, columns, time_only=True)
+            raw = _from_matrix(catalog, names_var, variable, source, catalog.format, columns)
         else:
             raw = _from_arrays(catalog, source, catalog.format, columns, time_only=True)
     finally:
@@ -333,7 +333,6 @@ def _from_matrix(
     source: str,
     fmt: str,
     columns: Mapping[str, str],
-    time_only: bool = False,
 ) -> RawLog:
     numeric2d = [k for k in catalog.names() if catalog.kinds[k] == "numeric" and len(catalog.shapes[k]) == 2]
     if variable is not None:

@@ -246,7 +246,7 @@ class _Hang(Exception):
     pass
 
 
-def _alarm(signum, frame):  # noqa: ARG001 - signal handler signature
+def _alarm(signum, frame):
     raise _Hang
 
 
@@ -378,10 +378,9 @@ def _h5_read(path):
 
 
 def _refused(path: Path, nps, **kw) -> str:
-    with pytest.raises(InputError) as info:
-        with warnings.catch_warnings():
-            warnings.simplefilter("error")
-            read_log(path, vehicle=nps, **kw)
+    with pytest.raises(InputError) as info, warnings.catch_warnings():
+        warnings.simplefilter("error")
+        read_log(path, vehicle=nps, **kw)
     text = str(info.value)
     assert "\n" not in text and text.startswith(str(path)), text
     return text
@@ -452,20 +451,17 @@ def test_bag_decompression_and_parser_errors(bases, nps, tmp_path, family, cls, 
 
 
 def test_rosbags_reader_error_of_a_broken_bag_folder(bases, nps, tmp_path):
-    from rosbags.rosbag2 import ReaderError
-
     folder = tmp_path / "b2"
     shutil.copytree(bases["bag2"], folder)
     (folder / "metadata.yaml").write_text("rosbag2_bagfile_information:\n  version: 9\n")
     assert _library_raises(_rosbags_read, Exception)(folder)
-    assert issubclass(ReaderError, Exception)
     assert "not a readable ROS bag" in _refused(folder, nps, columns=BAG_COLUMNS)
-    # an empty message definition in a bag that stores definitions
+    # an empty message definition in the bag's database: its type's hash no longer matches
     folder2 = tmp_path / "b3"
     shutil.copytree(bases["bag2"], folder2)
-    meta = (folder2 / "metadata.yaml").read_text()
-    assert (
-        "not a readable ROS bag" in _refused(folder2, nps, columns=BAG_COLUMNS)
-        if "type_description" in meta and False
-        else True
-    )
+    con = sqlite3.connect(next(folder2.glob("*.db3")))
+    con.execute("UPDATE message_definitions SET encoded_message_definition = '' WHERE topic_type LIKE '%Imu'")
+    con.commit()
+    con.close()
+    msg = _refused(folder2, nps, columns=BAG_COLUMNS)
+    assert "not a readable ROS bag (AnyReaderError: Message type 'sensor_msgs/msg/Imu' hash mismatch" in msg

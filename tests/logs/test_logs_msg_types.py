@@ -51,10 +51,14 @@ def test_bad_definitions_are_one_line_errors(humble, tmp_path):
     bad = tmp_path / "auv_msgs" / "msg"
     bad.mkdir(parents=True)
     (bad / "FinAngles.msg").write_text("float64 rudder\nfloat64[ stern\n")
-    with pytest.raises(InputError, match=r"FinAngles.msg: not a readable message definition of auv_msgs/msg/FinAngles"):
+    with pytest.raises(
+        InputError, match=r"FinAngles.msg: not a readable message definition of auv_msgs/msg/FinAngles"
+    ):
         read_log(bag, columns=COLUMNS, frame="enu-flu", vehicle="remus100", msg_types=[bad.parent.parent])
     (bad / "FinAngles.msg").write_text(FIN_MSG + "auv_msgs/Trim trim\n")
-    with pytest.raises(InputError, match=r"has the type 'auv_msgs/msg/FinAngles', which needs 'auv_msgs/msg/Trim'"):
+    with pytest.raises(
+        InputError, match=r"has the type 'auv_msgs/msg/FinAngles', which needs 'auv_msgs/msg/Trim'"
+    ):
         read_log(bag, columns=COLUMNS, frame="enu-flu", vehicle="remus100", msg_types=[bad.parent.parent])
     with pytest.raises(InputError, match=r"msg_types: no such .msg file or folder"):
         read_log(bag, columns=COLUMNS, frame="enu-flu", vehicle="remus100", msg_types=[tmp_path / "nope"])
@@ -75,7 +79,7 @@ vehicle: remus100
 speed_m_s: 1.5
 logs:
   frame: enu-flu
-  msg_types: [{root / 'defs'}]
+  msg_types: [{root / "defs"}]
   columns: {dict(COLUMNS)}
 training:
   - {{type: log, file: {bag}}}

@@ -164,7 +164,7 @@ def test_a_vehicle_is_given_by_name(tmp_path):
     s = signals(n=600)
     path = write_csv(tmp_path / "r.csv", {c: s[c] for c in CANON if c != "db"})
     rec = read_log(path, vehicle="remus100").record  # REMUS has no bow planes: db may be absent
-    assert rec.vehicle == "remus100" and rec.L == pytest.approx(1.33)
+    assert rec.vehicle == "remus100" and pytest.approx(1.33) == rec.L
     with pytest.raises(InputError, match=r"vehicle: unknown vehicle 'nope'.*npsauv2, remus100"):
         read_log(path, vehicle="nope")
     with pytest.raises(InputError, match=r"required channel 'db' is missing; npsauv2 has a bow plane"):

@@ -35,7 +35,10 @@ def test_csv_and_enu_flu_bags_of_the_same_runs_identify_alike(tmp_path):
             VerticalZigzag(amplitude_deg=15, switch_deg=10, duration_s=60),
             MultiStep(surfaces=("rudder", "stern_plane"), amplitude_deg=15, duration_s=60, seed=3),
         ),
-        validation=(Zigzag(amplitude_deg=10, first="port", duration_s=60), TurningCircle(rudder_deg=25, duration_s=40)),
+        validation=(
+            Zigzag(amplitude_deg=10, first="port", duration_s=60),
+            TurningCircle(rudder_deg=25, duration_s=40),
+        ),
     )
     save_session(sim, tmp_path / "sim.yaml")
     assert main(["--export-logs", str(tmp_path / "sim.yaml"), "--out", str(tmp_path / "csv"), "--quiet"]) == 0
@@ -48,17 +51,27 @@ def test_csv_and_enu_flu_bags_of_the_same_runs_identify_alike(tmp_path):
             path = tmp_path / "csv" / entry["file"]
             rec = read_log(path).record
             s = {ch: np.asarray(rec[ch], float) for ch in ("t", "u", "v", "w", "p", "q", "r", "phi", "theta")}
-            s.update(psi=rec["psi"], dr=rec["dr"], ds=rec["ds"], db=rec["db"], x=rec["x"], y=rec["y"], z=rec["z"])
+            s.update(
+                psi=rec["psi"], dr=rec["dr"], ds=rec["ds"], db=rec["db"], x=rec["x"], y=rec["y"], z=rec["z"]
+            )
             bag = write_ros_bag(tmp_path / "bags" / path.stem, s, rates=(20, 10, 20))
             entries.append({"type": "log", "file": str(bag), "label": entry.get("label", path.stem)})
         bag_session[group] = entries
-    bag_session["logs"] = {"frame": "enu-flu", "columns": dict(ROS_COLUMNS, db="/fins/joint_states:position[2]")}
+    bag_session["logs"] = {
+        "frame": "enu-flu",
+        "columns": dict(ROS_COLUMNS, db="/fins/joint_states:position[2]"),
+    }
     (tmp_path / "bags.yaml").write_text(yaml.safe_dump(bag_session, sort_keys=False))
     for name, session in (("csv", tmp_path / "csv" / "session.yaml"), ("bags", tmp_path / "bags.yaml")):
-        assert main(["--batch", str(session), "--out", str(tmp_path / f"out-{name}"), "--quiet", "--no-plots"]) == 0
+        assert (
+            main(["--batch", str(session), "--out", str(tmp_path / f"out-{name}"), "--quiet", "--no-plots"])
+            == 0
+        )
     res = {n: yaml.safe_load((tmp_path / f"out-{n}" / "results.yaml").read_text()) for n in ("csv", "bags")}
     log = res["bags"]["logs"][0]
-    assert log["frame"] == "enu-flu" and log["grid"] == "the rate of v, w" and log["dt_s"] == pytest.approx(0.1)
+    assert (
+        log["frame"] == "enu-flu" and log["grid"] == "the rate of v, w" and log["dt_s"] == pytest.approx(0.1)
+    )
     # the DVL's noise, estimated on its own 10 Hz samples
     assert log["noise"]["v"] == pytest.approx(MEDIUM_VW, rel=0.3) and log["noise_source"]["v"] == "estimated"
     assert res["bags"]["refinement"]["sigma"]["v"] == pytest.approx(MEDIUM_VW, rel=0.3)
