@@ -118,7 +118,7 @@ def _stamp_ns(msg: Any) -> int | None:
     return ns or None
 
 
-def _open_reader(path: Path, source: str, msg_types: dict[str, Any] | None):
+def _open_reader(path: Path, source: str, msg_types: dict[str, Any] | None) -> tuple[Any, str]:
     """An open rosbags AnyReader of the bag at ``path`` (the standard ROS 2 Humble types as the
     default for bags without definitions, ``msg_types`` registered after the bag's own)."""
     try:

@@ -29,8 +29,8 @@ import numpy as np
 
 from ..data.record import Record
 from ..errors import InputError
+from ..units import DEG_PER_RAD
 
-_DEG_PER_RAD = 180.0 / math.pi
 MIN_MOTION_RAD = 0.05  # the angle must move this much (and the rate integrate to it) to judge
 MIN_DEPTH_CHANGE_M = 0.5  # z must move this much to judge z_dot
 MIN_TRACK_M = 10.0  # the track must be this long to judge it against psi
@@ -149,7 +149,7 @@ def check_rates_against_angles(
             continue
         field = f"{rate} ({where.get(rate, rate)}) and {angle} ({where.get(angle, angle)})"
         allowed = f"{rate} in rad/s integrating to {angle} in rad, same sign convention"
-        if 1 / (3 * _DEG_PER_RAD) <= k <= 3 / _DEG_PER_RAD and units[rate][0] != "deg/s":
+        if 1 / (3 * DEG_PER_RAD) <= k <= 3 / DEG_PER_RAD and units[rate][0] != "deg/s":
             raise InputError(
                 f"{angle} changes only {k:.3g} times the integral of {rate}; "
                 f"deg/s suspected for {rate}: declare units: {{{rate}: deg/s}}",
@@ -157,7 +157,7 @@ def check_rates_against_angles(
                 field=field,
                 allowed=allowed,
             )
-        if _DEG_PER_RAD / 3 <= k <= 3 * _DEG_PER_RAD and units[angle][0] != "deg":
+        if DEG_PER_RAD / 3 <= k <= 3 * DEG_PER_RAD and units[angle][0] != "deg":
             raise InputError(
                 f"{angle} changes {k:.3g} times the integral of {rate}; deg suspected "
                 f"for {angle}: declare units: {{{angle}: deg}}",

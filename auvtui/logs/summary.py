@@ -4,6 +4,7 @@ and how it was conditioned (the report, results.yaml and the TUI show it)."""
 from __future__ import annotations
 
 import math
+from collections.abc import Iterator
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -172,7 +173,7 @@ class LogData:
             raise ValueError(f"{self.summary.file} has {len(self.records)} segments; use .records")
         return self.records[0]
 
-    def __iter__(self):
+    def __iter__(self) -> Iterator[Record]:
         return iter(self.records)
 
     def __len__(self) -> int:

@@ -36,10 +36,13 @@ import os
 from collections.abc import Mapping
 from dataclasses import dataclass, field, replace
 from pathlib import Path
-from typing import Any, ClassVar
+from typing import TYPE_CHECKING, Any, ClassVar
 
 from .. import checks
 from ..errors import InputError
+
+if TYPE_CHECKING:  # pragma: no cover
+    from ..logs import LogData, LogScan
 
 _DURATIONS: dict[tuple, float] = {}
 _KEYS = (
@@ -453,7 +456,7 @@ class LogEntry:
                 allowed="a path relative to the session file's folder, or absolute",
             )
 
-    def read(self, base_dir: Path | None, vehicle: Any = None):
+    def read(self, base_dir: Path | None, vehicle: Any = None) -> LogData:
         """Read and condition the log: a :class:`auvtui.logs.LogData` (one Record per
         segment, and the summary). Errors name the log file."""
         from ..logs import read_log
@@ -492,7 +495,7 @@ class LogEntry:
             warnings,
         )
 
-    def scan(self, base_dir: Path | None, vehicle: Any = None):
+    def scan(self, base_dir: Path | None, vehicle: Any = None) -> LogScan:
         """The log's size without reading its data (:func:`auvtui.logs.scan_log`): samples
         per channel, rates, duration, and ``grid_samples``, the samples per Record channel a
         read makes. A file that cannot be scanned raises InputError."""
