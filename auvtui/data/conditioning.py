@@ -93,9 +93,28 @@ def noise_sigma(x: np.ndarray) -> float:
     x = x[np.isfinite(x)]
     if len(x) < 5:
         return 0.0
-    d2 = x[2:] - 2.0 * x[1:-1] + x[:-2]
+    x = _spread_blocks(x)
+    d2 = x[..., 2:] - 2.0 * x[..., 1:-1] + x[..., :-2]
+    d2 = d2.ravel()
     mad = float(MAD_SCALE * np.median(np.abs(d2 - np.median(d2))) / np.sqrt(6.0))
-    return max(mad, resolution(x) / float(np.sqrt(12.0)))
+    return max(mad, resolution(x.ravel()) / float(np.sqrt(12.0)))
+
+
+#: noise_sigma looks at no more samples than this (blocks spread over a longer channel): the
+#: MAD of 2**18 second differences is within 0.5 % of that of a million
+NOISE_SAMPLES = 1 << 18
+NOISE_BLOCK = 1024
+
+
+def _spread_blocks(x: np.ndarray) -> np.ndarray:
+    """``x`` itself, or for a long channel NOISE_SAMPLES of it in contiguous blocks of
+    NOISE_BLOCK spread evenly over it, as a (blocks, NOISE_BLOCK) array (differences are taken
+    within each block)."""
+    if x.size <= NOISE_SAMPLES:
+        return x
+    n_blocks = NOISE_SAMPLES // NOISE_BLOCK
+    starts = np.linspace(0, x.size - NOISE_BLOCK, n_blocks).astype(np.intp)
+    return x[starts[:, None] + np.arange(NOISE_BLOCK)]
 
 
 def hampel(

@@ -40,23 +40,49 @@ MAX_TRACK_ANGLE_DEG = 30.0  # a current or a magnetic declination turns the trac
 MAX_POINTS = 20000  # the fits need no more points than that
 
 
+class Coarse:
+    """A record seen stretch by stretch (``every`` grid steps; one step for records of up to
+    :data:`MAX_POINTS` samples): each channel's mean over a stretch (``rec[name]``, what the
+    kinematic formulas are evaluated on) and its change from the record's start at each
+    stretch's end (:meth:`change`)."""
+
+    def __init__(self, rec: Record) -> None:
+        self.rec = rec
+        self.every = max(1, rec.n // MAX_POINTS)
+        self.m = (rec.n - 1) // self.every  # stretches of `every` steps
+        self.n = self.m
+        self.dt = rec.dt * self.every
+        self._means: dict[str, np.ndarray] = {}
+
+    def has(self, name: str) -> bool:
+        return self.rec.has(name)
+
+    def __getitem__(self, name: str) -> np.ndarray:
+        if name not in self._means:
+            x = self.rec[name][: self.m * self.every]
+            self._means[name] = x if self.every == 1 else x.reshape(self.m, self.every).mean(axis=1)
+        return self._means[name]
+
+    def change(self, name: str) -> np.ndarray:
+        x = self.rec[name]
+        return x[self.every : self.m * self.every + 1 : self.every] - x[0]
+
+
 def _pairs(
     records: Sequence[Record],
-    measured: Callable[[Record], np.ndarray],
-    rate: Callable[[Record], np.ndarray],
+    measured: Callable[[Coarse], np.ndarray],
+    rate: Callable[[Coarse], np.ndarray],
 ) -> tuple[np.ndarray, np.ndarray]:
     """(changes of ``measured`` since each record's start, integrals of ``rate`` over the same
-    time), stretch by stretch, every record concatenated."""
+    time), stretch by stretch, every record concatenated; ``rate`` is evaluated on the
+    stretches' means (a long record costs no more than MAX_POINTS points)."""
     da, ir = [], []
     for rec in records:
-        every = max(1, rec.n // MAX_POINTS)
-        m = (rec.n - 1) // every  # stretches of `every` steps
-        if m < 2:
+        c = Coarse(rec)
+        if c.m < 2:
             continue
-        x = measured(rec)
-        y = rate(rec)[: m * every].reshape(m, every).mean(axis=1)
-        da.append(x[every : m * every + 1 : every] - x[0])
-        ir.append(np.cumsum(y) * (every * rec.dt))
+        da.append(measured(c))
+        ir.append(np.cumsum(rate(c)) * c.dt)
     if not da:
         return np.zeros(0), np.zeros(0)
     return np.concatenate(da), np.concatenate(ir)
@@ -78,7 +104,7 @@ def _factor(a: np.ndarray, b: np.ndarray, least: float) -> float | None:
     return float(np.dot(a, b) / np.dot(b, b))
 
 
-def euler_rates(rec: Record) -> dict[str, np.ndarray]:
+def euler_rates(rec: Record | Coarse) -> dict[str, np.ndarray]:
     """phi_dot, theta_dot, psi_dot from p, q, r and the attitude (ZYX)."""
     phi, theta = rec["phi"], rec["theta"]
     p, q, r = rec["p"], rec["q"], rec["r"]
@@ -89,7 +115,7 @@ def euler_rates(rec: Record) -> dict[str, np.ndarray]:
     return {"phi": p + np.sin(theta) / ct * qr, "theta": q * cp - r * sp, "psi": qr / ct}
 
 
-def ned_velocity(rec: Record) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def ned_velocity(rec: Record | Coarse) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(x_dot, y_dot, z_dot) in NED: R(phi, theta, psi) (u, v, w), absent v, w taken as 0."""
     phi, theta, psi = rec["phi"], rec["theta"], rec["psi"]
     u = rec["u"]
@@ -134,14 +160,13 @@ def check_rates_against_angles(
 ) -> None:
     """Each Euler angle's change against the integral of its rate from p, q, r (module
     docstring): deg / rad mix-ups and opposite sign conventions."""
-    lookup = {id(rec): euler_rates(rec) for rec in records}
     for rate, angle in (("p", "phi"), ("q", "theta"), ("r", "psi")):
 
-        def measured(rec: Record, angle: str = angle) -> np.ndarray:
-            return rec[angle]
+        def measured(c: Coarse, angle: str = angle) -> np.ndarray:
+            return c.change(angle)
 
-        def predicted(rec: Record, angle: str = angle) -> np.ndarray:
-            return lookup[id(rec)][angle]
+        def predicted(c: Coarse, angle: str = angle) -> np.ndarray:
+            return euler_rates(c)[angle]
 
         a, b = _pairs(records, measured, predicted)
         k = _factor(a, b, MIN_MOTION_RAD)
@@ -194,8 +219,7 @@ def check_depth_sign(records: Sequence[Record], where: Mapping[str, str], frame:
 
 def check_depth_rate(records: Sequence[Record], where: Mapping[str, str], frame: str, source: str) -> None:
     """z_dot against -u sin theta + v cos theta sin phi + w cos theta cos phi."""
-    vel = {id(rec): ned_velocity(rec)[2] for rec in records}
-    a, b = _pairs(records, lambda rec: rec["z"], lambda rec: vel[id(rec)])
+    a, b = _pairs(records, lambda c: c.change("z"), lambda c: ned_velocity(c)[2])
     k = _factor(a, b, MIN_DEPTH_CHANGE_M)
     if k is None or not -1.5 <= k <= -1 / 1.5:
         return
@@ -216,11 +240,11 @@ def check_track(
     source: str,
 ) -> None:
     """The x-y track against what u, v and the heading psi integrate to (complex fit)."""
-    vel = {}
-    for rec in records:
-        xd, yd, _ = ned_velocity(rec)
-        vel[id(rec)] = xd + 1j * yd
-    a, b = _pairs(records, lambda rec: rec["x"] + 1j * rec["y"], lambda rec: vel[id(rec)])
+    def horizontal(c: Coarse) -> np.ndarray:
+        xd, yd, _ = ned_velocity(c)
+        return xd + 1j * yd
+
+    a, b = _pairs(records, lambda c: c.change("x") + 1j * c.change("y"), horizontal)
     if a.size < 3 or not (np.all(np.isfinite(a)) and np.all(np.isfinite(b))):
         return
     if min(float(np.max(np.abs(a))), float(np.max(np.abs(b)))) < MIN_TRACK_M:
