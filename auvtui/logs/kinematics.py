@@ -240,6 +240,7 @@ def check_track(
     source: str,
 ) -> None:
     """The x-y track against what u, v and the heading psi integrate to (complex fit)."""
+
     def horizontal(c: Coarse) -> np.ndarray:
         xd, yd, _ = ned_velocity(c)
         return xd + 1j * yd
