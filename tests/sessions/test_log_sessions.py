@@ -184,6 +184,35 @@ def test_validation_against_a_measured_log_scores_the_right_model_higher(nps, U6
     assert v.fit_pct["r"] == pytest.approx(expect, abs=1e-9)
 
 
+def test_channels_that_hardly_move_are_marked_quiet(nps, U6):
+    """A horizontal zigzag: theta (1.3 deg std, a 0.6 deg AHRS) and w move less than 3 noise
+    sigmas (their fit % would be a huge negative number measuring the noise); psi, r, v move
+    far more."""
+    from auvtui.evaluate.validate import quiet_channels
+
+    run = simulate(nps, Zigzag(amplitude_deg=20, duration_s=60), U6, 0.05)
+    rec = Record.from_sim(run)
+    rng = np.random.default_rng(3)
+    states = rec.states.copy()
+    sigma = {"theta": 0.01, "w": 0.01, "psi": 0.0087, "r": 0.0017, "v": 0.01, "p": 0.0017, "phi": 0.0044}
+    from auvtui.data.record import RECORD_INDEX
+
+    for ch, s in sigma.items():
+        states[:, RECORD_INDEX[ch]] += s * rng.standard_normal(rec.n)
+    measured = Record(
+        **{
+            **rec.__dict__,
+            "states": states,
+            "source": "trial.csv",
+            "meta": {"sigma": sigma, "sigma_source": dict.fromkeys(sigma, "given")},
+        }
+    )
+    assert float(np.std(rec["theta"])) < 3 * sigma["theta"] and float(np.std(rec["r"])) > 3 * sigma["r"]
+    assert set(quiet_channels(measured)) == {"theta", "w"}
+    v = validate_log(nps, nps, measured)
+    assert v.quiet == ("theta", "w") and "theta" in v.fit_pct  # the number is kept for results.yaml
+
+
 def test_a_diverging_model_is_an_error_note_not_a_crash(nps, U6):
     rec = Record.from_sim(simulate(nps, Zigzag(amplitude_deg=20, duration_s=30), U6, 0.05))
     unstable = nps.with_coefficients(
