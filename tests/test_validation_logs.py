@@ -46,8 +46,9 @@ def test_validation_log_with_negative_surge_is_refused_before_any_work(tmp_path,
     err = capsys.readouterr().err.strip()
     assert code == 2, err
     assert len(err.splitlines()) == 1
-    assert "neg.csv" in err and "validation[1].u" in err and "scale: {u: -1}" in err
-    assert "surge u is -3.08 m/s at t = 0.00 s" in err
+    # a log backwards throughout is the reader's own refusal (any log, training too)
+    assert "neg.csv" in err and "u (column 'u')" in err and "scale: {u: -1}" in err
+    assert "at or below 0 in 100 % of the samples" in err
     # nothing was identified: the whole identification takes several seconds more than this
     assert seconds < 5.0, seconds
 
@@ -56,7 +57,8 @@ def test_a_stretch_of_negative_surge_is_named_with_its_time(tmp_path, capsys):
     path = _session_with_bad_validation_log(tmp_path, from_row=800)  # 20 Hz: from t = 40 s
     assert main(["--batch", "--quiet", str(path)]) == 2
     err = capsys.readouterr().err
-    assert "at t = 40.00 s" in err and "201 of 1001 samples <= 0" in err and "start_s / end_s" in err
+    assert "validation[1].u" in err and "at t = 40.00 s" in err and "201 of 1001 samples <= 0" in err
+    assert "start_s / end_s" in err
 
 
 def test_validate_log_records_a_log_no_model_can_fly(nps):

@@ -29,6 +29,7 @@ from numpy.lib.stride_tricks import sliding_window_view
 
 from ..errors import InputError
 from .record import is_measured  # noqa: F401 - re-exported: the one "is this measured" rule
+from .resample import resample
 
 MAD_SCALE = 1.4826  # MAD -> standard deviation of Gaussian noise
 DEFAULT_WINDOW = 7
@@ -93,13 +94,32 @@ def noise_sigma(x: np.ndarray) -> float:
     x = x[np.isfinite(x)]
     if len(x) < 5:
         return 0.0
+    x = _spread_blocks(x)
     with np.errstate(over="ignore", invalid="ignore"):
-        d2 = x[2:] - 2.0 * x[1:-1] + x[:-2]
+        d2 = x[..., 2:] - 2.0 * x[..., 1:-1] + x[..., :-2]
+    d2 = d2.ravel()
     d2 = d2[np.isfinite(d2)]  # a difference that overflows is a spike: the MAD ignores it
     if len(d2) < 3:
         return 0.0
     mad = float(MAD_SCALE * np.median(np.abs(d2 - np.median(d2))) / np.sqrt(6.0))
-    return max(mad, resolution(x) / float(np.sqrt(12.0)))
+    return max(mad, resolution(x.ravel()) / float(np.sqrt(12.0)))
+
+
+#: noise_sigma looks at no more samples than this (blocks spread over a longer channel): the
+#: MAD of 2**18 second differences is within 0.5 % of that of a million
+NOISE_SAMPLES = 1 << 18
+NOISE_BLOCK = 1024
+
+
+def _spread_blocks(x: np.ndarray) -> np.ndarray:
+    """``x`` itself, or for a long channel NOISE_SAMPLES of it in contiguous blocks of
+    NOISE_BLOCK spread evenly over it, as a (blocks, NOISE_BLOCK) array (differences are taken
+    within each block)."""
+    if x.size <= NOISE_SAMPLES:
+        return x
+    n_blocks = NOISE_SAMPLES // NOISE_BLOCK
+    starts = np.linspace(0, x.size - NOISE_BLOCK, n_blocks).astype(np.intp)
+    return x[starts[:, None] + np.arange(NOISE_BLOCK)]
 
 
 def hampel(
@@ -145,6 +165,35 @@ def hampel(
     return out, bad
 
 
+def logged_sigma(record: Any, name: str) -> tuple[float, str] | None:
+    """(1-sigma noise of the record's values, ``given`` or ``estimated``) of a channel as the log
+    reader found it on the channel's own samples (``record.meta["sigma"]``, :mod:`auvtui.logs`),
+    or None for a record without it (a simulated run): estimate from the record then. A
+    channel logged more slowly than the record's grid is interpolated, and its grid samples
+    look smoother than the sensor was: this is the sensor's noise; one logged faster is
+    averaged onto the grid, and this is the noise of the averages."""
+    meta = getattr(record, "meta", None) or {}
+    sigma = meta.get("sigma") or {}
+    if name not in sigma:
+        return None
+    return float(sigma[name]), str((meta.get("sigma_source") or {}).get(name, "estimated"))
+
+
+def _despike_native(
+    record: Any, name: str, window: int, threshold: float
+) -> tuple[np.ndarray, np.ndarray, tuple[np.ndarray, np.ndarray]] | None:
+    """A channel the log reader interpolated onto the grid, Hampel-filtered on its own samples
+    (``record.meta["native"]``) and interpolated again: (grid values, flags of the own samples,
+    the new own samples). None when the record has no own samples of it."""
+    native = (getattr(record, "meta", None) or {}).get("native") or {}
+    if name not in native:
+        return None
+    t, x = native[name]
+    clean, bad = hampel(x, window, threshold)
+    own_dt = float((record.meta.get("log_dt") or {}).get(name, record.dt))
+    return resample(t, clean, np.asarray(record.t), float(record.dt), own_dt), bad, (t, clean)
+
+
 _R = TypeVar("_R")
 
 
@@ -153,7 +202,9 @@ def despike(
 ) -> tuple[_R, dict[str, int]]:
     """``sampled`` (a SimResult or a Record) with every channel of :data:`DESPIKE_CHANNELS`
     it holds Hampel-filtered; returns (new result, {channel: samples replaced}). The
-    input is not changed."""
+    input is not changed. A log's channel logged more slowly than the grid is filtered on its
+    own samples (the count is of those), not on the interpolated ones: between two samples
+    the interpolation is a straight line, whose neighbours a Hampel window would flag."""
     from ..model.dynamics import ACCELERATIONS, STATE_INDEX
 
     result: Any = sampled  # a Record or a SimResult (a layer above: read by its fields)
@@ -168,7 +219,21 @@ def despike(
         defl = result.deflections.copy()
         acc = None if result.accelerations is None else result.accelerations.copy()
         u = np.asarray(result.u, dtype=float).copy()
+        native = dict((result.meta or {}).get("native") or {})
         for c in DESPIKE_CHANNELS:
+            own = _despike_native(result, c, window, threshold) if c in native else None
+            if own is not None:
+                values, bad, native[c] = own
+                if c == "u":
+                    u = values
+                elif c in RECORD_INDEX:
+                    states[:, RECORD_INDEX[c]] = values
+                elif c in DEFLECTIONS:
+                    defl[:, DEFLECTIONS.index(c)] = values
+                elif acc is not None:
+                    acc[:, ACCELERATIONS.index(c)] = values
+                counts[c] = int(bad.sum())
+                continue
             if c == "u":
                 u, bad = hampel(u, window, threshold)
             elif c in RECORD_INDEX:
@@ -183,6 +248,8 @@ def despike(
                 continue
             counts[c] = int(bad.sum())
         changes = {"states": states, "deflections": defl, "accelerations": acc, "u": u}
+        if native:
+            changes["meta"] = {**result.meta, "native": native}
     else:
         states = result.states.copy()
         acc = result.accelerations.copy()
