@@ -20,6 +20,7 @@ import yaml
 
 from .. import checks
 from ..errors import InputError
+from ..logs.vehicleref import bundled_models
 from ..model.vehicle import Vehicle, vehicle_from_dict
 from ..storage import yamlfile
 from ..storage.fileio import atomic_write_text
@@ -45,14 +46,7 @@ __all__ = [
 
 def models_dir() -> Path:
     """The folder of the bundled vehicle files (``models/`` in the source tree)."""
-    try:
-        packaged = resources.files("auvtui.models")
-        path = Path(str(packaged))
-        if path.is_dir() and any(path.glob("*.yaml")):
-            return path
-    except (ModuleNotFoundError, TypeError):
-        pass
-    return Path(__file__).resolve().parent.parent / "models"
+    return bundled_models()
 
 
 def available_vehicles() -> list[str]:

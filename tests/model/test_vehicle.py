@@ -189,3 +189,17 @@ def test_optional_keys_may_be_left_out(tmp_path):
 def test_bad_z_G_is_refused(tmp_path, z_G, words):
     with pytest.raises(InputError, match=rf"geometry\.z_G: .*{words}"):
         load_vehicle(str(write(tmp_path, lambda d: d["geometry"].update(z_G=z_G))))
+
+
+def test_models_dir_is_found_from_a_source_checkout(monkeypatch):
+    """Run from a checkout (``python -m pytest`` in the clone) the package imported is the
+    source tree's, where ``auvtui.models`` is not a subpackage: the bundled files are still
+    found, by their place in the tree."""
+    from auvtui.logs import vehicleref
+
+    def no_package(name):
+        raise ModuleNotFoundError(name)
+
+    monkeypatch.setattr(vehicleref.resources, "files", no_package)
+    assert {"npsauv2", "remus100"} <= set(available_vehicles())
+    assert (models_dir() / "remus100.yaml").is_file()
