@@ -7,13 +7,16 @@ Writes (once, into a temporary folder) a canonical CSV of N rows (default 1,000,
 one whose time stamps jitter by +-20 % (so every channel is interpolated onto the grid). Then
 prints, as the median of K runs (default 3):
 
-1. the numbers alone: numpy.loadtxt of the 16 columns (the C reader read_log uses);
+1. the numbers alone: numpy.loadtxt of the 16 columns (numpy's C reader);
 2. read_log on the uniform log: parse, checks, unwrap, (no-op) resample, summary;
 3. read_log on the jittered log with dt = 0.01: the same plus linear interpolation of 15
    channels onto 1e6 grid points;
+4. read_log on the uniform log with numpy's parser (pyarrow's turned off), and whether the two
+   gave the same values to the bit;
 
-and the team's target: 1e6 x 16 read and resampled in <= 2 s. Wall clock, on whatever the
-machine is doing at the time (2 shared cores).
+and the targets: 1e6 x 16 read and resampled in <= 2 s wall, and read in <= 1.5 s CPU. Wall
+clock and CPU time, on whatever the machine is doing at the time (2 shared cores): the load
+average is printed beside them.
 """
 
 from __future__ import annotations
@@ -83,7 +86,23 @@ def main() -> None:
         t_np, c_np, _ = median_time(lambda: np.loadtxt(uniform, delimiter=",", skiprows=1), args.repeat)
         t_uni, c_uni, data = median_time(lambda: read_log(uniform, vehicle=vehicle), args.repeat)
         t_jit, c_jit, data_j = median_time(lambda: read_log(jittered, vehicle=vehicle, dt=0.01), args.repeat)
+        import auvtui.logs.csvlog as csvlog
+
+        fast_rows = csvlog.fast_rows
+        csvlog.fast_rows = lambda *a: None  # numpy's parser
+        try:
+            t_old, c_old, data_old = median_time(lambda: read_log(uniform, vehicle=vehicle), args.repeat)
+        finally:
+            csvlog.fast_rows = fast_rows
         rec, rec_j = data.record, data_j.record
+        same = all(
+            np.array_equal(
+                np.ascontiguousarray(getattr(rec, f)).view(np.int64),
+                np.ascontiguousarray(getattr(data_old.record, f)).view(np.int64),
+            )
+            for f in ("t", "u", "states", "deflections")
+        )
+        parser = "pyarrow" if _has_pyarrow() else "numpy"
         print(
             f"median of {args.repeat} runs (load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores):"
         )
@@ -97,12 +116,22 @@ def main() -> None:
             f"  read_log, jittered, dt = 0.01 s   {t_jit:6.2f} s  {c_jit:6.2f} s   "
             f"({rec_j.n:,} samples interpolated)"
         )
-        worst, worst_cpu = max(t_uni, t_jit), max(c_uni, c_jit)
         print(
-            f"target: read + resample 1e6 x 16 in <= 2 s: {worst:.2f} s wall, {worst_cpu:.2f} s CPU "
-            f"({'met' if worst <= 2.0 else 'NOT met'} on the wall clock; loadtxt is "
-            f"{c_np / worst_cpu:.0%} of the CPU time)"
+            f"  read_log, numpy's parser          {t_old:6.2f} s  {c_old:6.2f} s   "
+            f"(values {'identical to the bit' if same else 'DIFFERENT'})"
         )
+        worst = max(t_uni, t_jit)
+        print(
+            f"parser: {parser}; target: read + resample 1e6 x 16 in <= 2 s: {worst:.2f} s wall "
+            f"({'met' if worst <= 2.0 else 'NOT met'}); read in <= 1.5 s CPU: {c_uni:.2f} s "
+            f"({'met' if c_uni <= 1.5 else 'NOT met'}; numpy's parser {c_old:.2f} s)"
+        )
+
+
+def _has_pyarrow() -> bool:
+    import importlib.util
+
+    return importlib.util.find_spec("pyarrow") is not None
 
 
 if __name__ == "__main__":

@@ -1,16 +1,22 @@
 """CSV logs: a header row naming the columns, ``#`` comment lines, the delimiter sniffed.
 
-Numbers are parsed by numpy's C reader (:func:`numpy.loadtxt`, C since numpy 1.23), reading
-only the columns that are used, so extra columns (even text ones) are ignored.
+Numbers are parsed by pyarrow's CSV reader when it is installed (``auvtui[fast-csv]``; about
+twice numpy's speed, the same correctly rounded values) and the file is plain (a delimiter, no
+comment or quote character among the rows), else by numpy's C reader (:func:`numpy.loadtxt`),
+which also parses any file pyarrow refuses, so a bad value is named with its file line by one
+code path. Only the columns that are used are converted: extra columns (even text ones) are
+ignored.
 """
 
 from __future__ import annotations
 
+import importlib.util
 import re
 import warnings
 from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
+from typing import BinaryIO
 
 import numpy as np
 
@@ -196,18 +202,130 @@ def csv_layout(path: Path, source: str, columns: Mapping[str, str] | None) -> Cs
 
 
 def read_csv_log(path: Path, source: str, columns: Mapping[str, str] | None) -> RawLog:
-    """Read the header, map the channels, parse the used columns at C speed."""
+    """Read the header, map the channels, parse the used columns at C speed (pyarrow's reader
+    or numpy's, see the module docstring)."""
     lay = csv_layout(path, source, columns)
-    header_idx, names, delimiter, mapping, seen = (
-        lay.header_idx,
-        lay.names,
-        lay.delimiter,
-        lay.mapping,
-        lay.seen,
-    )
+    header_idx, names, mapping, seen = lay.header_idx, lay.names, lay.mapping, lay.seen
     used = sorted({seen[col] for col in mapping.values()})
-    position = {k: j for j, k in enumerate(used)}
     first_line = header_idx + 2  # 1-based file line of the first data row
+    capacity = fast_rows(path, lay)
+    by_column = None if capacity is None else fast_columns(path, lay, used, capacity)
+    if by_column is None:
+        by_column = loadtxt_columns(path, source, lay, used)
+    n_rows = len(by_column[used[0]])
+    if n_rows == 0:
+        raise InputError(
+            "the log has a header but no data rows",
+            source=source,
+            line=header_idx + 1,
+            allowed="one row of numbers per sample",
+        )
+    locate = row_locator(first_line, lambda: _data_line_numbers(path, header_idx + 1, n_rows))
+    t_col = mapping["t"]
+    t = by_column[seen[t_col]]
+    series = {}
+    for ch, col in mapping.items():
+        if ch == "t":
+            continue
+        series[ch] = Series(ch, t, by_column[seen[col]], f"column '{col}'", locate)
+    # keep the time column as a series too, for the checks that name it
+    series_t = Series("t", t, t, f"column '{t_col}'", locate)
+    raw = RawLog(
+        source=source,
+        format="csv",
+        series=series,
+        time_where=series_t.where,
+        samples=n_rows,
+        columns=dict(mapping),
+        available=tuple(names),
+    )
+    raw.series = {"t": series_t, **series}
+    return raw
+
+
+#: bytes of a file's rows scanned per block for what only numpy's reader takes
+_SCAN_BLOCK = 1 << 23
+
+
+def _plain_rows(f: BinaryIO) -> int | None:
+    """The line ends in the rest of ``f`` (LF and CR counted apart: at least its rows), or None
+    when it holds a comment (``#``) or quote character (``"``). Rows without them pyarrow's
+    reader splits exactly as numpy's does (blank lines and CR, CRLF or LF line ends alike)."""
+    ends = 1
+    while block := f.read(_SCAN_BLOCK):
+        if b"#" in block or b'"' in block:
+            return None
+        ends += block.count(b"\n") + (block.count(b"\r") if b"\r" in block else 0)
+    return ends
+
+
+def _skip_header(f: BinaryIO, lay: CsvLayout) -> bool:
+    """``f`` moved past the header row; False for a CR-only header (numpy's reader)."""
+    for _ in range(lay.header_idx + 1):
+        line = f.readline()
+        if not line or (b"\r" in line and not line.endswith(b"\r\n")):
+            return False
+    return True
+
+
+def fast_rows(path: Path, lay: CsvLayout) -> int | None:
+    """None when numpy's reader parses this file, else the most rows it can hold (its line
+    ends) and pyarrow's reader parses it: pyarrow is installed, the file has a delimiter, its
+    header ends in LF or CRLF and its rows hold no comment or quote character (one pass over
+    the file, about 0.1 s per 150 MB)."""
+    if lay.delimiter is None or importlib.util.find_spec("pyarrow") is None:
+        return None
+    with open(path, "rb") as f:
+        return _plain_rows(f) if _skip_header(f, lay) else None
+
+
+def fast_columns(path: Path, lay: CsvLayout, used: list[int], capacity: int) -> dict[int, np.ndarray] | None:
+    """The used columns (file column index -> float64 values) parsed by pyarrow, for a file
+    :func:`fast_rows` gave at most ``capacity`` rows; None when pyarrow refuses a row (numpy's
+    reader then parses the file, or names the line). Every value pyarrow accepts it parses
+    as numpy does (both round correctly; the same spellings of nan and inf), so the result is
+    the same to the bit. The rows are parsed in batches copied into one array per column, so
+    the parse holds about one float64 per value."""
+    try:
+        import pyarrow as pa
+        import pyarrow.csv as pacsv
+    except ImportError:
+        return None
+    names = [f"c{k}" for k in range(len(lay.names))]
+    try:
+        with open(path, "rb") as f:
+            _skip_header(f, lay)
+            reader = pacsv.open_csv(
+                f,
+                read_options=pacsv.ReadOptions(column_names=names),
+                parse_options=pacsv.ParseOptions(delimiter=lay.delimiter, quote_char=False),
+                convert_options=pacsv.ConvertOptions(
+                    include_columns=[names[k] for k in used],
+                    column_types={names[k]: pa.float64() for k in used},
+                    null_values=[],
+                    strings_can_be_null=False,
+                    check_utf8=False,
+                ),
+            )
+            out = {k: np.empty(capacity) for k in used}
+            n = 0
+            for batch in reader:
+                m = batch.num_rows
+                if n + m > capacity:
+                    return None
+                for k in used:
+                    out[k][n : n + m] = batch.column(names[k]).to_numpy()
+                n += m
+    except (pa.ArrowException, OSError, ValueError):
+        return None  # numpy's reader names the problem (or parses what pyarrow would not)
+    return {k: v[:n] for k, v in out.items()}
+
+
+def loadtxt_columns(path: Path, source: str, lay: CsvLayout, used: list[int]) -> dict[int, np.ndarray]:
+    """The used columns parsed by numpy's C reader; a bad row is one InputError naming its
+    file line and column."""
+    header_idx, names, delimiter = lay.header_idx, lay.names, lay.delimiter
+    first_line = header_idx + 2
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")  # "input contained no data": refused just below
@@ -228,37 +346,9 @@ def read_csv_log(path: Path, source: str, columns: Mapping[str, str] | None) -> 
         raise InputError("not enough memory to read the log", source=source) from None
     except OSError as err:
         raise InputError(f"cannot read the log: {err.strerror or err}", source=source) from None
-    if data.shape[0] == 0:
-        raise InputError(
-            "the log has a header but no data rows",
-            source=source,
-            line=header_idx + 1,
-            allowed="one row of numbers per sample",
-        )
-    n_rows = data.shape[0]
-    locate = row_locator(first_line, lambda: _data_line_numbers(path, header_idx + 1, n_rows))
-    t_col = mapping["t"]
     # column-major: every later pass reads one channel; on row-major columns each pass costs 10x
     data = column_major(data)
-    t = data[:, position[seen[t_col]]]
-    series = {}
-    for ch, col in mapping.items():
-        if ch == "t":
-            continue
-        series[ch] = Series(ch, t, data[:, position[seen[col]]], f"column '{col}'", locate)
-    # keep the time column as a series too, for the checks that name it
-    series_t = Series("t", t, t, f"column '{t_col}'", locate)
-    raw = RawLog(
-        source=source,
-        format="csv",
-        series=series,
-        time_where=series_t.where,
-        samples=data.shape[0],
-        columns=dict(mapping),
-        available=tuple(names),
-    )
-    raw.series = {"t": series_t, **series}
-    return raw
+    return {k: data[:, j] for j, k in enumerate(used)}
 
 
 def map_columns(

@@ -29,6 +29,7 @@ from ..errors import InputError
 from ..storage.memory import MemoryEstimate, available_bytes
 from .logprobe import (
     BAG_MESSAGE_BYTES,
+    CSV_ARROW_VALUE_BYTES,
     CSV_VALUE_BYTES,
     MAT73_READS_EVERY_DATASET,
     MAT73_VALUE_BYTES,
@@ -221,6 +222,7 @@ def log_sizes(session: Any) -> list[tuple[str, LogProbe | None]]:
 
 __all__ = [
     "BAG_MESSAGE_BYTES",
+    "CSV_ARROW_VALUE_BYTES",
     "CSV_VALUE_BYTES",
     "MAT73_READS_EVERY_DATASET",
     "MAT73_VALUE_BYTES",

@@ -12,6 +12,7 @@ and adds the bytes the reader holds while parsing those samples. The memory esti
 
 from __future__ import annotations
 
+import importlib.util
 import math
 from dataclasses import dataclass
 from pathlib import Path
@@ -19,9 +20,10 @@ from typing import Any
 
 from ..errors import InputError
 
-#: reading a CSV, per value of the used columns: loadtxt's growing buffer and the
-#: column-major copy
+#: reading a CSV, per value of the used columns: numpy.loadtxt's growing buffer and the
+#: column-major copy; pyarrow's reader (when installed): the columns and a batch in flight
 CSV_VALUE_BYTES = 16.0
+CSV_ARROW_VALUE_BYTES = 14.0
 #: reading a .mat, per value of the variables the reader loads: v7.3 (h5py reads each
 #: dataset into one float64 array), v5 (scipy.io.loadmat, and the float64 copy)
 MAT73_VALUE_BYTES = 8.0
@@ -88,7 +90,8 @@ def _probe(entry: Any, base_dir: Path | None, path: Path) -> LogProbe | None:
 
         per_value = MAT73_VALUE_BYTES if is_mat73(path) else MAT_VALUE_BYTES
     elif scan.format == "csv":
-        per_value = CSV_VALUE_BYTES
+        fast = importlib.util.find_spec("pyarrow") is not None
+        per_value = CSV_ARROW_VALUE_BYTES if fast else CSV_VALUE_BYTES
     else:
         per_value = BAG_MESSAGE_BYTES
     return LogProbe(
