@@ -14,7 +14,10 @@ Cases (the logs are made once into --work, default a folder in the temporary dir
 * default: ``auvtui --batch`` on the embedded default session;
 * rich-training: the bundled example;
 * trial-logs: the bundled example (CSV logs, output-error refinement);
-* log-5hz-dt0.001: a 5 Hz, 300 s log (medium noise) read with ``dt: 0.001`` (200x the rows);
+* log-5hz-dt0.001: a 5 Hz, 300 s log (medium noise) read with ``dt: 0.001`` (200x the rows):
+  refused in one line by the grid rule (a ``dt`` more than 4 times finer than the log);
+* log-50hz-dt0.005: a 50 Hz, 600 s log read with ``dt: 0.005`` (4x the rows, the finest
+  allowed: 120,001 grid samples, refined);
 * log-1e7-rows-window: a 1e7-row, 16-column CSV (about 1.2 GB) with ``end_s: 600``: the whole
   file is parsed, 600 s are identified;
 * log-1e7-rows: the same log whole, with RLIMIT_AS at 16 GB: refused before reading;
@@ -57,12 +60,14 @@ CANON = ("t", "u", "v", "w", "p", "q", "r", "phi", "theta", "psi", "dr", "ds", "
 
 
 def simulated_log(duration_s: float, rate_hz: float, seed: int = 1) -> dict[str, np.ndarray]:
-    """A multi-step maneuver of npsauv2 at 6 kn with medium noise, sampled at ``rate_hz``."""
+    """A multi-step maneuver of npsauv2 at 6 kn with medium noise, sampled at ``rate_hz``,
+    started at 200 m depth (npsauv2 rises in it: z stays positive, a depth)."""
     vehicle = load_vehicle("npsauv2")
     m = MultiStep(surfaces=("rudder", "stern_plane"), amplitude_deg=15, duration_s=duration_s, seed=seed)
     run = simulate(vehicle, m, 3.087, dt=0.01)
     run = measure(run, MeasurementModel.from_dict({"preset": "medium"}), seed=seed)
     cols = log_columns(Record.from_sim(run))
+    cols["z"] = cols["z"] + 200.0
     every = max(1, round(1.0 / (rate_hz * 0.01)))
     return {k: v[::every] for k, v in cols.items() if k in CANON}
 
@@ -144,6 +149,13 @@ def build_cases(work: Path, quick: bool) -> list[tuple[str, list[str], object, d
         write_csv(five, simulated_log(300.0, 5.0))
     s = session_yaml(work / "log-5hz-dt0.001.yaml", [f"{{type: log, file: {five.name}, dt: 0.001}}"])
     cases.append(("log-5hz-dt0.001", ["--batch", "--quiet", "--no-plots", str(s)], load_session(s), {}, None))
+    fifty = work / "log-50hz.csv"
+    if not fifty.exists():
+        write_csv(fifty, simulated_log(600.0, 50.0, seed=5))
+    s = session_yaml(work / "log-50hz-dt0.005.yaml", [f"{{type: log, file: {fifty.name}, dt: 0.005}}"])
+    cases.append(
+        ("log-50hz-dt0.005", ["--batch", "--quiet", "--no-plots", str(s)], load_session(s), {}, None)
+    )
 
     twenty = work / "log-20hz.csv"
     if not twenty.exists():

@@ -130,6 +130,7 @@ def estimate_session(
         parts = {"export": EXPORT_BYTES * (sim_train + sim_val)}
         return SessionFootprint(BASE_BYTES + sum(parts.values()), sim_train, sim_val, parts=parts)
     reads: list[float] = []
+    library = 0.0  # a log reader's library, loaded once (pyarrow)
     log_train = log_val = 0
     rows = refine_rows(sim_train, dt)
     for group in ("training", "validation"):
@@ -140,6 +141,7 @@ def estimate_session(
             if probe is None:
                 continue
             n = grid_samples(entry, probe)
+            library = max(library, probe.library_bytes)
             # reading holds the parse and the new grid's conditioning copies at once
             reads.append(probe.read_bytes + 2 * LOG_RECORD_BYTES * n)
             if group == "training":
@@ -151,7 +153,8 @@ def estimate_session(
     refining = bool(session.refines_training)
     refined = train if refining else 0
     kept = (
-        SIM_TRAINING_BYTES * sim_train
+        library
+        + SIM_TRAINING_BYTES * sim_train
         + SIM_VALIDATION_BYTES * sim_val
         + LOG_RECORD_BYTES * (log_train + log_val)
         + LOG_VALIDATION_BYTES * log_val

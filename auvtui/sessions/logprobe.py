@@ -24,6 +24,8 @@ from ..errors import InputError
 #: column-major copy; pyarrow's reader (when installed): the columns and a batch in flight
 CSV_VALUE_BYTES = 16.0
 CSV_ARROW_VALUE_BYTES = 14.0
+#: pyarrow itself once loaded (its libraries, allocator and thread pool), held to the end
+CSV_ARROW_BASE_BYTES = 45e6
 #: reading a .mat, per value of the variables the reader loads: v7.3 (h5py reads each
 #: dataset into one float64 array), v5 (scipy.io.loadmat, and the float64 copy)
 MAT73_VALUE_BYTES = 8.0
@@ -45,6 +47,7 @@ class LogProbe:
     read_bytes: float  # the reader's own transient need
     grid: int = 0  # samples per Record channel on the grid a read makes
     dt: float = math.nan  # that grid's step, s
+    library_bytes: float = 0.0  # the reader's library once loaded (pyarrow), held to the end
 
     @property
     def interval_s(self) -> float:
@@ -85,17 +88,25 @@ def _probe(entry: Any, base_dir: Path | None, path: Path) -> LogProbe | None:
             return None
     else:  # the time column is parsed beside the channels
         values = int(scan.file_samples) + rows
-    if scan.format.startswith("mat"):
+    library = 0.0
+    if scan.format == "csv":
+        fast = importlib.util.find_spec("pyarrow") is not None
+        per_value = CSV_ARROW_VALUE_BYTES if fast else CSV_VALUE_BYTES
+        library = CSV_ARROW_BASE_BYTES if fast else 0.0
+    elif scan.format.startswith("mat"):
         from ..logs.matlog import is_mat73
 
         per_value = MAT73_VALUE_BYTES if is_mat73(path) else MAT_VALUE_BYTES
-    elif scan.format == "csv":
-        fast = importlib.util.find_spec("pyarrow") is not None
-        per_value = CSV_ARROW_VALUE_BYTES if fast else CSV_VALUE_BYTES
     else:
         per_value = BAG_MESSAGE_BYTES
     return LogProbe(
-        rows, values, float(scan.duration_s), per_value * values, int(scan.grid_samples), float(scan.dt)
+        rows,
+        values,
+        float(scan.duration_s),
+        per_value * values,
+        int(scan.grid_samples),
+        float(scan.dt),
+        library,
     )
 
 
