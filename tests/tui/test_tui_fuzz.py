@@ -78,19 +78,22 @@ def send_burst(app: AuvApp, keys: list[str]) -> None:
 
 
 async def still_answers(app: AuvApp, pilot) -> None:
-    """The app closes its overlays on escape and switches panes on a digit."""
+    """The app closes its overlays on escape and switches panes on a digit, unless a quit
+    the fuzz typed (``q``, or a save that quits when it is written) takes effect first."""
     for _ in range(10):
-        if len(app.screen_stack) == 1:
+        if len(app.screen_stack) == 1 or app.shutting_down:
             break
         await pilot.press("escape")
+    if app.shutting_down:
+        return
     assert len(app.screen_stack) == 1, [type(s).__name__ for s in app.screen_stack]
     await pilot.press("2")
     tabs = app.query_one(TabbedContent)
     for _ in range(100):  # a loaded machine: up to 5 s for the key's trip
-        if tabs.active == "maneuvers":
+        if tabs.active == "maneuvers" or app.shutting_down:
             break
         await asyncio.sleep(0.05)
-    assert tabs.active == "maneuvers"
+    assert tabs.active == "maneuvers" or app.shutting_down
 
 
 async def fuzz(keys: list[str], rng: random.Random) -> int:
@@ -109,6 +112,8 @@ async def fuzz(keys: list[str], rng: random.Random) -> int:
                 assert app._exception is None, f"after {burst}"
             if app.return_code is None:
                 await settle(app, pilot)
+            # a ``q`` of the last burst may take effect while it settles: a quit is an answer
+            if app.return_code is None and app.is_running:
                 await still_answers(app, pilot)
         assert app._exception is None
         assert app.crash is None
