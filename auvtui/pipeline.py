@@ -22,7 +22,9 @@ from .data.record import Record
 from .errors import Cancelled, InputError
 from .evaluate.sensitivity import SensitivityResult, sensitivity
 from .evaluate.validate import ValidationResult, compare_models, validate_log
-from .ident.identify import Identification, condition, identify, resolve_refine
+from .ident.equation import condition, resolve_refine
+from .ident.identify import identify
+from .ident.results import Identification
 from .logs import LogData, LogSummary
 from .model.vehicle import Vehicle
 from .progress import ProgressCallback, ProgressEvent, emit

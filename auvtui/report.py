@@ -25,7 +25,7 @@ from .storage import yamlfile
 from .storage.fileio import atomic_write_text, slug
 
 if TYPE_CHECKING:  # pragma: no cover
-    from .ident.identify import CoefficientResult
+    from .ident.results import CoefficientResult
     from .sessions.session import Session
 
 FIT_COLUMNS = ("psi", "r", "v", "p", "track")

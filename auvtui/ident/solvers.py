@@ -200,7 +200,7 @@ def fit_linear(
     ``constant``: the value of the constant regressor (u'^2 = 1 in prime) when the
     equation has one; its coefficient is fitted as the intercept / constant.
     ``C`` (> 0) and ``epsilon`` (>= 0, fraction of rms(y)) apply to the SVR solvers; they
-    are checked where they enter (:class:`~auvtui.ident.identify.IdentifyOptions`,
+    are checked where they enter (:class:`~auvtui.ident.options.IdentifyOptions`,
     :func:`~auvtui.ident.svr.fit_linear_svr`), not here."""
     if solver not in SOLVERS:
         raise InputError(

@@ -36,7 +36,8 @@ from typing import Any
 
 from .. import checks
 from ..errors import InputError
-from ..ident.identify import DERIVATIVE_METHODS, DESPIKE_MODES, IdentifyOptions, savgol_window_samples
+from ..ident.equation import savgol_window_samples
+from ..ident.options import DERIVATIVE_METHODS, DESPIKE_MODES, IdentifyOptions
 from ..ident.solvers import SOLVERS
 from ..model.dynamics import ALL_TERMS, DOFS, TERM_BY_NAME
 from ..model.maneuvers import (
@@ -132,7 +133,7 @@ def vehicle_key_of(ref: str, base_dir: Path | None) -> str:
 @dataclass(frozen=True)
 class IdentificationSettings(IdentifyOptions):
     """The ``identification:`` block of a session: the fields of
-    :class:`auvtui.ident.identify.IdentifyOptions` (same names, same defaults), checked.
+    :class:`auvtui.ident.options.IdentifyOptions` (same names, same defaults), checked.
 
     ``derivatives``: how accelerations are obtained from the logged states
     (``auto`` savgol for measured data else central, ``paper`` forward difference,
@@ -554,7 +555,7 @@ class Session:
         ``output-error``, or ``auto`` with measured training data (a measurement model that
         changes the values at all, :attr:`MeasurementModel.is_noisy`: noise, bias, drift,
         quantization, latency or outliers; or a log entry), as
-        :func:`auvtui.ident.identify.resolve_refine` decides on the records: their
+        :func:`auvtui.ident.equation.resolve_refine` decides on the records: their
         :func:`auvtui.data.record.is_measured` is the same rule."""
         refine = self.identification.refine
         if refine != "auto":

@@ -28,7 +28,7 @@ from .problem import Problem
 from .windows import channel_sigmas, estimate_sigma, input_noise_sigmas, make_windows, smoothed_states
 
 if TYPE_CHECKING:  # pragma: no cover
-    from ..identify import Identification
+    from ..results import Identification
 
 
 @dataclass

@@ -19,7 +19,7 @@ from textual.widgets import (
 )
 
 from ...errors import InputError
-from ...ident.identify import DESPIKE_MODES, REFINE_METHODS
+from ...ident.options import DESPIKE_MODES, REFINE_METHODS
 from ...model.dynamics import DOFS, TERMS
 from ...sessions.session import DERIVATIVE_METHODS, SOLVERS
 from ...sim.measurement import (
