@@ -506,7 +506,99 @@ class _Solver:
         B = np.flatnonzero(bu | bl)
         return B, bu[B].astype(float) + bl[B]
 
-    def _newton_stage(  # noqa: C901 - to be split below complexity 20
+    def _newton_system(
+        self,
+        w: np.ndarray,
+        th: np.ndarray,
+        B: np.ndarray,
+        nw: np.ndarray | None,
+        cmu: float,
+        H: np.ndarray,
+        grad: np.ndarray,
+        gtol: tuple[float, float],
+    ) -> bool:
+        """The gradient ``grad`` and Hessian ``H`` of the smoothed objective at (w, b) on
+        the piece of band ``B`` (Hessian weights ``nw``, None: all 1); False when the
+        point is stationary to rounding level (``gtol``: the b and w tolerances)."""
+        X, d = self.X, self.d
+        gw = grad[:d]
+        np.subtract(w, self._rmv(th), out=gw)
+        gw -= self.g_off
+        if B.size > self.n // 8:
+            # Large band: weighted products over all rows, no gathered copy.
+            wt = np.zeros(self.n)
+            wt[B] = cmu if nw is None else cmu * nw
+            self._wgram(wt, H[:d, :d])
+            hbb = float(wt.sum())
+            colsum = self._rmv(wt) if self.icpt else None
+        else:
+            XB = X[B]
+            if nw is None:
+                XBw = XB * cmu
+                hbb = cmu * B.size
+            else:
+                XBw = XB * (cmu * nw)[:, None]
+                hbb = cmu * float(nw.sum())
+            self._gram(XB, XBw, H[:d, :d])
+            colsum = XBw.sum(axis=0) if self.icpt else None
+        H[:d, :d].flat[:: d + 1] += 1.0
+        gtol_b, gtol_w = gtol
+        if self.icpt:
+            grad[d] = -(float(th.sum()) + self.s_off)
+            H[:d, d] = colsum
+            H[d, :d] = colsum
+            # No sample in the band: the objective is linear in b locally; damp the b step.
+            H[d, d] = hbb if hbb > 0 else cmu
+            return not (abs(grad[d]) <= gtol_b and np.abs(gw).max() <= gtol_w)
+        return not np.abs(gw).max() <= gtol_w
+
+    def _line_search(
+        self, r: np.ndarray, r_try: np.ndarray, dr: np.ndarray, ws: float, ss: float, f0: float, mu: float
+    ) -> float:
+        """The step length t along the Newton direction (residual change ``dr``) from the
+        residuals ``r``; ``r_try`` and the theta buffer hold the residuals and multipliers
+        at r - t dr when it returns.
+
+        Line search on phi'(t) (increasing, piecewise linear): find a bracket [lo, hi]
+        with phi'(lo) <= 0 < phi'(hi) (doubling t beyond 1 while phi' < 0), then regula
+        falsi (Illinois) until |phi'(t)| <= 0.1 |phi'(0)|."""
+        tmp = self._tmp
+
+        def dphi(t: float) -> float:
+            np.multiply(dr, t, out=tmp)
+            np.subtract(r, tmp, out=r_try)
+            return ws + t * ss - self._dot(self._smooth_theta(r_try, mu), dr)
+
+        t = 1.0
+        ft = dphi(t)
+        lo, flo = 0.0, f0
+        while ft < 0.1 * f0 and t < 1e8:
+            lo, flo = t, ft
+            t *= 4.0
+            ft = dphi(t)
+        if ft > 0.1 * -f0:
+            hi, fhi = t, ft
+            side = 0
+            for _ls in range(40):
+                t = hi - fhi * (hi - lo) / (fhi - flo)
+                if not (lo < t < hi):
+                    t = 0.5 * (lo + hi)
+                ft = dphi(t)
+                if abs(ft) <= 0.1 * -f0 or hi - lo <= 1e-14 * hi:
+                    break
+                if ft > 0:
+                    hi, fhi = t, ft
+                    if side == 1:
+                        flo *= 0.5  # Illinois modification
+                    side = 1
+                else:
+                    lo, flo = t, ft
+                    if side == -1:
+                        fhi *= 0.5
+                    side = -1
+        return t
+
+    def _newton_stage(
         self,
         w: np.ndarray,
         b: float,
@@ -531,8 +623,7 @@ class _Solver:
         (any positive definite matrix gives a descent direction, and the line
         search keeps the step safe).
         """
-        X, C, d, p = self.X, self.C, self.d, self.p
-        tmp = self._tmp
+        C, d, p = self.C, self.d, self.p
         r = r.copy()
         r_try = np.empty(self.n)
         cmu = C / mu
@@ -540,44 +631,14 @@ class _Solver:
         B, nw = self._band(mu)
         H = np.empty((p, p))
         grad = np.empty(p)
-        gtol_b = 1e-13 * C * self.n
-        gtol_w = 1e-13 * (C * self.col_abs.max() + float(np.abs(w).max()))
+        gtol = (1e-13 * C * self.n, 1e-13 * (C * self.col_abs.max() + float(np.abs(w).max())))
         for _ in range(max_steps):
             if not self._tick("smoothing Newton"):
                 break
-            gw = grad[:d]
-            np.subtract(w, self._rmv(th), out=gw)
-            gw -= self.g_off
             if hint is not None:
                 B, nw, hint = hint, None, None
-            if B.size > self.n // 8:
-                # Large band: weighted products over all rows, no gathered copy.
-                wt = np.zeros(self.n)
-                wt[B] = cmu if nw is None else cmu * nw
-                self._wgram(wt, H[:d, :d])
-                hbb = float(wt.sum())
-                colsum = self._rmv(wt) if self.icpt else None
-            else:
-                XB = X[B]
-                if nw is None:
-                    XBw = XB * cmu
-                    hbb = cmu * B.size
-                else:
-                    XBw = XB * (cmu * nw)[:, None]
-                    hbb = cmu * float(nw.sum())
-                self._gram(XB, XBw, H[:d, :d])
-                colsum = XBw.sum(axis=0) if self.icpt else None
-            H[:d, :d].flat[:: d + 1] += 1.0
-            if self.icpt:
-                grad[d] = -(float(th.sum()) + self.s_off)
-                H[:d, d] = colsum
-                H[d, :d] = colsum
-                # No sample in the band: the objective is linear in b locally; damp the b step.
-                H[d, d] = hbb if hbb > 0 else cmu
-                if abs(grad[d]) <= gtol_b and np.abs(gw).max() <= gtol_w:
-                    break  # stationary to rounding level
-            elif np.abs(gw).max() <= gtol_w:
-                break
+            if not self._newton_system(w, th, B, nw, cmu, H, grad, gtol):
+                break  # stationary to rounding level
             step = _spd_solve(H, grad)
             np.negative(step, out=step)
             f0 = float(grad @ step)
@@ -590,42 +651,7 @@ class _Solver:
                 dr += sb
             ws = float(w @ sw) - float(self.g_off @ sw) - self.s_off * sb
             ss = float(sw @ sw)
-
-            def dphi(t: float) -> float:
-                np.multiply(dr, t, out=tmp)
-                np.subtract(r, tmp, out=r_try)
-                return ws + t * ss - self._dot(self._smooth_theta(r_try, mu), dr)
-
-            # Line search on phi'(t) (increasing, piecewise linear): find a bracket
-            # [lo, hi] with phi'(lo) <= 0 < phi'(hi) (doubling t beyond 1 while
-            # phi' < 0), then regula falsi (Illinois) until |phi'(t)| <= 0.1 |phi'(0)|.
-            t = 1.0
-            ft = dphi(t)
-            lo, flo = 0.0, f0
-            while ft < 0.1 * f0 and t < 1e8:
-                lo, flo = t, ft
-                t *= 4.0
-                ft = dphi(t)
-            if ft > 0.1 * -f0:
-                hi, fhi = t, ft
-                side = 0
-                for _ls in range(40):
-                    t = hi - fhi * (hi - lo) / (fhi - flo)
-                    if not (lo < t < hi):
-                        t = 0.5 * (lo + hi)
-                    ft = dphi(t)
-                    if abs(ft) <= 0.1 * -f0 or hi - lo <= 1e-14 * hi:
-                        break
-                    if ft > 0:
-                        hi, fhi = t, ft
-                        if side == 1:
-                            flo *= 0.5  # Illinois modification
-                        side = 1
-                    else:
-                        lo, flo = t, ft
-                        if side == -1:
-                            fhi *= 0.5
-                        side = -1
+            t = self._line_search(r, r_try, dr, ws, ss, f0, mu)
             w = w + t * sw
             b = b + t * sb
             r, r_try = r_try, r
