@@ -10,15 +10,23 @@ Prints, measured side by side in this run:
   * wall time of `auvtui --batch` on the embedded default session (Python start-up
     included), median of several runs with the compiled code cached.
 Targets: >= 40,000 steps/s single, >= 500,000 run-steps/s for 64 runs, batch <= 3 s.
+
+With ``--against CHECKOUT`` (another checkout with its own ``.venv``, e.g. a worktree of an
+earlier commit) it prints instead the single-run and 64-run rates of both code bases side
+by side: rounds alternate between the two (a fresh interpreter each, compiled code cached),
+the figures are medians over the rounds of the rates per CPU second of the process, so
+neither the other processes of a shared machine nor a change of load favour one side.
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import statistics
 import subprocess
 import sys
 import time
+from pathlib import Path
 
 import numpy as np
 
@@ -56,10 +64,68 @@ def best_of(fn, repeat):
     return min(times)
 
 
+#: one round of the kernel rates, run by either code base (the imports of a checkout from
+#: before the layer folders too); prints {"single": steps/s, "many": run-steps/s} per CPU
+#: second of the process (all its threads): on a shared machine a wall clock measures the
+#: other processes as much as this one
+RATES = """
+import json, time
+try:
+    from auvtui.model.maneuvers import Zigzag
+    from auvtui.sessions.files import load_vehicle
+    from auvtui.sim.simulate import simulate, simulate_many, speed_m_s
+except ImportError:
+    from auvtui.maneuvers import Zigzag
+    from auvtui.files import load_vehicle
+    from auvtui.simulate import simulate, simulate_many, speed_m_s
+def best(fn, repeat):
+    out = []
+    for _ in range(repeat):
+        t = time.process_time(); fn(); out.append(time.process_time() - t)
+    return min(out)
+v, U, dt, rep = load_vehicle("npsauv2"), speed_m_s(6.0), 0.02, REPEAT
+zz = Zigzag(amplitude_deg=20, duration_s=200)
+simulate(v, zz, U, dt)
+single = round(200 / dt) / best(lambda: simulate(v, zz, U, dt), rep)
+runs = [(v.with_coefficients({"N_r": v.coefficients["N_r"] * (1 + 0.003 * i)}),
+         Zigzag(amplitude_deg=20, duration_s=100), U) for i in range(64)]
+simulate_many(runs, dt=dt)
+many = 64 * round(100 / dt) / best(lambda: simulate_many(runs, dt=dt), rep)
+print(json.dumps({"single": single, "many": many}))
+"""
+
+
+def rates(checkout: Path, repeat: int) -> dict[str, float]:
+    python = checkout / ".venv" / "bin" / "python"
+    code = RATES.replace("REPEAT", str(repeat))
+    out = subprocess.run([str(python), "-c", code], capture_output=True, text=True, check=True, cwd=checkout)
+    return json.loads(out.stdout.splitlines()[-1])
+
+
+def against(other: Path, rounds: int, repeat: int) -> None:
+    here = Path(__file__).resolve().parents[1]
+    found: dict[str, list[dict[str, float]]] = {"this": [], "other": []}
+    for k in range(rounds):
+        order = (("this", here), ("other", other)) if k % 2 == 0 else (("other", other), ("this", here))
+        for side, root in order:
+            found[side].append(rates(root, repeat))
+    print(f"median of {rounds} alternating rounds (best of {repeat} each), per CPU second")
+    print(f"figure                          this checkout   {str(other)[:14]:>14}    ratio")
+    for key, label in (("single", "single run, steps/s"), ("many", "64 runs at once, run-steps/s")):
+        a = statistics.median(r[key] for r in found["this"])
+        b = statistics.median(r[key] for r in found["other"])
+        print(f"{label:30s} {a:14,.0f} {b:14,.0f} {a / b:8.3f}x")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--quick", action="store_true", help="fewer repeats")
+    ap.add_argument("--against", type=Path, metavar="CHECKOUT", help="compare the kernel rates with it")
+    ap.add_argument("--rounds", type=int, default=5, help="with --against: alternating rounds")
     args = ap.parse_args()
+    if args.against is not None:
+        against(args.against, args.rounds, 3 if args.quick else 5)
+        return
     rep = 3 if args.quick else 7
     v = load_vehicle("npsauv2")
     U = speed_m_s(6.0)

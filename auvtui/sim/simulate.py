@@ -209,7 +209,115 @@ def _locate(
 
 
 @njit
-def _integrate(  # noqa: C901 - to be split below complexity 20
+def _event(EV: np.ndarray, n_ev: int, t: float, s: int, command: float) -> int:
+    """Log the event (time, surface, new command) while EV has room; the new count."""
+    if n_ev < EV.shape[0]:
+        EV[n_ev, 0] = t
+        EV[n_ev, 1] = s
+        EV[n_ev, 2] = command
+        n_ev += 1
+    return n_ev
+
+
+@njit
+def _start(
+    s: int,
+    t: float,
+    x: np.ndarray,
+    zz_idx: np.ndarray,
+    zz_amp: np.ndarray,
+    started: np.ndarray,
+    phase: np.ndarray,
+    execs: np.ndarray,
+    ref: np.ndarray,
+    EV: np.ndarray,
+    n_ev: int,
+) -> int:
+    """Start zigzag surface s at time t: its first execute, its reference angle taken
+    from the state x. Returns the event count."""
+    started[s] = 1
+    phase[s] = 1.0
+    execs[s] = 1
+    ref[s] = x[zz_idx[s]]
+    return _event(EV, n_ev, t, s, zz_amp[s])
+
+
+@njit
+def _next_known_event(
+    t: float,
+    t_end: float,
+    tiny: float,
+    zz_on: np.ndarray,
+    zz_t0: np.ndarray,
+    started: np.ndarray,
+    sched_t: np.ndarray,
+    sched_n: np.ndarray,
+    cur: np.ndarray,
+) -> float:
+    """The earliest known-time event (a schedule switch, a zigzag start) inside
+    (t, t_end), else t_end."""
+    t_ev = t_end
+    for s in range(3):
+        if zz_on[s] == 1:
+            if started[s] == 0 and zz_t0[s] > t + tiny and zz_t0[s] < t_ev - tiny:
+                t_ev = zz_t0[s]
+        elif cur[s] < sched_n[s]:
+            tk = sched_t[s, cur[s]]
+            if tk < t_ev - tiny:
+                t_ev = tk
+    return t_ev
+
+
+@njit
+def _reverse(
+    s: int,
+    t: float,
+    zz_maxexec: np.ndarray,
+    zz_amp: np.ndarray,
+    execs: np.ndarray,
+    phase: np.ndarray,
+    finished: np.ndarray,
+    EV: np.ndarray,
+    n_ev: int,
+) -> int:
+    """Zigzag surface s reaches its switch angle at t: the next execute, or the end after
+    the last one (command 0). Returns the event count."""
+    execs[s] += 1
+    if zz_maxexec[s] > 0 and execs[s] > zz_maxexec[s]:
+        phase[s] = 0.0
+        finished[s] = 1
+    else:
+        phase[s] = -phase[s]
+    return _event(EV, n_ev, t, s, phase[s] * zz_amp[s])
+
+
+@njit
+def _diverged(x: np.ndarray, u: float, L: float) -> tuple[int, int]:
+    """(_ABSURD, state index) when the state left the physical range (see the module
+    docstring), else (_OK, -1)."""
+    for i in range(2):
+        if abs(x[i]) > 10.0 * u:
+            return _ABSURD, i
+    for i in range(2, 5):
+        if abs(x[i]) > 50.0 * u / L:
+            return _ABSURD, i
+    if abs(x[9]) >= 85.0 * np.pi / 180.0:
+        return _ABSURD, 9
+    if abs(x[8]) >= 0.5 * np.pi:
+        return _ABSURD, 8
+    return _OK, -1
+
+
+@njit
+def _store(X: np.ndarray, CMD: np.ndarray, row: int, x: np.ndarray, cmd: np.ndarray) -> None:
+    for i in range(14):
+        X[row, i] = x[i]
+    for s in range(3):
+        CMD[row, s] = cmd[s]
+
+
+@njit
+def _integrate(
     x0: np.ndarray,
     dt: float,
     nsteps: int,
@@ -238,7 +346,13 @@ def _integrate(  # noqa: C901 - to be split below complexity 20
     X (nsteps+1, 14) and CMD (nsteps+1, 3) receive the grid states and commands;
     EV (MAX_EVENTS, 3) the events: (time, surface, new command). W (12, 14) and
     IW (4, 3) are zeroed work arrays (passed in: no array is allocated here, so the
-    kernel compiles no numpy allocation of its own)."""
+    kernel compiles no numpy allocation of its own).
+
+    Each output step is cut at the known-time events inside it (schedule switches,
+    zigzag starts); a sub-step in which a zigzag reaches its switch angle is cut again
+    at the switch (:func:`_locate`), so every command change falls on a sub-step
+    boundary. The per-sub-step work stays in this loop: a call that takes the
+    kernel's arrays costs more than the few lines it would hold (measured)."""
     x = W[0]
     for i in range(14):
         x[i] = x0[i]
@@ -258,25 +372,14 @@ def _integrate(  # noqa: C901 - to be split below complexity 20
     started = IW[2]
     finished = IW[3]
     tiny = 1e-9 * dt
-    n_ev = 0
     u = phys[0]
+    n_ev = 0
     # start events at t = 0 are applied before the first step
     for s in range(3):
         if zz_on[s] == 1 and zz_t0[s] <= tiny:
-            started[s] = 1
-            phase[s] = 1.0
-            execs[s] = 1
-            ref[s] = x[zz_idx[s]]
-            if n_ev < EV.shape[0]:
-                EV[n_ev, 0] = 0.0
-                EV[n_ev, 1] = s
-                EV[n_ev, 2] = zz_amp[s]
-                n_ev += 1
+            n_ev = _start(s, 0.0, x, zz_idx, zz_amp, started, phase, execs, ref, EV, n_ev)
     _commands(0.0, tiny, sched_t, sched_v, sched_n, cur, zz_on, zz_amp, phase, cmd)
-    for i in range(14):
-        X[0, i] = x[i]
-    for s in range(3):
-        CMD[0, s] = cmd[s]
+    _store(X, CMD, 0, x, cmd)
     t = 0.0
     for step in range(nsteps):
         t_end = (step + 1) * dt
@@ -286,16 +389,7 @@ def _integrate(  # noqa: C901 - to be split below complexity 20
             if substeps > 1000:
                 return _STALLED, step + 1, 0, n_ev
             _commands(t, tiny, sched_t, sched_v, sched_n, cur, zz_on, zz_amp, phase, cmd)
-            # earliest known-time event inside (t, t_end)
-            t_ev = t_end
-            for s in range(3):
-                if zz_on[s] == 1:
-                    if started[s] == 0 and zz_t0[s] > t + tiny and zz_t0[s] < t_ev - tiny:
-                        t_ev = zz_t0[s]
-                elif cur[s] < sched_n[s]:
-                    tk = sched_t[s, cur[s]]
-                    if tk < t_ev - tiny:
-                        t_ev = tk
+            t_ev = _next_known_event(t, t_end, tiny, zz_on, zz_t0, started, sched_t, sched_n, cur)
             h = t_ev - t
             _rk4(x, h, cmd, C, minv, phys, servo, k1, k2, k3, k4, tmp, xn)
             for i in range(14):
@@ -337,52 +431,22 @@ def _integrate(  # noqa: C901 - to be split below complexity 20
                         h_hit = c
                         s_hit = s
             if s_hit >= 0:
-                h = h_hit
-                _rk4(x, h, cmd, C, minv, phys, servo, k1, k2, k3, k4, tmp, xn)
-                t = t + h
-                execs[s_hit] += 1
-                if zz_maxexec[s_hit] > 0 and execs[s_hit] > zz_maxexec[s_hit]:
-                    phase[s_hit] = 0.0
-                    finished[s_hit] = 1
-                else:
-                    phase[s_hit] = -phase[s_hit]
-                if n_ev < EV.shape[0]:
-                    EV[n_ev, 0] = t
-                    EV[n_ev, 1] = s_hit
-                    EV[n_ev, 2] = phase[s_hit] * zz_amp[s_hit]
-                    n_ev += 1
+                _rk4(x, h_hit, cmd, C, minv, phys, servo, k1, k2, k3, k4, tmp, xn)
+                t = t + h_hit
+                n_ev = _reverse(s_hit, t, zz_maxexec, zz_amp, execs, phase, finished, EV, n_ev)
             else:
                 t = t_ev if t_ev < t_end else t_end
                 for s in range(3):
                     if zz_on[s] == 1 and started[s] == 0 and zz_t0[s] <= t + tiny:
-                        started[s] = 1
-                        phase[s] = 1.0
-                        execs[s] = 1
-                        ref[s] = xn[zz_idx[s]]
-                        if n_ev < EV.shape[0]:
-                            EV[n_ev, 0] = t
-                            EV[n_ev, 1] = s
-                            EV[n_ev, 2] = zz_amp[s]
-                            n_ev += 1
+                        n_ev = _start(s, t, xn, zz_idx, zz_amp, started, phase, execs, ref, EV, n_ev)
             for i in range(14):
                 x[i] = xn[i]
         t = t_end
         _commands(t, tiny, sched_t, sched_v, sched_n, cur, zz_on, zz_amp, phase, cmd)
-        for i in range(14):
-            X[step + 1, i] = x[i]
-        for s in range(3):
-            CMD[step + 1, s] = cmd[s]
-        # divergence checks
-        for i in range(2):
-            if abs(x[i]) > 10.0 * u:
-                return _ABSURD, step + 1, i, n_ev
-        for i in range(2, 5):
-            if abs(x[i]) > 50.0 * u / phys[6]:
-                return _ABSURD, step + 1, i, n_ev
-        if abs(x[9]) >= 85.0 * np.pi / 180.0:
-            return _ABSURD, step + 1, 9, n_ev
-        if abs(x[8]) >= 0.5 * np.pi:
-            return _ABSURD, step + 1, 8, n_ev
+        _store(X, CMD, step + 1, x, cmd)
+        status, index = _diverged(x, u, phys[6])
+        if status != _OK:
+            return status, step + 1, index, n_ev
     return _OK, nsteps, -1, n_ev
 
 
