@@ -17,7 +17,7 @@ TESTS = Path(__file__).resolve().parent
 #: from its own layer or any lower one. A subpackage is a layer with all it holds.
 LAYERS: tuple[tuple[str, ...], ...] = (
     ("", "errors", "progress", "units", "plotscale", "examples", "models"),
-    ("checks",),
+    ("checks", "fields"),
     ("storage",),
     ("model",),
     ("data",),

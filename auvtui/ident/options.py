@@ -3,10 +3,14 @@
 
 from __future__ import annotations
 
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
+from typing import Any
 
 from .. import checks
-from ..model.dynamics import DOFS
+from ..errors import InputError
+from ..fields import Field, check_all
+from ..model.dynamics import ALL_TERMS, DOFS, TERM_BY_NAME, TERMS
 from .solvers import SOLVERS
 
 DERIVATIVE_METHODS = ("auto", "paper", "central", "savgol", "measured")
@@ -43,24 +47,127 @@ class IdentifyOptions:
     despike_threshold: float = 3.0  # scaled MADs
 
     def __post_init__(self) -> None:
-        """The solver and its C and epsilon are checked here, once for every caller."""
-        checks.choice(self.solver, "solver", SOLVERS)
-        checks.choice(self.refine, "refine", REFINE_METHODS)
-        object.__setattr__(
-            self,
-            "interval_pct",
-            checks.number(
-                self.interval_pct,
-                "interval_pct",
-                lo=0.0,
-                lo_open=True,
-                hi=1000.0,
-                allowed="a half-width in % of the value, 0 < interval_pct <= 1000",
-            ),
+        """The solver, C, epsilon, refine and interval_pct are checked here, once for every
+        caller (:data:`CHECKED_BY_OPTIONS`); a session checks every field."""
+        check_all((f for f in IDENTIFICATION_FIELDS if f.name in CHECKED_BY_OPTIONS), self)
+
+
+#: the longest Savitzky-Golay window: on the 20/20 zigzag the worst identifiable error is
+#: 0.07 % at 0.5 s, 0.8 % at 1 s, 26 % at 2 s and 256 % at 3 s (noise-free)
+MAX_SAVGOL_WINDOW_S = 2.5
+
+
+def _check_dofs(value: Any, where: str, done: Mapping[str, Any]) -> tuple[str, ...]:
+    if isinstance(value, str) or not isinstance(value, Sequence):
+        raise InputError(
+            f"expected a list, got {checks.describe(value)}",
+            field=where,
+            allowed="a list of " + ", ".join(DOFS),
         )
-        if self.C is not None:
-            object.__setattr__(self, "C", checks.svr_C(self.C, "C"))
-        if self.epsilon is not None:
-            object.__setattr__(
-                self, "epsilon", checks.svr_epsilon(self.epsilon, "epsilon", hi=checks.EPSILON_MAX)
+    dofs = tuple(value)
+    if not dofs:
+        raise InputError("no DOF given", field=where, allowed="a non-empty list of " + ", ".join(DOFS))
+    for k, d in enumerate(dofs):
+        checks.choice(d, f"{where}[{k}]", DOFS)
+        if d in dofs[:k]:
+            raise InputError(
+                f"{d} is listed twice",
+                field=f"{where}[{k}]",
+                allowed="each of " + ", ".join(DOFS) + " at most once",
             )
+    return dofs
+
+
+def _check_terms(value: Any, where: str, done: Mapping[str, Any]) -> tuple[str, ...]:
+    """A reduced model: term names of the DOFs in ``dofs``, each once, at least one per DOF."""
+    if isinstance(value, str) or not isinstance(value, Sequence):
+        raise InputError(
+            f"expected a list, got {checks.describe(value)}",
+            field=where,
+            allowed="null (every term) or a list of term names",
+        )
+    terms = tuple(value)
+    dofs = done["dofs"]
+    names = ", ".join(t.name for t in ALL_TERMS if t.dof in dofs)
+    if not terms:
+        raise InputError("empty term list", field=where, allowed="null (every term) or a list of: " + names)
+    for k, name in enumerate(terms):
+        if not isinstance(name, str) or name not in TERM_BY_NAME:
+            raise InputError(f"unknown term {checks.shown(name)}", field=f"{where}[{k}]", allowed=names)
+        if TERM_BY_NAME[name].dof not in dofs:
+            raise InputError(
+                f"term {name} belongs to DOF {TERM_BY_NAME[name].dof}, which is not in dofs",
+                field=f"{where}[{k}]",
+                allowed=names,
+            )
+        if name in terms[:k]:
+            raise InputError(
+                f"term {name} is listed twice", field=f"{where}[{k}]", allowed="each term at most once"
+            )
+    for d in dofs:
+        if not any(TERM_BY_NAME[n].dof == d for n in terms):
+            raise InputError(
+                f"no term of DOF {d} is listed",
+                field=where,
+                allowed=f"at least one term per DOF in dofs, or remove {d} from dofs",
+            )
+    return terms
+
+
+def _check_odd(value: int, where: str, done: Mapping[str, Any]) -> int:
+    if value % 2 == 0:
+        raise InputError(
+            f"{value} is even",
+            field=where,
+            allowed="an odd number of samples 3..101 (the sample in the middle)",
+        )
+    return value
+
+
+#: The ``identification:`` block, in the order of :class:`IdentifyOptions` (and of the file's
+#: keys). A new setting is an attribute of IdentifyOptions and one line here: its check, its
+#: error, the block's key list and the TUI's identification form follow.
+# fmt: off
+IDENTIFICATION_FIELDS: tuple[Field, ...] = (
+    Field("derivatives", "choice", choices=DERIVATIVE_METHODS, label="derivatives",
+          help="how accelerations are obtained from the logged states"),
+    Field("solver", "choice", choices=SOLVERS, label="solver", help="the equation-error regression"),
+    Field("C", "number", nullable=True, lo=0.0, lo_open=True, hi=checks.C_MAX,
+          allowed=f"a number, 0 < C <= {checks.C_MAX:g}", label="C", hint="blank: the solver's default",
+          help="the SVR's weight of the loss; null: the solver's scale-free default"),
+    Field("epsilon", "number", nullable=True, lo=0.0, hi=checks.EPSILON_MAX,
+          allowed=f"a fraction of the target's rms, 0 <= epsilon <= {checks.EPSILON_MAX:g}", label="epsilon",
+          hint="blank: default; fraction of rms", help="the SVR's tube half-width as a fraction of the target's RMS"),
+    Field("ridge_alpha", "number", lo=0.0, lo_open=True, allowed="a number > 0", label="ridge alpha",
+          help="the ridge solver's penalty"),
+    Field("dofs", choices=DOFS, check=_check_dofs, form="multi", label="DOFs", help="the equations identified"),
+    Field("terms", nullable=True, choices=tuple(t.name for t in TERMS), check=_check_terms, form="multi",
+          label="terms", help="null: every term of the DOFs; else a reduced model"),
+    Field("share_threshold_pct", "number", lo=0.0, hi=100.0, allowed="a percentage 0..100", unit="%",
+          label="share thr. %", help="a coefficient under this share of its equation's force is not identifiable"),
+    Field("vif_threshold", "number", lo=1.0, allowed="a number >= 1", label="VIF threshold",
+          help="a coefficient whose variance inflation factor is above this is not identifiable"),
+    Field("savgol_window_s", "number", nullable=True, lo=0.0, lo_open=True, hi=MAX_SAVGOL_WINDOW_S,
+          allowed="null (auto, from the sample interval) or a "
+          f"window length in s, > 2 dt and <= {MAX_SAVGOL_WINDOW_S:g}"
+          " (longer windows smooth the maneuver itself away)",
+          unit="s", label="savgol win. s", hint="blank: from the sample rate",
+          help="the Savitzky-Golay window; null: from the sample interval"),
+    Field("savgol_order", "integer", lo=2, hi=6, label="savgol order", help="the Savitzky-Golay polynomial order"),
+    Field("constant_terms", "flag", allowed="true (also identify Y_0, K_0, N_0) or false", label="const. terms",
+          help="also identify the constant terms Y_0, K_0, N_0"),
+    Field("refine", "choice", choices=REFINE_METHODS, label="refine", help="the output-error refinement"),
+    Field("interval_pct", "number", lo=0.0, lo_open=True, hi=1000.0,
+          allowed="a half-width in % of the value, 0 < interval_pct <= 1000", unit="%", label="interval %",
+          hint="flagged identifiable: 95 % interval within +- this % of the value",
+          help="identifiable only with a 95 % interval within +- this % of the value"),
+    Field("despike", "choice", choices=DESPIKE_MODES, label="despike", help="the Hampel pre-filter"),
+    Field("despike_window", "integer", lo=3, hi=101, check=_check_odd, unit="samples", label="despike window",
+          hint="odd, samples", help="the Hampel window (odd)"),
+    Field("despike_threshold", "number", lo=0.0, lo_open=True, hi=100.0,
+          allowed="a number of scaled MADs, 0 < threshold <= 100", label="despike thr.", hint="scaled MADs",
+          help="the Hampel threshold in scaled MADs"),
+)
+# fmt: on
+#: the fields IdentifyOptions checks itself (the solver's settings, for every caller)
+CHECKED_BY_OPTIONS = ("solver", "C", "epsilon", "refine", "interval_pct")

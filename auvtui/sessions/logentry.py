@@ -32,12 +32,96 @@ from typing import TYPE_CHECKING, Any, ClassVar
 
 from .. import checks
 from ..errors import InputError
+from ..fields import Field, check_all, names, table
 
 if TYPE_CHECKING:  # pragma: no cover
     from ..logs import LogData
 
 _DURATIONS: dict[tuple, float] = {}
-_KEYS = ("type", "file", "format", "columns", "units", "scale", "start_s", "end_s", "dt", "variable", "label")
+
+
+def _check_file(value: Any, where: str, done: Mapping[str, Any]) -> str:
+    file = os.fspath(value) if isinstance(value, os.PathLike) else value
+    if not isinstance(file, str) or not file.strip():
+        raise InputError(
+            f"expected a file name, got {checks.describe(file)}",
+            field=where,
+            allowed="the path of a log file, relative to the session file",
+        )
+    return file
+
+
+def _check_text(value: Any, where: str, done: Mapping[str, Any]) -> str:
+    if not isinstance(value, str):
+        raise InputError(f"expected text, got {checks.describe(value)}", field=where, allowed="a string")
+    return value
+
+
+def _channel_mapping(value: Any, where: str) -> dict[str, Any]:
+    """channel: value entries (null: none)."""
+    value = {} if value is None else value
+    if not isinstance(value, Mapping):
+        raise InputError(
+            f"expected a mapping, got {checks.describe(value)}",
+            field=where,
+            allowed="channel: value entries, e.g. {psi: deg}",
+        )
+    return dict(value)
+
+
+def _check_columns(value: Any, where: str, done: Mapping[str, Any]) -> dict[str, Any]:
+    from ..logs.channels import CANONICAL
+
+    columns = _channel_mapping(value, where)
+    for ch in columns:
+        if ch not in CANONICAL:
+            raise InputError(
+                f"unknown channel {str(ch)!r}", field=f"{where}.{ch}", allowed=", ".join(CANONICAL)
+            )
+    return columns
+
+
+def _check_units(value: Any, where: str, done: Mapping[str, Any]) -> dict[str, Any]:
+    from ..logs.channels import parse_units
+
+    units = _channel_mapping(value, where)
+    parse_units(units)
+    return units
+
+
+def _check_scale(value: Any, where: str, done: Mapping[str, Any]) -> dict[str, Any]:
+    from ..logs.channels import parse_scale
+
+    scale = _channel_mapping(value, where)
+    parse_scale(scale)
+    return scale
+
+
+# fmt: off
+#: The ``type: log`` entry's keys (after ``type``), in the order of :class:`LogEntry`'s
+#: fields. A new key is a field of LogEntry and one line here: its check, its error and the
+#: entry's key list follow.
+LOG_FIELDS: tuple[Field, ...] = (
+    Field("file", check=_check_file, missing="the path of the log file, relative to the session file",
+          help="the log file, relative to the session file's folder"),
+    Field("format", nullable=True, check=_check_text, help="csv, mat or rosbag (default: from the file)"),
+    Field("columns", check=_check_columns, help="channel: the log's column (or topic:field path)"),
+    Field("units", check=_check_units, help="channel: the log's unit"),
+    Field("scale", check=_check_scale, help="channel: factor (dr: -1 for an opposite sign convention)"),
+    Field("start_s", "number", nullable=True, lo=0.0,
+          allowed="seconds >= 0 after the log's first sample (or leave it out)", unit="s",
+          help="where the data used begin"),
+    Field("end_s", "number", nullable=True, lo=0.0,
+          allowed="seconds >= 0 after the log's first sample (or leave it out)", unit="s",
+          help="where the data used end"),
+    Field("dt", "number", nullable=True, lo=1e-4, hi=0.2,
+          allowed="a grid step of 0.0001 to 0.2 s (or leave it out: the log's median interval)", unit="s",
+          help="the grid the log is resampled to (default: its median interval)"),
+    Field("variable", nullable=True, check=_check_text, help=".mat: the matrix variable"),
+    Field("label", nullable=True, check=_check_text, attr="name", help="the entry's name in reports"),
+)
+# fmt: on
+LOG_FIELDS_BY_NAME = table(LOG_FIELDS)
 
 
 @dataclass(frozen=True, kw_only=True, eq=False)
@@ -64,69 +148,12 @@ class LogEntry:
     resolved: str | None = field(default=None, repr=False)
 
     def __post_init__(self) -> None:
-        set_ = lambda k, v: object.__setattr__(self, k, v)  # noqa: E731 - frozen dataclass
-        file = os.fspath(self.file) if isinstance(self.file, os.PathLike) else self.file
-        if not isinstance(file, str) or not file.strip():
-            raise InputError(
-                f"expected a file name, got {checks.describe(file)}",
-                field="file",
-                allowed="the path of a log file, relative to the session file",
-            )
-        set_("file", file)
-        for key in ("format", "variable", "name"):
-            value = getattr(self, key)
-            if value is not None and not isinstance(value, str):
-                where = "label" if key == "name" else key
-                raise InputError(
-                    f"expected text, got {checks.describe(value)}", field=where, allowed="a string"
-                )
-        for key in ("columns", "units", "scale"):
-            value = getattr(self, key)
-            value = {} if value is None else value
-            if not isinstance(value, Mapping):
-                raise InputError(
-                    f"expected a mapping, got {checks.describe(value)}",
-                    field=key,
-                    allowed="channel: value entries, e.g. {psi: deg}",
-                )
-            set_(key, dict(value))
-        from ..logs.channels import CANONICAL, parse_scale, parse_units
-
-        for ch in self.columns:
-            if ch not in CANONICAL:
-                raise InputError(
-                    f"unknown channel {str(ch)!r}", field=f"columns.{ch}", allowed=", ".join(CANONICAL)
-                )
-        parse_units(self.units)
-        parse_scale(self.scale)
-        for key in ("start_s", "end_s"):
-            value = getattr(self, key)
-            if value is not None:
-                set_(
-                    key,
-                    checks.number(
-                        value,
-                        key,
-                        lo=0.0,
-                        allowed="seconds >= 0 after the log's first sample (or leave it out)",
-                    ),
-                )
+        check_all(LOG_FIELDS, self)
         if self.start_s is not None and self.end_s is not None and self.end_s <= self.start_s:
             raise InputError(
                 f"end_s {self.end_s:g} is not after start_s {self.start_s:g}",
                 field="end_s",
                 allowed="end_s > start_s",
-            )
-        if self.dt is not None:
-            set_(
-                "dt",
-                checks.number(
-                    self.dt,
-                    "dt",
-                    lo=1e-4,
-                    hi=0.2,
-                    allowed="a grid step of 0.0001 to 0.2 s (or leave it out: the log's median interval)",
-                ),
             )
 
     def _identity(self) -> tuple:
@@ -182,19 +209,11 @@ class LogEntry:
                 f"expected a mapping, got {checks.describe(data)}",
                 allowed="a mapping with type: log and file: ...",
             )
-        for key in data:
-            if key not in _KEYS:
-                raise InputError(f"unknown key {str(key)!r}", field=str(key), allowed=", ".join(_KEYS))
+        checks.check_keys(data, ("type", *names(LOG_FIELDS)), None)
+        fields = LOG_FIELDS_BY_NAME
         if "file" not in data:
-            raise InputError(
-                "missing field",
-                field="file",
-                allowed="the path of the log file, relative to the session file",
-            )
-        kwargs = {k: v for k, v in data.items() if k not in ("type", "label")}
-        if "label" in data:
-            kwargs["name"] = data["label"]
-        return cls(**kwargs)
+            raise InputError("missing field", field="file", allowed=fields["file"].missing)
+        return cls(**{fields[k].attribute: v for k, v in data.items() if k != "type"})
 
     @property
     def duration_s(self) -> float:

@@ -29,17 +29,24 @@ from __future__ import annotations
 
 import dataclasses
 import os
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field, fields
 from pathlib import Path
 from typing import Any
 
 from .. import checks
 from ..errors import InputError
+from ..fields import Field, check_all, names
 from ..ident.equation import savgol_window_samples
-from ..ident.options import DERIVATIVE_METHODS, DESPIKE_MODES, IdentifyOptions
+from ..ident.options import (  # noqa: F401 - MAX_SAVGOL_WINDOW_S: kept importable from here
+    CHECKED_BY_OPTIONS,
+    DERIVATIVE_METHODS,
+    IDENTIFICATION_FIELDS,
+    MAX_SAVGOL_WINDOW_S,
+    IdentifyOptions,
+)
 from ..ident.solvers import SOLVERS
-from ..model.dynamics import ALL_TERMS, DOFS, TERM_BY_NAME
+from ..model.dynamics import ALL_TERMS, TERM_BY_NAME
 from ..model.maneuvers import (
     MANEUVER_TYPES,
     Maneuver,
@@ -68,48 +75,9 @@ __all__ = [
 
 SESSION_VERSION = 1
 
-# the longest Savitzky-Golay window: on the 20/20 zigzag the worst identifiable error is
-# 0.07 % at 0.5 s, 0.8 % at 1 s, 26 % at 2 s and 256 % at 3 s (noise-free)
-MAX_SAVGOL_WINDOW_S = 2.5
 MAX_SPEED_M_S = 15.0
 MAX_SPEED_KN = 30.0
 MIN_SPEED_M_S = 0.1
-
-_TOP_KEYS = (
-    "version",
-    "name",
-    "description",
-    "vehicle",
-    "speed_kn",
-    "speed_m_s",
-    "dt",
-    "seed",
-    "noise",
-    "measurement",
-    "coefficient_overrides",
-    "training",
-    "validation",
-    "identification",
-)
-_ID_KEYS = (
-    "derivatives",
-    "solver",
-    "C",
-    "epsilon",
-    "ridge_alpha",
-    "dofs",
-    "terms",
-    "share_threshold_pct",
-    "vif_threshold",
-    "savgol_window_s",
-    "savgol_order",
-    "constant_terms",
-    "refine",
-    "interval_pct",
-    "despike",
-    "despike_window",
-    "despike_threshold",
-)
 
 
 def is_vehicle_path(ref: str) -> bool:
@@ -155,121 +123,8 @@ class IdentificationSettings(IdentifyOptions):
     """
 
     def __post_init__(self) -> None:
-        super().__post_init__()  # solver, C, epsilon, refine
-        set_ = lambda k, v: object.__setattr__(self, k, v)  # noqa: E731 - frozen dataclass
-        checks.choice(self.derivatives, "derivatives", DERIVATIVE_METHODS)
-        set_(
-            "ridge_alpha",
-            checks.number(self.ridge_alpha, "ridge_alpha", lo=0.0, lo_open=True, allowed="a number > 0"),
-        )
-        dofs = self.dofs
-        if isinstance(dofs, str) or not isinstance(dofs, Sequence):
-            raise InputError(
-                f"expected a list, got {checks.describe(dofs)}",
-                field="dofs",
-                allowed="a list of " + ", ".join(DOFS),
-            )
-        dofs = tuple(dofs)
-        if not dofs:
-            raise InputError("no DOF given", field="dofs", allowed="a non-empty list of " + ", ".join(DOFS))
-        for k, d in enumerate(dofs):
-            checks.choice(d, f"dofs[{k}]", DOFS)
-            if d in dofs[:k]:
-                raise InputError(
-                    f"{d} is listed twice",
-                    field=f"dofs[{k}]",
-                    allowed="each of " + ", ".join(DOFS) + " at most once",
-                )
-        set_("dofs", dofs)
-        if self.terms is not None:
-            terms = self.terms
-            if isinstance(terms, str) or not isinstance(terms, Sequence):
-                raise InputError(
-                    f"expected a list, got {checks.describe(terms)}",
-                    field="terms",
-                    allowed="null (every term) or a list of term names",
-                )
-            terms = tuple(terms)
-            names = ", ".join(t.name for t in ALL_TERMS if t.dof in dofs)
-            if not terms:
-                raise InputError(
-                    "empty term list", field="terms", allowed="null (every term) or a list of: " + names
-                )
-            for k, name in enumerate(terms):
-                if not isinstance(name, str) or name not in TERM_BY_NAME:
-                    raise InputError(f"unknown term {checks.shown(name)}", field=f"terms[{k}]", allowed=names)
-                if TERM_BY_NAME[name].dof not in dofs:
-                    raise InputError(
-                        f"term {name} belongs to DOF {TERM_BY_NAME[name].dof}, which is not in dofs",
-                        field=f"terms[{k}]",
-                        allowed=names,
-                    )
-                if name in terms[:k]:
-                    raise InputError(
-                        f"term {name} is listed twice", field=f"terms[{k}]", allowed="each term at most once"
-                    )
-            for d in dofs:
-                if not any(TERM_BY_NAME[n].dof == d for n in terms):
-                    raise InputError(
-                        f"no term of DOF {d} is listed",
-                        field="terms",
-                        allowed=f"at least one term per DOF in dofs, or remove {d} from dofs",
-                    )
-            set_("terms", terms)
-        set_(
-            "share_threshold_pct",
-            checks.number(
-                self.share_threshold_pct,
-                "share_threshold_pct",
-                lo=0.0,
-                hi=100.0,
-                allowed="a percentage 0..100",
-            ),
-        )
-        set_(
-            "vif_threshold",
-            checks.number(self.vif_threshold, "vif_threshold", lo=1.0, allowed="a number >= 1"),
-        )
-        if self.savgol_window_s is not None:
-            set_(
-                "savgol_window_s",
-                checks.number(
-                    self.savgol_window_s,
-                    "savgol_window_s",
-                    lo=0.0,
-                    lo_open=True,
-                    hi=MAX_SAVGOL_WINDOW_S,
-                    allowed="null (auto, from the sample interval) or a "
-                    f"window length in s, > 2 dt and <= {MAX_SAVGOL_WINDOW_S:g}"
-                    " (longer windows smooth the maneuver itself away)",
-                ),
-            )
-        set_("savgol_order", checks.integer(self.savgol_order, "savgol_order", lo=2, hi=6))
-        checks.choice(self.despike, "despike", DESPIKE_MODES)
-        set_("despike_window", checks.integer(self.despike_window, "despike_window", lo=3, hi=101))
-        if self.despike_window % 2 == 0:
-            raise InputError(
-                f"{self.despike_window} is even",
-                field="despike_window",
-                allowed="an odd number of samples 3..101 (the sample in the middle)",
-            )
-        set_(
-            "despike_threshold",
-            checks.number(
-                self.despike_threshold,
-                "despike_threshold",
-                lo=0.0,
-                lo_open=True,
-                hi=100.0,
-                allowed="a number of scaled MADs, 0 < threshold <= 100",
-            ),
-        )
-        if not isinstance(self.constant_terms, bool):
-            raise InputError(
-                f"expected true or false, got {checks.describe(self.constant_terms)}",
-                field="constant_terms",
-                allowed="true (also identify Y_0, K_0, N_0) or false",
-            )
+        super().__post_init__()  # solver, C, epsilon, refine, interval_pct
+        check_all((f for f in IDENTIFICATION_FIELDS if f.name not in CHECKED_BY_OPTIONS), self)
 
     @property
     def selected_terms(self) -> tuple[str, ...]:
@@ -297,7 +152,7 @@ class IdentificationSettings(IdentifyOptions):
         if data is None:
             return cls()
         data = checks.mapping(data, None)
-        checks.check_keys(data, _ID_KEYS, None)
+        checks.check_keys(data, names(IDENTIFICATION_FIELDS), None)
         kwargs = dict(data)
         for key in ("dofs", "terms"):
             if isinstance(kwargs.get(key), list):
@@ -312,6 +167,148 @@ class IdentificationSettings(IdentifyOptions):
 
 
 # ---- session ----------------------------------------------------------------------
+
+
+def _check_one_speed(kn_given: bool, ms_given: bool, need_one: bool = True) -> None:
+    if kn_given and ms_given:
+        raise InputError(
+            "both speed_kn and speed_m_s are given",
+            field="speed_m_s",
+            allowed="exactly one of speed_kn, speed_m_s",
+        )
+    if need_one and not kn_given and not ms_given:
+        raise InputError("no speed given", field="speed_kn", allowed="exactly one of speed_kn, speed_m_s")
+
+
+def _check_vehicle(value: Any, where: str, done: Mapping[str, Any]) -> str:
+    vehicle = checks.text(os.fspath(value) if isinstance(value, os.PathLike) else value, where)
+    if not vehicle.strip():
+        raise InputError(
+            "empty vehicle reference",
+            field=where,
+            allowed="a bundled vehicle name or a path to a vehicle file",
+        )
+    return vehicle
+
+
+def _check_noise(value: Any, where: str, done: Mapping[str, Any]) -> dict[str, float]:
+    clean: dict[str, float] = {}
+    for key, v in checks.mapping(value, where).items():
+        if key not in NOISE_CHANNELS:
+            raise InputError(
+                f"unknown noise channel {checks.shown(str(key))}",
+                field=f"{where}.{key}",
+                allowed=", ".join(NOISE_CHANNELS),
+            )
+        clean[key] = checks.number(
+            v, f"{where}.{key}", lo=0.0, allowed="a standard deviation in SI units >= 0"
+        )
+    return clean
+
+
+def _check_measurement(value: Any, where: str, done: Mapping[str, Any]) -> MeasurementModel:
+    if isinstance(value, Mapping) or value is None:
+        value = MeasurementModel.from_dict(value)
+    if not isinstance(value, MeasurementModel):
+        raise InputError(f"expected measurement settings, got {checks.describe(value)}", field=where)
+    return value
+
+
+def _fold_noise(noise: Mapping[str, float], meas: MeasurementModel) -> MeasurementModel:
+    """The old top-level ``noise:`` (white noise per channel) as part of the measurement model."""
+    if not noise:
+        return meas
+    if meas.noise:
+        raise InputError(
+            "noise is given both at the top level and in measurement",
+            field="noise",
+            allowed="one of them: measurement.noise (the top-level noise is the old form)",
+        )
+    try:
+        return dataclasses.replace(meas, noise=dict(noise))
+    except InputError as exc:  # name the field as the file has it
+        field = (exc.field or "").replace("measurement.noise", "noise", 1)
+        raise InputError(exc.problem, field=field, allowed=exc.allowed) from None
+
+
+def _check_overrides(value: Any, where: str, done: Mapping[str, Any]) -> dict[str, float]:
+    from ..model.dynamics import ADDED_MASS_BY_NAME
+
+    known = tuple(TERM_BY_NAME) + tuple(ADDED_MASS_BY_NAME)
+    clean: dict[str, float] = {}
+    for key, v in checks.mapping(value, where).items():
+        if key not in known:
+            raise InputError(
+                f"unknown coefficient name {checks.shown(str(key))}",
+                field=f"{where}.{key}",
+                allowed=", ".join(known),
+            )
+        clean[key] = checks.number(v, f"{where}.{key}", allowed="a prime coefficient value")
+    return clean
+
+
+def _check_entries(value: Any, where: str, done: Mapping[str, Any]) -> tuple[Maneuver | LogEntry, ...]:
+    """A list of maneuvers and log entries (a log entry was checked when it was made; its
+    file is checked with the vehicle)."""
+    if isinstance(value, (str, Mapping)) or not isinstance(value, Sequence):
+        raise InputError(
+            f"expected a list of maneuvers, got {checks.describe(value)}",
+            field=where,
+            allowed="a list of maneuvers (type: ...)",
+        )
+    entries = tuple(value)
+    for k, m in enumerate(entries):
+        if isinstance(m, LogEntry):
+            continue
+        if not isinstance(m, Maneuver):
+            raise InputError(
+                f"expected a maneuver, got {checks.describe(m)}",
+                field=f"{where}[{k}]",
+                allowed=", ".join(MANEUVER_TYPES) + ", log",
+            )
+        try:
+            _check_maneuver_types(m)
+            maneuver_static_check(m)
+        except InputError as exc:
+            raise exc.with_context(field_prefix=f"{where}[{k}]") from None
+    return entries
+
+
+def _check_identification(value: Any, where: str, done: Mapping[str, Any]) -> IdentificationSettings:
+    if not isinstance(value, IdentificationSettings):
+        raise InputError(f"expected identification settings, got {checks.describe(value)}", field=where)
+    return value
+
+
+_LO_KN = knots(MIN_SPEED_M_S)
+
+# fmt: off
+#: The session file's top-level keys (after ``version``), in the order of :class:`Session`'s
+#: fields. A new key is a field of Session and one line here: its check, its error and the
+#: file's key list follow (a reader in ``_READERS`` when the file's value needs converting).
+SESSION_FIELDS: tuple[Field, ...] = (
+    Field("name", "text", label="name", help="the session's name"),
+    Field("description", "text", label="description", help="what the session is for"),
+    Field("vehicle", check=_check_vehicle, help="a bundled vehicle name or a path to a vehicle file"),
+    Field("speed_kn", "number", nullable=True, lo=_LO_KN, hi=MAX_SPEED_KN,
+          allowed=f"a speed in knots, {_LO_KN:.2f} <= speed_kn <= {MAX_SPEED_KN:g}", unit="kn", label="speed kn",
+          help="the surge speed (or speed_m_s: exactly one)"),
+    Field("speed_m_s", "number", nullable=True, lo=MIN_SPEED_M_S, hi=MAX_SPEED_M_S,
+          allowed=f"a speed in m/s, {MIN_SPEED_M_S:g} <= speed_m_s <= {MAX_SPEED_M_S:g}", unit="m/s",
+          help="the surge speed (or speed_kn: exactly one)"),
+    Field("dt", "number", lo=MIN_DT, hi=MAX_DT + 1e-12,
+          allowed=f"a simulation time step in s, {MIN_DT:g} <= dt <= {MAX_DT:g}; "
+          "coarser logs (down to 5 Hz): measurement.rate_hz", unit="s", label="dt s", help="the simulation time step"),
+    Field("seed", "integer", lo=0, hi=2**63 - 1, label="noise seed", help="the measurement noise's seed"),
+    Field("noise", check=_check_noise, help="the old form of measurement.noise: channel: white-noise std (SI)"),
+    Field("measurement", check=_check_measurement, help="what the sensors log (training only)"),
+    Field("coefficient_overrides", check=_check_overrides,
+          help="coefficient or added-mass name: prime value replacing the vehicle file's"),
+    Field("training", check=_check_entries, help="maneuvers and log entries to identify from (at least one)"),
+    Field("validation", check=_check_entries, help="maneuvers and log entries to check the model on"),
+    Field("identification", check=_check_identification, help="the identification settings"),
+)
+# fmt: on
 
 
 def _default_training() -> tuple[Maneuver, ...]:
@@ -356,179 +353,51 @@ class Session:
     source: Path | None = field(default=None, compare=False)
     vehicle_key: str = field(init=False, repr=False, compare=True)
 
-    def __post_init__(self) -> None:  # noqa: C901 - to be split below complexity 20
+    def __post_init__(self) -> None:
         set_ = lambda k, v: object.__setattr__(self, k, v)  # noqa: E731 - frozen dataclass
-        set_("name", checks.text(self.name, "name"))
-        set_("description", checks.text(self.description, "description"))
-        vehicle = self.vehicle
-        if isinstance(vehicle, os.PathLike):
-            vehicle = os.fspath(vehicle)
-        vehicle = checks.text(vehicle, "vehicle")
-        if not vehicle.strip():
-            raise InputError(
-                "empty vehicle reference",
-                field="vehicle",
-                allowed="a bundled vehicle name or a path to a vehicle file",
-            )
-        set_("vehicle", vehicle)
+        _check_one_speed(self.speed_kn is not None, self.speed_m_s is not None)
         if self.base_dir is not None:
             set_("base_dir", Path(self.base_dir))
         if self.source is not None:
             set_("source", Path(self.source))
-        set_("vehicle_key", vehicle_key_of(vehicle, self.base_dir))
-
-        kn, ms = self.speed_kn, self.speed_m_s
-        if kn is not None and ms is not None:
-            raise InputError(
-                "both speed_kn and speed_m_s are given",
-                field="speed_m_s",
-                allowed="exactly one of speed_kn, speed_m_s",
-            )
-        if kn is None and ms is None:
-            raise InputError("no speed given", field="speed_kn", allowed="exactly one of speed_kn, speed_m_s")
-        if kn is not None:
-            lo_kn = knots(MIN_SPEED_M_S)
-            set_(
-                "speed_kn",
-                checks.number(
-                    kn,
-                    "speed_kn",
-                    lo=lo_kn,
-                    hi=MAX_SPEED_KN,
-                    allowed=f"a speed in knots, {lo_kn:.2f} <= speed_kn <= {MAX_SPEED_KN:g}",
-                ),
-            )
-        else:
-            set_(
-                "speed_m_s",
-                checks.number(
-                    ms,
-                    "speed_m_s",
-                    lo=MIN_SPEED_M_S,
-                    hi=MAX_SPEED_M_S,
-                    allowed=f"a speed in m/s, {MIN_SPEED_M_S:g} <= speed_m_s <= {MAX_SPEED_M_S:g}",
-                ),
-            )
-        set_(
-            "dt",
-            checks.number(
-                self.dt,
-                "dt",
-                lo=MIN_DT,
-                hi=MAX_DT + 1e-12,
-                allowed=f"a simulation time step in s, {MIN_DT:g} <= dt <= {MAX_DT:g}; "
-                "coarser logs (down to 5 Hz): measurement.rate_hz",
-            ),
-        )
-        set_("seed", checks.integer(self.seed, "seed", lo=0, hi=2**63 - 1))
-
-        noise = checks.mapping(self.noise, "noise")
-        clean: dict[str, float] = {}
-        for key, value in noise.items():
-            if key not in NOISE_CHANNELS:
-                raise InputError(
-                    f"unknown noise channel {checks.shown(str(key))}",
-                    field=f"noise.{key}",
-                    allowed=", ".join(NOISE_CHANNELS),
-                )
-            clean[key] = checks.number(
-                value, f"noise.{key}", lo=0.0, allowed="a standard deviation in SI units >= 0"
-            )
-        meas = self.measurement
-        if isinstance(meas, Mapping) or meas is None:
-            meas = MeasurementModel.from_dict(meas)
-        if not isinstance(meas, MeasurementModel):
-            raise InputError(
-                f"expected measurement settings, got {checks.describe(meas)}", field="measurement"
-            )
-        if clean:
-            # the old top-level noise: white noise per channel, now part of the measurement model
-            if meas.noise:
-                raise InputError(
-                    "noise is given both at the top level and in measurement",
-                    field="noise",
-                    allowed="one of them: measurement.noise (the top-level noise is the old form)",
-                )
-            try:
-                meas = dataclasses.replace(meas, noise=clean)
-            except InputError as exc:  # name the field as the file has it
-                field = (exc.field or "").replace("measurement.noise", "noise", 1)
-                raise InputError(exc.problem, field=field, allowed=exc.allowed) from None
+        check_all(SESSION_FIELDS, self)
+        set_("vehicle_key", vehicle_key_of(self.vehicle, self.base_dir))
+        # the old top-level noise: white noise per channel, now part of the measurement model
+        set_("measurement", _fold_noise(self.noise, self.measurement))
         set_("noise", {})
-        set_("measurement", meas)
-        meas.check_rate(self.dt)
-
-        overrides = checks.mapping(self.coefficient_overrides, "coefficient_overrides")
-        from ..model.dynamics import ADDED_MASS_BY_NAME
-
-        known = tuple(TERM_BY_NAME) + tuple(ADDED_MASS_BY_NAME)
-        clean_o: dict[str, float] = {}
-        for key, value in overrides.items():
-            if key not in known:
-                raise InputError(
-                    f"unknown coefficient name {checks.shown(str(key))}",
-                    field=f"coefficient_overrides.{key}",
-                    allowed=", ".join(known),
-                )
-            clean_o[key] = checks.number(
-                value, f"coefficient_overrides.{key}", allowed="a prime coefficient value"
-            )
-        set_("coefficient_overrides", clean_o)
-
+        self.measurement.check_rate(self.dt)
         for group in ("training", "validation"):
-            items = getattr(self, group)
-            if isinstance(items, (str, Mapping)) or not isinstance(items, Sequence):
-                raise InputError(
-                    f"expected a list of maneuvers, got {checks.describe(items)}",
-                    field=group,
-                    allowed="a list of maneuvers (type: ...)",
-                )
-            items = tuple(items)
-            for k, m in enumerate(items):
-                where = f"{group}[{k}]"
-                if isinstance(m, LogEntry):
-                    # checked when it was made; the file is checked with the vehicle
-                    items = items[:k] + (m.resolved_in(self.base_dir),) + items[k + 1 :]
-                    continue
-                if not isinstance(m, Maneuver):
-                    raise InputError(
-                        f"expected a maneuver, got {checks.describe(m)}",
-                        field=where,
-                        allowed=", ".join(MANEUVER_TYPES) + ", log",
-                    )
-                try:
-                    _check_maneuver_types(m)
-                    maneuver_static_check(m)
-                except InputError as exc:
-                    raise exc.with_context(field_prefix=where) from None
-            set_(group, items)
+            entries = getattr(self, group)
+            set_(
+                group, tuple(m.resolved_in(self.base_dir) if isinstance(m, LogEntry) else m for m in entries)
+            )
         if not self.training:
             raise InputError(
                 "no training maneuver", field="training", allowed="a list of at least one maneuver"
             )
+        self._check_savgol_window()
 
+    def _check_savgol_window(self) -> None:
+        """The Savitzky-Golay window against the training runs: enough samples at the
+        logging interval, at most a twentieth of the shortest simulated run."""
         ident = self.identification
-        if not isinstance(ident, IdentificationSettings):
-            raise InputError(
-                f"expected identification settings, got {checks.describe(ident)}", field="identification"
-            )
-        if ident.derivatives in ("savgol", "auto"):
-            savgol_window_samples(ident.savgol_window_s, self.log_dt, ident.savgol_order)
-            window = ident.savgol_window_s
-            runs = [
-                (k, m.duration_s)
-                for k, m in enumerate(self.training)
-                if isinstance(getattr(m, "duration_s", None), (int, float))
-            ]
-            if window is not None and runs:
-                k, shortest = min(runs, key=lambda item: item[1])
-                if window > shortest / 20:
-                    raise InputError(
-                        f"a window of {window:g} s is more than a twentieth of training[{k}] "
-                        f"({shortest:g} s)",
-                        field="identification.savgol_window_s",
-                        allowed=f"at most {shortest / 20:g} s for this run (or longer runs)",
-                    )
+        if ident.derivatives not in ("savgol", "auto"):
+            return
+        savgol_window_samples(ident.savgol_window_s, self.log_dt, ident.savgol_order)
+        window = ident.savgol_window_s
+        runs = [
+            (k, m.duration_s)
+            for k, m in enumerate(self.training)
+            if isinstance(getattr(m, "duration_s", None), (int, float))
+        ]
+        if window is not None and runs:
+            k, shortest = min(runs, key=lambda item: item[1])
+            if window > shortest / 20:
+                raise InputError(
+                    f"a window of {window:g} s is more than a twentieth of training[{k}] ({shortest:g} s)",
+                    field="identification.savgol_window_s",
+                    allowed=f"at most {shortest / 20:g} s for this run (or longer runs)",
+                )
 
     # ---- derived ------------------------------------------------------------------
     @property
@@ -678,7 +547,7 @@ def default_session() -> Session:
 # ---- reading --------------------------------------------------------------------------
 
 
-def session_from_dict(data: Any, *, base_dir: Path | None = None, source: Path | None = None) -> Session:  # noqa: C901 - to be split below complexity 20
+def session_from_dict(data: Any, *, base_dir: Path | None = None, source: Path | None = None) -> Session:
     """Build a session from a parsed session file. Errors name the dotted field
     (no file or line: :func:`auvtui.sessions.files.load_session` adds those)."""
     if not isinstance(data, Mapping):
@@ -687,7 +556,7 @@ def session_from_dict(data: Any, *, base_dir: Path | None = None, source: Path |
             field="(top level)",
             allowed="a mapping with version: 1 and the session keys",
         )
-    checks.check_keys(data, _TOP_KEYS, None)
+    checks.check_keys(data, ("version", *names(SESSION_FIELDS)), None)
     if "version" not in data:
         raise InputError("missing field", field="version", allowed=f"version: {SESSION_VERSION}")
     version = data["version"]
@@ -697,38 +566,27 @@ def session_from_dict(data: Any, *, base_dir: Path | None = None, source: Path |
             field="version",
             allowed=str(SESSION_VERSION),
         )
-
-    kwargs: dict[str, Any] = {}
-    for key in ("name", "description", "vehicle", "dt", "seed"):
-        if key in data:
-            kwargs[key] = data[key]
-    if "description" in kwargs and kwargs["description"] is None:
-        kwargs["description"] = ""
     has_kn = data.get("speed_kn") is not None
     has_ms = data.get("speed_m_s") is not None
-    if has_kn and has_ms:
-        raise InputError(
-            "both speed_kn and speed_m_s are given",
-            field="speed_m_s",
-            allowed="exactly one of speed_kn, speed_m_s",
-        )
+    _check_one_speed(has_kn, has_ms, need_one=False)
+    kwargs: dict[str, Any] = {}
+    for f in SESSION_FIELDS:
+        if f.name in data and f.name in _READERS:
+            kwargs[f.name] = _READERS[f.name](data[f.name])
+        elif f.name in data and f.name not in ("speed_kn", "speed_m_s"):
+            kwargs[f.name] = data[f.name]
     if has_ms:
         kwargs["speed_kn"] = None
         kwargs["speed_m_s"] = data["speed_m_s"]
     elif has_kn:
         kwargs["speed_kn"] = data["speed_kn"]
-    if "noise" in data:
-        kwargs["noise"] = {} if data["noise"] is None else checks.mapping(data["noise"], "noise")
-    if "measurement" in data:
-        kwargs["measurement"] = MeasurementModel.from_dict(data["measurement"])
-    if "coefficient_overrides" in data:
-        raw = data["coefficient_overrides"]
-        kwargs["coefficient_overrides"] = {} if raw is None else checks.mapping(raw, "coefficient_overrides")
+    return Session(base_dir=base_dir, source=source, **kwargs)
 
-    for group in ("training", "validation"):
-        if group not in data:
-            continue
-        items = data[group]
+
+def _read_entries(group: str) -> Callable[[Any], tuple[Maneuver | LogEntry, ...]]:
+    """The reader of a ``training`` / ``validation`` list: maneuvers and ``log`` entries."""
+
+    def read(items: Any) -> tuple[Maneuver | LogEntry, ...]:
         if items is None and group == "validation":
             items = []
         if not isinstance(items, list):
@@ -737,22 +595,38 @@ def session_from_dict(data: Any, *, base_dir: Path | None = None, source: Path |
                 field=group,
                 allowed="a list of maneuvers (type: " + ", ".join(MANEUVER_TYPES) + ", log)",
             )
-        maneuvers: list[Maneuver | LogEntry] = []
+        entries: list[Maneuver | LogEntry] = []
         for k, item in enumerate(items):
             try:
                 if isinstance(item, Mapping) and item.get("type") == "log":
-                    maneuvers.append(LogEntry.from_dict(item))
+                    entries.append(LogEntry.from_dict(item))
                     continue
                 m = maneuver_from_dict(item)
                 _check_maneuver_types(m)
             except InputError as exc:
                 raise exc.with_context(field_prefix=f"{group}[{k}]") from None
-            maneuvers.append(m)
-        kwargs[group] = tuple(maneuvers)
+            entries.append(m)
+        return tuple(entries)
 
-    if "identification" in data:
-        try:
-            kwargs["identification"] = IdentificationSettings.from_dict(data["identification"])
-        except InputError as exc:
-            raise exc.with_context(field_prefix="identification") from None
-    return Session(base_dir=base_dir, source=source, **kwargs)
+    return read
+
+
+def _read_identification(data: Any) -> IdentificationSettings:
+    try:
+        return IdentificationSettings.from_dict(data)
+    except InputError as exc:
+        raise exc.with_context(field_prefix="identification") from None
+
+
+#: what a session file's value becomes before the Session checks it (the rest go in as written)
+_READERS: dict[str, Callable[[Any], Any]] = {
+    "description": lambda value: "" if value is None else value,
+    "noise": lambda value: {} if value is None else checks.mapping(value, "noise"),
+    "measurement": MeasurementModel.from_dict,
+    "coefficient_overrides": lambda value: (
+        {} if value is None else checks.mapping(value, "coefficient_overrides")
+    ),
+    "training": _read_entries("training"),
+    "validation": _read_entries("validation"),
+    "identification": _read_identification,
+}

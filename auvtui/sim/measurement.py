@@ -42,7 +42,9 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from .. import checks
 from ..errors import InputError
+from ..fields import Check, Field, check_all, check_mapping, names
 
 if TYPE_CHECKING:
     from .simulate import SimResult
@@ -116,28 +118,19 @@ PRESET_NAMES = tuple(PRESETS)
 NOISE_BOUND_FACTOR = 10000.0
 MIN_RATE_HZ = 5.0  # sample intervals up to 0.2 s
 DEFAULT_OUTLIER_CHANNELS = ("p", "q", "r")
-_KEYS = ("preset", "rate_hz", "noise", "bias", "drift", "quantization", "latency_s", "outliers")
-_OUTLIER_KEYS = ("fraction", "size", "channels")
 MAX_LATENCY_S = 5.0
 
 
 def _describe(value: Any) -> str:
-    return f"{type(value).__name__} {value!r}"
+    return checks.describe(value)
 
 
 def _num(
     value: Any, where: str, *, lo: float, lo_open: bool = False, hi: float | None = None, allowed: str
 ) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise InputError(f"expected a number, got {_describe(value)}", field=where, allowed=allowed)
-    x = float(value)
-    if not math.isfinite(x):
-        raise InputError(f"{x!r} is not finite", field=where, allowed=allowed)
-    if x < lo or (lo_open and x == lo):
-        raise InputError(f"{x:g} is too small", field=where, allowed=allowed)
-    if hi is not None and x > hi:
-        raise InputError(f"{x:g} is too large", field=where, allowed=allowed)
-    return x
+    return checks.number(
+        value, where, lo=None if lo == -math.inf else lo, lo_open=lo_open, hi=hi, allowed=allowed
+    )
 
 
 def _channel_map(
@@ -242,44 +235,8 @@ class Outliers:
                 field=where,
                 allowed="null or {fraction: 0.01, size: 10, channels: [p, q, r]}",
             )
-        for key in value:
-            if key not in _OUTLIER_KEYS:
-                raise InputError(
-                    f"unknown key {str(key)!r}", field=f"{where}.{key}", allowed=", ".join(_OUTLIER_KEYS)
-                )
-        fraction = _num(
-            value.get("fraction", 0.01),
-            f"{where}.fraction",
-            lo=0.0,
-            hi=0.5,
-            allowed="a fraction of the samples, 0 <= fraction <= 0.5",
-        )
-        size = _num(
-            value.get("size", 10.0),
-            f"{where}.size",
-            lo=0.0,
-            hi=1e6,
-            allowed="a multiple of the channel's signal std, >= 0",
-        )
-        chans = value.get("channels", list(DEFAULT_OUTLIER_CHANNELS))
-        if isinstance(chans, str) or not isinstance(chans, (list, tuple)):
-            raise InputError(
-                f"expected a list of channels, got {_describe(chans)}",
-                field=f"{where}.channels",
-                allowed=" ".join(CHANNELS),
-            )
-        for k, c in enumerate(chans):
-            if not isinstance(c, str) or c not in CHANNELS:
-                raise InputError(
-                    f"unknown channel {c!r}", field=f"{where}.channels[{k}]", allowed=" ".join(CHANNELS)
-                )
-            if c in chans[:k]:
-                raise InputError(
-                    f"channel {c} is listed twice",
-                    field=f"{where}.channels[{k}]",
-                    allowed="each channel at most once",
-                )
-        return cls(fraction, size, tuple(chans))
+        v = check_mapping(OUTLIER_FIELDS, value, where)
+        return cls(v["fraction"], v["size"], v["channels"])
 
     def to_dict(self) -> dict[str, Any]:
         return {"fraction": self.fraction, "size": self.size, "channels": list(self.channels)}
@@ -302,61 +259,7 @@ class MeasurementModel:
     outliers: Outliers | None = None
 
     def __post_init__(self) -> None:
-        set_ = lambda k, v: object.__setattr__(self, k, v)  # noqa: E731 - frozen dataclass
-        p = "measurement"
-        if not isinstance(self.preset, str) or self.preset not in PRESETS:
-            raise InputError(
-                f"unknown preset {self.preset!r}", field=f"{p}.preset", allowed=", ".join(PRESET_NAMES)
-            )
-        if self.rate_hz is not None:
-            set_(
-                "rate_hz",
-                _num(
-                    self.rate_hz,
-                    f"{p}.rate_hz",
-                    lo=MIN_RATE_HZ,
-                    hi=1000.0,
-                    allowed=f"null (the simulation rate) or {MIN_RATE_HZ:g} Hz <= "
-                    "rate_hz <= the simulation rate 1/dt",
-                ),
-            )
-        set_("noise", _channel_map(self.noise, f"{p}.noise", allowed="a standard deviation in SI >= 0"))
-        set_("bias", _channel_map(self.bias, f"{p}.bias", signed=True, allowed="an offset in SI"))
-        set_(
-            "drift",
-            _channel_map(
-                self.drift, f"{p}.drift", allowed="a random-walk std after 1 s, SI per sqrt(s), >= 0"
-            ),
-        )
-        set_(
-            "quantization",
-            _channel_map(self.quantization, f"{p}.quantization", allowed="a step (LSB) in SI >= 0, 0 = none"),
-        )
-        for what in ("noise", "bias", "drift", "quantization"):
-            for channel, value in getattr(self, what).items():
-                bound = NOISE_BOUND_FACTOR * TYPICAL[channel]
-                if abs(value) > bound:
-                    raise InputError(
-                        f"{value:g} is beyond any sensor ({NOISE_BOUND_FACTOR:g} x a typical sensor)",
-                        field=f"{p}.{what}.{channel}",
-                        allowed=f"|{what}| <= {bound:g} SI for {channel}",
-                    )
-        lat = self.latency_s
-        lat_allowed = f"a delay in s, 0 <= latency <= {MAX_LATENCY_S:g}"
-        if isinstance(lat, Mapping):
-            set_("latency_s", _channel_map(lat, f"{p}.latency_s", hi=MAX_LATENCY_S, allowed=lat_allowed))
-        else:
-            set_(
-                "latency_s",
-                _num(
-                    lat,
-                    f"{p}.latency_s",
-                    lo=0.0,
-                    hi=MAX_LATENCY_S,
-                    allowed=lat_allowed + ", or a mapping channel: delay",
-                ),
-            )
-        set_("outliers", Outliers.from_value(self.outliers, f"{p}.outliers"))
+        check_all(MEASUREMENT_FIELDS, self, "measurement")
 
     # ---- effective values -------------------------------------------------------
     def sigma(self, channel: str) -> float:
@@ -417,12 +320,9 @@ class MeasurementModel:
                 field="measurement",
                 allowed="{preset: none|low|medium|high, rate_hz: ..., noise: {...}, ...}",
             )
-        for key in data:
-            if key not in _KEYS:
-                raise InputError(
-                    f"unknown key {str(key)!r}", field=f"measurement.{key}", allowed=", ".join(_KEYS)
-                )
-        kwargs = {k: data[k] for k in _KEYS if k in data and data[k] is not None}
+        keys = names(MEASUREMENT_FIELDS)
+        checks.check_keys(data, keys, "measurement")
+        kwargs = {k: data[k] for k in keys if k in data and data[k] is not None}
         if "latency_s" in data and data["latency_s"] is None:
             kwargs["latency_s"] = 0.0
         return cls(**kwargs)
@@ -518,6 +418,95 @@ class MeasurementModel:
                 y = np.round(y / q) * q
             out[c] = y
         return t_log, out
+
+
+def _check_preset(value: Any, where: str, done: Mapping[str, Any]) -> str:
+    if not isinstance(value, str) or value not in PRESETS:
+        raise InputError(f"unknown preset {value!r}", field=where, allowed=", ".join(PRESET_NAMES))
+    return value
+
+
+def _per_channel(allowed: str, signed: bool = False) -> Check:
+    """The check of a per-channel mapping of SI values, each within NOISE_BOUND_FACTOR x a
+    typical sensor's level."""
+
+    def check(value: Any, where: str, done: Mapping[str, Any]) -> dict[str, float]:
+        out = _channel_map(value, where, signed=signed, allowed=allowed)
+        what = where.rsplit(".", 1)[-1]
+        for channel, v in out.items():
+            bound = NOISE_BOUND_FACTOR * TYPICAL[channel]
+            if abs(v) > bound:
+                raise InputError(
+                    f"{v:g} is beyond any sensor ({NOISE_BOUND_FACTOR:g} x a typical sensor)",
+                    field=f"{where}.{channel}",
+                    allowed=f"|{what}| <= {bound:g} SI for {channel}",
+                )
+        return out
+
+    return check
+
+
+def _check_latency(value: Any, where: str, done: Mapping[str, Any]) -> float | dict[str, float]:
+    allowed = f"a delay in s, 0 <= latency <= {MAX_LATENCY_S:g}"
+    if isinstance(value, Mapping):
+        return _channel_map(value, where, hi=MAX_LATENCY_S, allowed=allowed)
+    return _num(value, where, lo=0.0, hi=MAX_LATENCY_S, allowed=allowed + ", or a mapping channel: delay")
+
+
+def _check_channel_list(value: Any, where: str, done: Mapping[str, Any]) -> tuple[str, ...]:
+    if isinstance(value, str) or not isinstance(value, (list, tuple)):
+        raise InputError(
+            f"expected a list of channels, got {_describe(value)}", field=where, allowed=" ".join(CHANNELS)
+        )
+    for k, c in enumerate(value):
+        if not isinstance(c, str) or c not in CHANNELS:
+            raise InputError(f"unknown channel {c!r}", field=f"{where}[{k}]", allowed=" ".join(CHANNELS))
+        if c in value[:k]:
+            raise InputError(
+                f"channel {c} is listed twice", field=f"{where}[{k}]", allowed="each channel at most once"
+            )
+    return tuple(value)
+
+
+# fmt: off
+#: The ``outliers:`` mapping of the ``measurement:`` block (the session form edits it as three
+#: rows: ``outlier_fraction``, ``outlier_size``, ``outlier_channels``).
+OUTLIER_FIELDS: tuple[Field, ...] = (
+    Field("fraction", "number", default=0.01, lo=0.0, hi=0.5,
+          allowed="a fraction of the samples, 0 <= fraction <= 0.5", label="outliers frac.",
+          hint="blank: no outliers; e.g. 0.01 (1 % of samples)", help="the fraction of the samples spiked"),
+    Field("size", "number", default=10.0, lo=0.0, hi=1e6, allowed="a multiple of the channel's signal std, >= 0",
+          label="outlier size", hint="x the channel's signal std; blank: 10",
+          help="a spike's size in multiples of the channel's signal std"),
+    Field("channels", default=DEFAULT_OUTLIER_CHANNELS, choices=CHANNELS, check=_check_channel_list, form="multi",
+          label="outlier chans", help="the channels spiked"),
+)
+#: The ``measurement:`` block, in the order of :class:`MeasurementModel`'s fields (and of
+#: the file's keys). A new setting is a field of MeasurementModel and one line here.
+MEASUREMENT_FIELDS: tuple[Field, ...] = (
+    Field("preset", check=_check_preset, choices=PRESET_NAMES, form="choice", label="noise preset",
+          help="white noise of a navigation suite (none, low, medium, high)"),
+    Field("rate_hz", "number", nullable=True, lo=MIN_RATE_HZ, hi=1000.0,
+          allowed=f"null (the simulation rate) or {MIN_RATE_HZ:g} Hz <= rate_hz <= the simulation rate 1/dt",
+          unit="Hz", label="log rate Hz", hint=f"blank: the simulation rate 1/dt; {MIN_RATE_HZ:g} Hz or more",
+          help="the logging rate; null: the simulation rate"),
+    Field("noise", check=_per_channel("a standard deviation in SI >= 0"),
+          help="white-noise standard deviation per channel (SI) over the preset"),
+    Field("bias", check=_per_channel("an offset in SI", signed=True), form="channels", label="bias",
+          hint=f"offset, SI: e.g. {CHANNEL_VALUES_EXAMPLE}; blank: none", help="a constant offset per channel (SI)"),
+    Field("drift", check=_per_channel("a random-walk std after 1 s, SI per sqrt(s), >= 0"), form="channels",
+          label="drift", hint="std after 1 s, SI: e.g. psi 1e-4; blank: none",
+          help="a random walk's standard deviation after 1 s per channel (SI per sqrt(s))"),
+    Field("quantization", check=_per_channel("a step (LSB) in SI >= 0, 0 = none"), form="channels",
+          label="quantization", hint="step (LSB), SI: e.g. psi 0.0017; blank: none",
+          help="the step (LSB) per channel (SI)"),
+    Field("latency_s", check=_check_latency, unit="s", form="latency", label="latency s",
+          hint="s: one delay, or per channel r 0.05, psi 0.1; 0: none",
+          help="one delay for every channel, or a delay per channel"),
+    Field("outliers", check=lambda value, where, done: Outliers.from_value(value, where),
+          help="spikes: fraction, size, channels (null: none)"),
+)
+# fmt: on
 
 
 def from_legacy_noise(noise: Mapping[str, float]) -> MeasurementModel:
