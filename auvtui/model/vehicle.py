@@ -31,6 +31,7 @@ import numpy as np
 
 from .. import checks
 from ..errors import InputError
+from ..fields import REQUIRED, Check, Field, check_mapping
 from .dynamics import (
     ADDED_MASS,
     ADDED_MASS_BY_NAME,
@@ -45,20 +46,8 @@ from .dynamics import (
 )
 
 UNITS = ("prime", "SI")
-_TOP_REQUIRED = (
-    "name",
-    "units",
-    "geometry",
-    "design_speed_m_s",
-    "control_limits",
-    "added_mass",
-    "coefficients",
-)
-_TOP_OPTIONAL = ("description", "sources", "notes")
-_GEOMETRY_REQUIRED = ("L", "rho", "h")
 # (SI name, prime name): exactly one of each pair must be given
 _GEOMETRY_PAIRS = (("mass", "m_prime"), ("Ix", "Ix_prime"), ("Iy", "Iy_prime"), ("Iz", "Iz_prime"))
-_LIMIT_KEYS = ("max_deg", "rate_deg_s", "time_constant_s")
 
 
 @dataclass(frozen=True)
@@ -288,60 +277,48 @@ def _check_coefficient_size(value: float, field_name: str) -> None:
         )
 
 
-def vehicle_from_dict(data: Any, source: str = "<memory>") -> Vehicle:  # noqa: C901 - to be split below complexity 20
-    """Validate a parsed vehicle file and build a prime :class:`Vehicle`."""
-    data = checks.mapping(data, "(top level)")
-    checks.check_keys(data, _TOP_REQUIRED + _TOP_OPTIONAL, None)
-    for key in _TOP_REQUIRED:
-        if key not in data:
-            raise InputError("missing field", field=key)
-    name = data["name"]
-    if not isinstance(name, str) or not name.strip():
-        raise InputError("expected a non-empty name", field="name", allowed="a string")
-    units = data["units"]
-    if units not in UNITS:
+def _check_name(value: Any, where: str, done: Mapping[str, Any]) -> str:
+    if not isinstance(value, str) or not value.strip():
+        raise InputError("expected a non-empty name", field=where, allowed="a string")
+    return value.strip()
+
+
+def _check_units(value: Any, where: str, done: Mapping[str, Any]) -> str:
+    if value not in UNITS:
         raise InputError(
-            f"unknown unit convention {checks.shown(units)}", field="units", allowed=" or ".join(UNITS)
+            f"unknown unit convention {checks.shown(value)}", field=where, allowed=" or ".join(UNITS)
+        )
+    return str(value)
+
+
+def _within_half_length(what: str) -> Check:
+    """The check of a depth (m) within +-L/2 of the vehicle's length L, checked before it."""
+
+    def check(value: Any, where: str, done: Mapping[str, Any]) -> float:
+        L = done["L"]
+        return checks.number(
+            value, where, lo=-0.5 * L, hi=0.5 * L, allowed=f"a {what} within +-L/2 = +-{0.5 * L:g} m"
         )
 
-    geo = checks.mapping(data["geometry"], "geometry")
-    allowed_geo = _GEOMETRY_REQUIRED + ("g", "z_G") + tuple(k for pair in _GEOMETRY_PAIRS for k in pair)
-    checks.check_keys(geo, allowed_geo, "geometry")
-    for key in _GEOMETRY_REQUIRED:
-        if key not in geo:
-            raise InputError("missing field", field=f"geometry.{key}")
-    L = checks.number(geo["L"], "geometry.L", lo=0.1, hi=500.0, allowed="a length of 0.1 to 500 m")
-    rho = checks.number(
-        geo["rho"], "geometry.rho", lo=500.0, hi=2000.0, allowed="a density of 500 to 2000 kg/m^3"
-    )
-    g = checks.number(geo.get("g", 9.81), "geometry.g", lo=1.0, hi=30.0, allowed="1 to 30 m/s^2")
-    z_G = checks.number(
-        geo.get("z_G", 0.0),
-        "geometry.z_G",
-        lo=-0.5 * L,
-        hi=0.5 * L,
-        allowed=f"a centre-of-gravity depth within +-L/2 = +-{0.5 * L:g} m",
-    )
-    h = checks.number(
-        geo["h"],
-        "geometry.h",
-        lo=-0.5 * L,
-        hi=0.5 * L,
-        allowed=f"a metacentric height within +-L/2 = +-{0.5 * L:g} m",
-    )
+    return check
+
+
+def _inertia_primes(geo: Mapping[str, Any], rho: float, L: float) -> dict[str, float]:
+    """m', Ix', Iy', Iz' from exactly one of the SI and the prime form of each, plausible
+    for a vehicle of length L: a slender hull displaces (and weighs) m' = 1e-3..0.5 (npsauv2
+    0.071, remus100 0.025); its radii of gyration are 0.3 % to 60 % of L. A prime file
+    relabelled SI (a 5.3 m vehicle of 71 g) fails here."""
     inertial = {}
     for si_key, prime_key in _GEOMETRY_PAIRS:
-        have = [k for k in (si_key, prime_key) if k in geo]
+        have = [k for k in (si_key, prime_key) if geo[k] is not None]
         if len(have) != 1:
-            problem = "missing field" if not have else "both forms given"
             raise InputError(
-                problem,
+                "missing field" if not have else "both forms given",
                 field=f"geometry.{prime_key}",
                 allowed=f"exactly one of {si_key} (SI) or {prime_key} (prime)",
             )
         key = have[0]
-        value = checks.number(geo[key], f"geometry.{key}", lo=0.0, lo_open=True)
-        prime = value if key == prime_key else value / prime_scale(si_key, rho, L)
+        prime = geo[key] if key == prime_key else geo[key] / prime_scale(si_key, rho, L)
         if not 1e-7 <= prime <= 10.0:
             raise InputError(
                 f"{prime:.3g} in prime units is not a plausible {si_key}",
@@ -349,15 +326,12 @@ def vehicle_from_dict(data: Any, source: str = "<memory>") -> Vehicle:  # noqa: 
                 allowed="1e-7 to 10 in prime units (is the unit convention right?)",
             )
         inertial[si_key] = prime
-    # plausible for a vehicle of this length: a slender hull displaces (and weighs) m' = 1e-3..0.5
-    # (npsauv2 0.071, remus100 0.025); its radii of gyration are 0.3 % to 60 % of L. A prime file
-    # relabelled SI (a 5.3 m vehicle of 71 g) fails here.
     m_prime = inertial["mass"]
     if not M_PRIME_RANGE[0] <= m_prime <= M_PRIME_RANGE[1]:
         kg = m_prime * prime_scale("mass", rho, L)
         raise InputError(
             f"a mass of {kg:.4g} kg (m' = {m_prime:.3g}) is not plausible for a {L:g} m vehicle",
-            field="geometry.mass" if "mass" in geo else "geometry.m_prime",
+            field="geometry.mass" if geo["mass"] is not None else "geometry.m_prime",
             allowed=f"m' = mass / (0.5 rho L^3) from {M_PRIME_RANGE[0]:g} to "
             f"{M_PRIME_RANGE[1]:g} (is the unit convention right?)",
         )
@@ -366,106 +340,164 @@ def vehicle_from_dict(data: Any, source: str = "<memory>") -> Vehicle:  # noqa: 
         if not GYRATION_RANGE[0] <= k_over_L <= GYRATION_RANGE[1]:
             raise InputError(
                 f"{si_key} gives a radius of gyration of {100 * k_over_L:.3g} % of L, not plausible",
-                field=f"geometry.{si_key if si_key in geo else prime_key}",
+                field=f"geometry.{si_key if geo[si_key] is not None else prime_key}",
                 allowed=f"sqrt({si_key} / mass) from {100 * GYRATION_RANGE[0]:g} % to "
                 f"{100 * GYRATION_RANGE[1]:g} % of L (is the unit convention right?)",
             )
+    return inertial
 
-    speed = checks.number(data["design_speed_m_s"], "design_speed_m_s", lo=0.0, lo_open=True)
 
-    lim_map = checks.mapping(data["control_limits"], "control_limits")
-    checks.check_keys(lim_map, SURFACES, "control_limits")
-    limits = {}
-    for surface in SURFACES:
-        if surface not in lim_map:
-            raise InputError(
-                "missing field",
-                field=f"control_limits.{surface}",
-                allowed="max_deg, rate_deg_s, time_constant_s (max_deg 0 = no such surface)",
-            )
-        entry = checks.mapping(lim_map[surface], f"control_limits.{surface}")
-        checks.check_keys(entry, _LIMIT_KEYS, f"control_limits.{surface}")
-        vals = {}
-        for key in _LIMIT_KEYS:
-            if key not in entry:
-                raise InputError("missing field", field=f"control_limits.{surface}.{key}")
-            if key == "max_deg":
-                vals[key] = checks.number(entry[key], f"control_limits.{surface}.{key}", lo=0.0)
-            else:
-                lo, hi, unit = SERVO_RANGES[key]
-                vals[key] = checks.number(
-                    entry[key],
-                    f"control_limits.{surface}.{key}",
-                    lo=lo,
-                    hi=hi,
-                    allowed=f"{lo:g} to {hi:g} {unit}",
-                )
-        if vals["max_deg"] > 60:
-            raise InputError(
-                f"{vals['max_deg']:g} deg is beyond any fin",
-                field=f"control_limits.{surface}.max_deg",
-                allowed="0 to 60 deg",
-            )
-        limits[surface] = SurfaceLimits(**vals)
+def _check_geometry(value: Any, where: str, done: Mapping[str, Any]) -> dict[str, Any]:
+    geo = check_mapping(GEOMETRY_FIELDS, checks.mapping(value, where), where)
+    return {**geo, **_inertia_primes(geo, geo["rho"], geo["L"])}
 
-    def read_block(block_name: str, registry: Mapping) -> tuple[dict[str, float], set]:
-        block = data[block_name]
-        if block is None:
-            block = {}
-        block = checks.mapping(block, block_name)
+
+def _check_surface(value: Any, where: str, done: Mapping[str, Any]) -> SurfaceLimits:
+    vals = check_mapping(SURFACE_FIELDS, checks.mapping(value, where), where)
+    if vals["max_deg"] > 60:
+        raise InputError(
+            f"{vals['max_deg']:g} deg is beyond any fin", field=f"{where}.max_deg", allowed="0 to 60 deg"
+        )
+    return SurfaceLimits(**vals)
+
+
+def _check_limits(value: Any, where: str, done: Mapping[str, Any]) -> dict[str, SurfaceLimits]:
+    return check_mapping(LIMIT_FIELDS, checks.mapping(value, where), where)
+
+
+def _coefficient_block(registry: Mapping[str, Any]) -> Check:
+    """The check of ``added_mass`` or ``coefficients``: name: value (prime, or SI converted
+    with the geometry); returns (every name's prime value, the names given)."""
+
+    def check(value: Any, where: str, done: Mapping[str, Any]) -> tuple[dict[str, float], set[str]]:
+        block = checks.mapping({} if value is None else value, where)
+        rho, L = done["geometry"]["rho"], done["geometry"]["L"]
         out = {k: 0.0 for k in registry}
-        for key, value in block.items():
+        for key, v in block.items():
             if key not in registry:
                 raise InputError(
-                    "unknown coefficient name", field=f"{block_name}.{key}", allowed=", ".join(registry)
+                    "unknown coefficient name", field=f"{where}.{key}", allowed=", ".join(registry)
                 )
-            x = checks.number(value, f"{block_name}.{key}")
-            out[key] = x if units == "prime" else x / prime_scale(key, rho, L)
-            _check_coefficient_size(out[key], f"{block_name}.{key}")
+            x = checks.number(v, f"{where}.{key}")
+            out[key] = x if done["units"] == "prime" else x / prime_scale(key, rho, L)
+            _check_coefficient_size(out[key], f"{where}.{key}")
         return out, set(block)
 
-    coefficients, given_c = read_block("coefficients", TERM_BY_NAME)
-    added_mass, given_a = read_block("added_mass", ADDED_MASS_BY_NAME)
+    return check
 
-    sources = data.get("sources")
-    if sources is None:
-        sources = []  # optional: a vehicle may name no sources
-    if not isinstance(sources, list):
-        raise InputError("expected a list", field="sources", allowed="a list of citations")
-    for k, entry in enumerate(sources):
+
+def _check_sources(value: Any, where: str, done: Mapping[str, Any]) -> tuple[Any, ...]:
+    if not isinstance(value, list):
+        raise InputError("expected a list", field=where, allowed="a list of citations")
+    for k, entry in enumerate(value):
         # the identified model copies the sources: text only (a .nan here was written back)
         ok = isinstance(entry, str) or (
             isinstance(entry, Mapping)
-            and all(isinstance(key, str) and isinstance(value, str) for key, value in entry.items())
+            and all(isinstance(key, str) and isinstance(text, str) for key, text in entry.items())
         )
         if not ok:
             raise InputError(
                 f"expected a citation, got {checks.describe(entry)}",
-                field=f"sources[{k}]",
+                field=f"{where}[{k}]",
                 allowed="text, or a mapping of text such as {citation: ..., role: ...}",
             )
-    for key in ("description", "notes"):
-        if data.get(key) is not None and not isinstance(data[key], str):
-            raise InputError(f"expected text, got {type(data[key]).__name__}", field=key, allowed="a string")
+    return tuple(value)
 
+
+def _check_text(value: Any, where: str, done: Mapping[str, Any]) -> str:
+    if not isinstance(value, str):
+        raise InputError(f"expected text, got {type(value).__name__}", field=where, allowed="a string")
+    return value.strip()
+
+
+# fmt: off
+#: ``geometry:`` of a vehicle file (exactly one of the SI and the prime form of the mass and
+#: of each moment of inertia; the keys' order is that of the error messages)
+GEOMETRY_FIELDS: tuple[Field, ...] = (
+    Field("L", "number", default=REQUIRED, lo=0.1, hi=500.0, allowed="a length of 0.1 to 500 m", unit="m",
+          help="the length (the prime system's reference length)"),
+    Field("rho", "number", default=REQUIRED, lo=500.0, hi=2000.0, allowed="a density of 500 to 2000 kg/m^3",
+          unit="kg/m^3", help="the water density"),
+    Field("h", default=REQUIRED, check=_within_half_length("metacentric height"), unit="m",
+          help="the metacentric height z_G - z_B of the restoring moments"),
+    Field("g", "number", default=9.81, lo=1.0, hi=30.0, allowed="1 to 30 m/s^2", unit="m/s^2",
+          help="the gravity"),
+    Field("z_G", default=0.0, check=_within_half_length("centre-of-gravity depth"), unit="m",
+          help="the centre of gravity below the body origin"),
+    Field("mass", "number", lo=0.0, lo_open=True, unit="kg", help="the mass (SI files)"),
+    Field("m_prime", "number", lo=0.0, lo_open=True, help="the mass m / (0.5 rho L^3) (prime files)"),
+    Field("Ix", "number", lo=0.0, lo_open=True, unit="kg m^2", help="the roll moment of inertia (SI files)"),
+    Field("Ix_prime", "number", lo=0.0, lo_open=True, help="Ix / (0.5 rho L^5) (prime files)"),
+    Field("Iy", "number", lo=0.0, lo_open=True, unit="kg m^2", help="the pitch moment of inertia (SI files)"),
+    Field("Iy_prime", "number", lo=0.0, lo_open=True, help="Iy / (0.5 rho L^5) (prime files)"),
+    Field("Iz", "number", lo=0.0, lo_open=True, unit="kg m^2", help="the yaw moment of inertia (SI files)"),
+    Field("Iz_prime", "number", lo=0.0, lo_open=True, help="Iz / (0.5 rho L^5) (prime files)"),
+)
+#: one surface of ``control_limits:`` (servo rate and first-order time constant: beyond
+#: SERVO_RANGES the actuator model under- or overflows)
+SURFACE_FIELDS: tuple[Field, ...] = (
+    Field("max_deg", "number", default=REQUIRED, lo=0.0, unit="deg",
+          help="the largest deflection, 0 to 60 (0: the vehicle has no such surface)"),
+    Field("rate_deg_s", "number", default=REQUIRED, lo=SERVO_RANGES["rate_deg_s"][0],
+          hi=SERVO_RANGES["rate_deg_s"][1],
+          allowed="{:g} to {:g} {}".format(*SERVO_RANGES["rate_deg_s"]), unit="deg/s", help="the servo rate"),
+    Field("time_constant_s", "number", default=REQUIRED, lo=SERVO_RANGES["time_constant_s"][0],
+          hi=SERVO_RANGES["time_constant_s"][1],
+          allowed="{:g} to {:g} {}".format(*SERVO_RANGES["time_constant_s"]), unit="s",
+          help="the servo's first-order time constant"),
+)
+#: ``control_limits:``: every surface
+LIMIT_FIELDS: tuple[Field, ...] = tuple(
+    Field(s, default=REQUIRED, check=_check_surface,
+          missing="max_deg, rate_deg_s, time_constant_s (max_deg 0 = no such surface)",
+          help=f"the limits of the {s.replace('_', ' ')}")
+    for s in SURFACES
+)
+#: A vehicle file's top-level keys. A new key is one line here (and its use in
+#: :func:`vehicle_from_dict`): its check, its error and the file's key list follow.
+VEHICLE_FIELDS: tuple[Field, ...] = (
+    Field("name", default=REQUIRED, check=_check_name, help="the vehicle's name"),
+    Field("units", default=REQUIRED, check=_check_units, choices=UNITS,
+          help="prime (SNAME) or SI: SI files are converted on loading"),
+    Field("geometry", default=REQUIRED, check=_check_geometry, help="length, density, mass, inertia, h"),
+    Field("design_speed_m_s", "number", default=REQUIRED, lo=0.0, lo_open=True, unit="m/s",
+          help="the speed the coefficients were measured at"),
+    Field("control_limits", default=REQUIRED, check=_check_limits, help="every surface's limits"),
+    Field("added_mass", default=REQUIRED, check=_coefficient_block(ADDED_MASS_BY_NAME),
+          help="the added-mass terms of Eq. (1); omitted: 0"),
+    Field("coefficients", default=REQUIRED, check=_coefficient_block(TERM_BY_NAME),
+          help="the hydrodynamic terms of the model; omitted: 0"),
+    Field("description", default="", nullable=True, check=_check_text, help="what the vehicle is"),
+    Field("sources", default=(), nullable=True, check=_check_sources, help="citations: text or mappings of text"),
+    Field("notes", default="", nullable=True, check=_check_text, help="what the file derives itself"),
+)
+# fmt: on
+
+
+def vehicle_from_dict(data: Any, source: str = "<memory>") -> Vehicle:
+    """Validate a parsed vehicle file (:data:`VEHICLE_FIELDS`) and build a prime :class:`Vehicle`."""
+    v = check_mapping(VEHICLE_FIELDS, checks.mapping(data, "(top level)"))
+    geo = v["geometry"]
+    coefficients, given_c = v["coefficients"]
+    added_mass, given_a = v["added_mass"]
     vehicle = Vehicle(
-        name=name.strip(),
-        L=L,
-        rho=rho,
-        g=g,
-        h=h,
-        z_G=z_G,
-        m=inertial["mass"],
-        Ix=inertial["Ix"],
-        Iy=inertial["Iy"],
-        Iz=inertial["Iz"],
+        name=v["name"],
+        L=geo["L"],
+        rho=geo["rho"],
+        g=geo["g"],
+        h=geo["h"],
+        z_G=geo["z_G"],
+        m=geo["mass"],
+        Ix=geo["Ix"],
+        Iy=geo["Iy"],
+        Iz=geo["Iz"],
         coefficients=coefficients,
         added_mass=added_mass,
-        limits=limits,
-        design_speed=speed,
-        description=str(data.get("description") or "").strip(),
-        notes=str(data.get("notes") or "").strip(),
-        sources=tuple(sources),
+        limits=v["control_limits"],
+        design_speed=v["design_speed_m_s"],
+        description=v["description"] or "",
+        notes=v["notes"] or "",
+        sources=v["sources"] or (),
         source=source,
         given=frozenset(given_c | given_a),
     )
