@@ -61,7 +61,7 @@ from ..model.vehicle import Vehicle
 from ..sim.measurement import CHANNELS as NOISE_CHANNELS
 from ..sim.measurement import MeasurementModel
 from ..units import knots, speed_m_s
-from .logentry import LogEntry, is_log
+from .logentry import LogDefaults, LogEntry, is_log
 
 __all__ = [
     "DERIVATIVE_METHODS",
@@ -280,6 +280,10 @@ def _check_identification(value: Any, where: str, done: Mapping[str, Any]) -> Id
     return value
 
 
+def _check_logs(value: Any, where: str, done: Mapping[str, Any]) -> LogDefaults:
+    return value if isinstance(value, LogDefaults) else LogDefaults.from_dict(value)
+
+
 _LO_KN = knots(MIN_SPEED_M_S)
 
 # fmt: off
@@ -307,6 +311,7 @@ SESSION_FIELDS: tuple[Field, ...] = (
     Field("training", check=_check_entries, help="maneuvers and log entries to identify from (at least one)"),
     Field("validation", check=_check_entries, help="maneuvers and log entries to check the model on"),
     Field("identification", check=_check_identification, help="the identification settings"),
+    Field("logs", check=_check_logs, help="what every log entry reads with unless it says otherwise"),
 )
 # fmt: on
 
@@ -349,6 +354,7 @@ class Session:
     training: tuple[Maneuver | LogEntry, ...] = field(default_factory=_default_training)
     validation: tuple[Maneuver | LogEntry, ...] = field(default_factory=_default_validation)
     identification: IdentificationSettings = field(default_factory=IdentificationSettings)
+    logs: LogDefaults = field(default_factory=LogDefaults)  # defaults of every log entry
     base_dir: Path | None = field(default=None, compare=False)
     source: Path | None = field(default=None, compare=False)
     vehicle_key: str = field(init=False, repr=False, compare=True)
@@ -369,7 +375,10 @@ class Session:
         for group in ("training", "validation"):
             entries = getattr(self, group)
             set_(
-                group, tuple(m.resolved_in(self.base_dir) if isinstance(m, LogEntry) else m for m in entries)
+                group,
+                tuple(
+                    m.resolved_in(self.base_dir, self.logs) if isinstance(m, LogEntry) else m for m in entries
+                ),
             )
         if not self.training:
             raise InputError(
@@ -491,6 +500,8 @@ class Session:
         out["training"] = [m.to_dict() for m in self.training]
         out["validation"] = [m.to_dict() for m in self.validation]
         out["identification"] = self.identification.to_dict()
+        if not self.logs.empty:
+            out["logs"] = self.logs.to_dict()
         return _plain(out)
 
     @classmethod
@@ -629,4 +640,5 @@ _READERS: dict[str, Callable[[Any], Any]] = {
     "training": _read_entries("training"),
     "validation": _read_entries("validation"),
     "identification": _read_identification,
+    "logs": LogDefaults.from_dict,
 }

@@ -29,9 +29,13 @@ def test_canonical_csv_reads_every_channel_on_its_own_grid(tmp_path, nps):
     summ = data.summary
     assert summ.samples == 1001 and summ.duration_s == pytest.approx(20.0)
     assert summ.rate_hz == pytest.approx(50.0) and summ.gaps == [] and len(summ.segments) == 1
-    # u = 1.5 + 0.05 sin(0.2 t), t in [3, 23]: sin(0.2 t) reaches +1 at t = 7.85 and -1 at 23.56 (outside)
-    assert summ.surge["max"] == pytest.approx(1.55, abs=1e-6)
-    assert summ.surge["min"] == pytest.approx(1.5 + 0.05 * math.sin(0.2 * 23.0), abs=1e-6)
+    # u = 1.5 + 0.05 sin(0.2 t), t in [3, 23]: sin(0.2 t) reaches +1 at t = 7.85 and -1 at 23.56
+    # (outside); the range is of u smoothed over 2 s (a moving mean: the sine times
+    # sinc = sin(0.2) / 0.2), whose last value is centred 1 s before the end
+    sinc = math.sin(0.2) / 0.2
+    assert summ.surge["max"] == pytest.approx(1.5 + 0.05 * sinc, abs=1e-5)
+    assert summ.surge["min"] == pytest.approx(1.5 + 0.05 * sinc * math.sin(0.2 * 22.0), abs=2e-4)
+    assert summ.surge["mean"] == pytest.approx(float(np.mean(s["u"])), abs=1e-12)
     assert summ.ranges["psi"][0] == pytest.approx(0.6 + 0.5 * math.sin(0.9))
     d = summ.to_dict()
     assert d["units"]["r"] == "rad/s" and d["segments"] == [{"start_s": 0.0, "end_s": 20.0, "samples": 1001}]
@@ -158,15 +162,21 @@ def test_irregular_time_stamps_resampled_linearly(tmp_path, nps):
     )
 
 
-def test_coarser_grid_interpolates(tmp_path, nps):
+def test_coarser_grid_averages(tmp_path, nps):
     s = signals(n=1001, dt=0.01)
     cols = {c: s[c] for c in CANON}
     rec = read_log(write_csv(tmp_path / "c.csv", cols), vehicle=nps, dt=0.025).record
     assert rec.n == 401 and rec.t[-1] == pytest.approx(10.0)
-    # at t = 0.025 k the linear interpolation between 10 ms samples of a sine: error below h^2 f''/8
+    # each grid value is the line fitted to the 10 ms samples within +-12.5 ms (2 or 3 of them):
+    # for a smooth signal off by at most its curvature x the samples' spread, 0.15 0.09 (0.01)^2
     exact = 0.2 + 0.15 * np.cos(0.3 * rec.t)  # r
     err = np.max(np.abs(rec["r"] - exact))
-    assert 0 < err < 0.01**2 * 0.15 * 0.09 / 8 + 1e-15
+    assert 0 < err < 0.15 * 0.09 * 0.01**2
+    # white noise is averaged down, not thrown away: 2.5 samples per grid value
+    rng = np.random.default_rng(4)
+    cols["r"] = 0.3 + 0.01 * rng.standard_normal(1001)
+    noisy = read_log(write_csv(tmp_path / "n.csv", cols), vehicle=nps, dt=0.025).record
+    assert np.std(noisy["r"][1:-1]) == pytest.approx(0.01 / math.sqrt(2.5), rel=0.15)
 
 
 def test_gap_splits_into_segments_short_dropout_bridged(tmp_path, nps):
