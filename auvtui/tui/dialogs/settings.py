@@ -19,20 +19,19 @@ from textual.widgets import (
 )
 
 from ...errors import InputError
-from ...ident.options import DESPIKE_MODES, REFINE_METHODS
-from ...model.dynamics import DOFS, TERMS
-from ...sessions.session import DERIVATIVE_METHODS, SOLVERS
+from ...fields import Field, table
+from ...ident.options import IDENTIFICATION_FIELDS
+from ...sessions.session import SESSION_FIELDS
+from ...sim.measurement import CHANNELS as MEASUREMENT_CHANNELS
 from ...sim.measurement import (
-    CHANNEL_VALUES_EXAMPLE,
     DEFAULT_OUTLIER_CHANNELS,
-    MIN_RATE_HZ,
-    PRESET_NAMES,
+    MEASUREMENT_FIELDS,
+    OUTLIER_FIELDS,
     PRESETS,
     channel_values_text,
     parse_channel_values,
     parse_latency,
 )
-from ...sim.measurement import CHANNELS as MEASUREMENT_CHANNELS
 from ...units import KNOT, knots  # noqa: F401 - KNOT: kept importable from here
 from ..ticklist import TickBox, TickList
 from .base import Check, FieldError, FormDialog
@@ -197,75 +196,46 @@ def shown_speed_kn(session: Session) -> float:
     return session.speed_kn if session.speed_kn is not None else knots(session.speed)
 
 
+def row(f: Field, value: Any, *, name: str | None = None, optional: bool | None = None) -> Setting:
+    """The form row of table field ``f`` (its label, kind, choices and hint) showing ``value``;
+    ``name`` when the row is not the field's own key, ``optional``: blank allowed, when that
+    is not the field's null."""
+    return Setting(
+        name or f.name,
+        f.label,
+        f.form_kind,
+        value,
+        f.choices,
+        f.nullable if optional is None else optional,
+        f.hint,
+    )
+
+
 def session_settings(session: Session) -> list[Setting]:
     """The session form: speed, dt, seed, name, description, then every setting of the
     measurement model (preset, logging rate, latency (one delay or per channel), bias,
-    drift, quantization, outliers, white noise per channel over the preset)."""
+    drift, quantization, outliers, white noise per channel over the preset). Each row
+    is a field of :data:`SESSION_FIELDS`, :data:`MEASUREMENT_FIELDS` or :data:`OUTLIER_FIELDS`."""
+    top, meas, outl = table(SESSION_FIELDS), table(MEASUREMENT_FIELDS), table(OUTLIER_FIELDS)
     m = session.measurement
     o = m.outliers
     out = [
-        Setting("speed_kn", "speed kn", "number", shown_speed_kn(session)),
-        Setting("dt", "dt s", "number", session.dt),
-        Setting("seed", "noise seed", "integer", session.seed),
-        Setting("name", "name", "text", session.name),
-        Setting("description", "description", "text", session.description),
+        row(top["speed_kn"], shown_speed_kn(session), optional=False),
+        row(top["dt"], session.dt),
+        row(top["seed"], session.seed),
+        row(top["name"], session.name),
+        row(top["description"], session.description),
         Setting("heading-measurement", "measurement: what the sensors log", "heading", None),
-        Setting("preset", "noise preset", "choice", m.preset, PRESET_NAMES),
-        Setting(
-            "rate_hz",
-            "log rate Hz",
-            "number",
-            m.rate_hz,
-            optional=True,
-            help=f"blank: the simulation rate 1/dt; {MIN_RATE_HZ:g} Hz or more",
-        ),
-        Setting(
-            "latency_s",
-            "latency s",
-            "latency",
-            m.latency_s,
-            help="s: one delay, or per channel r 0.05, psi 0.1; 0: none",
-        ),
-        Setting(
-            "bias", "bias", "channels", m.bias, help=f"offset, SI: e.g. {CHANNEL_VALUES_EXAMPLE}; blank: none"
-        ),
-        Setting(
-            "drift",
-            "drift",
-            "channels",
-            m.drift,
-            help="std after 1 s, SI: e.g. psi 1e-4; blank: none",
-        ),
-        Setting(
-            "quantization",
-            "quantization",
-            "channels",
-            m.quantization,
-            help="step (LSB), SI: e.g. psi 0.0017; blank: none",
-        ),
-        Setting(
-            "outlier_fraction",
-            "outliers frac.",
-            "number",
-            None if o is None else o.fraction,
-            optional=True,
-            help="blank: no outliers; e.g. 0.01 (1 % of samples)",
-        ),
-        Setting(
-            "outlier_size",
-            "outlier size",
-            "number",
-            None if o is None else o.size,
-            optional=True,
-            help="x the channel's signal std; blank: 10",
-        ),
-        Setting(
-            "outlier_channels",
-            "outlier chans",
-            "multi",
-            DEFAULT_OUTLIER_CHANNELS if o is None else o.channels,
-            MEASUREMENT_CHANNELS,
-        ),
+        row(meas["preset"], m.preset),
+        row(meas["rate_hz"], m.rate_hz),
+        row(meas["latency_s"], m.latency_s),
+        row(meas["bias"], m.bias),
+        row(meas["drift"], m.drift),
+        row(meas["quantization"], m.quantization),
+        # blank fraction: no outliers (the file's null outliers)
+        row(outl["fraction"], None if o is None else o.fraction, name="outlier_fraction", optional=True),
+        row(outl["size"], None if o is None else o.size, name="outlier_size", optional=True),
+        row(outl["channels"], DEFAULT_OUTLIER_CHANNELS if o is None else o.channels, name="outlier_channels"),
         Setting("heading-noise", "white noise per channel (SI std. dev.) over the preset", "heading", None),
     ]
     out += [
@@ -288,50 +258,38 @@ def preset_help(channel: str) -> Callable[[str], str]:
     return lambda name: f"blank: the preset's ({PRESETS[name][channel]:g})"
 
 
+#: the identification form's rows, in the form's order (each a field of IDENTIFICATION_FIELDS)
+IDENTIFICATION_FORM = (
+    "solver",
+    "derivatives",
+    "savgol_window_s",
+    "savgol_order",
+    "refine",
+    "C",
+    "epsilon",
+    "ridge_alpha",
+    "dofs",
+    "terms",
+    "constant_terms",
+    "share_threshold_pct",
+    "vif_threshold",
+    "interval_pct",
+    "despike",
+    "despike_window",
+    "despike_threshold",
+)
+
+
 def identification_settings(
     ident: IdentificationSettings, with_sensitivity: bool, monte_carlo: int
 ) -> list[Setting]:
-    """The identification form: every field of the ``identification:`` block, plus the two
-    run options (sensitivity, Monte Carlo seeds) that are not saved in the session."""
-    terms = tuple(t.name for t in TERMS)
-    return [
-        Setting("solver", "solver", "choice", ident.solver, SOLVERS),
-        Setting("derivatives", "derivatives", "choice", ident.derivatives, DERIVATIVE_METHODS),
-        Setting(
-            "savgol_window_s",
-            "savgol win. s",
-            "number",
-            ident.savgol_window_s,
-            optional=True,
-            help="blank: from the sample rate",
-        ),
-        Setting("savgol_order", "savgol order", "integer", ident.savgol_order),
-        Setting("refine", "refine", "choice", ident.refine, REFINE_METHODS),
-        Setting("C", "C", "number", ident.C, optional=True, help="blank: the solver's default"),
-        Setting(
-            "epsilon",
-            "epsilon",
-            "number",
-            ident.epsilon,
-            optional=True,
-            help="blank: default; fraction of rms",
-        ),
-        Setting("ridge_alpha", "ridge alpha", "number", ident.ridge_alpha),
-        Setting("dofs", "DOFs", "multi", ident.dofs, tuple(DOFS)),
-        Setting("terms", "terms", "multi", ident.selected_terms, terms),
-        Setting("constant_terms", "const. terms", "flag", ident.constant_terms),
-        Setting("share_threshold_pct", "share thr. %", "number", ident.share_threshold_pct),
-        Setting("vif_threshold", "VIF threshold", "number", ident.vif_threshold),
-        Setting(
-            "interval_pct",
-            "interval %",
-            "number",
-            ident.interval_pct,
-            help="flagged identifiable: 95 % interval within +- this % of the value",
-        ),
-        Setting("despike", "despike", "choice", ident.despike, DESPIKE_MODES),
-        Setting("despike_window", "despike window", "integer", ident.despike_window, help="odd, samples"),
-        Setting("despike_threshold", "despike thr.", "number", ident.despike_threshold, help="scaled MADs"),
+    """The identification form: every field of the ``identification:`` block
+    (:data:`IDENTIFICATION_FORM`), plus the two run options (sensitivity, Monte Carlo seeds)
+    that are not saved in the session."""
+    fields = table(IDENTIFICATION_FIELDS)
+    shown = {"terms": ident.selected_terms}  # null (every term): each term ticked
+    out = [row(fields[name], shown.get(name, getattr(ident, name))) for name in IDENTIFICATION_FORM]
+    return out + [
         Setting("heading-run", "run options (not saved in the session file)", "heading", None),
         Setting("sensitivity", "sensitivity", "flag", with_sensitivity),
         Setting(
