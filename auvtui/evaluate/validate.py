@@ -6,10 +6,17 @@ heading psi, yaw rate r, sway velocity v, roll rate p and the x-y track, plus
 pitch theta and heave w for vertical maneuvers; and by the ITTC figures of the
 maneuver (zigzag overshoots and times, turning-circle advance, transfer,
 diameters) of both models side by side.
+
+A measured log is judged twice: by the whole-log replay from its initial state, and by
+*windowed* replays (:func:`windowed_replay`): the log cut into windows of
+:data:`VALIDATION_WINDOW_S`, each flown from the measured state at its start, so that a
+long or closed-loop log (an autopilot run) also says how well the model predicts the next
+20 s, not only whether a small error grows over 150 s of open-loop flight.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import threading
 from collections.abc import Sequence
 from dataclasses import dataclass, field
@@ -77,6 +84,19 @@ class ValidationResult:
     prior: Record | None = None
     fit_prior_pct: dict[str, float] = field(default_factory=dict)
     prior_error: str | None = None
+    # windowed replays of a log (each window from its measured state): fit % of both models,
+    # the window length, and how many windows diverged (their samples count as the mean)
+    window_s: float | None = None
+    fit_window_pct: dict[str, float] = field(default_factory=dict)
+    fit_prior_window_pct: dict[str, float] = field(default_factory=dict)
+    windows: int = 0
+    windows_diverged: int = 0
+    windows_prior_diverged: int = 0
+
+    @property
+    def diverged(self) -> bool:
+        """The identified model diverged on this entry (whole-log replay or simulation)."""
+        return self.error is not None
 
 
 def compare_models(
@@ -164,10 +184,69 @@ def log_fit_table(measured: Record, model: Record) -> dict[str, float]:
     return out
 
 
-def validate_log(prior: Vehicle, identified: Vehicle, record: Record) -> ValidationResult:
+#: windowed validation: window length (s); logs shorter than 1.5 windows get none
+VALIDATION_WINDOW_S = 20.0
+
+
+def window_starts(n: int, dt: float, window_s: float) -> list[int]:
+    """Sample indices where the windows of ``window_s`` start (the last one takes a tail
+    shorter than half a window); [] when the record is shorter than 1.5 windows."""
+    m = max(int(round(window_s / dt)), 10)
+    if n < 1.5 * m:
+        return []
+    starts = list(range(0, n - 1, m))
+    if len(starts) > 1 and n - starts[-1] < m // 2:
+        starts.pop()
+    return starts
+
+
+def windowed_replay(
+    vehicle: Vehicle, record: Record, window_s: float = VALIDATION_WINDOW_S
+) -> tuple[Record | None, int, int]:
+    """``vehicle`` flown on ``record`` window by window, each window from the measured state
+    at its start (:func:`measured_initial_state` of the window): (the concatenated flight as
+    a Record on the log's grid, windows, windows that diverged). The samples of a diverged
+    window from its divergence on are the measured mean (a prediction of no skill: they
+    count as fit 0 %). None when the log is shorter than 1.5 windows."""
+    from ..sim.replay import replay
+
+    starts = window_starts(record.n, record.dt, window_s)
+    if not starts:
+        return None, 0, 0
+    X = np.empty_like(record.states, dtype=float)
+    diverged = 0
+    bounds = starts[1:] + [record.n]
+    for s, e in zip(starts, bounds):
+        sub = record.slice(s, e)
+        run = replay(vehicle, sub, measured_initial_state(sub), errors="return")
+        status = run.meta.get("status")
+        seg = np.array(run.states, dtype=float)
+        if status is not None and not status.ok:
+            diverged += 1
+            bad = ~np.isfinite(seg)
+            mean = np.nanmean(np.asarray(record.states, dtype=float), axis=0)
+            seg[bad] = np.broadcast_to(mean, seg.shape)[bad]
+        X[s:e] = seg
+    out = dataclasses.replace(
+        record,
+        label=f"{record.label} ({vehicle.name}, {window_s:g} s windows)",
+        states=X,
+        vehicle=vehicle.name,
+        accelerations=None,
+        source="simulated",
+        present=frozenset(record.present) | {"x", "y", "z"},
+    )
+    return out, len(starts), diverged
+
+
+def validate_log(
+    prior: Vehicle, identified: Vehicle, record: Record, window_s: float | None = VALIDATION_WINDOW_S
+) -> ValidationResult:
     """Fly the identified and the prior model from the log's initial state with the log's
     own surge u(t) and deflections (:func:`auvtui.sim.replay.replay`) and compare both with
-    the measured channels. A model that diverges gets an error note instead of fits."""
+    the measured channels. A model that diverges gets an error note instead of fits. With
+    ``window_s`` both are also flown in windows from the measured state
+    (:func:`windowed_replay`) and compared alike."""
     from ..sim.replay import replay
 
     x0 = measured_initial_state(record)
@@ -189,4 +268,14 @@ def validate_log(prior: Vehicle, identified: Vehicle, record: Record) -> Validat
             out.fit_pct = fits
         else:
             out.fit_prior_pct = fits
+    if window_s:
+        for key, vehicle in (("identified", identified), ("prior", prior)):
+            flown, n, bad = windowed_replay(vehicle, record, window_s)
+            if flown is None:
+                break
+            out.window_s, out.windows = float(window_s), n
+            if key == "identified":
+                out.fit_window_pct, out.windows_diverged = log_fit_table(record, flown), bad
+            else:
+                out.fit_prior_window_pct, out.windows_prior_diverged = log_fit_table(record, flown), bad
     return out

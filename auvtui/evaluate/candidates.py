@@ -1,0 +1,340 @@
+"""Decisions by prediction: candidate models compared on held-out data.
+
+For a vehicle outside the model class the output-error optimum, its intervals and a prior
+that is only roughly right can each be the worst model at hand, and the training cost cannot
+tell. What can is prediction on data the fit did not use, which is what a user wants anyway.
+A :class:`Candidate` is a set of prime coefficients put on the prior: the prior itself, the
+equation-error estimate, the output-error fit, its pruned refit, the estimates of other term
+sets, and *hybrids* that take each group of equations (:data:`GROUPS`: sway and yaw, roll,
+heave and pitch) from a different one of those. Every candidate is flown on the held-out
+records (:class:`HeldOut`):
+
+* the session's validation logs when it has them;
+* otherwise leave-one-maneuver-out over the training records: each training record is flown
+  by the candidate as fitted *without* it (:attr:`Candidate.folds`; the prior has none);
+* with a single training record and no validation log, nothing: no comparison is made.
+
+The score of a candidate is the mean over held-out records and channels (:data:`CHANNELS`,
+those a record has) of the fit % (NRMSE, 100 = the measurement), each fit clipped at
+:data:`FIT_FLOOR` so one wild channel cannot decide; a candidate that diverges on any
+held-out record is chosen only when every candidate does. The best score wins; the table
+(:class:`CandidateTable`, fit % per record and channel) is what results.yaml, the report and
+the TUI show.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..data.record import RECORD_INDEX
+from ..model.dynamics import TERM_BY_NAME
+from ..model.vehicle import Vehicle, plausible_prime
+from .ittc import fit_percent
+from .validate import measured_initial_state
+
+#: the channels a candidate is scored on (those a held-out record has)
+CHANNELS: tuple[str, ...] = ("psi", "r", "v", "p", "theta", "w")
+#: each fit % is clipped at this before averaging (a diverged record scores it on every channel)
+FIT_FLOOR = -100.0
+#: groups of equations a hybrid candidate takes from different sources
+GROUPS: dict[str, tuple[str, ...]] = {"sway-yaw": ("Y", "N"), "roll": ("K",), "heave-pitch": ("Z", "M")}
+#: hybrids are searched from the best candidate, group by group, for at most this many passes
+HYBRID_PASSES = 3
+
+
+@dataclass
+class Candidate:
+    """A model to compare: ``values`` (prime coefficients put on the prior; the prior holds
+    every other one), ``folds`` (record label -> the values fitted without that record, for
+    leave-one-maneuver-out; None: the same values for every record), and where it comes from
+    (``kind``: prior, equation-error, output-error, pruned, terms, hybrid)."""
+
+    name: str
+    kind: str
+    values: dict[str, float] = field(default_factory=dict)
+    folds: dict[str, dict[str, float]] | None = None
+    note: str = ""
+    parts: dict[str, str] = field(default_factory=dict)  # hybrid: group -> source candidate
+
+    def values_for(self, label: str | None) -> dict[str, float]:
+        """The values to fly on held-out record ``label`` (its fold when there is one)."""
+        if label is not None and self.folds is not None and label in self.folds:
+            return self.folds[label]
+        return self.values
+
+    def vehicle(self, prior: Vehicle, label: str | None = None) -> Vehicle:
+        """The prior with this candidate's values (implausible values keep the prior's)."""
+        values = {k: v for k, v in self.values_for(label).items() if plausible_prime(v)}
+        return prior.with_coefficients(values, name=f"{prior.name}-{slug(self.name)}")
+
+
+def dof_of(name: str) -> str:
+    """The equation a coefficient belongs to (a term's DOF; an added-mass name's first letter)."""
+    term = TERM_BY_NAME.get(name)
+    return term.dof if term is not None else name[:1]
+
+
+def slug(text: str) -> str:
+    return "-".join("".join(ch if ch.isalnum() else " " for ch in text.lower()).split())
+
+
+@dataclass
+class HeldOut:
+    """The records candidates are judged on and how they were chosen (``mode``: ``validation
+    logs``, ``leave one maneuver out`` or ``training (in sample)``)."""
+
+    mode: str
+    records: list
+    by_fold: bool = False  # fly each record with the candidate's fold of that record
+
+    @property
+    def labels(self) -> list[str]:
+        return [r.label for r in self.records]
+
+
+@dataclass
+class CandidateScore:
+    """One candidate on the held-out records: fit % per record and channel, the records it
+    diverged on, and the score (mean clipped fit %)."""
+
+    name: str
+    kind: str
+    fits: dict[str, dict[str, float]]
+    diverged: list[str]
+    score: float
+    changed: int  # coefficients that differ from the prior
+
+    def to_dict(self) -> dict:
+        return {
+            "name": self.name,
+            "kind": self.kind,
+            "score": self.score,
+            "changed": self.changed,
+            "diverged": list(self.diverged),
+            "fit_pct": {k: dict(v) for k, v in self.fits.items()},
+        }
+
+
+@dataclass
+class CandidateTable:
+    """The comparison: held-out mode and records, every candidate's score, the chosen one and
+    why (see the module docstring)."""
+
+    mode: str
+    records: list[str]
+    scores: list[CandidateScore]
+    chosen: str
+    reason: str
+    candidates: dict[str, Candidate] = field(default_factory=dict)
+
+    def score_of(self, name: str) -> CandidateScore | None:
+        return next((s for s in self.scores if s.name == name), None)
+
+    @property
+    def chosen_candidate(self) -> Candidate:
+        return self.candidates[self.chosen]
+
+    def ranked(self) -> list[CandidateScore]:
+        """Eligible (never diverged) first, then by score."""
+        return sorted(self.scores, key=lambda s: (bool(s.diverged), -s.score))
+
+    def to_dict(self) -> dict:
+        return {
+            "held_out": self.mode,
+            "records": list(self.records),
+            "chosen": self.chosen,
+            "reason": self.reason,
+            "channels": list(CHANNELS),
+            "fit_floor_pct": FIT_FLOOR,
+            "candidates": [s.to_dict() for s in self.ranked()],
+        }
+
+
+def fits_of(
+    prior: Vehicle, candidate: Candidate, heldout: HeldOut
+) -> tuple[dict[str, dict[str, float]], list[str]]:
+    """Fit % per held-out record (label -> channel -> %) of ``candidate``, and the records it
+    diverged on (fit :data:`FIT_FLOOR` there on every channel the record has)."""
+    return fits_many(prior, [candidate], heldout)[0]
+
+
+def fits_many(
+    prior: Vehicle, candidates: Sequence[Candidate], heldout: HeldOut
+) -> list[tuple[dict[str, dict[str, float]], list[str]]]:
+    """:func:`fits_of` of several candidates, each held-out record flown by all of them in one
+    compiled parallel call (:func:`auvtui.sim.replay.replay_many`)."""
+    from ..sim.replay import replay_many
+
+    out: list[tuple[dict[str, dict[str, float]], list[str]]] = [({}, []) for _ in candidates]
+    if not candidates:
+        return out
+    for rec in heldout.records:
+        label = rec.label if heldout.by_fold else None
+        vehicles = [c.vehicle(prior, label) for c in candidates]
+        X, status = replay_many(vehicles, rec, measured_initial_state(rec))
+        names = [c for c in CHANNELS if rec.has(c) and np.all(np.isfinite(rec[c]))]
+        for i, (fits, diverged) in enumerate(out):
+            if not status[i].ok:
+                diverged.append(rec.label)
+                fits[rec.label] = dict.fromkeys(names, FIT_FLOOR)
+                continue
+            fits[rec.label] = {c: fit_percent(rec[c], X[i, :, RECORD_INDEX[c]]) for c in names}
+    return out
+
+
+def score_of(fits: Mapping[str, Mapping[str, float]]) -> float:
+    """Mean over records and channels of the fit %, each clipped at :data:`FIT_FLOOR`."""
+    vals = [
+        max(v, FIT_FLOOR) if math.isfinite(v) else FIT_FLOOR for row in fits.values() for v in row.values()
+    ]
+    return float(np.mean(vals)) if vals else math.nan
+
+
+def changed(prior: Vehicle, candidate: Candidate) -> int:
+    return sum(
+        1 for k, v in candidate.values.items() if k in prior.coefficients and v != prior.coefficients[k]
+    )
+
+
+def score(prior: Vehicle, candidate: Candidate, heldout: HeldOut) -> CandidateScore:
+    return score_many(prior, [candidate], heldout)[0]
+
+
+def score_many(prior: Vehicle, candidates: Sequence[Candidate], heldout: HeldOut) -> list[CandidateScore]:
+    """:func:`score` of several candidates at once (one flight per record)."""
+    return [
+        CandidateScore(c.name, c.kind, fits, diverged, score_of(fits), changed(prior, c))
+        for c, (fits, diverged) in zip(candidates, fits_many(prior, candidates, heldout))
+    ]
+
+
+def best(scores: Sequence[CandidateScore]) -> CandidateScore:
+    """The highest score among candidates that never diverged (among all when each did); the
+    first listed wins a tie."""
+    pool = [s for s in scores if not s.diverged] or list(scores)
+    return max(pool, key=lambda s: s.score if math.isfinite(s.score) else -math.inf)
+
+
+def hybrid(sources: Mapping[str, Candidate], prior: Vehicle) -> Candidate:
+    """The candidate taking each group's coefficients from ``sources[group]`` (its folds too)."""
+    values: dict[str, float] = {}
+    labels: set[str] = set()
+    for c in sources.values():
+        if c.folds:
+            labels |= set(c.folds)
+    folds: dict[str, dict[str, float]] | None = {lab: {} for lab in labels} if labels else None
+    for group, src in sources.items():
+        dofs = GROUPS[group]
+        for k, v in src.values.items():
+            if dof_of(k) in dofs:
+                values[k] = v
+        if folds is not None:
+            for lab in folds:
+                for k, v in src.values_for(lab).items():
+                    if dof_of(k) in dofs:
+                        folds[lab][k] = v
+    names = {g: s.name for g, s in sources.items()}
+    label = ", ".join(f"{''.join(GROUPS[g])} {short(names[g])}" for g in GROUPS)
+    return Candidate(f"hybrid {label}", "hybrid", values, folds, parts=names)
+
+
+#: short names of the base candidates in hybrid names
+SHORT = {
+    "prior": "prior",
+    "equation error": "EE",
+    "output error": "OE",
+    "output error, first fit": "OE-first",
+    "output error, pruned": "OE-pruned",
+}
+
+
+def short(name: str) -> str:
+    """A base candidate's short name (``equation error, constant terms`` -> ``EE+constant terms``)."""
+    if name in SHORT:
+        return SHORT[name]
+    if name.startswith("equation error, "):
+        return "EE+" + name[len("equation error, ") :]
+    return name
+
+
+def compare(
+    prior: Vehicle,
+    candidates: Sequence[Candidate],
+    heldout: HeldOut,
+    hybrids: bool = True,
+    progress: Callable[[str], None] | None = None,
+) -> CandidateTable:
+    """Score every candidate on ``heldout``, then search hybrids (each group of :data:`GROUPS`
+    from another candidate) from the best one, group by group, keeping a change only when it
+    raises the score, for at most :data:`HYBRID_PASSES` passes; returns the table with the
+    winner (:func:`best`)."""
+    cands = {c.name: c for c in candidates}
+    scores = {s.name: s for s in score_many(prior, candidates, heldout)}
+    if progress:
+        progress(f"{len(scores)} candidates flown on {len(heldout.records)} held-out records")
+    sources = [c for c in candidates]
+    if hybrids and len(sources) > 1:
+        top = best(list(scores.values()))
+        current = {g: cands[top.name] for g in GROUPS}
+        current_score = top
+        for _ in range(HYBRID_PASSES):
+            improved = False
+            for g in GROUPS:
+                trials = []
+                for src in sources:
+                    if src.name == current[g].name:
+                        continue
+                    trial = dict(current)
+                    trial[g] = src
+                    cand = trial[g] if len({s.name for s in trial.values()}) == 1 else hybrid(trial, prior)
+                    trials.append((trial, cand))
+                new = [c for _, c in trials if c.name not in scores]
+                for c, sc in zip(new, score_many(prior, new, heldout)):
+                    cands[c.name], scores[c.name] = c, sc
+                for trial, cand in trials:
+                    s = scores[cand.name]
+                    if best([current_score, s]) is s and s.score > current_score.score:
+                        current, current_score, improved = trial, s, True
+            if not improved:
+                break
+    table_scores = list(scores.values())
+    win = best(table_scores)
+    n_div = sum(bool(s.diverged) for s in table_scores)
+    reason = f"best mean fit % over {len(heldout.records)} held-out records ({heldout.mode})" + (
+        f"; {n_div} candidates diverged on some record" if n_div else ""
+    )
+    return CandidateTable(heldout.mode, heldout.labels, table_scores, win.name, reason, cands)
+
+
+def table_text(table: CandidateTable, top: int = 8, channels: Sequence[str] = ("psi", "r")) -> str:
+    """The comparison as a few lines of text: the best ``top`` candidates (the prior and the
+    chosen always), their score and the fit % of ``channels`` per held-out record."""
+    ranked = table.ranked()
+    keep = ranked[:top]
+    for name in (table.chosen, "prior"):
+        s = table.score_of(name)
+        if s is not None and s not in keep:
+            keep.append(s)
+    head = f"Candidate models on {len(table.records)} held-out records ({table.mode}): mean fit % (clipped at {FIT_FLOOR:g})"
+    lines = [head]
+    width = max(len(s.name) for s in keep) if keep else 10
+    width = min(width, 60)
+    for s in keep:
+        mark = "*" if s.name == table.chosen else " "
+        per = "  ".join(
+            "/".join(f"{s.fits[r].get(c, math.nan):.0f}" for c in channels)
+            for r in table.records
+            if r in s.fits
+        )
+        name = s.name if len(s.name) <= width else s.name[: width - 3] + "..."
+        note = f"  diverged on {len(s.diverged)}" if s.diverged else ""
+        lines.append(f"{mark} {name:<{width}}  {s.score:8.2f}  {per}{note}")
+    lines.append(
+        f"  (per record: {'/'.join(channels)} fit %, in the order: " + ", ".join(table.records) + ")"
+    )
+    lines.append(f"chosen: {table.chosen} ({table.reason})")
+    return "\n".join(lines)
