@@ -457,6 +457,9 @@ class CoefficientResult:
     # after an output-error refinement: the refined model holds the prior (``reference``) for
     # this coefficient, not ``identified`` (pruned, not refined, or an implausible refit)
     kept_at_prior: bool = False
+    # the value the identified model holds when it is neither the fit nor the prior (a rejected
+    # coefficient holding a better-predicting candidate's value, or the chosen candidate model's)
+    held: float | None = None
 
     @property
     def status(self) -> str:
@@ -495,6 +498,8 @@ class CoefficientResult:
         the prior when :attr:`kept_at_prior`, else ``identified`` (None: not excited)."""
         if self.identified is None:
             return None
+        if self.held is not None:
+            return self.held
         return self.reference if self.kept_at_prior else self.identified
 
     @property
@@ -533,6 +538,10 @@ class Identification:
     refinement: RefineResult | None = None  # set by auvtui.ident.refine.refine_identification
     despiked: dict[str, int] | None = None  # channel: samples the Hampel filter replaced (None: off)
     derivatives_used: str = ""  # the method ``auto`` resolved to, e.g. "savgol 0.5 s"
+    # the model the decision by prediction chose (:mod:`auvtui.ident.decisions`): its values
+    # (put on the prior by apply_to) and its name; None: the fit's own model
+    model_values: dict[str, float] | None = None
+    decided_by: str = ""
 
     @property
     def usable(self) -> bool:
@@ -551,7 +560,10 @@ class Identification:
         the data did not excite, whose fit failed or whose value is implausible keeps
         its reference value). After an output-error refinement: the refined model
         (coefficients not refined keep the value of ``vehicle``, the prior; an
-        implausible refined value too)."""
+        implausible refined value too). After a decision by prediction: the chosen model."""
+        if self.model_values is not None:
+            values = {k: v for k, v in self.model_values.items() if plausible_prime(v)}
+            return vehicle.with_coefficients(values, name=name or f"{vehicle.name}-identified")
         if self.refinement is not None:
             values = {k: v for k, v in self.refinement.model_values.items() if plausible_prime(v)}
             return vehicle.with_coefficients(values, name=name or f"{vehicle.name}-identified")

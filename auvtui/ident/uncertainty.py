@@ -88,6 +88,67 @@ def correlation_length(blocks: Sequence[np.ndarray], cap: int) -> int:
     return int(min(cap, max(2, 10 * first)))
 
 
+def block_information(
+    blocks: Sequence[tuple[np.ndarray, np.ndarray]],
+    max_lag: int | None = None,
+    lag_cap: int = 400,
+    dof_correction: bool = True,
+) -> tuple[list[np.ndarray], list[np.ndarray], list[float], list[int], int]:
+    """The parts of :func:`sandwich` per block: (A_b = G^T G, B_b = G^T R_b G, e^T e, rows per
+    block, the lag used), blocks without two finite rows giving zero parts. Sums of the parts
+    over any subset of the blocks give that subset's sandwich covariance
+    (:func:`covariance_of`), so a fit's covariance without one record, or of one record alone,
+    costs no new convolution."""
+    clean = []
+    for e, G in blocks:
+        e = np.asarray(e, float)
+        G = np.asarray(G, float)
+        ok = np.isfinite(e) & np.all(np.isfinite(G), axis=1)
+        clean.append((e[ok], G[ok]) if ok.sum() >= 2 else None)
+    good = [c for c in clean if c is not None]
+    if not good:
+        raise ValueError("no residuals")
+    p = good[0][1].shape[1]
+    n = sum(len(e) for e, _ in good)
+    if max_lag is None:
+        max_lag = correlation_length([e for e, _ in good], lag_cap)
+    dof = n / max(n - p, 1) if dof_correction else 1.0
+    As, Bs, ss, ns = [], [], [], []
+    for c in clean:
+        if c is None:
+            As.append(np.zeros((p, p)))
+            Bs.append(np.zeros((p, p)))
+            ss.append(0.0)
+            ns.append(0)
+            continue
+        e, G = c
+        m = len(e)
+        L = min(max_lag, m - 1)
+        r = autocovariance(e, L) * dof
+        taper = 1.0 - np.arange(L + 1) / (L + 1.0)
+        k = r * taper
+        kernel = np.concatenate([k[:0:-1], k])  # lags -L..L
+        # the "same" part of the full convolution: lags -L..L centred on each sample
+        RG = _convolve_full(G, kernel[:, None])[L : L + m] if m > 1 else G * k[0]
+        As.append(G.T @ G)
+        Bs.append(G.T @ RG)
+        ss.append(float(e @ e))
+        ns.append(m)
+    return As, Bs, ss, ns, int(max_lag)
+
+
+def covariance_of(A: np.ndarray, B: np.ndarray, ss: float, n: int, max_lag: int) -> Uncertainty:
+    """The sandwich covariance (A^-1 B A^-1) from summed :func:`block_information` parts."""
+    p = A.shape[0]
+    Ainv = pinv_sym(A)
+    cov = Ainv @ B @ Ainv
+    cov = 0.5 * (cov + cov.T)
+    s2 = ss / max(n - p, 1)
+    white = np.sqrt(np.maximum(np.diag(Ainv) * s2, 0.0))
+    se = np.sqrt(np.maximum(np.diag(cov), 0.0))
+    return Uncertainty(se, white, cov, int(max_lag))
+
+
 def sandwich(
     blocks: Sequence[tuple[np.ndarray, np.ndarray]],
     max_lag: int | None = None,
@@ -99,47 +160,11 @@ def sandwich(
     (different channels / windows / records); inside a block the residual
     autocovariance up to ``max_lag`` (default: from :func:`correlation_length`)
     colours the middle factor. Non-finite rows are left out."""
-    clean = []
-    for e, G in blocks:
-        e = np.asarray(e, float)
-        G = np.asarray(G, float)
-        ok = np.isfinite(e) & np.all(np.isfinite(G), axis=1)
-        if ok.sum() >= 2:
-            clean.append((e[ok], G[ok]))
-    if not clean:
-        raise ValueError("no residuals")
-    p = clean[0][1].shape[1]
-    A = np.zeros((p, p))
-    ss = 0.0
-    n = 0
-    for e, G in clean:
-        A += G.T @ G
-        ss += float(e @ e)
-        n += len(e)
-    if max_lag is None:
-        max_lag = correlation_length([e for e, _ in clean], lag_cap)
-    dof = n / max(n - p, 1) if dof_correction else 1.0
-    B = np.zeros((p, p))
-    for e, G in clean:
-        m = len(e)
-        L = min(max_lag, m - 1)
-        r = autocovariance(e, L) * dof
-        taper = 1.0 - np.arange(L + 1) / (L + 1.0)
-        k = r * taper
-        kernel = np.concatenate([k[:0:-1], k])  # lags -L..L
-        # the "same" part of the full convolution: lags -L..L centred on each sample
-        RG = _convolve_full(G, kernel[:, None])[L : L + m] if m > 1 else G * k[0]
-        B += G.T @ RG
-    Ainv = _pinv_sym(A)
-    cov = Ainv @ B @ Ainv
-    cov = 0.5 * (cov + cov.T)
-    s2 = ss / max(n - p, 1)
-    white = np.sqrt(np.maximum(np.diag(Ainv) * s2, 0.0))
-    se = np.sqrt(np.maximum(np.diag(cov), 0.0))
-    return Uncertainty(se, white, cov, int(max_lag))
+    As, Bs, ss, ns, lag = block_information(blocks, max_lag, lag_cap, dof_correction)
+    return covariance_of(sum(As), sum(Bs), sum(ss), sum(ns), lag)
 
 
-def _pinv_sym(A: np.ndarray) -> np.ndarray:
+def pinv_sym(A: np.ndarray) -> np.ndarray:
     """Inverse of a symmetric positive semi-definite matrix, scaled to unit
     diagonal first (columns of very different size), pseudo-inverse when singular."""
     d = np.sqrt(np.maximum(np.diag(A), 0.0))
@@ -148,15 +173,27 @@ def _pinv_sym(A: np.ndarray) -> np.ndarray:
     return np.linalg.pinv(S, rcond=1e-13, hermitian=True) / np.outer(d, d)
 
 
-def ci95(value: float, stderr: float) -> tuple[float, float]:
-    return (value - Z95 * stderr, value + Z95 * stderr)
+def ci95(value: float, stderr: float, quantile: float = Z95) -> tuple[float, float]:
+    """The 95 % interval value +- ``quantile`` x stderr (the normal 1.96 unless a jackknife's
+    t quantile is given)."""
+    return (value - quantile * stderr, value + quantile * stderr)
 
 
-def precision_verdict(value: float, stderr: float, max_pct: float) -> str:
+def t95(dof: int) -> float:
+    """The two-sided 95 % quantile of Student's t with ``dof`` degrees of freedom (1.96 for
+    infinitely many): the interval of a jackknife over K groups has K - 1."""
+    if dof <= 0:
+        return math.inf
+    from scipy.stats import t as t_dist
+
+    return float(t_dist.ppf(0.975, dof))
+
+
+def precision_verdict(value: float, stderr: float, max_pct: float, quantile: float = Z95) -> str:
     """'' when the 95 % interval lies within +- ``max_pct`` % of the value (the
     ``identification.interval_pct`` a coefficient must meet to be flagged
     identifiable), else the reason."""
-    half = Z95 * stderr
+    half = quantile * stderr
     if not math.isfinite(half):
         return "no interval"
     pct = 100.0 * half / abs(value) if value else math.inf
@@ -165,12 +202,12 @@ def precision_verdict(value: float, stderr: float, max_pct: float) -> str:
     return ""
 
 
-def interval_verdict(value: float | None, stderr: float | None) -> str:
+def interval_verdict(value: float | None, stderr: float | None, quantile: float = Z95) -> str:
     """'' when the 95 % interval is informative, else the reason it is not: it
     includes zero, or it is wider than the coefficient itself."""
     if value is None or stderr is None or not math.isfinite(stderr):
         return "no interval"
-    lo, hi = ci95(value, stderr)
+    lo, hi = ci95(value, stderr, quantile)
     if lo <= 0.0 <= hi:
         return f"95 % interval [{lo:.3g}, {hi:.3g}] includes zero"
     if hi - lo > abs(value):

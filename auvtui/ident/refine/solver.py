@@ -7,7 +7,7 @@ from __future__ import annotations
 import dataclasses
 import math
 import time
-from collections.abc import Iterator, Mapping, Sequence
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -15,15 +15,31 @@ from scipy.optimize import least_squares
 
 from ...data.record import RECORD_INDEX, Record
 from ...errors import Cancelled, InputError
+from ...evaluate.adequacy import Adequacy, add_consistency, residual_adequacy
+from ...evaluate.candidates import Candidate
 from ...model.dynamics import TERM_BY_NAME
 from ...model.vehicle import plausible_prime
 from ...progress import emit
 from ...sim.replay import replay_many
-from ..uncertainty import Uncertainty, ci95, interval_verdict, precision_verdict, sandwich
+from ..uncertainty import Z95, Uncertainty, ci95, interval_verdict, precision_verdict, sandwich, t95
 from .blas import single_threaded_blas
+from .jackknife import Groups, consistency, group_rows, jackknife_covariance, leave_one_out
 from .options import MAX_RESTARTS, Progress, RefineOptions
 from .problem import Problem
 from .windows import channel_sigmas, estimate_sigma, input_noise_sigmas, make_windows, smoothed_states
+
+#: a channel whose first-fit residual RMS is above this many times its noise sigma is weighted
+#: by its residual RMS in the fits that follow (a model error, not noise, sets its level)
+SIGMA_RAISE = 1.5
+#: the pruned refit is kept when the likelihood-ratio test accepts it at this level
+PRUNE_LR_P = 0.05
+#: a jackknife needs at least this many training records (else the Cramer-Rao intervals stay)
+JACKKNIFE_MIN = 3
+#: the lags (s) of the adequacy whiteness test
+WHITENESS_S = 2.0
+
+#: what ``chooser`` gets and returns: candidate models -> the best-predicting one
+Chooser = Callable[[list[Candidate]], Candidate]
 
 
 @dataclass
@@ -55,10 +71,35 @@ class RefineResult:
     residual_rms: dict[str, float] = field(default_factory=dict)
     monte_carlo: dict | None = None  # see monte_carlo()
     input_sigmas: dict[str, float] = field(default_factory=dict)  # dr, ds, db noise used
+    # the noise sigma of each channel (given or estimated from the data); ``sigmas`` are the
+    # weights of the final fit: the noise, or the first fit's residual RMS where that was far
+    # above it (``sigma_raised``)
+    noise_sigmas: dict[str, float] = field(default_factory=dict)
+    sigma_raised: tuple[str, ...] = ()
+    warnings: list[str] = field(default_factory=list)
+    adequacy: Adequacy | None = None
+    # which fit the result is ("refit", "first fit" or "equation-error start": the lowest
+    # training cost, a refit with fewer coefficients counting as lower when the likelihood-ratio
+    # test accepts the pruning), with every fit's cost on the final weights
+    kept: str = "refit"
+    costs: dict[str, float] = field(default_factory=dict)
+    # the first fit (every free coefficient), and the pruned refit's model values: candidates
+    first_values: dict[str, float] = field(default_factory=dict)
+    pruned_values: dict[str, float] | None = None
+    held_from: str = "prior"  # where the pruned coefficients' values come from
+    # leave-one-record-out values (record label -> free coefficient -> value) of the result
+    # and of the first fit (one Gauss-Newton step each, :mod:`.jackknife`)
+    folds: dict[str, dict[str, float]] = field(default_factory=dict)
+    first_folds: dict[str, dict[str, float]] = field(default_factory=dict)
+    # per free coefficient: "Cramer-Rao" or "jackknife", and the quantile of its 95 % interval
+    interval_source: dict[str, str] = field(default_factory=dict)
+    quantile: dict[str, float] = field(default_factory=dict)
 
     @property
     def normalized_cost(self) -> float:
-        """cost / (N/2): about 1 at the noise floor when sigma_c are right."""
+        """cost / (N/2): about 1 at the noise floor when sigma_c are right (the weights of the
+        final fit, so about 1 too where a channel's sigma was raised to its residual level;
+        :attr:`adequacy` holds the cost against the noise itself)."""
         return self.cost / (0.5 * self.n_residuals) if self.n_residuals else math.nan
 
 
@@ -98,18 +139,80 @@ def refine(
     options: RefineOptions = RefineOptions(),
     progress: Progress | None = None,
     cancel=None,
+    chooser: Chooser | None = None,
 ) -> RefineResult:
     """Refine the coefficients ``free`` (prime) by output error on ``records``.
 
     ``prior`` is the vehicle supplying everything else (known terms, and the value
     of every coefficient not freed); ``start`` the starting values (the
     equation-error estimate); ``sigmas`` per-channel noise standard deviations
-    (SI; missing ones estimated from the data)."""
+    (SI; missing ones estimated from the data). ``chooser`` picks, among candidate
+    models, the one whose values the coefficients the intervals reject keep in the refit
+    (None: the prior's, as for simulated data, where the prior made the data)."""
     with single_threaded_blas():
-        return _refine(records, prior, start, free, sigmas, options, progress, cancel)
+        return _refine(records, prior, start, free, sigmas, options, progress, cancel, chooser)
 
 
-def _refine(records, prior, start, free, sigmas, options, progress, cancel) -> RefineResult:
+def _capped(sol, options: RefineOptions, what: str) -> str | None:
+    """The warning for a fit that stopped at its evaluation cap (least_squares status 0)."""
+    if getattr(sol, "status", 1) == 0:
+        return (
+            f"the output-error {what} stopped at its cap of {options.max_nfev} evaluations "
+            f"before converging ({sol.message}); the result is the best point reached"
+        )
+    return None
+
+
+def _cost(problem: Problem, theta: np.ndarray) -> float:
+    return 0.5 * float(np.sum(problem.residuals(np.asarray(theta, float)) ** 2))
+
+
+def _reweighted(problem: Problem, windows, sig: Mapping[str, float], frac, title: str, block: int) -> Problem:
+    """``problem`` on the same windows with the channel weights 1 / ``sig``."""
+    opts = problem.options
+    weight = np.array([1.0 / sig[c] for c in opts.channels])
+    wins = [dataclasses.replace(w, weight=weight) for w in windows]
+    out = Problem(
+        problem.prior, problem.free, wins, opts, problem.progress, problem.cancel, frac, title, block
+    )
+    out.scale = problem.scale.copy()
+    out.x0 = problem.x0.copy()
+    out.nfev, out.njev = problem.nfev, problem.njev
+    return out
+
+
+def _noise_rows(problem: Problem, r: np.ndarray, fit_sig: Mapping[str, float], noise: Mapping[str, float]):
+    """Per window the rows (m, C) of residual over *noise* sigma (NaN: no measurement)."""
+    nch = len(problem.options.channels)
+    ratio = np.array([fit_sig[c] / noise[c] for c in problem.options.channels])
+    out = []
+    for w in range(len(problem.windows)):
+        a, b = int(problem.row_off[w]), int(problem.row_off[w + 1])
+        rr = r[a:b].reshape(-1, nch) * ratio[None, :]
+        cnt = problem.count[(a // nch) : (b // nch)]
+        out.append(np.where(cnt > 0, rr, np.nan))
+    return out
+
+
+def _row_rms(problem: Problem, r: np.ndarray, sig: Mapping[str, float]) -> dict[str, float]:
+    """Per channel the residual level the fit sees (SI): sigma_c x the RMS of its weighted,
+    start-state-projected rows (NaN for a channel without rows)."""
+    chans = problem.options.channels
+    R = r.reshape(-1, len(chans))
+    ok = problem.count > 0
+    return {
+        c: float(sig[c] * np.sqrt(np.mean(R[ok[:, j], j] ** 2))) if ok[:, j].any() else math.nan
+        for j, c in enumerate(chans)
+    }
+
+
+def _folds_dict(
+    groups: Groups, folds: Sequence[np.ndarray], names: Sequence[str]
+) -> dict[str, dict[str, float]]:
+    return {lab: dict(zip(names, map(float, f))) for lab, f in zip(groups.labels, folds)}
+
+
+def _refine(records, prior, start, free, sigmas, options, progress, cancel, chooser=None) -> RefineResult:  # noqa: C901 - one sequence of fits, read top to bottom
     started = time.perf_counter()
     free = tuple(free)
     if not free:
@@ -118,8 +221,9 @@ def _refine(records, prior, start, free, sigmas, options, progress, cancel) -> R
             field="identification.refine",
             allowed="training data that makes some coefficient identifiable",
         )
-    sig, src = channel_sigmas(records, options.channels, sigmas)
-    windows = make_windows(records, sig, options, sigmas)
+    labels = [r.label for r in records]
+    noise, src = channel_sigmas(records, options.channels, sigmas)
+    windows = make_windows(records, noise, options, sigmas)
     dt = min(r.dt for r in records)
     block = max(1, round(options.block_s / dt))
     theta_start = np.array([float(start.get(k, prior.coefficients[k])) for k in free])
@@ -132,7 +236,7 @@ def _refine(records, prior, start, free, sigmas, options, progress, cancel) -> R
         options,
         progress,
         cancel,
-        (0.0, 0.6),
+        (0.0, 0.4),
         f"output-error refinement of {len(free)} coefficients",
         block,
     )
@@ -140,29 +244,98 @@ def _refine(records, prior, start, free, sigmas, options, progress, cancel) -> R
     cost_start = 0.5 * float(np.sum(problem.raw_residuals(theta_start) ** 2))
     problem.start_sensitivity(theta_start, update=False)
     sol = _solve(problem, theta_start, lo, hi)
+    warnings = [w for w in [_capped(sol, options, "fit")] if w]
+    # the noise of each channel re-estimated from the first fit's residuals: a channel the
+    # model cannot bring to its noise floor is weighted by its residual level (else the
+    # channel with the smallest noise and the largest model error decides the fit alone)
+    sig = dict(noise)
+    rms0 = _row_rms(problem, problem.residuals(sol.x), noise)
+    raised = tuple(
+        c
+        for c in options.channels
+        if math.isfinite(rms0.get(c, math.nan)) and rms0[c] > SIGMA_RAISE * noise[c]
+    )
+    if raised:
+        sig.update({c: rms0[c] for c in raised})
+        problem = _reweighted(
+            problem,
+            windows,
+            sig,
+            (0.4, 0.6),
+            f"output-error fit, {', '.join(raised)} weighted by their residual",
+            block,
+        )
+        problem.start_sensitivity(sol.x, update=True)
+        sol = _solve(problem, sol.x, lo, hi)
+        w = _capped(sol, options, "fit with the re-estimated noise")
+        if w:
+            warnings.append(w)
     theta = sol.x
     J = problem.jacobian(theta)
+    r = problem.residuals(theta)
     lag = max(2, round(options.correlation_s / (block * dt)))
     # the first fit's intervals decide the pruning (and are reported for the pruned ones)
     needed = options.intervals or options.prune
     unc = sandwich(problem.blocks(theta, J), max_lag=lag) if needed else _no_intervals(len(free), lag)
-    verdict = {k: interval_verdict(float(v), float(s)) for k, v, s in zip(free, theta, unc.stderr)}
+    groups = group_rows(problem, J, r, labels)
+    folds = leave_one_out(theta, J, r, groups) if len(groups.rows) >= 2 else []
+    adequacy = None
+    stderr = np.asarray(unc.stderr, float).copy()
+    quant = np.full(len(free), Z95)
+    source = ["Cramer-Rao"] * len(free)
+    if needed:
+        rms1 = _channel_rms(problem, theta, sig)
+        white_lag = max(2, round(WHITENESS_S / (block * dt)))
+        adequacy = residual_adequacy(
+            _noise_rows(problem, r, sig, noise), options.channels, noise, src, rms1, white_lag
+        )
+        add_consistency(adequacy, consistency(theta, J, r, groups, free, folds, lag))
+        if adequacy.failed and len(folds) >= JACKKNIFE_MIN:
+            # the Cramer-Rao intervals assume what the tests reject: take the jackknife over the
+            # training records where it is wider
+            se_j = np.sqrt(np.maximum(np.diag(jackknife_covariance(folds)), 0.0))
+            q = t95(len(folds) - 1)
+            wider = q * se_j > Z95 * stderr
+            stderr = np.where(wider, se_j, stderr)
+            quant = np.where(wider, q, quant)
+            source = ["jackknife" if w_ else s_ for w_, s_ in zip(wider, source)]
+            adequacy.intervals = f"a jackknife over the {len(folds)} training records"
+    verdict = {
+        k: interval_verdict(float(v), float(se), float(qq))
+        for k, v, se, qq in zip(free, theta, stderr, quant)
+    }
     pruned = tuple(k for k in free if verdict[k]) if options.prune else ()
     keep = tuple(k for k in free if k not in pruned) or free
     if len(keep) == len(free):
         pruned = ()
-    # second fit: the window starts corrected at the first fit's theta, the uninformative
-    # coefficients back at the prior
+    first = dict(zip(free, map(float, theta)))
+    # the values the rejected coefficients keep: those of the best-predicting candidate among
+    # the prior, the equation-error start and the first fit (the prior without a chooser)
+    held_from = "prior"
+    held = {k: float(prior.coefficients[k]) for k in pruned}
+    if pruned and chooser is not None:
+        first_folds = _folds_dict(groups, folds, free) if folds else None
+        pick = chooser(
+            [
+                Candidate("output error (first fit)", "output-error", dict(first), first_folds),
+            ]
+        )
+        held_from = pick.name
+        held = {k: float(pick.values.get(k, prior.coefficients[k])) for k in pruned}
+    # second fit: the window starts corrected at the first fit's theta, the rejected
+    # coefficients at their held values
     idx = [free.index(k) for k in keep]
+    base = prior.with_coefficients(held) if held else prior
     sub = Problem(
-        prior,
+        base,
         keep,
-        windows,
+        problem.windows,
         options,
         progress,
         cancel,
         (0.6, 1.0),
-        f"refit of {len(keep)} coefficients" + (f" ({len(pruned)} at the prior)" if pruned else ""),
+        f"refit of {len(keep)} coefficients"
+        + (f" ({len(pruned)} held at the {held_from})" if pruned else ""),
         block,
     )
     sub.scale = problem.scale[idx]
@@ -172,6 +345,7 @@ def _refine(records, prior, start, free, sigmas, options, progress, cancel) -> R
         start2 = np.clip(start2, lo[idx], hi[idx])
     sub.start_sensitivity(start2, update=True)
     sol2 = _solve(sub, start2, lo[idx], hi[idx])
+    capped2 = _capped(sol2, options, "refit")
     # the window starts were corrected at the first fit's theta: where that was far off
     # (a poor equation-error start), correct them again at the refit and refit, while the
     # cost still drops by more than a unit (a 1-sigma change of one coefficient)
@@ -183,33 +357,112 @@ def _refine(records, prior, start, free, sigmas, options, progress, cancel) -> R
         after = 0.5 * float(np.sum(sub.residuals(again.x) ** 2))
         if after < before:
             sol2 = again
+            capped2 = _capped(again, options, "refit")
         else:
             sub.x0 = saved_x0
             sub.start_sensitivity(sol2.x, update=False)
             break
         if before - after < 1.0:
             break
-    J2 = sub.jacobian(sol2.x)
-    unc2 = (
-        sandwich(sub.blocks(sol2.x, J2), max_lag=lag) if options.intervals else _no_intervals(len(keep), lag)
+    if capped2:
+        warnings.append(capped2)
+    # the lowest training cost among the equation-error start, the first fit and the refit, on
+    # the final weights and start states; the refit has fewer free coefficients and counts as
+    # lower when the likelihood-ratio test (its cost rise over the colour-inflated chi-square
+    # of the rejected ones) accepts the pruning
+    full_refit = np.array([float(sol2.x[keep.index(k)]) if k in keep else held[k] for k in free])
+    sub_cost = 0.5 * float(np.sum(sub.residuals(sol2.x) ** 2))
+    costs = {
+        "equation-error start": _cost(problem, theta_start),
+        "first fit": _cost(problem, theta),
+    }
+    if pruned:
+        costs["refit"] = sub_cost
+    from scipy.stats import chi2 as chi2_dist
+
+    colour = 1.0
+    if adequacy is not None and adequacy.channels:
+        colour = max(1.0, float(np.median([c.inflation for c in adequacy.channels.values()])))
+    accept = bool(pruned) and 2.0 * (sub_cost - costs["first fit"]) / colour <= float(
+        chi2_dist.ppf(1.0 - PRUNE_LR_P, len(pruned))
     )
+    if not pruned:
+        kept = "first fit" if costs["first fit"] <= costs["equation-error start"] else "equation-error start"
+        # the refit of every coefficient from the corrected start states is the first fit's
+        # continuation: keep it unless it ended above the first fit
+        if _cost(sub, sol2.x) <= costs["first fit"]:
+            kept = "refit"
+    elif accept and sub_cost <= costs["equation-error start"]:
+        kept = "refit"
+    else:
+        kept = "first fit" if costs["first fit"] <= costs["equation-error start"] else "equation-error start"
+    pruned_values = None
+    if pruned:
+        pruned_values = dict(zip(free, map(float, full_refit)))
+    values = dict(zip(free, map(float, theta)))
+    stderr_d = dict(zip(free, map(float, stderr)))
+    white = dict(zip(free, map(float, unc.stderr_white)))
+    quantile = dict(zip(free, map(float, quant)))
+    interval_source = dict(zip(free, source))
+    final_folds: dict[str, dict[str, float]] = {}
+    if kept == "refit":
+        J2 = sub.jacobian(sol2.x)
+        r2 = sub.residuals(sol2.x)
+        unc2 = (
+            sandwich(sub.blocks(sol2.x, J2), max_lag=lag)
+            if options.intervals
+            else _no_intervals(len(keep), lag)
+        )
+        in_sig = input_noise_sigmas(records, sigmas)
+        if np.any(in_sig > 0) and options.intervals:
+            extra = sub.input_noise_covariance(sol2.x, J2, in_sig, options.smooth_s)
+            cov = unc2.covariance + extra
+            unc2 = Uncertainty(np.sqrt(np.maximum(np.diag(cov), 0.0)), unc2.stderr_white, cov, unc2.max_lag)
+        se2 = np.asarray(unc2.stderr, float).copy()
+        q2 = np.full(len(keep), Z95)
+        src2 = ["Cramer-Rao"] * len(keep)
+        groups2 = group_rows(sub, J2, r2, labels)
+        folds2 = leave_one_out(sol2.x, J2, r2, groups2) if len(groups2.rows) >= 2 else []
+        if adequacy is not None and adequacy.failed and len(folds2) >= JACKKNIFE_MIN and options.intervals:
+            se_j = np.sqrt(np.maximum(np.diag(jackknife_covariance(folds2)), 0.0))
+            q = t95(len(folds2) - 1)
+            wider = q * se_j > Z95 * se2
+            se2 = np.where(wider, se_j, se2)
+            q2 = np.where(wider, q, q2)
+            src2 = ["jackknife" if w_ else s_ for w_, s_ in zip(wider, src2)]
+        for k, v, se, w_, qq, ss in zip(keep, sol2.x, se2, unc2.stderr_white, q2, src2):
+            values[k], stderr_d[k], white[k] = float(v), float(se), float(w_)
+            quantile[k], interval_source[k] = float(qq), ss
+            verdict[k] = interval_verdict(float(v), float(se), float(qq))
+        final_folds = {
+            lab: {**{k: held[k] for k in pruned}, **dict(zip(keep, map(float, f)))}
+            for lab, f in zip(groups2.labels, folds2)
+        }
+        final_problem, final_theta, final_unc, final_sol = sub, sol2.x, unc2, sol2
+        model_values = {k: (held[k] if k in pruned else values[k]) for k in free}
+    else:
+        if kept == "equation-error start":
+            values = dict(zip(free, map(float, theta_start)))
+            warnings.append(
+                "the output-error fits ended above the cost of their equation-error start: the "
+                "refined values are the equation-error estimate"
+            )
+        pruned = ()
+        model_values = dict(values)
+        final_folds = _folds_dict(groups, folds, free) if folds and kept == "first fit" else {}
+        final_problem, final_theta, final_unc, final_sol = (
+            problem,
+            np.array([values[k] for k in free]),
+            unc,
+            sol,
+        )
+        for k in free:
+            verdict[k] = interval_verdict(values[k], stderr_d[k], quantile[k])
     in_sig = input_noise_sigmas(records, sigmas)
     input_sigmas = dict(zip(("dr", "ds", "db"), map(float, in_sig)))
-    if np.any(in_sig > 0) and options.intervals:
-        extra = sub.input_noise_covariance(sol2.x, J2, in_sig, options.smooth_s)
-        cov = unc2.covariance + extra
-        unc2 = Uncertainty(np.sqrt(np.maximum(np.diag(cov), 0.0)), unc2.stderr_white, cov, unc2.max_lag)
-    values = dict(zip(free, map(float, theta)))
-    stderr = dict(zip(free, map(float, unc.stderr)))
-    white = dict(zip(free, map(float, unc.stderr_white)))
-    for k, v, se, w in zip(keep, sol2.x, unc2.stderr, unc2.stderr_white):
-        values[k], stderr[k], white[k] = float(v), float(se), float(w)
-        verdict[k] = interval_verdict(float(v), float(se))
-    final_problem, final_theta, final_unc, final_sol = sub, sol2.x, unc2, sol2
-    nfev, njev = problem.nfev + sub.nfev, problem.njev + sub.njev
-    model_values = {k: (float(prior.coefficients[k]) if k in pruned else values[k]) for k in free}
-    r = final_problem.residuals(final_theta)
-    cost = 0.5 * float(np.sum(r**2))
+    nfev, njev = final_problem.nfev + sub.nfev, final_problem.njev + sub.njev
+    rr = final_problem.residuals(final_theta)
+    cost = 0.5 * float(np.sum(rr**2))
     rms = _channel_rms(final_problem, final_theta, sig)
     emit(progress, "refine", 1.0, "output-error refinement done")
     return RefineResult(
@@ -217,13 +470,13 @@ def _refine(records, prior, start, free, sigmas, options, progress, cancel) -> R
         start=dict(zip(free, map(float, theta_start))),
         values=values,
         model_values=model_values,
-        stderr=stderr,
+        stderr=stderr_d,
         stderr_white=white,
-        ci95={k: ci95(values[k], stderr[k]) for k in free},
+        ci95={k: ci95(values[k], stderr_d[k], quantile[k]) for k in free},
         verdict=verdict,
         pruned=pruned,
         sigmas=sig,
-        sigma_source=src,
+        sigma_source={c: ("residual" if c in raised else src[c]) for c in options.channels},
         cost_start=cost_start,
         cost=cost,
         n_residuals=final_problem.rows,
@@ -235,6 +488,19 @@ def _refine(records, prior, start, free, sigmas, options, progress, cancel) -> R
         seconds=time.perf_counter() - started,
         residual_rms=rms,
         input_sigmas=input_sigmas,
+        noise_sigmas=dict(noise),
+        sigma_raised=raised,
+        warnings=warnings,
+        adequacy=adequacy,
+        kept=kept,
+        costs=costs,
+        first_values=first,
+        pruned_values=pruned_values,
+        held_from=held_from,
+        folds=final_folds,
+        first_folds=_folds_dict(groups, folds, free) if folds else {},
+        interval_source=interval_source,
+        quantile=quantile,
     )
 
 
@@ -249,6 +515,17 @@ def _channel_rms(problem: Problem, theta: np.ndarray, sig: Mapping[str, float]) 
 
 
 MC_DISAGREE = 2.0  # MC spread and analytic stderr disagree when their ratio leaves 1/2 .. 2
+MC_NOISE = ("auto", "white", "residuals")
+MC_BLOCK_S = 5.0  # block length of the residual bootstrap (s)
+
+
+def block_bootstrap_index(n: int, block: int, rng: np.random.Generator) -> np.ndarray:
+    """Indices 0..n-1 of a circular moving-block bootstrap: blocks of ``block`` consecutive
+    samples starting at random positions, laid end to end to length ``n``."""
+    block = max(1, min(int(block), n))
+    starts = rng.integers(0, n, size=-(-n // block))
+    idx = (starts[:, None] + np.arange(block)[None, :]).ravel()[:n]
+    return idx % n
 
 
 def monte_carlo(
@@ -256,18 +533,30 @@ def monte_carlo(
     prior,
     result: RefineResult,
     n: int,
-    seed: int = 0,
+    seed: int | np.random.SeedSequence = 0,
     options: RefineOptions = RefineOptions(),
     progress: Progress | None = None,
     cancel=None,
+    noise: str = "auto",
 ) -> dict:
     """The spread of the refined coefficients over ``n`` noise seeds (a parametric
     bootstrap that works for simulated and logged records alike): each record's
-    inputs are flown with the refined model from the record's smoothed start, white
-    noise of the fit's sigma_c is added to the compared channels, and the kept
-    coefficients are refitted from the refined values. Returns the summary stored in
-    ``result.monte_carlo``: ``n``, ``stderr`` per coefficient, ``ratio`` (MC /
+    inputs are flown with the refined model from the record's smoothed start, noise is
+    added to the compared channels, and the kept coefficients are refitted from the
+    refined values. ``noise``: ``white`` (of the fit's sigma_c), ``residuals`` (a moving-block
+    bootstrap of the fit's own residuals, blocks of :data:`MC_BLOCK_S` taken at the same
+    instants in every channel, so the draws keep the residuals' colour and their
+    correlation across channels) or ``auto`` (``residuals`` when the adequacy tests failed,
+    else ``white``). Draw k uses child k of ``seed`` (a ``numpy.random.SeedSequence``), so
+    the draws are independent and the same whatever runs them. Returns the summary stored in
+    ``result.monte_carlo``: ``n``, ``noise``, ``stderr`` per coefficient, ``ratio`` (MC /
     analytic), ``median_ratio``, ``disagree`` (ratio outside 1/2 .. 2)."""
+    if noise not in MC_NOISE:
+        raise InputError(
+            f"unknown Monte Carlo noise {noise!r}", field="--monte-carlo", allowed=", ".join(MC_NOISE)
+        )
+    if noise == "auto":
+        noise = "residuals" if result.adequacy is not None and result.adequacy.failed else "white"
     names = tuple(k for k in result.free if k not in result.pruned)
     fitted = prior.with_coefficients(result.model_values)
     cols = [RECORD_INDEX[c] for c in options.channels]
@@ -283,7 +572,8 @@ def monte_carlo(
             field="--monte-carlo",
             allowed="a run whose refined model flies",
         )
-    rng = np.random.default_rng(seed)
+    root = seed if isinstance(seed, np.random.SeedSequence) else np.random.SeedSequence(int(seed))
+    streams = [np.random.SeedSequence(root.entropy, spawn_key=(*root.spawn_key, k)) for k in range(n)]
     in_sig = input_noise_sigmas(records, result.input_sigmas)
     start = {k: result.values[k] for k in names}
     # the refits need only their values: no intervals (the fits do not depend on them)
@@ -292,13 +582,20 @@ def monte_carlo(
 
     def datasets() -> Iterator[list[Record]]:
         """The noisy copies of the records, seed after seed (one in memory at a time)."""
-        for _ in range(n):
+        for k in range(n):
+            rng = np.random.default_rng(streams[k])
             synth = []
             for rec, X in clean:
                 states = np.array(rec.states, dtype=float)
+                if noise == "residuals":
+                    pick = block_bootstrap_index(rec.n, max(2, round(MC_BLOCK_S / rec.dt)), rng)
                 for j, c in zip(cols, options.channels):
                     if rec.has(c):
-                        states[:, j] = X[:, j] + rng.normal(0.0, result.sigmas[c], rec.n)
+                        if noise == "residuals":
+                            e = np.nan_to_num(np.asarray(rec.states[:, j], float) - X[:, j])
+                            states[:, j] = X[:, j] + e[pick]
+                        else:
+                            states[:, j] = X[:, j] + rng.normal(0.0, result.sigmas[c], rec.n)
                 defl = np.array(rec.deflections, dtype=float)
                 if np.any(in_sig > 0):  # the logged inputs are noisy too (errors in variables)
                     defl = defl + rng.normal(size=defl.shape) * in_sig[None, :]
@@ -320,6 +617,7 @@ def monte_carlo(
     finite = [r for r in ratio.values() if math.isfinite(r)]
     summary = {
         "n": int(n),
+        "noise": noise,
         "stderr": {k: float(sd[j]) for j, k in enumerate(names)},
         "ratio": ratio,
         "median_ratio": float(np.median(finite)) if finite else math.nan,
@@ -386,16 +684,18 @@ def refine_identification(
     progress: Progress | None = None,
     cancel=None,
     monte_carlo_n: int = 0,
-    seed: int = 0,
+    seed: int | np.random.SeedSequence = 0,
+    chooser: Chooser | None = None,
 ):
     """``identification`` (equation error) refined by output error on ``records``: a
     new Identification whose coefficients carry the refined values, output-error
     stderr and 95 % intervals, and the interval verdict as their identifiability;
-    ``.refinement`` holds the :class:`RefineResult` and the model it applies."""
+    ``.refinement`` holds the :class:`RefineResult` and the model it applies. ``chooser``:
+    see :func:`refine`."""
     free = free_coefficients(identification, records)
     moved = moved_surfaces(records)
     start = {k: identification.coefficients[k].identified for k in free}
-    res = refine(records, prior, start, free, sigmas, options, progress, cancel)
+    res = refine(records, prior, start, free, sigmas, options, progress, cancel, chooser)
     if monte_carlo_n > 0:
         res.monte_carlo = monte_carlo(records, prior, res, monte_carlo_n, seed, options, progress, cancel)
     coefs = {}
@@ -414,12 +714,18 @@ def refine_identification(
                 )
             coefs[name] = c
             continue
+        q = res.quantile.get(name, Z95)
         verdict = res.verdict[name] or precision_verdict(
-            res.values[name], res.stderr[name], getattr(identification.options, "interval_pct", 5.0)
+            res.values[name], res.stderr[name], getattr(identification.options, "interval_pct", 5.0), q
         )
         reason = verdict
+        held = None
         if name in res.pruned:
-            reason += "; kept at the prior in the refined model"
+            if res.held_from == "prior":
+                reason += "; kept at the prior in the refined model"
+            else:
+                held = res.model_values[name]
+                reason += f"; the refined model holds its value in the {res.held_from}"
         mc = res.monte_carlo["stderr"].get(name) if res.monte_carlo else None
         if mc is not None and res.monte_carlo and name in res.monte_carlo["disagree"]:
             reason = (reason + "; " if reason else "") + (
@@ -431,13 +737,20 @@ def refine_identification(
             start=c.identified,
             stderr=res.stderr[name],
             ci95=res.ci95[name],
-            uncertainty="output-error",
+            uncertainty="output-error"
+            + (" jackknife" if res.interval_source.get(name) == "jackknife" else ""),
             identifiable=not verdict,
             reason=reason,
             stderr_mc=mc,
             # what apply_to puts in the model: the prior for a pruned or implausible value
-            kept_at_prior=name in res.pruned or not plausible_prime(res.model_values[name]),
+            kept_at_prior=(name in res.pruned and held is None)
+            or not plausible_prime(res.model_values[name]),
+            held=held,
         )
     return dataclasses.replace(
-        identification, coefficients=coefs, refinement=res, seconds=identification.seconds + res.seconds
+        identification,
+        coefficients=coefs,
+        refinement=res,
+        seconds=identification.seconds + res.seconds,
+        warnings=list(identification.warnings) + list(res.warnings),
     )

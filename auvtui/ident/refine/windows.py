@@ -24,6 +24,7 @@ class Window:
     y: np.ndarray  # (m, n_channels) measured outputs (NaN: absent)
     weight: np.ndarray  # (n_channels,) 1 / sigma_c
     label: str
+    source: int = 0  # index of the training record the window was cut from
 
 
 def estimate_sigma(y: np.ndarray) -> float:
@@ -120,7 +121,7 @@ def make_windows(
     out: list[Window] = []
     weight = np.array([1.0 / sigmas[c] for c in options.channels])
     cols = [RECORD_INDEX[c] for c in options.channels]
-    for rec in records:
+    for index, rec in enumerate(records):
         rec = smoothed_inputs(rec, options.smooth_s, input_sigmas)
         n = rec.n
         m = max(round(options.window_s / rec.dt), 10)
@@ -137,7 +138,7 @@ def make_windows(
             if e - s < 3:
                 continue
             sub = rec.slice(s, e, label=f"{rec.label} [{rec.t[s]:.1f}, {rec.t[e - 1]:.1f}] s")
-            out.append(Window(sub, smooth[s].copy(), Y[s:e], weight, sub.label))
+            out.append(Window(sub, smooth[s].copy(), Y[s:e], weight, sub.label, index))
     if not out:
         raise InputError(
             "no training record is long enough for output-error refinement",

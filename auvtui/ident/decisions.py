@@ -1,0 +1,234 @@
+"""The candidate models of an identification and the decision between them.
+
+:mod:`auvtui.evaluate.candidates` flies and scores candidates on held-out data; this module
+makes them from what identification produced:
+
+* ``prior``: the session's vehicle (only for measured training data: for simulated runs the
+  prior is the model that made the data, so it is not offered, and the coefficients the
+  intervals reject go back to it as before);
+* ``equation error``: the regression estimate;
+* one equation-error estimate per *term set* of :data:`TERM_SETS` the session does not use
+  already (e.g. the constant terms Y_0, K_0, N_0, a propeller's roll torque): each is an
+  identification with other terms, offered as a candidate (a term set is one entry, so new
+  model terms become candidates by adding one);
+* ``output error``: the refined model, and beside it the first fit (every free coefficient)
+  and the pruned refit when those differ;
+* hybrids of all of these, group of equations by group (:func:`auvtui.evaluate.candidates.compare`).
+
+Held-out data: the session's validation logs; else leave-one-maneuver-out over the training
+records (each candidate also carries its values fitted without each record: exact
+equation-error refits, one Gauss-Newton step for output error); with one training
+record and no validation log nothing is held out and nothing is compared (the fit's own model
+stays). :func:`decide` returns the table and :func:`hold` makes the identification hold the
+chosen model.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import threading
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+from ..errors import InputError
+from ..evaluate.candidates import Candidate, CandidateTable, HeldOut, best, compare, score_many
+from ..model.vehicle import Vehicle, plausible_prime
+from ..progress import ProgressCallback, emit
+from .identify import Identification, condition, identify
+
+
+@dataclass(frozen=True)
+class TermSet:
+    """Another set of model terms to identify and offer as a candidate: ``overrides`` of the
+    identification options (applied only when the session's options differ from them)."""
+
+    name: str
+    description: str
+    overrides: dict[str, Any]
+
+    def applies(self, options) -> bool:
+        return any(getattr(options, k, None) != v for k, v in self.overrides.items())
+
+
+#: the term sets tried beside the session's own (equation error, each one candidate)
+TERM_SETS: list[TermSet] = [
+    TermSet(
+        "constant terms",
+        "the constant force and moment terms Y_0, K_0, N_0 (a trim offset, a propeller's roll torque)",
+        {"constant_terms": True},
+    ),
+]
+
+
+def equation_error_values(identification: Identification) -> dict[str, float]:
+    """The values an equation-error identification puts in its model (usable and plausible)."""
+    return {
+        k: float(c.identified)
+        for k, c in identification.coefficients.items()
+        if c.excited and c.usable and c.identified is not None and plausible_prime(c.identified)
+    }
+
+
+def heldout_data(validation_records: Sequence, training_records: Sequence) -> HeldOut | None:
+    """The validation logs, else leave-one-maneuver-out over the training records; None with a
+    single training record and no validation log (nothing is held out: an in-sample
+    comparison would always favour the model with the most coefficients)."""
+    if validation_records:
+        return HeldOut("validation logs", list(validation_records))
+    if len(training_records) >= 2:
+        return HeldOut("leave one maneuver out", list(training_records), by_fold=True)
+    return None
+
+
+def equation_error_folds(
+    records: Sequence,
+    prior: Vehicle,
+    options,
+    reference_is_truth: bool,
+    cancel: threading.Event | None = None,
+) -> dict[str, dict[str, float]]:
+    """Per training record: the equation-error values fitted without it (a record whose
+    removal leaves too little to fit keeps the full fit's values: no entry). The records are
+    conditioned (despiked) once, not per fold."""
+    out = {}
+    clean, _ = condition(records, options)
+    options = dataclasses.replace(options, despike="off")
+    for k, rec in enumerate(records):
+        rest = [r for j, r in enumerate(clean) if j != k]
+        try:
+            fold = identify(rest, prior, options, reference_is_truth=reference_is_truth, cancel=cancel)
+        except InputError:
+            continue
+        out[rec.label] = equation_error_values(fold)
+    return out
+
+
+def base_candidates(
+    identification: Identification,
+    records: Sequence,
+    prior: Vehicle,
+    options,
+    heldout: HeldOut | None,
+    measured: bool,
+    progress: ProgressCallback | None = None,
+    cancel: threading.Event | None = None,
+) -> list[Candidate]:
+    """The prior (measured data only), the equation-error estimate and the term sets'
+    estimates (measured data only), with their leave-one-out folds when ``heldout`` needs them."""
+    out = []
+    if measured:
+        out.append(Candidate("prior", "prior", {}, None, f"the session's vehicle {prior.name}"))
+    truth = not measured
+    by_fold = heldout is not None and heldout.by_fold
+    folds = equation_error_folds(records, prior, options, truth, cancel) if by_fold else None
+    out.append(Candidate("equation error", "equation-error", equation_error_values(identification), folds))
+    if not measured:
+        return out
+    for ts in TERM_SETS:
+        if not ts.applies(options):
+            continue
+        emit(progress, "identify", 1.0, f"identifying with {ts.name}")
+        opts = dataclasses.replace(options, **ts.overrides)
+        try:
+            ident = identify(records, prior, opts, reference_is_truth=truth, cancel=cancel)
+        except InputError:
+            continue
+        f = equation_error_folds(records, prior, opts, truth, cancel) if by_fold else None
+        out.append(
+            Candidate(f"equation error, {ts.name}", "terms", equation_error_values(ident), f, ts.description)
+        )
+    return out
+
+
+def refinement_chooser(
+    prior: Vehicle, base: Sequence[Candidate], heldout: HeldOut
+) -> Callable[[list[Candidate]], Candidate]:
+    """The chooser the refinement asks which candidate's values its rejected coefficients keep:
+    the best-predicting of the prior, the equation-error estimate and what it offers."""
+    pool = [c for c in base if c.kind in ("prior", "equation-error")]
+
+    def choose(extra: list[Candidate]) -> Candidate:
+        cands = pool + list(extra)
+        scores = score_many(prior, cands, heldout)
+        win = best(scores)
+        return next(c for c in cands if c.name == win.name)
+
+    return choose
+
+
+def refined_candidates(identification: Identification) -> list[Candidate]:
+    """The refinement's candidates: the refined model, and the first fit and the pruned refit
+    when they differ from it."""
+    ref = identification.refinement
+    if ref is None:
+        return []
+    out = [
+        Candidate(
+            "output error", "output-error", dict(ref.model_values), ref.folds or None, f"the {ref.kept}"
+        )
+    ]
+    if ref.first_values and ref.first_values != ref.model_values:
+        out.append(
+            Candidate(
+                "output error, first fit", "output-error", dict(ref.first_values), ref.first_folds or None
+            )
+        )
+    if ref.pruned_values is not None and ref.pruned_values != ref.model_values:
+        out.append(
+            Candidate(
+                "output error, pruned",
+                "pruned",
+                dict(ref.pruned_values),
+                None,
+                f"the rejected coefficients at the {ref.held_from}'s values",
+            )
+        )
+    return out
+
+
+def decide(
+    prior: Vehicle,
+    candidates: Sequence[Candidate],
+    heldout: HeldOut,
+    progress: ProgressCallback | None = None,
+) -> CandidateTable:
+    """The candidate table (hybrids searched) and its winner."""
+
+    def say(message: str) -> None:
+        emit(progress, "validate", 0.0, message)
+
+    emit(
+        progress,
+        "validate",
+        0.0,
+        f"comparing {len(candidates)} candidate models on {len(heldout.records)} held-out records",
+    )
+    return compare(prior, candidates, heldout, hybrids=True, progress=say)
+
+
+def hold(identification: Identification, table: CandidateTable, prior: Vehicle) -> Identification:
+    """``identification`` holding the chosen candidate: its coefficients' model values (the
+    value identified-model.yaml holds; ``kept_at_prior`` where that is the prior's) and
+    :attr:`Identification.model_values`."""
+    chosen = table.chosen_candidate
+    values = {k: v for k, v in chosen.values.items() if plausible_prime(v)}
+    coefs = {}
+    for name, c in identification.coefficients.items():
+        if c.identified is None:
+            coefs[name] = c
+            continue
+        value = values.get(name, prior.coefficients.get(name))
+        if value is None:
+            coefs[name] = c
+            continue
+        at_prior = value == prior.coefficients.get(name)
+        if value == c.identified:
+            coefs[name] = dataclasses.replace(c, held=None, kept_at_prior=False)
+        elif at_prior:
+            coefs[name] = dataclasses.replace(c, held=None, kept_at_prior=True)
+        else:
+            coefs[name] = dataclasses.replace(c, held=float(value), kept_at_prior=False)
+    return dataclasses.replace(
+        identification, coefficients=coefs, model_values=values, decided_by=table.chosen
+    )
