@@ -210,7 +210,11 @@ def run_batch(args: argparse.Namespace) -> int:
             files = write_outputs(folder, res, report)
             if not args.quiet:
                 print(f"wrote {len(files)} files to {args.out}", file=sys.stderr)
-        if not res.identification.usable:
+        if res.outcome is not None and res.outcome.exit_code:
+            why = "; ".join(res.outcome.reasons) or "nothing usable"
+            _error(f"{why}; the report" + (" and results.yaml say" if folder else " says") + " why")
+            return res.outcome.exit_code
+        if res.outcome is None and not res.identification.usable:
             _error(
                 "no coefficient could be identified (every fit failed, was implausible or not "
                 "identifiable); the report" + (" and results.yaml say" if folder else " says") + " why"

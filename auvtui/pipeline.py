@@ -20,8 +20,20 @@ from dataclasses import dataclass, field
 
 from .data.record import Record
 from .errors import Cancelled, InputError
+from .evaluate.adequacy import Adequacy, equation_adequacy, set_equations
+from .evaluate.candidates import CandidateTable
+from .evaluate.outcome import Outcome, decide_outcome
+from .evaluate.sanity import Sanity, fin_signs, model_sanity
 from .evaluate.sensitivity import SensitivityResult, sensitivity
 from .evaluate.validate import ValidationResult, compare_models, validate_log
+from .ident.decisions import (
+    base_candidates,
+    decide,
+    heldout_data,
+    hold,
+    refined_candidates,
+    refinement_chooser,
+)
 from .ident.identify import Identification, condition, identify, resolve_refine
 from .logs import LogData, LogSummary
 from .model.vehicle import Vehicle
@@ -29,7 +41,7 @@ from .progress import ProgressCallback, ProgressEvent, emit
 from .sessions.files import load_session_vehicle
 from .sessions.logentry import LogEntry, is_log
 from .sessions.session import Session
-from .sim.measurement import measure
+from .sim.measurement import STREAM_MONTE_CARLO, STREAM_TRAINING, measure, noise_streams
 from .sim.simulate import SimResult, simulate_many
 
 # share of the progress bar per stage
@@ -78,6 +90,13 @@ class PipelineResult:
     records: list[Record] = field(default_factory=list)  # what identification saw, in order
     logs: list[LogUse] = field(default_factory=list)  # the log entries read
     peak_memory_mb: float | None = None  # the process's peak resident memory at the end
+    # decisions by prediction (:mod:`auvtui.ident.decisions`): the candidate models compared on
+    # held-out data (None: a single candidate, nothing to compare); the model's adequacy and
+    # physics sanity; the outcome judged by prediction (``outcome.status``, ``exit_code``)
+    candidates: CandidateTable | None = None
+    adequacy: Adequacy | None = None
+    sanity: Sanity | None = None
+    outcome: Outcome | None = None
 
     @property
     def measured(self) -> bool:
@@ -148,9 +167,19 @@ def _run(
     t0 = time.perf_counter()
     truth, training, records, logs = training_data(session, vehicle, _stage(progress, "simulate"), cancel)
     n_logs = len(logs)
+    measured = bool(n_logs)
     model = session.measurement
     timings["simulate"] = time.perf_counter() - t0
     _check(cancel)
+    # the fin sign convention of the training logs, before any fit
+    fins = fin_signs([r for r in records if r.is_log], vehicle) if measured else []
+    # the validation logs, read now: they are the held-out data every decision is judged on
+    val_logs: dict[int, LogData] = {}
+    for k, entry in enumerate(session.validation):
+        if isinstance(entry, LogEntry):
+            _check(cancel)
+            val_logs[k] = _read_log(session, entry, "validation", k, vehicle)
+    heldout = heldout_data([rec for data in val_logs.values() for rec in data.records], records)
 
     t0 = time.perf_counter()
     refining = resolve_refine(session.identification.refine, records) == "output-error"
@@ -163,6 +192,13 @@ def _run(
         progress=_stage(progress, "identify" if refining else "identify_only"),
         cancel=cancel,
         reference_is_truth=not n_logs,
+    )
+    # the candidates of the comparison: the prior (measured data), the equation error, the term
+    # sets; only worth the work when there is something to compare
+    base = (
+        base_candidates(result, records, vehicle, session.identification, heldout, measured, None, cancel)
+        if heldout is not None and (measured or refining)
+        else []
     )
     timings["identify"] = time.perf_counter() - t0
     _check(cancel)
@@ -192,11 +228,26 @@ def _run(
             progress=refine_progress,
             cancel=cancel,
             monte_carlo_n=monte_carlo,
-            seed=session.seed + 1000,
+            seed=noise_streams(session.seed, STREAM_MONTE_CARLO, 1)[0],
+            # measured data: the rejected coefficients keep the best-predicting candidate's
+            # values; simulated: the prior's (it made the data)
+            chooser=refinement_chooser(vehicle, base, heldout) if measured and heldout is not None else None,
         )
         timings["refine"] = time.perf_counter() - t0
         _check(cancel)
+    t0 = time.perf_counter()
+    candidates = None
+    pool = base + refined_candidates(result) if heldout is not None else []
+    if heldout is not None and len(pool) > 1:
+        candidates = decide(vehicle, pool, heldout, _stage(progress, "validate"))
+        result = hold(result, candidates, vehicle)
     identified = result.apply_to(vehicle)
+    timings["decide"] = time.perf_counter() - t0
+    adequacy = _adequacy(result)
+    fit_values = {k: c.identified for k, c in result.coefficients.items() if c.identified is not None}
+    sanity = model_sanity(identified, vehicle, speed, fit_values)
+    sanity.fin_signs = fins
+    result.warnings.extend(adequacy.warnings() + sanity.warnings())
 
     t0 = time.perf_counter()
     p = _stage(progress, "validate")
@@ -216,12 +267,19 @@ def _run(
     for k, entry in enumerate(session.validation):
         if isinstance(entry, LogEntry):
             _check(cancel)
-            data = _read_log(session, entry, "validation", k, vehicle)
+            data = val_logs[k]
             logs.append(LogUse("validation", k, entry, data.summary, len(data.records)))
             checks.extend(validate_log(vehicle, identified, rec) for rec in data.records)
         else:
             checks.append(next(sim_checks))
     timings["validate"] = time.perf_counter() - t0
+    outcome = decide_outcome(result, checks, candidates, measured)
+    diverged = [v.maneuver for v in checks if v.error]
+    if diverged:
+        result.warnings.append(
+            f"the identified model diverges on {len(diverged)} validation "
+            f"entr{'y' if len(diverged) == 1 else 'ies'}: {', '.join(diverged)}"
+        )
 
     sens = None
     maneuvers = [m for m in session.maneuvers if not isinstance(m, LogEntry)]
@@ -255,7 +313,22 @@ def _run(
         records,
         logs,
         peak_memory_mb=peak_bytes() / 1e6,
+        candidates=candidates,
+        adequacy=adequacy,
+        sanity=sanity,
+        outcome=outcome,
     )
+
+
+def _adequacy(identification: Identification) -> Adequacy:
+    """The adequacy of the fit: the output-error residual tests when the refinement ran, else
+    the equation-error R^2 alone; either way with the equations' R^2."""
+    r2 = {d: (r.diagnostics.r2 if r.diagnostics else None) for d, r in identification.dofs.items()}
+    ref = identification.refinement
+    if ref is not None and ref.adequacy is not None:
+        set_equations(ref.adequacy, r2)
+        return ref.adequacy
+    return equation_adequacy(r2)
 
 
 def training_data(
@@ -285,7 +358,8 @@ def training_data(
         else []
     )
     model = session.measurement
-    training = [measure(r, model, seed=session.seed + k) if model.active else r for k, r in enumerate(truth)]
+    streams = noise_streams(session.seed, STREAM_TRAINING, len(truth))
+    training = [measure(r, model, seed=streams[k]) if model.active else r for k, r in enumerate(truth)]
     records: list[Record] = []
     logs: list[LogUse] = []
     runs = iter(training)

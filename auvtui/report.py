@@ -74,9 +74,10 @@ def refinement_lines(res: PipelineResult) -> list[str]:
     ref = res.identification.refinement
     if ref is None:
         return []
+    held = getattr(ref, "held_from", "prior")
     lines = [
-        f"Output-error refinement: {len(ref.free)} coefficients freed, {len(ref.pruned)} put back "
-        f"at the prior ({', '.join(ref.pruned) or 'none'}); {ref.n_windows} shooting windows, "
+        f"Output-error refinement: {len(ref.free)} coefficients freed, {len(ref.pruned)} held "
+        f"at the {held}'s values ({', '.join(ref.pruned) or 'none'}); {ref.n_windows} shooting windows, "
         f"{ref.nfev} evaluations, {ref.njev} Jacobians, {ref.seconds:.2f} s",
         f"cost {ref.cost_start:.4g} -> {ref.cost:.4g} (per residual / 0.5: "
         f"{ref.normalized_cost:.3f}, about 1 at the noise floor); {ref.status}",
@@ -228,6 +229,7 @@ def text_report(res: PipelineResult, plots: bool = True, width: int = 100) -> st
         f"({summary['worst_name'] or '-'})"
     )
     parts.append(outcome_line(res))
+    parts.extend(decision_lines(res))
     if res.peak_memory_mb is not None:
         from .storage.memory import estimate
 
@@ -322,7 +324,10 @@ def text_report(res: PipelineResult, plots: bool = True, width: int = 100) -> st
 def outcome(res: PipelineResult) -> str:
     """``ok`` (every fit converged, directly or through its fallback, nothing implausible),
     ``partial`` (some equation failed or some value is implausible) or ``nothing usable``
-    (no coefficient identified: the batch run exits 1)."""
+    (no coefficient identified: the batch run exits 1). A pipeline run carries it judged by
+    prediction (:mod:`auvtui.evaluate.outcome`)."""
+    if res.outcome is not None:
+        return res.outcome.status
     ident = res.identification
     if not ident.usable:
         return "nothing usable"
@@ -332,10 +337,45 @@ def outcome(res: PipelineResult) -> str:
     return "ok"
 
 
+def decision_lines(res: PipelineResult) -> list[str]:
+    """The decisions by prediction: the model's adequacy in one line, and the candidate
+    comparison (:func:`auvtui.evaluate.candidates.table_text`) when there was one."""
+    lines = []
+    if res.adequacy is not None:
+        lines.append(res.adequacy.summary())
+        if res.adequacy.reason:
+            lines.append(res.adequacy.reason)
+    if res.candidates is not None:
+        from .evaluate.candidates import table_text
+
+        lines.append("")
+        lines.append(table_text(res.candidates))
+    return lines
+
+
+def decision_dict(res: PipelineResult) -> dict:
+    """results.yaml's keys of the decisions by prediction: ``outcome_detail`` (reasons, and per
+    validation log whether the identified model predicts better than the prior), ``adequacy``,
+    ``sanity``, ``candidates`` (the comparison table) and, for logs, the windowed fit % per
+    validation log (in ``validation``)."""
+    out: dict[str, Any] = {}
+    if res.outcome is not None:
+        out["outcome_detail"] = res.outcome.to_dict()
+    if res.adequacy is not None:
+        out["adequacy"] = res.adequacy.to_dict()
+    if res.sanity is not None:
+        out["sanity"] = res.sanity.to_dict()
+    if res.candidates is not None:
+        out["candidates"] = res.candidates.to_dict()
+    return out
+
+
 def outcome_line(res: PipelineResult) -> str:
     """One line saying what happened: failed equations, fallbacks, implausible values."""
     ident = res.identification
     parts = [f"outcome: {outcome(res)}"]
+    if res.outcome is not None and res.outcome.reasons:
+        parts.extend(res.outcome.reasons)
     failed = [d for d, r in ident.dofs.items() if r.verdict == "failed"]
     fallback = [d for d, r in ident.dofs.items() if r.verdict == "fallback"]
     implausible = [k for k, c in ident.coefficients.items() if c.status == "implausible"]
@@ -438,7 +478,7 @@ def results_dict(res: PipelineResult) -> dict:
             "uncertainty": c.uncertainty or None,
             "verdict": c.status,
         }
-        if res.identification.refinement is not None:
+        if res.identification.refinement is not None or res.identification.model_values is not None:
             # what identified-model.yaml holds ("identified" stays the fit)
             coefs[c.name]["model_value"] = res.identified_vehicle.coefficients.get(c.name)
             coefs[c.name]["kept_at_prior"] = c.kept_at_prior
@@ -476,6 +516,11 @@ def results_dict(res: PipelineResult) -> dict:
                     "fit_prior_pct": dict(v.fit_prior_pct),
                     "error": v.error,
                     "prior_error": v.prior_error,
+                    "window_s": v.window_s,
+                    "fit_window_pct": dict(v.fit_window_pct),
+                    "fit_prior_window_pct": dict(v.fit_prior_window_pct),
+                    "windows": v.windows,
+                    "windows_diverged": v.windows_diverged,
                 }
             )
             continue
@@ -507,6 +552,7 @@ def results_dict(res: PipelineResult) -> dict:
         "equations": dofs,
         "validation": validation,
         "timings_s": res.timings,
+        **decision_dict(res),
     }
     ref = res.identification.refinement
     if ref is not None:
@@ -526,6 +572,10 @@ def results_dict(res: PipelineResult) -> dict:
             "correlation_lag": ref.max_lag,
             "status": ref.status,
             "seconds": ref.seconds,
+            "noise_sigma": dict(getattr(ref, "noise_sigmas", {})),
+            "kept": getattr(ref, "kept", None),
+            "costs": dict(getattr(ref, "costs", {})),
+            "held_from": getattr(ref, "held_from", "prior"),
         }
         if ref.monte_carlo:
             refinement["monte_carlo"] = dict(ref.monte_carlo)
@@ -628,6 +678,12 @@ def output_files(res: PipelineResult, report_text: str) -> dict[str, str | objec
         f"{res.session.name!r} ({', '.join(m.label() for m in res.session.training)}); "
         f"derivatives {res.identification.options.derivatives}, solver "
         f"{res.identification.options.solver}."
+        + (
+            f" The model is the candidate that predicts held-out data best: {res.candidates.chosen} "
+            f"({res.candidates.mode})."
+            if res.candidates is not None
+            else ""
+        )
     )
     doc["notes"] = (
         "Coefficients the training data did not excite keep the reference value: "

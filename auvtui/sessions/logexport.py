@@ -90,10 +90,11 @@ def export_files(session, out: str | os.PathLike, progress=None, cancel=None) ->
     maneuver of ``session`` (training and validation) with its measurement noise as a
     canonical CSV under ``training/`` and ``validation/``, and ``session.yaml`` reading them
     back as ``log`` entries (log entries already in the session are kept, their paths
-    rebased for ``out``). Training runs get the seeds a run of the session gives them
-    (seed + k); validation runs continue the count."""
+    rebased for ``out``). Training run k gets the noise stream a run of the session gives it
+    (:func:`auvtui.sim.measurement.noise_streams`, training branch); validation run k the
+    k-th stream of the validation branch."""
     from ..data.record import Record
-    from ..sim.measurement import MeasurementModel, measure
+    from ..sim.measurement import STREAM_TRAINING, STREAM_VALIDATION, MeasurementModel, measure, noise_streams
     from ..sim.simulate import simulate_many
     from .files import load_session_vehicle, session_text
     from .logentry import LogEntry, is_log
@@ -103,10 +104,11 @@ def export_files(session, out: str | os.PathLike, progress=None, cancel=None) ->
     model = session.measurement
     entries: dict[str, list] = {"training": [], "validation": []}
     files: dict[str, str] = {}
-    seed = session.seed
     for group in ("training", "validation"):
         items = getattr(session, group)
         sims = [m for m in items if not is_log(m)]
+        branch = STREAM_TRAINING if group == "training" else STREAM_VALIDATION
+        streams = iter(noise_streams(session.seed, branch, len(sims)))
         runs = iter(
             simulate_many(
                 [(vehicle, m, session.speed) for m in sims], dt=session.dt, progress=progress, cancel=cancel
@@ -120,9 +122,9 @@ def export_files(session, out: str | os.PathLike, progress=None, cancel=None) ->
                 entries[group].append(LogEntry(**{**_fields(m), "file": str(path)}))
                 continue
             run = next(runs)
+            stream = next(streams)
             if model.active:
-                run = measure(run, model, seed=seed)
-            seed += 1
+                run = measure(run, model, seed=stream)
             rec = Record.from_sim(run)
             name = f"{group}/{k + 1:02d}-{slug(m.label())}.csv"
             header = (

@@ -29,7 +29,9 @@ noise only; bias, drift, quantization, latency and outliers are given explicitly
 entries override the preset.
 
 Everything is seeded: the same model and seed give the same record bit for bit. The true
-run is never changed.
+run is never changed. A session's seed feeds independent streams (:func:`noise_streams`):
+training run k of seed s draws from child (0, k) of ``numpy.random.SeedSequence(s)``, so no
+two runs or seeds share a stream.
 """
 
 from __future__ import annotations
@@ -458,7 +460,11 @@ class MeasurementModel:
 
     # ---- application ---------------------------------------------------------------
     def apply(
-        self, t: np.ndarray, channels: Mapping[str, np.ndarray], dt: float, seed: int = 0
+        self,
+        t: np.ndarray,
+        channels: Mapping[str, np.ndarray],
+        dt: float,
+        seed: int | np.random.SeedSequence = 0,
     ) -> tuple[np.ndarray, dict[str, np.ndarray]]:
         """Log the true ``channels`` (each (n,) on the uniform grid ``t`` of step ``dt``):
         returns (logged times, logged channels), new arrays; the inputs are not changed."""
@@ -517,13 +523,26 @@ class MeasurementModel:
         return t_log, out
 
 
+#: the branches of a session's seed (the first index of :func:`noise_streams`)
+STREAM_TRAINING, STREAM_VALIDATION, STREAM_MONTE_CARLO = 0, 1, 2
+
+
+def noise_streams(seed: int, purpose: int, n: int) -> list[np.random.SeedSequence]:
+    """``n`` independent noise streams of one ``purpose`` (:data:`STREAM_TRAINING`, ...) of a
+    session's ``seed``: the children ``SeedSequence(seed).spawn(purpose + 1)[purpose].spawn(n)``.
+    Run k of a purpose always gets the same stream, whatever the number of runs, and no two
+    seeds, purposes or runs share one (``seed + k`` would give seeds 3 and 4 common runs)."""
+    branch = np.random.SeedSequence(int(seed)).spawn(purpose + 1)[purpose]
+    return branch.spawn(n)
+
+
 def from_legacy_noise(noise: Mapping[str, float]) -> MeasurementModel:
     """The measurement model of an old top-level ``noise:`` mapping (white noise only,
     logged at the simulation rate)."""
     return MeasurementModel(noise=dict(noise))
 
 
-def measure(result, model: MeasurementModel | Mapping[str, float], seed: int = 0):
+def measure(result, model: MeasurementModel | Mapping[str, float], seed: int | np.random.SeedSequence = 0):
     """What the sensors log of a simulated run (:class:`auvtui.sim.simulate.SimResult`): a new
     SimResult on the logging grid with the measured states, accelerations and deflections and
     a measured surge ``u`` array; commands and events are copied (they are not measured).

@@ -15,9 +15,11 @@ from auvtui.sessions.session import Session, session_from_dict
 from auvtui.sim.measurement import (
     CHANNELS,
     PRESETS,
+    STREAM_TRAINING,
     MeasurementModel,
     channel_values_text,
     measure,
+    noise_streams,
     parse_channel_values,
     parse_latency,
 )
@@ -330,7 +332,7 @@ def test_the_refinement_fits_the_despiked_records(monkeypatch):
     with pytest.raises(Stop):
         run_session(s)
     (rec,) = seen["records"]
-    raw = measure(simulate_for(s), s.measurement, seed=s.seed)
+    raw = measure(simulate_for(s), s.measurement, seed=noise_streams(s.seed, STREAM_TRAINING, 1)[0])
     r_raw, r_fit = raw["r"], rec["r"]
     size = 10 * np.std(r_fit)
     assert np.max(np.abs(np.diff(r_raw))) > 0.5 * size  # the raw log has its spikes
@@ -341,7 +343,9 @@ def test_the_refinement_fits_the_despiked_records(monkeypatch):
     with pytest.raises(Stop):
         run_session(clean)
     (rec,) = seen["records"]
-    raw = measure(simulate_for(clean), clean.measurement, seed=clean.seed)
+    raw = measure(
+        simulate_for(clean), clean.measurement, seed=noise_streams(clean.seed, STREAM_TRAINING, 1)[0]
+    )
     np.testing.assert_array_equal(rec.states[:, :5], raw.states[:, :5])
 
 
@@ -350,3 +354,40 @@ def simulate_for(session):
 
     (m,) = session.training
     return simulate(load_session_vehicle(session), m, session.speed, session.dt)
+
+
+def test_every_run_of_every_seed_draws_its_own_noise_stream():
+    # seed s + k gave training run k of seed s the stream of run 0 of seed s + k: seeds 3 and 4
+    # shared runs. With SeedSequence(seed).spawn no two (seed, run) pairs share a stream, and a
+    # run's stream does not depend on how many runs there are.
+    seen = {}
+    for seed in range(6):
+        for k, child in enumerate(noise_streams(seed, STREAM_TRAINING, 4)):
+            draw = tuple(np.random.default_rng(child).standard_normal(4))
+            assert draw not in seen, (seed, k, seen.get(draw))
+            seen[draw] = (seed, k)
+    assert noise_streams(3, STREAM_TRAINING, 2)[1].generate_state(2).tolist() == (
+        noise_streams(3, STREAM_TRAINING, 7)[1].generate_state(2).tolist()
+    )
+    # the branches are apart too: training run 0 is not validation run 0 nor Monte Carlo draw 0
+    a, b, c = (noise_streams(3, p, 1)[0].generate_state(2).tolist() for p in (0, 1, 2))
+    assert a != b and b != c and a != c
+    # the pipeline draws training run k from that stream (the old seed + k would repeat
+    # seed 1's run 0 as seed 0's run 1)
+    from auvtui.model.maneuvers import Zigzag
+    from auvtui.pipeline import training_data
+    from auvtui.sessions.files import load_session, load_session_vehicle
+
+    s = load_session("paper-experiment").replace(
+        training=(Zigzag(duration_s=8), Zigzag(duration_s=8)),
+        measurement=MeasurementModel(preset="low"),
+        seed=0,
+    )
+    s1 = s.replace(seed=1)
+    veh = load_session_vehicle(s)
+    _, runs0, _, _ = training_data(s, veh)
+    _, runs1, _, _ = training_data(s1, veh)
+    assert not np.array_equal(runs0[1].states, runs1[0].states)
+    first = simulate(veh, s.training[0], s.speed, s.dt)
+    expect = measure(first, s.measurement, seed=noise_streams(0, STREAM_TRAINING, 2)[0])
+    np.testing.assert_array_equal(runs0[0].states[:, :5], expect.states[:, :5])
