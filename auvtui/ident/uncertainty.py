@@ -161,7 +161,7 @@ def sandwich(
     autocovariance up to ``max_lag`` (default: from :func:`correlation_length`)
     colours the middle factor. Non-finite rows are left out."""
     As, Bs, ss, ns, lag = block_information(blocks, max_lag, lag_cap, dof_correction)
-    return covariance_of(sum(As), sum(Bs), sum(ss), sum(ns), lag)
+    return covariance_of(np.sum(As, axis=0), np.sum(Bs, axis=0), sum(ss), sum(ns), lag)
 
 
 def pinv_sym(A: np.ndarray) -> np.ndarray:

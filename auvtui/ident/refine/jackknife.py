@@ -125,7 +125,7 @@ def consistency(
     # the sandwich parts of every block once; a record's and the others' covariances are sums
     As, Bs, ss, ns, lag = block_information([(e, G) for _, e, G in groups.blocks], max_lag)
     owner = np.array([g for g, _, _ in groups.blocks])
-    A_all, B_all, ss_all, n_all = sum(As), sum(Bs), sum(ss), sum(ns)
+    A_all, B_all, ss_all, n_all = np.sum(As, axis=0), np.sum(Bs, axis=0), sum(ss), sum(ns)
     out = []
     for k, rows in enumerate(groups.rows):
         Jk, rk = J[rows], r[rows]
@@ -142,8 +142,8 @@ def consistency(
         mine = np.flatnonzero(owner == k)
         if len(mine) == 0 or len(mine) == len(owner):
             continue
-        A_k = sum(As[i] for i in mine)
-        B_k = sum(Bs[i] for i in mine)
+        A_k = np.sum([As[i] for i in mine], axis=0)
+        B_k = np.sum([Bs[i] for i in mine], axis=0)
         s_k = sum(ss[i] for i in mine)
         n_k = sum(ns[i] for i in mine)
         C_k = covariance_of(A_k, B_k, s_k, n_k, lag).covariance
