@@ -21,9 +21,13 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 from .candidates import CHANNELS, FIT_FLOOR, CandidateTable
 from .validate import ValidationResult
+
+if TYPE_CHECKING:  # pragma: no cover
+    from ..ident.identify import Identification
 
 OUTCOMES = ("ok", "partial", "nothing usable")
 
@@ -117,7 +121,7 @@ def log_outcomes(validation: Sequence[ValidationResult]) -> list[LogOutcome]:
 
 
 def decide_outcome(
-    identification,
+    identification: Identification,
     validation: Sequence[ValidationResult],
     candidates: CandidateTable | None = None,
     measured: bool = False,

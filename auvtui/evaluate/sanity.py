@@ -23,7 +23,7 @@ A fit that matches the training data can still hold values no vehicle has. Check
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field, replace
 
 import numpy as np
@@ -253,7 +253,7 @@ def control_signs(
     return out
 
 
-def _rates(vehicle: Vehicle, speed: float):
+def _rates(vehicle: Vehicle, speed: float) -> Callable[[np.ndarray], np.ndarray]:
     params = kernel_params(vehicle, speed)
     idx = [STATE_INDEX[s] for s in LINEAR_STATES]
     n_states = len(STATE_INDEX)

@@ -31,11 +31,12 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any
 
+from ..data.record import Record
 from ..errors import InputError
 from ..evaluate.candidates import Candidate, CandidateTable, HeldOut, best, compare, score_many
 from ..model.vehicle import Vehicle, plausible_prime
 from ..progress import ProgressCallback, emit
-from .identify import Identification, condition, identify
+from .identify import Identification, IdentifyOptions, condition, identify
 
 
 @dataclass(frozen=True)
@@ -47,7 +48,7 @@ class TermSet:
     description: str
     overrides: dict[str, Any]
 
-    def applies(self, options) -> bool:
+    def applies(self, options: IdentifyOptions) -> bool:
         return any(getattr(options, k, None) != v for k, v in self.overrides.items())
 
 
@@ -70,7 +71,7 @@ def equation_error_values(identification: Identification) -> dict[str, float]:
     }
 
 
-def heldout_data(validation_records: Sequence, training_records: Sequence) -> HeldOut | None:
+def heldout_data(validation_records: Sequence[Record], training_records: Sequence[Record]) -> HeldOut | None:
     """The validation logs, else leave-one-maneuver-out over the training records; None with a
     single training record and no validation log (nothing is held out: an in-sample
     comparison would always favour the model with the most coefficients)."""
@@ -82,9 +83,9 @@ def heldout_data(validation_records: Sequence, training_records: Sequence) -> He
 
 
 def equation_error_folds(
-    records: Sequence,
+    records: Sequence[Record],
     prior: Vehicle,
-    options,
+    options: IdentifyOptions,
     reference_is_truth: bool,
     cancel: threading.Event | None = None,
 ) -> dict[str, dict[str, float]]:
@@ -106,9 +107,9 @@ def equation_error_folds(
 
 def base_candidates(
     identification: Identification,
-    records: Sequence,
+    records: Sequence[Record],
     prior: Vehicle,
-    options,
+    options: IdentifyOptions,
     heldout: HeldOut | None,
     measured: bool,
     progress: ProgressCallback | None = None,

@@ -6,19 +6,21 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import threading
 import time
 from collections.abc import Callable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
-from scipy.optimize import least_squares
+from scipy.optimize import OptimizeResult, least_squares
 
 from ...data.record import RECORD_INDEX, Record
 from ...errors import Cancelled, InputError
 from ...evaluate.adequacy import Adequacy, add_consistency, residual_adequacy
 from ...evaluate.candidates import Candidate
 from ...model.dynamics import TERM_BY_NAME
-from ...model.vehicle import plausible_prime
+from ...model.vehicle import Vehicle, plausible_prime
 from ...progress import emit
 from ...sim.replay import replay_many
 from ..uncertainty import Z95, Uncertainty, ci95, interval_verdict, precision_verdict, sandwich, t95
@@ -26,7 +28,14 @@ from .blas import single_threaded_blas
 from .jackknife import Groups, consistency, group_rows, jackknife_covariance, leave_one_out
 from .options import MAX_RESTARTS, Progress, RefineOptions
 from .problem import Problem
-from .windows import channel_sigmas, estimate_sigma, input_noise_sigmas, make_windows, smoothed_states
+from .windows import (
+    Window,
+    channel_sigmas,
+    estimate_sigma,
+    input_noise_sigmas,
+    make_windows,
+    smoothed_states,
+)
 
 #: a channel whose first-fit residual RMS is above this many times its noise sigma is weighted
 #: by its residual RMS in the fits that follow (a model error, not noise, sets its level)
@@ -40,6 +49,9 @@ WHITENESS_S = 2.0
 
 #: what ``chooser`` gets and returns: candidate models -> the best-predicting one
 Chooser = Callable[[list[Candidate]], Candidate]
+
+if TYPE_CHECKING:  # pragma: no cover
+    from ..identify import Identification
 
 
 @dataclass
@@ -69,7 +81,7 @@ class RefineResult:
     status: str
     seconds: float
     residual_rms: dict[str, float] = field(default_factory=dict)
-    monte_carlo: dict | None = None  # see monte_carlo()
+    monte_carlo: dict[str, Any] | None = None  # see monte_carlo()
     input_sigmas: dict[str, float] = field(default_factory=dict)  # dr, ds, db noise used
     # the noise sigma of each channel (given or estimated from the data); ``sigmas`` are the
     # weights of the final fit: the noise, or the first fit's residual RMS where that was far
@@ -113,7 +125,7 @@ def _bounds(start: np.ndarray, prior: np.ndarray, factor: float) -> tuple[np.nda
     return start - span, start + span
 
 
-def _solve(problem: Problem, theta0: np.ndarray, lo: np.ndarray, hi: np.ndarray):
+def _solve(problem: Problem, theta0: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> OptimizeResult:
     opts = problem.options
     theta0 = np.clip(theta0, lo + 1e-12 * (hi - lo), hi - 1e-12 * (hi - lo))
     return least_squares(
@@ -132,13 +144,13 @@ def _solve(problem: Problem, theta0: np.ndarray, lo: np.ndarray, hi: np.ndarray)
 
 def refine(
     records: Sequence[Record],
-    prior,
+    prior: Vehicle,
     start: Mapping[str, float],
     free: Sequence[str],
     sigmas: Mapping[str, float] | None = None,
     options: RefineOptions = RefineOptions(),
     progress: Progress | None = None,
-    cancel=None,
+    cancel: threading.Event | None = None,
     chooser: Chooser | None = None,
 ) -> RefineResult:
     """Refine the coefficients ``free`` (prime) by output error on ``records``.
@@ -153,7 +165,7 @@ def refine(
         return _refine(records, prior, start, free, sigmas, options, progress, cancel, chooser)
 
 
-def _capped(sol, options: RefineOptions, what: str) -> str | None:
+def _capped(sol: OptimizeResult, options: RefineOptions, what: str) -> str | None:
     """The warning for a fit that stopped at its evaluation cap (least_squares status 0)."""
     if getattr(sol, "status", 1) == 0:
         return (
@@ -167,7 +179,14 @@ def _cost(problem: Problem, theta: np.ndarray) -> float:
     return 0.5 * float(np.sum(problem.residuals(np.asarray(theta, float)) ** 2))
 
 
-def _reweighted(problem: Problem, windows, sig: Mapping[str, float], frac, title: str, block: int) -> Problem:
+def _reweighted(
+    problem: Problem,
+    windows: Sequence[Window],
+    sig: Mapping[str, float],
+    frac: tuple[float, float],
+    title: str,
+    block: int,
+) -> Problem:
     """``problem`` on the same windows with the channel weights 1 / ``sig``."""
     opts = problem.options
     weight = np.array([1.0 / sig[c] for c in opts.channels])
@@ -181,7 +200,9 @@ def _reweighted(problem: Problem, windows, sig: Mapping[str, float], frac, title
     return out
 
 
-def _noise_rows(problem: Problem, r: np.ndarray, fit_sig: Mapping[str, float], noise: Mapping[str, float]):
+def _noise_rows(
+    problem: Problem, r: np.ndarray, fit_sig: Mapping[str, float], noise: Mapping[str, float]
+) -> list[np.ndarray]:
     """Per window the rows (m, C) of residual over *noise* sigma (NaN: no measurement)."""
     nch = len(problem.options.channels)
     ratio = np.array([fit_sig[c] / noise[c] for c in problem.options.channels])
@@ -212,7 +233,17 @@ def _folds_dict(
     return {lab: dict(zip(names, map(float, f))) for lab, f in zip(groups.labels, folds)}
 
 
-def _refine(records, prior, start, free, sigmas, options, progress, cancel, chooser=None) -> RefineResult:  # noqa: C901 - one sequence of fits, read top to bottom
+def _refine(  # noqa: C901 - one sequence of fits, read top to bottom
+    records: Sequence[Record],
+    prior: Vehicle,
+    start: Mapping[str, float],
+    free: Sequence[str],
+    sigmas: Mapping[str, float] | None,
+    options: RefineOptions,
+    progress: Progress | None,
+    cancel: threading.Event | None,
+    chooser: Chooser | None = None,
+) -> RefineResult:
     started = time.perf_counter()
     free = tuple(free)
     if not free:
@@ -530,15 +561,15 @@ def block_bootstrap_index(n: int, block: int, rng: np.random.Generator) -> np.nd
 
 def monte_carlo(
     records: Sequence[Record],
-    prior,
+    prior: Vehicle,
     result: RefineResult,
     n: int,
     seed: int | np.random.SeedSequence = 0,
     options: RefineOptions = RefineOptions(),
     progress: Progress | None = None,
-    cancel=None,
+    cancel: threading.Event | None = None,
     noise: str = "auto",
-) -> dict:
+) -> dict[str, Any]:
     """The spread of the refined coefficients over ``n`` noise seeds (a parametric
     bootstrap that works for simulated and logged records alike): each record's
     inputs are flown with the refined model from the record's smoothed start, noise is
@@ -656,7 +687,7 @@ def moved_surfaces(records: Sequence[Record]) -> dict[str, bool]:
     return out
 
 
-def free_coefficients(identification, records: Sequence[Record]) -> tuple[str, ...]:
+def free_coefficients(identification: Identification, records: Sequence[Record]) -> tuple[str, ...]:
     """The coefficients the refinement frees: every excited one whose regressor is
     not hopelessly collinear (VIF within the threshold; the constant u^2 terms
     too) and, for a control term, whose surface really moves. Share is not asked:
@@ -676,17 +707,17 @@ def free_coefficients(identification, records: Sequence[Record]) -> tuple[str, .
 
 
 def refine_identification(
-    identification,
+    identification: Identification,
     records: Sequence[Record],
-    prior,
+    prior: Vehicle,
     sigmas: Mapping[str, float] | None = None,
     options: RefineOptions = RefineOptions(),
     progress: Progress | None = None,
-    cancel=None,
+    cancel: threading.Event | None = None,
     monte_carlo_n: int = 0,
     seed: int | np.random.SeedSequence = 0,
     chooser: Chooser | None = None,
-):
+) -> Identification:
     """``identification`` (equation error) refined by output error on ``records``: a
     new Identification whose coefficients carry the refined values, output-error
     stderr and 95 % intervals, and the interval verdict as their identifiability;
@@ -694,7 +725,8 @@ def refine_identification(
     see :func:`refine`."""
     free = free_coefficients(identification, records)
     moved = moved_surfaces(records)
-    start = {k: identification.coefficients[k].identified for k in free}
+    # every free coefficient has an identified value (free_coefficients)
+    start = {k: v for k in free if (v := identification.coefficients[k].identified) is not None}
     res = refine(records, prior, start, free, sigmas, options, progress, cancel, chooser)
     if monte_carlo_n > 0:
         res.monte_carlo = monte_carlo(records, prior, res, monte_carlo_n, seed, options, progress, cancel)
