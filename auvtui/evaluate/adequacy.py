@@ -47,8 +47,11 @@ INFLATION_TOL = 1.5
 #: interval tests: |lag-0 correlation| of two channels' residuals above this
 CROSS_TOL = 0.25
 #: interval tests: a maneuver's consistency chi-square with a p-value below this (Bonferroni
-#: over the maneuvers)
-CONSISTENCY_P = 1e-3
+#: over the maneuvers), or the sum over the maneuvers below :data:`CONSISTENCY_POOLED_P` (the
+#: one-step statistics of a model that holds the vehicle run about 1.2 x their degrees of
+#: freedom, so the levels are strict)
+CONSISTENCY_P = 1e-6
+CONSISTENCY_POOLED_P = 1e-4
 #: an equation-error equation whose R^2 is below this fits poorly
 R2_POOR = 0.9
 #: which equations a poorly fitted channel points at
@@ -312,6 +315,11 @@ def residual_adequacy(
     return out
 
 
+def pooled_consistency(results: Sequence[Consistency]) -> tuple[float, int]:
+    """The sum of the maneuvers' consistency chi-squares and of their degrees of freedom."""
+    return float(sum(c.chi2 for c in results)), int(sum(c.dof for c in results))
+
+
 def add_consistency(adequacy: Adequacy, results: Sequence[Consistency]) -> None:
     """Record the per-maneuver consistency results and re-decide the tests."""
     adequacy.consistency = list(results)
@@ -345,11 +353,16 @@ def _decide(out: Adequacy) -> None:
     if out.consistency:
         k = len(out.consistency)
         bad = [c for c in out.consistency if c.p < CONSISTENCY_P / k]
-        if bad:
-            worst_c = min(bad, key=lambda c: c.p)
+        from scipy.stats import chi2 as chi2_dist  # here: scipy.stats takes a while to import
+
+        total, dof = pooled_consistency(out.consistency)
+        pooled_p = float(chi2_dist.sf(total, dof)) if dof else 1.0
+        if bad or pooled_p < CONSISTENCY_POOLED_P:
+            worst_c = min(bad or out.consistency, key=lambda c: c.p)
             failed["consistency"] = (
-                f"{len(bad)} of {k} maneuvers disagree with the others; {worst_c.label}: chi-square "
-                f"{worst_c.chi2:.3g} on {worst_c.dof} dof"
+                f"{len(bad)} of {k} maneuvers disagree with the others (all together chi-square "
+                f"{total:.4g} on {dof} dof); {worst_c.label}: chi-square {worst_c.chi2:.3g} on "
+                f"{worst_c.dof} dof"
                 + (f", {worst_c.worst} off by {worst_c.worst_sd:.1f} sd" if worst_c.worst else "")
             )
     out.failed = failed

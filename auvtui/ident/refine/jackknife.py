@@ -18,7 +18,7 @@ a session has no validation logs, and the jackknife covariance
 between maneuvers. The consistency test compares theta_k with theta_-k: for a model that
 holds the vehicle their difference is noise of covariance C_k + C_-k (both sandwich
 covariances, :func:`auvtui.ident.uncertainty.sandwich`), so d^T (C_k + C_-k)^+ d over the
-directions record k determines is chi-square.
+directions that record k and the others both determine is chi-square.
 """
 
 from __future__ import annotations
@@ -150,17 +150,24 @@ def consistency(
         C_rest = covariance_of(A_all - A_k, B_all - B_k, ss_all - s_k, n_all - n_k, lag).covariance
         d = (alone - folds[k]) * scale
         V = (C_k + C_rest) * np.outer(scale, scale)
-        d_b = basis.T @ d
-        V_b = basis.T @ V @ basis
+        # compared only where the others determine the coefficients too (a direction that only
+        # this record excites, e.g. the bow planes of their own multistep, has nothing to
+        # disagree with: the others' fit leaves it where the record put it)
+        S_rest = (A - Ak) / np.outer(scale, scale)
+        both = basis @ _determined(basis.T @ S_rest @ basis, np.ones(basis.shape[1]))
+        if both.shape[1] == 0:
+            continue
+        d_b = both.T @ d
+        V_b = both.T @ V @ both
         if not np.all(np.isfinite(V_b)) or not np.all(np.isfinite(d_b)):
             continue
         stat = float(d_b @ pinv_sym(V_b) @ d_b)
-        dof = int(basis.shape[1])
+        dof = int(both.shape[1])
         p = float(chi2_dist.sf(stat, dof))
         # the coefficient this record determines best that differs most, in its sd
         sd = np.sqrt(np.maximum(np.diag(V), 1e-300))
         z = np.abs(d) / sd
-        share = np.sum((basis**2), axis=1)  # how much of each coefficient lies in the basis
+        share = np.sum((both**2), axis=1)  # how much of each coefficient lies in the compared directions
         z = np.where(share > 0.5, z, 0.0)
         j = int(np.argmax(z))
         out.append(Consistency(groups.labels[k], stat, dof, p, names[j] if z[j] > 0 else "", float(z[j])))
