@@ -156,3 +156,19 @@ def test_nothing_usable_when_no_candidate_beats_the_prior(tmp_path, capsys):
     model = yaml.safe_load((out / "identified-model.yaml").read_text())["coefficients"]
     prior = load_vehicle("npsauv2").coefficients
     assert all(model.get(k, 0.0) == pytest.approx(v, rel=1e-12, abs=1e-15) for k, v in prior.items())
+
+
+def test_without_validation_logs_the_training_maneuvers_are_left_out_one_by_one(tmp_path):
+    path = session_file(tmp_path, refine="none")
+    text = path.read_text().split("validation:")[0] + "validation: []\n" + (
+        "identification: {derivatives: savgol, solver: ols, refine: none}\n"
+    )
+    path.write_text(text)
+    res = run_session(load_session(path))
+    table = res.candidates
+    assert table.mode == "leave one maneuver out" and table.records == list(TRAINING)
+    ee = table.candidates["equation error"]
+    # each training record is flown by the equation error fitted without it
+    assert set(ee.folds) == set(TRAINING) and all(ee.folds[k] != ee.values for k in TRAINING)
+    assert table.score_of(table.chosen).score > table.score_of("prior").score
+    assert res.outcome.status in ("ok", "partial") and res.outcome.logs == []
