@@ -84,6 +84,7 @@ class ValidationResult:
     prior: Record | None = None
     fit_prior_pct: dict[str, float] = field(default_factory=dict)
     prior_error: str | None = None
+    quiet: tuple[str, ...] = ()  # measured channels that hardly move: their fit % says nothing
     # windowed replays of a log (each window from its measured state): fit % of both models,
     # the window length, and how many windows diverged (their samples count as the mean)
     window_s: float | None = None
@@ -184,6 +185,30 @@ def log_fit_table(measured: Record, model: Record) -> dict[str, float]:
     return out
 
 
+#: a measured channel whose spread is below this many noise sigmas hardly moves: the fit %
+#: of a model against it measures the noise, not the model (a huge negative number)
+QUIET_SIGMAS = 3.0
+
+
+def quiet_channels(record: Record) -> tuple[str, ...]:
+    """The fitted channels of a measured record whose spread (standard deviation) is below
+    :data:`QUIET_SIGMAS` times their noise (the log's, else estimated from the record)."""
+    from ..data.conditioning import logged_sigma, noise_sigma
+
+    out = []
+    for name in FIT_SIGNALS:
+        if not record.has(name):
+            continue
+        y = np.asarray(record[name], dtype=float)
+        if not np.all(np.isfinite(y)) or y.size < 5:
+            continue
+        logged = logged_sigma(record, name)
+        sigma = logged[0] if logged else noise_sigma(y)
+        if sigma > 0 and float(np.std(y)) < QUIET_SIGMAS * sigma:
+            out.append(name)
+    return tuple(out)
+
+
 #: windowed validation: window length (s); logs shorter than 1.5 windows get none
 VALIDATION_WINDOW_S = 20.0
 
@@ -253,7 +278,14 @@ def validate_log(
     runs = {}
     for key, vehicle in (("identified", identified), ("prior", prior)):
         runs[key] = replay(vehicle, record, x0, label=f"{record.label} ({key})", errors="return")
-    out = ValidationResult(record.label, record, runs["identified"], measured=True, prior=runs["prior"])
+    out = ValidationResult(
+        record.label,
+        record,
+        runs["identified"],
+        measured=True,
+        prior=runs["prior"],
+        quiet=quiet_channels(record),
+    )
     for key in ("identified", "prior"):
         status = runs[key].meta.get("status")
         if status is not None and not status.ok:
