@@ -116,11 +116,15 @@ def main(argv=None) -> int:
     args = ap.parse_args(argv)
     load_vehicle("npsauv2")
     bad = 0
-    print(f"rich-training, medium, 10 Hz, seeds 0..{args.seeds - 1}; ok = coverage >= {COVERAGE_OK:g} % or a warning naming the failed test")
+    print(
+        f"rich-training, medium, 10 Hz, seeds 0..{args.seeds - 1}; ok = coverage >= {COVERAGE_OK:g} % or a warning naming the failed test"
+    )
     for case in args.case:
         rows = run_case(case, args.seeds)
         covs = [r["coverage"] for r in rows]
-        print(f"\n== {case}: coverage median {statistics.median(covs):.1f} %, runs ok {sum(r['ok'] for r in rows)}/{len(rows)}")
+        print(
+            f"\n== {case}: coverage median {statistics.median(covs):.1f} %, runs ok {sum(r['ok'] for r in rows)}/{len(rows)}"
+        )
         for r in rows:
             print(
                 f"  seed {r['seed']}: coverage {r['coverage']:5.1f} % of {r['flagged']:2d} flagged, "

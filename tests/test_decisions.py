@@ -160,8 +160,10 @@ def test_nothing_usable_when_no_candidate_beats_the_prior(tmp_path, capsys):
 
 def test_without_validation_logs_the_training_maneuvers_are_left_out_one_by_one(tmp_path):
     path = session_file(tmp_path, refine="none")
-    text = path.read_text().split("validation:")[0] + "validation: []\n" + (
-        "identification: {derivatives: savgol, solver: ols, refine: none}\n"
+    text = (
+        path.read_text().split("validation:")[0]
+        + "validation: []\n"
+        + ("identification: {derivatives: savgol, solver: ols, refine: none}\n")
     )
     path.write_text(text)
     res = run_session(load_session(path))
