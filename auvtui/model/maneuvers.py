@@ -5,7 +5,9 @@ surfaces the vehicle has) and how to become a :class:`Program`: the plain
 arrays the compiled simulator follows. Two kinds of command exist:
 
 * a *schedule* per surface: piecewise-constant deflections switched at given
-  times (straight run, turning circle, timed schedule, multi-step / PRBS);
+  times (straight run, turning circle, timed schedule, multi-step / PRBS, the
+  3211 and 211 step sequences, and the multisine held in steps of
+  :data:`MIN_HOLD_S`, see :mod:`auvtui.model.multisine`);
 * a *zigzag* on one surface: the command flips between +A and -A each time the
   heading (horizontal zigzag) or the pitch angle (vertical zigzag) deviates by
   the switch angle from its value at the first execute; the switch instants are
@@ -30,12 +32,14 @@ import numpy as np
 from .. import checks
 from ..errors import InputError
 from .dynamics import STATE_INDEX, SURFACES
+from .multisine import MultisineDesign, design_multisine
 from .vehicle import Vehicle
 
 SIDES = ("starboard", "port")
 MIN_HOLD_S = 0.1  # shortest multi-step hold: faster switching only chatters the servo
 MAX_LEVELS = 21
 PITCH_FIRST = ("dive", "rise")
+STEP_FIRST = ("positive", "negative")
 
 
 @dataclass
@@ -436,8 +440,194 @@ class MultiStep(Maneuver):
         return Program.empty(self.duration_s, {s: self.sequence(k) for k, s in enumerate(self.surfaces)})
 
 
+@dataclass(frozen=True, kw_only=True)
+class Step3211(Maneuver):
+    """The 3211 step sequence on one surface (Klein and Morelli): from ``start_s`` the
+    deflection holds +A for 3 ``step_s``, -A for 2, +A for 1 and -A for 1, then returns
+    to zero for the free response. ``first`` is the sign of the first step in the
+    vehicle's own deflection convention (as in schedules)."""
+
+    type: ClassVar[str] = "3211"
+    pattern: ClassVar[tuple[int, ...]] = (3, 2, 1, 1)
+    surface: str = "rudder"
+    amplitude_deg: float = 10.0
+    step_s: float = 2.0
+    first: str = "positive"
+    start_s: float = 2.0
+    duration_s: float = 40.0
+
+    def default_label(self) -> str:
+        sign = "+" if self.first == "positive" else "-"
+        return (
+            f"{self.type} {self.surface.split('_')[0]} {sign}{self.amplitude_deg:g} deg x {self.step_s:g} s"
+        )
+
+    def check_limits(self, vehicle: Vehicle) -> None:
+        self._check_common()
+        checks.choice(self.surface, "surface", SURFACES)
+        checks.number(self.amplitude_deg, "amplitude_deg", lo=0.0, lo_open=True, hi=90)
+        checks.number(self.step_s, "step_s", lo=MIN_HOLD_S, allowed=f"a step time >= {MIN_HOLD_S:g} s")
+        checks.choice(self.first, "first", STEP_FIRST)
+        checks.number(self.start_s, "start_s", lo=0.0)
+        end = self.start_s + sum(self.pattern) * self.step_s
+        if end > self.duration_s + 1e-9:
+            raise InputError(
+                f"the steps end at {end:g} s, after the end of the run ({self.duration_s:g} s)",
+                field="duration_s",
+                allowed=f"duration_s >= start_s + {sum(self.pattern)} x step_s",
+            )
+        _check_surface(vehicle, self.surface, self.amplitude_deg, "amplitude_deg")
+
+    def steps(self) -> list[tuple[float, float]]:
+        """(time, deflection rad) switch list: the alternating steps, then zero."""
+        amp = math.radians(self.amplitude_deg) * (1.0 if self.first == "positive" else -1.0)
+        out, t = [], self.start_s
+        for k, n in enumerate(self.pattern):
+            out.append((t, amp if k % 2 == 0 else -amp))
+            t += n * self.step_s
+        if t < self.duration_s - 1e-9:
+            out.append((t, 0.0))
+        return out
+
+    def program(self, vehicle: Vehicle) -> Program:
+        self.check_limits(vehicle)
+        return Program.empty(self.duration_s, {self.surface: self.steps()})
+
+
+@dataclass(frozen=True, kw_only=True)
+class Step211(Step3211):
+    """The 211 step sequence: +A for 2 ``step_s``, -A for 1, +A for 1, then zero."""
+
+    type: ClassVar[str] = "211"
+    pattern: ClassVar[tuple[int, ...]] = (2, 1, 1)
+    duration_s: float = 30.0
+
+
+@dataclass(frozen=True, kw_only=True)
+class Multisine(Maneuver):
+    """Orthogonal phase-optimised multisine (Morelli): every listed surface is driven
+    at once by a sum of cosines at harmonics of 1 / T (T = ``duration_s - start_s``,
+    one period of the signal) inside ``band_hz``; the harmonics are dealt out to the
+    surfaces in turn, so each surface has its own disjoint set and the inputs are
+    mutually orthogonal over the period. Equal power per harmonic; the phases start
+    from Schroeder's and are optimised for a low relative peak factor, then each
+    signal is shifted in time to start (and end) at zero. ``amplitude_deg``: the peak
+    deflection, one value for every surface or one per surface. The command is held
+    in steps of 0.1 s."""
+
+    type: ClassVar[str] = "multisine"
+    surfaces: tuple[str, ...] = ("rudder", "stern_plane")
+    amplitude_deg: tuple[float, ...] = (10.0,)
+    band_hz: tuple[float, ...] = (0.02, 0.25)
+    start_s: float = 2.0
+    duration_s: float = 62.0
+
+    def default_label(self) -> str:
+        amps = "/".join(f"{a:g}" for a in self.amplitude_deg)
+        lo, hi = (tuple(self.band_hz) + (0.0, 0.0))[:2]
+        return (
+            f"multisine {'+'.join(s.split('_')[0] for s in self.surfaces)} {amps} deg "
+            f"{lo:g}-{hi:g} Hz {self.duration_s - self.start_s:g} s"
+        )
+
+    def amplitudes(self) -> tuple[float, ...]:
+        """Peak deflection (deg) of each surface."""
+        a = tuple(self.amplitude_deg)
+        return a * len(self.surfaces) if len(a) == 1 else a
+
+    def _check_fields(self) -> None:
+        self._check_common()
+        if not self.surfaces:
+            raise InputError("no surface given", field="surfaces", allowed=", ".join(SURFACES))
+        for k, s in enumerate(self.surfaces):
+            checks.choice(s, f"surfaces[{k}]", SURFACES)
+            if s in self.surfaces[:k]:
+                raise InputError(
+                    f"{s} is listed twice", field=f"surfaces[{k}]", allowed="each surface at most once"
+                )
+        if len(self.amplitude_deg) not in (1, len(self.surfaces)):
+            raise InputError(
+                f"has {len(self.amplitude_deg)} values for {len(self.surfaces)} surfaces",
+                field="amplitude_deg",
+                allowed="one value for every surface, or one per surface",
+            )
+        for k, a in enumerate(self.amplitude_deg):
+            checks.number(a, f"amplitude_deg[{k}]", lo=0.0, lo_open=True, hi=90)
+        if len(self.band_hz) != 2:
+            raise InputError(
+                f"has {len(self.band_hz)} values",
+                field="band_hz",
+                allowed="[lowest, highest] frequency in Hz",
+            )
+        lo = checks.number(self.band_hz[0], "band_hz[0]", lo=0.0)
+        checks.number(
+            self.band_hz[1],
+            "band_hz[1]",
+            lo=lo,
+            lo_open=True,
+            hi=MAX_MULTISINE_HZ,
+            allowed=f"above band_hz[0] and at most {MAX_MULTISINE_HZ:g} Hz (10 steps of 0.1 s a cycle)",
+        )
+        checks.number(self.start_s, "start_s", lo=0.0)
+        if self.start_s >= self.duration_s:
+            raise InputError(
+                f"start {self.start_s:g} s is not before the end of the run ({self.duration_s:g} s)",
+                field="start_s",
+                allowed="0 <= start_s < duration_s",
+            )
+
+    def design(self) -> MultisineDesign:
+        """The harmonic sets and optimised phases (InputError when the band holds fewer
+        harmonics of 1 / T than there are surfaces)."""
+        self._check_fields()
+        return design_multisine(len(self.surfaces), self.duration_s - self.start_s, tuple(self.band_hz))
+
+    def check_limits(self, vehicle: Vehicle) -> None:
+        self._check_fields()
+        for s, a in zip(self.surfaces, self.amplitudes()):
+            _check_surface(vehicle, s, a, "amplitude_deg")
+        self.design()
+
+    def signals(self, t: np.ndarray) -> np.ndarray:
+        """Commanded deflections (len(t), n_surfaces) in rad at times ``t`` (s); zero
+        outside [start_s, duration_s]."""
+        d = self.design()
+        tau = np.asarray(t, float) - self.start_s
+        out = d.values(tau) * np.radians(self.amplitudes())[None, :]
+        out[(tau < 0) | (tau > d.period)] = 0.0
+        return out
+
+    def program(self, vehicle: Vehicle) -> Program:
+        self.check_limits(vehicle)
+        n = max(1, math.floor((self.duration_s - self.start_s) / MIN_HOLD_S + 1e-9))
+        t = self.start_s + MIN_HOLD_S * np.arange(n)
+        held = self.signals(t + 0.5 * MIN_HOLD_S)  # each hold at the signal's mid-step value
+        sched = {}
+        for j, s in enumerate(self.surfaces):
+            entries = [(float(tk), float(v)) for tk, v in zip(t, held[:, j])]
+            end = float(t[-1] + MIN_HOLD_S)
+            if end < self.duration_s - 1e-9:
+                entries.append((end, 0.0))
+            sched[s] = entries
+        return Program.empty(self.duration_s, sched)
+
+
+MAX_MULTISINE_HZ = 1.0
+
+
 MANEUVER_TYPES: dict[str, type[Maneuver]] = {
-    cls.type: cls for cls in (Zigzag, VerticalZigzag, TurningCircle, StraightRun, Schedule, MultiStep)
+    cls.type: cls
+    for cls in (
+        Zigzag,
+        VerticalZigzag,
+        TurningCircle,
+        StraightRun,
+        Schedule,
+        MultiStep,
+        Step3211,
+        Step211,
+        Multisine,
+    )
 }
 
 
@@ -448,6 +638,8 @@ def maneuver_from_dict(data: Any) -> Maneuver:
             f"expected a mapping, got {type(data).__name__}", allowed="a mapping with a 'type' key"
         )
     kind = data.get("type")
+    if isinstance(kind, int) and not isinstance(kind, bool) and str(kind) in MANEUVER_TYPES:
+        kind = str(kind)  # YAML reads `type: 3211` as a number
     if not isinstance(kind, str) or kind not in MANEUVER_TYPES:
         raise InputError(
             f"unknown maneuver type {checks.shown(kind)}", field="type", allowed=", ".join(MANEUVER_TYPES)
@@ -466,12 +658,21 @@ def maneuver_from_dict(data: Any) -> Maneuver:
     for key in ("name",):
         if key in kwargs and kwargs[key] is not None and not isinstance(kwargs[key], str):
             raise InputError("expected text", field=key, allowed="a string")
-    for key in ("first", "side", "plane"):
+    for key in ("first", "side", "plane", "surface"):
         if key in kwargs and not isinstance(kwargs[key], str):
             raise InputError(f"expected text, got {checks.shown(kwargs[key])}", field=key)
     for key in ("surfaces",):
         if key in kwargs and not isinstance(kwargs[key], tuple):
             raise InputError("expected a list", field=key, allowed="a list of " + ", ".join(SURFACES))
+    if cls is Multisine:
+        if "amplitude_deg" in kwargs and not isinstance(kwargs["amplitude_deg"], tuple):
+            kwargs["amplitude_deg"] = (kwargs["amplitude_deg"],)  # one value for every surface
+        if "band_hz" in kwargs and not isinstance(kwargs["band_hz"], tuple):
+            raise InputError(
+                f"expected a list, got {checks.shown(kwargs['band_hz'])}",
+                field="band_hz",
+                allowed="[lowest, highest] frequency in Hz",
+            )
     for key in ("times_s", "rudder_deg", "stern_plane_deg", "bow_plane_deg"):
         if cls is Schedule and key in kwargs and not isinstance(kwargs[key], tuple):
             raise InputError(
@@ -501,9 +702,14 @@ def maneuver_static_check(m: Maneuver) -> None:
             checks.integer(value, f.name, hi=2**63 - 1)
         if f.name == "levels":
             checks.integer(value, f.name, lo=2)
-        if f.name in ("times_s", "rudder_deg", "stern_plane_deg", "bow_plane_deg") and isinstance(
-            value, tuple
-        ):
+        if f.name in (
+            "times_s",
+            "rudder_deg",
+            "stern_plane_deg",
+            "bow_plane_deg",
+            "amplitude_deg",
+            "band_hz",
+        ) and isinstance(value, tuple):
             for k, x in enumerate(value):
                 checks.number(x, f"{f.name}[{k}]")
     start = getattr(m, "start_s", None)
@@ -534,3 +740,10 @@ def maneuver_static_check(m: Maneuver) -> None:
         checks.choice(m.first, "first", m._first_options())
     if isinstance(m, TurningCircle):
         checks.choice(m.side, "side", SIDES)
+    if isinstance(m, Step3211):
+        checks.choice(m.surface, "surface", SURFACES)
+        checks.choice(m.first, "first", STEP_FIRST)
+        checks.number(m.step_s, "step_s", lo=MIN_HOLD_S, allowed=f"a step time >= {MIN_HOLD_S:g} s")
+        checks.number(m.amplitude_deg, "amplitude_deg", lo=0.0, lo_open=True, hi=90)
+    if isinstance(m, Multisine):
+        m.design()

@@ -538,6 +538,16 @@ def test_parse_field_rules():
     assert field_text((0.0, 10.0)) == "0, 10"
 
 
+def test_input_design_maneuver_fields():
+    steps = {s.name: s for s in maneuver_fields(MANEUVER_TYPES["3211"])}
+    assert steps["first"].choices == ("positive", "negative")
+    assert steps["surface"].choices == ("rudder", "stern_plane", "bow_plane")
+    ms = {s.name: s for s in maneuver_fields(MANEUVER_TYPES["multisine"])}
+    assert parse_field(ms["band_hz"], "0.02, 0.3") == (0.02, 0.3)
+    assert parse_field(ms["amplitude_deg"], "8") == (8.0,)
+    assert parse_field(ms["surfaces"], "rudder, stern_plane") == ("rudder", "stern_plane")
+
+
 async def test_delete_only_training_maneuver_refused_up_front():
     app = AuvApp(short_session())
     async with app.run_test(size=SIZE) as pilot:

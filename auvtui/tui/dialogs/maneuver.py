@@ -19,7 +19,15 @@ from textual.widgets import (
 )
 
 from ...model.dynamics import SURFACES
-from ...model.maneuvers import MANEUVER_TYPES, PITCH_FIRST, SIDES, Maneuver, VerticalZigzag
+from ...model.maneuvers import (
+    MANEUVER_TYPES,
+    PITCH_FIRST,
+    SIDES,
+    STEP_FIRST,
+    Maneuver,
+    Step3211,
+    VerticalZigzag,
+)
 from ..ticklist import TickList
 from .base import INTEGER, NUMBER, NUMBERS, TEXT, WORDS, Check, FieldError, FormDialog
 
@@ -52,7 +60,11 @@ class FieldSpec:
 
 def choices_of(cls: type[Maneuver], name: str) -> tuple[str, ...]:
     if name == "first":
+        if issubclass(cls, Step3211):
+            return STEP_FIRST
         return PITCH_FIRST if issubclass(cls, VerticalZigzag) else SIDES
+    if name == "surface":
+        return tuple(SURFACES)
     if name == "side":
         return SIDES
     if name == "plane":
