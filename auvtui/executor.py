@@ -86,12 +86,17 @@ def check_workers(value: Any, field: str = "--workers") -> int:
     return value
 
 
-def task_seeds(seed: int, n: int) -> list[Any]:
-    """``n`` independent random streams for ``n`` tasks: the children of
-    ``numpy.random.SeedSequence(seed)``, task k always the k-th (whatever runs it)."""
+def task_seeds(seed: Any, n: int) -> list[Any]:
+    """``n`` independent random streams for ``n`` tasks: the children of ``seed`` (an int, for
+    ``numpy.random.SeedSequence(seed)``, or a SeedSequence), task k always the k-th (whatever
+    runs it; ``seed`` itself is not advanced)."""
     import numpy as np
 
-    return list(np.random.SeedSequence(seed).spawn(n))
+    root = seed if isinstance(seed, np.random.SeedSequence) else np.random.SeedSequence(int(seed))
+    return [
+        np.random.SeedSequence(root.entropy, spawn_key=(*root.spawn_key, k), pool_size=root.pool_size)
+        for k in range(n)
+    ]
 
 
 def warm_worker(modules: Sequence[str] = (), threads: int = 1) -> None:
