@@ -21,9 +21,10 @@ from typing import Any
 from ..errors import InputError
 
 #: reading a CSV, per value of the used columns: numpy.loadtxt's growing buffer and the
-#: column-major copy; pyarrow's reader (when installed): the columns and a batch in flight
+#: column-major copy; pyarrow's reader (when installed): one float64 per value and the batch
+#: in flight (9.2 bytes measured on a 1e7-row, 16-column log)
 CSV_VALUE_BYTES = 16.0
-CSV_ARROW_VALUE_BYTES = 14.0
+CSV_ARROW_VALUE_BYTES = 9.0
 #: pyarrow itself once loaded (its libraries, allocator and thread pool), held to the end
 CSV_ARROW_BASE_BYTES = 45e6
 #: reading a .mat, per value of the variables the reader loads: v7.3 (h5py reads each
