@@ -54,3 +54,15 @@ async def settle(app, pilot) -> None:
             await app.workers.wait_for_complete()
         await pilot.pause()
     await pilot.pause()
+
+
+async def until(pilot, condition, what: str, timeout_s: float = 10.0) -> None:
+    """Wait (a frame at a time) until ``condition()`` holds: a widget mounted by a handler
+    sets its value on its own mount, a frame or more later on a loaded machine."""
+    import time
+
+    deadline = time.monotonic() + timeout_s
+    while not condition():
+        if time.monotonic() > deadline:
+            raise TimeoutError(f"not after {timeout_s:g} s: {what}")
+        await pilot.pause(0.02)

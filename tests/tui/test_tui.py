@@ -7,7 +7,7 @@ import pytest
 pytest.importorskip("textual")
 
 from textual.widgets import Button, DataTable, Input, Select
-from tui_helpers import SIZE, settle, short_session
+from tui_helpers import SIZE, settle, short_session, until
 
 from auvtui.model.maneuvers import MANEUVER_TYPES, MultiStep, Schedule, TurningCircle
 from auvtui.progress import ProgressEvent
@@ -468,7 +468,13 @@ async def test_type_change_keeps_shared_fields():
         }
         # a choice the new type does not allow is not carried: vertical zigzags dive/rise
         dialog.query_one("#maneuver-type", Select).value = "vertical_zigzag"
-        await pilot.pause()
+        await until(
+            pilot,
+            lambda: (
+                dialog.query("#field-first") and dialog.query_one("#field-first", Select).value != Select.NULL
+            ),
+            "the vertical zigzag's first select",
+        )
         assert dialog.query_one("#field-first", Select).value == "dive"
         assert dialog.query_one("#field-duration_s", Input).value == "33"
         # a list field is not a number field of the same name
