@@ -453,7 +453,13 @@ async def test_type_change_keeps_shared_fields():
         dialog.query_one("#field-name", Input).value = "mine"
         dialog.query_one("#field-amplitude_deg", Input).value = "12"
         dialog.query_one("#maneuver-type", Select).value = "turning_circle"
-        await pilot.pause()
+        await until(
+            pilot,
+            lambda: (
+                dialog.query("#field-side") and dialog.query_one("#field-side", Select).value != Select.NULL
+            ),
+            "the turning circle's side select",
+        )
         values = {
             n: dialog.query_one(f"#field-{n}", Input).value
             for n in ("duration_s", "start_s", "name", "rudder_deg")
