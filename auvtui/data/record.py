@@ -51,7 +51,7 @@ RECORD_STATES: tuple[str, ...] = STATES[:11]
 RECORD_INDEX = {name: i for i, name in enumerate(RECORD_STATES)}
 #: the actual deflections, in column order
 DEFLECTIONS: tuple[str, ...] = ("dr", "ds", "db")
-#: every channel name a Record answers to
+#: every channel name a Record answers to (and ``rpm`` when it was logged)
 CHANNELS: tuple[str, ...] = ("t", "u") + RECORD_STATES + DEFLECTIONS + ACCELERATIONS
 
 
@@ -62,7 +62,7 @@ class Record:
     ``states`` is (n, 11) with columns :data:`RECORD_STATES`; ``deflections`` is
     (n, 3) dr, ds, db; ``accelerations`` is (n, 5) v_dot .. r_dot or ``None``;
     ``commands`` (n, 3), when known (simulated runs), are the commanded
-    deflections. ``present`` names the channels really there (logged or
+    deflections; ``rpm`` (n,), when logged, the propeller speed in rev/min. ``present`` names the channels really there (logged or
     simulated); ``meta`` carries what the source knows (file, rate, gaps,
     segment, units read, noise ...)."""
 
@@ -80,6 +80,7 @@ class Record:
     meta: dict[str, Any] = field(default_factory=dict)
     commands: np.ndarray | None = None
     maneuver: Maneuver | None = None
+    rpm: np.ndarray | None = None  # propeller speed (rev/min), when logged
 
     def __post_init__(self) -> None:
         n = len(self.t)
@@ -92,6 +93,8 @@ class Record:
             shapes["accelerations"] = (self.accelerations, (n, 5))
         if self.commands is not None:
             shapes["commands"] = (self.commands, (n, 3))
+        if self.rpm is not None:
+            shapes["rpm"] = (self.rpm, (n,))
         for name, (array, shape) in shapes.items():
             if np.shape(array) != shape:
                 raise ValueError(
@@ -139,6 +142,10 @@ class Record:
             if self.accelerations is None:
                 raise KeyError(f"{name} (this record has no measured accelerations)")
             return self.accelerations[:, ACCELERATIONS.index(name)]
+        if name == "rpm":
+            if self.rpm is None:
+                raise KeyError("rpm (this record has no propeller speed)")
+            return self.rpm
         if name.startswith("cmd_") and name[4:] in SURFACES:
             if self.commands is None:
                 raise KeyError(f"{name} (this record has no commands)")
@@ -166,6 +173,7 @@ class Record:
             deflections=self.deflections[start:stop].copy(),
             accelerations=cut(self.accelerations),
             commands=cut(self.commands),
+            rpm=cut(self.rpm),
             meta=dict(self.meta),
         )
 

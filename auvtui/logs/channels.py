@@ -21,10 +21,11 @@ SURGE = "u"
 STATE_CHANNELS = ("v", "w", "p", "q", "r", "x", "y", "z", "phi", "theta", "psi")  # Record.states
 SURFACE_CHANNELS = ("dr", "ds", "db")  # rudder, stern, bow
 ACCEL_CHANNELS = ("v_dot", "w_dot", "p_dot", "q_dot", "r_dot")
-CANONICAL = (TIME, SURGE) + STATE_CHANNELS + SURFACE_CHANNELS + ACCEL_CHANNELS
+PROPELLER = "rpm"  # propeller speed (Record.rpm, rev/min): thrust and roll torque of the model
+CANONICAL = (TIME, SURGE) + STATE_CHANNELS + SURFACE_CHANNELS + ACCEL_CHANNELS + (PROPELLER,)
 # present in every log (deflections: the surfaces the vehicle has)
 REQUIRED = ("t", "u", "v", "w", "p", "q", "r", "phi", "theta", "psi")
-OPTIONAL = ("x", "y", "z") + ACCEL_CHANNELS
+OPTIONAL = ("x", "y", "z") + ACCEL_CHANNELS + (PROPELLER,)
 # the vehicle's surface name for each deflection channel (auvtui.model.dynamics.SURFACES)
 SURFACE_OF = {"dr": "rudder", "ds": "stern_plane", "db": "bow_plane"}
 
@@ -46,6 +47,8 @@ UNITS: dict[str, dict[str, float]] = {
     "length": {"m": 1.0, "cm": 1e-2, "mm": 1e-3, "km": 1e3, "ft": 0.3048},
     "accel": {"m/s^2": 1.0, "cm/s^2": 1e-2, "g": 9.80665},
     "angular_accel": {"rad/s^2": 1.0, "deg/s^2": _DEG},
+    # the propeller's speed is held in rev/min (what logs and PythonVehicleSimulator give)
+    "shaft_speed": {"rpm": 1.0, "rev/s": 60.0, "hz": 60.0, "rad/s": 60.0 / (2.0 * math.pi)},
 }
 _ALIASES = {
     "sec": "s",
@@ -70,6 +73,8 @@ _ALIASES = {
     "deg/sec": "deg/s",
     "rad/sec": "rad/s",
     "kph": "km/h",
+    "rev/min": "rpm",
+    "rps": "rev/s",
 }
 KIND: dict[str, str] = {
     "t": "time",
@@ -93,6 +98,7 @@ KIND: dict[str, str] = {
     "p_dot": "angular_accel",
     "q_dot": "angular_accel",
     "r_dot": "angular_accel",
+    "rpm": "shaft_speed",
 }
 
 
@@ -200,6 +206,7 @@ BOUNDS: dict[str, float] = {
     "p_dot": 50.0,
     "q_dot": 50.0,
     "r_dot": 50.0,
+    "rpm": 30000.0,  # rev/min: no AUV propeller turns faster
 }
 
 

@@ -360,6 +360,10 @@ def condition(
             if any(ch in channels for ch in ACCEL_CHANNELS)
             else None
         )
+        rpm = None
+        if "rpm" in channels:  # the propeller speed, passed through to Record.rpm
+            rpm = np.empty(n)
+            sample("rpm", rpm, *channels["rpm"])
         seg_label = name if len(kept) == 1 else f"{name} [segment {k + 1}/{len(kept)}]"
         meta = {
             "file": raw.source,
@@ -386,6 +390,7 @@ def condition(
                 source=raw.source,
                 present=present,
                 meta=meta,
+                rpm=rpm,
             )
         )
         seg_info.append({"start_s": a - t_first, "end_s": grid[-1] - t_first, "samples": n})

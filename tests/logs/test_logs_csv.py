@@ -52,6 +52,21 @@ def test_optional_position_and_accelerations(tmp_path, nps):
     assert {"x", "z", "r_dot"} <= rec.present and "y" not in rec.present
 
 
+def test_propeller_rpm_passed_through_in_its_unit(tmp_path, nps):
+    """rpm is an optional channel: absent it is None; logged (here in rev/s) it is held in
+    rev/min, resampled like the others."""
+    s = signals(n=400)
+    cols = {c: s[c] for c in CANON}
+    assert read_log(write_csv(tmp_path / "none.csv", cols), vehicle=nps).record.rpm is None
+    cols["rpm"] = 20.0 + 0.5 * np.sin(0.1 * s["t"])  # rev/s
+    rec = read_log(write_csv(tmp_path / "rpm.csv", cols), vehicle=nps, units={"rpm": "rev/s"}).record
+    np.testing.assert_allclose(rec["rpm"], 60.0 * cols["rpm"], rtol=1e-13)
+    assert "rpm" in rec.present and rec.slice(10, 20).rpm.shape == (10,)
+    cols["rpm"] = np.full(400, 1e6)
+    with pytest.raises(InputError, match="rpm"):
+        read_log(write_csv(tmp_path / "bad.csv", cols), vehicle=nps)
+
+
 @pytest.mark.parametrize("delimiter", [",", ";", "\t", "|", " "])
 def test_delimiter_sniffed_and_comments_and_extra_columns(tmp_path, nps, delimiter):
     s = signals(n=300)
