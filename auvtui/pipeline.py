@@ -218,7 +218,8 @@ def _run(
             _check(cancel)
             data = _read_log(session, entry, "validation", k, vehicle)
             logs.append(LogUse("validation", k, entry, data.summary, len(data.records)))
-            checks.extend(validate_log(vehicle, identified, rec) for rec in data.records)
+            surge = session.identification.model == "6dof"
+            checks.extend(validate_log(vehicle, identified, rec, surge) for rec in data.records)
         else:
             checks.append(next(sim_checks))
     timings["validate"] = time.perf_counter() - t0

@@ -154,6 +154,8 @@ def log_fit_table(measured: Record, model: Record) -> dict[str, float]:
     for name in FIT_SIGNALS:
         if measured.has(name) and np.all(np.isfinite(measured[name])):
             out[name] = fit_percent(measured[name], model[name])
+    if model.meta.get("surge") == "flown":  # a 6-DOF replay flew u: how well it did
+        out["u"] = fit_percent(measured["u"], model["u"])
     if (
         measured.has("x")
         and measured.has("y")
@@ -164,16 +166,30 @@ def log_fit_table(measured: Record, model: Record) -> dict[str, float]:
     return out
 
 
-def validate_log(prior: Vehicle, identified: Vehicle, record: Record) -> ValidationResult:
+def flies_surge(vehicle: Vehicle, record: Record) -> bool:
+    """Whether ``vehicle`` has a surge model for this record: drag X_uu and the thrust the
+    record can drive (X_nn or X_un from its rpm channel, else a constant X_T)."""
+    c = vehicle.coefficients
+    thrust = ("X_nn", "X_un") if getattr(record, "rpm", None) is not None else ("X_T",)
+    return c.get("X_uu", 0.0) != 0.0 and any(c.get(k, 0.0) != 0.0 for k in thrust)
+
+
+def validate_log(prior: Vehicle, identified: Vehicle, record: Record, surge: bool = False) -> ValidationResult:
     """Fly the identified and the prior model from the log's initial state with the log's
     own surge u(t) and deflections (:func:`auvtui.sim.replay.replay`) and compare both with
-    the measured channels. A model that diverges gets an error note instead of fits."""
+    the measured channels. With ``surge`` (a 6-DOF identification) the identified model flies
+    u itself (and u is compared); so does the prior when it has a surge model for the log
+    (:func:`flies_surge`), else it keeps the logged u. A model that diverges gets an error
+    note instead of fits."""
     from ..sim.replay import replay
 
     x0 = measured_initial_state(record)
     runs = {}
     for key, vehicle in (("identified", identified), ("prior", prior)):
-        runs[key] = replay(vehicle, record, x0, label=f"{record.label} ({key})", errors="return")
+        flown = surge and (key == "identified" or flies_surge(vehicle, record))
+        runs[key] = replay(
+            vehicle, record, x0, label=f"{record.label} ({key})", errors="return", surge=flown
+        )
     out = ValidationResult(record.label, record, runs["identified"], measured=True, prior=runs["prior"])
     for key in ("identified", "prior"):
         status = runs[key].meta.get("status")

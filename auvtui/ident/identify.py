@@ -40,6 +40,7 @@ pins such a value down, noisy data will not.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import threading
 import time
@@ -51,10 +52,21 @@ import numpy as np
 
 from .. import checks
 from ..errors import Cancelled, InputError
-from ..model.dynamics import DOF_NAMES, DOFS, TERM_BY_NAME, TERMS_BY_DOF, regressors, rigid_body_restoring
-from ..model.vehicle import MAX_PRIME, Vehicle, mass_matrix_prime, plausible_prime
+from ..model.dynamics import (
+    DOF_NAMES,
+    DOFS,
+    SURGE,
+    TERM_BY_NAME,
+    TERMS_BY_DOF,
+    all_regressors,
+    rigid_body_restoring,
+    surge_rigid_body,
+)
+from ..model.vehicle import MAX_PRIME, Vehicle, mass_matrix6, mass_matrix_prime, plausible_prime
 from ..progress import ProgressCallback, emit
 from .solvers import SOLVERS, FitDiagnostics, fit_linear
+from .stepwise import StepwiseResult, stepwise
+from .termsets import SELECT, TermSet, identified_dofs, term_set
 from .uncertainty import ci95, interval_verdict, precision_verdict, sandwich
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -88,7 +100,7 @@ class IdentifyOptions:
     epsilon: float | None = None
     ridge_alpha: float = 1e-6
     dofs: tuple[str, ...] = DOFS
-    terms: tuple[str, ...] | None = None
+    terms: tuple[str, ...] | str | None = None  # None: every term; a list; or "select" (stepwise)
     share_threshold_pct: float = 1.0
     vif_threshold: float = 1000.0
     savgol_window_s: float | None = None  # None: auto, from the sample interval
@@ -99,11 +111,23 @@ class IdentifyOptions:
     despike: str = "auto"  # auto (measured data only) | on | off: Hampel pre-filter
     despike_window: int = 7  # samples (odd)
     despike_threshold: float = 3.0  # scaled MADs
+    # the model structure (auvtui.ident.termsets): 5dof or 6dof, extra term groups, what the
+    # output error frees besides the coefficients, the inputs between samples, the channels
+    model: str = "5dof"
+    extra_terms: tuple[str, ...] = ()
+    free: tuple[str, ...] = ()
+    inputs: str = "auto"
+    output_channels: tuple[str, ...] | None = None
 
     def __post_init__(self) -> None:
-        """The solver and its C and epsilon are checked here, once for every caller."""
+        """The solver and its C and epsilon, and the structure options, are checked here,
+        once for every caller."""
         checks.choice(self.solver, "solver", SOLVERS)
         checks.choice(self.refine, "refine", REFINE_METHODS)
+        from .termsets import check_structure
+
+        for key, value in check_structure(self).items():
+            object.__setattr__(self, key, value)
         object.__setattr__(
             self,
             "interval_pct",
@@ -140,6 +164,9 @@ class PrimeData:
     db: np.ndarray
     acc: np.ndarray  # (n, 5) prime v_dot .. r_dot
     U: np.ndarray  # (n,) the speed each sample is scaled by (its surge u), m/s
+    n_prop: np.ndarray | None = None  # (n,) prime propeller speed n' = n L / U (n in rev/s)
+    c: np.ndarray | None = None  # (n,) prime sqrt(g L) / U of the speed-independent terms
+    u_dot: np.ndarray | None = None  # (n,) prime u_dot' = u_dot L / U^2 (the surge equation's)
 
     @property
     def n(self) -> int:
@@ -180,7 +207,8 @@ def savgol_window_samples(window_s: float | None, dt: float, order: int) -> int:
 
 
 #: the channels identification reads from a record, in the column order of its arrays
-ID_CHANNELS = ("v", "w", "p", "q", "r", "phi", "theta", "dr", "ds", "db", "u")
+#: (``n``: the propeller speed in rev/s, from ``rpm``; 0 when not logged)
+ID_CHANNELS = ("v", "w", "p", "q", "r", "phi", "theta", "dr", "ds", "db", "u", "n")
 _REQUIRED = ("u", "v", "w", "p", "q", "r", "phi", "theta")
 SURGE_VARIATION_PCT = 10.0  # above this (max - min over mean) the report warns
 LOW_SURGE_FRACTION = 0.5  # samples below this fraction of a record's median surge are left out
@@ -192,6 +220,10 @@ def record_channels(record) -> np.ndarray:
     a surface the vehicle does not have) counts as 0; a missing state is an error."""
     cols = []
     for name in ID_CHANNELS:
+        if name == "n":
+            rpm = getattr(record, "rpm", None)
+            cols.append(np.zeros(len(cols[0])) if rpm is None else np.nan_to_num(np.asarray(rpm, float)) / 60.0)
+            continue
         col = np.asarray(record[name], dtype=float)
         if not np.all(np.isfinite(col)):
             if name in ("dr", "ds", "db") and np.all(np.isnan(col)):
@@ -232,12 +264,12 @@ def resolve_refine(method: str, records: Sequence) -> str:
 def estimate_accelerations(
     record, method: str, window_s: float | None = None, order: int = 3
 ) -> tuple[np.ndarray, np.ndarray]:
-    """(channels aligned with the estimate (m, 11), columns :data:`ID_CHANNELS`;
-    accelerations (m, 5) v_dot .. r_dot), SI. Derivatives are taken of the
+    """(channels aligned with the estimate (m, 12), columns :data:`ID_CHANNELS`;
+    accelerations (m, 6) v_dot .. r_dot and u_dot), SI. Derivatives are taken of the
     dimensional states (design sketch section 3: never of v/U)."""
     method = resolve_derivatives(method, [record])
     X = record_channels(record)
-    V = X[:, :5]
+    V = X[:, [0, 1, 2, 3, 4, 10]]  # v, w, p, q, r and u
     h = record.dt
     if method == "paper":
         return X[:-1], _forward(V, h)
@@ -250,7 +282,9 @@ def estimate_accelerations(
                 field="identification.derivatives",
                 allowed="central, savgol or paper (or a log with v_dot .. r_dot)",
             )
-        return X, np.asarray(record.accelerations, dtype=float)
+        # no sensor logs u_dot here: it is differenced (the surge equation's only)
+        u_dot = np.gradient(X[:, 10], h) if len(X) > 1 else np.zeros(len(X))
+        return X, np.column_stack([np.asarray(record.accelerations, dtype=float), u_dot])
     if method == "savgol":
         win = savgol_window_samples(window_s, h, order)
         if win > len(X):
@@ -296,6 +330,7 @@ def prime_data(
     window_s: float | None = None,
     order: int = 3,
     warnings: list[str] | None = None,
+    g: float = 9.81,
 ) -> PrimeData:
     """Pool the records' samples in prime units, each sample scaled by its own surge
     speed U = u(t) (so u' = 1): v' = v/U, p' = p L/U, v_dot' = v_dot L/U^2 ... from
@@ -305,7 +340,7 @@ def prime_data(
     cols: dict[str, list[np.ndarray]] = {
         k: [] for k in ("v", "w", "p", "q", "r", "phi", "theta", "dr", "ds", "db")
     }
-    accs, speeds = [], []
+    accs, speeds, props, refs, surge_acc = [], [], [], [], []
     ci = {k: i for i, k in enumerate(ID_CHANNELS)}
     for res in results:
         L = res.L
@@ -331,10 +366,18 @@ def prime_data(
         for k in ("phi", "theta", "dr", "ds", "db"):
             cols[k].append(X[:, ci[k]])
         acc_scale = np.column_stack([L / U**2, L / U**2, L**2 / U**2, L**2 / U**2, L**2 / U**2])
-        accs.append(A * acc_scale)
+        accs.append(A[:, :5] * acc_scale)
+        surge_acc.append(A[:, 5] * L / U**2)
+        props.append(X[:, ci["n"]] * L / U)
+        refs.append(np.sqrt(g * L) / U)
         speeds.append(U)
     return PrimeData(
-        **{k: np.concatenate(v) for k, v in cols.items()}, acc=np.concatenate(accs), U=np.concatenate(speeds)
+        **{k: np.concatenate(v) for k, v in cols.items()},
+        acc=np.concatenate(accs),
+        U=np.concatenate(speeds),
+        n_prop=np.concatenate(props),
+        c=np.concatenate(refs),
+        u_dot=np.concatenate(surge_acc),
     )
 
 
@@ -363,8 +406,13 @@ def condition(results: Sequence, options: IdentifyOptions) -> tuple[list, dict[s
 
 
 def regressor_matrix(data: PrimeData, names: Sequence[str]) -> np.ndarray:
-    """Eq. (8)-(9): the regressor rows of the named terms (prime, u' = 1)."""
-    reg = regressors(1.0, data.v, data.w, data.p, data.q, data.r, data.dr, data.ds, data.db)
+    """Eq. (8)-(9): the regressor rows of the named terms (prime, u' = 1; the propeller
+    speed n' = n L / U and c' = sqrt(g L) / U of each sample)."""
+    n_prop = data.n_prop if data.n_prop is not None else 0.0
+    c = data.c if data.c is not None else 1.0
+    reg = all_regressors(
+        1.0, data.v, data.w, data.p, data.q, data.r, data.dr, data.ds, data.db, n_prop, data.phi, data.theta, c
+    )
     n = data.n
     return (
         np.column_stack([np.broadcast_to(np.asarray(reg[TERM_BY_NAME[k].index], float), (n,)) for k in names])
@@ -373,13 +421,23 @@ def regressor_matrix(data: PrimeData, names: Sequence[str]) -> np.ndarray:
     )
 
 
-def targets(data: PrimeData, vehicle: Vehicle, speed: float | None = None) -> dict[str, np.ndarray]:
+def targets(
+    data: PrimeData, vehicle: Vehicle, speed: float | None = None, surge: bool = False
+) -> dict[str, np.ndarray]:
     """Eq. (7): left side of each DOF, the known inertial, rigid-body and restoring
     terms moved over, in prime units (``vehicle`` gives the known terms). The
     restoring term m' g h / U^2 uses each sample's own speed (``speed``, if given,
-    overrides it with one constant)."""
-    M = mass_matrix_prime(vehicle)
-    lhs = data.acc @ M.T  # row i: sum_j M[i, j] acc_j
+    overrides it with one constant). With ``surge`` (6-DOF) the 6x6 Eq. (1) is used (the
+    pitch row gains m' z_G' u_dot') and the surge equation's left side is added as "X"."""
+    if surge:
+        M6 = mass_matrix6(vehicle)
+        u_dot = data.u_dot if data.u_dot is not None else np.zeros(data.n)
+        acc6 = np.column_stack([data.acc, u_dot])
+        lhs6 = acc6 @ M6.T
+        lhs = lhs6[:, :5]
+    else:
+        M = mass_matrix_prime(vehicle)
+        lhs = data.acc @ M.T  # row i: sum_j M[i, j] acc_j
     U = data.U if speed is None else speed
     mgh = vehicle.m * vehicle.g * vehicle.h / U**2
     mzg = vehicle.m * vehicle.zg_prime  # prime m' z_G' (the rates are prime, u' = 1)
@@ -399,7 +457,12 @@ def targets(data: PrimeData, vehicle: Vehicle, speed: float | None = None) -> di
         mgh,
         mzg,
     )
-    return {d: lhs[:, i] - np.asarray(g[i]) for i, d in enumerate(DOFS)}
+    out = {d: lhs[:, i] - np.asarray(g[i]) for i, d in enumerate(DOFS)}
+    if surge:
+        out[SURGE] = lhs6[:, 5] - np.asarray(
+            surge_rigid_body(1.0, data.v, data.w, data.p, data.q, data.r, vehicle.m, mzg)
+        ) + 0.0 * data.v
+    return out
 
 
 def vif(X: np.ndarray) -> np.ndarray:
@@ -457,6 +520,8 @@ class CoefficientResult:
     # after an output-error refinement: the refined model holds the prior (``reference``) for
     # this coefficient, not ``identified`` (pruned, not refined, or an implausible refit)
     kept_at_prior: bool = False
+    # with ``terms: select``: whether stepwise selection kept the term (None: no selection)
+    selected: bool | None = None
 
     @property
     def status(self) -> str:
@@ -533,6 +598,8 @@ class Identification:
     refinement: RefineResult | None = None  # set by auvtui.ident.refine.refine_identification
     despiked: dict[str, int] | None = None  # channel: samples the Hampel filter replaced (None: off)
     derivatives_used: str = ""  # the method ``auto`` resolved to, e.g. "savgol 0.5 s"
+    term_set: TermSet | None = None  # the model structure fitted (the selected one with ``select``)
+    selection: dict[str, StepwiseResult] = field(default_factory=dict)  # per equation, ``select``
 
     @property
     def usable(self) -> bool:
@@ -552,9 +619,10 @@ class Identification:
         its reference value). After an output-error refinement: the refined model
         (coefficients not refined keep the value of ``vehicle``, the prior; an
         implausible refined value too)."""
+        left_out = {k: 0.0 for k, c in self.coefficients.items() if c.selected is False}
         if self.refinement is not None:
             values = {k: v for k, v in self.refinement.model_values.items() if plausible_prime(v)}
-            return vehicle.with_coefficients(values, name=name or f"{vehicle.name}-identified")
+            return vehicle.with_coefficients({**left_out, **values}, name=name or f"{vehicle.name}-identified")
         updates = {
             k: c.identified
             for k, c in self.coefficients.items()
@@ -582,7 +650,7 @@ def prior_mismatch_warnings(
             continue
         y = T[dof]
         scale = float(np.sqrt(np.mean(y * y)))
-        names = [t.name for t in TERMS_BY_DOF[dof]]
+        names = [t.name for t in TERMS_BY_DOF[dof] if t.group in ("seed", "extension", "constant")]
         X = regressor_matrix(data, names)
         if not scale > EXCITATION_FLOOR or not np.all(np.isfinite(X)):
             continue
@@ -615,13 +683,10 @@ def _regression_stderr(X: np.ndarray, y: np.ndarray, w: np.ndarray, c0: float | 
     return sandwich([(e, G)]).stderr
 
 
-def _term_names(options: IdentifyOptions, dof: str) -> tuple[str, ...]:
-    """The terms of ``dof`` identified: ``options.terms`` when given, else every term of the
-    DOF except the optional constants (those with ``options.constant_terms``)."""
-    terms = TERMS_BY_DOF[dof]
-    if options.terms is not None:
-        return tuple(t.name for t in terms if t.name in options.terms)
-    return tuple(t.name for t in terms if not t.optional or options.constant_terms)
+def has_propeller(results: Sequence) -> bool:
+    """Whether every record logs the propeller speed (``rpm``): thrust and torque terms
+    then come from it (:func:`auvtui.ident.termsets.full_term_set`)."""
+    return bool(results) and all(getattr(r, "rpm", None) is not None for r in results)
 
 
 def identify(  # noqa: C901 - to be split below complexity 20
@@ -645,7 +710,7 @@ def identify(  # noqa: C901 - to be split below complexity 20
     reference = vehicle if reference is None else reference
     if not results:
         raise InputError("no training data", field="training", allowed="at least one maneuver")
-    for name in options.terms or ():
+    for name in options.terms if isinstance(options.terms, tuple) else ():
         if name not in TERM_BY_NAME:
             raise InputError(
                 f"unknown coefficient name {name!r}",
@@ -662,8 +727,13 @@ def identify(  # noqa: C901 - to be split below complexity 20
         win = savgol_window_samples(options.savgol_window_s, results[0].dt, options.savgol_order)
         used = f"savgol {win * results[0].dt:.3g} s ({win} samples, order {options.savgol_order})"
     results, despiked = condition(results, options)
-    data = prime_data(results, method, options.savgol_window_s, options.savgol_order, warnings=warnings)
-    most_terms = max(len(_term_names(options, d)) for d in options.dofs)
+    data = prime_data(
+        results, method, options.savgol_window_s, options.savgol_order, warnings=warnings, g=vehicle.g
+    )
+    surge = options.model == "6dof"
+    structure = term_set(options, has_propeller(results))
+    dof_list = identified_dofs(options)
+    most_terms = max(len(structure.of(d)) for d in dof_list)
     if data.n < max(20, 2 * most_terms + 2):
         raise InputError(
             f"{data.n} samples per equation are too few to identify {most_terms} coefficients",
@@ -671,22 +741,26 @@ def identify(  # noqa: C901 - to be split below complexity 20
             allowed="longer or more maneuvers (at least 20 samples, and twice the number of coefficients)",
         )
     # each sample is scaled by its own surge speed, so records of any speeds pool directly
-    T = targets(data, vehicle)
+    T = targets(data, vehicle, surge=surge)
     coefs: dict[str, CoefficientResult] = {}
     dofs: dict[str, DofResult] = {}
-    for i, dof in enumerate(options.dofs):
+    selections: dict[str, StepwiseResult] = {}
+    for i, dof in enumerate(dof_list):
         if cancel is not None and cancel.is_set():
             raise Cancelled("identification cancelled")
         emit(
             progress,
             "identify",
-            i / len(options.dofs),
-            f"identifying {dof} ({len(_term_names(options, dof))} terms)",
+            i / len(dof_list),
+            f"identifying {dof} ({len(structure.of(dof))} terms)",
             equation=dof,
         )
-        names = _term_names(options, dof)
-        X = regressor_matrix(data, names)
+        names = structure.of(dof)
         y = T[dof]
+        left_out: tuple[str, ...] = ()
+        if options.terms == SELECT and names:
+            names, left_out, selections[dof] = _select(data, names, y)
+        X = regressor_matrix(data, names)
         rms = np.sqrt(np.mean(X * X, axis=0)) if len(names) else np.zeros(0)
         const = [k for k, n in enumerate(names) if TERM_BY_NAME[n].is_constant]
         excited = [k for k, n in enumerate(names) if k not in const and rms[k] > EXCITATION_FLOOR]
@@ -808,6 +882,27 @@ def identify(  # noqa: C901 - to be split below complexity 20
                 verdict=verdict,
                 reference_is_truth=truth,
             )
+        for name in left_out:
+            term = TERM_BY_NAME[name]
+            pse = selections[dof].pse
+            coefs[name] = CoefficientResult(
+                name,
+                dof,
+                term.regressor,
+                reference.coefficients.get(name) if reference is not None else None,
+                0.0,
+                0.0,
+                math.nan,
+                True,
+                False,
+                f"left out by stepwise selection (least PSE {pse:.3g}): 0 in the identified model",
+                verdict="not identifiable",
+                reference_is_truth=truth,
+                selected=False,
+            )
+        if dof in selections:
+            for name in names:
+                coefs[name] = dataclasses.replace(coefs[name], selected=True)
         dofs[dof] = DofResult(dof, names, cond, diag, bool(excited), note, dof_verdict)
     warnings += prior_mismatch_warnings(data, T, vehicle, options)
     emit(progress, "identify", 1.0, "identification done")
@@ -820,4 +915,21 @@ def identify(  # noqa: C901 - to be split below complexity 20
         warnings,
         despiked=despiked,
         derivatives_used=used,
+        term_set=TermSet("selected", tuple(k for k, c in coefs.items() if c.selected)) if selections else structure,
+        selection=selections,
     )
+
+
+def _select(data: PrimeData, names: tuple[str, ...], y: np.ndarray) -> tuple[tuple[str, ...], tuple[str, ...], StepwiseResult]:
+    """(terms kept, terms left out, the selection) of one equation by stepwise regression
+    (:mod:`auvtui.ident.stepwise`): the constant terms are the intercept, always in; an
+    unexcited term is left for the fit to report as such."""
+    X = regressor_matrix(data, names)
+    rms = np.sqrt(np.mean(X * X, axis=0))
+    const = [n for n in names if TERM_BY_NAME[n].is_constant]
+    cand = [k for k, n in enumerate(names) if n not in const and rms[k] > EXCITATION_FLOOR]
+    quiet = [n for k, n in enumerate(names) if n not in const and not rms[k] > EXCITATION_FLOOR]
+    sel = stepwise(X[:, cand], y, intercept=bool(const))
+    chosen = {names[cand[j]] for j in sel.selected}
+    keep = tuple(n for n in names if n in chosen or n in const or n in quiet)
+    return keep, tuple(n for n in names if n not in keep), sel

@@ -45,6 +45,31 @@ Optional constant terms (:data:`CONSTANT_TERMS`, 0 in the bundled vehicles, so 0
 the paper): Y_0 u^2, K_0 u^2, N_0 u^2 beside Z_uu u^2 and M_uu u^2, one constant force or
 moment per equation (trim, propeller torque in roll) scaled with the dynamic pressure.
 
+Terms real torpedo AUVs need beyond the seed model (:data:`EXTRA_TERMS`, 0 in the bundled
+vehicles unless their file gives them, identified only when a session asks; their regressors
+are :func:`extra_regressors`, computed only when one of them is non-zero, so the seed model's
+sums are unchanged bit for bit):
+
+* propeller roll torque ``K_nn`` n|n| and ``K_un`` u|n| (n the propeller speed in rev/s from
+  an ``rpm`` channel; Q = rho D^5 K_Q(J) n|n| with K_Q linear in the advance ratio J);
+* hydrostatic biases ``Z_B``, ``M_B``: a constant heave force and pitch moment of the body
+  (net buoyancy W - B and its lever), g L cos(theta) cos(phi) in the prime system
+  (force = 0.5 rho L^2 Z_B g L cos(theta) cos(phi));
+* speed-independent linear damping ``Y_v0`` c v, ``Y_r0`` c r, ``Z_w0``, ``Z_q0``, ``K_p0``,
+  ``M_w0``, ``M_q0``, ``N_v0``, ``N_r0``, ``X_u0`` with c = sqrt(g L): beside the seed's
+  u-proportional ``Y_v`` u v ..., the damping derivative of a real hull is Y_v u + Y_v0 c, so
+  its prime value changes with the speed;
+* the surge equation (``model: 6dof``, Eq. X): ``X_uu`` u|u|, ``X_vv`` v^2, ``X_ww`` w^2,
+  ``X_rr`` r^2, ``X_qq`` q^2, ``X_vr`` v r, ``X_wq`` w q, fin drag ``X_drdr`` u^2 dr^2,
+  ``X_dsds`` u^2 ds^2, ``X_dbdb`` u^2 db^2, thrust ``X_nn`` n|n| + ``X_un`` u|n| from the rpm
+  channel or a constant thrust ``X_T`` (g L), and the added mass ``X_udot``. With it the
+  state gains u (index 11 of the 6-DOF replay) and Eq. (1) becomes 6x6 (rows and columns
+  Y, Z, K, M, N, X: the seed's 5x5 block first), with Fossen's m z_G coupling of surge and
+  pitch::
+
+      X: (m - X_udot) u_dot + m z_G q_dot = X + m v r - m w q - m z_G p r
+      M: ... + m z_G u_dot  (the seed's pitch row, u_dot = 0 at constant surge)
+
 Rigid-body signs follow Fossen's rigid-body equations with the centre of gravity at
 the origin, e.g. m (v_dot + u r - w p) = Y and Iz r_dot + (Iy - Ix) p q = N, not the
 paper's typesetting. h = z_G - z_B is the metacentric height (W = B).
@@ -84,7 +109,7 @@ def register_jitables() -> None:
 
 
 DOFS = ("Y", "Z", "K", "M", "N")
-DOF_NAMES = {"Y": "sway", "Z": "heave", "K": "roll", "M": "pitch", "N": "yaw"}
+DOF_NAMES = {"Y": "sway", "Z": "heave", "K": "roll", "M": "pitch", "N": "yaw", "X": "surge"}
 ACCELERATIONS = ("v_dot", "w_dot", "p_dot", "q_dot", "r_dot")
 STATES = ("v", "w", "p", "q", "r", "x", "y", "z", "phi", "theta", "psi", "dr", "ds", "db")
 STATE_INDEX = {name: i for i, name in enumerate(STATES)}
@@ -109,21 +134,24 @@ class Term:
     index: int
     extension: bool = False
     optional: bool = False  # identified only when asked for (the constant force/moment terms)
+    group: str = "seed"  # seed, extension, constant or one of EXTRA_GROUPS
 
     @property
     def length_power(self) -> int:
-        """n of 0.5 rho L^n: 2 + k for forces (Y, Z), 3 + k for moments (K, M, N)."""
-        return (2 if self.dof in ("Y", "Z") else 3) + self.rates
+        """n of 0.5 rho L^n: 2 + k for forces (X, Y, Z), 3 + k for moments (K, M, N)."""
+        return (2 if self.dof in ("X", "Y", "Z") else 3) + self.rates
 
     @property
     def is_constant(self) -> bool:
-        """u^2 alone: a constant at constant speed (it is the SVR intercept)."""
-        return self.regressor == "u^2"
+        """u^2 (or u|u|) alone: a constant at constant speed (it is the SVR intercept)."""
+        return self.regressor in ("u^2", "u|u|")
 
-    def function(self, u, v, w, p, q, r, dr, ds, db):
-        """This term's regressor on scalars or arrays (from :func:`regressors`)."""
-        value = regressors(u, v, w, p, q, r, dr, ds, db)[self.index]
-        return np.broadcast_to(value, np.broadcast(v, w, p, q, r, dr, ds, db).shape) + 0.0
+    def function(self, u, v, w, p, q, r, dr, ds, db, n=0.0, phi=0.0, theta=0.0, c=1.0):
+        """This term's regressor on scalars or arrays (from :func:`all_regressors`): n the
+        propeller speed (rev/s), c = sqrt(g L) (m/s), in the units of the other arguments."""
+        value = all_regressors(u, v, w, p, q, r, dr, ds, db, n, phi, theta, c)[self.index]
+        shape = np.broadcast(u, v, w, p, q, r, dr, ds, db, n, phi, theta, c).shape
+        return np.broadcast_to(value, shape) + 0.0
 
 
 def _terms() -> tuple[Term, ...]:
@@ -162,7 +190,10 @@ def _terms() -> tuple[Term, ...]:
         ("N_dr", "N", "u^2 dr", 0, False),
     )
     eq = {"Y": "Eq. (2)", "Z": "Eq. (3)", "K": "Eq. (4)", "M": "Eq. (5)", "N": "Eq. (6)"}
-    return tuple(Term(n, d, reg, k, eq[d], i, ext) for i, (n, d, reg, k, ext) in enumerate(rows))
+    return tuple(
+        Term(n, d, reg, k, eq[d], i, ext, group="extension" if ext else "seed")
+        for i, (n, d, reg, k, ext) in enumerate(rows)
+    )
 
 
 def _constant_terms(first: int) -> tuple[Term, ...]:
@@ -170,8 +201,51 @@ def _constant_terms(first: int) -> tuple[Term, ...]:
     # dynamic pressure like Z_uu and M_uu: regressor u^2, so a constant at constant speed
     rows = (("Y_0", "Y", "Eq. (2)"), ("K_0", "K", "Eq. (4)"), ("N_0", "N", "Eq. (6)"))
     return tuple(
-        Term(n, d, "u^2", 0, eq, first + i, extension=True, optional=True)
+        Term(n, d, "u^2", 0, eq, first + i, extension=True, optional=True, group="constant")
         for i, (n, d, eq) in enumerate(rows)
+    )
+
+
+#: the groups of :data:`EXTRA_TERMS`: a session names the first three in
+#: ``identification.extra_terms``; ``surge`` comes with ``identification.model: 6dof``
+EXTRA_GROUPS = ("propeller_torque", "biases", "speed_damping", "surge")
+
+
+def _extra_terms(first: int) -> tuple[Term, ...]:
+    # name, dof, regressor text, angular rates (n counts as one), group; order = extra_regressors()
+    rows = (
+        ("K_nn", "K", "n|n|", 2, "propeller_torque"),
+        ("K_un", "K", "u|n|", 1, "propeller_torque"),
+        ("Z_B", "Z", "g L cos(theta) cos(phi)", 0, "biases"),
+        ("M_B", "M", "g L cos(theta) cos(phi)", 0, "biases"),
+        ("Y_v0", "Y", "c v", 0, "speed_damping"),
+        ("Y_r0", "Y", "c r", 1, "speed_damping"),
+        ("Z_w0", "Z", "c w", 0, "speed_damping"),
+        ("Z_q0", "Z", "c q", 1, "speed_damping"),
+        ("K_p0", "K", "c p", 1, "speed_damping"),
+        ("M_w0", "M", "c w", 0, "speed_damping"),
+        ("M_q0", "M", "c q", 1, "speed_damping"),
+        ("N_v0", "N", "c v", 0, "speed_damping"),
+        ("N_r0", "N", "c r", 1, "speed_damping"),
+        ("X_u0", "X", "c u", 0, "speed_damping"),
+        ("X_uu", "X", "u|u|", 0, "surge"),
+        ("X_vv", "X", "v^2", 0, "surge"),
+        ("X_ww", "X", "w^2", 0, "surge"),
+        ("X_rr", "X", "r^2", 2, "surge"),
+        ("X_qq", "X", "q^2", 2, "surge"),
+        ("X_vr", "X", "v r", 1, "surge"),
+        ("X_wq", "X", "w q", 1, "surge"),
+        ("X_drdr", "X", "u^2 dr^2", 0, "surge"),
+        ("X_dsds", "X", "u^2 ds^2", 0, "surge"),
+        ("X_dbdb", "X", "u^2 db^2", 0, "surge"),
+        ("X_nn", "X", "n|n|", 2, "surge"),
+        ("X_un", "X", "u|n|", 1, "surge"),
+        ("X_T", "X", "g L", 0, "surge"),
+    )
+    eq = {"X": "Eq. (X)", "Y": "Eq. (2)", "Z": "Eq. (3)", "K": "Eq. (4)", "M": "Eq. (5)", "N": "Eq. (6)"}
+    return tuple(
+        Term(n, d, reg, k, eq[d], first + i, extension=True, optional=True, group=g)
+        for i, (n, d, reg, k, g) in enumerate(rows)
     )
 
 
@@ -180,11 +254,22 @@ TERMS: tuple[Term, ...] = _terms()
 #: Optional constant terms Y_0, K_0, N_0 (regressor u^2, 0 in every bundled vehicle): identified
 #: only when a session asks for them (``identification.constant_terms``) or lists them.
 CONSTANT_TERMS: tuple[Term, ...] = _constant_terms(len(TERMS))
-#: The simulator's terms: :data:`TERMS` then :data:`CONSTANT_TERMS`, the order of :func:`regressors`.
-ALL_TERMS: tuple[Term, ...] = TERMS + CONSTANT_TERMS
+#: The seed model's terms as the simulator sums them: :data:`TERMS` then :data:`CONSTANT_TERMS`,
+#: the order of :func:`regressors`.
+BASE_TERMS: tuple[Term, ...] = TERMS + CONSTANT_TERMS
+N_BASE_TERMS = len(BASE_TERMS)
+#: The terms of a real torpedo AUV beyond the seed model (propeller torque, biases,
+#: speed-independent damping, the surge equation), the order of :func:`extra_regressors`.
+EXTRA_TERMS: tuple[Term, ...] = _extra_terms(N_BASE_TERMS)
+#: Every term, in the order of :func:`all_regressors` (the columns of C).
+ALL_TERMS: tuple[Term, ...] = BASE_TERMS + EXTRA_TERMS
 TERM_BY_NAME = {t.name: t for t in ALL_TERMS}
 N_TERMS = len(ALL_TERMS)
-TERMS_BY_DOF = {d: tuple(t for t in ALL_TERMS if t.dof == d) for d in DOFS}
+#: The equations: the seed's five (:data:`DOFS`) and surge, row 5 of C and of Eq. (1) in 6-DOF.
+SURGE = "X"
+DOFS6 = DOFS + (SURGE,)
+TERMS_BY_DOF = {d: tuple(t for t in ALL_TERMS if t.dof == d) for d in DOFS6}
+EXTRA_GROUP_TERMS = {g: tuple(t.name for t in EXTRA_TERMS if t.group == g) for g in EXTRA_GROUPS}
 
 
 @register_jitable
@@ -233,6 +318,52 @@ def regressors(u, v, w, p, q, r, dr, ds, db):
     )
 
 
+@register_jitable
+def extra_regressors(u, v, w, p, q, r, dr, ds, db, n, phi, theta, c):
+    """Regressor of every term of :data:`EXTRA_TERMS`, in that order: ``n`` the propeller
+    speed (rev/s), ``c`` = sqrt(g L) (m/s; g L is c^2)."""
+    an = np.abs(n)
+    hs = c * c * np.cos(theta) * np.cos(phi)
+    uu = u * u
+    return (
+        n * an,  # K_nn  propeller torque, K_Q(0) part
+        u * an,  # K_un  propeller torque, advance-ratio part
+        hs,  # Z_B   net buoyancy
+        hs + 0.0 * v,  # M_B   its moment
+        c * v,  # Y_v0  speed-independent linear damping
+        c * r,  # Y_r0
+        c * w,  # Z_w0
+        c * q,  # Z_q0
+        c * p,  # K_p0
+        c * w,  # M_w0
+        c * q,  # M_q0
+        c * v,  # N_v0
+        c * r,  # N_r0
+        c * u,  # X_u0
+        u * np.abs(u),  # X_uu  surge drag
+        v * v,  # X_vv
+        w * w,  # X_ww
+        r * r,  # X_rr
+        q * q,  # X_qq
+        v * r,  # X_vr
+        w * q,  # X_wq
+        uu * dr * dr,  # X_drdr  fin drag
+        uu * ds * ds,  # X_dsds
+        uu * db * db,  # X_dbdb
+        n * an,  # X_nn  thrust, K_T(0) part
+        u * an,  # X_un  thrust, advance-ratio part
+        c * c + 0.0 * v,  # X_T   constant thrust
+    )
+
+
+def all_regressors(u, v, w, p, q, r, dr, ds, db, n=0.0, phi=0.0, theta=0.0, c=1.0):
+    """:func:`regressors` then :func:`extra_regressors`: every term of :data:`ALL_TERMS`
+    (numpy; the identification's regressor matrix and :meth:`Term.function`)."""
+    return regressors(u, v, w, p, q, r, dr, ds, db) + extra_regressors(
+        u, v, w, p, q, r, dr, ds, db, n, phi, theta, c
+    )
+
+
 @dataclass(frozen=True)
 class AddedMass:
     """An added-mass (inertial) coefficient: Eq. (1) entry (row, column)."""
@@ -244,7 +375,8 @@ class AddedMass:
     extension: bool = False
 
 
-#: The paper's 10 added-mass terms plus the K_pdot extension.
+#: The paper's 10 added-mass terms plus the K_pdot extension (:data:`SURGE_ADDED_MASS`
+#: holds the surge equation's X_udot, row and column 5 of the 6-DOF Eq. 1).
 ADDED_MASS: tuple[AddedMass, ...] = (
     AddedMass("Y_vdot", 0, 0, 3),
     AddedMass("Y_pdot", 0, 2, 4),
@@ -258,7 +390,10 @@ ADDED_MASS: tuple[AddedMass, ...] = (
     AddedMass("N_vdot", 4, 0, 4),
     AddedMass("N_rdot", 4, 4, 5),
 )
-ADDED_MASS_BY_NAME = {a.name: a for a in ADDED_MASS}
+SURGE_ADDED_MASS: tuple[AddedMass, ...] = (AddedMass("X_udot", 5, 5, 3, extension=True),)
+SURGE_ADDED_MASS_NAMES = frozenset(a.name for a in SURGE_ADDED_MASS)
+ALL_ADDED_MASS: tuple[AddedMass, ...] = ADDED_MASS + SURGE_ADDED_MASS
+ADDED_MASS_BY_NAME = {a.name: a for a in ALL_ADDED_MASS}
 
 
 @register_jitable
@@ -278,8 +413,9 @@ def rigid_body_restoring(u, v, w, p, q, r, phi, theta, m, Ix, Iy, Iz, mgh, mzg):
 
 @register_jitable
 def hydrodynamic_forces(reg, C):
-    """Sum of coefficient x regressor per DOF; ``C`` is (5, N_TERMS) in SI with
-    zeros where a term belongs to another DOF."""
+    """Sum of coefficient x regressor per DOF over the seed model's terms (``reg`` from
+    :func:`regressors`); ``C`` is (6, N_TERMS) in SI, rows Y, Z, K, M, N, X, with zeros
+    where a term belongs to another DOF."""
     fY = 0.0 * reg[0]
     fZ = 0.0 * reg[0]
     fK = 0.0 * reg[0]
@@ -291,6 +427,20 @@ def hydrodynamic_forces(reg, C):
         fK = fK + C[2, k] * reg[k]
         fM = fM + C[3, k] * reg[k]
         fN = fN + C[4, k] * reg[k]
+    return fY, fZ, fK, fM, fN
+
+
+@register_jitable
+def extra_forces(ereg, C, fY, fZ, fK, fM, fN):
+    """``fY .. fN`` plus the terms of :data:`EXTRA_TERMS` (``ereg`` from
+    :func:`extra_regressors`, columns N_BASE_TERMS on of ``C``)."""
+    base = C.shape[1] - len(ereg)
+    for k in range(len(ereg)):
+        fY = fY + C[0, base + k] * ereg[k]
+        fZ = fZ + C[1, base + k] * ereg[k]
+        fK = fK + C[2, base + k] * ereg[k]
+        fM = fM + C[3, base + k] * ereg[k]
+        fN = fN + C[4, base + k] * ereg[k]
     return fY, fZ, fK, fM, fN
 
 
@@ -323,11 +473,15 @@ def servo_rate(delta, command, max_rad, rate_rad_s, time_constant):
 
 
 @register_jitable
-def accelerations(v, w, p, q, r, phi, theta, dr, ds, db, u, C, minv, m, Ix, Iy, Iz, mgh, mzg):
+def accelerations(v, w, p, q, r, phi, theta, dr, ds, db, u, C, minv, m, Ix, Iy, Iz, mgh, mzg, c, extra):
     """Eq. (1) solved for (v_dot, w_dot, p_dot, q_dot, r_dot): inverse mass matrix
-    times the forces of Eq. (2)-(6)."""
+    times the forces of Eq. (2)-(6). ``extra`` != 0 adds the terms of :data:`EXTRA_TERMS`
+    (no propeller signal here: n = 0; ``c`` = sqrt(g L))."""
     reg = regressors(u, v, w, p, q, r, dr, ds, db)
     hY, hZ, hK, hM, hN = hydrodynamic_forces(reg, C)
+    if extra != 0.0:
+        ereg = extra_regressors(u, v, w, p, q, r, dr, ds, db, 0.0 * v, phi, theta, c)
+        hY, hZ, hK, hM, hN = extra_forces(ereg, C, hY, hZ, hK, hM, hN)
     gY, gZ, gK, gM, gN = rigid_body_restoring(u, v, w, p, q, r, phi, theta, m, Ix, Iy, Iz, mgh, mzg)
     f0, f1, f2, f3, f4 = hY + gY, hZ + gZ, hK + gK, hM + gM, hN + gN
     vd = minv[0, 0] * f0 + minv[0, 1] * f1 + minv[0, 2] * f2 + minv[0, 3] * f3 + minv[0, 4] * f4
@@ -339,20 +493,54 @@ def accelerations(v, w, p, q, r, phi, theta, dr, ds, db, u, C, minv, m, Ix, Iy, 
 
 
 @register_jitable
+def surge_rigid_body(u, v, w, p, q, r, m, mzg):
+    """The known terms of the surge equation moved to the right-hand side (Fossen's
+    rigid-body equations, r_G = (0, 0, z_G)): m v r - m w q - m z_G p r."""
+    return m * v * r - m * w * q - mzg * p * r
+
+
+@register_jitable
+def accelerations6(v, w, p, q, r, phi, theta, dr, ds, db, u, n, C, minv6, m, Ix, Iy, Iz, mgh, mzg, c):
+    """The 6-DOF Eq. (1) solved for (v_dot, w_dot, p_dot, q_dot, r_dot, u_dot): the seed's
+    five equations with u a state, and the surge equation; ``n`` the propeller speed
+    (rev/s), ``minv6`` the inverse 6x6 mass matrix (rows and columns Y Z K M N X)."""
+    reg = regressors(u, v, w, p, q, r, dr, ds, db)
+    hY, hZ, hK, hM, hN = hydrodynamic_forces(reg, C)
+    ereg = extra_regressors(u, v, w, p, q, r, dr, ds, db, n, phi, theta, c)
+    hY, hZ, hK, hM, hN = extra_forces(ereg, C, hY, hZ, hK, hM, hN)
+    base = C.shape[1] - len(ereg)
+    hX = 0.0 * reg[0]
+    for k in range(len(ereg)):
+        hX = hX + C[5, base + k] * ereg[k]
+    gY, gZ, gK, gM, gN = rigid_body_restoring(u, v, w, p, q, r, phi, theta, m, Ix, Iy, Iz, mgh, mzg)
+    f0, f1, f2, f3, f4 = hY + gY, hZ + gZ, hK + gK, hM + gM, hN + gN
+    f5 = hX + surge_rigid_body(u, v, w, p, q, r, m, mzg)
+    M = minv6
+    vd = M[0, 0] * f0 + M[0, 1] * f1 + M[0, 2] * f2 + M[0, 3] * f3 + M[0, 4] * f4 + M[0, 5] * f5
+    wd = M[1, 0] * f0 + M[1, 1] * f1 + M[1, 2] * f2 + M[1, 3] * f3 + M[1, 4] * f4 + M[1, 5] * f5
+    pd = M[2, 0] * f0 + M[2, 1] * f1 + M[2, 2] * f2 + M[2, 3] * f3 + M[2, 4] * f4 + M[2, 5] * f5
+    qd = M[3, 0] * f0 + M[3, 1] * f1 + M[3, 2] * f2 + M[3, 3] * f3 + M[3, 4] * f4 + M[3, 5] * f5
+    rd = M[4, 0] * f0 + M[4, 1] * f1 + M[4, 2] * f2 + M[4, 3] * f3 + M[4, 4] * f4 + M[4, 5] * f5
+    ud = M[5, 0] * f0 + M[5, 1] * f1 + M[5, 2] * f2 + M[5, 3] * f3 + M[5, 4] * f4 + M[5, 5] * f5
+    return vd, wd, pd, qd, rd, ud
+
+
+@register_jitable
 def state_rates(x, cmd, C, minv, phys, servo):
     """The whole right-hand side: d(state)/dt as a 14-tuple.
 
     ``x`` is indexed by state (x[0] = v ...): a 1-D state, or a (14, N) array of
     N states at once. ``cmd`` holds the commanded deflections (rad) of rudder,
-    stern plane, bow plane; ``phys`` = (u, m, Ix, Iy, Iz, m g h, L, m z_G) in SI;
-    ``servo`` rows = surfaces, columns = (max rad, rate rad/s, time constant s)."""
+    stern plane, bow plane; ``phys`` = (u, m, Ix, Iy, Iz, m g h, L, m z_G, sqrt(g L),
+    extra) in SI (:data:`PHYS`); ``servo`` rows = surfaces, columns = (max rad, rate rad/s,
+    time constant s)."""
     u, m, Ix, Iy, Iz, mgh = phys[0], phys[1], phys[2], phys[3], phys[4], phys[5]
     mzg = phys[7]
     v, w, p, q, r = x[0], x[1], x[2], x[3], x[4]
     phi, theta, psi = x[8], x[9], x[10]
     dr, ds, db = x[11], x[12], x[13]
     vd, wd, pd, qd, rd = accelerations(
-        v, w, p, q, r, phi, theta, dr, ds, db, u, C, minv, m, Ix, Iy, Iz, mgh, mzg
+        v, w, p, q, r, phi, theta, dr, ds, db, u, C, minv, m, Ix, Iy, Iz, mgh, mzg, phys[8], phys[9]
     )
     xd, yd, zd, phid, thetad, psid = kinematics(u, v, w, p, q, r, phi, theta, psi)
     drd = servo_rate(dr, cmd[0], servo[0, 0], servo[0, 1], servo[0, 2])
@@ -361,14 +549,22 @@ def state_rates(x, cmd, C, minv, phys, servo):
     return vd, wd, pd, qd, rd, xd, yd, zd, phid, thetad, psid, drd, dsd, dbd
 
 
+#: the entries of ``phys``, the kernels' physical constants (SI): the surge speed (constant
+#: surge), mass, inertias, m g h, L, m z_G, c = sqrt(g L) (the reference speed of the
+#: speed-independent terms) and ``extra`` (1 when a term of EXTRA_TERMS in the five seed
+#: equations is non-zero: the kernels then add them, else they skip their regressors)
+PHYS = ("u", "m", "Ix", "Iy", "Iz", "mgh", "L", "mzg", "c", "extra")
+
+
 @dataclass(frozen=True)
 class KernelParams:
     """Plain arrays of one vehicle at one speed, as the compiled simulator takes them."""
 
-    C: np.ndarray  # (5, N_TERMS) SI coefficients, row = DOF
+    C: np.ndarray  # (6, N_TERMS) SI coefficients, rows Y, Z, K, M, N, X
     minv: np.ndarray  # (5, 5) inverse SI mass matrix of Eq. (1)
-    phys: np.ndarray  # (8,) u, m, Ix, Iy, Iz, m g h, L, m z_G
+    phys: np.ndarray  # (10,) see PHYS
     servo: np.ndarray  # (3, 3) max rad, rate rad/s, time constant s
+    minv6: np.ndarray | None = None  # (6, 6) inverse of the 6-DOF Eq. (1), rows Y Z K M N X
 
 
 def rates_many(states: np.ndarray, commands: np.ndarray, params: KernelParams) -> np.ndarray:

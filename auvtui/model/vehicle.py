@@ -34,10 +34,14 @@ from ..errors import InputError
 from .dynamics import (
     ADDED_MASS,
     ADDED_MASS_BY_NAME,
+    ALL_ADDED_MASS,
     ALL_TERMS,
     CONSTANT_TERMS,
     DOFS,
+    DOFS6,
+    EXTRA_TERMS,
     N_TERMS,
+    SURGE_ADDED_MASS_NAMES,
     SURFACES,
     TERM_BY_NAME,
     TERMS,
@@ -118,11 +122,21 @@ class Vehicle:
         """A copy with some prime coefficients (or added-mass terms) replaced."""
         coefs = dict(self.coefficients)
         added = dict(self.added_mass)
+        geometry: dict[str, float] = {}
         for key, value in updates.items():
             if key in TERM_BY_NAME:
                 coefs[key] = float(value)
             elif key in ADDED_MASS_BY_NAME:
                 added[key] = float(value)
+            elif key in PHYSICAL:  # h, z_G: a refinement may free them
+                geometry[key] = float(value)
+                if not abs(float(value)) <= 0.5 * self.L:
+                    raise InputError(
+                        f"{float(value):.4g} m is beyond the hull",
+                        field=key,
+                        allowed=f"within +-L/2 = +-{0.5 * self.L:g} m",
+                    )
+                continue
             else:
                 raise InputError("unknown coefficient name", field=key, allowed=", ".join(TERM_BY_NAME))
             if not math.isfinite(float(value)):
@@ -134,8 +148,9 @@ class Vehicle:
             added_mass=added,
             name=name or self.name,
             given=self.given | frozenset(updates),
+            **geometry,
         )
-        if any(k in ADDED_MASS_BY_NAME for k in updates):
+        if any(k in ADDED_MASS_BY_NAME or k == "z_G" for k in updates):
             _check_mass_matrix(out)
         return out
 
@@ -170,12 +185,37 @@ class Vehicle:
             s: {"max_deg": lim.max_deg, "rate_deg_s": lim.rate_deg_s, "time_constant_s": lim.time_constant_s}
             for s, lim in self.limits.items()
         }
-        out["added_mass"] = {k: float(v) for k, v in self.added_mass.items()}
+        # the surge equation's X_udot (like every optional term below) is written when used,
+        # so files without them stay alike
+        out["added_mass"] = {
+            a.name: float(self.added_mass[a.name])
+            for a in ALL_ADDED_MASS
+            if a.name not in SURGE_ADDED_MASS_NAMES or self.added_mass.get(a.name, 0.0) != 0.0
+        }
         out["coefficients"] = {t.name: float(self.coefficients[t.name]) for t in TERMS}
-        for t in CONSTANT_TERMS:  # optional: written when used, so files without them stay alike
+        for t in CONSTANT_TERMS + EXTRA_TERMS:
             if self.coefficients.get(t.name, 0.0) != 0.0:
                 out["coefficients"][t.name] = float(self.coefficients[t.name])
         return out
+
+
+#: the physical parameters an output-error fit can free besides the coefficients and the
+#: added mass: the metacentric height h (m) and the centre of gravity's depth z_G (m)
+PHYSICAL = ("h", "z_G")
+
+
+def physical_value(vehicle: Vehicle, values: Mapping[str, float]) -> Vehicle:
+    """A copy of ``vehicle`` with physical parameters (:data:`PHYSICAL`) and added-mass terms
+    (prime) replaced; the mass matrix is not checked (a fit may try any value: a mass matrix
+    that cannot be inverted raises numpy's LinAlgError where it is used)."""
+    geometry = {k: float(v) for k, v in values.items() if k in PHYSICAL}
+    added = dict(vehicle.added_mass)
+    for k, v in values.items():
+        if k in ADDED_MASS_BY_NAME:
+            added[k] = float(v)
+        elif k not in PHYSICAL:
+            raise InputError("unknown parameter name", field=k, allowed=", ".join(PHYSICAL + tuple(ADDED_MASS_BY_NAME)))
+    return replace(vehicle, added_mass=added, **geometry)
 
 
 # ---- conversion ----------------------------------------------------------------
@@ -231,11 +271,35 @@ def mass_matrix_si(vehicle: Vehicle) -> np.ndarray:
     return M
 
 
+def mass_matrix6(vehicle: Vehicle, prime: bool = True) -> np.ndarray:
+    """The 6-DOF Eq. (1) mass matrix, rows and columns Y, Z, K, M, N, X (the 5x5 of
+    :func:`mass_matrix_prime` / :func:`mass_matrix_si` first): the surge row and column add
+    m - X_udot and Fossen's m z_G coupling of surge and pitch (X row at q_dot, M row at
+    u_dot)."""
+    M5 = mass_matrix_prime(vehicle) if prime else mass_matrix_si(vehicle)
+    M = np.zeros((6, 6))
+    M[:5, :5] = M5
+    m = vehicle.m if prime else vehicle.mass_kg
+    mzg = m * (vehicle.zg_prime if prime else vehicle.z_G)
+    x_udot = vehicle.added_mass.get("X_udot", 0.0) * (1.0 if prime else vehicle.scale(3))
+    M[5, 5] = m - x_udot
+    M[5, 3] += mzg
+    M[3, 5] += mzg
+    return M
+
+
 def coefficient_matrix_si(vehicle: Vehicle) -> np.ndarray:
-    C = np.zeros((5, N_TERMS))
+    """(6, N_TERMS) SI coefficients, rows Y, Z, K, M, N, X (zeros outside a term's own row)."""
+    C = np.zeros((len(DOFS6), N_TERMS))
     for t in ALL_TERMS:
-        C[DOFS.index(t.dof), t.index] = vehicle.coefficients[t.name] * vehicle.scale(t.length_power)
+        C[DOFS6.index(t.dof), t.index] = vehicle.coefficients[t.name] * vehicle.scale(t.length_power)
     return C
+
+
+def uses_extra_terms(vehicle: Vehicle) -> bool:
+    """Whether a term of :data:`~auvtui.model.dynamics.EXTRA_TERMS` in one of the five seed
+    equations is non-zero (the kernels then add them)."""
+    return any(vehicle.coefficients.get(t.name, 0.0) != 0.0 for t in EXTRA_TERMS if t.dof in DOFS)
 
 
 def kernel_params(vehicle: Vehicle, speed: float) -> KernelParams:
@@ -252,6 +316,8 @@ def kernel_params(vehicle: Vehicle, speed: float) -> KernelParams:
             m * vehicle.g * vehicle.h,
             vehicle.L,
             m * vehicle.z_G,
+            math.sqrt(vehicle.g * vehicle.L),
+            1.0 if uses_extra_terms(vehicle) else 0.0,
         ]
     )
     servo = np.array(
@@ -264,7 +330,13 @@ def kernel_params(vehicle: Vehicle, speed: float) -> KernelParams:
             for s in SURFACES
         ]
     )
-    return KernelParams(coefficient_matrix_si(vehicle), np.linalg.inv(mass_matrix_si(vehicle)), phys, servo)
+    return KernelParams(
+        coefficient_matrix_si(vehicle),
+        np.linalg.inv(mass_matrix_si(vehicle)),
+        phys,
+        servo,
+        np.linalg.inv(mass_matrix6(vehicle, prime=False)),
+    )
 
 
 M_PRIME_RANGE = (1e-3, 0.5)  # m / (0.5 rho L^3) of a slender hull
@@ -477,8 +549,11 @@ def _check_mass_matrix(vehicle: Vehicle) -> None:
     """The rigid-body plus added mass matrix of Eq. (1) must be positive definite: each
     DOF's inertia positive, and the coupling terms no larger than the inertias allow."""
     M = mass_matrix_prime(vehicle)
-    diag = np.diag(M)
     names = ("m - Y_vdot", "m - Z_wdot", "Ix - K_pdot", "Iy - M_qdot", "Iz - N_rdot")
+    if vehicle.added_mass.get("X_udot", 0.0) != 0.0:  # the surge equation's, when given
+        M = mass_matrix6(vehicle)
+        names = names + ("m - X_udot",)
+    diag = np.diag(M)
     for value, label in zip(diag, names):
         if not value > 0:
             raise InputError(

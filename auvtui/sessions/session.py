@@ -38,6 +38,7 @@ from .. import checks
 from ..errors import InputError
 from ..ident.identify import DERIVATIVE_METHODS, DESPIKE_MODES, IdentifyOptions, savgol_window_samples
 from ..ident.solvers import SOLVERS
+from ..ident.termsets import SELECT, identified_dofs, term_set
 from ..model.dynamics import ALL_TERMS, DOFS, TERM_BY_NAME
 from ..model.maneuvers import (
     MANEUVER_TYPES,
@@ -107,7 +108,16 @@ _ID_KEYS = (
     "despike",
     "despike_window",
     "despike_threshold",
+    # the model structure (auvtui.ident.termsets)
+    "model",
+    "extra_terms",
+    "free",
+    "inputs",
+    "output_channels",
 )
+#: the structure keys: written to a session file only when not at their defaults (so files of
+#: the seed model stay as they were)
+_STRUCTURE_KEYS = ("model", "extra_terms", "free", "inputs", "output_channels")
 
 
 def is_vehicle_path(ref: str) -> bool:
@@ -179,16 +189,17 @@ class IdentificationSettings(IdentifyOptions):
                     allowed="each of " + ", ".join(DOFS) + " at most once",
                 )
         set_("dofs", dofs)
-        if self.terms is not None:
+        if self.terms is not None and self.terms != SELECT:
             terms = self.terms
             if isinstance(terms, str) or not isinstance(terms, Sequence):
                 raise InputError(
                     f"expected a list, got {checks.describe(terms)}",
                     field="terms",
-                    allowed="null (every term) or a list of term names",
+                    allowed="null (every term), select (stepwise selection) or a list of term names",
                 )
             terms = tuple(terms)
-            names = ", ".join(t.name for t in ALL_TERMS if t.dof in dofs)
+            dofs6 = identified_dofs(self)
+            names = ", ".join(t.name for t in ALL_TERMS if t.dof in dofs6)
             if not terms:
                 raise InputError(
                     "empty term list", field="terms", allowed="null (every term) or a list of: " + names
@@ -196,7 +207,7 @@ class IdentificationSettings(IdentifyOptions):
             for k, name in enumerate(terms):
                 if not isinstance(name, str) or name not in TERM_BY_NAME:
                     raise InputError(f"unknown term {checks.shown(name)}", field=f"terms[{k}]", allowed=names)
-                if TERM_BY_NAME[name].dof not in dofs:
+                if TERM_BY_NAME[name].dof not in dofs6:
                     raise InputError(
                         f"term {name} belongs to DOF {TERM_BY_NAME[name].dof}, which is not in dofs",
                         field=f"terms[{k}]",
@@ -206,7 +217,7 @@ class IdentificationSettings(IdentifyOptions):
                     raise InputError(
                         f"term {name} is listed twice", field=f"terms[{k}]", allowed="each term at most once"
                     )
-            for d in dofs:
+            for d in dofs6:
                 if not any(TERM_BY_NAME[n].dof == d for n in terms):
                     raise InputError(
                         f"no term of DOF {d} is listed",
@@ -271,12 +282,9 @@ class IdentificationSettings(IdentifyOptions):
 
     @property
     def selected_terms(self) -> tuple[str, ...]:
-        """The term names identified: ``terms``, or every term of ``dofs``."""
-        if self.terms is not None:
-            return self.terms
-        return tuple(
-            t.name for t in ALL_TERMS if t.dof in self.dofs and (not t.optional or self.constant_terms)
-        )
+        """The term names identified: ``terms``, or every term of ``dofs`` the structure
+        options give (with ``select``: the candidates; no propeller signal assumed)."""
+        return term_set(self, propeller=False).terms
 
     def replace(self, **changes: Any) -> IdentificationSettings:
         return dataclasses.replace(self, **changes)
@@ -285,6 +293,8 @@ class IdentificationSettings(IdentifyOptions):
         out: dict[str, Any] = {}
         for f in fields(self):
             value = getattr(self, f.name)
+            if f.name in _STRUCTURE_KEYS and value == f.default:
+                continue
             out[f.name] = list(value) if isinstance(value, tuple) else value
         return out
 
@@ -297,15 +307,19 @@ class IdentificationSettings(IdentifyOptions):
         data = checks.mapping(data, None)
         checks.check_keys(data, _ID_KEYS, None)
         kwargs = dict(data)
-        for key in ("dofs", "terms"):
+        for key in ("dofs", "terms", "extra_terms", "free", "output_channels"):
             if isinstance(kwargs.get(key), list):
                 kwargs[key] = tuple(kwargs[key])
-            elif key in kwargs and not (key == "terms" and kwargs[key] is None):
-                raise InputError(
-                    f"expected a list, got {checks.describe(kwargs[key])}",
-                    field=key,
-                    allowed=("null (every term) or " if key == "terms" else "") + "a list",
-                )
+            elif key in ("extra_terms", "free") and key in kwargs and kwargs[key] is None:
+                kwargs[key] = ()
+            elif key in kwargs and not (key in ("terms", "output_channels") and kwargs[key] is None):
+                if key == "terms" and kwargs[key] == SELECT:
+                    continue
+                allowed = {
+                    "terms": "null (every term), select (stepwise selection) or a list",
+                    "output_channels": "null (auto) or a list",
+                }.get(key, "a list")
+                raise InputError(f"expected a list, got {checks.describe(kwargs[key])}", field=key, allowed=allowed)
         return cls(**kwargs)
 
 
@@ -504,6 +518,16 @@ class Session:
             raise InputError(
                 "no training maneuver", field="training", allowed="a list of at least one maneuver"
             )
+        ident_ = self.identification
+        if isinstance(ident_, IdentificationSettings) and ident_.model == "6dof":
+            sims = [k for k, m in enumerate(self.training) if not is_log(m)]
+            if sims:
+                raise InputError(
+                    "the 6-DOF model needs logged surge: the simulator flies simulated maneuvers "
+                    "at constant surge",
+                    field=f"training[{sims[0]}]",
+                    allowed="log entries only with identification.model: 6dof",
+                )
 
         ident = self.identification
         if not isinstance(ident, IdentificationSettings):

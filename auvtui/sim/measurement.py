@@ -21,7 +21,8 @@ and the simulation rate, e.g. simulate at 0.02 s and log at 10 Hz.
 Presets (1 sigma white noise, SI; ``medium`` = 5 x ``low``, ``high`` = 20 x ``low``) are
 exactly the noise issue's navigation-suite levels and nothing else: p, q, r 3.49e-4 rad/s
 (0.02 deg/s), phi, theta 8.73e-4 rad (0.05 deg), psi 1.745e-3 rad (0.1 deg), v, w 0.005 m/s
-and v_dot, w_dot 0.005 m/s^2. Surge u, the positions x, y, z, the angular accelerations and
+v_dot, w_dot 0.005 m/s^2 and, for the depth the output-error fit compares, z 0.002 m (a depth
+cell; medium 0.01 m). Surge u, the positions x, y, the angular accelerations and
 the deflections dr, ds, db are noise-free under a preset (:data:`TYPICAL` lists levels to give
 them explicitly, e.g. ``noise: {u: 0.005, dr: 1.745e-3}``: noise on the regressors' inputs is
 an errors-in-variables problem that biases every equation-error estimate). Presets set white
@@ -82,9 +83,10 @@ _LOW = {
     "psi": 1.745e-3,  # AHRS heading, 0.1 deg
     "v_dot": 0.005,  # accelerometer, m/s^2
     "w_dot": 0.005,
+    "z": 0.002,  # depth cell, m (medium 0.01 m: the output-error fit compares depth too)
 }
 #: a typical 1 sigma for every channel: the low preset's, and for the channels no preset sets,
-#: u 0.005 m/s (the DVL of v, w), x, y 0.1 m and z 0.01 m (a depth cell), p_dot .. r_dot
+#: u 0.005 m/s (the DVL of v, w), x, y 0.1 m, p_dot .. r_dot
 #: 4.94e-3 rad/s^2 (a gyro differenced over 0.1 s: no sensor measures angular acceleration),
 #: dr, ds, db 1.745e-3 rad (0.1 deg, a potentiometer on the surface shaft). It scales the
 #: bound on explicit levels; the README suggests these values for explicit entries.
@@ -92,7 +94,6 @@ TYPICAL: dict[str, float] = {
     "u": 0.005,
     "x": 0.1,
     "y": 0.1,
-    "z": 0.01,
     "p_dot": 4.94e-3,
     "q_dot": 4.94e-3,
     "r_dot": 4.94e-3,

@@ -11,7 +11,7 @@ import pytest
 from auvtui.errors import Cancelled, InputError
 from auvtui.evaluate.sensitivity import sensitivity
 from auvtui.ident.identify import IdentifyOptions, identify, prime_data, regressor_matrix, targets, vif
-from auvtui.model.dynamics import TERMS_BY_DOF
+from auvtui.model.dynamics import DOFS, TERMS_BY_DOF
 from auvtui.model.maneuvers import MultiStep, TurningCircle, VerticalZigzag, Zigzag
 from auvtui.sim.simulate import simulate
 
@@ -38,7 +38,7 @@ def test_equation_7_balances_exactly_with_true_coefficients(nps, zigzag20):
     # left side of Eq. (7) minus regressors x reference coefficients is zero to round-off
     data = prime_data(zigzag20, "measured")
     T = targets(data, nps, zigzag20[0].speed)
-    for dof, terms in TERMS_BY_DOF.items():
+    for dof, terms in ((d, TERMS_BY_DOF[d]) for d in DOFS):
         names = [t.name for t in terms]
         X = regressor_matrix(data, names)
         c = np.array([nps.coefficients[n] for n in names])

@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 from auvtui.ident.identify import IdentifyOptions, identify, prime_data, regressor_matrix, targets
-from auvtui.model.dynamics import TERMS_BY_DOF, state_rates
+from auvtui.model.dynamics import DOFS, TERMS_BY_DOF, state_rates
 from auvtui.model.maneuvers import StraightRun, Zigzag
 from auvtui.model.vehicle import kernel_params
 from auvtui.sim.simulate import simulate
@@ -89,7 +89,7 @@ def test_equation_7_balances_per_sample_with_varying_surge(nps, surging):
     data = prime_data([surging], "measured")
     np.testing.assert_allclose(data.U, surging["u"], rtol=0, atol=0)
     T = targets(data, nps)
-    for dof, terms in TERMS_BY_DOF.items():
+    for dof, terms in ((d, TERMS_BY_DOF[d]) for d in DOFS):
         names = [t.name for t in terms]
         c = np.array([nps.coefficients[n] for n in names])
         resid = T[dof] - regressor_matrix(data, names) @ c

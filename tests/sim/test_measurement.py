@@ -38,8 +38,9 @@ def test_presets_are_the_issue_levels():
         assert low[c] == 0.005
     for c in ("v_dot", "w_dot"):
         assert low[c] == 0.005
+    assert low["z"] == 0.002 and PRESETS["medium"]["z"] == pytest.approx(0.01)  # a depth cell
     # exactly the table: every other channel is noise-free under a preset
-    table = {"p", "q", "r", "phi", "theta", "psi", "v", "w", "v_dot", "w_dot"}
+    table = {"p", "q", "r", "phi", "theta", "psi", "v", "w", "v_dot", "w_dot", "z"}
     for c in CHANNELS:
         assert PRESETS["medium"][c] == pytest.approx(5 * low[c])
         assert PRESETS["high"][c] == pytest.approx(20 * low[c])

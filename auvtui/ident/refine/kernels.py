@@ -12,6 +12,7 @@ import numpy as np
 from ...model import dynamics
 from ...sim import replay as _replay_module
 from ...sim.jitcache import kernel_jit
+from ...sim.inputs import input_arrays
 from ...sim.replay import replay_kernel
 from .options import DIVERGED_RESIDUAL
 from .windows import Window
@@ -21,17 +22,27 @@ _njit = kernel_jit(__file__, _replay_module, dynamics)
 
 
 @_njit(parallel=True)
-def fly_jobs(job_win, job_par, X0, off, dts, urefs, U, D, C, minv, phys, servo, out_off, X):
-    """Replay job j: window ``job_win[j]`` (samples off[w]:off[w+1] of U, D) with
-    coefficient set ``job_par[j]`` from ``X0[j]`` into X[out_off[j]:...]. One
-    parallel call for every (window, coefficient set, start state) of an evaluation."""
+def fly_jobs(job_win, job_par, X0, off, dts, urefs, IN, INM, C, minv, minv6, phys, out_off, X):
+    """Replay job j: window ``job_win[j]`` (samples off[w]:off[w+1] of the inputs IN and
+    their midpoints INM) with coefficient set ``job_par[j]`` from ``X0[j]`` into
+    X[out_off[j]:...]. One parallel call for every (window, coefficient set, start state)
+    of an evaluation."""
     for j in numba.prange(job_win.shape[0]):
         w = job_win[j]
         a, b = off[w], off[w + 1]
         p = job_par[j]
         o = out_off[j]
         replay_kernel(
-            X0[j], dts[w], U[a:b], D[a:b], C[p], minv[p], phys[p], servo[p], urefs[w], X[o : o + (b - a)]
+            X0[j],
+            dts[w],
+            IN[a:b],
+            INM[a:b],
+            C[p],
+            minv[p],
+            minv6[p],
+            phys[p],
+            urefs[w],
+            X[o : o + (b - a)],
         )
 
 
@@ -82,31 +93,61 @@ def difference_rows(X, out_off, n_win, blk_w, blk_i0, blk_a, rootn, weight, cols
 
 
 class Grid:
-    """The windows' inputs concatenated (optionally every ``step``-th sample), for fly_jobs."""
+    """The windows' inputs concatenated (optionally every ``step``-th sample), for fly_jobs:
+    ``IN`` at the samples and ``INM`` at the midpoints (:func:`auvtui.sim.inputs.input_arrays`;
+    on a coarse grid the midpoint of every ``step`` samples: the mean of its end samples
+    with ``linear`` inputs, else the fine reconstruction at that instant)."""
 
-    def __init__(self, windows: Sequence[Window], step: int = 1):
+    def __init__(self, windows: Sequence[Window], step: int = 1, reconstruction: str = "linear", vehicle=None):
         self.step = step
         idx = [np.arange(0, w.y.shape[0], step) for w in windows]
         self.idx = idx
         self.lengths = np.array([len(i) for i in idx], dtype=np.int64)
         self.off = np.concatenate([[0], np.cumsum(self.lengths)]).astype(np.int64)
-        self.U = np.ascontiguousarray(np.concatenate([w.record.u[i] for w, i in zip(windows, idx)]))
-        self.D = np.ascontiguousarray(
-            np.concatenate([np.nan_to_num(w.record.deflections[i], nan=0.0) for w, i in zip(windows, idx)])
-        )
+        ins, mids = [], []
+        for w, i in zip(windows, idx):
+            IN, INM = input_arrays(w.record, reconstruction, vehicle)
+            ins.append(IN[i])
+            if step == 1:
+                mids.append(INM)
+            elif reconstruction == "linear":
+                coarse = IN[i]
+                m = np.empty_like(coarse)
+                m[:-1] = 0.5 * (coarse[:-1] + coarse[1:])
+                m[-1] = coarse[-1]
+                mids.append(m)
+            else:
+                # the instant t_i + step dt / 2: a sample (even step) or a fine midpoint (odd)
+                half = i + step // 2
+                ok = half < len(IN)
+                m = np.repeat(IN[-1:], len(i), axis=0)
+                m[ok] = IN[half[ok]] if step % 2 == 0 else INM[np.minimum(i[ok] + step // 2, len(IN) - 1)]
+                mids.append(m)
+        self.IN = np.ascontiguousarray(np.concatenate(ins))
+        self.INM = np.ascontiguousarray(np.concatenate(mids))
         self.dts = np.array([w.record.dt * step for w in windows])
         self.urefs = np.array([float(np.mean(w.record.u)) for w in windows])
 
-    def repeated(self, k: int, D: np.ndarray) -> Grid:
+    @property
+    def D(self) -> np.ndarray:
+        """The deflections (samples, 3) at the samples."""
+        return self.IN[:, 1:4]
+
+    def repeated(self, k: int, D: np.ndarray, DM: np.ndarray) -> Grid:
         """The grid's windows ``k`` times over (window j of copy i is window i W + j), with
-        the inputs ``D`` (k x samples, 3): one flight for k input variants."""
+        the deflections ``D`` and their midpoints ``DM`` (k x samples, 3): one flight for
+        k input variants."""
         out = object.__new__(Grid)
         out.step = self.step
         out.idx = self.idx * k
         out.lengths = np.tile(self.lengths, k)
         out.off = np.concatenate([[0], np.cumsum(out.lengths)]).astype(np.int64)
-        out.U = np.ascontiguousarray(np.tile(self.U, k))
-        out.D = np.ascontiguousarray(D)
+        IN = np.tile(self.IN, (k, 1))
+        INM = np.tile(self.INM, (k, 1))
+        IN[:, 1:4] = D
+        INM[:, 1:4] = DM
+        out.IN = np.ascontiguousarray(IN)
+        out.INM = np.ascontiguousarray(INM)
         out.dts = np.tile(self.dts, k)
         out.urefs = np.tile(self.urefs, k)
         return out

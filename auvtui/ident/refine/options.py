@@ -9,8 +9,12 @@ from ...progress import ProgressCallback
 Progress = ProgressCallback
 
 
-#: output channels compared, in this order
+#: output channels compared, in this order (the default; a fit may add the optional ones)
 CHANNELS: tuple[str, ...] = ("psi", "r", "v", "p", "phi", "theta", "q", "w")
+#: channels a fit can compare beyond :data:`CHANNELS`: surge u (flown in 6-DOF), depth z and
+#: the accelerometer channels (the model's accelerations at the samples)
+OPTIONAL_CHANNELS: tuple[str, ...] = ("u", "z", "v_dot", "w_dot", "p_dot", "q_dot", "r_dot")
+ACCELERATION_CHANNELS: tuple[str, ...] = ("v_dot", "w_dot", "p_dot", "q_dot", "r_dot")
 
 
 MAX_RESTARTS = 3  # refits with the window starts corrected again
@@ -36,7 +40,23 @@ class RefineOptions:
     prune: bool = True  # the second fit puts uninformative coefficients at the prior
     intervals: bool = True  # False: the values only, stderr NaN (the Monte Carlo refits)
     channels: tuple[str, ...] = CHANNELS
+    surge: bool = False  # 6-DOF: the replay flies u (the surge equation), u a start state
+    reconstruction: str = "linear"  # the inputs between samples (auvtui.sim.inputs)
 
 
-#: the states whose window-start values are estimated along (x, y, z feed no output)
+#: the states whose window-start values are estimated along (x, y feed no output; z only
+#: when it is compared, u only when it is flown)
 START_STATES: tuple[str, ...] = ("v", "w", "p", "q", "r", "phi", "theta", "psi")
+
+
+def start_states(options: RefineOptions) -> tuple[str, ...]:
+    """The start states a fit with ``options`` estimates per window."""
+    extra = (("u",) if options.surge else ()) + (("z",) if "z" in options.channels else ())
+    return START_STATES + extra
+
+
+def flight_columns(options: RefineOptions) -> tuple[str, ...]:
+    """The columns of the replays a fit with ``options`` flies (auvtui.sim.replay.columns)."""
+    from ...sim.replay import columns
+
+    return columns(options.surge, any(c in ACCELERATION_CHANNELS for c in options.channels))

@@ -8,13 +8,13 @@ from collections.abc import Sequence
 import numpy as np
 from scipy.signal import savgol_filter
 
-from ...data.record import RECORD_INDEX
 from ...errors import Cancelled
-from ...model.dynamics import DOFS, TERM_BY_NAME
+from ...model.dynamics import DOFS, DOFS6, TERM_BY_NAME
+from ...model.vehicle import PHYSICAL, physical_value
 from ...progress import emit
 from ...sim.replay import replay_params
 from .kernels import Grid, difference_rows, fly_jobs, residual_rows
-from .options import START_STATES, Progress, RefineOptions
+from .options import Progress, RefineOptions, flight_columns, start_states
 from .windows import Window
 
 
@@ -60,10 +60,12 @@ class Problem:
         self.njev = 0
         self._cache: tuple[bytes, np.ndarray] | None = None
         self._jcache: tuple[bytes, np.ndarray] | None = None
-        self.cols = np.array([RECORD_INDEX[c] for c in options.channels], dtype=np.int64)
+        flown = flight_columns(options)
+        self.ncol = len(flown)
+        self.cols = np.array([flown.index(c) for c in options.channels], dtype=np.int64)
         self.block = block
-        self.fine = Grid(windows, 1)
-        self.coarse = Grid(windows, block) if block > 1 else self.fine
+        self.fine = Grid(windows, 1, options.reconstruction, prior)
+        self.coarse = Grid(windows, block, options.reconstruction, prior) if block > 1 else self.fine
         nch = len(options.channels)
         Y = np.concatenate([w.y for w in windows])  # (Nf, C)
         finite = np.isfinite(Y)
@@ -95,41 +97,81 @@ class Problem:
         self.rootn = np.sqrt(self.count)
         self.rows = int(self.row_off[-1])
         self.n_samples = int(finite.sum())
-        C0, self.minv, self.phys, self.servo = replay_params(prior, 1.0)
+        C0, self.minv, self.minv6, self.phys = replay_params(prior, 1.0)
         self.C0 = C0.copy()
         self.slot = []
         self.unit = np.zeros(len(self.free))
+        #: the free physical parameters (h, z_G, added mass): they change the mass matrix
+        #: and the restoring term, so each coefficient set gets its own minv and phys
+        self.physical = [j for j, name in enumerate(self.free) if name not in TERM_BY_NAME]
         for j, name in enumerate(self.free):
+            if name not in TERM_BY_NAME:
+                self.slot.append((-1, -1))
+                self.unit[j] = 1.0
+                continue
             term = TERM_BY_NAME[name]
-            self.slot.append((DOFS.index(term.dof), term.index))
+            self.slot.append((DOFS6.index(term.dof), term.index))
             self.unit[j] = prior.scale(term.length_power)
-            self.C0[DOFS.index(term.dof), term.index] = 0.0
+            self.C0[DOFS6.index(term.dof), term.index] = 0.0
+            if term.group not in ("seed", "extension", "constant") and term.dof in DOFS:
+                self.phys[9] = 1.0  # a free extra term: the kernels must add the extra terms
         self.x0 = np.stack([w.x0 for w in windows])
+        self.start_states = start_states(options)
         sig = dict(zip(options.channels, 1.0 / np.asarray(self.weight)))
-        self.start_limit = np.array([5.0 * sig.get(s, 0.0) for s in START_STATES])
+        self.start_limit = np.array([5.0 * sig.get(s, 0.0) for s in self.start_states])
+        self.start_index = [flown.index(s) if s in flown else -1 for s in self.start_states]
         self.Q: list[np.ndarray] | None = None
         self.scale = np.ones(len(self.free))
+        self._physics_cache: dict[bytes, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
 
     # -- coefficient sets and replays --
     def _C(self, thetas: np.ndarray) -> np.ndarray:
         C = np.repeat(self.C0[None], len(thetas), axis=0)
         for j, (d, k) in enumerate(self.slot):
-            C[:, d, k] = thetas[:, j] * self.unit[j]
+            if d >= 0:
+                C[:, d, k] = thetas[:, j] * self.unit[j]
         return C
+
+    def _physics(self, thetas: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(minv, minv6, phys) per coefficient set: the prior's, or with the free physical
+        parameters of each set (a mass matrix that is not invertible gives NaN: that
+        flight diverges)."""
+        P = len(thetas)
+        if not self.physical:
+            return (
+                np.repeat(self.minv[None], P, axis=0),
+                np.repeat(self.minv6[None], P, axis=0),
+                np.repeat(self.phys[None], P, axis=0),
+            )
+        minv = np.empty((P, 5, 5))
+        minv6 = np.empty((P, 6, 6))
+        phys = np.empty((P, len(self.phys)))
+        for i, theta in enumerate(thetas):
+            values = {self.free[j]: float(theta[j]) for j in self.physical}
+            key = np.array([values[self.free[j]] for j in self.physical]).tobytes()
+            if key not in self._physics_cache:
+                try:
+                    vehicle = physical_value(self.prior, values)
+                    _, a, b, c = replay_params(vehicle, 1.0)
+                except (np.linalg.LinAlgError, ValueError):
+                    a, b, c = np.full((5, 5), np.nan), np.full((6, 6), np.nan), self.phys.copy()
+                c = c.copy()
+                c[9] = max(c[9], self.phys[9])
+                self._physics_cache[key] = (a, b, c)
+            minv[i], minv6[i], phys[i] = self._physics_cache[key]
+        return minv, minv6, phys
 
     def _fly_raw(
         self, grid: Grid, thetas: np.ndarray, x0s: np.ndarray | None = None
     ) -> tuple[np.ndarray, np.ndarray, int]:
         """Fly every coefficient set of ``thetas`` (P, p) on every window of ``grid``, or
-        with ``x0s`` (K, W', 11) K start-state variants with set 0 (W' = the grid's windows).
-        Returns (states (samples, 11), offset of job s * W' + w, number of sets)."""
+        with ``x0s`` (K, W', 12) K start-state variants with set 0 (W' = the grid's windows).
+        Returns (flight columns (samples, m), offset of job s * W' + w, number of sets)."""
         thetas = np.atleast_2d(thetas)
         P = len(thetas)
         W = len(grid.lengths)
         C = self._C(thetas)
-        minv = np.repeat(self.minv[None], P, axis=0)
-        phys = np.repeat(self.phys[None], P, axis=0)
-        servo = np.repeat(self.servo[None], P, axis=0)
+        minv, minv6, phys = self._physics(thetas)
         if x0s is None:
             sets = P
             job_win = np.tile(np.arange(W, dtype=np.int64), P)
@@ -142,7 +184,7 @@ class Problem:
             X0 = x0s.reshape(sets * W, -1)
         lengths = grid.lengths[job_win]
         out_off = np.concatenate([[0], np.cumsum(lengths)]).astype(np.int64)
-        X = np.empty((int(out_off[-1]), 11))
+        X = np.empty((int(out_off[-1]), self.ncol))
         fly_jobs(
             job_win,
             job_par,
@@ -150,12 +192,12 @@ class Problem:
             grid.off,
             grid.dts,
             grid.urefs,
-            grid.U,
-            grid.D,
+            grid.IN,
+            grid.INM,
             np.ascontiguousarray(C),
             minv,
+            minv6,
             phys,
-            servo,
             out_off,
             X,
         )
@@ -232,7 +274,7 @@ class Problem:
         far off; an unclipped correction at a poor theta would soak up the
         coefficients' error)."""
         self._tick("start-state sensitivities")
-        idx = [RECORD_INDEX[s] for s in START_STATES]
+        idx = self.start_index
         h = 1e-6
         for attempt in range(2 if update else 1):
             variants = np.repeat(self.x0[None], len(idx) + 1, axis=0)
@@ -307,9 +349,10 @@ class Problem:
         d = np.sqrt(np.maximum(np.diag(A), 1e-300))
         Ainv = np.linalg.pinv(A / np.outer(d, d), rcond=1e-13, hermitian=True) / np.outer(d, d)
         self._tick("input-noise propagation")
-        Ds = []
+        Ds, DMs = [], []
         for _ in range(draws):
             D = self.fine.D.copy()
+            DM = self.fine.INM[:, 1:4].copy()
             for w in range(len(self.windows)):
                 a, b = self.fine.off[w], self.fine.off[w + 1]
                 n = rng.normal(size=(b - a, 3)) * input_sigma[None, :]
@@ -317,9 +360,12 @@ class Problem:
                 if b - a > win:
                     n = savgol_filter(n, win, 3, axis=0, mode="interp")
                 D[a:b] += n
+                DM[a : b - 1] += 0.5 * (n[:-1] + n[1:])
+                DM[b - 1] += n[-1]
             Ds.append(D)
+            DMs.append(DM)
         W = len(self.windows)
-        grid = self.fine.repeated(draws, np.concatenate(Ds))
+        grid = self.fine.repeated(draws, np.concatenate(Ds), np.concatenate(DMs))
         X, out_off, _ = self._fly_raw(grid, np.asarray(theta, float)[None])
         # the flight is one set over draws x W windows: rows of draw k are those of jobs k W + w
         R = self._rows(X, out_off, draws, W)

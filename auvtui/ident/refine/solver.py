@@ -18,12 +18,22 @@ from ...errors import Cancelled, InputError
 from ...model.dynamics import TERM_BY_NAME
 from ...model.vehicle import plausible_prime
 from ...progress import emit
-from ...sim.replay import replay_many
+from ...model.dynamics import ACCELERATIONS
+from ...sim.replay import replay
 from ..uncertainty import Uncertainty, ci95, interval_verdict, precision_verdict, sandwich
 from .blas import single_threaded_blas
-from .options import MAX_RESTARTS, Progress, RefineOptions
+from ...model.vehicle import PHYSICAL
+from ..termsets import free_parameters
+from .options import ACCELERATION_CHANNELS, CHANNELS, MAX_RESTARTS, Progress, RefineOptions
 from .problem import Problem
-from .windows import channel_sigmas, estimate_sigma, input_noise_sigmas, make_windows, smoothed_states
+from .windows import (
+    channel_sigmas,
+    estimate_sigma,
+    input_noise_sigmas,
+    make_windows,
+    smoothed_channel,
+    smoothed_states,
+)
 
 
 @dataclass
@@ -122,9 +132,16 @@ def _refine(records, prior, start, free, sigmas, options, progress, cancel) -> R
     windows = make_windows(records, sig, options, sigmas)
     dt = min(r.dt for r in records)
     block = max(1, round(options.block_s / dt))
-    theta_start = np.array([float(start.get(k, prior.coefficients[k])) for k in free])
-    theta_prior = np.array([float(prior.coefficients[k]) for k in free])
+    theta_start = np.array([float(start.get(k, parameter_value(prior, k))) for k in free])
+    theta_prior = np.array([float(parameter_value(prior, k)) for k in free])
     lo, hi = _bounds(theta_start, theta_prior, options.bound_factor)
+    for j, k in enumerate(free):
+        if k in PHYSICAL:
+            # h and z_G: a span of a few per cent of L, h kept positive (a restoring moment)
+            span = max(options.bound_factor * max(abs(theta_start[j]), abs(theta_prior[j])), 0.02 * prior.L)
+            lo[j], hi[j] = theta_start[j] - span, theta_start[j] + span
+            if k == "h" and theta_prior[j] > 0:
+                lo[j] = max(lo[j], 0.1 * theta_prior[j])
     problem = Problem(
         prior,
         free,
@@ -136,7 +153,8 @@ def _refine(records, prior, start, free, sigmas, options, progress, cancel) -> R
         f"output-error refinement of {len(free)} coefficients",
         block,
     )
-    problem.scale = np.maximum(np.abs(theta_start), 1e-8)
+    floor = np.array([0.01 * prior.L if k in PHYSICAL else 1e-8 for k in free])
+    problem.scale = np.maximum(np.abs(theta_start), floor)
     cost_start = 0.5 * float(np.sum(problem.raw_residuals(theta_start) ** 2))
     problem.start_sensitivity(theta_start, update=False)
     sol = _solve(problem, theta_start, lo, hi)
@@ -207,7 +225,7 @@ def _refine(records, prior, start, free, sigmas, options, progress, cancel) -> R
         verdict[k] = interval_verdict(float(v), float(se))
     final_problem, final_theta, final_unc, final_sol = sub, sol2.x, unc2, sol2
     nfev, njev = problem.nfev + sub.nfev, problem.njev + sub.njev
-    model_values = {k: (float(prior.coefficients[k]) if k in pruned else values[k]) for k in free}
+    model_values = {k: (float(parameter_value(prior, k)) if k in pruned else values[k]) for k in free}
     r = final_problem.residuals(final_theta)
     cost = 0.5 * float(np.sum(r**2))
     rms = _channel_rms(final_problem, final_theta, sig)
@@ -270,13 +288,14 @@ def monte_carlo(
     analytic), ``median_ratio``, ``disagree`` (ratio outside 1/2 .. 2)."""
     names = tuple(k for k in result.free if k not in result.pruned)
     fitted = prior.with_coefficients(result.model_values)
-    cols = [RECORD_INDEX[c] for c in options.channels]
     clean = []
     for rec in records:
-        x0 = smoothed_states(rec, options.smooth_s)[0]
-        X, status = replay_many([fitted], rec, x0)
-        if status[0].ok:
-            clean.append((rec, X[0]))
+        x0 = np.append(smoothed_states(rec, options.smooth_s)[0], smoothed_channel(rec, "u", options.smooth_s)[0])
+        flown = replay(
+            fitted, rec, x0, errors="return", surge=options.surge, reconstruction=options.reconstruction
+        )
+        if flown.meta["status"].ok:
+            clean.append((rec, flown))
     if not clean:
         raise InputError(
             "the refined model diverges on every training record",
@@ -294,15 +313,24 @@ def monte_carlo(
         """The noisy copies of the records, seed after seed (one in memory at a time)."""
         for _ in range(n):
             synth = []
-            for rec, X in clean:
+            for rec, flown in clean:
                 states = np.array(rec.states, dtype=float)
-                for j, c in zip(cols, options.channels):
-                    if rec.has(c):
-                        states[:, j] = X[:, j] + rng.normal(0.0, result.sigmas[c], rec.n)
+                u = np.array(rec.u, dtype=float)
+                acc = None if rec.accelerations is None else np.array(rec.accelerations, dtype=float)
+                for c in options.channels:
+                    if not rec.has(c):
+                        continue
+                    noisy = flown[c] + rng.normal(0.0, result.sigmas[c], rec.n)
+                    if c == "u":
+                        u = noisy
+                    elif c in RECORD_INDEX:
+                        states[:, RECORD_INDEX[c]] = noisy
+                    elif acc is not None:
+                        acc[:, ACCELERATIONS.index(c)] = noisy
                 defl = np.array(rec.deflections, dtype=float)
                 if np.any(in_sig > 0):  # the logged inputs are noisy too (errors in variables)
                     defl = defl + rng.normal(size=defl.shape) * in_sig[None, :]
-                synth.append(dataclasses.replace(rec, states=states, deflections=defl))
+                synth.append(dataclasses.replace(rec, states=states, deflections=defl, u=u, accelerations=acc))
             yield synth
 
     draws = []
@@ -368,7 +396,7 @@ def free_coefficients(identification, records: Sequence[Record]) -> tuple[str, .
     moved = moved_surfaces(records)
     out = []
     for c in identification.coefficients.values():
-        if not c.excited or c.identified is None:
+        if not c.excited or c.identified is None or c.selected is False:
             continue
         if c.name in CONTROL_INPUT and not moved[CONTROL_INPUT[c.name]]:
             continue
@@ -392,14 +420,24 @@ def refine_identification(
     new Identification whose coefficients carry the refined values, output-error
     stderr and 95 % intervals, and the interval verdict as their identifiability;
     ``.refinement`` holds the :class:`RefineResult` and the model it applies."""
-    free = free_coefficients(identification, records)
+    ident_options = identification.options
+    options = refine_options(ident_options, records, sigmas, options)
+    coefficients = free_coefficients(identification, records)
+    physical = free_parameters(ident_options, prior)
+    free = coefficients + physical
     moved = moved_surfaces(records)
-    start = {k: identification.coefficients[k].identified for k in free}
-    res = refine(records, prior, start, free, sigmas, options, progress, cancel)
+    start = {k: identification.coefficients[k].identified for k in coefficients}
+    # the terms stepwise selection left out are 0 in the model the refinement flies
+    left_out = {k: 0.0 for k, c in identification.coefficients.items() if c.selected is False}
+    base = prior.with_coefficients(left_out) if left_out else prior
+    res = refine(records, base, start, free, sigmas, options, progress, cancel)
     if monte_carlo_n > 0:
-        res.monte_carlo = monte_carlo(records, prior, res, monte_carlo_n, seed, options, progress, cancel)
+        res.monte_carlo = monte_carlo(records, base, res, monte_carlo_n, seed, options, progress, cancel)
     coefs = {}
     for name, c in identification.coefficients.items():
+        if name not in res.values and c.selected is False:
+            coefs[name] = c
+            continue
         if name not in res.values:
             if c.excited and c.identified is not None:
                 why = c.reason or "not refined"
@@ -438,6 +476,90 @@ def refine_identification(
             # what apply_to puts in the model: the prior for a pruned or implausible value
             kept_at_prior=name in res.pruned or not plausible_prime(res.model_values[name]),
         )
+    for name in physical:
+        coefs[name] = _physical_result(name, prior, res, identification)
     return dataclasses.replace(
         identification, coefficients=coefs, refinement=res, seconds=identification.seconds + res.seconds
     )
+
+
+def parameter_value(vehicle, name: str) -> float:
+    """The prior's value of a free parameter: a coefficient, an added-mass term, h or z_G."""
+    if name in PHYSICAL:
+        return float(getattr(vehicle, name))
+    if name in vehicle.added_mass:
+        return float(vehicle.added_mass[name])
+    return float(vehicle.coefficients[name])
+
+
+#: the equation each physical parameter is reported under, and what it stands for
+_PHYSICAL_ROLE = {"h": ("K", "restoring m g h (roll and pitch)"), "z_G": ("K", "rigid-body m z_G terms")}
+
+
+def _physical_result(name: str, prior, res: RefineResult, identification):
+    """A freed physical parameter (h, z_G, an added-mass term) as a coefficient result."""
+    from ...model.dynamics import ADDED_MASS_BY_NAME, DOFS6
+    from ..identify import CoefficientResult
+
+    if name in ADDED_MASS_BY_NAME:
+        a = ADDED_MASS_BY_NAME[name]
+        dof, regressor = DOFS6[a.row], "added mass (Eq. 1)"
+    else:
+        dof, regressor = _PHYSICAL_ROLE[name]
+    verdict = res.verdict[name] or precision_verdict(
+        res.values[name], res.stderr[name], getattr(identification.options, "interval_pct", 5.0)
+    )
+    reason = verdict + ("; kept at the prior in the refined model" if name in res.pruned else "")
+    return CoefficientResult(
+        name,
+        dof,
+        regressor,
+        parameter_value(prior, name),
+        res.values[name],
+        math.nan,
+        math.nan,
+        True,
+        not verdict,
+        reason or "freed in output error",
+        stderr=res.stderr[name],
+        ci95=res.ci95[name],
+        uncertainty="output-error",
+        start=parameter_value(prior, name),
+        verdict="identified" if not verdict else "not identifiable",
+        reference_is_truth=next(iter(identification.coefficients.values())).reference_is_truth
+        if identification.coefficients
+        else True,
+        kept_at_prior=name in res.pruned,
+    )
+
+
+def refine_options(ident_options, records: Sequence[Record], sigmas, options: RefineOptions) -> RefineOptions:
+    """The refinement's settings for these identification options and records: surge
+    flown in 6-DOF, the input reconstruction (``auto``: the servo path for simulated records
+    with clean deflections, linear otherwise) and the channels compared (``auto``: the
+    defaults, u in 6-DOF, and z and the accelerometer channels that every record has and
+    whose noise level is given)."""
+    model = getattr(ident_options, "model", "5dof")
+    surge = model == "6dof"
+    inputs = getattr(ident_options, "inputs", "auto")
+    if inputs == "auto":
+        clean = not np.any(input_noise_sigmas(records, sigmas) > 0)
+        inputs = "servo" if clean and not any(r.is_log for r in records) else "linear"
+    listed = getattr(ident_options, "output_channels", None)
+    given = dict(sigmas or {})
+    if listed is not None:
+        channels = tuple(listed)
+        for c in channels:
+            if not any(r.has(c) for r in records):
+                raise InputError(
+                    f"channel {c} is in no training record",
+                    field="identification.output_channels",
+                    allowed="channels the training logs have",
+                )
+    else:
+        channels = CHANNELS + (("u",) if surge else ())
+        for c in ("z",) + ACCELERATION_CHANNELS:
+            logged = all(r.has(c) and (c == "z" or r.accelerations is not None) for r in records)
+            if logged and given.get(c, 0.0) > 0.0:
+                channels = channels + (c,)
+    return dataclasses.replace(options, surge=surge, reconstruction=inputs, channels=channels)

@@ -12,7 +12,8 @@ import numpy as np
 from scipy.signal import savgol_filter
 
 from ...data.conditioning import noise_sigma
-from ...data.record import RECORD_INDEX, Record
+from ...data.record import Record
+from ...model.dynamics import ACCELERATIONS
 from ...errors import InputError
 from .options import RefineOptions
 
@@ -20,7 +21,7 @@ from .options import RefineOptions
 @dataclass
 class Window:
     record: Record
-    x0: np.ndarray
+    x0: np.ndarray  # (12,) the smoothed start: 11 states, then u
     y: np.ndarray  # (m, n_channels) measured outputs (NaN: absent)
     weight: np.ndarray  # (n_channels,) 1 / sigma_c
     label: str
@@ -46,13 +47,32 @@ def channel_sigmas(
             sig[c] = float(given[c])
             src[c] = "given"
             continue
-        ests = [estimate_sigma(r[c]) for r in records if r.has(c)]
+        logged = [x for x in (measured_channel(r, c) for r in records) if np.any(np.isfinite(x))]
+        ests = [estimate_sigma(x) for x in logged]
         ests = [e for e in ests if math.isfinite(e)]
-        rms = [float(np.sqrt(np.nanmean(np.asarray(r[c], float) ** 2))) for r in records if r.has(c)]
+        rms = [float(np.sqrt(np.nanmean(x**2))) for x in logged]
         floor = 1e-6 * max([x for x in rms if math.isfinite(x)] + [1e-6])
         sig[c] = max(float(np.median(ests)) if ests else floor, floor)
         src[c] = "estimated"
     return sig, src
+
+
+def measured_channel(record: Record, name: str) -> np.ndarray:
+    """The record's samples of channel ``name`` (a state, u or an acceleration), NaN when
+    it was not logged."""
+    if not record.has(name) or (name in ACCELERATIONS and record.accelerations is None):
+        return np.full(record.n, np.nan)
+    return np.array(record[name], dtype=float)
+
+
+def smoothed_channel(record: Record, name: str, smooth_s: float) -> np.ndarray:
+    """One channel smoothed as :func:`smoothed_states` smooths the states (NaN -> 0)."""
+    x = np.array(record[name], dtype=float)
+    win = round(smooth_s / record.dt) | 1
+    if win >= 5 and record.n > win and np.all(np.isfinite(x)):
+        x = savgol_filter(x, win, 3, mode="interp")
+    x[~np.isfinite(x)] = 0.0
+    return x
 
 
 def smoothed_states(record: Record, smooth_s: float) -> np.ndarray:
@@ -119,7 +139,6 @@ def make_windows(
     takes a short tail), each with its smoothed start state."""
     out: list[Window] = []
     weight = np.array([1.0 / sigmas[c] for c in options.channels])
-    cols = [RECORD_INDEX[c] for c in options.channels]
     for rec in records:
         rec = smoothed_inputs(rec, options.smooth_s, input_sigmas)
         n = rec.n
@@ -128,10 +147,8 @@ def make_windows(
         if len(starts) > 1 and n - starts[-1] < m // 2:
             starts.pop()
         smooth = smoothed_states(rec, options.smooth_s)
-        Y = np.array(rec.states[:, cols], dtype=float)
-        for j, c in enumerate(options.channels):
-            if not rec.has(c):
-                Y[:, j] = np.nan
+        smooth = np.column_stack([smooth, smoothed_channel(rec, "u", options.smooth_s)])
+        Y = np.column_stack([measured_channel(rec, c) for c in options.channels])
         for k, s in enumerate(starts):
             e = starts[k + 1] + 1 if k + 1 < len(starts) else n
             if e - s < 3:

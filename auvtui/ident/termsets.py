@@ -1,0 +1,227 @@
+"""Model structures: the session options that choose the terms, and the term set they give.
+
+A *term set* (:class:`TermSet`) is the model structure an identification fits: a name and
+the term names of every equation identified. It is a value of its own, so that a caller
+can enumerate candidate structures (:func:`candidate_term_sets`), fit each and compare
+them. The options that make it (the ``identification:`` block of a session):
+
+* ``model``: ``5dof`` (the seed paper's constant-surge model, the default) or ``6dof``
+  (with the surge equation: the replay flies u; thrust from the ``rpm`` channel, or a
+  constant thrust ``X_T`` when no training log has one);
+* ``extra_terms``: any of ``propeller_torque`` (``K_nn``, ``K_un`` from the rpm channel
+  when every training record has one, else the constant ``K_0`` u^2), ``biases`` (``Z_B``,
+  ``M_B``) and ``speed_damping`` (the speed-independent linear damping ``Y_v0`` ... of the
+  equations identified, ``X_u0`` in 6-DOF);
+* ``terms``: null (every term of the above), a list (exactly these), or ``select``
+  (stepwise selection among them, :mod:`auvtui.ident.stepwise`);
+* ``free``: what the output-error refinement frees besides the coefficients: ``h`` (the
+  metacentric height of the restoring moments), ``z_G`` (the centre of gravity's depth in
+  the rigid-body terms), ``added_mass`` (every added-mass term the vehicle gives) or single
+  added-mass names;
+* ``inputs``: how the replay reconstructs the inputs between samples (``auto``, ``linear``,
+  ``servo``: :mod:`auvtui.sim.inputs`);
+* ``output_channels``: null (auto: psi r v p phi theta q w, u in 6-DOF, and z, v_dot ...
+  r_dot when their noise level is given) or the list the refinement compares.
+
+Every check raises :class:`~auvtui.errors.InputError` naming the field (relative to the
+``identification`` block) and what is allowed.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any, NamedTuple
+
+from .. import checks
+from ..errors import InputError
+from ..model.dynamics import (
+    ADDED_MASS_BY_NAME,
+    DOFS,
+    EXTRA_GROUP_TERMS,
+    SURGE,
+    TERMS_BY_DOF,
+)
+from ..model.vehicle import PHYSICAL
+
+MODELS = ("5dof", "6dof")
+#: the groups ``extra_terms`` names (the surge group comes with ``model: 6dof``)
+EXTRA_TERM_GROUPS = ("propeller_torque", "biases", "speed_damping")
+SELECT = "select"
+FREE_GROUPS = ("added_mass",)
+#: what ``free`` may name: the physical parameters, the added-mass group or one added-mass term
+FREE_NAMES = PHYSICAL + FREE_GROUPS + tuple(ADDED_MASS_BY_NAME)
+INPUT_RECONSTRUCTIONS = ("auto", "linear", "servo")
+#: channels ``output_channels`` may list
+OUTPUT_CHANNELS = (
+    "psi",
+    "r",
+    "v",
+    "p",
+    "phi",
+    "theta",
+    "q",
+    "w",
+    "u",
+    "z",
+    "v_dot",
+    "w_dot",
+    "p_dot",
+    "q_dot",
+    "r_dot",
+)
+#: the thrust terms of the surge equation: from the propeller speed, or a constant
+THRUST_RPM = ("X_nn", "X_un")
+THRUST_CONSTANT = ("X_T",)
+TORQUE_RPM = ("K_nn", "K_un")
+TORQUE_CONSTANT = ("K_0",)
+
+
+class TermSet(NamedTuple):
+    """A model structure: its name and the term names identified (every equation's, in
+    the registry's order)."""
+
+    name: str
+    terms: tuple[str, ...]
+
+    def of(self, dof: str) -> tuple[str, ...]:
+        """The terms of equation ``dof``."""
+        return tuple(t.name for t in TERMS_BY_DOF[dof] if t.name in self.terms)
+
+    @property
+    def dofs(self) -> tuple[str, ...]:
+        """The equations with at least one term."""
+        return tuple(d for d in DOFS + (SURGE,) if self.of(d))
+
+
+def _list(value: Any, field: str, allowed: str) -> tuple:
+    if isinstance(value, str) or not isinstance(value, Sequence):
+        raise InputError(f"expected a list, got {checks.describe(value)}", field=field, allowed=allowed)
+    return tuple(value)
+
+
+def check_structure(options: Any) -> dict[str, Any]:
+    """The checked values of the structure options of ``options`` (an IdentifyOptions):
+    ``model``, ``extra_terms``, ``free``, ``inputs``, ``output_channels`` (``terms`` is
+    checked by the session: a list or ``select``)."""
+    out: dict[str, Any] = {}
+    checks.choice(options.model, "model", MODELS)
+    groups = _list(options.extra_terms, "extra_terms", "a list of " + ", ".join(EXTRA_TERM_GROUPS))
+    for k, g in enumerate(groups):
+        checks.choice(g, f"extra_terms[{k}]", EXTRA_TERM_GROUPS)
+        if g in groups[:k]:
+            raise InputError(f"{g} is listed twice", field=f"extra_terms[{k}]", allowed="each group once")
+    out["extra_terms"] = groups
+    free = _list(options.free, "free", "a list of " + ", ".join(PHYSICAL + FREE_GROUPS) + " or added-mass names")
+    for k, name in enumerate(free):
+        if not isinstance(name, str) or name not in FREE_NAMES:
+            raise InputError(
+                f"unknown parameter {checks.shown(name)}",
+                field=f"free[{k}]",
+                allowed=", ".join(PHYSICAL + FREE_GROUPS) + " or an added-mass name (Y_vdot, ...)",
+            )
+        if name in free[:k]:
+            raise InputError(f"{name} is listed twice", field=f"free[{k}]", allowed="each parameter once")
+    out["free"] = free
+    checks.choice(options.inputs, "inputs", INPUT_RECONSTRUCTIONS)
+    if options.output_channels is not None:
+        chans = _list(
+            options.output_channels, "output_channels", "null (auto) or a list of " + ", ".join(OUTPUT_CHANNELS)
+        )
+        if not chans:
+            raise InputError("empty channel list", field="output_channels", allowed="null (auto) or channels")
+        for k, c in enumerate(chans):
+            checks.choice(c, f"output_channels[{k}]", OUTPUT_CHANNELS)
+            if c in chans[:k]:
+                raise InputError(f"{c} is listed twice", field=f"output_channels[{k}]", allowed="each once")
+        if "u" in chans and options.model != "6dof":
+            raise InputError(
+                "u is an input of the 5-DOF model, not an output",
+                field="output_channels",
+                allowed="u only with model: 6dof",
+            )
+        out["output_channels"] = chans
+    else:
+        out["output_channels"] = None
+    return out
+
+
+def identified_dofs(options: Any) -> tuple[str, ...]:
+    """The equations identified: ``options.dofs``, and surge in 6-DOF."""
+    return tuple(options.dofs) + ((SURGE,) if getattr(options, "model", "5dof") == "6dof" else ())
+
+
+def full_term_set(options: Any, propeller: bool) -> TermSet:
+    """Every term the options allow (what ``terms: null`` fits and ``terms: select``
+    chooses from): the seed model's terms of the equations identified (the optional
+    constants with ``constant_terms``), the groups of ``extra_terms``, and in 6-DOF the
+    surge equation; ``propeller`` says whether every training record has the rpm
+    channel (thrust and torque from it, else the constant forms)."""
+    dofs = identified_dofs(options)
+    groups = tuple(getattr(options, "extra_terms", ()))
+    names: list[str] = []
+    for dof in dofs:
+        for t in TERMS_BY_DOF[dof]:
+            if t.group in ("seed", "extension"):
+                keep = True
+            elif t.group == "constant":
+                keep = bool(options.constant_terms) or ("propeller_torque" in groups and not propeller and t.name in TORQUE_CONSTANT)
+            elif t.group == "propeller_torque":
+                keep = "propeller_torque" in groups and propeller
+            elif t.group == "speed_damping":
+                keep = "speed_damping" in groups
+            elif t.group == "surge":
+                if t.name in THRUST_RPM:
+                    keep = propeller
+                elif t.name in THRUST_CONSTANT:
+                    keep = not propeller
+                else:
+                    keep = True
+            else:
+                keep = t.group in groups
+            if keep:
+                names.append(t.name)
+    label = [getattr(options, "model", "5dof")] + list(groups)
+    if options.constant_terms:
+        label.append("constant_terms")
+    return TermSet("+".join(label), tuple(names))
+
+
+def term_set(options: Any, propeller: bool) -> TermSet:
+    """The structure ``options`` fits: a ``terms`` list as given, else
+    :func:`full_term_set` (``select`` chooses among it later)."""
+    terms = options.terms
+    if terms is not None and terms != SELECT:
+        return TermSet("listed", tuple(terms))
+    return full_term_set(options, propeller)
+
+
+def candidate_term_sets(options: Any, propeller: bool) -> tuple[TermSet, ...]:
+    """Candidate structures a comparison can fit one by one: the options' own model
+    (5- or 6-DOF) with no extra group, with each group of :data:`EXTRA_TERM_GROUPS` alone,
+    and with all of them."""
+    import dataclasses
+
+    out = []
+    seen = set()
+    for groups in [()] + [(g,) for g in EXTRA_TERM_GROUPS] + [EXTRA_TERM_GROUPS]:
+        ts = full_term_set(dataclasses.replace(options, extra_terms=groups, terms=None), propeller)
+        if ts.terms not in seen:
+            seen.add(ts.terms)
+            out.append(ts)
+    return tuple(out)
+
+
+def free_parameters(options: Any, vehicle: Any) -> tuple[str, ...]:
+    """The physical parameters ``free`` names, the ``added_mass`` group expanded to every
+    added-mass term the vehicle gives (non-zero)."""
+    out: list[str] = []
+    for name in getattr(options, "free", ()):
+        if name == "added_mass":
+            out += [k for k, v in vehicle.added_mass.items() if v != 0.0 and k not in out]
+        elif name not in out:
+            out.append(name)
+    return tuple(out)
+
+
+#: the groups' term names, for the documentation and the TUI
+GROUP_TERMS = {g: EXTRA_GROUP_TERMS[g] for g in EXTRA_TERM_GROUPS}
