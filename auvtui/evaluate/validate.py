@@ -174,7 +174,9 @@ def flies_surge(vehicle: Vehicle, record: Record) -> bool:
     return c.get("X_uu", 0.0) != 0.0 and any(c.get(k, 0.0) != 0.0 for k in thrust)
 
 
-def validate_log(prior: Vehicle, identified: Vehicle, record: Record, surge: bool = False) -> ValidationResult:
+def validate_log(
+    prior: Vehicle, identified: Vehicle, record: Record, surge: bool = False
+) -> ValidationResult:
     """Fly the identified and the prior model from the log's initial state with the log's
     own surge u(t) and deflections (:func:`auvtui.sim.replay.replay`) and compare both with
     the measured channels. With ``surge`` (a 6-DOF identification) the identified model flies
@@ -187,9 +189,7 @@ def validate_log(prior: Vehicle, identified: Vehicle, record: Record, surge: boo
     runs = {}
     for key, vehicle in (("identified", identified), ("prior", prior)):
         flown = surge and (key == "identified" or flies_surge(vehicle, record))
-        runs[key] = replay(
-            vehicle, record, x0, label=f"{record.label} ({key})", errors="return", surge=flown
-        )
+        runs[key] = replay(vehicle, record, x0, label=f"{record.label} ({key})", errors="return", surge=flown)
     out = ValidationResult(record.label, record, runs["identified"], measured=True, prior=runs["prior"])
     for key in ("identified", "prior"):
         status = runs[key].meta.get("status")

@@ -70,6 +70,7 @@ from .termsets import SELECT, TermSet, identified_dofs, term_set
 from .uncertainty import ci95, interval_verdict, precision_verdict, sandwich
 
 if TYPE_CHECKING:  # pragma: no cover
+    from ..data.record import AnyRecord
     from .refine import RefineResult
 
 DERIVATIVE_METHODS = ("auto", "paper", "central", "savgol", "measured")
@@ -173,11 +174,11 @@ class PrimeData:
         return len(self.v)
 
 
-def _forward(x: np.ndarray, h: float):
+def _forward(x: np.ndarray, h: float) -> np.ndarray:
     return (x[1:] - x[:-1]) / h
 
 
-def _central4(x: np.ndarray, h: float):
+def _central4(x: np.ndarray, h: float) -> np.ndarray:
     return (-x[4:] + 8 * x[3:-1] - 8 * x[1:-3] + x[:-4]) / (12 * h)
 
 
@@ -214,15 +215,17 @@ SURGE_VARIATION_PCT = 10.0  # above this (max - min over mean) the report warns
 LOW_SURGE_FRACTION = 0.5  # samples below this fraction of a record's median surge are left out
 
 
-def record_channels(record) -> np.ndarray:
+def record_channels(record: AnyRecord) -> np.ndarray:
     """(n, 11) array of :data:`ID_CHANNELS` of a :class:`~auvtui.data.record.Record` (or a
     SimResult: both answer ``record["v"]``). A deflection that was not logged (NaN,
     a surface the vehicle does not have) counts as 0; a missing state is an error."""
-    cols = []
+    cols: list[np.ndarray] = []
     for name in ID_CHANNELS:
         if name == "n":
             rpm = getattr(record, "rpm", None)
-            cols.append(np.zeros(len(cols[0])) if rpm is None else np.nan_to_num(np.asarray(rpm, float)) / 60.0)
+            cols.append(
+                np.zeros(len(cols[0])) if rpm is None else np.nan_to_num(np.asarray(rpm, float)) / 60.0
+            )
             continue
         col = np.asarray(record[name], dtype=float)
         if not np.all(np.isfinite(col)):
@@ -262,7 +265,7 @@ def resolve_refine(method: str, records: Sequence) -> str:
 
 
 def estimate_accelerations(
-    record, method: str, window_s: float | None = None, order: int = 3
+    record: AnyRecord, method: str, window_s: float | None = None, order: int = 3
 ) -> tuple[np.ndarray, np.ndarray]:
     """(channels aligned with the estimate (m, 12), columns :data:`ID_CHANNELS`;
     accelerations (m, 6) v_dot .. r_dot and u_dot), SI. Derivatives are taken of the
@@ -307,7 +310,7 @@ def estimate_accelerations(
     )
 
 
-def surge_warning(record, u: np.ndarray | None = None) -> str | None:
+def surge_warning(record: AnyRecord, u: np.ndarray | None = None) -> str | None:
     """The warning when surge varies by more than :data:`SURGE_VARIATION_PCT` over a
     record (the model's Eq. 2-6 assume near-constant surge), else None."""
     u = np.asarray(record["u"] if u is None else u, dtype=float)
@@ -411,7 +414,19 @@ def regressor_matrix(data: PrimeData, names: Sequence[str]) -> np.ndarray:
     n_prop = data.n_prop if data.n_prop is not None else 0.0
     c = data.c if data.c is not None else 1.0
     reg = all_regressors(
-        1.0, data.v, data.w, data.p, data.q, data.r, data.dr, data.ds, data.db, n_prop, data.phi, data.theta, c
+        1.0,
+        data.v,
+        data.w,
+        data.p,
+        data.q,
+        data.r,
+        data.dr,
+        data.ds,
+        data.db,
+        n_prop,
+        data.phi,
+        data.theta,
+        c,
     )
     n = data.n
     return (
@@ -459,9 +474,11 @@ def targets(
     )
     out = {d: lhs[:, i] - np.asarray(g[i]) for i, d in enumerate(DOFS)}
     if surge:
-        out[SURGE] = lhs6[:, 5] - np.asarray(
-            surge_rigid_body(1.0, data.v, data.w, data.p, data.q, data.r, vehicle.m, mzg)
-        ) + 0.0 * data.v
+        out[SURGE] = (
+            lhs6[:, 5]
+            - np.asarray(surge_rigid_body(1.0, data.v, data.w, data.p, data.q, data.r, vehicle.m, mzg))
+            + 0.0 * data.v
+        )
     return out
 
 
@@ -622,7 +639,9 @@ class Identification:
         left_out = {k: 0.0 for k, c in self.coefficients.items() if c.selected is False}
         if self.refinement is not None:
             values = {k: v for k, v in self.refinement.model_values.items() if plausible_prime(v)}
-            return vehicle.with_coefficients({**left_out, **values}, name=name or f"{vehicle.name}-identified")
+            return vehicle.with_coefficients(
+                {**left_out, **values}, name=name or f"{vehicle.name}-identified"
+            )
         updates = {
             k: c.identified
             for k, c in self.coefficients.items()
@@ -635,7 +654,7 @@ PRIOR_UNEXPLAINED_PCT = 10.0  # a kept equation whose prior leaves more than thi
 
 
 def prior_mismatch_warnings(
-    data: PrimeData, T: dict[str, np.ndarray], vehicle, options: IdentifyOptions
+    data: PrimeData, T: dict[str, np.ndarray], vehicle: Vehicle, options: IdentifyOptions
 ) -> list[str]:
     """Partial identification check: every equation *not* in ``options.dofs`` keeps the
     prior's (``vehicle``'s) coefficients. When the training data excite that equation
@@ -915,12 +934,16 @@ def identify(  # noqa: C901 - to be split below complexity 20
         warnings,
         despiked=despiked,
         derivatives_used=used,
-        term_set=TermSet("selected", tuple(k for k, c in coefs.items() if c.selected)) if selections else structure,
+        term_set=TermSet("selected", tuple(k for k, c in coefs.items() if c.selected))
+        if selections
+        else structure,
         selection=selections,
     )
 
 
-def _select(data: PrimeData, names: tuple[str, ...], y: np.ndarray) -> tuple[tuple[str, ...], tuple[str, ...], StepwiseResult]:
+def _select(
+    data: PrimeData, names: tuple[str, ...], y: np.ndarray
+) -> tuple[tuple[str, ...], tuple[str, ...], StepwiseResult]:
     """(terms kept, terms left out, the selection) of one equation by stepwise regression
     (:mod:`auvtui.ident.stepwise`): the constant terms are the intercept, always in; an
     unexcited term is left for the fit to report as such."""

@@ -111,7 +111,9 @@ def check_structure(options: Any) -> dict[str, Any]:
         if g in groups[:k]:
             raise InputError(f"{g} is listed twice", field=f"extra_terms[{k}]", allowed="each group once")
     out["extra_terms"] = groups
-    free = _list(options.free, "free", "a list of " + ", ".join(PHYSICAL + FREE_GROUPS) + " or added-mass names")
+    free = _list(
+        options.free, "free", "a list of " + ", ".join(PHYSICAL + FREE_GROUPS) + " or added-mass names"
+    )
     for k, name in enumerate(free):
         if not isinstance(name, str) or name not in FREE_NAMES:
             raise InputError(
@@ -125,7 +127,9 @@ def check_structure(options: Any) -> dict[str, Any]:
     checks.choice(options.inputs, "inputs", INPUT_RECONSTRUCTIONS)
     if options.output_channels is not None:
         chans = _list(
-            options.output_channels, "output_channels", "null (auto) or a list of " + ", ".join(OUTPUT_CHANNELS)
+            options.output_channels,
+            "output_channels",
+            "null (auto) or a list of " + ", ".join(OUTPUT_CHANNELS),
         )
         if not chans:
             raise InputError("empty channel list", field="output_channels", allowed="null (auto) or channels")
@@ -164,7 +168,9 @@ def full_term_set(options: Any, propeller: bool) -> TermSet:
             if t.group in ("seed", "extension"):
                 keep = True
             elif t.group == "constant":
-                keep = bool(options.constant_terms) or ("propeller_torque" in groups and not propeller and t.name in TORQUE_CONSTANT)
+                keep = bool(options.constant_terms) or (
+                    "propeller_torque" in groups and not propeller and t.name in TORQUE_CONSTANT
+                )
             elif t.group == "propeller_torque":
                 keep = "propeller_torque" in groups and propeller
             elif t.group == "speed_damping":

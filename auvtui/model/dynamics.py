@@ -82,11 +82,15 @@ The coefficients here are SI; :mod:`auvtui.model.vehicle` holds them in prime fo
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, TypeVar
 
 import numpy as np
+
+#: A scalar or an array of samples: the physics below is elementwise.
+Elementwise = float | np.ndarray
+_F = TypeVar("_F", bound=Callable[..., Any])
 
 # The physics below is plain Python that the kernels inline. numba learns of it only
 # when a kernel module is imported (jitcache.kernel_jit calls register_jitables), so
@@ -94,7 +98,7 @@ import numpy as np
 _JITABLES: list[Callable[..., Any]] = []
 
 
-def register_jitable(fn: Callable[..., Any]) -> Callable[..., Any]:
+def register_jitable(fn: _F) -> _F:
     """numba.extending.register_jitable, applied when a kernel module needs it."""
     _JITABLES.append(fn)
     return fn
@@ -146,7 +150,22 @@ class Term:
         """u^2 (or u|u|) alone: a constant at constant speed (it is the SVR intercept)."""
         return self.regressor in ("u^2", "u|u|")
 
-    def function(self, u, v, w, p, q, r, dr, ds, db, n=0.0, phi=0.0, theta=0.0, c=1.0):
+    def function(
+        self,
+        u: Elementwise,
+        v: Elementwise,
+        w: Elementwise,
+        p: Elementwise,
+        q: Elementwise,
+        r: Elementwise,
+        dr: Elementwise,
+        ds: Elementwise,
+        db: Elementwise,
+        n: Elementwise = 0.0,
+        phi: Elementwise = 0.0,
+        theta: Elementwise = 0.0,
+        c: Elementwise = 1.0,
+    ) -> np.ndarray:
         """This term's regressor on scalars or arrays (from :func:`all_regressors`): n the
         propeller speed (rev/s), c = sqrt(g L) (m/s), in the units of the other arguments."""
         value = all_regressors(u, v, w, p, q, r, dr, ds, db, n, phi, theta, c)[self.index]
@@ -273,7 +292,17 @@ EXTRA_GROUP_TERMS = {g: tuple(t.name for t in EXTRA_TERMS if t.group == g) for g
 
 
 @register_jitable
-def regressors(u, v, w, p, q, r, dr, ds, db):
+def regressors(
+    u: Elementwise,
+    v: Elementwise,
+    w: Elementwise,
+    p: Elementwise,
+    q: Elementwise,
+    r: Elementwise,
+    dr: Elementwise,
+    ds: Elementwise,
+    db: Elementwise,
+) -> tuple[Elementwise, ...]:
     """Regressor of every term of :data:`ALL_TERMS`, in that order (Eq. 2-6 and Eq. 9).
 
     The single source of truth: the simulator sums coefficient x regressor with
@@ -319,7 +348,21 @@ def regressors(u, v, w, p, q, r, dr, ds, db):
 
 
 @register_jitable
-def extra_regressors(u, v, w, p, q, r, dr, ds, db, n, phi, theta, c):
+def extra_regressors(
+    u: Elementwise,
+    v: Elementwise,
+    w: Elementwise,
+    p: Elementwise,
+    q: Elementwise,
+    r: Elementwise,
+    dr: Elementwise,
+    ds: Elementwise,
+    db: Elementwise,
+    n: Elementwise,
+    phi: Elementwise,
+    theta: Elementwise,
+    c: Elementwise,
+) -> tuple[Elementwise, ...]:
     """Regressor of every term of :data:`EXTRA_TERMS`, in that order: ``n`` the propeller
     speed (rev/s), ``c`` = sqrt(g L) (m/s; g L is c^2)."""
     an = np.abs(n)
@@ -356,7 +399,21 @@ def extra_regressors(u, v, w, p, q, r, dr, ds, db, n, phi, theta, c):
     )
 
 
-def all_regressors(u, v, w, p, q, r, dr, ds, db, n=0.0, phi=0.0, theta=0.0, c=1.0):
+def all_regressors(
+    u: Elementwise,
+    v: Elementwise,
+    w: Elementwise,
+    p: Elementwise,
+    q: Elementwise,
+    r: Elementwise,
+    dr: Elementwise,
+    ds: Elementwise,
+    db: Elementwise,
+    n: Elementwise = 0.0,
+    phi: Elementwise = 0.0,
+    theta: Elementwise = 0.0,
+    c: Elementwise = 1.0,
+) -> tuple[Elementwise, ...]:
     """:func:`regressors` then :func:`extra_regressors`: every term of :data:`ALL_TERMS`
     (numpy; the identification's regressor matrix and :meth:`Term.function`)."""
     return regressors(u, v, w, p, q, r, dr, ds, db) + extra_regressors(
@@ -397,7 +454,22 @@ ADDED_MASS_BY_NAME = {a.name: a for a in ALL_ADDED_MASS}
 
 
 @register_jitable
-def rigid_body_restoring(u, v, w, p, q, r, phi, theta, m, Ix, Iy, Iz, mgh, mzg):
+def rigid_body_restoring(
+    u: Elementwise,
+    v: Elementwise,
+    w: Elementwise,
+    p: Elementwise,
+    q: Elementwise,
+    r: Elementwise,
+    phi: Elementwise,
+    theta: Elementwise,
+    m: Elementwise,
+    Ix: Elementwise,
+    Iy: Elementwise,
+    Iz: Elementwise,
+    mgh: Elementwise,
+    mzg: Elementwise,
+) -> tuple[Elementwise, Elementwise, Elementwise, Elementwise, Elementwise]:
     """The known (not identified) terms of Eq. (2)-(6), moved to the right-hand side:
     rigid-body Coriolis and centripetal forces -C_RB(nu) nu (Fossen, centre of gravity
     at r_G = (0, 0, z_G), ``mzg`` = m z_G; 0 puts it at the origin, as the paper does)
@@ -412,7 +484,10 @@ def rigid_body_restoring(u, v, w, p, q, r, phi, theta, m, Ix, Iy, Iz, mgh, mzg):
 
 
 @register_jitable
-def hydrodynamic_forces(reg, C):
+def hydrodynamic_forces(
+    reg: tuple[Elementwise, ...],
+    C: np.ndarray,
+) -> tuple[Elementwise, Elementwise, Elementwise, Elementwise, Elementwise]:
     """Sum of coefficient x regressor per DOF over the seed model's terms (``reg`` from
     :func:`regressors`); ``C`` is (6, N_TERMS) in SI, rows Y, Z, K, M, N, X, with zeros
     where a term belongs to another DOF."""
@@ -431,7 +506,15 @@ def hydrodynamic_forces(reg, C):
 
 
 @register_jitable
-def extra_forces(ereg, C, fY, fZ, fK, fM, fN):
+def extra_forces(
+    ereg: tuple[Elementwise, ...],
+    C: np.ndarray,
+    fY: Elementwise,
+    fZ: Elementwise,
+    fK: Elementwise,
+    fM: Elementwise,
+    fN: Elementwise,
+) -> tuple[Elementwise, Elementwise, Elementwise, Elementwise, Elementwise]:
     """``fY .. fN`` plus the terms of :data:`EXTRA_TERMS` (``ereg`` from
     :func:`extra_regressors`, columns N_BASE_TERMS on of ``C``)."""
     base = C.shape[1] - len(ereg)
@@ -445,7 +528,17 @@ def extra_forces(ereg, C, fY, fZ, fK, fM, fN):
 
 
 @register_jitable
-def kinematics(u, v, w, p, q, r, phi, theta, psi):
+def kinematics(
+    u: Elementwise,
+    v: Elementwise,
+    w: Elementwise,
+    p: Elementwise,
+    q: Elementwise,
+    r: Elementwise,
+    phi: Elementwise,
+    theta: Elementwise,
+    psi: Elementwise,
+) -> tuple[Elementwise, Elementwise, Elementwise, Elementwise, Elementwise, Elementwise]:
     """Earth-fixed position and Euler-angle rates (ZYX convention, Fossen Eq. 2.18, 2.29)."""
     cphi, sphi = np.cos(phi), np.sin(phi)
     cth, sth = np.cos(theta), np.sin(theta)
@@ -460,7 +553,9 @@ def kinematics(u, v, w, p, q, r, phi, theta, psi):
 
 
 @register_jitable
-def servo_rate(delta, command, max_rad, rate_rad_s, time_constant):
+def servo_rate(
+    delta: Elementwise, command: Elementwise, max_rad: float, rate_rad_s: float, time_constant: float
+) -> Elementwise:
     """Deflection rate of a rate-limited servo, an ODE state of the simulation.
 
     The command is clipped to +-max; the servo follows it as a first-order lag of
@@ -473,7 +568,29 @@ def servo_rate(delta, command, max_rad, rate_rad_s, time_constant):
 
 
 @register_jitable
-def accelerations(v, w, p, q, r, phi, theta, dr, ds, db, u, C, minv, m, Ix, Iy, Iz, mgh, mzg, c, extra):
+def accelerations(
+    v: Elementwise,
+    w: Elementwise,
+    p: Elementwise,
+    q: Elementwise,
+    r: Elementwise,
+    phi: Elementwise,
+    theta: Elementwise,
+    dr: Elementwise,
+    ds: Elementwise,
+    db: Elementwise,
+    u: Elementwise,
+    C: np.ndarray,
+    minv: np.ndarray,
+    m: Elementwise,
+    Ix: Elementwise,
+    Iy: Elementwise,
+    Iz: Elementwise,
+    mgh: Elementwise,
+    mzg: Elementwise,
+    c: Elementwise,
+    extra: Elementwise,
+) -> tuple[Elementwise, Elementwise, Elementwise, Elementwise, Elementwise]:
     """Eq. (1) solved for (v_dot, w_dot, p_dot, q_dot, r_dot): inverse mass matrix
     times the forces of Eq. (2)-(6). ``extra`` != 0 adds the terms of :data:`EXTRA_TERMS`
     (no propeller signal here: n = 0; ``c`` = sqrt(g L))."""
@@ -493,14 +610,45 @@ def accelerations(v, w, p, q, r, phi, theta, dr, ds, db, u, C, minv, m, Ix, Iy, 
 
 
 @register_jitable
-def surge_rigid_body(u, v, w, p, q, r, m, mzg):
+def surge_rigid_body(
+    u: Elementwise,
+    v: Elementwise,
+    w: Elementwise,
+    p: Elementwise,
+    q: Elementwise,
+    r: Elementwise,
+    m: Elementwise,
+    mzg: Elementwise,
+) -> Elementwise:
     """The known terms of the surge equation moved to the right-hand side (Fossen's
     rigid-body equations, r_G = (0, 0, z_G)): m v r - m w q - m z_G p r."""
     return m * v * r - m * w * q - mzg * p * r
 
 
 @register_jitable
-def accelerations6(v, w, p, q, r, phi, theta, dr, ds, db, u, n, C, minv6, m, Ix, Iy, Iz, mgh, mzg, c):
+def accelerations6(
+    v: Elementwise,
+    w: Elementwise,
+    p: Elementwise,
+    q: Elementwise,
+    r: Elementwise,
+    phi: Elementwise,
+    theta: Elementwise,
+    dr: Elementwise,
+    ds: Elementwise,
+    db: Elementwise,
+    u: Elementwise,
+    n: Elementwise,
+    C: np.ndarray,
+    minv6: np.ndarray,
+    m: Elementwise,
+    Ix: Elementwise,
+    Iy: Elementwise,
+    Iz: Elementwise,
+    mgh: Elementwise,
+    mzg: Elementwise,
+    c: Elementwise,
+) -> tuple[Elementwise, Elementwise, Elementwise, Elementwise, Elementwise, Elementwise]:
     """The 6-DOF Eq. (1) solved for (v_dot, w_dot, p_dot, q_dot, r_dot, u_dot): the seed's
     five equations with u a state, and the surge equation; ``n`` the propeller speed
     (rev/s), ``minv6`` the inverse 6x6 mass matrix (rows and columns Y Z K M N X)."""
@@ -526,7 +674,14 @@ def accelerations6(v, w, p, q, r, phi, theta, dr, ds, db, u, n, C, minv6, m, Ix,
 
 
 @register_jitable
-def state_rates(x, cmd, C, minv, phys, servo):
+def state_rates(
+    x: np.ndarray,
+    cmd: np.ndarray,
+    C: np.ndarray,
+    minv: np.ndarray,
+    phys: np.ndarray | Sequence[Elementwise],
+    servo: np.ndarray,
+) -> tuple[Elementwise, ...]:
     """The whole right-hand side: d(state)/dt as a 14-tuple.
 
     ``x`` is indexed by state (x[0] = v ...): a 1-D state, or a (14, N) array of

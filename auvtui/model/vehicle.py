@@ -41,8 +41,8 @@ from .dynamics import (
     DOFS6,
     EXTRA_TERMS,
     N_TERMS,
-    SURGE_ADDED_MASS_NAMES,
     SURFACES,
+    SURGE_ADDED_MASS_NAMES,
     TERM_BY_NAME,
     TERMS,
     KernelParams,
@@ -148,7 +148,8 @@ class Vehicle:
             added_mass=added,
             name=name or self.name,
             given=self.given | frozenset(updates),
-            **geometry,
+            h=geometry.get("h", self.h),
+            z_G=geometry.get("z_G", self.z_G),
         )
         if any(k in ADDED_MASS_BY_NAME or k == "z_G" for k in updates):
             _check_mass_matrix(out)
@@ -214,8 +215,12 @@ def physical_value(vehicle: Vehicle, values: Mapping[str, float]) -> Vehicle:
         if k in ADDED_MASS_BY_NAME:
             added[k] = float(v)
         elif k not in PHYSICAL:
-            raise InputError("unknown parameter name", field=k, allowed=", ".join(PHYSICAL + tuple(ADDED_MASS_BY_NAME)))
-    return replace(vehicle, added_mass=added, **geometry)
+            raise InputError(
+                "unknown parameter name", field=k, allowed=", ".join(PHYSICAL + tuple(ADDED_MASS_BY_NAME))
+            )
+    return replace(
+        vehicle, added_mass=added, h=geometry.get("h", vehicle.h), z_G=geometry.get("z_G", vehicle.z_G)
+    )
 
 
 # ---- conversion ----------------------------------------------------------------
@@ -549,7 +554,7 @@ def _check_mass_matrix(vehicle: Vehicle) -> None:
     """The rigid-body plus added mass matrix of Eq. (1) must be positive definite: each
     DOF's inertia positive, and the coupling terms no larger than the inertias allow."""
     M = mass_matrix_prime(vehicle)
-    names = ("m - Y_vdot", "m - Z_wdot", "Ix - K_pdot", "Iy - M_qdot", "Iz - N_rdot")
+    names: tuple[str, ...] = ("m - Y_vdot", "m - Z_wdot", "Ix - K_pdot", "Iy - M_qdot", "Iz - N_rdot")
     if vehicle.added_mass.get("X_udot", 0.0) != 0.0:  # the surge equation's, when given
         M = mass_matrix6(vehicle)
         names = names + ("m - X_udot",)

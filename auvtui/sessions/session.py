@@ -319,7 +319,9 @@ class IdentificationSettings(IdentifyOptions):
                     "terms": "null (every term), select (stepwise selection) or a list",
                     "output_channels": "null (auto) or a list",
                 }.get(key, "a list")
-                raise InputError(f"expected a list, got {checks.describe(kwargs[key])}", field=key, allowed=allowed)
+                raise InputError(
+                    f"expected a list, got {checks.describe(kwargs[key])}", field=key, allowed=allowed
+                )
         return cls(**kwargs)
 
 

@@ -39,7 +39,9 @@ SERVO_SUBSTEPS = 16
 BISECTIONS = 52  # halvings of the command bracket: to the double's resolution
 
 
-def input_arrays(record: Record, reconstruction: str = "linear", vehicle: Vehicle | None = None):
+def input_arrays(
+    record: Record, reconstruction: str = "linear", vehicle: Vehicle | None = None
+) -> tuple[np.ndarray, np.ndarray]:
     """(IN, INM): the inputs (n, 5: u, dr, ds, db, n in rev/s) at the samples and their
     reconstruction at the midpoints (row k at t_k + dt/2; the last row repeats the last
     sample). Missing deflections and propeller speed count as 0."""
@@ -77,7 +79,9 @@ def input_arrays(record: Record, reconstruction: str = "linear", vehicle: Vehicl
     return IN, np.ascontiguousarray(INM)
 
 
-def _servo_path(delta0: np.ndarray, command: np.ndarray, h: float, steps: int, limit, rate, tau):
+def _servo_path(
+    delta0: np.ndarray, command: np.ndarray, h: float, steps: int, limit: float, rate: float, tau: float
+) -> np.ndarray:
     """The servo state after time ``h`` from ``delta0`` under ``command`` (elementwise,
     RK4 on the servo ODE of :func:`auvtui.model.dynamics.servo_rate`)."""
     from ..model.dynamics import servo_rate
@@ -90,7 +94,7 @@ def _servo_path(delta0: np.ndarray, command: np.ndarray, h: float, steps: int, l
         k3 = servo_rate(d + 0.5 * s * k2, command, limit, rate, tau)
         k4 = servo_rate(d + s * k3, command, limit, rate, tau)
         d = d + s / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
-    return d
+    return np.asarray(d, dtype=float)
 
 
 def servo_midpoints(delta: np.ndarray, dt: float, limit: float, rate: float, tau: float) -> np.ndarray:

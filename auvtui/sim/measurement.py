@@ -39,11 +39,14 @@ import math
 import re
 from collections.abc import Mapping
 from dataclasses import dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from ..errors import InputError
+
+if TYPE_CHECKING:
+    from .simulate import SimResult
 
 #: every channel the model knows, in the fixed order random numbers are drawn
 CHANNELS = (
@@ -86,7 +89,7 @@ _LOW = {
     "z": 0.002,  # depth cell, m (medium 0.01 m: the output-error fit compares depth too)
 }
 #: a typical 1 sigma for every channel: the low preset's, and for the channels no preset sets,
-#: u 0.005 m/s (the DVL of v, w), x, y 0.1 m, p_dot .. r_dot
+#: u 0.005 m/s (the DVL of v, w), x, y 0.1 m and z 0.01 m (a depth cell), p_dot .. r_dot
 #: 4.94e-3 rad/s^2 (a gyro differenced over 0.1 s: no sensor measures angular acceleration),
 #: dr, ds, db 1.745e-3 rad (0.1 deg, a potentiometer on the surface shaft). It scales the
 #: bound on explicit levels; the README suggests these values for explicit entries.
@@ -101,6 +104,7 @@ TYPICAL: dict[str, float] = {
     "ds": 1.745e-3,
     "db": 1.745e-3,
     **_LOW,
+    "z": 0.01,  # a depth cell (the low preset's 0.002 m is a good one)
 }
 #: each preset as a multiple of ``low``
 PRESET_FACTOR: dict[str, float] = {"none": 0.0, "low": 1.0, "medium": 5.0, "high": 20.0}
@@ -524,7 +528,7 @@ def from_legacy_noise(noise: Mapping[str, float]) -> MeasurementModel:
     return MeasurementModel(noise=dict(noise))
 
 
-def measure(result, model: MeasurementModel | Mapping[str, float], seed: int = 0):
+def measure(result: SimResult, model: MeasurementModel | Mapping[str, float], seed: int = 0) -> SimResult:
     """What the sensors log of a simulated run (:class:`auvtui.sim.simulate.SimResult`): a new
     SimResult on the logging grid with the measured states, accelerations and deflections and
     a measured surge ``u`` array; commands and events are copied (they are not measured).

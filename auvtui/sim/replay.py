@@ -78,7 +78,17 @@ def columns(surge: bool, accelerations: bool) -> tuple[str, ...]:
 
 
 @njit
-def _stage(x, inp, C, minv, minv6, phys, f, out, surge):
+def _stage(
+    x: np.ndarray,
+    inp: np.ndarray,
+    C: np.ndarray,
+    minv: np.ndarray,
+    minv6: np.ndarray,
+    phys: np.ndarray,
+    f: np.ndarray,
+    out: np.ndarray,
+    surge: bool,
+) -> None:
     """Rates of the rigid-body states (and in 6-DOF of u, out[11]) at state ``x`` with
     inputs ``inp`` = (u, dr, ds, db, n): Eq. (1)-(6) from the building blocks of
     :mod:`auvtui.model.dynamics` with the deflections as inputs. The hydrodynamic sum
@@ -127,7 +137,18 @@ def _stage(x, inp, C, minv, minv6, phys, f, out, surge):
 
 
 @njit
-def replay_kernel(x0, dt, IN, INM, C, minv, minv6, phys, U_ref, X):
+def replay_kernel(  # noqa: C901 - the RK4 loop with its divergence checks, kept in one compiled kernel
+    x0: np.ndarray,
+    dt: float,
+    IN: np.ndarray,
+    INM: np.ndarray,
+    C: np.ndarray,
+    minv: np.ndarray,
+    minv6: np.ndarray,
+    phys: np.ndarray,
+    U_ref: float,
+    X: np.ndarray,
+) -> tuple[int, int, int]:
     """Integrate one model over the grid of the inputs ``IN`` (n, 5: u, dr, ds, db, n in
     rev/s at the samples; ``INM`` the same at the midpoints, row k at t_k + dt/2) into
     ``X`` (n, m). m = 11: the 5-DOF states; 12: 6-DOF, u in column 11 (from ``x0[11]``);
@@ -202,7 +223,19 @@ def replay_kernel(x0, dt, IN, INM, C, minv, minv6, phys, U_ref, X):
 
 
 @njit(parallel=True)
-def _replay_many(X0, dt, IN, INM, C, minv, minv6, phys, U_ref, X, STATUS):
+def _replay_many(
+    X0: np.ndarray,
+    dt: float,
+    IN: np.ndarray,
+    INM: np.ndarray,
+    C: np.ndarray,
+    minv: np.ndarray,
+    minv6: np.ndarray,
+    phys: np.ndarray,
+    U_ref: float,
+    X: np.ndarray,
+    STATUS: np.ndarray,
+) -> None:
     for r in numba.prange(X0.shape[0]):
         st, k, i = replay_kernel(X0[r], dt, IN, INM, C[r], minv[r], minv6[r], phys[r], U_ref, X[r])
         STATUS[r, 0] = st
@@ -330,7 +363,13 @@ def replay(
 
 
 def _accelerations(
-    X: np.ndarray, U: np.ndarray, D: np.ndarray, N: np.ndarray, C: np.ndarray, minv: np.ndarray, phys: np.ndarray
+    X: np.ndarray,
+    U: np.ndarray,
+    D: np.ndarray,
+    N: np.ndarray,
+    C: np.ndarray,
+    minv: np.ndarray,
+    phys: np.ndarray,
 ) -> np.ndarray:
     """Model accelerations v_dot .. r_dot at every replayed sample (numpy, elementwise).
     The terms of EXTRA_TERMS are added here with the logged propeller speed."""
@@ -348,13 +387,28 @@ def _accelerations(
         big = np.zeros((6, 6))
         big[:5, :5] = minv
         out = accelerations6(
-            v, w, p, q, r, phi, theta, D[:, 0], D[:, 1], D[:, 2], U, N, Cm, big, *phys[1:6], phys[7], phys[8]
+            v, w, p, q, r, phi, theta, D[:, 0], D[:, 1], D[:, 2], U, N, Cm, big, *_masses(phys)
         )
         acc = np.stack([np.asarray(out[i], dtype=float) for i in range(5)], axis=1)
     return acc
 
 
-def _accelerations6(X: np.ndarray, IN: np.ndarray, C: np.ndarray, minv6: np.ndarray, phys: np.ndarray) -> np.ndarray:
+def _masses(phys: np.ndarray) -> tuple[float, float, float, float, float, float, float]:
+    """(m, Ix, Iy, Iz, m g h, m z_G, c) of ``phys``: the constants accelerations6 takes."""
+    return (
+        float(phys[1]),
+        float(phys[2]),
+        float(phys[3]),
+        float(phys[4]),
+        float(phys[5]),
+        float(phys[7]),
+        float(phys[8]),
+    )
+
+
+def _accelerations6(
+    X: np.ndarray, IN: np.ndarray, C: np.ndarray, minv6: np.ndarray, phys: np.ndarray
+) -> np.ndarray:
     """Model accelerations v_dot .. r_dot at every sample of a 6-DOF replay (numpy)."""
     v, w, p, q, r = (X[:, i] for i in range(5))
     out = accelerations6(
@@ -372,8 +426,6 @@ def _accelerations6(X: np.ndarray, IN: np.ndarray, C: np.ndarray, minv6: np.ndar
         IN[:, 4],
         C,
         minv6,
-        *phys[1:6],
-        phys[7],
-        phys[8],
+        *_masses(phys),
     )
     return np.stack([np.asarray(out[i], dtype=float) for i in range(5)], axis=1)

@@ -10,9 +10,10 @@ import numba
 import numpy as np
 
 from ...model import dynamics
+from ...model.vehicle import Vehicle
 from ...sim import replay as _replay_module
-from ...sim.jitcache import kernel_jit
 from ...sim.inputs import input_arrays
+from ...sim.jitcache import kernel_jit
 from ...sim.replay import replay_kernel
 from .options import DIVERGED_RESIDUAL
 from .windows import Window
@@ -22,7 +23,22 @@ _njit = kernel_jit(__file__, _replay_module, dynamics)
 
 
 @_njit(parallel=True)
-def fly_jobs(job_win, job_par, X0, off, dts, urefs, IN, INM, C, minv, minv6, phys, out_off, X):
+def fly_jobs(
+    job_win: np.ndarray,
+    job_par: np.ndarray,
+    X0: np.ndarray,
+    off: np.ndarray,
+    dts: np.ndarray,
+    urefs: np.ndarray,
+    IN: np.ndarray,
+    INM: np.ndarray,
+    C: np.ndarray,
+    minv: np.ndarray,
+    minv6: np.ndarray,
+    phys: np.ndarray,
+    out_off: np.ndarray,
+    X: np.ndarray,
+) -> None:
     """Replay job j: window ``job_win[j]`` (samples off[w]:off[w+1] of the inputs IN and
     their midpoints INM) with coefficient set ``job_par[j]`` from ``X0[j]`` into
     X[out_off[j]:...]. One parallel call for every (window, coefficient set, start state)
@@ -47,7 +63,21 @@ def fly_jobs(job_win, job_par, X0, off, dts, urefs, IN, INM, C, minv, minv6, phy
 
 
 @_njit(parallel=True)
-def residual_rows(X, out_off, n_win, fine_off, blk_w, blk_s, blk_e, ymeas, finite, count, weight, cols, R):
+def residual_rows(
+    X: np.ndarray,
+    out_off: np.ndarray,
+    n_win: int,
+    fine_off: np.ndarray,
+    blk_w: np.ndarray,
+    blk_s: np.ndarray,
+    blk_e: np.ndarray,
+    ymeas: np.ndarray,
+    finite: np.ndarray,
+    count: np.ndarray,
+    weight: np.ndarray,
+    cols: np.ndarray,
+    R: np.ndarray,
+) -> None:
     """Block-mean weighted residual rows R[s, b * C + c] of flight set s (jobs s * n_win + w
     in X at out_off): sqrt(n_b) / sigma_c x mean over block b of (y - y_sim) on channel c,
     samples without a measurement left out, a diverged sample counted as
@@ -72,7 +102,19 @@ def residual_rows(X, out_off, n_win, fine_off, blk_w, blk_s, blk_e, ymeas, finit
 
 
 @_njit(parallel=True)
-def difference_rows(X, out_off, n_win, blk_w, blk_i0, blk_a, rootn, weight, cols, h, J):
+def difference_rows(
+    X: np.ndarray,
+    out_off: np.ndarray,
+    n_win: int,
+    blk_w: np.ndarray,
+    blk_i0: np.ndarray,
+    blk_a: np.ndarray,
+    rootn: np.ndarray,
+    weight: np.ndarray,
+    cols: np.ndarray,
+    h: np.ndarray,
+    J: np.ndarray,
+) -> None:
     """Rows of d(residual) / d(parameter k) from a coarse-grid flight: set 0 nominal, set
     k + 1 with parameter k moved by h[k] (jobs s * n_win + w in X at out_off). The change
     is interpolated at the block centre (local coarse sample blk_i0[b] + blk_a[b]); row
@@ -98,7 +140,13 @@ class Grid:
     on a coarse grid the midpoint of every ``step`` samples: the mean of its end samples
     with ``linear`` inputs, else the fine reconstruction at that instant)."""
 
-    def __init__(self, windows: Sequence[Window], step: int = 1, reconstruction: str = "linear", vehicle=None):
+    def __init__(
+        self,
+        windows: Sequence[Window],
+        step: int = 1,
+        reconstruction: str = "linear",
+        vehicle: Vehicle | None = None,
+    ) -> None:
         self.step = step
         idx = [np.arange(0, w.y.shape[0], step) for w in windows]
         self.idx = idx

@@ -6,24 +6,24 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import threading
 import time
 from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
-from scipy.optimize import least_squares
+from scipy.optimize import OptimizeResult, least_squares
 
 from ...data.record import RECORD_INDEX, Record
 from ...errors import Cancelled, InputError
-from ...model.dynamics import TERM_BY_NAME
-from ...model.vehicle import plausible_prime
+from ...model.dynamics import ACCELERATIONS, TERM_BY_NAME
+from ...model.vehicle import PHYSICAL, Vehicle, plausible_prime
 from ...progress import emit
-from ...model.dynamics import ACCELERATIONS
 from ...sim.replay import replay
+from ..termsets import free_parameters
 from ..uncertainty import Uncertainty, ci95, interval_verdict, precision_verdict, sandwich
 from .blas import single_threaded_blas
-from ...model.vehicle import PHYSICAL
-from ..termsets import free_parameters
 from .options import ACCELERATION_CHANNELS, CHANNELS, MAX_RESTARTS, Progress, RefineOptions
 from .problem import Problem
 from .windows import (
@@ -34,6 +34,9 @@ from .windows import (
     smoothed_channel,
     smoothed_states,
 )
+
+if TYPE_CHECKING:  # pragma: no cover
+    from ..identify import Identification
 
 
 @dataclass
@@ -63,7 +66,7 @@ class RefineResult:
     status: str
     seconds: float
     residual_rms: dict[str, float] = field(default_factory=dict)
-    monte_carlo: dict | None = None  # see monte_carlo()
+    monte_carlo: dict[str, Any] | None = None  # see monte_carlo()
     input_sigmas: dict[str, float] = field(default_factory=dict)  # dr, ds, db noise used
 
     @property
@@ -82,7 +85,7 @@ def _bounds(start: np.ndarray, prior: np.ndarray, factor: float) -> tuple[np.nda
     return start - span, start + span
 
 
-def _solve(problem: Problem, theta0: np.ndarray, lo: np.ndarray, hi: np.ndarray):
+def _solve(problem: Problem, theta0: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> OptimizeResult:
     opts = problem.options
     theta0 = np.clip(theta0, lo + 1e-12 * (hi - lo), hi - 1e-12 * (hi - lo))
     return least_squares(
@@ -101,13 +104,13 @@ def _solve(problem: Problem, theta0: np.ndarray, lo: np.ndarray, hi: np.ndarray)
 
 def refine(
     records: Sequence[Record],
-    prior,
+    prior: Vehicle,
     start: Mapping[str, float],
     free: Sequence[str],
     sigmas: Mapping[str, float] | None = None,
     options: RefineOptions = RefineOptions(),
     progress: Progress | None = None,
-    cancel=None,
+    cancel: threading.Event | None = None,
 ) -> RefineResult:
     """Refine the coefficients ``free`` (prime) by output error on ``records``.
 
@@ -119,7 +122,16 @@ def refine(
         return _refine(records, prior, start, free, sigmas, options, progress, cancel)
 
 
-def _refine(records, prior, start, free, sigmas, options, progress, cancel) -> RefineResult:
+def _refine(
+    records: Sequence[Record],
+    prior: Vehicle,
+    start: Mapping[str, float],
+    free: Sequence[str],
+    sigmas: Mapping[str, float] | None,
+    options: RefineOptions,
+    progress: Progress | None,
+    cancel: threading.Event | None,
+) -> RefineResult:
     started = time.perf_counter()
     free = tuple(free)
     if not free:
@@ -271,14 +283,14 @@ MC_DISAGREE = 2.0  # MC spread and analytic stderr disagree when their ratio lea
 
 def monte_carlo(
     records: Sequence[Record],
-    prior,
+    prior: Vehicle,
     result: RefineResult,
     n: int,
     seed: int = 0,
     options: RefineOptions = RefineOptions(),
     progress: Progress | None = None,
-    cancel=None,
-) -> dict:
+    cancel: threading.Event | None = None,
+) -> dict[str, Any]:
     """The spread of the refined coefficients over ``n`` noise seeds (a parametric
     bootstrap that works for simulated and logged records alike): each record's
     inputs are flown with the refined model from the record's smoothed start, white
@@ -290,7 +302,9 @@ def monte_carlo(
     fitted = prior.with_coefficients(result.model_values)
     clean = []
     for rec in records:
-        x0 = np.append(smoothed_states(rec, options.smooth_s)[0], smoothed_channel(rec, "u", options.smooth_s)[0])
+        x0 = np.append(
+            smoothed_states(rec, options.smooth_s)[0], smoothed_channel(rec, "u", options.smooth_s)[0]
+        )
         flown = replay(
             fitted, rec, x0, errors="return", surge=options.surge, reconstruction=options.reconstruction
         )
@@ -330,7 +344,9 @@ def monte_carlo(
                 defl = np.array(rec.deflections, dtype=float)
                 if np.any(in_sig > 0):  # the logged inputs are noisy too (errors in variables)
                     defl = defl + rng.normal(size=defl.shape) * in_sig[None, :]
-                synth.append(dataclasses.replace(rec, states=states, deflections=defl, u=u, accelerations=acc))
+                synth.append(
+                    dataclasses.replace(rec, states=states, deflections=defl, u=u, accelerations=acc)
+                )
             yield synth
 
     draws = []
@@ -386,7 +402,7 @@ def moved_surfaces(records: Sequence[Record]) -> dict[str, bool]:
     return out
 
 
-def free_coefficients(identification, records: Sequence[Record]) -> tuple[str, ...]:
+def free_coefficients(identification: Identification, records: Sequence[Record]) -> tuple[str, ...]:
     """The coefficients the refinement frees: every excited one whose regressor is
     not hopelessly collinear (VIF within the threshold; the constant u^2 terms
     too) and, for a control term, whose surface really moves. Share is not asked:
@@ -406,16 +422,16 @@ def free_coefficients(identification, records: Sequence[Record]) -> tuple[str, .
 
 
 def refine_identification(
-    identification,
+    identification: Identification,
     records: Sequence[Record],
-    prior,
+    prior: Vehicle,
     sigmas: Mapping[str, float] | None = None,
     options: RefineOptions = RefineOptions(),
     progress: Progress | None = None,
-    cancel=None,
+    cancel: threading.Event | None = None,
     monte_carlo_n: int = 0,
     seed: int = 0,
-):
+) -> Identification:
     """``identification`` (equation error) refined by output error on ``records``: a
     new Identification whose coefficients carry the refined values, output-error
     stderr and 95 % intervals, and the interval verdict as their identifiability;
@@ -426,7 +442,8 @@ def refine_identification(
     physical = free_parameters(ident_options, prior)
     free = coefficients + physical
     moved = moved_surfaces(records)
-    start = {k: identification.coefficients[k].identified for k in coefficients}
+    # every free coefficient has an identified value (free_coefficients)
+    start = {k: v for k in coefficients if (v := identification.coefficients[k].identified) is not None}
     # the terms stepwise selection left out are 0 in the model the refinement flies
     left_out = {k: 0.0 for k, c in identification.coefficients.items() if c.selected is False}
     base = prior.with_coefficients(left_out) if left_out else prior
@@ -483,7 +500,7 @@ def refine_identification(
     )
 
 
-def parameter_value(vehicle, name: str) -> float:
+def parameter_value(vehicle: Vehicle, name: str) -> float:
     """The prior's value of a free parameter: a coefficient, an added-mass term, h or z_G."""
     if name in PHYSICAL:
         return float(getattr(vehicle, name))
@@ -496,7 +513,7 @@ def parameter_value(vehicle, name: str) -> float:
 _PHYSICAL_ROLE = {"h": ("K", "restoring m g h (roll and pitch)"), "z_G": ("K", "rigid-body m z_G terms")}
 
 
-def _physical_result(name: str, prior, res: RefineResult, identification):
+def _physical_result(name: str, prior: Vehicle, res: RefineResult, identification: Identification) -> Any:
     """A freed physical parameter (h, z_G, an added-mass term) as a coefficient result."""
     from ...model.dynamics import ADDED_MASS_BY_NAME, DOFS6
     from ..identify import CoefficientResult
@@ -533,7 +550,12 @@ def _physical_result(name: str, prior, res: RefineResult, identification):
     )
 
 
-def refine_options(ident_options, records: Sequence[Record], sigmas, options: RefineOptions) -> RefineOptions:
+def refine_options(
+    ident_options: Any,
+    records: Sequence[Record],
+    sigmas: Mapping[str, float] | None,
+    options: RefineOptions,
+) -> RefineOptions:
     """The refinement's settings for these identification options and records: surge
     flown in 6-DOF, the input reconstruction (``auto``: the servo path for simulated records
     with clean deflections, linear otherwise) and the channels compared (``auto``: the

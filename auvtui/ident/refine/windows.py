@@ -13,8 +13,8 @@ from scipy.signal import savgol_filter
 
 from ...data.conditioning import noise_sigma
 from ...data.record import Record
-from ...model.dynamics import ACCELERATIONS
 from ...errors import InputError
+from ...model.dynamics import ACCELERATIONS
 from .options import RefineOptions
 
 
