@@ -27,16 +27,22 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from ..errors import InputError, SimulationError
+from ..model import dynamics
+from ..model.dynamics import servo_rate
+from .jitcache import kernel_jit
 
 if TYPE_CHECKING:  # pragma: no cover
     from ..data.record import Record
     from ..model.vehicle import Vehicle
 
+# the kernels below inline dynamics.py (servo_rate): their disk cache follows both files
+njit = kernel_jit(__file__, dynamics)
+
 RECONSTRUCTIONS = ("linear", "servo")
-#: RK4 substeps of the servo ODE per half sample interval (the servo's own time constant
-#: may be shorter than the interval)
+#: RK4 substeps of the servo ODE per phase of a sample interval (the servo's own time
+#: constant may be as short as the interval)
 SERVO_SUBSTEPS = 16
-BISECTIONS = 52  # halvings of the command bracket: to the double's resolution
+BISECTIONS = 60  # halvings of a bracket at most: to the double's resolution
 
 
 def input_arrays(
@@ -79,41 +85,127 @@ def input_arrays(
     return IN, np.ascontiguousarray(INM)
 
 
-def _servo_path(
-    delta0: np.ndarray, command: np.ndarray, h: float, steps: int, limit: float, rate: float, tau: float
-) -> np.ndarray:
-    """The servo state after time ``h`` from ``delta0`` under ``command`` (elementwise,
-    RK4 on the servo ODE of :func:`auvtui.model.dynamics.servo_rate`)."""
-    from ..model.dynamics import servo_rate
+@njit
+def _servo_run(
+    d0: float, c0: float, c1: float, s: float, h: float, limit: float, rate: float, tau: float
+) -> tuple[float, float]:
+    """(deflection after ``h``, its integral over the ``h``) of the servo from ``d0``: command
+    ``c0`` for time ``s``, then ``c1`` (RK4 on the servo ODE of
+    :func:`auvtui.model.dynamics.servo_rate` with the integral as a second state,
+    :data:`SERVO_SUBSTEPS` steps per phase)."""
+    d = d0
+    area = 0.0
+    for phase in range(2):
+        span = s if phase == 0 else h - s
+        c = c0 if phase == 0 else c1
+        if span <= 0.0:
+            continue
+        st = span / SERVO_SUBSTEPS
+        for _ in range(SERVO_SUBSTEPS):
+            k1 = servo_rate(d, c, limit, rate, tau)
+            d2 = d + 0.5 * st * k1
+            k2 = servo_rate(d2, c, limit, rate, tau)
+            d3 = d + 0.5 * st * k2
+            k3 = servo_rate(d3, c, limit, rate, tau)
+            d4 = d + st * k3
+            k4 = servo_rate(d4, c, limit, rate, tau)
+            area += st / 6.0 * (d + 2.0 * d2 + 2.0 * d3 + d4)
+            d = d + st / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+    return d, area
 
-    d = delta0.copy()
-    s = h / steps
-    for _ in range(steps):
-        k1 = servo_rate(d, command, limit, rate, tau)
-        k2 = servo_rate(d + 0.5 * s * k1, command, limit, rate, tau)
-        k3 = servo_rate(d + 0.5 * s * k2, command, limit, rate, tau)
-        k4 = servo_rate(d + s * k3, command, limit, rate, tau)
-        d = d + s / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
-    return np.asarray(d, dtype=float)
+
+@njit
+def _servo_end(
+    d0: float, c0: float, c1: float, s: float, h: float, limit: float, rate: float, tau: float
+) -> float:
+    """The deflection of :func:`_servo_run` after ``h``."""
+    return _servo_run(d0, c0, c1, s, h, limit, rate, tau)[0]
+
+
+@njit
+def _constant_command(d0: float, d1: float, h: float, limit: float, rate: float, tau: float) -> float:
+    """The constant command (in [-limit, limit]) that takes the servo from ``d0`` to ``d1`` in
+    ``h`` (bisection on the monotone map; the nearer bound when none does)."""
+    lo, hi = -limit, limit
+    tol = 1e-13 + 1e-12 * abs(d1 - d0)
+    for _ in range(BISECTIONS):
+        c = 0.5 * (lo + hi)
+        e = _servo_end(d0, c, c, h, h, limit, rate, tau) - d1
+        if abs(e) <= tol:
+            return c
+        if e < 0.0:
+            lo = c
+        else:
+            hi = c
+    return 0.5 * (lo + hi)
+
+
+@njit
+def _servo_midpoints_kernel(
+    delta: np.ndarray, h: float, limit: float, rate: float, tau: float, out: np.ndarray
+) -> int:
+    """Fill ``out`` (n - 1) with the servo's deflection at each interval's midpoint; returns
+    the number of intervals reconstructed with a command change inside."""
+    n = delta.shape[0]
+    m = n - 1
+    cmd = np.empty(m)
+    for k in range(m):
+        if delta[k + 1] == delta[k] and (k == 0 or delta[k] == delta[k - 1]):
+            cmd[k] = delta[k]  # at rest on its command
+        else:
+            cmd[k] = _constant_command(delta[k], delta[k + 1], h, limit, rate, tau)
+    switches = 0
+    for k in range(m):
+        d0, d1 = delta[k], delta[k + 1]
+        c = cmd[k]
+        out[k] = _effective(d0, d1, _servo_run(d0, c, c, h, h, limit, rate, tau)[1], h)
+        if k == 0 or k == m - 1:
+            continue
+        tol = 1e-9 + 1e-6 * abs(d1 - d0)
+        before = _servo_end(d0, cmd[k - 1], cmd[k - 1], h, h, limit, rate, tau) - d1
+        after = _servo_end(d0, cmd[k + 1], cmd[k + 1], h, h, limit, rate, tau) - d1
+        if abs(before) <= tol or abs(after) <= tol:
+            continue  # the command of a neighbour holds all through: no change inside
+        # a command change inside the interval: from the previous command to the next one, at
+        # the instant s that ends the interval on the logged deflection (monotone in s)
+        c0, c1 = cmd[k - 1], cmd[k + 1]
+        e0 = _servo_end(d0, c0, c1, 0.0, h, limit, rate, tau) - d1  # all of it on c1
+        e1 = _servo_end(d0, c0, c1, h, h, limit, rate, tau) - d1  # all of it on c0
+        if e0 * e1 > 0.0:
+            continue  # no change of these commands explains it: the constant command stays
+        a, b = 0.0, h
+        for _ in range(BISECTIONS):
+            s = 0.5 * (a + b)
+            e = _servo_end(d0, c0, c1, s, h, limit, rate, tau) - d1
+            if abs(e) <= 1e-13 + 1e-12 * abs(d1 - d0):
+                break
+            if (e < 0.0) == (e0 < 0.0):
+                a = s
+            else:
+                b = s
+        s = 0.5 * (a + b)
+        out[k] = _effective(d0, d1, _servo_run(d0, c0, c1, s, h, limit, rate, tau)[1], h)
+        switches += 1
+    return switches
+
+
+@njit
+def _effective(d0: float, d1: float, area: float, h: float) -> float:
+    """The midpoint value RK4 should read so that its weights (1/6, 4/6, 1/6) integrate the
+    input over the interval exactly: (6 mean - d0 - d1) / 4. On a smooth path it is the
+    path's midpoint value to 4th order (Simpson's rule); across a kink (a command change
+    inside the interval) it keeps the interval's impulse, which the midpoint value alone
+    would not."""
+    return (6.0 * area / h - d0 - d1) / 4.0
 
 
 def servo_midpoints(delta: np.ndarray, dt: float, limit: float, rate: float, tau: float) -> np.ndarray:
-    """The servo's deflection at the midpoint of every sample interval of ``delta`` (n,):
-    the path under the constant command that takes it from delta[k] to delta[k+1] in
-    ``dt`` (the linear midpoint where no command in [-limit, limit] does)."""
-    d0, d1 = delta[:-1], delta[1:]
-    lo = np.full_like(d0, -limit)
-    hi = np.full_like(d0, limit)
-    end_lo = _servo_path(d0, lo, dt, 2 * SERVO_SUBSTEPS, limit, rate, tau)
-    end_hi = _servo_path(d0, hi, dt, 2 * SERVO_SUBSTEPS, limit, rate, tau)
-    span = np.maximum(np.abs(d1 - d0), 1e-12)
-    reachable = (end_lo - 1e-9 * span <= d1) & (d1 <= end_hi + 1e-9 * span)
-    for _ in range(BISECTIONS):
-        c = 0.5 * (lo + hi)
-        end = _servo_path(d0, c, dt, 2 * SERVO_SUBSTEPS, limit, rate, tau)
-        up = end < d1
-        lo = np.where(up, c, lo)
-        hi = np.where(up, hi, c)
-    c = 0.5 * (lo + hi)
-    mid = _servo_path(d0, c, 0.5 * dt, SERVO_SUBSTEPS, limit, rate, tau)
-    return np.where(reachable, mid, 0.5 * (d0 + d1))
+    """The servo's deflection at the midpoint of every sample interval of ``delta`` (n,): the
+    path under the constant command that takes it from delta[k] to delta[k+1] in ``dt``, or,
+    in an interval where neither neighbour's command holds, the path that switches from the
+    previous interval's command to the next one's at the instant that ends on delta[k+1]
+    (the servo of the simulator: commands change at events, between samples)."""
+    out = np.empty(max(len(delta) - 1, 0))
+    if len(delta) > 1:
+        _servo_midpoints_kernel(np.ascontiguousarray(delta, dtype=float), float(dt), limit, rate, tau, out)
+    return out

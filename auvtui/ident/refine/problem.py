@@ -361,8 +361,12 @@ class Problem:
                 if b - a > win:
                     n = savgol_filter(n, win, 3, axis=0, mode="interp")
                 D[a:b] += n
-                DM[a : b - 1] += 0.5 * (n[:-1] + n[1:])
-                DM[b - 1] += n[-1]
+                if self.options.reconstruction == "linear":  # the midpoints of the noisy inputs
+                    DM[a : b - 1] = 0.5 * (D[a : b - 1] + D[a + 1 : b])
+                    DM[b - 1] = D[b - 1]
+                else:  # the reconstruction moved by the noise's mean over the interval
+                    DM[a : b - 1] += 0.5 * (n[:-1] + n[1:])
+                    DM[b - 1] += n[-1]
             Ds.append(D)
             DMs.append(DM)
         W = len(self.windows)
