@@ -109,8 +109,8 @@ def _servo_run(
             k3 = servo_rate(d3, c, limit, rate, tau)
             d4 = d + st * k3
             k4 = servo_rate(d4, c, limit, rate, tau)
-            area += st / 6.0 * (d + 2.0 * d2 + 2.0 * d3 + d4)
-            d = d + st / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+            area += float(st / 6.0 * (d + 2.0 * d2 + 2.0 * d3 + d4))
+            d = float(d + st / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4))
     return d, area
 
 
