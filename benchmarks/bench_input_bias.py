@@ -34,7 +34,7 @@ from auvtui.sim.simulate import simulate_many
 def bound_sd(vehicle, records, free, sigmas, options) -> np.ndarray:
     """Cramer-Rao standard deviations of ``free`` at the truth (the fit's own Jacobian)."""
     sig, _ = channel_sigmas(records, options.channels, sigmas)
-    windows = make_windows(records, sig, options, sigmas)
+    windows = make_windows(records, sig, options, sigmas, vehicle)
     block = max(1, round(options.block_s / min(r.dt for r in records)))
     theta = np.array([vehicle.coefficients[k] for k in free])
     p = Problem(vehicle, free, windows, options, None, None, (0.0, 1.0), "bound", block)

@@ -19,7 +19,7 @@ notes: >
   K_p is this project's choice, not a published value: without any linear roll damping the
   roll mode (Ix small, m g h = 5.9 N m) is undamped and a combined steering-and-diving input
   capsizes the model; K_p = -2 zeta sqrt(m g h (Ix - K_pdot)) / u with zeta = 0.3 at the design
-  speed. Terms outside the seed model are left out: K_prop, M_ww, N_vv, Z_qq and the p-couplings other than Y_wp. W = 299 N, B = 306 N in the thesis;
+  speed. Terms outside the seed model are left out: K_prop, M_ww, N_vv, Z_qq and the p-couplings other than Y_wp; the surge equation (Prestero's X terms and his constant thrust as X_T) is given for 6-DOF sessions. W = 299 N, B = 306 N in the thesis;
   the seed model assumes W = B and this file does too. With K_v = K_r = 0, Iy = Iz and no roll
   damping, roll is never excited (the seed's K equation is degenerate for REMUS). Fin limits of
   20 deg follow MSS remus100.m; rates and time constants are this project's choice.
@@ -39,6 +39,7 @@ control_limits:
   stern_plane: {max_deg: 20.0, rate_deg_s: 30.0, time_constant_s: 0.05}
   bow_plane:   {max_deg: 0.0, rate_deg_s: 30.0, time_constant_s: 0.05}   # no bow planes
 added_mass:      # kg, kg m/rad, kg m^2/rad
+  X_udot: -0.93  # the surge equation's (identification.model: 6dof)
   Y_vdot: -35.5
   Y_rdot: 1.93
   Z_wdot: -35.5
@@ -69,3 +70,10 @@ coefficients:
   K_pp: -0.130   # kg m^2/rad^2, p|p| (extension term: the seed model has no roll damping)
   M_qq: -188.0   # kg m^2/rad^2, q|q| (extension term)
   K_p: -0.469    # kg m, u p: NOT from Prestero, see notes (roll damping ratio 0.3 at 1.54 m/s)
+  # the surge equation (used with identification.model: 6dof only; Prestero's values)
+  X_uu: -1.62    # kg/m, u|u|
+  X_wq: -35.5    # kg/rad
+  X_qq: -1.93    # kg m/rad
+  X_vr: 35.5     # kg/rad
+  X_rr: -1.93    # kg m/rad
+  X_T: 0.2959    # kg/m: Prestero's constant thrust X_prop = 3.86 N over g L (regressor g L)

@@ -66,7 +66,7 @@ from ..model.vehicle import MAX_PRIME, Vehicle, mass_matrix6, mass_matrix_prime,
 from ..progress import ProgressCallback, emit
 from .solvers import SOLVERS, FitDiagnostics, fit_linear
 from .stepwise import StepwiseResult, stepwise
-from .termsets import SELECT, TermSet, identified_dofs, term_set
+from .termsets import SELECT, SEVERAL_SPEEDS, TermSet, identified_dofs, speed_spread, term_set
 from .uncertainty import ci95, interval_verdict, precision_verdict, sandwich
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -750,7 +750,15 @@ def identify(  # noqa: C901 - to be split below complexity 20
         results, method, options.savgol_window_s, options.savgol_order, warnings=warnings, g=vehicle.g
     )
     surge = options.model == "6dof"
-    structure = term_set(options, has_propeller(results))
+    spread = speed_spread(results)
+    several = spread >= SEVERAL_SPEEDS
+    if "speed_damping" in options.extra_terms and not several:
+        warnings.append(
+            f"speed_damping: the training surge spans {100 * spread:.0f} % of its mean (less than "
+            f"{100 * SEVERAL_SPEEDS:.0f} %): at one speed the speed-independent damping is the "
+            "u-proportional damping, so it is not added; train at several speeds"
+        )
+    structure = term_set(options, has_propeller(results), several)
     dof_list = identified_dofs(options)
     most_terms = max(len(structure.of(d)) for d in dof_list)
     if data.n < max(20, 2 * most_terms + 2):

@@ -6,16 +6,20 @@ SIDPAC ``swr``), run automatically on the equation-error regressors of one equat
 * a candidate enters when its partial F ratio, the drop of the residual sum of squares it
   brings over the residual variance of the model with it, exceeds ``f_in`` (4); after each
   entry every term in the model whose partial F for leaving is under ``f_out`` leaves;
-* along the way the predicted squared error PSE = SSE / N + sigma_max^2 p / N is kept,
-  sigma_max^2 the variance of the left side about its mean (SIDPAC's a priori upper bound
-  of the fit error) and p the number of parameters; the model chosen is the one of least
-  PSE met on the way.
+* along the way the predicted squared error PSE = SSE / N + sigma_max^2 p / N is kept, p
+  the number of parameters and sigma_max^2 the residual variance of the fullest model (all
+  candidates in); the model chosen is the one of least PSE met on the way. (SIDPAC's ``swr``
+  takes for sigma_max^2 the variance of the left side about its mean, an a priori upper
+  bound of the fit error; with it a term must explain more than 1 / N of that variance, about
+  a 1.4 % force share at N = 5000, and noise-free data lose true terms of small share, such
+  as NPS AUV II's Y_wp at 0.2 %.)
 
 The samples of an equation-error fit are not independent: neighbouring residuals are
 correlated (smoothing, derivative estimates, model mismatch on foreign data), and a partial
 F taken as if they were lets every term in. Both the F ratios and the PSE penalty therefore
 count the *effective* number of samples N_eff = N / (1 + 2 sum rho_k) of the fullest model's
-residual (rho_k its autocorrelation, summed up to the first lag where it turns negative),
+residual (rho_k its autocorrelation, summed while it stays above the 2 / sqrt(N) a white
+residual keeps under),
 so that with white residuals this is SIDPAC's rule exactly.
 
 The constant regressor (the intercept of Z_uu, M_uu ...) and the ``forced`` columns are
@@ -48,8 +52,8 @@ class StepwiseResult:
 
 
 def effective_samples(e: np.ndarray) -> float:
-    """N / (1 + 2 sum rho_k), the autocorrelation rho_k of ``e`` summed up to the lag
-    before it first turns negative (at most :data:`MAX_LAG`)."""
+    """N / (1 + 2 sum rho_k), the autocorrelation rho_k of ``e`` summed while it stays above
+    2 / sqrt(N) (at most :data:`MAX_LAG` lags)."""
     n = len(e)
     e = e - e.mean()
     var = float(e @ e)
@@ -59,8 +63,9 @@ def effective_samples(e: np.ndarray) -> float:
     f = np.fft.rfft(e, size)
     acf = np.fft.irfft(f * np.conj(f), size)[: min(n, MAX_LAG + 1)] / var
     tau = 1.0
+    floor = 2.0 / math.sqrt(n)  # a white residual's autocorrelation stays below this
     for k in range(1, len(acf)):
-        if acf[k] <= 0:
+        if acf[k] <= floor:
             break
         tau += 2.0 * acf[k]
     return max(1.0, n / tau)
@@ -103,10 +108,10 @@ def stepwise(
     Z = X / rms
     const = np.ones((n, 1)) if intercept else np.zeros((n, 0))
     full = np.column_stack([Z, const])
-    _, _, e_full, _ = _sse(full, y)
+    sse_full, _, e_full, _ = _sse(full, y)
     n_eff = min(float(n), effective_samples(e_full))
     ratio = n_eff / n
-    sigma2 = float(np.var(y)) if intercept else float(np.mean(y * y))
+    sigma2 = sse_full / max(n - full.shape[1], 1)
     model = list(dict.fromkeys(int(j) for j in forced))
     n_const = const.shape[1]
 

@@ -8,10 +8,10 @@ them. The options that make it (the ``identification:`` block of a session):
 * ``model``: ``5dof`` (the seed paper's constant-surge model, the default) or ``6dof``
   (with the surge equation: the replay flies u; thrust from the ``rpm`` channel, or a
   constant thrust ``X_T`` when no training log has one);
-* ``extra_terms``: any of ``propeller_torque`` (``K_nn``, ``K_un`` from the rpm channel
-  when every training record has one, else the constant ``K_0`` u^2), ``biases`` (``Z_B``,
+* ``extra_terms``: any of ``propeller_torque`` (``K_nn`` n|n| from the rpm channel when
+  every training record has one, else the constant ``K_0`` u^2), ``biases`` (``Z_B``,
   ``M_B``) and ``speed_damping`` (the speed-independent linear damping ``Y_v0`` ... of the
-  equations identified, ``X_u0`` in 6-DOF);
+  equations identified, ``X_u0`` in 6-DOF; only when the training spans several speeds);
 * ``terms``: null (every term of the above), a list (exactly these), or ``select``
   (stepwise selection among them, :mod:`auvtui.ident.stepwise`);
 * ``free``: what the output-error refinement frees besides the coefficients: ``h`` (the
@@ -70,7 +70,7 @@ OUTPUT_CHANNELS = (
     "r_dot",
 )
 #: the thrust terms of the surge equation: from the propeller speed, or a constant
-THRUST_RPM = ("X_nn", "X_un")
+THRUST_RPM = ("X_nn", "X_un")  # X_un only as a candidate (ADVANCE_RATIO_TERMS)
 THRUST_CONSTANT = ("X_T",)
 TORQUE_RPM = ("K_nn", "K_un")
 TORQUE_CONSTANT = ("K_0",)
@@ -154,27 +154,56 @@ def identified_dofs(options: Any) -> tuple[str, ...]:
     return tuple(options.dofs) + ((SURGE,) if getattr(options, "model", "5dof") == "6dof" else ())
 
 
-def full_term_set(options: Any, propeller: bool) -> TermSet:
-    """Every term the options allow (what ``terms: null`` fits and ``terms: select``
-    chooses from): the seed model's terms of the equations identified (the optional
-    constants with ``constant_terms``), the groups of ``extra_terms``, and in 6-DOF the
-    surge equation; ``propeller`` says whether every training record has the rpm
-    channel (thrust and torque from it, else the constant forms)."""
+#: a training set spans "several speeds" when its surge spread (max - min over the mean)
+#: reaches this: only then are the speed-independent terms (speed_damping, biases) told apart
+#: from the seed's u-proportional and u^2 terms (at one speed they are the same regressors)
+SEVERAL_SPEEDS = 0.2
+#: with the propeller speed logged: the advance-ratio parts u|n| of thrust and torque are
+#: candidates of ``select`` and can be listed, but not in the default set (at a steady
+#: operating point n is proportional to u, and n|n|, u|n| and u|u| are one regressor)
+ADVANCE_RATIO_TERMS = ("X_un", "K_un")
+
+
+def speed_spread(results: Sequence[Any]) -> float:
+    """(max - min) / mean of the surge u over every sample of ``results`` (0 with none)."""
+    import numpy as np
+
+    us = [np.asarray(r["u"], dtype=float) for r in results]
+    u = np.concatenate(us) if us else np.zeros(0)
+    u = u[np.isfinite(u)]
+    return float((u.max() - u.min()) / u.mean()) if len(u) and u.mean() > 0 else 0.0
+
+
+def full_term_set(
+    options: Any, propeller: bool, several_speeds: bool = False, candidates: bool = False
+) -> TermSet:
+    """Every term the options allow (what ``terms: null`` fits; with ``candidates`` what
+    ``terms: select`` chooses from): the seed model's terms of the equations identified
+    (the optional constants with ``constant_terms``), the groups of ``extra_terms``, and in
+    6-DOF the surge equation. ``propeller``: every training record has the rpm channel
+    (thrust X_nn and torque K_nn from it, else the constant X_T and K_0); ``several_speeds``:
+    the training spans :data:`SEVERAL_SPEEDS` (else ``speed_damping`` adds nothing, and
+    ``biases`` takes the place of the u^2 trim terms Z_uu, M_uu, which at one speed are the
+    same constants); ``candidates`` adds the advance-ratio terms X_un, K_un."""
     dofs = identified_dofs(options)
     groups = tuple(getattr(options, "extra_terms", ()))
     names: list[str] = []
     for dof in dofs:
         for t in TERMS_BY_DOF[dof]:
-            if t.group in ("seed", "extension"):
+            if t.group == "seed" and t.is_constant and "biases" in groups and not several_speeds:
+                keep = False  # Z_uu, M_uu: the biases Z_B, M_B stand for them at one speed
+            elif t.group in ("seed", "extension"):
                 keep = True
             elif t.group == "constant":
                 keep = bool(options.constant_terms) or (
                     "propeller_torque" in groups and not propeller and t.name in TORQUE_CONSTANT
                 )
+            elif t.name in ADVANCE_RATIO_TERMS:
+                keep = candidates and propeller and (t.group == "surge" or "propeller_torque" in groups)
             elif t.group == "propeller_torque":
                 keep = "propeller_torque" in groups and propeller
             elif t.group == "speed_damping":
-                keep = "speed_damping" in groups
+                keep = "speed_damping" in groups and several_speeds
             elif t.group == "surge":
                 if t.name in THRUST_RPM:
                     keep = propeller
@@ -192,16 +221,16 @@ def full_term_set(options: Any, propeller: bool) -> TermSet:
     return TermSet("+".join(label), tuple(names))
 
 
-def term_set(options: Any, propeller: bool) -> TermSet:
+def term_set(options: Any, propeller: bool, several_speeds: bool = False) -> TermSet:
     """The structure ``options`` fits: a ``terms`` list as given, else
-    :func:`full_term_set` (``select`` chooses among it later)."""
+    :func:`full_term_set` (with ``select`` its candidates, chosen among later)."""
     terms = options.terms
     if terms is not None and terms != SELECT:
         return TermSet("listed", tuple(terms))
-    return full_term_set(options, propeller)
+    return full_term_set(options, propeller, several_speeds, candidates=terms == SELECT)
 
 
-def candidate_term_sets(options: Any, propeller: bool) -> tuple[TermSet, ...]:
+def candidate_term_sets(options: Any, propeller: bool, several_speeds: bool = False) -> tuple[TermSet, ...]:
     """Candidate structures a comparison can fit one by one: the options' own model
     (5- or 6-DOF) with no extra group, with each group of :data:`EXTRA_TERM_GROUPS` alone,
     and with all of them."""
@@ -210,7 +239,9 @@ def candidate_term_sets(options: Any, propeller: bool) -> tuple[TermSet, ...]:
     out = []
     seen = set()
     for groups in [()] + [(g,) for g in EXTRA_TERM_GROUPS] + [EXTRA_TERM_GROUPS]:
-        ts = full_term_set(dataclasses.replace(options, extra_terms=groups, terms=None), propeller)
+        ts = full_term_set(
+            dataclasses.replace(options, extra_terms=groups, terms=None), propeller, several_speeds
+        )
         if ts.terms not in seen:
             seen.add(ts.terms)
             out.append(ts)

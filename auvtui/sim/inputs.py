@@ -39,10 +39,10 @@ if TYPE_CHECKING:  # pragma: no cover
 njit = kernel_jit(__file__, dynamics)
 
 RECONSTRUCTIONS = ("linear", "servo")
-#: RK4 substeps of the servo ODE per phase of a sample interval (the servo's own time
-#: constant may be as short as the interval)
-SERVO_SUBSTEPS = 16
-BISECTIONS = 60  # halvings of a bracket at most: to the double's resolution
+#: RK4 steps of the servo ODE per time constant of the servo (at least 2 per sample interval)
+SUBSTEPS_PER_TAU = 16
+ITERATIONS = 60  # of the root finder at most
+TOLERANCE = 1e-12  # rad, on the end deflection (per rad moved)
 
 
 def input_arrays(
@@ -87,12 +87,12 @@ def input_arrays(
 
 @njit
 def _servo_run(
-    d0: float, c0: float, c1: float, s: float, h: float, limit: float, rate: float, tau: float
+    d0: float, c0: float, c1: float, s: float, h: float, limit: float, rate: float, tau: float, steps: int
 ) -> tuple[float, float]:
-    """(deflection after ``h``, its integral over the ``h``) of the servo from ``d0``: command
+    """(deflection after ``h``, its integral over ``h``) of the servo from ``d0``: command
     ``c0`` for time ``s``, then ``c1`` (RK4 on the servo ODE of
-    :func:`auvtui.model.dynamics.servo_rate` with the integral as a second state,
-    :data:`SERVO_SUBSTEPS` steps per phase)."""
+    :func:`auvtui.model.dynamics.servo_rate` with the integral as a second state, about
+    ``steps`` steps over ``h``)."""
     d = d0
     area = 0.0
     for phase in range(2):
@@ -100,8 +100,9 @@ def _servo_run(
         c = c0 if phase == 0 else c1
         if span <= 0.0:
             continue
-        st = span / SERVO_SUBSTEPS
-        for _ in range(SERVO_SUBSTEPS):
+        m = max(1, int(np.ceil(steps * span / h)))
+        st = span / m
+        for _ in range(m):
             k1 = servo_rate(d, c, limit, rate, tau)
             d2 = d + 0.5 * st * k1
             k2 = servo_rate(d2, c, limit, rate, tau)
@@ -115,76 +116,95 @@ def _servo_run(
 
 
 @njit
-def _servo_end(
-    d0: float, c0: float, c1: float, s: float, h: float, limit: float, rate: float, tau: float
+def _solve(
+    which: int,
+    d0: float,
+    d1: float,
+    c0: float,
+    c1: float,
+    h: float,
+    limit: float,
+    rate: float,
+    tau: float,
+    steps: int,
 ) -> float:
-    """The deflection of :func:`_servo_run` after ``h``."""
-    return _servo_run(d0, c0, c1, s, h, limit, rate, tau)[0]
-
-
-@njit
-def _constant_command(d0: float, d1: float, h: float, limit: float, rate: float, tau: float) -> float:
-    """The constant command (in [-limit, limit]) that takes the servo from ``d0`` to ``d1`` in
-    ``h`` (bisection on the monotone map; the nearer bound when none does)."""
-    lo, hi = -limit, limit
-    tol = 1e-13 + 1e-12 * abs(d1 - d0)
-    for _ in range(BISECTIONS):
-        c = 0.5 * (lo + hi)
-        e = _servo_end(d0, c, c, h, h, limit, rate, tau) - d1
-        if abs(e) <= tol:
-            return c
-        if e < 0.0:
-            lo = c
+    """The root of the monotone end-deflection map: with ``which`` 0 the constant command in
+    [-limit, limit] that takes the servo from ``d0`` to ``d1`` in ``h``; with 1 the instant
+    s in [0, h] of the change from ``c0`` to ``c1`` that does (Illinois regula falsi, the
+    nearer end of the bracket when no value in it does)."""
+    a, b = (-limit, limit) if which == 0 else (0.0, h)
+    fa = (
+        _servo_run(d0, a, a, h, h, limit, rate, tau, steps)[0] - d1
+        if which == 0
+        else (_servo_run(d0, c0, c1, a, h, limit, rate, tau, steps)[0] - d1)
+    )
+    fb = (
+        _servo_run(d0, b, b, h, h, limit, rate, tau, steps)[0] - d1
+        if which == 0
+        else (_servo_run(d0, c0, c1, b, h, limit, rate, tau, steps)[0] - d1)
+    )
+    if fa * fb > 0.0:
+        return a if abs(fa) < abs(fb) else b
+    tol = TOLERANCE * (1.0 + abs(d1 - d0))
+    side = 0
+    c = 0.5 * (a + b)
+    for _ in range(ITERATIONS):
+        c = b - fb * (b - a) / (fb - fa) if fb != fa else 0.5 * (a + b)
+        if which == 0:
+            fc = _servo_run(d0, c, c, h, h, limit, rate, tau, steps)[0] - d1
         else:
-            hi = c
-    return 0.5 * (lo + hi)
+            fc = _servo_run(d0, c0, c1, c, h, limit, rate, tau, steps)[0] - d1
+        if abs(fc) <= tol:
+            return c
+        if (fc > 0.0) == (fb > 0.0):
+            b, fb = c, fc
+            if side == 1:
+                fa *= 0.5
+            side = 1
+        else:
+            a, fa = c, fc
+            if side == -1:
+                fb *= 0.5
+            side = -1
+    return c
 
 
 @njit
 def _servo_midpoints_kernel(
     delta: np.ndarray, h: float, limit: float, rate: float, tau: float, out: np.ndarray
 ) -> int:
-    """Fill ``out`` (n - 1) with the servo's deflection at each interval's midpoint; returns
-    the number of intervals reconstructed with a command change inside."""
+    """Fill ``out`` (n - 1) with each interval's impulse-preserving midpoint (:func:`_effective`);
+    returns the number of intervals reconstructed with a command change inside."""
     n = delta.shape[0]
     m = n - 1
+    steps = max(2, int(np.ceil(SUBSTEPS_PER_TAU * h / tau)))
     cmd = np.empty(m)
     for k in range(m):
         if delta[k + 1] == delta[k] and (k == 0 or delta[k] == delta[k - 1]):
             cmd[k] = delta[k]  # at rest on its command
         else:
-            cmd[k] = _constant_command(delta[k], delta[k + 1], h, limit, rate, tau)
+            cmd[k] = _solve(0, delta[k], delta[k + 1], 0.0, 0.0, h, limit, rate, tau, steps)
     switches = 0
     for k in range(m):
         d0, d1 = delta[k], delta[k + 1]
         c = cmd[k]
-        out[k] = _effective(d0, d1, _servo_run(d0, c, c, h, h, limit, rate, tau)[1], h)
-        if k == 0 or k == m - 1:
+        out[k] = _effective(d0, d1, _servo_run(d0, c, c, h, h, limit, rate, tau, steps)[1], h)
+        if k == 0 or k == m - 1 or d0 == d1:
             continue
         tol = 1e-9 + 1e-6 * abs(d1 - d0)
-        before = _servo_end(d0, cmd[k - 1], cmd[k - 1], h, h, limit, rate, tau) - d1
-        after = _servo_end(d0, cmd[k + 1], cmd[k + 1], h, h, limit, rate, tau) - d1
-        if abs(before) <= tol or abs(after) <= tol:
-            continue  # the command of a neighbour holds all through: no change inside
+        before = _servo_run(d0, cmd[k - 1], cmd[k - 1], h, h, limit, rate, tau, steps)[0] - d1
+        if abs(before) <= tol:
+            continue  # the previous command holds all through: no change inside
+        after = _servo_run(d0, cmd[k + 1], cmd[k + 1], h, h, limit, rate, tau, steps)[0] - d1
+        if abs(after) <= tol:
+            continue  # the next command held from the interval's start
         # a command change inside the interval: from the previous command to the next one, at
         # the instant s that ends the interval on the logged deflection (monotone in s)
         c0, c1 = cmd[k - 1], cmd[k + 1]
-        e0 = _servo_end(d0, c0, c1, 0.0, h, limit, rate, tau) - d1  # all of it on c1
-        e1 = _servo_end(d0, c0, c1, h, h, limit, rate, tau) - d1  # all of it on c0
-        if e0 * e1 > 0.0:
+        if before * after > 0.0:
             continue  # no change of these commands explains it: the constant command stays
-        a, b = 0.0, h
-        for _ in range(BISECTIONS):
-            s = 0.5 * (a + b)
-            e = _servo_end(d0, c0, c1, s, h, limit, rate, tau) - d1
-            if abs(e) <= 1e-13 + 1e-12 * abs(d1 - d0):
-                break
-            if (e < 0.0) == (e0 < 0.0):
-                a = s
-            else:
-                b = s
-        s = 0.5 * (a + b)
-        out[k] = _effective(d0, d1, _servo_run(d0, c0, c1, s, h, limit, rate, tau)[1], h)
+        s = _solve(1, d0, d1, c0, c1, h, limit, rate, tau, steps)
+        out[k] = _effective(d0, d1, _servo_run(d0, c0, c1, s, h, limit, rate, tau, steps)[1], h)
         switches += 1
     return switches
 

@@ -154,7 +154,10 @@ class Grid:
         self.off = np.concatenate([[0], np.cumsum(self.lengths)]).astype(np.int64)
         ins, mids = [], []
         for w, i in zip(windows, idx):
-            IN, INM = input_arrays(w.record, reconstruction, vehicle)
+            if w.inputs is not None and w.mids is not None:
+                IN, INM = w.inputs, w.mids
+            else:
+                IN, INM = input_arrays(w.record, reconstruction, vehicle)
             ins.append(IN[i])
             if step == 1:
                 mids.append(INM)

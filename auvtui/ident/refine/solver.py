@@ -141,7 +141,7 @@ def _refine(
             allowed="training data that makes some coefficient identifiable",
         )
     sig, src = channel_sigmas(records, options.channels, sigmas)
-    windows = make_windows(records, sig, options, sigmas)
+    windows = make_windows(records, sig, options, sigmas, prior)
     dt = min(r.dt for r in records)
     block = max(1, round(options.block_s / dt))
     theta_start = np.array([float(start.get(k, parameter_value(prior, k))) for k in free])
@@ -550,6 +550,12 @@ def _physical_result(name: str, prior: Vehicle, res: RefineResult, identificatio
     )
 
 
+#: ``inputs: auto`` reconstructs the servo path for records logged at this interval or longer
+#: (33 Hz or slower): at 50 Hz linear interpolation leaves 0.05 bound sd of bias on the
+#: rich-training fit, at 10 Hz 1.5 (benchmarks/bench_input_bias.py)
+AUTO_SERVO_MIN_DT = 0.03
+
+
 def refine_options(
     ident_options: Any,
     records: Sequence[Record],
@@ -558,7 +564,7 @@ def refine_options(
 ) -> RefineOptions:
     """The refinement's settings for these identification options and records: surge
     flown in 6-DOF, the input reconstruction (``auto``: the servo path for simulated records
-    with clean deflections, linear otherwise) and the channels compared (``auto``: the
+    with clean deflections logged at :data:`AUTO_SERVO_MIN_DT` or slower, linear otherwise) and the channels compared (``auto``: the
     defaults, u in 6-DOF, and z and the accelerometer channels that every record has and
     whose noise level is given)."""
     model = getattr(ident_options, "model", "5dof")
@@ -566,7 +572,8 @@ def refine_options(
     inputs = getattr(ident_options, "inputs", "auto")
     if inputs == "auto":
         clean = not np.any(input_noise_sigmas(records, sigmas) > 0)
-        inputs = "servo" if clean and not any(r.is_log for r in records) else "linear"
+        slow = min(r.dt for r in records) >= AUTO_SERVO_MIN_DT
+        inputs = "servo" if clean and slow and not any(r.is_log for r in records) else "linear"
     listed = getattr(ident_options, "output_channels", None)
     given = dict(sigmas or {})
     if listed is not None:

@@ -15,6 +15,8 @@ from ...data.conditioning import noise_sigma
 from ...data.record import Record
 from ...errors import InputError
 from ...model.dynamics import ACCELERATIONS
+from ...model.vehicle import Vehicle
+from ...sim.inputs import input_arrays
 from .options import RefineOptions
 
 
@@ -25,6 +27,10 @@ class Window:
     y: np.ndarray  # (m, n_channels) measured outputs (NaN: absent)
     weight: np.ndarray  # (n_channels,) 1 / sigma_c
     label: str
+    # the replay's inputs at the samples and their reconstruction at the midpoints
+    # (auvtui.sim.inputs.input_arrays of the whole record, cut to the window)
+    inputs: np.ndarray | None = None
+    mids: np.ndarray | None = None
 
 
 def estimate_sigma(y: np.ndarray) -> float:
@@ -134,9 +140,11 @@ def make_windows(
     sigmas: Mapping[str, float],
     options: RefineOptions,
     input_sigmas: Mapping[str, float] | None = None,
+    vehicle: Vehicle | None = None,
 ) -> list[Window]:
     """Cut each record into shooting windows of about ``window_s`` (the last one
-    takes a short tail), each with its smoothed start state."""
+    takes a short tail), each with its smoothed start state and its inputs (reconstructed
+    between samples as ``options.reconstruction`` says, with ``vehicle``'s servo)."""
     out: list[Window] = []
     weight = np.array([1.0 / sigmas[c] for c in options.channels])
     for rec in records:
@@ -148,13 +156,16 @@ def make_windows(
             starts.pop()
         smooth = smoothed_states(rec, options.smooth_s)
         smooth = np.column_stack([smooth, smoothed_channel(rec, "u", options.smooth_s)])
+        IN, INM = input_arrays(rec, options.reconstruction, vehicle)
         Y = np.column_stack([measured_channel(rec, c) for c in options.channels])
         for k, s in enumerate(starts):
             e = starts[k + 1] + 1 if k + 1 < len(starts) else n
             if e - s < 3:
                 continue
             sub = rec.slice(s, e, label=f"{rec.label} [{rec.t[s]:.1f}, {rec.t[e - 1]:.1f}] s")
-            out.append(Window(sub, smooth[s].copy(), Y[s:e], weight, sub.label))
+            mids = INM[s:e].copy()
+            mids[-1] = IN[e - 1]  # the window's last row (past its end: unused)
+            out.append(Window(sub, smooth[s].copy(), Y[s:e], weight, sub.label, IN[s:e].copy(), mids))
     if not out:
         raise InputError(
             "no training record is long enough for output-error refinement",

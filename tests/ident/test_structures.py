@@ -1,0 +1,211 @@
+"""Model structures: the term sets of the session options, stepwise selection, and the new
+terms recovered from data made with known coefficients (the replay flown with them)."""
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from auvtui.data.record import RECORD_STATES, Record
+from auvtui.errors import InputError
+from auvtui.ident.identify import IdentifyOptions, identify
+from auvtui.ident.stepwise import effective_samples, stepwise
+from auvtui.ident.termsets import candidate_term_sets, full_term_set, term_set
+from auvtui.model.dynamics import BASE_TERMS, DOFS, TERMS
+from auvtui.sim.replay import replay
+
+
+def _inputs(t, k=0):
+    dr = 0.20 * np.sin(0.21 * t + k) + 0.08 * np.sin(0.67 * t + 2 * k)
+    ds = 0.10 * np.sin(0.29 * t + 1 + k) + 0.05 * np.sin(0.83 * t + k)
+    db = 0.06 * np.sin(0.37 * t + 2 + k)
+    return np.column_stack([dr, ds, db])
+
+
+def fly(vehicle, u, seconds=200.0, dt=0.02, rpm=None, surge=False, k=0, u0=None):
+    """A record of ``vehicle`` flown on smooth inputs (the replay: its states and its exact
+    model accelerations); ``u`` a function of t (the logged surge), ``rpm`` one too."""
+    n = int(round(seconds / dt)) + 1
+    t = np.arange(n) * dt
+    rec = Record(
+        label=f"flown {k}",
+        t=t,
+        dt=dt,
+        u=u(t),
+        states=np.zeros((n, len(RECORD_STATES))),
+        deflections=_inputs(t, k),
+        L=vehicle.L,
+        vehicle=vehicle.name,
+        rpm=None if rpm is None else rpm(t),
+    )
+    x0 = np.zeros(12)
+    x0[11] = rec.u[0] if u0 is None else u0
+    out = replay(vehicle, rec, x0, surge=surge)
+    return dataclasses.replace(out, source="simulated", meta={})
+
+
+# ---- term sets ----------------------------------------------------------------------------
+
+
+def test_default_term_set_is_the_seed_model():
+    ts = term_set(IdentifyOptions(), propeller=False)
+    assert ts.terms == tuple(t.name for t in TERMS) and ts.dofs == DOFS
+    assert set(term_set(IdentifyOptions(constant_terms=True), True).terms) == {t.name for t in BASE_TERMS}
+
+
+def test_term_set_of_each_option():
+    o = IdentifyOptions(extra_terms=("propeller_torque", "biases", "speed_damping"))
+    one = full_term_set(o, propeller=True, several_speeds=False)
+    assert "K_nn" in one.terms and "K_un" not in one.terms and "K_0" not in one.terms
+    assert {"Z_B", "M_B"} <= set(one.terms) and not {"Z_uu", "M_uu"} & set(one.terms)  # one speed
+    assert not any(n.endswith("0") and n[2] in "vwpqru" for n in one.terms)  # no speed damping
+    many = full_term_set(o, propeller=False, several_speeds=True)
+    assert "K_0" in many.terms and "K_nn" not in many.terms
+    assert {"Z_uu", "Z_B", "Y_v0", "N_r0", "K_p0"} <= set(many.terms) and "X_u0" not in many.terms
+    six = full_term_set(IdentifyOptions(model="6dof"), propeller=True)
+    assert six.dofs == DOFS + ("X",) and "X_nn" in six.terms and "X_T" not in six.terms
+    assert (
+        "X_un" not in six.terms
+        and "X_un" in full_term_set(six_opts := IdentifyOptions(model="6dof"), True, candidates=True).terms
+    )
+    assert "X_T" in full_term_set(six_opts, propeller=False).terms
+    sets = candidate_term_sets(o, propeller=True, several_speeds=True)
+    assert sets[0].terms == tuple(t.name for t in TERMS) and len(sets) == 5
+    assert len({s.terms for s in sets}) == len(sets)
+
+
+def test_structure_options_are_checked():
+    with pytest.raises(InputError, match="model"):
+        IdentifyOptions(model="7dof")
+    with pytest.raises(InputError, match=r"extra_terms\[1\]"):
+        IdentifyOptions(extra_terms=("biases", "propeller"))
+    with pytest.raises(InputError, match=r"free\[0\]"):
+        IdentifyOptions(free=("mass",))
+    with pytest.raises(InputError, match="u only with model: 6dof"):
+        IdentifyOptions(output_channels=("psi", "u"))
+    with pytest.raises(InputError, match="inputs"):
+        IdentifyOptions(inputs="cubic")
+    assert IdentifyOptions(free=("h", "added_mass", "Y_vdot")).free == ("h", "added_mass", "Y_vdot")
+
+
+# ---- stepwise regression --------------------------------------------------------------------
+
+
+def test_stepwise_keeps_the_true_regressors_only():
+    rng = np.random.default_rng(7)
+    n = 4000
+    X = rng.normal(size=(n, 6))
+    X[:, 4] = 0.9 * X[:, 0] + 0.1 * rng.normal(size=n)  # collinear with a true one
+    y = 2.0 * X[:, 0] - 3.0 * X[:, 1] + 0.05 * X[:, 2] + 0.5 + 0.2 * rng.normal(size=n)
+    sel = stepwise(X, y, intercept=True)
+    assert sel.selected == (0, 1, 2)  # x2 explains 0.05^2 / 0.04: partial F about 250
+    assert sel.path[0][:2] == ("enter", 1)  # the largest partial F first
+    assert sel.n_eff == pytest.approx(n, rel=0.05)  # white residuals
+    # the partial F of entry of the first term, by hand: t^2 of its single regression
+    A = np.column_stack([X[:, 1], np.ones(n)])
+    beta, res, *_ = np.linalg.lstsq(A, y, rcond=None)
+    s2 = res[0] / (n - 2)
+    cov = s2 * np.linalg.inv(A.T @ A)
+    assert sel.path[0][2] == pytest.approx(beta[0] ** 2 / cov[0, 0], rel=1e-3)
+
+
+def test_stepwise_counts_coloured_residuals_as_fewer_samples():
+    rng = np.random.default_rng(1)
+    n = 20000
+    e = np.zeros(n)
+    for k in range(1, n):  # AR(1), rho = 0.95: 1 + 2 sum rho^k = 39 samples per independent one
+        e[k] = 0.95 * e[k - 1] + rng.normal()
+    assert effective_samples(e) == pytest.approx(n / 39.0, rel=0.25)
+    X = rng.normal(size=(n, 4)).cumsum(axis=0) / 50.0  # slow regressors, as a maneuver's are
+    y = 1.5 * X[:, 0] + e
+    naive = stepwise(X, y, intercept=False, f_in=4.0)
+    assert naive.selected[0] == 0 and naive.n_eff < n / 10
+    assert naive.selected == (0,)
+
+
+def test_select_on_noise_free_data_keeps_the_model_and_drops_the_absent_terms(nps, U6):
+    from auvtui.model.maneuvers import Zigzag
+    from auvtui.sim.simulate import simulate_many
+
+    runs = simulate_many(
+        [
+            (nps, Zigzag(amplitude_deg=a, first=f, duration_s=80), U6)
+            for a, f in ((20, "starboard"), (10, "port"))
+        ]
+    )
+    recs = [Record.from_sim(r) for r in runs]
+    res = identify(recs, nps, IdentifyOptions(terms="select", dofs=("Y", "N")))
+    kept = {k for k, c in res.coefficients.items() if c.selected}
+    dropped = {k for k, c in res.coefficients.items() if c.selected is False}
+    assert {"Y_v", "Y_r", "Y_dr", "N_v", "N_r", "N_dr"} <= kept
+    assert {"Y_rr", "Y_vr"} <= dropped  # zero in npsauv2: nothing to explain
+    assert all(res.coefficients[k].identified == 0.0 for k in dropped)
+    ident = res.apply_to(nps)
+    assert all(ident.coefficients[k] == 0.0 for k in dropped)
+    assert res.term_set.name == "selected" and set(res.term_set.terms) == kept
+    assert set(res.selection) == {"Y", "N"}
+
+
+# ---- the new terms recovered --------------------------------------------------------------
+
+
+def _rpm(t):
+    return 1200.0 + 400.0 * np.tanh((t - 80.0) / 10.0) + 60.0 * np.sin(0.13 * t)
+
+
+def test_propeller_torque_recovered_from_an_rpm_channel(remus):
+    truth = remus.with_coefficients({"K_nn": 8e-8, "K_un": -3e-6})
+    recs = [fly(truth, lambda t: 1.5 + 0.3 * np.tanh((t - 80.0) / 20.0), rpm=_rpm, k=k) for k in range(2)]
+    o = IdentifyOptions(terms=tuple(t.name for t in TERMS if t.dof == "K") + ("K_nn", "K_un"), dofs=("K",))
+    res = identify(recs, truth, dataclasses.replace(o, derivatives="measured"))
+    for k in ("K_nn", "K_un", "K_p", "K_pp"):
+        assert res.coefficients[k].identified == pytest.approx(truth.coefficients[k], rel=1e-6), k
+
+
+def test_biases_and_speed_damping_recovered_at_two_speeds(nps):
+    truth = nps.with_coefficients({"Z_B": 2e-5, "M_B": -1e-6, "Y_v0": -2e-3, "N_r0": -5e-4, "K_p0": -1e-4})
+    recs = [fly(truth, lambda t, u=u: u + 0.2 * np.sin(0.05 * t), k=k) for k, u in enumerate((2.0, 3.5))]
+    o = IdentifyOptions(extra_terms=("biases", "speed_damping"), derivatives="measured")
+    res = identify(recs, truth, o)
+    assert res.term_set.of("Z")[-2:] == ("Z_B", "Z_w0") or "Z_B" in res.term_set.of("Z")
+    for k in ("Z_B", "M_B", "Y_v0", "N_r0", "K_p0", "Y_v", "N_r", "Z_w", "M_q"):
+        assert res.coefficients[k].identified == pytest.approx(truth.coefficients[k], rel=1e-6, abs=1e-12), k
+
+
+def test_speed_damping_is_not_added_at_one_speed(nps, U6):
+    rec = fly(nps, lambda t: np.full_like(t, U6), seconds=100.0)
+    res = identify([rec], nps, IdentifyOptions(extra_terms=("speed_damping",), derivatives="measured"))
+    assert "Y_v0" not in res.coefficients
+    assert any("speed_damping" in w and "several speeds" in w for w in res.warnings)
+
+
+def test_surge_equation_recovered_from_an_rpm_step(nps):
+    """Data of the 6-DOF model (the replay flies u) on an rpm step; the surge coefficients
+    (NPS AUV II's published ones, a thrust made up) come back from the surge equation's left
+    side (central differences of u)."""
+    surge = {"X_uu": -2e-3, "X_nn": 2.5e-6, "X_un": -5e-5, "X_wq": -0.2, "X_vr": 0.02, "X_qq": -0.015}
+    surge |= {"X_rr": 4e-3, "X_vv": 0.053, "X_ww": 0.17, "X_drdr": -0.01, "X_dsds": -0.01, "X_udot": -7.6e-3}
+    truth = nps.with_coefficients(surge)
+    recs = [fly(truth, lambda t: np.full_like(t, 2.6), rpm=_rpm, surge=True, k=k, u0=2.6) for k in range(2)]
+    assert np.ptp(recs[0].u) > 0.5  # the speed really changes
+    names = tuple(t.name for t in TERMS) + (
+        "X_uu",
+        "X_vv",
+        "X_ww",
+        "X_rr",
+        "X_qq",
+        "X_vr",
+        "X_wq",
+        "X_drdr",
+        "X_dsds",
+        "X_nn",
+        "X_un",
+    )
+    res = identify(recs, truth, IdentifyOptions(model="6dof", terms=names, derivatives="central"))
+    assert res.dofs["X"].diagnostics.r2 > 0.999999
+    for k in ("X_uu", "X_nn", "X_un", "X_wq", "X_vr", "X_drdr", "X_vv"):
+        assert res.coefficients[k].identified == pytest.approx(truth.coefficients[k], rel=1e-3), k
+    # the flown speed of the identified model follows the data
+    model = res.apply_to(truth)
+    again = replay(model, recs[0], np.append(recs[0].initial_state(), 2.6), surge=True)
+    assert np.abs(again.u - recs[0].u).max() < 1e-3
