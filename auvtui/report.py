@@ -512,6 +512,9 @@ def results_dict(res: PipelineResult) -> dict:
         "validation": validation,
         "timings_s": res.timings,
     }
+    structure = res.identification.structure()
+    if structure is not None:  # the model structure options (absent for the seed model)
+        out["structure"] = structure
     ref = res.identification.refinement
     if ref is not None:
         refinement: dict[str, Any] = {

@@ -46,7 +46,7 @@ import threading
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -617,6 +617,40 @@ class Identification:
     derivatives_used: str = ""  # the method ``auto`` resolved to, e.g. "savgol 0.5 s"
     term_set: TermSet | None = None  # the model structure fitted (the selected one with ``select``)
     selection: dict[str, StepwiseResult] = field(default_factory=dict)  # per equation, ``select``
+
+    def structure(self) -> dict[str, Any] | None:
+        """The model structure when it is not the seed model's default (for results.yaml):
+        the options that chose it, the term set fitted, and what the refinement compared
+        and how it reconstructed the inputs. None for a default identification."""
+        from .refine.options import CHANNELS
+        from .termsets import full_term_set
+
+        o = self.options
+        out: dict[str, Any] = {}
+        if o.model != "5dof":
+            out["model"] = o.model
+        if o.extra_terms:
+            out["extra_terms"] = list(o.extra_terms)
+        if o.terms == SELECT:
+            out["terms"] = SELECT
+            out["selected"] = {d: list(r.terms) for d, r in self.dofs.items() if d in self.selection}
+        if o.free:
+            out["free"] = list(o.free)
+        ref = self.refinement
+        if ref is not None and (ref.channels != CHANNELS or ref.reconstruction != "linear"):
+            out["channels"] = list(ref.channels)
+            out["inputs"] = ref.reconstruction
+        if not out:
+            return None
+        default = full_term_set(IdentifyOptions(dofs=o.dofs, constant_terms=o.constant_terms), False)
+        ts = self.term_set
+        if ts is not None:
+            out["term_set"] = {
+                "name": ts.name,
+                "added": [k for k in ts.terms if k not in default.terms],
+                "without": [k for k in default.terms if k not in ts.terms],
+            }
+        return out
 
     @property
     def usable(self) -> bool:

@@ -50,7 +50,8 @@ def input_arrays(
 ) -> tuple[np.ndarray, np.ndarray]:
     """(IN, INM): the inputs (n, 5: u, dr, ds, db, n in rev/s) at the samples and their
     reconstruction at the midpoints (row k at t_k + dt/2; the last row repeats the last
-    sample). Missing deflections and propeller speed count as 0."""
+    sample), or an empty INM (0, 5) for ``linear`` (the replay then takes the means of the
+    neighbouring samples itself). Missing deflections and propeller speed count as 0."""
     U = np.asarray(record.u, dtype=float)
     if not np.all(np.isfinite(U)) or np.any(U <= 0):
         raise SimulationError(f"{record.label}: replay needs a positive, finite surge u(t)")
@@ -58,6 +59,8 @@ def input_arrays(
     rpm = getattr(record, "rpm", None)
     N = np.zeros(len(U)) if rpm is None else np.nan_to_num(np.asarray(rpm, dtype=float) / 60.0, nan=0.0)
     IN = np.ascontiguousarray(np.column_stack([U, D, N]))
+    if reconstruction == "linear" or (reconstruction == "servo" and vehicle is None):
+        return IN, np.zeros((0, IN.shape[1]))
     INM = np.empty_like(IN)
     INM[:-1] = 0.5 * (IN[:-1] + IN[1:])
     INM[-1] = IN[-1]

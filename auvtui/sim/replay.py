@@ -78,55 +78,39 @@ def columns(surge: bool, accelerations: bool) -> tuple[str, ...]:
 
 
 @njit
-def _stage(
+def _stage5(
     x: np.ndarray,
-    inp: np.ndarray,
+    ui: float,
+    dr: float,
+    ds: float,
+    db: float,
     C: np.ndarray,
     minv: np.ndarray,
-    minv6: np.ndarray,
     phys: np.ndarray,
     f: np.ndarray,
     out: np.ndarray,
-    surge: bool,
 ) -> None:
-    """Rates of the rigid-body states (and in 6-DOF of u, out[11]) at state ``x`` with
-    inputs ``inp`` = (u, dr, ds, db, n): Eq. (1)-(6) from the building blocks of
+    """Rates of the 11 rigid-body states at state ``x`` with inputs ``ui`` (u), ``dr``, ``ds``,
+    ``db`` (the seed's five equations and terms, u an input): Eq. (1)-(6) from the building blocks of
     :mod:`auvtui.model.dynamics` with the deflections as inputs. The hydrodynamic sum
     takes each term in its own equation only (``C[dof(k), k]``; the other entries of a
     column are zero by construction): the same sums as ``hydrodynamic_forces`` without
-    the zero products, bit for bit, at a third of the cost; the terms of EXTRA_TERMS only
-    when the vehicle has one (``phys[9]``) or flies surge."""
-    m, Ix, Iy, Iz, mgh, mzg, c = phys[1], phys[2], phys[3], phys[4], phys[5], phys[7], phys[8]
+    the zero products, bit for bit, at a third of the cost (:func:`_stage5x` adds the terms
+    of EXTRA_TERMS)."""
+    m, Ix, Iy, Iz, mgh, mzg = phys[1], phys[2], phys[3], phys[4], phys[5], phys[7]
     v, w, p, q, r = x[0], x[1], x[2], x[3], x[4]
     phi, theta, psi = x[8], x[9], x[10]
-    u = x[11] if surge else inp[0]
-    reg = regressors(u, v, w, p, q, r, inp[1], inp[2], inp[3])
+    u = ui
+    reg = regressors(u, v, w, p, q, r, dr, ds, db)
     for i in range(6):
         f[i] = 0.0
     for k in range(_N_BASE):
         j = _BASE_DOF[k]
         f[j] = f[j] + C[j, k] * reg[k]
-    if surge or phys[9] != 0.0:
-        ereg = extra_regressors(u, v, w, p, q, r, inp[1], inp[2], inp[3], inp[4], phi, theta, c)
-        for k in range(_N_EXTRA):
-            j = _EXTRA_DOF[k]
-            f[j] = f[j] + C[j, _N_BASE + k] * ereg[k]
     gY, gZ, gK, gM, gN = rigid_body_restoring(u, v, w, p, q, r, phi, theta, m, Ix, Iy, Iz, mgh, mzg)
     f0, f1, f2, f3, f4 = f[0] + gY, f[1] + gZ, f[2] + gK, f[3] + gM, f[4] + gN
-    if surge:
-        f5 = f[5] + dynamics.surge_rigid_body(u, v, w, p, q, r, m, mzg)
-        for i in range(6):
-            out[i if i < 5 else 11] = (
-                minv6[i, 0] * f0
-                + minv6[i, 1] * f1
-                + minv6[i, 2] * f2
-                + minv6[i, 3] * f3
-                + minv6[i, 4] * f4
-                + minv6[i, 5] * f5
-            )
-    else:
-        for i in range(5):
-            out[i] = minv[i, 0] * f0 + minv[i, 1] * f1 + minv[i, 2] * f2 + minv[i, 3] * f3 + minv[i, 4] * f4
+    for i in range(5):
+        out[i] = minv[i, 0] * f0 + minv[i, 1] * f1 + minv[i, 2] * f2 + minv[i, 3] * f3 + minv[i, 4] * f4
     xd, yd, zd, phid, thetad, psid = kinematics(u, v, w, p, q, r, phi, theta, psi)
     out[5] = xd
     out[6] = yd
@@ -137,7 +121,227 @@ def _stage(
 
 
 @njit
-def replay_kernel(  # noqa: C901 - the RK4 loop with its divergence checks, kept in one compiled kernel
+def _stage5x(
+    x: np.ndarray,
+    ui: float,
+    dr: float,
+    ds: float,
+    db: float,
+    n: float,
+    C: np.ndarray,
+    minv: np.ndarray,
+    phys: np.ndarray,
+    f: np.ndarray,
+    out: np.ndarray,
+) -> None:
+    """:func:`_stage5` with the terms of EXTRA_TERMS too (``n`` the propeller speed): Eq. (1)-(6) from the building blocks of
+    :mod:`auvtui.model.dynamics` with the deflections as inputs. The hydrodynamic sum
+    takes each term in its own equation only (``C[dof(k), k]``; the other entries of a
+    column are zero by construction): the same sums as ``hydrodynamic_forces`` without
+    the zero products, bit for bit, at a third of the cost; the terms of EXTRA_TERMS only
+    when the vehicle has one (``phys[9]``) or flies surge."""
+    m, Ix, Iy, Iz, mgh, mzg, c = phys[1], phys[2], phys[3], phys[4], phys[5], phys[7], phys[8]
+    v, w, p, q, r = x[0], x[1], x[2], x[3], x[4]
+    phi, theta, psi = x[8], x[9], x[10]
+    u = ui
+    reg = regressors(u, v, w, p, q, r, dr, ds, db)
+    for i in range(6):
+        f[i] = 0.0
+    for k in range(_N_BASE):
+        j = _BASE_DOF[k]
+        f[j] = f[j] + C[j, k] * reg[k]
+    ereg = extra_regressors(u, v, w, p, q, r, dr, ds, db, n, phi, theta, c)
+    for k in range(_N_EXTRA):
+        j = _EXTRA_DOF[k]
+        f[j] = f[j] + C[j, _N_BASE + k] * ereg[k]
+    gY, gZ, gK, gM, gN = rigid_body_restoring(u, v, w, p, q, r, phi, theta, m, Ix, Iy, Iz, mgh, mzg)
+    f0, f1, f2, f3, f4 = f[0] + gY, f[1] + gZ, f[2] + gK, f[3] + gM, f[4] + gN
+    for i in range(5):
+        out[i] = minv[i, 0] * f0 + minv[i, 1] * f1 + minv[i, 2] * f2 + minv[i, 3] * f3 + minv[i, 4] * f4
+    xd, yd, zd, phid, thetad, psid = kinematics(u, v, w, p, q, r, phi, theta, psi)
+    out[5] = xd
+    out[6] = yd
+    out[7] = zd
+    out[8] = phid
+    out[9] = thetad
+    out[10] = psid
+
+
+@njit
+def _stage6(
+    x: np.ndarray,
+    ui: float,
+    dr: float,
+    ds: float,
+    db: float,
+    n: float,
+    C: np.ndarray,
+    minv: np.ndarray,
+    minv6: np.ndarray,
+    phys: np.ndarray,
+    f: np.ndarray,
+    out: np.ndarray,
+) -> None:
+    """Rates of the rigid-body states and of u (out[11]) at state ``x`` (u in x[11]; ``ui``
+    unused) with the deflections ``dr``, ``ds``, ``db`` and ``n``: the 6-DOF Eq. (1)-(6) and
+    the surge equation from the building blocks of
+    :mod:`auvtui.model.dynamics` with the deflections as inputs. The hydrodynamic sum
+    takes each term in its own equation only (``C[dof(k), k]``; the other entries of a
+    column are zero by construction): the same sums as ``hydrodynamic_forces`` without
+    the zero products, bit for bit, at a third of the cost; the terms of EXTRA_TERMS only
+    when the vehicle has one (``phys[9]``) or flies surge."""
+    m, Ix, Iy, Iz, mgh, mzg, c = phys[1], phys[2], phys[3], phys[4], phys[5], phys[7], phys[8]
+    v, w, p, q, r = x[0], x[1], x[2], x[3], x[4]
+    phi, theta, psi = x[8], x[9], x[10]
+    u = x[11]
+    reg = regressors(u, v, w, p, q, r, dr, ds, db)
+    for i in range(6):
+        f[i] = 0.0
+    for k in range(_N_BASE):
+        j = _BASE_DOF[k]
+        f[j] = f[j] + C[j, k] * reg[k]
+    ereg = extra_regressors(u, v, w, p, q, r, dr, ds, db, n, phi, theta, c)
+    for k in range(_N_EXTRA):
+        j = _EXTRA_DOF[k]
+        f[j] = f[j] + C[j, _N_BASE + k] * ereg[k]
+    gY, gZ, gK, gM, gN = rigid_body_restoring(u, v, w, p, q, r, phi, theta, m, Ix, Iy, Iz, mgh, mzg)
+    f0, f1, f2, f3, f4 = f[0] + gY, f[1] + gZ, f[2] + gK, f[3] + gM, f[4] + gN
+    f5 = f[5] + dynamics.surge_rigid_body(u, v, w, p, q, r, m, mzg)
+    for i in range(6):
+        out[i if i < 5 else 11] = (
+            minv6[i, 0] * f0
+            + minv6[i, 1] * f1
+            + minv6[i, 2] * f2
+            + minv6[i, 3] * f3
+            + minv6[i, 4] * f4
+            + minv6[i, 5] * f5
+        )
+    xd, yd, zd, phid, thetad, psid = kinematics(u, v, w, p, q, r, phi, theta, psi)
+    out[5] = xd
+    out[6] = yd
+    out[7] = zd
+    out[8] = phid
+    out[9] = thetad
+    out[10] = psid
+
+
+@njit
+def _stage(
+    x: np.ndarray,
+    ui: float,
+    dr: float,
+    ds: float,
+    db: float,
+    n: float,
+    C: np.ndarray,
+    minv: np.ndarray,
+    minv6: np.ndarray,
+    phys: np.ndarray,
+    f: np.ndarray,
+    out: np.ndarray,
+    surge: bool,
+) -> None:
+    """:func:`_stage6` when ``surge`` is flown, else :func:`_stage5x`."""
+    if surge:
+        _stage6(x, ui, dr, ds, db, n, C, minv, minv6, phys, f, out)
+    else:
+        _stage5x(x, ui, dr, ds, db, n, C, minv, phys, f, out)
+
+
+@njit
+def _checks(x: np.ndarray, U_ref: float, L: float, surge: bool) -> tuple[int, int]:
+    """(status, state index) of a replay state after a step: the simulator's limits."""
+    for i in range(_NX):
+        if not np.isfinite(x[i]):
+            return 1, i
+    if surge and not np.isfinite(x[11]):
+        return 1, 11
+    status, bad = 0, -1
+    for i in range(2):
+        if abs(x[i]) > 10.0 * U_ref:
+            status, bad = 2, i
+    for i in range(2, 5):
+        if abs(x[i]) > 50.0 * U_ref / L:
+            status, bad = 2, i
+    if abs(x[9]) >= 85.0 * np.pi / 180.0:
+        status, bad = 2, 9
+    if abs(x[8]) >= 0.5 * np.pi:
+        status, bad = 2, 8
+    if surge and abs(x[11]) > 10.0 * U_ref:
+        status, bad = 2, 11
+    return status, bad
+
+
+@njit
+def _replay5(
+    x0: np.ndarray,
+    dt: float,
+    IN: np.ndarray,
+    INM: np.ndarray,
+    C: np.ndarray,
+    minv: np.ndarray,
+    phys: np.ndarray,
+    U_ref: float,
+    X: np.ndarray,
+) -> tuple[int, int, int]:
+    """:func:`replay_kernel` of the seed's 5-DOF model and terms without accelerations (X
+    (n, 11)): the default path, kept free of the extra terms, surge and acceleration branches. An empty ``INM``
+    means linear inputs (the midpoints are the means of the neighbouring samples)."""
+    n = IN.shape[0]
+    linear = INM.shape[0] == 0
+    f = np.empty(6)
+    x = np.empty(_NX)
+    for i in range(_NX):
+        x[i] = x0[i]
+    tmp = np.empty(_NX)
+    k1 = np.empty(_NX)
+    k2 = np.empty(_NX)
+    k3 = np.empty(_NX)
+    k4 = np.empty(_NX)
+    L = phys[6]
+    for i in range(_NX):
+        X[0, i] = x[i]
+    for k in range(n - 1):
+        _stage5(x, IN[k, 0], IN[k, 1], IN[k, 2], IN[k, 3], C, minv, phys, f, k1)
+        for i in range(_NX):
+            tmp[i] = x[i] + 0.5 * dt * k1[i]
+        j = k + 1
+        if linear:  # the mean of the neighbouring samples (no array of midpoints to read)
+            um = 0.5 * (IN[k, 0] + IN[j, 0])
+            drm = 0.5 * (IN[k, 1] + IN[j, 1])
+            dsm = 0.5 * (IN[k, 2] + IN[j, 2])
+            dbm = 0.5 * (IN[k, 3] + IN[j, 3])
+        else:
+            um, drm, dsm, dbm = INM[k, 0], INM[k, 1], INM[k, 2], INM[k, 3]
+        _stage5(tmp, um, drm, dsm, dbm, C, minv, phys, f, k2)
+        for i in range(_NX):
+            tmp[i] = x[i] + 0.5 * dt * k2[i]
+        _stage5(tmp, um, drm, dsm, dbm, C, minv, phys, f, k3)
+        for i in range(_NX):
+            tmp[i] = x[i] + dt * k3[i]
+        _stage5(tmp, IN[j, 0], IN[j, 1], IN[j, 2], IN[j, 3], C, minv, phys, f, k4)
+        status = 0
+        bad = -1
+        for i in range(_NX):
+            x[i] = x[i] + dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
+            if not np.isfinite(x[i]):
+                status = 1
+                bad = i
+                break
+        if status == 0:
+            status, bad = _checks(x, U_ref, L, False)
+        if status != 0:
+            for j in range(k + 1, n):
+                for i in range(_NX):
+                    X[j, i] = np.nan
+            return status, k + 1, bad
+        for i in range(_NX):
+            X[k + 1, i] = x[i]
+    return 0, n - 1, -1
+
+
+@njit
+def replay_kernel(  # noqa: C901 - one RK4 loop for surge and accelerations, in one compiled kernel
     x0: np.ndarray,
     dt: float,
     IN: np.ndarray,
@@ -150,12 +354,17 @@ def replay_kernel(  # noqa: C901 - the RK4 loop with its divergence checks, kept
     X: np.ndarray,
 ) -> tuple[int, int, int]:
     """Integrate one model over the grid of the inputs ``IN`` (n, 5: u, dr, ds, db, n in
-    rev/s at the samples; ``INM`` the same at the midpoints, row k at t_k + dt/2) into
+    rev/s at the samples; ``INM`` the same at the midpoints, row k at t_k + dt/2, or empty
+    (0, 5) for linear inputs: the means of the neighbouring samples) into
     ``X`` (n, m). m = 11: the 5-DOF states; 12: 6-DOF, u in column 11 (from ``x0[11]``);
     + 5: the model accelerations v_dot .. r_dot at each sample after them. Returns
-    (status, sample index, state index)."""
+    (status, sample index, state index). The RK4 loops run over the 11 rigid-body states
+    (a constant: the compiler unrolls them), u and the accelerations beside them; the
+    default 5-DOF path is :func:`_replay5`."""
     n = IN.shape[0]
     m = X.shape[1]
+    if m == _NX and phys[9] == 0.0:
+        return _replay5(x0, dt, IN, INM, C, minv, phys, U_ref, X)
     surge = m == 12 or m == 17
     ns = 12 if surge else 11
     acc = m > 12
@@ -171,52 +380,56 @@ def replay_kernel(  # noqa: C901 - the RK4 loop with its divergence checks, kept
     k3 = np.zeros(12)
     k4 = np.zeros(12)
     L = phys[6]
-    for i in range(ns):
+    for i in range(_NX):
         X[0, i] = x[i]
+    if surge:
+        X[0, 11] = x[11]
     for k in range(n - 1):
-        _stage(x, IN[k], C, minv, minv6, phys, f, k1, surge)
+        _stage(x, IN[k, 0], IN[k, 1], IN[k, 2], IN[k, 3], IN[k, 4], C, minv, minv6, phys, f, k1, surge)
         if acc:
             for i in range(5):
                 X[k, ns + i] = k1[i]
-        for i in range(ns):
+        for i in range(_NX):
             tmp[i] = x[i] + 0.5 * dt * k1[i]
-        _stage(tmp, INM[k], C, minv, minv6, phys, f, k2, surge)
-        for i in range(ns):
+        if surge:
+            tmp[11] = x[11] + 0.5 * dt * k1[11]
+        if INM.shape[0] == 0:  # linear inputs
+            um = 0.5 * (IN[k, 0] + IN[k + 1, 0])
+            drm = 0.5 * (IN[k, 1] + IN[k + 1, 1])
+            dsm = 0.5 * (IN[k, 2] + IN[k + 1, 2])
+            dbm = 0.5 * (IN[k, 3] + IN[k + 1, 3])
+            nm = 0.5 * (IN[k, 4] + IN[k + 1, 4])
+        else:
+            um, drm, dsm, dbm, nm = INM[k, 0], INM[k, 1], INM[k, 2], INM[k, 3], INM[k, 4]
+        _stage(tmp, um, drm, dsm, dbm, nm, C, minv, minv6, phys, f, k2, surge)
+        for i in range(_NX):
             tmp[i] = x[i] + 0.5 * dt * k2[i]
-        _stage(tmp, INM[k], C, minv, minv6, phys, f, k3, surge)
-        for i in range(ns):
+        if surge:
+            tmp[11] = x[11] + 0.5 * dt * k2[11]
+        _stage(tmp, um, drm, dsm, dbm, nm, C, minv, minv6, phys, f, k3, surge)
+        for i in range(_NX):
             tmp[i] = x[i] + dt * k3[i]
-        _stage(tmp, IN[k + 1], C, minv, minv6, phys, f, k4, surge)
-        status = 0
-        bad = -1
-        for i in range(ns):
+        if surge:
+            tmp[11] = x[11] + dt * k3[11]
+        j = k + 1
+        _stage(tmp, IN[j, 0], IN[j, 1], IN[j, 2], IN[j, 3], IN[j, 4], C, minv, minv6, phys, f, k4, surge)
+        for i in range(_NX):
             x[i] = x[i] + dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
-            if not np.isfinite(x[i]):
-                status = 1
-                bad = i
-                break
-        if status == 0:
-            for i in range(2):
-                if abs(x[i]) > 10.0 * U_ref:
-                    status, bad = 2, i
-            for i in range(2, 5):
-                if abs(x[i]) > 50.0 * U_ref / L:
-                    status, bad = 2, i
-            if abs(x[9]) >= 85.0 * np.pi / 180.0:
-                status, bad = 2, 9
-            if abs(x[8]) >= 0.5 * np.pi:
-                status, bad = 2, 8
-            if surge and abs(x[11]) > 10.0 * U_ref:
-                status, bad = 2, 11
+        if surge:
+            x[11] = x[11] + dt / 6.0 * (k1[11] + 2.0 * k2[11] + 2.0 * k3[11] + k4[11])
+        status, bad = _checks(x, U_ref, L, surge)
         if status != 0:
             for j in range(k + 1, n):
                 for i in range(m):
                     X[j, i] = np.nan
             return status, k + 1, bad
-        for i in range(ns):
+        for i in range(_NX):
             X[k + 1, i] = x[i]
+        if surge:
+            X[k + 1, 11] = x[11]
     if acc:
-        _stage(x, IN[n - 1], C, minv, minv6, phys, f, k1, surge)
+        j = n - 1
+        _stage(x, IN[j, 0], IN[j, 1], IN[j, 2], IN[j, 3], IN[j, 4], C, minv, minv6, phys, f, k1, surge)
         for i in range(5):
             X[n - 1, ns + i] = k1[i]
     return 0, n - 1, -1

@@ -150,7 +150,20 @@ def test_the_simulators_deflections_are_reconstructed_at_10_hz(nps, U6):
 def test_linear_reconstruction_is_the_mean_of_neighbours_and_unknown_names_refused(nps, U6):
     rec = Record.from_sim(simulate(nps, Zigzag(duration_s=10), U6, 0.02))
     IN, INM = input_arrays(rec, "linear")
-    np.testing.assert_array_equal(INM[:-1], 0.5 * (IN[:-1] + IN[1:]))
-    np.testing.assert_array_equal(INM[-1], IN[-1])
+    assert INM.shape == (0, 5)  # the replay takes the means itself
+    _, SERVO = input_arrays(rec, "servo", nps)
+    np.testing.assert_array_equal(SERVO[-1], IN[-1])
+    # the replay with the servo's midpoints replaced by the means is the linear replay, bit for bit
+    from auvtui.sim.replay import replay_kernel, replay_params
+
+    C, minv, minv6, phys = replay_params(nps, rec.speed)
+    runs = []
+    for mids in (INM, np.vstack([0.5 * (IN[:-1] + IN[1:]), IN[-1:]])):
+        X = np.empty((rec.n, 11))
+        replay_kernel(
+            np.append(rec.initial_state(), rec.u[0]), rec.dt, IN, mids, C, minv, minv6, phys, rec.speed, X
+        )
+        runs.append(X)
+    np.testing.assert_array_equal(runs[0], runs[1])
     with pytest.raises(InputError, match="inputs"):
         input_arrays(rec, "spline")

@@ -153,20 +153,18 @@ class Grid:
         self.lengths = np.array([len(i) for i in idx], dtype=np.int64)
         self.off = np.concatenate([[0], np.cumsum(self.lengths)]).astype(np.int64)
         ins, mids = [], []
+        linear = reconstruction == "linear"
         for w, i in zip(windows, idx):
             if w.inputs is not None and w.mids is not None:
                 IN, INM = w.inputs, w.mids
             else:
                 IN, INM = input_arrays(w.record, reconstruction, vehicle)
             ins.append(IN[i])
+            linear = linear or len(INM) == 0
+            if linear:
+                continue  # the replay takes the means of the (coarse) samples itself
             if step == 1:
                 mids.append(INM)
-            elif reconstruction == "linear":
-                coarse = IN[i]
-                m = np.empty_like(coarse)
-                m[:-1] = 0.5 * (coarse[:-1] + coarse[1:])
-                m[-1] = coarse[-1]
-                mids.append(m)
             else:
                 # the instant t_i + step dt / 2: a sample (even step) or a fine midpoint (odd)
                 half = i + step // 2
@@ -175,7 +173,7 @@ class Grid:
                 m[ok] = IN[half[ok]] if step % 2 == 0 else INM[np.minimum(i[ok] + step // 2, len(IN) - 1)]
                 mids.append(m)
         self.IN = np.ascontiguousarray(np.concatenate(ins))
-        self.INM = np.ascontiguousarray(np.concatenate(mids))
+        self.INM = np.zeros((0, self.IN.shape[1])) if linear else np.ascontiguousarray(np.concatenate(mids))
         self.dts = np.array([w.record.dt * step for w in windows])
         self.urefs = np.array([float(np.mean(w.record.u)) for w in windows])
 
@@ -196,7 +194,8 @@ class Grid:
         IN = np.tile(self.IN, (k, 1))
         INM = np.tile(self.INM, (k, 1))
         IN[:, 1:4] = D
-        INM[:, 1:4] = DM
+        if len(INM):  # (empty: linear inputs, the replay averages the noisy samples itself)
+            INM[:, 1:4] = DM
         out.IN = np.ascontiguousarray(IN)
         out.INM = np.ascontiguousarray(INM)
         out.dts = np.tile(self.dts, k)

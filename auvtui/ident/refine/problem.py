@@ -353,7 +353,7 @@ class Problem:
         Ds, DMs = [], []
         for _ in range(draws):
             D = self.fine.D.copy()
-            DM = self.fine.INM[:, 1:4].copy()
+            DM = self.fine.INM[:, 1:4].copy()  # empty for linear inputs
             for w in range(len(self.windows)):
                 a, b = self.fine.off[w], self.fine.off[w + 1]
                 n = rng.normal(size=(b - a, 3)) * input_sigma[None, :]
@@ -361,10 +361,7 @@ class Problem:
                 if b - a > win:
                     n = savgol_filter(n, win, 3, axis=0, mode="interp")
                 D[a:b] += n
-                if self.options.reconstruction == "linear":  # the midpoints of the noisy inputs
-                    DM[a : b - 1] = 0.5 * (D[a : b - 1] + D[a + 1 : b])
-                    DM[b - 1] = D[b - 1]
-                else:  # the reconstruction moved by the noise's mean over the interval
+                if len(DM):  # the reconstruction moved by the noise's mean over each interval
                     DM[a : b - 1] += 0.5 * (n[:-1] + n[1:])
                     DM[b - 1] += n[-1]
             Ds.append(D)

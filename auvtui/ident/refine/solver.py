@@ -68,6 +68,9 @@ class RefineResult:
     residual_rms: dict[str, float] = field(default_factory=dict)
     monte_carlo: dict[str, Any] | None = None  # see monte_carlo()
     input_sigmas: dict[str, float] = field(default_factory=dict)  # dr, ds, db noise used
+    channels: tuple[str, ...] = ()  # the channels compared
+    reconstruction: str = "linear"  # the inputs between samples (auvtui.sim.inputs)
+    surge: bool = False  # 6-DOF: u flown and compared
 
     @property
     def normalized_cost(self) -> float:
@@ -265,6 +268,9 @@ def _refine(
         seconds=time.perf_counter() - started,
         residual_rms=rms,
         input_sigmas=input_sigmas,
+        channels=tuple(options.channels),
+        reconstruction=options.reconstruction,
+        surge=options.surge,
     )
 
 

@@ -163,8 +163,9 @@ def make_windows(
             if e - s < 3:
                 continue
             sub = rec.slice(s, e, label=f"{rec.label} [{rec.t[s]:.1f}, {rec.t[e - 1]:.1f}] s")
-            mids = INM[s:e].copy()
-            mids[-1] = IN[e - 1]  # the window's last row (past its end: unused)
+            mids = INM[s:e].copy()  # empty for linear inputs
+            if len(mids):
+                mids[-1] = IN[e - 1]  # the window's last row (past its end: unused)
             out.append(Window(sub, smooth[s].copy(), Y[s:e], weight, sub.label, IN[s:e].copy(), mids))
     if not out:
         raise InputError(
