@@ -42,7 +42,7 @@ RECONSTRUCTIONS = ("linear", "servo")
 #: RK4 steps of the servo ODE per time constant of the servo (at least 2 per sample interval)
 SUBSTEPS_PER_TAU = 16
 ITERATIONS = 60  # of the root finder at most
-TOLERANCE = 1e-12  # rad, on the end deflection (per rad moved)
+TOLERANCE = 1e-10  # rad, on the end deflection (per rad moved): 6e-9 deg
 
 
 def input_arrays(
@@ -119,6 +119,33 @@ def _servo_run(
 
 
 @njit
+def _end(
+    which: int,
+    x: float,
+    d0: float,
+    d1: float,
+    c0: float,
+    c1: float,
+    h: float,
+    limit: float,
+    rate: float,
+    tau: float,
+    steps: int,
+) -> tuple[float, float]:
+    """(end deflection minus ``d1``, the path's integral) for the unknown ``x`` of :func:`_solve`: with ``which`` 0 x is
+    g = tanh((c - d0) / (rate tau)), the servo's initial rate over its rate limit (the
+    command c itself is flat to the path once the servo saturates; g is not); with 1 x is
+    the instant of the change from ``c0`` to ``c1``."""
+    if which == 0:
+        g = min(max(x, -1.0 + 1e-16), 1.0 - 1e-16)
+        c = d0 + rate * tau * np.arctanh(g)
+        end, area = _servo_run(d0, c, c, h, h, limit, rate, tau, steps)
+    else:
+        end, area = _servo_run(d0, c0, c1, x, h, limit, rate, tau, steps)
+    return end - d1, area
+
+
+@njit
 def _solve(
     which: int,
     d0: float,
@@ -130,46 +157,50 @@ def _solve(
     rate: float,
     tau: float,
     steps: int,
-) -> float:
-    """The root of the monotone end-deflection map: with ``which`` 0 the constant command in
-    [-limit, limit] that takes the servo from ``d0`` to ``d1`` in ``h``; with 1 the instant
-    s in [0, h] of the change from ``c0`` to ``c1`` that does (Illinois regula falsi, the
-    nearer end of the bracket when no value in it does)."""
-    a, b = (-limit, limit) if which == 0 else (0.0, h)
-    fa = (
-        _servo_run(d0, a, a, h, h, limit, rate, tau, steps)[0] - d1
-        if which == 0
-        else (_servo_run(d0, c0, c1, a, h, limit, rate, tau, steps)[0] - d1)
-    )
-    fb = (
-        _servo_run(d0, b, b, h, h, limit, rate, tau, steps)[0] - d1
-        if which == 0
-        else (_servo_run(d0, c0, c1, b, h, limit, rate, tau, steps)[0] - d1)
-    )
-    if fa * fb > 0.0:
-        return a if abs(fa) < abs(fb) else b
+) -> tuple[float, float]:
+    """(root, the path's integral there) of the monotone end-deflection map: with ``which`` 0 the constant command in
+    [-limit, limit] that takes the servo from ``d0`` to ``d1`` in ``h`` (solved for the
+    initial rate g of :func:`_end`: the servo moves towards its command and never passes it,
+    so the command lies beyond d1); with 1 the instant s in [0, h] of the change from ``c0``
+    to ``c1`` that does. Illinois regula falsi; the nearer end of the bracket when no value
+    in it does."""
+    if which == 0:
+        if d1 == d0:
+            return d1, d1 * h  # at rest on its command
+        scale = rate * tau
+        ends = (np.tanh((d1 - d0) / scale), np.tanh((limit - d0) / scale))
+        if d1 < d0:
+            ends = (np.tanh((-limit - d0) / scale), np.tanh((d1 - d0) / scale))
+        a, b = ends
+        if a >= b:
+            return d1, _servo_run(d0, d1, d1, h, h, limit, rate, tau, steps)[1]
+    else:
+        a, b = 0.0, h
+    fa, area_a = _end(which, a, d0, d1, c0, c1, h, limit, rate, tau, steps)
+    fb, area_b = _end(which, b, d0, d1, c0, c1, h, limit, rate, tau, steps)
+    x, area = (a, area_a) if abs(fa) < abs(fb) else (b, area_b)
     tol = TOLERANCE * (1.0 + abs(d1 - d0))
-    side = 0
-    c = 0.5 * (a + b)
-    for _ in range(ITERATIONS):
-        c = b - fb * (b - a) / (fb - fa) if fb != fa else 0.5 * (a + b)
-        if which == 0:
-            fc = _servo_run(d0, c, c, h, h, limit, rate, tau, steps)[0] - d1
-        else:
-            fc = _servo_run(d0, c0, c1, c, h, limit, rate, tau, steps)[0] - d1
-        if abs(fc) <= tol:
-            return c
-        if (fc > 0.0) == (fb > 0.0):
-            b, fb = c, fc
-            if side == 1:
-                fa *= 0.5
-            side = 1
-        else:
-            a, fa = c, fc
-            if side == -1:
-                fb *= 0.5
-            side = -1
-    return c
+    if fa * fb < 0.0 and min(abs(fa), abs(fb)) > tol:
+        side = 0
+        for _ in range(ITERATIONS):
+            x = b - fb * (b - a) / (fb - fa) if fb != fa else 0.5 * (a + b)
+            fx, area = _end(which, x, d0, d1, c0, c1, h, limit, rate, tau, steps)
+            if abs(fx) <= tol:
+                break
+            if (fx > 0.0) == (fb > 0.0):
+                b, fb = x, fx
+                if side == 1:
+                    fa *= 0.5
+                side = 1
+            else:
+                a, fa = x, fx
+                if side == -1:
+                    fb *= 0.5
+                side = -1
+    if which == 0:
+        g = min(max(x, -1.0 + 1e-16), 1.0 - 1e-16)
+        return min(max(d0 + rate * tau * np.arctanh(g), -limit), limit), area
+    return x, area
 
 
 @njit
@@ -182,19 +213,22 @@ def _servo_midpoints_kernel(
     m = n - 1
     steps = max(2, int(np.ceil(SUBSTEPS_PER_TAU * h / tau)))
     cmd = np.empty(m)
+    area = np.empty(m)
     for k in range(m):
         if delta[k + 1] == delta[k] and (k == 0 or delta[k] == delta[k - 1]):
             cmd[k] = delta[k]  # at rest on its command
+            area[k] = delta[k] * h
         else:
-            cmd[k] = _solve(0, delta[k], delta[k + 1], 0.0, 0.0, h, limit, rate, tau, steps)
+            cmd[k], area[k] = _solve(0, delta[k], delta[k + 1], 0.0, 0.0, h, limit, rate, tau, steps)
     switches = 0
     for k in range(m):
         d0, d1 = delta[k], delta[k + 1]
-        c = cmd[k]
-        out[k] = _effective(d0, d1, _servo_run(d0, c, c, h, h, limit, rate, tau, steps)[1], h)
+        out[k] = _effective(d0, d1, area[k], h)
         if k == 0 or k == m - 1 or d0 == d1:
             continue
         tol = 1e-9 + 1e-6 * abs(d1 - d0)
+        if cmd[k - 1] == cmd[k]:
+            continue
         before = _servo_run(d0, cmd[k - 1], cmd[k - 1], h, h, limit, rate, tau, steps)[0] - d1
         if abs(before) <= tol:
             continue  # the previous command holds all through: no change inside
@@ -203,11 +237,10 @@ def _servo_midpoints_kernel(
             continue  # the next command held from the interval's start
         # a command change inside the interval: from the previous command to the next one, at
         # the instant s that ends the interval on the logged deflection (monotone in s)
-        c0, c1 = cmd[k - 1], cmd[k + 1]
         if before * after > 0.0:
             continue  # no change of these commands explains it: the constant command stays
-        s = _solve(1, d0, d1, c0, c1, h, limit, rate, tau, steps)
-        out[k] = _effective(d0, d1, _servo_run(d0, c0, c1, s, h, limit, rate, tau, steps)[1], h)
+        _, changed = _solve(1, d0, d1, cmd[k - 1], cmd[k + 1], h, limit, rate, tau, steps)
+        out[k] = _effective(d0, d1, changed, h)
         switches += 1
     return switches
 

@@ -73,8 +73,7 @@ def test_added_mass_freed_is_found(nps, runs_of):
 def test_auto_channels_add_depth_and_accelerometers_when_their_noise_is_given(nps, runs_of):
     recs = _logged(runs_of(nps), preset="low")
     opts = refine_options(IdentifyOptions(), recs, LOW, RefineOptions())
-    assert opts.channels[:8] == RefineOptions().channels
-    assert set(opts.channels[8:]) == {"z", "v_dot", "w_dot"}  # p_dot .. r_dot: no sensor in the preset
+    assert opts.channels == RefineOptions().channels + ("z",)  # the accelerometers when listed
     assert opts.reconstruction == "servo"  # the presets leave the deflections clean
     clean = _logged(runs_of(nps))
     assert refine_options(IdentifyOptions(), clean, LOW, RefineOptions()).reconstruction == "servo"
@@ -90,7 +89,8 @@ def test_depth_and_accelerations_fitted_at_the_noise_floor(nps, runs_of):
     """Noisy 10 Hz logs with z, v_dot, w_dot compared too: at the truth every channel's
     residual is its noise (the replay's z and accelerations are the simulator's)."""
     recs = _logged(runs_of(nps), preset="low", seed=3)
-    opts = refine_options(IdentifyOptions(), recs, LOW, RefineOptions(prune=False))
+    listed = IdentifyOptions(output_channels=RefineOptions().channels + ("z", "v_dot", "w_dot"))
+    opts = refine_options(listed, recs, LOW, RefineOptions(prune=False))
     free = ("Y_v", "N_r", "M_q", "Z_w")
     start = {k: 1.05 * nps.coefficients[k] for k in free}
     res = refine(recs, nps, start, free, LOW, opts)

@@ -24,7 +24,7 @@ from ...sim.replay import replay
 from ..termsets import free_parameters
 from ..uncertainty import Uncertainty, ci95, interval_verdict, precision_verdict, sandwich
 from .blas import single_threaded_blas
-from .options import ACCELERATION_CHANNELS, CHANNELS, MAX_RESTARTS, Progress, RefineOptions
+from .options import CHANNELS, MAX_RESTARTS, Progress, RefineOptions
 from .problem import Problem
 from .windows import (
     channel_sigmas,
@@ -571,8 +571,8 @@ def refine_options(
     """The refinement's settings for these identification options and records: surge
     flown in 6-DOF, the input reconstruction (``auto``: the servo path for simulated records
     with clean deflections logged at :data:`AUTO_SERVO_MIN_DT` or slower, linear otherwise) and the channels compared (``auto``: the
-    defaults, u in 6-DOF, and z and the accelerometer channels that every record has and
-    whose noise level is given)."""
+    defaults, u in 6-DOF, and z when every record has it and its noise level is given; the
+    accelerometer channels when listed)."""
     model = getattr(ident_options, "model", "5dof")
     surge = model == "6dof"
     inputs = getattr(ident_options, "inputs", "auto")
@@ -592,9 +592,9 @@ def refine_options(
                     allowed="channels the training logs have",
                 )
     else:
+        # depth when every record has it and its noise is given; the accelerometer channels
+        # only when listed (they add about 5 % of information for half again the replay work)
         channels = CHANNELS + (("u",) if surge else ())
-        for c in ("z",) + ACCELERATION_CHANNELS:
-            logged = all(r.has(c) and (c == "z" or r.accelerations is not None) for r in records)
-            if logged and given.get(c, 0.0) > 0.0:
-                channels = channels + (c,)
+        if all(r.has("z") for r in records) and given.get("z", 0.0) > 0.0:
+            channels = channels + ("z",)
     return dataclasses.replace(options, surge=surge, reconstruction=inputs, channels=channels)
