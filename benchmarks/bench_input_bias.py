@@ -5,7 +5,8 @@ Run: python benchmarks/bench_input_bias.py [--session rich-training] [--rate 10]
 The training runs of the session are simulated (the truth) and logged noise-free at ``--rate``
 Hz; the output-error refinement then fits them with the weights of the ``--preset`` noise
 levels, once per input reconstruction between samples (:mod:`auvtui.sim.inputs`: ``linear``,
-the former default, and ``servo``). With noise-free data an unbiased method returns the
+the former default, and ``servo``), with the former channels (psi r v p phi theta q w) and with
+the default ones (depth z added: the presets give its noise). With noise-free data an unbiased method returns the
 truth; the error is printed in units of the Cramer-Rao standard deviation of the same fit
 (its own Jacobian at the true coefficients, the window start states estimated along, the
 preset's noise), for every coefficient whose true force share is >= 1 %. The issue's
@@ -68,24 +69,31 @@ def main(argv: list[str] | None = None) -> None:
         f"{len(free)} coefficients refined, {len(shown)} with share >= 1 %"
     )
     table = {}
-    for recon in ("linear", "servo"):
-        base = refine_options(ident_opts, records, sigmas, RefineOptions())
-        options = dataclasses.replace(base, reconstruction=recon, prune=False)
+    base = refine_options(ident_opts, records, sigmas, RefineOptions())
+    for recon, channels in (
+        ("linear", RefineOptions().channels),
+        ("servo", RefineOptions().channels),
+        ("linear", base.channels),
+        ("servo", base.channels),
+    ):
+        options = dataclasses.replace(base, reconstruction=recon, prune=False, channels=channels)
         t = time.perf_counter()
         res = refine(records, vehicle, start, free, sigmas, options)
         sd = dict(zip(free, bound_sd(vehicle, records, free, sigmas, options)))
         z = {k: (res.values[k] - vehicle.coefficients[k]) / sd[k] for k in shown}
-        table[recon] = z
+        label = f"{recon}, {len(channels)} ch"
+        table[label] = z
         worst = max(shown, key=lambda k: abs(z[k]))
         print(
             f"  inputs {recon}: channels {', '.join(options.channels)}; worst |error| / sd "
             f"{abs(z[worst]):.2f} ({worst}), RMS {np.sqrt(np.mean([v * v for v in z.values()])):.2f}, "
-            f"{time.perf_counter() - t:.1f} s",
+            f"cost {res.cost:.3g}, {time.perf_counter() - t:.1f} s",
             flush=True,
         )
     print("\n| coefficient | share % | " + " | ".join(f"error / sd, {k}" for k in table) + " |")
     print("| --- | --- | " + " | ".join("---" for _ in table) + " |")
-    for k in sorted(shown, key=lambda k: -abs(table["linear"][k])):
+    first = next(iter(table))
+    for k in sorted(shown, key=lambda k: -abs(table[first][k])):
         print(f"| {k} | {shares[k]:.3g} | " + " | ".join(f"{table[c][k]:+.2f}" for c in table) + " |")
 
 

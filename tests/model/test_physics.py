@@ -224,3 +224,46 @@ def test_identification_moves_the_z_G_terms_to_the_left(tmp_path):
 
     assert worst(heavy) < 1e-4  # 1e-6 relative: the model of the data
     assert worst(load_vehicle("npsauv2")) > 1.0  # without z_G the roll equation is off
+
+
+@pytest.mark.parametrize("z_G", [0.0, 0.08])
+@pytest.mark.parametrize("nu", STATES)
+def test_surge_rigid_body_terms_are_row_X_of_fossens_C_RB_nu(nu, z_G):
+    from auvtui.model.dynamics import surge_rigid_body
+
+    nu = np.array(nu)
+    m, Ix, Iy, Iz = BODY["m"], BODY["Ix"], BODY["Iy"], BODY["Iz"]
+    expected = -(C_RB(M_RB(m, Ix, Iy, Iz, z_G), nu) @ nu)[0]
+    assert surge_rigid_body(*nu, m, m * z_G) == pytest.approx(expected, rel=1e-12, abs=1e-12)
+
+
+@pytest.mark.parametrize("nu", STATES)
+def test_six_dof_accelerations_solve_fossens_equations(nu, tmp_path):
+    """The 6-DOF right-hand side with every hydrodynamic coefficient 0: Fossen's M_RB
+    (reordered Y Z K M N X) plus the typed added mass (X_udot = -7.6e-3, NPS AUV II's) times
+    the accelerations equals C_RB nu and g(eta) moved right, in all six rows."""
+    from auvtui.model.dynamics import accelerations6
+
+    z_G = 0.05
+    nps = _with_z_G(tmp_path, z_G).with_coefficients({"X_udot": -7.6e-3})
+    params = kernel_params(nps, 1.0)
+    u, v, w, p, q, r = nu
+    phi, theta = math.radians(12.0), math.radians(-8.0)
+    C = np.zeros((6, N_TERMS))
+    ph = params.phys
+    acc = np.array(
+        accelerations6(v, w, p, q, r, phi, theta, 0.0, 0.0, 0.0, u, 0.0, C, params.minv6, *ph[1:6], ph[7], ph[8])
+    )
+    s3, s4, s5 = (0.5 * 1025.0 * 5.3**k for k in (3, 4, 5))
+    m, Ix, Iy, Iz = 0.0713426 * s3, 0.000950891 * s5, 0.00633943 * s5, 0.00633943 * s5
+    nu6 = np.array(nu)
+    forces6 = -(C_RB(M_RB(m, Ix, Iy, Iz, z_G), nu6) @ nu6)  # X Y Z K M N
+    W = m * 9.81
+    forces6[3] += -W * 0.061 * math.cos(theta) * math.sin(phi)
+    forces6[4] += -W * 0.061 * math.sin(theta)
+    order = [1, 2, 3, 4, 5, 0]  # Y Z K M N X, as the model's rows and columns
+    M6 = M_RB(m, Ix, Iy, Iz, z_G)[np.ix_(order, order)]
+    added = -(NPS_M_PRIME - np.diag([0.0713426, 0.0713426, 0.000950891, 0.00633943, 0.00633943]))
+    M6[:5, :5] -= added * 0.5 * 1025.0 * 5.3**NPS_SI_POWER
+    M6[5, 5] += 7.6e-3 * s3
+    np.testing.assert_allclose(M6 @ acc, forces6[order], rtol=1e-9, atol=1e-9 * s4)
