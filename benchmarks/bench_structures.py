@@ -33,7 +33,10 @@ VARIANTS: dict[str, tuple[dict[str, Any], tuple[str, ...]]] = {
     "6dof": ({"model": "6dof"}, ()),
     "6dof, rpm step trained": ({"model": "6dof"}, ("rpm step",)),
     "seed, 3 speeds trained": ({}, ("10/10 stbd 1.16", "10/10 stbd 2.53")),
-    "speed_damping, 3 speeds trained": ({"extra_terms": ("speed_damping",)}, ("10/10 stbd 1.16", "10/10 stbd 2.53")),
+    "speed_damping, 3 speeds trained": (
+        {"extra_terms": ("speed_damping",)},
+        ("10/10 stbd 1.16", "10/10 stbd 2.53"),
+    ),
 }
 #: the validation logs shown (substrings of their labels)
 SHOWN = (

@@ -252,7 +252,9 @@ def test_six_dof_accelerations_solve_fossens_equations(nu, tmp_path):
     C = np.zeros((6, N_TERMS))
     ph = params.phys
     acc = np.array(
-        accelerations6(v, w, p, q, r, phi, theta, 0.0, 0.0, 0.0, u, 0.0, C, params.minv6, *ph[1:6], ph[7], ph[8])
+        accelerations6(
+            v, w, p, q, r, phi, theta, 0.0, 0.0, 0.0, u, 0.0, C, params.minv6, *ph[1:6], ph[7], ph[8]
+        )
     )
     s3, s4, s5 = (0.5 * 1025.0 * 5.3**k for k in (3, 4, 5))
     m, Ix, Iy, Iz = 0.0713426 * s3, 0.000950891 * s5, 0.00633943 * s5, 0.00633943 * s5
