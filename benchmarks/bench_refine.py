@@ -13,6 +13,7 @@ Cases (the bundled sessions with a measurement preset; identification defaults o
 
 Per case, over the seeds: the median over seeds of the median / max error over the
 coefficients whose *true* force share is >= 1 % (shares from the noise-free identification),
+the RMS of their error in units of their own standard error (over every such coefficient and seed),
 sign flips among coefficients flagged identifiable, the worst validation fit of psi and r,
 the coverage of the 95 % intervals over every (coefficient, seed) pair flagged identifiable,
 flagged coefficients with error > 50 %, flagged zero-reference terms, the refinement's wall
@@ -25,6 +26,7 @@ the Monte Carlo spread to the analytic standard error.
 from __future__ import annotations
 
 import argparse
+import math
 import os
 import statistics
 import time
@@ -94,6 +96,10 @@ def fmt(x, spec=".3g"):
     return "-" if x is None else format(x, spec)
 
 
+def rms(values):
+    return math.sqrt(sum(v * v for v in values) / len(values)) if values else None
+
+
 def run_case(case: str, seeds: int, monte_carlo: int) -> None:
     shares = true_shares(case)
     rows = []
@@ -111,6 +117,7 @@ def run_case(case: str, seeds: int, monte_carlo: int) -> None:
         coefs = res.identification.coefficients.values()
         big = [c for c in coefs if c.reference and shares.get(c.name, 0) >= 1.0 and c.identified is not None]
         errs = [c.error_pct for c in big]
+        zs = [(c.identified - c.reference) / c.stderr for c in big if c.stderr]
         flagged = [c for c in coefs if c.identifiable]
         flips = [c.name for c in flagged if c.reference and c.identified * c.reference < 0]
         bad = [c.name for c in flagged if c.error_pct is not None and c.error_pct > 50]
@@ -131,6 +138,7 @@ def run_case(case: str, seeds: int, monte_carlo: int) -> None:
         rows.append(
             {
                 "median": statistics.median(errs) if errs else None,
+                "z": zs,
                 "max": max(errs) if errs else None,
                 "worst": worst.name if worst else "-",
                 "flips": flips,
@@ -155,7 +163,7 @@ def run_case(case: str, seeds: int, monte_carlo: int) -> None:
             f"flagged {r['flagged']} (worst {fmt(r['flagged_max'])} %), "
             f"sign flips {r['flips'] or 'none'}, "
             f">50 % flagged {r['bad'] or 'none'}, zero-ref flagged {r['zero'] or 'none'}, "
-            f"min fit psi/r {fmt(r['fit'], '.3f')} %"
+            f"RMS(err/sd) {fmt(rms(zs))}, min fit psi/r {fmt(r['fit'], '.3f')} %"
             f"{' diverged: ' + ', '.join(diverged) if diverged else ''}, "
             f"refine {fmt(r['refine_s'], '.2f')} s wall / {fmt(r['refine_cpu'], '.2f')} s CPU, "
             f"run {wall:.2f} s wall / {cpu:.2f} s CPU (load {load:.1f}), cost/(N/2) {fmt(r['ncost'], '.3f')}"
@@ -169,7 +177,7 @@ def run_case(case: str, seeds: int, monte_carlo: int) -> None:
 
     print(
         f"== {case} ({seeds} seeds): median of medians {fmt(med('median'))} %, median of max "
-        f"{fmt(med('max'))} %, worst flagged {fmt(max([r['flagged_max'] or 0 for r in rows]))} %, "
+        f"{fmt(med('max'))} %, RMS(err/sd) {fmt(rms([z for r in rows for z in r['z']]))} (share >= 1 %), worst flagged {fmt(max([r['flagged_max'] or 0 for r in rows]))} %, "
         f"sign flips in {sum(bool(r['flips']) for r in rows)} seeds, "
         f"coverage {covered}/{total} = {fmt(100 * covered / total if total else None, '.1f')} %, "
         f">50 % flagged in {sum(bool(r['bad']) for r in rows)} seeds, zero-ref flagged in "
