@@ -539,6 +539,9 @@ class CoefficientResult:
     kept_at_prior: bool = False
     # with ``terms: select``: whether stepwise selection kept the term (None: no selection)
     selected: bool | None = None
+    # the value the identified model holds when it is neither the fit nor the prior (a rejected
+    # coefficient holding a better-predicting candidate's value, or the chosen candidate model's)
+    held: float | None = None
 
     @property
     def status(self) -> str:
@@ -577,6 +580,8 @@ class CoefficientResult:
         the prior when :attr:`kept_at_prior`, else ``identified`` (None: not excited)."""
         if self.identified is None:
             return None
+        if self.held is not None:
+            return self.held
         return self.reference if self.kept_at_prior else self.identified
 
     @property
@@ -615,6 +620,10 @@ class Identification:
     refinement: RefineResult | None = None  # set by auvtui.ident.refine.refine_identification
     despiked: dict[str, int] | None = None  # channel: samples the Hampel filter replaced (None: off)
     derivatives_used: str = ""  # the method ``auto`` resolved to, e.g. "savgol 0.5 s"
+    # the model the decision by prediction chose (:mod:`auvtui.ident.decisions`): its values
+    # (put on the prior by apply_to) and its name; None: the fit's own model
+    model_values: dict[str, float] | None = None
+    decided_by: str = ""
     term_set: TermSet | None = None  # the model structure fitted (the selected one with ``select``)
     selection: dict[str, StepwiseResult] = field(default_factory=dict)  # per equation, ``select``
 
@@ -652,6 +661,10 @@ class Identification:
             }
         return out
 
+    def left_out(self) -> dict[str, float]:
+        """The terms stepwise selection left out: 0 in the identified model."""
+        return {k: 0.0 for k, c in self.coefficients.items() if c.selected is False}
+
     @property
     def usable(self) -> bool:
         """At least one coefficient was identified: the run produced a result."""
@@ -669,8 +682,12 @@ class Identification:
         the data did not excite, whose fit failed or whose value is implausible keeps
         its reference value). After an output-error refinement: the refined model
         (coefficients not refined keep the value of ``vehicle``, the prior; an
-        implausible refined value too)."""
-        left_out = {k: 0.0 for k, c in self.coefficients.items() if c.selected is False}
+        implausible refined value too). After a decision by prediction: the chosen model
+        (its values hold the terms stepwise selection left out at 0, except the prior's)."""
+        if self.model_values is not None:
+            values = {k: v for k, v in self.model_values.items() if plausible_prime(v)}
+            return vehicle.with_coefficients(values, name=name or f"{vehicle.name}-identified")
+        left_out = self.left_out()
         if self.refinement is not None:
             values = {k: v for k, v in self.refinement.model_values.items() if plausible_prime(v)}
             return vehicle.with_coefficients(
@@ -681,7 +698,7 @@ class Identification:
             for k, c in self.coefficients.items()
             if c.excited and c.usable and c.identified is not None
         }
-        return vehicle.with_coefficients(updates, name=name or f"{vehicle.name}-identified")
+        return vehicle.with_coefficients({**left_out, **updates}, name=name or f"{vehicle.name}-identified")
 
 
 PRIOR_UNEXPLAINED_PCT = 10.0  # a kept equation whose prior leaves more than this unexplained warns

@@ -140,7 +140,8 @@ def test_select_on_noise_free_data_keeps_the_model_and_drops_the_absent_terms(np
     assert {"Y_v", "Y_r", "Y_dr", "N_v", "N_r", "N_dr"} <= kept
     assert {"Y_rr", "Y_vr"} <= dropped  # zero in npsauv2: nothing to explain
     assert all(res.coefficients[k].identified == 0.0 for k in dropped)
-    ident = res.apply_to(nps)
+    # 0 in the identified model even where the vehicle it is applied to has a value
+    ident = res.apply_to(nps.with_coefficients({k: 1e-3 for k in dropped}))
     assert all(ident.coefficients[k] == 0.0 for k in dropped)
     assert res.term_set.name == "selected" and set(res.term_set.terms) == kept
     assert set(res.selection) == {"Y", "N"}

@@ -31,6 +31,7 @@ class Window:
     # (auvtui.sim.inputs.input_arrays of the whole record, cut to the window)
     inputs: np.ndarray | None = None
     mids: np.ndarray | None = None
+    source: int = 0  # index of the training record the window was cut from
 
 
 def estimate_sigma(y: np.ndarray) -> float:
@@ -161,7 +162,7 @@ def make_windows(
     between samples as ``options.reconstruction`` says, with ``vehicle``'s servo)."""
     out: list[Window] = []
     weight = np.array([1.0 / sigmas[c] for c in options.channels])
-    for rec in records:
+    for index, rec in enumerate(records):
         rec = smoothed_inputs(rec, options.smooth_s, input_sigmas)
         n = rec.n
         m = max(round(options.window_s / rec.dt), 10)
@@ -180,7 +181,7 @@ def make_windows(
             mids = INM[s:e].copy()  # empty for linear inputs
             if len(mids):
                 mids[-1] = IN[e - 1]  # the window's last row (past its end: unused)
-            out.append(Window(sub, smooth[s].copy(), Y[s:e], weight, sub.label, IN[s:e].copy(), mids))
+            out.append(Window(sub, smooth[s].copy(), Y[s:e], weight, sub.label, IN[s:e].copy(), mids, index))
     if not out:
         raise InputError(
             "no training record is long enough for output-error refinement",
