@@ -179,7 +179,8 @@ def _run(
         if isinstance(entry, LogEntry):
             _check(cancel)
             val_logs[k] = _read_log(session, entry, "validation", k, vehicle)
-    heldout = heldout_data([rec for data in val_logs.values() for rec in data.records], records)
+    surge = session.identification.model == "6dof"
+    heldout = heldout_data([rec for data in val_logs.values() for rec in data.records], records, surge)
 
     t0 = time.perf_counter()
     refining = resolve_refine(session.identification.refine, records) == "output-error"
@@ -269,7 +270,6 @@ def _run(
             _check(cancel)
             data = val_logs[k]
             logs.append(LogUse("validation", k, entry, data.summary, len(data.records)))
-            surge = session.identification.model == "6dof"
             checks.extend(validate_log(vehicle, identified, rec, surge=surge) for rec in data.records)
         else:
             checks.append(next(sim_checks))

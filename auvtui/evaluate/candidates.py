@@ -34,7 +34,7 @@ from ..data.record import RECORD_INDEX
 from ..model.dynamics import TERM_BY_NAME
 from ..model.vehicle import Vehicle, plausible_prime
 from .ittc import fit_percent
-from .validate import measured_initial_state
+from .validate import flies_surge, measured_initial_state
 
 #: the channels a candidate is scored on (those a held-out record has)
 CHANNELS: tuple[str, ...] = ("psi", "r", "v", "p", "theta", "w")
@@ -42,6 +42,8 @@ CHANNELS: tuple[str, ...] = ("psi", "r", "v", "p", "theta", "w")
 FIT_FLOOR = -100.0
 #: groups of equations a hybrid candidate takes from different sources
 GROUPS: dict[str, tuple[str, ...]] = {"sway-yaw": ("Y", "N"), "roll": ("K",), "heave-pitch": ("Z", "M")}
+#: with the surge equation (a 6-DOF identification) it is a group of its own
+SURGE_GROUPS: dict[str, tuple[str, ...]] = {**GROUPS, "surge": ("X",)}
 #: hybrids are searched from the best candidate, group by group, for at most this many passes
 HYBRID_PASSES = 3
 
@@ -90,6 +92,14 @@ class HeldOut:
     mode: str
     records: list
     by_fold: bool = False  # fly each record with the candidate's fold of that record
+    # 6-DOF: every candidate but the prior flies u, the prior when it has a surge model for the
+    # record (:func:`auvtui.evaluate.validate.flies_surge`), as the validation does
+    surge: bool = False
+
+    @property
+    def groups(self) -> dict[str, tuple[str, ...]]:
+        """The groups of equations hybrids take from different candidates."""
+        return SURGE_GROUPS if self.surge else GROUPS
 
     @property
     def labels(self) -> list[str]:
@@ -175,14 +185,22 @@ def fits_many(
     for rec in heldout.records:
         label = rec.label if heldout.by_fold else None
         vehicles = [c.vehicle(prior, label) for c in candidates]
-        X, status = replay_many(vehicles, rec, measured_initial_state(rec))
         names = [c for c in CHANNELS if rec.has(c) and np.all(np.isfinite(rec[c]))]
-        for i, (fits, diverged) in enumerate(out):
-            if not status[i].ok:
-                diverged.append(rec.label)
-                fits[rec.label] = dict.fromkeys(names, FIT_FLOOR)
-                continue
-            fits[rec.label] = {c: fit_percent(rec[c], X[i, :, RECORD_INDEX[c]]) for c in names}
+        x0 = measured_initial_state(rec)
+        # as in the validation: every identified candidate flies u, the prior when it can
+        fly = [
+            heldout.surge and (c.kind != "prior" or flies_surge(v, rec)) for c, v in zip(candidates, vehicles)
+        ]
+        for surge in sorted(set(fly)):
+            idx = [i for i, f in enumerate(fly) if f == surge]
+            X, status = replay_many([vehicles[i] for i in idx], rec, x0, surge=surge)
+            for j, i in enumerate(idx):
+                fits, diverged = out[i]
+                if not status[j].ok:
+                    diverged.append(rec.label)
+                    fits[rec.label] = dict.fromkeys(names, FIT_FLOOR)
+                    continue
+                fits[rec.label] = {c: fit_percent(rec[c], X[j, :, RECORD_INDEX[c]]) for c in names}
     return out
 
 
@@ -228,7 +246,7 @@ def hybrid(sources: Mapping[str, Candidate], prior: Vehicle) -> Candidate:
             labels |= set(c.folds)
     folds: dict[str, dict[str, float]] | None = {lab: {} for lab in labels} if labels else None
     for group, src in sources.items():
-        dofs = GROUPS[group]
+        dofs = SURGE_GROUPS[group]
         for k, v in src.values.items():
             if dof_of(k) in dofs:
                 values[k] = v
@@ -238,7 +256,7 @@ def hybrid(sources: Mapping[str, Candidate], prior: Vehicle) -> Candidate:
                     if dof_of(k) in dofs:
                         folds[lab][k] = v
     names = {g: s.name for g, s in sources.items()}
-    label = ", ".join(f"{''.join(GROUPS[g])} {short(names[g])}" for g in GROUPS)
+    label = ", ".join(f"{''.join(SURGE_GROUPS[g])} {short(names[g])}" for g in sources)
     return Candidate(f"hybrid {label}", "hybrid", values, folds, parts=names)
 
 
@@ -268,8 +286,8 @@ def compare(
     hybrids: bool = True,
     progress: Callable[[str], None] | None = None,
 ) -> CandidateTable:
-    """Score every candidate on ``heldout``, then search hybrids (each group of :data:`GROUPS`
-    from another candidate) from the best one, group by group, keeping a change only when it
+    """Score every candidate on ``heldout``, then search hybrids (each group of
+    ``heldout.groups`` from another candidate) from the best one, group by group, keeping a change only when it
     raises the score, for at most :data:`HYBRID_PASSES` passes; returns the table with the
     winner (:func:`best`)."""
     cands = {c.name: c for c in candidates}
@@ -279,11 +297,12 @@ def compare(
     sources = [c for c in candidates]
     if hybrids and len(sources) > 1:
         top = best(list(scores.values()))
-        current = {g: cands[top.name] for g in GROUPS}
+        groups = heldout.groups
+        current = {g: cands[top.name] for g in groups}
         current_score = top
         for _ in range(HYBRID_PASSES):
             improved = False
-            for g in GROUPS:
+            for g in groups:
                 trials = []
                 for src in sources:
                     if src.name == current[g].name:

@@ -72,14 +72,17 @@ def equation_error_values(identification: Identification) -> dict[str, float]:
     }
 
 
-def heldout_data(validation_records: Sequence[Record], training_records: Sequence[Record]) -> HeldOut | None:
+def heldout_data(
+    validation_records: Sequence[Record], training_records: Sequence[Record], surge: bool = False
+) -> HeldOut | None:
     """The validation logs, else leave-one-maneuver-out over the training records; None with a
     single training record and no validation log (nothing is held out: an in-sample
-    comparison would always favour the model with the most coefficients)."""
+    comparison would always favour the model with the most coefficients). ``surge``: a 6-DOF
+    identification (candidates fly u where they can, the surge equation is a hybrid group)."""
     if validation_records:
-        return HeldOut("validation logs", list(validation_records))
+        return HeldOut("validation logs", list(validation_records), surge=surge)
     if len(training_records) >= 2:
-        return HeldOut("leave one maneuver out", list(training_records), by_fold=True)
+        return HeldOut("leave one maneuver out", list(training_records), by_fold=True, surge=surge)
     return None
 
 

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 import pytest
 
 from auvtui.data.record import Record
@@ -100,3 +101,54 @@ def test_leave_one_out_flies_each_record_with_its_fold(nps, held):
     plain = score(nps, cand, HeldOut("validation logs", held))
     assert by_fold.fits[held[0].label]["psi"] > 99.9 > 95.0 > plain.fits[held[0].label]["psi"]
     assert by_fold.fits[held[1].label] == plain.fits[held[1].label]
+
+
+def _six_dof_log(nps):
+    """A log of a 6-DOF vehicle (the replay flying u) on an rpm step with rudder steps: its
+    surge model, and the record with the flown u as the logged one."""
+    import dataclasses
+
+    from auvtui.data.record import RECORD_STATES
+    from auvtui.sim.replay import replay
+
+    surge = {"X_uu": -2e-3, "X_nn": 2.5e-6, "X_wq": -0.2, "X_vr": 0.02, "X_drdr": -0.01, "X_udot": -7.6e-3}
+    truth = nps.with_coefficients(surge)
+    dt, n = 0.05, 1601
+    t = np.arange(n) * dt
+    defl = np.zeros((n, 3))
+    defl[:, 0] = np.where((t // 10) % 2 == 1, 0.15, -0.15)
+    rec = Record(
+        label="rpm step",
+        t=t,
+        dt=dt,
+        u=np.full(n, 2.6),
+        states=np.zeros((n, len(RECORD_STATES))),
+        deflections=defl,
+        L=nps.L,
+        vehicle=nps.name,
+        rpm=np.where(t < 30, 1200.0, 700.0),
+    )
+    x0 = np.zeros(12)
+    x0[11] = 2.6
+    flown = replay(truth, rec, x0, surge=True)
+    return truth, surge, dataclasses.replace(flown, label="rpm step", source="simulated", meta={})
+
+
+def test_six_dof_candidates_fly_u_and_take_the_surge_equation_as_a_group(nps):
+    # the prior has the true lateral model but no thrust (X_nn 0): flying u it would stop, so
+    # it keeps the logged u. A candidate with the true surge equation and 30 % off lateral
+    # coefficients; the hybrid of the prior's lateral groups and the candidate's surge is the
+    # truth, found only when the surge equation is a group and the candidates fly u.
+    truth, surge, log = _six_dof_log(nps)
+    assert np.ptp(log.u) > 0.5  # the speed really changes
+    prior = truth.with_coefficients({"X_nn": 0.0})
+    fit = Candidate("fit", "equation-error", {**surge, **lateral_off(nps)})
+    stopped = Candidate("no thrust", "equation-error", dict(lateral_off(nps)))
+    held6 = HeldOut("validation logs", [log], surge=True)
+    assert "surge" in held6.groups and "surge" not in HeldOut("validation logs", [log]).groups
+    # flown u: a candidate without thrust slows down and turns slower than measured
+    no_thrust = score(prior, stopped, held6).score
+    assert no_thrust < score(prior, stopped, HeldOut("validation logs", [log])).score - 1.0
+    table = compare(prior, [Candidate("prior", "prior", {}), fit, stopped], held6)
+    assert table.chosen_candidate.parts.get("surge") == "fit", table.chosen
+    assert table.score_of(table.chosen).fits["rpm step"]["r"] > 99.9
