@@ -39,6 +39,7 @@ from ..model.dynamics import (
     DOFS,
     EXTRA_GROUP_TERMS,
     SURGE,
+    TERM_BY_NAME,
     TERMS_BY_DOF,
 )
 from ..model.vehicle import PHYSICAL
@@ -146,6 +147,21 @@ def check_structure(options: Any) -> dict[str, Any]:
         out["output_channels"] = chans
     else:
         out["output_channels"] = None
+    terms = options.terms
+    if isinstance(terms, (list, tuple)):
+        surge = [k for k, n in enumerate(terms) if n in TERM_BY_NAME and TERM_BY_NAME[n].dof == SURGE]
+        if surge and options.model != "6dof":
+            raise InputError(
+                f"term {terms[surge[0]]} belongs to DOF X, the surge equation of model: 6dof",
+                field=f"terms[{surge[0]}]",
+                allowed="terms of the DOFs in dofs (X terms with model: 6dof)",
+            )
+        if options.model == "6dof" and terms and not surge:
+            raise InputError(
+                "no term of DOF X is listed",
+                field="terms",
+                allowed="at least one surge term (X_uu, X_nn, ...) with model: 6dof",
+            )
     return out
 
 

@@ -54,7 +54,7 @@ WHITENESS_S = 2.0
 Chooser = Callable[[list[Candidate]], Candidate]
 
 if TYPE_CHECKING:  # pragma: no cover
-    from ..identify import Identification
+    from ..results import Identification
 
 
 @dataclass
