@@ -40,6 +40,7 @@ pins such a value down, noisy data will not.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import threading
 import time
@@ -82,6 +83,8 @@ from .results import (  # noqa: F401 - the results, importable from here as befo
     Identification,
 )
 from .solvers import FitDiagnostics, fit_linear
+from .stepwise import StepwiseResult, stepwise
+from .termsets import SELECT, SEVERAL_SPEEDS, TermSet, identified_dofs, speed_spread, term_set
 from .uncertainty import ci95, interval_verdict, precision_verdict, sandwich
 
 PRIOR_UNEXPLAINED_PCT = 10.0  # a kept equation whose prior leaves more than this unexplained warns
@@ -103,7 +106,7 @@ def prior_mismatch_warnings(
             continue
         y = T[dof]
         scale = float(np.sqrt(np.mean(y * y)))
-        names = [t.name for t in TERMS_BY_DOF[dof]]
+        names = [t.name for t in TERMS_BY_DOF[dof] if t.group in ("seed", "extension", "constant")]
         X = regressor_matrix(data, names)
         if not scale > EXCITATION_FLOOR or not np.all(np.isfinite(X)):
             continue
@@ -136,13 +139,48 @@ def _regression_stderr(X: np.ndarray, y: np.ndarray, w: np.ndarray, c0: float | 
     return sandwich([(e, G)]).stderr
 
 
-def _term_names(options: IdentifyOptions, dof: str) -> tuple[str, ...]:
-    """The terms of ``dof`` identified: ``options.terms`` when given, else every term of the
-    DOF except the optional constants (those with ``options.constant_terms``)."""
-    terms = TERMS_BY_DOF[dof]
-    if options.terms is not None:
-        return tuple(t.name for t in terms if t.name in options.terms)
-    return tuple(t.name for t in terms if not t.optional or options.constant_terms)
+def has_propeller(results: Sequence) -> bool:
+    """Whether every record logs the propeller speed (``rpm``): thrust and torque terms
+    then come from it (:func:`auvtui.ident.termsets.full_term_set`)."""
+    return bool(results) and all(getattr(r, "rpm", None) is not None for r in results)
+
+
+def _select(
+    data: PrimeData, names: tuple[str, ...], y: np.ndarray
+) -> tuple[tuple[str, ...], tuple[str, ...], StepwiseResult]:
+    """(terms kept, terms left out, the selection) of one equation by stepwise regression
+    (:mod:`auvtui.ident.stepwise`): the constant terms are the intercept, always in; an
+    unexcited term is left for the fit to report as such."""
+    X = regressor_matrix(data, names)
+    rms = np.sqrt(np.mean(X * X, axis=0))
+    const = [n for n in names if TERM_BY_NAME[n].is_constant]
+    cand = [k for k, n in enumerate(names) if n not in const and rms[k] > EXCITATION_FLOOR]
+    quiet = [n for k, n in enumerate(names) if n not in const and not rms[k] > EXCITATION_FLOOR]
+    sel = stepwise(X[:, cand], y, intercept=bool(const))
+    chosen = {names[cand[j]] for j in sel.selected}
+    keep = tuple(n for n in names if n in chosen or n in const or n in quiet)
+    return keep, tuple(n for n in names if n not in keep), sel
+
+
+def left_out_result(
+    name: str, dof: str, selection: StepwiseResult, reference: Vehicle, reference_is_truth: bool
+) -> CoefficientResult:
+    """A term stepwise selection left out: 0 in the identified model."""
+    return CoefficientResult(
+        name,
+        dof,
+        TERM_BY_NAME[name].regressor,
+        reference.coefficients.get(name),
+        0.0,
+        0.0,
+        math.nan,
+        True,
+        False,
+        f"left out by stepwise selection (least PSE {selection.pse:.3g}): 0 in the identified model",
+        verdict="not identifiable",
+        reference_is_truth=reference_is_truth,
+        selected=False,
+    )
 
 
 @dataclass
@@ -320,7 +358,7 @@ def coefficient_result(
 def _check_request(results: Sequence, options: IdentifyOptions) -> None:
     if not results:
         raise InputError("no training data", field="training", allowed="at least one maneuver")
-    for name in options.terms or ():
+    for name in options.terms if isinstance(options.terms, tuple) else ():
         if name not in TERM_BY_NAME:
             raise InputError(
                 f"unknown coefficient name {name!r}",
@@ -367,8 +405,20 @@ def identify(
     method = resolve_derivatives(options.derivatives, results)
     used = _derivatives_used(method, results, options)
     results, despiked = condition(results, options)
-    data = prime_data(results, method, options.savgol_window_s, options.savgol_order, warnings=warnings)
-    most_terms = max(len(_term_names(options, d)) for d in options.dofs)
+    data = prime_data(
+        results, method, options.savgol_window_s, options.savgol_order, warnings=warnings, g=vehicle.g
+    )
+    spread = speed_spread(results)
+    several = spread >= SEVERAL_SPEEDS
+    if "speed_damping" in options.extra_terms and not several:
+        warnings.append(
+            f"speed_damping: the training surge spans {100 * spread:.0f} % of its mean (less than "
+            f"{100 * SEVERAL_SPEEDS:.0f} %): at one speed the speed-independent damping is the "
+            "u-proportional damping, so it is not added; train at several speeds"
+        )
+    structure = term_set(options, has_propeller(results), several)
+    dof_list = identified_dofs(options)
+    most_terms = max(len(structure.of(d)) for d in dof_list)
     if data.n < max(20, 2 * most_terms + 2):
         raise InputError(
             f"{data.n} samples per equation are too few to identify {most_terms} coefficients",
@@ -376,23 +426,31 @@ def identify(
             allowed="longer or more maneuvers (at least 20 samples, and twice the number of coefficients)",
         )
     # each sample is scaled by its own surge speed, so records of any speeds pool directly
-    T = targets(data, vehicle)
+    T = targets(data, vehicle, surge=options.model == "6dof")
     coefs: dict[str, CoefficientResult] = {}
     dofs: dict[str, DofResult] = {}
-    for i, dof in enumerate(options.dofs):
+    selections: dict[str, StepwiseResult] = {}
+    for i, dof in enumerate(dof_list):
         if cancel is not None and cancel.is_set():
             raise Cancelled("identification cancelled")
-        names = _term_names(options, dof)
+        names = structure.of(dof)
         emit(
             progress,
             "identify",
-            i / len(options.dofs),
+            i / len(dof_list),
             f"identifying {dof} ({len(names)} terms)",
             equation=dof,
         )
+        left_out: tuple[str, ...] = ()
+        if options.terms == SELECT and names:
+            names, left_out, selections[dof] = _select(data, names, T[dof])
         fit = fit_equation(names, regressor_matrix(data, names), T[dof], options, cancel)
         for k, share in enumerate(fit.share_pct()):
             coefs[names[k]] = coefficient_result(fit, k, share, dof, options, reference, truth)
+            if dof in selections:
+                coefs[names[k]] = dataclasses.replace(coefs[names[k]], selected=True)
+        for name in left_out:
+            coefs[name] = left_out_result(name, dof, selections[dof], reference, truth)
         dofs[dof] = DofResult(dof, names, fit.cond, fit.diag, bool(fit.excited), fit.note, fit.verdict)
     warnings += prior_mismatch_warnings(data, T, vehicle, options)
     emit(progress, "identify", 1.0, "identification done")
@@ -405,4 +463,8 @@ def identify(
         warnings,
         despiked=despiked,
         derivatives_used=used,
+        term_set=TermSet("selected", tuple(k for k, c in coefs.items() if c.selected))
+        if selections
+        else structure,
+        selection=selections,
     )
