@@ -80,7 +80,10 @@ def tui_without_animations(request, monkeypatch):
 @pytest.fixture(autouse=True)
 def state_dir(tmp_path, monkeypatch):
     """Recovery files of sessions without a file go to a fresh folder per test (never the
-    user's own state folder); NO_COLOR is unset unless a test sets it."""
+    user's own state folder); NO_COLOR is unset unless a test sets it. Every test runs in its
+    own tmp_path, so a relative path it writes (a TUI save-as or export typed by the key fuzz,
+    a CLI ``--out``) never lands in the repository."""
+    monkeypatch.chdir(tmp_path)
     folder = tmp_path / "state"
     monkeypatch.setenv("AUVTUI_STATE_DIR", str(folder))
     monkeypatch.delenv("NO_COLOR", raising=False)

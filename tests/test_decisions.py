@@ -134,6 +134,32 @@ def test_a_model_that_diverges_in_validation_is_never_ok(tmp_path, monkeypatch):
     assert res.outcome.logs[0].to_dict()["diverged"] is True
 
 
+def test_a_destabilising_damping_value_is_reported(tmp_path, monkeypatch):
+    # the fit gives a roll damping of the destabilising sign (the foreign-vehicle case: K_pp =
+    # +1400e-5): results.yaml's warnings and sanity and the report's first lines say so, whether
+    # or not the chosen model holds it
+    real = pipeline_mod.identify
+
+    def positive_roll_damping(*args, **kwargs):
+        res = real(*args, **kwargs)
+        c = res.coefficients["K_pp"]
+        c.identified, c.excited, c.identifiable, c.verdict = 0.014, True, True, "identified"
+        return res
+
+    monkeypatch.setattr(pipeline_mod, "identify", positive_roll_damping)
+    out = tmp_path / "out"
+    code = main(["--batch", "--quiet", "--no-plots", str(session_file(tmp_path, refine="none")), "--out", str(out)])
+    assert code in (0, 1)
+    results = yaml.safe_load((out / "results.yaml").read_text())
+    said = [w for w in results["warnings"] if w.startswith("physics: K_pp = +1400e-5")]
+    assert len(said) == 1 and "destabilises roll" in said[0]
+    assert {"name": "K_pp", "value": 0.014, "prior": pytest.approx(-6.0657e-5, rel=1e-4), "in": "fit"} in (
+        results["sanity"]["damping_sign"]
+    )
+    head = (out / "report.txt").read_text().split("\n\n")[:4]
+    assert any("K_pp = +1400e-5" in part for part in head)
+
+
 def test_nothing_usable_when_no_candidate_beats_the_prior(tmp_path, capsys):
     # own-model runs exported as logs: the prior made the data, so no identified candidate
     # predicts the validation log better; --batch exits 1 and identified-model.yaml holds it

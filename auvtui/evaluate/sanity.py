@@ -307,14 +307,16 @@ def model_sanity(
     vehicle) against ``prior``; ``fit``: further values to check the signs of (the fit's, when
     the model holds others)."""
     values = {k: v for k, v in model.coefficients.items() if v != prior.coefficients.get(k)}
-    others = {
-        k: v
-        for k, v in (fit or {}).items()
-        if plausible_prime(v) and v != model.coefficients.get(k) and k not in values
-    }
+    # the fit's own values wherever the model holds another (the prior's or a candidate's)
+    others = {k: v for k, v in (fit or {}).items() if plausible_prime(v) and v != model.coefficients.get(k)}
     out = Sanity(model=model.name, prior=prior.name)
-    out.damping = damping_signs(values, prior) + damping_signs(others, prior, "fit")
-    out.control = control_signs(values, prior) + control_signs(others, prior, "fit")
+    out.damping = damping_signs(values, prior)
+    out.control = control_signs(values, prior)
+    # a fit value is named only where the model's own value does not already say the same
+    said = {d[0] for d in out.damping + out.control}
+    others = {k: v for k, v in others.items() if k not in said}
+    out.damping += damping_signs(others, prior, "fit")
+    out.control += control_signs(others, prior, "fit")
     try:
         out.stability = linear_stability(model, speed)
         out.prior_stability = linear_stability(prior, speed)
