@@ -108,6 +108,28 @@ def test_a_mismatch_is_said_first_and_decides_the_intervals(refined):
     assert val["window_s"] == 20.0 and val["windows"] == 2 and "psi" in val["fit_window_pct"]
 
 
+def test_the_tui_says_the_outcome_the_mismatch_and_the_chosen_model(refined):
+    pytest.importorskip("textual")
+    from auvtui.tui.panes.identification import decision_log, summary_text
+
+    _, res = refined
+    lines = summary_text(res).splitlines()
+    # the run summary (8 lines on screen): counts, outcome, verdict, why the intervals are
+    # resampled, the chosen candidate, then the validation logs with their windowed fits
+    assert lines[1] == res.outcome.line()
+    assert lines[2] == res.adequacy.summary() and lines[2].startswith("model mismatch")
+    assert lines[3] == res.adequacy.reason and "jackknife" in lines[3]
+    assert lines[4].startswith(f"model: {res.candidates.chosen} (of {len(res.candidates.candidates)} candidates")
+    assert lines[5].startswith("zigzag 10/10: fit psi") and "(20 s windows: psi" in lines[5]
+    # the run log: the outcome, the comparison table and every warning once
+    log = decision_log(res)
+    assert log[0] == res.outcome.line()
+    assert any(line.startswith("Candidate models on 1 held-out records") for line in log)
+    assert f"chosen: {res.candidates.chosen} ({res.candidates.reason})" in log
+    for w in res.identification.warnings:
+        assert sum(line in (w, f"warning: {w}") for line in log) == 1, w
+
+
 def test_a_reversed_rudder_is_reported_before_the_fit(tmp_path):
     res = run_session(load_session(session_file(tmp_path, refine="none", scale=False)))
     hints = [w for w in res.identification.warnings if w.startswith("fin sign")]

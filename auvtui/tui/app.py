@@ -47,6 +47,7 @@ from .panes import (
     ParametersPane,
     PlotsPane,
 )
+from .panes.identification import decision_log
 from .screens import HelpScreen, HistoryScreen, help_text
 from .state.workspace import Workspace
 from .themes import (
@@ -567,6 +568,8 @@ class AuvApp(App):
             return
         if message.result is not None:
             record = ws.finish_run(message.result)
+            for line in decision_log(message.result):
+                self.add_log(line)
             self.add_log(f"done in {record.seconds:.1f} s (run {record.number} kept in the history: h)")
             self.notify(f"identification done: run {record.number}")
             error = ws.save_history()

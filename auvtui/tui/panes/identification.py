@@ -29,8 +29,9 @@ STAGE_TEXT = {
 
 
 def summary_text(result: PipelineResult) -> str:
-    """Counts of identifiable coefficients, the worst error among the identifiable ones,
-    validation fit on psi and r."""
+    """Counts of identifiable coefficients, the worst error among the identifiable ones, the
+    outcome, the model's adequacy (and why the intervals come from a resampling), the chosen
+    candidate, validation fit on psi and r (and in windows from the measured state)."""
     coefs = result.identification.coefficients
     fitted = [c for c in coefs.values() if c.identified is not None]
     ok = [c for c in coefs.values() if c.identifiable]
@@ -39,14 +40,39 @@ def summary_text(result: PipelineResult) -> str:
     if errors:
         worst, name = max(errors)
         text += f"; worst error among identifiable {worst:.3g} % ({name})"
+    if result.outcome is not None:
+        text += "\n" + result.outcome.line()
+    adequacy = result.adequacy
+    if adequacy is not None and adequacy.verdict != "not tested":
+        text += "\n" + adequacy.summary()
+        if adequacy.reason:
+            text += "\n" + adequacy.reason
+    if result.candidates is not None:
+        text += f"\nmodel: {result.candidates.chosen} (of {len(result.candidates.candidates)} candidates; the table in the log)"
     for v in result.validation:
         if v.identified is None:
             text += f"\n{v.maneuver}: {v.error or 'identified model failed'}"
         else:
             text += f"\n{v.maneuver}: fit psi {v.fit_pct['psi']:.2f} %, r {v.fit_pct['r']:.2f} %"
+            win = v.fit_window_pct
+            if "psi" in win and "r" in win:
+                text += f" ({v.window_s:g} s windows: psi {win['psi']:.1f} %, r {win['r']:.1f} %)"
     if not result.validation:
         text += "\nno validation maneuvers"
     return text
+
+
+def decision_log(result: PipelineResult) -> list[str]:
+    """The lines a finished run adds to the log: the outcome, the model's adequacy, the
+    candidate comparison (:func:`auvtui.report.decision_lines`) and the warnings (fin signs,
+    physics, the evaluation cap) the report prints first."""
+    from ...report import decision_lines
+
+    lines = [result.outcome.line()] if result.outcome is not None else []
+    lines += [part for line in decision_lines(result) for part in line.splitlines() if part]
+    said = set(lines)
+    lines += [f"warning: {w}" for w in result.identification.warnings if w not in said]
+    return lines
 
 
 def cond_text(value: float) -> str:
