@@ -119,7 +119,9 @@ def test_the_tui_says_the_outcome_the_mismatch_and_the_chosen_model(refined):
     assert lines[1] == res.outcome.line()
     assert lines[2] == res.adequacy.summary() and lines[2].startswith("model mismatch")
     assert lines[3] == res.adequacy.reason and "jackknife" in lines[3]
-    assert lines[4].startswith(f"model: {res.candidates.chosen} (of {len(res.candidates.candidates)} candidates")
+    assert lines[4].startswith(
+        f"model: {res.candidates.chosen} (of {len(res.candidates.candidates)} candidates"
+    )
     assert lines[5].startswith("zigzag 10/10: fit psi") and "(20 s windows: psi" in lines[5]
     # the run log: the outcome, the comparison table and every warning once
     log = decision_log(res)
@@ -170,7 +172,9 @@ def test_a_destabilising_damping_value_is_reported(tmp_path, monkeypatch):
 
     monkeypatch.setattr(pipeline_mod, "identify", positive_roll_damping)
     out = tmp_path / "out"
-    code = main(["--batch", "--quiet", "--no-plots", str(session_file(tmp_path, refine="none")), "--out", str(out)])
+    code = main(
+        ["--batch", "--quiet", "--no-plots", str(session_file(tmp_path, refine="none")), "--out", str(out)]
+    )
     assert code in (0, 1)
     results = yaml.safe_load((out / "results.yaml").read_text())
     said = [w for w in results["warnings"] if w.startswith("physics: K_pp = +1400e-5")]
