@@ -50,6 +50,12 @@ auvtui --export-logs SESSION --out DIR writes every simulated maneuver of SESSIO
 (with its measurement noise) as a canonical CSV log, plus DIR/session.yaml that
 reads them back as log entries.
 
+auvtui --suggest SESSION [--budget-s S] [--top N] [--focus COEF,...] ranks candidate
+maneuvers (zigzags, turns, vertical zigzags, 3211 / 211 steps, multisines) by the
+predicted shrink of the 95 % intervals; with --out DIR it writes suggestions.txt,
+session.yaml (the session with the greedy sequence added) and commands/*.csv
+(t, dr, ds, db in rad: the command series of each suggestion).
+
 exit codes: 0 success, 1 run failed (e.g. divergence, disk full), 2 invalid input,
 130 interrupted (Ctrl-C), 143 SIGTERM, 129 SIGHUP (nothing half-written is left).
 """
@@ -90,6 +96,42 @@ def build_parser() -> argparse.ArgumentParser:
         metavar="SESSION",
         help="write the session's simulated maneuvers (with their noise) as canonical CSV "
         "logs and a session.yaml reading them back, to --out DIR",
+    )
+    g = p.add_argument_group("maneuver design (--suggest)")
+    g.add_argument(
+        "--suggest",
+        metavar="SESSION",
+        help="run the session and rank candidate maneuvers by how much they would shrink "
+        "the coefficients' 95 %% intervals (--out DIR: the session with the best sequence "
+        "added and the command series as CSV)",
+    )
+    g.add_argument(
+        "--budget-s",
+        type=float,
+        metavar="S",
+        help="flight time of the greedy sequence (default: one maneuver)",
+    )
+    g.add_argument("--top", type=int, default=5, metavar="N", help="rows of the ranked table (default 5)")
+    g.add_argument(
+        "--focus", metavar="COEF,...", help="A-optimal on these coefficients (default: D-optimal on all)"
+    )
+    g.add_argument(
+        "--duration-s",
+        type=float,
+        metavar="S",
+        help="candidate duration (default: the median training maneuver's)",
+    )
+    g.add_argument(
+        "--max-deflection-deg", type=float, metavar="DEG", help="deflection limit (default: the vehicle's)"
+    )
+    g.add_argument(
+        "--max-rate-deg-s", type=float, metavar="DEG_S", help="deflection rate limit (default: the servo's)"
+    )
+    g.add_argument(
+        "--depth-band-m", type=float, default=10.0, metavar="M", help="largest depth change (default 10 m)"
+    )
+    g.add_argument(
+        "--max-pitch-deg", type=float, default=20.0, metavar="DEG", help="largest pitch (default 20 deg)"
     )
     p.add_argument("--version", action="version", version=f"auvtui {__version__}")
     return p
@@ -299,6 +341,93 @@ def run_export(args: argparse.Namespace) -> int:
         return code
 
 
+def run_suggest(args: argparse.Namespace) -> int:
+    """``--suggest SESSION``: rank the next maneuvers; with --out the session and commands."""
+    from .errors import InputError
+    from .evaluate.design import DesignLimits
+    from .sessions.files import load_session
+    from .storage.outdir import OutputFolder
+    from .suggest import (
+        check_limits_args,
+        command_files,
+        default_duration,
+        design_text,
+        parse_focus,
+        session_with,
+        suggest_session,
+    )
+
+    cancel = threading.Event()
+    progress = _ProgressLine(args.quiet)
+    folder = None
+    old_handlers = _install_signal_handlers()
+    try:
+        if args.session is not None or args.batch:
+            raise InputError(
+                "--suggest takes the session itself and runs nothing else",
+                field="--suggest",
+                allowed="auvtui --suggest SESSION [--budget-s S] [--top N] [--focus COEF,...]",
+            )
+        if args.top < 1:
+            raise InputError(f"{args.top}", field="--top", allowed="a whole number >= 1")
+        focus = parse_focus(args.focus)
+        from .model.dynamics import TERM_BY_NAME
+
+        for name in focus:
+            if name not in TERM_BY_NAME:
+                raise InputError(
+                    f"unknown coefficient {name!r}",
+                    field="--focus",
+                    allowed="coefficient names, e.g. Y_vv,M_wq",
+                )
+        session = load_session(args.suggest)
+        limits = DesignLimits(
+            max_deflection_deg=args.max_deflection_deg,
+            max_rate_deg_s=args.max_rate_deg_s,
+            depth_band_m=args.depth_band_m,
+            max_pitch_deg=args.max_pitch_deg,
+            duration_s=args.duration_s if args.duration_s is not None else default_duration(session),
+        )
+        check_limits_args(limits)
+        if args.budget_s is not None and not args.budget_s >= limits.duration_s:
+            raise InputError(
+                f"{args.budget_s:g} s is shorter than one candidate ({limits.duration_s:g} s)",
+                field="--budget-s",
+                allowed="a budget >= --duration-s",
+            )
+        if args.out is not None:
+            folder = OutputFolder(args.out, args.force)
+            folder.prepare()
+        res, design = suggest_session(
+            session, limits, parse_focus(args.focus), args.budget_s, progress=progress, cancel=cancel
+        )
+        text = design_text(design, args.top)
+        progress.close()
+        sys.stdout.write(text)
+        sys.stdout.flush()
+        if folder is not None:
+            from .outputs import write_suggestions
+
+            files = {
+                "suggestions.txt": text,
+                "session.yaml": session_with(res.session, [s.maneuver for s in design.sequence]),
+                **command_files(design, args.top),
+            }
+            written = write_suggestions(folder, files)
+            if not args.quiet:
+                print(f"wrote {len(written)} files to {args.out}", file=sys.stderr)
+        return 0 if design.ranked else 1
+    except BaseException as exc:
+        code = exit_code(exc, cancel)
+        if code is None:
+            raise
+        return code
+    finally:
+        if folder is not None:
+            folder.release()
+        _restore_signal_handlers(old_handlers)
+
+
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     if args.list_examples:
@@ -310,6 +439,8 @@ def main(argv: list[str] | None = None) -> int:
         return 0
     if args.export_logs is not None:
         return run_export(args)
+    if args.suggest is not None:
+        return run_suggest(args)
     if args.batch:
         return run_batch(args)
     if (

@@ -33,3 +33,8 @@ def write_outputs(folder: Any, res: Any, report: str) -> list[Path]:
     files = dict(output_files(res, report))
     files["session.yaml"] = res.session
     return folder.write(files, _write_file)
+
+
+def write_suggestions(folder: Any, files: dict[str, Any]) -> list[Path]:
+    """The files of ``--suggest --out DIR`` (texts and a session) into ``folder``."""
+    return folder.write(files, _write_file)

@@ -13,7 +13,7 @@ from dataclasses import dataclass, replace
 __all__ = ["ProgressEvent", "ProgressCallback", "STAGES", "emit"]
 
 #: the stages of a pipeline run, in order
-STAGES = ("simulate", "identify", "refine", "validate", "sensitivity", "fit", "done")
+STAGES = ("simulate", "identify", "refine", "validate", "sensitivity", "fit", "done", "design")
 
 
 @dataclass(frozen=True)
@@ -22,7 +22,7 @@ class ProgressEvent:
 
     ``stage``: what runs (``simulate``, ``identify``, ``validate``, ``sensitivity``,
     ``refine`` for the output-error refinement, ``fit`` for a single SVR fit, ``done`` at
-    the end of a pipeline run);
+    the end of a pipeline run, ``design`` for the maneuver designer after it);
     ``fraction``: 0..1 of the operation that reports (of the whole run when the
     pipeline relays it); ``message``: one line for a person to read; ``equation``:
     the DOF being identified (``Y`` ... ``N``) while the identification fits one,

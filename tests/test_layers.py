@@ -24,7 +24,7 @@ LAYERS: tuple[tuple[str, ...], ...] = (
     ("sim", "logs"),
     ("ident", "evaluate"),
     ("sessions",),
-    ("pipeline",),
+    ("pipeline", "suggest"),
     ("report",),
     ("outputs",),
     ("tui",),

@@ -665,6 +665,27 @@ class AuvApp(App):
             return
         self.push_screen(HistoryScreen(self.workspace.runs))
 
+    def suggest_maneuvers(self) -> None:
+        """The suggestion overlay on the latest run (which must carry output-error intervals)."""
+        res = self.result
+        if res is None or res.identification.refinement is None:
+            self.notify(
+                "the suggestions need the output-error intervals: set identification refine to "
+                "output-error (or auto with noisy data) and run (r)",
+                severity="warning",
+            )
+            return
+        from ..evaluate.design import DesignLimits
+        from ..suggest import default_duration, design_for
+        from .suggestions import SuggestScreen
+
+        limits = DesignLimits(duration_s=default_duration(res.session))
+
+        def add(m: Any) -> str | None:
+            return self.apply(self.workspace.save_maneuver("training", None, m.to_dict()))
+
+        self.push_screen(SuggestScreen(lambda: design_for(res, limits), add))
+
     def action_export(self) -> None:
         if self.result is None:
             self.notify("nothing to export yet: press r to run the identification first", severity="warning")

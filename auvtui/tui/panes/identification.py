@@ -73,7 +73,9 @@ class IdentificationPane(Pane):
     title = "3 Identification"
     help = (
         "how the coefficients are identified (solver, derivative method, C, epsilon, DOFs, "
-        "terms, thresholds: {identification.settings} opens the settings form), the run in progress "
+        "terms, thresholds: {identification.settings} opens the settings form), what to fly next "
+        "({identification.suggest}: candidates ranked by how much they would shrink the 95 % intervals, "
+        "after a run with the output-error refinement), the run in progress "
         "(stage, elapsed time, per-equation status, log) and the summary of the latest run."
     )
 
@@ -87,6 +89,13 @@ class IdentificationPane(Pane):
             id="identification.settings",
             key_display="enter",
             tooltip="edit the identification settings",
+        ),
+        Binding(
+            "n",
+            "suggest",
+            "Next maneuver",
+            id="identification.suggest",
+            tooltip="suggest the maneuvers that would shrink the intervals most (after a refined run)",
         ),
     ]
 
@@ -157,3 +166,6 @@ class IdentificationPane(Pane):
 
     def action_settings(self) -> None:
         self.auv.edit_identification_settings()
+
+    def action_suggest(self) -> None:
+        self.auv.suggest_maneuvers()
