@@ -232,8 +232,8 @@ def candidate_maneuvers(
 ) -> list[Maneuver]:
     """The standard candidates of one duration: zigzags on the rudder at several
     amplitudes, turns both ways, vertical zigzags on the stern (and bow) planes, 3211s and
-    211s on every surface, and multisines over several bands on the surfaces alone and
-    together, each within ``limits``' deflection."""
+    211s on every surface, and multisines over several bands and amplitudes on the surfaces
+    alone and together, each within ``limits``' deflection (docs/identification.md lists them)."""
     D = float(duration_s or limits.duration_s)
     has = [s for s in SURFACES if vehicle.limits[s].max_deg > 0 and _moment(vehicle, s)]
     out: list[Maneuver] = []
@@ -250,9 +250,11 @@ def candidate_maneuvers(
         if plane not in has:
             continue
         lim = limits.deflection(vehicle, plane)
-        for a in _levels(lim, (0.33, 0.67, 1.0)):
+        levels = _levels(lim, (0.33, 0.67, 1.0))
+        for a in levels:
             for sw in sorted({min(a, 0.5 * limits.max_pitch_deg), min(a, 0.25 * limits.max_pitch_deg)}):
-                for first in ("dive", "rise"):
+                # dive first and rise first are mirror images: both only at the largest amplitude
+                for first in ("dive", "rise") if a == levels[-1] else ("dive",):
                     out.append(
                         VerticalZigzag(
                             plane=plane, amplitude_deg=a, switch_deg=round(sw, 1), first=first, duration_s=D
@@ -262,29 +264,36 @@ def candidate_maneuvers(
         lim = limits.deflection(vehicle, s)
         for cls in (Step3211, Step211):
             for a in _levels(lim, (0.5, 1.0)):
-                for step in (1.0, 2.0, 4.0):
+                for step in (1.0, 3.0):
                     if 2.0 + sum(cls.pattern) * step <= D:
                         out.append(cls(surface=s, amplitude_deg=a, step_s=step, duration_s=D))
-    groups = (
-        [(s,) for s in has]
-        + ([tuple(has[:2])] if len(has) >= 2 else [])
-        + ([tuple(has)] if len(has) > 2 else [])
-    )
-    for group in groups:
-        amps = tuple(limits.deflection(vehicle, s) for s in group)
-        for frac in (0.5, 1.0):
-            for band in ((0.01, 0.1), (0.02, 0.2), (0.05, 0.4)):
-                try:
-                    m = Multisine(
-                        surfaces=group,
-                        amplitude_deg=tuple(round(frac * a, 1) for a in amps),
-                        band_hz=band,
-                        duration_s=D,
-                    )
-                    m.design()
-                except InputError:
-                    continue
-                out.append(m)
+    return out + _multisines(vehicle, limits, has, D)
+
+
+def _multisines(vehicle: Vehicle, limits: DesignLimits, has: Sequence[str], D: float) -> list[Maneuver]:
+    """The multisine candidates: each surface alone, the first two and all together."""
+    out: list[Maneuver] = []
+    singles = [(s,) for s in has]
+    together = ([tuple(has[:2])] if len(has) >= 2 else []) + ([tuple(has)] if len(has) > 2 else [])
+    for groups, fracs, bands in (
+        (singles, (0.5, 1.0), ((0.02, 0.2), (0.05, 0.6))),
+        (together, (0.5, 0.75, 1.0), ((0.02, 0.2), (0.05, 0.4), (0.05, 0.6), (0.1, 0.8))),
+    ):
+        for group in groups:
+            amps = tuple(limits.deflection(vehicle, s) for s in group)
+            for frac in fracs:
+                for band in bands:
+                    try:
+                        m = Multisine(
+                            surfaces=group,
+                            amplitude_deg=tuple(round(frac * a, 1) for a in amps),
+                            band_hz=band,
+                            duration_s=D,
+                        )
+                        m.design()
+                    except InputError:
+                        continue
+                    out.append(m)
     return out
 
 

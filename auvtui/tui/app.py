@@ -160,6 +160,7 @@ class AuvApp(App):
         self.wide = False
         self.plot_seconds: list[float] = []
         self.preparing_simulator = False
+        self.design_cache: dict[str, Any] = {}  # the maneuver design of the latest run result
         self.release_armed = False
         self.typeahead = TypeAhead(self, self._deliver_key, lambda: screen_ready(self.screen))
         self.crash: BaseException | None = None
@@ -680,11 +681,18 @@ class AuvApp(App):
         from .suggestions import SuggestScreen
 
         limits = DesignLimits(duration_s=default_duration(res.session))
+        cache = self.design_cache
+
+        def compute() -> Any:
+            if cache.get("result") is not res:
+                cache.clear()
+                cache["design"], cache["result"] = design_for(res, limits), res
+            return cache["design"]
 
         def add(m: Any) -> str | None:
             return self.apply(self.workspace.save_maneuver("training", None, m.to_dict()))
 
-        self.push_screen(SuggestScreen(lambda: design_for(res, limits), add))
+        self.push_screen(SuggestScreen(compute, add))
 
     def action_export(self) -> None:
         if self.result is None:

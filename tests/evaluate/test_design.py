@@ -213,3 +213,30 @@ def test_suggest_end_to_end(tmp_path, capsys):
 
     s = load_session(str(out / "session.yaml"))
     assert len(s.training) == 3  # the zigzag and the greedy sequence of two 60 s maneuvers
+
+
+def test_information_through_any_map_is_the_same(nps, U6):
+    # the chunks go through a map-like callable: an executor's map gives the serial result,
+    # and each chunk's job pickles (a process pool or a cluster can take it)
+    import pickle
+    from concurrent.futures import ThreadPoolExecutor
+
+    from auvtui.evaluate.design import candidate_information
+
+    lim = DesignLimits(duration_s=30.0)
+    maneuvers = [
+        Zigzag(amplitude_deg=10, duration_s=30),
+        Step3211(surface="rudder", amplitude_deg=8, step_s=1.0, duration_s=30),
+        TurningCircle(rudder_deg=10, duration_s=30),
+    ]
+    flights = fly_candidates(nps, maneuvers, U6, 0.05, 10.0, lim)
+    b = _basis(np.eye(len(LATERAL)))
+    b.vehicle, b.names, b.sigmas = nps, LATERAL, {c: 1e-3 for c in RefineOptions().channels}
+    serial = candidate_information(b, flights, map, chunk=2)
+    with ThreadPoolExecutor(2) as ex:
+        pooled = candidate_information(b, flights, ex.map, chunk=2)
+    assert all(a is not None and np.array_equal(a, p) for a, p in zip(serial, pooled))
+    jobs = []
+    candidate_information(b, flights, lambda f, js: (jobs.extend(js), map(f, js))[1], chunk=2)
+    assert len(jobs) == 2
+    assert pickle.loads(pickle.dumps(jobs[0]))[2] == LATERAL
