@@ -412,10 +412,13 @@ def score(
     Mc: np.ndarray,
     base: np.ndarray | None = None,
     focus: Sequence[str] = (),
+    before: Mapping[str, float] | None = None,
 ) -> Suggestion:
-    """``flight`` scored given the information ``base`` (default: the data's)."""
+    """``flight`` scored given the information ``base`` (default: the data's; ``before``:
+    its predicted standard errors, when known already)."""
     M0 = basis.information if base is None else base
-    before = basis.predicted(M0)
+    if before is None:
+        before = basis.stderr_model_now if base is None and basis.stderr_model_now else basis.predicted(M0)
     after_model = basis.predicted(M0 + Mc)
     d_gain = _logdet(M0 + Mc) - _logdet(M0)
     after = after_model
@@ -444,7 +447,8 @@ def suggest(
     _check_focus(basis, focus)
     flights = fly_candidates(basis.vehicle, maneuvers, basis.speed, basis.sim_dt, basis.rate_hz, limits)
     infos = candidate_information(basis, flights, map_fn)
-    scored = [score(basis, f, M, focus=focus) for f, M in zip(flights, infos) if M is not None]
+    with single_threaded_blas():  # small matrices: threads only contend
+        scored = [score(basis, f, M, focus=focus) for f, M in zip(flights, infos) if M is not None]
     refused = [f for f in flights if not f.ok]
     return rank(scored, focus), refused
 
@@ -467,7 +471,10 @@ def greedy_sequence(
         fits = [s for s in left if used + s.duration_s <= budget_s + 1e-9]
         if not fits:
             break
-        best = rank([score(basis, s.flight, s.information, base=M, focus=focus) for s in fits], focus)[0]
+        with single_threaded_blas():
+            before = basis.predicted(M)
+            scored = [score(basis, s.flight, s.information, M, focus, before) for s in fits]
+        best = rank(scored, focus)[0]
         out.append(best)
         M = M + best.information
         used += best.duration_s

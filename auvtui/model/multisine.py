@@ -29,8 +29,8 @@ import numpy as np
 
 from ..errors import InputError
 
-CLIP_LEVELS = (0.9, 0.8, 0.95)  # clipping levels tried, as fractions of the peak
-CLIP_ITERATIONS = 60  # per level
+CLIP_LEVELS = (0.9, 0.8)  # clipping levels tried, as fractions of the peak
+CLIP_ITERATIONS = 40  # per level
 
 
 @dataclass(frozen=True)
@@ -101,7 +101,7 @@ def optimise_phases(ks: list[int], grid: int | None = None) -> tuple[np.ndarray,
     (phases, RPF, RPF of the Schroeder start)."""
     k = np.array(ks, dtype=np.int64)
     n_h = len(k)
-    n = grid or max(512, 1 << math.ceil(math.log2(16 * int(k.max()) + 1)))
+    n = grid or max(256, 1 << math.ceil(math.log2(8 * int(k.max()) + 1)))
     i = np.arange(1, n_h + 1)
     start = -math.pi * i * (i - 1) / n_h  # Schroeder
     best = start.copy()
