@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import os
 import time
 
 import numpy as np
@@ -90,7 +91,10 @@ def main() -> None:
     t0 = time.perf_counter()
     res0 = run_session(base.replace(seed=seeds[0]))
     t_run = time.perf_counter() - t0
+    load = os.getloadavg()[0]
+    c0 = time.process_time()
     design = design_for(res0, limits)
+    cpu = time.process_time() - c0
     seq = design_for(res0, limits, budget_s=200.0).sequence
     top = design.ranked[0]
     basis = design.basis

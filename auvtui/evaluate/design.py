@@ -264,7 +264,7 @@ def candidate_maneuvers(
         lim = limits.deflection(vehicle, s)
         for cls in (Step3211, Step211):
             for a in _levels(lim, (0.5, 1.0)):
-                for step in (1.0, 3.0):
+                for step in (1.0, 2.0, 3.0):
                     if 2.0 + sum(cls.pattern) * step <= D:
                         out.append(cls(surface=s, amplitude_deg=a, step_s=step, duration_s=D))
     return out + _multisines(vehicle, limits, has, D)
