@@ -101,7 +101,8 @@ def main() -> None:
     judged = basis.judged
     print(
         f"start run {t_run:.1f} s; design: {design.candidates} candidates, {len(design.ranked)} within limits, "
-        f"scored in {design.seconds:.1f} s"
+        f"scored in {design.seconds:.1f} s wall, {cpu:.1f} s CPU (load average {load:.1f} on "
+        f"{os.cpu_count()} cores)"
     )
     print(f"top suggestion: {top.maneuver.label()}")
     print("greedy 200 s:   " + " + ".join(s.maneuver.label() for s in seq))
