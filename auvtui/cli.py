@@ -445,6 +445,21 @@ def main(argv: list[str] | None = None) -> int:
         return run_export(args)
     if args.suggest is not None:
         return run_suggest(args)
+    design_flags = (
+        args.budget_s,
+        args.focus,
+        args.duration_s,
+        args.max_deflection_deg,
+        args.max_rate_deg_s,
+    )
+    if (
+        any(v is not None for v in design_flags)
+        or args.top != 5
+        or args.depth_band_m != 10.0
+        or args.max_pitch_deg != 20.0
+    ):
+        _error("--budget-s, --top, --focus, --duration-s and the limits go with --suggest SESSION")
+        return 2
     if args.batch:
         return run_batch(args)
     if (

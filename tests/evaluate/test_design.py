@@ -184,6 +184,8 @@ def test_suggest_refuses_bad_arguments_before_running(capsys):
     assert main(["--suggest", "rich-training", "--max-pitch-deg", "-3"]) == 2
     assert main(["--suggest", "rich-training", "--budget-s", "10"]) == 2
     assert main(["--suggest", "rich-training", "--top", "0"]) == 2
+    assert main(["--batch", "--budget-s", "100"]) == 2
+    assert "go with --suggest" in capsys.readouterr().err
 
 
 def _short_session(tmp_path):
