@@ -198,7 +198,8 @@ def _run(
     _check(cancel)
     # the fin sign convention of the training logs, before any fit
     fins = fin_signs([r for r in records if r.is_log], vehicle) if measured else []
-    heldout = heldout_data([rec for data in val_logs.values() for rec in data.records], records)
+    surge = session.identification.model == "6dof"
+    heldout = heldout_data([rec for data in val_logs.values() for rec in data.records], records, surge)
 
     t0 = time.perf_counter()
     refining = resolve_refine(session.identification.refine, records) == "output-error"
@@ -289,7 +290,7 @@ def _run(
             _check(cancel)
             data = val_logs[k]
             logs.append(LogUse("validation", k, entry, data.summary, len(data.records)))
-            checks.extend(validate_log(vehicle, identified, rec) for rec in data.records)
+            checks.extend(validate_log(vehicle, identified, rec, surge=surge) for rec in data.records)
         else:
             checks.append(next(sim_checks))
     timings["validate"] = time.perf_counter() - t0

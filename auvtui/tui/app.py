@@ -47,6 +47,7 @@ from .panes import (
     ParametersPane,
     PlotsPane,
 )
+from .panes.identification import decision_log
 from .screens import HelpScreen, HistoryScreen, help_text
 from .state.workspace import Workspace
 from .themes import (
@@ -160,6 +161,7 @@ class AuvApp(App):
         self.wide = False
         self.plot_seconds: list[float] = []
         self.preparing_simulator = False
+        self.design_cache: dict[str, Any] = {}  # the maneuver design of the latest run result
         self.release_armed = False
         self.typeahead = TypeAhead(self, self._deliver_key, lambda: screen_ready(self.screen))
         self.crash: BaseException | None = None
@@ -567,6 +569,8 @@ class AuvApp(App):
             return
         if message.result is not None:
             record = ws.finish_run(message.result)
+            for line in decision_log(message.result):
+                self.add_log(line)
             self.add_log(f"done in {record.seconds:.1f} s (run {record.number} kept in the history: h)")
             self.notify(f"identification done: run {record.number}")
             error = ws.save_history()
@@ -664,6 +668,34 @@ class AuvApp(App):
             self.notify("no finished run yet: press r to run the identification")
             return
         self.push_screen(HistoryScreen(self.workspace.runs))
+
+    def suggest_maneuvers(self) -> None:
+        """The suggestion overlay on the latest run (which must carry output-error intervals)."""
+        res = self.result
+        if res is None or res.identification.refinement is None:
+            self.notify(
+                "the suggestions need the output-error intervals: set identification refine to "
+                "output-error (or auto with noisy data) and run (r)",
+                severity="warning",
+            )
+            return
+        from ..evaluate.design import DesignLimits
+        from ..suggest import default_duration, design_for
+        from .suggestions import SuggestScreen
+
+        limits = DesignLimits(duration_s=default_duration(res.session))
+        cache = self.design_cache
+
+        def compute() -> Any:
+            if cache.get("result") is not res:
+                cache.clear()
+                cache["design"], cache["result"] = design_for(res, limits), res
+            return cache["design"]
+
+        def add(m: Any) -> str | None:
+            return self.apply(self.workspace.save_maneuver("training", None, m.to_dict()))
+
+        self.push_screen(SuggestScreen(compute, add))
 
     def action_export(self) -> None:
         if self.result is None:

@@ -20,14 +20,15 @@ from ...errors import Cancelled, InputError
 from ...evaluate.adequacy import Adequacy, add_consistency, residual_adequacy
 from ...evaluate.candidates import Candidate
 from ...executor import INLINE, ExecutorSpec, open_executor, run_tasks, task_seeds
-from ...model.dynamics import TERM_BY_NAME
-from ...model.vehicle import Vehicle, plausible_prime
+from ...model.dynamics import ACCELERATIONS, TERM_BY_NAME
+from ...model.vehicle import PHYSICAL, Vehicle, plausible_prime
 from ...progress import emit
-from ...sim.replay import replay_many
+from ...sim.replay import replay
+from ..termsets import free_parameters
 from ..uncertainty import Z95, Uncertainty, ci95, interval_verdict, precision_verdict, sandwich, t95
 from .blas import single_threaded_blas
 from .jackknife import Groups, consistency, group_rows, jackknife_covariance, leave_one_out
-from .options import MAX_RESTARTS, Progress, RefineOptions
+from .options import CHANNELS, MAX_RESTARTS, Progress, RefineOptions
 from .problem import Problem
 from .windows import (
     Window,
@@ -35,6 +36,8 @@ from .windows import (
     estimate_sigma,
     input_noise_sigmas,
     make_windows,
+    measured_channel,
+    smoothed_channel,
     smoothed_states,
 )
 
@@ -84,6 +87,9 @@ class RefineResult:
     residual_rms: dict[str, float] = field(default_factory=dict)
     monte_carlo: dict[str, Any] | None = None  # see monte_carlo()
     input_sigmas: dict[str, float] = field(default_factory=dict)  # dr, ds, db noise used
+    channels: tuple[str, ...] = ()  # the channels compared
+    reconstruction: str = "linear"  # the inputs between samples (auvtui.sim.inputs)
+    surge: bool = False  # 6-DOF: u flown and compared
     # the noise sigma of each channel (given or estimated from the data); ``sigmas`` are the
     # weights of the final fit: the noise, or the first fit's residual RMS where that was far
     # above it (``sigma_raised``)
@@ -255,12 +261,19 @@ def _refine(  # noqa: C901 - one sequence of fits, read top to bottom
         )
     labels = [r.label for r in records]
     noise, src = channel_sigmas(records, options.channels, sigmas)
-    windows = make_windows(records, noise, options, sigmas)
+    windows = make_windows(records, noise, options, sigmas, prior)
     dt = min(r.dt for r in records)
     block = max(1, round(options.block_s / dt))
-    theta_start = np.array([float(start.get(k, prior.coefficients[k])) for k in free])
-    theta_prior = np.array([float(prior.coefficients[k]) for k in free])
+    theta_start = np.array([float(start.get(k, parameter_value(prior, k))) for k in free])
+    theta_prior = np.array([float(parameter_value(prior, k)) for k in free])
     lo, hi = _bounds(theta_start, theta_prior, options.bound_factor)
+    for j, k in enumerate(free):
+        if k in PHYSICAL:
+            # h and z_G: a span of a few per cent of L, h kept positive (a restoring moment)
+            span = max(options.bound_factor * max(abs(theta_start[j]), abs(theta_prior[j])), 0.02 * prior.L)
+            lo[j], hi[j] = theta_start[j] - span, theta_start[j] + span
+            if k == "h" and theta_prior[j] > 0:
+                lo[j] = max(lo[j], 0.1 * theta_prior[j])
     problem = Problem(
         prior,
         free,
@@ -272,7 +285,8 @@ def _refine(  # noqa: C901 - one sequence of fits, read top to bottom
         f"output-error refinement of {len(free)} coefficients",
         block,
     )
-    problem.scale = np.maximum(np.abs(theta_start), 1e-8)
+    floor = np.array([0.01 * prior.L if k in PHYSICAL else 1e-8 for k in free])
+    problem.scale = np.maximum(np.abs(theta_start), floor)
     cost_start = 0.5 * float(np.sum(problem.raw_residuals(theta_start) ** 2))
     problem.start_sensitivity(theta_start, update=False)
     sol = _solve(problem, theta_start, lo, hi)
@@ -344,7 +358,7 @@ def _refine(  # noqa: C901 - one sequence of fits, read top to bottom
     # the values the rejected coefficients keep: those of the best-predicting candidate among
     # the prior, the equation-error start and the first fit (the prior without a chooser)
     held_from = "prior"
-    held = {k: float(prior.coefficients[k]) for k in pruned}
+    held = {k: parameter_value(prior, k) for k in pruned}
     if pruned and chooser is not None:
         first_folds = _folds_dict(groups, folds, free) if folds else None
         pick = chooser(
@@ -353,7 +367,7 @@ def _refine(  # noqa: C901 - one sequence of fits, read top to bottom
             ]
         )
         held_from = pick.name
-        held = {k: float(pick.values.get(k, prior.coefficients[k])) for k in pruned}
+        held = {k: float(pick.values.get(k, parameter_value(prior, k))) for k in pruned}
     # second fit: the window starts corrected at the first fit's theta, the rejected
     # coefficients at their held values
     idx = [free.index(k) for k in keep]
@@ -520,6 +534,9 @@ def _refine(  # noqa: C901 - one sequence of fits, read top to bottom
         seconds=time.perf_counter() - started,
         residual_rms=rms,
         input_sigmas=input_sigmas,
+        channels=tuple(options.channels),
+        reconstruction=options.reconstruction,
+        surge=options.surge,
         noise_sigmas=dict(noise),
         sigma_raised=raised,
         warnings=warnings,
@@ -561,7 +578,7 @@ def block_bootstrap_index(n: int, block: int, rng: np.random.Generator) -> np.nd
 
 
 def monte_carlo_refit(
-    clean: Sequence[tuple[Record, np.ndarray]],
+    clean: Sequence[tuple[Record, Any]],
     prior: Vehicle,
     start: Mapping[str, float],
     names: Sequence[str],
@@ -578,23 +595,32 @@ def monte_carlo_refit(
     and ``in_sig`` on the deflections, drawn from ``stream`` (a SeedSequence), refitted from
     ``start``. Returns the refitted values of ``names``."""
     rng = np.random.default_rng(stream)
-    cols = [RECORD_INDEX[c] for c in options.channels]
     synth = []
-    for rec, X in clean:
+    for rec, flown in clean:
         states = np.array(rec.states, dtype=float)
+        u = np.array(rec.u, dtype=float)
+        acc = None if rec.accelerations is None else np.array(rec.accelerations, dtype=float)
         if noise == "residuals":
             pick = block_bootstrap_index(rec.n, max(2, round(MC_BLOCK_S / rec.dt)), rng)
-        for j, c in zip(cols, options.channels):
-            if rec.has(c):
-                if noise == "residuals":
-                    e = np.nan_to_num(np.asarray(rec.states[:, j], float) - X[:, j])
-                    states[:, j] = X[:, j] + e[pick]
-                else:
-                    states[:, j] = X[:, j] + rng.normal(0.0, out_sigmas[c], rec.n)
+        for c in options.channels:
+            if not rec.has(c) or (c in ACCELERATIONS and acc is None):
+                continue
+            model = np.asarray(flown[c], dtype=float)
+            if noise == "residuals":
+                e = np.nan_to_num(measured_channel(rec, c) - model)
+                noisy = model + e[pick]
+            else:
+                noisy = model + rng.normal(0.0, out_sigmas[c], rec.n)
+            if c == "u":
+                u = noisy
+            elif c in RECORD_INDEX:
+                states[:, RECORD_INDEX[c]] = noisy
+            elif acc is not None:
+                acc[:, ACCELERATIONS.index(c)] = noisy
         defl = np.array(rec.deflections, dtype=float)
         if np.any(in_sig > 0):  # the logged inputs are noisy too (errors in variables)
             defl = defl + rng.normal(size=defl.shape) * in_sig[None, :]
-        synth.append(dataclasses.replace(rec, states=states, deflections=defl))
+        synth.append(dataclasses.replace(rec, states=states, deflections=defl, u=u, accelerations=acc))
     res = refine(synth, prior, start, names, sigmas, options)
     return [res.values[name] for name in names]
 
@@ -634,10 +660,14 @@ def monte_carlo(
     fitted = prior.with_coefficients(result.model_values)
     clean = []
     for rec in records:
-        x0 = smoothed_states(rec, options.smooth_s)[0]
-        X, status = replay_many([fitted], rec, x0)
-        if status[0].ok:
-            clean.append((rec, X[0]))
+        x0 = np.append(
+            smoothed_states(rec, options.smooth_s)[0], smoothed_channel(rec, "u", options.smooth_s)[0]
+        )
+        flown = replay(
+            fitted, rec, x0, errors="return", surge=options.surge, reconstruction=options.reconstruction
+        )
+        if flown.meta["status"].ok:
+            clean.append((rec, flown))
     if not clean:
         raise InputError(
             "the refined model diverges on every training record",
@@ -721,7 +751,7 @@ def free_coefficients(identification: Identification, records: Sequence[Record])
     moved = moved_surfaces(records)
     out = []
     for c in identification.coefficients.values():
-        if not c.excited or c.identified is None:
+        if not c.excited or c.identified is None or c.selected is False:
             continue
         if c.name in CONTROL_INPUT and not moved[CONTROL_INPUT[c.name]]:
             continue
@@ -748,17 +778,27 @@ def refine_identification(
     stderr and 95 % intervals, and the interval verdict as their identifiability;
     ``.refinement`` holds the :class:`RefineResult` and the model it applies. ``chooser``:
     see :func:`refine`."""
-    free = free_coefficients(identification, records)
+    ident_options = identification.options
+    options = refine_options(ident_options, records, sigmas, options)
+    coefficients = free_coefficients(identification, records)
+    physical = free_parameters(ident_options, prior)
+    free = coefficients + physical
     moved = moved_surfaces(records)
     # every free coefficient has an identified value (free_coefficients)
-    start = {k: v for k in free if (v := identification.coefficients[k].identified) is not None}
-    res = refine(records, prior, start, free, sigmas, options, progress, cancel, chooser)
+    start = {k: v for k in coefficients if (v := identification.coefficients[k].identified) is not None}
+    # the terms stepwise selection left out are 0 in the model the refinement flies
+    left_out = identification.left_out()
+    base = prior.with_coefficients(left_out) if left_out else prior
+    res = refine(records, base, start, free, sigmas, options, progress, cancel, chooser)
     if monte_carlo_n > 0:
         res.monte_carlo = monte_carlo(
-            records, prior, res, monte_carlo_n, seed, options, progress, cancel, executor=executor
+            records, base, res, monte_carlo_n, seed, options, progress, cancel, executor=executor
         )
     coefs = {}
     for name, c in identification.coefficients.items():
+        if name not in res.values and c.selected is False:
+            coefs[name] = c
+            continue
         if name not in res.values:
             if c.excited and c.identified is not None:
                 why = c.reason or "not refined"
@@ -806,6 +846,8 @@ def refine_identification(
             or not plausible_prime(res.model_values[name]),
             held=held,
         )
+    for name in physical:
+        coefs[name] = _physical_result(name, prior, res, identification)
     return dataclasses.replace(
         identification,
         coefficients=coefs,
@@ -813,3 +855,97 @@ def refine_identification(
         seconds=identification.seconds + res.seconds,
         warnings=list(identification.warnings) + list(res.warnings),
     )
+
+
+def parameter_value(vehicle: Vehicle, name: str) -> float:
+    """The prior's value of a free parameter: a coefficient, an added-mass term, h or z_G."""
+    if name in PHYSICAL:
+        return float(getattr(vehicle, name))
+    if name in vehicle.added_mass:
+        return float(vehicle.added_mass[name])
+    return float(vehicle.coefficients[name])
+
+
+#: the equation each physical parameter is reported under, and what it stands for
+_PHYSICAL_ROLE = {"h": ("K", "restoring m g h (roll and pitch)"), "z_G": ("K", "rigid-body m z_G terms")}
+
+
+def _physical_result(name: str, prior: Vehicle, res: RefineResult, identification: Identification) -> Any:
+    """A freed physical parameter (h, z_G, an added-mass term) as a coefficient result."""
+    from ...model.dynamics import ADDED_MASS_BY_NAME, DOFS6
+    from ..identify import CoefficientResult
+
+    if name in ADDED_MASS_BY_NAME:
+        a = ADDED_MASS_BY_NAME[name]
+        dof, regressor = DOFS6[a.row], "added mass (Eq. 1)"
+    else:
+        dof, regressor = _PHYSICAL_ROLE[name]
+    verdict = res.verdict[name] or precision_verdict(
+        res.values[name], res.stderr[name], getattr(identification.options, "interval_pct", 5.0)
+    )
+    reason = verdict + ("; kept at the prior in the refined model" if name in res.pruned else "")
+    return CoefficientResult(
+        name,
+        dof,
+        regressor,
+        parameter_value(prior, name),
+        res.values[name],
+        math.nan,
+        math.nan,
+        True,
+        not verdict,
+        reason or "freed in output error",
+        stderr=res.stderr[name],
+        ci95=res.ci95[name],
+        uncertainty="output-error",
+        start=parameter_value(prior, name),
+        verdict="identified" if not verdict else "not identifiable",
+        reference_is_truth=next(iter(identification.coefficients.values())).reference_is_truth
+        if identification.coefficients
+        else True,
+        kept_at_prior=name in res.pruned,
+    )
+
+
+#: ``inputs: auto`` reconstructs the servo path for records logged at this interval or longer
+#: (33 Hz or slower): at 50 Hz linear interpolation leaves 0.05 bound sd of bias on the
+#: rich-training fit, at 10 Hz 1.5 (benchmarks/bench_input_bias.py)
+AUTO_SERVO_MIN_DT = 0.03
+
+
+def refine_options(
+    ident_options: Any,
+    records: Sequence[Record],
+    sigmas: Mapping[str, float] | None,
+    options: RefineOptions,
+) -> RefineOptions:
+    """The refinement's settings for these identification options and records: surge
+    flown in 6-DOF, the input reconstruction (``auto``: the servo path for simulated records
+    with clean deflections logged at :data:`AUTO_SERVO_MIN_DT` or slower, linear otherwise) and the channels compared (``auto``: the
+    defaults, u in 6-DOF, and z when every record has it and its noise level is given; the
+    accelerometer channels when listed)."""
+    model = getattr(ident_options, "model", "5dof")
+    surge = model == "6dof"
+    inputs = getattr(ident_options, "inputs", "auto")
+    if inputs == "auto":
+        clean = not np.any(input_noise_sigmas(records, sigmas) > 0)
+        slow = min(r.dt for r in records) >= AUTO_SERVO_MIN_DT
+        inputs = "servo" if clean and slow and not any(r.is_log for r in records) else "linear"
+    listed = getattr(ident_options, "output_channels", None)
+    given = dict(sigmas or {})
+    if listed is not None:
+        channels = tuple(listed)
+        for c in channels:
+            if not any(r.has(c) for r in records):
+                raise InputError(
+                    f"channel {c} is in no training record",
+                    field="identification.output_channels",
+                    allowed="channels the training logs have",
+                )
+    else:
+        # depth when every record has it and its noise is given; the accelerometer channels
+        # only when listed (they add about 5 % of information for half again the replay work)
+        channels = CHANNELS + (("u",) if surge else ())
+        if all(r.has("z") for r in records) and given.get("z", 0.0) > 0.0:
+            channels = channels + ("z",)
+    return dataclasses.replace(options, surge=surge, reconstruction=inputs, channels=channels)
