@@ -108,6 +108,30 @@ def test_a_mismatch_is_said_first_and_decides_the_intervals(refined):
     assert val["window_s"] == 20.0 and val["windows"] == 2 and "psi" in val["fit_window_pct"]
 
 
+def test_the_tui_says_the_outcome_the_mismatch_and_the_chosen_model(refined):
+    pytest.importorskip("textual")
+    from auvtui.tui.panes.identification import decision_log, summary_text
+
+    _, res = refined
+    lines = summary_text(res).splitlines()
+    # the run summary (8 lines on screen): counts, outcome, verdict, why the intervals are
+    # resampled, the chosen candidate, then the validation logs with their windowed fits
+    assert lines[1] == res.outcome.line()
+    assert lines[2] == res.adequacy.summary() and lines[2].startswith("model mismatch")
+    assert lines[3] == res.adequacy.reason and "jackknife" in lines[3]
+    assert lines[4].startswith(
+        f"model: {res.candidates.chosen} (of {len(res.candidates.candidates)} candidates"
+    )
+    assert lines[5].startswith("zigzag 10/10: fit psi") and "(20 s windows: psi" in lines[5]
+    # the run log: the outcome, the comparison table and every warning once
+    log = decision_log(res)
+    assert log[0] == res.outcome.line()
+    assert any(line.startswith("Candidate models on 1 held-out records") for line in log)
+    assert f"chosen: {res.candidates.chosen} ({res.candidates.reason})" in log
+    for w in res.identification.warnings:
+        assert sum(line in (w, f"warning: {w}") for line in log) == 1, w
+
+
 def test_a_reversed_rudder_is_reported_before_the_fit(tmp_path):
     res = run_session(load_session(session_file(tmp_path, refine="none", scale=False)))
     hints = [w for w in res.identification.warnings if w.startswith("fin sign")]
@@ -132,6 +156,34 @@ def test_a_model_that_diverges_in_validation_is_never_ok(tmp_path, monkeypatch):
     assert any("diverges on" in r for r in res.outcome.reasons)
     assert any("diverges on 1 validation entry" in w for w in res.identification.warnings)
     assert res.outcome.logs[0].to_dict()["diverged"] is True
+
+
+def test_a_destabilising_damping_value_is_reported(tmp_path, monkeypatch):
+    # the fit gives a roll damping of the destabilising sign (the foreign-vehicle case: K_pp =
+    # +1400e-5): results.yaml's warnings and sanity and the report's first lines say so, whether
+    # or not the chosen model holds it
+    real = pipeline_mod.identify
+
+    def positive_roll_damping(*args, **kwargs):
+        res = real(*args, **kwargs)
+        c = res.coefficients["K_pp"]
+        c.identified, c.excited, c.identifiable, c.verdict = 0.014, True, True, "identified"
+        return res
+
+    monkeypatch.setattr(pipeline_mod, "identify", positive_roll_damping)
+    out = tmp_path / "out"
+    code = main(
+        ["--batch", "--quiet", "--no-plots", str(session_file(tmp_path, refine="none")), "--out", str(out)]
+    )
+    assert code in (0, 1)
+    results = yaml.safe_load((out / "results.yaml").read_text())
+    said = [w for w in results["warnings"] if w.startswith("physics: K_pp = +1400e-5")]
+    assert len(said) == 1 and "destabilises roll" in said[0]
+    assert {"name": "K_pp", "value": 0.014, "prior": pytest.approx(-6.0657e-5, rel=1e-4), "in": "fit"} in (
+        results["sanity"]["damping_sign"]
+    )
+    head = (out / "report.txt").read_text().split("\n\n")[:4]
+    assert any("K_pp = +1400e-5" in part for part in head)
 
 
 def test_nothing_usable_when_no_candidate_beats_the_prior(tmp_path, capsys):
