@@ -52,6 +52,39 @@ def pytest_collection_finish(session):
 
 GC_THRESHOLDS = (50_000, 20, 10)  # CPython's are (700, 10, 10)
 
+REPO = Path(__file__).resolve().parents[1]
+LEFT_FILES = pytest.StashKey[set]()
+
+
+def repo_files() -> set[str]:
+    """The repository's top-level and tests/ entries a test could leave behind (hidden
+    folders and caches aside)."""
+    out = set()
+    for folder in (REPO, REPO / "tests"):
+        for name in os.listdir(folder):
+            if not name.startswith(".") and name != "__pycache__":
+                out.add(str((folder / name).relative_to(REPO)))
+    return out
+
+
+def pytest_sessionstart(session):
+    if not hasattr(session.config, "workerinput"):  # the controller (or a run without xdist)
+        session.config.stash[LEFT_FILES] = repo_files()
+
+
+def pytest_sessionfinish(session, exitstatus):
+    """A test that leaves files in the repository is a defect: the run fails naming them."""
+    if hasattr(session.config, "workerinput") or LEFT_FILES not in session.config.stash:
+        return
+    new = sorted(repo_files() - session.config.stash[LEFT_FILES])
+    if new:
+        session.config.get_terminal_writer().line()
+        session.config.get_terminal_writer().line(
+            f"tests left files in the repository (a test must write under tmp_path): {', '.join(new)}",
+            red=True,
+        )
+        session.exitstatus = pytest.ExitCode.TESTS_FAILED
+
 
 def pytest_collection_modifyitems(config, items):
     """The tests under ``tests/tui/`` carry the ``tui`` marker; long ones are marked
