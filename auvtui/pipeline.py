@@ -34,7 +34,9 @@ from .ident.decisions import (
     refined_candidates,
     refinement_chooser,
 )
-from .ident.identify import Identification, condition, identify, resolve_refine
+from .ident.equation import condition, resolve_refine
+from .ident.identify import identify
+from .ident.results import Identification
 from .logs import LogData, LogSummary
 from .model.vehicle import Vehicle
 from .progress import ProgressCallback, ProgressEvent, emit
