@@ -40,10 +40,13 @@ def summary_text(result: PipelineResult) -> str:
     if errors:
         worst, name = max(errors)
         text += f"; worst error among identifiable {worst:.3g} % ({name})"
-    if result.outcome is not None:
+    # the outcome and the verdict when they say more than "ok" and "adequate"
+    if result.outcome is not None and (
+        result.outcome.status != "ok" or result.outcome.reasons or result.candidates
+    ):
         text += "\n" + result.outcome.line()
     adequacy = result.adequacy
-    if adequacy is not None and adequacy.verdict != "not tested":
+    if adequacy is not None and (adequacy.mismatch or adequacy.reason):
         text += "\n" + adequacy.summary()
         if adequacy.reason:
             text += "\n" + adequacy.reason
@@ -68,6 +71,13 @@ def decision_log(result: PipelineResult) -> list[str]:
     physics, the evaluation cap) the report prints first."""
     from ...report import decision_lines
 
+    adequacy = result.adequacy
+    if (
+        result.candidates is None
+        and not result.identification.warnings
+        and not (adequacy and adequacy.mismatch)
+    ):
+        return []  # nothing to say beyond the summary
     lines = [result.outcome.line()] if result.outcome is not None else []
     lines += [part for line in decision_lines(result) for part in line.splitlines() if part]
     said = set(lines)
