@@ -566,6 +566,9 @@ def results_dict(res: PipelineResult) -> dict:
         "timings_s": res.timings,
         **decision_dict(res),
     }
+    structure = res.identification.structure()
+    if structure is not None:  # the model structure options (absent for the seed model)
+        out["structure"] = structure
     ref = res.identification.refinement
     if ref is not None:
         refinement: dict[str, Any] = {

@@ -63,22 +63,26 @@ TERM_SETS: list[TermSet] = [
 
 
 def equation_error_values(identification: Identification) -> dict[str, float]:
-    """The values an equation-error identification puts in its model (usable and plausible)."""
-    return {
+    """The values an equation-error identification puts in its model (usable and plausible;
+    the terms stepwise selection left out at 0)."""
+    return identification.left_out() | {
         k: float(c.identified)
         for k, c in identification.coefficients.items()
         if c.excited and c.usable and c.identified is not None and plausible_prime(c.identified)
     }
 
 
-def heldout_data(validation_records: Sequence[Record], training_records: Sequence[Record]) -> HeldOut | None:
+def heldout_data(
+    validation_records: Sequence[Record], training_records: Sequence[Record], surge: bool = False
+) -> HeldOut | None:
     """The validation logs, else leave-one-maneuver-out over the training records; None with a
     single training record and no validation log (nothing is held out: an in-sample
-    comparison would always favour the model with the most coefficients)."""
+    comparison would always favour the model with the most coefficients). ``surge``: a 6-DOF
+    identification (candidates fly u where they can, the surge equation is a hybrid group)."""
     if validation_records:
-        return HeldOut("validation logs", list(validation_records))
+        return HeldOut("validation logs", list(validation_records), surge=surge)
     if len(training_records) >= 2:
-        return HeldOut("leave one maneuver out", list(training_records), by_fold=True)
+        return HeldOut("leave one maneuver out", list(training_records), by_fold=True, surge=surge)
     return None
 
 
@@ -164,15 +168,16 @@ def refined_candidates(identification: Identification) -> list[Candidate]:
     ref = identification.refinement
     if ref is None:
         return []
+    zero = identification.left_out()  # the refinement flew them at 0
     out = [
         Candidate(
-            "output error", "output-error", dict(ref.model_values), ref.folds or None, f"the {ref.kept}"
+            "output error", "output-error", zero | ref.model_values, ref.folds or None, f"the {ref.kept}"
         )
     ]
     if ref.first_values and ref.first_values != ref.model_values:
         out.append(
             Candidate(
-                "output error, first fit", "output-error", dict(ref.first_values), ref.first_folds or None
+                "output error, first fit", "output-error", zero | ref.first_values, ref.first_folds or None
             )
         )
     if ref.pruned_values is not None and ref.pruned_values != ref.model_values:
@@ -180,7 +185,7 @@ def refined_candidates(identification: Identification) -> list[Candidate]:
             Candidate(
                 "output error, pruned",
                 "pruned",
-                dict(ref.pruned_values),
+                zero | ref.pruned_values,
                 None,
                 f"the rejected coefficients at the {ref.held_from}'s values",
             )

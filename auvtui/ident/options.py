@@ -34,7 +34,7 @@ class IdentifyOptions:
     epsilon: float | None = None
     ridge_alpha: float = 1e-6
     dofs: tuple[str, ...] = DOFS
-    terms: tuple[str, ...] | None = None
+    terms: tuple[str, ...] | str | None = None  # None: every term; a list; or "select" (stepwise)
     share_threshold_pct: float = 1.0
     vif_threshold: float = 1000.0
     savgol_window_s: float | None = None  # None: auto, from the sample interval
@@ -45,11 +45,23 @@ class IdentifyOptions:
     despike: str = "auto"  # auto (measured data only) | on | off: Hampel pre-filter
     despike_window: int = 7  # samples (odd)
     despike_threshold: float = 3.0  # scaled MADs
+    # the model structure (auvtui.ident.termsets): 5dof or 6dof, extra term groups, what the
+    # output error frees besides the coefficients, the inputs between samples, the channels
+    model: str = "5dof"
+    extra_terms: tuple[str, ...] = ()
+    free: tuple[str, ...] = ()
+    inputs: str = "auto"
+    output_channels: tuple[str, ...] | None = None
 
     def __post_init__(self) -> None:
-        """The solver, C, epsilon, refine and interval_pct are checked here, once for every
-        caller (:data:`CHECKED_BY_OPTIONS`); a session checks every field."""
+        """The solver, C, epsilon, refine and interval_pct, and the structure options, are
+        checked here, once for every caller (:data:`CHECKED_BY_OPTIONS`); a session checks
+        every field."""
         check_all((f for f in IDENTIFICATION_FIELDS if f.name in CHECKED_BY_OPTIONS), self)
+        from .termsets import check_structure
+
+        for key, value in check_structure(self).items():
+            object.__setattr__(self, key, value)
 
 
 #: the longest Savitzky-Golay window: on the 20/20 zigzag the worst identifiable error is
@@ -78,16 +90,22 @@ def _check_dofs(value: Any, where: str, done: Mapping[str, Any]) -> tuple[str, .
     return dofs
 
 
-def _check_terms(value: Any, where: str, done: Mapping[str, Any]) -> tuple[str, ...]:
-    """A reduced model: term names of the DOFs in ``dofs``, each once, at least one per DOF."""
+def _check_terms(value: Any, where: str, done: Mapping[str, Any]) -> tuple[str, ...] | str:
+    """``select`` (stepwise selection), or a reduced model: term names of the DOFs in ``dofs``
+    (and of the surge equation X: :func:`auvtui.ident.termsets.check_structure` checks those
+    against ``model``), each once, at least one per DOF."""
+    from .termsets import SELECT, SURGE
+
+    if value == SELECT:
+        return SELECT
     if isinstance(value, str) or not isinstance(value, Sequence):
         raise InputError(
             f"expected a list, got {checks.describe(value)}",
             field=where,
-            allowed="null (every term) or a list of term names",
+            allowed="null (every term), select (stepwise selection) or a list of term names",
         )
     terms = tuple(value)
-    dofs = done["dofs"]
+    dofs = tuple(done["dofs"]) + (SURGE,)
     names = ", ".join(t.name for t in ALL_TERMS if t.dof in dofs)
     if not terms:
         raise InputError("empty term list", field=where, allowed="null (every term) or a list of: " + names)
@@ -104,7 +122,7 @@ def _check_terms(value: Any, where: str, done: Mapping[str, Any]) -> tuple[str, 
             raise InputError(
                 f"term {name} is listed twice", field=f"{where}[{k}]", allowed="each term at most once"
             )
-    for d in dofs:
+    for d in done["dofs"]:
         if not any(TERM_BY_NAME[n].dof == d for n in terms):
             raise InputError(
                 f"no term of DOF {d} is listed",
@@ -142,7 +160,7 @@ IDENTIFICATION_FIELDS: tuple[Field, ...] = (
           help="the ridge solver's penalty"),
     Field("dofs", choices=DOFS, check=_check_dofs, form="multi", label="DOFs", help="the equations identified"),
     Field("terms", nullable=True, choices=tuple(t.name for t in TERMS), check=_check_terms, form="multi",
-          label="terms", help="null: every term of the DOFs; else a reduced model"),
+          label="terms", help="null: every term of the DOFs; select: stepwise selection; else a reduced model"),
     Field("share_threshold_pct", "number", lo=0.0, hi=100.0, allowed="a percentage 0..100", unit="%",
           label="share thr. %", help="a coefficient under this share of its equation's force is not identifiable"),
     Field("vif_threshold", "number", lo=1.0, allowed="a number >= 1", label="VIF threshold",
@@ -167,7 +185,26 @@ IDENTIFICATION_FIELDS: tuple[Field, ...] = (
     Field("despike_threshold", "number", lo=0.0, lo_open=True, hi=100.0,
           allowed="a number of scaled MADs, 0 < threshold <= 100", label="despike thr.", hint="scaled MADs",
           help="the Hampel threshold in scaled MADs"),
+    # the model structure: checked by IdentifyOptions (auvtui.ident.termsets.check_structure)
+    Field("model", "choice", choices=("5dof", "6dof"),
+          help="5dof: the seed's constant-surge model; 6dof: with the surge equation (logs only)"),
+    Field("extra_terms", default=(), help="term groups: propeller_torque, biases, speed_damping"),
+    Field("free", default=(), help="freed in the output-error fit: h, z_G, added_mass or added-mass names"),
+    Field("inputs", "choice", choices=("auto", "linear", "servo"),
+          help="the inputs between samples: auto, linear, servo"),
+    Field("output_channels", nullable=True, help="the channels the output-error fit compares; null: auto"),
 )
 # fmt: on
 #: the fields IdentifyOptions checks itself (the solver's settings, for every caller)
-CHECKED_BY_OPTIONS = ("solver", "C", "epsilon", "refine", "interval_pct")
+CHECKED_BY_OPTIONS = (
+    "solver",
+    "C",
+    "epsilon",
+    "refine",
+    "interval_pct",
+    "model",
+    "extra_terms",
+    "free",
+    "inputs",
+    "output_channels",
+)
