@@ -266,7 +266,11 @@ def _run(
     timings["decide"] = time.perf_counter() - t0
     adequacy = _adequacy(result)
     fit_values = {k: c.identified for k, c in result.coefficients.items() if c.identified is not None}
-    sanity = model_sanity(identified, vehicle, speed, fit_values)
+    # a sign the data do not give (the 95 % interval holds zero) is not judged
+    sign_unknown = {
+        k for k, c in result.coefficients.items() if c.ci95 is not None and c.ci95[0] <= 0.0 <= c.ci95[1]
+    }
+    sanity = model_sanity(identified, vehicle, speed, fit_values, sign_unknown)
     sanity.fin_signs = fins
     result.warnings.extend(adequacy.warnings() + sanity.warnings())
 

@@ -23,7 +23,7 @@ A fit that matches the training data can still hold values no vehicle has. Check
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Collection, Mapping, Sequence
 from dataclasses import dataclass, field, replace
 
 import numpy as np
@@ -301,14 +301,28 @@ def linear_stability(vehicle: Vehicle, speed: float | None = None) -> Stability:
 
 
 def model_sanity(
-    model: Vehicle, prior: Vehicle, speed: float | None = None, fit: Mapping[str, float] | None = None
+    model: Vehicle,
+    prior: Vehicle,
+    speed: float | None = None,
+    fit: Mapping[str, float] | None = None,
+    sign_unknown: Collection[str] = (),
 ) -> Sanity:
     """The damping and control signs and the linear stability of ``model`` (the identified
     vehicle) against ``prior``; ``fit``: further values to check the signs of (the fit's, when
-    the model holds others)."""
-    values = {k: v for k, v in model.coefficients.items() if v != prior.coefficients.get(k)}
+    the model holds others). ``sign_unknown``: terms whose 95 % interval holds zero: the data do
+    not give their sign (a zero term of the prior fitted as +1e-8), so it is not judged; the
+    linear stability still judges the model as a whole."""
+    values = {
+        k: v
+        for k, v in model.coefficients.items()
+        if v != prior.coefficients.get(k) and k not in sign_unknown
+    }
     # the fit's own values wherever the model holds another (the prior's or a candidate's)
-    others = {k: v for k, v in (fit or {}).items() if plausible_prime(v) and v != model.coefficients.get(k)}
+    others = {
+        k: v
+        for k, v in (fit or {}).items()
+        if plausible_prime(v) and v != model.coefficients.get(k) and k not in sign_unknown
+    }
     out = Sanity(model=model.name, prior=prior.name)
     out.damping = damping_signs(values, prior)
     out.control = control_signs(values, prior)

@@ -65,6 +65,20 @@ def test_a_fit_value_is_reported_apart_from_the_model(nps):
     assert "in the fit (the identified model holds another value)" in found.warnings()[0]
 
 
+def test_a_sign_the_data_do_not_give_is_not_judged(nps):
+    # the paper case: M_qq is 0 in the vehicle that made the data, fitted as +1.6e-8 with a 95 %
+    # interval across zero; its sign says nothing, and warning of it is a false alarm
+    tiny = nps.with_coefficients({"M_qq": 1.6e-8, "N_dr": -1e-9})
+    assert {d[0] for d in model_sanity(tiny, nps).damping} == {"M_qq"}
+    found = model_sanity(tiny, nps, sign_unknown={"M_qq", "N_dr"})
+    assert found.damping == [] and found.control == [] and found.warnings() == []
+    # a fit value of unknown sign neither
+    assert model_sanity(nps, nps, fit={"N_r": 0.003}, sign_unknown={"N_r"}).damping == []
+    # a sign the data give is still judged
+    bad = nps.with_coefficients({"K_pp": 0.014})
+    assert [d[0] for d in model_sanity(bad, nps, sign_unknown={"M_qq"}).damping] == ["K_pp"]
+
+
 def test_a_control_derivative_of_the_other_sign_hints_at_the_convention(nps):
     flipped = nps.with_coefficients({"N_dr": -nps.coefficients["N_dr"], "Y_dr": -nps.coefficients["Y_dr"]})
     found = model_sanity(flipped, nps)
