@@ -8,8 +8,10 @@ data; then, for each of the independent seeds (numpy SeedSequence), the session 
 as it is, with a third 15/15 zigzag, with the top suggestion, with the greedy sequence
 of 200 s and with two standard maneuvers of 200 s (a zigzag and a vertical zigzag). The
 figure of merit is the median over the coefficients with force share >= 1 % (in the
-start's identification) of their 95 % interval width as the refinement reports it;
-realized = the median over seeds of each coefficient's width.
+start's identification) of their 95 % interval width, the refit's Cramer-Rao interval (the
+bound the design predicts); realized = the median over seeds of each coefficient's width.
+The widths as reported (a jackknife over the training records where the adequacy tests
+fail) and the spread of the estimates over the seeds are printed beside it.
 
 Prints: the shrink of that median by each addition and their ratio (top suggestion
 against third zigzag: the target is >= 2), predicted against realized widths (median
@@ -60,13 +62,26 @@ THIRD = Zigzag(amplitude_deg=15.0, switch_deg=15.0, first="starboard", duration_
 STANDARD = [THIRD, VerticalZigzag(amplitude_deg=15.0, switch_deg=15.0, first="dive", duration_s=100.0)]
 
 
-def widths(res, names):
+def widths(res, names, kind="cramer-rao"):
+    """95 % widths of ``names`` in the refit: its Cramer-Rao interval (the white-residual bound
+    the design predicts), or as reported (Cramer-Rao, or a jackknife over the training records
+    when the adequacy tests fail)."""
+    ref = res.identification.refinement
     out = {}
     for k in names:
-        c = res.identification.coefficients[k]
-        se = c.stderr if c.stderr is not None and c.uncertainty == "output-error" else math.nan
-        out[k] = 2 * Z95 * se
+        if kind == "cramer-rao":
+            se = ref.stderr_white.get(k, math.nan) if ref is not None else math.nan
+            out[k] = 2 * Z95 * se
+        else:
+            c = res.identification.coefficients[k]
+            lo_hi = c.ci95 if c.uncertainty == "output-error" else None
+            out[k] = (lo_hi[1] - lo_hi[0]) if lo_hi else math.nan
     return out
+
+
+def estimates(res, names):
+    ref = res.identification.refinement
+    return {k: (ref.values.get(k, math.nan) if ref is not None else math.nan) for k in names}
 
 
 def predicted_widths(basis, vehicle, maneuvers, limits):
@@ -116,10 +131,14 @@ def main() -> None:
         "standard 200 s": STANDARD,
     }
     realized: dict[str, list[dict[str, float]]] = {k: [] for k in cases}
+    reported: dict[str, list[dict[str, float]]] = {k: [] for k in cases}
+    values: dict[str, list[dict[str, float]]] = {k: [] for k in cases}
     for seed in seeds:
         for name, extra in cases.items():
             res = run_session(session_with(base.replace(seed=seed), extra))
             realized[name].append(widths(res, judged))
+            reported[name].append(widths(res, judged, "reported"))
+            values[name].append(estimates(res, judged))
     med = {
         name: {k: float(np.nanmedian([w[k] for w in ws])) for k in judged} for name, ws in realized.items()
     }
@@ -135,6 +154,15 @@ def main() -> None:
         shrink[name] = 1 - m / m_start
         seeds_txt = " ".join(f"{x * 1e5:.4g}" for x in per_seed_median[name])
         print(f"{name:<16} {m * 1e5:20.4g} {100 * shrink[name]:7.1f} %   {seeds_txt}")
+    print("(the refit's Cramer-Rao 95 % widths; as reported, with jackknife intervals where the")
+    print(" adequacy tests failed, and the spread of the estimates over the seeds:)")
+    for name in cases:
+        rep = [float(np.nanmedian(list(w.values()))) for w in reported[name]]
+        spread = {k: 2 * Z95 * float(np.nanstd([v[k] for v in values[name]], ddof=1)) for k in judged}
+        print(
+            f"  {name:<16} reported {float(np.nanmedian(rep)) * 1e5:10.4g}   "
+            f"seed spread {float(np.nanmedian(list(spread.values()))) * 1e5:10.4g}"
+        )
     ratio = shrink["top suggestion"] / shrink["third zigzag"] if shrink["third zigzag"] > 0 else math.inf
     print(f"shrink ratio top suggestion / third zigzag: {ratio:.2f} (target >= 2)")
     seq_ratio = (
