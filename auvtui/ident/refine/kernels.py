@@ -10,7 +10,9 @@ import numba
 import numpy as np
 
 from ...model import dynamics
+from ...model.vehicle import Vehicle
 from ...sim import replay as _replay_module
+from ...sim.inputs import input_arrays
 from ...sim.jitcache import kernel_jit
 from ...sim.replay import replay_kernel
 from .options import DIVERGED_RESIDUAL
@@ -28,25 +30,35 @@ def fly_jobs(
     off: np.ndarray,
     dts: np.ndarray,
     urefs: np.ndarray,
-    U: np.ndarray,
-    D: np.ndarray,
+    IN: np.ndarray,
+    INM: np.ndarray,
     C: np.ndarray,
     minv: np.ndarray,
+    minv6: np.ndarray,
     phys: np.ndarray,
-    servo: np.ndarray,
     out_off: np.ndarray,
     X: np.ndarray,
 ) -> None:
-    """Replay job j: window ``job_win[j]`` (samples off[w]:off[w+1] of U, D) with
-    coefficient set ``job_par[j]`` from ``X0[j]`` into X[out_off[j]:...]. One
-    parallel call for every (window, coefficient set, start state) of an evaluation."""
+    """Replay job j: window ``job_win[j]`` (samples off[w]:off[w+1] of the inputs IN and
+    their midpoints INM) with coefficient set ``job_par[j]`` from ``X0[j]`` into
+    X[out_off[j]:...]. One parallel call for every (window, coefficient set, start state)
+    of an evaluation."""
     for j in numba.prange(job_win.shape[0]):
         w = job_win[j]
         a, b = off[w], off[w + 1]
         p = job_par[j]
         o = out_off[j]
         replay_kernel(
-            X0[j], dts[w], U[a:b], D[a:b], C[p], minv[p], phys[p], servo[p], urefs[w], X[o : o + (b - a)]
+            X0[j],
+            dts[w],
+            IN[a:b],
+            INM[a:b],
+            C[p],
+            minv[p],
+            minv6[p],
+            phys[p],
+            urefs[w],
+            X[o : o + (b - a)],
         )
 
 
@@ -123,31 +135,69 @@ def difference_rows(
 
 
 class Grid:
-    """The windows' inputs concatenated (optionally every ``step``-th sample), for fly_jobs."""
+    """The windows' inputs concatenated (optionally every ``step``-th sample), for fly_jobs:
+    ``IN`` at the samples and ``INM`` at the midpoints (:func:`auvtui.sim.inputs.input_arrays`;
+    on a coarse grid the midpoint of every ``step`` samples: the mean of its end samples
+    with ``linear`` inputs, else the fine reconstruction at that instant)."""
 
-    def __init__(self, windows: Sequence[Window], step: int = 1):
+    def __init__(
+        self,
+        windows: Sequence[Window],
+        step: int = 1,
+        reconstruction: str = "linear",
+        vehicle: Vehicle | None = None,
+    ) -> None:
         self.step = step
         idx = [np.arange(0, w.y.shape[0], step) for w in windows]
         self.idx = idx
         self.lengths = np.array([len(i) for i in idx], dtype=np.int64)
         self.off = np.concatenate([[0], np.cumsum(self.lengths)]).astype(np.int64)
-        self.U = np.ascontiguousarray(np.concatenate([w.record.u[i] for w, i in zip(windows, idx)]))
-        self.D = np.ascontiguousarray(
-            np.concatenate([np.nan_to_num(w.record.deflections[i], nan=0.0) for w, i in zip(windows, idx)])
-        )
+        ins, mids = [], []
+        linear = reconstruction == "linear"
+        for w, i in zip(windows, idx):
+            if w.inputs is not None and w.mids is not None:
+                IN, INM = w.inputs, w.mids
+            else:
+                IN, INM = input_arrays(w.record, reconstruction, vehicle)
+            ins.append(IN[i])
+            linear = linear or len(INM) == 0
+            if linear:
+                continue  # the replay takes the means of the (coarse) samples itself
+            if step == 1:
+                mids.append(INM)
+            else:
+                # the instant t_i + step dt / 2: a sample (even step) or a fine midpoint (odd)
+                half = i + step // 2
+                ok = half < len(IN)
+                m = np.repeat(IN[-1:], len(i), axis=0)
+                m[ok] = IN[half[ok]] if step % 2 == 0 else INM[np.minimum(i[ok] + step // 2, len(IN) - 1)]
+                mids.append(m)
+        self.IN = np.ascontiguousarray(np.concatenate(ins))
+        self.INM = np.zeros((0, self.IN.shape[1])) if linear else np.ascontiguousarray(np.concatenate(mids))
         self.dts = np.array([w.record.dt * step for w in windows])
         self.urefs = np.array([float(np.mean(w.record.u)) for w in windows])
 
-    def repeated(self, k: int, D: np.ndarray) -> Grid:
+    @property
+    def D(self) -> np.ndarray:
+        """The deflections (samples, 3) at the samples."""
+        return self.IN[:, 1:4]
+
+    def repeated(self, k: int, D: np.ndarray, DM: np.ndarray) -> Grid:
         """The grid's windows ``k`` times over (window j of copy i is window i W + j), with
-        the inputs ``D`` (k x samples, 3): one flight for k input variants."""
+        the deflections ``D`` and their midpoints ``DM`` (k x samples, 3): one flight for
+        k input variants."""
         out = object.__new__(Grid)
         out.step = self.step
         out.idx = self.idx * k
         out.lengths = np.tile(self.lengths, k)
         out.off = np.concatenate([[0], np.cumsum(out.lengths)]).astype(np.int64)
-        out.U = np.ascontiguousarray(np.tile(self.U, k))
-        out.D = np.ascontiguousarray(D)
+        IN = np.tile(self.IN, (k, 1))
+        INM = np.tile(self.INM, (k, 1))
+        IN[:, 1:4] = D
+        if len(INM):  # (empty: linear inputs, the replay averages the noisy samples itself)
+            INM[:, 1:4] = DM
+        out.IN = np.ascontiguousarray(IN)
+        out.INM = np.ascontiguousarray(INM)
         out.dts = np.tile(self.dts, k)
         out.urefs = np.tile(self.urefs, k)
         return out
