@@ -1,5 +1,6 @@
 """Data as every later step sees it: the Record (uniform time grid, states, deflections,
-surge, accelerations) and its conditioning (unwrap, despike, noise floor).
+surge, accelerations), its conditioning (unwrap, despike, noise floor) and its data
+compatibility (sensor biases, scale factors and delays from the kinematics).
 
 The names below load their module on first use (:func:`auvtui.lazy_api`)."""
 
@@ -14,6 +15,12 @@ __getattr__, __all__ = lazy_api(
             "RECORD_INDEX",
             "DEFLECTIONS",
             "is_measured",
+        ),
+        "compat": (
+            "Compatibility",
+            "SensorParameter",
+            "apply_compatibility",
+            "estimate_compatibility",
         ),
         "conditioning": (
             "despike",

@@ -16,6 +16,9 @@ over every segment; judged only when both move enough and agree in shape, correl
 * the depth sign: NED z is depth, positive under water. A z below 0 throughout (-1 m or lower
   in the median) is height (ENU up).
 
+The formulas are :func:`auvtui.data.compat.euler_rates` and :func:`~auvtui.data.compat.ned_velocity`,
+which the data-compatibility fit (sensor biases, scale factors and delays) integrates too.
+
 Every failure is one :class:`~auvtui.errors.InputError` line naming the channels (and where
 they come from in the file) and the likely cause.
 """
@@ -27,6 +30,7 @@ from collections.abc import Callable, Mapping, Sequence
 
 import numpy as np
 
+from ..data.compat import euler_rates, ned_velocity
 from ..data.record import Record
 from ..errors import InputError
 from ..units import DEG_PER_RAD
@@ -102,32 +106,6 @@ def _factor(a: np.ndarray, b: np.ndarray, least: float) -> float | None:
     if not abs(corr) >= MIN_CORRELATION:
         return None
     return float(np.dot(a, b) / np.dot(b, b))
-
-
-def euler_rates(rec: Record | Coarse) -> dict[str, np.ndarray]:
-    """phi_dot, theta_dot, psi_dot from p, q, r and the attitude (ZYX)."""
-    phi, theta = rec["phi"], rec["theta"]
-    p, q, r = rec["p"], rec["q"], rec["r"]
-    sp, cp = np.sin(phi), np.cos(phi)
-    ct = np.cos(theta)
-    ct = np.where(np.abs(ct) < 1e-6, 1e-6, ct)  # theta is within +-90 deg (checked)
-    qr = q * sp + r * cp
-    return {"phi": p + np.sin(theta) / ct * qr, "theta": q * cp - r * sp, "psi": qr / ct}
-
-
-def ned_velocity(rec: Record | Coarse) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(x_dot, y_dot, z_dot) in NED: R(phi, theta, psi) (u, v, w), absent v, w taken as 0."""
-    phi, theta, psi = rec["phi"], rec["theta"], rec["psi"]
-    u = rec["u"]
-    v = np.nan_to_num(rec["v"]) if rec.has("v") else np.zeros(rec.n)
-    w = np.nan_to_num(rec["w"]) if rec.has("w") else np.zeros(rec.n)
-    sf, cf = np.sin(phi), np.cos(phi)
-    st, ct = np.sin(theta), np.cos(theta)
-    ss, cs = np.sin(psi), np.cos(psi)
-    xd = u * cs * ct + v * (cs * st * sf - ss * cf) + w * (cs * st * cf + ss * sf)
-    yd = u * ss * ct + v * (ss * st * sf + cs * cf) + w * (ss * st * cf - cs * sf)
-    zd = -u * st + v * ct * sf + w * ct * cf
-    return xd, yd, zd
 
 
 def check_kinematics(
