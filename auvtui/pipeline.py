@@ -18,6 +18,7 @@ import threading
 import time
 from dataclasses import dataclass, field
 
+from .data.compat import Compatibility, apply_compatibility
 from .data.record import Record
 from .errors import Cancelled, InputError
 from .evaluate.sensitivity import SensitivityResult, sensitivity
@@ -78,6 +79,7 @@ class PipelineResult:
     records: list[Record] = field(default_factory=list)  # what identification saw, in order
     logs: list[LogUse] = field(default_factory=list)  # the log entries read
     peak_memory_mb: float | None = None  # the process's peak resident memory at the end
+    compatibility: Compatibility | None = None  # the sensor errors of the measured training data
 
     @property
     def measured(self) -> bool:
@@ -147,6 +149,7 @@ def _run(
     speed, dt = session.speed, session.dt
     t0 = time.perf_counter()
     truth, training, records, logs = training_data(session, vehicle, _stage(progress, "simulate"), cancel)
+    records, compat = compatible_records(session, records)
     n_logs = len(logs)
     model = session.measurement
     timings["simulate"] = time.perf_counter() - t0
@@ -164,6 +167,8 @@ def _run(
         cancel=cancel,
         reference_is_truth=not n_logs,
     )
+    if compat is not None and compat.significant and not compat.applied:
+        result.warnings.append(compatibility_warning(compat))
     timings["identify"] = time.perf_counter() - t0
     _check(cancel)
     if refining:
@@ -255,6 +260,30 @@ def _run(
         records,
         logs,
         peak_memory_mb=peak_bytes() / 1e6,
+        compatibility=compat,
+    )
+
+
+def compatible_records(session: Session, records: list[Record]) -> tuple[list[Record], Compatibility | None]:
+    """The training records after data compatibility (session ``logs: {compatibility: ...}``):
+    the sensor errors estimated over the measured records together (one set of sensors) and,
+    under ``correct``, removed from them; noise-free simulated records pass unchanged."""
+    mode = session.logs.compatibility_mode
+    measured = [k for k, r in enumerate(records) if r.is_measured]
+    if mode == "off" or not measured:
+        return records, None
+    fixed, compat = apply_compatibility([records[k] for k in measured], mode)
+    out = list(records)
+    for k, rec in zip(measured, fixed):
+        out[k] = rec
+    return out, compat
+
+
+def compatibility_warning(compat: Compatibility) -> str:
+    """The warning of significant sensor errors left in the data (``estimate``)."""
+    return (
+        compat.summary()
+        + "; the identification used the data as logged (logs: {compatibility: correct} removes them)"
     )
 
 

@@ -74,6 +74,20 @@ def uncertainty_note(res: PipelineResult) -> str:
     )
 
 
+def compatibility_lines(res: PipelineResult) -> list[str]:
+    """The data-compatibility estimate: one line of what it found, one of every sensor error."""
+    comp = res.compatibility
+    if comp is None:
+        return []
+    lines = [comp.summary() + f" [logs: {{compatibility: {comp.mode}}}]"]
+    if comp.parameters:
+        lines.append(
+            "  sensor errors (95 % intervals; * significant): "
+            + "; ".join(p.describe() for p in comp.parameters)
+        )
+    return lines
+
+
 def refinement_lines(res: PipelineResult) -> list[str]:
     ref = res.identification.refinement
     if ref is None:
@@ -155,6 +169,7 @@ def text_report(res: PipelineResult, plots: bool = True, width: int = 100) -> st
             f"{opts.despike_threshold:g} scaled MADs: {total} samples replaced"
             + (f" ({where})" if where else "")
         )
+    parts.extend(compatibility_lines(res))
     for text in ident.warnings:
         parts.append(f"warning: {text}")
     if res.logs:
@@ -542,6 +557,8 @@ def results_dict(res: PipelineResult) -> dict:
         if ref.monte_carlo:
             refinement["monte_carlo"] = dict(ref.monte_carlo)
         out["refinement"] = refinement
+    if res.compatibility is not None:
+        out["compatibility"] = res.compatibility.to_dict()
     if res.logs:
         out["prior"] = res.vehicle.name
         out["reference_is_truth"] = not res.measured

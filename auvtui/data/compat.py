@@ -19,16 +19,20 @@ equations only:
   against the measured z: a bias, a scale factor of w and a delay of the DVL (u, v, w together)
   relative to the depth cell.
 
-Each record is cut into windows of ``window_s`` seconds; in each window the integration
+Each record is cut into windows of ``window_s`` seconds (shorter, down to 3 s, when the
+records hold fewer than 3 windows per parameter); in each window the integration
 starts from the measured value plus an offset that is eliminated (its least-squares value is
 the window mean of the residual), so a slowly drifting reference or gyro noise integrated
 over a whole record cannot pull the estimate. The trigonometric terms use the measured
 attitude. Residuals are weighted by each channel's own RMS; the covariance is the
 cluster-robust sandwich over windows, ``(J^T J)^-1 [sum_w J_w^T r_w r_w^T J_w] (J^T J)^-1 x
 W / (W - n_par)``, honest for any correlation inside a window (integrated gyro noise, a
-drifting reference). A parameter is *significant* when its 95 % interval excludes the null
-value (0 for a bias or a delay, 1 for a scale factor); :meth:`Compatibility.correct` applies
-the significant ones, ``c(t) = (c_logged(t + tau_c) - b_c) / k_c``.
+drifting reference). A parameter is *significant* when it is farther from the null value (0
+for a bias or a delay, 1 for a scale factor) than a family-wise 95 % level allows (Bonferroni
+over the parameters estimated: 2.87 stderr for 12), so data without sensor errors have a 5 %
+chance of any correction at all; :meth:`Compatibility.correct` applies the significant ones,
+``c(t) = (c_logged(t + tau_c) - b_c) / k_c``. The reported intervals are the individual 95 %
+ones.
 
 A parameter is estimated only when the data can determine it: its channel is present and
 moves (the scale factor and the delay need the channel to vary; the delay its derivative).
@@ -39,12 +43,14 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field, replace
+from statistics import NormalDist
 from typing import Any, Protocol
 
 import numpy as np
 from scipy.optimize import least_squares
 from scipy.signal import savgol_filter
 
+from .conditioning import despike
 from .record import RECORD_INDEX, Record
 
 Z95 = 1.959963984540054
@@ -52,6 +58,7 @@ Z95 = 1.959963984540054
 MODES = ("estimate", "correct", "off")
 DEFAULT_MODE = "correct"
 WINDOW_S = 10.0
+MIN_WINDOW_S = 3.0
 MAX_DELAY_S = 0.5  # delays are searched within +- this
 #: the groups, each: (reference channel(s), input channels whose errors are estimated)
 ATTITUDE_ANGLES = ("phi", "theta", "psi")
@@ -61,6 +68,12 @@ MIN_RATE_STD = 2e-3
 #: w moves enough for its scale factor and the DVL delay when its std exceeds this (m/s)
 MIN_W_STD = 5e-3
 MIN_DEPTH_CHANGE_M = 0.2
+#: sensor errors too small to matter whatever their interval: a gyro bias of 0.0006 deg/s, a
+#: DVL bias of 0.1 mm/s, a scale factor within 0.1 %, a delay of 1 ms or 5 % of the sample
+#: interval (noise-free records have standard errors of ~0, and the trapezoidal integration
+#: of their samples is off the simulator's by about a millisecond's delay at 20 Hz)
+NEGLIGIBLE = {"bias": 1e-5, "w bias": 1e-4, "scale": 1e-3, "delay": 1e-3}
+DELAY_FLOOR_DT = 0.05
 SMOOTH_S = 0.7  # s: the zero-phase smoothing of what a delay shifts
 
 
@@ -127,6 +140,11 @@ class SensorParameter:
     kind: str
     value: float
     stderr: float
+    #: |value - null| / stderr beyond which the error is significant (family-wise 95 % over
+    #: the parameters estimated together: Bonferroni)
+    z_crit: float = Z95
+    #: an error no larger than this is negligible whatever its interval (:data:`NEGLIGIBLE`)
+    floor: float = 0.0
 
     @property
     def name(self) -> str:
@@ -143,15 +161,17 @@ class SensorParameter:
 
     @property
     def significant(self) -> bool:
-        lo, hi = self.ci95
-        return math.isfinite(self.stderr) and not lo <= self.null <= hi
+        """Beyond the family-wise level and larger than :data:`NEGLIGIBLE` (noise-free data
+        have standard errors of ~0: their integration error is no sensor error)."""
+        off = abs(self.value - self.null)
+        return math.isfinite(self.stderr) and off > self.z_crit * self.stderr and off > self.floor
 
     @property
     def unit(self) -> str:
         return {"bias": BIAS_UNITS.get(self.channel, ""), "scale": "", "delay": "s"}[self.kind]
 
     def describe(self) -> str:
-        """``p delay +98.7 +- 10.3 ms *``: the value and its 95 % half-width (* significant)."""
+        """``p delay +98.7 +- 10.3 ms *``: the value, its 95 % half-width, * when significant."""
         mark = " *" if self.significant else ""
         half = Z95 * self.stderr
         if self.kind == "delay":
@@ -444,15 +464,24 @@ def estimate_compatibility(
     usable = [r for r in records if r.n >= 10 and r.dt > 0]
 
     def fit(group: _Group, recs: Sequence[Record]) -> tuple[int, np.ndarray, np.ndarray, np.ndarray] | None:
-        preps = [_prepare(r, group.refs, group.inputs, window_s) for r in recs]
+        # short data: shorter windows, down to MIN_WINDOW_S, for 3 windows per parameter
+        total = sum(r.duration for r in recs)
+        length = max(MIN_WINDOW_S, min(window_s, total / (3 * len(group.params))))
+        preps = [_prepare(r, group.refs, group.inputs, length) for r in recs]
         windows = sum(int(p.win.max()) + 1 for p in preps)
         n_windows[group.name] = windows
         if windows <= 2 * len(group.params):
-            skipped[group.name] = f"too short: {windows} windows of {window_s:g} s"
+            skipped[group.name] = f"too short: {windows} windows of {length:g} s"
             return None
-        x, se, rms = _fit_group(group, preps, min(r.dt for r in recs))
+        dt = min(r.dt for r in recs)
+        x, se, rms = _fit_group(group, preps, dt)
+        floors = [
+            max(NEGLIGIBLE.get(f"{c} {k}", NEGLIGIBLE[k]), DELAY_FLOOR_DT * dt if k == "delay" else 0.0)
+            for c, k in group.params
+        ]
         params.extend(
-            SensorParameter(group.name, c, k, float(v), float(s)) for (c, k), v, s in zip(group.params, x, se)
+            SensorParameter(group.name, c, k, float(v), float(s), floor=f)
+            for (c, k), v, s, f in zip(group.params, x, se, floors)
         )
         return windows, x, se, rms
 
@@ -485,6 +514,9 @@ def estimate_compatibility(
             rms_out["z"] = float(done[3][0])
     else:
         skipped["depth"] = "needs z moving by more than 0.2 m, u, w and the attitude"
+    if params:  # significance family-wise: a 5 % chance that any of them is flagged by chance
+        z_crit = NormalDist().inv_cdf(1.0 - 0.025 / len(params))
+        params = [replace(p, z_crit=z_crit) for p in params]
     return Compatibility(tuple(params), rms_out, n_windows, skipped, mode)
 
 
@@ -492,11 +524,14 @@ def apply_compatibility(
     records: Sequence[Record], mode: str = DEFAULT_MODE, window_s: float = WINDOW_S
 ) -> tuple[list[Record], Compatibility | None]:
     """The records as identification should see them under ``mode`` (``off``: unchanged, no
-    estimate; ``estimate``: unchanged, the errors reported; ``correct``: the significant errors
-    removed), and the estimate."""
+        estimate; ``estimate``: unchanged, the errors reported; ``correct``: the significant errors
+        removed), and the estimate. The estimate sees the records despiked (a Hampel filter,
+    :func:`auvtui.data.conditioning.despike`)."""
     if mode == "off" or not records:
         return list(records), None
-    comp = estimate_compatibility(records, window_s, mode)
+    # estimated on despiked copies (a gyro spike pulls a least-squares fit), applied to the
+    # records as they are (identification conditions them itself)
+    comp = estimate_compatibility([despike(r)[0] for r in records], window_s, mode)
     if mode != "correct" or not comp.significant:
         return list(records), comp
     comp.applied = tuple(p.name for p in comp.significant)

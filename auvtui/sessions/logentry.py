@@ -62,13 +62,24 @@ _KEYS = (
     "label",
 )
 #: the keys a session's ``logs:`` mapping may give for all its log entries
-DEFAULT_KEYS = ("format", "columns", "units", "scale", "noise", "frame", "msg_types")
+DEFAULT_KEYS = ("format", "columns", "units", "scale", "noise", "frame", "msg_types", "compatibility")
 _MAPPINGS = ("columns", "units", "scale", "noise")
 
 
 def _check_text(value: Any, key: str) -> None:
     if value is not None and not isinstance(value, str):
         raise InputError(f"expected text, got {checks.describe(value)}", field=key, allowed="a string")
+
+
+def _check_compatibility(value: Any) -> None:
+    from ..data.compat import MODES
+
+    if value is not None and value not in MODES:
+        raise InputError(
+            f"unknown compatibility mode {checks.shown(value)}",
+            field="compatibility",
+            allowed=", ".join(MODES) + " (sensor biases, scale factors and delays from the kinematics)",
+        )
 
 
 def _check_mappings(obj: Any, set_: Any) -> None:
@@ -164,10 +175,14 @@ class LogDefaults:
     noise: Mapping[str, float] = field(default_factory=dict)
     frame: str | None = None
     msg_types: tuple[str, ...] = ()
+    #: data compatibility of the measured training records (auvtui.data.compat.MODES); None:
+    #: the default, :data:`auvtui.data.compat.DEFAULT_MODE`
+    compatibility: str | None = None
 
     def __post_init__(self) -> None:
         set_ = lambda k, v: object.__setattr__(self, k, v)  # noqa: E731 - frozen dataclass
         _check_text(self.format, "format")
+        _check_compatibility(self.compatibility)
         _check_mappings(self, set_)
         set_("frame", _check_frame(self.frame))
         set_("msg_types", _check_paths(self.msg_types))
@@ -175,6 +190,13 @@ class LogDefaults:
     @property
     def empty(self) -> bool:
         return self == LogDefaults()
+
+    @property
+    def compatibility_mode(self) -> str:
+        """The data-compatibility mode in force (the default when none is given)."""
+        from ..data.compat import DEFAULT_MODE
+
+        return self.compatibility or DEFAULT_MODE
 
     def to_dict(self) -> dict[str, Any]:
         out: dict[str, Any] = {}

@@ -39,6 +39,8 @@ def summary_text(result: PipelineResult) -> str:
     if errors:
         worst, name = max(errors)
         text += f"; worst error among identifiable {worst:.3g} % ({name})"
+    if result.compatibility is not None and result.compatibility.parameters:
+        text += "\n" + result.compatibility.summary()
     for v in result.validation:
         if v.identified is None:
             text += f"\n{v.maneuver}: {v.error or 'identified model failed'}"
