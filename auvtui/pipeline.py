@@ -198,6 +198,7 @@ def _run(
             cancel=cancel,
             monte_carlo_n=monte_carlo,
             seed=session.seed + 1000,
+            latency=ident.latency,
         )
         timings["refine"] = time.perf_counter() - t0
         _check(cancel)

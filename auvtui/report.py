@@ -100,6 +100,8 @@ def refinement_lines(res: PipelineResult) -> list[str]:
         f"{ref.normalized_cost:.3f}, about 1 at the noise floor); {ref.status}",
         "sigma (SI): " + ", ".join(f"{c} {v:.3g} ({ref.sigma_source[c]})" for c, v in ref.sigmas.items()),
     ]
+    if ref.latency is not None:
+        lines.append(ref.latency.line())
     if ref.monte_carlo:
         mc = ref.monte_carlo
         lines.append(
@@ -556,6 +558,8 @@ def results_dict(res: PipelineResult) -> dict:
         }
         if ref.monte_carlo:
             refinement["monte_carlo"] = dict(ref.monte_carlo)
+        if ref.latency is not None:
+            refinement["latency"] = ref.latency.to_dict()
         out["refinement"] = refinement
     if res.compatibility is not None:
         out["compatibility"] = res.compatibility.to_dict()

@@ -1,23 +1,30 @@
-"""The information limit: Cramer-Rao lower bound of the coefficients for a training set.
+"""The information limit of what the refinement estimates, beside the errors it makes.
 
 Run: python benchmarks/bench_crlb.py [--session rich-training] [--preset medium] [--rates 50,10]
+     [--seeds 3] [--draws 4000]
 
-For white Gaussian noise of known sigma_c on the logged channels the output-error fit
-is a maximum-likelihood estimate, and no unbiased estimator can beat the bound
+For white Gaussian noise of known sigma_c the output-error fit is a maximum-likelihood
+estimate, and no unbiased estimator can beat the Cramer-Rao bound ``cov >= (J^T W J)^-1``. The
+bound printed here is that of the problem the refinement solves, not of a simpler one:
 
-    cov(theta) >= (J^T W J)^-1,   J = d(simulated channels) / d(theta),  W = diag(1/sigma_c^2)
+* **what is estimated**: the coefficients the refinement reports with their own value (freed
+  and not pruned back to the prior, read from a noisy run at each rate), every other
+  coefficient at its true value (as the prior holds it);
+* **the start states too**: the refinement's own residuals and Jacobian
+  (:class:`auvtui.ident.refine.problem.Problem` at the true coefficients on the noise-free
+  records), in which each shooting window's start states are estimated along and projected
+  out, over the channels the refinement fits (its defaults) with the preset's sigma_c;
+* **the median error predicted by Monte Carlo** of an efficient estimator: ``--draws`` draws
+  from N(truth, bound), each draw's median relative error over the coefficients with a true
+  force share >= 1 % (the issue's set), the median over the draws (and its 10-90 % band);
+  0.674 x the median standard error is not the median error of a set of unequal errors.
 
-evaluated at the true coefficients, for every coefficient of the model (the zero-reference
-terms are estimated too). J is taken here by forward differences of the replay
-(:func:`auvtui.sim.replay.replay`) of the true model on each noise-free training record, for the
-channels the refinement fits (psi, r, v, p, phi, theta, q, w) and, as a check of what an
-accelerometer adds, v_dot and w_dot. The bound is optimistic for the real fit: it takes the
-start states as known (the fit estimates them per 30 s window) and the noise as white.
-
-Printed per logging rate: every non-zero coefficient's relative standard error (%) from the
-bound, the median over them, and the median |error| an efficient estimator would show
-(0.674 x the standard error, the median of a normal's absolute value), so a measured median
-error can be compared with what the data can give.
+Beside it, the measured figures over ``--seeds`` independent seeds (each run's noise from its
+own ``numpy.random.SeedSequence(seed)`` child, as the pipeline draws it): each seed's median
+error over the same set, their median, each coefficient's median error next to its bound,
+and the RMS of (error / bound sd): about 1 for an efficient fit, above 1 for a biased or
+inefficient one. The bound of the old benchmark (every model coefficient, the start states
+known) is printed for comparison.
 """
 
 from __future__ import annotations
@@ -28,31 +35,62 @@ import statistics
 import numpy as np
 
 from auvtui.data.record import Record
-from auvtui.ident.refine import CHANNELS
+from auvtui.ident.refine import RefineOptions
+from auvtui.ident.refine.problem import Problem
+from auvtui.ident.refine.windows import make_windows
+from auvtui.pipeline import run_session
 from auvtui.sessions.files import load_session, load_session_vehicle
 from auvtui.sim.measurement import PRESETS, MeasurementModel, measure
-from auvtui.sim.replay import replay
 from auvtui.sim.simulate import simulate_many
 
-HALF_NORMAL_MEDIAN = 0.6745
+
+def bound(vehicle, records, names, sigmas, options: RefineOptions) -> dict[str, float]:
+    """stderr (prime) of ``names`` from the refinement's projected Jacobian at the truth."""
+    sig = {c: sigmas[c] for c in options.channels}
+    windows = make_windows(records, sig, options)
+    dt = min(r.dt for r in records)
+    block = max(1, round(options.block_s / dt))
+    P = Problem(vehicle, names, windows, options, None, None, (0.0, 1.0), "bound", block)
+    theta = np.array([vehicle.coefficients[k] for k in names])
+    P.scale = np.maximum(np.abs(theta), 1e-8)
+    P.start_sensitivity(theta, update=False)
+    J = P.jacobian(theta)
+    cov = np.linalg.pinv(J.T @ J)
+    return dict(zip(names, np.sqrt(np.diag(cov)).tolist()))
 
 
-def jacobian_columns(vehicle, records, names, sigmas, accelerations):
-    """J (rows: every sample of every weighted channel of every record; columns: names)."""
-    blocks = []
-    for rec in records:
-        base = replay(vehicle, rec)
-        cols = []
-        for k in names:
-            h = 1e-4 * max(abs(vehicle.coefficients[k]), 1e-4)
-            moved = replay(vehicle.with_coefficients({k: vehicle.coefficients[k] + h}), rec)
-            parts = [(moved[c] - base[c]) / h / sigmas[c] for c in CHANNELS]
-            if accelerations:
-                for i, c in ((0, "v_dot"), (1, "w_dot")):
-                    parts.append((moved.accelerations[:, i] - base.accelerations[:, i]) / h / sigmas[c])
-            cols.append(np.concatenate(parts))
-        blocks.append(np.array(cols).T)
-    return np.vstack(blocks)
+def bound_known_starts(vehicle, records, names, sigmas, options: RefineOptions) -> dict[str, float]:
+    """The old benchmark's bound: the start states known (no projection)."""
+    sig = {c: sigmas[c] for c in options.channels}
+    windows = make_windows(records, sig, options)
+    dt = min(r.dt for r in records)
+    block = max(1, round(options.block_s / dt))
+    P = Problem(vehicle, names, windows, options, None, None, (0.0, 1.0), "bound", block)
+    theta = np.array([vehicle.coefficients[k] for k in names])
+    P.scale = np.maximum(np.abs(theta), 1e-8)
+    J = P.jacobian(theta)  # Q is None: nothing projected
+    cov = np.linalg.pinv(J.T @ J)
+    return dict(zip(names, np.sqrt(np.diag(cov)).tolist()))
+
+
+def predicted_median(truth: dict[str, float], se: dict[str, float], names, draws: int, seed: int):
+    """(median, 10 %, 90 %) over draws of the median relative error (%) of ``names``."""
+    rng = np.random.default_rng(np.random.SeedSequence(seed))
+    rel = np.array([se[k] / abs(truth[k]) for k in names])
+    z = rng.normal(size=(draws, len(names)))
+    med = np.median(np.abs(z) * rel[None, :], axis=1) * 100.0
+    return float(np.median(med)), float(np.percentile(med, 10)), float(np.percentile(med, 90))
+
+
+def true_shares(session) -> dict[str, float]:
+    res = run_session(
+        session.replace(
+            measurement=MeasurementModel(),
+            noise={},
+            identification=session.identification.replace(refine="none"),
+        )
+    )
+    return {k: c.share_pct for k, c in res.identification.coefficients.items()}
 
 
 def main(argv=None) -> None:
@@ -60,42 +98,78 @@ def main(argv=None) -> None:
     ap.add_argument("--session", default="rich-training")
     ap.add_argument("--preset", default="medium", choices=[p for p in PRESETS if p != "none"])
     ap.add_argument("--rates", default="50,10", help="logging rates in Hz, comma separated")
+    ap.add_argument("--seeds", type=int, default=3)
+    ap.add_argument("--draws", type=int, default=4000)
     args = ap.parse_args(argv)
-    session = load_session(args.session)
-    vehicle = load_session_vehicle(session)
-    truth = simulate_many([(vehicle, m, session.speed) for m in session.training], dt=session.dt)
-    # every coefficient of the model is estimated (the zero-reference terms too: the data do
-    # not say they are zero), so the bound is that of all of them; relative figures are
-    # printed for the non-zero ones
-    every = list(session.identification.selected_terms)
-    names = [k for k in every if vehicle.coefficients[k] != 0.0]
+    base = load_session(args.session)
+    vehicle = load_session_vehicle(base)
+    truth = vehicle.coefficients
+    shares = true_shares(base)
+    sims = simulate_many([(vehicle, m, base.speed) for m in base.training], dt=base.dt)
     sigmas = PRESETS[args.preset]
-    print(
-        f"{args.session}, {len(truth)} training runs, preset {args.preset}: Cramer-Rao bound of "
-        f"{len(every)} coefficients estimated together; relative stderr % of the {len(names)} "
-        "non-zero ones"
-    )
-    table: dict[str, dict[str, float]] = {}
+    options = RefineOptions()
+    print(f"{args.session}, {len(sims)} training runs, preset {args.preset}, {args.seeds} seeds")
     for rate in (float(r) for r in args.rates.split(",")):
-        model = MeasurementModel(preset="none", rate_hz=None if rate >= 1 / session.dt - 1e-9 else rate)
-        records = [Record.from_sim(measure(r, model)) for r in truth]
-        for accel in (False, True):
-            J = jacobian_columns(vehicle, records, every, sigmas, accel)
-            cov = np.linalg.inv(J.T @ J)
-            se = dict(zip(every, np.sqrt(np.diag(cov))))
-            rel = np.array([100.0 * se[k] / abs(vehicle.coefficients[k]) for k in names])
-            label = f"{rate:g} Hz" + (" + v_dot, w_dot" if accel else "")
-            table[label] = dict(zip(names, rel))
-            med = statistics.median(rel)
-            print(
-                f"  {label}: median stderr {med:.3f} %, median |error| of an efficient estimator "
-                f"{HALF_NORMAL_MEDIAN * med:.3f} %, largest {names[int(np.argmax(rel))]} {rel.max():.3g} %",
-                flush=True,
-            )
-    print("\n| coefficient | " + " | ".join(table) + " |")
-    print("| --- | " + " | ".join("---" for _ in table) + " |")
-    for k in names:
-        print(f"| {k} | " + " | ".join(f"{table[c][k]:.3g}" for c in table) + " |")
+        rate_hz = None if rate >= 1 / base.dt - 1e-9 else rate
+        model = MeasurementModel(preset=args.preset, rate_hz=rate_hz)
+        ident = base.identification.replace(refine="output-error")
+        runs = []
+        for seed in range(args.seeds):
+            res = run_session(base.replace(measurement=model, seed=seed, noise={}, identification=ident))
+            runs.append(res)
+        ref = runs[0].identification.refinement
+        assert ref is not None
+        reported = [k for k in ref.free if k not in ref.pruned]
+        big = [k for k in reported if truth[k] != 0.0 and shares.get(k, 0.0) >= 1.0]
+        clean = [Record.from_sim(measure(r, MeasurementModel(preset="none", rate_hz=rate_hz))) for r in sims]
+        se = bound(vehicle, clean, reported, sigmas, options)
+        every = [k for k in base.identification.selected_terms]
+        se_old = bound_known_starts(vehicle, clean, every, sigmas, options)
+        pm, p10, p90 = predicted_median(truth, se, big, args.draws, seed=int(rate))
+        errs: dict[str, list[float]] = {k: [] for k in big}
+        z2: list[float] = []
+        seed_medians = []
+        covered = total = 0
+        for res in runs:
+            coefs = res.identification.coefficients
+            e = []
+            for k in big:
+                c = coefs[k]
+                if c.identified is None:
+                    continue
+                err = 100.0 * abs(c.identified - truth[k]) / abs(truth[k])
+                errs[k].append(err)
+                e.append(err)
+                z2.append(((c.identified - truth[k]) / se[k]) ** 2)
+            seed_medians.append(statistics.median(e))
+            for c in coefs.values():
+                if c.identifiable and c.ci95 is not None:
+                    total += 1
+                    covered += c.ci95[0] <= truth[c.name] <= c.ci95[1]
+        old_big = [k for k in every if truth[k] != 0.0 and shares.get(k, 0.0) >= 1.0]
+        old_med = 0.6745 * statistics.median([100 * se_old[k] / abs(truth[k]) for k in old_big])
+        label = f"{rate:g} Hz"
+        print(
+            f"\n== {label}: bound of the {len(reported)} coefficients reported (of {len(ref.free)} freed; "
+            f"pruned {len(ref.pruned)}) with {ref.n_windows} windows' start states; "
+            f"median error over the {len(big)} with share >= 1 %:"
+        )
+        print(
+            f"   predicted (Monte Carlo of an efficient estimator, {args.draws} draws) {pm:.3f} % "
+            f"(10-90 %: {p10:.3f} .. {p90:.3f}) | measured median over seeds "
+            f"{statistics.median(seed_medians):.3f} % (seeds: {', '.join(f'{m:.3f}' for m in seed_medians)}) | "
+            f"RMS(error / bound sd) {np.sqrt(np.mean(z2)):.2f} | coverage {covered}/{total} = "
+            f"{100 * covered / max(total, 1):.1f} %"
+        )
+        print(
+            f"   the old bound (all {len(every)} coefficients, start states known): 0.674 x median stderr = {old_med:.3f} %"
+        )
+        print("   | coefficient | share % | bound sd % | measured median |error| % | ratio |")
+        print("   | --- | --- | --- | --- | --- |")
+        for k in big:
+            b = 100 * se[k] / abs(truth[k])
+            m = statistics.median(errs[k]) if errs[k] else float("nan")
+            print(f"   | {k} | {shares[k]:.3g} | {b:.3g} | {m:.3g} | {m / b:.2f} |")
 
 
 if __name__ == "__main__":

@@ -21,6 +21,7 @@ __getattr__, __all__ = lazy_api(
             "SensorParameter",
             "apply_compatibility",
             "estimate_compatibility",
+            "shift_channels",
         ),
         "conditioning": (
             "despike",

@@ -51,7 +51,7 @@ from scipy.optimize import least_squares
 from scipy.signal import savgol_filter
 
 from .conditioning import despike
-from .record import RECORD_INDEX, Record
+from .record import DEFLECTIONS, RECORD_INDEX, Record
 
 Z95 = 1.959963984540054
 #: the session option's values (``logs: {compatibility: ...}``)
@@ -286,6 +286,29 @@ def _shifted(t: np.ndarray, x: np.ndarray, tau: float) -> np.ndarray:
             out = np.interp(t + tau, t[ok], x[ok])
         return out
     return np.interp(t + tau, t, x)
+
+
+def shift_channels(rec: Record, delays: Mapping[str, float]) -> Record:
+    """``rec`` with each channel c of ``delays`` read ``delays[c]`` seconds later: a channel
+    logged tau late, c_logged(t) = c(t - tau), gives c(t) = c_logged(t + tau) (linear
+    interpolation, the end values held). Any state, ``u`` or deflection channel."""
+    if not any(delays.values()):
+        return rec
+    states = np.array(rec.states, dtype=float)
+    defl = np.array(rec.deflections, dtype=float)
+    u = np.array(rec.u, dtype=float)
+    for ch, tau in delays.items():
+        if tau == 0.0:
+            continue
+        if ch == "u":
+            u = _shifted(rec.t, u, tau)
+        elif ch in DEFLECTIONS:
+            j = DEFLECTIONS.index(ch)
+            defl[:, j] = _shifted(rec.t, defl[:, j], tau)
+        else:
+            j = RECORD_INDEX[ch]
+            states[:, j] = _shifted(rec.t, states[:, j], tau)
+    return replace(rec, states=states, deflections=defl, u=u)
 
 
 def _window_slices(n: int, dt: float, window_s: float) -> list[slice]:

@@ -100,6 +100,7 @@ class IdentifyOptions:
     despike: str = "auto"  # auto (measured data only) | on | off: Hampel pre-filter
     despike_window: int = 7  # samples (odd)
     despike_threshold: float = 3.0  # scaled MADs
+    latency: tuple[str, ...] = ()  # channels whose latency the output-error fit estimates
 
     def __post_init__(self) -> None:
         """The solver and its C and epsilon are checked here, once for every caller."""

@@ -109,6 +109,7 @@ _ID_KEYS = (
     "despike",
     "despike_window",
     "despike_threshold",
+    "latency",
 )
 
 
@@ -151,7 +152,9 @@ class IdentificationSettings(IdentifyOptions):
     ``none`` (the equation-error estimate) or ``output-error`` (refined so that the
     model flown on the training records' own inputs matches the measured states;
     :mod:`auvtui.ident.refine`). ``interval_pct``: a coefficient is flagged identifiable only
-    when its 95 % interval lies within +- this % of its value (default 5).
+    when its 95 % interval lies within +- this % of its value (default 5). ``latency``: channels
+    (deflections, fitted outputs) whose latency the output-error fit estimates along
+    (:mod:`auvtui.ident.refine.latency`).
     """
 
     def __post_init__(self) -> None:
@@ -264,6 +267,9 @@ class IdentificationSettings(IdentifyOptions):
                 allowed="a number of scaled MADs, 0 < threshold <= 100",
             ),
         )
+        from ..ident.refine.latency import check_latency_channels
+
+        set_("latency", check_latency_channels(self.latency))
         if not isinstance(self.constant_terms, bool):
             raise InputError(
                 f"expected true or false, got {checks.describe(self.constant_terms)}",
@@ -287,6 +293,8 @@ class IdentificationSettings(IdentifyOptions):
         out: dict[str, Any] = {}
         for f in fields(self):
             value = getattr(self, f.name)
+            if f.name == "latency" and not value:
+                continue  # written only when given
             out[f.name] = list(value) if isinstance(value, tuple) else value
         return out
 

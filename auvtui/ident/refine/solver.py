@@ -60,6 +60,7 @@ class RefineResult:
     residual_rms: dict[str, float] = field(default_factory=dict)
     monte_carlo: dict[str, Any] | None = None  # see monte_carlo()
     input_sigmas: dict[str, float] = field(default_factory=dict)  # dr, ds, db noise used
+    latency: Any = None  # a latency.LatencyEstimate when latencies are estimated along
 
     @property
     def normalized_cost(self) -> float:
@@ -401,16 +402,25 @@ def refine_identification(
     cancel: threading.Event | None = None,
     monte_carlo_n: int = 0,
     seed: int = 0,
+    latency: Sequence[str] = (),
 ) -> Identification:
     """``identification`` (equation error) refined by output error on ``records``: a
     new Identification whose coefficients carry the refined values, output-error
     stderr and 95 % intervals, and the interval verdict as their identifiability;
-    ``.refinement`` holds the :class:`RefineResult` and the model it applies."""
+    ``.refinement`` holds the :class:`RefineResult` and the model it applies. ``latency``:
+    channels whose latency is estimated along (:mod:`auvtui.ident.refine.latency`)."""
     free = free_coefficients(identification, records)
     moved = moved_surfaces(records)
     # every free coefficient has an identified value (free_coefficients)
     start = {k: v for k in free if (v := identification.coefficients[k].identified) is not None}
-    res = refine(records, prior, start, free, sigmas, options, progress, cancel)
+    if latency:  # the latencies of these channels estimated along (auvtui.ident.refine.latency)
+        from .latency import refine_with_latency
+
+        res, records = refine_with_latency(
+            refine, records, prior, start, free, latency, sigmas, options, progress, cancel
+        )
+    else:
+        res = refine(records, prior, start, free, sigmas, options, progress, cancel)
     if monte_carlo_n > 0:
         res.monte_carlo = monte_carlo(records, prior, res, monte_carlo_n, seed, options, progress, cancel)
     coefs = {}

@@ -1,0 +1,246 @@
+"""Latency of logged channels as output-error parameters (``identification.latency``).
+
+A channel c logged ``tau_c`` late (``c_logged(t) = c(t - tau_c)``) is read at ``t + tau_c``
+before the fit (:func:`auvtui.data.compat.shift_channels`): a deflection's latency moves the
+inputs the model is flown on, an output channel's the measurement it is compared with. The
+latencies are relative to the motion sensors' time: motion sensors logged 20 ms late against
+the fins show as a fin latency of -20 ms.
+
+The fit (a separable loop around :func:`auvtui.ident.refine.solver.refine`):
+
+1. the coefficients refined at the current latencies;
+2. Gauss-Newton steps on (coefficients, latencies) together: the coefficients' columns are the
+   refinement's own Jacobian (:class:`~auvtui.ident.refine.problem.Problem`, window starts
+   projected out as in the fit), each latency's column a difference of the residuals with the
+   channel shifted by a tenth of a sample; a step that does not lower the cost is halved;
+3. once the latencies move by less than :data:`TOL_S`, the coefficients refined once more at
+   the latencies found.
+
+Intervals: the joint sandwich covariance (:func:`auvtui.ident.uncertainty.sandwich`, per
+window and channel, the refinement's lag) of the coefficients and latencies; each
+coefficient's interval is widened by the ratio of its joint to its conditional standard error
+(what not knowing the latencies costs it).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import threading
+import time
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from ...data.compat import shift_channels
+from ...data.record import DEFLECTIONS, Record
+from ...errors import InputError
+from ...model.vehicle import Vehicle
+from ...progress import emit
+from ..uncertainty import Z95, ci95, interval_verdict, sandwich
+from .blas import single_threaded_blas
+from .options import CHANNELS, Progress, RefineOptions
+from .problem import Problem
+from .windows import make_windows
+
+#: the channels a latency can be estimated for: the deflections and the fitted outputs
+LATENCY_CHANNELS: tuple[str, ...] = DEFLECTIONS + CHANNELS
+MAX_LATENCY_S = 0.5
+TOL_S = 5e-4  # the latencies have converged when a step moves them by less
+MAX_STEPS = 6
+
+
+@dataclass(frozen=True)
+class LatencyEstimate:
+    """The latencies estimated (s, relative to the motion sensors), with their intervals."""
+
+    values: dict[str, float]
+    stderr: dict[str, float]
+    steps: int
+    inflation: dict[str, float]  # per coefficient: joint / conditional stderr
+
+    def ci95(self, channel: str) -> tuple[float, float]:
+        return ci95(self.values[channel], self.stderr[channel])
+
+    def line(self) -> str:
+        return "latency (output-error parameters, 95 % intervals): " + ", ".join(
+            f"{c} {1000 * v:+.1f} +- {1000 * Z95 * self.stderr[c]:.1f} ms" for c, v in self.values.items()
+        )
+
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            c: {"value_s": v, "stderr_s": self.stderr[c], "ci95_s": list(self.ci95(c))}
+            for c, v in self.values.items()
+        } | {"steps": self.steps}
+
+
+def check_latency_channels(value: Any, field: str = "latency") -> tuple[str, ...]:
+    """``identification.latency``: a list of channel names of :data:`LATENCY_CHANNELS`."""
+    allowed = "a list of " + ", ".join(LATENCY_CHANNELS) + " (the channels whose latency is estimated)"
+    if value is None:
+        return ()
+    if isinstance(value, str) or not isinstance(value, Sequence):
+        raise InputError(
+            f"expected a list, got {type(value).__name__} {value!r}", field=field, allowed=allowed
+        )
+    out: list[str] = []
+    for k, c in enumerate(value):
+        if c not in LATENCY_CHANNELS:
+            raise InputError(f"unknown channel {c!r}", field=f"{field}[{k}]", allowed=allowed)
+        if c in out:
+            raise InputError(f"{c} is listed twice", field=f"{field}[{k}]", allowed=allowed)
+        out.append(str(c))
+    return tuple(out)
+
+
+def shifted(records: Sequence[Record], channels: Sequence[str], tau: np.ndarray) -> list[Record]:
+    return [shift_channels(r, dict(zip(channels, map(float, tau)))) for r in records]
+
+
+def _problem(
+    records: Sequence[Record],
+    prior: Vehicle,
+    names: Sequence[str],
+    sig: Mapping[str, float],
+    sigmas: Mapping[str, float] | None,
+    options: RefineOptions,
+    cancel: threading.Event | None,
+) -> Problem:
+    windows = make_windows(records, sig, options, sigmas)
+    dt = min(r.dt for r in records)
+    block = max(1, round(options.block_s / dt))
+    return Problem(prior, names, windows, options, None, cancel, (0.0, 1.0), "latency", block)
+
+
+def estimate_latency(
+    records: Sequence[Record],
+    prior: Vehicle,
+    values: Mapping[str, float],
+    names: Sequence[str],
+    channels: Sequence[str],
+    sig: Mapping[str, float],
+    sigmas: Mapping[str, float] | None,
+    options: RefineOptions,
+    tau0: np.ndarray | None = None,
+    progress: Progress | None = None,
+    cancel: threading.Event | None = None,
+) -> tuple[np.ndarray, np.ndarray, LatencyEstimate]:
+    """Gauss-Newton steps 2 of the module docstring from the coefficients ``values`` (of
+    ``names``, refined at ``tau0``): (latencies, coefficients, the estimate with intervals)."""
+    dt = min(r.dt for r in records)
+    h = 0.1 * dt
+    names = tuple(names)
+    theta = np.array([float(values[k]) for k in names])
+    tau = np.zeros(len(channels)) if tau0 is None else np.asarray(tau0, float).copy()
+
+    def state(tau: np.ndarray, theta: np.ndarray) -> tuple[Problem, np.ndarray]:
+        P = _problem(shifted(records, channels, tau), prior, names, sig, sigmas, options, cancel)
+        P.scale = np.maximum(np.abs(theta), 1e-8)
+        P.start_sensitivity(theta, update=True)
+        return P, P.residuals(theta)
+
+    def columns(P: Problem, tau: np.ndarray, theta: np.ndarray, r0: np.ndarray) -> np.ndarray:
+        cols = []
+        for j in range(len(channels)):
+            t2 = tau.copy()
+            t2[j] += h
+            Ph = _problem(shifted(records, channels, t2), prior, names, sig, sigmas, options, cancel)
+            Ph.x0, Ph.Q = P.x0.copy(), P.Q
+            cols.append((Ph.residuals(theta) - r0) / h)
+        return np.column_stack([P.jacobian(theta), *cols])
+
+    P, r = state(tau, theta)
+    cost = float(r @ r)
+    steps = 0
+    for steps in range(1, MAX_STEPS + 1):
+        emit(progress, "refine", 0.5, f"latency: Gauss-Newton step {steps}")
+        J = columns(P, tau, theta, r)
+        d = np.sqrt(np.maximum(np.sum(J**2, axis=0), 1e-300))
+        step = np.linalg.lstsq(J / d, -r, rcond=None)[0] / d
+        limit = max(2 * dt, 0.05)
+        step[len(names) :] = np.clip(step[len(names) :], -limit, limit)
+        for _ in range(4):  # halve a step that does not lower the cost
+            tau_new = np.clip(tau + step[len(names) :], -MAX_LATENCY_S, MAX_LATENCY_S)
+            theta_new = theta + step[: len(names)]
+            P_new, r_new = state(tau_new, theta_new)
+            if float(r_new @ r_new) < cost:
+                break
+            step *= 0.5
+        else:
+            break
+        moved = float(np.max(np.abs(tau_new - tau))) if len(tau) else 0.0
+        P, r, tau, theta, cost = P_new, r_new, tau_new, theta_new, float(r_new @ r_new)
+        if moved < TOL_S:
+            break
+    J = columns(P, tau, theta, r)
+    lag = max(2, round(options.correlation_s / (P.block * dt)))
+    joint = sandwich(P.blocks(theta, J), max_lag=lag)
+    cond = sandwich(P.blocks(theta, J[:, : len(names)]), max_lag=lag)
+    p = len(names)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        ratio = np.where(cond.stderr > 0, joint.stderr[:p] / cond.stderr, 1.0)
+    est = LatencyEstimate(
+        values={c: float(v) for c, v in zip(channels, tau)},
+        stderr={c: float(s) for c, s in zip(channels, joint.stderr[p:])},
+        steps=steps,
+        inflation={k: float(max(x, 1.0)) if math.isfinite(x) else 1.0 for k, x in zip(names, ratio)},
+    )
+    return tau, theta, est
+
+
+def refine_with_latency(
+    refine: Callable[..., Any],
+    records: Sequence[Record],
+    prior: Vehicle,
+    start: Mapping[str, float],
+    free: Sequence[str],
+    channels: Sequence[str],
+    sigmas: Mapping[str, float] | None = None,
+    options: RefineOptions = RefineOptions(),
+    progress: Progress | None = None,
+    cancel: threading.Event | None = None,
+) -> tuple[Any, list[Record]]:
+    """The refinement with the latencies of ``channels`` estimated along (module docstring):
+    (the :class:`~auvtui.ident.refine.solver.RefineResult` at the latencies found, with
+    ``latency`` set and the coefficients' intervals widened; the records as shifted).
+    ``refine`` is :func:`auvtui.ident.refine.solver.refine` (passed in: the solver calls this
+    module)."""
+    started = time.perf_counter()
+    first = refine(records, prior, start, free, sigmas, options, progress, cancel)
+    kept = tuple(k for k in first.free if k not in first.pruned)
+    with single_threaded_blas():
+        tau, theta, est = estimate_latency(
+            records,
+            prior,
+            first.values,
+            kept,
+            channels,
+            first.sigmas,
+            sigmas,
+            options,
+            None,
+            progress,
+            cancel,
+        )
+    fixed = shifted(records, channels, tau)
+    again = {**first.values, **dict(zip(kept, map(float, theta)))}
+    res = refine(fixed, prior, again, free, sigmas, options, progress, cancel)
+    stderr = dict(res.stderr)
+    verdict = dict(res.verdict)
+    for k, f in est.inflation.items():
+        if k in stderr and k not in res.pruned:
+            stderr[k] = stderr[k] * f
+            verdict[k] = interval_verdict(res.values[k], stderr[k])
+    res = dataclasses.replace(
+        res,
+        stderr=stderr,
+        ci95={k: ci95(res.values[k], stderr[k]) for k in res.free},
+        verdict=verdict,
+        latency=est,
+        nfev=first.nfev + res.nfev,
+        njev=first.njev + res.njev,
+        seconds=time.perf_counter() - started,
+    )
+    return res, fixed
