@@ -47,8 +47,6 @@ from statistics import NormalDist
 from typing import Any, Protocol
 
 import numpy as np
-from scipy.optimize import least_squares
-from scipy.signal import savgol_filter
 
 from .conditioning import despike
 from .record import DEFLECTIONS, RECORD_INDEX, Record
@@ -374,6 +372,8 @@ def _prepare(rec: Record, refs: tuple[str, ...], inputs: tuple[str, ...], window
         win[sl] = k
     meas = np.stack([np.asarray(rec[a], float) for a in refs], axis=1)
     t = rec.t - rec.t[0]
+    from scipy.signal import savgol_filter
+
     m = max(5, round(SMOOTH_S / rec.dt) | 1)
     xs = savgol_filter(x, m, 2, axis=0, mode="interp") if rec.n > m else x
     return _Prepared(t, win, meas, _cumtrapz(g * x[:, None, :], rec.dt), _cumtrapz(g, rec.dt), g, xs, rec.dt)
@@ -429,6 +429,8 @@ def _fit_group(
     group: _Group, preps: Sequence[_Prepared], dt: float
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(values, stderr, residual RMS per reference) of the group's parameters."""
+    from scipy.optimize import least_squares
+
     kinds = [k for _, k in group.params]
     x0 = np.array([1.0 if k == "scale" else 0.0 for k in kinds])
     lo = np.array([0.5 if k == "scale" else (-MAX_DELAY_S if k == "delay" else -np.inf) for k in kinds])

@@ -35,18 +35,15 @@ from typing import Any
 import numpy as np
 
 from ...data.compat import shift_channels
-from ...data.record import DEFLECTIONS, Record
-from ...errors import InputError
+from ...data.record import Record
 from ...model.vehicle import Vehicle
 from ...progress import emit
 from ..uncertainty import Z95, ci95, interval_verdict, sandwich
 from .blas import single_threaded_blas
-from .options import CHANNELS, Progress, RefineOptions
+from .options import Progress, RefineOptions
 from .problem import Problem
 from .windows import make_windows
 
-#: the channels a latency can be estimated for: the deflections and the fitted outputs
-LATENCY_CHANNELS: tuple[str, ...] = DEFLECTIONS + CHANNELS
 MAX_LATENCY_S = 0.5
 TOL_S = 5e-4  # the latencies have converged when a step moves them by less
 MAX_STEPS = 6
@@ -74,25 +71,6 @@ class LatencyEstimate:
             c: {"value_s": v, "stderr_s": self.stderr[c], "ci95_s": list(self.ci95(c))}
             for c, v in self.values.items()
         } | {"steps": self.steps}
-
-
-def check_latency_channels(value: Any, field: str = "latency") -> tuple[str, ...]:
-    """``identification.latency``: a list of channel names of :data:`LATENCY_CHANNELS`."""
-    allowed = "a list of " + ", ".join(LATENCY_CHANNELS) + " (the channels whose latency is estimated)"
-    if value is None:
-        return ()
-    if isinstance(value, str) or not isinstance(value, Sequence):
-        raise InputError(
-            f"expected a list, got {type(value).__name__} {value!r}", field=field, allowed=allowed
-        )
-    out: list[str] = []
-    for k, c in enumerate(value):
-        if c not in LATENCY_CHANNELS:
-            raise InputError(f"unknown channel {c!r}", field=f"{field}[{k}]", allowed=allowed)
-        if c in out:
-            raise InputError(f"{c} is listed twice", field=f"{field}[{k}]", allowed=allowed)
-        out.append(str(c))
-    return tuple(out)
 
 
 def shifted(records: Sequence[Record], channels: Sequence[str], tau: np.ndarray) -> list[Record]:
@@ -201,6 +179,7 @@ def refine_with_latency(
     options: RefineOptions = RefineOptions(),
     progress: Progress | None = None,
     cancel: threading.Event | None = None,
+    chooser: Any = None,
 ) -> tuple[Any, list[Record]]:
     """The refinement with the latencies of ``channels`` estimated along (module docstring):
     (the :class:`~auvtui.ident.refine.solver.RefineResult` at the latencies found, with
@@ -208,7 +187,7 @@ def refine_with_latency(
     ``refine`` is :func:`auvtui.ident.refine.solver.refine` (passed in: the solver calls this
     module)."""
     started = time.perf_counter()
-    first = refine(records, prior, start, free, sigmas, options, progress, cancel)
+    first = refine(records, prior, start, free, sigmas, options, progress, cancel, chooser)
     kept = tuple(k for k in first.free if k not in first.pruned)
     with single_threaded_blas():
         tau, theta, est = estimate_latency(
@@ -226,17 +205,18 @@ def refine_with_latency(
         )
     fixed = shifted(records, channels, tau)
     again = {**first.values, **dict(zip(kept, map(float, theta)))}
-    res = refine(fixed, prior, again, free, sigmas, options, progress, cancel)
+    res = refine(fixed, prior, again, free, sigmas, options, progress, cancel, chooser)
     stderr = dict(res.stderr)
     verdict = dict(res.verdict)
+    q = {k: res.quantile.get(k, Z95) for k in res.free}
     for k, f in est.inflation.items():
         if k in stderr and k not in res.pruned:
             stderr[k] = stderr[k] * f
-            verdict[k] = interval_verdict(res.values[k], stderr[k])
+            verdict[k] = interval_verdict(res.values[k], stderr[k], q[k])
     res = dataclasses.replace(
         res,
         stderr=stderr,
-        ci95={k: ci95(res.values[k], stderr[k]) for k in res.free},
+        ci95={k: ci95(res.values[k], stderr[k], q[k]) for k in res.free},
         verdict=verdict,
         latency=est,
         nfev=first.nfev + res.nfev,
