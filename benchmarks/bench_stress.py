@@ -1,7 +1,10 @@
 """Intervals when the assumptions break: coverage of the 95 % intervals, or a warning naming
 the failed adequacy test, in every run of the stress cases.
 
-Run: python benchmarks/bench_stress.py [--seeds 3] [--case NAME ...]
+Run: python benchmarks/bench_stress.py [--seeds 3] [--case NAME ...] [--latency dr,ds,db]
+
+``--latency`` estimates those channels' latencies along (``identification.latency``) in every
+run, and prints each estimate.
 
 rich-training at ``medium``, logged at 10 Hz (the noise issue's setting), seeds 0..N-1 (each
 run's noise from its own ``numpy.random.SeedSequence`` child). Cases:
@@ -71,11 +74,13 @@ def session_for(case: str, seed: int, tmp: Path):
     return logs, load_session_vehicle(truth)
 
 
-def run_case(case: str, seeds: int) -> list[dict]:
+def run_case(case: str, seeds: int, latency: tuple[str, ...] = ()) -> list[dict]:
     rows = []
     for seed in range(seeds):
         with tempfile.TemporaryDirectory() as tmp:
             s, truth = session_for(case, seed, Path(tmp))
+            if latency:
+                s = s.replace(identification=s.identification.replace(latency=latency))
             t0 = time.perf_counter()
             res = run_session(s)
             seconds = time.perf_counter() - t0
@@ -104,23 +109,36 @@ def run_case(case: str, seeds: int) -> list[dict]:
                 "median_error": statistics.median(errs) if errs else float("nan"),
                 "seconds": seconds,
                 "chosen": res.candidates.chosen if res.candidates else "-",
+                "latency": _latency_text(res),
             }
         )
     return rows
+
+
+def _latency_text(res) -> str:
+    ref = res.identification.refinement
+    lat = getattr(ref, "latency", None) if ref is not None else None
+    if lat is None:
+        return ""
+    return "; latency " + ", ".join(
+        f"{c} {1000 * v:+.1f} +- {1000 * 1.96 * lat.stderr[c]:.1f} ms" for c, v in lat.values.items()
+    )
 
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seeds", type=int, default=3)
     ap.add_argument("--case", nargs="*", default=list(CASES))
+    ap.add_argument("--latency", default="", help="channels whose latency is estimated, e.g. dr,ds,db")
     args = ap.parse_args(argv)
+    latency = tuple(c for c in args.latency.split(",") if c)
     load_vehicle("npsauv2")
     bad = 0
     print(
         f"rich-training, medium, 10 Hz, seeds 0..{args.seeds - 1}; ok = coverage >= {COVERAGE_OK:g} % or a warning naming the failed test"
     )
     for case in args.case:
-        rows = run_case(case, args.seeds)
+        rows = run_case(case, args.seeds, latency)
         covs = [r["coverage"] for r in rows]
         print(
             f"\n== {case}: coverage median {statistics.median(covs):.1f} %, runs ok {sum(r['ok'] for r in rows)}/{len(rows)}"
@@ -130,7 +148,7 @@ def main(argv=None) -> int:
                 f"  seed {r['seed']}: coverage {r['coverage']:5.1f} % of {r['flagged']:2d} flagged, "
                 f"median error {r['median_error']:.3g} %, verdict {r['verdict']}, failed tests "
                 f"{', '.join(r['failed']) or 'none'} ({'named in a warning' if r['named'] else 'no warning'}); "
-                f"intervals {r['intervals']}; chosen {r['chosen']}; {r['seconds']:.0f} s"
+                f"intervals {r['intervals']}; chosen {r['chosen']}; {r['seconds']:.0f} s{r['latency']}"
                 + ("" if r["ok"] else "  <-- neither")
             )
             bad += not r["ok"]

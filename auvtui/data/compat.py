@@ -29,8 +29,9 @@ cluster-robust sandwich over windows, ``(J^T J)^-1 [sum_w J_w^T r_w r_w^T J_w] (
 W / (W - n_par)``, honest for any correlation inside a window (integrated gyro noise, a
 drifting reference). A parameter is *significant* when it is farther from the null value (0
 for a bias or a delay, 1 for a scale factor) than a family-wise 95 % level allows (Bonferroni
-over the parameters estimated: 2.87 stderr for 12), so data without sensor errors have a 5 %
-chance of any correction at all; :meth:`Compatibility.correct` applies the significant ones,
+over the parameters estimated, with Student's t for the windows left: 2.87 stderr for 12
+parameters and many windows), so data without sensor errors have a 5 % chance of any
+correction at all; :meth:`Compatibility.correct` applies the significant ones,
 ``c(t) = (c_logged(t + tau_c) - b_c) / k_c``. The reported intervals are the individual 95 %
 ones.
 
@@ -43,12 +44,11 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field, replace
-from statistics import NormalDist
 from typing import Any, Protocol
 
 import numpy as np
 
-from .conditioning import despike
+from .conditioning import despike, noise_sigma
 from .record import DEFLECTIONS, RECORD_INDEX, Record
 
 Z95 = 1.959963984540054
@@ -66,6 +66,7 @@ MIN_RATE_STD = 2e-3
 #: w moves enough for its scale factor and the DVL delay when its std exceeds this (m/s)
 MIN_W_STD = 5e-3
 MIN_DEPTH_CHANGE_M = 0.2
+MIN_SNR = 3.0  # signal std / white-noise sigma for a scale factor and a delay
 #: sensor errors too small to matter whatever their interval: a gyro bias of 0.0006 deg/s, a
 #: DVL bias of 0.1 mm/s, a scale factor within 0.1 %, a delay of 1 ms or 5 % of the sample
 #: interval (noise-free records have standard errors of ~0, and the trapezoidal integration
@@ -474,7 +475,18 @@ def _fit_group(
 
 
 def _moves(recs: Sequence[Record], ch: str, least: float) -> bool:
-    return any(rec.has(ch) and float(np.nanstd(np.asarray(rec[ch], float))) > least for rec in recs)
+    """The channel varies by more than ``least`` and by :data:`MIN_SNR` times its white noise
+    (a scale factor fitted on a channel whose noise rivals its signal is pulled above 1: the
+    larger k, the less of the input's integrated noise is left in the residual)."""
+    for rec in recs:
+        if not rec.has(ch):
+            continue
+        x = np.asarray(rec[ch], float)
+        x = x[np.isfinite(x)]
+        sd = float(np.std(x)) if len(x) else 0.0
+        if sd > least and sd > MIN_SNR * noise_sigma(x):
+            return True
+    return False
 
 
 def estimate_compatibility(
@@ -539,9 +551,16 @@ def estimate_compatibility(
             rms_out["z"] = float(done[3][0])
     else:
         skipped["depth"] = "needs z moving by more than 0.2 m, u, w and the attitude"
-    if params:  # significance family-wise: a 5 % chance that any of them is flagged by chance
-        z_crit = NormalDist().inv_cdf(1.0 - 0.025 / len(params))
-        params = [replace(p, z_crit=z_crit) for p in params]
+    if params:  # significance family-wise: a 5 % chance that any of them is flagged by chance,
+        # with a t quantile for the group's windows (few clusters make the sandwich optimistic)
+        from scipy.stats import t as student
+
+        level = 1.0 - 0.025 / len(params)
+        out = []
+        for prm in params:
+            dof = n_windows[prm.group] - sum(q.group == prm.group for q in params)
+            out.append(replace(prm, z_crit=float(student.ppf(level, max(dof, 1)))))
+        params = out
     return Compatibility(tuple(params), rms_out, n_windows, skipped, mode)
 
 
