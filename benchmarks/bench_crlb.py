@@ -37,17 +37,18 @@ import numpy as np
 from auvtui.data.record import Record
 from auvtui.ident.refine import RefineOptions
 from auvtui.ident.refine.problem import Problem
+from auvtui.ident.refine.solver import refine_options
 from auvtui.ident.refine.windows import make_windows
 from auvtui.pipeline import run_session
 from auvtui.sessions.files import load_session, load_session_vehicle
-from auvtui.sim.measurement import PRESETS, MeasurementModel, measure
+from auvtui.sim.measurement import PRESETS, TYPICAL, MeasurementModel, measure
 from auvtui.sim.simulate import simulate_many
 
 
 def bound(vehicle, records, names, sigmas, options: RefineOptions) -> dict[str, float]:
     """stderr (prime) of ``names`` from the refinement's projected Jacobian at the truth."""
-    sig = {c: sigmas[c] for c in options.channels}
-    windows = make_windows(records, sig, options)
+    sig = {c: sigmas.get(c, TYPICAL.get(c, 0.0)) for c in options.channels}
+    windows = make_windows(records, sig, options, None, vehicle)
     dt = min(r.dt for r in records)
     block = max(1, round(options.block_s / dt))
     P = Problem(vehicle, names, windows, options, None, None, (0.0, 1.0), "bound", block)
@@ -61,8 +62,8 @@ def bound(vehicle, records, names, sigmas, options: RefineOptions) -> dict[str, 
 
 def bound_known_starts(vehicle, records, names, sigmas, options: RefineOptions) -> dict[str, float]:
     """The old benchmark's bound: the start states known (no projection)."""
-    sig = {c: sigmas[c] for c in options.channels}
-    windows = make_windows(records, sig, options)
+    sig = {c: sigmas.get(c, TYPICAL.get(c, 0.0)) for c in options.channels}
+    windows = make_windows(records, sig, options, None, vehicle)
     dt = min(r.dt for r in records)
     block = max(1, round(options.block_s / dt))
     P = Problem(vehicle, names, windows, options, None, None, (0.0, 1.0), "bound", block)
@@ -106,8 +107,7 @@ def main(argv=None) -> None:
     truth = vehicle.coefficients
     shares = true_shares(base)
     sims = simulate_many([(vehicle, m, base.speed) for m in base.training], dt=base.dt)
-    sigmas = PRESETS[args.preset]
-    options = RefineOptions()
+    sigmas = {c: s for c, s in PRESETS[args.preset].items() if s > 0}
     print(f"{args.session}, {len(sims)} training runs, preset {args.preset}, {args.seeds} seeds")
     for rate in (float(r) for r in args.rates.split(",")):
         rate_hz = None if rate >= 1 / base.dt - 1e-9 else rate
@@ -122,6 +122,8 @@ def main(argv=None) -> None:
         reported = [k for k in ref.free if k not in ref.pruned]
         big = [k for k in reported if truth[k] != 0.0 and shares.get(k, 0.0) >= 1.0]
         clean = [Record.from_sim(measure(r, MeasurementModel(preset="none", rate_hz=rate_hz))) for r in sims]
+        # the refinement's own settings for these records (its channels: depth z too)
+        options = refine_options(ident, clean, sigmas, RefineOptions())
         se = bound(vehicle, clean, reported, sigmas, options)
         every = [k for k in base.identification.selected_terms]
         se_old = bound_known_starts(vehicle, clean, every, sigmas, options)

@@ -46,7 +46,8 @@ from ..ident.options import (  # noqa: F401 - MAX_SAVGOL_WINDOW_S: kept importab
     IdentifyOptions,
 )
 from ..ident.solvers import SOLVERS
-from ..model.dynamics import ALL_TERMS, TERM_BY_NAME
+from ..ident.termsets import SELECT, term_set
+from ..model.dynamics import TERM_BY_NAME
 from ..model.maneuvers import (
     MANEUVER_TYPES,
     Maneuver,
@@ -128,12 +129,9 @@ class IdentificationSettings(IdentifyOptions):
 
     @property
     def selected_terms(self) -> tuple[str, ...]:
-        """The term names identified: ``terms``, or every term of ``dofs``."""
-        if self.terms is not None:
-            return self.terms
-        return tuple(
-            t.name for t in ALL_TERMS if t.dof in self.dofs and (not t.optional or self.constant_terms)
-        )
+        """The term names identified: ``terms``, or every term of ``dofs`` the structure
+        options give (with ``select``: the candidates; no propeller signal assumed)."""
+        return term_set(self, propeller=False).terms
 
     def replace(self, **changes: Any) -> IdentificationSettings:
         return dataclasses.replace(self, **changes)
@@ -144,6 +142,8 @@ class IdentificationSettings(IdentifyOptions):
             value = getattr(self, f.name)
             if f.name == "latency" and not value:
                 continue  # written only when given
+            if f.name in _STRUCTURE_KEYS and value == f.default:
+                continue
             out[f.name] = list(value) if isinstance(value, tuple) else value
         return out
 
@@ -156,16 +156,27 @@ class IdentificationSettings(IdentifyOptions):
         data = checks.mapping(data, None)
         checks.check_keys(data, names(IDENTIFICATION_FIELDS), None)
         kwargs = dict(data)
-        for key in ("dofs", "terms"):
+        for key in ("dofs", "terms", "extra_terms", "free", "output_channels"):
             if isinstance(kwargs.get(key), list):
                 kwargs[key] = tuple(kwargs[key])
-            elif key in kwargs and not (key == "terms" and kwargs[key] is None):
+            elif key in ("extra_terms", "free") and key in kwargs and kwargs[key] is None:
+                kwargs[key] = ()
+            elif key in kwargs and not (key in ("terms", "output_channels") and kwargs[key] is None):
+                if key == "terms" and kwargs[key] == SELECT:
+                    continue
+                allowed = {
+                    "terms": "null (every term), select (stepwise selection) or a list",
+                    "output_channels": "null (auto) or a list",
+                }.get(key, "a list")
                 raise InputError(
-                    f"expected a list, got {checks.describe(kwargs[key])}",
-                    field=key,
-                    allowed=("null (every term) or " if key == "terms" else "") + "a list",
+                    f"expected a list, got {checks.describe(kwargs[key])}", field=key, allowed=allowed
                 )
         return cls(**kwargs)
+
+
+#: the structure keys: written to a session file only when not at their defaults (so files of
+#: the seed model stay as they were)
+_STRUCTURE_KEYS = ("model", "extra_terms", "free", "inputs", "output_channels")
 
 
 # ---- session ----------------------------------------------------------------------
@@ -386,6 +397,16 @@ class Session:
             raise InputError(
                 "no training maneuver", field="training", allowed="a list of at least one maneuver"
             )
+        ident = self.identification
+        if isinstance(ident, IdentificationSettings) and ident.model == "6dof":
+            sims = [k for k, m in enumerate(self.training) if not is_log(m)]
+            if sims:
+                raise InputError(
+                    "the 6-DOF model needs logged surge: the simulator flies simulated maneuvers "
+                    "at constant surge",
+                    field=f"training[{sims[0]}]",
+                    allowed="log entries only with identification.model: 6dof",
+                )
         self._check_savgol_window()
 
     def _check_savgol_window(self) -> None:

@@ -86,7 +86,7 @@ def _problem(
     options: RefineOptions,
     cancel: threading.Event | None,
 ) -> Problem:
-    windows = make_windows(records, sig, options, sigmas)
+    windows = make_windows(records, sig, options, sigmas, prior)
     dt = min(r.dt for r in records)
     block = max(1, round(options.block_s / dt))
     return Problem(prior, names, windows, options, None, cancel, (0.0, 1.0), "latency", block)

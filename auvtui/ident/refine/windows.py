@@ -12,18 +12,25 @@ import numpy as np
 from scipy.signal import savgol_filter
 
 from ...data.conditioning import logged_sigma, noise_sigma
-from ...data.record import RECORD_INDEX, Record
+from ...data.record import Record
 from ...errors import InputError
+from ...model.dynamics import ACCELERATIONS
+from ...model.vehicle import Vehicle
+from ...sim.inputs import input_arrays
 from .options import RefineOptions
 
 
 @dataclass
 class Window:
     record: Record
-    x0: np.ndarray
+    x0: np.ndarray  # (12,) the smoothed start: 11 states, then u
     y: np.ndarray  # (m, n_channels) measured outputs (NaN: absent)
     weight: np.ndarray  # (n_channels,) 1 / sigma_c
     label: str
+    # the replay's inputs at the samples and their reconstruction at the midpoints
+    # (auvtui.sim.inputs.input_arrays of the whole record, cut to the window)
+    inputs: np.ndarray | None = None
+    mids: np.ndarray | None = None
     source: int = 0  # index of the training record the window was cut from
 
 
@@ -49,19 +56,39 @@ def channel_sigmas(
             sig[c] = float(given[c])
             src[c] = "given"
             continue
-        ests, kinds = [], set()
+        ests, kinds, logged = [], set(), []
         for r in records:
-            if not r.has(c):
+            x = measured_channel(r, c)
+            if not np.any(np.isfinite(x)):
                 continue
-            logged = logged_sigma(r, c)
-            ests.append(logged[0] if logged else estimate_sigma(r[c]))
-            kinds.add(logged[1] if logged else "estimated")
+            logged.append(x)
+            own = logged_sigma(r, c)
+            ests.append(own[0] if own else estimate_sigma(x))
+            kinds.add(own[1] if own else "estimated")
         ests = [e for e in ests if math.isfinite(e)]
-        rms = [float(np.sqrt(np.nanmean(np.asarray(r[c], float) ** 2))) for r in records if r.has(c)]
+        rms = [float(np.sqrt(np.nanmean(x**2))) for x in logged]
         floor = 1e-6 * max([x for x in rms if math.isfinite(x)] + [1e-6])
         sig[c] = max(float(np.median(ests)) if ests else floor, floor)
         src[c] = "given" if kinds == {"given"} else "estimated"
     return sig, src
+
+
+def measured_channel(record: Record, name: str) -> np.ndarray:
+    """The record's samples of channel ``name`` (a state, u or an acceleration), NaN when
+    it was not logged."""
+    if not record.has(name) or (name in ACCELERATIONS and record.accelerations is None):
+        return np.full(record.n, np.nan)
+    return np.array(record[name], dtype=float)
+
+
+def smoothed_channel(record: Record, name: str, smooth_s: float) -> np.ndarray:
+    """One channel smoothed as :func:`smoothed_states` smooths the states (NaN -> 0)."""
+    x = np.array(record[name], dtype=float)
+    win = round(smooth_s / record.dt) | 1
+    if win >= 5 and record.n > win and np.all(np.isfinite(x)):
+        x = savgol_filter(x, win, 3, mode="interp")
+    x[~np.isfinite(x)] = 0.0
+    return x
 
 
 def smoothed_states(record: Record, smooth_s: float) -> np.ndarray:
@@ -128,12 +155,13 @@ def make_windows(
     sigmas: Mapping[str, float],
     options: RefineOptions,
     input_sigmas: Mapping[str, float] | None = None,
+    vehicle: Vehicle | None = None,
 ) -> list[Window]:
     """Cut each record into shooting windows of about ``window_s`` (the last one
-    takes a short tail), each with its smoothed start state."""
+    takes a short tail), each with its smoothed start state and its inputs (reconstructed
+    between samples as ``options.reconstruction`` says, with ``vehicle``'s servo)."""
     out: list[Window] = []
     weight = np.array([1.0 / sigmas[c] for c in options.channels])
-    cols = [RECORD_INDEX[c] for c in options.channels]
     for index, rec in enumerate(records):
         rec = smoothed_inputs(rec, options.smooth_s, input_sigmas)
         n = rec.n
@@ -142,16 +170,18 @@ def make_windows(
         if len(starts) > 1 and n - starts[-1] < m // 2:
             starts.pop()
         smooth = smoothed_states(rec, options.smooth_s)
-        Y = np.array(rec.states[:, cols], dtype=float)
-        for j, c in enumerate(options.channels):
-            if not rec.has(c):
-                Y[:, j] = np.nan
+        smooth = np.column_stack([smooth, smoothed_channel(rec, "u", options.smooth_s)])
+        IN, INM = input_arrays(rec, options.reconstruction, vehicle)
+        Y = np.column_stack([measured_channel(rec, c) for c in options.channels])
         for k, s in enumerate(starts):
             e = starts[k + 1] + 1 if k + 1 < len(starts) else n
             if e - s < 3:
                 continue
             sub = rec.slice(s, e, label=f"{rec.label} [{rec.t[s]:.1f}, {rec.t[e - 1]:.1f}] s")
-            out.append(Window(sub, smooth[s].copy(), Y[s:e], weight, sub.label, index))
+            mids = INM[s:e].copy()  # empty for linear inputs
+            if len(mids):
+                mids[-1] = IN[e - 1]  # the window's last row (past its end: unused)
+            out.append(Window(sub, smooth[s].copy(), Y[s:e], weight, sub.label, IN[s:e].copy(), mids, index))
     if not out:
         raise InputError(
             "no training record is long enough for output-error refinement",
