@@ -22,6 +22,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .data.compat import Compatibility, apply_compatibility
 from .data.record import Record
 from .errors import Cancelled, InputError
 from .evaluate.adequacy import Adequacy, equation_adequacy, set_equations
@@ -99,6 +100,7 @@ class PipelineResult:
     logs: list[LogUse] = field(default_factory=list)  # the log entries read
     peak_memory_mb: float | None = None  # the process's peak resident memory at the end
     notes: list[str] = field(default_factory=list)  # warnings caught during the run, counted
+    compatibility: Compatibility | None = None  # the sensor errors of the measured training data
     # decisions by prediction (:mod:`auvtui.ident.decisions`): the candidate models compared on
     # held-out data (None: a single candidate, nothing to compare); the model's adequacy and
     # physics sanity; the outcome judged by prediction (``outcome.status``, ``exit_code``)
@@ -191,6 +193,7 @@ def _run(
     for k, data in val_logs.items():
         check_replayable(session, k, data)
     truth, training, records, logs = training_data(session, vehicle, _stage(progress, "simulate"), cancel)
+    records, compat = compatible_records(session, records)
     n_logs = len(logs)
     measured = bool(n_logs)
     model = session.measurement
@@ -213,6 +216,8 @@ def _run(
         cancel=cancel,
         reference_is_truth=not n_logs,
     )
+    if compat is not None and compat.significant and not compat.applied:
+        result.warnings.append(compatibility_warning(compat))
     # the candidates of the comparison: the prior (measured data), the equation error, the term
     # sets; only worth the work when there is something to compare
     base = (
@@ -253,6 +258,7 @@ def _run(
             # measured data: the rejected coefficients keep the best-predicting candidate's
             # values; simulated: the prior's (it made the data)
             chooser=refinement_chooser(vehicle, base, heldout) if measured and heldout is not None else None,
+            latency=ident.latency,
         )
         timings["refine"] = time.perf_counter() - t0
         _check(cancel)
@@ -342,6 +348,30 @@ def _run(
         adequacy=adequacy,
         sanity=sanity,
         outcome=outcome,
+        compatibility=compat,
+    )
+
+
+def compatible_records(session: Session, records: list[Record]) -> tuple[list[Record], Compatibility | None]:
+    """The training records after data compatibility (session ``logs: {compatibility: ...}``):
+    the sensor errors estimated over the measured records together (one set of sensors) and,
+    under ``correct``, removed from them; noise-free simulated records pass unchanged."""
+    mode = session.logs.compatibility_mode
+    measured = [k for k, r in enumerate(records) if r.is_measured]
+    if mode == "off" or not measured:
+        return records, None
+    fixed, compat = apply_compatibility([records[k] for k in measured], mode)
+    out = list(records)
+    for k, rec in zip(measured, fixed):
+        out[k] = rec
+    return out, compat
+
+
+def compatibility_warning(compat: Compatibility) -> str:
+    """The warning of significant sensor errors left in the data (``estimate``)."""
+    return (
+        compat.summary()
+        + "; the identification used the data as logged (logs: {compatibility: correct} removes them)"
     )
 
 

@@ -11,6 +11,7 @@ from .. import checks
 from ..errors import InputError
 from ..fields import Field, check_all
 from ..model.dynamics import ALL_TERMS, DOFS, TERM_BY_NAME, TERMS
+from .refine.options import CHANNELS as REFINE_CHANNELS
 from .solvers import SOLVERS
 
 DERIVATIVE_METHODS = ("auto", "paper", "central", "savgol", "measured")
@@ -52,6 +53,7 @@ class IdentifyOptions:
     free: tuple[str, ...] = ()
     inputs: str = "auto"
     output_channels: tuple[str, ...] | None = None
+    latency: tuple[str, ...] = ()  # channels whose latency the output-error fit estimates
 
     def __post_init__(self) -> None:
         """The solver, C, epsilon, refine and interval_pct, and the structure options, are
@@ -142,6 +144,27 @@ def _check_odd(value: int, where: str, done: Mapping[str, Any]) -> int:
     return value
 
 
+#: the channels a latency can be estimated for (``identification.latency``): the deflections
+#: and the fitted outputs (:mod:`auvtui.ident.refine.latency`)
+LATENCY_CHANNELS: tuple[str, ...] = ("dr", "ds", "db") + REFINE_CHANNELS + ("u", "z")
+
+
+def _check_latency(value: Any, where: str, done: Mapping[str, Any]) -> tuple[str, ...]:
+    allowed = "a list of " + ", ".join(LATENCY_CHANNELS) + " (the channels whose latency is estimated)"
+    if value is None:
+        return ()
+    if isinstance(value, str) or not isinstance(value, Sequence):
+        raise InputError(f"expected a list, got {checks.describe(value)}", field=where, allowed=allowed)
+    out: list[str] = []
+    for k, c in enumerate(value):
+        if c not in LATENCY_CHANNELS:
+            raise InputError(f"unknown channel {checks.shown(c)}", field=f"{where}[{k}]", allowed=allowed)
+        if c in out:
+            raise InputError(f"{c} is listed twice", field=f"{where}[{k}]", allowed=allowed)
+        out.append(str(c))
+    return tuple(out)
+
+
 #: The ``identification:`` block, in the order of :class:`IdentifyOptions` (and of the file's
 #: keys). A new setting is an attribute of IdentifyOptions and one line here: its check, its
 #: error, the block's key list and the TUI's identification form follow.
@@ -193,6 +216,8 @@ IDENTIFICATION_FIELDS: tuple[Field, ...] = (
     Field("inputs", "choice", choices=("auto", "linear", "servo"),
           help="the inputs between samples: auto, linear, servo"),
     Field("output_channels", nullable=True, help="the channels the output-error fit compares; null: auto"),
+    Field("latency", check=_check_latency, default=(),
+          help="channels (deflections, fitted outputs) whose latency the output-error fit estimates"),
 )
 # fmt: on
 #: the fields IdentifyOptions checks itself (the solver's settings, for every caller)

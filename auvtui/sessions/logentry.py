@@ -39,6 +39,8 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any, ClassVar
 
 from .. import checks
+from ..data.compat import DEFAULT_MODE as DEFAULT_COMPATIBILITY
+from ..data.compat import MODES as COMPATIBILITY_MODES
 from ..errors import InputError
 from ..fields import Field, check_all, names, table
 
@@ -186,10 +188,20 @@ LOG_FIELDS: tuple[Field, ...] = (
 )
 # fmt: on
 LOG_FIELDS_BY_NAME = table(LOG_FIELDS)
-#: the keys a session's ``logs:`` mapping may give for all its log entries
-DEFAULT_KEYS = ("format", "columns", "units", "scale", "noise", "frame", "msg_types")
-#: the ``logs:`` mapping's fields: those of a log entry
-DEFAULT_FIELDS: tuple[Field, ...] = tuple(LOG_FIELDS_BY_NAME[k] for k in DEFAULT_KEYS)
+#: the keys a session's ``logs:`` mapping may give for all its log entries, and its own:
+#: ``compatibility``, the data compatibility of the session's measured training data
+DEFAULT_KEYS = ("format", "columns", "units", "scale", "noise", "frame", "msg_types", "compatibility")
+COMPATIBILITY_FIELD = Field(
+    "compatibility",
+    "choice",
+    choices=COMPATIBILITY_MODES,
+    nullable=True,
+    help=f"sensor biases, scale factors and delays from the kinematics (default: {DEFAULT_COMPATIBILITY})",
+)
+#: the ``logs:`` mapping's fields: those of a log entry, and compatibility
+DEFAULT_FIELDS: tuple[Field, ...] = tuple(LOG_FIELDS_BY_NAME[k] for k in DEFAULT_KEYS[:-1]) + (
+    COMPATIBILITY_FIELD,
+)
 _MAPPINGS = ("columns", "units", "scale", "noise")
 
 
@@ -223,6 +235,8 @@ class LogDefaults:
     noise: Mapping[str, float] = field(default_factory=dict)
     frame: str | None = None
     msg_types: tuple[str, ...] = ()
+    #: :data:`auvtui.data.compat.MODES`; None: the default, :data:`~auvtui.data.compat.DEFAULT_MODE`
+    compatibility: str | None = None
 
     def __post_init__(self) -> None:
         check_all(DEFAULT_FIELDS, self)
@@ -230,6 +244,11 @@ class LogDefaults:
     @property
     def empty(self) -> bool:
         return self == LogDefaults()
+
+    @property
+    def compatibility_mode(self) -> str:
+        """The data-compatibility mode in force (the default when none is given)."""
+        return self.compatibility or DEFAULT_COMPATIBILITY
 
     def to_dict(self) -> dict[str, Any]:
         out: dict[str, Any] = {}

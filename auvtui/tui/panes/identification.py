@@ -52,6 +52,8 @@ def summary_text(result: PipelineResult) -> str:
             text += "\n" + adequacy.reason
     if result.candidates is not None:
         text += f"\nmodel: {result.candidates.chosen} (of {len(result.candidates.candidates)} candidates; the table in the log)"
+    if result.compatibility is not None and result.compatibility.parameters:
+        text += "\n" + result.compatibility.summary()
     for v in result.validation:
         if v.identified is None:
             text += f"\n{v.maneuver}: {v.error or 'identified model failed'}"
