@@ -122,7 +122,11 @@ def test_the_tui_says_the_outcome_the_mismatch_and_the_chosen_model(refined):
     assert lines[4].startswith(
         f"model: {res.candidates.chosen} (of {len(res.candidates.candidates)} candidates"
     )
-    assert lines[5].startswith("zigzag 10/10: fit psi") and "(20 s windows: psi" in lines[5]
+    rest = lines[5:]
+    if res.compatibility is not None and res.compatibility.parameters:  # then the sensor errors
+        assert rest[0] == res.compatibility.summary()
+        rest = rest[1:]
+    assert rest[0].startswith("zigzag 10/10: fit psi") and "(20 s windows: psi" in rest[0]
     # the run log: the outcome, the comparison table and every warning once
     log = decision_log(res)
     assert log[0] == res.outcome.line()
@@ -168,6 +172,7 @@ def test_a_destabilising_damping_value_is_reported(tmp_path, monkeypatch):
         res = real(*args, **kwargs)
         c = res.coefficients["K_pp"]
         c.identified, c.excited, c.identifiable, c.verdict = 0.014, True, True, "identified"
+        c.stderr, c.ci95 = 0.0005, (0.013, 0.015)  # a sign the data give: the interval excludes 0
         return res
 
     monkeypatch.setattr(pipeline_mod, "identify", positive_roll_damping)
