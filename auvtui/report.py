@@ -126,7 +126,8 @@ def coefficient_rows(res: PipelineResult) -> list[list[str]]:
     return rows
 
 
-def text_report(res: PipelineResult, plots: bool = True, width: int = 100) -> str:  # noqa: C901 - to be split below complexity 20
+def _report_head(res: PipelineResult) -> list[str]:
+    """The run in a few lines: session, vehicle, settings, warnings, logs read."""
     s = res.session
     ident = res.identification
     opts = ident.options
@@ -163,6 +164,13 @@ def text_report(res: PipelineResult, plots: bool = True, width: int = 100) -> st
         for use in res.logs:
             parts.append(f"{use.group}[{use.index}] {use.entry.label()}:")
             parts.extend("  " + line for line in use.summary.lines())
+    return parts
+
+
+def _report_coefficients(res: PipelineResult) -> list[str]:
+    """The coefficient table with its notes and the refinement's lines."""
+    ident = res.identification
+    parts: list[str] = []
     parts.append("")
     if res.measured:
         parts.append(
@@ -199,6 +207,14 @@ def text_report(res: PipelineResult, plots: bool = True, width: int = 100) -> st
     if extra:
         parts.append("")
         parts += extra
+    return parts
+
+
+def _report_equations(res: PipelineResult) -> list[str]:
+    """The per-equation table, the summary, the outcome and the memory used."""
+    s = res.session
+    ident = res.identification
+    parts: list[str] = []
     parts.append("")
     rows = []
     for d, r in ident.dofs.items():
@@ -238,6 +254,12 @@ def text_report(res: PipelineResult, plots: bool = True, width: int = 100) -> st
         parts.append(
             f"memory: peak {res.peak_memory_mb:.0f} MB (estimated before the run: {estimate(s).mb:.0f} MB)"
         )
+    return parts
+
+
+def _report_validation(res: PipelineResult) -> list[str]:
+    """The validation fit tables: simulated maneuvers, measured logs."""
+    parts: list[str] = []
     simulated = [v for v in res.validation if not v.measured]
     measured = [v for v in res.validation if v.measured]
     if simulated:
@@ -277,6 +299,13 @@ def text_report(res: PipelineResult, plots: bool = True, width: int = 100) -> st
                 "quiet: the measured channel hardly moves (its spread is under 3 noise sigmas), so "
                 "its fit % measures the noise, not the model (the numbers are in results.yaml)"
             )
+    return parts
+
+
+def _report_ittc(res: PipelineResult) -> list[str]:
+    """The ITTC figures of each simulated validation maneuver, reference vs identified."""
+    simulated = [v for v in res.validation if not v.measured]
+    parts: list[str] = []
     for v in simulated:
         if not v.ittc_reference:
             continue
@@ -292,6 +321,12 @@ def text_report(res: PipelineResult, plots: bool = True, width: int = 100) -> st
             )
             irows.append([key, _fmt(ref, ".4g"), _fmt(other, ".4g"), _fmt(diff, ".3g")])
         parts.append(_table(["figure", "reference", "identified", "difference"], irows))
+    return parts
+
+
+def _report_sensitivity(res: PipelineResult) -> list[str]:
+    """The sensitivity ranking and the proposed reduced model."""
+    parts: list[str] = []
     if res.sensitivity:
         sens = res.sensitivity
         parts.append("")
@@ -318,7 +353,13 @@ def text_report(res: PipelineResult, plots: bool = True, width: int = 100) -> st
         )
         if sens.zeros:
             parts.append("zero in the vehicle (nothing to perturb): " + ", ".join(sens.zeros))
-    if plots and res.validation:
+    return parts
+
+
+def _report_plots(res: PipelineResult, width: int) -> list[str]:
+    """The track and time plots of each validation run."""
+    parts: list[str] = []
+    if res.validation:
         for v in res.validation:
             if v.identified is None:
                 continue
@@ -327,6 +368,19 @@ def text_report(res: PipelineResult, plots: bool = True, width: int = 100) -> st
             if not (isinstance(ref, Record) and not (ref.has("x") and ref.has("y"))):
                 parts.append(track_plot(v.reference, v.identified, width=width))
             parts.append(time_plot(v.reference, v.identified, width=width))
+    return parts
+
+
+def text_report(res: PipelineResult, plots: bool = True, width: int = 100) -> str:
+    """The plain-text report of a run (report.txt): its sections in order, then the plots."""
+    parts = _report_head(res)
+    parts += _report_coefficients(res)
+    parts += _report_equations(res)
+    parts += _report_validation(res)
+    parts += _report_ittc(res)
+    parts += _report_sensitivity(res)
+    if plots:
+        parts += _report_plots(res, width)
     return "\n".join(parts) + "\n"
 
 
