@@ -431,3 +431,33 @@ def test_the_value_shown_as_identified_is_the_exported_models():
     # the report's table: the model's value with the prior mark, the fit in the last column
     row = next(line for line in text.splitlines() if line.startswith("Y_wp "))
     assert f"{model['Y_wp'] * 1e5:.2f} p" in row and f"fit {coefs['Y_wp'].identified * 1e5:.2f}" in row
+
+
+# ---- a small refinement in the fast subset --------------------------------------------------
+
+
+def test_small_refinement_sits_at_the_noise_floor_with_the_truth_in_its_intervals(nps, U6):
+    # one 40 s zigzag logged at 10 Hz with white noise of the `low` preset; N_r and N_dr
+    # start 20 % off. At the noise floor the residuals are the white noise: the normalized
+    # cost (cost over N/2) is about 1 (a chi-square over N = 1203 rows: 1 +- 0.04; 0.93 to
+    # 1.04 over seeds 0-7), and the true values lie within their 95 % intervals.
+    run = simulate(nps, Zigzag(amplitude_deg=20, switch_deg=20, duration_s=40), U6, 0.02)
+    model = MeasurementModel(preset="low", rate_hz=10.0)
+    record = Record.from_sim(measure(run, model, seed=11))
+    free = ("N_r", "N_dr")
+    start = {k: 1.2 * nps.coefficients[k] for k in free}
+    res = refine(
+        [record],
+        nps,
+        start,
+        free,
+        sigmas=model.sigmas,
+        options=RefineOptions(channels=("psi", "r", "v"), window_s=40.0, prune=False),
+    )
+    assert 0.85 < res.normalized_cost < 1.15
+    for k in free:
+        truth = nps.coefficients[k]
+        lo, hi = res.ci95[k]
+        assert lo < truth < hi, (k, truth, lo, hi)
+        assert hi - lo < 0.01 * abs(truth), k  # informative: 0.1 % of the value here
+    assert res.cost < 0.1 * res.cost_start
