@@ -350,3 +350,16 @@ def simulate_for(session):
 
     (m,) = session.training
     return simulate(load_session_vehicle(session), m, session.speed, session.dt)
+
+
+def test_commands_are_sampled_at_the_logging_instants(nps, U6):
+    # a 50 Hz run logged at 10 Hz, 7 Hz and with a 0.03 s latency: the commands of logged
+    # sample k are those of the simulation step nearest to its time, k * 5 at 10 Hz (the
+    # commands are not measured). Step numbers in the command column make this exact.
+    r = simulate(nps, Zigzag(duration_s=30), U6, 0.02)
+    r.commands[:, 0] = np.arange(len(r.t))  # the step number in place of the rudder command
+    for rate, steps in ((10.0, 5.0), (7.0, 50.0 / 7.0)):
+        logged = measure(r, MeasurementModel(rate_hz=rate, latency_s=0.03), seed=0)
+        expected = np.round(np.arange(len(logged.t)) * steps)
+        np.testing.assert_array_equal(logged.commands[:, 0], expected)
+        np.testing.assert_allclose(logged.t, r.t[expected.astype(int)], atol=0.5 * 0.02)
