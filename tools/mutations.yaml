@@ -1,0 +1,208 @@
+# Known, plausible errors that the fast tests must catch (tools/mutation_check.py).
+#
+# Each entry: the file (from the repository root), the exact text to replace (it must occur
+# exactly once), the replacement, what the error breaks, and the test files (or test ids)
+# that guard it. The check applies each to a copy of the tree, runs those tests with the
+# fast subset's marker (-m "not tui and not slow") and wants them to fail. Add an entry when
+# a bug is fixed or a test is written for a property: the list grows with the code.
+
+# ---- dynamics: Eq. (1)-(6) -----------------------------------------------------------------
+- name: sign of (Iy - Ix) p q in Eq. (6)
+  file: auvtui/model/dynamics.py
+  old: "fN = -(Iy - Ix) * p * q"
+  new: "fN = (Iy - Ix) * p * q"
+  breaks: the rigid-body yaw moment
+  tests: [tests/model/test_physics.py]
+
+- name: sign of m w p in Eq. (2)
+  file: auvtui/model/dynamics.py
+  old: "fY = -m * u * r + m * w * p"
+  new: "fY = -m * u * r - m * w * p"
+  breaks: the rigid-body sway force
+  tests: [tests/model/test_physics.py]
+
+- name: K_vdot at (Y, p_dot) instead of (K, v_dot) in Eq. (1)
+  file: auvtui/model/dynamics.py
+  old: 'AddedMass("K_vdot", 2, 0, 4)'
+  new: 'AddedMass("K_vdot", 0, 2, 4)'
+  breaks: the mass matrix
+  tests: [tests/model/test_physics.py]
+
+- name: pitch restoring moment with the wrong sign in Eq. (5)
+  file: auvtui/model/dynamics.py
+  old: "fM = -mgh * np.sin(theta)"
+  new: "fM = mgh * np.sin(theta)"
+  breaks: the hydrostatic pitch moment (the vehicle is unstable in pitch)
+  tests: [tests/model/test_physics.py]
+
+# ---- regressors: Eq. (8)-(9) ---------------------------------------------------------------
+- name: Y_rr regressor r^2 instead of r |r|
+  file: auvtui/model/dynamics.py
+  old: "r * np.abs(r),  # Y_rr"
+  new: "r * r,  # Y_rr"
+  breaks: the quadratic yaw-rate sway force (same sign both ways)
+  tests: ["tests/ident/test_identify.py::test_each_term_has_the_papers_regressor"]
+
+- name: Y_vr regressor without the sign of v
+  file: auvtui/model/dynamics.py
+  old: "np.sign(v) * V * np.abs(r),  # Y_vr"
+  new: "V * np.abs(r),  # Y_vr"
+  breaks: the cross-flow sway force Y_v|r|
+  tests: ["tests/ident/test_identify.py::test_each_term_has_the_papers_regressor"]
+
+# ---- derivatives ---------------------------------------------------------------------------
+- name: fourth-order central difference divided by 6 h instead of 12 h
+  file: auvtui/ident/equation.py
+  old: "x[:-4]) / (12 * h)"
+  new: "x[:-4]) / (6 * h)"
+  breaks: every acceleration of derivatives central (twice too large)
+  tests: ["tests/ident/test_identify.py::test_central_differences_beat_the_paper_forward_differences"]
+
+- name: Savitzky-Golay derivative without the sample interval
+  file: auvtui/ident/equation.py
+  old: "deriv=1, delta=h,"
+  new: "deriv=1, delta=1.0,"
+  breaks: every acceleration of derivatives savgol (per sample, not per second)
+  tests: ["tests/ident/test_identify.py::test_savgol_handles_noise_better_than_paper"]
+
+- name: prime accelerations scaled by L / U instead of L / U^2
+  file: auvtui/ident/equation.py
+  old: "acc_scale = np.column_stack([L / U**2, L / U**2,"
+  new: "acc_scale = np.column_stack([L / U, L / U,"
+  breaks: v_dot' and w_dot' (the left side of the sway and heave equations)
+  tests: ["tests/ident/test_identify.py::test_equation_7_balances_exactly_with_true_coefficients"]
+
+# ---- Eq. (7): the known terms moved to the left --------------------------------------------
+- name: Eq. (7) restoring terms with the mean surge instead of each sample's
+  file: auvtui/ident/equation.py
+  old: "U = data.U if speed is None else speed"
+  new: "U = float(np.mean(data.U)) if speed is None else speed"
+  breaks: m' g h / U^2 when the surge varies (roll and pitch equations)
+  tests: ["tests/ident/test_varying_surge.py::test_varying_surge_recovers_every_coefficient"]
+
+# ---- replay (the output-error model flown on a record's inputs) ----------------------------
+- name: replay's RK4 weights k3 counted as k2
+  file: auvtui/sim/replay.py
+  old: "(k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])"
+  new: "(k1[i] + 2.0 * k2[i] + 2.0 * k2[i] + k4[i])"
+  breaks: the replay's integration (first order instead of fourth)
+  tests: ["tests/ident/test_refine.py::test_replay_step_equals_rk4_on_the_dense_numpy_right_hand_side"]
+
+- name: replay's mid-step surge taken at the step's start
+  file: auvtui/sim/replay.py
+  old: "um = 0.5 * (U[k] + U[k + 1])"
+  new: "um = U[k]"
+  breaks: the replay of a record whose surge varies
+  tests: ["tests/ident/test_refine.py::test_replay_step_equals_rk4_on_the_dense_numpy_right_hand_side"]
+
+# ---- output-error refinement ---------------------------------------------------------------
+- name: output-error residuals weighted by 1/sigma^2 instead of 1/sigma
+  file: auvtui/ident/refine/windows.py
+  old: "weight = np.array([1.0 / sigmas[c] for c in options.channels])"
+  new: "weight = np.array([1.0 / sigmas[c] ** 2 for c in options.channels])"
+  breaks: the cost's scale (not about 1 at the noise floor) and the channels' balance
+  tests: ["tests/ident/test_refine.py::test_small_refinement_sits_at_the_noise_floor_with_the_truth_in_its_intervals"]
+
+- name: normalized cost over N instead of N/2
+  file: auvtui/ident/refine/solver.py
+  old: "return self.cost / (0.5 * self.n_residuals) if self.n_residuals else math.nan"
+  new: "return self.cost / self.n_residuals if self.n_residuals else math.nan"
+  breaks: the figure that says whether the fit reached the noise floor (about 1 there)
+  tests: ["tests/ident/test_refine.py::test_small_refinement_sits_at_the_noise_floor_with_the_truth_in_its_intervals"]
+
+# ---- uncertainty ---------------------------------------------------------------------------
+- name: coloured-residual lag one e-folding instead of ten
+  file: auvtui/ident/uncertainty.py
+  old: "return int(min(cap, max(2, 10 * first)))"
+  new: "return int(min(cap, max(2, first)))"
+  breaks: intervals too narrow for coloured residuals
+  tests: ["tests/ident/test_refine.py::test_sandwich_inflates_for_ar1_residuals_like_the_variance_of_a_mean"]
+
+- name: sandwich middle factor without the degrees-of-freedom correction
+  file: auvtui/ident/uncertainty.py
+  old: "r = autocovariance(e, L) * dof"
+  new: "r = autocovariance(e, L)"
+  breaks: the white-residual limit (s^2 over n, not n - p)
+  tests: ["tests/ident/test_refine.py::test_sandwich_equals_the_textbook_covariance_for_white_residuals"]
+
+- name: 95 % interval with the 90 % quantile
+  file: auvtui/ident/uncertainty.py
+  old: "Z95 = 1.959963984540054"
+  new: "Z95 = 1.6448536269514722"
+  breaks: every interval and the identifiability verdicts
+  tests: ["tests/ident/test_refine.py::test_interval_rule"]
+
+# ---- units ---------------------------------------------------------------------------------
+- name: a knot as a statute mile per hour
+  file: auvtui/units.py
+  old: "KNOT = 1852.0 / 3600.0"
+  new: "KNOT = 1609.344 / 3600.0"
+  breaks: every speed given in knots
+  tests: [tests/test_units.py]
+
+- name: log rates in deg/s read as rad/s
+  file: auvtui/logs/channels.py
+  old: '"rate": {"rad/s": 1.0, "deg/s": DEG},'
+  new: '"rate": {"rad/s": 1.0, "deg/s": 1.0},'
+  breaks: every log channel of angular rate given in deg/s
+  tests: ["tests/logs/test_logs_csv.py::test_columns_units_and_scale"]
+
+# ---- logs: unwrap, resampling, quaternions -------------------------------------------------
+- name: heading unwrapped in the file's unit (degrees) before the conversion
+  file: auvtui/logs/condition.py
+  old: "values = np.unwrap(values)"
+  new: "values = np.unwrap(values / factor) * factor"
+  breaks: a heading logged in degrees that wraps at +-180
+  tests: ["tests/logs/test_logs_csv.py::test_heading_unwrapped"]
+
+- name: resampling's straight line taken the wrong way round its centre
+  file: auvtui/data/resample.py
+  old: "fitted = xm + slope * (g - tm)"
+  new: "fitted = xm + slope * (tm - g)"
+  breaks: averaging of a channel faster than the grid (jittered stamps)
+  tests: [tests/data/test_resample.py]
+
+- name: quaternion pitch with the wrong sign of z x
+  file: auvtui/logs/baglog.py
+  old: "theta = np.arcsin(np.clip(2.0 * (w * y - z * x), -1.0, 1.0))"
+  new: "theta = np.arcsin(np.clip(2.0 * (w * y + z * x), -1.0, 1.0))"
+  breaks: pitch from an orientation quaternion at any heading and roll
+  tests: ["tests/logs/test_logs_frames.py::test_attitude_conversion_is_the_rotation_for_any_attitude"]
+
+# ---- simulated measurement -----------------------------------------------------------------
+- name: commands sampled by floor instead of round on the logging grid
+  file: auvtui/sim/measurement.py
+  old: "idx = np.clip(np.round((t_log - result.t[0]) / result.dt)"
+  new: "idx = np.clip(np.floor((t_log - result.t[0]) / result.dt)"
+  breaks: a logged sample paired with the previous step's commands
+  tests: ["tests/sim/test_measurement.py::test_commands_are_sampled_at_the_logging_instants"]
+
+- name: quantization rounds down
+  file: auvtui/sim/measurement.py
+  old: "y = np.round(y / q) * q"
+  new: "y = np.floor(y / q) * q"
+  breaks: a biased quantized channel
+  tests: ["tests/sim/test_measurement.py::test_rate_latency_and_quantization"]
+
+# ---- ITTC figures and fit % ----------------------------------------------------------------
+- name: tactical diameter taken along the initial heading
+  file: auvtui/evaluate/ittc.py
+  old: "td = at180[1]"
+  new: "td = at180[0]"
+  breaks: the tactical diameter (the advance at 180 deg instead)
+  tests: ["tests/evaluate/test_ittc.py::test_ideal_circle_figures"]
+
+- name: fit % against the signal, not its deviation from the mean
+  file: auvtui/evaluate/ittc.py
+  old: "dev = p - p.mean(axis=0)"
+  new: "dev = p"
+  breaks: every validation fit % of a signal with a non-zero mean
+  tests: ["tests/evaluate/test_ittc.py::test_fit_percent_basics"]
+
+# ---- conditioning --------------------------------------------------------------------------
+- name: noise level from the MAD without the Gaussian scale
+  file: auvtui/data/conditioning.py
+  old: "MAD_SCALE = 1.4826"
+  new: "MAD_SCALE = 1.0"
+  breaks: every estimated noise level (and the despike threshold)
+  tests: ["tests/ident/test_refine.py::test_noise_level_from_second_differences", tests/data/test_conditioning.py]
