@@ -26,7 +26,7 @@ if TYPE_CHECKING:  # pragma: no cover
     from .sessions.session import Session
 
 EPILOG = """\
-SESSION is a session file (YAML, see README "Session files") or the name of a
+SESSION is a session file (YAML, see docs/sessions.md) or the name of a
 bundled example (--list-examples). Without SESSION the embedded default is used:
 the seed paper's experiment (npsauv2 at 6 kn, 20/20 zigzag training, 10/10 zigzag
 and 25 deg turning circle validation, central differences, fast exact SVR).
