@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import resource
 import shutil
 import subprocess
 import sys
@@ -64,7 +65,8 @@ def load(path: Path = MUTATIONS) -> list[Mutation]:
         tests = item["tests"]
         if not isinstance(tests, list) or not tests:
             raise SystemExit(f"{path}: entry {k} ({item['name']}): tests must be a non-empty list")
-        out.append(Mutation(*(str(item[key]) for key in keys[:5]), tuple(str(t) for t in tests)))
+        name, file, old, new, breaks = (str(item[key]) for key in keys[:5])
+        out.append(Mutation(name, file, old, new, breaks, tuple(str(t) for t in tests)))
     names = [m.name for m in out]
     if len(set(names)) != len(names):
         raise SystemExit(f"{path}: two mutations share a name")
@@ -207,7 +209,11 @@ def main(argv: list[str] | None = None) -> int:
         print(e)
     caught = sum(c for c, _, _ in results)
     total = sum(n for _, n, _ in results)
-    print(f"{caught}/{total} mutations caught ({time.perf_counter() - started:.0f} s)")
+    child = resource.getrusage(resource.RUSAGE_CHILDREN)
+    print(
+        f"{caught}/{total} mutations caught ({time.perf_counter() - started:.0f} s, "
+        f"{child.ru_utime + child.ru_stime:.0f} s of CPU in the test runs)"
+    )
     if errors:
         return 2
     return 0 if caught == len(mutations) else 1

@@ -78,7 +78,7 @@
   old: "U = data.U if speed is None else speed"
   new: "U = float(np.mean(data.U)) if speed is None else speed"
   breaks: m' g h / U^2 when the surge varies (roll and pitch equations)
-  tests: ["tests/ident/test_varying_surge.py::test_varying_surge_recovers_every_coefficient"]
+  tests: ["tests/ident/test_varying_surge.py::test_restoring_terms_of_eq_7_use_each_samples_own_surge", "tests/ident/test_varying_surge.py::test_varying_surge_recovers_every_coefficient"]
 
 # ---- replay (the output-error model flown on a record's inputs) ----------------------------
 - name: replay's RK4 weights k3 counted as k2
@@ -116,7 +116,7 @@
   old: "return int(min(cap, max(2, 10 * first)))"
   new: "return int(min(cap, max(2, first)))"
   breaks: intervals too narrow for coloured residuals
-  tests: ["tests/ident/test_refine.py::test_sandwich_inflates_for_ar1_residuals_like_the_variance_of_a_mean"]
+  tests: ["tests/ident/test_refine.py::test_the_correction_lag_is_ten_times_the_residuals_1_over_e_lag", "tests/ident/test_refine.py::test_sandwich_inflates_for_ar1_residuals_like_the_variance_of_a_mean"]
 
 - name: sandwich middle factor without the degrees-of-freedom correction
   file: auvtui/ident/uncertainty.py

@@ -10,7 +10,7 @@ import pytest
 from auvtui.data.record import Record
 from auvtui.errors import Cancelled, InputError
 from auvtui.ident.refine import RefineOptions, estimate_sigma, moved_surfaces, refine
-from auvtui.ident.uncertainty import Z95, ci95, interval_verdict, sandwich
+from auvtui.ident.uncertainty import Z95, ci95, correlation_length, interval_verdict, sandwich
 from auvtui.model.maneuvers import MultiStep, Zigzag
 from auvtui.sim.measurement import MeasurementModel, measure
 from auvtui.sim.simulate import simulate
@@ -461,3 +461,18 @@ def test_small_refinement_sits_at_the_noise_floor_with_the_truth_in_its_interval
         assert lo < truth < hi, (k, truth, lo, hi)
         assert hi - lo < 0.01 * abs(truth), k  # informative: 0.1 % of the value here
     assert res.cost < 0.1 * res.cost_start
+
+
+def test_the_correction_lag_is_ten_times_the_residuals_1_over_e_lag():
+    # AR(1) residuals with rho = 0.8: the autocorrelation 0.8^k first falls below 1/e at
+    # k = 5 (0.8^4 = 0.41, 0.8^5 = 0.33), so the lag used is 50 (4 or 6 for the estimate)
+    rng = np.random.default_rng(4)
+    n, rho = 100_000, 0.8
+    x = np.empty(n)
+    noise = rng.normal(size=n)
+    x[0] = noise[0]
+    for k in range(1, n):
+        x[k] = rho * x[k - 1] + noise[k]
+    assert correlation_length([x], 400) in (40, 50, 60)
+    assert correlation_length([x], 30) == 30  # the cap
+    assert correlation_length([rng.normal(size=5000)], 400) == 10  # white: first lag 1

@@ -211,3 +211,22 @@ def test_session_constant_terms_switch():
     )
     with pytest.raises(InputError, match="constant_terms.*true or false"):
         IdentificationSettings.from_dict({"constant_terms": "yes"})
+
+
+def test_restoring_terms_of_eq_7_use_each_samples_own_surge(nps):
+    # two samples at rest, rolled 10 deg and pitched 5 deg, one at 1 m/s and one at 2 m/s:
+    # the known restoring terms moved to the left of Eq. (7) are m' g h / U^2 cos(theta)
+    # sin(phi) (roll) and m' g h / U^2 sin(theta) (pitch), a quarter at twice the speed
+    from auvtui.ident.equation import PrimeData
+
+    z = np.zeros(2)
+    phi, theta = math.radians(10.0), math.radians(5.0)
+    data = PrimeData(
+        v=z, w=z, p=z, q=z, r=z, phi=np.full(2, phi), theta=np.full(2, theta),
+        dr=z, ds=z, db=z, acc=np.zeros((2, 5)), U=np.array([1.0, 2.0]),
+    )  # fmt: skip
+    y = targets(data, nps)
+    mgh = nps.m * nps.g * nps.h / np.array([1.0, 4.0])
+    np.testing.assert_allclose(y["K"], mgh * math.cos(theta) * math.sin(phi), rtol=1e-12)
+    np.testing.assert_allclose(y["M"], mgh * math.sin(theta), rtol=1e-12)
+    np.testing.assert_allclose(y["Y"], 0.0, atol=1e-15)
