@@ -68,7 +68,7 @@ def test_each_readme_command_parses_and_names_a_session_that_exists(argv):
         assert exc.value.code == 0
         return
     args = build_parser().parse_args(argv)
-    session = args.session or args.export_logs
+    session = args.session or args.export_logs or getattr(args, "suggest", None)
     if session is None:
         return  # the embedded default session
     assert session in list_examples() or session in WRITTEN, session
