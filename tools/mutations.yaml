@@ -83,15 +83,15 @@
 # ---- replay (the output-error model flown on a record's inputs) ----------------------------
 - name: replay's RK4 weights k3 counted as k2
   file: auvtui/sim/replay.py
-  # the seed model's kernel (the one the guarding test flies): its weights follow "bad = -1"
-  old: "bad = -1\n        for i in range(_NX):\n            x[i] = x[i] + dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])"
-  new: "bad = -1\n        for i in range(_NX):\n            x[i] = x[i] + dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k2[i] + k4[i])"
+  # the general kernel (the one the guarding test flies), not the seed model's fast path
+  old: "k4, surge)\n        for i in range(_NX):\n            x[i] = x[i] + dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])"
+  new: "k4, surge)\n        for i in range(_NX):\n            x[i] = x[i] + dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k2[i] + k4[i])"
   breaks: the replay's integration (first order instead of fourth)
   tests: ["tests/ident/test_refine.py::test_replay_step_equals_rk4_on_the_dense_numpy_right_hand_side"]
 
 - name: replay's mid-step surge taken at the step's start
   file: auvtui/sim/replay.py
-  old: "um = 0.5 * (IN[k, 0] + IN[j, 0])"
+  old: "um = 0.5 * (IN[k, 0] + IN[k + 1, 0])"
   new: "um = IN[k, 0]"
   breaks: the replay of a record whose surge varies
   tests: ["tests/ident/test_refine.py::test_replay_step_equals_rk4_on_the_dense_numpy_right_hand_side"]
