@@ -23,6 +23,18 @@ from ..typeahead import OpensForKeys
 
 Check = Callable[[Any], "str | None"]
 
+#: the characters a number field takes as they are typed (a letter typed ahead into a
+#: dialog that opens, ``S`` pressed twice, never lands in the speed); the value is read
+#: and checked when the form is accepted
+NUMBER_CHARS = r"[-+0-9.eE_ ]*"
+#: a list of numbers (``0, 10, 20`` or ``[0, 10]``)
+NUMBER_LIST_CHARS = r"[-+0-9.eE_, \[\]]*"
+
+
+def number_input(value: str, **options: Any) -> Input:
+    """An Input that takes only the characters of a number."""
+    return Input(value=value, restrict=NUMBER_CHARS, **options)
+
 
 class Dialog(OpensForKeys, ModalScreen):
     """Base: escape cancels (dismisses with None); an error line at the bottom;
@@ -93,7 +105,7 @@ class NumberDialog(FormDialog):
             yield Label(self.title_text, classes="dialog-title", markup=False)
             if self.help_text:
                 yield Static(self.help_text, classes="dialog-help", markup=False)
-            yield Input(value=repr(float(self.initial)), id="number-input")
+            yield number_input(repr(float(self.initial)), id="number-input")
             yield self.error_line()
             with Horizontal(classes="dialog-buttons"):
                 yield Button("OK", id="ok", variant="primary")

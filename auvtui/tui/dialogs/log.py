@@ -17,7 +17,7 @@ from textual.widgets import (
     Static,
 )
 
-from .base import FieldError, FormDialog
+from .base import FieldError, FormDialog, number_input
 from .maneuver import FieldList, field_text, parse_number_field
 
 AUTO_FORMAT = "auto"
@@ -108,12 +108,17 @@ class LogDialog(FormDialog):
             ("label", Input(text("name"), id="log-label", placeholder="blank: the file name", compact=True)),
             (
                 "start_s",
-                Input(text("start_s"), id="log-start_s", placeholder="blank: the start", compact=True),
+                number_input(text("start_s"), id="log-start_s", placeholder="blank: the start", compact=True),
             ),
-            ("end_s", Input(text("end_s"), id="log-end_s", placeholder="blank: the end", compact=True)),
+            (
+                "end_s",
+                number_input(text("end_s"), id="log-end_s", placeholder="blank: the end", compact=True),
+            ),
             (
                 "dt",
-                Input(text("dt"), id="log-dt", placeholder="blank: the log's median interval", compact=True),
+                number_input(
+                    text("dt"), id="log-dt", placeholder="blank: the log's median interval", compact=True
+                ),
             ),
             (
                 "columns",

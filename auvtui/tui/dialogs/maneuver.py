@@ -21,7 +21,18 @@ from textual.widgets import (
 from ...model.dynamics import SURFACES
 from ...model.maneuvers import MANEUVER_TYPES, PITCH_FIRST, SIDES, Maneuver, VerticalZigzag
 from ..ticklist import TickList
-from .base import INTEGER, NUMBER, NUMBERS, TEXT, WORDS, Check, FieldError, FormDialog
+from .base import (
+    INTEGER,
+    NUMBER,
+    NUMBER_CHARS,
+    NUMBER_LIST_CHARS,
+    NUMBERS,
+    TEXT,
+    WORDS,
+    Check,
+    FieldError,
+    FormDialog,
+)
 
 PLANES = ("stern_plane", "bow_plane")
 
@@ -221,7 +232,15 @@ class ManeuverDialog(FormDialog):
         if words:
             chosen = {w for w in re.split(r"[\s,]+", text) if w}
             return TickList(*[(w, w, w in chosen) for w in words], id=ident, name=spec.name, compact=True)
-        return Input(value=text, name=spec.name, id=ident, placeholder=spec.placeholder, compact=True)
+        restrict = {NUMBER: NUMBER_CHARS, INTEGER: NUMBER_CHARS, NUMBERS: NUMBER_LIST_CHARS}.get(spec.kind)
+        return Input(
+            value=text,
+            name=spec.name,
+            id=ident,
+            placeholder=spec.placeholder,
+            compact=True,
+            restrict=restrict,
+        )
 
     async def build_fields(self, carried: dict[str, tuple[FieldSpec, str]] | None = None) -> None:
         """One row per field of the current type. ``carried``: name -> (spec, text)

@@ -34,7 +34,7 @@ from ...sim.measurement import (
 )
 from ...sim.measurement import CHANNELS as MEASUREMENT_CHANNELS
 from ..ticklist import TickBox, TickList
-from .base import Check, FieldError, FormDialog
+from .base import NUMBER_CHARS, Check, FieldError, FormDialog
 from .maneuver import FieldList, field_text, parse_number_field
 
 
@@ -136,7 +136,10 @@ class SettingsDialog(FormDialog):
             chosen = set(s.value or ())
             return TickList(*[(c, c, c in chosen) for c in s.choices], id=ident, compact=True)
         placeholder = s.help or ("blank: default" if s.optional else "")
-        return Input(value=setting_text(s.value), id=ident, placeholder=placeholder, compact=True)
+        restrict = NUMBER_CHARS if s.kind in ("number", "integer") else None
+        return Input(
+            value=setting_text(s.value), id=ident, placeholder=placeholder, compact=True, restrict=restrict
+        )
 
     def on_checkbox_changed(self, event: Checkbox.Changed) -> None:
         event.checkbox.label = flag_label(event.value)  # the word says the state, not only the colour
