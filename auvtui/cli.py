@@ -92,7 +92,9 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def _error(message: str) -> None:
-    print(f"auvtui: error: {message}", file=sys.stderr)
+    from .text import printable_line
+
+    print(f"auvtui: error: {printable_line(message)}", file=sys.stderr)
 
 
 class _ProgressLine:
@@ -109,7 +111,9 @@ class _ProgressLine:
         if self.quiet or message == self.last:
             return
         self.last = message
-        text = f"[{100 * event.fraction:5.1f} %] {message}"
+        from .text import printable_line
+
+        text = f"[{100 * event.fraction:5.1f} %] {printable_line(message)}"
         if self.tty:
             print("\r\033[K" + text, end="", file=sys.stderr, flush=True)
         else:

@@ -10,6 +10,8 @@ from __future__ import annotations
 
 import re
 
+from .text import printable_line
+
 # maneuvers are counted from 1 wherever a user reads them (the TUI's tables, the
 # batch errors); ``field`` keeps the YAML list index (from 0) for line lookups
 _MANEUVER_INDEX = re.compile(r"\b(training|validation)\[(\d+)\]")
@@ -60,7 +62,7 @@ class InputError(AuvError, ValueError):
         text = ": ".join(parts + [_cut(self.problem, 300)])
         if self.allowed:
             text += f" (allowed: {_cut(self.allowed, 600)})"
-        return " ".join(text.split())  # always one line
+        return printable_line(" ".join(text.split()))  # always one line, nothing a terminal obeys
 
     def with_context(
         self, *, source: str | None = None, field_prefix: str | None = None, line: int | None = None

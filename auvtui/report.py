@@ -23,6 +23,7 @@ from .sessions.logentry import is_log
 from .sim.simulate import SimResult
 from .storage import yamlfile
 from .storage.fileio import atomic_write_text, slug
+from .text import printable
 
 FIT_COLUMNS = ("psi", "r", "v", "p", "track")
 LOG_FIT_COLUMNS = ("psi", "r", "v", "p", "theta", "w", "track")
@@ -316,7 +317,7 @@ def text_report(res: PipelineResult, plots: bool = True, width: int = 100) -> st
             if not (isinstance(ref, Record) and not (ref.has("x") and ref.has("y"))):
                 parts.append(track_plot(v.reference, v.identified, width=width))
             parts.append(time_plot(v.reference, v.identified, width=width))
-    return "\n".join(parts) + "\n"
+    return printable("\n".join(parts) + "\n")
 
 
 def outcome(res: PipelineResult) -> str:

@@ -26,6 +26,7 @@ from ..progress import ProgressEvent
 from ..sessions.files import available_vehicles, list_examples, load_session
 from ..sessions.session import Session, default_session
 from ..sim.measurement import CHANNEL_VALUES_EXAMPLE
+from ..text import printable, printable_line
 from . import compat
 from .commands import ActionsProvider
 from .dialogs import (
@@ -192,6 +193,22 @@ class AuvApp(App):
     def overrides(self) -> dict[str, float]:
         return self.workspace.overrides
 
+    def notify(
+        self,
+        message: str,
+        *,
+        title: str = "",
+        severity: Any = "information",
+        timeout: float | None = None,
+        markup: bool = False,
+    ) -> None:
+        """Textual's notification, shown as plain text: a message quotes file names, log
+        columns and labels, which Textual would parse as markup (a column ``[/]`` raised,
+        ``[draft]`` vanished) and whose escape sequences the terminal would obey."""
+        super().notify(
+            printable(message), title=printable_line(title), severity=severity, timeout=timeout, markup=False
+        )
+
     # ---- layout -------------------------------------------------------------------
     def compose(self) -> ComposeResult:
         yield Header()
@@ -257,8 +274,8 @@ class AuvApp(App):
             self.title = "auvtui" + (" *" if self.modified else "")
             self.sub_title = PREPARING
             return
-        self.title = self.workspace.title()
-        self.sub_title = self.session.name
+        self.title = printable_line(self.workspace.title())
+        self.sub_title = printable_line(self.session.name)
 
     def set_preparing(self, preparing: bool) -> None:
         """The app-wide state while numba compiles the simulator (a fresh install or

@@ -86,4 +86,6 @@ def crash_message(error: BaseException, log: Path | None, kept: list[str]) -> st
 def print_crash(message: str, error: BaseException) -> None:
     if os.environ.get("AUVTUI_DEBUG"):
         traceback.print_exception(type(error), error, error.__traceback__, file=sys.stderr)
-    print(message, file=sys.stderr)
+    from ..text import printable_line
+
+    print(printable_line(message), file=sys.stderr)

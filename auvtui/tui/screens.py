@@ -6,10 +6,11 @@ from textual.app import ComposeResult
 from textual.binding import Binding
 from textual.containers import Vertical, VerticalScroll
 from textual.screen import ModalScreen
-from textual.widgets import DataTable, Static
+from textual.widgets import DataTable
 
 from .footer import KeyFooter
 from .format import PRIOR_MARK, fit_number, marked
+from .plain import Plain, PlainTable
 from .state.runs import RunRecord, compare_runs
 from .typeahead import OpensForKeys
 
@@ -105,9 +106,9 @@ class HelpScreen(OverlayScreen):
 
     def compose(self) -> ComposeResult:
         with Vertical(classes="overlay"):
-            yield Static("Help: up/down and PageUp/PageDown scroll, escape closes", classes="dialog-title")
+            yield Plain("Help: up/down and PageUp/PageDown scroll, escape closes", classes="dialog-title")
             with VerticalScroll(id="help-scroll"):
-                yield Static(self.text, id="help-text", markup=False)
+                yield Plain(self.text, id="help-text")
         yield KeyFooter()
 
     def on_mount(self) -> None:
@@ -143,12 +144,12 @@ class HistoryScreen(OverlayScreen):
 
     def compose(self) -> ComposeResult:
         with Vertical(classes="overlay"):
-            yield Static(
+            yield Plain(
                 "Run history: space marks two runs, enter compares them (or the "
                 "highlighted run with the one before it)",
                 classes="dialog-title",
             )
-            table: DataTable[str] = DataTable(id="history-table", cursor_type="row", zebra_stripes=True)
+            table: DataTable[str] = PlainTable(id="history-table", cursor_type="row", zebra_stripes=True)
             for label, width in (
                 ("", 1),
                 ("run", 4),
@@ -161,7 +162,7 @@ class HistoryScreen(OverlayScreen):
             ):
                 table.add_column(label, width=width)
             yield table
-            yield Static("", id="history-status", classes="dialog-error", markup=False)
+            yield Plain("", id="history-status", classes="dialog-error")
         yield KeyFooter()
 
     def on_mount(self) -> None:
@@ -213,7 +214,7 @@ class HistoryScreen(OverlayScreen):
 
     def action_compare(self) -> None:
         pair = self.pair()
-        status = self.query_one("#history-status", Static)
+        status = self.query_one("#history-status", Plain)
         if pair is None:
             status.update("two runs are needed: run again (r) with other settings, then compare")
             status.add_class("-shown")
@@ -231,10 +232,10 @@ class CompareScreen(OverlayScreen):
     def compose(self) -> ComposeResult:
         a, b = self.a, self.b
         with Vertical(classes="overlay"):
-            yield Static(
+            yield Plain(
                 f"A = {a.label}  vs  B = {b.label}", id="compare-title", classes="dialog-title", markup=False
             )
-            table: DataTable[str] = DataTable(id="compare-table", cursor_type="row", zebra_stripes=True)
+            table: DataTable[str] = PlainTable(id="compare-table", cursor_type="row", zebra_stripes=True)
             for label, width in (
                 ("name", 5),
                 ("reference", 9),
@@ -246,7 +247,7 @@ class CompareScreen(OverlayScreen):
             ):
                 table.add_column(label, width=width)
             yield table
-            yield Static("", id="compare-fits", classes="compare-fits", markup=False)
+            yield Plain("", id="compare-fits", classes="compare-fits")
         yield KeyFooter()
 
     def on_mount(self) -> None:
@@ -265,7 +266,7 @@ class CompareScreen(OverlayScreen):
                 fit_number(eb, 7),
                 key=r.name,
             )
-        self.query_one("#compare-fits", Static).update(fits_text(self.a, self.b, fits))
+        self.query_one("#compare-fits", Plain).update(fits_text(self.a, self.b, fits))
         table.focus()
 
 

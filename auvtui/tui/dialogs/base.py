@@ -13,11 +13,11 @@ from textual.screen import ModalScreen
 from textual.widgets import (
     Button,
     Input,
-    Label,
     OptionList,
-    Static,
 )
 
+from ...text import printable_line
+from ..plain import Plain, PlainLabel
 from ..state.workspace import parse_number
 from ..typeahead import OpensForKeys
 
@@ -56,7 +56,7 @@ class Dialog(OpensForKeys, ModalScreen):
         self.dismiss(None)
 
     def show_error(self, text: str | None) -> None:
-        error = self.query_one("#dialog-error", Static)
+        error = self.query_one("#dialog-error", Plain)
         error.update(text or "")
         error.set_class(bool(text), "-shown")
         if text:  # the error line takes rows from the fields: keep the focused one in view
@@ -66,8 +66,8 @@ class Dialog(OpensForKeys, ModalScreen):
         if self.focused is not None:
             self.focused.scroll_visible(animate=False)
 
-    def error_line(self) -> Static:
-        return Static("", id="dialog-error", classes="dialog-error", markup=False)
+    def error_line(self) -> Plain:
+        return Plain("", id="dialog-error", classes="dialog-error")
 
 
 class FormDialog(Dialog):
@@ -102,9 +102,9 @@ class NumberDialog(FormDialog):
 
     def compose(self) -> ComposeResult:
         with Vertical(classes="dialog"):
-            yield Label(self.title_text, classes="dialog-title", markup=False)
+            yield PlainLabel(self.title_text, classes="dialog-title")
             if self.help_text:
-                yield Static(self.help_text, classes="dialog-help", markup=False)
+                yield Plain(self.help_text, classes="dialog-help")
             yield number_input(repr(float(self.initial)), id="number-input")
             yield self.error_line()
             with Horizontal(classes="dialog-buttons"):
@@ -150,12 +150,12 @@ class ChoiceDialog(Dialog):
 
     def compose(self) -> ComposeResult:
         with Vertical(classes="dialog"):
-            yield Label(self.title_text, classes="dialog-title", markup=False)
+            yield PlainLabel(self.title_text, classes="dialog-title")
             if self.choices:
-                yield OptionList(*self.choices, id="choices")
+                yield OptionList(*(printable_line(c) for c in self.choices), id="choices", markup=False)
             yield Input(value=self.value, placeholder=self.placeholder, id="path-input")
             if self.help_text:
-                yield Static(self.help_text, classes="dialog-help", markup=False)
+                yield Plain(self.help_text, classes="dialog-help")
             yield self.error_line()
             with Horizontal(classes="dialog-buttons"):
                 yield Button("OK", id="ok", variant="primary")
@@ -210,7 +210,7 @@ class ConfirmDialog(Dialog):
 
     def compose(self) -> ComposeResult:
         with Vertical(classes="dialog"):
-            yield Static(self.question, classes="dialog-title", markup=False)
+            yield Plain(self.question, classes="dialog-title")
             with Horizontal(classes="dialog-buttons"):
                 for k, (ident, label) in enumerate(self.buttons):
                     yield Button(label, id=ident, variant="primary" if k == 0 else "default")

@@ -12,11 +12,10 @@ from textual.containers import Horizontal, Vertical
 from textual.widgets import (
     Button,
     Input,
-    Label,
     Select,
-    Static,
 )
 
+from ..plain import Plain, PlainLabel
 from .base import FieldError, FormDialog, number_input
 from .maneuver import FieldList, field_text, parse_number_field
 
@@ -153,8 +152,8 @@ class LogDialog(FormDialog):
             ),
         ]
         with Vertical(classes="dialog dialog-wide"):
-            yield Label(self.title_text, classes="dialog-title", markup=False)
-            yield Static(
+            yield PlainLabel(self.title_text, classes="dialog-title")
+            yield Plain(
                 "the file is read on enter: a file the reader refuses is not added (its "
                 "error shows here); a relative path is from the session file's folder "
                 "(no file yet: the current folder)",
@@ -164,7 +163,7 @@ class LogDialog(FormDialog):
             with FieldList(id="log-fields"):
                 for label, widget in rows:
                     with Horizontal(classes="field-row"):
-                        yield Label(label, classes="field-label")
+                        yield PlainLabel(label, classes="field-label")
                         yield widget
             yield self.error_line()
             with Horizontal(classes="dialog-buttons"):

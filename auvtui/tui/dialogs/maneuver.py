@@ -13,13 +13,13 @@ from textual.containers import Horizontal, Vertical, VerticalScroll
 from textual.widgets import (
     Button,
     Input,
-    Label,
     Select,
     SelectionList,
 )
 
 from ...model.dynamics import SURFACES
 from ...model.maneuvers import MANEUVER_TYPES, PITCH_FIRST, SIDES, Maneuver, VerticalZigzag
+from ..plain import PlainLabel
 from ..ticklist import TickList
 from .base import (
     INTEGER,
@@ -181,9 +181,9 @@ class ManeuverDialog(FormDialog):
 
     def compose(self) -> ComposeResult:
         with Vertical(classes="dialog dialog-wide"):
-            yield Label(self.title_text, classes="dialog-title", markup=False)
+            yield PlainLabel(self.title_text, classes="dialog-title")
             with Horizontal(classes="field-row"):
-                yield Label("type", classes="field-label")
+                yield PlainLabel("type", classes="field-label")
                 yield Select(
                     [(k, k) for k in MANEUVER_TYPES],
                     value=self.kind,
@@ -273,7 +273,7 @@ class ManeuverDialog(FormDialog):
             tall = isinstance(widget, SelectionList)
             rows.append(
                 Horizontal(
-                    Label(spec.name, classes="field-label"),
+                    PlainLabel(spec.name, classes="field-label"),
                     widget,
                     classes="field-row" + (" -tall" if tall else ""),
                 )

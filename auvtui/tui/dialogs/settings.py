@@ -13,9 +13,7 @@ from textual.widgets import (
     Button,
     Checkbox,
     Input,
-    Label,
     Select,
-    Static,
 )
 
 from ...errors import InputError
@@ -33,6 +31,7 @@ from ...sim.measurement import (
     parse_latency,
 )
 from ...sim.measurement import CHANNELS as MEASUREMENT_CHANNELS
+from ..plain import Plain, PlainLabel
 from ..ticklist import TickBox, TickList
 from .base import NUMBER_CHARS, Check, FieldError, FormDialog
 from .maneuver import FieldList, field_text, parse_number_field
@@ -107,17 +106,17 @@ class SettingsDialog(FormDialog):
 
     def compose(self) -> ComposeResult:
         with Vertical(classes="dialog dialog-wide"):
-            yield Label(self.title_text, classes="dialog-title", markup=False)
+            yield PlainLabel(self.title_text, classes="dialog-title")
             if self.help_text:
-                yield Static(self.help_text, classes="dialog-help", markup=False)
+                yield Plain(self.help_text, classes="dialog-help")
             with FieldList(id="settings-fields"):
                 for s in self.settings:
                     if s.kind == "heading":
-                        yield Static(s.label, classes="field-heading", markup=False)
+                        yield Plain(s.label, classes="field-heading")
                         continue
                     tall = s.kind == "multi"
                     with Horizontal(classes="field-row" + (" -tall" if tall else "")):
-                        yield Label(s.label, classes="field-label")
+                        yield PlainLabel(s.label, classes="field-label")
                         yield self._widget(s)
             yield self.error_line()
             with Horizontal(classes="dialog-buttons"):

@@ -8,9 +8,11 @@ import math
 from rich.text import Text
 from textual.app import ComposeResult
 from textual.binding import Binding
-from textual.widgets import ProgressBar, RichLog, Static
+from textual.widgets import ProgressBar, RichLog
 
 from ...model.dynamics import DOFS
+from ...text import printable
+from ..plain import Plain
 from .base import Pane
 
 STAGE_TEXT = {
@@ -86,11 +88,11 @@ class IdentificationPane(Pane):
     ]
 
     def compose(self) -> ComposeResult:
-        yield Static("", id="ident-settings", classes="pane-settings", markup=False)
+        yield Plain("", id="ident-settings", classes="pane-settings")
         yield ProgressBar(total=1.0, show_eta=False, id="run-progress")
-        yield Static("", id="run-stage", classes="pane-status", markup=False)
-        yield Static("", id="dof-status", classes="pane-status", markup=False)
-        yield Static("", id="run-summary", classes="run-summary", markup=False)
+        yield Plain("", id="run-stage", classes="pane-status")
+        yield Plain("", id="dof-status", classes="pane-status")
+        yield Plain("", id="run-summary", classes="run-summary")
         # wrapped, not cut at the pane's edge (at 80x24 a refinement's lines are longer)
         yield RichLog(id="run-log", wrap=True, markup=False, highlight=False, min_width=20)
 
@@ -104,17 +106,17 @@ class IdentificationPane(Pane):
 
     def refresh_view(self) -> None:
         ws = self.ws
-        self.query_one("#ident-settings", Static).update(
+        self.query_one("#ident-settings", Plain).update(
             settings_text(ws.session.identification, ws.with_sensitivity, ws.monte_carlo)
         )
         self.query_one("#run-progress", ProgressBar).update(progress=ws.run_fraction)
-        self.query_one("#dof-status", Static).update(self.dof_line())
+        self.query_one("#dof-status", Plain).update(self.dof_line())
         summary = ws.run_status
         if ws.result is not None:
             summary = summary_text(ws.result)
             if ws.stage in ("cancelled", "failed"):  # the previous run's results, kept
                 summary = f"{ws.run_status}\n{summary}"
-        self.query_one("#run-summary", Static).update(summary)
+        self.query_one("#run-summary", Plain).update(summary)
         self.refresh_stage()
 
     def refresh_stage(self) -> None:
@@ -128,7 +130,7 @@ class IdentificationPane(Pane):
             text = f"run {ws.runs[-1].number} took {ws.runs[-1].seconds:.1f} s (h: history, compare)"
         else:
             text = ""
-        self.query_one("#run-stage", Static).update(text)
+        self.query_one("#run-stage", Plain).update(text)
 
     def dof_line(self) -> str:
         ws = self.ws
@@ -145,7 +147,7 @@ class IdentificationPane(Pane):
         return "  ".join(parts)
 
     def write_log(self, line: str) -> None:
-        self.query_one(RichLog).write(Text(line))
+        self.query_one(RichLog).write(Text(printable(line)))
 
     def clear_log(self) -> None:
         self.query_one(RichLog).clear()

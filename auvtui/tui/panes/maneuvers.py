@@ -7,11 +7,12 @@ from typing import Any
 
 from textual.app import ComposeResult
 from textual.binding import Binding
-from textual.widgets import DataTable, Static
+from textual.widgets import DataTable
 
 from ...errors import InputError
 from ...sessions.logentry import LogEntry, is_log
 from ..format import fit_number
+from ..plain import Plain, PlainTable
 from .base import Pane
 
 GROUPS = ("training", "validation")
@@ -88,13 +89,13 @@ class ManeuversPane(Pane):
         self._rows: tuple[tuple[str, ...], ...] = ()  # the cells the table shows
 
     def compose(self) -> ComposeResult:
-        yield Static("", id="session-settings", classes="pane-status", markup=False)
-        yield Static("", id="maneuvers-head", classes="pane-status", markup=False)
-        table: DataTable[str] = DataTable(id="maneuvers-table", cursor_type="row", zebra_stripes=True)
+        yield Plain("", id="session-settings", classes="pane-status")
+        yield Plain("", id="maneuvers-head", classes="pane-status")
+        table: DataTable[str] = PlainTable(id="maneuvers-table", cursor_type="row", zebra_stripes=True)
         for label, width in (("#", 2), ("type", 14), ("label", 36), ("duration s", 10)):
             table.add_column(label, width=width)
         yield table
-        yield Static("", id="maneuver-detail", classes="pane-status", markup=False)
+        yield Plain("", id="maneuver-detail", classes="pane-status")
 
     def on_mount(self) -> None:
         self.refresh_view()
@@ -108,10 +109,10 @@ class ManeuversPane(Pane):
 
     def refresh_view(self) -> None:
         session = self.ws.session
-        self.query_one("#session-settings", Static).update(settings_line(session) + "  (S edits)")
+        self.query_one("#session-settings", Plain).update(settings_line(session) + "  (S edits)")
         items = getattr(session, self.group)
         other = "validation" if self.group == "training" else "training"
-        self.query_one("#maneuvers-head", Static).update(
+        self.query_one("#maneuvers-head", Plain).update(
             f"{self.group.capitalize()} maneuvers ({len(items)}); "
             f"{other}: {len(getattr(session, other))} (t to switch)"
         )
@@ -132,7 +133,7 @@ class ManeuversPane(Pane):
     def show_detail(self) -> None:
         """Under the table, for a highlighted log entry: its file, duration, rate,
         segments and warnings (or why the file cannot be read); hidden otherwise."""
-        detail = self.query_one("#maneuver-detail", Static)
+        detail = self.query_one("#maneuver-detail", Plain)
         index = self.selected_index()
         items = getattr(self.ws.session, self.group)
         entry = items[index] if index is not None and index < len(items) else None

@@ -5,10 +5,11 @@ from __future__ import annotations
 
 from textual.app import ComposeResult
 from textual.binding import Binding
-from textual.widgets import DataTable, Static
+from textual.widgets import DataTable
 
 from ...model.dynamics import ADDED_MASS, TERMS
 from ..format import PRIOR_MARK, fit_number, marked
+from ..plain import Plain, PlainTable
 from .base import Pane
 
 # the regressor of the highlighted term is on the detail line: a column of its own
@@ -68,12 +69,12 @@ class ParametersPane(Pane):
     _rows: tuple[tuple[str, ...], ...] = ()  # the cells the table shows
 
     def compose(self) -> ComposeResult:
-        yield Static("", id="parameters-head", classes="pane-status", markup=False)
-        table: DataTable[str] = DataTable(id="parameters-table", cursor_type="row", zebra_stripes=True)
+        yield Plain("", id="parameters-head", classes="pane-status")
+        table: DataTable[str] = PlainTable(id="parameters-table", cursor_type="row", zebra_stripes=True)
         for label, width in COLUMNS:
             table.add_column(label, width=width)
         yield table
-        yield Static("", id="parameters-detail", classes="pane-detail", markup=False)
+        yield Plain("", id="parameters-detail", classes="pane-detail")
 
     def on_mount(self) -> None:
         self.refresh_view()
@@ -107,7 +108,7 @@ class ParametersPane(Pane):
             vehicle = ws.vehicle
         except Exception as exc:  # noqa: BLE001 - shown to the user
             vehicle = None
-            self.query_one("#parameters-head", Static).update(f"vehicle: {exc}")
+            self.query_one("#parameters-head", Plain).update(f"vehicle: {exc}")
         result = ws.result
         coefs = result.identification.coefficients if result is not None else {}
         sens = result.sensitivity if result is not None else None
@@ -174,7 +175,7 @@ class ParametersPane(Pane):
             head += f" - identifying... ({ws.run_status})" if ws.stage == "identify" else " - run in progress"
         elif ws.result is None:
             head += " - press r to identify"
-        self.query_one("#parameters-head", Static).update(head)
+        self.query_one("#parameters-head", Plain).update(head)
 
     def detail_text(self, name: str | None) -> str:
         """The explanation of row ``name`` (the line(s) under the table)."""
@@ -213,7 +214,7 @@ class ParametersPane(Pane):
         every text shows whole, and the table keeps one height while the cursor moves."""
         import textwrap
 
-        detail = self.query_one("#parameters-detail", Static)
+        detail = self.query_one("#parameters-detail", Plain)
         width = self.size.width - 2  # the detail's padding
         if width < 10:
             return
@@ -221,7 +222,7 @@ class ParametersPane(Pane):
         detail.styles.min_height = max(2, lines)
 
     def update_detail(self) -> None:
-        self.query_one("#parameters-detail", Static).update(self.detail_text(self.highlighted_name()))
+        self.query_one("#parameters-detail", Plain).update(self.detail_text(self.highlighted_name()))
         self.keep_cursor_visible()  # a taller detail area shrinks the table
 
     def on_data_table_row_highlighted(self, event: DataTable.RowHighlighted) -> None:

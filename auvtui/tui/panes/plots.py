@@ -24,11 +24,11 @@ from textual.binding import Binding
 from textual.containers import Horizontal, VerticalScroll
 from textual.message import Message
 from textual.timer import Timer
-from textual.widgets import Static
 
 from ...model.dynamics import TERMS
 from ...plotscale import equal_limits
 from ..format import PRIOR_MARK, marked
+from ..plain import Plain
 from .base import Pane
 
 _deg = np.degrees
@@ -317,13 +317,13 @@ class PlotsPane(Pane):
         self._drawn_size: tuple[int, int] | None = None  # the pane's size at the last drawing
 
     def compose(self) -> ComposeResult:
-        yield Static("", id="plots-status", classes="pane-status", markup=False)
+        yield Plain("", id="plots-status", classes="pane-status")
         with Horizontal(id="plots-row"):
-            yield Static("", id="plot-track", classes="plot-view")
-            yield Static("", id="plot-signal", classes="plot-view")
-            yield Static("", id="ittc-table", markup=False)
+            yield Plain("", id="plot-track", classes="plot-view")
+            yield Plain("", id="plot-signal", classes="plot-view")
+            yield Plain("", id="ittc-table")
         with VerticalScroll(id="bars-view"):
-            yield Static("", id="bars-chart", markup=False)
+            yield Plain("", id="bars-chart")
 
     def on_mount(self) -> None:
         self.query_one("#bars-view").display = False
@@ -386,10 +386,10 @@ class PlotsPane(Pane):
     def refresh_view(self) -> None:
         ws = self.ws
         runs = self.runs()
-        status = self.query_one("#plots-status", Static)
-        track = self.query_one("#plot-track", Static)
-        signal = self.query_one("#plot-signal", Static)
-        ittc = self.query_one("#ittc-table", Static)
+        status = self.query_one("#plots-status", Plain)
+        track = self.query_one("#plot-track", Plain)
+        signal = self.query_one("#plot-signal", Plain)
+        ittc = self.query_one("#ittc-table", Plain)
         bars = self.query_one("#bars-view")
         self.token += 1
         self.drawing = False  # a drawing under way is for an older token: dropped
@@ -400,11 +400,11 @@ class PlotsPane(Pane):
             self.query_one("#plots-row").display = False
             bars.display = True
             if ws.result is None:
-                self.query_one("#bars-chart", Static).update(
+                self.query_one("#bars-chart", Plain).update(
                     "no identified coefficients yet: press r to run the identification"
                 )
             else:
-                self.query_one("#bars-chart", Static).update(bar_chart(ws.result, self.size.width))
+                self.query_one("#bars-chart", Plain).update(bar_chart(ws.result, self.size.width))
             status.update("coefficients: identified vs reference (b: back to the plots)")
             return
         self.query_one("#plots-row").display = True
@@ -461,10 +461,10 @@ class PlotsPane(Pane):
         if token != self.token:
             return
         self._drawn_size = (self.size.width, self.size.height)
-        track = self.query_one("#plot-track", Static)
-        signal = self.query_one("#plot-signal", Static)
+        track = self.query_one("#plot-track", Plain)
+        signal = self.query_one("#plot-signal", Plain)
 
-        def size(w: Static) -> tuple[int, int]:
+        def size(w: Plain) -> tuple[int, int]:
             return max(w.content_size.width, 10), max(w.content_size.height, 5)
 
         job = PlotJob(
@@ -500,8 +500,8 @@ class PlotsPane(Pane):
         self.drawing = False
         self.last_points = message.points
         if message.track is not None:
-            self.query_one("#plot-track", Static).update(message.track)
-        self.query_one("#plot-signal", Static).update(message.main)
+            self.query_one("#plot-track", Plain).update(message.track)
+        self.query_one("#plot-signal", Plain).update(message.main)
 
     def action_next_signal(self) -> None:
         self.signal_index = (self.signal_index + 1) % len(SIGNALS)
