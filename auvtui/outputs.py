@@ -32,4 +32,10 @@ def write_outputs(folder: Any, res: Any, report: str) -> list[Path]:
 
     files = dict(output_files(res, report))
     files["session.yaml"] = res.session
+    return write_files(folder, files)
+
+
+def write_files(folder: Any, files: dict[str, Any]) -> list[Path]:
+    """Write ``files`` (relative name -> text, a Session or a run for a CSV) into
+    ``folder`` (an :class:`~auvtui.storage.outdir.OutputFolder`); the files written."""
     return folder.write(files, _write_file)

@@ -199,28 +199,8 @@ def _run(
     identified = result.apply_to(vehicle)
 
     t0 = time.perf_counter()
-    p = _stage(progress, "validate")
-    n_val_logs = sum(is_log(m) for m in session.validation)
-    emit(
-        p,
-        "validate",
-        0.0,
-        f"validating on {len(session.validation)} maneuver{'' if len(session.validation) == 1 else 's'}"
-        + (f" ({n_val_logs} of them logs)" if n_val_logs else ""),
-    )
-    sim_val = [m for m in session.validation if not isinstance(m, LogEntry)]
-    sim_checks = iter(
-        compare_models(vehicle, identified, sim_val, speed, dt, progress=p, cancel=cancel) if sim_val else []
-    )
-    checks: list[ValidationResult] = []
-    for k, entry in enumerate(session.validation):
-        if isinstance(entry, LogEntry):
-            _check(cancel)
-            data = _read_log(session, entry, "validation", k, vehicle)
-            logs.append(LogUse("validation", k, entry, data.summary, len(data.records)))
-            checks.extend(validate_log(vehicle, identified, rec) for rec in data.records)
-        else:
-            checks.append(next(sim_checks))
+    checks, val_logs = validate_session(session, vehicle, identified, _stage(progress, "validate"), cancel)
+    logs.extend(val_logs)
     timings["validate"] = time.perf_counter() - t0
 
     sens = None
@@ -256,6 +236,45 @@ def _run(
         logs,
         peak_memory_mb=peak_bytes() / 1e6,
     )
+
+
+def validate_session(
+    session: Session,
+    vehicle: Vehicle,
+    identified: Vehicle,
+    progress: ProgressCallback | None = None,
+    cancel: threading.Event | None = None,
+) -> tuple[list[ValidationResult], list[LogUse]]:
+    """Every validation entry of ``session`` checked, in order: a simulated maneuver flown
+    by both models (``vehicle``, the reference, and ``identified``), a log replayed by both
+    on its own inputs (one result per segment); (results, the validation logs read).
+    Deterministic: the TUI calls it again to re-create the series of a run it reloads."""
+    n_val_logs = sum(is_log(m) for m in session.validation)
+    emit(
+        progress,
+        "validate",
+        0.0,
+        f"validating on {len(session.validation)} maneuver{'' if len(session.validation) == 1 else 's'}"
+        + (f" ({n_val_logs} of them logs)" if n_val_logs else ""),
+    )
+    speed, dt = session.speed, session.dt
+    sim_val = [m for m in session.validation if not isinstance(m, LogEntry)]
+    sim_checks = iter(
+        compare_models(vehicle, identified, sim_val, speed, dt, progress=progress, cancel=cancel)
+        if sim_val
+        else []
+    )
+    checks: list[ValidationResult] = []
+    logs: list[LogUse] = []
+    for k, entry in enumerate(session.validation):
+        if isinstance(entry, LogEntry):
+            _check(cancel)
+            data = _read_log(session, entry, "validation", k, vehicle)
+            logs.append(LogUse("validation", k, entry, data.summary, len(data.records)))
+            checks.extend(validate_log(vehicle, identified, rec) for rec in data.records)
+        else:
+            checks.append(next(sim_checks))
+    return checks, logs
 
 
 def training_data(

@@ -538,6 +538,8 @@ def results_dict(res: PipelineResult) -> dict:
     if res.sensitivity:
         out["sensitivity"] = {
             "change_pct": res.sensitivity.change_pct,
+            "zero_threshold_pct": res.sensitivity.zero_threshold_pct,
+            "change_threshold_pct": res.sensitivity.change_threshold_pct,
             "reduced_terms": res.sensitivity.reduced_terms,
             "zero_in_vehicle": res.sensitivity.zeros,
             "ranking": [
@@ -647,14 +649,22 @@ def output_files(res: PipelineResult, report_text: str) -> dict[str, str | objec
         doc, sort_keys=False, width=100
     )
     files["report.txt"] = report_text
+    files.update(csv_files(res.training, res.validation))
+    return files
+
+
+def csv_files(training: Iterable[Any], validation: Iterable[Any]) -> dict[str, object]:
+    """The CSV files --out writes (relative name -> run): every simulated training run as
+    logged, and per validation entry its reference (or measurement), the identified model's
+    run and, against a log, the prior's replay."""
+    training, validation = list(training), list(validation)
     csv = csv_names(
-        [r.label for r in res.training],
-        [v.maneuver for v in res.validation],
-        [v.measured for v in res.validation],
+        [r.label for r in training],
+        [v.maneuver for v in validation],
+        [v.measured for v in validation],
     )
-    for name, r in zip(csv["training"], res.training):
-        files[name] = r
-    for k, v in enumerate(res.validation):
+    files: dict[str, object] = dict(zip(csv["training"], training))
+    for k, v in enumerate(validation):
         names = csv["validation"][k]
         files[names[0]] = v.reference
         if v.identified is not None:

@@ -39,7 +39,7 @@ from .dialogs import (
     session_settings,
 )
 from .footer import KeyFooter
-from .messages import ReferenceReady, RunFinished, RunProgress
+from .messages import ReferenceReady, RunFinished, RunProgress, RunRebuilt
 from .panes import (
     PANES,
     IdentificationPane,
@@ -149,6 +149,7 @@ class AuvApp(App):
         # theme into black on black)
         super().__init__(ansi_color=True if no_color() else None)
         self.workspace = Workspace(session, path)
+        self.workspace.is_open = lambda: self.is_running  # its files are left behind once closed
         self.offer_recovery = offer_recovery
         self.cancel_event: threading.Event | None = None
         self.wide = False
@@ -230,6 +231,8 @@ class AuvApp(App):
         self.call_after_refresh(self.simulate_reference)
         if self.offer_recovery:
             self.call_after_refresh(self.check_recovery)
+        else:
+            self.call_after_refresh(self.show_latest_run)
 
     def on_resize(self, event) -> None:
         self.apply_layout(event.size.width, event.size.height)
@@ -545,7 +548,13 @@ class AuvApp(App):
         except Exception as exc:  # noqa: BLE001 - reported, never a traceback
             self.post_message(RunFinished(None, f"{type(exc).__name__}: {exc}", run_id, error=True))
         else:
-            self.post_message(RunFinished(result, "done", run_id))
+            from ..report import text_report
+
+            try:  # the report.txt text is kept with the run: made here, not in the UI thread
+                report = text_report(result)
+            except Exception:  # noqa: BLE001 - made again on export, where an error shows
+                report = None
+            self.post_message(RunFinished(result, "done", run_id, report=report))
 
     def on_run_progress(self, message: RunProgress) -> None:
         if self.shutting_down:  # a worker's message after the panes were taken down
@@ -571,10 +580,11 @@ class AuvApp(App):
         if message.run_id != ws.run_id:
             return
         if message.result is not None:
-            record = ws.finish_run(message.result)
+            record = ws.finish_run(message.result, message.report)
+            error = ws.save_history()  # may give the run the next free number (another auvtui)
+            ws.shown_run = record.number
             self.add_log(f"done in {record.seconds:.1f} s (run {record.number} kept in the history: h)")
             self.notify(f"identification done: run {record.number}")
-            error = ws.save_history()
             if error:
                 self.notify(error, severity="warning", timeout=20)
         elif message.error:
@@ -733,12 +743,16 @@ class AuvApp(App):
         if self.cancel_event is not None:
             self.cancel_event.set()
         old_recovery = self.workspace.recovery_file()
+        old_state_runs = None if self.workspace.owns_file else self.workspace.history_file()
         error = self.workspace.load(ref)
         if error:
             return error
         from .state.recovery import remove_quietly
+        from .state.workspace import remove_run_bundle
 
         remove_quietly(old_recovery)
+        if old_state_runs is not None:  # saved, or the user chose to lose them
+            remove_run_bundle(old_state_runs)
         for pane in self.panes():
             pane.reset_inputs()
         self.session_changed()
@@ -846,30 +860,118 @@ class AuvApp(App):
                 self.notify(error, severity="warning", timeout=10)
 
     def check_recovery(self) -> None:
-        found = self.workspace.pending_recovery()
-        if found is None:
+        """Offer what an earlier auvtui left of this session (unsaved edits, runs of a
+        session without a file), one offer at a time; a file that cannot be read is set
+        aside with a notice, never a crash."""
+        try:
+            found = self.workspace.left_behind()
+        except Exception as exc:  # noqa: BLE001 - a bad leftover never stops the app
+            self.notify(
+                f"earlier files of this session not checked: {type(exc).__name__}: {exc}", severity="warning"
+            )
             return
-        path, when = found
+        for notice in found.notices:
+            self.notify(notice, severity="warning", timeout=20)
+        if not found.offered:
+            self.show_latest_run()
+            return
+        parts = []
+        if found.recovery is not None:
+            parts.append(f"unsaved edits (written {found.when}) in {found.recovery}")
+        if found.runs_file is not None:
+            n = len(found.runs)
+            parts.append(f"{n} finished run{'s' if n != 1 else ''} in {found.runs_file}")
+        question = (
+            f"An earlier auvtui left {' and '.join(parts)} of {self.workspace.recovery_label()}. "
+            "Restore them?"
+        )
 
         def done(choice: str | None) -> None:
             if choice == "restore":
-                error = self.workspace.restore_recovery()
+                error = self.workspace.restore_left(found)
                 if error:
                     self.notify(error, severity="error", timeout=20)
-                    return
                 self.session_changed()
-                self.notify("unsaved edits restored: w saves them")
+                what = []
+                if found.recovery is not None:
+                    what.append("unsaved edits restored (w saves them)")
+                if found.runs_file is not None:
+                    what.append(f"{len(found.runs)} runs restored (h lists them)")
+                self.notify("; ".join(what))
             elif choice == "discard":
-                self.workspace.discard_recovery()
+                self.workspace.discard_left(found)
+            else:
+                self.workspace.later_left(found)
+            self.call_later(self.check_recovery)  # the next one left behind, if any
 
         self.push_screen(
             ConfirmDialog(
-                f"Unsaved edits of {self.workspace.recovery_label()} were kept in {path} "
-                f"(written {when}). Restore them?",
+                question,
                 [("restore", "Restore"), ("discard", "Discard"), ("later", "Not now")],
+                focus="restore",
             ),
             done,
         )
+
+    # ---- the latest run, shown again after a relaunch -----------------------------------
+    def show_latest_run(self) -> None:
+        """No result yet, and the history keeps one: show the newest (its series re-created
+        in a worker)."""
+        ws = self.workspace
+        if ws.result is not None or ws.running:
+            return
+        number = ws.latest_kept()
+        if number is not None:
+            self.view_run(number, quiet=True)
+
+    def view_run(self, number: int, quiet: bool = False) -> None:
+        """Show run ``number`` of the history in the panes (and export it with x)."""
+        ws = self.workspace
+        if ws.running:
+            self.notify("a run is going: cancel it (c) to view another", severity="warning")
+            return
+        if ws.show_live(number):
+            self.refresh_panes()
+            self.refresh_plots()
+            return
+        stored, error = ws.stored_run(number)
+        if stored is None:
+            if not quiet:
+                self.notify(error or f"run {number} cannot be shown", severity="warning", timeout=10)
+            return
+        ws.run_status = f"re-creating the plots of run {number}..."
+        self.refresh_panes()
+        self.rebuild_worker(stored, number, ws.reference_token)
+
+    @work(thread=True, exclusive=True, exit_on_error=False, group="rebuild")
+    def rebuild_worker(self, stored, number: int, token: int) -> None:
+        from .state.archive import rebuild
+
+        try:
+            rebuild(stored)
+        except Exception as exc:  # noqa: BLE001 - shown, never a traceback
+            text = (
+                str(exc) if isinstance(exc, (InputError, SimulationError)) else f"{type(exc).__name__}: {exc}"
+            )
+            self.post_message(RunRebuilt(None, number, token, f"run {number} cannot be shown: {text}"))
+            return
+        self.post_message(RunRebuilt(stored, number, token, None))
+
+    def on_run_rebuilt(self, message: RunRebuilt) -> None:
+        if self.shutting_down:
+            return
+        ws = self.workspace
+        if message.token != ws.reference_token or ws.running:
+            return  # another session opened, or a run started meanwhile
+        if message.stored is None:
+            ws.run_status = message.error or "the run cannot be shown"
+            self.notify(ws.run_status, severity="warning", timeout=10)
+        else:
+            ws.show_stored(message.number, message.stored)
+            for note in message.stored.notes:
+                self.notify(note, severity="warning", timeout=10)
+        self.refresh_panes()
+        self.refresh_plots()
 
     # ---- themes, quitting -------------------------------------------------------------
     def action_cycle_theme(self) -> None:
@@ -885,8 +987,11 @@ class AuvApp(App):
         self.workspace.running = False
 
     def exit_now(self) -> None:
+        """A clean quit: this process's recovery file and (a session without a file of the
+        user's) its kept runs go; the user saved them or chose to lose them."""
         self.cancel_running()
         self.workspace.discard_recovery()
+        self.workspace.discard_state_runs()
         self.exit(0)
 
     async def action_quit(self) -> None:

@@ -61,15 +61,17 @@ def keep_work(workspace: Any) -> list[str]:
         kept.append(f"unsaved edits not kept: {type(exc).__name__}: {exc}")
     try:
         n = workspace.unsaved_runs
-        if n:
-            error = workspace.save_history()
+        error = workspace.save_history()  # each run is kept as it finishes: normally nothing left
+        if error:
+            kept.append(error)
+        elif n:
             runs = f"{n} run{'s' if n != 1 else ''}"
-            if error:
-                kept.append(error)
-            elif workspace.unsaved_runs == 0:
-                kept.append(f"{runs} kept in the run history")
-            else:
-                kept.append(f"{runs} of a session without a file not kept (save the session to keep runs)")
+            where = (
+                "in the run history"
+                if workspace.unsaved_runs == 0
+                else f"in {workspace.history_file()} (offered on the next start)"
+            )
+            kept.append(f"{runs} kept {where}")
     except Exception as exc:  # noqa: BLE001 - as above
         kept.append(f"runs not kept: {type(exc).__name__}: {exc}")
     return kept

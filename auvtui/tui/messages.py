@@ -24,11 +24,25 @@ class RunProgress(Message):
 class RunFinished(Message):
     """An identification run ended: ``result`` (None unless it completed) and a status."""
 
-    def __init__(self, result, status: str, run_id: int, error: bool = False) -> None:
+    def __init__(
+        self, result, status: str, run_id: int, error: bool = False, report: str | None = None
+    ) -> None:
         super().__init__()
         self.result = result
         self.status = status
         self.run_id = run_id
+        self.error = error
+        self.report = report  # the report.txt text, made in the worker
+
+
+class RunRebuilt(Message):
+    """A run of the history read back and its series re-created (``stored`` None: failed)."""
+
+    def __init__(self, stored, number: int, token: int, error: str | None) -> None:
+        super().__init__()
+        self.stored = stored
+        self.number = number
+        self.token = token
         self.error = error
 
 

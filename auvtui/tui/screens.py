@@ -135,6 +135,13 @@ class HistoryScreen(OverlayScreen):
     BINDINGS = OverlayScreen.BINDINGS + [
         Binding("space", "mark", "Mark", id="history.mark"),
         Binding("enter", "compare", "Compare", id="history.compare", priority=True),
+        Binding(
+            "v",
+            "view",
+            "View",
+            id="history.view",
+            tooltip="show the highlighted run in the panes (x exports it)",
+        ),
     ]
 
     def __init__(self, runs: list[RunRecord]) -> None:
@@ -211,6 +218,13 @@ class HistoryScreen(OverlayScreen):
         if k == 0:
             return None
         return self.runs[k - 1], run
+
+    def action_view(self) -> None:
+        run = self.highlighted()
+        if run is None:
+            return
+        self.dismiss(None)
+        self.app.view_run(run.number)  # type: ignore[attr-defined]
 
     def action_compare(self) -> None:
         pair = self.pair()

@@ -976,7 +976,7 @@ async def test_recovery_is_kept_per_session_and_names_it(state_dir):
     async with app3.run_test(size=SIZE) as pilot:
         await settle(app3, pilot)
         assert not isinstance(app3.screen, ConfirmDialog)
-        assert app3.workspace.restore_recovery() is not None and not app3.modified
+        assert app3.workspace.left_behind().recovery is None and not app3.modified
     app4 = AuvApp(load_session("paper-procedure"))
     async with app4.run_test(size=SIZE) as pilot:
         await settle(app4, pilot)

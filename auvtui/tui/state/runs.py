@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import math
 import time
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from datetime import UTC, datetime
 from pathlib import Path
@@ -44,7 +44,8 @@ class RunRecord:
     ``fits``: validation maneuver label -> {signal: fit %} (or {"error": text});
     ``ittc``: label -> {"reference": {...}, "identified": {...}}. ``result`` is
     the full :class:`~auvtui.pipeline.PipelineResult` of a run of this process
-    (None for a run read back from a history file)."""
+    (None for a run read back from a history file), ``report`` its report text;
+    ``folder`` where its results are kept (:mod:`.archive`; None: figures only)."""
 
     number: int
     timestamp: str
@@ -54,6 +55,8 @@ class RunRecord:
     ittc: dict[str, dict[str, Any]] = field(default_factory=dict)
     seconds: float = 0.0
     result: Any = field(default=None, compare=False, repr=False)
+    report: str | None = field(default=None, compare=False, repr=False)  # its report.txt text
+    folder: Path | None = field(default=None, compare=False, repr=False)  # its kept results
 
     @property
     def label(self) -> str:
@@ -220,35 +223,107 @@ def runs_path(session_path: Path) -> Path:
     return session_path.with_name(session_path.stem + RUNS_SUFFIX)
 
 
-def read_runs(path: Path) -> list[RunRecord]:
-    """The run history saved with a session (empty when there is none)."""
-    if not path.is_file():
-        return []
-    from ...storage.yamlfile import read_yaml
+def runs_folder(history: Path) -> Path:
+    """The folder of a history's run folders: ``mine.runs.yaml`` -> ``mine.runs/``."""
+    return history.with_name(history.name.removesuffix(".yaml"))
 
-    data, _ = read_yaml(path, "run history")
-    if not isinstance(data, Mapping) or not isinstance(data.get("runs"), list):
+
+def run_folder(history: Path, number: int) -> Path:
+    """Where run ``number`` of a history keeps its results: ``mine.runs/run-0007/``."""
+    return runs_folder(history) / f"run-{number:04d}"
+
+
+HISTORY_HEAD = "# auvtui run history of the session next to this file\n"
+
+
+def parse_runs(text: str, source: str) -> list[RunRecord]:
+    """The run records of a history file's text (empty text: none); InputError naming
+    ``source`` for anything that is not a history written by auvtui."""
+    from ...storage.yamlfile import parse_yaml
+
+    if not text.strip():
+        return []
+    data, _ = parse_yaml(text, source, "run history")
+    runs = data.get("runs") if isinstance(data, Mapping) else None
+    if not isinstance(data, Mapping) or not isinstance(runs, (list, type(None))):
         raise InputError(
             "not a run history",
-            source=str(path),
+            source=source,
             field="runs",
             allowed="a file written by auvtui (version: 1, runs: [...])",
         )
     out = []
-    for k, item in enumerate(data["runs"]):
+    for k, item in enumerate(runs or []):
         if not isinstance(item, Mapping):
-            raise InputError("not a run record", source=str(path), field=f"runs[{k}]")
+            raise InputError("not a run record", source=source, field=f"runs[{k}]")
         try:
             out.append(RunRecord.from_dict(item, f"runs[{k}]"))
         except InputError as exc:
-            raise exc.with_context(source=str(path)) from None
+            raise exc.with_context(source=source) from None
     return out
 
 
-def write_runs(path: Path, runs: list[RunRecord]) -> None:
-    from ...storage.fileio import atomic_write_text
+def read_runs(path: Path) -> list[RunRecord]:
+    """The run history saved with a session (empty when there is none), read through
+    the hardened reader (size, nesting, aliases, UTF-8)."""
+    if not path.is_file():
+        return []
+    from ...storage.yamlfile import read_regular_file
 
-    body = yamlfile.dump(
-        {"version": HISTORY_VERSION, "runs": [r.to_dict() for r in runs]}, sort_keys=False, width=100
-    )
-    atomic_write_text(path, "# auvtui run history of the session next to this file\n" + body)
+    raw = read_regular_file(path, "run history")
+    try:
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise InputError(f"not UTF-8 text (byte {exc.start})", source=str(path)) from None
+    return parse_runs(text, str(path))
+
+
+def _record_text(record: RunRecord) -> str:
+    return yamlfile.dump([record.to_dict()], sort_keys=False, width=100)
+
+
+def append_run(
+    path: Path, record: RunRecord, keep: Callable[[RunRecord], None] | None = None
+) -> list[RunRecord]:
+    """Append ``record`` to the history at ``path`` (created if new) under an exclusive
+    lock: what another process appended is read first and never replaced. A number
+    another process took already is replaced by the next free one; ``keep(record)`` runs
+    under the lock with the final number (it writes the run's folder). Returns the
+    history as it now is. InputError when the file is not a history (it is left as it
+    is), OSError when it cannot be written."""
+    from ...storage.filelock import locked_append
+
+    with locked_append(path) as handle:
+        text = handle.read()
+        runs = parse_runs(text, str(path))
+        taken = {r.number for r in runs}
+        if record.number in taken:
+            record.number = max(taken) + 1
+        if keep is not None:
+            keep(record)
+        add = ""
+        if not text.strip():
+            add = HISTORY_HEAD + f"version: {HISTORY_VERSION}\nruns:\n"
+        elif not text.endswith("\n"):
+            add = "\n"
+        add += _record_text(record)
+        after = parse_runs(text + add, str(path))  # never append what would spoil the file
+        if len(after) != len(runs) + 1:
+            raise InputError(
+                "the history does not end with its list of runs: nothing appended",
+                source=str(path),
+                allowed="a file written by auvtui",
+            )
+        handle.write(add)
+    return after
+
+
+def write_runs(path: Path, runs: list[RunRecord]) -> None:
+    """Replace the history at ``path`` with ``runs`` (a save as over another session,
+    which the user confirmed), atomically and under the history's lock."""
+    from ...storage.fileio import atomic_write_text
+    from ...storage.filelock import locked_append
+
+    body = f"version: {HISTORY_VERSION}\nruns:\n" + "".join(_record_text(r) for r in runs)
+    with locked_append(path):
+        atomic_write_text(path, HISTORY_HEAD + body)

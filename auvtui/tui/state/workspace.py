@@ -10,14 +10,13 @@ nothing) or None.
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import math
 from collections.abc import Callable, Mapping
 from datetime import UTC, datetime
 from pathlib import Path
 from typing import Any
-
-import yaml
 
 from ...errors import InputError
 from ...model.maneuvers import Maneuver, maneuver_from_dict
@@ -26,10 +25,55 @@ from ...sessions.logentry import LogEntry
 from ...sessions.session import Session, default_session, session_from_dict
 from ...sim.measurement import MeasurementModel, Outliers
 from ...storage import yamlfile
-from .recovery import example_name, is_example_path, recovery_path, remove_quietly, same_path, state_dir
-from .runs import RunRecord, clock, read_runs, runs_path, write_runs
+from .archive import StoredRun, keep_run, load_run
+from .recovery import (
+    example_name,
+    is_example_path,
+    left_behind,
+    recovery_base,
+    recovery_path,
+    register,
+    remove_quietly,
+    same_path,
+    set_aside,
+    state_dir,
+    state_runs_path,
+)
+from .runs import (
+    RunRecord,
+    append_run,
+    clock,
+    read_runs,
+    run_folder,
+    runs_folder,
+    runs_path,
+    write_runs,
+)
 
 MAX_MONTE_CARLO = 1000  # as --monte-carlo
+
+
+@dataclasses.dataclass(frozen=True)
+class FileStamp:
+    """A file as it was read or written: its time, size and content hash."""
+
+    mtime_ns: int
+    size: int
+    sha256: str
+
+
+def stamp_of(path: Path | None) -> FileStamp | None:
+    """The stamp of ``path`` now (None: no such file, or not readable)."""
+    import hashlib
+
+    if path is None:
+        return None
+    try:
+        st = path.stat()
+        digest = hashlib.sha256(path.read_bytes()).hexdigest()
+    except OSError:
+        return None
+    return FileStamp(st.st_mtime_ns, st.st_size, digest)
 
 
 def parse_number(text: str) -> float:
@@ -77,12 +121,22 @@ class Workspace:
         self.reference_token = 0
         self.reference_started = 0.0
         self.simulator_ready = False
-        # history
+        # history: the numbers of ``runs`` in the session's own history file, and (a session
+        # without a file of the user's) in this process's history in the state folder
         self.runs: list[RunRecord] = []
-        self.runs_kept = 0  # how many of ``runs`` (the first ones) are in the history file
+        self.kept_numbers: set[int] = set()
+        self.state_numbers: set[int] = set()
         self.history_error: str | None = None
+        self.stored: StoredRun | None = None  # the shown result, when reloaded from its folder
+        self.shown_run: int | None = None  # the history number of the run the panes show
         self.recovery_dirty = False
+        self.disk_stamp: FileStamp | None = None  # the session file as it was read or written
+        self.offered: set[Path] = set()  # files left behind, offered already in this process
+        self.written: set[Path] = set()  # recovery and state-run files this workspace wrote
+        self.is_open: Callable[[], bool] = lambda: True  # the app says when it has closed
+        register(self)
         self._load_history()
+        self.disk_stamp = stamp_of(self.path)
 
     # ---- reading -------------------------------------------------------------------
     @property
@@ -506,19 +560,23 @@ class Workspace:
     def run_elapsed(self, now: float | None = None) -> float:
         return (now if now is not None else clock()) - self.run_started
 
-    def finish_run(self, result: Any) -> RunRecord:
-        """The run ended with ``result``: it becomes the latest and joins the history."""
+    def finish_run(self, result: Any, report: str | None = None) -> RunRecord:
+        """The run ended with ``result`` (and its report text, made in the worker): it
+        becomes the latest and joins the history."""
         self.running = False
         self.result = result
+        self.stored = None
         self.kept_result = None
         self.run_fraction = 1.0
         self.dof_state = {d: "done" for d in result.identification.dofs}
         self.run_status = "done"
         self.stage = "done"
         record = RunRecord.from_result(self.run_number, self.session, result, self.run_elapsed())
+        record.report = report
         if getattr(self, "run_monte_carlo", 0):
             record.settings["monte_carlo"] = self.run_monte_carlo
         self.runs.append(record)
+        self.shown_run = record.number
         return record
 
     def stop_run(self, how: str, status: str) -> None:
@@ -529,7 +587,7 @@ class Workspace:
         self.stage = how
         if self.kept_result is not None:  # the last completed run stays shown (and exportable)
             self.result, self.kept_result = self.kept_result, None
-            number = self.runs[-1].number if self.runs else None
+            number = self.shown_run
             self.run_status += f"; the results of run {number} are kept" if number else "; results kept"
         for dof, state in self.dof_state.items():
             if state == "fitting":
@@ -537,26 +595,94 @@ class Workspace:
             elif state == "pending":
                 self.dof_state[dof] = "not run"
 
+    # ---- the run history ----------------------------------------------------------------
+    @property
+    def owns_file(self) -> bool:
+        """Whether the session is a file of the user's (its runs are kept next to it)."""
+        return self.path is not None and not self.is_example and self.path.is_file()
+
+    def history_file(self) -> Path:
+        """Where finished runs are appended: next to the session file of the user's, or this
+        process's history in the state folder (a bundled example, a new session)."""
+        if self.owns_file:
+            assert self.path is not None
+            return runs_path(self.path)
+        example = example_name(self.path)
+        return state_runs_path(None if example else self.path, example)
+
     def save_history(self) -> str | None:
-        """After a run: the run history written next to the session file (atomic), so a
-        run is never lost on quit; the error text or None. Nothing is written for a
-        session without a file of the user's, nor over a history that could not be read."""
-        if self.path is None or self.is_example or not self.path.is_file() or not self.runs:
+        """Each finished run not yet kept is appended to :meth:`history_file` under its lock
+        (what another process appended stays), its results kept in its run folder, so a run
+        is never lost on quit or a dropped connection; the error text or None. Nothing is
+        written over a history that could not be read."""
+        target = self.history_file()
+        own = self.owns_file
+        done = self.kept_numbers if own else self.state_numbers
+        todo = [r for r in self.runs if r.number not in done]
+        if not todo:
             return None
-        target = runs_path(self.path)
-        if self.history_error:
+        if own and self.history_error:
             return f"{target}: not written, it could not be read ({self.history_error})"
         try:
-            write_runs(target, self.runs)
+            if not own:
+                target.parent.mkdir(parents=True, exist_ok=True)
+                self.written.add(target)
+            for record in todo:
+                after = append_run(target, record, keep=lambda r: self._keep_folder(r, target))
+                done.add(record.number)
+                self._merge(after, done)
+        except InputError as exc:
+            if own:
+                self.history_error = str(exc)
+            return f"{target}: run history not written: {exc}"
         except OSError as exc:
             return f"{target}: run history not written: {exc.strerror or exc}"
-        self.runs_kept = len(self.runs)
+        self.runs.sort(key=lambda r: r.number)
         return None
+
+    def _keep_folder(self, record: RunRecord, history: Path) -> None:
+        """The run's kept results (under the history's lock, with its final number)."""
+        if record.result is None:
+            return
+        folder = run_folder(history, record.number)
+        folder.parent.mkdir(parents=True, exist_ok=True)
+        report = record.report
+        if report is None:
+            from ...report import text_report
+
+            report = record.report = text_report(record.result)
+        try:
+            keep_run(folder, record.result, report)
+        except InputError:  # a folder of that number left over: the figures are kept all the same
+            return
+        record.folder = folder
+
+    def _merge(self, history: list[RunRecord], done: set[int]) -> None:
+        """Runs another process appended to the same history join this one's list."""
+        mine = {r.number for r in self.runs}
+        target = self.history_file()
+        for r in history:
+            if r.number not in mine:
+                r.folder = self._existing_folder(target, r.number)
+                self.runs.append(r)
+                done.add(r.number)
+
+    @staticmethod
+    def _existing_folder(history: Path, number: int) -> Path | None:
+        folder = run_folder(history, number)
+        return folder if folder.is_dir() else None
+
+    @property
+    def runs_kept(self) -> int:
+        """How many runs are in the session's own history file."""
+        return sum(r.number in self.kept_numbers for r in self.runs)
 
     @property
     def unsaved_runs(self) -> int:
-        """Finished runs that are in no history file (a bundled example's, a new
-        session's, or ones whose history could not be written): lost on quit or open."""
+        """Finished runs that are in no history file of the user's (a bundled example's, a
+        new session's, or ones whose history could not be written): lost on quit or open
+        unless saved (until then they are kept in the state folder across a dropped
+        connection)."""
         return len(self.runs) - self.runs_kept
 
     def unsaved_question(self) -> str | None:
@@ -577,18 +703,77 @@ class Workspace:
     def run_by_number(self, number: int) -> RunRecord | None:
         return next((r for r in self.runs if r.number == number), None)
 
+    def discard_state_runs(self) -> None:
+        """This process's runs of a session without a file of the user's: removed (the user
+        chose to lose them, quitting or opening another session)."""
+        if self.owns_file:
+            return
+        target = self.history_file()
+        remove_run_bundle(target)
+        self.state_numbers.clear()
+
+    # ---- a kept run, shown again ---------------------------------------------------------
+    def stored_run(self, number: int) -> tuple[StoredRun | None, str | None]:
+        """The kept files of run ``number`` (not rebuilt yet: :func:`archive.rebuild` flies
+        its maneuvers, in a worker): (run, None) or (None, why not)."""
+        record = self.run_by_number(number)
+        if record is None:
+            return None, f"no run {number} in the history"
+        if record.folder is None:
+            return None, f"run {number}: no results kept (only its figures: an older auvtui ran it)"
+        try:
+            return load_run(record.folder), None
+        except InputError as exc:
+            return None, f"run {number}: {exc}"
+        except OSError as exc:
+            return None, f"run {number}: {record.folder}: {exc.strerror or exc}"
+
+    def show_stored(self, number: int, stored: StoredRun) -> None:
+        """Show a rebuilt kept run (Parameters, Plots, export) as the latest result."""
+        self.stored = stored
+        self.result = stored.result
+        self.kept_result = None
+        self.shown_run = number
+        self.dof_state = {d: "done" for d in stored.result.identification.dofs}
+        self.run_fraction = 1.0
+        self.stage = "done"
+        self.run_status = f"showing run {number} from the history"
+
+    def show_live(self, number: int) -> bool:
+        """Show run ``number`` of this process (its full result in memory); False if it has none."""
+        record = self.run_by_number(number)
+        if record is None or record.result is None:
+            return False
+        self.stored = None
+        self.result = record.result
+        self.shown_run = number
+        self.dof_state = {d: "done" for d in record.result.identification.dofs}
+        self.run_fraction = 1.0
+        self.stage = "done"
+        self.run_status = f"showing run {number} from the history"
+        return True
+
     # ---- files ------------------------------------------------------------------------
     def _load_history(self) -> None:
         self.runs = []
-        self.runs_kept = 0
+        self.kept_numbers = set()
+        self.state_numbers = set()
         self.history_error = None
-        if self.path is None or self.is_example:
+        if not self.owns_file:
             return
+        history = self.history_file()
         try:
-            self.runs = read_runs(runs_path(self.path))
+            self.runs = read_runs(history)
         except InputError as exc:
             self.history_error = str(exc)
-        self.runs_kept = len(self.runs)
+        for r in self.runs:
+            r.folder = self._existing_folder(history, r.number)
+        self.kept_numbers = {r.number for r in self.runs}
+
+    def latest_kept(self) -> int | None:
+        """The newest run of the history with kept results (shown after a relaunch)."""
+        with_folder = [r.number for r in self.runs if r.folder is not None]
+        return max(with_folder) if with_folder else None
 
     def load(self, ref: str) -> str | None:
         """Open another session (path or example name)."""
@@ -602,18 +787,46 @@ class Workspace:
         self.reference_token += 1
         self.adopt(session, modified=False)
         self.set_modified(False)
+        self.stored = None
+        self.shown_run = None
         self.run_status = "press r to run the identification"
         self._load_history()
+        self.disk_stamp = stamp_of(self.path)
         return None
+
+    def changed_on_disk(self) -> str | None:
+        """Why saving over the session's own file needs asking first: it changed on disk
+        (another editor, another auvtui) since it was opened or saved here; None otherwise.
+        A new time with the same content (touched) changes nothing."""
+        if self.path is None or self.disk_stamp is None or self.is_example:
+            return None
+        try:
+            st = self.path.stat()
+        except OSError:
+            return None  # gone: saving writes it anew
+        if (st.st_mtime_ns, st.st_size) == (self.disk_stamp.mtime_ns, self.disk_stamp.size):
+            return None
+        now = stamp_of(self.path)
+        if now is None or now.sha256 == self.disk_stamp.sha256:
+            if now is not None:
+                self.disk_stamp = now
+            return None
+        when = datetime.fromtimestamp(st.st_mtime, UTC).strftime("%Y-%m-%d %H:%M:%S UTC")
+        return (
+            f"{self.path} changed on disk since it was opened (now {st.st_size} bytes, {when}). "
+            "Overwrite it with this session?"
+        )
 
     def save_to(self, path: Path) -> str | None:
         """Save the session and its run history next to it; on failure the
         one-line error and nothing changed. Saved as another file, the session's runs
-        replace that file's run history (none: an old history there is removed, so
-        it never passes for this session's); :meth:`overwrite_question` names them
-        first. A history file of this session that could not be read is never written over."""
+        (their kept folders too) replace that file's run history (none: an old history
+        there is removed, so it never passes for this session's); :meth:`overwrite_question`
+        names them first. A history file of this session that could not be read is never
+        written over; runs kept in the state folder move next to the new file."""
         path = Path(path).expanduser()
-        same = self.is_own_file(path)
+        same = self.is_own_file(path) and self.owns_file
+        old_history = self.history_file()
         try:
             saved = save_session(self.session, path)
         except InputError as exc:
@@ -625,24 +838,50 @@ class Workspace:
         self.path = path
         self._vehicle_cache = None
         self.set_modified(False)
+        self.disk_stamp = stamp_of(path)
         target = runs_path(path)
-        if same and self.history_error:
-            if self.runs_kept < len(self.runs):
-                return f"{target}: session saved, run history not written: it could not be read ({self.history_error})"
+        if same:
+            if self.history_error:
+                if self.unsaved_runs:
+                    return f"{target}: session saved, run history not written: it could not be read ({self.history_error})"
+            else:
+                error = self.save_history()
+                if error:
+                    return f"session saved; {error}"
         else:
             try:
-                if self.runs:
-                    write_runs(target, self.runs)
-                elif not same and target.exists():
-                    target.unlink()
+                self._carry_runs(old_history, target)
             except OSError as exc:
-                self.runs_kept = 0
+                self.kept_numbers = set()
                 return f"{target}: session saved, run history not written: {exc.strerror or exc}"
-            self.runs_kept = len(self.runs)
             self.history_error = None
-        for stale in {old_recovery, recovery_path(path)}:
+        for stale in {old_recovery, self.recovery_file()}:
             remove_quietly(stale)
         return None
+
+    def _carry_runs(self, old_history: Path, target: Path) -> None:
+        """Save as: the runs (and their kept folders) become the history of ``target``,
+        replacing what was there; runs kept in the state folder are removed from it."""
+        import shutil
+
+        remove_run_folders(runs_folder(target))
+        if not self.runs:
+            remove_quietly(target)
+            self.kept_numbers = set()
+        else:
+            for r in self.runs:
+                if r.folder is not None and r.folder.is_dir():
+                    new = run_folder(target, r.number)
+                    new.parent.mkdir(parents=True, exist_ok=True)
+                    shutil.copytree(r.folder, new)
+                    r.folder = new
+                elif r.result is not None:  # a run whose folder could not be written before
+                    self._keep_folder(r, target)
+            write_runs(target, self.runs)
+            self.kept_numbers = {r.number for r in self.runs}
+        if old_history.parent == state_dir():
+            remove_run_bundle(old_history)
+        self.state_numbers = set()
 
     def is_own_file(self, path: Path) -> bool:
         """Whether ``path`` is the session's own file (its runs are that file's history)."""
@@ -654,6 +893,10 @@ class Workspace:
         path = Path(path).expanduser()
         history = runs_path(path)
         same = self.is_own_file(path)
+        if same:
+            changed = self.changed_on_disk()
+            if changed is not None:
+                return changed
         if same or not history.exists():
             return f"{path} exists. Overwrite it?" if path.exists() else None
         try:
@@ -684,9 +927,17 @@ class Workspace:
         return path, None
 
     # ---- recovery ------------------------------------------------------------------------
-    def recovery_file(self) -> Path:
+    def _recovery_args(self) -> tuple[Path | None, str | None]:
         example = example_name(self.path)
-        return recovery_path(None if example else self.path, example)
+        return (None if example else self.path), example
+
+    def recovery_file(self) -> Path:
+        """This process's recovery file of the session."""
+        return recovery_path(*self._recovery_args())
+
+    def claims(self) -> set[Path]:
+        """The files this workspace wrote (never offered as left behind while it is open)."""
+        return set(self.written)
 
     def recovery_label(self) -> str:
         """The session a recovery file belongs to, as the offer names it."""
@@ -714,6 +965,7 @@ class Workspace:
         try:
             if target.parent == state_dir():
                 target.parent.mkdir(parents=True, exist_ok=True)
+            self.written.add(target)
             atomic_write_text(
                 target,
                 "# auvtui recovery file: unsaved edits (removed on a clean "
@@ -723,61 +975,167 @@ class Workspace:
             return f"{target}: cannot write the recovery file: {exc.strerror or exc}"
         return None
 
-    def pending_recovery(self) -> tuple[Path, str] | None:
-        """A recovery file left by an earlier process: (file, when it was written)."""
-        target = self.recovery_file()
-        if not target.is_file():
-            return None
-        try:
-            data = yaml.safe_load(target.read_text(encoding="utf-8"))
-            when = str(data.get("written", "?"))
-            owner = data.get("recovery_of")
-        except (OSError, yaml.YAMLError, AttributeError):
-            return target, "?"
-        if not same_path(None if owner is None else str(owner), self.path):
-            return None  # another session's edits (an older shared file): never offered here
-        return target, when
+    def left_behind(self) -> LeftBehind:
+        """What earlier processes left of this session and did not offer yet: the newest
+        readable recovery file (edits), the newest run history of a session without a file
+        of the user's (runs), and a notice for each file that could not be read (set aside:
+        renamed, never read again). Never raises."""
+        found = LeftBehind()
+        for path in left_behind(recovery_base(*self._recovery_args())):
+            if path in self.offered or found.recovery is not None:
+                continue
+            try:
+                session, when = self._read_recovery(path)
+            except ForeignRecovery:
+                continue  # another session's edits (an older shared file): never offered here
+            except InputError as exc:
+                found.notices.append(self._set_aside(path, "recovery file", exc))
+                continue
+            found.recovery, found.session, found.when = path, session, when
+        if not self.owns_file:
+            for path in left_behind(self.history_file(), "runs"):
+                if path in self.offered or found.runs_file is not None:
+                    continue
+                try:
+                    runs = read_runs(path)
+                except InputError as exc:
+                    found.notices.append(self._set_aside(path, "run history", exc))
+                    continue
+                if runs:
+                    found.runs_file, found.runs = path, runs
+                else:
+                    remove_run_bundle(path)
+        return found
 
-    def restore_recovery(self) -> str | None:
-        """Adopt the session kept in the recovery file (marked modified)."""
-        target = self.recovery_file()
+    def _set_aside(self, path: Path, what: str, exc: Exception) -> str:
+        self.offered.add(path)
+        moved = set_aside(path)
+        where = (
+            f"set aside as {moved.name}" if moved is not None else "left where it is (it cannot be renamed)"
+        )
+        return f"{path}: the {what} could not be read ({exc}); {where}"
+
+    def _read_recovery(self, path: Path) -> tuple[Session, str]:
+        """The session kept in a recovery file, checked as a session file is, and when it
+        was written. InputError for anything unreadable (hardened reader: size, nesting,
+        aliases, UTF-8; then the session's own checks); ForeignRecovery for another
+        session's edits."""
+        data, _ = yamlfile.read_yaml(path, "recovery")
+        if not isinstance(data, Mapping) or not isinstance(data.get("session"), Mapping):
+            raise InputError(
+                "not a recovery file", source=str(path), allowed="a file written by auvtui (session: {...})"
+            )
+        owner = data.get("recovery_of")
+        if owner is not None and not isinstance(owner, str):
+            raise InputError("recovery_of is not a path", source=str(path), field="recovery_of")
+        if not same_path(owner, self.path):
+            raise ForeignRecovery(str(owner))
         try:
-            data = yaml.safe_load(target.read_text(encoding="utf-8"))
-            owner = data.get("recovery_of")
-            if not same_path(None if owner is None else str(owner), self.path):
-                return f"{target}: holds the edits of {owner or 'a new session'}, not of this session"
             session = session_from_dict(
-                data["session"], base_dir=self.session.base_dir, source=self.session.source
+                dict(data["session"]), base_dir=self.session.base_dir, source=self.session.source
             )
             session.check_maneuvers(load_session_vehicle(session))
         except InputError as exc:
-            return f"{target}: {exc}"
-        except (OSError, yaml.YAMLError, KeyError, TypeError) as exc:
-            return f"{target}: cannot read the recovery file: {exc}"
-        self.adopt(session, modified=True)
+            raise exc.with_context(source=str(path)) from None
+        except (TypeError, ValueError, KeyError, AttributeError, RecursionError) as exc:
+            raise InputError(f"not a session ({type(exc).__name__}: {exc})", source=str(path)) from None
+        return session, str(data.get("written", "?"))
+
+    def restore_left(self, found: LeftBehind) -> str | None:
+        """Take what an earlier process left: its edits (marked modified) and its runs
+        (they join this process's state-folder history, their folders moved along); the
+        files it left are then this process's. Error text or None."""
+        if found.recovery is not None and found.session is not None:
+            self.adopt(found.session, modified=True)
+            remove_quietly(found.recovery)
+            self.recovery_dirty = True
+        if found.runs_file is not None:
+            error = self._take_runs(found.runs_file, found.runs)
+            if error:
+                return error
         return None
 
+    def _take_runs(self, old: Path, runs: list[RunRecord]) -> str | None:
+        import shutil
+
+        target = self.history_file()
+        taken = {r.number for r in self.runs}
+        self.written.add(target)
+        try:
+            target.parent.mkdir(parents=True, exist_ok=True)
+            for r in sorted(runs, key=lambda r: r.number):
+                source = run_folder(old, r.number)
+                if r.number in taken:
+                    r.number = max(taken) + 1
+                taken.add(r.number)
+
+                def move(rec: RunRecord, source: Path = source) -> None:
+                    if source.is_dir():
+                        new = run_folder(target, rec.number)
+                        new.parent.mkdir(parents=True, exist_ok=True)
+                        shutil.move(str(source), str(new))
+                        rec.folder = new
+
+                append_run(target, r, keep=move)
+                self.runs.append(r)
+                self.state_numbers.add(r.number)
+        except (InputError, OSError) as exc:
+            return f"{old}: the runs could not all be taken over: {exc}"
+        self.runs.sort(key=lambda r: r.number)
+        remove_run_bundle(old)
+        return None
+
+    def discard_left(self, found: LeftBehind) -> None:
+        """Remove what an earlier process left (only what was offered: never a live
+        process's files, never this process's own)."""
+        if found.recovery is not None:
+            remove_quietly(found.recovery)
+        if found.runs_file is not None:
+            remove_run_bundle(found.runs_file)
+
+    def later_left(self, found: LeftBehind) -> None:
+        """Not now: the files stay, and are not offered again in this process."""
+        for path in (found.recovery, found.runs_file):
+            if path is not None:
+                self.offered.add(path)
+
     def discard_recovery(self) -> None:
+        """Remove this process's own recovery file (a clean quit)."""
         remove_quietly(self.recovery_file())
 
     # ---- export ----------------------------------------------------------------------------
     def export(
         self, folder: str | Path, *, force: bool = False, report: Callable[[Any], str] | None = None
     ) -> tuple[list[Path], str | None]:
-        """Write the latest result's files to ``folder`` through the same writer as
+        """Write the shown result's files to ``folder`` through the same writer as
         ``--batch --out`` (its checks, lock, temporary folder and manifest):
         (files written, error text or None). ``force`` replaces the files of an
-        earlier auvtui run there, as ``--force`` does."""
+        earlier auvtui run there, as ``--force`` does. A run reloaded from the history
+        writes its kept texts and its re-created CSVs."""
         from ...outputs import write_outputs
         from ...report import output_names, text_report
         from ...storage.outdir import OutputFolder, describe_os_error
+        from .archive import export_stored
 
         if self.result is None:
             return [], "no result to export: press r to run the identification first"
+        if self.stored is not None and self.stored.result is self.result:
+            try:
+                return export_stored(self.stored, Path(folder).expanduser(), force), None
+            except InputError as exc:
+                return [], str(exc)
+            except OSError as exc:
+                return [], describe_os_error(exc)
         out = OutputFolder(Path(folder).expanduser(), force)
+        record = self.run_by_number(self.shown_run) if self.shown_run is not None else None
         try:
             out.prepare(output_names(self.result.session))
-            text = report(self.result) if report is not None else text_report(self.result)
+            if report is not None:
+                text = report(self.result)
+            elif record is not None and record.result is self.result and record.report is not None:
+                text = record.report
+            else:
+                text = text_report(self.result)
             files = write_outputs(out, self.result, text)
         except InputError as exc:
             return [], str(exc)
@@ -786,6 +1144,46 @@ class Workspace:
         finally:
             out.release()
         return files, None
+
+
+class ForeignRecovery(Exception):
+    """A recovery file holds another session's edits."""
+
+
+@dataclasses.dataclass
+class LeftBehind:
+    """What earlier processes left of a session (see :meth:`Workspace.left_behind`)."""
+
+    recovery: Path | None = None
+    session: Session | None = None
+    when: str = "?"
+    runs_file: Path | None = None
+    runs: list[RunRecord] = dataclasses.field(default_factory=list)
+    notices: list[str] = dataclasses.field(default_factory=list)
+
+    @property
+    def offered(self) -> bool:
+        return self.recovery is not None or self.runs_file is not None
+
+
+def remove_run_folders(folder: Path) -> None:
+    """The run folders of a history (``mine.runs/run-NNNN`` with a manifest, auvtui's own):
+    removed; anything else there is left."""
+    import shutil
+
+    if not folder.is_dir():
+        return
+    for entry in folder.iterdir():
+        if entry.name.startswith("run-") and entry.is_dir() and (entry / "manifest.json").is_file():
+            shutil.rmtree(entry, ignore_errors=True)
+    with contextlib.suppress(OSError):
+        folder.rmdir()
+
+
+def remove_run_bundle(history: Path) -> None:
+    """A state-folder history and its run folders: removed."""
+    remove_run_folders(runs_folder(history))
+    remove_quietly(history)
 
 
 def read_log_entry(
