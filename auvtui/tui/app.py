@@ -806,11 +806,27 @@ class AuvApp(App):
         if ws.path is None or ws.is_example:
             self.action_save_as(then)
             return
-        error = self.save_to(ws.path)
-        if error:
-            self.notify(error, severity="error", timeout=10)
-        elif then is not None:
-            then()
+        path = ws.path
+
+        def save_now() -> None:
+            error = self.save_to(path)
+            if error:
+                self.notify(error, severity="error", timeout=10)
+            elif then is not None:
+                then()
+
+        changed = ws.changed_on_disk()
+        if changed is None:
+            save_now()
+            return
+
+        def done(choice: str | None) -> None:
+            if choice == "overwrite":
+                save_now()
+
+        self.push_screen(
+            ConfirmDialog(changed, [("overwrite", "Overwrite"), ("cancel", "Cancel")], focus="cancel"), done
+        )
 
     def action_save_as(self, then=None) -> None:
         def check(text: str) -> str | None:

@@ -307,7 +307,10 @@ def append_run(
         elif not text.endswith("\n"):
             add = "\n"
         add += _record_text(record)
-        after = parse_runs(text + add, str(path))  # never append what would spoil the file
+        try:  # never append what would spoil the file
+            after = parse_runs(text + add, str(path))
+        except InputError:
+            after = []
         if len(after) != len(runs) + 1:
             raise InputError(
                 "the history does not end with its list of runs: nothing appended",

@@ -1037,7 +1037,8 @@ class Workspace:
             session.check_maneuvers(load_session_vehicle(session))
         except InputError as exc:
             raise exc.with_context(source=str(path)) from None
-        except (TypeError, ValueError, KeyError, AttributeError, RecursionError) as exc:
+        except (TypeError, ValueError, KeyError, AttributeError, RecursionError, OSError) as exc:
+            # OSError: a vehicle "path" too long for the file system, and the like
             raise InputError(f"not a session ({type(exc).__name__}: {exc})", source=str(path)) from None
         return session, str(data.get("written", "?"))
 
@@ -1059,8 +1060,17 @@ class Workspace:
         import shutil
 
         target = self.history_file()
-        taken = {r.number for r in self.runs}
         self.written.add(target)
+        if old == target:  # left by an earlier app of this same process: the file is ours now
+            mine = {r.number for r in self.runs}
+            for r in runs:
+                if r.number not in mine:
+                    r.folder = self._existing_folder(target, r.number)
+                    self.runs.append(r)
+                self.state_numbers.add(r.number)
+            self.runs.sort(key=lambda r: r.number)
+            return None
+        taken = {r.number for r in self.runs}
         try:
             target.parent.mkdir(parents=True, exist_ok=True)
             for r in sorted(runs, key=lambda r: r.number):
