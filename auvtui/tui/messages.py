@@ -2,9 +2,14 @@
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 from textual.message import Message
 
 from ..progress import ProgressEvent
+
+if TYPE_CHECKING:  # pragma: no cover
+    from ..pipeline import PipelineResult
 
 
 class RunProgress(Message):
@@ -25,7 +30,12 @@ class RunFinished(Message):
     """An identification run ended: ``result`` (None unless it completed) and a status."""
 
     def __init__(
-        self, result, status: str, run_id: int, error: bool = False, report: str | None = None
+        self,
+        result: PipelineResult | None,
+        status: str,
+        run_id: int,
+        error: bool = False,
+        report: str | None = None,
     ) -> None:
         super().__init__()
         self.result = result
