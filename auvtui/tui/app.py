@@ -66,6 +66,7 @@ if TYPE_CHECKING:  # pragma: no cover
     from ..model.maneuvers import Maneuver
     from ..model.vehicle import Vehicle
     from ..sessions.logentry import LogEntry
+    from .state.archive import StoredRun
 
 compat.apply()
 
@@ -974,7 +975,7 @@ class AuvApp(App):
         self.rebuild_worker(stored, number, ws.reference_token)
 
     @work(thread=True, exclusive=True, exit_on_error=False, group="rebuild")
-    def rebuild_worker(self, stored, number: int, token: int) -> None:
+    def rebuild_worker(self, stored: StoredRun, number: int, token: int) -> None:
         from .state.archive import rebuild
 
         try:

@@ -10,6 +10,7 @@ from ..progress import ProgressEvent
 
 if TYPE_CHECKING:  # pragma: no cover
     from ..pipeline import PipelineResult
+    from .state.archive import StoredRun
 
 
 class RunProgress(Message):
@@ -48,7 +49,7 @@ class RunFinished(Message):
 class RunRebuilt(Message):
     """A run of the history read back and its series re-created (``stored`` None: failed)."""
 
-    def __init__(self, stored, number: int, token: int, error: str | None) -> None:
+    def __init__(self, stored: StoredRun | None, number: int, token: int, error: str | None) -> None:
         super().__init__()
         self.stored = stored
         self.number = number
