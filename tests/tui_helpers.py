@@ -54,3 +54,20 @@ async def settle(app, pilot) -> None:
             await app.workers.wait_for_complete()
         await pilot.pause()
     await pilot.pause()
+
+
+def screen_strips(app) -> list:
+    """The screen as drawn, one Strip (of segments) per line."""
+    return [line[0] for line in app.screen._compositor.render_full_update(simplify=True).strips]
+
+
+def screen_lines(app) -> list[str]:
+    return ["".join(seg.text for seg in strip) for strip in screen_strips(app)]
+
+
+def screen_text(app) -> str:
+    """The screen's words in reading order, frames and blocks dropped (wrapped lines joined)."""
+    import re
+
+    text = re.sub(r"[\u2500-\u259f]", " ", " ".join(screen_lines(app)))
+    return " ".join(text.split())

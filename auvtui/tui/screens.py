@@ -13,11 +13,10 @@ from textual.widgets import DataTable
 from .footer import KeyFooter
 from .format import PRIOR_MARK, fit_number, marked
 from .plain import Plain, PlainTable
-from .state.runs import RunRecord, compare_runs
+from .state.runs import RunRecord, compare_runs, settings_diff, shown_setting
 from .typeahead import OpensForKeys
 
 if TYPE_CHECKING:  # pragma: no cover
-    from collections.abc import Iterable
     from typing import Any
 
     from textual.app import App
@@ -128,18 +127,51 @@ class HelpScreen(OverlayScreen):
         self.query_one("#help-scroll").focus()
 
 
-def run_row(run: RunRecord) -> tuple[str, ...]:
+def run_row(run: RunRecord, before: RunRecord | None = None) -> tuple[str, ...]:
+    """The history row of ``run``: its settings, figures and what changed since ``before``
+    (the run before it): every setting that differs, by name."""
     worst = run.worst_error()
     fit = run.mean_fit("psi")
+    s = run.settings
+    changed = "-" if before is None else (", ".join(k for k, _, _ in settings_diff(before, run)) or "same")
     return (
         str(run.number),
-        run.short_time(),
-        str(run.settings.get("solver")),
-        str(run.settings.get("derivatives")),
-        f"{fit_number(worst[0], 7)} {worst[1]}" if worst else "-",
+        str(s.get("solver")),
+        str(s.get("derivatives")),
+        str(s.get("refine", "-")),
+        f"{fit_number(worst[0], 5)} {worst[1]}" if worst else "-",
         "-" if fit is None else f"{fit:.2f}",
-        fit_number(run.seconds, 6),
+        changed,
     )
+
+
+HISTORY_COLUMNS = (
+    ("", 1),
+    ("run", 3),
+    ("solver", 8),
+    ("deriv.", 7),
+    ("refine", 12),
+    ("worst err %", 11),
+    ("psi fit", 7),
+    ("changed", 40),
+)
+
+
+def run_detail(run: RunRecord, before: RunRecord | None) -> str:
+    """The lines under the history table: when the run finished and how long it took, its
+    settings, and each setting that differs from the run before (values)."""
+    s = run.settings
+    head = f"run {run.number}: {run.short_time()} UTC, {run.seconds:.1f} s; " + ", ".join(
+        f"{k} {shown_setting(k, s[k])}"
+        for k in ("solver", "derivatives", "refine", "C", "epsilon", "dt", "measurement")
+        if k in s
+    )
+    if before is None:
+        return head
+    diff = settings_diff(before, run)
+    if not diff:
+        return head + f"\nsame settings as run {before.number}"
+    return head + f"\nsince run {before.number}: " + "; ".join(f"{k} {a} -> {b}" for k, a, b in diff)
 
 
 class HistoryScreen(OverlayScreen):
@@ -165,23 +197,15 @@ class HistoryScreen(OverlayScreen):
     def compose(self) -> ComposeResult:
         with Vertical(classes="overlay"):
             yield Plain(
-                "Run history: space marks two runs, enter compares them (or the "
-                "highlighted run with the one before it)",
+                "Run history: space marks two runs, enter compares them (or the highlighted run "
+                "with the one before it), v shows a run in the panes",
                 classes="dialog-title",
             )
             table: DataTable[str] = PlainTable(id="history-table", cursor_type="row", zebra_stripes=True)
-            for label, width in (
-                ("", 1),
-                ("run", 4),
-                ("time", 11),
-                ("solver", 8),
-                ("deriv.", 8),
-                ("worst err %", 13),
-                ("psi fit", 7),
-                ("s", 6),
-            ):
+            for label, width in HISTORY_COLUMNS:
                 table.add_column(label, width=width)
             yield table
+            yield Plain("", id="history-detail", classes="history-detail")
             yield Plain("", id="history-status", classes="dialog-error")
         yield KeyFooter()
 
@@ -196,17 +220,29 @@ class HistoryScreen(OverlayScreen):
         table = self.query_one(DataTable)
         row = table.cursor_row
         table.clear()
-        for run in self.runs:
+        for k, run in enumerate(self.runs):
             mark = "x" if run.number in self.marked else " "
-            table.add_row(mark, *run_row(run), key=str(run.number))
+            table.add_row(mark, *run_row(run, self.runs[k - 1] if k else None), key=str(run.number))
         if table.row_count:
             table.move_cursor(row=min(max(row, 0), table.row_count - 1))
+        self.show_detail()
+
+    def show_detail(self) -> None:
+        run = self.highlighted()
+        text = ""
+        if run is not None:
+            k = self.runs.index(run)
+            text = run_detail(run, self.runs[k - 1] if k else None)
+        self.query_one("#history-detail", Plain).update(text)
+
+    def on_data_table_row_highlighted(self, event: DataTable.RowHighlighted) -> None:
+        self.show_detail()
 
     def highlighted(self) -> RunRecord | None:
         table = self.query_one(DataTable)
         if not table.row_count:
             return None
-        return self.runs[table.cursor_row]
+        return self.runs[min(table.cursor_row, len(self.runs) - 1)]
 
     def action_mark(self) -> None:
         run = self.highlighted()
@@ -249,39 +285,54 @@ class HistoryScreen(OverlayScreen):
         self.app.push_screen(CompareScreen(*pair))
 
 
+def compare_title(a: RunRecord, b: RunRecord) -> str:
+    """What the comparison is of, and every setting in which the two runs differ
+    (``refine auto vs none``): the first line of the screen, always in view."""
+    diff = settings_diff(a, b)
+    head = f"A = run {a.number}, B = run {b.number}: "
+    if not diff:
+        return head + "the same settings"
+    return head + "; ".join(f"{k} {va} vs {vb}" for k, va, vb in diff)
+
+
+COMPARE_COLUMNS = (
+    ("", 11),
+    ("reference", 9),
+    ("A", 9),
+    ("B", 9),
+    ("B - A", 9),
+    ("A err %", 7),
+    ("B err %", 7),
+)
+
+
 class CompareScreen(OverlayScreen):
-    """Two runs side by side: coefficients with their difference, then the fits."""
+    """Two runs side by side. The settings that differ head the screen (always in view);
+    one scrolling table holds them again row by row, then the coefficients with their
+    difference, then the validation fits of both runs."""
 
     def __init__(self, a: RunRecord, b: RunRecord) -> None:
         super().__init__()
         self.a, self.b = a, b
 
     def compose(self) -> ComposeResult:
-        a, b = self.a, self.b
         with Vertical(classes="overlay"):
-            yield Plain(
-                f"A = {a.label}  vs  B = {b.label}", id="compare-title", classes="dialog-title", markup=False
-            )
+            yield Plain(compare_title(self.a, self.b), id="compare-title", classes="compare-title")
             table: DataTable[str] = PlainTable(id="compare-table", cursor_type="row", zebra_stripes=True)
-            for label, width in (
-                ("name", 5),
-                ("reference", 9),
-                ("A", 9),
-                ("B", 9),
-                ("B - A", 9),
-                ("A err %", 7),
-                ("B err %", 7),
-            ):
+            for label, width in COMPARE_COLUMNS:
                 table.add_column(label, width=width)
             yield table
             yield Plain("", id="compare-fits", classes="compare-fits")
         yield KeyFooter()
 
     def on_mount(self) -> None:
-        rows, fits = compare_runs(self.a, self.b)
+        a, b = self.a, self.b
+        rows, fits = compare_runs(a, b)
         table = self.query_one(DataTable)
+        for k, va, vb in settings_diff(a, b):
+            table.add_row(k, "setting", va, vb, "", "", "", key=f"setting:{k}")
         for r in rows:
-            ca, cb = self.a.coefficients.get(r.name, {}), self.b.coefficients.get(r.name, {})
+            ca, cb = a.coefficients.get(r.name, {}), b.coefficients.get(r.name, {})
             ea, eb = ca.get("error_pct"), cb.get("error_pct")
             table.add_row(
                 r.name,
@@ -293,7 +344,21 @@ class CompareScreen(OverlayScreen):
                 fit_number(eb, 7),
                 key=r.name,
             )
-        self.query_one("#compare-fits", Plain).update(fits_text(self.a, self.b, fits))
+        labels = list(dict.fromkeys(label for label, *_ in fits))
+        for label, signal, fa, fb in fits:
+            number = labels.index(label) + 1
+            diff = None if fa is None or fb is None else fb - fa
+            table.add_row(
+                f"fit {signal} {number}",
+                "fit %",
+                _pct(fa),
+                _pct(fb),
+                fit_number(diff, 9),
+                "",
+                "",
+                key=f"fit:{number}:{signal}",
+            )
+        self.query_one("#compare-fits", Plain).update(fits_text(a, b, labels))
         table.focus()
 
 
@@ -301,41 +366,18 @@ def _pct(value: float | None) -> str:
     return "-" if value is None else f"{value:.2f}"
 
 
-def fits_text(a: RunRecord, b: RunRecord, fits: Iterable[tuple[str, str, float | None, float | None]]) -> str:
-    """Fit % of both runs, one line per validation maneuver."""
+def fits_text(a: RunRecord, b: RunRecord, labels: list[str]) -> str:
+    """Under the table: which validation maneuver each fit row's number is, the errors of
+    models that failed, and the mark of a value kept at the prior."""
     lines = []
-    by_label: dict[str, list[str]] = {}
-    for label, signal, fa, fb in fits:
-        by_label.setdefault(label, []).append(f"{signal} {_pct(fa)}/{_pct(fb)}")
-    for label, parts in by_label.items():
-        lines.append(f"fit % A/B {label}: " + ", ".join(parts))
-    for label in a.fits:
-        if "error" in a.fits[label]:
-            lines.append(f"A {label}: {a.fits[label]['error']}")
-    for label in b.fits:
-        if "error" in b.fits[label]:
-            lines.append(f"B {label}: {b.fits[label]['error']}")
-    settings = [
-        k
-        for k in (
-            "solver",
-            "derivatives",
-            "refine",
-            "C",
-            "epsilon",
-            "dt",
-            "measurement",
-            "noise",
-            "monte_carlo",
-            "training",
-        )
-        if a.settings.get(k) != b.settings.get(k)
-    ]
-    if settings:
-        lines.append(
-            "settings that differ: "
-            + "; ".join(f"{k} {a.settings.get(k)} -> {b.settings.get(k)}" for k in settings)
-        )
+    if labels:
+        lines.append("fit % rows: " + "; ".join(f"{k + 1} {label}" for k, label in enumerate(labels)))
+    else:
+        lines.append("no validation maneuvers")
+    for name, run in (("A", a), ("B", b)):
+        for label, fit in run.fits.items():
+            if "error" in fit:
+                lines.append(f"{name} {label}: {fit['error']}")
     if any(c.get("kept_at_prior") for run in (a, b) for c in run.coefficients.values()):
         lines.append(f"{PRIOR_MARK}: the refined model keeps the prior (the fit was not kept)")
-    return "\n".join(lines) if lines else "no validation maneuvers"
+    return "\n".join(lines)

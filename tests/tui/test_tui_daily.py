@@ -11,7 +11,7 @@ import pytest
 pytest.importorskip("textual")
 
 from textual.widgets import Button, DataTable, Input, Select, TabbedContent
-from tui_helpers import SIZE, settle, short_session
+from tui_helpers import SIZE, screen_lines, screen_strips, screen_text, settle, short_session
 
 from auvtui.errors import SimulationError
 from auvtui.model.maneuvers import Zigzag
@@ -30,23 +30,6 @@ from auvtui.tui.panes.plots import bar_chart, downsample, equal_limits
 from auvtui.tui.screens import CompareScreen, HelpScreen, HistoryScreen
 from auvtui.tui.state.recovery import recovery_path
 from auvtui.tui.state.runs import RunRecord, read_runs, runs_path
-
-
-def screen_strips(app) -> list:
-    """The screen as drawn, one Strip (of segments) per line."""
-    return [line[0] for line in app.screen._compositor.render_full_update(simplify=True).strips]
-
-
-def screen_lines(app) -> list[str]:
-    return ["".join(seg.text for seg in strip) for strip in screen_strips(app)]
-
-
-def screen_text(app) -> str:
-    """The screen's words in reading order, frames and blocks dropped (wrapped lines joined)."""
-    import re
-
-    text = re.sub(r"[\u2500-\u259f]", " ", " ".join(screen_lines(app)))
-    return " ".join(text.split())
 
 
 def messages(app) -> list[str]:
@@ -799,8 +782,7 @@ async def test_two_runs_compare_and_history_saved(tmp_path):
         text = screen_text(app)
         first = app.ws.runs[0].settings["derivatives"]
         assert first != "savgol"
-        assert f"A = run 1 (ols, {first}) vs B = run 2 (ols, savgol)" in text
-        assert f"derivatives {first} -> savgol" in text
+        assert f"A = run 1, B = run 2: derivatives {first} vs savgol" in text
         table = app.screen.query_one(DataTable)
         a = app.ws.runs[0].coefficients["Y_r"]["identified"]
         b = app.ws.runs[1].coefficients["Y_r"]["identified"]

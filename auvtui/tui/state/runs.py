@@ -4,6 +4,7 @@ comparison of two runs."""
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
 from collections.abc import Callable, Mapping
@@ -107,6 +108,14 @@ class RunRecord:
             "training": [m.label() for m in session.training],
             "validation": [m.label() for m in session.validation],
         }
+        # every identification setting (a field added later is recorded too), the session's
+        # noise seed and edited reference values, and whether sensitivity ran
+        for f in dataclasses.fields(opts):
+            if f.name not in settings:
+                settings[f.name] = plain_value(getattr(opts, f.name))
+        settings["seed"] = session.seed
+        settings["coefficient_overrides"] = dict(session.coefficient_overrides)
+        settings["sensitivity"] = result.sensitivity is not None
         coefs: dict[str, dict[str, Any]] = {}
         for name, c in ident.coefficients.items():
             # "identified": the value the identified model holds; a coefficient the refined
@@ -170,6 +179,79 @@ class RunRecord:
                 field=where,
                 allowed="a run written by auvtui",
             ) from None
+
+
+def plain_value(value: Any) -> Any:
+    """A setting as YAML writes it plainly (tuples as lists, floats finite or None)."""
+    if isinstance(value, bool) or value is None or isinstance(value, (int, str)):
+        return value
+    if isinstance(value, float):
+        return finite_or_none(value)
+    if isinstance(value, (list, tuple)):
+        return [plain_value(v) for v in value]
+    if isinstance(value, Mapping):
+        return {str(k): plain_value(v) for k, v in value.items()}
+    return str(value)
+
+
+#: the order settings are named in (what a user changes most first); others follow by name
+SETTING_ORDER = (
+    "solver",
+    "derivatives",
+    "refine",
+    "savgol_window_s",
+    "savgol_order",
+    "C",
+    "epsilon",
+    "ridge_alpha",
+    "dofs",
+    "terms",
+    "constant_terms",
+    "share_threshold_pct",
+    "vif_threshold",
+    "interval_pct",
+    "despike",
+    "despike_window",
+    "despike_threshold",
+    "vehicle",
+    "coefficient_overrides",
+    "speed_m_s",
+    "dt",
+    "seed",
+    "measurement",
+    "training",
+    "validation",
+    "sensitivity",
+    "monte_carlo",
+)
+DEFAULT_SHOWN = {"C": "default", "epsilon": "default", "savgol_window_s": "auto", "terms": "all"}
+
+
+def shown_setting(key: str, value: Any) -> str:
+    """A setting's value as the history and the comparison show it."""
+    if value is None:
+        return DEFAULT_SHOWN.get(key, "-")
+    if isinstance(value, bool):
+        return "on" if value else "off"
+    if isinstance(value, float):
+        return f"{value:g}"
+    if isinstance(value, (list, tuple)):
+        return ", ".join(shown_setting(key, v) for v in value) if value else "none"
+    if isinstance(value, Mapping):
+        return ", ".join(f"{k} {shown_setting(key, v)}" for k, v in value.items()) if value else "none"
+    return str(value)
+
+
+def settings_diff(a: RunRecord, b: RunRecord) -> list[tuple[str, str, str]]:
+    """The settings in which run ``b`` differs from run ``a``: (name, a's value, b's), in
+    :data:`SETTING_ORDER`. A setting one of them did not record (an older auvtui) is
+    unknown there, not different. ``monte_carlo`` absent is 0 (off)."""
+    sa, sb = dict(a.settings), dict(b.settings)
+    for s in (sa, sb):
+        s.setdefault("monte_carlo", 0)
+    keys = [k for k in SETTING_ORDER if k in sa and k in sb]
+    keys += sorted(k for k in sa if k in sb and k not in SETTING_ORDER)
+    return [(k, shown_setting(k, sa[k]), shown_setting(k, sb[k])) for k in keys if sa[k] != sb[k]]
 
 
 def plain_figures(figures: Mapping[str, Any]) -> dict[str, Any]:
