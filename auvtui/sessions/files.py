@@ -203,9 +203,23 @@ def _rebased_vehicle(session: Session, folder: Path) -> str:
     return rel
 
 
+def installed_file(path: str) -> bool:
+    """Whether ``path`` lies inside the installed package (a bundled example's log) or the
+    Python environment that runs it: a path relative to a user's file would climb into
+    the installation, and break when either moves."""
+    import sys
+
+    target = os.path.realpath(path)
+    roots = {os.path.realpath(Path(__file__).resolve().parents[1])}
+    if sys.prefix != sys.base_prefix:  # a virtual environment
+        roots.add(os.path.realpath(sys.prefix))
+    return any(os.path.commonpath([target, root]) == root for root in roots)
+
+
 def _rebased_logs(session: Session, entries: tuple, folder: Path) -> tuple:
     """Log entries as written in a file in ``folder``: a relative ``file`` made relative to
-    ``folder`` (it was relative to the session's own folder); maneuvers unchanged."""
+    ``folder`` (it was relative to the session's own folder), except a log of the
+    installation (a bundled example's), written as an absolute path; maneuvers unchanged."""
     from dataclasses import replace
 
     from .logentry import is_log
@@ -214,10 +228,13 @@ def _rebased_logs(session: Session, entries: tuple, folder: Path) -> tuple:
     for m in entries:
         if is_log(m) and not Path(m.file).expanduser().is_absolute() and session.base_dir is not None:
             target = os.path.abspath(m.path(session.base_dir))
-            try:
-                rel = Path(os.path.relpath(target, os.path.abspath(folder))).as_posix()
-            except ValueError:  # another drive (Windows): keep it absolute
+            if installed_file(target) and not installed_file(os.path.abspath(folder)):
                 rel = target
+            else:
+                try:
+                    rel = Path(os.path.relpath(target, os.path.abspath(folder))).as_posix()
+                except ValueError:  # another drive (Windows): keep it absolute
+                    rel = target
             m = replace(m, file=rel)
         out.append(m)
     return tuple(out)

@@ -249,8 +249,11 @@ class AuvApp(App):
         self.wide = width >= WIDE_MIN[0] and height >= WIDE_MIN[1]
         self.screen.set_class(self.wide, "-wide")
         tabs = self.query_one(TabbedContent)
+        titles = {cls.pane_id: cls.title for cls in PANES}
         for tab_pane in tabs.query(TabPane):
             tab_pane.display = self.wide or tab_pane.id == tabs.active
+            # the grid has no tabs: each pane's frame carries its title (key and name)
+            tab_pane.border_title = titles.get(tab_pane.id or "", "") if self.wide else None
 
     def pane(self, cls: type[Pane]) -> Any:
         return self.query_one(cls)
@@ -1041,6 +1044,7 @@ class AuvApp(App):
             ConfirmDialog(
                 f"{question}.",
                 [("save", "Save"), ("discard", "Discard"), ("cancel", "Cancel")],
+                focus="cancel",
             ),
             done,
         )

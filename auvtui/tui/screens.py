@@ -319,8 +319,9 @@ class CompareScreen(OverlayScreen):
         with Vertical(classes="overlay"):
             yield Plain(compare_title(self.a, self.b), id="compare-title", classes="compare-title")
             table: DataTable[str] = PlainTable(id="compare-table", cursor_type="row", zebra_stripes=True)
+            measured = any(r.settings.get("measured") for r in (self.a, self.b))
             for label, width in COMPARE_COLUMNS:
-                table.add_column(label, width=width)
+                table.add_column("prior" if measured and label == "reference" else label, width=width)
             yield table
             yield Plain("", id="compare-fits", classes="compare-fits")
         yield KeyFooter()

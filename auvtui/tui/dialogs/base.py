@@ -202,8 +202,9 @@ class ConfirmDialog(Dialog):
     """A question with buttons; dismisses with the chosen button's id (escape: None).
 
     As in every dialog, the confirming action comes first (the primary button)
-    and the way out last. ``focus`` names the button focused at the start (the
-    first by default; give the safe one where the action loses data)."""
+    and the way out last. ``focus`` names the button focused at the start: the
+    last, the way out, unless given (a choice that loses nothing, such as Restore,
+    may be given); so enter alone never saves, discards, deletes or replaces."""
 
     def __init__(self, question: str, buttons: Sequence[tuple[str, str]], focus: str | None = None) -> None:
         super().__init__()
@@ -222,7 +223,7 @@ class ConfirmDialog(Dialog):
         if self.initial_focus is not None:
             self.query_one(f"#{self.initial_focus}", Button).focus()
         else:
-            self.query(Button).first().focus()
+            self.query(Button).last().focus()
 
     def on_button_pressed(self, event: Button.Pressed) -> None:
         event.stop()

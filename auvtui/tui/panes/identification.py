@@ -18,7 +18,7 @@ from .base import Pane
 
 if TYPE_CHECKING:  # pragma: no cover
     from ...pipeline import PipelineResult
-    from ...sessions.session import IdentificationSettings
+    from ...sessions.session import IdentificationSettings, Session
 
 STAGE_TEXT = {
     "simulate": "simulating the training maneuvers",
@@ -28,6 +28,23 @@ STAGE_TEXT = {
     "sensitivity": "sensitivity analysis",
     "starting": "starting",
 }
+
+
+def stage_text(stage: str, session: Session) -> str:
+    """What the running stage does, in the words of the session's data: a measured log is
+    read, not simulated; the models are validated against the measurement."""
+    from ...sessions.logentry import is_log
+
+    if stage == "simulate":
+        logs = sum(is_log(m) for m in session.training)
+        if logs == len(session.training):
+            return "reading the training logs"
+        if logs:
+            return "simulating the training maneuvers, reading the logs"
+        return STAGE_TEXT["simulate"]
+    if stage == "validate" and session.validation and all(is_log(m) for m in session.validation):
+        return "replaying both models on the validation logs"
+    return STAGE_TEXT.get(stage, stage)
 
 
 def summary_text(result: PipelineResult) -> str:
@@ -127,7 +144,7 @@ class IdentificationPane(Pane):
     def refresh_stage(self) -> None:
         ws = self.ws
         if ws.running:
-            stage = STAGE_TEXT.get(ws.stage, ws.stage)
+            stage = stage_text(ws.stage, ws.session)
             text = f"{stage}: {ws.stage_elapsed():.0f} s (run {ws.run_elapsed():.0f} s)  c cancels"
             if not ws.simulator_ready and ws.stage in ("simulate", "starting"):
                 text = "preparing the simulator (first run only)... " + text

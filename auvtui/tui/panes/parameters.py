@@ -114,6 +114,7 @@ class ParametersPane(Pane):
         except Exception as exc:  # noqa: BLE001 - shown to the user
             vehicle = None
             self.query_one("#parameters-head", Plain).update(f"vehicle: {exc}")
+        self.name_reference_column(ws.reference_word)
         result = ws.result
         coefs = result.identification.coefficients if result is not None else {}
         sens = result.sensitivity if result is not None else None
@@ -163,6 +164,16 @@ class ParametersPane(Pane):
         self.size_detail()
         self.update_detail()
 
+    def name_reference_column(self, word: str) -> None:
+        """The vehicle's own values are the ``prior`` of a measured session, else the ``reference``."""
+        from rich.text import Text
+
+        table = self.table
+        column = list(table.columns.values())[1]
+        if str(column.label) != word:
+            column.label = Text(word)
+            table.refresh()
+
     def refresh_head(self, vehicle: Vehicle | None = None) -> None:
         ws = self.ws
         if vehicle is None:
@@ -171,11 +182,12 @@ class ParametersPane(Pane):
             except Exception:  # noqa: BLE001 - the table shows it
                 return
         n_over = len(ws.overrides)
-        head = f"vehicle {vehicle.name}"
+        word = ws.reference_word
+        head = f"vehicle {vehicle.name}" + (" (the prior; measured logs)" if ws.measured else "")
         if ws.session.vehicle != vehicle.name:  # a path
             head += f" ({ws.session.vehicle})"
         if n_over:
-            head += f", {n_over} reference value{'s' if n_over > 1 else ''} edited (*)"
+            head += f", {n_over} {word} value{'s' if n_over > 1 else ''} edited (*)"
         if ws.running:
             head += f" - identifying... ({ws.run_status})" if ws.stage == "identify" else " - run in progress"
         elif ws.result is None:
@@ -211,7 +223,7 @@ class ParametersPane(Pane):
                     if ci is not None and "interval [" not in (c.reason or ""):
                         text += f", 95 % CI [{ci[0]:.4g}, {ci[1]:.4g}]"
         elif name is not None:
-            text = f"{name}: added-mass term (prime), reference only; e edits it"
+            text = f"{name}: added-mass term (prime), {self.ws.reference_word} only; e edits it"
         return text
 
     def size_detail(self) -> None:

@@ -108,6 +108,7 @@ class PlotJob:
     result: Any = None
     prior: Any = None  # a measured log: the prior model replayed on the log's inputs
     measured: bool = False  # ``ref`` is a measured log (drawn as "meas")
+    base: str = ""  # the label of ``ref``: meas, prior (a measured session's vehicle) or ref
 
 
 def _finite_pairs(x: np.ndarray, y: np.ndarray) -> tuple[list, list]:
@@ -147,7 +148,7 @@ def draw_track(job: PlotJob) -> tuple[Text, int]:
     px, py = _finite_pairs(xs, ys)
     points = len(px)
     if px:
-        plt.plot(px, py, label="meas" if job.measured else "ref", marker=REF_MARKER)
+        plt.plot(px, py, label=job.base or ("meas" if job.measured else "ref"), marker=REF_MARKER)
     for run, label, marker in ((ident, "id", ID_MARKER), (job.prior, "prior", PRIOR_MARKER)):
         if run is None:
             continue
@@ -176,7 +177,7 @@ def draw_signal(job: PlotJob) -> tuple[Text, int]:
     idx = downsample(len(ref.t), 2 * cols)
     t = ref.t[idx]
     points = 0
-    base = "meas" if job.measured else "ref"
+    base = job.base or ("meas" if job.measured else "ref")
     models = [
         (run, label, marker)
         for run, label, marker in (
@@ -219,14 +220,14 @@ def draw_signal(job: PlotJob) -> tuple[Text, int]:
     return Text.from_ansi(plt.build()), points
 
 
-def bar_chart(result: PipelineResult, width: int) -> Text:
+def bar_chart(result: PipelineResult, width: int, word: str = "ref") -> Text:
     """Identified against reference for every fitted coefficient: two bars each
     (reference ``#``, identified ``=``: the value the identified model holds, marked
     ``p`` when that is the prior), scaled per equation, negative to the left."""
     coefs = result.identification.coefficients
     half = max((width - 36) // 2, 4)
     prior = any(c.kept_at_prior for c in coefs.values())
-    lines = [f"{'':6}{'-' * half}0{'-' * half} ref # id =" + (f" ({PRIOR_MARK}: prior)" if prior else "")]
+    lines = [f"{'':6}{'-' * half}0{'-' * half} {word} # id =" + (f" ({PRIOR_MARK}: prior)" if prior else "")]
     for dof in dict.fromkeys(t.dof for t in TERMS):
         names = [t.name for t in TERMS if t.dof == dof and t.name in coefs]
         if not names:
@@ -241,7 +242,7 @@ def bar_chart(result: PipelineResult, width: int) -> Text:
         for name in names:
             c = coefs[name]
             # "id": the value the identified model holds ("p": the prior, the fit not kept)
-            for label, value, ch in (("ref", c.reference, "#"), ("id", c.model_value, "=")):
+            for label, value, ch in ((word, c.reference, "#"), ("id", c.model_value, "=")):
                 if value is None or not math.isfinite(value):
                     body = " " * half + "|" + " " * half
                     num = "-"
@@ -251,8 +252,8 @@ def bar_chart(result: PipelineResult, width: int) -> Text:
                     right = (ch * n + " " * (half - n)) if value > 0 else " " * half
                     body = left + "|" + right
                     num = marked(value, 9, label == "id" and c.kept_at_prior, char=PRIOR_MARK)
-                flag = "" if label == "ref" or c.identifiable else " not ident."
-                lines.append(f"{name if label == 'ref' else '':6}{body} {label:3} {num}{flag}")
+                flag = "" if label == word or c.identifiable else " not ident."
+                lines.append(f"{name if label == word else '':6}{body} {label:5} {num}{flag}")
     return Text("\n".join(lines))
 
 
@@ -292,7 +293,8 @@ class PlotsPane(Pane):
         "x-y track (equal scales), one signal at a time ({plots.signal}: psi, r, v, p, phi, theta, q, w, z "
         "and each surface), the difference identified - reference ({plots.residual}), the coefficient chart "
         "({plots.bars}), and the ITTC figures of both models next to zigzag and turning-circle plots. "
-        "Reference: a line; identified: x markers."
+        "Reference: a line; identified: x markers. Against a measured log: the measurement (meas) "
+        "as the line, the identified model as x, the prior (the vehicle the session starts from) as o."
     )
 
     BINDINGS = [
@@ -412,8 +414,9 @@ class PlotsPane(Pane):
                     "no identified coefficients yet: press r to run the identification"
                 )
             else:
-                self.query_one("#bars-chart", Plain).update(bar_chart(ws.result, self.size.width))
-            status.update("coefficients: identified vs reference (b: back to the plots)")
+                short = "prior" if ws.measured else "ref"
+                self.query_one("#bars-chart", Plain).update(bar_chart(ws.result, self.size.width, short))
+            status.update(f"coefficients: identified vs {ws.reference_word} (b: back to the plots)")
             return
         self.query_one("#plots-row").display = True
         bars.display = False
@@ -446,9 +449,14 @@ class PlotsPane(Pane):
             if check.error or check.prior_error:
                 what += "; " + "; ".join(e for e in (check.error, check.prior_error) if e)
         else:
-            what = "ref vs identified" if ident is not None else "reference only (r: identify)"
+            word = "prior" if ws.measured else "ref"  # a measured session's vehicle is the prior
+            what = f"{word} vs identified" if ident is not None else f"{ws.reference_word} only (r: identify)"
             if self.mode == "residual":
-                what = "difference id - ref" if ident is not None else "reference only (r: identify)"
+                what = (
+                    f"difference id - {word}"
+                    if ident is not None
+                    else f"{ws.reference_word} only (r: identify)"
+                )
         status.update(f"{label} ({self.maneuver_index + 1}/{len(runs)}) {title}: {what}")
         kind = getattr(ref.maneuver, "type", "")
         figures = ""
@@ -493,6 +501,7 @@ class PlotsPane(Pane):
             self.plot_theme(),
             prior=prior,
             measured=measured,
+            base="meas" if measured else ("prior" if self.ws.measured else "ref"),
         )
         if not self.last_points:
             track.update("drawing...")

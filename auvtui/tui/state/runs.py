@@ -116,6 +116,7 @@ class RunRecord:
         settings["seed"] = session.seed
         settings["coefficient_overrides"] = dict(session.coefficient_overrides)
         settings["sensitivity"] = result.sensitivity is not None
+        settings["measured"] = bool(getattr(result, "measured", False))  # the vehicle is a prior
         coefs: dict[str, dict[str, Any]] = {}
         for name, c in ident.coefficients.items():
             # "identified": the value the identified model holds; a coefficient the refined

@@ -170,6 +170,19 @@ class Workspace:
         value = vehicle.coefficients.get(name)
         return value if value is not None else vehicle.added_mass.get(name)
 
+    @property
+    def measured(self) -> bool:
+        """Whether the session identifies from measured logs: its vehicle is then the
+        prior (the starting model), no truth, and the words say so."""
+        from ...sessions.logentry import is_log
+
+        return any(is_log(m) for m in self.session.training)
+
+    @property
+    def reference_word(self) -> str:
+        """What the vehicle's own values are called: ``prior`` (measured logs) or ``reference``."""
+        return "prior" if self.measured else "reference"
+
     def title(self) -> str:
         name = self.path.name if self.path is not None else "(new session)"
         return f"auvtui - {name}{' *' if self.modified else ''}"
