@@ -26,10 +26,7 @@ if TYPE_CHECKING:  # pragma: no cover
     from .sessions.session import Session
 
 EPILOG = """\
-SESSION is a session file (YAML, see README "Session files") or the name of a
-bundled example (--list-examples). Without SESSION the embedded default is used:
-the seed paper's experiment (npsauv2 at 6 kn, 20/20 zigzag training, 10/10 zigzag
-and 25 deg turning circle validation, central differences, fast exact SVR).
+{default}
 
 batch outputs (--out DIR; DIR must be empty or new unless --force; written into a
 temporary folder beside DIR and renamed into place, so DIR is complete or absent;
@@ -41,9 +38,12 @@ DIR/manifest.json, never through a symbolic link):
   identified-model.yaml   a vehicle file with the identified coefficients
   session.yaml            the fully resolved session that ran (auvtui --batch
                           DIR/session.yaml reproduces the run)
-  report.txt              the text report printed to stdout
+  report.txt              the text report printed to stdout (80 columns; its
+                          first 20 lines: what was identified, how well it
+                          predicts, how far to trust it)
   training/*.csv          time series of every training maneuver
   validation/*.csv        time series of every validation maneuver, both models
+                          (a log: measured, identified and prior)
   manifest.json           every file above with its size and SHA-256, written last
 
 auvtui --export-logs SESSION --out DIR writes every simulated maneuver of SESSION
@@ -55,11 +55,31 @@ exit codes: 0 success, 1 run failed (e.g. divergence, disk full), 2 invalid inpu
 """
 
 
+def default_session_text() -> str:
+    """The first paragraph of the help: what SESSION is, and the embedded default session
+    described from the session itself (its settings as they are, never out of date)."""
+    import textwrap
+
+    from .sessions.session import default_session
+
+    s = default_session()
+    ident = s.identification
+    speed = f"{s.speed_kn:g} kn" if s.speed_kn is not None else f"{s.speed:g} m/s"
+    text = (
+        "SESSION is a session file (YAML, see docs/sessions.md) or the name of a bundled example "
+        f"(--list-examples). Without SESSION the embedded default is used: {s.name}, {s.vehicle} "
+        f"at {speed}, dt {s.dt:g} s; training {', '.join(m.label() for m in s.training)}; validation "
+        f"{', '.join(m.label() for m in s.validation)}; derivatives {ident.derivatives}, solver "
+        f"{ident.solver}, refine {ident.refine}."
+    )
+    return textwrap.fill(text, width=80, break_on_hyphens=False)
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(
         prog="auvtui",
         formatter_class=argparse.RawDescriptionHelpFormatter,
-        epilog=EPILOG,
+        epilog=EPILOG.replace("{default}", default_session_text()),
         description="System identification of AUV hydrodynamics: simulate standard maneuvers, "
         "identify the viscous coefficients with a linear-kernel epsilon-SVR, validate.",
     )
@@ -306,11 +326,14 @@ def run_export(args: argparse.Namespace) -> int:
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     if args.list_examples:
-        from .sessions.files import list_examples, load_session
+        from .sessions.files import example_path, list_examples, load_session
+        from .text import printable_line
 
-        for name in list_examples():
+        for name in list_examples():  # the name (what SESSION takes), its file, what it does
             text = " ".join(load_session(name).description.split())
-            print(f"{name:18s} {text if len(text) <= 90 else text[:89].rstrip() + '...'}")
+            text = text if len(text) <= 60 else text[:59].rstrip() + "..."
+            print(printable_line(f"{name:18s} {example_path(name)}"))
+            print(printable_line(f"{'':18s} {text}"))
         return 0
     if args.export_logs is not None:
         return run_export(args)

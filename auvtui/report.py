@@ -1,14 +1,19 @@
 """Text report and output files of a pipeline run (no Textual).
 
-The report has a Table-2-style coefficient table (values x 1e5 in prime units,
-as the paper prints them), the per-equation fit diagnostics, the validation fit
-table, the ITTC figures of both models side by side and ASCII plots (plotext)
-of the validation tracks and of heading and rudder against time.
+The report reads at a glance: its first screen (20 lines) says what was identified,
+how well the model predicts (the validation fits) and how far to trust it (the Trust
+block: identifiability, intervals, outcome, warnings). The details follow: the settings,
+the logs read, a Table-2-style coefficient table (prime x 1e5, as the paper prints them)
+and the identifiability table, the per-equation fit diagnostics, the validation fit
+tables, the ITTC figures of both models and ASCII plots (plotext) of the validation
+tracks and headings (against a log: measured, identified and prior). Every line fits
+80 columns; maneuvers are counted from 1.
 """
 
 from __future__ import annotations
 
 import math
+import re
 from collections.abc import Iterable, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -16,6 +21,8 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from .data.record import Record
+from .errors import shown_field
+from .ident.identify import VERDICTS
 from .model.dynamics import DOF_NAMES
 from .pipeline import PipelineResult
 from .plotscale import equal_limits
@@ -24,6 +31,7 @@ from .sim.simulate import SimResult
 from .storage import yamlfile
 from .storage.fileio import atomic_write_text, slug
 from .text import printable
+from .texttable import paragraph, table
 
 if TYPE_CHECKING:  # pragma: no cover
     from .ident.identify import CoefficientResult
@@ -31,6 +39,11 @@ if TYPE_CHECKING:  # pragma: no cover
 
 FIT_COLUMNS = ("psi", "r", "v", "p", "track")
 LOG_FIT_COLUMNS = ("psi", "r", "v", "p", "theta", "w", "track")
+WIDTH = 80  # report.txt is read in a terminal: every line fits 80 columns
+GLANCE_LINES = 20  # the first screen: what was identified, how well it predicts, how far to trust it
+GLANCE_FITS = 5  # validation entries named on the first screen (the rest: in the table below)
+GLANCE_WARNINGS = 3
+SCALE = 1e5  # the coefficient tables are in prime units x 1e5, as the paper prints them
 
 
 def _fmt(x: float | None, spec: str = ".4g", none: str = "-") -> str:
@@ -41,24 +54,46 @@ def _fmt(x: float | None, spec: str = ".4g", none: str = "-") -> str:
     return format(x, spec)
 
 
-def _table(headers: list[str], rows: Iterable[list[str]], align: str | None = None) -> str:
-    rows = [list(map(str, r)) for r in rows]
-    widths = [max(len(h), *(len(r[i]) for r in rows)) if rows else len(h) for i, h in enumerate(headers)]
-    align = align or "l" + "r" * (len(headers) - 1)
-
-    def line(cells: Sequence[str]) -> str:
-        return "  ".join(c.ljust(w) if a == "l" else c.rjust(w) for c, w, a in zip(cells, widths, align))
-
-    out = [line(headers), "  ".join("-" * w for w in widths)]
-    out += [line(r) for r in rows]
-    return "\n".join(s.rstrip() for s in out)
+def _scaled(x: float | None, spec: str = ".2f") -> str:
+    return _fmt(None if x is None else x * SCALE, spec)
 
 
-def _interval(c: CoefficientResult) -> str:
-    """The 95 % interval x 1e5 as [lo, hi]."""
+def _interval(c: CoefficientResult) -> tuple[str, str]:
+    """The 95 % interval x 1e5, both ends at the precision the estimate is printed at
+    (two decimals: ``2999.97 [2998.12, 3001.82]``, never ``[3000, 3000]``)."""
     if c.ci95 is None:
-        return "-"
-    return f"[{_fmt(c.ci95[0] * 1e5, '.4g')}, {_fmt(c.ci95[1] * 1e5, '.4g')}]"
+        return "-", "-"
+    return _scaled(c.ci95[0]), _scaled(c.ci95[1])
+
+
+def _lines(text: str, indent: str = "", hanging: str = "  ") -> list[str]:
+    return paragraph(text, WIDTH, indent, hanging)
+
+
+def _numbered(labels: Sequence[str]) -> str:
+    """Maneuvers as the report counts them, from 1: ``1 zigzag 20/20, 2 turn 25 deg``."""
+    return ", ".join(f"{k + 1} {label}" for k, label in enumerate(labels))
+
+
+def verdict_of(c: CoefficientResult) -> str:
+    """The verdict the report gives a coefficient, as its row says it: one of VERDICTS; a
+    coefficient whose regressor the data did not move above the noise is not excited,
+    also when the identification counted it not identifiable."""
+    status = c.status
+    if status == "not identifiable" and c.reason.startswith("not excited"):
+        return "not excited"
+    return status
+
+
+def counts(res: PipelineResult) -> dict[str, int]:
+    """How many coefficients of the table have each verdict (the counts the report gives
+    are these, so they agree with the table), and how many the refined model keeps at
+    the prior."""
+    coefs = list(res.identification.coefficients.values())
+    out = {v: sum(verdict_of(c) == v for c in coefs) for v in VERDICTS}
+    out["total"] = len(coefs)
+    out["kept at the prior"] = sum(c.kept_at_prior for c in coefs)
+    return out
 
 
 def uncertainty_note(res: PipelineResult) -> str:
@@ -73,6 +108,237 @@ def uncertainty_note(res: PipelineResult) -> str:
         "stderr / 95 % interval: equation-error regression (least-squares covariance, corrected "
         "for coloured residuals; blind to the bias of noisy regressors)"
     )
+
+
+def _what_lines(res: PipelineResult) -> list[str]:
+    s, ident = res.session, res.identification
+    opts = ident.options
+    logs = [u for u in res.logs if u.group == "training"]
+    data = (
+        f"{len(s.training)} measured log{'s' if len(s.training) != 1 else ''}"
+        if logs and len(logs) == len(s.training)
+        else f"{len(s.training)} training maneuver{'s' if len(s.training) != 1 else ''}"
+        + (f" ({len(logs)} of them logs)" if logs else "")
+    )
+    vehicle = f"{res.vehicle.name} (the prior)" if res.measured else res.vehicle.name
+    how = ident.derivatives_used or opts.derivatives
+    refined = ", refined by output-error" if ident.refinement is not None else ""
+    text = (
+        f"What: {len(ident.coefficients)} coefficients of {vehicle} in {len(ident.dofs)} equations "
+        f"({' '.join(ident.dofs)}) from {data}; derivatives {how}, solver {opts.solver}{refined}."
+    )
+    return _lines(text)
+
+
+GLANCE_LABEL = 24  # characters of a validation label on the first screen
+
+
+def _fit_phrase(fits: dict[str, float], prior: dict[str, float] | None = None) -> str:
+    """``psi 96.1 (62.8)  r 98.7 (63.2)  track 97.8 (93.3)``: the identified model's fits,
+    the prior's in brackets (against a log)."""
+    parts = []
+    for k in ("psi", "r", "track"):
+        if fits.get(k) is None:
+            continue
+        text = f"{k} {_fmt(fits[k], '.1f')}"
+        if prior is not None:
+            text += f" ({_fmt(prior.get(k), '.1f')})"
+        parts.append(text)
+    return "  ".join(parts)
+
+
+def _predict_lines(res: PipelineResult) -> list[str]:
+    if not res.validation:
+        return ["How well it predicts: no validation maneuvers (add some to know)."]
+    measured = any(v.measured for v in res.validation)
+    base = "the measurement; the prior's in brackets" if measured else "the reference model"
+    out = _lines(f"How well it predicts (validation fit %, NRMSE; 100 = {base}):")
+    shown = res.validation[:GLANCE_FITS]
+    labels = [f"{k} {v.maneuver}" for k, v in enumerate(shown, 1)]
+    labels = [t if len(t) <= GLANCE_LABEL else t[: GLANCE_LABEL - 3] + "..." for t in labels]
+    pad = max(len(t) for t in labels)
+    for label, v in zip(labels, shown):
+        if v.identified is None:
+            text = f"{label}: {v.error or 'the identified model failed'}"
+        elif v.measured:
+            text = f"{label:{pad}}  " + _fit_phrase(v.fit_pct, v.fit_prior_pct)
+        else:
+            text = f"{label:{pad}}  " + _fit_phrase(v.fit_pct)
+        out += _lines(text, indent="  ", hanging="    ")
+    if len(res.validation) > GLANCE_FITS:
+        out.append(f"  ... {len(res.validation) - GLANCE_FITS} more in the validation tables below")
+    return out
+
+
+def trust_lines(res: PipelineResult) -> list[str]:
+    """The Trust block: how far to trust the identified model. Its identifiability (the
+    verdicts the coefficient table gives, counted from it), where the intervals come from,
+    the outcome, and the warnings of the result (a model-adequacy verdict, a comparison of
+    candidate models or a physics check of the result join this block as warnings do)."""
+    n = counts(res)
+    ident = res.identification
+    opts = ident.options
+    text = (
+        f"identified {n['identified']} of {n['total']} coefficients (95 % interval within "
+        f"+-{opts.interval_pct:g} % of the value); not identifiable {n['not identifiable']}"
+    )
+    for verdict in ("not excited", "fit failed", "implausible"):
+        if n[verdict]:
+            names = [c.name for c in ident.coefficients.values() if verdict_of(c) == verdict]
+            text += f"; {verdict} {n[verdict]} ({', '.join(names)})"
+    if n["kept at the prior"]:
+        text += f"; the refined model keeps {n['kept at the prior']} at the prior"
+    out = ["Trust:", *_lines(text, indent="  ", hanging="  ")]
+    summary = summarize(res)
+    if summary["worst_error_pct"] is not None:
+        out += _lines(
+            f"worst error among the identified: {summary['worst_error_pct']:.3g} % ({summary['worst_name']})",
+            indent="  ",
+        )
+    source = "output-error refinement" if ident.refinement is not None else "equation-error regression"
+    out += _lines(f"{outcome_line(res)}; intervals from the {source}", indent="  ")
+    warnings = [shown_field(w) for w in ident.warnings]
+    for w in warnings[:GLANCE_WARNINGS]:
+        out += _lines(f"warning: {w}", indent="  ", hanging="    ")
+    if len(warnings) > GLANCE_WARNINGS:
+        out.append(f"  ... {len(warnings) - GLANCE_WARNINGS} more warnings under Details")
+    return out
+
+
+def glance_lines(res: PipelineResult) -> list[str]:
+    """The first screen of the report (at most :data:`GLANCE_LINES` lines): what was
+    identified, how well it predicts, how far to trust it."""
+    out = [f"auvtui report: {res.session.name}", *_what_lines(res), *_predict_lines(res), *trust_lines(res)]
+    if len(out) > GLANCE_LINES:  # a long Trust block: its tail is under Details anyway
+        out = out[: GLANCE_LINES - 1] + ["  ... (the rest under Details)"]
+    return out
+
+
+def settings_lines(res: PipelineResult) -> list[str]:
+    s, ident = res.session, res.identification
+    opts = ident.options
+    if res.logs and all(is_log(m) for m in s.maneuvers):
+        head = f"vehicle {res.vehicle.name} (the prior, L = {res.vehicle.L:g} m), measured logs only"
+    else:
+        head = f"vehicle {res.vehicle.name} (L = {res.vehicle.L:g} m), speed {s.speed:.4g} m/s, dt {s.dt:g} s"
+    out = _lines(
+        f"{head}, derivatives {opts.derivatives}, solver {opts.solver}, {ident.n_samples} samples per equation"
+    )
+    out += _lines("training: " + _numbered([m.label() for m in s.training]))
+    if s.validation:
+        out += _lines("validation: " + _numbered([m.label() for m in s.validation]))
+    if s.measurement.active:
+        tail = " (simulated maneuvers only)" if res.logs else ""
+        out += _lines("measurement: " + s.measurement.describe() + tail)
+    if ident.derivatives_used and ident.derivatives_used != opts.derivatives:
+        out += _lines(f"derivatives {opts.derivatives}: {ident.derivatives_used}")
+    if ident.despiked is not None:
+        total = sum(ident.despiked.values())
+        where = ", ".join(f"{k} {v}" for k, v in ident.despiked.items() if v)
+        out += _lines(
+            f"despike: Hampel filter, {opts.despike_window} samples, "
+            f"{opts.despike_threshold:g} scaled MADs: {total} samples replaced"
+            + (f" ({where})" if where else "")
+        )
+    for text in ident.warnings:
+        out += _lines(f"warning: {shown_field(text)}", hanging="    ")
+    return out
+
+
+def logs_lines(res: PipelineResult) -> list[str]:
+    if not res.logs:
+        return []
+    out = ["", "Logs read"]
+    for use in res.logs:
+        out += _lines(f"{use.group} {use.index + 1} {use.entry.label()}:")
+        for line in use.summary.lines():
+            out += _lines(line, indent="  ", hanging="    ")
+    return out
+
+
+_PRIME_INTERVAL = re.compile(r"95 % interval \[([-+0-9.eE]+), ([-+0-9.eE]+)\] includes zero")
+_PRIME_WIDTH = re.compile(r"95 % interval ([-+0-9.eE]+) wider than the value")
+_PRIME_IMPLAUSIBLE = re.compile(r"implausible: \|([-+0-9.eE]+)\| > ([-+0-9.eE]+) in prime units")
+
+
+def reason_text(c: CoefficientResult) -> str:
+    """Why a coefficient is or is not identifiable, in the coefficient table's unit (prime
+    x 1e5, the interval at the estimate's precision): the identification words its
+    reasons with intervals and values in prime units."""
+    text = c.reason
+    if c.ci95 is not None:
+        lo, hi = _interval(c)
+        width = _scaled(c.ci95[1] - c.ci95[0])
+        text = _PRIME_INTERVAL.sub(f"95 % interval [{lo}, {hi}] includes zero", text)
+        text = _PRIME_WIDTH.sub(f"95 % interval {width} wide, wider than the value", text)
+
+    def scaled(m: re.Match[str]) -> str:
+        return f"implausible: |{float(m[1]) * SCALE:.4g}| > {float(m[2]) * SCALE:.4g}"
+
+    return _PRIME_IMPLAUSIBLE.sub(scaled, text)
+
+
+def verdict_text(c: CoefficientResult) -> str:
+    """The identifiable column: yes, or no with the reason (``not excited: ...`` when the
+    data did not excite it, as the counts say)."""
+    if c.identifiable:
+        text = "yes (collinear)" if c.collinear else "yes"
+    elif verdict_of(c) == "not excited":
+        text = reason_text(c) if c.reason.startswith("not excited") else "not excited"
+    else:
+        text = "no: " + reason_text(c) if c.reason else f"no: {c.status}"
+    if c.kept_at_prior and c.identified is not None:
+        text += f"; fit {_scaled(c.identified)}"
+    return text
+
+
+def coefficient_lines(res: PipelineResult) -> list[str]:
+    """Two tables in prime x 1e5, the unit in each header: the values with their
+    uncertainty, then why each is (not) identifiable."""
+    coefs = list(res.identification.coefficients.values())
+    word = "prior" if res.measured else "reference"
+    out = [""]
+    if res.measured:
+        out += _lines(
+            f"Identified coefficients, prime x 1e5 (prior = {res.vehicle.name}, the starting model, "
+            "not a truth: no error %)"
+        )
+    else:
+        out += _lines(
+            "Identified coefficients, prime x 1e5 (error % = 100 |identified - reference| / |reference|)"
+        )
+    rows = []
+    for c in coefs:
+        lo, hi = _interval(c)
+        rows.append(
+            [
+                c.name,
+                _scaled(c.reference),
+                _scaled(c.model_value) + (" p" if c.kept_at_prior else ""),
+                _scaled(c.stderr, ".3g"),
+                lo,
+                hi,
+                _fmt(c.model_error_pct, ".3g"),
+            ]
+        )
+    out += table(["coef", word, "identified", "stderr", "95 % low", "95 % high", "error %"], rows)
+    if any(c.kept_at_prior for c in coefs):
+        out += _lines(
+            "identified: the value identified-model.yaml holds; p: the refined model keeps the "
+            "prior (its fit is in the next table; stderr and interval are the fit's)"
+        )
+    out += _lines(uncertainty_note(res))
+    out += ["", *_lines("Identifiability (share: RMS force share of the term; values prime x 1e5)")]
+    sens = res.sensitivity
+    headers = ["coef", "regressor", "share %", "VIF"] + (["rank"] if sens else []) + ["identifiable"]
+    rows = []
+    for c in coefs:
+        row = [c.name, c.regressor, _fmt(c.share_pct, ".3g"), _fmt(c.vif, ".3g")]
+        if sens:
+            row.append(_fmt(sens.rank_of(c.name), "d"))
+        rows.append([*row, verdict_text(c)])
+    out += table(headers, rows, "ll" + "r" * (len(headers) - 3) + "l", wrap=(len(headers) - 1,))
+    return out
 
 
 def refinement_lines(res: PipelineResult) -> list[str]:
@@ -97,118 +363,15 @@ def refinement_lines(res: PipelineResult) -> list[str]:
     return lines
 
 
-def coefficient_rows(res: PipelineResult) -> list[list[str]]:
+def equation_lines(res: PipelineResult) -> list[str]:
     rows = []
-    sens = res.sensitivity
-    for c in res.identification.coefficients.values():
-        ident = "yes" if c.identifiable else "no: " + c.reason
-        if c.identifiable and c.collinear:
-            ident = "yes (collinear)"
-        if c.kept_at_prior and c.identified is not None:
-            ident += f"; fit {c.identified * 1e5:.2f}"
-        rank = sens.rank_of(c.name) if sens else None
-        row = [
-            c.name,
-            c.regressor,
-            _fmt(None if c.reference is None else c.reference * 1e5, ".2f"),
-            # the value the identified model holds; "p": the prior (the fit: last column)
-            _fmt(None if c.model_value is None else c.model_value * 1e5, ".2f")
-            + (" p" if c.kept_at_prior else ""),
-            _fmt(None if c.stderr is None else c.stderr * 1e5, ".3g"),
-            _interval(c),
-            _fmt(c.model_error_pct, ".3g"),
-            _fmt(c.share_pct, ".3g"),
-            _fmt(c.vif, ".3g"),
-        ]
-        if sens:
-            row.append(_fmt(rank, "d"))
-        row.append(ident)
-        rows.append(row)
-    return rows
-
-
-def text_report(res: PipelineResult, plots: bool = True, width: int = 100) -> str:  # noqa: C901 - to be split below complexity 20
-    s = res.session
-    ident = res.identification
-    opts = ident.options
-    parts = []
-    parts.append(f"auvtui report: {s.name}")
-    if res.logs and all(is_log(m) for m in s.maneuvers):
-        head = f"vehicle {res.vehicle.name} (the prior, L = {res.vehicle.L:g} m), measured logs only"
-    else:
-        head = f"vehicle {res.vehicle.name} (L = {res.vehicle.L:g} m), speed {s.speed:.4g} m/s, dt {s.dt:g} s"
-    parts.append(
-        f"{head}, derivatives {opts.derivatives}, solver {opts.solver}, "
-        f"{ident.n_samples} samples per equation"
-    )
-    parts.append("training: " + ", ".join(m.label() for m in s.training))
-    if s.measurement.active:
-        parts.append(
-            "measurement: " + s.measurement.describe() + (" (simulated maneuvers only)" if res.logs else "")
-        )
-    if ident.derivatives_used and ident.derivatives_used != opts.derivatives:
-        parts.append(f"derivatives {opts.derivatives}: {ident.derivatives_used}")
-    if ident.despiked is not None:
-        total = sum(ident.despiked.values())
-        where = ", ".join(f"{k} {v}" for k, v in ident.despiked.items() if v)
-        parts.append(
-            f"despike: Hampel filter, {opts.despike_window} samples, "
-            f"{opts.despike_threshold:g} scaled MADs: {total} samples replaced"
-            + (f" ({where})" if where else "")
-        )
-    for text in ident.warnings:
-        parts.append(f"warning: {text}")
-    if res.logs:
-        parts.append("")
-        parts.append("Logs read")
-        for use in res.logs:
-            parts.append(f"{use.group}[{use.index}] {use.entry.label()}:")
-            parts.extend("  " + line for line in use.summary.lines())
-    parts.append("")
-    if res.measured:
-        parts.append(
-            f"Identified coefficients (prime x 1e5; prior = {res.vehicle.name}, the starting "
-            "model, not a truth: no error %; share = RMS force share of the term)"
-        )
-    else:
-        parts.append(
-            "Identified coefficients (prime x 1e5; error % = 100 |id - ref| / |ref|; share = "
-            "RMS force share of the term)"
-        )
-    headers = [
-        "coef",
-        "regressor",
-        "prior" if res.measured else "reference",
-        "identified",
-        "stderr",
-        "95 % interval",
-        "error %",
-        "share %",
-        "VIF",
-    ]
-    if res.sensitivity:
-        headers.append("rank")
-    headers.append("identifiable")
-    parts.append(_table(headers, coefficient_rows(res), "ll" + "r" * (len(headers) - 3) + "l"))
-    if any(c.kept_at_prior for c in ident.coefficients.values()):
-        parts.append(
-            "identified: the value identified-model.yaml holds; p: the refined model keeps the "
-            "prior (the fit is in the last column; stderr and interval are the fit's)"
-        )
-    parts.append(uncertainty_note(res))
-    extra = refinement_lines(res)
-    if extra:
-        parts.append("")
-        parts += extra
-    parts.append("")
-    rows = []
-    for d, r in ident.dofs.items():
+    for d, r in res.identification.dofs.items():
         diag = r.diagnostics
         rows.append(
             [
                 f"{d} ({DOF_NAMES[d]})",
                 _fmt(r.condition_number, ".3g"),
-                _fmt(diag.r2 if diag else None, ".8f"),
+                _fmt(diag.r2 if diag else None, ".6f"),
                 _fmt(diag.rms_residual if diag else None, ".2e"),
                 _fmt(diag.intercept if diag else None, ".2e"),
                 _fmt(diag.n_support if diag else None),
@@ -216,111 +379,150 @@ def text_report(res: PipelineResult, plots: bool = True, width: int = 100) -> st
                 r.note,
             ]
         )
-    parts.append("Per equation")
-    parts.append(
-        _table(
-            ["equation", "cond", "R^2", "rms resid", "intercept", "SVs", "fit s", "note"],
-            rows,
-            "l" + "r" * 6 + "l",
-        )
-    )
+    headers = ["equation", "cond", "R^2", "rms resid", "intercept", "SVs", "fit s", "note"]
+    out = ["", "Per equation (residuals in prime units)"]
+    out += table(headers, rows, "l" + "r" * 6 + "l", wrap=(7,))
+    return out
+
+
+def summary_lines(res: PipelineResult) -> list[str]:
+    n = counts(res)
     summary = summarize(res)
-    parts.append("")
-    parts.append(
-        f"identifiable: {summary['identifiable']} of {summary['excited']} excited coefficients "
-        f"({summary['not_excited']} not excited); worst error among identifiable "
-        f"non-zero ones: {_fmt(summary['worst_error_pct'], '.3g')} % "
-        f"({summary['worst_name'] or '-'})"
-    )
-    parts.append(outcome_line(res))
+    parts = [f"{n[v]} {v}" for v in VERDICTS if n[v]]
+    out = [""]
+    text = f"coefficients: {n['total']} in the table: {', '.join(parts)}"
+    if not res.measured:  # against a prior there is no error to give
+        text += (
+            f"; worst error among the identified non-zero ones: "
+            f"{_fmt(summary['worst_error_pct'], '.3g')} % ({summary['worst_name'] or '-'})"
+        )
+    out += _lines(text)
+    out += _lines(outcome_line(res))
     if res.peak_memory_mb is not None:
         from .storage.memory import estimate
 
-        parts.append(
-            f"memory: peak {res.peak_memory_mb:.0f} MB (estimated before the run: {estimate(s).mb:.0f} MB)"
+        out += _lines(
+            f"memory: peak {res.peak_memory_mb:.0f} MB (estimated before the run: {estimate(res.session).mb:.0f} MB)"
         )
-    simulated = [v for v in res.validation if not v.measured]
-    measured = [v for v in res.validation if v.measured]
+    return out
+
+
+def validation_lines(res: PipelineResult) -> list[str]:
+    out: list[str] = []
+    numbered = list(enumerate(res.validation, 1))
+    simulated = [(k, v) for k, v in numbered if not v.measured]
+    measured = [(k, v) for k, v in numbered if v.measured]
     if simulated:
-        parts.append("")
-        parts.append("Validation fit % (NRMSE, 100 = identical to the reference model)")
-        vrows = []
-        for v in simulated:
+        out += ["", "Validation fit % (NRMSE, 100 = identical to the reference model)"]
+        rows = []
+        for k, v in simulated:
+            label = f"{k} {v.maneuver}"
             if v.error:
-                vrows.append([v.maneuver] + ["-"] * len(FIT_COLUMNS) + [v.error])
+                rows.append([label] + ["-"] * len(FIT_COLUMNS) + [v.error])
             else:
-                vrows.append([v.maneuver] + [_fmt(v.fit_pct.get(k), ".3f") for k in FIT_COLUMNS] + [""])
-        parts.append(_table(["maneuver", *FIT_COLUMNS, "note"], vrows, "l" + "r" * len(FIT_COLUMNS) + "l"))
+                rows.append([label] + [_fmt(v.fit_pct.get(c), ".3f") for c in FIT_COLUMNS] + [""])
+        out += table(
+            ["maneuver", *FIT_COLUMNS, "note"], rows, "l" + "r" * len(FIT_COLUMNS) + "l", wrap=(0, 6)
+        )
     if measured:
-        parts.append("")
-        parts.append(
+        out += [""]
+        out += _lines(
             "Validation against measured logs: fit % (NRMSE, 100 = the measurement) of the "
-            f"identified model and of the prior ({res.vehicle.name}), both flown on the log's "
+            f"identified model (id) and of the prior ({res.vehicle.name}), both flown on the log's "
             "own surge and deflections from its initial state"
         )
-        cols = LOG_FIT_COLUMNS
-        vrows = []
-        for v in measured:
-            for who, fits, err in (
-                ("identified", v.fit_pct, v.error),
-                ("prior", v.fit_prior_pct, v.prior_error),
-            ):
-                name = v.maneuver if who == "identified" else ""
+        rows = []
+        for k, v in measured:
+            for who, fits, err in (("id", v.fit_pct, v.error), ("prior", v.fit_prior_pct, v.prior_error)):
+                name = f"{k} {v.maneuver}" if who == "id" else ""
                 if err:
-                    vrows.append([name, who] + ["-"] * len(cols) + [err])
+                    rows.append([name, who] + ["-"] * len(LOG_FIT_COLUMNS) + [err])
                 else:
-                    vrows.append([name, who] + [_fmt(fits.get(k), ".2f") for k in cols] + [""])
-        parts.append(_table(["log", "model", *cols, "note"], vrows, "ll" + "r" * len(cols) + "l"))
-    for v in simulated:
-        if not v.ittc_reference:
+                    rows.append([name, who] + [_fmt(fits.get(c), ".1f") for c in LOG_FIT_COLUMNS] + [""])
+        headers = ["log", "model", *LOG_FIT_COLUMNS, "note"]
+        out += table(headers, rows, "ll" + "r" * len(LOG_FIT_COLUMNS) + "l", wrap=(0, len(headers) - 1))
+    return out
+
+
+def ittc_lines(res: PipelineResult) -> list[str]:
+    out: list[str] = []
+    for k, v in enumerate(res.validation, 1):
+        if v.measured or not v.ittc_reference:
             continue
-        parts.append("")
-        parts.append(f"ITTC figures: {v.maneuver}")
-        irows = []
+        out += ["", f"ITTC figures: {k} {v.maneuver}"]
+        rows = []
         for key, ref in v.ittc_reference.items():
             if key in ("notes", "executes", "side", "L", "switch_deg"):
                 continue
             other = v.ittc_identified.get(key) if v.ittc_identified else None
-            diff = (
-                (other - ref) if isinstance(ref, (int, float)) and isinstance(other, (int, float)) else None
-            )
-            irows.append([key, _fmt(ref, ".4g"), _fmt(other, ".4g"), _fmt(diff, ".3g")])
-        parts.append(_table(["figure", "reference", "identified", "difference"], irows))
-    if res.sensitivity:
-        sens = res.sensitivity
-        parts.append("")
-        parts.append(
-            f"Sensitivity (response change %: zero-value = coefficient set to 0, change-value "
-            f"= +-{sens.change_pct:g} %; over the training and validation maneuvers)"
-        )
-        srows = [
-            [
-                str(t.rank),
-                t.name,
-                _fmt(t.value * 1e5, ".2f"),
-                _fmt(t.zero_pct, ".3g"),
-                _fmt(t.change_pct, ".3g"),
-                t.keep or "dropped",
-            ]
-            for t in sens.terms
+            numbers = isinstance(ref, (int, float)) and isinstance(other, (int, float))
+            diff = (other - ref) if numbers else None
+            rows.append([key, _fmt(ref, ".4g"), _fmt(other, ".4g"), _fmt(diff, ".3g")])
+        out += table(["figure", "reference", "identified", "difference"], rows)
+    return out
+
+
+def sensitivity_lines(res: PipelineResult) -> list[str]:
+    sens = res.sensitivity
+    if not sens:
+        return []
+    out = [""]
+    out += _lines(
+        f"Sensitivity (response change %: zero-value = coefficient set to 0, change-value "
+        f"= +-{sens.change_pct:g} %; over the training and validation maneuvers; values prime x 1e5)"
+    )
+    rows = [
+        [
+            str(t.rank),
+            t.name,
+            _fmt(t.value * SCALE, ".2f"),
+            _fmt(t.zero_pct, ".3g"),
+            _fmt(t.change_pct, ".3g"),
+            t.keep or "dropped",
         ]
-        parts.append(
-            _table(["rank", "coef", "value x1e5", "zero-value %", "change-value %", "model"], srows, "rlrrrl")
-        )
-        parts.append(
-            f"proposed reduced model ({len(sens.reduced_terms)} terms): " + ", ".join(sens.reduced_terms)
-        )
-        if sens.zeros:
-            parts.append("zero in the vehicle (nothing to perturb): " + ", ".join(sens.zeros))
-    if plots and res.validation:
-        for v in res.validation:
-            if v.identified is None:
-                continue
-            parts.append("")
-            ref = v.reference
-            if not (isinstance(ref, Record) and not (ref.has("x") and ref.has("y"))):
-                parts.append(track_plot(v.reference, v.identified, width=width))
-            parts.append(time_plot(v.reference, v.identified, width=width))
+        for t in sens.terms
+    ]
+    out += table(["rank", "coef", "value", "zero-value %", "change-value %", "model"], rows, "rlrrrl")
+    out += _lines(
+        f"proposed reduced model ({len(sens.reduced_terms)} terms): " + ", ".join(sens.reduced_terms)
+    )
+    if sens.zeros:
+        out += _lines("zero in the vehicle (nothing to perturb): " + ", ".join(sens.zeros))
+    return out
+
+
+def plot_lines(res: PipelineResult, width: int) -> list[str]:
+    out: list[str] = []
+    for v in res.validation:
+        if v.identified is None:
+            continue
+        prior = v.prior if v.measured else None
+        ref = v.reference
+        if not (isinstance(ref, Record) and not (ref.has("x") and ref.has("y"))):
+            out += ["", track_plot(ref, v.identified, width=width, prior=prior, measured=v.measured)]
+        out += ["", time_plot(ref, v.identified, width=width, prior=prior, measured=v.measured)]
+    return out
+
+
+def text_report(res: PipelineResult, plots: bool = True, width: int = WIDTH) -> str:
+    """The report: the first screen at a glance (:func:`glance_lines`), then the details
+    (settings, logs, the coefficient tables, the refinement, the equations, the counts,
+    validation, ITTC figures, sensitivity) and the ASCII plots, every line at most 80
+    columns; control characters of labels and names escaped."""
+    parts = glance_lines(res)
+    parts += ["", "Details", *settings_lines(res)]
+    parts += logs_lines(res)
+    parts += coefficient_lines(res)
+    extra = refinement_lines(res)
+    if extra:
+        parts += [""] + [line for text in extra for line in _lines(text)]
+    parts += equation_lines(res)
+    parts += summary_lines(res)
+    parts += validation_lines(res)
+    parts += ittc_lines(res)
+    parts += sensitivity_lines(res)
+    if plots:
+        parts += plot_lines(res, width)
     return printable("\n".join(parts) + "\n")
 
 
@@ -361,16 +563,20 @@ def outcome_line(res: PipelineResult) -> str:
 
 
 def summarize(res: PipelineResult) -> dict:
+    """The counts results.yaml and the report give, from the verdicts of the coefficient
+    table (a coefficient whose data did not move its regressor above the noise is not
+    excited, as its row says)."""
     coefs = res.identification.coefficients.values()
-    excited = [c for c in coefs if c.excited]
+    not_excited = sum(verdict_of(c) == "not excited" for c in coefs)
     ok = [c for c in coefs if c.identifiable and c.error_pct is not None]
     worst = max(ok, key=lambda c: float(c.error_pct or 0.0), default=None)
     return {
-        "excited": len(excited),
+        "excited": len(coefs) - not_excited,
         "identifiable": sum(c.identifiable for c in coefs),
-        "not_excited": sum(not c.excited for c in coefs),
+        "not_excited": not_excited,
         "worst_error_pct": worst.error_pct if worst else None,
         "worst_name": worst.name if worst else None,
+        "verdicts": {v: sum(verdict_of(c) == v for c in coefs) for v in VERDICTS},
     }
 
 
@@ -383,26 +589,49 @@ def _plt() -> Any:
     return plt
 
 
-def track_plot(ref: SimResult | Record, ident: SimResult | Record, width: int = 100, height: int = 22) -> str:
-    """The x-y track of both runs at equal scales (a turning circle is round)."""
+def track_plot(
+    ref: SimResult | Record,
+    ident: SimResult | Record,
+    width: int = WIDTH,
+    height: int = 22,
+    prior: SimResult | Record | None = None,
+    measured: bool = False,
+) -> str:
+    """The x-y track of the runs at equal scales (a turning circle is round): the
+    reference (or the measurement) and the identified model, and against a log the prior."""
     plt = _plt()
     plt.plotsize(width, height)
-    plt.plot(ref["y"], ref["x"], label="reference", marker="o")
-    plt.plot(ident["y"], ident["x"], label="identified", marker="x")
-    east = np.concatenate([np.asarray(ref["y"], dtype=float), np.asarray(ident["y"], dtype=float)])
-    north = np.concatenate([np.asarray(ref["x"], dtype=float), np.asarray(ident["x"], dtype=float)])
-    (e0, e1), (n0, n1) = equal_limits(east, north, max(width - 9, 4), max(height - 4, 2))
+    runs = [(ref, "measured" if measured else "reference", "o"), (ident, "identified", "x")]
+    if prior is not None:
+        runs.append((prior, "prior", "."))
+    for run, label, marker in runs:
+        plt.plot(run["y"], run["x"], label=label, marker=marker)
+    east = np.concatenate([np.asarray(r["y"], dtype=float) for r, _, _ in runs])
+    north = np.concatenate([np.asarray(r["x"], dtype=float) for r, _, _ in runs])
+    ok = np.isfinite(east) & np.isfinite(north)
+    (e0, e1), (n0, n1) = equal_limits(east[ok], north[ok], max(width - 9, 4), max(height - 4, 2))
     plt.xlim(e0, e1)
     plt.ylim(n0, n1)
     plt.title(f"{ref.label}: track, x (north, m) against y (east, m)")
     return plt.uncolorize(plt.build())
 
 
-def time_plot(ref: SimResult | Record, ident: SimResult | Record, width: int = 100, height: int = 22) -> str:
+def time_plot(
+    ref: SimResult | Record,
+    ident: SimResult | Record,
+    width: int = WIDTH,
+    height: int = 22,
+    prior: SimResult | Record | None = None,
+    measured: bool = False,
+) -> str:
+    """Heading against time of the runs (as :func:`track_plot`) and the rudder."""
     plt = _plt()
     plt.plotsize(width, height)
-    plt.plot(ref.t, np.degrees(ref["psi"]), label="psi reference", marker="o")
+    base = "measured" if measured else "reference"
+    plt.plot(ref.t, np.degrees(ref["psi"]), label=f"psi {base}", marker="o")
     plt.plot(ident.t, np.degrees(ident["psi"]), label="psi identified", marker="x")
+    if prior is not None:
+        plt.plot(prior.t, np.degrees(prior["psi"]), label="psi prior", marker="+")
     plt.plot(ref.t, np.degrees(ref["dr"]), label="rudder", marker=".")
     plt.title(f"{ref.label}: heading psi and rudder (deg) against time (s)")
     return plt.uncolorize(plt.build())

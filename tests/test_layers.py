@@ -16,7 +16,7 @@ TESTS = Path(__file__).resolve().parent
 #: low to high, as names inside the package ("" is its ``__init__``); a module may import
 #: from its own layer or any lower one. A subpackage is a layer with all it holds.
 LAYERS: tuple[tuple[str, ...], ...] = (
-    ("", "errors", "progress", "text", "units", "plotscale", "examples", "models"),
+    ("", "errors", "progress", "text", "texttable", "units", "plotscale", "examples", "models"),
     ("checks",),
     ("storage",),
     ("model",),

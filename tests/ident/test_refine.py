@@ -428,6 +428,9 @@ def test_the_value_shown_as_identified_is_the_exported_models():
             assert run.coefficients[name]["kept_at_prior"] is True
         else:
             assert "kept_at_prior" not in run.coefficients[name] and c.model_error_pct == c.error_pct
-    # the report's table: the model's value with the prior mark, the fit in the last column
-    row = next(line for line in text.splitlines() if line.startswith("Y_wp "))
-    assert f"{model['Y_wp'] * 1e5:.2f} p" in row and f"fit {coefs['Y_wp'].identified * 1e5:.2f}" in row
+    # the report's tables: the model's value with the prior mark, the fit in the identifiability row
+    lines = text.splitlines()
+    rows = [k for k, line in enumerate(lines) if line.startswith("Y_wp ")]
+    assert f"{model['Y_wp'] * 1e5:.2f} p" in lines[rows[0]]
+    why = " ".join(lines[rows[1] : rows[1] + 4])  # the reason, wrapped onto continuation lines
+    assert f"fit {coefs['Y_wp'].identified * 1e5:.2f}" in " ".join(why.split())

@@ -309,7 +309,7 @@ def test_report_of_a_mixed_session_has_both_validation_tables(tmp_path):
     )
     text = text_report(run_session(mixed), plots=False)
     assert "Validation fit % (NRMSE, 100 = identical to the reference model)" in text
-    assert "ITTC figures: zigzag 10/10 port" in text
-    assert "Validation against measured logs" in text and "turn 25 deg stbd" in text
+    assert "ITTC figures: 1 zigzag 10/10 port" in text  # maneuvers counted from 1
+    assert "Validation against measured logs" in text and "2 turn 25 deg stbd" in text
     only_sim = text_report(run_session(sim), plots=False)
-    assert "ITTC figures: zigzag 10/10 port" in only_sim and "measured logs" not in only_sim
+    assert "ITTC figures: 1 zigzag 10/10 port" in only_sim and "measured logs" not in only_sim

@@ -253,7 +253,7 @@ def bar_chart(result: PipelineResult, width: int, word: str = "ref") -> Text:
                     body = left + "|" + right
                     num = marked(value, 9, label == "id" and c.kept_at_prior, char=PRIOR_MARK)
                 flag = "" if label == word or c.identifiable else " not ident."
-                lines.append(f"{name if label == word else '':6}{body} {label:5} {num}{flag}")
+                lines.append(f"{name if label == word else '':6}{body} {label:{len(word)}} {num}{flag}")
     return Text("\n".join(lines))
 
 
