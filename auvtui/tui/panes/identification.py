@@ -4,6 +4,7 @@ elapsed time of the running stage, per-DOF status, summary, log."""
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from typing import TYPE_CHECKING
 
 from rich.text import Text
@@ -63,9 +64,45 @@ def summary_text(result: PipelineResult) -> str:
             text += f"\n{v.maneuver}: {v.error or 'identified model failed'}"
         else:
             text += f"\n{v.maneuver}: fit psi {v.fit_pct['psi']:.2f} %, r {v.fit_pct['r']:.2f} %"
+            prior = v.fit_prior_pct if v.measured else {}
+            if prior.get("psi") is not None and prior.get("r") is not None:
+                text += f" (prior {prior['psi']:.2f} %, {prior['r']:.2f} %)"
     if not result.validation:
         text += "\nno validation maneuvers"
     return text
+
+
+TRUST_WARNINGS = 2  # warnings shown in the pane (all of them: in the report, x exports it)
+
+
+def trust_text(result: PipelineResult) -> str | None:
+    """How far to trust the run, as the report's Trust block says it: the outcome, what
+    was not excited, where the intervals come from, the result's warnings."""
+    from ...report import counts, outcome_line, verdict_of
+
+    n = counts(result)
+    ident = result.identification
+    parts = [outcome_line(result)]
+    if n["not excited"]:
+        names = [c.name for c in ident.coefficients.values() if verdict_of(c) == "not excited"]
+        parts.append(f"not excited: {', '.join(names)}")
+    parts.append(
+        "intervals from the "
+        + ("output-error refinement" if ident.refinement else "equation-error regression")
+    )
+    lines = ["trust: " + "; ".join(parts)]
+    lines += [f"warning: {w}" for w in ident.warnings[:TRUST_WARNINGS]]
+    if len(ident.warnings) > TRUST_WARNINGS:
+        lines.append(f"{len(ident.warnings) - TRUST_WARNINGS} more warnings in the report (x exports it)")
+    return "\n".join(lines)
+
+
+#: what the pane shows of a finished run, in order: (id, text of a result or None). A
+#: comparison of candidate models or a verdict on the model's adequacy is one more entry.
+RESULT_SECTIONS: tuple[tuple[str, Callable[[PipelineResult], str | None]], ...] = (
+    ("summary", summary_text),
+    ("trust", trust_text),
+)
 
 
 def cond_text(value: float) -> str:
@@ -115,6 +152,8 @@ class IdentificationPane(Pane):
         yield Plain("", id="run-stage", classes="pane-status")
         yield Plain("", id="dof-status", classes="pane-status")
         yield Plain("", id="run-summary", classes="run-summary")
+        for name, _ in RESULT_SECTIONS[1:]:  # the summary is #run-summary (the status before a run)
+            yield Plain("", id=f"result-{name}", classes="result-section")
         # wrapped, not cut at the pane's edge (at 80x24 a refinement's lines are longer)
         yield RichLog(id="run-log", wrap=True, markup=False, highlight=False, min_width=20)
 
@@ -139,6 +178,11 @@ class IdentificationPane(Pane):
             if ws.stage in ("cancelled", "failed"):  # the previous run's results, kept
                 summary = f"{ws.run_status}\n{summary}"
         self.query_one("#run-summary", Plain).update(summary)
+        for name, text_of in RESULT_SECTIONS[1:]:
+            section = self.query_one(f"#result-{name}", Plain)
+            text = text_of(ws.result) if ws.result is not None else None
+            section.display = bool(text)
+            section.update(text or "")
         self.refresh_stage()
 
     def refresh_stage(self) -> None:
