@@ -45,9 +45,24 @@ def pytest_collection_finish(session):
     own garbage (Textual's widget cycles) is collected as before, in larger batches."""
     import gc
 
+    import hypothesis.internal.observability  # noqa: F401 - see pytest_sessionfinish
+
     gc.collect()
     gc.freeze()
     gc.set_threshold(*GC_THRESHOLDS)
+
+
+@pytest.hookimpl(tryfirst=True)
+def pytest_sessionfinish(session, exitstatus):
+    """A worker must end within 5 s of its last test, or execnet sends it a SIGINT (the
+    KeyboardInterrupt, raised in whatever runs then, hypothesis's gc callback say, ended
+    the run with a traceback warning although every test passed). Its end was slow: the
+    hypothesis plugin imported hypothesis for its summary (imported above, with the rest,
+    before the first test), and pytest's last collections walked every object the tests
+    left (frozen now: the process ends, nothing needs freeing)."""
+    import gc
+
+    gc.freeze()
 
 
 GC_THRESHOLDS = (50_000, 20, 10)  # CPython's are (700, 10, 10)

@@ -49,7 +49,16 @@ async def settle(app, pilot) -> None:
     deadline = time.monotonic() + SETTLE_TIMEOUT_S
     while _busy(app):
         if time.monotonic() > deadline:
-            raise TimeoutError(f"the app is still busy after {SETTLE_TIMEOUT_S:.0f} s: {list(app.workers)}")
+            from auvtui.tui.panes import PlotsPane
+
+            typeahead = getattr(app, "typeahead", None)
+            plots = [(p._pending_resize, p.drawing) for p in app.query(PlotsPane)]
+            raise TimeoutError(
+                f"the app is still busy after {SETTLE_TIMEOUT_S:.0f} s: workers {list(app.workers)}, "
+                f"keys held {len(typeahead) if typeahead is not None else 0} "
+                f"(in flight {getattr(typeahead, 'in_flight', None)}, armed {getattr(app, 'release_armed', None)}, "
+                f"screen {type(app.screen).__name__}), plots (resize timer, drawing) {plots}"
+            )
         with contextlib.suppress(WorkerCancelled):  # an exclusive worker replaced by a newer one
             await app.workers.wait_for_complete()
         await pilot.pause()

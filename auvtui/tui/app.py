@@ -164,7 +164,7 @@ class AuvApp(App):
         self.plot_seconds: list[float] = []
         self.preparing_simulator = False
         self.release_armed = False
-        self.typeahead = TypeAhead(self, self._deliver_key, lambda: screen_ready(self.screen))
+        self.typeahead = TypeAhead(self, self._deliver_key, self.top_ready)
         self.crash: BaseException | None = None
         self.crash_text = ""
         self.register_theme(ANSI_DARK)
@@ -1074,8 +1074,16 @@ class AuvApp(App):
         if self.return_code is None:
             await super().on_event(event)
 
+    def top_ready(self) -> bool:
+        """Whether the screen on top takes keys (none does once the screens are gone)."""
+        if not self.screen_stack:
+            return False
+        return screen_ready(self.screen)
+
     async def release_keys(self) -> None:
-        if self.return_code is not None:  # quitting: no screen to take them
+        # quitting, or Textual taking the screens down (a retry timer can fire then): no
+        # screen to take the keys
+        if self.shutting_down or not self.screen_stack:
             self.typeahead.clear()
             return
         if await self.typeahead.release() and not self.release_armed:

@@ -1162,7 +1162,10 @@ async def test_session_form_keeps_a_refused_value_and_names_it():
         fields = dialog.query_one("#settings-fields")
         bias.value = "yaw 1"
         await pilot.press("enter")  # (no error line shown yet)
-        await pilot.pause()
+        for _ in range(100):  # the field is scrolled into view after the next refresh (loaded: later)
+            await pilot.pause(0.02)
+            if fields.region.contains_region(bias.region):
+                break
         assert "measurement.bias.yaw" in form_error(dialog)
         assert dialog.focused is bias and fields.region.contains_region(bias.region), (
             fields.region,

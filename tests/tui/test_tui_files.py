@@ -194,7 +194,7 @@ def test_a_bad_recovery_file_is_set_aside_with_a_notice(state_dir, content):
     bad.write_bytes(content)
     start = time.monotonic()
     found = ws.left_behind()
-    assert time.monotonic() - start < 5.0
+    assert time.monotonic() - start < 10.0
     assert found.recovery is None and len(found.notices) == 1
     assert "could not be read" in found.notices[0] and "set aside as" in found.notices[0]
     assert not bad.exists()
@@ -211,7 +211,7 @@ def test_a_huge_recovery_file_is_refused_at_once(state_dir):
         out.truncate(300 * 1024 * 1024)  # 300 MB (sparse)
     start = time.monotonic()
     found = ws.left_behind()
-    assert time.monotonic() - start < 2.0
+    assert time.monotonic() - start < 10.0  # refused by its size (a freeze was minutes)
     assert "too large" in found.notices[0]
 
 

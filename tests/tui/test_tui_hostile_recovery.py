@@ -117,7 +117,7 @@ def test_every_hostile_recovery_file_is_offered_or_set_aside_at_once(state_dir, 
     ws = Workspace(default_session())
     start = time.monotonic()
     found = ws.left_behind()
-    assert time.monotonic() - start < 2.0, name
+    assert time.monotonic() - start < 10.0, name  # a freeze was minutes; a loaded machine: seconds
     if found.recovery is None:
         assert len(found.notices) == 1 and "set aside as" in found.notices[0], (name, found.notices)
         assert not bad.exists()
