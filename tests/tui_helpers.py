@@ -37,6 +37,11 @@ def _busy(app) -> bool:
     return any(pane.busy for pane in app.query(PlotsPane))
 
 
+def held_keys(app) -> int:
+    typeahead = getattr(app, "typeahead", None)
+    return len(typeahead) if typeahead is not None else 0
+
+
 async def settle(app, pilot) -> None:
     """Let the app and every worker it started (and the ones those start) finish, and
     every plot due be drawn: waits on those conditions, no fixed sleep."""
@@ -47,7 +52,11 @@ async def settle(app, pilot) -> None:
 
     await pilot.pause()
     deadline = time.monotonic() + SETTLE_TIMEOUT_S
+    held = held_keys(app)
     while _busy(app):
+        if held_keys(app) < held:  # keys typed ahead still going in: busy, not stuck
+            held = held_keys(app)
+            deadline = time.monotonic() + SETTLE_TIMEOUT_S
         if time.monotonic() > deadline:
             from auvtui.tui.panes import PlotsPane
 

@@ -1170,6 +1170,10 @@ async def test_session_form_keeps_a_refused_value_and_names_it():
         assert dialog.focused is bias and fields.region.contains_region(bias.region), (
             fields.region,
             bias.region,
+            form_error(dialog),
+            fields.scroll_y,
+            fields.max_scroll_y,
+            dialog.query_one("#dialog-error").region,
         )
         bias.value = ""
         for field, text, named in (

@@ -154,9 +154,15 @@ def parse_field(spec: FieldSpec, text: str) -> Any:
 
 class FieldList(VerticalScroll):
     """The scrolling list of field rows: scrolls to the focused input, is itself
-    no focus stop (a tab there would land on nothing visible)."""
+    no focus stop (a tab there would land on nothing visible). When it shrinks (an
+    error line shows below it) the focused field is kept in view."""
 
     can_focus = False
+
+    def on_resize(self) -> None:
+        focused = self.screen.focused
+        if focused is not None and self in focused.ancestors:
+            self.call_after_refresh(focused.scroll_visible, animate=False)
 
 
 def words_of(spec: FieldSpec) -> tuple[str, ...]:
