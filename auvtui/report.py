@@ -433,14 +433,24 @@ def validation_lines(res: PipelineResult) -> list[str]:
         )
         rows = []
         for k, v in measured:
+            quiet = set(v.quiet)
             for who, fits, err in (("id", v.fit_pct, v.error), ("prior", v.fit_prior_pct, v.prior_error)):
                 name = f"{k} {v.maneuver}" if who == "id" else ""
                 if err:
                     rows.append([name, who] + ["-"] * len(LOG_FIT_COLUMNS) + [err])
                 else:
-                    rows.append([name, who] + [_fmt(fits.get(c), ".1f") for c in LOG_FIT_COLUMNS] + [""])
+                    cells = [
+                        "quiet" if c in quiet and c in fits else _fmt(fits.get(c), ".1f")
+                        for c in LOG_FIT_COLUMNS
+                    ]
+                    rows.append([name, who, *cells, ""])
         headers = ["log", "model", *LOG_FIT_COLUMNS, "note"]
         out += table(headers, rows, "ll" + "r" * len(LOG_FIT_COLUMNS) + "l", wrap=(0, len(headers) - 1))
+        if any(v.quiet for _, v in measured):
+            out += _lines(
+                "quiet: the measured channel hardly moves (its spread is under 3 noise sigmas), so "
+                "its fit % measures the noise, not the model (the numbers are in results.yaml)"
+            )
     return out
 
 
@@ -708,6 +718,7 @@ def results_dict(res: PipelineResult) -> dict:
                     "measured": True,
                     "fit_pct": dict(v.fit_pct),
                     "fit_prior_pct": dict(v.fit_prior_pct),
+                    "quiet": list(v.quiet),
                     "error": v.error,
                     "prior_error": v.prior_error,
                 }
