@@ -90,7 +90,11 @@ async def still_answers(app: AuvApp, pilot) -> None:
         if tabs.active == "maneuvers":
             break
         await asyncio.sleep(0.05)
-    assert tabs.active == "maneuvers"
+    typeahead = getattr(app, "typeahead", None)
+    assert tabs.active == "maneuvers", (
+        f"focused {app.focused!r}, keys held {len(typeahead) if typeahead is not None else 0}, "
+        f"workers {list(app.workers)}, screen {app.screen!r}"
+    )
 
 
 async def fuzz(keys: list[str], rng: random.Random) -> int:
@@ -107,8 +111,8 @@ async def fuzz(keys: list[str], rng: random.Random) -> int:
                 send_burst(app, burst)
                 await asyncio.sleep(rng.uniform(0.0, PAUSE_MAX_S))
                 assert app._exception is None, f"after {burst}"
-            if app.return_code is None:
-                await settle(app, pilot)
+            await settle(app, pilot)  # the last burst may hold a q that ends the app
+            if app.is_running and app.return_code is None:
                 await still_answers(app, pilot)
         assert app._exception is None
         assert app.crash is None

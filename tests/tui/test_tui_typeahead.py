@@ -84,3 +84,30 @@ async def test_e_5_enter_on_a_slow_dialog(tmp_path, monkeypatch):
         second = app.pane(ParametersPane).highlighted_name()
         assert second != name
         assert app.vehicle.coefficients[second] == 7.0  # the x was refused, the 7 kept
+
+
+async def test_a_choice_picked_then_tab_and_digits_typed_fast_stay_in_the_next_field(tmp_path, monkeypatch):
+    """In the identification form, ``enter down enter tab 1 0`` in one burst on the refine
+    select: refine is none, C holds 10 and keeps the focus (the select, told late that a
+    choice was picked, took the focus back, and the next enter reopened it)."""
+    from textual.widgets import Select
+
+    monkeypatch.chdir(tmp_path)
+    app = AuvApp(short_session(), offer_recovery=False)
+    async with app.run_test(size=SIZE) as pilot:
+        await settle(app, pilot)
+        app.edit_identification_settings()
+        await settle(app, pilot)
+        dialog = app.screen
+        assert isinstance(dialog, SettingsDialog)
+        refine = dialog.query_one("#setting-refine", Select)
+        refine.focus()
+        await settle(app, pilot)
+        before = refine.value
+        send_burst(app, ["enter", "down", "enter", "tab", "1", "0"])
+        await settle(app, pilot)
+        c_field = dialog.query_one("#setting-C", Input)
+        assert refine.value != before
+        assert not refine.expanded
+        assert c_field.value == "10"
+        assert app.focused is c_field, app.focused
