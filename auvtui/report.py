@@ -34,7 +34,7 @@ from .text import printable
 from .texttable import paragraph, table
 
 if TYPE_CHECKING:  # pragma: no cover
-    from .ident.identify import CoefficientResult
+    from .ident.results import CoefficientResult
     from .sessions.session import Session
 
 FIT_COLUMNS = ("psi", "r", "v", "p", "track")
@@ -99,11 +99,15 @@ def counts(res: PipelineResult) -> dict[str, int]:
 def uncertainty_note(res: PipelineResult) -> str:
     """One line saying where the standard errors come from."""
     ident = res.identification
+    a = res.adequacy
     if ident.refinement is not None:
-        return (
+        text = (
             "stderr / 95 % interval: output-error (Cramer-Rao bound from the output-error "
             "Jacobian, corrected for coloured residuals)"
         )
+        if a is not None and a.failed and a.intervals != "Cramer-Rao":
+            text = text[:-1] + f"; where {a.intervals} gives wider ones, those)"
+        return text
     return (
         "stderr / 95 % interval: equation-error regression (least-squares covariance, corrected "
         "for coloured residuals; blind to the bias of noisy regressors)"
@@ -151,8 +155,8 @@ def _predict_lines(res: PipelineResult) -> list[str]:
     if not res.validation:
         return ["How well it predicts: no validation maneuvers (add some to know)."]
     measured = any(v.measured for v in res.validation)
-    base = "the measurement; the prior's in brackets" if measured else "the reference model"
-    out = _lines(f"How well it predicts (validation fit %, NRMSE; 100 = {base}):")
+    base = "measured, the prior's in brackets" if measured else "the reference model"
+    out = _lines(f"How well it predicts (NRMSE fit %; 100 = {base}):")
     shown = res.validation[:GLANCE_FITS]
     labels = [f"{k} {v.maneuver}" for k, v in enumerate(shown, 1)]
     labels = [t if len(t) <= GLANCE_LABEL else t[: GLANCE_LABEL - 3] + "..." for t in labels]
@@ -170,17 +174,69 @@ def _predict_lines(res: PipelineResult) -> list[str]:
     return out
 
 
+def adequacy_phrase(res: PipelineResult) -> str | None:
+    """The adequacy verdict in a few words: ``adequacy: model mismatch, fit poorly: channels
+    r, psi; equations Z`` (None: no verdict in the result)."""
+    a = res.adequacy
+    if a is None:
+        return None
+    if a.verdict == "adequate":
+        return "adequacy: adequate (the residuals are at the noise floor)"
+    if a.verdict != "mismatch":
+        return f"adequacy: {a.verdict}"
+    parts = []
+    if a.poor_channels:
+        parts.append("channels " + ", ".join(a.poor_channels))
+    if a.poor_equations:
+        parts.append("equations " + ", ".join(a.poor_equations))
+    return "adequacy: model mismatch" + (
+        "; fit poorly: " + "; ".join(parts) if parts else " (not at the noise floor)"
+    )
+
+
+def intervals_phrase(res: PipelineResult) -> str:
+    """Where the intervals come from: the output-error refinement or the equation-error
+    regression, widened by the jackknife where the residual tests failed."""
+    ident = res.identification
+    source = "output-error refinement" if ident.refinement is not None else "equation-error regression"
+    text = f"intervals from the {source}"
+    a = res.adequacy
+    if a is not None and a.failed:
+        tests = ", ".join(a.failed)
+        plural = "s" if len(a.failed) > 1 else ""
+        if a.intervals != "Cramer-Rao":
+            text += f", widened by {a.intervals}"
+        text += f" (the residuals fail the {tests} test{plural})"
+    return text
+
+
+def chosen_phrase(res: PipelineResult) -> str | None:
+    """Which candidate model was kept and how it predicts next to the prior, or None (no
+    comparison ran)."""
+    t = res.candidates
+    if t is None:
+        return None
+    chosen, prior = t.score_of(t.chosen), t.score_of("prior")
+    text = f"kept by prediction: {t.chosen} (best of {len(t.scores)} candidates"
+    if chosen is not None:
+        text += f": mean fit {chosen.score:.1f} %"
+        if prior is not None and prior is not chosen:
+            text += f", prior {prior.score:.1f} %"
+        text += f", {len(t.records)} held-out record{'s' if len(t.records) != 1 else ''}"
+    return text + ")"
+
+
 def trust_lines(res: PipelineResult) -> list[str]:
-    """The Trust block: how far to trust the identified model. Its identifiability (the
-    verdicts the coefficient table gives, counted from it), where the intervals come from,
-    the outcome, and the warnings of the result (a model-adequacy verdict, a comparison of
-    candidate models or a physics check of the result join this block as warnings do)."""
+    """The Trust block: how far to trust the identified model. The adequacy verdict, its
+    identifiability (the verdicts the coefficient table gives, counted from it), the
+    outcome and where the intervals come from, the candidate kept by prediction, then the
+    result's other warnings (physics checks among them)."""
     n = counts(res)
     ident = res.identification
     opts = ident.options
     text = (
         f"identified {n['identified']} of {n['total']} coefficients (95 % interval within "
-        f"+-{opts.interval_pct:g} % of the value); not identifiable {n['not identifiable']}"
+        f"+-{opts.interval_pct:g} %); not identifiable {n['not identifiable']}"
     )
     for verdict in ("not excited", "fit failed", "implausible"):
         if n[verdict]:
@@ -188,21 +244,34 @@ def trust_lines(res: PipelineResult) -> list[str]:
             text += f"; {verdict} {n[verdict]} ({', '.join(names)})"
     if n["kept at the prior"]:
         text += f"; the refined model keeps {n['kept at the prior']} at the prior"
-    out = ["Trust:", *_lines(text, indent="  ", hanging="  ")]
+    out = ["Trust:"]
+    adequacy = adequacy_phrase(res)
+    if adequacy:
+        out += _lines(adequacy, indent="  ", hanging="  ")
+    out += _lines(text, indent="  ", hanging="  ")
     summary = summarize(res)
     if summary["worst_error_pct"] is not None:
         out += _lines(
             f"worst error among the identified: {summary['worst_error_pct']:.3g} % ({summary['worst_name']})",
             indent="  ",
         )
-    source = "output-error refinement" if ident.refinement is not None else "equation-error regression"
-    out += _lines(f"{outcome_line(res)}; intervals from the {source}", indent="  ")
-    warnings = [shown_field(w) for w in ident.warnings]
+    out += _lines(f"{outcome_line(res)}; {intervals_phrase(res)}", indent="  ", hanging="  ")
+    chosen = chosen_phrase(res)
+    if chosen:
+        out += _lines(chosen, indent="  ", hanging="  ")
+    warnings = [shown_field(w) for w in trust_warnings(res)]
     for w in warnings[:GLANCE_WARNINGS]:
         out += _lines(f"warning: {w}", indent="  ", hanging="    ")
     if len(warnings) > GLANCE_WARNINGS:
         out.append(f"  ... {len(warnings) - GLANCE_WARNINGS} more warnings under Details")
     return out
+
+
+def trust_warnings(res: PipelineResult) -> list[str]:
+    """The result's warnings less those the Trust block already says in its own words (the
+    adequacy verdict and where the intervals come from)."""
+    said = set(res.adequacy.warnings()) if res.adequacy is not None else set()
+    return [w for w in res.identification.warnings if w not in said]
 
 
 def glance_lines(res: PipelineResult) -> list[str]:
@@ -345,9 +414,10 @@ def refinement_lines(res: PipelineResult) -> list[str]:
     ref = res.identification.refinement
     if ref is None:
         return []
+    held = getattr(ref, "held_from", "prior")
     lines = [
-        f"Output-error refinement: {len(ref.free)} coefficients freed, {len(ref.pruned)} put back "
-        f"at the prior ({', '.join(ref.pruned) or 'none'}); {ref.n_windows} shooting windows, "
+        f"Output-error refinement: {len(ref.free)} coefficients freed, {len(ref.pruned)} held "
+        f"at the {held}'s values ({', '.join(ref.pruned) or 'none'}); {ref.n_windows} shooting windows, "
         f"{ref.nfev} evaluations, {ref.njev} Jacobians, {ref.seconds:.2f} s",
         f"cost {ref.cost_start:.4g} -> {ref.cost:.4g} (per residual / 0.5: "
         f"{ref.normalized_cost:.3f}, about 1 at the noise floor); {ref.status}",
@@ -398,6 +468,7 @@ def summary_lines(res: PipelineResult) -> list[str]:
         )
     out += _lines(text)
     out += _lines(outcome_line(res))
+    out += decision_lines(res)
     if res.peak_memory_mb is not None:
         from .storage.memory import estimate
 
@@ -539,7 +610,10 @@ def text_report(res: PipelineResult, plots: bool = True, width: int = WIDTH) -> 
 def outcome(res: PipelineResult) -> str:
     """``ok`` (every fit converged, directly or through its fallback, nothing implausible),
     ``partial`` (some equation failed or some value is implausible) or ``nothing usable``
-    (no coefficient identified: the batch run exits 1)."""
+    (no coefficient identified: the batch run exits 1). A pipeline run carries it judged by
+    prediction (:mod:`auvtui.evaluate.outcome`)."""
+    if res.outcome is not None:
+        return res.outcome.status
     ident = res.identification
     if not ident.usable:
         return "nothing usable"
@@ -549,10 +623,81 @@ def outcome(res: PipelineResult) -> str:
     return "ok"
 
 
+def decision_lines(res: PipelineResult) -> list[str]:
+    """The decisions by prediction: the model's adequacy and why the intervals are what they
+    are, then the candidate comparison (:func:`candidate_lines`) when there was one."""
+    lines: list[str] = []
+    if res.adequacy is not None:
+        lines += _lines(res.adequacy.summary())
+        if res.adequacy.reason:
+            lines += _lines(res.adequacy.reason)
+    return lines + candidate_lines(res)
+
+
+CANDIDATES_SHOWN = 8  # the best ones, then the chosen one and the prior if not among them
+
+
+def candidate_lines(res: PipelineResult, width: int = WIDTH) -> list[str]:
+    """The candidate models compared on held-out data, as tables of at most 80 columns: the
+    mean fit % and the psi / r fit % per held-out record (numbered as listed below them);
+    as many records to a table as fit in ``width``."""
+    t = res.candidates
+    if t is None:
+        return []
+    from .evaluate.candidates import FIT_FLOOR
+
+    keep = t.ranked()[:CANDIDATES_SHOWN]
+    for name in (t.chosen, "prior"):
+        score = t.score_of(name)
+        if score is not None and score not in keep:
+            keep.append(score)
+    out = [""]
+    out += paragraph(
+        f"Candidate models, each flown on {len(t.records)} held-out records ({t.mode}): mean fit % "
+        f"(clipped at {FIT_FLOOR:g}) and psi/r fit % per record; * the model kept",
+        width,
+    )
+    records = list(t.records)
+    per_table = max(1, (width - 40) // 9)
+    for start in range(0, max(len(records), 1), per_table):
+        chunk = records[start : start + per_table]
+        numbers = range(start + 1, start + len(chunk) + 1)
+        rows = []
+        for score in keep:
+            cells = ["/".join(_fmt(score.fits.get(r, {}).get(c), ".0f") for c in ("psi", "r")) for r in chunk]
+            mark = "*" if score.name == t.chosen else ""
+            note = f"diverged on {len(score.diverged)}" if score.diverged else ""
+            rows.append([mark, score.name, f"{score.score:.2f}", *cells, note])
+        headers = ["", "candidate", "mean", *[f"{k} psi/r" for k in numbers], "note"]
+        out += table(headers, rows, "llr" + "r" * len(chunk) + "l", width=width, wrap=(1, len(headers) - 1))
+    out += paragraph("records: " + _numbered(records), width)
+    out += paragraph(f"chosen: {t.chosen} ({t.reason})", width)
+    return out
+
+
+def decision_dict(res: PipelineResult) -> dict:
+    """results.yaml's keys of the decisions by prediction: ``outcome_detail`` (reasons, and per
+    validation log whether the identified model predicts better than the prior), ``adequacy``,
+    ``sanity``, ``candidates`` (the comparison table) and, for logs, the windowed fit % per
+    validation log (in ``validation``)."""
+    out: dict[str, Any] = {}
+    if res.outcome is not None:
+        out["outcome_detail"] = res.outcome.to_dict()
+    if res.adequacy is not None:
+        out["adequacy"] = res.adequacy.to_dict()
+    if res.sanity is not None:
+        out["sanity"] = res.sanity.to_dict()
+    if res.candidates is not None:
+        out["candidates"] = res.candidates.to_dict()
+    return out
+
+
 def outcome_line(res: PipelineResult) -> str:
     """One line saying what happened: failed equations, fallbacks, implausible values."""
     ident = res.identification
     parts = [f"outcome: {outcome(res)}"]
+    if res.outcome is not None and res.outcome.reasons:
+        parts.extend(res.outcome.reasons)
     failed = [d for d, r in ident.dofs.items() if r.verdict == "failed"]
     fallback = [d for d, r in ident.dofs.items() if r.verdict == "fallback"]
     implausible = [k for k, c in ident.coefficients.items() if c.status == "implausible"]
@@ -682,7 +827,7 @@ def results_dict(res: PipelineResult) -> dict:
             "uncertainty": c.uncertainty or None,
             "verdict": c.status,
         }
-        if res.identification.refinement is not None:
+        if res.identification.refinement is not None or res.identification.model_values is not None:
             # what identified-model.yaml holds ("identified" stays the fit)
             coefs[c.name]["model_value"] = res.identified_vehicle.coefficients.get(c.name)
             coefs[c.name]["kept_at_prior"] = c.kept_at_prior
@@ -721,6 +866,11 @@ def results_dict(res: PipelineResult) -> dict:
                     "quiet": list(v.quiet),
                     "error": v.error,
                     "prior_error": v.prior_error,
+                    "window_s": v.window_s,
+                    "fit_window_pct": dict(v.fit_window_pct),
+                    "fit_prior_window_pct": dict(v.fit_prior_window_pct),
+                    "windows": v.windows,
+                    "windows_diverged": v.windows_diverged,
                 }
             )
             continue
@@ -752,6 +902,7 @@ def results_dict(res: PipelineResult) -> dict:
         "equations": dofs,
         "validation": validation,
         "timings_s": res.timings,
+        **decision_dict(res),
     }
     ref = res.identification.refinement
     if ref is not None:
@@ -771,6 +922,10 @@ def results_dict(res: PipelineResult) -> dict:
             "correlation_lag": ref.max_lag,
             "status": ref.status,
             "seconds": ref.seconds,
+            "noise_sigma": dict(getattr(ref, "noise_sigmas", {})),
+            "kept": getattr(ref, "kept", None),
+            "costs": dict(getattr(ref, "costs", {})),
+            "held_from": getattr(ref, "held_from", "prior"),
         }
         if ref.monte_carlo:
             refinement["monte_carlo"] = dict(ref.monte_carlo)
@@ -875,6 +1030,12 @@ def output_files(res: PipelineResult, report_text: str) -> dict[str, str | objec
         f"{res.session.name!r} ({', '.join(m.label() for m in res.session.training)}); "
         f"derivatives {res.identification.options.derivatives}, solver "
         f"{res.identification.options.solver}."
+        + (
+            f" The model is the candidate that predicts held-out data best: {res.candidates.chosen} "
+            f"({res.candidates.mode})."
+            if res.candidates is not None
+            else ""
+        )
     )
     doc["notes"] = (
         "Coefficients the training data did not excite keep the reference value: "

@@ -45,11 +45,19 @@ def test_every_line_fits_80_columns_and_the_first_screen_answers(which, request)
     assert max(len(line) for line in lines) <= WIDTH, max(lines, key=len)
     head = "\n".join(lines[:GLANCE_LINES])
     assert head.startswith(f"auvtui report: {res.session.name}\nWhat: 31 coefficients of npsauv2")
-    assert "How well it predicts (validation fit %" in head
+    assert "How well it predicts (NRMSE fit %" in head
     for k, v in enumerate(res.validation, 1):  # each validation entry's fit, counted from 1
         assert re.search(rf"\n  {k} {re.escape(v.maneuver)} +psi {v.fit_pct['psi']:.1f}", head), head
     n = counts(res)
-    assert f"Trust:\n  identified {n['identified']} of {n['total']} coefficients" in head
+    assert f"\n  identified {n['identified']} of {n['total']} coefficients" in head
+    trust = head.index("Trust:\n")
+    if res.adequacy is not None:  # the verdict opens the Trust block
+        assert head[trust:].startswith(
+            f"Trust:\n  adequacy: {res.adequacy.verdict.replace('mismatch', 'model mismatch')}"
+        )
+    if res.candidates is not None:  # the candidate kept, on the first screen; the comparison in 80 columns
+        assert f"kept by prediction: {res.candidates.chosen}" in " ".join(head.split())
+        assert "\nCandidate models, each flown on" in text
     assert "outcome: " in head
     assert lines[GLANCE_LINES - 1].strip() == "" or "Details" in "\n".join(lines[: GLANCE_LINES + 2])
 
@@ -116,7 +124,7 @@ def test_the_trial_logs_report_at_a_glance():
     lines = text.splitlines()
     assert max(len(line) for line in lines) <= WIDTH
     head = "\n".join(lines[:GLANCE_LINES])
-    for words in ("What: ", "How well it predicts", "Trust:", "identified ", "outcome: "):
+    for words in ("What: ", "How well it predicts", "Trust:", "adequacy: ", "identified ", "outcome: "):
         assert words in head, words
     check_counts(res, ["Z_db", "M_db"])
 

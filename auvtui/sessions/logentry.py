@@ -40,77 +40,93 @@ from typing import TYPE_CHECKING, Any, ClassVar
 
 from .. import checks
 from ..errors import InputError
+from ..fields import Field, check_all, names, table
 
 if TYPE_CHECKING:  # pragma: no cover
     from ..logs import LogData, LogScan
 
 _DURATIONS: dict[tuple, float] = {}
-_KEYS = (
-    "type",
-    "file",
-    "format",
-    "columns",
-    "units",
-    "scale",
-    "noise",
-    "frame",
-    "msg_types",
-    "start_s",
-    "end_s",
-    "dt",
-    "variable",
-    "label",
-)
-#: the keys a session's ``logs:`` mapping may give for all its log entries
-DEFAULT_KEYS = ("format", "columns", "units", "scale", "noise", "frame", "msg_types")
-_MAPPINGS = ("columns", "units", "scale", "noise")
 
 
-def _check_text(value: Any, key: str) -> None:
-    if value is not None and not isinstance(value, str):
-        raise InputError(f"expected text, got {checks.describe(value)}", field=key, allowed="a string")
+def _check_file(value: Any, where: str, done: Mapping[str, Any]) -> str:
+    file = os.fspath(value) if isinstance(value, os.PathLike) else value
+    if not isinstance(file, str) or not file.strip():
+        raise InputError(
+            f"expected a file name, got {checks.describe(file)}",
+            field=where,
+            allowed="the path of a log file, relative to the session file",
+        )
+    return file
 
 
-def _check_mappings(obj: Any, set_: Any) -> None:
-    """The channel mappings of a log entry or of the defaults, checked and made plain dicts."""
-    from ..logs.channels import CANONICAL, parse_noise, parse_scale, parse_units
+def _check_text(value: Any, where: str, done: Mapping[str, Any]) -> str:
+    if not isinstance(value, str):
+        raise InputError(f"expected text, got {checks.describe(value)}", field=where, allowed="a string")
+    return value
 
-    for key in _MAPPINGS:
-        value = getattr(obj, key)
-        value = {} if value is None else value
-        if not isinstance(value, Mapping):
-            raise InputError(
-                f"expected a mapping, got {checks.describe(value)}",
-                field=key,
-                allowed="channel: value entries, e.g. {psi: deg}",
-            )
-        set_(key, dict(value))
-    for ch in obj.columns:
+
+def _channel_mapping(value: Any, where: str) -> dict[str, Any]:
+    """channel: value entries (null: none)."""
+    value = {} if value is None else value
+    if not isinstance(value, Mapping):
+        raise InputError(
+            f"expected a mapping, got {checks.describe(value)}",
+            field=where,
+            allowed="channel: value entries, e.g. {psi: deg}",
+        )
+    return dict(value)
+
+
+def _check_columns(value: Any, where: str, done: Mapping[str, Any]) -> dict[str, Any]:
+    from ..logs.channels import CANONICAL
+
+    columns = _channel_mapping(value, where)
+    for ch in columns:
         if ch not in CANONICAL:
             raise InputError(
-                f"unknown channel {str(ch)!r}", field=f"columns.{ch}", allowed=", ".join(CANONICAL)
+                f"unknown channel {str(ch)!r}", field=f"{where}.{ch}", allowed=", ".join(CANONICAL)
             )
-    parse_units(obj.units)
-    parse_scale(obj.scale)
-    parse_noise(obj.noise)
+    return columns
 
 
-def _check_frame(value: Any) -> str | None:
+def _check_units(value: Any, where: str, done: Mapping[str, Any]) -> dict[str, Any]:
+    from ..logs.channels import parse_units
+
+    units = _channel_mapping(value, where)
+    parse_units(units)
+    return units
+
+
+def _check_scale(value: Any, where: str, done: Mapping[str, Any]) -> dict[str, Any]:
+    from ..logs.channels import parse_scale
+
+    scale = _channel_mapping(value, where)
+    parse_scale(scale)
+    return scale
+
+
+def _check_noise(value: Any, where: str, done: Mapping[str, Any]) -> dict[str, Any]:
+    from ..logs.channels import parse_noise
+
+    noise = _channel_mapping(value, where)
+    parse_noise(noise)
+    return noise
+
+
+def _check_frame(value: Any, where: str, done: Mapping[str, Any]) -> str:
     from ..logs.frames import FRAMES, frame_name
 
-    if value is None:
-        return None
     name = frame_name(value)
     if name is None:
         raise InputError(
             f"unknown frame {checks.shown(value)}",
-            field="frame",
+            field=where,
             allowed=", ".join(FRAMES) + " (ROS REP 103/105 logs: enu-flu)",
         )
     return name
 
 
-def _check_paths(value: Any, key: str = "msg_types") -> tuple[str, ...]:
+def _check_paths(value: Any, where: str, done: Mapping[str, Any]) -> tuple[str, ...]:
     if value is None:
         return ()
     if isinstance(value, (str, os.PathLike)):
@@ -118,7 +134,7 @@ def _check_paths(value: Any, key: str = "msg_types") -> tuple[str, ...]:
     if isinstance(value, Mapping) or not isinstance(value, (list, tuple)):
         raise InputError(
             f"expected a list of paths, got {checks.describe(value)}",
-            field=key,
+            field=where,
             allowed=".msg files or folders of them, relative to the session file",
         )
     out = []
@@ -127,11 +143,56 @@ def _check_paths(value: Any, key: str = "msg_types") -> tuple[str, ...]:
         if not isinstance(item, str) or not item.strip():
             raise InputError(
                 f"expected a path, got {checks.describe(item)}",
-                field=f"{key}[{k}]",
+                field=f"{where}[{k}]",
                 allowed="a .msg file or a folder of them",
             )
         out.append(item)
     return tuple(out)
+
+
+def _check_dt(value: Any, where: str, done: Mapping[str, Any]) -> float:
+    from ..logs.grid import MAX_DT_S, MIN_DT_S
+
+    return checks.number(
+        value,
+        where,
+        lo=MIN_DT_S,
+        hi=MAX_DT_S,
+        allowed=f"a grid step of {MIN_DT_S:g} to {MAX_DT_S:g} s (or leave it out: "
+        "the rate of the log's channels)",
+    )
+
+
+_WINDOW = "seconds >= 0 after the log's first sample (or leave it out)"
+
+# fmt: off
+#: The ``type: log`` entry's keys (after ``type``), in the order of :class:`LogEntry`'s
+#: fields. A new key is a field of LogEntry and one line here: its check, its error and the
+#: entry's key list follow. (``dt``'s range is the log grid's, :mod:`auvtui.logs.grid`.)
+LOG_FIELDS: tuple[Field, ...] = (
+    Field("file", check=_check_file, missing="the path of the log file, relative to the session file",
+          help="the log file, relative to the session file's folder"),
+    Field("format", nullable=True, check=_check_text, help="csv, mat or rosbag (default: from the file)"),
+    Field("columns", check=_check_columns, help="channel: the log's column (or topic:field path)"),
+    Field("units", check=_check_units, help="channel: the log's unit"),
+    Field("scale", check=_check_scale, help="channel: factor (dr: -1 for an opposite sign convention)"),
+    Field("noise", check=_check_noise, help="channel: sensor noise (1 sigma) in the file's units"),
+    Field("frame", nullable=True, check=_check_frame, help="ned-frd (default) or enu-flu (ROS REP 103/105)"),
+    Field("msg_types", check=_check_paths, help="bags: .msg files or folders of custom message types"),
+    Field("start_s", "number", nullable=True, lo=0.0, allowed=_WINDOW, unit="s", help="where the data used begin"),
+    Field("end_s", "number", nullable=True, lo=0.0, allowed=_WINDOW, unit="s", help="where the data used end"),
+    Field("dt", "number", nullable=True, check=_check_dt, unit="s",
+          help="the grid the log is resampled to (default: the rate of its channels)"),
+    Field("variable", nullable=True, check=_check_text, help=".mat: the matrix variable"),
+    Field("label", nullable=True, check=_check_text, attr="name", help="the entry's name in reports"),
+)
+# fmt: on
+LOG_FIELDS_BY_NAME = table(LOG_FIELDS)
+#: the keys a session's ``logs:`` mapping may give for all its log entries
+DEFAULT_KEYS = ("format", "columns", "units", "scale", "noise", "frame", "msg_types")
+#: the ``logs:`` mapping's fields: those of a log entry
+DEFAULT_FIELDS: tuple[Field, ...] = tuple(LOG_FIELDS_BY_NAME[k] for k in DEFAULT_KEYS)
+_MAPPINGS = ("columns", "units", "scale", "noise")
 
 
 def _absolute(path: str, base_dir: Path | None) -> str:
@@ -183,11 +244,7 @@ class LogDefaults:
     msg_types: tuple[str, ...] = ()
 
     def __post_init__(self) -> None:
-        set_ = lambda k, v: object.__setattr__(self, k, v)  # noqa: E731 - frozen dataclass
-        _check_text(self.format, "format")
-        _check_mappings(self, set_)
-        set_("frame", _check_frame(self.frame))
-        set_("msg_types", _check_paths(self.msg_types))
+        check_all(DEFAULT_FIELDS, self)
 
     @property
     def empty(self) -> bool:
@@ -219,11 +276,7 @@ class LogDefaults:
                     f"expected a mapping, got {checks.describe(data)}",
                     allowed="defaults for every log entry: " + ", ".join(DEFAULT_KEYS),
                 )
-            for key in data:
-                if key not in DEFAULT_KEYS:
-                    raise InputError(
-                        f"unknown key {str(key)!r}", field=str(key), allowed=", ".join(DEFAULT_KEYS)
-                    )
+            checks.check_keys(data, DEFAULT_KEYS, None)
             return cls(**{str(k): v for k, v in data.items()})
         except InputError as exc:
             raise exc.with_context(field_prefix="logs") from None
@@ -263,53 +316,14 @@ class LogEntry:
     base_dir: Path | None = field(default=None, repr=False)
 
     def __post_init__(self) -> None:
-        set_ = lambda k, v: object.__setattr__(self, k, v)  # noqa: E731 - frozen dataclass
-        file = os.fspath(self.file) if isinstance(self.file, os.PathLike) else self.file
-        if not isinstance(file, str) or not file.strip():
-            raise InputError(
-                f"expected a file name, got {checks.describe(file)}",
-                field="file",
-                allowed="the path of a log file, relative to the session file",
-            )
-        set_("file", file)
-        for key in ("format", "variable", "name"):
-            _check_text(getattr(self, key), "label" if key == "name" else key)
-        _check_mappings(self, set_)
-        set_("frame", _check_frame(self.frame))
-        set_("msg_types", _check_paths(self.msg_types))
+        check_all(LOG_FIELDS, self)
         if not isinstance(self.defaults, LogDefaults):
-            set_("defaults", LogDefaults.from_dict(self.defaults))
-        for key in ("start_s", "end_s"):
-            value = getattr(self, key)
-            if value is not None:
-                set_(
-                    key,
-                    checks.number(
-                        value,
-                        key,
-                        lo=0.0,
-                        allowed="seconds >= 0 after the log's first sample (or leave it out)",
-                    ),
-                )
+            object.__setattr__(self, "defaults", LogDefaults.from_dict(self.defaults))
         if self.start_s is not None and self.end_s is not None and self.end_s <= self.start_s:
             raise InputError(
                 f"end_s {self.end_s:g} is not after start_s {self.start_s:g}",
                 field="end_s",
                 allowed="end_s > start_s",
-            )
-        if self.dt is not None:
-            from ..logs.grid import MAX_DT_S, MIN_DT_S
-
-            set_(
-                "dt",
-                checks.number(
-                    self.dt,
-                    "dt",
-                    lo=MIN_DT_S,
-                    hi=MAX_DT_S,
-                    allowed=f"a grid step of {MIN_DT_S:g} to {MAX_DT_S:g} s (or leave it out: "
-                    "the rate of the log's channels)",
-                ),
             )
 
     # ---- what the entry reads with: its own keys over the session's defaults --------------
@@ -392,7 +406,7 @@ class LogEntry:
     def to_dict(self) -> dict[str, Any]:
         """The session-file mapping; keys at their defaults are left out."""
         out: dict[str, Any] = {"type": self.type, "file": self.file}
-        for key in _KEYS[2:-1]:
+        for key in names(LOG_FIELDS)[1:-1]:
             value = getattr(self, key)
             if value is None or (isinstance(value, (Mapping, tuple)) and not value):
                 continue
@@ -415,19 +429,11 @@ class LogEntry:
                 f"expected a mapping, got {checks.describe(data)}",
                 allowed="a mapping with type: log and file: ...",
             )
-        for key in data:
-            if key not in _KEYS:
-                raise InputError(f"unknown key {str(key)!r}", field=str(key), allowed=", ".join(_KEYS))
+        checks.check_keys(data, ("type", *names(LOG_FIELDS)), None)
+        fields = LOG_FIELDS_BY_NAME
         if "file" not in data:
-            raise InputError(
-                "missing field",
-                field="file",
-                allowed="the path of the log file, relative to the session file",
-            )
-        kwargs = {k: v for k, v in data.items() if k not in ("type", "label")}
-        if "label" in data:
-            kwargs["name"] = data["label"]
-        return cls(**kwargs)
+            raise InputError("missing field", field="file", allowed=fields["file"].missing)
+        return cls(**{fields[k].attribute: v for k, v in data.items() if k != "type"})
 
     @property
     def duration_s(self) -> float:
