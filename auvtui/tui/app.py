@@ -48,7 +48,7 @@ from .panes import (
     ParametersPane,
     PlotsPane,
 )
-from .screens import HelpScreen, HistoryScreen, help_text
+from .screens import HelpScreen, HistoryScreen, TrustScreen, help_text
 from .state.workspace import Workspace
 from .themes import (
     ANSI_DARK,
@@ -696,6 +696,20 @@ class AuvApp(App):
             return
         self.push_screen(HistoryScreen(self.workspace.runs))
 
+    def show_trust(self) -> None:
+        """The adequacy tests, the candidate models and every warning of the shown run."""
+        from .panes.identification import trust_detail
+
+        if self.result is None:
+            self.notify("no finished run yet: press r to run the identification")
+            return
+        shown = self.workspace.shown_run
+        title = (f"Run {shown}" if shown is not None else "The run") + (
+            ": how far to trust it (up/down scroll, escape closes)"
+        )
+        width = max(40, self.size.width - 4)
+        self.push_screen(TrustScreen(title, trust_detail(self.result, width)))
+
     def action_export(self) -> None:
         if self.result is None:
             self.notify("nothing to export yet: press r to run the identification first", severity="warning")
@@ -1165,6 +1179,11 @@ class AuvApp(App):
             ("Run identification", self.action_run, "r"),
             ("Cancel run", self.action_cancel_run, "c"),
             ("Run history and comparison", self.action_history, "h"),
+            (
+                "How far to trust the run",
+                self.show_trust,
+                "the adequacy tests, candidate models and warnings (t, Identification)",
+            ),
             ("Export results", self.action_export, "x: the same files as --batch --out"),
             ("Next plot signal", pane_action(PlotsPane, "next_signal"), "s, Plots"),
             ("Next plot maneuver", pane_action(PlotsPane, "next_maneuver"), "m, Plots"),

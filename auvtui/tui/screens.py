@@ -127,6 +127,25 @@ class HelpScreen(OverlayScreen):
         self.query_one("#help-scroll").focus()
 
 
+class TrustScreen(OverlayScreen):
+    """How far to trust the shown run: the adequacy tests, the candidate models compared on
+    held-out data, every warning (scrolls)."""
+
+    def __init__(self, title: str, text: str) -> None:
+        super().__init__()
+        self.title_text, self.text = title, text
+
+    def compose(self) -> ComposeResult:
+        with Vertical(classes="overlay"):
+            yield Plain(self.title_text, classes="dialog-title")
+            with VerticalScroll(id="trust-scroll"):
+                yield Plain(self.text, id="trust-text")
+        yield KeyFooter()
+
+    def on_mount(self) -> None:
+        self.query_one("#trust-scroll").focus()
+
+
 def run_row(run: RunRecord, before: RunRecord | None = None) -> tuple[str, ...]:
     """The history row of ``run``: its settings, figures and what changed since ``before``
     (the run before it): every setting that differs, by name."""

@@ -72,33 +72,72 @@ def summary_text(result: PipelineResult) -> str:
     return text
 
 
-TRUST_WARNINGS = 2  # warnings shown in the pane (all of them: in the report, x exports it)
+TRUST_WARNINGS = 2  # warnings shown in the pane (all of them: t, and in the report)
 
 
 def trust_text(result: PipelineResult) -> str | None:
-    """How far to trust the run, as the report's Trust block says it: the outcome, what
-    was not excited, where the intervals come from, the result's warnings."""
-    from ...report import counts, outcome_line, verdict_of
+    """How far to trust the run, as the report's Trust block says it: the adequacy verdict,
+    the outcome, what was not excited, where the intervals come from, the candidate model
+    kept by prediction, the result's other warnings."""
+    from ...report import (
+        adequacy_phrase,
+        chosen_phrase,
+        counts,
+        intervals_phrase,
+        outcome_line,
+        trust_warnings,
+        verdict_of,
+    )
 
     n = counts(result)
     ident = result.identification
+    lines = []
+    adequacy = adequacy_phrase(result)
+    if adequacy:
+        lines.append(adequacy)
     parts = [outcome_line(result)]
     if n["not excited"]:
         names = [c.name for c in ident.coefficients.values() if verdict_of(c) == "not excited"]
         parts.append(f"not excited: {', '.join(names)}")
-    parts.append(
-        "intervals from the "
-        + ("output-error refinement" if ident.refinement else "equation-error regression")
-    )
-    lines = ["trust: " + "; ".join(parts)]
-    lines += [f"warning: {w}" for w in ident.warnings[:TRUST_WARNINGS]]
-    if len(ident.warnings) > TRUST_WARNINGS:
-        lines.append(f"{len(ident.warnings) - TRUST_WARNINGS} more warnings in the report (x exports it)")
+    parts.append(intervals_phrase(result))
+    lines.append("trust: " + "; ".join(parts))
+    chosen = chosen_phrase(result)
+    if chosen:
+        lines.append(chosen)
+    warnings = trust_warnings(result)
+    lines += [f"warning: {w}" for w in warnings[:TRUST_WARNINGS]]
+    more = len(warnings) - TRUST_WARNINGS
+    if more > 0 or result.adequacy is not None or result.candidates is not None:
+        lines.append(
+            (f"{more} more warnings; " if more > 0 else "")
+            + "t: the adequacy tests, the candidate models and every warning"
+        )
     return "\n".join(lines)
 
 
-#: what the pane shows of a finished run, in order: (id, text of a result or None). A
-#: comparison of candidate models or a verdict on the model's adequacy is one more entry.
+def trust_detail(result: PipelineResult, width: int) -> str:
+    """Everything that says how far to trust the run, for an overlay ``width`` columns
+    wide: the adequacy verdict and why the intervals are what they are, the outcome, the
+    candidate models compared on held-out data (a table), every warning."""
+    from ...report import candidate_lines, intervals_phrase, outcome_line, trust_warnings
+
+    lines = []
+    a = result.adequacy
+    if a is not None:
+        lines += [a.summary(), *([a.reason] if a.reason else [])]
+    else:
+        lines.append("model adequacy: not tested in this run")
+    lines += [outcome_line(result), intervals_phrase(result)]
+    table = candidate_lines(result, width)
+    lines += table if table else ["", "no candidate models compared (no held-out data, or one candidate)"]
+    warnings = trust_warnings(result)
+    if warnings:
+        lines += ["", "Warnings:", *[f"- {w}" for w in warnings]]
+    return "\n".join(lines)
+
+
+#: what the pane shows of a finished run, in order: (id, text of a result or None). The
+#: adequacy verdict and the candidate kept by prediction are part of the trust entry.
 RESULT_SECTIONS: tuple[tuple[str, Callable[[PipelineResult], str | None]], ...] = (
     ("summary", summary_text),
     ("trust", trust_text),
@@ -130,7 +169,9 @@ class IdentificationPane(Pane):
     help = (
         "how the coefficients are identified (solver, derivative method, C, epsilon, DOFs, "
         "terms, thresholds: {identification.settings} opens the settings form), the run in progress "
-        "(stage, elapsed time, per-equation status, log) and the summary of the latest run."
+        "(stage, elapsed time, per-equation status, log) and the summary of the latest run: how "
+        "well it predicts, and how far to trust it ({identification.trust} shows the adequacy "
+        "tests, the candidate models compared on held-out data and every warning)."
     )
 
     can_focus = True
@@ -143,6 +184,13 @@ class IdentificationPane(Pane):
             id="identification.settings",
             key_display="enter",
             tooltip="edit the identification settings",
+        ),
+        Binding(
+            "t",
+            "trust",
+            "Trust",
+            id="identification.trust",
+            tooltip="the adequacy tests, the candidate models and every warning of the shown run",
         ),
     ]
 
@@ -220,3 +268,6 @@ class IdentificationPane(Pane):
 
     def action_settings(self) -> None:
         self.auv.edit_identification_settings()
+
+    def action_trust(self) -> None:
+        self.auv.show_trust()

@@ -159,6 +159,80 @@ def equations_of(results: Mapping[str, Any]) -> dict[str, Any]:
     return out
 
 
+def adequacy_of(results: Mapping[str, Any]) -> Any:
+    """The adequacy verdict results.yaml holds (None: the run had none)."""
+    from ...evaluate.adequacy import Adequacy, ChannelFit
+
+    a = results.get("adequacy")
+    if not isinstance(a, Mapping):
+        return None
+    channels = {
+        str(name): ChannelFit(
+            str(name),
+            _float(c.get("rms")),
+            _float(c.get("noise")),
+            str(c.get("noise_source") or ""),
+            _float(c.get("normalized_cost")),
+            int(c.get("rows") or 0),
+            _float(c.get("inflation"), 1.0),
+            _float(c.get("lag1"), 0.0),
+        )
+        for name, c in (a.get("channels") or {}).items()
+        if isinstance(c, Mapping)
+    }
+    return Adequacy(
+        verdict=str(a.get("verdict") or "not tested"),
+        source=str(a.get("source") or ""),
+        channels=channels,
+        equations_r2={str(k): _float(v) for k, v in (a.get("equations_r2") or {}).items()},
+        failed={str(k): str(v) for k, v in (a.get("tests_failed") or {}).items()},
+        intervals=str(a.get("intervals") or "Cramer-Rao"),
+        normalized_cost=_float(a.get("normalized_cost")),
+    )
+
+
+def outcome_of(results: Mapping[str, Any]) -> Any:
+    """The outcome judged by prediction results.yaml holds (None: the run had none)."""
+    from ...evaluate.outcome import Outcome
+
+    detail = results.get("outcome_detail")
+    if not isinstance(detail, Mapping) or not results.get("outcome"):
+        return None
+    return Outcome(str(results["outcome"]), [str(r) for r in detail.get("reasons") or []])
+
+
+def candidates_of(results: Mapping[str, Any]) -> Any:
+    """The comparison of candidate models results.yaml holds (None: none ran)."""
+    from ...evaluate.candidates import CandidateScore, CandidateTable
+
+    t = results.get("candidates")
+    if not isinstance(t, Mapping):
+        return None
+    scores = [
+        CandidateScore(
+            str(c.get("name")),
+            str(c.get("kind") or ""),
+            {
+                str(r): {str(k): _float(v) for k, v in f.items()}
+                for r, f in (c.get("fit_pct") or {}).items()
+                if isinstance(f, Mapping)
+            },
+            [str(d) for d in c.get("diverged") or []],
+            _float(c.get("score")),
+            int(c.get("changed") or 0),
+        )
+        for c in t.get("candidates") or []
+        if isinstance(c, Mapping)
+    ]
+    return CandidateTable(
+        str(t.get("held_out") or ""),
+        [str(r) for r in t.get("records") or []],
+        scores,
+        str(t.get("chosen") or ""),
+        str(t.get("reason") or ""),
+    )
+
+
 def sensitivity_of(results: Mapping[str, Any], vehicle: Any) -> Any:
     from ...evaluate.sensitivity import SensitivityResult, TermSensitivity
 
@@ -228,6 +302,9 @@ def rebuild(
         [],
         logs,
         peak_memory_mb=results.get("peak_memory_mb"),
+        candidates=candidates_of(results),
+        adequacy=adequacy_of(results),
+        outcome=outcome_of(results),
     )
     return stored.result
 
