@@ -57,8 +57,8 @@ async def test_the_adequacy_verdict_and_the_kept_candidate_show_before_and_after
         assert res is not None and res.adequacy is not None and res.candidates is not None
         shown = pane_text(app)
         assert shown.startswith("adequacy: "), shown
-        assert f"kept by prediction: {res.candidates.chosen}" in shown
-        assert "t: the adequacy tests" in shown
+        assert f"kept: {res.candidates.chosen} (held-out " in shown
+        assert "the adequacy tests, the candidate models" in shown
         live = await trust_overlay(app, pilot)
         assert res.adequacy.summary() in live
         assert "Candidate models, each flown on 1 held-out records" in live

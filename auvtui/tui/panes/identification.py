@@ -72,22 +72,11 @@ def summary_text(result: PipelineResult) -> str:
     return text
 
 
-TRUST_WARNINGS = 2  # warnings shown in the pane (all of them: t, and in the report)
-
-
 def trust_text(result: PipelineResult) -> str | None:
-    """How far to trust the run, as the report's Trust block says it: the adequacy verdict,
-    the outcome, what was not excited, where the intervals come from, the candidate model
-    kept by prediction, the result's other warnings."""
-    from ...report import (
-        adequacy_phrase,
-        chosen_phrase,
-        counts,
-        intervals_phrase,
-        outcome_line,
-        trust_warnings,
-        verdict_of,
-    )
+    """How far to trust the run, in a few lines that fit the pane at 80x24: the adequacy
+    verdict, the outcome and what was not excited, where the intervals come from, the
+    candidate kept by prediction; how many warnings ``t`` shows (with the rest)."""
+    from ...report import adequacy_phrase, counts, outcome_line, trust_warnings, verdict_of
 
     n = counts(result)
     ident = result.identification
@@ -99,19 +88,30 @@ def trust_text(result: PipelineResult) -> str | None:
     if n["not excited"]:
         names = [c.name for c in ident.coefficients.values() if verdict_of(c) == "not excited"]
         parts.append(f"not excited: {', '.join(names)}")
-    parts.append(intervals_phrase(result))
     lines.append("trust: " + "; ".join(parts))
-    chosen = chosen_phrase(result)
-    if chosen:
-        lines.append(chosen)
-    warnings = trust_warnings(result)
-    lines += [f"warning: {w}" for w in warnings[:TRUST_WARNINGS]]
-    more = len(warnings) - TRUST_WARNINGS
-    if more > 0 or result.adequacy is not None or result.candidates is not None:
-        lines.append(
-            (f"{more} more warnings; " if more > 0 else "")
-            + "t: the adequacy tests, the candidate models and every warning"
-        )
+    source = "output-error" if ident.refinement is not None else "equation-error regression"
+    a = result.adequacy
+    widened = a is not None and a.failed and a.intervals != "Cramer-Rao"
+    lines.append(
+        f"intervals: {source}" + (", widened by a jackknife (the residual tests failed)" if widened else "")
+    )
+    t = result.candidates
+    if t is not None:
+        chosen, prior = t.score_of(t.chosen), t.score_of("prior")
+        text = f"kept: {t.chosen}"
+        if chosen is not None:
+            text += f" (held-out {chosen.score:.1f} %" + (
+                f", prior {prior.score:.1f} %)" if prior is not None and prior is not chosen else ")"
+            )
+        lines.append(text)
+    warnings = len(trust_warnings(result))
+    tail = [f"{warnings} warning{'s' if warnings != 1 else ''}"] if warnings else []
+    if a is not None:
+        tail.append("the adequacy tests")
+    if t is not None:
+        tail.append("the candidate models")
+    if tail:
+        lines.append("t: " + ", ".join(tail))
     return "\n".join(lines)
 
 
@@ -127,7 +127,9 @@ def trust_detail(result: PipelineResult, width: int) -> str:
         lines += [a.summary(), *([a.reason] if a.reason else [])]
     else:
         lines.append("model adequacy: not tested in this run")
-    lines += [outcome_line(result), intervals_phrase(result)]
+    lines.append(outcome_line(result))
+    if a is None or not a.reason:  # the reason says where the intervals come from
+        lines.append(intervals_phrase(result))
     table = candidate_lines(result, width)
     lines += table if table else ["", "no candidate models compared (no held-out data, or one candidate)"]
     warnings = trust_warnings(result)
