@@ -243,7 +243,7 @@ def trust_lines(res: PipelineResult) -> list[str]:
             names = [c.name for c in ident.coefficients.values() if verdict_of(c) == verdict]
             text += f"; {verdict} {n[verdict]} ({', '.join(names)})"
     if n["kept at the prior"]:
-        text += f"; the refined model keeps {n['kept at the prior']} at the prior"
+        text += f"; the model keeps the prior's value of {n['kept at the prior']}"
     out = ["Trust:"]
     adequacy = adequacy_phrase(res)
     if adequacy:
@@ -393,7 +393,7 @@ def coefficient_lines(res: PipelineResult) -> list[str]:
     out += table(["coef", word, "identified", "stderr", "95 % low", "95 % high", "error %"], rows)
     if any(c.kept_at_prior for c in coefs):
         out += _lines(
-            "identified: the value identified-model.yaml holds; p: the refined model keeps the "
+            "identified: the value identified-model.yaml holds; p: the model keeps the "
             "prior (its fit is in the next table; stderr and interval are the fit's)"
         )
     out += _lines(uncertainty_note(res))

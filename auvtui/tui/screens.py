@@ -399,5 +399,5 @@ def fits_text(a: RunRecord, b: RunRecord, labels: list[str]) -> str:
             if "error" in fit:
                 lines.append(f"{name} {label}: {fit['error']}")
     if any(c.get("kept_at_prior") for run in (a, b) for c in run.coefficients.values()):
-        lines.append(f"{PRIOR_MARK}: the refined model keeps the prior (the fit was not kept)")
+        lines.append(f"{PRIOR_MARK}: the model keeps the prior's value (the fit was not kept)")
     return "\n".join(lines)

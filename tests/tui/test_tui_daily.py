@@ -232,7 +232,7 @@ async def test_parameters_detail_shows_the_whole_text_and_keeps_the_cursor_row()
         await pilot.pause()
         cells = [str(x) for x in app.screen.query_one(DataTable).get_row("Y_wp")]
         assert cells[2:4] == ["0.23p", "0.23p"] and cells[5] == "0", cells
-        assert "p: the refined model keeps the prior" in screen_text(app)
+        assert "p: the model keeps the prior's value" in screen_text(app)
         await pilot.press("escape")
         await pilot.pause()
         table = app.query_one("#parameters-table", DataTable)
