@@ -9,10 +9,8 @@ nothing focused (lost), or to whichever field the focus landed on first.
 :class:`TypeAhead` delivers one key at a time: the next waits until the one before has
 finished its trip (consumed by a widget, or back at the app with its binding run) and
 until the screen on top is ready. A screen marks itself ready with :class:`OpensForKeys`
-once its own ``on_mount`` has placed the focus, and stops taking them once dismissed (the
-next key goes to the screen below). A key whose trip takes longer than :data:`HOLD_LIMIT_S`,
-or whose screen is not ready within :data:`SCREEN_LIMIT_S` (a dialog that composes slowly
-on a loaded machine), is delivered all the same: late, never lost."""
+once its own ``on_mount`` has placed the focus. A key whose trip or screen takes longer
+than :data:`HOLD_LIMIT_S` is delivered all the same: late, never lost."""
 
 from __future__ import annotations
 
@@ -21,8 +19,7 @@ from collections import deque
 from collections.abc import Awaitable, Callable
 from typing import Any
 
-HOLD_LIMIT_S = 2.0  # the longest wait for a key's trip
-SCREEN_LIMIT_S = 10.0  # the longest wait for the screen on top to take keys
+HOLD_LIMIT_S = 2.0
 RETRY_S = 0.02
 
 
@@ -56,9 +53,7 @@ class OpensForKeys:
 
 
 def screen_ready(screen: Any) -> bool:
-    """Whether ``screen`` takes keys: mounted with its focus placed, and not closing (a key
-    typed after the one that accepted a dialog goes to the screen below it)."""
-    return bool(getattr(screen, "keys_ready", True)) and not getattr(screen, "dismissed", False)
+    return bool(getattr(screen, "keys_ready", True))
 
 
 class TypeAhead:
@@ -90,17 +85,16 @@ class TypeAhead:
         self.in_flight = None
 
     def free(self) -> bool:
-        """Whether the next key may go: the one before has landed (or its trip lasted
-        :data:`HOLD_LIMIT_S`) and the screen on top is ready (or the wait lasted
-        :data:`SCREEN_LIMIT_S`)."""
+        """Whether the next key may go: the one before has landed and the screen on top
+        is ready, or the wait has lasted :data:`HOLD_LIMIT_S`."""
         if self.in_flight is not None and self.hop is not None and not self.hop.is_attached:
             self.in_flight = None  # its node was removed (a dialog closed): the key is gone
-        waited = time.monotonic() - self.since
-        if self.in_flight is not None and waited >= HOLD_LIMIT_S:
-            self.in_flight = None  # a trip that never reported back
-        if self.in_flight is not None:
-            return False
-        return self.ready() or waited >= SCREEN_LIMIT_S
+        if self.in_flight is None and self.ready():
+            return True
+        if time.monotonic() - self.since >= HOLD_LIMIT_S:
+            self.in_flight = None
+            return True
+        return False
 
     def holds(self, event: Any) -> bool:
         """Whether ``event`` must wait (behind held keys, a key on its way, or for the
@@ -127,15 +121,11 @@ class TypeAhead:
             await self.send(self.pending.popleft())
         return bool(self.pending)
 
-    def _follow(self, event: Any, node: Any, landed: bool = False) -> None:
+    def _follow(self, event: Any, node: Any) -> None:
         """A probe queued behind ``event`` at ``node``: when it runs, the node has handled
-        the key. Not consumed there: the key went on to the parent, and so does the probe.
-        Consumed (stopped below the screen), or back at the app with its binding run: the
-        messages the key caused (an input's Submitted, a button's Pressed) bubble up to the
-        screen behind it, and the probe follows them (``landed``; from the focused widget
-        after the app), so a dialog the key accepts is marked dismissed before the next key
-        goes. At the screen: done. A screen stops every key it passes
-        to the app (the app sent it), so a stop there means nothing."""
+        the key. Consumed there (stopped below the screen), or at the app: landed;
+        otherwise the key went on to the parent, and so does the probe. A screen stops
+        every key it passes to the app (the app sent it), so a stop there means nothing."""
         app = self.app
         self.hop = node
 
@@ -143,16 +133,12 @@ class TypeAhead:
             if self.in_flight is not event:
                 return
             parent = node.parent
-            consumed = landed or (event._stop_propagation and parent is not app)
-            if node is app and not landed:
-                # back at the app, its binding run: what the binding posted to the focused
-                # widget (an input's submit) bubbles up to the screen; follow it there
-                self._follow(event, app.focused or app.screen, True)
-            elif node is app or parent is None or not node.is_attached or (consumed and parent is app):
+            consumed = event._stop_propagation and parent is not app
+            if node is app or parent is None or consumed or not node.is_attached:
                 self.in_flight = None
                 self.since = time.monotonic()
                 app.call_later(app.release_keys)
             else:
-                self._follow(event, parent, consumed)
+                self._follow(event, parent)
 
         node.call_later(probe)

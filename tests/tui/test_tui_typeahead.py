@@ -20,12 +20,12 @@ from auvtui.tui.panes import ParametersPane
 LOAD_S = 0.5  # how long a dialog takes to compose on a loaded 2-core machine
 
 
-def slow(cls, monkeypatch, seconds: float = LOAD_S) -> None:
+def slow(cls, monkeypatch) -> None:
     """``cls`` composes as slowly as on a loaded machine (the event loop is blocked)."""
     compose = cls.compose
 
     def slow_compose(self):
-        time.sleep(seconds)
+        time.sleep(LOAD_S)
         yield from compose(self)
 
     monkeypatch.setattr(cls, "compose", slow_compose)
@@ -89,8 +89,7 @@ async def test_e_5_enter_on_a_slow_dialog(tmp_path, monkeypatch):
 async def test_a_choice_picked_then_tab_and_digits_typed_fast_stay_in_the_next_field(tmp_path, monkeypatch):
     """In the identification form, ``enter down enter tab 1 0`` in one burst on the refine
     select: refine is none, C holds 10 and keeps the focus (the select, told late that a
-    choice was picked, took the focus back, and the next enter reopened it). Then ``enter r``:
-    the form is applied and the r runs the identification (it went to the closing form)."""
+    choice was picked, took the focus back, and the next enter reopened it)."""
     from textual.widgets import Select
 
     monkeypatch.chdir(tmp_path)
@@ -112,8 +111,3 @@ async def test_a_choice_picked_then_tab_and_digits_typed_fast_stay_in_the_next_f
         assert not refine.expanded
         assert c_field.value == "10"
         assert app.focused is c_field, app.focused
-        send_burst(app, ["enter", "r"])
-        await settle(app, pilot)
-        assert len(app.screen_stack) == 1
-        assert app.session.identification.C == 10.0
-        assert [r.number for r in app.workspace.runs] == [1], app.workspace.run_status
