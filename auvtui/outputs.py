@@ -39,3 +39,8 @@ def write_files(folder: Any, files: dict[str, Any]) -> list[Path]:
     """Write ``files`` (relative name -> text, a Session or a run for a CSV) into
     ``folder`` (an :class:`~auvtui.storage.outdir.OutputFolder`); the files written."""
     return folder.write(files, _write_file)
+
+
+def write_suggestions(folder: Any, files: dict[str, Any]) -> list[Path]:
+    """The files of ``--suggest --out DIR`` (texts and a session) into ``folder``."""
+    return folder.write(files, _write_file)

@@ -182,7 +182,8 @@ def _run(
         if isinstance(entry, LogEntry):
             _check(cancel)
             val_logs[k] = _read_log(session, entry, "validation", k, vehicle)
-    heldout = heldout_data([rec for data in val_logs.values() for rec in data.records], records)
+    surge = session.identification.model == "6dof"
+    heldout = heldout_data([rec for data in val_logs.values() for rec in data.records], records, surge)
 
     t0 = time.perf_counter()
     refining = resolve_refine(session.identification.refine, records) == "output-error"
@@ -327,6 +328,7 @@ def validate_session(
         + (f" ({n_val_logs} of them logs)" if n_val_logs else ""),
     )
     speed, dt = session.speed, session.dt
+    surge = session.identification.model == "6dof"  # the surge equation is flown too
     sim_val = [m for m in session.validation if not isinstance(m, LogEntry)]
     sim_checks = iter(
         compare_models(vehicle, identified, sim_val, speed, dt, progress=progress, cancel=cancel)
@@ -344,7 +346,7 @@ def validate_session(
                 else _read_log(session, entry, "validation", k, vehicle)
             )
             logs.append(LogUse("validation", k, entry, data.summary, len(data.records)))
-            checks.extend(validate_log(vehicle, identified, rec) for rec in data.records)
+            checks.extend(validate_log(vehicle, identified, rec, surge=surge) for rec in data.records)
         else:
             checks.append(next(sim_checks))
     return checks, logs

@@ -175,6 +175,8 @@ def log_fit_table(measured: Record, model: Record) -> dict[str, float]:
     for name in FIT_SIGNALS:
         if measured.has(name) and np.all(np.isfinite(measured[name])):
             out[name] = fit_percent(measured[name], model[name])
+    if model.meta.get("surge") == "flown":  # a 6-DOF replay flew u: how well it did
+        out["u"] = fit_percent(measured["u"], model["u"])
     if (
         measured.has("x")
         and measured.has("y")
@@ -226,36 +228,42 @@ def window_starts(n: int, dt: float, window_s: float) -> list[int]:
 
 
 def windowed_replay(
-    vehicle: Vehicle, record: Record, window_s: float = VALIDATION_WINDOW_S
+    vehicle: Vehicle, record: Record, window_s: float = VALIDATION_WINDOW_S, surge: bool = False
 ) -> tuple[Record | None, int, int]:
     """``vehicle`` flown on ``record`` window by window, each window from the measured state
     at its start (:func:`measured_initial_state` of the window): (the concatenated flight as
     a Record on the log's grid, windows, windows that diverged). The samples of a diverged
     window from its divergence on are the measured mean (a prediction of no skill: they
-    count as fit 0 %). None when the log is shorter than 1.5 windows."""
+    count as fit 0 %). With ``surge`` the windows fly u as well (from the measured u at their
+    start). None when the log is shorter than 1.5 windows."""
     from ..sim.replay import replay
 
     starts = window_starts(record.n, record.dt, window_s)
     if not starts:
         return None, 0, 0
     X = np.empty_like(record.states, dtype=float)
+    U = np.array(record.u, dtype=float)
     diverged = 0
     bounds = starts[1:] + [record.n]
     for s, e in zip(starts, bounds):
         sub = record.slice(s, e)
-        run = replay(vehicle, sub, measured_initial_state(sub), errors="return")
+        run = replay(vehicle, sub, measured_initial_state(sub), errors="return", surge=surge)
         status = run.meta.get("status")
         seg = np.array(run.states, dtype=float)
+        useg = np.array(run.u, dtype=float)
         if status is not None and not status.ok:
             diverged += 1
             bad = ~np.isfinite(seg)
             mean = np.nanmean(np.asarray(record.states, dtype=float), axis=0)
             seg[bad] = np.broadcast_to(mean, seg.shape)[bad]
+            useg[~np.isfinite(useg)] = float(np.mean(record.u))
         X[s:e] = seg
+        U[s:e] = useg
     out = dataclasses.replace(
         record,
         label=f"{record.label} ({vehicle.name}, {window_s:g} s windows)",
         states=X,
+        u=U,
         vehicle=vehicle.name,
         accelerations=None,
         source="simulated",
@@ -264,20 +272,35 @@ def windowed_replay(
     return out, len(starts), diverged
 
 
+def flies_surge(vehicle: Vehicle, record: Record) -> bool:
+    """Whether ``vehicle`` has a surge model for this record: drag X_uu and the thrust the
+    record can drive (X_nn or X_un from its rpm channel, else a constant X_T)."""
+    c = vehicle.coefficients
+    thrust = ("X_nn", "X_un") if getattr(record, "rpm", None) is not None else ("X_T",)
+    return c.get("X_uu", 0.0) != 0.0 and any(c.get(k, 0.0) != 0.0 for k in thrust)
+
+
 def validate_log(
-    prior: Vehicle, identified: Vehicle, record: Record, window_s: float | None = VALIDATION_WINDOW_S
+    prior: Vehicle,
+    identified: Vehicle,
+    record: Record,
+    surge: bool = False,
+    window_s: float | None = VALIDATION_WINDOW_S,
 ) -> ValidationResult:
     """Fly the identified and the prior model from the log's initial state with the log's
     own surge u(t) and deflections (:func:`auvtui.sim.replay.replay`) and compare both with
-    the measured channels. A model that diverges gets an error note instead of fits. With
-    ``window_s`` both are also flown in windows from the measured state
-    (:func:`windowed_replay`) and compared alike."""
+    the measured channels. With ``surge`` (a 6-DOF identification) the identified model flies
+    u itself (and u is compared); so does the prior when it has a surge model for the log
+    (:func:`flies_surge`), else it keeps the logged u. A model that diverges gets an error
+    note instead of fits. With ``window_s`` both are also flown in windows from the measured
+    state (:func:`windowed_replay`) and compared alike."""
     from ..sim.replay import replay
 
     x0 = measured_initial_state(record)
     runs = {}
     for key, vehicle in (("identified", identified), ("prior", prior)):
-        runs[key] = replay(vehicle, record, x0, label=f"{record.label} ({key})", errors="return")
+        fly_u = surge and (key == "identified" or flies_surge(vehicle, record))
+        runs[key] = replay(vehicle, record, x0, label=f"{record.label} ({key})", errors="return", surge=fly_u)
     out = ValidationResult(
         record.label,
         record,
@@ -302,7 +325,8 @@ def validate_log(
             out.fit_prior_pct = fits
     if window_s:
         for key, vehicle in (("identified", identified), ("prior", prior)):
-            flown, n, bad = windowed_replay(vehicle, record, window_s)
+            fly_u = surge and (key == "identified" or flies_surge(vehicle, record))
+            flown, n, bad = windowed_replay(vehicle, record, window_s, fly_u)
             if flown is None:
                 break
             out.window_s, out.windows = float(window_s), n

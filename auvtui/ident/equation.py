@@ -12,8 +12,8 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from ..errors import InputError
-from ..model.dynamics import DOFS, TERM_BY_NAME, regressors, rigid_body_restoring
-from ..model.vehicle import Vehicle, mass_matrix_prime
+from ..model.dynamics import DOFS, SURGE, TERM_BY_NAME, all_regressors, rigid_body_restoring, surge_rigid_body
+from ..model.vehicle import Vehicle, mass_matrix6, mass_matrix_prime
 from .options import DERIVATIVE_METHODS, DESPIKE_MODES, IdentifyOptions
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -41,6 +41,9 @@ class PrimeData:
     db: np.ndarray
     acc: np.ndarray  # (n, 5) prime v_dot .. r_dot
     U: np.ndarray  # (n,) the speed each sample is scaled by (its surge u), m/s
+    n_prop: np.ndarray | None = None  # (n,) prime propeller speed n' = n L / U (n in rev/s)
+    c: np.ndarray | None = None  # (n,) prime sqrt(g L) / U of the speed-independent terms
+    u_dot: np.ndarray | None = None  # (n,) prime u_dot' = u_dot L / U^2 (the surge equation's)
 
     @property
     def n(self) -> int:
@@ -81,7 +84,7 @@ def savgol_window_samples(window_s: float | None, dt: float, order: int) -> int:
 
 
 #: the channels identification reads from a record, in the column order of its arrays
-ID_CHANNELS = ("v", "w", "p", "q", "r", "phi", "theta", "dr", "ds", "db", "u")
+ID_CHANNELS = ("v", "w", "p", "q", "r", "phi", "theta", "dr", "ds", "db", "u", "n")
 _REQUIRED = ("u", "v", "w", "p", "q", "r", "phi", "theta")
 SURGE_VARIATION_PCT = 10.0  # above this (max - min over mean) the report warns
 LOW_SURGE_FRACTION = 0.5  # samples below this fraction of a record's median surge are left out
@@ -91,8 +94,14 @@ def record_channels(record: AnyRecord) -> np.ndarray:
     """(n, 11) array of :data:`ID_CHANNELS` of a :class:`~auvtui.data.record.Record` (or a
     SimResult: both answer ``record["v"]``). A deflection that was not logged (NaN,
     a surface the vehicle does not have) counts as 0; a missing state is an error."""
-    cols = []
+    cols: list[np.ndarray] = []
     for name in ID_CHANNELS:
+        if name == "n":
+            rpm = getattr(record, "rpm", None)
+            cols.append(
+                np.zeros(len(cols[0])) if rpm is None else np.nan_to_num(np.asarray(rpm, float)) / 60.0
+            )
+            continue
         col = np.asarray(record[name], dtype=float)
         if not np.all(np.isfinite(col)):
             if name in ("dr", "ds", "db") and np.all(np.isnan(col)):
@@ -133,12 +142,12 @@ def resolve_refine(method: str, records: Sequence) -> str:
 def estimate_accelerations(
     record: AnyRecord, method: str, window_s: float | None = None, order: int = 3
 ) -> tuple[np.ndarray, np.ndarray]:
-    """(channels aligned with the estimate (m, 11), columns :data:`ID_CHANNELS`;
-    accelerations (m, 5) v_dot .. r_dot), SI. Derivatives are taken of the
+    """(channels aligned with the estimate (m, 12), columns :data:`ID_CHANNELS`;
+    accelerations (m, 6) v_dot .. r_dot and u_dot), SI. Derivatives are taken of the
     dimensional states (design sketch section 3: never of v/U)."""
     method = resolve_derivatives(method, [record])
     X = record_channels(record)
-    V = X[:, :5]
+    V = X[:, [0, 1, 2, 3, 4, 10]]  # v, w, p, q, r and u
     h = record.dt
     if method == "paper":
         return X[:-1], _forward(V, h)
@@ -151,7 +160,9 @@ def estimate_accelerations(
                 field="identification.derivatives",
                 allowed="central, savgol or paper (or a log with v_dot .. r_dot)",
             )
-        return X, np.asarray(record.accelerations, dtype=float)
+        # no sensor logs u_dot here: it is differenced (the surge equation's only)
+        u_dot = np.gradient(X[:, 10], h) if len(X) > 1 else np.zeros(len(X))
+        return X, np.column_stack([np.asarray(record.accelerations, dtype=float), u_dot])
     if method == "savgol":
         win = savgol_window_samples(window_s, h, order)
         if win > len(X):
@@ -197,6 +208,7 @@ def prime_data(
     window_s: float | None = None,
     order: int = 3,
     warnings: list[str] | None = None,
+    g: float = 9.81,
 ) -> PrimeData:
     """Pool the records' samples in prime units, each sample scaled by its own surge
     speed U = u(t) (so u' = 1): v' = v/U, p' = p L/U, v_dot' = v_dot L/U^2 ... from
@@ -206,7 +218,7 @@ def prime_data(
     cols: dict[str, list[np.ndarray]] = {
         k: [] for k in ("v", "w", "p", "q", "r", "phi", "theta", "dr", "ds", "db")
     }
-    accs, speeds = [], []
+    accs, speeds, props, refs, surge_acc = [], [], [], [], []
     ci = {k: i for i, k in enumerate(ID_CHANNELS)}
     for res in results:
         L = res.L
@@ -232,10 +244,18 @@ def prime_data(
         for k in ("phi", "theta", "dr", "ds", "db"):
             cols[k].append(X[:, ci[k]])
         acc_scale = np.column_stack([L / U**2, L / U**2, L**2 / U**2, L**2 / U**2, L**2 / U**2])
-        accs.append(A * acc_scale)
+        accs.append(A[:, :5] * acc_scale)
+        surge_acc.append(A[:, 5] * L / U**2)
+        props.append(X[:, ci["n"]] * L / U)
+        refs.append(np.sqrt(g * L) / U)
         speeds.append(U)
     return PrimeData(
-        **{k: np.concatenate(v) for k, v in cols.items()}, acc=np.concatenate(accs), U=np.concatenate(speeds)
+        **{k: np.concatenate(v) for k, v in cols.items()},
+        acc=np.concatenate(accs),
+        U=np.concatenate(speeds),
+        n_prop=np.concatenate(props),
+        c=np.concatenate(refs),
+        u_dot=np.concatenate(surge_acc),
     )
 
 
@@ -264,8 +284,25 @@ def condition(results: Sequence, options: IdentifyOptions) -> tuple[list, dict[s
 
 
 def regressor_matrix(data: PrimeData, names: Sequence[str]) -> np.ndarray:
-    """Eq. (8)-(9): the regressor rows of the named terms (prime, u' = 1)."""
-    reg = regressors(1.0, data.v, data.w, data.p, data.q, data.r, data.dr, data.ds, data.db)
+    """Eq. (8)-(9): the regressor rows of the named terms (prime, u' = 1; the propeller
+    speed n' = n L / U and c' = sqrt(g L) / U of each sample)."""
+    n_prop = data.n_prop if data.n_prop is not None else 0.0
+    c = data.c if data.c is not None else 1.0
+    reg = all_regressors(
+        1.0,
+        data.v,
+        data.w,
+        data.p,
+        data.q,
+        data.r,
+        data.dr,
+        data.ds,
+        data.db,
+        n_prop,
+        data.phi,
+        data.theta,
+        c,
+    )
     n = data.n
     return (
         np.column_stack([np.broadcast_to(np.asarray(reg[TERM_BY_NAME[k].index], float), (n,)) for k in names])
@@ -274,13 +311,23 @@ def regressor_matrix(data: PrimeData, names: Sequence[str]) -> np.ndarray:
     )
 
 
-def targets(data: PrimeData, vehicle: Vehicle, speed: float | None = None) -> dict[str, np.ndarray]:
+def targets(
+    data: PrimeData, vehicle: Vehicle, speed: float | None = None, surge: bool = False
+) -> dict[str, np.ndarray]:
     """Eq. (7): left side of each DOF, the known inertial, rigid-body and restoring
     terms moved over, in prime units (``vehicle`` gives the known terms). The
     restoring term m' g h / U^2 uses each sample's own speed (``speed``, if given,
-    overrides it with one constant)."""
-    M = mass_matrix_prime(vehicle)
-    lhs = data.acc @ M.T  # row i: sum_j M[i, j] acc_j
+    overrides it with one constant). With ``surge`` (6-DOF) the 6x6 Eq. (1) is used (the
+    pitch row gains m' z_G' u_dot') and the surge equation's left side is added as "X"."""
+    if surge:
+        M6 = mass_matrix6(vehicle)
+        u_dot = data.u_dot if data.u_dot is not None else np.zeros(data.n)
+        acc6 = np.column_stack([data.acc, u_dot])
+        lhs6 = acc6 @ M6.T
+        lhs = lhs6[:, :5]
+    else:
+        M = mass_matrix_prime(vehicle)
+        lhs = data.acc @ M.T  # row i: sum_j M[i, j] acc_j
     U = data.U if speed is None else speed
     mgh = vehicle.m * vehicle.g * vehicle.h / U**2
     mzg = vehicle.m * vehicle.zg_prime  # prime m' z_G' (the rates are prime, u' = 1)
@@ -300,7 +347,14 @@ def targets(data: PrimeData, vehicle: Vehicle, speed: float | None = None) -> di
         mgh,
         mzg,
     )
-    return {d: lhs[:, i] - np.asarray(g[i]) for i, d in enumerate(DOFS)}
+    out = {d: lhs[:, i] - np.asarray(g[i]) for i, d in enumerate(DOFS)}
+    if surge:
+        out[SURGE] = (
+            lhs6[:, 5]
+            - np.asarray(surge_rigid_body(1.0, data.v, data.w, data.p, data.q, data.r, vehicle.m, mzg))
+            + 0.0 * data.v
+        )
+    return out
 
 
 def vif(X: np.ndarray) -> np.ndarray:

@@ -5,11 +5,13 @@ share, VIF, interval and verdict), a :class:`DofResult` per equation and the who
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 from ..model.vehicle import MAX_PRIME, Vehicle, plausible_prime
 from .options import IdentifyOptions
 from .solvers import FitDiagnostics
+from .stepwise import StepwiseResult
+from .termsets import SELECT, TermSet
 
 if TYPE_CHECKING:  # pragma: no cover
     from .refine import RefineResult
@@ -47,6 +49,8 @@ class CoefficientResult:
     # after an output-error refinement: the refined model holds the prior (``reference``) for
     # this coefficient, not ``identified`` (pruned, not refined, or an implausible refit)
     kept_at_prior: bool = False
+    # with ``terms: select``: whether stepwise selection kept the term (None: no selection)
+    selected: bool | None = None
     # the value the identified model holds when it is neither the fit nor the prior (a rejected
     # coefficient holding a better-predicting candidate's value, or the chosen candidate model's)
     held: float | None = None
@@ -132,6 +136,46 @@ class Identification:
     # (put on the prior by apply_to) and its name; None: the fit's own model
     model_values: dict[str, float] | None = None
     decided_by: str = ""
+    term_set: TermSet | None = None  # the model structure fitted (the selected one with ``select``)
+    selection: dict[str, StepwiseResult] = field(default_factory=dict)  # per equation, ``select``
+
+    def structure(self) -> dict[str, Any] | None:
+        """The model structure when it is not the seed model's default (for results.yaml):
+        the options that chose it, the term set fitted, and what the refinement compared
+        and how it reconstructed the inputs. None for a default identification."""
+        from .refine.options import CHANNELS
+        from .termsets import full_term_set
+
+        o = self.options
+        out: dict[str, Any] = {}
+        if o.model != "5dof":
+            out["model"] = o.model
+        if o.extra_terms:
+            out["extra_terms"] = list(o.extra_terms)
+        if o.terms == SELECT:
+            out["terms"] = SELECT
+            out["selected"] = {d: list(r.terms) for d, r in self.dofs.items() if d in self.selection}
+        if o.free:
+            out["free"] = list(o.free)
+        ref = self.refinement
+        if ref is not None and (ref.channels != CHANNELS or ref.reconstruction != "linear"):
+            out["channels"] = list(ref.channels)
+            out["inputs"] = ref.reconstruction
+        if not out:
+            return None
+        default = full_term_set(IdentifyOptions(dofs=o.dofs, constant_terms=o.constant_terms), False)
+        ts = self.term_set
+        if ts is not None:
+            out["term_set"] = {
+                "name": ts.name,
+                "added": [k for k in ts.terms if k not in default.terms],
+                "without": [k for k in default.terms if k not in ts.terms],
+            }
+        return out
+
+    def left_out(self) -> dict[str, float]:
+        """The terms stepwise selection left out: 0 in the identified model."""
+        return {k: 0.0 for k, c in self.coefficients.items() if c.selected is False}
 
     @property
     def usable(self) -> bool:
@@ -150,16 +194,20 @@ class Identification:
         the data did not excite, whose fit failed or whose value is implausible keeps
         its reference value). After an output-error refinement: the refined model
         (coefficients not refined keep the value of ``vehicle``, the prior; an
-        implausible refined value too). After a decision by prediction: the chosen model."""
+        implausible refined value too). After a decision by prediction: the chosen model
+        (its values hold the terms stepwise selection left out at 0, except the prior's)."""
         if self.model_values is not None:
             values = {k: v for k, v in self.model_values.items() if plausible_prime(v)}
             return vehicle.with_coefficients(values, name=name or f"{vehicle.name}-identified")
+        left_out = self.left_out()
         if self.refinement is not None:
             values = {k: v for k, v in self.refinement.model_values.items() if plausible_prime(v)}
-            return vehicle.with_coefficients(values, name=name or f"{vehicle.name}-identified")
+            return vehicle.with_coefficients(
+                {**left_out, **values}, name=name or f"{vehicle.name}-identified"
+            )
         updates = {
             k: c.identified
             for k, c in self.coefficients.items()
             if c.excited and c.usable and c.identified is not None
         }
-        return vehicle.with_coefficients(updates, name=name or f"{vehicle.name}-identified")
+        return vehicle.with_coefficients({**left_out, **updates}, name=name or f"{vehicle.name}-identified")

@@ -436,6 +436,10 @@ def _resample(
         if any(ch in channels for ch in ACCEL_CHANNELS)
         else None
     )
+    rpm = None
+    if "rpm" in channels:  # the propeller speed, passed through to Record.rpm
+        rpm = np.empty(n)
+        sample("rpm", rpm, *channels["rpm"])
     return Record(
         label=label,
         t=grid_t,
@@ -449,6 +453,7 @@ def _resample(
         source=source,
         present=frozenset(("t", *channels)),
         meta={**meta, "native": native},
+        rpm=rpm,
     )
 
 

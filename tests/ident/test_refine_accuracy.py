@@ -5,7 +5,8 @@ equation-error estimate), checked against a refit started at the true coefficien
 import pytest
 
 from auvtui.ident.identify import condition
-from auvtui.ident.refine import refine
+from auvtui.ident.refine import RefineOptions, refine
+from auvtui.ident.refine.solver import refine_options
 from auvtui.pipeline import run_session
 from auvtui.sessions.files import load_session
 from auvtui.sim.measurement import MeasurementModel
@@ -27,6 +28,8 @@ def test_paper_case_at_low_flags_only_coefficients_within_5_percent():
     records, _ = condition(res.records, s.identification)
     sigmas = {c: v for c, v in s.measurement.sigmas.items() if v > 0}
     truth = {k: res.vehicle.coefficients[k] for k in ref.free}
-    best = refine(records, res.vehicle, truth, ref.free, sigmas)
+    # with the pipeline's own settings (its channels: depth too, the presets give its noise)
+    options = refine_options(s.identification, records, sigmas, RefineOptions())
+    best = refine(records, res.vehicle, truth, ref.free, sigmas, options)
     assert ref.cost <= best.cost + 1.0
     assert not any(v.error for v in res.validation)  # the identified model does not diverge

@@ -50,7 +50,8 @@ def stage_text(stage: str, session: Session) -> str:
 
 def summary_text(result: PipelineResult) -> str:
     """Counts of identifiable coefficients, the worst error among the identifiable ones,
-    validation fit on psi and r."""
+    validation fit on psi and r (the prior's against a log, and in windows from the measured
+    state); the outcome, adequacy and chosen candidate are the trust entry's."""
     coefs = result.identification.coefficients
     fitted = [c for c in coefs.values() if c.identified is not None]
     ok = [c for c in coefs.values() if c.identifiable]
@@ -67,6 +68,9 @@ def summary_text(result: PipelineResult) -> str:
             prior = v.fit_prior_pct if v.measured else {}
             if prior.get("psi") is not None and prior.get("r") is not None:
                 text += f" (prior {prior['psi']:.2f} %, {prior['r']:.2f} %)"
+            win = v.fit_window_pct
+            if "psi" in win and "r" in win:
+                text += f" ({v.window_s:g} s windows: psi {win['psi']:.1f} %, r {win['r']:.1f} %)"
     if not result.validation:
         text += "\nno validation maneuvers"
     return text
@@ -146,6 +150,19 @@ RESULT_SECTIONS: tuple[tuple[str, Callable[[PipelineResult], str | None]], ...] 
 )
 
 
+def decision_log(result: PipelineResult) -> list[str]:
+    """The lines a finished run adds to the log: the outcome, the model's adequacy, the
+    candidate comparison (:func:`auvtui.report.decision_lines`) and the warnings (fin signs,
+    physics, the evaluation cap) the report prints first."""
+    from ...report import decision_lines
+
+    lines = [result.outcome.line()] if result.outcome is not None else []
+    lines += [part for line in decision_lines(result) for part in line.splitlines() if part]
+    said = set(lines)
+    lines += [f"warning: {w}" for w in result.identification.warnings if w not in said]
+    return lines
+
+
 def cond_text(value: float) -> str:
     if value is None or (isinstance(value, float) and math.isnan(value)):
         return "not excited"
@@ -170,7 +187,9 @@ class IdentificationPane(Pane):
     title = "3 Identification"
     help = (
         "how the coefficients are identified (solver, derivative method, C, epsilon, DOFs, "
-        "terms, thresholds: {identification.settings} opens the settings form), the run in progress "
+        "terms, thresholds: {identification.settings} opens the settings form), what to fly next "
+        "({identification.suggest}: candidates ranked by how much they would shrink the 95 % intervals, "
+        "after a run with the output-error refinement), the run in progress "
         "(stage, elapsed time, per-equation status, log) and the summary of the latest run: how "
         "well it predicts, and how far to trust it ({identification.trust} shows the adequacy "
         "tests, the candidate models compared on held-out data and every warning)."
@@ -193,6 +212,13 @@ class IdentificationPane(Pane):
             "Trust",
             id="identification.trust",
             tooltip="the adequacy tests, the candidate models and every warning of the shown run",
+        ),
+        Binding(
+            "n",
+            "suggest",
+            "Next maneuver",
+            id="identification.suggest",
+            tooltip="suggest the maneuvers that would shrink the intervals most (after a refined run)",
         ),
     ]
 
@@ -273,3 +299,6 @@ class IdentificationPane(Pane):
 
     def action_trust(self) -> None:
         self.auv.show_trust()
+
+    def action_suggest(self) -> None:
+        self.auv.suggest_maneuvers()
