@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import threading
 import time
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -281,28 +282,10 @@ def _run(
     result.warnings.extend(adequacy.warnings() + sanity.warnings())
 
     t0 = time.perf_counter()
-    p = _stage(progress, "validate")
-    n_val_logs = sum(is_log(m) for m in session.validation)
-    emit(
-        p,
-        "validate",
-        0.0,
-        f"validating on {len(session.validation)} maneuver{'' if len(session.validation) == 1 else 's'}"
-        + (f" ({n_val_logs} of them logs)" if n_val_logs else ""),
+    checks, val_uses = validate_session(
+        session, vehicle, identified, _stage(progress, "validate"), cancel, read=val_logs
     )
-    sim_val = [m for m in session.validation if not isinstance(m, LogEntry)]
-    sim_checks = iter(
-        compare_models(vehicle, identified, sim_val, speed, dt, progress=p, cancel=cancel) if sim_val else []
-    )
-    checks: list[ValidationResult] = []
-    for k, entry in enumerate(session.validation):
-        if isinstance(entry, LogEntry):
-            _check(cancel)
-            data = val_logs[k]
-            logs.append(LogUse("validation", k, entry, data.summary, len(data.records)))
-            checks.extend(validate_log(vehicle, identified, rec, surge=surge) for rec in data.records)
-        else:
-            checks.append(next(sim_checks))
+    logs.extend(val_uses)
     timings["validate"] = time.perf_counter() - t0
     outcome = decide_outcome(result, checks, candidates, measured)
     diverged = [v.maneuver for v in checks if v.error]
@@ -402,6 +385,52 @@ def run_session_task(
     except (SimulationError, Cancelled, AuvError, OSError) as exc:
         return SessionOutcome(None, 1, str(exc), time.perf_counter() - started)
     return SessionOutcome(res, 0, "", time.perf_counter() - started)
+
+
+def validate_session(
+    session: Session,
+    vehicle: Vehicle,
+    identified: Vehicle,
+    progress: ProgressCallback | None = None,
+    cancel: threading.Event | None = None,
+    read: Mapping[int, LogData] | None = None,
+) -> tuple[list[ValidationResult], list[LogUse]]:
+    """Every validation entry of ``session`` checked, in order: a simulated maneuver flown
+    by both models (``vehicle``, the reference, and ``identified``), a log replayed by both
+    on its own inputs (one result per segment); (results, the validation logs read).
+    ``read``: the validation logs already read, by index. Deterministic: the TUI calls it
+    again to re-create the series of a run it reloads."""
+    n_val_logs = sum(is_log(m) for m in session.validation)
+    emit(
+        progress,
+        "validate",
+        0.0,
+        f"validating on {len(session.validation)} maneuver{'' if len(session.validation) == 1 else 's'}"
+        + (f" ({n_val_logs} of them logs)" if n_val_logs else ""),
+    )
+    speed, dt = session.speed, session.dt
+    surge = session.identification.model == "6dof"  # the surge equation is flown too
+    sim_val = [m for m in session.validation if not isinstance(m, LogEntry)]
+    sim_checks = iter(
+        compare_models(vehicle, identified, sim_val, speed, dt, progress=progress, cancel=cancel)
+        if sim_val
+        else []
+    )
+    checks: list[ValidationResult] = []
+    logs: list[LogUse] = []
+    for k, entry in enumerate(session.validation):
+        if isinstance(entry, LogEntry):
+            _check(cancel)
+            data = (
+                read[k]
+                if read is not None and k in read
+                else _read_log(session, entry, "validation", k, vehicle)
+            )
+            logs.append(LogUse("validation", k, entry, data.summary, len(data.records)))
+            checks.extend(validate_log(vehicle, identified, rec, surge=surge) for rec in data.records)
+        else:
+            checks.append(next(sim_checks))
+    return checks, logs
 
 
 def _adequacy(identification: Identification) -> Adequacy:

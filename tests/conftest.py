@@ -45,9 +45,26 @@ def pytest_collection_finish(session):
     own garbage (Textual's widget cycles) is collected as before, in larger batches."""
     import gc
 
+    import hypothesis.internal.observability  # noqa: F401 - see pytest_sessionfinish
+
     gc.collect()
     gc.freeze()
     gc.set_threshold(*GC_THRESHOLDS)
+
+
+@pytest.hookimpl(tryfirst=True)
+def pytest_sessionfinish(session, exitstatus):
+    """A worker must end within 5 s of its last test, or execnet sends it a SIGINT (the
+    KeyboardInterrupt, raised in whatever runs then, hypothesis's gc callback say, ended
+    the run with a traceback warning although every test passed). Its end was slow: the
+    hypothesis plugin imported hypothesis for its summary (imported above, with the rest,
+    before the first test), and pytest's last collections walked every object the tests
+    left (frozen now: the process ends, nothing needs freeing). Then the controller checks
+    that no test left files in the repository (see :func:`left_files_check`)."""
+    import gc
+
+    gc.freeze()
+    left_files_check(session)
 
 
 GC_THRESHOLDS = (50_000, 20, 10)  # CPython's are (700, 10, 10)
@@ -72,7 +89,7 @@ def pytest_sessionstart(session):
         session.config.stash[LEFT_FILES] = repo_files()
 
 
-def pytest_sessionfinish(session, exitstatus):
+def left_files_check(session) -> None:
     """A test that leaves files in the repository is a defect: the run fails naming them."""
     if hasattr(session.config, "workerinput") or LEFT_FILES not in session.config.stash:
         return

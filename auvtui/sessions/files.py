@@ -202,8 +202,8 @@ def _rebased_vehicle(session: Session, folder: Path) -> str:
 
 def _rebased_logs(session: Session, entries: tuple, folder: Path) -> tuple:
     """Log entries as written in a file in ``folder``: a relative ``file`` (and ``msg_types``)
-    made relative to ``folder`` (it was relative to the session's own folder); maneuvers
-    unchanged."""
+    made relative to ``folder`` (it was relative to the session's own folder), except a log
+    of the installation (a bundled example's), written absolute; maneuvers unchanged."""
     from .logentry import is_log
 
     return tuple(m.rebased(session.base_dir, folder) if is_log(m) else m for m in entries)

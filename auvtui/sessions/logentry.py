@@ -212,11 +212,28 @@ def _absolute(path: str, base_dir: Path | None) -> str:
     return os.path.normpath(os.path.abspath(p)) if base_dir is not None or p.is_absolute() else str(p)
 
 
+def installed_file(path: str) -> bool:
+    """Whether ``path`` lies inside the installed package (a bundled example's log) or the
+    Python environment that runs it: a path relative to a user's file would climb into
+    the installation, and break when either moves."""
+    import sys
+
+    target = os.path.realpath(path)
+    roots = {os.path.realpath(Path(__file__).resolve().parents[1])}
+    if sys.prefix != sys.base_prefix:  # a virtual environment
+        roots.add(os.path.realpath(sys.prefix))
+    return any(os.path.commonpath([target, root]) == root for root in roots)
+
+
 def _rebased(path: str, base_dir: Path | None, folder: Path) -> str:
-    """``path`` (relative to ``base_dir``) made relative to ``folder`` (absolute kept)."""
+    """``path`` (relative to ``base_dir``) made relative to ``folder`` (absolute kept); a
+    file of the installation (a bundled example's log) is written absolute unless ``folder``
+    is in the installation too."""
     if Path(path).expanduser().is_absolute() or base_dir is None:
         return path
     target = os.path.abspath(Path(base_dir) / Path(path).expanduser())
+    if installed_file(target) and not installed_file(os.path.abspath(folder)):
+        return target
     try:
         return Path(os.path.relpath(target, os.path.abspath(folder))).as_posix()
     except ValueError:  # another drive (Windows): keep it absolute

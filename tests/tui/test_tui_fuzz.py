@@ -93,7 +93,11 @@ async def still_answers(app: AuvApp, pilot) -> None:
         if tabs.active == "maneuvers" or app.shutting_down:
             break
         await asyncio.sleep(0.05)
-    assert tabs.active == "maneuvers" or app.shutting_down
+    typeahead = getattr(app, "typeahead", None)
+    assert tabs.active == "maneuvers" or app.shutting_down, (
+        f"focused {app.focused!r}, keys held {len(typeahead) if typeahead is not None else 0}, "
+        f"workers {list(app.workers)}, screen {app.screen!r}"
+    )
 
 
 async def fuzz(keys: list[str], rng: random.Random) -> int:

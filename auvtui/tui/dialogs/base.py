@@ -13,11 +13,11 @@ from textual.screen import ModalScreen
 from textual.widgets import (
     Button,
     Input,
-    Label,
     OptionList,
-    Static,
 )
 
+from ...text import printable_line
+from ..plain import Plain, PlainLabel
 from ..state.workspace import parse_number
 from ..typeahead import OpensForKeys
 
@@ -25,6 +25,18 @@ if TYPE_CHECKING:  # pragma: no cover
     from textual import events
 
 Check = Callable[[Any], "str | None"]
+
+#: the characters a number field takes as they are typed (a letter typed ahead into a
+#: dialog that opens, ``S`` pressed twice, never lands in the speed); the value is read
+#: and checked when the form is accepted
+NUMBER_CHARS = r"[-+0-9.eE_ ]*"
+#: a list of numbers (``0, 10, 20`` or ``[0, 10]``)
+NUMBER_LIST_CHARS = r"[-+0-9.eE_, \[\]]*"
+
+
+def number_input(value: str, **options: Any) -> Input:
+    """An Input that takes only the characters of a number."""
+    return Input(value=value, restrict=NUMBER_CHARS, **options)
 
 
 class Dialog(OpensForKeys, ModalScreen):
@@ -47,7 +59,7 @@ class Dialog(OpensForKeys, ModalScreen):
         self.dismiss(None)
 
     def show_error(self, text: str | None) -> None:
-        error = self.query_one("#dialog-error", Static)
+        error = self.query_one("#dialog-error", Plain)
         error.update(text or "")
         error.set_class(bool(text), "-shown")
         if text:  # the error line takes rows from the fields: keep the focused one in view
@@ -57,8 +69,8 @@ class Dialog(OpensForKeys, ModalScreen):
         if self.focused is not None:
             self.focused.scroll_visible(animate=False)
 
-    def error_line(self) -> Static:
-        return Static("", id="dialog-error", classes="dialog-error", markup=False)
+    def error_line(self) -> Plain:
+        return Plain("", id="dialog-error", classes="dialog-error")
 
 
 class FormDialog(Dialog):
@@ -93,10 +105,10 @@ class NumberDialog(FormDialog):
 
     def compose(self) -> ComposeResult:
         with Vertical(classes="dialog"):
-            yield Label(self.title_text, classes="dialog-title", markup=False)
+            yield PlainLabel(self.title_text, classes="dialog-title")
             if self.help_text:
-                yield Static(self.help_text, classes="dialog-help", markup=False)
-            yield Input(value=repr(float(self.initial)), id="number-input")
+                yield Plain(self.help_text, classes="dialog-help")
+            yield number_input(repr(float(self.initial)), id="number-input")
             yield self.error_line()
             with Horizontal(classes="dialog-buttons"):
                 yield Button("OK", id="ok", variant="primary")
@@ -141,12 +153,12 @@ class ChoiceDialog(Dialog):
 
     def compose(self) -> ComposeResult:
         with Vertical(classes="dialog"):
-            yield Label(self.title_text, classes="dialog-title", markup=False)
+            yield PlainLabel(self.title_text, classes="dialog-title")
             if self.choices:
-                yield OptionList(*self.choices, id="choices")
+                yield OptionList(*(printable_line(c) for c in self.choices), id="choices", markup=False)
             yield Input(value=self.value, placeholder=self.placeholder, id="path-input")
             if self.help_text:
-                yield Static(self.help_text, classes="dialog-help", markup=False)
+                yield Plain(self.help_text, classes="dialog-help")
             yield self.error_line()
             with Horizontal(classes="dialog-buttons"):
                 yield Button("OK", id="ok", variant="primary")
@@ -190,8 +202,9 @@ class ConfirmDialog(Dialog):
     """A question with buttons; dismisses with the chosen button's id (escape: None).
 
     As in every dialog, the confirming action comes first (the primary button)
-    and the way out last. ``focus`` names the button focused at the start (the
-    first by default; give the safe one where the action loses data)."""
+    and the way out last. ``focus`` names the button focused at the start: the
+    last, the way out, unless given (a choice that loses nothing, such as Restore,
+    may be given); so enter alone never saves, discards, deletes or replaces."""
 
     def __init__(self, question: str, buttons: Sequence[tuple[str, str]], focus: str | None = None) -> None:
         super().__init__()
@@ -201,7 +214,7 @@ class ConfirmDialog(Dialog):
 
     def compose(self) -> ComposeResult:
         with Vertical(classes="dialog"):
-            yield Static(self.question, classes="dialog-title", markup=False)
+            yield Plain(self.question, classes="dialog-title")
             with Horizontal(classes="dialog-buttons"):
                 for k, (ident, label) in enumerate(self.buttons):
                     yield Button(label, id=ident, variant="primary" if k == 0 else "default")
@@ -210,7 +223,7 @@ class ConfirmDialog(Dialog):
         if self.initial_focus is not None:
             self.query_one(f"#{self.initial_focus}", Button).focus()
         else:
-            self.query(Button).first().focus()
+            self.query(Button).last().focus()
 
     def on_button_pressed(self, event: Button.Pressed) -> None:
         event.stop()

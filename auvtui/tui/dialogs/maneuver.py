@@ -13,7 +13,6 @@ from textual.containers import Horizontal, Vertical, VerticalScroll
 from textual.widgets import (
     Button,
     Input,
-    Label,
     Select,
     SelectionList,
 )
@@ -28,8 +27,20 @@ from ...model.maneuvers import (
     Step3211,
     VerticalZigzag,
 )
+from ..plain import PlainLabel
 from ..ticklist import TickList
-from .base import INTEGER, NUMBER, NUMBERS, TEXT, WORDS, Check, FieldError, FormDialog
+from .base import (
+    INTEGER,
+    NUMBER,
+    NUMBER_CHARS,
+    NUMBER_LIST_CHARS,
+    NUMBERS,
+    TEXT,
+    WORDS,
+    Check,
+    FieldError,
+    FormDialog,
+)
 
 if TYPE_CHECKING:  # pragma: no cover
     import dataclasses
@@ -155,9 +166,15 @@ def parse_field(spec: FieldSpec, text: str) -> Any:
 
 class FieldList(VerticalScroll):
     """The scrolling list of field rows: scrolls to the focused input, is itself
-    no focus stop (a tab there would land on nothing visible)."""
+    no focus stop (a tab there would land on nothing visible). When it shrinks (an
+    error line shows below it) the focused field is kept in view."""
 
     can_focus = False
+
+    def on_resize(self) -> None:
+        focused = self.screen.focused
+        if focused is not None and self in focused.ancestors:
+            self.call_after_refresh(focused.scroll_visible, animate=False)
 
 
 def words_of(spec: FieldSpec) -> tuple[str, ...]:
@@ -187,9 +204,9 @@ class ManeuverDialog(FormDialog):
 
     def compose(self) -> ComposeResult:
         with Vertical(classes="dialog dialog-wide"):
-            yield Label(self.title_text, classes="dialog-title", markup=False)
+            yield PlainLabel(self.title_text, classes="dialog-title")
             with Horizontal(classes="field-row"):
-                yield Label("type", classes="field-label")
+                yield PlainLabel("type", classes="field-label")
                 yield Select(
                     [(k, k) for k in MANEUVER_TYPES],
                     value=self.kind,
@@ -238,7 +255,15 @@ class ManeuverDialog(FormDialog):
         if words:
             chosen = {w for w in re.split(r"[\s,]+", text) if w}
             return TickList(*[(w, w, w in chosen) for w in words], id=ident, name=spec.name, compact=True)
-        return Input(value=text, name=spec.name, id=ident, placeholder=spec.placeholder, compact=True)
+        restrict = {NUMBER: NUMBER_CHARS, INTEGER: NUMBER_CHARS, NUMBERS: NUMBER_LIST_CHARS}.get(spec.kind)
+        return Input(
+            value=text,
+            name=spec.name,
+            id=ident,
+            placeholder=spec.placeholder,
+            compact=True,
+            restrict=restrict,
+        )
 
     async def build_fields(self, carried: dict[str, tuple[FieldSpec, str]] | None = None) -> None:
         """One row per field of the current type. ``carried``: name -> (spec, text)
@@ -271,7 +296,7 @@ class ManeuverDialog(FormDialog):
             tall = isinstance(widget, SelectionList)
             rows.append(
                 Horizontal(
-                    Label(spec.name, classes="field-label"),
+                    PlainLabel(spec.name, classes="field-label"),
                     widget,
                     classes="field-row" + (" -tall" if tall else ""),
                 )

@@ -7,10 +7,11 @@ from typing import TYPE_CHECKING
 
 from textual.app import ComposeResult
 from textual.binding import Binding
-from textual.widgets import DataTable, Static
+from textual.widgets import DataTable
 
 from ...model.dynamics import ADDED_MASS, TERMS
 from ..format import PRIOR_MARK, fit_number, marked
+from ..plain import Plain, PlainTable
 from .base import Pane
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -73,12 +74,12 @@ class ParametersPane(Pane):
     _rows: tuple[tuple[str, ...], ...] = ()  # the cells the table shows
 
     def compose(self) -> ComposeResult:
-        yield Static("", id="parameters-head", classes="pane-status", markup=False)
-        table: DataTable[str] = DataTable(id="parameters-table", cursor_type="row", zebra_stripes=True)
+        yield Plain("", id="parameters-head", classes="pane-status")
+        table: DataTable[str] = PlainTable(id="parameters-table", cursor_type="row", zebra_stripes=True)
         for label, width in COLUMNS:
             table.add_column(label, width=width)
         yield table
-        yield Static("", id="parameters-detail", classes="pane-detail", markup=False)
+        yield Plain("", id="parameters-detail", classes="pane-detail")
 
     def on_mount(self) -> None:
         self.refresh_view()
@@ -112,7 +113,8 @@ class ParametersPane(Pane):
             vehicle = ws.vehicle
         except Exception as exc:  # noqa: BLE001 - shown to the user
             vehicle = None
-            self.query_one("#parameters-head", Static).update(f"vehicle: {exc}")
+            self.query_one("#parameters-head", Plain).update(f"vehicle: {exc}")
+        self.name_reference_column(ws.reference_word)
         result = ws.result
         coefs = result.identification.coefficients if result is not None else {}
         sens = result.sensitivity if result is not None else None
@@ -162,6 +164,16 @@ class ParametersPane(Pane):
         self.size_detail()
         self.update_detail()
 
+    def name_reference_column(self, word: str) -> None:
+        """The vehicle's own values are the ``prior`` of a measured session, else the ``reference``."""
+        from rich.text import Text
+
+        table = self.table
+        column = list(table.columns.values())[1]
+        if str(column.label) != word:
+            column.label = Text(word)
+            table.refresh()
+
     def refresh_head(self, vehicle: Vehicle | None = None) -> None:
         ws = self.ws
         if vehicle is None:
@@ -170,16 +182,17 @@ class ParametersPane(Pane):
             except Exception:  # noqa: BLE001 - the table shows it
                 return
         n_over = len(ws.overrides)
-        head = f"vehicle {vehicle.name}"
+        word = ws.reference_word
+        head = f"vehicle {vehicle.name}" + (" (the prior; measured logs)" if ws.measured else "")
         if ws.session.vehicle != vehicle.name:  # a path
             head += f" ({ws.session.vehicle})"
         if n_over:
-            head += f", {n_over} reference value{'s' if n_over > 1 else ''} edited (*)"
+            head += f", {n_over} {word} value{'s' if n_over > 1 else ''} edited (*)"
         if ws.running:
             head += f" - identifying... ({ws.run_status})" if ws.stage == "identify" else " - run in progress"
         elif ws.result is None:
             head += " - press r to identify"
-        self.query_one("#parameters-head", Static).update(head)
+        self.query_one("#parameters-head", Plain).update(head)
 
     def detail_text(self, name: str | None) -> str:
         """The explanation of row ``name`` (the line(s) under the table)."""
@@ -210,7 +223,7 @@ class ParametersPane(Pane):
                     if ci is not None and "interval [" not in (c.reason or ""):
                         text += f", 95 % CI [{ci[0]:.4g}, {ci[1]:.4g}]"
         elif name is not None:
-            text = f"{name}: added-mass term (prime), reference only; e edits it"
+            text = f"{name}: added-mass term (prime), {self.ws.reference_word} only; e edits it"
         return text
 
     def size_detail(self) -> None:
@@ -218,7 +231,7 @@ class ParametersPane(Pane):
         every text shows whole, and the table keeps one height while the cursor moves."""
         import textwrap
 
-        detail = self.query_one("#parameters-detail", Static)
+        detail = self.query_one("#parameters-detail", Plain)
         width = self.size.width - 2  # the detail's padding
         if width < 10:
             return
@@ -226,7 +239,7 @@ class ParametersPane(Pane):
         detail.styles.min_height = max(2, lines)
 
     def update_detail(self) -> None:
-        self.query_one("#parameters-detail", Static).update(self.detail_text(self.highlighted_name()))
+        self.query_one("#parameters-detail", Plain).update(self.detail_text(self.highlighted_name()))
         self.keep_cursor_visible()  # a taller detail area shrinks the table
 
     def on_data_table_row_highlighted(self, event: DataTable.RowHighlighted) -> None:
