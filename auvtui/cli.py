@@ -556,7 +556,7 @@ def run_suggest(args: argparse.Namespace) -> int:
     folder = None
     old_handlers = _install_signal_handlers()
     try:
-        if args.session is not None or args.batch:
+        if args.session or args.batch:
             raise InputError(
                 "--suggest takes the session itself and runs nothing else",
                 field="--suggest",
