@@ -108,7 +108,12 @@ def text(value: Any, name: str | None) -> str:
 
 
 def choice(value: Any, name: str | None, options: Sequence[str]) -> str:
-    """One of ``options``."""
+    """One of ``options``. YAML reads an unquoted ``off`` / ``on`` as false / true: those
+    are the choices ``off`` / ``on`` where the field has them (``despike: off``)."""
+    if isinstance(value, bool):
+        word = "on" if value else "off"
+        if word in options:
+            return word
     if not isinstance(value, str) or value not in options:
         raise InputError(f"{value!r} is not allowed", field=name, allowed=", ".join(options))
     return value

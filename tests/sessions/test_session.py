@@ -234,6 +234,17 @@ def test_good_template_loads(tmp_path):
     assert s.identification.solver == "ols" and len(s.training) == 2 and s.validation == ()
 
 
+def test_an_unquoted_off_is_the_choice_off(tmp_path):
+    # YAML 1.1 reads `off` as false: the user's word, not a boolean, in a field that offers it
+    text = GOOD + "logs: {compatibility: off}\n"
+    text = text.replace("identification:", "identification:\n  despike: off", 1)
+    s = load_session(write(tmp_path, text))
+    assert s.identification.despike == "off" and s.logs.compatibility_mode == "off"
+    # `true` is not a choice of compatibility: refused, naming what is allowed
+    exc = load_error(write(tmp_path, GOOD + "logs: {compatibility: true}\n", "t.yaml"))
+    assert exc.field == "logs.compatibility" and "correct" in exc.allowed
+
+
 def test_empty_training_list(tmp_path):
     path = write(tmp_path, "version: 1\nname: x\ntraining: []\n")
     exc = load_error(path)
