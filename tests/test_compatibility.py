@@ -1,5 +1,6 @@
 """Data compatibility in a session run: the sensor errors of the measured training data
-estimated, reported (report, results.yaml, warnings) and, by default, removed."""
+estimated and reported (report, results.yaml, a warning by default) and, with
+``correct``, removed."""
 
 from __future__ import annotations
 
@@ -34,10 +35,13 @@ def session(mode: str | None) -> Session:
     return session_from_dict(doc)
 
 
-def test_default_corrects_the_planted_errors_and_reports_them() -> None:
+def test_the_default_estimates_and_warns() -> None:
     s = session(None)
-    assert s.logs.compatibility_mode == "correct" and "logs" not in s.to_dict()
-    res = run_session(s)
+    assert s.logs.compatibility_mode == "estimate" and "logs" not in s.to_dict()
+
+
+def test_correct_removes_the_planted_errors_and_reports_them() -> None:
+    res = run_session(session("correct"))
     comp = res.compatibility
     assert comp is not None and comp.mode == "correct"
     b, d = comp.parameter("r", "bias"), comp.parameter("p", "delay")

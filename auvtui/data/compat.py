@@ -54,7 +54,7 @@ from .record import DEFLECTIONS, RECORD_INDEX, Record
 Z95 = 1.959963984540054
 #: the session option's values (``logs: {compatibility: ...}``)
 MODES = ("estimate", "correct", "off")
-DEFAULT_MODE = "correct"
+DEFAULT_MODE = "estimate"
 WINDOW_S = 10.0
 MIN_WINDOW_S = 3.0
 MAX_DELAY_S = 0.5  # delays are searched within +- this
