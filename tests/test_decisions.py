@@ -110,28 +110,30 @@ def test_a_mismatch_is_said_first_and_decides_the_intervals(refined):
 
 def test_the_tui_says_the_outcome_the_mismatch_and_the_chosen_model(refined):
     pytest.importorskip("textual")
-    from auvtui.tui.panes.identification import decision_log, summary_text
+    from auvtui.report import outcome_line
+    from auvtui.tui.panes.identification import decision_log, summary_text, trust_text
 
     _, res = refined
     lines = summary_text(res).splitlines()
-    # the run summary (8 lines on screen): counts, outcome, verdict, why the intervals are
-    # resampled, the chosen candidate, then the validation logs with their windowed fits
-    assert lines[1] == res.outcome.line()
-    assert lines[2] == res.adequacy.summary() and lines[2].startswith("model mismatch")
-    assert lines[3] == res.adequacy.reason and "jackknife" in lines[3]
-    assert lines[4].startswith(
-        f"model: {res.candidates.chosen} (of {len(res.candidates.candidates)} candidates"
-    )
-    rest = lines[5:]
-    if res.compatibility is not None and res.compatibility.parameters:  # then the sensor errors
+    # the run summary: counts, the sensor errors when there are any, then the validation logs
+    # with their windowed fits
+    rest = lines[1:]
+    if res.compatibility is not None and res.compatibility.parameters:
         assert rest[0] == res.compatibility.summary()
         rest = rest[1:]
     assert rest[0].startswith("zigzag 10/10: fit psi") and "(20 s windows: psi" in rest[0]
+    # the trust lines: the verdict, the outcome, why the intervals are resampled, the model kept
+    trust = trust_text(res).splitlines()
+    assert trust[0].startswith("adequacy: model mismatch")
+    assert any(line.startswith("trust: " + outcome_line(res)) for line in trust), trust
+    assert any(line.startswith("intervals:") and "jackknife" in line for line in trust), trust
+    assert any(line.startswith(f"kept: {res.candidates.chosen}") for line in trust), (res.candidates.chosen, trust)
     # the run log: the outcome, the comparison table and every warning once
     log = decision_log(res)
     assert log[0] == res.outcome.line()
-    assert any(line.startswith("Candidate models on 1 held-out records") for line in log)
-    assert f"chosen: {res.candidates.chosen} ({res.candidates.reason})" in log
+    assert any(line.startswith("Candidate models, each flown on 1 held-out records") for line in log)
+    text = " ".join(" ".join(log).split())  # paragraphs wrap at 80 columns
+    assert f"chosen: {res.candidates.chosen} ({' '.join(res.candidates.reason.split())})" in text
     for w in res.identification.warnings:
         assert sum(line in (w, f"warning: {w}") for line in log) == 1, w
 

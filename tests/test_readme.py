@@ -68,10 +68,9 @@ def test_each_readme_command_parses_and_names_a_session_that_exists(argv):
         assert exc.value.code == 0
         return
     args = build_parser().parse_args(argv)
-    session = args.session or args.export_logs or getattr(args, "suggest", None)
-    if session is None:
-        return  # the embedded default session
-    assert session in list_examples() or session in WRITTEN, session
+    sessions = list(args.session) + [s for s in (args.export_logs, getattr(args, "suggest", None)) if s]
+    for session in sessions:  # none: the embedded default session
+        assert session in list_examples() or session in WRITTEN, session
 
 
 def test_the_capture_in_the_readme_is_80_by_24():

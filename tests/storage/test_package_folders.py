@@ -61,5 +61,8 @@ def test_list_examples_lists_an_unreadable_example_and_goes_on(monkeypatch, caps
     )
     assert main(["--list-examples"]) == 0
     out = capsys.readouterr().out.splitlines()
-    assert [line.split()[0] for line in out] == ["paper-experiment", "results", "rich-training"]
-    assert "cannot be read" in out[1] and "cannot be read" not in out[0] + out[2]
+    # each example: its name and file, then what it does (indented) or why it cannot be read
+    names = [line.split()[0] for line in out if not line.startswith(" ")]
+    assert names == ["paper-experiment", "results", "rich-training"]
+    said = [line for line in out if line.startswith(" ")]
+    assert len(said) == 3 and "cannot be read" in said[1] and "cannot be read" not in said[0] + said[2]
