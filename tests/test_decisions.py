@@ -127,7 +127,10 @@ def test_the_tui_says_the_outcome_the_mismatch_and_the_chosen_model(refined):
     assert trust[0].startswith("adequacy: model mismatch")
     assert any(line.startswith("trust: " + outcome_line(res)) for line in trust), trust
     assert any(line.startswith("intervals:") and "jackknife" in line for line in trust), trust
-    assert any(line.startswith(f"kept: {res.candidates.chosen}") for line in trust), (res.candidates.chosen, trust)
+    assert any(line.startswith(f"kept: {res.candidates.chosen}") for line in trust), (
+        res.candidates.chosen,
+        trust,
+    )
     # the run log: the outcome, the comparison table and every warning once
     log = decision_log(res)
     assert log[0] == res.outcome.line()
