@@ -37,7 +37,7 @@ import yaml
 ROOT = Path(__file__).resolve().parent.parent
 MUTATIONS = ROOT / "tools" / "mutations.yaml"
 #: what the copy holds (the package, its tests and what the tests read)
-COPIED = ("auvtui", "tests", "models", "docs", "tools", "pyproject.toml")
+COPIED = ("auvtui", "tests", "docs", "tools", "pyproject.toml")
 MARKERS = "not tui and not slow"
 IGNORED = shutil.ignore_patterns("__pycache__", "*.nbi", "*.nbc", "*.pyc", ".hypothesis")
 

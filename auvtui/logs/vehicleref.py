@@ -19,14 +19,14 @@ from ..storage.yamlfile import line_of, read_yaml
 
 
 def bundled_models() -> Path:
-    """The folder of the bundled vehicle files (``models/`` in the source tree)."""
+    """The folder of the bundled vehicle files (``auvtui/models/``)."""
     try:
         path = Path(str(resources.files("auvtui.models")))
         if path.is_dir() and any(path.glob("*.yaml")):
             return path
     except (ModuleNotFoundError, TypeError):
         pass
-    return Path(__file__).resolve().parents[2] / "models"
+    return Path(__file__).resolve().parents[1] / "models"
 
 
 def vehicle_of(ref: Any) -> Any:

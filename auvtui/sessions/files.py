@@ -46,7 +46,7 @@ __all__ = [
 
 
 def models_dir() -> Path:
-    """The folder of the bundled vehicle files (``models/`` in the source tree)."""
+    """The folder of the bundled vehicle files (``auvtui/models/``)."""
     return bundled_models()
 
 

@@ -11,7 +11,7 @@ from auvtui.model.dynamics import ALL_TERMS, TERMS
 from auvtui.model.vehicle import mass_matrix_prime, prime_scale, vehicle_from_dict
 from auvtui.sessions.files import available_vehicles, load_vehicle, models_dir, save_vehicle
 
-MODELS = Path(__file__).resolve().parents[2] / "models"
+MODELS = Path(__file__).resolve().parents[2] / "auvtui" / "models"
 
 
 @pytest.mark.parametrize("path", sorted(MODELS.glob("*.yaml")), ids=lambda p: p.stem)
@@ -192,9 +192,8 @@ def test_bad_z_G_is_refused(tmp_path, z_G, words):
 
 
 def test_models_dir_is_found_from_a_source_checkout(monkeypatch):
-    """Run from a checkout (``python -m pytest`` in the clone) the package imported is the
-    source tree's, where ``auvtui.models`` is not a subpackage: the bundled files are still
-    found, by their place in the tree."""
+    """Where the package lookup fails (a zip import, a damaged install), the bundled files
+    are still found, by their place in the tree."""
     from auvtui.logs import vehicleref
 
     def no_package(name):
