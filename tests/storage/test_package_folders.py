@@ -4,10 +4,10 @@ every example even when one cannot be read."""
 import shutil
 from pathlib import Path
 
-import auvtui.models
 import pytest
 
 import auvtui
+import auvtui.models
 from auvtui.cli import main
 from auvtui.storage.outdir import package_folder_of
 
