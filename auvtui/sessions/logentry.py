@@ -496,24 +496,32 @@ class LogEntry:
         segment, and the summary). Errors name the log file."""
         from ..logs import read_log
 
-        self.check_file(base_dir)
-        eff = self.effective()
+        args, eff = self._source(base_dir, vehicle)
         return read_log(
             self.path(base_dir),
-            format=eff["format"],
-            columns=eff["columns"] or None,
-            units=eff["units"] or None,
+            **args,
             scale=eff["scale"] or None,
             noise=eff["noise"] or None,
-            frame=eff["frame"],
-            msg_types=eff["msg_types"] or None,
-            start_s=self.start_s,
-            end_s=self.end_s,
-            dt=self.dt,
             label=self.label(),
-            vehicle=vehicle,
-            variable=self.variable,
         )
+
+    def _source(self, base_dir: Path | None, vehicle: Any) -> tuple[dict[str, Any], dict[str, Any]]:
+        """The arguments a read and a scan of the file share (the file checked first), and
+        the entry's effective settings."""
+        self.check_file(base_dir)
+        eff = self.effective()
+        return {
+            "format": eff["format"],
+            "columns": eff["columns"] or None,
+            "units": eff["units"] or None,
+            "frame": eff["frame"],
+            "msg_types": eff["msg_types"] or None,
+            "start_s": self.start_s,
+            "end_s": self.end_s,
+            "dt": self.dt,
+            "vehicle": vehicle,
+            "variable": self.variable,
+        }, eff
 
     def info(self, base_dir: Path | None, vehicle: Any = None) -> LogInfo:
         """What a list of entries shows (the TUI's Maneuvers pane): label, file, duration,
@@ -536,21 +544,7 @@ class LogEntry:
         read makes. A file that cannot be scanned raises InputError."""
         from ..logs import scan_log
 
-        self.check_file(base_dir)
-        eff = self.effective()
-        return scan_log(
-            self.path(base_dir),
-            format=eff["format"],
-            columns=eff["columns"] or None,
-            units=eff["units"] or None,
-            frame=eff["frame"],
-            msg_types=eff["msg_types"] or None,
-            start_s=self.start_s,
-            end_s=self.end_s,
-            dt=self.dt,
-            vehicle=vehicle,
-            variable=self.variable,
-        )
+        return scan_log(self.path(base_dir), **self._source(base_dir, vehicle)[0])
 
 
 @dataclass(frozen=True)
