@@ -15,6 +15,10 @@ Cases (each a session of /work/foreign, the bundled prior and the fin sign given
 * ``pvs-reversed``: pvs-clean without its ``scale: {dr: -1}`` (the rudder in PVS's sign): the
   fin sign check must say so before the fit.
 
+``--structure torpedo`` adds to every session's ``identification:`` block the structure a user of a
+torpedo AUV would name (:data:`STRUCTURES`): the cross-flow moments M_ww, N_vv and the added mass
+freed in the output-error fit (the prior's mass properties are only roughly those of the vehicle).
+
 Printed per case: the exit code ``--batch`` would give and the outcome (per seed), the chosen
 candidate, then per validation log and channel the fit % of the prior, the equation-error
 estimate, the output-error fit and the chosen model (medians over seeds for the noisy cases),
@@ -47,6 +51,18 @@ CASES = {
     "pvs-reversed": ("pvs-remus100/clean", False),
 }
 MODELS = ("prior", "equation error", "output error", "chosen")
+#: lines ``--structure NAME`` appends to the sessions' identification block
+STRUCTURES = {
+    "none": [],
+    "torpedo": ["  extra_terms: [cross_flow]", "  free: [added_mass]"],
+}
+
+
+def with_structure(text: str, folder: Path, lines: list[str]) -> str:
+    """A session's text reading its logs from ``folder``, ``lines`` added at its end (the
+    identification block is the last one of the sessions in /work/foreign)."""
+    text = text.replace("file: ", f"file: {folder}/") if "file: /" not in text else text
+    return text.rstrip("\n") + "\n" + "".join(line + "\n" for line in lines)
 
 
 def read_csv(path: Path) -> dict[str, np.ndarray]:
@@ -180,6 +196,7 @@ def main(argv=None) -> int:
     ap.add_argument("--case", nargs="*", default=["pvs-clean", "pvs-noisy", "npsauv-clean", "npsauv-noisy"])
     ap.add_argument("--channels", default="psi,r", help="channels printed (psi,r,v,p,theta,w)")
     ap.add_argument("--all-logs", action="store_true", help="print every validation log (default: all)")
+    ap.add_argument("--structure", choices=sorted(STRUCTURES), default="none", help="see STRUCTURES")
     args = ap.parse_args(argv)
     channels = args.channels.split(",")
     failed = 0
@@ -197,9 +214,17 @@ def main(argv=None) -> int:
                     session_file = reversed_copy(folder, out)
                 else:
                     session_file = folder / "session.yaml"
+                if STRUCTURES[args.structure]:
+                    text = with_structure(
+                        session_file.read_text(), session_file.parent, STRUCTURES[args.structure]
+                    )
+                    session_file = out / "session-structure.yaml"
+                    session_file.write_text(text)
                 runs.append(run_one(session_file))
         fits = median_fits(runs) if len(runs) > 1 else runs[0]["fits"]
         print(f"\n== {case}: {folder}" + (f", median over {len(runs)} noise seeds" if noisy else ""))
+        if STRUCTURES[args.structure]:
+            print("  identification +", "; ".join(x.strip() for x in STRUCTURES[args.structure]))
         for k, r in enumerate(runs):
             print(f"  run {k}: exit {r['exit']}, {r['outcome']}; chosen: {r['chosen']}; {r['seconds']:.0f} s")
         print(f"  {runs[0]['adequacy']}")

@@ -42,22 +42,57 @@ from .identify import Identification, IdentifyOptions, condition, identify
 @dataclass(frozen=True)
 class TermSet:
     """Another set of model terms to identify and offer as a candidate: ``overrides`` of the
-    identification options (applied only when the session's options differ from them)."""
+    identification options and ``groups`` of :data:`~auvtui.ident.termsets.EXTRA_TERM_GROUPS`
+    added to the session's ``extra_terms`` (applied only when they change the options)."""
 
     name: str
     description: str
-    overrides: dict[str, Any]
+    overrides: dict[str, Any] = dataclasses.field(default_factory=dict)
+    groups: tuple[str, ...] = ()
+
+    def options(self, options: IdentifyOptions) -> IdentifyOptions | None:
+        """The session's ``options`` with this term set, None when that changes nothing (the
+        session uses these terms already) or when the session lists its terms."""
+        if isinstance(options.terms, (list, tuple)):
+            return None
+        groups = tuple(options.extra_terms) + tuple(g for g in self.groups if g not in options.extra_terms)
+        same = all(getattr(options, k, None) == v for k, v in self.overrides.items())
+        if same and groups == tuple(options.extra_terms):
+            return None
+        return dataclasses.replace(options, **self.overrides, extra_terms=groups)
 
     def applies(self, options: IdentifyOptions) -> bool:
-        return any(getattr(options, k, None) != v for k, v in self.overrides.items())
+        return self.options(options) is not None
 
 
-#: the term sets tried beside the session's own (equation error, each one candidate)
+#: the term sets tried beside the session's own (equation error, each one candidate): one
+#: entry each, so that new model terms become candidates by adding one
 TERM_SETS: list[TermSet] = [
     TermSet(
         "constant terms",
         "the constant force and moment terms Y_0, K_0, N_0 (a trim offset, a propeller's roll torque)",
         {"constant_terms": True},
+    ),
+    TermSet(
+        "cross-flow terms",
+        "the cross-flow drag moments M_ww w V and N_vv v V of a torpedo hull (Prestero's M_w|w|, N_v|v|)",
+        groups=("cross_flow",),
+    ),
+    TermSet(
+        "cross-flow and constant terms",
+        "the cross-flow drag moments M_ww, N_vv and the constant terms Y_0, K_0, N_0",
+        {"constant_terms": True},
+        groups=("cross_flow",),
+    ),
+    TermSet(
+        "constant rate damping",
+        "the rate damping K_p, M_q, N_r speed-independent (K_p0 c p, M_q0 c q, N_r0 c r)",
+        groups=("constant_rate_damping",),
+    ),
+    TermSet(
+        "cross-flow terms, constant rate damping",
+        "the cross-flow drag moments M_ww, N_vv and speed-independent rate damping K_p0, M_q0, N_r0",
+        groups=("cross_flow", "constant_rate_damping"),
     ),
 ]
 
@@ -131,10 +166,11 @@ def base_candidates(
     if not measured:
         return out
     for ts in TERM_SETS:
-        if not ts.applies(options):
+        maybe = ts.options(options)
+        if maybe is None:
             continue
+        opts = maybe
         emit(progress, "identify", 1.0, f"identifying with {ts.name}")
-        opts = dataclasses.replace(options, **ts.overrides)
         try:
             ident = identify(records, prior, opts, reference_is_truth=truth, cancel=cancel)
         except InputError:

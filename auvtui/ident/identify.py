@@ -84,7 +84,15 @@ from .results import (  # noqa: F401 - the results, importable from here as befo
 )
 from .solvers import FitDiagnostics, fit_linear
 from .stepwise import StepwiseResult, stepwise
-from .termsets import SELECT, SEVERAL_SPEEDS, TermSet, identified_dofs, speed_spread, term_set
+from .termsets import (
+    SELECT,
+    SEVERAL_SPEEDS,
+    TermSet,
+    identified_dofs,
+    replaced_terms,
+    speed_spread,
+    term_set,
+)
 from .uncertainty import ci95, interval_verdict, precision_verdict, sandwich
 
 PRIOR_UNEXPLAINED_PCT = 10.0  # a kept equation whose prior leaves more than this unexplained warns
@@ -177,6 +185,27 @@ def left_out_result(
         True,
         False,
         f"left out by stepwise selection (least PSE {selection.pse:.3g}): 0 in the identified model",
+        verdict="not identifiable",
+        reference_is_truth=reference_is_truth,
+        selected=False,
+    )
+
+
+def replaced_result(
+    name: str, by: str, dof: str, reference: Vehicle, reference_is_truth: bool
+) -> CoefficientResult:
+    """A seed term a structure replaces (``by`` takes its place): 0 in the identified model."""
+    return CoefficientResult(
+        name,
+        dof,
+        TERM_BY_NAME[name].regressor,
+        reference.coefficients.get(name),
+        0.0,
+        0.0,
+        math.nan,
+        True,
+        False,
+        f"replaced by {by} ({TERM_BY_NAME[by].regressor}): 0 in the identified model",
         verdict="not identifiable",
         reference_is_truth=reference_is_truth,
         selected=False,
@@ -451,6 +480,9 @@ def identify(
                 coefs[names[k]] = dataclasses.replace(coefs[names[k]], selected=True)
         for name in left_out:
             coefs[name] = left_out_result(name, dof, selections[dof], reference, truth)
+        for name, by in replaced_terms(options).items():
+            if TERM_BY_NAME[name].dof == dof and by in names:
+                coefs[name] = replaced_result(name, by, dof, reference, truth)
         dofs[dof] = DofResult(dof, names, fit.cond, fit.diag, bool(fit.excited), fit.note, fit.verdict)
     warnings += prior_mismatch_warnings(data, T, vehicle, options)
     emit(progress, "identify", 1.0, "identification done")

@@ -11,7 +11,10 @@ them. The options that make it (the ``identification:`` block of a session):
 * ``extra_terms``: any of ``propeller_torque`` (``K_nn`` n|n| from the rpm channel when
   every training record has one, else the constant ``K_0`` u^2), ``biases`` (``Z_B``,
   ``M_B``) and ``speed_damping`` (the speed-independent linear damping ``Y_v0`` ... of the
-  equations identified, ``X_u0`` in 6-DOF; only when the training spans several speeds);
+  equations identified, ``X_u0`` in 6-DOF; only when the training spans several speeds),
+  ``cross_flow`` (the cross-flow drag moments ``M_ww`` w V, ``N_vv`` v V) and
+  ``constant_rate_damping`` (``K_p``, ``M_q``, ``N_r`` replaced by the speed-independent
+  ``K_p0``, ``M_q0``, ``N_r0``: :data:`REPLACING_GROUPS`);
 * ``terms``: null (every term of the above), a list (exactly these), or ``select``
   (stepwise selection among them, :mod:`auvtui.ident.stepwise`);
 * ``free``: what the output-error refinement frees besides the coefficients: ``h`` (the
@@ -46,7 +49,15 @@ from ..model.vehicle import PHYSICAL
 
 MODELS = ("5dof", "6dof")
 #: the groups ``extra_terms`` names (the surge group comes with ``model: 6dof``)
-EXTRA_TERM_GROUPS = ("propeller_torque", "biases", "speed_damping")
+EXTRA_TERM_GROUPS = ("propeller_torque", "biases", "speed_damping", "cross_flow", "constant_rate_damping")
+#: groups that replace seed terms instead of adding beside them: replaced term -> replacement
+#: (``constant_rate_damping``: the rate damping of the moment equations does not scale with
+#: the speed, as in models written with time constants, Fossen's D = M / T; at one training
+#: speed it fits the same data as the seed's u-proportional K_p, M_q, N_r and predicts other
+#: speeds differently, so held-out data at another speed decide between them)
+REPLACING_GROUPS: dict[str, dict[str, str]] = {
+    "constant_rate_damping": {"K_p": "K_p0", "M_q": "M_q0", "N_r": "N_r0"},
+}
 SELECT = "select"
 FREE_GROUPS = ("added_mass",)
 #: what ``free`` may name: the physical parameters, the added-mass group or one added-mass term
@@ -203,10 +214,15 @@ def full_term_set(
     same constants); ``candidates`` adds the advance-ratio terms X_un, K_un."""
     dofs = identified_dofs(options)
     groups = tuple(getattr(options, "extra_terms", ()))
+    replaced = replaced_terms(options)
     names: list[str] = []
     for dof in dofs:
         for t in TERMS_BY_DOF[dof]:
-            if t.group == "seed" and t.is_constant and "biases" in groups and not several_speeds:
+            if t.name in replaced:
+                keep = False
+            elif t.name in replaced.values():
+                keep = True
+            elif t.group == "seed" and t.is_constant and "biases" in groups and not several_speeds:
                 keep = False  # Z_uu, M_uu: the biases Z_B, M_B stand for them at one speed
             elif t.group in ("seed", "extension"):
                 keep = True
@@ -235,6 +251,18 @@ def full_term_set(
     if options.constant_terms:
         label.append("constant_terms")
     return TermSet("+".join(label), tuple(names))
+
+
+def replaced_terms(options: Any) -> dict[str, str]:
+    """The seed terms the groups of ``options.extra_terms`` replace (0 in the identified model)
+    and their replacements, over the equations identified (none with a ``terms`` list)."""
+    if isinstance(getattr(options, "terms", None), (list, tuple)):
+        return {}
+    dofs = identified_dofs(options)
+    out: dict[str, str] = {}
+    for g in getattr(options, "extra_terms", ()):
+        out |= {k: v for k, v in REPLACING_GROUPS.get(g, {}).items() if TERM_BY_NAME[k].dof in dofs}
+    return out
 
 
 def term_set(options: Any, propeller: bool, several_speeds: bool = False) -> TermSet:
@@ -277,4 +305,7 @@ def free_parameters(options: Any, vehicle: Any) -> tuple[str, ...]:
 
 
 #: the groups' term names, for the documentation and the TUI
-GROUP_TERMS = {g: EXTRA_GROUP_TERMS[g] for g in EXTRA_TERM_GROUPS}
+GROUP_TERMS = {
+    g: EXTRA_GROUP_TERMS[g] if g in EXTRA_GROUP_TERMS else tuple(REPLACING_GROUPS[g].values())
+    for g in EXTRA_TERM_GROUPS
+}

@@ -59,6 +59,10 @@ sums are unchanged bit for bit):
   ``M_w0``, ``M_q0``, ``N_v0``, ``N_r0``, ``X_u0`` with c = sqrt(g L): beside the seed's
   u-proportional ``Y_v`` u v ..., the damping derivative of a real hull is Y_v u + Y_v0 c, so
   its prime value changes with the speed;
+* cross-flow drag ``M_ww`` w V and ``N_vv`` v V (Prestero's M_w|w|, N_v|v|, V = sqrt(v^2 +
+  w^2)): the quadratic moments of the hull's cross-flow drag, which the seed (a symmetric
+  NPS AUV II) lacks; with them the strip integral of a torpedo hull's cross-flow drag in a
+  steady turn (the pivot point on the hull) is fitted to 0.3 % instead of 5 %;
 * the surge equation (``model: 6dof``, Eq. X): ``X_uu`` u|u|, ``X_vv`` v^2, ``X_ww`` w^2,
   ``X_rr`` r^2, ``X_qq`` q^2, ``X_vr`` v r, ``X_wq`` w q, fin drag ``X_drdr`` u^2 dr^2,
   ``X_dsds`` u^2 ds^2, ``X_dbdb`` u^2 db^2, thrust ``X_nn`` n|n| + ``X_un`` u|n| from the rpm
@@ -227,7 +231,7 @@ def _constant_terms(first: int) -> tuple[Term, ...]:
 
 #: the groups of :data:`EXTRA_TERMS`: a session names the first three in
 #: ``identification.extra_terms``; ``surge`` comes with ``identification.model: 6dof``
-EXTRA_GROUPS = ("propeller_torque", "biases", "speed_damping", "surge")
+EXTRA_GROUPS = ("propeller_torque", "biases", "speed_damping", "cross_flow", "surge")
 
 
 def _extra_terms(first: int) -> tuple[Term, ...]:
@@ -260,6 +264,8 @@ def _extra_terms(first: int) -> tuple[Term, ...]:
         ("X_nn", "X", "n|n|", 2, "surge"),
         ("X_un", "X", "u|n|", 1, "surge"),
         ("X_T", "X", "g L", 0, "surge"),
+        ("M_ww", "M", "w V", 0, "cross_flow"),
+        ("N_vv", "N", "v V", 0, "cross_flow"),
     )
     eq = {"X": "Eq. (X)", "Y": "Eq. (2)", "Z": "Eq. (3)", "K": "Eq. (4)", "M": "Eq. (5)", "N": "Eq. (6)"}
     return tuple(
@@ -366,6 +372,7 @@ def extra_regressors(
     """Regressor of every term of :data:`EXTRA_TERMS`, in that order: ``n`` the propeller
     speed (rev/s), ``c`` = sqrt(g L) (m/s; g L is c^2)."""
     an = np.abs(n)
+    V = np.sqrt(v * v + w * w)
     hs = c * c * np.cos(theta) * np.cos(phi)
     uu = u * u
     return (
@@ -396,6 +403,8 @@ def extra_regressors(
         n * an,  # X_nn  thrust, K_T(0) part
         u * an,  # X_un  thrust, advance-ratio part
         c * c + 0.0 * v,  # X_T   constant thrust
+        w * V,  # M_ww  cross-flow drag moment (Prestero's M_w|w|)
+        v * V,  # N_vv  (Prestero's N_v|v|)
     )
 
 

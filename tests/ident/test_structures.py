@@ -70,7 +70,10 @@ def test_term_set_of_each_option():
     )
     assert "X_T" in full_term_set(six_opts, propeller=False).terms
     sets = candidate_term_sets(o, propeller=True, several_speeds=True)
-    assert sets[0].terms == tuple(t.name for t in TERMS) and len(sets) == 5
+    assert sets[0].terms == tuple(t.name for t in TERMS) and len(sets) == 7
+    cross = full_term_set(IdentifyOptions(extra_terms=("cross_flow",)), propeller=False)
+    assert set(cross.terms) - {t.name for t in TERMS} == {"M_ww", "N_vv"}
+    assert cross.of("N")[-1] == "N_vv" and "M_ww" in cross.of("M")
     assert len({s.terms for s in sets}) == len(sets)
 
 
@@ -171,6 +174,62 @@ def test_biases_and_speed_damping_recovered_at_two_speeds(nps):
     assert res.term_set.of("Z")[-2:] == ("Z_B", "Z_w0") or "Z_B" in res.term_set.of("Z")
     for k in ("Z_B", "M_B", "Y_v0", "N_r0", "K_p0", "Y_v", "N_r", "Z_w", "M_q"):
         assert res.coefficients[k].identified == pytest.approx(truth.coefficients[k], rel=1e-6, abs=1e-12), k
+
+
+def test_cross_flow_moments_recovered(nps, U6):
+    """M_ww w V and N_vv v V flown with known values come back exactly; without the group the
+    yaw equation cannot fit the same data (its residual is far above round-off)."""
+    truth = nps.with_coefficients({"M_ww": 3e-3, "N_vv": -2e-2})
+    recs = [fly(truth, lambda t: np.full_like(t, U6), k=k) for k in range(2)]
+    o = IdentifyOptions(extra_terms=("cross_flow",), derivatives="measured")
+    res = identify(recs, truth, o)
+    for k in ("M_ww", "N_vv", "N_vr", "N_v", "M_w", "M_wq"):
+        assert res.coefficients[k].identified == pytest.approx(truth.coefficients[k], rel=1e-6), k
+    seed = identify(recs, truth, dataclasses.replace(o, extra_terms=()))
+    assert "N_vv" not in seed.coefficients
+    assert seed.dofs["N"].diagnostics.r2 < 1 - 1e-6 < res.dofs["N"].diagnostics.r2
+
+
+def test_constant_rate_damping_replaces_the_u_proportional_terms(nps, U6):
+    """A vehicle whose rate damping does not scale with speed (K_p0 c p ... in place of K_p u p
+    ...): at one training speed the group recovers it exactly, reports K_p, M_q, N_r as replaced
+    (0 in the identified model, so a candidate flies them at 0), and predicts another speed as
+    the truth does, where the seed's u-proportional fit of the same data does not."""
+    c = np.sqrt(nps.g * nps.L)
+    moved = {k: nps.coefficients[k] * U6 / c for k in ("K_p", "M_q", "N_r")}
+    truth = nps.with_coefficients({"K_p0": moved["K_p"], "M_q0": moved["M_q"], "N_r0": moved["N_r"]})
+    truth = truth.with_coefficients({"K_p": 0.0, "M_q": 0.0, "N_r": 0.0})
+    recs = [fly(truth, lambda t: np.full_like(t, U6), k=k) for k in range(2)]
+    o = IdentifyOptions(extra_terms=("constant_rate_damping",), derivatives="measured")
+    ts = full_term_set(o, propeller=False)
+    assert {"K_p0", "M_q0", "N_r0"} <= set(ts.terms) and not {"K_p", "M_q", "N_r"} & set(ts.terms)
+    res = identify(recs, nps, o)
+    for k in ("K_p0", "M_q0", "N_r0"):
+        assert res.coefficients[k].identified == pytest.approx(truth.coefficients[k], rel=1e-6), k
+    assert res.left_out() == {"K_p": 0.0, "M_q": 0.0, "N_r": 0.0}
+    assert "replaced by N_r0" in res.coefficients["N_r"].reason
+    seed = identify(recs, nps, dataclasses.replace(o, extra_terms=()))
+    assert seed.coefficients["N_r"].identified == pytest.approx(nps.coefficients["N_r"], rel=1e-6)
+    # at half the speed: the truth's prime rate damping doubles, the seed's stays
+    slow = fly(truth, lambda t: np.full_like(t, 0.5 * U6), seconds=60.0)
+    for model, err in ((res, 1e-6), (seed, 1e-2)):
+        flown = fly(model.apply_to(nps), lambda t: np.full_like(t, 0.5 * U6), seconds=60.0)
+        rel = np.linalg.norm(flown["r"] - slow["r"]) / np.linalg.norm(slow["r"])
+        assert (rel < err) if model is res else (rel > err), rel
+
+
+def test_term_set_candidates_add_their_groups_to_the_sessions():
+    from auvtui.ident.decisions import TERM_SETS
+
+    by = {ts.name: ts for ts in TERM_SETS}
+    cross, both = by["cross-flow terms"], by["cross-flow and constant terms"]
+    o = IdentifyOptions(extra_terms=("biases",))
+    assert cross.options(o).extra_terms == ("biases", "cross_flow") and not cross.options(o).constant_terms
+    assert both.options(o).constant_terms and both.options(o).extra_terms == ("biases", "cross_flow")
+    assert cross.options(IdentifyOptions(extra_terms=("cross_flow",))) is None  # the session's own
+    assert not cross.applies(IdentifyOptions(terms=("Y_v", "N_r")))  # listed terms: no other set
+    assert by["constant terms"].options(IdentifyOptions(constant_terms=True)) is None
+    assert by["constant rate damping"].options(o).extra_terms == ("biases", "constant_rate_damping")
 
 
 def test_speed_damping_is_not_added_at_one_speed(nps, U6):
