@@ -100,11 +100,15 @@ TERM_SETS: list[TermSet] = [
 def equation_error_values(identification: Identification) -> dict[str, float]:
     """The values an equation-error identification puts in its model (usable and plausible;
     the terms stepwise selection left out at 0)."""
-    return identification.left_out() | {
-        k: float(c.identified)
-        for k, c in identification.coefficients.items()
-        if c.excited and c.usable and c.identified is not None and plausible_prime(c.identified)
-    }
+    return (
+        identification.left_out()
+        | dict(identification.added_mass)
+        | {
+            k: float(c.identified)
+            for k, c in identification.coefficients.items()
+            if c.excited and c.usable and c.identified is not None and plausible_prime(c.identified)
+        }
+    )
 
 
 def heldout_data(

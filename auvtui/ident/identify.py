@@ -50,7 +50,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import Cancelled, InputError
-from ..model.dynamics import DOF_NAMES, DOFS, TERM_BY_NAME, TERMS_BY_DOF
+from ..model.dynamics import ADDED_MASS_BY_NAME, DOF_NAMES, DOFS, TERM_BY_NAME, TERMS_BY_DOF
 from ..model.vehicle import MAX_PRIME, Vehicle
 from ..progress import ProgressCallback, emit
 from .equation import (  # noqa: F401 - the data side of Eq. (7)-(9), importable from here as before
@@ -88,6 +88,7 @@ from .termsets import (
     SELECT,
     SEVERAL_SPEEDS,
     TermSet,
+    free_parameters,
     identified_dofs,
     replaced_terms,
     speed_spread,
@@ -210,6 +211,51 @@ def replaced_result(
         reference_is_truth=reference_is_truth,
         selected=False,
     )
+
+
+#: the equations whose own inertia (the diagonal added-mass term) the equation error can
+#: estimate: their restoring moment m g h fixes the scale (see :func:`added_mass_corrected`)
+EE_INERTIA_ROWS = ("K", "M")
+
+
+def added_mass_corrected(
+    data: PrimeData,
+    dof: str,
+    X: np.ndarray,
+    names: Sequence[str],
+    y: np.ndarray,
+    vehicle: Vehicle,
+    freed: Sequence[str],
+) -> tuple[np.ndarray, dict[str, float]]:
+    """The left side of equation ``dof`` with the freed added-mass terms of its row estimated
+    along: the left side was formed with the prior's mass matrix, so an added-mass term that is
+    off by d adds d x its acceleration to it (Eq. 1: M_prior acc = M_true acc + (added_true -
+    added_prior) acc_col). The joint least-squares fit on the regressors and these
+    accelerations gives d; the left side minus the d x acceleration columns is returned
+    (least squares on it gives the joint fit's coefficients) with the added-mass values
+    (prior + d, prime).
+
+    A row's own inertia (its diagonal term) is estimated only in the restoring rows K and M:
+    an equation of motion holds at any scale, and in Y, Z and N the only fixed terms that
+    would set the scale (m u r, m u q, (Iy - Ix) p q) are the seed's regressors or nearly
+    zero, so the diagonal term and the row's coefficients would trade against each other
+    (scaled together they predict the same motion); m g h fixes K's and M's scale."""
+    row = DOFS.index(dof) if dof in DOFS else None
+    mine = [
+        a
+        for a in (ADDED_MASS_BY_NAME[n] for n in freed)
+        if a.row == row and (a.col != a.row or dof in EE_INERTIA_ROWS)
+    ]
+    if not mine:
+        return y, {}
+    A = np.column_stack([data.acc[:, a.col] for a in mine])
+    cols = [X] + ([np.ones((len(y), 1))] if any(TERM_BY_NAME[n].is_constant for n in names) else [])
+    full = np.column_stack(cols + [A])
+    scale = np.sqrt(np.mean(full * full, axis=0))
+    scale[scale == 0] = 1.0
+    beta = np.linalg.lstsq(full / scale, y, rcond=None)[0] / scale
+    d = beta[-len(mine) :]
+    return y - A @ d, {a.name: float(vehicle.added_mass[a.name] + d[k]) for k, a in enumerate(mine)}
 
 
 @dataclass
@@ -459,6 +505,8 @@ def identify(
     coefs: dict[str, CoefficientResult] = {}
     dofs: dict[str, DofResult] = {}
     selections: dict[str, StepwiseResult] = {}
+    freed_added_mass = tuple(n for n in free_parameters(options, vehicle) if n in ADDED_MASS_BY_NAME)
+    added_mass: dict[str, float] = {}
     for i, dof in enumerate(dof_list):
         if cancel is not None and cancel.is_set():
             raise Cancelled("identification cancelled")
@@ -473,7 +521,12 @@ def identify(
         left_out: tuple[str, ...] = ()
         if options.terms == SELECT and names:
             names, left_out, selections[dof] = _select(data, names, T[dof])
-        fit = fit_equation(names, regressor_matrix(data, names), T[dof], options, cancel)
+        X = regressor_matrix(data, names)
+        target = T[dof]
+        if freed_added_mass:
+            target, found = added_mass_corrected(data, dof, X, names, target, vehicle, freed_added_mass)
+            added_mass |= found
+        fit = fit_equation(names, X, target, options, cancel)
         for k, share in enumerate(fit.share_pct()):
             coefs[names[k]] = coefficient_result(fit, k, share, dof, options, reference, truth)
             if dof in selections:
@@ -499,4 +552,5 @@ def identify(
         if selections
         else structure,
         selection=selections,
+        added_mass=added_mass,
     )

@@ -138,6 +138,8 @@ class Identification:
     decided_by: str = ""
     term_set: TermSet | None = None  # the model structure fitted (the selected one with ``select``)
     selection: dict[str, StepwiseResult] = field(default_factory=dict)  # per equation, ``select``
+    # added-mass terms ``free`` names, estimated by the equation error too (prime; empty: none)
+    added_mass: dict[str, float] = field(default_factory=dict)
 
     def structure(self) -> dict[str, Any] | None:
         """The model structure when it is not the seed model's default (for results.yaml):

@@ -218,6 +218,29 @@ def test_constant_rate_damping_replaces_the_u_proportional_terms(nps, U6):
         assert (rel < err) if model is res else (rel > err), rel
 
 
+def test_freed_added_mass_is_estimated_by_the_equation_error(nps, U6):
+    """The prior's cross-coupling added mass and roll / pitch inertia off: with ``free:
+    [added_mass]`` the equation error estimates them along (their accelerations as regressors
+    of their rows) and the coefficients come back exactly; without it they are biased. The
+    Y, Z, N rows' own inertia is not estimated (its scale trades against the row's terms)."""
+    off = {"N_vdot": 3.0, "Y_rdot": -2.0, "K_pdot": 1.5, "M_qdot": 1.2, "M_wdot": 0.5}
+    truth = nps.with_coefficients({k: f * nps.added_mass[k] for k, f in off.items()})
+    recs = [fly(truth, lambda t: np.full_like(t, U6), k=k) for k in range(2)]
+    o = IdentifyOptions(free=("added_mass",), derivatives="measured")
+    res = identify(recs, nps, o)
+    assert not {"Y_vdot", "Z_wdot", "N_rdot"} & set(res.added_mass)
+    for k in off:
+        assert res.added_mass[k] == pytest.approx(truth.added_mass[k], rel=1e-6), k
+    for k in ("N_r", "N_v", "N_dr", "Y_v", "Y_r", "K_p", "M_q", "M_w"):
+        assert res.coefficients[k].identified == pytest.approx(truth.coefficients[k], rel=1e-6), k
+    plain = identify(recs, nps, dataclasses.replace(o, free=()))
+    assert plain.added_mass == {}
+    assert plain.coefficients["N_r"].identified != pytest.approx(truth.coefficients["N_r"], rel=1e-3)
+    from auvtui.ident.decisions import equation_error_values
+
+    assert equation_error_values(res)["N_vdot"] == res.added_mass["N_vdot"]
+
+
 def test_term_set_candidates_add_their_groups_to_the_sessions():
     from auvtui.ident.decisions import TERM_SETS
 
