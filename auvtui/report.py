@@ -1047,7 +1047,7 @@ def output_files(res: PipelineResult, report_text: str) -> dict[str, str | objec
     from .model.vehicle import Vehicle
 
     files: dict[str, object] = {}
-    files["results.yaml"] = "# auvtui results (see README 'Batch outputs')\n" + yamlfile.dump(
+    files["results.yaml"] = "# auvtui results (see docs/batch.md, 'Batch outputs')\n" + yamlfile.dump(
         results_dict(res), sort_keys=False, width=100
     )
     ident: Vehicle = res.identified_vehicle

@@ -155,7 +155,7 @@ def log(record: Record, model: MeasurementModel, seed: int) -> Record:
 
 
 SESSION = """\
-# auvtui session: identify a vehicle from measured trial logs (README, "From a CSV log to an
+# auvtui session: identify a vehicle from measured trial logs (docs/logs.md, "From a CSV log to an
 # identified model"). The logs were made by tools/make_trial_logs.py from a vehicle that is not
 # npsauv2; npsauv2 is only the prior: geometry, mass, added mass and the starting coefficients.
 version: 1

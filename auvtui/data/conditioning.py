@@ -15,7 +15,7 @@ its centre sample as the window median, and a peak's centre deviation stays well
 3 MADs of its neighbours; a rate-gyro spike of 10 signal stds does not.
 
 Rate spikes enter both the regressors and the target of the equation-error fit, so a robust
-loss (Huber, epsilon-SVR) alone does not remove their damage; the filter does (README,
+loss (Huber, epsilon-SVR) alone does not remove their damage; the filter does (docs/measurement.md,
 "Noise and outliers").
 """
 

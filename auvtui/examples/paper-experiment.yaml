@@ -1,5 +1,5 @@
 # auvtui session: the seed paper's experiment (this is auvtui's built-in default session).
-# Format: see the README, "Session files". Every key is written out; all but `version` are optional.
+# Format: see docs/sessions.md. Every key is written out; all but `version` are optional.
 version: 1
 name: paper-experiment
 description: >-
@@ -10,7 +10,7 @@ vehicle: npsauv2          # bundled vehicle name, or a path relative to this fil
 speed_kn: 6.0             # or speed_m_s (exactly one of the two)
 dt: 0.02                  # s, 0 < dt <= 0.05
 seed: 0                   # noise seed (multistep inputs have their own seeds)
-measurement: {preset: none}  # what the sensors log (training runs only): README, "Measurement model"
+measurement: {preset: none}  # what the sensors log (training runs only): docs/measurement.md
 
 training:
   - {type: zigzag, amplitude_deg: 20.0, switch_deg: 20.0, first: starboard, executes: 0,
@@ -22,8 +22,8 @@ validation:
   - {type: turning_circle, rudder_deg: 25.0, side: starboard, start_s: 2.0, duration_s: 100.0}
 
 identification:
-  derivatives: auto       # auto | paper | central | savgol | measured (auto: README)
-  solver: ols             # svr | svr-fast | ols | ridge | huber (ols: README, "Noise and outliers")
+  derivatives: auto       # auto | paper | central | savgol | measured (auto: docs/measurement.md)
+  solver: ols             # svr | svr-fast | ols | ridge | huber (ols: docs/measurement.md, "Noise and outliers")
   C: null                 # null = the solver's scale-free default
   epsilon: null           # null = default (relative to the target's std)
   ridge_alpha: 1.0e-6     # ridge only
@@ -31,7 +31,7 @@ identification:
   terms: null             # null = every term of those DOFs
   share_threshold_pct: 1.0
   vif_threshold: 1000.0
-  savgol_window_s: null   # savgol only; null = from the sample interval (README)
+  savgol_window_s: null   # savgol only; null = from the sample interval (docs/measurement.md)
   savgol_order: 3         # savgol only
   despike: auto           # Hampel pre-filter: auto (measured data only) | on | off
   despike_window: 7       # samples

@@ -1,5 +1,5 @@
 # auvtui session: the seed paper's own identification procedure, step by step.
-# Format: see the README, "Session files".
+# Format: see docs/sessions.md.
 version: 1
 name: paper-procedure
 description: >-

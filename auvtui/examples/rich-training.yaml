@@ -1,5 +1,5 @@
 # auvtui session: a richer training set than the paper's single zigzag, so that every
-# term (heave, pitch and the bow planes included) is excited. Format: README, "Session files".
+# term (heave, pitch and the bow planes included) is excited. Format: docs/sessions.md.
 version: 1
 name: rich-training
 description: >-

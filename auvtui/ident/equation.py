@@ -20,7 +20,7 @@ if TYPE_CHECKING:  # pragma: no cover
     from ..data.record import AnyRecord
 
 #: the Savitzky-Golay window of ``savgol_window_s: null`` (auto): this many seconds, but at
-#: least 2 savgol_order + 3 samples (measured on the low preset: README, "Noise and outliers")
+#: least 2 savgol_order + 3 samples (measured on the low preset: docs/measurement.md, "Noise and outliers")
 AUTO_SAVGOL_WINDOW_S = 0.5
 EXCITATION_FLOOR = 1e-9  # a regressor whose RMS is below this (prime) is not excited
 

@@ -30,7 +30,7 @@ class IdentifyOptions:
     subclass :class:`auvtui.sessions.session.IdentificationSettings`.)"""
 
     derivatives: str = "auto"
-    solver: str = "ols"  # best with the despiking filter on (README, "Noise and outliers")
+    solver: str = "ols"  # best with the despiking filter on (docs/measurement.md, "Noise and outliers")
     C: float | None = None
     epsilon: float | None = None
     ridge_alpha: float = 1e-6
@@ -39,7 +39,7 @@ class IdentifyOptions:
     share_threshold_pct: float = 1.0
     vif_threshold: float = 1000.0
     savgol_window_s: float | None = None  # None: auto, from the sample interval
-    savgol_order: int = 3  # cubic: better than quartic on noisy data (README)
+    savgol_order: int = 3  # cubic: better than quartic on noisy data (docs/measurement.md)
     constant_terms: bool = False
     refine: str = "auto"
     interval_pct: float = 5.0  # flagged identifiable only with a 95 % interval within +- this % of the value

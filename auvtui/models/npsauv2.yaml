@@ -1,6 +1,6 @@
 # NPS AUV II (Swimmer Delivery Vehicle data of Healey & Lienard 1993), the default vehicle.
 #
-# Schema: see README "Vehicle files". Coefficients are prime (SNAME / Gertler-Hagen):
+# Schema: see docs/sessions.md, "Vehicle files". Coefficients are prime (SNAME / Gertler-Hagen):
 # force = 0.5 rho L^(2+k) C' (product), moment = 0.5 rho L^(3+k) C' (product),
 # k = number of angular rates in the product (u^2 and u^2 delta count 0).
 name: npsauv2

@@ -1,5 +1,5 @@
 # REMUS 100 (Prestero 2001), stored in SI exactly as published; the loader converts every value
-# to prime with 0.5 rho L^n (n as in README "Vehicle files") and the tests check the result.
+# to prime with 0.5 rho L^n (n as in docs/sessions.md, "Vehicle files") and the tests check the result.
 name: remus100
 description: >
   1.33 m, 0.191 m diameter torpedo AUV with cruciform tail fins (rudder pair, stern-plane pair).

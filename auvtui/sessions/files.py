@@ -101,7 +101,7 @@ def load_vehicle(ref: str | os.PathLike, base_dir: Path | None = None) -> Vehicl
 
 def save_vehicle(vehicle: Vehicle, path: Path) -> None:
     """Write a prime vehicle file atomically (temporary file, then rename)."""
-    text = "# Vehicle file written by auvtui (prime units; see README 'Vehicle files').\n"
+    text = "# Vehicle file written by auvtui (prime units; see docs/sessions.md, 'Vehicle files').\n"
     text += yamlfile.dump(vehicle.to_dict(), sort_keys=False, width=100)
     atomic_write_text(Path(path), text)
 
@@ -235,7 +235,7 @@ def session_text(session: Session, path: str | os.PathLike) -> tuple[Session, st
                 field="name",
                 allowed="plain text in name and description",
             )
-    return saved, "# auvtui session file, format version 1 (see the README, 'Session files').\n" + body
+    return saved, "# auvtui session file, format version 1 (see docs/sessions.md).\n" + body
 
 
 def save_session(session: Session, path: str | os.PathLike, *, os_errors: bool = False) -> Session:

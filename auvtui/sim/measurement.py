@@ -96,7 +96,7 @@ _LOW = {
 #: u 0.005 m/s (the DVL of v, w), x, y 0.1 m and z 0.01 m (a depth cell), p_dot .. r_dot
 #: 4.94e-3 rad/s^2 (a gyro differenced over 0.1 s: no sensor measures angular acceleration),
 #: dr, ds, db 1.745e-3 rad (0.1 deg, a potentiometer on the surface shaft). It scales the
-#: bound on explicit levels; the README suggests these values for explicit entries.
+#: bound on explicit levels; docs/measurement.md suggests these values for explicit entries.
 TYPICAL: dict[str, float] = {
     "u": 0.005,
     "x": 0.1,

@@ -98,7 +98,7 @@ def kernels_ready(maneuvers: Any) -> bool:
 def libsvm_estimate_s(n_samples: int) -> float:
     """Seconds a libsvm (SMO) fit of one equation of ``n_samples`` rows takes on a
     2-core machine, as it grows (about n^2): 2,000 samples take about 5 s per
-    equation (the README's 25 s for the paper's procedure over 5 equations)."""
+    equation (docs/development.md: 25 s for the paper's procedure over 5 equations)."""
     return 5.0 * (n_samples / 2000.0) ** 2
 
 
