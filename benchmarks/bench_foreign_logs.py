@@ -1,7 +1,7 @@
 """The same foreign runs as CSV, MATLAB v7.3 and multi-rate ROS 2 bags (ENU/FLU): do they
 identify alike, and is the bag's sensor noise found?
 
-Run: python benchmarks/bench_foreign_logs.py [--foreign DIR ...] [--no-runs]
+Run: python benchmarks/bench_foreign_logs.py [--foreign DIR ...] [--no-runs] [--spread N]
 
 DIR is a folder written by ``tools/make_foreign_logs.py`` (default /work/foreign/pvs-remus100:
 PythonVehicleSimulator's REMUS 100, noisy CSV logs at 50 Hz, the same noisy runs as v7.3 structs
@@ -15,7 +15,15 @@ sensor_msgs/JointState fins at 25 Hz in REP 103/105 frames). Give several DIRs (
 3. (unless --no-runs) the three sessions identified at the default grid, the bags with
    ``frame: enu-flu`` and no ``scale:`` but the fin sign (PVS's rudder turns the other way):
    per validation channel the median and largest |fit % difference| over the validation
-   logs, bag vs CSV and .mat vs CSV, the channels that hardly move (quiet) left out.
+   logs, bag vs CSV and .mat vs CSV, the channels that hardly move (quiet) left out;
+4. the same differences split in two: the bag's identified model replayed on the CSV logs
+   against the CSV's own model (the models differ: what the identification made of the
+   data) and the CSV's model on the bag logs against the CSV logs (the validation data
+   differ: a 0.1 s grid averages the 50 Hz IMU, so its channels carry less noise and fit
+   higher with the same model);
+5. with ``--spread N`` (printed first, also with --no-runs): for scale, N independent noise draws of the same runs as CSV (the
+   ``pvs-noisy`` seeds of bench_foreign.py): per channel the largest spread of one log's fit %
+   over the draws.
 
 Each session runs a few minutes on the two shared cores; the figures depend on no timing.
 """
@@ -31,10 +39,11 @@ import time
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 from auvtui.errors import InputError
 from auvtui.logs import read_log
-from auvtui.pipeline import run_session
+from auvtui.pipeline import PipelineResult, run_session, validate_session
 from auvtui.sessions.files import load_session
 
 BAG_COLUMNS = {
@@ -113,12 +122,20 @@ def custom_type_figures(foreign: Path) -> None:
     )
 
 
-def fits(session_file: Path) -> tuple[dict[str, dict[str, float]], dict[str, set[str]], float]:
+def fits(
+    session_file: Path,
+) -> tuple[dict[str, dict[str, float]], dict[str, set[str]], float, PipelineResult]:
     started = time.perf_counter()
     res = run_session(load_session(session_file))
     out = {v.maneuver: dict(v.fit_pct) for v in res.validation}
     quiet = {v.maneuver: set(v.quiet) for v in res.validation}
-    return out, quiet, time.perf_counter() - started
+    return out, quiet, time.perf_counter() - started, res
+
+
+def replayed(session_file: Path, res: PipelineResult) -> dict[str, dict[str, float]]:
+    """The fit % of ``res``'s identified model on the validation logs of ``session_file``."""
+    checks, _ = validate_session(load_session(session_file), res.vehicle, res.identified_vehicle)
+    return {v.maneuver: dict(v.fit_pct) for v in checks}
 
 
 def compare(a: dict, b: dict, quiet: dict) -> None:
@@ -136,29 +153,64 @@ def compare(a: dict, b: dict, quiet: dict) -> None:
         print(f"    {ch:6s} median |diff| {statistics.median(diffs):5.2f}  max {max(diffs):6.2f}{note}")
 
 
+def spread(clean: Path, draws: int) -> None:
+    """The largest spread of a log's fit % over ``draws`` noise draws of ``clean``'s runs."""
+    import bench_foreign  # the noisy copies of the foreign-vehicle benchmark
+
+    tables = []
+    for seed in range(draws):
+        with tempfile.TemporaryDirectory() as tmp:
+            res = run_session(load_session(bench_foreign.noisy_copy(clean, Path(tmp), seed)))
+        tables.append({v.maneuver: (dict(v.fit_pct), set(v.quiet)) for v in res.validation})
+    print(f"  for scale: {draws} noise draws of the CSV runs, the largest spread of a log's fit %:")
+    for ch in CHANNELS:
+        spreads = []
+        for log in tables[0]:
+            vals = [t[log][0][ch] for t in tables if ch in t[log][0] and ch not in t[log][1]]
+            if len(vals) == draws:
+                spreads.append((max(vals) - min(vals), log))
+        if spreads:
+            worst, log = max(spreads)
+            print(
+                f"    {ch:6s} median {statistics.median(s for s, _ in spreads):5.2f}  max {worst:6.2f} ({log})"
+            )
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument(
         "--foreign", action="append", type=Path, help="a make_foreign_logs.py folder (repeatable)"
     )
     ap.add_argument("--no-runs", action="store_true", help="skip the three identifications")
+    ap.add_argument("--spread", type=int, default=0, metavar="N", help="N noise draws of the CSV runs")
     args = ap.parse_args()
     for foreign in args.foreign or [Path("/work/foreign/pvs-remus100")]:
         print(f"{foreign}:")
         noise_figures(foreign)
         custom_type_figures(foreign)
+        if args.spread > 1:
+            spread(foreign / "clean", args.spread)
         if args.no_runs:
             continue
         with tempfile.TemporaryDirectory() as tmp:
             paths = sessions(foreign, Path(tmp))
             results = {name: fits(path) for name, path in paths.items()}
-        for name, (_, _, seconds) in results.items():
+            cross = {
+                "bag model on csv": replayed(paths["csv"], results["bags"][3]),
+                "csv model on bags": replayed(paths["bags"], results["csv"][3]),
+            }
+        for name, (_, _, seconds, _) in results.items():
             print(f"  {name} session identified and validated in {seconds:.0f} s")
-        csv_fits, csv_quiet, _ = results["csv"]
+        csv_fits, csv_quiet, _, _ = results["csv"]
         for other in ("bags", "mat"):
             quiet = {k: csv_quiet[k] | results[other][1].get(k, set()) for k in csv_quiet}
             print(f"  fit % of the validation logs, {other} vs csv (identified model, default grid):")
             compare(csv_fits, results[other][0], quiet)
+        quiet = {k: csv_quiet[k] | results["bags"][1].get(k, set()) for k in csv_quiet}
+        print("  of which the models (the bag's model vs the csv's, both on the csv logs):")
+        compare(csv_fits, cross["bag model on csv"], quiet)
+        print("  of which the validation data (the csv's model on the bag logs vs on the csv logs):")
+        compare(csv_fits, cross["csv model on bags"], quiet)
 
 
 if __name__ == "__main__":
