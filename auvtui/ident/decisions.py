@@ -49,6 +49,7 @@ class TermSet:
     description: str
     overrides: dict[str, Any] = dataclasses.field(default_factory=dict)
     groups: tuple[str, ...] = ()
+    free: tuple[str, ...] = ()  # added to the session's ``free`` (the equation error's added mass)
 
     def options(self, options: IdentifyOptions) -> IdentifyOptions | None:
         """The session's ``options`` with this term set, None when that changes nothing (the
@@ -56,10 +57,11 @@ class TermSet:
         if isinstance(options.terms, (list, tuple)):
             return None
         groups = tuple(options.extra_terms) + tuple(g for g in self.groups if g not in options.extra_terms)
+        free = tuple(options.free) + tuple(f for f in self.free if f not in options.free)
         same = all(getattr(options, k, None) == v for k, v in self.overrides.items())
-        if same and groups == tuple(options.extra_terms):
+        if same and groups == tuple(options.extra_terms) and free == tuple(options.free):
             return None
-        return dataclasses.replace(options, **self.overrides, extra_terms=groups)
+        return dataclasses.replace(options, **self.overrides, extra_terms=groups, free=free)
 
     def applies(self, options: IdentifyOptions) -> bool:
         return self.options(options) is not None
@@ -93,6 +95,24 @@ TERM_SETS: list[TermSet] = [
         "cross-flow terms, constant rate damping",
         "the cross-flow drag moments M_ww, N_vv and speed-independent rate damping K_p0, M_q0, N_r0",
         groups=("cross_flow", "constant_rate_damping"),
+    ),
+    TermSet(
+        "added mass",
+        "the prior's added mass corrected by the equation error (free: [added_mass])",
+        free=("added_mass",),
+    ),
+    TermSet(
+        "cross-flow and constant terms, added mass",
+        "the cross-flow moments, the constant terms and the equation error's added mass",
+        {"constant_terms": True},
+        groups=("cross_flow",),
+        free=("added_mass",),
+    ),
+    TermSet(
+        "constant rate damping, added mass",
+        "speed-independent rate damping and the equation error's added mass",
+        groups=("constant_rate_damping",),
+        free=("added_mass",),
     ),
 ]
 

@@ -253,6 +253,9 @@ def test_term_set_candidates_add_their_groups_to_the_sessions():
     assert not cross.applies(IdentifyOptions(terms=("Y_v", "N_r")))  # listed terms: no other set
     assert by["constant terms"].options(IdentifyOptions(constant_terms=True)) is None
     assert by["constant rate damping"].options(o).extra_terms == ("biases", "constant_rate_damping")
+    mass = by["added mass"]
+    assert mass.options(IdentifyOptions(free=("h",))).free == ("h", "added_mass")
+    assert mass.options(IdentifyOptions(free=("added_mass",))) is None
 
 
 def test_speed_damping_is_not_added_at_one_speed(nps, U6):
