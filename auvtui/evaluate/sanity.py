@@ -45,6 +45,11 @@ DAMPING_TERMS: dict[str, str] = {
     "N_r": "yaw",
     "N_rr": "yaw",
 }
+#: speed-independent rate damping (``constant_rate_damping``) and the u-proportional term it
+#: stands for: checked like it where that term is 0 (with both, only their sum at a speed
+#: must damp, so neither alone is checked)
+SPEED_INDEPENDENT_DAMPING: dict[str, str] = {"K_p0": "K_p", "M_q0": "M_q", "N_r0": "N_r"}
+DAMPING_TERMS.update({k: DAMPING_TERMS[v] for k, v in SPEED_INDEPENDENT_DAMPING.items()})
 #: control derivatives and their surface
 CONTROL_TERMS: dict[str, str] = {
     "Y_dr": "dr",
@@ -229,6 +234,9 @@ def damping_signs(
     out = []
     for name in DAMPING_TERMS:
         v = values.get(name)
+        base = SPEED_INDEPENDENT_DAMPING.get(name)
+        if base is not None and values.get(base, prior.coefficients.get(base, 0.0)) != 0.0:
+            continue
         if v is not None and math.isfinite(v) and v > 0.0:
             out.append((name, float(v), float(prior.coefficients.get(name, 0.0)), where))
     return out

@@ -58,6 +58,14 @@ def test_a_positive_roll_damping_is_reported(nps):
     assert model_sanity(nps, nps).warnings() == []
 
 
+def test_speed_independent_rate_damping_is_checked_where_it_replaces_the_seeds(nps):
+    alone = model_sanity(nps.with_coefficients({"N_r": 0.0, "N_r0": 0.001}), nps)
+    assert [d[0] for d in alone.damping] == ["N_r0"]
+    assert any("N_r0 = +100e-5 in the identified model destabilises yaw" in w for w in alone.warnings())
+    both = model_sanity(nps.with_coefficients({"N_r0": 0.0001}), nps)  # N_r still damps
+    assert both.damping == []
+
+
 def test_a_fit_value_is_reported_apart_from_the_model(nps):
     found = model_sanity(nps, nps, fit={"N_r": 0.003})
     assert found.damping == [("N_r", 0.003, nps.coefficients["N_r"], "fit")]
