@@ -31,6 +31,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..data.record import RECORD_INDEX
+from ..errors import InputError
 from ..model.dynamics import TERM_BY_NAME
 from ..model.vehicle import Vehicle, plausible_prime
 from .ittc import fit_percent
@@ -184,7 +185,13 @@ def fits_many(
         return out
     for rec in heldout.records:
         label = rec.label if heldout.by_fold else None
-        vehicles = [c.vehicle(prior, label) for c in candidates]
+        vehicles, unusable = [], set()
+        for i, c in enumerate(candidates):
+            try:
+                vehicles.append(c.vehicle(prior, label))
+            except InputError:  # e.g. a hybrid's added mass: a mass matrix not positive definite
+                vehicles.append(prior)
+                unusable.add(i)
         names = [c for c in CHANNELS if rec.has(c) and np.all(np.isfinite(rec[c]))]
         x0 = measured_initial_state(rec)
         # as in the validation: every identified candidate flies u, the prior when it can
@@ -196,7 +203,7 @@ def fits_many(
             X, status = replay_many([vehicles[i] for i in idx], rec, x0, surge=surge)
             for j, i in enumerate(idx):
                 fits, diverged = out[i]
-                if not status[j].ok:
+                if not status[j].ok or i in unusable:
                     diverged.append(rec.label)
                     fits[rec.label] = dict.fromkeys(names, FIT_FLOOR)
                     continue

@@ -471,6 +471,7 @@ def identify(
     Each equation is fitted on its own (:func:`fit_equation`), then each of its
     coefficients is judged (:func:`coefficient_result`)."""
     started = time.perf_counter()
+    original = results
     reference = vehicle if reference is None else reference
     _check_request(results, options)
     if reference_is_truth is None:
@@ -537,6 +538,20 @@ def identify(
             if TERM_BY_NAME[name].dof == dof and by in names:
                 coefs[name] = replaced_result(name, by, dof, reference, truth)
         dofs[dof] = DofResult(dof, names, fit.cond, fit.diag, bool(fit.excited), fit.note, fit.verdict)
+    if added_mass:
+        try:
+            vehicle.with_coefficients(added_mass)
+        except InputError as exc:  # e.g. a mass matrix that is not positive definite
+            plain = dataclasses.replace(
+                options, free=tuple(n for n in options.free if n != "added_mass" and n not in added_mass)
+            )
+            out = identify(original, vehicle, plain, reference, progress, cancel, reference_is_truth)
+            out.warnings.insert(
+                0,
+                f"the equation error's added-mass estimate is not usable ({exc.problem}): "
+                "fitted with the prior's added mass",
+            )
+            return dataclasses.replace(out, options=options)
     warnings += prior_mismatch_warnings(data, T, vehicle, options)
     emit(progress, "identify", 1.0, "identification done")
     return Identification(

@@ -85,6 +85,18 @@ def test_a_candidate_that_diverges_is_not_chosen(nps, held):
     assert table.chosen == "off"
 
 
+def test_a_candidate_whose_mass_matrix_is_impossible_scores_as_diverged(nps, held):
+    # a hybrid can combine the added-mass estimates of two candidates into a mass matrix that
+    # is not positive definite: it is flown nowhere, not an error of the whole comparison
+    cands = [
+        Candidate("impossible", "hybrid", {"K_vdot": 0.5, "Y_pdot": 0.5}),
+        Candidate("off", "equation-error", vertical_off(nps)),
+    ]
+    table = compare(nps, cands, HeldOut("validation logs", held), hybrids=False)
+    bad = table.score_of("impossible")
+    assert bad.diverged == [r.label for r in held] and table.chosen == "off"
+
+
 def test_scores_clip_each_fit():
     # one channel at -5000 % counts as -100 %: (100 + 90 - 100) / 3 = 30
     assert score_of({"a": {"psi": 100.0, "r": 90.0, "theta": -5000.0}}) == pytest.approx(30.0)

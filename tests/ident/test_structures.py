@@ -241,6 +241,27 @@ def test_freed_added_mass_is_estimated_by_the_equation_error(nps, U6):
     assert equation_error_values(res)["N_vdot"] == res.added_mass["N_vdot"]
 
 
+def test_an_unusable_added_mass_estimate_falls_back_to_the_prior(nps, U6, monkeypatch):
+    """An estimate whose mass matrix is not positive definite (NPS AUV II's logs gave one) is
+    not used: the identification is the one with the prior's added mass, with a warning."""
+    import auvtui.ident.identify as ident_module
+
+    recs = [fly(nps, lambda t: np.full_like(t, U6), seconds=60.0)]
+    real = ident_module.added_mass_corrected
+
+    def too_large(data, dof, X, names, y, vehicle, freed):
+        y, found = real(data, dof, X, names, y, vehicle, freed)
+        return y, found | ({"K_pdot": 10.0} if dof == "K" else {})
+
+    monkeypatch.setattr(ident_module, "added_mass_corrected", too_large)
+    o = IdentifyOptions(free=("added_mass",), derivatives="measured")
+    res = identify(recs, nps, o)
+    assert res.added_mass == {} and res.options.free == ("added_mass",)
+    assert "added-mass estimate is not usable" in res.warnings[0]
+    plain = identify(recs, nps, dataclasses.replace(o, free=()))
+    assert res.coefficients["K_p"].identified == plain.coefficients["K_p"].identified
+
+
 def test_term_set_candidates_add_their_groups_to_the_sessions():
     from auvtui.ident.decisions import TERM_SETS
 
