@@ -263,7 +263,7 @@ def test_an_unusable_added_mass_estimate_falls_back_to_the_prior(nps, U6, monkey
 
 
 def test_term_set_candidates_add_their_groups_to_the_sessions():
-    from auvtui.ident.decisions import TERM_SETS
+    from auvtui.ident.decisions import TERM_SETS, TermSet
 
     by = {ts.name: ts for ts in TERM_SETS}
     cross, both = by["cross-flow terms"], by["cross-flow and constant terms"]
@@ -274,7 +274,7 @@ def test_term_set_candidates_add_their_groups_to_the_sessions():
     assert not cross.applies(IdentifyOptions(terms=("Y_v", "N_r")))  # listed terms: no other set
     assert by["constant terms"].options(IdentifyOptions(constant_terms=True)) is None
     assert by["constant rate damping"].options(o).extra_terms == ("biases", "constant_rate_damping")
-    mass = by["added mass"]
+    mass = TermSet("added mass", "the equation error's added mass", free=("added_mass",))
     assert mass.options(IdentifyOptions(free=("h",))).free == ("h", "added_mass")
     assert mass.options(IdentifyOptions(free=("added_mass",))) is None
 
