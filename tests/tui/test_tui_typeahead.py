@@ -111,3 +111,30 @@ async def test_a_choice_picked_then_tab_and_digits_typed_fast_stay_in_the_next_f
         assert not refine.expanded
         assert c_field.value == "10"
         assert app.focused is c_field, app.focused
+
+
+@pytest.mark.parametrize("slow_dialog", [False, True])
+async def test_a_key_right_after_the_accepting_enter_goes_to_the_screen_below(
+    tmp_path, monkeypatch, slow_dialog
+):
+    """``e 5 enter r`` in one burst: the value is set and r runs the identification (the r
+    went to the closing dialog's number field, which refused it, when the next key was
+    sent as soon as the enter had bubbled up, before its Submitted closed the dialog)."""
+    monkeypatch.chdir(tmp_path)
+    if slow_dialog:
+        slow(NumberDialog, monkeypatch)
+    runs: list[int] = []
+    monkeypatch.setattr(AuvApp, "start_run", lambda self: runs.append(1))
+    app = AuvApp(short_session(), offer_recovery=False)
+    async with app.run_test(size=SIZE) as pilot:
+        await settle(app, pilot)
+        name = app.pane(ParametersPane).highlighted_name()
+        send_burst(app, ["e", "5", "enter", "r"])
+        await settle(app, pilot)
+        for _ in range(50):  # a loaded machine: up to 5 s for the keys' trips
+            if runs:
+                break
+            await pilot.pause(0.1)
+        assert len(app.screen_stack) == 1
+        assert app.vehicle.coefficients[name] == 5.0
+        assert runs == [1]
