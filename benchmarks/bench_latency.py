@@ -22,7 +22,7 @@ from auvtui.pipeline import run_session
 from auvtui.sessions.files import load_session, load_session_vehicle
 from auvtui.sim.measurement import MeasurementModel
 
-MOTION = ("u", "v", "w", "p", "q", "r", "phi", "theta", "psi")
+MOTION = ("u", "v", "w", "p", "q", "r", "x", "y", "z", "phi", "theta", "psi")
 
 
 def shares(base) -> dict[str, float]:

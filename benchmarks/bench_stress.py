@@ -38,7 +38,7 @@ from auvtui.sessions.files import load_session, load_session_vehicle, load_vehic
 from auvtui.sessions.logexport import export_files
 from auvtui.sim.measurement import PRESETS, MeasurementModel
 
-MOTION = ("u", "v", "w", "p", "q", "r", "phi", "theta", "psi")
+MOTION = ("u", "v", "w", "p", "q", "r", "x", "y", "z", "phi", "theta", "psi")
 CASES = ("none", "drift", "latency-20", "latency-100", "n0", "gm")
 COVERAGE_OK = 85.0
 

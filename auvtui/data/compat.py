@@ -49,7 +49,7 @@ from typing import Any, Protocol
 import numpy as np
 
 from .conditioning import despike, noise_sigma
-from .record import DEFLECTIONS, RECORD_INDEX, Record
+from .record import DEFLECTION_DELAYS, DEFLECTIONS, LOGGED_DEFLECTIONS, RECORD_INDEX, Record
 
 Z95 = 1.959963984540054
 #: the session option's values (``logs: {compatibility: ...}``)
@@ -296,6 +296,11 @@ def shift_channels(rec: Record, delays: Mapping[str, float]) -> Record:
     states = np.array(rec.states, dtype=float)
     defl = np.array(rec.deflections, dtype=float)
     u = np.array(rec.u, dtype=float)
+    meta = dict(rec.meta)
+    logged = meta.get(LOGGED_DEFLECTIONS)
+    total = dict(meta.get(DEFLECTION_DELAYS, {}))
+    if logged is None:
+        logged = np.array(rec.deflections, dtype=float)
     for ch, tau in delays.items():
         if tau == 0.0:
             continue
@@ -303,11 +308,18 @@ def shift_channels(rec: Record, delays: Mapping[str, float]) -> Record:
             u = _shifted(rec.t, u, tau)
         elif ch in DEFLECTIONS:
             j = DEFLECTIONS.index(ch)
-            defl[:, j] = _shifted(rec.t, defl[:, j], tau)
+            total[ch] = total.get(ch, 0.0) + float(tau)
+            defl[:, j] = _shifted(rec.t, logged[:, j], total[ch])
         else:
             j = RECORD_INDEX[ch]
             states[:, j] = _shifted(rec.t, states[:, j], tau)
-    return replace(rec, states=states, deflections=defl, u=u)
+    if total:
+        # the samples as logged and each deflection's delay: the servo reconstruction reads
+        # the servo path between the logged samples at the shifted instants
+        # (auvtui.sim.inputs.input_arrays), which the linear interpolation above cannot
+        meta[LOGGED_DEFLECTIONS] = logged
+        meta[DEFLECTION_DELAYS] = total
+    return replace(rec, states=states, deflections=defl, u=u, meta=meta)
 
 
 def _window_slices(n: int, dt: float, window_s: float) -> list[slice]:

@@ -27,6 +27,12 @@ from ..model.dynamics import ACCELERATIONS, STATES, SURFACES
 if TYPE_CHECKING:  # pragma: no cover
     from ..model.maneuvers import Maneuver
 
+#: ``Record.meta`` keys of a record whose deflections were moved in time
+#: (:func:`auvtui.data.compat.shift_channels`): the deflections as logged (n, 3) and each moved
+#: channel's delay (s), from which the servo reconstruction reads the path at the shifted instants
+LOGGED_DEFLECTIONS = "logged_deflections"
+DEFLECTION_DELAYS = "deflection_delays"
+
 
 class SimulatedRun(Protocol):
     """What :meth:`Record.from_sim` reads of a simulated run (a
@@ -167,6 +173,10 @@ class Record:
         def cut(a: np.ndarray | None) -> np.ndarray | None:
             return None if a is None else a[start:stop].copy()
 
+        meta = dict(self.meta)
+        if LOGGED_DEFLECTIONS in meta:
+            meta[LOGGED_DEFLECTIONS] = cut(meta[LOGGED_DEFLECTIONS])
+
         return replace(
             self,
             label=label or self.label,
@@ -177,7 +187,7 @@ class Record:
             accelerations=cut(self.accelerations),
             commands=cut(self.commands),
             rpm=cut(self.rpm),
-            meta=dict(self.meta),
+            meta=meta,
         )
 
     @classmethod

@@ -26,6 +26,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from ..data.record import DEFLECTION_DELAYS, DEFLECTIONS, LOGGED_DEFLECTIONS
 from ..errors import InputError, SimulationError
 from ..model import dynamics
 from ..model.dynamics import servo_rate
@@ -67,18 +68,21 @@ def input_arrays(
     if reconstruction == "servo" and vehicle is not None and len(U) > 1:
         from ..model.dynamics import SURFACES
 
+        logged = record.meta.get(LOGGED_DEFLECTIONS)
+        delays = record.meta.get(DEFLECTION_DELAYS, {})
         for j, surface in enumerate(SURFACES):
             lim = vehicle.limits[surface]
             if lim.max_deg <= 0:
                 continue
-            mid = servo_midpoints(
-                D[:, j],
-                float(record.dt),
-                np.radians(lim.max_deg),
-                np.radians(lim.rate_deg_s),
-                lim.time_constant_s,
-            )
-            INM[:-1, 1 + j] = mid
+            servo = (np.radians(lim.max_deg), np.radians(lim.rate_deg_s), lim.time_constant_s)
+            shift = float(delays.get(DEFLECTIONS[j], 0.0))
+            if shift and logged is not None and np.shape(logged) == D.shape:
+                # a deflection moved in time: the servo path between the logged samples
+                # read at the shifted instants (a linear interpolation cuts its corners)
+                column = np.nan_to_num(np.asarray(logged[:, j], dtype=float), nan=0.0)
+                IN[:, 1 + j], INM[:-1, 1 + j] = servo_shifted(column, float(record.dt), *servo, shift)
+                continue
+            INM[:-1, 1 + j] = servo_midpoints(D[:, j], float(record.dt), *servo)
     elif reconstruction not in RECONSTRUCTIONS:
         raise InputError(
             f"unknown input reconstruction {reconstruction!r}",
@@ -205,21 +209,34 @@ def _solve(
 
 @njit
 def _servo_midpoints_kernel(
-    delta: np.ndarray, h: float, limit: float, rate: float, tau: float, out: np.ndarray
+    delta: np.ndarray,
+    h: float,
+    limit: float,
+    rate: float,
+    tau: float,
+    out: np.ndarray,
+    c0: np.ndarray,
+    c1: np.ndarray,
+    switch: np.ndarray,
+    area: np.ndarray,
 ) -> int:
-    """Fill ``out`` (n - 1) with each interval's impulse-preserving midpoint (:func:`_effective`);
-    returns the number of intervals reconstructed with a command change inside."""
+    """Fill ``out`` (n - 1) with each interval's impulse-preserving midpoint (:func:`_effective`)
+    and the path found for each interval k: command ``c0[k]`` for ``switch[k]`` s, then
+    ``c1[k]``, its integral ``area[k]``; returns the number of intervals reconstructed with a
+    command change inside."""
     n = delta.shape[0]
     m = n - 1
     steps = max(2, int(np.ceil(SUBSTEPS_PER_TAU * h / tau)))
     cmd = np.empty(m)
-    area = np.empty(m)
     for k in range(m):
         if delta[k + 1] == delta[k] and (k == 0 or delta[k] == delta[k - 1]):
             cmd[k] = delta[k]  # at rest on its command
             area[k] = delta[k] * h
         else:
             cmd[k], area[k] = _solve(0, delta[k], delta[k + 1], 0.0, 0.0, h, limit, rate, tau, steps)
+        c0[k] = cmd[k]
+        c1[k] = cmd[k]
+        switch[k] = h
     switches = 0
     for k in range(m):
         d0, d1 = delta[k], delta[k + 1]
@@ -239,10 +256,84 @@ def _servo_midpoints_kernel(
         # the instant s that ends the interval on the logged deflection (monotone in s)
         if before * after > 0.0:
             continue  # no change of these commands explains it: the constant command stays
-        _, changed = _solve(1, d0, d1, cmd[k - 1], cmd[k + 1], h, limit, rate, tau, steps)
+        instant, changed = _solve(1, d0, d1, cmd[k - 1], cmd[k + 1], h, limit, rate, tau, steps)
         out[k] = _effective(d0, d1, changed, h)
+        c0[k], c1[k], switch[k], area[k] = cmd[k - 1], cmd[k + 1], instant, changed
         switches += 1
     return switches
+
+
+@njit
+def _partial(
+    delta: np.ndarray,
+    c0: np.ndarray,
+    c1: np.ndarray,
+    switch: np.ndarray,
+    area: np.ndarray,
+    k: int,
+    x: float,
+    h: float,
+    limit: float,
+    rate: float,
+    tau: float,
+    steps: int,
+) -> tuple[float, float]:
+    """(the path's value at ``x`` into interval ``k``, its integral over [0, x]); before the
+    first sample and after the last the end value is held."""
+    n = delta.shape[0]
+    if k < 0:
+        return delta[0], delta[0] * x
+    if k >= n - 1:
+        return delta[n - 1], delta[n - 1] * x
+    if x <= 0.0:
+        return delta[k], 0.0
+    if x >= h:
+        return delta[k + 1], area[k]
+    m = max(2, int(np.ceil(steps * x / h)))
+    return _servo_run(delta[k], c0[k], c1[k], min(switch[k], x), x, limit, rate, tau, m)
+
+
+@njit
+def _servo_shifted_kernel(
+    delta: np.ndarray,
+    h: float,
+    limit: float,
+    rate: float,
+    tau: float,
+    shift: float,
+    values: np.ndarray,
+    mids: np.ndarray,
+) -> None:
+    """Fill ``values`` (n) with the servo path between the samples ``delta`` read at
+    t_k + ``shift`` and ``mids`` (n - 1) with each shifted interval's impulse-preserving
+    midpoint (:func:`_effective` of the path's integral over [t_k, t_k+1] + shift)."""
+    n = delta.shape[0]
+    m = n - 1
+    c0 = np.empty(m)
+    c1 = np.empty(m)
+    switch = np.empty(m)
+    area = np.empty(m)
+    mid0 = np.empty(m)
+    _servo_midpoints_kernel(delta, h, limit, rate, tau, mid0, c0, c1, switch, area)
+    steps = max(2, int(np.ceil(SUBSTEPS_PER_TAU * h / tau)))
+    q = int(np.floor(shift / h))
+    x = shift - q * h
+    if x >= h:  # rounding
+        q += 1
+        x = 0.0
+    head = np.empty(n)  # integral over [t_k, t_k + shift - q h] of interval k's path
+    for j in range(n):
+        values[j], head[j] = _partial(delta, c0, c1, switch, area, j + q, x, h, limit, rate, tau, steps)
+    for j in range(m):
+        k = j + q
+        if k < 0:
+            full = delta[0] * h
+        elif k >= m:
+            full = delta[n - 1] * h
+        else:
+            full = area[k]
+        impulse = full - head[j] + head[j + 1]
+        mids[j] = _effective(values[j], values[j + 1], impulse, h)
 
 
 @njit
@@ -261,7 +352,27 @@ def servo_midpoints(delta: np.ndarray, dt: float, limit: float, rate: float, tau
     in an interval where neither neighbour's command holds, the path that switches from the
     previous interval's command to the next one's at the instant that ends on delta[k+1]
     (the servo of the simulator: commands change at events, between samples)."""
-    out = np.empty(max(len(delta) - 1, 0))
+    m = max(len(delta) - 1, 0)
+    out = np.empty(m)
     if len(delta) > 1:
-        _servo_midpoints_kernel(np.ascontiguousarray(delta, dtype=float), float(dt), limit, rate, tau, out)
+        work = [np.empty(m) for _ in range(4)]
+        _servo_midpoints_kernel(
+            np.ascontiguousarray(delta, dtype=float), float(dt), limit, rate, tau, out, *work
+        )
     return out
+
+
+def servo_shifted(
+    delta: np.ndarray, dt: float, limit: float, rate: float, tau: float, shift: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """(values, midpoints): the servo path of :func:`servo_midpoints` between the samples
+    ``delta`` (n,) read ``shift`` s later, at t_k + shift (a channel logged ``shift`` late),
+    and the impulse-preserving midpoint of every shifted interval (n - 1); before the first
+    sample and after the last the end values are held. Unlike a linear interpolation of the
+    samples, the shifted samples lie on the servo path."""
+    d = np.ascontiguousarray(delta, dtype=float)
+    values = d.copy()
+    mids = np.empty(max(len(d) - 1, 0))
+    if len(d) > 1:
+        _servo_shifted_kernel(d, float(dt), limit, rate, tau, float(shift), values, mids)
+    return values, mids

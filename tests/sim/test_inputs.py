@@ -9,7 +9,7 @@ import pytest
 from auvtui.data.record import Record
 from auvtui.errors import InputError
 from auvtui.model.maneuvers import MultiStep, Zigzag
-from auvtui.sim.inputs import input_arrays, servo_midpoints
+from auvtui.sim.inputs import input_arrays, servo_midpoints, servo_shifted
 from auvtui.sim.measurement import MeasurementModel, measure
 from auvtui.sim.simulate import simulate
 
@@ -77,6 +77,87 @@ def test_rate_limited_ramp_and_its_corners():
     want = (6 * np.array(means) - ds[:-1] - ds[1:]) / 4
     assert np.abs(mid - want).max() < 2e-6  # rad: the command and its change are found
     assert np.abs(0.5 * (ds[:-1] + ds[1:]) - want).max() > 1e-3  # linear interpolation is not
+
+
+def _ramp_path(fine, t_end=3.0, t_switch=0.4133):
+    """A rate-limited servo (20 deg/s, tau 0.1 s) reversing from +10 to -10 deg at
+    ``t_switch``, integrated finely (RK4, step ``fine``): (limit, rate, tau, t, path)."""
+    from auvtui.model.dynamics import servo_rate
+
+    lim, rate, tau = math.radians(20.0), math.radians(20.0), 0.1
+    tf = np.arange(0.0, t_end + 1e-9, fine)
+    d = np.empty_like(tf)
+    d[0] = math.radians(10.0)
+    for i in range(1, len(tf)):
+        c = math.radians(10.0) if tf[i - 1] < t_switch else math.radians(-10.0)
+        x = d[i - 1]
+        k1 = servo_rate(x, c, lim, rate, tau)
+        k2 = servo_rate(x + 0.5 * fine * k1, c, lim, rate, tau)
+        k3 = servo_rate(x + 0.5 * fine * k2, c, lim, rate, tau)
+        k4 = servo_rate(x + fine * k3, c, lim, rate, tau)
+        d[i] = x + fine / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+    return lim, rate, tau, tf, d
+
+
+@pytest.mark.parametrize("late_steps", [370, 1000, 1630, -250])
+def test_a_late_deflection_is_read_on_the_servo_path(late_steps):
+    """Deflections logged 37, 100, 163 ms late (and 25 ms early) at 10 Hz: read back at
+    t_k + latency on the reconstructed servo path, the samples and every interval's
+    impulse-preserving midpoint match the true path at t_k within 2e-6 rad; a linear
+    interpolation of the logged samples (what a shift of the samples gives) cuts the
+    reversal's corners by more than 1e-3 rad."""
+    fine, step = 1e-4, 1000
+    lim, rate, tau, tf, d = _ramp_path(fine, t_end=3.5, t_switch=0.9133)
+    late = late_steps * fine
+    k = np.arange(0, 3.0 / 0.1 + 1e-9).astype(int) * step
+    logged = d[np.clip(k - late_steps, 0, None)]  # logged(t_k) = d(t_k - late)
+    values, mids = servo_shifted(logged, 0.1, lim, rate, tau, late)
+    truth = d[k]
+    means = [np.trapezoid(d[a : a + step + 1], dx=fine) / 0.1 for a in k[:-1]]
+    want = (6 * np.array(means) - truth[:-1] - truth[1:]) / 4
+    inner = slice(3, len(k) - 3)  # away from the held ends
+    assert np.abs(values - truth)[inner].max() < 2e-6
+    assert np.abs(mids - want)[inner].max() < 2e-6
+    linear = np.interp(0.1 * np.arange(len(k)) + late, 0.1 * np.arange(len(k)), logged)
+    lin_mid = 0.5 * (linear[:-1] + linear[1:])
+    assert max(np.abs(linear - truth)[inner].max(), np.abs(lin_mid - want)[inner].max()) > 1e-3
+    # no shift: the samples as logged and the plain midpoints
+    v0, m0 = servo_shifted(logged, 0.1, lim, rate, tau, 0.0)
+    np.testing.assert_array_equal(v0, logged)
+    np.testing.assert_allclose(m0, servo_midpoints(logged, 0.1, lim, rate, tau), atol=1e-12)
+
+
+def test_a_shifted_records_replay_inputs_lie_on_the_servo_path(nps, U6):
+    """shift_channels moves the rudder of a 10 Hz log by 30 ms: the record's samples are the
+    linear interpolation, but the replay's inputs (servo reconstruction) are the simulator's
+    servo at t_k + 30 ms, its impulses within 2e-5 rad of the exact ones."""
+    from auvtui.data.compat import shift_channels
+
+    m = MultiStep(surfaces=("rudder",), amplitude_deg=20.0, hold_min_s=0.5, hold_max_s=1.5, duration_s=20)
+    run = simulate(nps, m, U6, 0.01)
+    fine = Record.from_sim(measure(run, MeasurementModel()))
+    rec = Record.from_sim(measure(run, MeasurementModel(rate_hz=10.0, latency_s={"dr": 0.03})))
+    moved = shift_channels(rec, {"dr": 0.03})
+    IN, INM = input_arrays(moved, "servo", nps)
+    truth = fine.deflections[::10, 0][: rec.n]  # dr at t_k, from the 100 Hz run
+    inner = slice(1, rec.n - 1)
+    assert np.abs(IN[:, 1] - truth)[inner].max() < 2e-5
+    assert np.abs(moved.deflections[:, 0] - truth)[inner].max() > 1e-3  # the linear shift
+    lim = nps.limits["rudder"]
+    means = _exact_means(
+        m.program(nps),
+        0,
+        math.radians(lim.max_deg),
+        math.radians(lim.rate_deg_s),
+        lim.time_constant_s,
+        20.0,
+        0.1,
+    )
+    want = (6 * means - truth[:-1] - truth[1:]) / 4
+    n = min(len(want), rec.n - 2)
+    assert np.abs(INM[1:n, 1] - want[1:n]).max() < 2e-5
+    # a window cut from the record keeps its own slice of the logged samples
+    assert moved.slice(5, 50).meta["logged_deflections"].shape == (45, 3)
 
 
 def _exact_means(program, surface, lim, rate, tau, t_end, dt, fine=1e-3):
