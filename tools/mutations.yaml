@@ -207,3 +207,10 @@
   new: "MAD_SCALE = 1.0"
   breaks: every estimated noise level (and the despike threshold)
   tests: ["tests/ident/test_refine.py::test_noise_level_from_second_differences", tests/data/test_conditioning.py]
+
+- name: residual blocks rounded to the nearest sample count
+  file: auvtui/ident/refine/options.py
+  old: "return max(1, math.ceil(block_s / dt - 1e-9))"
+  new: "return max(1, round(block_s / dt))"
+  breaks: the 0.1 s residual blocks at 25 Hz (0.08 s, a quarter more rows)
+  tests: [tests/ident/test_refine.py]

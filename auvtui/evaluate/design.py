@@ -43,7 +43,7 @@ import numpy as np
 from ..data.record import Record
 from ..errors import InputError
 from ..ident.refine.blas import single_threaded_blas
-from ..ident.refine.options import RefineOptions
+from ..ident.refine.options import RefineOptions, block_samples
 from ..ident.refine.problem import Problem
 from ..ident.refine.windows import make_windows
 from ..ident.uncertainty import Z95, interval_verdict
@@ -207,7 +207,7 @@ def _information(
     windows = [w for ws in per for w in ws]
     owner = [k for k, ws in enumerate(per) for _ in ws]
     dt = min(r.dt for r in records)
-    block = max(1, round(options.block_s / dt))
+    block = block_samples(options.block_s, dt)
     problem = Problem(vehicle, names, windows, options, None, None, (0.0, 1.0), "information", block)
     theta = np.array([float(vehicle.coefficients[k]) for k in names])
     problem.scale = np.maximum(np.abs(theta), 1e-8)

@@ -92,9 +92,9 @@ def _sim_steps(maneuvers: Any, dt: float) -> int:
 def refine_rows(samples: int, dt: float) -> int:
     """Residual rows of the output-error fit on ``samples`` of step ``dt``: one per block of
     about ``block_s`` and compared channel."""
-    from ..ident.refine.options import CHANNELS, RefineOptions
+    from ..ident.refine.options import CHANNELS, RefineOptions, block_samples
 
-    block = max(1, round(RefineOptions().block_s / dt)) if dt > 0 else 1
+    block = block_samples(RefineOptions().block_s, dt)
     return math.ceil(samples / block) * len(CHANNELS)
 
 

@@ -59,6 +59,17 @@ def test_interval_rule():
     assert interval_verdict(1.0, math.nan) == "no interval"
 
 
+def test_residual_blocks_span_at_least_the_block_length():
+    """Rows are means over the fewest samples spanning 0.1 s, typed here: 5 at 50 Hz, 3 at
+    25 Hz (rounding to the nearest gave 2: 0.08 s blocks, a quarter more rows), 2 at 20 Hz,
+    1 at 10 Hz and coarser; the memory estimate counts the same rows."""
+    from auvtui.ident.refine.options import block_samples
+    from auvtui.sessions.footprint import refine_rows
+
+    assert [block_samples(0.1, dt) for dt in (0.01, 0.02, 0.04, 0.05, 1 / 30, 0.1, 0.2)] == [10, 5, 3, 2, 3, 1, 1]
+    assert refine_rows(1000, 0.04) == 334 * 8
+
+
 def test_noise_level_from_second_differences():
     rng = np.random.default_rng(3)
     t = np.arange(0, 100, 0.02)

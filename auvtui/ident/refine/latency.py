@@ -40,7 +40,7 @@ from ...model.vehicle import Vehicle
 from ...progress import emit
 from ..uncertainty import Z95, ci95, interval_verdict, sandwich
 from .blas import single_threaded_blas
-from .options import Progress, RefineOptions
+from .options import Progress, RefineOptions, block_samples
 from .problem import Problem
 from .windows import make_windows
 
@@ -88,7 +88,7 @@ def _problem(
 ) -> Problem:
     windows = make_windows(records, sig, options, sigmas, prior)
     dt = min(r.dt for r in records)
-    block = max(1, round(options.block_s / dt))
+    block = block_samples(options.block_s, dt)
     return Problem(prior, names, windows, options, None, cancel, (0.0, 1.0), "latency", block)
 
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 from ...progress import ProgressCallback
@@ -35,7 +36,7 @@ class RefineOptions:
     xtol: float = 1e-6
     gtol: float = 1e-8
     rel_step: float = 1e-6  # forward-difference step, relative
-    block_s: float = 0.1  # residual rows are block means over about this (s)
+    block_s: float = 0.1  # residual rows are block means over at least this (s): block_samples
     correlation_s: float = 10.0  # residual autocorrelation used up to this lag (s)
     prune: bool = True  # the second fit puts uninformative coefficients at the prior
     intervals: bool = True  # False: the values only, stderr NaN (the Monte Carlo refits)
@@ -60,3 +61,12 @@ def flight_columns(options: RefineOptions) -> tuple[str, ...]:
     from ...sim.replay import columns
 
     return columns(options.surge, any(c in ACCELERATION_CHANNELS for c in options.channels))
+
+
+def block_samples(block_s: float, dt: float) -> int:
+    """Samples of step ``dt`` averaged into one residual row: the fewest that span at least
+    ``block_s`` (5 at 50 Hz, 3 at 25 Hz, 1 at 10 Hz). Rounding to the nearest took 2 at
+    25 Hz, 0.08 s blocks with a quarter more rows to fly and differentiate than 0.1 s."""
+    if dt <= 0:
+        return 1
+    return max(1, math.ceil(block_s / dt - 1e-9))

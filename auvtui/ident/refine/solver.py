@@ -28,7 +28,7 @@ from ..termsets import free_parameters
 from ..uncertainty import Z95, Uncertainty, ci95, interval_verdict, precision_verdict, sandwich, t95
 from .blas import single_threaded_blas
 from .jackknife import Groups, consistency, group_rows, jackknife_covariance, leave_one_out
-from .options import CHANNELS, MAX_RESTARTS, Progress, RefineOptions
+from .options import CHANNELS, MAX_RESTARTS, Progress, RefineOptions, block_samples
 from .problem import Problem
 from .windows import (
     Window,
@@ -264,7 +264,7 @@ def _refine(  # noqa: C901 - one sequence of fits, read top to bottom
     noise, src = channel_sigmas(records, options.channels, sigmas)
     windows = make_windows(records, noise, options, sigmas, prior)
     dt = min(r.dt for r in records)
-    block = max(1, round(options.block_s / dt))
+    block = block_samples(options.block_s, dt)
     theta_start = np.array([float(start.get(k, parameter_value(prior, k))) for k in free])
     theta_prior = np.array([float(parameter_value(prior, k)) for k in free])
     lo, hi = _bounds(theta_start, theta_prior, options.bound_factor)
