@@ -10,6 +10,8 @@ prior model on its own surge and deflections and compared with the measurement.
 Both front ends (``--batch`` and the TUI) call :func:`run_session` with the same
 ``progress(event)`` callback (:class:`~auvtui.progress.ProgressEvent`, the fraction
 of the whole run) and ``cancel`` event (a ``threading.Event``); it never imports Textual.
+A warning raised during the run (numpy's RuntimeWarnings) is counted into
+``PipelineResult.notes``, never printed (:mod:`auvtui.numwarnings`).
 """
 
 from __future__ import annotations
@@ -17,6 +19,8 @@ from __future__ import annotations
 import threading
 import time
 from dataclasses import dataclass, field
+
+import numpy as np
 
 from .data.record import Record
 from .errors import Cancelled, InputError
@@ -26,6 +30,7 @@ from .evaluate.outcome import Outcome, decide_outcome
 from .evaluate.sanity import Sanity, fin_signs, model_sanity
 from .evaluate.sensitivity import SensitivityResult, sensitivity
 from .evaluate.validate import ValidationResult, compare_models, validate_log
+from .executor import ExecutorSpec
 from .ident.decisions import (
     base_candidates,
     decide,
@@ -39,6 +44,7 @@ from .ident.identify import identify
 from .ident.results import Identification
 from .logs import LogData, LogSummary
 from .model.vehicle import Vehicle
+from .numwarnings import counted_warnings
 from .progress import ProgressCallback, ProgressEvent, emit
 from .sessions.files import load_session_vehicle
 from .sessions.logentry import LogEntry, is_log
@@ -92,6 +98,7 @@ class PipelineResult:
     records: list[Record] = field(default_factory=list)  # what identification saw, in order
     logs: list[LogUse] = field(default_factory=list)  # the log entries read
     peak_memory_mb: float | None = None  # the process's peak resident memory at the end
+    notes: list[str] = field(default_factory=list)  # warnings caught during the run, counted
     # decisions by prediction (:mod:`auvtui.ident.decisions`): the candidate models compared on
     # held-out data (None: a single candidate, nothing to compare); the model's adequacy and
     # physics sanity; the outcome judged by prediction (``outcome.status``, ``exit_code``)
@@ -145,11 +152,16 @@ def run_session(
     *,
     with_sensitivity: bool = False,
     monte_carlo: int = 0,
+    executor: ExecutorSpec | None = None,
 ) -> PipelineResult:
     """Run ``session`` end to end. Raises InputError for a bad session (naming the
-    session file), SimulationError when the reference model diverges, Cancelled on cancel."""
+    session file), SimulationError when the reference model diverges, Cancelled on cancel.
+    ``executor``: where the ``monte_carlo`` refits run (default: in this process)."""
     try:
-        return _run(session, progress, cancel, with_sensitivity, monte_carlo)
+        with counted_warnings() as caught:
+            result = _run(session, progress, cancel, with_sensitivity, monte_carlo, executor)
+        result.notes = [n for n in (caught.note(),) if n]
+        return result
     except InputError as exc:
         if exc.source is None and getattr(session, "source", None) is not None:
             raise exc.with_context(source=str(session.source)) from None
@@ -162,11 +174,22 @@ def _run(
     cancel: threading.Event | None,
     with_sensitivity: bool,
     monte_carlo: int = 0,
+    executor: ExecutorSpec | None = None,
 ) -> PipelineResult:
     timings: dict[str, float] = {}
     vehicle = session.check_maneuvers(load_session_vehicle(session))
     speed, dt = session.speed, session.dt
     t0 = time.perf_counter()
+    # the validation logs are read and checked first: one that cannot be replayed is refused
+    # before the training runs and the identification, not after them; they are also the
+    # held-out data every decision is judged on
+    val_logs: dict[int, LogData] = {
+        k: _read_log(session, entry, "validation", k, vehicle)
+        for k, entry in enumerate(session.validation)
+        if isinstance(entry, LogEntry)
+    }
+    for k, data in val_logs.items():
+        check_replayable(session, k, data)
     truth, training, records, logs = training_data(session, vehicle, _stage(progress, "simulate"), cancel)
     n_logs = len(logs)
     measured = bool(n_logs)
@@ -175,12 +198,6 @@ def _run(
     _check(cancel)
     # the fin sign convention of the training logs, before any fit
     fins = fin_signs([r for r in records if r.is_log], vehicle) if measured else []
-    # the validation logs, read now: they are the held-out data every decision is judged on
-    val_logs: dict[int, LogData] = {}
-    for k, entry in enumerate(session.validation):
-        if isinstance(entry, LogEntry):
-            _check(cancel)
-            val_logs[k] = _read_log(session, entry, "validation", k, vehicle)
     surge = session.identification.model == "6dof"
     heldout = heldout_data([rec for data in val_logs.values() for rec in data.records], records, surge)
 
@@ -232,6 +249,7 @@ def _run(
             cancel=cancel,
             monte_carlo_n=monte_carlo,
             seed=noise_streams(session.seed, STREAM_MONTE_CARLO, 1)[0],
+            executor=executor,
             # measured data: the rejected coefficients keep the best-predicting candidate's
             # values; simulated: the prior's (it made the data)
             chooser=refinement_chooser(vehicle, base, heldout) if measured and heldout is not None else None,
@@ -323,6 +341,35 @@ def _run(
     )
 
 
+@dataclass
+class SessionOutcome:
+    """One session of a ``--batch`` of several, as a worker hands it back: the result, or
+    the exit code and one-line message of its failure."""
+
+    result: PipelineResult | None
+    code: int = 0
+    message: str = ""
+    seconds: float = 0.0
+
+
+def run_session_task(
+    session: Session, with_sensitivity: bool = False, monte_carlo: int = 0
+) -> SessionOutcome:
+    """:func:`run_session` as a task of an executor (a worker process or a Dask worker): a
+    session's own failure is its outcome (exit 2 for its input, 1 for a failed run), not an
+    exception that would stop the other sessions. Its Monte Carlo refits run in the worker."""
+    from .errors import AuvError, SimulationError
+
+    started = time.perf_counter()
+    try:
+        res = run_session(session, with_sensitivity=with_sensitivity, monte_carlo=monte_carlo)
+    except InputError as exc:
+        return SessionOutcome(None, 2, str(exc), time.perf_counter() - started)
+    except (SimulationError, Cancelled, AuvError, OSError) as exc:
+        return SessionOutcome(None, 1, str(exc), time.perf_counter() - started)
+    return SessionOutcome(res, 0, "", time.perf_counter() - started)
+
+
 def _adequacy(identification: Identification) -> Adequacy:
     """The adequacy of the fit: the output-error residual tests when the refinement ran, else
     the equation-error R^2 alone; either way with the equations' R^2."""
@@ -374,6 +421,33 @@ def training_data(
         else:
             records.append(Record.from_sim(next(runs)))
     return truth, training, records, logs
+
+
+def check_replayable(session: Session, k: int, data: LogData) -> None:
+    """A validation log is replayed on its own surge u(t), which the model needs positive
+    (the vehicle under way) at every sample: refuse one that is not, naming the log, the
+    first such sample and what to do."""
+    for rec in data.records:
+        u = rec.u
+        bad = ~(u > 0)
+        if not bad.any():
+            continue
+        i = int(np.argmax(bad))
+        column = data.summary.columns.get("u", "u")
+        mostly = float(np.mean(bad)) > 0.5
+        raise InputError(
+            f"surge u is {float(u[i]):.3g} m/s at t = {float(rec.t[i] - rec.t[0]):.2f} s of "
+            f"{rec.label} ({int(bad.sum())} of {rec.n} samples <= 0); a validation log is "
+            "replayed on its own surge, which must stay positive",
+            source=data.summary.file,
+            field=f"validation[{k}].u (column {column!r})",
+            allowed="a log under way throughout: "
+            + (
+                "flip the sign with scale: {u: -1} if the log counts forward speed negative"
+                if mostly
+                else "cut the stretch with start_s / end_s"
+            ),
+        )
 
 
 def _read_log(session: Session, entry: LogEntry, group: str, k: int, vehicle: Vehicle) -> LogData:

@@ -298,9 +298,16 @@ def validate_log(
 
     x0 = measured_initial_state(record)
     runs = {}
-    for key, vehicle in (("identified", identified), ("prior", prior)):
-        fly_u = surge and (key == "identified" or flies_surge(vehicle, record))
-        runs[key] = replay(vehicle, record, x0, label=f"{record.label} ({key})", errors="return", surge=fly_u)
+    try:
+        for key, vehicle in (("identified", identified), ("prior", prior)):
+            fly_u = surge and (key == "identified" or flies_surge(vehicle, record))
+            runs[key] = replay(
+                vehicle, record, x0, label=f"{record.label} ({key})", errors="return", surge=fly_u
+            )
+    except SimulationError as exc:  # inputs no model can be flown on (surge <= 0): a result
+        return ValidationResult(
+            record.label, record, None, measured=True, error=str(exc), prior_error=str(exc)
+        )
     out = ValidationResult(
         record.label,
         record,

@@ -509,6 +509,9 @@ GEOMETRY_FIELDS: tuple[Field, ...] = (
     Field("Iy_prime", "number", lo=0.0, lo_open=True, help="Iy / (0.5 rho L^5) (prime files)"),
     Field("Iz", "number", lo=0.0, lo_open=True, unit="kg m^2", help="the yaw moment of inertia (SI files)"),
     Field("Iz_prime", "number", lo=0.0, lo_open=True, help="Iz / (0.5 rho L^5) (prime files)"),
+    # read by auvtui.model.plausibility: the vehicle's density against the water
+    Field("D", "number", lo=0.0, lo_open=True, unit="m", help="the hull's largest diameter (optional)"),
+    Field("volume", "number", lo=0.0, lo_open=True, unit="m^3", help="the displaced volume (optional)"),
 )
 #: one surface of ``control_limits:`` (servo rate and first-order time constant: beyond
 #: SERVO_RANGES the actuator model under- or overflows)

@@ -1,6 +1,7 @@
 """Sessions: the session file's model and checks (session), reading and saving sessions
-and vehicles (files), log entries (logentry) and the export of simulated runs as logs
-(logexport).
+and vehicles (files), log entries (logentry), the export of simulated runs as logs
+(logexport), a session's estimated peak memory (footprint) and the size of a log read
+without parsing it (logprobe).
 
 The names below load their module on first use (:func:`auvtui.lazy_api`)."""
 
@@ -27,6 +28,11 @@ __getattr__, __all__ = lazy_api(
             "LogEntry",
             "is_log",
         ),
+        "footprint": (
+            "estimate_session",
+            "check_session_memory",
+        ),
+        "logprobe": ("probe_log",),
         "logexport": (
             "export_session_logs",
             "write_log_csv",

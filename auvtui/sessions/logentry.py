@@ -45,8 +45,6 @@ from ..fields import Field, check_all, names, table
 if TYPE_CHECKING:  # pragma: no cover
     from ..logs import LogData, LogScan
 
-_DURATIONS: dict[tuple, float] = {}
-
 
 def _check_file(value: Any, where: str, done: Mapping[str, Any]) -> str:
     file = os.fspath(value) if isinstance(value, os.PathLike) else value
@@ -420,21 +418,16 @@ class LogEntry:
 
     @property
     def duration_s(self) -> float:
-        """Seconds of data the log gives (read once per file version; NaN when the entry has
-        no resolved file or the file cannot be read). Like a maneuver's ``duration_s``."""
+        """Seconds of data the log's window spans, from its time stamps' index
+        (:meth:`scan` through :func:`auvtui.sessions.logprobe.probe_log`: no sample parsed,
+        so a session with a 10 GB log loads at once; NaN when the entry has no resolved file
+        or the file cannot be scanned). Like a maneuver's ``duration_s``."""
         if self.resolved is None:
             return math.nan
-        try:
-            stamp = os.stat(self.resolved).st_mtime_ns
-        except OSError:
-            return math.nan
-        key = (self._identity(), stamp)
-        if key not in _DURATIONS:
-            try:
-                _DURATIONS[key] = self.info(None).duration_s
-            except Exception:  # noqa: BLE001 - a display value; read errors surface on a run
-                _DURATIONS[key] = math.nan
-        return _DURATIONS[key]
+        from .logprobe import probe_log
+
+        probe = probe_log(self, None)
+        return probe.duration_s if probe is not None and math.isfinite(probe.duration_s) else math.nan
 
     # ---- the file ----------------------------------------------------------------------
     def path(self, base_dir: Path | None) -> Path:

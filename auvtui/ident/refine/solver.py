@@ -8,7 +8,7 @@ import dataclasses
 import math
 import threading
 import time
-from collections.abc import Callable, Iterator, Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
@@ -19,6 +19,7 @@ from ...data.record import RECORD_INDEX, Record
 from ...errors import Cancelled, InputError
 from ...evaluate.adequacy import Adequacy, add_consistency, residual_adequacy
 from ...evaluate.candidates import Candidate
+from ...executor import INLINE, ExecutorSpec, open_executor, run_tasks, task_seeds
 from ...model.dynamics import ACCELERATIONS, TERM_BY_NAME
 from ...model.vehicle import PHYSICAL, Vehicle, plausible_prime
 from ...progress import emit
@@ -576,6 +577,54 @@ def block_bootstrap_index(n: int, block: int, rng: np.random.Generator) -> np.nd
     return idx % n
 
 
+def monte_carlo_refit(
+    clean: Sequence[tuple[Record, Any]],
+    prior: Vehicle,
+    start: Mapping[str, float],
+    names: Sequence[str],
+    sigmas: Mapping[str, float],
+    options: RefineOptions,
+    out_sigmas: Mapping[str, float],
+    in_sig: np.ndarray,
+    stream: np.random.SeedSequence,
+    noise: str = "white",
+) -> list[float]:
+    """One Monte Carlo seed (a task of :func:`monte_carlo`): the records flown by the refined
+    model (``clean``: each record and its flight) with noise on the compared channels
+    (``white``: of ``out_sigmas``; ``residuals``: a block bootstrap of the fit's residuals)
+    and ``in_sig`` on the deflections, drawn from ``stream`` (a SeedSequence), refitted from
+    ``start``. Returns the refitted values of ``names``."""
+    rng = np.random.default_rng(stream)
+    synth = []
+    for rec, flown in clean:
+        states = np.array(rec.states, dtype=float)
+        u = np.array(rec.u, dtype=float)
+        acc = None if rec.accelerations is None else np.array(rec.accelerations, dtype=float)
+        if noise == "residuals":
+            pick = block_bootstrap_index(rec.n, max(2, round(MC_BLOCK_S / rec.dt)), rng)
+        for c in options.channels:
+            if not rec.has(c) or (c in ACCELERATIONS and acc is None):
+                continue
+            model = np.asarray(flown[c], dtype=float)
+            if noise == "residuals":
+                e = np.nan_to_num(measured_channel(rec, c) - model)
+                noisy = model + e[pick]
+            else:
+                noisy = model + rng.normal(0.0, out_sigmas[c], rec.n)
+            if c == "u":
+                u = noisy
+            elif c in RECORD_INDEX:
+                states[:, RECORD_INDEX[c]] = noisy
+            elif acc is not None:
+                acc[:, ACCELERATIONS.index(c)] = noisy
+        defl = np.array(rec.deflections, dtype=float)
+        if np.any(in_sig > 0):  # the logged inputs are noisy too (errors in variables)
+            defl = defl + rng.normal(size=defl.shape) * in_sig[None, :]
+        synth.append(dataclasses.replace(rec, states=states, deflections=defl, u=u, accelerations=acc))
+    res = refine(synth, prior, start, names, sigmas, options)
+    return [res.values[name] for name in names]
+
+
 def monte_carlo(
     records: Sequence[Record],
     prior: Vehicle,
@@ -585,6 +634,7 @@ def monte_carlo(
     options: RefineOptions = RefineOptions(),
     progress: Progress | None = None,
     cancel: threading.Event | None = None,
+    executor: ExecutorSpec | None = None,
     noise: str = "auto",
 ) -> dict[str, Any]:
     """The spread of the refined coefficients over ``n`` noise seeds (a parametric
@@ -595,8 +645,9 @@ def monte_carlo(
     bootstrap of the fit's own residuals, blocks of :data:`MC_BLOCK_S` taken at the same
     instants in every channel, so the draws keep the residuals' colour and their
     correlation across channels) or ``auto`` (``residuals`` when the adequacy tests failed,
-    else ``white``). Draw k uses child k of ``seed`` (a ``numpy.random.SeedSequence``), so
-    the draws are independent and the same whatever runs them. Returns the summary stored in
+    else ``white``). Draw k uses child k of ``seed`` (an int or a ``numpy.random.SeedSequence``)
+    and is refitted on ``executor`` (default: in this process), so the draws are independent
+    and the numbers do not depend on where they ran. Returns the summary stored in
     ``result.monte_carlo``: ``n``, ``noise``, ``stderr`` per coefficient, ``ratio`` (MC /
     analytic), ``median_ratio``, ``disagree`` (ratio outside 1/2 .. 2)."""
     if noise not in MC_NOISE:
@@ -623,55 +674,26 @@ def monte_carlo(
             field="--monte-carlo",
             allowed="a run whose refined model flies",
         )
-    root = seed if isinstance(seed, np.random.SeedSequence) else np.random.SeedSequence(int(seed))
-    streams = [np.random.SeedSequence(root.entropy, spawn_key=(*root.spawn_key, k)) for k in range(n)]
     in_sig = input_noise_sigmas(records, result.input_sigmas)
     start = {k: result.values[k] for k in names}
     # the refits need only their values: no intervals (the fits do not depend on them)
     quick = dataclasses.replace(options, prune=False, max_nfev=8, intervals=False)
     sigmas = {**result.input_sigmas, **result.sigmas}
+    # one task per seed, each with its own random stream: the same numbers on any executor
+    tasks = [
+        (clean, prior, start, names, sigmas, quick, dict(result.sigmas), in_sig, child, noise)
+        for child in task_seeds(seed, n)
+    ]
+    emit(progress, "refine", 0.0, f"Monte Carlo over {n} seeds on {(executor or INLINE).describe()}")
 
-    def datasets() -> Iterator[list[Record]]:
-        """The noisy copies of the records, seed after seed (one in memory at a time)."""
-        for k in range(n):
-            rng = np.random.default_rng(streams[k])
-            synth = []
-            for rec, flown in clean:
-                states = np.array(rec.states, dtype=float)
-                u = np.array(rec.u, dtype=float)
-                acc = None if rec.accelerations is None else np.array(rec.accelerations, dtype=float)
-                if noise == "residuals":
-                    pick = block_bootstrap_index(rec.n, max(2, round(MC_BLOCK_S / rec.dt)), rng)
-                for c in options.channels:
-                    if not rec.has(c) or (c in ACCELERATIONS and acc is None):
-                        continue
-                    model = np.asarray(flown[c], dtype=float)
-                    if noise == "residuals":
-                        e = np.nan_to_num(measured_channel(rec, c) - model)
-                        noisy = model + e[pick]
-                    else:
-                        noisy = model + rng.normal(0.0, result.sigmas[c], rec.n)
-                    if c == "u":
-                        u = noisy
-                    elif c in RECORD_INDEX:
-                        states[:, RECORD_INDEX[c]] = noisy
-                    elif acc is not None:
-                        acc[:, ACCELERATIONS.index(c)] = noisy
-                defl = np.array(rec.deflections, dtype=float)
-                if np.any(in_sig > 0):  # the logged inputs are noisy too (errors in variables)
-                    defl = defl + rng.normal(size=defl.shape) * in_sig[None, :]
-                synth.append(
-                    dataclasses.replace(rec, states=states, deflections=defl, u=u, accelerations=acc)
-                )
-            yield synth
+    def done(k: int, total: int) -> None:
+        emit(progress, "refine", k / max(total, 1), f"Monte Carlo seed {k} of {total} refitted")
 
-    draws = []
-    for k, synth in enumerate(datasets()):
-        if cancel is not None and cancel.is_set():
-            raise Cancelled("Monte Carlo cancelled")
-        emit(progress, "refine", k / max(n, 1), f"Monte Carlo seed {k + 1} of {n}")
-        res = refine(synth, prior, start, names, sigmas, quick, cancel=cancel)
-        draws.append([res.values[name] for name in names])
+    try:
+        with open_executor(executor or INLINE, tasks=n) as pool:
+            draws = run_tasks(pool, monte_carlo_refit, tasks, cancel=cancel, done=done)
+    except Cancelled:
+        raise Cancelled("Monte Carlo cancelled") from None
     D = np.array(draws)
     sd = D.std(axis=0, ddof=1) if n > 1 else np.full(len(names), math.nan)
     ratio = {
@@ -749,6 +771,7 @@ def refine_identification(
     monte_carlo_n: int = 0,
     seed: int | np.random.SeedSequence = 0,
     chooser: Chooser | None = None,
+    executor: ExecutorSpec | None = None,
 ) -> Identification:
     """``identification`` (equation error) refined by output error on ``records``: a
     new Identification whose coefficients carry the refined values, output-error
@@ -768,7 +791,9 @@ def refine_identification(
     base = prior.with_coefficients(left_out) if left_out else prior
     res = refine(records, base, start, free, sigmas, options, progress, cancel, chooser)
     if monte_carlo_n > 0:
-        res.monte_carlo = monte_carlo(records, base, res, monte_carlo_n, seed, options, progress, cancel)
+        res.monte_carlo = monte_carlo(
+            records, base, res, monte_carlo_n, seed, options, progress, cancel, executor=executor
+        )
     coefs = {}
     for name, c in identification.coefficients.items():
         if name not in res.values and c.selected is False:
