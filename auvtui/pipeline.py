@@ -18,10 +18,12 @@ from __future__ import annotations
 
 import threading
 import time
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 
 import numpy as np
 
+from .data.compat import Compatibility, apply_compatibility
 from .data.record import Record
 from .errors import Cancelled, InputError
 from .evaluate.adequacy import Adequacy, equation_adequacy, set_equations
@@ -99,6 +101,7 @@ class PipelineResult:
     logs: list[LogUse] = field(default_factory=list)  # the log entries read
     peak_memory_mb: float | None = None  # the process's peak resident memory at the end
     notes: list[str] = field(default_factory=list)  # warnings caught during the run, counted
+    compatibility: Compatibility | None = None  # the sensor errors of the measured training data
     # decisions by prediction (:mod:`auvtui.ident.decisions`): the candidate models compared on
     # held-out data (None: a single candidate, nothing to compare); the model's adequacy and
     # physics sanity; the outcome judged by prediction (``outcome.status``, ``exit_code``)
@@ -191,6 +194,7 @@ def _run(
     for k, data in val_logs.items():
         check_replayable(session, k, data)
     truth, training, records, logs = training_data(session, vehicle, _stage(progress, "simulate"), cancel)
+    records, compat = compatible_records(session, records)
     n_logs = len(logs)
     measured = bool(n_logs)
     model = session.measurement
@@ -213,6 +217,8 @@ def _run(
         cancel=cancel,
         reference_is_truth=not n_logs,
     )
+    if compat is not None and compat.significant and not compat.applied:
+        result.warnings.append(compatibility_warning(compat))
     # the candidates of the comparison: the prior (measured data), the equation error, the term
     # sets; only worth the work when there is something to compare
     base = (
@@ -253,6 +259,7 @@ def _run(
             # measured data: the rejected coefficients keep the best-predicting candidate's
             # values; simulated: the prior's (it made the data)
             chooser=refinement_chooser(vehicle, base, heldout) if measured and heldout is not None else None,
+            latency=ident.latency,
         )
         timings["refine"] = time.perf_counter() - t0
         _check(cancel)
@@ -266,33 +273,19 @@ def _run(
     timings["decide"] = time.perf_counter() - t0
     adequacy = _adequacy(result)
     fit_values = {k: c.identified for k, c in result.coefficients.items() if c.identified is not None}
-    sanity = model_sanity(identified, vehicle, speed, fit_values)
+    # a sign the data do not give (the 95 % interval holds zero) is not judged
+    sign_unknown = {
+        k for k, c in result.coefficients.items() if c.ci95 is not None and c.ci95[0] <= 0.0 <= c.ci95[1]
+    }
+    sanity = model_sanity(identified, vehicle, speed, fit_values, sign_unknown)
     sanity.fin_signs = fins
     result.warnings.extend(adequacy.warnings() + sanity.warnings())
 
     t0 = time.perf_counter()
-    p = _stage(progress, "validate")
-    n_val_logs = sum(is_log(m) for m in session.validation)
-    emit(
-        p,
-        "validate",
-        0.0,
-        f"validating on {len(session.validation)} maneuver{'' if len(session.validation) == 1 else 's'}"
-        + (f" ({n_val_logs} of them logs)" if n_val_logs else ""),
+    checks, val_uses = validate_session(
+        session, vehicle, identified, _stage(progress, "validate"), cancel, read=val_logs
     )
-    sim_val = [m for m in session.validation if not isinstance(m, LogEntry)]
-    sim_checks = iter(
-        compare_models(vehicle, identified, sim_val, speed, dt, progress=p, cancel=cancel) if sim_val else []
-    )
-    checks: list[ValidationResult] = []
-    for k, entry in enumerate(session.validation):
-        if isinstance(entry, LogEntry):
-            _check(cancel)
-            data = val_logs[k]
-            logs.append(LogUse("validation", k, entry, data.summary, len(data.records)))
-            checks.extend(validate_log(vehicle, identified, rec, surge=surge) for rec in data.records)
-        else:
-            checks.append(next(sim_checks))
+    logs.extend(val_uses)
     timings["validate"] = time.perf_counter() - t0
     outcome = decide_outcome(result, checks, candidates, measured)
     diverged = [v.maneuver for v in checks if v.error]
@@ -338,6 +331,30 @@ def _run(
         adequacy=adequacy,
         sanity=sanity,
         outcome=outcome,
+        compatibility=compat,
+    )
+
+
+def compatible_records(session: Session, records: list[Record]) -> tuple[list[Record], Compatibility | None]:
+    """The training records after data compatibility (session ``logs: {compatibility: ...}``):
+    the sensor errors estimated over the measured records together (one set of sensors) and,
+    under ``correct``, removed from them; noise-free simulated records pass unchanged."""
+    mode = session.logs.compatibility_mode
+    measured = [k for k, r in enumerate(records) if r.is_measured]
+    if mode == "off" or not measured:
+        return records, None
+    fixed, compat = apply_compatibility([records[k] for k in measured], mode)
+    out = list(records)
+    for k, rec in zip(measured, fixed):
+        out[k] = rec
+    return out, compat
+
+
+def compatibility_warning(compat: Compatibility) -> str:
+    """The warning of significant sensor errors left in the data (``estimate``)."""
+    return (
+        compat.summary()
+        + "; the identification used the data as logged (logs: {compatibility: correct} removes them)"
     )
 
 
@@ -368,6 +385,52 @@ def run_session_task(
     except (SimulationError, Cancelled, AuvError, OSError) as exc:
         return SessionOutcome(None, 1, str(exc), time.perf_counter() - started)
     return SessionOutcome(res, 0, "", time.perf_counter() - started)
+
+
+def validate_session(
+    session: Session,
+    vehicle: Vehicle,
+    identified: Vehicle,
+    progress: ProgressCallback | None = None,
+    cancel: threading.Event | None = None,
+    read: Mapping[int, LogData] | None = None,
+) -> tuple[list[ValidationResult], list[LogUse]]:
+    """Every validation entry of ``session`` checked, in order: a simulated maneuver flown
+    by both models (``vehicle``, the reference, and ``identified``), a log replayed by both
+    on its own inputs (one result per segment); (results, the validation logs read).
+    ``read``: the validation logs already read, by index. Deterministic: the TUI calls it
+    again to re-create the series of a run it reloads."""
+    n_val_logs = sum(is_log(m) for m in session.validation)
+    emit(
+        progress,
+        "validate",
+        0.0,
+        f"validating on {len(session.validation)} maneuver{'' if len(session.validation) == 1 else 's'}"
+        + (f" ({n_val_logs} of them logs)" if n_val_logs else ""),
+    )
+    speed, dt = session.speed, session.dt
+    surge = session.identification.model == "6dof"  # the surge equation is flown too
+    sim_val = [m for m in session.validation if not isinstance(m, LogEntry)]
+    sim_checks = iter(
+        compare_models(vehicle, identified, sim_val, speed, dt, progress=progress, cancel=cancel)
+        if sim_val
+        else []
+    )
+    checks: list[ValidationResult] = []
+    logs: list[LogUse] = []
+    for k, entry in enumerate(session.validation):
+        if isinstance(entry, LogEntry):
+            _check(cancel)
+            data = (
+                read[k]
+                if read is not None and k in read
+                else _read_log(session, entry, "validation", k, vehicle)
+            )
+            logs.append(LogUse("validation", k, entry, data.summary, len(data.records)))
+            checks.extend(validate_log(vehicle, identified, rec, surge=surge) for rec in data.records)
+        else:
+            checks.append(next(sim_checks))
+    return checks, logs
 
 
 def _adequacy(identification: Identification) -> Adequacy:

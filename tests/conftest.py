@@ -45,12 +45,62 @@ def pytest_collection_finish(session):
     own garbage (Textual's widget cycles) is collected as before, in larger batches."""
     import gc
 
+    import hypothesis.internal.observability  # noqa: F401 - see pytest_sessionfinish
+
     gc.collect()
     gc.freeze()
     gc.set_threshold(*GC_THRESHOLDS)
 
 
+@pytest.hookimpl(tryfirst=True)
+def pytest_sessionfinish(session, exitstatus):
+    """A worker must end within 5 s of its last test, or execnet sends it a SIGINT (the
+    KeyboardInterrupt, raised in whatever runs then, hypothesis's gc callback say, ended
+    the run with a traceback warning although every test passed). Its end was slow: the
+    hypothesis plugin imported hypothesis for its summary (imported above, with the rest,
+    before the first test), and pytest's last collections walked every object the tests
+    left (frozen now: the process ends, nothing needs freeing). Then the controller checks
+    that no test left files in the repository (see :func:`left_files_check`)."""
+    import gc
+
+    gc.freeze()
+    left_files_check(session)
+
+
 GC_THRESHOLDS = (50_000, 20, 10)  # CPython's are (700, 10, 10)
+
+REPO = Path(__file__).resolve().parents[1]
+LEFT_FILES = pytest.StashKey[set]()
+
+
+def repo_files() -> set[str]:
+    """The repository's top-level and tests/ entries a test could leave behind (hidden
+    folders and caches aside)."""
+    out = set()
+    for folder in (REPO, REPO / "tests"):
+        for name in os.listdir(folder):
+            if not name.startswith(".") and name != "__pycache__":
+                out.add(str((folder / name).relative_to(REPO)))
+    return out
+
+
+def pytest_sessionstart(session):
+    if not hasattr(session.config, "workerinput"):  # the controller (or a run without xdist)
+        session.config.stash[LEFT_FILES] = repo_files()
+
+
+def left_files_check(session) -> None:
+    """A test that leaves files in the repository is a defect: the run fails naming them."""
+    if hasattr(session.config, "workerinput") or LEFT_FILES not in session.config.stash:
+        return
+    new = sorted(repo_files() - session.config.stash[LEFT_FILES])
+    if new:
+        session.config.get_terminal_writer().line()
+        session.config.get_terminal_writer().line(
+            f"tests left files in the repository (a test must write under tmp_path): {', '.join(new)}",
+            red=True,
+        )
+        session.exitstatus = pytest.ExitCode.TESTS_FAILED
 
 
 def pytest_collection_modifyitems(config, items):

@@ -39,6 +39,8 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any, ClassVar
 
 from .. import checks
+from ..data.compat import DEFAULT_MODE as DEFAULT_COMPATIBILITY
+from ..data.compat import MODES as COMPATIBILITY_MODES
 from ..errors import InputError
 from ..fields import Field, check_all, names, table
 
@@ -186,10 +188,20 @@ LOG_FIELDS: tuple[Field, ...] = (
 )
 # fmt: on
 LOG_FIELDS_BY_NAME = table(LOG_FIELDS)
-#: the keys a session's ``logs:`` mapping may give for all its log entries
-DEFAULT_KEYS = ("format", "columns", "units", "scale", "noise", "frame", "msg_types")
-#: the ``logs:`` mapping's fields: those of a log entry
-DEFAULT_FIELDS: tuple[Field, ...] = tuple(LOG_FIELDS_BY_NAME[k] for k in DEFAULT_KEYS)
+#: the keys a session's ``logs:`` mapping may give for all its log entries, and its own:
+#: ``compatibility``, the data compatibility of the session's measured training data
+DEFAULT_KEYS = ("format", "columns", "units", "scale", "noise", "frame", "msg_types", "compatibility")
+COMPATIBILITY_FIELD = Field(
+    "compatibility",
+    "choice",
+    choices=COMPATIBILITY_MODES,
+    nullable=True,
+    help=f"sensor biases, scale factors and delays from the kinematics (default: {DEFAULT_COMPATIBILITY})",
+)
+#: the ``logs:`` mapping's fields: those of a log entry, and compatibility
+DEFAULT_FIELDS: tuple[Field, ...] = tuple(LOG_FIELDS_BY_NAME[k] for k in DEFAULT_KEYS[:-1]) + (
+    COMPATIBILITY_FIELD,
+)
 _MAPPINGS = ("columns", "units", "scale", "noise")
 
 
@@ -200,11 +212,28 @@ def _absolute(path: str, base_dir: Path | None) -> str:
     return os.path.normpath(os.path.abspath(p)) if base_dir is not None or p.is_absolute() else str(p)
 
 
+def installed_file(path: str) -> bool:
+    """Whether ``path`` lies inside the installed package (a bundled example's log) or the
+    Python environment that runs it: a path relative to a user's file would climb into
+    the installation, and break when either moves."""
+    import sys
+
+    target = os.path.realpath(path)
+    roots = {os.path.realpath(Path(__file__).resolve().parents[1])}
+    if sys.prefix != sys.base_prefix:  # a virtual environment
+        roots.add(os.path.realpath(sys.prefix))
+    return any(os.path.commonpath([target, root]) == root for root in roots)
+
+
 def _rebased(path: str, base_dir: Path | None, folder: Path) -> str:
-    """``path`` (relative to ``base_dir``) made relative to ``folder`` (absolute kept)."""
+    """``path`` (relative to ``base_dir``) made relative to ``folder`` (absolute kept); a
+    file of the installation (a bundled example's log) is written absolute unless ``folder``
+    is in the installation too."""
     if Path(path).expanduser().is_absolute() or base_dir is None:
         return path
     target = os.path.abspath(Path(base_dir) / Path(path).expanduser())
+    if installed_file(target) and not installed_file(os.path.abspath(folder)):
+        return target
     try:
         return Path(os.path.relpath(target, os.path.abspath(folder))).as_posix()
     except ValueError:  # another drive (Windows): keep it absolute
@@ -223,6 +252,8 @@ class LogDefaults:
     noise: Mapping[str, float] = field(default_factory=dict)
     frame: str | None = None
     msg_types: tuple[str, ...] = ()
+    #: :data:`auvtui.data.compat.MODES`; None: the default, :data:`~auvtui.data.compat.DEFAULT_MODE`
+    compatibility: str | None = None
 
     def __post_init__(self) -> None:
         check_all(DEFAULT_FIELDS, self)
@@ -230,6 +261,11 @@ class LogDefaults:
     @property
     def empty(self) -> bool:
         return self == LogDefaults()
+
+    @property
+    def compatibility_mode(self) -> str:
+        """The data-compatibility mode in force (the default when none is given)."""
+        return self.compatibility or DEFAULT_COMPATIBILITY
 
     def to_dict(self) -> dict[str, Any]:
         out: dict[str, Any] = {}
@@ -460,24 +496,32 @@ class LogEntry:
         segment, and the summary). Errors name the log file."""
         from ..logs import read_log
 
-        self.check_file(base_dir)
-        eff = self.effective()
+        args, eff = self._source(base_dir, vehicle)
         return read_log(
             self.path(base_dir),
-            format=eff["format"],
-            columns=eff["columns"] or None,
-            units=eff["units"] or None,
+            **args,
             scale=eff["scale"] or None,
             noise=eff["noise"] or None,
-            frame=eff["frame"],
-            msg_types=eff["msg_types"] or None,
-            start_s=self.start_s,
-            end_s=self.end_s,
-            dt=self.dt,
             label=self.label(),
-            vehicle=vehicle,
-            variable=self.variable,
         )
+
+    def _source(self, base_dir: Path | None, vehicle: Any) -> tuple[dict[str, Any], dict[str, Any]]:
+        """The arguments a read and a scan of the file share (the file checked first), and
+        the entry's effective settings."""
+        self.check_file(base_dir)
+        eff = self.effective()
+        return {
+            "format": eff["format"],
+            "columns": eff["columns"] or None,
+            "units": eff["units"] or None,
+            "frame": eff["frame"],
+            "msg_types": eff["msg_types"] or None,
+            "start_s": self.start_s,
+            "end_s": self.end_s,
+            "dt": self.dt,
+            "vehicle": vehicle,
+            "variable": self.variable,
+        }, eff
 
     def info(self, base_dir: Path | None, vehicle: Any = None) -> LogInfo:
         """What a list of entries shows (the TUI's Maneuvers pane): label, file, duration,
@@ -500,21 +544,7 @@ class LogEntry:
         read makes. A file that cannot be scanned raises InputError."""
         from ..logs import scan_log
 
-        self.check_file(base_dir)
-        eff = self.effective()
-        return scan_log(
-            self.path(base_dir),
-            format=eff["format"],
-            columns=eff["columns"] or None,
-            units=eff["units"] or None,
-            frame=eff["frame"],
-            msg_types=eff["msg_types"] or None,
-            start_s=self.start_s,
-            end_s=self.end_s,
-            dt=self.dt,
-            vehicle=vehicle,
-            variable=self.variable,
-        )
+        return scan_log(self.path(base_dir), **self._source(base_dir, vehicle)[0])
 
 
 @dataclass(frozen=True)

@@ -140,6 +140,8 @@ class IdentificationSettings(IdentifyOptions):
         out: dict[str, Any] = {}
         for f in fields(self):
             value = getattr(self, f.name)
+            if f.name == "latency" and not value:
+                continue  # written only when given
             if f.name in _STRUCTURE_KEYS and value == f.default:
                 continue
             out[f.name] = list(value) if isinstance(value, tuple) else value

@@ -26,6 +26,7 @@ from ..progress import ProgressEvent
 from ..sessions.files import available_vehicles, list_examples, load_session
 from ..sessions.session import Session, default_session
 from ..sim.measurement import CHANNEL_VALUES_EXAMPLE
+from ..text import printable, printable_line
 from . import compat
 from .commands import ActionsProvider
 from .dialogs import (
@@ -38,7 +39,7 @@ from .dialogs import (
     session_settings,
 )
 from .footer import KeyFooter
-from .messages import ReferenceReady, RunFinished, RunProgress
+from .messages import ReferenceReady, RunFinished, RunProgress, RunRebuilt
 from .panes import (
     PANES,
     IdentificationPane,
@@ -48,7 +49,7 @@ from .panes import (
     PlotsPane,
 )
 from .panes.identification import decision_log
-from .screens import HelpScreen, HistoryScreen, help_text
+from .screens import HelpScreen, HistoryScreen, TrustScreen, help_text
 from .state.workspace import Workspace
 from .themes import (
     ANSI_DARK,
@@ -66,6 +67,7 @@ if TYPE_CHECKING:  # pragma: no cover
     from ..model.maneuvers import Maneuver
     from ..model.vehicle import Vehicle
     from ..sessions.logentry import LogEntry
+    from .state.archive import StoredRun
 
 compat.apply()
 
@@ -156,6 +158,7 @@ class AuvApp(App):
         # theme into black on black)
         super().__init__(ansi_color=True if no_color() else None)
         self.workspace = Workspace(session, path)
+        self.workspace.is_open = lambda: self.is_running  # its files are left behind once closed
         self.offer_recovery = offer_recovery
         self.cancel_event: threading.Event | None = None
         self.wide = False
@@ -163,7 +166,7 @@ class AuvApp(App):
         self.preparing_simulator = False
         self.design_cache: dict[str, Any] = {}  # the maneuver design of the latest run result
         self.release_armed = False
-        self.typeahead = TypeAhead(self, self._deliver_key, lambda: screen_ready(self.screen))
+        self.typeahead = TypeAhead(self, self._deliver_key, self.top_ready)
         self.crash: BaseException | None = None
         self.crash_text = ""
         self.register_theme(ANSI_DARK)
@@ -201,6 +204,22 @@ class AuvApp(App):
     def overrides(self) -> dict[str, float]:
         return self.workspace.overrides
 
+    def notify(
+        self,
+        message: str,
+        *,
+        title: str = "",
+        severity: Any = "information",
+        timeout: float | None = None,
+        markup: bool = False,
+    ) -> None:
+        """Textual's notification, shown as plain text: a message quotes file names, log
+        columns and labels, which Textual would parse as markup (a column ``[/]`` raised,
+        ``[draft]`` vanished) and whose escape sequences the terminal would obey."""
+        super().notify(
+            printable(message), title=printable_line(title), severity=severity, timeout=timeout, markup=False
+        )
+
     # ---- layout -------------------------------------------------------------------
     def compose(self) -> ComposeResult:
         yield Header()
@@ -222,6 +241,8 @@ class AuvApp(App):
         self.call_after_refresh(self.simulate_reference)
         if self.offer_recovery:
             self.call_after_refresh(self.check_recovery)
+        else:
+            self.call_after_refresh(self.show_latest_run)
 
     def on_resize(self, event: events.Resize) -> None:
         self.apply_layout(event.size.width, event.size.height)
@@ -230,8 +251,11 @@ class AuvApp(App):
         self.wide = width >= WIDE_MIN[0] and height >= WIDE_MIN[1]
         self.screen.set_class(self.wide, "-wide")
         tabs = self.query_one(TabbedContent)
+        titles = {cls.pane_id: cls.title for cls in PANES}
         for tab_pane in tabs.query(TabPane):
             tab_pane.display = self.wide or tab_pane.id == tabs.active
+            # the grid has no tabs: each pane's frame carries its title (key and name)
+            tab_pane.border_title = titles.get(tab_pane.id or "", "") if self.wide else None
 
     def pane(self, cls: type[Pane]) -> Any:
         return self.query_one(cls)
@@ -266,8 +290,8 @@ class AuvApp(App):
             self.title = "auvtui" + (" *" if self.modified else "")
             self.sub_title = PREPARING
             return
-        self.title = self.workspace.title()
-        self.sub_title = self.session.name
+        self.title = printable_line(self.workspace.title())
+        self.sub_title = printable_line(self.session.name)
 
     def set_preparing(self, preparing: bool) -> None:
         """The app-wide state while numba compiles the simulator (a fresh install or
@@ -542,7 +566,13 @@ class AuvApp(App):
         except Exception as exc:  # noqa: BLE001 - reported, never a traceback
             self.post_message(RunFinished(None, f"{type(exc).__name__}: {exc}", run_id, error=True))
         else:
-            self.post_message(RunFinished(result, "done", run_id))
+            from ..report import text_report
+
+            try:  # the report.txt text is kept with the run: made here, not in the UI thread
+                report = text_report(result)
+            except Exception:  # noqa: BLE001 - made again on export, where an error shows
+                report = None
+            self.post_message(RunFinished(result, "done", run_id, report=report))
 
     def on_run_progress(self, message: RunProgress) -> None:
         if self.shutting_down:  # a worker's message after the panes were taken down
@@ -568,12 +598,13 @@ class AuvApp(App):
         if message.run_id != ws.run_id:
             return
         if message.result is not None:
-            record = ws.finish_run(message.result)
+            record = ws.finish_run(message.result, message.report)
+            error = ws.save_history()  # may give the run the next free number (another auvtui)
+            ws.shown_run = record.number
             for line in decision_log(message.result):
                 self.add_log(line)
             self.add_log(f"done in {record.seconds:.1f} s (run {record.number} kept in the history: h)")
             self.notify(f"identification done: run {record.number}")
-            error = ws.save_history()
             if error:
                 self.notify(error, severity="warning", timeout=20)
         elif message.error:
@@ -669,6 +700,20 @@ class AuvApp(App):
             return
         self.push_screen(HistoryScreen(self.workspace.runs))
 
+    def show_trust(self) -> None:
+        """The adequacy tests, the candidate models and every warning of the shown run."""
+        from .panes.identification import trust_detail
+
+        if self.result is None:
+            self.notify("no finished run yet: press r to run the identification")
+            return
+        shown = self.workspace.shown_run
+        title = (f"Run {shown}" if shown is not None else "The run") + (
+            ": how far to trust it (up/down scroll, escape closes)"
+        )
+        width = max(40, self.size.width - 4)
+        self.push_screen(TrustScreen(title, trust_detail(self.result, width)))
+
     def suggest_maneuvers(self) -> None:
         """The suggestion overlay on the latest run (which must carry output-error intervals)."""
         res = self.result
@@ -762,12 +807,16 @@ class AuvApp(App):
         if self.cancel_event is not None:
             self.cancel_event.set()
         old_recovery = self.workspace.recovery_file()
+        old_state_runs = None if self.workspace.owns_file else self.workspace.history_file()
         error = self.workspace.load(ref)
         if error:
             return error
         from .state.recovery import remove_quietly
+        from .state.workspace import remove_run_bundle
 
         remove_quietly(old_recovery)
+        if old_state_runs is not None:  # saved, or the user chose to lose them
+            remove_run_bundle(old_state_runs)
         for pane in self.panes():
             pane.reset_inputs()
         self.session_changed()
@@ -821,11 +870,27 @@ class AuvApp(App):
         if ws.path is None or ws.is_example:
             self.action_save_as(then)
             return
-        error = self.save_to(ws.path)
-        if error:
-            self.notify(error, severity="error", timeout=10)
-        elif then is not None:
-            then()
+        path = ws.path
+
+        def save_now() -> None:
+            error = self.save_to(path)
+            if error:
+                self.notify(error, severity="error", timeout=10)
+            elif then is not None:
+                then()
+
+        changed = ws.changed_on_disk()
+        if changed is None:
+            save_now()
+            return
+
+        def done(choice: str | None) -> None:
+            if choice == "overwrite":
+                save_now()
+
+        self.push_screen(
+            ConfirmDialog(changed, [("overwrite", "Overwrite"), ("cancel", "Cancel")], focus="cancel"), done
+        )
 
     def action_save_as(self, then: Callable[[], object] | None = None) -> None:
         def check(text: str) -> str | None:
@@ -875,30 +940,118 @@ class AuvApp(App):
                 self.notify(error, severity="warning", timeout=10)
 
     def check_recovery(self) -> None:
-        found = self.workspace.pending_recovery()
-        if found is None:
+        """Offer what an earlier auvtui left of this session (unsaved edits, runs of a
+        session without a file), one offer at a time; a file that cannot be read is set
+        aside with a notice, never a crash."""
+        try:
+            found = self.workspace.left_behind()
+        except Exception as exc:  # noqa: BLE001 - a bad leftover never stops the app
+            self.notify(
+                f"earlier files of this session not checked: {type(exc).__name__}: {exc}", severity="warning"
+            )
             return
-        path, when = found
+        for notice in found.notices:
+            self.notify(notice, severity="warning", timeout=20)
+        if not found.offered:
+            self.show_latest_run()
+            return
+        parts = []
+        if found.recovery is not None:
+            parts.append(f"unsaved edits (written {found.when}) in {found.recovery}")
+        if found.runs_file is not None:
+            n = len(found.runs)
+            parts.append(f"{n} finished run{'s' if n != 1 else ''} in {found.runs_file}")
+        question = (
+            f"An earlier auvtui left {' and '.join(parts)} of {self.workspace.recovery_label()}. "
+            "Restore them?"
+        )
 
         def done(choice: str | None) -> None:
             if choice == "restore":
-                error = self.workspace.restore_recovery()
+                error = self.workspace.restore_left(found)
                 if error:
                     self.notify(error, severity="error", timeout=20)
-                    return
                 self.session_changed()
-                self.notify("unsaved edits restored: w saves them")
+                what = []
+                if found.recovery is not None:
+                    what.append("unsaved edits restored (w saves them)")
+                if found.runs_file is not None:
+                    what.append(f"{len(found.runs)} runs restored (h lists them)")
+                self.notify("; ".join(what))
             elif choice == "discard":
-                self.workspace.discard_recovery()
+                self.workspace.discard_left(found)
+            else:
+                self.workspace.later_left(found)
+            self.call_later(self.check_recovery)  # the next one left behind, if any
 
         self.push_screen(
             ConfirmDialog(
-                f"Unsaved edits of {self.workspace.recovery_label()} were kept in {path} "
-                f"(written {when}). Restore them?",
+                question,
                 [("restore", "Restore"), ("discard", "Discard"), ("later", "Not now")],
+                focus="restore",
             ),
             done,
         )
+
+    # ---- the latest run, shown again after a relaunch -----------------------------------
+    def show_latest_run(self) -> None:
+        """No result yet, and the history keeps one: show the newest (its series re-created
+        in a worker)."""
+        ws = self.workspace
+        if ws.result is not None or ws.running:
+            return
+        number = ws.latest_kept()
+        if number is not None:
+            self.view_run(number, quiet=True)
+
+    def view_run(self, number: int, quiet: bool = False) -> None:
+        """Show run ``number`` of the history in the panes (and export it with x)."""
+        ws = self.workspace
+        if ws.running:
+            self.notify("a run is going: cancel it (c) to view another", severity="warning")
+            return
+        if ws.show_live(number):
+            self.refresh_panes()
+            self.refresh_plots()
+            return
+        stored, error = ws.stored_run(number)
+        if stored is None:
+            if not quiet:
+                self.notify(error or f"run {number} cannot be shown", severity="warning", timeout=10)
+            return
+        ws.run_status = f"re-creating the plots of run {number}..."
+        self.refresh_panes()
+        self.rebuild_worker(stored, number, ws.reference_token)
+
+    @work(thread=True, exclusive=True, exit_on_error=False, group="rebuild")
+    def rebuild_worker(self, stored: StoredRun, number: int, token: int) -> None:
+        from .state.archive import rebuild
+
+        try:
+            rebuild(stored)
+        except Exception as exc:  # noqa: BLE001 - shown, never a traceback
+            text = (
+                str(exc) if isinstance(exc, (InputError, SimulationError)) else f"{type(exc).__name__}: {exc}"
+            )
+            self.post_message(RunRebuilt(None, number, token, f"run {number} cannot be shown: {text}"))
+            return
+        self.post_message(RunRebuilt(stored, number, token, None))
+
+    def on_run_rebuilt(self, message: RunRebuilt) -> None:
+        if self.shutting_down:
+            return
+        ws = self.workspace
+        if message.token != ws.reference_token or ws.running:
+            return  # another session opened, or a run started meanwhile
+        if message.stored is None:
+            ws.run_status = message.error or "the run cannot be shown"
+            self.notify(ws.run_status, severity="warning", timeout=10)
+        else:
+            ws.show_stored(message.number, message.stored)
+            for note in message.stored.notes:
+                self.notify(note, severity="warning", timeout=10)
+        self.refresh_panes()
+        self.refresh_plots()
 
     # ---- themes, quitting -------------------------------------------------------------
     def action_cycle_theme(self) -> None:
@@ -914,8 +1067,11 @@ class AuvApp(App):
         self.workspace.running = False
 
     def exit_now(self) -> None:
+        """A clean quit: this process's recovery file and (a session without a file of the
+        user's) its kept runs go; the user saved them or chose to lose them."""
         self.cancel_running()
         self.workspace.discard_recovery()
+        self.workspace.discard_state_runs()
         self.exit(0)
 
     async def action_quit(self) -> None:
@@ -934,6 +1090,7 @@ class AuvApp(App):
             ConfirmDialog(
                 f"{question}.",
                 [("save", "Save"), ("discard", "Discard"), ("cancel", "Cancel")],
+                focus="cancel",
             ),
             done,
         )
@@ -963,8 +1120,16 @@ class AuvApp(App):
         if not self.shutting_down:
             await super().on_event(event)
 
+    def top_ready(self) -> bool:
+        """Whether the screen on top takes keys (none does once the screens are gone)."""
+        if not self.screen_stack:
+            return False
+        return screen_ready(self.screen)
+
     async def release_keys(self) -> None:
-        if self.shutting_down:  # quitting: no screen to take them
+        # quitting, or Textual taking the screens down (a retry timer can fire then): no
+        # screen to take the keys
+        if self.shutting_down or not self.screen_stack:
             self.typeahead.clear()
             return
         if await self.typeahead.release() and not self.release_armed:
@@ -1046,6 +1211,11 @@ class AuvApp(App):
             ("Run identification", self.action_run, "r"),
             ("Cancel run", self.action_cancel_run, "c"),
             ("Run history and comparison", self.action_history, "h"),
+            (
+                "How far to trust the run",
+                self.show_trust,
+                "the adequacy tests, candidate models and warnings (t, Identification)",
+            ),
             ("Export results", self.action_export, "x: the same files as --batch --out"),
             ("Next plot signal", pane_action(PlotsPane, "next_signal"), "s, Plots"),
             ("Next plot maneuver", pane_action(PlotsPane, "next_maneuver"), "m, Plots"),

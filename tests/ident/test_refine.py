@@ -10,7 +10,7 @@ import pytest
 from auvtui.data.record import Record
 from auvtui.errors import Cancelled, InputError
 from auvtui.ident.refine import RefineOptions, estimate_sigma, moved_surfaces, refine
-from auvtui.ident.uncertainty import Z95, ci95, interval_verdict, sandwich
+from auvtui.ident.uncertainty import Z95, ci95, correlation_length, interval_verdict, sandwich
 from auvtui.model.maneuvers import MultiStep, Zigzag
 from auvtui.sim.measurement import MeasurementModel, measure
 from auvtui.sim.simulate import simulate
@@ -428,6 +428,54 @@ def test_the_value_shown_as_identified_is_the_exported_models():
             assert run.coefficients[name]["kept_at_prior"] is True
         else:
             assert "kept_at_prior" not in run.coefficients[name] and c.model_error_pct == c.error_pct
-    # the report's table: the model's value with the prior mark, the fit in the last column
-    row = next(line for line in text.splitlines() if line.startswith("Y_wp "))
-    assert f"{model['Y_wp'] * 1e5:.2f} p" in row and f"fit {coefs['Y_wp'].identified * 1e5:.2f}" in row
+    # the report's tables: the model's value with the prior mark, the fit in the identifiability row
+    lines = text.splitlines()
+    rows = [k for k, line in enumerate(lines) if line.startswith("Y_wp ")]
+    assert f"{model['Y_wp'] * 1e5:.2f} p" in lines[rows[0]]
+    why = " ".join(lines[rows[1] : rows[1] + 4])  # the reason, wrapped onto continuation lines
+    assert f"fit {coefs['Y_wp'].identified * 1e5:.2f}" in " ".join(why.split())
+
+
+# ---- a small refinement in the fast subset --------------------------------------------------
+
+
+def test_small_refinement_sits_at_the_noise_floor_with_the_truth_in_its_intervals(nps, U6):
+    # one 40 s zigzag logged at 10 Hz with white noise of the `low` preset; N_r and N_dr
+    # start 20 % off. At the noise floor the residuals are the white noise: the normalized
+    # cost (cost over N/2) is about 1 (a chi-square over N = 1203 rows: 1 +- 0.04; 0.93 to
+    # 1.04 over seeds 0-7), and the true values lie within their 95 % intervals.
+    run = simulate(nps, Zigzag(amplitude_deg=20, switch_deg=20, duration_s=40), U6, 0.02)
+    model = MeasurementModel(preset="low", rate_hz=10.0)
+    record = Record.from_sim(measure(run, model, seed=11))
+    free = ("N_r", "N_dr")
+    start = {k: 1.2 * nps.coefficients[k] for k in free}
+    res = refine(
+        [record],
+        nps,
+        start,
+        free,
+        sigmas=model.sigmas,
+        options=RefineOptions(channels=("psi", "r", "v"), window_s=40.0, prune=False),
+    )
+    assert 0.85 < res.normalized_cost < 1.15
+    for k in free:
+        truth = nps.coefficients[k]
+        lo, hi = res.ci95[k]
+        assert lo < truth < hi, (k, truth, lo, hi)
+        assert hi - lo < 0.01 * abs(truth), k  # informative: 0.1 % of the value here
+    assert res.cost < 0.1 * res.cost_start
+
+
+def test_the_correction_lag_is_ten_times_the_residuals_1_over_e_lag():
+    # AR(1) residuals with rho = 0.8: the autocorrelation 0.8^k first falls below 1/e at
+    # k = 5 (0.8^4 = 0.41, 0.8^5 = 0.33), so the lag used is 50 (4 or 6 for the estimate)
+    rng = np.random.default_rng(4)
+    n, rho = 100_000, 0.8
+    x = np.empty(n)
+    noise = rng.normal(size=n)
+    x[0] = noise[0]
+    for k in range(1, n):
+        x[k] = rho * x[k - 1] + noise[k]
+    assert correlation_length([x], 400) in (40, 50, 60)
+    assert correlation_length([x], 30) == 30  # the cap
+    assert correlation_length([rng.normal(size=5000)], 400) == 10  # white: first lag 1

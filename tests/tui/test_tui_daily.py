@@ -11,7 +11,7 @@ import pytest
 pytest.importorskip("textual")
 
 from textual.widgets import Button, DataTable, Input, Select, TabbedContent
-from tui_helpers import SIZE, settle, short_session
+from tui_helpers import SIZE, screen_lines, screen_strips, screen_text, settle, short_session
 
 from auvtui.errors import SimulationError
 from auvtui.model.maneuvers import Zigzag
@@ -30,23 +30,6 @@ from auvtui.tui.panes.plots import bar_chart, downsample, equal_limits
 from auvtui.tui.screens import CompareScreen, HelpScreen, HistoryScreen
 from auvtui.tui.state.recovery import recovery_path
 from auvtui.tui.state.runs import RunRecord, read_runs, runs_path
-
-
-def screen_strips(app) -> list:
-    """The screen as drawn, one Strip (of segments) per line."""
-    return [line[0] for line in app.screen._compositor.render_full_update(simplify=True).strips]
-
-
-def screen_lines(app) -> list[str]:
-    return ["".join(seg.text for seg in strip) for strip in screen_strips(app)]
-
-
-def screen_text(app) -> str:
-    """The screen's words in reading order, frames and blocks dropped (wrapped lines joined)."""
-    import re
-
-    text = re.sub(r"[\u2500-\u259f]", " ", " ".join(screen_lines(app)))
-    return " ".join(text.split())
 
 
 def messages(app) -> list[str]:
@@ -249,7 +232,7 @@ async def test_parameters_detail_shows_the_whole_text_and_keeps_the_cursor_row()
         await pilot.pause()
         cells = [str(x) for x in app.screen.query_one(DataTable).get_row("Y_wp")]
         assert cells[2:4] == ["0.23p", "0.23p"] and cells[5] == "0", cells
-        assert "p: the refined model keeps the prior" in screen_text(app)
+        assert "p: the model keeps the prior's value" in screen_text(app)
         await pilot.press("escape")
         await pilot.pause()
         table = app.query_one("#parameters-table", DataTable)
@@ -799,8 +782,7 @@ async def test_two_runs_compare_and_history_saved(tmp_path):
         text = screen_text(app)
         first = app.ws.runs[0].settings["derivatives"]
         assert first != "savgol"
-        assert f"A = run 1 (ols, {first}) vs B = run 2 (ols, savgol)" in text
-        assert f"derivatives {first} -> savgol" in text
+        assert f"A = run 1, B = run 2: derivatives {first} vs savgol" in text
         table = app.screen.query_one(DataTable)
         a = app.ws.runs[0].coefficients["Y_r"]["identified"]
         b = app.ws.runs[1].coefficients["Y_r"]["identified"]
@@ -976,7 +958,7 @@ async def test_recovery_is_kept_per_session_and_names_it(state_dir):
     async with app3.run_test(size=SIZE) as pilot:
         await settle(app3, pilot)
         assert not isinstance(app3.screen, ConfirmDialog)
-        assert app3.workspace.restore_recovery() is not None and not app3.modified
+        assert app3.workspace.left_behind().recovery is None and not app3.modified
     app4 = AuvApp(load_session("paper-procedure"))
     async with app4.run_test(size=SIZE) as pilot:
         await settle(app4, pilot)
@@ -1180,11 +1162,18 @@ async def test_session_form_keeps_a_refused_value_and_names_it():
         fields = dialog.query_one("#settings-fields")
         bias.value = "yaw 1"
         await pilot.press("enter")  # (no error line shown yet)
-        await pilot.pause()
+        for _ in range(100):  # the field is scrolled into view after the next refresh (loaded: later)
+            await pilot.pause(0.02)
+            if fields.region.contains_region(bias.region):
+                break
         assert "measurement.bias.yaw" in form_error(dialog)
         assert dialog.focused is bias and fields.region.contains_region(bias.region), (
             fields.region,
             bias.region,
+            form_error(dialog),
+            fields.scroll_y,
+            fields.max_scroll_y,
+            dialog.query_one("#dialog-error").region,
         )
         bias.value = ""
         for field, text, named in (

@@ -113,6 +113,7 @@ class RefineResult:
     # per free coefficient: "Cramer-Rao" or "jackknife", and the quantile of its 95 % interval
     interval_source: dict[str, str] = field(default_factory=dict)
     quantile: dict[str, float] = field(default_factory=dict)
+    latency: Any = None  # a latency.LatencyEstimate when latencies are estimated along
 
     @property
     def normalized_cost(self) -> float:
@@ -772,12 +773,14 @@ def refine_identification(
     seed: int | np.random.SeedSequence = 0,
     chooser: Chooser | None = None,
     executor: ExecutorSpec | None = None,
+    latency: Sequence[str] = (),
 ) -> Identification:
     """``identification`` (equation error) refined by output error on ``records``: a
     new Identification whose coefficients carry the refined values, output-error
     stderr and 95 % intervals, and the interval verdict as their identifiability;
     ``.refinement`` holds the :class:`RefineResult` and the model it applies. ``chooser``:
-    see :func:`refine`."""
+    see :func:`refine`. ``latency``: channels whose latency is estimated along
+    (:mod:`auvtui.ident.refine.latency`)."""
     ident_options = identification.options
     options = refine_options(ident_options, records, sigmas, options)
     coefficients = free_coefficients(identification, records)
@@ -789,7 +792,14 @@ def refine_identification(
     # the terms stepwise selection left out are 0 in the model the refinement flies
     left_out = identification.left_out()
     base = prior.with_coefficients(left_out) if left_out else prior
-    res = refine(records, base, start, free, sigmas, options, progress, cancel, chooser)
+    if latency:  # the latencies of these channels estimated along (auvtui.ident.refine.latency)
+        from .latency import refine_with_latency
+
+        res, records = refine_with_latency(
+            refine, records, base, start, free, latency, sigmas, options, progress, cancel, chooser
+        )
+    else:
+        res = refine(records, base, start, free, sigmas, options, progress, cancel, chooser)
     if monte_carlo_n > 0:
         res.monte_carlo = monte_carlo(
             records, base, res, monte_carlo_n, seed, options, progress, cancel, executor=executor

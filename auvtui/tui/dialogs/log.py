@@ -12,12 +12,11 @@ from textual.containers import Horizontal, Vertical
 from textual.widgets import (
     Button,
     Input,
-    Label,
     Select,
-    Static,
 )
 
-from .base import FieldError, FormDialog
+from ..plain import Plain, PlainLabel
+from .base import FieldError, FormDialog, number_input
 from .maneuver import FieldList, field_text, parse_number_field
 
 AUTO_FORMAT = "auto"
@@ -108,12 +107,17 @@ class LogDialog(FormDialog):
             ("label", Input(text("name"), id="log-label", placeholder="blank: the file name", compact=True)),
             (
                 "start_s",
-                Input(text("start_s"), id="log-start_s", placeholder="blank: the start", compact=True),
+                number_input(text("start_s"), id="log-start_s", placeholder="blank: the start", compact=True),
             ),
-            ("end_s", Input(text("end_s"), id="log-end_s", placeholder="blank: the end", compact=True)),
+            (
+                "end_s",
+                number_input(text("end_s"), id="log-end_s", placeholder="blank: the end", compact=True),
+            ),
             (
                 "dt",
-                Input(text("dt"), id="log-dt", placeholder="blank: the log's median interval", compact=True),
+                number_input(
+                    text("dt"), id="log-dt", placeholder="blank: the log's median interval", compact=True
+                ),
             ),
             (
                 "columns",
@@ -148,8 +152,8 @@ class LogDialog(FormDialog):
             ),
         ]
         with Vertical(classes="dialog dialog-wide"):
-            yield Label(self.title_text, classes="dialog-title", markup=False)
-            yield Static(
+            yield PlainLabel(self.title_text, classes="dialog-title")
+            yield Plain(
                 "the file is read on enter: a file the reader refuses is not added (its "
                 "error shows here); a relative path is from the session file's folder "
                 "(no file yet: the current folder)",
@@ -159,7 +163,7 @@ class LogDialog(FormDialog):
             with FieldList(id="log-fields"):
                 for label, widget in rows:
                     with Horizontal(classes="field-row"):
-                        yield Label(label, classes="field-label")
+                        yield PlainLabel(label, classes="field-label")
                         yield widget
             yield self.error_line()
             with Horizontal(classes="dialog-buttons"):

@@ -13,9 +13,7 @@ from textual.widgets import (
     Button,
     Checkbox,
     Input,
-    Label,
     Select,
-    Static,
 )
 
 from ...errors import InputError
@@ -33,8 +31,9 @@ from ...sim.measurement import (
     parse_latency,
 )
 from ...units import KNOT, knots  # noqa: F401 - KNOT: kept importable from here
+from ..plain import Plain, PlainLabel
 from ..ticklist import TickBox, TickList
-from .base import Check, FieldError, FormDialog
+from .base import NUMBER_CHARS, Check, FieldError, FormDialog
 from .maneuver import FieldList, field_text, parse_number_field
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -112,17 +111,17 @@ class SettingsDialog(FormDialog):
 
     def compose(self) -> ComposeResult:
         with Vertical(classes="dialog dialog-wide"):
-            yield Label(self.title_text, classes="dialog-title", markup=False)
+            yield PlainLabel(self.title_text, classes="dialog-title")
             if self.help_text:
-                yield Static(self.help_text, classes="dialog-help", markup=False)
+                yield Plain(self.help_text, classes="dialog-help")
             with FieldList(id="settings-fields"):
                 for s in self.settings:
                     if s.kind == "heading":
-                        yield Static(s.label, classes="field-heading", markup=False)
+                        yield Plain(s.label, classes="field-heading")
                         continue
                     tall = s.kind == "multi"
                     with Horizontal(classes="field-row" + (" -tall" if tall else "")):
-                        yield Label(s.label, classes="field-label")
+                        yield PlainLabel(s.label, classes="field-label")
                         yield self._widget(s)
             yield self.error_line()
             with Horizontal(classes="dialog-buttons"):
@@ -141,7 +140,10 @@ class SettingsDialog(FormDialog):
             chosen = set(s.value or ())
             return TickList(*[(c, c, c in chosen) for c in s.choices], id=ident, compact=True)
         placeholder = s.help or ("blank: default" if s.optional else "")
-        return Input(value=setting_text(s.value), id=ident, placeholder=placeholder, compact=True)
+        restrict = NUMBER_CHARS if s.kind in ("number", "integer") else None
+        return Input(
+            value=setting_text(s.value), id=ident, placeholder=placeholder, compact=True, restrict=restrict
+        )
 
     def on_checkbox_changed(self, event: Checkbox.Changed) -> None:
         event.checkbox.label = flag_label(event.value)  # the word says the state, not only the colour

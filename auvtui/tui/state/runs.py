@@ -4,9 +4,10 @@ comparison of two runs."""
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from datetime import UTC, datetime
 from pathlib import Path
@@ -44,7 +45,8 @@ class RunRecord:
     ``fits``: validation maneuver label -> {signal: fit %} (or {"error": text});
     ``ittc``: label -> {"reference": {...}, "identified": {...}}. ``result`` is
     the full :class:`~auvtui.pipeline.PipelineResult` of a run of this process
-    (None for a run read back from a history file)."""
+    (None for a run read back from a history file), ``report`` its report text;
+    ``folder`` where its results are kept (:mod:`.archive`; None: figures only)."""
 
     number: int
     timestamp: str
@@ -54,6 +56,8 @@ class RunRecord:
     ittc: dict[str, dict[str, Any]] = field(default_factory=dict)
     seconds: float = 0.0
     result: Any = field(default=None, compare=False, repr=False)
+    report: str | None = field(default=None, compare=False, repr=False)  # its report.txt text
+    folder: Path | None = field(default=None, compare=False, repr=False)  # its kept results
 
     @property
     def label(self) -> str:
@@ -104,6 +108,15 @@ class RunRecord:
             "training": [m.label() for m in session.training],
             "validation": [m.label() for m in session.validation],
         }
+        # every identification setting (a field added later is recorded too), the session's
+        # noise seed and edited reference values, and whether sensitivity ran
+        for f in dataclasses.fields(opts):
+            if f.name not in settings:
+                settings[f.name] = plain_value(getattr(opts, f.name))
+        settings["seed"] = session.seed
+        settings["coefficient_overrides"] = dict(session.coefficient_overrides)
+        settings["sensitivity"] = result.sensitivity is not None
+        settings["measured"] = bool(getattr(result, "measured", False))  # the vehicle is a prior
         coefs: dict[str, dict[str, Any]] = {}
         for name, c in ident.coefficients.items():
             # "identified": the value the identified model holds; a coefficient the refined
@@ -169,6 +182,79 @@ class RunRecord:
             ) from None
 
 
+def plain_value(value: Any) -> Any:
+    """A setting as YAML writes it plainly (tuples as lists, floats finite or None)."""
+    if isinstance(value, bool) or value is None or isinstance(value, (int, str)):
+        return value
+    if isinstance(value, float):
+        return finite_or_none(value)
+    if isinstance(value, (list, tuple)):
+        return [plain_value(v) for v in value]
+    if isinstance(value, Mapping):
+        return {str(k): plain_value(v) for k, v in value.items()}
+    return str(value)
+
+
+#: the order settings are named in (what a user changes most first); others follow by name
+SETTING_ORDER = (
+    "solver",
+    "derivatives",
+    "refine",
+    "savgol_window_s",
+    "savgol_order",
+    "C",
+    "epsilon",
+    "ridge_alpha",
+    "dofs",
+    "terms",
+    "constant_terms",
+    "share_threshold_pct",
+    "vif_threshold",
+    "interval_pct",
+    "despike",
+    "despike_window",
+    "despike_threshold",
+    "vehicle",
+    "coefficient_overrides",
+    "speed_m_s",
+    "dt",
+    "seed",
+    "measurement",
+    "training",
+    "validation",
+    "sensitivity",
+    "monte_carlo",
+)
+DEFAULT_SHOWN = {"C": "default", "epsilon": "default", "savgol_window_s": "auto", "terms": "all"}
+
+
+def shown_setting(key: str, value: Any) -> str:
+    """A setting's value as the history and the comparison show it."""
+    if value is None:
+        return DEFAULT_SHOWN.get(key, "-")
+    if isinstance(value, bool):
+        return "on" if value else "off"
+    if isinstance(value, float):
+        return f"{value:g}"
+    if isinstance(value, (list, tuple)):
+        return ", ".join(shown_setting(key, v) for v in value) if value else "none"
+    if isinstance(value, Mapping):
+        return ", ".join(f"{k} {shown_setting(key, v)}" for k, v in value.items()) if value else "none"
+    return str(value)
+
+
+def settings_diff(a: RunRecord, b: RunRecord) -> list[tuple[str, str, str]]:
+    """The settings in which run ``b`` differs from run ``a``: (name, a's value, b's), in
+    :data:`SETTING_ORDER`. A setting one of them did not record (an older auvtui) is
+    unknown there, not different. ``monte_carlo`` absent is 0 (off)."""
+    sa, sb = dict(a.settings), dict(b.settings)
+    for s in (sa, sb):
+        s.setdefault("monte_carlo", 0)
+    keys = [k for k in SETTING_ORDER if k in sa and k in sb]
+    keys += sorted(k for k in sa if k in sb and k not in SETTING_ORDER)
+    return [(k, shown_setting(k, sa[k]), shown_setting(k, sb[k])) for k in keys if sa[k] != sb[k]]
+
+
 def plain_figures(figures: Mapping[str, Any]) -> dict[str, Any]:
     out: dict[str, Any] = {}
     for k, v in (figures or {}).items():
@@ -220,35 +306,110 @@ def runs_path(session_path: Path) -> Path:
     return session_path.with_name(session_path.stem + RUNS_SUFFIX)
 
 
-def read_runs(path: Path) -> list[RunRecord]:
-    """The run history saved with a session (empty when there is none)."""
-    if not path.is_file():
-        return []
-    from ...storage.yamlfile import read_yaml
+def runs_folder(history: Path) -> Path:
+    """The folder of a history's run folders: ``mine.runs.yaml`` -> ``mine.runs/``."""
+    return history.with_name(history.name.removesuffix(".yaml"))
 
-    data, _ = read_yaml(path, "run history")
-    if not isinstance(data, Mapping) or not isinstance(data.get("runs"), list):
+
+def run_folder(history: Path, number: int) -> Path:
+    """Where run ``number`` of a history keeps its results: ``mine.runs/run-0007/``."""
+    return runs_folder(history) / f"run-{number:04d}"
+
+
+HISTORY_HEAD = "# auvtui run history of the session next to this file\n"
+
+
+def parse_runs(text: str, source: str) -> list[RunRecord]:
+    """The run records of a history file's text (empty text: none); InputError naming
+    ``source`` for anything that is not a history written by auvtui."""
+    from ...storage.yamlfile import parse_yaml
+
+    if not text.strip():
+        return []
+    data, _ = parse_yaml(text, source, "run history")
+    runs = data.get("runs") if isinstance(data, Mapping) else None
+    if not isinstance(data, Mapping) or not isinstance(runs, (list, type(None))):
         raise InputError(
             "not a run history",
-            source=str(path),
+            source=source,
             field="runs",
             allowed="a file written by auvtui (version: 1, runs: [...])",
         )
     out = []
-    for k, item in enumerate(data["runs"]):
+    for k, item in enumerate(runs or []):
         if not isinstance(item, Mapping):
-            raise InputError("not a run record", source=str(path), field=f"runs[{k}]")
+            raise InputError("not a run record", source=source, field=f"runs[{k}]")
         try:
             out.append(RunRecord.from_dict(item, f"runs[{k}]"))
         except InputError as exc:
-            raise exc.with_context(source=str(path)) from None
+            raise exc.with_context(source=source) from None
     return out
 
 
-def write_runs(path: Path, runs: list[RunRecord]) -> None:
-    from ...storage.fileio import atomic_write_text
+def read_runs(path: Path) -> list[RunRecord]:
+    """The run history saved with a session (empty when there is none), read through
+    the hardened reader (size, nesting, aliases, UTF-8)."""
+    if not path.is_file():
+        return []
+    from ...storage.yamlfile import read_regular_file
 
-    body = yamlfile.dump(
-        {"version": HISTORY_VERSION, "runs": [r.to_dict() for r in runs]}, sort_keys=False, width=100
-    )
-    atomic_write_text(path, "# auvtui run history of the session next to this file\n" + body)
+    raw = read_regular_file(path, "run history")
+    try:
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise InputError(f"not UTF-8 text (byte {exc.start})", source=str(path)) from None
+    return parse_runs(text, str(path))
+
+
+def _record_text(record: RunRecord) -> str:
+    return yamlfile.dump([record.to_dict()], sort_keys=False, width=100)
+
+
+def append_run(
+    path: Path, record: RunRecord, keep: Callable[[RunRecord], None] | None = None
+) -> list[RunRecord]:
+    """Append ``record`` to the history at ``path`` (created if new) under an exclusive
+    lock: what another process appended is read first and never replaced. A number
+    another process took already is replaced by the next free one; ``keep(record)`` runs
+    under the lock with the final number (it writes the run's folder). Returns the
+    history as it now is. InputError when the file is not a history (it is left as it
+    is), OSError when it cannot be written."""
+    from ...storage.filelock import locked_append
+
+    with locked_append(path) as handle:
+        text = handle.read()
+        runs = parse_runs(text, str(path))
+        taken = {r.number for r in runs}
+        if record.number in taken:
+            record.number = max(taken) + 1
+        if keep is not None:
+            keep(record)
+        add = ""
+        if not text.strip():
+            add = HISTORY_HEAD + f"version: {HISTORY_VERSION}\nruns:\n"
+        elif not text.endswith("\n"):
+            add = "\n"
+        add += _record_text(record)
+        try:  # never append what would spoil the file
+            after = parse_runs(text + add, str(path))
+        except InputError:
+            after = []
+        if len(after) != len(runs) + 1:
+            raise InputError(
+                "the history does not end with its list of runs: nothing appended",
+                source=str(path),
+                allowed="a file written by auvtui",
+            )
+        handle.write(add)
+    return after
+
+
+def write_runs(path: Path, runs: list[RunRecord]) -> None:
+    """Replace the history at ``path`` with ``runs`` (a save as over another session,
+    which the user confirmed), atomically and under the history's lock."""
+    from ...storage.fileio import atomic_write_text
+    from ...storage.filelock import locked_append
+
+    body = f"version: {HISTORY_VERSION}\nruns:\n" + "".join(_record_text(r) for r in runs)
+    with locked_append(path):
+        atomic_write_text(path, HISTORY_HEAD + body)
