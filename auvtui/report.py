@@ -951,6 +951,7 @@ def results_dict(res: PipelineResult) -> dict:
             "kept": getattr(ref, "kept", None),
             "costs": dict(getattr(ref, "costs", {})),
             "held_from": getattr(ref, "held_from", "prior"),
+            "started_from": getattr(ref, "started_from", "equation-error estimate"),
         }
         if ref.monte_carlo:
             refinement["monte_carlo"] = dict(ref.monte_carlo)

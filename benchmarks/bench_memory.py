@@ -25,6 +25,8 @@ Cases (the logs are made once into --work, default a folder in the temporary dir
   (4 GB when read);
 * export-1.1e6: ``--export-logs`` of 1.1e6 simulated samples;
 * log-20hz-mc4: a 20 Hz, 1,200 s log, refined, ``--monte-carlo 4``;
+* rich-x4 refine output-error / none: rich-training's maneuvers 4 x as long at `medium` noise
+  (152,000 samples at 50 Hz), refined and not; their peak ratio is printed (target <= 1.5);
 * held out (the bytes per sample were not fitted on them): a 50 Hz log, 400 s for training
   and 200 s for validation; the default session with ``--sensitivity``; rich-training with
   the output-error refinement (simulated noisy runs).
@@ -209,6 +211,23 @@ def build_cases(work: Path, quick: bool) -> list[tuple[str, list[str], object, d
         )
     )
 
+    # the refinement's own memory: rich-training's maneuvers 4 x as long (152,000 samples at
+    # 50 Hz, medium noise), refined and not (the target: refined within 1.5 x of refine: none)
+    import dataclasses
+
+    long = rich.replace(
+        training=tuple(dataclasses.replace(m, duration_s=4 * m.duration_s) for m in rich.training),
+        measurement=MeasurementModel(preset="medium"),
+    )
+    for method in ("output-error", "none"):
+        sx = save_session(
+            long.replace(identification=long.identification.replace(refine=method)),
+            work / f"rich-x4-{method}.yaml",
+        )
+        cases.append(
+            (f"rich-x4 refine {method}", ["--batch", "--quiet", "--no-plots", str(sx.source)], sx, {}, None)
+        )
+
     exp = default_session().replace(
         dt=0.005,
         training=(Zigzag(amplitude_deg=20, duration_s=2750), Zigzag(amplitude_deg=15, duration_s=2000)),
@@ -261,12 +280,14 @@ def main() -> int:
     only = {n for n in args.only.split(",") if n}
     print(f"{'case':22s} {'estimate MB':>11s} {'peak MB':>9s} {'est/peak':>8s} {'exit':>4s} {'wall s':>7s}")
     worst = 0.0
+    peaks: dict[str, float] = {}
     for name, argv, session, keywords, limit_as in cases:
         if only and name not in only:
             continue
         est = estimate_session(session, **keywords)
         code, peak, wall, last = run_measured(argv, limit_as)
         ratio = est.bytes / peak
+        peaks[name] = peak
         if code == 0:
             worst = max(worst, abs(ratio - 1.0))
             shown, note = f"{ratio:8.2f}", ""
@@ -277,6 +298,9 @@ def main() -> int:
             flush=True,
         )
     print(f"largest |estimate / peak - 1| over the cases that ran: {100 * worst:.0f} % (target <= 30 %)")
+    if {"rich-x4 refine output-error", "rich-x4 refine none"} <= set(peaks):
+        r = peaks["rich-x4 refine output-error"] / peaks["rich-x4 refine none"]
+        print(f"rich-training x4 peak, refined / refine none: {r:.2f} (target <= 1.5)")
     return 0
 
 

@@ -107,7 +107,7 @@ def test_output_error_recovers_lateral_coefficients_from_a_bad_start(nps, latera
         start,
         LATERAL,
         sigmas=model.sigmas,
-        options=RefineOptions(channels=("psi", "r", "v", "p", "phi")),
+        options=RefineOptions(channels=("psi", "r", "v", "p", "phi"), start_at_prior=False),
     )
     for k in LATERAL:
         truth = nps.coefficients[k]  # the model file's value
@@ -123,7 +123,8 @@ def test_output_error_recovers_lateral_coefficients_from_a_bad_start(nps, latera
 def test_noise_free_refinement_is_exact_enough(nps, lateral_runs):
     records = [Record.from_sim(r) for r in lateral_runs]
     start = {k: 1.1 * nps.coefficients[k] for k in LATERAL}
-    res = refine(records, nps, start, LATERAL, options=RefineOptions(channels=("psi", "r", "v", "p")))
+    opts = RefineOptions(channels=("psi", "r", "v", "p"), start_at_prior=False)
+    res = refine(records, nps, start, LATERAL, options=opts)
     for k in LATERAL:
         assert res.values[k] == pytest.approx(nps.coefficients[k], rel=2e-3), k
     assert all(src == "estimated" for src in res.sigma_source.values())
@@ -375,7 +376,7 @@ def test_values_without_intervals_are_those_with_them(nps, lateral_runs):
     records = [r.slice(0, 300) for r in records]  # 30 s at 10 Hz
     free = ("N_r", "N_dr", "Y_v")
     start = {k: 1.1 * nps.coefficients[k] for k in free}
-    kw = {"prune": False, "max_nfev": 4, "channels": ("psi", "r", "v")}
+    kw = {"prune": False, "max_nfev": 4, "channels": ("psi", "r", "v"), "start_at_prior": False}
     full = refine(records, nps, start, free, model.sigmas, options=RefineOptions(**kw))
     quick = refine(records, nps, start, free, model.sigmas, options=RefineOptions(intervals=False, **kw))
     assert quick.values == full.values and quick.cost == full.cost
@@ -455,7 +456,7 @@ def test_small_refinement_sits_at_the_noise_floor_with_the_truth_in_its_interval
         start,
         free,
         sigmas=model.sigmas,
-        options=RefineOptions(channels=("psi", "r", "v"), window_s=40.0, prune=False),
+        options=RefineOptions(channels=("psi", "r", "v"), window_s=40.0, prune=False, start_at_prior=False),
     )
     assert 0.85 < res.normalized_cost < 1.15
     for k in free:
@@ -479,3 +480,24 @@ def test_the_correction_lag_is_ten_times_the_residuals_1_over_e_lag():
     assert correlation_length([x], 400) in (40, 50, 60)
     assert correlation_length([x], 30) == 30  # the cap
     assert correlation_length([rng.normal(size=5000)], 400) == 10  # white: first lag 1
+
+
+def test_the_first_fit_starts_where_the_records_are_fitted_better(nps, U6):
+    # one 40 s zigzag at 10 Hz (`low`): with the vehicle file (the truth here) as the prior
+    # and N_r, N_dr started 40 % off, the first fit starts at the prior; with a prior 40 %
+    # off and the start at the truth, at the start. Either way it ends at the noise floor.
+    run = simulate(nps, Zigzag(amplitude_deg=20, switch_deg=20, duration_s=40), U6, 0.02)
+    model = MeasurementModel(preset="low", rate_hz=10.0)
+    record = Record.from_sim(measure(run, model, seed=11))
+    free = ("N_r", "N_dr")
+    off = {k: 1.4 * nps.coefficients[k] for k in free}
+    truth = {k: nps.coefficients[k] for k in free}
+    opts = RefineOptions(channels=("psi", "r", "v"), window_s=40.0, prune=False, max_nfev=3)
+    at_prior = refine([record], nps, off, free, sigmas=model.sigmas, options=opts)
+    at_start = refine([record], nps.with_coefficients(off), truth, free, sigmas=model.sigmas, options=opts)
+    assert at_prior.started_from == "prior"
+    assert at_start.started_from == "equation-error estimate"
+    for res in (at_prior, at_start):
+        assert 0.85 < res.normalized_cost < 1.15
+    fixed = refine([record], nps, off, free, model.sigmas, dataclasses.replace(opts, start_at_prior=False))
+    assert fixed.started_from == "equation-error estimate"

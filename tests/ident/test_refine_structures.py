@@ -132,7 +132,8 @@ def test_surge_flown_and_its_coefficients_refined(nps):
     sig = {**LOW, "u": 0.005}
     opts = refine_options(IdentifyOptions(model="6dof"), recs, sig, RefineOptions(prune=False))
     assert opts.surge and "u" in opts.channels
-    opts = dataclasses.replace(opts, reconstruction="linear")  # how the data were flown
+    # how the data were flown; from the start, not the true prior
+    opts = dataclasses.replace(opts, reconstruction="linear", start_at_prior=False)
     res = refine(recs, truth, start, free, sig, opts)
     for k in free:
         assert res.values[k] == pytest.approx(truth.coefficients[k], rel=1e-4), k

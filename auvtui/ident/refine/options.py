@@ -39,6 +39,9 @@ class RefineOptions:
     correlation_s: float = 10.0  # residual autocorrelation used up to this lag (s)
     prune: bool = True  # the second fit puts uninformative coefficients at the prior
     intervals: bool = True  # False: the values only, stderr NaN (the Monte Carlo refits)
+    # the first fit starts at the prior instead of the equation-error estimate where the prior
+    # fits the records better (False: always the estimate; the Monte Carlo refits start at the fit)
+    start_at_prior: bool = True
     channels: tuple[str, ...] = CHANNELS
     surge: bool = False  # 6-DOF: the replay flies u (the surge equation), u a start state
     reconstruction: str = "linear"  # the inputs between samples (auvtui.sim.inputs)

@@ -106,6 +106,7 @@ class RefineResult:
     first_values: dict[str, float] = field(default_factory=dict)
     pruned_values: dict[str, float] | None = None
     held_from: str = "prior"  # where the pruned coefficients' values come from
+    started_from: str = "equation-error estimate"  # where the first fit started (or "prior")
     # leave-one-record-out values (record label -> free coefficient -> value) of the result
     # and of the first fit (one Gauss-Newton step each, :mod:`.jackknife`)
     folds: dict[str, dict[str, float]] = field(default_factory=dict)
@@ -181,6 +182,24 @@ def _capped(sol: OptimizeResult, options: RefineOptions, what: str) -> str | Non
             f"before converging ({sol.message}); the result is the best point reached"
         )
     return None
+
+
+def _first_start(problem: Problem, eq: np.ndarray, prior: np.ndarray) -> tuple[np.ndarray, str]:
+    """Where the first fit starts: the equation-error estimate, or the prior where that fits
+    the records better (each with the start-state projection at its own theta). With heave
+    and pitch barely excited the equation-error estimates of their coefficients can be far
+    off (Z_w +0.01 for -0.3): the fit from there ends in a local minimum hundreds of cost
+    units above the data's, its intervals at that point decide the pruning. Leaves
+    ``problem``'s projection at the returned theta."""
+    problem.start_sensitivity(eq, update=False)
+    if np.array_equal(eq, prior):
+        return eq, "equation-error estimate"
+    c_eq = _cost(problem, eq)
+    problem.start_sensitivity(prior, update=False)
+    if _cost(problem, prior) < c_eq:
+        return prior, "prior"
+    problem.start_sensitivity(eq, update=False)
+    return eq, "equation-error estimate"
 
 
 def _cost(problem: Problem, theta: np.ndarray) -> float:
@@ -289,8 +308,12 @@ def _refine(  # noqa: C901 - one sequence of fits, read top to bottom
     floor = np.array([0.01 * prior.L if k in PHYSICAL else 1e-8 for k in free])
     problem.scale = np.maximum(np.abs(theta_start), floor)
     cost_start = 0.5 * float(np.sum(problem.raw_residuals(theta_start) ** 2))
-    problem.start_sensitivity(theta_start, update=False)
-    sol = _solve(problem, theta_start, lo, hi)
+    if options.start_at_prior:
+        theta_first, started_from = _first_start(problem, theta_start, np.clip(theta_prior, lo, hi))
+    else:
+        problem.start_sensitivity(theta_start, update=False)
+        theta_first, started_from = theta_start, "equation-error estimate"
+    sol = _solve(problem, theta_first, lo, hi)
     warnings = [w for w in [_capped(sol, options, "fit")] if w]
     # the noise of each channel re-estimated from the first fit's residuals: a channel the
     # model cannot bring to its noise floor is weighted by its residual level (else the
@@ -419,6 +442,10 @@ def _refine(  # noqa: C901 - one sequence of fits, read top to bottom
     # of the rejected ones) accepts the pruning
     full_refit = np.array([float(sol2.x[keep.index(k)]) if k in keep else held[k] for k in free])
     sub_cost = 0.5 * float(np.sum(sub.residuals(sol2.x) ** 2))
+    # the first fit's own problem on the refit's final start states (its projection
+    # linearised at the first fit): the fits compared on the same start states
+    problem.x0 = sub.x0.copy()
+    problem.start_sensitivity(theta, update=False)
     costs = {
         "equation-error start": _cost(problem, theta_start),
         "first fit": _cost(problem, theta),
@@ -547,6 +574,7 @@ def _refine(  # noqa: C901 - one sequence of fits, read top to bottom
         first_values=first,
         pruned_values=pruned_values,
         held_from=held_from,
+        started_from=started_from,
         folds=final_folds,
         first_folds=_folds_dict(groups, folds, free) if folds else {},
         interval_source=interval_source,
@@ -678,7 +706,7 @@ def monte_carlo(
     in_sig = input_noise_sigmas(records, result.input_sigmas)
     start = {k: result.values[k] for k in names}
     # the refits need only their values: no intervals (the fits do not depend on them)
-    quick = dataclasses.replace(options, prune=False, max_nfev=8, intervals=False)
+    quick = dataclasses.replace(options, prune=False, max_nfev=8, intervals=False, start_at_prior=False)
     sigmas = {**result.input_sigmas, **result.sigmas}
     # one task per seed, each with its own random stream: the same numbers on any executor
     tasks = [
