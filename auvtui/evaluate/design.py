@@ -188,11 +188,17 @@ def information_matrix(
     names: Sequence[str],
     sigmas: Mapping[str, float],
     options: RefineOptions = RefineOptions(),
+    correct_starts: bool = False,
 ) -> list[np.ndarray]:
     """J^T J of each record (one matrix per record) for the coefficients ``names`` at
-    ``vehicle``'s values: the refinement's own Jacobian (start states projected out)."""
+    ``vehicle``'s values: the refinement's own Jacobian (start states projected out).
+    ``correct_starts``: the window start states (smoothed from the records) first move by
+    their least-squares correction at ``vehicle``, as the refinement's refit moves them: on
+    noisy records the smoothed starts are off by the noise, and the Jacobian flown from
+    them gave standard errors up to 1.7x those the refinement reports (heave and pitch at
+    `medium`, 10 Hz); noise-free flights start where they are."""
     with single_threaded_blas():
-        return _information(records, vehicle, names, sigmas, options)
+        return _information(records, vehicle, names, sigmas, options, correct_starts)
 
 
 def _information(
@@ -201,9 +207,10 @@ def _information(
     names: Sequence[str],
     sigmas: Mapping[str, float],
     options: RefineOptions,
+    correct_starts: bool = False,
 ) -> list[np.ndarray]:
     clean = {c: 0.0 for c in ("u", "dr", "ds", "db")}  # the inputs as flown (no smoothing)
-    per = [make_windows([r], sigmas, options, clean) for r in records]
+    per = [make_windows([r], sigmas, options, clean, vehicle) for r in records]
     windows = [w for ws in per for w in ws]
     owner = [k for k, ws in enumerate(per) for _ in ws]
     dt = min(r.dt for r in records)
@@ -211,7 +218,7 @@ def _information(
     problem = Problem(vehicle, names, windows, options, None, None, (0.0, 1.0), "information", block)
     theta = np.array([float(vehicle.coefficients[k]) for k in names])
     problem.scale = np.maximum(np.abs(theta), 1e-8)
-    problem.start_sensitivity(theta, update=False)
+    problem.start_sensitivity(theta, update=correct_starts)
     J = problem.jacobian(theta)
     out = [np.zeros((len(names), len(names))) for _ in records]
     for w in range(len(windows)):
@@ -517,8 +524,9 @@ def design_basis(
     options: RefineOptions = RefineOptions(),
 ) -> DesignBasis:
     """The basis of the design from an output-error refined ``identification`` of
-    ``records``: linearised at the ``identified`` model, weighted with the fit's sigma_c,
-    new maneuvers logged at the records' rate. ``judge_share_pct``: the median width
+    ``records``: linearised at the ``identified`` model, weighted with the fit's sigma_c on
+    the channels it compared (``options`` takes the refinement's channels, surge and input
+    reconstruction), new maneuvers logged at the records' rate. ``judge_share_pct``: the median width
     ratio is taken over the coefficients with at least this force share."""
     res = identification.refinement
     if res is None:
@@ -527,9 +535,17 @@ def design_basis(
             field="identification.refine",
             allowed="output-error (or auto, with measured training data)",
         )
+    # the rows the refinement fitted: its channels (depth z where its noise is given), surge
+    # and input reconstruction
+    options = dataclasses.replace(
+        options,
+        channels=tuple(res.channels) or options.channels,
+        surge=res.surge,
+        reconstruction=res.reconstruction,
+    )
     names = tuple(identification.coefficients)
     theta = np.array([float(identified.coefficients[k]) for k in names])
-    mats = information_matrix(records, identified, names, res.sigmas, options)
+    mats = information_matrix(records, identified, names, res.sigmas, options, correct_starts=True)
     M = np.sum(mats, axis=0)
     prior = np.zeros(len(names))
     for j, k in enumerate(names):

@@ -242,3 +242,36 @@ def test_information_through_any_map_is_the_same(nps, U6):
     candidate_information(b, flights, lambda f, js: (jobs.extend(js), map(f, js))[1], chunk=2)
     assert len(jobs) == 2
     assert pickle.loads(pickle.dumps(jobs[0]))[2] == LATERAL
+
+
+def test_the_basis_is_the_refinements_information_on_noisy_data():
+    # a vertical zigzag at `medium`, 10 Hz, depth z compared: the designer's standard errors of
+    # the data flown (at the identified model, on the noisy records) are those the refinement
+    # reports for the coefficients it kept (without z they were 1.2-3.6x wider, with the
+    # smoothed start states uncorrected up to 1.7x)
+    from auvtui.evaluate.design import design_basis
+    from auvtui.pipeline import run_session
+    from auvtui.sessions.session import session_from_dict
+
+    s = session_from_dict(
+        {
+            "version": 1,
+            "vehicle": "npsauv2",
+            "speed_kn": 6,
+            "dt": 0.05,
+            "measurement": {"preset": "medium", "rate_hz": 10},
+            "training": [
+                {"type": "vertical_zigzag", "amplitude_deg": 15, "switch_deg": 10, "duration_s": 60}
+            ],
+            "validation": [],
+            "identification": {"refine": "output-error", "dofs": ["Z", "M"]},
+        }
+    )
+    res = run_session(s)
+    ref = res.identification.refinement
+    b = design_basis(res.identification, res.records, res.identified_vehicle, s.speed, s.dt)
+    assert "z" in ref.channels and b.options.channels == ref.channels
+    kept = [k for k in ref.free if k not in ref.pruned]
+    assert {"Z_w", "Z_q", "M_w", "M_q"} <= set(kept)
+    for k in kept:
+        assert b.stderr_model_now[k] == pytest.approx(ref.stderr_white[k], rel=0.05), k
