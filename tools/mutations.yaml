@@ -214,3 +214,39 @@
   new: "return max(1, round(block_s / dt))"
   breaks: the 0.1 s residual blocks at 25 Hz (0.08 s, a quarter more rows)
   tests: [tests/ident/test_refine.py]
+
+# ---- torpedo terms, term-set candidates, the equation error's added mass --------------------
+- name: N_vv regressor v^2 instead of v V
+  file: auvtui/model/dynamics.py
+  old: "        v * V,  # N_vv  (Prestero's N_v|v|)"
+  new: "        v * v,  # N_vv  (Prestero's N_v|v|)"
+  breaks: the cross-flow yaw moment
+  tests: [tests/model/test_extra_terms.py]
+
+- name: replaced rate damping not reported as 0
+  file: auvtui/ident/identify.py
+  old: "                coefs[name] = replaced_result(name, by, dof, reference, truth)"
+  new: "                pass"
+  breaks: constant_rate_damping flies the prior's K_p, M_q, N_r beside K_p0, M_q0, N_r0
+  tests: [tests/ident/test_structures.py]
+
+- name: term-set groups not added to the session's extra_terms
+  file: auvtui/ident/decisions.py
+  old: "        groups = tuple(options.extra_terms) + tuple(g for g in self.groups if g not in options.extra_terms)"
+  new: "        groups = tuple(options.extra_terms)"
+  breaks: the cross-flow and constant-rate-damping candidates
+  tests: [tests/ident/test_structures.py]
+
+- name: the equation error estimates the yaw row's own inertia
+  file: auvtui/ident/identify.py
+  old: 'EE_INERTIA_ROWS = ("K", "M")'
+  new: 'EE_INERTIA_ROWS = ("K", "M", "N")'
+  breaks: N_rdot trades against the yaw coefficients (scale of the equation)
+  tests: [tests/ident/test_structures.py]
+
+- name: a candidate with an impossible mass matrix stops the comparison
+  file: auvtui/evaluate/candidates.py
+  old: "            except InputError:  # e.g. a hybrid's added mass: a mass matrix not positive definite"
+  new: "            except ZeroDivisionError:  # e.g. a hybrid's added mass: a mass matrix not positive definite"
+  breaks: decisions on logs where a hybrid combines two added-mass estimates
+  tests: [tests/evaluate/test_candidates.py]

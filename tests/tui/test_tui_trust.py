@@ -4,6 +4,8 @@ prediction in the Identification pane, everything (the candidate table among it)
 
 from __future__ import annotations
 
+import re
+
 import pytest
 
 pytest.importorskip("textual")
@@ -63,7 +65,9 @@ async def test_the_adequacy_verdict_and_the_kept_candidate_show_before_and_after
         assert res.adequacy.summary() in live
         assert "Candidate models, each flown on 1 held-out records" in live
         for score in res.candidates.ranked()[:3]:
-            assert score.name in live, score.name
+            # a long name wraps in its table cell: the row's score and fits come between its words
+            words = [re.escape(w) for w in score.name.split()]
+            assert re.search(r" (?:\S+ ){0,3}".join(words), live), score.name
         await pilot.press("q")
         await pilot.pause()
 
