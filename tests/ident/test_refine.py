@@ -66,7 +66,15 @@ def test_residual_blocks_span_at_least_the_block_length():
     from auvtui.ident.refine.options import block_samples
     from auvtui.sessions.footprint import refine_rows
 
-    assert [block_samples(0.1, dt) for dt in (0.01, 0.02, 0.04, 0.05, 1 / 30, 0.1, 0.2)] == [10, 5, 3, 2, 3, 1, 1]
+    assert [block_samples(0.1, dt) for dt in (0.01, 0.02, 0.04, 0.05, 1 / 30, 0.1, 0.2)] == [
+        10,
+        5,
+        3,
+        2,
+        3,
+        1,
+        1,
+    ]
     assert refine_rows(1000, 0.04) == 334 * 8
 
 
