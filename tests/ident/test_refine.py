@@ -501,3 +501,31 @@ def test_the_first_fit_starts_where_the_records_are_fitted_better(nps, U6):
         assert 0.85 < res.normalized_cost < 1.15
     fixed = refine([record], nps, off, free, model.sigmas, dataclasses.replace(opts, start_at_prior=False))
     assert fixed.started_from == "equation-error estimate"
+
+
+def test_the_jacobian_flown_in_chunks_is_the_same_to_the_bit(nps, lateral_runs, monkeypatch):
+    # a long record's Jacobian flies its coefficient sets in chunks (at most FLIGHT_BYTES at
+    # once): every column equals the one flight of all sets, and so does the fit
+    import auvtui.ident.refine.problem as problem_module
+    from auvtui.ident.refine.problem import Problem
+    from auvtui.ident.refine.windows import make_windows
+
+    records, model = _records(lateral_runs, "low", seed=2)
+    opts = RefineOptions(channels=("psi", "r", "v", "p", "phi"), prune=False, max_nfev=3)
+    sig = {c: model.sigmas[c] for c in opts.channels}
+    theta = np.array([1.1 * nps.coefficients[k] for k in LATERAL])
+
+    def jac():
+        p = Problem(nps, LATERAL, make_windows(records, sig, opts), opts, None, None, (0, 1), "t", 1)
+        p.scale = np.abs(theta)
+        p.start_sensitivity(theta, update=False)
+        return p.jacobian(theta), int(p.coarse.off[-1]) * p.ncol * 8
+
+    whole, per_set = jac()
+    start = {k: 1.1 * nps.coefficients[k] for k in LATERAL}
+    fit = refine(records, nps, start, LATERAL, sig, opts)
+    monkeypatch.setattr(problem_module, "FLIGHT_BYTES", 3 * per_set)  # two sets a flight
+    chunked, _ = jac()
+    assert np.array_equal(whole, chunked) and np.all(np.isfinite(whole))
+    again = refine(records, nps, start, LATERAL, sig, opts)
+    assert again.values == fit.values and again.stderr == fit.stderr

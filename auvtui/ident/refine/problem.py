@@ -18,6 +18,10 @@ from .kernels import Grid, difference_rows, fly_jobs, residual_rows
 from .options import Progress, RefineOptions, flight_columns, start_states
 from .windows import Window
 
+#: the most a Jacobian's flight of coefficient sets holds at once (bytes): the sets are
+#: flown in chunks of this size (all at once on short records)
+FLIGHT_BYTES = 16_000_000
+
 
 class Problem:
     """Output-error residuals and their Jacobian over all shooting windows.
@@ -48,7 +52,11 @@ class Problem:
         frac: tuple[float, float],
         title: str,
         block: int = 1,
+        like: Problem | None = None,
     ) -> None:
+        """``like``: a problem on the same ``windows``, ``options`` and ``block`` whose
+        grids and measured rows this one shares (read only: a refit of fewer coefficients
+        does not hold a second copy of the data)."""
         self.prior = prior
         self.free = tuple(free)
         self.windows = windows
@@ -65,6 +73,61 @@ class Problem:
         self.ncol = len(flown)
         self.cols = np.array([flown.index(c) for c in options.channels], dtype=np.int64)
         self.block = block
+        if like is not None and like.windows is windows and like.block == block and like.options == options:
+            self._share(like)
+        else:
+            self._data(windows, options, block, prior)
+        C0, self.minv, self.minv6, self.phys = replay_params(prior, 1.0)
+        self.C0 = C0.copy()
+        self.slot = []
+        self.unit = np.zeros(len(self.free))
+        #: the free physical parameters (h, z_G, added mass): they change the mass matrix
+        #: and the restoring term, so each coefficient set gets its own minv and phys
+        self.physical = [j for j, name in enumerate(self.free) if name not in TERM_BY_NAME]
+        for j, name in enumerate(self.free):
+            if name not in TERM_BY_NAME:
+                self.slot.append((-1, -1))
+                self.unit[j] = 1.0
+                continue
+            term = TERM_BY_NAME[name]
+            self.slot.append((DOFS6.index(term.dof), term.index))
+            self.unit[j] = prior.scale(term.length_power)
+            self.C0[DOFS6.index(term.dof), term.index] = 0.0
+            if term.group not in ("seed", "extension", "constant") and term.dof in DOFS:
+                self.phys[9] = 1.0  # a free extra term: the kernels must add the extra terms
+        self.x0 = np.stack([w.x0 for w in windows])
+        self.start_states = start_states(options)
+        sig = dict(zip(options.channels, 1.0 / np.asarray(self.weight)))
+        self.start_limit = np.array([5.0 * sig.get(s, 0.0) for s in self.start_states])
+        self.start_index = [flown.index(s) if s in flown else -1 for s in self.start_states]
+        self.Q: list[np.ndarray] | None = None
+        self.scale = np.ones(len(self.free))
+        self._physics_cache: dict[bytes, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
+
+    _SHARED = (
+        "fine",
+        "coarse",
+        "ymeas",
+        "finite",
+        "weight",
+        "starts",
+        "ends",
+        "blk_w",
+        "blk_i0",
+        "blk_a",
+        "row_off",
+        "count",
+        "rootn",
+        "rows",
+        "n_samples",
+    )
+
+    def _share(self, like: Problem) -> None:
+        for name in self._SHARED:
+            setattr(self, name, getattr(like, name))
+
+    def _data(self, windows: Sequence[Window], options: RefineOptions, block: int, prior: Vehicle) -> None:
+        """The grids and the measured rows of ``windows``."""
         self.fine = Grid(windows, 1, options.reconstruction, prior)
         self.coarse = Grid(windows, block, options.reconstruction, prior) if block > 1 else self.fine
         nch = len(options.channels)
@@ -98,32 +161,6 @@ class Problem:
         self.rootn = np.sqrt(self.count)
         self.rows = int(self.row_off[-1])
         self.n_samples = int(finite.sum())
-        C0, self.minv, self.minv6, self.phys = replay_params(prior, 1.0)
-        self.C0 = C0.copy()
-        self.slot = []
-        self.unit = np.zeros(len(self.free))
-        #: the free physical parameters (h, z_G, added mass): they change the mass matrix
-        #: and the restoring term, so each coefficient set gets its own minv and phys
-        self.physical = [j for j, name in enumerate(self.free) if name not in TERM_BY_NAME]
-        for j, name in enumerate(self.free):
-            if name not in TERM_BY_NAME:
-                self.slot.append((-1, -1))
-                self.unit[j] = 1.0
-                continue
-            term = TERM_BY_NAME[name]
-            self.slot.append((DOFS6.index(term.dof), term.index))
-            self.unit[j] = prior.scale(term.length_power)
-            self.C0[DOFS6.index(term.dof), term.index] = 0.0
-            if term.group not in ("seed", "extension", "constant") and term.dof in DOFS:
-                self.phys[9] = 1.0  # a free extra term: the kernels must add the extra terms
-        self.x0 = np.stack([w.x0 for w in windows])
-        self.start_states = start_states(options)
-        sig = dict(zip(options.channels, 1.0 / np.asarray(self.weight)))
-        self.start_limit = np.array([5.0 * sig.get(s, 0.0) for s in self.start_states])
-        self.start_index = [flown.index(s) if s in flown else -1 for s in self.start_states]
-        self.Q: list[np.ndarray] | None = None
-        self.scale = np.ones(len(self.free))
-        self._physics_cache: dict[bytes, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
 
     # -- coefficient sets and replays --
     def _C(self, thetas: np.ndarray) -> np.ndarray:
@@ -163,11 +200,12 @@ class Problem:
         return minv, minv6, phys
 
     def _fly_raw(
-        self, grid: Grid, thetas: np.ndarray, x0s: np.ndarray | None = None
+        self, grid: Grid, thetas: np.ndarray, x0s: np.ndarray | None = None, out: np.ndarray | None = None
     ) -> tuple[np.ndarray, np.ndarray, int]:
         """Fly every coefficient set of ``thetas`` (P, p) on every window of ``grid``, or
         with ``x0s`` (K, W', 12) K start-state variants with set 0 (W' = the grid's windows).
-        Returns (flight columns (samples, m), offset of job s * W' + w, number of sets)."""
+        Returns (flight columns (samples, m), offset of job s * W' + w, number of sets); ``out``:
+        a C-contiguous array of that shape to fly into."""
         thetas = np.atleast_2d(thetas)
         P = len(thetas)
         W = len(grid.lengths)
@@ -185,7 +223,7 @@ class Problem:
             X0 = x0s.reshape(sets * W, -1)
         lengths = grid.lengths[job_win]
         out_off = np.concatenate([[0], np.cumsum(lengths)]).astype(np.int64)
-        X = np.empty((int(out_off[-1]), self.ncol))
+        X = np.empty((int(out_off[-1]), self.ncol)) if out is None else out
         fly_jobs(
             job_win,
             job_par,
@@ -319,12 +357,40 @@ class Problem:
         self._tick(f"Jacobian {self.njev + 1} ({len(theta)} coefficient sets)")
         self.njev += 1
         h = self.options.rel_step * np.maximum(np.abs(theta), self.scale)
-        sets = np.repeat(theta[None], len(theta) + 1, axis=0)
-        sets[1:] += np.diag(h)
-        X, out_off, _ = self._fly_raw(self.coarse, sets)
-        J = self._project(self._drows(X, out_off, h))
+        p = len(theta)
+        per_set = max(int(self.coarse.off[-1]) * self.ncol * 8, 1)
+        chunk = int(min(p, max(1, FLIGHT_BYTES // per_set - 1)))
+        if chunk >= p:  # one flight of the nominal and every perturbed set
+            sets = np.repeat(theta[None], p + 1, axis=0)
+            sets[1:] += np.diag(h)
+            X, out_off, _ = self._fly_raw(self.coarse, sets)
+            J = self._drows(X, out_off, h)
+        else:
+            # a long record: the nominal flown once, the perturbed sets in chunks of at most
+            # FLIGHT_BYTES behind a copy of it; every column is the same to the bit (each job
+            # flies alone) and the flights never hold p + 1 copies of the coarse grid
+            nominal, off0, _ = self._fly_raw(self.coarse, theta[None])
+            n0 = len(nominal)
+            J = np.empty((self.rows, p))
+            for a in range(0, p, chunk):
+                b = min(p, a + chunk)
+                sets = np.repeat(theta[None], b - a, axis=0)
+                sets[:, a:b] += np.diag(h[a:b])
+                X = np.empty((n0 * (b - a + 1), self.ncol))
+                X[:n0] = nominal
+                _, offs, _ = self._fly_raw(self.coarse, sets, out=X[n0:])
+                J[:, a:b] = self._drows(X, np.concatenate([off0[:-1], n0 + offs]), h[a:b])
+                del X
+        J = self._project(J)
         self._jcache = (key, J)
         return J
+
+    def release(self) -> None:
+        """Drop the cached residuals and Jacobian and the start-state projection (a fit done
+        with, while another runs): :meth:`start_sensitivity` before it is evaluated again."""
+        self._cache = None
+        self._jcache = None
+        self.Q = None
 
     def input_noise_covariance(
         self,

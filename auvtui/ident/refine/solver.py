@@ -370,6 +370,11 @@ def _refine(  # noqa: C901 - one sequence of fits, read top to bottom
             quant = np.where(wider, q, quant)
             source = ["jackknife" if w_ else s_ for w_, s_ in zip(wider, source)]
             adequacy.intervals = f"a jackknife over the {len(folds)} training records"
+    # the first fit's Jacobian and its per-block copies are done with: not held through the refit
+    del J
+    groups.blocks = []
+    problem.release()
+    sol.jac = None
     verdict = {
         k: interval_verdict(float(v), float(se), float(qq))
         for k, v, se, qq in zip(free, theta, stderr, quant)
@@ -407,6 +412,7 @@ def _refine(  # noqa: C901 - one sequence of fits, read top to bottom
         f"refit of {len(keep)} coefficients"
         + (f" ({len(pruned)} held at the {held_from})" if pruned else ""),
         block,
+        like=problem,
     )
     sub.scale = problem.scale[idx]
     sub.x0 = problem.x0.copy()
