@@ -60,6 +60,32 @@ def bound(vehicle, records, names, sigmas, options: RefineOptions) -> dict[str, 
     return dict(zip(names, np.sqrt(np.diag(cov)).tolist()))
 
 
+def bound_with_latency(vehicle, records, names, sigmas, options: RefineOptions, parameters):
+    """(stderr of ``names``, stderr (s) of the latency ``parameters``): the bound of the fit
+    with ``identification.latency: parameters``, the latencies' columns those the fit uses
+    (:func:`auvtui.ident.refine.latency.latency_jacobian`, at latency 0 on these records)."""
+    from auvtui.ident.refine.latency import latency_jacobian
+
+    sig = {c: sigmas.get(c, TYPICAL.get(c, 0.0)) for c in options.channels}
+    windows = make_windows(records, sig, options, None, vehicle)
+    dt = min(r.dt for r in records)
+    block = max(1, round(options.block_s / dt))
+    P = Problem(vehicle, names, windows, options, None, None, (0.0, 1.0), "bound", block)
+    theta = np.array([vehicle.coefficients[k] for k in names])
+    P.scale = np.maximum(np.abs(theta), 1e-8)
+    P.start_sensitivity(theta, update=False)
+    tau = np.zeros(len(parameters))
+    J = latency_jacobian(P, records, vehicle, names, theta, parameters, tau, sig, None, options)
+    sd = np.sqrt(np.diag(np.linalg.pinv(J.T @ J)))
+    alone = [1.0 / np.linalg.norm(J[:, len(names) + j]) for j in range(len(parameters))]
+    p = len(names)
+    return (
+        dict(zip(names, sd[:p].tolist())),
+        dict(zip(parameters, sd[p:].tolist())),
+        dict(zip(parameters, alone)),
+    )
+
+
 def bound_known_starts(vehicle, records, names, sigmas, options: RefineOptions) -> dict[str, float]:
     """The old benchmark's bound: the start states known (no projection)."""
     sig = {c: sigmas.get(c, TYPICAL.get(c, 0.0)) for c in options.channels}
@@ -101,7 +127,14 @@ def main(argv=None) -> None:
     ap.add_argument("--rates", default="50,10", help="logging rates in Hz, comma separated")
     ap.add_argument("--seeds", type=int, default=3)
     ap.add_argument("--draws", type=int, default=4000)
+    ap.add_argument(
+        "--latency",
+        default="",
+        help="latency parameters estimated along (identification.latency), e.g. dr,ds,db or fins",
+    )
+    ap.add_argument("--bound-only", action="store_true", help="one noisy run (what is reported), no figures")
     args = ap.parse_args(argv)
+    latency = tuple(c for c in args.latency.split(",") if c)
     base = load_session(args.session)
     vehicle = load_session_vehicle(base)
     truth = vehicle.coefficients
@@ -112,9 +145,9 @@ def main(argv=None) -> None:
     for rate in (float(r) for r in args.rates.split(",")):
         rate_hz = None if rate >= 1 / base.dt - 1e-9 else rate
         model = MeasurementModel(preset=args.preset, rate_hz=rate_hz)
-        ident = base.identification.replace(refine="output-error")
+        ident = base.identification.replace(refine="output-error", latency=latency)
         runs = []
-        for seed in range(args.seeds):
+        for seed in range(1 if args.bound_only else args.seeds):
             res = run_session(base.replace(measurement=model, seed=seed, noise={}, identification=ident))
             runs.append(res)
         ref = runs[0].identification.refinement
@@ -125,6 +158,34 @@ def main(argv=None) -> None:
         # the refinement's own settings for these records (its channels: depth z too)
         options = refine_options(ident, clean, sigmas, RefineOptions())
         se = bound(vehicle, clean, reported, sigmas, options)
+        if latency:
+            se_lat, se_tau, se_tau_alone = bound_with_latency(
+                vehicle, clean, reported, sigmas, options, latency
+            )
+            print(
+                f"\n== {rate:g} Hz: bound of the latencies estimated along the {len(reported)} coefficients "
+                "and the start states (sd, ms; in brackets the latency alone, everything else known): "
+                + ", ".join(f"{c} {1000 * se_tau[c]:.2f} ({1000 * se_tau_alone[c]:.2f})" for c in latency)
+            )
+            worst = max(reported, key=lambda k: se_lat[k] / se[k])
+            print(
+                f"   what the latencies cost the coefficients: bound sd ratio with / without, median "
+                f"{statistics.median(se_lat[k] / se[k] for k in reported):.3f}, largest {worst} "
+                f"{se_lat[worst] / se[worst]:.2f}"
+            )
+            for seed, res in enumerate(runs):
+                lat = res.identification.refinement.latency
+                print(
+                    f"   seed {seed} (truth 0): "
+                    + ", ".join(
+                        f"{c} {1000 * lat.values[c]:+.1f} +- {1000 * 1.96 * lat.stderr[c]:.1f} ms "
+                        f"(sd {1000 * lat.stderr[c]:.2f} against the bound's {1000 * se_tau[c]:.2f})"
+                        for c in latency
+                    )
+                )
+            if args.bound_only:
+                continue
+            se = se_lat
         every = [k for k in base.identification.selected_terms]
         se_old = bound_known_starts(vehicle, clean, every, sigmas, options)
         pm, p10, p90 = predicted_median(truth, se, big, args.draws, seed=int(rate))

@@ -12,6 +12,7 @@ from ..errors import InputError
 from ..fields import Field, check_all
 from ..model.dynamics import ALL_TERMS, DOFS, TERM_BY_NAME, TERMS
 from .refine.options import CHANNELS as REFINE_CHANNELS
+from .refine.options import latency_channels
 from .solvers import SOLVERS
 
 DERIVATIVE_METHODS = ("auto", "paper", "central", "savgol", "measured")
@@ -150,17 +151,23 @@ LATENCY_CHANNELS: tuple[str, ...] = ("dr", "ds", "db") + REFINE_CHANNELS + ("u",
 
 
 def _check_latency(value: Any, where: str, done: Mapping[str, Any]) -> tuple[str, ...]:
-    allowed = "a list of " + ", ".join(LATENCY_CHANNELS) + " (the channels whose latency is estimated)"
+    allowed = (
+        "a list of " + ", ".join(LATENCY_CHANNELS) + ", fins (one latency of dr, ds, db together) "
+        "or channels joined by + (one latency shared): the latencies estimated"
+    )
     if value is None:
         return ()
     if isinstance(value, str) or not isinstance(value, Sequence):
         raise InputError(f"expected a list, got {checks.describe(value)}", field=where, allowed=allowed)
     out: list[str] = []
+    seen: set[str] = set()
     for k, c in enumerate(value):
-        if c not in LATENCY_CHANNELS:
+        if not isinstance(c, str) or not all(x in LATENCY_CHANNELS for x in latency_channels(c)):
             raise InputError(f"unknown channel {checks.shown(c)}", field=f"{where}[{k}]", allowed=allowed)
-        if c in out:
-            raise InputError(f"{c} is listed twice", field=f"{where}[{k}]", allowed=allowed)
+        for x in latency_channels(c):
+            if x in seen:
+                raise InputError(f"{x} is listed twice", field=f"{where}[{k}]", allowed=allowed)
+            seen.add(x)
         out.append(str(c))
     return tuple(out)
 

@@ -50,12 +50,16 @@ def session(late_s: float, latency: list[str] | None, small: bool = False) -> Se
     return session_from_dict(doc)
 
 
-def test_rudder_latency_estimated_within_5_ms() -> None:
-    res = run_session(session(0.02, ["dr"], small=True))
+@pytest.mark.parametrize("parameter", ["dr", "fins"])
+def test_rudder_latency_estimated_within_5_ms(parameter: str) -> None:
+    """The rudder alone moves: its latency, or the one latency all fins share, within 5 ms."""
+    res = run_session(session(0.02, [parameter], small=True))
     ref = res.identification.refinement
     assert ref is not None and ref.latency is not None
-    assert abs(ref.latency.values["dr"] + 0.02) < 5e-3
-    assert 0 < ref.latency.stderr["dr"] < 5e-3
+    assert abs(ref.latency.values[parameter] + 0.02) < 5e-3
+    assert 0 < ref.latency.stderr[parameter] < 5e-3
+    lo, hi = ref.latency.ci95(parameter)
+    assert lo <= -0.02 <= hi
 
 
 @pytest.mark.slow
@@ -77,5 +81,82 @@ def test_latency_channels_are_checked() -> None:
         session(0.0, ["x"])
     with pytest.raises(InputError, match="listed twice"):
         session(0.0, ["dr", "dr"])
+    with pytest.raises(InputError, match=r"latency\[1\]: dr is listed twice"):
+        session(0.0, ["fins", "dr"])
+    with pytest.raises(InputError, match=r"unknown channel 'dr\+x'"):
+        session(0.0, ["dr+x"])
+    assert session(0.0, ["dr+ds", "db"]).identification.latency == ("dr+ds", "db")
     assert "latency" not in session(0.0, None).identification.to_dict()
     assert session(0.0, ["dr"]).identification.to_dict()["latency"] == ["dr"]
+
+
+class _Delayed:
+    """A maneuver whose bow-plane commands come ``delay`` s later: the servo is time
+    invariant, so its deflection path is the original one ``delay`` s later."""
+
+    def __init__(self, maneuver: Any, delay: float) -> None:
+        self.maneuver, self.delay = maneuver, delay
+
+    def __getattr__(self, name: str) -> Any:
+        return getattr(self.maneuver, name)
+
+    def program(self, vehicle: Any) -> Any:
+        import dataclasses
+
+        p = self.maneuver.program(vehicle)
+        st = p.sched_t.copy()
+        st[2, : p.sched_n[2]] += self.delay
+        return dataclasses.replace(p, sched_t=st)
+
+
+def test_the_latency_column_is_the_simulators_sensitivity_to_a_delay(nps: Any, U6: float) -> None:
+    """The fit's latency column (the bow planes' samples read later on the servo path between
+    them, 10 Hz) against the simulator flown with the bow-plane commands delayed by +-2 ms (a
+    central difference of the true outputs, nothing of the replay or the reconstruction):
+    the information of the latency, one window from the true start, agrees within 1 % and the
+    column's direction within cos 0.9999. (With the samples shifted by linear interpolation
+    the column is 7 % short.)"""
+
+    import numpy as np
+
+    from auvtui.data.record import Record
+    from auvtui.ident.refine import RefineOptions
+    from auvtui.ident.refine.latency import latency_jacobian
+    from auvtui.ident.refine.problem import Problem
+    from auvtui.ident.refine.windows import make_windows, measured_channel
+    from auvtui.model.maneuvers import MultiStep
+    from auvtui.sim.measurement import PRESETS, MeasurementModel, measure
+    from auvtui.sim.simulate import simulate
+
+    m = MultiStep(
+        surfaces=("bow_plane",),
+        amplitude_deg=15.0,
+        levels=3,
+        hold_min_s=1.5,
+        hold_max_s=4.0,
+        seed=3,
+        duration_s=20.0,
+    )
+
+    def rec(man: Any) -> Record:
+        return Record.from_sim(measure(simulate(nps, man, U6, 0.02), MeasurementModel(rate_hz=10.0)))
+
+    channels = ("psi", "r", "v", "p", "phi", "theta", "q", "w", "z")
+    sig = {c: PRESETS["medium"][c] for c in channels}
+    options = RefineOptions(channels=channels, reconstruction="servo", window_s=100.0)
+    r0 = rec(m)
+    d = 2e-3
+    late, early = rec(_Delayed(m, d)), rec(_Delayed(m, -d))
+    # the deflections logged tau late, read at t + tau: as if the commands came tau earlier
+    S = np.column_stack(
+        [(measured_channel(early, c) - measured_channel(late, c)) / (2 * d) / sig[c] for c in channels]
+    )
+    P = Problem(
+        nps, ("M_db",), make_windows([r0], sig, options, None, nps), options, None, None, (0.0, 1.0), "t", 1
+    )
+    theta = np.array([nps.coefficients["M_db"]])
+    P.scale = np.abs(theta)
+    col = latency_jacobian(P, [r0], nps, ("M_db",), theta, ("db",), np.zeros(1), sig, None, options)[:, -1]
+    # the rows are the channels of each sample in turn; residuals are measured - flown
+    assert np.linalg.norm(col) == pytest.approx(np.linalg.norm(S), rel=0.01)
+    assert float(-col @ S.ravel()) / (np.linalg.norm(col) * np.linalg.norm(S)) > 0.9999

@@ -40,7 +40,7 @@ from ...model.vehicle import Vehicle
 from ...progress import emit
 from ..uncertainty import Z95, ci95, interval_verdict, sandwich
 from .blas import single_threaded_blas
-from .options import Progress, RefineOptions
+from .options import Progress, RefineOptions, latency_channels
 from .problem import Problem
 from .windows import make_windows
 
@@ -73,8 +73,11 @@ class LatencyEstimate:
         } | {"steps": self.steps}
 
 
-def shifted(records: Sequence[Record], channels: Sequence[str], tau: np.ndarray) -> list[Record]:
-    return [shift_channels(r, dict(zip(channels, map(float, tau)))) for r in records]
+def shifted(records: Sequence[Record], parameters: Sequence[str], tau: np.ndarray) -> list[Record]:
+    """``records`` with the channels of each latency parameter (:func:`latency_channels`: a
+    channel, ``fins``, ``dr+ds``) read ``tau`` later."""
+    delays = {c: float(t) for p, t in zip(parameters, tau) for c in latency_channels(p)}
+    return [shift_channels(r, delays) for r in records]
 
 
 def _problem(
@@ -90,6 +93,40 @@ def _problem(
     dt = min(r.dt for r in records)
     block = max(1, round(options.block_s / dt))
     return Problem(prior, names, windows, options, None, cancel, (0.0, 1.0), "latency", block)
+
+
+def latency_jacobian(
+    P: Problem,
+    records: Sequence[Record],
+    prior: Vehicle,
+    names: Sequence[str],
+    theta: np.ndarray,
+    parameters: Sequence[str],
+    tau: np.ndarray,
+    sig: Mapping[str, float],
+    sigmas: Mapping[str, float] | None,
+    options: RefineOptions,
+    r0: np.ndarray | None = None,
+    cancel: threading.Event | None = None,
+) -> np.ndarray:
+    """The projected Jacobian of the residual rows of ``P`` (built on ``records`` shifted by
+    ``tau``, its start states at ``theta``) in the coefficients ``names`` and the latency
+    ``parameters``: the coefficients' columns the refinement's own, each latency's a forward
+    difference of the residuals with its channels shifted a tenth of a sample further (the
+    start states as in ``P``)."""
+    dt = min(r.dt for r in records)
+    h = 0.1 * dt
+    if r0 is None:
+        r0 = P.residuals(theta)
+    cols = []
+    for j in range(len(parameters)):
+        t2 = np.asarray(tau, float).copy()
+        t2[j] += h
+        Ph = _problem(shifted(records, parameters, t2), prior, names, sig, sigmas, options, cancel)
+        Ph.x0, Ph.Q = P.x0.copy(), P.Q
+        Ph.scale = P.scale
+        cols.append((Ph.residuals(theta) - r0) / h)
+    return np.column_stack([P.jacobian(theta), *cols])
 
 
 def estimate_latency(
@@ -108,7 +145,6 @@ def estimate_latency(
     """Gauss-Newton steps 2 of the module docstring from the coefficients ``values`` (of
     ``names``, refined at ``tau0``): (latencies, coefficients, the estimate with intervals)."""
     dt = min(r.dt for r in records)
-    h = 0.1 * dt
     names = tuple(names)
     theta = np.array([float(values[k]) for k in names])
     tau = np.zeros(len(channels)) if tau0 is None else np.asarray(tau0, float).copy()
@@ -120,14 +156,9 @@ def estimate_latency(
         return P, P.residuals(theta)
 
     def columns(P: Problem, tau: np.ndarray, theta: np.ndarray, r0: np.ndarray) -> np.ndarray:
-        cols = []
-        for j in range(len(channels)):
-            t2 = tau.copy()
-            t2[j] += h
-            Ph = _problem(shifted(records, channels, t2), prior, names, sig, sigmas, options, cancel)
-            Ph.x0, Ph.Q = P.x0.copy(), P.Q
-            cols.append((Ph.residuals(theta) - r0) / h)
-        return np.column_stack([P.jacobian(theta), *cols])
+        return latency_jacobian(
+            P, records, prior, names, theta, channels, tau, sig, sigmas, options, r0, cancel
+        )
 
     P, r = state(tau, theta)
     cost = float(r @ r)

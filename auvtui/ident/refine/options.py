@@ -60,3 +60,14 @@ def flight_columns(options: RefineOptions) -> tuple[str, ...]:
     from ...sim.replay import columns
 
     return columns(options.surge, any(c in ACCELERATION_CHANNELS for c in options.channels))
+
+
+#: ``identification.latency`` entries that name one latency shared by several channels:
+#: ``fins`` (the deflections together; one servo bus) and any ``a+b+...`` of channels
+LATENCY_GROUPS: dict[str, tuple[str, ...]] = {"fins": ("dr", "ds", "db")}
+
+
+def latency_channels(parameter: str) -> tuple[str, ...]:
+    """The channels one latency parameter shifts: ``dr`` alone, ``fins`` the three deflections,
+    ``dr+ds`` those two together."""
+    return LATENCY_GROUPS.get(parameter) or tuple(c.strip() for c in parameter.split("+"))
