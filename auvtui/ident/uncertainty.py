@@ -164,6 +164,18 @@ def sandwich(
     return covariance_of(np.sum(As, axis=0), np.sum(Bs, axis=0), sum(ss), sum(ns), lag)
 
 
+def at_least_white(unc: Uncertainty) -> np.ndarray:
+    """The standard errors an output-error fit reports: the coloured-residual (sandwich) ones, but never below
+    the white-noise ones. The sandwich's middle factor is built from the fit's own residuals,
+    which the coefficients and each window's start states have been fitted to: their sample
+    autocovariances at the lags the correction sums are biased low, and on white residuals
+    the sandwich came out 0.78-0.85 x the white standard error (one 40 s zigzag at 10 to 50
+    Hz, 20 seeds), while the estimates scattered by 1.0-1.2 x it."""
+    se = np.asarray(unc.stderr, float)
+    white = np.asarray(unc.stderr_white, float)
+    return np.where(np.isfinite(white) & (white > se), white, se).astype(float)
+
+
 def pinv_sym(A: np.ndarray) -> np.ndarray:
     """Inverse of a symmetric positive semi-definite matrix, scaled to unit
     diagonal first (columns of very different size), pseudo-inverse when singular."""

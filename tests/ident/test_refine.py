@@ -466,6 +466,23 @@ def test_small_refinement_sits_at_the_noise_floor_with_the_truth_in_its_interval
     assert res.cost < 0.1 * res.cost_start
 
 
+def test_intervals_on_white_residuals_are_not_narrower_than_the_white_ones(nps, U6):
+    """The zigzag of the small refinement logged at 25 Hz (seed 2): the sandwich's middle
+    factor, built from residuals the fit has been fitted to, comes out below the white one
+    (over 20 seeds 0.78 x it, while the estimates scattered by 1.2 x it); the reported
+    standard errors are the white ones then, and the truth lies in the intervals."""
+    run = simulate(nps, Zigzag(amplitude_deg=20, switch_deg=20, duration_s=40), U6, 0.02)
+    model = MeasurementModel(preset="low", rate_hz=25.0)
+    record = Record.from_sim(measure(run, model, seed=2))
+    free = ("N_r", "N_dr")
+    options = RefineOptions(channels=("psi", "r", "v"), window_s=40.0, prune=False, reconstruction="servo")
+    res = refine([record], nps, {k: 1.2 * nps.coefficients[k] for k in free}, free, model.sigmas, options)
+    for k in free:
+        assert res.stderr[k] >= res.stderr_white[k] * (1 - 1e-12), k
+        lo, hi = res.ci95[k]
+        assert lo < nps.coefficients[k] < hi, k
+
+
 def test_the_correction_lag_is_ten_times_the_residuals_1_over_e_lag():
     # AR(1) residuals with rho = 0.8: the autocorrelation 0.8^k first falls below 1/e at
     # k = 5 (0.8^4 = 0.41, 0.8^5 = 0.33), so the lag used is 50 (4 or 6 for the estimate)

@@ -38,7 +38,7 @@ from ...data.compat import shift_channels
 from ...data.record import Record
 from ...model.vehicle import Vehicle
 from ...progress import emit
-from ..uncertainty import Z95, ci95, interval_verdict, sandwich
+from ..uncertainty import Z95, at_least_white, ci95, interval_verdict, sandwich
 from .blas import single_threaded_blas
 from .options import Progress, RefineOptions, latency_channels
 from .problem import Problem
@@ -188,11 +188,12 @@ def estimate_latency(
     joint = sandwich(P.blocks(theta, J), max_lag=lag)
     cond = sandwich(P.blocks(theta, J[:, : len(names)]), max_lag=lag)
     p = len(names)
+    se_joint, se_cond = at_least_white(joint), at_least_white(cond)
     with np.errstate(divide="ignore", invalid="ignore"):
-        ratio = np.where(cond.stderr > 0, joint.stderr[:p] / cond.stderr, 1.0)
+        ratio = np.where(se_cond > 0, se_joint[:p] / se_cond, 1.0)
     est = LatencyEstimate(
         values={c: float(v) for c, v in zip(channels, tau)},
-        stderr={c: float(s) for c, s in zip(channels, joint.stderr[p:])},
+        stderr={c: float(s) for c, s in zip(channels, se_joint[p:])},
         steps=steps,
         inflation={k: float(max(x, 1.0)) if math.isfinite(x) else 1.0 for k, x in zip(names, ratio)},
     )

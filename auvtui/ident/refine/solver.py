@@ -25,7 +25,16 @@ from ...model.vehicle import PHYSICAL, Vehicle, plausible_prime
 from ...progress import emit
 from ...sim.replay import replay
 from ..termsets import free_parameters
-from ..uncertainty import Z95, Uncertainty, ci95, interval_verdict, precision_verdict, sandwich, t95
+from ..uncertainty import (
+    Z95,
+    Uncertainty,
+    at_least_white,
+    ci95,
+    interval_verdict,
+    precision_verdict,
+    sandwich,
+    t95,
+)
 from .blas import single_threaded_blas
 from .jackknife import Groups, consistency, group_rows, jackknife_covariance, leave_one_out
 from .options import CHANNELS, MAX_RESTARTS, Progress, RefineOptions
@@ -327,7 +336,7 @@ def _refine(  # noqa: C901 - one sequence of fits, read top to bottom
     groups = group_rows(problem, J, r, labels)
     folds = leave_one_out(theta, J, r, groups) if len(groups.rows) >= 2 else []
     adequacy = None
-    stderr = np.asarray(unc.stderr, float).copy()
+    stderr = at_least_white(unc)
     quant = np.full(len(free), Z95)
     source = ["Cramer-Rao"] * len(free)
     if needed:
@@ -465,7 +474,7 @@ def _refine(  # noqa: C901 - one sequence of fits, read top to bottom
             extra = sub.input_noise_covariance(sol2.x, J2, in_sig, options.smooth_s)
             cov = unc2.covariance + extra
             unc2 = Uncertainty(np.sqrt(np.maximum(np.diag(cov), 0.0)), unc2.stderr_white, cov, unc2.max_lag)
-        se2 = np.asarray(unc2.stderr, float).copy()
+        se2 = at_least_white(unc2)
         q2 = np.full(len(keep), Z95)
         src2 = ["Cramer-Rao"] * len(keep)
         groups2 = group_rows(sub, J2, r2, labels)
