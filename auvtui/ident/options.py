@@ -31,7 +31,7 @@ class IdentifyOptions:
     subclass :class:`auvtui.sessions.session.IdentificationSettings`.)"""
 
     derivatives: str = "auto"
-    solver: str = "ols"  # best with the despiking filter on (README, "Noise and outliers")
+    solver: str = "ols"  # best with the despiking filter on (docs/measurement.md, "Noise and outliers")
     C: float | None = None
     epsilon: float | None = None
     ridge_alpha: float = 1e-6
@@ -40,7 +40,7 @@ class IdentifyOptions:
     share_threshold_pct: float = 1.0
     vif_threshold: float = 1000.0
     savgol_window_s: float | None = None  # None: auto, from the sample interval
-    savgol_order: int = 3  # cubic: better than quartic on noisy data (README)
+    savgol_order: int = 3  # cubic: better than quartic on noisy data (docs/measurement.md)
     constant_terms: bool = False
     refine: str = "auto"
     interval_pct: float = 5.0  # flagged identifiable only with a 95 % interval within +- this % of the value
@@ -218,7 +218,7 @@ IDENTIFICATION_FIELDS: tuple[Field, ...] = (
     # the model structure: checked by IdentifyOptions (auvtui.ident.termsets.check_structure)
     Field("model", "choice", choices=("5dof", "6dof"),
           help="5dof: the seed's constant-surge model; 6dof: with the surge equation (logs only)"),
-    Field("extra_terms", default=(), help="term groups: propeller_torque, biases, speed_damping"),
+    Field("extra_terms", default=(), help="term groups: propeller_torque, biases, speed_damping, cross_flow, constant_rate_damping"),
     Field("free", default=(), help="freed in the output-error fit: h, z_G, added_mass or added-mass names"),
     Field("inputs", "choice", choices=("auto", "linear", "servo"),
           help="the inputs between samples: auto, linear, servo"),
