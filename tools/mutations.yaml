@@ -207,3 +207,25 @@
   new: "MAD_SCALE = 1.0"
   breaks: every estimated noise level (and the despike threshold)
   tests: ["tests/ident/test_refine.py::test_noise_level_from_second_differences", tests/data/test_conditioning.py]
+
+# ---- latency and intervals -----------------------------------------------------------------
+- name: a moved deflection read by linear interpolation of its samples, not on the servo path
+  file: auvtui/sim/inputs.py
+  old: "if shift and logged is not None and np.shape(logged) == D.shape:"
+  new: "if False:"
+  breaks: the latency of a deflection (the column 7 % short, the fit biased)
+  tests: [tests/sim/test_inputs.py, tests/ident/test_latency.py]
+
+- name: the servo path read at t - tau instead of t + tau
+  file: auvtui/sim/inputs.py
+  old: "IN[:, 1 + j], INM[:-1, 1 + j] = servo_shifted(column, float(record.dt), *servo, shift)"
+  new: "IN[:, 1 + j], INM[:-1, 1 + j] = servo_shifted(column, float(record.dt), *servo, -shift)"
+  breaks: the direction of a deflection's latency
+  tests: [tests/sim/test_inputs.py]
+
+- name: output-error intervals from the sandwich alone, below the white ones
+  file: auvtui/ident/uncertainty.py
+  old: "return np.where(np.isfinite(white) & (white > se), white, se).astype(float)"
+  new: "return se.astype(float)"
+  breaks: the intervals on white residuals (0.8 x too narrow)
+  tests: ["tests/ident/test_refine.py::test_intervals_on_white_residuals_are_not_narrower_than_the_white_ones"]
