@@ -57,7 +57,7 @@ def bound(vehicle, records, names, sigmas, options: RefineOptions) -> dict[str, 
     P.start_sensitivity(theta, update=False)
     J = P.jacobian(theta)
     cov = np.linalg.pinv(J.T @ J)
-    return dict(zip(names, np.sqrt(np.diag(cov)).tolist()))
+    return dict(zip(names, np.sqrt(np.diag(cov)).tolist())), cov
 
 
 def bound_with_latency(vehicle, records, names, sigmas, options: RefineOptions, parameters):
@@ -100,12 +100,24 @@ def bound_known_starts(vehicle, records, names, sigmas, options: RefineOptions) 
     return dict(zip(names, np.sqrt(np.diag(cov)).tolist()))
 
 
-def predicted_median(truth: dict[str, float], se: dict[str, float], names, draws: int, seed: int):
-    """(median, 10 %, 90 %) over draws of the median relative error (%) of ``names``."""
+def predicted_median(
+    truth: dict[str, float], se: dict[str, float], names, draws: int, seed: int, cov=None, order=None
+):
+    """(median, 10 %, 90 %) over draws of the median relative error (%) of ``names``: the
+    draws independent per coefficient, or, with ``cov`` (over ``order``), from the joint
+    bound (the coefficients' errors correlated as an efficient estimator's are)."""
     rng = np.random.default_rng(np.random.SeedSequence(seed))
-    rel = np.array([se[k] / abs(truth[k]) for k in names])
-    z = rng.normal(size=(draws, len(names)))
-    med = np.median(np.abs(z) * rel[None, :], axis=1) * 100.0
+    if cov is not None:
+        idx = [list(order).index(k) for k in names]
+        C = cov[np.ix_(idx, idx)]
+        w, V = np.linalg.eigh(0.5 * (C + C.T))
+        err = rng.normal(size=(draws, len(names))) @ (V * np.sqrt(np.maximum(w, 0.0))).T
+        rel = np.abs(err) / np.array([abs(truth[k]) for k in names])[None, :]
+        med = np.median(rel, axis=1) * 100.0
+    else:
+        rel = np.array([se[k] / abs(truth[k]) for k in names])
+        z = rng.normal(size=(draws, len(names)))
+        med = np.median(np.abs(z) * rel[None, :], axis=1) * 100.0
     return float(np.median(med)), float(np.percentile(med, 10)), float(np.percentile(med, 90))
 
 
@@ -157,7 +169,7 @@ def main(argv=None) -> None:
         clean = [Record.from_sim(measure(r, MeasurementModel(preset="none", rate_hz=rate_hz))) for r in sims]
         # the refinement's own settings for these records (its channels: depth z too)
         options = refine_options(ident, clean, sigmas, RefineOptions())
-        se = bound(vehicle, clean, reported, sigmas, options)
+        se, cov = bound(vehicle, clean, reported, sigmas, options)
         if latency:
             se_lat, se_tau, se_tau_alone = bound_with_latency(
                 vehicle, clean, reported, sigmas, options, latency
@@ -189,6 +201,7 @@ def main(argv=None) -> None:
         every = [k for k in base.identification.selected_terms]
         se_old = bound_known_starts(vehicle, clean, every, sigmas, options)
         pm, p10, p90 = predicted_median(truth, se, big, args.draws, seed=int(rate))
+        jm, j10, j90 = predicted_median(truth, se, big, args.draws, int(rate), cov, reported)
         errs: dict[str, list[float]] = {k: [] for k in big}
         z2: list[float] = []
         seed_medians = []
@@ -219,7 +232,8 @@ def main(argv=None) -> None:
         )
         print(
             f"   predicted (Monte Carlo of an efficient estimator, {args.draws} draws) {pm:.3f} % "
-            f"(10-90 %: {p10:.3f} .. {p90:.3f}) | measured median over seeds "
+            f"(10-90 %: {p10:.3f} .. {p90:.3f}; the errors correlated as the joint bound says: "
+            f"{jm:.3f} %, {j10:.3f} .. {j90:.3f}) | measured median over seeds "
             f"{statistics.median(seed_medians):.3f} % (seeds: {', '.join(f'{m:.3f}' for m in seed_medians)}) | "
             f"RMS(error / bound sd) {np.sqrt(np.mean(z2)):.2f} | coverage {covered}/{total} = "
             f"{100 * covered / max(total, 1):.1f} %"
