@@ -57,7 +57,33 @@ def bound(vehicle, records, names, sigmas, options: RefineOptions) -> dict[str, 
     P.start_sensitivity(theta, update=False)
     J = P.jacobian(theta)
     cov = np.linalg.pinv(J.T @ J)
-    return dict(zip(names, np.sqrt(np.diag(cov)).tolist()))
+    return dict(zip(names, np.sqrt(np.diag(cov)).tolist())), cov
+
+
+def bound_with_latency(vehicle, records, names, sigmas, options: RefineOptions, parameters):
+    """(stderr of ``names``, stderr (s) of the latency ``parameters``): the bound of the fit
+    with ``identification.latency: parameters``, the latencies' columns those the fit uses
+    (:func:`auvtui.ident.refine.latency.latency_jacobian`, at latency 0 on these records)."""
+    from auvtui.ident.refine.latency import latency_jacobian
+
+    sig = {c: sigmas.get(c, TYPICAL.get(c, 0.0)) for c in options.channels}
+    windows = make_windows(records, sig, options, None, vehicle)
+    dt = min(r.dt for r in records)
+    block = max(1, round(options.block_s / dt))
+    P = Problem(vehicle, names, windows, options, None, None, (0.0, 1.0), "bound", block)
+    theta = np.array([vehicle.coefficients[k] for k in names])
+    P.scale = np.maximum(np.abs(theta), 1e-8)
+    P.start_sensitivity(theta, update=False)
+    tau = np.zeros(len(parameters))
+    J = latency_jacobian(P, records, vehicle, names, theta, parameters, tau, sig, None, options)
+    sd = np.sqrt(np.diag(np.linalg.pinv(J.T @ J)))
+    alone = [1.0 / np.linalg.norm(J[:, len(names) + j]) for j in range(len(parameters))]
+    p = len(names)
+    return (
+        dict(zip(names, sd[:p].tolist())),
+        dict(zip(parameters, sd[p:].tolist())),
+        dict(zip(parameters, alone)),
+    )
 
 
 def bound_known_starts(vehicle, records, names, sigmas, options: RefineOptions) -> dict[str, float]:
@@ -74,12 +100,24 @@ def bound_known_starts(vehicle, records, names, sigmas, options: RefineOptions) 
     return dict(zip(names, np.sqrt(np.diag(cov)).tolist()))
 
 
-def predicted_median(truth: dict[str, float], se: dict[str, float], names, draws: int, seed: int):
-    """(median, 10 %, 90 %) over draws of the median relative error (%) of ``names``."""
+def predicted_median(
+    truth: dict[str, float], se: dict[str, float], names, draws: int, seed: int, cov=None, order=None
+):
+    """(median, 10 %, 90 %) over draws of the median relative error (%) of ``names``: the
+    draws independent per coefficient, or, with ``cov`` (over ``order``), from the joint
+    bound (the coefficients' errors correlated as an efficient estimator's are)."""
     rng = np.random.default_rng(np.random.SeedSequence(seed))
-    rel = np.array([se[k] / abs(truth[k]) for k in names])
-    z = rng.normal(size=(draws, len(names)))
-    med = np.median(np.abs(z) * rel[None, :], axis=1) * 100.0
+    if cov is not None:
+        idx = [list(order).index(k) for k in names]
+        C = cov[np.ix_(idx, idx)]
+        w, V = np.linalg.eigh(0.5 * (C + C.T))
+        err = rng.normal(size=(draws, len(names))) @ (V * np.sqrt(np.maximum(w, 0.0))).T
+        rel = np.abs(err) / np.array([abs(truth[k]) for k in names])[None, :]
+        med = np.median(rel, axis=1) * 100.0
+    else:
+        rel = np.array([se[k] / abs(truth[k]) for k in names])
+        z = rng.normal(size=(draws, len(names)))
+        med = np.median(np.abs(z) * rel[None, :], axis=1) * 100.0
     return float(np.median(med)), float(np.percentile(med, 10)), float(np.percentile(med, 90))
 
 
@@ -101,7 +139,14 @@ def main(argv=None) -> None:
     ap.add_argument("--rates", default="50,10", help="logging rates in Hz, comma separated")
     ap.add_argument("--seeds", type=int, default=3)
     ap.add_argument("--draws", type=int, default=4000)
+    ap.add_argument(
+        "--latency",
+        default="",
+        help="latency parameters estimated along (identification.latency), e.g. dr,ds,db or fins",
+    )
+    ap.add_argument("--bound-only", action="store_true", help="one noisy run (what is reported), no figures")
     args = ap.parse_args(argv)
+    latency = tuple(c for c in args.latency.split(",") if c)
     base = load_session(args.session)
     vehicle = load_session_vehicle(base)
     truth = vehicle.coefficients
@@ -112,9 +157,9 @@ def main(argv=None) -> None:
     for rate in (float(r) for r in args.rates.split(",")):
         rate_hz = None if rate >= 1 / base.dt - 1e-9 else rate
         model = MeasurementModel(preset=args.preset, rate_hz=rate_hz)
-        ident = base.identification.replace(refine="output-error")
+        ident = base.identification.replace(refine="output-error", latency=latency)
         runs = []
-        for seed in range(args.seeds):
+        for seed in range(1 if args.bound_only else args.seeds):
             res = run_session(base.replace(measurement=model, seed=seed, noise={}, identification=ident))
             runs.append(res)
         ref = runs[0].identification.refinement
@@ -124,10 +169,39 @@ def main(argv=None) -> None:
         clean = [Record.from_sim(measure(r, MeasurementModel(preset="none", rate_hz=rate_hz))) for r in sims]
         # the refinement's own settings for these records (its channels: depth z too)
         options = refine_options(ident, clean, sigmas, RefineOptions())
-        se = bound(vehicle, clean, reported, sigmas, options)
+        se, cov = bound(vehicle, clean, reported, sigmas, options)
+        if latency:
+            se_lat, se_tau, se_tau_alone = bound_with_latency(
+                vehicle, clean, reported, sigmas, options, latency
+            )
+            print(
+                f"\n== {rate:g} Hz: bound of the latencies estimated along the {len(reported)} coefficients "
+                "and the start states (sd, ms; in brackets the latency alone, everything else known): "
+                + ", ".join(f"{c} {1000 * se_tau[c]:.2f} ({1000 * se_tau_alone[c]:.2f})" for c in latency)
+            )
+            worst = max(reported, key=lambda k: se_lat[k] / se[k])
+            print(
+                f"   what the latencies cost the coefficients: bound sd ratio with / without, median "
+                f"{statistics.median(se_lat[k] / se[k] for k in reported):.3f}, largest {worst} "
+                f"{se_lat[worst] / se[worst]:.2f}"
+            )
+            for seed, res in enumerate(runs):
+                lat = res.identification.refinement.latency
+                print(
+                    f"   seed {seed} (truth 0): "
+                    + ", ".join(
+                        f"{c} {1000 * lat.values[c]:+.1f} +- {1000 * 1.96 * lat.stderr[c]:.1f} ms "
+                        f"(sd {1000 * lat.stderr[c]:.2f} against the bound's {1000 * se_tau[c]:.2f})"
+                        for c in latency
+                    )
+                )
+            if args.bound_only:
+                continue
+            se = se_lat
         every = [k for k in base.identification.selected_terms]
         se_old = bound_known_starts(vehicle, clean, every, sigmas, options)
         pm, p10, p90 = predicted_median(truth, se, big, args.draws, seed=int(rate))
+        jm, j10, j90 = predicted_median(truth, se, big, args.draws, int(rate), cov, reported)
         errs: dict[str, list[float]] = {k: [] for k in big}
         z2: list[float] = []
         seed_medians = []
@@ -158,7 +232,8 @@ def main(argv=None) -> None:
         )
         print(
             f"   predicted (Monte Carlo of an efficient estimator, {args.draws} draws) {pm:.3f} % "
-            f"(10-90 %: {p10:.3f} .. {p90:.3f}) | measured median over seeds "
+            f"(10-90 %: {p10:.3f} .. {p90:.3f}; the errors correlated as the joint bound says: "
+            f"{jm:.3f} %, {j10:.3f} .. {j90:.3f}) | measured median over seeds "
             f"{statistics.median(seed_medians):.3f} % (seeds: {', '.join(f'{m:.3f}' for m in seed_medians)}) | "
             f"RMS(error / bound sd) {np.sqrt(np.mean(z2)):.2f} | coverage {covered}/{total} = "
             f"{100 * covered / max(total, 1):.1f} %"

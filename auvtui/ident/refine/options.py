@@ -73,3 +73,14 @@ def block_samples(block_s: float, dt: float) -> int:
     if dt <= 0:
         return 1
     return max(1, math.ceil(block_s / dt - 1e-9))
+
+
+#: ``identification.latency`` entries that name one latency shared by several channels:
+#: ``fins`` (the deflections together; one servo bus) and any ``a+b+...`` of channels
+LATENCY_GROUPS: dict[str, tuple[str, ...]] = {"fins": ("dr", "ds", "db")}
+
+
+def latency_channels(parameter: str) -> tuple[str, ...]:
+    """The channels one latency parameter shifts: ``dr`` alone, ``fins`` the three deflections,
+    ``dr+ds`` those two together."""
+    return LATENCY_GROUPS.get(parameter) or tuple(c.strip() for c in parameter.split("+"))
