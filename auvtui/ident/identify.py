@@ -171,10 +171,11 @@ def _select(
     return keep, tuple(n for n in names if n not in keep), sel
 
 
-def left_out_result(
-    name: str, dof: str, selection: StepwiseResult, reference: Vehicle, reference_is_truth: bool
+def zero_result(
+    name: str, dof: str, reason: str, reference: Vehicle, reference_is_truth: bool
 ) -> CoefficientResult:
-    """A term stepwise selection left out: 0 in the identified model."""
+    """A term the identified model holds at 0 (``reason`` says why): not identifiable, not
+    selected."""
     return CoefficientResult(
         name,
         dof,
@@ -185,32 +186,27 @@ def left_out_result(
         math.nan,
         True,
         False,
-        f"left out by stepwise selection (least PSE {selection.pse:.3g}): 0 in the identified model",
+        f"{reason}: 0 in the identified model",
         verdict="not identifiable",
         reference_is_truth=reference_is_truth,
         selected=False,
     )
+
+
+def left_out_result(
+    name: str, dof: str, selection: StepwiseResult, reference: Vehicle, reference_is_truth: bool
+) -> CoefficientResult:
+    """A term stepwise selection left out: 0 in the identified model."""
+    reason = f"left out by stepwise selection (least PSE {selection.pse:.3g})"
+    return zero_result(name, dof, reason, reference, reference_is_truth)
 
 
 def replaced_result(
     name: str, by: str, dof: str, reference: Vehicle, reference_is_truth: bool
 ) -> CoefficientResult:
     """A seed term a structure replaces (``by`` takes its place): 0 in the identified model."""
-    return CoefficientResult(
-        name,
-        dof,
-        TERM_BY_NAME[name].regressor,
-        reference.coefficients.get(name),
-        0.0,
-        0.0,
-        math.nan,
-        True,
-        False,
-        f"replaced by {by} ({TERM_BY_NAME[by].regressor}): 0 in the identified model",
-        verdict="not identifiable",
-        reference_is_truth=reference_is_truth,
-        selected=False,
-    )
+    reason = f"replaced by {by} ({TERM_BY_NAME[by].regressor})"
+    return zero_result(name, dof, reason, reference, reference_is_truth)
 
 
 #: the equations whose own inertia (the diagonal added-mass term) the equation error can

@@ -123,13 +123,18 @@ class TypeAhead:
             await self.send(self.pending.popleft())
         return bool(self.pending)
 
-    def _follow(self, event: Any, node: Any, origin: Any) -> None:
+    def _follow(self, event: Any, node: Any, origin: Any, settling: bool = False) -> None:
         """A probe queued behind ``event`` at ``node``: when it runs, the node has handled
         the key. Consumed there (stopped below the screen), or at the app (its binding run):
-        the key is handled; in a dialog (``origin``, the widget it was sent to) what it set
-        off is followed too (:meth:`_settle`). Otherwise the key went on to the parent, and
-        so does the probe. A screen stops every key it passes to the app (the app sent it),
-        so a stop there means nothing."""
+        the key is handled. In a dialog (``origin``, the widget it was sent to) what it set
+        off is followed too: the messages it or its binding posted at the focused widget (an
+        Input's Submitted, a Button's Pressed) bubble up the same chain to the screen, whose
+        handler may close the dialog, so a second probe (``settling``) follows them hop by
+        hop from ``origin`` up to the app; the next key then goes to the screen on top after
+        that (``e 5 enter r``: the r runs the identification, it does not land in the closing
+        dialog's number field). Otherwise the key went on to the parent, and so does the
+        probe. A screen stops every key it passes to the app (the app sent it), so a stop
+        there means nothing."""
         app = self.app
         self.hop = node
 
@@ -137,36 +142,15 @@ class TypeAhead:
             if self.in_flight is not event:
                 return
             parent = node.parent
-            consumed = event._stop_propagation and parent is not app
-            if not node.is_attached or parent is None and node is not app:
+            handled = node is app or (not settling and event._stop_propagation and parent is not app)
+            if not node.is_attached or (parent is None and node is not app):
                 self._landed()
-            elif (node is app or consumed) and origin is not None and origin.is_attached:
-                self._settle(event, origin)
-            elif node is app or consumed:
-                self._landed()
-            else:
-                self._follow(event, parent, origin)
-
-        node.call_later(probe)
-
-    def _settle(self, event: Any, node: Any) -> None:
-        """A handled key has landed once what it set off has run: the messages it or its
-        binding posted at the focused widget (an Input's Submitted, a Button's Pressed)
-        bubble up the same chain to the screen, whose handler may close a dialog. A probe
-        follows them hop by hop from the focused widget up to the app; the next key then
-        goes to the screen on top after that (``e 5 enter r``: the r runs the
-        identification, it does not land in the closing dialog's number field)."""
-        app = self.app
-        self.hop = node
-
-        def probe() -> None:
-            if self.in_flight is not event:
-                return
-            parent = node.parent
-            if node is app or parent is None or not node.is_attached:
+            elif handled and not settling and origin is not None and origin.is_attached:
+                self._follow(event, origin, None, settling=True)
+            elif handled:
                 self._landed()
             else:
-                self._settle(event, parent)
+                self._follow(event, parent, origin, settling)
 
         node.call_later(probe)
 
