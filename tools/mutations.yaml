@@ -272,10 +272,3 @@
   new: "return se.astype(float)"
   breaks: the intervals on white residuals (0.8 x too narrow)
   tests: ["tests/ident/test_refine.py::test_intervals_on_white_residuals_are_not_narrower_than_the_white_ones"]
-
-- name: the first fit starts at the prior on simulated records too
-  file: auvtui/ident/refine/solver.py
-  old: "at_prior = options.start_at_prior and any(r.is_log for r in records)"
-  new: "at_prior = options.start_at_prior"
-  breaks: own-model figures (a fit started at the truth that made the data)
-  tests: ["tests/ident/test_refine.py::test_the_start_at_the_prior_is_for_logs_only"]

@@ -539,22 +539,6 @@ def test_the_first_fit_starts_where_the_records_are_fitted_better(nps, U6):
     assert fixed.started_from == "equation-error estimate"
 
 
-def test_the_start_at_the_prior_is_for_logs_only(nps, U6):
-    """A simulated record was made by the prior: a first fit started there starts at the
-    answer, so the pipeline's refinement starts at the prior only on logs."""
-    from auvtui.ident.options import IdentifyOptions
-    from auvtui.ident.refine.solver import refine_options
-
-    run = simulate(nps, Zigzag(amplitude_deg=20, switch_deg=20, duration_s=20), U6, 0.05)
-    simulated = Record.from_sim(run)
-    logged = dataclasses.replace(simulated, source="trial.csv")
-    assert simulated.is_log is False and logged.is_log is True
-    opts = IdentifyOptions()
-    assert refine_options(opts, [simulated], None, RefineOptions()).start_at_prior is False
-    assert refine_options(opts, [logged], None, RefineOptions()).start_at_prior is True
-    assert refine_options(opts, [logged], None, RefineOptions(start_at_prior=False)).start_at_prior is False
-
-
 def test_the_jacobian_flown_in_chunks_is_the_same_to_the_bit(nps, lateral_runs, monkeypatch):
     # a long record's Jacobian flies its coefficient sets in chunks (at most FLIGHT_BYTES at
     # once): every column equals the one flight of all sets, and so does the fit

@@ -976,7 +976,7 @@ def refine_options(
     flown in 6-DOF, the input reconstruction (``auto``: the servo path for simulated records
     with clean deflections logged at :data:`AUTO_SERVO_MIN_DT` or slower, linear otherwise) and the channels compared (``auto``: the
     defaults, u in 6-DOF, and z when every record has it and its noise level is given; the
-    accelerometer channels when listed); the first fit's start at the prior on logs only."""
+    accelerometer channels when listed)."""
     model = getattr(ident_options, "model", "5dof")
     surge = model == "6dof"
     inputs = getattr(ident_options, "inputs", "auto")
@@ -1001,11 +1001,4 @@ def refine_options(
         channels = CHANNELS + (("u",) if surge else ())
         if all(r.has("z") for r in records) and given.get("z", 0.0) > 0.0:
             channels = channels + ("z",)
-    # the first fit may start at the prior only on logs: there the prior is a user's rough
-    # model; a simulated run was made by the prior, and a fit started at the answer measures
-    # nothing (rich-training at 10 Hz: median error 0.703 % from the truth, 0.489 % from the
-    # equation-error estimate, which is where a real fit starts)
-    at_prior = options.start_at_prior and any(r.is_log for r in records)
-    return dataclasses.replace(
-        options, surge=surge, reconstruction=inputs, channels=channels, start_at_prior=at_prior
-    )
+    return dataclasses.replace(options, surge=surge, reconstruction=inputs, channels=channels)
