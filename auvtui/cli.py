@@ -247,6 +247,43 @@ def _restore_signal_handlers(old: dict) -> None:
         signal.signal(sig, handler if handler is not None else signal.SIG_DFL)
 
 
+class _Command:
+    """One command's run: SIGTERM and SIGHUP handled while it runs (:func:`_install_signal_handlers`),
+    an exception that ends it turned into its exit code (:func:`exit_code`, after the one line
+    saying why), its output folders released and the old handlers restored however it ends::
+
+        cmd = _Command()
+        with cmd:
+            ...
+            return 0
+        return cmd.code
+    """
+
+    def __init__(self) -> None:
+        self.cancel = threading.Event()
+        self.folders: list[Any] = []
+        self.code = 1
+        self._old: dict = {}
+
+    def __enter__(self) -> _Command:
+        self._old = _install_signal_handlers()
+        return self
+
+    def __exit__(self, kind: type[BaseException] | None, exc: BaseException | None, tb: Any) -> bool:
+        try:
+            if exc is None:
+                return False
+            code = exit_code(exc, self.cancel)
+            if code is None:
+                return False
+            self.code = code
+            return True
+        finally:
+            for folder in self.folders:
+                folder.release()
+            _restore_signal_handlers(self._old)
+
+
 def exit_code(exc: BaseException, cancel: threading.Event | None = None) -> int | None:
     """The exit code of a command that ``exc`` ended, after one line on stderr saying why:
     130 Ctrl-C, 128 + n signal n, 2 invalid input, 1 a failure during the run (an error of
@@ -329,22 +366,22 @@ def run_batch(args: argparse.Namespace) -> int:
     from .sessions.session import default_session
     from .storage.outdir import OutputFolder
 
-    cancel = threading.Event()
     progress = _ProgressLine(args.quiet)
     folder = None
-    old_handlers = _install_signal_handlers()
-    try:
+    cmd = _Command()
+    with cmd:
         spec = _executor_spec(args)
         session = load_session(args.session[0]) if args.session else default_session()
         _check_monte_carlo(args.monte_carlo, session)
         check_session_memory(session, with_sensitivity=args.sensitivity, monte_carlo=args.monte_carlo)
         if args.out is not None:
             folder = OutputFolder(args.out, args.force)
+            cmd.folders.append(folder)
             folder.prepare(output_names(session))
         res = run_session(
             session,
             progress=progress,
-            cancel=cancel,
+            cancel=cmd.cancel,
             with_sensitivity=args.sensitivity,
             monte_carlo=args.monte_carlo,
             executor=spec,
@@ -368,15 +405,7 @@ def run_batch(args: argparse.Namespace) -> int:
             )
             return 1
         return 0
-    except BaseException as exc:
-        code = exit_code(exc, cancel)
-        if code is None:
-            raise
-        return code
-    finally:
-        if folder is not None:
-            folder.release()
-        _restore_signal_handlers(old_handlers)
+    return cmd.code
 
 
 def session_folders(refs: list[str]) -> list[str]:
@@ -416,11 +445,10 @@ def run_batch_many(args: argparse.Namespace) -> int:
     from .storage.memory import available_bytes
     from .storage.outdir import OutputFolder
 
-    cancel = threading.Event()
-    folders: list = []
-    old_handlers = _install_signal_handlers()
     started = time.perf_counter()
-    try:
+    cmd = _Command()
+    folders = cmd.folders
+    with cmd:
         spec = _executor_spec(args)
         names = session_folders(args.session)
         sessions = []
@@ -445,8 +473,8 @@ def run_batch_many(args: argparse.Namespace) -> int:
         if args.out is not None:
             for name, session in zip(names, sessions):
                 folder = OutputFolder(args.out / name, args.force)
-                folder.prepare(output_names(session))
                 folders.append(folder)
+                folder.prepare(output_names(session))
         if not args.quiet:
             print(
                 f"auvtui: {len(sessions)} sessions on {spec.describe()}"
@@ -462,7 +490,7 @@ def run_batch_many(args: argparse.Namespace) -> int:
         tasks = [(s, args.sensitivity, args.monte_carlo) for s in sessions]
         with open_executor(spec, tasks=len(tasks)) as pool:
             try:
-                outcomes = run_tasks(pool, run_session_task, tasks, cancel=cancel, done=done)
+                outcomes = run_tasks(pool, run_session_task, tasks, cancel=cmd.cancel, done=done)
             except BaseException:
                 stop_pool(pool)
                 raise
@@ -485,15 +513,7 @@ def run_batch_many(args: argparse.Namespace) -> int:
             where = f"; wrote {len(folders)} folders in {args.out}" if folders else ""
             print(f"finished in {time.perf_counter() - started:.2f} s{where}", file=sys.stderr)
         return code
-    except BaseException as exc:
-        ended = exit_code(exc, cancel)
-        if ended is None:
-            raise
-        return ended
-    finally:
-        for folder in folders:
-            folder.release()
-        _restore_signal_handlers(old_handlers)
+    return cmd.code
 
 
 def run_export(args: argparse.Namespace) -> int:
@@ -503,9 +523,8 @@ def run_export(args: argparse.Namespace) -> int:
     from .sessions.footprint import check_session_memory
     from .sessions.logexport import export_session_logs
 
-    cancel = threading.Event()
-    old_handlers = _install_signal_handlers()
-    try:
+    cmd = _Command()
+    with cmd:
         if args.session or args.batch:
             raise InputError(
                 "--export-logs takes the session itself and runs nothing else",
@@ -518,7 +537,7 @@ def run_export(args: argparse.Namespace) -> int:
             )
         session = load_session(args.export_logs)
         check_session_memory(session, export=True)
-        done = export_session_logs(session, args.out, cancel=cancel, force=args.force)
+        done = export_session_logs(session, args.out, cancel=cmd.cancel, force=args.force)
         if not args.quiet:
             print(
                 f"wrote {len(done.logs)} logs and {done.session_file} "
@@ -526,13 +545,7 @@ def run_export(args: argparse.Namespace) -> int:
                 file=sys.stderr,
             )
         return 0
-    except BaseException as exc:
-        code = exit_code(exc, cancel)
-        if code is None:
-            raise
-        return code
-    finally:
-        _restore_signal_handlers(old_handlers)
+    return cmd.code
 
 
 def run_suggest(args: argparse.Namespace) -> int:
@@ -551,11 +564,10 @@ def run_suggest(args: argparse.Namespace) -> int:
         suggest_session,
     )
 
-    cancel = threading.Event()
     progress = _ProgressLine(args.quiet)
     folder = None
-    old_handlers = _install_signal_handlers()
-    try:
+    cmd = _Command()
+    with cmd:
         if args.session or args.batch:
             raise InputError(
                 "--suggest takes the session itself and runs nothing else",
@@ -591,9 +603,10 @@ def run_suggest(args: argparse.Namespace) -> int:
             )
         if args.out is not None:
             folder = OutputFolder(args.out, args.force)
+            cmd.folders.append(folder)
             folder.prepare()
         res, design = suggest_session(
-            session, limits, parse_focus(args.focus), args.budget_s, progress=progress, cancel=cancel
+            session, limits, parse_focus(args.focus), args.budget_s, progress=progress, cancel=cmd.cancel
         )
         text = design_text(design, args.top)
         progress.close()
@@ -611,15 +624,7 @@ def run_suggest(args: argparse.Namespace) -> int:
             if not args.quiet:
                 print(f"wrote {len(written)} files to {args.out}", file=sys.stderr)
         return 0 if design.ranked else 1
-    except BaseException as exc:
-        code = exit_code(exc, cancel)
-        if code is None:
-            raise
-        return code
-    finally:
-        if folder is not None:
-            folder.release()
-        _restore_signal_handlers(old_handlers)
+    return cmd.code
 
 
 def main(argv: list[str] | None = None) -> int:
