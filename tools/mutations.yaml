@@ -272,3 +272,17 @@
   new: "return se.astype(float)"
   breaks: the intervals on white residuals (0.8 x too narrow)
   tests: ["tests/ident/test_refine.py::test_intervals_on_white_residuals_are_not_narrower_than_the_white_ones"]
+
+- name: the uninformative coefficients held all at once
+  file: auvtui/ident/refine/pruning.py
+  old: "        _, i = min(bad)\n        out.append(names[keep.pop(i)])"
+  new: "        return tuple(out + [names[keep[i]] for _, i in bad])"
+  breaks: a coefficient collinear with absent terms is held with them (Y_vv 20-28 % off at 10 Hz)
+  tests: ["tests/ident/test_pruning.py"]
+
+- name: the intervals of the coefficients left ignore those held
+  file: auvtui/ident/refine/pruning.py
+  old: "    ix = np.ix_(keep, keep)\n    unc = covariance_of("
+  new: "    ix = np.ix_(range(len(sandwich.A)), range(len(sandwich.A)))\n    keep = list(range(len(sandwich.A)))\n    unc = covariance_of("
+  breaks: backward elimination judges every step on the full fit's intervals (one-shot again)
+  tests: ["tests/ident/test_pruning.py"]

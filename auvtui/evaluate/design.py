@@ -34,7 +34,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from collections.abc import Callable, Iterable, Mapping, Sequence
+from collections.abc import Callable, Collection, Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
@@ -45,8 +45,9 @@ from ..errors import InputError
 from ..ident.refine.blas import single_threaded_blas
 from ..ident.refine.options import RefineOptions, block_samples
 from ..ident.refine.problem import Problem
+from ..ident.refine.pruning import backward_prune
 from ..ident.refine.windows import make_windows
-from ..ident.uncertainty import Z95, interval_verdict
+from ..ident.uncertainty import Z95
 from ..model.dynamics import STATE_INDEX, SURFACES
 from ..model.maneuvers import (
     Maneuver,
@@ -151,18 +152,40 @@ class DesignBasis:
     options: RefineOptions = RefineOptions()
     stderr_model_now: dict[str, float] = field(default_factory=dict)
 
+    #: the coefficients the refinement put back at the prior on the data flown
+    pruned_now: tuple[str, ...] = ()
+
     def predicted(self, information: np.ndarray) -> dict[str, float]:
         return predicted_stderr(information, self.names, self.theta)
 
+    def now(self) -> dict[str, float]:
+        """The standard errors of the data flown, the refinement's own pruning applied."""
+        return predicted_stderr(self.information, self.names, self.theta, self.pruned_now)
 
-def predicted_stderr(information: np.ndarray, names: Sequence[str], theta: np.ndarray) -> dict[str, float]:
-    """The standard errors the refinement would report with ``information``: a
-    coefficient whose interval (at the linearisation point) includes zero or is wider
-    than its value is put at the prior and keeps the full fit's standard error; the
-    others' come from the information of the kept coefficients alone."""
+
+def predicted_stderr(
+    information: np.ndarray,
+    names: Sequence[str],
+    theta: np.ndarray,
+    pruned: Collection[str] | None = None,
+) -> dict[str, float]:
+    """The standard errors the refinement would report with ``information``: the
+    coefficients whose intervals (at the linearisation point) include zero or are wider
+    than their values are put at the prior one at a time, as the refinement does
+    (:func:`~auvtui.ident.refine.pruning.backward_prune`), and keep the full fit's standard
+    error; the others' come from the information of the kept coefficients alone.
+    ``pruned``: the coefficients put at the prior, when known (the refinement's own, for the
+    data it fitted), instead of that rule."""
     full = np.sqrt(np.maximum(np.diag(_inverse(information)), 0.0))
-    pruned = [bool(interval_verdict(float(v), float(s))) for v, s in zip(theta, full)]
-    keep = [j for j, p in enumerate(pruned) if not p]
+    if pruned is None:
+
+        def white(keep: Sequence[int]) -> tuple[np.ndarray, np.ndarray]:
+            sub = information[np.ix_(keep, keep)]
+            return np.sqrt(np.maximum(np.diag(_inverse(sub)), 0.0)), np.full(len(keep), Z95)
+
+        pruned = backward_prune(theta, names, white)
+    held = [k in pruned for k in names]
+    keep = [j for j, p in enumerate(held) if not p]
     out = dict(zip(names, map(float, full)))
     if keep and len(keep) < len(names):
         sub = np.sqrt(np.maximum(np.diag(_inverse(information[np.ix_(keep, keep)])), 0.0))
@@ -501,7 +524,7 @@ def _check_focus(basis: DesignBasis, focus: Sequence[str]) -> None:
 
 def with_information(basis: DesignBasis, extra: np.ndarray) -> DesignBasis:
     """``basis`` as if the maneuver of information ``extra`` had been flown."""
-    out = dataclasses.replace(basis, information=basis.information + extra)
+    out = dataclasses.replace(basis, information=basis.information + extra, pruned_now=())
     out.stderr_model_now = out.predicted(out.information)
     return out
 
@@ -576,6 +599,7 @@ def design_basis(
         float(sim_dt),
         rate if rate < 1.0 / sim_dt - 1e-9 else None,
         options,
+        pruned_now=tuple(res.pruned),
     )
-    basis.stderr_model_now = basis.predicted(basis.information)
+    basis.stderr_model_now = basis.now()
     return basis

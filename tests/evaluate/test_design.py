@@ -62,6 +62,15 @@ def test_predicted_stderr_follows_the_pruning_rule():
     kept = predicted_stderr(M, ("a", "b"), np.array([10.0, 0.1]))
     assert kept["a"] == pytest.approx(0.5, rel=1e-9)
     assert kept["b"] == pytest.approx(math.sqrt(4 / (4 - 1.9**2)), rel=1e-9)
+    # nearly collinear: full se_a = sqrt(1 / (4 - 1.99^2)) = 5.006, so a = 3 would go with b if
+    # judged at once; b goes first (the least determined) and a alone has 1 / sqrt(4)
+    M = np.array([[4.0, 1.99], [1.99, 1.0]])
+    one_by_one = predicted_stderr(M, ("a", "b"), np.array([3.0, 0.1]))
+    assert one_by_one["a"] == pytest.approx(0.5, rel=1e-9)
+    assert one_by_one["b"] == pytest.approx(math.sqrt(4 / (4 - 1.99**2)), rel=1e-9)
+    # the refinement's own pruning, when given, instead of the rule
+    given = predicted_stderr(M, ("a", "b"), np.array([30.0, 100.0]), pruned=("b",))
+    assert given["a"] == pytest.approx(0.5, rel=1e-9)
 
 
 def _basis(M0):

@@ -74,16 +74,38 @@ def group_rows(problem: Problem, J: np.ndarray, r: np.ndarray, labels: Sequence[
     )
 
 
+@dataclass(frozen=True)
+class FoldParts:
+    """A = J^T J, g = J^T r and each record's A_k, g_k: the leave-one-record-out steps of the
+    fit, or of any subset of its coefficients with the others held (their rows and columns)."""
+
+    A: np.ndarray
+    g: np.ndarray
+    A_k: tuple[np.ndarray, ...]
+    g_k: tuple[np.ndarray, ...]
+
+    @classmethod
+    def of(cls, J: np.ndarray, r: np.ndarray, rows: Sequence[np.ndarray]) -> FoldParts:
+        A_k, g_k = [], []
+        for k in rows:
+            Jk, rk = J[k], r[k]
+            A_k.append(Jk.T @ Jk)
+            g_k.append(Jk.T @ rk)
+        return cls(J.T @ J, J.T @ r, tuple(A_k), tuple(g_k))
+
+    def folds(self, theta: np.ndarray, keep: Sequence[int] | None = None) -> list[np.ndarray]:
+        """theta_-k of the coefficients ``keep`` (default: all) for every record."""
+        t = np.asarray(theta, float)
+        if keep is None:
+            return [t - pinv_sym(self.A - Ak) @ (self.g - gk) for Ak, gk in zip(self.A_k, self.g_k)]
+        ix = np.ix_(keep, keep)
+        A, g, t = self.A[ix], self.g[keep], t[keep]
+        return [t - pinv_sym(A - Ak[ix]) @ (g - gk[keep]) for Ak, gk in zip(self.A_k, self.g_k)]
+
+
 def leave_one_out(theta: np.ndarray, J: np.ndarray, r: np.ndarray, groups: Groups) -> list[np.ndarray]:
     """theta_-k for every group (one Gauss-Newton step without its rows)."""
-    A = J.T @ J
-    g = J.T @ r
-    out = []
-    for rows in groups.rows:
-        Jk, rk = J[rows], r[rows]
-        step = pinv_sym(A - Jk.T @ Jk) @ (g - Jk.T @ rk)
-        out.append(np.asarray(theta, float) - step)
-    return out
+    return FoldParts.of(J, r, groups.rows).folds(theta)
 
 
 def jackknife_covariance(folds: Sequence[np.ndarray]) -> np.ndarray:

@@ -29,16 +29,19 @@ from ..uncertainty import (
     Z95,
     Uncertainty,
     at_least_white,
+    block_information,
     ci95,
+    covariance_of,
     interval_verdict,
     precision_verdict,
     sandwich,
     t95,
 )
 from .blas import single_threaded_blas
-from .jackknife import Groups, consistency, group_rows, jackknife_covariance, leave_one_out
+from .jackknife import FoldParts, Groups, consistency, group_rows, jackknife_covariance, leave_one_out
 from .options import CHANNELS, MAX_RESTARTS, Progress, RefineOptions, block_samples
 from .problem import Problem
+from .pruning import JackknifeParts, SandwichParts, backward_prune, first_fit_intervals
 from .windows import (
     Window,
     channel_sigmas,
@@ -355,9 +358,17 @@ def _refine(  # noqa: C901 - one sequence of fits, read top to bottom
     lag = max(2, round(options.correlation_s / (block * dt)))
     # the first fit's intervals decide the pruning (and are reported for the pruned ones)
     needed = options.intervals or options.prune
-    unc = sandwich(problem.blocks(theta, J), max_lag=lag) if needed else _no_intervals(len(free), lag)
+    if needed:
+        As, Bs, ss, ns, used_lag = block_information(problem.blocks(theta, J), max_lag=lag)
+        parts = SandwichParts(np.sum(As, axis=0), np.sum(Bs, axis=0), sum(ss), sum(ns), used_lag)
+        del As, Bs
+        unc = covariance_of(parts.A, parts.B, parts.ss, parts.n, parts.lag)
+    else:
+        unc = _no_intervals(len(free), lag)
     groups = group_rows(problem, J, r, labels)
-    folds = leave_one_out(theta, J, r, groups) if len(groups.rows) >= 2 else []
+    fold_parts = FoldParts.of(J, r, groups.rows) if len(groups.rows) >= 2 else None
+    folds = fold_parts.folds(theta) if fold_parts is not None else []
+    jack: JackknifeParts | None = None
     adequacy = None
     stderr = at_least_white(unc)
     quant = np.full(len(free), Z95)
@@ -374,6 +385,8 @@ def _refine(  # noqa: C901 - one sequence of fits, read top to bottom
             # training records where it is wider
             se_j = np.sqrt(np.maximum(np.diag(jackknife_covariance(folds)), 0.0))
             q = t95(len(folds) - 1)
+            if fold_parts is not None:
+                jack = JackknifeParts(fold_parts, q)
             wider = q * se_j > Z95 * stderr
             stderr = np.where(wider, se_j, stderr)
             quant = np.where(wider, q, quant)
@@ -388,7 +401,14 @@ def _refine(  # noqa: C901 - one sequence of fits, read top to bottom
         k: interval_verdict(float(v), float(se), float(qq))
         for k, v, se, qq in zip(free, theta, stderr, quant)
     }
-    pruned = tuple(k for k in free if verdict[k]) if options.prune else ()
+    # the uninformative ones held one at a time, the intervals of the rest recomputed each time
+    # (.pruning): one-shot, a coefficient collinear with absent terms went with them
+    order = (
+        backward_prune(theta, free, first_fit_intervals(theta, parts, jack))
+        if options.prune and needed
+        else ()
+    )
+    pruned = tuple(k for k in free if k in order)
     keep = tuple(k for k in free if k not in pruned) or free
     if len(keep) == len(free):
         pruned = ()
