@@ -765,6 +765,21 @@ def _plt() -> Any:
     return plt
 
 
+def _runs(
+    ref: SimResult | Record,
+    ident: SimResult | Record,
+    prior: SimResult | Record | None,
+    measured: bool,
+    prior_marker: str,
+) -> list[tuple[SimResult | Record, str, str]]:
+    """(run, label, marker) of the runs a plot draws: the reference (or the measurement), the
+    identified model and, against a log, the prior."""
+    runs = [(ref, "measured" if measured else "reference", "o"), (ident, "identified", "x")]
+    if prior is not None:
+        runs.append((prior, "prior", prior_marker))
+    return runs
+
+
 def track_plot(
     ref: SimResult | Record,
     ident: SimResult | Record,
@@ -777,9 +792,7 @@ def track_plot(
     reference (or the measurement) and the identified model, and against a log the prior."""
     plt = _plt()
     plt.plotsize(width, height)
-    runs = [(ref, "measured" if measured else "reference", "o"), (ident, "identified", "x")]
-    if prior is not None:
-        runs.append((prior, "prior", "."))
+    runs = _runs(ref, ident, prior, measured, ".")
     for run, label, marker in runs:
         plt.plot(run["y"], run["x"], label=label, marker=marker)
     east = np.concatenate([np.asarray(r["y"], dtype=float) for r, _, _ in runs])
@@ -803,11 +816,8 @@ def time_plot(
     """Heading against time of the runs (as :func:`track_plot`) and the rudder."""
     plt = _plt()
     plt.plotsize(width, height)
-    base = "measured" if measured else "reference"
-    plt.plot(ref.t, np.degrees(ref["psi"]), label=f"psi {base}", marker="o")
-    plt.plot(ident.t, np.degrees(ident["psi"]), label="psi identified", marker="x")
-    if prior is not None:
-        plt.plot(prior.t, np.degrees(prior["psi"]), label="psi prior", marker="+")
+    for run, label, marker in _runs(ref, ident, prior, measured, "+"):
+        plt.plot(run.t, np.degrees(run["psi"]), label=f"psi {label}", marker=marker)
     plt.plot(ref.t, np.degrees(ref["dr"]), label="rudder", marker=".")
     plt.title(f"{ref.label}: heading psi and rudder (deg) against time (s)")
     return plt.uncolorize(plt.build())

@@ -240,3 +240,24 @@ CHECKED_BY_OPTIONS = (
     "inputs",
     "output_channels",
 )
+
+#: the settings of the identification form and of a comparison of two runs, in their order
+IDENTIFICATION_FORM = (
+    "solver",
+    "derivatives",
+    "savgol_window_s",
+    "savgol_order",
+    "refine",
+    "C",
+    "epsilon",
+    "ridge_alpha",
+    "dofs",
+    "terms",
+    "constant_terms",
+    "share_threshold_pct",
+    "vif_threshold",
+    "interval_pct",
+    "despike",
+    "despike_window",
+    "despike_threshold",
+)

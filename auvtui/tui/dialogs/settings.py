@@ -18,7 +18,7 @@ from textual.widgets import (
 
 from ...errors import InputError
 from ...fields import Field, table
-from ...ident.options import IDENTIFICATION_FIELDS
+from ...ident.options import IDENTIFICATION_FIELDS, IDENTIFICATION_FORM
 from ...sessions.session import SESSION_FIELDS
 from ...sim.measurement import CHANNELS as MEASUREMENT_CHANNELS
 from ...sim.measurement import (
@@ -261,25 +261,6 @@ def preset_help(channel: str) -> Callable[[str], str]:
 
 
 #: the identification form's rows, in the form's order (each a field of IDENTIFICATION_FIELDS)
-IDENTIFICATION_FORM = (
-    "solver",
-    "derivatives",
-    "savgol_window_s",
-    "savgol_order",
-    "refine",
-    "C",
-    "epsilon",
-    "ridge_alpha",
-    "dofs",
-    "terms",
-    "constant_terms",
-    "share_threshold_pct",
-    "vif_threshold",
-    "interval_pct",
-    "despike",
-    "despike_window",
-    "despike_threshold",
-)
 
 
 def identification_settings(

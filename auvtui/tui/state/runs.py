@@ -14,6 +14,7 @@ from pathlib import Path
 from typing import Any
 
 from ...errors import InputError
+from ...ident.options import IDENTIFICATION_FORM
 from ...sessions.session import Session
 from ...storage import yamlfile
 
@@ -196,24 +197,7 @@ def plain_value(value: Any) -> Any:
 
 
 #: the order settings are named in (what a user changes most first); others follow by name
-SETTING_ORDER = (
-    "solver",
-    "derivatives",
-    "refine",
-    "savgol_window_s",
-    "savgol_order",
-    "C",
-    "epsilon",
-    "ridge_alpha",
-    "dofs",
-    "terms",
-    "constant_terms",
-    "share_threshold_pct",
-    "vif_threshold",
-    "interval_pct",
-    "despike",
-    "despike_window",
-    "despike_threshold",
+SETTING_ORDER = IDENTIFICATION_FORM + (
     "vehicle",
     "coefficient_overrides",
     "speed_m_s",
