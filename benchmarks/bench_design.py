@@ -157,14 +157,25 @@ def main() -> None:
     print("(the refit's Cramer-Rao 95 % widths; as reported, with jackknife intervals where the")
     print(" adequacy tests failed, and the spread of the estimates over the seeds:)")
     for name in cases:
-        rep = [float(np.nanmedian(list(w.values()))) for w in reported[name]]
+        rep = [
+            float(np.median(f)) for w in reported[name] if (f := [x for x in w.values() if np.isfinite(x)])
+        ]
         spread = {k: 2 * Z95 * float(np.nanstd([v[k] for v in values[name]], ddof=1)) for k in judged}
         print(
             f"  {name:<16} reported {float(np.nanmedian(rep)) * 1e5:10.4g}   "
             f"seed spread {float(np.nanmedian(list(spread.values()))) * 1e5:10.4g}"
         )
-    ratio = shrink["top suggestion"] / shrink["third zigzag"] if shrink["third zigzag"] > 0 else math.inf
-    print(f"shrink ratio top suggestion / third zigzag: {ratio:.2f} (target >= 2)")
+    if shrink["third zigzag"] > 0:
+        ratio = shrink["top suggestion"] / shrink["third zigzag"]
+        print(f"shrink ratio top suggestion / third zigzag: {ratio:.2f} (target >= 2)")
+    else:
+        # more data, wider median: the refit keeps coefficients the start put back at the prior,
+        # and the ones correlated with them widen
+        print(
+            f"shrink ratio top suggestion / third zigzag: not defined, the third zigzag does not shrink "
+            f"the median width ({100 * shrink['third zigzag']:.1f} %) while the top suggestion shrinks it "
+            f"{100 * shrink['top suggestion']:.1f} % (target: >= 2 x the third zigzag's)"
+        )
     seq_ratio = (
         shrink["greedy 200 s"] / shrink["standard 200 s"] if shrink["standard 200 s"] > 0 else math.inf
     )

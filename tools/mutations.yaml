@@ -286,3 +286,17 @@
   new: "    ix = np.ix_(range(len(sandwich.A)), range(len(sandwich.A)))\n    keep = list(range(len(sandwich.A)))\n    unc = covariance_of("
   breaks: backward elimination judges every step on the full fit's intervals (one-shot again)
   tests: ["tests/ident/test_pruning.py"]
+
+- name: the first fit starts at the prior on simulated records too
+  file: auvtui/ident/refine/solver.py
+  old: "at_prior = options.start_at_prior and any(r.is_log for r in records)"
+  new: "at_prior = options.start_at_prior"
+  breaks: own-model figures (a fit started at the truth that made the data)
+  tests: ["tests/ident/test_refine.py::test_the_start_at_the_prior_is_for_logs_only"]
+
+- name: every coefficient starts at its equation-error estimate
+  file: auvtui/ident/refine/solver.py
+  old: "        if k in options.start_prior:\n            theta_eq[j]"
+  new: "        if False:\n            theta_eq[j]"
+  breaks: heave and pitch from horizontal zigzags start at noise around zero (the flat valley)
+  tests: ["tests/ident/test_refine.py::test_a_start_the_equation_error_cannot_tell_from_zero_is_the_priors"]

@@ -10,7 +10,7 @@ from auvtui.ident.refine.pruning import (
     JackknifeParts,
     SandwichParts,
     backward_prune,
-    first_fit_intervals,
+    fit_intervals,
     subset_intervals,
 )
 
@@ -32,22 +32,21 @@ def test_a_coefficient_collinear_with_absent_terms_is_kept_once_they_are_held():
     assert se[0] == pytest.approx(0.8947, abs=1e-3)
     se_a, q = subset_intervals(THETA, [0], white(A))
     assert se_a[0] == pytest.approx(0.1, rel=1e-9) and q[0] == pytest.approx(1.959964, rel=1e-5)
-    assert backward_prune(THETA, ("a", "b", "c"), first_fit_intervals(THETA, white(A))) == ("b", "c")
+    assert backward_prune(THETA, ("a", "b", "c"), fit_intervals(THETA, white(A))) == ("b", "c")
 
 
 def test_nothing_is_held_when_every_interval_is_informative():
     theta = np.array([1.0, 0.8, -0.9])
-    assert (
-        backward_prune(theta, ("a", "b", "c"), first_fit_intervals(theta, white(np.diag([400.0] * 3)))) == ()
-    )
+    assert backward_prune(theta, ("a", "b", "c"), fit_intervals(theta, white(np.diag([400.0] * 3)))) == ()
 
 
 def test_the_least_determined_goes_first():
     # independent coefficients: each one's verdict is its own, in order of |value| / interval
     theta = np.array([0.05, 0.01, 1.0])
-    assert backward_prune(
-        theta, ("a", "b", "c"), first_fit_intervals(theta, white(np.diag([100.0] * 3)))
-    ) == ("b", "a")
+    assert backward_prune(theta, ("a", "b", "c"), fit_intervals(theta, white(np.diag([100.0] * 3)))) == (
+        "b",
+        "a",
+    )
 
 
 def test_the_folds_of_a_subset_are_the_refits_without_each_record():

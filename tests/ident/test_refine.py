@@ -539,6 +539,22 @@ def test_the_first_fit_starts_where_the_records_are_fitted_better(nps, U6):
     assert fixed.started_from == "equation-error estimate"
 
 
+def test_the_start_at_the_prior_is_for_logs_only(nps, U6):
+    """A simulated record was made by the prior: a first fit started there starts at the
+    answer, so the pipeline's refinement starts at the prior only on logs."""
+    from auvtui.ident.options import IdentifyOptions
+    from auvtui.ident.refine.solver import refine_options
+
+    run = simulate(nps, Zigzag(amplitude_deg=20, switch_deg=20, duration_s=20), U6, 0.05)
+    simulated = Record.from_sim(run)
+    logged = dataclasses.replace(simulated, source="trial.csv")
+    assert simulated.is_log is False and logged.is_log is True
+    opts = IdentifyOptions()
+    assert refine_options(opts, [simulated], None, RefineOptions()).start_at_prior is False
+    assert refine_options(opts, [logged], None, RefineOptions()).start_at_prior is True
+    assert refine_options(opts, [logged], None, RefineOptions(start_at_prior=False)).start_at_prior is False
+
+
 def test_the_jacobian_flown_in_chunks_is_the_same_to_the_bit(nps, lateral_runs, monkeypatch):
     # a long record's Jacobian flies its coefficient sets in chunks (at most FLIGHT_BYTES at
     # once): every column equals the one flight of all sets, and so does the fit
@@ -565,3 +581,33 @@ def test_the_jacobian_flown_in_chunks_is_the_same_to_the_bit(nps, lateral_runs, 
     assert np.array_equal(whole, chunked) and np.all(np.isfinite(whole))
     again = refine(records, nps, start, LATERAL, sig, opts)
     assert again.values == fit.values and again.stderr == fit.stderr
+
+
+def test_a_start_the_equation_error_cannot_tell_from_zero_is_the_priors():
+    # a horizontal zigzag barely moves heave and pitch: the equation error's Z_w is noise
+    # around zero (its interval includes zero), so the refinement's first fit starts it at the
+    # prior's -0.3 (npsauv2, typed from the vehicle file); N_r, well determined, starts at its
+    # estimate
+    from auvtui.ident.refine.solver import undetermined
+    from auvtui.pipeline import run_session
+    from auvtui.sessions.session import default_session
+
+    s = default_session()
+    s = s.replace(
+        training=(Zigzag(amplitude_deg=20, duration_s=40),),
+        validation=(),
+        identification=s.identification.replace(solver="ols", refine="none"),
+        measurement=MeasurementModel(preset="medium", rate_hz=10.0),
+    )
+    res = run_session(s)
+    coefs = res.identification.coefficients
+    zw, nr = coefs["Z_w"], coefs["N_r"]
+    assert zw.identified - Z95 * zw.stderr <= 0.0 <= zw.identified + Z95 * zw.stderr
+    assert abs(nr.identified) > 2 * Z95 * nr.stderr  # an informative interval
+    found = undetermined(res.identification, ["Z_w", "N_r"])
+    assert found == ("Z_w",)
+    refined = run_session(s.replace(identification=s.identification.replace(refine="output-error")))
+    start = refined.identification.refinement.start_values
+    assert start["Z_w"] == pytest.approx(-0.3, rel=1e-12)
+    assert start["N_r"] == pytest.approx(nr.identified, rel=1e-12)
+    assert nr.identified != res.vehicle.coefficients["N_r"]

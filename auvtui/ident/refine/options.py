@@ -43,6 +43,9 @@ class RefineOptions:
     # the first fit starts at the prior instead of the equation-error estimate where the prior
     # fits the records better (False: always the estimate; the Monte Carlo refits start at the fit)
     start_at_prior: bool = True
+    # coefficients the first fit starts at the prior's value: those the equation error cannot
+    # tell from zero (set by refine_identification; the Monte Carlo refits start at the fit)
+    start_prior: tuple[str, ...] = ()
     channels: tuple[str, ...] = CHANNELS
     surge: bool = False  # 6-DOF: the replay flies u (the surge equation), u a start state
     reconstruction: str = "linear"  # the inputs between samples (auvtui.sim.inputs)

@@ -98,8 +98,8 @@ def backward_prune(theta: np.ndarray, names: Sequence[str], intervals: Intervals
     return tuple(out)
 
 
-def first_fit_intervals(
+def fit_intervals(
     theta: np.ndarray, sandwich: SandwichParts, jackknife: JackknifeParts | None = None
 ) -> Intervals:
-    """The intervals of a subset as the first fit reports them (:func:`subset_intervals`)."""
+    """The intervals of a subset as the fit reports them (:func:`subset_intervals`)."""
     return lambda keep: subset_intervals(theta, keep, sandwich, jackknife)

@@ -41,7 +41,7 @@ from .blas import single_threaded_blas
 from .jackknife import FoldParts, Groups, consistency, group_rows, jackknife_covariance, leave_one_out
 from .options import CHANNELS, MAX_RESTARTS, Progress, RefineOptions, block_samples
 from .problem import Problem
-from .pruning import JackknifeParts, SandwichParts, backward_prune, first_fit_intervals
+from .pruning import JackknifeParts, SandwichParts, backward_prune, fit_intervals
 from .windows import (
     Window,
     channel_sigmas,
@@ -119,6 +119,9 @@ class RefineResult:
     pruned_values: dict[str, float] | None = None
     held_from: str = "prior"  # where the pruned coefficients' values come from
     started_from: str = "equation-error estimate"  # where the first fit started (or "prior")
+    # the values the first fit started from (the prior's for the coefficients the equation error
+    # could not tell from zero, options.start_prior)
+    start_values: dict[str, float] = field(default_factory=dict)
     # leave-one-record-out values (record label -> free coefficient -> value) of the result
     # and of the first fit (one Gauss-Newton step each, :mod:`.jackknife`)
     folds: dict[str, dict[str, float]] = field(default_factory=dict)
@@ -320,11 +323,16 @@ def _refine(  # noqa: C901 - one sequence of fits, read top to bottom
     floor = np.array([0.01 * prior.L if k in PHYSICAL else 1e-8 for k in free])
     problem.scale = np.maximum(np.abs(theta_start), floor)
     cost_start = 0.5 * float(np.sum(problem.raw_residuals(theta_start) ** 2))
+    # the coefficients the equation error cannot tell from zero start at the prior's value
+    theta_eq = theta_start.copy()
+    for j, k in enumerate(free):
+        if k in options.start_prior:
+            theta_eq[j] = float(np.clip(theta_prior[j], lo[j], hi[j]))
     if options.start_at_prior:
-        theta_first, started_from = _first_start(problem, theta_start, np.clip(theta_prior, lo, hi))
+        theta_first, started_from = _first_start(problem, theta_eq, np.clip(theta_prior, lo, hi))
     else:
-        problem.start_sensitivity(theta_start, update=False)
-        theta_first, started_from = theta_start, "equation-error estimate"
+        problem.start_sensitivity(theta_eq, update=False)
+        theta_first, started_from = theta_eq, "equation-error estimate"
     sol = _solve(problem, theta_first, lo, hi)
     warnings = [w for w in [_capped(sol, options, "fit")] if w]
     # the noise of each channel re-estimated from the first fit's residuals: a channel the
@@ -403,11 +411,7 @@ def _refine(  # noqa: C901 - one sequence of fits, read top to bottom
     }
     # the uninformative ones held one at a time, the intervals of the rest recomputed each time
     # (.pruning): one-shot, a coefficient collinear with absent terms went with them
-    order = (
-        backward_prune(theta, free, first_fit_intervals(theta, parts, jack))
-        if options.prune and needed
-        else ()
-    )
+    order = backward_prune(theta, free, fit_intervals(theta, parts, jack)) if options.prune and needed else ()
     pruned = tuple(k for k in free if k in order)
     keep = tuple(k for k in free if k not in pruned) or free
     if len(keep) == len(free):
@@ -417,6 +421,7 @@ def _refine(  # noqa: C901 - one sequence of fits, read top to bottom
     # the prior, the equation-error start and the first fit (the prior without a chooser)
     held_from = "prior"
     held = {k: parameter_value(prior, k) for k in pruned}
+    held_values: Mapping[str, float] = {}
     if pruned and chooser is not None:
         first_folds = _folds_dict(groups, folds, free) if folds else None
         pick = chooser(
@@ -425,50 +430,71 @@ def _refine(  # noqa: C901 - one sequence of fits, read top to bottom
             ]
         )
         held_from = pick.name
+        held_values = pick.values
         held = {k: float(pick.values.get(k, parameter_value(prior, k))) for k in pruned}
     # second fit: the window starts corrected at the first fit's theta, the rejected
     # coefficients at their held values
-    idx = [free.index(k) for k in keep]
-    base = prior.with_coefficients(held) if held else prior
-    sub = Problem(
-        base,
-        keep,
-        problem.windows,
-        options,
-        progress,
-        cancel,
-        (0.6, 1.0),
-        f"refit of {len(keep)} coefficients"
-        + (f" ({len(pruned)} held at the {held_from})" if pruned else ""),
-        block,
-        like=problem,
-    )
-    sub.scale = problem.scale[idx]
-    sub.x0 = problem.x0.copy()
-    start2 = theta[idx].copy()
-    if pruned:
-        start2 = np.clip(start2, lo[idx], hi[idx])
-    sub.start_sensitivity(start2, update=True)
-    sol2 = _solve(sub, start2, lo[idx], hi[idx])
-    capped2 = _capped(sol2, options, "refit")
-    # the window starts were corrected at the first fit's theta: where that was far off
-    # (a poor equation-error start), correct them again at the refit and refit, while the
-    # cost still drops by more than a unit (a 1-sigma change of one coefficient)
-    for _ in range(MAX_RESTARTS):
-        before = 0.5 * float(np.sum(sub.residuals(sol2.x) ** 2))
-        saved_x0 = sub.x0.copy()
-        sub.start_sensitivity(sol2.x, update=True)
-        again = _solve(sub, sol2.x, lo[idx], hi[idx])
-        after = 0.5 * float(np.sum(sub.residuals(again.x) ** 2))
-        if after < before:
-            sol2 = again
-            capped2 = _capped(again, options, "refit")
-        else:
-            sub.x0 = saved_x0
-            sub.start_sensitivity(sol2.x, update=False)
+    J2_at: tuple[np.ndarray, np.ndarray, SandwichParts] | None = None
+    for judged in range(2):
+        idx = [free.index(k) for k in keep]
+        base = prior.with_coefficients(held) if held else prior
+        sub = Problem(
+            base,
+            keep,
+            problem.windows,
+            options,
+            progress,
+            cancel,
+            (0.6, 1.0),
+            f"refit of {len(keep)} coefficients"
+            + (f" ({len(pruned)} held at the {held_from})" if pruned else ""),
+            block,
+            like=problem,
+        )
+        sub.scale = problem.scale[idx]
+        sub.x0 = problem.x0.copy()
+        start2 = theta[idx].copy()
+        if pruned:
+            start2 = np.clip(start2, lo[idx], hi[idx])
+        sub.start_sensitivity(start2, update=True)
+        sol2 = _solve(sub, start2, lo[idx], hi[idx])
+        capped2 = _capped(sol2, options, "refit")
+        # the window starts were corrected at the first fit's theta: where that was far off
+        # (a poor equation-error start), correct them again at the refit and refit, while the
+        # cost still drops by more than a unit (a 1-sigma change of one coefficient)
+        for _ in range(MAX_RESTARTS):
+            before = 0.5 * float(np.sum(sub.residuals(sol2.x) ** 2))
+            saved_x0 = sub.x0.copy()
+            sub.start_sensitivity(sol2.x, update=True)
+            again = _solve(sub, sol2.x, lo[idx], hi[idx])
+            after = 0.5 * float(np.sum(sub.residuals(again.x) ** 2))
+            if after < before:
+                sol2 = again
+                capped2 = _capped(again, options, "refit")
+            else:
+                sub.x0 = saved_x0
+                sub.start_sensitivity(sol2.x, update=False)
+                break
+            if before - after < 1.0:
+                break
+        # the kept ones judged again at the refit (its sandwich intervals, never below the
+        # white ones): a coefficient the first fit's point made look determined and the refit
+        # does not (a zero-reference constant moment, 3.7e-7 +- 8.4e-7, beside Z_q and Z_w of one
+        # vertical zigzag) is held too and the rest refitted once more
+        if judged or not (options.prune and needed and options.intervals):
             break
-        if before - after < 1.0:
+        J2 = sub.jacobian(sol2.x)
+        A2s, B2s, ss2, ns2, lag2 = block_information(sub.blocks(sol2.x, J2), max_lag=lag)
+        parts2 = SandwichParts(np.sum(A2s, axis=0), np.sum(B2s, axis=0), sum(ss2), sum(ns2), lag2)
+        del A2s, B2s
+        more = backward_prune(sol2.x, keep, fit_intervals(sol2.x, parts2))
+        if not more or len(more) == len(keep):
+            J2_at = (sol2.x.copy(), J2, parts2)
             break
+        del J2
+        pruned = tuple(k for k in free if k in pruned or k in more)
+        keep = tuple(k for k in free if k not in pruned)
+        held.update({k: float(held_values.get(k, parameter_value(prior, k))) for k in more})
     if capped2:
         warnings.append(capped2)
     # the lowest training cost among the equation-error start, the first fit and the refit, on
@@ -515,13 +541,17 @@ def _refine(  # noqa: C901 - one sequence of fits, read top to bottom
     interval_source = dict(zip(free, source))
     final_folds: dict[str, dict[str, float]] = {}
     if kept == "refit":
-        J2 = sub.jacobian(sol2.x)
+        judged_at = J2_at if J2_at is not None and np.array_equal(J2_at[0], sol2.x) else None
+        J2_at = None
+        J2 = judged_at[1] if judged_at is not None else sub.jacobian(sol2.x)
         r2 = sub.residuals(sol2.x)
-        unc2 = (
-            sandwich(sub.blocks(sol2.x, J2), max_lag=lag)
-            if options.intervals
-            else _no_intervals(len(keep), lag)
-        )
+        if judged_at is not None:  # the intervals the kept ones were judged on
+            p2 = judged_at[2]
+            unc2 = covariance_of(p2.A, p2.B, p2.ss, p2.n, p2.lag)
+        elif options.intervals:
+            unc2 = sandwich(sub.blocks(sol2.x, J2), max_lag=lag)
+        else:
+            unc2 = _no_intervals(len(keep), lag)
         in_sig = input_noise_sigmas(records, sigmas)
         if np.any(in_sig > 0) and options.intervals:
             extra = sub.input_noise_covariance(sol2.x, J2, in_sig, options.smooth_s)
@@ -610,6 +640,7 @@ def _refine(  # noqa: C901 - one sequence of fits, read top to bottom
         pruned_values=pruned_values,
         held_from=held_from,
         started_from=started_from,
+        start_values=dict(zip(free, map(float, theta_first))),
         folds=final_folds,
         first_folds=_folds_dict(groups, folds, free) if folds else {},
         interval_source=interval_source,
@@ -741,7 +772,9 @@ def monte_carlo(
     in_sig = input_noise_sigmas(records, result.input_sigmas)
     start = {k: result.values[k] for k in names}
     # the refits need only their values: no intervals (the fits do not depend on them)
-    quick = dataclasses.replace(options, prune=False, max_nfev=8, intervals=False, start_at_prior=False)
+    quick = dataclasses.replace(
+        options, prune=False, max_nfev=8, intervals=False, start_at_prior=False, start_prior=()
+    )
     sigmas = {**result.input_sigmas, **result.sigmas}
     # one task per seed, each with its own random stream: the same numbers on any executor
     tasks = [
@@ -824,6 +857,21 @@ def free_coefficients(identification: Identification, records: Sequence[Record])
     return tuple(out)
 
 
+def undetermined(identification: Identification, coefficients: Sequence[str]) -> tuple[str, ...]:
+    """The coefficients the equation error cannot tell from zero (its 95 % interval includes
+    zero or is wider than the value): the refinement's first fit starts them at the prior's
+    value. From two horizontal zigzags heave and pitch are barely excited (Z_w +0.004 for -0.3,
+    M_w +0.0006 for +0.1, their intervals [-0.41, 0.42] and [-0.006, 0.007]): a fit started
+    there ended wherever the flat valley of those terms let it, with the intervals and the
+    pruning of that point."""
+    out = []
+    for k in coefficients:
+        c = identification.coefficients[k]
+        if c.identified is not None and c.stderr is not None and interval_verdict(c.identified, c.stderr):
+            out.append(k)
+    return tuple(out)
+
+
 def refine_identification(
     identification: Identification,
     records: Sequence[Record],
@@ -852,6 +900,7 @@ def refine_identification(
     moved = moved_surfaces(records)
     # every free coefficient has an identified value (free_coefficients)
     start = {k: v for k in coefficients if (v := identification.coefficients[k].identified) is not None}
+    options = dataclasses.replace(options, start_prior=undetermined(identification, coefficients))
     # the terms stepwise selection left out are 0 in the model the refinement flies
     left_out = identification.left_out()
     base = prior.with_coefficients(left_out) if left_out else prior
@@ -996,7 +1045,7 @@ def refine_options(
     flown in 6-DOF, the input reconstruction (``auto``: the servo path for simulated records
     with clean deflections logged at :data:`AUTO_SERVO_MIN_DT` or slower, linear otherwise) and the channels compared (``auto``: the
     defaults, u in 6-DOF, and z when every record has it and its noise level is given; the
-    accelerometer channels when listed)."""
+    accelerometer channels when listed); the first fit's start at the prior on logs only."""
     model = getattr(ident_options, "model", "5dof")
     surge = model == "6dof"
     inputs = getattr(ident_options, "inputs", "auto")
@@ -1021,4 +1070,11 @@ def refine_options(
         channels = CHANNELS + (("u",) if surge else ())
         if all(r.has("z") for r in records) and given.get("z", 0.0) > 0.0:
             channels = channels + ("z",)
-    return dataclasses.replace(options, surge=surge, reconstruction=inputs, channels=channels)
+    # the first fit may start at the prior only on logs: there the prior is a user's rough
+    # model; a simulated run was made by the prior, and a fit started at the answer measures
+    # nothing (rich-training at 10 Hz: median error 0.703 % from the truth, 0.489 % from the
+    # equation-error estimate, which is where a real fit starts)
+    at_prior = options.start_at_prior and any(r.is_log for r in records)
+    return dataclasses.replace(
+        options, surge=surge, reconstruction=inputs, channels=channels, start_at_prior=at_prior
+    )
