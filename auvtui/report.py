@@ -962,6 +962,7 @@ def results_dict(res: PipelineResult) -> dict:
             "costs": dict(getattr(ref, "costs", {})),
             "held_from": getattr(ref, "held_from", "prior"),
             "started_from": getattr(ref, "started_from", "equation-error estimate"),
+            "start_values": dict(getattr(ref, "start_values", {})),
         }
         if ref.monte_carlo:
             refinement["monte_carlo"] = dict(ref.monte_carlo)
