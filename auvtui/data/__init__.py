@@ -27,5 +27,9 @@ __getattr__, __all__ = lazy_api(
             "despike",
             "noise_sigma",
         ),
+        "order": (
+            "median",
+            "exceeds_quantile",
+        ),
     },
 )

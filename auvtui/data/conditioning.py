@@ -28,6 +28,7 @@ import numpy as np
 from numpy.lib.stride_tricks import sliding_window_view
 
 from ..errors import InputError
+from .order import median
 from .record import is_measured  # noqa: F401 - re-exported: the one "is this measured" rule
 from .resample import resample
 
@@ -90,19 +91,33 @@ def noise_sigma(x: np.ndarray) -> float:
     at least the rounding error q / sqrt(12) of a quantized channel (:func:`resolution`),
     whose second differences are mostly exact zeros. 0 for fewer than 5 finite samples, and
     about 0 for noise-free or bias-only data: callers floor it."""
-    x = np.asarray(x, dtype=float)
-    x = x[np.isfinite(x)]
+    x = _finite(np.asarray(x, dtype=float))
     if len(x) < 5:
         return 0.0
     x = _spread_blocks(x)
     with np.errstate(over="ignore", invalid="ignore"):
         d2 = x[..., 2:] - 2.0 * x[..., 1:-1] + x[..., :-2]
-    d2 = d2.ravel()
-    d2 = d2[np.isfinite(d2)]  # a difference that overflows is a spike: the MAD ignores it
+    d2 = _finite(d2.ravel())  # a difference that overflows is a spike: the MAD ignores it
     if len(d2) < 3:
         return 0.0
-    mad = float(MAD_SCALE * np.median(np.abs(d2 - np.median(d2))) / np.sqrt(6.0))
-    return max(mad, resolution(x.ravel()) / float(np.sqrt(12.0)))
+    mad = float(MAD_SCALE * median(np.abs(d2 - median(d2))) / np.sqrt(6.0))
+    # resolution() is 0 or the least non-zero change q: when q / sqrt(12) is below the MAD
+    # already, its other tests cannot change the answer
+    flat = x.ravel()
+    d = np.abs(np.diff(flat))
+    q = float(np.min(d, where=d > 0, initial=np.inf))
+    if mad >= q / float(np.sqrt(12.0)):
+        return mad
+    return max(mad, resolution(flat) / float(np.sqrt(12.0)))
+
+
+def _finite(x: np.ndarray) -> np.ndarray:
+    """The finite values of 1-D ``x``: ``x`` itself when its sum is finite (then so is every
+    value: one pass and no copy), else a copy without NaN and inf."""
+    with np.errstate(over="ignore", invalid="ignore"):
+        if np.isfinite(np.add.reduce(x)):
+            return x
+    return x[np.isfinite(x)]
 
 
 #: noise_sigma looks at no more samples than this (blocks spread over a longer channel): the
@@ -119,7 +134,7 @@ def _spread_blocks(x: np.ndarray) -> np.ndarray:
         return x
     n_blocks = NOISE_SAMPLES // NOISE_BLOCK
     starts = np.linspace(0, x.size - NOISE_BLOCK, n_blocks).astype(np.intp)
-    return x[starts[:, None] + np.arange(NOISE_BLOCK)]
+    return sliding_window_view(x, NOISE_BLOCK)[starts]  # row k: x[starts[k] :][:NOISE_BLOCK]
 
 
 def hampel(

@@ -37,6 +37,7 @@ from typing import Any
 import numpy as np
 
 from ..data.conditioning import noise_sigma
+from ..data.order import exceeds_quantile, median
 from ..data.record import Record
 from ..data.resample import resample
 from ..errors import InputError
@@ -363,8 +364,7 @@ def _to_ned_frd(
         unit, factor = units[fc]
         where[ch] = s.where
         if ch == "psi":
-            _check_heading(values, tw, unit, s, i0, src)
-            values = np.unwrap(values)
+            values = _check_heading(values, tw, unit, s, i0, src)
         else:
             extent = max(abs(float(values.min())), abs(float(values.max())))
             check_plausible(
@@ -561,11 +561,11 @@ def _surge(
         if x.size == 0:
             continue
         parts.append(x)
-        step = float(np.median(np.diff(tw[i0:i1]))) if x.size > 1 else SURGE_SMOOTH_S
+        step = median(np.diff(tw[i0:i1])) if x.size > 1 else SURGE_SMOOTH_S
         m = max(1, min(x.size, round(SURGE_SMOOTH_S / step)))
         smooth.append(np.convolve(x, np.full(m, 1.0 / m), mode="valid"))
     raw = np.concatenate(parts)
-    med = float(np.median(raw))
+    med = median(raw)
     if not med > 0:
         share = 100.0 * float(np.mean(raw <= 0))
         raise InputError(
@@ -603,7 +603,7 @@ def _check_required(raw: RawLog, vehicle: Any) -> None:
 def _interval(t: np.ndarray) -> float:
     """The median sample interval; for a uniform log the mean (exact to rounding), 12 digits."""
     d = np.diff(t)
-    med = float(np.median(d))
+    med = median(d)
     if float(np.max(np.abs(d - med))) <= 1e-6 * med:
         med = float(t[-1] - t[0]) / (t.size - 1)
     return float(f"{med:.12g}")
@@ -643,14 +643,15 @@ def _check_time(s: Series, factor: float, unit: str, src: str) -> np.ndarray:
     return t
 
 
-def _check_heading(psi: np.ndarray, t: np.ndarray, unit: str, s: Series, i0: int, src: str) -> None:
+def _check_heading(psi: np.ndarray, t: np.ndarray, unit: str, s: Series, i0: int, src: str) -> np.ndarray:
     """psi may wrap (or be unwrapped already): check the heading's rate over 1 s baselines of the
-    unwrapped heading (sensor noise averages out over 1 s; a 2 pi wrap is no motion)."""
+    unwrapped heading (sensor noise averages out over 1 s; a 2 pi wrap is no motion). Returns
+    the unwrapped heading."""
     unwrapped = np.unwrap(psi)
-    m = max(1, min(t.size - 1, round(1.0 / float(np.median(np.diff(t))))))
+    m = max(1, min(t.size - 1, round(1.0 / median(np.diff(t)))))
     rate = np.abs(unwrapped[m:] - unwrapped[:-m]) / (t[m:] - t[:-m])
-    if rate.size == 0:
-        return
+    if rate.size == 0 or not exceeds_quantile(rate, 0.9, RATE_BOUND):
+        return unwrapped
     typical = float(np.percentile(rate, 90))
     if typical > RATE_BOUND:
         k = int(np.argmax(rate >= typical))
@@ -663,6 +664,7 @@ def _check_heading(psi: np.ndarray, t: np.ndarray, unit: str, s: Series, i0: int
             field=f"psi ({s.where})",
             allowed=f"heading rate <= {RATE_BOUND:.4g} rad/s",
         )
+    return unwrapped
 
 
 def _find_gaps(

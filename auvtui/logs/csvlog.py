@@ -11,6 +11,7 @@ ignored.
 from __future__ import annotations
 
 import importlib.util
+import io
 import re
 import warnings
 from collections.abc import Mapping
@@ -36,8 +37,12 @@ def looks_binary(head: bytes) -> bool:
     in a comment is text)."""
     if b"\x00" in head:
         return True
-    control = sum(1 for b in head if b < 9 or 13 < b < 32)
+    control = len(head) - len(head.translate(None, _CONTROL_BYTES))
     return control > max(2, len(head) // 100)
+
+
+#: the control characters of :func:`looks_binary`: below TAB and between CR and space
+_CONTROL_BYTES = bytes(b for b in range(32) if b < 9 or b > 13)
 
 
 def column_major(a: np.ndarray, rows: int = 1024) -> np.ndarray:
@@ -243,19 +248,32 @@ def read_csv_log(path: Path, source: str, columns: Mapping[str, str] | None) -> 
     return raw
 
 
-#: bytes of a file's rows scanned per block for what only numpy's reader takes
-_SCAN_BLOCK = 1 << 23
+#: bytes of a file's rows read per block, and counted per chunk (one that stays in the cache),
+#: for what only numpy's reader takes
+_SCAN_BLOCK = 1 << 20
+_COUNT_CHUNK = 1 << 18
 
 
-def _plain_rows(f: BinaryIO) -> int | None:
+def _plain_rows(f: io.BufferedIOBase) -> int | None:
     """The line ends in the rest of ``f`` (LF and CR counted apart: at least its rows), or None
     when it holds a comment (``#``) or quote character (``"``). Rows without them pyarrow's
-    reader splits exactly as numpy's does (blank lines and CR, CRLF or LF line ends alike)."""
+    reader splits exactly as numpy's does (blank lines and CR, CRLF or LF line ends alike).
+    One buffer is read into again and again, searched with ``bytearray.find`` and its line ends
+    counted by numpy in cache-sized chunks (``bytes.count`` is 3x slower)."""
+    buf = bytearray(_SCAN_BLOCK)
+    view = np.frombuffer(buf, dtype=np.uint8)
+    hit = np.empty(_COUNT_CHUNK, dtype=bool)
     ends = 1
-    while block := f.read(_SCAN_BLOCK):
-        if b"#" in block or b'"' in block:
+    while n := f.readinto(buf):
+        if buf.find(b"#", 0, n) >= 0 or buf.find(b'"', 0, n) >= 0:
             return None
-        ends += block.count(b"\n") + (block.count(b"\r") if b"\r" in block else 0)
+        marks = (10, 13) if buf.find(b"\r", 0, n) >= 0 else (10,)
+        for i in range(0, n, _COUNT_CHUNK):
+            chunk = view[i : min(i + _COUNT_CHUNK, n)]
+            out = hit[: chunk.size]
+            for mark in marks:
+                np.equal(chunk, mark, out=out)
+                ends += int(np.count_nonzero(out))
     return ends
 
 

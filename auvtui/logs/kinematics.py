@@ -27,10 +27,12 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Mapping, Sequence
+from typing import Any, TypeVar, cast
 
 import numpy as np
 
 from ..data.compat import euler_rates, ned_velocity
+from ..data.order import median
 from ..data.record import Record
 from ..errors import InputError
 from ..units import DEG_PER_RAD
@@ -43,12 +45,14 @@ TRACK_RESIDUAL = 0.3  # a track fit is good when the residual is below this shar
 MAX_TRACK_ANGLE_DEG = 30.0  # a current or a magnetic declination turns the track less
 MAX_POINTS = 20000  # the fits need no more points than that
 
+_T = TypeVar("_T")
+
 
 class Coarse:
     """A record seen stretch by stretch (``every`` grid steps; one step for records of up to
     :data:`MAX_POINTS` samples): each channel's mean over a stretch (``rec[name]``, what the
     kinematic formulas are evaluated on) and its change from the record's start at each
-    stretch's end (:meth:`change`)."""
+    stretch's end (:meth:`change`). Means and formulas are computed once for all checks."""
 
     def __init__(self, rec: Record) -> None:
         self.rec = rec
@@ -57,6 +61,7 @@ class Coarse:
         self.n = self.m
         self.dt = rec.dt * self.every
         self._means: dict[str, np.ndarray] = {}
+        self._formulas: dict[str, Any] = {}
 
     def has(self, name: str) -> bool:
         return self.rec.has(name)
@@ -67,13 +72,20 @@ class Coarse:
             self._means[name] = x if self.every == 1 else x.reshape(self.m, self.every).mean(axis=1)
         return self._means[name]
 
+    def formula(self, fn: Callable[[Coarse], _T]) -> _T:
+        """``fn(self)``, computed at the first call (:func:`euler_rates`, :func:`ned_velocity`)."""
+        key = fn.__qualname__
+        if key not in self._formulas:
+            self._formulas[key] = fn(self)
+        return cast("_T", self._formulas[key])
+
     def change(self, name: str) -> np.ndarray:
         x = self.rec[name]
         return x[self.every : self.m * self.every + 1 : self.every] - x[0]
 
 
 def _pairs(
-    records: Sequence[Record],
+    views: Sequence[Coarse],
     measured: Callable[[Coarse], np.ndarray],
     rate: Callable[[Coarse], np.ndarray],
 ) -> tuple[np.ndarray, np.ndarray]:
@@ -81,8 +93,7 @@ def _pairs(
     time), stretch by stretch, every record concatenated; ``rate`` is evaluated on the
     stretches' means (a long record costs no more than MAX_POINTS points)."""
     da, ir = [], []
-    for rec in records:
-        c = Coarse(rec)
+    for c in views:
         if c.m < 2:
             continue
         da.append(measured(c))
@@ -102,10 +113,22 @@ def _factor(a: np.ndarray, b: np.ndarray, least: float) -> float | None:
         return None
     if not (np.std(a) > 0 and np.std(b) > 0):
         return None
-    corr = float(np.corrcoef(a, b)[0, 1])
+    am, bm = a - a.mean(), b - b.mean()
+    corr = _dot(am, bm) / math.sqrt(_dot(am, am) * _dot(bm, bm))
     if not abs(corr) >= MIN_CORRELATION:
         return None
-    return float(np.dot(a, b) / np.dot(b, b))
+    return _dot(a, b) / _dot(b, b)
+
+
+def _norm(z: np.ndarray) -> float:
+    """The 2-norm of complex ``z``, without BLAS (see :func:`_dot`)."""
+    return math.sqrt(_dot(z.real, z.real) + _dot(z.imag, z.imag))
+
+
+def _dot(a: np.ndarray, b: np.ndarray) -> float:
+    """sum(a b) by numpy's pairwise sum: no BLAS call, whose threads (spinning after each call
+    on a busy machine) cost more CPU than these 20,000-point sums."""
+    return float(np.add.reduce(a * b))
 
 
 def check_kinematics(
@@ -116,12 +139,13 @@ def check_kinematics(
     source: str,
 ) -> None:
     """Every check of the module docstring, in order: Euler rates, depth sign, z_dot, track."""
-    check_rates_against_angles(records, where, units, frame, source)
+    views = [Coarse(rec) for rec in records]
+    check_rates_against_angles(views, where, units, frame, source)
     if all(rec.has("z") for rec in records):
-        check_depth_sign(records, where, frame, source)
-        check_depth_rate(records, where, frame, source)
+        check_depth_sign(views, where, frame, source)
+        check_depth_rate(views, where, frame, source)
     if all(rec.has("x") and rec.has("y") for rec in records):
-        check_track(records, where, units, frame, source)
+        check_track(views, where, units, frame, source)
 
 
 def _hint(frame: str, before: str = " (", after: str = ")") -> str:
@@ -130,7 +154,7 @@ def _hint(frame: str, before: str = " (", after: str = ")") -> str:
 
 
 def check_rates_against_angles(
-    records: Sequence[Record],
+    views: Sequence[Coarse],
     where: Mapping[str, str],
     units: Mapping[str, tuple[str, float]],
     frame: str,
@@ -144,9 +168,9 @@ def check_rates_against_angles(
             return c.change(angle)
 
         def predicted(c: Coarse, angle: str = angle) -> np.ndarray:
-            return euler_rates(c)[angle]
+            return c.formula(euler_rates)[angle]
 
-        a, b = _pairs(records, measured, predicted)
+        a, b = _pairs(views, measured, predicted)
         k = _factor(a, b, MIN_MOTION_RAD)
         if k is None:
             continue
@@ -180,11 +204,11 @@ def check_rates_against_angles(
             )
 
 
-def check_depth_sign(records: Sequence[Record], where: Mapping[str, str], frame: str, source: str) -> None:
+def check_depth_sign(views: Sequence[Coarse], where: Mapping[str, str], frame: str, source: str) -> None:
     """NED z is depth: a z below 0 throughout, -1 m or lower in the median, is height (up). (A
     simulation starting at z = 0 that rises is not refused: its first sample is 0.)"""
-    z = np.concatenate([rec["z"] for rec in records])
-    med = float(np.median(z))
+    z = np.concatenate([c.rec["z"] for c in views])
+    med = median(z)
     if med < -1.0 and float(np.max(z)) < 0.0:
         raise InputError(
             f"z is negative (median {med:.4g} m) where NED z is depth below the surface: z is "
@@ -195,9 +219,9 @@ def check_depth_sign(records: Sequence[Record], where: Mapping[str, str], frame:
         )
 
 
-def check_depth_rate(records: Sequence[Record], where: Mapping[str, str], frame: str, source: str) -> None:
+def check_depth_rate(views: Sequence[Coarse], where: Mapping[str, str], frame: str, source: str) -> None:
     """z_dot against -u sin theta + v cos theta sin phi + w cos theta cos phi."""
-    a, b = _pairs(records, lambda c: c.change("z"), lambda c: ned_velocity(c)[2])
+    a, b = _pairs(views, lambda c: c.change("z"), lambda c: c.formula(ned_velocity)[2])
     k = _factor(a, b, MIN_DEPTH_CHANGE_M)
     if k is None or not -1.5 <= k <= -1 / 1.5:
         return
@@ -211,7 +235,7 @@ def check_depth_rate(records: Sequence[Record], where: Mapping[str, str], frame:
 
 
 def check_track(
-    records: Sequence[Record],
+    views: Sequence[Coarse],
     where: Mapping[str, str],
     units: Mapping[str, tuple[str, float]],
     frame: str,
@@ -220,19 +244,19 @@ def check_track(
     """The x-y track against what u, v and the heading psi integrate to (complex fit)."""
 
     def horizontal(c: Coarse) -> np.ndarray:
-        xd, yd, _ = ned_velocity(c)
+        xd, yd, _ = c.formula(ned_velocity)
         return xd + 1j * yd
 
-    a, b = _pairs(records, lambda c: c.change("x") + 1j * c.change("y"), horizontal)
+    a, b = _pairs(views, lambda c: c.change("x") + 1j * c.change("y"), horizontal)
     if a.size < 3 or not (np.all(np.isfinite(a)) and np.all(np.isfinite(b))):
         return
     if min(float(np.max(np.abs(a))), float(np.max(np.abs(b)))) < MIN_TRACK_M:
         return
-    na = float(np.linalg.norm(a))
+    na = _norm(a)
 
     def fit(c: np.ndarray) -> tuple[complex, float]:
-        k = complex(np.vdot(c, a) / np.vdot(c, c))
-        return k, float(np.linalg.norm(a - k * c)) / na
+        k = complex(np.add.reduce(np.conj(c) * a)) / (_dot(c.real, c.real) + _dot(c.imag, c.imag))
+        return k, _norm(a - k * c) / na
 
     k_d, res_d = fit(b)
     k_m, res_m = fit(np.conj(b))

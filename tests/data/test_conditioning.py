@@ -209,3 +209,53 @@ def test_a_quantized_channel_is_not_despiked_and_has_its_rounding_noise():
     flat = np.zeros(200)
     flat[::20] = 1.0
     assert resolution(flat) == 0.0 and hampel(flat, 7, 3.0)[1].sum() == 10
+
+
+def _noise_sigma_as_defined(x: np.ndarray) -> float:
+    """The white-noise estimate as its docstring defines it, with numpy's median and no short
+    cut: the finite samples, at most NOISE_SAMPLES of them in blocks, the MAD of their second
+    differences / sqrt(6), at least the rounding error of a quantized channel."""
+    from auvtui.data.conditioning import MAD_SCALE, NOISE_BLOCK, NOISE_SAMPLES, resolution
+
+    x = np.asarray(x, dtype=float)
+    x = x[np.isfinite(x)]
+    if len(x) < 5:
+        return 0.0
+    if x.size > NOISE_SAMPLES:
+        starts = np.linspace(0, x.size - NOISE_BLOCK, NOISE_SAMPLES // NOISE_BLOCK).astype(np.intp)
+        x = x[starts[:, None] + np.arange(NOISE_BLOCK)]
+    with np.errstate(over="ignore", invalid="ignore"):
+        d2 = (x[..., 2:] - 2.0 * x[..., 1:-1] + x[..., :-2]).ravel()
+    d2 = d2[np.isfinite(d2)]
+    if len(d2) < 3:
+        return 0.0
+    mad = float(MAD_SCALE * np.median(np.abs(d2 - np.median(d2))) / np.sqrt(6.0))
+    return max(mad, resolution(x.ravel()) / float(np.sqrt(12.0)))
+
+
+def test_noise_sigma_gives_the_bits_of_its_definition():
+    """The estimate's short cuts (no copy of finite data, one partition per median, the
+    rounding test skipped when it cannot win) change no bit of it."""
+    from auvtui.data.conditioning import noise_sigma
+
+    rng = np.random.default_rng(8)
+    t = np.arange(300_000) * 0.01
+    smooth = 0.3 * np.sin(0.2 * t)
+    cases = [
+        smooth + 1e-3 * rng.standard_normal(t.size),  # longer than NOISE_SAMPLES: blocks
+        smooth[:5000] + 1e-3 * rng.standard_normal(5000),
+        np.round(smooth / 1e-3) * 1e-3,  # quantized, second differences mostly 0
+        0.1 * np.sign(np.sin(0.2 * t)),  # a fin's square wave
+        1.5 * t,  # a ramp: exact zeros and rounding
+        np.zeros(1000),
+        np.arange(4.0),
+        np.r_[smooth[:20000], np.full(10, 1e308), smooth[:20000]],  # differences overflow
+    ]
+    for step in (0.1, 0.15, 0.2, 0.25, 0.3, 0.5, 1.0, 2.0):  # noise against the step: either term wins
+        q = 1e-3
+        cases.append(np.round((smooth[:50000] + step * q * rng.standard_normal(50000)) / q) * q)
+    holed = cases[1].copy()
+    holed[[10, 200, 4000]] = (np.nan, np.inf, -np.inf)
+    cases.append(holed)
+    for k, x in enumerate(cases):
+        assert np.float64(noise_sigma(x)).tobytes() == np.float64(_noise_sigma_as_defined(x)).tobytes(), k

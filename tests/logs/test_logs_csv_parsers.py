@@ -139,3 +139,33 @@ def test_without_pyarrow_numpy_reads(tmp_path, monkeypatch):
     lay = csvlog.csv_layout(path, str(path), None)
     assert csvlog.fast_rows(path, lay) is None
     assert read_log(path).records[0].n > 100
+
+
+@pytest.mark.parametrize("block", [64, 100, 1000, 1 << 20])
+def test_the_plain_row_scan_counts_every_line_end_across_blocks(tmp_path, monkeypatch, block):
+    """fast_rows reads the rows block by block and counts LF and CR in chunks: the count (at
+    least the rows, what pyarrow's batches are copied into) is the file's, whatever the block
+    and chunk sizes; a comment or quote character anywhere, even in the last block, sends the
+    file to numpy's reader."""
+    monkeypatch.setattr(csvlog, "_SCAN_BLOCK", block)
+    monkeypatch.setattr(csvlog, "_COUNT_CHUNK", 16)
+    path = write_csv(tmp_path / "log.csv", signals(n=120, dt=0.05))
+    header, _, body = path.read_bytes().partition(b"\n")
+    rows = body.split(b"\n")
+    variants = {
+        "lf": body,
+        "crlf": body.replace(b"\n", b"\r\n"),
+        "cr": body.replace(b"\n", b"\r"),
+        "mixed, blank lines, no last end": b"\r\n".join(rows[:40])
+        + b"\n\n"
+        + b"\r".join(rows[40:]).rstrip(b"\r"),
+        "blank lines between rows": b"\n\n\n".join(rows[:-7]) + b"\n",
+        "blank lines at the end": body + b"\n" * 301,
+    }
+    for name, text in variants.items():
+        path.write_bytes(header + b"\n" + text)
+        lay = csvlog.csv_layout(path, str(path), None)
+        assert csvlog.fast_rows(path, lay) == text.count(b"\n") + text.count(b"\r") + 1, name
+    for mark in (b"#", b'"'):
+        path.write_bytes(header + b"\n" + body[:-30] + mark + body[-30:])
+        assert csvlog.fast_rows(path, csvlog.csv_layout(path, str(path), None)) is None

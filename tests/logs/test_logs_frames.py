@@ -129,3 +129,22 @@ def test_consistent_logs_pass_the_checks_with_a_current_and_noise(tmp_path, ned,
 def test_unknown_frame_is_refused(tmp_path, ned, remus):
     msg = _error(write_csv(tmp_path / "f.csv", ned), vehicle=remus, frame="nwu")
     assert "frame: unknown frame 'nwu'" in msg and "ned-frd, enu-flu" in msg
+
+
+def test_the_kinematic_checks_call_no_blas(tmp_path, ned, remus, monkeypatch):
+    """Their sums of 20,000 points are numpy's own: multi-threaded BLAS calls (whose threads
+    spin on after each call) cost more CPU than the sums on a busy machine, and their result
+    would depend on the thread count. The refusals stay those above."""
+
+    def no_blas(*a, **k):
+        raise AssertionError("a BLAS call")
+
+    for name in ("dot", "vdot", "corrcoef", "inner", "matmul"):
+        monkeypatch.setattr(np, name, no_blas)
+    monkeypatch.setattr(np.linalg, "norm", no_blas)
+    assert read_log(write_csv(tmp_path / "ok.csv", ned), vehicle=remus).record.n == ned["t"].size
+    s = dict(ned)
+    s.update({"x": ned["y"], "y": ned["x"]})
+    assert "turns the other way than the heading psi" in _error(
+        write_csv(tmp_path / "k.csv", s), vehicle=remus
+    )
