@@ -23,6 +23,15 @@ compiles again (and replaces it). ``AUVTUI_JIT_CACHE=0`` turns caching off.
 ``NUMBA_CACHE_DIR`` moves the cache as for any numba cache; without it the cache
 lives in the package's ``__pycache__`` or, when that is not writable, in
 ``~/.cache/auvtui/numba``.
+
+Importing this module (every kernel module does, before any kernel runs) also sets
+``OMP_WAIT_POLICY=PASSIVE`` unless the environment sets a wait policy already
+(:data:`OPENMP_WAIT`): numba's OpenMP threading layer reads it when it starts its threads,
+at the first parallel call. By default libgomp's idle threads spin for a while after every
+parallel call, and the refinement makes thousands of short ones (a replay of each window,
+a residual, a Jacobian): on the 2-core machine the spinning thread took 0.5 of the 1.9 CPU
+seconds of a Monte Carlo refit, and a busy core's time from the other processes. Passive
+threads sleep at once and wake for the next call.
 """
 
 from __future__ import annotations
@@ -40,10 +49,28 @@ import numba
 from numba.core import config
 from numba.core.caching import CacheImpl, _CacheLocator
 
-__all__ = ["kernel_jit", "kernels_cached", "source_stamp", "CACHE_ENABLED"]
+__all__ = ["kernel_jit", "kernels_cached", "source_stamp", "CACHE_ENABLED", "quiet_openmp_threads"]
 
 #: caching on disk is on unless ``AUVTUI_JIT_CACHE=0``
 CACHE_ENABLED = os.environ.get("AUVTUI_JIT_CACHE", "1") != "0"
+
+#: the environment variables that say how idle OpenMP threads wait (GNU and LLVM/Intel):
+#: when none is set, OMP_WAIT_POLICY=PASSIVE (module docstring)
+OPENMP_WAIT = ("OMP_WAIT_POLICY", "GOMP_SPINCOUNT", "KMP_BLOCKTIME")
+
+
+def quiet_openmp_threads(environ: Any = os.environ) -> bool:
+    """Set ``OMP_WAIT_POLICY=PASSIVE`` in ``environ`` unless it says how OpenMP threads
+    wait already; True when it was set. Effective for the OpenMP runtime loaded after it
+    (numba loads its threading layer at the first parallel call; a spawned worker process
+    inherits the environment)."""
+    if any(name in environ for name in OPENMP_WAIT):
+        return False
+    environ["OMP_WAIT_POLICY"] = "PASSIVE"
+    return True
+
+
+quiet_openmp_threads()
 
 # kernel file (absolute) -> the source files its stamp covers (itself first)
 _SOURCES: dict[str, tuple[str, ...]] = {}

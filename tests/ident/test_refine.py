@@ -403,6 +403,27 @@ def test_values_without_intervals_are_those_with_them(nps, lateral_runs):
     assert all(full.stderr[k] > 0 for k in free)
 
 
+def test_a_values_only_refit_skips_the_refits_jacobian_and_folds(nps, lateral_runs, monkeypatch):
+    """A Monte Carlo refit (intervals=False) returns the values alone: the refit's final
+    Jacobian, its sandwich and leave-one-record-out folds (one Jacobian flight of every
+    coefficient set, 5 % of a refit's CPU) are not computed; the values stay the same."""
+    import auvtui.ident.refine.solver as solver
+
+    records, model = _records(lateral_runs[:2], "low", seed=5)
+    records = [r.slice(0, 300) for r in records]
+    free = ("N_r", "N_dr", "Y_v")
+    start = {k: 1.1 * nps.coefficients[k] for k in free}
+    kw = {"prune": False, "max_nfev": 4, "channels": ("psi", "r", "v"), "start_at_prior": False}
+    full = refine(records, nps, start, free, model.sigmas, options=RefineOptions(**kw))
+    assert full.kept == "refit" and len(full.folds) == 2
+    calls = []
+    real = solver.leave_one_out
+    monkeypatch.setattr(solver, "leave_one_out", lambda *a: calls.append(1) or real(*a))
+    quick = refine(records, nps, start, free, model.sigmas, options=RefineOptions(intervals=False, **kw))
+    assert quick.values == full.values and quick.kept == "refit"
+    assert quick.folds == {} and calls == []
+
+
 def test_the_value_shown_as_identified_is_the_exported_models():
     """After a refinement some coefficients are kept at the prior in the refined model:
     the value every view reports as identified (``model_value``, the Parameters pane,

@@ -125,3 +125,23 @@ def test_kernels_cached_follows_the_disk_cache_and_the_source(tmp_path):
     path.write_text(PROBE_KERNELS + "# an edit\n")  # the index is now for other sources
     assert not jitcache.kernels_cached(path)
     assert not jitcache.kernels_cached(tmp_path / "not_registered.py")
+
+
+def test_openmp_threads_wait_passively_unless_the_environment_says_otherwise():
+    """Idle OpenMP threads sleep at once after each parallel call (the refinement's
+    thousands of short ones: spinning threads cost a third of a Monte Carlo refit's CPU); a
+    wait policy the user set is kept."""
+    env: dict[str, str] = {}
+    assert jitcache.quiet_openmp_threads(env) and env == {"OMP_WAIT_POLICY": "PASSIVE"}
+    for name, value in (("OMP_WAIT_POLICY", "ACTIVE"), ("GOMP_SPINCOUNT", "100000"), ("KMP_BLOCKTIME", "5")):
+        env = {name: value}
+        assert not jitcache.quiet_openmp_threads(env) and env == {name: value}
+    # a fresh process: set by the import, before numba starts its threads (the first
+    # parallel call), and handed to the workers it spawns
+    clean = {k: v for k, v in os.environ.items() if k not in jitcache.OPENMP_WAIT}
+    probe = (
+        "import os; from auvtui.sim.simulate import simulate_many; import numba;"
+        "print(os.environ.get('OMP_WAIT_POLICY'))"
+    )
+    out = subprocess.run([sys.executable, "-c", probe], env=clean, capture_output=True, text=True, check=True)
+    assert out.stdout.split() == ["PASSIVE"]

@@ -515,23 +515,26 @@ def _refine(  # noqa: C901 - one sequence of fits, read top to bottom
     interval_source = dict(zip(free, source))
     final_folds: dict[str, dict[str, float]] = {}
     if kept == "refit":
-        J2 = sub.jacobian(sol2.x)
-        r2 = sub.residuals(sol2.x)
-        unc2 = (
-            sandwich(sub.blocks(sol2.x, J2), max_lag=lag)
-            if options.intervals
-            else _no_intervals(len(keep), lag)
-        )
-        in_sig = input_noise_sigmas(records, sigmas)
-        if np.any(in_sig > 0) and options.intervals:
-            extra = sub.input_noise_covariance(sol2.x, J2, in_sig, options.smooth_s)
-            cov = unc2.covariance + extra
-            unc2 = Uncertainty(np.sqrt(np.maximum(np.diag(cov), 0.0)), unc2.stderr_white, cov, unc2.max_lag)
+        unc2 = _no_intervals(len(keep), lag)
+        folds2: list[np.ndarray] = []
+        fold_labels: list[str] = []
+        if options.intervals:  # the refit's Jacobian, intervals and folds (not for values only)
+            J2 = sub.jacobian(sol2.x)
+            r2 = sub.residuals(sol2.x)
+            unc2 = sandwich(sub.blocks(sol2.x, J2), max_lag=lag)
+            in_sig = input_noise_sigmas(records, sigmas)
+            if np.any(in_sig > 0):
+                extra = sub.input_noise_covariance(sol2.x, J2, in_sig, options.smooth_s)
+                cov = unc2.covariance + extra
+                unc2 = Uncertainty(
+                    np.sqrt(np.maximum(np.diag(cov), 0.0)), unc2.stderr_white, cov, unc2.max_lag
+                )
+            groups2 = group_rows(sub, J2, r2, labels)
+            folds2 = leave_one_out(sol2.x, J2, r2, groups2) if len(groups2.rows) >= 2 else []
+            fold_labels = list(groups2.labels)
         se2 = at_least_white(unc2)
         q2 = np.full(len(keep), Z95)
         src2 = ["Cramer-Rao"] * len(keep)
-        groups2 = group_rows(sub, J2, r2, labels)
-        folds2 = leave_one_out(sol2.x, J2, r2, groups2) if len(groups2.rows) >= 2 else []
         if adequacy is not None and adequacy.failed and len(folds2) >= JACKKNIFE_MIN and options.intervals:
             se_j = np.sqrt(np.maximum(np.diag(jackknife_covariance(folds2)), 0.0))
             q = t95(len(folds2) - 1)
@@ -545,7 +548,7 @@ def _refine(  # noqa: C901 - one sequence of fits, read top to bottom
             verdict[k] = interval_verdict(float(v), float(se), float(qq))
         final_folds = {
             lab: {**{k: held[k] for k in pruned}, **dict(zip(keep, map(float, f)))}
-            for lab, f in zip(groups2.labels, folds2)
+            for lab, f in zip(fold_labels, folds2)
         }
         final_problem, final_theta, final_unc, final_sol = sub, sol2.x, unc2, sol2
         model_values = {k: (held[k] if k in pruned else values[k]) for k in free}
