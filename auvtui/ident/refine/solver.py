@@ -543,25 +543,31 @@ def _refine(  # noqa: C901 - one sequence of fits, read top to bottom
     if kept == "refit":
         judged_at = J2_at if J2_at is not None and np.array_equal(J2_at[0], sol2.x) else None
         J2_at = None
-        J2 = judged_at[1] if judged_at is not None else sub.jacobian(sol2.x)
-        r2 = sub.residuals(sol2.x)
-        if judged_at is not None:  # the intervals the kept ones were judged on
-            p2 = judged_at[2]
-            unc2 = covariance_of(p2.A, p2.B, p2.ss, p2.n, p2.lag)
-        elif options.intervals:
-            unc2 = sandwich(sub.blocks(sol2.x, J2), max_lag=lag)
-        else:
-            unc2 = _no_intervals(len(keep), lag)
-        in_sig = input_noise_sigmas(records, sigmas)
-        if np.any(in_sig > 0) and options.intervals:
-            extra = sub.input_noise_covariance(sol2.x, J2, in_sig, options.smooth_s)
-            cov = unc2.covariance + extra
-            unc2 = Uncertainty(np.sqrt(np.maximum(np.diag(cov), 0.0)), unc2.stderr_white, cov, unc2.max_lag)
+        unc2 = _no_intervals(len(keep), lag)
+        folds2: list[np.ndarray] = []
+        fold_labels: list[str] = []
+        if options.intervals:  # the refit's Jacobian, intervals and folds (not for values only)
+            # the Jacobian and sandwich parts the kept ones were judged on, when at this point
+            J2 = judged_at[1] if judged_at is not None else sub.jacobian(sol2.x)
+            r2 = sub.residuals(sol2.x)
+            if judged_at is not None:
+                p2 = judged_at[2]
+                unc2 = covariance_of(p2.A, p2.B, p2.ss, p2.n, p2.lag)
+            else:
+                unc2 = sandwich(sub.blocks(sol2.x, J2), max_lag=lag)
+            in_sig = input_noise_sigmas(records, sigmas)
+            if np.any(in_sig > 0):
+                extra = sub.input_noise_covariance(sol2.x, J2, in_sig, options.smooth_s)
+                cov = unc2.covariance + extra
+                unc2 = Uncertainty(
+                    np.sqrt(np.maximum(np.diag(cov), 0.0)), unc2.stderr_white, cov, unc2.max_lag
+                )
+            groups2 = group_rows(sub, J2, r2, labels)
+            folds2 = leave_one_out(sol2.x, J2, r2, groups2) if len(groups2.rows) >= 2 else []
+            fold_labels = list(groups2.labels)
         se2 = at_least_white(unc2)
         q2 = np.full(len(keep), Z95)
         src2 = ["Cramer-Rao"] * len(keep)
-        groups2 = group_rows(sub, J2, r2, labels)
-        folds2 = leave_one_out(sol2.x, J2, r2, groups2) if len(groups2.rows) >= 2 else []
         if adequacy is not None and adequacy.failed and len(folds2) >= JACKKNIFE_MIN and options.intervals:
             se_j = np.sqrt(np.maximum(np.diag(jackknife_covariance(folds2)), 0.0))
             q = t95(len(folds2) - 1)
@@ -575,7 +581,7 @@ def _refine(  # noqa: C901 - one sequence of fits, read top to bottom
             verdict[k] = interval_verdict(float(v), float(se), float(qq))
         final_folds = {
             lab: {**{k: held[k] for k in pruned}, **dict(zip(keep, map(float, f)))}
-            for lab, f in zip(groups2.labels, folds2)
+            for lab, f in zip(fold_labels, folds2)
         }
         final_problem, final_theta, final_unc, final_sol = sub, sol2.x, unc2, sol2
         model_values = {k: (held[k] if k in pruned else values[k]) for k in free}
