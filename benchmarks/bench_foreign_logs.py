@@ -16,11 +16,12 @@ sensor_msgs/JointState fins at 25 Hz in REP 103/105 frames). Give several DIRs (
    ``frame: enu-flu`` and no ``scale:`` but the fin sign (PVS's rudder turns the other way):
    per validation channel the median and largest |fit % difference| over the validation
    logs, bag vs CSV and .mat vs CSV, the channels that hardly move (quiet) left out;
-4. the same differences split in two: the bag's identified model replayed on the CSV logs
-   against the CSV's own model (the models differ: what the identification made of the
-   data) and the CSV's model on the bag logs against the CSV logs (the validation data
-   differ: a 0.1 s grid averages the 50 Hz IMU, so its channels carry less noise and fit
-   higher with the same model);
+4. the same differences split in two (the log of the largest named): the bag's identified
+   model replayed on the CSV logs against the CSV's own model (the models differ: what the
+   identification made of the data), the same two models on the bag logs, and the CSV's
+   model on the bag logs against the CSV logs (the validation data differ: a 0.1 s grid
+   averages the 50 Hz IMU, so its channels carry less noise and fit higher with the same
+   model);
 5. with ``--spread N`` (printed first, also with --no-runs): for scale, N independent noise draws of the same runs as CSV (the
    ``pvs-noisy`` seeds of bench_foreign.py): per channel the largest spread of one log's fit %
    over the draws.
@@ -145,12 +146,16 @@ def compare(a: dict, b: dict, quiet: dict) -> None:
             for log in a
             if ch in a[log] and ch in b.get(log, {}) and ch not in quiet.get(log, set())
         ]
+        logs = [log for log in a if ch in a[log] and ch in b.get(log, {}) and ch not in quiet.get(log, set())]
         left = sum(1 for log in a if ch in quiet.get(log, set()))
         if not diffs:
             print(f"    {ch:6s} all {left} logs quiet")
             continue
         note = f" ({left} quiet logs left out)" if left else ""
-        print(f"    {ch:6s} median |diff| {statistics.median(diffs):5.2f}  max {max(diffs):6.2f}{note}")
+        worst = logs[max(range(len(diffs)), key=diffs.__getitem__)]
+        print(
+            f"    {ch:6s} median |diff| {statistics.median(diffs):5.2f}  max {max(diffs):6.2f} ({worst}){note}"
+        )
 
 
 def spread(clean: Path, draws: int) -> None:
@@ -199,8 +204,9 @@ def main() -> None:
                 "bag model on csv": replayed(paths["csv"], results["bags"][3]),
                 "csv model on bags": replayed(paths["bags"], results["csv"][3]),
             }
-        for name, (_, _, seconds, _) in results.items():
-            print(f"  {name} session identified and validated in {seconds:.0f} s")
+        for name, (_, _, seconds, res) in results.items():
+            chosen = res.candidates.chosen if res.candidates is not None else "-"
+            print(f"  {name} session identified and validated in {seconds:.0f} s; chosen: {chosen}")
         csv_fits, csv_quiet, _, _ = results["csv"]
         for other in ("bags", "mat"):
             quiet = {k: csv_quiet[k] | results[other][1].get(k, set()) for k in csv_quiet}
@@ -209,6 +215,8 @@ def main() -> None:
         quiet = {k: csv_quiet[k] | results["bags"][1].get(k, set()) for k in csv_quiet}
         print("  of which the models (the bag's model vs the csv's, both on the csv logs):")
         compare(csv_fits, cross["bag model on csv"], quiet)
+        print("  the models on the bag logs (the bag's model vs the csv's, both on the bag logs):")
+        compare(cross["csv model on bags"], results["bags"][0], quiet)
         print("  of which the validation data (the csv's model on the bag logs vs on the csv logs):")
         compare(csv_fits, cross["csv model on bags"], quiet)
 

@@ -251,6 +251,13 @@
   breaks: decisions on logs where a hybrid combines two added-mass estimates
   tests: [tests/evaluate/test_candidates.py]
 
+- name: the one-standard-error rule of the candidate decision ignores the score's spread
+  file: auvtui/evaluate/candidates.py
+  old: "    near = [s for s in pool if top.score - s.score <= score_se(top, s)] or [top]"
+  new: "    near = [s for s in pool if top.score - s.score <= 0.0] or [top]"
+  breaks: a richer candidate chosen for a mean lead smaller than its paired standard error
+  tests: [tests/evaluate/test_candidates.py]
+
 # ---- latency and intervals -----------------------------------------------------------------
 - name: a moved deflection read by linear interpolation of its samples, not on the servo path
   file: auvtui/sim/inputs.py

@@ -17,9 +17,13 @@ records (:class:`HeldOut`):
 The score of a candidate is the mean over held-out records and channels (:data:`CHANNELS`,
 those a record has) of the fit % (NRMSE, 100 = the measurement), each fit clipped at
 :data:`FIT_FLOOR` so one wild channel cannot decide; a candidate that diverges on any
-held-out record is chosen only when every candidate does. The best score wins; the table
-(:class:`CandidateTable`, fit % per record and channel) is what results.yaml, the report and
-the TUI show.
+held-out record is chosen only when every candidate does. The choice follows the
+one-standard-error rule of model selection (:func:`choose`): among the candidates whose score
+is within one standard error of the best one's (the standard error of their paired per-record
+score difference, :func:`score_se`), the one that changes the fewest coefficients of the prior;
+a richer model must predict better than a simpler one by more than the spread of the held-out
+score, not by a lead one record gives. The table (:class:`CandidateTable`, fit % per record and
+channel) is what results.yaml, the report and the TUI show.
 """
 
 from __future__ import annotations
@@ -244,6 +248,38 @@ def best(scores: Sequence[CandidateScore]) -> CandidateScore:
     return max(pool, key=lambda s: s.score if math.isfinite(s.score) else -math.inf)
 
 
+def record_scores(s: CandidateScore) -> dict[str, float]:
+    """Per held-out record: the mean over its channels of the clipped fit % (the score's terms)."""
+    return {label: score_of({label: row}) for label, row in s.fits.items()}
+
+
+def score_se(a: CandidateScore, b: CandidateScore) -> float:
+    """The standard error of ``a``'s score minus ``b``'s, from their paired per-record scores
+    (the standard deviation of the per-record differences over the square root of the
+    records): how far the mean difference would move with other held-out records of the same
+    kind. 0 with fewer than two records in common (nothing to estimate it from)."""
+    ra, rb = record_scores(a), record_scores(b)
+    d = [ra[k] - rb[k] for k in ra if k in rb and math.isfinite(ra[k]) and math.isfinite(rb[k])]
+    if len(d) < 2:
+        return 0.0
+    return float(np.std(d, ddof=1) / math.sqrt(len(d)))
+
+
+def choose(scores: Sequence[CandidateScore]) -> tuple[CandidateScore, CandidateScore]:
+    """The one-standard-error rule: among the candidates that never diverged (all when each
+    did), those whose score is within :func:`score_se` of the best one's (:func:`best`), the
+    one that changes the fewest coefficients of the prior (the higher score among equals, then
+    the first listed). Returns the chosen and the best; a richer model is chosen only when it
+    predicts better than a simpler one by more than the spread of the held-out score."""
+    top = best(scores)
+    pool = [s for s in scores if bool(s.diverged) == bool(top.diverged) and math.isfinite(s.score)]
+    near = [s for s in pool if top.score - s.score <= score_se(top, s)] or [top]
+    win = min(near, key=lambda s: (s.changed, -s.score))
+    if win.changed == top.changed and win.score == top.score:
+        win = top
+    return win, top
+
+
 def hybrid(sources: Mapping[str, Candidate], prior: Vehicle) -> Candidate:
     """The candidate taking each group's coefficients from ``sources[group]`` (its folds too)."""
     values: dict[str, float] = {}
@@ -296,7 +332,7 @@ def compare(
     """Score every candidate on ``heldout``, then search hybrids (each group of
     ``heldout.groups`` from another candidate) from the best one, group by group, keeping a change only when it
     raises the score, for at most :data:`HYBRID_PASSES` passes; returns the table with the
-    winner (:func:`best`)."""
+    winner (:func:`choose` over every candidate scored)."""
     cands = {c.name: c for c in candidates}
     scores = {s.name: s for s in score_many(prior, candidates, heldout)}
     if progress:
@@ -328,11 +364,16 @@ def compare(
             if not improved:
                 break
     table_scores = list(scores.values())
-    win = best(table_scores)
+    win, top = choose(table_scores)
     n_div = sum(bool(s.diverged) for s in table_scores)
-    reason = f"best mean fit % over {len(heldout.records)} held-out records ({heldout.mode})" + (
-        f"; {n_div} candidates diverged on some record" if n_div else ""
-    )
+    reason = f"best mean fit % over {len(heldout.records)} held-out records ({heldout.mode})"
+    if win is not top:
+        reason = (
+            f"fewest changed coefficients ({win.changed}) within one standard error "
+            f"({score_se(top, win):.2f}) of the best mean fit % over {len(heldout.records)} held-out "
+            f"records ({heldout.mode}; best: {top.name}, {top.score:.2f}, {top.changed} changed)"
+        )
+    reason += f"; {n_div} candidates diverged on some record" if n_div else ""
     return CandidateTable(heldout.mode, heldout.labels, table_scores, win.name, reason, cands)
 
 

@@ -12,10 +12,13 @@ from auvtui.data.record import Record
 from auvtui.evaluate.candidates import (
     FIT_FLOOR,
     Candidate,
+    CandidateScore,
     HeldOut,
+    choose,
     compare,
     score,
     score_of,
+    score_se,
     table_text,
 )
 from auvtui.model.maneuvers import VerticalZigzag, Zigzag
@@ -164,3 +167,33 @@ def test_six_dof_candidates_fly_u_and_take_the_surge_equation_as_a_group(nps):
     table = compare(prior, [Candidate("prior", "prior", {}), fit, stopped], held6)
     assert table.chosen_candidate.parts.get("surge") == "fit", table.chosen
     assert table.score_of(table.chosen).fits["rpm step"]["r"] > 99.9
+
+
+def _scored(
+    name: str, changed: int, per_record: list[float], diverged: tuple[str, ...] = ()
+) -> CandidateScore:
+    fits = {f"log {k}": {"psi": v, "r": v} for k, v in enumerate(per_record)}
+    return CandidateScore(name, "terms", fits, list(diverged), score_of(fits), changed)
+
+
+def test_a_richer_candidate_must_beat_a_simpler_one_by_more_than_the_spread_of_its_score():
+    simple = _scored("simple", 8, [80.0, 90.0, 70.0, 60.0])
+    # better on one record by 8 points, worse on three by 1: the mean is 1.25 higher, but the
+    # paired differences (8, -1, -1, -1) have sd 4.5 (by hand), a standard error of 2.25
+    lucky = _scored("lucky", 12, [88.0, 89.0, 69.0, 59.0])
+    assert lucky.score - simple.score == pytest.approx(1.25)
+    assert score_se(lucky, simple) == pytest.approx(2.25)
+    win, top = choose([lucky, simple])
+    assert top is lucky and win is simple
+    # better on every record (by 1 and 1.5): the same 1.25 in the mean, a standard error of
+    # 0.1443 (sd 0.2887 / 2): the richer one is chosen
+    steady = _scored("steady", 12, [81.0, 91.5, 71.0, 61.5])
+    assert score_se(steady, simple) == pytest.approx(0.5 / math.sqrt(3) / 2)
+    assert choose([steady, simple]) == (steady, steady)
+    # among equals in the coefficients they change, the higher score
+    twin = _scored("twin", 8, [80.5, 90.0, 70.0, 60.0])
+    assert choose([lucky, simple, twin])[0] is twin
+    # one record: no spread to estimate, the best score wins
+    assert choose([_scored("a", 12, [88.0]), _scored("b", 8, [80.0])])[0].name == "a"
+    # a candidate that diverged is never preferred for being simple
+    assert choose([steady, _scored("prior", 0, [81.0, 91.5, 71.0, 61.0], ("log 0",))])[0] is steady
