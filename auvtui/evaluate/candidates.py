@@ -17,7 +17,10 @@ records (:class:`HeldOut`):
 The score of a candidate is the mean over held-out records and channels (:data:`CHANNELS`,
 those a record has) of the fit % (NRMSE, 100 = the measurement), each fit clipped at
 :data:`FIT_FLOOR` so one wild channel cannot decide; a candidate that diverges on any
-held-out record is chosen only when every candidate does. The best score wins; the table
+held-out record is chosen only when every candidate does. When the prior is a candidate, the
+chosen model also keeps to it: never more than :data:`PRIOR_MARGIN` point below the prior's fit
+% on any held-out record in :data:`GUARD_CHANNELS` (:func:`guarded`). The best score among
+those wins; the table
 (:class:`CandidateTable`, fit % per record and channel) is what results.yaml, the report and
 the TUI show.
 """
@@ -47,6 +50,14 @@ GROUPS: dict[str, tuple[str, ...]] = {"sway-yaw": ("Y", "N"), "roll": ("K",), "h
 SURGE_GROUPS: dict[str, tuple[str, ...]] = {**GROUPS, "surge": ("X",)}
 #: hybrids are searched from the best candidate, group by group, for at most this many passes
 HYBRID_PASSES = 3
+#: the chosen model falls at most this many points below the prior's fit % on any held-out
+#: record in any of :data:`GUARD_CHANNELS` (when the prior is a candidate: it keeps to itself)
+PRIOR_MARGIN = 1.0
+#: the channels of that guard: the heading and yaw rate the steering maneuvers are judged by and
+#: the pitch angle of the diving ones. The small signals v, w and p count in the mean score only:
+#: their fit % on a real log is set by DVL and gyro noise as much as by the model, and a guard on
+#: them would let one such channel of one log veto a model that is better everywhere else
+GUARD_CHANNELS: tuple[str, ...] = ("psi", "r", "theta")
 
 
 @dataclass
@@ -244,6 +255,33 @@ def best(scores: Sequence[CandidateScore]) -> CandidateScore:
     return max(pool, key=lambda s: s.score if math.isfinite(s.score) else -math.inf)
 
 
+def below_prior(candidate: CandidateScore, prior: CandidateScore) -> float:
+    """How far ``candidate`` falls below ``prior`` at worst: the largest drop of its fit % under
+    the prior's over the held-out records and :data:`GUARD_CHANNELS` (each clipped at
+    :data:`FIT_FLOOR`, a channel the candidate lacks at the floor; 0 when it is never below)."""
+    drop = 0.0
+    for label, row in prior.fits.items():
+        for channel, base in row.items():
+            if channel not in GUARD_CHANNELS:
+                continue
+            value = candidate.fits.get(label, {}).get(channel, math.nan)
+            if math.isfinite(base) and math.isfinite(value):
+                drop = max(drop, max(base, FIT_FLOOR) - max(value, FIT_FLOOR))
+            elif math.isfinite(base):
+                drop = max(drop, max(base, FIT_FLOOR) - FIT_FLOOR)
+    return drop
+
+
+def guarded(scores: Sequence[CandidateScore]) -> list[CandidateScore]:
+    """The candidates that keep to the prior: never more than :data:`PRIOR_MARGIN` points below
+    its fit % on any held-out record in :data:`GUARD_CHANNELS` (the prior keeps to itself). All of them
+    when the prior is not a candidate (simulated training data)."""
+    prior = next((s for s in scores if s.kind == "prior"), None)
+    if prior is None:
+        return list(scores)
+    return [s for s in scores if below_prior(s, prior) <= PRIOR_MARGIN]
+
+
 def hybrid(sources: Mapping[str, Candidate], prior: Vehicle) -> Candidate:
     """The candidate taking each group's coefficients from ``sources[group]`` (its folds too)."""
     values: dict[str, float] = {}
@@ -328,11 +366,20 @@ def compare(
             if not improved:
                 break
     table_scores = list(scores.values())
-    win = best(table_scores)
+    kept = guarded(table_scores)
+    win = best(kept)
     n_div = sum(bool(s.diverged) for s in table_scores)
+    top = best(table_scores)
     reason = f"best mean fit % over {len(heldout.records)} held-out records ({heldout.mode})" + (
         f"; {n_div} candidates diverged on some record" if n_div else ""
     )
+    prior_score = next((s for s in table_scores if s.kind == "prior"), None)
+    if prior_score is not None and top is not win and not top.diverged:
+        reason += (
+            f"; {len(table_scores) - len(kept)} candidates fell more than {PRIOR_MARGIN:g} point below"
+            f" the prior in {'/'.join(GUARD_CHANNELS)} on some record (the best of them, {top.name}, by"
+            f" {below_prior(top, prior_score):.1f})"
+        )
     return CandidateTable(heldout.mode, heldout.labels, table_scores, win.name, reason, cands)
 
 

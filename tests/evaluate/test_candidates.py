@@ -13,7 +13,9 @@ from auvtui.evaluate.candidates import (
     FIT_FLOOR,
     Candidate,
     HeldOut,
+    below_prior,
     compare,
+    guarded,
     score,
     score_of,
     table_text,
@@ -164,3 +166,49 @@ def test_six_dof_candidates_fly_u_and_take_the_surge_equation_as_a_group(nps):
     table = compare(prior, [Candidate("prior", "prior", {}), fit, stopped], held6)
     assert table.chosen_candidate.parts.get("surge") == "fit", table.chosen
     assert table.score_of(table.chosen).fits["rpm step"]["r"] > 99.9
+
+
+def _typed_fits(monkeypatch, table: dict[str, dict[str, dict[str, float]]]) -> None:
+    """Make every candidate fly to the fit % typed in ``table`` (name -> record -> channel)."""
+    import auvtui.evaluate.candidates as mod
+
+    monkeypatch.setattr(mod, "fits_many", lambda prior, cands, heldout: [(table[c.name], []) for c in cands])
+
+
+def test_the_chosen_model_keeps_to_the_prior_in_the_guarded_channels(monkeypatch, nps):
+    # typed by hand: "wide" has the best mean (about 91.7) but falls 2 points below the prior's
+    # r on record b; "keeps" (mean 88.3) is 0.5 below on psi of a, within the 1-point margin,
+    # and 30 below on v of b, which is not guarded; the prior scores 75.
+    table = {
+        "prior": {"a": {"psi": 90.0, "r": 80.0, "v": 70.0}, "b": {"psi": 60.0, "r": 90.0, "v": 60.0}},
+        "wide": {"a": {"psi": 99.0, "r": 99.0, "v": 99.0}, "b": {"psi": 95.0, "r": 88.0, "v": 70.0}},
+        "keeps": {"a": {"psi": 89.5, "r": 95.0, "v": 95.0}, "b": {"psi": 90.0, "r": 90.0, "v": 30.0}},
+    }
+    _typed_fits(monkeypatch, table)
+    cands = [Candidate(n, "prior" if n == "prior" else "equation-error", {}) for n in table]
+    held = HeldOut("validation logs", [])
+    result = compare(nps, cands, held, hybrids=False)
+    s = {n: result.score_of(n) for n in table}
+    assert s["wide"].score == pytest.approx((99 * 3 + 95 + 88 + 70) / 6)
+    assert below_prior(s["wide"], s["prior"]) == pytest.approx(2.0)
+    assert below_prior(s["keeps"], s["prior"]) == pytest.approx(0.5)
+    assert [x.name for x in guarded(result.scores)] == ["prior", "keeps"]
+    assert result.chosen == "keeps"
+    assert (
+        "fell more than 1 point below the prior in psi/r/theta" in result.reason
+        and "wide, by 2.0" in result.reason
+    )
+    # without the prior among the candidates (simulated training data) the best mean wins
+    del table["prior"]
+    result = compare(nps, cands[1:], held, hybrids=False)
+    assert result.chosen == "wide" and "below the prior" not in result.reason
+
+
+def test_below_prior_counts_a_missing_or_floored_channel_at_the_floor():
+    from auvtui.evaluate.candidates import CandidateScore
+
+    prior = CandidateScore("prior", "prior", {"a": {"psi": 50.0, "theta": -400.0}}, [], 0.0, 0)
+    # theta: both clipped at -100, no drop; psi missing: counts at -100, a drop of 150
+    cand = CandidateScore("c", "terms", {"a": {"theta": -100.0}}, [], 0.0, 0)
+    assert below_prior(cand, prior) == pytest.approx(150.0)
+    assert below_prior(prior, prior) == 0.0
