@@ -301,10 +301,3 @@
   new: '        "constant rate damping, with the added mass",'
   breaks: the equation error's added mass as a candidate of sessions that do not free it
   tests: [tests/ident/test_structures.py]
-
-- name: a candidate a hair above the prior replaces it
-  file: auvtui/evaluate/candidates.py
-  old: "    if prior_score is not None and tie and not logged_u:"
-  new: "    if False:"
-  breaks: the prior that made the data loses to a candidate lucky on the noise of one log
-  tests: [tests/evaluate/test_candidates.py]

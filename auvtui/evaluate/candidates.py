@@ -19,9 +19,8 @@ those a record has) of the fit % (NRMSE, 100 = the measurement), each fit clippe
 :data:`FIT_FLOOR` so one wild channel cannot decide; a candidate that diverges on any
 held-out record is chosen only when every candidate does. When the prior is a candidate, the
 chosen model also keeps to it: never more than :data:`PRIOR_MARGIN` point below the prior's fit
-% on any held-out record in :data:`GUARD_CHANNELS` (:func:`guarded`), and it must score
-:data:`PRIOR_TIE` above the prior (a closer score is a tie, which the prior wins). The best
-score among those wins; the table
+% on any held-out record in :data:`GUARD_CHANNELS` (:func:`guarded`). The best score among
+those wins; the table
 (:class:`CandidateTable`, fit % per record and channel) is what results.yaml, the report and
 the TUI show.
 """
@@ -59,11 +58,6 @@ PRIOR_MARGIN = 1.0
 #: their fit % on a real log is set by DVL and gyro noise as much as by the model, and a guard on
 #: them would let one such channel of one log veto a model that is better everywhere else
 GUARD_CHANNELS: tuple[str, ...] = ("psi", "r", "theta")
-#: a candidate whose score is less than this above the prior's ties with it, and the tie goes
-#: to the prior: among some 20 candidates and their hybrids one beats on a noisy held-out log,
-#: by chance, even the model that made the data (by 0.003 points in a test of the decisions).
-#: Not in 6-DOF when the prior flies the logged u (it has no surge model for a record)
-PRIOR_TIE = 0.1
 
 
 @dataclass
@@ -380,13 +374,7 @@ def compare(
         f"; {n_div} candidates diverged on some record" if n_div else ""
     )
     prior_score = next((s for s in table_scores if s.kind == "prior"), None)
-    # in 6-DOF a prior without a surge model flies the logged u, which no prediction has: no tie
-    logged_u = heldout.surge and not all(flies_surge(prior, rec) for rec in heldout.records)
-    tie = prior_score is not None and win is not prior_score and win.score < prior_score.score + PRIOR_TIE
-    if prior_score is not None and tie and not logged_u:
-        reason += f"; {win.name} scored less than {PRIOR_TIE:g} point above the prior (a tie)"
-        win = prior_score
-    if prior_score is not None and top not in kept and not top.diverged:
+    if prior_score is not None and top is not win and not top.diverged:
         reason += (
             f"; {len(table_scores) - len(kept)} candidates fell more than {PRIOR_MARGIN:g} point below"
             f" the prior in {'/'.join(GUARD_CHANNELS)} on some record (the best of them, {top.name}, by"

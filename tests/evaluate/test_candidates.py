@@ -212,19 +212,3 @@ def test_below_prior_counts_a_missing_or_floored_channel_at_the_floor():
     cand = CandidateScore("c", "terms", {"a": {"theta": -100.0}}, [], 0.0, 0)
     assert below_prior(cand, prior) == pytest.approx(150.0)
     assert below_prior(prior, prior) == 0.0
-
-
-def test_a_candidate_that_scores_within_the_tie_of_the_prior_does_not_replace_it(monkeypatch, nps):
-    # "lucky" is 0.05 points above the prior's mean (a tie: the prior wins); "better" is
-    # 0.3 above (it wins); neither falls below the prior anywhere
-    table = {
-        "prior": {"a": {"psi": 90.0, "r": 80.0}},
-        "lucky": {"a": {"psi": 90.1, "r": 80.0}},
-        "better": {"a": {"psi": 90.6, "r": 80.0}},
-    }
-    _typed_fits(monkeypatch, table)
-    cands = [Candidate(n, "prior" if n == "prior" else "equation-error", {}) for n in table]
-    held = HeldOut("validation logs", [])
-    result = compare(nps, cands[:2], held, hybrids=False)
-    assert result.chosen == "prior" and "lucky scored less than 0.1 point above the prior" in result.reason
-    assert compare(nps, cands, held, hybrids=False).chosen == "better"
