@@ -68,11 +68,9 @@ class TermSet:
 
 
 #: the term sets tried beside the session's own (equation error, each one candidate): one
-#: entry each, so that new model terms become candidates by adding one. The equation error's
-#: added mass (``free=("added_mass",)``: the prior's mass matrix is only roughly the vehicle's)
-#: is offered with the guard of the decision (:func:`auvtui.evaluate.candidates.guarded`):
-#: without it, on NPS AUV II's logs the mean score chose sway-yaw equations 14 points below
-#: the prior on the 10 deg turn's r.
+#: entry each, so that new model terms become candidates by adding one. (The equation error's
+#: added mass, ``free=("added_mass",)``, is not among them: on NPS AUV II's logs it let the
+#: mean score choose sway-yaw equations 14 points below the prior on the 10 deg turn's r.)
 TERM_SETS: list[TermSet] = [
     TermSet(
         "constant terms",
@@ -99,24 +97,6 @@ TERM_SETS: list[TermSet] = [
         "cross-flow terms, constant rate damping",
         "the cross-flow drag moments M_ww, N_vv and speed-independent rate damping K_p0, M_q0, N_r0",
         groups=("cross_flow", "constant_rate_damping"),
-    ),
-    TermSet(
-        "added mass",
-        "the prior's added mass corrected by the equation error (free: [added_mass])",
-        free=("added_mass",),
-    ),
-    TermSet(
-        "cross-flow and constant terms, added mass",
-        "the cross-flow moments, the constant terms and the equation error's added mass",
-        {"constant_terms": True},
-        groups=("cross_flow",),
-        free=("added_mass",),
-    ),
-    TermSet(
-        "constant rate damping, added mass",
-        "speed-independent rate damping and the equation error's added mass",
-        groups=("constant_rate_damping",),
-        free=("added_mass",),
     ),
 ]
 

@@ -277,19 +277,6 @@ def test_term_set_candidates_add_their_groups_to_the_sessions():
     mass = TermSet("added mass", "the equation error's added mass", free=("added_mass",))
     assert mass.options(IdentifyOptions(free=("h",))).free == ("h", "added_mass")
     assert mass.options(IdentifyOptions(free=("added_mass",))) is None
-    # the prior's mass matrix is only roughly the vehicle's: the equation error's added mass
-    # is a candidate alone and with the torpedo structures, beside the session's own free
-    freed = {n: ts.options(o).free for n, ts in by.items() if "added_mass" in ts.free}
-    assert set(freed) == {
-        "added mass",
-        "cross-flow and constant terms, added mass",
-        "constant rate damping, added mass",
-    }
-    assert all(f == ("added_mass",) for f in freed.values())
-    assert by["constant rate damping, added mass"].options(o).extra_terms == (
-        "biases",
-        "constant_rate_damping",
-    )
 
 
 def test_speed_damping_is_not_added_at_one_speed(nps, U6):
