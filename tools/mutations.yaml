@@ -272,3 +272,25 @@
   new: "return se.astype(float)"
   breaks: the intervals on white residuals (0.8 x too narrow)
   tests: ["tests/ident/test_refine.py::test_intervals_on_white_residuals_are_not_narrower_than_the_white_ones"]
+
+# ---- decisions: the prior's guard ----------------------------------------------------------
+- name: the chosen model is the best mean even where it falls below the prior
+  file: auvtui/evaluate/candidates.py
+  old: "    win = best(kept)"
+  new: "    win = best(table_scores)"
+  breaks: the promise that the chosen model is never more than 1 point below the prior on a log
+  tests: [tests/evaluate/test_candidates.py]
+
+- name: the guard compares against the prior's fit without the margin
+  file: auvtui/evaluate/candidates.py
+  old: "return [s for s in scores if below_prior(s, prior) <= PRIOR_MARGIN]"
+  new: "return [s for s in scores if below_prior(s, prior) <= 0.0]"
+  breaks: the 1-point margin (any candidate a little below the prior on one log is left out)
+  tests: [tests/evaluate/test_candidates.py]
+
+- name: the guard over every scored channel
+  file: auvtui/evaluate/candidates.py
+  old: "            if channel not in GUARD_CHANNELS:"
+  new: "            if channel not in CHANNELS:"
+  breaks: a noisy small channel (v) of one log vetoes a model better everywhere else
+  tests: [tests/evaluate/test_candidates.py]
