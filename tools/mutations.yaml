@@ -294,3 +294,17 @@
   new: "            if channel not in CHANNELS:"
   breaks: a noisy small channel (v) of one log vetoes a model better everywhere else
   tests: [tests/evaluate/test_candidates.py]
+
+- name: the uninformative coefficients held all at once
+  file: auvtui/ident/refine/pruning.py
+  old: "        _, i = min(bad)\n        out.append(names[keep.pop(i)])"
+  new: "        return tuple(out + [names[keep[i]] for _, i in bad])"
+  breaks: a coefficient collinear with absent terms is held with them (Y_vv 20-28 % off at 10 Hz)
+  tests: ["tests/ident/test_pruning.py"]
+
+- name: the intervals of the coefficients left ignore those held
+  file: auvtui/ident/refine/pruning.py
+  old: "    ix = np.ix_(keep, keep)\n    unc = covariance_of("
+  new: "    ix = np.ix_(range(len(sandwich.A)), range(len(sandwich.A)))\n    keep = list(range(len(sandwich.A)))\n    unc = covariance_of("
+  breaks: backward elimination judges every step on the full fit's intervals (one-shot again)
+  tests: ["tests/ident/test_pruning.py"]
