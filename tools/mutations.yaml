@@ -251,6 +251,13 @@
   breaks: decisions on logs where a hybrid combines two added-mass estimates
   tests: [tests/evaluate/test_candidates.py]
 
+- name: the one-standard-error rule of the candidate decision ignores the score's spread
+  file: auvtui/evaluate/candidates.py
+  old: "    near = [s for s in pool if top.score - s.score <= score_se(top, s)] or [top]"
+  new: "    near = [s for s in pool if top.score - s.score <= 0.0] or [top]"
+  breaks: a richer candidate chosen for a mean lead smaller than its paired standard error
+  tests: [tests/evaluate/test_candidates.py]
+
 # ---- latency and intervals -----------------------------------------------------------------
 - name: a moved deflection read by linear interpolation of its samples, not on the servo path
   file: auvtui/sim/inputs.py
@@ -276,8 +283,8 @@
 # ---- decisions: the prior's guard ----------------------------------------------------------
 - name: the chosen model is the best mean even where it falls below the prior
   file: auvtui/evaluate/candidates.py
-  old: "    win = best(kept)"
-  new: "    win = best(table_scores)"
+  old: "    win, top = choose(kept)"
+  new: "    win, top = choose(table_scores)"
   breaks: the promise that the chosen model is never more than 1 point below the prior on a log
   tests: [tests/evaluate/test_candidates.py]
 
@@ -308,3 +315,17 @@
   new: "    ix = np.ix_(range(len(sandwich.A)), range(len(sandwich.A)))\n    keep = list(range(len(sandwich.A)))\n    unc = covariance_of("
   breaks: backward elimination judges every step on the full fit's intervals (one-shot again)
   tests: ["tests/ident/test_pruning.py"]
+
+- name: the first fit starts at the prior on simulated records too
+  file: auvtui/ident/refine/solver.py
+  old: "at_prior = options.start_at_prior and any(r.is_log for r in records)"
+  new: "at_prior = options.start_at_prior"
+  breaks: own-model figures (a fit started at the truth that made the data)
+  tests: ["tests/ident/test_refine.py::test_the_start_at_the_prior_is_for_logs_only"]
+
+- name: every coefficient starts at its equation-error estimate
+  file: auvtui/ident/refine/solver.py
+  old: "        if k in options.start_prior:\n            theta_eq[j]"
+  new: "        if False:\n            theta_eq[j]"
+  breaks: heave and pitch from horizontal zigzags start at noise around zero (the flat valley)
+  tests: ["tests/ident/test_refine.py::test_a_start_the_equation_error_cannot_tell_from_zero_is_the_priors"]
