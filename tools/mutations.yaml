@@ -283,8 +283,8 @@
 # ---- decisions: the prior's guard ----------------------------------------------------------
 - name: the chosen model is the best mean even where it falls below the prior
   file: auvtui/evaluate/candidates.py
-  old: "    win = best(kept)"
-  new: "    win = best(table_scores)"
+  old: "    win, top = choose(kept)"
+  new: "    win, top = choose(table_scores)"
   breaks: the promise that the chosen model is never more than 1 point below the prior on a log
   tests: [tests/evaluate/test_candidates.py]
 
