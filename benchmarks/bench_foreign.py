@@ -115,6 +115,8 @@ def run_one(session_file: Path) -> dict:
         "exit": res.outcome.exit_code if res.outcome else (0 if res.identification.usable else 1),
         "outcome": res.outcome.line() if res.outcome else "",
         "chosen": table.chosen if table else "-",
+        # the one-standard-error rule kept a simpler candidate than the best score
+        "rule": table.reason.split(";")[0] if table and table.reason.startswith("fewest") else "",
         "fits": fits,
         "seconds": seconds,
         "warnings": list(res.identification.warnings),
@@ -227,6 +229,8 @@ def main(argv=None) -> int:
             print("  identification +", "; ".join(x.strip() for x in STRUCTURES[args.structure]))
         for k, r in enumerate(runs):
             print(f"  run {k}: exit {r['exit']}, {r['outcome']}; chosen: {r['chosen']}; {r['seconds']:.0f} s")
+            if r["rule"]:
+                print(f"    ({r['rule']})")
         print(f"  {runs[0]['adequacy']}")
         for w in runs[0]["warnings"]:
             if w.startswith("fin sign") or w.startswith("physics"):

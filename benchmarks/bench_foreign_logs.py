@@ -205,8 +205,11 @@ def main() -> None:
                 "csv model on bags": replayed(paths["bags"], results["csv"][3]),
             }
         for name, (_, _, seconds, res) in results.items():
-            chosen = res.candidates.chosen if res.candidates is not None else "-"
+            table = res.candidates
+            chosen = table.chosen if table is not None else "-"
             print(f"  {name} session identified and validated in {seconds:.0f} s; chosen: {chosen}")
+            if table is not None and table.reason.startswith("fewest"):  # the one-standard-error rule
+                print(f"    ({table.reason.split(';')[0]})")
         csv_fits, csv_quiet, _, _ = results["csv"]
         for other in ("bags", "mat"):
             quiet = {k: csv_quiet[k] | results[other][1].get(k, set()) for k in csv_quiet}
