@@ -253,8 +253,8 @@
 
 - name: the one-standard-error rule of the candidate decision ignores the score's spread
   file: auvtui/evaluate/candidates.py
-  old: "    near = [s for s in pool if top.score - s.score <= score_se(top, s)] or [top]"
-  new: "    near = [s for s in pool if top.score - s.score <= 0.0] or [top]"
+  old: "    near = [top] + [s for s in rivals if top.score - s.score <= score_se(top, s)]"
+  new: "    near = [top] + [s for s in rivals if top.score - s.score <= 0.0]"
   breaks: a richer candidate chosen for a mean lead smaller than its paired standard error
   tests: [tests/evaluate/test_candidates.py]
 

@@ -270,10 +270,15 @@ def choose(scores: Sequence[CandidateScore]) -> tuple[CandidateScore, CandidateS
     did), those whose score is within :func:`score_se` of the best one's (:func:`best`), the
     one that changes the fewest coefficients of the prior (the higher score among equals, then
     the first listed). Returns the chosen and the best; a richer model is chosen only when it
-    predicts better than a simpler one by more than the spread of the held-out score."""
+    predicts better than a simpler one by more than the spread of the held-out score. The
+    prior itself (kind ``prior``) is chosen only as the best: it is the absence of an
+    identified model (``nothing usable``), not a simpler one; hybrids that keep some of its
+    groups are simpler ones."""
     top = best(scores)
     pool = [s for s in scores if bool(s.diverged) == bool(top.diverged) and math.isfinite(s.score)]
-    near = [s for s in pool if top.score - s.score <= score_se(top, s)] or [top]
+    # the prior is no simpler model of the data but none identified: it wins only by its score
+    rivals = [s for s in pool if s.kind != "prior" and s is not top]
+    near = [top] + [s for s in rivals if top.score - s.score <= score_se(top, s)]
     win = min(near, key=lambda s: (s.changed, -s.score))
     if win.changed == top.changed and win.score == top.score:
         win = top

@@ -9,8 +9,7 @@
   implausible, the identified model diverges on a validation entry (never ``ok`` then), or it
   predicts worse than the prior on some validation log (:class:`LogOutcome` says which);
 * ``nothing usable``: with measured training data and a candidate comparison, no candidate
-  model predicts the held-out data better than the prior (by more than one standard error of
-  the score: :func:`auvtui.evaluate.candidates.choose`; the prior is then what
+  model predicts the held-out data better than the prior (the prior is then what
   identified-model.yaml holds); without a comparison (simulated data, or nothing held out),
   no coefficient could be identified.
 
@@ -132,14 +131,9 @@ def decide_outcome(
     logs = log_outcomes(validation)
     judged = measured and candidates is not None and candidates.score_of("prior") is not None
     if judged and candidates is not None and candidates.chosen == "prior":
-        # the one-standard-error rule keeps the prior when no candidate beats it by more
-        # than the spread of the held-out score (the table's reason then says so)
-        margin = " by more than one standard error" if candidates.reason.startswith("fewest changed") else ""
         return Outcome(
             "nothing usable",
-            [
-                f"no candidate model predicts the held-out data ({candidates.mode}) better than the prior{margin}"
-            ],
+            [f"no candidate model predicts the held-out data ({candidates.mode}) better than the prior"],
             logs,
         )
     # judged by prediction, a model that beats the prior is usable even when no single

@@ -196,4 +196,11 @@ def test_a_richer_candidate_must_beat_a_simpler_one_by_more_than_the_spread_of_i
     # one record: no spread to estimate, the best score wins
     assert choose([_scored("a", 12, [88.0]), _scored("b", 8, [80.0])])[0].name == "a"
     # a candidate that diverged is never preferred for being simple
-    assert choose([steady, _scored("prior", 0, [81.0, 91.5, 71.0, 61.0], ("log 0",))])[0] is steady
+    assert choose([steady, _scored("div", 0, [81.0, 91.5, 71.0, 61.0], ("log 0",))])[0] is steady
+    # nor is the prior: within the spread of the best it is kept only when it is the best
+    prior = CandidateScore("prior", "prior", simple.fits, [], simple.score, 0)
+    assert choose([lucky, prior]) == (lucky, lucky)
+    assert choose([prior, _scored("worse", 12, [79.0, 90.0, 70.0, 60.0])])[0] is prior
+    # a hybrid keeping the prior's values in some groups is a simpler model like any other
+    keeps = _scored("hybrid YN prior", 4, [80.0, 90.0, 70.0, 60.0])
+    assert choose([lucky, keeps, prior])[0] is keeps

@@ -82,19 +82,3 @@ def test_the_outcome_per_validation_log():
     assert out.status == "partial" and "diverges on c" in out.line() and out.exit_code == 0
     assert decide_outcome(Ident(usable=False), checks[:1]).status == "nothing usable"
 
-
-def test_nothing_usable_says_when_the_prior_is_kept_by_the_one_standard_error_rule():
-    from auvtui.evaluate.candidates import CandidateScore, CandidateTable
-
-    def table(reason):
-        prior = CandidateScore("prior", "prior", {"a": {"psi": 80.0}}, [], 80.0, 0)
-        ee = CandidateScore("equation error", "equation-error", {"a": {"psi": 81.0}}, [], 81.0, 20)
-        return CandidateTable("validation logs", ["a"], [prior, ee], "prior", reason)
-
-    kept = table("fewest changed coefficients (0) within one standard error (1.20) of the best ...")
-    out = decide_outcome(Ident(), [], kept, measured=True)
-    assert out.status == "nothing usable" and out.line().endswith(
-        "better than the prior by more than one standard error)"
-    )
-    out = decide_outcome(Ident(), [], table("best mean fit % over 1 held-out records"), measured=True)
-    assert out.status == "nothing usable" and out.line().endswith("better than the prior)")
