@@ -81,4 +81,3 @@ def test_the_outcome_per_validation_log():
     out = decide_outcome(Ident(), checks[:1] + diverged)
     assert out.status == "partial" and "diverges on c" in out.line() and out.exit_code == 0
     assert decide_outcome(Ident(usable=False), checks[:1]).status == "nothing usable"
-
