@@ -151,8 +151,8 @@
 # ---- logs: unwrap, resampling, quaternions -------------------------------------------------
 - name: heading unwrapped in the file's unit (degrees) before the conversion
   file: auvtui/logs/condition.py
-  old: "values = np.unwrap(values)"
-  new: "values = np.unwrap(values / factor) * factor"
+  old: "values = _check_heading(values, tw, unit, s, i0, src)"
+  new: "values = _check_heading(values / factor, tw, unit, s, i0, src) * factor"
   breaks: a heading logged in degrees that wraps at +-180
   tests: ["tests/logs/test_logs_csv.py::test_heading_unwrapped"]
 
@@ -286,3 +286,32 @@
   new: "    ix = np.ix_(range(len(sandwich.A)), range(len(sandwich.A)))\n    keep = list(range(len(sandwich.A)))\n    unc = covariance_of("
   breaks: backward elimination judges every step on the full fit's intervals (one-shot again)
   tests: ["tests/ident/test_pruning.py"]
+
+# ---- speed: short cuts that must keep every bit -------------------------------------------
+- name: a zero median's sign taken from the partition
+  file: auvtui/data/order.py
+  old: "    return mid if mid != 0.0 else float(np.median(a))"
+  new: "    return mid"
+  breaks: numpy.median's bits (0 against -0.0) where the middle values are zeros of both signs
+  tests: [tests/data/test_order.py]
+
+- name: line ends counted past the bytes read
+  file: auvtui/logs/csvlog.py
+  old: "            chunk = view[i : min(i + _COUNT_CHUNK, n)]"
+  new: "            chunk = view[i : i + _COUNT_CHUNK]"
+  breaks: the row count of a file's last block (stale bytes of the block before it)
+  tests: [tests/logs/test_logs_csv_parsers.py]
+
+- name: the noise estimate's rounding term always skipped
+  file: auvtui/data/conditioning.py
+  old: "    if mad >= q / float(np.sqrt(12.0)):"
+  new: "    if mad >= 0.0:"
+  breaks: the rounding noise q / sqrt(12) of a quantized channel
+  tests: [tests/data/test_conditioning.py]
+
+- name: OpenMP threads left spinning
+  file: auvtui/sim/jitcache.py
+  old: '    environ["OMP_WAIT_POLICY"] = "PASSIVE"'
+  new: '    environ["OMP_WAIT_POLICY"] = "ACTIVE"'
+  breaks: the CPU of every refinement (idle threads spin after each short parallel call)
+  tests: [tests/sim/test_jitcache.py]
