@@ -405,8 +405,9 @@ def test_values_without_intervals_are_those_with_them(nps, lateral_runs):
 
 def test_a_values_only_refit_skips_the_refits_jacobian_and_folds(nps, lateral_runs, monkeypatch):
     """A Monte Carlo refit (intervals=False) returns the values alone: the refit's final
-    Jacobian, its sandwich and leave-one-record-out folds (one Jacobian flight of every
-    coefficient set, 5 % of a refit's CPU) are not computed; the values stay the same."""
+    Jacobian, its sandwich and the leave-one-record-out folds of both fits (one Jacobian
+    flight of every coefficient set, 5 % of a refit's CPU) are not computed; the values stay
+    the same."""
     import auvtui.ident.refine.solver as solver
 
     records, model = _records(lateral_runs[:2], "low", seed=5)
@@ -417,8 +418,8 @@ def test_a_values_only_refit_skips_the_refits_jacobian_and_folds(nps, lateral_ru
     full = refine(records, nps, start, free, model.sigmas, options=RefineOptions(**kw))
     assert full.kept == "refit" and len(full.folds) == 2
     calls = []
-    real = solver.leave_one_out
-    monkeypatch.setattr(solver, "leave_one_out", lambda *a: calls.append(1) or real(*a))
+    real = solver.FoldParts.of
+    monkeypatch.setattr(solver.FoldParts, "of", lambda *a: calls.append(1) or real(*a))
     quick = refine(records, nps, start, free, model.sigmas, options=RefineOptions(intervals=False, **kw))
     assert quick.values == full.values and quick.kept == "refit"
     assert quick.folds == {} and calls == []

@@ -366,7 +366,8 @@ def _refine(  # noqa: C901 - one sequence of fits, read top to bottom
     else:
         unc = _no_intervals(len(free), lag)
     groups = group_rows(problem, J, r, labels)
-    fold_parts = FoldParts.of(J, r, groups.rows) if len(groups.rows) >= 2 else None
+    # the leave-one-record-out folds feed the intervals, the pruning and the report only
+    fold_parts = FoldParts.of(J, r, groups.rows) if needed and len(groups.rows) >= 2 else None
     folds = fold_parts.folds(theta) if fold_parts is not None else []
     jack: JackknifeParts | None = None
     adequacy = None
