@@ -17,7 +17,14 @@ records (:class:`HeldOut`):
 The score of a candidate is the mean over held-out records and channels (:data:`CHANNELS`,
 those a record has) of the fit % (NRMSE, 100 = the measurement), each fit clipped at
 :data:`FIT_FLOOR` so one wild channel cannot decide; a candidate that diverges on any
-held-out record is chosen only when every candidate does. The best score wins; the table
+held-out record is chosen only when every candidate does. When the prior is a candidate, the
+chosen model also keeps to it: never more than :data:`PRIOR_MARGIN` point below the prior's fit
+% on any held-out record in :data:`GUARD_CHANNELS` (:func:`guarded`). Among the candidates that
+keep to it the choice follows the one-standard-error rule of model selection (:func:`choose`):
+among the candidates whose score is within one standard error of the best one's (the standard
+error of their paired per-record score difference, :func:`score_se`), the one that changes the
+fewest coefficients of the prior; a richer model must predict better than a simpler one by
+more than the spread of the held-out score, not by a lead one record gives. The table
 (:class:`CandidateTable`, fit % per record and channel) is what results.yaml, the report and
 the TUI show.
 """
@@ -47,6 +54,14 @@ GROUPS: dict[str, tuple[str, ...]] = {"sway-yaw": ("Y", "N"), "roll": ("K",), "h
 SURGE_GROUPS: dict[str, tuple[str, ...]] = {**GROUPS, "surge": ("X",)}
 #: hybrids are searched from the best candidate, group by group, for at most this many passes
 HYBRID_PASSES = 3
+#: the chosen model falls at most this many points below the prior's fit % on any held-out
+#: record in any of :data:`GUARD_CHANNELS` (when the prior is a candidate: it keeps to itself)
+PRIOR_MARGIN = 1.0
+#: the channels of that guard: the heading and yaw rate the steering maneuvers are judged by and
+#: the pitch angle of the diving ones. The small signals v, w and p count in the mean score only:
+#: their fit % on a real log is set by DVL and gyro noise as much as by the model, and a guard on
+#: them would let one such channel of one log veto a model that is better everywhere else
+GUARD_CHANNELS: tuple[str, ...] = ("psi", "r", "theta")
 
 
 @dataclass
@@ -244,6 +259,65 @@ def best(scores: Sequence[CandidateScore]) -> CandidateScore:
     return max(pool, key=lambda s: s.score if math.isfinite(s.score) else -math.inf)
 
 
+def record_scores(s: CandidateScore) -> dict[str, float]:
+    """Per held-out record: the mean over its channels of the clipped fit % (the score's terms)."""
+    return {label: score_of({label: row}) for label, row in s.fits.items()}
+
+
+def score_se(a: CandidateScore, b: CandidateScore) -> float:
+    """The standard error of ``a``'s score minus ``b``'s, from their paired per-record scores
+    (the standard deviation of the per-record differences over the square root of the
+    records): how far the mean difference would move with other held-out records of the same
+    kind. 0 with fewer than two records in common (nothing to estimate it from)."""
+    ra, rb = record_scores(a), record_scores(b)
+    d = [ra[k] - rb[k] for k in ra if k in rb and math.isfinite(ra[k]) and math.isfinite(rb[k])]
+    if len(d) < 2:
+        return 0.0
+    return float(np.std(d, ddof=1) / math.sqrt(len(d)))
+
+
+def choose(scores: Sequence[CandidateScore]) -> tuple[CandidateScore, CandidateScore]:
+    """The one-standard-error rule: among the candidates that never diverged (all when each
+    did), those whose score is within :func:`score_se` of the best one's (:func:`best`), the
+    one that changes the fewest coefficients of the prior (the higher score among equals, then
+    the first listed). Returns the chosen and the best; a richer model is chosen only when it
+    predicts better than a simpler one by more than the spread of the held-out score."""
+    top = best(scores)
+    pool = [s for s in scores if bool(s.diverged) == bool(top.diverged) and math.isfinite(s.score)]
+    near = [s for s in pool if top.score - s.score <= score_se(top, s)] or [top]
+    win = min(near, key=lambda s: (s.changed, -s.score))
+    if win.changed == top.changed and win.score == top.score:
+        win = top
+    return win, top
+
+
+def below_prior(candidate: CandidateScore, prior: CandidateScore) -> float:
+    """How far ``candidate`` falls below ``prior`` at worst: the largest drop of its fit % under
+    the prior's over the held-out records and :data:`GUARD_CHANNELS` (each clipped at
+    :data:`FIT_FLOOR`, a channel the candidate lacks at the floor; 0 when it is never below)."""
+    drop = 0.0
+    for label, row in prior.fits.items():
+        for channel, base in row.items():
+            if channel not in GUARD_CHANNELS:
+                continue
+            value = candidate.fits.get(label, {}).get(channel, math.nan)
+            if math.isfinite(base) and math.isfinite(value):
+                drop = max(drop, max(base, FIT_FLOOR) - max(value, FIT_FLOOR))
+            elif math.isfinite(base):
+                drop = max(drop, max(base, FIT_FLOOR) - FIT_FLOOR)
+    return drop
+
+
+def guarded(scores: Sequence[CandidateScore]) -> list[CandidateScore]:
+    """The candidates that keep to the prior: never more than :data:`PRIOR_MARGIN` points below
+    its fit % on any held-out record in :data:`GUARD_CHANNELS` (the prior keeps to itself). All of them
+    when the prior is not a candidate (simulated training data)."""
+    prior = next((s for s in scores if s.kind == "prior"), None)
+    if prior is None:
+        return list(scores)
+    return [s for s in scores if below_prior(s, prior) <= PRIOR_MARGIN]
+
+
 def hybrid(sources: Mapping[str, Candidate], prior: Vehicle) -> Candidate:
     """The candidate taking each group's coefficients from ``sources[group]`` (its folds too)."""
     values: dict[str, float] = {}
@@ -296,7 +370,7 @@ def compare(
     """Score every candidate on ``heldout``, then search hybrids (each group of
     ``heldout.groups`` from another candidate) from the best one, group by group, keeping a change only when it
     raises the score, for at most :data:`HYBRID_PASSES` passes; returns the table with the
-    winner (:func:`best`)."""
+    winner (:func:`choose` over every candidate scored)."""
     cands = {c.name: c for c in candidates}
     scores = {s.name: s for s in score_many(prior, candidates, heldout)}
     if progress:
@@ -328,11 +402,25 @@ def compare(
             if not improved:
                 break
     table_scores = list(scores.values())
-    win = best(table_scores)
+    kept = guarded(table_scores)
+    win, top_kept = choose(kept)
     n_div = sum(bool(s.diverged) for s in table_scores)
-    reason = f"best mean fit % over {len(heldout.records)} held-out records ({heldout.mode})" + (
-        f"; {n_div} candidates diverged on some record" if n_div else ""
-    )
+    top = best(table_scores)
+    reason = f"best mean fit % over {len(heldout.records)} held-out records ({heldout.mode})"
+    if win is not top_kept:
+        reason = (
+            f"fewest changed coefficients ({win.changed}) within one standard error "
+            f"({score_se(top_kept, win):.2f}) of the best mean fit % over {len(heldout.records)} held-out "
+            f"records ({heldout.mode}; best: {top_kept.name}, {top_kept.score:.2f}, {top_kept.changed} changed)"
+        )
+    reason += f"; {n_div} candidates diverged on some record" if n_div else ""
+    prior_score = next((s for s in table_scores if s.kind == "prior"), None)
+    if prior_score is not None and top is not top_kept and not top.diverged:
+        reason += (
+            f"; {len(table_scores) - len(kept)} candidates fell more than {PRIOR_MARGIN:g} point below"
+            f" the prior in {'/'.join(GUARD_CHANNELS)} on some record (the best of them, {top.name}, by"
+            f" {below_prior(top, prior_score):.1f})"
+        )
     return CandidateTable(heldout.mode, heldout.labels, table_scores, win.name, reason, cands)
 
 
