@@ -358,3 +358,10 @@
   new: '    environ["OMP_WAIT_POLICY"] = "ACTIVE"'
   breaks: the CPU of every refinement (idle threads spin after each short parallel call)
   tests: [tests/sim/test_jitcache.py]
+
+- name: the block-by-block sandwich without its degrees-of-freedom factor
+  file: auvtui/ident/uncertainty.py
+  old: "    return A, B * dof, ss, n, int(max_lag)"
+  new: "    return A, B, ss, n, int(max_lag)"
+  breaks: the refinement's intervals 1-2 % narrower than the sandwich's
+  tests: ["tests/ident/test_refine.py::test_the_sandwich_summed_block_by_block_is_the_sandwich"]

@@ -24,7 +24,7 @@ than the coefficient itself.
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -122,19 +122,53 @@ def block_information(
             ns.append(0)
             continue
         e, G = c
-        m = len(e)
-        L = min(max_lag, m - 1)
-        r = autocovariance(e, L) * dof
-        taper = 1.0 - np.arange(L + 1) / (L + 1.0)
-        k = r * taper
-        kernel = np.concatenate([k[:0:-1], k])  # lags -L..L
-        # the "same" part of the full convolution: lags -L..L centred on each sample
-        RG = _convolve_full(G, kernel[:, None])[L : L + m] if m > 1 else G * k[0]
-        As.append(G.T @ G)
-        Bs.append(G.T @ RG)
+        A_b, B_b = _block_parts(e, G, max_lag, dof)
+        As.append(A_b)
+        Bs.append(B_b)
         ss.append(float(e @ e))
-        ns.append(m)
+        ns.append(len(e))
     return As, Bs, ss, ns, int(max_lag)
+
+
+def _block_parts(e: np.ndarray, G: np.ndarray, max_lag: int, dof: float) -> tuple[np.ndarray, np.ndarray]:
+    """(G^T G, G^T R G) of one block of finite rows, R its residuals' tapered autocovariance."""
+    m = len(e)
+    L = min(max_lag, m - 1)
+    r = autocovariance(e, L) * dof
+    taper = 1.0 - np.arange(L + 1) / (L + 1.0)
+    k = r * taper
+    kernel = np.concatenate([k[:0:-1], k])  # lags -L..L
+    # the "same" part of the full convolution: lags -L..L centred on each sample
+    RG = _convolve_full(G, kernel[:, None])[L : L + m] if m > 1 else G * k[0]
+    return G.T @ G, G.T @ RG
+
+
+def summed_information(
+    blocks: Iterable[tuple[np.ndarray, np.ndarray]], max_lag: int, dof_correction: bool = True
+) -> tuple[np.ndarray, np.ndarray, float, int, int]:
+    """The sums over ``blocks`` of :func:`block_information`'s parts (A, B, e^T e, rows, lag),
+    taken one block at a time: a Jacobian's per-block copies are never all held at once (at
+    four times rich-training's duration they were two copies of the Jacobian beside it). The
+    degrees-of-freedom factor scales B once at the end."""
+    A = B = None
+    ss, n, p = 0.0, 0, 0
+    for e, G in blocks:
+        e = np.asarray(e, float)
+        G = np.asarray(G, float)
+        ok = np.isfinite(e) & np.all(np.isfinite(G), axis=1)
+        p = G.shape[1]
+        if ok.sum() < 2:
+            continue
+        e, G = e[ok], G[ok]
+        A_b, B_b = _block_parts(e, G, max_lag, 1.0)
+        A = A_b if A is None else A + A_b
+        B = B_b if B is None else B + B_b
+        ss += float(e @ e)
+        n += len(e)
+    if A is None or B is None:
+        raise ValueError("no residuals")
+    dof = n / max(n - p, 1) if dof_correction else 1.0
+    return A, B * dof, ss, n, int(max_lag)
 
 
 def covariance_of(A: np.ndarray, B: np.ndarray, ss: float, n: int, max_lag: int) -> Uncertainty:

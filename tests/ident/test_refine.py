@@ -633,3 +633,28 @@ def test_a_start_the_equation_error_cannot_tell_from_zero_is_the_priors():
     assert start["Z_w"] == pytest.approx(-0.3, rel=1e-12)
     assert start["N_r"] == pytest.approx(nr.identified, rel=1e-12)
     assert nr.identified != res.vehicle.coefficients["N_r"]
+
+
+def test_the_sandwich_summed_block_by_block_is_the_sandwich():
+    # coloured residuals in blocks of different lengths, one with a NaN row and one too short to
+    # count: the parts summed one block at a time give block_information's sums (rows, e^T e
+    # exactly; A and B to rounding) and the same covariance
+    from auvtui.ident.uncertainty import block_information, covariance_of, summed_information
+
+    rng = np.random.default_rng(7)
+    blocks = []
+    for m in (40, 75, 1, 120):
+        G = rng.normal(size=(m, 3))
+        e = np.convolve(rng.normal(size=m + 4), np.ones(5) / 5, mode="valid")[:m]
+        blocks.append((e, G))
+    blocks[1][0][3] = np.nan
+    As, Bs, ss, ns, lag = block_information(blocks, max_lag=6)
+    A, B, s2, n, lag2 = summed_information(iter(blocks), 6)
+    assert n == sum(ns) == 40 + 74 + 120 and lag2 == lag == 6
+    assert s2 == pytest.approx(sum(ss), rel=1e-14)
+    np.testing.assert_allclose(A, np.sum(As, axis=0), rtol=1e-13)
+    np.testing.assert_allclose(B, np.sum(Bs, axis=0), rtol=1e-12)
+    one = covariance_of(A, B, s2, n, lag2)
+    ref = sandwich(blocks, max_lag=6)
+    np.testing.assert_allclose(one.stderr, ref.stderr, rtol=1e-12)
+    np.testing.assert_allclose(one.stderr_white, ref.stderr_white, rtol=1e-12)

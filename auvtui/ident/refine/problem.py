@@ -4,7 +4,7 @@ vector, the window start states estimated along, and the blocks the intervals us
 from __future__ import annotations
 
 import threading
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 
 import numpy as np
 from scipy.signal import savgol_filter
@@ -443,9 +443,12 @@ class Problem:
 
     def blocks(self, theta: np.ndarray, J: np.ndarray) -> list[tuple[np.ndarray, np.ndarray]]:
         """(residual rows, Jacobian rows) per window and channel."""
+        return list(self.iter_blocks(theta, J))
+
+    def iter_blocks(self, theta: np.ndarray, J: np.ndarray) -> Iterator[tuple[np.ndarray, np.ndarray]]:
+        """:meth:`blocks` one at a time (each block's rows are a copy)."""
         r = self.residuals(theta)
         nch = len(self.options.channels)
-        out = []
         for w in range(len(self.windows)):
             a, b = self.row_off[w], self.row_off[w + 1]
             rr = r[a:b].reshape(-1, nch)
@@ -454,5 +457,4 @@ class Problem:
             for c in range(nch):
                 ok = cnt[:, c] > 0
                 if ok.sum() >= 2:
-                    out.append((rr[ok, c], JJ[ok, c, :]))
-        return out
+                    yield rr[ok, c], JJ[ok, c, :]

@@ -29,12 +29,11 @@ from ..uncertainty import (
     Z95,
     Uncertainty,
     at_least_white,
-    block_information,
     ci95,
     covariance_of,
     interval_verdict,
     precision_verdict,
-    sandwich,
+    summed_information,
     t95,
 )
 from .blas import single_threaded_blas
@@ -367,9 +366,7 @@ def _refine(  # noqa: C901 - one sequence of fits, read top to bottom
     # the first fit's intervals decide the pruning (and are reported for the pruned ones)
     needed = options.intervals or options.prune
     if needed:
-        As, Bs, ss, ns, used_lag = block_information(problem.blocks(theta, J), max_lag=lag)
-        parts = SandwichParts(np.sum(As, axis=0), np.sum(Bs, axis=0), sum(ss), sum(ns), used_lag)
-        del As, Bs
+        parts = SandwichParts(*summed_information(problem.iter_blocks(theta, J), lag))
         unc = covariance_of(parts.A, parts.B, parts.ss, parts.n, parts.lag)
     else:
         unc = _no_intervals(len(free), lag)
@@ -458,7 +455,7 @@ def _refine(  # noqa: C901 - one sequence of fits, read top to bottom
         if pruned:
             start2 = np.clip(start2, lo[idx], hi[idx])
         sub.start_sensitivity(start2, update=True)
-        sol2 = _solve(sub, start2, lo[idx], hi[idx])
+        sol2 = again = _solve(sub, start2, lo[idx], hi[idx])
         capped2 = _capped(sol2, options, "refit")
         # the window starts were corrected at the first fit's theta: where that was far off
         # (a poor equation-error start), correct them again at the refit and refit, while the
@@ -485,14 +482,15 @@ def _refine(  # noqa: C901 - one sequence of fits, read top to bottom
         if judged or not (options.prune and needed and options.intervals):
             break
         J2 = sub.jacobian(sol2.x)
-        A2s, B2s, ss2, ns2, lag2 = block_information(sub.blocks(sol2.x, J2), max_lag=lag)
-        parts2 = SandwichParts(np.sum(A2s, axis=0), np.sum(B2s, axis=0), sum(ss2), sum(ns2), lag2)
-        del A2s, B2s
+        parts2 = SandwichParts(*summed_information(sub.iter_blocks(sol2.x, J2), lag))
         more = backward_prune(sol2.x, keep, fit_intervals(sol2.x, parts2))
         if not more or len(more) == len(keep):
             J2_at = (sol2.x.copy(), J2, parts2)
             break
+        # the refit done with is not held through the next one (its Jacobian, cache, projection)
         del J2
+        sub.release()
+        sol2.jac = again.jac = None
         pruned = tuple(k for k in free if k in pruned or k in more)
         keep = tuple(k for k in free if k not in pruned)
         held.update({k: float(held_values.get(k, parameter_value(prior, k))) for k in more})
@@ -555,7 +553,8 @@ def _refine(  # noqa: C901 - one sequence of fits, read top to bottom
                 p2 = judged_at[2]
                 unc2 = covariance_of(p2.A, p2.B, p2.ss, p2.n, p2.lag)
             else:
-                unc2 = sandwich(sub.blocks(sol2.x, J2), max_lag=lag)
+                p2 = SandwichParts(*summed_information(sub.iter_blocks(sol2.x, J2), lag))
+                unc2 = covariance_of(p2.A, p2.B, p2.ss, p2.n, p2.lag)
             in_sig = input_noise_sigmas(records, sigmas)
             if np.any(in_sig > 0):
                 extra = sub.input_noise_covariance(sol2.x, J2, in_sig, options.smooth_s)
