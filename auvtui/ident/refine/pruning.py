@@ -22,19 +22,29 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..uncertainty import Z95, covariance_of, interval_verdict
+from ..uncertainty import Z95, Uncertainty, covariance_of, interval_verdict, summed_information
 from .jackknife import FoldParts, jackknife_covariance
+from .problem import Problem
 
 
 @dataclass(frozen=True)
 class SandwichParts:
-    """The summed parts of the first fit's sandwich covariance (:func:`covariance_of`)."""
+    """The summed parts of a fit's sandwich covariance (:func:`covariance_of`)."""
 
     A: np.ndarray
     B: np.ndarray
     ss: float
     n: int
     lag: int
+
+    @classmethod
+    def of(cls, problem: Problem, theta: np.ndarray, J: np.ndarray, lag: int) -> SandwichParts:
+        """The parts of ``problem``'s fit at ``theta`` (Jacobian ``J``), summed block by block."""
+        return cls(*summed_information(problem.iter_blocks(theta, J), lag))
+
+    def uncertainty(self) -> Uncertainty:
+        """The sandwich covariance of every coefficient."""
+        return covariance_of(self.A, self.B, self.ss, self.n, self.lag)
 
 
 @dataclass(frozen=True)

@@ -30,10 +30,8 @@ from ..uncertainty import (
     Uncertainty,
     at_least_white,
     ci95,
-    covariance_of,
     interval_verdict,
     precision_verdict,
-    summed_information,
     t95,
 )
 from .blas import single_threaded_blas
@@ -366,8 +364,8 @@ def _refine(  # noqa: C901 - one sequence of fits, read top to bottom
     # the first fit's intervals decide the pruning (and are reported for the pruned ones)
     needed = options.intervals or options.prune
     if needed:
-        parts = SandwichParts(*summed_information(problem.iter_blocks(theta, J), lag))
-        unc = covariance_of(parts.A, parts.B, parts.ss, parts.n, parts.lag)
+        parts = SandwichParts.of(problem, theta, J, lag)
+        unc = parts.uncertainty()
     else:
         unc = _no_intervals(len(free), lag)
     groups = group_rows(problem, J, r, labels)
@@ -432,7 +430,8 @@ def _refine(  # noqa: C901 - one sequence of fits, read top to bottom
         held = {k: float(pick.values.get(k, parameter_value(prior, k))) for k in pruned}
     # second fit: the window starts corrected at the first fit's theta, the rejected
     # coefficients at their held values
-    J2_at: tuple[np.ndarray, np.ndarray, SandwichParts] | None = None
+    # the refit's Jacobian and sandwich parts when the judgment left it as it was
+    judged_at: tuple[np.ndarray, SandwichParts] | None = None
     for judged in range(2):
         idx = [free.index(k) for k in keep]
         base = prior.with_coefficients(held) if held else prior
@@ -482,10 +481,10 @@ def _refine(  # noqa: C901 - one sequence of fits, read top to bottom
         if judged or not (options.prune and needed and options.intervals):
             break
         J2 = sub.jacobian(sol2.x)
-        parts2 = SandwichParts(*summed_information(sub.iter_blocks(sol2.x, J2), lag))
+        parts2 = SandwichParts.of(sub, sol2.x, J2, lag)
         more = backward_prune(sol2.x, keep, fit_intervals(sol2.x, parts2))
         if not more or len(more) == len(keep):
-            J2_at = (sol2.x.copy(), J2, parts2)
+            judged_at = (J2, parts2)
             break
         # the refit done with is not held through the next one (its Jacobian, cache, projection)
         del J2
@@ -540,21 +539,19 @@ def _refine(  # noqa: C901 - one sequence of fits, read top to bottom
     interval_source = dict(zip(free, source))
     final_folds: dict[str, dict[str, float]] = {}
     if kept == "refit":
-        judged_at = J2_at if J2_at is not None and np.array_equal(J2_at[0], sol2.x) else None
-        J2_at = None
         unc2 = _no_intervals(len(keep), lag)
         folds2: list[np.ndarray] = []
         fold_labels: list[str] = []
         if options.intervals:  # the refit's Jacobian, intervals and folds (not for values only)
             # the Jacobian and sandwich parts the kept ones were judged on, when at this point
-            J2 = judged_at[1] if judged_at is not None else sub.jacobian(sol2.x)
-            r2 = sub.residuals(sol2.x)
             if judged_at is not None:
-                p2 = judged_at[2]
-                unc2 = covariance_of(p2.A, p2.B, p2.ss, p2.n, p2.lag)
+                J2, p2 = judged_at
             else:
-                p2 = SandwichParts(*summed_information(sub.iter_blocks(sol2.x, J2), lag))
-                unc2 = covariance_of(p2.A, p2.B, p2.ss, p2.n, p2.lag)
+                J2 = sub.jacobian(sol2.x)
+                p2 = SandwichParts.of(sub, sol2.x, J2, lag)
+            judged_at = None
+            r2 = sub.residuals(sol2.x)
+            unc2 = p2.uncertainty()
             in_sig = input_noise_sigmas(records, sigmas)
             if np.any(in_sig > 0):
                 extra = sub.input_noise_covariance(sol2.x, J2, in_sig, options.smooth_s)
