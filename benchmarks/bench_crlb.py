@@ -36,6 +36,7 @@ import numpy as np
 
 from auvtui.data.record import Record
 from auvtui.ident.refine import RefineOptions
+from auvtui.ident.refine.options import block_samples
 from auvtui.ident.refine.problem import Problem
 from auvtui.ident.refine.solver import refine_options
 from auvtui.ident.refine.windows import make_windows
@@ -45,15 +46,21 @@ from auvtui.sim.measurement import PRESETS, TYPICAL, MeasurementModel, measure
 from auvtui.sim.simulate import simulate_many
 
 
-def bound(vehicle, records, names, sigmas, options: RefineOptions) -> dict[str, float]:
-    """stderr (prime) of ``names`` from the refinement's projected Jacobian at the truth."""
+def bound_problem(vehicle, records, names, sigmas, options: RefineOptions):
+    """(the refinement's Problem of ``names`` at the truth on ``records``, the true values, the
+    channels' sigma): what each bound below differentiates."""
     sig = {c: sigmas.get(c, TYPICAL.get(c, 0.0)) for c in options.channels}
     windows = make_windows(records, sig, options, None, vehicle)
-    dt = min(r.dt for r in records)
-    block = max(1, round(options.block_s / dt))
+    block = block_samples(options.block_s, min(r.dt for r in records))
     P = Problem(vehicle, names, windows, options, None, None, (0.0, 1.0), "bound", block)
     theta = np.array([vehicle.coefficients[k] for k in names])
     P.scale = np.maximum(np.abs(theta), 1e-8)
+    return P, theta, sig
+
+
+def bound(vehicle, records, names, sigmas, options: RefineOptions) -> dict[str, float]:
+    """stderr (prime) of ``names`` from the refinement's projected Jacobian at the truth."""
+    P, theta, _ = bound_problem(vehicle, records, names, sigmas, options)
     P.start_sensitivity(theta, update=False)
     J = P.jacobian(theta)
     cov = np.linalg.pinv(J.T @ J)
@@ -66,13 +73,7 @@ def bound_with_latency(vehicle, records, names, sigmas, options: RefineOptions, 
     (:func:`auvtui.ident.refine.latency.latency_jacobian`, at latency 0 on these records)."""
     from auvtui.ident.refine.latency import latency_jacobian
 
-    sig = {c: sigmas.get(c, TYPICAL.get(c, 0.0)) for c in options.channels}
-    windows = make_windows(records, sig, options, None, vehicle)
-    dt = min(r.dt for r in records)
-    block = max(1, round(options.block_s / dt))
-    P = Problem(vehicle, names, windows, options, None, None, (0.0, 1.0), "bound", block)
-    theta = np.array([vehicle.coefficients[k] for k in names])
-    P.scale = np.maximum(np.abs(theta), 1e-8)
+    P, theta, sig = bound_problem(vehicle, records, names, sigmas, options)
     P.start_sensitivity(theta, update=False)
     tau = np.zeros(len(parameters))
     J = latency_jacobian(P, records, vehicle, names, theta, parameters, tau, sig, None, options)
@@ -88,13 +89,7 @@ def bound_with_latency(vehicle, records, names, sigmas, options: RefineOptions, 
 
 def bound_known_starts(vehicle, records, names, sigmas, options: RefineOptions) -> dict[str, float]:
     """The old benchmark's bound: the start states known (no projection)."""
-    sig = {c: sigmas.get(c, TYPICAL.get(c, 0.0)) for c in options.channels}
-    windows = make_windows(records, sig, options, None, vehicle)
-    dt = min(r.dt for r in records)
-    block = max(1, round(options.block_s / dt))
-    P = Problem(vehicle, names, windows, options, None, None, (0.0, 1.0), "bound", block)
-    theta = np.array([vehicle.coefficients[k] for k in names])
-    P.scale = np.maximum(np.abs(theta), 1e-8)
+    P, theta, _ = bound_problem(vehicle, records, names, sigmas, options)
     J = P.jacobian(theta)  # Q is None: nothing projected
     cov = np.linalg.pinv(J.T @ J)
     return dict(zip(names, np.sqrt(np.diag(cov)).tolist()))
