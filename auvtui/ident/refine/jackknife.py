@@ -97,7 +97,7 @@ class FoldParts:
         """theta_-k of the coefficients ``keep`` (default: all) for every record."""
         t = np.asarray(theta, float)
         if keep is None:
-            return [t - pinv_sym(self.A - Ak) @ (self.g - gk) for Ak, gk in zip(self.A_k, self.g_k)]
+            keep = range(len(t))
         ix = np.ix_(keep, keep)
         A, g, t = self.A[ix], self.g[keep], t[keep]
         return [t - pinv_sym(A - Ak[ix]) @ (g - gk[keep]) for Ak, gk in zip(self.A_k, self.g_k)]

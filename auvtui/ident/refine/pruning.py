@@ -22,7 +22,14 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..uncertainty import Z95, Uncertainty, covariance_of, interval_verdict, summed_information
+from ..uncertainty import (
+    Z95,
+    Uncertainty,
+    at_least_white,
+    covariance_of,
+    interval_verdict,
+    summed_information,
+)
 from .jackknife import FoldParts, jackknife_covariance
 from .problem import Problem
 
@@ -71,9 +78,7 @@ def subset_intervals(
     (with its t quantile) where that is wider."""
     ix = np.ix_(keep, keep)
     unc = covariance_of(sandwich.A[ix], sandwich.B[ix], sandwich.ss, sandwich.n, sandwich.lag)
-    se = np.where(
-        np.isfinite(unc.stderr_white) & (unc.stderr_white > unc.stderr), unc.stderr_white, unc.stderr
-    )
+    se = at_least_white(unc)
     quant = np.full(len(keep), Z95)
     if jackknife is not None:
         se_j = jackknife.stderr(theta, keep)
