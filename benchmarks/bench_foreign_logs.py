@@ -19,9 +19,9 @@ sensor_msgs/JointState fins at 25 Hz in REP 103/105 frames). Give several DIRs (
 4. the same differences split in two (the log of the largest named): the bag's identified
    model replayed on the CSV logs against the CSV's own model (the models differ: what the
    identification made of the data), the same two models on the bag logs, and the CSV's
-   model on the bag logs against the CSV logs (the validation data differ: a 0.1 s grid
-   averages the 50 Hz IMU, so its channels carry less noise and fit higher with the same
-   model);
+   model on the bag logs against the CSV logs (the validation data differ: the bag's DVL and
+   position are compared at their own 10 Hz samples, the CSV's at 50 Hz; an explicit coarser
+   grid would average the IMU, whose channels then carry less noise and fit higher);
 5. with ``--spread N`` (printed first, also with --no-runs): for scale, N independent noise draws of the same runs as CSV (the
    ``pvs-noisy`` seeds of bench_foreign.py): per channel the largest spread of one log's fit %
    over the draws.

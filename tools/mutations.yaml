@@ -156,6 +156,41 @@
   breaks: a heading logged in degrees that wraps at +-180
   tests: ["tests/logs/test_logs_csv.py::test_heading_unwrapped"]
 
+- name: a slower channel's interpolated values counted as measurements by the output error
+  file: auvtui/ident/refine/windows.py
+  old: "        x[~mask] = np.nan"
+  new: "        x[~mask] = x[~mask]"
+  breaks: a 10 Hz DVL on a 50 Hz grid weighted as 50 Hz data in the refinement (v's cost 2.6)
+  tests: ["tests/ident/test_multirate.py::test_output_error_counts_a_slower_channel_at_its_own_samples"]
+
+- name: the residual bootstrap drawing a slower channel's residuals from every grid sample
+  file: auvtui/ident/refine/solver.py
+  old: "    if own.all():\n        return e[pick]"
+  new: "    if True:\n        return np.nan_to_num(e)[pick]"
+  breaks: the Monte Carlo noise of a 10 Hz DVL on a 50 Hz grid (diluted by the zeros between)
+  tests: ["tests/ident/test_multirate.py::test_the_residual_bootstrap_redraws_a_slower_channels_own_samples"]
+
+- name: the default grid at the coarsest fitted channel's rate
+  file: auvtui/logs/grid.py
+  old: "    finest = min(intervals[c] for c in used)"
+  new: "    finest = max(intervals[c] for c in used)"
+  breaks: a multi-rate bag's IMU averaged down to its DVL's 10 Hz
+  tests: ["tests/logs/test_logs_rates.py::test_the_default_grid_comes_from_the_rates_and_is_said"]
+
+- name: the grid instant of a slower channel's sample off by one
+  file: auvtui/logs/condition.py
+  old: "    k = np.rint(pos)"
+  new: "    k = np.floor(pos + 1.0)"
+  breaks: the instants at which a 10 Hz DVL is fitted and validated
+  tests: ["tests/logs/test_logs_bag.py::test_bag_channels_on_one_grid"]
+
+- name: validation fit % of a slower channel at every grid sample
+  file: auvtui/evaluate/validate.py
+  old: "    return fit_percent(*_at(sampled_at(measured, name), measured[name], yhat))"
+  new: "    return fit_percent(measured[name], yhat)"
+  breaks: the fit % of a 10 Hz DVL compared with its interpolation on a 50 Hz grid
+  tests: ["tests/ident/test_multirate.py::test_validation_fit_is_taken_at_a_slower_channels_own_samples"]
+
 - name: resampling's straight line taken the wrong way round its centre
   file: auvtui/data/resample.py
   old: "fitted = xm + slope * (g - tm)"

@@ -15,6 +15,9 @@ __getattr__, __all__ = lazy_api(
             "RECORD_INDEX",
             "DEFLECTIONS",
             "is_measured",
+            "sampled_at",
+            "measured_instants",
+            "SAMPLED_AT",
         ),
         "compat": (
             "Compatibility",

@@ -185,8 +185,9 @@ def logged_sigma(record: Any, name: str) -> tuple[float, str] | None:
     reader found it on the channel's own samples (``record.meta["sigma"]``, :mod:`auvtui.logs`),
     or None for a record without it (a simulated run): estimate from the record then. A
     channel logged more slowly than the record's grid is interpolated, and its grid samples
-    look smoother than the sensor was: this is the sensor's noise; one logged faster is
-    averaged onto the grid, and this is the noise of the averages."""
+    look smoother than the sensor was: this is the sensor's noise, and the fits count the
+    channel at its own samples only (:func:`auvtui.data.record.sampled_at`); one logged faster
+    (averaged onto an explicit coarser grid) keeps the sensor's noise too, not the averages'."""
     meta = getattr(record, "meta", None) or {}
     sigma = meta.get("sigma") or {}
     if name not in sigma:

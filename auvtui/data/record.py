@@ -32,6 +32,10 @@ if TYPE_CHECKING:  # pragma: no cover
 #: channel's delay (s), from which the servo reconstruction reads the path at the shifted instants
 LOGGED_DEFLECTIONS = "logged_deflections"
 DEFLECTION_DELAYS = "deflection_delays"
+#: ``Record.meta`` key of a multi-rate log: channel -> (n,) bool, the grid instants at which the
+#: channel was sampled (a channel logged more slowly than the grid, interpolated between its
+#: own samples); a channel not named there was measured at every grid instant
+SAMPLED_AT = "sampled_at"
 
 
 class SimulatedRun(Protocol):
@@ -176,6 +180,8 @@ class Record:
         meta = dict(self.meta)
         if LOGGED_DEFLECTIONS in meta:
             meta[LOGGED_DEFLECTIONS] = cut(meta[LOGGED_DEFLECTIONS])
+        if SAMPLED_AT in meta:
+            meta[SAMPLED_AT] = {ch: m[start:stop].copy() for ch, m in meta[SAMPLED_AT].items()}
 
         return replace(
             self,
@@ -224,6 +230,27 @@ class Record:
             maneuver=result.maneuver,
             meta=meta,
         )
+
+
+def sampled_at(record: Any, name: str) -> np.ndarray | None:
+    """The grid instants (a bool array over the record's samples) at which channel ``name`` was
+    measured, for a channel a multi-rate log sampled more slowly than its grid (the values
+    between are interpolated, no measurements); None when every instant is a measurement
+    (a single-rate log, a simulated run, a channel at the grid's rate or faster)."""
+    masks = (getattr(record, "meta", None) or {}).get(SAMPLED_AT) or {}
+    mask = masks.get(name)
+    return None if mask is None else np.asarray(mask, dtype=bool)
+
+
+def measured_instants(record: Any, *names: str) -> np.ndarray | None:
+    """The instants at which all of ``names`` were measured (:func:`sampled_at` of each,
+    combined); None when that is every instant."""
+    out = None
+    for name in names:
+        mask = sampled_at(record, name)
+        if mask is not None:
+            out = mask.copy() if out is None else out & mask
+    return out
 
 
 #: what identification reads by channel name (``run["v"]``): a Record or a simulated run

@@ -41,8 +41,7 @@ from ..data.record import RECORD_INDEX
 from ..errors import InputError
 from ..model.dynamics import TERM_BY_NAME
 from ..model.vehicle import Vehicle, plausible_prime
-from .ittc import fit_percent
-from .validate import flies_surge, measured_initial_state
+from .validate import channel_fit_percent, flies_surge, measured_initial_state
 
 #: the channels a candidate is scored on (those a held-out record has)
 CHANNELS: tuple[str, ...] = ("psi", "r", "v", "p", "theta", "w")
@@ -222,7 +221,7 @@ def fits_many(
                     diverged.append(rec.label)
                     fits[rec.label] = dict.fromkeys(names, FIT_FLOOR)
                     continue
-                fits[rec.label] = {c: fit_percent(rec[c], X[j, :, RECORD_INDEX[c]]) for c in names}
+                fits[rec.label] = {c: channel_fit_percent(rec, c, X[j, :, RECORD_INDEX[c]]) for c in names}
     return out
 
 

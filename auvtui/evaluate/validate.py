@@ -24,6 +24,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from ..data.record import measured_instants, sampled_at
 from ..errors import SimulationError
 from ..model.maneuvers import Maneuver, TurningCircle, VerticalZigzag, Zigzag
 from ..model.vehicle import Vehicle
@@ -168,22 +169,36 @@ def measured_initial_state(record: Record) -> np.ndarray:
     return x0
 
 
+def _at(mask: np.ndarray | None, *arrays: np.ndarray) -> list[np.ndarray]:
+    return [np.asarray(a) if mask is None else np.asarray(a)[mask] for a in arrays]
+
+
+def channel_fit_percent(measured: Record, name: str, yhat: np.ndarray) -> float:
+    """Fit % of ``yhat`` (on the record's grid) against the measured channel ``name``, at the
+    channel's own samples when a multi-rate log sampled it more slowly than its grid
+    (:func:`auvtui.data.record.sampled_at`), else at every sample."""
+    return fit_percent(*_at(sampled_at(measured, name), measured[name], yhat))
+
+
 def log_fit_table(measured: Record, model: Record) -> dict[str, float]:
     """Fit % of ``model`` against the measured channels: psi, r, v, p, theta, w where the
-    log has them, and the x-y track when it has x and y."""
+    log has them, and the x-y track when it has x and y. A channel a multi-rate log sampled
+    more slowly than its grid is compared at its own samples only
+    (:func:`auvtui.data.record.sampled_at`), the track where x and y were both sampled."""
     out: dict[str, float] = {}
     for name in FIT_SIGNALS:
         if measured.has(name) and np.all(np.isfinite(measured[name])):
-            out[name] = fit_percent(measured[name], model[name])
+            out[name] = channel_fit_percent(measured, name, model[name])
     if model.meta.get("surge") == "flown":  # a 6-DOF replay flew u: how well it did
-        out["u"] = fit_percent(measured["u"], model["u"])
+        out["u"] = channel_fit_percent(measured, "u", model["u"])
     if (
         measured.has("x")
         and measured.has("y")
         and np.all(np.isfinite(measured["x"]))
         and np.all(np.isfinite(measured["y"]))
     ):
-        out["track"] = track_fit_percent(measured["x"], measured["y"], model["x"], model["y"])
+        at = _at(measured_instants(measured, "x", "y"), measured["x"], measured["y"], model["x"], model["y"])
+        out["track"] = track_fit_percent(*at)
     return out
 
 
@@ -202,6 +217,9 @@ def quiet_channels(record: Record) -> tuple[str, ...]:
         if not record.has(name):
             continue
         y = np.asarray(record[name], dtype=float)
+        mask = sampled_at(record, name)
+        if mask is not None:
+            y = y[mask]
         if not np.all(np.isfinite(y)) or y.size < 5:
             continue
         logged = logged_sigma(record, name)

@@ -90,6 +90,32 @@ SURGE_VARIATION_PCT = 10.0  # above this (max - min over mean) the report warns
 LOW_SURGE_FRACTION = 0.5  # samples below this fraction of a record's median surge are left out
 
 
+#: the columns of :data:`ID_CHANNELS` that are differentiated: v, w, p, q, r and u
+V_COLUMNS = (0, 1, 2, 3, 4, 10)
+
+
+def channel_windows(record: AnyRecord, order: int, win: int) -> dict[int, int]:
+    """Column of :data:`ID_CHANNELS` -> its own automatic Savitzky-Golay window (grid samples),
+    for the channels a multi-rate log sampled more slowly than its grid
+    (:func:`auvtui.data.record.sampled_at`) where ``win`` grid samples hold fewer than the
+    ``2 order + 3`` own samples :func:`auto_savgol_window_s` asks for: a 10 Hz DVL on a 50 Hz
+    grid is smoothed over 0.9 s as on its own 10 Hz grid, not over the IMU's 0.5 s (5 own
+    samples, whose cubic's derivative and values are far noisier than the grid's channels)."""
+    from ..data.record import sampled_at
+
+    meta = getattr(record, "meta", None) or {}
+    own = meta.get("log_dt") or {}
+    h = float(record.dt)
+    out: dict[int, int] = {}
+    for j, name in enumerate(ID_CHANNELS):
+        if name not in own or sampled_at(record, name) is None:
+            continue
+        wide = int(round(auto_savgol_window_s(float(own[name]), order) / h)) | 1
+        if wide > win:
+            out[j] = wide
+    return out
+
+
 def record_channels(record: AnyRecord) -> np.ndarray:
     """(n, 11) array of :data:`ID_CHANNELS` of a :class:`~auvtui.data.record.Record` (or a
     SimResult: both answer ``record["v"]``). A deflection that was not logged (NaN,
@@ -147,7 +173,7 @@ def estimate_accelerations(
     dimensional states (design sketch section 3: never of v/U)."""
     method = resolve_derivatives(method, [record])
     X = record_channels(record)
-    V = X[:, [0, 1, 2, 3, 4, 10]]  # v, w, p, q, r and u
+    V = X[:, list(V_COLUMNS)]  # v, w, p, q, r and u
     h = record.dt
     if method == "paper":
         return X[:-1], _forward(V, h)
@@ -173,9 +199,16 @@ def estimate_accelerations(
         from scipy.signal import savgol_filter  # here: scipy.signal takes a second to import
 
         smooth = savgol_filter(X, win, order, axis=0, mode="interp")
+        acc = savgol_filter(V, win, order, deriv=1, delta=h, axis=0, mode="interp")
+        if window_s is None:  # a channel logged more slowly: as many of its own samples
+            for j, wide in channel_windows(record, order, win).items():
+                if wide <= len(X):
+                    smooth[:, j] = savgol_filter(X[:, j], wide, order, mode="interp")
+                    if j in V_COLUMNS:
+                        k = V_COLUMNS.index(j)
+                        acc[:, k] = savgol_filter(V[:, k], wide, order, deriv=1, delta=h, mode="interp")
         if np.ptp(X[:, -1]) == 0.0:
             smooth[:, -1] = X[:, -1]  # constant surge stays exact (no round-off from smoothing)
-        acc = savgol_filter(V, win, order, deriv=1, delta=h, axis=0, mode="interp")
         half = win // 2
         return smooth[half:-half], acc[half:-half]
     raise InputError(

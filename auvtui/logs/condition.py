@@ -17,14 +17,17 @@ Steps, in order (each refusal is an :class:`InputError` naming the file, the row
 7. a gap (an interval longer than ``max_gap`` times the channel's median interval) splits the
    log; gaps are never bridged; stretches shorter than ``min_duration`` are dropped (and named
    in the summary);
-8. each stretch is resampled by linear interpolation onto one uniform grid ``t0 + k dt``; a
-   channel already sampled on that grid is copied, not interpolated;
+8. each stretch is resampled onto one uniform grid ``t0 + k dt``: a channel already sampled on
+   that grid is copied, a faster one averaged, a slower one interpolated, the grid instants of
+   its own samples kept (``meta["sampled_at"]``);
 9. the channels checked against each other (:mod:`auvtui.logs.kinematics`).
 
 What each Record carries for later steps, in ``meta``: ``sigma`` (channel -> 1-sigma noise at
 the logged rate, SI) and ``sigma_source`` (``given`` or ``estimated``), ``log_dt`` (channel ->
 its own median interval) and ``native`` (channel -> (t, values) of its own samples, for the
-channels that were interpolated onto the grid: despiking works on those).
+channels that were interpolated onto the grid: despiking works on those) and ``sampled_at``
+(channel -> the grid instants of its own samples, for the channels slower than the grid:
+fits count those channels there only, :func:`auvtui.data.record.sampled_at`).
 """
 
 from __future__ import annotations
@@ -38,8 +41,8 @@ import numpy as np
 
 from ..data.conditioning import noise_sigma
 from ..data.order import exceeds_quantile, median
-from ..data.record import Record
-from ..data.resample import resample
+from ..data.record import SAMPLED_AT, Record
+from ..data.resample import averages, resample
 from ..errors import InputError
 from .channels import (
     ACCEL_CHANNELS,
@@ -414,6 +417,7 @@ def _resample(
     grid_t = a + step * np.arange(n)
     on_grid: dict[int, slice | None] = {}
     native: dict[str, tuple[np.ndarray, np.ndarray]] = {}
+    sampled: dict[str, np.ndarray] = {}
 
     def sample(ch: str, out: np.ndarray, tw: np.ndarray, vals: np.ndarray) -> None:
         if id(tw) not in on_grid:
@@ -426,6 +430,8 @@ def _resample(
         j1 = min(int(np.searchsorted(tw, grid_t[-1] + step, side="left")) + 1, tw.size)
         native[ch] = (tw[j0:j1], vals[j0:j1])
         out[:] = resample(tw[j0:j1], vals[j0:j1], grid_t, step, log_dt[ch])
+        if not averages(log_dt[ch], step):
+            sampled[ch] = sample_instants(tw[j0:j1], grid_t, step)
 
     u = np.empty(n)
     sample("u", u, *channels["u"])
@@ -452,7 +458,7 @@ def _resample(
         accelerations=acc,
         source=source,
         present=frozenset(("t", *channels)),
-        meta={**meta, "native": native},
+        meta={**meta, "native": native, **({SAMPLED_AT: sampled} if sampled else {})},
         rpm=rpm,
     )
 
@@ -718,6 +724,24 @@ def _block(
         else:
             out[j] = fill
     return out.T
+
+
+#: a grid instant counts as a slower channel's sample when the sample lies this many grid steps
+#: from it or less (stamps on the grid, or jittered by a few ms at 50 Hz)
+SAMPLE_TOLERANCE = 0.25
+
+
+def sample_instants(tw: np.ndarray, grid: np.ndarray, step: float) -> np.ndarray:
+    """(n,) bool over ``grid`` (uniform, ``step`` apart): True at the grid instant nearest each
+    own sample ``tw`` of a channel slower than the grid, when that sample lies within
+    :data:`SAMPLE_TOLERANCE` steps of it. The values there are the channel's samples (exactly
+    so when its stamps sit on the grid); between them they are interpolated."""
+    out = np.zeros(grid.size, dtype=bool)
+    pos = (tw - grid[0]) / step
+    k = np.rint(pos)
+    ok = (k >= 0) & (k < grid.size) & (np.abs(pos - k) <= SAMPLE_TOLERANCE + 1e-9)
+    out[k[ok].astype(np.intp)] = True
+    return out
 
 
 def _grid_slice(tw: np.ndarray, grid: np.ndarray, step: float) -> slice | None:

@@ -5,15 +5,19 @@ log is resampled onto, and what an explicit ``dt`` may ask for.
    lies between :data:`MIN_DT_S` and :data:`MAX_DT_S` (1 kHz to 5 Hz). Coarser is refused
    naming the channel (a time unit is suggested when one fits: ``units: {t: ms}``), with or
    without ``dt``; finer is refused unless ``dt`` resamples it.
-2. The default grid is the coarsest own interval of the channels the model is fitted to
-   (:data:`GRID_CHANNELS`: v, w, p, q, r, phi, theta, psi), so that every fitted channel has
-   a measurement at every grid point and none is made up between its samples: a bag's 10 Hz
-   DVL sets it, its 50 Hz IMU is averaged over each grid interval (keeping its information
-   as lower noise, :mod:`auvtui.data.resample`), 25 Hz fins are averaged too, and inputs or
-   optional channels slower than the grid (u, fins, x, y, z, measured accelerations) are
-   interpolated. The summary names the channels that set it. (Interpolated fitted channels
-   were measured to do harm: on a 50 Hz grid a 10 Hz DVL's piecewise-linear samples gave
-   other coefficients than the same run logged at 50 Hz, on its own 10 Hz grid the same.)
+2. The default grid is the finest own interval of the channels the model is fitted to
+   (:data:`GRID_CHANNELS`: v, w, p, q, r, phi, theta, psi): a bag's 50 Hz IMU sets it, and no
+   gyro or attitude sample is thrown away or averaged. A channel logged more slowly (a 10 Hz
+   DVL, position, 25 Hz fins) is interpolated onto the grid for the model's inputs and start
+   states, and the grid instants of its own samples are kept
+   (:data:`auvtui.data.record.SAMPLED_AT`): the output-error fit, its noise levels and the
+   validation fit % count a fitted channel only at those, so interpolated values are never
+   taken for measurements. A channel faster than the grid (an input or optional channel) is
+   averaged over each grid interval (:mod:`auvtui.data.resample`). The summary names the
+   channels that set it. A log whose channels share one rate gives the grid of that rate,
+   as before. (Measured: the coarsest rate instead, 10 Hz on those bags, averaged the IMU
+   and gave other estimates than the 50 Hz CSV of the same runs; a 50 Hz grid on which the
+   interpolated DVL counted as 50 Hz data gave wrong v fits.)
 3. An explicit ``dt`` lies between :data:`MIN_DT_S` and :data:`MAX_DT_S`; finer than the
    log's own finest interval it only interpolates between samples: a warning up to
    :data:`MAX_UPSAMPLE` times finer, refused beyond.
@@ -94,11 +98,10 @@ def choose_grid(
     """Rules 2 and 3: the grid step from the channels' own intervals (``intervals``: channel ->
     median interval, s) and the ``dt`` asked for (checked in range already)."""
     used = [c for c in grid_channels if c in intervals] or list(intervals)
-    coarsest = max(intervals[c] for c in used)
     finest = min(intervals[c] for c in used)
-    set_by = tuple(c for c in used if intervals[c] >= coarsest * (1 - 1e-6))
+    set_by = tuple(c for c in used if intervals[c] <= finest * (1 + 1e-6))
     if dt is None:
-        return Grid(max(coarsest, MIN_DT_S), False, set_by, finest)
+        return Grid(max(finest, MIN_DT_S), False, set_by, finest)
     warnings: list[str] = []
     if dt < finest * (1 - 1e-6):
         factor = finest / dt

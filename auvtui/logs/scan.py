@@ -101,7 +101,7 @@ def scan_log(
     duration = max(0.0, hi - lo)
     vehicle_of(vehicle)  # a bad vehicle reference is refused as by read_log
     used = [c for c in GRID_CHANNELS if c in log_dt and log_dt[c] > 0] or [c for c in log_dt if log_dt[c] > 0]
-    step = float(dt) if dt is not None else (max(log_dt[c] for c in used) if used else MAX_DT_S)
+    step = float(dt) if dt is not None else (min(log_dt[c] for c in used) if used else MAX_DT_S)
     step = min(max(step, MIN_DT_S), MAX_DT_S) if math.isfinite(step) else MAX_DT_S
     grid = int(math.floor(duration / step + 1e-9)) + 1 if duration > 0 else 0
     return LogScan(source, opts.format, samples, log_dt, duration, step, grid)

@@ -137,7 +137,8 @@ class LogSummary:
 
 def _rates_line(log_dt: dict[str, float], dt: float) -> str:
     """``logged rates: p, q, r 50 Hz (averaged); u, v, w 10 Hz`` for a multi-rate log (a
-    channel faster than the grid is averaged onto it, a slower one interpolated)."""
+    channel faster than the grid is averaged onto it, a slower one interpolated and fitted,
+    validated and its noise taken at its own samples only)."""
     from ..data.resample import averages
 
     if len(log_dt) <= 1:
@@ -149,7 +150,13 @@ def _rates_line(log_dt: dict[str, float], dt: float) -> str:
         return ""
     parts = []
     for step in sorted(by):
-        tag = " (interpolated)" if step > dt * (1 + 1e-6) else " (averaged)" if averages(step, dt) else ""
+        tag = (
+            " (interpolated; fitted at its own samples)"
+            if step > dt * (1 + 1e-6)
+            else " (averaged)"
+            if averages(step, dt)
+            else ""
+        )
         parts.append(f"{', '.join(by[step])} {1.0 / step:.4g} Hz{tag}")
     return "logged rates: " + "; ".join(parts)
 

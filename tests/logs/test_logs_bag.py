@@ -35,12 +35,16 @@ def test_bag_channels_on_one_grid(bags, nps, ros):
     data = read_log(bags[ros], vehicle=nps, columns=BAG_COLUMNS)
     rec = data.record
     t = rec.t
-    # the 10 Hz DVL is the coarsest fitted channel: it sets the grid (every fitted channel
-    # measured at every grid point); the grid starts at the earliest stamp
-    assert rec.dt == pytest.approx(0.1, rel=1e-9) and t[0] == 0.0 and t[-1] == pytest.approx(8.0)
-    assert rec.n == 81 and data.summary.grid_set_by == ("v", "w")
-    # DVL samples on the grid are copied; the 20 Hz fins (averaged: the samples on the window
-    # edges count half) and the 5 Hz depth (interpolated) are linear: exact
+    # the 50 Hz IMU is the finest fitted channel: it sets the grid (no gyro sample averaged
+    # away); the grid starts at the earliest stamp
+    assert rec.dt == pytest.approx(0.02, rel=1e-9) and t[0] == 0.0 and t[-1] == pytest.approx(8.0)
+    assert rec.n == 401 and data.summary.grid_set_by == ("p", "q", "r", "phi", "theta", "psi")
+    # the IMU's samples sit on the grid: copied
+    np.testing.assert_allclose(rec["p"], 0.05 * np.cos(t), atol=1e-12)
+    np.testing.assert_allclose(rec["theta"], 0.03 * np.cos(t), atol=1e-9)
+    # the 10 Hz DVL, the 20 Hz fins and the 5 Hz depth are interpolated (linear: exact), and the
+    # grid instants of their own samples kept: every 5th and every 10th; of the fins' samples
+    # (every 2.5 grid steps) those half a step off the grid are no grid instant's sample
     np.testing.assert_allclose(rec["u"], 1.5 + 0.01 * t, atol=1e-12)
     np.testing.assert_allclose(rec["v"], 0.02 - 0.001 * t, atol=1e-12)
     np.testing.assert_allclose(rec["w"], 0.005 * t, atol=1e-12)
@@ -48,9 +52,19 @@ def test_bag_channels_on_one_grid(bags, nps, ros):
     np.testing.assert_allclose(rec["ds"], -0.002 * t, atol=1e-12)
     np.testing.assert_allclose(rec["db"], 0.0005 * t, atol=1e-12)
     np.testing.assert_allclose(rec["z"], 10 + 0.1 * t, atol=1e-12)
-    # the 50 Hz IMU is averaged over each grid interval (5 samples): a sinusoid keeps the factor
-    # _mean5(omega); the first and last grid points (their windows cut by the log's ends) are
-    # interpolated, so exact
+    from auvtui.data.record import sampled_at
+
+    assert np.array_equal(np.flatnonzero(sampled_at(rec, "v")), np.arange(0, 401, 5))
+    assert np.array_equal(np.flatnonzero(sampled_at(rec, "z")), np.arange(0, 401, 10))
+    assert np.array_equal(np.flatnonzero(sampled_at(rec, "dr")), np.arange(0, 401, 5))
+    assert sampled_at(rec, "r") is None
+    # on a 0.1 s grid the 50 Hz IMU is averaged over each grid interval (5 samples): a sinusoid
+    # keeps the factor _mean5(omega); the first and last grid points (their windows cut by the
+    # log's ends) are interpolated, so exact
+    rec = read_log(bags[ros], vehicle=nps, columns=BAG_COLUMNS, dt=0.1).record
+    t = rec.t
+    assert rec.n == 81 and sampled_at(rec, "v") is None and sampled_at(rec, "z").sum() == 41
+    np.testing.assert_allclose(rec["dr"], 0.001 * t, atol=1e-12)  # 20 Hz averaged: linear, exact
     inner = slice(1, -1)
     for ch, want, omega in (
         ("p", 0.05 * np.cos(t), 1.0),
@@ -110,7 +124,7 @@ def test_bag_gap_splits(tmp_path, nps):
     bag = write_bag(tmp_path / "gap.bag", 1, duration=14.0, skip_imu=(300, 330))  # 6.0 .. 6.6 s missing
     data = read_log(bag, vehicle=nps, columns=BAG_COLUMNS)
     assert len(data) == 2
-    assert data.records[0].t[-1] == pytest.approx(5.9) and data.records[1].t[0] == pytest.approx(6.6)
+    assert data.records[0].t[-1] == pytest.approx(5.98) and data.records[1].t[0] == pytest.approx(6.6)
     assert data.summary.gaps[0].channel == "p/q/r/phi/theta/psi"  # the IMU topic's channels
 
 
@@ -175,4 +189,4 @@ def test_bag_stamps_going_backwards_name_the_message(tmp_path, nps):
 def test_ros2_storage_file_path_reads_the_bag_folder(bags, nps):
     storage = next(bags[2].glob("*.db3"))
     rec = read_log(storage, vehicle=nps, columns=BAG_COLUMNS).record
-    assert rec.n == 81
+    assert rec.n == 401  # the 50 Hz IMU sets the grid

@@ -28,18 +28,19 @@ def bag(tmp_path_factory):
 
 @pytest.fixture(scope="module")
 def bag_data(bag):
+    """The default grid: the IMU's 50 Hz, the DVL and the fins interpolated between their samples."""
     return read_log(bag, columns=ROS_COLUMNS, frame="enu-flu", vehicle="remus100")
 
 
 @pytest.fixture(scope="module")
-def bag_fine(bag):
-    """On the IMU's 50 Hz grid: the DVL and the fins interpolated."""
-    return read_log(bag, columns=ROS_COLUMNS, frame="enu-flu", vehicle="remus100", dt=0.02)
+def bag_coarse(bag):
+    """On the DVL's 10 Hz grid: the IMU and the fins averaged."""
+    return read_log(bag, columns=ROS_COLUMNS, frame="enu-flu", vehicle="remus100", dt=0.1)
 
 
-@pytest.mark.parametrize("grid", ["default", "fine"])
-def test_noise_is_estimated_on_each_channels_own_samples(bag_data, bag_fine, grid):
-    data = bag_data if grid == "default" else bag_fine
+@pytest.mark.parametrize("grid", ["default", "coarse"])
+def test_noise_is_estimated_on_each_channels_own_samples(bag_data, bag_coarse, grid):
+    data = bag_data if grid == "default" else bag_coarse
     s = data.summary
     for ch in ("u", "v", "w", "dr", "ds", "r"):
         assert s.noise[ch] == pytest.approx(NOISE[ch], rel=0.2), ch
@@ -53,15 +54,15 @@ def test_noise_is_estimated_on_each_channels_own_samples(bag_data, bag_fine, gri
     assert src == {"v": "estimated", "w": "estimated", "r": "estimated"}
     from auvtui.data.conditioning import noise_sigma
 
-    if grid == "fine":
+    if grid == "default":
         assert noise_sigma(rec["v"]) < 0.2 * NOISE["v"]  # what interpolated samples would say
     else:  # the IMU averaged onto 10 Hz: its grid values are quieter, its weight is the sensor's
         assert noise_sigma(rec["r"]) < 0.6 * NOISE["r"] and sig["r"] == pytest.approx(NOISE["r"], rel=0.2)
     assert input_noise_sigmas([rec])[0] == pytest.approx(NOISE["dr"], rel=0.2)
 
 
-def test_despiking_judges_interpolated_channels_on_their_own_samples(bag_fine):
-    rec = bag_fine.record
+def test_despiking_judges_interpolated_channels_on_their_own_samples(bag_data):
+    rec = bag_data.record
     reference, counts = despike(rec)
     # a Hampel filter on the interpolated grid flags the interpolation's kinks by the hundred;
     # on the channel's own samples only the Gaussian tail (about 0.3 %) is replaced
@@ -88,16 +89,17 @@ def test_despiking_judges_interpolated_channels_on_their_own_samples(bag_fine):
     np.testing.assert_array_equal(clean["v"][far], reference["v"][far])
 
 
-def test_the_default_grid_comes_from_the_rates_and_is_said(bag_data, bag_fine):
+def test_the_default_grid_comes_from_the_rates_and_is_said(bag_data, bag_coarse):
     s = bag_data.summary
-    assert s.dt == pytest.approx(0.1) and s.grid_set_by == ("v", "w")
+    imu = ("p", "q", "r", "phi", "theta", "psi")
+    assert s.dt == pytest.approx(0.02) and s.grid_set_by == imu
     lines = "\n".join(s.lines())
-    assert "grid 0.1 s (10 Hz, the rate of v, w)" in lines
-    assert "p, q, r, phi, theta, psi 50 Hz (averaged)" in lines and "dr, ds 25 Hz (averaged)" in lines
-    assert "u, v, w, x, y, z 10 Hz\n" in lines
-    assert s.to_dict()["grid"] == "the rate of v, w"
-    fine = "\n".join(bag_fine.summary.lines())
-    assert "grid 0.02 s (50 Hz, dt given)" in fine and "u, v, w, x, y, z 10 Hz (interpolated)" in fine
+    assert "grid 0.02 s (50 Hz, the rate of p, q, r, phi, theta, psi)" in lines
+    assert "u, v, w, x, y, z 10 Hz (interpolated; fitted at its own samples)" in lines
+    assert "dr, ds 25 Hz (interpolated; fitted at its own samples)" in lines
+    assert s.to_dict()["grid"] == "the rate of p, q, r, phi, theta, psi"
+    coarse = "\n".join(bag_coarse.summary.lines())
+    assert "grid 0.1 s (10 Hz, dt given)" in coarse and "p, q, r, phi, theta, psi 50 Hz (averaged)" in coarse
 
 
 def test_an_explicit_dt_finer_than_the_log_warns_and_beyond_4x_is_refused(tmp_path, nps):

@@ -64,7 +64,8 @@ def test_bag_scan_from_the_index(tmp_path):
     bag = write_ros_bag(tmp_path / "b", kinematic_signals(n=1001))
     scan, data = _agrees(bag, columns=ROS_COLUMNS, frame="enu-flu", vehicle="remus100")
     assert scan.samples["r"] == 1001 and scan.samples["v"] == 201 and scan.samples["dr"] == 501
-    assert scan.log_dt["v"] == pytest.approx(0.1, rel=0.01) and scan.dt == pytest.approx(0.1, rel=0.01)
+    assert scan.log_dt["v"] == pytest.approx(0.1, rel=0.01)
+    assert scan.dt == pytest.approx(0.02, rel=0.01)  # the IMU sets the grid
     one = write_bag(tmp_path / "one.bag", 1, duration=8.0)
     assert scan_log(one, columns=BAG_COLUMNS).samples["z"] == 41
 

@@ -70,8 +70,10 @@ def test_csv_and_enu_flu_bags_of_the_same_runs_identify_alike(tmp_path):
     res = {n: yaml.safe_load((tmp_path / f"out-{n}" / "results.yaml").read_text()) for n in ("csv", "bags")}
     log = res["bags"]["logs"][0]
     assert (
-        log["frame"] == "enu-flu" and log["grid"] == "the rate of v, w" and log["dt_s"] == pytest.approx(0.1)
-    )
+        log["frame"] == "enu-flu"
+        and log["grid"] == "the rate of p, q, r, phi, theta, psi"
+        and log["dt_s"] == pytest.approx(0.05)
+    )  # the 20 Hz IMU sets the grid; the 10 Hz DVL is fitted at its own samples
     # the DVL's noise, estimated on its own 10 Hz samples
     assert log["noise"]["v"] == pytest.approx(MEDIUM_VW, rel=0.3) and log["noise_source"]["v"] == "estimated"
     assert res["bags"]["refinement"]["sigma"]["v"] == pytest.approx(MEDIUM_VW, rel=0.3)

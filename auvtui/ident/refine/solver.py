@@ -675,6 +675,23 @@ def block_bootstrap_index(n: int, block: int, rng: np.random.Generator) -> np.nd
     return idx % n
 
 
+def bootstrap_residuals(e: np.ndarray, pick: np.ndarray, dt: float, rng: np.random.Generator) -> np.ndarray:
+    """A block bootstrap of one channel's residuals ``e`` (NaN: no measurement there): ``e[pick]``
+    when every sample is measured (``pick`` from :func:`block_bootstrap_index`), else the
+    channel's own samples' residuals redrawn in blocks of about :data:`MC_BLOCK_S` of them and
+    put back at those samples, 0 elsewhere (a channel logged more slowly than the grid: the
+    fit counts it at its own samples only, and the zeros between must not dilute them)."""
+    own = np.isfinite(e)
+    if own.all():
+        return e[pick]
+    out = np.zeros_like(e)
+    e_own = e[own]
+    if e_own.size:
+        block = max(2, round(MC_BLOCK_S / dt * e_own.size / e.size))
+        out[own] = e_own[block_bootstrap_index(e_own.size, block, rng)]
+    return out
+
+
 def monte_carlo_refit(
     clean: Sequence[tuple[Record, Any]],
     prior: Vehicle,
@@ -705,8 +722,7 @@ def monte_carlo_refit(
                 continue
             model = np.asarray(flown[c], dtype=float)
             if noise == "residuals":
-                e = np.nan_to_num(measured_channel(rec, c) - model)
-                noisy = model + e[pick]
+                noisy = model + bootstrap_residuals(measured_channel(rec, c) - model, pick, rec.dt, rng)
             else:
                 noisy = model + rng.normal(0.0, out_sigmas[c], rec.n)
             if c == "u":

@@ -12,7 +12,7 @@ import numpy as np
 from scipy.signal import savgol_filter
 
 from ...data.conditioning import logged_sigma, noise_sigma
-from ...data.record import Record
+from ...data.record import Record, sampled_at
 from ...errors import InputError
 from ...model.dynamics import ACCELERATIONS
 from ...model.vehicle import Vehicle
@@ -75,10 +75,16 @@ def channel_sigmas(
 
 def measured_channel(record: Record, name: str) -> np.ndarray:
     """The record's samples of channel ``name`` (a state, u or an acceleration), NaN when
-    it was not logged."""
+    it was not logged, and NaN at the grid instants between a multi-rate log's own samples
+    of a channel logged more slowly than the grid (:func:`auvtui.data.record.sampled_at`:
+    its interpolated values are no measurements)."""
     if not record.has(name) or (name in ACCELERATIONS and record.accelerations is None):
         return np.full(record.n, np.nan)
-    return np.array(record[name], dtype=float)
+    x = np.array(record[name], dtype=float)
+    mask = sampled_at(record, name)
+    if mask is not None:
+        x[~mask] = np.nan
+    return x
 
 
 def smoothed_channel(record: Record, name: str, smooth_s: float) -> np.ndarray:
