@@ -365,3 +365,10 @@
   new: "    return A, B, ss, n, int(max_lag)"
   breaks: the refinement's intervals 1-2 % narrower than the sandwich's
   tests: ["tests/ident/test_refine.py::test_the_sandwich_summed_block_by_block_is_the_sandwich"]
+
+- name: the refit's restart from corrected start states dropped when it ends a hair above
+  file: auvtui/ident/refine/solver.py
+  old: "            if after < before + 1.0:"
+  new: "            if after < before:"
+  breaks: the intervals and residuals of a refit linearised at start states many sigma off
+  tests: ["tests/evaluate/test_design.py::test_the_basis_is_the_refinements_information_on_noisy_data"]

@@ -253,11 +253,15 @@ def test_information_through_any_map_is_the_same(nps, U6):
     assert pickle.loads(pickle.dumps(jobs[0]))[2] == LATERAL
 
 
-def test_the_basis_is_the_refinements_information_on_noisy_data():
+@pytest.mark.parametrize("accelerometers", [False, True])
+def test_the_basis_is_the_refinements_information_on_noisy_data(accelerometers: bool):
     # a vertical zigzag at `medium`, 10 Hz, depth z compared: the designer's standard errors of
     # the data flown (at the identified model, on the noisy records) are those the refinement
     # reports for the coefficients it kept (without z they were 1.2-3.6x wider, with the
-    # smoothed start states uncorrected up to 1.7x)
+    # smoothed start states uncorrected up to 1.7x). With the accelerometers compared too the
+    # refit's restart from corrected start states ended 0.04 above the fit before it and was
+    # dropped with its start states: the refinement reported Z_q 1.25x wider and a depth residual
+    # of 0.13 m (13 sigma), linearised at start states the fit had not corrected
     from auvtui.evaluate.design import design_basis
     from auvtui.pipeline import run_session
     from auvtui.sessions.session import session_from_dict
@@ -273,13 +277,21 @@ def test_the_basis_is_the_refinements_information_on_noisy_data():
                 {"type": "vertical_zigzag", "amplitude_deg": 15, "switch_deg": 10, "duration_s": 60}
             ],
             "validation": [],
-            "identification": {"refine": "output-error", "dofs": ["Z", "M"]},
+            "identification": {"refine": "output-error", "dofs": ["Z", "M"]}
+            | (
+                {"output_channels": ["psi", "r", "v", "p", "phi", "theta", "q", "w", "z", "v_dot", "w_dot"]}
+                if accelerometers
+                else {}
+            ),
         }
     )
     res = run_session(s)
     ref = res.identification.refinement
     b = design_basis(res.identification, res.records, res.identified_vehicle, s.speed, s.dt)
     assert "z" in ref.channels and b.options.channels == ref.channels
+    assert ("w_dot" in ref.channels) == accelerometers
+    # the fit's own depth residual is at the depth cell's noise (0.01 m)
+    assert ref.residual_rms["z"] < 1.5 * ref.sigmas["z"]
     kept = [k for k in ref.free if k not in ref.pruned]
     assert {"Z_w", "Z_q", "M_w", "M_q"} <= set(kept)
     for k in kept:

@@ -465,7 +465,10 @@ def _refine(  # noqa: C901 - one sequence of fits, read top to bottom
             sub.start_sensitivity(sol2.x, update=True)
             again = _solve(sub, sol2.x, lo[idx], hi[idx])
             after = 0.5 * float(np.sum(sub.residuals(again.x) ** 2))
-            if after < before:
+            # within a unit of the fit before it, the restart is the same fit linearised at
+            # start states corrected for its coefficients: kept, or the intervals and the
+            # residuals are taken at starts 0.04 units "better" but many sigma off
+            if after < before + 1.0:
                 sol2 = again
                 capped2 = _capped(again, options, "refit")
             else:
