@@ -23,6 +23,10 @@ the Monte Carlo loop starts.
 A loop's results do not depend on the number of workers: each task gets its own random
 stream (:func:`task_seeds`, one ``numpy.random.SeedSequence(seed).spawn`` child per task)
 and results are gathered in submission order.
+
+``run_tasks(..., timings=[])`` measures each task where it runs (:class:`TaskTiming`: its
+worker, start, wall time and the worker process's CPU time over the task), to tell a
+worker's own work from the time it waits for a core, a transfer or the scheduler.
 """
 
 from __future__ import annotations
@@ -31,6 +35,7 @@ import concurrent.futures
 import importlib
 import multiprocessing
 import os
+import time
 from collections.abc import Callable, Iterable, Iterator, Sequence
 from contextlib import contextmanager
 from dataclasses import dataclass
@@ -125,6 +130,36 @@ def call_pinned(fn: Callable[..., Any], threads: int, *args: Any) -> Any:
     except (ImportError, ValueError):
         pass
     return fn(*args)
+
+
+@dataclass(frozen=True)
+class TaskTiming:
+    """One task as its worker saw it: ``worker`` (host:pid), ``start`` (epoch seconds, the
+    same clock for every process on a host), ``wall`` seconds, ``cpu`` seconds of the worker
+    process over the task (every thread: numba's and BLAS's too) and ``thread_cpu`` of the
+    thread that ran it."""
+
+    worker: str
+    start: float
+    wall: float
+    cpu: float
+    thread_cpu: float
+
+
+def timed_call(fn: Callable[..., Any], *args: Any) -> tuple[Any, TaskTiming]:
+    """``fn(*args)`` and its :class:`TaskTiming`, measured in the process that runs it."""
+    import socket
+
+    start, t0, c0, th0 = time.time(), time.perf_counter(), time.process_time(), time.thread_time()
+    out = fn(*args)
+    timing = TaskTiming(
+        f"{socket.gethostname()}:{os.getpid()}",
+        start,
+        time.perf_counter() - t0,
+        time.process_time() - c0,
+        time.thread_time() - th0,
+    )
+    return out, timing
 
 
 class PinnedExecutor(concurrent.futures.Executor):
@@ -244,10 +279,18 @@ def run_tasks(
     *,
     cancel: Any = None,
     done: Callable[[int, int], None] | None = None,
+    timings: list[TaskTiming] | None = None,
 ) -> list[Any]:
     """``[fn(*a) for a in args]`` on ``executor``, in the order of ``args`` whatever order
     they finish in; ``done(k, n)`` after each finished task; ``cancel`` (an Event) stops the
-    loop with :class:`~auvtui.errors.Cancelled`. A task's exception is raised here."""
+    loop with :class:`~auvtui.errors.Cancelled`. A task's exception is raised here.
+    ``timings``: a list that gets each task's :class:`TaskTiming`, in the order of ``args``."""
+    if timings is not None:
+        pairs = run_tasks(
+            executor, timed_call, [(fn, *a) for a in args], cancel=cancel, done=done, timings=None
+        )
+        timings.extend(t for _, t in pairs)
+        return [out for out, _ in pairs]
     if isinstance(executor, InlineExecutor):  # one at a time: cancel and progress between tasks
         todo = list(args)
         out = []

@@ -12,12 +12,19 @@ has its own SeedSequence child), the CPU seconds per seed (this process's thread
 reaped worker processes: on a loaded machine the wall time shows the share of the cores the
 run got, the CPU time the work itself), and the load average before and after (the machine is
 shared: the target, >= 1.6x on 2 cores, assumes they are idle).
+
+Then, per executor, what its tasks took where they ran (``run_tasks(..., timings=...)``):
+the median wall and CPU seconds of a seed inside a worker, the first task of each worker
+(its compiled kernels loaded from the disk cache), the time from the loop's start to the
+first task (connecting, warming the workers), the share of the loop the workers spent in
+tasks, and the pickled size of a task's arguments (what travels to a worker per seed).
 """
 
 from __future__ import annotations
 
 import argparse
 import os
+import pickle
 import resource
 import sys
 import time
@@ -25,9 +32,11 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from auvtui.executor import INLINE, ExecutorSpec
+import numpy as np
+
+from auvtui.executor import INLINE, ExecutorSpec, TaskTiming
 from auvtui.ident.identify import condition, identify
-from auvtui.ident.refine import monte_carlo, refine_identification
+from auvtui.ident.refine import monte_carlo, monte_carlo_tasks, refine_identification
 from auvtui.pipeline import REFINE_DESPIKE_THRESHOLD, training_data
 from auvtui.sessions.files import load_session, load_session_vehicle
 
@@ -48,6 +57,12 @@ def prepared(name: str):
     return fitted, vehicle, refined.refinement, session.seed + 1000
 
 
+def monte_carlo_task_bytes(records, vehicle, res, seed: int) -> int:
+    """Bytes of one Monte Carlo task's arguments as pickled for a worker."""
+    _, _, tasks = monte_carlo_tasks(records, vehicle, res, 1, seed=seed)
+    return len(pickle.dumps(tasks[0], protocol=pickle.HIGHEST_PROTOCOL))
+
+
 def cpu_seconds() -> float:
     """CPU seconds of this process (every thread) and of its reaped children (the pool's and
     the LocalCluster's worker processes, once they have ended)."""
@@ -56,10 +71,28 @@ def cpu_seconds() -> float:
     return own.ru_utime + own.ru_stime + kids.ru_utime + kids.ru_stime
 
 
-def timed(records, vehicle, res, n: int, seed: int, spec: ExecutorSpec) -> tuple[float, dict]:
+def timed(records, vehicle, res, n: int, seed: int, spec: ExecutorSpec) -> tuple[float, dict, dict]:
+    timings: list[TaskTiming] = []
+    epoch = time.time()
     started = time.perf_counter()
-    mc = monte_carlo(records, vehicle, res, n, seed=seed, executor=spec)
-    return time.perf_counter() - started, mc
+    mc = monte_carlo(records, vehicle, res, n, seed=seed, executor=spec, timings=timings)
+    wall = time.perf_counter() - started
+    return wall, mc, {"epoch": epoch, "wall": wall, "tasks": timings}
+
+
+def task_line(name: str, run: dict) -> str:
+    """Where one executor's loop went, from its tasks' own timings."""
+    tasks: list[TaskTiming] = run["tasks"]
+    workers = sorted({t.worker for t in tasks})
+    firsts = [min((t for t in tasks if t.worker == w), key=lambda t: t.start) for w in workers]
+    rest = [t for t in tasks if t not in firsts] or tasks
+    busy = sum(t.wall for t in tasks) / (len(workers) * run["wall"])
+    lead = min(t.start for t in tasks) - run["epoch"]
+    return (
+        f"{name:30s} {len(workers):3d} {np.median([t.wall for t in rest]):9.2f} "
+        f"{np.median([t.cpu for t in rest]):8.2f} {np.median([t.thread_cpu for t in rest]):8.2f} "
+        f"{np.mean([t.wall for t in firsts]):9.2f} {lead:7.2f} {100 * busy:6.0f} %"
+    )
 
 
 def main() -> int:
@@ -77,36 +110,48 @@ def main() -> int:
     print(f"load average before: {load0[0]:.2f} (1 min), {load0[1]:.2f} (5 min); cores {os.cpu_count()}")
     rows = []
     c0 = cpu_seconds()
-    t_serial, mc_serial = timed(records, vehicle, res, args.seeds, seed, INLINE)
-    rows.append(("serial (this process)", t_serial, cpu_seconds() - c0, mc_serial))
+    t_serial, mc_serial, run = timed(records, vehicle, res, args.seeds, seed, INLINE)
+    rows.append(("serial (this process)", t_serial, cpu_seconds() - c0, mc_serial, run))
     c0 = cpu_seconds()
     with LocalCluster(
         n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1", dashboard_address=None
     ) as cluster:
-        t_dask, mc_dask = timed(
+        t_dask, mc_dask, run = timed(
             records, vehicle, res, args.seeds, seed, ExecutorSpec(scheduler=cluster.scheduler_address)
         )
-    rows.append(("Dask LocalCluster, 2 workers", t_dask, cpu_seconds() - c0, mc_dask))
+    rows.append(("Dask LocalCluster, 2 workers", t_dask, cpu_seconds() - c0, mc_dask, run))
     if not args.no_pool:
         c0 = cpu_seconds()
-        t_pool, mc_pool = timed(records, vehicle, res, args.seeds, seed, ExecutorSpec(workers=2))
-        rows.append(("local pool, 2 processes", t_pool, cpu_seconds() - c0, mc_pool))
+        t_pool, mc_pool, run = timed(records, vehicle, res, args.seeds, seed, ExecutorSpec(workers=2))
+        rows.append(("local pool, 2 processes", t_pool, cpu_seconds() - c0, mc_pool, run))
     load1 = os.getloadavg()
     print(
         f"{'executor':30s} {'seconds':>8s} {'s/seed':>7s} {'speed-up':>8s} {'CPU s/seed':>10s}"
         "  same stderr as serial"
     )
-    for name, t, cpu, mc in rows:
+    for name, t, cpu, mc, _ in rows:
         same = mc["stderr"] == mc_serial["stderr"]
         print(
             f"{name:30s} {t:8.1f} {t / args.seeds:7.2f} {t_serial / t:8.2f}x {cpu / args.seeds:10.2f}  {same}"
         )
     worst = max(
         abs(mc["stderr"][k] - mc_serial["stderr"][k]) / abs(mc_serial["stderr"][k])
-        for _, _, _, mc in rows
+        for _, _, _, mc, _ in rows
         for k in mc_serial["stderr"]
     )
     print(f"largest relative difference of a Monte Carlo stderr from serial: {worst:.3g}")
+    print(
+        "per task, measured in the worker (the first task of each worker apart; CPU: the worker "
+        "process's, all threads):"
+    )
+    print(
+        f"{'executor':30s} {'wkr':>3s} {'task wall':>9s} {'CPU':>8s} {'thread':>8s} "
+        f"{'1st task':>9s} {'to 1st':>7s} {'busy':>8s}"
+    )
+    for name, _, _, _, run in rows:
+        print(task_line(name, run))
+    one = monte_carlo_task_bytes(records, vehicle, res, seed)
+    print(f"a task's pickled arguments: {one / 1e6:.2f} MB")
     print(f"median MC / analytic stderr ratio: {mc_serial['median_ratio']:.3f} over {args.seeds} seeds")
     print(f"load average after: {load1[0]:.2f} (1 min), {load1[1]:.2f} (5 min); target: Dask >= 1.6x")
     return 0

@@ -14,6 +14,7 @@ from auvtui.executor import (
     INLINE,
     ExecutorSpec,
     InlineExecutor,
+    TaskTiming,
     check_workers,
     open_executor,
     run_tasks,
@@ -36,6 +37,17 @@ def square(x: int) -> int:
     return x * x
 
 
+def pid_and_spin(k: int) -> tuple[int, int]:
+    """(this process's id, k) after about k x 20 ms of CPU work."""
+    import os
+    import time
+
+    end = time.thread_time() + 0.02 * k
+    while time.thread_time() < end:
+        pass
+    return os.getpid(), k
+
+
 def test_task_seeds_are_the_spawned_children_whatever_runs_them():
     a, b = task_seeds(7, 5), task_seeds(7, 5)
     assert [draw(s) for s in a] == [draw(s) for s in b]
@@ -49,6 +61,22 @@ def test_results_come_back_in_submission_order_on_a_pool():
     with open_executor(ExecutorSpec(workers=2), warm=()) as pool:
         assert not isinstance(pool, InlineExecutor)
         assert run_tasks(pool, square, [(k,) for k in range(9)]) == [k * k for k in range(9)]
+
+
+def test_each_task_is_timed_where_it_ran_in_the_order_of_its_arguments():
+    import os
+
+    for spec in (INLINE, ExecutorSpec(workers=2)):
+        timings: list[TaskTiming] = []
+        with open_executor(spec, warm=()) as pool:
+            out = run_tasks(pool, pid_and_spin, [(k,) for k in (5, 0, 3)], timings=timings)
+        assert [k for _, k in out] == [5, 0, 3] and len(timings) == 3
+        for (pid, k), t in zip(out, timings):
+            assert t.worker.endswith(f":{pid}")  # measured in the process that ran it
+            # the spin is CPU time of the task's own thread (0.1 s for k = 5, none for k = 0)
+            assert 0.02 * k <= t.thread_cpu <= t.cpu + 1e-3 and t.thread_cpu <= t.wall + 0.05
+            assert t.thread_cpu < 0.02 * k + 0.05
+        assert (out[0][0] == os.getpid()) == (spec is INLINE)
 
 
 def test_inline_runs_one_at_a_time_and_stops_on_cancel():

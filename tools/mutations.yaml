@@ -96,6 +96,28 @@
   breaks: the replay of a record whose surge varies
   tests: ["tests/ident/test_refine.py::test_replay_step_equals_rk4_on_the_dense_numpy_right_hand_side"]
 
+- name: fast path's RK4 weights k3 counted as k2
+  file: auvtui/sim/replay.py
+  # the seed model's default 5-DOF path (its four stages in one loop body)
+  old: "x[i] = x[i] + dt / 6.0 * (K[0, i] + 2.0 * K[1, i] + 2.0 * K[2, i] + K[3, i])"
+  new: "x[i] = x[i] + dt / 6.0 * (K[0, i] + 2.0 * K[1, i] + 2.0 * K[1, i] + K[3, i])"
+  breaks: the replay's integration on the default path (every refinement flight)
+  tests: ["tests/sim/test_replay.py::test_the_seed_models_fast_path_is_rk4_on_the_dense_numpy_right_hand_side"]
+
+- name: roll rate of the flights without x and y with the wrong sign of r cos(phi)
+  file: auvtui/sim/replay.py
+  old: "phid = p + (q * sphi + r * cphi) * sth / cth"
+  new: "phid = p + (q * sphi - r * cphi) * sth / cth"
+  breaks: the refinement's flights (they leave x and y out) against the full replay
+  tests: ["tests/sim/test_replay.py::test_a_flight_without_x_and_y_keeps_every_other_state_to_the_bit"]
+
+- name: a task's timing taken as the whole loop's order reversed
+  file: auvtui/executor.py
+  old: "timings.extend(t for _, t in pairs)"
+  new: "timings.extend(t for _, t in reversed(pairs))"
+  breaks: the per-task timings of the executor benchmark (each seed's own worker and CPU)
+  tests: ["tests/test_executor.py::test_each_task_is_timed_where_it_ran_in_the_order_of_its_arguments"]
+
 # ---- output-error refinement ---------------------------------------------------------------
 - name: output-error residuals weighted by 1/sigma^2 instead of 1/sigma
   file: auvtui/ident/refine/windows.py

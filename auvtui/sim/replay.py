@@ -78,46 +78,19 @@ def columns(surge: bool, accelerations: bool) -> tuple[str, ...]:
 
 
 @njit
-def _stage5(
-    x: np.ndarray,
-    ui: float,
-    dr: float,
-    ds: float,
-    db: float,
-    C: np.ndarray,
-    minv: np.ndarray,
-    phys: np.ndarray,
-    f: np.ndarray,
-    out: np.ndarray,
-) -> None:
-    """Rates of the 11 rigid-body states at state ``x`` with inputs ``ui`` (u), ``dr``, ``ds``,
-    ``db`` (the seed's five equations and terms, u an input): Eq. (1)-(6) from the building blocks of
-    :mod:`auvtui.model.dynamics` with the deflections as inputs. The hydrodynamic sum
-    takes each term in its own equation only (``C[dof(k), k]``; the other entries of a
-    column are zero by construction): the same sums as ``hydrodynamic_forces`` without
-    the zero products, bit for bit, at a third of the cost (:func:`_stage5x` adds the terms
-    of EXTRA_TERMS)."""
-    m, Ix, Iy, Iz, mgh, mzg = phys[1], phys[2], phys[3], phys[4], phys[5], phys[7]
-    v, w, p, q, r = x[0], x[1], x[2], x[3], x[4]
-    phi, theta, psi = x[8], x[9], x[10]
-    u = ui
-    reg = regressors(u, v, w, p, q, r, dr, ds, db)
-    for i in range(6):
-        f[i] = 0.0
-    for k in range(_N_BASE):
-        j = _BASE_DOF[k]
-        f[j] = f[j] + C[j, k] * reg[k]
-    gY, gZ, gK, gM, gN = rigid_body_restoring(u, v, w, p, q, r, phi, theta, m, Ix, Iy, Iz, mgh, mzg)
-    f0, f1, f2, f3, f4 = f[0] + gY, f[1] + gZ, f[2] + gK, f[3] + gM, f[4] + gN
-    for i in range(5):
-        out[i] = minv[i, 0] * f0 + minv[i, 1] * f1 + minv[i, 2] * f2 + minv[i, 3] * f3 + minv[i, 4] * f4
-    xd, yd, zd, phid, thetad, psid = kinematics(u, v, w, p, q, r, phi, theta, psi)
-    out[5] = xd
-    out[6] = yd
-    out[7] = zd
-    out[8] = phid
-    out[9] = thetad
-    out[10] = psid
+def attitude_rates(
+    u: float, v: float, w: float, p: float, q: float, r: float, phi: float, theta: float
+) -> tuple[float, float, float, float]:
+    """z_dot, phi_dot, theta_dot, psi_dot of :func:`auvtui.model.dynamics.kinematics` (the
+    same expressions, so the same values to the bit) without x_dot and y_dot, which need
+    psi's sine and cosine and feed no other state."""
+    cphi, sphi = np.cos(phi), np.sin(phi)
+    cth, sth = np.cos(theta), np.sin(theta)
+    zd = -u * sth + v * cth * sphi + w * cth * cphi
+    phid = p + (q * sphi + r * cphi) * sth / cth
+    thetad = q * cphi - r * sphi
+    psid = (q * sphi + r * cphi) / cth
+    return zd, phid, thetad, psid
 
 
 @njit
@@ -134,7 +107,8 @@ def _stage5x(
     f: np.ndarray,
     out: np.ndarray,
 ) -> None:
-    """:func:`_stage5` with the terms of EXTRA_TERMS too (``n`` the propeller speed): Eq. (1)-(6) from the building blocks of
+    """Rates of the 11 rigid-body states at state ``x`` with inputs ``ui`` (u), ``dr``, ``ds``,
+    ``db`` and ``n`` (the propeller speed), u an input: Eq. (1)-(6) from the building blocks of
     :mod:`auvtui.model.dynamics` with the deflections as inputs. The hydrodynamic sum
     takes each term in its own equation only (``C[dof(k), k]``; the other entries of a
     column are zero by construction): the same sums as ``hydrodynamic_forces`` without
@@ -273,7 +247,7 @@ def _checks(x: np.ndarray, U_ref: float, L: float, surge: bool) -> tuple[int, in
 
 
 @njit
-def _replay5(
+def _replay5(  # noqa: C901 - the four RK4 stages in one compiled loop body
     x0: np.ndarray,
     dt: float,
     IN: np.ndarray,
@@ -283,28 +257,33 @@ def _replay5(
     phys: np.ndarray,
     U_ref: float,
     X: np.ndarray,
+    xy: bool,
 ) -> tuple[int, int, int]:
     """:func:`replay_kernel` of the seed's 5-DOF model and terms without accelerations (X
     (n, 11)): the default path, kept free of the extra terms, surge and acceleration branches. An empty ``INM``
-    means linear inputs (the midpoints are the means of the neighbouring samples)."""
+    means linear inputs (the midpoints are the means of the neighbouring samples).
+
+    The four stages are one loop body (a function called per stage took its arrays'
+    reference counts and its call, a quarter of the step): the rates of the seed's five
+    equations and terms at (state, u, dr, ds, db), Eq. (1)-(6) from the building blocks of
+    :mod:`auvtui.model.dynamics` with the deflections as inputs. The hydrodynamic sum takes
+    each term in its own equation only (``C[dof(k), k]``; the other entries of a column are
+    zero by construction): the same sums as ``hydrodynamic_forces`` without the zero
+    products, bit for bit, at a third of the cost. ``xy=False``: x and y stay at their
+    start values (:func:`attitude_rates`)."""
     n = IN.shape[0]
     linear = INM.shape[0] == 0
+    m, Ix, Iy, Iz, mgh, mzg = phys[1], phys[2], phys[3], phys[4], phys[5], phys[7]
+    L = phys[6]
     f = np.empty(6)
     x = np.empty(_NX)
     for i in range(_NX):
         x[i] = x0[i]
     tmp = np.empty(_NX)
-    k1 = np.empty(_NX)
-    k2 = np.empty(_NX)
-    k3 = np.empty(_NX)
-    k4 = np.empty(_NX)
-    L = phys[6]
+    K = np.empty((4, _NX))
     for i in range(_NX):
         X[0, i] = x[i]
     for k in range(n - 1):
-        _stage5(x, IN[k, 0], IN[k, 1], IN[k, 2], IN[k, 3], C, minv, phys, f, k1)
-        for i in range(_NX):
-            tmp[i] = x[i] + 0.5 * dt * k1[i]
         j = k + 1
         if linear:  # the mean of the neighbouring samples (no array of midpoints to read)
             um = 0.5 * (IN[k, 0] + IN[j, 0])
@@ -313,17 +292,50 @@ def _replay5(
             dbm = 0.5 * (IN[k, 3] + IN[j, 3])
         else:
             um, drm, dsm, dbm = INM[k, 0], INM[k, 1], INM[k, 2], INM[k, 3]
-        _stage5(tmp, um, drm, dsm, dbm, C, minv, phys, f, k2)
-        for i in range(_NX):
-            tmp[i] = x[i] + 0.5 * dt * k2[i]
-        _stage5(tmp, um, drm, dsm, dbm, C, minv, phys, f, k3)
-        for i in range(_NX):
-            tmp[i] = x[i] + dt * k3[i]
-        _stage5(tmp, IN[j, 0], IN[j, 1], IN[j, 2], IN[j, 3], C, minv, phys, f, k4)
+        for s in range(4):
+            if s == 0:
+                for i in range(_NX):
+                    tmp[i] = x[i]
+                u, dr, ds, db = IN[k, 0], IN[k, 1], IN[k, 2], IN[k, 3]
+            elif s == 3:
+                for i in range(_NX):
+                    tmp[i] = x[i] + dt * K[2, i]
+                u, dr, ds, db = IN[j, 0], IN[j, 1], IN[j, 2], IN[j, 3]
+            else:
+                for i in range(_NX):
+                    tmp[i] = x[i] + 0.5 * dt * K[s - 1, i]
+                u, dr, ds, db = um, drm, dsm, dbm
+            # the rates at (tmp, u, dr, ds, db) into K[s]
+            v, w, p, q, r = tmp[0], tmp[1], tmp[2], tmp[3], tmp[4]
+            phi, theta, psi = tmp[8], tmp[9], tmp[10]
+            reg = regressors(u, v, w, p, q, r, dr, ds, db)
+            for i in range(6):
+                f[i] = 0.0
+            for t in range(_N_BASE):
+                d = _BASE_DOF[t]
+                f[d] = f[d] + C[d, t] * reg[t]
+            gY, gZ, gK, gM, gN = rigid_body_restoring(u, v, w, p, q, r, phi, theta, m, Ix, Iy, Iz, mgh, mzg)
+            f0, f1, f2, f3, f4 = f[0] + gY, f[1] + gZ, f[2] + gK, f[3] + gM, f[4] + gN
+            for i in range(5):
+                K[s, i] = (
+                    minv[i, 0] * f0 + minv[i, 1] * f1 + minv[i, 2] * f2 + minv[i, 3] * f3 + minv[i, 4] * f4
+                )
+            if xy:
+                xd, yd, zd, phid, thetad, psid = kinematics(u, v, w, p, q, r, phi, theta, psi)
+                K[s, 5] = xd
+                K[s, 6] = yd
+            else:  # x and y feed nothing else: their rates (psi's sine and cosine) skipped
+                zd, phid, thetad, psid = attitude_rates(u, v, w, p, q, r, phi, theta)
+                K[s, 5] = 0.0
+                K[s, 6] = 0.0
+            K[s, 7] = zd
+            K[s, 8] = phid
+            K[s, 9] = thetad
+            K[s, 10] = psid
         status = 0
         bad = -1
         for i in range(_NX):
-            x[i] = x[i] + dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
+            x[i] = x[i] + dt / 6.0 * (K[0, i] + 2.0 * K[1, i] + 2.0 * K[2, i] + K[3, i])
             if not np.isfinite(x[i]):
                 status = 1
                 bad = i
@@ -331,9 +343,9 @@ def _replay5(
         if status == 0:
             status, bad = _checks(x, U_ref, L, False)
         if status != 0:
-            for j in range(k + 1, n):
+            for jj in range(k + 1, n):
                 for i in range(_NX):
-                    X[j, i] = np.nan
+                    X[jj, i] = np.nan
             return status, k + 1, bad
         for i in range(_NX):
             X[k + 1, i] = x[i]
@@ -352,6 +364,7 @@ def replay_kernel(  # noqa: C901 - one RK4 loop for surge and accelerations, in 
     phys: np.ndarray,
     U_ref: float,
     X: np.ndarray,
+    xy: bool = True,
 ) -> tuple[int, int, int]:
     """Integrate one model over the grid of the inputs ``IN`` (n, 5: u, dr, ds, db, n in
     rev/s at the samples; ``INM`` the same at the midpoints, row k at t_k + dt/2, or empty
@@ -360,11 +373,12 @@ def replay_kernel(  # noqa: C901 - one RK4 loop for surge and accelerations, in 
     + 5: the model accelerations v_dot .. r_dot at each sample after them. Returns
     (status, sample index, state index). The RK4 loops run over the 11 rigid-body states
     (a constant: the compiler unrolls them), u and the accelerations beside them; the
-    default 5-DOF path is :func:`_replay5`."""
+    default 5-DOF path is :func:`_replay5`, where ``xy=False`` leaves x and y at their start
+    values (they feed no other state; the refinement compares neither)."""
     n = IN.shape[0]
     m = X.shape[1]
     if m == _NX and phys[9] == 0.0:
-        return _replay5(x0, dt, IN, INM, C, minv, phys, U_ref, X)
+        return _replay5(x0, dt, IN, INM, C, minv, phys, U_ref, X, xy)
     surge = m == 12 or m == 17
     ns = 12 if surge else 11
     acc = m > 12

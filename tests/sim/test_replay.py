@@ -134,3 +134,75 @@ def test_replay_refuses_nonpositive_surge(nps):
     rec = _record(50, 0.02, 0.0)
     with pytest.raises(SimulationError, match="positive"):
         replay(nps, rec)
+
+
+def test_the_seed_models_fast_path_is_rk4_on_the_dense_numpy_right_hand_side(nps, U6):
+    # every term of the seed model non-zero, no extra term (the kernel's default 5-DOF path):
+    # three RK4 steps done by hand with dynamics.rates_many (numpy, the dense sum over the whole
+    # coefficient matrix), the inputs at the half steps the means of their samples
+    from auvtui.model.dynamics import BASE_TERMS, rates_many
+    from auvtui.model.vehicle import kernel_params
+
+    vehicle = nps.with_coefficients(
+        {t.name: (nps.coefficients.get(t.name) or 0.0) + 1e-3 * (1 + k % 5) for k, t in enumerate(BASE_TERMS)}
+    )
+    n, dt = 4, 0.05
+    x0 = np.array([0.2, -0.1, 0.05, 0.04, -0.08, 1.0, 2.0, 3.0, 0.1, -0.05, 0.3])
+    u = U6 * np.array([1.0, 0.98, 0.97, 0.99])
+    D = np.radians([[10.0, -5.0, 3.0], [12.0, -4.0, 2.0], [14.0, -6.0, 1.0], [11.0, -3.0, 0.0]])
+    rec = Record(
+        label="steps",
+        t=np.arange(n) * dt,
+        dt=dt,
+        u=u,
+        states=np.tile(x0, (n, 1)),
+        deflections=D,
+        L=nps.L,
+        vehicle="t",
+    )
+    params = kernel_params(vehicle, float(np.mean(u)))
+    assert params.phys[9] == 0.0  # no extra term: the fast path
+
+    def f(x, uk, dk):
+        phys = params.phys.copy()
+        phys[0] = uk
+        return rates_many(np.concatenate([x, dk])[None], dk[None], dataclasses.replace(params, phys=phys))[
+            0, :11
+        ]
+
+    x = x0.copy()
+    expect = [x.copy()]
+    for k in range(n - 1):
+        um, dm = 0.5 * (u[k] + u[k + 1]), 0.5 * (D[k] + D[k + 1])
+        k1 = f(x, u[k], D[k])
+        k2 = f(x + 0.5 * dt * k1, um, dm)
+        k3 = f(x + 0.5 * dt * k2, um, dm)
+        k4 = f(x + dt * k3, u[k + 1], D[k + 1])
+        x = x + dt / 6.0 * (k1 + 2 * k2 + 2 * k3 + k4)
+        expect.append(x.copy())
+    np.testing.assert_allclose(replay(vehicle, rec, x0).states, np.array(expect), rtol=1e-12, atol=1e-14)
+
+
+def test_a_flight_without_x_and_y_keeps_every_other_state_to_the_bit(nps, U6):
+    # the refinement's flights leave x and y out (they feed nothing else): z, the angles and
+    # the rates are the very same numbers as a full replay's, x and y stay at their start
+    from auvtui.model.maneuvers import VerticalZigzag
+    from auvtui.sim.inputs import input_arrays
+    from auvtui.sim.replay import replay_kernel, replay_params
+
+    rec = Record.from_sim(simulate(nps, VerticalZigzag(amplitude_deg=15, duration_s=40), U6, 0.05))
+    rec = dataclasses.replace(rec, deflections=rec.deflections + np.radians([8.0, 0.0, 0.0]))  # turning too
+    IN, INM = input_arrays(rec, "linear", nps)
+    C, minv, minv6, phys = replay_params(nps, float(np.mean(rec.u)))
+    assert phys[9] == 0.0
+    x0 = np.append(rec.states[0], rec.u[0])
+    x0[5:7] = [3.0, -4.0]
+    full, part = np.empty((rec.n, 11)), np.empty((rec.n, 11))
+    for X, xy in ((full, True), (part, False)):
+        status = replay_kernel(x0, rec.dt, IN, INM, C, minv, minv6, phys, float(np.mean(rec.u)), X, xy)
+        assert status[0] == 0
+    others = [i for i in range(11) if i not in (5, 6)]
+    np.testing.assert_array_equal(part[:, others], full[:, others])
+    assert np.ptp(full[:, 7]) > 0.5 and np.ptp(full[:, 10]) > 0.5  # depth and heading moved
+    np.testing.assert_array_equal(part[:, 5:7], np.tile([3.0, -4.0], (rec.n, 1)))
+    assert np.hypot(*(full[-1, 5:7] - full[0, 5:7])) > 50.0  # the full replay did travel

@@ -56,6 +56,7 @@ __getattr__, __all__ = lazy_api(
             "RefineResult",
             "free_coefficients",
             "monte_carlo",
+            "monte_carlo_tasks",
             "moved_surfaces",
             "refine",
             "refine_identification",

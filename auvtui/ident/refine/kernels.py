@@ -42,7 +42,8 @@ def fly_jobs(
     """Replay job j: window ``job_win[j]`` (samples off[w]:off[w+1] of the inputs IN and
     their midpoints INM) with coefficient set ``job_par[j]`` from ``X0[j]`` into
     X[out_off[j]:...]. One parallel call for every (window, coefficient set, start state)
-    of an evaluation."""
+    of an evaluation. x and y are not flown on the default 5-DOF path (their columns keep
+    the start values): no fit compares them."""
     for j in numba.prange(job_win.shape[0]):
         w = job_win[j]
         a, b = off[w], off[w + 1]
@@ -59,6 +60,7 @@ def fly_jobs(
             phys[p],
             urefs[w],
             X[o : o + (b - a)],
+            False,
         )
 
 

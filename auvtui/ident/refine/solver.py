@@ -19,7 +19,7 @@ from ...data.record import RECORD_INDEX, Record
 from ...errors import Cancelled, InputError
 from ...evaluate.adequacy import Adequacy, add_consistency, residual_adequacy
 from ...evaluate.candidates import Candidate
-from ...executor import INLINE, ExecutorSpec, open_executor, run_tasks, task_seeds
+from ...executor import INLINE, ExecutorSpec, TaskTiming, open_executor, run_tasks, task_seeds
 from ...model.dynamics import ACCELERATIONS, TERM_BY_NAME
 from ...model.vehicle import PHYSICAL, Vehicle, plausible_prime
 from ...progress import emit
@@ -723,31 +723,17 @@ def monte_carlo_refit(
     return [res.values[name] for name in names]
 
 
-def monte_carlo(
+def monte_carlo_tasks(
     records: Sequence[Record],
     prior: Vehicle,
     result: RefineResult,
     n: int,
     seed: int | np.random.SeedSequence = 0,
     options: RefineOptions = RefineOptions(),
-    progress: Progress | None = None,
-    cancel: threading.Event | None = None,
-    executor: ExecutorSpec | None = None,
     noise: str = "auto",
-) -> dict[str, Any]:
-    """The spread of the refined coefficients over ``n`` noise seeds (a parametric
-    bootstrap that works for simulated and logged records alike): each record's
-    inputs are flown with the refined model from the record's smoothed start, noise is
-    added to the compared channels, and the kept coefficients are refitted from the
-    refined values. ``noise``: ``white`` (of the fit's sigma_c), ``residuals`` (a moving-block
-    bootstrap of the fit's own residuals, blocks of :data:`MC_BLOCK_S` taken at the same
-    instants in every channel, so the draws keep the residuals' colour and their
-    correlation across channels) or ``auto`` (``residuals`` when the adequacy tests failed,
-    else ``white``). Draw k uses child k of ``seed`` (an int or a ``numpy.random.SeedSequence``)
-    and is refitted on ``executor`` (default: in this process), so the draws are independent
-    and the numbers do not depend on where they ran. Returns the summary stored in
-    ``result.monte_carlo``: ``n``, ``noise``, ``stderr`` per coefficient, ``ratio`` (MC /
-    analytic), ``median_ratio``, ``disagree`` (ratio outside 1/2 .. 2)."""
+) -> tuple[tuple[str, ...], str, list[tuple]]:
+    """(the refitted coefficients, the noise model, one argument tuple of
+    :func:`monte_carlo_refit` per seed) of :func:`monte_carlo`."""
     if noise not in MC_NOISE:
         raise InputError(
             f"unknown Monte Carlo noise {noise!r}", field="--monte-carlo", allowed=", ".join(MC_NOISE)
@@ -784,6 +770,37 @@ def monte_carlo(
         (clean, prior, start, names, sigmas, quick, dict(result.sigmas), in_sig, child, noise)
         for child in task_seeds(seed, n)
     ]
+    return names, noise, tasks
+
+
+def monte_carlo(
+    records: Sequence[Record],
+    prior: Vehicle,
+    result: RefineResult,
+    n: int,
+    seed: int | np.random.SeedSequence = 0,
+    options: RefineOptions = RefineOptions(),
+    progress: Progress | None = None,
+    cancel: threading.Event | None = None,
+    executor: ExecutorSpec | None = None,
+    noise: str = "auto",
+    timings: list[TaskTiming] | None = None,
+) -> dict[str, Any]:
+    """The spread of the refined coefficients over ``n`` noise seeds (a parametric
+    bootstrap that works for simulated and logged records alike): each record's
+    inputs are flown with the refined model from the record's smoothed start, noise is
+    added to the compared channels, and the kept coefficients are refitted from the
+    refined values. ``noise``: ``white`` (of the fit's sigma_c), ``residuals`` (a moving-block
+    bootstrap of the fit's own residuals, blocks of :data:`MC_BLOCK_S` taken at the same
+    instants in every channel, so the draws keep the residuals' colour and their
+    correlation across channels) or ``auto`` (``residuals`` when the adequacy tests failed,
+    else ``white``). Draw k uses child k of ``seed`` (an int or a ``numpy.random.SeedSequence``)
+    and is refitted on ``executor`` (default: in this process), so the draws are independent
+    and the numbers do not depend on where they ran. Returns the summary stored in
+    ``result.monte_carlo``: ``n``, ``noise``, ``stderr`` per coefficient, ``ratio`` (MC /
+    analytic), ``median_ratio``, ``disagree`` (ratio outside 1/2 .. 2). ``timings``: a list
+    that gets each seed's :class:`~auvtui.executor.TaskTiming` (measured where it ran)."""
+    names, noise, tasks = monte_carlo_tasks(records, prior, result, n, seed, options, noise)
     emit(progress, "refine", 0.0, f"Monte Carlo over {n} seeds on {(executor or INLINE).describe()}")
 
     def done(k: int, total: int) -> None:
@@ -791,7 +808,7 @@ def monte_carlo(
 
     try:
         with open_executor(executor or INLINE, tasks=n) as pool:
-            draws = run_tasks(pool, monte_carlo_refit, tasks, cancel=cancel, done=done)
+            draws = run_tasks(pool, monte_carlo_refit, tasks, cancel=cancel, done=done, timings=timings)
     except Cancelled:
         raise Cancelled("Monte Carlo cancelled") from None
     D = np.array(draws)
