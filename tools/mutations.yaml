@@ -60,8 +60,8 @@
 
 - name: Savitzky-Golay derivative without the sample interval
   file: auvtui/ident/equation.py
-  old: "deriv=1, delta=h,"
-  new: "deriv=1, delta=1.0,"
+  old: "acc = savgol_filter(V, win, order, deriv=1, delta=h,"
+  new: "acc = savgol_filter(V, win, order, deriv=1, delta=1.0,"
   breaks: every acceleration of derivatives savgol (per sample, not per second)
   tests: ["tests/ident/test_identify.py::test_savgol_handles_noise_better_than_paper"]
 
