@@ -44,6 +44,10 @@ DAMPING_TERMS: dict[str, str] = {
     "M_qq": "pitch",
     "N_r": "yaw",
     "N_rr": "yaw",
+    "Y_cf": "sway",  # the strip cross-flow drag (strip_cross_flow)
+    "Z_cf": "heave",
+    "M_cf": "pitch",
+    "N_cf": "yaw",
 }
 #: speed-independent rate damping (``constant_rate_damping``) and the u-proportional term it
 #: stands for: checked like it where that term is 0 (with both, only their sum at a speed

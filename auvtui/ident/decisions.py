@@ -98,6 +98,23 @@ TERM_SETS: list[TermSet] = [
         "the cross-flow drag moments M_ww, N_vv and speed-independent rate damping K_p0, M_q0, N_r0",
         groups=("cross_flow", "constant_rate_damping"),
     ),
+    TermSet(
+        "strip cross-flow",
+        "the hull's cross-flow drag as strip integrals Y_cf, N_cf, Z_cf, M_cf in place of the quadratic damping",
+        groups=("strip_cross_flow",),
+    ),
+    TermSet(
+        "strip cross-flow, constant rate damping",
+        "the strip cross-flow integrals Y_cf, N_cf, Z_cf, M_cf and speed-independent rate damping K_p0, M_q0, N_r0",
+        groups=("strip_cross_flow", "constant_rate_damping"),
+    ),
+    TermSet(
+        "strip cross-flow, constant rate damping, sway-yaw added mass",
+        "the strip cross-flow integrals, speed-independent rate damping and the sway-yaw added-mass "
+        "coupling N_vdot, Y_rdot estimated with them (the prior's coupling is rarely known)",
+        groups=("strip_cross_flow", "constant_rate_damping"),
+        free=("N_vdot", "Y_rdot"),
+    ),
 ]
 
 

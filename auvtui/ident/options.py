@@ -218,7 +218,7 @@ IDENTIFICATION_FIELDS: tuple[Field, ...] = (
     # the model structure: checked by IdentifyOptions (auvtui.ident.termsets.check_structure)
     Field("model", "choice", choices=("5dof", "6dof"),
           help="5dof: the seed's constant-surge model; 6dof: with the surge equation (logs only)"),
-    Field("extra_terms", default=(), help="term groups: propeller_torque, biases, speed_damping, cross_flow, constant_rate_damping"),
+    Field("extra_terms", default=(), help="term groups: propeller_torque, biases, speed_damping, cross_flow, strip_cross_flow, constant_rate_damping"),
     Field("free", default=(), help="freed in the output-error fit: h, z_G, added_mass or added-mass names"),
     Field("inputs", "choice", choices=("auto", "linear", "servo"),
           help="the inputs between samples: auto, linear, servo"),

@@ -12,9 +12,11 @@ them. The options that make it (the ``identification:`` block of a session):
   every training record has one, else the constant ``K_0`` u^2), ``biases`` (``Z_B``,
   ``M_B``) and ``speed_damping`` (the speed-independent linear damping ``Y_v0`` ... of the
   equations identified, ``X_u0`` in 6-DOF; only when the training spans several speeds),
-  ``cross_flow`` (the cross-flow drag moments ``M_ww`` w V, ``N_vv`` v V) and
+  ``cross_flow`` (the cross-flow drag moments ``M_ww`` w V, ``N_vv`` v V),
+  ``strip_cross_flow`` (the hull's cross-flow drag as the strip integrals ``Y_cf``, ``N_cf``,
+  ``Z_cf``, ``M_cf`` in place of the quadratic damping terms they stand for) and
   ``constant_rate_damping`` (``K_p``, ``M_q``, ``N_r`` replaced by the speed-independent
-  ``K_p0``, ``M_q0``, ``N_r0``: :data:`REPLACING_GROUPS`);
+  ``K_p0``, ``M_q0``, ``N_r0``); the last two replace seed terms: :data:`REPLACING_GROUPS`;
 * ``terms``: null (every term of the above), a list (exactly these), or ``select``
   (stepwise selection among them, :mod:`auvtui.ident.stepwise`);
 * ``free``: what the output-error refinement frees besides the coefficients: ``h`` (the
@@ -49,13 +51,38 @@ from ..model.vehicle import PHYSICAL
 
 MODELS = ("5dof", "6dof")
 #: the groups ``extra_terms`` names (the surge group comes with ``model: 6dof``)
-EXTRA_TERM_GROUPS = ("propeller_torque", "biases", "speed_damping", "cross_flow", "constant_rate_damping")
+EXTRA_TERM_GROUPS = (
+    "propeller_torque",
+    "biases",
+    "speed_damping",
+    "cross_flow",
+    "strip_cross_flow",
+    "constant_rate_damping",
+)
 #: groups that replace seed terms instead of adding beside them: replaced term -> replacement
 #: (``constant_rate_damping``: the rate damping of the moment equations does not scale with
 #: the speed, as in models written with time constants, Fossen's D = M / T; at one training
 #: speed it fits the same data as the seed's u-proportional K_p, M_q, N_r and predicts other
 #: speeds differently, so held-out data at another speed decide between them)
+#: ``strip_cross_flow``: the cross-flow drag of a slender hull summed over its stations (strip
+#: theory: each station's drag -0.5 rho Cd D |v + x r| (v + x r) dx), one term per equation
+#: in place of the polynomial quadratic terms that approximate it (Y_vv, Y_vr, Y_rr from the
+#: same integral with the pivot point off the hull, N_vr, N_rr, N_vv likewise; Z_ww, M_wq,
+#: M_qq, M_ww in the vertical plane); in a zigzag the pivot point lies on the hull and the
+#: integral is not polynomial in v and r)
 REPLACING_GROUPS: dict[str, dict[str, str]] = {
+    "strip_cross_flow": {
+        "Y_vv": "Y_cf",
+        "Y_vr": "Y_cf",
+        "Y_rr": "Y_cf",
+        "N_vr": "N_cf",
+        "N_rr": "N_cf",
+        "N_vv": "N_cf",
+        "Z_ww": "Z_cf",
+        "M_wq": "M_cf",
+        "M_qq": "M_cf",
+        "M_ww": "M_cf",
+    },
     "constant_rate_damping": {"K_p": "K_p0", "M_q": "M_q0", "N_r": "N_r0"},
 }
 SELECT = "select"
@@ -255,13 +282,18 @@ def full_term_set(
 
 def replaced_terms(options: Any) -> dict[str, str]:
     """The seed terms the groups of ``options.extra_terms`` replace (0 in the identified model)
-    and their replacements, over the equations identified (none with a ``terms`` list)."""
+    and their replacements, over the equations identified (none with a ``terms`` list; a
+    term of another extra group only when that group is asked for too)."""
     if isinstance(getattr(options, "terms", None), (list, tuple)):
         return {}
     dofs = identified_dofs(options)
+    groups = tuple(getattr(options, "extra_terms", ()))
     out: dict[str, str] = {}
-    for g in getattr(options, "extra_terms", ()):
-        out |= {k: v for k, v in REPLACING_GROUPS.get(g, {}).items() if TERM_BY_NAME[k].dof in dofs}
+    for g in groups:
+        for k, v in REPLACING_GROUPS.get(g, {}).items():
+            t = TERM_BY_NAME[k]
+            if t.dof in dofs and (t.group in ("seed", "extension") or t.group in groups):
+                out[k] = v
     return out
 
 
@@ -306,6 +338,6 @@ def free_parameters(options: Any, vehicle: Any) -> tuple[str, ...]:
 
 #: the groups' term names, for the documentation and the TUI
 GROUP_TERMS = {
-    g: EXTRA_GROUP_TERMS[g] if g in EXTRA_GROUP_TERMS else tuple(REPLACING_GROUPS[g].values())
+    g: EXTRA_GROUP_TERMS[g] if g in EXTRA_GROUP_TERMS else tuple(dict.fromkeys(REPLACING_GROUPS[g].values()))
     for g in EXTRA_TERM_GROUPS
 }

@@ -169,11 +169,13 @@ class Term:
         phi: Elementwise = 0.0,
         theta: Elementwise = 0.0,
         c: Elementwise = 1.0,
+        length: Elementwise = 1.0,
     ) -> np.ndarray:
         """This term's regressor on scalars or arrays (from :func:`all_regressors`): n the
-        propeller speed (rev/s), c = sqrt(g L) (m/s), in the units of the other arguments."""
-        value = all_regressors(u, v, w, p, q, r, dr, ds, db, n, phi, theta, c)[self.index]
-        shape = np.broadcast(u, v, w, p, q, r, dr, ds, db, n, phi, theta, c).shape
+        propeller speed (rev/s), c = sqrt(g L) (m/s), ``length`` the hull length L (1 in the
+        prime system), in the units of the other arguments."""
+        value = all_regressors(u, v, w, p, q, r, dr, ds, db, n, phi, theta, c, length)[self.index]
+        shape = np.broadcast(u, v, w, p, q, r, dr, ds, db, n, phi, theta, c, length).shape
         return np.broadcast_to(value, shape) + 0.0
 
 
@@ -231,7 +233,7 @@ def _constant_terms(first: int) -> tuple[Term, ...]:
 
 #: the groups of :data:`EXTRA_TERMS`: a session names the first three in
 #: ``identification.extra_terms``; ``surge`` comes with ``identification.model: 6dof``
-EXTRA_GROUPS = ("propeller_torque", "biases", "speed_damping", "cross_flow", "surge")
+EXTRA_GROUPS = ("propeller_torque", "biases", "speed_damping", "cross_flow", "strip_cross_flow", "surge")
 
 
 def _extra_terms(first: int) -> tuple[Term, ...]:
@@ -266,6 +268,10 @@ def _extra_terms(first: int) -> tuple[Term, ...]:
         ("X_T", "X", "g L", 0, "surge"),
         ("M_ww", "M", "w V", 0, "cross_flow"),
         ("N_vv", "N", "v V", 0, "cross_flow"),
+        ("Y_cf", "Y", "int |v + x r| (v + x r) dx / L", 0, "strip_cross_flow"),
+        ("N_cf", "N", "int x |v + x r| (v + x r) dx / L^2", 0, "strip_cross_flow"),
+        ("Z_cf", "Z", "int |w - x q| (w - x q) dx / L", 0, "strip_cross_flow"),
+        ("M_cf", "M", "-int x |w - x q| (w - x q) dx / L^2", 0, "strip_cross_flow"),
     )
     eq = {"X": "Eq. (X)", "Y": "Eq. (2)", "Z": "Eq. (3)", "K": "Eq. (4)", "M": "Eq. (5)", "N": "Eq. (6)"}
     return tuple(
@@ -354,6 +360,32 @@ def regressors(
 
 
 @register_jitable
+def strip_integrals(a: Elementwise, b: Elementwise, h: Elementwise) -> tuple[Elementwise, Elementwise]:
+    """The strip-theory cross-flow integrals of a hull from station -h to h (x forward, m):
+    (int |s| s dx, int x |s| s dx) with the cross-flow velocity s = a + x b of station x
+    (a = v, b = r in the horizontal plane; a = w, b = -q in the vertical plane).
+
+    Closed form: |s| s = sign(s) s^2 is a polynomial on each side of the station
+    x0 = -a / b where the cross-flow changes sign (the pivot point), so each integral is two
+    polynomial pieces split at x0 clipped to the hull; when s keeps its sign along the hull
+    the split point does not matter (both pieces carry the same sign), so x0 needs no care
+    at b = 0. No quadrature error, no singularity at b = 0, elementwise and numba-compilable."""
+    s_hi = a + b * h
+    s_lo = a - b * h
+    x0 = np.minimum(np.maximum(-a * b / (b * b + 1e-300), -h), h)
+    aa, ab, bb = a * a, a * b, b * b
+    h2, h3, h4 = h * h, h * h * h, h * h * h * h
+    x2, x3, x4 = x0 * x0, x0 * x0 * x0, x0 * x0 * x0 * x0
+    # int (a + x b)^2 dx and int x (a + x b)^2 dx from x0 to h and from -h to x0
+    p0_hi = aa * (h - x0) + ab * (h2 - x2) + bb * (h3 - x3) / 3.0
+    p0_lo = aa * (x0 + h) + ab * (x2 - h2) + bb * (x3 + h3) / 3.0
+    p1_hi = aa * (h2 - x2) / 2.0 + 2.0 * ab * (h3 - x3) / 3.0 + bb * (h4 - x4) / 4.0
+    p1_lo = aa * (x2 - h2) / 2.0 + 2.0 * ab * (x3 + h3) / 3.0 + bb * (x4 - h4) / 4.0
+    g_hi, g_lo = np.sign(s_hi), np.sign(s_lo)
+    return g_hi * p0_hi + g_lo * p0_lo, g_hi * p1_hi + g_lo * p1_lo
+
+
+@register_jitable
 def extra_regressors(
     u: Elementwise,
     v: Elementwise,
@@ -368,10 +400,14 @@ def extra_regressors(
     phi: Elementwise,
     theta: Elementwise,
     c: Elementwise,
+    length: Elementwise,
 ) -> tuple[Elementwise, ...]:
     """Regressor of every term of :data:`EXTRA_TERMS`, in that order: ``n`` the propeller
-    speed (rev/s), ``c`` = sqrt(g L) (m/s; g L is c^2)."""
+    speed (rev/s), ``c`` = sqrt(g L) (m/s; g L is c^2), ``length`` the hull length L (m; 1 in
+    the prime system) over which :func:`strip_integrals` runs."""
     an = np.abs(n)
+    yh, nh = strip_integrals(v, r, 0.5 * length)
+    zh, mh = strip_integrals(w, -q, 0.5 * length)
     V = np.sqrt(v * v + w * w)
     hs = c * c * np.cos(theta) * np.cos(phi)
     uu = u * u
@@ -405,6 +441,10 @@ def extra_regressors(
         c * c + 0.0 * v,  # X_T   constant thrust
         w * V,  # M_ww  cross-flow drag moment (Prestero's M_w|w|)
         v * V,  # N_vv  (Prestero's N_v|v|)
+        yh / length,  # Y_cf  strip cross-flow drag of the hull, horizontal plane
+        nh / (length * length),  # N_cf
+        zh / length,  # Z_cf  vertical plane (heave velocity w - x q at station x)
+        -mh / (length * length),  # M_cf
     )
 
 
@@ -422,11 +462,13 @@ def all_regressors(
     phi: Elementwise = 0.0,
     theta: Elementwise = 0.0,
     c: Elementwise = 1.0,
+    length: Elementwise = 1.0,
 ) -> tuple[Elementwise, ...]:
     """:func:`regressors` then :func:`extra_regressors`: every term of :data:`ALL_TERMS`
-    (numpy; the identification's regressor matrix and :meth:`Term.function`)."""
+    (numpy; the identification's regressor matrix and :meth:`Term.function`; ``length`` the
+    hull length, 1 in the prime system)."""
     return regressors(u, v, w, p, q, r, dr, ds, db) + extra_regressors(
-        u, v, w, p, q, r, dr, ds, db, n, phi, theta, c
+        u, v, w, p, q, r, dr, ds, db, n, phi, theta, c, length
     )
 
 
@@ -599,14 +641,15 @@ def accelerations(
     mzg: Elementwise,
     c: Elementwise,
     extra: Elementwise,
+    length: Elementwise,
 ) -> tuple[Elementwise, Elementwise, Elementwise, Elementwise, Elementwise]:
     """Eq. (1) solved for (v_dot, w_dot, p_dot, q_dot, r_dot): inverse mass matrix
     times the forces of Eq. (2)-(6). ``extra`` != 0 adds the terms of :data:`EXTRA_TERMS`
-    (no propeller signal here: n = 0; ``c`` = sqrt(g L))."""
+    (no propeller signal here: n = 0; ``c`` = sqrt(g L), ``length`` = L)."""
     reg = regressors(u, v, w, p, q, r, dr, ds, db)
     hY, hZ, hK, hM, hN = hydrodynamic_forces(reg, C)
     if extra != 0.0:
-        ereg = extra_regressors(u, v, w, p, q, r, dr, ds, db, 0.0 * v, phi, theta, c)
+        ereg = extra_regressors(u, v, w, p, q, r, dr, ds, db, 0.0 * v, phi, theta, c, length)
         hY, hZ, hK, hM, hN = extra_forces(ereg, C, hY, hZ, hK, hM, hN)
     gY, gZ, gK, gM, gN = rigid_body_restoring(u, v, w, p, q, r, phi, theta, m, Ix, Iy, Iz, mgh, mzg)
     f0, f1, f2, f3, f4 = hY + gY, hZ + gZ, hK + gK, hM + gM, hN + gN
@@ -657,13 +700,14 @@ def accelerations6(
     mgh: Elementwise,
     mzg: Elementwise,
     c: Elementwise,
+    length: Elementwise,
 ) -> tuple[Elementwise, Elementwise, Elementwise, Elementwise, Elementwise, Elementwise]:
     """The 6-DOF Eq. (1) solved for (v_dot, w_dot, p_dot, q_dot, r_dot, u_dot): the seed's
     five equations with u a state, and the surge equation; ``n`` the propeller speed
-    (rev/s), ``minv6`` the inverse 6x6 mass matrix (rows and columns Y Z K M N X)."""
+    (rev/s), ``minv6`` the inverse 6x6 mass matrix (rows and columns Y Z K M N X), ``length`` = L."""
     reg = regressors(u, v, w, p, q, r, dr, ds, db)
     hY, hZ, hK, hM, hN = hydrodynamic_forces(reg, C)
-    ereg = extra_regressors(u, v, w, p, q, r, dr, ds, db, n, phi, theta, c)
+    ereg = extra_regressors(u, v, w, p, q, r, dr, ds, db, n, phi, theta, c, length)
     hY, hZ, hK, hM, hN = extra_forces(ereg, C, hY, hZ, hK, hM, hN)
     base = C.shape[1] - len(ereg)
     hX = 0.0 * reg[0]
@@ -704,7 +748,7 @@ def state_rates(
     phi, theta, psi = x[8], x[9], x[10]
     dr, ds, db = x[11], x[12], x[13]
     vd, wd, pd, qd, rd = accelerations(
-        v, w, p, q, r, phi, theta, dr, ds, db, u, C, minv, m, Ix, Iy, Iz, mgh, mzg, phys[8], phys[9]
+        v, w, p, q, r, phi, theta, dr, ds, db, u, C, minv, m, Ix, Iy, Iz, mgh, mzg, phys[8], phys[9], phys[6]
     )
     xd, yd, zd, phid, thetad, psid = kinematics(u, v, w, p, q, r, phi, theta, psi)
     drd = servo_rate(dr, cmd[0], servo[0, 0], servo[0, 1], servo[0, 2])

@@ -150,7 +150,7 @@ def _stage5x(
     for k in range(_N_BASE):
         j = _BASE_DOF[k]
         f[j] = f[j] + C[j, k] * reg[k]
-    ereg = extra_regressors(u, v, w, p, q, r, dr, ds, db, n, phi, theta, c)
+    ereg = extra_regressors(u, v, w, p, q, r, dr, ds, db, n, phi, theta, c, phys[6])
     for k in range(_N_EXTRA):
         j = _EXTRA_DOF[k]
         f[j] = f[j] + C[j, _N_BASE + k] * ereg[k]
@@ -200,7 +200,7 @@ def _stage6(
     for k in range(_N_BASE):
         j = _BASE_DOF[k]
         f[j] = f[j] + C[j, k] * reg[k]
-    ereg = extra_regressors(u, v, w, p, q, r, dr, ds, db, n, phi, theta, c)
+    ereg = extra_regressors(u, v, w, p, q, r, dr, ds, db, n, phi, theta, c, phys[6])
     for k in range(_N_EXTRA):
         j = _EXTRA_DOF[k]
         f[j] = f[j] + C[j, _N_BASE + k] * ereg[k]
@@ -606,8 +606,8 @@ def _accelerations(
     return acc
 
 
-def _masses(phys: np.ndarray) -> tuple[float, float, float, float, float, float, float]:
-    """(m, Ix, Iy, Iz, m g h, m z_G, c) of ``phys``: the constants accelerations6 takes."""
+def _masses(phys: np.ndarray) -> tuple[float, float, float, float, float, float, float, float]:
+    """(m, Ix, Iy, Iz, m g h, m z_G, c, L) of ``phys``: the constants accelerations6 takes."""
     return (
         float(phys[1]),
         float(phys[2]),
@@ -616,6 +616,7 @@ def _masses(phys: np.ndarray) -> tuple[float, float, float, float, float, float,
         float(phys[5]),
         float(phys[7]),
         float(phys[8]),
+        float(phys[6]),
     )
 
 

@@ -70,7 +70,7 @@ def test_term_set_of_each_option():
     )
     assert "X_T" in full_term_set(six_opts, propeller=False).terms
     sets = candidate_term_sets(o, propeller=True, several_speeds=True)
-    assert sets[0].terms == tuple(t.name for t in TERMS) and len(sets) == 7
+    assert sets[0].terms == tuple(t.name for t in TERMS) and len(sets) == 8
     cross = full_term_set(IdentifyOptions(extra_terms=("cross_flow",)), propeller=False)
     assert set(cross.terms) - {t.name for t in TERMS} == {"M_ww", "N_vv"}
     assert cross.of("N")[-1] == "N_vv" and "M_ww" in cross.of("M")
@@ -188,6 +188,32 @@ def test_cross_flow_moments_recovered(nps, U6):
     seed = identify(recs, truth, dataclasses.replace(o, extra_terms=()))
     assert "N_vv" not in seed.coefficients
     assert seed.dofs["N"].diagnostics.r2 < 1 - 1e-6 < res.dofs["N"].diagnostics.r2
+
+
+STRIP_REPLACED = ("Y_vv", "Y_vr", "Y_rr", "N_vr", "N_rr", "Z_ww", "M_wq", "M_qq")
+
+
+def test_strip_cross_flow_recovered(nps, U6):
+    """A hull whose cross-flow drag is the strip integral (Y_cf, N_cf, Z_cf, M_cf, the seed's
+    quadratic damping at 0) flown with known values: the group recovers them exactly in the
+    prime system and reports the quadratic terms as replaced; the seed's polynomial terms fit
+    the same data worse in each of the four equations (pivot point on the hull in part)."""
+    truth = nps.with_coefficients({k: 0.0 for k in STRIP_REPLACED})
+    truth = truth.with_coefficients({"Y_cf": -0.08, "N_cf": -0.05, "Z_cf": -0.07, "M_cf": -0.03})
+    recs = [fly(truth, lambda t: np.full_like(t, U6), k=k) for k in range(2)]
+    o = IdentifyOptions(extra_terms=("strip_cross_flow",), derivatives="measured")
+    ts = full_term_set(o, propeller=False)
+    assert {"Y_cf", "N_cf", "Z_cf", "M_cf"} <= set(ts.terms) and not set(STRIP_REPLACED) & set(ts.terms)
+    res = identify(recs, nps, o)
+    for k in ("Y_cf", "N_cf", "Z_cf", "M_cf", "Y_v", "N_v", "N_r", "Z_w", "M_w", "M_q"):
+        assert res.coefficients[k].identified == pytest.approx(truth.coefficients[k], rel=1e-6), k
+    assert res.left_out() == {k: 0.0 for k in STRIP_REPLACED}
+    assert "replaced by N_cf" in res.coefficients["N_rr"].reason
+    seed = identify(recs, nps, dataclasses.replace(o, extra_terms=()))
+    for dof in ("Y", "Z", "M", "N"):
+        # unexplained share: round-off with the group, far above it without
+        left, left_seed = (1 - f.dofs[dof].diagnostics.r2 for f in (res, seed))
+        assert left < 1e-10 and left_seed > 1e-8 and left_seed > 1e3 * left, (dof, left, left_seed)
 
 
 def test_constant_rate_damping_replaces_the_u_proportional_terms(nps, U6):

@@ -66,6 +66,12 @@ BY_HAND = {
     "X_T": 12.96,
     "M_ww": -0.05 * 0.11180339887498948,  # w V, V = sqrt(0.1^2 + 0.05^2)
     "N_vv": 0.1 * 0.11180339887498948,  # v V
+    # strip cross-flow, L = 1: v + x r and w - x q keep their sign along the hull here, so
+    # int |s| s dx = sign (a^2 L + b^2 L^3 / 12) and int x |s| s dx = sign a b L^3 / 6
+    "Y_cf": 0.01 + 0.0016 / 12,  # v = 0.1, r = -0.04, s > 0
+    "N_cf": 0.1 * -0.04 / 6,
+    "Z_cf": -(0.0025 + 0.0009 / 12),  # w = -0.05, -q = -0.03, s < 0
+    "M_cf": -(-(-0.05 * -0.03) / 6),  # minus int x |s| s dx
 }
 
 
@@ -210,3 +216,60 @@ def test_vehicle_file_reads_and_writes_the_new_terms(remus):
     assert back.coefficients == remus.coefficients and back.added_mass == remus.added_mass
     d2 = back.with_coefficients({"K_nn": 1e-4, "X_udot": 0.0}).to_dict()
     assert d2["coefficients"]["K_nn"] == 1e-4 and "X_udot" not in d2["added_mass"]
+
+
+# (a, b, h): cross-flow s = a + x b on stations -h..h; pivot on the hull (|a| < |b| h) in the
+# first four, off it or without rotation in the rest
+STRIP_CASES = [
+    (0.1, 0.3, 0.8),
+    (-0.05, 0.3, 0.5),
+    (0.0, 0.3, 0.8),
+    (0.02, -0.4, 0.665),
+    (0.3, -0.1, 0.8),
+    (-0.2, 0.05, 0.665),
+    (0.2, 0.0, 0.8),
+    (0.0, 0.0, 1.0),
+]
+
+
+@pytest.mark.parametrize("a,b,h", STRIP_CASES)
+def test_strip_integrals_match_quadrature(a, b, h):
+    """The closed form of the strip cross-flow integrals against scipy's adaptive quadrature
+    (split at the pivot point, where |s| s has its kink)."""
+    from scipy.integrate import quad
+
+    from auvtui.model.dynamics import strip_integrals
+
+    points = [-a / b] if b != 0.0 and abs(a / b) < h else None
+    i0 = quad(lambda x: abs(a + x * b) * (a + x * b), -h, h, points=points, epsabs=1e-15)[0]
+    i1 = quad(lambda x: x * abs(a + x * b) * (a + x * b), -h, h, points=points, epsabs=1e-15)[0]
+    got0, got1 = strip_integrals(a, b, h)
+    assert got0 == pytest.approx(i0, rel=1e-10, abs=1e-15)
+    assert got1 == pytest.approx(i1, rel=1e-10, abs=1e-15)
+
+
+def test_strip_cross_flow_regressors_in_si_and_prime(remus):
+    """Y_cf, N_cf (and Z_cf, M_cf in the vertical plane, w - x q at station x) in SI with the
+    hull length are U^2 times the prime regressors (v' = v / U, r' = r L / U, L' = 1): so the
+    prime coefficient is force / (0.5 rho L^2 U^2 regressor'); the numpy arrays elementwise."""
+    from scipy.integrate import quad
+
+    L, U = remus.L, 1.7
+    v, w, q, r = (
+        np.array([0.05, -0.2]),
+        np.array([-0.03, 0.01]),
+        np.array([0.02, -0.1]),
+        np.array([0.15, 0.1]),
+    )
+    si = all_regressors(U, v, w, 0.0, q, r, 0.0, 0.0, 0.0, length=L)
+    prime = all_regressors(1.0, v / U, w / U, 0.0, q * L / U, r * L / U, 0.0, 0.0, 0.0, length=1.0)
+    for name in ("Y_cf", "N_cf", "Z_cf", "M_cf"):
+        k = TERM_BY_NAME[name].index
+        np.testing.assert_allclose(si[k], U * U * prime[k], rtol=1e-12)
+    # the sway force of sample 0 by quadrature over the hull: station x moves sideways at v + x r
+    y = quad(lambda x: abs(v[0] + x * r[0]) * (v[0] + x * r[0]), -L / 2, L / 2, points=[-v[0] / r[0]])[0]
+    n = quad(lambda x: x * abs(v[0] + x * r[0]) * (v[0] + x * r[0]), -L / 2, L / 2, points=[-v[0] / r[0]])[0]
+    m = quad(lambda x: -x * abs(w[1] - x * q[1]) * (w[1] - x * q[1]), -L / 2, L / 2, points=[w[1] / q[1]])[0]
+    assert si[TERM_BY_NAME["Y_cf"].index][0] == pytest.approx(y / L, rel=1e-10)
+    assert si[TERM_BY_NAME["N_cf"].index][0] == pytest.approx(n / L**2, rel=1e-10)
+    assert si[TERM_BY_NAME["M_cf"].index][1] == pytest.approx(m / L**2, rel=1e-10)

@@ -253,7 +253,7 @@ def test_six_dof_accelerations_solve_fossens_equations(nu, tmp_path):
     ph = params.phys
     acc = np.array(
         accelerations6(
-            v, w, p, q, r, phi, theta, 0.0, 0.0, 0.0, u, 0.0, C, params.minv6, *ph[1:6], ph[7], ph[8]
+            v, w, p, q, r, phi, theta, 0.0, 0.0, 0.0, u, 0.0, C, params.minv6, *ph[1:6], ph[7], ph[8], ph[6]
         )
     )
     s3, s4, s5 = (0.5 * 1025.0 * 5.3**k for k in (3, 4, 5))
