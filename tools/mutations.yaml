@@ -365,3 +365,46 @@
   new: "    return A, B, ss, n, int(max_lag)"
   breaks: the refinement's intervals 1-2 % narrower than the sandwich's
   tests: ["tests/ident/test_refine.py::test_the_sandwich_summed_block_by_block_is_the_sandwich"]
+
+# ---- strip cross-flow: the integrals, the replaced terms, the estimated extent --------------
+- name: strip integral's sign aft of the pivot point taken from the bow
+  file: auvtui/model/dynamics.py
+  old: "    g_hi, g_lo = np.sign(s_hi), np.sign(s_lo)"
+  new: "    g_hi, g_lo = np.sign(s_hi), np.sign(s_hi)"
+  breaks: the cross-flow drag when the pivot point lies on the hull (zigzags)
+  tests: [tests/model/test_extra_terms.py]
+
+- name: vertical-plane cross-flow w + x q instead of w - x q
+  file: auvtui/model/dynamics.py
+  old: "    zh, mh = strip_integrals(w, -q, 0.5 * length)"
+  new: "    zh, mh = strip_integrals(w, q, 0.5 * length)"
+  breaks: the heave cross-flow and its pitch moment (Z_cf, M_cf)
+  tests: [tests/model/test_extra_terms.py]
+
+- name: strip cross-flow does not replace N_rr
+  file: auvtui/ident/termsets.py
+  old: "        \"N_rr\": \"N_cf\",\n"
+  new: ""
+  breaks: the polynomial r|r| fitted beside the strip integral it is part of
+  tests: [tests/ident/test_structures.py]
+
+- name: strip cross-flow extent not estimated
+  file: auvtui/ident/identify.py
+  old: "    return float(found.x) if found.success and found.fun <= crit[j] else float(STRIP_EXTENTS[j])"
+  new: "    return 1.0"
+  breaks: a hull whose cross-flow length is not the prior's L (PVS's 1.6 m REMUS against 1.33 m)
+  tests: [tests/ident/test_structures.py]
+
+- name: the replay's accelerations integrate the strip terms over L, not the extent
+  file: auvtui/sim/replay.py
+  old: "        float(phys[10]),"
+  new: "        float(phys[6]),"
+  breaks: the model accelerations of a vehicle with cross_flow_extent != 1
+  tests: [tests/ident/test_structures.py]
+
+- name: the strip extent not carried by the sway-yaw group of a hybrid
+  file: auvtui/evaluate/candidates.py
+  old: "        return \"Y\""
+  new: "        return \"c\""
+  breaks: a hybrid with the strip terms of one candidate and the extent of none
+  tests: [tests/evaluate/test_candidates.py]

@@ -40,7 +40,7 @@ import numpy as np
 from ..data.record import RECORD_INDEX
 from ..errors import InputError
 from ..model.dynamics import TERM_BY_NAME
-from ..model.vehicle import Vehicle, plausible_prime
+from ..model.vehicle import CROSS_FLOW_EXTENT, Vehicle, plausible_prime
 from .ittc import fit_percent
 from .validate import flies_surge, measured_initial_state
 
@@ -91,7 +91,10 @@ class Candidate:
 
 
 def dof_of(name: str) -> str:
-    """The equation a coefficient belongs to (a term's DOF; an added-mass name's first letter)."""
+    """The equation a coefficient belongs to (a term's DOF; an added-mass name's first letter;
+    the strip cross-flow extent goes with sway and yaw, the equations that estimate it best)."""
+    if name == CROSS_FLOW_EXTENT:
+        return "Y"
     term = TERM_BY_NAME.get(name)
     return term.dof if term is not None else name[:1]
 

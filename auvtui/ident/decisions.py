@@ -124,6 +124,7 @@ def equation_error_values(identification: Identification) -> dict[str, float]:
     return (
         identification.left_out()
         | dict(identification.added_mass)
+        | dict(identification.geometry)
         | {
             k: float(c.identified)
             for k, c in identification.coefficients.items()
@@ -229,7 +230,7 @@ def refined_candidates(identification: Identification) -> list[Candidate]:
     ref = identification.refinement
     if ref is None:
         return []
-    zero = identification.left_out()  # the refinement flew them at 0
+    zero = identification.left_out() | identification.geometry  # as the refinement flew them
     out = [
         Candidate(
             "output error", "output-error", zero | ref.model_values, ref.folds or None, f"the {ref.kept}"

@@ -283,9 +283,10 @@ def condition(results: Sequence, options: IdentifyOptions) -> tuple[list, dict[s
     return out, total
 
 
-def regressor_matrix(data: PrimeData, names: Sequence[str]) -> np.ndarray:
+def regressor_matrix(data: PrimeData, names: Sequence[str], extent: float = 1.0) -> np.ndarray:
     """Eq. (8)-(9): the regressor rows of the named terms (prime, u' = 1; the propeller
-    speed n' = n L / U and c' = sqrt(g L) / U of each sample)."""
+    speed n' = n L / U and c' = sqrt(g L) / U of each sample; the strip cross-flow
+    integrals over ``extent`` x L, the hull length 1 in the prime system)."""
     n_prop = data.n_prop if data.n_prop is not None else 0.0
     c = data.c if data.c is not None else 1.0
     reg = all_regressors(
@@ -302,6 +303,7 @@ def regressor_matrix(data: PrimeData, names: Sequence[str]) -> np.ndarray:
         data.phi,
         data.theta,
         c,
+        extent,
     )
     n = data.n
     return (

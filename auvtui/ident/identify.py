@@ -51,7 +51,7 @@ import numpy as np
 
 from ..errors import Cancelled, InputError
 from ..model.dynamics import ADDED_MASS_BY_NAME, DOF_NAMES, DOFS, TERM_BY_NAME, TERMS_BY_DOF
-from ..model.vehicle import MAX_PRIME, Vehicle
+from ..model.vehicle import CROSS_FLOW_EXTENT, MAX_PRIME, Vehicle
 from ..progress import ProgressCallback, emit
 from .equation import (  # noqa: F401 - the data side of Eq. (7)-(9), importable from here as before
     AUTO_SAVGOL_WINDOW_S,
@@ -155,12 +155,12 @@ def has_propeller(results: Sequence) -> bool:
 
 
 def _select(
-    data: PrimeData, names: tuple[str, ...], y: np.ndarray
+    data: PrimeData, names: tuple[str, ...], y: np.ndarray, extent: float = 1.0
 ) -> tuple[tuple[str, ...], tuple[str, ...], StepwiseResult]:
     """(terms kept, terms left out, the selection) of one equation by stepwise regression
     (:mod:`auvtui.ident.stepwise`): the constant terms are the intercept, always in; an
     unexcited term is left for the fit to report as such."""
-    X = regressor_matrix(data, names)
+    X = regressor_matrix(data, names, extent)
     rms = np.sqrt(np.mean(X * X, axis=0))
     const = [n for n in names if TERM_BY_NAME[n].is_constant]
     cand = [k for k, n in enumerate(names) if n not in const and rms[k] > EXCITATION_FLOOR]
@@ -252,6 +252,57 @@ def added_mass_corrected(
     beta = np.linalg.lstsq(full / scale, y, rcond=None)[0] / scale
     d = beta[-len(mine) :]
     return y - A @ d, {a.name: float(vehicle.added_mass[a.name] + d[k]) for k, a in enumerate(mine)}
+
+
+#: the extents (fractions of L) tried for the strip cross-flow integrals: a hull's effective
+#: cross-flow length is not its nominal length (rounded ends carry little, fins and a shroud
+#: add at the tail, and a prior's L may be another vehicle's)
+STRIP_EXTENTS = tuple(0.6 + 0.05 * k for k in range(25))  # 0.6 .. 1.8
+
+
+def strip_extent(
+    data: PrimeData,
+    structure: TermSet,
+    T: dict[str, np.ndarray],
+    dofs: Sequence[str],
+    vehicle: Vehicle,
+    freed: Sequence[str] = (),
+) -> float | None:
+    """The extent e (stations -e L/2 .. e L/2) of the strip cross-flow integrals by profile
+    least squares: for a given e every equation with a strip term is fitted by least squares
+    (with the freed added mass of its row, as the fit itself); the criterion is the sum over
+    those equations of n log(residual sum of squares), the Gaussian likelihood with each
+    equation's own noise level. Its least value on :data:`STRIP_EXTENTS` is refined by
+    Brent's method between the neighbours. None when the structure has no strip term. The
+    extent enters the regressors nonlinearly (where the pivot point lies on the hull), so it
+    is found here once and then held, like the prior's mass properties."""
+    from scipy.optimize import minimize_scalar
+
+    eqs = [d for d in dofs if any(TERM_BY_NAME[n].group == "strip_cross_flow" for n in structure.of(d))]
+    if not eqs:
+        return None
+
+    def criterion(e: float) -> float:
+        total = 0.0
+        for dof in eqs:
+            names = structure.of(dof)
+            X = regressor_matrix(data, names, e)
+            y, _ = added_mass_corrected(data, dof, X, names, T[dof], vehicle, freed)
+            cols = [X] + ([np.ones((len(y), 1))] if any(TERM_BY_NAME[n].is_constant for n in names) else [])
+            G = np.column_stack(cols)
+            ok = np.all(np.isfinite(G), axis=1) & np.isfinite(y)
+            scale = np.sqrt(np.mean(G[ok] ** 2, axis=0))
+            scale[~(scale > 0)] = 1.0
+            beta = np.linalg.lstsq(G[ok] / scale, y[ok], rcond=None)[0]
+            rss = float(np.sum((y[ok] - (G[ok] / scale) @ beta) ** 2))
+            total += int(ok.sum()) * math.log(max(rss, 1e-300))
+        return total
+
+    crit = [criterion(e) for e in STRIP_EXTENTS]
+    j = int(np.argmin(crit))
+    lo, hi = STRIP_EXTENTS[max(j - 1, 0)], STRIP_EXTENTS[min(j + 1, len(crit) - 1)]
+    found = minimize_scalar(criterion, bounds=(lo, hi), method="bounded", options={"xatol": 1e-7})
+    return float(found.x) if found.success and found.fun <= crit[j] else float(STRIP_EXTENTS[j])
 
 
 @dataclass
@@ -504,6 +555,9 @@ def identify(
     selections: dict[str, StepwiseResult] = {}
     freed_added_mass = tuple(n for n in free_parameters(options, vehicle) if n in ADDED_MASS_BY_NAME)
     added_mass: dict[str, float] = {}
+    extent = strip_extent(data, structure, T, dof_list, vehicle, freed_added_mass)
+    geometry = {} if extent is None else {CROSS_FLOW_EXTENT: extent}
+    length = vehicle.cross_flow_extent if extent is None else extent
     for i, dof in enumerate(dof_list):
         if cancel is not None and cancel.is_set():
             raise Cancelled("identification cancelled")
@@ -517,8 +571,8 @@ def identify(
         )
         left_out: tuple[str, ...] = ()
         if options.terms == SELECT and names:
-            names, left_out, selections[dof] = _select(data, names, T[dof])
-        X = regressor_matrix(data, names)
+            names, left_out, selections[dof] = _select(data, names, T[dof], length)
+        X = regressor_matrix(data, names, length)
         target = T[dof]
         if freed_added_mass:
             target, found = added_mass_corrected(data, dof, X, names, target, vehicle, freed_added_mass)
@@ -564,4 +618,5 @@ def identify(
         else structure,
         selection=selections,
         added_mass=added_mass,
+        geometry=geometry,
     )

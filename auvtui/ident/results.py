@@ -140,6 +140,9 @@ class Identification:
     selection: dict[str, StepwiseResult] = field(default_factory=dict)  # per equation, ``select``
     # added-mass terms ``free`` names, estimated by the equation error too (prime; empty: none)
     added_mass: dict[str, float] = field(default_factory=dict)
+    # geometry the equation error estimates with its terms (the strip cross-flow terms'
+    # ``cross_flow_extent``); put on the prior with the coefficients
+    geometry: dict[str, float] = field(default_factory=dict)
 
     def structure(self) -> dict[str, Any] | None:
         """The model structure when it is not the seed model's default (for results.yaml):
@@ -159,6 +162,7 @@ class Identification:
             out["selected"] = {d: list(r.terms) for d, r in self.dofs.items() if d in self.selection}
         if o.free:
             out["free"] = list(o.free)
+        out |= self.geometry
         ref = self.refinement
         if ref is not None and (ref.channels != CHANNELS or ref.reconstruction != "linear"):
             out["channels"] = list(ref.channels)
@@ -201,7 +205,7 @@ class Identification:
         if self.model_values is not None:
             values = {k: v for k, v in self.model_values.items() if plausible_prime(v)}
             return vehicle.with_coefficients(values, name=name or f"{vehicle.name}-identified")
-        left_out = self.left_out()
+        left_out = self.left_out() | self.geometry
         if self.refinement is not None:
             values = {k: v for k, v in self.refinement.model_values.items() if plausible_prime(v)}
             return vehicle.with_coefficients(

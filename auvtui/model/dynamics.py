@@ -740,7 +740,7 @@ def state_rates(
     ``x`` is indexed by state (x[0] = v ...): a 1-D state, or a (14, N) array of
     N states at once. ``cmd`` holds the commanded deflections (rad) of rudder,
     stern plane, bow plane; ``phys`` = (u, m, Ix, Iy, Iz, m g h, L, m z_G, sqrt(g L),
-    extra) in SI (:data:`PHYS`); ``servo`` rows = surfaces, columns = (max rad, rate rad/s,
+    extra, strip length) in SI (:data:`PHYS`); ``servo`` rows = surfaces, columns = (max rad, rate rad/s,
     time constant s)."""
     u, m, Ix, Iy, Iz, mgh = phys[0], phys[1], phys[2], phys[3], phys[4], phys[5]
     mzg = phys[7]
@@ -748,7 +748,7 @@ def state_rates(
     phi, theta, psi = x[8], x[9], x[10]
     dr, ds, db = x[11], x[12], x[13]
     vd, wd, pd, qd, rd = accelerations(
-        v, w, p, q, r, phi, theta, dr, ds, db, u, C, minv, m, Ix, Iy, Iz, mgh, mzg, phys[8], phys[9], phys[6]
+        v, w, p, q, r, phi, theta, dr, ds, db, u, C, minv, m, Ix, Iy, Iz, mgh, mzg, phys[8], phys[9], phys[10]
     )
     xd, yd, zd, phid, thetad, psid = kinematics(u, v, w, p, q, r, phi, theta, psi)
     drd = servo_rate(dr, cmd[0], servo[0, 0], servo[0, 1], servo[0, 2])
@@ -760,8 +760,9 @@ def state_rates(
 #: the entries of ``phys``, the kernels' physical constants (SI): the surge speed (constant
 #: surge), mass, inertias, m g h, L, m z_G, c = sqrt(g L) (the reference speed of the
 #: speed-independent terms) and ``extra`` (1 when a term of EXTRA_TERMS in the five seed
-#: equations is non-zero: the kernels then add them, else they skip their regressors)
-PHYS = ("u", "m", "Ix", "Iy", "Iz", "mgh", "L", "mzg", "c", "extra")
+#: equations is non-zero: the kernels then add them, else they skip their regressors) and the
+#: length the strip cross-flow integrals run over (the vehicle's cross_flow_extent x L)
+PHYS = ("u", "m", "Ix", "Iy", "Iz", "mgh", "L", "mzg", "c", "extra", "Lcf")
 
 
 @dataclass(frozen=True)
@@ -770,7 +771,7 @@ class KernelParams:
 
     C: np.ndarray  # (6, N_TERMS) SI coefficients, rows Y, Z, K, M, N, X
     minv: np.ndarray  # (5, 5) inverse SI mass matrix of Eq. (1)
-    phys: np.ndarray  # (10,) see PHYS
+    phys: np.ndarray  # (11,) see PHYS
     servo: np.ndarray  # (3, 3) max rad, rate rad/s, time constant s
     minv6: np.ndarray | None = None  # (6, 6) inverse of the 6-DOF Eq. (1), rows Y Z K M N X
 

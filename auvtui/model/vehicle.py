@@ -88,6 +88,9 @@ class Vehicle:
     design_speed: float
     description: str = ""
     z_G: float = 0.0  # m, centre of gravity below the body origin (Fossen r_G = (0, 0, z_G))
+    # the strip cross-flow integrals run over stations -e L/2 .. e L/2 (e = 1: the hull length;
+    # the equation error estimates e when it fits the strip_cross_flow terms)
+    cross_flow_extent: float = 1.0
     notes: str = ""
     sources: tuple = ()
     source: str = "<memory>"
@@ -117,6 +120,11 @@ class Vehicle:
                 coefs[key] = float(value)
             elif key in ADDED_MASS_BY_NAME:
                 added[key] = float(value)
+            elif key == CROSS_FLOW_EXTENT:  # estimated with the strip cross-flow terms
+                geometry[key] = checks.number(
+                    value, key, lo=EXTENT_RANGE[0], hi=EXTENT_RANGE[1], allowed=EXTENT_ALLOWED
+                )
+                continue
             elif key in PHYSICAL:  # h, z_G: a refinement may free them
                 geometry[key] = float(value)
                 if not abs(float(value)) <= 0.5 * self.L:
@@ -139,6 +147,7 @@ class Vehicle:
             given=self.given | frozenset(updates),
             h=geometry.get("h", self.h),
             z_G=geometry.get("z_G", self.z_G),
+            cross_flow_extent=geometry.get(CROSS_FLOW_EXTENT, self.cross_flow_extent),
         )
         if any(k in ADDED_MASS_BY_NAME or k == "z_G" for k in updates):
             _check_mass_matrix(out)
@@ -170,6 +179,8 @@ class Vehicle:
         }
         if self.z_G:
             out["geometry"]["z_G"] = self.z_G
+        if self.cross_flow_extent != 1.0:
+            out["geometry"][CROSS_FLOW_EXTENT] = self.cross_flow_extent
         out["design_speed_m_s"] = self.design_speed
         out["control_limits"] = {
             s: {"max_deg": lim.max_deg, "rate_deg_s": lim.rate_deg_s, "time_constant_s": lim.time_constant_s}
@@ -187,6 +198,13 @@ class Vehicle:
             if self.coefficients.get(t.name, 0.0) != 0.0:
                 out["coefficients"][t.name] = float(self.coefficients[t.name])
         return out
+
+
+#: the extent of the strip cross-flow integrals over L (:attr:`Vehicle.cross_flow_extent`): the
+#: name a model's values give it, and its range
+CROSS_FLOW_EXTENT = "cross_flow_extent"
+EXTENT_RANGE = (0.25, 4.0)
+EXTENT_ALLOWED = "0.25 to 4 (a fraction of L)"
 
 
 #: the physical parameters an output-error fit can free besides the coefficients and the
@@ -312,6 +330,7 @@ def kernel_params(vehicle: Vehicle, speed: float) -> KernelParams:
             m * vehicle.z_G,
             math.sqrt(vehicle.g * vehicle.L),
             1.0 if uses_extra_terms(vehicle) else 0.0,
+            vehicle.cross_flow_extent * vehicle.L,
         ]
     )
     servo = np.array(
@@ -501,6 +520,8 @@ GEOMETRY_FIELDS: tuple[Field, ...] = (
           help="the gravity"),
     Field("z_G", default=0.0, check=_within_half_length("centre-of-gravity depth"), unit="m",
           help="the centre of gravity below the body origin"),
+    Field("cross_flow_extent", "number", default=1.0, lo=0.25, hi=4.0, allowed="0.25 to 4 (a fraction of L)",
+          help="the stations of the strip cross-flow terms, -e L/2 .. e L/2, as e (1: the hull length)"),
     Field("mass", "number", lo=0.0, lo_open=True, unit="kg", help="the mass (SI files)"),
     Field("m_prime", "number", lo=0.0, lo_open=True, help="the mass m / (0.5 rho L^3) (prime files)"),
     Field("Ix", "number", lo=0.0, lo_open=True, unit="kg m^2", help="the roll moment of inertia (SI files)"),
@@ -567,6 +588,7 @@ def vehicle_from_dict(data: Any, source: str = "<memory>") -> Vehicle:
         g=geo["g"],
         h=geo["h"],
         z_G=geo["z_G"],
+        cross_flow_extent=geo["cross_flow_extent"],
         m=geo["mass"],
         Ix=geo["Ix"],
         Iy=geo["Iy"],

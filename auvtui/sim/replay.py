@@ -150,7 +150,7 @@ def _stage5x(
     for k in range(_N_BASE):
         j = _BASE_DOF[k]
         f[j] = f[j] + C[j, k] * reg[k]
-    ereg = extra_regressors(u, v, w, p, q, r, dr, ds, db, n, phi, theta, c, phys[6])
+    ereg = extra_regressors(u, v, w, p, q, r, dr, ds, db, n, phi, theta, c, phys[10])
     for k in range(_N_EXTRA):
         j = _EXTRA_DOF[k]
         f[j] = f[j] + C[j, _N_BASE + k] * ereg[k]
@@ -200,7 +200,7 @@ def _stage6(
     for k in range(_N_BASE):
         j = _BASE_DOF[k]
         f[j] = f[j] + C[j, k] * reg[k]
-    ereg = extra_regressors(u, v, w, p, q, r, dr, ds, db, n, phi, theta, c, phys[6])
+    ereg = extra_regressors(u, v, w, p, q, r, dr, ds, db, n, phi, theta, c, phys[10])
     for k in range(_N_EXTRA):
         j = _EXTRA_DOF[k]
         f[j] = f[j] + C[j, _N_BASE + k] * ereg[k]
@@ -587,7 +587,7 @@ def _accelerations(
     """Model accelerations v_dot .. r_dot at every replayed sample (numpy, elementwise).
     The terms of EXTRA_TERMS are added here with the logged propeller speed."""
     full = np.concatenate([X[:, :_NX], D], axis=1).T
-    ph = [U] + [np.full_like(U, c) for c in phys[1:9]] + [0.0]
+    ph = [U] + [np.full_like(U, c) for c in phys[1:9]] + [0.0, phys[10]]
     rates = state_rates(full, D.T, C, minv, ph, np.ones((3, 3)))
     acc = np.stack([np.asarray(rates[i], dtype=float) for i in range(5)], axis=1)
     if phys[9] != 0.0:
@@ -607,7 +607,7 @@ def _accelerations(
 
 
 def _masses(phys: np.ndarray) -> tuple[float, float, float, float, float, float, float, float]:
-    """(m, Ix, Iy, Iz, m g h, m z_G, c, L) of ``phys``: the constants accelerations6 takes."""
+    """(m, Ix, Iy, Iz, m g h, m z_G, c, strip length) of ``phys``: the constants accelerations6 takes."""
     return (
         float(phys[1]),
         float(phys[2]),
@@ -616,7 +616,7 @@ def _masses(phys: np.ndarray) -> tuple[float, float, float, float, float, float,
         float(phys[5]),
         float(phys[7]),
         float(phys[8]),
-        float(phys[6]),
+        float(phys[10]),
     )
 
 

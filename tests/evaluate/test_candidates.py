@@ -252,3 +252,19 @@ def test_below_prior_counts_a_missing_or_floored_channel_at_the_floor():
     cand = CandidateScore("c", "terms", {"a": {"theta": -100.0}}, [], 0.0, 0)
     assert below_prior(cand, prior) == pytest.approx(150.0)
     assert below_prior(prior, prior) == 0.0
+
+
+def test_hybrid_takes_the_strip_extent_with_sway_and_yaw(nps):
+    """The strip cross-flow extent the equation error estimated travels with the sway-yaw
+    group (whose equations estimate it), not with heave-pitch, and the hybrid's vehicle has it."""
+    from auvtui.evaluate.candidates import hybrid
+
+    strip = Candidate(
+        "strip", "terms", {"N_cf": -0.05, "Y_cf": -0.08, "M_cf": -0.03, "cross_flow_extent": 1.3}
+    )
+    other = Candidate("other", "terms", {"N_r": -0.01, "M_q": -0.02})
+    mixed = hybrid({"sway-yaw": strip, "roll": other, "heave-pitch": other}, nps)
+    assert mixed.values == {"N_cf": -0.05, "Y_cf": -0.08, "cross_flow_extent": 1.3, "M_q": -0.02}
+    assert mixed.vehicle(nps).cross_flow_extent == 1.3
+    flipped = hybrid({"sway-yaw": other, "roll": other, "heave-pitch": strip}, nps)
+    assert "cross_flow_extent" not in flipped.values and flipped.vehicle(nps).cross_flow_extent == 1.0

@@ -216,6 +216,33 @@ def test_strip_cross_flow_recovered(nps, U6):
         assert left < 1e-10 and left_seed > 1e-8 and left_seed > 1e3 * left, (dof, left, left_seed)
 
 
+def test_strip_cross_flow_extent_estimated(nps, U6):
+    """A hull whose cross-flow acts over 1.32 L (the strip integrals' stations -0.66 L .. 0.66 L,
+    off the grid of extents tried): the equation error finds the extent by profile least
+    squares and then the coefficients (which the nominal extent 1 biases); the identified
+    model (and a vehicle file of it) flies with that extent."""
+    from auvtui.ident.decisions import equation_error_values
+    from auvtui.ident.identify import STRIP_EXTENTS, strip_extent
+    from auvtui.model.vehicle import vehicle_from_dict
+
+    assert not any(abs(e - 1.32) < 1e-9 for e in STRIP_EXTENTS)
+    truth = nps.with_coefficients({k: 0.0 for k in STRIP_REPLACED})
+    truth = truth.with_coefficients({"Y_cf": -0.08, "N_cf": -0.05, "cross_flow_extent": 1.32})
+    assert truth.cross_flow_extent == 1.32
+    recs = [fly(truth, lambda t: np.full_like(t, U6), k=k) for k in range(2)]
+    o = IdentifyOptions(dofs=("Y", "N"), extra_terms=("strip_cross_flow",), derivatives="measured")
+    res = identify(recs, nps, o)
+    assert res.geometry["cross_flow_extent"] == pytest.approx(1.32, abs=1e-5)
+    for k in ("Y_cf", "N_cf", "Y_v", "N_v", "N_r"):
+        assert res.coefficients[k].identified == pytest.approx(truth.coefficients[k], rel=1e-4), k
+    model = res.apply_to(nps)
+    assert model.cross_flow_extent == pytest.approx(1.32, abs=1e-5)
+    assert equation_error_values(res)["cross_flow_extent"] == res.geometry["cross_flow_extent"]
+    again = vehicle_from_dict(model.to_dict())
+    assert again.cross_flow_extent == model.cross_flow_extent
+    assert strip_extent(None, full_term_set(IdentifyOptions(), False), {}, DOFS, nps) is None
+
+
 def test_constant_rate_damping_replaces_the_u_proportional_terms(nps, U6):
     """A vehicle whose rate damping does not scale with speed (K_p0 c p ... in place of K_p u p
     ...): at one training speed the group recovers it exactly, reports K_p, M_q, N_r as replaced

@@ -905,7 +905,8 @@ def refine_identification(
     start = {k: v for k in coefficients if (v := identification.coefficients[k].identified) is not None}
     options = dataclasses.replace(options, start_prior=undetermined(identification, coefficients))
     # the terms stepwise selection left out are 0 in the model the refinement flies
-    left_out = identification.left_out()
+    # (and the geometry the equation error estimated: the strip cross-flow extent)
+    left_out = identification.left_out() | identification.geometry
     base = prior.with_coefficients(left_out) if left_out else prior
     if latency:  # the latencies of these channels estimated along (auvtui.ident.refine.latency)
         from .latency import refine_with_latency
