@@ -96,6 +96,28 @@
   breaks: the replay of a record whose surge varies
   tests: ["tests/ident/test_refine.py::test_replay_step_equals_rk4_on_the_dense_numpy_right_hand_side"]
 
+- name: fast path's RK4 weights k3 counted as k2
+  file: auvtui/sim/replay.py
+  # the seed model's default 5-DOF path (its four stages in one loop body)
+  old: "x[i] = x[i] + dt / 6.0 * (K[0, i] + 2.0 * K[1, i] + 2.0 * K[2, i] + K[3, i])"
+  new: "x[i] = x[i] + dt / 6.0 * (K[0, i] + 2.0 * K[1, i] + 2.0 * K[1, i] + K[3, i])"
+  breaks: the replay's integration on the default path (every refinement flight)
+  tests: ["tests/sim/test_replay.py::test_the_seed_models_fast_path_is_rk4_on_the_dense_numpy_right_hand_side"]
+
+- name: roll rate of the flights without x and y with the wrong sign of r cos(phi)
+  file: auvtui/sim/replay.py
+  old: "phid = p + (q * sphi + r * cphi) * sth / cth"
+  new: "phid = p + (q * sphi - r * cphi) * sth / cth"
+  breaks: the refinement's flights (they leave x and y out) against the full replay
+  tests: ["tests/sim/test_replay.py::test_a_flight_without_x_and_y_keeps_every_other_state_to_the_bit"]
+
+- name: a task's timing taken as the whole loop's order reversed
+  file: auvtui/executor.py
+  old: "timings.extend(t for _, t in pairs)"
+  new: "timings.extend(t for _, t in reversed(pairs))"
+  breaks: the per-task timings of the executor benchmark (each seed's own worker and CPU)
+  tests: ["tests/test_executor.py::test_each_task_is_timed_where_it_ran_in_the_order_of_its_arguments"]
+
 # ---- output-error refinement ---------------------------------------------------------------
 - name: output-error residuals weighted by 1/sigma^2 instead of 1/sigma
   file: auvtui/ident/refine/windows.py
@@ -155,6 +177,41 @@
   new: "values = _check_heading(values / factor, tw, unit, s, i0, src) * factor"
   breaks: a heading logged in degrees that wraps at +-180
   tests: ["tests/logs/test_logs_csv.py::test_heading_unwrapped"]
+
+- name: a slower channel's interpolated values counted as measurements by the output error
+  file: auvtui/ident/refine/windows.py
+  old: "        x[~mask] = np.nan"
+  new: "        x[~mask] = x[~mask]"
+  breaks: a 10 Hz DVL on a 50 Hz grid weighted as 50 Hz data in the refinement (v's cost 2.6)
+  tests: ["tests/ident/test_multirate.py::test_output_error_counts_a_slower_channel_at_its_own_samples"]
+
+- name: the residual bootstrap drawing a slower channel's residuals from every grid sample
+  file: auvtui/ident/refine/solver.py
+  old: "    if own.all():\n        return e[pick]"
+  new: "    if True:\n        return np.nan_to_num(e)[pick]"
+  breaks: the Monte Carlo noise of a 10 Hz DVL on a 50 Hz grid (diluted by the zeros between)
+  tests: ["tests/ident/test_multirate.py::test_the_residual_bootstrap_redraws_a_slower_channels_own_samples"]
+
+- name: the default grid at the coarsest fitted channel's rate
+  file: auvtui/logs/grid.py
+  old: "    finest = min(intervals[c] for c in used)"
+  new: "    finest = max(intervals[c] for c in used)"
+  breaks: a multi-rate bag's IMU averaged down to its DVL's 10 Hz
+  tests: ["tests/logs/test_logs_rates.py::test_the_default_grid_comes_from_the_rates_and_is_said"]
+
+- name: the grid instant of a slower channel's sample off by one
+  file: auvtui/logs/condition.py
+  old: "    k = np.rint(pos)"
+  new: "    k = np.floor(pos + 1.0)"
+  breaks: the instants at which a 10 Hz DVL is fitted and validated
+  tests: ["tests/logs/test_logs_bag.py::test_bag_channels_on_one_grid"]
+
+- name: validation fit % of a slower channel at every grid sample
+  file: auvtui/evaluate/validate.py
+  old: "    return fit_percent(*_at(sampled_at(measured, name), measured[name], yhat))"
+  new: "    return fit_percent(measured[name], yhat)"
+  breaks: the fit % of a 10 Hz DVL compared with its interpolation on a 50 Hz grid
+  tests: ["tests/ident/test_multirate.py::test_validation_fit_is_taken_at_a_slower_channels_own_samples"]
 
 - name: resampling's straight line taken the wrong way round its centre
   file: auvtui/data/resample.py
@@ -365,6 +422,13 @@
   new: "    return A, B, ss, n, int(max_lag)"
   breaks: the refinement's intervals 1-2 % narrower than the sandwich's
   tests: ["tests/ident/test_refine.py::test_the_sandwich_summed_block_by_block_is_the_sandwich"]
+
+- name: the refit's restart from corrected start states dropped when it ends a hair above
+  file: auvtui/ident/refine/solver.py
+  old: "            if after < before + 1.0:"
+  new: "            if after < before:"
+  breaks: the intervals and residuals of a refit linearised at start states many sigma off
+  tests: ["tests/evaluate/test_design.py::test_the_basis_is_the_refinements_information_on_noisy_data"]
 
 # ---- strip cross-flow: the integrals, the replaced terms, the estimated extent --------------
 - name: strip integral's sign aft of the pivot point taken from the bow
