@@ -63,6 +63,11 @@ sums are unchanged bit for bit):
   w^2)): the quadratic moments of the hull's cross-flow drag, which the seed (a symmetric
   NPS AUV II) lacks; with them the strip integral of a torpedo hull's cross-flow drag in a
   steady turn (the pivot point on the hull) is fitted to 0.3 % instead of 5 %;
+* strip cross-flow drag ``Y_cf``, ``N_cf`` (horizontal plane) and ``Z_cf``, ``M_cf`` (vertical):
+  the hull's cross-flow drag summed over its stations by strip theory, each station x moving
+  sideways at v + x r (down at w - x q): int |s| s dx / L and int x |s| s dx / L^2 over the
+  stations -e L/2 .. e L/2 (:func:`strip_integrals`, closed form; e the vehicle's
+  ``cross_flow_extent``, the kernels' ``phys[10]`` = e L, ``length`` 1 in the prime system);
 * the surge equation (``model: 6dof``, Eq. X): ``X_uu`` u|u|, ``X_vv`` v^2, ``X_ww`` w^2,
   ``X_rr`` r^2, ``X_qq`` q^2, ``X_vr`` v r, ``X_wq`` w q, fin drag ``X_drdr`` u^2 dr^2,
   ``X_dsds`` u^2 ds^2, ``X_dbdb`` u^2 db^2, thrust ``X_nn`` n|n| + ``X_un`` u|n| from the rpm
