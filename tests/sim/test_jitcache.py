@@ -30,7 +30,7 @@ x = np.zeros(14)
 cmd = np.array([0.1, 0.0, 0.0])
 C = np.zeros((5, 31))
 minv = np.eye(5)
-phys = np.array([2.0, 10.0, 1.0, 1.0, 1.0, 0.0, 5.0, 0.0])
+phys = np.array([2.0, 10.0, 1.0, 1.0, 1.0, 0.0, 5.0, 0.0, 7.0, 0.0, 5.0])  # every entry of PHYS
 servo = np.array([[0.5, 0.4, 0.1]] * 3)
 out = np.empty(14)
 rhs(x, cmd, C, minv, phys, servo, out)
