@@ -24,6 +24,15 @@ A loop's results do not depend on the number of workers: each task gets its own 
 stream (:func:`task_seeds`, one ``numpy.random.SeedSequence(seed).spawn`` child per task)
 and results are gathered in submission order.
 
+A Dask worker starts with ``MALLOC_TRIM_THRESHOLD_=65536`` in its environment (Dask's
+``distributed.nanny.pre-spawn-environ``): glibc then hands every freed block above 64 kB
+back to the system and maps it again at the next allocation, and a refit's arrays of a few
+megabytes (a flight of coefficient sets, a Jacobian) page-fault afresh at every evaluation:
+measured 110,000 page faults and 0.17 s of system time per Monte Carlo seed against 23,000
+and 0.05 s in a plain process, 11-15 % more CPU per seed. :func:`call_pinned` therefore
+runs each task with :func:`roomy_malloc` (blocks below 32 MB from the heap, 64 MB of free
+heap kept) and puts the environment's settings back afterwards, the freed memory returned.
+
 ``run_tasks(..., timings=[])`` measures each task where it runs (:class:`TaskTiming`: its
 worker, start, wall time and the worker process's CPU time over the task), to tell a
 worker's own work from the time it waits for a core, a transfer or the scheduler.
@@ -32,9 +41,12 @@ worker's own work from the time it waits for a core, a transfer or the scheduler
 from __future__ import annotations
 
 import concurrent.futures
+import ctypes
 import importlib
 import multiprocessing
 import os
+import sys
+import threading
 import time
 from collections.abc import Callable, Iterable, Iterator, Sequence
 from contextlib import contextmanager
@@ -119,31 +131,103 @@ def warm_worker(modules: Sequence[str] = (), threads: int = 1) -> None:
         importlib.import_module(name)
 
 
+#: glibc's mallopt parameters
+M_TRIM_THRESHOLD, M_MMAP_THRESHOLD = -1, -3
+#: glibc's own values when its environment does not set them (bytes)
+GLIBC_TRIM_THRESHOLD = GLIBC_MMAP_THRESHOLD = 128 * 1024
+#: while a task runs: blocks below this come from the heap (glibc's largest dynamic value)...
+TASK_MMAP_THRESHOLD = 32 * 1024 * 1024
+#: ... and this much free memory stays at the heap's top
+TASK_TRIM_THRESHOLD = 64 * 1024 * 1024
+#: the environment variables that fix glibc's thresholds for the whole process
+MALLOC_ENVIRONMENT = ("MALLOC_TRIM_THRESHOLD_", "MALLOC_MMAP_THRESHOLD_")
+
+_MALLOC_LOCK = threading.Lock()
+_MALLOC_DEPTH = 0
+
+
+def _glibc() -> Any:
+    """The process's glibc (mallopt, malloc_trim), or None elsewhere."""
+    if not sys.platform.startswith("linux"):
+        return None
+    try:
+        libc = ctypes.CDLL(None)
+        if not hasattr(libc, "mallopt") or not hasattr(libc, "malloc_trim"):
+            return None
+    except OSError:
+        return None
+    return libc
+
+
+def _threshold(environ: Any, name: str, default: int) -> int:
+    try:
+        return int(environ[name])
+    except (KeyError, ValueError):
+        return default
+
+
+@contextmanager
+def roomy_malloc(environ: Any = os.environ) -> Iterator[bool]:
+    """Run the block with glibc's malloc keeping blocks below :data:`TASK_MMAP_THRESHOLD`
+    on the heap and :data:`TASK_TRIM_THRESHOLD` of free heap, when ``environ`` fixed its
+    thresholds for the process (a Dask worker's ``MALLOC_TRIM_THRESHOLD_``); afterwards
+    the environment's thresholds are set again and the free memory returned
+    (``malloc_trim``). Yields whether it changed anything (nothing elsewhere, nor in a
+    process that keeps glibc's own dynamic thresholds). Nested and concurrent blocks (tasks
+    in several threads of one worker) restore once, when the last one ends."""
+    global _MALLOC_DEPTH
+    libc = _glibc() if any(name in environ for name in MALLOC_ENVIRONMENT) else None
+    if libc is None:
+        yield False
+        return
+    with _MALLOC_LOCK:
+        if _MALLOC_DEPTH == 0:
+            libc.mallopt(M_MMAP_THRESHOLD, TASK_MMAP_THRESHOLD)
+            libc.mallopt(M_TRIM_THRESHOLD, TASK_TRIM_THRESHOLD)
+        _MALLOC_DEPTH += 1
+    try:
+        yield True
+    finally:
+        with _MALLOC_LOCK:
+            _MALLOC_DEPTH -= 1
+            if _MALLOC_DEPTH == 0:
+                libc.mallopt(
+                    M_TRIM_THRESHOLD, _threshold(environ, MALLOC_ENVIRONMENT[0], GLIBC_TRIM_THRESHOLD)
+                )
+                libc.mallopt(
+                    M_MMAP_THRESHOLD, _threshold(environ, MALLOC_ENVIRONMENT[1], GLIBC_MMAP_THRESHOLD)
+                )
+                libc.malloc_trim(0)
+
+
 def call_pinned(fn: Callable[..., Any], threads: int, *args: Any) -> Any:
     """``fn(*args)`` with numba on ``threads`` threads in the calling thread (numba's count is
     per thread, and a Dask worker runs its tasks in threads of its own, not in the thread
-    :func:`warm_worker` ran in)."""
+    :func:`warm_worker` ran in), under :func:`roomy_malloc`."""
     try:
         import numba
 
         numba.set_num_threads(min(max(1, threads), int(getattr(numba.config, "NUMBA_NUM_THREADS", threads))))
     except (ImportError, ValueError):
         pass
-    return fn(*args)
+    with roomy_malloc():
+        return fn(*args)
 
 
 @dataclass(frozen=True)
 class TaskTiming:
     """One task as its worker saw it: ``worker`` (host:pid), ``start`` (epoch seconds, the
     same clock for every process on a host), ``wall`` seconds, ``cpu`` seconds of the worker
-    process over the task (every thread: numba's and BLAS's too) and ``thread_cpu`` of the
-    thread that ran it."""
+    process over the task (every thread: numba's and BLAS's too), ``thread_cpu`` of the
+    thread that ran it and the worker process's minor ``page_faults`` over the task (memory
+    mapped afresh; -1 where unknown)."""
 
     worker: str
     start: float
     wall: float
     cpu: float
     thread_cpu: float
+    page_faults: int = -1
 
 
 def timed_call(fn: Callable[..., Any], *args: Any) -> tuple[Any, TaskTiming]:
@@ -151,6 +235,7 @@ def timed_call(fn: Callable[..., Any], *args: Any) -> tuple[Any, TaskTiming]:
     import socket
 
     start, t0, c0, th0 = time.time(), time.perf_counter(), time.process_time(), time.thread_time()
+    f0 = _minor_faults()
     out = fn(*args)
     timing = TaskTiming(
         f"{socket.gethostname()}:{os.getpid()}",
@@ -158,12 +243,22 @@ def timed_call(fn: Callable[..., Any], *args: Any) -> tuple[Any, TaskTiming]:
         time.perf_counter() - t0,
         time.process_time() - c0,
         time.thread_time() - th0,
+        _minor_faults() - f0 if f0 >= 0 else -1,
     )
     return out, timing
 
 
+def _minor_faults() -> int:
+    try:
+        import resource
+
+        return int(resource.getrusage(resource.RUSAGE_SELF).ru_minflt)
+    except (ImportError, OSError):
+        return -1
+
+
 class PinnedExecutor(concurrent.futures.Executor):
-    """An executor whose every task runs through :func:`call_pinned` (a Dask cluster's)."""
+    """An executor whose every task runs through :func:`call_pinned` (a Dask cluster's, a local pool's)."""
 
     def __init__(self, inner: concurrent.futures.Executor, threads: int) -> None:
         self.inner = inner
@@ -243,15 +338,18 @@ def open_executor(
     if n <= 1:
         yield InlineExecutor()
         return
+    threads = max(1, available_cores() // n)
     pool = concurrent.futures.ProcessPoolExecutor(
         max_workers=n,
         mp_context=multiprocessing.get_context("spawn"),
         initializer=warm_worker,
-        initargs=(tuple(warm), max(1, available_cores() // n)),
+        initargs=(tuple(warm), threads),
     )
     ok = False
     try:
-        yield pool
+        # each task through call_pinned too: roomy_malloc when the environment the workers
+        # inherited fixed glibc's thresholds (a process that ran a LocalCluster has Dask's)
+        yield PinnedExecutor(pool, threads)
         ok = True
     finally:
         if not ok:
@@ -262,6 +360,7 @@ def open_executor(
 def stop_pool(pool: concurrent.futures.Executor) -> None:
     """Stop a local pool's worker processes now (Ctrl-C, SIGTERM, an error elsewhere):
     queued tasks are dropped and running ones killed, so no worker outlives its run."""
+    pool = pool.inner if isinstance(pool, PinnedExecutor) else pool
     try:
         pool.shutdown(wait=False, cancel_futures=True)
     except TypeError:  # a Dask ClientExecutor: shutdown(wait=False) cancels its futures

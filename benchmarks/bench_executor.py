@@ -1,12 +1,15 @@
 """Benchmark of the executor on the Monte Carlo refits: serial against a 2-worker Dask
 LocalCluster (and a 2-process local pool), the same seeds, in one run.
 
-Run: python benchmarks/bench_executor.py [--seeds 64] [--session trial-logs] [--no-pool]
+Run: python benchmarks/bench_executor.py [--seeds 64] [--session trial-logs] [--no-pool] [--with-profiler]
 
 The session's training data are read, identified and refined once (as ``auvtui --batch``
 does); then the ``--monte-carlo`` loop alone (:func:`auvtui.ident.refine.monte_carlo`) runs
 on each executor and is timed by wall clock, the executor's start (connecting the client,
-warming the workers, spawning the pool) included. Prints the seconds of each, the speed-up
+warming the workers, spawning the pool) included; the LocalCluster's start is not (a
+cluster runs before the job comes), and its workers run without Dask's statistical profiler
+(``distributed.worker.profile.enabled: false``, as a compute cluster would; ``--with-profiler``
+adds a row with it on). Prints the seconds of each, the speed-up
 over serial, whether the Monte Carlo standard errors are identical (they must be: each seed
 has its own SeedSequence child), the CPU seconds per seed (this process's threads and its
 reaped worker processes: on a loaded machine the wall time shows the share of the cores the
@@ -17,7 +20,9 @@ Then, per executor, what its tasks took where they ran (``run_tasks(..., timings
 the median wall and CPU seconds of a seed inside a worker, the first task of each worker
 (its compiled kernels loaded from the disk cache), the time from the loop's start to the
 first task (connecting, warming the workers), the share of the loop the workers spent in
-tasks, and the pickled size of a task's arguments (what travels to a worker per seed).
+tasks, the worker's page faults per seed (memory mapped afresh: see auvtui.executor's
+``roomy_malloc``), and the pickled size of a task's arguments (what travels to a worker
+per seed).
 """
 
 from __future__ import annotations
@@ -89,9 +94,10 @@ def task_line(name: str, run: dict) -> str:
     busy = sum(t.wall for t in tasks) / (len(workers) * run["wall"])
     lead = min(t.start for t in tasks) - run["epoch"]
     return (
-        f"{name:30s} {len(workers):3d} {np.median([t.wall for t in rest]):9.2f} "
+        f"{name:38s} {len(workers):3d} {np.median([t.wall for t in rest]):9.2f} "
         f"{np.median([t.cpu for t in rest]):8.2f} {np.median([t.thread_cpu for t in rest]):8.2f} "
-        f"{np.mean([t.wall for t in firsts]):9.2f} {lead:7.2f} {100 * busy:6.0f} %"
+        f"{np.mean([t.wall for t in firsts]):9.2f} {lead:7.2f} {100 * busy:6.0f} % "
+        f"{np.median([t.page_faults for t in rest]):9.0f}"
     )
 
 
@@ -100,7 +106,9 @@ def main() -> int:
     ap.add_argument("--seeds", type=int, default=64)
     ap.add_argument("--session", default="trial-logs")
     ap.add_argument("--no-pool", action="store_true", help="leave out the local process pool")
+    ap.add_argument("--with-profiler", action="store_true", help="a Dask row with its profiler on too")
     args = ap.parse_args()
+    import dask
     from distributed import LocalCluster
 
     load0 = os.getloadavg()
@@ -112,27 +120,34 @@ def main() -> int:
     c0 = cpu_seconds()
     t_serial, mc_serial, run = timed(records, vehicle, res, args.seeds, seed, INLINE)
     rows.append(("serial (this process)", t_serial, cpu_seconds() - c0, mc_serial, run))
-    c0 = cpu_seconds()
-    with LocalCluster(
-        n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1", dashboard_address=None
-    ) as cluster:
-        t_dask, mc_dask, run = timed(
-            records, vehicle, res, args.seeds, seed, ExecutorSpec(scheduler=cluster.scheduler_address)
-        )
-    rows.append(("Dask LocalCluster, 2 workers", t_dask, cpu_seconds() - c0, mc_dask, run))
+    for profiler in (False, True) if args.with_profiler else (False,):
+        c0 = cpu_seconds()
+        # Dask's statistical profiler samples each task's stack 100 times a second (about 5 %
+        # of a seed's CPU here): off, as for a compute cluster (--with-profiler: a row with it)
+        with (
+            dask.config.set({"distributed.worker.profile.enabled": profiler}),
+            LocalCluster(
+                n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1", dashboard_address=None
+            ) as cluster,
+        ):
+            t_dask, mc_dask, run = timed(
+                records, vehicle, res, args.seeds, seed, ExecutorSpec(scheduler=cluster.scheduler_address)
+            )
+        name = "Dask LocalCluster, 2 workers" + (", profiler" if profiler else "")
+        rows.append((name, t_dask, cpu_seconds() - c0, mc_dask, run))
     if not args.no_pool:
         c0 = cpu_seconds()
         t_pool, mc_pool, run = timed(records, vehicle, res, args.seeds, seed, ExecutorSpec(workers=2))
         rows.append(("local pool, 2 processes", t_pool, cpu_seconds() - c0, mc_pool, run))
     load1 = os.getloadavg()
     print(
-        f"{'executor':30s} {'seconds':>8s} {'s/seed':>7s} {'speed-up':>8s} {'CPU s/seed':>10s}"
+        f"{'executor':38s} {'seconds':>8s} {'s/seed':>7s} {'speed-up':>8s} {'CPU s/seed':>10s}"
         "  same stderr as serial"
     )
     for name, t, cpu, mc, _ in rows:
         same = mc["stderr"] == mc_serial["stderr"]
         print(
-            f"{name:30s} {t:8.1f} {t / args.seeds:7.2f} {t_serial / t:8.2f}x {cpu / args.seeds:10.2f}  {same}"
+            f"{name:38s} {t:8.1f} {t / args.seeds:7.2f} {t_serial / t:8.2f}x {cpu / args.seeds:10.2f}  {same}"
         )
     worst = max(
         abs(mc["stderr"][k] - mc_serial["stderr"][k]) / abs(mc_serial["stderr"][k])
@@ -145,8 +160,8 @@ def main() -> int:
         "process's, all threads):"
     )
     print(
-        f"{'executor':30s} {'wkr':>3s} {'task wall':>9s} {'CPU':>8s} {'thread':>8s} "
-        f"{'1st task':>9s} {'to 1st':>7s} {'busy':>8s}"
+        f"{'executor':38s} {'wkr':>3s} {'task wall':>9s} {'CPU':>8s} {'thread':>8s} "
+        f"{'1st task':>9s} {'to 1st':>7s} {'busy':>8s} {'faults':>9s}"
     )
     for name, _, _, _, run in rows:
         print(task_line(name, run))

@@ -3,6 +3,9 @@ Dask cluster (a LocalCluster on the loopback interface); --workers, --scheduler 
 sessions in one --batch."""
 
 import math
+import os
+import subprocess
+import sys
 import threading
 
 import numpy as np
@@ -77,6 +80,45 @@ def test_each_task_is_timed_where_it_ran_in_the_order_of_its_arguments():
             assert 0.02 * k <= t.thread_cpu <= t.cpu + 1e-3 and t.thread_cpu <= t.wall + 0.05
             assert t.thread_cpu < 0.02 * k + 0.05
         assert (out[0][0] == os.getpid()) == (spec is INLINE)
+
+
+ALLOCATIONS = """
+import resource, numpy as np
+from auvtui.executor import roomy_malloc
+
+def faults():
+    before = resource.getrusage(resource.RUSAGE_SELF).ru_minflt
+    for _ in range(40):
+        np.ones(500_000).sum()  # 4 MB allocated, touched and freed
+    return resource.getrusage(resource.RUSAGE_SELF).ru_minflt - before
+
+plain = faults()
+with roomy_malloc() as changed:
+    faults()
+    roomy = faults()
+print(changed, plain, roomy, faults())
+"""
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="glibc's malloc")
+def test_a_worker_whose_malloc_returns_every_block_keeps_them_while_a_task_runs():
+    # a Dask worker's environment (MALLOC_TRIM_THRESHOLD_=65536) maps every 4 MB array afresh:
+    # about 1,000 page faults each; inside roomy_malloc they come from the heap, and after it
+    # the worker's own setting is back
+    env = {**os.environ, "MALLOC_TRIM_THRESHOLD_": "65536"}
+    out = subprocess.run(
+        [sys.executable, "-c", ALLOCATIONS], env=env, capture_output=True, text=True, check=True
+    )
+    changed, plain, roomy, after = out.stdout.split()
+    assert changed == "True"
+    assert int(plain) > 40 * 500 and int(after) > 40 * 500  # every array faulted in again
+    assert int(roomy) < 0.05 * int(plain)
+    env.pop("MALLOC_TRIM_THRESHOLD_")
+    env.pop("MALLOC_MMAP_THRESHOLD_", None)
+    out = subprocess.run(
+        [sys.executable, "-c", ALLOCATIONS], env=env, capture_output=True, text=True, check=True
+    )
+    assert out.stdout.split()[0] == "False"  # glibc's own dynamic thresholds are left alone
 
 
 def test_inline_runs_one_at_a_time_and_stops_on_cancel():

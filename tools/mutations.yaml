@@ -118,6 +118,13 @@
   breaks: the per-task timings of the executor benchmark (each seed's own worker and CPU)
   tests: ["tests/test_executor.py::test_each_task_is_timed_where_it_ran_in_the_order_of_its_arguments"]
 
+- name: a Dask task's allocator left returning every block above 128 kB
+  file: auvtui/executor.py
+  old: "libc.mallopt(M_MMAP_THRESHOLD, TASK_MMAP_THRESHOLD)"
+  new: "libc.mallopt(M_MMAP_THRESHOLD, GLIBC_MMAP_THRESHOLD)"
+  breaks: a Dask worker's refits (every flight and Jacobian page-faulted afresh, 11-15 % more CPU)
+  tests: ["tests/test_executor.py::test_a_worker_whose_malloc_returns_every_block_keeps_them_while_a_task_runs"]
+
 # ---- output-error refinement ---------------------------------------------------------------
 - name: output-error residuals weighted by 1/sigma^2 instead of 1/sigma
   file: auvtui/ident/refine/windows.py
