@@ -118,6 +118,13 @@
   breaks: the per-task timings of the executor benchmark (each seed's own worker and CPU)
   tests: ["tests/test_executor.py::test_each_task_is_timed_where_it_ran_in_the_order_of_its_arguments"]
 
+- name: a Dask task's allocator left returning every block above 128 kB
+  file: auvtui/executor.py
+  old: "libc.mallopt(M_MMAP_THRESHOLD, TASK_MMAP_THRESHOLD)"
+  new: "libc.mallopt(M_MMAP_THRESHOLD, GLIBC_MMAP_THRESHOLD)"
+  breaks: a Dask worker's refits (every flight and Jacobian page-faulted afresh, 11-15 % more CPU)
+  tests: ["tests/test_executor.py::test_a_worker_whose_malloc_returns_every_block_keeps_them_while_a_task_runs"]
+
 # ---- output-error refinement ---------------------------------------------------------------
 - name: output-error residuals weighted by 1/sigma^2 instead of 1/sigma
   file: auvtui/ident/refine/windows.py
@@ -429,3 +436,46 @@
   new: "            if after < before:"
   breaks: the intervals and residuals of a refit linearised at start states many sigma off
   tests: ["tests/evaluate/test_design.py::test_the_basis_is_the_refinements_information_on_noisy_data"]
+
+# ---- strip cross-flow: the integrals, the replaced terms, the estimated extent --------------
+- name: strip integral's sign aft of the pivot point taken from the bow
+  file: auvtui/model/dynamics.py
+  old: "    g_hi, g_lo = np.sign(s_hi), np.sign(s_lo)"
+  new: "    g_hi, g_lo = np.sign(s_hi), np.sign(s_hi)"
+  breaks: the cross-flow drag when the pivot point lies on the hull (zigzags)
+  tests: [tests/model/test_extra_terms.py]
+
+- name: vertical-plane cross-flow w + x q instead of w - x q
+  file: auvtui/model/dynamics.py
+  old: "    zh, mh = strip_integrals(w, -q, 0.5 * length)"
+  new: "    zh, mh = strip_integrals(w, q, 0.5 * length)"
+  breaks: the heave cross-flow and its pitch moment (Z_cf, M_cf)
+  tests: [tests/model/test_extra_terms.py]
+
+- name: strip cross-flow does not replace N_rr
+  file: auvtui/ident/termsets.py
+  old: "        \"N_rr\": \"N_cf\",\n"
+  new: ""
+  breaks: the polynomial r|r| fitted beside the strip integral it is part of
+  tests: [tests/ident/test_structures.py]
+
+- name: strip cross-flow extent not estimated
+  file: auvtui/ident/identify.py
+  old: "    return float(found.x) if found.success and found.fun <= crit[j] else float(STRIP_EXTENTS[j])"
+  new: "    return 1.0"
+  breaks: a hull whose cross-flow length is not the prior's L (PVS's 1.6 m REMUS against 1.33 m)
+  tests: [tests/ident/test_structures.py]
+
+- name: the replay's accelerations integrate the strip terms over L, not the extent
+  file: auvtui/sim/replay.py
+  old: "        float(phys[10]),"
+  new: "        float(phys[6]),"
+  breaks: the model accelerations of a vehicle with cross_flow_extent != 1
+  tests: [tests/ident/test_structures.py]
+
+- name: the strip extent not carried by the sway-yaw group of a hybrid
+  file: auvtui/evaluate/candidates.py
+  old: "        return \"Y\""
+  new: "        return \"c\""
+  breaks: a hybrid with the strip terms of one candidate and the extent of none
+  tests: [tests/evaluate/test_candidates.py]

@@ -98,6 +98,23 @@ TERM_SETS: list[TermSet] = [
         "the cross-flow drag moments M_ww, N_vv and speed-independent rate damping K_p0, M_q0, N_r0",
         groups=("cross_flow", "constant_rate_damping"),
     ),
+    TermSet(
+        "strip cross-flow",
+        "the hull's cross-flow drag as strip integrals Y_cf, N_cf, Z_cf, M_cf in place of the quadratic damping",
+        groups=("strip_cross_flow",),
+    ),
+    TermSet(
+        "strip cross-flow, constant rate damping",
+        "the strip cross-flow integrals Y_cf, N_cf, Z_cf, M_cf and speed-independent rate damping K_p0, M_q0, N_r0",
+        groups=("strip_cross_flow", "constant_rate_damping"),
+    ),
+    TermSet(
+        "strip cross-flow, constant rate damping, sway-yaw added mass",
+        "the strip cross-flow integrals, speed-independent rate damping and the sway-yaw added-mass "
+        "coupling N_vdot, Y_rdot estimated with them (the prior's coupling is rarely known)",
+        groups=("strip_cross_flow", "constant_rate_damping"),
+        free=("N_vdot", "Y_rdot"),
+    ),
 ]
 
 
@@ -107,6 +124,7 @@ def equation_error_values(identification: Identification) -> dict[str, float]:
     return (
         identification.left_out()
         | dict(identification.added_mass)
+        | dict(identification.geometry)
         | {
             k: float(c.identified)
             for k, c in identification.coefficients.items()
@@ -212,7 +230,7 @@ def refined_candidates(identification: Identification) -> list[Candidate]:
     ref = identification.refinement
     if ref is None:
         return []
-    zero = identification.left_out()  # the refinement flew them at 0
+    zero = identification.left_out() | identification.geometry  # as the refinement flew them
     out = [
         Candidate(
             "output error", "output-error", zero | ref.model_values, ref.folds or None, f"the {ref.kept}"
