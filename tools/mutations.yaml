@@ -87,14 +87,14 @@
   old: "k4, surge)\n        for i in range(_NX):\n            x[i] = x[i] + dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])"
   new: "k4, surge)\n        for i in range(_NX):\n            x[i] = x[i] + dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k2[i] + k4[i])"
   breaks: the replay's integration (first order instead of fourth)
-  tests: ["tests/ident/test_refine.py::test_replay_step_equals_rk4_on_the_dense_numpy_right_hand_side"]
+  tests: ["tests/sim/test_replay.py::test_a_replay_step_is_rk4_on_the_dense_numpy_right_hand_side"]
 
 - name: replay's mid-step surge taken at the step's start
   file: auvtui/sim/replay.py
   old: "um = 0.5 * (IN[k, 0] + IN[k + 1, 0])"
   new: "um = IN[k, 0]"
   breaks: the replay of a record whose surge varies
-  tests: ["tests/ident/test_refine.py::test_replay_step_equals_rk4_on_the_dense_numpy_right_hand_side"]
+  tests: ["tests/sim/test_replay.py::test_a_replay_step_is_rk4_on_the_dense_numpy_right_hand_side"]
 
 - name: fast path's RK4 weights k3 counted as k2
   file: auvtui/sim/replay.py
@@ -102,7 +102,7 @@
   old: "x[i] = x[i] + dt / 6.0 * (K[0, i] + 2.0 * K[1, i] + 2.0 * K[2, i] + K[3, i])"
   new: "x[i] = x[i] + dt / 6.0 * (K[0, i] + 2.0 * K[1, i] + 2.0 * K[1, i] + K[3, i])"
   breaks: the replay's integration on the default path (every refinement flight)
-  tests: ["tests/sim/test_replay.py::test_the_seed_models_fast_path_is_rk4_on_the_dense_numpy_right_hand_side"]
+  tests: ["tests/sim/test_replay.py::test_a_replay_step_is_rk4_on_the_dense_numpy_right_hand_side"]
 
 - name: roll rate of the flights without x and y with the wrong sign of r cos(phi)
   file: auvtui/sim/replay.py

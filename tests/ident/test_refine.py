@@ -324,55 +324,6 @@ def test_monte_carlo_flag_is_checked(argv, message, capsys):
 # ---- the fast paths agree with the plain ones ------------------------------------------------
 
 
-def test_replay_step_equals_rk4_on_the_dense_numpy_right_hand_side(nps, U6):
-    # the replay kernel sums each hydrodynamic term in its own equation only; here every term
-    # (zero-reference and constant ones too) is non-zero and the states are all excited, and
-    # three RK4 steps are done by hand with dynamics.rates_many (numpy, the dense sum over
-    # the whole coefficient matrix), inputs interpolated at the half steps as documented
-    from auvtui.model.dynamics import ALL_TERMS, rates_many
-    from auvtui.model.vehicle import kernel_params
-    from auvtui.sim.replay import replay
-
-    vehicle = nps.with_coefficients(
-        {t.name: (nps.coefficients.get(t.name) or 0.0) + 1e-3 * (1 + k % 5) for k, t in enumerate(ALL_TERMS)}
-    )
-    n, dt = 4, 0.05
-    x0 = np.array([0.2, -0.1, 0.05, 0.04, -0.08, 1.0, 2.0, 3.0, 0.1, -0.05, 0.3])
-    u = U6 * np.array([1.0, 0.98, 0.97, 0.99])
-    D = np.radians([[10.0, -5.0, 3.0], [12.0, -4.0, 2.0], [14.0, -6.0, 1.0], [11.0, -3.0, 0.0]])
-    rec = Record(
-        label="steps",
-        t=np.arange(n) * dt,
-        dt=dt,
-        u=u,
-        states=np.tile(x0, (n, 1)),
-        deflections=D,
-        L=nps.L,
-        vehicle=nps.name,
-    )
-    params = kernel_params(vehicle, float(np.mean(u)))
-
-    def f(x, uk, dk):
-        full = np.concatenate([x, dk])[None]
-        phys = params.phys.copy()
-        phys[0] = uk
-        p = dataclasses.replace(params, phys=phys)
-        return rates_many(full, dk[None], p)[0, :11]
-
-    x = x0.copy()
-    expect = [x.copy()]
-    for k in range(n - 1):
-        um, dm = 0.5 * (u[k] + u[k + 1]), 0.5 * (D[k] + D[k + 1])
-        k1 = f(x, u[k], D[k])
-        k2 = f(x + 0.5 * dt * k1, um, dm)
-        k3 = f(x + 0.5 * dt * k2, um, dm)
-        k4 = f(x + dt * k3, u[k + 1], D[k + 1])
-        x = x + dt / 6.0 * (k1 + 2 * k2 + 2 * k3 + k4)
-        expect.append(x.copy())
-    out = replay(vehicle, rec, x0)
-    np.testing.assert_allclose(out.states, np.array(expect), rtol=1e-12, atol=1e-14)
-
-
 def test_blas_runs_on_one_thread_inside_the_refinement_and_is_restored():
     from auvtui.ident.refine import openblas_handles, single_threaded_blas
 

@@ -136,15 +136,19 @@ def test_replay_refuses_nonpositive_surge(nps):
         replay(nps, rec)
 
 
-def test_the_seed_models_fast_path_is_rk4_on_the_dense_numpy_right_hand_side(nps, U6):
-    # every term of the seed model non-zero, no extra term (the kernel's default 5-DOF path):
-    # three RK4 steps done by hand with dynamics.rates_many (numpy, the dense sum over the whole
-    # coefficient matrix), the inputs at the half steps the means of their samples
-    from auvtui.model.dynamics import BASE_TERMS, rates_many
+@pytest.mark.parametrize("terms", ["seed", "all"])
+def test_a_replay_step_is_rk4_on_the_dense_numpy_right_hand_side(nps, U6, terms):
+    # every term non-zero: the seed model's (no extra term: the kernel's default 5-DOF path,
+    # its four stages in one loop body) or every term, zero-reference, constant and extra ones
+    # too (the general kernel, each term summed in its own equation only); three RK4 steps done
+    # by hand with dynamics.rates_many (numpy, the dense sum over the whole coefficient matrix),
+    # the inputs at the half steps the means of their samples
+    from auvtui.model.dynamics import ALL_TERMS, BASE_TERMS, rates_many
     from auvtui.model.vehicle import kernel_params
 
+    chosen = BASE_TERMS if terms == "seed" else ALL_TERMS
     vehicle = nps.with_coefficients(
-        {t.name: (nps.coefficients.get(t.name) or 0.0) + 1e-3 * (1 + k % 5) for k, t in enumerate(BASE_TERMS)}
+        {t.name: (nps.coefficients.get(t.name) or 0.0) + 1e-3 * (1 + k % 5) for k, t in enumerate(chosen)}
     )
     n, dt = 4, 0.05
     x0 = np.array([0.2, -0.1, 0.05, 0.04, -0.08, 1.0, 2.0, 3.0, 0.1, -0.05, 0.3])
@@ -161,7 +165,7 @@ def test_the_seed_models_fast_path_is_rk4_on_the_dense_numpy_right_hand_side(nps
         vehicle="t",
     )
     params = kernel_params(vehicle, float(np.mean(u)))
-    assert params.phys[9] == 0.0  # no extra term: the fast path
+    assert (params.phys[9] == 0.0) == (terms == "seed")  # the fast path, or the general one
 
     def f(x, uk, dk):
         phys = params.phys.copy()
