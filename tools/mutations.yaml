@@ -104,11 +104,18 @@
   breaks: the replay's integration on the default path (every refinement flight)
   tests: ["tests/sim/test_replay.py::test_a_replay_step_is_rk4_on_the_dense_numpy_right_hand_side"]
 
-- name: roll rate of the flights without x and y with the wrong sign of r cos(phi)
-  file: auvtui/sim/replay.py
+- name: roll rate of the Euler-angle kinematics with the wrong sign of r cos(phi)
+  file: auvtui/model/dynamics.py
   old: "phid = p + (q * sphi + r * cphi) * sth / cth"
   new: "phid = p + (q * sphi - r * cphi) * sth / cth"
-  breaks: the refinement's flights (they leave x and y out) against the full replay
+  breaks: every flight's roll angle (the simulator's, the replays', the refinement's without x and y)
+  tests: ["tests/model/test_physics.py::test_kinematics_are_the_rotation_and_euler_rate_matrices"]
+
+- name: the flights without x and y keep x_dot
+  file: auvtui/sim/replay.py
+  old: "                K[s, 5] = 0.0"
+  new: "                K[s, 5] = 1.0"
+  breaks: x of the refinement's flights (it must stay at its start)
   tests: ["tests/sim/test_replay.py::test_a_flight_without_x_and_y_keeps_every_other_state_to_the_bit"]
 
 - name: a task's timing taken as the whole loop's order reversed

@@ -601,11 +601,31 @@ def kinematics(
     cpsi, spsi = np.cos(psi), np.sin(psi)
     xd = u * cpsi * cth + v * (cpsi * sth * sphi - spsi * cphi) + w * (spsi * sphi + cpsi * cphi * sth)
     yd = u * spsi * cth + v * (cpsi * cphi + sphi * sth * spsi) + w * (sth * spsi * cphi - cpsi * sphi)
+    zd, phid, thetad, psid = attitude_rates(u, v, w, p, q, r, cphi, sphi, cth, sth)
+    return xd, yd, zd, phid, thetad, psid
+
+
+@register_jitable
+def attitude_rates(
+    u: Elementwise,
+    v: Elementwise,
+    w: Elementwise,
+    p: Elementwise,
+    q: Elementwise,
+    r: Elementwise,
+    cphi: Elementwise,
+    sphi: Elementwise,
+    cth: Elementwise,
+    sth: Elementwise,
+) -> tuple[Elementwise, Elementwise, Elementwise, Elementwise]:
+    """z_dot and the Euler-angle rates of :func:`kinematics` from the cosines and sines of
+    phi and theta: without x_dot and y_dot, which need psi's and feed no other state (the
+    refinement's flights leave them out)."""
     zd = -u * sth + v * cth * sphi + w * cth * cphi
     phid = p + (q * sphi + r * cphi) * sth / cth
     thetad = q * cphi - r * sphi
     psid = (q * sphi + r * cphi) / cth
-    return xd, yd, zd, phid, thetad, psid
+    return zd, phid, thetad, psid
 
 
 @register_jitable

@@ -43,6 +43,7 @@ from ..model.dynamics import (
     DOFS6,
     EXTRA_TERMS,
     accelerations6,
+    attitude_rates,
     extra_regressors,
     kinematics,
     regressors,
@@ -75,22 +76,6 @@ def columns(surge: bool, accelerations: bool) -> tuple[str, ...]:
     """The columns of a replay's state array: the 11 rigid-body states, u in 6-DOF, then
     v_dot .. r_dot when the accelerations are asked for."""
     return RECORD_STATES + (("u",) if surge else ()) + (REPLAY_ACCELERATIONS if accelerations else ())
-
-
-@njit
-def attitude_rates(
-    u: float, v: float, w: float, p: float, q: float, r: float, phi: float, theta: float
-) -> tuple[float, float, float, float]:
-    """z_dot, phi_dot, theta_dot, psi_dot of :func:`auvtui.model.dynamics.kinematics` (the
-    same expressions, so the same values to the bit) without x_dot and y_dot, which need
-    psi's sine and cosine and feed no other state."""
-    cphi, sphi = np.cos(phi), np.sin(phi)
-    cth, sth = np.cos(theta), np.sin(theta)
-    zd = -u * sth + v * cth * sphi + w * cth * cphi
-    phid = p + (q * sphi + r * cphi) * sth / cth
-    thetad = q * cphi - r * sphi
-    psid = (q * sphi + r * cphi) / cth
-    return zd, phid, thetad, psid
 
 
 @njit
@@ -270,7 +255,7 @@ def _replay5(  # noqa: C901 - the four RK4 stages in one compiled loop body
     each term in its own equation only (``C[dof(k), k]``; the other entries of a column are
     zero by construction): the same sums as ``hydrodynamic_forces`` without the zero
     products, bit for bit, at a third of the cost. ``xy=False``: x and y stay at their
-    start values (:func:`attitude_rates`)."""
+    start values (:func:`auvtui.model.dynamics.attitude_rates`)."""
     n = IN.shape[0]
     linear = INM.shape[0] == 0
     m, Ix, Iy, Iz, mgh, mzg = phys[1], phys[2], phys[3], phys[4], phys[5], phys[7]
@@ -325,7 +310,9 @@ def _replay5(  # noqa: C901 - the four RK4 stages in one compiled loop body
                 K[s, 5] = xd
                 K[s, 6] = yd
             else:  # x and y feed nothing else: their rates (psi's sine and cosine) skipped
-                zd, phid, thetad, psid = attitude_rates(u, v, w, p, q, r, phi, theta)
+                zd, phid, thetad, psid = attitude_rates(
+                    u, v, w, p, q, r, np.cos(phi), np.sin(phi), np.cos(theta), np.sin(theta)
+                )
                 K[s, 5] = 0.0
                 K[s, 6] = 0.0
             K[s, 7] = zd

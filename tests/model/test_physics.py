@@ -269,3 +269,29 @@ def test_six_dof_accelerations_solve_fossens_equations(nu, tmp_path):
     M6[:5, :5] -= added * 0.5 * 1025.0 * 5.3**NPS_SI_POWER
     M6[5, 5] += 7.6e-3 * s3
     np.testing.assert_allclose(M6 @ acc, forces6[order], rtol=1e-9, atol=1e-9 * s4)
+
+
+@pytest.mark.parametrize("phi, theta, psi", [(0.5, 0.3, 2.0), (-0.2, -0.6, -1.1)])
+def test_kinematics_are_the_rotation_and_euler_rate_matrices(phi, theta, psi):
+    # Fossen Eq. 2.18 and 2.29 built as matrices (R = Rz(psi) Ry(theta) Rx(phi), T(phi, theta))
+    # and applied to a body velocity; attitude_rates is the same without x_dot and y_dot
+    from auvtui.model.dynamics import attitude_rates, kinematics
+
+    u, v, w, p, q, r = 1.5, 0.2, -0.1, 0.03, -0.05, 0.08
+    cf, sf, ct, st, cp, sp = (
+        math.cos(phi),
+        math.sin(phi),
+        math.cos(theta),
+        math.sin(theta),
+        math.cos(psi),
+        math.sin(psi),
+    )
+    Rz = np.array([[cp, -sp, 0.0], [sp, cp, 0.0], [0.0, 0.0, 1.0]])
+    Ry = np.array([[ct, 0.0, st], [0.0, 1.0, 0.0], [-st, 0.0, ct]])
+    Rx = np.array([[1.0, 0.0, 0.0], [0.0, cf, -sf], [0.0, sf, cf]])
+    T = np.array([[1.0, sf * st / ct, cf * st / ct], [0.0, cf, -sf], [0.0, sf / ct, cf / ct]])
+    expect = np.concatenate([Rz @ Ry @ Rx @ [u, v, w], T @ [p, q, r]])
+    got = kinematics(u, v, w, p, q, r, phi, theta, psi)
+    np.testing.assert_allclose(got, expect, rtol=1e-13, atol=1e-15)
+    trig = (np.cos(phi), np.sin(phi), np.cos(theta), np.sin(theta))
+    assert attitude_rates(u, v, w, p, q, r, *trig) == got[2:]
